@@ -1,0 +1,2 @@
+add_executable(refraction_benchmark refraction_benchmark.cc)
+target_link_libraries(refraction_benchmark PRIVATE fishmocap_pipeline benchmark::benchmark)

@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Installs what is missing, builds fishmocap and runs `fishmocap demo`.
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$root/scripts/install-deps.sh"
+BUILD_DIR="$root/build" "$root/scripts/build.sh"
+"$root/build/src/fishmocap/cli/fishmocap" demo "$@"

@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Installs the Debian packages fishmocap builds and tests with, only those that
+# are missing. Needs root (or sudo) when anything is missing.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config
+  libeigen3-dev libceres-dev libopencv-dev libnanoflann-dev libtinygltf-dev
+  nlohmann-json3-dev libcli11-dev libtbb-dev libspdlog-dev libboost-dev
+  libgtest-dev libgmock-dev libbenchmark-dev ffmpeg
+)
+
+missing=()
+for package in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$package" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$package")
+  fi
+done
+
+if [ ${#missing[@]} -gt 0 ]; then
+  echo "Installing missing packages: ${missing[*]}"
+  sudo_cmd=()
+  [ "$(id -u)" -ne 0 ] && sudo_cmd=(sudo)
+  "${sudo_cmd[@]}" apt-get update
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y --no-install-recommends "${missing[@]}"
+fi

@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Installs what is missing, builds everything and runs the whole test suite:
+# first the release build, then the unit tests under AddressSanitizer and
+# UndefinedBehaviorSanitizer (skip them with FISHMOCAP_SKIP_SANITIZERS=1).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+"$root/scripts/install-deps.sh"
+
+echo "== release build and tests"
+BUILD_DIR="$root/build" "$root/scripts/build.sh"
+ctest --test-dir "$root/build" --output-on-failure -j"$(nproc)"
+
+if [ "${FISHMOCAP_SKIP_SANITIZERS:-0}" != 1 ]; then
+  echo "== sanitizer build (ASan + UBSan) and tests"
+  BUILD_DIR="$root/build-sanitize" BUILD_TYPE=RelWithDebInfo "$root/scripts/build.sh" \
+    -DFISHMOCAP_SANITIZE=ON -DFISHMOCAP_BUILD_BENCHMARKS=OFF
+  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+    ctest --test-dir "$root/build-sanitize" --output-on-failure -j"$(nproc)"
+fi

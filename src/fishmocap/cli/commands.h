@@ -1,0 +1,14 @@
+// The sub-commands of the fishmocap binary. Each Add…Commands function
+// registers its sub-commands on the application; parsing only, the work is
+// done by library functions. A command signals failure by throwing
+// fishmocap::Error, which main() prints as one line before exiting with 1.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace fishmocap::cli {
+
+void AddDemoCommand(CLI::App& app);
+void AddSceneCommands(CLI::App& app);  // scene check, project
+
+}  // namespace fishmocap::cli

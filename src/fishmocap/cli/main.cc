@@ -1,0 +1,33 @@
+// fishmocap: one binary with sub-commands (docs/cli.md).
+#include <cstdio>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+
+#include "fishmocap/cli/commands.h"
+#include "fishmocap/util/check.h"
+#include "fishmocap/util/logging.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"fishmocap: fish motion capture from aquarium video, with refraction synthesis"};
+  app.require_subcommand(1);
+  bool verbose = false;
+  bool quiet = false;
+  app.add_flag("-v,--verbose", verbose, "Log debug messages");
+  app.add_flag("-q,--quiet", quiet, "Log errors only, show no progress");
+  app.parse_complete_callback([&] {
+    fishmocap::SetLogLevel(verbose ? fishmocap::LogLevel::kDebug
+                                   : quiet ? fishmocap::LogLevel::kError : fishmocap::LogLevel::kInfo);
+  });
+  fishmocap::cli::AddDemoCommand(app);
+  fishmocap::cli::AddSceneCommands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& error) {
+    return app.exit(error);
+  } catch (const std::exception& error) {
+    std::fprintf(stderr, "fishmocap: error: %s\n", error.what());
+    return 1;
+  }
+  return 0;
+}

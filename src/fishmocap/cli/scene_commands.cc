@@ -1,0 +1,49 @@
+// fishmocap scene check SCENE.json
+// fishmocap project --scene S --camera NAME --points IN.csv [--refraction M] -o OUT.csv
+#include <fstream>
+#include <iostream>
+#include <memory>
+
+#include "fishmocap/cli/commands.h"
+#include "fishmocap/pipeline/project_points.h"
+#include "fishmocap/scene/scene.h"
+#include "fishmocap/util/check.h"
+#include "fishmocap/util/logging.h"
+
+namespace fishmocap::cli {
+
+void AddSceneCommands(CLI::App& app) {
+  CLI::App* scene = app.add_subcommand("scene", "Scene files: check");
+  scene->require_subcommand(1);
+  CLI::App* check = scene->add_subcommand("check", "Validate a scene file and print a summary");
+  auto check_path = std::make_shared<std::string>();
+  check->add_option("SCENE", *check_path, "fishmocap-scene/1 JSON file")->required();
+  check->callback([check_path] { std::cout << DescribeScene(ReadScene(*check_path)); });
+
+  struct ProjectArgs {
+    std::string scene, camera, points, output, refraction = "exact";
+  };
+  auto args = std::make_shared<ProjectArgs>();
+  CLI::App* project = app.add_subcommand("project", "Project 3-D points (CSV x,y,z) into a camera");
+  project->add_option("--scene", args->scene, "Scene file")->required();
+  project->add_option("--camera", args->camera, "Camera name")->required();
+  project->add_option("--points", args->points, "Input CSV with header x,y,z (metres, world frame)")->required();
+  project->add_option("--refraction", args->refraction, "exact, paper or none")
+      ->check(CLI::IsMember({"exact", "paper", "none"}));
+  project->add_option("-o,--output", args->output, "Output CSV u,v,status")->required();
+  project->callback([args] {
+    const Scene scene_data = ReadScene(args->scene);
+    const RefractiveCamera camera = scene_data.MakeRefractiveCamera(scene_data.CameraIndex(args->camera));
+    std::ifstream input(args->points);
+    if (!input) FISHMOCAP_THROW(args->points << ": cannot open the points file");
+    std::ostringstream buffer;  // written only when every row parsed
+    const ProjectPointsSummary summary =
+        ProjectPointsCsv(camera, ParseRefractionMethod(args->refraction), input, args->points, buffer);
+    std::ofstream output(args->output);
+    if (!output || !(output << buffer.str())) FISHMOCAP_THROW(args->output << ": cannot write");
+    LogInfo("{} of {} points visible in camera '{}'; wrote {}", summary.num_visible, summary.num_points,
+            args->camera, args->output);
+  });
+}
+
+}  // namespace fishmocap::cli

@@ -1,0 +1,5 @@
+fishmocap_module(NAME scene
+  SOURCES scene.cc
+  PUBLIC_DEPS fishmocap_camera
+  PRIVATE_DEPS nlohmann_json::nlohmann_json
+  TESTS scene_test.cc)

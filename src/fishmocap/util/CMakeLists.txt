@@ -1,0 +1,4 @@
+fishmocap_module(NAME util
+  SOURCES check.cc logging.cc progress.cc
+  PUBLIC_DEPS spdlog::spdlog
+  TESTS check_test.cc)
