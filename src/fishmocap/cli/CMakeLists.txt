@@ -1,2 +1,9 @@
 add_executable(fishmocap main.cc scene_commands.cc demo_command.cc)
 target_link_libraries(fishmocap PRIVATE fishmocap_pipeline CLI11::CLI11)
+
+if(FISHMOCAP_BUILD_TESTS)
+  # Runs the binary on the scene and CSV files of tests/data (cli_test.cmake).
+  add_test(NAME cli_smoke
+           COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DDATA=${PROJECT_SOURCE_DIR}/tests/data
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_smoke -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cmake)
+endif()

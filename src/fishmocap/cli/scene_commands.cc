@@ -3,6 +3,7 @@
 #include <fstream>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include "fishmocap/cli/commands.h"
 #include "fishmocap/pipeline/project_points.h"

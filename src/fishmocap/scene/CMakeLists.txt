@@ -2,4 +2,5 @@ fishmocap_module(NAME scene
   SOURCES scene.cc
   PUBLIC_DEPS fishmocap_camera
   PRIVATE_DEPS nlohmann_json::nlohmann_json
-  TESTS scene_test.cc)
+  TESTS scene_test.cc
+  TEST_DEPS nlohmann_json::nlohmann_json)

@@ -1,5 +1,6 @@
 #include "fishmocap/scene/scene.h"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <fstream>
@@ -18,6 +19,7 @@ namespace {
 using Json = nlohmann::json;
 
 constexpr const char* kFormat = "fishmocap-scene/1";
+constexpr int kMaxImageSize = 100000;  // pixels; keeps width and height well inside int
 
 // One table of the tank faces a camera can look through.
 struct FaceInfo {
@@ -72,7 +74,9 @@ const Json* Member(const Json& object, const std::string& key, const std::string
                            : type == Json::value_t::array      ? "array"
                            : type == Json::value_t::object     ? "object"
                                                                : "string";
-    problems->Add(field, std::string("expected a ") + expected + ", found " + JsonTypeName(*found));
+    const bool vowel = expected[0] == 'a' || expected[0] == 'o';
+    problems->Add(field, std::string(vowel ? "expected an " : "expected a ") + expected + ", found " +
+                             JsonTypeName(*found));
     return nullptr;
   }
   return &*found;
@@ -162,9 +166,11 @@ Tank ParseTank(const Json& root, Problems* problems) {
   Tank tank;
   const Json* json = Member(root, "tank", "", Json::value_t::object, problems);
   if (!json) return tank;
+  bool size_valid = false;  // whether water_level can be compared with the wall height
   if (const auto size = NumberArray(*json, "inner_size", "tank", {3}, problems)) {
     tank.inner_size = Eigen::Vector3d((*size)[0], (*size)[1], (*size)[2]);
-    if (tank.inner_size.minCoeff() <= 0) problems->Add("tank.inner_size", "every size must be > 0 metres");
+    size_valid = tank.inner_size.minCoeff() > 0;
+    if (!size_valid) problems->Add("tank.inner_size", "every size must be > 0 metres");
   }
   if (const auto thickness = Number(*json, "glass_thickness", "tank", problems)) {
     tank.glass_thickness = *thickness;
@@ -189,7 +195,7 @@ Tank ParseTank(const Json& root, Problems* problems) {
     tank.water_level = *level;
     if (*level <= 0) {
       problems->Add("tank.water_level", "must be > 0 metres");
-    } else if (*level > tank.inner_size.z()) {
+    } else if (size_valid && *level > tank.inner_size.z()) {
       std::ostringstream message;
       message << *level << " m is above the walls (inner height " << tank.inner_size.z() << " m)";
       problems->Add("tank.water_level", message.str());
@@ -198,16 +204,22 @@ Tank ParseTank(const Json& root, Problems* problems) {
   return tank;
 }
 
+// `names` holds the names of the cameras before this one (valid or not); this
+// one's is appended.
 void ParseCamera(const Json& json, const std::string& path, const Tank& tank, bool tank_valid,
-                 Scene* scene, Problems* problems) {
+                 std::vector<std::string>* names, Scene* scene, Problems* problems) {
   SceneCamera camera;
   bool valid = true;
   if (const Json* name = Member(json, "name", path, Json::value_t::string, problems)) {
     camera.name = name->get<std::string>();
-    if (camera.name.empty()) problems->Add(path + ".name", "must not be empty"), valid = false;
-    for (const SceneCamera& other : scene->cameras) {
-      if (other.name == camera.name) problems->Add(path + ".name", "'" + camera.name + "' is used twice"), valid = false;
+    if (camera.name.empty()) {
+      problems->Add(path + ".name", "must not be empty");
+      valid = false;
+    } else if (std::find(names->begin(), names->end(), camera.name) != names->end()) {
+      problems->Add(path + ".name", "'" + camera.name + "' is used twice");
+      valid = false;
     }
+    names->push_back(camera.name);
   } else {
     valid = false;
   }
@@ -215,8 +227,9 @@ void ParseCamera(const Json& json, const std::string& path, const Tank& tank, bo
   const auto width = Number(json, "width", path, problems);
   const auto height = Number(json, "height", path, problems);
   for (const auto& [value, key] : {std::pair{width, "width"}, std::pair{height, "height"}}) {
-    if (value && (*value < 1 || std::floor(*value) != *value)) {
-      problems->Add(path + "." + key, "must be a positive whole number of pixels"), valid = false;
+    if (value && (*value < 1 || *value > kMaxImageSize || std::floor(*value) != *value)) {
+      problems->Add(path + "." + key, "must be a whole number of pixels from 1 to " + std::to_string(kMaxImageSize));
+      valid = false;
     }
   }
   valid &= width && height;
@@ -340,9 +353,8 @@ FlatInterface MakeInterface(const Tank& tank, ViewThrough view_through) {
   face.n_water = tank.n_water;
   face.water_volume = tank.WaterVolume();
   // The two in-plane axes of the face, and the inner box's extent along them.
-  const int axis = info->normal.cwiseAbs().maxCoeff() == std::abs(info->normal.x()) ? 0
-                   : std::abs(info->normal.y()) > 0.5                                ? 1
-                                                                                     : 2;
+  int axis = 0;
+  info->normal.cwiseAbs().maxCoeff(&axis);
   const int axis_u = axis == 0 ? 1 : 0;
   const int axis_v = axis == 2 ? 1 : 2;
   const bool outward_positive = info->normal(axis) > 0;
@@ -439,6 +451,7 @@ Scene ParseScene(const std::string& json_text, const std::string& source) {
   }
   if (const Json* cameras = Member(root, "cameras", "", Json::value_t::array, &problems)) {
     if (cameras->empty()) problems.Add("cameras", "must hold at least one camera");
+    std::vector<std::string> names;
     for (size_t i = 0; i < cameras->size(); ++i) {
       const std::string path = "cameras[" + std::to_string(i) + "]";
       if (!(*cameras)[i].is_object()) {
@@ -446,7 +459,7 @@ Scene ParseScene(const std::string& json_text, const std::string& source) {
         continue;
       }
       WarnUnknownKeys((*cameras)[i], path, {"name", "width", "height", "K", "distortion", "R", "t", "view_through"}, source);
-      ParseCamera((*cameras)[i], path, scene.tank, tank_valid, &scene, &problems);
+      ParseCamera((*cameras)[i], path, scene.tank, tank_valid, &names, &scene, &problems);
     }
   }
   problems.ThrowIfAny();

@@ -1,0 +1,161 @@
+# Smoke test of the fishmocap binary (docs/cli.md), run by CTest as
+#   cmake -DFISHMOCAP=<binary> -DDATA=<tests/data> -DWORK=<scratch dir> -P cli_test.cmake
+# Each check runs one command and looks at its exit code, stdout and stderr.
+cmake_minimum_required(VERSION 3.22)
+
+foreach(variable FISHMOCAP DATA WORK)
+  if(NOT DEFINED ${variable})
+    message(FATAL_ERROR "cli_test.cmake: -D${variable}=... is required")
+  endif()
+endforeach()
+file(REMOVE_RECURSE "${WORK}")
+file(MAKE_DIRECTORY "${WORK}")
+
+set(failures 0)
+macro(fail text)
+  message(SEND_ERROR "FAILED: ${text}\n  command: ${command}\n  exit: ${rc}\n  stdout:\n${out}\n  stderr:\n${err}")
+  math(EXPR failures "${failures} + 1")
+endmacro()
+
+# run(args...): sets rc, out, err and command.
+macro(run)
+  set(command "fishmocap ${ARGN}")
+  execute_process(COMMAND "${FISHMOCAP}" ${ARGN} WORKING_DIRECTORY "${WORK}"
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 120)
+endmacro()
+
+macro(expect_exit code)
+  if(NOT "${rc}" STREQUAL "${code}")
+    fail("expected exit code ${code}")
+  endif()
+endmacro()
+
+# A failure must be an ordinary exit with a code, not a signal or a timeout.
+macro(expect_failure)
+  if(NOT "${rc}" MATCHES "^[0-9]+$" OR "${rc}" STREQUAL "0")
+    fail("expected a non-zero exit code")
+  endif()
+endmacro()
+
+macro(expect_in text pattern)
+  string(FIND "${${text}}" "${pattern}" position)
+  if(position EQUAL -1)
+    fail("expected ${text} to contain '${pattern}'")
+  endif()
+endmacro()
+
+# scene check, valid scene: exit 0 and the summary.
+run(scene check "${DATA}/valid-two-cameras.json")
+expect_exit(0)
+expect_in(out "tank: inner 26.0 x 18.0 x 17.0 cm, glass 4.0 mm, water level 15.0 cm")
+expect_in(out "camera 'front': 1920x1080 px, f = 1400.0 px, centre at (13.0, -31.0, 8.5) cm, through the front")
+expect_in(out "camera 'top': 1920x1080 px, f = 1400.0 px, centre at (13.0, 9.0, 60.0) cm, through the water_surface (chosen from the geometry)")
+expect_in(out "sees 100.0 % of the water volume")
+expect_in(err "camera 'top' has no view_through; it looks through the water_surface interface")
+
+# scene check, several problems: exit 1, one line per problem, each naming its field.
+run(scene check "${DATA}/bad-several-problems.json")
+expect_exit(1)
+string(REGEX MATCHALL "bad-several-problems.json: [^\n]*" problem_lines "${err}")
+list(LENGTH problem_lines num_problems)
+if(NOT num_problems EQUAL 3)
+  fail("expected 3 problem lines, found ${num_problems}")
+endif()
+expect_in(err "bad-several-problems.json: tank.glass_thickness: must be > 0 metres\n")
+expect_in(err "bad-several-problems.json: cameras[0].width: must be a whole number of pixels")
+expect_in(err "bad-several-problems.json: cameras[0].R: not a rotation")
+if(NOT "${out}" STREQUAL "")
+  fail("expected no summary on stdout for a bad scene")
+endif()
+
+run(scene check "${DATA}/bad-malformed.json")
+expect_exit(1)
+expect_in(err "bad-malformed.json: malformed JSON at line 4, column 45")
+
+run(scene check "${DATA}/bad-camera-in-water.json")
+expect_exit(1)
+expect_in(err "bad-camera-in-water.json: cameras[0].t: cameras[0] (front) is inside the water")
+
+run(scene check "${WORK}/absent.json")
+expect_exit(1)
+expect_in(err "absent.json: cannot open the scene file")
+
+run(scene check)
+expect_failure()
+
+# project: one row per input row (blank lines are not rows), a status word each.
+run(project --scene "${DATA}/valid-two-cameras.json" --camera front --points "${DATA}/points.csv" -o "${WORK}/out.csv")
+expect_exit(0)
+if(EXISTS "${WORK}/out.csv")
+  file(STRINGS "${WORK}/out.csv" rows)
+  list(LENGTH rows num_rows)
+  if(NOT num_rows EQUAL 5)
+    fail("expected a header and 4 rows in out.csv, found ${num_rows} lines: ${rows}")
+  else()
+    list(GET rows 0 header)
+    list(GET rows 1 row1)
+    list(GET rows 2 row2)
+    list(GET rows 3 row3)
+    list(GET rows 4 row4)
+    if(NOT header STREQUAL "u,v,status")
+      fail("header '${header}'")
+    endif()
+    # The first point is on the front camera's optical axis: the principal point.
+    if(NOT row1 STREQUAL "959.500000000,539.500000000,ok")
+      fail("row 1 '${row1}'")
+    endif()
+    if(NOT row2 STREQUAL ",,not_in_water" OR NOT row4 STREQUAL ",,not_in_water")
+      fail("rows 2 and 4 '${row2}' '${row4}'")
+    endif()
+    if(NOT row3 MATCHES "^[0-9]+\\.[0-9]+,[0-9]+\\.[0-9]+,ok$")
+      fail("row 3 '${row3}'")
+    endif()
+  endif()
+else()
+  fail("out.csv was not written")
+endif()
+expect_in(err "2 of 4 points visible in camera 'front'")
+
+foreach(method exact paper none)
+  run(project --scene "${DATA}/valid-two-cameras.json" --camera top --points "${DATA}/points.csv"
+      --refraction ${method} -o "${WORK}/out-${method}.csv")
+  expect_exit(0)
+endforeach()
+
+# A bad CSV row: exit 1 naming the line and column, and no output file.
+run(project --scene "${DATA}/valid-two-cameras.json" --camera front --points "${DATA}/bad-points.csv" -o "${WORK}/bad-out.csv")
+expect_exit(1)
+expect_in(err "bad-points.csv:3: column y: 'zero' is not a finite number")
+if(EXISTS "${WORK}/bad-out.csv")
+  fail("bad-out.csv was written despite the error")
+endif()
+
+run(project --scene "${DATA}/valid-two-cameras.json" --camera side --points "${DATA}/points.csv" -o "${WORK}/x.csv")
+expect_exit(1)
+expect_in(err "no camera named 'side' in the scene (cameras: front, top)")
+
+run(project --scene "${DATA}/bad-several-problems.json" --camera front --points "${DATA}/points.csv" -o "${WORK}/x.csv")
+expect_exit(1)
+expect_in(err "tank.glass_thickness")
+
+run(project --scene "${DATA}/valid-two-cameras.json" --camera front --points "${DATA}/points.csv" --refraction bent -o "${WORK}/x.csv")
+expect_failure()
+expect_in(err "--refraction")
+
+run(project --scene "${DATA}/valid-two-cameras.json" --camera front -o "${WORK}/x.csv")
+expect_failure()
+expect_in(err "--points is required")
+
+# demo: exit 0 and a report.
+run(demo)
+expect_exit(0)
+expect_in(out "camera 'front'")
+expect_in(out "paper")
+
+run(no-such-command)
+expect_failure()
+
+if(failures GREATER 0)
+  message(FATAL_ERROR "${failures} CLI check(s) failed")
+endif()
+message(STATUS "all CLI checks passed")
