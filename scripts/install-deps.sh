@@ -24,3 +24,16 @@ if [ ${#missing[@]} -gt 0 ]; then
   "${sudo_cmd[@]}" apt-get update
   DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y --no-install-recommends "${missing[@]}"
 fi
+
+# The test clients from npm (package.json): installed next to the sources.
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+if ! command -v node > /dev/null || ! command -v npm > /dev/null; then
+  echo "Installing Node.js and npm"
+  sudo_cmd=()
+  [ "$(id -u)" -ne 0 ] && sudo_cmd=(sudo)
+  DEBIAN_FRONTEND=noninteractive "${sudo_cmd[@]}" apt-get install -y --no-install-recommends nodejs npm
+fi
+if [ ! -f "$root/node_modules/gltf-validator/package.json" ] || [ ! -f "$root/node_modules/three/package.json" ]; then
+  echo "Installing the npm test clients (gltf-validator, three)"
+  (cd "$root" && npm install --no-save --loglevel=error)
+fi

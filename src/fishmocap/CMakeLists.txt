@@ -5,10 +5,13 @@ if(FISHMOCAP_BUILD_TESTS)
   target_link_libraries(fishmocap_testing PUBLIC GTest::gtest GTest::gmock Eigen3::Eigen)
 endif()
 
-add_subdirectory(util)
-add_subdirectory(geometry)
-add_subdirectory(camera)
-add_subdirectory(scene)
-add_subdirectory(synth)
-add_subdirectory(pipeline)
-add_subdirectory(cli)
+add_subdirectory(util)        # 0
+add_subdirectory(geometry)    # 1
+add_subdirectory(camera)      # 2
+add_subdirectory(scene)       # 3
+add_subdirectory(model)       # 4
+add_subdirectory(imaging)     # 5
+add_subdirectory(synth)       # 7
+add_subdirectory(io)          # 8
+add_subdirectory(pipeline)    # 9
+add_subdirectory(cli)         # 10

@@ -210,6 +210,11 @@ double AirAngleDegrees(const RefractiveCamera& camera, const Eigen::Vector3d& di
   return std::acos(-camera.interface().normal.dot(direction.normalized())) * 180.0 / M_PI;
 }
 
+std::string CameraKindName(const ::testing::TestParamInfo<CameraKind>& info) {
+  static const char* const kNames[] = {"FrontWindow", "SideWindow", "WaterSurface"};
+  return kNames[static_cast<int>(info.param)];
+}
+
 class RefractionAccuracy : public ::testing::TestWithParam<CameraKind> {};
 
 TEST_P(RefractionAccuracy, ExactAgreesWithFermatsPrinciple) {
@@ -242,7 +247,8 @@ TEST_P(RefractionAccuracy, ExactAgreesWithFermatsPrinciple) {
 
 INSTANTIATE_TEST_SUITE_P(Cameras, RefractionAccuracy,
                          ::testing::Values(CameraKind::kFrontWindow, CameraKind::kSideWindow,
-                                           CameraKind::kWaterSurface));
+                                           CameraKind::kWaterSurface),
+                         CameraKindName);
 
 TEST(RefractiveCamera, Nominal) {
   // On the normal through the camera centre the ray is straight.

@@ -21,6 +21,8 @@ int main(int argc, char** argv) {
   });
   fishmocap::cli::AddDemoCommand(app);
   fishmocap::cli::AddSceneCommands(app);
+  fishmocap::cli::AddModelCommands(app);
+  fishmocap::cli::AddSynthCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

@@ -17,6 +17,13 @@ struct MaskRenderOptions {
   int supersampling = 1;
   // Threads used over image rows (>= 1). Results do not depend on it.
   int num_threads = 1;
+  // Pixels are traced only near where the fish can be: a coarse pass traces
+  // every coarse_stride-th pixel against the meshes' bounding boxes grown by
+  // bounds_margin metres, and full tracing covers the cells it marks and their
+  // neighbours. The margin must exceed the coarse stride's footprint in the
+  // water (a few mm for the presets); 0 traces every pixel.
+  int coarse_stride = 4;
+  double bounds_margin = 0.003;
   void Check() const;
 };
 

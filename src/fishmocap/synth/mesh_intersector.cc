@@ -48,6 +48,12 @@ void MeshIntersector::SetMeshes(const std::vector<TriangleMesh>& meshes) {
     count += mesh.vertices.size();
   }
   state_->origin = count ? Eigen::Vector3d(sum / count) : Eigen::Vector3d::Zero();
+  bounds_.clear();
+  for (const TriangleMesh& mesh : meshes) {
+    Eigen::AlignedBox3d box;
+    for (const Eigen::Vector3d& vertex : mesh.vertices) box.extend(vertex);
+    bounds_.push_back(box);
+  }
   for (size_t index = 0; index < meshes.size(); ++index) {
     const TriangleMesh& mesh = meshes[index];
     RTCGeometry geometry = rtcNewGeometry(state_->device, RTC_GEOMETRY_TYPE_TRIANGLE);

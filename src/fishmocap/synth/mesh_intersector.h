@@ -6,6 +6,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace fishmocap {
 
@@ -33,6 +34,9 @@ class MeshIntersector {
   // fishmocap::Error on an invalid index or a ray-tracing library error.
   void SetMeshes(const std::vector<TriangleMesh>& meshes);
 
+  // Axis-aligned bounds of every mesh (world frame), as given to SetMeshes.
+  const std::vector<Eigen::AlignedBox3d>& bounds() const { return bounds_; }
+
   // The nearest hit along origin + s·direction (direction unit) for s in
   // (0, max_distance]; false when there is none. Thread-safe.
   bool Intersect(const Eigen::Vector3d& origin, const Eigen::Vector3d& direction, double max_distance,
@@ -41,6 +45,7 @@ class MeshIntersector {
  private:
   struct State;
   std::unique_ptr<State> state_;
+  std::vector<Eigen::AlignedBox3d> bounds_;
 };
 
 }  // namespace fishmocap

@@ -178,5 +178,34 @@ TEST(MaskRenderer, TinySphereCentroidMatchesExactProjection) {
   }
 }
 
+TEST(MaskRenderer, CoarsePassLosesNoPixel) {
+  // The same masks with and without the bounding-box coarse pass, for a body
+  // and a thin, 0.4 mm wide "fin" reaching away from it, in every camera.
+  Scene scene = TestScene();
+  for (SceneCamera& camera : scene.cameras) {
+    camera.pinhole = PinholeCamera(640, 360, 1400.0 / 3, 1400.0 / 3, 319.5, 179.5);
+  }
+  const TankMedia media(scene.tank);
+  TriangleMesh body = Sphere({0.12, 0.05, 0.08}, 0.004);
+  TriangleMesh fin = Sphere({0.0, 0.0, 0.0}, 1.0, 8, 16);
+  for (Eigen::Vector3d& vertex : fin.vertices) {
+    vertex = Eigen::Vector3d(0.135, 0.05, 0.08) + Eigen::Vector3d(0.012 * vertex.x(), 0.0002 * vertex.y(), 0.003 * vertex.z());
+  }
+  MeshIntersector intersector;
+  intersector.SetMeshes({body, fin});
+  for (const SceneCamera& camera : scene.cameras) {
+    MaskRenderOptions coarse;
+    MaskRenderOptions exhaustive;
+    exhaustive.bounds_margin = 0.0;
+    const RenderedMasks a = RenderMasks(media, camera, intersector, coarse);
+    const RenderedMasks b = RenderMasks(media, camera, intersector, exhaustive);
+    int covered = 0;
+    for (uint8_t id : b.fish_id) covered += id != 0;
+    EXPECT_GT(covered, 20) << camera.name;
+    EXPECT_EQ(a.fish_id, b.fish_id) << camera.name;
+    EXPECT_EQ(a.coverage, b.coverage) << camera.name;
+  }
+}
+
 }  // namespace
 }  // namespace fishmocap

@@ -1,0 +1,43 @@
+// fishmocap synth --preset NAME [--frames N] [--seed N] [--no-images] -o DIR
+#include <iostream>
+#include <memory>
+
+#include "fishmocap/cli/commands.h"
+#include "fishmocap/pipeline/synth_dataset.h"
+#include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/util/logging.h"
+
+namespace fishmocap::cli {
+
+void AddSynthCommand(CLI::App& app) {
+  struct Args {
+    SynthOptions options;
+    std::string output;
+    bool no_images = false;
+    bool list = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* synth = app.add_subcommand("synth", "Write a synthetic dataset with exact ground truth");
+  synth->add_option("--preset", args->options.preset, "Dataset preset (see --list)");
+  synth->add_flag("--list", args->list, "List the presets and exit");
+  synth->add_option("--frames", args->options.frames, "Total frames, including the fish-free leading ones");
+  synth->add_option("--seed", args->options.seed, "Random seed");
+  synth->add_flag("--no-images", args->no_images, "Write masks and ground truth only");
+  synth->add_option("--mask-supersampling", args->options.mask_supersampling, "Samples per pixel side for masks");
+  synth->add_option("--threads", args->options.num_threads, "Threads");
+  synth->add_option("-o,--output", args->output, "Output folder");
+  synth->callback([args, &app] {
+    if (args->list) {
+      for (const DatasetPreset& preset : DatasetPresets()) std::cout << preset.name << ": " << preset.description << "\n";
+      return;
+    }
+    if (args->output.empty()) throw CLI::RequiredError("--output");
+    args->options.images = !args->no_images;
+    args->options.quiet = app.get_option("--quiet")->as<bool>();
+    const SynthSummary summary = WriteSyntheticDataset(args->options, args->output);
+    LogInfo("wrote {} frames of {} fish in {} cameras to {} in {:.1f} s", summary.num_frames, summary.num_fish,
+            summary.num_cameras, args->output, summary.seconds);
+  });
+}
+
+}  // namespace fishmocap::cli

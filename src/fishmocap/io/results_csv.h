@@ -1,0 +1,45 @@
+// The per-frame result files (docs/file-formats.md): params.csv and joints.csv.
+// track writes them, evaluate reads them, and synthetic ground truth uses the
+// same files.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "fishmocap/model/fish_rig.h"
+
+namespace fishmocap {
+
+// One row of params.csv: the pose of one fish in one frame.
+struct FishFrameParams {
+  int frame = 0;
+  int fish = 0;
+  FishPose pose;            // radians inside; degrees in the file
+  double rms_px = 0.0;      // contour rms error, pixels (0 for ground truth)
+  int iterations = 0;       // solver iterations (0 for ground truth)
+  std::string status = "ok";  // ok, reinitialised, lost, no_silhouette, gt
+};
+
+// One row of joints.csv: the world position of one joint.
+struct JointPosition {
+  int frame = 0;
+  int fish = 0;
+  std::string joint;           // glTF node name
+  Eigen::Vector3d position;    // world frame, metres
+};
+
+// params.csv: frame,fish,x,y,z,yaw_deg,pitch_deg,roll_deg,bend_0…bend_{K-1},
+// scale_x,scale_y,scale_z,rms_px,iterations,status. Bends are in degrees.
+// Every row must have K bend values. Throws fishmocap::Error naming the file.
+void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFrameParams>& rows);
+// Reads params.csv; K is taken from the header. Errors name the file and line.
+std::vector<FishFrameParams> ReadParamsCsv(const std::filesystem::path& path);
+
+// joints.csv: frame,fish,joint,x,y,z.
+void WriteJointsCsv(const std::filesystem::path& path, const std::vector<JointPosition>& rows);
+std::vector<JointPosition> ReadJointsCsv(const std::filesystem::path& path);
+
+}  // namespace fishmocap

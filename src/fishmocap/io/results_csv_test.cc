@@ -1,0 +1,64 @@
+#include "fishmocap/io/results_csv.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+TEST(ResultsCsv, Nominal) {
+  testing::TempDir dir;
+  FishFrameParams row;
+  row.frame = 12;
+  row.fish = 1;
+  row.pose.root_position = Eigen::Vector3d(0.1, 0.05, 0.07);
+  row.pose.yaw = 0.5;
+  row.pose.pitch = -0.1;
+  row.pose.bend = {0.1, -0.2, 0.3};
+  row.pose.scale = Eigen::Vector3d(1.01, 0.99, 1.0);
+  row.rms_px = 0.42;
+  row.iterations = 7;
+  WriteParamsCsv(dir / "params.csv", {row});
+  std::ifstream stream(dir / "params.csv");
+  std::string header, line;
+  std::getline(stream, header);
+  std::getline(stream, line);
+  EXPECT_EQ(header,
+            "frame,fish,x,y,z,yaw_deg,pitch_deg,roll_deg,bend_0,bend_1,bend_2,scale_x,scale_y,scale_z,rms_px,"
+            "iterations,status");
+  // Angles are degrees in the file: 0.5 rad = 28.6478898 degrees.
+  EXPECT_EQ(line.substr(0, 35), "12,1,0.1,0.05,0.07,28.6478898,-5.72");
+  const std::vector<FishFrameParams> read = ReadParamsCsv(dir / "params.csv");
+  ASSERT_EQ(read.size(), 1u);
+  EXPECT_NEAR(read[0].pose.yaw, 0.5, 1e-9);
+  EXPECT_NEAR(read[0].pose.bend[2], 0.3, 1e-9);
+  EXPECT_EQ(read[0].status, "ok");
+  EXPECT_EQ(read[0].iterations, 7);
+}
+
+TEST(ResultsCsv, JointsRoundTrip) {
+  testing::TempDir dir;
+  WriteJointsCsv(dir / "joints.csv", {{3, 0, "caudal_3", Eigen::Vector3d(0.01, 0.02, 0.03)}});
+  const std::vector<JointPosition> read = ReadJointsCsv(dir / "joints.csv");
+  ASSERT_EQ(read.size(), 1u);
+  EXPECT_EQ(read[0].joint, "caudal_3");
+  EXPECT_NEAR(read[0].position.z(), 0.03, 1e-12);
+}
+
+TEST(ResultsCsv, BadRowsNameFileAndLine) {
+  testing::TempDir dir;
+  testing::WriteFile(dir / "joints.csv", "frame,fish,joint,x,y,z\n1,0,head,0.1,0.2,0.3\n2,0,head,0.1,oops,0.3\n");
+  try {
+    ReadJointsCsv(dir / "joints.csv");
+    FAIL();
+  } catch (const Error& error) {
+    EXPECT_NE(std::string(error.what()).find("joints.csv:3: column y"), std::string::npos) << error.what();
+  }
+}
+
+}  // namespace
+}  // namespace fishmocap

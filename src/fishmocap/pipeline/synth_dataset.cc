@@ -1,0 +1,133 @@
+#include "fishmocap/pipeline/synth_dataset.h"
+
+#include <cstdio>
+#include <mutex>
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "fishmocap/imaging/image_io.h"
+#include "fishmocap/io/results_csv.h"
+#include "fishmocap/model/gltf_io.h"
+#include "fishmocap/model/species.h"
+#include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/synth/mask_renderer.h"
+#include "fishmocap/util/check.h"
+#include "fishmocap/util/progress.h"
+#include "fishmocap/util/timer.h"
+
+namespace fishmocap {
+namespace {
+
+std::string FrameName(int frame) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.png", frame);
+  return name;
+}
+
+// The rig that bends every chain joint (ground truth uses the full chain).
+FishRig FullChainRig(const FishModel& model) {
+  const FishRig probe(model);
+  RigOptions options;
+  options.num_bend = static_cast<int>(probe.chain().size()) - 1;
+  return FishRig(model, options);
+}
+
+}  // namespace
+
+void SynthOptions::Check() const {
+  FISHMOCAP_CHECK(frames == -1 || frames >= 1) << "frames must be >= 1";
+  FISHMOCAP_CHECK(mask_supersampling >= 1 && mask_supersampling <= 16) << "mask supersampling must be 1 … 16";
+  FISHMOCAP_CHECK(num_threads >= 1) << "threads must be >= 1";
+}
+
+SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::filesystem::path& out_dir) {
+  options.Check();
+  if (options.images) FISHMOCAP_THROW("photo-like images are not available yet; use --no-images");
+  Timer timer;
+  const DatasetPreset& preset = FindDatasetPreset(options.preset);
+  const int num_frames = options.frames > 0 ? options.frames : preset.default_frames;
+  const int empty_frames = std::min(preset.empty_leading_frames, num_frames - 1);
+  const Scene scene = PresetScene(preset);
+  const FishModel model = MakeSpeciesModel(preset.species);
+  const FishRig rig = FullChainRig(model);
+  const std::array<Eigen::Vector3d, 2> bounds = model.Bounds();
+  const double scale = preset.fish_length / (bounds[1].x() - bounds[0].x());
+  SwimOptions swim;
+  swim.frame_rate = preset.frame_rate;
+  swim.interaction = preset.interaction;
+  swim.seed = options.seed;
+  const std::vector<FishMotion> motions = GenerateSwimming(rig, Eigen::Vector3d::Constant(scale), scene.tank,
+                                                           preset.num_fish, num_frames - empty_frames, swim);
+
+  std::error_code error;
+  for (const SceneCamera& camera : scene.cameras) {
+    std::filesystem::create_directories(out_dir / "masks" / camera.name, error);
+    for (int fish = 0; fish < preset.num_fish; ++fish) {
+      std::filesystem::create_directories(out_dir / "masks_per_fish" / camera.name / std::to_string(fish), error);
+    }
+  }
+  std::filesystem::create_directories(out_dir / "gt", error);
+  if (error) FISHMOCAP_THROW(out_dir.string() << ": cannot create the dataset folders (" << error.message() << ")");
+  WriteScene(scene, out_dir / "scene.json");
+  WriteGltf(model, out_dir / "model.glb");
+
+  // Ground truth rows, in frame order.
+  std::vector<FishFrameParams> params;
+  std::vector<JointPosition> joints;
+  for (int frame = empty_frames; frame < num_frames; ++frame) {
+    for (int fish = 0; fish < preset.num_fish; ++fish) {
+      const FishPose& pose = motions[fish].poses[frame - empty_frames];
+      params.push_back({frame, fish, pose, 0.0, 0, "gt"});
+      const std::vector<Eigen::Vector3d> positions = rig.JointPositions(pose);
+      for (size_t j = 0; j < positions.size(); ++j) joints.push_back({frame, fish, model.joints[j].name, positions[j]});
+    }
+  }
+  WriteParamsCsv(out_dir / "gt" / "params.csv", params);
+  WriteJointsCsv(out_dir / "gt" / "joints.csv", joints);
+
+  // Masks, frame by frame; each worker has its own meshes and intersector.
+  const TankMedia media(scene.tank);
+  std::vector<Eigen::Vector3i> triangles;
+  for (const MeshGroup& group : model.groups) triangles.insert(triangles.end(), group.triangles.begin(), group.triangles.end());
+  Progress progress("frames", num_frames, options.quiet);
+  std::mutex progress_mutex;
+  tbb::task_arena arena(options.num_threads);
+  arena.execute([&] {
+    tbb::parallel_for(0, num_frames, [&](int frame) {
+      std::vector<TriangleMesh> meshes;
+      if (frame >= empty_frames) {
+        for (int fish = 0; fish < preset.num_fish; ++fish) {
+          TriangleMesh mesh;
+          rig.PoseVertices(motions[fish].poses[frame - empty_frames], &mesh.vertices);
+          mesh.triangles = triangles;
+          meshes.push_back(std::move(mesh));
+        }
+      }
+      MeshIntersector intersector;
+      intersector.SetMeshes(meshes);
+      MaskRenderOptions render;
+      render.supersampling = options.mask_supersampling;
+      for (const SceneCamera& camera : scene.cameras) {
+        const RenderedMasks masks = RenderMasks(media, camera, intersector, render);
+        Image8 all(masks.width, masks.height, 1);
+        std::vector<Image8> per_fish(preset.num_fish, Image8(masks.width, masks.height, 1));
+        for (size_t i = 0; i < masks.fish_id.size(); ++i) {
+          if (masks.fish_id[i] == 0) continue;
+          all.data[i] = 255;
+          per_fish[masks.fish_id[i] - 1].data[i] = 255;
+        }
+        WriteImage(out_dir / "masks" / camera.name / FrameName(frame), all);
+        for (int fish = 0; fish < preset.num_fish; ++fish) {
+          WriteImage(out_dir / "masks_per_fish" / camera.name / std::to_string(fish) / FrameName(frame), per_fish[fish]);
+        }
+      }
+      const std::lock_guard<std::mutex> lock(progress_mutex);
+      progress.Advance();
+    });
+  });
+  progress.Finish();
+  return {num_frames, preset.num_fish, static_cast<int>(scene.cameras.size()), timer.ElapsedSeconds()};
+}
+
+}  // namespace fishmocap

@@ -1,0 +1,37 @@
+// `fishmocap synth`: writes a synthetic dataset with exact ground truth.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace fishmocap {
+
+struct SynthOptions {
+  std::string preset = "paper-dataset-1-small";  // a name of DatasetPresets()
+  int frames = -1;          // total frames including the fish-free leading ones; -1 = the preset's
+  unsigned seed = 1;        // every random choice follows from it
+  bool images = false;      // also photo-like images (not yet available: throws)
+  int mask_supersampling = 1;  // samples per pixel side for the binary masks
+  int num_threads = 2;      // threads over frames; the output does not depend on it
+  bool quiet = false;       // no progress bar
+  void Check() const;
+};
+
+// What was written.
+struct SynthSummary {
+  int num_frames = 0;
+  int num_fish = 0;
+  int num_cameras = 0;
+  double seconds = 0.0;
+};
+
+// Writes into out_dir (created if missing):
+//   scene.json, model.glb,
+//   masks/<camera>/%06d.png            binary mask of all fish (0 or 255),
+//   masks_per_fish/<camera>/<fish>/%06d.png,
+//   gt/params.csv, gt/joints.csv       (docs/file-formats.md; status "gt").
+// Deterministic for a given seed. Throws fishmocap::Error on bad options or
+// when a file cannot be written.
+SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::filesystem::path& out_dir);
+
+}  // namespace fishmocap
