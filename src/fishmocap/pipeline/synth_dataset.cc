@@ -12,6 +12,7 @@
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/mask_renderer.h"
+#include "fishmocap/synth/photo_renderer.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/progress.h"
 #include "fishmocap/util/timer.h"
@@ -43,7 +44,6 @@ void SynthOptions::Check() const {
 
 SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::filesystem::path& out_dir) {
   options.Check();
-  if (options.images) FISHMOCAP_THROW("photo-like images are not available yet; use --no-images");
   Timer timer;
   const DatasetPreset& preset = FindDatasetPreset(options.preset);
   const int num_frames = options.frames > 0 ? options.frames : preset.default_frames;
@@ -66,6 +66,7 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
     for (int fish = 0; fish < preset.num_fish; ++fish) {
       std::filesystem::create_directories(out_dir / "masks_per_fish" / camera.name / std::to_string(fish), error);
     }
+    if (options.images) std::filesystem::create_directories(out_dir / "images" / camera.name, error);
   }
   std::filesystem::create_directories(out_dir / "gt", error);
   if (error) FISHMOCAP_THROW(out_dir.string() << ": cannot create the dataset folders (" << error.message() << ")");
@@ -89,7 +90,21 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   // Masks, frame by frame; each worker has its own meshes and intersector.
   const TankMedia media(scene.tank);
   std::vector<Eigen::Vector3i> triangles;
-  for (const MeshGroup& group : model.groups) triangles.insert(triangles.end(), group.triangles.begin(), group.triangles.end());
+  FishAppearance appearance;  // texture coordinates: the bind-space (body-frame) positions
+  for (const Vertex& vertex : model.vertices) appearance.body_coordinates.push_back(vertex.position);
+  for (const MeshGroup& group : model.groups) {
+    triangles.insert(triangles.end(), group.triangles.begin(), group.triangles.end());
+    appearance.fin_triangles.insert(appearance.fin_triangles.end(), group.triangles.size(), group.name == "body" ? 0 : 1);
+  }
+  std::vector<FishAppearance> appearances(preset.num_fish, appearance);
+  for (int fish = 0; fish < preset.num_fish; ++fish) appearances[fish].pattern_seed = options.seed * 31 + fish;
+  // The static part of each camera's photo, rendered once.
+  PhotoRenderOptions photo;
+  photo.num_threads = 1;
+  std::vector<PhotoBackground> backgrounds;
+  if (options.images) {
+    for (const SceneCamera& camera : scene.cameras) backgrounds.emplace_back(media, camera, photo);
+  }
   Progress progress("frames", num_frames, options.quiet);
   std::mutex progress_mutex;
   tbb::task_arena arena(options.num_threads);
@@ -108,7 +123,15 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
       intersector.SetMeshes(meshes);
       MaskRenderOptions render;
       render.supersampling = options.mask_supersampling;
-      for (const SceneCamera& camera : scene.cameras) {
+      for (size_t c = 0; c < scene.cameras.size(); ++c) {
+        const SceneCamera& camera = scene.cameras[c];
+        if (options.images) {
+          PhotoRenderOptions frame_photo = photo;
+          frame_photo.noise_seed = options.seed * 1000003ull + frame * 7 + c;
+          const std::vector<FishAppearance> shown(appearances.begin(), appearances.begin() + meshes.size());
+          WriteImage(out_dir / "images" / camera.name / FrameName(frame),
+                     RenderPhoto(media, camera, meshes, shown, intersector, frame_photo, &backgrounds[c]));
+        }
         const RenderedMasks masks = RenderMasks(media, camera, intersector, render);
         Image8 all(masks.width, masks.height, 1);
         std::vector<Image8> per_fish(preset.num_fish, Image8(masks.width, masks.height, 1));

@@ -10,7 +10,7 @@ struct SynthOptions {
   std::string preset = "paper-dataset-1-small";  // a name of DatasetPresets()
   int frames = -1;          // total frames including the fish-free leading ones; -1 = the preset's
   unsigned seed = 1;        // every random choice follows from it
-  bool images = false;      // also photo-like images (not yet available: throws)
+  bool images = true;       // also photo-like images (images/<camera>/%06d.png)
   int mask_supersampling = 1;  // samples per pixel side for the binary masks
   int num_threads = 2;      // threads over frames; the output does not depend on it
   bool quiet = false;       // no progress bar
@@ -29,6 +29,7 @@ struct SynthSummary {
 //   scene.json, model.glb,
 //   masks/<camera>/%06d.png            binary mask of all fish (0 or 255),
 //   masks_per_fish/<camera>/<fish>/%06d.png,
+//   images/<camera>/%06d.png           photo-like images (with options.images),
 //   gt/params.csv, gt/joints.csv       (docs/file-formats.md; status "gt").
 // Deterministic for a given seed. Throws fishmocap::Error on bad options or
 // when a file cannot be written.

@@ -1,5 +1,6 @@
 #include "fishmocap/synth/tank_tracer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -32,55 +33,75 @@ double TankMedia::Index(Medium medium) const {
 
 TraceResult TraceThroughTank(const TankMedia& media, const Ray3d& ray, const WaterSegmentVisitor& visit_water,
                              int max_faces) {
-  constexpr double kStep = 1e-10;  // metres: how far across a face its far side is sampled
   TraceResult result;
   Eigen::Vector3d position = ray.origin;
   Eigen::Vector3d direction = ray.direction.normalized();
   Medium medium = media.At(position);
   for (; result.num_faces <= max_faces;) {
-    // The nearest face plane ahead.
-    double nearest = std::numeric_limits<double>::infinity();
-    int axis_hit = -1;
-    for (int axis = 0; axis < 3; ++axis) {
-      if (direction(axis) == 0.0) continue;
-      for (double plane : media.planes()[axis]) {
-        const double distance = (plane - position(axis)) / direction(axis);
-        if (distance > 1e-12 && distance < nearest) {
-          nearest = distance;
-          axis_hit = axis;
-        }
-      }
-    }
-    const PathSegment segment{position, direction, nearest, medium};
+    const FaceEvent face = FindNextFace(media, position, direction, medium);
+    const PathSegment segment{position, direction,
+                              face.found ? face.distance : std::numeric_limits<double>::infinity(), medium};
     result.last = segment;
     if (medium == Medium::kWater && visit_water && visit_water(segment)) {
       result.stopped = true;
       return result;
     }
-    if (axis_hit < 0) return result;  // leaves everything
-    const Eigen::Vector3d crossing = position + nearest * direction;
-    Eigen::Vector3d across = crossing;
-    across(axis_hit) += direction(axis_hit) > 0 ? kStep : -kStep;
-    const Medium next = media.At(across);
-    position = crossing;
-    if (next == medium) continue;  // a plane of another face, not a boundary here
+    if (!face.found) return result;  // leaves everything
     ++result.num_faces;
+    position = face.point;
     // Snell's law with the face normal pointing back along the ray.
-    Eigen::Vector3d normal = Eigen::Vector3d::Zero();
-    normal(axis_hit) = direction(axis_hit) > 0 ? -1.0 : 1.0;
-    const double ratio = media.Index(medium) / media.Index(next);
-    const double cos_in = -normal.dot(direction);
+    const double ratio = media.Index(medium) / media.Index(face.next);
+    const double cos_in = -face.normal.dot(direction);
     const double sin2_out = ratio * ratio * (1.0 - cos_in * cos_in);
     if (sin2_out > 1.0) {
-      direction += 2.0 * cos_in * normal;  // total internal reflection
+      direction += 2.0 * cos_in * face.normal;  // total internal reflection
       ++result.num_total_reflections;
       continue;
     }
-    direction = ratio * direction + (ratio * cos_in - std::sqrt(1.0 - sin2_out)) * normal;
+    direction = ratio * direction + (ratio * cos_in - std::sqrt(1.0 - sin2_out)) * face.normal;
     direction.normalize();
-    medium = next;
+    medium = face.next;
   }
   return result;
+}
+
+FaceEvent FindNextFace(const TankMedia& media, const Eigen::Vector3d& position, const Eigen::Vector3d& direction,
+                       Medium medium) {
+  constexpr double kStep = 1e-10;  // metres: how far across a plane its far side is sampled
+  // Every plane ahead, nearest first; the first that separates two media is the face.
+  struct Crossing {
+    double distance;
+    int axis;
+  };
+  std::array<Crossing, 12> crossings;
+  int count = 0;
+  for (int axis = 0; axis < 3; ++axis) {
+    if (direction(axis) == 0.0) continue;
+    const double inverse = 1.0 / direction(axis);
+    for (double plane : media.planes()[axis]) {
+      const double distance = (plane - position(axis)) * inverse;
+      if (distance > 1e-12) crossings[count++] = {distance, axis};
+    }
+  }
+  std::sort(crossings.begin(), crossings.begin() + count,
+            [](const Crossing& a, const Crossing& b) { return a.distance < b.distance; });
+  FaceEvent event;
+  for (int i = 0; i < count; ++i) {
+    const int axis = crossings[i].axis;
+    const Eigen::Vector3d crossing = position + crossings[i].distance * direction;
+    Eigen::Vector3d across = crossing;
+    across(axis) += direction(axis) > 0 ? kStep : -kStep;
+    const Medium next = media.At(across);
+    if (next == medium) continue;
+    event.found = true;
+    event.distance = crossings[i].distance;
+    event.point = crossing;
+    event.normal = Eigen::Vector3d::Zero();
+    event.normal(axis) = direction(axis) > 0 ? -1.0 : 1.0;
+    event.next = next;
+    return event;
+  }
+  return event;
 }
 
 }  // namespace fishmocap

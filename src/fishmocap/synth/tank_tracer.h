@@ -61,4 +61,21 @@ struct TraceResult {
 TraceResult TraceThroughTank(const TankMedia& media, const Ray3d& ray, const WaterSegmentVisitor& visit_water,
                              int max_faces = 32);
 
+// The next boundary between two media that a ray meets: planes of TankMedia
+// that separate equal media (e.g. the plane x = 0 above the wall's top) are
+// passed through. The building block of tracers that branch at faces (the
+// photo renderer's Fresnel reflections).
+struct FaceEvent {
+  bool found = false;        // false: no boundary ahead, the ray leaves the tank for good
+  double distance = 0.0;     // metres from the start along the unit direction
+  Eigen::Vector3d point = Eigen::Vector3d::Zero();   // the crossing, world frame
+  Eigen::Vector3d normal = Eigen::Vector3d::Zero();  // unit face normal, pointing back against the ray
+  Medium next = Medium::kAir;                        // the medium beyond the face
+};
+
+// The first boundary of `media` along position + s·direction, s > 0
+// (direction unit, `medium` the medium at the start).
+FaceEvent FindNextFace(const TankMedia& media, const Eigen::Vector3d& position, const Eigen::Vector3d& direction,
+                       Medium medium);
+
 }  // namespace fishmocap
