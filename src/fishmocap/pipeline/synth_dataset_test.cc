@@ -1,0 +1,103 @@
+#include "fishmocap/pipeline/synth_dataset.h"
+
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include <gtest/gtest.h>
+
+#include "fishmocap/imaging/image_io.h"
+#include "fishmocap/io/results_csv.h"
+#include "fishmocap/scene/scene.h"
+#include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+std::string ReadText(const std::filesystem::path& path) {
+  std::ifstream stream(path);
+  std::stringstream text;
+  text << stream.rdbuf();
+  return text.str();
+}
+
+SynthOptions SmallOptions(int frames) {
+  SynthOptions options;
+  options.preset = "paper-dataset-1-small";
+  options.frames = frames;
+  options.images = false;
+  options.quiet = true;
+  return options;
+}
+
+// Ground-truth consistency: every joint of the ground truth projects (by the
+// exact forward model) inside, or within 1 px of, its fish's ray-traced mask in
+// every camera that sees it. The mask and the projection are computed
+// independently, so this checks the dataset writer end to end.
+TEST(WriteSyntheticDataset, Nominal) {
+  testing::TempDir dir;
+  const SynthSummary summary = WriteSyntheticDataset(SmallOptions(12), dir.path());
+  EXPECT_EQ(summary.num_frames, 12);
+  const Scene scene = ReadScene(dir / "scene.json");
+  const std::vector<JointPosition> joints = ReadJointsCsv(dir / "gt" / "joints.csv");
+  const std::vector<FishFrameParams> params = ReadParamsCsv(dir / "gt" / "params.csv");
+  ASSERT_FALSE(joints.empty());
+  EXPECT_EQ(params.front().frame, 3) << "the small preset starts with 3 fish-free frames";
+  EXPECT_EQ(params.size(), 9u);
+  int checked = 0;
+  for (int index = 0; index < static_cast<int>(scene.cameras.size()); ++index) {
+    const RefractiveCamera camera = scene.MakeRefractiveCamera(index);
+    std::map<int, Image8> masks;
+    for (const JointPosition& joint : joints) {
+      Eigen::Vector2d pixel;
+      if (camera.Project(joint.position, RefractionMethod::kExact, &pixel) != Visibility::kOk) continue;
+      char name[32];
+      std::snprintf(name, sizeof(name), "%06d.png", joint.frame);
+      if (!masks.count(joint.frame)) {
+        masks[joint.frame] =
+            ReadImage(dir / "masks_per_fish" / scene.cameras[index].name / std::to_string(joint.fish) / name, 1);
+      }
+      const Image8& mask = masks[joint.frame];
+      // Inside, or a mask pixel within 1 px.
+      bool near = false;
+      for (int dv = -1; dv <= 1 && !near; ++dv) {
+        for (int du = -1; du <= 1 && !near; ++du) {
+          const int u = static_cast<int>(std::round(pixel.x())) + du, v = static_cast<int>(std::round(pixel.y())) + dv;
+          near = u >= 0 && v >= 0 && u < mask.width && v < mask.height && mask.At(u, v) > 0 &&
+                 (Eigen::Vector2d(u, v) - pixel).norm() <= 1.0 + 0.5 * std::sqrt(2.0);
+        }
+      }
+      EXPECT_TRUE(near) << scene.cameras[index].name << " frame " << joint.frame << " joint " << joint.joint;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 100);
+  // Fish-free leading frames have empty masks.
+  const Image8 empty = ReadImage(dir / "masks" / "front" / "000000.png", 1);
+  for (uint8_t value : empty.data) ASSERT_EQ(value, 0);
+}
+
+TEST(WriteSyntheticDataset, DeterministicForASeedAndThreadCount) {
+  testing::TempDir a, b;
+  SynthOptions options = SmallOptions(6);
+  WriteSyntheticDataset(options, a.path());
+  options.num_threads = 1;
+  WriteSyntheticDataset(options, b.path());
+  EXPECT_EQ(ReadText(a / "gt" / "params.csv"), ReadText(b / "gt" / "params.csv"));
+  EXPECT_EQ(ReadText(a / "masks" / "top" / "000005.png"), ReadText(b / "masks" / "top" / "000005.png"));
+  options.seed = 2;
+  testing::TempDir c;
+  WriteSyntheticDataset(options, c.path());
+  EXPECT_NE(ReadText(a / "gt" / "params.csv"), ReadText(c / "gt" / "params.csv"));
+}
+
+TEST(WriteSyntheticDataset, UnknownPresetIsAnError) {
+  testing::TempDir dir;
+  SynthOptions options = SmallOptions(2);
+  options.preset = "no-such-preset";
+  EXPECT_THROW(WriteSyntheticDataset(options, dir.path()), Error);
+}
+
+}  // namespace
+}  // namespace fishmocap
