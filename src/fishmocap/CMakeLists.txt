@@ -11,6 +11,7 @@ add_subdirectory(camera)      # 2
 add_subdirectory(scene)       # 3
 add_subdirectory(model)       # 4
 add_subdirectory(imaging)     # 5
+add_subdirectory(track)       # 7
 add_subdirectory(synth)       # 7
 add_subdirectory(io)          # 8
 add_subdirectory(pipeline)    # 9

@@ -23,6 +23,7 @@ int main(int argc, char** argv) {
   fishmocap::cli::AddSceneCommands(app);
   fishmocap::cli::AddModelCommands(app);
   fishmocap::cli::AddSynthCommand(app);
+  fishmocap::cli::AddEvaluateCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

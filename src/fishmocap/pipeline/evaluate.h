@@ -1,0 +1,40 @@
+// `fishmocap evaluate`: compares result folders with ground truth.
+#pragma once
+
+#include <filesystem>
+#include <ostream>
+#include <string>
+#include <vector>
+
+namespace fishmocap {
+
+// Errors of one result folder against the ground truth, over the (frame, fish)
+// pairs present in both. Definitions (docs/cli.md):
+//   position: |root_result − root_gt|, mm;
+//   yaw, pitch: absolute wrapped angle difference, degrees;
+//   bending: |Σ bend_result − Σ bend_gt|, degrees — the total lateral turning
+//     of the chain, comparable whatever the number of bend parameters;
+//   joints: mean over the joints of both files of |p_result − p_gt|, mm;
+//   tail: error of the last joint of the chain (the last joint per fish and
+//     frame in the ground truth's joints.csv), mm.
+struct EvaluationResult {
+  std::string label;  // the folder's name
+  std::vector<double> position_mm, yaw_deg, pitch_deg, bending_deg, joint_mm, tail_mm;
+  int num_gt = 0;       // (frame, fish) rows in the ground truth
+  int num_missing = 0;  // of those, without a result row
+  int num_lost = 0;     // result rows with status lost or no_silhouette
+};
+
+// Reads gt_dir/params.csv (or gt_dir/gt/params.csv) and joints.csv, and the
+// same of result_dir. Throws fishmocap::Error naming a missing file.
+EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesystem::path& result_dir);
+
+// Prints a table: per result, mean / median / std / max of each error and the
+// counts.
+void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream& out);
+
+// Writes box plots (SVG) of each error, results side by side:
+// position.svg, rotation.svg (yaw and pitch), bending.svg, joints.svg.
+void WriteEvaluationPlots(const std::vector<EvaluationResult>& results, const std::filesystem::path& dir);
+
+}  // namespace fishmocap

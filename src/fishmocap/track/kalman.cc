@@ -1,0 +1,116 @@
+#include "fishmocap/track/kalman.h"
+
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+
+void ConstantVelocityOptions::Check() const {
+  FISHMOCAP_CHECK(frame_interval > 0) << "frame interval must be positive";
+  FISHMOCAP_CHECK(!process_noise.empty() && process_noise.size() == measurement_noise.size())
+      << "one process and one measurement noise per parameter";
+  for (size_t i = 0; i < process_noise.size(); ++i) {
+    FISHMOCAP_CHECK(process_noise[i] > 0 && measurement_noise[i] > 0) << "noise of parameter " << i << " must be > 0";
+  }
+  FISHMOCAP_CHECK(initial_rate_variance > 0);
+}
+
+ConstantVelocityFilter::ConstantVelocityFilter(const ConstantVelocityOptions& options) : options_(options) {
+  options_.Check();
+}
+
+ConstantVelocityFilter::Estimate ConstantVelocityFilter::PredictOne(const Estimate& e, int i) const {
+  const double dt = options_.frame_interval, q = options_.process_noise[i];
+  Estimate next;
+  next.value = e.value + dt * e.rate;
+  next.rate = e.rate;
+  // F P F^T + Q with F = [1 dt; 0 1].
+  next.p00 = e.p00 + 2 * dt * e.p01 + dt * dt * e.p11 + q * dt * dt * dt / 3;
+  next.p01 = e.p01 + dt * e.p11 + q * dt * dt / 2;
+  next.p11 = e.p11 + q * dt;
+  return next;
+}
+
+void ConstantVelocityFilter::Initialize(const std::vector<double>& measurement) {
+  FISHMOCAP_CHECK_EQ(static_cast<int>(measurement.size()), num_params());
+  Frame frame;
+  for (int i = 0; i < num_params(); ++i) {
+    frame.filtered.push_back({measurement[i], 0.0, options_.measurement_noise[i], 0.0, options_.initial_rate_variance});
+  }
+  frame.predicted = frame.filtered;
+  history_ = {frame};
+}
+
+std::vector<double> ConstantVelocityFilter::PredictNext() const {
+  FISHMOCAP_CHECK(initialized()) << "the filter has no track";
+  std::vector<double> values;
+  for (int i = 0; i < num_params(); ++i) values.push_back(PredictOne(history_.back().filtered[i], i).value);
+  return values;
+}
+
+void ConstantVelocityFilter::Step(const std::vector<double>* measurement) {
+  FISHMOCAP_CHECK(initialized()) << "the filter has no track";
+  if (measurement) {
+    FISHMOCAP_CHECK_EQ(static_cast<int>(measurement->size()), num_params());
+  }
+  Frame frame;
+  for (int i = 0; i < num_params(); ++i) {
+    const Estimate predicted = PredictOne(history_.back().filtered[i], i);
+    frame.predicted.push_back(predicted);
+    Estimate filtered = predicted;
+    if (measurement) {
+      const double innovation = (*measurement)[i] - predicted.value;
+      const double s = predicted.p00 + options_.measurement_noise[i];
+      const double k0 = predicted.p00 / s, k1 = predicted.p01 / s;
+      filtered.value += k0 * innovation;
+      filtered.rate += k1 * innovation;
+      filtered.p00 = (1 - k0) * predicted.p00;
+      filtered.p01 = (1 - k0) * predicted.p01;
+      filtered.p11 = predicted.p11 - k1 * predicted.p01;
+    }
+    frame.filtered.push_back(filtered);
+  }
+  history_.push_back(std::move(frame));
+}
+
+std::vector<double> ConstantVelocityFilter::Current() const {
+  FISHMOCAP_CHECK(initialized()) << "the filter has no track";
+  std::vector<double> values;
+  for (const Estimate& e : history_.back().filtered) values.push_back(e.value);
+  return values;
+}
+
+std::vector<std::vector<double>> ConstantVelocityFilter::Smooth() const {
+  const int n = static_cast<int>(history_.size());
+  std::vector<std::vector<double>> smoothed(n, std::vector<double>(num_params()));
+  const double dt = options_.frame_interval;
+  for (int i = 0; i < num_params(); ++i) {
+    Estimate next = history_.back().filtered[i];
+    smoothed[n - 1][i] = next.value;
+    for (int k = n - 2; k >= 0; --k) {
+      const Estimate& f = history_[k].filtered[i];
+      const Estimate& p = history_[k + 1].predicted[i];
+      // Gain C = P_f F^T P_p^{-1} (2×2).
+      const double a00 = f.p00 + dt * f.p01, a01 = f.p01, a10 = f.p01 + dt * f.p11, a11 = f.p11;
+      const double det = p.p00 * p.p11 - p.p01 * p.p01;
+      const double i00 = p.p11 / det, i01 = -p.p01 / det, i11 = p.p00 / det;
+      const double c00 = a00 * i00 + a01 * i01, c01 = a00 * i01 + a01 * i11;
+      const double c10 = a10 * i00 + a11 * i01, c11 = a10 * i01 + a11 * i11;
+      const double dv = next.value - p.value, dr = next.rate - p.rate;
+      Estimate s = f;
+      s.value = f.value + c00 * dv + c01 * dr;
+      s.rate = f.rate + c10 * dv + c11 * dr;
+      // Covariance: P_f + C (P_s,next − P_p) C^T.
+      const double d00 = next.p00 - p.p00, d01 = next.p01 - p.p01, d11 = next.p11 - p.p11;
+      const double e00 = c00 * d00 + c01 * d01, e01 = c00 * d01 + c01 * d11;
+      const double e10 = c10 * d00 + c11 * d01, e11 = c10 * d01 + c11 * d11;
+      s.p00 = f.p00 + e00 * c00 + e01 * c01;
+      s.p01 = f.p01 + e00 * c10 + e01 * c11;
+      s.p11 = f.p11 + e10 * c10 + e11 * c11;
+      smoothed[k][i] = s.value;
+      next = s;
+    }
+  }
+  return smoothed;
+}
+
+}  // namespace fishmocap

@@ -1,0 +1,60 @@
+// Constant-velocity Kalman filtering of pose parameters, with a
+// Rauch–Tung–Striebel smoother for offline output.
+//
+// Each parameter i has the state (value, rate) and the model
+//   value_{n+1} = value_n + dt · rate_n,  rate_{n+1} = rate_n + w,
+// with white acceleration noise of spectral density q_i (units² / s³), i.e.
+// the discrete process covariance q_i [dt³/3, dt²/2; dt²/2, dt], and
+// measurements of the value with variance r_i (units²). Parameters are
+// filtered independently (the 2×2 algebra is closed form).
+#pragma once
+
+#include <vector>
+
+namespace fishmocap {
+
+struct ConstantVelocityOptions {
+  double frame_interval = 1.0 / 57.0;   // seconds between frames, > 0
+  std::vector<double> process_noise;    // q_i per parameter, > 0
+  std::vector<double> measurement_noise;  // r_i per parameter, > 0
+  double initial_rate_variance = 1.0;   // variance of every rate at initialisation
+  void Check() const;
+};
+
+class ConstantVelocityFilter {
+ public:
+  // Throws fishmocap::Error for invalid options.
+  explicit ConstantVelocityFilter(const ConstantVelocityOptions& options);
+
+  int num_params() const { return static_cast<int>(options_.process_noise.size()); }
+  bool initialized() const { return !history_.empty(); }
+
+  // Starts a track at a measurement (rates 0); clears the history.
+  void Initialize(const std::vector<double>& measurement);
+  // The prediction for the next frame (does not change the filter).
+  std::vector<double> PredictNext() const;
+  // Advances one frame and fuses a measurement; without one (lost frame, pass
+  // nullptr) the prediction stands. Throws when not initialised.
+  void Step(const std::vector<double>* measurement);
+  // The filtered values of the current frame.
+  std::vector<double> Current() const;
+
+  // Smoothed values of every frame since Initialize (RTS), oldest first.
+  std::vector<std::vector<double>> Smooth() const;
+
+ private:
+  struct Estimate {
+    double value, rate;
+    double p00, p01, p11;  // covariance [[p00, p01], [p01, p11]]
+  };
+  struct Frame {
+    std::vector<Estimate> predicted;  // before the measurement (= filtered at the first frame)
+    std::vector<Estimate> filtered;
+  };
+  Estimate PredictOne(const Estimate& estimate, int i) const;
+
+  ConstantVelocityOptions options_;
+  std::vector<Frame> history_;
+};
+
+}  // namespace fishmocap
