@@ -1,5 +1,9 @@
 add_executable(refraction_benchmark refraction_benchmark.cc)
 target_link_libraries(refraction_benchmark PRIVATE fishmocap_pipeline benchmark::benchmark)
 
+add_executable(contour_benchmark contour_benchmark.cc)
+target_link_libraries(contour_benchmark PRIVATE fishmocap_silhouette fishmocap_scene benchmark::benchmark)
+
 add_executable(render_benchmark render_benchmark.cc)
 target_link_libraries(render_benchmark PRIVATE fishmocap_synth benchmark::benchmark)
+

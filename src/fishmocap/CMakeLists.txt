@@ -10,6 +10,7 @@ add_subdirectory(geometry)    # 1
 add_subdirectory(camera)      # 2
 add_subdirectory(scene)       # 3
 add_subdirectory(model)       # 4
+add_subdirectory(silhouette)  # 5
 add_subdirectory(imaging)     # 5
 add_subdirectory(track)       # 7
 add_subdirectory(synth)       # 7

@@ -194,4 +194,13 @@ void ComputeVertexNormals(FishModel* model) {
   }
 }
 
+void ScaleModel(double factor, FishModel* model) {
+  FISHMOCAP_CHECK(factor > 0 && std::isfinite(factor)) << "scale factor must be positive";
+  for (Vertex& vertex : model->vertices) vertex.position *= factor;
+  for (Joint& joint : model->joints) {
+    joint.rest_local.topRightCorner<3, 1>() *= factor;
+    joint.inverse_bind.topRightCorner<3, 1>() *= factor;
+  }
+}
+
 }  // namespace fishmocap

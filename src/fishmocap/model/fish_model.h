@@ -115,6 +115,12 @@ MeshTopology AnalyseTopology(const std::vector<Eigen::Vector3i>& triangles);
 double SignedVolume(const std::vector<Vertex>& vertices,
                     const std::vector<Eigen::Vector3i>& triangles);
 
+// Scales the whole model uniformly about the body-frame origin by `factor`
+// (> 0): vertex positions and the translations of the rest and inverse bind
+// matrices. Skinning at any pose then gives the same shape, `factor` times
+// larger. Throws fishmocap::Error for factor <= 0.
+void ScaleModel(double factor, FishModel* model);
+
 // Sets every vertex normal to the normalised, area-weighted sum of the normals
 // of the triangles that use it (all groups). A vertex of no triangle keeps its
 // normal; a vertex whose sum vanishes gets +z.

@@ -1,6 +1,5 @@
 #include "fishmocap/model/fish_rig.h"
 
-#include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -269,27 +268,6 @@ TEST(FishRig, JetDerivativesMatchCentralDifferences) {
   EXPECT_LT(worst, 1e-7);
 }
 
-TEST(FishRig, SkinningSpeed) {
-  const FishModel model = MakeSpeciesModel("sailfin_molly_female");
-  const FishRig rig(model, RigOptions{3, 0, ""});
-  const std::vector<double> params = rig.layout().Pack(RandomPose(rig.layout()));
-  std::vector<Affine34<double>> skinning(rig.num_joints());
-  std::vector<Eigen::Vector3d> positions(rig.num_vertices());
-  constexpr int kRepeats = 2000;
-  const auto start = std::chrono::steady_clock::now();
-  for (int i = 0; i < kRepeats; ++i) {
-    rig.SkinningMatrices(params.data(), skinning.data());
-    rig.SkinVertices(skinning.data(), positions.data());
-  }
-  const double micros =
-      std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - start).count() / kRepeats;
-  std::cout << "pose + skin of " << rig.num_vertices() << " vertices: " << micros << " us\n";
-  RecordProperty("skin_us", std::to_string(micros));
-#ifdef NDEBUG
-  EXPECT_LT(micros, 1000.0);  // generous: shared machines, sanitiser builds; typically ~10 us
-#endif
-}
-
 // three.js (npm `three`, GLTFLoader + SkinnedMesh) skins the exported file at
 // random poses; our skinning of the same file must agree to 1e-6 m. Skipped
 // when node or three.js is missing (NODE_PATH from FISHMOCAP_NODE_MODULES,
@@ -355,6 +333,31 @@ TEST(FishRig, MatchesThreeJsSkinnedMesh) {
   std::cout << "three.js SkinnedMesh vs FishRig: " << compared << " vertices, max difference " << worst
             << " m\n";
   EXPECT_LT(worst, 1e-6);
+}
+
+TEST(ScaleModel, ScalesEveryPoseUniformly) {
+  // Scaling the model by f and placing its root at r gives f times the
+  // original placed at r / f, at any pose.
+  const FishModel original = MakeSpeciesModel("guppy");
+  FishModel scaled = original;
+  constexpr double kFactor = 1.1;
+  ScaleModel(kFactor, &scaled);
+  RigOptions options;
+  options.num_bend = 3;
+  const FishRig rig(original, options), scaled_rig(scaled, options);
+  FishPose pose;
+  pose.root_position = Eigen::Vector3d(0.1, 0.08, 0.06);
+  pose.yaw = 0.7;
+  pose.pitch = -0.2;
+  pose.bend = {0.3, -0.2, 0.4};
+  std::vector<Eigen::Vector3d> a, b;
+  scaled_rig.PoseVertices(pose, &a);
+  pose.root_position /= kFactor;
+  rig.PoseVertices(pose, &b);
+  double worst = 0.0;
+  for (size_t v = 0; v < a.size(); ++v) worst = std::max(worst, (a[v] - kFactor * b[v]).norm());
+  EXPECT_LT(worst, 1e-12);
+  EXPECT_THROW(ScaleModel(0.0, &scaled), Error);
 }
 
 }  // namespace

@@ -49,10 +49,12 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   const int num_frames = options.frames > 0 ? options.frames : preset.default_frames;
   const int empty_frames = std::min(preset.empty_leading_frames, num_frames - 1);
   const Scene scene = PresetScene(preset);
-  const FishModel model = MakeSpeciesModel(preset.species);
-  const FishRig rig = FullChainRig(model);
+  // The model at the fish's true length, so that the ground-truth scale is 1.
+  FishModel model = MakeSpeciesModel(preset.species);
   const std::array<Eigen::Vector3d, 2> bounds = model.Bounds();
-  const double scale = preset.fish_length / (bounds[1].x() - bounds[0].x());
+  ScaleModel(preset.fish_length / (bounds[1].x() - bounds[0].x()), &model);
+  const FishRig rig = FullChainRig(model);
+  const double scale = 1.0;
   SwimOptions swim;
   swim.frame_rate = preset.frame_rate;
   swim.interaction = preset.interaction;

@@ -1,0 +1,808 @@
+#include "fishmocap/silhouette/model_contour.h"
+
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+#include <ceres/jet.h>
+
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+// A triangle that shares a vertex with a sample's own edge hides the sample
+// only when the sample lies deeper inside it than the sample's distance from
+// the straight line through its vertex pixels (the sag of the projected curve
+// of the edge, which can carry a visible sample into a neighbouring triangle
+// next to the shared vertex), and at least this deep, pixels: near-grazing
+// neighbours whose side runs along the edge cover it only by rounding.
+constexpr double kSharedVertexFloorPx = 1e-3;
+// Pre-test of a sample against the occluders at the chord point between its
+// vertex pixels: hidden without projection when deeper inside an occluder
+// than kChordMarginPx + kChordMarginFraction × chord length.
+constexpr double kChordMarginPx = 0.25;
+constexpr double kChordMarginFraction = 0.05;
+// Bisection steps that locate where an edge passes behind another part: the
+// crossing is found to 2^-6 of the sample spacing.
+constexpr int kCrossingBisections = 6;
+// Forward-mode derivative lanes per skinning pass.
+constexpr int kJetLanes = 4;
+using Jet = ceres::Jet<double, kJetLanes>;
+
+// A triangle of projected vertices, for the point-in-triangle test.
+struct ScreenTriangle {
+  Eigen::Vector2d p[3];  // pixels
+  // Side k runs from p[k] to p[k+1]; a pixel q is inward · q − offset pixels
+  // inside it (unit inward normal).
+  Eigen::Vector2d inward[3];
+  double offset[3];
+  // Smallest distance of q inside the three sides (negative outside), pixels.
+  double Depth(const Eigen::Vector2d& q) const {
+    return std::min({inward[0].dot(q) - offset[0], inward[1].dot(q) - offset[1], inward[2].dot(q) - offset[2]});
+  }
+};
+
+// A run of consecutive kept samples along one edge.
+struct Run {
+  int begin, end;          // range in Buffers::samples
+  int start_vertex;        // model vertex at the first sample (t = 0), or -1
+  int end_vertex;          // model vertex at the last sample (t = 1), or -1
+};
+
+// A possible join of two free run ends.
+struct EndPair {
+  double distance_squared;
+  int end_0, end_1;
+  bool operator<(const EndPair& other) const {
+    if (distance_squared != other.distance_squared) return distance_squared < other.distance_squared;
+    if (end_0 != other.end_0) return end_0 < other.end_0;
+    return end_1 < other.end_1;
+  }
+};
+
+double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+// Unit direction, at a point in the water, of the light path towards the
+// camera, from the unit direction `air` in which that path leaves the camera
+// centre (Snell's law: the component along the faces scales by n_air/n_water
+// across parallel faces, whatever the glass). For kNone the straight ray.
+Eigen::Vector3d DirectionToCamera(const Eigen::Vector3d& air, const FlatInterface& interface,
+                                  RefractionMethod method) {
+  if (method == RefractionMethod::kNone) return -air;
+  const Eigen::Vector3d& normal = interface.normal;
+  const Eigen::Vector3d lateral = (air - air.dot(normal) * normal) * (interface.n_air / interface.n_water);
+  const double along = std::sqrt(std::max(0.0, 1.0 - lateral.squaredNorm()));
+  return along * normal - lateral;
+}
+
+}  // namespace
+
+void ContourOptions::Check() const {
+  FISHMOCAP_CHECK(std::isfinite(max_spacing_px) && max_spacing_px > 0.0)
+      << "max_spacing_px must be a positive number of pixels, not " << max_spacing_px;
+  FISHMOCAP_CHECK(!(jacobian && refraction == RefractionMethod::kPaper))
+      << "the paper refraction method has no derivative; use exact or none for contour Jacobians";
+}
+
+struct ContourWorkspace::Buffers {
+  std::vector<Eigen::Vector3d> skinned;    // per vertex, world, metres
+  std::vector<Affine34<double>> skinning;  // per joint
+  std::vector<char> group_selected;        // per group
+  int stamp = 0;                           // increments per extraction
+  // Per vertex, step 1: the pixel of the exact air direction (no visibility
+  // checks) and the unit in-water direction towards the camera.
+  std::vector<Eigen::Vector2d> vertex_pixel;
+  std::vector<Eigen::Vector3d> vertex_to_camera;
+  std::vector<char> vertex_ok;
+  // Per vertex, its pixel from RefractiveCamera::Project and whether the
+  // vertex is on the outer contour, valid when exact_stamp == stamp.
+  std::vector<int> exact_stamp;
+  std::vector<Eigen::Vector2d> exact_pixel;
+  std::vector<char> exact_ok;
+  // Per triangle: 1 front-facing, 0 back-facing, -1 unknown (a vertex without pixel).
+  std::vector<signed char> facing;
+  std::vector<ScreenTriangle> screen;   // per triangle
+  std::vector<char> screen_ok;          // per triangle: usable as an occluder
+  // The occluder grid: cell (x, y) holds cell_items[cell_begin[c] .. cell_begin[c+1]).
+  Eigen::Vector2d grid_origin = Eigen::Vector2d::Zero();
+  double inverse_cell = 1.0;
+  int grid_width = 0, grid_height = 0;
+  std::vector<int> cell_begin;
+  std::vector<int> cell_items;
+  // Step 3-5.
+  std::vector<ContourSample> samples;
+  std::vector<Run> runs;
+  std::vector<int> link;            // per run end (2 r start, 2 r + 1 end): joined end or -1
+  std::vector<char> link_at_vertex;  // per run end: joined at a shared mesh vertex
+  std::vector<int> vertex_head;     // per vertex: first run end there, or -1
+  std::vector<int> end_next;        // per run end: next run end at the same vertex
+  std::vector<int> free_ends;
+  std::vector<EndPair> end_pairs;
+  std::vector<char> run_done;
+  std::vector<std::array<Eigen::Vector2d, 2>> wedges;  // covered_by_fan's triangle wedges
+  // Jacobians.
+  std::vector<Jet> params_jet;
+  std::vector<Affine34<Jet>> skinning_jet;
+  std::vector<double> dskinning;      // joint × 12 entries × P
+  std::vector<int> vertex_jacobian_stamp;
+  std::vector<double> vertex_jacobian;  // vertex × 3 × P
+  int jacobian_stamp = 0;
+};
+
+ContourWorkspace::ContourWorkspace() : buffers_(std::make_unique<Buffers>()) {}
+ContourWorkspace::~ContourWorkspace() = default;
+const std::vector<Eigen::Vector3d>& ContourWorkspace::skinned_vertices() const {
+  return buffers_->skinned;
+}
+
+ContourExtractor::ContourExtractor(const FishModel& model) {
+  model.Check();
+  const int num_vertices = int(model.vertices.size());
+  rest_positions_.reserve(num_vertices);
+  for (const Vertex& vertex : model.vertices) {
+    rest_positions_.push_back(vertex.position);
+    joints_.push_back(vertex.joints);
+    weights_.push_back(vertex.weights);
+  }
+  // Edge keys (a, b, triangle), sorted so that the uses of one edge are adjacent.
+  std::vector<std::array<int, 3>> uses;
+  for (const MeshGroup& mesh_group : model.groups) {
+    Group group;
+    group.name = mesh_group.name;
+    group.enabled = mesh_group.enabled;
+    group.triangle_begin = int(triangles_.size());
+    uses.clear();
+    for (const Eigen::Vector3i& triangle : mesh_group.triangles) {
+      const int index = int(triangles_.size());
+      triangles_.push_back(triangle);
+      for (int k = 0; k < 3; ++k) {
+        const int a = triangle[k], b = triangle[(k + 1) % 3];
+        if (a == b) continue;
+        uses.push_back({std::min(a, b), std::max(a, b), index});
+      }
+    }
+    group.triangle_end = int(triangles_.size());
+    std::sort(uses.begin(), uses.end());
+    group.edge_begin = int(edges_.size());
+    for (size_t i = 0; i < uses.size();) {
+      size_t j = i + 1;
+      while (j < uses.size() && uses[j][0] == uses[i][0] && uses[j][1] == uses[i][1]) ++j;
+      if (j - i > 2) ++num_non_manifold_edges_;
+      edges_.push_back({uses[i][0], uses[i][1], uses[i][2], j - i >= 2 ? uses[i + 1][2] : -1});
+      i = j;
+    }
+    group.edge_end = int(edges_.size());
+    group.vertex_begin = int(group_vertices_.size());
+    for (int t = group.triangle_begin; t < group.triangle_end; ++t) {
+      for (int k = 0; k < 3; ++k) group_vertices_.push_back(triangles_[t][k]);
+    }
+    std::sort(group_vertices_.begin() + group.vertex_begin, group_vertices_.end());
+    group_vertices_.erase(std::unique(group_vertices_.begin() + group.vertex_begin, group_vertices_.end()),
+                          group_vertices_.end());
+    group.vertex_end = int(group_vertices_.size());
+    groups_.push_back(std::move(group));
+  }
+  triangle_group_.resize(triangles_.size());
+  vertex_triangle_begin_.assign(num_vertices + 1, 0);
+  for (int g = 0; g < num_groups(); ++g) {
+    for (int t = groups_[g].triangle_begin; t < groups_[g].triangle_end; ++t) {
+      triangle_group_[t] = g;
+      for (int k = 0; k < 3; ++k) ++vertex_triangle_begin_[triangles_[t][k] + 1];
+    }
+  }
+  for (int v = 0; v < num_vertices; ++v) vertex_triangle_begin_[v + 1] += vertex_triangle_begin_[v];
+  vertex_triangles_.resize(vertex_triangle_begin_[num_vertices]);
+  std::vector<int> fill(vertex_triangle_begin_.begin(), vertex_triangle_begin_.end() - 1);
+  for (int t = 0; t < int(triangles_.size()); ++t) {
+    for (int k = 0; k < 3; ++k) vertex_triangles_[fill[triangles_[t][k]]++] = t;
+  }
+}
+
+void ContourExtractor::SelectGroups(const ContourOptions& options, ContourWorkspace* workspace) const {
+  std::vector<char>& selected = workspace->buffers_->group_selected;
+  selected.assign(groups_.size(), 0);
+  if (options.groups.empty()) {
+    for (size_t g = 0; g < groups_.size(); ++g) selected[g] = groups_[g].enabled;
+    return;
+  }
+  for (const std::string& name : options.groups) {
+    size_t g = 0;
+    while (g < groups_.size() && groups_[g].name != name) ++g;
+    if (g == groups_.size()) {
+      std::string known;
+      for (const Group& group : groups_) known += (known.empty() ? "" : ", ") + group.name;
+      FISHMOCAP_THROW("unknown mesh group '" << name << "' (the model has " << known << ")");
+    }
+    selected[g] = 1;
+  }
+}
+
+void ContourExtractor::Extract(const RefractiveCamera& camera,
+                               const std::vector<Eigen::Vector3d>& vertices_in_world,
+                               const ContourOptions& options, ContourWorkspace* workspace,
+                               ModelContour* contour) const {
+  options.Check();
+  SelectGroups(options, workspace);
+  ExtractSelected(camera, vertices_in_world, options, workspace, contour);
+}
+
+void ContourExtractor::ExtractPerGroup(const RefractiveCamera& camera,
+                                       const std::vector<Eigen::Vector3d>& vertices_in_world,
+                                       const ContourOptions& options, ContourWorkspace* workspace,
+                                       std::vector<ModelContour>* contours) const {
+  options.Check();
+  SelectGroups(options, workspace);
+  std::vector<char>& selected = workspace->buffers_->group_selected;
+  int count = 0;
+  for (char flag : selected) count += flag;
+  contours->resize(count);
+  int output = 0;
+  for (int g = 0; g < num_groups(); ++g) {
+    if (!selected[g]) continue;
+    // Only flag 1 is extracted: set the other selected groups aside (2) for
+    // this pass, then restore them.
+    for (int h = 0; h < num_groups(); ++h) {
+      if (h != g && selected[h]) selected[h] = 2;
+    }
+    ExtractSelected(camera, vertices_in_world, options, workspace, &(*contours)[output++]);
+    for (int h = 0; h < num_groups(); ++h) {
+      if (selected[h] == 2) selected[h] = 1;
+    }
+  }
+}
+
+void ContourExtractor::ExtractPosed(const FishRig& rig, const std::vector<double>& params,
+                                    const RefractiveCamera& camera, const ContourOptions& options,
+                                    ContourWorkspace* workspace, ModelContour* contour) const {
+  options.Check();
+  FISHMOCAP_CHECK_EQ(rig.num_vertices(), num_vertices()) << "the rig is not of this model";
+  FISHMOCAP_CHECK_EQ(int(params.size()), rig.layout().Size()) << "pose parameter count";
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  buffers.skinning.resize(rig.num_joints());
+  buffers.skinned.resize(num_vertices());
+  rig.SkinningMatrices(params.data(), buffers.skinning.data());
+  rig.SkinVertices(buffers.skinning.data(), buffers.skinned.data());
+  SelectGroups(options, workspace);
+  ExtractSelected(camera, buffers.skinned, options, workspace, contour);
+  if (options.jacobian) {
+    ComputeJacobian(rig, params, camera, options, workspace, contour);
+  } else {
+    contour->jacobian.clear();
+    contour->num_params = 0;
+  }
+}
+
+void ContourExtractor::PrepareView(const RefractiveCamera& camera,
+                                   const std::vector<Eigen::Vector3d>& vertices, RefractionMethod method,
+                                   ContourWorkspace* workspace) const {
+  FISHMOCAP_CHECK_EQ(int(vertices.size()), num_vertices()) << "one world position per model vertex";
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  const int num_v = num_vertices();
+  const int num_t = int(triangles_.size());
+  if (int(buffers.vertex_pixel.size()) != num_v) {
+    buffers.vertex_pixel.assign(num_v, Eigen::Vector2d::Zero());
+    buffers.vertex_to_camera.assign(num_v, Eigen::Vector3d::Zero());
+    buffers.vertex_ok.assign(num_v, 0);
+    buffers.exact_stamp.assign(num_v, -1);
+    buffers.exact_pixel.assign(num_v, Eigen::Vector2d::Zero());
+    buffers.exact_ok.assign(num_v, 0);
+    buffers.vertex_head.assign(num_v, -1);
+    buffers.vertex_jacobian_stamp.assign(num_v, -1);
+  }
+  if (int(buffers.facing.size()) != num_t) {
+    buffers.facing.assign(num_t, -1);
+    buffers.screen.resize(num_t);
+    buffers.screen_ok.assign(num_t, 0);
+  }
+  ++buffers.stamp;
+  const std::vector<char>& selected = buffers.group_selected;
+  const Eigen::Matrix3d rotation = camera.cam_from_world().rotation.toRotationMatrix();
+  const PinholeCamera& pinhole = camera.pinhole();
+
+  // Step 1: per vertex one exact solve for the air direction, giving the pixel
+  // of the occluder triangles and the in-water direction towards the camera.
+  Eigen::Vector2d box_min(1e300, 1e300), box_max(-1e300, -1e300);
+  for (int g = 0; g < num_groups(); ++g) {
+    if (selected[g] != 1) continue;
+    for (int i = groups_[g].vertex_begin; i < groups_[g].vertex_end; ++i) {
+      const int v = group_vertices_[i];
+      Eigen::Vector3d air;
+      buffers.vertex_ok[v] = 0;
+      if (!camera.AirRayDirection(vertices[v], method, &air)) continue;
+      const Eigen::Vector3d in_cam = rotation * air;
+      if (in_cam.z() <= 0.0) continue;
+      if (!pinhole.IsInDistortionDomain(in_cam.hnormalized())) continue;
+      buffers.vertex_ok[v] = 1;
+      buffers.vertex_pixel[v] = pinhole.ProjectDirection(in_cam);
+      buffers.vertex_to_camera[v] = DirectionToCamera(air.normalized(), camera.interface(), method);
+      box_min = box_min.cwiseMin(buffers.vertex_pixel[v]);
+      box_max = box_max.cwiseMax(buffers.vertex_pixel[v]);
+    }
+  }
+
+  // Facing of every selected triangle and its screen triangle. The mean of the
+  // vertex directions decides when the normal is clearly away from the
+  // perpendicular (by twice the spread of the three directions); otherwise
+  // the exact direction at the centroid decides.
+  int num_occluders = 0;
+  double box_area_sum = 0.0;  // of the occluders' pixel boxes, px²
+  for (int g = 0; g < num_groups(); ++g) {
+    if (selected[g] != 1) continue;
+    for (int t = groups_[g].triangle_begin; t < groups_[g].triangle_end; ++t) {
+      const Eigen::Vector3i& tri = triangles_[t];
+      buffers.facing[t] = -1;
+      buffers.screen_ok[t] = 0;
+      if (!buffers.vertex_ok[tri[0]] || !buffers.vertex_ok[tri[1]] || !buffers.vertex_ok[tri[2]]) continue;
+      const Eigen::Vector3d& a = vertices[tri[0]];
+      const Eigen::Vector3d& b = vertices[tri[1]];
+      const Eigen::Vector3d& c = vertices[tri[2]];
+      const Eigen::Vector3d normal = (b - a).cross(c - a);
+      const double normal_squared = normal.squaredNorm();
+      if (normal_squared == 0.0) continue;
+      const Eigen::Vector3d& d0 = buffers.vertex_to_camera[tri[0]];
+      const Eigen::Vector3d& d1 = buffers.vertex_to_camera[tri[1]];
+      const Eigen::Vector3d& d2 = buffers.vertex_to_camera[tri[2]];
+      const Eigen::Vector3d mean = (d0 + d1 + d2) / 3.0;
+      const double spread_squared =
+          std::max({(d0 - mean).squaredNorm(), (d1 - mean).squaredNorm(), (d2 - mean).squaredNorm()});
+      // |cos(normal, mean)| > 2 spread + 1e-6, squared.
+      const double dot = normal.dot(mean);
+      const double bound = 2.0 * std::sqrt(spread_squared) + 1e-6;
+      if (dot * dot > bound * bound * normal_squared * mean.squaredNorm()) {
+        buffers.facing[t] = dot >= 0.0;
+      } else {
+        Eigen::Vector3d to_camera;
+        if (camera.ViewingDirectionInWater((a + b + c) / 3.0, method, &to_camera) != Visibility::kOk) continue;
+        buffers.facing[t] = normal.dot(to_camera) >= 0.0;
+      }
+      ScreenTriangle& screen = buffers.screen[t];
+      for (int k = 0; k < 3; ++k) screen.p[k] = buffers.vertex_pixel[tri[k]];
+      const double area = Cross(screen.p[1] - screen.p[0], screen.p[2] - screen.p[0]);
+      if (area == 0.0) continue;
+      const double orientation = area > 0.0 ? 1.0 : -1.0;
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector2d side = screen.p[(k + 1) % 3] - screen.p[k];
+        screen.inward[k] = (orientation / side.norm()) * Eigen::Vector2d(-side.y(), side.x());
+        screen.offset[k] = screen.inward[k].dot(screen.p[k]);
+      }
+      buffers.screen_ok[t] = 1;
+      ++num_occluders;
+      box_area_sum += (screen.p[0].cwiseMax(screen.p[1]).cwiseMax(screen.p[2]) -
+                       screen.p[0].cwiseMin(screen.p[1]).cwiseMin(screen.p[2]))
+                          .prod();
+    }
+  }
+
+  // The occluder grid over the box of the projected vertices: cells of the
+  // side of a mean occluder box (at least 1 px), and at most about four cells
+  // per occluder.
+  const Eigen::Vector2d extent = (box_max - box_min).cwiseMax(1.0);
+  const double cell = std::max({1.0, std::sqrt(box_area_sum / std::max(1, num_occluders)),
+                                std::sqrt(extent.x() * extent.y() / (4.0 * std::max(1, num_occluders)))});
+  buffers.grid_origin = box_min;
+  buffers.inverse_cell = 1.0 / cell;
+  buffers.grid_width = num_occluders ? int(extent.x() / cell) + 1 : 0;
+  buffers.grid_height = num_occluders ? int(extent.y() / cell) + 1 : 0;
+  const int num_cells = buffers.grid_width * buffers.grid_height;
+  buffers.cell_begin.assign(num_cells + 1, 0);
+  auto cell_range = [&](const ScreenTriangle& screen, int* x0, int* y0, int* x1, int* y1) {
+    const Eigen::Vector2d low =
+        (screen.p[0].cwiseMin(screen.p[1]).cwiseMin(screen.p[2]) - buffers.grid_origin) * buffers.inverse_cell;
+    const Eigen::Vector2d high =
+        (screen.p[0].cwiseMax(screen.p[1]).cwiseMax(screen.p[2]) - buffers.grid_origin) * buffers.inverse_cell;
+    *x0 = std::clamp(int(low.x()), 0, buffers.grid_width - 1);
+    *y0 = std::clamp(int(low.y()), 0, buffers.grid_height - 1);
+    *x1 = std::clamp(int(high.x()), 0, buffers.grid_width - 1);
+    *y1 = std::clamp(int(high.y()), 0, buffers.grid_height - 1);
+  };
+  for (int pass = 0; pass < 2 && num_cells > 0; ++pass) {
+    for (int g = 0; g < num_groups(); ++g) {
+      if (selected[g] != 1) continue;
+      for (int t = groups_[g].triangle_begin; t < groups_[g].triangle_end; ++t) {
+        if (!buffers.screen_ok[t]) continue;
+        int x0, y0, x1, y1;
+        cell_range(buffers.screen[t], &x0, &y0, &x1, &y1);
+        for (int y = y0; y <= y1; ++y) {
+          for (int x = x0; x <= x1; ++x) {
+            const int c = y * buffers.grid_width + x;
+            if (pass == 0) {
+              ++buffers.cell_begin[c + 1];
+            } else {
+              buffers.cell_items[buffers.cell_begin[c]++] = t;
+            }
+          }
+        }
+      }
+    }
+    if (pass == 0) {
+      for (int c = 0; c < num_cells; ++c) buffers.cell_begin[c + 1] += buffers.cell_begin[c];
+      buffers.cell_items.resize(buffers.cell_begin[num_cells]);
+    } else {
+      // The fill advanced every begin to the next cell's; shift back.
+      for (int c = num_cells; c > 0; --c) buffers.cell_begin[c] = buffers.cell_begin[c - 1];
+      buffers.cell_begin[0] = 0;
+    }
+  }
+
+}
+
+bool ContourExtractor::IsSilhouette(const Edge& edge, const ContourWorkspace& workspace) const {
+  const std::vector<signed char>& facing = workspace.buffers_->facing;
+  const int f0 = facing[edge.triangle_0];
+  const int f1 = edge.triangle_1 < 0 ? -2 : facing[edge.triangle_1];
+  return f0 >= 0 && f1 != -1 && f0 != f1;
+}
+
+void ContourExtractor::SilhouetteEdges(const RefractiveCamera& camera,
+                                       const std::vector<Eigen::Vector3d>& vertices_in_world,
+                                       const ContourOptions& options, ContourWorkspace* workspace,
+                                       std::vector<std::array<int, 2>>* edges) const {
+  options.Check();
+  SelectGroups(options, workspace);
+  PrepareView(camera, vertices_in_world, options.refraction, workspace);
+  edges->clear();
+  for (int g = 0; g < num_groups(); ++g) {
+    if (workspace->buffers_->group_selected[g] != 1) continue;
+    for (int e = groups_[g].edge_begin; e < groups_[g].edge_end; ++e) {
+      if (IsSilhouette(edges_[e], *workspace)) edges->push_back({edges_[e].vertex_a, edges_[e].vertex_b});
+    }
+  }
+}
+
+void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
+                                       const std::vector<Eigen::Vector3d>& vertices,
+                                       const ContourOptions& options, ContourWorkspace* workspace,
+                                       ModelContour* contour) const {
+  PrepareView(camera, vertices, options.refraction, workspace);
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  const RefractionMethod method = options.refraction;
+  const int stamp = buffers.stamp;
+  const int num_cells = buffers.grid_width * buffers.grid_height;
+  const std::vector<char>& selected = buffers.group_selected;
+
+  // True when `pixel` lies inside an occluder other than the triangles of
+  // `edge`, by more than `margin` pixels from its sides (0: on a side counts as
+  // inside), and by more than `shared_margin` for a triangle that shares a
+  // vertex with the edge. `at_vertex` (vertex_a, vertex_b or -1) says that the
+  // pixel is that vertex's own: the triangles around it are then left to
+  // covered_by_fan.
+  auto hidden = [&](const Eigen::Vector2d& pixel, const Edge& edge, int at_vertex, double margin,
+                    double shared_margin) {
+    if (num_cells == 0) return false;
+    const Eigen::Vector2d cell_position = (pixel - buffers.grid_origin) * buffers.inverse_cell;
+    const int x = int(std::floor(cell_position.x())), y = int(std::floor(cell_position.y()));
+    if (x < 0 || y < 0 || x >= buffers.grid_width || y >= buffers.grid_height) return false;
+    const int c = y * buffers.grid_width + x;
+    for (int i = buffers.cell_begin[c]; i < buffers.cell_begin[c + 1]; ++i) {
+      const int t = buffers.cell_items[i];
+      const double depth = buffers.screen[t].Depth(pixel);
+      if (margin > 0.0 ? depth <= margin : depth < 0.0) continue;
+      if (t == edge.triangle_0 || t == edge.triangle_1) continue;
+      const Eigen::Vector3i& tri = triangles_[t];
+      if (at_vertex >= 0 && (tri[0] == at_vertex || tri[1] == at_vertex || tri[2] == at_vertex)) continue;
+      const bool shares_vertex =
+          at_vertex < 0 && (tri[0] == edge.vertex_a || tri[1] == edge.vertex_a || tri[2] == edge.vertex_a ||
+                            tri[0] == edge.vertex_b || tri[1] == edge.vertex_b || tri[2] == edge.vertex_b);
+      if (shares_vertex && depth <= shared_margin) continue;
+      return true;
+    }
+    return false;
+  };
+
+  // True when the projected triangles around vertex v cover a whole
+  // neighbourhood of its pixel, so that the vertex lies inside the union even
+  // though it is on the boundary of each of them (the end of a silhouette
+  // curve behind the surface). Each triangle covers the wedge between the
+  // directions to its other two vertices; the wedges cover every direction
+  // when each wedge's clockwise side is continued by another wedge.
+  auto covered_by_fan = [&](int v) {
+    const Eigen::Vector2d& center = buffers.vertex_pixel[v];
+    buffers.wedges.clear();
+    for (int i = vertex_triangle_begin_[v]; i < vertex_triangle_begin_[v + 1]; ++i) {
+      const int t = vertex_triangles_[i];
+      if (selected[triangle_group_[t]] != 1 || !buffers.screen_ok[t]) continue;
+      const Eigen::Vector3i& tri = triangles_[t];
+      const int k = tri[0] == v ? 0 : (tri[1] == v ? 1 : 2);
+      std::array<Eigen::Vector2d, 2> wedge = {buffers.screen[t].p[(k + 1) % 3] - center,
+                                              buffers.screen[t].p[(k + 2) % 3] - center};
+      if (Cross(wedge[0], wedge[1]) < 0.0) std::swap(wedge[0], wedge[1]);
+      buffers.wedges.push_back(wedge);
+    }
+    const int count = int(buffers.wedges.size());
+    for (int i = 0; i < count; ++i) {
+      const Eigen::Vector2d& start = buffers.wedges[i][0];
+      bool continued = false;
+      for (int j = 0; j < count && !continued; ++j) {
+        continued = j != i && Cross(buffers.wedges[j][0], start) > 0.0 && Cross(start, buffers.wedges[j][1]) >= 0.0;
+      }
+      if (!continued) return false;
+    }
+    return count > 0;
+  };
+
+  // Whether vertex v is on the outer contour, and its exact pixel, computed
+  // once per extraction (neither depends on the edge). The occlusion tests
+  // use the pixel of step 1, which is the same exact projection.
+  auto vertex_sample = [&](int v, const Edge& edge, Eigen::Vector2d* pixel) {
+    if (buffers.exact_stamp[v] != stamp) {
+      buffers.exact_stamp[v] = stamp;
+      buffers.exact_ok[v] = !hidden(buffers.vertex_pixel[v], edge, v, /*margin=*/0.0, /*shared_margin=*/0.0) &&
+                            !covered_by_fan(v) &&
+                            camera.Project(vertices[v], method, &buffers.exact_pixel[v]) == Visibility::kOk;
+    }
+    *pixel = buffers.exact_pixel[v];
+    return bool(buffers.exact_ok[v]);
+  };
+
+  // Steps 2-4: silhouette edges, their samples, and the runs that stay visible.
+  buffers.samples.clear();
+  buffers.runs.clear();
+  contour->num_silhouette_edges = 0;
+  contour->num_projected_samples = 0;
+  for (int g = 0; g < num_groups(); ++g) {
+    if (selected[g] != 1) continue;
+    for (int e = groups_[g].edge_begin; e < groups_[g].edge_end; ++e) {
+      const Edge& edge = edges_[e];
+      if (!IsSilhouette(edge, *workspace)) continue;
+      ++contour->num_silhouette_edges;
+      const Eigen::Vector3d& a = vertices[edge.vertex_a];
+      const Eigen::Vector3d& b = vertices[edge.vertex_b];
+      const Eigen::Vector2d& chord_a = buffers.vertex_pixel[edge.vertex_a];
+      const Eigen::Vector2d& chord_b = buffers.vertex_pixel[edge.vertex_b];
+      const double chord = (chord_b - chord_a).norm();
+      const Eigen::Vector2d chord_direction = (chord_b - chord_a) / std::max(chord, 1e-300);
+      // The exact pixel of (1 − t)A + tB departs from the chord point
+      // (1 − t)a + tb by the sag of the projected curve and by perspective
+      // along it, both a small fraction of the chord for edges much shorter
+      // than the viewing distance.
+      const double chord_margin = kChordMarginPx + kChordMarginFraction * chord;
+      // Equal steps in t give steps in pixels that vary along the edge with
+      // perspective; 5% headroom keeps every step below the limit.
+      const int steps = std::max(1, int(std::ceil(1.05 * chord / options.max_spacing_px)));
+      // Pixel of parameter t and whether the sample there is visible.
+      auto sample_at = [&](double t, Eigen::Vector2d* pixel) {
+        if (t == 0.0 || t == 1.0) {
+          return vertex_sample(t == 0.0 ? edge.vertex_a : edge.vertex_b, edge, pixel);
+        }
+        // A point of the chord between the vertex pixels that lies deep
+        // inside an occluder is hidden without projecting it.
+        const Eigen::Vector2d chord_point = (1.0 - t) * chord_a + t * chord_b;
+        if (hidden(chord_point, edge, -1, chord_margin, chord_margin)) return false;
+        ++contour->num_projected_samples;
+        if (camera.Project((1.0 - t) * a + t * b, method, pixel) != Visibility::kOk) return false;
+        const double sag = std::abs(Cross(chord_direction, *pixel - chord_point));
+        return !hidden(*pixel, edge, -1, /*margin=*/0.0, std::max(sag, kSharedVertexFloorPx));
+      };
+      auto append = [&](double t, const Eigen::Vector2d& pixel) {
+        ContourSample sample;
+        sample.vertex_a = edge.vertex_a;
+        sample.vertex_b = edge.vertex_b;
+        sample.t = t;
+        sample.pixel = pixel;
+        buffers.samples.push_back(sample);
+      };
+      auto close_run = [&]() {
+        Run& run = buffers.runs.back();
+        run.end = int(buffers.samples.size());
+        run.end_vertex = buffers.samples.back().t == 1.0 ? edge.vertex_b : -1;
+      };
+      // The visible end of the crossing between parameters t_visible and
+      // t_hidden, by bisection.
+      auto crossing = [&](double t_visible, double t_hidden, Eigen::Vector2d* pixel_visible) {
+        for (int i = 0; i < kCrossingBisections; ++i) {
+          const double t_middle = 0.5 * (t_visible + t_hidden);
+          Eigen::Vector2d pixel;
+          if (sample_at(t_middle, &pixel)) {
+            t_visible = t_middle;
+            *pixel_visible = pixel;
+          } else {
+            t_hidden = t_middle;
+          }
+        }
+        return t_visible;
+      };
+      bool previous_visible = false;
+      double previous_t = 0.0;
+      Eigen::Vector2d previous_pixel;
+      for (int k = 0; k <= steps; ++k) {
+        const double t = k == steps ? 1.0 : double(k) / steps;
+        Eigen::Vector2d pixel;
+        const bool visible = sample_at(t, &pixel);
+        if (visible && !previous_visible) {
+          buffers.runs.push_back({int(buffers.samples.size()), 0, t == 0.0 ? edge.vertex_a : -1, -1});
+          if (k > 0) {
+            Eigen::Vector2d pixel_crossing = pixel;
+            const double t_crossing = crossing(t, previous_t, &pixel_crossing);
+            if (t_crossing != t) append(t_crossing, pixel_crossing);
+          }
+          append(t, pixel);
+        } else if (visible) {
+          append(t, pixel);
+        } else if (previous_visible) {
+          Eigen::Vector2d pixel_crossing = previous_pixel;
+          const double t_crossing = crossing(previous_t, t, &pixel_crossing);
+          if (t_crossing != previous_t) append(t_crossing, pixel_crossing);
+          close_run();
+        }
+        previous_visible = visible;
+        previous_t = t;
+        previous_pixel = pixel;
+      }
+      if (previous_visible) close_run();
+    }
+  }
+
+  // Step 5: join run ends. End 2 r is the start of run r, 2 r + 1 its end.
+  const int num_runs = int(buffers.runs.size());
+  buffers.link.assign(2 * num_runs, -1);
+  buffers.link_at_vertex.assign(2 * num_runs, 0);
+  buffers.end_next.assign(2 * num_runs, -1);
+  auto end_vertex = [&](int end) {
+    const Run& run = buffers.runs[end / 2];
+    return end % 2 == 0 ? run.start_vertex : run.end_vertex;
+  };
+  auto end_pixel = [&](int end) -> const Eigen::Vector2d& {
+    const Run& run = buffers.runs[end / 2];
+    return buffers.samples[end % 2 == 0 ? run.begin : run.end - 1].pixel;
+  };
+  for (int end = 0; end < 2 * num_runs; ++end) {
+    const int v = end_vertex(end);
+    if (v < 0) continue;
+    buffers.end_next[end] = buffers.vertex_head[v];
+    buffers.vertex_head[v] = end;
+  }
+  for (int end = 0; end < 2 * num_runs; ++end) {
+    const int v = end_vertex(end);
+    if (v < 0 || buffers.vertex_head[v] < 0) continue;
+    // Pair the ends at this vertex in list order; an odd one stays free.
+    int first = buffers.vertex_head[v];
+    while (first >= 0 && buffers.end_next[first] >= 0) {
+      const int second = buffers.end_next[first];
+      buffers.link[first] = second;
+      buffers.link[second] = first;
+      buffers.link_at_vertex[first] = buffers.link_at_vertex[second] = 1;
+      first = buffers.end_next[second];
+    }
+    buffers.vertex_head[v] = -1;
+  }
+  buffers.free_ends.clear();
+  for (int end = 0; end < 2 * num_runs; ++end) {
+    if (buffers.link[end] < 0) buffers.free_ends.push_back(end);
+  }
+  buffers.end_pairs.clear();
+  const double join_squared = 4.0 * options.max_spacing_px * options.max_spacing_px;
+  for (size_t i = 0; i < buffers.free_ends.size(); ++i) {
+    for (size_t j = i + 1; j < buffers.free_ends.size(); ++j) {
+      const int end_0 = buffers.free_ends[i], end_1 = buffers.free_ends[j];
+      if (end_0 / 2 == end_1 / 2) continue;
+      const double distance_squared = (end_pixel(end_0) - end_pixel(end_1)).squaredNorm();
+      if (distance_squared <= join_squared) buffers.end_pairs.push_back({distance_squared, end_0, end_1});
+    }
+  }
+  std::sort(buffers.end_pairs.begin(), buffers.end_pairs.end());
+  for (const EndPair& pair : buffers.end_pairs) {
+    if (buffers.link[pair.end_0] >= 0 || buffers.link[pair.end_1] >= 0) continue;
+    buffers.link[pair.end_0] = pair.end_1;
+    buffers.link[pair.end_1] = pair.end_0;
+  }
+
+  // Walk the chains: first from the free ends (open polylines), then the
+  // remaining cycles (closed polylines).
+  contour->samples.clear();
+  contour->polylines.clear();
+  buffers.run_done.assign(num_runs, 0);
+  auto walk = [&](int entry) {
+    ContourPolyline polyline;
+    polyline.begin = int(contour->samples.size());
+    bool skip_first = false;
+    while (true) {
+      const int r = entry / 2;
+      buffers.run_done[r] = 1;
+      const Run& run = buffers.runs[r];
+      if (entry % 2 == 0) {
+        for (int s = run.begin + skip_first; s < run.end; ++s) contour->samples.push_back(buffers.samples[s]);
+      } else {
+        for (int s = run.end - 1 - skip_first; s >= run.begin; --s) contour->samples.push_back(buffers.samples[s]);
+      }
+      const int exit = entry ^ 1;
+      const int next = buffers.link[exit];
+      if (next < 0) break;
+      if (buffers.run_done[next / 2]) {
+        polyline.closed = true;
+        // A cycle closed at a vertex repeats the first sample last.
+        if (buffers.link_at_vertex[exit] && int(contour->samples.size()) > polyline.begin + 1) {
+          contour->samples.pop_back();
+        }
+        break;
+      }
+      skip_first = buffers.link_at_vertex[exit];
+      entry = next;
+    }
+    polyline.end = int(contour->samples.size());
+    contour->polylines.push_back(polyline);
+  };
+  for (int end = 0; end < 2 * num_runs; ++end) {
+    if (buffers.link[end] < 0 && !buffers.run_done[end / 2]) walk(end);
+  }
+  for (int r = 0; r < num_runs; ++r) {
+    if (!buffers.run_done[r]) walk(2 * r);
+  }
+}
+
+void ContourExtractor::ComputeJacobian(const FishRig& rig, const std::vector<double>& params,
+                                       const RefractiveCamera& camera, const ContourOptions& options,
+                                       ContourWorkspace* workspace, ModelContour* contour) const {
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  const int num_params = int(params.size());
+  const int num_joints = rig.num_joints();
+  // d skinning matrix / d params for every joint, kJetLanes parameters per pass.
+  buffers.params_jet.resize(num_params);
+  buffers.skinning_jet.resize(num_joints);
+  buffers.dskinning.resize(size_t(num_joints) * 12 * num_params);
+  for (int first = 0; first < num_params; first += kJetLanes) {
+    for (int p = 0; p < num_params; ++p) {
+      buffers.params_jet[p] = p >= first && p < first + kJetLanes ? Jet(params[p], p - first) : Jet(params[p]);
+    }
+    rig.SkinningMatrices(buffers.params_jet.data(), buffers.skinning_jet.data());
+    const int lanes = std::min(kJetLanes, num_params - first);
+    for (int j = 0; j < num_joints; ++j) {
+      for (int entry = 0; entry < 12; ++entry) {
+        const Jet& value = buffers.skinning_jet[j](entry / 4, entry % 4);
+        double* row = buffers.dskinning.data() + (size_t(j) * 12 + entry) * num_params + first;
+        for (int lane = 0; lane < lanes; ++lane) row[lane] = value.v[lane];
+      }
+    }
+  }
+  // d vertex / d params (3×P, row-major), once per vertex used by a sample.
+  buffers.vertex_jacobian.resize(size_t(num_vertices()) * 3 * num_params);
+  const int stamp = ++buffers.jacobian_stamp;
+  auto vertex_jacobian = [&](int v) -> const double* {
+    double* out = buffers.vertex_jacobian.data() + size_t(v) * 3 * num_params;
+    if (buffers.vertex_jacobian_stamp[v] == stamp) return out;
+    buffers.vertex_jacobian_stamp[v] = stamp;
+    std::fill(out, out + 3 * num_params, 0.0);
+    const Eigen::Vector3d& rest = rest_positions_[v];
+    const double homogeneous[4] = {rest.x(), rest.y(), rest.z(), 1.0};
+    for (int i = 0; i < 4; ++i) {
+      const double weight = weights_[v][i];
+      if (weight == 0.0) continue;
+      for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 4; ++c) {
+          const double* d = buffers.dskinning.data() + (size_t(joints_[v][i]) * 12 + r * 4 + c) * num_params;
+          const double factor = weight * homogeneous[c];
+          for (int p = 0; p < num_params; ++p) out[r * num_params + p] += factor * d[p];
+        }
+      }
+    }
+    return out;
+  };
+  const std::vector<Eigen::Vector3d>& vertices = buffers.skinned;
+  contour->num_params = num_params;
+  contour->jacobian.resize(contour->samples.size() * 2 * num_params);
+  for (size_t s = 0; s < contour->samples.size(); ++s) {
+    const ContourSample& sample = contour->samples[s];
+    const Eigen::Vector3d point = (1.0 - sample.t) * vertices[sample.vertex_a] + sample.t * vertices[sample.vertex_b];
+    Eigen::Vector2d pixel;
+    Eigen::Matrix<double, 2, 3> dpixel_dpoint;
+    double* out = contour->jacobian.data() + s * 2 * num_params;
+    if (camera.ProjectWithJacobian(point, options.refraction, &pixel, &dpixel_dpoint) != Visibility::kOk) {
+      // Samples are visible points; only a point on the edge of visibility
+      // can get here. It has no derivative.
+      std::fill(out, out + 2 * num_params, 0.0);
+      continue;
+    }
+    const double* da = vertex_jacobian(sample.vertex_a);
+    const double* db = vertex_jacobian(sample.vertex_b);
+    for (int p = 0; p < num_params; ++p) {
+      const Eigen::Vector3d dpoint((1.0 - sample.t) * da[p] + sample.t * db[p],
+                                   (1.0 - sample.t) * da[num_params + p] + sample.t * db[num_params + p],
+                                   (1.0 - sample.t) * da[2 * num_params + p] + sample.t * db[2 * num_params + p]);
+      const Eigen::Vector2d dpixel = dpixel_dpoint * dpoint;
+      out[p] = dpixel.x();
+      out[num_params + p] = dpixel.y();
+    }
+  }
+}
+
+}  // namespace fishmocap

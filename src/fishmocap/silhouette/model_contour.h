@@ -1,0 +1,230 @@
+// The outer contour of a posed fish model in one refractive camera, by the
+// edge-buffer method of the reference (section 4.1, after Buchanan & Sousa,
+// "The edge buffer", NPAR 2000).
+//
+// Steps of one extraction (ContourExtractor::Extract):
+//   1. Facing. A triangle faces the camera when its outward normal (right-hand
+//      rule, fish_model.h) has a non-negative dot product with the direction of
+//      the in-water light path from the triangle's centroid towards the camera:
+//      the REFRACTED viewing direction (RefractiveCamera::ViewingDirectionInWater),
+//      or the straight ray for RefractionMethod::kNone. Each vertex gets one
+//      exact solve (RefractiveCamera::AirRayDirection), which gives its pixel
+//      and its in-water direction; a triangle whose normal is clearly away
+//      from perpendicular to the mean of its three vertex directions (by more
+//      than twice their spread) is decided by that mean, every other one by
+//      ViewingDirectionInWater at its centroid.
+//   2. Silhouette edges: edges shared by a front-facing and a back-facing
+//      triangle of the same mesh group, plus boundary edges of open groups.
+//      The edge adjacency is built once, in the ContourExtractor constructor.
+//   3. Sampling. An edge between skinned vertices A and B is sampled at
+//      parameters t with pixel = Project((1−t)·A + t·B): the 3-D segment is
+//      interpolated and every sample projected exactly, so the samples follow
+//      the curve a straight edge becomes under refraction. Consecutive samples
+//      along an edge are at most ContourOptions::max_spacing_px apart.
+//   4. Outer contour. A sample is dropped when it lies inside the projection of
+//      a triangle of the selected groups other than the two triangles of its
+//      own edge (triangles are projected as the triangles of their projected
+//      vertices; a coarse screen grid finds the candidates). A sample at a
+//      vertex is also dropped when the triangles around that vertex cover a
+//      whole neighbourhood of it (where a silhouette curve ends behind the
+//      surface). What remains is the boundary of the union of the projected
+//      triangles: the contour that a binary mask of the fish shows. Where an
+//      edge passes behind another part of the fish, the crossing is located by
+//      bisection and kept as a sample.
+//   5. Ordering. Kept runs of samples are chained into polylines: runs that end
+//      at the same mesh vertex join there, and the remaining free ends (the
+//      crossings of step 4) join their nearest free end within
+//      2·max_spacing_px. A chain that comes back to its start is closed.
+//
+// Pixels follow docs/conventions.md: OpenCV's convention, the centre of pixel
+// (0,0) at (0,0), u right, v down. Points are in the world (tank) frame, metres.
+//
+// The extraction does not allocate once the workspace and the output have
+// grown to the size of the problem (reuse both across calls).
+#pragma once
+
+#include <array>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "fishmocap/camera/refractive_camera.h"
+#include "fishmocap/model/fish_model.h"
+#include "fishmocap/model/fish_rig.h"
+
+namespace fishmocap {
+
+struct ContourOptions {
+  // Largest distance between consecutive samples along a silhouette edge,
+  // pixels, > 0. The reference interpolates to 1 px.
+  double max_spacing_px = 1.0;
+  // Camera model for facing and projection. kPaper has no derivatives.
+  RefractionMethod refraction = RefractionMethod::kExact;
+  // Names of the mesh groups that make up the fish; empty = the groups that
+  // are enabled in the FishModel. Disabled groups can be named here.
+  std::vector<std::string> groups;
+  // Also compute d pixel / d pose parameters of every sample (ExtractPosed only).
+  bool jacobian = false;
+
+  // Throws fishmocap::Error for max_spacing_px <= 0 or not finite, and for
+  // jacobian with RefractionMethod::kPaper.
+  void Check() const;
+};
+
+// One point of the contour: the exact projection of a point on a silhouette
+// edge of the skinned mesh.
+struct ContourSample {
+  int vertex_a = 0;  // model vertex indices of the edge (vertex_a < vertex_b)
+  int vertex_b = 0;
+  double t = 0.0;    // in [0, 1]: the 3-D point is (1 − t)·A + t·B (skinned positions)
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();  // pixels
+};
+
+// A run of ModelContour::samples in order along the contour. Consecutive
+// samples on the same edge are at most max_spacing_px apart; where the chain
+// passes from one edge to another at a crossing (step 5) the step can reach
+// 2·max_spacing_px.
+struct ContourPolyline {
+  int begin = 0;  // first sample index
+  int end = 0;    // one past the last sample index
+  // True when the last sample joins the first (the first is not repeated).
+  bool closed = false;
+};
+
+// The outer contour of the fish in one camera.
+struct ModelContour {
+  // All samples, polyline after polyline.
+  std::vector<ContourSample> samples;
+  std::vector<ContourPolyline> polylines;
+  // With ContourOptions::jacobian: for sample s, the 2×P Jacobian d pixel /
+  // d params (pixels per parameter unit, P = num_params, params in
+  // PoseLayout order), row-major at jacobian[(2 s + row) P + p]. Otherwise empty.
+  std::vector<double> jacobian;
+  int num_params = 0;
+  // Statistics of the extraction.
+  int num_silhouette_edges = 0;  // of the selected groups, before occlusion
+  // Points between the vertices of silhouette edges projected exactly,
+  // hidden ones included (deeply hidden ones are rejected before projection).
+  int num_projected_samples = 0;
+
+  // The 2×P Jacobian of sample s (valid while `jacobian` is unchanged).
+  Eigen::Map<const Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor>> SampleJacobian(
+      int s) const {
+    return {jacobian.data() + 2 * num_params * s, 2, num_params};
+  }
+};
+
+// Buffers of the extraction, reused across calls. One per thread; the content
+// between calls is unspecified.
+class ContourWorkspace {
+ public:
+  ContourWorkspace();
+  ~ContourWorkspace();
+  ContourWorkspace(const ContourWorkspace&) = delete;
+  ContourWorkspace& operator=(const ContourWorkspace&) = delete;
+
+  // Skinned world positions of ExtractPosed's last call (one per model vertex).
+  const std::vector<Eigen::Vector3d>& skinned_vertices() const;
+
+ private:
+  friend class ContourExtractor;
+  struct Buffers;
+  std::unique_ptr<Buffers> buffers_;
+};
+
+// Edge adjacency of one FishModel and the contour extraction. Built once per
+// model; the const methods are thread-safe given one workspace per thread.
+class ContourExtractor {
+ public:
+  // Throws fishmocap::Error when the model fails FishModel::Check(). Edges of
+  // three or more triangles (non-manifold) are paired by their first two
+  // triangles; num_non_manifold_edges() counts them.
+  explicit ContourExtractor(const FishModel& model);
+
+  // The outer contour of the selected groups, posed at `vertices_in_world`
+  // (one skinned world position per model vertex, metres), in `camera`.
+  // Samples whose point is not visible (any Visibility other than kOk) are
+  // dropped, and so are triangles with a vertex that has no pixel. Throws
+  // fishmocap::Error for invalid options, a wrong vertex count or an unknown
+  // group name. Options::jacobian is ignored here.
+  void Extract(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world,
+               const ContourOptions& options, ContourWorkspace* workspace,
+               ModelContour* contour) const;
+
+  // The contour of each selected group on its own (the body and each fin
+  // separately, reference 4.8): (*contours)[i] is that of the i-th selected
+  // group, in the model's group order. Otherwise as Extract.
+  void ExtractPerGroup(const RefractiveCamera& camera,
+                       const std::vector<Eigen::Vector3d>& vertices_in_world,
+                       const ContourOptions& options, ContourWorkspace* workspace,
+                       std::vector<ModelContour>* contours) const;
+
+  // Skins the model with `rig` (built from the same model) at `params`
+  // (rig.layout().Size() values, PoseLayout order), then Extract. With
+  // options.jacobian it also fills contour->jacobian:
+  //   d pixel / d params = J_project(P) · ((1 − t) dA/dparams + t dB/dparams),
+  // P = (1 − t)A + tB, with (a, b, t) of each sample held fixed; dA/dparams by
+  // forward-mode automatic differentiation through the skinning and
+  // J_project from RefractiveCamera::ProjectWithJacobian.
+  void ExtractPosed(const FishRig& rig, const std::vector<double>& params,
+                    const RefractiveCamera& camera, const ContourOptions& options,
+                    ContourWorkspace* workspace, ModelContour* contour) const;
+
+  // The silhouette edges of the selected groups (step 2, before any
+  // occlusion), as model vertex pairs (a < b), in the extractor's edge order.
+  // Throws as Extract.
+  void SilhouetteEdges(const RefractiveCamera& camera,
+                       const std::vector<Eigen::Vector3d>& vertices_in_world,
+                       const ContourOptions& options, ContourWorkspace* workspace,
+                       std::vector<std::array<int, 2>>* edges) const;
+
+  int num_vertices() const { return int(rest_positions_.size()); }
+  int num_groups() const { return int(groups_.size()); }
+  int num_non_manifold_edges() const { return num_non_manifold_edges_; }
+
+ private:
+  // An edge of one group and the (one or two) triangles that use it.
+  struct Edge {
+    int vertex_a, vertex_b;  // vertex_a < vertex_b
+    int triangle_0, triangle_1;  // global triangle indices; triangle_1 = -1 on a boundary
+  };
+  struct Group {
+    std::string name;
+    bool enabled;
+    int triangle_begin, triangle_end;  // range in triangles_
+    int edge_begin, edge_end;          // range in edges_
+    int vertex_begin, vertex_end;      // range in group_vertices_
+  };
+
+  void SelectGroups(const ContourOptions& options, ContourWorkspace* workspace) const;
+  // Step 1 for the selected groups: vertex pixels and directions, triangle
+  // facing, occluder triangles and their grid.
+  void PrepareView(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world,
+                   RefractionMethod method, ContourWorkspace* workspace) const;
+  bool IsSilhouette(const Edge& edge, const ContourWorkspace& workspace) const;
+  void ExtractSelected(const RefractiveCamera& camera,
+                       const std::vector<Eigen::Vector3d>& vertices_in_world,
+                       const ContourOptions& options, ContourWorkspace* workspace,
+                       ModelContour* contour) const;
+  void ComputeJacobian(const FishRig& rig, const std::vector<double>& params,
+                       const RefractiveCamera& camera, const ContourOptions& options,
+                       ContourWorkspace* workspace, ModelContour* contour) const;
+
+  std::vector<Eigen::Vector3d> rest_positions_;  // per vertex, body frame, metres
+  std::vector<std::array<int, 4>> joints_;        // per vertex skin joints
+  std::vector<std::array<double, 4>> weights_;    // per vertex skin weights
+  std::vector<Eigen::Vector3i> triangles_;        // all groups, group after group
+  std::vector<Edge> edges_;                       // all groups, group after group
+  std::vector<int> group_vertices_;               // vertices used by each group
+  std::vector<int> triangle_group_;               // per triangle: its group
+  // Triangles around each vertex: vertex_triangles_[vertex_triangle_begin_[v] ..
+  // vertex_triangle_begin_[v + 1]).
+  std::vector<int> vertex_triangle_begin_;
+  std::vector<int> vertex_triangles_;
+  std::vector<Group> groups_;
+  int num_non_manifold_edges_ = 0;
+};
+
+}  // namespace fishmocap
