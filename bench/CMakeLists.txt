@@ -7,3 +7,5 @@ target_link_libraries(contour_benchmark PRIVATE fishmocap_silhouette fishmocap_s
 add_executable(render_benchmark render_benchmark.cc)
 target_link_libraries(render_benchmark PRIVATE fishmocap_synth benchmark::benchmark)
 
+add_executable(fit_benchmark fit_benchmark.cc)
+target_link_libraries(fit_benchmark PRIVATE fishmocap_fit fishmocap_synth benchmark::benchmark)

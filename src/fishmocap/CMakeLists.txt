@@ -12,6 +12,7 @@ add_subdirectory(scene)       # 3
 add_subdirectory(model)       # 4
 add_subdirectory(silhouette)  # 5
 add_subdirectory(imaging)     # 5
+add_subdirectory(fit)         # 6
 add_subdirectory(track)       # 7
 add_subdirectory(synth)       # 7
 add_subdirectory(io)          # 8

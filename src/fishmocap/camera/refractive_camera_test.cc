@@ -44,8 +44,9 @@ TestRig MakeRig(CameraKind kind, double distance_to_glass, bool with_apertures,
   face.n_air = 1.0;
   face.n_glass = 1.49;
   face.n_water = 1.333;
-  Eigen::Vector3d center, tangent_u, tangent_v;
-  Eigen::Matrix3d rotation;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero(), tangent_u = Eigen::Vector3d::UnitX(),
+                  tangent_v = Eigen::Vector3d::UnitY();
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
   switch (kind) {
     case CameraKind::kFrontWindow:  // water at y > 0, glass y in [-t, 0]
       face.normal = -Eigen::Vector3d::UnitY();

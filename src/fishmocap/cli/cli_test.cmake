@@ -146,6 +146,18 @@ run(project --scene "${DATA}/valid-two-cameras.json" --camera front -o "${WORK}/
 expect_failure()
 expect_in(err "--points is required")
 
+# render: a PNG of the contour; a bad pose key names itself.
+run(render --scene "${DATA}/valid-two-cameras.json" --model guppy --camera front
+    --pose "x=0.13,y=0.09,z=0.07,yaw=20,bend=15" --fill -o "${WORK}/render.png")
+expect_exit(0)
+if(NOT EXISTS "${WORK}/render.png")
+  fail("render wrote no image")
+endif()
+run(render --scene "${DATA}/valid-two-cameras.json" --model guppy --camera front --pose "x=0.1,wobble=3"
+    -o "${WORK}/bad.png")
+expect_failure()
+expect_in(err "unknown key 'wobble'")
+
 # demo: exit 0 and a report.
 run(demo)
 expect_exit(0)

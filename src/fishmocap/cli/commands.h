@@ -12,6 +12,7 @@ void AddDemoCommand(CLI::App& app);
 void AddSceneCommands(CLI::App& app);  // scene check, project
 void AddSynthCommand(CLI::App& app);
 void AddEvaluateCommand(CLI::App& app);
+void AddRenderCommand(CLI::App& app);
 void AddModelCommands(CLI::App& app);  // model info, model export
 
 }  // namespace fishmocap::cli

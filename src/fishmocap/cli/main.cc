@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   fishmocap::cli::AddModelCommands(app);
   fishmocap::cli::AddSynthCommand(app);
   fishmocap::cli::AddEvaluateCommand(app);
+  fishmocap::cli::AddRenderCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

@@ -464,6 +464,17 @@ Scene ParseScene(const std::string& json_text, const std::string& source) {
   }
   problems.ThrowIfAny();
   for (const SceneCamera& camera : scene.cameras) {
+    // A camera outside two faces (e.g. beyond a corner) can see the water
+    // through both; fishmocap models only its own interface.
+    const Eigen::Vector3d center = camera.cam_from_world.Inverse().translation;
+    for (const FaceInfo& info : Faces()) {
+      if (info.view_through != camera.view_through &&
+          HeightAboveOuterFace(MakeInterface(scene.tank, info.view_through), center) > 0 &&
+          info.view_through != ViewThrough::kWaterSurface) {
+        LogWarning("{}: camera '{}' is also outside the {} face: what it sees through that face is not modelled",
+                   source, camera.name, info.name);
+      }
+    }
     if (!camera.view_through_given) {
       LogInfo("{}: camera '{}' has no view_through; it looks through the {} interface", source, camera.name,
               ViewThroughName(camera.view_through));

@@ -52,7 +52,9 @@ std::vector<DatasetPreset> MakePresets() {
   DatasetPreset side = dataset1;
   side.name = "side-window";
   side.description = "dataset 1 tank, front camera + a camera looking obliquely through the right window";
-  side.cameras[1] = {"side", {0.56, -0.10, 0.09}, {0.10, 0.12, 0.075}, down, 1600.0, ViewThrough::kRight};
+  // It stands within the right wall's extent (0 < y < D), so it sees the water
+  // through the right window only, about 20 degrees off its normal.
+  side.cameras[1] = {"side", {0.50, 0.17, 0.09}, {0.08, 0.03, 0.075}, down, 1500.0, ViewThrough::kRight};
   return {dataset1, dataset2, side, Small(dataset1), Small(dataset2), Small(side)};
 }
 

@@ -1,0 +1,434 @@
+#include "fishmocap/fit/contour_residual.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <nanoflann.hpp>
+
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+// A segment of the union of the model contours of one view, pixels.
+struct Segment {
+  int fish;
+  int sample_a, sample_b;  // equal for a polyline of one sample
+  Eigen::Vector2d a, b;
+};
+
+// The nearest point of a segment to q.
+struct SegmentPoint {
+  double lambda;
+  Eigen::Vector2d point;
+};
+
+SegmentPoint NearestOnSegment(const Segment& segment, const Eigen::Vector2d& q) {
+  const Eigen::Vector2d d = segment.b - segment.a;
+  const double length_squared = d.squaredNorm();
+  double lambda = 0.0;
+  if (length_squared > 0.0) lambda = std::clamp((q - segment.a).dot(d) / length_squared, 0.0, 1.0);
+  return {lambda, segment.a + lambda * d};
+}
+
+// A uniform grid over the segments of one view: cells list the segments
+// whose bounding box overlaps them (compressed rows, rebuilt per evaluation
+// into reused buffers).
+class SegmentGrid {
+ public:
+  void Build(const std::vector<Segment>& segments, double cell_px) {
+    segments_ = &segments;
+    Eigen::Vector2d low = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity());
+    Eigen::Vector2d high = -low;
+    for (const Segment& s : segments) {
+      low = low.cwiseMin(s.a).cwiseMin(s.b);
+      high = high.cwiseMax(s.a).cwiseMax(s.b);
+    }
+    constexpr int kMaxCells = 128;
+    const Eigen::Vector2d extent = high - low;
+    cell_ = std::max({cell_px, extent.x() / kMaxCells, extent.y() / kMaxCells});
+    origin_ = low;
+    nx_ = std::max(1, std::min(kMaxCells, int(extent.x() / cell_) + 1));
+    ny_ = std::max(1, std::min(kMaxCells, int(extent.y() / cell_) + 1));
+    cell_begin_.assign(nx_ * ny_ + 1, 0);
+    // Two passes: count, then fill.
+    for (int pass = 0; pass < 2; ++pass) {
+      if (pass == 1) {
+        for (int c = 0; c < nx_ * ny_; ++c) cell_begin_[c + 1] += cell_begin_[c];
+        items_.resize(cell_begin_[nx_ * ny_]);
+        fill_.assign(cell_begin_.begin(), cell_begin_.end() - 1);
+      }
+      for (int i = 0; i < int(segments.size()); ++i) {
+        const Segment& s = segments[i];
+        const int x0 = CellX(std::min(s.a.x(), s.b.x())), x1 = CellX(std::max(s.a.x(), s.b.x()));
+        const int y0 = CellY(std::min(s.a.y(), s.b.y())), y1 = CellY(std::max(s.a.y(), s.b.y()));
+        for (int y = y0; y <= y1; ++y) {
+          for (int x = x0; x <= x1; ++x) {
+            if (pass == 0) {
+              ++cell_begin_[y * nx_ + x + 1];
+            } else {
+              items_[fill_[y * nx_ + x]++] = i;
+            }
+          }
+        }
+      }
+    }
+  }
+
+  // Index of the nearest segment to q (the grid must hold one). Rings of cells around
+  // q's (clamped) cell are searched until no unvisited cell can be nearer:
+  // a cell r rings away is at least (r − 1) cells away.
+  int Nearest(const Eigen::Vector2d& q) const {
+    const int cx = CellX(q.x()), cy = CellY(q.y());
+    double best = std::numeric_limits<double>::infinity();
+    int best_index = -1;
+    const int max_ring = std::max(nx_, ny_);
+    for (int r = 0; r <= max_ring; ++r) {
+      if (best <= (r - 1) * cell_) break;
+      for (int y = cy - r; y <= cy + r; ++y) {
+        if (y < 0 || y >= ny_) continue;
+        const bool full_row = y == cy - r || y == cy + r;
+        for (int x = cx - r; x <= cx + r; x += (full_row || r == 0) ? 1 : 2 * r) {
+          if (x < 0 || x >= nx_) continue;
+          if (best_index >= 0 && CellDistance(q, x, y) >= best) continue;
+          const int cell = y * nx_ + x;
+          for (int k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+            const Segment& s = (*segments_)[items_[k]];
+            const double d = (q - NearestOnSegment(s, q).point).squaredNorm();
+            if (d < best * best || best_index < 0) {
+              best = std::sqrt(d);
+              best_index = items_[k];
+            }
+          }
+        }
+      }
+    }
+    return best_index;
+  }
+
+ private:
+  // Distance from q to cell (x, y).
+  double CellDistance(const Eigen::Vector2d& q, int x, int y) const {
+    const double low_x = origin_.x() + x * cell_, low_y = origin_.y() + y * cell_;
+    const double dx = std::max({low_x - q.x(), 0.0, q.x() - low_x - cell_});
+    const double dy = std::max({low_y - q.y(), 0.0, q.y() - low_y - cell_});
+    return std::sqrt(dx * dx + dy * dy);
+  }
+  int CellX(double x) const { return std::clamp(int(std::floor((x - origin_.x()) / cell_)), 0, nx_ - 1); }
+  int CellY(double y) const { return std::clamp(int(std::floor((y - origin_.y()) / cell_)), 0, ny_ - 1); }
+
+  const std::vector<Segment>* segments_ = nullptr;
+  Eigen::Vector2d origin_ = Eigen::Vector2d::Zero();
+  double cell_ = 1.0;
+  int nx_ = 1, ny_ = 1;
+  std::vector<int> cell_begin_;
+  std::vector<int> fill_;
+  std::vector<int> items_;
+};
+
+// The observed points of one view as a nanoflann data set.
+struct ObservedCloud {
+  const std::vector<Eigen::Vector2d>* points = nullptr;
+  size_t kdtree_get_point_count() const { return points->size(); }
+  double kdtree_get_pt(size_t index, size_t dim) const { return (*points)[index][int(dim)]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const {
+    return false;
+  }
+};
+using ObservedTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, ObservedCloud>, ObservedCloud, 2>;
+
+// Appends the segments of one fish's contour in one view.
+void AppendSegments(const ModelContour& contour, int fish, std::vector<Segment>* segments) {
+  for (const ContourPolyline& line : contour.polylines) {
+    const int n = line.end - line.begin;
+    if (n <= 0) continue;
+    if (n == 1) {
+      const Eigen::Vector2d& p = contour.samples[line.begin].pixel;
+      segments->push_back({fish, line.begin, line.begin, p, p});
+      continue;
+    }
+    for (int s = line.begin; s + 1 < line.end; ++s) {
+      segments->push_back({fish, s, s + 1, contour.samples[s].pixel, contour.samples[s + 1].pixel});
+    }
+    if (line.closed && n > 2) {
+      segments->push_back({fish, line.end - 1, line.begin, contour.samples[line.end - 1].pixel,
+                           contour.samples[line.begin].pixel});
+    }
+  }
+}
+
+// The match of q on a segment (see the header for the choice of normal).
+PointMatch MatchOnSegment(const Segment& segment, const Eigen::Vector2d& q) {
+  const SegmentPoint nearest = NearestOnSegment(segment, q);
+  PointMatch match;
+  match.fish = segment.fish;
+  match.sample_a = segment.sample_a;
+  match.sample_b = segment.sample_b;
+  match.lambda = nearest.lambda;
+  const Eigen::Vector2d offset = q - nearest.point;
+  match.distance = offset.norm();
+  const Eigen::Vector2d d = segment.b - segment.a;
+  const bool interior = nearest.lambda > 0.0 && nearest.lambda < 1.0;
+  if ((interior || match.distance == 0.0) && d.squaredNorm() > 0.0) {
+    match.normal = Eigen::Vector2d(-d.y(), d.x()).normalized();
+  } else if (match.distance > 0.0) {
+    match.normal = offset / match.distance;
+  }
+  match.residual = match.normal.dot(offset);
+  return match;
+}
+
+}  // namespace
+
+void ComparatorOptions::Check() const {
+  FISHMOCAP_CHECK(std::isfinite(loss_scale_px) && loss_scale_px > 0.0)
+      << "loss_scale_px must be > 0, got " << loss_scale_px;
+  for (double w : view_weights) FISHMOCAP_CHECK(std::isfinite(w) && w >= 0.0) << "view weight " << w;
+  FISHMOCAP_CHECK(std::isfinite(grid_cell_px) && grid_cell_px > 0.0) << "grid_cell_px must be > 0";
+  FISHMOCAP_CHECK(std::isfinite(symmetric_weight) && symmetric_weight >= 0.0) << "symmetric_weight must be >= 0";
+}
+
+struct ContourResidual::Impl {
+  std::vector<FishModelRef> fish;
+  ComparatorOptions comparator;
+  ContourOptions contour_options;
+  Association association;
+  std::vector<ViewObservation> views;
+  int num_residuals = 0;
+
+  // Reused per evaluation.
+  ContourWorkspace workspace;
+  std::vector<std::vector<double>> fish_params;          // per fish
+  std::vector<std::vector<ModelContour>> contours;       // [view][fish]
+  std::vector<std::vector<PointMatch>> matches;          // [view][point]
+  std::vector<std::vector<PointMatch>> symmetric_matches;  // [view][slot]
+  std::vector<ObservedCloud> clouds;                     // [view]
+  std::vector<std::unique_ptr<ObservedTree>> trees;      // [view], with the symmetric term
+  std::vector<Segment> segments;
+  SegmentGrid grid;
+
+  // Writes residual `row` of a match in view v: r̃ from match.residual, and
+  // the Jacobian row sign · sqrt_weight · dr̃/dr · nᵀ((1 − λ) J_a + λ J_b) into
+  // the matched fish's block (sign −1: observed to model; +1: model to observed).
+  void WriteRow(int v, const PointMatch& match, double sqrt_weight, double sign, int row, double* residuals,
+                double* const* jacobians) const;
+  // The symmetric term of view v (its segments are in `segments`), from `row`
+  // on; returns the next row.
+  int SymmetricRows(int v, double sqrt_weight, int row, double* residuals, double* const* jacobians);
+
+  // Robust loss: returns sign(r)·sqrt(ρ(r²)) and writes its derivative by r.
+  double Robust(double r, double* derivative) const {
+    const double s = r * r;
+    const double a = comparator.loss_scale_px;
+    double rho = s, rho_prime = 1.0;
+    switch (comparator.loss) {
+      case RobustLoss::kNone:
+        break;
+      case RobustLoss::kHuber:
+        if (s > a * a) {
+          const double root = std::sqrt(s);
+          rho = 2.0 * a * root - a * a;
+          rho_prime = a / root;
+        }
+        break;
+      case RobustLoss::kCauchy:
+        rho = a * a * std::log1p(s / (a * a));
+        rho_prime = 1.0 / (1.0 + s / (a * a));
+        break;
+    }
+    if (s == 0.0) {
+      *derivative = 1.0;
+      return 0.0;
+    }
+    const double robust = std::copysign(std::sqrt(rho), r);
+    *derivative = rho_prime * r / robust;
+    return robust;
+  }
+};
+
+ContourResidual::ContourResidual(std::vector<FishModelRef> fish, const ComparatorOptions& comparator,
+                                 const ContourOptions& contour, Association association)
+    : impl_(std::make_unique<Impl>()) {
+  comparator.Check();
+  contour.Check();
+  FISHMOCAP_CHECK(!fish.empty()) << "no fish";
+  for (const FishModelRef& f : fish) FISHMOCAP_CHECK(f.rig != nullptr && f.extractor != nullptr) << "null fish model";
+  FISHMOCAP_CHECK(comparator.symmetric_weight == 0.0 || association == Association::kPointToSegment)
+      << "the symmetric term needs Association::kPointToSegment";
+  impl_->fish = std::move(fish);
+  impl_->comparator = comparator;
+  impl_->contour_options = contour;
+  impl_->association = association;
+  impl_->fish_params.resize(impl_->fish.size());
+  for (size_t f = 0; f < impl_->fish.size(); ++f) impl_->fish_params[f].resize(impl_->fish[f].rig->layout().Size());
+}
+
+ContourResidual::~ContourResidual() = default;
+
+void ContourResidual::SetViews(std::vector<ViewObservation> views) {
+  for (const ViewObservation& view : views) FISHMOCAP_CHECK(view.camera != nullptr) << "null camera";
+  FISHMOCAP_CHECK(impl_->comparator.view_weights.empty() || impl_->comparator.view_weights.size() == views.size())
+      << impl_->comparator.view_weights.size() << " view weights for " << views.size() << " views";
+  Impl& m = *impl_;
+  m.views = std::move(views);
+  const bool symmetric = m.comparator.symmetric_weight > 0.0;
+  const size_t num_views = m.views.size();
+  m.num_residuals = 0;
+  for (const ViewObservation& view : m.views) m.num_residuals += int(view.points.size()) * (symmetric ? 2 : 1);
+  m.contours.resize(num_views);
+  m.matches.resize(num_views);
+  m.symmetric_matches.resize(num_views);
+  m.clouds.resize(num_views);
+  m.trees.resize(num_views);
+  for (size_t v = 0; v < num_views; ++v) {
+    m.contours[v].resize(m.fish.size());
+    m.matches[v].resize(m.views[v].points.size());
+    m.symmetric_matches[v].resize(symmetric ? m.views[v].points.size() : 0);
+    m.clouds[v].points = &m.views[v].points;
+    m.trees[v].reset();
+    if (symmetric && !m.views[v].points.empty()) {
+      m.trees[v] = std::make_unique<ObservedTree>(2, m.clouds[v], nanoflann::KDTreeSingleIndexAdaptorParams(8));
+    }
+  }
+}
+
+int ContourResidual::num_fish() const { return int(impl_->fish.size()); }
+int ContourResidual::num_views() const { return int(impl_->views.size()); }
+int ContourResidual::num_residuals() const { return impl_->num_residuals; }
+int ContourResidual::num_params(int fish) const { return impl_->fish.at(fish).rig->layout().Size(); }
+const ModelContour& ContourResidual::contour(int view, int fish) const { return impl_->contours.at(view).at(fish); }
+const PointMatch& ContourResidual::match(int view, int point) const { return impl_->matches.at(view).at(point); }
+const PointMatch& ContourResidual::symmetric_match(int view, int slot) const {
+  return impl_->symmetric_matches.at(view).at(slot);
+}
+
+void ContourResidual::Impl::WriteRow(int v, const PointMatch& match, double sqrt_weight, double sign, int row,
+                                     double* residuals, double* const* jacobians) const {
+  const Impl& m = *this;
+  double robust_derivative = 1.0;
+  residuals[row] = sqrt_weight * m.Robust(match.residual, &robust_derivative);
+  double* jacobian = jacobians != nullptr ? jacobians[match.fish] : nullptr;
+  if (jacobian == nullptr) return;
+  const ModelContour& contour = m.contours[v][match.fish];
+  const int num_params = contour.num_params;
+  const double scale = sign * sqrt_weight * robust_derivative;
+  const double* jacobian_a = contour.jacobian.data() + 2 * num_params * match.sample_a;
+  const double* jacobian_b = contour.jacobian.data() + 2 * num_params * match.sample_b;
+  const double weight_a = scale * (1.0 - match.lambda), weight_b = scale * match.lambda;
+  double* out = jacobian + size_t(row) * num_params;
+  for (int p = 0; p < num_params; ++p) {
+    out[p] = weight_a * (match.normal.x() * jacobian_a[p] + match.normal.y() * jacobian_a[num_params + p]) +
+             weight_b * (match.normal.x() * jacobian_b[p] + match.normal.y() * jacobian_b[num_params + p]);
+  }
+}
+
+int ContourResidual::Impl::SymmetricRows(int v, double sqrt_weight, int row, double* residuals,
+                                         double* const* jacobians) {
+  Impl& m = *this;
+  const std::vector<Eigen::Vector2d>& points = m.views[v].points;
+  const int num_slots = int(points.size());
+  double total = 0.0;
+  for (const Segment& segment : m.segments) total += (segment.b - segment.a).norm();
+  size_t segment_index = 0;
+  double segment_start = 0.0;  // arc length at the start of m.segments[segment_index]
+  for (int k = 0; k < num_slots; ++k, ++row) {
+    const double arc = (k + 0.5) * total / num_slots;
+    double length = (m.segments[segment_index].b - m.segments[segment_index].a).norm();
+    while (segment_index + 1 < m.segments.size() && segment_start + length < arc) {
+      segment_start += length;
+      ++segment_index;
+      length = (m.segments[segment_index].b - m.segments[segment_index].a).norm();
+    }
+    const Segment& segment = m.segments[segment_index];
+    PointMatch& match = m.symmetric_matches[v][k];
+    match.fish = segment.fish;
+    match.sample_a = segment.sample_a;
+    match.sample_b = segment.sample_b;
+    match.lambda = length > 0.0 ? std::clamp((arc - segment_start) / length, 0.0, 1.0) : 0.0;
+    const Eigen::Vector2d p = segment.a + match.lambda * (segment.b - segment.a);
+    uint32_t nearest = 0;
+    double distance_squared = 0.0;
+    m.trees[v]->knnSearch(p.data(), 1, &nearest, &distance_squared);
+    match.observed = int(nearest);
+    const Eigen::Vector2d offset = p - points[nearest];
+    match.distance = offset.norm();
+    if (match.distance > 0.0) {
+      match.normal = offset / match.distance;
+    } else if (length > 0.0) {
+      const Eigen::Vector2d d = segment.b - segment.a;
+      match.normal = Eigen::Vector2d(-d.y(), d.x()) / length;
+    }
+    match.residual = match.normal.dot(offset);
+    WriteRow(v, match, sqrt_weight, 1.0, row, residuals, jacobians);
+  }
+  return row;
+}
+
+bool ContourResidual::Evaluate(const double* const* params, double* residuals, double* const* jacobians) {
+  Impl& m = *impl_;
+  const int num_fish = int(m.fish.size());
+  bool any_jacobian = false;
+  if (jacobians != nullptr) {
+    for (int f = 0; f < num_fish; ++f) any_jacobian = any_jacobian || jacobians[f] != nullptr;
+  }
+  if (any_jacobian && m.contour_options.refraction == RefractionMethod::kPaper) return false;
+  ContourOptions options = m.contour_options;
+  options.jacobian = any_jacobian;
+  for (int f = 0; f < num_fish; ++f) {
+    std::copy(params[f], params[f] + m.fish_params[f].size(), m.fish_params[f].begin());
+    if (jacobians != nullptr && jacobians[f] != nullptr) {
+      std::fill(jacobians[f], jacobians[f] + size_t(m.num_residuals) * m.fish_params[f].size(), 0.0);
+    }
+  }
+  int row = 0;
+  for (int v = 0; v < int(m.views.size()); ++v) {
+    const ViewObservation& view = m.views[v];
+    if (view.points.empty()) continue;
+    std::vector<ModelContour>& contours = m.contours[v];
+    m.segments.clear();
+    for (int f = 0; f < num_fish; ++f) {
+      m.fish[f].extractor->ExtractPosed(*m.fish[f].rig, m.fish_params[f], *view.camera, options, &m.workspace,
+                                        &contours[f]);
+      AppendSegments(contours[f], f, &m.segments);
+    }
+    const double sqrt_weight = m.comparator.view_weights.empty() ? 1.0 : std::sqrt(m.comparator.view_weights[v]);
+    if (m.segments.empty()) return false;  // no sample of any fish
+    if (m.association == Association::kPointToSegment) m.grid.Build(m.segments, m.comparator.grid_cell_px);
+    for (int i = 0; i < int(view.points.size()); ++i, ++row) {
+      const Eigen::Vector2d& q = view.points[i];
+      PointMatch& match = m.matches[v][i];
+      if (m.association == Association::kPointToSegment) {
+        match = MatchOnSegment(m.segments[m.grid.Nearest(q)], q);
+      } else {
+        // Brute force over every sample of every fish (eq. 7).
+        double best = std::numeric_limits<double>::infinity();
+        for (int f = 0; f < num_fish; ++f) {
+          const std::vector<ContourSample>& samples = contours[f].samples;
+          for (int s = 0; s < int(samples.size()); ++s) {
+            const double d = (q - samples[s].pixel).squaredNorm();
+            if (d < best) {
+              best = d;
+              match.fish = f;
+              match.sample_a = match.sample_b = s;
+            }
+          }
+        }
+        const Eigen::Vector2d offset = q - contours[match.fish].samples[match.sample_a].pixel;
+        match.lambda = 0.0;
+        match.distance = offset.norm();
+        match.normal = match.distance > 0.0 ? Eigen::Vector2d(offset / match.distance) : Eigen::Vector2d::UnitX();
+        match.residual = match.distance;
+      }
+      m.WriteRow(v, match, sqrt_weight, -1.0, row, residuals, jacobians);
+    }
+    if (m.comparator.symmetric_weight > 0.0) {
+      row = m.SymmetricRows(v, sqrt_weight * std::sqrt(m.comparator.symmetric_weight), row, residuals, jacobians);
+    }
+  }
+  return true;
+}
+
+}  // namespace fishmocap

@@ -1,0 +1,160 @@
+// The contour comparator of the reference (section 4.3, eqs. 7 and 8) as a
+// residual vector with exact derivatives, for the Levenberg–Marquardt fit.
+//
+// For observed contour point q of view v (observed_contour.h), the residual is
+// the distance from q to the model's outer contour in that view
+// (model_contour.h), stacked view after view (eq. 8):
+//
+//   Association::kPointToSegment (fast). The nearest point of the contour
+//     polylines, found through a uniform grid over the segments. With the
+//     nearest segment (samples a, b), its parameter λ ∈ [0, 1] and the unit
+//     normal n held fixed within one evaluation, the residual is the signed
+//     point-to-line distance
+//         r = n · (q − ((1 − λ) p_a + λ p_b)),
+//     n = the segment's left normal when 0 < λ < 1, or the unit direction from
+//     the nearest endpoint to q when λ is 0 or 1 (the distance to that
+//     vertex). Its Jacobian is dr/dθ = −nᵀ((1 − λ) J_a + λ J_b), from the
+//     per-sample Jacobians J = d pixel / d params of ModelContour.
+//   Association::kBruteForcePointToSample (the reference as published): the
+//     Euclidean distance to the nearest contour SAMPLE, by brute force over
+//     all samples (eq. 7). The Jacobian, if asked for, is −nᵀ J_s with n the
+//     unit direction from the sample to q.
+//
+// Symmetric term (ComparatorOptions::symmetric_weight > 0): view v adds as
+// many residuals as it has observed points, N_v, for N_v points spread evenly
+// along the total length of the model contour (slot k at arc length
+// (k + ½)/N_v of it, on a segment (a, b) at λ). Each is the distance from
+// that point p to the nearest observed point q (a k-d tree over the observed
+// points), r = n · (p − q) with n = (p − q)/|p − q| held fixed, so
+// dr/dθ = nᵀ((1 − λ) J_a + λ J_b). It penalises model contour that no
+// observed point explains (e.g. a fin the segmentation lost) — including
+// thin parts, such as a fin seen edge-on, that a binary mask sampled at pixel
+// centres does not show; combine it with a robust loss.
+//
+// Then each residual is passed through the robust loss and weighted:
+//   r̃ = sqrt(w_v) · sign(r) · sqrt(ρ(r²))
+// (times sqrt(symmetric_weight) for the symmetric term), so that the sum of
+// squares is Σ w_v ρ(r²) (ρ(s) = s without a loss). The
+// Jacobian is scaled by dr̃/dr (a Gauss–Newton approximation of the robust
+// cost that lacks the second-order correction of Triggs et al.).
+//
+// Several fish: each fish has its own rig and parameter vector, and a view's
+// model contour is the union of the contours of all fish (each observed point
+// matches the nearest segment of any fish; its derivative is non-zero only
+// for that fish). Occlusion of one fish by another is not modelled here.
+//
+// Pixels follow docs/conventions.md (centre of pixel (0,0) at (0,0)).
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "fishmocap/camera/refractive_camera.h"
+#include "fishmocap/model/fish_rig.h"
+#include "fishmocap/silhouette/model_contour.h"
+
+namespace fishmocap {
+
+// How observed points are matched to the model contour (see the top of this file).
+enum class Association { kPointToSegment, kBruteForcePointToSample };
+
+// Robust loss ρ(s) of a squared residual s = r² (a = ComparatorOptions::loss_scale_px):
+enum class RobustLoss {
+  kNone,    // ρ(s) = s
+  kHuber,   // ρ(s) = s for s <= a², 2a√s − a² beyond
+  kCauchy,  // ρ(s) = a² log(1 + s / a²)
+};
+
+struct ComparatorOptions {
+  RobustLoss loss = RobustLoss::kNone;
+  // Scale a of the robust loss, pixels, > 0: residuals below it are nearly quadratic.
+  double loss_scale_px = 2.0;
+  // Weight w_v of every residual of view v, >= 0 (finite); empty = all 1.
+  // When given it must have one entry per view.
+  std::vector<double> view_weights;
+  // Side of a cell of the segment grid, pixels, > 0 (grown so that the grid
+  // has at most 128 cells along each axis).
+  double grid_cell_px = 3.0;
+  // Weight of the symmetric (model to observed) term, >= 0; 0 = off. Only
+  // with Association::kPointToSegment.
+  double symmetric_weight = 0.0;
+
+  // Throws fishmocap::Error for invalid values.
+  void Check() const;
+};
+
+// The model of one fish in a frame problem. Both must outlive the residual;
+// the extractor must be built from the rig's model.
+struct FishModelRef {
+  const FishRig* rig = nullptr;
+  const ContourExtractor* extractor = nullptr;
+};
+
+// The observation of one view.
+struct ViewObservation {
+  const RefractiveCamera* camera = nullptr;  // must outlive the residual
+  std::vector<Eigen::Vector2d> points;       // observed contour points, pixels
+};
+
+// The association of one observed point after an evaluation.
+struct PointMatch {
+  int fish = -1;      // fish of the matched segment
+  int sample_a = -1;  // samples of that fish's ModelContour in this view
+  int sample_b = -1;  // == sample_a for a single sample
+  double lambda = 0.0;                              // position on the segment, [0, 1]
+  Eigen::Vector2d normal = Eigen::Vector2d::UnitX();  // unit, pixels
+  int observed = -1;      // symmetric term: index of the nearest observed point
+  double distance = 0.0;  // |q − nearest point|, pixels (before loss and weight)
+  double residual = 0.0;  // r (before loss and weight), pixels
+};
+
+// The stacked residual of one frame. Not thread-safe (evaluations reuse
+// buffers); after the buffers have grown, Evaluate does not allocate.
+class ContourResidual {
+ public:
+  // `contour` selects the camera model and sampling of the model contours;
+  // contour.jacobian is ignored (set per evaluation). Throws fishmocap::Error
+  // for invalid options, null pointers, or view_weights of the wrong size.
+  ContourResidual(std::vector<FishModelRef> fish, const ComparatorOptions& comparator,
+                  const ContourOptions& contour, Association association);
+  ~ContourResidual();
+  ContourResidual(const ContourResidual&) = delete;
+  ContourResidual& operator=(const ContourResidual&) = delete;
+
+  // Replaces the observations (one per view; the frame changes, the fish do not).
+  void SetViews(std::vector<ViewObservation> views);
+
+  int num_fish() const;
+  int num_views() const;
+  // Total number of observed points over all views, twice that with the
+  // symmetric term. Residuals are ordered view after view; within a view the
+  // observed points come first, then the symmetric term's slots.
+  int num_residuals() const;
+  // Parameters of fish f: its rig's layout().Size().
+  int num_params(int fish) const;
+
+  // Residuals at params[f] (num_params(f) values each, PoseLayout order, SI
+  // units). residuals: num_residuals() values, view after view, point after
+  // point. jacobians may be nullptr; otherwise jacobians[f] is nullptr or
+  // row-major num_residuals() × num_params(f) d residual / d params (pixels
+  // per parameter unit). Returns false (outputs unspecified) when some view
+  // with observed points has no model contour sample of any fish, or when a
+  // Jacobian is asked for with RefractionMethod::kPaper.
+  bool Evaluate(const double* const* params, double* residuals, double* const* jacobians);
+
+  // After a successful Evaluate: the contour of fish f in view v, and the
+  // match of observed point i of view v.
+  const ModelContour& contour(int view, int fish) const;
+  const PointMatch& match(int view, int point) const;
+  // The symmetric term's slot k of view v: sample_a, sample_b and lambda
+  // locate the model point, `observed` its nearest observed point, `normal` n.
+  const PointMatch& symmetric_match(int view, int slot) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace fishmocap

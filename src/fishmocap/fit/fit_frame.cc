@@ -1,0 +1,347 @@
+#include "fishmocap/fit/fit_frame.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+#include <ceres/ceres.h>
+#include <Eigen/Cholesky>
+
+#include "fishmocap/util/check.h"
+#include "fishmocap/util/logging.h"
+
+namespace fishmocap {
+namespace {
+
+// The free parameters of one fish as one Ceres parameter block, in scaled units.
+struct FishBlock {
+  std::vector<int> free;      // pose parameter index of each free entry
+  std::vector<double> unit;   // SI value of one scaled unit of each free entry
+  std::vector<double> lower;  // bounds of each free entry, SI units (±infinity: none)
+  std::vector<double> upper;
+  std::vector<double> full;   // all pose parameters; fixed ones keep their start values
+  std::vector<double> scaled; // the block Ceres optimises
+
+  void ToFull(const double* values) {
+    for (size_t k = 0; k < free.size(); ++k) full[free[k]] = values[k] * unit[k];
+  }
+};
+
+// Exact-Jacobian cost (FitMethod::kFast): one residual block over all fish.
+// Every evaluation computes the Jacobian too (it costs little beside the
+// contour extraction) and keeps it: Ceres evaluates the residuals at a
+// candidate step and, once the step is accepted, the Jacobian at the same
+// point, which is then served from the cache without a second extraction.
+class FastCost final : public ceres::CostFunction {
+ public:
+  FastCost(ContourResidual* residual, std::vector<FishBlock>* blocks)
+      : residual_(residual), blocks_(blocks), full_params_(blocks->size()), full_jacobians_(blocks->size()),
+        jacobian_pointers_(blocks->size()), cached_params_(blocks->size()) {
+    set_num_residuals(residual->num_residuals());
+    cached_residuals_.resize(residual->num_residuals());
+    for (size_t f = 0; f < blocks->size(); ++f) {
+      mutable_parameter_block_sizes()->push_back(int((*blocks)[f].free.size()));
+      full_jacobians_[f].resize(size_t(residual->num_residuals()) * residual->num_params(int(f)));
+      jacobian_pointers_[f] = full_jacobians_[f].data();
+      cached_params_[f].resize((*blocks)[f].free.size());
+    }
+  }
+
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    const int num_fish = int(blocks_->size());
+    if (!IsCached(parameters)) {
+      cache_valid_ = false;
+      for (int f = 0; f < num_fish; ++f) {
+        FishBlock& block = (*blocks_)[f];
+        block.ToFull(parameters[f]);
+        full_params_[f] = block.full.data();
+        std::copy(parameters[f], parameters[f] + block.free.size(), cached_params_[f].begin());
+      }
+      if (!residual_->Evaluate(full_params_.data(), cached_residuals_.data(), jacobian_pointers_.data())) {
+        return false;
+      }
+      cache_valid_ = true;
+    }
+    std::copy(cached_residuals_.begin(), cached_residuals_.end(), residuals);
+    if (jacobians == nullptr) return true;
+    const int num_rows = residual_->num_residuals();
+    for (int f = 0; f < num_fish; ++f) {
+      if (jacobians[f] == nullptr) continue;
+      const FishBlock& block = (*blocks_)[f];
+      const int num_free = int(block.free.size());
+      const int num_params = residual_->num_params(f);
+      for (int i = 0; i < num_rows; ++i) {
+        const double* in = full_jacobians_[f].data() + size_t(i) * num_params;
+        double* out = jacobians[f] + size_t(i) * num_free;
+        for (int k = 0; k < num_free; ++k) out[k] = in[block.free[k]] * block.unit[k];
+      }
+    }
+    return true;
+  }
+
+ private:
+  bool IsCached(double const* const* parameters) const {
+    if (!cache_valid_) return false;
+    for (size_t f = 0; f < cached_params_.size(); ++f) {
+      if (!std::equal(cached_params_[f].begin(), cached_params_[f].end(), parameters[f])) return false;
+    }
+    return true;
+  }
+
+  ContourResidual* residual_;
+  std::vector<FishBlock>* blocks_;
+  mutable std::vector<const double*> full_params_;
+  mutable std::vector<std::vector<double>> full_jacobians_;
+  mutable std::vector<double*> jacobian_pointers_;
+  // The last successful evaluation: its parameters (per fish block), residuals and full_jacobians_.
+  mutable bool cache_valid_ = false;
+  mutable std::vector<std::vector<double>> cached_params_;
+  mutable std::vector<double> cached_residuals_;
+};
+
+// Residual-only functor differentiated by Ceres' central differences
+// (FitMethod::kPaper, reference eq. 9).
+class PaperFunctor {
+ public:
+  PaperFunctor(ContourResidual* residual, std::vector<FishBlock>* blocks)
+      : residual_(residual), blocks_(blocks), full_params_(blocks->size()) {}
+
+  bool operator()(double const* const* parameters, double* residuals) const {
+    for (size_t f = 0; f < blocks_->size(); ++f) {
+      FishBlock& block = (*blocks_)[f];
+      block.ToFull(parameters[f]);
+      full_params_[f] = block.full.data();
+    }
+    return residual_->Evaluate(full_params_.data(), residuals, nullptr);
+  }
+
+ private:
+  ContourResidual* residual_;
+  std::vector<FishBlock>* blocks_;
+  mutable std::vector<const double*> full_params_;
+};
+
+}  // namespace
+
+FitMethod ParseFitMethod(const std::string& name) {
+  if (name == "fast") return FitMethod::kFast;
+  if (name == "paper") return FitMethod::kPaper;
+  FISHMOCAP_THROW("unknown fit method '" << name << "' (expected fast or paper)");
+}
+
+const char* FitMethodName(FitMethod method) { return method == FitMethod::kFast ? "fast" : "paper"; }
+
+const char* FitStatusName(FitStatus status) {
+  switch (status) {
+    case FitStatus::kConverged:
+      return "converged";
+    case FitStatus::kNotConverged:
+      return "not_converged";
+    case FitStatus::kNoSilhouette:
+      return "no_silhouette";
+  }
+  return "unknown";
+}
+
+void FitOptions::Check() const {
+  FISHMOCAP_CHECK(!(method == FitMethod::kFast && refraction == RefractionMethod::kPaper))
+      << "refraction 'paper' has no derivatives: use it with method 'paper'";
+  FISHMOCAP_CHECK_GE(max_iterations, 1) << "max_iterations must be >= 1";
+  FISHMOCAP_CHECK(function_tolerance > 0.0 && gradient_tolerance > 0.0 && parameter_tolerance > 0.0)
+      << "tolerances must be > 0";
+  FISHMOCAP_CHECK(std::isfinite(numeric_relative_step) && numeric_relative_step > 0.0)
+      << "numeric_relative_step must be > 0";
+  FISHMOCAP_CHECK(std::isfinite(bend_limit) && bend_limit > 0.0) << "bend_limit must be > 0";
+  FISHMOCAP_CHECK(scale_min > 0.0 && scale_min < scale_max && std::isfinite(scale_max))
+      << "scale bounds must satisfy 0 < scale_min < scale_max";
+  FISHMOCAP_CHECK_GE(num_threads, 1) << "num_threads must be >= 1";
+  FISHMOCAP_CHECK(std::isfinite(contour_spacing_px) && contour_spacing_px > 0.0) << "contour_spacing_px must be > 0";
+  comparator.Check();
+  FISHMOCAP_CHECK(comparator.symmetric_weight == 0.0 || method == FitMethod::kFast)
+      << "the symmetric term needs method 'fast'";
+}
+
+std::string FitResult::BriefReport() const {
+  char text[160];
+  std::snprintf(text, sizeof(text), "%s: %d iterations, %d residuals, rms %.3f px, cost %.4g", FitStatusName(status),
+                iterations, num_residuals, rms_px, final_cost);
+  return text;
+}
+
+struct FrameFitter::Impl {
+  const FishRig* rig;
+  FitOptions options;
+  ContourResidual residual;
+  std::vector<FishBlock> blocks;
+  std::vector<double> residual_buffer;
+  std::vector<double> jacobian_buffer;
+  double rest_length = 0.0;  // rest extent of the model along body x, metres
+
+  Impl(const FishRig& rig_in, const ContourExtractor& extractor, const FitOptions& options_in)
+      : rig(&rig_in), options(options_in),
+        residual({FishModelRef{&rig_in, &extractor}}, options_in.comparator, MakeContourOptions(options_in),
+                 options_in.method == FitMethod::kFast ? Association::kPointToSegment
+                                                       : Association::kBruteForcePointToSample),
+        blocks(1) {
+    double low = 0.0, high = 0.0;
+    for (const Eigen::Vector3d& p : rig_in.rest_positions()) {
+      low = std::min(low, p.x());
+      high = std::max(high, p.x());
+    }
+    rest_length = high - low;
+    FISHMOCAP_CHECK_GT(rest_length, 0.0) << "the model has no extent along its body x axis";
+  }
+
+  static ContourOptions MakeContourOptions(const FitOptions& options) {
+    options.Check();
+    ContourOptions contour;
+    contour.max_spacing_px = options.contour_spacing_px;
+    contour.refraction = options.refraction;
+    contour.groups = options.groups;
+    return contour;
+  }
+
+  // The free parameters and their units at a start.
+  void SetUpBlock(const std::vector<double>& start, const Eigen::AlignedBox3d& water) {
+    const PoseLayout& layout = rig->layout();
+    FishBlock& block = blocks[0];
+    block.full = start;
+    block.free.clear();
+    block.unit.clear();
+    block.lower.clear();
+    block.upper.clear();
+    const double length = rest_length * std::abs(start[layout.ScaleIndex()]);
+    const double rotation_unit = 1e-3 / length;  // radians (and scale) per unit
+    constexpr double kUnbounded = std::numeric_limits<double>::infinity();
+    auto add = [&](int index, double unit, double lower, double upper) {
+      block.free.push_back(index);
+      block.unit.push_back(unit);
+      block.lower.push_back(lower);
+      block.upper.push_back(upper);
+    };
+    for (int i = 0; i < 3; ++i) add(PoseLayout::kX + i, 1e-3, water.min()[i], water.max()[i]);
+    if (options.fit_yaw) add(PoseLayout::kYaw, rotation_unit, -kUnbounded, kUnbounded);
+    if (options.fit_pitch) add(PoseLayout::kPitch, rotation_unit, -kUnbounded, kUnbounded);
+    if (options.fit_roll) add(PoseLayout::kRoll, rotation_unit, -kUnbounded, kUnbounded);
+    const double bend = options.bend_limit;
+    if (options.fit_bend) {
+      for (int k = 0; k < layout.num_bend; ++k) add(PoseLayout::kBend + k, rotation_unit, -bend, bend);
+    }
+    if (options.fit_dorsoventral) {
+      for (int k = 0; k < layout.num_dorsoventral; ++k) add(layout.DorsoventralIndex() + k, rotation_unit, -bend, bend);
+    }
+    if (options.fit_scale) {
+      for (int k = 0; k < 3; ++k) add(layout.ScaleIndex() + k, rotation_unit, options.scale_min, options.scale_max);
+    }
+    block.scaled.resize(block.free.size());
+    for (size_t k = 0; k < block.free.size(); ++k) {
+      block.full[block.free[k]] = std::clamp(start[block.free[k]], block.lower[k], block.upper[k]);
+      block.scaled[k] = block.full[block.free[k]] / block.unit[k];
+    }
+  }
+};
+
+FrameFitter::FrameFitter(const FishRig& rig, const ContourExtractor& extractor, const FitOptions& options)
+    : impl_(std::make_unique<Impl>(rig, extractor, options)) {}
+
+FrameFitter::~FrameFitter() = default;
+
+FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std::vector<double>& start_params) {
+  Impl& m = *impl_;
+  const PoseLayout& layout = m.rig->layout();
+  FISHMOCAP_CHECK_EQ(int(start_params.size()), layout.Size()) << "start parameters";
+  FISHMOCAP_CHECK(!views.empty()) << "no views";
+  for (const ViewObservation& view : views) FISHMOCAP_CHECK(view.camera != nullptr) << "null camera";
+
+  FitResult result;
+  result.params = start_params;
+  m.residual.SetViews(views);
+  const int num_residuals = m.residual.num_residuals();
+  result.num_residuals = num_residuals;
+  if (num_residuals == 0) return result;
+
+  // The start, moved into the bounds.
+  m.SetUpBlock(start_params, views[0].camera->interface().water_volume);
+  FishBlock& block = m.blocks[0];
+  const int num_free = int(block.free.size());
+
+  m.residual_buffer.resize(num_residuals);
+  ceres::CostFunction* cost = nullptr;  // owned by the problem
+  if (m.options.method == FitMethod::kFast) {
+    cost = new FastCost(&m.residual, &m.blocks);
+  } else {
+    ceres::NumericDiffOptions numeric;
+    numeric.relative_step_size = m.options.numeric_relative_step;
+    auto* numeric_cost = new ceres::DynamicNumericDiffCostFunction<PaperFunctor, ceres::CENTRAL>(
+        new PaperFunctor(&m.residual, &m.blocks), ceres::TAKE_OWNERSHIP, numeric);
+    numeric_cost->AddParameterBlock(num_free);
+    numeric_cost->SetNumResiduals(num_residuals);
+    cost = numeric_cost;
+  }
+  ceres::Problem problem;
+  problem.AddResidualBlock(cost, nullptr, block.scaled.data());
+  for (int k = 0; k < num_free; ++k) {
+    if (std::isfinite(block.lower[k])) problem.SetParameterLowerBound(block.scaled.data(), k, block.lower[k] / block.unit[k]);
+    if (std::isfinite(block.upper[k])) problem.SetParameterUpperBound(block.scaled.data(), k, block.upper[k] / block.unit[k]);
+  }
+  // The start must show a contour in every view with observed points (the
+  // fast cost keeps this evaluation for the solver's first one).
+  {
+    const double* parameters[] = {block.scaled.data()};
+    if (!cost->Evaluate(parameters, m.residual_buffer.data(), nullptr)) return result;
+  }
+
+  ceres::Solver::Options solver_options;
+  solver_options.minimizer_type = ceres::TRUST_REGION;
+  solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+  solver_options.max_num_iterations = m.options.max_iterations;
+  solver_options.function_tolerance = m.options.function_tolerance;
+  solver_options.gradient_tolerance = m.options.gradient_tolerance;
+  solver_options.parameter_tolerance = m.options.parameter_tolerance;
+  solver_options.num_threads = m.options.num_threads;
+  solver_options.logging_type = ceres::SILENT;
+  solver_options.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary summary;
+  ceres::Solve(solver_options, &problem, &summary);
+  LogDebug("fit: {}", summary.BriefReport());
+
+  if (!summary.IsSolutionUsable()) {
+    result.status = FitStatus::kNotConverged;
+    return result;
+  }
+  block.ToFull(block.scaled.data());
+  result.params = block.full;
+  result.status =
+      summary.termination_type == ceres::CONVERGENCE ? FitStatus::kConverged : FitStatus::kNotConverged;
+  result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
+  result.final_cost = summary.final_cost;
+  result.rms_px = std::sqrt(2.0 * summary.final_cost / num_residuals);
+
+  // Position covariance from the final Jacobian (scaled units: mm for the position).
+  m.jacobian_buffer.resize(size_t(num_residuals) * num_free);
+  const double* parameters[] = {block.scaled.data()};
+  double* jacobians[] = {m.jacobian_buffer.data()};
+  if (num_residuals > num_free && cost->Evaluate(parameters, m.residual_buffer.data(), jacobians)) {
+    const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jacobian(
+        m.jacobian_buffer.data(), num_residuals, num_free);
+    const Eigen::Map<const Eigen::VectorXd> residuals(m.residual_buffer.data(), num_residuals);
+    const Eigen::MatrixXd information = jacobian.transpose() * jacobian;
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
+    if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0) {
+      const double variance = residuals.squaredNorm() / (num_residuals - num_free);
+      const Eigen::MatrixXd covariance = variance * ldlt.solve(Eigen::MatrixXd::Identity(num_free, num_free));
+      result.position_covariance = covariance.topLeftCorner<3, 3>();
+    }
+  }
+  return result;
+}
+
+FitResult FitFrame(const FishRig& rig, const ContourExtractor& extractor, const std::vector<ViewObservation>& views,
+                   const std::vector<double>& start_params, const FitOptions& options) {
+  FrameFitter fitter(rig, extractor, options);
+  return fitter.Fit(views, start_params);
+}
+
+}  // namespace fishmocap

@@ -1,0 +1,137 @@
+// Levenberg–Marquardt fit of one fish's pose parameters to the observed
+// contours of one frame in one or more refractive views (reference sections
+// 4.3–4.4; DESIGN.md pipeline steps 5–6).
+//
+// The solver (Ceres, wrapped here only) works on SCALED parameters so that its
+// trust region is a sensible ball: one unit is
+//   - 1 mm of root position,
+//   - 1 mm / L radians of yaw, pitch, roll and every bend value,
+//   - 1 mm / L of every scale factor,
+// with L the fish's body length (the rig's rest extent along body x times the
+// start's scale_x): a unit rotation moves the snout about 1 mm. The root
+// position is bounded to the water volume (the first view's interface); bend
+// values and scale factors are bounded by FitOptions.
+//
+// Methods:
+//   FitMethod::kFast. Exact Jacobians: ContourResidual with
+//     Association::kPointToSegment, the association held fixed within one
+//     evaluation, d pixel / d params from the model contour.
+//   FitMethod::kPaper. The reference as published: central differences of
+//     the whole residual vector (its eq. 9; Ceres' numeric differentiation
+//     with CENTRAL) and brute-force point-to-sample nearest neighbours (eq. 7).
+//     Combine it with RefractionMethod::kPaper for the reference's
+//     per-point iterative refraction.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "fishmocap/camera/refractive_camera.h"
+#include "fishmocap/fit/contour_residual.h"
+#include "fishmocap/model/fish_rig.h"
+#include "fishmocap/silhouette/model_contour.h"
+
+namespace fishmocap {
+
+enum class FitMethod { kFast, kPaper };
+// Parses "fast" or "paper"; throws fishmocap::Error otherwise.
+FitMethod ParseFitMethod(const std::string& name);
+const char* FitMethodName(FitMethod method);
+
+struct FitOptions {
+  FitMethod method = FitMethod::kFast;
+  // Camera model of the model contour during the fit. kPaper needs
+  // FitMethod::kPaper (it has no derivatives); kNone is the reference's
+  // "without compensation".
+  RefractionMethod refraction = RefractionMethod::kExact;
+
+  // Free parameters; the others keep their start values. The root position
+  // is always free.
+  bool fit_yaw = true;
+  bool fit_pitch = true;
+  bool fit_roll = false;
+  bool fit_bend = true;           // all K lateral bend values of the rig
+  bool fit_dorsoventral = false;  // all M dorso-ventral values of the rig
+  bool fit_scale = false;         // the three scale factors (size estimation only)
+
+  // Bounds: every free lateral and dorso-ventral bend value stays in
+  // [−bend_limit, bend_limit] radians (> 0; without them a weakly observed
+  // joint near the tail tip can turn by whole revolutions), and every free
+  // scale factor in [scale_min, scale_max] (0 < scale_min < scale_max).
+  double bend_limit = 1.5;
+  double scale_min = 0.5;
+  double scale_max = 2.0;
+
+  // Solver limits and tolerances (Ceres' meaning, in scaled units).
+  int max_iterations = 50;            // >= 1
+  double function_tolerance = 1e-4;   // relative change of the cost, > 0
+  double gradient_tolerance = 1e-10;  // > 0
+  double parameter_tolerance = 1e-5;  // relative step size, > 0
+  // Relative step of the central differences of FitMethod::kPaper, > 0.
+  double numeric_relative_step = 1e-6;
+  // Threads of the linear algebra, >= 1; results do not depend on it.
+  int num_threads = 1;
+
+  // Comparator: robust loss, per-view weights, grid.
+  ComparatorOptions comparator;
+  // Largest spacing of model contour samples, pixels (> 0).
+  double contour_spacing_px = 1.0;
+  // Mesh groups of the model contour; empty = the model's enabled groups.
+  std::vector<std::string> groups;
+
+  // Throws fishmocap::Error for invalid values.
+  void Check() const;
+};
+
+enum class FitStatus {
+  kConverged,     // a Ceres convergence criterion was met
+  kNotConverged,  // iteration limit, or the solver failed (params = best found or the start)
+  kNoSilhouette,  // no view has observed points, or the start shows no model contour in a
+                  // view that has some (params = the start)
+};
+// "converged", "not_converged", "no_silhouette".
+const char* FitStatusName(FitStatus status);
+
+struct FitResult {
+  FitStatus status = FitStatus::kNoSilhouette;
+  std::vector<double> params;  // all rig parameters, PoseLayout order, SI units
+  double rms_px = 0.0;         // sqrt(mean of the squared residuals) after loss and weights, pixels
+  int iterations = 0;          // LM iterations taken
+  double final_cost = 0.0;     // ½ Σ r̃², pixels²
+  int num_residuals = 0;       // observed points used (twice that with the symmetric term)
+  // Covariance of the root position, world frame, mm²: σ² (JᵀJ)⁻¹ over the
+  // free parameters at the solution (J the final Jacobian, scaled units),
+  // with σ² = Σ r̃² / (N − F). Zero when it cannot be computed.
+  Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();
+  std::string BriefReport() const;
+};
+
+// Fits the pose of one fish. Keeps buffers across frames (not thread-safe;
+// one fitter per thread). rig and extractor (built from the same model) must
+// outlive it.
+class FrameFitter {
+ public:
+  // Throws fishmocap::Error for invalid options.
+  FrameFitter(const FishRig& rig, const ContourExtractor& extractor, const FitOptions& options);
+  ~FrameFitter();
+  FrameFitter(const FrameFitter&) = delete;
+  FrameFitter& operator=(const FrameFitter&) = delete;
+
+  // Fits from start_params (rig.layout().Size() values) to the observed
+  // contour points of each view. A start outside the water is moved to its
+  // nearest point inside (and free bends and scales into their bounds). Throws fishmocap::Error for a wrong parameter count
+  // or null cameras; expected failures come back in FitResult::status.
+  FitResult Fit(const std::vector<ViewObservation>& views, const std::vector<double>& start_params);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// One-shot FrameFitter(rig, extractor, options).Fit(views, start_params).
+FitResult FitFrame(const FishRig& rig, const ContourExtractor& extractor, const std::vector<ViewObservation>& views,
+                   const std::vector<double>& start_params, const FitOptions& options = {});
+
+}  // namespace fishmocap

@@ -1,0 +1,364 @@
+// Tests of the comparator and the frame fit against independent
+// computations: central differences of re-skinned, re-projected points for
+// the Jacobian, and ray-traced masks (synth) for recovery.
+#include "fishmocap/fit/fit_frame.h"
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+
+#include <gtest/gtest.h>
+
+#include "fishmocap/fit/contour_residual.h"
+#include "fishmocap/fit/observed_contour.h"
+#include "fishmocap/model/species.h"
+#include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/synth/mask_renderer.h"
+#include "fishmocap/synth/swim_motion.h"
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kDegree = kPi / 180.0;
+
+// One synthetic frame of the paper-dataset-1-small preset: the female molly on
+// its full joint chain at a swimming pose, ray-traced masks of both cameras
+// (640×360) and their observed contours.
+struct SyntheticFrame {
+  Scene scene;
+  FishModel model;
+  std::unique_ptr<FishRig> rig;
+  std::unique_ptr<ContourExtractor> extractor;
+  std::vector<RefractiveCamera> cameras;
+  FishPose pose;
+  std::vector<double> params;
+  std::vector<std::vector<Eigen::Vector2d>> observed;  // per camera
+
+  std::vector<ViewObservation> Views() const {
+    std::vector<ViewObservation> views;
+    for (size_t c = 0; c < cameras.size(); ++c) views.push_back({&cameras[c], observed[c]});
+    return views;
+  }
+};
+
+const SyntheticFrame& Frame() {
+  static const SyntheticFrame* frame = [] {
+    auto* f = new SyntheticFrame;
+    const DatasetPreset& preset = FindDatasetPreset("paper-dataset-1-small");
+    f->scene = PresetScene(preset);
+    f->model = MakeSpeciesModel("sailfin_molly_female");
+    RigOptions rig_options;
+    rig_options.num_bend = int(FishRig(f->model).chain().size()) - 1;
+    f->rig = std::make_unique<FishRig>(f->model, rig_options);
+    f->extractor = std::make_unique<ContourExtractor>(f->model);
+    const std::array<Eigen::Vector3d, 2> bounds = f->model.Bounds();
+    const double scale = preset.fish_length / (bounds[1].x() - bounds[0].x());
+    SwimOptions swim;
+    swim.frame_rate = preset.frame_rate;
+    swim.seed = 3;
+    const std::vector<FishMotion> motion =
+        GenerateSwimming(*f->rig, Eigen::Vector3d::Constant(scale), f->scene.tank, 1, 20, swim);
+    f->pose = motion[0].poses[15];
+    f->params = f->rig->layout().Pack(f->pose);
+
+    TriangleMesh mesh;
+    f->rig->PoseVertices(f->pose, &mesh.vertices);
+    for (const MeshGroup& group : f->model.groups) {
+      mesh.triangles.insert(mesh.triangles.end(), group.triangles.begin(), group.triangles.end());
+    }
+    MeshIntersector intersector;
+    intersector.SetMeshes({mesh});
+    const TankMedia media(f->scene.tank);
+    for (int c = 0; c < int(f->scene.cameras.size()); ++c) {
+      f->cameras.push_back(f->scene.MakeRefractiveCamera(c));
+      const RenderedMasks masks = RenderMasks(media, f->scene.cameras[c], intersector, MaskRenderOptions{});
+      std::vector<uint8_t> binary(masks.fish_id.size());
+      for (size_t i = 0; i < binary.size(); ++i) binary[i] = masks.fish_id[i] != 0 ? 255 : 0;
+      f->observed.push_back(AllContourPoints(ExtractObservedContours(binary.data(), masks.width, masks.height)));
+    }
+    return f;
+  }();
+  return *frame;
+}
+
+// The start of the recovery tests: about 3 mm, 10° and a quarter of the
+// bending off the ground truth.
+std::vector<double> PerturbedStart(const SyntheticFrame& frame) {
+  std::vector<double> start = frame.params;
+  start[PoseLayout::kX] += 0.002;
+  start[PoseLayout::kY] -= 0.0015;
+  start[PoseLayout::kZ] += 0.0015;
+  start[PoseLayout::kYaw] += 10.0 * kDegree;
+  start[PoseLayout::kPitch] -= 7.0 * kDegree;
+  for (int k = 0; k < frame.rig->layout().num_bend; ++k) start[PoseLayout::kBend + k] *= 0.75;
+  return start;
+}
+
+struct PoseError {
+  double position_mm, yaw_deg, pitch_deg;
+  double mean_joint_mm, tail_tip_mm;  // world positions of the skeleton joints
+};
+
+PoseError Error(const SyntheticFrame& frame, const std::vector<double>& params) {
+  PoseError error;
+  error.position_mm = 1e3 * (Eigen::Vector3d(params.data()) - Eigen::Vector3d(frame.params.data())).norm();
+  error.yaw_deg = std::abs(params[PoseLayout::kYaw] - frame.params[PoseLayout::kYaw]) / kDegree;
+  error.pitch_deg = std::abs(params[PoseLayout::kPitch] - frame.params[PoseLayout::kPitch]) / kDegree;
+  const std::vector<Eigen::Vector3d> truth = frame.rig->JointPositions(frame.pose);
+  const std::vector<Eigen::Vector3d> fitted = frame.rig->JointPositions(frame.rig->layout().Unpack(params));
+  error.mean_joint_mm = 0.0;
+  for (size_t j = 0; j < truth.size(); ++j) error.mean_joint_mm += 1e3 * (truth[j] - fitted[j]).norm() / truth.size();
+  const int tip = frame.rig->chain().back();
+  error.tail_tip_mm = 1e3 * (truth[tip] - fitted[tip]).norm();
+  return error;
+}
+
+void Report(const char* name, const SyntheticFrame& frame, const FitResult& result) {
+  const PoseError e = Error(frame, result.params);
+  std::printf("[ figures ] %s: position error %.3f mm, yaw %.3f deg, pitch %.3f deg, mean joint %.3f mm, "
+              "tail tip %.3f mm; %s; position sigma (%.3f, %.3f, %.3f) mm\n",
+              name, e.position_mm, e.yaw_deg, e.pitch_deg, e.mean_joint_mm, e.tail_tip_mm,
+              result.BriefReport().c_str(),
+              std::sqrt(result.position_covariance(0, 0)), std::sqrt(result.position_covariance(1, 1)),
+              std::sqrt(result.position_covariance(2, 2)));
+}
+
+TEST(FitFrame, Nominal) {
+  const SyntheticFrame& frame = Frame();
+  ASSERT_GT(frame.observed[0].size(), 50u);
+  ASSERT_GT(frame.observed[1].size(), 50u);
+  FitOptions options;
+  const FitResult result = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  Report("exact refraction, fast", frame, result);
+  EXPECT_EQ(result.status, FitStatus::kConverged);
+  const PoseError e = Error(frame, result.params);
+  EXPECT_LT(e.position_mm, 0.5);
+  EXPECT_LT(e.yaw_deg, 1.0);
+  EXPECT_LT(e.pitch_deg, 1.0);
+  EXPECT_LT(result.rms_px, 0.5);
+  EXPECT_GT(result.position_covariance.trace(), 0.0);
+}
+
+TEST(FitFrame, WithoutRefractionIsClearlyWorse) {
+  const SyntheticFrame& frame = Frame();
+  FitOptions options;
+  const FitResult exact = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  options.refraction = RefractionMethod::kNone;
+  const FitResult none = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  Report("exact refraction", frame, exact);
+  Report("no refraction", frame, none);
+  const double exact_error = Error(frame, exact.params).position_mm;
+  const double none_error = Error(frame, none.params).position_mm;
+  EXPECT_GT(none_error, 1.0);
+  EXPECT_GT(none_error, 5.0 * exact_error);
+}
+
+TEST(FitFrame, PaperMethodAgreesWithFast) {
+  const SyntheticFrame& frame = Frame();
+  FitOptions options;
+  const FitResult fast = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  options.method = FitMethod::kPaper;
+  const FitResult paper = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  options.refraction = RefractionMethod::kPaper;
+  const FitResult paper_refraction =
+      FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  Report("fast, exact refraction", frame, fast);
+  Report("paper method, exact refraction", frame, paper);
+  Report("paper method, paper refraction", frame, paper_refraction);
+  const double difference_mm =
+      1e3 * (Eigen::Vector3d(fast.params.data()) - Eigen::Vector3d(paper.params.data())).norm();
+  std::printf("[ figures ] fast vs paper (exact refraction): position difference %.3f mm\n", difference_mm);
+  EXPECT_LT(difference_mm, 0.5);
+  EXPECT_LT(std::abs(fast.params[PoseLayout::kYaw] - paper.params[PoseLayout::kYaw]), 1.0 * kDegree);
+  EXPECT_LT(std::abs(fast.params[PoseLayout::kPitch] - paper.params[PoseLayout::kPitch]), 1.0 * kDegree);
+  EXPECT_LT(Error(frame, paper.params).position_mm, 1.0);
+}
+
+TEST(FitFrame, SymmetricTermAndRobustLoss) {
+  const SyntheticFrame& frame = Frame();
+  FitOptions options;
+  options.comparator.symmetric_weight = 1.0;
+  options.comparator.loss = RobustLoss::kCauchy;
+  options.comparator.loss_scale_px = 1.0;
+  const FitResult result = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  Report("exact refraction, symmetric term, Cauchy 1 px", frame, result);
+  EXPECT_EQ(result.num_residuals, 2 * int(frame.observed[0].size() + frame.observed[1].size()));
+  // Looser than without the term: in the top view a fin seen edge-on is a
+  // thin spike of model contour that the binary mask does not show.
+  const PoseError e = Error(frame, result.params);
+  EXPECT_LT(e.position_mm, 0.5);
+  EXPECT_LT(e.yaw_deg, 2.0);
+  EXPECT_LT(e.pitch_deg, 2.0);
+}
+
+TEST(FitFrame, NoSilhouette) {
+  const SyntheticFrame& frame = Frame();
+  std::vector<ViewObservation> views = frame.Views();
+  for (ViewObservation& view : views) view.points.clear();
+  const FitResult result = FitFrame(*frame.rig, *frame.extractor, views, frame.params);
+  EXPECT_EQ(result.status, FitStatus::kNoSilhouette);
+  EXPECT_EQ(result.params, frame.params);
+}
+
+TEST(FitOptions, InvalidOptionsThrow) {
+  FitOptions options;
+  options.refraction = RefractionMethod::kPaper;
+  EXPECT_THROW(options.Check(), fishmocap::Error);
+  options = FitOptions{};
+  options.max_iterations = 0;
+  EXPECT_THROW(options.Check(), fishmocap::Error);
+  options = FitOptions{};
+  options.comparator.loss_scale_px = -1.0;
+  EXPECT_THROW(options.Check(), fishmocap::Error);
+}
+
+// The residual of one observed point with its association (segment, λ, n)
+// held fixed, recomputed independently: re-skin the model, re-project the two
+// 3-D sample points exactly.
+double FixedAssociationResidual(const SyntheticFrame& frame, int view, const Eigen::Vector2d& q,
+                                const PointMatch& match, const ModelContour& contour,
+                                const std::vector<double>& params) {
+  std::vector<Eigen::Vector3d> vertices;
+  frame.rig->PoseVertices(frame.rig->layout().Unpack(params), &vertices);
+  auto pixel = [&](int s) {
+    const ContourSample& sample = contour.samples[s];
+    const Eigen::Vector3d point = (1.0 - sample.t) * vertices[sample.vertex_a] + sample.t * vertices[sample.vertex_b];
+    Eigen::Vector2d result;
+    EXPECT_EQ(frame.cameras[view].Project(point, RefractionMethod::kExact, &result), Visibility::kOk);
+    return result;
+  };
+  const Eigen::Vector2d nearest = (1.0 - match.lambda) * pixel(match.sample_a) + match.lambda * pixel(match.sample_b);
+  return match.normal.dot(q - nearest);
+}
+
+// Checks every 7th row of the residual's Jacobian against central
+// differences of the fixed-association residual; returns the number of
+// entries checked and prints the worst relative error.
+int CheckJacobian(const SyntheticFrame& frame, const ComparatorOptions& comparator, const char* name) {
+  ContourResidual residual({FishModelRef{frame.rig.get(), frame.extractor.get()}}, comparator, ContourOptions{},
+                           Association::kPointToSegment);
+  residual.SetViews(frame.Views());
+  // Away from the ground truth, so that residuals are not all near zero.
+  std::vector<double> params = frame.params;
+  params[PoseLayout::kX] += 0.0004;
+  params[PoseLayout::kYaw] += 2.0 * kDegree;
+  params[PoseLayout::kBend + 1] += 0.05;
+  const int num_params = residual.num_params(0);
+  const int num_residuals = residual.num_residuals();
+  std::vector<double> residuals(num_residuals), jacobian(size_t(num_residuals) * num_params);
+  const double* parameter_blocks[] = {params.data()};
+  double* jacobian_blocks[] = {jacobian.data()};
+  EXPECT_TRUE(residual.Evaluate(parameter_blocks, residuals.data(), jacobian_blocks));
+  const bool symmetric = comparator.symmetric_weight > 0.0;
+  const double sqrt_weight = std::sqrt(comparator.symmetric_weight);
+  int checked = 0;
+  double worst = 0.0;
+  int row = 0;
+  for (int v = 0; v < residual.num_views(); ++v) {
+    const int num_points = int(frame.observed[v].size());
+    for (int i = 0; i < num_points * (symmetric ? 2 : 1); ++i, ++row) {
+      if (i % 7 != 0) continue;  // a spread subset keeps the test fast
+      // Observed to model: n · (q − p); model to observed: n · (p − q).
+      const bool model_to_observed = i >= num_points;
+      const PointMatch& match = model_to_observed ? residual.symmetric_match(v, i - num_points) : residual.match(v, i);
+      const double factor = model_to_observed ? -sqrt_weight : 1.0;
+      const Eigen::Vector2d& q = frame.observed[v][model_to_observed ? match.observed : i];
+      const ModelContour& contour = residual.contour(v, match.fish);
+      EXPECT_NEAR(factor * FixedAssociationResidual(frame, v, q, match, contour, params), residuals[row], 1e-6);
+      for (int p = 0; p < num_params; ++p) {
+        const double step = 1e-6;  // metres, radians or unitless scale
+        std::vector<double> plus = params, minus = params;
+        plus[p] += step;
+        minus[p] -= step;
+        const double numeric = factor *
+                               (FixedAssociationResidual(frame, v, q, match, contour, plus) -
+                                FixedAssociationResidual(frame, v, q, match, contour, minus)) /
+                               (2.0 * step);
+        const double analytic = jacobian[size_t(row) * num_params + p];
+        const double tolerance = 1e-4 * std::max(1.0, std::abs(numeric)) + (p < 3 ? 1e-2 : 1e-5);
+        EXPECT_NEAR(analytic, numeric, tolerance) << name << " view " << v << " row " << i << " param " << p;
+        worst = std::max(worst, std::abs(analytic - numeric) / std::max(1.0, std::abs(numeric)));
+        ++checked;
+      }
+    }
+  }
+  std::printf("[ figures ] %s Jacobian vs central differences: %d entries, worst relative error %.2e\n", name,
+              checked, worst);
+  return checked;
+}
+
+TEST(ContourResidual, JacobianMatchesCentralDifferences) {
+  EXPECT_GT(CheckJacobian(Frame(), ComparatorOptions{}, "residual"), 100);
+}
+
+TEST(ContourResidual, SymmetricTermJacobianMatchesCentralDifferences) {
+  ComparatorOptions comparator;
+  comparator.symmetric_weight = 0.5;
+  EXPECT_GT(CheckJacobian(Frame(), comparator, "symmetric residual"), 200);
+}
+
+TEST(ContourResidual, RobustLossAndViewWeights) {
+  const SyntheticFrame& frame = Frame();
+  std::vector<double> params = frame.params;
+  params[PoseLayout::kY] += 0.001;
+  const double* parameter_blocks[] = {params.data()};
+  ComparatorOptions plain;
+  ContourResidual reference({FishModelRef{frame.rig.get(), frame.extractor.get()}}, plain, ContourOptions{},
+                            Association::kPointToSegment);
+  reference.SetViews(frame.Views());
+  std::vector<double> r(reference.num_residuals());
+  ASSERT_TRUE(reference.Evaluate(parameter_blocks, r.data(), nullptr));
+
+  ComparatorOptions robust;
+  robust.loss = RobustLoss::kCauchy;
+  robust.loss_scale_px = 1.5;
+  robust.view_weights = {0.25, 4.0};
+  ContourResidual weighted({FishModelRef{frame.rig.get(), frame.extractor.get()}}, robust, ContourOptions{},
+                           Association::kPointToSegment);
+  weighted.SetViews(frame.Views());
+  std::vector<double> rw(weighted.num_residuals());
+  ASSERT_TRUE(weighted.Evaluate(parameter_blocks, rw.data(), nullptr));
+  const double a = robust.loss_scale_px;
+  for (size_t i = 0; i < r.size(); ++i) {
+    const double weight = i < frame.observed[0].size() ? 0.25 : 4.0;
+    EXPECT_NEAR(rw[i] * rw[i], weight * a * a * std::log(1.0 + r[i] * r[i] / (a * a)), 1e-9);
+  }
+}
+
+TEST(ContourResidual, GridAgreesWithBruteForceSegments) {
+  const SyntheticFrame& frame = Frame();
+  ContourResidual residual({FishModelRef{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{},
+                           ContourOptions{}, Association::kPointToSegment);
+  std::vector<ViewObservation> views = frame.Views();
+  // Points far from the fish too.
+  views[0].points.push_back({5.0, 7.0});
+  views[0].points.push_back({630.0, 350.0});
+  residual.SetViews(views);
+  std::vector<double> r(residual.num_residuals());
+  const double* parameter_blocks[] = {frame.params.data()};
+  ASSERT_TRUE(residual.Evaluate(parameter_blocks, r.data(), nullptr));
+  for (int v = 0; v < residual.num_views(); ++v) {
+    const ModelContour& contour = residual.contour(v, 0);
+    for (int i = 0; i < int(views[v].points.size()); ++i) {
+      const Eigen::Vector2d& q = views[v].points[i];
+      double best = std::numeric_limits<double>::infinity();
+      for (const ContourPolyline& line : contour.polylines) {
+        const int n = line.end - line.begin;
+        for (int k = 0; k < n; ++k) {
+          if (k + 1 == n && !line.closed && n > 1) break;
+          const Eigen::Vector2d& a = contour.samples[line.begin + k].pixel;
+          const Eigen::Vector2d& b = contour.samples[line.begin + (k + 1) % n].pixel;
+          const Eigen::Vector2d d = b - a;
+          const double t = d.squaredNorm() > 0 ? std::clamp((q - a).dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
+          best = std::min(best, (q - a - t * d).norm());
+        }
+      }
+      EXPECT_NEAR(residual.match(v, i).distance, best, 1e-9) << "view " << v << " point " << i;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace fishmocap

@@ -1,0 +1,36 @@
+#include "fishmocap/imaging/draw.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+
+void DrawPolyline(const std::vector<Eigen::Vector2d>& points, bool closed, const Rgb& color, double width,
+                  Image8* image) {
+  FISHMOCAP_CHECK(image->channels == 3) << "an RGB image";
+  if (points.size() < 2) return;
+  constexpr int kShift = 4;  // sub-pixel bits
+  std::vector<cv::Point> fixed;
+  for (const Eigen::Vector2d& p : points) {
+    fixed.emplace_back(cvRound(p.x() * (1 << kShift)), cvRound(p.y() * (1 << kShift)));
+  }
+  cv::Mat wrapped(image->height, image->width, CV_8UC3, image->data.data());
+  cv::polylines(wrapped, std::vector<std::vector<cv::Point>>{fixed}, closed, cv::Scalar(color[0], color[1], color[2]),
+                std::max(1, static_cast<int>(std::lround(width))), cv::LINE_AA, kShift);
+}
+
+void TintCoverage(const std::vector<uint8_t>& coverage, const Rgb& color, double opacity, Image8* image) {
+  FISHMOCAP_CHECK(image->channels == 3 && coverage.size() == static_cast<size_t>(image->width) * image->height)
+      << "an RGB image and a coverage image of its size";
+  for (size_t i = 0; i < coverage.size(); ++i) {
+    if (coverage[i] == 0) continue;
+    const double alpha = opacity * coverage[i] / 255.0;
+    for (int c = 0; c < 3; ++c) {
+      uint8_t& value = image->data[3 * i + c];
+      value = static_cast<uint8_t>(std::lround((1 - alpha) * value + alpha * color[c]));
+    }
+  }
+}
+
+}  // namespace fishmocap

@@ -1,0 +1,25 @@
+// Drawing on 8-bit images (OpenCV wrapped here): contours and tinted masks
+// for overlays and the render command.
+#pragma once
+
+#include <array>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "fishmocap/imaging/image_io.h"
+
+namespace fishmocap {
+
+using Rgb = std::array<uint8_t, 3>;
+
+// Draws an anti-aliased polyline (pixel coordinates, OpenCV convention, sub-
+// pixel accurate) of the given width in pixels on an RGB image.
+void DrawPolyline(const std::vector<Eigen::Vector2d>& points, bool closed, const Rgb& color, double width,
+                  Image8* image);
+
+// Blends `color` into the RGB image where the coverage image (same size, 0 …
+// 255) is positive, in proportion to coverage × opacity (0 … 1).
+void TintCoverage(const std::vector<uint8_t>& coverage, const Rgb& color, double opacity, Image8* image);
+
+}  // namespace fishmocap
