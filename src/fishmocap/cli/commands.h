@@ -13,6 +13,8 @@ void AddSceneCommands(CLI::App& app);  // scene check, project
 void AddSynthCommand(CLI::App& app);
 void AddEvaluateCommand(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
+void AddTrackCommand(CLI::App& app);
+void AddExportCommands(CLI::App& app);  // export gltf|bvh|kinematics, view
 void AddModelCommands(CLI::App& app);  // model info, model export
 
 }  // namespace fishmocap::cli

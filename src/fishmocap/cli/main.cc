@@ -25,6 +25,8 @@ int main(int argc, char** argv) {
   fishmocap::cli::AddSynthCommand(app);
   fishmocap::cli::AddEvaluateCommand(app);
   fishmocap::cli::AddRenderCommand(app);
+  fishmocap::cli::AddTrackCommand(app);
+  fishmocap::cli::AddExportCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {

@@ -1,0 +1,63 @@
+// The export and view runs behind `fishmocap export …` and `fishmocap view`:
+// each reads a result folder (params.csv, joints.csv; result_folder.h) and
+// writes one file. The CLI only fills these structs.
+//
+// Model: `model` is a glTF file or a built-in species name; empty = the
+// folder's model.glb or ../model.glb (FindResultModel). Scene: likewise
+// scene.json or ../scene.json (FindResultScene). Every run throws
+// fishmocap::Error for a missing input or option, with a message that says
+// what to give.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include "fishmocap/io/kinematics.h"
+
+namespace fishmocap {
+
+// `export gltf`: gltf_animation.h.
+struct ExportGltfRun {
+  std::filesystem::path result_dir;
+  std::filesystem::path output;  // .glb or .gltf
+  std::string model;             // the fitted model; empty = the folder's
+  std::string retarget;          // another model with the same joint names to carry the motion; empty = none
+  double fps = 57.0;             // frames per second of the video
+};
+void RunExportGltf(const ExportGltfRun& run);
+
+// `export bvh`: bvh_writer.h, one fish.
+struct ExportBvhRun {
+  std::filesystem::path result_dir;
+  std::filesystem::path output;  // .bvh
+  std::string model;             // empty = the folder's
+  int fish = -1;                 // fish id; −1 = the lowest id in params.csv
+  double fps = 57.0;
+};
+void RunExportBvh(const ExportBvhRun& run);
+
+// `export kinematics`: kinematics.h, every fish, from joints.csv. The chain
+// is the model's (root to tail end) when a model is given or found, else
+// the joints in their joints.csv order.
+struct ExportKinematicsRun {
+  std::filesystem::path result_dir;
+  std::filesystem::path output;  // .csv
+  std::string model;             // empty = the folder's, when there is one
+  KinematicsOptions kinematics;
+};
+void RunExportKinematics(const ExportKinematicsRun& run);
+
+// `view`: viewer_page.h. The skeleton's bones come from the model when one
+// is given or found, else a chain in joints.csv order.
+struct ViewRun {
+  std::filesystem::path result_dir;
+  std::filesystem::path output;  // .html
+  std::filesystem::path scene;   // empty = the folder's
+  std::string model;             // empty = the folder's, when there is one
+  std::filesystem::path gt_dir;  // a folder with params.csv and joints.csv drawn as ghosts; empty = none
+  std::filesystem::path three_build_dir;  // empty = DefaultThreeBuildDir()
+  double fps = 57.0;
+};
+void RunView(const ViewRun& run);
+
+}  // namespace fishmocap

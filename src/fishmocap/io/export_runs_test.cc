@@ -1,0 +1,76 @@
+#include "fishmocap/io/export_runs.h"
+
+#include <fstream>
+
+#include <gtest/gtest.h>
+
+#include "fishmocap/io/export_test_support.h"
+#include "fishmocap/io/viewer_page.h"
+#include "fishmocap/model/fish_rig.h"
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+int CountLines(const std::filesystem::path& path) {
+  std::ifstream stream(path);
+  int lines = 0;
+  for (std::string line; std::getline(stream, line);) ++lines;
+  return lines;
+}
+
+// A dataset folder as `synth` writes it: scene.json and model.glb, and the
+// result files in gt/ (two fish, 30 frames from frame 2).
+class ResultFolder : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    std::filesystem::copy_file(testing::SourceDir() / "tests/data/valid-two-cameras.json", dir_ / "scene.json");
+    WriteGltf(MakeSpeciesModel("sailfin_molly_female"), dir_ / "model.glb");
+    const FishModel model = ReadGltf(dir_ / "model.glb");
+    const FishRig rig(model, RigOptions{int(FishRig(model).chain().size()) - 1, 0, ""});
+    std::vector<FishFrameParams> params;
+    std::vector<JointPosition> joints;
+    for (const FishTrack& track : testing::SwimTracks(model, 2, 30, 2, Eigen::Vector3d::Constant(1.1))) {
+      for (size_t f = 0; f < track.frames.size(); ++f) {
+        params.push_back({track.frames[f], track.fish, track.poses[f], 0.0, 0, "gt"});
+        const std::vector<Eigen::Vector3d> positions = rig.JointPositions(track.poses[f]);
+        for (size_t j = 0; j < positions.size(); ++j) {
+          joints.push_back({track.frames[f], track.fish, model.joints[j].name, positions[j]});
+        }
+      }
+    }
+    std::filesystem::create_directory(dir_ / "gt");
+    WriteParamsCsv(dir_ / "gt" / "params.csv", params);
+    WriteJointsCsv(dir_ / "gt" / "joints.csv", joints);
+  }
+  testing::TempDir dir_;
+};
+
+TEST_F(ResultFolder, Nominal) {
+  const std::filesystem::path result = dir_ / "gt";
+  RunExportGltf({result, dir_ / "anim.glb", "", "", 57.0});
+  EXPECT_GT(std::filesystem::file_size(dir_ / "anim.glb"), 10000u);
+  RunExportGltf({result, dir_ / "retargeted.gltf", "", "sailfin_molly_male", 57.0});
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "retargeted.gltf"));
+  RunExportBvh({result, dir_ / "anim.bvh", "", 1, 57.0});
+  EXPECT_TRUE(std::filesystem::exists(dir_ / "anim.bvh"));
+  RunExportKinematics({result, dir_ / "kinematics.csv", "", {}});
+  EXPECT_EQ(CountLines(dir_ / "kinematics.csv"), 1 + 2 * 30);
+  if (std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) {
+    RunView({result, dir_ / "view.html", "", "", result, "", 57.0});
+    EXPECT_GT(std::filesystem::file_size(dir_ / "view.html"), 1000000u);
+  }
+}
+
+TEST_F(ResultFolder, MissingInputsAreErrors) {
+  const std::filesystem::path result = dir_ / "gt";
+  EXPECT_THROW(RunExportBvh({result, dir_ / "anim.bvh", "", 7, 57.0}), Error);  // no fish 7
+  std::filesystem::remove(dir_ / "model.glb");
+  EXPECT_THROW(RunExportGltf({result, dir_ / "anim.glb", "", "", 57.0}), Error);
+  EXPECT_NO_THROW(RunExportKinematics({result, dir_ / "kinematics.csv", "", {}}));  // file order
+  std::filesystem::remove(dir_ / "scene.json");
+  EXPECT_THROW(RunView({result, dir_ / "view.html", "", "", "", "", 57.0}), Error);
+}
+
+}  // namespace
+}  // namespace fishmocap

@@ -1,0 +1,159 @@
+#include "fishmocap/io/viewer_page.h"
+
+#include <fstream>
+#include <iostream>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "fishmocap/io/export_test_support.h"
+#include "fishmocap/model/fish_rig.h"
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+std::string ReadText(const std::filesystem::path& path) {
+  std::ifstream stream(path);
+  return std::string((std::istreambuf_iterator<char>(stream)), std::istreambuf_iterator<char>());
+}
+
+// The text between `open` and the next "</script>".
+std::string ScriptAfter(const std::string& page, const std::string& open) {
+  const size_t begin = page.find(open);
+  if (begin == std::string::npos) return "";
+  const size_t start = begin + open.size();
+  return page.substr(start, page.find("</script>", start) - start);
+}
+
+ViewerOptions Options() {
+  ViewerOptions options;
+  options.three_build_dir = DefaultThreeBuildDir();
+  return options;
+}
+
+std::vector<ViewerFish> Fish(const FishModel& model, int num_fish) {
+  const FishRig rig(model, RigOptions{int(FishRig(model).chain().size()) - 1, 0, ""});
+  std::vector<ViewerFish> fish;
+  for (const FishTrack& track : testing::SwimTracks(model, num_fish, 12, 5, Eigen::Vector3d::Ones())) {
+    ViewerFish one;
+    one.params = track;
+    one.joints.fish = track.fish;
+    for (const Joint& joint : model.joints) one.joints.joint_names.push_back(joint.name);
+    one.parents = ParentsFromModel(model, one.joints.joint_names);
+    one.joints.frames = track.frames;
+    for (const FishPose& pose : track.poses) one.joints.positions.push_back(rig.JointPositions(pose));
+    fish.push_back(one);
+  }
+  return fish;
+}
+
+TEST(WriteViewerPage, Nominal) {
+  if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) GTEST_SKIP() << "three.js is not installed";
+  testing::TempDir dir;
+  const FishModel model = MakeSpeciesModel("guppy");
+  const Scene scene = ReadScene(testing::SourceDir() / "tests/data/valid-two-cameras.json");
+  WriteViewerPage(scene, Fish(model, 2), Fish(model, 1), Options(), dir / "view.html");
+  const std::string page = ReadText(dir / "view.html");
+  // Self-contained: three.js is inline and nothing is loaded from elsewhere.
+  EXPECT_NE(ScriptAfter(page, "<script id=\"three-core\" type=\"text/plain\">").find("Three.js Authors"),
+            std::string::npos);
+  EXPECT_NE(ScriptAfter(page, "<script id=\"three-module\" type=\"text/plain\">").find("WebGLRenderer"),
+            std::string::npos);
+  EXPECT_EQ(page.find(" src="), std::string::npos);
+  EXPECT_EQ(page.find(" href="), std::string::npos);
+  const nlohmann::json data =
+      nlohmann::json::parse(ScriptAfter(page, "<script id=\"fishmocap-data\" type=\"application/json\">"));
+  EXPECT_DOUBLE_EQ(data["scene"]["water_level"].get<double>(), scene.tank.water_level);
+  ASSERT_EQ(data["scene"]["cameras"].size(), 2u);
+  ASSERT_EQ(data["fish"].size(), 2u);
+  EXPECT_EQ(data["ground_truth"].size(), 1u);
+  EXPECT_EQ(data["fish"][1]["frames"][0], 5);
+  EXPECT_EQ(data["fish"][0]["parents"][1], 0);
+  EXPECT_EQ(data["fish"][0]["status"]["5"][0], "gt");
+  // The front camera's centre is at (0.13, −0.31, 0.085) m (docs/file-formats.md).
+  const std::vector<double> centre = data["scene"]["cameras"][0]["centre"];
+  EXPECT_NEAR(centre[0], 0.13, 1e-9);
+  EXPECT_NEAR(centre[1], -0.31, 1e-9);
+  EXPECT_NEAR(centre[2], 0.085, 1e-9);
+}
+
+// The page's own module script is valid JavaScript (node --check). Skipped
+// without node.
+TEST(WriteViewerPage, ScriptParses) {
+  if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) GTEST_SKIP() << "three.js is not installed";
+  if (std::system("node --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "node is not installed";
+  testing::TempDir dir;
+  const FishModel model = MakeSpeciesModel("guppy");
+  WriteViewerPage(Scene{}, Fish(model, 1), {}, Options(), dir / "view.html");
+  testing::WriteFile(dir / "page.mjs", ScriptAfter(ReadText(dir / "view.html"), "<script type=\"module\">"));
+  EXPECT_EQ(std::system(("node --check '" + (dir / "page.mjs").string() + "'").c_str()), 0);
+}
+
+// Headless Chromium (npm playwright-core driving the system's chromium) loads
+// the page with no console error, and fish 0's head is drawn where the
+// scene puts it: around the head's projection through the page's camera
+// there are fish-coloured pixels at that frame, more than when the page
+// shows a frame at which the fish is elsewhere. Skipped without node,
+// playwright-core or chromium.
+TEST(WriteViewerPage, LoadsInHeadlessChromium) {
+  if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) GTEST_SKIP() << "three.js is not installed";
+  testing::TempDir dir;
+  const FishModel model = MakeSpeciesModel("sailfin_molly_female");
+  const Scene scene = ReadScene(testing::SourceDir() / "tests/data/valid-two-cameras.json");
+  std::vector<ViewerFish> fish = Fish(model, 2);
+  // Fish 0 jumps 4 cm along +x from its fifth frame on, so its first and last frames put the head apart.
+  const int jump_index = 4;
+  for (size_t f = jump_index; f < fish[0].joints.positions.size(); ++f) {
+    for (Eigen::Vector3d& joint : fish[0].joints.positions[f]) joint.x() += 0.04;
+  }
+  WriteViewerPage(scene, fish, {}, Options(), dir / "view.html");
+  const int frame = fish[0].joints.frames[0];
+  const Eigen::Vector3d head = fish[0].joints.positions[0][0];
+  const nlohmann::json request = {{"page", (dir / "view.html").string()},
+                                  {"point", {head.x(), head.y(), head.z()}},
+                                  {"frame", frame},
+                                  {"other_frame", fish[0].joints.frames.back()},
+                                  {"screenshot", (dir / "view.png").string()}};
+  testing::WriteFile(dir / "request.json", request.dump());
+  const std::optional<int> status = testing::RunNodeScript(
+      "src/fishmocap/io/view_page_chromium.mjs",
+      "'" + (dir / "request.json").string() + "' '" + (dir / "result.json").string() + "'", dir / "log.txt");
+  if (!status) GTEST_SKIP() << "node, playwright-core or chromium is not installed";
+  ASSERT_EQ(*status, 0) << ReadText(dir / "log.txt");
+  const nlohmann::json result = nlohmann::json::parse(ReadText(dir / "result.json"));
+  std::cout << "chromium: " << result.dump() << "\n";
+  if (const char* keep = std::getenv("FISHMOCAP_KEEP_SCREENSHOT")) {
+    std::filesystem::copy_file(dir / "view.png", keep, std::filesystem::copy_options::overwrite_existing);
+  }
+  EXPECT_TRUE(result["errors"].empty()) << result["errors"].dump();
+  const double u = result["pixel"][0], v = result["pixel"][1];
+  EXPECT_GT(u, 0.0);
+  EXPECT_LT(u, result["size"][0].get<double>());
+  EXPECT_GT(v, 0.0);
+  EXPECT_LT(v, result["size"][1].get<double>());
+  EXPECT_GE(result["near"][0].get<int>(), 20);
+  EXPECT_GE(result["near"][0].get<int>(), result["near"][1].get<int>() + 10);
+}
+
+TEST(WriteViewerPage, RejectsBadInput) {
+  testing::TempDir dir;
+  const FishModel model = MakeSpeciesModel("guppy");
+  ViewerOptions options;
+  options.three_build_dir = dir.path();
+  EXPECT_THROW(WriteViewerPage(Scene{}, Fish(model, 1), {}, options, dir / "view.html"), Error);
+  if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) return;
+  EXPECT_THROW(WriteViewerPage(Scene{}, {}, {}, Options(), dir / "view.html"), Error);
+  ViewerOptions bad_fps = Options();
+  bad_fps.fps = 0.0;
+  EXPECT_THROW(WriteViewerPage(Scene{}, Fish(model, 1), {}, bad_fps, dir / "view.html"), Error);
+}
+
+TEST(ParentsFromModel, MapsNamesToFileOrder) {
+  const FishModel model = MakeSpeciesModel("guppy");
+  const std::vector<std::string> names = {model.joints[2].name, model.joints[0].name, "fin", model.joints[1].name};
+  EXPECT_EQ(ParentsFromModel(model, names), (std::vector<int>{3, -1, -1, 1}));
+}
+
+}  // namespace
+}  // namespace fishmocap

@@ -1,0 +1,58 @@
+// `fishmocap track`: per-frame fits of one fish from mask sequences, with
+// initialisation, constant-velocity prediction, size estimation and optional
+// smoothing (DESIGN.md pipeline steps 5-10).
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "fishmocap/fit/fit_frame.h"
+
+namespace fishmocap {
+
+struct TrackOptions {
+  std::filesystem::path scene;
+  std::string model;  // glTF file or built-in species name
+  std::string model_forward = "+z", model_up = "+y";
+  // (camera name, folder of 8-bit mask images): one per view, matched by sorted
+  // file name; frame n is the n-th file.
+  std::vector<std::pair<std::string, std::filesystem::path>> masks;
+  FitOptions fit;               // refraction, method, comparator, solver
+  int bend_params = 1;          // K lateral bend values (1 … chain joints − 1)
+  int estimate_size = 0;        // frames of the size pre-pass; 0 = the model's size
+  bool smooth = false;          // Rauch–Tung–Striebel pass over the sequence
+  int first_frame = 0;          // frames [first_frame, last_frame) …
+  int last_frame = -1;          // … −1 = to the end
+  // A fit whose rms contour error exceeds this (pixels) is not trusted: the
+  // frame is re-initialised, and lost if that fails too.
+  double lost_rms_px = 3.0;
+  // Yaw and pitch steps of the initial orientation search (degrees).
+  double init_yaw_step_deg = 30.0;
+  double init_pitch_step_deg = 30.0;
+  // Kalman model (kalman.h): white-acceleration densities and measurement
+  // variances, SI units (m, rad, s), for position, angles and bend values.
+  double position_process_noise = 0.03, angle_process_noise = 50.0, bend_process_noise = 1500.0;
+  double position_measurement_noise = 4e-8, angle_measurement_noise = 3e-4, bend_measurement_noise = 1.2e-3;
+  double frame_rate = 57.0;     // Hz, for the filter
+  bool quiet = false;
+  void Check() const;
+};
+
+struct TrackSummary {
+  int num_frames = 0;
+  int num_ok = 0, num_reinitialised = 0, num_lost = 0, num_no_silhouette = 0;
+  double fit_seconds = 0.0;     // in fits, initialisation included
+  double read_seconds = 0.0;    // reading masks and extracting contours
+  double total_seconds = 0.0;
+  Eigen::Vector3d scale = Eigen::Vector3d::Ones();  // the scale used (estimated or 1)
+};
+
+// Runs the tracker and writes out_dir/params.csv, joints.csv and summary.json
+// (docs/file-formats.md). Throws fishmocap::Error for bad input before any
+// frame is fitted: an unknown camera, a missing or empty mask folder, a mask
+// whose size differs from its camera's.
+TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& out_dir);
+
+}  // namespace fishmocap
