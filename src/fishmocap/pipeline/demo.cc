@@ -2,39 +2,30 @@
 
 #include <algorithm>
 #include <iomanip>
+#include <numeric>
+#include <optional>
 #include <random>
 
+#include "fishmocap/pipeline/evaluate.h"
+#include "fishmocap/pipeline/synth_dataset.h"
+#include "fishmocap/pipeline/track_run.h"
+#include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/util/check.h"
 #include "fishmocap/util/timer.h"
 
 namespace fishmocap {
 namespace {
 
-SceneCamera MakeCamera(const std::string& name, const Eigen::Matrix3d& cam_from_world_rotation,
-                       const Eigen::Vector3d& center_in_world, ViewThrough view_through) {
-  SceneCamera camera;
-  camera.name = name;
-  camera.pinhole = PinholeCamera(1920, 1080, 1400.0, 1400.0, 959.5, 539.5,
-                                 {-0.05, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0});
-  const Eigen::Quaterniond rotation(cam_from_world_rotation);
-  camera.cam_from_world = Rigid3d(rotation, -(rotation * center_in_world));
-  camera.view_through = view_through;
-  return camera;
+// Mean of a list (0 when empty).
+double Summarise(const std::vector<double>& values) {
+  return values.empty() ? 0.0 : std::accumulate(values.begin(), values.end(), 0.0) / values.size();
 }
 
 }  // namespace
 
-Scene DefaultScene() {
-  Scene scene;  // Tank defaults are the reference dataset 1 tank.
-  Eigen::Matrix3d front;  // rows: camera x, y, z axes in the world frame
-  front << 1, 0, 0, 0, 0, -1, 0, 1, 0;
-  Eigen::Matrix3d top;
-  top << 1, 0, 0, 0, -1, 0, 0, 0, -1;
-  scene.cameras.push_back(MakeCamera("front", front, {0.13, -0.31, 0.085}, ViewThrough::kFront));
-  scene.cameras.push_back(MakeCamera("top", top, {0.13, 0.09, 0.60}, ViewThrough::kWaterSurface));
-  return scene;
-}
+Scene DefaultScene() { return PresetScene(FindDatasetPreset("paper-dataset-1")); }
 
-void RunDemo(std::ostream& out) {
+void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
   const Scene scene = DefaultScene();
   out << DescribeScene(scene) << "\n";
   constexpr int kPoints = 20000;
@@ -82,7 +73,51 @@ void RunDemo(std::ostream& out) {
           << std::setprecision(0) << kPoints / seconds << "\n";
     }
   }
-  out << "\nThe demo grows into the full synthesise -> capture -> evaluate run as those stages land.\n";
+  // Synthesise, capture, evaluate.
+  std::filesystem::path dir = work_dir;
+  std::optional<std::filesystem::path> temporary;
+  if (dir.empty()) {
+    std::string pattern = (std::filesystem::temp_directory_path() / "fishmocap_demo_XXXXXX").string();
+    if (mkdtemp(pattern.data()) == nullptr) FISHMOCAP_THROW("cannot create a temporary folder for the demo");
+    dir = pattern;
+    temporary = dir;
+  }
+  SynthOptions synth;
+  synth.preset = "paper-dataset-1-small";
+  synth.images = false;
+  synth.quiet = true;
+  const SynthSummary dataset = WriteSyntheticDataset(synth, dir / "dataset");
+  out << "\nSynthesised " << synth.preset << ": " << dataset.num_frames << " frames, " << dataset.num_cameras
+      << " cameras, ray-traced masks and ground truth (" << std::setprecision(1) << std::fixed << dataset.seconds
+      << " s).\nTracking it with the female molly model, 7 bend parameters:\n\n";
+  std::vector<EvaluationResult> results;
+  std::vector<double> fps;
+  for (const char* refraction : {"exact", "none"}) {
+    TrackOptions track;
+    track.scene = dir / "dataset" / "scene.json";
+    track.model = (dir / "dataset" / "model.glb").string();
+    for (const char* camera : {"front", "top"}) track.masks.emplace_back(camera, dir / "dataset" / "masks" / camera);
+    track.fit.refraction = ParseRefractionMethod(refraction);
+    track.bend_params = 7;
+    track.quiet = true;
+    const std::filesystem::path result = dir / (std::string("track_") + refraction);
+    const TrackSummary summary = RunTrack(track, result);
+    results.push_back(Evaluate(dir / "dataset", result));
+    results.back().label = std::string("refraction ") + refraction;
+    fps.push_back(summary.num_frames / std::max(summary.fit_seconds, 1e-9));
+  }
+  PrintEvaluation(results, out);
+  out << "\nfit speed (initialisation included): exact " << std::setprecision(1) << fps[0] << " frames/s, none "
+      << fps[1] << " frames/s\n";
+  const double exact = Summarise(results[0].position_mm), none = Summarise(results[1].position_mm);
+  out << "refraction compensation cuts the mean position error by " << std::setprecision(0)
+      << 100.0 * (1.0 - exact / none) << " % (" << std::setprecision(3) << none << " -> " << exact << " mm)\n";
+  if (temporary) {
+    std::error_code ignored;
+    std::filesystem::remove_all(*temporary, ignored);
+  } else {
+    out << "files in " << dir.string() << "\n";
+  }
 }
 
 }  // namespace fishmocap
