@@ -6,4 +6,13 @@ if(FISHMOCAP_BUILD_TESTS)
   add_test(NAME cli_smoke
            COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DDATA=${PROJECT_SOURCE_DIR}/tests/data
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_smoke -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cmake)
+
+  # Blender imports the glTF and BVH exports; joint positions match joints.csv
+  # to 1e-4 m (src/fishmocap/io/blender_test.sh). Skipped without `blender`.
+  foreach(format gltf bvh)
+    add_test(NAME blender_import_${format}
+             COMMAND ${PROJECT_SOURCE_DIR}/src/fishmocap/io/blender_test.sh ${format} $<TARGET_FILE:fishmocap>
+                     ${CMAKE_CURRENT_BINARY_DIR}/blender_import_${format})
+    set_tests_properties(blender_import_${format} PROPERTIES LABELS "slow;blender" SKIP_RETURN_CODE 77 TIMEOUT 300)
+  endforeach()
 endif()

@@ -20,11 +20,11 @@ void ObservedContourOptions::Check() const {
   FISHMOCAP_CHECK_GE(min_blob_area, 1) << "min_blob_area must be >= 1";
 }
 
-std::vector<ObservedBlob> ExtractObservedContours(const uint8_t* mask, int width, int height,
-                                                  const ObservedContourOptions& options) {
-  options.Check();
-  FISHMOCAP_CHECK(width > 0 && height > 0) << "mask size " << width << "×" << height;
-  FISHMOCAP_CHECK(mask != nullptr) << "null mask";
+namespace {
+
+// The labelling on a whole image (the mask's window around its foreground).
+std::vector<ObservedBlob> ExtractInImage(const uint8_t* mask, int width, int height,
+                                         const ObservedContourOptions& options) {
   const int num_pixels = width * height;
   // label >= 0: blob index; otherwise one of the classes above.
   std::vector<int> label(num_pixels);
@@ -107,6 +107,41 @@ std::vector<ObservedBlob> ExtractObservedContours(const uint8_t* mask, int width
         }
       }
     }
+  }
+  return blobs;
+}
+
+}  // namespace
+
+std::vector<ObservedBlob> ExtractObservedContours(const uint8_t* mask, int width, int height,
+                                                  const ObservedContourOptions& options) {
+  options.Check();
+  FISHMOCAP_CHECK(width > 0 && height > 0) << "mask size " << width << "×" << height;
+  FISHMOCAP_CHECK(mask != nullptr) << "null mask";
+  // Only the window around the foreground (grown by one background pixel) is
+  // labelled: everything outside it is background connected to the border.
+  int min_u = width, max_u = -1, min_v = height, max_v = -1;
+  for (int v = 0; v < height; ++v) {
+    const uint8_t* row = mask + static_cast<size_t>(v) * width;
+    for (int u = 0; u < width; ++u) {
+      if (row[u] < options.threshold) continue;
+      min_u = std::min(min_u, u), max_u = std::max(max_u, u);
+      min_v = std::min(min_v, v), max_v = std::max(max_v, v);
+    }
+  }
+  if (max_u < 0) return {};
+  const int u0 = std::max(0, min_u - 1), u1 = std::min(width - 1, max_u + 1);
+  const int v0 = std::max(0, min_v - 1), v1 = std::min(height - 1, max_v + 1);
+  const int window_width = u1 - u0 + 1, window_height = v1 - v0 + 1;
+  std::vector<uint8_t> window(static_cast<size_t>(window_width) * window_height);
+  for (int v = v0; v <= v1; ++v) {
+    std::copy(mask + static_cast<size_t>(v) * width + u0, mask + static_cast<size_t>(v) * width + u1 + 1,
+              window.begin() + static_cast<size_t>(v - v0) * window_width);
+  }
+  std::vector<ObservedBlob> blobs = ExtractInImage(window.data(), window_width, window_height, options);
+  for (ObservedBlob& blob : blobs) {
+    blob.min_u += u0, blob.max_u += u0, blob.min_v += v0, blob.max_v += v0;
+    for (Eigen::Vector2d& point : blob.points) point += Eigen::Vector2d(u0, v0);
   }
   blobs.erase(std::remove_if(blobs.begin(), blobs.end(),
                              [&](const ObservedBlob& blob) { return blob.area < options.min_blob_area; }),

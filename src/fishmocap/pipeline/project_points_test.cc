@@ -133,7 +133,7 @@ Eigen::Vector3d RandomPointInWater(const Tank& tank) {
 TEST(ProjectPointsCsv, Nominal) {
   const RefractiveCamera camera = DefaultScene().MakeRefractiveCamera(0);  // front
   // On the optical axis, which is normal to the window: the principal point.
-  const std::vector<Eigen::Vector3d> points = {{0.13, 0.09, 0.085}, {0.05, 0.02, 0.01}, {0.25, 0.17, 0.14}};
+  const std::vector<Eigen::Vector3d> points = {{0.13, 0.09, 0.075}, {0.05, 0.02, 0.01}, {0.25, 0.17, 0.14}};
   ProjectPointsSummary summary;
   const std::vector<Row> rows = Project(camera, PointsCsv(points), RefractionMethod::kExact, &summary);
   EXPECT_EQ(summary.num_points, 3);
