@@ -1,6 +1,7 @@
 #include "fishmocap/pipeline/synth_dataset.h"
 
 #include <cstdio>
+#include <fstream>
 #include <mutex>
 
 #include <tbb/parallel_for.h>
@@ -88,6 +89,17 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   }
   WriteParamsCsv(out_dir / "gt" / "params.csv", params);
   WriteJointsCsv(out_dir / "gt" / "joints.csv", joints);
+  {
+    // The generator's tail-beat frequency, for checking kinematics.
+    std::ofstream swim(out_dir / "gt" / "swim.csv");
+    swim << "frame,fish,tail_beat_hz\n";
+    for (int frame = empty_frames; frame < num_frames; ++frame) {
+      for (int fish = 0; fish < preset.num_fish; ++fish) {
+        swim << frame << ',' << fish << ',' << motions[fish].tail_beat_hz[frame - empty_frames] << '\n';
+      }
+    }
+    if (!swim) FISHMOCAP_THROW((out_dir / "gt" / "swim.csv").string() << ": cannot write");
+  }
 
   // Masks, frame by frame; each worker has its own meshes and intersector.
   const TankMedia media(scene.tank);

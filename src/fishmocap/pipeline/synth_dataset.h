@@ -30,7 +30,8 @@ struct SynthSummary {
 //   masks/<camera>/%06d.png            binary mask of all fish (0 or 255),
 //   masks_per_fish/<camera>/<fish>/%06d.png,
 //   images/<camera>/%06d.png           photo-like images (with options.images),
-//   gt/params.csv, gt/joints.csv       (docs/file-formats.md; status "gt").
+//   gt/params.csv, gt/joints.csv       (docs/file-formats.md; status "gt"),
+//   gt/swim.csv                        frame,fish,tail_beat_hz: the generator's tail-beat frequency.
 // Deterministic for a given seed. Throws fishmocap::Error on bad options or
 // when a file cannot be written.
 SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::filesystem::path& out_dir);
