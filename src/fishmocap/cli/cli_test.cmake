@@ -158,6 +158,15 @@ run(render --scene "${DATA}/valid-two-cameras.json" --model guppy --camera front
 expect_failure()
 expect_in(err "unknown key 'wobble'")
 
+# synth with video: H.264 files next to the images.
+run(-q synth --preset paper-dataset-1-small --frames 4 --video -o "${WORK}/dataset")
+expect_exit(0)
+foreach(camera front top)
+  if(NOT EXISTS "${WORK}/dataset/video/${camera}.mp4")
+    fail("synth --video wrote no video/${camera}.mp4")
+  endif()
+endforeach()
+
 # demo: exit 0 and a report.
 run(demo)
 expect_exit(0)

@@ -23,6 +23,7 @@ void AddSynthCommand(CLI::App& app) {
   synth->add_option("--frames", args->options.frames, "Total frames, including the fish-free leading ones");
   synth->add_option("--seed", args->options.seed, "Random seed");
   synth->add_flag("--no-images", args->no_images, "Write masks and ground truth only");
+  synth->add_flag("--video", args->options.video, "Also encode the images as video/<camera>.mp4 (H.264)");
   synth->add_option("--mask-supersampling", args->options.mask_supersampling, "Samples per pixel side for masks");
   synth->add_option("--threads", args->options.num_threads, "Threads");
   synth->add_option("-o,--output", args->output, "Output folder");

@@ -79,7 +79,7 @@ void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFra
     const FishPose& pose = row.pose;
     stream << row.frame << ',' << row.fish << ',' << Format(pose.root_position.x()) << ','
            << Format(pose.root_position.y()) << ',' << Format(pose.root_position.z()) << ','
-           << Format(pose.yaw * kDegrees) << ',' << Format(pose.pitch * kDegrees) << ',' << Format(pose.roll * kDegrees);
+           << Format(std::remainder(pose.yaw, 2 * M_PI) * kDegrees) << ',' << Format(pose.pitch * kDegrees) << ',' << Format(pose.roll * kDegrees);
     for (double bend : pose.bend) stream << ',' << Format(bend * kDegrees);
     stream << ',' << Format(pose.scale.x()) << ',' << Format(pose.scale.y()) << ',' << Format(pose.scale.z()) << ','
            << Format(row.rms_px) << ',' << row.iterations << ',' << row.status << '\n';

@@ -32,7 +32,8 @@ struct JointPosition {
 };
 
 // params.csv: frame,fish,x,y,z,yaw_deg,pitch_deg,roll_deg,bend_0…bend_{K-1},
-// scale_x,scale_y,scale_z,rms_px,iterations,status. Bends are in degrees.
+// scale_x,scale_y,scale_z,rms_px,iterations,status. Bends are in degrees;
+// yaw is written in [−180, 180].
 // Every row must have K bend values. Throws fishmocap::Error naming the file.
 void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFrameParams>& rows);
 // Reads params.csv; K is taken from the header. Errors name the file and line.

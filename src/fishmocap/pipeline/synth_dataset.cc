@@ -8,6 +8,7 @@
 #include <tbb/task_arena.h>
 
 #include "fishmocap/imaging/image_io.h"
+#include "fishmocap/imaging/video_io.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/species.h"
@@ -41,6 +42,7 @@ void SynthOptions::Check() const {
   FISHMOCAP_CHECK(frames == -1 || frames >= 1) << "frames must be >= 1";
   FISHMOCAP_CHECK(mask_supersampling >= 1 && mask_supersampling <= 16) << "mask supersampling must be 1 … 16";
   FISHMOCAP_CHECK(num_threads >= 1) << "threads must be >= 1";
+  FISHMOCAP_CHECK(!video || images) << "video needs the images (drop --no-images)";
 }
 
 SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::filesystem::path& out_dir) {
@@ -164,6 +166,16 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
     });
   });
   progress.Finish();
+  if (options.video) {
+    std::filesystem::create_directories(out_dir / "video", error);
+    for (const SceneCamera& camera : scene.cameras) {
+      VideoWriter writer(out_dir / "video" / (camera.name + ".mp4"), camera.pinhole.width(), camera.pinhole.height(),
+                         preset.frame_rate);
+      for (int frame = 0; frame < num_frames; ++frame) {
+        writer.Write(ReadImage(out_dir / "images" / camera.name / FrameName(frame), 3));
+      }
+    }
+  }
   return {num_frames, preset.num_fish, static_cast<int>(scene.cameras.size()), timer.ElapsedSeconds()};
 }
 

@@ -11,6 +11,7 @@ struct SynthOptions {
   int frames = -1;          // total frames including the fish-free leading ones; -1 = the preset's
   unsigned seed = 1;        // every random choice follows from it
   bool images = true;       // also photo-like images (images/<camera>/%06d.png)
+  bool video = false;       // also encode the images as video/<camera>.mp4 (H.264; needs images)
   int mask_supersampling = 1;  // samples per pixel side for the binary masks
   int num_threads = 2;      // threads over frames; the output does not depend on it
   bool quiet = false;       // no progress bar
@@ -30,6 +31,7 @@ struct SynthSummary {
 //   masks/<camera>/%06d.png            binary mask of all fish (0 or 255),
 //   masks_per_fish/<camera>/<fish>/%06d.png,
 //   images/<camera>/%06d.png           photo-like images (with options.images),
+//   video/<camera>.mp4                 the same images as H.264 video (with options.video),
 //   gt/params.csv, gt/joints.csv       (docs/file-formats.md; status "gt"),
 //   gt/swim.csv                        frame,fish,tail_beat_hz: the generator's tail-beat frequency.
 // Deterministic for a given seed. Throws fishmocap::Error on bad options or
