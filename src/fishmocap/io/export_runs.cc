@@ -120,7 +120,7 @@ void RunView(const ViewRun& run) {
   options.fps = run.fps;
   options.three_build_dir = run.three_build_dir.empty() ? DefaultThreeBuildDir() : run.three_build_dir;
   options.title = "fishmocap: " + run.result_dir.lexically_normal().string();
-  WriteViewerPage(scene, fish, ground_truth, options, run.output);
+  WriteViewerPage(scene, fish, ground_truth, options, run.output, model ? &*model : nullptr);
   LogInfo("wrote {} fish{} to {}", fish.size(), ground_truth.empty() ? "" : " with ground truth",
           run.output.string());
 }

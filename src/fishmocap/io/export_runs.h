@@ -47,8 +47,9 @@ struct ExportKinematicsRun {
 };
 void RunExportKinematics(const ExportKinematicsRun& run);
 
-// `view`: viewer_page.h. The skeleton's bones come from the model when one
-// is given or found, else a chain in joints.csv order.
+// `view`: viewer_page.h. With a model (given or found) the fish are drawn
+// as its animated skinned mesh and the skeleton's bones come from it; else
+// skeletons only, with bones as a chain in joints.csv order.
 struct ViewRun {
   std::filesystem::path result_dir;
   std::filesystem::path output;  // .html

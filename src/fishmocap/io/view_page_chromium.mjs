@@ -3,13 +3,15 @@
 //   node view_page_chromium.mjs REQUEST.json RESULT.json
 // REQUEST: {"page": "view.html", "point": [x, y, z] (world, m), "frame": F,
 //           "other_frame": G, "screenshot": "shot.png"}
-// The page is stopped at frame F, rendered and saved as the screenshot, then
-// at frame G. The point is projected with the page's view camera (position,
+// The page is stopped at frame F with its skeleton overlay off (so fish
+// drawn as meshes show only their meshes), rendered and saved as the
+// screenshot, then at frame G. The point is projected with the page's view camera (position,
 // target, up, vertical field of view) by this script's own pinhole formula,
 // and each render's pixels around it are read back.
 // RESULT: {"errors": [console errors and page errors], "pixel": [u, v],
 //          "near": [fish-coloured pixels within 12 px of the pixel at F, at G],
-//          "total": [fish-coloured pixels in the image at F, at G], "size": [w, h]}
+//          "total": [fish-coloured pixels in the image at F, at G], "size": [w, h],
+//          "drawing": "mesh" or "skeleton", "mesh_count": skinned meshes of the fish}
 // Exit status 77 when playwright-core or chromium is missing (CHROMIUM
 // names the browser; default: chromium in PATH).
 import fs from 'fs';
@@ -49,6 +51,7 @@ await page.goto(pathToFileURL(path.resolve(request.page)).href);
 await page.waitForFunction(() => window.fishmocapView && window.fishmocapView.ready, null, { timeout: 30000 });
 const show = (frame) => page.evaluate((frame) => {
   window.fishmocapView.setPlaying(false);
+  window.fishmocapView.setSkeleton(false);
   window.fishmocapView.showFrame(frame);
   window.fishmocapView.render();
   return window.fishmocapView.viewParameters();
@@ -91,10 +94,12 @@ const count = () => page.evaluate(([u, v]) => {
   }
   return { near, total };
 }, [u, v]);
+const drawing = await page.evaluate(() => [window.fishmocapView.drawing, window.fishmocapView.meshCount]);
 const at_frame = await count();
 await show(request.other_frame);
 const at_other = await count();
 await browser.close();
 fs.writeFileSync(process.argv[3], JSON.stringify({ errors, pixel: [u, v], near: [at_frame.near, at_other.near],
                                                    total: [at_frame.total, at_other.total],
-                                                   size: [camera.width, camera.height] }));
+                                                   size: [camera.width, camera.height],
+                                                   drawing: drawing[0], mesh_count: drawing[1] }));

@@ -4,10 +4,14 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <set>
 #include <sstream>
+
+#include <unistd.h>
 
 #include <nlohmann/json.hpp>
 
+#include "fishmocap/io/gltf_animation.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -31,6 +35,61 @@ std::string ScriptSafe(std::string text) {
     text.replace(at, 2, "<\\/");
   }
   return text;
+}
+
+std::string Base64(const std::string& bytes) {
+  static const char* const kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string text;
+  text.reserve((bytes.size() + 2) / 3 * 4);
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    const size_t n = std::min<size_t>(3, bytes.size() - i);
+    uint32_t word = uint32_t(static_cast<unsigned char>(bytes[i])) << 16;
+    if (n > 1) word |= uint32_t(static_cast<unsigned char>(bytes[i + 1])) << 8;
+    if (n > 2) word |= uint32_t(static_cast<unsigned char>(bytes[i + 2]));
+    text += kAlphabet[(word >> 18) & 63];
+    text += kAlphabet[(word >> 12) & 63];
+    text += n > 1 ? kAlphabet[(word >> 6) & 63] : '=';
+    text += n > 2 ? kAlphabet[word & 63] : '=';
+  }
+  return text;
+}
+
+// The GLTFLoader files, relative to <three_build_dir>/../examples/jsm.
+const std::vector<std::pair<std::string, std::string>>& LoaderFiles() {
+  static const std::vector<std::pair<std::string, std::string>> files = {
+      {"three-buffer-geometry-utils", "utils/BufferGeometryUtils.js"},
+      {"three-skeleton-utils", "utils/SkeletonUtils.js"},
+      {"three-gltf-loader", "loaders/GLTFLoader.js"}};
+  return files;
+}
+
+// The fish of `fish` that have poses, as tracks for WriteGltfAnimation.
+std::vector<FishTrack> PosedTracks(const std::vector<ViewerFish>& fish) {
+  std::vector<FishTrack> tracks;
+  for (const ViewerFish& one : fish) {
+    if (!one.params.poses.empty()) tracks.push_back(one.params);
+  }
+  return tracks;
+}
+
+// The .glb bytes of the animation of `tracks` on `model`, through a
+// temporary file (WriteGltfAnimation writes files).
+std::string AnimationGlb(const FishModel& model, const std::vector<FishTrack>& tracks, double fps) {
+  static int counter = 0;
+  const std::filesystem::path temporary =
+      std::filesystem::temp_directory_path() /
+      ("fishmocap-view-" + std::to_string(getpid()) + "-" + std::to_string(counter++) + ".glb");
+  GltfAnimationOptions options;
+  options.fps = fps;
+  try {
+    WriteGltfAnimation(model, tracks, options, temporary);
+  } catch (...) {
+    std::filesystem::remove(temporary);
+    throw;
+  }
+  std::string bytes = ReadText(temporary);
+  std::filesystem::remove(temporary);
+  return bytes;
 }
 
 // Rounds a length to 1e-7 m (0.1 µm) to keep the page small.
@@ -91,8 +150,23 @@ const coreSource = document.getElementById('three-core').textContent;
 const coreUrl = URL.createObjectURL(new Blob([coreSource], { type: 'text/javascript' }));
 const moduleSource = document.getElementById('three-module').textContent
   .split("'./three.core.js'").join(JSON.stringify(coreUrl));
-const THREE = await import(URL.createObjectURL(new Blob([moduleSource], { type: 'text/javascript' })));
+const threeUrl = URL.createObjectURL(new Blob([moduleSource], { type: 'text/javascript' }));
+const THREE = await import(threeUrl);
 const DATA = JSON.parse(document.getElementById('fishmocap-data').textContent);
+// An inlined module with its imports replaced by blob: URLs.
+function moduleUrl(id, imports) {
+  let source = document.getElementById(id).textContent;
+  for (const [from, to] of imports) source = source.split(from).join(JSON.stringify(to));
+  return URL.createObjectURL(new Blob([source], { type: 'text/javascript' }));
+}
+let GLTFLoader = null;
+if (DATA.mesh) {
+  const bare = [["'three'", threeUrl]];
+  const bufferUtils = moduleUrl('three-buffer-geometry-utils', bare);
+  const skeletonUtils = moduleUrl('three-skeleton-utils', bare);
+  ({ GLTFLoader } = await import(moduleUrl('three-gltf-loader', [...bare,
+    ["'../utils/BufferGeometryUtils.js'", bufferUtils], ["'../utils/SkeletonUtils.js'", skeletonUtils]])));
+}
 
 const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
 renderer.setPixelRatio(window.devicePixelRatio);
@@ -127,10 +201,66 @@ for (const camera of DATA.scene.cameras) {
   scene.add(new THREE.LineSegments(geometry, new THREE.LineBasicMaterial({ color: 0xaa5500 })));
 }
 
-// Fish: joints as spheres, bones as lines, root trajectory.
-const palette = [0xd0402b, 0x2b8f3c, 0x7b3fb8, 0xd08a00, 0x008a9a, 0x9a2060];
+// Fish: the animated mesh, or joints as spheres and bones as lines; root trajectory.
 const jointGeometry = new THREE.SphereGeometry(0.0025, 12, 8);
-function makeFish(fish, colour, ghost) {
+// The animated meshes of one embedded .glb (glTF frame: y up; its root node
+// "tank" maps the tank frame into it, so the holder maps it back), one
+// entry per fish id with its meshes and the animation's AnimationAction.
+async function loadMeshes(id, colourOf, ghost) {
+  const element = document.getElementById(id);
+  const meshes = new Map();
+  if (!element || !GLTFLoader) return { meshes, setTime() {} };
+  const bytes = Uint8Array.from(atob(element.textContent.trim()), (c) => c.charCodeAt(0));
+  const gltf = await new Promise((resolve, reject) => new GLTFLoader().parse(bytes.buffer, '', resolve, reject));
+  const holder = new THREE.Group();
+  holder.rotation.x = Math.PI / 2;  // (X, Y, Z)_glTF -> (X, -Z, Y) = (x, y, z)_tank
+  holder.add(gltf.scene);
+  scene.add(holder);
+  gltf.scene.traverse((object) => {
+    if (!object.isSkinnedMesh) return;
+    let node = object.skeleton.bones[0];
+    while (node && !/^fish_\d+$/.test(node.name)) node = node.parent;
+    const match = node ? null : /_fish_(\d+)$/.exec(object.name);
+    const fishId = node ? Number(node.name.slice(5)) : (match ? Number(match[1]) : -1);
+    object.material = new THREE.MeshLambertMaterial({ color: colourOf(fishId), transparent: ghost,
+                                                      opacity: ghost ? 0.35 : 1, depthWrite: !ghost });
+    object.frustumCulled = false;
+    if (!meshes.has(fishId)) meshes.set(fishId, []);
+    meshes.get(fishId).push(object);
+  });
+  const mixer = new THREE.AnimationMixer(gltf.scene);
+  const actions = gltf.animations.map((clip) => {
+    const action = mixer.clipAction(clip);
+    action.setLoop(THREE.LoopOnce, 1);
+    action.clampWhenFinished = true;
+    action.play();
+    return action;
+  });
+  return {
+    meshes,
+    // Poses every animation at `time` seconds (clamped to its keys).
+    setTime(time) {
+      for (const action of actions) {
+        action.enabled = true;
+        action.paused = false;
+        action.time = Math.max(0, Math.min(time, action.getClip().duration));
+      }
+      mixer.update(0);
+    },
+  };
+}
+const palette = [0xd0402b, 0x2b8f3c, 0x7b3fb8, 0xd08a00, 0x008a9a, 0x9a2060];
+const fishColour = (fishId) => {
+  const i = DATA.fish.findIndex((fish) => fish.id === fishId);
+  return palette[(i < 0 ? 0 : i) % palette.length];
+};
+const fishMeshes = await loadMeshes('fish-glb', fishColour, false);
+const ghostMeshes = await loadMeshes('ground-truth-glb', () => 0x777777, true);
+const skeletonBox = document.getElementById('skeleton');
+skeletonBox.checked = !DATA.mesh;
+skeletonBox.disabled = !DATA.mesh;  // without meshes the skeletons are always drawn
+
+function makeFish(fish, colour, ghost, animated) {
   const material = new THREE.MeshLambertMaterial({ color: colour, transparent: ghost, opacity: ghost ? 0.35 : 1 });
   const spheres = fish.joints.map(() => {
     const sphere = new THREE.Mesh(jointGeometry, material);
@@ -150,14 +280,20 @@ function makeFish(fish, colour, ghost) {
   scene.add(new THREE.Line(trailGeometry,
     new THREE.LineBasicMaterial({ color: colour, transparent: true, opacity: ghost ? 0.2 : 0.5 })));
   const index = new Map(fish.frames.map((frame, i) => [frame, i]));
+  const meshes = (fish.mesh && animated.meshes.get(fish.id)) || [];
+  const posed = new Set(Object.keys(fish.status).map(Number));
   return {
     fish,
+    meshes,
     show(frame) {
       const i = index.get(frame);
       const visible = i !== undefined;
-      lines.visible = visible;
-      spheres.forEach((sphere) => { sphere.visible = visible; });
-      if (!visible) return false;
+      const hasPose = meshes.length > 0 && posed.has(frame);
+      meshes.forEach((mesh) => { mesh.visible = hasPose; });
+      const skeleton = visible && (meshes.length === 0 || skeletonBox.checked);
+      lines.visible = skeleton;
+      spheres.forEach((sphere) => { sphere.visible = skeleton; });
+      if (!visible) return hasPose;
       const p = fish.positions[i];
       spheres.forEach((sphere, j) => sphere.position.set(p[3 * j], p[3 * j + 1], p[3 * j + 2]));
       const attribute = boneGeometry.attributes.position;
@@ -173,8 +309,8 @@ function makeFish(fish, colour, ghost) {
     },
   };
 }
-const shown = DATA.fish.map((fish, i) => makeFish(fish, palette[i % palette.length], false));
-const ghosts = DATA.ground_truth.map((fish) => makeFish(fish, 0x777777, true));
+const shown = DATA.fish.map((fish, i) => makeFish(fish, palette[i % palette.length], false, fishMeshes));
+const ghosts = DATA.ground_truth.map((fish) => makeFish(fish, 0x777777, true, ghostMeshes));
 
 // Camera: orbit around the tank centre by dragging, zoom with the wheel.
 const view = new THREE.PerspectiveCamera(40, 1, 0.005, 10);
@@ -225,6 +361,8 @@ function showFrame(f) {
   frame = f;
   scrub.value = f;
   label.textContent = `frame ${f}  t = ${(f / DATA.fps).toFixed(3)} s`;
+  fishMeshes.setTime(f / DATA.fps);
+  ghostMeshes.setTime(f / DATA.fps);
   const lines = shown.map((s) => {
     const visible = s.show(f);
     const entry = s.fish.status[String(f)];
@@ -232,13 +370,15 @@ function showFrame(f) {
     return `fish ${s.fish.id}: ${text}`;
   });
   ghosts.forEach((g) => g.show(f));
-  statusBox.textContent = lines.join('\n') + (ghosts.length ? '\nground truth: grey' : '');
+  statusBox.textContent = lines.join('\n') + (ghosts.length ? '\nground truth: grey' : '') +
+    '\n' + DATA.drawing_note;
   window.fishmocapView.frame = f;
 }
 playButton.addEventListener('click', () => {
   playing = !playing;
   playButton.textContent = playing ? 'Pause' : 'Play';
 });
+skeletonBox.addEventListener('change', () => showFrame(frame));
 scrub.addEventListener('input', () => {
   playing = false;
   playButton.textContent = 'Play';
@@ -248,6 +388,11 @@ scrub.addEventListener('input', () => {
 window.fishmocapView = {
   frame: first, showFrame, render: () => renderer.render(scene, view),
   setPlaying: (p) => { playing = p; playButton.textContent = p ? 'Pause' : 'Play'; },
+  // Skeletons over the meshes on or off (no effect without meshes).
+  setSkeleton: (on) => { if (DATA.mesh) skeletonBox.checked = on; showFrame(frame); },
+  // 'mesh' when the fish are drawn as animated meshes, else 'skeleton'.
+  drawing: DATA.mesh ? 'mesh' : 'skeleton',
+  meshCount: shown.reduce((n, s) => n + s.meshes.length, 0),
   viewParameters: () => ({ position: view.position.toArray(), target: tankCentre.toArray(), up: view.up.toArray(),
                            fov_deg: view.fov, width: renderer.domElement.width, height: renderer.domElement.height }),
 };
@@ -306,7 +451,7 @@ void ViewerOptions::Check() const {
 
 void WriteViewerPage(const Scene& scene, const std::vector<ViewerFish>& fish,
                      const std::vector<ViewerFish>& ground_truth, const ViewerOptions& options,
-                     const std::filesystem::path& path) {
+                     const std::filesystem::path& path, const FishModel* model) {
   options.Check();
   FISHMOCAP_CHECK(!fish.empty()) << path.string() << ": no fish to show";
   json data = {{"fps", options.fps}, {"scene", SceneJson(scene)}, {"fish", json::array()},
@@ -314,17 +459,62 @@ void WriteViewerPage(const Scene& scene, const std::vector<ViewerFish>& fish,
   for (const ViewerFish& one : fish) data["fish"].push_back(FishJson(one));
   for (const ViewerFish& one : ground_truth) data["ground_truth"].push_back(FishJson(one));
 
+  // The meshes: one animated .glb for the fish and one for the ground truth.
+  std::string fish_glb, ground_truth_glb, note;
+  const std::filesystem::path examples_dir = options.three_build_dir.parent_path() / "examples" / "jsm";
+  if (model == nullptr) {
+    note = "no model (model.glb in the folder or its parent, or --model): fish drawn as skeletons";
+  } else {
+    for (const auto& [id, file] : LoaderFiles()) {
+      FISHMOCAP_CHECK(std::filesystem::is_regular_file(examples_dir / file))
+          << (examples_dir / file).string()
+          << ": not found; drawing meshes needs three.js's examples/jsm next to its build directory";
+    }
+    try {
+      const std::vector<FishTrack> tracks = PosedTracks(fish);
+      if (!tracks.empty()) fish_glb = AnimationGlb(*model, tracks, options.fps);
+      const std::vector<FishTrack> gt_tracks = PosedTracks(ground_truth);
+      if (!gt_tracks.empty()) ground_truth_glb = AnimationGlb(*model, gt_tracks, options.fps);
+      note = fish_glb.empty() ? "no poses in params.csv: fish drawn as skeletons" : "fish drawn as skinned meshes";
+    } catch (const Error& error) {
+      fish_glb.clear();
+      ground_truth_glb.clear();
+      note = std::string("the poses do not fit the model, fish drawn as skeletons: ") + error.what();
+    }
+  }
+  for (size_t i = 0; i < fish.size(); ++i) {
+    data["fish"][i]["mesh"] = !fish_glb.empty() && !fish[i].params.poses.empty();
+  }
+  for (size_t i = 0; i < ground_truth.size(); ++i) {
+    data["ground_truth"][i]["mesh"] =
+        !fish_glb.empty() && !ground_truth_glb.empty() && !ground_truth[i].params.poses.empty();
+  }
+  data["mesh"] = !fish_glb.empty();
+  data["drawing_note"] = note;
+
   std::ofstream stream(path, std::ios::binary);
   FISHMOCAP_CHECK(bool(stream)) << path.string() << ": cannot open the file for writing";
   stream << "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>"
          << HtmlEscape(options.title) << "</title>\n<style>" << kPageStyle << "</style>\n</head>\n<body>\n"
          << "<div id=\"status\"></div>\n<div id=\"panel\"><button id=\"play\">Pause</button>"
-         << "<input id=\"scrub\" type=\"range\" step=\"1\"><span id=\"frame\"></span></div>\n"
+         << "<input id=\"scrub\" type=\"range\" step=\"1\"><span id=\"frame\"></span>"
+         << "<label><input id=\"skeleton\" type=\"checkbox\"> skeleton</label></div>\n"
          << "<script id=\"three-core\" type=\"text/plain\">"
          << ScriptSafe(ReadText(options.three_build_dir / "three.core.js")) << "</script>\n"
          << "<script id=\"three-module\" type=\"text/plain\">"
-         << ScriptSafe(ReadText(options.three_build_dir / "three.module.js")) << "</script>\n"
-         << "<script id=\"fishmocap-data\" type=\"application/json\">" << ScriptSafe(data.dump()) << "</script>\n"
+         << ScriptSafe(ReadText(options.three_build_dir / "three.module.js")) << "</script>\n";
+  if (!fish_glb.empty()) {
+    for (const auto& [id, file] : LoaderFiles()) {
+      stream << "<script id=\"" << id << "\" type=\"text/plain\">" << ScriptSafe(ReadText(examples_dir / file))
+             << "</script>\n";
+    }
+    stream << "<script id=\"fish-glb\" type=\"application/octet-stream\">" << Base64(fish_glb) << "</script>\n";
+    if (!ground_truth_glb.empty()) {
+      stream << "<script id=\"ground-truth-glb\" type=\"application/octet-stream\">" << Base64(ground_truth_glb)
+             << "</script>\n";
+    }
+  }
+  stream << "<script id=\"fishmocap-data\" type=\"application/json\">" << ScriptSafe(data.dump()) << "</script>\n"
          << "<script type=\"module\">" << kPageScript << "</script>\n</body>\n</html>\n";
   FISHMOCAP_CHECK(bool(stream.flush())) << path.string() << ": cannot write the file";
 }

@@ -6,12 +6,20 @@
 //   - the tank's inner box and the water up to the water level;
 //   - the camera frusta as pinholes (no distortion, no refraction), each
 //     reaching halfway from the camera centre to the tank's centre;
-//   - every fish as its skeleton (joints and bones from joints.csv) and its
-//     root trajectory as a line; ground truth, when given, as a grey ghost;
+//   - every fish as its skinned mesh animated over time, when a model is
+//     given: the page embeds the glTF animation of WriteGltfAnimation
+//     (gltf_animation.h) as a base64 .glb, loads it with three.js's
+//     GLTFLoader and plays it with an AnimationMixer at time frame / fps,
+//     hidden at frames without a pose. Without a model, or for a fish
+//     without poses in params.csv, the fish is drawn as its skeleton (joints
+//     and bones from joints.csv) and the page says so; a checkbox also
+//     shows the skeletons over the meshes. Every fish's root trajectory is a
+//     line; ground truth, when given, is a grey ghost (mesh or skeleton);
 //   - a timeline with play/pause and a scrub bar, and for the shown frame
 //     each fish's status word and rms error (pixels) from params.csv.
-// The browser needs WebGL and ES modules; three.js is loaded from the page
-// itself through blob: URLs, so nothing is fetched.
+// The browser needs WebGL and ES modules; three.js (and, for meshes,
+// GLTFLoader with the utilities it imports) is loaded from the page itself
+// through blob: URLs, so nothing is fetched.
 #pragma once
 
 #include <filesystem>
@@ -19,6 +27,7 @@
 #include <vector>
 
 #include "fishmocap/io/result_folder.h"
+#include "fishmocap/model/fish_model.h"
 #include "fishmocap/scene/scene.h"
 
 namespace fishmocap {
@@ -29,13 +38,15 @@ struct ViewerFish {
   // Per joint of joints.joint_names: index of its parent there, −1 for none
   // (the root, or a parent not in the file). Empty = a chain in file order.
   std::vector<int> parents;
-  FishTrack params;          // status and rms per frame; may be empty
+  FishTrack params;          // status, rms and pose per frame; may be empty
 };
 
 struct ViewerOptions {
   double fps = 57.0;  // playback frame rate, frames per second; > 0
   // The directory holding three.js's build (three.module.js and
-  // three.core.js), e.g. <source>/node_modules/three/build.
+  // three.core.js), e.g. <source>/node_modules/three/build. Meshes also need
+  // <three_build_dir>/../examples/jsm/ (loaders/GLTFLoader.js,
+  // utils/BufferGeometryUtils.js, utils/SkeletonUtils.js), as npm installs it.
   std::filesystem::path three_build_dir;
   std::string title = "fishmocap";  // page title
   // Throws fishmocap::Error for a bad frame rate or when the three.js files
@@ -43,11 +54,15 @@ struct ViewerOptions {
   void Check() const;
 };
 
-// Writes the page. `ground_truth` may be empty. Throws fishmocap::Error for
-// invalid options, no fish, or a file that cannot be read or written.
+// Writes the page. `ground_truth` may be empty. `model` is the fitted model
+// that the fish are drawn with as meshes (the poses of ViewerFish::params
+// on it); nullptr = skeletons only. When the poses do not fit the model the
+// page falls back to skeletons and shows why. Throws fishmocap::Error for
+// invalid options, no fish, missing GLTFLoader files when a model is given,
+// or a file that cannot be read or written.
 void WriteViewerPage(const Scene& scene, const std::vector<ViewerFish>& fish,
                      const std::vector<ViewerFish>& ground_truth, const ViewerOptions& options,
-                     const std::filesystem::path& path);
+                     const std::filesystem::path& path, const FishModel* model = nullptr);
 
 // Per joint of `names`, the index in `names` of its parent in `model`
 // (−1 for the root or a parent not in `names`); a name that is not a joint

@@ -53,8 +53,15 @@ TEST(WriteViewerPage, Nominal) {
   testing::TempDir dir;
   const FishModel model = MakeSpeciesModel("guppy");
   const Scene scene = ReadScene(testing::SourceDir() / "tests/data/valid-two-cameras.json");
-  WriteViewerPage(scene, Fish(model, 2), Fish(model, 1), Options(), dir / "view.html");
+  WriteViewerPage(scene, Fish(model, 2), Fish(model, 1), Options(), dir / "view.html", &model);
   const std::string page = ReadText(dir / "view.html");
+  // The animated meshes: GLTFLoader is inline and the fish and ground truth are embedded .glb files.
+  EXPECT_NE(ScriptAfter(page, "<script id=\"three-gltf-loader\" type=\"text/plain\">").find("class GLTFLoader"),
+            std::string::npos);
+  EXPECT_EQ(ScriptAfter(page, "<script id=\"fish-glb\" type=\"application/octet-stream\">").substr(0, 6),
+            "Z2xURg");  // base64 of "glTF"
+  EXPECT_EQ(ScriptAfter(page, "<script id=\"ground-truth-glb\" type=\"application/octet-stream\">").substr(0, 6),
+            "Z2xURg");
   // Self-contained: three.js is inline and nothing is loaded from elsewhere.
   EXPECT_NE(ScriptAfter(page, "<script id=\"three-core\" type=\"text/plain\">").find("Three.js Authors"),
             std::string::npos);
@@ -71,11 +78,40 @@ TEST(WriteViewerPage, Nominal) {
   EXPECT_EQ(data["fish"][1]["frames"][0], 5);
   EXPECT_EQ(data["fish"][0]["parents"][1], 0);
   EXPECT_EQ(data["fish"][0]["status"]["5"][0], "gt");
+  EXPECT_TRUE(data["mesh"].get<bool>());
+  EXPECT_TRUE(data["fish"][1]["mesh"].get<bool>());
+  EXPECT_TRUE(data["ground_truth"][0]["mesh"].get<bool>());
   // The front camera's centre is at (0.13, −0.31, 0.085) m (docs/file-formats.md).
   const std::vector<double> centre = data["scene"]["cameras"][0]["centre"];
   EXPECT_NEAR(centre[0], 0.13, 1e-9);
   EXPECT_NEAR(centre[1], -0.31, 1e-9);
   EXPECT_NEAR(centre[2], 0.085, 1e-9);
+}
+
+// Without a model, or with poses that do not fit it, the page draws
+// skeletons and says why.
+TEST(WriteViewerPage, FallsBackToSkeletons) {
+  if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) GTEST_SKIP() << "three.js is not installed";
+  testing::TempDir dir;
+  const FishModel model = MakeSpeciesModel("guppy");
+  const std::string data_open = "<script id=\"fishmocap-data\" type=\"application/json\">";
+  WriteViewerPage(Scene{}, Fish(model, 1), {}, Options(), dir / "view.html");
+  std::string page = ReadText(dir / "view.html");
+  nlohmann::json data = nlohmann::json::parse(ScriptAfter(page, data_open));
+  EXPECT_FALSE(data["mesh"].get<bool>());
+  EXPECT_FALSE(data["fish"][0]["mesh"].get<bool>());
+  EXPECT_NE(data["drawing_note"].get<std::string>().find("no model"), std::string::npos);
+  EXPECT_EQ(page.find("id=\"fish-glb\""), std::string::npos);
+  EXPECT_EQ(page.find("id=\"three-gltf-loader\""), std::string::npos);
+
+  std::vector<ViewerFish> fish = Fish(model, 1);
+  fish[0].params.poses[0].bend.push_back(0.0);  // one bend value more than the other frames
+  WriteViewerPage(Scene{}, fish, {}, Options(), dir / "view.html", &model);
+  page = ReadText(dir / "view.html");
+  data = nlohmann::json::parse(ScriptAfter(page, data_open));
+  EXPECT_FALSE(data["mesh"].get<bool>());
+  EXPECT_NE(data["drawing_note"].get<std::string>().find("do not fit"), std::string::npos);
+  EXPECT_EQ(page.find("id=\"fish-glb\""), std::string::npos);
 }
 
 // The page's own module script is valid JavaScript (node --check). Skipped
@@ -91,10 +127,11 @@ TEST(WriteViewerPage, ScriptParses) {
 }
 
 // Headless Chromium (npm playwright-core driving the system's chromium) loads
-// the page with no console error, and fish 0's head is drawn where the
-// scene puts it: around the head's projection through the page's camera
-// there are fish-coloured pixels at that frame, more than when the page
-// shows a frame at which the fish is elsewhere. Skipped without node,
+// the page with no console error, draws the fish as animated meshes, and
+// fish 0's mesh is drawn where the scene puts it: with the skeleton overlay
+// off, around the head's projection through the page's camera there are
+// fish-coloured pixels at that frame, more than when the page shows a frame
+// at which the fish is elsewhere (the mesh follows the animation). Skipped without node,
 // playwright-core or chromium.
 TEST(WriteViewerPage, LoadsInHeadlessChromium) {
   if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) GTEST_SKIP() << "three.js is not installed";
@@ -106,8 +143,9 @@ TEST(WriteViewerPage, LoadsInHeadlessChromium) {
   const int jump_index = 4;
   for (size_t f = jump_index; f < fish[0].joints.positions.size(); ++f) {
     for (Eigen::Vector3d& joint : fish[0].joints.positions[f]) joint.x() += 0.04;
+    fish[0].params.poses[f].root_position.x() += 0.04;
   }
-  WriteViewerPage(scene, fish, {}, Options(), dir / "view.html");
+  WriteViewerPage(scene, fish, {}, Options(), dir / "view.html", &model);
   const int frame = fish[0].joints.frames[0];
   const Eigen::Vector3d head = fish[0].joints.positions[0][0];
   const nlohmann::json request = {{"page", (dir / "view.html").string()},
@@ -127,6 +165,8 @@ TEST(WriteViewerPage, LoadsInHeadlessChromium) {
     std::filesystem::copy_file(dir / "view.png", keep, std::filesystem::copy_options::overwrite_existing);
   }
   EXPECT_TRUE(result["errors"].empty()) << result["errors"].dump();
+  EXPECT_EQ(result["drawing"], "mesh");
+  EXPECT_GE(result["mesh_count"].get<int>(), 1);
   const double u = result["pixel"][0], v = result["pixel"][1];
   EXPECT_GT(u, 0.0);
   EXPECT_LT(u, result["size"][0].get<double>());
