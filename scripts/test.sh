@@ -14,6 +14,7 @@ if [ "${FISHMOCAP_SKIP_SANITIZERS:-0}" != 1 ]; then
   echo "== sanitizer build (ASan + UBSan) and tests"
   BUILD_DIR="$root/build-sanitize" BUILD_TYPE=RelWithDebInfo "$root/scripts/build.sh" \
     -DFISHMOCAP_SANITIZE=ON -DFISHMOCAP_BUILD_BENCHMARKS=OFF
+  # The slow client tests (Blender) ran in the release stage already.
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest --test-dir "$root/build-sanitize" --output-on-failure -j"$(nproc)"
+    ctest --test-dir "$root/build-sanitize" --output-on-failure -j"$(nproc)" -LE slow
 fi
