@@ -127,11 +127,12 @@ int CountComponents(const std::vector<uint8_t>& mask, int width, int height) {
   return cv::connectedComponents(ToMat(mask, width, height), labels, 8) - 1;
 }
 
-// Where FISHMOCAP_WRITE_IMAGES is set, images go to /tmp/fishmocap-photo/NAME.png.
+// Where FISHMOCAP_WRITE_IMAGES names a folder, images go to FOLDER/NAME.png.
 void MaybeWrite(const Image8& image, const std::string& name) {
-  if (std::getenv("FISHMOCAP_WRITE_IMAGES") == nullptr) return;
-  std::filesystem::create_directories("/tmp/fishmocap-photo");
-  WriteImage("/tmp/fishmocap-photo/" + name + ".png", image);
+  const char* folder = std::getenv("FISHMOCAP_WRITE_IMAGES");
+  if (folder == nullptr) return;
+  std::filesystem::create_directories(folder);
+  WriteImage(std::filesystem::path(folder) / (name + ".png"), image);
 }
 
 Image8 MaskAsImage(const std::vector<uint8_t>& mask, int width, int height) {
