@@ -167,6 +167,18 @@ foreach(camera front top)
   endif()
 endforeach()
 
+# synth with degradations: degraded masks in masks/, clean ones in masks_clean/.
+run(-q synth --preset paper-dataset-1-small --frames 4 --no-images --jitter 1 --blobs 1 --missing-fins 0.5
+    --antialiased-masks -o "${WORK}/degraded")
+expect_exit(0)
+foreach(folder masks_clean/front masks_aa/top)
+  if(NOT EXISTS "${WORK}/degraded/${folder}/000003.png")
+    fail("synth with degradations wrote no ${folder}/000003.png")
+  endif()
+endforeach()
+run(-q synth --preset paper-dataset-1-small --frames 4 --missing-fins 2 -o "${WORK}/bad")
+expect_failure()
+
 # demo: exit 0 and a report.
 run(demo)
 expect_exit(0)

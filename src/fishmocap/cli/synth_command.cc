@@ -25,6 +25,11 @@ void AddSynthCommand(CLI::App& app) {
   synth->add_flag("--no-images", args->no_images, "Write masks and ground truth only");
   synth->add_flag("--video", args->options.video, "Also encode the images as video/<camera>.mp4 (H.264)");
   synth->add_option("--mask-supersampling", args->options.mask_supersampling, "Samples per pixel side for masks");
+  synth->add_flag("--antialiased-masks", args->options.antialiased_masks, "Also masks_aa/: 4x4-supersampled coverage");
+  synth->add_option("--missing-fins", args->options.missing_fins, "Probability that a frame's masks lose the fins");
+  synth->add_option("--jitter", args->options.jitter_px, "Mask boundary jitter amplitude, pixels");
+  synth->add_option("--holes", args->options.holes, "Holes per mask");
+  synth->add_option("--blobs", args->options.blobs, "Spurious blobs per mask");
   synth->add_option("--threads", args->options.num_threads, "Threads");
   synth->add_option("-o,--output", args->output, "Output folder");
   synth->callback([args, &app] {

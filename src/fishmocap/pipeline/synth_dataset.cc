@@ -13,6 +13,7 @@
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/synth/degradations.h"
 #include "fishmocap/synth/mask_renderer.h"
 #include "fishmocap/synth/photo_renderer.h"
 #include "fishmocap/util/check.h"
@@ -43,7 +44,11 @@ void SynthOptions::Check() const {
   FISHMOCAP_CHECK(mask_supersampling >= 1 && mask_supersampling <= 16) << "mask supersampling must be 1 … 16";
   FISHMOCAP_CHECK(num_threads >= 1) << "threads must be >= 1";
   FISHMOCAP_CHECK(!video || images) << "video needs the images (drop --no-images)";
+  FISHMOCAP_CHECK(missing_fins >= 0 && missing_fins <= 1) << "missing fins is a probability, 0 … 1";
+  FISHMOCAP_CHECK(jitter_px >= 0 && holes >= 0 && blobs >= 0) << "degradations must be >= 0";
 }
+
+bool SynthOptions::Degraded() const { return missing_fins > 0 || jitter_px > 0 || holes > 0 || blobs > 0; }
 
 SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::filesystem::path& out_dir) {
   options.Check();
@@ -72,6 +77,8 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
       std::filesystem::create_directories(out_dir / "masks_per_fish" / camera.name / std::to_string(fish), error);
     }
     if (options.images) std::filesystem::create_directories(out_dir / "images" / camera.name, error);
+    if (options.antialiased_masks) std::filesystem::create_directories(out_dir / "masks_aa" / camera.name, error);
+    if (options.Degraded()) std::filesystem::create_directories(out_dir / "masks_clean" / camera.name, error);
   }
   std::filesystem::create_directories(out_dir / "gt", error);
   if (error) FISHMOCAP_THROW(out_dir.string() << ": cannot create the dataset folders (" << error.message() << ")");
@@ -155,6 +162,30 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
           if (masks.fish_id[i] == 0) continue;
           all.data[i] = 255;
           per_fish[masks.fish_id[i] - 1].data[i] = 255;
+        }
+        if (options.antialiased_masks) {
+          MaskRenderOptions antialiased;
+          antialiased.supersampling = 4;
+          Image8 coverage(masks.width, masks.height, 1);
+          coverage.data = RenderMasks(media, camera, intersector, antialiased).coverage;
+          WriteImage(out_dir / "masks_aa" / camera.name / FrameName(frame), coverage);
+        }
+        if (options.Degraded()) {
+          WriteImage(out_dir / "masks_clean" / camera.name / FrameName(frame), all);
+          // Fins lost from the segmentation, then boundary and blob damage.
+          FinDropoutOptions dropout;
+          dropout.frame_probability = options.missing_fins;
+          dropout.seed = options.seed;
+          MeshIntersector degraded_intersector;
+          degraded_intersector.SetMeshes(MeshesWithMissingFins(
+              meshes, std::vector<std::vector<uint8_t>>(meshes.size(), appearance.fin_triangles), dropout, frame));
+          std::vector<uint8_t> degraded = RenderMasks(media, camera, degraded_intersector, render).fish_id;
+          MaskDegradationOptions damage;
+          damage.jitter_amplitude = options.jitter_px;
+          damage.num_holes = options.holes;
+          damage.num_blobs = options.blobs;
+          damage.seed = options.seed * 7919 + c;
+          all.data = DegradeMask(degraded, masks.width, masks.height, damage, frame);
         }
         WriteImage(out_dir / "masks" / camera.name / FrameName(frame), all);
         for (int fish = 0; fish < preset.num_fish; ++fish) {

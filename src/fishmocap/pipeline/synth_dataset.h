@@ -13,9 +13,18 @@ struct SynthOptions {
   bool images = true;       // also photo-like images (images/<camera>/%06d.png)
   bool video = false;       // also encode the images as video/<camera>.mp4 (H.264; needs images)
   int mask_supersampling = 1;  // samples per pixel side for the binary masks
+  bool antialiased_masks = false;  // also masks_aa/<camera>/%06d.png: coverage 0 … 255, 4×4 samples
+  // Seeded mask degradations (degradations.h). When any is on, masks/ holds the
+  // degraded masks that track reads and masks_clean/ the clean ones.
+  double missing_fins = 0.0;   // probability that a frame's masks lose the fins (0 … 1)
+  double jitter_px = 0.0;      // boundary jitter amplitude, pixels
+  int holes = 0;               // holes per mask
+  int blobs = 0;               // spurious blobs per mask
   int num_threads = 2;      // threads over frames; the output does not depend on it
   bool quiet = false;       // no progress bar
   void Check() const;
+  // Whether any mask degradation is on.
+  bool Degraded() const;
 };
 
 // What was written.
@@ -32,6 +41,8 @@ struct SynthSummary {
 //   masks_per_fish/<camera>/<fish>/%06d.png,
 //   images/<camera>/%06d.png           photo-like images (with options.images),
 //   video/<camera>.mp4                 the same images as H.264 video (with options.video),
+//   masks_aa/<camera>/%06d.png         anti-aliased coverage masks (with options.antialiased_masks),
+//   masks_clean/<camera>/%06d.png      clean masks when a degradation is on,
 //   gt/params.csv, gt/joints.csv       (docs/file-formats.md; status "gt"),
 //   gt/swim.csv                        frame,fish,tail_beat_hz: the generator's tail-beat frequency.
 // Deterministic for a given seed. Throws fishmocap::Error on bad options or
