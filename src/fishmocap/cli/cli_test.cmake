@@ -176,6 +176,11 @@ foreach(folder masks_clean/front masks_aa/top)
     fail("synth with degradations wrote no ${folder}/000003.png")
   endif()
 endforeach()
+run(-q synth --preset paper-dataset-1-small --frames 2 --no-images --scene-error-rotation 0.05
+    --scene-error-water 0.5 -o "${WORK}/perturbed")
+expect_exit(0)
+run(scene check "${WORK}/perturbed/scene_perturbed.json")
+expect_exit(0)
 run(-q synth --preset paper-dataset-1-small --frames 4 --missing-fins 2 -o "${WORK}/bad")
 expect_failure()
 

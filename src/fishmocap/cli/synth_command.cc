@@ -30,6 +30,13 @@ void AddSynthCommand(CLI::App& app) {
   synth->add_option("--jitter", args->options.jitter_px, "Mask boundary jitter amplitude, pixels");
   synth->add_option("--holes", args->options.holes, "Holes per mask");
   synth->add_option("--blobs", args->options.blobs, "Spurious blobs per mask");
+  synth->add_option("--scene-error-rotation", args->options.scene_error_rotation_deg,
+                    "Calibration error for scene_perturbed.json: camera rotation sigma, degrees");
+  synth->add_option("--scene-error-translation", args->options.scene_error_translation_mm,
+                    "Camera centre sigma per axis, mm");
+  synth->add_option("--scene-error-focal", args->options.scene_error_focal, "Relative focal length sigma");
+  synth->add_option("--scene-error-glass", args->options.scene_error_glass_mm, "Glass thickness sigma, mm");
+  synth->add_option("--scene-error-water", args->options.scene_error_water_mm, "Water level sigma, mm");
   synth->add_option("--threads", args->options.num_threads, "Threads");
   synth->add_option("-o,--output", args->output, "Output folder");
   synth->callback([args, &app] {

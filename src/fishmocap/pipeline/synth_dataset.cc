@@ -1,5 +1,6 @@
 #include "fishmocap/pipeline/synth_dataset.h"
 
+#include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <mutex>
@@ -46,6 +47,9 @@ void SynthOptions::Check() const {
   FISHMOCAP_CHECK(!video || images) << "video needs the images (drop --no-images)";
   FISHMOCAP_CHECK(missing_fins >= 0 && missing_fins <= 1) << "missing fins is a probability, 0 … 1";
   FISHMOCAP_CHECK(jitter_px >= 0 && holes >= 0 && blobs >= 0) << "degradations must be >= 0";
+  FISHMOCAP_CHECK(scene_error_rotation_deg >= 0 && scene_error_translation_mm >= 0 && scene_error_focal >= 0 &&
+                  scene_error_glass_mm >= 0 && scene_error_water_mm >= 0)
+      << "scene errors are standard deviations, >= 0";
 }
 
 bool SynthOptions::Degraded() const { return missing_fins > 0 || jitter_px > 0 || holes > 0 || blobs > 0; }
@@ -83,6 +87,17 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   std::filesystem::create_directories(out_dir / "gt", error);
   if (error) FISHMOCAP_THROW(out_dir.string() << ": cannot create the dataset folders (" << error.message() << ")");
   WriteScene(scene, out_dir / "scene.json");
+  SceneErrorOptions scene_error;
+  scene_error.camera_rotation = options.scene_error_rotation_deg * M_PI / 180.0;
+  scene_error.camera_translation = options.scene_error_translation_mm * 1e-3;
+  scene_error.focal_length = options.scene_error_focal;
+  scene_error.glass_thickness = options.scene_error_glass_mm * 1e-3;
+  scene_error.water_level = options.scene_error_water_mm * 1e-3;
+  scene_error.seed = options.seed;
+  if (scene_error.camera_rotation > 0 || scene_error.camera_translation > 0 || scene_error.focal_length > 0 ||
+      scene_error.glass_thickness > 0 || scene_error.water_level > 0) {
+    WriteScene(PerturbScene(scene, scene_error), out_dir / "scene_perturbed.json");
+  }
   WriteGltf(model, out_dir / "model.glb");
 
   // Ground truth rows, in frame order.

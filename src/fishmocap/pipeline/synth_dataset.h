@@ -20,6 +20,13 @@ struct SynthOptions {
   double jitter_px = 0.0;      // boundary jitter amplitude, pixels
   int holes = 0;               // holes per mask
   int blobs = 0;               // spurious blobs per mask
+  // Calibration error (standard deviations): with any > 0, a seeded
+  // scene_perturbed.json is written beside scene.json, for sensitivity runs.
+  double scene_error_rotation_deg = 0.0;     // camera rotation, degrees
+  double scene_error_translation_mm = 0.0;   // camera centre, mm per axis
+  double scene_error_focal = 0.0;            // relative focal length error
+  double scene_error_glass_mm = 0.0;         // glass thickness, mm
+  double scene_error_water_mm = 0.0;         // water level, mm
   int num_threads = 2;      // threads over frames; the output does not depend on it
   bool quiet = false;       // no progress bar
   void Check() const;
@@ -43,6 +50,7 @@ struct SynthSummary {
 //   video/<camera>.mp4                 the same images as H.264 video (with options.video),
 //   masks_aa/<camera>/%06d.png         anti-aliased coverage masks (with options.antialiased_masks),
 //   masks_clean/<camera>/%06d.png      clean masks when a degradation is on,
+//   scene_perturbed.json               the scene with seeded calibration errors (scene_error_*),
 //   gt/params.csv, gt/joints.csv       (docs/file-formats.md; status "gt"),
 //   gt/swim.csv                        frame,fish,tail_beat_hz: the generator's tail-beat frequency.
 // Deterministic for a given seed. Throws fishmocap::Error on bad options or
