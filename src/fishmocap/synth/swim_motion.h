@@ -17,7 +17,7 @@ namespace fishmocap {
 
 // How several fish move relative to the first one.
 enum class Interaction {
-  kIndependent,  // each fish has its own path
+  kIndependent,  // each fish has its own path; the paths cross each other
   kFollowing,    // each fish follows the one before, delayed, with a slowly turning offset
   kSchooling,    // all follow fish 0 side by side, with small offsets
 };
