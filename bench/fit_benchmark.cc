@@ -22,7 +22,7 @@
 
 #include "fishmocap/fit/contour_residual.h"
 #include "fishmocap/fit/fit_frame.h"
-#include "fishmocap/fit/observed_contour.h"
+#include "fishmocap/imaging/observed_contour.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/mask_renderer.h"

@@ -2,7 +2,7 @@
 # the ones Debian 12 ships; scripts/install-deps.sh installs them.
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(Ceres 2.1 REQUIRED)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs videoio calib3d aruco)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs videoio video calib3d aruco)
 find_package(nanoflann REQUIRED)
 find_package(TinyGLTF REQUIRED)
 find_package(nlohmann_json 3.11 REQUIRED)

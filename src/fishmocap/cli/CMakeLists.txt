@@ -7,6 +7,12 @@ if(FISHMOCAP_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DDATA=${PROJECT_SOURCE_DIR}/tests/data
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_smoke -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cmake)
 
+  # track from videos and images, and its handling of bad input (track_video_test.cmake).
+  add_test(NAME cli_track_video
+           COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_track_video
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/track_video_test.cmake)
+  set_tests_properties(cli_track_video PROPERTIES TIMEOUT 900)
+
   # Blender imports the glTF and BVH exports; joint positions match joints.csv
   # to 1e-4 m (src/fishmocap/io/blender_test.sh). Skipped without `blender`.
   foreach(format gltf bvh)

@@ -1,5 +1,7 @@
-// fishmocap track --scene S --model M --masks CAM=DIR... [--refraction M] [--method M] [--bend-params K]
-//                 [--estimate-size N] [--smooth] [--frames A:B] -o OUT
+// fishmocap track --scene S --model M (--masks CAM=DIR | --video CAM=FILE | --images CAM=DIR)...
+//                 [--offset CAM=N]... [--refraction M] [--method M] [--bend-params K] [--estimate-size N]
+//                 [--smooth] [--frames A:B] [--background M] [--threshold T] [--empty-frames N]
+//                 [--write-masks DIR] [--overlay DIR] -o OUT
 #include <memory>
 
 #include "fishmocap/cli/commands.h"
@@ -12,18 +14,32 @@ namespace fishmocap::cli {
 void AddTrackCommand(CLI::App& app) {
   struct Args {
     TrackOptions options;
-    std::vector<std::string> masks;
+    std::vector<std::string> masks, videos, images, offsets;
+    std::string background = "median";
     std::string refraction = "exact", method = "fast", frames, output;
   };
   auto args = std::make_shared<Args>();
-  CLI::App* track = app.add_subcommand("track", "Fit the fish model to every frame of mask sequences");
+  CLI::App* track = app.add_subcommand("track", "Fit the fish model to every frame of videos, images or masks");
   track->add_option("--scene", args->options.scene, "Scene file")->required();
   track->add_option("--model", args->options.model, "glTF model file or built-in species")->required();
   track->add_option("--model-forward", args->options.model_forward, "File axis pointing to the snout")
       ->capture_default_str();
   track->add_option("--model-up", args->options.model_up, "File axis pointing up")->capture_default_str();
-  track->add_option("--masks", args->masks, "CAM=DIR: a camera's folder of mask images (repeat per camera)")
-      ->required();
+  track->add_option("--masks", args->masks, "CAM=DIR: a camera's folder of mask images (repeat per camera)");
+  track->add_option("--video", args->videos, "CAM=FILE: a camera's video (repeat per camera)");
+  track->add_option("--images", args->images, "CAM=DIR: a camera's folder of images (repeat per camera)");
+  track->add_option("--offset", args->offsets, "CAM=N: the camera's recording starts N frames before the others");
+  track->add_option("--background", args->background, "Background model for videos and images: median, mog2 or knn")
+      ->capture_default_str();
+  track->add_option("--threshold", args->options.segmentation.threshold,
+                    "Foreground threshold, gray levels (0: automatic from the noise)");
+  track->add_option("--empty-frames", args->options.empty_leading_frames,
+                    "Learn the background from these leading fish-free frames (0: sample the run)");
+  track->add_option("--full-frame-every", args->options.segmentation.full_frame_every,
+                    "Segment the whole frame every N frames, else windows around the fish")
+      ->capture_default_str();
+  track->add_option("--write-masks", args->options.write_masks, "Write the segmentation to DIR/<camera>/%06d.png");
+  track->add_option("--overlay", args->options.overlay, "Write DIR/<camera>.mp4 with observed and fitted contours");
   track->add_option("--refraction", args->refraction, "exact, paper or none")
       ->check(CLI::IsMember({"exact", "paper", "none"}));
   track->add_option("--method", args->method, "fast (exact Jacobians) or paper (the reference as published)")
@@ -34,13 +50,27 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");
   track->add_option("-o,--output", args->output, "Output folder")->required();
   track->callback([args, &app] {
-    for (const std::string& mask : args->masks) {
-      const size_t equals = mask.find('=');
-      if (equals == std::string::npos || equals == 0 || equals + 1 == mask.size()) {
-        FISHMOCAP_THROW("--masks '" << mask << "': expected CAM=DIR");
+    const auto split = [](const std::string& flag, const std::string& value) {
+      const size_t equals = value.find('=');
+      if (equals == std::string::npos || equals == 0 || equals + 1 == value.size()) {
+        FISHMOCAP_THROW(flag << " '" << value << "': expected CAM=VALUE");
       }
-      args->options.masks.emplace_back(mask.substr(0, equals), mask.substr(equals + 1));
+      return std::pair<std::string, std::string>(value.substr(0, equals), value.substr(equals + 1));
+    };
+    for (const std::string& value : args->masks) args->options.masks.push_back(split("--masks", value));
+    for (const std::string& value : args->videos) args->options.videos.push_back(split("--video", value));
+    for (const std::string& value : args->images) args->options.images.push_back(split("--images", value));
+    for (const std::string& value : args->offsets) {
+      const auto [camera, count] = split("--offset", value);
+      try {
+        size_t used = 0;
+        args->options.offsets[camera] = std::stoi(count, &used);
+        if (used != count.size()) throw std::invalid_argument("trailing characters");
+      } catch (const std::exception&) {
+        FISHMOCAP_THROW("--offset '" << value << "': expected CAM=N with an integer N");
+      }
     }
+    args->options.segmentation.method = ParseBackgroundMethod(args->background);
     if (!args->frames.empty()) {
       const size_t colon = args->frames.find(':');
       try {
@@ -55,9 +85,12 @@ void AddTrackCommand(CLI::App& app) {
     args->options.fit.method = ParseFitMethod(args->method);
     args->options.quiet = app.get_option("--quiet")->as<bool>();
     const TrackSummary summary = RunTrack(args->options, args->output);
-    LogInfo("{} frames: {} ok, {} reinitialised, {} lost, {} without silhouette; fit {:.1f} frames/s; wrote {}",
+    LogInfo("{} frames: {} ok, {} reinitialised, {} lost, {} without silhouette, {} without input; {} mirror images "
+            "rejected; {:.1f} frames/s end to end (fit alone {:.1f}); wrote {}",
             summary.num_frames, summary.num_ok, summary.num_reinitialised, summary.num_lost,
-            summary.num_no_silhouette, summary.num_frames / std::max(summary.fit_seconds, 1e-9), args->output);
+            summary.num_no_silhouette, summary.num_no_input, summary.num_mirror_images,
+            summary.num_frames / std::max(summary.total_seconds, 1e-9),
+            summary.num_frames / std::max(summary.fit_seconds, 1e-9), args->output);
   });
 }
 

@@ -1,5 +1,6 @@
 fishmocap_module(NAME imaging
-  SOURCES image_io.cc filters.cc draw.cc video_io.cc
-  PUBLIC_DEPS fishmocap_util Eigen3::Eigen
+  SOURCES image_io.cc filters.cc draw.cc video_io.cc frame_source.cc observed_contour.cc segmentation.cc blob_association.cc
+  PUBLIC_DEPS fishmocap_util fishmocap_scene Eigen3::Eigen
   PRIVATE_DEPS ${OpenCV_LIBS}
-  TESTS image_io_test.cc video_io_test.cc)
+  TESTS image_io_test.cc video_io_test.cc observed_contour_test.cc frame_source_test.cc segmentation_test.cc blob_association_test.cc
+  TEST_DEPS fishmocap_synth fishmocap_model ${OpenCV_LIBS})

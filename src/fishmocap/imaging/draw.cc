@@ -20,6 +20,30 @@ void DrawPolyline(const std::vector<Eigen::Vector2d>& points, bool closed, const
                 std::max(1, static_cast<int>(std::lround(width))), cv::LINE_AA, kShift);
 }
 
+void DrawText(const std::string& text, const Eigen::Vector2d& origin, const Rgb& color, double height_px,
+              Image8* image) {
+  FISHMOCAP_CHECK(image->channels == 3) << "an RGB image";
+  cv::Mat wrapped(image->height, image->width, CV_8UC3, image->data.data());
+  // FONT_HERSHEY_SIMPLEX at scale 1 has capital letters about 22 pixels tall.
+  const double scale = height_px / 22.0;
+  const int thickness = std::max(1, static_cast<int>(std::lround(height_px / 12.0)));
+  const cv::Point at(cvRound(origin.x()), cvRound(origin.y()));
+  cv::putText(wrapped, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), thickness + 2, cv::LINE_AA);
+  cv::putText(wrapped, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(color[0], color[1], color[2]), thickness,
+              cv::LINE_AA);
+}
+
+void DrawDots(const std::vector<Eigen::Vector2d>& points, const Rgb& color, double radius_px, Image8* image) {
+  FISHMOCAP_CHECK(image->channels == 3) << "an RGB image";
+  constexpr int kShift = 4;  // sub-pixel bits
+  cv::Mat wrapped(image->height, image->width, CV_8UC3, image->data.data());
+  const int radius = std::max(1, static_cast<int>(std::lround(radius_px * (1 << kShift))));
+  for (const Eigen::Vector2d& p : points) {
+    cv::circle(wrapped, cv::Point(cvRound(p.x() * (1 << kShift)), cvRound(p.y() * (1 << kShift))), radius,
+               cv::Scalar(color[0], color[1], color[2]), cv::FILLED, cv::LINE_AA, kShift);
+  }
+}
+
 void TintCoverage(const std::vector<uint8_t>& coverage, const Rgb& color, double opacity, Image8* image) {
   FISHMOCAP_CHECK(image->channels == 3 && coverage.size() == static_cast<size_t>(image->width) * image->height)
       << "an RGB image and a coverage image of its size";

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -17,6 +18,14 @@ using Rgb = std::array<uint8_t, 3>;
 // pixel accurate) of the given width in pixels on an RGB image.
 void DrawPolyline(const std::vector<Eigen::Vector2d>& points, bool closed, const Rgb& color, double width,
                   Image8* image);
+
+// Draws one line of text with its baseline starting at `origin` (pixels),
+// letters `height_px` tall, with a dark outline so that it reads on any image.
+void DrawText(const std::string& text, const Eigen::Vector2d& origin, const Rgb& color, double height_px,
+              Image8* image);
+
+// Draws a filled dot of `radius_px` at each point (RGB image).
+void DrawDots(const std::vector<Eigen::Vector2d>& points, const Rgb& color, double radius_px, Image8* image);
 
 // Blends `color` into the RGB image where the coverage image (same size, 0 …
 // 255) is positive, in proportion to coverage × opacity (0 … 1).

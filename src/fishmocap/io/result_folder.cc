@@ -17,7 +17,9 @@ std::optional<std::filesystem::path> FindInFolderOrParent(const std::filesystem:
 
 }  // namespace
 
-bool StatusHasPose(const std::string& status) { return status != "lost" && status != "no_silhouette"; }
+bool StatusHasPose(const std::string& status) {
+  return status != "lost" && status != "no_silhouette" && status != "no_input";
+}
 
 std::vector<FishTrack> GroupFishTracks(const std::vector<FishFrameParams>& rows) {
   std::map<int, std::map<int, const FishFrameParams*>> by_fish;

@@ -35,7 +35,7 @@ struct JointTrack {
 };
 
 // True when a params.csv status word comes with a pose: every word except
-// "lost" and "no_silhouette".
+// "lost", "no_silhouette" and "no_input".
 bool StatusHasPose(const std::string& status);
 
 // Groups params.csv rows by fish (increasing fish id), keeping the rows whose

@@ -20,7 +20,7 @@ struct FishFrameParams {
   FishPose pose;            // radians inside; degrees in the file
   double rms_px = 0.0;      // contour rms error, pixels (0 for ground truth)
   int iterations = 0;       // solver iterations (0 for ground truth)
-  std::string status = "ok";  // ok, reinitialised, lost, no_silhouette, gt
+  std::string status = "ok";  // ok, reinitialised, lost, no_silhouette, no_input, gt
 };
 
 // One row of joints.csv: the world position of one joint.

@@ -84,34 +84,53 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
   }
   SynthOptions synth;
   synth.preset = "paper-dataset-1-small";
-  synth.images = false;
+  synth.video = true;
   synth.quiet = true;
   const SynthSummary dataset = WriteSyntheticDataset(synth, dir / "dataset");
   out << "\nSynthesised " << synth.preset << ": " << dataset.num_frames << " frames, " << dataset.num_cameras
-      << " cameras, ray-traced masks and ground truth (" << std::setprecision(1) << std::fixed << dataset.seconds
-      << " s).\nTracking it with the female molly model, 7 bend parameters:\n\n";
+      << " cameras, ray-traced photo-like H.264 videos, masks and ground truth (" << std::setprecision(1)
+      << std::fixed << dataset.seconds << " s).\nTracking it with the female molly model, 7 bend parameters:\n\n";
+  struct Run {
+    const char* label;
+    const char* input;  // "video" or "masks"
+    const char* refraction;
+  };
+  const std::vector<Run> runs = {{"video, exact", "video", "exact"},
+                                 {"video, none", "video", "none"},
+                                 {"clean masks, exact", "masks", "exact"}};
   std::vector<EvaluationResult> results;
   std::vector<double> fps;
-  for (const char* refraction : {"exact", "none"}) {
+  for (const Run& run : runs) {
     TrackOptions track;
     track.scene = dir / "dataset" / "scene.json";
     track.model = (dir / "dataset" / "model.glb").string();
-    for (const char* camera : {"front", "top"}) track.masks.emplace_back(camera, dir / "dataset" / "masks" / camera);
-    track.fit.refraction = ParseRefractionMethod(refraction);
+    for (const char* camera : {"front", "top"}) {
+      if (std::string(run.input) == "video") {
+        track.videos.emplace_back(camera, dir / "dataset" / "video" / (std::string(camera) + ".mp4"));
+      } else {
+        track.masks.emplace_back(camera, dir / "dataset" / "masks" / camera);
+      }
+    }
+    // The preset's fish-free leading frames: too short a clip for a median
+    // over the whole recording.
+    track.empty_leading_frames = FindDatasetPreset(synth.preset).empty_leading_frames;
+    track.fit.refraction = ParseRefractionMethod(run.refraction);
     track.bend_params = 7;
     track.quiet = true;
-    const std::filesystem::path result = dir / (std::string("track_") + refraction);
+    if (&run == &runs.front()) track.overlay = dir / "overlay";
+    const std::filesystem::path result = dir / (std::string("track_") + run.input + "_" + run.refraction);
     const TrackSummary summary = RunTrack(track, result);
     results.push_back(Evaluate(dir / "dataset", result));
-    results.back().label = std::string("refraction ") + refraction;
-    fps.push_back(summary.num_frames / std::max(summary.fit_seconds, 1e-9));
+    results.back().label = run.label;
+    fps.push_back(summary.num_frames / std::max(summary.total_seconds, 1e-9));
   }
   PrintEvaluation(results, out);
-  out << "\nfit speed (initialisation included): exact " << std::setprecision(1) << fps[0] << " frames/s, none "
-      << fps[1] << " frames/s\n";
+  out << "\nend to end (decode, segment, fit, write; initialisation included): " << std::setprecision(1) << fps[0]
+      << " frames/s from video with exact refraction\n";
   const double exact = Summarise(results[0].position_mm), none = Summarise(results[1].position_mm);
   out << "refraction compensation cuts the mean position error by " << std::setprecision(0)
       << 100.0 * (1.0 - exact / none) << " % (" << std::setprecision(3) << none << " -> " << exact << " mm)\n";
+  if (!temporary) out << "overlay videos of the exact run: " << (dir / "overlay").string() << "/{front,top}.mp4\n";
   if (temporary) {
     std::error_code ignored;
     std::filesystem::remove_all(*temporary, ignored);

@@ -16,9 +16,10 @@ Scene DefaultScene();
 
 // Runs the demo and writes its report to `out`: how far the approximate
 // refraction models project from the exact one, then the embedded default
-// run — synthesise paper-dataset-1-small (ray-traced masks with ground truth),
-// track it with and without refraction, evaluate both against the ground
-// truth and print errors and speed. Files go to work_dir (created; empty = a
+// run — synthesise paper-dataset-1-small (ray-traced photo-like H.264 videos,
+// masks and ground truth), track it from the videos with and without
+// refraction (writing overlay videos of the first) and from the clean masks,
+// evaluate against the ground truth and print errors and speed. Files go to work_dir (created; empty = a
 // temporary folder that is removed afterwards).
 void RunDemo(std::ostream& out, const std::filesystem::path& work_dir = {});
 

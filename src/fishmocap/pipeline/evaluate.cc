@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "fishmocap/io/box_plot.h"
+#include "fishmocap/io/result_folder.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/util/check.h"
 
@@ -58,7 +59,7 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
   for (const JointPosition& joint : fitted_joints) fitted_joint_map[{joint.frame, joint.fish}][joint.joint] = joint.position;
   std::map<Key, std::vector<const JointPosition*>> gt_joint_map;
   for (const JointPosition& joint : gt_joints) gt_joint_map[{joint.frame, joint.fish}].push_back(&joint);
-  for (const FishFrameParams& row : fitted) result.num_lost += row.status == "lost" || row.status == "no_silhouette";
+  for (const FishFrameParams& row : fitted) result.num_lost += !StatusHasPose(row.status);
   for (const FishFrameParams& truth : gt) {
     ++result.num_gt;
     const auto found = by_key.find({truth.frame, truth.fish});
@@ -67,7 +68,7 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
       continue;
     }
     const FishFrameParams& row = *found->second;
-    if (row.status == "lost" || row.status == "no_silhouette") continue;
+    if (!StatusHasPose(row.status)) continue;
     result.position_mm.push_back(1000.0 * (row.pose.root_position - truth.pose.root_position).norm());
     result.yaw_deg.push_back(WrappedDegrees(row.pose.yaw, truth.pose.yaw));
     result.pitch_deg.push_back(WrappedDegrees(row.pose.pitch, truth.pose.pitch));

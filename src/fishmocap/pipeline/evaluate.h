@@ -22,7 +22,7 @@ struct EvaluationResult {
   std::vector<double> position_mm, yaw_deg, pitch_deg, bending_deg, joint_mm, tail_mm;
   int num_gt = 0;       // (frame, fish) rows in the ground truth
   int num_missing = 0;  // of those, without a result row
-  int num_lost = 0;     // result rows with status lost or no_silhouette
+  int num_lost = 0;     // result rows without a pose (lost, no_silhouette, no_input)
 };
 
 // Reads gt_dir/params.csv (or gt_dir/gt/params.csv) and joints.csv, and the

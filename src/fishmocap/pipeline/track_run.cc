@@ -8,7 +8,10 @@
 
 #include <nlohmann/json.hpp>
 
-#include "fishmocap/fit/observed_contour.h"
+#include "fishmocap/imaging/blob_association.h"
+#include "fishmocap/imaging/observed_contour.h"
+#include "fishmocap/io/overlay_video.h"
+#include "fishmocap/pipeline/view_input.h"
 #include "fishmocap/geometry/ray.h"
 #include "fishmocap/imaging/image_io.h"
 #include "fishmocap/io/results_csv.h"
@@ -24,50 +27,60 @@ namespace fishmocap {
 namespace {
 
 constexpr double kDegrees = M_PI / 180.0;
+// Blobs smaller than this fraction of the smallest expected fish silhouette in
+// a view (MinimumBlobArea) are segmentation noise.
+constexpr double kMinimumBlobFraction = 0.25;
 
-std::vector<std::filesystem::path> MaskFiles(const std::string& camera, const std::filesystem::path& dir) {
-  if (!std::filesystem::is_directory(dir)) FISHMOCAP_THROW("--masks " << camera << "=" << dir.string() << ": no such folder");
-  std::vector<std::filesystem::path> files;
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
-    std::string extension = entry.path().extension().string();
-    std::transform(extension.begin(), extension.end(), extension.begin(), ::tolower);
-    if (entry.is_regular_file() && (extension == ".png" || extension == ".pgm" || extension == ".tif" ||
-                                    extension == ".tiff" || extension == ".jpg" || extension == ".jpeg" ||
-                                    extension == ".bmp")) {
-      files.push_back(entry.path());
-    }
-  }
-  if (files.empty()) FISHMOCAP_THROW("--masks " << camera << "=" << dir.string() << ": no mask images in the folder");
-  std::sort(files.begin(), files.end());
-  return files;
-}
-
+// One camera of the run.
 struct View {
   std::string name;
   RefractiveCamera camera;
-  std::vector<std::filesystem::path> files;
+  std::unique_ptr<ViewInput> input;
 };
 
-// The outer contour of the largest blob of one view's mask, or nothing.
+// The outer contour of the fish's blob in one view, or nothing.
 struct Observation {
   std::vector<Eigen::Vector2d> points;
   Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
 };
 
-Observation Observe(const View& view, int frame) {
-  const Image8 mask = ReadImage(view.files[frame], 1);
-  const PinholeCamera& pinhole = view.camera.pinhole();
-  if (mask.width != pinhole.width() || mask.height != pinhole.height()) {
-    FISHMOCAP_THROW(view.files[frame].string() << ": the mask is " << mask.width << "x" << mask.height << ", camera '"
-                                               << view.name << "' is " << pinhole.width() << "x" << pinhole.height());
-  }
+Observation ObservationOf(const ObservedBlob& blob) {
   Observation observation;
-  const std::vector<ObservedBlob> blobs = ExtractObservedContours(mask.data.data(), mask.width, mask.height);
-  if (blobs.empty()) return observation;
-  observation.points = blobs.front().points;
+  observation.points = blob.points;
   for (const Eigen::Vector2d& p : observation.points) observation.centroid += p;
-  observation.centroid /= observation.points.size();
+  if (!observation.points.empty()) observation.centroid /= observation.points.size();
   return observation;
+}
+
+// Model extents (metres, at scale 1): the longest side of its bounding box
+// and the area of the smallest cross-section of the box (seen end-on).
+struct ModelSize {
+  double length = 0.0;
+  double smallest_section = 0.0;
+};
+
+ModelSize MeasureModel(const FishModel& model) {
+  Eigen::AlignedBox3d box;
+  for (const Vertex& vertex : model.vertices) box.extend(vertex.position);
+  Eigen::Vector3d sides = box.sizes();
+  std::sort(sides.data(), sides.data() + 3);
+  return {sides(2), sides(0) * sides(1)};
+}
+
+// The smallest blob area (pixels) to keep in a view: `fraction` of the fish
+// seen end-on, as an ellipse, at the water's farthest corner from the camera.
+int MinimumBlobArea(const RefractiveCamera& camera, const Tank& tank, const ModelSize& size, double scale,
+                    double fraction) {
+  const Eigen::AlignedBox3d water = tank.WaterVolume();
+  double farthest = 0.0;
+  for (int corner = 0; corner < 8; ++corner) {
+    farthest = std::max(farthest, (water.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner)) -
+                                   camera.center_in_world())
+                                      .norm());
+  }
+  const double pixels_per_metre = camera.pinhole().fx() / farthest;
+  const double area = M_PI / 4.0 * size.smallest_section * scale * scale * pixels_per_metre * pixels_per_metre;
+  return std::max(4, static_cast<int>(fraction * area));
 }
 
 // Reference section 4.5: the refracted centroid rays of all views meet near
@@ -115,8 +128,7 @@ class Tracker {
     }
     if (fit_views.empty()) {
       if (!filter_.initialized()) return std::nullopt;
-      filter_.Step(nullptr);
-      return Frame{filter_.Current(), FitResult{}, "no_silhouette"};
+      return Coast("no_silhouette");
     }
     Frame frame;
     if (filter_.initialized()) {
@@ -137,6 +149,12 @@ class Tracker {
     filter_.Initialize(frame.fit.params);
     frame.params = frame.fit.params;
     return frame;
+  }
+
+  // A frame without any input: the filter's prediction, with `status`.
+  Frame Coast(const std::string& status) {
+    filter_.Step(nullptr);
+    return Frame{filter_.Current(), FitResult{}, status};
   }
 
   const ConstantVelocityFilter& filter() const { return filter_; }
@@ -197,11 +215,16 @@ class Tracker {
 }  // namespace
 
 void TrackOptions::Check() const {
-  FISHMOCAP_CHECK(!masks.empty()) << "at least one --masks CAM=DIR";
+  FISHMOCAP_CHECK(!masks.empty() || !videos.empty() || !images.empty())
+      << "at least one view: --masks, --video or --images CAM=…";
   FISHMOCAP_CHECK(bend_params >= 0) << "--bend-params must be >= 0";
   FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
   FISHMOCAP_CHECK(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
   FISHMOCAP_CHECK(lost_rms_px > 0 && init_yaw_step_deg > 0 && init_pitch_step_deg > 0 && frame_rate > 0);
+  FISHMOCAP_CHECK(empty_leading_frames >= 0) << "--empty-frames must be >= 0";
+  FISHMOCAP_CHECK(empty_leading_frames > 0 || background_samples >= 3)
+      << "--background-samples must be >= 3";
+  segmentation.Check();
   fit.Check();
 }
 
@@ -217,31 +240,95 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   rig_options.num_bend = options.bend_params;
   const FishRig rig(model, rig_options);
   const ContourExtractor extractor(model);
+  const ModelSize model_size = MeasureModel(model);
+
+  // Open every view and check it before any work.
+  std::vector<ViewInputSpec> specs;
+  for (const auto& [list, kind] : {std::pair{&options.masks, InputKind::kMasks}, std::pair{&options.videos, InputKind::kVideo},
+                                   std::pair{&options.images, InputKind::kImages}}) {
+    for (const auto& [name, path] : *list) specs.push_back({name, kind, path, 0});
+  }
+  for (const auto& [name, offset] : options.offsets) {
+    const auto found = std::find_if(specs.begin(), specs.end(), [&](const ViewInputSpec& s) { return s.camera == name; });
+    if (found == specs.end()) FISHMOCAP_THROW("--offset " << name << ": no view of that camera is given");
+    found->offset = offset;
+  }
   std::vector<View> views;
-  for (const auto& [name, dir] : options.masks) {
-    views.push_back({name, scene.MakeRefractiveCamera(scene.CameraIndex(name)), MaskFiles(name, dir)});
-  }
-  size_t num_files = views.front().files.size();
-  for (const View& view : views) {
-    if (view.files.size() != num_files) {
-      LogWarning("cameras have different numbers of masks ({} has {}); using the common {} frames", view.name,
-                 view.files.size(), std::min(num_files, view.files.size()));
+  for (const ViewInputSpec& spec : specs) {
+    for (const View& view : views) {
+      if (view.name == spec.camera) FISHMOCAP_THROW("camera '" << spec.camera << "' is given twice");
     }
-    num_files = std::min(num_files, view.files.size());
+    const int index = scene.CameraIndex(spec.camera);
+    const RefractiveCamera camera = scene.MakeRefractiveCamera(index);
+    SegmentationOptions segmentation = options.segmentation;
+    segmentation.min_blob_area = MinimumBlobArea(camera, scene.tank, model_size, 1.0, kMinimumBlobFraction);
+    views.push_back({spec.camera, camera, std::make_unique<ViewInput>(spec, camera.pinhole(), segmentation)});
   }
-  const int last = options.last_frame < 0 ? static_cast<int>(num_files) : std::min<int>(options.last_frame, num_files);
-  FISHMOCAP_CHECK(options.first_frame < last) << "--frames: no frame in range (the masks have " << num_files << ")";
+  int longest = 0, shortest = std::numeric_limits<int>::max();
+  for (const View& view : views) {
+    longest = std::max(longest, view.input->available_frames());
+    shortest = std::min(shortest, view.input->available_frames());
+  }
+  if (shortest != longest) {
+    std::string lengths;
+    for (const View& view : views) lengths += " " + view.name + ": " + std::to_string(view.input->available_frames());
+    LogWarning("the views have different lengths ({} ); frames past a view's end are fitted without it", lengths);
+  }
+  const int last = options.last_frame < 0 ? longest : std::min(options.last_frame, longest);
+  FISHMOCAP_CHECK(options.first_frame < last) << "--frames: no frame in range (the longest view has " << longest << ")";
+  for (View& view : views) {
+    view.input->PrepareBackground(options.empty_leading_frames, options.background_samples);
+  }
   std::vector<double> defaults(rig.layout().Size(), 0.0);
   for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = 1.0;
 
   TrackSummary summary;
-  Timer stage;
-  auto observe_all = [&](int frame) {
-    stage.Restart();
+  AssociationOptions association_options;
+  association_options.fish_length = model_size.length;
+
+  // Reads every view's next frame, associates the blobs and picks the fish's
+  // blob in each view.
+  struct FrameInputs {
+    std::vector<ViewFrame> frames;
+    BlobAssociation association;
     std::vector<Observation> observed;
-    for (const View& view : views) observed.push_back(Observe(view, frame));
-    summary.read_seconds += stage.ElapsedSeconds();
-    return observed;
+    bool any_input = false;
+  };
+  Timer stage;
+  auto next_frame = [&]() {
+    FrameInputs inputs;
+    std::vector<BlobView> blob_views;
+    for (View& view : views) inputs.frames.push_back(view.input->Next());
+    for (size_t v = 0; v < views.size(); ++v) {
+      const ViewFrame& frame = inputs.frames[v];
+      summary.read_seconds += frame.read_seconds;
+      summary.segment_seconds += frame.segment_seconds;
+      inputs.any_input = inputs.any_input || frame.input == FrameInput::kOk;
+      blob_views.push_back({&views[v].camera, &frame.blobs});
+    }
+    stage.Restart();
+    association_options.fish_length = model_size.length * summary.scale.maxCoeff();
+    inputs.association = AssociateBlobs(blob_views, scene.tank, association_options);
+    inputs.observed.resize(views.size());
+    for (size_t v = 0; v < views.size(); ++v) {
+      std::vector<Segmenter::PixelBox> focus;
+      for (const AssociatedFish& fish : inputs.association.fish) {
+        if (fish.blob_of_view[v] < 0) continue;
+        const ObservedBlob& blob = inputs.frames[v].blobs[fish.blob_of_view[v]];
+        focus.push_back({blob.min_u, blob.min_v, blob.max_u, blob.max_v});
+        if (&fish == &inputs.association.fish.front()) inputs.observed[v] = ObservationOf(blob);
+      }
+      views[v].input->Focus(focus);
+    }
+    summary.associate_seconds += stage.ElapsedSeconds();
+    return inputs;
+  };
+  auto start_views = [&](int end, bool keep_gray, bool write_masks) {
+    for (View& view : views) {
+      view.input->Start(options.first_frame, end, keep_gray,
+                        write_masks && !options.write_masks.empty() ? options.write_masks / view.name
+                                                                    : std::filesystem::path());
+    }
   };
 
   // Size pre-pass (reference 4.6): fit the scale with the pose over the first
@@ -253,11 +340,12 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     int used = 0;
     const int end = std::min(last, options.first_frame + options.estimate_size);
+    start_views(end, false, false);
     Progress progress("size frames", end - options.first_frame, options.quiet);
     for (int frame = options.first_frame; frame < end; ++frame) {
-      const std::vector<Observation> observed = observe_all(frame);
+      const FrameInputs inputs = next_frame();
       stage.Restart();
-      const auto result = tracker.Step(views, observed, defaults);
+      const auto result = tracker.Step(views, inputs.observed, defaults);
       summary.fit_seconds += stage.ElapsedSeconds();
       if (result && (result->status == "ok" || result->status == "reinitialised")) {
         sum += Eigen::Map<const Eigen::Vector3d>(result->params.data() + rig.layout().ScaleIndex());
@@ -272,17 +360,88 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = summary.scale(k);
   }
 
+  std::error_code error;
+  std::filesystem::create_directories(out_dir, error);
+  if (error) FISHMOCAP_THROW(out_dir.string() << ": cannot create the output folder (" << error.message() << ")");
+  const bool overlay = !options.overlay.empty();
+  std::vector<std::unique_ptr<OverlayWriter>> overlays;
+  if (overlay) {
+    for (const View& view : views) {
+      const double rate = view.input->frames_per_second() > 0 ? view.input->frames_per_second() : options.frame_rate;
+      overlays.push_back(std::make_unique<OverlayWriter>(options.overlay, view.name, view.camera.pinhole().width(),
+                                                         view.camera.pinhole().height(), rate));
+    }
+  }
+  std::ofstream views_csv(out_dir / "views.csv");
+  views_csv << "frame,camera,input,blobs,mirror_images,fish_blob_area\n";
+
   Tracker tracker(options, rig, extractor, options.fit, scene.tank);
   std::vector<FishFrameParams> rows;
   std::vector<int> filtered_frames;  // frames that stepped the filter, in order
+  ContourWorkspace workspace;
+  ModelContour contour;
+  std::vector<Eigen::Vector3d> vertices;
+  start_views(last, overlay, true);
   Progress progress("frames", last - options.first_frame, options.quiet);
   for (int frame = options.first_frame; frame < last; ++frame) {
-    const std::vector<Observation> observed = observe_all(frame);
+    const FrameInputs inputs = next_frame();
     stage.Restart();
-    const auto result = tracker.Step(views, observed, defaults);
+    std::optional<Tracker::Frame> result;
+    if (inputs.any_input) {
+      result = tracker.Step(views, inputs.observed, defaults);
+    } else if (tracker.filter().initialized()) {
+      result = tracker.Coast("no_input");
+    }
     summary.fit_seconds += stage.ElapsedSeconds();
     ++summary.num_frames;
     progress.Advance();
+
+    stage.Restart();
+    for (size_t v = 0; v < views.size(); ++v) {
+      const ViewFrame& view_frame = inputs.frames[v];
+      int mirrors = 0;
+      for (BlobRole role : inputs.association.role[v]) mirrors += role == BlobRole::kMirrorImage;
+      summary.num_mirror_images += mirrors;
+      summary.num_missing_inputs += view_frame.input != FrameInput::kOk;
+      const int fish_blob = inputs.association.fish.empty() ? -1 : inputs.association.fish.front().blob_of_view[v];
+      views_csv << frame << ',' << views[v].name << ',' << FrameInputName(view_frame.input) << ','
+                << view_frame.blobs.size() << ',' << mirrors << ',';
+      if (fish_blob >= 0) views_csv << view_frame.blobs[fish_blob].area;
+      views_csv << '\n';
+    }
+    if (overlay) {
+      bool posed = result && !result->params.empty() && result->status != "lost";
+      if (posed) rig.PoseVertices(rig.layout().Unpack(result->params), &vertices);
+      for (size_t v = 0; v < views.size(); ++v) {
+        std::vector<OverlayFish> fish;
+        std::vector<Eigen::Vector2d> other;
+        const ViewFrame& view_frame = inputs.frames[v];
+        const int fish_blob = inputs.association.fish.empty() ? -1 : inputs.association.fish.front().blob_of_view[v];
+        for (int b = 0; b < static_cast<int>(view_frame.blobs.size()); ++b) {
+          if (b != fish_blob) other.insert(other.end(), view_frame.blobs[b].points.begin(), view_frame.blobs[b].points.end());
+        }
+        if (result) {
+          OverlayFish one;
+          one.status = result->status;
+          one.rms_px = result->fit.rms_px;
+          one.observed = inputs.observed[v].points;
+          if (posed) {
+            ContourOptions contour_options;
+            contour_options.refraction = options.fit.refraction;
+            extractor.Extract(views[v].camera, vertices, contour_options, &workspace, &contour);
+            for (const ContourPolyline& line : contour.polylines) {
+              std::vector<Eigen::Vector2d> points;
+              for (int s = line.begin; s < line.end; ++s) points.push_back(contour.samples[s].pixel);
+              if (line.closed && !points.empty()) points.push_back(points.front());
+              one.fitted.push_back(std::move(points));
+            }
+          }
+          fish.push_back(std::move(one));
+        }
+        overlays[v]->Write(view_frame.gray, frame, FrameInputName(view_frame.input), fish, other);
+      }
+    }
+    summary.write_seconds += stage.ElapsedSeconds();
     if (!result) {
       ++summary.num_no_silhouette;
       continue;
@@ -291,12 +450,16 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     summary.num_reinitialised += result->status == "reinitialised";
     summary.num_lost += result->status == "lost";
     summary.num_no_silhouette += result->status == "no_silhouette";
+    summary.num_no_input += result->status == "no_input";
     if (tracker.filter().initialized()) filtered_frames.push_back(frame);
     if (result->params.empty()) continue;
     rows.push_back({frame, 0, rig.layout().Unpack(result->params), result->fit.rms_px, result->fit.iterations,
                     result->status});
   }
   progress.Finish();
+  for (View& view : views) view.input->Stop();
+  overlays.clear();
+  if (!views_csv) FISHMOCAP_THROW((out_dir / "views.csv").string() << ": cannot write");
   if (options.smooth && tracker.filter().initialized()) {
     const std::vector<std::vector<double>> smoothed = tracker.filter().Smooth();
     std::map<int, size_t> index_of;
@@ -306,9 +469,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       if (found != index_of.end()) row.pose = rig.layout().Unpack(smoothed[found->second]);
     }
   }
-  std::error_code error;
-  std::filesystem::create_directories(out_dir, error);
-  if (error) FISHMOCAP_THROW(out_dir.string() << ": cannot create the output folder (" << error.message() << ")");
+  stage.Restart();
   WriteParamsCsv(out_dir / "params.csv", rows);
   std::vector<JointPosition> joints;
   for (const FishFrameParams& row : rows) {
@@ -316,6 +477,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     for (size_t j = 0; j < positions.size(); ++j) joints.push_back({row.frame, row.fish, model.joints[j].name, positions[j]});
   }
   WriteJointsCsv(out_dir / "joints.csv", joints);
+  summary.write_seconds += stage.ElapsedSeconds();
   summary.total_seconds = total.ElapsedSeconds();
 
   nlohmann::json json;
@@ -332,13 +494,17 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   json["model"] = {{"name", model.name}, {"source", options.model}, {"vertices", model.vertices.size()},
                    {"joints", model.joints.size()},
                    {"scale", {summary.scale.x(), summary.scale.y(), summary.scale.z()}}};
-  json["timings_s"] = {{"read_and_segment", summary.read_seconds}, {"fit", summary.fit_seconds},
-                       {"total", summary.total_seconds}};
+  json["timings_s"] = {{"read", summary.read_seconds},         {"segment", summary.segment_seconds},
+                       {"associate", summary.associate_seconds}, {"fit", summary.fit_seconds},
+                       {"write", summary.write_seconds},       {"total", summary.total_seconds}};
   json["frames_per_status"] = {{"ok", summary.num_ok},
                                {"reinitialised", summary.num_reinitialised},
                                {"lost", summary.num_lost},
-                               {"no_silhouette", summary.num_no_silhouette}};
+                               {"no_silhouette", summary.num_no_silhouette},
+                               {"no_input", summary.num_no_input}};
   json["frames"] = summary.num_frames;
+  json["mirror_images_rejected"] = summary.num_mirror_images;
+  json["missing_view_frames"] = summary.num_missing_inputs;
   std::ofstream stream(out_dir / "summary.json");
   if (!(stream << json.dump(2) << "\n")) FISHMOCAP_THROW((out_dir / "summary.json").string() << ": cannot write");
   return summary;

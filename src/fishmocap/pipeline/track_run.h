@@ -4,11 +4,13 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "fishmocap/fit/fit_frame.h"
+#include "fishmocap/imaging/segmentation.h"
 
 namespace fishmocap {
 
@@ -16,9 +18,21 @@ struct TrackOptions {
   std::filesystem::path scene;
   std::string model;  // glTF file or built-in species name
   std::string model_forward = "+z", model_up = "+y";
-  // (camera name, folder of 8-bit mask images): one per view, matched by sorted
-  // file name; frame n is the n-th file.
-  std::vector<std::pair<std::string, std::filesystem::path>> masks;
+  // The views, each a camera name with one input: a folder of 8-bit mask
+  // images (frame n is the n-th file by name), a video file, or a folder of
+  // images; videos and images are segmented (segmentation.h).
+  std::vector<std::pair<std::string, std::filesystem::path>> masks, videos, images;
+  // Per camera: frames of its recording before the run's frame 0 (for
+  // recordings that started at different times). Default 0.
+  std::map<std::string, int> offsets;
+  SegmentationOptions segmentation;
+  // Background frames: when > 0, these leading fish-free frames of each
+  // recording; otherwise background_samples frames spread over the whole
+  // recording.
+  int empty_leading_frames = 0;
+  int background_samples = 25;
+  std::filesystem::path write_masks;  // non-empty: DIR/<camera>/%06d.png of the segmentation
+  std::filesystem::path overlay;      // non-empty: DIR/<camera>.mp4 overlay videos
   FitOptions fit;               // refraction, method, comparator, solver
   int bend_params = 1;          // K lateral bend values (1 … chain joints − 1)
   int estimate_size = 0;        // frames of the size pre-pass; 0 = the model's size
@@ -42,17 +56,26 @@ struct TrackOptions {
 
 struct TrackSummary {
   int num_frames = 0;
-  int num_ok = 0, num_reinitialised = 0, num_lost = 0, num_no_silhouette = 0;
+  int num_ok = 0, num_reinitialised = 0, num_lost = 0, num_no_silhouette = 0, num_no_input = 0;
   double fit_seconds = 0.0;     // in fits, initialisation included
-  double read_seconds = 0.0;    // reading masks and extracting contours
+  // Per stage, summed over the views' reader threads (which run beside the
+  // fit): decoding or reading, and segmentation with contour extraction.
+  double read_seconds = 0.0;
+  double segment_seconds = 0.0;
+  double associate_seconds = 0.0;  // blob association, in the fitting thread
+  double write_seconds = 0.0;      // overlays and result files
+  int num_mirror_images = 0;       // blobs rejected as mirror images, all views
+  int num_missing_inputs = 0;      // (frame, camera) pairs dropped, unreadable or ended
   double total_seconds = 0.0;
   Eigen::Vector3d scale = Eigen::Vector3d::Ones();  // the scale used (estimated or 1)
 };
 
 // Runs the tracker and writes out_dir/params.csv, joints.csv and summary.json
-// (docs/file-formats.md). Throws fishmocap::Error for bad input before any
-// frame is fitted: an unknown camera, a missing or empty mask folder, a mask
-// whose size differs from its camera's.
+// and views.csv (docs/file-formats.md). Throws fishmocap::Error for bad input
+// before any frame is fitted: an unknown camera, a camera given twice, a
+// missing or empty folder, a missing or undecodable video, a first frame whose
+// size differs from its camera's. Later unreadable, dropped or missing frames
+// are warned about, recorded in views.csv, and the other views are used.
 TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& out_dir);
 
 }  // namespace fishmocap

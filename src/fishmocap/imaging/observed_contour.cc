@@ -1,4 +1,4 @@
-#include "fishmocap/fit/observed_contour.h"
+#include "fishmocap/imaging/observed_contour.h"
 
 #include <algorithm>
 

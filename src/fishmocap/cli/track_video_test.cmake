@@ -1,0 +1,170 @@
+# `fishmocap track` from videos and images (docs/cli.md), run by CTest as
+#   cmake -DFISHMOCAP=<binary> -DWORK=<scratch dir> -P track_video_test.cmake
+# A small synthetic dataset with H.264 videos is made first; each case then
+# damages the input in one way and checks the exit code, the message and
+# views.csv. Accuracy is checked against the dataset's ground truth.
+cmake_minimum_required(VERSION 3.22)
+
+foreach(variable FISHMOCAP WORK)
+  if(NOT DEFINED ${variable})
+    message(FATAL_ERROR "track_video_test.cmake: -D${variable}=... is required")
+  endif()
+endforeach()
+file(REMOVE_RECURSE "${WORK}")
+file(MAKE_DIRECTORY "${WORK}")
+
+include("${CMAKE_CURRENT_LIST_DIR}/cli_test_helpers.cmake")
+
+macro(ffmpeg)
+  set(command "ffmpeg ${ARGN}")
+  execute_process(COMMAND ffmpeg -v error -y ${ARGN} WORKING_DIRECTORY "${WORK}"
+                  RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err TIMEOUT 120)
+  if(NOT rc EQUAL 0)
+    fail("ffmpeg failed")
+  endif()
+endmacro()
+
+# Number of lines of a file that match a regular expression.
+function(count_lines file regex result)
+  file(STRINGS "${file}" lines REGEX "${regex}")
+  list(LENGTH lines count)
+  set(${result} ${count} PARENT_SCOPE)
+endfunction()
+
+# Mean position error (mm) of a result against the dataset: from `evaluate`.
+macro(position_error result variable)
+  run(evaluate --gt "${WORK}/d" --result "${result}")
+  string(REGEX MATCH "position \\(mm\\) +([0-9.]+)" matched "${out}")
+  set(${variable} "${CMAKE_MATCH_1}")
+endmacro()
+
+set(model "${WORK}/d/model.glb")
+set(scene "${WORK}/d/scene.json")
+set(d "${WORK}/d")
+
+# 40 frames of paper-dataset-1-small (640x360), 3 of them fish-free at the start.
+run(-q synth --preset paper-dataset-1-small --frames 40 --video -o "${d}")
+expect_exit(0)
+
+# From the videos: every frame with the fish fitted, close to the truth; the
+# fish-free frames have no row; an overlay video per camera.
+run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --video "top=${d}/video/top.mp4"
+    --empty-frames 3 --overlay "${WORK}/overlay" --write-masks "${WORK}/masks" -o "${WORK}/clean")
+expect_exit(0)
+count_lines("${WORK}/clean/params.csv" ",ok$|,reinitialised$" fitted)
+if(NOT fitted EQUAL 37)
+  fail("expected 37 fitted frames from video, got ${fitted}")
+endif()
+position_error("${WORK}/clean" error)
+if(error STREQUAL "" OR error GREATER 1.5)
+  fail("mean position error from video ${error} mm, expected <= 1.5 mm")
+endif()
+# The fish-free leading frames (a frame with no fish) have no row.
+count_lines("${WORK}/clean/params.csv" "^[0-2],0," empty_rows)
+if(NOT empty_rows EQUAL 0)
+  fail("expected no rows for the fish-free frames 0-2, got ${empty_rows}")
+endif()
+foreach(camera front top)
+  if(NOT EXISTS "${WORK}/overlay/${camera}.mp4" OR NOT EXISTS "${WORK}/masks/${camera}/000039.png")
+    fail("no overlay video or written masks for ${camera}")
+  endif()
+endforeach()
+
+# The same from image folders.
+run(-q track --scene "${scene}" --model "${model}" --images "front=${d}/images/front" --images "top=${d}/images/top"
+    --empty-frames 3 -o "${WORK}/images")
+expect_exit(0)
+position_error("${WORK}/images" error)
+if(error STREQUAL "" OR error GREATER 1.5)
+  fail("mean position error from images ${error} mm, expected <= 1.5 mm")
+endif()
+
+# A missing file: a clear error naming it, before any work.
+run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/nothing.mp4" -o "${WORK}/missing")
+expect_exit(1)
+expect_in(err "--video front=")
+expect_in(err "nothing.mp4: no such video file")
+
+# A video that is not a video.
+file(WRITE "${WORK}/text.mp4" "not a video\n")
+run(-q track --scene "${scene}" --model "${model}" --video "front=${WORK}/text.mp4" -o "${WORK}/text")
+expect_exit(1)
+expect_in(err "text.mp4")
+
+# A frame size that contradicts the scene file.
+ffmpeg(-i "${d}/video/front.mp4" -vf scale=320:180 "${WORK}/small.mp4")
+run(-q track --scene "${scene}" --model "${model}" --video "front=${WORK}/small.mp4" -o "${WORK}/small")
+expect_exit(1)
+expect_in(err "frames are 320x180, camera 'front' is 640x360 in the scene file")
+
+# Mismatched lengths: the top video has 25 frames. A warning; frames past its
+# end are fitted from the front view alone and marked "ended" in views.csv.
+ffmpeg(-i "${d}/video/top.mp4" -frames:v 25 "${WORK}/top25.mp4")
+run(track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --video "top=${WORK}/top25.mp4"
+    --empty-frames 3 -o "${WORK}/lengths")
+expect_exit(0)
+expect_in(err "the views have different lengths")
+count_lines("${WORK}/lengths/views.csv" ",top,ended," ended)
+if(NOT ended EQUAL 15)
+  fail("expected 15 top frames marked ended, got ${ended}")
+endif()
+count_lines("${WORK}/lengths/params.csv" "^3[0-9],0," late_rows)
+if(NOT late_rows EQUAL 10)
+  fail("expected rows for frames 30-39 from the front view alone, got ${late_rows}")
+endif()
+
+# A truncated video (a stream format without a trailing index, cut short):
+# what is readable is used, the rest is marked.
+ffmpeg(-i "${d}/video/top.mp4" -c:v libx264 -crf 10 -g 4 "${WORK}/top.mkv")
+file(SIZE "${WORK}/top.mkv" size)
+math(EXPR half "${size} * 6 / 10")
+execute_process(COMMAND head -c ${half} "${WORK}/top.mkv" OUTPUT_FILE "${WORK}/cut.mkv")
+run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --video "top=${WORK}/cut.mkv"
+    --empty-frames 3 -o "${WORK}/truncated")
+expect_exit(0)
+count_lines("${WORK}/truncated/views.csv" ",top,ended," ended)
+count_lines("${WORK}/truncated/views.csv" ",top,ok," readable)
+if(ended EQUAL 0 OR readable LESS 10)
+  fail("expected the truncated top video to give some frames and then 'ended' (${readable} ok, ${ended} ended)")
+endif()
+count_lines("${WORK}/truncated/params.csv" ",ok$|,reinitialised$" fitted)
+if(NOT fitted EQUAL 37)
+  fail("expected 37 fitted frames with a truncated top video, got ${fitted}")
+endif()
+
+# Unsynchronised starts: the top recording starts 5 frames earlier (5 more
+# fish-free frames, taken from its own first ones, so that they have noise).
+# (The filter graph goes through a file: CMake would split it at its semicolons.)
+file(WRITE "${WORK}/prepend.txt" "[0:v]split=3[a][b][c];[a]trim=end_frame=3,setpts=PTS-STARTPTS[x];"
+     "[b]trim=end_frame=2,setpts=PTS-STARTPTS[y];[c]setpts=PTS-STARTPTS[z];[x][y][z]concat=n=3:v=1[out]")
+ffmpeg(-i "${d}/video/top.mp4" -filter_complex_script "${WORK}/prepend.txt" -map "[out]" "${WORK}/top_early.mp4")
+run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4"
+    --video "top=${WORK}/top_early.mp4" --offset top=5 --empty-frames 3 -o "${WORK}/offset")
+expect_exit(0)
+position_error("${WORK}/offset" error)
+if(error STREQUAL "" OR error GREATER 1.5)
+  fail("mean position error with --offset ${error} mm, expected <= 1.5 mm")
+endif()
+run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --offset side=2 -o "${WORK}/o")
+expect_exit(1)
+expect_in(err "--offset side: no view of that camera is given")
+
+# A fish leaving the view: the front camera's image is cut to its left part,
+# through the fish (the scene is changed to match), so that the silhouette is
+# clipped by the image edge. The fit must still follow the truth.
+file(READ "${scene}" scene_json)
+set(cut_width 330)
+string(JSON scene_json SET "${scene_json}" cameras 0 width "${cut_width}")
+file(WRITE "${WORK}/scene_cut.json" "${scene_json}")
+ffmpeg(-i "${d}/video/front.mp4" -vf "crop=${cut_width}:360:0:0" "${WORK}/front_cut.mp4")
+run(-q track --scene "${WORK}/scene_cut.json" --model "${model}" --video "front=${WORK}/front_cut.mp4"
+    --video "top=${d}/video/top.mp4" --empty-frames 3 -o "${WORK}/leaving")
+expect_exit(0)
+position_error("${WORK}/leaving" error)
+if(error STREQUAL "" OR error GREATER 2.0)
+  fail("mean position error with the fish partly out of the front view ${error} mm, expected <= 2 mm")
+endif()
+
+if(failures GREATER 0)
+  message(FATAL_ERROR "${failures} check(s) failed")
+endif()

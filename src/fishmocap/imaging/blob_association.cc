@@ -1,0 +1,271 @@
+#include "fishmocap/imaging/blob_association.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <optional>
+
+#include "fishmocap/geometry/ray.h"
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+constexpr int kMaxBlobsPerView = 8;       // the largest blobs of a view take part
+constexpr int kMirrorSamplesAlongRay = 48;
+constexpr size_t kMirrorContourRays = 16;  // contour points whose mirror images are followed
+// A mirror image is farther along its light path than the fish, so it is not
+// larger; this allows for blob areas changed by noise and partial fins.
+constexpr double kMirrorAreaSlack = 1.25;
+
+Eigen::Vector2d Centroid(const ObservedBlob& blob) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& point : blob.points) sum += point;
+  return blob.points.empty() ? sum : Eigen::Vector2d(sum / static_cast<double>(blob.points.size()));
+}
+
+// Parameter where the ray leaves the box (the ray starts inside or on it).
+double ExitParameter(const Ray3d& ray, const Eigen::AlignedBox3d& box) {
+  double exit = std::numeric_limits<double>::infinity();
+  for (int k = 0; k < 3; ++k) {
+    if (std::abs(ray.direction(k)) < 1e-15) continue;
+    const double face = ray.direction(k) > 0 ? box.max()(k) : box.min()(k);
+    exit = std::min(exit, (face - ray.origin(k)) / ray.direction(k));
+  }
+  return std::max(0.0, exit);
+}
+
+double DistanceToRay(const Eigen::Vector3d& point, const Ray3d& ray) {
+  const double along = (point - ray.origin).dot(ray.direction);
+  if (along < 0) return (point - ray.origin).norm();
+  return (point - ray.At(along)).norm();
+}
+
+// The planes in which a camera can see the tank's content mirrored: the water
+// surface and the outer faces of the walls and bottom, except the face the
+// camera looks through. As {outward normal, offset}.
+std::vector<Plane3d> MirrorPlanes(const Tank& tank, const RefractiveCamera& camera) {
+  const double t = tank.glass_thickness;
+  const Eigen::Vector3d size = tank.inner_size;
+  const std::vector<Plane3d> all = {{Eigen::Vector3d::UnitZ(), tank.water_level},
+                                    {-Eigen::Vector3d::UnitZ(), t},
+                                    {-Eigen::Vector3d::UnitX(), t},
+                                    {Eigen::Vector3d::UnitX(), size.x() + t},
+                                    {-Eigen::Vector3d::UnitY(), t},
+                                    {Eigen::Vector3d::UnitY(), size.y() + t}};
+  std::vector<Plane3d> planes;
+  for (const Plane3d& plane : all) {
+    if (plane.normal.dot(camera.interface().normal) < 0.99) planes.push_back(plane);
+  }
+  return planes;
+}
+
+// Pixel where the camera sees a point of the unfolded (mirrored) water space.
+std::optional<Eigen::Vector2d> ProjectUnfolded(const RefractiveCamera& camera, const Eigen::Vector3d& point) {
+  Eigen::Vector3d direction;
+  if (!camera.AirRayDirection(point, RefractionMethod::kExact, &direction)) return std::nullopt;
+  const Eigen::Vector3d in_camera = camera.cam_from_world().rotation * direction;
+  if (in_camera.z() <= 0) return std::nullopt;
+  return camera.pinhole().ProjectDirection(in_camera);
+}
+
+// Whether `candidate` lies inside the mirror image of `fish` (a blob of the
+// same view): for some mirror plane and some depth along the rays of the
+// fish's contour points inside the water, most of the candidate's bounding box
+// lies in the bounding box of those points mirrored and projected.
+bool IsMirrorImageOf(const ObservedBlob& candidate, const ObservedBlob& fish, const RefractiveCamera& camera,
+                     const Tank& tank, double tolerance_sizes) {
+  if (candidate.area > kMirrorAreaSlack * fish.area || fish.points.empty()) return false;
+  std::vector<Ray3d> rays;
+  const size_t step = std::max<size_t>(1, fish.points.size() / kMirrorContourRays);
+  for (size_t i = 0; i < fish.points.size(); i += step) {
+    Ray3d ray;
+    if (camera.BackProject(fish.points[i], RefractionMethod::kExact, &ray) == Visibility::kOk) rays.push_back(ray);
+  }
+  if (rays.empty()) return false;
+  double exit = 0.0;
+  for (const Ray3d& ray : rays) exit = std::max(exit, ExitParameter(ray, tank.WaterVolume()));
+  const double grow = tolerance_sizes * std::sqrt(static_cast<double>(candidate.area));
+  const Eigen::AlignedBox2d target(Eigen::Vector2d(candidate.min_u, candidate.min_v),
+                                   Eigen::Vector2d(candidate.max_u, candidate.max_v));
+  for (const Plane3d& plane : MirrorPlanes(tank, camera)) {
+    for (int i = 0; i <= kMirrorSamplesAlongRay; ++i) {
+      const double along = exit * i / kMirrorSamplesAlongRay;
+      Eigen::AlignedBox2d mirrored;
+      for (const Ray3d& ray : rays) {
+        const Eigen::Vector3d point = ray.At(along);
+        const std::optional<Eigen::Vector2d> pixel =
+            ProjectUnfolded(camera, point - 2.0 * plane.SignedDistance(point) * plane.normal);
+        if (pixel) mirrored.extend(*pixel);
+      }
+      if (mirrored.isEmpty()) continue;
+      mirrored = Eigen::AlignedBox2d(mirrored.min() - Eigen::Vector2d::Constant(grow),
+                                     mirrored.max() + Eigen::Vector2d::Constant(grow));
+      if (mirrored.intersection(target).volume() >= 0.5 * target.volume()) return true;
+    }
+  }
+  return false;
+}
+
+struct Group {
+  std::vector<int> blob_of_view;
+  Eigen::Vector3d point;
+  int num_views = 0;
+  int64_t total_area = 0;  // pixels, of its blobs
+  double spread = 0.0;
+};
+
+}  // namespace
+
+void AssociationOptions::Check() const {
+  FISHMOCAP_CHECK(fish_length > 0) << "fish_length must be > 0";
+  FISHMOCAP_CHECK(ray_tolerance_lengths > 0 && water_margin_lengths >= 0 && mirror_tolerance > 0);
+  FISHMOCAP_CHECK_GE(max_fish, 1) << "max_fish must be >= 1";
+}
+
+const char* BlobRoleName(BlobRole role) {
+  switch (role) {
+    case BlobRole::kFish: return "fish";
+    case BlobRole::kMirrorImage: return "mirror";
+    case BlobRole::kUnexplained: return "unexplained";
+  }
+  return "?";
+}
+
+BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& tank, const AssociationOptions& options) {
+  options.Check();
+  const int num_views = static_cast<int>(views.size());
+  BlobAssociation result;
+  result.role.resize(num_views);
+  // Centroid rays; blobs whose centroid sees no water have none.
+  std::vector<std::vector<std::optional<Ray3d>>> rays(num_views);
+  for (int v = 0; v < num_views; ++v) {
+    const int count = views[v].blobs ? static_cast<int>(views[v].blobs->size()) : 0;
+    result.role[v].assign(count, BlobRole::kUnexplained);
+    rays[v].resize(count);
+    for (int b = 0; b < std::min(count, kMaxBlobsPerView); ++b) {
+      Ray3d ray;
+      if (views[v].camera &&
+          views[v].camera->BackProject(Centroid((*views[v].blobs)[b]), RefractionMethod::kExact, &ray) ==
+              Visibility::kOk) {
+        rays[v][b] = ray;
+      }
+    }
+  }
+
+  // Blobs that touch the image border.
+  std::vector<std::vector<bool>> clipped(num_views);
+  for (int v = 0; v < num_views; ++v) {
+    for (int b = 0; b < static_cast<int>(rays[v].size()); ++b) {
+      const ObservedBlob& blob = (*views[v].blobs)[b];
+      clipped[v].push_back(views[v].camera && (blob.min_u <= 0 || blob.min_v <= 0 ||
+                                               blob.max_u >= views[v].camera->pinhole().width() - 1 ||
+                                               blob.max_v >= views[v].camera->pinhole().height() - 1));
+    }
+  }
+
+  // Multi-view groups: every choice of one blob (or none) per view.
+  const double ray_tolerance = options.ray_tolerance_lengths * options.fish_length;
+  Eigen::AlignedBox3d grown = tank.WaterVolume();
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(options.water_margin_lengths * options.fish_length);
+  grown = Eigen::AlignedBox3d(grown.min() - margin, grown.max() + margin);
+  std::vector<Group> groups;
+  std::vector<int> choice(num_views, -1);
+  const auto enumerate = [&](const auto& self, int view) -> void {
+    if (view == num_views) {
+      std::vector<Ray3d> chosen;
+      for (int v = 0; v < num_views; ++v) {
+        if (choice[v] >= 0) chosen.push_back(*rays[v][choice[v]]);
+      }
+      if (chosen.size() < 2) return;
+      Group group;
+      if (!IntersectRaysLeastSquares(chosen.data(), static_cast<int>(chosen.size()), &group.point)) return;
+      for (const Ray3d& ray : chosen) group.spread = std::max(group.spread, DistanceToRay(group.point, ray));
+      // A blob cut by the image edge has its centroid anywhere up to a body
+      // length from the fish's.
+      bool any_clipped = false;
+      for (int v = 0; v < num_views; ++v) any_clipped = any_clipped || (choice[v] >= 0 && clipped[v][choice[v]]);
+      const double tolerance = ray_tolerance + (any_clipped ? options.fish_length : 0.0);
+      if (group.spread > tolerance || !grown.contains(group.point)) return;
+      group.blob_of_view = choice;
+      group.num_views = static_cast<int>(chosen.size());
+      for (int v = 0; v < num_views; ++v) {
+        if (choice[v] >= 0) group.total_area += (*views[v].blobs)[choice[v]].area;
+      }
+      groups.push_back(group);
+      return;
+    }
+    choice[view] = -1;
+    self(self, view + 1);
+    for (int b = 0; b < static_cast<int>(rays[view].size()); ++b) {
+      if (!rays[view][b]) continue;
+      choice[view] = b;
+      self(self, view + 1);
+    }
+    choice[view] = -1;
+  };
+  enumerate(enumerate, 0);
+  // Most views first, then the largest blobs: mirror images and noise are
+  // smaller than the fish they would be confused with.
+  std::sort(groups.begin(), groups.end(), [](const Group& a, const Group& b) {
+    if (a.num_views != b.num_views) return a.num_views > b.num_views;
+    if (a.total_area != b.total_area) return a.total_area > b.total_area;
+    return a.spread < b.spread;
+  });
+  std::vector<std::vector<bool>> used(num_views);
+  for (int v = 0; v < num_views; ++v) used[v].assign(rays[v].size(), false);
+  for (const Group& group : groups) {
+    if (static_cast<int>(result.fish.size()) >= options.max_fish) break;
+    bool free = true;
+    for (int v = 0; v < num_views; ++v) free = free && (group.blob_of_view[v] < 0 || !used[v][group.blob_of_view[v]]);
+    if (!free) continue;
+    for (int v = 0; v < num_views; ++v) {
+      if (group.blob_of_view[v] >= 0) used[v][group.blob_of_view[v]] = true;
+    }
+    result.fish.push_back({group.blob_of_view, group.point, group.num_views});
+  }
+
+  // Mirror images of the kept blobs, then single-view fish from the rest,
+  // largest blobs first.
+  const auto mirror_of_kept = [&](int v, int b) {
+    for (int k = 0; k < static_cast<int>(rays[v].size()); ++k) {
+      if (k == b || !used[v][k] || !rays[v][k]) continue;
+      if (IsMirrorImageOf((*views[v].blobs)[b], (*views[v].blobs)[k], *views[v].camera, tank,
+                          options.mirror_tolerance)) {
+        return true;
+      }
+    }
+    return false;
+  };
+  struct Candidate {
+    int view, blob, area;
+  };
+  std::vector<Candidate> singles;
+  for (int v = 0; v < num_views; ++v) {
+    for (int b = 0; b < static_cast<int>(rays[v].size()); ++b) {
+      if (!used[v][b] && rays[v][b]) singles.push_back({v, b, (*views[v].blobs)[b].area});
+    }
+  }
+  std::stable_sort(singles.begin(), singles.end(), [](const Candidate& a, const Candidate& b) { return a.area > b.area; });
+  for (const Candidate& single : singles) {
+    if (mirror_of_kept(single.view, single.blob)) {
+      result.role[single.view][single.blob] = BlobRole::kMirrorImage;
+      continue;
+    }
+    if (static_cast<int>(result.fish.size()) >= options.max_fish) continue;
+    AssociatedFish fish;
+    fish.blob_of_view.assign(num_views, -1);
+    fish.blob_of_view[single.view] = single.blob;
+    fish.num_views = 1;
+    used[single.view][single.blob] = true;
+    result.fish.push_back(fish);
+  }
+  for (const AssociatedFish& fish : result.fish) {
+    for (int v = 0; v < num_views; ++v) {
+      if (fish.blob_of_view[v] >= 0) result.role[v][fish.blob_of_view[v]] = BlobRole::kFish;
+    }
+  }
+  return result;
+}
+
+}  // namespace fishmocap

@@ -1,0 +1,72 @@
+// Which blob of which view is which fish, and which blobs are mirror images
+// (reference section 3.2, "silhouette mapping").
+//
+// A fish near a wall appears again, mirrored, in the glass; seen from below,
+// the water surface mirrors it by total internal reflection. A mirror image is
+// seen along a ray that, continued straight, would leave the water, and it is
+// always farther along its light path than the fish itself, so it looks
+// smaller.
+//
+// - Several views: blobs of different views belong to one fish when their
+//   refracted centroid rays pass within `ray_tolerance` of one point inside
+//   the water volume (grown by `water_margin`); a blob cut by the image
+//   border adds a fish length to the tolerance. The best such groups (most
+//   views, then the largest blobs, then the smallest spread) are taken
+//   greedily, up to max_fish.
+// - A blob in a view that no group explains is kept as a single-view fish (up
+//   to max_fish in all) unless it is a mirror image of a kept blob of its
+//   view: most of its bounding box lies where the other blob appears when the
+//   points on its contour rays inside the water, at some common distance
+//   along them, are mirrored in the water surface or in a wall's outer face
+//   (that box grown by `mirror_tolerance` blob sizes), and it is not larger
+//   than that blob.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "fishmocap/camera/refractive_camera.h"
+#include "fishmocap/imaging/observed_contour.h"
+#include "fishmocap/scene/scene.h"
+
+namespace fishmocap {
+
+struct BlobView {
+  const RefractiveCamera* camera = nullptr;
+  const std::vector<ObservedBlob>* blobs = nullptr;  // this frame's blobs of the view
+};
+
+struct AssociationOptions {
+  // Metres. Centroid rays of different views hit different points of the body,
+  // so the tolerances scale with the fish's length.
+  double fish_length = 0.05;
+  double ray_tolerance_lengths = 0.5;  // ray spread allowed, in fish lengths
+  double water_margin_lengths = 0.25;  // growth of the water volume, in fish lengths
+  double mirror_tolerance = 0.5;       // in blob sizes (square root of the area)
+  int max_fish = 1;
+  void Check() const;
+};
+
+// What a blob was found to be.
+enum class BlobRole { kFish, kMirrorImage, kUnexplained };
+const char* BlobRoleName(BlobRole role);  // "fish", "mirror", "unexplained"
+
+struct AssociatedFish {
+  std::vector<int> blob_of_view;        // index into the view's blobs, or -1
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // where the rays meet (metres); single view: unknown
+  int num_views = 0;
+};
+
+struct BlobAssociation {
+  std::vector<AssociatedFish> fish;        // at most max_fish, most views first
+  std::vector<std::vector<BlobRole>> role;  // [view][blob]
+};
+
+// Associates one frame's blobs. Views with a null camera or no blobs take
+// part with nothing. Throws fishmocap::Error for invalid options.
+BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& tank,
+                               const AssociationOptions& options);
+
+}  // namespace fishmocap

@@ -1,0 +1,135 @@
+// Mirror-image rejection against the synth ray tracer: pixels whose backward
+// ray reaches the fish directly form the fish's blob, pixels whose ray reaches
+// it after a total internal reflection form its mirror image. The association
+// must keep the first and reject the second, with two views and with one.
+#include "fishmocap/imaging/blob_association.h"
+
+#include <gtest/gtest.h>
+
+#include "fishmocap/model/species.h"
+#include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/synth/mask_renderer.h"
+
+namespace fishmocap {
+namespace {
+
+struct TracedView {
+  RefractiveCamera camera;
+  std::vector<ObservedBlob> blobs;
+  int direct_blob = -1;  // index of the blob of direct hits
+  int mirror_blob = -1;  // index of the blob of mirrored hits, if any
+};
+
+// The largest blob of a mask, or none.
+std::optional<ObservedBlob> BlobOf(const std::vector<uint8_t>& mask, int width, int height) {
+  const std::vector<ObservedBlob> blobs = ExtractObservedContours(mask.data(), width, height);
+  if (blobs.empty()) return std::nullopt;
+  return blobs.front();
+}
+
+TracedView Trace(const Scene& scene, int camera_index, const MeshIntersector& intersector) {
+  const SceneCamera& camera = scene.cameras[camera_index];
+  const int width = camera.pinhole.width(), height = camera.pinhole.height();
+  const TankMedia media(scene.tank);
+  std::vector<uint8_t> direct(width * height, 0), mirrored(width * height, 0);
+  for (int v = 0; v < height; ++v) {
+    for (int u = 0; u < width; ++u) {
+      const PixelTrace trace = TracePixel(media, camera, intersector, Eigen::Vector2d(u, v));
+      if (trace.mesh < 0) continue;
+      (trace.num_total_reflections == 0 ? direct : mirrored)[v * width + u] = 255;
+    }
+  }
+  TracedView view{scene.MakeRefractiveCamera(camera_index), {}, -1, -1};
+  if (auto blob = BlobOf(direct, width, height)) {
+    view.direct_blob = static_cast<int>(view.blobs.size());
+    view.blobs.push_back(*blob);
+  }
+  if (auto blob = BlobOf(mirrored, width, height)) {
+    view.mirror_blob = static_cast<int>(view.blobs.size());
+    view.blobs.push_back(*blob);
+  }
+  return view;
+}
+
+class MirrorImages : public ::testing::TestWithParam<double> {};
+
+TEST_P(MirrorImages, AreRejectedWithTwoViewsAndWithOne) {
+  const DatasetPreset& preset = FindDatasetPreset("paper-dataset-1-small");
+  const Scene scene = PresetScene(preset);
+  FishModel model = MakeSpeciesModel(preset.species);
+  const double length = model.Bounds()[1].x() - model.Bounds()[0].x();
+  ScaleModel(preset.fish_length / length, &model);
+  const FishRig rig(model);
+  // The fish just below the surface, near the front window, turned by the
+  // parameter: the front camera looks up at the surface and sees it mirrored.
+  FishPose pose;
+  pose.root_position = Eigen::Vector3d(0.13, 0.05, scene.tank.water_level - 0.012);
+  pose.yaw = GetParam();
+  pose.bend = {0.0};
+  TriangleMesh mesh;
+  rig.PoseVertices(pose, &mesh.vertices);
+  for (const MeshGroup& group : model.groups) {
+    mesh.triangles.insert(mesh.triangles.end(), group.triangles.begin(), group.triangles.end());
+  }
+  MeshIntersector intersector;
+  intersector.SetMeshes({mesh});
+  const TracedView front = Trace(scene, scene.CameraIndex("front"), intersector);
+  const TracedView top = Trace(scene, scene.CameraIndex("top"), intersector);
+  ASSERT_GE(front.direct_blob, 0);
+  ASSERT_GE(front.mirror_blob, 0) << "the set-up must show a mirror image";
+  ASSERT_GE(top.direct_blob, 0);
+
+  AssociationOptions options;
+  options.fish_length = preset.fish_length;
+  // Mirror blob first, so that neither order nor index decides.
+  std::vector<ObservedBlob> front_blobs = {front.blobs[front.mirror_blob], front.blobs[front.direct_blob]};
+  const BlobAssociation both = AssociateBlobs({{&front.camera, &front_blobs}, {&top.camera, &top.blobs}}, scene.tank, options);
+  ASSERT_EQ(both.fish.size(), 1u);
+  EXPECT_EQ(both.fish[0].num_views, 2);
+  EXPECT_EQ(both.fish[0].blob_of_view[0], 1);  // the direct blob
+  EXPECT_EQ(both.fish[0].blob_of_view[1], top.direct_blob);
+  EXPECT_LT((both.fish[0].position - pose.root_position).norm(), 0.5 * preset.fish_length);
+  EXPECT_EQ(both.role[0][0], BlobRole::kMirrorImage);
+
+  const BlobAssociation single = AssociateBlobs({{&front.camera, &front_blobs}}, scene.tank, options);
+  ASSERT_EQ(single.fish.size(), 1u);
+  EXPECT_EQ(single.fish[0].blob_of_view[0], 1);
+  EXPECT_EQ(single.role[0][0], BlobRole::kMirrorImage);
+}
+
+INSTANTIATE_TEST_SUITE_P(Yaws, MirrorImages, ::testing::Values(0.0, 0.8, -0.8));
+
+TEST(AssociateBlobs, TwoFishArePairedAcrossViewsByTheirRays) {
+  const DatasetPreset& preset = FindDatasetPreset("paper-dataset-1-small");
+  const Scene scene = PresetScene(preset);
+  const RefractiveCamera front = scene.MakeRefractiveCamera(scene.CameraIndex("front"));
+  const RefractiveCamera top = scene.MakeRefractiveCamera(scene.CameraIndex("top"));
+  // Two small square blobs per view at the projections of two points.
+  const std::vector<Eigen::Vector3d> points = {{0.07, 0.06, 0.05}, {0.19, 0.12, 0.10}};
+  auto blob_at = [](const RefractiveCamera& camera, const Eigen::Vector3d& point) {
+    Eigen::Vector2d pixel;
+    EXPECT_EQ(camera.Project(point, RefractionMethod::kExact, &pixel), Visibility::kOk);
+    ObservedBlob blob;
+    blob.area = 100;
+    for (int k = 0; k < 40; ++k) {
+      const double angle = 2 * M_PI * k / 40;
+      blob.points.push_back(pixel + 5.0 * Eigen::Vector2d(std::cos(angle), std::sin(angle)));
+    }
+    return blob;
+  };
+  std::vector<ObservedBlob> front_blobs = {blob_at(front, points[0]), blob_at(front, points[1])};
+  std::vector<ObservedBlob> top_blobs = {blob_at(top, points[1]), blob_at(top, points[0])};  // other order
+  AssociationOptions options;
+  options.fish_length = preset.fish_length;
+  options.max_fish = 2;
+  const BlobAssociation result = AssociateBlobs({{&front, &front_blobs}, {&top, &top_blobs}}, scene.tank, options);
+  ASSERT_EQ(result.fish.size(), 2u);
+  for (const AssociatedFish& fish : result.fish) {
+    EXPECT_EQ(fish.num_views, 2);
+    EXPECT_EQ(fish.blob_of_view[1], 1 - fish.blob_of_view[0]);
+    EXPECT_LT((fish.position - points[fish.blob_of_view[0]]).norm(), 1e-3);
+  }
+}
+
+}  // namespace
+}  // namespace fishmocap

@@ -1,0 +1,69 @@
+// One camera's recording as a sequence of 8-bit gray frames: a video file
+// (anything FFmpeg decodes: mp4, avi, mkv, mov; H.264, MJPEG, raw) or a
+// folder of images (PNG, TIFF, JPEG, PGM; 8 or 16 bit).
+//
+// Frame indices count from the start of the recording. A video's frames are
+// placed by their timestamps, so a frame the recorder dropped is reported as
+// dropped instead of shifting every later frame by one.
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fishmocap/imaging/image_io.h"
+
+namespace fishmocap {
+
+// What Read() found at a frame index.
+enum class FrameInput {
+  kOk,          // the frame was decoded
+  kDropped,     // the video's timestamps skip this frame
+  kUnreadable,  // the image file or the video packet could not be decoded
+  kEnded,       // past the last readable frame
+};
+// "ok", "dropped", "unreadable", "ended".
+const char* FrameInputName(FrameInput input);
+
+// The image files of a folder (.png, .pgm, .tif, .tiff, .jpg, .jpeg, .bmp, in
+// any letter case), sorted by name. Throws fishmocap::Error naming the folder
+// when it is missing or holds no image.
+std::vector<std::filesystem::path> ListImageFiles(const std::filesystem::path& folder);
+
+class FrameSource {
+ public:
+  // Opens a video. Throws fishmocap::Error naming the file when it is
+  // missing, not a video, or its first frame does not decode.
+  static std::unique_ptr<FrameSource> OpenVideo(const std::filesystem::path& file);
+  // Opens a folder of images, frame n being the n-th file in name order.
+  // 16-bit images are scaled to 8 bits by the smallest power-of-two range that
+  // holds the first image's maximum (so 10- and 12-bit data keep their
+  // contrast). Throws fishmocap::Error naming the folder when it is missing,
+  // holds no image, or its first image is unreadable.
+  static std::unique_ptr<FrameSource> OpenImages(const std::filesystem::path& folder);
+
+  virtual ~FrameSource() = default;
+
+  int width() const { return width_; }
+  int height() const { return height_; }
+  // Frames the container or folder announces; a truncated video delivers fewer.
+  int announced_frames() const { return announced_frames_; }
+  // Frames per second from the container; 0 for image folders.
+  double frames_per_second() const { return frames_per_second_; }
+  // "video FILE" or "images FOLDER", for messages.
+  const std::string& description() const { return description_; }
+
+  // Reads frame `index` as gray (luma). Indices must not decrease between
+  // calls; skipped indices are decoded and discarded. Problems are returned
+  // (and reading goes on at the next index), never thrown.
+  virtual FrameInput Read(int index, Image8* gray) = 0;
+
+ protected:
+  int width_ = 0, height_ = 0;
+  int announced_frames_ = 0;
+  double frames_per_second_ = 0.0;
+  std::string description_;
+};
+
+}  // namespace fishmocap

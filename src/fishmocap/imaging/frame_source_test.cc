@@ -1,0 +1,146 @@
+#include "fishmocap/imaging/frame_source.h"
+
+#include <cstdlib>
+#include <fstream>
+
+#include <gmock/gmock.h>
+#include <opencv2/imgcodecs.hpp>
+#include <gtest/gtest.h>
+
+#include "fishmocap/imaging/video_io.h"
+#include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+constexpr int kWidth = 160, kHeight = 96;
+
+// Frame n has mean gray level 20 + 8 n, so that a decoded frame tells its own
+// index despite compression, plus a zero-mean pattern of its own, so that
+// every frame takes a similar share of the file.
+Image8 NumberedFrame(int n) {
+  Image8 frame(kWidth, kHeight, 3);
+  for (int v = 0; v < kHeight; ++v) {
+    for (int u = 0; u < kWidth; ++u) {
+      const int pattern = ((u / 4 + v / 4 + n) % 2) ? 6 : -6;
+      for (int c = 0; c < 3; ++c) frame.At(u, v, c) = static_cast<uint8_t>(20 + 8 * n + pattern);
+    }
+  }
+  return frame;
+}
+
+int IndexOf(const Image8& gray) {
+  double sum = 0;
+  for (uint8_t value : gray.data) sum += value;
+  return static_cast<int>(std::lround((sum / gray.data.size() - 20.0) / 8.0));
+}
+
+std::filesystem::path WriteNumberedVideo(const std::filesystem::path& path, int frames) {
+  VideoWriter writer(path, kWidth, kHeight, 57.0);
+  for (int n = 0; n < frames; ++n) writer.Write(NumberedFrame(n));
+  writer.Close();
+  return path;
+}
+
+int RunShell(const std::string& command) { return std::system((command + " > /dev/null 2>&1").c_str()); }
+
+class FrameSourceTest : public ::testing::Test {
+ protected:
+  testing::TempDir temp_;
+  const std::filesystem::path& dir_ = temp_.path();
+};
+
+TEST_F(FrameSourceTest, VideoFramesKeepTheirIndicesAndSize) {
+  const auto source = FrameSource::OpenVideo(WriteNumberedVideo(dir_ / "video.mp4", 20));
+  EXPECT_EQ(source->width(), kWidth);
+  EXPECT_EQ(source->height(), kHeight);
+  EXPECT_NEAR(source->frames_per_second(), 57.0, 1e-6);
+  EXPECT_EQ(source->announced_frames(), 20);
+  Image8 gray;
+  for (int n : {0, 1, 2, 5, 11, 19}) {  // skipping frames decodes and discards them
+    ASSERT_EQ(source->Read(n, &gray), FrameInput::kOk) << n;
+    EXPECT_EQ(gray.channels, 1);
+    EXPECT_EQ(IndexOf(gray), n);
+  }
+  EXPECT_EQ(source->Read(20, &gray), FrameInput::kEnded);
+  EXPECT_THROW(source->Read(3, &gray), Error);  // indices must not decrease
+}
+
+TEST_F(FrameSourceTest, DroppedFramesAreFoundFromTimestamps) {
+  WriteNumberedVideo(dir_ / "full.mp4", 20);
+  // Remove frames 5 and 6 but keep every other frame's timestamp, as a
+  // recorder that drops frames does.
+  ASSERT_EQ(RunShell("ffmpeg -y -i " + (dir_ / "full.mp4").string() +
+                " -vf \"select='not(between(n\\,5\\,6))'\" -fps_mode passthrough -c:v libx264 " +
+                (dir_ / "dropped.mp4").string()),
+            0);
+  const auto source = FrameSource::OpenVideo(dir_ / "dropped.mp4");
+  Image8 gray;
+  for (int n = 0; n < 20; ++n) {
+    const FrameInput input = source->Read(n, &gray);
+    if (n == 5 || n == 6) {
+      EXPECT_EQ(input, FrameInput::kDropped) << n;
+    } else {
+      ASSERT_EQ(input, FrameInput::kOk) << n;
+      EXPECT_EQ(IndexOf(gray), n);
+    }
+  }
+}
+
+TEST_F(FrameSourceTest, TruncatedVideoDeliversWhatIsReadableThenEnds) {
+  WriteNumberedVideo(dir_ / "full.mp4", 40);
+  // A stream format without an index at the end, cut at half its size.
+  ASSERT_EQ(RunShell("ffmpeg -y -i " + (dir_ / "full.mp4").string() + " -c copy " + (dir_ / "full.mkv").string()), 0);
+  const auto size = std::filesystem::file_size(dir_ / "full.mkv");
+  std::filesystem::copy_file(dir_ / "full.mkv", dir_ / "cut.mkv");
+  std::filesystem::resize_file(dir_ / "cut.mkv", size / 2);
+  const auto source = FrameSource::OpenVideo(dir_ / "cut.mkv");
+  Image8 gray;
+  int readable = 0;
+  for (int n = 0; n < 40; ++n) {
+    const FrameInput input = source->Read(n, &gray);
+    if (input == FrameInput::kOk) {
+      EXPECT_EQ(IndexOf(gray), n);
+      ++readable;
+    } else {
+      EXPECT_EQ(input, FrameInput::kEnded) << n;
+    }
+  }
+  EXPECT_GT(readable, 5);
+  EXPECT_LT(readable, 40);
+}
+
+TEST_F(FrameSourceTest, MissingOrBrokenVideosThrowNamingTheFile) {
+  EXPECT_THAT([&] { FrameSource::OpenVideo(dir_ / "missing.mp4"); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("missing.mp4: no such video file")));
+  std::ofstream(dir_ / "text.mp4") << "not a video\n";
+  EXPECT_THAT([&] { FrameSource::OpenVideo(dir_ / "text.mp4"); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("text.mp4")));
+}
+
+TEST_F(FrameSourceTest, ImageFoldersScale16BitDataByItsRangeAndSkipUnreadableFiles) {
+  std::filesystem::create_directories(dir_ / "images");
+  // 12-bit data in 16-bit PNGs: the first image's maximum 4095 sets the range,
+  // so 4095 maps to 255 and 2048 to 128.
+  cv::Mat first(8, 16, CV_16UC1, cv::Scalar(2048));
+  first.at<uint16_t>(0, 0) = 4095;
+  ASSERT_TRUE(cv::imwrite((dir_ / "images" / "frame0.png").string(), first));
+  std::ofstream(dir_ / "images" / "frame1.png") << "broken";
+  ASSERT_TRUE(cv::imwrite((dir_ / "images" / "frame2.png").string(), first));
+  const auto source = FrameSource::OpenImages(dir_ / "images");
+  EXPECT_EQ(source->announced_frames(), 3);
+  Image8 gray;
+  ASSERT_EQ(source->Read(0, &gray), FrameInput::kOk);
+  EXPECT_EQ(gray.width, 16);
+  EXPECT_EQ(gray.At(0, 0), 255);
+  EXPECT_EQ(gray.At(5, 5), 128);
+  EXPECT_EQ(source->Read(1, &gray), FrameInput::kUnreadable);
+  EXPECT_EQ(source->Read(2, &gray), FrameInput::kOk);
+  EXPECT_EQ(source->Read(3, &gray), FrameInput::kEnded);
+  EXPECT_THAT([&] { FrameSource::OpenImages(dir_ / "nothing"); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("nothing: no such folder")));
+}
+
+}  // namespace
+}  // namespace fishmocap

@@ -1,0 +1,287 @@
+#include "fishmocap/imaging/segmentation.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/background_segm.hpp>
+
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+constexpr double kMadToSigma = 1.4826;  // σ / MAD for Gaussian noise
+// Parts of a blob fainter than this fraction of its median contrast are not
+// foreground: translucent fins are kept, compression artefacts around a
+// moving fish are not.
+constexpr double kFaintestPart = 0.25;
+
+cv::Mat Wrap(const Image8& image) {
+  return cv::Mat(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
+}
+
+// The median of a histogram of integer values, interpolated within its bin
+// (values spread over [k − ½, k + ½)), so that quantised noise does not give 0.
+double InterpolatedMedian(const std::array<int64_t, 256>& histogram) {
+  int64_t total = 0;
+  for (int64_t count : histogram) total += count;
+  const double half = 0.5 * static_cast<double>(total);
+  int64_t below = 0;
+  for (int k = 0; k < 256; ++k) {
+    if (histogram[k] > 0 && below + histogram[k] >= half) {
+      const double lower = std::max(0.0, k - 0.5);  // |differences| start at 0
+      const double width = k == 0 ? 0.5 : 1.0;
+      return lower + width * (half - below) / histogram[k];
+    }
+    below += histogram[k];
+  }
+  return 0.0;
+}
+
+// Fills the background regions not connected to the mask's border.
+void FillHoles(cv::Mat* mask) {
+  cv::Mat padded;
+  cv::copyMakeBorder(*mask, padded, 1, 1, 1, 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  cv::floodFill(padded, cv::Point(0, 0), cv::Scalar(128), nullptr, cv::Scalar(0), cv::Scalar(0), 4);
+  cv::Mat inner = padded(cv::Rect(1, 1, mask->cols, mask->rows));
+  *mask = (inner != 128);
+}
+
+}  // namespace
+
+const char* BackgroundMethodName(BackgroundMethod method) {
+  switch (method) {
+    case BackgroundMethod::kMedian: return "median";
+    case BackgroundMethod::kMog2: return "mog2";
+    case BackgroundMethod::kKnn: return "knn";
+  }
+  return "?";
+}
+
+BackgroundMethod ParseBackgroundMethod(const std::string& name) {
+  if (name == "median") return BackgroundMethod::kMedian;
+  if (name == "mog2") return BackgroundMethod::kMog2;
+  if (name == "knn") return BackgroundMethod::kKnn;
+  FISHMOCAP_THROW("--background: expected median, mog2 or knn, got '" << name << "'");
+}
+
+void SegmentationOptions::Check() const {
+  FISHMOCAP_CHECK(threshold >= 0 && threshold < 255) << "--threshold must be 0 (automatic) … 254 gray levels";
+  FISHMOCAP_CHECK(noise_sigmas > 0) << "noise_sigmas must be > 0";
+  FISHMOCAP_CHECK_GE(min_blob_area, 1) << "min_blob_area must be >= 1";
+  FISHMOCAP_CHECK(window_growth >= 0) << "window_growth must be >= 0";
+  FISHMOCAP_CHECK_GE(full_frame_every, 1) << "--full-frame-every must be >= 1";
+}
+
+BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, double noise_sigmas) {
+  FISHMOCAP_CHECK(frames.size() >= 3) << "the background needs at least 3 frames, got " << frames.size();
+  const int width = frames.front().width, height = frames.front().height;
+  for (const Image8& frame : frames) {
+    FISHMOCAP_CHECK(frame.width == width && frame.height == height && frame.channels == 1)
+        << "background frames must be gray and of one size";
+  }
+  BackgroundModel model;
+  model.background = Image8(width, height, 1);
+  model.threshold = Image8(width, height, 1);
+  // Noise from differences of consecutive frames: unlike deviations from the
+  // median (one of which is always 0), they are unbiased for few frames. For
+  // Gaussian noise of deviation σ, |a − b| has median 0.6745 · √2 · σ.
+  const double kPairToSigma = kMadToSigma / std::sqrt(2.0);
+  std::array<int64_t, 256> pair_histogram{};
+  const size_t n = frames.size();
+  std::vector<uint8_t> values(n), pairs(n - 1);
+  std::vector<uint8_t> pixel_pair_median(static_cast<size_t>(width) * height);
+  for (size_t p = 0; p < pixel_pair_median.size(); ++p) {
+    for (size_t f = 0; f < n; ++f) values[f] = frames[f].data[p];
+    for (size_t f = 0; f + 1 < n; ++f) {
+      pairs[f] = static_cast<uint8_t>(std::abs(values[f] - values[f + 1]));
+      ++pair_histogram[pairs[f]];
+    }
+    std::nth_element(values.begin(), values.begin() + n / 2, values.end());
+    model.background.data[p] = values[n / 2];
+    std::nth_element(pairs.begin(), pairs.begin() + (n - 1) / 2, pairs.end());
+    pixel_pair_median[p] = pairs[(n - 1) / 2];
+  }
+  model.image_noise_sigma = kPairToSigma * InterpolatedMedian(pair_histogram);
+  for (size_t p = 0; p < pixel_pair_median.size(); ++p) {
+    const double sigma = std::max(kPairToSigma * pixel_pair_median[p], model.image_noise_sigma);
+    model.threshold.data[p] = static_cast<uint8_t>(std::clamp(std::ceil(noise_sigmas * sigma), 1.0, 254.0));
+  }
+  return model;
+}
+
+struct Segmenter::State {
+  cv::Ptr<cv::BackgroundSubtractor> subtractor;  // MOG2 or KNN, else null
+  std::vector<cv::Rect> windows;                 // where to segment the next frame; empty = full frame
+  cv::Mat difference, detected, labels, stats, centroids, window_mask, full_mask, local_maximum, part_labels;
+};
+
+Segmenter::Segmenter(const SegmentationOptions& options, const std::vector<Image8>& background_frames)
+    : options_(options), state_(std::make_unique<State>()) {
+  options_.Check();
+  FISHMOCAP_CHECK(!background_frames.empty()) << "the segmenter needs background frames";
+  if (options_.method == BackgroundMethod::kMedian) {
+    model_ = BackgroundModel::FromFrames(background_frames, options_.noise_sigmas);
+    if (options_.threshold > 0) {
+      std::fill(model_.threshold.data.begin(), model_.threshold.data.end(),
+                static_cast<uint8_t>(std::ceil(options_.threshold)));
+    }
+    return;
+  }
+  if (options_.method == BackgroundMethod::kMog2) {
+    state_->subtractor = cv::createBackgroundSubtractorMOG2(500, options_.threshold > 0 ? options_.threshold : 16.0, false);
+  } else {
+    state_->subtractor = cv::createBackgroundSubtractorKNN(500, options_.threshold > 0 ? options_.threshold : 400.0, false);
+  }
+  cv::Mat ignored;
+  for (const Image8& frame : background_frames) state_->subtractor->apply(Wrap(frame), ignored);
+  model_.background = background_frames.front();
+}
+
+Segmenter::~Segmenter() = default;
+
+void Segmenter::Focus(const std::vector<PixelBox>& boxes) {
+  State& s = *state_;
+  const cv::Rect image_rect(0, 0, model_.background.width, model_.background.height);
+  s.windows.clear();
+  for (const PixelBox& box : boxes) {
+    const int width = box.max_u - box.min_u + 1, height = box.max_v - box.min_v + 1;
+    const int grow_u = static_cast<int>(options_.window_growth * width) + 16;
+    const int grow_v = static_cast<int>(options_.window_growth * height) + 16;
+    const cv::Rect window =
+        cv::Rect(box.min_u - grow_u, box.min_v - grow_v, width + 2 * grow_u, height + 2 * grow_v) & image_rect;
+    if (window.area() > 0) s.windows.push_back(window);
+  }
+  // Merge overlapping windows, so that no blob is split between two.
+  for (bool merged = true; merged;) {
+    merged = false;
+    for (size_t i = 0; i < s.windows.size() && !merged; ++i) {
+      for (size_t j = i + 1; j < s.windows.size() && !merged; ++j) {
+        if ((s.windows[i] & s.windows[j]).area() > 0) {
+          s.windows[i] |= s.windows[j];
+          s.windows.erase(s.windows.begin() + j);
+          merged = true;
+        }
+      }
+    }
+  }
+}
+
+std::vector<ObservedBlob> Segmenter::Segment(const Image8& gray, Image8* mask) {
+  FISHMOCAP_CHECK(gray.channels == 1) << "Segment needs a gray frame";
+  FISHMOCAP_CHECK(gray.width == model_.background.width && gray.height == model_.background.height)
+      << "frame is " << gray.width << "x" << gray.height << ", the background " << model_.background.width << "x"
+      << model_.background.height;
+  State& s = *state_;
+  const cv::Rect image_rect(0, 0, gray.width, gray.height);
+  const bool median = options_.method == BackgroundMethod::kMedian;
+  ObservedContourOptions contour_options;
+  contour_options.min_blob_area = options_.min_blob_area;
+
+  // Segments the given windows; returns false when a blob touches a window
+  // edge that is not an image edge (the window was too small).
+  std::vector<ObservedBlob> blobs;
+  auto segment_windows = [&](const std::vector<cv::Rect>& windows) {
+    blobs.clear();
+    last_segmented_pixels_ = 0;
+    if (mask) s.full_mask = cv::Mat::zeros(gray.height, gray.width, CV_8UC1);
+    bool contained = true;
+    for (const cv::Rect& window : windows) {
+      last_segmented_pixels_ += window.area();
+      const cv::Mat frame = Wrap(gray)(window);
+      if (median) {
+        cv::absdiff(frame, Wrap(model_.background)(window), s.difference);
+        cv::compare(s.difference, Wrap(model_.threshold)(window), s.detected, cv::CMP_GT);
+      } else {
+        s.subtractor->apply(Wrap(gray), s.detected);
+      }
+      // Detection: pixels above the noise threshold, in connected blobs of at
+      // least the minimum area (isolated noise pixels fall out; thin fins,
+      // which an opening would cut off, stay). Then around each detected
+      // blob a pixel is foreground
+      // when its difference exceeds both the noise threshold and half the
+      // largest difference in its 3×3 neighbourhood, if it connects to the
+      // blob: the edge of a blurred silhouette lies half-way across the blur,
+      // for faint fins as for the body, instead of at its outer fringe.
+      const int num_labels = cv::connectedComponentsWithStats(s.detected, s.labels, s.stats, s.centroids, 8, CV_32S);
+      s.window_mask = cv::Mat::zeros(window.height, window.width, CV_8UC1);
+      for (int label = 1; label < num_labels; ++label) {
+        if (s.stats.at<int>(label, cv::CC_STAT_AREA) < options_.min_blob_area) continue;
+        const cv::Rect box = cv::Rect(s.stats.at<int>(label, cv::CC_STAT_LEFT) - 2, s.stats.at<int>(label, cv::CC_STAT_TOP) - 2,
+                                      s.stats.at<int>(label, cv::CC_STAT_WIDTH) + 4,
+                                      s.stats.at<int>(label, cv::CC_STAT_HEIGHT) + 4) &
+                             cv::Rect(0, 0, window.width, window.height);
+        cv::Mat blob_mask = s.window_mask(box);
+        if (!median) {
+          cv::bitwise_or(blob_mask, s.labels(box) == label, blob_mask);
+          continue;
+        }
+        // The blob's median contrast.
+        std::array<int64_t, 256> contrast{};
+        for (int y = box.y; y < box.y + box.height; ++y) {
+          for (int x = box.x; x < box.x + box.width; ++x) {
+            if (s.labels.at<int>(y, x) == label) ++contrast[s.difference.at<uint8_t>(y, x)];
+          }
+        }
+        int median_contrast = 0;
+        for (int64_t count = 0, half = s.stats.at<int>(label, cv::CC_STAT_AREA) / 2;
+             median_contrast < 255 && count + contrast[median_contrast] <= half;) {
+          count += contrast[median_contrast++];
+        }
+        cv::dilate(s.difference(box), s.local_maximum, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+        const cv::Mat limit = cv::max(cv::max(Wrap(model_.threshold)(window)(box), s.local_maximum * 0.5),
+                                      kFaintestPart * median_contrast);
+        // Of the pixels above the limit, those connected to the detected blob.
+        const cv::Mat above = s.difference(box) > limit;
+        const int num_parts = cv::connectedComponents(above, s.part_labels, 8, CV_32S);
+        std::vector<bool> touches(num_parts, false);
+        for (int y = 0; y < box.height; ++y) {
+          for (int x = 0; x < box.width; ++x) {
+            if (s.labels.at<int>(box.y + y, box.x + x) == label) touches[s.part_labels.at<int>(y, x)] = true;
+          }
+        }
+        touches[0] = false;
+        cv::Mat keep = cv::Mat::zeros(box.size(), CV_8UC1);
+        for (int y = 0; y < box.height; ++y) {
+          for (int x = 0; x < box.width; ++x) {
+            if (touches[s.part_labels.at<int>(y, x)]) keep.at<uint8_t>(y, x) = 255;
+          }
+        }
+        cv::bitwise_or(blob_mask, keep, blob_mask);
+      }
+      FillHoles(&s.window_mask);
+      std::vector<ObservedBlob> found = ExtractObservedContours(s.window_mask.data, window.width, window.height, contour_options);
+      for (ObservedBlob& blob : found) {
+        const bool touches = (blob.min_u == 0 && window.x > 0) || (blob.min_v == 0 && window.y > 0) ||
+                             (blob.max_u == window.width - 1 && window.br().x < gray.width) ||
+                             (blob.max_v == window.height - 1 && window.br().y < gray.height);
+        contained = contained && !touches;
+        for (Eigen::Vector2d& point : blob.points) point += Eigen::Vector2d(window.x, window.y);
+        blob.min_u += window.x;
+        blob.max_u += window.x;
+        blob.min_v += window.y;
+        blob.max_v += window.y;
+        blobs.push_back(std::move(blob));
+      }
+      if (mask) s.window_mask.copyTo(s.full_mask(window));
+    }
+    return contained;
+  };
+
+  const bool full = !median || s.windows.empty() || ++frames_since_full_ >= options_.full_frame_every;
+  if (full || !segment_windows(s.windows) || blobs.empty()) {
+    segment_windows({image_rect});
+    frames_since_full_ = 0;
+  }
+  std::stable_sort(blobs.begin(), blobs.end(), [](const ObservedBlob& a, const ObservedBlob& b) { return a.area > b.area; });
+
+  if (mask) {
+    *mask = Image8(gray.width, gray.height, 1);
+    std::copy(s.full_mask.datastart, s.full_mask.dataend, mask->data.begin());
+  }
+  return blobs;
+}
+
+}  // namespace fishmocap

@@ -1,0 +1,90 @@
+// Fish silhouettes from the frames of a static camera (reference section 3.2):
+// a background model, a foreground threshold from the noise level, clean-up,
+// and the outer contours of the blobs, segmenting only windows around the
+// previous frame's blobs once the fish have been found.
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fishmocap/imaging/image_io.h"
+#include "fishmocap/imaging/observed_contour.h"
+
+namespace fishmocap {
+
+enum class BackgroundMethod {
+  kMedian,  // per-pixel temporal median of sampled frames (static light)
+  kMog2,    // OpenCV's Gaussian mixture model (slowly changing light)
+  kKnn,     // OpenCV's k-nearest-neighbour model (slowly changing light)
+};
+// "median", "mog2", "knn"; Parse throws fishmocap::Error for another word.
+const char* BackgroundMethodName(BackgroundMethod method);
+BackgroundMethod ParseBackgroundMethod(const std::string& name);
+
+struct SegmentationOptions {
+  BackgroundMethod method = BackgroundMethod::kMedian;
+  // Foreground threshold on |frame − background| in gray levels; 0 chooses it
+  // per pixel from the noise of the background frames (median method).
+  double threshold = 0.0;
+  // The automatic detection threshold, in noise standard deviations.
+  double noise_sigmas = 4.0;
+  // Blobs with fewer pixels are dropped (the caller derives it from the
+  // expected fish size in the view), >= 1.
+  int min_blob_area = 20;
+  // Region of interest: after Focus(boxes), frames are segmented only in
+  // windows around the boxes, each grown by this fraction of its size plus 16
+  // pixels. Every full_frame_every-th frame (and whenever the windows show
+  // nothing, or a blob touches a window's edge) the whole frame is segmented.
+  // 1 segments every frame in full.
+  double window_growth = 0.5;
+  int full_frame_every = 57;
+  void Check() const;
+};
+
+// The per-pixel background of a static scene and its noise level.
+struct BackgroundModel {
+  Image8 background;  // gray, the median of the frames
+  // Per-pixel detection threshold in gray levels: noise_sigmas × the larger of
+  // the pixel's and the image's robust noise standard deviation (from the
+  // median absolute difference of consecutive frames, 1.4826 / √2 times it).
+  Image8 threshold;
+  double image_noise_sigma = 0.0;  // gray levels
+
+  // From frames of one size (>= 3; fish may appear in a minority of them at
+  // each pixel). Throws fishmocap::Error for fewer frames or mixed sizes.
+  static BackgroundModel FromFrames(const std::vector<Image8>& frames, double noise_sigmas);
+};
+
+class Segmenter {
+ public:
+  // `background_frames` seed the model (median: build it; MOG2/KNN: learn
+  // from them first). Throws fishmocap::Error for invalid options.
+  Segmenter(const SegmentationOptions& options, const std::vector<Image8>& background_frames);
+  ~Segmenter();
+
+  // The blobs of one gray frame, largest first (observed_contour.h), with
+  // holes filled. With `mask`, also the full-frame binary mask (0/255).
+  std::vector<ObservedBlob> Segment(const Image8& gray, Image8* mask = nullptr);
+
+  // Where the fish are (pixel boxes, inclusive), for the next frames'
+  // windows; no boxes: segment whole frames (no fish is known).
+  struct PixelBox {
+    int min_u = 0, min_v = 0, max_u = 0, max_v = 0;
+  };
+  void Focus(const std::vector<PixelBox>& boxes);
+
+  // Pixels segmented in the last call (the region of interest's size).
+  int64_t last_segmented_pixels() const { return last_segmented_pixels_; }
+  const BackgroundModel& model() const { return model_; }
+
+ private:
+  struct State;
+  SegmentationOptions options_;
+  BackgroundModel model_;
+  std::unique_ptr<State> state_;
+  int frames_since_full_ = 0;
+  int64_t last_segmented_pixels_ = 0;
+};
+
+}  // namespace fishmocap

@@ -1,0 +1,54 @@
+#include "fishmocap/io/overlay_video.h"
+
+#include <cstdio>
+
+#include "fishmocap/imaging/draw.h"
+#include "fishmocap/imaging/video_io.h"
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+
+OverlayWriter::OverlayWriter(const std::filesystem::path& folder, const std::string& camera, int width, int height,
+                             double frames_per_second)
+    : width_(width), height_(height) {
+  std::error_code error;
+  std::filesystem::create_directories(folder, error);
+  if (error) FISHMOCAP_THROW(folder.string() << ": cannot create the overlay folder (" << error.message() << ")");
+  writer_ = std::make_unique<VideoWriter>(folder / (camera + ".mp4"), width, height, frames_per_second);
+}
+
+OverlayWriter::~OverlayWriter() = default;
+
+void OverlayWriter::Write(const Image8& gray, int frame, const std::string& input, const std::vector<OverlayFish>& fish,
+                          const std::vector<Eigen::Vector2d>& other) {
+  Image8 image(width_, height_, 3, 0);
+  if (!gray.data.empty()) {
+    FISHMOCAP_CHECK(gray.channels == 1 && gray.width == width_ && gray.height == height_)
+        << "overlay frames must be " << width_ << "x" << height_ << " gray";
+    for (size_t i = 0; i < gray.data.size(); ++i) {
+      for (int c = 0; c < 3; ++c) image.data[3 * i + c] = gray.data[i];
+    }
+  }
+  const double text_height = std::max(12.0, height_ / 45.0);
+  const double dot = std::max(1.0, height_ / 900.0);
+  DrawDots(other, {255, 0, 255}, dot, &image);
+  std::string caption = "frame " + std::to_string(frame) + "  input " + input;
+  for (const OverlayFish& one : fish) {
+    DrawDots(one.observed, {40, 255, 60}, dot, &image);
+    for (const std::vector<Eigen::Vector2d>& line : one.fitted) DrawPolyline(line, false, {255, 40, 40}, dot, &image);
+    char rms[32];
+    std::snprintf(rms, sizeof(rms), "%.2f", one.rms_px);
+    caption += "  fish " + std::to_string(one.id) + ": " + one.status + " rms " + rms + " px";
+    if (!one.observed.empty()) {
+      Eigen::Vector2d top_left = one.observed.front();
+      for (const Eigen::Vector2d& p : one.observed) top_left = top_left.cwiseMin(p);
+      DrawText(std::to_string(one.id), top_left - Eigen::Vector2d(0, 6), {255, 255, 0}, text_height, &image);
+    }
+  }
+  DrawText(caption, {text_height * 0.5, text_height * 1.5}, {255, 255, 255}, text_height, &image);
+  DrawText("green: observed  red: fitted model  magenta: rejected blobs", {text_height * 0.5, height_ - text_height * 0.6},
+           {220, 220, 220}, text_height * 0.8, &image);
+  writer_->Write(image);
+}
+
+}  // namespace fishmocap

@@ -1,0 +1,204 @@
+#include "fishmocap/pipeline/view_input.h"
+
+#include <algorithm>
+#include <cstdio>
+
+#include "fishmocap/imaging/image_io.h"
+#include "fishmocap/util/check.h"
+#include "fishmocap/util/logging.h"
+#include "fishmocap/util/timer.h"
+
+namespace fishmocap {
+namespace {
+
+constexpr size_t kQueueCapacity = 6;  // frames a reader may run ahead of the fit
+
+const char* FlagOf(InputKind kind) {
+  switch (kind) {
+    case InputKind::kMasks: return "--masks";
+    case InputKind::kVideo: return "--video";
+    case InputKind::kImages: return "--images";
+  }
+  return "?";
+}
+
+std::filesystem::path FrameFile(const std::filesystem::path& folder, int frame) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.png", frame);
+  return folder / name;
+}
+
+}  // namespace
+
+ViewInput::ViewInput(const ViewInputSpec& spec, const PinholeCamera& camera, const SegmentationOptions& segmentation)
+    : spec_(spec), width_(camera.width()), height_(camera.height()), segmentation_(segmentation) {
+  const std::string what = std::string(FlagOf(spec.kind)) + " " + spec.camera + "=" + spec.path.string();
+  FISHMOCAP_CHECK(spec.offset >= 0) << "--offset " << spec.camera << ": must be >= 0, got " << spec.offset;
+  int width = 0, height = 0, announced = 0;
+  try {
+    if (spec.kind == InputKind::kMasks) {
+      mask_files_ = ListImageFiles(spec.path);
+      const Image8 first = ReadImage(mask_files_.front(), 1);
+      width = first.width;
+      height = first.height;
+      announced = static_cast<int>(mask_files_.size());
+    } else {
+      source_ = spec.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec.path) : FrameSource::OpenImages(spec.path);
+      width = source_->width();
+      height = source_->height();
+      announced = source_->announced_frames();
+      frames_per_second_ = source_->frames_per_second();
+    }
+  } catch (const Error& error) {
+    FISHMOCAP_THROW(what << ": " << error.what());
+  }
+  if (width != width_ || height != height_) {
+    FISHMOCAP_THROW(what << ": frames are " << width << "x" << height << ", camera '" << spec.camera << "' is "
+                         << width_ << "x" << height_ << " in the scene file");
+  }
+  recording_frames_ = announced;
+  available_frames_ = std::max(0, announced - spec.offset);
+}
+
+ViewInput::~ViewInput() { Stop(); }
+
+void ViewInput::PrepareBackground(int empty_leading, int samples) {
+  if (spec_.kind == InputKind::kMasks) return;
+  background_frames_.clear();
+  std::vector<int> indices;  // recording frame indices, increasing
+  if (empty_leading > 0) {
+    for (int i = 0; i < empty_leading; ++i) indices.push_back(i);
+  } else {
+    // The whole recording: the longer the span, the less time a resting fish
+    // spends at any one pixel.
+    const int end = std::max(1, recording_frames_);
+    const int count = std::max(1, std::min(samples, end));
+    for (int i = 0; i < count; ++i) indices.push_back(static_cast<int>(end * (i + 0.5) / count));
+  }
+  indices.erase(std::unique(indices.begin(), indices.end()), indices.end());
+  std::unique_ptr<FrameSource> source =
+      spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
+  for (int index : indices) {
+    Image8 gray;
+    if (source->Read(index, &gray) == FrameInput::kOk) background_frames_.push_back(std::move(gray));
+  }
+  if (background_frames_.size() < 3) {
+    FISHMOCAP_THROW(FlagOf(spec_.kind) << " " << spec_.camera << "=" << spec_.path.string() << ": only "
+                                       << background_frames_.size() << " of " << indices.size()
+                                       << " background frames are readable (at least 3 are needed)");
+  }
+}
+
+void ViewInput::Start(int first, int last, bool keep_gray, const std::filesystem::path& mask_folder) {
+  Stop();
+  if (spec_.kind != InputKind::kMasks) {
+    FISHMOCAP_CHECK(!background_frames_.empty()) << "PrepareBackground before Start";
+    source_ = spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
+    segmenter_ = std::make_unique<Segmenter>(segmentation_, background_frames_);
+  }
+  if (!mask_folder.empty()) {
+    std::error_code error;
+    std::filesystem::create_directories(mask_folder, error);
+    if (error) FISHMOCAP_THROW(mask_folder.string() << ": cannot create the mask folder (" << error.message() << ")");
+  }
+  queue_.clear();
+  stop_ = false;
+  focus_.clear();
+  focus_changed_ = false;
+  reader_ = std::thread([this, first, last, keep_gray, mask_folder] {
+    for (int frame = first; frame < last; ++frame) {
+      Item item;
+      try {
+        item.frame = ReadFrame(frame, keep_gray, mask_folder);
+      } catch (...) {
+        item.error = std::current_exception();
+      }
+      const bool failed = static_cast<bool>(item.error);
+      std::unique_lock<std::mutex> lock(mutex_);
+      changed_.wait(lock, [this] { return stop_ || queue_.size() < kQueueCapacity; });
+      if (stop_) return;
+      queue_.push_back(std::move(item));
+      changed_.notify_all();
+      if (failed) return;
+    }
+  });
+}
+
+ViewFrame ViewInput::Next() {
+  std::unique_lock<std::mutex> lock(mutex_);
+  changed_.wait(lock, [this] { return !queue_.empty(); });
+  Item item = std::move(queue_.front());
+  queue_.pop_front();
+  changed_.notify_all();
+  if (item.error) std::rethrow_exception(item.error);
+  return std::move(item.frame);
+}
+
+void ViewInput::Focus(const std::vector<Segmenter::PixelBox>& boxes) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  focus_ = boxes;
+  focus_changed_ = true;
+}
+
+void ViewInput::Stop() {
+  if (!reader_.joinable()) return;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    stop_ = true;
+  }
+  changed_.notify_all();
+  reader_.join();
+}
+
+ViewFrame ViewInput::ReadFrame(int run_frame, bool keep_gray, const std::filesystem::path& mask_folder) {
+  ViewFrame result;
+  const int index = run_frame + spec_.offset;
+  Timer timer;
+  if (spec_.kind == InputKind::kMasks) {
+    if (index >= static_cast<int>(mask_files_.size())) return result;  // kEnded
+    Image8 mask;
+    try {
+      mask = ReadImage(mask_files_[index], 1);
+    } catch (const Error& error) {
+      LogWarning("{} (camera {}, frame {}): {}", mask_files_[index].string(), spec_.camera, run_frame, error.what());
+      result.input = FrameInput::kUnreadable;
+      return result;
+    }
+    if (mask.width != width_ || mask.height != height_) {
+      LogWarning("{}: the mask is {}x{}, camera '{}' is {}x{}; frame {} is skipped in this view",
+                 mask_files_[index].string(), mask.width, mask.height, spec_.camera, width_, height_, run_frame);
+      result.input = FrameInput::kUnreadable;
+      return result;
+    }
+    result.read_seconds = timer.ElapsedSeconds();
+    timer.Restart();
+    result.blobs = ExtractObservedContours(mask.data.data(), mask.width, mask.height);
+    result.segment_seconds = timer.ElapsedSeconds();
+    result.input = FrameInput::kOk;
+    return result;
+  }
+  result.input = source_->Read(index, &result.gray);
+  result.read_seconds = timer.ElapsedSeconds();
+  if (result.input != FrameInput::kOk) {
+    if (result.input != FrameInput::kEnded) {
+      LogWarning("{} (camera {}): frame {} is {}", source_->description(), spec_.camera, run_frame,
+                 FrameInputName(result.input));
+    }
+    result.gray = Image8();
+    return result;
+  }
+  timer.Restart();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (focus_changed_) segmenter_->Focus(focus_);
+    focus_changed_ = false;
+  }
+  Image8 mask;
+  result.blobs = segmenter_->Segment(result.gray, mask_folder.empty() ? nullptr : &mask);
+  result.segment_seconds = timer.ElapsedSeconds();
+  if (!mask_folder.empty()) WriteImage(FrameFile(mask_folder, run_frame), mask);
+  if (!keep_gray) result.gray = Image8();
+  return result;
+}
+
+}  // namespace fishmocap

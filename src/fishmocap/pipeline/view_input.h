@@ -1,0 +1,98 @@
+// One camera's input to a capture run: a folder of masks, a video or a folder
+// of images, read (and, for videos and images, segmented) frame by frame in a
+// thread of its own, ahead of the fit.
+#pragma once
+
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "fishmocap/camera/pinhole_camera.h"
+#include "fishmocap/imaging/frame_source.h"
+#include "fishmocap/imaging/observed_contour.h"
+#include "fishmocap/imaging/segmentation.h"
+
+namespace fishmocap {
+
+enum class InputKind { kMasks, kVideo, kImages };
+
+struct ViewInputSpec {
+  std::string camera;
+  InputKind kind = InputKind::kMasks;
+  std::filesystem::path path;
+  int offset = 0;  // frames of the recording before the run's frame 0
+};
+
+// One frame of one view.
+struct ViewFrame {
+  FrameInput input = FrameInput::kEnded;
+  std::vector<ObservedBlob> blobs;  // largest first
+  Image8 gray;                      // the input frame when kept (overlays); empty for masks
+  double read_seconds = 0.0, segment_seconds = 0.0;
+};
+
+class ViewInput {
+ public:
+  // Opens the input and checks its frame size against the camera's. Throws
+  // fishmocap::Error naming the flag, camera and file for a missing or empty
+  // folder, an unreadable video, a size mismatch or a negative offset.
+  ViewInput(const ViewInputSpec& spec, const PinholeCamera& camera, const SegmentationOptions& segmentation);
+  ~ViewInput();
+
+  const ViewInputSpec& spec() const { return spec_; }
+  // Run frames the recording announces (its frames after the offset).
+  int available_frames() const { return available_frames_; }
+  double frames_per_second() const { return frames_per_second_; }
+  // Videos and images: reads the background frames, `empty_leading` fish-free
+  // frames from the recording's start when > 0, otherwise `samples` frames
+  // spread over the whole recording. Throws when fewer than 3 are readable.
+  void PrepareBackground(int empty_leading, int samples);
+
+  // Starts the reader thread on run frames [first, last). With keep_gray the
+  // frames are handed on (overlays); with a mask folder each segmentation is
+  // written to mask_folder/%06d.png (run frame numbers).
+  void Start(int first, int last, bool keep_gray, const std::filesystem::path& mask_folder);
+  // The next frame in order; rethrows an error of the reader thread.
+  ViewFrame Next();
+  // Stops and joins the reader thread (also done by the destructor).
+  void Stop();
+  // Where the fish are in the last frame taken with Next() (pixel boxes; none:
+  // no fish known): the reader segments windows around them from its next
+  // frame on (Segmenter::Focus). Thread-safe.
+  void Focus(const std::vector<Segmenter::PixelBox>& boxes);
+
+ private:
+  ViewFrame ReadFrame(int run_frame, bool keep_gray, const std::filesystem::path& mask_folder);
+
+  ViewInputSpec spec_;
+  int width_, height_;
+  SegmentationOptions segmentation_;
+  std::vector<std::filesystem::path> mask_files_;  // kMasks
+  std::vector<Image8> background_frames_;          // kVideo, kImages
+  std::unique_ptr<FrameSource> source_;
+  std::unique_ptr<Segmenter> segmenter_;
+  int recording_frames_ = 0;  // announced by the recording
+  int available_frames_ = 0;
+  double frames_per_second_ = 0.0;
+
+  struct Item {
+    ViewFrame frame;
+    std::exception_ptr error;
+  };
+  // Frames read ahead, at most kQueueCapacity; guarded by mutex_.
+  std::deque<Item> queue_;
+  bool stop_ = false;
+  std::vector<Segmenter::PixelBox> focus_;  // latest Focus(), for the reader
+  bool focus_changed_ = false;
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::thread reader_;
+};
+
+}  // namespace fishmocap
