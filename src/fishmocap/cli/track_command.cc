@@ -1,5 +1,6 @@
 // fishmocap track --scene S --model M --masks CAM=DIR... [--refraction M] [--method M] [--bend-params K]
-//                 [--estimate-size N] [--smooth] [--frames A:B] -o OUT
+//                 [--estimate-size N] [--smooth] [--frames A:B] [--loss L] [--loss-scale PX]
+//                 [--symmetric W] [--init-candidates N] [--init-step DEG] [--threads N] -o OUT
 #include <memory>
 
 #include "fishmocap/cli/commands.h"
@@ -13,7 +14,8 @@ void AddTrackCommand(CLI::App& app) {
   struct Args {
     TrackOptions options;
     std::vector<std::string> masks;
-    std::string refraction = "exact", method = "fast", frames, output;
+    std::string refraction = "exact", method = "fast", loss = "none", frames, output;
+    double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
   };
   auto args = std::make_shared<Args>();
   CLI::App* track = app.add_subcommand("track", "Fit the fish model to every frame of mask sequences");
@@ -32,6 +34,22 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)");
   track->add_flag("--smooth", args->options.smooth, "Rauch-Tung-Striebel smoothing of the whole sequence");
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");
+  track->add_option("--loss", args->loss, "Robust loss of the contour residuals: none, huber or cauchy")
+      ->check(CLI::IsMember({"none", "huber", "cauchy"}));
+  track->add_option("--loss-scale", args->options.fit.comparator.loss_scale_px, "Scale of the robust loss, pixels")
+      ->capture_default_str();
+  track->add_option("--symmetric", args->options.fit.comparator.symmetric_weight,
+                    "Weight of the symmetric (model to observed) term; 0: off")
+      ->capture_default_str();
+  track->add_option("--init-candidates", args->options.init_candidates,
+                    "Initialisation database orientations fitted per initialisation; 0: the yaw x pitch grid only")
+      ->capture_default_str();
+  track->add_option("--init-step", args->init_step_deg,
+                    "Yaw and pitch step of the initialisation database, degrees")
+      ->capture_default_str();
+  track->add_option("--threads", args->options.init_database.num_threads,
+                    "Threads that build the initialisation database")
+      ->capture_default_str();
   track->add_option("-o,--output", args->output, "Output folder")->required();
   track->callback([args, &app] {
     for (const std::string& mask : args->masks) {
@@ -53,6 +71,10 @@ void AddTrackCommand(CLI::App& app) {
     }
     args->options.fit.refraction = ParseRefractionMethod(args->refraction);
     args->options.fit.method = ParseFitMethod(args->method);
+    args->options.fit.comparator.loss = args->loss == "huber"    ? RobustLoss::kHuber
+                                        : args->loss == "cauchy" ? RobustLoss::kCauchy
+                                                                 : RobustLoss::kNone;
+    args->options.init_database.yaw_step_deg = args->options.init_database.pitch_step_deg = args->init_step_deg;
     args->options.quiet = app.get_option("--quiet")->as<bool>();
     const TrackSummary summary = RunTrack(args->options, args->output);
     LogInfo("{} frames: {} ok, {} reinitialised, {} lost, {} without silhouette; fit {:.1f} frames/s; wrote {}",

@@ -1,6 +1,12 @@
 fishmocap_module(NAME fit
-  SOURCES observed_contour.cc contour_residual.cc fit_frame.cc
+  SOURCES observed_contour.cc nearest_neighbour_index.cc contour_residual.cc fit_frame.cc initialisation_database.cc
   PUBLIC_DEPS fishmocap_silhouette fishmocap_scene
-  PRIVATE_DEPS fishmocap_util Ceres::ceres nanoflann::nanoflann
-  TESTS observed_contour_test.cc fit_test.cc
-  TEST_DEPS fishmocap_synth)
+  PRIVATE_DEPS fishmocap_util Ceres::ceres nanoflann::nanoflann TBB::tbb
+  TESTS observed_contour_test.cc nearest_neighbour_index_test.cc fit_test.cc initialisation_database_test.cc
+  TEST_DEPS fishmocap_fit_test_support)
+
+if(FISHMOCAP_BUILD_TESTS)
+  # Ray-traced observations for the tests (synth sits above fit: tests only).
+  add_library(fishmocap_fit_test_support STATIC ray_traced_contours.cc)
+  target_link_libraries(fishmocap_fit_test_support PUBLIC fishmocap_fit fishmocap_synth)
+endif()

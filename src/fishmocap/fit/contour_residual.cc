@@ -4,8 +4,7 @@
 #include <cmath>
 #include <limits>
 
-#include <nanoflann.hpp>
-
+#include "fishmocap/fit/nearest_neighbour_index.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -127,19 +126,6 @@ class SegmentGrid {
   std::vector<int> items_;
 };
 
-// The observed points of one view as a nanoflann data set.
-struct ObservedCloud {
-  const std::vector<Eigen::Vector2d>* points = nullptr;
-  size_t kdtree_get_point_count() const { return points->size(); }
-  double kdtree_get_pt(size_t index, size_t dim) const { return (*points)[index][int(dim)]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const {
-    return false;
-  }
-};
-using ObservedTree =
-    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, ObservedCloud>, ObservedCloud, 2>;
-
 // Appends the segments of one fish's contour in one view.
 void AppendSegments(const ModelContour& contour, int fish, std::vector<Segment>* segments) {
   for (const ContourPolyline& line : contour.polylines) {
@@ -205,8 +191,8 @@ struct ContourResidual::Impl {
   std::vector<std::vector<ModelContour>> contours;       // [view][fish]
   std::vector<std::vector<PointMatch>> matches;          // [view][point]
   std::vector<std::vector<PointMatch>> symmetric_matches;  // [view][slot]
-  std::vector<ObservedCloud> clouds;                     // [view]
-  std::vector<std::unique_ptr<ObservedTree>> trees;      // [view], with the symmetric term
+  // [view]: the observed points, with the symmetric term.
+  std::vector<std::unique_ptr<NearestNeighbourIndex>> observed_indices;
   std::vector<Segment> segments;
   SegmentGrid grid;
 
@@ -281,16 +267,17 @@ void ContourResidual::SetViews(std::vector<ViewObservation> views) {
   m.contours.resize(num_views);
   m.matches.resize(num_views);
   m.symmetric_matches.resize(num_views);
-  m.clouds.resize(num_views);
-  m.trees.resize(num_views);
+  m.observed_indices.resize(num_views);
   for (size_t v = 0; v < num_views; ++v) {
     m.contours[v].resize(m.fish.size());
     m.matches[v].resize(m.views[v].points.size());
     m.symmetric_matches[v].resize(symmetric ? m.views[v].points.size() : 0);
-    m.clouds[v].points = &m.views[v].points;
-    m.trees[v].reset();
+    m.observed_indices[v].reset();
     if (symmetric && !m.views[v].points.empty()) {
-      m.trees[v] = std::make_unique<ObservedTree>(2, m.clouds[v], nanoflann::KDTreeSingleIndexAdaptorParams(8));
+      std::vector<double> coordinates;
+      coordinates.reserve(2 * m.views[v].points.size());
+      for (const Eigen::Vector2d& q : m.views[v].points) coordinates.insert(coordinates.end(), {q.x(), q.y()});
+      m.observed_indices[v] = std::make_unique<NearestNeighbourIndex>(2, std::move(coordinates));
     }
   }
 }
@@ -349,9 +336,9 @@ int ContourResidual::Impl::SymmetricRows(int v, double sqrt_weight, int row, dou
     match.sample_b = segment.sample_b;
     match.lambda = length > 0.0 ? std::clamp((arc - segment_start) / length, 0.0, 1.0) : 0.0;
     const Eigen::Vector2d p = segment.a + match.lambda * (segment.b - segment.a);
-    uint32_t nearest = 0;
+    int nearest = 0;
     double distance_squared = 0.0;
-    m.trees[v]->knnSearch(p.data(), 1, &nearest, &distance_squared);
+    m.observed_indices[v]->Search(p.data(), 1, &nearest, &distance_squared);
     match.observed = int(nearest);
     const Eigen::Vector2d offset = p - points[nearest];
     match.distance = offset.norm();

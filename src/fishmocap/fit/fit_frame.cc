@@ -171,6 +171,7 @@ std::string FitResult::BriefReport() const {
 
 struct FrameFitter::Impl {
   const FishRig* rig;
+  const ContourExtractor* extractor;
   FitOptions options;
   ContourResidual residual;
   std::vector<FishBlock> blocks;
@@ -179,7 +180,7 @@ struct FrameFitter::Impl {
   double rest_length = 0.0;  // rest extent of the model along body x, metres
 
   Impl(const FishRig& rig_in, const ContourExtractor& extractor, const FitOptions& options_in)
-      : rig(&rig_in), options(options_in),
+      : rig(&rig_in), extractor(&extractor), options(options_in),
         residual({FishModelRef{&rig_in, &extractor}}, options_in.comparator, MakeContourOptions(options_in),
                  options_in.method == FitMethod::kFast ? Association::kPointToSegment
                                                        : Association::kBruteForcePointToSample),
@@ -246,6 +247,9 @@ FrameFitter::FrameFitter(const FishRig& rig, const ContourExtractor& extractor, 
     : impl_(std::make_unique<Impl>(rig, extractor, options)) {}
 
 FrameFitter::~FrameFitter() = default;
+
+const FishRig& FrameFitter::rig() const { return *impl_->rig; }
+const ContourExtractor& FrameFitter::extractor() const { return *impl_->extractor; }
 
 FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std::vector<double>& start_params) {
   Impl& m = *impl_;

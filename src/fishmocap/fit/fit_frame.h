@@ -125,6 +125,10 @@ class FrameFitter {
   // or null cameras; expected failures come back in FitResult::status.
   FitResult Fit(const std::vector<ViewObservation>& views, const std::vector<double>& start_params);
 
+  // The model it fits (the constructor's arguments).
+  const FishRig& rig() const;
+  const ContourExtractor& extractor() const;
+
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;

@@ -10,10 +10,9 @@
 #include <gtest/gtest.h>
 
 #include "fishmocap/fit/contour_residual.h"
-#include "fishmocap/fit/observed_contour.h"
+#include "fishmocap/fit/ray_traced_contours.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
-#include "fishmocap/synth/mask_renderer.h"
 #include "fishmocap/synth/swim_motion.h"
 #include "fishmocap/util/check.h"
 
@@ -36,11 +35,6 @@ struct SyntheticFrame {
   std::vector<double> params;
   std::vector<std::vector<Eigen::Vector2d>> observed;  // per camera
 
-  std::vector<ViewObservation> Views() const {
-    std::vector<ViewObservation> views;
-    for (size_t c = 0; c < cameras.size(); ++c) views.push_back({&cameras[c], observed[c]});
-    return views;
-  }
 };
 
 const SyntheticFrame& Frame() {
@@ -63,24 +57,15 @@ const SyntheticFrame& Frame() {
     f->pose = motion[0].poses[15];
     f->params = f->rig->layout().Pack(f->pose);
 
-    TriangleMesh mesh;
-    f->rig->PoseVertices(f->pose, &mesh.vertices);
-    for (const MeshGroup& group : f->model.groups) {
-      mesh.triangles.insert(mesh.triangles.end(), group.triangles.begin(), group.triangles.end());
-    }
-    MeshIntersector intersector;
-    intersector.SetMeshes({mesh});
-    const TankMedia media(f->scene.tank);
-    for (int c = 0; c < int(f->scene.cameras.size()); ++c) {
-      f->cameras.push_back(f->scene.MakeRefractiveCamera(c));
-      const RenderedMasks masks = RenderMasks(media, f->scene.cameras[c], intersector, MaskRenderOptions{});
-      std::vector<uint8_t> binary(masks.fish_id.size());
-      for (size_t i = 0; i < binary.size(); ++i) binary[i] = masks.fish_id[i] != 0 ? 255 : 0;
-      f->observed.push_back(AllContourPoints(ExtractObservedContours(binary.data(), masks.width, masks.height)));
-    }
+    for (int c = 0; c < int(f->scene.cameras.size()); ++c) f->cameras.push_back(f->scene.MakeRefractiveCamera(c));
+    f->observed = RayTracedContours(f->scene, f->model, *f->rig, f->pose);
     return f;
   }();
   return *frame;
+}
+
+std::vector<ViewObservation> FrameViews(const SyntheticFrame& frame) {
+  return MakeViews(frame.cameras, frame.observed);
 }
 
 // The start of the recovery tests: about 3 mm, 10° and a quarter of the
@@ -130,7 +115,7 @@ TEST(FitFrame, Nominal) {
   ASSERT_GT(frame.observed[0].size(), 50u);
   ASSERT_GT(frame.observed[1].size(), 50u);
   FitOptions options;
-  const FitResult result = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  const FitResult result = FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
   Report("exact refraction, fast", frame, result);
   EXPECT_EQ(result.status, FitStatus::kConverged);
   const PoseError e = Error(frame, result.params);
@@ -144,9 +129,9 @@ TEST(FitFrame, Nominal) {
 TEST(FitFrame, WithoutRefractionIsClearlyWorse) {
   const SyntheticFrame& frame = Frame();
   FitOptions options;
-  const FitResult exact = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  const FitResult exact = FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
   options.refraction = RefractionMethod::kNone;
-  const FitResult none = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  const FitResult none = FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
   Report("exact refraction", frame, exact);
   Report("no refraction", frame, none);
   const double exact_error = Error(frame, exact.params).position_mm;
@@ -158,12 +143,12 @@ TEST(FitFrame, WithoutRefractionIsClearlyWorse) {
 TEST(FitFrame, PaperMethodAgreesWithFast) {
   const SyntheticFrame& frame = Frame();
   FitOptions options;
-  const FitResult fast = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  const FitResult fast = FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
   options.method = FitMethod::kPaper;
-  const FitResult paper = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  const FitResult paper = FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
   options.refraction = RefractionMethod::kPaper;
   const FitResult paper_refraction =
-      FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+      FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
   Report("fast, exact refraction", frame, fast);
   Report("paper method, exact refraction", frame, paper);
   Report("paper method, paper refraction", frame, paper_refraction);
@@ -182,7 +167,7 @@ TEST(FitFrame, SymmetricTermAndRobustLoss) {
   options.comparator.symmetric_weight = 1.0;
   options.comparator.loss = RobustLoss::kCauchy;
   options.comparator.loss_scale_px = 1.0;
-  const FitResult result = FitFrame(*frame.rig, *frame.extractor, frame.Views(), PerturbedStart(frame), options);
+  const FitResult result = FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
   Report("exact refraction, symmetric term, Cauchy 1 px", frame, result);
   EXPECT_EQ(result.num_residuals, 2 * int(frame.observed[0].size() + frame.observed[1].size()));
   // Looser than without the term: in the top view a fin seen edge-on is a
@@ -195,7 +180,7 @@ TEST(FitFrame, SymmetricTermAndRobustLoss) {
 
 TEST(FitFrame, NoSilhouette) {
   const SyntheticFrame& frame = Frame();
-  std::vector<ViewObservation> views = frame.Views();
+  std::vector<ViewObservation> views = FrameViews(frame);
   for (ViewObservation& view : views) view.points.clear();
   const FitResult result = FitFrame(*frame.rig, *frame.extractor, views, frame.params);
   EXPECT_EQ(result.status, FitStatus::kNoSilhouette);
@@ -239,7 +224,7 @@ double FixedAssociationResidual(const SyntheticFrame& frame, int view, const Eig
 int CheckJacobian(const SyntheticFrame& frame, const ComparatorOptions& comparator, const char* name) {
   ContourResidual residual({FishModelRef{frame.rig.get(), frame.extractor.get()}}, comparator, ContourOptions{},
                            Association::kPointToSegment);
-  residual.SetViews(frame.Views());
+  residual.SetViews(FrameViews(frame));
   // Away from the ground truth, so that residuals are not all near zero.
   std::vector<double> params = frame.params;
   params[PoseLayout::kX] += 0.0004;
@@ -307,7 +292,7 @@ TEST(ContourResidual, RobustLossAndViewWeights) {
   ComparatorOptions plain;
   ContourResidual reference({FishModelRef{frame.rig.get(), frame.extractor.get()}}, plain, ContourOptions{},
                             Association::kPointToSegment);
-  reference.SetViews(frame.Views());
+  reference.SetViews(FrameViews(frame));
   std::vector<double> r(reference.num_residuals());
   ASSERT_TRUE(reference.Evaluate(parameter_blocks, r.data(), nullptr));
 
@@ -317,7 +302,7 @@ TEST(ContourResidual, RobustLossAndViewWeights) {
   robust.view_weights = {0.25, 4.0};
   ContourResidual weighted({FishModelRef{frame.rig.get(), frame.extractor.get()}}, robust, ContourOptions{},
                            Association::kPointToSegment);
-  weighted.SetViews(frame.Views());
+  weighted.SetViews(FrameViews(frame));
   std::vector<double> rw(weighted.num_residuals());
   ASSERT_TRUE(weighted.Evaluate(parameter_blocks, rw.data(), nullptr));
   const double a = robust.loss_scale_px;
@@ -331,7 +316,7 @@ TEST(ContourResidual, GridAgreesWithBruteForceSegments) {
   const SyntheticFrame& frame = Frame();
   ContourResidual residual({FishModelRef{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{},
                            ContourOptions{}, Association::kPointToSegment);
-  std::vector<ViewObservation> views = frame.Views();
+  std::vector<ViewObservation> views = FrameViews(frame);
   // Points far from the fish too.
   views[0].points.push_back({5.0, 7.0});
   views[0].points.push_back({630.0, 350.0});

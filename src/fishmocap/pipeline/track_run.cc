@@ -165,14 +165,31 @@ class Tracker {
     return fit.status != FitStatus::kNoSilhouette && fit.rms_px <= options_.lost_rms_px;
   }
 
-  // Position from the centroid rays, then the best of a yaw × pitch grid of
-  // short fits, refined by a full fit.
+  // Position from the centroid rays, then the fits from the database's
+  // candidates, or else the best of a yaw × pitch grid of short fits, refined
+  // by a full fit (TrackOptions).
   FitResult Initialise(const std::vector<View>& views, const std::vector<Observation>& observed,
                        const std::vector<ViewObservation>& fit_views, const std::vector<double>& defaults) {
     const std::optional<Eigen::Vector3d> position = InitialPosition(views, observed, tank_);
     FitResult best;
     best.rms_px = std::numeric_limits<double>::infinity();
     if (!position) return best;
+    if (options_.init_candidates > 0) {
+      std::vector<const RefractiveCamera*> cameras;
+      for (const View& view : views) cameras.push_back(&view.camera);
+      const auto& database = options_.built_init_database;
+      if (!database || database->cameras() != cameras || database->layout().Size() != rig_.layout().Size()) {
+        Timer build;
+        const Eigen::Vector3d scale(defaults.data() + rig_.layout().ScaleIndex());
+        options_.built_init_database = std::make_shared<const InitialisationDatabase>(
+            rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, options_.init_database);
+        LogInfo("initialisation database: {} entries in {:.1f} s", options_.built_init_database->num_entries(),
+                build.ElapsedSeconds());
+      }
+      best = FitFromDatabase(*options_.built_init_database, fit_views, *position, defaults, options_.init_candidates,
+                             options_.init_candidate_separation_deg * kDegrees, &fitter_);
+      if (Trusted(best)) return best;
+    }
     std::vector<double> start = defaults;
     for (int k = 0; k < 3; ++k) start[k] = (*position)(k);
     for (double pitch = -60.0; pitch <= 60.0 + 1e-9; pitch += options_.init_pitch_step_deg) {
@@ -202,6 +219,9 @@ void TrackOptions::Check() const {
   FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
   FISHMOCAP_CHECK(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
   FISHMOCAP_CHECK(lost_rms_px > 0 && init_yaw_step_deg > 0 && init_pitch_step_deg > 0 && frame_rate > 0);
+  FISHMOCAP_CHECK(init_candidates >= 0 && init_candidate_separation_deg >= 0)
+      << "initialisation: candidates and their separation must be >= 0";
+  init_database.Check();
   fit.Check();
 }
 

@@ -4,11 +4,13 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "fishmocap/fit/fit_frame.h"
+#include "fishmocap/fit/initialisation_database.h"
 
 namespace fishmocap {
 
@@ -28,9 +30,22 @@ struct TrackOptions {
   // A fit whose rms contour error exceeds this (pixels) is not trusted: the
   // frame is re-initialised, and lost if that fails too.
   double lost_rms_px = 3.0;
-  // Yaw and pitch steps of the initial orientation search (degrees).
+  // Initialisation (reference 4.5): the position from the centroid rays, then
+  // a fit from each of the init_candidates best orientations of the
+  // initialisation database (and each turned end for end), those orientations
+  // at least init_candidate_separation_deg apart (degrees); when none of
+  // these fits is trusted (or init_candidates is 0), a fit from every
+  // orientation of a yaw × pitch grid of init_yaw_step_deg × init_pitch_step_deg
+  // (degrees, pitch within ±60°).
+  InitialisationDatabaseOptions init_database;
+  int init_candidates = 4;
+  double init_candidate_separation_deg = 20.0;
   double init_yaw_step_deg = 30.0;
   double init_pitch_step_deg = 30.0;
+  // Not an input: the database, built from the model and the views at the
+  // first initialisation of a run and reused by its later ones (size
+  // pre-pass and main pass; copies of these options share it).
+  mutable std::shared_ptr<const InitialisationDatabase> built_init_database;
   // Kalman model (kalman.h): white-acceleration densities and measurement
   // variances, SI units (m, rad, s), for position, angles and bend values.
   double position_process_noise = 0.03, angle_process_noise = 50.0, bend_process_noise = 1500.0;
