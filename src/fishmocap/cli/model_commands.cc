@@ -4,7 +4,7 @@
 //   void AddModelCommands(CLI::App& app);  // model info, model export
 //
 //   fishmocap model info MODEL [--model-forward AXIS --model-up AXIS]
-//   fishmocap model export --species NAME -o MODEL.glb|MODEL.gltf
+//   fishmocap model export (--species NAME | --model MODEL) [--scale F] -o MODEL.glb|MODEL.gltf
 //
 // MODEL is a glTF file (.gltf or .glb) or a built-in species name. Needs
 // fishmocap_model linked into the binary.
@@ -17,6 +17,7 @@
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/model_info.h"
 #include "fishmocap/model/species.h"
+#include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 
 namespace fishmocap::cli {
@@ -43,8 +44,8 @@ void AddModelCommands(CLI::App& app) {
   });
 
   struct ExportArgs {
-    std::string species;
-    std::string output;
+    std::string species, model, output;
+    double scale = 1.0;
   };
   auto export_args = std::make_shared<ExportArgs>();
   std::string species_list;
@@ -52,13 +53,22 @@ void AddModelCommands(CLI::App& app) {
     species_list += (species_list.empty() ? "" : ", ") + species.name;
   }
   CLI::App* export_command =
-      model->add_subcommand("export", "Write a built-in species as glTF 2.0 with its skin");
-  export_command->add_option("--species", export_args->species, "Species: " + species_list)
-      ->required();
+      model->add_subcommand("export", "Write a built-in species or a model as glTF 2.0 with its skin");
+  CLI::Option* species_option =
+      export_command->add_option("--species", export_args->species, "Species: " + species_list);
+  export_command->add_option("--model", export_args->model, "Or a glTF file (.gltf/.glb) to rewrite")
+      ->excludes(species_option);
+  export_command->add_option("--scale", export_args->scale, "Uniform scale factor about the root joint (> 0)")
+      ->capture_default_str();
   export_command->add_option("-o,--output", export_args->output, "Output file (.glb or .gltf)")
       ->required();
   export_command->callback([export_args] {
-    const FishModel fish = MakeSpeciesModel(export_args->species);
+    if (export_args->species.empty() == export_args->model.empty()) {
+      FISHMOCAP_THROW("model export: give either --species or --model");
+    }
+    FishModel fish = export_args->model.empty() ? MakeSpeciesModel(export_args->species)
+                                                : LoadModel(export_args->model);
+    if (export_args->scale != 1.0) ScaleModel(export_args->scale, &fish);
     WriteGltf(fish, export_args->output);
     LogInfo("wrote {} ({} vertices, {} triangles) to {}", fish.name, fish.vertices.size(),
             fish.NumTriangles(), export_args->output);

@@ -153,6 +153,7 @@ void FitOptions::Check() const {
   FISHMOCAP_CHECK(std::isfinite(numeric_relative_step) && numeric_relative_step > 0.0)
       << "numeric_relative_step must be > 0";
   FISHMOCAP_CHECK(std::isfinite(bend_limit) && bend_limit > 0.0) << "bend_limit must be > 0";
+  FISHMOCAP_CHECK(pitch_limit > 0.0 && pitch_limit <= M_PI / 2) << "pitch_limit must be in (0, pi/2]";
   FISHMOCAP_CHECK(scale_min > 0.0 && scale_min < scale_max && std::isfinite(scale_max))
       << "scale bounds must satisfy 0 < scale_min < scale_max";
   FISHMOCAP_CHECK_GE(num_threads, 1) << "num_threads must be >= 1";
@@ -223,7 +224,7 @@ struct FrameFitter::Impl {
     };
     for (int i = 0; i < 3; ++i) add(PoseLayout::kX + i, 1e-3, water.min()[i], water.max()[i]);
     if (options.fit_yaw) add(PoseLayout::kYaw, rotation_unit, -kUnbounded, kUnbounded);
-    if (options.fit_pitch) add(PoseLayout::kPitch, rotation_unit, -kUnbounded, kUnbounded);
+    if (options.fit_pitch) add(PoseLayout::kPitch, rotation_unit, -options.pitch_limit, options.pitch_limit);
     if (options.fit_roll) add(PoseLayout::kRoll, rotation_unit, -kUnbounded, kUnbounded);
     const double bend = options.bend_limit;
     if (options.fit_bend) {

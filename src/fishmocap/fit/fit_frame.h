@@ -9,8 +9,8 @@
 //   - 1 mm / L of every scale factor,
 // with L the fish's body length (the rig's rest extent along body x times the
 // start's scale_x): a unit rotation moves the snout about 1 mm. The root
-// position is bounded to the water volume (the first view's interface); bend
-// values and scale factors are bounded by FitOptions.
+// position is bounded to the water volume (the first view's interface);
+// pitch, bend values and scale factors are bounded by FitOptions.
 //
 // Methods:
 //   FitMethod::kFast. Exact Jacobians: ContourResidual with
@@ -23,6 +23,7 @@
 //     per-point iterative refraction.
 #pragma once
 
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -61,6 +62,11 @@ struct FitOptions {
   // joint near the tail tip can turn by whole revolutions), and every free
   // scale factor in [scale_min, scale_max] (0 < scale_min < scale_max).
   double bend_limit = 1.5;
+  // A free pitch stays in [−pitch_limit, pitch_limit] radians (0 < pitch_limit
+  // <= π/2). Beyond ±π/2 the forward axis points backwards: the same body
+  // pose as yaw + π, roll + π, which a fit with roll held at 0 reaches only as
+  // an upside-down fish that a view from above cannot tell from the upright one.
+  double pitch_limit = M_PI / 2;
   double scale_min = 0.5;
   double scale_max = 2.0;
 
