@@ -1,6 +1,7 @@
 // fishmocap track --scene S --model M --masks CAM=DIR... [--refraction M] [--method M] [--bend-params K]
 //                 [--estimate-size N] [--smooth] [--frames A:B] [--loss L] [--loss-scale PX]
-//                 [--symmetric W] [--init-candidates N] [--init-step DEG] [--threads N] -o OUT
+//                 [--symmetric W] [--init-candidates N] [--init-step DEG] [--init-cache FILE]
+//                 [--threads N] -o OUT
 #include <memory>
 
 #include "fishmocap/cli/commands.h"
@@ -47,6 +48,8 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--init-step", args->init_step_deg,
                     "Yaw and pitch step of the initialisation database, degrees")
       ->capture_default_str();
+  track->add_option("--init-cache", args->options.init_database_cache,
+                    "File that keeps the initialisation database between runs (rebuilt when it does not match)");
   track->add_option("--threads", args->options.init_database.num_threads,
                     "Threads that build the initialisation database")
       ->capture_default_str();

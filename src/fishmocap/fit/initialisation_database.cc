@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <fstream>
 #include <limits>
 
 #include <tbb/parallel_for.h>
@@ -9,6 +10,7 @@
 
 #include "fishmocap/fit/nearest_neighbour_index.h"
 #include "fishmocap/util/check.h"
+#include "fishmocap/util/logging.h"
 
 namespace fishmocap {
 namespace {
@@ -86,7 +88,87 @@ struct InitialisationDatabase::Impl {
   std::vector<std::vector<double>> features;
   std::vector<std::unique_ptr<NearestNeighbourIndex>> indices;
   std::vector<std::vector<int>> indexed_entries;
+
+  // The grid of entries (see the top of the header).
+  void MakeEntries() {
+    std::vector<double> bends = layout.num_bend > 0 ? options.bend_values : std::vector<double>{0.0};
+    std::sort(bends.begin(), bends.end());
+    bends.erase(std::unique(bends.begin(), bends.end()), bends.end());
+    const int num_yaws = std::max(1, int(std::floor(360.0 / options.yaw_step_deg + 1e-9)));
+    const int num_pitches = 1 + int(std::floor(2.0 * options.pitch_limit_deg / options.pitch_step_deg + 1e-9));
+    for (double bend : bends) {
+      for (int p = 0; p < num_pitches; ++p) {
+        for (int y = 0; y < num_yaws; ++y) {
+          entries.push_back({y * options.yaw_step_deg * kDegrees,
+                             (-options.pitch_limit_deg + p * options.pitch_step_deg) * kDegrees, bend});
+        }
+      }
+    }
+  }
+
+  // The features of entry e in every camera, written to out[c] (num_directions values each).
+  void RenderEntry(const FishRig& rig, const ContourExtractor& extractor, const Eigen::Vector3d& reference_position,
+                   const std::vector<double>& defaults, size_t e, ContourWorkspace* workspace, ModelContour* contour,
+                   std::vector<Eigen::Vector2d>* pixels, const std::vector<double*>& out) const {
+    ContourOptions contour_options;
+    contour_options.max_spacing_px = options.contour_spacing_px;
+    const Entry& entry = entries[e];
+    const InitialisationCandidate candidate{entry.yaw, entry.pitch, entry.bend};
+    const std::vector<double> params = candidate.Params(layout, reference_position, defaults);
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      extractor.ExtractPosed(rig, params, *cameras[c], contour_options, workspace, contour);
+      pixels->clear();
+      for (const ContourSample& sample : contour->samples) pixels->push_back(sample.pixel);
+      if (!SilhouetteFeatures(*pixels, options.num_directions, out[c])) {
+        std::fill(out[c], out[c] + options.num_directions, std::numeric_limits<double>::quiet_NaN());
+      }
+    }
+  }
+
+  void BuildIndices() {
+    const int dimension = options.num_directions;
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      std::vector<double> rows;
+      std::vector<int> shown;
+      for (size_t e = 0; e < entries.size(); ++e) {
+        const double* entry_features = features[c].data() + e * dimension;
+        if (std::isnan(entry_features[0])) continue;
+        rows.insert(rows.end(), entry_features, entry_features + dimension);
+        shown.push_back(int(e));
+      }
+      indices.push_back(std::make_unique<NearestNeighbourIndex>(dimension, std::move(rows)));
+      indexed_entries.push_back(std::move(shown));
+    }
+  }
 };
+
+namespace {
+
+std::vector<double> DefaultParams(const PoseLayout& layout, const Eigen::Vector3d& scale) {
+  std::vector<double> defaults(layout.Size(), 0.0);
+  for (int k = 0; k < 3; ++k) defaults[layout.ScaleIndex() + k] = scale(k);
+  return defaults;
+}
+
+// The cache file: a header of what determines the grid, then the features.
+constexpr char kCacheMagic[8] = {'F', 'M', 'I', 'N', 'I', 'T', 'D', '1'};
+
+std::vector<double> CacheHeader(const InitialisationDatabaseOptions& options, const PoseLayout& layout,
+                                size_t num_cameras, size_t num_entries, const Eigen::Vector3d& reference_position,
+                                const Eigen::Vector3d& scale) {
+  std::vector<double> header = {options.yaw_step_deg, options.pitch_step_deg, options.pitch_limit_deg,
+                                options.contour_spacing_px, double(options.num_directions),
+                                double(layout.num_bend), double(layout.num_dorsoventral), double(num_cameras),
+                                double(num_entries), reference_position.x(), reference_position.y(),
+                                reference_position.z(), scale.x(), scale.y(), scale.z(),
+                                double(options.bend_values.size())};
+  header.insert(header.end(), options.bend_values.begin(), options.bend_values.end());
+  return header;
+}
+
+}  // namespace
+
+InitialisationDatabase::InitialisationDatabase(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 
 InitialisationDatabase::InitialisationDatabase(const FishRig& rig, const ContourExtractor& extractor,
                                                std::vector<const RefractiveCamera*> cameras,
@@ -101,64 +183,87 @@ InitialisationDatabase::InitialisationDatabase(const FishRig& rig, const Contour
   m.options = options;
   m.layout = rig.layout();
   m.cameras = std::move(cameras);
-
-  const PoseLayout& layout = rig.layout();
-  std::vector<double> bends = layout.num_bend > 0 ? options.bend_values : std::vector<double>{0.0};
-  std::sort(bends.begin(), bends.end());
-  bends.erase(std::unique(bends.begin(), bends.end()), bends.end());
-  const int num_yaws = std::max(1, int(std::floor(360.0 / options.yaw_step_deg + 1e-9)));
-  const int num_pitches = 1 + int(std::floor(2.0 * options.pitch_limit_deg / options.pitch_step_deg + 1e-9));
-  for (double bend : bends) {
-    for (int p = 0; p < num_pitches; ++p) {
-      for (int y = 0; y < num_yaws; ++y) {
-        m.entries.push_back({y * options.yaw_step_deg * kDegrees,
-                             (-options.pitch_limit_deg + p * options.pitch_step_deg) * kDegrees, bend});
-      }
-    }
-  }
-
-  std::vector<double> defaults(layout.Size(), 0.0);
-  for (int k = 0; k < 3; ++k) defaults[layout.ScaleIndex() + k] = scale(k);
-  const int num_cameras = int(m.cameras.size());
+  m.MakeEntries();
+  const std::vector<double> defaults = DefaultParams(m.layout, scale);
   const int dimension = options.num_directions;
-  m.features.assign(num_cameras, std::vector<double>(m.entries.size() * dimension));
-  ContourOptions contour_options;
-  contour_options.max_spacing_px = options.contour_spacing_px;
+  m.features.assign(m.cameras.size(), std::vector<double>(m.entries.size() * dimension));
   tbb::task_arena arena(options.num_threads);
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<size_t>(0, m.entries.size()), [&](const tbb::blocked_range<size_t>& range) {
       ContourWorkspace workspace;
       ModelContour contour;
       std::vector<Eigen::Vector2d> pixels;
+      std::vector<double*> out(m.cameras.size());
       for (size_t e = range.begin(); e != range.end(); ++e) {
-        const Entry& entry = m.entries[e];
-        const InitialisationCandidate candidate{entry.yaw, entry.pitch, entry.bend};
-        const std::vector<double> params = candidate.Params(layout, reference_position, defaults);
-        for (int c = 0; c < num_cameras; ++c) {
-          extractor.ExtractPosed(rig, params, *m.cameras[c], contour_options, &workspace, &contour);
-          pixels.clear();
-          for (const ContourSample& sample : contour.samples) pixels.push_back(sample.pixel);
-          double* features = m.features[c].data() + e * dimension;
-          if (!SilhouetteFeatures(pixels, dimension, features)) {
-            std::fill(features, features + dimension, std::numeric_limits<double>::quiet_NaN());
-          }
-        }
+        for (size_t c = 0; c < m.cameras.size(); ++c) out[c] = m.features[c].data() + e * dimension;
+        m.RenderEntry(rig, extractor, reference_position, defaults, e, &workspace, &contour, &pixels, out);
       }
     });
   });
+  m.BuildIndices();
+}
 
-  for (int c = 0; c < num_cameras; ++c) {
-    std::vector<double> rows;
-    std::vector<int> entries;
-    for (size_t e = 0; e < m.entries.size(); ++e) {
-      const double* features = m.features[c].data() + e * dimension;
-      if (std::isnan(features[0])) continue;
-      rows.insert(rows.end(), features, features + dimension);
-      entries.push_back(int(e));
+std::unique_ptr<InitialisationDatabase> InitialisationDatabase::BuildOrLoad(
+    const FishRig& rig, const ContourExtractor& extractor, std::vector<const RefractiveCamera*> cameras,
+    const Eigen::Vector3d& reference_position, const Eigen::Vector3d& scale,
+    const InitialisationDatabaseOptions& options, const std::filesystem::path& cache) {
+  options.Check();
+  auto impl = std::make_unique<Impl>();
+  impl->options = options;
+  impl->layout = rig.layout();
+  impl->cameras = cameras;
+  impl->MakeEntries();
+  const std::vector<double> header = CacheHeader(options, impl->layout, cameras.size(), impl->entries.size(),
+                                                 reference_position, scale);
+  const int dimension = options.num_directions;
+  std::ifstream in(cache, std::ios::binary);
+  char magic[sizeof(kCacheMagic)] = {};
+  std::vector<double> stored_header(header.size());
+  if (in.read(magic, sizeof(magic)) && std::equal(magic, magic + sizeof(magic), kCacheMagic) &&
+      in.read(reinterpret_cast<char*>(stored_header.data()), std::streamsize(header.size() * sizeof(double))) &&
+      stored_header == header) {
+    impl->features.assign(cameras.size(), std::vector<double>(impl->entries.size() * dimension));
+    bool complete = true;
+    for (std::vector<double>& camera_features : impl->features) {
+      complete = complete && bool(in.read(reinterpret_cast<char*>(camera_features.data()),
+                                          std::streamsize(camera_features.size() * sizeof(double))));
     }
-    m.indices.push_back(std::make_unique<NearestNeighbourIndex>(dimension, std::move(rows)));
-    m.indexed_entries.push_back(std::move(entries));
+    // Render 3 entries again: the model and the cameras must be the same.
+    const std::vector<double> defaults = DefaultParams(impl->layout, scale);
+    ContourWorkspace workspace;
+    ModelContour contour;
+    std::vector<Eigen::Vector2d> pixels;
+    std::vector<std::vector<double>> again(cameras.size(), std::vector<double>(dimension));
+    std::vector<double*> out;
+    for (std::vector<double>& values : again) out.push_back(values.data());
+    for (size_t e : {size_t(0), impl->entries.size() / 3, 2 * impl->entries.size() / 3}) {
+      if (!complete) break;
+      impl->RenderEntry(rig, extractor, reference_position, defaults, e, &workspace, &contour, &pixels, out);
+      for (size_t c = 0; c < cameras.size() && complete; ++c) {
+        for (int k = 0; k < dimension; ++k) {
+          const double stored = impl->features[c][e * dimension + k];
+          const bool same = std::isnan(stored) ? std::isnan(again[c][k]) : std::abs(stored - again[c][k]) <= 1e-9;
+          complete = complete && same;
+        }
+      }
+    }
+    if (complete) {
+      impl->BuildIndices();
+      LogInfo("initialisation database: read {} entries from {}", impl->entries.size(), cache.string());
+      return std::unique_ptr<InitialisationDatabase>(new InitialisationDatabase(std::move(impl)));
+    }
   }
+  auto database = std::make_unique<InitialisationDatabase>(rig, extractor, std::move(cameras), reference_position,
+                                                           scale, options);
+  std::ofstream out(cache, std::ios::binary | std::ios::trunc);
+  out.write(kCacheMagic, sizeof(kCacheMagic));
+  out.write(reinterpret_cast<const char*>(header.data()), std::streamsize(header.size() * sizeof(double)));
+  for (const std::vector<double>& camera_features : database->impl_->features) {
+    out.write(reinterpret_cast<const char*>(camera_features.data()),
+              std::streamsize(camera_features.size() * sizeof(double)));
+  }
+  if (!out) LogWarning("initialisation database: cannot write the cache {}", cache.string());
+  return database;
 }
 
 InitialisationDatabase::~InitialisationDatabase() = default;

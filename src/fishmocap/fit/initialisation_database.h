@@ -30,6 +30,7 @@
 // position and keeps the best.
 #pragma once
 
+#include <filesystem>
 #include <memory>
 #include <vector>
 
@@ -92,6 +93,16 @@ class InitialisationDatabase {
   InitialisationDatabase(const FishRig& rig, const ContourExtractor& extractor,
                          std::vector<const RefractiveCamera*> cameras, const Eigen::Vector3d& reference_position,
                          const Eigen::Vector3d& scale, const InitialisationDatabaseOptions& options = {});
+  // The same database, read from `cache` when that file holds one built with
+  // the same arguments, else built and written there (a failure to write is
+  // logged as a warning). A cached file is accepted when its grid and
+  // options match and 3 of its entries, rendered again, give the same
+  // features to 1e-9 (so a changed model or camera is noticed). Throws as
+  // the constructor above.
+  static std::unique_ptr<InitialisationDatabase> BuildOrLoad(
+      const FishRig& rig, const ContourExtractor& extractor, std::vector<const RefractiveCamera*> cameras,
+      const Eigen::Vector3d& reference_position, const Eigen::Vector3d& scale,
+      const InitialisationDatabaseOptions& options, const std::filesystem::path& cache);
   ~InitialisationDatabase();
   InitialisationDatabase(const InitialisationDatabase&) = delete;
   InitialisationDatabase& operator=(const InitialisationDatabase&) = delete;
@@ -112,6 +123,7 @@ class InitialisationDatabase {
 
  private:
   struct Impl;
+  explicit InitialisationDatabase(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
 

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include <Eigen/Geometry>
@@ -155,6 +156,48 @@ TEST(InitialisationDatabase, SingleViewQuery) {
   }
   EXPECT_TRUE(setup.database->Query({{}, {}}, 3, 0.1).empty());
   EXPECT_THROW(setup.database->Query({{}}, 3, 0.1), Error);
+}
+
+// The cache gives the database it was written from, and is not used for
+// other views.
+TEST(InitialisationDatabase, CacheRoundTrip) {
+  const DatabaseScene& setup = TheDatabaseScene();
+  InitialisationDatabaseOptions options;
+  options.yaw_step_deg = 10.0;
+  options.pitch_step_deg = 20.0;
+  const Eigen::Vector3d scale = setup.swim_poses[0].scale;
+  const std::vector<const RefractiveCamera*> cameras = {&setup.cameras[0], &setup.cameras[1]};
+  const std::vector<const RefractiveCamera*> swapped = {&setup.cameras[1], &setup.cameras[0]};
+  const InitialisationDatabase fresh(*setup.rig, *setup.extractor, cameras, setup.reference, scale, options);
+  const InitialisationDatabase fresh_swapped(*setup.rig, *setup.extractor, swapped, setup.reference, scale, options);
+  const FishPose pose = TestPose(setup, 5);
+  const auto observed = RayTracedContours(setup.scene, setup.model, *setup.rig, pose);
+  const std::vector<std::vector<Eigen::Vector2d>> observed_swapped = {observed[1], observed[0]};
+  const auto same = [](const std::vector<InitialisationCandidate>& a, const std::vector<InitialisationCandidate>& b) {
+    if (a.size() != b.size() || a.empty()) return false;
+    for (size_t i = 0; i < a.size(); ++i) {
+      if (a[i].yaw != b[i].yaw || a[i].pitch != b[i].pitch || a[i].feature_distance != b[i].feature_distance) {
+        return false;
+      }
+    }
+    return true;
+  };
+  testing::TempDir dir;
+  const std::filesystem::path cache = dir / "database.bin";
+  std::filesystem::file_time_type written;
+  for (int pass = 0; pass < 2; ++pass) {  // written, then read (the file is left as it is)
+    const auto database = InitialisationDatabase::BuildOrLoad(*setup.rig, *setup.extractor, cameras,
+                                                              setup.reference, scale, options, cache);
+    ASSERT_TRUE(std::filesystem::exists(cache));
+    if (pass == 0) written = std::filesystem::last_write_time(cache);
+    EXPECT_EQ(std::filesystem::last_write_time(cache), written) << "pass " << pass;
+    EXPECT_TRUE(same(database->Query(observed, 4, 0.1), fresh.Query(observed, 4, 0.1))) << "pass " << pass;
+  }
+  // The other camera order has the same grid but other features: rebuilt and rewritten.
+  const auto rebuilt = InitialisationDatabase::BuildOrLoad(*setup.rig, *setup.extractor, swapped, setup.reference,
+                                                           scale, options, cache);
+  EXPECT_NE(std::filesystem::last_write_time(cache), written);
+  EXPECT_TRUE(same(rebuilt->Query(observed_swapped, 4, 0.1), fresh_swapped.Query(observed_swapped, 4, 0.1)));
 }
 
 TEST(SilhouetteFeatures, MatchesTheSupportFunctionOfAnEllipse) {

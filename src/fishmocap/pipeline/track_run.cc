@@ -181,8 +181,14 @@ class Tracker {
       if (!database || database->cameras() != cameras || database->layout().Size() != rig_.layout().Size()) {
         Timer build;
         const Eigen::Vector3d scale(defaults.data() + rig_.layout().ScaleIndex());
-        options_.built_init_database = std::make_shared<const InitialisationDatabase>(
-            rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, options_.init_database);
+        if (options_.init_database_cache.empty()) {
+          options_.built_init_database = std::make_shared<const InitialisationDatabase>(
+              rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, options_.init_database);
+        } else {
+          options_.built_init_database = InitialisationDatabase::BuildOrLoad(
+              rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, options_.init_database,
+              options_.init_database_cache);
+        }
         LogInfo("initialisation database: {} entries in {:.1f} s", options_.built_init_database->num_entries(),
                 build.ElapsedSeconds());
       }

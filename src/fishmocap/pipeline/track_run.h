@@ -42,6 +42,9 @@ struct TrackOptions {
   double init_candidate_separation_deg = 20.0;
   double init_yaw_step_deg = 30.0;
   double init_pitch_step_deg = 30.0;
+  // A file that caches the database between runs (InitialisationDatabase::
+  // BuildOrLoad); empty = build it in every run.
+  std::filesystem::path init_database_cache;
   // Not an input: the database, built from the model and the views at the
   // first initialisation of a run and reused by its later ones (size
   // pre-pass and main pass; copies of these options share it).
