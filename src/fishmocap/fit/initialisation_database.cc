@@ -150,7 +150,14 @@ std::vector<double> DefaultParams(const PoseLayout& layout, const Eigen::Vector3
   return defaults;
 }
 
-// The cache file: a header of what determines the grid, then the features.
+void CheckArguments(const InitialisationDatabaseOptions& options, const std::vector<const RefractiveCamera*>& cameras) {
+  options.Check();
+  FISHMOCAP_CHECK(!cameras.empty()) << "initialisation database: no camera";
+  for (const RefractiveCamera* camera : cameras) FISHMOCAP_CHECK(camera) << "initialisation database: null camera";
+}
+
+// The cache file (docs/file-formats.md): a header of what determines the
+// grid, then the features.
 constexpr char kCacheMagic[8] = {'F', 'M', 'I', 'N', 'I', 'T', 'D', '1'};
 
 std::vector<double> CacheHeader(const InitialisationDatabaseOptions& options, const PoseLayout& layout,
@@ -176,9 +183,7 @@ InitialisationDatabase::InitialisationDatabase(const FishRig& rig, const Contour
                                                const Eigen::Vector3d& scale,
                                                const InitialisationDatabaseOptions& options)
     : impl_(new Impl) {
-  options.Check();
-  FISHMOCAP_CHECK(!cameras.empty()) << "initialisation database: no camera";
-  for (const RefractiveCamera* camera : cameras) FISHMOCAP_CHECK(camera) << "initialisation database: null camera";
+  CheckArguments(options, cameras);
   Impl& m = *impl_;
   m.options = options;
   m.layout = rig.layout();
@@ -207,7 +212,7 @@ std::unique_ptr<InitialisationDatabase> InitialisationDatabase::BuildOrLoad(
     const FishRig& rig, const ContourExtractor& extractor, std::vector<const RefractiveCamera*> cameras,
     const Eigen::Vector3d& reference_position, const Eigen::Vector3d& scale,
     const InitialisationDatabaseOptions& options, const std::filesystem::path& cache) {
-  options.Check();
+  CheckArguments(options, cameras);
   auto impl = std::make_unique<Impl>();
   impl->options = options;
   impl->layout = rig.layout();
