@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <iomanip>
+#include <memory>
 #include <numeric>
 #include <optional>
 #include <random>
@@ -92,8 +93,12 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
       << " s).\nTracking it with the female molly model, 7 bend parameters:\n\n";
   std::vector<EvaluationResult> results;
   std::vector<double> fps;
+  std::shared_ptr<const InitialisationDatabase> database;  // built by the first run, used by both
   for (const char* refraction : {"exact", "none"}) {
     TrackOptions track;
+    // A coarse initialisation database (1,404 entries): the demo initialises once per run.
+    track.init_database.yaw_step_deg = track.init_database.pitch_step_deg = 10.0;
+    track.built_init_database = database;
     track.scene = dir / "dataset" / "scene.json";
     track.model = (dir / "dataset" / "model.glb").string();
     for (const char* camera : {"front", "top"}) track.masks.emplace_back(camera, dir / "dataset" / "masks" / camera);
@@ -102,6 +107,7 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
     track.quiet = true;
     const std::filesystem::path result = dir / (std::string("track_") + refraction);
     const TrackSummary summary = RunTrack(track, result);
+    database = track.built_init_database;
     results.push_back(Evaluate(dir / "dataset", result));
     results.back().label = std::string("refraction ") + refraction;
     fps.push_back(summary.num_frames / std::max(summary.fit_seconds, 1e-9));
