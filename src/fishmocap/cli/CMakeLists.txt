@@ -11,7 +11,7 @@ if(FISHMOCAP_BUILD_TESTS)
   add_test(NAME cli_track_video
            COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_track_video
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/track_video_test.cmake)
-  set_tests_properties(cli_track_video PROPERTIES TIMEOUT 900)
+  set_tests_properties(cli_track_video PROPERTIES TIMEOUT 900 LABELS slow)
 
   # Blender imports the glTF and BVH exports; joint positions match joints.csv
   # to 1e-4 m (src/fishmocap/io/blender_test.sh). Skipped without `blender`.

@@ -153,6 +153,7 @@ void FitOptions::Check() const {
   FISHMOCAP_CHECK(std::isfinite(numeric_relative_step) && numeric_relative_step > 0.0)
       << "numeric_relative_step must be > 0";
   FISHMOCAP_CHECK(std::isfinite(bend_limit) && bend_limit > 0.0) << "bend_limit must be > 0";
+  FISHMOCAP_CHECK(pitch_limit > 0.0 && pitch_limit <= M_PI / 2) << "pitch_limit must be in (0, pi/2]";
   FISHMOCAP_CHECK(scale_min > 0.0 && scale_min < scale_max && std::isfinite(scale_max))
       << "scale bounds must satisfy 0 < scale_min < scale_max";
   FISHMOCAP_CHECK_GE(num_threads, 1) << "num_threads must be >= 1";
@@ -171,6 +172,7 @@ std::string FitResult::BriefReport() const {
 
 struct FrameFitter::Impl {
   const FishRig* rig;
+  const ContourExtractor* extractor;
   FitOptions options;
   ContourResidual residual;
   std::vector<FishBlock> blocks;
@@ -179,7 +181,7 @@ struct FrameFitter::Impl {
   double rest_length = 0.0;  // rest extent of the model along body x, metres
 
   Impl(const FishRig& rig_in, const ContourExtractor& extractor, const FitOptions& options_in)
-      : rig(&rig_in), options(options_in),
+      : rig(&rig_in), extractor(&extractor), options(options_in),
         residual({FishModelRef{&rig_in, &extractor}}, options_in.comparator, MakeContourOptions(options_in),
                  options_in.method == FitMethod::kFast ? Association::kPointToSegment
                                                        : Association::kBruteForcePointToSample),
@@ -222,7 +224,7 @@ struct FrameFitter::Impl {
     };
     for (int i = 0; i < 3; ++i) add(PoseLayout::kX + i, 1e-3, water.min()[i], water.max()[i]);
     if (options.fit_yaw) add(PoseLayout::kYaw, rotation_unit, -kUnbounded, kUnbounded);
-    if (options.fit_pitch) add(PoseLayout::kPitch, rotation_unit, -kUnbounded, kUnbounded);
+    if (options.fit_pitch) add(PoseLayout::kPitch, rotation_unit, -options.pitch_limit, options.pitch_limit);
     if (options.fit_roll) add(PoseLayout::kRoll, rotation_unit, -kUnbounded, kUnbounded);
     const double bend = options.bend_limit;
     if (options.fit_bend) {
@@ -246,6 +248,9 @@ FrameFitter::FrameFitter(const FishRig& rig, const ContourExtractor& extractor, 
     : impl_(std::make_unique<Impl>(rig, extractor, options)) {}
 
 FrameFitter::~FrameFitter() = default;
+
+const FishRig& FrameFitter::rig() const { return *impl_->rig; }
+const ContourExtractor& FrameFitter::extractor() const { return *impl_->extractor; }
 
 FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std::vector<double>& start_params) {
   Impl& m = *impl_;
