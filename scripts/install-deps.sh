@@ -5,7 +5,7 @@ set -euo pipefail
 
 packages=(
   build-essential cmake pkg-config
-  libeigen3-dev libceres-dev libopencv-dev libnanoflann-dev libtinygltf-dev
+  libeigen3-dev libceres-dev libopencv-dev libopencv-contrib-dev libnanoflann-dev libtinygltf-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libspdlog-dev libboost-dev libembree-dev
   libgtest-dev libgmock-dev libbenchmark-dev ffmpeg
   blender python3-numpy  # Blender import tests (ctest -L blender); numpy: its glTF importer

@@ -16,5 +16,6 @@ void AddRenderCommand(CLI::App& app);
 void AddTrackCommand(CLI::App& app);
 void AddExportCommands(CLI::App& app);  // export gltf|bvh|kinematics, view
 void AddModelCommands(CLI::App& app);  // model info, model export
+void AddCalibrateCommands(CLI::App& app);  // calibrate intrinsics|tank|refine|markers|synth
 
 }  // namespace fishmocap::cli

@@ -1,4 +1,4 @@
-// fishmocap scene check SCENE.json
+// fishmocap scene check SCENE.json [--draw CAM=IMAGE -o CHECK.png]
 // fishmocap project --scene S --camera NAME --points IN.csv [--refraction M] -o OUT.csv
 #include <fstream>
 #include <iostream>
@@ -6,6 +6,8 @@
 #include <sstream>
 
 #include "fishmocap/cli/commands.h"
+#include "fishmocap/imaging/image_io.h"
+#include "fishmocap/pipeline/calibration.h"
 #include "fishmocap/pipeline/project_points.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/util/check.h"
@@ -17,9 +19,34 @@ void AddSceneCommands(CLI::App& app) {
   CLI::App* scene = app.add_subcommand("scene", "Scene files: check");
   scene->require_subcommand(1);
   CLI::App* check = scene->add_subcommand("check", "Validate a scene file and print a summary");
-  auto check_path = std::make_shared<std::string>();
-  check->add_option("SCENE", *check_path, "fishmocap-scene/1 JSON file")->required();
-  check->callback([check_path] { std::cout << DescribeScene(ReadScene(*check_path)); });
+  struct CheckArgs {
+    std::string scene, draw, output;
+  };
+  auto check_args = std::make_shared<CheckArgs>();
+  check->add_option("SCENE", check_args->scene, "fishmocap-scene/1 JSON file")->required();
+  check->add_option("--draw", check_args->draw,
+                    "CAM=IMAGE: draw the refracted tank edges, water line and back-wall grid on the camera's image");
+  check->add_option("-o,--output", check_args->output, "Output PNG of --draw");
+  check->callback([check_args] {
+    const Scene scene_data = ReadScene(check_args->scene);
+    std::cout << DescribeScene(scene_data);
+    if (check_args->draw.empty()) return;
+    const size_t equals = check_args->draw.find('=');
+    if (equals == std::string::npos || equals == 0 || equals + 1 == check_args->draw.size()) {
+      FISHMOCAP_THROW("--draw '" << check_args->draw << "': expected CAM=IMAGE");
+    }
+    if (check_args->output.empty()) FISHMOCAP_THROW("--draw needs -o CHECK.png");
+    const std::string image_path = check_args->draw.substr(equals + 1);
+    const int camera = scene_data.CameraIndex(check_args->draw.substr(0, equals));
+    Image8 drawn;
+    try {
+      drawn = DrawSceneCheck(scene_data, camera, ReadImage(image_path, 3));
+    } catch (const Error& error) {
+      FISHMOCAP_THROW(image_path << ": " << error.what());
+    }
+    WriteImage(check_args->output, drawn);
+    LogInfo("wrote {}", check_args->output);
+  });
 
   struct ProjectArgs {
     std::string scene, camera, points, output, refraction = "exact";

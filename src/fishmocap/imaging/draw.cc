@@ -33,4 +33,13 @@ void TintCoverage(const std::vector<uint8_t>& coverage, const Rgb& color, double
   }
 }
 
+void DrawText(const std::string& text, const Eigen::Vector2d& origin, double height, Image8* image) {
+  FISHMOCAP_CHECK(image->channels == 1 || image->channels == 3) << "a gray or RGB image";
+  cv::Mat wrapped(image->height, image->width, image->channels == 1 ? CV_8UC1 : CV_8UC3, image->data.data());
+  constexpr double kSimplexHeight = 22.0;  // pixels of a capital at font scale 1
+  const double scale = height / kSimplexHeight;
+  cv::putText(wrapped, text, cv::Point(cvRound(origin.x()), cvRound(origin.y())), cv::FONT_HERSHEY_SIMPLEX, scale,
+              cv::Scalar::all(0), std::max(1, cvRound(2 * scale)), cv::LINE_AA);
+}
+
 }  // namespace fishmocap

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -21,5 +22,10 @@ void DrawPolyline(const std::vector<Eigen::Vector2d>& points, bool closed, const
 // Blends `color` into the RGB image where the coverage image (same size, 0 …
 // 255) is positive, in proportion to coverage × opacity (0 … 1).
 void TintCoverage(const std::vector<uint8_t>& coverage, const Rgb& color, double opacity, Image8* image);
+
+// Draws `text` (ASCII, OpenCV's Hershey simplex font) with its baseline's left
+// end at `origin` (pixels), letters about `height` pixels tall, black, on a
+// gray or RGB image.
+void DrawText(const std::string& text, const Eigen::Vector2d& origin, double height, Image8* image);
 
 }  // namespace fishmocap

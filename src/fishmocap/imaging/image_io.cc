@@ -3,7 +3,12 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "fishmocap/util/check.h"
 
@@ -23,6 +28,46 @@ void WriteImage(const std::filesystem::path& path, const Image8& image) {
     FISHMOCAP_THROW(path.string() << ": cannot write the image (" << error.what() << ")");
   }
   if (!written) FISHMOCAP_THROW(path.string() << ": cannot write the image");
+}
+
+void WriteImagePdf(const std::filesystem::path& path, const Image8& image, int dpi) {
+  FISHMOCAP_CHECK(image.channels == 1 || image.channels == 3) << "1 or 3 channels";
+  FISHMOCAP_CHECK(dpi > 0) << "dpi must be positive";
+  const double width_pt = image.width * 72.0 / dpi, height_pt = image.height * 72.0 / dpi;
+  std::ostringstream content;
+  content << width_pt << " 0 0 " << height_pt << " 0 0 cm /Im0 Do";
+  const std::string drawing = content.str();
+  std::ostringstream image_header;
+  image_header << "<< /Type /XObject /Subtype /Image /Width " << image.width << " /Height " << image.height
+               << " /ColorSpace " << (image.channels == 1 ? "/DeviceGray" : "/DeviceRGB")
+               << " /BitsPerComponent 8 /Length " << image.data.size() << " >>\nstream\n";
+  std::ostringstream page;
+  page << "<< /Type /Page /Parent 2 0 R /MediaBox [0 0 " << width_pt << " " << height_pt
+       << "] /Resources << /XObject << /Im0 5 0 R >> >> /Contents 4 0 R >>";
+  const std::vector<std::string> objects = {
+      "<< /Type /Catalog /Pages 2 0 R >>", "<< /Type /Pages /Kids [3 0 R] /Count 1 >>", page.str(),
+      "<< /Length " + std::to_string(drawing.size()) + " >>\nstream\n" + drawing + "\nendstream",
+      image_header.str() + std::string(image.data.begin(), image.data.end()) + "\nendstream"};
+  std::string pdf = "%PDF-1.4\n";
+  std::vector<size_t> offsets;
+  for (size_t i = 0; i < objects.size(); ++i) {
+    offsets.push_back(pdf.size());
+    pdf += std::to_string(i + 1) + " 0 obj\n" + objects[i] + "\nendobj\n";
+  }
+  const size_t xref = pdf.size();
+  std::ostringstream table;
+  table << "xref\n0 " << objects.size() + 1 << "\n0000000000 65535 f \n";
+  for (size_t offset : offsets) {
+    char entry[24];
+    std::snprintf(entry, sizeof(entry), "%010zu 00000 n \n", offset);
+    table << entry;
+  }
+  table << "trailer\n<< /Size " << objects.size() + 1 << " /Root 1 0 R >>\nstartxref\n" << xref << "\n%%EOF\n";
+  pdf += table.str();
+  std::ofstream stream(path, std::ios::binary);
+  if (!stream || !stream.write(pdf.data(), static_cast<std::streamsize>(pdf.size()))) {
+    FISHMOCAP_THROW(path.string() << ": cannot write the PDF");
+  }
 }
 
 Image8 ReadImage(const std::filesystem::path& path, int channels) {

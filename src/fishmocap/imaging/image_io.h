@@ -29,6 +29,11 @@ struct Image8 {
 // Throws fishmocap::Error naming the file when it cannot be written.
 void WriteImage(const std::filesystem::path& path, const Image8& image);
 
+// Writes a gray or RGB image as a one-page PDF whose page is the image at
+// `dpi` pixels per inch (uncompressed, so prints are exact). Throws
+// fishmocap::Error naming the file when it cannot be written.
+void WriteImagePdf(const std::filesystem::path& path, const Image8& image, int dpi);
+
 // Reads an image as 8-bit gray (channels = 1) or RGB (channels = 3); 16-bit
 // images are scaled to 8 bits. Throws fishmocap::Error naming the file when
 // it is missing or unreadable.
