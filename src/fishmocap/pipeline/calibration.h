@@ -115,8 +115,9 @@ struct TankCameraInput {
 };
 
 struct TankCalibrationOptions {
-  // A camera must see at least this many markers of the layout (>= 1).
-  int min_markers = 3;
+  // A camera must see at least this many markers of the layout (>= 1); two
+  // markers (8 corners) fix a pose, more make it more accurate.
+  int min_markers = 2;
   // Detect the water level from the line where the surface meets the front
   // window in the image of the camera that looks through the front window
   // (otherwise the tank's water_level is kept).

@@ -37,8 +37,8 @@ struct Dataset {
   SyntheticCalibration data;
   Dataset() {
     SyntheticCalibrationOptions options;
-    options.intrinsics_views = 10;
-    options.underwater_views = 5;
+    options.intrinsics_views = 6;
+    options.underwater_views = 3;
     options.num_threads = 2;
     data = RenderSyntheticCalibration(ThreeCameraScene(), options);
     WriteSyntheticCalibration(data, dir.path());

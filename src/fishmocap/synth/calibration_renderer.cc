@@ -15,9 +15,12 @@
 namespace fishmocap {
 namespace {
 
-// Samples per pixel axis where a print is seen (anti-aliasing of its edges);
-// pixels that see only background take one sample.
+// Samples per pixel axis where a print's edge is seen (anti-aliasing); other
+// pixels take one sample.
 constexpr int kSamplesPerAxis = 3;
+// A pixel is on an edge when the centre samples of its 3×3 neighbourhood
+// differ by more than this many grey levels.
+constexpr float kEdgeContrast = 1.0f;
 
 struct Hit {
   double distance = std::numeric_limits<double>::infinity();
@@ -110,7 +113,7 @@ class CalibrationTracer {
       *rectangle = hit.rectangle;
       return Print(hit.reflectance, 0.0);
     }
-    if (!media_) return options_.background;
+    if (!media_ || !std::isfinite(first_face)) return options_.background;  // misses the tank
     double water_path = 0.0;
     Hit underwater_hit;
     const int offset = static_cast<int>(stickers_.size());
@@ -192,18 +195,21 @@ Image8 RenderCalibrationImage(const std::optional<TankMedia>& media, const Scene
       grey[index] = static_cast<float>(tracer.Shade(Eigen::Vector2d(u, v), &rectangle[index]));
     }
   });
-  // Pass 2: pixels on or next to a print are averaged over a grid of samples.
+  // Pass 2: pixels at an edge on or of a print are averaged over a grid of samples.
   std::vector<float> antialiased = grey;
   ForEachRow(options.num_threads, height, [&](int v) {
     for (int u = 0; u < width; ++u) {
       bool near_print = false;
-      for (int dv = -1; dv <= 1 && !near_print; ++dv) {
+      float low = grey[static_cast<size_t>(v) * width + u], high = low;
+      for (int dv = -1; dv <= 1; ++dv) {
         for (int du = -1; du <= 1; ++du) {
-          const int x = std::clamp(u + du, 0, width - 1), y = std::clamp(v + dv, 0, height - 1);
-          if (rectangle[static_cast<size_t>(y) * width + x] >= 0) near_print = true;
+          const size_t index = static_cast<size_t>(std::clamp(v + dv, 0, height - 1)) * width + std::clamp(u + du, 0, width - 1);
+          near_print = near_print || rectangle[index] >= 0;
+          low = std::min(low, grey[index]);
+          high = std::max(high, grey[index]);
         }
       }
-      if (!near_print) continue;
+      if (!near_print || high - low <= kEdgeContrast) continue;
       double sum = 0.0;
       int unused = 0;
       for (int i = 0; i < kSamplesPerAxis; ++i) {
