@@ -211,6 +211,7 @@ void IntrinsicsCalibrationOptions::Check() const {
   FISHMOCAP_CHECK(min_corners >= 6) << "min_corners: at least 6";
   FISHMOCAP_CHECK(min_sharpness >= 0) << "min_sharpness: must be >= 0";
   FISHMOCAP_CHECK(min_views >= 3) << "min_views: at least 3";
+  FISHMOCAP_CHECK(max_rms_px > 0) << "max_rms_px: must be positive";
 }
 
 IntrinsicsCalibration CalibrateIntrinsicsFromImages(const std::vector<std::filesystem::path>& images,
@@ -265,6 +266,11 @@ IntrinsicsCalibration CalibrateIntrinsicsFromImages(const std::vector<std::files
                            << " board images are usable, need " << options.min_views << rejected);
   }
   calibration.estimate = CalibrateIntrinsics(used, options.board, width, height, options.solver);
+  if (calibration.estimate.rms_px > options.max_rms_px) {
+    FISHMOCAP_THROW(folder << ": reprojection RMS " << calibration.estimate.rms_px << " px exceeds " << options.max_rms_px
+                           << " px: does the board description " << options.board.ToString()
+                           << " match the printed board?");
+  }
   for (size_t i = 0; i < used.size(); ++i) calibration.views[used_index[i]].rms_px = calibration.estimate.view_rms_px[i];
   std::array<int, 9> counts{};
   for (const BoardDetection& view : used) {

@@ -33,6 +33,9 @@ struct IntrinsicsCalibrationOptions {
   double min_sharpness = 0.15;
   // Fewer accepted views than this is an error (>= 3).
   int min_views = 5;
+  // A higher overall reprojection RMS (pixels) is an error: the board
+  // description does not match the board (> 0).
+  double max_rms_px = 1.0;
   // Throws fishmocap::Error naming the first invalid field.
   void Check() const;
 };
@@ -55,7 +58,8 @@ struct IntrinsicsCalibration {
 
 // Calibrates one camera from board images (read as gray). Throws
 // fishmocap::Error naming the folder and every rejected image when fewer than
-// min_views images are usable, or images of different sizes.
+// min_views images are usable, naming an image of another size than the
+// first, or when the RMS exceeds max_rms_px.
 IntrinsicsCalibration CalibrateIntrinsicsFromImages(const std::vector<std::filesystem::path>& images,
                                                     const IntrinsicsCalibrationOptions& options);
 

@@ -19,6 +19,7 @@ namespace fishmocap {
 namespace {
 
 using ::testing::AllOf;
+using ::testing::AnyOf;
 using ::testing::HasSubstr;
 
 constexpr double kRadToDeg = 180.0 / M_PI;
@@ -93,7 +94,13 @@ TEST(Calibration, Nominal) {
   }
   Tank given = truth.tank;
   given.water_level += 0.003;  // a user's first guess, 3 mm off
-  const TankCalibration tank = CalibrateTank(given, dataset.data.layout, inputs, TankCalibrationOptions{});
+  TankCalibrationOptions tank_options;
+  tank_options.detect_water_level = true;
+  const TankCalibration tank = CalibrateTank(given, dataset.data.layout, inputs, tank_options);
+  ASSERT_TRUE(tank.detected_water_level.has_value());
+  std::printf("water level detected in the front view: error %.3f mm\n",
+              (*tank.detected_water_level - truth.tank.water_level) * 1000);
+  EXPECT_LT(std::abs(*tank.detected_water_level - truth.tank.water_level), 0.5e-3);
   for (size_t i = 0; i < truth.cameras.size(); ++i) {
     const Rigid3d& expected = truth.cameras[i].cam_from_world;
     const Rigid3d& found = tank.scene.cameras[i].cam_from_world;
@@ -125,6 +132,156 @@ TEST(Calibration, Nominal) {
   std::printf("water level error %.3f mm, glass thickness error %.3f mm\n", level_error * 1000,
               (refined.refined.tank.glass_thickness - truth.tank.glass_thickness) * 1000);
   EXPECT_LT(std::abs(level_error), 0.5e-3);
+}
+
+// Images of dataset 1's front camera (by default the 640×360 variant) for the
+// bad-input tests: 3 board views in air and the marker image.
+struct SmallDataset {
+  testing::TempDir dir;
+  SyntheticCalibration data;
+  explicit SmallDataset(double blur_sigma = 0.7, const char* preset = "paper-dataset-1-small") {
+    SyntheticCalibrationOptions options;
+    options.intrinsics_views = 3;
+    options.underwater_views = 0;
+    options.blur_sigma = blur_sigma;
+    options.num_threads = 2;
+    Scene scene = PresetScene(FindDatasetPreset(preset));
+    scene.cameras.resize(1);  // front
+    data = RenderSyntheticCalibration(scene, options);
+    WriteSyntheticCalibration(data, dir.path());
+  }
+  std::vector<std::filesystem::path> IntrinsicsImages() const {
+    std::vector<std::filesystem::path> paths;
+    for (const auto& entry : std::filesystem::directory_iterator(dir / "intrinsics" / "front")) paths.push_back(entry.path());
+    std::sort(paths.begin(), paths.end());
+    return paths;
+  }
+};
+
+IntrinsicsCalibrationOptions ThreeViewOptions(const BoardSpec& board) {
+  IntrinsicsCalibrationOptions options;
+  options.board = board;
+  options.min_views = 3;
+  options.min_corners = 8;
+  return options;
+}
+
+TEST(Calibration, SmallImagesCalibrate) {
+  // The bad-input tests below change one thing of this working set-up.
+  const SmallDataset dataset;
+  const IntrinsicsCalibration intrinsics =
+      CalibrateIntrinsicsFromImages(dataset.IntrinsicsImages(), ThreeViewOptions(dataset.data.options.air_board));
+  EXPECT_LT(std::abs(intrinsics.estimate.camera.fx() / dataset.data.truth.cameras[0].pinhole.fx() - 1), 0.01);
+  TankCameraInput input{"front", dataset.data.truth.cameras[0].pinhole, dataset.dir / "markers" / "front.png", {}, {}};
+  const TankCalibration tank = CalibrateTank(dataset.data.truth.tank, dataset.data.layout, {input}, {});
+  EXPECT_LT((tank.scene.cameras[0].cam_from_world.Inverse().translation -
+             dataset.data.truth.cameras[0].cam_from_world.Inverse().translation)
+                .norm(),
+            2e-3);
+}
+
+TEST(Calibration, BlurredBoardImagesAreRejected) {
+  // Full resolution: the markers stay readable under a blur that softens the corners.
+  const SmallDataset dataset(/*blur_sigma=*/3.0, "paper-dataset-1");
+  const std::string message = ErrorOf([&] {
+    CalibrateIntrinsicsFromImages(dataset.IntrinsicsImages(), ThreeViewOptions(dataset.data.options.air_board));
+  });
+  EXPECT_THAT(message, AllOf(HasSubstr("too few views"), HasSubstr("view_00.png: blurred (sharpness")));
+  EXPECT_EQ(message.find('\n'), std::string::npos);
+}
+
+TEST(Calibration, WrongBoardDescriptionIsReported) {
+  const SmallDataset dataset;
+  BoardSpec wrong_dictionary = dataset.data.options.air_board;
+  wrong_dictionary.dictionary = "DICT_6X6_250";
+  EXPECT_THAT(ErrorOf([&] { CalibrateIntrinsicsFromImages(dataset.IntrinsicsImages(), ThreeViewOptions(wrong_dictionary)); }),
+              HasSubstr("view_01.png: board not found (charuco:9x6:0.03:0.022:DICT_6X6_250)"));
+  BoardSpec wrong_squares = dataset.data.options.air_board;
+  wrong_squares.squares_x = 7;
+  wrong_squares.squares_y = 5;
+  EXPECT_THAT(ErrorOf([&] { CalibrateIntrinsicsFromImages(dataset.IntrinsicsImages(), ThreeViewOptions(wrong_squares)); }),
+              AnyOf(HasSubstr("match the printed board"), HasSubstr("too few views")));
+}
+
+TEST(Calibration, TooFewViewsAreReported) {
+  const SmallDataset dataset;
+  IntrinsicsCalibrationOptions options = ThreeViewOptions(dataset.data.options.air_board);
+  options.min_views = 5;
+  EXPECT_THAT(ErrorOf([&] { CalibrateIntrinsicsFromImages(dataset.IntrinsicsImages(), options); }),
+              HasSubstr("too few views: 3 of 3 board images are usable, need 5"));
+}
+
+TEST(Calibration, MissingMarkerIsReported) {
+  const SmallDataset dataset;
+  // The front view shows markers 0-3; a layout that expects other ids there
+  // (stands for markers that fell off) leaves one known marker.
+  MarkerLayout layout = dataset.data.layout;
+  for (TankMarker& marker : layout.markers) {
+    if (marker.id >= 1 && marker.id <= 3) marker.id += 100;
+  }
+  TankCameraInput input{"front", dataset.data.truth.cameras[0].pinhole, dataset.dir / "markers" / "front.png", {}, {}};
+  const std::string message = ErrorOf([&] { CalibrateTank(dataset.data.truth.tank, layout, {input}, {}); });
+  EXPECT_THAT(message, AllOf(HasSubstr("markers/front.png: camera 'front' sees 1 marker(s) of the layout (ids 0)"),
+                             HasSubstr("need at least 2"), HasSubstr("ids not in the layout: 1, 2, 3")));
+}
+
+TEST(Calibration, DegenerateMarkerLayoutIsReported) {
+  testing::TempDir dir;
+  // Clicked points all on one line along the front window's bottom edge.
+  testing::WriteFile(dir / "points.json",
+                     R"({"points": [{"world": [0.00, -0.004, 0.0], "pixel": [100, 300]},
+                                    {"world": [0.05, -0.004, 0.0], "pixel": [200, 300]},
+                                    {"world": [0.10, -0.004, 0.0], "pixel": [300, 300]},
+                                    {"world": [0.15, -0.004, 0.0], "pixel": [400, 300]},
+                                    {"world": [0.20, -0.004, 0.0], "pixel": [500, 300]}]})");
+  const Scene scene = PresetScene(FindDatasetPreset("paper-dataset-1-small"));
+  TankCameraInput input{"front", scene.cameras[0].pinhole, {}, dir / "points.json", {}};
+  EXPECT_THAT(ErrorOf([&] { CalibrateTank(scene.tank, DefaultMarkerLayout(scene.tank, 0.02), {input}, {}); }),
+              AllOf(HasSubstr("points.json: camera 'front': degenerate marker layout"), HasSubstr("collinear")));
+}
+
+// Row of the strongest vertical intensity step in a column, near `row`.
+int StrongestStepRow(const Image8& image, int column, int row, int radius) {
+  int best_row = row;
+  int best = -1;
+  for (int v = row - radius; v <= row + radius; ++v) {
+    const int step = std::abs(image.At(column, v + 1) - image.At(column, v - 1));
+    if (step > best) {
+      best = step;
+      best_row = v;
+    }
+  }
+  return best_row;
+}
+
+TEST(Calibration, CheckDrawingMatchesTheRayTracedWaterLine) {
+  const SmallDataset dataset;
+  const Image8& photo = dataset.data.marker_images[0];
+  const Image8 drawn = DrawSceneCheck(dataset.data.truth, 0, photo);
+  ASSERT_EQ(drawn.channels, 3);
+  // The topmost cyan line (0, 230, 255) in the middle column, the water line
+  // on the front window, lies on the ray-traced edge between the water and
+  // the air above it.
+  const int column = photo.width / 2;
+  std::vector<int> cyan_rows;
+  for (int v = 0; v < drawn.height; ++v) {
+    const bool cyan = drawn.At(column, v, 0) < 80 && drawn.At(column, v, 1) > 150 && drawn.At(column, v, 2) > 180;
+    if (cyan && (cyan_rows.empty() || cyan_rows.back() == v - 1)) cyan_rows.push_back(v);
+    if (!cyan && !cyan_rows.empty()) break;
+  }
+  ASSERT_FALSE(cyan_rows.empty());
+  const double line_row = 0.5 * (cyan_rows.front() + cyan_rows.back());
+  const int edge_row = StrongestStepRow(photo, column, static_cast<int>(line_row), 10);
+  EXPECT_NEAR(line_row, edge_row, 1.5);
+}
+
+TEST(Calibration, MarkerSheetHoldsDetectableMarkers) {
+  const Scene scene = PresetScene(FindDatasetPreset("paper-dataset-1"));
+  const MarkerLayout layout = DefaultMarkerLayout(scene.tank, 0.02);
+  const Image8 sheet = DrawMarkerSheet(layout, 150);
+  std::vector<int> ids;
+  for (const MarkerDetection& marker : DetectMarkers(sheet, layout.dictionary)) ids.push_back(marker.id);
+  EXPECT_EQ(ids.size(), layout.markers.size());
 }
 
 }  // namespace
