@@ -61,6 +61,9 @@ struct MarkerResidual {
   }
 };
 
+// Metres a corner is kept below a trial water surface.
+constexpr double kSurfaceMargin = 1e-9;
+
 // A board corner under water, projected exactly through the camera's interface.
 struct BoardResidual {
   const SceneCamera* camera;
@@ -70,10 +73,16 @@ struct BoardResidual {
 
   bool operator()(const double* cam_from_world, const double* world_from_board, const double* tank_parameters,
                   double* residual) const {
-    const Tank refined = WithParameters(*tank, tank_parameters);
+    Tank refined = WithParameters(*tank, tank_parameters);
     if (!(refined.glass_thickness >= 0 && refined.n_water > refined.n_air)) return false;
     const Rigid3d pose = FromParameters(cam_from_world);
     const Eigen::Vector3d point = FromParameters(world_from_board) * point_in_board;
+    // A trial step may lower the surface below a corner; the path is then
+    // taken from a surface through the corner (continuous at the surface), so
+    // the residual grows smoothly instead of failing.
+    if (camera->view_through == ViewThrough::kWaterSurface) {
+      refined.water_level = std::max(refined.water_level, point.z() + kSurfaceMargin);
+    }
     try {
       const RefractiveCamera refractive(camera->pinhole, pose, MakeInterface(refined, camera->view_through));
       Eigen::Vector3d air_direction;
@@ -226,10 +235,24 @@ SceneRefinementResult RefineScene(const Scene& initial, const std::vector<Rigid3
       p.problem.SetParameterBlockConstant(camera.data());
     }
   }
+  SceneRefinementResult result;
+  // A tank value is refined only when some board corner's path depends on it.
+  bool through_glass = false, through_surface = false;
+  for (const BoardCornerObservation& corner : board_corners) {
+    const bool surface = initial.cameras[corner.camera].view_through == ViewThrough::kWaterSurface;
+    through_surface = through_surface || surface;
+    through_glass = through_glass || !surface;
+  }
+  if (options.refine_water_level && !through_surface) {
+    result.notes.push_back("water level kept: no board corner is seen through the water surface");
+  }
+  if (options.refine_glass_thickness && !through_glass) {
+    result.notes.push_back("glass thickness kept: no board corner is seen through a glass window");
+  }
   if (p.problem.HasParameterBlock(p.tank.data())) {
     std::vector<int> fixed;
-    if (!options.refine_water_level) fixed.push_back(0);
-    if (!options.refine_glass_thickness) fixed.push_back(1);
+    if (!(options.refine_water_level && through_surface)) fixed.push_back(0);
+    if (!(options.refine_glass_thickness && through_glass)) fixed.push_back(1);
     if (!options.refine_water_index) fixed.push_back(2);
     if (fixed.size() == 3) {
       p.problem.SetParameterBlockConstant(p.tank.data());
@@ -237,8 +260,9 @@ SceneRefinementResult RefineScene(const Scene& initial, const std::vector<Rigid3
       p.problem.SetManifold(p.tank.data(), new ceres::SubsetManifold(3, fixed));
     }
   }
-  SceneRefinementResult result;
   const ceres::Solver::Summary summary = Solve(options, &p);
+  FISHMOCAP_CHECK(summary.termination_type != ceres::FAILURE)
+      << "the scene refinement failed (Ceres: " << summary.message << ")";
   result.converged = summary.termination_type == ceres::CONVERGENCE;
   result.report = summary.BriefReport();
   result.scene = initial;

@@ -69,13 +69,16 @@ struct SceneRefinementResult {
   double water_index_std = 0.0;
   bool uncertainty_estimated = false;  // false when the covariance was rank deficient
   bool converged = false;
-  std::string report;  // Ceres' brief report
+  std::string report;               // Ceres' brief report
+  std::vector<std::string> notes;   // tank values asked for but kept (not observable)
 };
 
 // Refines `initial` (and the board poses `initial_world_from_board`, one per
 // board view) to minimise the reprojection error of all observations. Throws
 // fishmocap::Error on an observation naming a camera or board view that does
-// not exist, or when a refined value leaves its valid range.
+// not exist, when the solver fails, or when a refined value leaves its valid
+// range. Tank values whose refinement is asked for but that no observation
+// depends on are kept (result.notes says which).
 SceneRefinementResult RefineScene(const Scene& initial, const std::vector<Rigid3d>& initial_world_from_board,
                                   const std::vector<MarkerCornerObservation>& markers,
                                   const std::vector<BoardCornerObservation>& board_corners,

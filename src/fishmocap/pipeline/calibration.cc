@@ -668,6 +668,26 @@ RefineCalibration RefineCalibrationFromImages(const Scene& scene, const std::vec
     FISHMOCAP_THROW(image_dirs.front().second.string() << ": no usable under-water board image ("
                                                        << options.board.ToString() << ")");
   }
+  // A board seen by one camera only trades its depth against the interface;
+  // only board poses that two cameras see tie the cameras and the tank.
+  std::vector<std::string> single_camera_views;
+  for (auto view = views.begin(); view != views.end();) {
+    std::set<int> cameras;
+    for (const BoardCornerObservation& o : view->second) cameras.insert(o.camera);
+    if (cameras.size() >= 2) {
+      ++view;
+      continue;
+    }
+    single_camera_views.push_back(view->first + " (only camera '" + scene.cameras[*cameras.begin()].name + "')");
+    view = views.erase(view);
+  }
+  for (const std::string& view : single_camera_views) LogInfo("board view {}: seen by one camera, not used", view);
+  if (views.empty()) {
+    std::string list;
+    for (const std::string& view : single_camera_views) list += (list.empty() ? "" : ", ") + view;
+    FISHMOCAP_THROW(image_dirs.front().second.string()
+                    << ": no under-water board view is seen by two cameras; the cameras share no board pose: " << list);
+  }
   // Initial board poses: PnP in the camera with most corners (ignoring
   // refraction), then refined through the refraction with the scene fixed.
   std::vector<Rigid3d> world_from_board;
@@ -704,6 +724,8 @@ RefineCalibration RefineCalibrationFromImages(const Scene& scene, const std::vec
   result.refinement = RefineScene(scene, world_from_board, markers, corners, options.refinement);
   result.refined = result.refinement.scene;
   auto add = [&](const std::string& line) { result.changes.push_back(line); };
+  if (!result.refinement.converged) add("the solver stopped before converging: " + result.refinement.report);
+  for (const std::string& note : result.refinement.notes) add(note);
   std::ostringstream line;
   for (size_t i = 0; i < scene.cameras.size(); ++i) {
     const Rigid3d& before = scene.cameras[i].cam_from_world;

@@ -186,10 +186,11 @@ struct RefineCalibration {
 
 // Refines the scene from board images under water. `image_dirs` pairs camera
 // names with folders; images with the same file name in different folders
-// show the same board pose. `markers` are the marker observations of the tank
-// calibration (they hold the cameras to the tank). Throws fishmocap::Error
-// naming the folder or image when a folder is missing, an image is unreadable,
-// or no board view is usable.
+// show the same board pose; a pose is used when at least two cameras see the
+// board. `markers` are the marker observations of the tank calibration (they
+// hold the cameras to the tank). Throws fishmocap::Error naming the folder or
+// image when a folder is missing, an image is unreadable, no board view is
+// usable, or no board pose is seen by two cameras.
 RefineCalibration RefineCalibrationFromImages(const Scene& scene, const std::vector<MarkerCornerObservation>& markers,
                                               const std::vector<std::pair<std::string, std::filesystem::path>>& image_dirs,
                                               const RefineCalibrationOptions& options);
