@@ -190,6 +190,51 @@ expect_exit(0)
 expect_in(out "camera 'front'")
 expect_in(out "paper")
 
+# calibrate: synthetic images (640x360), intrinsics, tank poses from markers,
+# scene check --draw, the marker sheet; and the errors of bad inputs.
+run(-q calibrate synth --preset paper-dataset-1-small --views 5 --underwater-views 3 --threads 2 -o "${WORK}/cal")
+expect_exit(0)
+file(READ "${WORK}/cal/boards.txt" boards)
+string(REGEX MATCH "air ([^\n]*)" _ "${boards}")
+set(air_board "${CMAKE_MATCH_1}")
+string(REGEX MATCH "water ([^\n]*)" _ "${boards}")
+set(water_board "${CMAKE_MATCH_1}")
+foreach(camera front top)
+  run(calibrate intrinsics --board "${air_board}" --images "${WORK}/cal/intrinsics/${camera}" --min-views 4
+      -o "${WORK}/cal/intrinsics_${camera}.json")
+  expect_exit(0)
+  expect_in(err "5 of 5 views used")
+endforeach()
+run(calibrate tank --tank 0.26,0.18,0.17 --water-level 0.15 --detect-water-level
+    --intrinsics front=${WORK}/cal/intrinsics_front.json --intrinsics top=${WORK}/cal/intrinsics_top.json
+    --markers front=${WORK}/cal/markers/front.png --markers top=${WORK}/cal/markers/top.png
+    --report "${WORK}/cal/calibration.json" -o "${WORK}/cal/scene.json")
+expect_exit(0)
+expect_in(err "camera 'top' through water_surface")
+expect_in(err "water level")
+run(scene check "${WORK}/cal/scene.json" --draw "front=${WORK}/cal/markers/front.png" -o "${WORK}/cal/check_front.png")
+expect_exit(0)
+if(NOT EXISTS "${WORK}/cal/check_front.png")
+  fail("scene check --draw wrote no image")
+endif()
+# The under-water board is too small to be found at 640x360.
+run(calibrate refine --scene "${WORK}/cal/scene.json" --calibration "${WORK}/cal/calibration.json" --board "${water_board}"
+    --images front=${WORK}/cal/underwater/front --images top=${WORK}/cal/underwater/top -o "${WORK}/cal/refined.json")
+expect_exit(1)
+expect_in(err "no usable under-water board image")
+run(calibrate intrinsics --board "charuco:9x6:0.03:0.022:DICT_6X6_250" --images "${WORK}/cal/intrinsics/front"
+    -o "${WORK}/cal/wrong.json")
+expect_exit(1)
+expect_in(err "view_00.png: board not found (charuco:9x6:0.03:0.022:DICT_6X6_250)")
+run(calibrate intrinsics --board "charuco:9x6" --images "${WORK}/cal/intrinsics/front" -o "${WORK}/cal/wrong.json")
+expect_exit(1)
+expect_in(err "board 'charuco:9x6': 5 fields needed")
+foreach(sheet sheet.png sheet.pdf)
+  run(calibrate markers --tank 0.26,0.18,0.17 --dpi 100 -o "${WORK}/cal/${sheet}")
+  expect_exit(0)
+  expect_in(err "wrote 20 markers")
+endforeach()
+
 run(no-such-command)
 expect_failure()
 

@@ -240,6 +240,31 @@ TEST(Calibration, DegenerateMarkerLayoutIsReported) {
               AllOf(HasSubstr("points.json: camera 'front': degenerate marker layout"), HasSubstr("collinear")));
 }
 
+TEST(Calibration, CamerasSharingNoBoardPoseAreReported) {
+  // Both cameras see boards under water, but in no common pose (their files
+  // have different names).
+  testing::TempDir dir;
+  SyntheticCalibrationOptions options;
+  options.intrinsics_views = 3;
+  options.underwater_views = 3;
+  options.water_board = ParseBoardSpec("charuco:5x4:0.02:0.015:DICT_4X4_50");
+  options.num_threads = 2;
+  const SyntheticCalibration data = RenderSyntheticCalibration(PresetScene(FindDatasetPreset("paper-dataset-1-small")), options);
+  std::vector<std::pair<std::string, std::filesystem::path>> dirs;
+  for (size_t c = 0; c < data.truth.cameras.size(); ++c) {
+    const std::string& name = data.truth.cameras[c].name;
+    std::filesystem::create_directories(dir / name);
+    for (size_t view = 0; view < data.underwater_images[c].size(); ++view) {
+      WriteImage(dir / name / (name + "_" + std::to_string(view) + ".png"), data.underwater_images[c][view]);
+    }
+    dirs.emplace_back(name, dir / name);
+  }
+  RefineCalibrationOptions refine;
+  refine.board = options.water_board;
+  const std::string message = ErrorOf([&] { RefineCalibrationFromImages(data.truth, /*markers=*/{}, dirs, refine); });
+  EXPECT_THAT(message, AllOf(HasSubstr("no under-water board view is seen by two cameras"), HasSubstr("(only camera '")));
+}
+
 // Row of the strongest vertical intensity step in a column, near `row`.
 int StrongestStepRow(const Image8& image, int column, int row, int radius) {
   int best_row = row;
