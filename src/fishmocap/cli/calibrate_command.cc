@@ -162,8 +162,9 @@ void AddCalibrateCommands(CLI::App& app) {
       ->capture_default_str();
   intr->add_option("--min-views", intrinsics->options.min_views, "Fewer usable views is an error")->capture_default_str();
   intr->add_option("-o,--output", intrinsics->output, "Output fishmocap-intrinsics/1 JSON")->required();
-  intr->callback([intrinsics] {
+  intr->callback([intrinsics, &app] {
     IntrinsicsCalibrationOptions options = intrinsics->options;
+    options.quiet = app.get_option("--quiet")->as<bool>();
     options.board = ParseBoardSpec(intrinsics->board);
     options.solver.rational_model = intrinsics->rational;
     const IntrinsicsCalibration result = CalibrateIntrinsicsFromImages(ImagesIn(intrinsics->images), options);
@@ -307,7 +308,8 @@ void AddCalibrateCommands(CLI::App& app) {
   synth_command->add_option("--seed", synth->options.seed, "Random seed")->capture_default_str();
   synth_command->add_option("--threads", synth->options.num_threads, "Threads")->capture_default_str();
   synth_command->add_option("-o,--output", synth->output, "Output folder")->required();
-  synth_command->callback([synth] {
+  synth_command->callback([synth, &app] {
+    synth->options.quiet = app.get_option("--quiet")->as<bool>();
     if (!synth->air_board.empty()) synth->options.air_board = ParseBoardSpec(synth->air_board);
     if (!synth->water_board.empty()) synth->options.water_board = ParseBoardSpec(synth->water_board);
     Scene truth = PresetScene(FindDatasetPreset(synth->preset));

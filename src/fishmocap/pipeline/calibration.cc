@@ -223,7 +223,7 @@ IntrinsicsCalibration CalibrateIntrinsicsFromImages(const std::vector<std::files
   std::vector<BoardDetection> used;
   std::vector<size_t> used_index;
   int width = 0, height = 0;
-  Progress progress("board images", static_cast<int64_t>(images.size()));
+  Progress progress("board images", static_cast<int64_t>(images.size()), options.quiet);
   for (const std::filesystem::path& path : images) {
     const Image8 image = ReadImage(path, 1);
     if (width == 0) {

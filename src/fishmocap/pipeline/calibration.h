@@ -36,6 +36,8 @@ struct IntrinsicsCalibrationOptions {
   // A higher overall reprojection RMS (pixels) is an error: the board
   // description does not match the board (> 0).
   double max_rms_px = 1.0;
+  // No progress display on stderr.
+  bool quiet = false;
   // Throws fishmocap::Error naming the first invalid field.
   void Check() const;
 };

@@ -142,7 +142,8 @@ SyntheticCalibration RenderSyntheticCalibration(const Scene& truth, const Synthe
   }
   const int num_cameras = static_cast<int>(truth.cameras.size());
   Progress progress("calibration images",
-                    static_cast<int64_t>(num_cameras) * (options.intrinsics_views + 1 + options.underwater_views));
+                    static_cast<int64_t>(num_cameras) * (options.intrinsics_views + 1 + options.underwater_views),
+                    options.quiet);
   uint64_t image_key = 0;
   for (int c = 0; c < num_cameras; ++c) {
     const SceneCamera& camera = truth.cameras[c];

@@ -26,6 +26,7 @@ struct SyntheticCalibrationOptions {
   double noise_sigma = 2.0;   // grey levels
   uint64_t seed = 1;          // board poses and noise
   int num_threads = 1;
+  bool quiet = false;         // no progress display on stderr
   void Check() const;
 };
 
