@@ -739,18 +739,22 @@ RefineCalibration RefineCalibrationFromImages(const Scene& scene, const std::vec
   }
   const Tank& a = scene.tank;
   const Tank& b = result.refined.tank;
-  line.str("");
-  line << "water level " << a.water_level << " -> " << b.water_level << " m (" << (b.water_level - a.water_level) * 1000
-       << " mm, std " << result.refinement.water_level_std_m * 1000 << " mm)";
-  add(line.str());
-  line.str("");
-  line << "glass thickness " << a.glass_thickness << " -> " << b.glass_thickness << " m ("
-       << (b.glass_thickness - a.glass_thickness) * 1000 << " mm, std " << result.refinement.glass_thickness_std_m * 1000
-       << " mm)";
-  add(line.str());
-  line.str("");
-  line << "water index " << a.n_water << " -> " << b.n_water << " (std " << result.refinement.water_index_std << ")";
-  add(line.str());
+  const SceneRefinementResult& r = result.refinement;
+  auto tank_line = [&](const char* name, double before, double after, double std_dev, double to_mm, const char* unit) {
+    line.str("");
+    const std::string suffix = *unit ? std::string(" ") + unit : "";
+    line << name << " " << before;
+    if (after == before && std_dev == 0) {
+      line << suffix << " (kept)";
+    } else {
+      line << " -> " << after << suffix << " (" << (after - before) * to_mm << (to_mm == 1 ? "" : " mm") << ", std "
+           << std_dev * to_mm << (to_mm == 1 ? "" : " mm") << ")";
+    }
+    add(line.str());
+  };
+  tank_line("water level", a.water_level, b.water_level, r.water_level_std_m, 1000, "m");
+  tank_line("glass thickness", a.glass_thickness, b.glass_thickness, r.glass_thickness_std_m, 1000, "m");
+  tank_line("water index", a.n_water, b.n_water, r.water_index_std, 1, "");
   return result;
 }
 
