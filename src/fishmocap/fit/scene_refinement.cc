@@ -181,7 +181,9 @@ void EstimateUncertainty(const SceneRefinementOptions& options, const ceres::Sol
   if (redundancy <= 0) return;
   const double variance = 2.0 * summary.final_cost / redundancy;
   ceres::Covariance::Options covariance_options;
-  covariance_options.algorithm_type = ceres::DENSE_SVD;
+  // Sparse QR: Ceres' dense SVD path mixes Eigen allocations across its
+  // library and ours (AddressSanitizer reports a bad free).
+  covariance_options.algorithm_type = ceres::SPARSE_QR;
   covariance_options.num_threads = options.num_threads;
   ceres::Covariance covariance(covariance_options);
   std::vector<std::pair<const double*, const double*>> blocks;
