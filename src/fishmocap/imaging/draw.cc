@@ -21,14 +21,16 @@ void DrawPolyline(const std::vector<Eigen::Vector2d>& points, bool closed, const
 }
 
 void DrawText(const std::string& text, const Eigen::Vector2d& origin, const Rgb& color, double height_px,
-              Image8* image) {
-  FISHMOCAP_CHECK(image->channels == 3) << "an RGB image";
-  cv::Mat wrapped(image->height, image->width, CV_8UC3, image->data.data());
-  // FONT_HERSHEY_SIMPLEX at scale 1 has capital letters about 22 pixels tall.
-  const double scale = height_px / 22.0;
+              Image8* image, bool outlined) {
+  FISHMOCAP_CHECK(image->channels == 1 || image->channels == 3) << "a gray or RGB image";
+  cv::Mat wrapped(image->height, image->width, image->channels == 1 ? CV_8UC1 : CV_8UC3, image->data.data());
+  constexpr double kSimplexHeight = 22.0;  // pixels of a capital at font scale 1
+  const double scale = height_px / kSimplexHeight;
   const int thickness = std::max(1, static_cast<int>(std::lround(height_px / 12.0)));
   const cv::Point at(cvRound(origin.x()), cvRound(origin.y()));
-  cv::putText(wrapped, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(0, 0, 0), thickness + 2, cv::LINE_AA);
+  if (outlined) {
+    cv::putText(wrapped, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar::all(0), thickness + 2, cv::LINE_AA);
+  }
   cv::putText(wrapped, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar(color[0], color[1], color[2]), thickness,
               cv::LINE_AA);
 }

@@ -19,10 +19,12 @@ using Rgb = std::array<uint8_t, 3>;
 void DrawPolyline(const std::vector<Eigen::Vector2d>& points, bool closed, const Rgb& color, double width,
                   Image8* image);
 
-// Draws one line of text with its baseline starting at `origin` (pixels),
-// letters `height_px` tall, with a dark outline so that it reads on any image.
+// Draws one line of text (ASCII, OpenCV's Hershey simplex font) with its
+// baseline's left end at `origin` (pixels), capitals `height_px` tall, on a
+// gray (the colour's first channel) or RGB image; `outlined` adds a black
+// outline so that it reads on any picture.
 void DrawText(const std::string& text, const Eigen::Vector2d& origin, const Rgb& color, double height_px,
-              Image8* image);
+              Image8* image, bool outlined = false);
 
 // Draws a filled dot of `radius_px` at each point (RGB image).
 void DrawDots(const std::vector<Eigen::Vector2d>& points, const Rgb& color, double radius_px, Image8* image);

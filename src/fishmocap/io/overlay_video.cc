@@ -42,12 +42,12 @@ void OverlayWriter::Write(const Image8& gray, int frame, const std::string& inpu
     if (!one.observed.empty()) {
       Eigen::Vector2d top_left = one.observed.front();
       for (const Eigen::Vector2d& p : one.observed) top_left = top_left.cwiseMin(p);
-      DrawText(std::to_string(one.id), top_left - Eigen::Vector2d(0, 6), {255, 255, 0}, text_height, &image);
+      DrawText(std::to_string(one.id), top_left - Eigen::Vector2d(0, 6), {255, 255, 0}, text_height, &image, true);
     }
   }
-  DrawText(caption, {text_height * 0.5, text_height * 1.5}, {255, 255, 255}, text_height, &image);
+  DrawText(caption, {text_height * 0.5, text_height * 1.5}, {255, 255, 255}, text_height, &image, true);
   DrawText("green: observed  red: fitted model  magenta: rejected blobs", {text_height * 0.5, height_ - text_height * 0.6},
-           {220, 220, 220}, text_height * 0.8, &image);
+           {220, 220, 220}, text_height * 0.8, &image, true);
   writer_->Write(image);
 }
 
