@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <future>
 #include <map>
 #include <optional>
 
@@ -302,9 +303,14 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   }
   const int last = options.last_frame < 0 ? longest : std::min(options.last_frame, longest);
   FISHMOCAP_CHECK(options.first_frame < last) << "--frames: no frame in range (the longest view has " << longest << ")";
+  // Background frames, one thread per view (decoding dominates).
+  std::vector<std::future<void>> backgrounds;
   for (View& view : views) {
-    view.input->PrepareBackground(options.empty_leading_frames, options.background_samples);
+    backgrounds.push_back(std::async(std::launch::async, [&view, &options] {
+      view.input->PrepareBackground(options.empty_leading_frames, options.background_samples);
+    }));
   }
+  for (std::future<void>& background : backgrounds) background.get();
   std::vector<double> defaults(rig.layout().Size(), 0.0);
   for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = 1.0;
 
