@@ -14,7 +14,11 @@ if [ "${FISHMOCAP_SKIP_SANITIZERS:-0}" != 1 ]; then
   echo "== sanitizer build (ASan + UBSan) and tests"
   BUILD_DIR="$root/build-sanitize" BUILD_TYPE=RelWithDebInfo "$root/scripts/build.sh" \
     -DFISHMOCAP_SANITIZE=ON -DFISHMOCAP_BUILD_BENCHMARKS=OFF
-  # The slow client tests (Blender) ran in the release stage already.
+  # The slow client tests (Blender, video tracking) and the unit tests that
+  # take over a minute under the sanitizers (they repeat, at full size, code
+  # that the other tests run on small inputs) ran in the release stage.
+  heavy='^(InitialisationDatabase\.(Nominal|CacheRoundTrip|FitFromDatabaseRecoversYawAnywhereInTheTank)'
+  heavy+='|Calibration\.Nominal|MaskRenderer\.TinySphereCentroidMatchesExactProjection|PaperDataset2\..*)$'
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
-    ctest --test-dir "$root/build-sanitize" --output-on-failure -j"$(nproc)" -LE slow
+    ctest --test-dir "$root/build-sanitize" --output-on-failure -j"$(nproc)" -LE slow -E "$heavy"
 fi

@@ -205,6 +205,8 @@ void AddCalibrateCommands(CLI::App& app) {
   tank_command->add_option("--marker-size", tank->marker_size, "Marker size of the default layout, metres")
       ->capture_default_str();
   tank_command->add_option("--min-markers", tank->options.min_markers, "Markers a camera must see")->capture_default_str();
+  tank_command->add_flag("--require-common-markers", tank->options.require_common_markers,
+                         "Every camera must share a marker with another (an error names the cameras that do not)");
   tank_command->add_option("--report", tank->report, "Calibration report JSON")->capture_default_str();
   tank_command->add_option("-o,--output", tank->output, "Output scene JSON")->required();
   tank_command->callback([tank] { RunTank(*tank); });

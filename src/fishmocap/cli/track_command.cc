@@ -18,7 +18,7 @@ void AddTrackCommand(CLI::App& app) {
     TrackOptions options;
     std::vector<std::string> masks, videos, images, offsets;
     std::string background = "median";
-    std::string refraction = "exact", method = "fast", loss = "none", frames, output;
+    std::string refraction = "exact", method = "fast", loss = "auto", frames, output;
     double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
   };
   auto args = std::make_shared<Args>();
@@ -51,8 +51,11 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)");
   track->add_flag("--smooth", args->options.smooth, "Rauch-Tung-Striebel smoothing of the whole sequence");
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");
-  track->add_option("--loss", args->loss, "Robust loss of the contour residuals: none, huber or cauchy")
-      ->check(CLI::IsMember({"none", "huber", "cauchy"}));
+  track->add_option("--loss", args->loss,
+                    "Robust loss of the contour residuals: none, huber, cauchy, or auto (huber for --video and "
+                    "--images, which fishmocap segments; none for --masks)")
+      ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))
+      ->capture_default_str();
   track->add_option("--loss-scale", args->options.fit.comparator.loss_scale_px, "Scale of the robust loss, pixels")
       ->capture_default_str();
   track->add_option("--symmetric", args->options.fit.comparator.symmetric_weight,
@@ -104,9 +107,12 @@ void AddTrackCommand(CLI::App& app) {
     }
     args->options.fit.refraction = ParseRefractionMethod(args->refraction);
     args->options.fit.method = ParseFitMethod(args->method);
-    args->options.fit.comparator.loss = args->loss == "huber"    ? RobustLoss::kHuber
-                                        : args->loss == "cauchy" ? RobustLoss::kCauchy
-                                                                 : RobustLoss::kNone;
+    // Segmented views hold merged mirror images and translucent fins.
+    const bool segmented = !args->options.videos.empty() || !args->options.images.empty();
+    const std::string loss = args->loss == "auto" ? (segmented ? "huber" : "none") : args->loss;
+    args->options.fit.comparator.loss = loss == "huber"    ? RobustLoss::kHuber
+                                        : loss == "cauchy" ? RobustLoss::kCauchy
+                                                           : RobustLoss::kNone;
     args->options.init_database.yaw_step_deg = args->options.init_database.pitch_step_deg = args->init_step_deg;
     args->options.quiet = app.get_option("--quiet")->as<bool>();
     const TrackSummary summary = RunTrack(args->options, args->output);

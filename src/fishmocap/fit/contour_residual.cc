@@ -191,10 +191,11 @@ struct ContourResidual::Impl {
   std::vector<std::vector<ModelContour>> contours;       // [view][fish]
   std::vector<std::vector<PointMatch>> matches;          // [view][point]
   std::vector<std::vector<PointMatch>> symmetric_matches;  // [view][slot]
-  // [view]: the observed points, with the symmetric term.
+  // [view]: the observed points (null for a view without any).
   std::vector<std::unique_ptr<NearestNeighbourIndex>> observed_indices;
   std::vector<Segment> segments;
   SegmentGrid grid;
+  std::vector<double> model_distances;  // squared, of ModelToObservedMedian
 
   // Writes residual `row` of a match in view v: r̃ from match.residual, and
   // the Jacobian row sign · sqrt_weight · dr̃/dr · nᵀ((1 − λ) J_a + λ J_b) into
@@ -273,7 +274,7 @@ void ContourResidual::SetViews(std::vector<ViewObservation> views) {
     m.matches[v].resize(m.views[v].points.size());
     m.symmetric_matches[v].resize(symmetric ? m.views[v].points.size() : 0);
     m.observed_indices[v].reset();
-    if (symmetric && !m.views[v].points.empty()) {
+    if (!m.views[v].points.empty()) {
       std::vector<double> coordinates;
       coordinates.reserve(2 * m.views[v].points.size());
       for (const Eigen::Vector2d& q : m.views[v].points) coordinates.insert(coordinates.end(), {q.x(), q.y()});
@@ -290,6 +291,26 @@ const ModelContour& ContourResidual::contour(int view, int fish) const { return 
 const PointMatch& ContourResidual::match(int view, int point) const { return impl_->matches.at(view).at(point); }
 const PointMatch& ContourResidual::symmetric_match(int view, int slot) const {
   return impl_->symmetric_matches.at(view).at(slot);
+}
+
+double ContourResidual::ModelToObservedMedian() {
+  Impl& m = *impl_;
+  m.model_distances.clear();
+  for (size_t v = 0; v < m.views.size(); ++v) {
+    if (!m.observed_indices[v]) continue;
+    for (const ModelContour& contour : m.contours[v]) {
+      for (const ContourSample& sample : contour.samples) {
+        int nearest = 0;
+        double distance_squared = 0.0;
+        m.observed_indices[v]->Search(sample.pixel.data(), 1, &nearest, &distance_squared);
+        m.model_distances.push_back(distance_squared);
+      }
+    }
+  }
+  if (m.model_distances.empty()) return std::numeric_limits<double>::infinity();
+  const auto middle = m.model_distances.begin() + m.model_distances.size() / 2;
+  std::nth_element(m.model_distances.begin(), middle, m.model_distances.end());
+  return std::sqrt(*middle);
 }
 
 void ContourResidual::Impl::WriteRow(int v, const PointMatch& match, double sqrt_weight, double sign, int row,

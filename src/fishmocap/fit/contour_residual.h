@@ -151,6 +151,15 @@ class ContourResidual {
   // The symmetric term's slot k of view v: sample_a, sample_b and lambda
   // locate the model point, `observed` its nearest observed point, `normal` n.
   const PointMatch& symmetric_match(int view, int slot) const;
+  // After a successful Evaluate: the median distance (pixels) from the model
+  // contour samples (all fish; views with observed points) to the nearest
+  // observed point of their view; infinite without samples. Unlike the
+  // residuals it stays small when the model explains only part of what is
+  // observed (a mirror image merged with the fish, a spurious region touching
+  // it), and, being a median, when thin parts of the model (a fin seen
+  // edge-on) have no observed counterpart; it grows when most of the model
+  // contour lies off the observed one.
+  double ModelToObservedMedian();
 
  private:
   struct Impl;

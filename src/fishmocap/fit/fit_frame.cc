@@ -165,8 +165,8 @@ void FitOptions::Check() const {
 
 std::string FitResult::BriefReport() const {
   char text[160];
-  std::snprintf(text, sizeof(text), "%s: %d iterations, %d residuals, rms %.3f px, cost %.4g", FitStatusName(status),
-                iterations, num_residuals, rms_px, final_cost);
+  std::snprintf(text, sizeof(text), "%s: %d iterations, %d residuals, rms %.3f px, model median %.3f px, cost %.4g",
+                FitStatusName(status), iterations, num_residuals, rms_px, model_median_px, final_cost);
   return text;
 }
 
@@ -340,6 +340,14 @@ FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std:
       result.position_covariance = covariance.topLeftCorner<3, 3>();
     }
   }
+  // The model contour at the solution: the fast cost's cache holds it; the
+  // numeric Jacobian above evaluated at perturbed parameters last.
+  block.ToFull(block.scaled.data());
+  const double* full[] = {block.full.data()};
+  const bool at_solution = m.options.method == FitMethod::kFast
+                               ? cost->Evaluate(parameters, m.residual_buffer.data(), nullptr)
+                               : m.residual.Evaluate(full, m.residual_buffer.data(), nullptr);
+  if (at_solution) result.model_median_px = m.residual.ModelToObservedMedian();
   return result;
 }
 

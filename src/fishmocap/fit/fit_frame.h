@@ -24,6 +24,7 @@
 #pragma once
 
 #include <cmath>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -104,6 +105,9 @@ struct FitResult {
   FitStatus status = FitStatus::kNoSilhouette;
   std::vector<double> params;  // all rig parameters, PoseLayout order, SI units
   double rms_px = 0.0;         // sqrt(mean of the squared residuals) after loss and weights, pixels
+  // ContourResidual::ModelToObservedMedian at the solution, pixels: how far
+  // the model's contour lies from the observed one (robust to observed extras).
+  double model_median_px = std::numeric_limits<double>::infinity();
   int iterations = 0;          // LM iterations taken
   double final_cost = 0.0;     // ½ Σ r̃², pixels²
   int num_residuals = 0;       // observed points used (twice that with the symmetric term)

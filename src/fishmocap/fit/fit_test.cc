@@ -3,8 +3,10 @@
 // the Jacobian, and ray-traced masks (synth) for recovery.
 #include "fishmocap/fit/fit_frame.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <memory>
 
 #include <gtest/gtest.h>
@@ -177,6 +179,63 @@ TEST(FitFrame, SymmetricTermAndRobustLoss) {
   EXPECT_LT(e.position_mm, 0.5);
   EXPECT_LT(e.yaw_deg, 2.0);
   EXPECT_LT(e.pitch_deg, 2.0);
+}
+
+// Brute force: the median distance from the model contour samples at
+// `params` (both views) to the nearest of `observed`, pixels.
+double BruteForceModelToObservedMedian(const SyntheticFrame& frame, const std::vector<double>& params,
+                                       const std::vector<std::vector<Eigen::Vector2d>>& observed) {
+  const FishRig& rig = *frame.rig;
+  std::vector<Affine34<double>> skinning(rig.num_joints());
+  std::vector<Eigen::Vector3d> vertices(rig.num_vertices());
+  rig.SkinningMatrices(params.data(), skinning.data());
+  rig.SkinVertices(skinning.data(), vertices.data());
+  ContourWorkspace workspace;
+  std::vector<double> distances;
+  for (size_t v = 0; v < frame.cameras.size(); ++v) {
+    ModelContour contour;
+    frame.extractor->Extract(frame.cameras[v], vertices, ContourOptions{}, &workspace, &contour);
+    for (const ContourSample& sample : contour.samples) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (const Eigen::Vector2d& q : observed[v]) nearest = std::min(nearest, (q - sample.pixel).norm());
+      distances.push_back(nearest);
+    }
+  }
+  std::sort(distances.begin(), distances.end());
+  return distances.empty() ? std::numeric_limits<double>::infinity() : distances[distances.size() / 2];
+}
+
+TEST(FitFrame, ModelMedianStaysSmallWhenTheObservationHoldsMore) {
+  // The front view also observes every other point of a copy of the fish's
+  // contour 30 px higher, as of a mirror image at the water surface: an
+  // observed extra that the model does not explain.
+  const SyntheticFrame& frame = Frame();
+  std::vector<std::vector<Eigen::Vector2d>> observed = frame.observed;
+  for (size_t i = 0; i < frame.observed[0].size(); i += 2) {
+    observed[0].push_back(frame.observed[0][i] - Eigen::Vector2d(0.0, 30.0));
+  }
+  FitOptions options;
+  options.comparator.loss = RobustLoss::kCauchy;
+  options.comparator.loss_scale_px = 1.0;
+  const FitResult result =
+      FitFrame(*frame.rig, *frame.extractor, MakeViews(frame.cameras, observed), PerturbedStart(frame), options);
+  Report("front view with a partial copy 30 px up, Cauchy 1 px", frame, result);
+  EXPECT_LT(Error(frame, result.params).position_mm, 0.5);
+  EXPECT_LT(result.model_median_px, 0.5);
+  EXPECT_NEAR(result.model_median_px, BruteForceModelToObservedMedian(frame, result.params, observed), 1e-6);
+
+  // 8 mm along the tank most of the model contour lies off the observed one.
+  std::vector<double> shifted = frame.params;
+  shifted[PoseLayout::kX] += 0.008;
+  ContourResidual residual({{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{}, ContourOptions{},
+                           Association::kPointToSegment);
+  residual.SetViews(MakeViews(frame.cameras, observed));
+  std::vector<double> residuals(residual.num_residuals());
+  const double* params[] = {shifted.data()};
+  ASSERT_TRUE(residual.Evaluate(params, residuals.data(), nullptr));
+  const double median = residual.ModelToObservedMedian();
+  EXPECT_NEAR(median, BruteForceModelToObservedMedian(frame, shifted, observed), 1e-6);
+  EXPECT_GT(median, 3.0);
 }
 
 TEST(FitFrame, NoSilhouette) {

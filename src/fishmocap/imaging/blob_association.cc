@@ -112,7 +112,8 @@ struct Group {
   Eigen::Vector3d point;
   int num_views = 0;
   int64_t total_area = 0;  // pixels, of its blobs
-  double spread = 0.0;
+  double spread = 0.0;     // metres: the largest distance of its rays from `point`
+  bool in_water = false;   // `point` inside the water volume
 };
 
 }  // namespace
@@ -205,10 +206,15 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
     choice[view] = -1;
   };
   enumerate(enumerate, 0);
-  // Most views first, then the largest blobs: mirror images and noise are
-  // smaller than the fish they would be confused with.
+  // Most views first; then groups whose rays meet inside the water (those of
+  // a mirror image meet beyond the face that mirrors it, however large the
+  // image is); then the largest blobs (noise is smaller than the fish); then
+  // the rays that agree best.
+  const Eigen::AlignedBox3d water = tank.WaterVolume();
+  for (Group& group : groups) group.in_water = water.contains(group.point);
   std::sort(groups.begin(), groups.end(), [](const Group& a, const Group& b) {
     if (a.num_views != b.num_views) return a.num_views > b.num_views;
+    if (a.in_water != b.in_water) return a.in_water;
     if (a.total_area != b.total_area) return a.total_area > b.total_area;
     return a.spread < b.spread;
   });

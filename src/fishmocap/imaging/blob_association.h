@@ -11,8 +11,11 @@
 //   refracted centroid rays pass within `ray_tolerance` of one point inside
 //   the water volume (grown by `water_margin`); a blob cut by the image
 //   border adds a fish length to the tolerance. The best such groups (most
-//   views, then the largest blobs, then the smallest spread) are taken
-//   greedily, up to max_fish.
+//   views; then those whose rays meet inside the water itself, not only in
+//   the margin; then the largest blobs; then the smallest spread) are taken
+//   greedily, up to max_fish. A mirror image can be larger than the fish (a
+//   fish close to a wall, seen from above), but its ray, continued straight,
+//   meets the other views' rays beyond the mirroring face.
 // - A blob in a view that no group explains is kept as a single-view fish (up
 //   to max_fish in all) unless it is a mirror image of a kept blob of its
 //   view: most of its bounding box lies where the other blob appears when the

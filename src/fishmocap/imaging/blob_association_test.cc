@@ -4,6 +4,8 @@
 // must keep the first and reject the second, with two views and with one.
 #include "fishmocap/imaging/blob_association.h"
 
+#include <cstdio>
+
 #include <gtest/gtest.h>
 
 #include "fishmocap/model/species.h"
@@ -53,18 +55,25 @@ TracedView Trace(const Scene& scene, int camera_index, const MeshIntersector& in
 
 class MirrorImages : public ::testing::TestWithParam<double> {};
 
-TEST_P(MirrorImages, AreRejectedWithTwoViewsAndWithOne) {
+// The preset's fish at `position` and `yaw`, ray-traced in the front and top
+// views.
+struct TracedFish {
+  DatasetPreset preset;
+  Scene scene;
+  FishPose pose;
+  TracedView front, top;
+};
+
+TracedFish TraceFish(const Eigen::Vector3d& position, double yaw) {
   const DatasetPreset& preset = FindDatasetPreset("paper-dataset-1-small");
   const Scene scene = PresetScene(preset);
   FishModel model = MakeSpeciesModel(preset.species);
   const double length = model.Bounds()[1].x() - model.Bounds()[0].x();
   ScaleModel(preset.fish_length / length, &model);
   const FishRig rig(model);
-  // The fish just below the surface, near the front window, turned by the
-  // parameter: the front camera looks up at the surface and sees it mirrored.
   FishPose pose;
-  pose.root_position = Eigen::Vector3d(0.13, 0.05, scene.tank.water_level - 0.012);
-  pose.yaw = GetParam();
+  pose.root_position = position;
+  pose.yaw = yaw;
   pose.bend = {0.0};
   TriangleMesh mesh;
   rig.PoseVertices(pose, &mesh.vertices);
@@ -73,8 +82,19 @@ TEST_P(MirrorImages, AreRejectedWithTwoViewsAndWithOne) {
   }
   MeshIntersector intersector;
   intersector.SetMeshes({mesh});
-  const TracedView front = Trace(scene, scene.CameraIndex("front"), intersector);
-  const TracedView top = Trace(scene, scene.CameraIndex("top"), intersector);
+  return {preset, scene, pose, Trace(scene, scene.CameraIndex("front"), intersector),
+          Trace(scene, scene.CameraIndex("top"), intersector)};
+}
+
+TEST_P(MirrorImages, AreRejectedWithTwoViewsAndWithOne) {
+  // The fish just below the surface, near the front window, turned by the
+  // parameter: the front camera looks up at the surface and sees it mirrored.
+  const Scene scene = PresetScene(FindDatasetPreset("paper-dataset-1-small"));
+  const TracedFish traced = TraceFish(Eigen::Vector3d(0.13, 0.05, scene.tank.water_level - 0.012), GetParam());
+  const DatasetPreset& preset = traced.preset;
+  const FishPose& pose = traced.pose;
+  const TracedView& front = traced.front;
+  const TracedView& top = traced.top;
   ASSERT_GE(front.direct_blob, 0);
   ASSERT_GE(front.mirror_blob, 0) << "the set-up must show a mirror image";
   ASSERT_GE(top.direct_blob, 0);
@@ -98,6 +118,33 @@ TEST_P(MirrorImages, AreRejectedWithTwoViewsAndWithOne) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Yaws, MirrorImages, ::testing::Values(0.0, 0.8, -0.8));
+
+class FrontWallMirrorImages : public ::testing::TestWithParam<double> {};
+
+TEST_P(FrontWallMirrorImages, TheRaysDecideWhateverTheAreas) {
+  // The fish 8 mm behind the front window, low in the tank: the top camera
+  // sees it mirrored in the window, where the mirror image can be the larger
+  // blob; its ray continued straight meets the front camera's ray outside
+  // the water.
+  const TracedFish traced = TraceFish(Eigen::Vector3d(0.16, 0.008, 0.037), GetParam());
+  ASSERT_GE(traced.front.direct_blob, 0);
+  ASSERT_GE(traced.top.direct_blob, 0);
+  ASSERT_GE(traced.top.mirror_blob, 0) << "the set-up must show a mirror image in the top view";
+  std::printf("[ figures ] yaw %.2f rad: top view direct blob %d px, mirror image %d px\n", GetParam(),
+              traced.top.blobs[traced.top.direct_blob].area, traced.top.blobs[traced.top.mirror_blob].area);
+  AssociationOptions options;
+  options.fish_length = traced.preset.fish_length;
+  const std::vector<ObservedBlob> front_blobs = {traced.front.blobs[traced.front.direct_blob]};
+  const BlobAssociation both =
+      AssociateBlobs({{&traced.front.camera, &front_blobs}, {&traced.top.camera, &traced.top.blobs}}, traced.scene.tank,
+                     options);
+  ASSERT_EQ(both.fish.size(), 1u);
+  EXPECT_EQ(both.fish[0].num_views, 2);
+  EXPECT_EQ(both.fish[0].blob_of_view[1], traced.top.direct_blob);
+  EXPECT_NE(both.role[1][traced.top.mirror_blob], BlobRole::kFish);
+}
+
+INSTANTIATE_TEST_SUITE_P(Yaws, FrontWallMirrorImages, ::testing::Values(-2.8, 0.3));
 
 TEST(AssociateBlobs, TwoFishArePairedAcrossViewsByTheirRays) {
   const DatasetPreset& preset = FindDatasetPreset("paper-dataset-1-small");

@@ -169,6 +169,53 @@ CameraCorrespondences GatherCorrespondences(const TankCameraInput& input, const 
   return result;
 }
 
+// Empty when all cameras are linked through shared marker corners (or clicked
+// world points, equal to 0.1 mm); otherwise a sentence naming the cameras
+// linked to the first one against the rest, with their sources and markers.
+std::string UnlinkedCameras(const std::vector<TankCameraInput>& cameras,
+                            const std::vector<CameraCorrespondences>& found) {
+  const size_t n = cameras.size();
+  auto share = [&](size_t a, size_t b) {
+    for (size_t i = 0; i < found[a].points.size(); ++i) {
+      for (size_t j = 0; j < found[b].points.size(); ++j) {
+        const bool same_marker = found[a].labels[i].first >= 0 && found[a].labels[i] == found[b].labels[j];
+        const bool same_point = (found[a].points[i] - found[b].points[j]).norm() < 1e-4;
+        if (same_marker || same_point) return true;
+      }
+    }
+    return false;
+  };
+  // Cameras reachable from camera 0 through shared points.
+  std::vector<bool> linked(n, false);
+  std::vector<size_t> stack = {0};
+  linked[0] = true;
+  while (!stack.empty()) {
+    const size_t a = stack.back();
+    stack.pop_back();
+    for (size_t b = 0; b < n; ++b) {
+      if (!linked[b] && share(a, b)) {
+        linked[b] = true;
+        stack.push_back(b);
+      }
+    }
+  }
+  if (std::all_of(linked.begin(), linked.end(), [](bool l) { return l; })) return "";
+  auto describe = [&](bool in_group) {
+    std::string text;
+    for (size_t c = 0; c < n; ++c) {
+      if (linked[c] != in_group) continue;
+      std::vector<int> ids;
+      for (const auto& label : found[c].labels) {
+        if (label.first >= 0 && (ids.empty() || ids.back() != label.first)) ids.push_back(label.first);
+      }
+      text += (text.empty() ? "" : ", ") + found[c].source + ": camera '" + cameras[c].name + "' (" +
+              (ids.empty() ? "clicked points" : "markers " + IdList(ids)) + ")";
+    }
+    return text;
+  };
+  return "cameras that see no common markers: " + describe(true) + " share no marker with " + describe(false);
+}
+
 // ---- water line
 
 // v of the water line in a column: the sub-pixel position of the strongest
@@ -460,10 +507,19 @@ TankCalibration CalibrateTank(const Tank& tank, const MarkerLayout& layout, cons
   TankCalibration calibration;
   Scene initial;
   initial.tank = tank;
+  std::vector<CameraCorrespondences> correspondences;
+  for (const TankCameraInput& input : cameras) {
+    correspondences.push_back(GatherCorrespondences(input, layout, options.min_markers));
+  }
+  const std::string unlinked = UnlinkedCameras(cameras, correspondences);
+  if (!unlinked.empty() && options.require_common_markers) {
+    FISHMOCAP_THROW(unlinked << " (re-take the images so that every camera sees a marker another camera sees)");
+  }
+  if (!unlinked.empty()) LogInfo("{}; each of their poses rests on its own markers' known positions", unlinked);
   std::vector<std::vector<std::pair<int, int>>> labels;
   for (size_t index = 0; index < cameras.size(); ++index) {
     const TankCameraInput& input = cameras[index];
-    const CameraCorrespondences found = GatherCorrespondences(input, layout, options.min_markers);
+    const CameraCorrespondences& found = correspondences[index];
     const std::optional<Rigid3d> pose = SolvePnP(found.points, found.pixels, input.intrinsics);
     if (!pose) FISHMOCAP_THROW(found.source << ": camera '" << input.name << "': PnP found no pose");
     SceneCamera camera;

@@ -124,6 +124,13 @@ struct TankCalibrationOptions {
   // A camera must see at least this many markers of the layout (>= 1); two
   // markers (8 corners) fix a pose, more make it more accurate.
   int min_markers = 2;
+  // Marker positions are known in the tank frame, so each camera's pose is
+  // fixed by its own markers and cameras need share none (a front and a top
+  // camera see different faces). When true, every camera must share a marker
+  // (or a clicked world point) with another, linking all of them, so that
+  // their relative poses do not rest on the marker placement alone;
+  // otherwise CalibrateTank throws. When false the groups are only logged.
+  bool require_common_markers = false;
   // Detect the water level from the line where the surface meets the front
   // window in the image of the camera that looks through the front window
   // (otherwise the tank's water_level is kept).
@@ -152,7 +159,8 @@ struct TankCalibration {
 // glass, so seen without refraction), then refines all cameras together.
 // Throws fishmocap::Error naming the camera and its image or file on: an
 // unreadable input, too few markers, a degenerate layout of the seen points,
-// a PnP failure, or a camera that ends up not outside the tank.
+// cameras that see no common markers (when require_common_markers), a PnP
+// failure, or a camera that ends up not outside the tank.
 TankCalibration CalibrateTank(const Tank& tank, const MarkerLayout& layout, const std::vector<TankCameraInput>& cameras,
                               const TankCalibrationOptions& options);
 

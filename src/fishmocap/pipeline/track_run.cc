@@ -181,7 +181,9 @@ class Tracker {
   }
 
   bool Trusted(const FitResult& fit) const {
-    return fit.status != FitStatus::kNoSilhouette && fit.rms_px <= options_.lost_rms_px;
+    const bool trusted = fit.status != FitStatus::kNoSilhouette && fit.model_median_px <= options_.lost_distance_px;
+    if (!trusted) LogDebug("fit not trusted ({} px allowed): {}", options_.lost_distance_px, fit.BriefReport());
+    return trusted;
   }
 
   // Position from the centroid rays, then the fits from the database's
@@ -244,7 +246,7 @@ void TrackOptions::Check() const {
   FISHMOCAP_CHECK(bend_params >= 0) << "--bend-params must be >= 0";
   FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
   FISHMOCAP_CHECK(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
-  FISHMOCAP_CHECK(lost_rms_px > 0 && init_yaw_step_deg > 0 && init_pitch_step_deg > 0 && frame_rate > 0);
+  FISHMOCAP_CHECK(lost_distance_px > 0 && init_yaw_step_deg > 0 && init_pitch_step_deg > 0 && frame_rate > 0);
   FISHMOCAP_CHECK(empty_leading_frames >= 0) << "--empty-frames must be >= 0";
   FISHMOCAP_CHECK(empty_leading_frames > 0 || background_samples >= 3)
       << "--background-samples must be >= 3";
@@ -517,6 +519,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   json["settings"] = {{"scene", options.scene.string()},
                       {"refraction", RefractionMethodName(options.fit.refraction)},
                       {"method", FitMethodName(options.fit.method)},
+                      {"loss", options.fit.comparator.loss == RobustLoss::kHuber    ? "huber"
+                               : options.fit.comparator.loss == RobustLoss::kCauchy ? "cauchy"
+                                                                                    : "none"},
                       {"bend_params", options.bend_params},
                       {"estimate_size", options.estimate_size},
                       {"smooth", options.smooth},

@@ -41,9 +41,10 @@ struct TrackOptions {
   bool smooth = false;          // Rauch–Tung–Striebel pass over the sequence
   int first_frame = 0;          // frames [first_frame, last_frame) …
   int last_frame = -1;          // … −1 = to the end
-  // A fit whose rms contour error exceeds this (pixels) is not trusted: the
+  // A fit whose model contour lies farther than this (pixels, median) from
+  // the observed contour (FitResult::model_median_px) is not trusted: the
   // frame is re-initialised, and lost if that fails too.
-  double lost_rms_px = 3.0;
+  double lost_distance_px = 3.0;
   // Initialisation (reference 4.5): the position from the centroid rays, then
   // a fit from each of the init_candidates best orientations of the
   // initialisation database (and each turned end for end), those orientations
