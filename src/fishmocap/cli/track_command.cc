@@ -107,12 +107,10 @@ void AddTrackCommand(CLI::App& app) {
     }
     args->options.fit.refraction = ParseRefractionMethod(args->refraction);
     args->options.fit.method = ParseFitMethod(args->method);
-    // Segmented views hold merged mirror images and translucent fins.
-    const bool segmented = !args->options.videos.empty() || !args->options.images.empty();
-    const std::string loss = args->loss == "auto" ? (segmented ? "huber" : "none") : args->loss;
-    args->options.fit.comparator.loss = loss == "huber"    ? RobustLoss::kHuber
-                                        : loss == "cauchy" ? RobustLoss::kCauchy
-                                                           : RobustLoss::kNone;
+    args->options.fit.comparator.loss = args->loss == "auto"     ? AutomaticLoss(args->options)
+                                        : args->loss == "huber"  ? RobustLoss::kHuber
+                                        : args->loss == "cauchy" ? RobustLoss::kCauchy
+                                                                 : RobustLoss::kNone;
     args->options.init_database.yaw_step_deg = args->options.init_database.pitch_step_deg = args->init_step_deg;
     args->options.quiet = app.get_option("--quiet")->as<bool>();
     const TrackSummary summary = RunTrack(args->options, args->output);

@@ -191,11 +191,15 @@ struct ContourResidual::Impl {
   std::vector<std::vector<ModelContour>> contours;       // [view][fish]
   std::vector<std::vector<PointMatch>> matches;          // [view][point]
   std::vector<std::vector<PointMatch>> symmetric_matches;  // [view][slot]
-  // [view]: the observed points (null for a view without any).
+  // [view]: the observed points; null for a view without any, and until the
+  // symmetric term or ModelToObservedMedian needs it.
   std::vector<std::unique_ptr<NearestNeighbourIndex>> observed_indices;
   std::vector<Segment> segments;
   SegmentGrid grid;
   std::vector<double> model_distances;  // squared, of ModelToObservedMedian
+
+  // Builds observed_indices[v] if it is missing and view v has points.
+  void IndexObserved(int v);
 
   // Writes residual `row` of a match in view v: r̃ from match.residual, and
   // the Jacobian row sign · sqrt_weight · dr̃/dr · nᵀ((1 − λ) J_a + λ J_b) into
@@ -274,13 +278,16 @@ void ContourResidual::SetViews(std::vector<ViewObservation> views) {
     m.matches[v].resize(m.views[v].points.size());
     m.symmetric_matches[v].resize(symmetric ? m.views[v].points.size() : 0);
     m.observed_indices[v].reset();
-    if (!m.views[v].points.empty()) {
-      std::vector<double> coordinates;
-      coordinates.reserve(2 * m.views[v].points.size());
-      for (const Eigen::Vector2d& q : m.views[v].points) coordinates.insert(coordinates.end(), {q.x(), q.y()});
-      m.observed_indices[v] = std::make_unique<NearestNeighbourIndex>(2, std::move(coordinates));
-    }
+    if (symmetric) m.IndexObserved(int(v));
   }
+}
+
+void ContourResidual::Impl::IndexObserved(int v) {
+  if (observed_indices[v] || views[v].points.empty()) return;
+  std::vector<double> coordinates;
+  coordinates.reserve(2 * views[v].points.size());
+  for (const Eigen::Vector2d& q : views[v].points) coordinates.insert(coordinates.end(), {q.x(), q.y()});
+  observed_indices[v] = std::make_unique<NearestNeighbourIndex>(2, std::move(coordinates));
 }
 
 int ContourResidual::num_fish() const { return int(impl_->fish.size()); }
@@ -297,12 +304,14 @@ double ContourResidual::ModelToObservedMedian() {
   Impl& m = *impl_;
   m.model_distances.clear();
   for (size_t v = 0; v < m.views.size(); ++v) {
+    m.IndexObserved(int(v));
     if (!m.observed_indices[v]) continue;
     for (const ModelContour& contour : m.contours[v]) {
-      for (const ContourSample& sample : contour.samples) {
+      const size_t stride = MedianSampleStride(contour.samples.size());
+      for (size_t i = 0; i < contour.samples.size(); i += stride) {
         int nearest = 0;
         double distance_squared = 0.0;
-        m.observed_indices[v]->Search(sample.pixel.data(), 1, &nearest, &distance_squared);
+        m.observed_indices[v]->Search(contour.samples[i].pixel.data(), 1, &nearest, &distance_squared);
         m.model_distances.push_back(distance_squared);
       }
     }

@@ -46,6 +46,7 @@
 // Pixels follow docs/conventions.md (centre of pixel (0,0) at (0,0)).
 #pragma once
 
+#include <cstddef>
 #include <memory>
 #include <vector>
 
@@ -112,6 +113,11 @@ struct PointMatch {
 
 // The stacked residual of one frame. Not thread-safe (evaluations reuse
 // buffers); after the buffers have grown, Evaluate does not allocate.
+// The stride of the samples that ContourResidual::ModelToObservedMedian
+// uses in a contour of num_samples samples: at most 256 of them (a median of
+// 256 distances is stable to a fraction of a pixel), spread along it.
+inline size_t MedianSampleStride(size_t num_samples) { return num_samples / 256 + 1; }
+
 class ContourResidual {
  public:
   // `contour` selects the camera model and sampling of the model contours;
@@ -152,8 +158,9 @@ class ContourResidual {
   // locate the model point, `observed` its nearest observed point, `normal` n.
   const PointMatch& symmetric_match(int view, int slot) const;
   // After a successful Evaluate: the median distance (pixels) from the model
-  // contour samples (all fish; views with observed points) to the nearest
-  // observed point of their view; infinite without samples. Unlike the
+  // contour samples (all fish; views with observed points; every
+  // MedianSampleStride-th sample of each contour) to the nearest observed
+  // point of their view; infinite without samples. Unlike the
   // residuals it stays small when the model explains only part of what is
   // observed (a mirror image merged with the fish, a spurious region touching
   // it), and, being a median, when thin parts of the model (a fin seen

@@ -182,7 +182,8 @@ TEST(FitFrame, SymmetricTermAndRobustLoss) {
 }
 
 // Brute force: the median distance from the model contour samples at
-// `params` (both views) to the nearest of `observed`, pixels.
+// `params` (both views, every MedianSampleStride-th) to the nearest of
+// `observed`, pixels.
 double BruteForceModelToObservedMedian(const SyntheticFrame& frame, const std::vector<double>& params,
                                        const std::vector<std::vector<Eigen::Vector2d>>& observed) {
   const FishRig& rig = *frame.rig;
@@ -195,9 +196,9 @@ double BruteForceModelToObservedMedian(const SyntheticFrame& frame, const std::v
   for (size_t v = 0; v < frame.cameras.size(); ++v) {
     ModelContour contour;
     frame.extractor->Extract(frame.cameras[v], vertices, ContourOptions{}, &workspace, &contour);
-    for (const ContourSample& sample : contour.samples) {
+    for (size_t i = 0; i < contour.samples.size(); i += MedianSampleStride(contour.samples.size())) {
       double nearest = std::numeric_limits<double>::infinity();
-      for (const Eigen::Vector2d& q : observed[v]) nearest = std::min(nearest, (q - sample.pixel).norm());
+      for (const Eigen::Vector2d& q : observed[v]) nearest = std::min(nearest, (q - contour.samples[i].pixel).norm());
       distances.push_back(nearest);
     }
   }

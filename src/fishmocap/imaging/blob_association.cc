@@ -107,6 +107,31 @@ bool IsMirrorImageOf(const ObservedBlob& candidate, const ObservedBlob& fish, co
   return false;
 }
 
+// Whether a view other than `view`, searched in the whole image, would see
+// every one of kSamplesAlongRay points on the water part of `ray` and shows
+// no blob near any of them (within its box grown by its size).
+bool ContradictedByOtherViews(int view, const Ray3d& ray, const std::vector<BlobView>& views,
+                              const Eigen::AlignedBox3d& water) {
+  constexpr int kSamplesAlongRay = 24;
+  const double length = ExitParameter(ray, water);
+  for (int other = 0; other < static_cast<int>(views.size()); ++other) {
+    if (other == view || !views[other].camera || !views[other].blobs || !views[other].whole_image) continue;
+    bool sees_all = true, near_a_blob = false;
+    for (int k = 0; k < kSamplesAlongRay && sees_all && !near_a_blob; ++k) {
+      Eigen::Vector2d pixel;
+      const Eigen::Vector3d point = ray.At(length * (k + 0.5) / kSamplesAlongRay);
+      sees_all = views[other].camera->Project(point, RefractionMethod::kExact, &pixel) == Visibility::kOk;
+      for (const ObservedBlob& blob : *views[other].blobs) {
+        const double grow = std::sqrt(static_cast<double>(blob.area));
+        near_a_blob = near_a_blob || (pixel.x() >= blob.min_u - grow && pixel.x() <= blob.max_u + grow &&
+                                      pixel.y() >= blob.min_v - grow && pixel.y() <= blob.max_v + grow);
+      }
+    }
+    if (sees_all && !near_a_blob) return true;
+  }
+  return false;
+}
+
 struct Group {
   std::vector<int> blob_of_view;
   Eigen::Vector3d point;
@@ -259,6 +284,7 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
       continue;
     }
     if (static_cast<int>(result.fish.size()) >= options.max_fish) continue;
+    if (ContradictedByOtherViews(single.view, *rays[single.view][single.blob], views, tank.WaterVolume())) continue;
     AssociatedFish fish;
     fish.blob_of_view.assign(num_views, -1);
     fish.blob_of_view[single.view] = single.blob;

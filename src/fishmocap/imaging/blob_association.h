@@ -22,7 +22,10 @@
 //   points on its contour rays inside the water, at some common distance
 //   along them, are mirrored in the water surface or in a wall's outer face
 //   (that box grown by `mirror_tolerance` blob sizes), and it is not larger
-//   than that blob.
+//   than that blob. Nor is it kept when another view, searched in the whole
+//   image, would see the water part of its centroid ray entirely and has no
+//   blob near any point of it (a flicker on a static edge seen by one camera
+//   is no fish the other cannot see).
 #pragma once
 
 #include <string>
@@ -39,6 +42,9 @@ namespace fishmocap {
 struct BlobView {
   const RefractiveCamera* camera = nullptr;
   const std::vector<ObservedBlob>* blobs = nullptr;  // this frame's blobs of the view
+  // The blobs were searched for in the whole image, so a fish the camera
+  // sees would be among them.
+  bool whole_image = false;
 };
 
 struct AssociationOptions {

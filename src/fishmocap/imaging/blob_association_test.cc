@@ -146,6 +146,32 @@ TEST_P(FrontWallMirrorImages, TheRaysDecideWhateverTheAreas) {
 
 INSTANTIATE_TEST_SUITE_P(Yaws, FrontWallMirrorImages, ::testing::Values(-2.8, 0.3));
 
+TEST(AssociateBlobs, ABlobTheOtherViewWouldSeeButDoesNotIsNoFish) {
+  // The fish's front blob, and a top view that shows nothing: searched in
+  // the whole image it contradicts the front blob; searched in windows only
+  // (elsewhere) it says nothing, and the front blob is a single-view fish.
+  const TracedFish traced = TraceFish(Eigen::Vector3d(0.13, 0.09, 0.07), 0.5);
+  ASSERT_GE(traced.front.direct_blob, 0);
+  AssociationOptions options;
+  options.fish_length = traced.preset.fish_length;
+  const std::vector<ObservedBlob> front_blobs = {traced.front.blobs[traced.front.direct_blob]};
+  const std::vector<ObservedBlob> nothing;
+  const BlobAssociation searched = AssociateBlobs(
+      {{&traced.front.camera, &front_blobs, true}, {&traced.top.camera, &nothing, true}}, traced.scene.tank, options);
+  EXPECT_TRUE(searched.fish.empty());
+  EXPECT_EQ(searched.role[0][0], BlobRole::kUnexplained);
+  const BlobAssociation windowed = AssociateBlobs(
+      {{&traced.front.camera, &front_blobs, true}, {&traced.top.camera, &nothing, false}}, traced.scene.tank, options);
+  ASSERT_EQ(windowed.fish.size(), 1u);
+  EXPECT_EQ(windowed.fish[0].blob_of_view[0], 0);
+  // The top view's own blob of the fish, alone, agrees with the front blob's ray.
+  const std::vector<ObservedBlob> top_blobs = {traced.top.blobs[traced.top.direct_blob]};
+  const BlobAssociation both = AssociateBlobs(
+      {{&traced.front.camera, &front_blobs, true}, {&traced.top.camera, &top_blobs, true}}, traced.scene.tank, options);
+  ASSERT_EQ(both.fish.size(), 1u);
+  EXPECT_EQ(both.fish[0].num_views, 2);
+}
+
 TEST(AssociateBlobs, TwoFishArePairedAcrossViewsByTheirRays) {
   const DatasetPreset& preset = FindDatasetPreset("paper-dataset-1-small");
   const Scene scene = PresetScene(preset);

@@ -120,6 +120,7 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
     // over the whole recording.
     track.empty_leading_frames = FindDatasetPreset(synth.preset).empty_leading_frames;
     track.fit.refraction = ParseRefractionMethod(run.refraction);
+    track.fit.comparator.loss = AutomaticLoss(track);
     track.bend_params = 7;
     track.quiet = true;
     if (&run == &runs.front()) track.overlay = dir / "overlay";

@@ -187,8 +187,8 @@ class Tracker {
   }
 
   // Position from the centroid rays, then the fits from the database's
-  // candidates, or else the best of a yaw × pitch grid of short fits, refined
-  // by a full fit (TrackOptions).
+  // candidates; without a database (init_candidates 0), the best of a yaw ×
+  // pitch grid of short fits, refined by a full fit (TrackOptions).
   FitResult Initialise(const std::vector<View>& views, const std::vector<Observation>& observed,
                        const std::vector<ViewObservation>& fit_views, const std::vector<double>& defaults) {
     const std::optional<Eigen::Vector3d> position = InitialPosition(views, observed, tank_);
@@ -213,9 +213,11 @@ class Tracker {
         LogInfo("initialisation database: {} entries in {:.1f} s", options_.built_init_database->num_entries(),
                 build.ElapsedSeconds());
       }
-      best = FitFromDatabase(*options_.built_init_database, fit_views, *position, defaults, options_.init_candidates,
+      // The database covers every orientation: when none of its candidates
+      // fits, the observation (not the start) is at fault, and a grid of
+      // starts would cost seconds for nothing.
+      return FitFromDatabase(*options_.built_init_database, fit_views, *position, defaults, options_.init_candidates,
                              options_.init_candidate_separation_deg * kDegrees, &fitter_);
-      if (Trusted(best)) return best;
     }
     std::vector<double> start = defaults;
     for (int k = 0; k < 3; ++k) start[k] = (*position)(k);
@@ -255,6 +257,10 @@ void TrackOptions::Check() const {
       << "initialisation: candidates and their separation must be >= 0";
   init_database.Check();
   fit.Check();
+}
+
+RobustLoss AutomaticLoss(const TrackOptions& options) {
+  return options.videos.empty() && options.images.empty() ? RobustLoss::kNone : RobustLoss::kHuber;
 }
 
 TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& out_dir) {
@@ -338,7 +344,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       summary.read_seconds += frame.read_seconds;
       summary.segment_seconds += frame.segment_seconds;
       inputs.any_input = inputs.any_input || frame.input == FrameInput::kOk;
-      blob_views.push_back({&views[v].camera, &frame.blobs});
+      blob_views.push_back({&views[v].camera, &frame.blobs, frame.input == FrameInput::kOk && frame.whole_image});
     }
     stage.Restart();
     association_options.fish_length = model_size.length * summary.scale.maxCoeff();

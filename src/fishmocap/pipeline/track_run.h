@@ -48,10 +48,10 @@ struct TrackOptions {
   // Initialisation (reference 4.5): the position from the centroid rays, then
   // a fit from each of the init_candidates best orientations of the
   // initialisation database (and each turned end for end), those orientations
-  // at least init_candidate_separation_deg apart (degrees); when none of
-  // these fits is trusted (or init_candidates is 0), a fit from every
-  // orientation of a yaw × pitch grid of init_yaw_step_deg × init_pitch_step_deg
-  // (degrees, pitch within ±60°).
+  // at least init_candidate_separation_deg apart (degrees); with
+  // init_candidates 0 (no database), a fit from every orientation of a yaw ×
+  // pitch grid of init_yaw_step_deg × init_pitch_step_deg (degrees, pitch
+  // within ±60°). When none of the fits is trusted the frame is lost.
   InitialisationDatabaseOptions init_database;
   int init_candidates = 4;
   double init_candidate_separation_deg = 20.0;
@@ -88,6 +88,11 @@ struct TrackSummary {
   double total_seconds = 0.0;
   Eigen::Vector3d scale = Eigen::Vector3d::Ones();  // the scale used (estimated or 1)
 };
+
+// The robust loss `track --loss auto` stands for: Huber when fishmocap
+// segments views itself (videos or images hold fish merged with their mirror
+// images and translucent fins), none when all views are masks.
+RobustLoss AutomaticLoss(const TrackOptions& options);
 
 // Runs the tracker and writes out_dir/params.csv, joints.csv and summary.json
 // and views.csv (docs/file-formats.md). Throws fishmocap::Error for bad input

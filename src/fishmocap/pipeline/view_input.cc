@@ -195,6 +195,7 @@ ViewFrame ViewInput::ReadFrame(int run_frame, bool keep_gray, const std::filesys
   }
   Image8 mask;
   result.blobs = segmenter_->Segment(result.gray, mask_folder.empty() ? nullptr : &mask);
+  result.whole_image = segmenter_->last_segmented_pixels() >= int64_t(result.gray.width) * result.gray.height;
   result.segment_seconds = timer.ElapsedSeconds();
   if (!mask_folder.empty()) WriteImage(FrameFile(mask_folder, run_frame), mask);
   if (!keep_gray) result.gray = Image8();

@@ -33,6 +33,7 @@ struct ViewInputSpec {
 struct ViewFrame {
   FrameInput input = FrameInput::kEnded;
   std::vector<ObservedBlob> blobs;  // largest first
+  bool whole_image = true;          // the blobs were searched for in the whole image (not in windows only)
   Image8 gray;                      // the input frame when kept (overlays); empty for masks
   double read_seconds = 0.0, segment_seconds = 0.0;
 };
