@@ -177,14 +177,13 @@ ViewFrame ViewInput::ReadFrame(int run_frame, bool keep_gray, const std::filesys
     result.input = FrameInput::kOk;
     return result;
   }
-  result.input = source_->Read(index, &result.gray);
+  result.input = source_->Read(index, &frame_buffer_);
   result.read_seconds = timer.ElapsedSeconds();
   if (result.input != FrameInput::kOk) {
     if (result.input != FrameInput::kEnded) {
       LogWarning("{} (camera {}): frame {} is {}", source_->description(), spec_.camera, run_frame,
                  FrameInputName(result.input));
     }
-    result.gray = Image8();
     return result;
   }
   timer.Restart();
@@ -194,11 +193,11 @@ ViewFrame ViewInput::ReadFrame(int run_frame, bool keep_gray, const std::filesys
     focus_changed_ = false;
   }
   Image8 mask;
-  result.blobs = segmenter_->Segment(result.gray, mask_folder.empty() ? nullptr : &mask);
-  result.whole_image = segmenter_->last_segmented_pixels() >= int64_t(result.gray.width) * result.gray.height;
+  result.blobs = segmenter_->Segment(frame_buffer_, mask_folder.empty() ? nullptr : &mask);
+  result.whole_image = segmenter_->last_segmented_pixels() >= int64_t(frame_buffer_.width) * frame_buffer_.height;
   result.segment_seconds = timer.ElapsedSeconds();
   if (!mask_folder.empty()) WriteImage(FrameFile(mask_folder, run_frame), mask);
-  if (!keep_gray) result.gray = Image8();
+  if (keep_gray) result.gray = frame_buffer_;
   return result;
 }
 

@@ -78,6 +78,7 @@ class ViewInput {
   std::vector<Image8> background_frames_;          // kVideo, kImages
   std::unique_ptr<FrameSource> source_;
   std::unique_ptr<Segmenter> segmenter_;
+  Image8 frame_buffer_;       // the reader thread's decoded frame, reused (no per-frame allocation)
   int recording_frames_ = 0;  // announced by the recording
   int available_frames_ = 0;
   double frames_per_second_ = 0.0;
