@@ -103,9 +103,10 @@ double RefractiveCamera::SolveAirTangent(double lateral, double depth) const {
       high = u;
     }
     const double step = -value / slope;
-    // Newton converges quadratically: once the step is this small the next
-    // error is below rounding.
-    if (std::abs(step) <= 1e-14 * u) return u + step;
+    // Newton converges quadratically (the error after a step is about
+    // (f''/2f') step², with |u f''/f'| of order 1): after a step of 1e-8 u the
+    // error is of order 1e-16 u, below rounding, so no confirming step.
+    if (std::abs(step) <= 1e-8 * u) return u + step;
     u += step;
     if (!(u > low && u < high)) u = 0.5 * (low + high);  // safeguard: bisect
   }
