@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The reference's Table 1 on this machine, one core: ms per frame and accuracy
 # of `fishmocap track` for each configuration, with --method fast and with
-# --method paper (the reference as published) in the same run.
+# --method paper (the reference as published) in the same run, and the fast
+# method's accuracy on the paper run's frames (like for like).
 #
 #   scripts/table1.sh DATASET [FRAMES] [PAPER_FRAMES] [FIRST_FRAME]
 #
@@ -59,8 +60,8 @@ run() {
 
 top=(--masks "top=$masks/top")
 both=(--masks "front=$masks/front" --masks "top=$masks/top")
-printf '%-58s | %-32s | %-32s | %s\n' "configuration (1 fish)" "fast: ms/frame (fps), accuracy" \
-  "paper: ms/frame (fps), accuracy" "fast/paper"
+printf '%-58s | %-32s | %-32s | %-23s | %s\n' "configuration (1 fish)" "fast: ms/frame (fps), accuracy" \
+  "paper: ms/frame (fps), accuracy" "fast on paper's frames" "fast/paper"
 # name | views | refraction of fast | refraction of paper | K
 configs=(
   "1 camera (top), no refraction compensation|top|none|none|1"
@@ -77,11 +78,15 @@ for config in "${configs[@]}"; do
   fast_ms=$(run "fast-$key" "$frames" "${view_args[@]}" --refraction "$fast_refraction" --bend-params "$bends")
   paper_ms=$(run "paper-$key" "$paper_frames" "${view_args[@]}" --method paper --refraction "$paper_refraction" \
     --bend-params "$bends")
-  python3 - "$label" "$fast_ms" "$(accuracy "fast-$key")" "$paper_ms" "$(accuracy "paper-$key")" <<'EOF'
+  # The fast method's accuracy on the paper run's frames, for a like-for-like comparison.
+  track "fast-$key-same" "$paper_frames" "${view_args[@]}" --refraction "$fast_refraction" --bend-params "$bends"
+  python3 - "$label" "$fast_ms" "$(accuracy "fast-$key")" "$paper_ms" "$(accuracy "paper-$key")" \
+    "$(accuracy "fast-$key-same")" <<'EOF'
 import sys
-label, fast, fast_acc, paper, paper_acc = sys.argv[1:]
+label, fast, fast_acc, paper, paper_acc, same_acc = sys.argv[1:]
 f, p = float(fast), float(paper)
-print(f"{label:58s} | {f:7.1f} ({1e3 / f:6.1f}) {fast_acc:14s} | {p:7.1f} ({1e3 / p:5.2f}) {paper_acc:14s} | {p / f:6.1f}x")
+print(f"{label:58s} | {f:7.1f} ({1e3 / f:6.1f}) {fast_acc:14s} | {p:7.1f} ({1e3 / p:5.2f}) {paper_acc:14s} | "
+      f"{same_acc:14s} | {p / f:6.1f}x")
 EOF
 done
 

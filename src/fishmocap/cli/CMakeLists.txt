@@ -12,6 +12,9 @@ if(FISHMOCAP_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_track_video
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/track_video_test.cmake)
   set_tests_properties(cli_track_video PROPERTIES TIMEOUT 900 LABELS slow)
+  # The two longest tests start first (a high COST), so that the unit tests
+  # run beside them instead of after them.
+  set_tests_properties(cli_smoke cli_track_video PROPERTIES COST 10000)
 
   # Blender imports the glTF and BVH exports; joint positions match joints.csv
   # to 1e-4 m (src/fishmocap/io/blender_test.sh). Skipped without `blender`.
