@@ -13,7 +13,9 @@
 # 10, after the fish-free leading frames). Set FISHMOCAP to the binary (default
 # build/src/fishmocap/cli/fishmocap) and TABLE1_OUT to keep the result folders.
 #
-# Timing: the fit time of summary.json, on core 0 (taskset) with one thread.
+# Timing: the CPU time of the fits in the fitting thread (summary.json's
+# timings_s.fit_cpu) with --threads 1, so one core's work, whatever the
+# views' reader threads (PNG decoding) running beside it take.
 # It includes the first frame's initialisation, so each configuration is also
 # run on its first frame alone and
 #   ms per frame = (fit time of the run − fit time of the first frame) / (frames − 1).
@@ -39,10 +41,10 @@ masks="$dataset/masks"
 track() {
   local name="$1" count="$2"
   shift 2
-  taskset -c 0 "$fishmocap" -q track --scene "$dataset/scene.json" --model "$dataset/model.glb" \
+  "$fishmocap" -q track --scene "$dataset/scene.json" --model "$dataset/model.glb" \
     --frames "$first:$((first + count))" --threads 1 --init-step 12 "$@" -o "$out/$name" > /dev/null
 }
-fit_seconds() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['timings_s']['fit'])" "$out/$1/summary.json"; }
+fit_seconds() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['timings_s']['fit_cpu'])" "$out/$1/summary.json"; }
 # accuracy NAME: "position mm, yaw deg" means from `fishmocap evaluate`.
 accuracy() {
   "$fishmocap" evaluate --gt "$dataset" --result "$out/$1" |

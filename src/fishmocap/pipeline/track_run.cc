@@ -335,6 +335,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     bool any_input = false;
   };
   Timer stage;
+  ThreadCpuTimer fit_cpu;  // the fits run in this thread
   auto next_frame = [&]() {
     FrameInputs inputs;
     std::vector<BlobView> blob_views;
@@ -385,8 +386,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     for (int frame = options.first_frame; frame < end; ++frame) {
       const FrameInputs inputs = next_frame();
       stage.Restart();
+      fit_cpu.Restart();
       const auto result = tracker.Step(views, inputs.observed, defaults);
       summary.fit_seconds += stage.ElapsedSeconds();
+      summary.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
       if (result && (result->status == "ok" || result->status == "reinitialised")) {
         sum += Eigen::Map<const Eigen::Vector3d>(result->params.data() + rig.layout().ScaleIndex());
         ++used;
@@ -426,6 +429,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   for (int frame = options.first_frame; frame < last; ++frame) {
     const FrameInputs inputs = next_frame();
     stage.Restart();
+    fit_cpu.Restart();
     std::optional<Tracker::Frame> result;
     if (inputs.any_input) {
       result = tracker.Step(views, inputs.observed, defaults);
@@ -433,6 +437,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       result = tracker.Coast("no_input");
     }
     summary.fit_seconds += stage.ElapsedSeconds();
+    summary.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
     ++summary.num_frames;
     progress.Advance();
 
@@ -539,6 +544,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                    {"scale", {summary.scale.x(), summary.scale.y(), summary.scale.z()}}};
   json["timings_s"] = {{"read", summary.read_seconds},         {"segment", summary.segment_seconds},
                        {"associate", summary.associate_seconds}, {"fit", summary.fit_seconds},
+                       {"fit_cpu", summary.fit_cpu_seconds},
                        {"write", summary.write_seconds},       {"total", summary.total_seconds}};
   json["frames_per_status"] = {{"ok", summary.num_ok},
                                {"reinitialised", summary.num_reinitialised},

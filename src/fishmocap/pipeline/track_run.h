@@ -77,6 +77,7 @@ struct TrackSummary {
   int num_frames = 0;
   int num_ok = 0, num_reinitialised = 0, num_lost = 0, num_no_silhouette = 0, num_no_input = 0;
   double fit_seconds = 0.0;     // in fits, initialisation included
+  double fit_cpu_seconds = 0.0; // the same, CPU time of the fitting thread
   // Per stage, summed over the views' reader threads (which run beside the
   // fit): decoding or reading, and segmentation with contour extraction.
   double read_seconds = 0.0;

@@ -1,5 +1,8 @@
-// Wall-clock timing for per-stage reports (summary.json, benchmarks).
+// Wall-clock and thread CPU timing for per-stage reports (summary.json,
+// benchmarks).
 #pragma once
+
+#include <time.h>
 
 #include <chrono>
 
@@ -18,6 +21,25 @@ class Timer {
  private:
   using Clock = std::chrono::steady_clock;
   Clock::time_point start_;
+};
+
+// Measures the CPU time of the calling thread since construction or the last
+// Restart() (POSIX CLOCK_THREAD_CPUTIME_ID). Unlike wall-clock time it leaves
+// out the time the thread waited while other threads held the cores.
+class ThreadCpuTimer {
+ public:
+  ThreadCpuTimer() : start_(Now()) {}
+  void Restart() { start_ = Now(); }
+  // CPU seconds of this thread since the start.
+  double ElapsedSeconds() const { return Now() - start_; }
+
+ private:
+  static double Now() {
+    timespec now{};
+    clock_gettime(CLOCK_THREAD_CPUTIME_ID, &now);
+    return static_cast<double>(now.tv_sec) + 1e-9 * static_cast<double>(now.tv_nsec);
+  }
+  double start_;
 };
 
 }  // namespace fishmocap
