@@ -40,9 +40,15 @@ class PinholeCamera {
   // direction.z() > 0. No image-bounds check.
   template <typename T>
   Eigen::Matrix<T, 2, 1> ProjectDirection(const Eigen::Matrix<T, 3, 1>& direction_in_cam) const {
-    const Eigen::Matrix<T, 2, 1> normalized(direction_in_cam.x() / direction_in_cam.z(),
-                                            direction_in_cam.y() / direction_in_cam.z());
-    const Eigen::Matrix<T, 2, 1> distorted = Distort(normalized);
+    const T inverse_z = T(1) / direction_in_cam.z();
+    return ProjectNormalized(Eigen::Matrix<T, 2, 1>(direction_in_cam.x() * inverse_z,
+                                                    direction_in_cam.y() * inverse_z));
+  }
+
+  // Pixel of normalised image coordinates (x/z, y/z). No image-bounds check.
+  template <typename T>
+  Eigen::Matrix<T, 2, 1> ProjectNormalized(const Eigen::Matrix<T, 2, 1>& undistorted) const {
+    const Eigen::Matrix<T, 2, 1> distorted = Distort(undistorted);
     return Eigen::Matrix<T, 2, 1>(T(fx_) * distorted.x() + T(cx_), T(fy_) * distorted.y() + T(cy_));
   }
 

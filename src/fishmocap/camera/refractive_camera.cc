@@ -93,20 +93,24 @@ double RefractiveCamera::SolveAirTangent(double lateral, double depth) const {
     const double u2 = u * u;
     const double inv_q_glass = 1.0 / std::sqrt(glass_n2 + glass_k * u2);
     const double inv_q_water = 1.0 / std::sqrt(water_n2 + water_k * u2);
+    const double glass_term = t * glass_n2 * inv_q_glass * inv_q_glass * inv_q_glass;  // t n_g² / q_g³
+    const double water_term = depth * water_n2 * inv_q_water * inv_q_water * inv_q_water;
     const double value = air_height_ * u + face.n_air * u * (t * inv_q_glass + depth * inv_q_water) -
                          lateral;
-    const double slope = air_height_ + face.n_air * (t * glass_n2 * inv_q_glass * inv_q_glass * inv_q_glass +
-                                                     depth * water_n2 * inv_q_water * inv_q_water * inv_q_water);
+    const double slope = air_height_ + face.n_air * (glass_term + water_term);
+    // f''(u) = -3 n_air u (t n_g² k_g / q_g⁵ + d n_w² k_w / q_w⁵).
+    const double curvature = -3.0 * face.n_air * u *
+                             (glass_term * glass_k * inv_q_glass * inv_q_glass +
+                              water_term * water_k * inv_q_water * inv_q_water);
     if (value < 0.0) {
       low = u;
     } else {
       high = u;
     }
-    const double step = -value / slope;
-    // Newton converges quadratically (the error after a step is about
-    // (f''/2f') step², with |u f''/f'| of order 1): after a step of 1e-8 u the
-    // error is of order 1e-16 u, below rounding, so no confirming step.
-    if (std::abs(step) <= 1e-8 * u) return u + step;
+    // Halley's step, cubically convergent: the error after a step of 1e-5 u is
+    // of order 1e-15 u, below rounding of the result, so no confirming step.
+    const double step = -value * slope / (slope * slope - 0.5 * value * curvature);
+    if (std::abs(step) <= 1e-5 * u) return u + step;
     u += step;
     if (!(u > low && u < high)) u = 0.5 * (low + high);  // safeguard: bisect
   }
@@ -195,25 +199,30 @@ Visibility RefractiveCamera::CheckPath(const Eigen::Vector3d& air_direction,
   // Under the exact model a face inside the glass is crossed by the refracted
   // glass segment; the other models follow their straight line.
   const bool exact = method == RefractionMethod::kExact;
-  const Eigen::Vector3d outer = center_in_world_ + (air_height_ / descent) * air_direction;
-  Eigen::Vector3d glass_direction = air_direction / descent;
+  const double inverse_descent = 1.0 / descent;
+  const Eigen::Vector3d outer = center_in_world_ + (air_height_ * inverse_descent) * air_direction;
+  // Both directions are scaled to unit descent, so their lateral parts are the
+  // tangents of the angles to the normal: tan_glass = n_air tan_air / q_glass.
+  Eigen::Vector3d glass_direction = inverse_descent * air_direction;
   if (exact) {
-    Refract(air_direction.normalized(), normal, interface_.n_air, interface_.n_glass, &glass_direction);
-    glass_direction /= -normal.dot(glass_direction);
+    const Eigen::Vector3d lateral = glass_direction + normal;
+    const double n_glass2 = interface_.n_glass * interface_.n_glass;
+    const double q_glass = std::sqrt(n_glass2 + (n_glass2 - interface_.n_air * interface_.n_air) * lateral.squaredNorm());
+    glass_direction = (interface_.n_air / q_glass) * lateral - normal;
   }
   for (int i = 0; i < interface_.num_apertures; ++i) {
     const ApertureRectangle& aperture = interface_.apertures[i];
     if (aperture.height > camera_height_) continue;  // the camera is below this opening
     const Eigen::Vector3d crossing =
         aperture.height >= interface_.glass_thickness
-            ? Eigen::Vector3d(center_in_world_ + ((camera_height_ - aperture.height) / descent) * air_direction)
+            ? Eigen::Vector3d(center_in_world_ + ((camera_height_ - aperture.height) * inverse_descent) * air_direction)
             : Eigen::Vector3d(outer + (interface_.glass_thickness - aperture.height) * glass_direction);
     if (!aperture.Contains(crossing)) return Visibility::kOutsideAperture;
   }
-  const Eigen::Vector2d normalized(direction_in_cam.x() / direction_in_cam.z(),
-                                   direction_in_cam.y() / direction_in_cam.z());
+  const double inverse_z = 1.0 / direction_in_cam.z();
+  const Eigen::Vector2d normalized(direction_in_cam.x() * inverse_z, direction_in_cam.y() * inverse_z);
   if (!pinhole_.IsInDistortionDomain(normalized)) return Visibility::kOutsideImage;
-  *pixel = pinhole_.ProjectDirection(direction_in_cam);
+  *pixel = pinhole_.ProjectNormalized(normalized);
   if (!pinhole_.IsInImage(*pixel)) return Visibility::kOutsideImage;
   return Visibility::kOk;
 }
@@ -234,9 +243,15 @@ Visibility RefractiveCamera::ProjectWithJacobian(const Eigen::Vector3d& point,
                                                  Eigen::Matrix<double, 2, 3>* dpixel_dpoint) const {
   FISHMOCAP_CHECK(method != RefractionMethod::kPaper)
       << "the paper refraction method has no derivative";
-  Eigen::Vector2d candidate;
-  const Visibility visibility = Project(point, method, &candidate);
-  if (visibility != Visibility::kOk) return visibility;
+  const Visibility visibility = Project(point, method, pixel);
+  if (visibility == Visibility::kOk) *dpixel_dpoint = ProjectionJacobian(point, method);
+  return visibility;
+}
+
+Eigen::Matrix<double, 2, 3> RefractiveCamera::ProjectionJacobian(const Eigen::Vector3d& point,
+                                                                 RefractionMethod method) const {
+  FISHMOCAP_CHECK(method != RefractionMethod::kPaper)
+      << "the paper refraction method has no derivative";
   using Dual = Eigen::AutoDiffScalar<Eigen::Vector3d>;
   Eigen::Matrix<Dual, 3, 1> dual_point;
   for (int i = 0; i < 3; ++i) dual_point(i) = Dual(point(i), 3, i);
@@ -246,17 +261,17 @@ Visibility RefractiveCamera::ProjectWithJacobian(const Eigen::Vector3d& point,
     const Eigen::Vector3d from_center = point - center_in_world_;
     const double along_normal = from_center.dot(normal);
     const double lateral = (from_center - along_normal * normal).norm();
-    const double u = SolveAirTangent(lateral, -(along_normal + camera_height_));
+    const double u = SolveAirTangent(lateral, std::max(0.0, -(along_normal + camera_height_)));
     dual_pixel = ProjectExact(dual_point, u);
   } else {
     const Eigen::Matrix<Dual, 3, 1> in_cam =
         rotation_cam_from_world_.cast<Dual>() * (dual_point - center_in_world_.cast<Dual>());
     dual_pixel = pinhole_.ProjectDirection(in_cam);
   }
-  *pixel = candidate;
-  dpixel_dpoint->row(0) = dual_pixel.x().derivatives().transpose();
-  dpixel_dpoint->row(1) = dual_pixel.y().derivatives().transpose();
-  return visibility;
+  Eigen::Matrix<double, 2, 3> jacobian;
+  jacobian.row(0) = dual_pixel.x().derivatives().transpose();
+  jacobian.row(1) = dual_pixel.y().derivatives().transpose();
+  return jacobian;
 }
 
 Visibility RefractiveCamera::ViewingDirectionInWater(const Eigen::Vector3d& point,

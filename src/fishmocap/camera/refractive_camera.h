@@ -7,9 +7,10 @@
 // With u = tan(angle in air), the lateral offset reached at the depth of S,
 //   f(u) = h_air u + t_glass tan(theta_glass) + d tan(theta_water),
 // is strictly increasing, so the exact projection is a 1-D root of f(u) = r
-// (r: lateral distance of S from C). Newton's method is started from the
-// paraxial value u0 = r / (h_air + t n_air/n_glass + d n_air/n_water), a proven
-// lower bound, and safeguarded by the bracket [u0, r/h_air]. Derivatives follow
+// (r: lateral distance of S from C). Halley's method (Newton's with the
+// curvature, cubically convergent) is started from the paraxial value
+// u0 = r / (h_air + t n_air/n_glass + d n_air/n_water), a proven lower bound,
+// and safeguarded by the bracket [u0, r/h_air]. Derivatives follow
 // from the implicit-function theorem (one Newton correction in the scalar type
 // T). See docs/conventions.md for frames and units.
 //
@@ -104,6 +105,13 @@ class RefractiveCamera {
   Visibility ProjectWithJacobian(const Eigen::Vector3d& point_in_world, RefractionMethod method,
                                  Eigen::Vector2d* pixel,
                                  Eigen::Matrix<double, 2, 3>* dpixel_dpoint) const;
+
+  // The 2×3 Jacobian d pixel / d point (pixels per metre) of the projection of
+  // a point in the water, without visibility checks (the caller knows the
+  // point is visible, or wants the derivative of the same formula anyway).
+  // kExact and kNone only (throws for kPaper).
+  Eigen::Matrix<double, 2, 3> ProjectionJacobian(const Eigen::Vector3d& point_in_world,
+                                                 RefractionMethod method) const;
 
   // Exact projection templated on the scalar (double, ceres::Jet, Eigen
   // AutoDiffScalar). `air_tangent` is SolveAirTangent at the point's double

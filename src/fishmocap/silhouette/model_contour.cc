@@ -783,15 +783,9 @@ void ContourExtractor::ComputeJacobian(const FishRig& rig, const std::vector<dou
   for (size_t s = 0; s < contour->samples.size(); ++s) {
     const ContourSample& sample = contour->samples[s];
     const Eigen::Vector3d point = (1.0 - sample.t) * vertices[sample.vertex_a] + sample.t * vertices[sample.vertex_b];
-    Eigen::Vector2d pixel;
-    Eigen::Matrix<double, 2, 3> dpixel_dpoint;
+    // Samples are visible points, so no visibility checks are repeated.
+    const Eigen::Matrix<double, 2, 3> dpixel_dpoint = camera.ProjectionJacobian(point, options.refraction);
     double* out = contour->jacobian.data() + s * 2 * num_params;
-    if (camera.ProjectWithJacobian(point, options.refraction, &pixel, &dpixel_dpoint) != Visibility::kOk) {
-      // Samples are visible points; only a point on the edge of visibility
-      // can get here. It has no derivative.
-      std::fill(out, out + 2 * num_params, 0.0);
-      continue;
-    }
     const double* da = vertex_jacobian(sample.vertex_a);
     const double* db = vertex_jacobian(sample.vertex_b);
     for (int p = 0; p < num_params; ++p) {

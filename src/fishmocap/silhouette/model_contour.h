@@ -167,7 +167,7 @@ class ContourExtractor {
   //   d pixel / d params = J_project(P) · ((1 − t) dA/dparams + t dB/dparams),
   // P = (1 − t)A + tB, with (a, b, t) of each sample held fixed; dA/dparams by
   // forward-mode automatic differentiation through the skinning and
-  // J_project from RefractiveCamera::ProjectWithJacobian.
+  // J_project from RefractiveCamera::ProjectionJacobian.
   void ExtractPosed(const FishRig& rig, const std::vector<double>& params,
                     const RefractiveCamera& camera, const ContourOptions& options,
                     ContourWorkspace* workspace, ModelContour* contour) const;
