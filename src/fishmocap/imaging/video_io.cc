@@ -3,8 +3,6 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/videoio.hpp>
 
-#include <cstring>
-
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -34,34 +32,6 @@ void VideoWriter::Write(const Image8& rgb) {
 
 void VideoWriter::Close() {
   if (state_ && state_->writer.isOpened()) state_->writer.release();
-}
-
-struct VideoReader::State {
-  cv::VideoCapture capture;
-  cv::Mat frame;
-};
-
-VideoReader::VideoReader(const std::filesystem::path& path) : state_(std::make_unique<State>()) {
-  if (!std::filesystem::exists(path)) FISHMOCAP_THROW(path.string() << ": no such video file");
-  state_->capture.open(path.string(), cv::CAP_FFMPEG);
-  if (!state_->capture.isOpened()) FISHMOCAP_THROW(path.string() << ": not a readable video");
-  width_ = static_cast<int>(state_->capture.get(cv::CAP_PROP_FRAME_WIDTH));
-  height_ = static_cast<int>(state_->capture.get(cv::CAP_PROP_FRAME_HEIGHT));
-  frames_per_second_ = state_->capture.get(cv::CAP_PROP_FPS);
-}
-
-VideoReader::~VideoReader() = default;
-
-bool VideoReader::Read(Image8* rgb) {
-  if (!state_->capture.read(state_->frame) || state_->frame.empty()) return false;
-  cv::Mat converted;
-  cv::cvtColor(state_->frame, converted, cv::COLOR_BGR2RGB);
-  *rgb = Image8(converted.cols, converted.rows, 3);
-  for (int y = 0; y < converted.rows; ++y) {
-    std::memcpy(&rgb->data[static_cast<size_t>(y) * converted.cols * 3], converted.ptr(y),
-                static_cast<size_t>(converted.cols) * 3);
-  }
-  return true;
 }
 
 }  // namespace fishmocap

@@ -1,6 +1,6 @@
 #include "fishmocap/imaging/video_io.h"
 
-#include <cstdlib>
+#include <opencv2/videoio.hpp>
 
 #include <gtest/gtest.h>
 
@@ -11,7 +11,8 @@ namespace fishmocap {
 namespace {
 
 TEST(VideoIo, Nominal) {
-  // H.264 is lossy: frames come back with their size, count and about their colour.
+  // H.264 is lossy: frames come back, read by OpenCV directly, with their size,
+  // count, rate and about their colour (red stays red: RGB in, BGR in OpenCV).
   testing::TempDir dir;
   {
     VideoWriter writer(dir / "clip.mp4", 64, 48, 57.0);
@@ -21,24 +22,24 @@ TEST(VideoIo, Nominal) {
       writer.Write(frame);
     }
   }
-  VideoReader reader(dir / "clip.mp4");
-  EXPECT_EQ(reader.width(), 64);
-  EXPECT_EQ(reader.height(), 48);
-  EXPECT_NEAR(reader.frames_per_second(), 57.0, 0.5);
-  Image8 frame;
+  cv::VideoCapture capture((dir / "clip.mp4").string(), cv::CAP_FFMPEG);
+  ASSERT_TRUE(capture.isOpened());
+  EXPECT_NEAR(capture.get(cv::CAP_PROP_FPS), 57.0, 0.5);
+  cv::Mat bgr;
   int count = 0;
-  while (reader.Read(&frame)) {
-    EXPECT_NEAR(frame.At(32, 24, 0), 40 * count, 12) << "frame " << count;
+  while (capture.read(bgr)) {
+    ASSERT_EQ(bgr.cols, 64);
+    ASSERT_EQ(bgr.rows, 48);
+    const cv::Vec3b pixel = bgr.at<cv::Vec3b>(24, 32);
+    EXPECT_NEAR(pixel[2], 40 * count, 12) << "frame " << count;
+    EXPECT_NEAR(pixel[0], 0, 12) << "frame " << count;
     ++count;
   }
   EXPECT_EQ(count, 5);
 }
 
-TEST(VideoIo, MissingAndWrongSizedInputAreErrors) {
+TEST(VideoIo, WrongSizedFramesAreErrors) {
   testing::TempDir dir;
-  EXPECT_THROW(VideoReader(dir / "none.mp4"), Error);
-  testing::WriteFile(dir / "text.mp4", "not a video");
-  EXPECT_THROW(VideoReader(dir / "text.mp4"), Error);
   VideoWriter writer(dir / "clip.mp4", 64, 48, 30.0);
   EXPECT_THROW(writer.Write(Image8(32, 32, 3)), Error);
 }
