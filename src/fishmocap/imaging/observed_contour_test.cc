@@ -1,6 +1,8 @@
 #include "fishmocap/imaging/observed_contour.h"
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -99,6 +101,101 @@ TEST(ObservedContour, InvalidInputThrows) {
   options.connectivity = 6;
   EXPECT_THROW(ExtractObservedContours(mask.pixels.data(), 4, 4, options), Error);
   EXPECT_THROW(ExtractObservedContours(mask.pixels.data(), 0, 4), Error);
+}
+
+// Reference: the outer crack points by definition, from flood fills written
+// out pixel by pixel (foreground blobs by options.connectivity, the outside as
+// the background reached from the border by the complementary one), compared
+// on random masks of squares, holes and specks.
+TEST(ObservedContour, AgreesWithFloodFillsOnRandomMasks) {
+  std::mt19937 random(5);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int width = 20 + int(random() % 60), height = 20 + int(random() % 40);
+    Mask mask(width, height);
+    for (int square = 0; square < 6; ++square) {
+      const int u0 = int(random() % width), v0 = int(random() % height);
+      const int size = 1 + int(random() % 12);
+      const bool set = random() % 4 != 0;  // a quarter of the squares cut holes
+      for (int v = v0; v < std::min(height, v0 + size); ++v) {
+        for (int u = u0; u < std::min(width, u0 + size); ++u) set ? mask.Set(u, v) : mask.Clear(u, v);
+      }
+    }
+    // Salt and pepper: diagonal contacts, one-pixel holes and leaks.
+    for (int speck = 0; speck < width * height / 8; ++speck) {
+      const int u = int(random() % width), v = int(random() % height);
+      random() % 2 ? mask.Set(u, v) : mask.Clear(u, v);
+    }
+    ObservedContourOptions options;
+    options.connectivity = trial % 2 ? 8 : 4;
+    options.min_blob_area = 1 + trial % 7;
+    const std::vector<ObservedBlob> blobs = ExtractObservedContours(mask.pixels.data(), width, height, options);
+
+    // label: -1 foreground not yet labelled, -2 background, -3 outside, >= 0 blob.
+    std::vector<int> label(mask.pixels.size());
+    for (size_t i = 0; i < label.size(); ++i) label[i] = mask.pixels[i] ? -1 : -2;
+    const int steps[8][2] = {{1, 0}, {-1, 0}, {0, 1}, {0, -1}, {1, 1}, {1, -1}, {-1, 1}, {-1, -1}};
+    auto fill = [&](int start, int from, int to, int neighbours) {
+      std::vector<int> stack = {start};
+      label[start] = to;
+      while (!stack.empty()) {
+        const int i = stack.back();
+        stack.pop_back();
+        for (int k = 0; k < neighbours; ++k) {
+          const int u = i % width + steps[k][0], v = i / width + steps[k][1];
+          if (u < 0 || u >= width || v < 0 || v >= height || label[v * width + u] != from) continue;
+          label[v * width + u] = to;
+          stack.push_back(v * width + u);
+        }
+      }
+    };
+    for (int v = 0; v < height; ++v) {
+      for (int u = 0; u < width; ++u) {
+        const bool border = u == 0 || v == 0 || u == width - 1 || v == height - 1;
+        if (border && label[v * width + u] == -2) fill(v * width + u, -2, -3, 12 - options.connectivity);
+      }
+    }
+    std::vector<ObservedBlob> expected;
+    for (int i = 0; i < width * height; ++i) {
+      if (label[i] != -1) continue;
+      fill(i, -1, int(expected.size()), options.connectivity);
+      expected.emplace_back();
+    }
+    for (int i = 0; i < width * height; ++i) {
+      if (label[i] < 0) continue;
+      ObservedBlob& blob = expected[label[i]];
+      const int u = i % width, v = i / width;
+      if (blob.area++ == 0) blob.min_u = blob.max_u = u, blob.min_v = blob.max_v = v;
+      blob.min_u = std::min(blob.min_u, u), blob.max_u = std::max(blob.max_u, u);
+      blob.min_v = std::min(blob.min_v, v), blob.max_v = std::max(blob.max_v, v);
+      for (int k = 0; k < 4; ++k) {
+        const int nu = u + steps[k][0], nv = v + steps[k][1];
+        if (nu >= 0 && nu < width && nv >= 0 && nv < height && label[nv * width + nu] == -3) {
+          blob.points.emplace_back(u + 0.5 * steps[k][0], v + 0.5 * steps[k][1]);
+        }
+      }
+    }
+    expected.erase(std::remove_if(expected.begin(), expected.end(),
+                                  [&](const ObservedBlob& blob) { return blob.area < options.min_blob_area; }),
+                   expected.end());
+    std::stable_sort(expected.begin(), expected.end(),
+                     [](const ObservedBlob& a, const ObservedBlob& b) { return a.area > b.area; });
+
+    ASSERT_EQ(blobs.size(), expected.size()) << "trial " << trial;
+    for (size_t b = 0; b < blobs.size(); ++b) {
+      EXPECT_EQ(blobs[b].area, expected[b].area) << "trial " << trial << " blob " << b;
+      EXPECT_EQ(blobs[b].min_u, expected[b].min_u);
+      EXPECT_EQ(blobs[b].max_u, expected[b].max_u);
+      EXPECT_EQ(blobs[b].min_v, expected[b].min_v);
+      EXPECT_EQ(blobs[b].max_v, expected[b].max_v);
+      auto less = [](const Eigen::Vector2d& p, const Eigen::Vector2d& q) {
+        return p.y() != q.y() ? p.y() < q.y() : p.x() < q.x();
+      };
+      std::vector<Eigen::Vector2d> points = blobs[b].points, expected_points = expected[b].points;
+      std::sort(points.begin(), points.end(), less);
+      std::sort(expected_points.begin(), expected_points.end(), less);
+      EXPECT_EQ(points, expected_points) << "trial " << trial << " blob " << b;
+    }
+  }
 }
 
 }  // namespace
