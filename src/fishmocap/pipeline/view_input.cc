@@ -103,8 +103,11 @@ void ViewInput::Start(int first, int last, bool keep_gray, const std::filesystem
   }
   queue_.clear();
   stop_ = false;
+  first_frame_ = first;
+  taken_ = 0;
+  focus_decided_ = -1;
+  focus_given_ = false;
   focus_.clear();
-  focus_changed_ = false;
   reader_ = std::thread([this, first, last, keep_gray, mask_folder] {
     for (int frame = first; frame < last; ++frame) {
       Item item;
@@ -126,18 +129,29 @@ void ViewInput::Start(int first, int last, bool keep_gray, const std::filesystem
 
 ViewFrame ViewInput::Next() {
   std::unique_lock<std::mutex> lock(mutex_);
+  if (focus_decided_ < taken_ - 1) {  // the previous frame had no Focus(): windows unchanged
+    focus_decided_ = taken_ - 1;
+    focus_given_ = false;
+    changed_.notify_all();
+  }
   changed_.wait(lock, [this] { return !queue_.empty(); });
   Item item = std::move(queue_.front());
   queue_.pop_front();
+  ++taken_;
   changed_.notify_all();
   if (item.error) std::rethrow_exception(item.error);
   return std::move(item.frame);
 }
 
 void ViewInput::Focus(const std::vector<Segmenter::PixelBox>& boxes) {
-  std::lock_guard<std::mutex> lock(mutex_);
-  focus_ = boxes;
-  focus_changed_ = true;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    FISHMOCAP_CHECK_GE(taken_, 1) << "Focus before the first Next";
+    focus_ = boxes;
+    focus_given_ = true;
+    focus_decided_ = taken_ - 1;
+  }
+  changed_.notify_all();
 }
 
 void ViewInput::Stop() {
@@ -186,12 +200,15 @@ ViewFrame ViewInput::ReadFrame(int run_frame, bool keep_gray, const std::filesys
     }
     return result;
   }
-  timer.Restart();
   {
-    std::lock_guard<std::mutex> lock(mutex_);
-    if (focus_changed_) segmenter_->Focus(focus_);
-    focus_changed_ = false;
+    // Wait for the previous frame's focus (see Focus); Stop() ends the wait.
+    std::unique_lock<std::mutex> lock(mutex_);
+    const int previous = run_frame - first_frame_ - 1;
+    changed_.wait(lock, [this, previous] { return stop_ || focus_decided_ >= previous; });
+    if (stop_) return result;
+    if (previous >= 0 && focus_given_) segmenter_->Focus(focus_);
   }
+  timer.Restart();
   Image8 mask;
   result.blobs = segmenter_->Segment(frame_buffer_, mask_folder.empty() ? nullptr : &mask);
   result.whole_image = segmenter_->last_segmented_pixels() >= int64_t(frame_buffer_.width) * frame_buffer_.height;

@@ -64,8 +64,13 @@ class ViewInput {
   // Stops and joins the reader thread (also done by the destructor).
   void Stop();
   // Where the fish are in the last frame taken with Next() (pixel boxes; none:
-  // no fish known): the reader segments windows around them from its next
-  // frame on (Segmenter::Focus). Thread-safe.
+  // no fish known): the reader segments the following frame in windows around
+  // them (Segmenter::Focus). Thread-safe.
+  //
+  // Segmentation is deterministic, whatever the threads' timing: the reader
+  // decodes ahead, but segments run frame n only once the focus of frame n-1
+  // is decided, by Focus() after that frame's Next() or, without it, by the
+  // next Next() (the windows then stay as they were).
   void Focus(const std::vector<Segmenter::PixelBox>& boxes);
 
  private:
@@ -90,8 +95,13 @@ class ViewInput {
   // Frames read ahead, at most kQueueCapacity; guarded by mutex_.
   std::deque<Item> queue_;
   bool stop_ = false;
-  std::vector<Segmenter::PixelBox> focus_;  // latest Focus(), for the reader
-  bool focus_changed_ = false;
+  int first_frame_ = 0;  // of the running reader
+  int taken_ = 0;        // frames taken with Next() since Start
+  // The last run frame (counted from first_frame_) whose focus is decided, -1
+  // for none, and that focus when Focus() decided it (focus_given_).
+  int focus_decided_ = -1;
+  bool focus_given_ = false;
+  std::vector<Segmenter::PixelBox> focus_;
   std::mutex mutex_;
   std::condition_variable changed_;
   std::thread reader_;
