@@ -305,6 +305,13 @@ FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std:
   solver_options.function_tolerance = m.options.function_tolerance;
   solver_options.gradient_tolerance = m.options.gradient_tolerance;
   solver_options.parameter_tolerance = m.options.parameter_tolerance;
+  // With bounds, Ceres' trust-region minimizer runs a projected Armijo line
+  // search along every step (up to this many cost-and-gradient evaluations).
+  // Near convergence it contracted the step ten times or more per iteration,
+  // two thirds of all evaluations; the bounds themselves are kept by Ceres'
+  // projecting Plus. One trial, at the full step, costs no extra evaluation
+  // (FastCost caches it for the candidate's cost).
+  solver_options.max_num_line_search_step_size_iterations = 1;
   solver_options.num_threads = m.options.num_threads;
   solver_options.logging_type = ceres::SILENT;
   solver_options.minimizer_progress_to_stdout = false;
