@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <iomanip>
-#include <memory>
 #include <numeric>
 #include <optional>
 #include <random>
@@ -101,12 +100,11 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
                                  {"clean masks, exact", "masks", "exact"}};
   std::vector<EvaluationResult> results;
   std::vector<double> fps;
-  std::shared_ptr<const InitialisationDatabase> database;  // built by the first run, used by all
   for (const Run& run : runs) {
     TrackOptions track;
-    // A coarse initialisation database (1,404 entries): the demo initialises once per run.
+    // A coarse initialisation database (1,404 entries), built by each run: the
+    // demo initialises once per run.
     track.init_database.yaw_step_deg = track.init_database.pitch_step_deg = 10.0;
-    track.built_init_database = database;
     track.scene = dir / "dataset" / "scene.json";
     track.model = (dir / "dataset" / "model.glb").string();
     for (const char* camera : {"front", "top"}) {
@@ -126,7 +124,6 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
     if (&run == &runs.front()) track.overlay = dir / "overlay";
     const std::filesystem::path result = dir / (std::string("track_") + run.input + "_" + run.refraction);
     const TrackSummary summary = RunTrack(track, result);
-    database = track.built_init_database;
     results.push_back(Evaluate(dir / "dataset", result));
     results.back().label = run.label;
     fps.push_back(summary.num_frames / std::max(summary.total_seconds, 1e-9));

@@ -110,9 +110,12 @@ std::optional<Eigen::Vector3d> InitialPosition(const std::vector<View>& views, c
 // The per-frame fitting logic, shared by the size pre-pass and the main pass.
 class Tracker {
  public:
+  // `database`: the run's initialisation database, shared by its trackers
+  // (built at the first initialisation that needs it).
   Tracker(const TrackOptions& options, const FishRig& rig, const ContourExtractor& extractor, const FitOptions& fit,
-          const Tank& tank)
-      : options_(options), rig_(rig), fitter_(rig, extractor, fit), tank_(tank), filter_(FilterOptions(options, rig)) {}
+          const Tank& tank, std::shared_ptr<const InitialisationDatabase>* database)
+      : options_(options), rig_(rig), fitter_(rig, extractor, fit), tank_(tank), filter_(FilterOptions(options, rig)),
+        database_(database) {}
 
   // Fits one frame; returns nullopt when no view shows the fish and there is
   // no track yet.
@@ -198,25 +201,25 @@ class Tracker {
     if (options_.init_candidates > 0) {
       std::vector<const RefractiveCamera*> cameras;
       for (const View& view : views) cameras.push_back(&view.camera);
-      const auto& database = options_.built_init_database;
+      std::shared_ptr<const InitialisationDatabase>& database = *database_;
       if (!database || database->cameras() != cameras || database->layout().Size() != rig_.layout().Size()) {
         Timer build;
         const Eigen::Vector3d scale(defaults.data() + rig_.layout().ScaleIndex());
         if (options_.init_database_cache.empty()) {
-          options_.built_init_database = std::make_shared<const InitialisationDatabase>(
+          database = std::make_shared<const InitialisationDatabase>(
               rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, options_.init_database);
         } else {
-          options_.built_init_database = InitialisationDatabase::BuildOrLoad(
+          database = InitialisationDatabase::BuildOrLoad(
               rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, options_.init_database,
               options_.init_database_cache);
         }
-        LogInfo("initialisation database: {} entries in {:.1f} s", options_.built_init_database->num_entries(),
+        LogInfo("initialisation database: {} entries in {:.1f} s", database->num_entries(),
                 build.ElapsedSeconds());
       }
       // The database covers every orientation: when none of its candidates
       // fits, the observation (not the start) is at fault, and a grid of
       // starts would cost seconds for nothing.
-      return FitFromDatabase(*options_.built_init_database, fit_views, *position, defaults, options_.init_candidates,
+      return FitFromDatabase(*database, fit_views, *position, defaults, options_.init_candidates,
                              options_.init_candidate_separation_deg * kDegrees, &fitter_);
     }
     std::vector<double> start = defaults;
@@ -238,6 +241,7 @@ class Tracker {
   FrameFitter fitter_;
   Tank tank_;
   ConstantVelocityFilter filter_;
+  std::shared_ptr<const InitialisationDatabase>* database_;
 };
 
 }  // namespace
@@ -323,6 +327,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = 1.0;
 
   TrackSummary summary;
+  // Built at the first initialisation that needs it, shared by the size
+  // pre-pass and the main pass.
+  std::shared_ptr<const InitialisationDatabase> init_database;
   AssociationOptions association_options;
   association_options.fish_length = model_size.length;
 
@@ -377,7 +384,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   if (options.estimate_size > 0) {
     FitOptions fit = options.fit;
     fit.fit_scale = true;
-    Tracker tracker(options, rig, extractor, fit, scene.tank);
+    Tracker tracker(options, rig, extractor, fit, scene.tank, &init_database);
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     int used = 0;
     const int end = std::min(last, options.first_frame + options.estimate_size);
@@ -418,7 +425,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   std::ofstream views_csv(out_dir / "views.csv");
   views_csv << "frame,camera,input,blobs,mirror_images,fish_blob_area\n";
 
-  Tracker tracker(options, rig, extractor, options.fit, scene.tank);
+  Tracker tracker(options, rig, extractor, options.fit, scene.tank, &init_database);
   std::vector<FishFrameParams> rows;
   std::vector<int> filtered_frames;  // frames that stepped the filter, in order
   ContourWorkspace workspace;

@@ -60,10 +60,6 @@ struct TrackOptions {
   // A file that caches the database between runs (InitialisationDatabase::
   // BuildOrLoad); empty = build it in every run.
   std::filesystem::path init_database_cache;
-  // Not an input: the database, built from the model and the views at the
-  // first initialisation of a run and reused by its later ones (size
-  // pre-pass and main pass; copies of these options share it).
-  mutable std::shared_ptr<const InitialisationDatabase> built_init_database;
   // Kalman model (kalman.h): white-acceleration densities and measurement
   // variances, SI units (m, rad, s), for position, angles and bend values.
   double position_process_noise = 0.03, angle_process_noise = 50.0, bend_process_noise = 1500.0;
