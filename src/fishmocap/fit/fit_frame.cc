@@ -307,9 +307,9 @@ FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std:
   solver_options.parameter_tolerance = m.options.parameter_tolerance;
   // With bounds, Ceres' trust-region minimizer runs a projected Armijo line
   // search along every step (up to this many cost-and-gradient evaluations).
-  // Near convergence it contracted the step ten times or more per iteration,
-  // two thirds of all evaluations; the bounds themselves are kept by Ceres'
-  // projecting Plus. One trial, at the full step, costs no extra evaluation
+  // Near convergence it contracted the step ten times or more per iteration
+  // (45 % of all evaluations in a video run); the bounds themselves are kept
+  // by Ceres' projecting Plus. One trial, at the full step, costs no extra evaluation
   // (FastCost caches it for the candidate's cost).
   solver_options.max_num_line_search_step_size_iterations = 1;
   solver_options.num_threads = m.options.num_threads;
