@@ -168,23 +168,28 @@ bool RefractiveCamera::AirRayDirection(const Eigen::Vector3d& point, RefractionM
     case RefractionMethod::kPaper:
       return PaperAirRayDirection(point, direction);
     case RefractionMethod::kExact: {
-      const Eigen::Vector3d& normal = interface_.normal;
-      const Eigen::Vector3d from_center = point - center_in_world_;
-      const double along_normal = from_center.dot(normal);
-      const double depth = -(along_normal + camera_height_);
-      if (depth < 0.0) return false;
-      const Eigen::Vector3d lateral_vector = from_center - along_normal * normal;
-      const double lateral = lateral_vector.norm();
-      if (lateral < 1e-12) {
-        *direction = -normal;
+      const InPlane in_plane = InPlaneOfRefraction(point);
+      if (in_plane.depth < 0.0) return false;
+      if (in_plane.lateral < 1e-12) {
+        *direction = -interface_.normal;
         return true;
       }
-      const double u = SolveAirTangent(lateral, depth);
-      *direction = (u / lateral) * lateral_vector - normal;
+      const double u = SolveAirTangent(in_plane.lateral, in_plane.depth);
+      *direction = (u / in_plane.lateral) * in_plane.lateral_vector - interface_.normal;
       return true;
     }
   }
   return false;
+}
+
+RefractiveCamera::InPlane RefractiveCamera::InPlaneOfRefraction(const Eigen::Vector3d& point) const {
+  const Eigen::Vector3d from_center = point - center_in_world_;
+  const double along_normal = from_center.dot(interface_.normal);
+  InPlane in_plane;
+  in_plane.lateral_vector = from_center - along_normal * interface_.normal;
+  in_plane.lateral = in_plane.lateral_vector.norm();
+  in_plane.depth = -(along_normal + camera_height_);
+  return in_plane;
 }
 
 Visibility RefractiveCamera::CheckPath(const Eigen::Vector3d& air_direction,
@@ -207,7 +212,8 @@ Visibility RefractiveCamera::CheckPath(const Eigen::Vector3d& air_direction,
   if (exact) {
     const Eigen::Vector3d lateral = glass_direction + normal;
     const double n_glass2 = interface_.n_glass * interface_.n_glass;
-    const double q_glass = std::sqrt(n_glass2 + (n_glass2 - interface_.n_air * interface_.n_air) * lateral.squaredNorm());
+    const double q_glass =
+        std::sqrt(n_glass2 + (n_glass2 - interface_.n_air * interface_.n_air) * lateral.squaredNorm());
     glass_direction = (interface_.n_air / q_glass) * lateral - normal;
   }
   for (int i = 0; i < interface_.num_apertures; ++i) {
@@ -257,12 +263,8 @@ Eigen::Matrix<double, 2, 3> RefractiveCamera::ProjectionJacobian(const Eigen::Ve
   for (int i = 0; i < 3; ++i) dual_point(i) = Dual(point(i), 3, i);
   Eigen::Matrix<Dual, 2, 1> dual_pixel;
   if (method == RefractionMethod::kExact) {
-    const Eigen::Vector3d& normal = interface_.normal;
-    const Eigen::Vector3d from_center = point - center_in_world_;
-    const double along_normal = from_center.dot(normal);
-    const double lateral = (from_center - along_normal * normal).norm();
-    const double u = SolveAirTangent(lateral, std::max(0.0, -(along_normal + camera_height_)));
-    dual_pixel = ProjectExact(dual_point, u);
+    const InPlane in_plane = InPlaneOfRefraction(point);
+    dual_pixel = ProjectExact(dual_point, SolveAirTangent(in_plane.lateral, std::max(0.0, in_plane.depth)));
   } else {
     const Eigen::Matrix<Dual, 3, 1> in_cam =
         rotation_cam_from_world_.cast<Dual>() * (dual_point - center_in_world_.cast<Dual>());

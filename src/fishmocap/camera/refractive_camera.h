@@ -149,6 +149,16 @@ class RefractiveCamera {
   Visibility CheckPath(const Eigen::Vector3d& air_direction, RefractionMethod method,
                        Eigen::Vector2d* pixel) const;
   bool PaperAirRayDirection(const Eigen::Vector3d& point_in_world, Eigen::Vector3d* direction) const;
+  // A point's coordinates in its plane of refraction: the vector from the
+  // camera centre's normal line to the point along the faces, its length
+  // (the lateral distance r), and the depth below the inner face (negative
+  // above it); metres.
+  struct InPlane {
+    Eigen::Vector3d lateral_vector;
+    double lateral;
+    double depth;
+  };
+  InPlane InPlaneOfRefraction(const Eigen::Vector3d& point_in_world) const;
 
   PinholeCamera pinhole_;
   Rigid3d cam_from_world_;

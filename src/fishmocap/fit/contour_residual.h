@@ -111,13 +111,13 @@ struct PointMatch {
   double residual = 0.0;  // r (before loss and weight), pixels
 };
 
-// The stacked residual of one frame. Not thread-safe (evaluations reuse
-// buffers); after the buffers have grown, Evaluate does not allocate.
 // The stride of the samples that ContourResidual::ModelToObservedMedian
 // uses in a contour of num_samples samples: at most 256 of them (a median of
 // 256 distances is stable to a fraction of a pixel), spread along it.
 inline size_t MedianSampleStride(size_t num_samples) { return num_samples / 256 + 1; }
 
+// The stacked residual of one frame. Not thread-safe (evaluations reuse
+// buffers); after the buffers have grown, Evaluate does not allocate.
 class ContourResidual {
  public:
   // `contour` selects the camera model and sampling of the model contours;

@@ -309,8 +309,8 @@ FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std:
   // search along every step (up to this many cost-and-gradient evaluations).
   // Near convergence it contracted the step ten times or more per iteration
   // (45 % of all evaluations in a video run); the bounds themselves are kept
-  // by Ceres' projecting Plus. One trial, at the full step, costs no extra evaluation
-  // (FastCost caches it for the candidate's cost).
+  // by Ceres' projecting Plus. One trial, at the full step, costs no extra
+  // evaluation (FastCost caches it for the candidate's cost).
   solver_options.max_num_line_search_step_size_iterations = 1;
   solver_options.num_threads = m.options.num_threads;
   solver_options.logging_type = ceres::SILENT;

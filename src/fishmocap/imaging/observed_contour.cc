@@ -17,11 +17,13 @@ void ObservedContourOptions::Check() const {
 namespace {
 
 // The blobs of `foreground` (CV_8UC1, 255 = foreground; the window of the mask
-// around its foreground, grown by one background pixel where the image allows),
-// with at least options.min_blob_area pixels, in scan order of their first
-// pixel. The background connected to the window's border (by the
+// around its foreground, grown by one background pixel where the image allows,
+// whose top-left pixel is `origin` in the image), with at least
+// options.min_blob_area pixels, in scan order of their first pixel, in image
+// coordinates. The background connected to the window's border (by the
 // complementary connectivity) is the outside.
-std::vector<ObservedBlob> ExtractInWindow(const cv::Mat& foreground, const ObservedContourOptions& options) {
+std::vector<ObservedBlob> ExtractInWindow(const cv::Mat& foreground, const cv::Point& origin,
+                                          const ObservedContourOptions& options) {
   // Scratch images of the calling thread, reused from frame to frame.
   thread_local cv::Mat background, blob_labels, stats, centroids, background_labels;
   thread_local std::vector<char> outside;    // per background label
@@ -59,16 +61,17 @@ std::vector<ObservedBlob> ExtractInWindow(const cv::Mat& foreground, const Obser
         blob_index[label] = static_cast<int>(blobs.size());
         ObservedBlob& blob = blobs.emplace_back();
         blob.area = stats.at<int>(label, cv::CC_STAT_AREA);
-        blob.min_u = stats.at<int>(label, cv::CC_STAT_LEFT);
-        blob.min_v = stats.at<int>(label, cv::CC_STAT_TOP);
+        blob.min_u = origin.x + stats.at<int>(label, cv::CC_STAT_LEFT);
+        blob.min_v = origin.y + stats.at<int>(label, cv::CC_STAT_TOP);
         blob.max_u = blob.min_u + stats.at<int>(label, cv::CC_STAT_WIDTH) - 1;
         blob.max_v = blob.min_v + stats.at<int>(label, cv::CC_STAT_HEIGHT) - 1;
       }
       std::vector<Eigen::Vector2d>& points = blobs[blob_index[label]].points;
-      if (u + 1 < width && outside[background_row[u + 1]]) points.emplace_back(u + 0.5, v);
-      if (u > 0 && outside[background_row[u - 1]]) points.emplace_back(u - 0.5, v);
-      if (background_below && outside[background_below[u]]) points.emplace_back(u, v + 0.5);
-      if (background_above && outside[background_above[u]]) points.emplace_back(u, v - 0.5);
+      const double image_u = origin.x + u, image_v = origin.y + v;
+      if (u + 1 < width && outside[background_row[u + 1]]) points.emplace_back(image_u + 0.5, image_v);
+      if (u > 0 && outside[background_row[u - 1]]) points.emplace_back(image_u - 0.5, image_v);
+      if (background_below && outside[background_below[u]]) points.emplace_back(image_u, image_v + 0.5);
+      if (background_above && outside[background_above[u]]) points.emplace_back(image_u, image_v - 0.5);
     }
   }
   return blobs;
@@ -90,11 +93,7 @@ std::vector<ObservedBlob> ExtractObservedContours(const uint8_t* mask, int width
   if (box.empty()) return {};
   const cv::Rect window =
       cv::Rect(box.x - 1, box.y - 1, box.width + 2, box.height + 2) & cv::Rect(0, 0, width, height);
-  std::vector<ObservedBlob> blobs = ExtractInWindow(foreground(window), options);
-  for (ObservedBlob& blob : blobs) {
-    blob.min_u += window.x, blob.max_u += window.x, blob.min_v += window.y, blob.max_v += window.y;
-    for (Eigen::Vector2d& point : blob.points) point += Eigen::Vector2d(window.x, window.y);
-  }
+  std::vector<ObservedBlob> blobs = ExtractInWindow(foreground(window), window.tl(), options);
   std::stable_sort(blobs.begin(), blobs.end(),
                    [](const ObservedBlob& a, const ObservedBlob& b) { return a.area > b.area; });
   return blobs;
