@@ -1,6 +1,7 @@
 // Refractive projection speed: points per second on one core for the exact,
-// paper and none models on the same points of the default scene, and the ratio
-// exact / paper measured in the same run.
+// paper and none models on the same points of the default scene, one point per
+// call (Project) and all points in one call (ProjectPoints, which runs exact
+// and none in SIMD lanes), and the ratio exact / paper measured in the same run.
 //
 //   build/bench/refraction_benchmark
 #include <cstdio>
@@ -54,8 +55,32 @@ void BM_Project(benchmark::State& state) {
   }
   state.SetItemsProcessed(state.iterations() * points.size());
   state.SetLabel(scene.cameras[state.range(0)].name + "/" + RefractionMethodName(method) +
-                 (with_jacobian ? "+jacobian" : ""));
+                 (with_jacobian ? "+jacobian" : "") + "/point");
 }
+
+// state.range(0): camera index; state.range(1): RefractionMethod.
+void BM_ProjectPoints(benchmark::State& state) {
+  const Scene scene = DefaultScene();
+  const RefractiveCamera camera = scene.MakeRefractiveCamera(static_cast<int>(state.range(0)));
+  const auto method = static_cast<RefractionMethod>(state.range(1));
+  const std::vector<Eigen::Vector3d>& points = Points();
+  std::vector<Eigen::Vector2d> pixels(points.size());
+  std::vector<Visibility> visibility(points.size());
+  for (auto _ : state) {
+    camera.ProjectPoints(points.data(), int(points.size()), method, pixels.data(), visibility.data());
+    benchmark::DoNotOptimize(pixels.data());
+    benchmark::DoNotOptimize(visibility.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * points.size());
+  state.SetLabel(scene.cameras[state.range(0)].name + "/" + RefractionMethodName(method) + "/batch");
+}
+
+BENCHMARK(BM_ProjectPoints)
+    ->ArgsProduct({{0, 1},
+                   {static_cast<int>(RefractionMethod::kExact), static_cast<int>(RefractionMethod::kPaper),
+                    static_cast<int>(RefractionMethod::kNone)}})
+    ->Unit(benchmark::kMicrosecond);
 
 BENCHMARK(BM_Project)
     ->ArgsProduct({{0, 1},
@@ -79,10 +104,13 @@ class RatioReporter : public benchmark::ConsoleReporter {
   void Finalize() override {
     ConsoleReporter::Finalize();
     for (const char* camera : {"front", "top"}) {
-      const std::string exact = std::string(camera) + "/exact", paper = std::string(camera) + "/paper";
-      if (rates_.count(exact) && rates_.count(paper)) {
-        std::printf("%s: exact %.2f M points/s, paper %.2f M points/s, exact/paper = %.1fx\n", camera,
-                    rates_[exact] / 1e6, rates_[paper] / 1e6, rates_[exact] / rates_[paper]);
+      for (const char* call : {"batch", "point"}) {
+        const std::string exact = std::string(camera) + "/exact/" + call;
+        const std::string paper = std::string(camera) + "/paper/" + call;
+        if (rates_.count(exact) && rates_.count(paper)) {
+          std::printf("%s, %s: exact %.2f M points/s, paper %.2f M points/s, exact/paper = %.1fx\n", camera, call,
+                      rates_[exact] / 1e6, rates_[paper] / 1e6, rates_[exact] / rates_[paper]);
+        }
       }
     }
   }

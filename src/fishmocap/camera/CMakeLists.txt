@@ -1,8 +1,11 @@
 fishmocap_module(NAME camera
-  SOURCES pinhole_camera.cc refractive_camera.cc
+  SOURCES pinhole_camera.cc refractive_camera.cc refractive_batch.cc
   PUBLIC_DEPS fishmocap_geometry
   TESTS pinhole_camera_test.cc refractive_camera_test.cc
   TEST_DEPS Ceres::ceres ${OpenCV_LIBS})
+# The batch kernels vectorise only when square roots set no errno and floating
+# point may be evaluated speculatively (refractive_batch.cc).
+set_source_files_properties(refractive_batch.cc PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 if(FISHMOCAP_BUILD_TESTS)
   # The Fermat reference of the refraction tests: points per camera kind.
   if(FISHMOCAP_SANITIZE)

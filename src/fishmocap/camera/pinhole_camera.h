@@ -70,6 +70,8 @@ class PinholeCamera {
   bool IsInDistortionDomain(const Eigen::Vector2d& undistorted) const {
     return undistorted.squaredNorm() <= max_radius_squared_;
   }
+  // The squared radius bound of IsInDistortionDomain.
+  double max_distortion_radius_squared() const { return max_radius_squared_; }
 
  private:
   int width_ = 0;

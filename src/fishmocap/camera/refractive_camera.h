@@ -100,6 +100,14 @@ class RefractiveCamera {
   Visibility Project(const Eigen::Vector3d& point_in_world, RefractionMethod method,
                      Eigen::Vector2d* pixel) const;
 
+  // Project for points[0..count): visibility[i], and pixels[i] where it is kOk
+  // (NaN elsewhere). The same results as Project point by point (the tests
+  // bound the difference by 1e-9 px). kExact and kNone process several points
+  // at once in SIMD lanes (refractive_batch.cc); kPaper goes point by point.
+  // points, pixels and visibility must not be null when count > 0.
+  void ProjectPoints(const Eigen::Vector3d* points_in_world, int count, RefractionMethod method,
+                     Eigen::Vector2d* pixels, Visibility* visibility) const;
+
   // Project plus the 2×3 Jacobian d pixel / d point (pixels per metre).
   // kExact and kNone only (throws for kPaper, which has no derivative).
   Visibility ProjectWithJacobian(const Eigen::Vector3d& point_in_world, RefractionMethod method,
@@ -113,6 +121,11 @@ class RefractiveCamera {
   Eigen::Matrix<double, 2, 3> ProjectionJacobian(const Eigen::Vector3d& point_in_world,
                                                  RefractionMethod method) const;
 
+  // ProjectionJacobian for points[0..count) into jacobians[i], computed
+  // analytically in SIMD lanes (refractive_batch.cc). kExact and kNone only.
+  void ProjectionJacobians(const Eigen::Vector3d* points_in_world, int count, RefractionMethod method,
+                           Eigen::Matrix<double, 2, 3>* jacobians) const;
+
   // Exact projection templated on the scalar (double, ceres::Jet, Eigen
   // AutoDiffScalar). `air_tangent` is SolveAirTangent at the point's double
   // value, so derivatives are exact; no visibility checks are made.
@@ -125,6 +138,11 @@ class RefractiveCamera {
   // core of Project, without image or aperture checks; false when it has none.
   bool AirRayDirection(const Eigen::Vector3d& point_in_world, RefractionMethod method,
                        Eigen::Vector3d* direction_in_world) const;
+
+  // AirRayDirection for points[0..count): directions[i], and ok[i] 1 where
+  // AirRayDirection returns true (0 elsewhere), as ProjectPoints does for Project.
+  void AirRayDirections(const Eigen::Vector3d* points_in_world, int count, RefractionMethod method,
+                        Eigen::Vector3d* directions_in_world, char* ok) const;
 
   // Unit direction, at the point, of the in-water path towards the camera: the
   // refracted viewing direction used to decide which triangles face the camera.

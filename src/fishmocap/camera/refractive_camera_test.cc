@@ -1,6 +1,8 @@
 #include "fishmocap/camera/refractive_camera.h"
 
 #include <cstdio>
+#include <map>
+#include <vector>
 
 #include <ceres/ceres.h>
 #include <ceres/jet.h>
@@ -223,6 +225,7 @@ TEST_P(RefractionAccuracy, ExactAgreesWithFermatsPrinciple) {
   const int num_points = FISHMOCAP_FERMAT_POINTS;
   double max_exact = 0.0, sum_paper = 0.0, max_paper = 0.0, max_angle = 0.0;
   int compared = 0;
+  std::vector<Eigen::Vector3d> points, fermat_directions;
   for (int i = 0; i < num_points; ++i) {
     const Eigen::Vector3d point = RandomPoint(rig, /*max_depth=*/0.3);
     const Eigen::Vector3d fermat = FermatAirDirection(rig, point);
@@ -231,6 +234,8 @@ TEST_P(RefractionAccuracy, ExactAgreesWithFermatsPrinciple) {
     ASSERT_TRUE(rig.camera.AirRayDirection(point, RefractionMethod::kPaper, &paper));
     const double angle = AirAngleDegrees(rig.camera, fermat);
     if (angle > 80.0) continue;
+    points.push_back(point);
+    fermat_directions.push_back(fermat);
     ++compared;
     max_angle = std::max(max_angle, angle);
     const double exact_error = PixelDistance(rig.camera, exact, fermat);
@@ -242,6 +247,18 @@ TEST_P(RefractionAccuracy, ExactAgreesWithFermatsPrinciple) {
   }
   std::printf("[ figures  ] %d points up to %.1f deg in air: exact max %.3g px; paper mean %.3g px, max %.3g px\n",
               compared, max_angle, max_exact, sum_paper / compared, max_paper);
+  // The batch solver (SIMD lanes) on the same points.
+  std::vector<Eigen::Vector3d> directions(points.size());
+  std::vector<char> ok(points.size());
+  rig.camera.AirRayDirections(points.data(), int(points.size()), RefractionMethod::kExact, directions.data(),
+                              ok.data());
+  double max_batch = 0.0;
+  for (size_t i = 0; i < points.size(); ++i) {
+    ASSERT_TRUE(ok[i]);
+    max_batch = std::max(max_batch, PixelDistance(rig.camera, directions[i], fermat_directions[i]));
+  }
+  std::printf("[ figures  ] batch exact max %.3g px\n", max_batch);
+  EXPECT_LE(max_batch, 1e-6);
   EXPECT_GT(compared, num_points * 0.9);
   EXPECT_GT(max_angle, 79.0);
 }
@@ -346,6 +363,79 @@ TEST(RefractiveCamera, ExplicitFailures) {
   Ray3d ray;
   EXPECT_EQ(rig.camera.BackProject({0.0, 539.5}, RefractionMethod::kExact, &ray), Visibility::kOutsideAperture);
   EXPECT_EQ(rig.camera.BackProject({959.5, 539.5}, RefractionMethod::kExact, &ray), Visibility::kOk);
+}
+
+// ProjectPoints, AirRayDirections and ProjectionJacobians (SIMD lanes) against
+// Project, AirRayDirection and ProjectionJacobian point by point, over points that reach every status: in and
+// out of the water, outside the pane, off the image, behind the camera. The
+// count is not a multiple of any lane count, so partial chunks are covered.
+TEST(RefractiveCamera, BatchProjectionAgreesWithProjectPointByPoint) {
+  const PinholeCamera::Distortion rational = {-0.08, 0.02, 0.0005, -0.0003, 0.001, 0.01, -0.002, 0.0005};
+  std::map<Visibility, int> seen;
+  for (CameraKind kind : {CameraKind::kFrontWindow, CameraKind::kSideWindow, CameraKind::kWaterSurface}) {
+    for (bool looking_away : {false, true}) {
+      const TestRig rig = MakeRig(kind, 0.05, /*with_apertures=*/true, rational);
+      RefractiveCamera camera = rig.camera;
+      if (looking_away) {
+        const Eigen::Quaterniond away(Eigen::AngleAxisd(M_PI, rig.tangent_u) * rig.camera.cam_from_world().rotation);
+        camera = RefractiveCamera(rig.camera.pinhole(), Rigid3d(away, -(away * rig.camera.center_in_world())),
+                                  rig.camera.interface());
+      }
+      constexpr int kCount = 5003;
+      std::vector<Eigen::Vector3d> points(kCount);
+      for (Eigen::Vector3d& point : points) {
+        point = camera.center_in_world() + Eigen::Vector3d(Uniform(-0.6, 0.6), Uniform(-0.6, 0.6), Uniform(-0.6, 0.6));
+      }
+      for (RefractionMethod method : {RefractionMethod::kExact, RefractionMethod::kNone, RefractionMethod::kPaper}) {
+        std::vector<Eigen::Vector2d> pixels(kCount);
+        std::vector<Visibility> visibility(kCount);
+        camera.ProjectPoints(points.data(), kCount, method, pixels.data(), visibility.data());
+        std::vector<Eigen::Vector3d> directions(kCount);
+        std::vector<char> ok(kCount);
+        camera.AirRayDirections(points.data(), kCount, method, directions.data(), ok.data());
+        double max_difference = 0.0;
+        for (int i = 0; i < kCount; ++i) {
+          Eigen::Vector2d pixel;
+          const Visibility expected = camera.Project(points[i], method, &pixel);
+          ASSERT_EQ(visibility[i], expected) << "point " << i << " method " << RefractionMethodName(method);
+          ++seen[expected];
+          if (expected == Visibility::kOk) {
+            max_difference = std::max(max_difference, (pixels[i] - pixel).norm());
+          } else {
+            EXPECT_TRUE(pixels[i].array().isNaN().all());
+          }
+          Eigen::Vector3d direction;
+          ASSERT_EQ(ok[i] != 0, camera.AirRayDirection(points[i], method, &direction));
+          if (ok[i]) {
+            EXPECT_LE((directions[i] - direction).norm(), 1e-12 * direction.norm());
+          }
+        }
+        EXPECT_LE(max_difference, 1e-9) << RefractionMethodName(method);
+        if (method == RefractionMethod::kPaper) continue;
+        // The analytic Jacobians against the autodiff ones, at the visible
+        // points and at one on the normal through the camera centre.
+        std::vector<Eigen::Vector3d> visible;
+        for (int i = 0; i < kCount; ++i) {
+          if (visibility[i] == Visibility::kOk) visible.push_back(points[i]);
+        }
+        visible.push_back(camera.center_in_world() - (camera.interface().normal.dot(camera.center_in_world()) -
+                                                      camera.interface().inner_offset + 0.1) *
+                                                         camera.interface().normal);
+        std::vector<Eigen::Matrix<double, 2, 3>> jacobians(visible.size());
+        camera.ProjectionJacobians(visible.data(), int(visible.size()), method, jacobians.data());
+        double max_relative = 0.0;
+        for (size_t i = 0; i < visible.size(); ++i) {
+          const Eigen::Matrix<double, 2, 3> expected = camera.ProjectionJacobian(visible[i], method);
+          max_relative = std::max(max_relative, (jacobians[i] - expected).norm() / expected.norm());
+        }
+        EXPECT_LE(max_relative, 1e-9) << RefractionMethodName(method);
+      }
+    }
+  }
+  for (Visibility status : {Visibility::kOk, Visibility::kNotInWater, Visibility::kBehindCamera,
+                            Visibility::kOutsideAperture, Visibility::kOutsideImage}) {
+    EXPECT_GT(seen[status], 100) << VisibilityName(status);
+  }
 }
 
 TEST(RefractiveCamera, RejectsCameraInsideTheGlass) {

@@ -50,6 +50,18 @@ struct Run {
   int end_vertex;          // model vertex at the last sample (t = 1), or -1
 };
 
+// A silhouette edge to sample: `steps` equal steps in the edge parameter, the
+// interior ones at first_sample.. in Buffers::sample_points; the chord between
+// the vertex pixels, its unit direction, and the margin by which the exact
+// pixels may depart from it.
+struct SilhouetteEdge {
+  int edge;
+  int steps;
+  int first_sample;
+  Eigen::Vector2d chord_direction;
+  double chord_margin;
+};
+
 // A possible join of two free run ends.
 struct EndPair {
   double distance_squared;
@@ -92,6 +104,8 @@ struct ContourWorkspace::Buffers {
   int stamp = 0;                           // increments per extraction
   // Per vertex, step 1: the pixel of the exact air direction (no visibility
   // checks) and the unit in-water direction towards the camera.
+  std::vector<Eigen::Vector3d> vertex_air;  // RefractiveCamera::AirRayDirections
+  std::vector<char> vertex_air_ok;
   std::vector<Eigen::Vector2d> vertex_pixel;
   std::vector<Eigen::Vector3d> vertex_to_camera;
   std::vector<char> vertex_ok;
@@ -111,6 +125,11 @@ struct ContourWorkspace::Buffers {
   std::vector<int> cell_begin;
   std::vector<int> cell_items;
   // Step 3-5.
+  std::vector<SilhouetteEdge> silhouette;
+  std::vector<Eigen::Vector3d> sample_points;  // evenly spaced interior samples of the silhouette edges
+  std::vector<char> sample_skipped;            // chord point deep inside an occluder
+  std::vector<Eigen::Vector2d> sample_pixels;  // RefractiveCamera::ProjectPoints of sample_points
+  std::vector<Visibility> sample_visibility;
   std::vector<ContourSample> samples;
   std::vector<Run> runs;
   std::vector<int> link;            // per run end (2 r start, 2 r + 1 end): joined end or -1
@@ -127,6 +146,8 @@ struct ContourWorkspace::Buffers {
   std::vector<double> dskinning;      // joint × 12 entries × P
   std::vector<int> vertex_jacobian_stamp;
   std::vector<double> vertex_jacobian;  // vertex × 3 × P
+  std::vector<Eigen::Vector3d> jacobian_points;            // per sample, world, metres
+  std::vector<Eigen::Matrix<double, 2, 3>> dpixel_dpoint;  // per sample, pixels per metre
   int jacobian_stamp = 0;
 };
 
@@ -281,6 +302,8 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
   const int num_v = num_vertices();
   const int num_t = int(triangles_.size());
   if (int(buffers.vertex_pixel.size()) != num_v) {
+    buffers.vertex_air.assign(num_v, Eigen::Vector3d::Zero());
+    buffers.vertex_air_ok.assign(num_v, 0);
     buffers.vertex_pixel.assign(num_v, Eigen::Vector2d::Zero());
     buffers.vertex_to_camera.assign(num_v, Eigen::Vector3d::Zero());
     buffers.vertex_ok.assign(num_v, 0);
@@ -300,16 +323,18 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
   const Eigen::Matrix3d rotation = camera.cam_from_world().rotation.toRotationMatrix();
   const PinholeCamera& pinhole = camera.pinhole();
 
-  // Step 1: per vertex one exact solve for the air direction, giving the pixel
-  // of the occluder triangles and the in-water direction towards the camera.
+  // Step 1: per vertex one exact solve for the air direction (all vertices in
+  // one batch), giving the pixel of the occluder triangles and the in-water
+  // direction towards the camera.
+  camera.AirRayDirections(vertices.data(), num_v, method, buffers.vertex_air.data(), buffers.vertex_air_ok.data());
   Eigen::Vector2d box_min(1e300, 1e300), box_max(-1e300, -1e300);
   for (int g = 0; g < num_groups(); ++g) {
     if (selected[g] != 1) continue;
     for (int i = groups_[g].vertex_begin; i < groups_[g].vertex_end; ++i) {
       const int v = group_vertices_[i];
-      Eigen::Vector3d air;
+      const Eigen::Vector3d& air = buffers.vertex_air[v];
       buffers.vertex_ok[v] = 0;
-      if (!camera.AirRayDirection(vertices[v], method, &air)) continue;
+      if (!buffers.vertex_air_ok[v]) continue;
       const Eigen::Vector3d in_cam = rotation * air;
       if (in_cam.z() <= 0.0) continue;
       if (!pinhole.IsInDistortionDomain(in_cam.hnormalized())) continue;
@@ -536,8 +561,13 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
   };
 
   // Steps 2-4: silhouette edges, their samples, and the runs that stay visible.
+  // First the edges and their evenly spaced interior samples, whose points
+  // are projected in one batch; then per edge the runs.
   buffers.samples.clear();
   buffers.runs.clear();
+  buffers.silhouette.clear();
+  buffers.sample_points.clear();
+  buffers.sample_skipped.clear();
   contour->num_silhouette_edges = 0;
   contour->num_projected_samples = 0;
   for (int g = 0; g < num_groups(); ++g) {
@@ -546,91 +576,131 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
       const Edge& edge = edges_[e];
       if (!IsSilhouette(edge, *workspace)) continue;
       ++contour->num_silhouette_edges;
-      const Eigen::Vector3d& a = vertices[edge.vertex_a];
-      const Eigen::Vector3d& b = vertices[edge.vertex_b];
+      SilhouetteEdge silhouette;
+      silhouette.edge = e;
       const Eigen::Vector2d& chord_a = buffers.vertex_pixel[edge.vertex_a];
       const Eigen::Vector2d& chord_b = buffers.vertex_pixel[edge.vertex_b];
       const double chord = (chord_b - chord_a).norm();
-      const Eigen::Vector2d chord_direction = (chord_b - chord_a) / std::max(chord, 1e-300);
+      silhouette.chord_direction = (chord_b - chord_a) / std::max(chord, 1e-300);
       // The exact pixel of (1 − t)A + tB departs from the chord point
       // (1 − t)a + tb by the sag of the projected curve and by perspective
       // along it, both a small fraction of the chord for edges much shorter
       // than the viewing distance.
-      const double chord_margin = kChordMarginPx + kChordMarginFraction * chord;
+      silhouette.chord_margin = kChordMarginPx + kChordMarginFraction * chord;
       // Equal steps in t give steps in pixels that vary along the edge with
       // perspective; 5% headroom keeps every step below the limit.
-      const int steps = std::max(1, int(std::ceil(1.05 * chord / options.max_spacing_px)));
-      // Pixel of parameter t and whether the sample there is visible.
-      auto sample_at = [&](double t, Eigen::Vector2d* pixel) {
-        if (t == 0.0 || t == 1.0) {
-          return vertex_sample(t == 0.0 ? edge.vertex_a : edge.vertex_b, edge, pixel);
-        }
+      silhouette.steps = std::max(1, int(std::ceil(1.05 * chord / options.max_spacing_px)));
+      silhouette.first_sample = int(buffers.sample_points.size());
+      const Eigen::Vector3d& a = vertices[edge.vertex_a];
+      const Eigen::Vector3d& b = vertices[edge.vertex_b];
+      for (int k = 1; k < silhouette.steps; ++k) {
+        const double t = double(k) / silhouette.steps;
         // A point of the chord between the vertex pixels that lies deep
         // inside an occluder is hidden without projecting it.
-        const Eigen::Vector2d chord_point = (1.0 - t) * chord_a + t * chord_b;
-        if (hidden(chord_point, edge, -1, chord_margin, chord_margin)) return false;
-        ++contour->num_projected_samples;
-        if (camera.Project((1.0 - t) * a + t * b, method, pixel) != Visibility::kOk) return false;
-        const double sag = std::abs(Cross(chord_direction, *pixel - chord_point));
-        return !hidden(*pixel, edge, -1, /*margin=*/0.0, std::max(sag, kSharedVertexFloorPx));
-      };
-      auto append = [&](double t, const Eigen::Vector2d& pixel) {
-        ContourSample sample;
-        sample.vertex_a = edge.vertex_a;
-        sample.vertex_b = edge.vertex_b;
-        sample.t = t;
-        sample.pixel = pixel;
-        buffers.samples.push_back(sample);
-      };
-      auto close_run = [&]() {
-        Run& run = buffers.runs.back();
-        run.end = int(buffers.samples.size());
-        run.end_vertex = buffers.samples.back().t == 1.0 ? edge.vertex_b : -1;
-      };
-      // The visible end of the crossing between parameters t_visible and
-      // t_hidden, by bisection.
-      auto crossing = [&](double t_visible, double t_hidden, Eigen::Vector2d* pixel_visible) {
-        for (int i = 0; i < kCrossingBisections; ++i) {
-          const double t_middle = 0.5 * (t_visible + t_hidden);
-          Eigen::Vector2d pixel;
-          if (sample_at(t_middle, &pixel)) {
-            t_visible = t_middle;
-            *pixel_visible = pixel;
-          } else {
-            t_hidden = t_middle;
-          }
-        }
-        return t_visible;
-      };
-      bool previous_visible = false;
-      double previous_t = 0.0;
-      Eigen::Vector2d previous_pixel;
-      for (int k = 0; k <= steps; ++k) {
-        const double t = k == steps ? 1.0 : double(k) / steps;
-        Eigen::Vector2d pixel;
-        const bool visible = sample_at(t, &pixel);
-        if (visible && !previous_visible) {
-          buffers.runs.push_back({int(buffers.samples.size()), 0, t == 0.0 ? edge.vertex_a : -1, -1});
-          if (k > 0) {
-            Eigen::Vector2d pixel_crossing = pixel;
-            const double t_crossing = crossing(t, previous_t, &pixel_crossing);
-            if (t_crossing != t) append(t_crossing, pixel_crossing);
-          }
-          append(t, pixel);
-        } else if (visible) {
-          append(t, pixel);
-        } else if (previous_visible) {
-          Eigen::Vector2d pixel_crossing = previous_pixel;
-          const double t_crossing = crossing(previous_t, t, &pixel_crossing);
-          if (t_crossing != previous_t) append(t_crossing, pixel_crossing);
-          close_run();
-        }
-        previous_visible = visible;
-        previous_t = t;
-        previous_pixel = pixel;
+        const bool skipped =
+            hidden((1.0 - t) * chord_a + t * chord_b, edge, -1, silhouette.chord_margin, silhouette.chord_margin);
+        buffers.sample_skipped.push_back(skipped);
+        buffers.sample_points.push_back((1.0 - t) * a + t * b);
+        contour->num_projected_samples += !skipped;
       }
-      if (previous_visible) close_run();
+      buffers.silhouette.push_back(silhouette);
     }
+  }
+  const int num_interior = int(buffers.sample_points.size());
+  buffers.sample_pixels.resize(num_interior);
+  buffers.sample_visibility.resize(num_interior);
+  camera.ProjectPoints(buffers.sample_points.data(), num_interior, method, buffers.sample_pixels.data(),
+                       buffers.sample_visibility.data());
+
+  for (const SilhouetteEdge& silhouette : buffers.silhouette) {
+    const Edge& edge = edges_[silhouette.edge];
+    const Eigen::Vector3d& a = vertices[edge.vertex_a];
+    const Eigen::Vector3d& b = vertices[edge.vertex_b];
+    const Eigen::Vector2d& chord_a = buffers.vertex_pixel[edge.vertex_a];
+    const Eigen::Vector2d& chord_b = buffers.vertex_pixel[edge.vertex_b];
+    const int steps = silhouette.steps;
+    // Whether the sample with exact pixel `pixel` at chord point
+    // `chord_point` is visible.
+    auto visible_sample = [&](const Eigen::Vector2d& chord_point, const Eigen::Vector2d& pixel) {
+      const double sag = std::abs(Cross(silhouette.chord_direction, pixel - chord_point));
+      return !hidden(pixel, edge, -1, /*margin=*/0.0, std::max(sag, kSharedVertexFloorPx));
+    };
+    // Pixel of parameter t and whether the sample there is visible; the
+    // evenly spaced ones come from the batch.
+    auto sample_at = [&](double t, Eigen::Vector2d* pixel) {
+      if (t == 0.0 || t == 1.0) {
+        return vertex_sample(t == 0.0 ? edge.vertex_a : edge.vertex_b, edge, pixel);
+      }
+      const Eigen::Vector2d chord_point = (1.0 - t) * chord_a + t * chord_b;
+      if (hidden(chord_point, edge, -1, silhouette.chord_margin, silhouette.chord_margin)) return false;
+      ++contour->num_projected_samples;
+      if (camera.Project((1.0 - t) * a + t * b, method, pixel) != Visibility::kOk) return false;
+      return visible_sample(chord_point, *pixel);
+    };
+    auto regular_sample = [&](int k, Eigen::Vector2d* pixel) {
+      if (k == 0 || k == steps) return sample_at(k == 0 ? 0.0 : 1.0, pixel);
+      const int index = silhouette.first_sample + k - 1;
+      if (buffers.sample_skipped[index] || buffers.sample_visibility[index] != Visibility::kOk) return false;
+      *pixel = buffers.sample_pixels[index];
+      const double t = double(k) / steps;
+      return visible_sample((1.0 - t) * chord_a + t * chord_b, *pixel);
+    };
+    auto append = [&](double t, const Eigen::Vector2d& pixel) {
+      ContourSample sample;
+      sample.vertex_a = edge.vertex_a;
+      sample.vertex_b = edge.vertex_b;
+      sample.t = t;
+      sample.pixel = pixel;
+      buffers.samples.push_back(sample);
+    };
+    auto close_run = [&]() {
+      Run& run = buffers.runs.back();
+      run.end = int(buffers.samples.size());
+      run.end_vertex = buffers.samples.back().t == 1.0 ? edge.vertex_b : -1;
+    };
+    // The visible end of the crossing between parameters t_visible and
+    // t_hidden, by bisection.
+    auto crossing = [&](double t_visible, double t_hidden, Eigen::Vector2d* pixel_visible) {
+      for (int i = 0; i < kCrossingBisections; ++i) {
+        const double t_middle = 0.5 * (t_visible + t_hidden);
+        Eigen::Vector2d pixel;
+        if (sample_at(t_middle, &pixel)) {
+          t_visible = t_middle;
+          *pixel_visible = pixel;
+        } else {
+          t_hidden = t_middle;
+        }
+      }
+      return t_visible;
+    };
+    bool previous_visible = false;
+    double previous_t = 0.0;
+    Eigen::Vector2d previous_pixel;
+    for (int k = 0; k <= steps; ++k) {
+      const double t = k == steps ? 1.0 : double(k) / steps;
+      Eigen::Vector2d pixel;
+      const bool visible = regular_sample(k, &pixel);
+      if (visible && !previous_visible) {
+        buffers.runs.push_back({int(buffers.samples.size()), 0, t == 0.0 ? edge.vertex_a : -1, -1});
+        if (k > 0) {
+          Eigen::Vector2d pixel_crossing = pixel;
+          const double t_crossing = crossing(t, previous_t, &pixel_crossing);
+          if (t_crossing != t) append(t_crossing, pixel_crossing);
+        }
+        append(t, pixel);
+      } else if (visible) {
+        append(t, pixel);
+      } else if (previous_visible) {
+        Eigen::Vector2d pixel_crossing = previous_pixel;
+        const double t_crossing = crossing(previous_t, t, &pixel_crossing);
+        if (t_crossing != previous_t) append(t_crossing, pixel_crossing);
+        close_run();
+      }
+      previous_visible = visible;
+      previous_t = t;
+      previous_pixel = pixel;
+    }
+    if (previous_visible) close_run();
   }
 
   // Step 5: join run ends. End 2 r is the start of run r, 2 r + 1 its end.
@@ -780,11 +850,20 @@ void ContourExtractor::ComputeJacobian(const FishRig& rig, const std::vector<dou
   const std::vector<Eigen::Vector3d>& vertices = buffers.skinned;
   contour->num_params = num_params;
   contour->jacobian.resize(contour->samples.size() * 2 * num_params);
-  for (size_t s = 0; s < contour->samples.size(); ++s) {
+  // d pixel / d point of every sample in one batch; samples are visible
+  // points, so no visibility checks are repeated.
+  const int num_samples = int(contour->samples.size());
+  buffers.jacobian_points.resize(num_samples);
+  buffers.dpixel_dpoint.resize(num_samples);
+  for (int s = 0; s < num_samples; ++s) {
     const ContourSample& sample = contour->samples[s];
-    const Eigen::Vector3d point = (1.0 - sample.t) * vertices[sample.vertex_a] + sample.t * vertices[sample.vertex_b];
-    // Samples are visible points, so no visibility checks are repeated.
-    const Eigen::Matrix<double, 2, 3> dpixel_dpoint = camera.ProjectionJacobian(point, options.refraction);
+    buffers.jacobian_points[s] = (1.0 - sample.t) * vertices[sample.vertex_a] + sample.t * vertices[sample.vertex_b];
+  }
+  camera.ProjectionJacobians(buffers.jacobian_points.data(), num_samples, options.refraction,
+                             buffers.dpixel_dpoint.data());
+  for (int s = 0; s < num_samples; ++s) {
+    const ContourSample& sample = contour->samples[s];
+    const Eigen::Matrix<double, 2, 3>& dpixel_dpoint = buffers.dpixel_dpoint[s];
     double* out = contour->jacobian.data() + s * 2 * num_params;
     const double* da = vertex_jacobian(sample.vertex_a);
     const double* db = vertex_jacobian(sample.vertex_b);

@@ -8,7 +8,8 @@
 //      the in-water light path from the triangle's centroid towards the camera:
 //      the REFRACTED viewing direction (RefractiveCamera::ViewingDirectionInWater),
 //      or the straight ray for RefractionMethod::kNone. Each vertex gets one
-//      exact solve (RefractiveCamera::AirRayDirection), which gives its pixel
+//      exact solve (RefractiveCamera::AirRayDirections, all vertices in one
+//      batch), which gives its pixel
 //      and its in-water direction; a triangle whose normal is clearly away
 //      from perpendicular to the mean of its three vertex directions (by more
 //      than twice their spread) is decided by that mean, every other one by
@@ -20,7 +21,9 @@
 //      parameters t with pixel = Project((1−t)·A + t·B): the 3-D segment is
 //      interpolated and every sample projected exactly, so the samples follow
 //      the curve a straight edge becomes under refraction. Consecutive samples
-//      along an edge are at most ContourOptions::max_spacing_px apart.
+//      along an edge are at most ContourOptions::max_spacing_px apart. The
+//      evenly spaced samples of all silhouette edges are projected in one
+//      batch (RefractiveCamera::ProjectPoints).
 //   4. Outer contour. A sample is dropped when it lies inside the projection of
 //      a triangle of the selected groups other than the two triangles of its
 //      own edge (triangles are projected as the triangles of their projected
@@ -167,7 +170,8 @@ class ContourExtractor {
   //   d pixel / d params = J_project(P) · ((1 − t) dA/dparams + t dB/dparams),
   // P = (1 − t)A + tB, with (a, b, t) of each sample held fixed; dA/dparams by
   // forward-mode automatic differentiation through the skinning and
-  // J_project from RefractiveCamera::ProjectionJacobian.
+  // J_project from RefractiveCamera::ProjectionJacobians (analytic, all
+  // samples in one batch).
   void ExtractPosed(const FishRig& rig, const std::vector<double>& params,
                     const RefractiveCamera& camera, const ContourOptions& options,
                     ContourWorkspace* workspace, ModelContour* contour) const;
