@@ -51,16 +51,18 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
     for (RefractionMethod method : {RefractionMethod::kExact, RefractionMethod::kPaper, RefractionMethod::kNone}) {
       int visible = 0, compared = 0;
       double sum = 0.0, max = 0.0;
-      Timer timer;
       std::vector<Eigen::Vector2d> pixels(kPoints);
-      std::vector<bool> ok(kPoints);
-      for (int i = 0; i < kPoints; ++i) {
-        ok[i] = camera.Project(points[i], method, &pixels[i]) == Visibility::kOk;
+      std::vector<Visibility> visibility(kPoints);
+      double seconds = 1e300;  // the fastest of three runs, all points in one call
+      for (int run = 0; run < 3; ++run) {
+        Timer timer;
+        camera.ProjectPoints(points.data(), kPoints, method, pixels.data(), visibility.data());
+        seconds = std::min(seconds, timer.ElapsedSeconds());
       }
-      const double seconds = timer.ElapsedSeconds();
       for (int i = 0; i < kPoints; ++i) {
-        visible += ok[i];
-        if (ok[i] && exact_ok[i]) {
+        const bool ok = visibility[i] == Visibility::kOk;
+        visible += ok;
+        if (ok && exact_ok[i]) {
           const double error = (pixels[i] - exact[i]).norm();
           sum += error;
           max = std::max(max, error);
