@@ -239,6 +239,60 @@ template <bool kExact>
   }
 }
 
+// PinholeCamera::IsInDistortionDomain, Distort, ProjectNormalized and, with
+// kCheckImage, IsInImage for a chunk of camera-frame directions: a lane whose
+// status is kOk keeps it when its checks pass (else kOutsideImage) and gets
+// its pixel; the other lanes get NaN.
+template <bool kCheckImage>
+[[gnu::always_inline]] inline void PinholeLanes(const BatchModel& m, const double (&in_cam)[3][kLanes],
+                                                double (&pixel)[2][kLanes], Status (&status)[kLanes]) {
+  const double* d = m.distortion;
+  for (int i = 0; i < kLanes; ++i) {
+    const double inverse_z = 1.0 / in_cam[2][i];
+    const double x = in_cam[0][i] * inverse_z, y = in_cam[1][i] * inverse_z;
+    const double r2 = x * x + y * y;
+    const double r4 = r2 * r2, r6 = r4 * r2;
+    const double radial = (1.0 + d[0] * r2 + d[1] * r4 + d[4] * r6) / (1.0 + d[5] * r2 + d[6] * r4 + d[7] * r6);
+    const double xy2 = 2.0 * x * y;
+    const double distorted_x = x * radial + d[2] * xy2 + d[3] * (r2 + 2.0 * x * x);
+    const double distorted_y = y * radial + d[2] * (r2 + 2.0 * y * y) + d[3] * xy2;
+    const double column = m.fx * distorted_x + m.cx, row = m.fy * distorted_y + m.cy;
+    const Status in_domain = r2 <= m.max_radius_squared ? 1 : 0;
+    const Status on_image =
+        (column >= -0.5) & (column <= m.width - 0.5) & (row >= -0.5) & (row <= m.height - 0.5) ? 1 : 0;
+    Status s = status[i];
+    s = (s == kOk) & (in_domain == 0) ? Status(Visibility::kOutsideImage) : s;
+    if (kCheckImage) s = (s == kOk) & (on_image == 0) ? Status(Visibility::kOutsideImage) : s;
+    status[i] = s;
+    pixel[0][i] = s == kOk ? column : std::numeric_limits<double>::quiet_NaN();
+    pixel[1][i] = s == kOk ? row : std::numeric_limits<double>::quiet_NaN();
+  }
+}
+
+// RefractiveCamera::AirRayPixels for a chunk.
+template <bool kExact>
+[[gnu::always_inline]] inline void AirPixelsChunk(const BatchModel& m, const double* xyz, int n, double* directions,
+                                                  double* xy, char* in_view) {
+  alignas(64) double p[3][kLanes], direction[3][kLanes], in_cam[3][kLanes], pixel[2][kLanes];
+  alignas(64) Status status[kLanes];
+  Gather(xyz, n, p);
+  AirDirectionsChunk<kExact>(m, p, direction, status);
+  for (int i = 0; i < kLanes; ++i) {
+    for (int row = 0; row < 3; ++row) {
+      in_cam[row][i] = m.rotation[3 * row] * direction[0][i] + m.rotation[3 * row + 1] * direction[1][i] +
+                       m.rotation[3 * row + 2] * direction[2][i];
+    }
+    status[i] = (status[i] == kOk) & (in_cam[2][i] <= 0.0) ? Status(Visibility::kBehindCamera) : status[i];
+  }
+  PinholeLanes</*kCheckImage=*/false>(m, in_cam, pixel, status);
+  for (int i = 0; i < n; ++i) {
+    for (int k = 0; k < 3; ++k) directions[3 * i + k] = direction[k][i];
+    xy[2 * i] = pixel[0][i];
+    xy[2 * i + 1] = pixel[1][i];
+    in_view[i] = status[i] == kOk ? 1 : 0;
+  }
+}
+
 // RefractiveCamera::CheckPath for a chunk: statuses and pixels, xy[2i..2i+1]
 // (NaN where the status is not kOk), of the first n lanes.
 template <bool kExact>
@@ -298,29 +352,8 @@ template <bool kExact>
       status[i] = (status[i] == kOk) & (inside == 0) ? Status(Visibility::kOutsideAperture) : status[i];
     }
   }
-  // PinholeCamera::IsInDistortionDomain, Distort, ProjectNormalized, IsInImage.
-  const double* d = m.distortion;
   alignas(64) double pixel[2][kLanes];
-  for (int i = 0; i < kLanes; ++i) {
-    const double inverse_z = 1.0 / in_cam[2][i];
-    const double x = in_cam[0][i] * inverse_z, y = in_cam[1][i] * inverse_z;
-    const double r2 = x * x + y * y;
-    const double r4 = r2 * r2, r6 = r4 * r2;
-    const double radial = (1.0 + d[0] * r2 + d[1] * r4 + d[4] * r6) / (1.0 + d[5] * r2 + d[6] * r4 + d[7] * r6);
-    const double xy2 = 2.0 * x * y;
-    const double distorted_x = x * radial + d[2] * xy2 + d[3] * (r2 + 2.0 * x * x);
-    const double distorted_y = y * radial + d[2] * (r2 + 2.0 * y * y) + d[3] * xy2;
-    const double column = m.fx * distorted_x + m.cx, row = m.fy * distorted_y + m.cy;
-    const Status in_domain = r2 <= m.max_radius_squared ? 1 : 0;
-    const Status on_image =
-        (column >= -0.5) & (column <= m.width - 0.5) & (row >= -0.5) & (row <= m.height - 0.5) ? 1 : 0;
-    Status s = status[i];
-    s = (s == kOk) & (in_domain == 0) ? Status(Visibility::kOutsideImage) : s;
-    s = (s == kOk) & (on_image == 0) ? Status(Visibility::kOutsideImage) : s;
-    status[i] = s;
-    pixel[0][i] = s == kOk ? column : std::numeric_limits<double>::quiet_NaN();
-    pixel[1][i] = s == kOk ? row : std::numeric_limits<double>::quiet_NaN();
-  }
+  PinholeLanes</*kCheckImage=*/true>(m, in_cam, pixel, status);
   for (int i = 0; i < n; ++i) {
     xy[2 * i] = pixel[0][i];
     xy[2 * i + 1] = pixel[1][i];
@@ -334,6 +367,15 @@ template <bool kExact>
   for (int begin = 0; begin < count; begin += kLanes) {
     const int n = count - begin < kLanes ? count - begin : kLanes;
     ProjectChunk<kExact>(m, xyz + 3 * begin, n, xy + 2 * begin, visibility + begin);
+  }
+}
+
+template <bool kExact>
+[[gnu::always_inline]] inline void AirPixelsAll(const BatchModel& m, const double* xyz, int count, double* directions,
+                                                double* xy, char* in_view) {
+  for (int begin = 0; begin < count; begin += kLanes) {
+    const int n = count - begin < kLanes ? count - begin : kLanes;
+    AirPixelsChunk<kExact>(m, xyz + 3 * begin, n, directions + 3 * begin, xy + 2 * begin, in_view + begin);
   }
 }
 
@@ -405,14 +447,15 @@ BatchModel MakeBatchModel(const RefractiveCamera& camera) {
 }
 
 // One batch call: which kernel, its points xyz[3i..3i+2], and its outputs.
-enum class Kernel { kProject, kAirDirections, kJacobians };
+enum class Kernel { kProject, kAirDirections, kAirPixels, kJacobians };
 struct Batch {
   Kernel kernel;
   const double* xyz;
   int count;
-  double* out;  // pixels (2 per point), directions (3) or Jacobians (6)
+  double* out;             // pixels (2 per point), directions (3) or Jacobians (6)
+  double* pixels;          // kAirPixels (with the directions in out)
   Visibility* visibility;  // kProject
-  char* ok;                // kAirDirections
+  char* ok;                // kAirDirections, kAirPixels
 };
 
 template <bool kExact>
@@ -420,6 +463,9 @@ template <bool kExact>
   switch (batch.kernel) {
     case Kernel::kProject: ProjectAll<kExact>(m, batch.xyz, batch.count, batch.out, batch.visibility); break;
     case Kernel::kAirDirections: AirDirectionsAll<kExact>(m, batch.xyz, batch.count, batch.out, batch.ok); break;
+    case Kernel::kAirPixels:
+      AirPixelsAll<kExact>(m, batch.xyz, batch.count, batch.out, batch.pixels, batch.ok);
+      break;
     case Kernel::kJacobians: JacobiansAll<kExact>(m, batch.xyz, batch.count, batch.out); break;
   }
 }
@@ -463,7 +509,7 @@ void RefractiveCamera::ProjectPoints(const Eigen::Vector3d* points, int count, R
     return;
   }
   Run(*this, method == RefractionMethod::kExact,
-      {Kernel::kProject, points->data(), count, pixels->data(), visibility, nullptr});
+      {Kernel::kProject, points->data(), count, pixels->data(), nullptr, visibility, nullptr});
 }
 
 void RefractiveCamera::AirRayDirections(const Eigen::Vector3d* points, int count, RefractionMethod method,
@@ -473,14 +519,32 @@ void RefractiveCamera::AirRayDirections(const Eigen::Vector3d* points, int count
     return;
   }
   Run(*this, method == RefractionMethod::kExact,
-      {Kernel::kAirDirections, points->data(), count, directions->data(), nullptr, ok});
+      {Kernel::kAirDirections, points->data(), count, directions->data(), nullptr, nullptr, ok});
+}
+
+void RefractiveCamera::AirRayPixels(const Eigen::Vector3d* points, int count, RefractionMethod method,
+                                    Eigen::Vector3d* directions, Eigen::Vector2d* pixels, char* in_view) const {
+  if (method == RefractionMethod::kPaper) {
+    for (int i = 0; i < count; ++i) {
+      pixels[i].setConstant(std::numeric_limits<double>::quiet_NaN());
+      in_view[i] = 0;
+      if (!AirRayDirection(points[i], method, &directions[i])) continue;
+      const Eigen::Vector3d in_cam = rotation_cam_from_world_ * directions[i];
+      if (in_cam.z() <= 0.0 || !pinhole_.IsInDistortionDomain(in_cam.hnormalized())) continue;
+      pixels[i] = pinhole_.ProjectDirection(in_cam);
+      in_view[i] = 1;
+    }
+    return;
+  }
+  Run(*this, method == RefractionMethod::kExact,
+      {Kernel::kAirPixels, points->data(), count, directions->data(), pixels->data(), nullptr, in_view});
 }
 
 void RefractiveCamera::ProjectionJacobians(const Eigen::Vector3d* points, int count, RefractionMethod method,
                                            Eigen::Matrix<double, 2, 3>* jacobians) const {
   FISHMOCAP_CHECK(method != RefractionMethod::kPaper) << "the paper refraction method has no derivative";
   Run(*this, method == RefractionMethod::kExact,
-      {Kernel::kJacobians, points->data(), count, jacobians->data(), nullptr, nullptr});
+      {Kernel::kJacobians, points->data(), count, jacobians->data(), nullptr, nullptr, nullptr});
 }
 
 }  // namespace fishmocap

@@ -144,6 +144,14 @@ class RefractiveCamera {
   void AirRayDirections(const Eigen::Vector3d* points_in_world, int count, RefractionMethod method,
                         Eigen::Vector3d* directions_in_world, char* ok) const;
 
+  // AirRayDirections plus the pixel of each direction, checked only for the
+  // camera's side and the distortion domain (not for the water volume, the
+  // apertures or the image bounds): in_view[i] is 1 and pixels[i] set where
+  // the direction exists, points forward and lies within the domain; 0 and
+  // NaN elsewhere.
+  void AirRayPixels(const Eigen::Vector3d* points_in_world, int count, RefractionMethod method,
+                    Eigen::Vector3d* directions_in_world, Eigen::Vector2d* pixels, char* in_view) const;
+
   // Unit direction, at the point, of the in-water path towards the camera: the
   // refracted viewing direction used to decide which triangles face the camera.
   // For kNone it is the straight direction to the camera centre.

@@ -365,13 +365,15 @@ TEST(RefractiveCamera, ExplicitFailures) {
   EXPECT_EQ(rig.camera.BackProject({959.5, 539.5}, RefractionMethod::kExact, &ray), Visibility::kOk);
 }
 
-// ProjectPoints, AirRayDirections and ProjectionJacobians (SIMD lanes) against
-// Project, AirRayDirection and ProjectionJacobian point by point, over points that reach every status: in and
+// ProjectPoints, AirRayDirections, AirRayPixels and ProjectionJacobians (SIMD
+// lanes) against Project, AirRayDirection, the pinhole and ProjectionJacobian
+// point by point, over points that reach every status: in and
 // out of the water, outside the pane, off the image, behind the camera. The
 // count is not a multiple of any lane count, so partial chunks are covered.
 TEST(RefractiveCamera, BatchProjectionAgreesWithProjectPointByPoint) {
   const PinholeCamera::Distortion rational = {-0.08, 0.02, 0.0005, -0.0003, 0.001, 0.01, -0.002, 0.0005};
   std::map<Visibility, int> seen;
+  int seen_in_view[2] = {0, 0};
   for (CameraKind kind : {CameraKind::kFrontWindow, CameraKind::kSideWindow, CameraKind::kWaterSurface}) {
     for (bool looking_away : {false, true}) {
       const TestRig rig = MakeRig(kind, 0.05, /*with_apertures=*/true, rational);
@@ -393,6 +395,16 @@ TEST(RefractiveCamera, BatchProjectionAgreesWithProjectPointByPoint) {
         std::vector<Eigen::Vector3d> directions(kCount);
         std::vector<char> ok(kCount);
         camera.AirRayDirections(points.data(), kCount, method, directions.data(), ok.data());
+        std::vector<Eigen::Vector3d> ray_directions(kCount);
+        std::vector<Eigen::Vector2d> ray_pixels(kCount);
+        std::vector<char> ray_in_view(kCount);
+        camera.AirRayPixels(points.data(), kCount, method, ray_directions.data(), ray_pixels.data(),
+                            ray_in_view.data());
+        for (int i = 0; i < kCount; ++i) {
+          if (ok[i]) {
+            ASSERT_EQ(ray_directions[i], directions[i]);
+          }
+        }
         double max_difference = 0.0;
         for (int i = 0; i < kCount; ++i) {
           Eigen::Vector2d pixel;
@@ -408,6 +420,18 @@ TEST(RefractiveCamera, BatchProjectionAgreesWithProjectPointByPoint) {
           ASSERT_EQ(ok[i] != 0, camera.AirRayDirection(points[i], method, &direction));
           if (ok[i]) {
             EXPECT_LE((directions[i] - direction).norm(), 1e-12 * direction.norm());
+          }
+          // AirRayPixels: the pinhole pixel of the direction where it points
+          // forward and lies in the distortion domain.
+          const Eigen::Vector3d in_cam = camera.cam_from_world().rotation * direction;
+          const bool in_view =
+              ok[i] && in_cam.z() > 0.0 && camera.pinhole().IsInDistortionDomain(in_cam.hnormalized());
+          ASSERT_EQ(ray_in_view[i] != 0, in_view) << "point " << i;
+          ++seen_in_view[in_view];
+          if (in_view) {
+            EXPECT_LE((ray_pixels[i] - camera.pinhole().ProjectDirection(in_cam)).norm(), 1e-9);
+          } else {
+            EXPECT_TRUE(ray_pixels[i].array().isNaN().all());
           }
         }
         EXPECT_LE(max_difference, 1e-9) << RefractionMethodName(method);
@@ -436,6 +460,8 @@ TEST(RefractiveCamera, BatchProjectionAgreesWithProjectPointByPoint) {
                             Visibility::kOutsideAperture, Visibility::kOutsideImage}) {
     EXPECT_GT(seen[status], 100) << VisibilityName(status);
   }
+  EXPECT_GT(seen_in_view[0], 100);
+  EXPECT_GT(seen_in_view[1], 100);
 }
 
 TEST(RefractiveCamera, RejectsCameraInsideTheGlass) {

@@ -104,8 +104,8 @@ struct ContourWorkspace::Buffers {
   int stamp = 0;                           // increments per extraction
   // Per vertex, step 1: the pixel of the exact air direction (no visibility
   // checks) and the unit in-water direction towards the camera.
-  std::vector<Eigen::Vector3d> vertex_air;  // RefractiveCamera::AirRayDirections
-  std::vector<char> vertex_air_ok;
+  std::vector<Eigen::Vector3d> vertex_air;  // RefractiveCamera::AirRayPixels
+  std::vector<char> vertex_in_view;
   std::vector<Eigen::Vector2d> vertex_pixel;
   std::vector<Eigen::Vector3d> vertex_to_camera;
   std::vector<char> vertex_ok;
@@ -303,7 +303,7 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
   const int num_t = int(triangles_.size());
   if (int(buffers.vertex_pixel.size()) != num_v) {
     buffers.vertex_air.assign(num_v, Eigen::Vector3d::Zero());
-    buffers.vertex_air_ok.assign(num_v, 0);
+    buffers.vertex_in_view.assign(num_v, 0);
     buffers.vertex_pixel.assign(num_v, Eigen::Vector2d::Zero());
     buffers.vertex_to_camera.assign(num_v, Eigen::Vector3d::Zero());
     buffers.vertex_ok.assign(num_v, 0);
@@ -320,26 +320,20 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
   }
   ++buffers.stamp;
   const std::vector<char>& selected = buffers.group_selected;
-  const Eigen::Matrix3d rotation = camera.cam_from_world().rotation.toRotationMatrix();
-  const PinholeCamera& pinhole = camera.pinhole();
 
   // Step 1: per vertex one exact solve for the air direction (all vertices in
   // one batch), giving the pixel of the occluder triangles and the in-water
   // direction towards the camera.
-  camera.AirRayDirections(vertices.data(), num_v, method, buffers.vertex_air.data(), buffers.vertex_air_ok.data());
+  camera.AirRayPixels(vertices.data(), num_v, method, buffers.vertex_air.data(), buffers.vertex_pixel.data(),
+                      buffers.vertex_in_view.data());
   Eigen::Vector2d box_min(1e300, 1e300), box_max(-1e300, -1e300);
   for (int g = 0; g < num_groups(); ++g) {
     if (selected[g] != 1) continue;
     for (int i = groups_[g].vertex_begin; i < groups_[g].vertex_end; ++i) {
       const int v = group_vertices_[i];
       const Eigen::Vector3d& air = buffers.vertex_air[v];
-      buffers.vertex_ok[v] = 0;
-      if (!buffers.vertex_air_ok[v]) continue;
-      const Eigen::Vector3d in_cam = rotation * air;
-      if (in_cam.z() <= 0.0) continue;
-      if (!pinhole.IsInDistortionDomain(in_cam.hnormalized())) continue;
-      buffers.vertex_ok[v] = 1;
-      buffers.vertex_pixel[v] = pinhole.ProjectDirection(in_cam);
+      buffers.vertex_ok[v] = buffers.vertex_in_view[v];
+      if (!buffers.vertex_ok[v]) continue;
       buffers.vertex_to_camera[v] = DirectionToCamera(air.normalized(), camera.interface(), method);
       box_min = box_min.cwiseMin(buffers.vertex_pixel[v]);
       box_max = box_max.cwiseMax(buffers.vertex_pixel[v]);

@@ -8,7 +8,7 @@
 //      the in-water light path from the triangle's centroid towards the camera:
 //      the REFRACTED viewing direction (RefractiveCamera::ViewingDirectionInWater),
 //      or the straight ray for RefractionMethod::kNone. Each vertex gets one
-//      exact solve (RefractiveCamera::AirRayDirections, all vertices in one
+//      exact solve (RefractiveCamera::AirRayPixels, all vertices in one
 //      batch), which gives its pixel
 //      and its in-water direction; a triangle whose normal is clearly away
 //      from perpendicular to the mean of its three vertex directions (by more
