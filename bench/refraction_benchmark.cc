@@ -76,6 +76,23 @@ void BM_ProjectPoints(benchmark::State& state) {
   state.SetLabel(scene.cameras[state.range(0)].name + "/" + RefractionMethodName(method) + "/batch");
 }
 
+// state.range(0): camera index. The analytic Jacobians of ProjectionJacobians
+// for all points in one call (exact model).
+void BM_ProjectionJacobians(benchmark::State& state) {
+  const Scene scene = DefaultScene();
+  const RefractiveCamera camera = scene.MakeRefractiveCamera(static_cast<int>(state.range(0)));
+  const std::vector<Eigen::Vector3d>& points = Points();
+  std::vector<Eigen::Matrix<double, 2, 3>> jacobians(points.size());
+  for (auto _ : state) {
+    camera.ProjectionJacobians(points.data(), int(points.size()), RefractionMethod::kExact, jacobians.data());
+    benchmark::DoNotOptimize(jacobians.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * points.size());
+  state.SetLabel(scene.cameras[state.range(0)].name + "/exact jacobian/batch");
+}
+BENCHMARK(BM_ProjectionJacobians)->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+
 BENCHMARK(BM_ProjectPoints)
     ->ArgsProduct({{0, 1},
                    {static_cast<int>(RefractionMethod::kExact), static_cast<int>(RefractionMethod::kPaper),

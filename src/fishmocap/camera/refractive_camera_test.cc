@@ -226,7 +226,9 @@ TEST_P(RefractionAccuracy, ExactAgreesWithFermatsPrinciple) {
   double max_exact = 0.0, sum_paper = 0.0, max_paper = 0.0, max_angle = 0.0;
   int compared = 0;
   std::vector<Eigen::Vector3d> points, fermat_directions;
-  for (int i = 0; i < num_points; ++i) {
+  // Random points until num_points of them are seen at up to 80 degrees.
+  for (int drawn = 0; compared < num_points; ++drawn) {
+    ASSERT_LT(drawn, 2 * num_points) << "too few points within 80 degrees";
     const Eigen::Vector3d point = RandomPoint(rig, /*max_depth=*/0.3);
     const Eigen::Vector3d fermat = FermatAirDirection(rig, point);
     Eigen::Vector3d exact, paper;
@@ -259,7 +261,6 @@ TEST_P(RefractionAccuracy, ExactAgreesWithFermatsPrinciple) {
   }
   std::printf("[ figures  ] batch exact max %.3g px\n", max_batch);
   EXPECT_LE(max_batch, 1e-6);
-  EXPECT_GT(compared, num_points * 0.9);
   EXPECT_GT(max_angle, 79.0);
 }
 
