@@ -7,6 +7,10 @@ fishmocap_module(NAME camera
 # point may be evaluated speculatively (refractive_batch.cc).
 set_source_files_properties(refractive_batch.cc PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
 if(FISHMOCAP_BUILD_TESTS)
+  # The batch kernels' baseline build, which CPUs with AVX2 would not run.
+  add_test(NAME RefractiveCamera.BatchProjectionBaselineInstructionSet
+           COMMAND refractive_camera_test --gtest_filter=RefractiveCamera.BatchProjectionAgreesWithProjectPointByPoint)
+  set_tests_properties(RefractiveCamera.BatchProjectionBaselineInstructionSet PROPERTIES ENVIRONMENT FISHMOCAP_SIMD=baseline)
   # The Fermat reference of the refraction tests: points per camera kind.
   if(FISHMOCAP_SANITIZE)
     target_compile_definitions(refractive_camera_test PRIVATE FISHMOCAP_FERMAT_POINTS=3000)

@@ -4,7 +4,8 @@
 // The points are processed in chunks of kLanes, as structure-of-arrays data,
 // by loops without data-dependent branches (a lane's outcome is a status
 // value and selects), which the compiler vectorises: SSE2 on every x86-64,
-// and AVX2 with FMA where the CPU has them (chosen once at run time). A lane
+// and AVX2 where the CPU has it (chosen once at run time; the environment
+// variable FISHMOCAP_SIMD=baseline keeps the baseline build). A lane
 // evaluates the same formulas as the per-point functions of
 // refractive_camera.cc, in the same order; the tests compare the two.
 // This file is compiled with -fno-math-errno and -fno-trapping-math
@@ -13,7 +14,9 @@
 // fishmocap enables floating-point traps.
 #include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <limits>
+#include <string>
 
 #include "fishmocap/camera/refractive_camera.h"
 #include "fishmocap/util/check.h"
@@ -483,13 +486,25 @@ template <bool kExact>
 }
 #endif
 
-// Runs the batch with the exact (true) or straight model, with the widest
-// instruction set the CPU has.
+// True when the AVX2 kernels run: the CPU has AVX2 and FISHMOCAP_SIMD is not
+// "baseline". Decided once per process.
+bool UseAvx2() {
+#if defined(__x86_64__) && defined(__GNUC__)
+  static const bool use_avx2 = [] {
+    const char* requested = std::getenv("FISHMOCAP_SIMD");
+    return __builtin_cpu_supports("avx2") && !(requested != nullptr && std::string(requested) == "baseline");
+  }();
+  return use_avx2;
+#else
+  return false;
+#endif
+}
+
+// Runs the batch with the exact (true) or straight model.
 void Run(const RefractiveCamera& camera, bool exact, const Batch& batch) {
   const BatchModel model = MakeBatchModel(camera);
 #if defined(__x86_64__) && defined(__GNUC__)
-  static const bool has_avx2 = __builtin_cpu_supports("avx2");
-  if (has_avx2) {
+  if (UseAvx2()) {
     (exact ? RunAvx2<true> : RunAvx2<false>)(model, batch);
     return;
   }
@@ -498,6 +513,8 @@ void Run(const RefractiveCamera& camera, bool exact, const Batch& batch) {
 }
 
 }  // namespace
+
+const char* RefractiveCamera::BatchInstructionSet() { return UseAvx2() ? "avx2" : "baseline"; }
 
 void RefractiveCamera::ProjectPoints(const Eigen::Vector3d* points, int count, RefractionMethod method,
                                      Eigen::Vector2d* pixels, Visibility* visibility) const {

@@ -139,6 +139,10 @@ class RefractiveCamera {
   bool AirRayDirection(const Eigen::Vector3d& point_in_world, RefractionMethod method,
                        Eigen::Vector3d* direction_in_world) const;
 
+  // The instruction set of the batch functions below in this process: "avx2"
+  // or "baseline" (SSE2 on x86-64; also when FISHMOCAP_SIMD=baseline is set).
+  static const char* BatchInstructionSet();
+
   // AirRayDirection for points[0..count): directions[i], and ok[i] 1 where
   // AirRayDirection returns true (0 elsewhere), as ProjectPoints does for Project.
   void AirRayDirections(const Eigen::Vector3d* points_in_world, int count, RefractionMethod method,

@@ -1,6 +1,7 @@
 #include "fishmocap/camera/refractive_camera.h"
 
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <vector>
 
@@ -372,6 +373,11 @@ TEST(RefractiveCamera, ExplicitFailures) {
 // out of the water, outside the pane, off the image, behind the camera. The
 // count is not a multiple of any lane count, so partial chunks are covered.
 TEST(RefractiveCamera, BatchProjectionAgreesWithProjectPointByPoint) {
+  const char* requested = std::getenv("FISHMOCAP_SIMD");
+  std::printf("[ figures  ] batch instruction set: %s\n", RefractiveCamera::BatchInstructionSet());
+  if (requested != nullptr && std::string(requested) == "baseline") {
+    ASSERT_STREQ(RefractiveCamera::BatchInstructionSet(), "baseline");
+  }
   const PinholeCamera::Distortion rational = {-0.08, 0.02, 0.0005, -0.0003, 0.001, 0.01, -0.002, 0.0005};
   std::map<Visibility, int> seen;
   int seen_in_view[2] = {0, 0};

@@ -38,7 +38,8 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
     }
   }
   out << "Projection of " << kPoints << " random points in the water: how far each model's\n"
-      << "pixel lands from the exact refraction, and how fast it runs.\n\n";
+      << "pixel lands from the exact refraction, and how fast it runs (all points in one\n"
+      << "call; exact and none in SIMD lanes, " << RefractiveCamera::BatchInstructionSet() << ").\n\n";
   out << std::left << std::setw(8) << "camera" << std::setw(8) << "method" << std::right << std::setw(10)
       << "visible" << std::setw(14) << "mean px" << std::setw(14) << "max px" << std::setw(14) << "points/s\n";
   for (int index = 0; index < static_cast<int>(scene.cameras.size()); ++index) {
