@@ -518,6 +518,7 @@ const char* RefractiveCamera::BatchInstructionSet() { return UseAvx2() ? "avx2" 
 
 void RefractiveCamera::ProjectPoints(const Eigen::Vector3d* points, int count, RefractionMethod method,
                                      Eigen::Vector2d* pixels, Visibility* visibility) const {
+  if (count <= 0) return;
   if (method == RefractionMethod::kPaper) {
     for (int i = 0; i < count; ++i) {
       pixels[i].setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -531,6 +532,7 @@ void RefractiveCamera::ProjectPoints(const Eigen::Vector3d* points, int count, R
 
 void RefractiveCamera::AirRayDirections(const Eigen::Vector3d* points, int count, RefractionMethod method,
                                         Eigen::Vector3d* directions, char* ok) const {
+  if (count <= 0) return;
   if (method == RefractionMethod::kPaper) {
     for (int i = 0; i < count; ++i) ok[i] = AirRayDirection(points[i], method, &directions[i]) ? 1 : 0;
     return;
@@ -541,6 +543,7 @@ void RefractiveCamera::AirRayDirections(const Eigen::Vector3d* points, int count
 
 void RefractiveCamera::AirRayPixels(const Eigen::Vector3d* points, int count, RefractionMethod method,
                                     Eigen::Vector3d* directions, Eigen::Vector2d* pixels, char* in_view) const {
+  if (count <= 0) return;
   if (method == RefractionMethod::kPaper) {
     for (int i = 0; i < count; ++i) {
       pixels[i].setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -560,6 +563,7 @@ void RefractiveCamera::AirRayPixels(const Eigen::Vector3d* points, int count, Re
 void RefractiveCamera::ProjectionJacobians(const Eigen::Vector3d* points, int count, RefractionMethod method,
                                            Eigen::Matrix<double, 2, 3>* jacobians) const {
   FISHMOCAP_CHECK(method != RefractionMethod::kPaper) << "the paper refraction method has no derivative";
+  if (count <= 0) return;
   Run(*this, method == RefractionMethod::kExact,
       {Kernel::kJacobians, points->data(), count, jacobians->data(), nullptr, nullptr, nullptr});
 }

@@ -104,7 +104,8 @@ class RefractiveCamera {
   // (NaN elsewhere). The same results as Project point by point (the tests
   // bound the difference by 1e-9 px). kExact and kNone process several points
   // at once in SIMD lanes (refractive_batch.cc); kPaper goes point by point.
-  // points, pixels and visibility must not be null when count > 0.
+  // The arrays of this and the other batch functions may be null when count
+  // is 0.
   void ProjectPoints(const Eigen::Vector3d* points_in_world, int count, RefractionMethod method,
                      Eigen::Vector2d* pixels, Visibility* visibility) const;
 

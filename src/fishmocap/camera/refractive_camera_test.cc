@@ -396,6 +396,10 @@ TEST(RefractiveCamera, BatchProjectionAgreesWithProjectPointByPoint) {
         point = camera.center_in_world() + Eigen::Vector3d(Uniform(-0.6, 0.6), Uniform(-0.6, 0.6), Uniform(-0.6, 0.6));
       }
       for (RefractionMethod method : {RefractionMethod::kExact, RefractionMethod::kNone, RefractionMethod::kPaper}) {
+        // Empty batches touch nothing.
+        camera.ProjectPoints(nullptr, 0, method, nullptr, nullptr);
+        camera.AirRayDirections(nullptr, 0, method, nullptr, nullptr);
+        camera.AirRayPixels(nullptr, 0, method, nullptr, nullptr, nullptr);
         std::vector<Eigen::Vector2d> pixels(kCount);
         std::vector<Visibility> visibility(kCount);
         camera.ProjectPoints(points.data(), kCount, method, pixels.data(), visibility.data());
