@@ -12,8 +12,11 @@ ctest --test-dir "$root/build" --output-on-failure -j"$(nproc)"
 
 if [ "${FISHMOCAP_SKIP_SANITIZERS:-0}" != 1 ]; then
   echo "== sanitizer build (ASan + UBSan) and tests"
+  # -g1 instead of RelWithDebInfo's -g: line tables only, which is all that the
+  # sanitizers' stack traces use (file:line, inlined frames included); full
+  # debug info made the slowest TUs compile about 45 % longer.
   BUILD_DIR="$root/build-sanitize" BUILD_TYPE=RelWithDebInfo "$root/scripts/build.sh" \
-    -DFISHMOCAP_SANITIZE=ON -DFISHMOCAP_BUILD_BENCHMARKS=OFF
+    -DFISHMOCAP_SANITIZE=ON -DFISHMOCAP_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG"
   # The slow client tests (Blender, video tracking) and the unit tests that
   # take over a minute under the sanitizers (they repeat, at full size, code
   # that the other tests run on small inputs) ran in the release stage.
