@@ -5,7 +5,10 @@ fishmocap_module(NAME camera
   TEST_DEPS Ceres::ceres ${OpenCV_LIBS})
 # The batch kernels vectorise only when square roots set no errno and floating
 # point may be evaluated speculatively (refractive_batch.cc).
-set_source_files_properties(refractive_batch.cc PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+# The shared precompiled header was built without these options, so GCC would
+# refuse it here (-Winvalid-pch).
+set_source_files_properties(refractive_batch.cc PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math"
+                            SKIP_PRECOMPILE_HEADERS ON)
 if(FISHMOCAP_BUILD_TESTS)
   # The batch kernels' baseline build, which CPUs with AVX2 would not run.
   add_test(NAME RefractiveCamera.BatchProjectionBaselineInstructionSet
