@@ -2,6 +2,10 @@
 #include <cstdio>
 #include <exception>
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <CLI/CLI.hpp>
 
 #include "fishmocap/cli/commands.h"
@@ -9,6 +13,16 @@
 #include "fishmocap/util/logging.h"
 
 int main(int argc, char** argv) {
+#if defined(__GLIBC__)
+  // Tracking frees and allocates buffers of megabytes every frame (OpenCV's
+  // connected-component scratch, frame copies). By default glibc returns them
+  // to the system and the next frame faults them in again: page faults took
+  // about a fifth of the CPU time of `track` from video (perf), and segmenting
+  // took 8.1-8.9 ms per frame instead of 4.9-5.8. Keep up to 128 MiB of freed
+  // memory per arena for reuse; chunks up to 32 MiB come from the heap.
+  mallopt(M_MMAP_THRESHOLD, 32 << 20);
+  mallopt(M_TRIM_THRESHOLD, 128 << 20);
+#endif
   CLI::App app{"fishmocap: fish motion capture from aquarium video, with refraction synthesis"};
   app.require_subcommand(1);
   bool verbose = false;
