@@ -18,11 +18,6 @@ namespace {
 // next to the shared vertex), and at least this deep, pixels: near-grazing
 // neighbours whose side runs along the edge cover it only by rounding.
 constexpr double kSharedVertexFloorPx = 1e-3;
-// Pre-test of a sample against the occluders at the chord point between its
-// vertex pixels: hidden without projection when deeper inside an occluder
-// than kChordMarginPx + kChordMarginFraction × chord length.
-constexpr double kChordMarginPx = 0.25;
-constexpr double kChordMarginFraction = 0.05;
 // Bisection steps that locate where an edge passes behind another part: the
 // crossing is found to 2^-6 of the sample spacing.
 constexpr int kCrossingBisections = 6;
@@ -51,15 +46,23 @@ struct Run {
 };
 
 // A silhouette edge to sample: `steps` equal steps in the edge parameter, the
-// interior ones at first_sample.. in Buffers::sample_points; the chord between
-// the vertex pixels, its unit direction, and the margin by which the exact
-// pixels may depart from it.
+// interior ones at first_sample.. in Buffers::sample_points, and the unit
+// direction of the chord between its vertex pixels.
 struct SilhouetteEdge {
   int edge;
   int steps;
-  int first_sample;
+  int first_sample;   // in Buffers::sample_points
+  int first_regular = 0;  // in Buffers::regular_visible (steps + 1 entries)
   Eigen::Vector2d chord_direction;
-  double chord_margin;
+};
+
+// Where a silhouette edge passes from a visible regular sample to a hidden
+// one: the bracket in the edge parameter, narrowed by bisection, and the pixel
+// of its visible end.
+struct Crossing {
+  int silhouette;  // in Buffers::silhouette
+  double t_visible, t_hidden;
+  Eigen::Vector2d pixel_visible;
 };
 
 // A possible join of two free run ends.
@@ -109,15 +112,16 @@ struct ContourWorkspace::Buffers {
   std::vector<Eigen::Vector2d> vertex_pixel;
   std::vector<Eigen::Vector3d> vertex_to_camera;
   std::vector<char> vertex_ok;
-  // Per vertex, its pixel from RefractiveCamera::Project and whether the
-  // vertex is on the outer contour, valid when exact_stamp == stamp.
-  std::vector<int> exact_stamp;
-  std::vector<Eigen::Vector2d> exact_pixel;
-  std::vector<char> exact_ok;
+  // Per vertex of a silhouette edge, valid when *_stamp == stamp: the index
+  // of its point in sample_points, and whether it is on the outer contour.
+  std::vector<int> vertex_point_stamp;
+  std::vector<int> vertex_point_index;
+  std::vector<int> vertex_visible_stamp;
+  std::vector<char> vertex_visible;
   // Per triangle: 1 front-facing, 0 back-facing, -1 unknown (a vertex without pixel).
   std::vector<signed char> facing;
   std::vector<ScreenTriangle> screen;   // per triangle
-  std::vector<char> screen_ok;          // per triangle: usable as an occluder
+  std::vector<char> screen_ok;          // per triangle: usable as an occluder (vertex pixels, non-zero area)
   // The occluder grid: cell (x, y) holds cell_items[cell_begin[c] .. cell_begin[c+1]).
   Eigen::Vector2d grid_origin = Eigen::Vector2d::Zero();
   double inverse_cell = 1.0;
@@ -126,10 +130,14 @@ struct ContourWorkspace::Buffers {
   std::vector<int> cell_items;
   // Step 3-5.
   std::vector<SilhouetteEdge> silhouette;
-  std::vector<Eigen::Vector3d> sample_points;  // evenly spaced interior samples of the silhouette edges
-  std::vector<char> sample_skipped;            // chord point deep inside an occluder
+  std::vector<Eigen::Vector3d> sample_points;  // the silhouette edges' vertices and evenly spaced interior samples
   std::vector<Eigen::Vector2d> sample_pixels;  // RefractiveCamera::ProjectPoints of sample_points
   std::vector<Visibility> sample_visibility;
+  std::vector<char> regular_visible;  // per silhouette edge, its steps + 1 regular samples
+  std::vector<Crossing> crossings;
+  std::vector<Eigen::Vector3d> bisection_points;  // per crossing, one bisection step
+  std::vector<Eigen::Vector2d> bisection_pixels;
+  std::vector<Visibility> bisection_visibility;
   std::vector<ContourSample> samples;
   std::vector<Run> runs;
   std::vector<int> link;            // per run end (2 r start, 2 r + 1 end): joined end or -1
@@ -307,9 +315,10 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
     buffers.vertex_pixel.assign(num_v, Eigen::Vector2d::Zero());
     buffers.vertex_to_camera.assign(num_v, Eigen::Vector3d::Zero());
     buffers.vertex_ok.assign(num_v, 0);
-    buffers.exact_stamp.assign(num_v, -1);
-    buffers.exact_pixel.assign(num_v, Eigen::Vector2d::Zero());
-    buffers.exact_ok.assign(num_v, 0);
+    buffers.vertex_point_stamp.assign(num_v, -1);
+    buffers.vertex_point_index.assign(num_v, 0);
+    buffers.vertex_visible_stamp.assign(num_v, -1);
+    buffers.vertex_visible.assign(num_v, 0);
     buffers.vertex_head.assign(num_v, -1);
     buffers.vertex_jacobian_stamp.assign(num_v, -1);
   }
@@ -358,22 +367,22 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
       const Eigen::Vector3d& c = vertices[tri[2]];
       const Eigen::Vector3d normal = (b - a).cross(c - a);
       const double normal_squared = normal.squaredNorm();
-      if (normal_squared == 0.0) continue;
-      const Eigen::Vector3d& d0 = buffers.vertex_to_camera[tri[0]];
-      const Eigen::Vector3d& d1 = buffers.vertex_to_camera[tri[1]];
-      const Eigen::Vector3d& d2 = buffers.vertex_to_camera[tri[2]];
-      const Eigen::Vector3d mean = (d0 + d1 + d2) / 3.0;
-      const double spread_squared =
-          std::max({(d0 - mean).squaredNorm(), (d1 - mean).squaredNorm(), (d2 - mean).squaredNorm()});
-      // |cos(normal, mean)| > 2 spread + 1e-6, squared.
-      const double dot = normal.dot(mean);
-      const double bound = 2.0 * std::sqrt(spread_squared) + 1e-6;
-      if (dot * dot > bound * bound * normal_squared * mean.squaredNorm()) {
-        buffers.facing[t] = dot >= 0.0;
-      } else {
+      if (normal_squared > 0.0) {
+        const Eigen::Vector3d& d0 = buffers.vertex_to_camera[tri[0]];
+        const Eigen::Vector3d& d1 = buffers.vertex_to_camera[tri[1]];
+        const Eigen::Vector3d& d2 = buffers.vertex_to_camera[tri[2]];
+        const Eigen::Vector3d mean = (d0 + d1 + d2) / 3.0;
+        const double spread_squared =
+            std::max({(d0 - mean).squaredNorm(), (d1 - mean).squaredNorm(), (d2 - mean).squaredNorm()});
+        // |cos(normal, mean)| > 2 spread + 1e-6, squared.
+        const double dot = normal.dot(mean);
+        const double bound = 2.0 * std::sqrt(spread_squared) + 1e-6;
         Eigen::Vector3d to_camera;
-        if (camera.ViewingDirectionInWater((a + b + c) / 3.0, method, &to_camera) != Visibility::kOk) continue;
-        buffers.facing[t] = normal.dot(to_camera) >= 0.0;
+        if (dot * dot > bound * bound * normal_squared * mean.squaredNorm()) {
+          buffers.facing[t] = dot >= 0.0;
+        } else if (camera.ViewingDirectionInWater((a + b + c) / 3.0, method, &to_camera) == Visibility::kOk) {
+          buffers.facing[t] = normal.dot(to_camera) >= 0.0;
+        }
       }
       ScreenTriangle& screen = buffers.screen[t];
       for (int k = 0; k < 3; ++k) screen.p[k] = buffers.vertex_pixel[tri[k]];
@@ -481,13 +490,11 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
   const std::vector<char>& selected = buffers.group_selected;
 
   // True when `pixel` lies inside an occluder other than the triangles of
-  // `edge`, by more than `margin` pixels from its sides (0: on a side counts as
-  // inside), and by more than `shared_margin` for a triangle that shares a
-  // vertex with the edge. `at_vertex` (vertex_a, vertex_b or -1) says that the
-  // pixel is that vertex's own: the triangles around it are then left to
-  // covered_by_fan.
-  auto hidden = [&](const Eigen::Vector2d& pixel, const Edge& edge, int at_vertex, double margin,
-                    double shared_margin) {
+  // `edge` (on a side counts as inside), and by more than `shared_margin`
+  // pixels for a triangle that shares a vertex with the edge. `at_vertex`
+  // (vertex_a, vertex_b or -1) says that the pixel is that vertex's own: the
+  // triangles around it are then left to covered_by_fan.
+  auto hidden = [&](const Eigen::Vector2d& pixel, const Edge& edge, int at_vertex, double shared_margin) {
     if (num_cells == 0) return false;
     const Eigen::Vector2d cell_position = (pixel - buffers.grid_origin) * buffers.inverse_cell;
     const int x = int(std::floor(cell_position.x())), y = int(std::floor(cell_position.y()));
@@ -496,13 +503,14 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
     for (int i = buffers.cell_begin[c]; i < buffers.cell_begin[c + 1]; ++i) {
       const int t = buffers.cell_items[i];
       const double depth = buffers.screen[t].Depth(pixel);
-      if (margin > 0.0 ? depth <= margin : depth < 0.0) continue;
-      if (t == edge.triangle_0 || t == edge.triangle_1) continue;
+      if (depth < 0.0 || t == edge.triangle_0 || t == edge.triangle_1) continue;
       const Eigen::Vector3i& tri = triangles_[t];
-      if (at_vertex >= 0 && (tri[0] == at_vertex || tri[1] == at_vertex || tri[2] == at_vertex)) continue;
-      const bool shares_vertex =
-          at_vertex < 0 && (tri[0] == edge.vertex_a || tri[1] == edge.vertex_a || tri[2] == edge.vertex_a ||
-                            tri[0] == edge.vertex_b || tri[1] == edge.vertex_b || tri[2] == edge.vertex_b);
+      if (at_vertex >= 0) {
+        if (tri[0] == at_vertex || tri[1] == at_vertex || tri[2] == at_vertex) continue;
+        return true;
+      }
+      const bool shares_vertex = tri[0] == edge.vertex_a || tri[1] == edge.vertex_a || tri[2] == edge.vertex_a ||
+                                 tri[0] == edge.vertex_b || tri[1] == edge.vertex_b || tri[2] == edge.vertex_b;
       if (shares_vertex && depth <= shared_margin) continue;
       return true;
     }
@@ -540,30 +548,21 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
     return count > 0;
   };
 
-  // Whether vertex v is on the outer contour, and its exact pixel, computed
-  // once per extraction (neither depends on the edge). The occlusion tests
-  // use the pixel of step 1, which is the same exact projection.
-  auto vertex_sample = [&](int v, const Edge& edge, Eigen::Vector2d* pixel) {
-    if (buffers.exact_stamp[v] != stamp) {
-      buffers.exact_stamp[v] = stamp;
-      buffers.exact_ok[v] = !hidden(buffers.vertex_pixel[v], edge, v, /*margin=*/0.0, /*shared_margin=*/0.0) &&
-                            !covered_by_fan(v) &&
-                            camera.Project(vertices[v], method, &buffers.exact_pixel[v]) == Visibility::kOk;
-    }
-    *pixel = buffers.exact_pixel[v];
-    return bool(buffers.exact_ok[v]);
-  };
-
   // Steps 2-4: silhouette edges, their samples, and the runs that stay visible.
-  // First the edges and their evenly spaced interior samples, whose points
-  // are projected in one batch; then per edge the runs.
+  // (a) The silhouette edges; the points of their vertices and evenly spaced
+  //     interior samples, projected in one batch.
   buffers.samples.clear();
   buffers.runs.clear();
   buffers.silhouette.clear();
   buffers.sample_points.clear();
-  buffers.sample_skipped.clear();
+  buffers.crossings.clear();
   contour->num_silhouette_edges = 0;
-  contour->num_projected_samples = 0;
+  auto add_vertex_point = [&](int v) {
+    if (buffers.vertex_point_stamp[v] == stamp) return;
+    buffers.vertex_point_stamp[v] = stamp;
+    buffers.vertex_point_index[v] = int(buffers.sample_points.size());
+    buffers.sample_points.push_back(vertices[v]);
+  };
   for (int g = 0; g < num_groups(); ++g) {
     if (selected[g] != 1) continue;
     for (int e = groups_[g].edge_begin; e < groups_[g].edge_end; ++e) {
@@ -576,11 +575,6 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
       const Eigen::Vector2d& chord_b = buffers.vertex_pixel[edge.vertex_b];
       const double chord = (chord_b - chord_a).norm();
       silhouette.chord_direction = (chord_b - chord_a) / std::max(chord, 1e-300);
-      // The exact pixel of (1 − t)A + tB departs from the chord point
-      // (1 − t)a + tb by the sag of the projected curve and by perspective
-      // along it, both a small fraction of the chord for edges much shorter
-      // than the viewing distance.
-      silhouette.chord_margin = kChordMarginPx + kChordMarginFraction * chord;
       // Equal steps in t give steps in pixels that vary along the edge with
       // perspective; 5% headroom keeps every step below the limit.
       silhouette.steps = std::max(1, int(std::ceil(1.05 * chord / options.max_spacing_px)));
@@ -589,56 +583,117 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
       const Eigen::Vector3d& b = vertices[edge.vertex_b];
       for (int k = 1; k < silhouette.steps; ++k) {
         const double t = double(k) / silhouette.steps;
-        // A point of the chord between the vertex pixels that lies deep
-        // inside an occluder is hidden without projecting it.
-        const bool skipped =
-            hidden((1.0 - t) * chord_a + t * chord_b, edge, -1, silhouette.chord_margin, silhouette.chord_margin);
-        buffers.sample_skipped.push_back(skipped);
         buffers.sample_points.push_back((1.0 - t) * a + t * b);
-        contour->num_projected_samples += !skipped;
       }
+      add_vertex_point(edge.vertex_a);
+      add_vertex_point(edge.vertex_b);
       buffers.silhouette.push_back(silhouette);
     }
   }
-  const int num_interior = int(buffers.sample_points.size());
-  buffers.sample_pixels.resize(num_interior);
-  buffers.sample_visibility.resize(num_interior);
-  camera.ProjectPoints(buffers.sample_points.data(), num_interior, method, buffers.sample_pixels.data(),
+  const int num_points = int(buffers.sample_points.size());
+  buffers.sample_pixels.resize(num_points);
+  buffers.sample_visibility.resize(num_points);
+  camera.ProjectPoints(buffers.sample_points.data(), num_points, method, buffers.sample_pixels.data(),
                        buffers.sample_visibility.data());
+  contour->num_projected_samples = num_points;
 
+  // Whether the sample of `silhouette` at parameter t, with exact pixel
+  // `pixel`, is visible. The sag of the projected curve away from the chord
+  // between the vertex pixels bounds how deep a triangle sharing a vertex with
+  // the edge may cover it without hiding it.
+  auto visible_sample = [&](const SilhouetteEdge& silhouette, double t, const Eigen::Vector2d& pixel) {
+    const Edge& edge = edges_[silhouette.edge];
+    const Eigen::Vector2d chord_point =
+        (1.0 - t) * buffers.vertex_pixel[edge.vertex_a] + t * buffers.vertex_pixel[edge.vertex_b];
+    const double sag = std::abs(Cross(silhouette.chord_direction, pixel - chord_point));
+    return !hidden(pixel, edge, -1, std::max(sag, kSharedVertexFloorPx));
+  };
+  // Whether vertex v is on the outer contour, decided once per extraction (it
+  // does not depend on the edge). The occlusion tests use the pixel of step 1,
+  // which is the same exact projection.
+  auto vertex_visible = [&](int v, const Edge& edge) {
+    if (buffers.vertex_visible_stamp[v] != stamp) {
+      buffers.vertex_visible_stamp[v] = stamp;
+      buffers.vertex_visible[v] = buffers.sample_visibility[buffers.vertex_point_index[v]] == Visibility::kOk &&
+                                  !hidden(buffers.vertex_pixel[v], edge, v, /*shared_margin=*/0.0) &&
+                                  !covered_by_fan(v);
+    }
+    return bool(buffers.vertex_visible[v]);
+  };
+  // The parameter and pixel of regular sample k of `silhouette` (k = 0 and
+  // steps are its vertices).
+  auto regular_t = [](const SilhouetteEdge& silhouette, int k) {
+    return k == silhouette.steps ? 1.0 : double(k) / silhouette.steps;
+  };
+  auto regular_pixel = [&](const SilhouetteEdge& silhouette, int k) -> const Eigen::Vector2d& {
+    const Edge& edge = edges_[silhouette.edge];
+    if (k == 0) return buffers.sample_pixels[buffers.vertex_point_index[edge.vertex_a]];
+    if (k == silhouette.steps) return buffers.sample_pixels[buffers.vertex_point_index[edge.vertex_b]];
+    return buffers.sample_pixels[silhouette.first_sample + k - 1];
+  };
+
+  // (b) The visibility of every regular sample, and a crossing between each
+  //     visible sample and a hidden neighbour.
+  buffers.regular_visible.clear();
+  for (int s = 0; s < int(buffers.silhouette.size()); ++s) {
+    SilhouetteEdge& silhouette = buffers.silhouette[s];
+    const Edge& edge = edges_[silhouette.edge];
+    silhouette.first_regular = int(buffers.regular_visible.size());
+    for (int k = 0; k <= silhouette.steps; ++k) {
+      bool visible;
+      if (k == 0 || k == silhouette.steps) {
+        visible = vertex_visible(k == 0 ? edge.vertex_a : edge.vertex_b, edge);
+      } else {
+        const int index = silhouette.first_sample + k - 1;
+        visible = buffers.sample_visibility[index] == Visibility::kOk &&
+                  visible_sample(silhouette, regular_t(silhouette, k), buffers.sample_pixels[index]);
+      }
+      buffers.regular_visible.push_back(visible);
+      if (k > 0 && visible != bool(buffers.regular_visible[silhouette.first_regular + k - 1])) {
+        const int k_visible = visible ? k : k - 1;
+        const double t_visible = regular_t(silhouette, k_visible);
+        buffers.crossings.push_back(
+            {s, t_visible, regular_t(silhouette, visible ? k - 1 : k), regular_pixel(silhouette, k_visible)});
+      }
+    }
+  }
+
+  // (c) Where an edge passes behind another part of the fish, the visible end
+  //     of the crossing by bisection, all crossings' points of one step in one
+  //     batch.
+  const int num_crossings = int(buffers.crossings.size());
+  buffers.bisection_points.resize(num_crossings);
+  buffers.bisection_pixels.resize(num_crossings);
+  buffers.bisection_visibility.resize(num_crossings);
+  for (int step = 0; step < kCrossingBisections && num_crossings > 0; ++step) {
+    for (int c = 0; c < num_crossings; ++c) {
+      const Crossing& crossing = buffers.crossings[c];
+      const Edge& edge = edges_[buffers.silhouette[crossing.silhouette].edge];
+      const double t = 0.5 * (crossing.t_visible + crossing.t_hidden);
+      buffers.bisection_points[c] = (1.0 - t) * vertices[edge.vertex_a] + t * vertices[edge.vertex_b];
+    }
+    camera.ProjectPoints(buffers.bisection_points.data(), num_crossings, method, buffers.bisection_pixels.data(),
+                         buffers.bisection_visibility.data());
+    contour->num_projected_samples += num_crossings;
+    for (int c = 0; c < num_crossings; ++c) {
+      Crossing& crossing = buffers.crossings[c];
+      const double t = 0.5 * (crossing.t_visible + crossing.t_hidden);
+      const Eigen::Vector2d& pixel = buffers.bisection_pixels[c];
+      if (buffers.bisection_visibility[c] == Visibility::kOk &&
+          visible_sample(buffers.silhouette[crossing.silhouette], t, pixel)) {
+        crossing.t_visible = t;
+        crossing.pixel_visible = pixel;
+      } else {
+        crossing.t_hidden = t;
+      }
+    }
+  }
+
+  // (d) The runs of visible samples along each edge, each with the crossings
+  //     at its ends, in order along the edge.
+  int next_crossing = 0;
   for (const SilhouetteEdge& silhouette : buffers.silhouette) {
     const Edge& edge = edges_[silhouette.edge];
-    const Eigen::Vector3d& a = vertices[edge.vertex_a];
-    const Eigen::Vector3d& b = vertices[edge.vertex_b];
-    const Eigen::Vector2d& chord_a = buffers.vertex_pixel[edge.vertex_a];
-    const Eigen::Vector2d& chord_b = buffers.vertex_pixel[edge.vertex_b];
-    const int steps = silhouette.steps;
-    // Whether the sample with exact pixel `pixel` at chord point
-    // `chord_point` is visible.
-    auto visible_sample = [&](const Eigen::Vector2d& chord_point, const Eigen::Vector2d& pixel) {
-      const double sag = std::abs(Cross(silhouette.chord_direction, pixel - chord_point));
-      return !hidden(pixel, edge, -1, /*margin=*/0.0, std::max(sag, kSharedVertexFloorPx));
-    };
-    // Pixel of parameter t and whether the sample there is visible; the
-    // evenly spaced ones come from the batch.
-    auto sample_at = [&](double t, Eigen::Vector2d* pixel) {
-      if (t == 0.0 || t == 1.0) {
-        return vertex_sample(t == 0.0 ? edge.vertex_a : edge.vertex_b, edge, pixel);
-      }
-      const Eigen::Vector2d chord_point = (1.0 - t) * chord_a + t * chord_b;
-      if (hidden(chord_point, edge, -1, silhouette.chord_margin, silhouette.chord_margin)) return false;
-      ++contour->num_projected_samples;
-      if (camera.Project((1.0 - t) * a + t * b, method, pixel) != Visibility::kOk) return false;
-      return visible_sample(chord_point, *pixel);
-    };
-    auto regular_sample = [&](int k, Eigen::Vector2d* pixel) {
-      if (k == 0 || k == steps) return sample_at(k == 0 ? 0.0 : 1.0, pixel);
-      const int index = silhouette.first_sample + k - 1;
-      if (buffers.sample_skipped[index] || buffers.sample_visibility[index] != Visibility::kOk) return false;
-      *pixel = buffers.sample_pixels[index];
-      const double t = double(k) / steps;
-      return visible_sample((1.0 - t) * chord_a + t * chord_b, *pixel);
-    };
     auto append = [&](double t, const Eigen::Vector2d& pixel) {
       ContourSample sample;
       sample.vertex_a = edge.vertex_a;
@@ -647,52 +702,32 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
       sample.pixel = pixel;
       buffers.samples.push_back(sample);
     };
+    // The crossing sample next to regular parameter t, unless the bisection
+    // found no visible point past it.
+    auto append_crossing = [&](double t) {
+      const Crossing& crossing = buffers.crossings[next_crossing++];
+      if (crossing.t_visible != t) append(crossing.t_visible, crossing.pixel_visible);
+    };
     auto close_run = [&]() {
       Run& run = buffers.runs.back();
       run.end = int(buffers.samples.size());
       run.end_vertex = buffers.samples.back().t == 1.0 ? edge.vertex_b : -1;
     };
-    // The visible end of the crossing between parameters t_visible and
-    // t_hidden, by bisection.
-    auto crossing = [&](double t_visible, double t_hidden, Eigen::Vector2d* pixel_visible) {
-      for (int i = 0; i < kCrossingBisections; ++i) {
-        const double t_middle = 0.5 * (t_visible + t_hidden);
-        Eigen::Vector2d pixel;
-        if (sample_at(t_middle, &pixel)) {
-          t_visible = t_middle;
-          *pixel_visible = pixel;
-        } else {
-          t_hidden = t_middle;
-        }
-      }
-      return t_visible;
-    };
     bool previous_visible = false;
-    double previous_t = 0.0;
-    Eigen::Vector2d previous_pixel;
-    for (int k = 0; k <= steps; ++k) {
-      const double t = k == steps ? 1.0 : double(k) / steps;
-      Eigen::Vector2d pixel;
-      const bool visible = regular_sample(k, &pixel);
+    for (int k = 0; k <= silhouette.steps; ++k) {
+      const double t = regular_t(silhouette, k);
+      const bool visible = buffers.regular_visible[silhouette.first_regular + k];
       if (visible && !previous_visible) {
-        buffers.runs.push_back({int(buffers.samples.size()), 0, t == 0.0 ? edge.vertex_a : -1, -1});
-        if (k > 0) {
-          Eigen::Vector2d pixel_crossing = pixel;
-          const double t_crossing = crossing(t, previous_t, &pixel_crossing);
-          if (t_crossing != t) append(t_crossing, pixel_crossing);
-        }
-        append(t, pixel);
+        buffers.runs.push_back({int(buffers.samples.size()), 0, k == 0 ? edge.vertex_a : -1, -1});
+        if (k > 0) append_crossing(t);
+        append(t, regular_pixel(silhouette, k));
       } else if (visible) {
-        append(t, pixel);
+        append(t, regular_pixel(silhouette, k));
       } else if (previous_visible) {
-        Eigen::Vector2d pixel_crossing = previous_pixel;
-        const double t_crossing = crossing(previous_t, t, &pixel_crossing);
-        if (t_crossing != previous_t) append(t_crossing, pixel_crossing);
+        append_crossing(regular_t(silhouette, k - 1));
         close_run();
       }
       previous_visible = visible;
-      previous_t = t;
-      previous_pixel = pixel;
     }
     if (previous_visible) close_run();
   }

@@ -22,8 +22,8 @@
 //      interpolated and every sample projected exactly, so the samples follow
 //      the curve a straight edge becomes under refraction. Consecutive samples
 //      along an edge are at most ContourOptions::max_spacing_px apart. The
-//      evenly spaced samples of all silhouette edges are projected in one
-//      batch (RefractiveCamera::ProjectPoints).
+//      vertices and evenly spaced samples of all silhouette edges are
+//      projected in one batch (RefractiveCamera::ProjectPoints).
 //   4. Outer contour. A sample is dropped when it lies inside the projection of
 //      a triangle of the selected groups other than the two triangles of its
 //      own edge (triangles are projected as the triangles of their projected
@@ -33,7 +33,8 @@
 //      surface). What remains is the boundary of the union of the projected
 //      triangles: the contour that a binary mask of the fish shows. Where an
 //      edge passes behind another part of the fish, the crossing is located by
-//      bisection and kept as a sample.
+//      bisection and kept as a sample; each bisection step projects the
+//      points of all crossings in one batch.
 //   5. Ordering. Kept runs of samples are chained into polylines: runs that end
 //      at the same mesh vertex join there, and the remaining free ends (the
 //      crossings of step 4) join their nearest free end within
@@ -108,8 +109,9 @@ struct ModelContour {
   int num_params = 0;
   // Statistics of the extraction.
   int num_silhouette_edges = 0;  // of the selected groups, before occlusion
-  // Points between the vertices of silhouette edges projected exactly,
-  // hidden ones included (deeply hidden ones are rejected before projection).
+  // Points of silhouette edges projected exactly, hidden ones included: the
+  // edges' vertices, their evenly spaced samples and the bisection steps at
+  // crossings.
   int num_projected_samples = 0;
 
   // The 2×P Jacobian of sample s (valid while `jacobian` is unchanged).
