@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <utility>
 
 #include <ceres/jet.h>
@@ -28,13 +29,26 @@ using Jet = ceres::Jet<double, kJetLanes>;
 // A triangle of projected vertices, for the point-in-triangle test.
 struct ScreenTriangle {
   Eigen::Vector2d p[3];  // pixels
-  // Side k runs from p[k] to p[k+1]; a pixel q is inward · q − offset pixels
-  // inside it (unit inward normal).
-  Eigen::Vector2d inward[3];
-  double offset[3];
+  // Side k runs from p[k] to p[k+1]; normal_u[k] u + normal_v[k] v − offset[k]
+  // is |side k| times the distance of a pixel (u, v) inside it (the side
+  // turned inwards, not normalised).
+  double normal_u[3], normal_v[3], offset[3];
+  // Bounding box of p, pixels.
+  Eigen::Vector2d low, high;
+  // True when q is inside or on a side.
+  bool Contains(const Eigen::Vector2d& q) const {
+    return normal_u[0] * q.x() + normal_v[0] * q.y() >= offset[0] &&
+           normal_u[1] * q.x() + normal_v[1] * q.y() >= offset[1] &&
+           normal_u[2] * q.x() + normal_v[2] * q.y() >= offset[2];
+  }
   // Smallest distance of q inside the three sides (negative outside), pixels.
   double Depth(const Eigen::Vector2d& q) const {
-    return std::min({inward[0].dot(q) - offset[0], inward[1].dot(q) - offset[1], inward[2].dot(q) - offset[2]});
+    double depth = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 3; ++k) {
+      depth = std::min(depth, (normal_u[k] * q.x() + normal_v[k] * q.y() - offset[k]) /
+                                  std::hypot(normal_u[k], normal_v[k]));
+    }
+    return depth;
   }
 };
 
@@ -128,6 +142,8 @@ struct ContourWorkspace::Buffers {
   int grid_width = 0, grid_height = 0;
   std::vector<int> cell_begin;
   std::vector<int> cell_items;
+  std::vector<int> occluders;                    // triangles with screen_ok, in order
+  std::vector<std::array<int, 4>> cell_ranges;  // per occluder: its cells x0, y0, x1, y1
   // Step 3-5.
   std::vector<SilhouetteEdge> silhouette;
   std::vector<Eigen::Vector3d> sample_points;  // the silhouette edges' vertices and evenly spaced interior samples
@@ -353,7 +369,7 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
   // vertex directions decides when the normal is clearly away from the
   // perpendicular (by twice the spread of the three directions); otherwise
   // the exact direction at the centroid decides.
-  int num_occluders = 0;
+  buffers.occluders.clear();
   double box_area_sum = 0.0;  // of the occluders' pixel boxes, px²
   for (int g = 0; g < num_groups(); ++g) {
     if (selected[g] != 1) continue;
@@ -371,15 +387,21 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
         const Eigen::Vector3d& d0 = buffers.vertex_to_camera[tri[0]];
         const Eigen::Vector3d& d1 = buffers.vertex_to_camera[tri[1]];
         const Eigen::Vector3d& d2 = buffers.vertex_to_camera[tri[2]];
+        const double s0 = normal.dot(d0), s1 = normal.dot(d1), s2 = normal.dot(d2);
+        const double low_dot = std::min({s0, s1, s2}), high_dot = std::max({s0, s1, s2});
+        // The direction at a point of the triangle departs from the
+        // interpolation of the vertex directions by about the square of
+        // their spread; the vertices decide when they agree by more.
         const Eigen::Vector3d mean = (d0 + d1 + d2) / 3.0;
         const double spread_squared =
             std::max({(d0 - mean).squaredNorm(), (d1 - mean).squaredNorm(), (d2 - mean).squaredNorm()});
-        // |cos(normal, mean)| > 2 spread + 1e-6, squared.
-        const double dot = normal.dot(mean);
-        const double bound = 2.0 * std::sqrt(spread_squared) + 1e-6;
+        const double bound = spread_squared + 1e-6;
+        const double clear_squared = bound * bound * normal_squared;
         Eigen::Vector3d to_camera;
-        if (dot * dot > bound * bound * normal_squared * mean.squaredNorm()) {
-          buffers.facing[t] = dot >= 0.0;
+        if (low_dot > 0.0 && low_dot * low_dot > clear_squared) {
+          buffers.facing[t] = 1;
+        } else if (high_dot < 0.0 && high_dot * high_dot > clear_squared) {
+          buffers.facing[t] = 0;
         } else if (camera.ViewingDirectionInWater((a + b + c) / 3.0, method, &to_camera) == Visibility::kOk) {
           buffers.facing[t] = normal.dot(to_camera) >= 0.0;
         }
@@ -390,69 +412,62 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
       if (area == 0.0) continue;
       const double orientation = area > 0.0 ? 1.0 : -1.0;
       for (int k = 0; k < 3; ++k) {
-        const Eigen::Vector2d side = screen.p[(k + 1) % 3] - screen.p[k];
-        screen.inward[k] = (orientation / side.norm()) * Eigen::Vector2d(-side.y(), side.x());
-        screen.offset[k] = screen.inward[k].dot(screen.p[k]);
+        const Eigen::Vector2d& from = screen.p[k];
+        const Eigen::Vector2d& to = screen.p[(k + 1) % 3];
+        screen.normal_u[k] = orientation * (from.y() - to.y());
+        screen.normal_v[k] = orientation * (to.x() - from.x());
+        screen.offset[k] = screen.normal_u[k] * from.x() + screen.normal_v[k] * from.y();
       }
+      screen.low = screen.p[0].cwiseMin(screen.p[1]).cwiseMin(screen.p[2]);
+      screen.high = screen.p[0].cwiseMax(screen.p[1]).cwiseMax(screen.p[2]);
       buffers.screen_ok[t] = 1;
-      ++num_occluders;
-      box_area_sum += (screen.p[0].cwiseMax(screen.p[1]).cwiseMax(screen.p[2]) -
-                       screen.p[0].cwiseMin(screen.p[1]).cwiseMin(screen.p[2]))
-                          .prod();
+      buffers.occluders.push_back(t);
+      box_area_sum += (screen.high - screen.low).prod();
     }
   }
 
   // The occluder grid over the box of the projected vertices: cells of the
   // side of a mean occluder box (at least 1 px), and at most about four cells
   // per occluder.
+  const int num_occluders = int(buffers.occluders.size());
   const Eigen::Vector2d extent = (box_max - box_min).cwiseMax(1.0);
   const double cell = std::max({1.0, std::sqrt(box_area_sum / std::max(1, num_occluders)),
                                 std::sqrt(extent.x() * extent.y() / (4.0 * std::max(1, num_occluders)))});
   buffers.grid_origin = box_min;
   buffers.inverse_cell = 1.0 / cell;
-  buffers.grid_width = num_occluders ? int(extent.x() / cell) + 1 : 0;
-  buffers.grid_height = num_occluders ? int(extent.y() / cell) + 1 : 0;
-  const int num_cells = buffers.grid_width * buffers.grid_height;
+  const int width = buffers.grid_width = num_occluders ? int(extent.x() / cell) + 1 : 0;
+  const int height = buffers.grid_height = num_occluders ? int(extent.y() / cell) + 1 : 0;
+  const int num_cells = width * height;
   buffers.cell_begin.assign(num_cells + 1, 0);
-  auto cell_range = [&](const ScreenTriangle& screen, int* x0, int* y0, int* x1, int* y1) {
-    const Eigen::Vector2d low =
-        (screen.p[0].cwiseMin(screen.p[1]).cwiseMin(screen.p[2]) - buffers.grid_origin) * buffers.inverse_cell;
-    const Eigen::Vector2d high =
-        (screen.p[0].cwiseMax(screen.p[1]).cwiseMax(screen.p[2]) - buffers.grid_origin) * buffers.inverse_cell;
-    *x0 = std::clamp(int(low.x()), 0, buffers.grid_width - 1);
-    *y0 = std::clamp(int(low.y()), 0, buffers.grid_height - 1);
-    *x1 = std::clamp(int(high.x()), 0, buffers.grid_width - 1);
-    *y1 = std::clamp(int(high.y()), 0, buffers.grid_height - 1);
-  };
-  for (int pass = 0; pass < 2 && num_cells > 0; ++pass) {
-    for (int g = 0; g < num_groups(); ++g) {
-      if (selected[g] != 1) continue;
-      for (int t = groups_[g].triangle_begin; t < groups_[g].triangle_end; ++t) {
-        if (!buffers.screen_ok[t]) continue;
-        int x0, y0, x1, y1;
-        cell_range(buffers.screen[t], &x0, &y0, &x1, &y1);
-        for (int y = y0; y <= y1; ++y) {
-          for (int x = x0; x <= x1; ++x) {
-            const int c = y * buffers.grid_width + x;
-            if (pass == 0) {
-              ++buffers.cell_begin[c + 1];
-            } else {
-              buffers.cell_items[buffers.cell_begin[c]++] = t;
-            }
-          }
-        }
-      }
-    }
-    if (pass == 0) {
-      for (int c = 0; c < num_cells; ++c) buffers.cell_begin[c + 1] += buffers.cell_begin[c];
-      buffers.cell_items.resize(buffers.cell_begin[num_cells]);
-    } else {
-      // The fill advanced every begin to the next cell's; shift back.
-      for (int c = num_cells; c > 0; --c) buffers.cell_begin[c] = buffers.cell_begin[c - 1];
-      buffers.cell_begin[0] = 0;
+  buffers.cell_ranges.resize(num_occluders);
+  int* cell_begin = buffers.cell_begin.data();
+  // Count the occluders of each cell, then fill the cells in order.
+  for (int i = 0; i < num_occluders; ++i) {
+    const ScreenTriangle& screen = buffers.screen[buffers.occluders[i]];
+    const Eigen::Vector2d low = (screen.low - box_min) * buffers.inverse_cell;
+    const Eigen::Vector2d high = (screen.high - box_min) * buffers.inverse_cell;
+    std::array<int, 4>& range = buffers.cell_ranges[i];
+    range = {std::clamp(int(low.x()), 0, width - 1), std::clamp(int(low.y()), 0, height - 1),
+             std::clamp(int(high.x()), 0, width - 1), std::clamp(int(high.y()), 0, height - 1)};
+    for (int y = range[1]; y <= range[3]; ++y) {
+      int* row = cell_begin + y * width + 1;
+      for (int x = range[0]; x <= range[2]; ++x) ++row[x];
     }
   }
-
+  for (int c = 0; c < num_cells; ++c) cell_begin[c + 1] += cell_begin[c];
+  buffers.cell_items.resize(cell_begin[num_cells]);
+  int* cell_items = buffers.cell_items.data();
+  for (int i = 0; i < num_occluders; ++i) {
+    const std::array<int, 4> range = buffers.cell_ranges[i];
+    const int t = buffers.occluders[i];
+    for (int y = range[1]; y <= range[3]; ++y) {
+      int* row = cell_begin + y * width;
+      for (int x = range[0]; x <= range[2]; ++x) cell_items[row[x]++] = t;
+    }
+  }
+  // The fill advanced every begin to the next cell's; shift back.
+  for (int c = num_cells; c > 0; --c) cell_begin[c] = cell_begin[c - 1];
+  if (num_cells > 0) cell_begin[0] = 0;
 }
 
 bool ContourExtractor::IsSilhouette(const Edge& edge, const ContourWorkspace& workspace) const {
@@ -502,8 +517,7 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
     const int c = y * buffers.grid_width + x;
     for (int i = buffers.cell_begin[c]; i < buffers.cell_begin[c + 1]; ++i) {
       const int t = buffers.cell_items[i];
-      const double depth = buffers.screen[t].Depth(pixel);
-      if (depth < 0.0 || t == edge.triangle_0 || t == edge.triangle_1) continue;
+      if (t == edge.triangle_0 || t == edge.triangle_1 || !buffers.screen[t].Contains(pixel)) continue;
       const Eigen::Vector3i& tri = triangles_[t];
       if (at_vertex >= 0) {
         if (tri[0] == at_vertex || tri[1] == at_vertex || tri[2] == at_vertex) continue;
@@ -511,7 +525,7 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
       }
       const bool shares_vertex = tri[0] == edge.vertex_a || tri[1] == edge.vertex_a || tri[2] == edge.vertex_a ||
                                  tri[0] == edge.vertex_b || tri[1] == edge.vertex_b || tri[2] == edge.vertex_b;
-      if (shares_vertex && depth <= shared_margin) continue;
+      if (shares_vertex && buffers.screen[t].Depth(pixel) <= shared_margin) continue;
       return true;
     }
     return false;

@@ -22,7 +22,8 @@ using testing::Uniform;
 constexpr double kPi = 3.14159265358979323846;
 
 // A 1920×1080 replica of the reference set-up: a front camera through the front
-// window and a top camera through the water surface (default tank).
+// window and a top camera through the water surface (default tank), and a side
+// camera through the left window.
 Scene TestScene() {
   Scene scene;
   auto add = [&](const std::string& name, const Eigen::Matrix3d& cam_from_world_rotation,
@@ -40,8 +41,11 @@ Scene TestScene() {
   front << 1, 0, 0, 0, 0, -1, 0, 1, 0;
   Eigen::Matrix3d top;
   top << 1, 0, 0, 0, -1, 0, 0, 0, -1;
+  Eigen::Matrix3d side;
+  side << 0, -1, 0, 0, 0, -1, 1, 0, 0;
   add("front", front, {0.13, -0.31, 0.085}, ViewThrough::kFront);
   add("top", top, {0.13, 0.09, 0.60}, ViewThrough::kWaterSurface);
+  add("side", side, {-0.27, 0.09, 0.085}, ViewThrough::kLeft);
   return scene;
 }
 
@@ -302,14 +306,14 @@ TEST(ContourExtractor, UnknownGroupThrows) {
 }
 
 // Symmetric distance between the model contour and the boundary of the
-// supersampled mask, refraction on and off, front and top cameras.
+// supersampled mask, refraction on and off, front, top and side cameras.
 TEST(ContourExtractor, MatchesSupersampledMaskBoundary) {
   const int kPoses = NumPoses();
   ContourWorkspace workspace;
   ModelContour contour;
   for (const SpeciesInfo& species : BuiltInSpecies()) {
   const Fixture fixture(species.name);
-  for (int camera_index = 0; camera_index < 2; ++camera_index) {
+  for (int camera_index = 0; camera_index < int(fixture.scene.cameras.size()); ++camera_index) {
     const RefractiveCamera camera = fixture.scene.MakeRefractiveCamera(camera_index);
     for (RefractionMethod method : {RefractionMethod::kExact, RefractionMethod::kNone}) {
       Accuracy to_mask, to_contour;
@@ -372,7 +376,7 @@ TEST(ContourExtractor, JacobianMatchesCentralDifferences) {
   const Fixture& fixture = TheFixture();
   ContourWorkspace workspace;
   ModelContour contour;
-  for (int camera_index = 0; camera_index < 2; ++camera_index) {
+  for (int camera_index = 0; camera_index < int(fixture.scene.cameras.size()); ++camera_index) {
     const RefractiveCamera camera = fixture.scene.MakeRefractiveCamera(camera_index);
     for (RefractionMethod method : {RefractionMethod::kExact, RefractionMethod::kNone}) {
       ContourOptions options;
