@@ -70,7 +70,7 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--init-cache", args->options.init_database_cache,
                     "File that keeps the initialisation database between runs (rebuilt when it does not match)");
   track->add_option("--threads", args->options.init_database.num_threads,
-                    "Threads that build the initialisation database")
+                    "Threads that build the initialisation database and that evaluate a fit's views in parallel")
       ->capture_default_str();
   track->add_option("-o,--output", args->output, "Output folder")->required();
   track->callback([args, &app] {
@@ -112,6 +112,7 @@ void AddTrackCommand(CLI::App& app) {
                                         : args->loss == "cauchy" ? RobustLoss::kCauchy
                                                                  : RobustLoss::kNone;
     args->options.init_database.yaw_step_deg = args->options.init_database.pitch_step_deg = args->init_step_deg;
+    args->options.fit.num_threads = args->options.init_database.num_threads;
     args->options.quiet = app.get_option("--quiet")->as<bool>();
     const TrackSummary summary = RunTrack(args->options, args->output);
     LogInfo("{} frames: {} ok, {} reinitialised, {} lost, {} without silhouette, {} without input; {} mirror images "

@@ -1,8 +1,12 @@
 #include "fishmocap/fit/contour_residual.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "fishmocap/fit/nearest_neighbour_index.h"
 #include "fishmocap/util/check.h"
@@ -185,8 +189,16 @@ struct ContourResidual::Impl {
   std::vector<ViewObservation> views;
   int num_residuals = 0;
 
-  // Reused per evaluation.
-  ContourWorkspace workspace;
+  // Reused per evaluation. Views are evaluated in parallel (num_threads), each
+  // with buffers of its own.
+  struct ViewBuffers {
+    ContourWorkspace workspace;
+    std::vector<Segment> segments;  // of all fish's contours
+    SegmentGrid grid;
+  };
+  std::vector<std::unique_ptr<ViewBuffers>> view_buffers;  // [view]
+  std::vector<int> first_row;                               // [view]
+  tbb::task_arena arena;
   std::vector<std::vector<double>> fish_params;          // per fish
   std::vector<std::vector<ModelContour>> contours;       // [view][fish]
   std::vector<std::vector<PointMatch>> matches;          // [view][point]
@@ -194,8 +206,6 @@ struct ContourResidual::Impl {
   // [view]: the observed points; null for a view without any, and until the
   // symmetric term or ModelToObservedMedian needs it.
   std::vector<std::unique_ptr<NearestNeighbourIndex>> observed_indices;
-  std::vector<Segment> segments;
-  SegmentGrid grid;
   std::vector<double> model_distances;  // squared, of ModelToObservedMedian
 
   // Builds observed_indices[v] if it is missing and view v has points.
@@ -206,8 +216,11 @@ struct ContourResidual::Impl {
   // the matched fish's block (sign −1: observed to model; +1: model to observed).
   void WriteRow(int v, const PointMatch& match, double sqrt_weight, double sign, int row, double* residuals,
                 double* const* jacobians) const;
-  // The symmetric term of view v (its segments are in `segments`), from `row`
-  // on; returns the next row.
+  // Extracts the contours of view v and writes its rows, from first_row[v]
+  // on; false when no fish has a contour sample there.
+  bool EvaluateView(int v, bool jacobian, double* residuals, double* const* jacobians);
+  // The symmetric term of view v (its segments are in view_buffers[v]), from
+  // `row` on; returns the next row.
   int SymmetricRows(int v, double sqrt_weight, int row, double* residuals, double* const* jacobians);
 
   // Robust loss: returns sign(r)·sqrt(ρ(r²)) and writes its derivative by r.
@@ -241,10 +254,12 @@ struct ContourResidual::Impl {
 };
 
 ContourResidual::ContourResidual(std::vector<FishModelRef> fish, const ComparatorOptions& comparator,
-                                 const ContourOptions& contour, Association association)
+                                 const ContourOptions& contour, Association association, int num_threads)
     : impl_(std::make_unique<Impl>()) {
   comparator.Check();
   contour.Check();
+  FISHMOCAP_CHECK_GE(num_threads, 1) << "contour residual: threads must be >= 1";
+  impl_->arena.initialize(num_threads);
   FISHMOCAP_CHECK(!fish.empty()) << "no fish";
   for (const FishModelRef& f : fish) FISHMOCAP_CHECK(f.rig != nullptr && f.extractor != nullptr) << "null fish model";
   FISHMOCAP_CHECK(comparator.symmetric_weight == 0.0 || association == Association::kPointToSegment)
@@ -270,6 +285,13 @@ void ContourResidual::SetViews(std::vector<ViewObservation> views) {
   m.num_residuals = 0;
   for (const ViewObservation& view : m.views) m.num_residuals += int(view.points.size()) * (symmetric ? 2 : 1);
   m.contours.resize(num_views);
+  m.first_row.resize(num_views);
+  while (m.view_buffers.size() < num_views) m.view_buffers.push_back(std::make_unique<Impl::ViewBuffers>());
+  int row = 0;
+  for (size_t v = 0; v < num_views; ++v) {
+    m.first_row[v] = row;
+    row += int(m.views[v].points.size()) * (symmetric ? 2 : 1);
+  }
   m.matches.resize(num_views);
   m.symmetric_matches.resize(num_views);
   m.observed_indices.resize(num_views);
@@ -327,7 +349,15 @@ void ContourResidual::Impl::WriteRow(int v, const PointMatch& match, double sqrt
   const Impl& m = *this;
   double robust_derivative = 1.0;
   residuals[row] = sqrt_weight * m.Robust(match.residual, &robust_derivative);
-  double* jacobian = jacobians != nullptr ? jacobians[match.fish] : nullptr;
+  if (jacobians == nullptr) return;
+  // The row of every other fish is zero.
+  for (int f = 0; f < int(m.fish.size()); ++f) {
+    if (f != match.fish && jacobians[f] != nullptr) {
+      const int size = m.fish[f].rig->layout().Size();
+      std::fill(jacobians[f] + size_t(row) * size, jacobians[f] + size_t(row + 1) * size, 0.0);
+    }
+  }
+  double* jacobian = jacobians[match.fish];
   if (jacobian == nullptr) return;
   const ModelContour& contour = m.contours[v][match.fish];
   const int num_params = contour.num_params;
@@ -345,21 +375,22 @@ void ContourResidual::Impl::WriteRow(int v, const PointMatch& match, double sqrt
 int ContourResidual::Impl::SymmetricRows(int v, double sqrt_weight, int row, double* residuals,
                                          double* const* jacobians) {
   Impl& m = *this;
+  const std::vector<Segment>& segments = m.view_buffers[v]->segments;
   const std::vector<Eigen::Vector2d>& points = m.views[v].points;
   const int num_slots = int(points.size());
   double total = 0.0;
-  for (const Segment& segment : m.segments) total += (segment.b - segment.a).norm();
+  for (const Segment& segment : segments) total += (segment.b - segment.a).norm();
   size_t segment_index = 0;
-  double segment_start = 0.0;  // arc length at the start of m.segments[segment_index]
+  double segment_start = 0.0;  // arc length at the start of segments[segment_index]
   for (int k = 0; k < num_slots; ++k, ++row) {
     const double arc = (k + 0.5) * total / num_slots;
-    double length = (m.segments[segment_index].b - m.segments[segment_index].a).norm();
-    while (segment_index + 1 < m.segments.size() && segment_start + length < arc) {
+    double length = (segments[segment_index].b - segments[segment_index].a).norm();
+    while (segment_index + 1 < segments.size() && segment_start + length < arc) {
       segment_start += length;
       ++segment_index;
-      length = (m.segments[segment_index].b - m.segments[segment_index].a).norm();
+      length = (segments[segment_index].b - segments[segment_index].a).norm();
     }
-    const Segment& segment = m.segments[segment_index];
+    const Segment& segment = segments[segment_index];
     PointMatch& match = m.symmetric_matches[v][k];
     match.fish = segment.fish;
     match.sample_a = segment.sample_a;
@@ -384,6 +415,57 @@ int ContourResidual::Impl::SymmetricRows(int v, double sqrt_weight, int row, dou
   return row;
 }
 
+bool ContourResidual::Impl::EvaluateView(int v, bool jacobian, double* residuals, double* const* jacobians) {
+  Impl& m = *this;
+  const ViewObservation& view = m.views[v];
+  if (view.points.empty()) return true;
+  ViewBuffers& buffers = *m.view_buffers[v];
+  ContourOptions options = m.contour_options;
+  options.jacobian = jacobian;
+  std::vector<ModelContour>& contours = m.contours[v];
+  buffers.segments.clear();
+  for (int f = 0; f < int(m.fish.size()); ++f) {
+    m.fish[f].extractor->ExtractPosed(*m.fish[f].rig, m.fish_params[f], *view.camera, options, &buffers.workspace,
+                                      &contours[f]);
+    AppendSegments(contours[f], f, &buffers.segments);
+  }
+  const double sqrt_weight = m.comparator.view_weights.empty() ? 1.0 : std::sqrt(m.comparator.view_weights[v]);
+  if (buffers.segments.empty()) return false;  // no sample of any fish
+  if (m.association == Association::kPointToSegment) buffers.grid.Build(buffers.segments, m.comparator.grid_cell_px);
+  int row = m.first_row[v];
+  for (int i = 0; i < int(view.points.size()); ++i, ++row) {
+    const Eigen::Vector2d& q = view.points[i];
+    PointMatch& match = m.matches[v][i];
+    if (m.association == Association::kPointToSegment) {
+      match = MatchOnSegment(buffers.segments[buffers.grid.Nearest(q)], q);
+    } else {
+      // Brute force over every sample of every fish (eq. 7).
+      double best = std::numeric_limits<double>::infinity();
+      for (int f = 0; f < int(m.fish.size()); ++f) {
+        const std::vector<ContourSample>& samples = contours[f].samples;
+        for (int s = 0; s < int(samples.size()); ++s) {
+          const double d = (q - samples[s].pixel).squaredNorm();
+          if (d < best) {
+            best = d;
+            match.fish = f;
+            match.sample_a = match.sample_b = s;
+          }
+        }
+      }
+      const Eigen::Vector2d offset = q - contours[match.fish].samples[match.sample_a].pixel;
+      match.lambda = 0.0;
+      match.distance = offset.norm();
+      match.normal = match.distance > 0.0 ? Eigen::Vector2d(offset / match.distance) : Eigen::Vector2d::UnitX();
+      match.residual = match.distance;
+    }
+    m.WriteRow(v, match, sqrt_weight, -1.0, row, residuals, jacobians);
+  }
+  if (m.comparator.symmetric_weight > 0.0) {
+    m.SymmetricRows(v, sqrt_weight * std::sqrt(m.comparator.symmetric_weight), row, residuals, jacobians);
+  }
+  return true;
+}
+
 bool ContourResidual::Evaluate(const double* const* params, double* residuals, double* const* jacobians) {
   Impl& m = *impl_;
   const int num_fish = int(m.fish.size());
@@ -392,60 +474,25 @@ bool ContourResidual::Evaluate(const double* const* params, double* residuals, d
     for (int f = 0; f < num_fish; ++f) any_jacobian = any_jacobian || jacobians[f] != nullptr;
   }
   if (any_jacobian && m.contour_options.refraction == RefractionMethod::kPaper) return false;
-  ContourOptions options = m.contour_options;
-  options.jacobian = any_jacobian;
   for (int f = 0; f < num_fish; ++f) {
     std::copy(params[f], params[f] + m.fish_params[f].size(), m.fish_params[f].begin());
-    if (jacobians != nullptr && jacobians[f] != nullptr) {
-      std::fill(jacobians[f], jacobians[f] + size_t(m.num_residuals) * m.fish_params[f].size(), 0.0);
-    }
   }
-  int row = 0;
-  for (int v = 0; v < int(m.views.size()); ++v) {
-    const ViewObservation& view = m.views[v];
-    if (view.points.empty()) continue;
-    std::vector<ModelContour>& contours = m.contours[v];
-    m.segments.clear();
-    for (int f = 0; f < num_fish; ++f) {
-      m.fish[f].extractor->ExtractPosed(*m.fish[f].rig, m.fish_params[f], *view.camera, options, &m.workspace,
-                                        &contours[f]);
-      AppendSegments(contours[f], f, &m.segments);
+  const int num_views = int(m.views.size());
+  if (m.arena.max_concurrency() == 1 || num_views < 2) {
+    for (int v = 0; v < num_views; ++v) {
+      if (!m.EvaluateView(v, any_jacobian, residuals, jacobians)) return false;
     }
-    const double sqrt_weight = m.comparator.view_weights.empty() ? 1.0 : std::sqrt(m.comparator.view_weights[v]);
-    if (m.segments.empty()) return false;  // no sample of any fish
-    if (m.association == Association::kPointToSegment) m.grid.Build(m.segments, m.comparator.grid_cell_px);
-    for (int i = 0; i < int(view.points.size()); ++i, ++row) {
-      const Eigen::Vector2d& q = view.points[i];
-      PointMatch& match = m.matches[v][i];
-      if (m.association == Association::kPointToSegment) {
-        match = MatchOnSegment(m.segments[m.grid.Nearest(q)], q);
-      } else {
-        // Brute force over every sample of every fish (eq. 7).
-        double best = std::numeric_limits<double>::infinity();
-        for (int f = 0; f < num_fish; ++f) {
-          const std::vector<ContourSample>& samples = contours[f].samples;
-          for (int s = 0; s < int(samples.size()); ++s) {
-            const double d = (q - samples[s].pixel).squaredNorm();
-            if (d < best) {
-              best = d;
-              match.fish = f;
-              match.sample_a = match.sample_b = s;
-            }
-          }
-        }
-        const Eigen::Vector2d offset = q - contours[match.fish].samples[match.sample_a].pixel;
-        match.lambda = 0.0;
-        match.distance = offset.norm();
-        match.normal = match.distance > 0.0 ? Eigen::Vector2d(offset / match.distance) : Eigen::Vector2d::UnitX();
-        match.residual = match.distance;
-      }
-      m.WriteRow(v, match, sqrt_weight, -1.0, row, residuals, jacobians);
-    }
-    if (m.comparator.symmetric_weight > 0.0) {
-      row = m.SymmetricRows(v, sqrt_weight * std::sqrt(m.comparator.symmetric_weight), row, residuals, jacobians);
-    }
+    return true;
   }
-  return true;
+  // Views write disjoint rows and buffers of their own, so the result does
+  // not depend on the threads.
+  std::atomic<bool> ok{true};
+  m.arena.execute([&] {
+    tbb::parallel_for(0, num_views, [&](int v) {
+      if (!m.EvaluateView(v, any_jacobian, residuals, jacobians)) ok = false;
+    });
+  });
+  return ok;
 }
 
 }  // namespace fishmocap

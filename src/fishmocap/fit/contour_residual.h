@@ -121,10 +121,13 @@ inline size_t MedianSampleStride(size_t num_samples) { return num_samples / 256 
 class ContourResidual {
  public:
   // `contour` selects the camera model and sampling of the model contours;
-  // contour.jacobian is ignored (set per evaluation). Throws fishmocap::Error
-  // for invalid options, null pointers, or view_weights of the wrong size.
+  // contour.jacobian is ignored (set per evaluation). With num_threads > 1 an
+  // evaluation extracts and compares the views in parallel (up to that many
+  // threads; the results do not depend on it). Throws fishmocap::Error for
+  // invalid options, null pointers, num_threads < 1, or view_weights of the
+  // wrong size.
   ContourResidual(std::vector<FishModelRef> fish, const ComparatorOptions& comparator,
-                  const ContourOptions& contour, Association association);
+                  const ContourOptions& contour, Association association, int num_threads = 1);
   ~ContourResidual();
   ContourResidual(const ContourResidual&) = delete;
   ContourResidual& operator=(const ContourResidual&) = delete;

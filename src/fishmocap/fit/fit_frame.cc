@@ -184,7 +184,8 @@ struct FrameFitter::Impl {
       : rig(&rig_in), extractor(&extractor), options(options_in),
         residual({FishModelRef{&rig_in, &extractor}}, options_in.comparator, MakeContourOptions(options_in),
                  options_in.method == FitMethod::kFast ? Association::kPointToSegment
-                                                       : Association::kBruteForcePointToSample),
+                                                       : Association::kBruteForcePointToSample,
+                 options_in.num_threads),
         blocks(1) {
     double low = 0.0, high = 0.0;
     for (const Eigen::Vector3d& p : rig_in.rest_positions()) {
@@ -312,7 +313,6 @@ FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std:
   // by Ceres' projecting Plus. One trial, at the full step, costs no extra
   // evaluation (FastCost caches it for the candidate's cost).
   solver_options.max_num_line_search_step_size_iterations = 1;
-  solver_options.num_threads = m.options.num_threads;
   solver_options.logging_type = ceres::SILENT;
   solver_options.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;

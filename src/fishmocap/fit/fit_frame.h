@@ -78,7 +78,9 @@ struct FitOptions {
   double parameter_tolerance = 1e-5;  // relative step size, > 0
   // Relative step of the central differences of FitMethod::kPaper, > 0.
   double numeric_relative_step = 1e-6;
-  // Threads of the linear algebra, >= 1; results do not depend on it.
+  // Threads of one cost evaluation, >= 1: the views' model contours are
+  // extracted and compared in parallel (ContourResidual); results do not
+  // depend on it.
   int num_threads = 1;
 
   // Comparator: robust loss, per-view weights, grid.

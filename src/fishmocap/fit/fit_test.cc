@@ -282,9 +282,10 @@ double FixedAssociationResidual(const SyntheticFrame& frame, int view, const Eig
 // Checks every 7th row of the residual's Jacobian against central
 // differences of the fixed-association residual; returns the number of
 // entries checked and prints the worst relative error.
-int CheckJacobian(const SyntheticFrame& frame, const ComparatorOptions& comparator, const char* name) {
+int CheckJacobian(const SyntheticFrame& frame, const ComparatorOptions& comparator, const char* name,
+                  int num_threads = 1) {
   ContourResidual residual({FishModelRef{frame.rig.get(), frame.extractor.get()}}, comparator, ContourOptions{},
-                           Association::kPointToSegment);
+                           Association::kPointToSegment, num_threads);
   residual.SetViews(FrameViews(frame));
   // Away from the ground truth, so that residuals are not all near zero.
   std::vector<double> params = frame.params;
@@ -343,6 +344,39 @@ TEST(ContourResidual, SymmetricTermJacobianMatchesCentralDifferences) {
   ComparatorOptions comparator;
   comparator.symmetric_weight = 0.5;
   EXPECT_GT(CheckJacobian(Frame(), comparator, "symmetric residual"), 200);
+}
+
+// The views evaluated in parallel threads: the same Jacobian check, and the
+// same bits as one thread (each view writes only its own rows).
+TEST(ContourResidual, ViewsInParallelThreads) {
+  ComparatorOptions comparator;
+  comparator.symmetric_weight = 0.5;
+  EXPECT_GT(CheckJacobian(Frame(), comparator, "symmetric residual, 2 threads", 2), 200);
+  const SyntheticFrame& frame = Frame();
+  ASSERT_GE(frame.observed.size(), 2u);
+  std::vector<double> params = frame.params;
+  params[PoseLayout::kZ] -= 0.0005;
+  const double* parameter_blocks[] = {params.data()};
+  std::vector<std::vector<double>> residuals(2), jacobians(2);
+  for (int threads = 1; threads <= 2; ++threads) {
+    ContourResidual residual({FishModelRef{frame.rig.get(), frame.extractor.get()}}, comparator, ContourOptions{},
+                             Association::kPointToSegment, threads);
+    residual.SetViews(FrameViews(frame));
+    std::vector<double>& r = residuals[threads - 1];
+    std::vector<double>& j = jacobians[threads - 1];
+    r.assign(residual.num_residuals(), std::numeric_limits<double>::quiet_NaN());
+    j.assign(r.size() * residual.num_params(0), std::numeric_limits<double>::quiet_NaN());
+    double* jacobian_blocks[] = {j.data()};
+    for (int repeat = 0; repeat < 3; ++repeat) ASSERT_TRUE(residual.Evaluate(parameter_blocks, r.data(), jacobian_blocks));
+  }
+  // Every entry written (no NaN left) and equal.
+  for (size_t i = 0; i < residuals[0].size(); ++i) ASSERT_EQ(residuals[0][i], residuals[1][i]) << "row " << i;
+  for (size_t i = 0; i < jacobians[0].size(); ++i) ASSERT_EQ(jacobians[0][i], jacobians[1][i]) << "entry " << i;
+  const auto no_threads = [&] {
+    ContourResidual residual({FishModelRef{frame.rig.get(), frame.extractor.get()}}, comparator, ContourOptions{},
+                             Association::kPointToSegment, 0);
+  };
+  EXPECT_THROW(no_threads(), fishmocap::Error);
 }
 
 TEST(ContourResidual, RobustLossAndViewWeights) {
