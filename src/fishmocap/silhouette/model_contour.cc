@@ -22,6 +22,9 @@ constexpr double kSharedVertexFloorPx = 1e-3;
 // Bisection steps that locate where an edge passes behind another part: the
 // crossing is found to 2^-6 of the sample spacing.
 constexpr int kCrossingBisections = 6;
+// Levels of gap probes between hidden samples: visible pieces down to 2^-3 of
+// the sample spacing are found.
+constexpr int kGapProbeLevels = 3;
 // Forward-mode derivative lanes per skinning pass.
 constexpr int kJetLanes = 4;
 using Jet = ceres::Jet<double, kJetLanes>;
@@ -65,9 +68,33 @@ struct Run {
 struct SilhouetteEdge {
   int edge;
   int steps;
-  int first_sample;   // in Buffers::sample_points
-  int first_regular = 0;  // in Buffers::regular_visible (steps + 1 entries)
+  int first_sample;  // in Buffers::sample_points
+  // Its samples in order along the edge, Buffers::sequence[first_entry ..
+  // first_entry + num_entries): the regular ones and any gap probes.
+  int first_entry = 0, num_entries = 0;
   Eigen::Vector2d chord_direction;
+};
+
+// A sample of a silhouette edge: parameter, exact pixel, and whether it is
+// visible; otherwise the occluder triangle that hides it, or -1 when none is
+// known (no pixel, or the triangles around a vertex).
+struct EdgeEntry {
+  double t = 0.0;
+  Eigen::Vector2d pixel = Eigen::Vector2d::Zero();
+  bool visible = false;
+  int occluder = -1;
+};
+
+// Two hidden samples of a silhouette edge between which a probe is taken.
+struct Gap {
+  int silhouette;  // in Buffers::silhouette
+  EdgeEntry a, b;
+};
+
+// A sample taken between two hidden samples.
+struct Probe {
+  int silhouette;
+  EdgeEntry entry;
 };
 
 // Where a silhouette edge passes from a visible regular sample to a hidden
@@ -132,6 +159,7 @@ struct ContourWorkspace::Buffers {
   std::vector<int> vertex_point_index;
   std::vector<int> vertex_visible_stamp;
   std::vector<char> vertex_visible;
+  std::vector<int> vertex_occluder;
   // Per triangle: 1 front-facing, 0 back-facing, -1 unknown (a vertex without pixel).
   std::vector<signed char> facing;
   std::vector<ScreenTriangle> screen;   // per triangle
@@ -149,9 +177,12 @@ struct ContourWorkspace::Buffers {
   std::vector<Eigen::Vector3d> sample_points;  // the silhouette edges' vertices and evenly spaced interior samples
   std::vector<Eigen::Vector2d> sample_pixels;  // RefractiveCamera::ProjectPoints of sample_points
   std::vector<Visibility> sample_visibility;
-  std::vector<char> regular_visible;  // per silhouette edge, its steps + 1 regular samples
+  std::vector<EdgeEntry> sequence;  // the silhouette edges' samples, edge after edge
+  std::vector<EdgeEntry> merged;    // sequence with the probes, when there are any
+  std::vector<Gap> gaps, next_gaps;
+  std::vector<Probe> probes;
   std::vector<Crossing> crossings;
-  std::vector<Eigen::Vector3d> bisection_points;  // per crossing, one bisection step
+  std::vector<Eigen::Vector3d> bisection_points;  // per gap or crossing, one probe or bisection step
   std::vector<Eigen::Vector2d> bisection_pixels;
   std::vector<Visibility> bisection_visibility;
   std::vector<ContourSample> samples;
@@ -335,6 +366,7 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
     buffers.vertex_point_index.assign(num_v, 0);
     buffers.vertex_visible_stamp.assign(num_v, -1);
     buffers.vertex_visible.assign(num_v, 0);
+    buffers.vertex_occluder.assign(num_v, -1);
     buffers.vertex_head.assign(num_v, -1);
     buffers.vertex_jacobian_stamp.assign(num_v, -1);
   }
@@ -504,16 +536,17 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
   const int num_cells = buffers.grid_width * buffers.grid_height;
   const std::vector<char>& selected = buffers.group_selected;
 
-  // True when `pixel` lies inside an occluder other than the triangles of
-  // `edge` (on a side counts as inside), and by more than `shared_margin`
-  // pixels for a triangle that shares a vertex with the edge. `at_vertex`
-  // (vertex_a, vertex_b or -1) says that the pixel is that vertex's own: the
-  // triangles around it are then left to covered_by_fan.
-  auto hidden = [&](const Eigen::Vector2d& pixel, const Edge& edge, int at_vertex, double shared_margin) {
-    if (num_cells == 0) return false;
+  // The occluder that `pixel` lies inside (on a side counts as inside), or
+  // -1: the triangles of `edge` do not count, nor a triangle that shares a
+  // vertex with the edge unless the pixel is deeper inside it than
+  // `shared_margin` pixels. `at_vertex` (vertex_a, vertex_b or -1) says that
+  // the pixel is that vertex's own: the triangles around it are then left to
+  // covered_by_fan.
+  auto occluder_at = [&](const Eigen::Vector2d& pixel, const Edge& edge, int at_vertex, double shared_margin) {
+    if (num_cells == 0) return -1;
     const Eigen::Vector2d cell_position = (pixel - buffers.grid_origin) * buffers.inverse_cell;
     const int x = int(std::floor(cell_position.x())), y = int(std::floor(cell_position.y()));
-    if (x < 0 || y < 0 || x >= buffers.grid_width || y >= buffers.grid_height) return false;
+    if (x < 0 || y < 0 || x >= buffers.grid_width || y >= buffers.grid_height) return -1;
     const int c = y * buffers.grid_width + x;
     for (int i = buffers.cell_begin[c]; i < buffers.cell_begin[c + 1]; ++i) {
       const int t = buffers.cell_items[i];
@@ -521,14 +554,14 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
       const Eigen::Vector3i& tri = triangles_[t];
       if (at_vertex >= 0) {
         if (tri[0] == at_vertex || tri[1] == at_vertex || tri[2] == at_vertex) continue;
-        return true;
+        return t;
       }
       const bool shares_vertex = tri[0] == edge.vertex_a || tri[1] == edge.vertex_a || tri[2] == edge.vertex_a ||
                                  tri[0] == edge.vertex_b || tri[1] == edge.vertex_b || tri[2] == edge.vertex_b;
       if (shares_vertex && buffers.screen[t].Depth(pixel) <= shared_margin) continue;
-      return true;
+      return t;
     }
-    return false;
+    return -1;
   };
 
   // True when the projected triangles around vertex v cover a whole
@@ -611,70 +644,157 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
                        buffers.sample_visibility.data());
   contour->num_projected_samples = num_points;
 
-  // Whether the sample of `silhouette` at parameter t, with exact pixel
-  // `pixel`, is visible. The sag of the projected curve away from the chord
-  // between the vertex pixels bounds how deep a triangle sharing a vertex with
-  // the edge may cover it without hiding it.
-  auto visible_sample = [&](const SilhouetteEdge& silhouette, double t, const Eigen::Vector2d& pixel) {
+  // The occluder of the sample of `silhouette` at parameter t, with exact
+  // pixel `pixel`, or -1 when it is visible. The sag of the projected curve
+  // away from the chord between the vertex pixels bounds how deep a triangle
+  // sharing a vertex with the edge may cover it without hiding it.
+  auto sample_occluder = [&](const SilhouetteEdge& silhouette, double t, const Eigen::Vector2d& pixel) {
     const Edge& edge = edges_[silhouette.edge];
     const Eigen::Vector2d chord_point =
         (1.0 - t) * buffers.vertex_pixel[edge.vertex_a] + t * buffers.vertex_pixel[edge.vertex_b];
     const double sag = std::abs(Cross(silhouette.chord_direction, pixel - chord_point));
-    return !hidden(pixel, edge, -1, std::max(sag, kSharedVertexFloorPx));
+    return occluder_at(pixel, edge, -1, std::max(sag, kSharedVertexFloorPx));
   };
-  // Whether vertex v is on the outer contour, decided once per extraction (it
-  // does not depend on the edge). The occlusion tests use the pixel of step 1,
-  // which is the same exact projection.
-  auto vertex_visible = [&](int v, const Edge& edge) {
+  // Whether vertex v is on the outer contour (vertex_visible[v]), decided once
+  // per extraction (it does not depend on the edge); returns the occluder that
+  // hides it, -1 when none does (also when the triangles around it do). The
+  // occlusion tests use the pixel of step 1, which is the same exact
+  // projection.
+  auto vertex_occluder = [&](int v, const Edge& edge) {
     if (buffers.vertex_visible_stamp[v] != stamp) {
       buffers.vertex_visible_stamp[v] = stamp;
-      buffers.vertex_visible[v] = buffers.sample_visibility[buffers.vertex_point_index[v]] == Visibility::kOk &&
-                                  !hidden(buffers.vertex_pixel[v], edge, v, /*shared_margin=*/0.0) &&
-                                  !covered_by_fan(v);
+      buffers.vertex_occluder[v] = -1;
+      buffers.vertex_visible[v] = buffers.sample_visibility[buffers.vertex_point_index[v]] == Visibility::kOk;
+      if (buffers.vertex_visible[v]) {
+        buffers.vertex_occluder[v] = occluder_at(buffers.vertex_pixel[v], edge, v, /*shared_margin=*/0.0);
+        buffers.vertex_visible[v] = buffers.vertex_occluder[v] < 0 && !covered_by_fan(v);
+      }
     }
-    return bool(buffers.vertex_visible[v]);
+    return buffers.vertex_occluder[v];
   };
-  // The parameter and pixel of regular sample k of `silhouette` (k = 0 and
-  // steps are its vertices).
-  auto regular_t = [](const SilhouetteEdge& silhouette, int k) {
-    return k == silhouette.steps ? 1.0 : double(k) / silhouette.steps;
-  };
-  auto regular_pixel = [&](const SilhouetteEdge& silhouette, int k) -> const Eigen::Vector2d& {
-    const Edge& edge = edges_[silhouette.edge];
-    if (k == 0) return buffers.sample_pixels[buffers.vertex_point_index[edge.vertex_a]];
-    if (k == silhouette.steps) return buffers.sample_pixels[buffers.vertex_point_index[edge.vertex_b]];
-    return buffers.sample_pixels[silhouette.first_sample + k - 1];
+  // Whether a visible piece of the edge may lie between hidden entries a and
+  // b: not when one occluder holds both pixels (a triangle is convex), nor
+  // when their occluders share a side (neighbours of one surface).
+  const auto may_leave_gap = [&](const EdgeEntry& a, const EdgeEntry& b) {
+    if (a.visible || b.visible || a.occluder < 0 || b.occluder < 0 || a.occluder == b.occluder) return false;
+    if (buffers.screen[a.occluder].Contains(b.pixel) || buffers.screen[b.occluder].Contains(a.pixel)) return false;
+    const Eigen::Vector3i& p = triangles_[a.occluder];
+    const Eigen::Vector3i& q = triangles_[b.occluder];
+    int shared = 0;
+    for (int i = 0; i < 3; ++i) shared += p[i] == q[0] || p[i] == q[1] || p[i] == q[2];
+    return shared < 2;
   };
 
-  // (b) The visibility of every regular sample, and a crossing between each
-  //     visible sample and a hidden neighbour.
-  buffers.regular_visible.clear();
-  for (int s = 0; s < int(buffers.silhouette.size()); ++s) {
-    SilhouetteEdge& silhouette = buffers.silhouette[s];
+  // (b) The visibility of every regular sample, with the occluder that hides
+  //     it (-1: none known).
+  buffers.sequence.clear();
+  for (SilhouetteEdge& silhouette : buffers.silhouette) {
     const Edge& edge = edges_[silhouette.edge];
-    silhouette.first_regular = int(buffers.regular_visible.size());
+    silhouette.first_entry = int(buffers.sequence.size());
     for (int k = 0; k <= silhouette.steps; ++k) {
-      bool visible;
+      EdgeEntry entry;
+      entry.t = k == silhouette.steps ? 1.0 : double(k) / silhouette.steps;
       if (k == 0 || k == silhouette.steps) {
-        visible = vertex_visible(k == 0 ? edge.vertex_a : edge.vertex_b, edge);
+        const int v = k == 0 ? edge.vertex_a : edge.vertex_b;
+        entry.pixel = buffers.sample_pixels[buffers.vertex_point_index[v]];
+        entry.occluder = vertex_occluder(v, edge);
+        entry.visible = buffers.vertex_visible[v];
       } else {
         const int index = silhouette.first_sample + k - 1;
-        visible = buffers.sample_visibility[index] == Visibility::kOk &&
-                  visible_sample(silhouette, regular_t(silhouette, k), buffers.sample_pixels[index]);
+        entry.pixel = buffers.sample_pixels[index];
+        entry.visible = buffers.sample_visibility[index] == Visibility::kOk;
+        if (entry.visible) entry.occluder = sample_occluder(silhouette, entry.t, entry.pixel);
+        entry.visible = entry.visible && entry.occluder < 0;
       }
-      buffers.regular_visible.push_back(visible);
-      if (k > 0 && visible != bool(buffers.regular_visible[silhouette.first_regular + k - 1])) {
-        const int k_visible = visible ? k : k - 1;
-        const double t_visible = regular_t(silhouette, k_visible);
-        buffers.crossings.push_back(
-            {s, t_visible, regular_t(silhouette, visible ? k - 1 : k), regular_pixel(silhouette, k_visible)});
+      buffers.sequence.push_back(entry);
+    }
+    silhouette.num_entries = silhouette.steps + 1;
+  }
+
+  // (c) Gaps: two consecutive hidden samples whose occluders may leave a
+  //     visible piece between them (a notch or hole of the union narrower than
+  //     the sample spacing) get a probe at their midpoint, then between the
+  //     probe and each of them, down to kGapProbeLevels levels; the probes of
+  //     one level are projected in one batch.
+  buffers.gaps.clear();
+  for (int s = 0; s < int(buffers.silhouette.size()); ++s) {
+    const SilhouetteEdge& silhouette = buffers.silhouette[s];
+    for (int k = 1; k <= silhouette.steps; ++k) {
+      const EdgeEntry& a = buffers.sequence[silhouette.first_entry + k - 1];
+      const EdgeEntry& b = buffers.sequence[silhouette.first_entry + k];
+      if (may_leave_gap(a, b)) buffers.gaps.push_back({s, a, b});
+    }
+  }
+  buffers.probes.clear();
+  for (int level = 0; level < kGapProbeLevels && !buffers.gaps.empty(); ++level) {
+    const int num_gaps = int(buffers.gaps.size());
+    buffers.bisection_points.resize(num_gaps);
+    buffers.bisection_pixels.resize(num_gaps);
+    buffers.bisection_visibility.resize(num_gaps);
+    for (int i = 0; i < num_gaps; ++i) {
+      const Gap& gap = buffers.gaps[i];
+      const Edge& edge = edges_[buffers.silhouette[gap.silhouette].edge];
+      const double t = 0.5 * (gap.a.t + gap.b.t);
+      buffers.bisection_points[i] = (1.0 - t) * vertices[edge.vertex_a] + t * vertices[edge.vertex_b];
+    }
+    camera.ProjectPoints(buffers.bisection_points.data(), num_gaps, method, buffers.bisection_pixels.data(),
+                         buffers.bisection_visibility.data());
+    contour->num_projected_samples += num_gaps;
+    buffers.next_gaps.clear();
+    for (int i = 0; i < num_gaps; ++i) {
+      const Gap& gap = buffers.gaps[i];
+      Probe probe;
+      probe.silhouette = gap.silhouette;
+      probe.entry.t = 0.5 * (gap.a.t + gap.b.t);
+      probe.entry.pixel = buffers.bisection_pixels[i];
+      if (buffers.bisection_visibility[i] == Visibility::kOk) {
+        probe.entry.occluder = sample_occluder(buffers.silhouette[gap.silhouette], probe.entry.t, probe.entry.pixel);
+        probe.entry.visible = probe.entry.occluder < 0;
       }
+      buffers.probes.push_back(probe);
+      if (probe.entry.visible) continue;
+      if (may_leave_gap(gap.a, probe.entry)) buffers.next_gaps.push_back({gap.silhouette, gap.a, probe.entry});
+      if (may_leave_gap(probe.entry, gap.b)) buffers.next_gaps.push_back({gap.silhouette, probe.entry, gap.b});
+    }
+    buffers.gaps.assign(buffers.next_gaps.begin(), buffers.next_gaps.end());
+  }
+  // The probes join their edges' sequences, in order of the edge parameter.
+  const std::vector<EdgeEntry>& entries = buffers.probes.empty() ? buffers.sequence : buffers.merged;
+  if (!buffers.probes.empty()) {
+    std::sort(buffers.probes.begin(), buffers.probes.end(), [](const Probe& x, const Probe& y) {
+      return x.silhouette != y.silhouette ? x.silhouette < y.silhouette : x.entry.t < y.entry.t;
+    });
+    buffers.merged.clear();
+    size_t next_probe = 0;
+    for (int s = 0; s < int(buffers.silhouette.size()); ++s) {
+      SilhouetteEdge& silhouette = buffers.silhouette[s];
+      const int first = int(buffers.merged.size());
+      for (int i = 0; i < silhouette.num_entries; ++i) {
+        const EdgeEntry& entry = buffers.sequence[silhouette.first_entry + i];
+        while (next_probe < buffers.probes.size() && buffers.probes[next_probe].silhouette == s &&
+               buffers.probes[next_probe].entry.t < entry.t) {
+          buffers.merged.push_back(buffers.probes[next_probe++].entry);
+        }
+        buffers.merged.push_back(entry);
+      }
+      silhouette.first_entry = first;
+      silhouette.num_entries = int(buffers.merged.size()) - first;
     }
   }
 
-  // (c) Where an edge passes behind another part of the fish, the visible end
-  //     of the crossing by bisection, all crossings' points of one step in one
-  //     batch.
+  // (d) A crossing between each visible sample and a hidden neighbour; where
+  //     the edge passes behind another part of the fish, its visible end by
+  //     bisection, all crossings' points of one step in one batch.
+  for (int s = 0; s < int(buffers.silhouette.size()); ++s) {
+    const SilhouetteEdge& silhouette = buffers.silhouette[s];
+    for (int i = 1; i < silhouette.num_entries; ++i) {
+      const EdgeEntry& previous = entries[silhouette.first_entry + i - 1];
+      const EdgeEntry& entry = entries[silhouette.first_entry + i];
+      if (entry.visible == previous.visible) continue;
+      const EdgeEntry& visible = entry.visible ? entry : previous;
+      buffers.crossings.push_back({s, visible.t, entry.visible ? previous.t : entry.t, visible.pixel});
+    }
+  }
   const int num_crossings = int(buffers.crossings.size());
   buffers.bisection_points.resize(num_crossings);
   buffers.bisection_pixels.resize(num_crossings);
@@ -694,7 +814,7 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
       const double t = 0.5 * (crossing.t_visible + crossing.t_hidden);
       const Eigen::Vector2d& pixel = buffers.bisection_pixels[c];
       if (buffers.bisection_visibility[c] == Visibility::kOk &&
-          visible_sample(buffers.silhouette[crossing.silhouette], t, pixel)) {
+          sample_occluder(buffers.silhouette[crossing.silhouette], t, pixel) < 0) {
         crossing.t_visible = t;
         crossing.pixel_visible = pixel;
       } else {
@@ -703,7 +823,7 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
     }
   }
 
-  // (d) The runs of visible samples along each edge, each with the crossings
+  // (e) The runs of visible samples along each edge, each with the crossings
   //     at its ends, in order along the edge.
   int next_crossing = 0;
   for (const SilhouetteEdge& silhouette : buffers.silhouette) {
@@ -716,8 +836,8 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
       sample.pixel = pixel;
       buffers.samples.push_back(sample);
     };
-    // The crossing sample next to regular parameter t, unless the bisection
-    // found no visible point past it.
+    // The crossing sample next to parameter t, unless the bisection found no
+    // visible point past it.
     auto append_crossing = [&](double t) {
       const Crossing& crossing = buffers.crossings[next_crossing++];
       if (crossing.t_visible != t) append(crossing.t_visible, crossing.pixel_visible);
@@ -727,23 +847,23 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
       run.end = int(buffers.samples.size());
       run.end_vertex = buffers.samples.back().t == 1.0 ? edge.vertex_b : -1;
     };
-    bool previous_visible = false;
-    for (int k = 0; k <= silhouette.steps; ++k) {
-      const double t = regular_t(silhouette, k);
-      const bool visible = buffers.regular_visible[silhouette.first_regular + k];
-      if (visible && !previous_visible) {
-        buffers.runs.push_back({int(buffers.samples.size()), 0, k == 0 ? edge.vertex_a : -1, -1});
-        if (k > 0) append_crossing(t);
-        append(t, regular_pixel(silhouette, k));
-      } else if (visible) {
-        append(t, regular_pixel(silhouette, k));
+    const EdgeEntry* previous = nullptr;
+    for (int i = 0; i < silhouette.num_entries; ++i) {
+      const EdgeEntry& entry = entries[silhouette.first_entry + i];
+      const bool previous_visible = previous != nullptr && previous->visible;
+      if (entry.visible && !previous_visible) {
+        buffers.runs.push_back({int(buffers.samples.size()), 0, entry.t == 0.0 ? edge.vertex_a : -1, -1});
+        if (previous != nullptr) append_crossing(entry.t);
+        append(entry.t, entry.pixel);
+      } else if (entry.visible) {
+        append(entry.t, entry.pixel);
       } else if (previous_visible) {
-        append_crossing(regular_t(silhouette, k - 1));
+        append_crossing(previous->t);
         close_run();
       }
-      previous_visible = visible;
+      previous = &entry;
     }
-    if (previous_visible) close_run();
+    if (previous != nullptr && previous->visible) close_run();
   }
 
   // Step 5: join run ends. End 2 r is the start of run r, 2 r + 1 its end.

@@ -34,7 +34,11 @@
 //      triangles: the contour that a binary mask of the fish shows. Where an
 //      edge passes behind another part of the fish, the crossing is located by
 //      bisection and kept as a sample; each bisection step projects the
-//      points of all crossings in one batch.
+//      points of all crossings in one batch. Between two hidden samples whose
+//      occluders neither hold both samples nor share a side, probes at the
+//      midpoint (three levels deep) find visible pieces shorter than the
+//      sample spacing: a notch or hole of the union, e.g. between a fin's
+//      edge and the body's.
 //   5. Ordering. Kept runs of samples are chained into polylines: runs that end
 //      at the same mesh vertex join there, and the remaining free ends (the
 //      crossings of step 4) join their nearest free end within
