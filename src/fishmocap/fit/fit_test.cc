@@ -193,9 +193,11 @@ double BruteForceModelToObservedMedian(const SyntheticFrame& frame, const std::v
   rig.SkinVertices(skinning.data(), vertices.data());
   ContourWorkspace workspace;
   std::vector<double> distances;
+  ContourOptions options;
+  options.find_narrow_gaps = false;  // as the fits extract it
   for (size_t v = 0; v < frame.cameras.size(); ++v) {
     ModelContour contour;
-    frame.extractor->Extract(frame.cameras[v], vertices, ContourOptions{}, &workspace, &contour);
+    frame.extractor->Extract(frame.cameras[v], vertices, options, &workspace, &contour);
     for (size_t i = 0; i < contour.samples.size(); i += MedianSampleStride(contour.samples.size())) {
       double nearest = std::numeric_limits<double>::infinity();
       for (const Eigen::Vector2d& q : observed[v]) nearest = std::min(nearest, (q - contour.samples[i].pixel).norm());

@@ -717,7 +717,7 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
   //     probe and each of them, down to kGapProbeLevels levels; the probes of
   //     one level are projected in one batch.
   buffers.gaps.clear();
-  for (int s = 0; s < int(buffers.silhouette.size()); ++s) {
+  for (int s = 0; s < int(buffers.silhouette.size()) && options.find_narrow_gaps; ++s) {
     const SilhouetteEdge& silhouette = buffers.silhouette[s];
     for (int k = 1; k <= silhouette.steps; ++k) {
       const EdgeEntry& a = buffers.sequence[silhouette.first_entry + k - 1];

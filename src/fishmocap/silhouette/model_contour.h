@@ -34,7 +34,8 @@
 //      triangles: the contour that a binary mask of the fish shows. Where an
 //      edge passes behind another part of the fish, the crossing is located by
 //      bisection and kept as a sample; each bisection step projects the
-//      points of all crossings in one batch. Between two hidden samples whose
+//      points of all crossings in one batch. With find_narrow_gaps, between
+//      two hidden samples whose
 //      occluders neither hold both samples nor share a side, probes at the
 //      midpoint (three levels deep) find visible pieces shorter than the
 //      sample spacing: a notch or hole of the union, e.g. between a fin's
@@ -75,6 +76,11 @@ struct ContourOptions {
   std::vector<std::string> groups;
   // Also compute d pixel / d pose parameters of every sample (ExtractPosed only).
   bool jacobian = false;
+  // Probe between hidden samples for visible pieces shorter than the sample
+  // spacing (step 4). Off, notches and holes of the union narrower than about
+  // max_spacing_px may be missed; the fits turn it off, since they compare
+  // with segmented silhouettes, whose holes are filled.
+  bool find_narrow_gaps = true;
 
   // Throws fishmocap::Error for max_spacing_px <= 0 or not finite, and for
   // jacobian with RefractionMethod::kPaper.
