@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/background_segm.hpp>
@@ -91,21 +92,65 @@ BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, d
   const double kPairToSigma = kMadToSigma / std::sqrt(2.0);
   std::array<int64_t, 256> pair_histogram{};
   const size_t n = frames.size();
-  std::vector<uint8_t> values(n), pairs(n - 1);
-  std::vector<uint8_t> pixel_pair_median(static_cast<size_t>(width) * height);
-  for (size_t p = 0; p < pixel_pair_median.size(); ++p) {
-    for (size_t f = 0; f < n; ++f) values[f] = frames[f].data[p];
-    for (size_t f = 0; f + 1 < n; ++f) {
-      pairs[f] = static_cast<uint8_t>(std::abs(values[f] - values[f + 1]));
-      ++pair_histogram[pairs[f]];
+  const size_t num_pixels = static_cast<size_t>(width) * height;
+  std::vector<uint8_t> pixel_pair_median(num_pixels);
+  // Blocks of kLanes pixels, sorted per pixel by odd-even transposition (a
+  // sorting network, so the lanes run side by side in SIMD registers): the
+  // median of the values and of the consecutive differences, exactly. Beyond
+  // kNetworkFrames frames (the network grows with their square) each pixel
+  // is selected on its own.
+  constexpr size_t kLanes = 64;
+  constexpr size_t kNetworkFrames = 48;
+  std::vector<uint8_t> values(n * kLanes), pairs((n - 1) * kLanes);
+  using Vector16 = uint8_t __attribute__((vector_size(16)));
+  auto sort_lanes = [](uint8_t* rows, size_t count) {
+    if (count > kNetworkFrames) {
+      std::vector<uint8_t> one(count);
+      for (size_t lane = 0; lane < kLanes; ++lane) {
+        for (size_t i = 0; i < count; ++i) one[i] = rows[i * kLanes + lane];
+        std::nth_element(one.begin(), one.begin() + (count - 1) / 2, one.end());
+        if (count % 2 == 1) {
+          rows[(count / 2) * kLanes + lane] = one[count / 2];
+        } else {  // both middle values: the upper is the smallest above the lower
+          rows[(count / 2 - 1) * kLanes + lane] = one[count / 2 - 1];
+          rows[(count / 2) * kLanes + lane] = *std::min_element(one.begin() + count / 2, one.end());
+        }
+      }
+      return;
     }
-    std::nth_element(values.begin(), values.begin() + n / 2, values.end());
-    model.background.data[p] = values[n / 2];
-    std::nth_element(pairs.begin(), pairs.begin() + (n - 1) / 2, pairs.end());
-    pixel_pair_median[p] = pairs[(n - 1) / 2];
+    for (size_t pass = 0; pass < count; ++pass) {
+      for (size_t i = pass % 2; i + 1 < count; i += 2) {
+        for (size_t lane = 0; lane < kLanes; lane += sizeof(Vector16)) {
+          Vector16 a, b;
+          std::memcpy(&a, rows + i * kLanes + lane, sizeof(a));
+          std::memcpy(&b, rows + (i + 1) * kLanes + lane, sizeof(b));
+          const Vector16 low = a < b ? a : b, high = a < b ? b : a;
+          std::memcpy(rows + i * kLanes + lane, &low, sizeof(low));
+          std::memcpy(rows + (i + 1) * kLanes + lane, &high, sizeof(high));
+        }
+      }
+    }
+  };
+  for (size_t begin = 0; begin < num_pixels; begin += kLanes) {
+    const size_t lanes = std::min(kLanes, num_pixels - begin);
+    for (size_t f = 0; f < n; ++f) {
+      std::copy_n(frames[f].data.data() + begin, lanes, values.data() + f * kLanes);
+      std::fill(values.data() + f * kLanes + lanes, values.data() + (f + 1) * kLanes, uint8_t{0});
+    }
+    for (size_t f = 0; f + 1 < n; ++f) {
+      for (size_t lane = 0; lane < kLanes; ++lane) {
+        const uint8_t a = values[f * kLanes + lane], b = values[(f + 1) * kLanes + lane];
+        pairs[f * kLanes + lane] = static_cast<uint8_t>(std::max(a, b) - std::min(a, b));
+      }
+      for (size_t lane = 0; lane < lanes; ++lane) ++pair_histogram[pairs[f * kLanes + lane]];
+    }
+    sort_lanes(values.data(), n);
+    sort_lanes(pairs.data(), n - 1);
+    std::copy_n(values.data() + (n / 2) * kLanes, lanes, model.background.data.data() + begin);
+    std::copy_n(pairs.data() + ((n - 1) / 2) * kLanes, lanes, pixel_pair_median.data() + begin);
   }
   model.image_noise_sigma = kPairToSigma * InterpolatedMedian(pair_histogram);
-  for (size_t p = 0; p < pixel_pair_median.size(); ++p) {
+  for (size_t p = 0; p < num_pixels; ++p) {
     const double sigma = std::max(kPairToSigma * pixel_pair_median[p], model.image_noise_sigma);
     model.threshold.data[p] = static_cast<uint8_t>(std::clamp(std::ceil(noise_sigmas * sigma), 1.0, 254.0));
   }

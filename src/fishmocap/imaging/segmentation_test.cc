@@ -1,5 +1,6 @@
 #include "fishmocap/imaging/segmentation.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -66,6 +67,37 @@ std::vector<Image8> BackgroundFrames(const std::vector<double>& texture) {
   std::vector<Image8> frames;
   for (int k = 0; k < 9; ++k) frames.push_back(Frame(texture, {40.0 + 30.0 * k, 40.0 + 18.0 * k}, 100 + k));
   return frames;
+}
+
+// The per-pixel medians against sorting each pixel's values on its own, for
+// odd and even frame counts and an image whose size is no multiple of the
+// block of pixels that FromFrames sorts together.
+TEST(Segmentation, BackgroundIsThePerPixelMedian) {
+  std::mt19937_64 random(11);
+  std::uniform_int_distribution<int> gray(0, 255);
+  for (int count : {3, 4, 25, 60, 61}) {  // beyond 48 frames without the sorting network
+    std::vector<Image8> frames(count, Image8(37, 11, 1));
+    for (Image8& frame : frames) {
+      for (uint8_t& value : frame.data) value = static_cast<uint8_t>(gray(random));
+    }
+    const BackgroundModel model = BackgroundModel::FromFrames(frames, 4.0);
+    double largest_pair_sigma = 0.0;
+    for (size_t p = 0; p < frames[0].data.size(); ++p) {
+      std::vector<int> values, pairs;
+      for (int f = 0; f < count; ++f) values.push_back(frames[f].data[p]);
+      for (int f = 0; f + 1 < count; ++f) pairs.push_back(std::abs(values[f] - values[f + 1]));
+      std::sort(values.begin(), values.end());
+      std::sort(pairs.begin(), pairs.end());
+      ASSERT_EQ(model.background.data[p], values[count / 2]) << count << " frames, pixel " << p;
+      // threshold = ceil(4 sigma), sigma = the larger of the pixel's and the image's.
+      const double pixel_sigma = 1.4826 / std::sqrt(2.0) * pairs[(count - 1) / 2];
+      const double sigma = std::max(pixel_sigma, model.image_noise_sigma);
+      ASSERT_EQ(model.threshold.data[p], static_cast<uint8_t>(std::clamp(std::ceil(4.0 * sigma), 1.0, 254.0)))
+          << count << " frames, pixel " << p;
+      largest_pair_sigma = std::max(largest_pair_sigma, pixel_sigma);
+    }
+    EXPECT_GT(largest_pair_sigma, model.image_noise_sigma);  // both branches of the threshold occur
+  }
 }
 
 TEST(Segmentation, NoiseLevelIsEstimatedFromTheBackgroundFrames) {
