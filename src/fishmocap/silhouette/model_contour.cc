@@ -397,10 +397,8 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera,
     }
   }
 
-  // Facing of every selected triangle and its screen triangle. The mean of the
-  // vertex directions decides when the normal is clearly away from the
-  // perpendicular (by twice the spread of the three directions); otherwise
-  // the exact direction at the centroid decides.
+  // Facing of every selected triangle (step 1, see the header) and its screen
+  // triangle.
   buffers.occluders.clear();
   double box_area_sum = 0.0;  // of the occluders' pixel boxes, px²
   for (int g = 0; g < num_groups(); ++g) {
@@ -725,21 +723,27 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
       if (may_leave_gap(a, b)) buffers.gaps.push_back({s, a, b});
     }
   }
+  // Projects, in one batch, the points at parameter t_of(i) on silhouette edge
+  // silhouette_of(i), i < count, into bisection_pixels and _visibility.
+  auto project_edge_points = [&](int count, auto silhouette_of, auto t_of) {
+    buffers.bisection_points.resize(count);
+    buffers.bisection_pixels.resize(count);
+    buffers.bisection_visibility.resize(count);
+    for (int i = 0; i < count; ++i) {
+      const Edge& edge = edges_[buffers.silhouette[silhouette_of(i)].edge];
+      const double t = t_of(i);
+      buffers.bisection_points[i] = (1.0 - t) * vertices[edge.vertex_a] + t * vertices[edge.vertex_b];
+    }
+    camera.ProjectPoints(buffers.bisection_points.data(), count, method, buffers.bisection_pixels.data(),
+                         buffers.bisection_visibility.data());
+    contour->num_projected_samples += count;
+  };
   buffers.probes.clear();
   for (int level = 0; level < kGapProbeLevels && !buffers.gaps.empty(); ++level) {
     const int num_gaps = int(buffers.gaps.size());
-    buffers.bisection_points.resize(num_gaps);
-    buffers.bisection_pixels.resize(num_gaps);
-    buffers.bisection_visibility.resize(num_gaps);
-    for (int i = 0; i < num_gaps; ++i) {
-      const Gap& gap = buffers.gaps[i];
-      const Edge& edge = edges_[buffers.silhouette[gap.silhouette].edge];
-      const double t = 0.5 * (gap.a.t + gap.b.t);
-      buffers.bisection_points[i] = (1.0 - t) * vertices[edge.vertex_a] + t * vertices[edge.vertex_b];
-    }
-    camera.ProjectPoints(buffers.bisection_points.data(), num_gaps, method, buffers.bisection_pixels.data(),
-                         buffers.bisection_visibility.data());
-    contour->num_projected_samples += num_gaps;
+    project_edge_points(
+        num_gaps, [&](int i) { return buffers.gaps[i].silhouette; },
+        [&](int i) { return 0.5 * (buffers.gaps[i].a.t + buffers.gaps[i].b.t); });
     buffers.next_gaps.clear();
     for (int i = 0; i < num_gaps; ++i) {
       const Gap& gap = buffers.gaps[i];
@@ -796,19 +800,10 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
     }
   }
   const int num_crossings = int(buffers.crossings.size());
-  buffers.bisection_points.resize(num_crossings);
-  buffers.bisection_pixels.resize(num_crossings);
-  buffers.bisection_visibility.resize(num_crossings);
   for (int step = 0; step < kCrossingBisections && num_crossings > 0; ++step) {
-    for (int c = 0; c < num_crossings; ++c) {
-      const Crossing& crossing = buffers.crossings[c];
-      const Edge& edge = edges_[buffers.silhouette[crossing.silhouette].edge];
-      const double t = 0.5 * (crossing.t_visible + crossing.t_hidden);
-      buffers.bisection_points[c] = (1.0 - t) * vertices[edge.vertex_a] + t * vertices[edge.vertex_b];
-    }
-    camera.ProjectPoints(buffers.bisection_points.data(), num_crossings, method, buffers.bisection_pixels.data(),
-                         buffers.bisection_visibility.data());
-    contour->num_projected_samples += num_crossings;
+    project_edge_points(
+        num_crossings, [&](int c) { return buffers.crossings[c].silhouette; },
+        [&](int c) { return 0.5 * (buffers.crossings[c].t_visible + buffers.crossings[c].t_hidden); });
     for (int c = 0; c < num_crossings; ++c) {
       Crossing& crossing = buffers.crossings[c];
       const double t = 0.5 * (crossing.t_visible + crossing.t_hidden);

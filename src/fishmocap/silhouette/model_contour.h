@@ -9,11 +9,11 @@
 //      the REFRACTED viewing direction (RefractiveCamera::ViewingDirectionInWater),
 //      or the straight ray for RefractionMethod::kNone. Each vertex gets one
 //      exact solve (RefractiveCamera::AirRayPixels, all vertices in one
-//      batch), which gives its pixel
-//      and its in-water direction; a triangle whose normal is clearly away
-//      from perpendicular to the mean of its three vertex directions (by more
-//      than twice their spread) is decided by that mean, every other one by
-//      ViewingDirectionInWater at its centroid.
+//      batch), which gives its pixel and its in-water direction; a triangle
+//      is decided by its three vertex directions when they all lie on one
+//      side of its plane by more than the square of their spread (the order
+//      by which the direction inside it departs from their interpolation),
+//      every other one by ViewingDirectionInWater at its centroid.
 //   2. Silhouette edges: edges shared by a front-facing and a back-facing
 //      triangle of the same mesh group, plus boundary edges of open groups.
 //      The edge adjacency is built once, in the ContourExtractor constructor.
