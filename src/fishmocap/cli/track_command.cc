@@ -35,7 +35,7 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--background", args->background, "Background model for videos and images: median, mog2 or knn")
       ->capture_default_str();
   track->add_option("--threshold", args->options.segmentation.threshold,
-                    "Foreground threshold, gray levels (0: automatic from the noise)");
+                    "Foreground threshold, 8-bit levels of the largest channel difference (0: automatic from the noise)");
   track->add_option("--empty-frames", args->options.empty_leading_frames,
                     "Learn the background from these leading fish-free frames (0: sample the run)");
   track->add_option("--full-frame-every", args->options.segmentation.full_frame_every,

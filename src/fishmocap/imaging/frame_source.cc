@@ -13,11 +13,13 @@
 namespace fishmocap {
 namespace {
 
-// Copies a gray cv::Mat into an Image8, reusing its buffer when the size fits.
-void CopyGray(const cv::Mat& mat, Image8* gray) {
-  if (gray->width != mat.cols || gray->height != mat.rows || gray->channels != 1) *gray = Image8(mat.cols, mat.rows, 1);
-  cv::Mat wrapped(mat.rows, mat.cols, CV_8UC1, gray->data.data());
-  mat.copyTo(wrapped);
+// Sizes `frame` for width × height × channels (reusing its buffer when the
+// size fits) and returns a cv::Mat over its pixels.
+cv::Mat Fit(int width, int height, int channels, Image8* frame) {
+  if (frame->width != width || frame->height != height || frame->channels != channels) {
+    *frame = Image8(width, height, channels);
+  }
+  return cv::Mat(height, width, CV_8UC(channels), frame->data.data());
 }
 
 class VideoFrameSource : public FrameSource {
@@ -34,19 +36,23 @@ class VideoFrameSource : public FrameSource {
     if (!GrabNext() || !capture_.retrieve(decoded_) || decoded_.empty()) {
       FISHMOCAP_THROW(file.string() << ": the first frame does not decode (unsupported codec?)");
     }
+    if (decoded_.type() != CV_8UC3) FISHMOCAP_THROW(file.string() << ": the decoder does not deliver 8-bit colour");
     width_ = decoded_.cols;
     height_ = decoded_.rows;
+    channels_ = 3;
   }
 
-  FrameInput Read(int index, Image8* gray) override {
+  FrameInput Read(int index, Image8* frame) override {
     FISHMOCAP_CHECK(index >= requested_) << description_ << ": frames must be read in increasing order";
     requested_ = index;
     while (!ended_ && grabbed_index_ < index) GrabNext();
     if (ended_ && grabbed_index_ < index) return FrameInput::kEnded;
     if (grabbed_index_ > index) return FrameInput::kDropped;
-    if (!capture_.retrieve(decoded_) || decoded_.empty()) return FrameInput::kUnreadable;
-    cv::cvtColor(decoded_, gray_, cv::COLOR_BGR2GRAY);
-    CopyGray(gray_, gray);
+    if (!capture_.retrieve(decoded_) || decoded_.empty() || decoded_.type() != CV_8UC3 || decoded_.cols != width_ ||
+        decoded_.rows != height_) {
+      return FrameInput::kUnreadable;
+    }
+    cv::cvtColor(decoded_, Fit(width_, height_, 3, frame), cv::COLOR_BGR2RGB);
     return FrameInput::kOk;
   }
 
@@ -75,7 +81,7 @@ class VideoFrameSource : public FrameSource {
   }
 
   cv::VideoCapture capture_;
-  cv::Mat decoded_, gray_;
+  cv::Mat decoded_;  // BGR, as OpenCV decodes
   int grabbed_index_ = -1;  // index of the frame grabbed last
   int requested_ = 0;
   bool ended_ = false;
@@ -89,26 +95,37 @@ class ImageFolderSource : public FrameSource {
     description_ = "images " + folder.string();
     files_ = ListImageFiles(folder);
     announced_frames_ = static_cast<int>(files_.size());
-    const cv::Mat first = cv::imread(files_.front().string(), cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
+    const cv::Mat first = cv::imread(files_.front().string(), cv::IMREAD_UNCHANGED);
     if (first.empty()) FISHMOCAP_THROW(files_.front().string() << ": not a readable image");
     width_ = first.cols;
     height_ = first.rows;
+    channels_ = first.channels() >= 3 ? 3 : 1;
     if (first.depth() == CV_16U) {
       double maximum = 0.0;
-      cv::minMaxLoc(first, nullptr, &maximum);
+      cv::minMaxLoc(first.reshape(1), nullptr, &maximum);
       int bits = 8;
       while (bits < 16 && maximum >= (1 << bits)) ++bits;
       scale_16_bit_ = 255.0 / ((1 << bits) - 1);
     }
   }
 
-  FrameInput Read(int index, Image8* gray) override {
+  FrameInput Read(int index, Image8* frame) override {
     if (index < 0 || index >= static_cast<int>(files_.size())) return FrameInput::kEnded;
-    cv::Mat loaded = cv::imread(files_[index].string(), cv::IMREAD_GRAYSCALE | cv::IMREAD_ANYDEPTH);
+    cv::Mat loaded = cv::imread(files_[index].string(), cv::IMREAD_UNCHANGED);
     if (loaded.empty() || loaded.cols != width_ || loaded.rows != height_) return FrameInput::kUnreadable;
     if (loaded.depth() == CV_16U) loaded.convertTo(loaded, CV_8U, scale_16_bit_);
     if (loaded.depth() != CV_8U) return FrameInput::kUnreadable;
-    CopyGray(loaded, gray);
+    if (loaded.channels() == 2) cv::extractChannel(loaded, loaded, 0);  // gray and alpha
+    cv::Mat pixels = Fit(width_, height_, channels_, frame);
+    switch (loaded.channels() * 10 + channels_) {
+      case 11: loaded.copyTo(pixels); break;
+      case 13: cv::cvtColor(loaded, pixels, cv::COLOR_GRAY2RGB); break;
+      case 31: cv::cvtColor(loaded, pixels, cv::COLOR_BGR2GRAY); break;
+      case 33: cv::cvtColor(loaded, pixels, cv::COLOR_BGR2RGB); break;
+      case 41: cv::cvtColor(loaded, pixels, cv::COLOR_BGRA2GRAY); break;
+      case 43: cv::cvtColor(loaded, pixels, cv::COLOR_BGRA2RGB); break;
+      default: return FrameInput::kUnreadable;
+    }
     return FrameInput::kOk;
   }
 

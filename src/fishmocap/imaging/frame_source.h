@@ -1,6 +1,7 @@
-// One camera's recording as a sequence of 8-bit gray frames: a video file
-// (anything FFmpeg decodes: mp4, avi, mkv, mov; H.264, MJPEG, raw) or a
-// folder of images (PNG, TIFF, JPEG, PGM; 8 or 16 bit).
+// One camera's recording as a sequence of 8-bit frames, in colour (RGB) or
+// gray as recorded: a video file (anything FFmpeg decodes: mp4, avi, mkv,
+// mov; H.264, MJPEG, raw) or a folder of images (PNG, TIFF, JPEG, PGM; 8 or
+// 16 bit).
 //
 // Frame indices count from the start of the recording. A video's frames are
 // placed by their timestamps, so a frame the recorder dropped is reported as
@@ -54,13 +55,19 @@ class FrameSource {
   // "video FILE" or "images FOLDER", for messages.
   const std::string& description() const { return description_; }
 
-  // Reads frame `index` as gray (luma). Indices must not decrease between
-  // calls; skipped indices are decoded and discarded. Problems are returned
-  // (and reading goes on at the next index), never thrown.
-  virtual FrameInput Read(int index, Image8* gray) = 0;
+  // 3 (RGB) or 1 (gray): videos are decoded in colour; an image folder has
+  // the channels of its first image (gray or colour; alpha is dropped), and
+  // later images are converted to them.
+  int channels() const { return channels_; }
+
+  // Reads frame `index` into `frame` (width × height × channels(); its buffer
+  // is reused when the size fits). Indices must not decrease between calls;
+  // skipped indices are decoded and discarded. Problems are returned (and
+  // reading goes on at the next index), never thrown.
+  virtual FrameInput Read(int index, Image8* frame) = 0;
 
  protected:
-  int width_ = 0, height_ = 0;
+  int width_ = 0, height_ = 0, channels_ = 3;
   int announced_frames_ = 0;
   double frames_per_second_ = 0.0;
   std::string description_;

@@ -16,24 +16,32 @@ namespace {
 
 constexpr int kWidth = 160, kHeight = 96;
 
-// Frame n has mean gray level 20 + 8 n, so that a decoded frame tells its own
+// Frame n has mean level 20 + 8 n, so that a decoded frame tells its own
 // index despite compression, plus a zero-mean pattern of its own, so that
-// every frame takes a similar share of the file.
+// every frame takes a similar share of the file. Red is kTint above the mean
+// and blue kTint below, so that the channel order shows.
+constexpr int kTint = 12;
 Image8 NumberedFrame(int n) {
   Image8 frame(kWidth, kHeight, 3);
   for (int v = 0; v < kHeight; ++v) {
     for (int u = 0; u < kWidth; ++u) {
       const int pattern = ((u / 4 + v / 4 + n) % 2) ? 6 : -6;
-      for (int c = 0; c < 3; ++c) frame.At(u, v, c) = static_cast<uint8_t>(20 + 8 * n + pattern);
+      for (int c = 0; c < 3; ++c) frame.At(u, v, c) = static_cast<uint8_t>(20 + 8 * n + pattern + kTint * (1 - c));
     }
   }
   return frame;
 }
 
-int IndexOf(const Image8& gray) {
+int IndexOf(const Image8& frame) {
   double sum = 0;
-  for (uint8_t value : gray.data) sum += value;
-  return static_cast<int>(std::lround((sum / gray.data.size() - 20.0) / 8.0));
+  for (uint8_t value : frame.data) sum += value;
+  return static_cast<int>(std::lround((sum / frame.data.size() - 20.0) / 8.0));
+}
+
+double ChannelMean(const Image8& frame, int channel) {
+  double sum = 0;
+  for (size_t i = channel; i < frame.data.size(); i += frame.channels) sum += frame.data[i];
+  return sum / (frame.data.size() / frame.channels);
 }
 
 std::filesystem::path WriteNumberedVideo(const std::filesystem::path& path, int frames) {
@@ -57,14 +65,15 @@ TEST_F(FrameSourceTest, VideoFramesKeepTheirIndicesAndSize) {
   EXPECT_EQ(source->height(), kHeight);
   EXPECT_NEAR(source->frames_per_second(), 57.0, 1e-6);
   EXPECT_EQ(source->announced_frames(), 20);
-  Image8 gray;
+  Image8 frame;
   for (int n : {0, 1, 2, 5, 11, 19}) {  // skipping frames decodes and discards them
-    ASSERT_EQ(source->Read(n, &gray), FrameInput::kOk) << n;
-    EXPECT_EQ(gray.channels, 1);
-    EXPECT_EQ(IndexOf(gray), n);
+    ASSERT_EQ(source->Read(n, &frame), FrameInput::kOk) << n;
+    EXPECT_EQ(frame.channels, 3);
+    EXPECT_EQ(IndexOf(frame), n);
+    EXPECT_NEAR(ChannelMean(frame, 0) - ChannelMean(frame, 2), 2 * kTint, 4.0) << "RGB order, frame " << n;
   }
-  EXPECT_EQ(source->Read(20, &gray), FrameInput::kEnded);
-  EXPECT_THROW(source->Read(3, &gray), Error);  // indices must not decrease
+  EXPECT_EQ(source->Read(20, &frame), FrameInput::kEnded);
+  EXPECT_THROW(source->Read(3, &frame), Error);  // indices must not decrease
 }
 
 TEST_F(FrameSourceTest, DroppedFramesAreFoundFromTimestamps) {
@@ -76,14 +85,14 @@ TEST_F(FrameSourceTest, DroppedFramesAreFoundFromTimestamps) {
                 (dir_ / "dropped.mp4").string()),
             0);
   const auto source = FrameSource::OpenVideo(dir_ / "dropped.mp4");
-  Image8 gray;
+  Image8 frame;
   for (int n = 0; n < 20; ++n) {
-    const FrameInput input = source->Read(n, &gray);
+    const FrameInput input = source->Read(n, &frame);
     if (n == 5 || n == 6) {
       EXPECT_EQ(input, FrameInput::kDropped) << n;
     } else {
       ASSERT_EQ(input, FrameInput::kOk) << n;
-      EXPECT_EQ(IndexOf(gray), n);
+      EXPECT_EQ(IndexOf(frame), n);
     }
   }
 }
@@ -96,12 +105,12 @@ TEST_F(FrameSourceTest, TruncatedVideoDeliversWhatIsReadableThenEnds) {
   std::filesystem::copy_file(dir_ / "full.mkv", dir_ / "cut.mkv");
   std::filesystem::resize_file(dir_ / "cut.mkv", size / 2);
   const auto source = FrameSource::OpenVideo(dir_ / "cut.mkv");
-  Image8 gray;
+  Image8 frame;
   int readable = 0;
   for (int n = 0; n < 40; ++n) {
-    const FrameInput input = source->Read(n, &gray);
+    const FrameInput input = source->Read(n, &frame);
     if (input == FrameInput::kOk) {
-      EXPECT_EQ(IndexOf(gray), n);
+      EXPECT_EQ(IndexOf(frame), n);
       ++readable;
     } else {
       EXPECT_EQ(input, FrameInput::kEnded) << n;
@@ -130,16 +139,53 @@ TEST_F(FrameSourceTest, ImageFoldersScale16BitDataByItsRangeAndSkipUnreadableFil
   ASSERT_TRUE(cv::imwrite((dir_ / "images" / "frame2.png").string(), first));
   const auto source = FrameSource::OpenImages(dir_ / "images");
   EXPECT_EQ(source->announced_frames(), 3);
-  Image8 gray;
-  ASSERT_EQ(source->Read(0, &gray), FrameInput::kOk);
-  EXPECT_EQ(gray.width, 16);
-  EXPECT_EQ(gray.At(0, 0), 255);
-  EXPECT_EQ(gray.At(5, 5), 128);
-  EXPECT_EQ(source->Read(1, &gray), FrameInput::kUnreadable);
-  EXPECT_EQ(source->Read(2, &gray), FrameInput::kOk);
-  EXPECT_EQ(source->Read(3, &gray), FrameInput::kEnded);
+  Image8 frame;
+  ASSERT_EQ(source->Read(0, &frame), FrameInput::kOk);
+  EXPECT_EQ(frame.width, 16);
+  EXPECT_EQ(frame.At(0, 0), 255);
+  EXPECT_EQ(frame.At(5, 5), 128);
+  EXPECT_EQ(source->Read(1, &frame), FrameInput::kUnreadable);
+  EXPECT_EQ(source->Read(2, &frame), FrameInput::kOk);
+  EXPECT_EQ(source->Read(3, &frame), FrameInput::kEnded);
   EXPECT_THAT([&] { FrameSource::OpenImages(dir_ / "nothing"); },
               ::testing::ThrowsMessage<Error>(::testing::HasSubstr("nothing: no such folder")));
+}
+
+// A folder has its first image's channels: later gray images become RGB and
+// colour ones (with alpha too) gray, in RGB order, alpha dropped.
+TEST_F(FrameSourceTest, ImageFoldersKeepTheFirstImagesChannels) {
+  const cv::Mat bgr(4, 6, CV_8UC3, cv::Scalar(30, 90, 200));  // B, G, R
+  const cv::Mat bgra(4, 6, CV_8UC4, cv::Scalar(30, 90, 200, 17));
+  const cv::Mat gray(4, 6, CV_8UC1, cv::Scalar(77));
+  const uint8_t luma = static_cast<uint8_t>(std::lround(0.299 * 200 + 0.587 * 90 + 0.114 * 30));
+  for (const std::string folder : {"colour", "gray"}) {
+    std::filesystem::create_directories(dir_ / folder);
+    ASSERT_TRUE(cv::imwrite((dir_ / folder / "a.png").string(), folder == "colour" ? bgr : gray));
+    ASSERT_TRUE(cv::imwrite((dir_ / folder / "b.png").string(), folder == "colour" ? gray : bgr));
+    ASSERT_TRUE(cv::imwrite((dir_ / folder / "c.png").string(), bgra));
+    const auto source = FrameSource::OpenImages(dir_ / folder);
+    Image8 frame;
+    if (folder == "colour") {
+      EXPECT_EQ(source->channels(), 3);
+      ASSERT_EQ(source->Read(0, &frame), FrameInput::kOk);
+      EXPECT_EQ(frame.channels, 3);
+      EXPECT_EQ(std::vector<int>({frame.At(1, 1, 0), frame.At(1, 1, 1), frame.At(1, 1, 2)}), std::vector<int>({200, 90, 30}));
+      ASSERT_EQ(source->Read(1, &frame), FrameInput::kOk);
+      EXPECT_EQ(std::vector<int>({frame.At(1, 1, 0), frame.At(1, 1, 1), frame.At(1, 1, 2)}), std::vector<int>({77, 77, 77}));
+      ASSERT_EQ(source->Read(2, &frame), FrameInput::kOk);
+      EXPECT_EQ(std::vector<int>({frame.At(1, 1, 0), frame.At(1, 1, 1), frame.At(1, 1, 2)}), std::vector<int>({200, 90, 30}));
+    } else {
+      EXPECT_EQ(source->channels(), 1);
+      ASSERT_EQ(source->Read(0, &frame), FrameInput::kOk);
+      EXPECT_EQ(frame.channels, 1);
+      EXPECT_EQ(frame.At(1, 1), 77);
+      ASSERT_EQ(source->Read(1, &frame), FrameInput::kOk);
+      EXPECT_NEAR(frame.At(1, 1), luma, 1);
+      ASSERT_EQ(source->Read(2, &frame), FrameInput::kOk);
+      EXPECT_EQ(frame.channels, 1);
+      EXPECT_NEAR(frame.At(1, 1), luma, 1);
+    }
+  }
 }
 
 }  // namespace

@@ -18,28 +18,56 @@ constexpr double kMadToSigma = 1.4826;  // σ / MAD for Gaussian noise
 // foreground: translucent fins are kept, compression artefacts around a
 // moving fish are not.
 constexpr double kFaintestPart = 0.25;
+// A frame's noise is measured at least this many pixels away from its blobs
+// (their blurred edges), and only from at least kMinNoisePixels pixels.
+constexpr int kNoiseMargin = 3;
+constexpr int64_t kMinNoisePixels = 1000;
 
 cv::Mat Wrap(const Image8& image) {
-  return cv::Mat(image.height, image.width, CV_8UC1, const_cast<uint8_t*>(image.data.data()));
+  return cv::Mat(image.height, image.width, CV_8UC(image.channels), const_cast<uint8_t*>(image.data.data()));
 }
 
-// The median of a histogram of integer values, interpolated within its bin
-// (values spread over [k − ½, k + ½)), so that quantised noise does not give 0.
-double InterpolatedMedian(const std::array<int64_t, 256>& histogram) {
+// difference = per pixel the largest channel of |frame − background| (8-bit,
+// one channel); `scratch` holds the per-channel differences of colour frames.
+void MaxChannelDifference(const cv::Mat& frame, const cv::Mat& background, cv::Mat* scratch, cv::Mat* difference) {
+  if (frame.channels() == 1) {
+    cv::absdiff(frame, background, *difference);
+    return;
+  }
+  cv::absdiff(frame, background, *scratch);
+  difference->create(frame.rows, frame.cols, CV_8UC1);
+  const int channels = frame.channels();
+  for (int y = 0; y < frame.rows; ++y) {
+    const uint8_t* in = scratch->ptr<uint8_t>(y);
+    uint8_t* out = difference->ptr<uint8_t>(y);
+    for (int x = 0; x < frame.cols; ++x, in += channels) {
+      uint8_t largest = in[0];
+      for (int c = 1; c < channels; ++c) largest = std::max(largest, in[c]);
+      out[x] = largest;
+    }
+  }
+}
+
+// The `fraction` quantile (0 … 1) of a histogram of integer values,
+// interpolated within its bin (values spread over [k − ½, k + ½)), so that
+// quantised noise does not give 0.
+double InterpolatedQuantile(const std::array<int64_t, 256>& histogram, double fraction) {
   int64_t total = 0;
   for (int64_t count : histogram) total += count;
-  const double half = 0.5 * static_cast<double>(total);
+  const double wanted = fraction * static_cast<double>(total);
   int64_t below = 0;
   for (int k = 0; k < 256; ++k) {
-    if (histogram[k] > 0 && below + histogram[k] >= half) {
+    if (histogram[k] > 0 && below + histogram[k] >= wanted) {
       const double lower = std::max(0.0, k - 0.5);  // |differences| start at 0
       const double width = k == 0 ? 0.5 : 1.0;
-      return lower + width * (half - below) / histogram[k];
+      return lower + width * (wanted - below) / histogram[k];
     }
     below += histogram[k];
   }
   return 0.0;
 }
+
+double InterpolatedMedian(const std::array<int64_t, 256>& histogram) { return InterpolatedQuantile(histogram, 0.5); }
 
 // Fills the background regions not connected to the mask's border.
 void FillHoles(cv::Mat* mask) {
@@ -69,7 +97,7 @@ BackgroundMethod ParseBackgroundMethod(const std::string& name) {
 }
 
 void SegmentationOptions::Check() const {
-  FISHMOCAP_CHECK(threshold >= 0 && threshold < 255) << "--threshold must be 0 (automatic) … 254 gray levels";
+  FISHMOCAP_CHECK(threshold >= 0 && threshold < 255) << "--threshold must be 0 (automatic) … 254 levels";
   FISHMOCAP_CHECK(noise_sigmas > 0) << "noise_sigmas must be > 0";
   FISHMOCAP_CHECK_GE(min_blob_area, 1) << "min_blob_area must be >= 1";
   FISHMOCAP_CHECK(window_growth >= 0) << "window_growth must be >= 0";
@@ -78,30 +106,38 @@ void SegmentationOptions::Check() const {
 
 BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, double noise_sigmas) {
   FISHMOCAP_CHECK(frames.size() >= 3) << "the background needs at least 3 frames, got " << frames.size();
-  const int width = frames.front().width, height = frames.front().height;
+  const int width = frames.front().width, height = frames.front().height, channels = frames.front().channels;
   for (const Image8& frame : frames) {
-    FISHMOCAP_CHECK(frame.width == width && frame.height == height && frame.channels == 1)
-        << "background frames must be gray and of one size";
+    FISHMOCAP_CHECK(frame.width == width && frame.height == height && frame.channels == channels)
+        << "background frames must be of one size and channel count";
   }
   BackgroundModel model;
-  model.background = Image8(width, height, 1);
+  model.background = Image8(width, height, channels);
   model.threshold = Image8(width, height, 1);
-  // Noise from differences of consecutive frames: unlike deviations from the
-  // median (one of which is always 0), they are unbiased for few frames. For
-  // Gaussian noise of deviation σ, |a − b| has median 0.6745 · √2 · σ.
+  // Noise from the deviations of the frames from the median: what a frame's
+  // difference from the background shows where no fish is. Differences of
+  // consecutive frames alone would not do: a video codec copies static blocks
+  // from frame to frame until its next keyframe, so they are mostly 0 although
+  // each group of pictures differs from the next. But one deviation is always
+  // 0, which makes them too small for few frames, where the differences of
+  // consecutive frames are right (unbiased for independent noise; for Gaussian
+  // noise of deviation σ, |a − b| has median 0.6745 · √2 · σ). The image's
+  // noise level is the larger of the two.
   const double kPairToSigma = kMadToSigma / std::sqrt(2.0);
-  std::array<int64_t, 256> pair_histogram{};
+  std::array<int64_t, 256> deviation_histogram{}, pair_histogram{};
   const size_t n = frames.size();
+  // The medians are taken per value: per pixel and channel.
   const size_t num_pixels = static_cast<size_t>(width) * height;
-  std::vector<uint8_t> pixel_pair_median(num_pixels);
-  // Blocks of kLanes pixels, sorted per pixel by odd-even transposition (a
+  const size_t num_values = num_pixels * channels;
+  std::vector<uint8_t> value_deviation_median(num_values);
+  // Blocks of kLanes values, sorted per value by odd-even transposition (a
   // sorting network, so the lanes run side by side in SIMD registers): the
-  // median of the values and of the consecutive differences, exactly. Beyond
+  // median of the values and of their deviations from it, exactly. Beyond
   // kNetworkFrames frames (the network grows with their square) each pixel
   // is selected on its own.
   constexpr size_t kLanes = 64;
   constexpr size_t kNetworkFrames = 48;
-  std::vector<uint8_t> values(n * kLanes), pairs((n - 1) * kLanes);
+  std::vector<uint8_t> values(n * kLanes), sorted(n * kLanes), deviations(n * kLanes);
   using Vector16 = uint8_t __attribute__((vector_size(16)));
   auto sort_lanes = [](uint8_t* rows, size_t count) {
     if (count > kNetworkFrames) {
@@ -131,27 +167,37 @@ BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, d
       }
     }
   };
-  for (size_t begin = 0; begin < num_pixels; begin += kLanes) {
-    const size_t lanes = std::min(kLanes, num_pixels - begin);
+  for (size_t begin = 0; begin < num_values; begin += kLanes) {
+    const size_t lanes = std::min(kLanes, num_values - begin);
     for (size_t f = 0; f < n; ++f) {
       std::copy_n(frames[f].data.data() + begin, lanes, values.data() + f * kLanes);
       std::fill(values.data() + f * kLanes + lanes, values.data() + (f + 1) * kLanes, uint8_t{0});
     }
     for (size_t f = 0; f + 1 < n; ++f) {
-      for (size_t lane = 0; lane < kLanes; ++lane) {
+      for (size_t lane = 0; lane < lanes; ++lane) {
         const uint8_t a = values[f * kLanes + lane], b = values[(f + 1) * kLanes + lane];
-        pairs[f * kLanes + lane] = static_cast<uint8_t>(std::max(a, b) - std::min(a, b));
+        ++pair_histogram[std::max(a, b) - std::min(a, b)];
       }
-      for (size_t lane = 0; lane < lanes; ++lane) ++pair_histogram[pairs[f * kLanes + lane]];
     }
-    sort_lanes(values.data(), n);
-    sort_lanes(pairs.data(), n - 1);
-    std::copy_n(values.data() + (n / 2) * kLanes, lanes, model.background.data.data() + begin);
-    std::copy_n(pairs.data() + ((n - 1) / 2) * kLanes, lanes, pixel_pair_median.data() + begin);
+    sorted = values;
+    sort_lanes(sorted.data(), n);
+    const uint8_t* median = sorted.data() + (n / 2) * kLanes;
+    for (size_t f = 0; f < n; ++f) {
+      for (size_t lane = 0; lane < kLanes; ++lane) {
+        const uint8_t value = values[f * kLanes + lane];
+        deviations[f * kLanes + lane] = static_cast<uint8_t>(std::max(value, median[lane]) - std::min(value, median[lane]));
+      }
+      for (size_t lane = 0; lane < lanes; ++lane) ++deviation_histogram[deviations[f * kLanes + lane]];
+    }
+    std::copy_n(median, lanes, model.background.data.data() + begin);
+    sort_lanes(deviations.data(), n);
+    std::copy_n(deviations.data() + (n / 2) * kLanes, lanes, value_deviation_median.data() + begin);
   }
-  model.image_noise_sigma = kPairToSigma * InterpolatedMedian(pair_histogram);
+  model.image_noise_sigma =
+      std::max(kMadToSigma * InterpolatedMedian(deviation_histogram), kPairToSigma * InterpolatedMedian(pair_histogram));
   for (size_t p = 0; p < num_pixels; ++p) {
-    const double sigma = std::max(kPairToSigma * pixel_pair_median[p], model.image_noise_sigma);
+    const uint8_t* medians = value_deviation_median.data() + p * channels;
+    const double sigma = std::max(kMadToSigma * *std::max_element(medians, medians + channels), model.image_noise_sigma);
     model.threshold.data[p] = static_cast<uint8_t>(std::clamp(std::ceil(noise_sigmas * sigma), 1.0, 254.0));
   }
   return model;
@@ -160,7 +206,7 @@ BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, d
 struct Segmenter::State {
   cv::Ptr<cv::BackgroundSubtractor> subtractor;  // MOG2 or KNN, else null
   std::vector<cv::Rect> windows;                 // where to segment the next frame; empty = full frame
-  cv::Mat difference, detected, labels, stats, centroids, window_mask, full_mask, local_maximum, part_labels;
+  cv::Mat channel_difference, difference, threshold, near_blob, detected, labels, stats, centroids, window_mask, full_mask, local_maximum, part_labels;
 };
 
 Segmenter::Segmenter(const SegmentationOptions& options, const std::vector<Image8>& background_frames)
@@ -214,13 +260,13 @@ void Segmenter::Focus(const std::vector<PixelBox>& boxes) {
   }
 }
 
-std::vector<ObservedBlob> Segmenter::Segment(const Image8& gray, Image8* mask) {
-  FISHMOCAP_CHECK(gray.channels == 1) << "Segment needs a gray frame";
-  FISHMOCAP_CHECK(gray.width == model_.background.width && gray.height == model_.background.height)
-      << "frame is " << gray.width << "x" << gray.height << ", the background " << model_.background.width << "x"
-      << model_.background.height;
+std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) {
+  FISHMOCAP_CHECK(image.width == model_.background.width && image.height == model_.background.height &&
+                  image.channels == model_.background.channels)
+      << "frame is " << image.width << "x" << image.height << "x" << image.channels << ", the background "
+      << model_.background.width << "x" << model_.background.height << "x" << model_.background.channels;
   State& s = *state_;
-  const cv::Rect image_rect(0, 0, gray.width, gray.height);
+  const cv::Rect image_rect(0, 0, image.width, image.height);
   const bool median = options_.method == BackgroundMethod::kMedian;
   ObservedContourOptions contour_options;
   contour_options.min_blob_area = options_.min_blob_area;
@@ -228,19 +274,22 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& gray, Image8* mask) {
   // Segments the given windows; returns false when a blob touches a window
   // edge that is not an image edge (the window was too small).
   std::vector<ObservedBlob> blobs;
+  std::array<int64_t, 256> noise_histogram{};
   auto segment_windows = [&](const std::vector<cv::Rect>& windows) {
     blobs.clear();
+    noise_histogram.fill(0);
     last_segmented_pixels_ = 0;
-    if (mask) s.full_mask = cv::Mat::zeros(gray.height, gray.width, CV_8UC1);
+    if (mask) s.full_mask = cv::Mat::zeros(image.height, image.width, CV_8UC1);
     bool contained = true;
     for (const cv::Rect& window : windows) {
       last_segmented_pixels_ += window.area();
-      const cv::Mat frame = Wrap(gray)(window);
+      const cv::Mat frame = Wrap(image)(window);
       if (median) {
-        cv::absdiff(frame, Wrap(model_.background)(window), s.difference);
-        cv::compare(s.difference, Wrap(model_.threshold)(window), s.detected, cv::CMP_GT);
+        MaxChannelDifference(frame, Wrap(model_.background)(window), &s.channel_difference, &s.difference);
+        cv::max(Wrap(model_.threshold)(window), run_threshold_, s.threshold);
+        cv::compare(s.difference, s.threshold, s.detected, cv::CMP_GT);
       } else {
-        s.subtractor->apply(Wrap(gray), s.detected);
+        s.subtractor->apply(Wrap(image), s.detected);
       }
       // Detection: pixels above the noise threshold, in connected blobs of at
       // least the minimum area (isolated noise pixels fall out; thin fins,
@@ -276,7 +325,7 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& gray, Image8* mask) {
           count += contrast[median_contrast++];
         }
         cv::dilate(s.difference(box), s.local_maximum, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-        const cv::Mat limit = cv::max(cv::max(Wrap(model_.threshold)(window)(box), s.local_maximum * 0.5),
+        const cv::Mat limit = cv::max(cv::max(s.threshold(box), s.local_maximum * 0.5),
                                       kFaintestPart * median_contrast);
         // Of the pixels above the limit, those connected to the detected blob.
         const cv::Mat above = s.difference(box) > limit;
@@ -297,11 +346,22 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& gray, Image8* mask) {
         cv::bitwise_or(blob_mask, keep, blob_mask);
       }
       FillHoles(&s.window_mask);
+      if (median) {
+        // This frame's noise: the differences at least kNoiseMargin pixels
+        // away from every blob.
+        cv::dilate(s.window_mask, s.near_blob,
+                   cv::getStructuringElement(cv::MORPH_RECT, {2 * kNoiseMargin + 1, 2 * kNoiseMargin + 1}));
+        for (int y = 0; y < window.height; ++y) {
+          const uint8_t* difference = s.difference.ptr<uint8_t>(y);
+          const uint8_t* near = s.near_blob.ptr<uint8_t>(y);
+          for (int x = 0; x < window.width; ++x) noise_histogram[difference[x]] += near[x] == 0;
+        }
+      }
       std::vector<ObservedBlob> found = ExtractObservedContours(s.window_mask.data, window.width, window.height, contour_options);
       for (ObservedBlob& blob : found) {
         const bool touches = (blob.min_u == 0 && window.x > 0) || (blob.min_v == 0 && window.y > 0) ||
-                             (blob.max_u == window.width - 1 && window.br().x < gray.width) ||
-                             (blob.max_v == window.height - 1 && window.br().y < gray.height);
+                             (blob.max_u == window.width - 1 && window.br().x < image.width) ||
+                             (blob.max_v == window.height - 1 && window.br().y < image.height);
         contained = contained && !touches;
         for (Eigen::Vector2d& point : blob.points) point += Eigen::Vector2d(window.x, window.y);
         blob.min_u += window.x;
@@ -320,10 +380,28 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& gray, Image8* mask) {
     segment_windows({image_rect});
     frames_since_full_ = 0;
   }
+  // The next frame's threshold is at least noise_sigmas × this frame's noise
+  // level. It is measured as the 99 % quantile of the differences away from
+  // the blobs, 2.576 σ for Gaussian noise: compressed video is mostly exact
+  // copies of the background with errors in some blocks, which a median
+  // would not see, and those errors are largest around the moving fish, where
+  // the windows are. The first frame, which has no previous one, is segmented
+  // again with its own level.
+  auto update_noise = [&] {
+    int64_t noise_pixels = 0;
+    for (int64_t count : noise_histogram) noise_pixels += count;
+    if (!median || options_.threshold > 0 || noise_pixels < kMinNoisePixels) return false;
+    const double sigma = InterpolatedQuantile(noise_histogram, 0.99) / 2.5758;
+    const double previous = run_threshold_;
+    run_threshold_ = std::clamp(std::ceil(options_.noise_sigmas * sigma), 1.0, 254.0);
+    return run_threshold_ > previous;
+  };
+  if (update_noise() && !noise_measured_) segment_windows({image_rect});
+  noise_measured_ = noise_measured_ || run_threshold_ > 0;
   std::stable_sort(blobs.begin(), blobs.end(), [](const ObservedBlob& a, const ObservedBlob& b) { return a.area > b.area; });
 
   if (mask) {
-    *mask = Image8(gray.width, gray.height, 1);
+    *mask = Image8(image.width, image.height, 1);
     std::copy(s.full_mask.datastart, s.full_mask.dataend, mask->data.begin());
   }
   return blobs;

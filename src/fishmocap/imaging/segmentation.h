@@ -2,6 +2,11 @@
 // a background model, a foreground threshold from the noise level, clean-up,
 // and the outer contours of the blobs, segmenting only windows around the
 // previous frame's blobs once the fish have been found.
+//
+// Frames are gray or colour (RGB). A pixel's difference from the background
+// is the largest of its channels' absolute differences, so that a fish is
+// found where it differs from the background in colour but not in brightness
+// (pale fins before pale walls), and where it differs in brightness only.
 #pragma once
 
 #include <memory>
@@ -24,8 +29,11 @@ BackgroundMethod ParseBackgroundMethod(const std::string& name);
 
 struct SegmentationOptions {
   BackgroundMethod method = BackgroundMethod::kMedian;
-  // Foreground threshold on |frame − background| in gray levels; 0 chooses it
-  // per pixel from the noise of the background frames (median method).
+  // Foreground threshold on the difference from the background (the largest
+  // channel difference, 8-bit levels); 0 chooses it per pixel from the noise
+  // of the background frames (BackgroundModel::threshold), and at least
+  // noise_sigmas × the previous frame's noise level away from its blobs
+  // (Segment; median method).
   double threshold = 0.0;
   // The automatic detection threshold, in noise standard deviations.
   double noise_sigmas = 4.0;
@@ -44,15 +52,20 @@ struct SegmentationOptions {
 
 // The per-pixel background of a static scene and its noise level.
 struct BackgroundModel {
-  Image8 background;  // gray, the median of the frames
-  // Per-pixel detection threshold in gray levels: noise_sigmas × the larger of
-  // the pixel's and the image's robust noise standard deviation (from the
-  // median absolute difference of consecutive frames, 1.4826 / √2 times it).
+  Image8 background;  // the per-channel median of the frames (their channels)
+  // Per-pixel detection threshold (one channel, 8-bit levels): noise_sigmas ×
+  // the larger of the image's and the pixel's robust noise standard deviation.
+  // The pixel's is in its noisiest channel: 1.4826 × the median absolute
+  // deviation of the frames from the background.
   Image8 threshold;
-  double image_noise_sigma = 0.0;  // gray levels
+  // 8-bit levels, over all pixels and channels: the larger of the same
+  // estimate and 1.4826 / √2 × the median absolute difference of consecutive
+  // frames (segmentation.cc says why both).
+  double image_noise_sigma = 0.0;
 
-  // From frames of one size (>= 3; fish may appear in a minority of them at
-  // each pixel). Throws fishmocap::Error for fewer frames or mixed sizes.
+  // From frames of one size and channel count (>= 3 frames; fish may appear
+  // in a minority of them at each pixel). Throws fishmocap::Error for fewer
+  // frames or mixed sizes.
   static BackgroundModel FromFrames(const std::vector<Image8>& frames, double noise_sigmas);
 };
 
@@ -63,9 +76,13 @@ class Segmenter {
   Segmenter(const SegmentationOptions& options, const std::vector<Image8>& background_frames);
   ~Segmenter();
 
-  // The blobs of one gray frame, largest first (observed_contour.h), with
-  // holes filled. With `mask`, also the full-frame binary mask (0/255).
-  std::vector<ObservedBlob> Segment(const Image8& gray, Image8* mask = nullptr);
+  // The blobs of one frame `image` (the background frames' size and channels),
+  // largest first (observed_contour.h), with holes filled. With `mask`, also
+  // the full-frame binary mask (0/255). With the automatic threshold it also
+  // measures the frame's noise, which sets the next frame's threshold floor
+  // (segmentation.cc), so results depend on the order of the frames. Throws
+  // fishmocap::Error for a frame of another size or channel count.
+  std::vector<ObservedBlob> Segment(const Image8& image, Image8* mask = nullptr);
 
   // Where the fish are (pixel boxes, inclusive), for the next frames'
   // windows; no boxes: segment whole frames (no fish is known).
@@ -84,6 +101,9 @@ class Segmenter {
   BackgroundModel model_;
   std::unique_ptr<State> state_;
   int frames_since_full_ = 0;
+  // Threshold floor from the previous frame's noise (Segment), 8-bit levels.
+  double run_threshold_ = 0.0;
+  bool noise_measured_ = false;  // run_threshold_ is set
   int64_t last_segmented_pixels_ = 0;
 };
 

@@ -13,7 +13,7 @@ namespace fishmocap {
 namespace {
 
 constexpr int kWidth = 320, kHeight = 240;
-constexpr double kNoiseSigma = 2.0;  // gray levels
+constexpr double kNoiseSigma = 2.0;  // 8-bit levels
 constexpr double kRadius = 25.0;     // pixels
 constexpr double kContrast = 50.0;   // the disc is this much darker than the background
 
@@ -69,34 +69,43 @@ std::vector<Image8> BackgroundFrames(const std::vector<double>& texture) {
   return frames;
 }
 
-// The per-pixel medians against sorting each pixel's values on its own, for
-// odd and even frame counts and an image whose size is no multiple of the
-// block of pixels that FromFrames sorts together.
+// The per-pixel medians and thresholds against sorting each value's frames
+// on its own, for gray and colour frames, odd and even frame counts and an
+// image whose size is no multiple of the block of values that FromFrames
+// sorts together.
 TEST(Segmentation, BackgroundIsThePerPixelMedian) {
   std::mt19937_64 random(11);
-  std::uniform_int_distribution<int> gray(0, 255);
-  for (int count : {3, 4, 25, 60, 61}) {  // beyond 48 frames without the sorting network
-    std::vector<Image8> frames(count, Image8(37, 11, 1));
-    for (Image8& frame : frames) {
-      for (uint8_t& value : frame.data) value = static_cast<uint8_t>(gray(random));
+  std::uniform_int_distribution<int> level(100, 139);  // thresholds well below their 254 limit
+  for (int channels : {1, 3}) {
+    for (int count : {3, 4, 25, 60, 61}) {  // beyond 48 frames without the sorting network
+      std::vector<Image8> frames(count, Image8(37, 11, channels));
+      for (Image8& frame : frames) {
+        for (uint8_t& value : frame.data) value = static_cast<uint8_t>(level(random));
+      }
+      const BackgroundModel model = BackgroundModel::FromFrames(frames, 4.0);
+      ASSERT_EQ(model.background.channels, channels);
+      double largest_pixel_sigma = 0.0;
+      for (int p = 0; p < 37 * 11; ++p) {
+        double pixel_sigma = 0.0;  // in the pixel's noisiest channel
+        for (int c = 0; c < channels; ++c) {
+          std::vector<int> values, deviations;
+          for (int f = 0; f < count; ++f) values.push_back(frames[f].data[p * channels + c]);
+          std::vector<int> sorted = values;
+          std::sort(sorted.begin(), sorted.end());
+          const int median = sorted[count / 2];
+          ASSERT_EQ(model.background.data[p * channels + c], median) << count << " frames, value " << p << "." << c;
+          for (int value : values) deviations.push_back(std::abs(value - median));
+          std::sort(deviations.begin(), deviations.end());
+          pixel_sigma = std::max(pixel_sigma, 1.4826 * deviations[count / 2]);
+        }
+        // threshold = ceil(4 sigma), sigma = the larger of the pixel's and the image's.
+        const double sigma = std::max(pixel_sigma, model.image_noise_sigma);
+        ASSERT_EQ(model.threshold.data[p], static_cast<uint8_t>(std::ceil(4.0 * sigma)))
+            << channels << " channels, " << count << " frames, pixel " << p;
+        largest_pixel_sigma = std::max(largest_pixel_sigma, pixel_sigma);
+      }
+      EXPECT_GT(largest_pixel_sigma, model.image_noise_sigma);  // both branches of the threshold occur
     }
-    const BackgroundModel model = BackgroundModel::FromFrames(frames, 4.0);
-    double largest_pair_sigma = 0.0;
-    for (size_t p = 0; p < frames[0].data.size(); ++p) {
-      std::vector<int> values, pairs;
-      for (int f = 0; f < count; ++f) values.push_back(frames[f].data[p]);
-      for (int f = 0; f + 1 < count; ++f) pairs.push_back(std::abs(values[f] - values[f + 1]));
-      std::sort(values.begin(), values.end());
-      std::sort(pairs.begin(), pairs.end());
-      ASSERT_EQ(model.background.data[p], values[count / 2]) << count << " frames, pixel " << p;
-      // threshold = ceil(4 sigma), sigma = the larger of the pixel's and the image's.
-      const double pixel_sigma = 1.4826 / std::sqrt(2.0) * pairs[(count - 1) / 2];
-      const double sigma = std::max(pixel_sigma, model.image_noise_sigma);
-      ASSERT_EQ(model.threshold.data[p], static_cast<uint8_t>(std::clamp(std::ceil(4.0 * sigma), 1.0, 254.0)))
-          << count << " frames, pixel " << p;
-      largest_pair_sigma = std::max(largest_pair_sigma, pixel_sigma);
-    }
-    EXPECT_GT(largest_pair_sigma, model.image_noise_sigma);  // both branches of the threshold occur
   }
 }
 
@@ -184,6 +193,97 @@ TEST(Segmentation, GaussianMixtureModelFindsTheDisc) {
   EXPECT_LT((mean - centre).norm(), 1.0);
 }
 
+// The colour frames of a gray texture with a disc as bright as the texture
+// (same luma) but of another hue: only a colour difference sees it.
+Image8 HueFrame(const std::vector<double>& texture, const Eigen::Vector2d& centre, unsigned seed) {
+  std::mt19937_64 random(seed);
+  std::normal_distribution<double> noise(0.0, kNoiseSigma);
+  const double shift[3] = {-40.0, 40.0 * 0.299 / 0.587, 0.0};  // R, G, B: no change of Rec. 601 luma
+  Image8 frame(kWidth, kHeight, 3);
+  for (int v = 0; v < kHeight; ++v) {
+    for (int u = 0; u < kWidth; ++u) {
+      const double coverage = Coverage(u, v, centre, 0.0);
+      for (int c = 0; c < 3; ++c) {
+        const double value = texture[v * kWidth + u] + shift[c] * coverage + noise(random);
+        frame.At(u, v, c) = static_cast<uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+      }
+    }
+  }
+  return frame;
+}
+
+Image8 Luma(const Image8& rgb) {
+  Image8 gray(rgb.width, rgb.height, 1);
+  for (size_t i = 0; i < gray.data.size(); ++i) {
+    gray.data[i] = static_cast<uint8_t>(
+        std::lround(0.299 * rgb.data[3 * i] + 0.587 * rgb.data[3 * i + 1] + 0.114 * rgb.data[3 * i + 2]));
+  }
+  return gray;
+}
+
+TEST(Segmentation, ColourFindsAFishAsBrightAsTheBackground) {
+  const std::vector<double> texture = Texture();
+  std::vector<Image8> background, gray_background;
+  for (int k = 0; k < 9; ++k) {
+    background.push_back(HueFrame(texture, {40.0 + 30.0 * k, 40.0 + 18.0 * k}, 100 + k));
+    gray_background.push_back(Luma(background.back()));
+  }
+  const Eigen::Vector2d centre(150.3, 110.7);
+  const Image8 frame = HueFrame(texture, centre, 1);
+  Segmenter colour(SegmentationOptions{}, background);
+  const std::vector<ObservedBlob> blobs = colour.Segment(frame);
+  ASSERT_EQ(blobs.size(), 1u);
+  double sum = 0.0, worst = 0.0;
+  for (const Eigen::Vector2d& point : blobs[0].points) {
+    const double error = (point - centre).norm() - kRadius;
+    sum += error;
+    worst = std::max(worst, std::abs(error));
+  }
+  EXPECT_LT(std::abs(sum / blobs[0].points.size()), 0.15);
+  EXPECT_LT(worst, 1.0);
+  // The same frames in gray show no disc.
+  Segmenter gray(SegmentationOptions{}, gray_background);
+  const std::vector<ObservedBlob> gray_blobs = gray.Segment(Luma(frame));
+  const int gray_area = gray_blobs.empty() ? 0 : gray_blobs[0].area;
+  EXPECT_LT(gray_area, 0.2 * M_PI * kRadius * kRadius);
+}
+
+// Compressed video: the background frames are exact copies (the codec copied
+// the static blocks), so their noise level is 0, but the frames that follow
+// carry block errors. The threshold then follows the frame's own noise, away
+// from the blobs, from the first frame on.
+TEST(Segmentation, BlockErrorsOfCompressedFramesRaiseTheThreshold) {
+  const std::vector<double> texture = Texture();
+  Image8 still(kWidth, kHeight, 1);
+  for (size_t p = 0; p < texture.size(); ++p) still.data[p] = static_cast<uint8_t>(std::lround(texture[p]));
+  Segmenter segmenter(SegmentationOptions{}, std::vector<Image8>(3, still));
+  EXPECT_LT(segmenter.model().image_noise_sigma, 0.5);
+  std::mt19937_64 random(5);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector2d centre(120.0 + 5.0 * k, 100.0 + 4.0 * k);
+    Image8 frame = Frame(texture, centre, 40 + k);
+    int error_blocks = 0;
+    for (int block_v = 0; block_v < kHeight / 8; ++block_v) {
+      for (int block_u = 0; block_u < kWidth / 8; ++block_u) {
+        if (uniform(random) > 0.03) continue;
+        ++error_blocks;
+        const int error = uniform(random) < 0.5 ? -5 : 5;
+        for (int v = 8 * block_v; v < 8 * block_v + 8; ++v) {
+          for (int u = 8 * block_u; u < 8 * block_u + 8; ++u) {
+            frame.At(u, v) = static_cast<uint8_t>(std::clamp(frame.At(u, v) + error, 0, 255));
+          }
+        }
+      }
+    }
+    ASSERT_GT(error_blocks, 10);
+    const std::vector<ObservedBlob> blobs = segmenter.Segment(frame);
+    ASSERT_EQ(blobs.size(), 1u) << "frame " << k;  // the disc, no error block
+    EXPECT_NEAR(blobs[0].area, M_PI * kRadius * kRadius, 0.08 * M_PI * kRadius * kRadius) << "frame " << k;
+    segmenter.Focus({{blobs[0].min_u, blobs[0].min_v, blobs[0].max_u, blobs[0].max_v}});
+  }
+}
+
 TEST(Segmentation, InvalidOptionsAndFramesThrow) {
   EXPECT_THROW(ParseBackgroundMethod("average"), Error);
   SegmentationOptions options;
@@ -192,6 +292,8 @@ TEST(Segmentation, InvalidOptionsAndFramesThrow) {
   EXPECT_THROW(BackgroundModel::FromFrames({Image8(4, 4, 1), Image8(4, 4, 1)}, 4.0), Error);
   Segmenter segmenter(SegmentationOptions{}, BackgroundFrames(Texture()));
   EXPECT_THROW(segmenter.Segment(Image8(10, 10, 1)), Error);
+  EXPECT_THROW(segmenter.Segment(Image8(kWidth, kHeight, 3)), Error);  // gray background, colour frame
+  EXPECT_THROW(BackgroundModel::FromFrames({Image8(4, 4, 1), Image8(4, 4, 3), Image8(4, 4, 1)}, 4.0), Error);
 }
 
 }  // namespace

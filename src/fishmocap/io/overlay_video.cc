@@ -19,14 +19,19 @@ OverlayWriter::OverlayWriter(const std::filesystem::path& folder, const std::str
 
 OverlayWriter::~OverlayWriter() = default;
 
-void OverlayWriter::Write(const Image8& gray, int frame, const std::string& input, const std::vector<OverlayFish>& fish,
-                          const std::vector<Eigen::Vector2d>& other) {
+void OverlayWriter::Write(const Image8& input_frame, int frame, const std::string& input,
+                          const std::vector<OverlayFish>& fish, const std::vector<Eigen::Vector2d>& other) {
   Image8 image(width_, height_, 3, 0);
-  if (!gray.data.empty()) {
-    FISHMOCAP_CHECK(gray.channels == 1 && gray.width == width_ && gray.height == height_)
-        << "overlay frames must be " << width_ << "x" << height_ << " gray";
-    for (size_t i = 0; i < gray.data.size(); ++i) {
-      for (int c = 0; c < 3; ++c) image.data[3 * i + c] = gray.data[i];
+  if (!input_frame.data.empty()) {
+    const int channels = input_frame.channels;
+    FISHMOCAP_CHECK((channels == 1 || channels == 3) && input_frame.width == width_ && input_frame.height == height_)
+        << "overlay frames must be " << width_ << "x" << height_ << ", gray or RGB";
+    for (size_t i = 0; i < image.data.size() / 3; ++i) {
+      const uint8_t* pixel = input_frame.data.data() + channels * i;
+      // Rec. 601 luma in 8-bit fixed point.
+      const uint8_t luma =
+          channels == 1 ? pixel[0] : static_cast<uint8_t>((77 * pixel[0] + 150 * pixel[1] + 29 * pixel[2] + 128) >> 8);
+      for (int c = 0; c < 3; ++c) image.data[3 * i + c] = luma;
     }
   }
   const double text_height = std::max(12.0, height_ / 45.0);

@@ -33,11 +33,12 @@ class OverlayWriter {
                 double frames_per_second);
   ~OverlayWriter();
 
-  // Appends one frame: the gray input (black when it is empty: no input),
+  // Appends one frame: the input frame (gray or RGB), drawn in gray so that
+  // the contours' colours stand out (black when it is empty: no input),
   // observed points in green, rejected blobs' points (`other`) in magenta,
   // fitted contours in red, and a caption with the frame number, `input`
   // (the camera's input status) and each fish's id, status and rms error.
-  void Write(const Image8& gray, int frame, const std::string& input, const std::vector<OverlayFish>& fish,
+  void Write(const Image8& input_frame, int frame, const std::string& input, const std::vector<OverlayFish>& fish,
              const std::vector<Eigen::Vector2d>& other);
 
  private:

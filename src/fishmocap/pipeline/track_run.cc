@@ -371,9 +371,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     summary.associate_seconds += stage.ElapsedSeconds();
     return inputs;
   };
-  auto start_views = [&](int end, bool keep_gray, bool write_masks) {
+  auto start_views = [&](int end, bool keep_frames, bool write_masks) {
     for (View& view : views) {
-      view.input->Start(options.first_frame, end, keep_gray,
+      view.input->Start(options.first_frame, end, keep_frames,
                         write_masks && !options.write_masks.empty() ? options.write_masks / view.name
                                                                     : std::filesystem::path());
     }
@@ -490,7 +490,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
           }
           fish.push_back(std::move(one));
         }
-        overlays[v]->Write(view_frame.gray, frame, FrameInputName(view_frame.input), fish, other);
+        overlays[v]->Write(view_frame.image, frame, FrameInputName(view_frame.input), fish, other);
       }
     }
     summary.write_seconds += stage.ElapsedSeconds();

@@ -79,8 +79,8 @@ void ViewInput::PrepareBackground(int empty_leading, int samples) {
   std::unique_ptr<FrameSource> source =
       spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
   for (int index : indices) {
-    Image8 gray;
-    if (source->Read(index, &gray) == FrameInput::kOk) background_frames_.push_back(std::move(gray));
+    Image8 frame;
+    if (source->Read(index, &frame) == FrameInput::kOk) background_frames_.push_back(std::move(frame));
   }
   if (background_frames_.size() < 3) {
     FISHMOCAP_THROW(FlagOf(spec_.kind) << " " << spec_.camera << "=" << spec_.path.string() << ": only "
@@ -89,7 +89,7 @@ void ViewInput::PrepareBackground(int empty_leading, int samples) {
   }
 }
 
-void ViewInput::Start(int first, int last, bool keep_gray, const std::filesystem::path& mask_folder) {
+void ViewInput::Start(int first, int last, bool keep_frames, const std::filesystem::path& mask_folder) {
   Stop();
   if (spec_.kind != InputKind::kMasks) {
     FISHMOCAP_CHECK(!background_frames_.empty()) << "PrepareBackground before Start";
@@ -108,11 +108,11 @@ void ViewInput::Start(int first, int last, bool keep_gray, const std::filesystem
   focus_decided_ = -1;
   focus_given_ = false;
   focus_.clear();
-  reader_ = std::thread([this, first, last, keep_gray, mask_folder] {
+  reader_ = std::thread([this, first, last, keep_frames, mask_folder] {
     for (int frame = first; frame < last; ++frame) {
       Item item;
       try {
-        item.frame = ReadFrame(frame, keep_gray, mask_folder);
+        item.frame = ReadFrame(frame, keep_frames, mask_folder);
       } catch (...) {
         item.error = std::current_exception();
       }
@@ -164,7 +164,7 @@ void ViewInput::Stop() {
   reader_.join();
 }
 
-ViewFrame ViewInput::ReadFrame(int run_frame, bool keep_gray, const std::filesystem::path& mask_folder) {
+ViewFrame ViewInput::ReadFrame(int run_frame, bool keep_frames, const std::filesystem::path& mask_folder) {
   ViewFrame result;
   const int index = run_frame + spec_.offset;
   Timer timer;
@@ -214,7 +214,7 @@ ViewFrame ViewInput::ReadFrame(int run_frame, bool keep_gray, const std::filesys
   result.whole_image = segmenter_->last_segmented_pixels() >= int64_t(frame_buffer_.width) * frame_buffer_.height;
   result.segment_seconds = timer.ElapsedSeconds();
   if (!mask_folder.empty()) WriteImage(FrameFile(mask_folder, run_frame), mask);
-  if (keep_gray) result.gray = frame_buffer_;
+  if (keep_frames) result.image = frame_buffer_;
   return result;
 }
 

@@ -34,7 +34,7 @@ struct ViewFrame {
   FrameInput input = FrameInput::kEnded;
   std::vector<ObservedBlob> blobs;  // largest first
   bool whole_image = true;          // the blobs were searched for in the whole image (not in windows only)
-  Image8 gray;                      // the input frame when kept (overlays); empty for masks
+  Image8 image;                     // the input frame when kept (overlays); empty for masks
   double read_seconds = 0.0, segment_seconds = 0.0;
 };
 
@@ -55,10 +55,10 @@ class ViewInput {
   // spread over the whole recording. Throws when fewer than 3 are readable.
   void PrepareBackground(int empty_leading, int samples);
 
-  // Starts the reader thread on run frames [first, last). With keep_gray the
+  // Starts the reader thread on run frames [first, last). With keep_frames the
   // frames are handed on (overlays); with a mask folder each segmentation is
   // written to mask_folder/%06d.png (run frame numbers).
-  void Start(int first, int last, bool keep_gray, const std::filesystem::path& mask_folder);
+  void Start(int first, int last, bool keep_frames, const std::filesystem::path& mask_folder);
   // The next frame in order; rethrows an error of the reader thread.
   ViewFrame Next();
   // Stops and joins the reader thread (also done by the destructor).
@@ -74,7 +74,7 @@ class ViewInput {
   void Focus(const std::vector<Segmenter::PixelBox>& boxes);
 
  private:
-  ViewFrame ReadFrame(int run_frame, bool keep_gray, const std::filesystem::path& mask_folder);
+  ViewFrame ReadFrame(int run_frame, bool keep_frames, const std::filesystem::path& mask_folder);
 
   ViewInputSpec spec_;
   int width_, height_;

@@ -46,7 +46,7 @@ TEST(ViewInput, EachFrameIsSegmentedWithThePreviousFramesFocus) {
   spec.path = WriteMovingSquare(dir / "square.mp4");
   ViewInput input(spec, PinholeCamera(kWidth, kHeight, 200.0, 200.0, 79.5, 59.5), SegmentationOptions());
   input.PrepareBackground(/*empty_leading=*/0, /*samples=*/kFrames);
-  input.Start(0, kFrames, /*keep_gray=*/false, {});
+  input.Start(0, kFrames, /*keep_frames=*/false, {});
   for (int n = 0; n < kFrames; ++n) {
     const ViewFrame frame = input.Next();
     ASSERT_EQ(frame.input, FrameInput::kOk) << n;
