@@ -192,6 +192,7 @@ struct ContourResidual::Impl {
   // Reused per evaluation. Views are evaluated in parallel (num_threads), each
   // with buffers of its own.
   struct ViewBuffers {
+    ContourOptions options;  // contour_options with the evaluation's `jacobian` (no copy per evaluation)
     ContourWorkspace workspace;
     std::vector<Segment> segments;  // of all fish's contours
     SegmentGrid grid;
@@ -282,16 +283,18 @@ void ContourResidual::SetViews(std::vector<ViewObservation> views) {
   m.views = std::move(views);
   const bool symmetric = m.comparator.symmetric_weight > 0.0;
   const size_t num_views = m.views.size();
-  m.num_residuals = 0;
-  for (const ViewObservation& view : m.views) m.num_residuals += int(view.points.size()) * (symmetric ? 2 : 1);
   m.contours.resize(num_views);
   m.first_row.resize(num_views);
-  while (m.view_buffers.size() < num_views) m.view_buffers.push_back(std::make_unique<Impl::ViewBuffers>());
+  while (m.view_buffers.size() < num_views) {
+    m.view_buffers.push_back(std::make_unique<Impl::ViewBuffers>());
+    m.view_buffers.back()->options = m.contour_options;
+  }
   int row = 0;
   for (size_t v = 0; v < num_views; ++v) {
     m.first_row[v] = row;
     row += int(m.views[v].points.size()) * (symmetric ? 2 : 1);
   }
+  m.num_residuals = row;
   m.matches.resize(num_views);
   m.symmetric_matches.resize(num_views);
   m.observed_indices.resize(num_views);
@@ -420,7 +423,7 @@ bool ContourResidual::Impl::EvaluateView(int v, bool jacobian, double* residuals
   const ViewObservation& view = m.views[v];
   if (view.points.empty()) return true;
   ViewBuffers& buffers = *m.view_buffers[v];
-  ContourOptions options = m.contour_options;
+  ContourOptions& options = buffers.options;
   options.jacobian = jacobian;
   std::vector<ModelContour>& contours = m.contours[v];
   buffers.segments.clear();

@@ -1,30 +1,11 @@
 // The per-call path of the contour extraction makes no heap allocation once
-// its buffers have grown. This binary replaces the global operator new to
-// count allocations, so it is kept apart from the other tests (and is not
-// meaningful under valgrind, which replaces operator new itself).
-#include <cstdlib>
-#include <new>
-
+// its buffers have grown.
 #include <gtest/gtest.h>
 
 #include "fishmocap/model/species.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/silhouette/model_contour.h"
-
-namespace {
-bool allocation_counting = false;
-long allocation_count = 0;
-}  // namespace
-
-// Out of line, so that the compiler does not pair an inlined malloc() and
-// free() across them (-Wmismatched-new-delete).
-__attribute__((noinline)) void* operator new(std::size_t size) {
-  if (allocation_counting) ++allocation_count;
-  if (void* memory = std::malloc(size ? size : 1)) return memory;
-  throw std::bad_alloc();
-}
-__attribute__((noinline)) void operator delete(void* memory) noexcept { std::free(memory); }
-__attribute__((noinline)) void operator delete(void* memory, std::size_t) noexcept { std::free(memory); }
+#include "fishmocap/testing/allocation_counter.h"
 
 namespace fishmocap {
 namespace {
@@ -59,17 +40,10 @@ TEST(ContourExtractor, NoAllocationOnceWarm) {
   for (bool jacobian : {false, true}) {
     ContourOptions options;
     options.jacobian = jacobian;
+    const auto extract = [&] { extractor.ExtractPosed(rig, params, camera, options, &workspace, &contour); };
     // The first call grows the buffers (which shows that the count works).
-    allocation_count = 0;
-    allocation_counting = true;
-    extractor.ExtractPosed(rig, params, camera, options, &workspace, &contour);
-    allocation_counting = false;
-    EXPECT_GT(allocation_count, 0) << "jacobian " << jacobian;
-    allocation_count = 0;
-    allocation_counting = true;
-    extractor.ExtractPosed(rig, params, camera, options, &workspace, &contour);
-    allocation_counting = false;
-    EXPECT_EQ(allocation_count, 0) << "jacobian " << jacobian;
+    EXPECT_GT(testing::CountAllocations(extract), 0) << "jacobian " << jacobian;
+    EXPECT_EQ(testing::CountAllocations(extract), 0) << "jacobian " << jacobian;
     EXPECT_FALSE(contour.samples.empty());
   }
 }
