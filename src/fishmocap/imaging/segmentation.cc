@@ -137,6 +137,7 @@ BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, d
   // is selected on its own.
   constexpr size_t kLanes = 64;
   constexpr size_t kNetworkFrames = 48;
+  constexpr size_t kHistogramStride = 4;
   std::vector<uint8_t> values(n * kLanes), sorted(n * kLanes), deviations(n * kLanes);
   using Vector16 = uint8_t __attribute__((vector_size(16)));
   auto sort_lanes = [](uint8_t* rows, size_t count) {
@@ -173,7 +174,10 @@ BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, d
       std::copy_n(frames[f].data.data() + begin, lanes, values.data() + f * kLanes);
       std::fill(values.data() + f * kLanes + lanes, values.data() + (f + 1) * kLanes, uint8_t{0});
     }
-    for (size_t f = 0; f + 1 < n; ++f) {
+    // The image's noise level from every kHistogramStride-th block: plenty of
+    // values, at a fraction of the cost of counting them all.
+    const bool counted = (begin / kLanes) % kHistogramStride == 0;
+    for (size_t f = 0; counted && f + 1 < n; ++f) {
       for (size_t lane = 0; lane < lanes; ++lane) {
         const uint8_t a = values[f * kLanes + lane], b = values[(f + 1) * kLanes + lane];
         ++pair_histogram[std::max(a, b) - std::min(a, b)];
@@ -187,7 +191,7 @@ BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, d
         const uint8_t value = values[f * kLanes + lane];
         deviations[f * kLanes + lane] = static_cast<uint8_t>(std::max(value, median[lane]) - std::min(value, median[lane]));
       }
-      for (size_t lane = 0; lane < lanes; ++lane) ++deviation_histogram[deviations[f * kLanes + lane]];
+      for (size_t lane = 0; counted && lane < lanes; ++lane) ++deviation_histogram[deviations[f * kLanes + lane]];
     }
     std::copy_n(median, lanes, model.background.data.data() + begin);
     sort_lanes(deviations.data(), n);
