@@ -35,13 +35,12 @@ NearestNeighbourIndex::NearestNeighbourIndex(int dimension, std::vector<double> 
   impl_->dimension = dimension;
   impl_->points = std::move(points);
   if (impl_->points.empty()) return;
+  // The constructors build the tree.
   const nanoflann::KDTreeSingleIndexAdaptorParams params(10);
   if (dimension == 2) {
     impl_->tree_2d = std::make_unique<Impl::Tree<2>>(dimension, *impl_, params);
-    impl_->tree_2d->buildIndex();
   } else {
     impl_->tree = std::make_unique<Impl::Tree<-1>>(dimension, *impl_, params);
-    impl_->tree->buildIndex();
   }
 }
 

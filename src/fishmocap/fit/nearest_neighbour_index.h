@@ -23,7 +23,8 @@ class NearestNeighbourIndex {
 
   // The min(k, size()) points nearest to query (dimension() values), nearest
   // first: their indices and squared distances (arrays of k entries; only the
-  // returned count is written). Does not allocate; thread-safe.
+  // returned count is written). Thread-safe. Does not allocate for dimension
+  // 2 (nanoflann's search of other dimensions allocates a small vector).
   int Search(const double* query, int k, int* indices, double* squared_distances) const;
 
  private:

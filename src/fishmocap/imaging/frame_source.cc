@@ -89,17 +89,21 @@ class VideoFrameSource : public FrameSource {
   double interval_msec_ = 0.0;  // frame interval
 };
 
+// Gray stays gray and colour is BGR (alpha dropped), 8 or 16 bit, turned as
+// the file's EXIF orientation says.
+constexpr int kReadFlags = cv::IMREAD_ANYDEPTH | cv::IMREAD_ANYCOLOR;
+
 class ImageFolderSource : public FrameSource {
  public:
   explicit ImageFolderSource(const std::filesystem::path& folder) {
     description_ = "images " + folder.string();
     files_ = ListImageFiles(folder);
     announced_frames_ = static_cast<int>(files_.size());
-    const cv::Mat first = cv::imread(files_.front().string(), cv::IMREAD_UNCHANGED);
+    const cv::Mat first = cv::imread(files_.front().string(), kReadFlags);
     if (first.empty()) FISHMOCAP_THROW(files_.front().string() << ": not a readable image");
     width_ = first.cols;
     height_ = first.rows;
-    channels_ = first.channels() >= 3 ? 3 : 1;
+    channels_ = first.channels() == 1 ? 1 : 3;
     if (first.depth() == CV_16U) {
       double maximum = 0.0;
       cv::minMaxLoc(first.reshape(1), nullptr, &maximum);
@@ -111,19 +115,16 @@ class ImageFolderSource : public FrameSource {
 
   FrameInput Read(int index, Image8* frame) override {
     if (index < 0 || index >= static_cast<int>(files_.size())) return FrameInput::kEnded;
-    cv::Mat loaded = cv::imread(files_[index].string(), cv::IMREAD_UNCHANGED);
+    cv::Mat loaded = cv::imread(files_[index].string(), kReadFlags);
     if (loaded.empty() || loaded.cols != width_ || loaded.rows != height_) return FrameInput::kUnreadable;
     if (loaded.depth() == CV_16U) loaded.convertTo(loaded, CV_8U, scale_16_bit_);
     if (loaded.depth() != CV_8U) return FrameInput::kUnreadable;
-    if (loaded.channels() == 2) cv::extractChannel(loaded, loaded, 0);  // gray and alpha
     cv::Mat pixels = Fit(width_, height_, channels_, frame);
     switch (loaded.channels() * 10 + channels_) {
       case 11: loaded.copyTo(pixels); break;
       case 13: cv::cvtColor(loaded, pixels, cv::COLOR_GRAY2RGB); break;
       case 31: cv::cvtColor(loaded, pixels, cv::COLOR_BGR2GRAY); break;
       case 33: cv::cvtColor(loaded, pixels, cv::COLOR_BGR2RGB); break;
-      case 41: cv::cvtColor(loaded, pixels, cv::COLOR_BGRA2GRAY); break;
-      case 43: cv::cvtColor(loaded, pixels, cv::COLOR_BGRA2RGB); break;
       default: return FrameInput::kUnreadable;
     }
     return FrameInput::kOk;

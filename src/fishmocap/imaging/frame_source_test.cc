@@ -151,6 +151,19 @@ TEST_F(FrameSourceTest, ImageFoldersScale16BitDataByItsRangeAndSkipUnreadableFil
               ::testing::ThrowsMessage<Error>(::testing::HasSubstr("nothing: no such folder")));
 }
 
+// 16-bit colour with alpha: the range comes from the colour channels, not
+// from the (opaque, 65535) alpha.
+TEST_F(FrameSourceTest, SixteenBitColourIsScaledByItsColourRange) {
+  std::filesystem::create_directories(dir_ / "rgba16");
+  cv::Mat first(4, 6, CV_16UC4, cv::Scalar(1024, 2048, 4095, 65535));  // B, G, R, alpha: 12-bit data
+  ASSERT_TRUE(cv::imwrite((dir_ / "rgba16" / "a.png").string(), first));
+  const auto source = FrameSource::OpenImages(dir_ / "rgba16");
+  EXPECT_EQ(source->channels(), 3);
+  Image8 frame;
+  ASSERT_EQ(source->Read(0, &frame), FrameInput::kOk);
+  EXPECT_EQ(std::vector<int>({frame.At(1, 1, 0), frame.At(1, 1, 1), frame.At(1, 1, 2)}), std::vector<int>({255, 128, 64}));
+}
+
 // A folder has its first image's channels: later gray images become RGB and
 // colour ones (with alpha too) gray, in RGB order, alpha dropped.
 TEST_F(FrameSourceTest, ImageFoldersKeepTheFirstImagesChannels) {

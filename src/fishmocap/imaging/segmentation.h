@@ -58,9 +58,10 @@ struct BackgroundModel {
   // The pixel's is in its noisiest channel: 1.4826 × the median absolute
   // deviation of the frames from the background.
   Image8 threshold;
-  // 8-bit levels, over all pixels and channels: the larger of the same
-  // estimate and 1.4826 / √2 × the median absolute difference of consecutive
-  // frames (segmentation.cc says why both).
+  // 8-bit levels, over the image's values (every fourth block of 64
+  // consecutive values, all channels): the larger of the same estimate and
+  // 1.4826 / √2 × the median absolute difference of consecutive frames
+  // (segmentation.cc says why both).
   double image_noise_sigma = 0.0;
 
   // From frames of one size and channel count (>= 3 frames; fish may appear

@@ -250,8 +250,9 @@ TEST(Segmentation, ColourFindsAFishAsBrightAsTheBackground) {
 
 // Compressed video: the background frames are exact copies (the codec copied
 // the static blocks), so their noise level is 0, but the frames that follow
-// carry block errors. The threshold then follows the frame's own noise, away
-// from the blobs, from the first frame on.
+// carry sensor noise and block errors. The threshold then follows the frame's
+// own noise, away from the blobs, from the first frame on. (Without the
+// per-frame level, the first frame shows dozens of blobs.)
 TEST(Segmentation, BlockErrorsOfCompressedFramesRaiseTheThreshold) {
   const std::vector<double> texture = Texture();
   Image8 still(kWidth, kHeight, 1);
