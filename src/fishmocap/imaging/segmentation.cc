@@ -391,17 +391,17 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
   // would not see, and those errors are largest around the moving fish, where
   // the windows are. The first frame, which has no previous one, is segmented
   // again with its own level.
+  // Returns whether a level was measured (run_threshold_ is then >= 1).
   auto update_noise = [&] {
     int64_t noise_pixels = 0;
     for (int64_t count : noise_histogram) noise_pixels += count;
     if (!median || options_.threshold > 0 || noise_pixels < kMinNoisePixels) return false;
     const double sigma = InterpolatedQuantile(noise_histogram, 0.99) / 2.5758;
-    const double previous = run_threshold_;
     run_threshold_ = std::clamp(std::ceil(options_.noise_sigmas * sigma), 1.0, 254.0);
-    return run_threshold_ > previous;
+    return true;
   };
-  if (update_noise() && !noise_measured_) segment_windows({image_rect});
-  noise_measured_ = noise_measured_ || run_threshold_ > 0;
+  const bool first_level = run_threshold_ == 0.0;
+  if (update_noise() && first_level) segment_windows({image_rect});
   std::stable_sort(blobs.begin(), blobs.end(), [](const ObservedBlob& a, const ObservedBlob& b) { return a.area > b.area; });
 
   if (mask) {

@@ -102,9 +102,9 @@ class Segmenter {
   BackgroundModel model_;
   std::unique_ptr<State> state_;
   int frames_since_full_ = 0;
-  // Threshold floor from the previous frame's noise (Segment), 8-bit levels.
+  // Threshold floor from the previous frame's noise (Segment), 8-bit levels;
+  // 0 until a frame's noise is measured.
   double run_threshold_ = 0.0;
-  bool noise_measured_ = false;  // run_threshold_ is set
   int64_t last_segmented_pixels_ = 0;
 };
 
