@@ -2,7 +2,7 @@
 //                 [--offset CAM=N]... [--refraction M] [--method M] [--bend-params K] [--estimate-size N]
 //                 [--smooth] [--frames A:B] [--background M] [--threshold T] [--empty-frames N]
 //                 [--write-masks DIR] [--overlay DIR] [--loss L] [--loss-scale PX]
-//                 [--symmetric W] [--init-candidates N] [--init-step DEG] [--init-cache FILE]
+//                 [--symmetric W] [--optional-groups G] [--init-candidates N] [--init-step DEG] [--init-cache FILE]
 //                 [--threads N] -o OUT
 #include <memory>
 
@@ -18,7 +18,7 @@ void AddTrackCommand(CLI::App& app) {
     TrackOptions options;
     std::vector<std::string> masks, videos, images, offsets;
     std::string background = "median";
-    std::string refraction = "exact", method = "fast", loss = "auto", frames, output;
+    std::string refraction = "exact", method = "fast", loss = "auto", groups, optional_groups = "none", frames, output;
     double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
   };
   auto args = std::make_shared<Args>();
@@ -60,6 +60,12 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str();
   track->add_option("--symmetric", args->options.fit.comparator.symmetric_weight,
                     "Weight of the symmetric (model to observed) term; 0: off")
+      ->capture_default_str();
+  track->add_option("--groups", args->groups,
+                    "Mesh groups of the model contour, NAME,NAME,... (default: the model's enabled groups)");
+  track->add_option("--optional-groups", args->optional_groups,
+                    "Mesh groups that a view's model contour leaves out where it does not show them: fins (every "
+                    "group but the largest), none, or NAME,NAME,...")
       ->capture_default_str();
   track->add_option("--init-candidates", args->options.init_candidates,
                     "Initialisation database orientations fitted per initialisation; 0: the yaw x pitch grid only")
@@ -111,6 +117,22 @@ void AddTrackCommand(CLI::App& app) {
                                         : args->loss == "huber"  ? RobustLoss::kHuber
                                         : args->loss == "cauchy" ? RobustLoss::kCauchy
                                                                  : RobustLoss::kNone;
+    // NAME,NAME,... of `flag`.
+    const auto names = [](const std::string& flag, const std::string& value) {
+      std::vector<std::string> list;
+      for (size_t begin = 0; begin <= value.size();) {
+        const size_t comma = std::min(value.find(',', begin), value.size());
+        if (comma == begin) FISHMOCAP_THROW(flag << " '" << value << "': empty group name");
+        list.push_back(value.substr(begin, comma - begin));
+        begin = comma + 1;
+      }
+      return list;
+    };
+    if (!args->groups.empty()) args->options.fit.groups = names("--groups", args->groups);
+    args->options.fins_optional = args->optional_groups == "fins";
+    if (args->optional_groups != "fins" && args->optional_groups != "none") {
+      args->options.fit.optional_groups = names("--optional-groups", args->optional_groups);
+    }
     args->options.init_database.yaw_step_deg = args->options.init_database.pitch_step_deg = args->init_step_deg;
     args->options.fit.num_threads = args->options.init_database.num_threads;
     args->options.quiet = app.get_option("--quiet")->as<bool>();

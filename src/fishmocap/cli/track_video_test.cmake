@@ -70,14 +70,27 @@ foreach(camera front top)
   endif()
 endforeach()
 
-# The same from image folders.
+# The same from image folders, with the fins optional (reference 4.8).
 run(-q track --scene "${scene}" --model "${model}" --images "front=${d}/images/front" --images "top=${d}/images/top"
-    --empty-frames 3 -o "${WORK}/images")
+    --empty-frames 3 --optional-groups fins -o "${WORK}/images")
 expect_exit(0)
 position_error("${WORK}/images" error)
 if(error STREQUAL "" OR error GREATER 1.5)
   fail("mean position error from images ${error} mm, expected <= 1.5 mm")
 endif()
+file(READ "${WORK}/images/summary.json" summary)
+string(JSON optional_count LENGTH "${summary}" settings optional_groups)
+string(JSON first_optional GET "${summary}" settings optional_groups 0)
+if(NOT optional_count EQUAL 4 OR NOT first_optional STREQUAL "caudal_fin")
+  fail("expected the 4 fins of the model as optional groups, got ${optional_count} from ${first_optional}")
+endif()
+
+# A mesh group the model does not have: a clear error before any work.
+run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --groups body,no_fin
+    -o "${WORK}/groups")
+expect_exit(1)
+expect_in(err "--groups: the model")
+expect_in(err "has no mesh group 'no_fin' (it has body, caudal_fin")
 
 # A missing file: a clear error naming it, before any work.
 run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/nothing.mp4" -o "${WORK}/missing")

@@ -1,5 +1,6 @@
 // A contour residual evaluation (the fit's residual loop) makes no heap
-// allocation once its buffers have grown, also with named mesh groups.
+// allocation once its buffers have grown, also with named mesh groups and a
+// separate (optional) group.
 #include <gtest/gtest.h>
 
 #include "fishmocap/fit/contour_residual.h"
@@ -25,7 +26,8 @@ TEST(ContourResidual, NoAllocationOnceWarm) {
   params[PoseLayout::kBend] = 0.3;
   for (int i = 0; i < 3; ++i) params[rig.layout().ScaleIndex() + i] = 1.0;
   ContourOptions contour_options;
-  contour_options.groups = {"body", "caudal_fin"};  // names: copying the options would allocate
+  contour_options.groups = {"body", "caudal_fin", "dorsal_fin"};  // names: copying the options would allocate
+  contour_options.separate_groups = {"dorsal_fin"};
   // The observed points: the model's own contour, then the pose moved a little.
   std::vector<ViewObservation> views;
   for (const RefractiveCamera& camera : cameras) {

@@ -202,6 +202,7 @@ struct FrameFitter::Impl {
     contour.max_spacing_px = options.contour_spacing_px;
     contour.refraction = options.refraction;
     contour.groups = options.groups;
+    contour.separate_groups = options.optional_groups;
     // Sub-pixel notches and holes do not show in segmented silhouettes (their
     // holes are filled); with them, the D1 fits from video took 10 % more
     // iterations and were no more accurate.

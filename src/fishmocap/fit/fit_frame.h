@@ -89,6 +89,11 @@ struct FitOptions {
   double contour_spacing_px = 1.0;
   // Mesh groups of the model contour; empty = the model's enabled groups.
   std::vector<std::string> groups;
+  // Of those, the groups whose contour is compared on its own beside the
+  // outer contour of the others (ContourOptions::separate_groups, reference
+  // 4.8): semi-transparent fins that the segmentation shows in some views or
+  // frames only.
+  std::vector<std::string> optional_groups;
 
   // Throws fishmocap::Error for invalid values.
   void Check() const;

@@ -241,6 +241,32 @@ TEST(FitFrame, ModelMedianStaysSmallWhenTheObservationHoldsMore) {
   EXPECT_GT(median, 3.0);
 }
 
+// Reference 4.8: the front view does not show the caudal fin (as a
+// semi-transparent fin that the segmentation misses), the top view does.
+// Fitting the whole model pulls the tail towards where the front view's
+// silhouette ends; with the fin optional, the front view's tail end matches
+// the body's own contour and the top view's fin the fin's.
+TEST(FitFrame, OptionalFinThatOneViewDoesNotShow) {
+  const SyntheticFrame& frame = Frame();
+  FishModel without_fin = frame.model;
+  for (MeshGroup& group : without_fin.groups) group.enabled = group.name != "caudal_fin";
+  std::vector<std::vector<Eigen::Vector2d>> observed = frame.observed;
+  observed[0] = RayTracedContours(frame.scene, without_fin, *frame.rig, frame.pose)[0];
+  ASSERT_LT(observed[0].size(), frame.observed[0].size());
+
+  FitOptions options;
+  const FitResult whole =
+      FitFrame(*frame.rig, *frame.extractor, MakeViews(frame.cameras, observed), PerturbedStart(frame), options);
+  Report("front view without the caudal fin, whole model", frame, whole);
+  options.optional_groups = {"caudal_fin"};
+  const FitResult optional =
+      FitFrame(*frame.rig, *frame.extractor, MakeViews(frame.cameras, observed), PerturbedStart(frame), options);
+  Report("front view without the caudal fin, caudal fin optional", frame, optional);
+  const PoseError e = Error(frame, optional.params);
+  EXPECT_LT(e.position_mm, 0.5);
+  EXPECT_LT(e.mean_joint_mm, Error(frame, whole.params).mean_joint_mm);
+}
+
 TEST(FitFrame, NoSilhouette) {
   const SyntheticFrame& frame = Frame();
   std::vector<ViewObservation> views = FrameViews(frame);

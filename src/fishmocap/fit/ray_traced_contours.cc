@@ -10,6 +10,7 @@ std::vector<std::vector<Eigen::Vector2d>> RayTracedContours(const Scene& scene, 
   TriangleMesh mesh;
   rig.PoseVertices(pose, &mesh.vertices);
   for (const MeshGroup& group : model.groups) {
+    if (!group.enabled) continue;
     mesh.triangles.insert(mesh.triangles.end(), group.triangles.begin(), group.triangles.end());
   }
   MeshIntersector intersector;

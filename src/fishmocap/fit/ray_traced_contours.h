@@ -14,7 +14,8 @@
 namespace fishmocap {
 
 // Per camera of scene.cameras: the crack points of all blobs of the fish's
-// mask (observed_contour.h), pixels. rig's model gives the triangles.
+// mask (observed_contour.h), pixels. The enabled groups of `model` (rig's
+// model, or a copy of it with other groups enabled) give the triangles.
 std::vector<std::vector<Eigen::Vector2d>> RayTracedContours(const Scene& scene, const FishModel& model,
                                                             const FishRig& rig, const FishPose& pose);
 

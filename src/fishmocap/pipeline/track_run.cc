@@ -267,6 +267,23 @@ RobustLoss AutomaticLoss(const TrackOptions& options) {
   return options.videos.empty() && options.images.empty() ? RobustLoss::kNone : RobustLoss::kHuber;
 }
 
+std::vector<std::string> FinGroups(const FishModel& model, const std::vector<std::string>& groups) {
+  std::vector<const MeshGroup*> contour;
+  for (const MeshGroup& group : model.groups) {
+    const bool in_contour =
+        groups.empty() ? group.enabled : std::find(groups.begin(), groups.end(), group.name) != groups.end();
+    if (in_contour) contour.push_back(&group);
+  }
+  const auto body = std::max_element(contour.begin(), contour.end(), [](const MeshGroup* a, const MeshGroup* b) {
+    return a->triangles.size() < b->triangles.size();
+  });
+  std::vector<std::string> fins;
+  for (auto it = contour.begin(); it != contour.end(); ++it) {
+    if (it != body) fins.push_back((*it)->name);
+  }
+  return fins;
+}
+
 TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& out_dir) {
   options.Check();
   Timer total;
@@ -280,6 +297,22 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   const FishRig rig(model, rig_options);
   const ContourExtractor extractor(model);
   const ModelSize model_size = MeasureModel(model);
+  for (const auto& [flag, names] : {std::pair{"--groups", &options.fit.groups},
+                                     std::pair{"--optional-groups", &options.fit.optional_groups}}) {
+    for (const std::string& name : *names) {
+      const bool known = std::any_of(model.groups.begin(), model.groups.end(),
+                                     [&](const MeshGroup& group) { return group.name == name; });
+      if (known) continue;
+      std::string groups;
+      for (const MeshGroup& group : model.groups) groups += (groups.empty() ? "" : ", ") + group.name;
+      FISHMOCAP_THROW(flag << ": the model " << options.model << " has no mesh group '" << name << "' (it has "
+                           << groups << ")");
+    }
+  }
+  FitOptions fit_options = options.fit;
+  if (options.fins_optional && fit_options.optional_groups.empty()) {
+    fit_options.optional_groups = FinGroups(model, fit_options.groups);
+  }
 
   // Open every view and check it before any work.
   std::vector<ViewInputSpec> specs;
@@ -382,7 +415,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // Size pre-pass (reference 4.6): fit the scale with the pose over the first
   // frames and average it.
   if (options.estimate_size > 0) {
-    FitOptions fit = options.fit;
+    FitOptions fit = fit_options;
     fit.fit_scale = true;
     Tracker tracker(options, rig, extractor, fit, scene.tank, &init_database);
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
@@ -425,7 +458,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   std::ofstream views_csv(out_dir / "views.csv");
   views_csv << "frame,camera,input,blobs,mirror_images,fish_blob_area\n";
 
-  Tracker tracker(options, rig, extractor, options.fit, scene.tank, &init_database);
+  Tracker tracker(options, rig, extractor, fit_options, scene.tank, &init_database);
   std::vector<FishFrameParams> rows;
   std::vector<int> filtered_frames;  // frames that stepped the filter, in order
   ContourWorkspace workspace;
@@ -480,6 +513,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
           if (posed) {
             ContourOptions contour_options;
             contour_options.refraction = options.fit.refraction;
+            contour_options.groups = options.fit.groups;
             extractor.Extract(views[v].camera, vertices, contour_options, &workspace, &contour);
             for (const ContourPolyline& line : contour.polylines) {
               std::vector<Eigen::Vector2d> points;
@@ -541,6 +575,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                                : options.fit.comparator.loss == RobustLoss::kCauchy ? "cauchy"
                                                                                     : "none"},
                       {"bend_params", options.bend_params},
+                      {"groups", fit_options.groups},
+                      {"optional_groups", fit_options.optional_groups},
                       {"estimate_size", options.estimate_size},
                       {"smooth", options.smooth},
                       {"frames", {options.first_frame, last}},

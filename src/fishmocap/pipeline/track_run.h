@@ -36,6 +36,10 @@ struct TrackOptions {
   std::filesystem::path write_masks;  // non-empty: DIR/<camera>/%06d.png of the segmentation
   std::filesystem::path overlay;      // non-empty: DIR/<camera>.mp4 overlay videos
   FitOptions fit;               // refraction, method, comparator, solver
+  // With fit.optional_groups empty: make every contour group but the largest
+  // (most triangles: the body) optional, so that a view leaves out each fin
+  // it does not show (FitOptions::optional_groups, reference 4.8).
+  bool fins_optional = false;
   int bend_params = 1;          // K lateral bend values (1 … chain joints − 1)
   int estimate_size = 0;        // frames of the size pre-pass; 0 = the model's size
   bool smooth = false;          // Rauch–Tung–Striebel pass over the sequence
@@ -90,6 +94,11 @@ struct TrackSummary {
 // segments views itself (videos or images hold fish merged with their mirror
 // images and translucent fins), none when all views are masks.
 RobustLoss AutomaticLoss(const TrackOptions& options);
+
+// The groups of `groups` (names; empty = the model's enabled groups) but the
+// one with the most triangles (the first of those): the fins of
+// TrackOptions::fins_optional. Empty for a single group.
+std::vector<std::string> FinGroups(const FishModel& model, const std::vector<std::string>& groups);
 
 // Runs the tracker and writes out_dir/params.csv, joints.csv and summary.json
 // and views.csv (docs/file-formats.md). Throws fishmocap::Error for bad input

@@ -145,6 +145,8 @@ struct ContourWorkspace::Buffers {
   std::vector<Eigen::Vector3d> skinned;    // per vertex, world, metres
   std::vector<Affine34<double>> skinning;  // per joint
   std::vector<char> group_selected;        // per group
+  std::vector<char> group_separate;        // per group: in ContourOptions::separate_groups
+  std::vector<char> group_in_contour;      // per group: selected (ExtractWithSeparate's passes change group_selected)
   int stamp = 0;                           // increments per extraction
   // Per vertex, step 1: the pixel of the exact air direction (no visibility
   // checks) and the unit in-water direction towards the camera.
@@ -276,13 +278,7 @@ ContourExtractor::ContourExtractor(const FishModel& model) {
 }
 
 void ContourExtractor::SelectGroups(const ContourOptions& options, ContourWorkspace* workspace) const {
-  std::vector<char>& selected = workspace->buffers_->group_selected;
-  selected.assign(groups_.size(), 0);
-  if (options.groups.empty()) {
-    for (size_t g = 0; g < groups_.size(); ++g) selected[g] = groups_[g].enabled;
-    return;
-  }
-  for (const std::string& name : options.groups) {
+  auto find = [&](const std::string& name) {
     size_t g = 0;
     while (g < groups_.size() && groups_[g].name != name) ++g;
     if (g == groups_.size()) {
@@ -290,8 +286,43 @@ void ContourExtractor::SelectGroups(const ContourOptions& options, ContourWorksp
       for (const Group& group : groups_) known += (known.empty() ? "" : ", ") + group.name;
       FISHMOCAP_THROW("unknown mesh group '" << name << "' (the model has " << known << ")");
     }
-    selected[g] = 1;
+    return g;
+  };
+  std::vector<char>& selected = workspace->buffers_->group_selected;
+  std::vector<char>& separate = workspace->buffers_->group_separate;
+  selected.assign(groups_.size(), 0);
+  separate.assign(groups_.size(), 0);
+  for (const std::string& name : options.separate_groups) separate[find(name)] = 1;
+  if (options.groups.empty()) {
+    for (size_t g = 0; g < groups_.size(); ++g) selected[g] = groups_[g].enabled;
+    return;
   }
+  for (const std::string& name : options.groups) selected[find(name)] = 1;
+}
+
+void ContourExtractor::ExtractWithSeparate(const RefractiveCamera& camera,
+                                           const std::vector<Eigen::Vector3d>& vertices_in_world,
+                                           const ContourOptions& options, ContourWorkspace* workspace,
+                                           ModelContour* contour) const {
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  std::vector<char>& selected = buffers.group_selected;
+  const std::vector<char>& separate = buffers.group_separate;
+  bool any_separate = false;
+  for (int g = 0; g < num_groups(); ++g) any_separate = any_separate || (selected[g] && separate[g]);
+  if (!any_separate) {
+    ExtractSelected(camera, vertices_in_world, options, false, workspace, contour);
+    return;
+  }
+  buffers.group_in_contour = selected;
+  const std::vector<char>& in_contour = buffers.group_in_contour;
+  for (int g = 0; g < num_groups(); ++g) selected[g] = in_contour[g] && !separate[g];
+  ExtractSelected(camera, vertices_in_world, options, false, workspace, contour);
+  for (int g = 0; g < num_groups(); ++g) {
+    if (!in_contour[g] || !separate[g]) continue;
+    for (int h = 0; h < num_groups(); ++h) selected[h] = h == g;
+    ExtractSelected(camera, vertices_in_world, options, true, workspace, contour);
+  }
+  selected = in_contour;
 }
 
 void ContourExtractor::Extract(const RefractiveCamera& camera,
@@ -300,7 +331,7 @@ void ContourExtractor::Extract(const RefractiveCamera& camera,
                                ModelContour* contour) const {
   options.Check();
   SelectGroups(options, workspace);
-  ExtractSelected(camera, vertices_in_world, options, workspace, contour);
+  ExtractWithSeparate(camera, vertices_in_world, options, workspace, contour);
 }
 
 void ContourExtractor::ExtractPerGroup(const RefractiveCamera& camera,
@@ -321,7 +352,7 @@ void ContourExtractor::ExtractPerGroup(const RefractiveCamera& camera,
     for (int h = 0; h < num_groups(); ++h) {
       if (h != g && selected[h]) selected[h] = 2;
     }
-    ExtractSelected(camera, vertices_in_world, options, workspace, &(*contours)[output++]);
+    ExtractSelected(camera, vertices_in_world, options, false, workspace, &(*contours)[output++]);
     for (int h = 0; h < num_groups(); ++h) {
       if (selected[h] == 2) selected[h] = 1;
     }
@@ -340,7 +371,7 @@ void ContourExtractor::ExtractPosed(const FishRig& rig, const std::vector<double
   rig.SkinningMatrices(params.data(), buffers.skinning.data());
   rig.SkinVertices(buffers.skinning.data(), buffers.skinned.data());
   SelectGroups(options, workspace);
-  ExtractSelected(camera, buffers.skinned, options, workspace, contour);
+  ExtractWithSeparate(camera, buffers.skinned, options, workspace, contour);
   if (options.jacobian) {
     ComputeJacobian(rig, params, camera, options, workspace, contour);
   } else {
@@ -525,7 +556,7 @@ void ContourExtractor::SilhouetteEdges(const RefractiveCamera& camera,
 
 void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
                                        const std::vector<Eigen::Vector3d>& vertices,
-                                       const ContourOptions& options, ContourWorkspace* workspace,
+                                       const ContourOptions& options, bool append, ContourWorkspace* workspace,
                                        ModelContour* contour) const {
   PrepareView(camera, vertices, options.refraction, workspace);
   ContourWorkspace::Buffers& buffers = *workspace->buffers_;
@@ -601,7 +632,7 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
   buffers.silhouette.clear();
   buffers.sample_points.clear();
   buffers.crossings.clear();
-  contour->num_silhouette_edges = 0;
+  if (!append) contour->num_silhouette_edges = 0;
   auto add_vertex_point = [&](int v) {
     if (buffers.vertex_point_stamp[v] == stamp) return;
     buffers.vertex_point_stamp[v] = stamp;
@@ -640,7 +671,7 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
   buffers.sample_visibility.resize(num_points);
   camera.ProjectPoints(buffers.sample_points.data(), num_points, method, buffers.sample_pixels.data(),
                        buffers.sample_visibility.data());
-  contour->num_projected_samples = num_points;
+  contour->num_projected_samples = (append ? contour->num_projected_samples : 0) + num_points;
 
   // The occluder of the sample of `silhouette` at parameter t, with exact
   // pixel `pixel`, or -1 when it is visible. The sag of the projected curve
@@ -917,8 +948,10 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera,
 
   // Walk the chains: first from the free ends (open polylines), then the
   // remaining cycles (closed polylines).
-  contour->samples.clear();
-  contour->polylines.clear();
+  if (!append) {
+    contour->samples.clear();
+    contour->polylines.clear();
+  }
   buffers.run_done.assign(num_runs, 0);
   auto walk = [&](int entry) {
     ContourPolyline polyline;

@@ -74,6 +74,14 @@ struct ContourOptions {
   // Names of the mesh groups that make up the fish; empty = the groups that
   // are enabled in the FishModel. Disabled groups can be named here.
   std::vector<std::string> groups;
+  // Of the selected groups, those taken on their own (Extract and
+  // ExtractPosed): the contour is then the outer contour of the other
+  // selected groups, followed by each of these groups' own outer contour
+  // (reference 4.8). For semi-transparent fins that a segmentation finds in
+  // some views or frames and not in others: an observed point then matches
+  // the body's contour where the fin is missing, and the fin's where it is
+  // seen. Names must be of the model's groups; unselected ones are ignored.
+  std::vector<std::string> separate_groups;
   // Also compute d pixel / d pose parameters of every sample (ExtractPosed only).
   bool jacobian = false;
   // Probe between hidden samples for visible pieces shorter than the sample
@@ -220,10 +228,18 @@ class ContourExtractor {
   void PrepareView(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world,
                    RefractionMethod method, ContourWorkspace* workspace) const;
   bool IsSilhouette(const Edge& edge, const ContourWorkspace& workspace) const;
+  // Steps 1-5 for the groups flagged 1; with `append`, the samples,
+  // polylines and statistics are added to those in *contour.
   void ExtractSelected(const RefractiveCamera& camera,
                        const std::vector<Eigen::Vector3d>& vertices_in_world,
-                       const ContourOptions& options, ContourWorkspace* workspace,
+                       const ContourOptions& options, bool append, ContourWorkspace* workspace,
                        ModelContour* contour) const;
+  // ExtractSelected of the selected groups but the separate ones, then of
+  // each selected separate group on its own (ContourOptions::separate_groups).
+  void ExtractWithSeparate(const RefractiveCamera& camera,
+                           const std::vector<Eigen::Vector3d>& vertices_in_world,
+                           const ContourOptions& options, ContourWorkspace* workspace,
+                           ModelContour* contour) const;
   void ComputeJacobian(const FishRig& rig, const std::vector<double>& params,
                        const RefractiveCamera& camera, const ContourOptions& options,
                        ContourWorkspace* workspace, ModelContour* contour) const;

@@ -522,5 +522,60 @@ TEST(ContourExtractor, PerGroupMatchesSingleGroups) {
   }
 }
 
+// ContourOptions::separate_groups: the outer contour of the other groups,
+// then each separate group's own contour (each checked against its mask in
+// MatchesSupersampledMaskBoundary and PerGroupMatchesSingleGroups), with
+// Jacobians that are those of the single extractions.
+TEST(ContourExtractor, SeparateGroupsFollowTheOuterContourOfTheOthers) {
+  const Fixture& fixture = TheFixture();
+  const RefractiveCamera camera = fixture.scene.MakeRefractiveCamera(0);
+  const std::vector<double> params = RandomPose(fixture.rig);
+  std::vector<std::string> enabled;
+  for (const MeshGroup& group : fixture.model.groups) {
+    if (group.enabled) enabled.push_back(group.name);
+  }
+  ASSERT_GE(enabled.size(), 3u);
+  const std::vector<std::string> separate = {enabled[2], enabled[1]};  // extracted in the model's order
+  ContourOptions options;
+  options.separate_groups = separate;
+  options.jacobian = true;
+  ContourWorkspace workspace;
+  ModelContour combined;
+  fixture.extractor.ExtractPosed(fixture.rig, params, camera, options, &workspace, &combined);
+
+  std::vector<ModelContour> parts(3);
+  ContourOptions part_options;
+  part_options.jacobian = true;
+  part_options.groups = enabled;
+  part_options.groups.erase(part_options.groups.begin() + 1, part_options.groups.begin() + 3);
+  fixture.extractor.ExtractPosed(fixture.rig, params, camera, part_options, &workspace, &parts[0]);
+  for (int i = 1; i <= 2; ++i) {
+    part_options.groups = {enabled[i]};
+    fixture.extractor.ExtractPosed(fixture.rig, params, camera, part_options, &workspace, &parts[i]);
+  }
+  size_t next = 0, polylines = 0;
+  int edges = 0;
+  for (const ModelContour& part : parts) {
+    ASSERT_FALSE(part.samples.empty());
+    for (size_t s = 0; s < part.samples.size(); ++s, ++next) {
+      ASSERT_LT(next, combined.samples.size());
+      EXPECT_EQ(combined.samples[next].pixel, part.samples[s].pixel);
+      EXPECT_EQ(combined.SampleJacobian(int(next)), part.SampleJacobian(int(s)));
+    }
+    polylines += part.polylines.size();
+    edges += part.num_silhouette_edges;
+  }
+  EXPECT_EQ(next, combined.samples.size());
+  EXPECT_EQ(polylines, combined.polylines.size());
+  EXPECT_EQ(edges, combined.num_silhouette_edges);
+  for (const ContourPolyline& polyline : combined.polylines) {
+    EXPECT_LT(polyline.begin, polyline.end);
+    EXPECT_LE(size_t(polyline.end), combined.samples.size());
+  }
+
+  options.separate_groups = {"no_such_fin"};
+  EXPECT_THROW(fixture.extractor.ExtractPosed(fixture.rig, params, camera, options, &workspace, &combined), Error);
+}
+
 }  // namespace
 }  // namespace fishmocap
