@@ -2,7 +2,7 @@
 //                 [--offset CAM=N]... [--refraction M] [--method M] [--bend-params K] [--estimate-size N]
 //                 [--smooth] [--frames A:B] [--background M] [--threshold T] [--empty-frames N]
 //                 [--write-masks DIR] [--overlay DIR] [--loss L] [--loss-scale PX]
-//                 [--symmetric W] [--optional-groups G] [--init-candidates N] [--init-step DEG] [--init-cache FILE]
+//                 [--symmetric W] [--groups G,...] [--optional-groups G] [--init-candidates N] [--init-step DEG] [--init-cache FILE]
 //                 [--threads N] -o OUT
 #include <memory>
 
@@ -64,8 +64,8 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--groups", args->groups,
                     "Mesh groups of the model contour, NAME,NAME,... (default: the model's enabled groups)");
   track->add_option("--optional-groups", args->optional_groups,
-                    "Mesh groups that a view's model contour leaves out where it does not show them: fins (every "
-                    "group but the largest), none, or NAME,NAME,...")
+                    "Mesh groups compared on their own beside the outer contour of the others, for fins that some "
+                    "views or frames do not show: fins (every group but the largest), none, or NAME,NAME,...")
       ->capture_default_str();
   track->add_option("--init-candidates", args->options.init_candidates,
                     "Initialisation database orientations fitted per initialisation; 0: the yaw x pitch grid only")

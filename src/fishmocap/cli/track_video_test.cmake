@@ -70,27 +70,30 @@ foreach(camera front top)
   endif()
 endforeach()
 
-# The same from image folders, with the fins optional (reference 4.8).
+# The same from image folders.
 run(-q track --scene "${scene}" --model "${model}" --images "front=${d}/images/front" --images "top=${d}/images/top"
-    --empty-frames 3 --optional-groups fins -o "${WORK}/images")
+    --empty-frames 3 -o "${WORK}/images")
 expect_exit(0)
 position_error("${WORK}/images" error)
 if(error STREQUAL "" OR error GREATER 1.5)
   fail("mean position error from images ${error} mm, expected <= 1.5 mm")
 endif()
-file(READ "${WORK}/images/summary.json" summary)
-string(JSON optional_count LENGTH "${summary}" settings optional_groups)
-string(JSON first_optional GET "${summary}" settings optional_groups 0)
-if(NOT optional_count EQUAL 4 OR NOT first_optional STREQUAL "caudal_fin")
-  fail("expected the 4 fins of the model as optional groups, got ${optional_count} from ${first_optional}")
-endif()
 
-# A mesh group the model does not have: a clear error before any work.
+# A mesh group the model does not have, an optional group outside --groups,
+# and optional groups with the symmetric term: clear errors before any work.
 run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --groups body,no_fin
     -o "${WORK}/groups")
 expect_exit(1)
 expect_in(err "--groups: the model")
 expect_in(err "has no mesh group 'no_fin' (it has body, caudal_fin")
+run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --groups body,dorsal_fin
+    --optional-groups caudal_fin -o "${WORK}/groups")
+expect_exit(1)
+expect_in(err "--optional-groups: 'caudal_fin' is not one of --groups")
+run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --optional-groups fins
+    --symmetric 1 -o "${WORK}/groups")
+expect_exit(1)
+expect_in(err "does not combine with optional mesh groups")
 
 # A missing file: a clear error naming it, before any work.
 run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/nothing.mp4" -o "${WORK}/missing")
@@ -113,10 +116,17 @@ expect_in(err "frames are 320x180, camera 'front' is 640x360 in the scene file")
 # Mismatched lengths: the top video has 25 frames. A warning; frames past its
 # end are fitted from the front view alone and marked "ended" in views.csv.
 ffmpeg(-i "${d}/video/top.mp4" -frames:v 25 "${WORK}/top25.mp4")
+# The fins are optional here (reference 4.8): summary.json lists them.
 run(track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --video "top=${WORK}/top25.mp4"
-    --empty-frames 3 -o "${WORK}/lengths")
+    --empty-frames 3 --optional-groups fins -o "${WORK}/lengths")
 expect_exit(0)
 expect_in(err "the views have different lengths")
+file(READ "${WORK}/lengths/summary.json" summary)
+string(JSON optional_count LENGTH "${summary}" settings optional_groups)
+string(JSON first_optional GET "${summary}" settings optional_groups 0)
+if(NOT optional_count EQUAL 4 OR NOT first_optional STREQUAL "caudal_fin")
+  fail("expected the 4 fins of the model as optional groups, got ${optional_count} from ${first_optional}")
+endif()
 count_lines("${WORK}/lengths/views.csv" ",top,ended," ended)
 if(NOT ended EQUAL 15)
   fail("expected 15 top frames marked ended, got ${ended}")

@@ -265,6 +265,8 @@ ContourResidual::ContourResidual(std::vector<FishModelRef> fish, const Comparato
   for (const FishModelRef& f : fish) FISHMOCAP_CHECK(f.rig != nullptr && f.extractor != nullptr) << "null fish model";
   FISHMOCAP_CHECK(comparator.symmetric_weight == 0.0 || association == Association::kPointToSegment)
       << "the symmetric term needs Association::kPointToSegment";
+  FISHMOCAP_CHECK(comparator.symmetric_weight == 0.0 || contour.separate_groups.empty())
+      << "the symmetric term does not combine with separate (optional) mesh groups";
   impl_->fish = std::move(fish);
   impl_->comparator = comparator;
   impl_->contour_options = contour;
@@ -332,8 +334,9 @@ double ContourResidual::ModelToObservedMedian() {
     m.IndexObserved(int(v));
     if (!m.observed_indices[v]) continue;
     for (const ModelContour& contour : m.contours[v]) {
-      const size_t stride = MedianSampleStride(contour.samples.size());
-      for (size_t i = 0; i < contour.samples.size(); i += stride) {
+      const size_t num_samples = contour.num_outer_samples;
+      const size_t stride = MedianSampleStride(num_samples);
+      for (size_t i = 0; i < num_samples; i += stride) {
         int nearest = 0;
         double distance_squared = 0.0;
         m.observed_indices[v]->Search(contour.samples[i].pixel.data(), 1, &nearest, &distance_squared);

@@ -2,8 +2,9 @@
 // residual vector with exact derivatives, for the Levenberg–Marquardt fit.
 //
 // For observed contour point q of view v (observed_contour.h), the residual is
-// the distance from q to the model's outer contour in that view
-// (model_contour.h), stacked view after view (eq. 8):
+// the distance from q to the model's contour in that view (model_contour.h:
+// the outer contour, and with ContourOptions::separate_groups beside it those
+// groups' own), stacked view after view (eq. 8):
 //
 //   Association::kPointToSegment (fast). The nearest point of the contour
 //     polylines, found through a uniform grid over the segments. With the
@@ -29,7 +30,9 @@
 // dr/dθ = nᵀ((1 − λ) J_a + λ J_b). It penalises model contour that no
 // observed point explains (e.g. a fin the segmentation lost) — including
 // thin parts, such as a fin seen edge-on, that a binary mask sampled at pixel
-// centres does not show; combine it with a robust loss.
+// centres does not show; combine it with a robust loss. It does not combine
+// with separate groups, whose own contours lie partly inside the body.
+// contour.separate_groups and a symmetric term throw in the constructor.
 //
 // Then each residual is passed through the robust loss and weighted:
 //   r̃ = sqrt(w_v) · sign(r) · sqrt(ρ(r²))
@@ -162,7 +165,8 @@ class ContourResidual {
   const PointMatch& symmetric_match(int view, int slot) const;
   // After a successful Evaluate: the median distance (pixels) from the model
   // contour samples (all fish; views with observed points; every
-  // MedianSampleStride-th sample of each contour) to the nearest observed
+  // MedianSampleStride-th sample of each outer contour, num_outer_samples;
+  // separate groups' own contours are not counted) to the nearest observed
   // point of their view; infinite without samples. Unlike the
   // residuals it stays small when the model explains only part of what is
   // observed (a mirror image merged with the fish, a spurious region touching

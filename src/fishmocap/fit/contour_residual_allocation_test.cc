@@ -40,21 +40,25 @@ TEST(ContourResidual, NoAllocationOnceWarm) {
     views.push_back(std::move(view));
   }
   params[PoseLayout::kY] += 0.001;
-  ComparatorOptions comparator;
-  comparator.symmetric_weight = 0.5;
-  ContourResidual residual({FishModelRef{&rig, &extractor}}, comparator, contour_options,
-                           Association::kPointToSegment);
-  residual.SetViews(views);
-  std::vector<double> residuals(residual.num_residuals()), jacobian(residuals.size() * residual.num_params(0));
-  const double* parameter_blocks[] = {params.data()};
-  double* jacobian_blocks[] = {jacobian.data()};
-  for (bool with_jacobian : {false, true}) {
-    const auto evaluate = [&] {
-      ASSERT_TRUE(residual.Evaluate(parameter_blocks, residuals.data(), with_jacobian ? jacobian_blocks : nullptr));
-    };
-    // The first evaluation grows the buffers (which shows that the count works).
-    EXPECT_GT(testing::CountAllocations(evaluate), 0) << "jacobian " << with_jacobian;
-    EXPECT_EQ(testing::CountAllocations(evaluate), 0) << "jacobian " << with_jacobian;
+  // With the symmetric term, and with a separate group (they do not combine).
+  for (bool symmetric : {true, false}) {
+    ComparatorOptions comparator;
+    comparator.symmetric_weight = symmetric ? 0.5 : 0.0;
+    ContourOptions options = contour_options;
+    if (symmetric) options.separate_groups.clear();
+    ContourResidual residual({FishModelRef{&rig, &extractor}}, comparator, options, Association::kPointToSegment);
+    residual.SetViews(views);
+    std::vector<double> residuals(residual.num_residuals()), jacobian(residuals.size() * residual.num_params(0));
+    const double* parameter_blocks[] = {params.data()};
+    double* jacobian_blocks[] = {jacobian.data()};
+    for (bool with_jacobian : {false, true}) {
+      const auto evaluate = [&] {
+        ASSERT_TRUE(residual.Evaluate(parameter_blocks, residuals.data(), with_jacobian ? jacobian_blocks : nullptr));
+      };
+      // The first evaluation grows the buffers (which shows that the count works).
+      EXPECT_GT(testing::CountAllocations(evaluate), 0) << "symmetric " << symmetric << ", jacobian " << with_jacobian;
+      EXPECT_EQ(testing::CountAllocations(evaluate), 0) << "symmetric " << symmetric << ", jacobian " << with_jacobian;
+    }
   }
 }
 

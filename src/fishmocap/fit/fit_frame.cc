@@ -161,6 +161,9 @@ void FitOptions::Check() const {
   comparator.Check();
   FISHMOCAP_CHECK(comparator.symmetric_weight == 0.0 || method == FitMethod::kFast)
       << "the symmetric term needs method 'fast'";
+  FISHMOCAP_CHECK(comparator.symmetric_weight == 0.0 || optional_groups.empty())
+      << "the symmetric term (--symmetric) does not combine with optional mesh groups (--optional-groups): their own "
+         "contours lie partly inside the body";
 }
 
 std::string FitResult::BriefReport() const {

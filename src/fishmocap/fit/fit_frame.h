@@ -92,7 +92,7 @@ struct FitOptions {
   // Of those, the groups whose contour is compared on its own beside the
   // outer contour of the others (ContourOptions::separate_groups, reference
   // 4.8): semi-transparent fins that the segmentation shows in some views or
-  // frames only.
+  // frames only. Not with the symmetric term (comparator.symmetric_weight).
   std::vector<std::string> optional_groups;
 
   // Throws fishmocap::Error for invalid values.

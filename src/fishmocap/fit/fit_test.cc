@@ -286,6 +286,11 @@ TEST(FitOptions, InvalidOptionsThrow) {
   options = FitOptions{};
   options.comparator.loss_scale_px = -1.0;
   EXPECT_THROW(options.Check(), fishmocap::Error);
+  options = FitOptions{};
+  options.optional_groups = {"caudal_fin"};
+  EXPECT_NO_THROW(options.Check());
+  options.comparator.symmetric_weight = 1.0;
+  EXPECT_THROW(options.Check(), fishmocap::Error);
 }
 
 // The residual of one observed point with its association (segment, λ, n)

@@ -309,10 +309,17 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                            << groups << ")");
     }
   }
+  for (const std::string& name : options.fit.optional_groups) {
+    const std::vector<std::string>& groups = options.fit.groups;
+    if (!groups.empty() && std::find(groups.begin(), groups.end(), name) == groups.end()) {
+      FISHMOCAP_THROW("--optional-groups: '" << name << "' is not one of --groups");
+    }
+  }
   FitOptions fit_options = options.fit;
   if (options.fins_optional && fit_options.optional_groups.empty()) {
     fit_options.optional_groups = FinGroups(model, fit_options.groups);
   }
+  fit_options.Check();
 
   // Open every view and check it before any work.
   std::vector<ViewInputSpec> specs;

@@ -311,18 +311,19 @@ void ContourExtractor::ExtractWithSeparate(const RefractiveCamera& camera,
   for (int g = 0; g < num_groups(); ++g) any_separate = any_separate || (selected[g] && separate[g]);
   if (!any_separate) {
     ExtractSelected(camera, vertices_in_world, options, false, workspace, contour);
+    contour->num_outer_samples = int(contour->samples.size());
     return;
   }
   buffers.group_in_contour = selected;
   const std::vector<char>& in_contour = buffers.group_in_contour;
   for (int g = 0; g < num_groups(); ++g) selected[g] = in_contour[g] && !separate[g];
   ExtractSelected(camera, vertices_in_world, options, false, workspace, contour);
+  contour->num_outer_samples = int(contour->samples.size());
   for (int g = 0; g < num_groups(); ++g) {
     if (!in_contour[g] || !separate[g]) continue;
     for (int h = 0; h < num_groups(); ++h) selected[h] = h == g;
     ExtractSelected(camera, vertices_in_world, options, true, workspace, contour);
   }
-  selected = in_contour;
 }
 
 void ContourExtractor::Extract(const RefractiveCamera& camera,

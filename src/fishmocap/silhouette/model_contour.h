@@ -115,7 +115,8 @@ struct ContourPolyline {
   bool closed = false;
 };
 
-// The outer contour of the fish in one camera.
+// The outer contour of the fish in one camera (with separate groups, followed
+// by those groups' own outer contours).
 struct ModelContour {
   // All samples, polyline after polyline.
   std::vector<ContourSample> samples;
@@ -131,6 +132,11 @@ struct ModelContour {
   // edges' vertices, their evenly spaced samples and the bisection steps at
   // crossings.
   int num_projected_samples = 0;
+  // Samples [0, num_outer_samples) (and the polylines over them) are the
+  // outer contour of the selected groups but the separate ones; the
+  // separate groups' own contours follow (ContourOptions::separate_groups).
+  // All samples without separate groups.
+  int num_outer_samples = 0;
 
   // The 2×P Jacobian of sample s (valid while `jacobian` is unchanged).
   Eigen::Map<const Eigen::Matrix<double, 2, Eigen::Dynamic, Eigen::RowMajor>> SampleJacobian(

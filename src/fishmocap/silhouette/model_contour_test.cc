@@ -554,24 +554,31 @@ TEST(ContourExtractor, SeparateGroupsFollowTheOuterContourOfTheOthers) {
     fixture.extractor.ExtractPosed(fixture.rig, params, camera, part_options, &workspace, &parts[i]);
   }
   size_t next = 0, polylines = 0;
-  int edges = 0;
+  int edges = 0, projected = 0;
   for (const ModelContour& part : parts) {
     ASSERT_FALSE(part.samples.empty());
+    const int offset = int(next);
     for (size_t s = 0; s < part.samples.size(); ++s, ++next) {
       ASSERT_LT(next, combined.samples.size());
       EXPECT_EQ(combined.samples[next].pixel, part.samples[s].pixel);
       EXPECT_EQ(combined.SampleJacobian(int(next)), part.SampleJacobian(int(s)));
     }
-    polylines += part.polylines.size();
+    for (const ContourPolyline& line : part.polylines) {
+      ASSERT_LT(polylines, combined.polylines.size());
+      const ContourPolyline& combined_line = combined.polylines[polylines++];
+      EXPECT_EQ(combined_line.begin, line.begin + offset);
+      EXPECT_EQ(combined_line.end, line.end + offset);
+      EXPECT_EQ(combined_line.closed, line.closed);
+    }
     edges += part.num_silhouette_edges;
+    projected += part.num_projected_samples;
+    EXPECT_EQ(part.num_outer_samples, int(part.samples.size()));
   }
   EXPECT_EQ(next, combined.samples.size());
   EXPECT_EQ(polylines, combined.polylines.size());
   EXPECT_EQ(edges, combined.num_silhouette_edges);
-  for (const ContourPolyline& polyline : combined.polylines) {
-    EXPECT_LT(polyline.begin, polyline.end);
-    EXPECT_LE(size_t(polyline.end), combined.samples.size());
-  }
+  EXPECT_EQ(projected, combined.num_projected_samples);
+  EXPECT_EQ(combined.num_outer_samples, int(parts[0].samples.size()));
 
   options.separate_groups = {"no_such_fin"};
   EXPECT_THROW(fixture.extractor.ExtractPosed(fixture.rig, params, camera, options, &workspace, &combined), Error);
