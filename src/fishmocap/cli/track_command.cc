@@ -18,7 +18,8 @@ void AddTrackCommand(CLI::App& app) {
     TrackOptions options;
     std::vector<std::string> masks, videos, images, offsets;
     std::string background = "median";
-    std::string refraction = "exact", method = "fast", loss = "auto", groups, optional_groups = "none", frames, output;
+    std::string refraction = "exact", method = "fast", loss = "auto", frames, output;
+    std::vector<std::string> optional_groups = {"none"};
     double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
   };
   auto args = std::make_shared<Args>();
@@ -61,11 +62,13 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--symmetric", args->options.fit.comparator.symmetric_weight,
                     "Weight of the symmetric (model to observed) term; 0: off")
       ->capture_default_str();
-  track->add_option("--groups", args->groups,
-                    "Mesh groups of the model contour, NAME,NAME,... (default: the model's enabled groups)");
+  track->add_option("--groups", args->options.fit.groups,
+                    "Mesh groups of the model contour, NAME,NAME,... (default: the model's enabled groups)")
+      ->delimiter(',');
   track->add_option("--optional-groups", args->optional_groups,
                     "Mesh groups compared on their own beside the outer contour of the others, for fins that some "
                     "views or frames do not show: fins (every group but the largest), none, or NAME,NAME,...")
+      ->delimiter(',')
       ->capture_default_str();
   track->add_option("--init-candidates", args->options.init_candidates,
                     "Initialisation database orientations fitted per initialisation; 0: the yaw x pitch grid only")
@@ -117,21 +120,10 @@ void AddTrackCommand(CLI::App& app) {
                                         : args->loss == "huber"  ? RobustLoss::kHuber
                                         : args->loss == "cauchy" ? RobustLoss::kCauchy
                                                                  : RobustLoss::kNone;
-    // NAME,NAME,... of `flag`.
-    const auto names = [](const std::string& flag, const std::string& value) {
-      std::vector<std::string> list;
-      for (size_t begin = 0; begin <= value.size();) {
-        const size_t comma = std::min(value.find(',', begin), value.size());
-        if (comma == begin) FISHMOCAP_THROW(flag << " '" << value << "': empty group name");
-        list.push_back(value.substr(begin, comma - begin));
-        begin = comma + 1;
-      }
-      return list;
-    };
-    if (!args->groups.empty()) args->options.fit.groups = names("--groups", args->groups);
-    args->options.fins_optional = args->optional_groups == "fins";
-    if (args->optional_groups != "fins" && args->optional_groups != "none") {
-      args->options.fit.optional_groups = names("--optional-groups", args->optional_groups);
+    const std::vector<std::string>& optional = args->optional_groups;
+    args->options.fins_optional = optional == std::vector<std::string>{"fins"};
+    if (!args->options.fins_optional && optional != std::vector<std::string>{"none"}) {
+      args->options.fit.optional_groups = optional;
     }
     args->options.init_database.yaw_step_deg = args->options.init_database.pitch_step_deg = args->init_step_deg;
     args->options.fit.num_threads = args->options.init_database.num_threads;

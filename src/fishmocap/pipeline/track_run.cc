@@ -300,9 +300,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   for (const auto& [flag, names] : {std::pair{"--groups", &options.fit.groups},
                                      std::pair{"--optional-groups", &options.fit.optional_groups}}) {
     for (const std::string& name : *names) {
-      const bool known = std::any_of(model.groups.begin(), model.groups.end(),
-                                     [&](const MeshGroup& group) { return group.name == name; });
-      if (known) continue;
+      if (model.FindGroup(name) >= 0) continue;
       std::string groups;
       for (const MeshGroup& group : model.groups) groups += (groups.empty() ? "" : ", ") + group.name;
       FISHMOCAP_THROW(flag << ": the model " << options.model << " has no mesh group '" << name << "' (it has "

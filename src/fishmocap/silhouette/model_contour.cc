@@ -307,13 +307,6 @@ void ContourExtractor::ExtractWithSeparate(const RefractiveCamera& camera,
   ContourWorkspace::Buffers& buffers = *workspace->buffers_;
   std::vector<char>& selected = buffers.group_selected;
   const std::vector<char>& separate = buffers.group_separate;
-  bool any_separate = false;
-  for (int g = 0; g < num_groups(); ++g) any_separate = any_separate || (selected[g] && separate[g]);
-  if (!any_separate) {
-    ExtractSelected(camera, vertices_in_world, options, false, workspace, contour);
-    contour->num_outer_samples = int(contour->samples.size());
-    return;
-  }
   buffers.group_in_contour = selected;
   const std::vector<char>& in_contour = buffers.group_in_contour;
   for (int g = 0; g < num_groups(); ++g) selected[g] = in_contour[g] && !separate[g];
