@@ -37,8 +37,9 @@ struct TrackOptions {
   std::filesystem::path overlay;      // non-empty: DIR/<camera>.mp4 overlay videos
   FitOptions fit;               // refraction, method, comparator, solver
   // With fit.optional_groups empty: make every contour group but the largest
-  // (most triangles: the body) optional, so that a view leaves out each fin
-  // it does not show (FitOptions::optional_groups, reference 4.8).
+  // (most triangles: the body) optional, so that each fin's contour is
+  // compared on its own beside the body's (FitOptions::optional_groups,
+  // reference 4.8).
   bool fins_optional = false;
   int bend_params = 1;          // K lateral bend values (1 … chain joints − 1)
   int estimate_size = 0;        // frames of the size pre-pass; 0 = the model's size
