@@ -230,7 +230,9 @@ TEST(FitFrame, ModelMedianStaysSmallWhenTheObservationHoldsMore) {
   // 8 mm along the tank most of the model contour lies off the observed one.
   std::vector<double> shifted = frame.params;
   shifted[PoseLayout::kX] += 0.008;
-  ContourResidual residual({{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{}, ContourOptions{},
+  ContourOptions contour_options;
+  contour_options.find_narrow_gaps = false;  // as the fits and the brute force extract it
+  ContourResidual residual({{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{}, contour_options,
                            Association::kPointToSegment);
   residual.SetViews(MakeViews(frame.cameras, observed));
   std::vector<double> residuals(residual.num_residuals());

@@ -17,6 +17,11 @@
 //   2. Silhouette edges: edges shared by a front-facing and a back-facing
 //      triangle of the same mesh group, plus boundary edges of open groups.
 //      The edge adjacency is built once, in the ContourExtractor constructor.
+//      Sampled with them are the edges where the projected triangles fold
+//      over (both on one side of the projected edge; triangle_coverage.h),
+//      which the outer contour follows: they differ from the silhouette
+//      edges only at near-grazing triangles, where the facing at the centroid
+//      and the orientation of the projected triangle disagree.
 //   3. Sampling. An edge between skinned vertices A and B is sampled at
 //      parameters t with pixel = Project((1−t)·A + t·B): the 3-D segment is
 //      interpolated and every sample projected exactly, so the samples follow
@@ -24,22 +29,20 @@
 //      along an edge are at most ContourOptions::max_spacing_px apart. The
 //      vertices and evenly spaced samples of all silhouette edges are
 //      projected in one batch (RefractiveCamera::ProjectPoints).
-//   4. Outer contour. A sample is dropped when it lies inside the projection of
-//      a triangle of the selected groups other than the two triangles of its
-//      own edge (triangles are projected as the triangles of their projected
-//      vertices; a coarse screen grid finds the candidates). A sample at a
-//      vertex is also dropped when the triangles around that vertex cover a
-//      whole neighbourhood of it (where a silhouette curve ends behind the
-//      surface). What remains is the boundary of the union of the projected
-//      triangles: the contour that a binary mask of the fish shows. Where an
-//      edge passes behind another part of the fish, the crossing is located by
-//      bisection and kept as a sample; each bisection step projects the
-//      points of all crossings in one batch. With find_narrow_gaps, between
-//      two hidden samples whose
-//      occluders neither hold both samples nor share a side, probes at the
-//      midpoint (three levels deep) find visible pieces shorter than the
-//      sample spacing: a notch or hole of the union, e.g. between a fin's
-//      edge and the body's.
+//   4. Outer contour. The projected triangles of the selected groups are the
+//      straight triangles of their vertex pixels; the outer contour is the
+//      boundary of their union, the contour that a binary mask of the fish
+//      shows. A sample is kept when no triangle but its edge's own covers it:
+//      the count of covering triangles comes from the edges' winding numbers
+//      (TriangleCoverage), taken just beside the edge's chord on the side
+//      with fewer of its own triangles, at the sample's foot on the chord.
+//      Along a chord the count changes only where it crosses another edge,
+//      so the crossings are exact: where an edge passes behind another part
+//      of the fish the contour continues to that point (its edge parameter
+//      interpolated between the neighbouring samples', then projected; all
+//      crossings in one batch). With find_narrow_gaps, pieces shorter than
+//      the sample spacing are kept too (a notch or hole of the union, e.g.
+//      between a fin's edge and the body's).
 //   5. Ordering. Kept runs of samples are chained into polylines: runs that end
 //      at the same mesh vertex join there, and the remaining free ends (the
 //      crossings of step 4) join their nearest free end within
@@ -84,10 +87,10 @@ struct ContourOptions {
   std::vector<std::string> separate_groups;
   // Also compute d pixel / d pose parameters of every sample (ExtractPosed only).
   bool jacobian = false;
-  // Probe between hidden samples for visible pieces shorter than the sample
-  // spacing (step 4). Off, notches and holes of the union narrower than about
-  // max_spacing_px may be missed; the fits turn it off, since they compare
-  // with segmented silhouettes, whose holes are filled.
+  // Keep the visible and hidden pieces of an edge that are shorter than the
+  // sample spacing (step 4). Off, notches and holes of the union narrower
+  // than about max_spacing_px may be missed; the fits turn it off, since
+  // they compare with segmented silhouettes, whose holes are filled.
   bool find_narrow_gaps = true;
 
   // Throws fishmocap::Error for max_spacing_px <= 0 or not finite, and for
@@ -128,8 +131,8 @@ struct ModelContour {
   int num_params = 0;
   // Statistics of the extraction.
   int num_silhouette_edges = 0;  // of the selected groups, before occlusion
-  // Points of silhouette edges projected exactly, hidden ones included: the
-  // edges' vertices, their evenly spaced samples and the bisection steps at
+  // Points of the sampled edges (step 2) projected exactly, hidden ones
+  // included: the edges' vertices, their evenly spaced samples and the
   // crossings.
   int num_projected_samples = 0;
   // Samples [0, num_outer_samples) (and the polylines over them) are the
@@ -219,6 +222,11 @@ class ContourExtractor {
   struct Edge {
     int vertex_a, vertex_b;  // vertex_a < vertex_b
     int triangle_0, triangle_1;  // global triangle indices; triangle_1 = -1 on a boundary
+    // The direction of triangle_0's use (EdgeUse), and whether the edge has
+    // just the two triangles, their vertex orders running it opposite ways
+    // (the rule on a consistently wound surface).
+    int direction_0;
+    bool two_opposite_uses;
   };
   struct Group {
     std::string name;
@@ -229,11 +237,11 @@ class ContourExtractor {
   };
 
   void SelectGroups(const ContourOptions& options, ContourWorkspace* workspace) const;
-  // Step 1 for the selected groups: vertex pixels and directions, triangle
-  // facing, occluder triangles and their grid.
+  // Steps 1-2 for the selected groups: vertex pixels and directions, triangle
+  // facing, the silhouette edges, and the coverage of the projected
+  // triangles (step 4).
   void PrepareView(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world,
                    RefractionMethod method, ContourWorkspace* workspace) const;
-  bool IsSilhouette(const Edge& edge, const ContourWorkspace& workspace) const;
   // Steps 1-5 for the groups flagged 1; with `append`, the samples,
   // polylines and statistics are added to those in *contour.
   void ExtractSelected(const RefractiveCamera& camera,
@@ -256,11 +264,15 @@ class ContourExtractor {
   std::vector<Eigen::Vector3i> triangles_;        // all groups, group after group
   std::vector<Edge> edges_;                       // all groups, group after group
   std::vector<int> group_vertices_;               // vertices used by each group
-  std::vector<int> triangle_group_;               // per triangle: its group
-  // Triangles around each vertex: vertex_triangles_[vertex_triangle_begin_[v] ..
-  // vertex_triangle_begin_[v + 1]).
-  std::vector<int> vertex_triangle_begin_;
-  std::vector<int> vertex_triangles_;
+  // Every triangle that uses edge e (all of them, also beyond two), and the
+  // way its vertex order runs along the edge: +1 from vertex_a to vertex_b,
+  // -1 back. edge_uses_[edge_use_begin_[e] .. edge_use_begin_[e + 1]).
+  struct EdgeUse {
+    int triangle;
+    int direction;
+  };
+  std::vector<int> edge_use_begin_;
+  std::vector<EdgeUse> edge_uses_;
   std::vector<Group> groups_;
   int num_non_manifold_edges_ = 0;
 };
