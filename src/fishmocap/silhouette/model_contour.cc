@@ -99,8 +99,7 @@ void ContourOptions::Check() const {
   FISHMOCAP_CHECK(std::isfinite(max_spacing_px) && max_spacing_px > 0.0)
       << "max_spacing_px must be a positive number of pixels, not " << max_spacing_px;
   FISHMOCAP_CHECK(!(jacobian && refraction == RefractionMethod::kPaper))
-      << "the paper refraction method has no derivative; use exact or none for "
-         "contour Jacobians";
+      << "the paper refraction method has no derivative; use exact or none for contour Jacobians";
 }
 
 struct ContourWorkspace::Buffers {
@@ -108,8 +107,7 @@ struct ContourWorkspace::Buffers {
   std::vector<Affine34<double>> skinning;  // per joint
   std::vector<char> group_selected;        // per group
   std::vector<char> group_separate;        // per group: in ContourOptions::separate_groups
-  std::vector<char> group_in_contour;      // per group: selected (ExtractWithSeparate's passes
-                                           // change group_selected)
+  std::vector<char> group_in_contour;      // per group: selected (ExtractWithSeparate's passes change group_selected)
   int stamp = 0;                           // increments per extraction
   // Per vertex, step 1: the pixel of the exact air direction (no visibility
   // checks) and the unit in-water direction towards the camera.
@@ -122,8 +120,7 @@ struct ContourWorkspace::Buffers {
   // the index of its point in sample_points.
   std::vector<int> vertex_point_stamp;
   std::vector<int> vertex_point_index;
-  // Per triangle: 1 front-facing, 0 back-facing, -1 unknown (a vertex without
-  // pixel).
+  // Per triangle: 1 front-facing, 0 back-facing, -1 unknown (a vertex without pixel).
   std::vector<signed char> facing;
   // Per triangle: the sign of the area of its projection (its vertex pixels
   // in vertex order), 0 when a vertex has no pixel.
@@ -137,8 +134,7 @@ struct ContourWorkspace::Buffers {
   std::vector<TriangleCoverage::Crossing> coverage_crossings;
   // Step 3-5.
   std::vector<SilhouetteEdge> silhouette;
-  std::vector<Eigen::Vector3d> sample_points;  // the silhouette edges' vertices and evenly spaced
-                                               // interior samples
+  std::vector<Eigen::Vector3d> sample_points;  // the sampled edges' vertices and evenly spaced interior samples
   std::vector<Eigen::Vector2d> sample_pixels;  // RefractiveCamera::ProjectPoints of sample_points
   std::vector<Visibility> sample_visibility;
   std::vector<EdgeEntry> entries;  // the silhouette edges' samples, edge after edge
@@ -382,22 +378,16 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera, const std::ve
       const Eigen::Vector2d& p0 = buffers.vertex_pixel[tri[0]];
       const double screen_area = Cross(buffers.vertex_pixel[tri[1]] - p0, buffers.vertex_pixel[tri[2]] - p0);
       buffers.screen_side[t] = (screen_area > 0.0) - (screen_area < 0.0);
-      // In scalars: Eigen's 3-vectors cost about twice the instructions here.
-      const double* a = vertices[tri[0]].data();
-      const double* b = vertices[tri[1]].data();
-      const double* c = vertices[tri[2]].data();
-      const double ab[3] = {b[0] - a[0], b[1] - a[1], b[2] - a[2]};
-      const double ac[3] = {c[0] - a[0], c[1] - a[1], c[2] - a[2]};
-      const Eigen::Vector3d normal(ab[1] * ac[2] - ab[2] * ac[1], ab[2] * ac[0] - ab[0] * ac[2],
-                                   ab[0] * ac[1] - ab[1] * ac[0]);
-      const double normal_squared = normal[0] * normal[0] + normal[1] * normal[1] + normal[2] * normal[2];
+      const Eigen::Vector3d& a = vertices[tri[0]];
+      const Eigen::Vector3d& b = vertices[tri[1]];
+      const Eigen::Vector3d& c = vertices[tri[2]];
+      const Eigen::Vector3d normal = (b - a).cross(c - a);
+      const double normal_squared = normal.squaredNorm();
       if (normal_squared == 0.0) continue;
-      const double* d0 = buffers.vertex_to_camera[tri[0]].data();
-      const double* d1 = buffers.vertex_to_camera[tri[1]].data();
-      const double* d2 = buffers.vertex_to_camera[tri[2]].data();
-      const double s0 = normal[0] * d0[0] + normal[1] * d0[1] + normal[2] * d0[2];
-      const double s1 = normal[0] * d1[0] + normal[1] * d1[1] + normal[2] * d1[2];
-      const double s2 = normal[0] * d2[0] + normal[1] * d2[1] + normal[2] * d2[2];
+      const Eigen::Vector3d& d0 = buffers.vertex_to_camera[tri[0]];
+      const Eigen::Vector3d& d1 = buffers.vertex_to_camera[tri[1]];
+      const Eigen::Vector3d& d2 = buffers.vertex_to_camera[tri[2]];
+      const double s0 = normal.dot(d0), s1 = normal.dot(d1), s2 = normal.dot(d2);
       const double low_dot = std::min({s0, s1, s2}), high_dot = std::max({s0, s1, s2});
       // The direction at a point of the triangle departs from the
       // interpolation of the vertex directions by about the square of their
@@ -405,10 +395,7 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera, const std::ve
       // the vertices decide when they agree by more. The spread is at most
       // 2/3 of the largest distance between two unit directions, whose
       // square is 2 - 2 cos.
-      const double cos_01 = d0[0] * d1[0] + d0[1] * d1[1] + d0[2] * d1[2];
-      const double cos_02 = d0[0] * d2[0] + d0[1] * d2[1] + d0[2] * d2[2];
-      const double cos_12 = d1[0] * d2[0] + d1[1] * d2[1] + d1[2] * d2[2];
-      const double spread_squared = (4.0 / 9.0) * (2.0 - 2.0 * std::min({cos_01, cos_02, cos_12}));
+      const double spread_squared = (4.0 / 9.0) * (2.0 - 2.0 * std::min({d0.dot(d1), d0.dot(d2), d1.dot(d2)}));
       const double bound = spread_squared + 1e-6;
       const double clear_squared = bound * bound * normal_squared;
       Eigen::Vector3d to_camera;
@@ -416,8 +403,7 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera, const std::ve
         buffers.facing[t] = 1;
       } else if (high_dot < 0.0 && high_dot * high_dot > clear_squared) {
         buffers.facing[t] = 0;
-      } else if (camera.ViewingDirectionInWater((vertices[tri[0]] + vertices[tri[1]] + vertices[tri[2]]) / 3.0, method,
-                                                &to_camera) == Visibility::kOk) {
+      } else if (camera.ViewingDirectionInWater((a + b + c) / 3.0, method, &to_camera) == Visibility::kOk) {
         buffers.facing[t] = normal.dot(to_camera) >= 0.0;
       }
     }
