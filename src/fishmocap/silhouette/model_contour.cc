@@ -13,11 +13,10 @@
 namespace fishmocap {
 namespace {
 
-// Where a sample's visibility is tested (step 4): beside its edge's chord,
-// this far (pixels), so that the chord's own triangles are on
-// known sides; and at a vertex, this far along the chord, pixels (at most a
-// quarter of the chord), so that the edges around the vertex are on known
-// sides too.
+// Where a sample's visibility is tested (step 4): this far beside its edge's
+// chord, pixels, so that the chord's own triangles are on known sides; and
+// for a vertex, this far along the chord from it, pixels (at most a quarter
+// of the chord), so that the edges around the vertex are on known sides too.
 constexpr double kSideOffsetPx = 1e-6;
 constexpr double kVertexInsetPx = 1e-3;
 // Forward-mode derivative lanes per skinning pass.
@@ -139,7 +138,6 @@ struct ContourWorkspace::Buffers {
   std::vector<Visibility> sample_visibility;
   std::vector<EdgeEntry> entries;  // the silhouette edges' samples, edge after edge
   std::vector<Crossing> crossings;
-  std::vector<Crossing> pair_crossings;  // between two consecutive entries
   std::vector<Eigen::Vector3d> crossing_points;  // per crossing, world, metres
   std::vector<Eigen::Vector2d> crossing_pixels;
   std::vector<Visibility> crossing_visibility;
@@ -465,7 +463,7 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std
   TriangleCoverage& coverage = buffers.coverage;
 
   // Steps 2-4: silhouette edges, their samples, and the runs that stay visible.
-  // (a) The silhouette edges; the points of their vertices and evenly spaced
+  // (a) The sampled edges (step 2); the points of their vertices and evenly spaced
   //     interior samples, projected in one batch.
   buffers.samples.clear();
   buffers.runs.clear();
@@ -567,14 +565,16 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std
       const double foot = has_pixel ? direction.dot(entry.pixel - chord_a) : entry.t * length;
       const double along = k == 0 ? inset : at_vertex ? length - inset : std::clamp(foot, inset, length - inset);
       const EdgeEntry* previous = k > 0 ? &buffers.entries.back() : nullptr;
-      buffers.pair_crossings.clear();
+      const int entry_index = int(buffers.entries.size());
+      const size_t first_crossing = buffers.crossings.size();
       if (along >= walk_along) {
         for (; next < steps.size() && position(next) < along; ++next) {
           const bool was_visible = walk_others == 0;
           walk_others += steps[next].change;
           if (previous != nullptr && was_visible != (walk_others == 0)) {
             const double fraction = (position(next) - walk_along) / (along - walk_along);
-            buffers.pair_crossings.push_back({s, 0, previous->t + fraction * (entry.t - previous->t), walk_others == 0});
+            buffers.crossings.push_back(
+                {s, entry_index, previous->t + fraction * (entry.t - previous->t), walk_others == 0});
           }
         }
       } else {  // the feet went back along the chord
@@ -582,17 +582,13 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std
       }
       walk_along = along;
       if (has_pixel) entry.others = walk_others;
-      if (previous != nullptr && previous->others >= 0 && has_pixel &&
-          (previous->visible() != entry.visible() || options.find_narrow_gaps)) {
-        const int entry_index = int(buffers.entries.size());
-        for (Crossing crossing : buffers.pair_crossings) {
-          crossing.entry = entry_index;
-          buffers.crossings.push_back(crossing);
-        }
+      const bool kept = previous != nullptr && previous->others >= 0 && has_pixel &&
+                        (previous->visible() != entry.visible() || options.find_narrow_gaps);
+      if (!kept) {
+        buffers.crossings.resize(first_crossing);
+      } else if (buffers.crossings.size() == first_crossing && previous->visible() != entry.visible()) {
         // Where the feet went back, no crossing is located: cross half-way.
-        if (buffers.pair_crossings.empty() && previous->visible() != entry.visible()) {
-          buffers.crossings.push_back({s, entry_index, 0.5 * (previous->t + entry.t), entry.visible()});
-        }
+        buffers.crossings.push_back({s, entry_index, 0.5 * (previous->t + entry.t), entry.visible()});
       }
       buffers.entries.push_back(entry);
     }

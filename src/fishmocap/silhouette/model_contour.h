@@ -27,7 +27,7 @@
 //      interpolated and every sample projected exactly, so the samples follow
 //      the curve a straight edge becomes under refraction. Consecutive samples
 //      along an edge are at most ContourOptions::max_spacing_px apart. The
-//      vertices and evenly spaced samples of all silhouette edges are
+//      vertices and evenly spaced samples of all sampled edges are
 //      projected in one batch (RefractiveCamera::ProjectPoints).
 //   4. Outer contour. The projected triangles of the selected groups are the
 //      straight triangles of their vertex pixels; the outer contour is the
