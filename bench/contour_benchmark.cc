@@ -71,7 +71,7 @@ void BM_Contour(benchmark::State& state) {
   }
   state.counters["vertices"] = model.vertices.size();
   state.counters["samples"] = contour.samples.size();
-  state.counters["silhouette_edges"] = contour.num_silhouette_edges;
+  state.counters["sampled_edges"] = contour.num_sampled_edges;
   state.counters["projected"] = contour.num_projected_samples;
   state.SetLabel(std::string(state.range(0) == 0 ? "front" : "top") + "/" +
                  RefractionMethodName(options.refraction) + (options.jacobian ? "+jacobian" : ""));

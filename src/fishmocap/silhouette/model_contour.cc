@@ -108,25 +108,20 @@ struct ContourWorkspace::Buffers {
   std::vector<char> group_separate;        // per group: in ContourOptions::separate_groups
   std::vector<char> group_in_contour;      // per group: selected (ExtractWithSeparate's passes change group_selected)
   int stamp = 0;                           // increments per extraction
-  // Per vertex, step 1: the pixel of the exact air direction (no visibility
-  // checks) and the unit in-water direction towards the camera.
+  // Per vertex, step 1: the exact air direction and its pixel (no visibility
+  // checks).
   std::vector<Eigen::Vector3d> vertex_air;  // RefractiveCamera::AirRayPixels
   std::vector<char> vertex_in_view;
   std::vector<Eigen::Vector2d> vertex_pixel;
-  std::vector<Eigen::Vector3d> vertex_to_camera;
   std::vector<char> vertex_ok;
   // Per vertex of a silhouette edge, valid when vertex_point_stamp == stamp:
   // the index of its point in sample_points.
   std::vector<int> vertex_point_stamp;
   std::vector<int> vertex_point_index;
-  // Per triangle: 1 front-facing, 0 back-facing, -1 unknown (a vertex without pixel).
-  std::vector<signed char> facing;
   // Per triangle: the sign of the area of its projection (its vertex pixels
   // in vertex order), 0 when a vertex has no pixel.
   std::vector<signed char> screen_side;
-  // Step 2 for the selected groups: the silhouette edges, and the edges
-  // sampled for the outer contour: those and the projected folds.
-  std::vector<int> silhouette_edges;
+  // Step 2 for the selected groups: the edges sampled for the outer contour.
   std::vector<int> contour_edges;
   // How many projected triangles of the selected groups cover a pixel.
   TriangleCoverage coverage;
@@ -335,23 +330,18 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera, const std::ve
     buffers.vertex_air.assign(num_v, Eigen::Vector3d::Zero());
     buffers.vertex_in_view.assign(num_v, 0);
     buffers.vertex_pixel.assign(num_v, Eigen::Vector2d::Zero());
-    buffers.vertex_to_camera.assign(num_v, Eigen::Vector3d::Zero());
     buffers.vertex_ok.assign(num_v, 0);
     buffers.vertex_point_stamp.assign(num_v, -1);
     buffers.vertex_point_index.assign(num_v, 0);
     buffers.vertex_head.assign(num_v, -1);
     buffers.vertex_jacobian_stamp.assign(num_v, -1);
   }
-  if (int(buffers.facing.size()) != num_t) {
-    buffers.facing.assign(num_t, -1);
-    buffers.screen_side.assign(num_t, 0);
-  }
+  if (int(buffers.screen_side.size()) != num_t) buffers.screen_side.assign(num_t, 0);
   ++buffers.stamp;
   const std::vector<char>& selected = buffers.group_selected;
 
   // Step 1: per vertex one exact solve for the air direction (all vertices in
-  // one batch), giving the pixel of the projected triangles and the in-water
-  // direction towards the camera.
+  // one batch), giving its pixel; the orientation of each projected triangle.
   camera.AirRayPixels(vertices.data(), num_v, method, buffers.vertex_air.data(), buffers.vertex_pixel.data(),
                       buffers.vertex_in_view.data());
   for (int g = 0; g < num_groups(); ++g) {
@@ -359,32 +349,84 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera, const std::ve
     for (int i = groups_[g].vertex_begin; i < groups_[g].vertex_end; ++i) {
       const int v = group_vertices_[i];
       buffers.vertex_ok[v] = buffers.vertex_in_view[v];
-      if (buffers.vertex_ok[v]) {
-        buffers.vertex_to_camera[v] = DirectionToCamera(buffers.vertex_air[v].normalized(), camera.interface(), method);
-      }
     }
   }
-
-  // Facing of every selected triangle (step 1, see the header).
   for (int g = 0; g < num_groups(); ++g) {
     if (selected[g] != 1) continue;
     for (int t = groups_[g].triangle_begin; t < groups_[g].triangle_end; ++t) {
       const Eigen::Vector3i& tri = triangles_[t];
-      buffers.facing[t] = -1;
       buffers.screen_side[t] = 0;
       if (!buffers.vertex_ok[tri[0]] || !buffers.vertex_ok[tri[1]] || !buffers.vertex_ok[tri[2]]) continue;
       const Eigen::Vector2d& p0 = buffers.vertex_pixel[tri[0]];
       const double screen_area = Cross(buffers.vertex_pixel[tri[1]] - p0, buffers.vertex_pixel[tri[2]] - p0);
       buffers.screen_side[t] = (screen_area > 0.0) - (screen_area < 0.0);
-      const Eigen::Vector3d& a = vertices[tri[0]];
-      const Eigen::Vector3d& b = vertices[tri[1]];
-      const Eigen::Vector3d& c = vertices[tri[2]];
+    }
+  }
+
+  // Step 2: the sampled edges, those of nonzero weight, and the coverage of
+  // the projected triangles whose vertices all have pixels: every edge,
+  // weighted by its triangles on its left less those on its right
+  // (triangle_coverage.h).
+  TriangleCoverage& coverage = buffers.coverage;
+  coverage.Clear();
+  buffers.contour_edges.clear();
+  for (int g = 0; g < num_groups(); ++g) {
+    if (selected[g] != 1) continue;
+    for (int e = groups_[g].edge_begin; e < groups_[g].edge_end; ++e) {
+      const Edge& edge = edges_[e];
+      int weight = 0;
+      if (edge.two_opposite_uses) {
+        weight = edge.direction_0 * (buffers.screen_side[edge.triangle_0] - buffers.screen_side[edge.triangle_1]);
+      } else {
+        for (int i = edge_use_begin_[e]; i < edge_use_begin_[e + 1]; ++i) {
+          weight += edge_uses_[i].direction * buffers.screen_side[edge_uses_[i].triangle];
+        }
+      }
+      if (weight == 0) continue;
+      coverage.AddEdge(buffers.vertex_pixel[edge.vertex_a], buffers.vertex_pixel[edge.vertex_b], weight);
+      buffers.contour_edges.push_back(e);
+    }
+  }
+  coverage.Build();
+}
+
+void ContourExtractor::SilhouetteEdges(const RefractiveCamera& camera,
+                                       const std::vector<Eigen::Vector3d>& vertices_in_world,
+                                       const ContourOptions& options, ContourWorkspace* workspace,
+                                       std::vector<std::array<int, 2>>* edges) const {
+  options.Check();
+  SelectGroups(options, workspace);
+  PrepareView(camera, vertices_in_world, options.refraction, workspace);
+  const RefractionMethod method = options.refraction;
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  const std::vector<char>& selected = buffers.group_selected;
+  // Per vertex the unit in-water direction towards the camera; per triangle
+  // 1 front-facing, 0 back-facing, -1 unknown (a vertex without pixel).
+  std::vector<Eigen::Vector3d> to_camera_at(num_vertices(), Eigen::Vector3d::Zero());
+  std::vector<signed char> facing(triangles_.size(), -1);
+  for (int g = 0; g < num_groups(); ++g) {
+    if (selected[g] != 1) continue;
+    for (int i = groups_[g].vertex_begin; i < groups_[g].vertex_end; ++i) {
+      const int v = group_vertices_[i];
+      if (buffers.vertex_ok[v]) {
+        to_camera_at[v] = DirectionToCamera(buffers.vertex_air[v].normalized(), camera.interface(), method);
+      }
+    }
+  }
+  for (int g = 0; g < num_groups(); ++g) {
+    if (selected[g] != 1) continue;
+    for (int t = groups_[g].triangle_begin; t < groups_[g].triangle_end; ++t) {
+      const Eigen::Vector3i& tri = triangles_[t];
+      if (!buffers.vertex_ok[tri[0]] || !buffers.vertex_ok[tri[1]] || !buffers.vertex_ok[tri[2]]) continue;
+      const Eigen::Vector3d& a = vertices_in_world[tri[0]];
+      const Eigen::Vector3d& b = vertices_in_world[tri[1]];
+      const Eigen::Vector3d& c = vertices_in_world[tri[2]];
       const Eigen::Vector3d normal = (b - a).cross(c - a);
       const double normal_squared = normal.squaredNorm();
       if (normal_squared == 0.0) continue;
-      const Eigen::Vector3d& d0 = buffers.vertex_to_camera[tri[0]];
-      const Eigen::Vector3d& d1 = buffers.vertex_to_camera[tri[1]];
-      const Eigen::Vector3d& d2 = buffers.vertex_to_camera[tri[2]];
+      const Eigen::Vector3d& d0 = to_camera_at[tri[0]];
+      const Eigen::Vector3d& d1 = to_camera_at[tri[1]];
+      const Eigen::Vector3d& d2 = to_camera_at[tri[2]];
       const double s0 = normal.dot(d0), s1 = normal.dot(d1), s2 = normal.dot(d2);
       const double low_dot = std::min({s0, s1, s2}), high_dot = std::max({s0, s1, s2});
       // The direction at a point of the triangle departs from the
@@ -398,59 +440,26 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera, const std::ve
       const double clear_squared = bound * bound * normal_squared;
       Eigen::Vector3d to_camera;
       if (low_dot > 0.0 && low_dot * low_dot > clear_squared) {
-        buffers.facing[t] = 1;
+        facing[t] = 1;
       } else if (high_dot < 0.0 && high_dot * high_dot > clear_squared) {
-        buffers.facing[t] = 0;
+        facing[t] = 0;
       } else if (camera.ViewingDirectionInWater((a + b + c) / 3.0, method, &to_camera) == Visibility::kOk) {
-        buffers.facing[t] = normal.dot(to_camera) >= 0.0;
+        facing[t] = normal.dot(to_camera) >= 0.0;
       }
     }
   }
-
-  // Silhouette edges (step 2), and the coverage of the projected triangles
-  // whose vertices all have pixels: every edge, weighted by its triangles on
-  // its left less those on its right (triangle_coverage.h).
-  TriangleCoverage& coverage = buffers.coverage;
-  coverage.Clear();
-  buffers.silhouette_edges.clear();
-  buffers.contour_edges.clear();
-  const std::vector<signed char>& facing = buffers.facing;
+  // Front against back, or a boundary edge of a triangle that faces either
+  // way.
+  edges->clear();
   for (int g = 0; g < num_groups(); ++g) {
     if (selected[g] != 1) continue;
     for (int e = groups_[g].edge_begin; e < groups_[g].edge_end; ++e) {
       const Edge& edge = edges_[e];
-      // Front against back, or a boundary edge of a triangle that faces
-      // either way.
       const int f0 = facing[edge.triangle_0];
       const int f1 = edge.triangle_1 < 0 ? -2 : facing[edge.triangle_1];
-      const bool silhouette = f0 >= 0 && f1 != -1 && f0 != f1;
-      if (silhouette) buffers.silhouette_edges.push_back(e);
-      int weight = 0;
-      if (edge.two_opposite_uses) {
-        weight = edge.direction_0 * (buffers.screen_side[edge.triangle_0] - buffers.screen_side[edge.triangle_1]);
-      } else {
-        for (int i = edge_use_begin_[e]; i < edge_use_begin_[e + 1]; ++i) {
-          weight += edge_uses_[i].direction * buffers.screen_side[edge_uses_[i].triangle];
-        }
-      }
-      if (weight != 0) {
-        coverage.AddEdge(buffers.vertex_pixel[edge.vertex_a], buffers.vertex_pixel[edge.vertex_b], weight);
-      }
-      if (silhouette || weight != 0) buffers.contour_edges.push_back(e);
+      if (f0 >= 0 && f1 != -1 && f0 != f1) edges->push_back({edge.vertex_a, edge.vertex_b});
     }
   }
-  coverage.Build();
-}
-
-void ContourExtractor::SilhouetteEdges(const RefractiveCamera& camera,
-                                       const std::vector<Eigen::Vector3d>& vertices_in_world,
-                                       const ContourOptions& options, ContourWorkspace* workspace,
-                                       std::vector<std::array<int, 2>>* edges) const {
-  options.Check();
-  SelectGroups(options, workspace);
-  PrepareView(camera, vertices_in_world, options.refraction, workspace);
-  edges->clear();
-  for (int e : workspace->buffers_->silhouette_edges) edges->push_back({edges_[e].vertex_a, edges_[e].vertex_b});
 }
 
 void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices,
@@ -470,14 +479,14 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std
   buffers.silhouette.clear();
   buffers.sample_points.clear();
   buffers.crossings.clear();
-  if (!append) contour->num_silhouette_edges = 0;
+  if (!append) contour->num_sampled_edges = 0;
   auto add_vertex_point = [&](int v) {
     if (buffers.vertex_point_stamp[v] == stamp) return;
     buffers.vertex_point_stamp[v] = stamp;
     buffers.vertex_point_index[v] = int(buffers.sample_points.size());
     buffers.sample_points.push_back(vertices[v]);
   };
-  contour->num_silhouette_edges += int(buffers.silhouette_edges.size());
+  contour->num_sampled_edges += int(buffers.contour_edges.size());
   for (int e : buffers.contour_edges) {
     const Edge& edge = edges_[e];
     SilhouetteEdge silhouette;

@@ -3,25 +3,24 @@
 // "The edge buffer", NPAR 2000).
 //
 // Steps of one extraction (ContourExtractor::Extract):
-//   1. Facing. A triangle faces the camera when its outward normal (right-hand
-//      rule, fish_model.h) has a non-negative dot product with the direction of
-//      the in-water light path from the triangle's centroid towards the camera:
-//      the REFRACTED viewing direction (RefractiveCamera::ViewingDirectionInWater),
-//      or the straight ray for RefractionMethod::kNone. Each vertex gets one
-//      exact solve (RefractiveCamera::AirRayPixels, all vertices in one
-//      batch), which gives its pixel and its in-water direction; a triangle
-//      is decided by its three vertex directions when they all lie on one
-//      side of its plane by more than the square of their spread (the order
-//      by which the direction inside it departs from their interpolation),
-//      every other one by ViewingDirectionInWater at its centroid.
-//   2. Silhouette edges: edges shared by a front-facing and a back-facing
-//      triangle of the same mesh group, plus boundary edges of open groups.
+//   1. Facing. Each vertex gets one exact solve for its air direction
+//      (RefractiveCamera::AirRayPixels, all vertices in one batch), which
+//      gives its pixel through the REFRACTED path (the straight ray for
+//      RefractionMethod::kNone). A projected triangle is the straight triangle
+//      of its vertex pixels, and the sign of its area (vertex order) is its
+//      facing: which side of it the in-water light paths towards the camera
+//      leave from. For a triangle across which the in-water viewing direction
+//      hardly varies, this is the sign of its outward normal's dot product
+//      with that direction.
+//   2. Sampled edges: the silhouette edges, where the projected triangles of
+//      the same mesh group fold over (a front-facing and a back-facing
+//      triangle meet), plus the boundary edges of open groups: the edges of
+//      nonzero weight in triangle_coverage.h. The count of covering triangles
+//      changes only across them, so the outer contour (step 4) lies on them.
 //      The edge adjacency is built once, in the ContourExtractor constructor.
-//      Sampled with them are the edges where the projected triangles fold
-//      over (both on one side of the projected edge; triangle_coverage.h),
-//      which the outer contour follows: they differ from the silhouette
-//      edges only at near-grazing triangles, where the facing at the centroid
-//      and the orientation of the projected triangle disagree.
+//      SilhouetteEdges() decides facing by the in-water direction at each
+//      triangle instead; the two sets differ only at near-grazing triangles,
+//      where the outer contour follows the folds.
 //   3. Sampling. An edge between skinned vertices A and B is sampled at
 //      parameters t with pixel = Project((1−t)·A + t·B): the 3-D segment is
 //      interpolated and every sample projected exactly, so the samples follow
@@ -130,7 +129,7 @@ struct ModelContour {
   std::vector<double> jacobian;
   int num_params = 0;
   // Statistics of the extraction.
-  int num_silhouette_edges = 0;  // of the selected groups, before occlusion
+  int num_sampled_edges = 0;  // step 2, of the selected groups, before occlusion
   // Points of the sampled edges (step 2) projected exactly, hidden ones
   // included: the edges' vertices, their evenly spaced samples and the
   // crossings.
@@ -205,9 +204,18 @@ class ContourExtractor {
                     const RefractiveCamera& camera, const ContourOptions& options,
                     ContourWorkspace* workspace, ModelContour* contour) const;
 
-  // The silhouette edges of the selected groups (step 2, before any
-  // occlusion), as model vertex pairs (a < b), in the extractor's edge order.
-  // Throws as Extract.
+  // The silhouette edges of the selected groups by the reference's facing
+  // rule (section 4.1), before any occlusion, as model vertex pairs (a < b),
+  // in the extractor's edge order: edges shared by a front-facing and a
+  // back-facing triangle, plus boundary edges of open groups. A triangle faces
+  // the camera when its outward normal (right-hand rule, fish_model.h) has a
+  // non-negative dot product with the in-water direction towards the camera
+  // at its centroid (RefractiveCamera::ViewingDirectionInWater; the straight
+  // ray for kNone); it is decided by its vertices' directions when they all
+  // lie on one side of its plane by more than the square of their spread (the
+  // order by which the direction inside it departs from their
+  // interpolation). For inspection: it allocates, and Extract does not use
+  // it (step 2). Throws as Extract.
   void SilhouetteEdges(const RefractiveCamera& camera,
                        const std::vector<Eigen::Vector3d>& vertices_in_world,
                        const ContourOptions& options, ContourWorkspace* workspace,
@@ -237,9 +245,8 @@ class ContourExtractor {
   };
 
   void SelectGroups(const ContourOptions& options, ContourWorkspace* workspace) const;
-  // Steps 1-2 for the selected groups: vertex pixels and directions, triangle
-  // facing, the silhouette edges, and the coverage of the projected
-  // triangles (step 4).
+  // Steps 1-2 for the selected groups: vertex pixels, triangle facing, the
+  // sampled edges, and the coverage of the projected triangles (step 4).
   void PrepareView(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world,
                    RefractionMethod method, ContourWorkspace* workspace) const;
   // Steps 1-5 for the groups flagged 1; with `append`, the samples,

@@ -263,7 +263,7 @@ TEST(ContourExtractor, Nominal) {
   fixture.extractor.ExtractPosed(fixture.rig, params, camera, ContourOptions(), &workspace, &contour);
   // A fish seen from the side: one closed outer contour around body and fins.
   ASSERT_FALSE(contour.samples.empty());
-  EXPECT_GT(contour.num_silhouette_edges, 0);
+  EXPECT_GT(contour.num_sampled_edges, 0);
   int closed_samples = 0;
   for (const ContourPolyline& polyline : contour.polylines) {
     if (polyline.closed) closed_samples += polyline.end - polyline.begin;
@@ -570,13 +570,13 @@ TEST(ContourExtractor, SeparateGroupsFollowTheOuterContourOfTheOthers) {
       EXPECT_EQ(combined_line.end, line.end + offset);
       EXPECT_EQ(combined_line.closed, line.closed);
     }
-    edges += part.num_silhouette_edges;
+    edges += part.num_sampled_edges;
     projected += part.num_projected_samples;
     EXPECT_EQ(part.num_outer_samples, int(part.samples.size()));
   }
   EXPECT_EQ(next, combined.samples.size());
   EXPECT_EQ(polylines, combined.polylines.size());
-  EXPECT_EQ(edges, combined.num_silhouette_edges);
+  EXPECT_EQ(edges, combined.num_sampled_edges);
   EXPECT_EQ(projected, combined.num_projected_samples);
   EXPECT_EQ(combined.num_outer_samples, int(parts[0].samples.size()));
 
