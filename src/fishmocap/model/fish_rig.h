@@ -279,18 +279,18 @@ void FishRig::SkinningMatrices(const T* params, Affine34<T>* skinning) const {
 
 template <typename T>
 void FishRig::SkinVertices(const Affine34<T>* skinning, Eigen::Matrix<T, 3, 1>* positions) const {
-  for (int v = 0; v < num_vertices(); ++v) {
-    const Influence* first = influences_.data() + influence_begin_[v];
-    const Influence* last = influences_.data() + influence_begin_[v + 1];
+  const Influence* influences = influences_.data();
+  const int* influence_begin = influence_begin_.data();
+  const Eigen::Vector3d* rest = rest_positions_.data();
+  const int count = num_vertices();
+  for (int v = 0; v < count; ++v) {
+    const Influence* first = influences + influence_begin[v];
+    const Influence* last = influences + influence_begin[v + 1];
     Affine34<T> blended = skinning[first->joint] * first->weight;
     for (const Influence* influence = first + 1; influence != last; ++influence) {
       blended += skinning[influence->joint] * influence->weight;
     }
-    const Eigen::Vector3d& rest = rest_positions_[v];
-    for (int r = 0; r < 3; ++r) {
-      positions[v][r] = blended(r, 0) * rest.x() + blended(r, 1) * rest.y() +
-                        blended(r, 2) * rest.z() + blended(r, 3);
-    }
+    positions[v] = blended.template leftCols<3>() * rest[v].template cast<T>() + blended.col(3);
   }
 }
 
