@@ -2,7 +2,9 @@
 // projection + ≤ 1 px sampling + outer-contour selection for one built-in fish
 // (about 1000 vertices) in one 1920×1080 view, with and without the Jacobian
 // d pixel / d pose of every sample. One core; the workspace is reused, so the
-// timed loop does not allocate.
+// timed loop does not allocate. The reference's own refraction (paper, no
+// Jacobian) runs in the same program, so that the speed of exact can be read
+// as a ratio to it on a noisy machine.
 //
 //   build/bench/contour_benchmark
 #include <string>
@@ -42,7 +44,7 @@ RefractiveCamera MakeCamera(int index) {
 }
 
 // state.range(0): camera (0 front, 1 top); state.range(1): RefractionMethod
-// (0 exact, 2 none); state.range(2): with the Jacobian.
+// (0 exact, 1 paper, 2 none); state.range(2): with the Jacobian.
 void BM_Contour(benchmark::State& state) {
   const FishModel model = MakeSpeciesModel("sailfin_molly_male");
   RigOptions rig_options;
@@ -81,6 +83,8 @@ BENCHMARK(BM_Contour)
     ->Args({0, 0, 1})
     ->Args({1, 0, 0})
     ->Args({1, 0, 1})
+    ->Args({0, 1, 0})
+    ->Args({1, 1, 0})
     ->Args({0, 2, 0})
     ->Args({0, 2, 1})
     ->Unit(benchmark::kMicrosecond);
