@@ -158,8 +158,9 @@ class RefractiveCamera {
                     Eigen::Vector3d* directions_in_world, Eigen::Vector2d* pixels, char* in_view) const;
 
   // Unit direction, at the point, of the in-water path towards the camera: the
-  // refracted viewing direction used to decide which triangles face the camera.
-  // For kNone it is the straight direction to the camera centre.
+  // refracted viewing direction, by which the reference decides which
+  // triangles face the camera (ContourExtractor::SilhouetteEdges). For kNone
+  // it is the straight direction to the camera centre.
   Visibility ViewingDirectionInWater(const Eigen::Vector3d& point_in_world,
                                      RefractionMethod method,
                                      Eigen::Vector3d* direction_to_camera) const;

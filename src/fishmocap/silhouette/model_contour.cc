@@ -114,7 +114,7 @@ struct ContourWorkspace::Buffers {
   std::vector<char> vertex_in_view;
   std::vector<Eigen::Vector2d> vertex_pixel;
   std::vector<char> vertex_ok;
-  // Per vertex of a silhouette edge, valid when vertex_point_stamp == stamp:
+  // Per vertex of a sampled edge, valid when vertex_point_stamp == stamp:
   // the index of its point in sample_points.
   std::vector<int> vertex_point_stamp;
   std::vector<int> vertex_point_index;
@@ -493,8 +493,8 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std
     silhouette.edge = e;
     const Eigen::Vector2d& chord_a = buffers.vertex_pixel[edge.vertex_a];
     const Eigen::Vector2d chord = buffers.vertex_pixel[edge.vertex_b] - chord_a;
+    // Not 0: a sampled edge has a triangle of nonzero projected area.
     silhouette.chord_length = chord.norm();
-    if (silhouette.chord_length == 0.0) continue;  // no length on screen
     silhouette.chord_direction = chord / silhouette.chord_length;
     // Coverage is tested on the side of the chord with fewer of the edge's
     // own triangles: on a fold, the side without them, where the

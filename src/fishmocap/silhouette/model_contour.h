@@ -7,20 +7,24 @@
 //      (RefractiveCamera::AirRayPixels, all vertices in one batch), which
 //      gives its pixel through the REFRACTED path (the straight ray for
 //      RefractionMethod::kNone). A projected triangle is the straight triangle
-//      of its vertex pixels, and the sign of its area (vertex order) is its
-//      facing: which side of it the in-water light paths towards the camera
-//      leave from. For a triangle across which the in-water viewing direction
-//      hardly varies, this is the sign of its outward normal's dot product
-//      with that direction.
-//   2. Sampled edges: the silhouette edges, where the projected triangles of
-//      the same mesh group fold over (a front-facing and a back-facing
-//      triangle meet), plus the boundary edges of open groups: the edges of
-//      nonzero weight in triangle_coverage.h. The count of covering triangles
-//      changes only across them, so the outer contour (step 4) lies on them.
-//      The edge adjacency is built once, in the ContourExtractor constructor.
+//      of its vertex pixels, and the sign of its area (vertex order, u right,
+//      v down) is its facing: negative when the in-water light paths towards
+//      the camera leave from its outer side (right-hand rule, fish_model.h).
+//      For a triangle across which the in-water viewing direction hardly
+//      varies, that is when its outward normal has a positive dot product
+//      with that direction. A triangle with a vertex without a pixel, or of
+//      zero projected area, has no projection.
+//   2. Sampled edges: the edges of nonzero weight in triangle_coverage.h,
+//      where the count of covering triangles changes, so the only edges the
+//      outer contour (step 4) can lie on. They are the silhouette edges, where
+//      the projected triangles of the same mesh group fold over (a
+//      front-facing and a back-facing triangle meet); the boundary edges of
+//      open groups; and edges next to a triangle without projection. The edge
+//      adjacency is built once, in the ContourExtractor constructor.
 //      SilhouetteEdges() decides facing by the in-water direction at each
-//      triangle instead; the two sets differ only at near-grazing triangles,
-//      where the outer contour follows the folds.
+//      triangle instead; the sets differ at near-grazing triangles, where the
+//      outer contour follows the folds, and next to triangles without
+//      projection.
 //   3. Sampling. An edge between skinned vertices A and B is sampled at
 //      parameters t with pixel = Project((1−t)·A + t·B): the 3-D segment is
 //      interpolated and every sample projected exactly, so the samples follow

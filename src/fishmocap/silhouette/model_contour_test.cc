@@ -484,6 +484,62 @@ TEST(ContourExtractor, RefractedFacingDiffersFromStraight) {
   EXPECT_GE(only_one.size(), 5u);
 }
 
+// An open, single-layer mesh: a wavy square sheet of one group, seen at random
+// orientations through the front window. Its interior edges have one triangle
+// on each side on screen, so only the rim and the folds bound its mask; every
+// contour sample must lie on the boundary of the supersampled mask.
+TEST(ContourExtractor, OpenSheetContourIsTheBoundaryOfItsMask) {
+  const Scene scene = TestScene();
+  const RefractiveCamera camera = scene.MakeRefractiveCamera(0);
+  constexpr int kCells = 12;             // grid cells along each side
+  constexpr double kSide = 0.02;         // metres
+  FishModel model;
+  model.joints.push_back(Joint{"root"});
+  MeshGroup sheet;
+  sheet.name = "sheet";
+  for (int i = 0; i < kCells; ++i) {
+    for (int j = 0; j < kCells; ++j) {
+      const int a = i * (kCells + 1) + j, b = a + 1, c = a + kCells + 1, d = c + 1;
+      sheet.triangles.push_back({a, c, d});
+      sheet.triangles.push_back({a, d, b});
+    }
+  }
+  model.groups.push_back(sheet);
+  model.vertices.resize((kCells + 1) * (kCells + 1));
+  const ContourExtractor extractor(model);
+  ContourWorkspace workspace;
+  ModelContour contour;
+  double worst = 0.0;
+  int refined = 0, extracted = 0;
+  for (int trial = 0; trial < 500; ++trial) {
+    const double amplitude = Uniform(0.002, 0.006);
+    const Eigen::Vector3d axis = Eigen::Vector3d(Uniform(-1, 1), Uniform(-1, 1), Uniform(-1, 1)).normalized();
+    // Near edge-on (the sheet's normal, +z, is across the view), so that its waves fold over on screen.
+    const Eigen::Matrix3d rotation = Eigen::AngleAxisd(Uniform(-0.4, 0.4), axis).toRotationMatrix();
+    const Eigen::Vector3d centre(Uniform(0.06, 0.20), Uniform(0.03, 0.10), Uniform(0.04, 0.11));
+    std::vector<Eigen::Vector3d> vertices;
+    for (int i = 0; i <= kCells; ++i) {
+      for (int j = 0; j <= kCells; ++j) {
+        const double x = kSide * (double(i) / kCells - 0.5), y = kSide * (double(j) / kCells - 0.5);
+        vertices.push_back(centre + rotation * Eigen::Vector3d(x, y, amplitude * std::sin(300 * x) * std::cos(200 * y)));
+      }
+    }
+    SupersampledMask mask;
+    if (!mask.Rasterise(camera, model, vertices, RefractionMethod::kExact, {})) continue;
+    extractor.Extract(camera, vertices, ContourOptions(), &workspace, &contour);
+    ++extracted;
+    for (const ContourSample& sample : contour.samples) {
+      bool inside = false;
+      worst = std::max(worst, SampleToBoundary(mask, camera, model, vertices, RefractionMethod::kExact, {},
+                                               sample.pixel, &inside, &refined));
+    }
+  }
+  std::printf("open sheets: %d extracted, worst contour->mask %.4f px (%d samples refined)\n", extracted, worst,
+              refined);
+  EXPECT_GT(extracted, 400);
+  EXPECT_LE(worst, 0.5);
+}
+
 // The per-group variant equals an extraction of each group alone.
 TEST(ContourExtractor, PerGroupMatchesSingleGroups) {
   const Fixture& fixture = TheFixture();
