@@ -112,6 +112,7 @@ struct InitialisationDatabase::Impl {
                    std::vector<Eigen::Vector2d>* pixels, const std::vector<double*>& out) const {
     ContourOptions contour_options;
     contour_options.max_spacing_px = options.contour_spacing_px;
+    contour_options.groups = options.groups;
     const Entry& entry = entries[e];
     const InitialisationCandidate candidate{entry.yaw, entry.pitch, entry.bend};
     const std::vector<double> params = candidate.Params(layout, reference_position, defaults);
@@ -158,7 +159,7 @@ void CheckArguments(const InitialisationDatabaseOptions& options, const std::vec
 
 // The cache file (docs/file-formats.md): a header of what determines the
 // grid, then the features.
-constexpr char kCacheMagic[8] = {'F', 'M', 'I', 'N', 'I', 'T', 'D', '1'};
+constexpr char kCacheMagic[8] = {'F', 'M', 'I', 'N', 'I', 'T', 'D', '2'};
 
 std::vector<double> CacheHeader(const InitialisationDatabaseOptions& options, const PoseLayout& layout,
                                 size_t num_cameras, size_t num_entries, const Eigen::Vector3d& reference_position,
@@ -170,6 +171,12 @@ std::vector<double> CacheHeader(const InitialisationDatabaseOptions& options, co
                                 reference_position.z(), scale.x(), scale.y(), scale.z(),
                                 double(options.bend_values.size())};
   header.insert(header.end(), options.bend_values.begin(), options.bend_values.end());
+  // The group names, each as its length and its characters.
+  header.push_back(double(options.groups.size()));
+  for (const std::string& group : options.groups) {
+    header.push_back(double(group.size()));
+    for (unsigned char character : group) header.push_back(character);
+  }
   return header;
 }
 

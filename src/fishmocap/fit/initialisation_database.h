@@ -32,6 +32,7 @@
 
 #include <filesystem>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -57,6 +58,9 @@ struct InitialisationDatabaseOptions {
   int num_directions = 32;
   // Nearest entries looked up per view in Query (>= 1).
   int neighbours_per_view = 64;
+  // Mesh groups of the rendered contours, as ContourOptions::groups (empty =
+  // the model's enabled groups); they should be those the fit compares.
+  std::vector<std::string> groups;
   // Threads of the build (>= 1); the database does not depend on it.
   int num_threads = 1;
 

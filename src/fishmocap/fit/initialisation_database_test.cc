@@ -159,7 +159,7 @@ TEST(InitialisationDatabase, SingleViewQuery) {
 }
 
 // The cache gives the database it was written from, and is not used for
-// other views.
+// other views or other mesh groups.
 TEST(InitialisationDatabase, CacheRoundTrip) {
   const DatabaseScene& setup = TheDatabaseScene();
   InitialisationDatabaseOptions options;
@@ -198,6 +198,16 @@ TEST(InitialisationDatabase, CacheRoundTrip) {
                                                            scale, options, cache);
   EXPECT_NE(std::filesystem::last_write_time(cache), written);
   EXPECT_TRUE(same(rebuilt->Query(observed_swapped, 4, 0.1), fresh_swapped.Query(observed_swapped, 4, 0.1)));
+  // Other mesh groups render other contours: rebuilt, and like a fresh build of those groups.
+  InitialisationDatabaseOptions body_only = options;
+  body_only.groups = {"body"};
+  const InitialisationDatabase fresh_body(*setup.rig, *setup.extractor, swapped, setup.reference, scale, body_only);
+  EXPECT_FALSE(same(fresh_body.Query(observed_swapped, 4, 0.1), fresh_swapped.Query(observed_swapped, 4, 0.1)));
+  const std::filesystem::file_time_type before = std::filesystem::last_write_time(cache);
+  const auto rebuilt_body = InitialisationDatabase::BuildOrLoad(*setup.rig, *setup.extractor, swapped,
+                                                                setup.reference, scale, body_only, cache);
+  EXPECT_NE(std::filesystem::last_write_time(cache), before);
+  EXPECT_TRUE(same(rebuilt_body->Query(observed_swapped, 4, 0.1), fresh_body.Query(observed_swapped, 4, 0.1)));
 }
 
 TEST(SilhouetteFeatures, MatchesTheSupportFunctionOfAnEllipse) {

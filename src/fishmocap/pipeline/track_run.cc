@@ -205,13 +205,16 @@ class Tracker {
       if (!database || database->cameras() != cameras || database->layout().Size() != rig_.layout().Size()) {
         Timer build;
         const Eigen::Vector3d scale(defaults.data() + rig_.layout().ScaleIndex());
+        // The database renders the groups that the fit compares.
+        InitialisationDatabaseOptions database_options = options_.init_database;
+        database_options.groups = options_.fit.groups;
         if (options_.init_database_cache.empty()) {
           database = std::make_shared<const InitialisationDatabase>(
-              rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, options_.init_database);
+              rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, database_options);
         } else {
-          database = InitialisationDatabase::BuildOrLoad(
-              rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, options_.init_database,
-              options_.init_database_cache);
+          database = InitialisationDatabase::BuildOrLoad(rig_, fitter_.extractor(), cameras,
+                                                         tank_.WaterVolume().center(), scale, database_options,
+                                                         options_.init_database_cache);
         }
         LogInfo("initialisation database: {} entries in {:.1f} s", database->num_entries(),
                 build.ElapsedSeconds());

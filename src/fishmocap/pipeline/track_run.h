@@ -56,7 +56,9 @@ struct TrackOptions {
   // at least init_candidate_separation_deg apart (degrees); with
   // init_candidates 0 (no database), a fit from every orientation of a yaw ×
   // pitch grid of init_yaw_step_deg × init_pitch_step_deg (degrees, pitch
-  // within ±60°). When none of the fits is trusted the frame is lost.
+  // within ±60°). When none of the fits is trusted the frame is lost. The
+  // database's groups are always fit.groups (init_database.groups is not
+  // read).
   InitialisationDatabaseOptions init_database;
   int init_candidates = 4;
   double init_candidate_separation_deg = 20.0;
