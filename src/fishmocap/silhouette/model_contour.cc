@@ -111,9 +111,8 @@ struct ContourWorkspace::Buffers {
   // Per vertex, step 1: the exact air direction and its pixel (no visibility
   // checks).
   std::vector<Eigen::Vector3d> vertex_air;  // RefractiveCamera::AirRayPixels
-  std::vector<char> vertex_in_view;
+  std::vector<char> vertex_in_view;         // 1 where vertex_pixel is set
   std::vector<Eigen::Vector2d> vertex_pixel;
-  std::vector<char> vertex_ok;
   // Per vertex of a sampled edge, valid when vertex_point_stamp == stamp:
   // the index of its point in sample_points.
   std::vector<int> vertex_point_stamp;
@@ -330,7 +329,6 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera, const std::ve
     buffers.vertex_air.assign(num_v, Eigen::Vector3d::Zero());
     buffers.vertex_in_view.assign(num_v, 0);
     buffers.vertex_pixel.assign(num_v, Eigen::Vector2d::Zero());
-    buffers.vertex_ok.assign(num_v, 0);
     buffers.vertex_point_stamp.assign(num_v, -1);
     buffers.vertex_point_index.assign(num_v, 0);
     buffers.vertex_head.assign(num_v, -1);
@@ -339,6 +337,7 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera, const std::ve
   if (int(buffers.screen_side.size()) != num_t) buffers.screen_side.assign(num_t, 0);
   ++buffers.stamp;
   const std::vector<char>& selected = buffers.group_selected;
+  const std::vector<char>& in_view = buffers.vertex_in_view;
 
   // Step 1: per vertex one exact solve for the air direction (all vertices in
   // one batch), giving its pixel; the orientation of each projected triangle.
@@ -346,17 +345,10 @@ void ContourExtractor::PrepareView(const RefractiveCamera& camera, const std::ve
                       buffers.vertex_in_view.data());
   for (int g = 0; g < num_groups(); ++g) {
     if (selected[g] != 1) continue;
-    for (int i = groups_[g].vertex_begin; i < groups_[g].vertex_end; ++i) {
-      const int v = group_vertices_[i];
-      buffers.vertex_ok[v] = buffers.vertex_in_view[v];
-    }
-  }
-  for (int g = 0; g < num_groups(); ++g) {
-    if (selected[g] != 1) continue;
     for (int t = groups_[g].triangle_begin; t < groups_[g].triangle_end; ++t) {
       const Eigen::Vector3i& tri = triangles_[t];
       buffers.screen_side[t] = 0;
-      if (!buffers.vertex_ok[tri[0]] || !buffers.vertex_ok[tri[1]] || !buffers.vertex_ok[tri[2]]) continue;
+      if (!in_view[tri[0]] || !in_view[tri[1]] || !in_view[tri[2]]) continue;
       const Eigen::Vector2d& p0 = buffers.vertex_pixel[tri[0]];
       const double screen_area = Cross(buffers.vertex_pixel[tri[1]] - p0, buffers.vertex_pixel[tri[2]] - p0);
       buffers.screen_side[t] = (screen_area > 0.0) - (screen_area < 0.0);
@@ -400,6 +392,7 @@ void ContourExtractor::SilhouetteEdges(const RefractiveCamera& camera,
   const RefractionMethod method = options.refraction;
   ContourWorkspace::Buffers& buffers = *workspace->buffers_;
   const std::vector<char>& selected = buffers.group_selected;
+  const std::vector<char>& in_view = buffers.vertex_in_view;
   // Per vertex the unit in-water direction towards the camera; per triangle
   // 1 front-facing, 0 back-facing, -1 unknown (a vertex without pixel).
   std::vector<Eigen::Vector3d> to_camera_at(num_vertices(), Eigen::Vector3d::Zero());
@@ -408,7 +401,7 @@ void ContourExtractor::SilhouetteEdges(const RefractiveCamera& camera,
     if (selected[g] != 1) continue;
     for (int i = groups_[g].vertex_begin; i < groups_[g].vertex_end; ++i) {
       const int v = group_vertices_[i];
-      if (buffers.vertex_ok[v]) {
+      if (in_view[v]) {
         to_camera_at[v] = DirectionToCamera(buffers.vertex_air[v].normalized(), camera.interface(), method);
       }
     }
@@ -417,7 +410,7 @@ void ContourExtractor::SilhouetteEdges(const RefractiveCamera& camera,
     if (selected[g] != 1) continue;
     for (int t = groups_[g].triangle_begin; t < groups_[g].triangle_end; ++t) {
       const Eigen::Vector3i& tri = triangles_[t];
-      if (!buffers.vertex_ok[tri[0]] || !buffers.vertex_ok[tri[1]] || !buffers.vertex_ok[tri[2]]) continue;
+      if (!in_view[tri[0]] || !in_view[tri[1]] || !in_view[tri[2]]) continue;
       const Eigen::Vector3d& a = vertices_in_world[tri[0]];
       const Eigen::Vector3d& b = vertices_in_world[tri[1]];
       const Eigen::Vector3d& c = vertices_in_world[tri[2]];
