@@ -69,6 +69,37 @@ double InterpolatedQuantile(const std::array<int64_t, 256>& histogram, double fr
 
 double InterpolatedMedian(const std::array<int64_t, 256>& histogram) { return InterpolatedQuantile(histogram, 0.5); }
 
+// Clears the pixels p of `above` (a mask over `box`, a rectangle of the
+// frame) whose `difference` (over the frame) is at most half the contrast of
+// p's 3×3 neighbourhood: the largest, over p and its neighbours q (clipped to
+// the frame), of the largest channel of |frame(q) − background(p)|. This
+// contrast is measured against p's own background, not q's, so that a
+// textured background (gravel seen from above) does not make p look faint
+// beside a neighbour whose background differs more from the fish.
+void DropPixelsFainterThanHalfTheirNeighbourhood(const cv::Mat& frame, const cv::Mat& background,
+                                                 const cv::Mat& difference, const cv::Rect& box, cv::Mat* above) {
+  const int channels = frame.channels();
+  for (int y = 0; y < box.height; ++y) {
+    const int v = box.y + y;
+    const uint8_t* own = background.ptr<uint8_t>(v);
+    const uint8_t* differences = difference.ptr<uint8_t>(v);
+    uint8_t* keep = above->ptr<uint8_t>(y);
+    for (int x = 0; x < box.width; ++x) {
+      if (keep[x] == 0) continue;
+      const int u = box.x + x;
+      const int twice = 2 * differences[u];
+      bool faint = false;
+      for (int nv = std::max(v - 1, 0); nv <= std::min(v + 1, frame.rows - 1) && !faint; ++nv) {
+        const uint8_t* row = frame.ptr<uint8_t>(nv);
+        for (int nu = std::max(u - 1, 0); nu <= std::min(u + 1, frame.cols - 1) && !faint; ++nu) {
+          for (int c = 0; c < channels; ++c) faint = faint || std::abs(row[nu * channels + c] - own[u * channels + c]) >= twice;
+        }
+      }
+      if (faint) keep[x] = 0;
+    }
+  }
+}
+
 // Fills the background regions not connected to the mask's border.
 void FillHoles(cv::Mat* mask) {
   cv::Mat padded;
@@ -210,7 +241,7 @@ BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, d
 struct Segmenter::State {
   cv::Ptr<cv::BackgroundSubtractor> subtractor;  // MOG2 or KNN, else null
   std::vector<cv::Rect> windows;                 // where to segment the next frame; empty = full frame
-  cv::Mat channel_difference, difference, threshold, near_blob, detected, labels, stats, centroids, window_mask, full_mask, local_maximum, part_labels;
+  cv::Mat channel_difference, difference, threshold, near_blob, detected, labels, stats, centroids, window_mask, full_mask, part_labels;
 };
 
 Segmenter::Segmenter(const SegmentationOptions& options, const std::vector<Image8>& background_frames)
@@ -298,11 +329,12 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
       // Detection: pixels above the noise threshold, in connected blobs of at
       // least the minimum area (isolated noise pixels fall out; thin fins,
       // which an opening would cut off, stay). Then around each detected
-      // blob a pixel is foreground
-      // when its difference exceeds both the noise threshold and half the
-      // largest difference in its 3×3 neighbourhood, if it connects to the
-      // blob: the edge of a blurred silhouette lies half-way across the blur,
-      // for faint fins as for the body, instead of at its outer fringe.
+      // blob a pixel is foreground when its difference exceeds the noise
+      // threshold and half the contrast of its 3×3 neighbourhood against its
+      // own background (DropPixelsFainterThanHalfTheirNeighbourhood), if it connects to the blob: a
+      // pixel mixes fish and background by the fish's coverage, so the edge
+      // of a blurred silhouette lies half-way across the blur, for faint fins
+      // as for the body, instead of at its outer fringe.
       const int num_labels = cv::connectedComponentsWithStats(s.detected, s.labels, s.stats, s.centroids, 8, CV_32S);
       s.window_mask = cv::Mat::zeros(window.height, window.width, CV_8UC1);
       for (int label = 1; label < num_labels; ++label) {
@@ -328,11 +360,9 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
              median_contrast < 255 && count + contrast[median_contrast] <= half;) {
           count += contrast[median_contrast++];
         }
-        cv::dilate(s.difference(box), s.local_maximum, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-        const cv::Mat limit = cv::max(cv::max(s.threshold(box), s.local_maximum * 0.5),
-                                      kFaintestPart * median_contrast);
-        // Of the pixels above the limit, those connected to the detected blob.
-        const cv::Mat above = s.difference(box) > limit;
+        cv::Mat above = s.difference(box) > cv::max(s.threshold(box), kFaintestPart * median_contrast);
+        DropPixelsFainterThanHalfTheirNeighbourhood(frame, Wrap(model_.background)(window), s.difference, box, &above);
+        // Of the pixels left, those connected to the detected blob.
         const int num_parts = cv::connectedComponents(above, s.part_labels, 8, CV_32S);
         std::vector<bool> touches(num_parts, false);
         for (int y = 0; y < box.height; ++y) {

@@ -136,6 +136,71 @@ TEST(Segmentation, AutomaticThresholdPlacesTheContourOnTheTrueEdge) {
   EXPECT_LT(worst, 1.0);
 }
 
+// A gravel-like background: Voronoi cells of flat values 70 … 190 with sharp
+// borders, about 12 pixels across, as the tank floor seen from above.
+std::vector<double> Stones() {
+  std::mt19937_64 random(5);
+  std::uniform_real_distribution<double> u(0.0, kWidth), v(0.0, kHeight), value(70.0, 190.0);
+  std::vector<Eigen::Vector2d> seeds(500);
+  std::vector<double> values(seeds.size());
+  for (size_t k = 0; k < seeds.size(); ++k) seeds[k] = {u(random), v(random)}, values[k] = value(random);
+  std::vector<double> texture(kWidth * kHeight);
+  for (int y = 0; y < kHeight; ++y) {
+    for (int x = 0; x < kWidth; ++x) {
+      size_t nearest = 0;
+      for (size_t k = 1; k < seeds.size(); ++k) {
+        if ((seeds[k] - Eigen::Vector2d(x, y)).squaredNorm() < (seeds[nearest] - Eigen::Vector2d(x, y)).squaredNorm()) {
+          nearest = k;
+        }
+      }
+      texture[y * kWidth + x] = values[nearest];
+    }
+  }
+  return texture;
+}
+
+// A dark disc of one colour (kFishValue) over the stones: each pixel mixes the
+// disc and its own background by the disc's coverage, as light does.
+constexpr double kFishValue = 35.0;
+Image8 FrameOverStones(const std::vector<double>& stones, const Eigen::Vector2d& centre, unsigned seed) {
+  std::mt19937_64 random(seed);
+  std::normal_distribution<double> noise(0.0, kNoiseSigma);
+  Image8 frame(kWidth, kHeight, 1);
+  for (int v = 0; v < kHeight; ++v) {
+    for (int u = 0; u < kWidth; ++u) {
+      const double coverage = Coverage(u, v, centre, 0.0);
+      const double value = (1.0 - coverage) * stones[v * kWidth + u] + coverage * kFishValue + noise(random);
+      frame.At(u, v) = static_cast<uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+    }
+  }
+  return frame;
+}
+
+// The edge of a fish over stones of different brightness: a pixel half
+// covered by the fish over a dark stone differs less from its background than
+// its neighbour over a bright stone does from its own. The contour must still
+// follow the true edge all round.
+TEST(Segmentation, ContourFollowsTheTrueEdgeOverATexturedBackground) {
+  const std::vector<double> stones = Stones();
+  std::vector<Image8> background_frames;
+  for (int k = 0; k < 9; ++k) {
+    background_frames.push_back(FrameOverStones(stones, {40.0 + 30.0 * k, 40.0 + 18.0 * k}, 200 + k));
+  }
+  Segmenter segmenter(SegmentationOptions{}, background_frames);
+  for (const Eigen::Vector2d& centre : {Eigen::Vector2d(150.3, 110.7), Eigen::Vector2d(95.6, 160.2)}) {
+    const std::vector<ObservedBlob> blobs = segmenter.Segment(FrameOverStones(stones, centre, 1));
+    ASSERT_EQ(blobs.size(), 1u);
+    double sum = 0.0, worst = 0.0;
+    for (const Eigen::Vector2d& point : blobs[0].points) {
+      const double error = (point - centre).norm() - kRadius;
+      sum += error;
+      worst = std::max(worst, std::abs(error));
+    }
+    EXPECT_LT(std::abs(sum / blobs[0].points.size()), 0.15) << "disc at " << centre.transpose();
+    EXPECT_LT(worst, 1.0) << "disc at " << centre.transpose();
+  }
+}
+
 TEST(Segmentation, WindowsAroundThePreviousBlobGiveTheFullFrameResult) {
   const std::vector<double> texture = Texture();
   const std::vector<Image8> background = BackgroundFrames(texture);
