@@ -73,8 +73,11 @@ enum class RobustLoss {
 
 struct ComparatorOptions {
   RobustLoss loss = RobustLoss::kNone;
-  // Scale a of the robust loss, pixels, > 0: residuals below it are nearly quadratic.
-  double loss_scale_px = 2.0;
+  // Scale a of the robust loss, pixels, > 0: residuals below it are nearly
+  // quadratic. The default, 1 px, is twice the ±½ px by which a binary mask
+  // quantises a contour: a residual beyond it is more likely a part the
+  // segmentation lost or added than noise.
+  double loss_scale_px = 1.0;
   // Weight w_v of every residual of view v, >= 0 (finite); empty = all 1.
   // When given it must have one entry per view.
   std::vector<double> view_weights;

@@ -267,7 +267,7 @@ void TrackOptions::Check() const {
 }
 
 RobustLoss AutomaticLoss(const TrackOptions& options) {
-  return options.videos.empty() && options.images.empty() ? RobustLoss::kNone : RobustLoss::kHuber;
+  return options.videos.empty() && options.images.empty() ? RobustLoss::kNone : RobustLoss::kCauchy;
 }
 
 std::vector<std::string> FinGroups(const FishModel& model, const std::vector<std::string>& groups) {

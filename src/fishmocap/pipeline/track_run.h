@@ -93,9 +93,10 @@ struct TrackSummary {
   Eigen::Vector3d scale = Eigen::Vector3d::Ones();  // the scale used (estimated or 1)
 };
 
-// The robust loss `track --loss auto` stands for: Huber when fishmocap
+// The robust loss `track --loss auto` stands for: Cauchy when fishmocap
 // segments views itself (videos or images hold fish merged with their mirror
-// images and translucent fins), none when all views are masks.
+// images, translucent fins, and parts as dark as the floor behind them), none
+// when all views are masks.
 RobustLoss AutomaticLoss(const TrackOptions& options);
 
 // The groups of `groups` (names; empty = the model's enabled groups) but the
