@@ -582,6 +582,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                       {"loss", options.fit.comparator.loss == RobustLoss::kHuber    ? "huber"
                                : options.fit.comparator.loss == RobustLoss::kCauchy ? "cauchy"
                                                                                     : "none"},
+                      {"loss_scale_px", options.fit.comparator.loss_scale_px},
                       {"bend_params", options.bend_params},
                       {"groups", fit_options.groups},
                       {"optional_groups", fit_options.optional_groups},
