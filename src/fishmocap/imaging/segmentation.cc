@@ -69,8 +69,8 @@ double InterpolatedQuantile(const std::array<int64_t, 256>& histogram, double fr
 
 double InterpolatedMedian(const std::array<int64_t, 256>& histogram) { return InterpolatedQuantile(histogram, 0.5); }
 
-// Clears the pixels p of `above` (a mask over `box`, a rectangle of the
-// frame) whose `difference` (over the frame) is at most half the contrast of
+// Clears the pixels p of `above` (a mask over `box`, a rectangle of `frame`)
+// whose `difference` (over `frame`) is at most half the contrast of
 // p's 3×3 neighbourhood: the largest, over p and its neighbours q (clipped to
 // the frame), of the largest channel of |frame(q) − background(p)|. This
 // contrast is measured against p's own background, not q's, so that a
@@ -92,7 +92,9 @@ void DropPixelsFainterThanHalfTheirNeighbourhood(const cv::Mat& frame, const cv:
       for (int nv = std::max(v - 1, 0); nv <= std::min(v + 1, frame.rows - 1) && !faint; ++nv) {
         const uint8_t* row = frame.ptr<uint8_t>(nv);
         for (int nu = std::max(u - 1, 0); nu <= std::min(u + 1, frame.cols - 1) && !faint; ++nu) {
-          for (int c = 0; c < channels; ++c) faint = faint || std::abs(row[nu * channels + c] - own[u * channels + c]) >= twice;
+          for (int c = 0; c < channels; ++c) {
+            faint = faint || std::abs(row[nu * channels + c] - own[u * channels + c]) >= twice;
+          }
         }
       }
       if (faint) keep[x] = 0;
@@ -330,11 +332,13 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
       // least the minimum area (isolated noise pixels fall out; thin fins,
       // which an opening would cut off, stay). Then around each detected
       // blob a pixel is foreground when its difference exceeds the noise
-      // threshold and half the contrast of its 3×3 neighbourhood against its
-      // own background (DropPixelsFainterThanHalfTheirNeighbourhood), if it connects to the blob: a
-      // pixel mixes fish and background by the fish's coverage, so the edge
-      // of a blurred silhouette lies half-way across the blur, for faint fins
-      // as for the body, instead of at its outer fringe.
+      // threshold, a quarter of the blob's median difference (kFaintestPart)
+      // and half the contrast of its 3×3 neighbourhood against its own
+      // background (DropPixelsFainterThanHalfTheirNeighbourhood), if it
+      // connects to the blob. A pixel mixes fish and background by the fish's
+      // coverage, so the edge of a blurred silhouette lies half-way across
+      // the blur, for faint fins as for the body, instead of at its outer
+      // fringe.
       const int num_labels = cv::connectedComponentsWithStats(s.detected, s.labels, s.stats, s.centroids, 8, CV_32S);
       s.window_mask = cv::Mat::zeros(window.height, window.width, CV_8UC1);
       for (int label = 1; label < num_labels; ++label) {
