@@ -69,6 +69,22 @@ std::vector<Image8> BackgroundFrames(const std::vector<double>& texture) {
   return frames;
 }
 
+// The signed distances of a blob's contour points from the disc's edge
+// (pixels; positive outside): their mean and largest magnitude.
+struct EdgeErrors {
+  double mean = 0.0;
+  double worst = 0.0;
+};
+EdgeErrors EdgeErrorsFromTheDisc(const ObservedBlob& blob, const Eigen::Vector2d& centre) {
+  EdgeErrors errors;
+  for (const Eigen::Vector2d& point : blob.points) {
+    const double error = (point - centre).norm() - kRadius;
+    errors.mean += error / blob.points.size();
+    errors.worst = std::max(errors.worst, std::abs(error));
+  }
+  return errors;
+}
+
 // The per-pixel medians and thresholds against sorting each value's frames
 // on its own, for gray and colour frames, odd and even frame counts and an
 // image whose size is no multiple of the block of values that FromFrames
@@ -125,15 +141,9 @@ TEST(Segmentation, AutomaticThresholdPlacesTheContourOnTheTrueEdge) {
   const Eigen::Vector2d centre(150.3, 110.7);
   const std::vector<ObservedBlob> blobs = segmenter.Segment(Frame(texture, centre, 1));
   ASSERT_EQ(blobs.size(), 1u);  // no noise blobs
-  double sum = 0.0, worst = 0.0;
-  for (const Eigen::Vector2d& point : blobs[0].points) {
-    const double error = (point - centre).norm() - kRadius;
-    sum += error;
-    worst = std::max(worst, std::abs(error));
-  }
-  const double mean = sum / blobs[0].points.size();
-  EXPECT_LT(std::abs(mean), 0.15);  // unbiased: neither the faint fringe nor the dark core
-  EXPECT_LT(worst, 1.0);
+  const EdgeErrors errors = EdgeErrorsFromTheDisc(blobs[0], centre);
+  EXPECT_LT(std::abs(errors.mean), 0.15);  // unbiased: neither the faint fringe nor the dark core
+  EXPECT_LT(errors.worst, 1.0);
 }
 
 // A gravel-like background: Voronoi cells of flat values 70 … 190 with sharp
@@ -190,14 +200,9 @@ TEST(Segmentation, ContourFollowsTheTrueEdgeOverATexturedBackground) {
   for (const Eigen::Vector2d& centre : {Eigen::Vector2d(150.3, 110.7), Eigen::Vector2d(95.6, 160.2)}) {
     const std::vector<ObservedBlob> blobs = segmenter.Segment(FrameOverStones(stones, centre, 1));
     ASSERT_EQ(blobs.size(), 1u);
-    double sum = 0.0, worst = 0.0;
-    for (const Eigen::Vector2d& point : blobs[0].points) {
-      const double error = (point - centre).norm() - kRadius;
-      sum += error;
-      worst = std::max(worst, std::abs(error));
-    }
-    EXPECT_LT(std::abs(sum / blobs[0].points.size()), 0.15) << "disc at " << centre.transpose();
-    EXPECT_LT(worst, 1.0) << "disc at " << centre.transpose();
+    const EdgeErrors errors = EdgeErrorsFromTheDisc(blobs[0], centre);
+    EXPECT_LT(std::abs(errors.mean), 0.15) << "disc at " << centre.transpose();
+    EXPECT_LT(errors.worst, 1.0) << "disc at " << centre.transpose();
   }
 }
 
@@ -298,14 +303,9 @@ TEST(Segmentation, ColourFindsAFishAsBrightAsTheBackground) {
   Segmenter colour(SegmentationOptions{}, background);
   const std::vector<ObservedBlob> blobs = colour.Segment(frame);
   ASSERT_EQ(blobs.size(), 1u);
-  double sum = 0.0, worst = 0.0;
-  for (const Eigen::Vector2d& point : blobs[0].points) {
-    const double error = (point - centre).norm() - kRadius;
-    sum += error;
-    worst = std::max(worst, std::abs(error));
-  }
-  EXPECT_LT(std::abs(sum / blobs[0].points.size()), 0.15);
-  EXPECT_LT(worst, 1.0);
+  const EdgeErrors errors = EdgeErrorsFromTheDisc(blobs[0], centre);
+  EXPECT_LT(std::abs(errors.mean), 0.15);
+  EXPECT_LT(errors.worst, 1.0);
   // The same frames in gray show no disc.
   Segmenter gray(SegmentationOptions{}, gray_background);
   const std::vector<ObservedBlob> gray_blobs = gray.Segment(Luma(frame));
