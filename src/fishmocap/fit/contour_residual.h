@@ -71,13 +71,20 @@ enum class RobustLoss {
   kCauchy,  // ρ(s) = a² log(1 + s / a²)
 };
 
+// 2.3849 / √12 pixels: see ComparatorOptions::loss_scale_px.
+inline constexpr double kDefaultLossScalePx = 2.3849 * 0.28867513459481287;
+
 struct ComparatorOptions {
   RobustLoss loss = RobustLoss::kNone;
   // Scale a of the robust loss, pixels, > 0: residuals below it are nearly
-  // quadratic. The default, 1 px, is twice the ±½ px by which a binary mask
-  // quantises a contour: a residual beyond it is more likely a part the
-  // segmentation lost or added than noise.
-  double loss_scale_px = 1.0;
+  // quadratic. The default is Cauchy's tuning constant for 95 % asymptotic
+  // efficiency, 2.3849 σ (Holland and Welsch 1977), for the residual of a
+  // contour point of a binary mask sampled at pixel centres: the true edge
+  // crosses uniformly within ±½ px of the crack point, σ = 1/√12 px. So a
+  // correctly segmented edge is fitted almost as by least squares, and a
+  // residual of a few pixels (a part the segmentation lost or added) pulls
+  // little.
+  double loss_scale_px = kDefaultLossScalePx;
   // Weight w_v of every residual of view v, >= 0 (finite); empty = all 1.
   // When given it must have one entry per view.
   std::vector<double> view_weights;
