@@ -69,7 +69,9 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
     }
     const FishFrameParams& row = *found->second;
     if (!StatusHasPose(row.status)) continue;
-    result.position_mm.push_back(1000.0 * (row.pose.root_position - truth.pose.root_position).norm());
+    const Eigen::Vector3d offset_mm = 1000.0 * (row.pose.root_position - truth.pose.root_position);
+    result.position_offset_mm.push_back(offset_mm);
+    result.position_mm.push_back(offset_mm.norm());
     result.yaw_deg.push_back(WrappedDegrees(row.pose.yaw, truth.pose.yaw));
     result.pitch_deg.push_back(WrappedDegrees(row.pose.pitch, truth.pose.pitch));
     const double bend = std::accumulate(row.pose.bend.begin(), row.pose.bend.end(), 0.0);
@@ -94,6 +96,17 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
   return result;
 }
 
+PositionBias ComputePositionBias(const EvaluationResult& result) {
+  PositionBias bias;
+  const std::vector<Eigen::Vector3d>& offsets = result.position_offset_mm;
+  if (offsets.empty()) return bias;
+  for (const Eigen::Vector3d& offset : offsets) bias.mean_offset_mm += offset;
+  bias.mean_offset_mm /= static_cast<double>(offsets.size());
+  for (const Eigen::Vector3d& offset : offsets) bias.mean_error_about_it_mm += (offset - bias.mean_offset_mm).norm();
+  bias.mean_error_about_it_mm /= static_cast<double>(offsets.size());
+  return bias;
+}
+
 void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream& out) {
   char line[256];
   for (const EvaluationResult& result : results) {
@@ -111,6 +124,12 @@ void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream&
                     s.max);
       out << line;
     }
+    const PositionBias bias = ComputePositionBias(result);
+    const Eigen::Vector3d& offset = bias.mean_offset_mm;
+    std::snprintf(line, sizeof(line),
+                  "  mean offset (mm) x %+.3f, y %+.3f, z %+.3f (length %.3f); about it, mean position error %.3f\n",
+                  offset.x(), offset.y(), offset.z(), offset.norm(), bias.mean_error_about_it_mm);
+    out << line;
   }
 }
 

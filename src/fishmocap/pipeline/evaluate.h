@@ -6,11 +6,15 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 namespace fishmocap {
 
 // Errors of one result folder against the ground truth, over the (frame, fish)
 // pairs present in both. Definitions (docs/cli.md):
 //   position: |root_result − root_gt|, mm;
+//   position offset: root_result − root_gt (world frame), mm — its mean is the
+//     systematic part of the position error (PositionBias);
 //   yaw, pitch: absolute wrapped angle difference, degrees;
 //   bending: |Σ bend_result − Σ bend_gt|, degrees — the total lateral turning
 //     of the chain, comparable whatever the number of bend parameters;
@@ -20,17 +24,27 @@ namespace fishmocap {
 struct EvaluationResult {
   std::string label;  // the folder's name
   std::vector<double> position_mm, yaw_deg, pitch_deg, bending_deg, joint_mm, tail_mm;
+  std::vector<Eigen::Vector3d> position_offset_mm;  // one per position_mm entry
   int num_gt = 0;       // (frame, fish) rows in the ground truth
   int num_missing = 0;  // of those, without a result row
   int num_lost = 0;     // result rows without a pose (lost, no_silhouette, no_input)
 };
+
+// The mean position offset (the bias, mm; zero without values) and the mean
+// of |offset − bias| over the rows (the error that remains once the bias is
+// removed, mm).
+struct PositionBias {
+  Eigen::Vector3d mean_offset_mm = Eigen::Vector3d::Zero();
+  double mean_error_about_it_mm = 0.0;
+};
+PositionBias ComputePositionBias(const EvaluationResult& result);
 
 // Reads gt_dir/params.csv (or gt_dir/gt/params.csv) and joints.csv, and the
 // same of result_dir. Throws fishmocap::Error naming a missing file.
 EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesystem::path& result_dir);
 
 // Prints a table: per result, mean / median / std / max of each error and the
-// counts.
+// counts, then the position bias.
 void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream& out);
 
 // Writes box plots (SVG) of each error, results side by side:

@@ -48,6 +48,31 @@ TEST(Evaluate, Nominal) {
   EXPECT_TRUE(std::filesystem::exists(gt / "plots" / "position.svg"));
 }
 
+TEST(Evaluate, PositionBiasIsTheMeanOffset) {
+  testing::TempDir gt, result;
+  WriteParamsCsv(gt / "params.csv", {Row(0, 0.10, 0.0, {0}), Row(1, 0.11, 0.0, {0}), Row(2, 0.12, 0.0, {0})});
+  WriteJointsCsv(gt / "joints.csv", {});
+  // Offsets (+1, −2, 0) mm and (+3, 0, 0) mm; frame 2 is lost and not counted.
+  std::vector<FishFrameParams> rows = {Row(0, 0.101, 0.0, {0}), Row(1, 0.113, 0.0, {0}),
+                                       Row(2, 0.5, 0.0, {0}, "lost")};
+  rows[0].pose.root_position.y() -= 0.002;
+  WriteParamsCsv(result / "params.csv", rows);
+  WriteJointsCsv(result / "joints.csv", {});
+  const EvaluationResult evaluation = Evaluate(gt.path(), result.path());
+  ASSERT_EQ(evaluation.position_offset_mm.size(), 2u);
+  const PositionBias bias = ComputePositionBias(evaluation);
+  // Mean (2, −1, 0) mm; the offsets lie (∓1, ∓1, 0) mm from it.
+  EXPECT_NEAR((bias.mean_offset_mm - Eigen::Vector3d(2, -1, 0)).norm(), 0.0, 1e-9);
+  EXPECT_NEAR(bias.mean_error_about_it_mm, std::sqrt(2.0), 1e-9);
+  std::ostringstream table;
+  PrintEvaluation({evaluation}, table);
+  EXPECT_NE(table.str().find("mean offset (mm) x +2.000, y -1.000, z +0.000 (length 2.236); "
+                             "about it, mean position error 1.414"),
+            std::string::npos)
+      << table.str();
+  EXPECT_EQ(ComputePositionBias(EvaluationResult{}).mean_offset_mm, Eigen::Vector3d::Zero());
+}
+
 TEST(Evaluate, MissingFilesNameThePath) {
   testing::TempDir gt, result;
   EXPECT_THROW(Evaluate(gt.path(), result.path()), Error);
