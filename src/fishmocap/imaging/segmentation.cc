@@ -413,23 +413,28 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
     return contained;
   };
 
-  const bool full = !median || s.windows.empty() || ++frames_since_full_ >= options_.full_frame_every;
-  if (full || !segment_windows(s.windows) || blobs.empty()) {
+  bool whole = !median || s.windows.empty() || ++frames_since_full_ >= options_.full_frame_every;
+  if (whole || !segment_windows(s.windows) || blobs.empty()) {
     segment_windows({image_rect});
     frames_since_full_ = 0;
+    whole = true;
   }
-  // The next frame's threshold is at least noise_sigmas × this frame's noise
-  // level. It is measured as the 99 % quantile of the differences away from
-  // the blobs, 2.576 σ for Gaussian noise: compressed video is mostly exact
-  // copies of the background with errors in some blocks, which a median
-  // would not see, and those errors are largest around the moving fish, where
-  // the windows are. The first frame, which has no previous one, is segmented
-  // again with its own level.
+  // The following frames' threshold is at least noise_sigmas × the noise
+  // level of the last frame segmented whole. It is measured as the 99 %
+  // quantile of the differences away from the blobs, 2.576 σ for Gaussian
+  // noise: compressed video is mostly exact copies of the background with
+  // errors in some blocks, which a median would not see. Not in windows: their
+  // pixels away from the blobs lie mostly around the fish, where parts the
+  // segmentation missed (faint fins, a piece split off by an edge of the
+  // background) would raise the quantile, the raised threshold would miss
+  // more of the fish, and so on until the fish was lost (the oblique view of
+  // the side-window preset lost it every few frames). The first frame, which
+  // has no previous one, is segmented again with its own level.
   // Returns whether a level was measured (run_threshold_ is then >= 1).
   auto update_noise = [&] {
     int64_t noise_pixels = 0;
     for (int64_t count : noise_histogram) noise_pixels += count;
-    if (!median || options_.threshold > 0 || noise_pixels < kMinNoisePixels) return false;
+    if (!median || !whole || options_.threshold > 0 || noise_pixels < kMinNoisePixels) return false;
     const double sigma = InterpolatedQuantile(noise_histogram, 0.99) / 2.5758;
     run_threshold_ = std::clamp(std::ceil(options_.noise_sigmas * sigma), 1.0, 254.0);
     return true;

@@ -32,8 +32,8 @@ struct SegmentationOptions {
   // Foreground threshold on the difference from the background (the largest
   // channel difference, 8-bit levels); 0 chooses it per pixel from the noise
   // of the background frames (BackgroundModel::threshold), and at least
-  // noise_sigmas × the previous frame's noise level away from its blobs
-  // (Segment; median method).
+  // noise_sigmas × the noise level away from the blobs of the last frame
+  // segmented whole (Segment; median method).
   double threshold = 0.0;
   // The automatic detection threshold, in noise standard deviations.
   double noise_sigmas = 4.0;
@@ -79,9 +79,10 @@ class Segmenter {
 
   // The blobs of one frame `image` (the background frames' size and channels),
   // largest first (observed_contour.h), with holes filled. With `mask`, also
-  // the full-frame binary mask (0/255). With the automatic threshold it also
-  // measures the frame's noise, which sets the next frame's threshold floor
-  // (segmentation.cc), so results depend on the order of the frames. Throws
+  // the full-frame binary mask (0/255). With the automatic threshold, a frame
+  // segmented whole also has its noise measured, which sets the following
+  // frames' threshold floor (segmentation.cc), so results depend on the order
+  // of the frames. Throws
   // fishmocap::Error for a frame of another size or channel count.
   std::vector<ObservedBlob> Segment(const Image8& image, Image8* mask = nullptr);
 
@@ -102,8 +103,8 @@ class Segmenter {
   BackgroundModel model_;
   std::unique_ptr<State> state_;
   int frames_since_full_ = 0;
-  // Threshold floor from the previous frame's noise (Segment), 8-bit levels;
-  // 0 until a frame's noise is measured.
+  // Threshold floor from the noise of the last frame segmented whole
+  // (Segment), 8-bit levels; 0 until a frame's noise is measured.
   double run_threshold_ = 0.0;
   int64_t last_segmented_pixels_ = 0;
 };

@@ -350,6 +350,43 @@ TEST(Segmentation, BlockErrorsOfCompressedFramesRaiseTheThreshold) {
   }
 }
 
+// A fish whose contrast fades from 50 levels at one side to 10 at the other,
+// beside a faint fin (9 levels, 4.5 σ; 40 × 30 pixels, 7 % of the window
+// around the fish) that the segmentation leaves out. The fin must not count
+// as the windows' noise, or each frame's threshold would rise above the faded
+// side's contrast and the next frame would lose more of the fish (with the
+// windows' noise measured, the blob fell from 1893 to 25 pixels in 11 frames).
+TEST(Segmentation, FaintPartsBesideTheFishDoNotRaiseTheThreshold) {
+  const std::vector<double> texture = Texture();
+  const Eigen::Vector2d centre(150.0, 110.0);
+  auto fish_frame = [&](unsigned seed) {
+    std::mt19937_64 random(seed);
+    std::normal_distribution<double> noise(0.0, kNoiseSigma);
+    Image8 frame(kWidth, kHeight, 1);
+    for (int v = 0; v < kHeight; ++v) {
+      for (int u = 0; u < kWidth; ++u) {
+        const double fade = std::clamp((u - (centre.x() - kRadius)) / (2 * kRadius), 0.0, 1.0);
+        const bool fin = u >= centre.x() + kRadius + 2 && u < centre.x() + kRadius + 42 && std::abs(v - centre.y()) < 15;
+        const double darker = (50.0 - 40.0 * fade) * Coverage(u, v, centre, 0.0) + (fin ? 9.0 : 0.0);
+        const double value = texture[v * kWidth + u] - darker + noise(random);
+        frame.At(u, v) = static_cast<uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+      }
+    }
+    return frame;
+  };
+  Segmenter segmenter(SegmentationOptions{}, BackgroundFrames(texture));
+  std::vector<int> areas;
+  for (int k = 0; k < 12; ++k) {
+    const std::vector<ObservedBlob> blobs = segmenter.Segment(fish_frame(60 + k));
+    ASSERT_EQ(blobs.size(), 1u) << "frame " << k;
+    areas.push_back(blobs[0].area);
+    segmenter.Focus({{blobs[0].min_u, blobs[0].min_v, blobs[0].max_u, blobs[0].max_v}});
+  }
+  EXPECT_LT(segmenter.last_segmented_pixels(), kWidth * kHeight / 3);  // the last frame was windowed
+  EXPECT_NEAR(areas.front(), M_PI * kRadius * kRadius, 0.08 * M_PI * kRadius * kRadius);
+  for (size_t k = 1; k < areas.size(); ++k) EXPECT_GT(areas[k], 0.95 * areas.front()) << "frame " << k;
+}
+
 TEST(Segmentation, InvalidOptionsAndFramesThrow) {
   EXPECT_THROW(ParseBackgroundMethod("average"), Error);
   SegmentationOptions options;
