@@ -1,9 +1,11 @@
 // fishmocap track --scene S --model M (--masks CAM=DIR | --video CAM=FILE | --images CAM=DIR)...
-//                 [--offset CAM=N]... [--refraction M] [--method M] [--bend-params K] [--estimate-size N]
+//                 [--offset CAM=N]... [--refraction M] [--method M] [--bend-params K] [--bend-prior DEG]
+//                 [--estimate-size N]
 //                 [--smooth] [--frames A:B] [--background M] [--threshold T] [--empty-frames N]
 //                 [--write-masks DIR] [--overlay DIR] [--loss L] [--loss-scale PX]
 //                 [--symmetric W] [--groups G,...] [--optional-groups G] [--init-candidates N] [--init-step DEG] [--init-cache FILE]
 //                 [--threads N] -o OUT
+#include <cmath>
 #include <memory>
 
 #include "fishmocap/cli/commands.h"
@@ -21,6 +23,7 @@ void AddTrackCommand(CLI::App& app) {
     std::string refraction = "exact", method = "fast", loss = "auto", frames, output;
     std::vector<std::string> optional_groups = {"none"};
     double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
+    double bend_prior_deg = FitOptions().bend_prior_turn * 180.0 / M_PI;
   };
   auto args = std::make_shared<Args>();
   CLI::App* track = app.add_subcommand("track", "Fit the fish model to every frame of videos, images or masks");
@@ -49,11 +52,14 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--method", args->method, "fast (exact Jacobians) or paper (the reference as published)")
       ->check(CLI::IsMember({"fast", "paper"}));
   track->add_option("--bend-params", args->options.bend_params, "Lateral bend parameters K")->capture_default_str();
+  track->add_option("--bend-prior", args->bend_prior_deg,
+                    "Bend prior: a turn of DEG spread over the K joints is one standard deviation at each; 0: off")
+      ->capture_default_str();
   track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)");
   track->add_flag("--smooth", args->options.smooth, "Rauch-Tung-Striebel smoothing of the whole sequence");
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");
   track->add_option("--loss", args->loss,
-                    "Robust loss of the contour residuals: none, huber, cauchy, or auto (huber for --video and "
+                    "Robust loss of the contour residuals: none, huber, cauchy, or auto (cauchy for --video and "
                     "--images, which fishmocap segments; none for --masks)")
       ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))
       ->capture_default_str();
@@ -116,6 +122,7 @@ void AddTrackCommand(CLI::App& app) {
     }
     args->options.fit.refraction = ParseRefractionMethod(args->refraction);
     args->options.fit.method = ParseFitMethod(args->method);
+    args->options.fit.bend_prior_turn = args->bend_prior_deg * M_PI / 180.0;
     args->options.fit.comparator.loss = args->loss == "auto"     ? AutomaticLoss(args->options)
                                         : args->loss == "huber"  ? RobustLoss::kHuber
                                         : args->loss == "cauchy" ? RobustLoss::kCauchy

@@ -94,6 +94,10 @@ run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/fro
     --symmetric 1 -o "${WORK}/groups")
 expect_exit(1)
 expect_in(err "does not combine with optional mesh groups")
+run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --bend-prior -5
+    -o "${WORK}/groups")
+expect_exit(1)
+expect_in(err "--bend-prior")
 
 # A missing file: a clear error naming it, before any work.
 run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/nothing.mp4" -o "${WORK}/missing")
@@ -133,6 +137,11 @@ string(JSON loss GET "${summary}" settings loss)
 string(JSON loss_scale GET "${summary}" settings loss_scale_px)
 if(NOT loss STREQUAL "cauchy" OR NOT loss_scale MATCHES "^0\\.688")
   fail("expected the automatic loss cauchy at 0.688 px for videos, got ${loss} at ${loss_scale} px")
+endif()
+# The bend prior defaults to a quarter turn (docs/cli.md, --bend-prior).
+string(JSON bend_prior GET "${summary}" settings bend_prior_deg)
+if(NOT bend_prior EQUAL 90)
+  fail("expected the default bend prior of 90 degrees, got ${bend_prior}")
 endif()
 count_lines("${WORK}/lengths/views.csv" ",top,ended," ended)
 if(NOT ended EQUAL 15)

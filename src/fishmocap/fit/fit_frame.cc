@@ -6,6 +6,7 @@
 #include <limits>
 
 #include <ceres/ceres.h>
+#include <ceres/normal_prior.h>
 #include <Eigen/Cholesky>
 
 #include "fishmocap/util/check.h"
@@ -154,6 +155,8 @@ void FitOptions::Check() const {
       << "numeric_relative_step must be > 0";
   FISHMOCAP_CHECK(std::isfinite(bend_limit) && bend_limit > 0.0) << "bend_limit must be > 0";
   FISHMOCAP_CHECK(pitch_limit > 0.0 && pitch_limit <= M_PI / 2) << "pitch_limit must be in (0, pi/2]";
+  FISHMOCAP_CHECK(std::isfinite(bend_prior_turn) && bend_prior_turn >= 0.0)
+      << "the bend prior (--bend-prior) must be >= 0";
   FISHMOCAP_CHECK(scale_min > 0.0 && scale_min < scale_max && std::isfinite(scale_max))
       << "scale bounds must satisfy 0 < scale_min < scale_max";
   FISHMOCAP_CHECK_GE(num_threads, 1) << "num_threads must be >= 1";
@@ -211,6 +214,28 @@ struct FrameFitter::Impl {
     // iterations and were no more accurate.
     contour.find_narrow_gaps = false;
     return contour;
+  }
+
+  // The bend prior's Jacobian in scaled units (FitOptions::bend_prior_turn):
+  // one row per free bend value b, whose residual is b / σ; no rows without
+  // a prior or free bends. After SetUpBlock.
+  Eigen::MatrixXd BendPrior() const {
+    const PoseLayout& layout = rig->layout();
+    const FishBlock& block = blocks[0];
+    std::vector<std::pair<int, double>> rows;  // free entry, 1 / σ
+    for (size_t k = 0; k < block.free.size() && options.bend_prior_turn > 0.0; ++k) {
+      const int index = block.free[k];
+      const bool lateral = index >= PoseLayout::kBend && index < PoseLayout::kBend + layout.num_bend;
+      const bool dorsoventral =
+          index >= layout.DorsoventralIndex() && index < layout.DorsoventralIndex() + layout.num_dorsoventral;
+      if (lateral) rows.emplace_back(int(k), layout.num_bend / options.bend_prior_turn);
+      if (dorsoventral) rows.emplace_back(int(k), layout.num_dorsoventral / options.bend_prior_turn);
+    }
+    Eigen::MatrixXd prior = Eigen::MatrixXd::Zero(Eigen::Index(rows.size()), Eigen::Index(block.free.size()));
+    for (size_t r = 0; r < rows.size(); ++r) {
+      prior(Eigen::Index(r), rows[r].first) = rows[r].second * block.unit[size_t(rows[r].first)];
+    }
+    return prior;
   }
 
   // The free parameters and their units at a start.
@@ -295,6 +320,12 @@ FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std:
   }
   ceres::Problem problem;
   problem.AddResidualBlock(cost, nullptr, block.scaled.data());
+  // The bend prior: one row b / σ per free bend value (FitOptions::bend_prior_turn).
+  const Eigen::MatrixXd prior = m.BendPrior();
+  if (prior.rows() > 0) {
+    problem.AddResidualBlock(new ceres::NormalPrior(prior, Eigen::VectorXd::Zero(num_free)), nullptr,
+                             block.scaled.data());
+  }
   for (int k = 0; k < num_free; ++k) {
     if (std::isfinite(block.lower[k])) problem.SetParameterLowerBound(block.scaled.data(), k, block.lower[k] / block.unit[k]);
     if (std::isfinite(block.upper[k])) problem.SetParameterUpperBound(block.scaled.data(), k, block.upper[k] / block.unit[k]);
@@ -337,7 +368,9 @@ FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std:
       summary.termination_type == ceres::CONVERGENCE ? FitStatus::kConverged : FitStatus::kNotConverged;
   result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
   result.final_cost = summary.final_cost;
-  result.rms_px = std::sqrt(2.0 * summary.final_cost / num_residuals);
+  const Eigen::Map<const Eigen::VectorXd> solution(block.scaled.data(), num_free);
+  const double prior_cost = 0.5 * (prior * solution).squaredNorm();
+  result.rms_px = std::sqrt(std::max(0.0, 2.0 * (summary.final_cost - prior_cost)) / num_residuals);
 
   // Position covariance from the final Jacobian (scaled units: mm for the position).
   m.jacobian_buffer.resize(size_t(num_residuals) * num_free);
@@ -347,7 +380,7 @@ FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std:
     const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jacobian(
         m.jacobian_buffer.data(), num_residuals, num_free);
     const Eigen::Map<const Eigen::VectorXd> residuals(m.residual_buffer.data(), num_residuals);
-    const Eigen::MatrixXd information = jacobian.transpose() * jacobian;
+    const Eigen::MatrixXd information = jacobian.transpose() * jacobian + prior.transpose() * prior;
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
     if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0) {
       const double variance = residuals.squaredNorm() / (num_residuals - num_free);

@@ -10,7 +10,9 @@
 // with L the fish's body length (the rig's rest extent along body x times the
 // start's scale_x): a unit rotation moves the snout about 1 mm. The root
 // position is bounded to the water volume (the first view's interface);
-// pitch, bend values and scale factors are bounded by FitOptions.
+// pitch, bend values and scale factors are bounded by FitOptions, and the
+// bend values have a weak prior towards the straight fish
+// (FitOptions::bend_prior_turn).
 //
 // Methods:
 //   FitMethod::kFast. Exact Jacobians: ContourResidual with
@@ -71,6 +73,18 @@ struct FitOptions {
   double scale_min = 0.5;
   double scale_max = 2.0;
 
+  // Bend prior, radians, >= 0 (0 = none): every free bend value b of a chain
+  // of K values (the K lateral ones; the M dorso-ventral ones) adds the
+  // residual b / σ with σ = bend_prior_turn / K, so a bend of one σ costs as
+  // much as an observed point 1 px off the model contour. The default makes a
+  // quarter turn spread evenly over the chain one σ at every joint. It only
+  // matters for a joint that the views hardly constrain, such as a tail fin
+  // seen edge-on from above whose thin, translucent silhouette the
+  // segmentation loses: without it that joint turns freely to wherever the
+  // other view's foreshortening is best explained. A joint that the contours
+  // constrain keeps its value.
+  double bend_prior_turn = M_PI / 2;
+
   // Solver limits and tolerances (Ceres' meaning, in scaled units).
   int max_iterations = 50;            // >= 1
   double function_tolerance = 1e-4;   // relative change of the cost, > 0
@@ -111,16 +125,18 @@ const char* FitStatusName(FitStatus status);
 struct FitResult {
   FitStatus status = FitStatus::kNoSilhouette;
   std::vector<double> params;  // all rig parameters, PoseLayout order, SI units
-  double rms_px = 0.0;         // sqrt(mean of the squared residuals) after loss and weights, pixels
+  double rms_px = 0.0;         // sqrt(mean of the squared contour residuals) after loss and weights, pixels
   // ContourResidual::ModelToObservedMedian at the solution, pixels: how far
   // the model's contour lies from the observed one (robust to observed extras).
   double model_median_px = std::numeric_limits<double>::infinity();
   int iterations = 0;          // LM iterations taken
-  double final_cost = 0.0;     // ½ Σ r̃², pixels²
+  double final_cost = 0.0;     // ½ Σ r̃², pixels², the bend prior's residuals included
   int num_residuals = 0;       // observed points used (twice that with the symmetric term)
-  // Covariance of the root position, world frame, mm²: σ² (JᵀJ)⁻¹ over the
-  // free parameters at the solution (J the final Jacobian, scaled units),
-  // with σ² = Σ r̃² / (N − F). Zero when it cannot be computed.
+  // Covariance of the root position, world frame, mm²: σ² (JᵀJ + PᵀP)⁻¹
+  // over the free parameters at the solution (J the final Jacobian of the
+  // contour residuals, P that of the bend prior's, scaled units), with
+  // σ² = Σ r̃² / (N − F) over the N contour residuals. Zero when it cannot be
+  // computed.
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();
   std::string BriefReport() const;
 };

@@ -269,6 +269,57 @@ TEST(FitFrame, OptionalFinThatOneViewDoesNotShow) {
   EXPECT_LT(e.mean_joint_mm, Error(frame, whole.params).mean_joint_mm);
 }
 
+// The top view does not show the caudal fin: seen edge-on from above it is
+// thinner than a pixel (as a segmentation of video loses a thin, translucent
+// fin), so only the front view's foreshortening constrains the fin's joint.
+// From a start with that joint turned by 50°, the bend prior brings the tail
+// back to the ground truth; without it the fin stays turned.
+TEST(FitFrame, BendPriorHoldsAJointThatTheViewsHardlyConstrain) {
+  const SyntheticFrame& frame = Frame();
+  FishModel without_fin = frame.model;
+  for (MeshGroup& group : without_fin.groups) group.enabled = group.name != "caudal_fin";
+  const std::vector<std::vector<Eigen::Vector2d>>& observed = frame.observed;
+  ASSERT_EQ(RayTracedContours(frame.scene, without_fin, *frame.rig, frame.pose)[1], observed[1]);
+  std::vector<double> start = PerturbedStart(frame);
+  const int last_bend = PoseLayout::kBend + frame.rig->layout().num_bend - 1;
+  start[last_bend] = frame.params[last_bend] + 50.0 * kDegree;
+
+  FitOptions options;
+  const FitResult with_prior =
+      FitFrame(*frame.rig, *frame.extractor, MakeViews(frame.cameras, observed), start, options);
+  Report("top view without the caudal fin, bend prior", frame, with_prior);
+  options.bend_prior_turn = 0.0;
+  const FitResult without_prior =
+      FitFrame(*frame.rig, *frame.extractor, MakeViews(frame.cameras, observed), start, options);
+  Report("top view without the caudal fin, no bend prior", frame, without_prior);
+  std::printf("[ figures ] last bend: truth %.2f deg, with the prior %.2f deg, without %.2f deg\n",
+              frame.params[last_bend] / kDegree, with_prior.params[last_bend] / kDegree,
+              without_prior.params[last_bend] / kDegree);
+  const PoseError with = Error(frame, with_prior.params), without = Error(frame, without_prior.params);
+  EXPECT_LT(with.position_mm, 0.5);
+  EXPECT_LT(std::abs(with_prior.params[last_bend] - frame.params[last_bend]), 5.0 * kDegree);
+  EXPECT_GT(std::abs(without_prior.params[last_bend] - frame.params[last_bend]), 10.0 * kDegree);
+  EXPECT_LT(with.tail_tip_mm, 0.5 * without.tail_tip_mm);
+}
+
+// From the nominal start, the prior makes no error against the truth larger
+// (by more than 0.02 mm).
+TEST(FitFrame, BendPriorMakesTheNominalFitNoWorse) {
+  const SyntheticFrame& frame = Frame();
+  FitOptions options;
+  const FitResult with_prior =
+      FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
+  options.bend_prior_turn = 0.0;
+  const FitResult without_prior =
+      FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
+  const PoseError with = Error(frame, with_prior.params), without = Error(frame, without_prior.params);
+  std::printf("[ figures ] bend prior, nominal start: mean joint error %.4f mm with the prior, %.4f mm without; "
+              "position %.4f / %.4f mm\n",
+              with.mean_joint_mm, without.mean_joint_mm, with.position_mm, without.position_mm);
+  EXPECT_LT(with.mean_joint_mm, without.mean_joint_mm + 0.02);
+  EXPECT_LT(with.position_mm, without.position_mm + 0.02);
+}
+
 TEST(FitFrame, NoSilhouette) {
   const SyntheticFrame& frame = Frame();
   std::vector<ViewObservation> views = FrameViews(frame);
@@ -287,6 +338,9 @@ TEST(FitOptions, InvalidOptionsThrow) {
   EXPECT_THROW(options.Check(), fishmocap::Error);
   options = FitOptions{};
   options.comparator.loss_scale_px = -1.0;
+  EXPECT_THROW(options.Check(), fishmocap::Error);
+  options = FitOptions{};
+  options.bend_prior_turn = -0.1;
   EXPECT_THROW(options.Check(), fishmocap::Error);
   options = FitOptions{};
   options.optional_groups = {"caudal_fin"};

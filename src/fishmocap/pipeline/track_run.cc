@@ -584,6 +584,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                                                                                     : "none"},
                       {"loss_scale_px", options.fit.comparator.loss_scale_px},
                       {"bend_params", options.bend_params},
+                      {"bend_prior_deg", options.fit.bend_prior_turn * 180.0 / M_PI},
                       {"groups", fit_options.groups},
                       {"optional_groups", fit_options.optional_groups},
                       {"estimate_size", options.estimate_size},
