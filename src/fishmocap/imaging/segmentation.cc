@@ -384,9 +384,9 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
         cv::bitwise_or(blob_mask, keep, blob_mask);
       }
       FillHoles(&s.window_mask);
-      if (median) {
-        // This frame's noise: the differences at least kNoiseMargin pixels
-        // away from every blob.
+      if (median && window == image_rect) {
+        // The noise of a frame segmented whole (below): the differences at
+        // least kNoiseMargin pixels away from every blob.
         cv::dilate(s.window_mask, s.near_blob,
                    cv::getStructuringElement(cv::MORPH_RECT, {2 * kNoiseMargin + 1, 2 * kNoiseMargin + 1}));
         for (int y = 0; y < window.height; ++y) {
@@ -413,11 +413,10 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
     return contained;
   };
 
-  bool whole = !median || s.windows.empty() || ++frames_since_full_ >= options_.full_frame_every;
-  if (whole || !segment_windows(s.windows) || blobs.empty()) {
+  const bool full = !median || s.windows.empty() || ++frames_since_full_ >= options_.full_frame_every;
+  if (full || !segment_windows(s.windows) || blobs.empty()) {
     segment_windows({image_rect});
     frames_since_full_ = 0;
-    whole = true;
   }
   // The following frames' threshold is at least noise_sigmas × the noise
   // level of the last frame segmented whole. It is measured as the 99 %
@@ -430,11 +429,12 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
   // more of the fish, and so on until the fish was lost (the oblique view of
   // the side-window preset lost it every few frames). The first frame, which
   // has no previous one, is segmented again with its own level.
-  // Returns whether a level was measured (run_threshold_ is then >= 1).
+  // Returns whether a level was measured (run_threshold_ is then >= 1; not
+  // for a frame segmented in windows, which counts no noise pixels).
   auto update_noise = [&] {
     int64_t noise_pixels = 0;
     for (int64_t count : noise_histogram) noise_pixels += count;
-    if (!median || !whole || options_.threshold > 0 || noise_pixels < kMinNoisePixels) return false;
+    if (!median || options_.threshold > 0 || noise_pixels < kMinNoisePixels) return false;
     const double sigma = InterpolatedQuantile(noise_histogram, 0.99) / 2.5758;
     run_threshold_ = std::clamp(std::ceil(options_.noise_sigmas * sigma), 1.0, 254.0);
     return true;
