@@ -79,6 +79,26 @@ if(error STREQUAL "" OR error GREATER 1.5)
   fail("mean position error from images ${error} mm, expected <= 1.5 mm")
 endif()
 
+# Two fish in view, 30 mm apart (40 frames of paper-dataset-2-small, merged
+# in the front view at times): the track follows the fish it started with,
+# the one with the largest blobs in the first frame (ground-truth fish 0), and
+# never jumps to the other. At least 35 of the 37 frames with fish must be
+# fitted (36 are), every one within half their distance of fish 0 (when the
+# larger blobs decided each frame, 25 of 37 rows were fish 1's).
+run(-q synth --preset paper-dataset-2-small --frames 40 --video -o "${WORK}/two")
+expect_exit(0)
+run(-q track --scene "${WORK}/two/scene.json" --model "${WORK}/two/model.glb" --video "front=${WORK}/two/video/front.mp4"
+    --video "top=${WORK}/two/video/top.mp4" --empty-frames 3 -o "${WORK}/two_fish")
+expect_exit(0)
+run(evaluate --gt "${WORK}/two" --result "${WORK}/two_fish")
+string(REGEX MATCH "([0-9]+) of [0-9]+ ground-truth rows compared" compared "${out}")
+set(compared "${CMAKE_MATCH_1}")
+string(REGEX MATCH "position \\(mm\\) +[0-9.]+ +[0-9.]+ +[0-9.]+ +([0-9.]+)" matched "${out}")
+set(worst "${CMAKE_MATCH_1}")
+if(compared LESS 35 OR worst STREQUAL "" OR worst GREATER 15)
+  fail("two fish: expected at least 35 rows of fish 0 within 15 mm, got ${compared} rows, worst ${worst} mm")
+endif()
+
 # A mesh group the model does not have, an optional group outside --groups,
 # and optional groups with the symmetric term: clear errors before any work.
 run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --groups body,no_fin

@@ -245,19 +245,7 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
   });
   std::vector<std::vector<bool>> used(num_views);
   for (int v = 0; v < num_views; ++v) used[v].assign(rays[v].size(), false);
-  for (const Group& group : groups) {
-    if (static_cast<int>(result.fish.size()) >= options.max_fish) break;
-    bool free = true;
-    for (int v = 0; v < num_views; ++v) free = free && (group.blob_of_view[v] < 0 || !used[v][group.blob_of_view[v]]);
-    if (!free) continue;
-    for (int v = 0; v < num_views; ++v) {
-      if (group.blob_of_view[v] >= 0) used[v][group.blob_of_view[v]] = true;
-    }
-    result.fish.push_back({group.blob_of_view, group.point, group.num_views});
-  }
-
-  // Mirror images of the kept blobs, then single-view fish from the rest,
-  // largest blobs first.
+  // Whether blob b of view v lies where a kept blob of that view appears mirrored.
   const auto mirror_of_kept = [&](int v, int b) {
     for (int k = 0; k < static_cast<int>(rays[v].size()); ++k) {
       if (k == b || !used[v][k] || !rays[v][k]) continue;
@@ -268,6 +256,29 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
     }
     return false;
   };
+  for (const Group& group : groups) {
+    if (static_cast<int>(result.fish.size()) >= options.max_fish) break;
+    // Blobs that are free, and not a group of mirror images of kept blobs
+    // that meets outside the water: the mirror images of a fish at a wall,
+    // seen in two views, have rays that meet just beyond the wall, within the
+    // margin (whereas a blob of another fish can lie where a kept blob
+    // appears mirrored at some distance, but its group meets in the water).
+    bool free = true, mirrored = !group.in_water;
+    for (int v = 0; v < num_views; ++v) {
+      const int b = group.blob_of_view[v];
+      if (b < 0) continue;
+      free = free && !used[v][b];
+      mirrored = mirrored && free && mirror_of_kept(v, b);
+    }
+    if (!free || mirrored) continue;
+    for (int v = 0; v < num_views; ++v) {
+      if (group.blob_of_view[v] >= 0) used[v][group.blob_of_view[v]] = true;
+    }
+    result.fish.push_back({group.blob_of_view, group.point, group.num_views});
+  }
+
+  // Mirror images of the kept blobs, then single-view fish from the rest,
+  // largest blobs first.
   struct Candidate {
     int view, blob, area;
   };

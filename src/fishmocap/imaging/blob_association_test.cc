@@ -146,6 +146,29 @@ TEST_P(FrontWallMirrorImages, TheRaysDecideWhateverTheAreas) {
 
 INSTANTIATE_TEST_SUITE_P(Yaws, FrontWallMirrorImages, ::testing::Values(-2.8, 0.3));
 
+TEST(AssociateBlobs, MirrorImagesSeenByBothViewsAreNoSecondFish) {
+  // The fish 8 mm from the right wall, heading along it: both cameras see it
+  // mirrored in the wall, and the two mirror images' rays meet just beyond
+  // the wall, within the margin that the association allows. With room for
+  // several fish, the pair must still be mirror images, not a second fish.
+  const TracedFish traced = TraceFish(Eigen::Vector3d(0.252, 0.06, 0.07), M_PI / 2);
+  ASSERT_GE(traced.front.direct_blob, 0);
+  ASSERT_GE(traced.top.direct_blob, 0);
+  ASSERT_GE(traced.front.mirror_blob, 0) << "the set-up must show a mirror image in the front view";
+  ASSERT_GE(traced.top.mirror_blob, 0) << "the set-up must show a mirror image in the top view";
+  AssociationOptions options;
+  options.fish_length = traced.preset.fish_length;
+  options.max_fish = 4;
+  const BlobAssociation result =
+      AssociateBlobs({{&traced.front.camera, &traced.front.blobs}, {&traced.top.camera, &traced.top.blobs}},
+                     traced.scene.tank, options);
+  ASSERT_EQ(result.fish.size(), 1u);
+  EXPECT_EQ(result.fish[0].blob_of_view[0], traced.front.direct_blob);
+  EXPECT_EQ(result.fish[0].blob_of_view[1], traced.top.direct_blob);
+  EXPECT_EQ(result.role[0][traced.front.mirror_blob], BlobRole::kMirrorImage);
+  EXPECT_EQ(result.role[1][traced.top.mirror_blob], BlobRole::kMirrorImage);
+}
+
 TEST(AssociateBlobs, ABlobTheOtherViewWouldSeeButDoesNotIsNoFish) {
   // The fish's front blob, and a top view that shows nothing: searched in
   // the whole image it contradicts the front blob; searched in windows only
@@ -188,6 +211,10 @@ TEST(AssociateBlobs, TwoFishArePairedAcrossViewsByTheirRays) {
       const double angle = 2 * M_PI * k / 40;
       blob.points.push_back(pixel + 5.0 * Eigen::Vector2d(std::cos(angle), std::sin(angle)));
     }
+    blob.min_u = static_cast<int>(std::round(pixel.x())) - 5;
+    blob.max_u = blob.min_u + 10;
+    blob.min_v = static_cast<int>(std::round(pixel.y())) - 5;
+    blob.max_v = blob.min_v + 10;
     return blob;
   };
   std::vector<ObservedBlob> front_blobs = {blob_at(front, points[0]), blob_at(front, points[1])};

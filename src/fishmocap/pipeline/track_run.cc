@@ -247,6 +247,65 @@ class Tracker {
   std::shared_ptr<const InitialisationDatabase>* database_;
 };
 
+// Fish that the association reports in a frame, at most: other fish in view
+// are told apart from the one the track follows (FollowedBlobs) instead of
+// taking its place when their blobs are larger.
+constexpr int kMaxAssociatedFish = 8;
+
+// The blob of each view (-1: none) that the track of `filter` follows.
+// Without a track: the association's first fish (most views, then the largest
+// blobs). With one: the associated fish whose blobs' box centres lie nearest,
+// in pixels averaged over its views, to the projections of the track's
+// predicted position; and in a view where that fish has no blob of its own,
+// the blob of another fish whose box holds that projection (two fish seen
+// merged in that view: the silhouette is counted for both, DESIGN.md step 8).
+std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::vector<ViewFrame>& frames,
+                               const std::vector<View>& views, const ConstantVelocityFilter& filter) {
+  std::vector<int> followed(views.size(), -1);
+  if (association.fish.empty()) return followed;
+  if (!filter.initialized()) return association.fish.front().blob_of_view;
+  const std::vector<double> predicted = filter.PredictNext();
+  const Eigen::Vector3d position(predicted[0], predicted[1], predicted[2]);
+  std::vector<std::optional<Eigen::Vector2d>> seen_at(views.size());
+  for (size_t v = 0; v < views.size(); ++v) {
+    Eigen::Vector2d pixel;
+    if (views[v].camera.Project(position, RefractionMethod::kExact, &pixel) == Visibility::kOk) seen_at[v] = pixel;
+  }
+  auto box_centre = [&](size_t v, int b) {
+    const ObservedBlob& blob = frames[v].blobs[b];
+    return Eigen::Vector2d(0.5 * (blob.min_u + blob.max_u), 0.5 * (blob.min_v + blob.max_v));
+  };
+  double nearest = std::numeric_limits<double>::infinity();
+  for (const AssociatedFish& fish : association.fish) {
+    double sum = 0.0;
+    int counted = 0;
+    for (size_t v = 0; v < views.size(); ++v) {
+      if (fish.blob_of_view[v] < 0 || !seen_at[v]) continue;
+      sum += (*seen_at[v] - box_centre(v, fish.blob_of_view[v])).norm();
+      ++counted;
+    }
+    if (counted > 0 && sum / counted < nearest) {
+      nearest = sum / counted;
+      followed = fish.blob_of_view;
+    }
+  }
+  if (!std::isfinite(nearest)) followed = association.fish.front().blob_of_view;
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (followed[v] >= 0 || !seen_at[v]) continue;
+    for (const AssociatedFish& fish : association.fish) {
+      const int b = fish.blob_of_view[v];
+      if (b < 0) continue;
+      const ObservedBlob& blob = frames[v].blobs[b];
+      const Eigen::Vector2d& pixel = *seen_at[v];
+      if (pixel.x() >= blob.min_u && pixel.x() <= blob.max_u && pixel.y() >= blob.min_v && pixel.y() <= blob.max_v) {
+        followed[v] = b;
+        break;
+      }
+    }
+  }
+  return followed;
+}
+
 }  // namespace
 
 void TrackOptions::Check() const {
@@ -373,18 +432,20 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   std::shared_ptr<const InitialisationDatabase> init_database;
   AssociationOptions association_options;
   association_options.fish_length = model_size.length;
+  association_options.max_fish = kMaxAssociatedFish;
 
-  // Reads every view's next frame, associates the blobs and picks the fish's
-  // blob in each view.
+  // Reads every view's next frame, associates the blobs and picks the blob of
+  // each view that `tracker` follows (FollowedBlobs).
   struct FrameInputs {
     std::vector<ViewFrame> frames;
     BlobAssociation association;
     std::vector<Observation> observed;
+    std::vector<int> followed;  // per view, the blob that the track follows, or -1
     bool any_input = false;
   };
   Timer stage;
   ThreadCpuTimer fit_cpu;  // the fits run in this thread
-  auto next_frame = [&]() {
+  auto next_frame = [&](const Tracker& tracker) {
     FrameInputs inputs;
     std::vector<BlobView> blob_views;
     for (View& view : views) inputs.frames.push_back(view.input->Next());
@@ -398,6 +459,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     stage.Restart();
     association_options.fish_length = model_size.length * summary.scale.maxCoeff();
     inputs.association = AssociateBlobs(blob_views, scene.tank, association_options);
+    inputs.followed = FollowedBlobs(inputs.association, inputs.frames, views, tracker.filter());
     inputs.observed.resize(views.size());
     for (size_t v = 0; v < views.size(); ++v) {
       std::vector<Segmenter::PixelBox> focus;
@@ -405,8 +467,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         if (fish.blob_of_view[v] < 0) continue;
         const ObservedBlob& blob = inputs.frames[v].blobs[fish.blob_of_view[v]];
         focus.push_back({blob.min_u, blob.min_v, blob.max_u, blob.max_v});
-        if (&fish == &inputs.association.fish.front()) inputs.observed[v] = ObservationOf(blob);
       }
+      if (inputs.followed[v] >= 0) inputs.observed[v] = ObservationOf(inputs.frames[v].blobs[inputs.followed[v]]);
       views[v].input->Focus(focus);
     }
     summary.associate_seconds += stage.ElapsedSeconds();
@@ -432,7 +494,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     start_views(end, false, false);
     Progress progress("size frames", end - options.first_frame, options.quiet);
     for (int frame = options.first_frame; frame < end; ++frame) {
-      const FrameInputs inputs = next_frame();
+      const FrameInputs inputs = next_frame(tracker);
       stage.Restart();
       fit_cpu.Restart();
       const auto result = tracker.Step(views, inputs.observed, defaults);
@@ -475,7 +537,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   start_views(last, overlay, true);
   Progress progress("frames", last - options.first_frame, options.quiet);
   for (int frame = options.first_frame; frame < last; ++frame) {
-    const FrameInputs inputs = next_frame();
+    const FrameInputs inputs = next_frame(tracker);
     stage.Restart();
     fit_cpu.Restart();
     std::optional<Tracker::Frame> result;
@@ -496,7 +558,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       for (BlobRole role : inputs.association.role[v]) mirrors += role == BlobRole::kMirrorImage;
       summary.num_mirror_images += mirrors;
       summary.num_missing_inputs += view_frame.input != FrameInput::kOk;
-      const int fish_blob = inputs.association.fish.empty() ? -1 : inputs.association.fish.front().blob_of_view[v];
+      const int fish_blob = inputs.followed[v];
       views_csv << frame << ',' << views[v].name << ',' << FrameInputName(view_frame.input) << ','
                 << view_frame.blobs.size() << ',' << mirrors << ',';
       if (fish_blob >= 0) views_csv << view_frame.blobs[fish_blob].area;
@@ -509,7 +571,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         std::vector<OverlayFish> fish;
         std::vector<Eigen::Vector2d> other;
         const ViewFrame& view_frame = inputs.frames[v];
-        const int fish_blob = inputs.association.fish.empty() ? -1 : inputs.association.fish.front().blob_of_view[v];
+        const int fish_blob = inputs.followed[v];
         for (int b = 0; b < static_cast<int>(view_frame.blobs.size()); ++b) {
           if (b != fish_blob) other.insert(other.end(), view_frame.blobs[b].points.begin(), view_frame.blobs[b].points.end());
         }

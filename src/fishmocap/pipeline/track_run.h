@@ -1,4 +1,4 @@
-// `fishmocap track`: per-frame fits of one fish from mask sequences, with
+// `fishmocap track`: per-frame fits of one fish from masks, videos or images, with
 // initialisation, constant-velocity prediction, size estimation and optional
 // smoothing (DESIGN.md pipeline steps 5-10).
 #pragma once
