@@ -17,6 +17,8 @@ constexpr size_t kMirrorContourRays = 16;  // contour points whose mirror images
 // A mirror image is farther along its light path than the fish, so it is not
 // larger; this allows for blob areas changed by noise and partial fins.
 constexpr double kMirrorAreaSlack = 1.25;
+// Ray spread (in fish lengths) that halves a group's weight (AssociateBlobs).
+constexpr double kSpreadScaleLengths = 0.1;
 
 Eigen::Vector2d Centroid(const ObservedBlob& blob) {
   Eigen::Vector2d sum = Eigen::Vector2d::Zero();
@@ -72,10 +74,12 @@ std::optional<Eigen::Vector2d> ProjectUnfolded(const RefractiveCamera& camera, c
 // Whether `candidate` lies inside the mirror image of `fish` (a blob of the
 // same view): for some mirror plane and some depth along the rays of the
 // fish's contour points inside the water, most of the candidate's bounding box
-// lies in the bounding box of those points mirrored and projected.
+// lies in the bounding box of those points mirrored and projected. Unless
+// `any_size`, the candidate must also not be larger than the fish (up to
+// kMirrorAreaSlack).
 bool IsMirrorImageOf(const ObservedBlob& candidate, const ObservedBlob& fish, const RefractiveCamera& camera,
-                     const Tank& tank, double tolerance_sizes) {
-  if (candidate.area > kMirrorAreaSlack * fish.area || fish.points.empty()) return false;
+                     const Tank& tank, double tolerance_sizes, bool any_size) {
+  if ((!any_size && candidate.area > kMirrorAreaSlack * fish.area) || fish.points.empty()) return false;
   std::vector<Ray3d> rays;
   const size_t step = std::max<size_t>(1, fish.points.size() / kMirrorContourRays);
   for (size_t i = 0; i < fish.points.size(); i += step) {
@@ -139,6 +143,7 @@ struct Group {
   int64_t total_area = 0;  // pixels, of its blobs
   double spread = 0.0;     // metres: the largest distance of its rays from `point`
   bool in_water = false;   // `point` inside the water volume
+  double score = 0.0;      // total_area weighted by the spread (AssociateBlobs)
 };
 
 }  // namespace
@@ -233,24 +238,42 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
   enumerate(enumerate, 0);
   // Most views first; then groups whose rays meet inside the water (those of
   // a mirror image meet beyond the face that mirrors it, however large the
-  // image is); then the largest blobs (noise is smaller than the fish); then
-  // the rays that agree best.
+  // image is); then the largest blobs (noise is smaller than the fish),
+  // weighted by how well their rays meet: by 1 / (1 + (spread / s)²), with s
+  // a tenth of a fish length. The centroid rays of one fish's blobs meet
+  // within a few hundredths of its length (on paper-dataset-1, 99 % within
+  // 0.08), whereas a fish's blob and its mirror image in another view, which
+  // shows the fish from another side and can be the larger blob, miss each
+  // other by twice the fish's distance from the mirroring face.
   const Eigen::AlignedBox3d water = tank.WaterVolume();
-  for (Group& group : groups) group.in_water = water.contains(group.point);
+  const double spread_scale = kSpreadScaleLengths * options.fish_length;
+  for (Group& group : groups) {
+    group.in_water = water.contains(group.point);
+    const double relative = group.spread / spread_scale;
+    group.score = static_cast<double>(group.total_area) / (1.0 + relative * relative);
+  }
   std::sort(groups.begin(), groups.end(), [](const Group& a, const Group& b) {
     if (a.num_views != b.num_views) return a.num_views > b.num_views;
     if (a.in_water != b.in_water) return a.in_water;
-    if (a.total_area != b.total_area) return a.total_area > b.total_area;
+    if (a.score != b.score) return a.score > b.score;
     return a.spread < b.spread;
   });
-  std::vector<std::vector<bool>> used(num_views);
-  for (int v = 0; v < num_views; ++v) used[v].assign(rays[v].size(), false);
-  // Whether blob b of view v lies where a kept blob of that view appears mirrored.
+  // used: the blob belongs to a kept fish; confirmed: to one seen in several
+  // views, whose blobs the rays identify.
+  std::vector<std::vector<bool>> used(num_views), confirmed(num_views);
+  for (int v = 0; v < num_views; ++v) {
+    used[v].assign(rays[v].size(), false);
+    confirmed[v].assign(rays[v].size(), false);
+  }
+  // Whether blob b of view v lies where a kept blob of that view appears
+  // mirrored. A mirror image of a confirmed blob may be the larger one: it
+  // can show the fish from another side (broadside where the camera sees the
+  // fish end-on).
   const auto mirror_of_kept = [&](int v, int b) {
     for (int k = 0; k < static_cast<int>(rays[v].size()); ++k) {
       if (k == b || !used[v][k] || !rays[v][k]) continue;
       if (IsMirrorImageOf((*views[v].blobs)[b], (*views[v].blobs)[k], *views[v].camera, tank,
-                          options.mirror_tolerance)) {
+                          options.mirror_tolerance, confirmed[v][k])) {
         return true;
       }
     }
@@ -272,7 +295,7 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
     }
     if (!free || mirrored) continue;
     for (int v = 0; v < num_views; ++v) {
-      if (group.blob_of_view[v] >= 0) used[v][group.blob_of_view[v]] = true;
+      if (group.blob_of_view[v] >= 0) used[v][group.blob_of_view[v]] = confirmed[v][group.blob_of_view[v]] = true;
     }
     result.fish.push_back({group.blob_of_view, group.point, group.num_views});
   }

@@ -4,25 +4,33 @@
 // A fish near a wall appears again, mirrored, in the glass; seen from below,
 // the water surface mirrors it by total internal reflection. A mirror image is
 // seen along a ray that, continued straight, would leave the water, and it is
-// always farther along its light path than the fish itself, so it looks
-// smaller.
+// farther along its light path than the fish itself, so it mostly looks
+// smaller (not always: a wall can show broadside a fish the camera sees
+// end-on).
 //
 // - Several views: blobs of different views belong to one fish when their
 //   refracted centroid rays pass within `ray_tolerance` of one point inside
 //   the water volume (grown by `water_margin`); a blob cut by the image
 //   border adds a fish length to the tolerance. The best such groups (most
 //   views; then those whose rays meet inside the water itself, not only in
-//   the margin; then the largest blobs; then the smallest spread) are taken
-//   greedily, up to max_fish. A mirror image can be larger than the fish (a
-//   fish close to a wall, seen from above), but its ray, continued straight,
-//   meets the other views' rays beyond the mirroring face.
+//   the margin; then the largest blobs, their total area weighted by
+//   1 / (1 + (spread / (0.1 fish lengths))²); then the smallest spread) are
+//   taken greedily, up to max_fish. A mirror image can be larger than the
+//   fish (a fish close to a wall, seen from above), but its ray, continued
+//   straight, meets the other views' rays beyond the mirroring face, or, with
+//   the fish's blob of another view, misses them by about twice the fish's
+//   distance from that face. A group after the first whose blobs are all
+//   mirror images of kept blobs (below) and whose rays meet outside the
+//   water is the mirror images of a fish at a wall, seen in several views:
+//   no fish.
 // - A blob in a view that no group explains is kept as a single-view fish (up
 //   to max_fish in all) unless it is a mirror image of a kept blob of its
 //   view: most of its bounding box lies where the other blob appears when the
 //   points on its contour rays inside the water, at some common distance
 //   along them, are mirrored in the water surface or in a wall's outer face
 //   (that box grown by `mirror_tolerance` blob sizes), and it is not larger
-//   than that blob. Nor is it kept when another view, searched in the whole
+//   than that blob (whatever its size when that blob belongs to a fish seen
+//   in several views). Nor is it kept when another view, searched in the whole
 //   image, would see the water part of its centroid ray entirely and has no
 //   blob near any point of it (a flicker on a static edge seen by one camera
 //   is no fish the other cannot see).

@@ -146,16 +146,24 @@ TEST_P(FrontWallMirrorImages, TheRaysDecideWhateverTheAreas) {
 
 INSTANTIATE_TEST_SUITE_P(Yaws, FrontWallMirrorImages, ::testing::Values(-2.8, 0.3));
 
-TEST(AssociateBlobs, MirrorImagesSeenByBothViewsAreNoSecondFish) {
-  // The fish 8 mm from the right wall, heading along it: both cameras see it
-  // mirrored in the wall, and the two mirror images' rays meet just beyond
-  // the wall, within the margin that the association allows. With room for
-  // several fish, the pair must still be mirror images, not a second fish.
-  const TracedFish traced = TraceFish(Eigen::Vector3d(0.252, 0.06, 0.07), M_PI / 2);
+class WallMirrorImagesInBothViews : public ::testing::TestWithParam<double> {};
+
+TEST_P(WallMirrorImagesInBothViews, AreNeitherTheFishNorASecondFish) {
+  // The fish 8 mm from the right wall, heading along it (the parameter is its
+  // yaw): both cameras see it mirrored in the wall. The front camera sees it
+  // nearly end-on and its mirror image from the side, the larger blob (at
+  // yaw 1.32 rad); the rays of the mirror image and of the fish's top blob
+  // meet in the water, 11 mm apart. And the two mirror images' rays meet just
+  // beyond the wall, within the margin that the association allows. With
+  // room for several fish, the fish must be the direct blobs, and the mirror
+  // images neither part of it nor a second fish.
+  const TracedFish traced = TraceFish(Eigen::Vector3d(0.252, 0.06, 0.07), GetParam());
   ASSERT_GE(traced.front.direct_blob, 0);
   ASSERT_GE(traced.top.direct_blob, 0);
   ASSERT_GE(traced.front.mirror_blob, 0) << "the set-up must show a mirror image in the front view";
   ASSERT_GE(traced.top.mirror_blob, 0) << "the set-up must show a mirror image in the top view";
+  std::printf("[ figures ] yaw %.2f rad: front view direct blob %d px, mirror image %d px\n", GetParam(),
+              traced.front.blobs[traced.front.direct_blob].area, traced.front.blobs[traced.front.mirror_blob].area);
   AssociationOptions options;
   options.fish_length = traced.preset.fish_length;
   options.max_fish = 4;
@@ -168,6 +176,8 @@ TEST(AssociateBlobs, MirrorImagesSeenByBothViewsAreNoSecondFish) {
   EXPECT_EQ(result.role[0][traced.front.mirror_blob], BlobRole::kMirrorImage);
   EXPECT_EQ(result.role[1][traced.top.mirror_blob], BlobRole::kMirrorImage);
 }
+
+INSTANTIATE_TEST_SUITE_P(Yaws, WallMirrorImagesInBothViews, ::testing::Values(M_PI / 2, 1.32));
 
 TEST(AssociateBlobs, ABlobTheOtherViewWouldSeeButDoesNotIsNoFish) {
   // The fish's front blob, and a top view that shows nothing: searched in

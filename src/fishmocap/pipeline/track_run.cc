@@ -256,11 +256,14 @@ constexpr int kMaxAssociatedFish = 8;
 // Without a track: the association's first fish (most views, then the largest
 // blobs). With one: the associated fish whose blobs' box centres lie nearest,
 // in pixels averaged over its views, to the projections of the track's
-// predicted position; and in a view where that fish has no blob of its own,
-// the blob of another fish whose box holds that projection (two fish seen
-// merged in that view: the silhouette is counted for both, DESIGN.md step 8).
+// predicted position. In a view where that fish has no blob of its own, the
+// blob of another fish whose box holds that projection, or is crossed by the
+// water part of the centroid ray of the followed fish's blob in another view
+// (two fish seen merged in that view: the silhouette is counted for both,
+// DESIGN.md step 8).
 std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::vector<ViewFrame>& frames,
-                               const std::vector<View>& views, const ConstantVelocityFilter& filter) {
+                               const std::vector<View>& views, const Tank& tank,
+                               const ConstantVelocityFilter& filter) {
   std::vector<int> followed(views.size(), -1);
   if (association.fish.empty()) return followed;
   if (!filter.initialized()) return association.fish.front().blob_of_view;
@@ -290,16 +293,40 @@ std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::ve
     }
   }
   if (!std::isfinite(nearest)) followed = association.fish.front().blob_of_view;
+  // Points inside the water on the centroid rays of the followed blobs.
+  constexpr int kSamplesAlongRay = 32;
+  const Eigen::AlignedBox3d water = tank.WaterVolume();
+  std::vector<Eigen::Vector3d> on_rays;
   for (size_t v = 0; v < views.size(); ++v) {
-    if (followed[v] >= 0 || !seen_at[v]) continue;
+    Ray3d ray;
+    if (followed[v] < 0 ||
+        views[v].camera.BackProject(ObservationOf(frames[v].blobs[followed[v]]).centroid, RefractionMethod::kExact,
+                                    &ray) != Visibility::kOk) {
+      continue;
+    }
+    for (int k = 0; k < kSamplesAlongRay; ++k) {
+      const Eigen::Vector3d point = ray.At(water.diagonal().norm() * (k + 0.5) / kSamplesAlongRay);
+      if (water.contains(point)) on_rays.push_back(point);
+    }
+  }
+  const std::vector<int> own = followed;
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (own[v] >= 0) continue;
+    std::vector<Eigen::Vector2d> pixels;
+    if (seen_at[v]) pixels.push_back(*seen_at[v]);
+    for (const Eigen::Vector3d& point : on_rays) {
+      Eigen::Vector2d pixel;
+      if (views[v].camera.Project(point, RefractionMethod::kExact, &pixel) == Visibility::kOk) pixels.push_back(pixel);
+    }
     for (const AssociatedFish& fish : association.fish) {
       const int b = fish.blob_of_view[v];
-      if (b < 0) continue;
+      if (b < 0 || followed[v] >= 0) continue;
       const ObservedBlob& blob = frames[v].blobs[b];
-      const Eigen::Vector2d& pixel = *seen_at[v];
-      if (pixel.x() >= blob.min_u && pixel.x() <= blob.max_u && pixel.y() >= blob.min_v && pixel.y() <= blob.max_v) {
-        followed[v] = b;
-        break;
+      for (const Eigen::Vector2d& pixel : pixels) {
+        if (pixel.x() >= blob.min_u && pixel.x() <= blob.max_u && pixel.y() >= blob.min_v && pixel.y() <= blob.max_v) {
+          followed[v] = b;
+          break;
+        }
       }
     }
   }
@@ -459,7 +486,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     stage.Restart();
     association_options.fish_length = model_size.length * summary.scale.maxCoeff();
     inputs.association = AssociateBlobs(blob_views, scene.tank, association_options);
-    inputs.followed = FollowedBlobs(inputs.association, inputs.frames, views, tracker.filter());
+    inputs.followed = FollowedBlobs(inputs.association, inputs.frames, views, scene.tank, tracker.filter());
     inputs.observed.resize(views.size());
     for (size_t v = 0; v < views.size(); ++v) {
       std::vector<Segmenter::PixelBox> focus;
