@@ -95,7 +95,7 @@ string(REGEX MATCH "([0-9]+) of [0-9]+ ground-truth rows compared" compared "${o
 set(compared "${CMAKE_MATCH_1}")
 string(REGEX MATCH "position \\(mm\\) +[0-9.]+ +[0-9.]+ +[0-9.]+ +([0-9.]+)" matched "${out}")
 set(worst "${CMAKE_MATCH_1}")
-if(compared LESS 35 OR worst STREQUAL "" OR worst GREATER 15)
+if(compared STREQUAL "" OR compared LESS 35 OR worst STREQUAL "" OR worst GREATER 15)
   fail("two fish: expected at least 35 rows of fish 0 within 15 mm, got ${compared} rows, worst ${worst} mm")
 endif()
 

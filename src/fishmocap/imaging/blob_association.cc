@@ -105,7 +105,10 @@ bool IsMirrorImageOf(const ObservedBlob& candidate, const ObservedBlob& fish, co
       if (mirrored.isEmpty()) continue;
       mirrored = Eigen::AlignedBox2d(mirrored.min() - Eigen::Vector2d::Constant(grow),
                                      mirrored.max() + Eigen::Vector2d::Constant(grow));
-      if (mirrored.intersection(target).volume() >= 0.5 * target.volume()) return true;
+      // (An empty intersection has negative sizes, whose product can be
+      // positive.)
+      const Eigen::AlignedBox2d overlap = mirrored.intersection(target);
+      if (!overlap.isEmpty() && overlap.volume() >= 0.5 * target.volume()) return true;
     }
   }
   return false;
@@ -252,7 +255,7 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
     const double relative = group.spread / spread_scale;
     group.score = static_cast<double>(group.total_area) / (1.0 + relative * relative);
   }
-  std::sort(groups.begin(), groups.end(), [](const Group& a, const Group& b) {
+  std::stable_sort(groups.begin(), groups.end(), [](const Group& a, const Group& b) {
     if (a.num_views != b.num_views) return a.num_views > b.num_views;
     if (a.in_water != b.in_water) return a.in_water;
     if (a.score != b.score) return a.score > b.score;
@@ -332,6 +335,44 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
     }
   }
   return result;
+}
+
+std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::vector<BlobView>& views,
+                               double fish_length, const std::optional<Eigen::Vector3d>& predicted) {
+  std::vector<int> followed(views.size(), -1);
+  if (!predicted) return association.fish.empty() ? followed : association.fish.front().blob_of_view;
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (!views[v].camera || !views[v].blobs) continue;
+    const std::vector<ObservedBlob>& blobs = *views[v].blobs;
+    const std::vector<BlobRole>& roles = association.role[v];
+    Eigen::Vector2d seen;
+    const bool shown = views[v].camera->Project(*predicted, RefractionMethod::kExact, &seen) == Visibility::kOk;
+    double nearest = std::numeric_limits<double>::infinity();
+    for (int b = 0; shown && b < static_cast<int>(blobs.size()); ++b) {
+      const ObservedBlob& blob = blobs[b];
+      const bool holds = seen.x() >= blob.min_u && seen.x() <= blob.max_u && seen.y() >= blob.min_v && seen.y() <= blob.max_v;
+      const double distance = (Centroid(blob) - seen).norm();
+      if (b < static_cast<int>(roles.size()) && roles[b] == BlobRole::kFish && holds && distance < nearest) {
+        nearest = distance;
+        followed[v] = b;
+      }
+    }
+    if (followed[v] >= 0) continue;
+    nearest = fish_length;
+    for (int b = 0; b < static_cast<int>(blobs.size()); ++b) {
+      Ray3d ray;
+      if (b >= static_cast<int>(roles.size()) || roles[b] != BlobRole::kFish ||
+          views[v].camera->BackProject(Centroid(blobs[b]), RefractionMethod::kExact, &ray) != Visibility::kOk) {
+        continue;
+      }
+      const double distance = DistanceToRay(*predicted, ray);
+      if (distance <= nearest) {
+        nearest = distance;
+        followed[v] = b;
+      }
+    }
+  }
+  return followed;
 }
 
 }  // namespace fishmocap

@@ -179,6 +179,35 @@ TEST_P(WallMirrorImagesInBothViews, AreNeitherTheFishNorASecondFish) {
 
 INSTANTIATE_TEST_SUITE_P(Yaws, WallMirrorImagesInBothViews, ::testing::Values(M_PI / 2, 1.32));
 
+TEST(AssociateBlobs, ABlobFarFromWhereTheFishAppearsMirroredIsNoMirrorImage) {
+  // The fish's front blob, and a copy of it moved diagonally by three of its
+  // box sizes: no mirror plane puts it there (the fish is in the middle of
+  // the tank), so in one view with room for two fish it is a second fish.
+  // Boxes that do not overlap have an intersection of negative sizes whose
+  // product, the "volume", is positive: it must not count as overlap.
+  const TracedFish traced = TraceFish(Eigen::Vector3d(0.13, 0.09, 0.075), 0.3);
+  ASSERT_GE(traced.front.direct_blob, 0);
+  const ObservedBlob& fish = traced.front.blobs[traced.front.direct_blob];
+  const int shift_u = 3 * (fish.max_u - fish.min_u + 1), shift_v = 3 * (fish.max_v - fish.min_v + 1);
+  const int width = traced.front.camera.pinhole().width(), height = traced.front.camera.pinhole().height();
+  const int sign_u = fish.max_u + shift_u < width ? 1 : -1, sign_v = fish.max_v + shift_v < height ? 1 : -1;
+  ObservedBlob moved = fish;
+  moved.min_u += sign_u * shift_u;
+  moved.max_u += sign_u * shift_u;
+  moved.min_v += sign_v * shift_v;
+  moved.max_v += sign_v * shift_v;
+  for (Eigen::Vector2d& point : moved.points) point += Eigen::Vector2d(sign_u * shift_u, sign_v * shift_v);
+  ASSERT_TRUE(moved.min_u > 0 && moved.max_u < width - 1 && moved.min_v > 0 && moved.max_v < height - 1)
+      << "the moved blob must stay inside the image";
+  AssociationOptions options;
+  options.fish_length = traced.preset.fish_length;
+  options.max_fish = 2;
+  const std::vector<ObservedBlob> blobs = {fish, moved};
+  const BlobAssociation result = AssociateBlobs({{&traced.front.camera, &blobs}}, traced.scene.tank, options);
+  EXPECT_EQ(result.role[0][1], BlobRole::kFish);
+  EXPECT_EQ(result.fish.size(), 2u);
+}
+
 TEST(AssociateBlobs, ABlobTheOtherViewWouldSeeButDoesNotIsNoFish) {
   // The fish's front blob, and a top view that shows nothing: searched in
   // the whole image it contradicts the front blob; searched in windows only
@@ -205,40 +234,105 @@ TEST(AssociateBlobs, ABlobTheOtherViewWouldSeeButDoesNotIsNoFish) {
   EXPECT_EQ(both.fish[0].num_views, 2);
 }
 
+// A round blob of `radius` pixels (contour points and box) at the projection
+// of `point`.
+ObservedBlob RoundBlobAt(const RefractiveCamera& camera, const Eigen::Vector3d& point, int radius) {
+  Eigen::Vector2d pixel;
+  EXPECT_EQ(camera.Project(point, RefractionMethod::kExact, &pixel), Visibility::kOk);
+  ObservedBlob blob;
+  blob.area = static_cast<int>(M_PI * radius * radius);
+  for (int k = 0; k < 40; ++k) {
+    const double angle = 2 * M_PI * k / 40;
+    blob.points.push_back(pixel + radius * Eigen::Vector2d(std::cos(angle), std::sin(angle)));
+  }
+  blob.min_u = static_cast<int>(std::floor(pixel.x())) - radius;
+  blob.max_u = static_cast<int>(std::ceil(pixel.x())) + radius;
+  blob.min_v = static_cast<int>(std::floor(pixel.y())) - radius;
+  blob.max_v = static_cast<int>(std::ceil(pixel.y())) + radius;
+  return blob;
+}
+
+// The front and top cameras of paper-dataset-1-small and two points in its water.
+struct TwoPoints {
+  DatasetPreset preset = FindDatasetPreset("paper-dataset-1-small");
+  Scene scene = PresetScene(preset);
+  RefractiveCamera front = scene.MakeRefractiveCamera(scene.CameraIndex("front"));
+  RefractiveCamera top = scene.MakeRefractiveCamera(scene.CameraIndex("top"));
+  std::vector<Eigen::Vector3d> points = {{0.07, 0.06, 0.05}, {0.19, 0.12, 0.10}};
+};
+
 TEST(AssociateBlobs, TwoFishArePairedAcrossViewsByTheirRays) {
-  const DatasetPreset& preset = FindDatasetPreset("paper-dataset-1-small");
-  const Scene scene = PresetScene(preset);
-  const RefractiveCamera front = scene.MakeRefractiveCamera(scene.CameraIndex("front"));
-  const RefractiveCamera top = scene.MakeRefractiveCamera(scene.CameraIndex("top"));
-  // Two small square blobs per view at the projections of two points.
-  const std::vector<Eigen::Vector3d> points = {{0.07, 0.06, 0.05}, {0.19, 0.12, 0.10}};
-  auto blob_at = [](const RefractiveCamera& camera, const Eigen::Vector3d& point) {
-    Eigen::Vector2d pixel;
-    EXPECT_EQ(camera.Project(point, RefractionMethod::kExact, &pixel), Visibility::kOk);
-    ObservedBlob blob;
-    blob.area = 100;
-    for (int k = 0; k < 40; ++k) {
-      const double angle = 2 * M_PI * k / 40;
-      blob.points.push_back(pixel + 5.0 * Eigen::Vector2d(std::cos(angle), std::sin(angle)));
-    }
-    blob.min_u = static_cast<int>(std::round(pixel.x())) - 5;
-    blob.max_u = blob.min_u + 10;
-    blob.min_v = static_cast<int>(std::round(pixel.y())) - 5;
-    blob.max_v = blob.min_v + 10;
-    return blob;
-  };
-  std::vector<ObservedBlob> front_blobs = {blob_at(front, points[0]), blob_at(front, points[1])};
-  std::vector<ObservedBlob> top_blobs = {blob_at(top, points[1]), blob_at(top, points[0])};  // other order
+  const TwoPoints set_up;
+  const std::vector<Eigen::Vector3d>& points = set_up.points;
+  std::vector<ObservedBlob> front_blobs = {RoundBlobAt(set_up.front, points[0], 5), RoundBlobAt(set_up.front, points[1], 5)};
+  std::vector<ObservedBlob> top_blobs = {RoundBlobAt(set_up.top, points[1], 5), RoundBlobAt(set_up.top, points[0], 5)};  // other order
   AssociationOptions options;
-  options.fish_length = preset.fish_length;
+  options.fish_length = set_up.preset.fish_length;
   options.max_fish = 2;
-  const BlobAssociation result = AssociateBlobs({{&front, &front_blobs}, {&top, &top_blobs}}, scene.tank, options);
+  const BlobAssociation result =
+      AssociateBlobs({{&set_up.front, &front_blobs}, {&set_up.top, &top_blobs}}, set_up.scene.tank, options);
   ASSERT_EQ(result.fish.size(), 2u);
   for (const AssociatedFish& fish : result.fish) {
     EXPECT_EQ(fish.num_views, 2);
     EXPECT_EQ(fish.blob_of_view[1], 1 - fish.blob_of_view[0]);
     EXPECT_LT((fish.position - points[fish.blob_of_view[0]]).norm(), 1e-3);
   }
+}
+
+TEST(FollowedBlobs, TheFishNearestThePredictionNotTheLargest) {
+  const TwoPoints set_up;
+  const std::vector<Eigen::Vector3d>& points = set_up.points;
+  // The fish at points[0] looks larger in both views: the association ranks it first.
+  std::vector<ObservedBlob> front_blobs = {RoundBlobAt(set_up.front, points[0], 9), RoundBlobAt(set_up.front, points[1], 5)};
+  std::vector<ObservedBlob> top_blobs = {RoundBlobAt(set_up.top, points[0], 9), RoundBlobAt(set_up.top, points[1], 5)};
+  const std::vector<BlobView> views = {{&set_up.front, &front_blobs}, {&set_up.top, &top_blobs}};
+  AssociationOptions options;
+  options.fish_length = set_up.preset.fish_length;
+  options.max_fish = 2;
+  const BlobAssociation association = AssociateBlobs(views, set_up.scene.tank, options);
+  ASSERT_EQ(association.fish.size(), 2u);
+  ASSERT_EQ(association.fish[0].blob_of_view, std::vector<int>({0, 0}));
+  const double length = set_up.preset.fish_length;
+  EXPECT_EQ(FollowedBlobs(association, views, length, std::nullopt), std::vector<int>({0, 0}));
+  // A prediction 3 mm off the smaller fish follows it.
+  EXPECT_EQ(FollowedBlobs(association, views, length, points[1] + Eigen::Vector3d(0.003, 0.0, -0.002)),
+            std::vector<int>({1, 1}));
+}
+
+TEST(FollowedBlobs, AViewThatShowsTwoFishMergedLendsTheirBlobButNoMirrorImage) {
+  const TwoPoints set_up;
+  // points[1] 12 mm behind points[0] as the front camera sees it: one merged
+  // front blob, two top blobs. The association (built by hand) gave the
+  // merged blob to the fish at points[0]; the one at points[1] is seen from
+  // above only.
+  const Eigen::Vector3d first = set_up.points[0], second = first + Eigen::Vector3d(0.004, 0.012, 0.0);
+  ObservedBlob merged = RoundBlobAt(set_up.front, first, 6);
+  const ObservedBlob behind = RoundBlobAt(set_up.front, second, 6);
+  merged.min_u = std::min(merged.min_u, behind.min_u);
+  merged.max_u = std::max(merged.max_u, behind.max_u);
+  merged.min_v = std::min(merged.min_v, behind.min_v);
+  merged.max_v = std::max(merged.max_v, behind.max_v);
+  std::vector<ObservedBlob> front_blobs = {merged};
+  std::vector<ObservedBlob> top_blobs = {RoundBlobAt(set_up.top, first, 6), RoundBlobAt(set_up.top, second, 6)};
+  const std::vector<BlobView> views = {{&set_up.front, &front_blobs}, {&set_up.top, &top_blobs}};
+  BlobAssociation association;
+  association.fish = {{{0, 0}, first, 2}, {{-1, 1}, Eigen::Vector3d::Zero(), 1}};
+  association.role = {{BlobRole::kFish}, {BlobRole::kFish, BlobRole::kFish}};
+  const double length = set_up.preset.fish_length;
+  // The predicted position lies in the merged blob's box.
+  EXPECT_EQ(FollowedBlobs(association, views, length, second), std::vector<int>({0, 1}));
+  // 15 mm above the truth the prediction's front pixel leaves the box, but
+  // the merged blob's centroid ray passes 16 mm from it.
+  const Eigen::Vector3d high = second + Eigen::Vector3d(0.0, 0.0, 0.015);
+  Eigen::Vector2d pixel;
+  ASSERT_EQ(set_up.front.Project(high, RefractionMethod::kExact, &pixel), Visibility::kOk);
+  ASSERT_LT(pixel.y(), merged.min_v) << "the set-up must put the prediction above the merged blob";
+  EXPECT_EQ(FollowedBlobs(association, views, length, high), std::vector<int>({0, 1}));
+  // A blob farther than a fish length from the prediction is not followed.
+  EXPECT_EQ(FollowedBlobs(association, views, 0.010, high), std::vector<int>({-1, 1}));
+  // Nor is a mirror image, even where it holds the predicted position.
+  association.role[0][0] = BlobRole::kMirrorImage;
+  EXPECT_EQ(FollowedBlobs(association, views, length, second), std::vector<int>({-1, 1}));
 }
 
 }  // namespace

@@ -84,6 +84,13 @@ int MinimumBlobArea(const RefractiveCamera& camera, const Tank& tank, const Mode
   return std::max(4, static_cast<int>(fraction * area));
 }
 
+// The nearest point inside the water, 2 mm from its faces.
+Eigen::Vector3d InsideWater(const Eigen::Vector3d& point, const Tank& tank) {
+  const Eigen::AlignedBox3d water = tank.WaterVolume();
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.002);
+  return point.cwiseMax(water.min() + margin).cwiseMin(water.max() - margin);
+}
+
 // Reference section 4.5: the refracted centroid rays of all views meet near
 // the fish; with one view, the ray's point closest to the middle of the tank.
 std::optional<Eigen::Vector3d> InitialPosition(const std::vector<View>& views, const std::vector<Observation>& observed,
@@ -102,9 +109,7 @@ std::optional<Eigen::Vector3d> InitialPosition(const std::vector<View>& views, c
   const bool intersected =
       rays.size() >= 2 && IntersectRaysLeastSquares(rays.data(), static_cast<int>(rays.size()), &point);
   if (!intersected) point = rays[0].At(std::max(0.0, (water.center() - rays[0].origin).dot(rays[0].direction)));
-  // Inside the water, 2 mm from the faces.
-  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.002);
-  return point.cwiseMax(water.min() + margin).cwiseMin(water.max() - margin);
+  return InsideWater(point, tank);
 }
 
 // The per-frame fitting logic, shared by the size pre-pass and the main pass.
@@ -252,86 +257,6 @@ class Tracker {
 // taking its place when their blobs are larger.
 constexpr int kMaxAssociatedFish = 8;
 
-// The blob of each view (-1: none) that the track of `filter` follows.
-// Without a track: the association's first fish (most views, then the largest
-// blobs). With one: the associated fish whose blobs' box centres lie nearest,
-// in pixels averaged over its views, to the projections of the track's
-// predicted position. In a view where that fish has no blob of its own, the
-// blob of another fish whose box holds that projection, or is crossed by the
-// water part of the centroid ray of the followed fish's blob in another view
-// (two fish seen merged in that view: the silhouette is counted for both,
-// DESIGN.md step 8).
-std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::vector<ViewFrame>& frames,
-                               const std::vector<View>& views, const Tank& tank,
-                               const ConstantVelocityFilter& filter) {
-  std::vector<int> followed(views.size(), -1);
-  if (association.fish.empty()) return followed;
-  if (!filter.initialized()) return association.fish.front().blob_of_view;
-  const std::vector<double> predicted = filter.PredictNext();
-  const Eigen::Vector3d position(predicted[0], predicted[1], predicted[2]);
-  std::vector<std::optional<Eigen::Vector2d>> seen_at(views.size());
-  for (size_t v = 0; v < views.size(); ++v) {
-    Eigen::Vector2d pixel;
-    if (views[v].camera.Project(position, RefractionMethod::kExact, &pixel) == Visibility::kOk) seen_at[v] = pixel;
-  }
-  auto box_centre = [&](size_t v, int b) {
-    const ObservedBlob& blob = frames[v].blobs[b];
-    return Eigen::Vector2d(0.5 * (blob.min_u + blob.max_u), 0.5 * (blob.min_v + blob.max_v));
-  };
-  double nearest = std::numeric_limits<double>::infinity();
-  for (const AssociatedFish& fish : association.fish) {
-    double sum = 0.0;
-    int counted = 0;
-    for (size_t v = 0; v < views.size(); ++v) {
-      if (fish.blob_of_view[v] < 0 || !seen_at[v]) continue;
-      sum += (*seen_at[v] - box_centre(v, fish.blob_of_view[v])).norm();
-      ++counted;
-    }
-    if (counted > 0 && sum / counted < nearest) {
-      nearest = sum / counted;
-      followed = fish.blob_of_view;
-    }
-  }
-  if (!std::isfinite(nearest)) followed = association.fish.front().blob_of_view;
-  // Points inside the water on the centroid rays of the followed blobs.
-  constexpr int kSamplesAlongRay = 32;
-  const Eigen::AlignedBox3d water = tank.WaterVolume();
-  std::vector<Eigen::Vector3d> on_rays;
-  for (size_t v = 0; v < views.size(); ++v) {
-    Ray3d ray;
-    if (followed[v] < 0 ||
-        views[v].camera.BackProject(ObservationOf(frames[v].blobs[followed[v]]).centroid, RefractionMethod::kExact,
-                                    &ray) != Visibility::kOk) {
-      continue;
-    }
-    for (int k = 0; k < kSamplesAlongRay; ++k) {
-      const Eigen::Vector3d point = ray.At(water.diagonal().norm() * (k + 0.5) / kSamplesAlongRay);
-      if (water.contains(point)) on_rays.push_back(point);
-    }
-  }
-  const std::vector<int> own = followed;
-  for (size_t v = 0; v < views.size(); ++v) {
-    if (own[v] >= 0) continue;
-    std::vector<Eigen::Vector2d> pixels;
-    if (seen_at[v]) pixels.push_back(*seen_at[v]);
-    for (const Eigen::Vector3d& point : on_rays) {
-      Eigen::Vector2d pixel;
-      if (views[v].camera.Project(point, RefractionMethod::kExact, &pixel) == Visibility::kOk) pixels.push_back(pixel);
-    }
-    for (const AssociatedFish& fish : association.fish) {
-      const int b = fish.blob_of_view[v];
-      if (b < 0 || followed[v] >= 0) continue;
-      const ObservedBlob& blob = frames[v].blobs[b];
-      for (const Eigen::Vector2d& pixel : pixels) {
-        if (pixel.x() >= blob.min_u && pixel.x() <= blob.max_u && pixel.y() >= blob.min_v && pixel.y() <= blob.max_v) {
-          followed[v] = b;
-          break;
-        }
-      }
-    }
-  }
-  return followed;
-}
 
 }  // namespace
 
@@ -486,7 +411,12 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     stage.Restart();
     association_options.fish_length = model_size.length * summary.scale.maxCoeff();
     inputs.association = AssociateBlobs(blob_views, scene.tank, association_options);
-    inputs.followed = FollowedBlobs(inputs.association, inputs.frames, views, scene.tank, tracker.filter());
+    std::optional<Eigen::Vector3d> predicted;
+    if (tracker.filter().initialized()) {
+      const std::vector<double> next = tracker.filter().PredictNext();
+      predicted = InsideWater(Eigen::Vector3d(next[0], next[1], next[2]), scene.tank);
+    }
+    inputs.followed = FollowedBlobs(inputs.association, blob_views, association_options.fish_length, predicted);
     inputs.observed.resize(views.size());
     for (size_t v = 0; v < views.size(); ++v) {
       std::vector<Segmenter::PixelBox> focus;
