@@ -342,7 +342,7 @@ std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::ve
   std::vector<int> followed(views.size(), -1);
   if (!predicted) return association.fish.empty() ? followed : association.fish.front().blob_of_view;
   for (size_t v = 0; v < views.size(); ++v) {
-    if (!views[v].camera || !views[v].blobs) continue;
+    if (!views[v].camera || !views[v].blobs || v >= association.role.size()) continue;
     const std::vector<ObservedBlob>& blobs = *views[v].blobs;
     const std::vector<BlobRole>& roles = association.role[v];
     Eigen::Vector2d seen;
