@@ -14,8 +14,9 @@ namespace {
 constexpr int kMaxBlobsPerView = 8;       // the largest blobs of a view take part
 constexpr int kMirrorSamplesAlongRay = 48;
 constexpr size_t kMirrorContourRays = 16;  // contour points whose mirror images are followed
-// A mirror image is farther along its light path than the fish, so it is not
-// larger; this allows for blob areas changed by noise and partial fins.
+// A mirror image is farther along its light path than the fish, so it is
+// mostly not larger (IsMirrorImageOf: unless the fish was seen in several
+// views); this allows for blob areas changed by noise and partial fins.
 constexpr double kMirrorAreaSlack = 1.25;
 // Ray spread (in fish lengths) that halves a group's weight (AssociateBlobs).
 constexpr double kSpreadScaleLengths = 0.1;
@@ -286,7 +287,7 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
     if (static_cast<int>(result.fish.size()) >= options.max_fish) break;
     // Blobs that are free, and not a group of mirror images of kept blobs
     // that meets outside the water: the mirror images of a fish at a wall,
-    // seen in two views, have rays that meet just beyond the wall, within the
+    // seen in several views, have rays that meet just beyond the wall, within the
     // margin (whereas a blob of another fish can lie where a kept blob
     // appears mirrored at some distance, but its group meets in the water).
     bool free = true, mirrored = !group.in_water;

@@ -257,7 +257,6 @@ class Tracker {
 // taking its place when their blobs are larger.
 constexpr int kMaxAssociatedFish = 8;
 
-
 }  // namespace
 
 void TrackOptions::Check() const {
