@@ -151,12 +151,11 @@ string(JSON first_optional GET "${summary}" settings optional_groups 0)
 if(NOT optional_count EQUAL 4 OR NOT first_optional STREQUAL "caudal_fin")
   fail("expected the 4 fins of the model as optional groups, got ${optional_count} from ${first_optional}")
 endif()
-# --loss auto resolves to Cauchy at 2.3849 / √12 = 0.688 px for segmented
-# views (docs/cli.md).
+# --loss auto resolves to Cauchy at ¼ px for segmented views (docs/cli.md).
 string(JSON loss GET "${summary}" settings loss)
 string(JSON loss_scale GET "${summary}" settings loss_scale_px)
-if(NOT loss STREQUAL "cauchy" OR NOT loss_scale MATCHES "^0\\.688")
-  fail("expected the automatic loss cauchy at 0.688 px for videos, got ${loss} at ${loss_scale} px")
+if(NOT loss STREQUAL "cauchy" OR NOT loss_scale MATCHES "^0\\.25")
+  fail("expected the automatic loss cauchy at 0.25 px for videos, got ${loss} at ${loss_scale} px")
 endif()
 # The bend prior defaults to a quarter turn (docs/cli.md, --bend-prior).
 string(JSON bend_prior GET "${summary}" settings bend_prior_deg)

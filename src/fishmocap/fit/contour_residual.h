@@ -71,19 +71,24 @@ enum class RobustLoss {
   kCauchy,  // ρ(s) = a² log(1 + s / a²)
 };
 
-// 2.3849 / √12 pixels: see ComparatorOptions::loss_scale_px.
-inline constexpr double kDefaultLossScalePx = 2.3849 * 0.28867513459481287;
+// A quarter pixel: see ComparatorOptions::loss_scale_px.
+inline constexpr double kDefaultLossScalePx = 0.25;
 
 struct ComparatorOptions {
   RobustLoss loss = RobustLoss::kNone;
   // Scale a of the robust loss, pixels, > 0: residuals below it are nearly
-  // quadratic. The default is Cauchy's tuning constant for 95 % asymptotic
-  // efficiency, 2.3849 σ (Holland and Welsch 1977), for the residual of a
-  // contour point of a binary mask sampled at pixel centres: the true edge
-  // crosses uniformly within ±½ px of the crack point, σ = 1/√12 px. So a
-  // correctly segmented edge is fitted almost as by least squares, and a
-  // residual of a few pixels (a part the segmentation lost or added) pulls
-  // little.
+  // quadratic. The default, ¼ px, is set by how a segmented edge goes wrong.
+  // A contour point of a binary mask sampled at pixel centres lies within
+  // ±½ px of the true edge where the edge pixels are classified right, and a
+  // whole pixel or more off where they are not: a pale rim that fades into the
+  // background, compression artefacts, a neighbouring fish merged into the
+  // blob. With Cauchy's weight 1 / (1 + r² / a²), a point 1 px off then
+  // weighs 1/17 of one on the model contour and one ½ px off 1/5, so the fit
+  // settles on the edge that most points agree on instead of between the
+  // right and the misclassified ones. (Cauchy's constant for 95 % efficiency
+  // under the quantisation alone, 2.3849 / √12 = 0.69 px, let them pull: on
+  // paper-dataset-1 from video the mean position error was 0.097 mm with it
+  // and 0.079 mm with ¼ px; docs/cli.md, --loss-scale.)
   double loss_scale_px = kDefaultLossScalePx;
   // Weight w_v of every residual of view v, >= 0 (finite); empty = all 1.
   // When given it must have one entry per view.
