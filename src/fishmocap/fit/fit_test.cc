@@ -181,6 +181,35 @@ TEST(FitFrame, SymmetricTermAndRobustLoss) {
   EXPECT_LT(e.pitch_deg, 2.0);
 }
 
+// Misclassified edge pixels: 30 % of the top view's contour points moved a
+// whole pixel down the image, as where a segmentation loses a pale rim on one
+// side and adds a blurred fringe on the other. The default robust loss
+// (Cauchy at ¼ px, contour_residual.h) follows the edge that the other 70 %
+// agree on; Cauchy's 95 %-efficiency constant for the ±½ px quantisation
+// alone (0.688 px) is pulled towards the moved points.
+TEST(FitFrame, DefaultRobustLossFollowsTheEdgeMostPointsAgreeOn) {
+  const SyntheticFrame& frame = Frame();
+  std::vector<std::vector<Eigen::Vector2d>> observed = frame.observed;
+  for (size_t i = 0; i < observed[1].size(); ++i) {
+    if (i % 10 < 3) observed[1][i].y() += 1.0;
+  }
+  const std::vector<ViewObservation> views = MakeViews(frame.cameras, observed);
+  FitOptions options;
+  options.comparator.loss = RobustLoss::kCauchy;
+  const FitResult clean = FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
+  const FitResult by_default = FitFrame(*frame.rig, *frame.extractor, views, PerturbedStart(frame), options);
+  options.comparator.loss_scale_px = 2.3849 / std::sqrt(12.0);
+  const FitResult by_quantisation = FitFrame(*frame.rig, *frame.extractor, views, PerturbedStart(frame), options);
+  Report("clean contours, default Cauchy", frame, clean);
+  Report("30 % of the top view 1 px off, default Cauchy", frame, by_default);
+  Report("30 % of the top view 1 px off, Cauchy 0.688 px", frame, by_quantisation);
+  const double clean_mm = Error(frame, clean.params).position_mm;
+  const double default_mm = Error(frame, by_default.params).position_mm;
+  const double quantisation_mm = Error(frame, by_quantisation.params).position_mm;
+  EXPECT_LT(clean_mm, 0.5);
+  EXPECT_LT(default_mm, clean_mm + 0.5 * (quantisation_mm - clean_mm));
+}
+
 // Brute force: the median distance from the model contour samples at
 // `params` (both views, every MedianSampleStride-th) to the nearest of
 // `observed`, pixels.
