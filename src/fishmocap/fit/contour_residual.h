@@ -73,6 +73,10 @@ enum class RobustLoss {
 
 // A quarter pixel: see ComparatorOptions::loss_scale_px.
 inline constexpr double kDefaultLossScalePx = 0.25;
+// Cauchy's tuning constant for 95 % asymptotic efficiency, 2.3849 σ (Holland
+// and Welsch 1977), for the quantisation of a contour point of a binary mask
+// sampled at pixel centres (uniform within ±½ px, σ = 1/√12 px): 0.688 px.
+inline constexpr double kQuantisationLossScalePx = 2.3849 * 0.28867513459481287;
 
 struct ComparatorOptions {
   RobustLoss loss = RobustLoss::kNone;
@@ -85,10 +89,10 @@ struct ComparatorOptions {
   // blob. With Cauchy's weight 1 / (1 + r² / a²), a point 1 px off then
   // weighs 1/17 of one on the model contour and one ½ px off 1/5, so the fit
   // settles on the edge that most points agree on instead of between the
-  // right and the misclassified ones. (Cauchy's constant for 95 % efficiency
-  // under the quantisation alone, 2.3849 / √12 = 0.69 px, let them pull: on
-  // paper-dataset-1 from video the mean position error was 0.097 mm with it
-  // and 0.079 mm with ¼ px; docs/cli.md, --loss-scale.)
+  // right and the misclassified ones. (kQuantisationLossScalePx let them
+  // pull: on paper-dataset-1 from video the mean position error was 0.097 mm
+  // with it and 0.079 mm with ¼ px; docs/cli.md, --loss-scale.)
+  // FitMethod::kPaper raises it to kQuantisationLossScalePx (fit_frame.h).
   double loss_scale_px = kDefaultLossScalePx;
   // Weight w_v of every residual of view v, >= 0 (finite); empty = all 1.
   // When given it must have one entry per view.

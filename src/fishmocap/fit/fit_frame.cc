@@ -188,7 +188,7 @@ struct FrameFitter::Impl {
 
   Impl(const FishRig& rig_in, const ContourExtractor& extractor, const FitOptions& options_in)
       : rig(&rig_in), extractor(&extractor), options(options_in),
-        residual({FishModelRef{&rig_in, &extractor}}, options_in.comparator, MakeContourOptions(options_in),
+        residual({FishModelRef{&rig_in, &extractor}}, MakeComparatorOptions(options_in), MakeContourOptions(options_in),
                  options_in.method == FitMethod::kFast ? Association::kPointToSegment
                                                        : Association::kBruteForcePointToSample,
                  options_in.num_threads),
@@ -200,6 +200,15 @@ struct FrameFitter::Impl {
     }
     rest_length = high - low;
     FISHMOCAP_CHECK_GT(rest_length, 0.0) << "the model has no extent along its body x axis";
+  }
+
+  // The comparator of the method (fit_frame.h: FitMethod::kPaper's loss scale).
+  static ComparatorOptions MakeComparatorOptions(const FitOptions& options) {
+    ComparatorOptions comparator = options.comparator;
+    if (options.method == FitMethod::kPaper) {
+      comparator.loss_scale_px = std::max(comparator.loss_scale_px, kQuantisationLossScalePx);
+    }
+    return comparator;
   }
 
   static ContourOptions MakeContourOptions(const FitOptions& options) {

@@ -22,7 +22,13 @@
 //     the whole residual vector (its eq. 9; Ceres' numeric differentiation
 //     with CENTRAL) and brute-force point-to-sample nearest neighbours (eq. 7).
 //     Combine it with RefractionMethod::kPaper for the reference's
-//     per-point iterative refraction.
+//     per-point iterative refraction. A robust loss's scale is at least
+//     kQuantisationLossScalePx (contour_residual.h): a distance to the nearest
+//     contour sample (samples up to 1 px apart) is itself off by up to ½ px,
+//     and with the default ¼ px the central differences from an
+//     initialisation's start hardly moved (paper-dataset-1 from video, frames
+//     100–139: 25 of 40 frames lost, 10.9 mm from the truth; 0 lost, 0.082 mm
+//     at 0.688 px).
 #pragma once
 
 #include <cmath>

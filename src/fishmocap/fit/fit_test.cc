@@ -164,6 +164,20 @@ TEST(FitFrame, PaperMethodAgreesWithFast) {
   EXPECT_LT(Error(frame, paper.params).position_mm, 1.0);
 }
 
+// The reference's central differences of distances to the nearest contour
+// sample, with the robust loss at its default scale (fit_frame.h: the paper
+// method raises it to kQuantisationLossScalePx), recover the pose from the
+// perturbed start.
+TEST(FitFrame, PaperMethodWithTheDefaultRobustLoss) {
+  const SyntheticFrame& frame = Frame();
+  FitOptions options;
+  options.method = FitMethod::kPaper;
+  options.comparator.loss = RobustLoss::kCauchy;
+  const FitResult result = FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
+  Report("paper method, default Cauchy", frame, result);
+  EXPECT_LT(Error(frame, result.params).position_mm, 0.5);
+}
+
 TEST(FitFrame, SymmetricTermAndRobustLoss) {
   const SyntheticFrame& frame = Frame();
   FitOptions options;
