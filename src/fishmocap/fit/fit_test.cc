@@ -212,7 +212,7 @@ TEST(FitFrame, DefaultRobustLossFollowsTheEdgeMostPointsAgreeOn) {
   options.comparator.loss = RobustLoss::kCauchy;
   const FitResult clean = FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
   const FitResult by_default = FitFrame(*frame.rig, *frame.extractor, views, PerturbedStart(frame), options);
-  options.comparator.loss_scale_px = 2.3849 / std::sqrt(12.0);
+  options.comparator.loss_scale_px = kQuantisationLossScalePx;
   const FitResult by_quantisation = FitFrame(*frame.rig, *frame.extractor, views, PerturbedStart(frame), options);
   Report("clean contours, default Cauchy", frame, clean);
   Report("30 % of the top view 1 px off, default Cauchy", frame, by_default);

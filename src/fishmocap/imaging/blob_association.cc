@@ -27,6 +27,11 @@ Eigen::Vector2d Centroid(const ObservedBlob& blob) {
   return blob.points.empty() ? sum : Eigen::Vector2d(sum / static_cast<double>(blob.points.size()));
 }
 
+// The blob's pixel box (inclusive pixel indices as coordinates).
+Eigen::AlignedBox2d PixelBox(const ObservedBlob& blob) {
+  return Eigen::AlignedBox2d(Eigen::Vector2d(blob.min_u, blob.min_v), Eigen::Vector2d(blob.max_u, blob.max_v));
+}
+
 // Parameter where the ray leaves the box (the ray starts inside or on it).
 double ExitParameter(const Ray3d& ray, const Eigen::AlignedBox3d& box) {
   double exit = std::numeric_limits<double>::infinity();
@@ -91,8 +96,7 @@ bool IsMirrorImageOf(const ObservedBlob& candidate, const ObservedBlob& fish, co
   double exit = 0.0;
   for (const Ray3d& ray : rays) exit = std::max(exit, ExitParameter(ray, tank.WaterVolume()));
   const double grow = tolerance_sizes * std::sqrt(static_cast<double>(candidate.area));
-  const Eigen::AlignedBox2d target(Eigen::Vector2d(candidate.min_u, candidate.min_v),
-                                   Eigen::Vector2d(candidate.max_u, candidate.max_v));
+  const Eigen::AlignedBox2d target = PixelBox(candidate);
   for (const Plane3d& plane : MirrorPlanes(tank, camera)) {
     for (int i = 0; i <= kMirrorSamplesAlongRay; ++i) {
       const double along = exit * i / kMirrorSamplesAlongRay;
@@ -344,25 +348,26 @@ std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::ve
   if (!predicted) return association.fish.empty() ? followed : association.fish.front().blob_of_view;
   for (size_t v = 0; v < views.size(); ++v) {
     if (!views[v].camera || !views[v].blobs || v >= association.role.size()) continue;
+    // Blobs beyond the role table took no part in the association: no fish.
     const std::vector<ObservedBlob>& blobs = *views[v].blobs;
     const std::vector<BlobRole>& roles = association.role[v];
+    const int num_roles = static_cast<int>(std::min(roles.size(), blobs.size()));
     Eigen::Vector2d seen;
     const bool shown = views[v].camera->Project(*predicted, RefractionMethod::kExact, &seen) == Visibility::kOk;
     double nearest = std::numeric_limits<double>::infinity();
-    for (int b = 0; shown && b < static_cast<int>(blobs.size()); ++b) {
-      const ObservedBlob& blob = blobs[b];
-      const bool holds = seen.x() >= blob.min_u && seen.x() <= blob.max_u && seen.y() >= blob.min_v && seen.y() <= blob.max_v;
-      const double distance = (Centroid(blob) - seen).norm();
-      if (b < static_cast<int>(roles.size()) && roles[b] == BlobRole::kFish && holds && distance < nearest) {
+    for (int b = 0; shown && b < num_roles; ++b) {
+      if (roles[b] != BlobRole::kFish || !PixelBox(blobs[b]).contains(seen)) continue;
+      const double distance = (Centroid(blobs[b]) - seen).norm();
+      if (distance < nearest) {
         nearest = distance;
         followed[v] = b;
       }
     }
     if (followed[v] >= 0) continue;
     nearest = fish_length;
-    for (int b = 0; b < static_cast<int>(blobs.size()); ++b) {
+    for (int b = 0; b < num_roles; ++b) {
       Ray3d ray;
-      if (b >= static_cast<int>(roles.size()) || roles[b] != BlobRole::kFish ||
+      if (roles[b] != BlobRole::kFish ||
           views[v].camera->BackProject(Centroid(blobs[b]), RefractionMethod::kExact, &ray) != Visibility::kOk) {
         continue;
       }
