@@ -55,6 +55,7 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--bend-prior", args->bend_prior_deg,
                     "Bend prior: a turn of DEG spread over the K joints is one standard deviation at each; 0: off")
       ->capture_default_str();
+  track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")->capture_default_str();
   track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)");
   track->add_flag("--smooth", args->options.smooth, "Rauch-Tung-Striebel smoothing of the whole sequence");
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");

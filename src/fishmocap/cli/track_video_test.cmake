@@ -99,6 +99,29 @@ if(compared STREQUAL "" OR compared LESS 35 OR worst STREQUAL "" OR worst GREATE
   fail("two fish: expected at least 35 rows of fish 0 within 15 mm, got ${compared} rows, worst ${worst} mm")
 endif()
 
+# The same two fish with --fish 2: both tracked in every frame with fish,
+# through the front view's merges (jointly fitted there), each id matched to
+# its own ground-truth fish by `evaluate`; views.csv has a blob-area column
+# per fish. Measured: 74 of 74 rows, mean 1.63 mm, worst 3.2 mm (video).
+run(-q track --scene "${WORK}/two/scene.json" --model "${WORK}/two/model.glb" --video "front=${WORK}/two/video/front.mp4"
+    --video "top=${WORK}/two/video/top.mp4" --empty-frames 3 --fish 2 -o "${WORK}/both_fish")
+expect_exit(0)
+run(evaluate --gt "${WORK}/two" --result "${WORK}/both_fish")
+expect_in(out "74 of 74 ground-truth rows compared, 0 missing, 0 lost")
+expect_in(out "fish ids matched (result -> gt): 0->")
+string(REGEX MATCH "position \\(mm\\) +([0-9.]+) +[0-9.]+ +[0-9.]+ +([0-9.]+)" matched "${out}")
+if(CMAKE_MATCH_1 STREQUAL "" OR CMAKE_MATCH_1 GREATER 3 OR CMAKE_MATCH_2 GREATER 10)
+  fail("two fish with --fish 2: expected a mean position error <= 3 mm and a worst <= 10 mm, got ${CMAKE_MATCH_1} and ${CMAKE_MATCH_2} mm")
+endif()
+file(STRINGS "${WORK}/both_fish/views.csv" header LIMIT_COUNT 1)
+if(NOT header STREQUAL "frame,camera,input,blobs,mirror_images,fish_blob_area,fish_blob_area_1")
+  fail("views.csv with --fish 2: header '${header}'")
+endif()
+run(-q track --scene "${WORK}/two/scene.json" --model "${WORK}/two/model.glb" --video "front=${WORK}/two/video/front.mp4"
+    --fish 0 -o "${WORK}/no_fish")
+expect_exit(1)
+expect_in(err "--fish must be >= 1")
+
 # A mesh group the model does not have, an optional group outside --groups,
 # and optional groups with the symmetric term: clear errors before any work.
 run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --groups body,no_fin

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 
 #include <tbb/parallel_for.h>
@@ -131,19 +132,89 @@ class SegmentGrid {
 };
 
 // Appends the segments of one fish's contour in one view.
-void AppendSegments(const ModelContour& contour, int fish, std::vector<Segment>* segments) {
+// Even-odd inside test against the closed polylines of a contour's outer
+// samples (ModelContour::num_outer_samples): the fish's silhouette. Edges are
+// bucketed by bands of rows so that a test crosses only the few edges of its
+// band. Build reuses the buffers (no allocation once they have grown).
+class SilhouetteTest {
+ public:
+  void Build(const ModelContour& contour) {
+    edges_.clear();
+    for (const ContourPolyline& line : contour.polylines) {
+      if (!line.closed || line.end - line.begin < 3 || line.end > contour.num_outer_samples) continue;
+      for (int s = line.begin; s < line.end; ++s) {
+        edges_.push_back({contour.samples[s].pixel, contour.samples[s + 1 < line.end ? s + 1 : line.begin].pixel});
+      }
+    }
+    min_v_ = std::numeric_limits<double>::infinity();
+    double max_v = -min_v_;
+    for (const Edge& edge : edges_) {
+      min_v_ = std::min({min_v_, edge.a.y(), edge.b.y()});
+      max_v = std::max({max_v, edge.a.y(), edge.b.y()});
+    }
+    num_bands_ = edges_.empty() ? 0 : int((max_v - min_v_) / kBandPx) + 1;
+    band_begin_.assign(size_t(num_bands_) + 1, 0);
+    for (const Edge& edge : edges_) {
+      for (int k = Band(std::min(edge.a.y(), edge.b.y())); k <= Band(std::max(edge.a.y(), edge.b.y())); ++k) {
+        ++band_begin_[size_t(k) + 1];
+      }
+    }
+    for (int k = 0; k < num_bands_; ++k) band_begin_[size_t(k) + 1] += band_begin_[size_t(k)];
+    band_edges_.resize(band_begin_.back());
+    fill_.assign(band_begin_.begin(), band_begin_.end() - 1);
+    for (int e = 0; e < int(edges_.size()); ++e) {
+      const Edge& edge = edges_[size_t(e)];
+      for (int k = Band(std::min(edge.a.y(), edge.b.y())); k <= Band(std::max(edge.a.y(), edge.b.y())); ++k) {
+        band_edges_[fill_[size_t(k)]++] = e;
+      }
+    }
+  }
+
+  bool Inside(const Eigen::Vector2d& p) const {
+    if (num_bands_ == 0 || p.y() < min_v_) return false;
+    const int k = Band(p.y());
+    if (k >= num_bands_) return false;
+    bool inside = false;
+    for (size_t i = band_begin_[size_t(k)]; i < band_begin_[size_t(k) + 1]; ++i) {
+      const Edge& edge = edges_[size_t(band_edges_[i])];
+      if ((edge.a.y() > p.y()) == (edge.b.y() > p.y())) continue;
+      const double u = edge.a.x() + (p.y() - edge.a.y()) * (edge.b.x() - edge.a.x()) / (edge.b.y() - edge.a.y());
+      if (u > p.x()) inside = !inside;
+    }
+    return inside;
+  }
+
+ private:
+  static constexpr double kBandPx = 4.0;
+  struct Edge {
+    Eigen::Vector2d a, b;
+  };
+  int Band(double v) const { return int((v - min_v_) / kBandPx); }
+
+  std::vector<Edge> edges_;
+  double min_v_ = 0.0;
+  int num_bands_ = 0;
+  std::vector<size_t> band_begin_, fill_;  // CSR of band_edges_ per band
+  std::vector<int> band_edges_;
+};
+
+// Appends the segments of a fish's contour; with `hidden` (per sample), not
+// those whose both ends are hidden, nor single hidden samples.
+void AppendSegments(const ModelContour& contour, int fish, const std::vector<uint8_t>* hidden,
+                    std::vector<Segment>* segments) {
+  auto shown = [&](int a, int b) { return hidden == nullptr || !(*hidden)[size_t(a)] || !(*hidden)[size_t(b)]; };
   for (const ContourPolyline& line : contour.polylines) {
     const int n = line.end - line.begin;
     if (n <= 0) continue;
     if (n == 1) {
       const Eigen::Vector2d& p = contour.samples[line.begin].pixel;
-      segments->push_back({fish, line.begin, line.begin, p, p});
+      if (shown(line.begin, line.begin)) segments->push_back({fish, line.begin, line.begin, p, p});
       continue;
     }
     for (int s = line.begin; s + 1 < line.end; ++s) {
-      segments->push_back({fish, s, s + 1, contour.samples[s].pixel, contour.samples[s + 1].pixel});
+      if (shown(s, s + 1)) segments->push_back({fish, s, s + 1, contour.samples[s].pixel, contour.samples[s + 1].pixel});
     }
-    if (line.closed && n > 2) {
+    if (line.closed && n > 2 && shown(line.end - 1, line.begin)) {
       segments->push_back({fish, line.end - 1, line.begin, contour.samples[line.end - 1].pixel,
                            contour.samples[line.begin].pixel});
     }
@@ -196,6 +267,10 @@ struct ContourResidual::Impl {
     ContourWorkspace workspace;
     std::vector<Segment> segments;  // of all fish's contours
     SegmentGrid grid;
+    // Several fish: per fish, its silhouette, and per sample whether it lies
+    // inside another fish's silhouette (not on the outer contour of their union).
+    std::vector<SilhouetteTest> silhouettes;
+    std::vector<std::vector<uint8_t>> hidden;
   };
   std::vector<std::unique_ptr<ViewBuffers>> view_buffers;  // [view]
   std::vector<int> first_row;                               // [view]
@@ -217,6 +292,9 @@ struct ContourResidual::Impl {
   // the matched fish's block (sign −1: observed to model; +1: model to observed).
   void WriteRow(int v, const PointMatch& match, double sqrt_weight, double sign, int row, double* residuals,
                 double* const* jacobians) const;
+  // Several fish: marks the samples of each fish's contours in view v that
+  // lie inside another fish's silhouette (ViewBuffers::hidden).
+  void HideSamplesInsideOtherFish(int v);
   // Extracts the contours of view v and writes its rows, from first_row[v]
   // on; false when no fish has a contour sample there.
   bool EvaluateView(int v, bool jacobian, double* residuals, double* const* jacobians);
@@ -331,12 +409,15 @@ double ContourResidual::ModelToObservedMedian() {
   Impl& m = *impl_;
   m.model_distances.clear();
   for (size_t v = 0; v < m.views.size(); ++v) {
+    if (!m.views[v].in_model_median) continue;
     m.IndexObserved(int(v));
     if (!m.observed_indices[v]) continue;
-    for (const ModelContour& contour : m.contours[v]) {
+    for (size_t f = 0; f < m.contours[v].size(); ++f) {
+      const ModelContour& contour = m.contours[v][f];
       const size_t num_samples = contour.num_outer_samples;
       const size_t stride = MedianSampleStride(num_samples);
       for (size_t i = 0; i < num_samples; i += stride) {
+        if (m.fish.size() > 1 && m.view_buffers[v]->hidden[f][i]) continue;
         int nearest = 0;
         double distance_squared = 0.0;
         m.observed_indices[v]->Search(contour.samples[i].pixel.data(), 1, &nearest, &distance_squared);
@@ -421,6 +502,24 @@ int ContourResidual::Impl::SymmetricRows(int v, double sqrt_weight, int row, dou
   return row;
 }
 
+void ContourResidual::Impl::HideSamplesInsideOtherFish(int v) {
+  ViewBuffers& buffers = *view_buffers[v];
+  const std::vector<ModelContour>& view_contours = contours[v];
+  const size_t num_fish = fish.size();
+  buffers.silhouettes.resize(num_fish);
+  buffers.hidden.resize(num_fish);
+  for (size_t f = 0; f < num_fish; ++f) buffers.silhouettes[f].Build(view_contours[f]);
+  for (size_t f = 0; f < num_fish; ++f) {
+    const std::vector<ContourSample>& samples = view_contours[f].samples;
+    buffers.hidden[f].assign(samples.size(), 0);
+    for (size_t s = 0; s < samples.size(); ++s) {
+      for (size_t g = 0; g < num_fish && !buffers.hidden[f][s]; ++g) {
+        buffers.hidden[f][s] = g != f && buffers.silhouettes[g].Inside(samples[s].pixel);
+      }
+    }
+  }
+}
+
 bool ContourResidual::Impl::EvaluateView(int v, bool jacobian, double* residuals, double* const* jacobians) {
   Impl& m = *this;
   const ViewObservation& view = m.views[v];
@@ -430,11 +529,13 @@ bool ContourResidual::Impl::EvaluateView(int v, bool jacobian, double* residuals
   options.jacobian = jacobian;
   std::vector<ModelContour>& contours = m.contours[v];
   buffers.segments.clear();
-  for (int f = 0; f < int(m.fish.size()); ++f) {
+  const int num_fish = int(m.fish.size());
+  for (int f = 0; f < num_fish; ++f) {
     m.fish[f].extractor->ExtractPosed(*m.fish[f].rig, m.fish_params[f], *view.camera, options, &buffers.workspace,
                                       &contours[f]);
-    AppendSegments(contours[f], f, &buffers.segments);
   }
+  if (num_fish > 1) m.HideSamplesInsideOtherFish(v);
+  for (int f = 0; f < num_fish; ++f) AppendSegments(contours[f], f, num_fish > 1 ? &buffers.hidden[f] : nullptr, &buffers.segments);
   const double sqrt_weight = m.comparator.view_weights.empty() ? 1.0 : std::sqrt(m.comparator.view_weights[v]);
   if (buffers.segments.empty()) return false;  // no sample of any fish
   if (m.association == Association::kPointToSegment) buffers.grid.Build(buffers.segments, m.comparator.grid_cell_px);
@@ -447,9 +548,10 @@ bool ContourResidual::Impl::EvaluateView(int v, bool jacobian, double* residuals
     } else {
       // Brute force over every sample of every fish (eq. 7).
       double best = std::numeric_limits<double>::infinity();
-      for (int f = 0; f < int(m.fish.size()); ++f) {
+      for (int f = 0; f < num_fish; ++f) {
         const std::vector<ContourSample>& samples = contours[f].samples;
         for (int s = 0; s < int(samples.size()); ++s) {
+          if (num_fish > 1 && buffers.hidden[f][size_t(s)]) continue;
           const double d = (q - samples[s].pixel).squaredNorm();
           if (d < best) {
             best = d;

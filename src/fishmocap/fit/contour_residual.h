@@ -44,7 +44,12 @@
 // Several fish: each fish has its own rig and parameter vector, and a view's
 // model contour is the union of the contours of all fish (each observed point
 // matches the nearest segment of any fish; its derivative is non-zero only
-// for that fish). Occlusion of one fish by another is not modelled here.
+// for that fish). Samples of one fish's contour that lie inside another
+// fish's silhouette (the closed polylines of its outer contour, even-odd
+// rule) are left out, so the points are compared with the outer contour of
+// the union of the silhouettes, which is what a segmentation of fish merged
+// by occlusion shows, whichever is in front. A segment is left out when both
+// its samples are; ModelToObservedMedian skips those samples.
 //
 // Pixels follow docs/conventions.md (centre of pixel (0,0) at (0,0)).
 #pragma once
@@ -119,6 +124,10 @@ struct FishModelRef {
 struct ViewObservation {
   const RefractiveCamera* camera = nullptr;  // must outlive the residual
   std::vector<Eigen::Vector2d> points;       // observed contour points, pixels
+  // Whether ModelToObservedMedian counts this view. False for a blob that
+  // other fish, not in this problem, share: there the model's contour may
+  // lie inside the blob, hidden behind another fish.
+  bool in_model_median = true;
 };
 
 // The association of one observed point after an evaluation.
@@ -183,7 +192,8 @@ class ContourResidual {
   // locate the model point, `observed` its nearest observed point, `normal` n.
   const PointMatch& symmetric_match(int view, int slot) const;
   // After a successful Evaluate: the median distance (pixels) from the model
-  // contour samples (all fish; views with observed points; every
+  // contour samples (all fish; views with observed points and
+  // in_model_median; every
   // MedianSampleStride-th sample of each outer contour, num_outer_samples;
   // separate groups' own contours are not counted) to the nearest observed
   // point of their view; infinite without samples. Unlike the

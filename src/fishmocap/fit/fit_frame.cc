@@ -181,18 +181,20 @@ struct FrameFitter::Impl {
   const ContourExtractor* extractor;
   FitOptions options;
   ContourResidual residual;
-  std::vector<FishBlock> blocks;
+  std::vector<FishBlock> blocks;  // one per fish
   std::vector<double> residual_buffer;
-  std::vector<double> jacobian_buffer;
+  std::vector<std::vector<double>> jacobian_buffers;  // per fish, row-major residuals × free entries
   double rest_length = 0.0;  // rest extent of the model along body x, metres
 
-  Impl(const FishRig& rig_in, const ContourExtractor& extractor, const FitOptions& options_in)
+  Impl(const FishRig& rig_in, const ContourExtractor& extractor, const FitOptions& options_in, int num_fish)
       : rig(&rig_in), extractor(&extractor), options(options_in),
-        residual({FishModelRef{&rig_in, &extractor}}, MakeComparatorOptions(options_in), MakeContourOptions(options_in),
+        residual(std::vector<FishModelRef>(size_t(std::max(num_fish, 1)), FishModelRef{&rig_in, &extractor}),
+                 MakeComparatorOptions(options_in), MakeContourOptions(options_in),
                  options_in.method == FitMethod::kFast ? Association::kPointToSegment
                                                        : Association::kBruteForcePointToSample,
                  options_in.num_threads),
-        blocks(1) {
+        blocks(size_t(std::max(num_fish, 1))) {
+    FISHMOCAP_CHECK_GE(num_fish, 1) << "a fit needs at least one fish";
     double low = 0.0, high = 0.0;
     for (const Eigen::Vector3d& p : rig_in.rest_positions()) {
       low = std::min(low, p.x());
@@ -225,12 +227,12 @@ struct FrameFitter::Impl {
     return contour;
   }
 
-  // The bend prior's Jacobian in scaled units (FitOptions::bend_prior_turn):
-  // one row per free bend value b, whose residual is b / σ; no rows without
-  // a prior or free bends. After SetUpBlock.
-  Eigen::MatrixXd BendPrior() const {
+  // The bend prior's Jacobian of one fish's block in scaled units
+  // (FitOptions::bend_prior_turn): one row per free bend value b, whose
+  // residual is b / σ; no rows without a prior or free bends. After
+  // SetUpBlock.
+  Eigen::MatrixXd BendPrior(const FishBlock& block) const {
     const PoseLayout& layout = rig->layout();
-    const FishBlock& block = blocks[0];
     std::vector<std::pair<int, double>> rows;  // free entry, 1 / σ
     for (size_t k = 0; k < block.free.size() && options.bend_prior_turn > 0.0; ++k) {
       const int index = block.free[k];
@@ -248,22 +250,21 @@ struct FrameFitter::Impl {
   }
 
   // The free parameters and their units at a start.
-  void SetUpBlock(const std::vector<double>& start, const Eigen::AlignedBox3d& water) {
+  void SetUpBlock(const std::vector<double>& start, const Eigen::AlignedBox3d& water, FishBlock* block) const {
     const PoseLayout& layout = rig->layout();
-    FishBlock& block = blocks[0];
-    block.full = start;
-    block.free.clear();
-    block.unit.clear();
-    block.lower.clear();
-    block.upper.clear();
+    block->full = start;
+    block->free.clear();
+    block->unit.clear();
+    block->lower.clear();
+    block->upper.clear();
     const double length = rest_length * std::abs(start[layout.ScaleIndex()]);
     const double rotation_unit = 1e-3 / length;  // radians (and scale) per unit
     constexpr double kUnbounded = std::numeric_limits<double>::infinity();
     auto add = [&](int index, double unit, double lower, double upper) {
-      block.free.push_back(index);
-      block.unit.push_back(unit);
-      block.lower.push_back(lower);
-      block.upper.push_back(upper);
+      block->free.push_back(index);
+      block->unit.push_back(unit);
+      block->lower.push_back(lower);
+      block->upper.push_back(upper);
     };
     for (int i = 0; i < 3; ++i) add(PoseLayout::kX + i, 1e-3, water.min()[i], water.max()[i]);
     if (options.fit_yaw) add(PoseLayout::kYaw, rotation_unit, -kUnbounded, kUnbounded);
@@ -279,40 +280,63 @@ struct FrameFitter::Impl {
     if (options.fit_scale) {
       for (int k = 0; k < 3; ++k) add(layout.ScaleIndex() + k, rotation_unit, options.scale_min, options.scale_max);
     }
-    block.scaled.resize(block.free.size());
-    for (size_t k = 0; k < block.free.size(); ++k) {
-      block.full[block.free[k]] = std::clamp(start[block.free[k]], block.lower[k], block.upper[k]);
-      block.scaled[k] = block.full[block.free[k]] / block.unit[k];
+    block->scaled.resize(block->free.size());
+    for (size_t k = 0; k < block->free.size(); ++k) {
+      block->full[block->free[k]] = std::clamp(start[block->free[k]], block->lower[k], block->upper[k]);
+      block->scaled[k] = block->full[block->free[k]] / block->unit[k];
     }
   }
 };
 
-FrameFitter::FrameFitter(const FishRig& rig, const ContourExtractor& extractor, const FitOptions& options)
-    : impl_(std::make_unique<Impl>(rig, extractor, options)) {}
+FrameFitter::FrameFitter(const FishRig& rig, const ContourExtractor& extractor, const FitOptions& options, int num_fish)
+    : impl_(std::make_unique<Impl>(rig, extractor, options, num_fish)) {}
 
 FrameFitter::~FrameFitter() = default;
 
 const FishRig& FrameFitter::rig() const { return *impl_->rig; }
 const ContourExtractor& FrameFitter::extractor() const { return *impl_->extractor; }
+int FrameFitter::num_fish() const { return int(impl_->blocks.size()); }
 
 FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std::vector<double>& start_params) {
+  FISHMOCAP_CHECK_EQ(num_fish(), 1) << "Fit is for a fitter of one fish; use FitJointly";
+  return FitJointly(views, {start_params}).front();
+}
+
+std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation>& views,
+                                               const std::vector<std::vector<double>>& start_params,
+                                               const std::vector<std::vector<double>>& start_sigmas) {
   Impl& m = *impl_;
   const PoseLayout& layout = m.rig->layout();
-  FISHMOCAP_CHECK_EQ(int(start_params.size()), layout.Size()) << "start parameters";
+  const int num_fish = int(m.blocks.size());
+  FISHMOCAP_CHECK_EQ(int(start_params.size()), num_fish) << "start parameter vectors (one per fish)";
+  for (const std::vector<double>& start : start_params) {
+    FISHMOCAP_CHECK_EQ(int(start.size()), layout.Size()) << "start parameters";
+  }
+  FISHMOCAP_CHECK(start_sigmas.empty() || int(start_sigmas.size()) == num_fish) << "start sigmas (one vector per fish)";
+  for (const std::vector<double>& sigmas : start_sigmas) {
+    FISHMOCAP_CHECK_EQ(int(sigmas.size()), layout.Size()) << "start sigmas";
+    for (double sigma : sigmas) FISHMOCAP_CHECK(sigma > 0.0 && std::isfinite(sigma)) << "start sigmas must be > 0";
+  }
   FISHMOCAP_CHECK(!views.empty()) << "no views";
   for (const ViewObservation& view : views) FISHMOCAP_CHECK(view.camera != nullptr) << "null camera";
 
-  FitResult result;
-  result.params = start_params;
+  std::vector<FitResult> results(static_cast<size_t>(num_fish));
+  for (int f = 0; f < num_fish; ++f) results[f].params = start_params[f];
   m.residual.SetViews(views);
   const int num_residuals = m.residual.num_residuals();
-  result.num_residuals = num_residuals;
-  if (num_residuals == 0) return result;
+  for (FitResult& result : results) result.num_residuals = num_residuals;
+  if (num_residuals == 0) return results;
 
-  // The start, moved into the bounds.
-  m.SetUpBlock(start_params, views[0].camera->interface().water_volume);
-  FishBlock& block = m.blocks[0];
-  const int num_free = int(block.free.size());
+  // The starts, moved into the bounds.
+  std::vector<double*> blocks;
+  std::vector<int> offsets;  // of each fish's free entries in the stacked free vector
+  int num_free = 0;
+  for (int f = 0; f < num_fish; ++f) {
+    m.SetUpBlock(start_params[f], views[0].camera->interface().water_volume, &m.blocks[f]);
+    blocks.push_back(m.blocks[f].scaled.data());
+    offsets.push_back(num_free);
+    num_free += int(m.blocks[f].free.size());
+  }
 
   m.residual_buffer.resize(num_residuals);
   ceres::CostFunction* cost = nullptr;  // owned by the problem
@@ -323,28 +347,41 @@ FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std:
     numeric.relative_step_size = m.options.numeric_relative_step;
     auto* numeric_cost = new ceres::DynamicNumericDiffCostFunction<PaperFunctor, ceres::CENTRAL>(
         new PaperFunctor(&m.residual, &m.blocks), ceres::TAKE_OWNERSHIP, numeric);
-    numeric_cost->AddParameterBlock(num_free);
+    for (const FishBlock& block : m.blocks) numeric_cost->AddParameterBlock(int(block.free.size()));
     numeric_cost->SetNumResiduals(num_residuals);
     cost = numeric_cost;
   }
   ceres::Problem problem;
-  problem.AddResidualBlock(cost, nullptr, block.scaled.data());
+  problem.AddResidualBlock(cost, nullptr, blocks);
   // The bend prior: one row b / σ per free bend value (FitOptions::bend_prior_turn).
-  const Eigen::MatrixXd prior = m.BendPrior();
-  if (prior.rows() > 0) {
-    problem.AddResidualBlock(new ceres::NormalPrior(prior, Eigen::VectorXd::Zero(num_free)), nullptr,
-                             block.scaled.data());
-  }
-  for (int k = 0; k < num_free; ++k) {
-    if (std::isfinite(block.lower[k])) problem.SetParameterLowerBound(block.scaled.data(), k, block.lower[k] / block.unit[k]);
-    if (std::isfinite(block.upper[k])) problem.SetParameterUpperBound(block.scaled.data(), k, block.upper[k] / block.unit[k]);
+  // The start prior: one row (p − start) / σ per free value (start_sigmas).
+  std::vector<Eigen::MatrixXd> priors, start_priors;
+  std::vector<Eigen::VectorXd> prior_centres;  // scaled starts
+  for (int f = 0; f < num_fish; ++f) {
+    FishBlock& block = m.blocks[f];
+    priors.push_back(m.BendPrior(block));
+    const int num_block = int(block.free.size());
+    if (priors.back().rows() > 0) {
+      problem.AddResidualBlock(new ceres::NormalPrior(priors.back(), Eigen::VectorXd::Zero(num_block)), nullptr,
+                               block.scaled.data());
+    }
+    start_priors.push_back(Eigen::MatrixXd::Zero(start_sigmas.empty() ? 0 : num_block, num_block));
+    prior_centres.push_back(Eigen::Map<const Eigen::VectorXd>(block.scaled.data(), num_block));
+    for (int k = 0; k < start_priors.back().rows(); ++k) {
+      start_priors.back()(k, k) = block.unit[size_t(k)] / start_sigmas[f][size_t(block.free[size_t(k)])];
+    }
+    if (start_priors.back().rows() > 0) {
+      problem.AddResidualBlock(new ceres::NormalPrior(start_priors.back(), prior_centres.back()), nullptr,
+                               block.scaled.data());
+    }
+    for (int k = 0; k < num_block; ++k) {
+      if (std::isfinite(block.lower[k])) problem.SetParameterLowerBound(block.scaled.data(), k, block.lower[k] / block.unit[k]);
+      if (std::isfinite(block.upper[k])) problem.SetParameterUpperBound(block.scaled.data(), k, block.upper[k] / block.unit[k]);
+    }
   }
   // The start must show a contour in every view with observed points (the
   // fast cost keeps this evaluation for the solver's first one).
-  {
-    const double* parameters[] = {block.scaled.data()};
-    if (!cost->Evaluate(parameters, m.residual_buffer.data(), nullptr)) return result;
-  }
+  if (!cost->Evaluate(blocks.data(), m.residual_buffer.data(), nullptr)) return results;
 
   ceres::Solver::Options solver_options;
   solver_options.minimizer_type = ceres::TRUST_REGION;
@@ -368,44 +405,77 @@ FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std:
   LogDebug("fit: {}", summary.BriefReport());
 
   if (!summary.IsSolutionUsable()) {
-    result.status = FitStatus::kNotConverged;
-    return result;
+    for (FitResult& result : results) result.status = FitStatus::kNotConverged;
+    return results;
   }
-  block.ToFull(block.scaled.data());
-  result.params = block.full;
-  result.status =
-      summary.termination_type == ceres::CONVERGENCE ? FitStatus::kConverged : FitStatus::kNotConverged;
-  result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
-  result.final_cost = summary.final_cost;
-  const Eigen::Map<const Eigen::VectorXd> solution(block.scaled.data(), num_free);
-  const double prior_cost = 0.5 * (prior * solution).squaredNorm();
-  result.rms_px = std::sqrt(std::max(0.0, 2.0 * (summary.final_cost - prior_cost)) / num_residuals);
+  double prior_cost = 0.0;
+  for (int f = 0; f < num_fish; ++f) {
+    FishBlock& block = m.blocks[f];
+    block.ToFull(block.scaled.data());
+    const Eigen::Map<const Eigen::VectorXd> solution(block.scaled.data(), Eigen::Index(block.free.size()));
+    prior_cost += 0.5 * (priors[f] * solution).squaredNorm();
+    prior_cost += 0.5 * (start_priors[f] * (solution - prior_centres[f])).squaredNorm();
+  }
+  const double rms_px = std::sqrt(std::max(0.0, 2.0 * (summary.final_cost - prior_cost)) / num_residuals);
+  for (int f = 0; f < num_fish; ++f) {
+    FitResult& result = results[f];
+    result.params = m.blocks[f].full;
+    result.status =
+        summary.termination_type == ceres::CONVERGENCE ? FitStatus::kConverged : FitStatus::kNotConverged;
+    result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
+    result.final_cost = summary.final_cost;
+    result.rms_px = rms_px;
+  }
 
-  // Position covariance from the final Jacobian (scaled units: mm for the position).
-  m.jacobian_buffer.resize(size_t(num_residuals) * num_free);
-  const double* parameters[] = {block.scaled.data()};
-  double* jacobians[] = {m.jacobian_buffer.data()};
-  if (num_residuals > num_free && cost->Evaluate(parameters, m.residual_buffer.data(), jacobians)) {
-    const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jacobian(
-        m.jacobian_buffer.data(), num_residuals, num_free);
+  // Position covariances from the final Jacobian (scaled units: mm for the
+  // position), the fish's blocks side by side.
+  m.jacobian_buffers.resize(m.blocks.size());
+  std::vector<double*> jacobians;
+  for (int f = 0; f < num_fish; ++f) {
+    m.jacobian_buffers[f].resize(size_t(num_residuals) * m.blocks[f].free.size());
+    jacobians.push_back(m.jacobian_buffers[f].data());
+  }
+  if (num_residuals > num_free && cost->Evaluate(blocks.data(), m.residual_buffer.data(), jacobians.data())) {
+    Eigen::MatrixXd jacobian(num_residuals, num_free);
+    Eigen::MatrixXd prior = Eigen::MatrixXd::Zero(0, num_free);
+    for (int f = 0; f < num_fish; ++f) {
+      const Eigen::Index width = Eigen::Index(m.blocks[f].free.size());
+      jacobian.middleCols(offsets[f], width) =
+          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+              m.jacobian_buffers[f].data(), num_residuals, width);
+      for (const Eigen::MatrixXd* rows : {&priors[f], &start_priors[f]}) {
+        Eigen::MatrixXd grown = Eigen::MatrixXd::Zero(prior.rows() + rows->rows(), num_free);
+        grown.topRows(prior.rows()) = prior;
+        grown.bottomRows(rows->rows()).middleCols(offsets[f], width) = *rows;
+        prior = std::move(grown);
+      }
+    }
     const Eigen::Map<const Eigen::VectorXd> residuals(m.residual_buffer.data(), num_residuals);
     const Eigen::MatrixXd information = jacobian.transpose() * jacobian + prior.transpose() * prior;
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
     if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0) {
       const double variance = residuals.squaredNorm() / (num_residuals - num_free);
       const Eigen::MatrixXd covariance = variance * ldlt.solve(Eigen::MatrixXd::Identity(num_free, num_free));
-      result.position_covariance = covariance.topLeftCorner<3, 3>();
+      for (int f = 0; f < num_fish; ++f) {
+        results[f].position_covariance = covariance.block<3, 3>(offsets[f], offsets[f]);
+      }
     }
   }
-  // The model contour at the solution: the fast cost's cache holds it; the
+  // The model contours at the solution: the fast cost's cache holds them; the
   // numeric Jacobian above evaluated at perturbed parameters last.
-  block.ToFull(block.scaled.data());
-  const double* full[] = {block.full.data()};
+  std::vector<const double*> full;
+  for (FishBlock& block : m.blocks) {
+    block.ToFull(block.scaled.data());
+    full.push_back(block.full.data());
+  }
   const bool at_solution = m.options.method == FitMethod::kFast
-                               ? cost->Evaluate(parameters, m.residual_buffer.data(), nullptr)
-                               : m.residual.Evaluate(full, m.residual_buffer.data(), nullptr);
-  if (at_solution) result.model_median_px = m.residual.ModelToObservedMedian();
-  return result;
+                               ? cost->Evaluate(blocks.data(), m.residual_buffer.data(), nullptr)
+                               : m.residual.Evaluate(full.data(), m.residual_buffer.data(), nullptr);
+  if (at_solution) {
+    const double median = m.residual.ModelToObservedMedian();
+    for (FitResult& result : results) result.model_median_px = median;
+  }
+  return results;
 }
 
 FitResult FitFrame(const FishRig& rig, const ContourExtractor& extractor, const std::vector<ViewObservation>& views,

@@ -147,13 +147,15 @@ struct FitResult {
   std::string BriefReport() const;
 };
 
-// Fits the pose of one fish. Keeps buffers across frames (not thread-safe;
+// Fits the pose of one fish, or of several fish of one model jointly (an
+// occlusion: each observed point is compared with the nearest contour of any
+// of them, ContourResidual). Keeps buffers across frames (not thread-safe;
 // one fitter per thread). rig and extractor (built from the same model) must
 // outlive it.
 class FrameFitter {
  public:
-  // Throws fishmocap::Error for invalid options.
-  FrameFitter(const FishRig& rig, const ContourExtractor& extractor, const FitOptions& options);
+  // Throws fishmocap::Error for invalid options or num_fish < 1.
+  FrameFitter(const FishRig& rig, const ContourExtractor& extractor, const FitOptions& options, int num_fish = 1);
   ~FrameFitter();
   FrameFitter(const FrameFitter&) = delete;
   FrameFitter& operator=(const FrameFitter&) = delete;
@@ -163,6 +165,22 @@ class FrameFitter {
   // nearest point inside (and free bends and scales into their bounds). Throws fishmocap::Error for a wrong parameter count
   // or null cameras; expected failures come back in FitResult::status.
   FitResult Fit(const std::vector<ViewObservation>& views, const std::vector<double>& start_params);
+  // The same for a fitter of num_fish() fish: one start per fish, one result
+  // per fish, from one solve over all their parameters. The results share
+  // the solve's status, iterations, cost, rms_px and model_median_px (over
+  // all fish); each has its own params and position_covariance (its block of
+  // the joint covariance). Fit needs num_fish() == 1.
+  //
+  // With start_sigmas (one per fish, rig.layout().Size() standard deviations
+  // each, SI units, > 0), every free parameter p also has the prior residual
+  // (p − start) / σ, as many pixels as σs from its start: a motion prior for
+  // what the contours do not constrain, such as the depth of a fish hidden
+  // behind another (the predicted pose as the start, its predicted spread as
+  // σ). The priors enter the covariance and are left out of rms_px.
+  std::vector<FitResult> FitJointly(const std::vector<ViewObservation>& views,
+                                    const std::vector<std::vector<double>>& start_params,
+                                    const std::vector<std::vector<double>>& start_sigmas = {});
+  int num_fish() const;
 
   // The model it fits (the constructor's arguments).
   const FishRig& rig() const;

@@ -4,6 +4,7 @@
 #include "fishmocap/fit/fit_frame.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -16,6 +17,7 @@
 #include "fishmocap/fit/ray_traced_contours.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/synth/mask_renderer.h"
 #include "fishmocap/synth/swim_motion.h"
 #include "fishmocap/util/check.h"
 
@@ -225,10 +227,10 @@ TEST(FitFrame, DefaultRobustLossFollowsTheEdgeMostPointsAgreeOn) {
 }
 
 // Brute force: the median distance from the model contour samples at
-// `params` (both views, every MedianSampleStride-th) to the nearest of
-// `observed`, pixels.
+// `params` (both views, or only view `only_view` when >= 0; every
+// MedianSampleStride-th) to the nearest of `observed`, pixels.
 double BruteForceModelToObservedMedian(const SyntheticFrame& frame, const std::vector<double>& params,
-                                       const std::vector<std::vector<Eigen::Vector2d>>& observed) {
+                                       const std::vector<std::vector<Eigen::Vector2d>>& observed, int only_view = -1) {
   const FishRig& rig = *frame.rig;
   std::vector<Affine34<double>> skinning(rig.num_joints());
   std::vector<Eigen::Vector3d> vertices(rig.num_vertices());
@@ -239,6 +241,7 @@ double BruteForceModelToObservedMedian(const SyntheticFrame& frame, const std::v
   ContourOptions options;
   options.find_narrow_gaps = false;  // as the fits extract it
   for (size_t v = 0; v < frame.cameras.size(); ++v) {
+    if (only_view >= 0 && int(v) != only_view) continue;
     ModelContour contour;
     frame.extractor->Extract(frame.cameras[v], vertices, options, &workspace, &contour);
     for (size_t i = 0; i < contour.samples.size(); i += MedianSampleStride(contour.samples.size())) {
@@ -370,6 +373,435 @@ TEST(FitFrame, NoSilhouette) {
   const FitResult result = FitFrame(*frame.rig, *frame.extractor, views, frame.params);
   EXPECT_EQ(result.status, FitStatus::kNoSilhouette);
   EXPECT_EQ(result.params, frame.params);
+}
+
+// Two fish of the frame's model in the frame's scene: fish 1 is fish 0 moved
+// 20 mm away from the front camera, 18 mm along the tank and 4 mm up, so that
+// in the front view it is partly behind fish 0 (one merged blob; a third of
+// either mask overlaps the other) and in the top view the two are apart.
+// Masks are ray-traced (synth) for both meshes together and for each alone.
+struct TwoFishFrame {
+  std::array<std::vector<double>, 2> params;
+  std::vector<std::vector<uint8_t>> together;              // [camera]: binary mask (0/255) of both fish
+  std::array<std::vector<std::vector<uint8_t>>, 2> alone;  // [fish][camera]: of that fish alone
+  std::vector<std::vector<Eigen::Vector2d>> observed;      // [camera]: contour points of `together`
+  int width = 0, height = 0;
+};
+
+// Binary masks (0/255) of the meshes, per camera of the scene.
+std::vector<std::vector<uint8_t>> RenderBinaryMasks(const Scene& scene, const std::vector<TriangleMesh>& meshes,
+                                                    int* width, int* height) {
+  MeshIntersector intersector;
+  intersector.SetMeshes(meshes);
+  std::vector<std::vector<uint8_t>> binary;
+  for (const SceneCamera& camera : scene.cameras) {
+    const RenderedMasks masks = RenderMasks(TankMedia(scene.tank), camera, intersector, MaskRenderOptions{});
+    binary.emplace_back(masks.fish_id.size());
+    for (size_t i = 0; i < masks.fish_id.size(); ++i) binary.back()[i] = masks.fish_id[i] != 0 ? 255 : 0;
+    *width = masks.width;
+    *height = masks.height;
+  }
+  return binary;
+}
+
+const TwoFishFrame& TwoFish() {
+  static const TwoFishFrame* two = [] {
+    const SyntheticFrame& frame = Frame();
+    auto* t = new TwoFishFrame;
+    std::array<FishPose, 2> poses = {frame.pose, frame.pose};
+    poses[1].root_position += Eigen::Vector3d(0.018, 0.020, 0.004);
+    std::array<TriangleMesh, 2> meshes;
+    for (int f = 0; f < 2; ++f) {
+      t->params[f] = frame.rig->layout().Pack(poses[f]);
+      frame.rig->PoseVertices(poses[f], &meshes[f].vertices);
+      for (const MeshGroup& group : frame.model.groups) {
+        if (!group.enabled) continue;
+        meshes[f].triangles.insert(meshes[f].triangles.end(), group.triangles.begin(), group.triangles.end());
+      }
+      t->alone[f] = RenderBinaryMasks(frame.scene, {meshes[f]}, &t->width, &t->height);
+    }
+    t->together = RenderBinaryMasks(frame.scene, {meshes[0], meshes[1]}, &t->width, &t->height);
+    for (const std::vector<uint8_t>& mask : t->together) {
+      t->observed.push_back(AllContourPoints(ExtractObservedContours(mask.data(), t->width, t->height)));
+    }
+    return t;
+  }();
+  return *two;
+}
+
+// Whether some pixel centre of the image within `radius` of p is on the mask
+// (on = true) or off it (on = false).
+bool SomePixelNear(const std::vector<uint8_t>& mask, int width, int height, const Eigen::Vector2d& p, double radius,
+                   bool on) {
+  const int v_end = std::min(height - 1, int(std::ceil(p.y() + radius)));
+  const int u_end = std::min(width - 1, int(std::ceil(p.x() + radius)));
+  for (int v = std::max(0, int(std::floor(p.y() - radius))); v <= v_end; ++v) {
+    for (int u = std::max(0, int(std::floor(p.x() - radius))); u <= u_end; ++u) {
+      if ((mask[size_t(v) * width + u] != 0) == on && (Eigen::Vector2d(u, v) - p).norm() <= radius) return true;
+    }
+  }
+  return false;
+}
+
+double PositionErrorMm(const std::vector<double>& params, const std::vector<double>& truth) {
+  return 1e3 * (Eigen::Vector3d(params.data()) - Eigen::Vector3d(truth.data())).norm();
+}
+
+// Starts a few mm and degrees off each fish's true pose.
+std::vector<std::vector<double>> TwoFishStarts(const TwoFishFrame& two) {
+  std::vector<std::vector<double>> starts(two.params.begin(), two.params.end());
+  const double offsets[2][5] = {{0.002, -0.0015, 0.0015, 5.0, -4.0}, {-0.0015, 0.002, -0.001, -5.0, 3.0}};
+  for (int f = 0; f < 2; ++f) {
+    for (int i = 0; i < 3; ++i) starts[f][PoseLayout::kX + i] += offsets[f][i];
+    starts[f][PoseLayout::kYaw] += offsets[f][3] * kDegree;
+    starts[f][PoseLayout::kPitch] += offsets[f][4] * kDegree;
+  }
+  return starts;
+}
+
+// The merged blob of the front view and the two blobs of the top view:
+// fitting both fish jointly recovers both poses, also with the symmetric term
+// (whose model points must skip the contour inside the other fish: with
+// nothing hidden, fish 0 ended 0.50 mm off). Control: either fish fitted
+// alone to the same points (no robust loss) is pulled towards the other's.
+TEST(FitJointly, RecoversTwoFishThatMergeInOneView) {
+  const SyntheticFrame& frame = Frame();
+  const TwoFishFrame& two = TwoFish();
+  ASSERT_EQ(ExtractObservedContours(two.together[0].data(), two.width, two.height).size(), 1u);
+  ASSERT_EQ(ExtractObservedContours(two.together[1].data(), two.width, two.height).size(), 2u);
+  const std::vector<ViewObservation> views = MakeViews(frame.cameras, two.observed);
+  const std::vector<std::vector<double>> starts = TwoFishStarts(two);
+  FitOptions options;
+  FrameFitter fitter(*frame.rig, *frame.extractor, options, 2);
+  EXPECT_EQ(fitter.num_fish(), 2);
+  const std::vector<FitResult> joint = fitter.FitJointly(views, starts);
+  ASSERT_EQ(joint.size(), 2u);
+  FitOptions symmetric_options;
+  symmetric_options.comparator.symmetric_weight = 1.0;
+  symmetric_options.comparator.loss = RobustLoss::kCauchy;
+  symmetric_options.comparator.loss_scale_px = 1.0;
+  const std::vector<FitResult> symmetric =
+      FrameFitter(*frame.rig, *frame.extractor, symmetric_options, 2).FitJointly(views, starts);
+  for (int f = 0; f < 2; ++f) {
+    const FitResult alone = FitFrame(*frame.rig, *frame.extractor, views, starts[f], options);
+    const double joint_mm = PositionErrorMm(joint[f].params, two.params[f]);
+    const double symmetric_mm = PositionErrorMm(symmetric[f].params, two.params[f]);
+    const double alone_mm = PositionErrorMm(alone.params, two.params[f]);
+    const double yaw_deg = std::abs(joint[f].params[PoseLayout::kYaw] - two.params[f][PoseLayout::kYaw]) / kDegree;
+    std::printf("[ figures ] two fish, fish %d: jointly %.3f mm (yaw %.2f deg; %s), with the symmetric term %.3f mm; "
+                "alone %.2f mm (%s)\n",
+                f, joint_mm, yaw_deg, joint[f].BriefReport().c_str(), symmetric_mm, alone_mm,
+                alone.BriefReport().c_str());
+    EXPECT_EQ(joint[f].status, FitStatus::kConverged);
+    EXPECT_LT(joint_mm, 0.2);
+    EXPECT_LT(yaw_deg, 2.0);
+    EXPECT_LT(symmetric_mm, 0.35);
+    EXPECT_GT(alone_mm, 5.0);
+    EXPECT_GT(alone_mm, 20.0 * joint_mm);
+    EXPECT_GT(joint[f].position_covariance.trace(), 0.0);
+  }
+  EXPECT_LT(joint[0].rms_px, 0.5);
+  EXPECT_LT(joint[0].model_median_px, 0.5);
+  // One solve: the fish share its figures.
+  EXPECT_EQ(joint[0].iterations, joint[1].iterations);
+  EXPECT_EQ(joint[0].final_cost, joint[1].final_cost);
+  EXPECT_EQ(joint[0].model_median_px, joint[1].model_median_px);
+}
+
+// At the true poses every observed point of the merged blob lies on the outer
+// contour of the union of the two fish's silhouettes, which is what the
+// comparator of two fish matches: the contour samples of each fish inside the
+// other's silhouette are hidden. Checked against the ray-traced mask of each
+// fish alone; one fish alone leaves the other's points unexplained.
+TEST(ContourResidual, SeveralFishCompareTheOuterContourOfTheirUnion) {
+  const SyntheticFrame& frame = Frame();
+  const TwoFishFrame& two = TwoFish();
+  const std::vector<ViewObservation> views = MakeViews(frame.cameras, two.observed);
+  const FishModelRef fish{frame.rig.get(), frame.extractor.get()};
+  ComparatorOptions comparator;
+  comparator.symmetric_weight = 1.0;
+  ContourResidual joint({fish, fish}, comparator, ContourOptions{}, Association::kPointToSegment);
+  ContourResidual single({fish}, ComparatorOptions{}, ContourOptions{}, Association::kPointToSegment);
+  joint.SetViews(views);
+  single.SetViews(views);
+  std::vector<double> r(joint.num_residuals()), r_single(single.num_residuals());
+  const double* truth[] = {two.params[0].data(), two.params[1].data()};
+  ASSERT_TRUE(joint.Evaluate(truth, r.data(), nullptr));
+  ASSERT_TRUE(single.Evaluate(truth, r_single.data(), nullptr));
+  // A point of fish f's contour deep inside the other fish: every pixel
+  // centre within `radius` (1 px for a sample) of it is on that fish's mask.
+  const auto hidden_by_other = [&](int view, int f, const Eigen::Vector2d& p, double radius = 1.0) {
+    return !SomePixelNear(two.alone[1 - f][size_t(view)], two.width, two.height, p, radius, false);
+  };
+  // A match is on a segment with at least one shown sample, so its point is
+  // at most one sample spacing (1 px) inside the other fish.
+  const auto match_hidden = [&](int view, const PointMatch& match) {
+    const ModelContour& contour = joint.contour(view, match.fish);
+    const Eigen::Vector2d& a = contour.samples[size_t(match.sample_a)].pixel;
+    const Eigen::Vector2d& b = contour.samples[size_t(match.sample_b)].pixel;
+    return (hidden_by_other(view, match.fish, a) && hidden_by_other(view, match.fish, b)) ||
+           hidden_by_other(view, match.fish, (1.0 - match.lambda) * a + match.lambda * b, 2.0);
+  };
+  int row = 0, single_row = 0;
+  for (int v = 0; v < 2; ++v) {
+    const int n = int(two.observed[v].size());
+    double worst = 0.0, worst_symmetric = 0.0, nearest_other_single = std::numeric_limits<double>::infinity();
+    int other_points = 0, matched_hidden = 0, hidden_samples[2] = {0, 0};
+    for (int i = 0; i < n; ++i, ++row, ++single_row) {
+      worst = std::max(worst, std::abs(r[size_t(row)]));
+      // Points of fish 1's part of the blob, 3 px or more from fish 0's mask.
+      if (!SomePixelNear(two.alone[0][size_t(v)], two.width, two.height, two.observed[v][size_t(i)], 3.0, true)) {
+        ++other_points;
+        nearest_other_single = std::min(nearest_other_single, std::abs(r_single[size_t(single_row)]));
+      }
+      matched_hidden += match_hidden(v, joint.match(v, i));
+    }
+    // The symmetric term's model points: only on the union's outer contour.
+    for (int k = 0; k < n; ++k, ++row) {
+      worst_symmetric = std::max(worst_symmetric, std::abs(r[size_t(row)]));
+      matched_hidden += match_hidden(v, joint.symmetric_match(v, k));
+    }
+    for (int f = 0; f < 2; ++f) {
+      for (const ContourSample& sample : joint.contour(v, f).samples) {
+        hidden_samples[f] += hidden_by_other(v, f, sample.pixel);
+      }
+    }
+    std::printf("[ figures ] two fish at the truth, view %d: %d points, worst residual %.3f px (symmetric %.3f px); "
+                "samples inside the other fish %d, %d; of the %d points of fish 1 only, one fish's nearest residual "
+                "%.2f px\n",
+                v, n, worst, worst_symmetric, hidden_samples[0], hidden_samples[1], other_points, nearest_other_single);
+    EXPECT_LT(worst, 0.75) << "view " << v;
+    EXPECT_EQ(matched_hidden, 0) << "view " << v;
+    EXPECT_GT(other_points, 50) << "view " << v;
+    EXPECT_GT(nearest_other_single, 2.0) << "view " << v;
+    // Not in the top view: there thin fins seen edge-on make spikes of model
+    // contour that the mask does not show (FitFrame.SymmetricTermAndRobustLoss).
+    if (v == 0) {
+      EXPECT_LT(worst_symmetric, 1.5);
+      EXPECT_GT(hidden_samples[0], 20);
+      EXPECT_GT(hidden_samples[1], 20);
+    }
+  }
+  // The reference's association, to the nearest sample of either fish (front view).
+  ContourResidual samples({fish, fish}, ComparatorOptions{}, ContourOptions{}, Association::kBruteForcePointToSample);
+  samples.SetViews(views);
+  std::vector<double> r_samples(samples.num_residuals());
+  ASSERT_TRUE(samples.Evaluate(truth, r_samples.data(), nullptr));
+  double worst_sample = 0.0;
+  int sample_matched_hidden = 0;
+  for (int i = 0; i < int(two.observed[0].size()); ++i) {
+    const PointMatch& match = samples.match(0, i);
+    const Eigen::Vector2d& sample = samples.contour(0, match.fish).samples[size_t(match.sample_a)].pixel;
+    worst_sample = std::max(worst_sample, std::abs(r_samples[size_t(i)]));
+    sample_matched_hidden += hidden_by_other(0, match.fish, sample);
+  }
+  std::printf("[ figures ] two fish at the truth, nearest samples: worst distance %.3f px, %d matched hidden\n",
+              worst_sample, sample_matched_hidden);
+  EXPECT_LT(worst_sample, 1.0);
+  EXPECT_EQ(sample_matched_hidden, 0);
+
+  // The model median over the samples that are not hidden, by brute force (a
+  // sample counts as hidden when its nearest pixel is on the other fish's
+  // mask), and over all samples: both views, then the front view alone (the
+  // top view left out of the median), where a quarter of the samples are hidden.
+  const auto median = [](std::vector<double> values) {
+    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+    return values[values.size() / 2];
+  };
+  for (const int num_views : {2, 1}) {
+    std::vector<double> shown, all;
+    for (int v = 0; v < num_views; ++v) {
+      for (int f = 0; f < 2; ++f) {
+        const ModelContour& contour = joint.contour(v, f);
+        for (size_t s = 0; s < contour.samples.size(); s += MedianSampleStride(contour.samples.size())) {
+          const Eigen::Vector2d& p = contour.samples[s].pixel;
+          double nearest = std::numeric_limits<double>::infinity();
+          for (const Eigen::Vector2d& q : two.observed[size_t(v)]) nearest = std::min(nearest, (q - p).norm());
+          all.push_back(nearest);
+          const size_t pixel = size_t(std::lround(p.y())) * two.width + size_t(std::lround(p.x()));
+          if (two.alone[1 - f][size_t(v)][pixel] == 0) shown.push_back(nearest);
+        }
+      }
+    }
+    std::vector<ViewObservation> counted = views;
+    counted[1].in_model_median = num_views == 2;
+    joint.SetViews(counted);
+    ASSERT_TRUE(joint.Evaluate(truth, r.data(), nullptr));
+    const double model_median = joint.ModelToObservedMedian();
+    std::printf("[ figures ] two fish at the truth, %s: model median %.3f px (brute force over the shown samples "
+                "%.3f px, over all %.3f px)\n",
+                num_views == 2 ? "both views" : "front view", model_median, median(shown), median(all));
+    EXPECT_LT(model_median, 1.0);
+    EXPECT_NEAR(model_median, median(shown), 0.01);
+  }
+}
+
+// The rms of the contour residuals alone (no loss, no prior) at params, with
+// the model contour extracted as the fit extracts it.
+double ContourRmsPx(const SyntheticFrame& frame, const std::vector<double>& params) {
+  ContourOptions contour_options;
+  contour_options.find_narrow_gaps = false;
+  ContourResidual residual({{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{}, contour_options,
+                           Association::kPointToSegment);
+  residual.SetViews(FrameViews(frame));
+  std::vector<double> r(residual.num_residuals());
+  const double* blocks[] = {params.data()};
+  EXPECT_TRUE(residual.Evaluate(blocks, r.data(), nullptr));
+  double sum = 0.0;
+  for (double x : r) sum += x * x;
+  return std::sqrt(sum / r.size());
+}
+
+// start_sigmas: a prior (p − start) / σ on every free parameter. With σ of a
+// micrometre and a microradian the fit stays at the start; with σ = 1000 the
+// prior is negligible and FitJointly ends where Fit does; with σ = 0.2 mm on
+// the position it is held part of the way. A tiny σ of one parameter holds
+// that one only. The cost holds the prior, rms_px does not; the position
+// covariance takes it in.
+TEST(FitJointly, StartSigmas) {
+  const SyntheticFrame& frame = Frame();
+  const std::vector<ViewObservation> views = FrameViews(frame);
+  const std::vector<double> start = PerturbedStart(frame);
+  const size_t size = size_t(frame.rig->layout().Size());
+  const int num_bend = frame.rig->layout().num_bend;
+  std::vector<size_t> free = {0, 1, 2, PoseLayout::kYaw, PoseLayout::kPitch};  // FitOptions{}
+  for (int k = 0; k < num_bend; ++k) free.push_back(size_t(PoseLayout::kBend + k));
+  FrameFitter fitter(*frame.rig, *frame.extractor, FitOptions{});
+  const auto fit = [&](const std::vector<double>& sigmas) {
+    return fitter.FitJointly(views, {start}, {sigmas}).front();
+  };
+  const auto moved = [&](const FitResult& result, size_t i) { return std::abs(result.params[i] - start[i]); };
+  // ½ (Σ r² + Σ (b K / bend_prior_turn)² + Σ ((p − start) / σ)²), pixels².
+  const auto expected_cost = [&](const FitResult& result, const std::vector<double>& sigmas) {
+    const double rms = ContourRmsPx(frame, result.params);
+    double cost = rms * rms * result.num_residuals;
+    for (int k = 0; k < num_bend; ++k) {
+      cost += std::pow(result.params[size_t(PoseLayout::kBend + k)] * num_bend / FitOptions{}.bend_prior_turn, 2);
+    }
+    for (const size_t i : free) cost += std::pow(moved(result, i) / sigmas[i], 2);
+    return 0.5 * cost;
+  };
+
+  const FitResult plain = fitter.Fit(views, start);
+  const FitResult tight = fit(std::vector<double>(size, 1e-6));
+  const FitResult loose = fit(std::vector<double>(size, 1e3));
+  std::vector<double> position_sigmas(size, 1e3);
+  for (int i = 0; i < 3; ++i) position_sigmas[size_t(i)] = 2e-4;
+  const FitResult held = fit(position_sigmas);
+  double tight_mm = 0.0, tight_rad = 0.0, loose_difference = 0.0;
+  for (size_t i = 0; i < size; ++i) {
+    if (i < 3) tight_mm = std::max(tight_mm, 1e3 * moved(tight, i));
+    if (i >= 3) tight_rad = std::max(tight_rad, moved(tight, i));
+    loose_difference = std::max(loose_difference, std::abs(loose.params[i] - plain.params[i]));
+  }
+  const double tight_rms = ContourRmsPx(frame, tight.params), held_rms = ContourRmsPx(frame, held.params);
+  // σ² (JᵀJ + PᵀP)⁻¹ with the prior's PᵀP, 1 / (1 µm)² per coordinate, far above JᵀJ's.
+  const double variance = tight_rms * tight_rms * tight.num_residuals / (tight.num_residuals - int(free.size()));
+  const double prior_variance_mm2 = 3.0 * variance * 1e-6;
+  const double plain_mm = PositionErrorMm(plain.params, start), held_mm = PositionErrorMm(held.params, start);
+  std::printf("[ figures ] start sigmas: 1e-6 moves the start by %.1e mm and %.1e rad at most (the plain fit %.3f "
+              "mm), rms %.3f px, position variance %.3e mm² (3 σ² (1 µm)² = %.3e mm²); 1e3 ends %.1e (SI) from Fit "
+              "at most; 0.2 mm on the position moves it %.3f mm, rms %.4f px, cost %.3f px² (expected %.3f px²)\n",
+              tight_mm, tight_rad, plain_mm, tight.rms_px, tight.position_covariance.trace(), prior_variance_mm2,
+              loose_difference, held_mm, held.rms_px, held.final_cost, expected_cost(held, position_sigmas));
+  EXPECT_GT(plain_mm, 2.0);
+  EXPECT_LT(tight_mm, 1e-3);
+  EXPECT_LT(tight_rad, 1e-4);
+  EXPECT_NEAR(tight.rms_px, tight_rms, 1e-3 * tight_rms);
+  EXPECT_GT(tight.rms_px, 3.0 * plain.rms_px);
+  EXPECT_LT(tight.position_covariance.trace(), prior_variance_mm2);
+  EXPECT_GT(tight.position_covariance.trace(), 0.8 * prior_variance_mm2);
+  EXPECT_LT(loose_difference, 1e-6);
+  EXPECT_NEAR(loose.rms_px, plain.rms_px, 1e-4);
+  EXPECT_LT(held_mm, 0.9 * plain_mm);
+  EXPECT_GT(held_mm, 0.1 * plain_mm);
+  EXPECT_NEAR(held.rms_px, held_rms, 1e-3 * held_rms);
+  EXPECT_NEAR(held.final_cost, expected_cost(held, position_sigmas), 1e-3 * held.final_cost);
+
+  // x alone, yaw alone, then the second bend value alone (past the roll,
+  // which is not free: sigmas are indexed by parameter, not by free entry).
+  for (const size_t one : {size_t(PoseLayout::kX), size_t(PoseLayout::kYaw), size_t(PoseLayout::kBend + 1)}) {
+    std::vector<double> sigmas(size, 1e3);
+    sigmas[one] = 1e-6;
+    const FitResult result = fit(sigmas);
+    const size_t other = one == PoseLayout::kX ? PoseLayout::kYaw : PoseLayout::kX;
+    const double start_error = std::abs(frame.params[other] - start[other]);
+    std::printf("[ figures ] start sigma 1e-6 on parameter %zu only: it moved %.1e (%.1e in the plain fit), "
+                "parameter %zu %.2e (start off by %.2e)\n",
+                one, moved(result, one), moved(plain, one), other, moved(result, other), start_error);
+    EXPECT_LT(moved(result, one), 1e-5);
+    EXPECT_GT(moved(plain, one), 1e-3);
+    EXPECT_GT(moved(result, other), 0.5 * start_error);
+  }
+}
+
+TEST(FitJointly, InvalidArgumentsThrow) {
+  const SyntheticFrame& frame = Frame();
+  const std::vector<ViewObservation> views = FrameViews(frame);
+  const size_t size = size_t(frame.rig->layout().Size());
+  FrameFitter fitter(*frame.rig, *frame.extractor, FitOptions{});
+  const std::vector<double> good(size, 0.01);
+  for (const std::vector<double>& sigmas :
+       {std::vector<double>(size, 0.0), std::vector<double>(size - 1, 0.01), std::vector<double>(size + 1, 0.01)}) {
+    EXPECT_THROW(fitter.FitJointly(views, {frame.params}, {sigmas}), fishmocap::Error);
+  }
+  std::vector<double> bad = good;
+  bad[PoseLayout::kYaw] = -0.01;
+  EXPECT_THROW(fitter.FitJointly(views, {frame.params}, {bad}), fishmocap::Error);
+  bad[PoseLayout::kYaw] = std::numeric_limits<double>::infinity();
+  EXPECT_THROW(fitter.FitJointly(views, {frame.params}, {bad}), fishmocap::Error);
+  bad[PoseLayout::kYaw] = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_THROW(fitter.FitJointly(views, {frame.params}, {bad}), fishmocap::Error);
+  EXPECT_THROW(fitter.FitJointly(views, {frame.params}, {good, good}), fishmocap::Error);  // two for one fish
+  EXPECT_THROW(fitter.FitJointly(views, {frame.params, frame.params}), fishmocap::Error);  // two starts
+  EXPECT_NO_THROW(fitter.FitJointly(views, {frame.params}, {good}));
+  FrameFitter pair(*frame.rig, *frame.extractor, FitOptions{}, 2);
+  EXPECT_THROW(pair.Fit(views, frame.params), fishmocap::Error);
+  EXPECT_THROW(pair.FitJointly(views, {frame.params}), fishmocap::Error);
+  EXPECT_THROW(pair.FitJointly(views, {frame.params, frame.params}, {good}), fishmocap::Error);
+  EXPECT_THROW(FrameFitter(*frame.rig, *frame.extractor, FitOptions{}, 0), fishmocap::Error);
+}
+
+// ViewObservation::in_model_median: a view left out does not count in
+// ModelToObservedMedian however wrong its points are (the top view's shifted
+// 20 px), and it does not change the residuals; counted, it raises the median.
+TEST(ContourResidual, ViewLeftOutOfTheModelMedian) {
+  const SyntheticFrame& frame = Frame();
+  std::vector<std::vector<Eigen::Vector2d>> garbage = frame.observed;
+  for (Eigen::Vector2d& q : garbage[1]) q += Eigen::Vector2d(20.0, 0.0);
+  ContourOptions contour_options;
+  contour_options.find_narrow_gaps = false;  // as BruteForceModelToObservedMedian extracts it
+  ContourResidual residual({{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{}, contour_options,
+                           Association::kPointToSegment);
+  const double* params[] = {frame.params.data()};
+  const auto evaluate = [&](const std::vector<std::vector<Eigen::Vector2d>>& observed, bool top_counted,
+                            std::vector<double>* residuals) {
+    std::vector<ViewObservation> views = MakeViews(frame.cameras, observed);
+    views[1].in_model_median = top_counted;
+    residual.SetViews(views);
+    residuals->resize(residual.num_residuals());
+    EXPECT_TRUE(residual.Evaluate(params, residuals->data(), nullptr));
+    return residual.ModelToObservedMedian();
+  };
+  std::vector<double> clean_r, left_out_r, counted_r;
+  const double clean = evaluate(frame.observed, false, &clean_r);
+  const double left_out = evaluate(garbage, false, &left_out_r);
+  const double counted = evaluate(garbage, true, &counted_r);
+  const double front_only = BruteForceModelToObservedMedian(frame, frame.params, frame.observed, 0);
+  std::printf("[ figures ] model median: top view left out %.3f px (clean) / %.3f px (shifted), brute force over the "
+              "front view %.3f px; shifted top view counted %.3f px\n",
+              clean, left_out, front_only, counted);
+  EXPECT_EQ(left_out, clean);
+  EXPECT_NEAR(left_out, front_only, 1e-9);
+  EXPECT_NEAR(counted, BruteForceModelToObservedMedian(frame, frame.params, garbage), 1e-9);
+  EXPECT_GT(counted, left_out + 2.0);
+  EXPECT_EQ(left_out_r, counted_r);
+  // Every view left out: no samples.
+  std::vector<ViewObservation> views = FrameViews(frame);
+  for (ViewObservation& view : views) view.in_model_median = false;
+  residual.SetViews(views);
+  ASSERT_TRUE(residual.Evaluate(params, clean_r.data(), nullptr));
+  EXPECT_EQ(residual.ModelToObservedMedian(), std::numeric_limits<double>::infinity());
 }
 
 TEST(FitOptions, InvalidOptionsThrow) {

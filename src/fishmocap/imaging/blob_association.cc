@@ -381,4 +381,45 @@ std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::ve
   return followed;
 }
 
+std::vector<int> HiddenBlobs(const BlobAssociation& association, const std::vector<BlobView>& views,
+                             const std::vector<int>& blob_of_view, const Tank& tank,
+                             const AssociationOptions& options) {
+  options.Check();
+  const size_t num_views = views.size();
+  std::vector<int> hidden(num_views, -1);
+  auto centroid_ray = [&](size_t v, int b, Ray3d* ray) {
+    return views[v].camera &&
+           views[v].camera->BackProject(Centroid((*views[v].blobs)[b]), RefractionMethod::kExact, ray) == Visibility::kOk;
+  };
+  std::vector<Ray3d> rays;
+  for (size_t v = 0; v < num_views && v < blob_of_view.size(); ++v) {
+    Ray3d ray;
+    if (blob_of_view[v] >= 0 && centroid_ray(v, blob_of_view[v], &ray)) rays.push_back(ray);
+  }
+  if (rays.empty()) return hidden;
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(options.water_margin_lengths * options.fish_length);
+  const Eigen::AlignedBox3d grown(tank.WaterVolume().min() - margin, tank.WaterVolume().max() + margin);
+  for (size_t v = 0; v < num_views; ++v) {
+    if ((v < blob_of_view.size() && blob_of_view[v] >= 0) || !views[v].blobs || v >= association.role.size()) continue;
+    double best = options.ray_tolerance_lengths * options.fish_length;
+    const int num_roles = static_cast<int>(std::min(association.role[v].size(), views[v].blobs->size()));
+    for (int b = 0; b < num_roles; ++b) {
+      std::vector<Ray3d> chosen = rays;
+      chosen.emplace_back();
+      Eigen::Vector3d point;
+      if (association.role[v][b] != BlobRole::kFish || !centroid_ray(v, b, &chosen.back()) ||
+          !IntersectRaysLeastSquares(chosen.data(), static_cast<int>(chosen.size()), &point) || !grown.contains(point)) {
+        continue;
+      }
+      double spread = 0.0;
+      for (const Ray3d& ray : chosen) spread = std::max(spread, DistanceToRay(point, ray));
+      if (spread <= best) {
+        best = spread;
+        hidden[v] = b;
+      }
+    }
+  }
+  return hidden;
+}
+
 }  // namespace fishmocap

@@ -102,4 +102,15 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
 std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::vector<BlobView>& views,
                                double fish_length, const std::optional<Eigen::Vector3d>& predicted);
 
+// Where a fish seen in the blobs `blob_of_view` (index per view, -1: none;
+// at least one) may hide in the views where it has no blob: behind another
+// fish, merged into that fish's blob. For each such view, the blob of an
+// associated fish (BlobRole::kFish) whose centroid ray meets the fish's
+// blobs' centroid rays within options.ray_tolerance_lengths fish lengths, at
+// a point inside the water grown by options.water_margin_lengths (the test
+// of AssociateBlobs' groups), the one whose rays meet best; -1 where none.
+std::vector<int> HiddenBlobs(const BlobAssociation& association, const std::vector<BlobView>& views,
+                             const std::vector<int>& blob_of_view, const Tank& tank,
+                             const AssociationOptions& options);
+
 }  // namespace fishmocap

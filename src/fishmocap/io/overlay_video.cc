@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include <Eigen/Geometry>
+
 #include "fishmocap/imaging/draw.h"
 #include "fishmocap/imaging/video_io.h"
 #include "fishmocap/util/check.h"
@@ -38,16 +40,36 @@ void OverlayWriter::Write(const Image8& input_frame, int frame, const std::strin
   const double dot = std::max(1.0, height_ / 900.0);
   DrawDots(other, {255, 0, 255}, dot, &image);
   std::string caption = "frame " + std::to_string(frame) + "  input " + input;
+  std::vector<Eigen::Vector2d> labels;  // where ids were drawn
   for (const OverlayFish& one : fish) {
     DrawDots(one.observed, {40, 255, 60}, dot, &image);
     for (const std::vector<Eigen::Vector2d>& line : one.fitted) DrawPolyline(line, false, {255, 40, 40}, dot, &image);
     char rms[32];
     std::snprintf(rms, sizeof(rms), "%.2f", one.rms_px);
     caption += "  fish " + std::to_string(one.id) + ": " + one.status + " rms " + rms + " px";
-    if (!one.observed.empty()) {
-      Eigen::Vector2d top_left = one.observed.front();
-      for (const Eigen::Vector2d& p : one.observed) top_left = top_left.cwiseMin(p);
-      DrawText(std::to_string(one.id), top_left - Eigen::Vector2d(0, 6), {255, 255, 0}, text_height, &image, true);
+    // The id above the fish's own fitted contour (fish merged into one blob
+    // share their observed points), else above its observed points.
+    Eigen::AlignedBox2d box;
+    for (const std::vector<Eigen::Vector2d>& line : one.fitted) {
+      for (const Eigen::Vector2d& p : line) box.extend(p);
+    }
+    if (box.isEmpty()) {
+      for (const Eigen::Vector2d& p : one.observed) box.extend(p);
+    }
+    if (!box.isEmpty()) {
+      // Moved right past the ids already drawn there (fish seen one behind the other).
+      Eigen::Vector2d at = box.min() - Eigen::Vector2d(0, 6);
+      for (bool moved = true; moved;) {
+        moved = false;
+        for (const Eigen::Vector2d& label : labels) {
+          if ((label - at).cwiseAbs().maxCoeff() < text_height) {
+            at.x() = label.x() + text_height;
+            moved = true;
+          }
+        }
+      }
+      labels.push_back(at);
+      DrawText(std::to_string(one.id), at, {255, 255, 0}, text_height, &image, true);
     }
   }
   DrawText(caption, {text_height * 0.5, text_height * 1.5}, {255, 255, 255}, text_height, &image, true);

@@ -5,6 +5,9 @@
 #include <cstdio>
 #include <map>
 #include <numeric>
+#include <optional>
+#include <set>
+#include <tuple>
 
 #include "fishmocap/io/box_plot.h"
 #include "fishmocap/io/result_folder.h"
@@ -42,6 +45,163 @@ Summary Summarise(std::vector<double> values) {
   return s;
 }
 
+// The posed root positions (metres) of each fish, by frame. Every fish id of
+// the rows has an entry, also one without a posed row.
+using RootTracks = std::map<int, std::map<int, Eigen::Vector3d>>;
+RootTracks PosedRoots(const std::vector<FishFrameParams>& rows) {
+  RootTracks tracks;
+  for (const FishFrameParams& row : rows) {
+    std::map<int, Eigen::Vector3d>& track = tracks[row.fish];
+    if (StatusHasPose(row.status)) track[row.frame] = row.pose.root_position;
+  }
+  return tracks;
+}
+
+// A possible pair of a result fish and a ground-truth fish: the mean root
+// distance over their common posed frames, mm, and whether their ids agree.
+struct FishPair {
+  double cost_mm = 0.0;
+  bool same_id = false;
+};
+// pairs[r][g]: result fish r with ground-truth fish g; nullopt without common
+// posed frames.
+using PairMatrix = std::vector<std::vector<std::optional<FishPair>>>;
+
+std::optional<FishPair> PairOf(const std::map<int, Eigen::Vector3d>& result, const std::map<int, Eigen::Vector3d>& gt) {
+  double sum_mm = 0.0;
+  int count = 0;
+  for (const auto& [frame, position] : result) {
+    const auto truth = gt.find(frame);
+    if (truth == gt.end()) continue;
+    sum_mm += 1000.0 * (position - truth->second).norm();
+    ++count;
+  }
+  if (count == 0) return std::nullopt;
+  return FishPair{sum_mm / count};
+}
+
+// How good a matching is: more pairs first, then a smaller total cost, then
+// more pairs that keep their id (ties, as between identical tracks).
+struct MatchingScore {
+  int pairs = 0;
+  double cost_mm = 0.0;
+  int same_ids = 0;
+};
+bool Better(const MatchingScore& a, const MatchingScore& b) {
+  if (a.pairs != b.pairs) return a.pairs > b.pairs;
+  if (std::abs(a.cost_mm - b.cost_mm) > 1e-9) return a.cost_mm < b.cost_mm;
+  return a.same_ids > b.same_ids;
+}
+
+// The best matching of the rows of `pairs` to its num_columns columns: the
+// column of each row, -1 for none. Dynamic programming over the sets of
+// columns taken, so num_columns must be small.
+std::vector<int> MatchExactly(const PairMatrix& pairs, int num_columns) {
+  const int num_rows = static_cast<int>(pairs.size());
+  const int num_masks = 1 << num_columns;
+  // best[mask]: the best score of the rows so far with the columns in mask
+  // taken; chosen[r][mask]: the column row r took to reach it (-1: none).
+  std::vector<std::optional<MatchingScore>> best(num_masks);
+  best[0] = MatchingScore{};
+  std::vector<std::vector<int>> chosen(num_rows, std::vector<int>(num_masks, -1));
+  for (int r = 0; r < num_rows; ++r) {
+    std::vector<std::optional<MatchingScore>> next(num_masks);
+    auto offer = [&](int mask, const MatchingScore& score, int column) {
+      if (next[mask] && !Better(score, *next[mask])) return;
+      next[mask] = score;
+      chosen[r][mask] = column;
+    };
+    for (int mask = 0; mask < num_masks; ++mask) {
+      if (!best[mask]) continue;
+      offer(mask, *best[mask], -1);
+      for (int c = 0; c < num_columns; ++c) {
+        if ((mask & (1 << c)) || !pairs[r][c]) continue;
+        MatchingScore score = *best[mask];
+        ++score.pairs;
+        score.cost_mm += pairs[r][c]->cost_mm;
+        score.same_ids += pairs[r][c]->same_id;
+        offer(mask | (1 << c), score, c);
+      }
+    }
+    best = std::move(next);
+  }
+  int mask = 0;
+  for (int m = 1; m < num_masks; ++m) {
+    if (best[m] && Better(*best[m], *best[mask])) mask = m;
+  }
+  std::vector<int> column_of_row(num_rows, -1);
+  for (int r = num_rows - 1; r >= 0; --r) {
+    column_of_row[r] = chosen[r][mask];
+    if (column_of_row[r] >= 0) mask ^= (1 << column_of_row[r]);
+  }
+  return column_of_row;
+}
+
+// The greedy matching: the possible pairs by ascending cost, each taken when
+// both of its fish are still free.
+std::vector<int> MatchGreedily(const PairMatrix& pairs, int num_columns) {
+  std::vector<std::tuple<double, bool, int, int>> order;  // cost, ids differ, row, column
+  for (int r = 0; r < static_cast<int>(pairs.size()); ++r) {
+    for (int c = 0; c < num_columns; ++c) {
+      if (pairs[r][c]) order.emplace_back(pairs[r][c]->cost_mm, !pairs[r][c]->same_id, r, c);
+    }
+  }
+  std::sort(order.begin(), order.end());
+  std::vector<int> column_of_row(pairs.size(), -1);
+  std::vector<bool> taken(num_columns, false);
+  for (const auto& [cost_mm, ids_differ, r, c] : order) {
+    if (column_of_row[r] >= 0 || taken[c]) continue;
+    column_of_row[r] = c;
+    taken[c] = true;
+  }
+  return column_of_row;
+}
+
+// The matching of result fish to ground-truth fish (evaluate.h): (result id,
+// gt id), by increasing result id.
+std::vector<std::pair<int, int>> MatchFish(const RootTracks& result, const RootTracks& gt) {
+  std::vector<int> result_ids, gt_ids;
+  for (const auto& [fish, track] : result) result_ids.push_back(fish);
+  for (const auto& [fish, track] : gt) gt_ids.push_back(fish);
+  const int num_result = static_cast<int>(result_ids.size()), num_gt = static_cast<int>(gt_ids.size());
+  PairMatrix pairs(num_result, std::vector<std::optional<FishPair>>(num_gt));
+  for (int r = 0; r < num_result; ++r) {
+    for (int g = 0; g < num_gt; ++g) {
+      pairs[r][g] = PairOf(result.at(result_ids[r]), gt.at(gt_ids[g]));
+      if (pairs[r][g]) pairs[r][g]->same_id = result_ids[r] == gt_ids[g];
+    }
+  }
+  std::vector<int> gt_of(num_result, -1);
+  if (num_gt <= kMaxExactFishMatching) {
+    gt_of = MatchExactly(pairs, num_gt);
+  } else if (num_result <= kMaxExactFishMatching) {
+    PairMatrix transposed(num_gt, std::vector<std::optional<FishPair>>(num_result));
+    for (int r = 0; r < num_result; ++r) {
+      for (int g = 0; g < num_gt; ++g) transposed[g][r] = pairs[r][g];
+    }
+    const std::vector<int> result_of = MatchExactly(transposed, num_result);
+    for (int g = 0; g < num_gt; ++g) {
+      if (result_of[g] >= 0) gt_of[result_of[g]] = g;
+    }
+  } else {
+    gt_of = MatchGreedily(pairs, num_gt);
+  }
+  std::set<int> matched_gt;
+  for (int r = 0; r < num_result; ++r) {
+    if (gt_of[r] >= 0) matched_gt.insert(gt_ids[gt_of[r]]);
+  }
+  std::vector<std::pair<int, int>> matches;
+  for (int r = 0; r < num_result; ++r) {
+    const int id = result_ids[r];
+    if (gt_of[r] >= 0) {
+      matches.emplace_back(id, gt_ids[gt_of[r]]);
+    } else if (gt.count(id) && !matched_gt.count(id)) {
+      matches.emplace_back(id, id);  // left over on both sides: keeps its id
+    }
+  }
+  return matches;
+}
+
 }  // namespace
 
 EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesystem::path& result_dir) {
@@ -52,14 +212,30 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
   const std::vector<FishFrameParams> fitted = ReadParamsCsv(ResultFile(result_dir, "params.csv"));
   const std::vector<JointPosition> gt_joints = ReadJointsCsv(ResultFile(gt_dir, "joints.csv"));
   const std::vector<JointPosition> fitted_joints = ReadJointsCsv(ResultFile(result_dir, "joints.csv"));
-  using Key = std::pair<int, int>;  // frame, fish
+  const RootTracks fitted_roots = PosedRoots(fitted), gt_roots = PosedRoots(gt);
+  result.num_result_fish = static_cast<int>(fitted_roots.size());
+  result.num_gt_fish = static_cast<int>(gt_roots.size());
+  result.fish_matches = MatchFish(fitted_roots, gt_roots);
+  const std::map<int, int> gt_fish_of(result.fish_matches.begin(), result.fish_matches.end());
+  // The result's rows and joints are keyed by their matched ground-truth fish.
+  using Key = std::pair<int, int>;  // frame, ground-truth fish
   std::map<Key, const FishFrameParams*> by_key;
-  for (const FishFrameParams& row : fitted) by_key[{row.frame, row.fish}] = &row;
+  for (const FishFrameParams& row : fitted) {
+    result.num_lost += !StatusHasPose(row.status);
+    const auto match = gt_fish_of.find(row.fish);
+    if (match != gt_fish_of.end()) {
+      by_key[{row.frame, match->second}] = &row;
+    } else {
+      result.num_unmatched_rows += StatusHasPose(row.status);
+    }
+  }
   std::map<Key, std::map<std::string, Eigen::Vector3d>> fitted_joint_map;
-  for (const JointPosition& joint : fitted_joints) fitted_joint_map[{joint.frame, joint.fish}][joint.joint] = joint.position;
+  for (const JointPosition& joint : fitted_joints) {
+    const auto match = gt_fish_of.find(joint.fish);
+    if (match != gt_fish_of.end()) fitted_joint_map[{joint.frame, match->second}][joint.joint] = joint.position;
+  }
   std::map<Key, std::vector<const JointPosition*>> gt_joint_map;
   for (const JointPosition& joint : gt_joints) gt_joint_map[{joint.frame, joint.fish}].push_back(&joint);
-  for (const FishFrameParams& row : fitted) result.num_lost += !StatusHasPose(row.status);
   for (const FishFrameParams& truth : gt) {
     ++result.num_gt;
     const auto found = by_key.find({truth.frame, truth.fish});
@@ -112,6 +288,19 @@ void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream&
   for (const EvaluationResult& result : results) {
     out << result.label << ": " << result.position_mm.size() << " of " << result.num_gt << " ground-truth rows compared, "
         << result.num_missing << " missing, " << result.num_lost << " lost\n";
+    const std::vector<std::pair<int, int>>& matches = result.fish_matches;
+    const bool one_fish_kept_its_id = result.num_result_fish == 1 && result.num_gt_fish == 1 && matches.size() == 1 &&
+                                      matches[0].first == matches[0].second;
+    if (result.num_result_fish > 0 && result.num_gt_fish > 0 && !one_fish_kept_its_id) {
+      out << "  fish ids matched (result -> gt): " << (matches.empty() ? "none" : "");
+      for (size_t i = 0; i < matches.size(); ++i) {
+        out << (i ? ", " : "") << matches[i].first << "->" << matches[i].second;
+      }
+      out << "\n";
+    }
+    if (result.num_unmatched_rows > 0) {
+      out << "  " << result.num_unmatched_rows << " posed rows of unmatched result fish not compared\n";
+    }
     std::snprintf(line, sizeof(line), "  %-16s %10s %10s %10s %10s\n", "error", "mean", "median", "std", "max");
     out << line;
     const std::pair<const char*, const std::vector<double>*> rows[] = {

@@ -4,14 +4,24 @@
 #include <filesystem>
 #include <ostream>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
 
 namespace fishmocap {
 
-// Errors of one result folder against the ground truth, over the (frame, fish)
-// pairs present in both. Definitions (docs/cli.md):
+// Errors of one result folder against the ground truth. The result's fish ids
+// need not be the ground truth's (track numbers its fish 0..N-1 in its own
+// order), so each result fish is first matched to a ground-truth fish: the
+// cost of a pair is the mean |root_result − root_gt| over the frames where
+// both have a posed row, and the one-to-one matching with the most pairs and,
+// among those, the least total cost is chosen (exactly when either side has at
+// most kMaxExactFishMatching fish, greedily by ascending cost beyond). A pair
+// without common posed frames is not matched, except that fish left over on
+// both sides with the same id keep it (so a single fish that is lost
+// throughout is still counted lost, not missing). Rows are then compared by
+// (frame, matched ground-truth fish). Definitions (docs/cli.md):
 //   position: |root_result − root_gt|, mm;
 //   position offset: root_result − root_gt (world frame), mm — its mean is the
 //     systematic part of the position error (PositionBias);
@@ -28,7 +38,14 @@ struct EvaluationResult {
   int num_gt = 0;       // (frame, fish) rows in the ground truth
   int num_missing = 0;  // of those, without a result row
   int num_lost = 0;     // result rows without a pose (lost, no_silhouette, no_input)
+  int num_result_fish = 0, num_gt_fish = 0;     // distinct fish ids in each params.csv
+  std::vector<std::pair<int, int>> fish_matches;  // (result id, gt id), by increasing result id
+  int num_unmatched_rows = 0;  // posed rows of result fish without a match: not compared
 };
+
+// Up to this many fish on the smaller side, the fish matching of Evaluate is
+// exact; beyond, greedy.
+constexpr int kMaxExactFishMatching = 8;
 
 // The mean position offset (the bias, mm; zero without values) and the mean
 // of |offset − bias| over the rows (the error that remains once the bias is
@@ -43,8 +60,9 @@ PositionBias ComputePositionBias(const EvaluationResult& result);
 // same of result_dir. Throws fishmocap::Error naming a missing file.
 EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesystem::path& result_dir);
 
-// Prints a table: per result, mean / median / std / max of each error and the
-// counts, then the position bias.
+// Prints a table: per result, the counts, the fish matching (when either side
+// has more than one fish or an id changes) and the unmatched rows (when there
+// are any), then mean / median / std / max of each error and the position bias.
 void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream& out);
 
 // Writes box plots (SVG) of each error, results side by side:

@@ -21,6 +21,62 @@ FishFrameParams Row(int frame, double x, double yaw, std::vector<double> bend, c
   return row;
 }
 
+// A posed row of one fish at a root position (metres).
+FishFrameParams FishRow(int frame, int fish, const Eigen::Vector3d& root, double yaw = 0.0, const char* status = "ok") {
+  FishFrameParams row = Row(frame, 0.0, yaw, {0.0}, status);
+  row.fish = fish;
+  row.pose.root_position = root;
+  return row;
+}
+
+// Ground-truth fish k at frame f: 40 mm from fish k ± 1, moving a little.
+Eigen::Vector3d GtRoot(int fish, int frame) { return {0.10 + 0.04 * fish + 0.001 * frame, 0.05, 0.05 + 0.002 * frame}; }
+
+// Writes the rows to params.csv and joints.csv of a ground-truth and a result
+// folder and evaluates the result.
+EvaluationResult EvaluateRows(const std::vector<FishFrameParams>& gt_rows,
+                              const std::vector<FishFrameParams>& result_rows,
+                              const std::vector<JointPosition>& gt_joints = {},
+                              const std::vector<JointPosition>& result_joints = {}) {
+  testing::TempDir gt, result;
+  WriteParamsCsv(gt / "params.csv", gt_rows);
+  WriteJointsCsv(gt / "joints.csv", gt_joints);
+  WriteParamsCsv(result / "params.csv", result_rows);
+  WriteJointsCsv(result / "joints.csv", result_joints);
+  return Evaluate(gt.path(), result.path());
+}
+
+// The printed table of one evaluation.
+std::string Table(const EvaluationResult& evaluation) {
+  std::ostringstream table;
+  PrintEvaluation({evaluation}, table);
+  return table.str();
+}
+
+// Expects the printed table of one evaluation to contain the text.
+void ExpectPrinted(const EvaluationResult& evaluation, const std::string& text) {
+  const std::string table = Table(evaluation);
+  EXPECT_NE(table.find(text), std::string::npos) << table;
+}
+
+using Matches = std::vector<std::pair<int, int>>;
+
+// Expects the fish matching and the row counts of an evaluation.
+void ExpectMatching(const EvaluationResult& evaluation, const Matches& matches, int num_gt, int num_missing,
+                    int num_lost, int num_unmatched_rows) {
+  EXPECT_EQ(evaluation.fish_matches, matches);
+  EXPECT_EQ(evaluation.num_gt, num_gt);
+  EXPECT_EQ(evaluation.num_missing, num_missing);
+  EXPECT_EQ(evaluation.num_lost, num_lost);
+  EXPECT_EQ(evaluation.num_unmatched_rows, num_unmatched_rows);
+}
+
+// Expects `count` compared rows, each with this position error.
+void ExpectPositionErrors(const EvaluationResult& evaluation, size_t count, double error_mm) {
+  ASSERT_EQ(evaluation.position_mm.size(), count);
+  for (double error : evaluation.position_mm) EXPECT_NEAR(error, error_mm, 1e-9);
+}
+
 TEST(Evaluate, Nominal) {
   testing::TempDir gt, result;
   // Ground truth with 3 bend values, result with 1: bending compares the totals.
@@ -41,9 +97,13 @@ TEST(Evaluate, Nominal) {
   EXPECT_NEAR(evaluation.bending_deg[0], 0.1 * 180 / M_PI, 1e-4);
   EXPECT_NEAR(evaluation.joint_mm[0], 3.0, 1e-6);
   EXPECT_NEAR(evaluation.tail_mm[0], 4.0, 1e-6);
+  // One fish on each side with the same id: matched to itself, and no matching line.
+  EXPECT_EQ(evaluation.fish_matches, (Matches{{0, 0}}));
+  EXPECT_EQ(evaluation.num_unmatched_rows, 0);
   std::ostringstream table;
   PrintEvaluation({evaluation}, table);
   EXPECT_NE(table.str().find("position (mm)"), std::string::npos);
+  EXPECT_EQ(table.str().find("fish ids matched"), std::string::npos) << table.str();
   WriteEvaluationPlots({evaluation, evaluation}, gt / "plots");
   EXPECT_TRUE(std::filesystem::exists(gt / "plots" / "position.svg"));
 }
@@ -71,6 +131,134 @@ TEST(Evaluate, PositionBiasIsTheMeanOffset) {
             std::string::npos)
       << table.str();
   EXPECT_EQ(ComputePositionBias(EvaluationResult{}).mean_offset_mm, Eigen::Vector3d::Zero());
+}
+
+TEST(Evaluate, SwappedFishIdsAreMatched) {
+  // Result fish 0 follows gt fish 1 (2 mm off in y, yaw 0.1 rad more), result
+  // fish 1 follows gt fish 0 (1 mm off in z): the ids are swapped.
+  std::vector<FishFrameParams> gt_rows, result_rows;
+  std::vector<JointPosition> gt_joints, result_joints;
+  const Eigen::Vector3d offsets[2] = {{0, 0, 0.001}, {0, 0.002, 0}};  // by gt fish, metres
+  const double yaws[2] = {0.0, 1.0};                                   // by gt fish
+  for (int fish = 0; fish < 2; ++fish) {
+    for (int frame = 0; frame < 5; ++frame) {
+      gt_rows.push_back(FishRow(frame, fish, GtRoot(fish, frame), yaws[fish], "gt"));
+      gt_joints.push_back({frame, fish, "head", GtRoot(fish, frame)});
+      const int result_fish = 1 - fish;
+      const Eigen::Vector3d root = GtRoot(fish, frame) + offsets[fish];
+      result_rows.push_back(FishRow(frame, result_fish, root, yaws[fish] + 0.1));
+      result_joints.push_back({frame, result_fish, "head", root});
+    }
+  }
+  const EvaluationResult evaluation = EvaluateRows(gt_rows, result_rows, gt_joints, result_joints);
+  ExpectMatching(evaluation, {{0, 1}, {1, 0}}, 10, 0, 0, 0);
+  EXPECT_EQ(evaluation.num_result_fish, 2);
+  EXPECT_EQ(evaluation.num_gt_fish, 2);
+  // In the order of the ground truth's rows: fish 0's five, then fish 1's.
+  ASSERT_EQ(evaluation.position_offset_mm.size(), 10u);
+  ASSERT_EQ(evaluation.joint_mm.size(), 10u);
+  for (int i = 0; i < 10; ++i) {
+    const int fish = i / 5;
+    EXPECT_NEAR((evaluation.position_offset_mm[i] - 1000.0 * offsets[fish]).norm(), 0.0, 1e-9) << i;
+    EXPECT_NEAR(evaluation.position_mm[i], fish == 0 ? 1.0 : 2.0, 1e-9) << i;
+    EXPECT_NEAR(evaluation.joint_mm[i], fish == 0 ? 1.0 : 2.0, 1e-9) << i;
+    EXPECT_NEAR(evaluation.yaw_deg[i], 0.1 * 180 / M_PI, 1e-6) << i;
+  }
+  ExpectPrinted(evaluation, "10 of 10 ground-truth rows compared, 0 missing, 0 lost\n"
+                            "  fish ids matched (result -> gt): 0->1, 1->0\n"
+                            "  error ");
+  EXPECT_EQ(Table(evaluation).find("unmatched"), std::string::npos) << Table(evaluation);
+}
+
+TEST(Evaluate, OneResultFishIsComparedWithTheGtFishItFollows) {
+  // Two fish in the ground truth; the result's only fish (id 0) follows gt
+  // fish 1, 3 mm off in x, and is lost at frame 3.
+  std::vector<FishFrameParams> gt_rows, result_rows;
+  for (int fish = 0; fish < 2; ++fish) {
+    for (int frame = 0; frame < 4; ++frame) gt_rows.push_back(FishRow(frame, fish, GtRoot(fish, frame), 0.0, "gt"));
+  }
+  for (int frame = 0; frame < 4; ++frame) {
+    result_rows.push_back(
+        FishRow(frame, 0, GtRoot(1, frame) + Eigen::Vector3d(0.003, 0, 0), 0.0, frame == 3 ? "lost" : "ok"));
+  }
+  const EvaluationResult evaluation = EvaluateRows(gt_rows, result_rows);
+  ExpectMatching(evaluation, {{0, 1}}, 8, 4, 1, 0);  // gt fish 0's 4 rows are missing
+  ExpectPositionErrors(evaluation, 3, 3.0);
+  ExpectPrinted(evaluation, "3 of 8 ground-truth rows compared, 4 missing, 1 lost\n"
+                            "  fish ids matched (result -> gt): 0->1\n");
+}
+
+TEST(Evaluate, RowsOfUnmatchedResultFishAreCounted) {
+  // One gt fish (id 0); result fish 1 follows it 1 mm off in y. Result fish 0
+  // (5 posed rows) is 50 mm off and fish 2 (3 posed rows, 1 lost) 20 mm off:
+  // both are left unmatched.
+  std::vector<FishFrameParams> gt_rows, result_rows;
+  for (int frame = 0; frame < 5; ++frame) {
+    gt_rows.push_back(FishRow(frame, 0, GtRoot(0, frame), 0.0, "gt"));
+    result_rows.push_back(FishRow(frame, 0, GtRoot(0, frame) + Eigen::Vector3d(0.05, 0, 0)));
+    result_rows.push_back(FishRow(frame, 1, GtRoot(0, frame) + Eigen::Vector3d(0, 0.001, 0)));
+    if (frame < 4) {
+      result_rows.push_back(
+          FishRow(frame, 2, GtRoot(0, frame) + Eigen::Vector3d(0, 0, 0.02), 0.0, frame == 1 ? "lost" : "ok"));
+    }
+  }
+  const EvaluationResult evaluation = EvaluateRows(gt_rows, result_rows);
+  ExpectMatching(evaluation, {{1, 0}}, 5, 0, 1, 8);
+  EXPECT_EQ(evaluation.num_result_fish, 3);
+  ExpectPositionErrors(evaluation, 5, 1.0);
+  ExpectPrinted(evaluation, "  fish ids matched (result -> gt): 1->0\n"
+                            "  8 posed rows of unmatched result fish not compared\n");
+}
+
+TEST(Evaluate, MatchingMinimisesTheTotalCost) {
+  // Gt fish 0 only in frame 0, gt fish 1 only in frame 1, so that each pair's
+  // cost is one distance: result 0 is 1 mm from gt 0 and 2 mm from gt 1,
+  // result 1 is 2 mm from gt 0 and 100 mm from gt 1. Taking the cheapest pair
+  // first (0->0, then 1->1) totals 101 mm; the best matching, 4 mm.
+  const Eigen::Vector3d origin(0.1, 0.05, 0.05), x(0.001, 0, 0);
+  const EvaluationResult evaluation =
+      EvaluateRows({FishRow(0, 0, origin, 0.0, "gt"), FishRow(1, 1, origin, 0.0, "gt")},
+                   {FishRow(0, 0, origin + x), FishRow(0, 1, origin + 2 * x), FishRow(1, 0, origin + 2 * x),
+                    FishRow(1, 1, origin + 100 * x)});
+  ExpectMatching(evaluation, {{0, 1}, {1, 0}}, 2, 0, 0, 0);
+  ExpectPositionErrors(evaluation, 2, 2.0);
+}
+
+TEST(Evaluate, ManyFishAreMatched) {
+  // Nine gt fish, more than kMaxExactFishMatching: result fish i follows gt
+  // fish (i + 4) % 9, 1 mm off. With all nine result fish the matching is
+  // greedy; with the first two, exact (over the result's side).
+  static_assert(kMaxExactFishMatching < 9);
+  std::vector<FishFrameParams> gt_rows;
+  for (int fish = 0; fish < 9; ++fish) {
+    for (int frame = 0; frame < 3; ++frame) gt_rows.push_back(FishRow(frame, fish, GtRoot(fish, frame), 0.0, "gt"));
+  }
+  for (const int num_result_fish : {9, 2}) {
+    std::vector<FishFrameParams> result_rows;
+    Matches expected;
+    for (int fish = 0; fish < num_result_fish; ++fish) {
+      expected.emplace_back(fish, (fish + 4) % 9);
+      for (int frame = 0; frame < 3; ++frame) {
+        result_rows.push_back(FishRow(frame, fish, GtRoot((fish + 4) % 9, frame) + Eigen::Vector3d(0, 0.001, 0)));
+      }
+    }
+    const EvaluationResult evaluation = EvaluateRows(gt_rows, result_rows);
+    SCOPED_TRACE(std::to_string(num_result_fish) + " result fish");
+    ExpectMatching(evaluation, expected, 27, 3 * (9 - num_result_fish), 0, 0);
+    ExpectPositionErrors(evaluation, 3 * num_result_fish, 1.0);
+  }
+}
+
+TEST(Evaluate, ALostFishKeepsItsId) {
+  // No common posed frame: the single fish is still compared by its id, so
+  // its rows count lost (frames 0, 1) and missing (frame 2), as before ids
+  // were matched.
+  const EvaluationResult evaluation = EvaluateRows(
+      {FishRow(0, 0, GtRoot(0, 0), 0.0, "gt"), FishRow(1, 0, GtRoot(0, 1), 0.0, "gt"),
+       FishRow(2, 0, GtRoot(0, 2), 0.0, "gt")},
+      {FishRow(0, 0, GtRoot(0, 0), 0.0, "lost"), FishRow(1, 0, GtRoot(0, 1), 0.0, "no_silhouette")});
+  ExpectMatching(evaluation, {{0, 0}}, 3, 1, 2, 0);
+  EXPECT_TRUE(evaluation.position_mm.empty());
 }
 
 TEST(Evaluate, MissingFilesNameThePath) {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <future>
 #include <map>
 #include <optional>
@@ -39,19 +40,12 @@ struct View {
   std::unique_ptr<ViewInput> input;
 };
 
-// The outer contour of the fish's blob in one view, or nothing.
+// The outer contours of the fish's blobs in one view, or nothing.
 struct Observation {
   std::vector<Eigen::Vector2d> points;
   Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  bool shared = false;  // other fish's tracks follow the blob too (merged fish)
 };
-
-Observation ObservationOf(const ObservedBlob& blob) {
-  Observation observation;
-  observation.points = blob.points;
-  for (const Eigen::Vector2d& p : observation.points) observation.centroid += p;
-  if (!observation.points.empty()) observation.centroid /= observation.points.size();
-  return observation;
-}
 
 // Model extents (metres, at scale 1): the longest side of its bounding box
 // and the area of the smallest cross-section of the box (seen end-on).
@@ -119,8 +113,8 @@ class Tracker {
   // (built at the first initialisation that needs it).
   Tracker(const TrackOptions& options, const FishRig& rig, const ContourExtractor& extractor, const FitOptions& fit,
           const Tank& tank, std::shared_ptr<const InitialisationDatabase>* database)
-      : options_(options), rig_(rig), fitter_(rig, extractor, fit), tank_(tank), filter_(FilterOptions(options, rig)),
-        database_(database) {}
+      : options_(options), fit_options_(fit), rig_(rig), fitter_(rig, extractor, fit), tank_(tank),
+        filter_(FilterOptions(options, rig)), database_(database) {}
 
   // Fits one frame; returns nullopt when no view shows the fish and there is
   // no track yet.
@@ -131,9 +125,15 @@ class Tracker {
   };
   std::optional<Frame> Step(const std::vector<View>& views, const std::vector<Observation>& observed,
                             const std::vector<double>& defaults) {
+    // A view whose blob other fish share is left out of the trust test
+    // (ViewObservation::in_model_median) when another view shows the fish
+    // alone: behind the other fish, the model's contour lies inside the blob.
     std::vector<ViewObservation> fit_views;
+    bool any_alone = false;
+    for (const Observation& observation : observed) any_alone = any_alone || (!observation.points.empty() && !observation.shared);
     for (size_t v = 0; v < views.size(); ++v) {
-      if (!observed[v].points.empty()) fit_views.push_back({&views[v].camera, observed[v].points});
+      if (observed[v].points.empty()) continue;
+      fit_views.push_back({&views[v].camera, observed[v].points, !observed[v].shared || !any_alone});
     }
     if (fit_views.empty()) {
       if (!filter_.initialized()) return std::nullopt;
@@ -166,7 +166,23 @@ class Tracker {
     return Frame{filter_.Current(), FitResult{}, status};
   }
 
+  // A trusted fit made elsewhere (jointly with other fish) from this track's
+  // prediction: steps the filter with it.
+  Frame Accept(const FitResult& fit) {
+    filter_.Step(&fit.params);
+    return Frame{fit.params, fit, "ok"};
+  }
+
+  // Whether a fit is near enough the observed contour to be kept
+  // (TrackOptions::lost_distance_px).
+  bool Trusted(const FitResult& fit) const {
+    const bool trusted = fit.status != FitStatus::kNoSilhouette && fit.model_median_px <= options_.lost_distance_px;
+    if (!trusted) LogDebug("fit not trusted ({} px allowed): {}", options_.lost_distance_px, fit.BriefReport());
+    return trusted;
+  }
+
   const ConstantVelocityFilter& filter() const { return filter_; }
+  const FitOptions& fit_options() const { return fit_options_; }
 
  private:
   static ConstantVelocityOptions FilterOptions(const TrackOptions& options, const FishRig& rig) {
@@ -186,12 +202,6 @@ class Tracker {
                                                   : options.bend_measurement_noise);
     }
     return filter;
-  }
-
-  bool Trusted(const FitResult& fit) const {
-    const bool trusted = fit.status != FitStatus::kNoSilhouette && fit.model_median_px <= options_.lost_distance_px;
-    if (!trusted) LogDebug("fit not trusted ({} px allowed): {}", options_.lost_distance_px, fit.BriefReport());
-    return trusted;
   }
 
   // Position from the centroid rays, then the fits from the database's
@@ -245,6 +255,7 @@ class Tracker {
   }
 
   const TrackOptions& options_;
+  const FitOptions fit_options_;
   const FishRig& rig_;
   FrameFitter fitter_;
   Tank tank_;
@@ -263,6 +274,8 @@ void TrackOptions::Check() const {
   FISHMOCAP_CHECK(!masks.empty() || !videos.empty() || !images.empty())
       << "at least one view: --masks, --video or --images CAM=…";
   FISHMOCAP_CHECK(bend_params >= 0) << "--bend-params must be >= 0";
+  FISHMOCAP_CHECK(num_fish >= 1) << "--fish must be >= 1";
+  FISHMOCAP_CHECK(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
   FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
   FISHMOCAP_CHECK(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
   FISHMOCAP_CHECK(lost_distance_px > 0 && init_yaw_step_deg > 0 && init_pitch_step_deg > 0 && frame_rate > 0);
@@ -277,7 +290,8 @@ void TrackOptions::Check() const {
 }
 
 RobustLoss AutomaticLoss(const TrackOptions& options) {
-  return options.videos.empty() && options.images.empty() ? RobustLoss::kNone : RobustLoss::kCauchy;
+  const bool masks_of_one_fish = options.videos.empty() && options.images.empty() && options.num_fish == 1;
+  return masks_of_one_fish ? RobustLoss::kNone : RobustLoss::kCauchy;
 }
 
 std::vector<std::string> FinGroups(const FishModel& model, const std::vector<std::string>& groups) {
@@ -379,56 +393,262 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
 
   TrackSummary summary;
   // Built at the first initialisation that needs it, shared by the size
-  // pre-pass and the main pass.
+  // pre-pass, the main pass and all fish.
   std::shared_ptr<const InitialisationDatabase> init_database;
   AssociationOptions association_options;
   association_options.fish_length = model_size.length;
-  association_options.max_fish = kMaxAssociatedFish;
+  association_options.max_fish = std::max(kMaxAssociatedFish, options.num_fish);
+  const int num_views = static_cast<int>(views.size());
 
-  // Reads every view's next frame, associates the blobs and picks the blob of
-  // each view that `tracker` follows (FollowedBlobs).
+  // One fish id's track. A dropped duplicate starts a new tracker (and filter)
+  // for the id; smoothing runs per tracker over the frames it stepped.
+  struct FishTrack {
+    std::unique_ptr<Tracker> tracker;
+    std::vector<int> filtered_frames;  // frames that stepped the tracker's filter, in order
+  };
+  auto make_tracks = [&](const FitOptions& fit) {
+    std::vector<FishTrack> tracks(options.num_fish);
+    for (FishTrack& track : tracks) {
+      track.tracker = std::make_unique<Tracker>(options, rig, extractor, fit, scene.tank, &init_database);
+    }
+    return tracks;
+  };
+
+  // Reads every view's next frame, associates the blobs and picks the blobs of
+  // each view that each fish's track follows: FollowedBlobs for a fish with a
+  // track; else (or when its track follows no blob in any view) the first
+  // associated fish none of whose blobs another fish took, and in the views
+  // where that fish has no blob, the blob it may hide in (HiddenBlobs). With
+  // several fish, a tracked fish also follows another tracked fish's blob where that blob
+  // meets the box of its own predicted joints in the view, grown by a quarter
+  // of the box's larger side: a fish partly hidden behind another shows there
+  // (and perhaps as pieces of its own), and the two are fitted jointly.
   struct FrameInputs {
     std::vector<ViewFrame> frames;
     BlobAssociation association;
-    std::vector<Observation> observed;
-    std::vector<int> followed;  // per view, the blob that the track follows, or -1
+    std::vector<std::vector<Observation>> observed;         // [fish][view]: the union of its blobs
+    std::vector<std::vector<std::vector<int>>> followed;  // [fish][view]: the blobs the fish's track follows
     bool any_input = false;
   };
   Timer stage;
   ThreadCpuTimer fit_cpu;  // the fits run in this thread
-  auto next_frame = [&](const Tracker& tracker) {
+  auto next_frame = [&](const std::vector<FishTrack>& tracks) {
     FrameInputs inputs;
     std::vector<BlobView> blob_views;
     for (View& view : views) inputs.frames.push_back(view.input->Next());
-    for (size_t v = 0; v < views.size(); ++v) {
+    std::vector<std::vector<bool>> taken(num_views);
+    for (int v = 0; v < num_views; ++v) {
       const ViewFrame& frame = inputs.frames[v];
       summary.read_seconds += frame.read_seconds;
       summary.segment_seconds += frame.segment_seconds;
       inputs.any_input = inputs.any_input || frame.input == FrameInput::kOk;
       blob_views.push_back({&views[v].camera, &frame.blobs, frame.input == FrameInput::kOk && frame.whole_image});
+      taken[v].assign(frame.blobs.size(), false);
     }
     stage.Restart();
     association_options.fish_length = model_size.length * summary.scale.maxCoeff();
     inputs.association = AssociateBlobs(blob_views, scene.tank, association_options);
-    std::optional<Eigen::Vector3d> predicted;
-    if (tracker.filter().initialized()) {
-      const std::vector<double> next = tracker.filter().PredictNext();
-      predicted = InsideWater(Eigen::Vector3d(next[0], next[1], next[2]), scene.tank);
+    const size_t num_fish = tracks.size();
+    inputs.followed.assign(num_fish, std::vector<std::vector<int>>(num_views));
+    auto take = [&](size_t f, const std::vector<int>& blobs) {
+      for (int v = 0; v < num_views; ++v) {
+        inputs.followed[f][v].clear();
+        if (blobs[v] < 0) continue;
+        inputs.followed[f][v].push_back(blobs[v]);
+        taken[v][blobs[v]] = true;
+      }
+    };
+    auto follows_any = [&](size_t f) {
+      bool any = false;
+      for (const std::vector<int>& blobs : inputs.followed[f]) any = any || !blobs.empty();
+      return any;
+    };
+    std::vector<std::vector<double>> predicted(num_fish);
+    for (size_t f = 0; f < num_fish; ++f) {
+      const ConstantVelocityFilter& filter = tracks[f].tracker->filter();
+      if (!filter.initialized()) continue;
+      predicted[f] = filter.PredictNext();
+      const Eigen::Vector3d root = InsideWater(Eigen::Vector3d(predicted[f].data()), scene.tank);
+      take(f, FollowedBlobs(inputs.association, blob_views, association_options.fish_length, root));
     }
-    inputs.followed = FollowedBlobs(inputs.association, blob_views, association_options.fish_length, predicted);
-    inputs.observed.resize(views.size());
-    for (size_t v = 0; v < views.size(); ++v) {
+    for (size_t f = 0; f < num_fish; ++f) {
+      if (follows_any(f)) continue;
+      for (const AssociatedFish& fish : inputs.association.fish) {
+        bool free = true;
+        for (int v = 0; v < num_views; ++v) free = free && (fish.blob_of_view[v] < 0 || !taken[v][fish.blob_of_view[v]]);
+        if (!free) continue;
+        take(f, fish.blob_of_view);
+        // With several fish, a view without a blob of this one may show it
+        // merged into another fish's blob (HiddenBlobs).
+        const std::vector<int> hidden =
+            num_fish > 1 ? HiddenBlobs(inputs.association, blob_views, fish.blob_of_view, scene.tank, association_options)
+                         : std::vector<int>(num_views, -1);
+        for (int v = 0; v < num_views; ++v) {
+          if (hidden[v] >= 0) inputs.followed[f][v].push_back(hidden[v]);
+        }
+        break;
+      }
+    }
+    for (size_t f = 0; f < num_fish && num_fish > 1; ++f) {
+      if (predicted[f].empty()) continue;
+      const std::vector<Eigen::Vector3d> joints = rig.JointPositions(rig.layout().Unpack(predicted[f]));
+      for (int v = 0; v < num_views; ++v) {
+        Eigen::AlignedBox2d box;
+        for (const Eigen::Vector3d& joint : joints) {
+          Eigen::Vector2d pixel;
+          if (views[v].camera.Project(joint, RefractionMethod::kExact, &pixel) == Visibility::kOk) box.extend(pixel);
+        }
+        if (box.isEmpty()) continue;
+        const double margin = 0.25 * box.sizes().maxCoeff();
+        box.min() -= Eigen::Vector2d::Constant(margin);
+        box.max() += Eigen::Vector2d::Constant(margin);
+        std::vector<int>& mine = inputs.followed[f][v];
+        for (size_t g = 0; g < num_fish; ++g) {
+          if (g == f || predicted[g].empty()) continue;
+          for (int blob : std::vector<int>(inputs.followed[g][v])) {
+            const ObservedBlob& b = inputs.frames[v].blobs[blob];
+            const Eigen::AlignedBox2d blob_box(Eigen::Vector2d(b.min_u, b.min_v), Eigen::Vector2d(b.max_u, b.max_v));
+            if (box.intersects(blob_box) && std::find(mine.begin(), mine.end(), blob) == mine.end()) mine.push_back(blob);
+          }
+        }
+      }
+    }
+    inputs.observed.assign(num_fish, std::vector<Observation>(num_views));
+    for (int v = 0; v < num_views; ++v) {
       std::vector<Segmenter::PixelBox> focus;
       for (const AssociatedFish& fish : inputs.association.fish) {
         if (fish.blob_of_view[v] < 0) continue;
         const ObservedBlob& blob = inputs.frames[v].blobs[fish.blob_of_view[v]];
         focus.push_back({blob.min_u, blob.min_v, blob.max_u, blob.max_v});
       }
-      if (inputs.followed[v] >= 0) inputs.observed[v] = ObservationOf(inputs.frames[v].blobs[inputs.followed[v]]);
+      std::vector<int> followers(inputs.frames[v].blobs.size(), 0);
+      for (size_t f = 0; f < num_fish; ++f) {
+        for (int blob : inputs.followed[f][v]) ++followers[blob];
+      }
+      for (size_t f = 0; f < num_fish; ++f) {
+        Observation& observation = inputs.observed[f][v];
+        for (int blob : inputs.followed[f][v]) {
+          const std::vector<Eigen::Vector2d>& points = inputs.frames[v].blobs[blob].points;
+          observation.points.insert(observation.points.end(), points.begin(), points.end());
+          observation.shared = observation.shared || followers[blob] > 1;
+        }
+        for (const Eigen::Vector2d& p : observation.points) observation.centroid += p;
+        if (!observation.points.empty()) observation.centroid /= double(observation.points.size());
+      }
       views[v].input->Focus(focus);
     }
     summary.associate_seconds += stage.ElapsedSeconds();
     return inputs;
+  };
+  // Fish whose tracks follow one blob in some view (an occlusion: fish merged
+  // into one silhouette) are fitted together from their predictions
+  // (FrameFitter::FitJointly): in each view, every point of the union of
+  // their blobs is compared with the nearest of their contours, so each
+  // fish explains its own part of a merged silhouette. A trusted joint fit
+  // steps each of their filters; otherwise their results stay empty, for
+  // step_tracks to fit each fish on its own. `joint_fitters`: by number of
+  // fish, built when first needed.
+  auto fit_occlusions_jointly = [&](const FrameInputs& inputs, std::vector<FishTrack>* tracks,
+                                    std::map<size_t, std::unique_ptr<FrameFitter>>* joint_fitters,
+                                    std::vector<std::optional<Tracker::Frame>>* results) {
+    const size_t num_fish = tracks->size();
+    std::vector<size_t> group(num_fish);
+    for (size_t f = 0; f < num_fish; ++f) group[f] = f;
+    auto root = [&](size_t f) {
+      while (group[f] != f) f = group[f];
+      return f;
+    };
+    auto tracked = [&](size_t f) { return (*tracks)[f].tracker->filter().initialized(); };
+    for (int v = 0; v < num_views; ++v) {
+      for (size_t f = 0; f < num_fish; ++f) {
+        for (size_t g = f + 1; g < num_fish; ++g) {
+          const std::vector<int>& mine = inputs.followed[f][v];
+          bool share = false;
+          for (int blob : inputs.followed[g][v]) share = share || std::find(mine.begin(), mine.end(), blob) != mine.end();
+          if (share && tracked(f) && tracked(g)) group[root(g)] = root(f);
+        }
+      }
+    }
+    for (size_t first = 0; first < num_fish; ++first) {
+      std::vector<size_t> members;
+      for (size_t f = first; f < num_fish; ++f) {
+        if (root(f) == first && tracked(f)) members.push_back(f);
+      }
+      if (members.size() < 2) continue;
+      std::vector<ViewObservation> fit_views;
+      for (int v = 0; v < num_views; ++v) {
+        std::vector<int> blobs;
+        for (size_t f : members) {
+          for (int blob : inputs.followed[f][v]) {
+            if (std::find(blobs.begin(), blobs.end(), blob) == blobs.end()) blobs.push_back(blob);
+          }
+        }
+        if (blobs.empty()) continue;
+        ViewObservation view{&views[v].camera, {}};
+        for (int blob : blobs) {
+          const std::vector<Eigen::Vector2d>& points = inputs.frames[v].blobs[blob].points;
+          view.points.insert(view.points.end(), points.begin(), points.end());
+        }
+        fit_views.push_back(std::move(view));
+      }
+      std::vector<std::vector<double>> starts, sigmas;
+      for (size_t f : members) {
+        starts.push_back((*tracks)[f].tracker->filter().PredictNext());
+        sigmas.push_back((*tracks)[f].tracker->filter().PredictNextSigma());
+      }
+      const Tracker& lead = *(*tracks)[members.front()].tracker;
+      std::unique_ptr<FrameFitter>& fitter = (*joint_fitters)[members.size()];
+      if (!fitter) fitter = std::make_unique<FrameFitter>(rig, extractor, lead.fit_options(), int(members.size()));
+      const std::vector<FitResult> fits = fitter->FitJointly(fit_views, starts, sigmas);
+      LogDebug("joint fit of {} fish (first {}): {}", members.size(), members.front(), fits.front().BriefReport());
+      if (!lead.Trusted(fits.front())) continue;
+      for (size_t i = 0; i < members.size(); ++i) (*results)[members[i]] = (*tracks)[members[i]].tracker->Accept(fits[i]);
+    }
+  };
+  // Steps every fish's track with the frame (joint fits of occlusions first,
+  // then each other fish on its own; without any input, coasts them), then
+  // drops duplicates (TrackOptions::duplicate_distance_lengths); calls
+  // `dropped(f)` before replacing fish f's tracker. Per fish: nullopt when it
+  // has no track yet and no view shows it.
+  auto step_tracks = [&](const FrameInputs& inputs, const std::vector<double>& defaults, std::vector<FishTrack>* tracks,
+                         std::map<size_t, std::unique_ptr<FrameFitter>>* joint_fitters,
+                         const std::function<void(size_t)>& dropped) {
+    stage.Restart();
+    fit_cpu.Restart();
+    std::vector<std::optional<Tracker::Frame>> results(tracks->size());
+    if (inputs.any_input) fit_occlusions_jointly(inputs, tracks, joint_fitters, &results);
+    for (size_t f = 0; f < tracks->size(); ++f) {
+      Tracker& tracker = *(*tracks)[f].tracker;
+      if (results[f]) continue;
+      if (inputs.any_input) {
+        results[f] = tracker.Step(views, inputs.observed[f], defaults);
+      } else if (tracker.filter().initialized()) {
+        results[f] = tracker.Coast("no_input");
+      }
+    }
+    const double duplicate_distance = options.duplicate_distance_lengths * association_options.fish_length;
+    auto fitted = [&](size_t f) { return results[f] && (results[f]->status == "ok" || results[f]->status == "reinitialised"); };
+    for (size_t f = 0; f < tracks->size(); ++f) {
+      for (size_t g = f + 1; g < tracks->size() && fitted(f); ++g) {
+        if (!fitted(g) || (Eigen::Vector3d(results[f]->params.data()) - Eigen::Vector3d(results[g]->params.data())).norm() >
+                              duplicate_distance) {
+          continue;
+        }
+        const size_t worse = results[g]->fit.model_median_px >= results[f]->fit.model_median_px ? g : f;
+        LogInfo("fish {} and fish {} were fitted to one fish ({:.1f} mm apart): fish {} is dropped and starts again",
+                f, g, 1e3 * (Eigen::Vector3d(results[f]->params.data()) - Eigen::Vector3d(results[g]->params.data())).norm(),
+                worse);
+        dropped(worse);
+        (*tracks)[worse].tracker = std::make_unique<Tracker>(options, rig, extractor, (*tracks)[worse].tracker->fit_options(),
+                                                             scene.tank, &init_database);
+        (*tracks)[worse].filtered_frames.clear();
+        results[worse] = Tracker::Frame{{}, results[worse]->fit, "lost"};
+        ++summary.num_duplicates_dropped;
+      }
+    }
+    summary.fit_seconds += stage.ElapsedSeconds();
+    summary.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
+    return results;
   };
   auto start_views = [&](int end, bool keep_frames, bool write_masks) {
     for (View& view : views) {
@@ -439,32 +659,30 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   };
 
   // Size pre-pass (reference 4.6): fit the scale with the pose over the first
-  // frames and average it.
+  // frames and average it, over all fish.
   if (options.estimate_size > 0) {
     FitOptions fit = fit_options;
     fit.fit_scale = true;
-    Tracker tracker(options, rig, extractor, fit, scene.tank, &init_database);
+    std::vector<FishTrack> tracks = make_tracks(fit);
+    std::map<size_t, std::unique_ptr<FrameFitter>> joint_fitters;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     int used = 0;
     const int end = std::min(last, options.first_frame + options.estimate_size);
     start_views(end, false, false);
     Progress progress("size frames", end - options.first_frame, options.quiet);
     for (int frame = options.first_frame; frame < end; ++frame) {
-      const FrameInputs inputs = next_frame(tracker);
-      stage.Restart();
-      fit_cpu.Restart();
-      const auto result = tracker.Step(views, inputs.observed, defaults);
-      summary.fit_seconds += stage.ElapsedSeconds();
-      summary.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
-      if (result && (result->status == "ok" || result->status == "reinitialised")) {
-        sum += Eigen::Map<const Eigen::Vector3d>(result->params.data() + rig.layout().ScaleIndex());
-        ++used;
+      const FrameInputs inputs = next_frame(tracks);
+      for (const auto& result : step_tracks(inputs, defaults, &tracks, &joint_fitters, [](size_t) {})) {
+        if (result && (result->status == "ok" || result->status == "reinitialised")) {
+          sum += Eigen::Map<const Eigen::Vector3d>(result->params.data() + rig.layout().ScaleIndex());
+          ++used;
+        }
       }
       progress.Advance();
     }
     progress.Finish();
     if (used > 0) summary.scale = sum / used;
-    LogInfo("estimated scale {:.4f} {:.4f} {:.4f} from {} frames", summary.scale.x(), summary.scale.y(),
+    LogInfo("estimated scale {:.4f} {:.4f} {:.4f} from {} fits", summary.scale.x(), summary.scale.y(),
             summary.scale.z(), used);
     for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = summary.scale(k);
   }
@@ -482,60 +700,65 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
   }
   std::ofstream views_csv(out_dir / "views.csv");
-  views_csv << "frame,camera,input,blobs,mirror_images,fish_blob_area\n";
+  views_csv << "frame,camera,input,blobs,mirror_images,fish_blob_area";
+  for (int f = 1; f < options.num_fish; ++f) views_csv << ",fish_blob_area_" << f;
+  views_csv << '\n';
 
-  Tracker tracker(options, rig, extractor, fit_options, scene.tank, &init_database);
+  std::vector<FishTrack> tracks = make_tracks(fit_options);
+  std::map<size_t, std::unique_ptr<FrameFitter>> joint_fitters;
   std::vector<FishFrameParams> rows;
-  std::vector<int> filtered_frames;  // frames that stepped the filter, in order
+  std::map<std::pair<int, int>, size_t> row_of;  // (fish, frame) → index into rows
+  // Replaces the rows of fish f's current tracker by its smoothed estimates.
+  auto smooth = [&](size_t f) {
+    const FishTrack& track = tracks[f];
+    if (!options.smooth || !track.tracker->filter().initialized()) return;
+    const std::vector<std::vector<double>> smoothed = track.tracker->filter().Smooth();
+    for (size_t i = 0; i < track.filtered_frames.size() && i < smoothed.size(); ++i) {
+      const auto found = row_of.find({static_cast<int>(f), track.filtered_frames[i]});
+      if (found != row_of.end()) rows[found->second].pose = rig.layout().Unpack(smoothed[i]);
+    }
+  };
   ContourWorkspace workspace;
   ModelContour contour;
   std::vector<Eigen::Vector3d> vertices;
   start_views(last, overlay, true);
   Progress progress("frames", last - options.first_frame, options.quiet);
   for (int frame = options.first_frame; frame < last; ++frame) {
-    const FrameInputs inputs = next_frame(tracker);
-    stage.Restart();
-    fit_cpu.Restart();
-    std::optional<Tracker::Frame> result;
-    if (inputs.any_input) {
-      result = tracker.Step(views, inputs.observed, defaults);
-    } else if (tracker.filter().initialized()) {
-      result = tracker.Coast("no_input");
-    }
-    summary.fit_seconds += stage.ElapsedSeconds();
-    summary.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
+    const FrameInputs inputs = next_frame(tracks);
+    const std::vector<std::optional<Tracker::Frame>> results = step_tracks(inputs, defaults, &tracks, &joint_fitters, smooth);
     ++summary.num_frames;
     progress.Advance();
 
     stage.Restart();
-    for (size_t v = 0; v < views.size(); ++v) {
+    for (int v = 0; v < num_views; ++v) {
       const ViewFrame& view_frame = inputs.frames[v];
       int mirrors = 0;
       for (BlobRole role : inputs.association.role[v]) mirrors += role == BlobRole::kMirrorImage;
       summary.num_mirror_images += mirrors;
       summary.num_missing_inputs += view_frame.input != FrameInput::kOk;
-      const int fish_blob = inputs.followed[v];
       views_csv << frame << ',' << views[v].name << ',' << FrameInputName(view_frame.input) << ','
-                << view_frame.blobs.size() << ',' << mirrors << ',';
-      if (fish_blob >= 0) views_csv << view_frame.blobs[fish_blob].area;
+                << view_frame.blobs.size() << ',' << mirrors;
+      for (size_t f = 0; f < tracks.size(); ++f) {
+        views_csv << ',';
+        int area = 0;
+        for (int blob : inputs.followed[f][v]) area += view_frame.blobs[blob].area;
+        if (!inputs.followed[f][v].empty()) views_csv << area;
+      }
       views_csv << '\n';
     }
     if (overlay) {
-      bool posed = result && !result->params.empty() && result->status != "lost";
-      if (posed) rig.PoseVertices(rig.layout().Unpack(result->params), &vertices);
-      for (size_t v = 0; v < views.size(); ++v) {
-        std::vector<OverlayFish> fish;
-        std::vector<Eigen::Vector2d> other;
-        const ViewFrame& view_frame = inputs.frames[v];
-        const int fish_blob = inputs.followed[v];
-        for (int b = 0; b < static_cast<int>(view_frame.blobs.size()); ++b) {
-          if (b != fish_blob) other.insert(other.end(), view_frame.blobs[b].points.begin(), view_frame.blobs[b].points.end());
-        }
-        if (result) {
+      std::vector<std::vector<OverlayFish>> fish_of_view(num_views);
+      for (size_t f = 0; f < tracks.size(); ++f) {
+        const std::optional<Tracker::Frame>& result = results[f];
+        if (!result) continue;
+        const bool posed = !result->params.empty() && result->status != "lost";
+        if (posed) rig.PoseVertices(rig.layout().Unpack(result->params), &vertices);
+        for (int v = 0; v < num_views; ++v) {
           OverlayFish one;
+          one.id = static_cast<int>(f);
           one.status = result->status;
           one.rms_px = result->fit.rms_px;
-          one.observed = inputs.observed[v].points;
+          one.observed = inputs.observed[f][v].points;
           if (posed) {
             ContourOptions contour_options;
             contour_options.refraction = options.fit.refraction;
@@ -548,39 +771,46 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
               one.fitted.push_back(std::move(points));
             }
           }
-          fish.push_back(std::move(one));
+          fish_of_view[v].push_back(std::move(one));
         }
-        overlays[v]->Write(view_frame.image, frame, FrameInputName(view_frame.input), fish, other);
+      }
+      for (int v = 0; v < num_views; ++v) {
+        const ViewFrame& view_frame = inputs.frames[v];
+        std::vector<Eigen::Vector2d> other;
+        for (int b = 0; b < static_cast<int>(view_frame.blobs.size()); ++b) {
+          bool followed = false;
+          for (const std::vector<std::vector<int>>& blobs : inputs.followed) {
+            followed = followed || std::find(blobs[v].begin(), blobs[v].end(), b) != blobs[v].end();
+          }
+          if (!followed) other.insert(other.end(), view_frame.blobs[b].points.begin(), view_frame.blobs[b].points.end());
+        }
+        overlays[v]->Write(view_frame.image, frame, FrameInputName(view_frame.input), fish_of_view[v], other);
       }
     }
     summary.write_seconds += stage.ElapsedSeconds();
-    if (!result) {
-      ++summary.num_no_silhouette;
-      continue;
+    for (size_t f = 0; f < tracks.size(); ++f) {
+      const std::optional<Tracker::Frame>& result = results[f];
+      if (!result) {
+        ++summary.num_no_silhouette;
+        continue;
+      }
+      summary.num_ok += result->status == "ok";
+      summary.num_reinitialised += result->status == "reinitialised";
+      summary.num_lost += result->status == "lost";
+      summary.num_no_silhouette += result->status == "no_silhouette";
+      summary.num_no_input += result->status == "no_input";
+      if (tracks[f].tracker->filter().initialized()) tracks[f].filtered_frames.push_back(frame);
+      if (result->params.empty()) continue;
+      row_of[{static_cast<int>(f), frame}] = rows.size();
+      rows.push_back({frame, static_cast<int>(f), rig.layout().Unpack(result->params), result->fit.rms_px,
+                      result->fit.iterations, result->status});
     }
-    summary.num_ok += result->status == "ok";
-    summary.num_reinitialised += result->status == "reinitialised";
-    summary.num_lost += result->status == "lost";
-    summary.num_no_silhouette += result->status == "no_silhouette";
-    summary.num_no_input += result->status == "no_input";
-    if (tracker.filter().initialized()) filtered_frames.push_back(frame);
-    if (result->params.empty()) continue;
-    rows.push_back({frame, 0, rig.layout().Unpack(result->params), result->fit.rms_px, result->fit.iterations,
-                    result->status});
   }
   progress.Finish();
   for (View& view : views) view.input->Stop();
   overlays.clear();
   if (!views_csv) FISHMOCAP_THROW((out_dir / "views.csv").string() << ": cannot write");
-  if (options.smooth && tracker.filter().initialized()) {
-    const std::vector<std::vector<double>> smoothed = tracker.filter().Smooth();
-    std::map<int, size_t> index_of;
-    for (size_t i = 0; i < filtered_frames.size() && i < smoothed.size(); ++i) index_of[filtered_frames[i]] = i;
-    for (FishFrameParams& row : rows) {
-      const auto found = index_of.find(row.frame);
-      if (found != index_of.end()) row.pose = rig.layout().Unpack(smoothed[found->second]);
-    }
-  }
+  for (size_t f = 0; f < tracks.size(); ++f) smooth(f);
   stage.Restart();
   WriteParamsCsv(out_dir / "params.csv", rows);
   std::vector<JointPosition> joints;
@@ -591,7 +821,6 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   WriteJointsCsv(out_dir / "joints.csv", joints);
   summary.write_seconds += stage.ElapsedSeconds();
   summary.total_seconds = total.ElapsedSeconds();
-
   nlohmann::json json;
   json["format"] = "fishmocap-summary/1";
   json["settings"] = {{"scene", options.scene.string()},
@@ -607,6 +836,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                       {"optional_groups", fit_options.optional_groups},
                       {"estimate_size", options.estimate_size},
                       {"smooth", options.smooth},
+                      {"fish", options.num_fish},
                       {"frames", {options.first_frame, last}},
                       {"cameras", nlohmann::json::array()}};
   for (const View& view : views) json["settings"]["cameras"].push_back(view.name);
@@ -623,6 +853,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                                {"no_silhouette", summary.num_no_silhouette},
                                {"no_input", summary.num_no_input}};
   json["frames"] = summary.num_frames;
+  json["duplicate_fits_dropped"] = summary.num_duplicates_dropped;
   json["mirror_images_rejected"] = summary.num_mirror_images;
   json["missing_view_frames"] = summary.num_missing_inputs;
   std::ofstream stream(out_dir / "summary.json");

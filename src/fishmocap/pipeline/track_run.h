@@ -1,6 +1,6 @@
-// `fishmocap track`: per-frame fits of one fish from masks, videos or images, with
-// initialisation, constant-velocity prediction, size estimation and optional
-// smoothing (DESIGN.md pipeline steps 5-10).
+// `fishmocap track`: per-frame fits of one or several fish from masks, videos
+// or images, with initialisation, constant-velocity prediction, size
+// estimation and optional smoothing (DESIGN.md pipeline steps 5-10).
 #pragma once
 
 #include <filesystem>
@@ -42,6 +42,19 @@ struct TrackOptions {
   // reference 4.8).
   bool fins_optional = false;
   int bend_params = 1;          // K lateral bend values (1 … chain joints − 1)
+  // Fish to track, ids 0 … num_fish − 1 (--fish N), each with its own filter.
+  // A fish without a track takes the first associated fish (blob_association.h)
+  // none of whose blobs another track follows; each track then follows the
+  // blobs nearest its prediction (FollowedBlobs), so fish merged into one blob
+  // in a view are each fitted to that blob (their robust losses leave the
+  // other fish's contour out). When the roots of two tracks' fits come within
+  // duplicate_distance_lengths fish lengths (at the run's scale) of each
+  // other, both follow one fish: the fit farther from its observed contour
+  // (FitResult::model_median_px) is dropped (status lost) and that id starts
+  // again on a free fish. Two real fish side by side are at least a body
+  // width apart, about a sixth of a length.
+  int num_fish = 1;
+  double duplicate_distance_lengths = 0.1;
   int estimate_size = 0;        // frames of the size pre-pass; 0 = the model's size
   bool smooth = false;          // Rauch–Tung–Striebel pass over the sequence
   int first_frame = 0;          // frames [first_frame, last_frame) …
@@ -78,7 +91,9 @@ struct TrackOptions {
 
 struct TrackSummary {
   int num_frames = 0;
+  // Per fish and frame of the main pass, summed over the fish.
   int num_ok = 0, num_reinitialised = 0, num_lost = 0, num_no_silhouette = 0, num_no_input = 0;
+  int num_duplicates_dropped = 0;  // fits dropped for following another track's fish
   double fit_seconds = 0.0;     // in fits, initialisation included
   double fit_cpu_seconds = 0.0; // the same, CPU time of the fitting thread
   // Per stage, summed over the views' reader threads (which run beside the
@@ -95,8 +110,9 @@ struct TrackSummary {
 
 // The robust loss `track --loss auto` stands for: Cauchy when fishmocap
 // segments views itself (videos or images hold fish merged with their mirror
-// images, translucent fins, and parts as dark as the floor behind them), none
-// when all views are masks.
+// images, translucent fins, and parts as dark as the floor behind them) or
+// tracks several fish (merged silhouettes), none when one fish is fitted to
+// masks.
 RobustLoss AutomaticLoss(const TrackOptions& options);
 
 // The groups of `groups` (names; empty = the model's enabled groups) but the

@@ -1,5 +1,7 @@
 #include "fishmocap/track/kalman.h"
 
+#include <cmath>
+
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -45,6 +47,13 @@ std::vector<double> ConstantVelocityFilter::PredictNext() const {
   std::vector<double> values;
   for (int i = 0; i < num_params(); ++i) values.push_back(PredictOne(history_.back().filtered[i], i).value);
   return values;
+}
+
+std::vector<double> ConstantVelocityFilter::PredictNextSigma() const {
+  FISHMOCAP_CHECK(initialized()) << "the filter has no track";
+  std::vector<double> sigmas;
+  for (int i = 0; i < num_params(); ++i) sigmas.push_back(std::sqrt(PredictOne(history_.back().filtered[i], i).p00));
+  return sigmas;
 }
 
 void ConstantVelocityFilter::Step(const std::vector<double>* measurement) {

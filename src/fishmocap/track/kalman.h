@@ -33,6 +33,9 @@ class ConstantVelocityFilter {
   void Initialize(const std::vector<double>& measurement);
   // The prediction for the next frame (does not change the filter).
   std::vector<double> PredictNext() const;
+  // Its standard deviations, per parameter (the square roots of the predicted
+  // value variances).
+  std::vector<double> PredictNextSigma() const;
   // Advances one frame and fuses a measurement; without one (lost frame, pass
   // nullptr) the prediction stands. Throws when not initialised.
   void Step(const std::vector<double>* measurement);

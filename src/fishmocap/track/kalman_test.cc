@@ -1,5 +1,7 @@
 #include "fishmocap/track/kalman.h"
 
+#include <cmath>
+
 #include <Eigen/Dense>
 #include <gtest/gtest.h>
 
@@ -8,6 +10,23 @@
 
 namespace fishmocap {
 namespace {
+
+// Options of a filter of one parameter.
+ConstantVelocityOptions OneParameter(double dt, double q, double r, double rate_variance) {
+  ConstantVelocityOptions options;
+  options.frame_interval = dt;
+  options.process_noise = {q};
+  options.measurement_noise = {r};
+  options.initial_rate_variance = rate_variance;
+  return options;
+}
+
+// The discrete process covariance of white acceleration noise q over dt.
+Eigen::Matrix2d ProcessCovariance(double q, double dt) {
+  Eigen::Matrix2d process;
+  process << q * dt * dt * dt / 3, q * dt * dt / 2, q * dt * dt / 2, q * dt;
+  return process;
+}
 
 // The batch maximum-a-posteriori estimate of the same linear-Gaussian model:
 // minimise over all states (value_k, rate_k) the prior at frame 0, the process
@@ -22,9 +41,7 @@ std::vector<double> BatchEstimate(const std::vector<double>& measurements, const
   h(0, 0) += 1 / r;
   g(0) += measurements[0] / r;
   h(1, 1) += 1 / rate_variance;
-  Eigen::Matrix2d process;
-  process << q * dt * dt * dt / 3, q * dt * dt / 2, q * dt * dt / 2, q * dt;
-  const Eigen::Matrix2d information = process.inverse();
+  const Eigen::Matrix2d information = ProcessCovariance(q, dt).inverse();
   Eigen::Matrix<double, 2, 4> difference;  // x_{k+1} − F x_k
   difference << -1, -dt, 1, 0, 0, -1, 0, 1;
   for (int k = 0; k + 1 < n; ++k) {
@@ -56,12 +73,7 @@ TEST(ConstantVelocityFilter, Nominal) {
 
 TEST(ConstantVelocityFilter, SmootherEqualsBatchEstimate) {
   const double dt = 1.0 / 57, q = 2e-3, r = 4e-6, rate_variance = 1.0;
-  ConstantVelocityOptions options;
-  options.frame_interval = dt;
-  options.process_noise = {q};
-  options.measurement_noise = {r};
-  options.initial_rate_variance = rate_variance;
-  ConstantVelocityFilter filter(options);
+  ConstantVelocityFilter filter(OneParameter(dt, q, r, rate_variance));
   std::vector<double> measurements;
   std::vector<bool> measured;
   for (int k = 0; k < 80; ++k) {
@@ -78,6 +90,77 @@ TEST(ConstantVelocityFilter, SmootherEqualsBatchEstimate) {
   for (int k = 0; k < 80; ++k) EXPECT_NEAR(smoothed[k][0], batch[k], 1e-9) << "frame " << k;
   // The last smoothed value is the filtered one.
   EXPECT_NEAR(smoothed.back()[0], filter.Current()[0], 1e-15);
+}
+
+// PredictNextSigma against hand-computed propagations of the covariance,
+// with dt = 0.5, q = 2, r = 0.25 and a rate variance of 1 (exact in binary
+// up to the thirds): Initialize gives P = diag(r, 1) and the prediction
+// F P Fᵀ + Q has p00 = r + dt² + q dt³/3 = 0.25 + 0.25 + 1/12 = 7/12, p01 =
+// dt + q dt²/2 = 0.75, p11 = 1 + q dt = 2.
+//   - A measurement then has the gains k0 = (7/12) / (7/12 + 1/4) = 0.7 and
+//     k1 = 0.75 / (5/6) = 0.9, and leaves p00 = 0.3 · 7/12 = 0.175, p01 =
+//     0.3 · 0.75 = 0.225, p11 = 2 − 0.9 · 0.75 = 1.325; the next prediction
+//     has p00 = 0.175 + 2 · 0.5 · 0.225 + 0.25 · 1.325 + 1/12 = 0.8145833….
+//   - A lost frame keeps the predicted covariance; the next prediction has
+//     p00 = 7/12 + 2 · 0.5 · 0.75 + 0.25 · 2 + 1/12 = 23/12.
+// A second parameter with other noises is filtered independently.
+TEST(ConstantVelocityFilter, PredictNextSigmaByHand) {
+  ConstantVelocityOptions options;
+  options.frame_interval = 0.5;
+  options.process_noise = {2.0, 0.5};
+  options.measurement_noise = {0.25, 4.0};
+  options.initial_rate_variance = 1.0;
+  ConstantVelocityFilter filter(options);
+  EXPECT_THROW(filter.PredictNextSigma(), Error);
+  filter.Initialize({3.0, -1.0});
+  const std::vector<double> sigma = filter.PredictNextSigma();
+  ASSERT_EQ(sigma.size(), 2u);
+  EXPECT_NEAR(sigma[0], std::sqrt(7.0 / 12.0), 1e-14);
+  EXPECT_NEAR(sigma[1], std::sqrt(4.0 + 0.25 + 0.5 * 0.125 / 3.0), 1e-14);  // r = 4, q = 0.5
+  // The values measured do not enter the covariance.
+  const std::vector<double> z = {3.7, 12.0};
+  filter.Step(&z);
+  EXPECT_NEAR(filter.PredictNextSigma()[0], std::sqrt(0.175 + 0.225 + 0.33125 + 1.0 / 12.0), 1e-14);
+  filter.Initialize({3.0, -1.0});
+  filter.Step(nullptr);
+  EXPECT_NEAR(filter.PredictNextSigma()[0], std::sqrt(23.0 / 12.0), 1e-14);
+  // Without measurements the spread grows frame after frame.
+  double previous = filter.PredictNextSigma()[0];
+  for (int k = 0; k < 5; ++k) {
+    filter.Step(nullptr);
+    EXPECT_GT(filter.PredictNextSigma()[0], previous);
+    previous = filter.PredictNextSigma()[0];
+  }
+}
+
+// The same over a longer track with lost frames, against the textbook
+// Kalman filter in matrix form (predict F P Fᵀ + Q; update K = P Hᵀ S⁻¹,
+// P = (I − K H) P (I − K H)ᵀ + K r Kᵀ, Joseph's form).
+TEST(ConstantVelocityFilter, PredictNextSigmaMatchesMatrixKalmanFilter) {
+  const double dt = 1.0 / 57, q = 3e-3, r = 2e-6, rate_variance = 0.04;
+  ConstantVelocityFilter filter(OneParameter(dt, q, r, rate_variance));
+  filter.Initialize({0.1});
+  Eigen::Matrix2d f, p;
+  f << 1, dt, 0, 1;
+  p << r, 0, 0, rate_variance;
+  const Eigen::Matrix2d process = ProcessCovariance(q, dt);
+  const Eigen::RowVector2d h(1, 0);
+  for (int k = 1; k <= 40; ++k) {
+    const Eigen::Matrix2d predicted = f * p * f.transpose() + process;
+    ASSERT_NEAR(filter.PredictNextSigma()[0], std::sqrt(predicted(0, 0)), 1e-12 * std::sqrt(predicted(0, 0)))
+        << "frame " << k;
+    const bool measured = k % 5 != 2;
+    if (measured) {
+      const double innovation_variance = (h * predicted * h.transpose()).value() + r;
+      const Eigen::Vector2d gain = predicted * h.transpose() / innovation_variance;
+      const Eigen::Matrix2d a = Eigen::Matrix2d::Identity() - gain * h;
+      p = a * predicted * a.transpose() + gain * r * gain.transpose();
+    } else {
+      p = predicted;
+    }
+    const std::vector<double> z = {0.1 + 0.02 * k * dt};
+    filter.Step(measured ? &z : nullptr);
+  }
 }
 
 TEST(ConstantVelocityFilter, RejectsBadUse) {
