@@ -339,6 +339,18 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
       if (fish.blob_of_view[v] >= 0) result.role[v][fish.blob_of_view[v]] = BlobRole::kFish;
     }
   }
+  for (const Group& group : groups) {
+    bool of_fish = group.in_water;
+    for (int v = 0; v < num_views; ++v) {
+      const int b = group.blob_of_view[v];
+      of_fish = of_fish && (b < 0 || result.role[v][b] == BlobRole::kFish);
+    }
+    const auto taken = std::find_if(result.fish.begin(), result.fish.end(),
+                                    [&](const AssociatedFish& fish) { return fish.blob_of_view == group.blob_of_view; });
+    if (of_fish && taken == result.fish.end()) {
+      result.alternatives.push_back({group.blob_of_view, group.point, group.num_views});
+    }
+  }
   return result;
 }
 

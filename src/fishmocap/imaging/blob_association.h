@@ -80,6 +80,11 @@ struct AssociatedFish {
 struct BlobAssociation {
   std::vector<AssociatedFish> fish;        // at most max_fish, most views first
   std::vector<std::vector<BlobRole>> role;  // [view][blob]
+  // Other pairings of the fish's blobs: groups of several views, not taken,
+  // whose blobs are all fish blobs and whose rays meet inside the water, in
+  // the order of the ranking. Fish that the views see in line (one behind
+  // the other in one view, side by side in another) pair up either way.
+  std::vector<AssociatedFish> alternatives;
 };
 
 // Associates one frame's blobs. Views with a null camera or no blobs take

@@ -4,6 +4,7 @@
 // must keep the first and reject the second, with two views and with one.
 #include "fishmocap/imaging/blob_association.h"
 
+#include <algorithm>
 #include <cstdio>
 
 #include <gtest/gtest.h>
@@ -333,6 +334,254 @@ TEST(FollowedBlobs, AViewThatShowsTwoFishMergedLendsTheirBlobButNoMirrorImage) {
   // Nor is a mirror image, even where it holds the predicted position.
   association.role[0][0] = BlobRole::kMirrorImage;
   EXPECT_EQ(FollowedBlobs(association, views, length, second), std::vector<int>({-1, 1}));
+}
+
+// The ray of a blob's contour centroid (BackProject).
+Ray3d CentroidRay(const RefractiveCamera& camera, const ObservedBlob& blob) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& point : blob.points) sum += point;
+  Ray3d ray;
+  EXPECT_EQ(camera.BackProject(sum / static_cast<double>(blob.points.size()), RefractionMethod::kExact, &ray),
+            Visibility::kOk);
+  return ray;
+}
+
+// Where the lines of two rays pass closest: the middle of their common
+// perpendicular (the least-squares point of two lines) and its length, twice
+// the rays' distance from that point.
+struct Approach {
+  Eigen::Vector3d middle;
+  double gap = 0.0;
+};
+
+Approach ClosestApproach(const Ray3d& a, const Ray3d& b) {
+  const Eigen::Vector3d w = a.origin - b.origin;
+  const double ab = a.direction.dot(b.direction), aw = a.direction.dot(w), bw = b.direction.dot(w);
+  const double s = (ab * bw - aw) / (1.0 - ab * ab), t = (bw - ab * aw) / (1.0 - ab * ab);
+  return {0.5 * (a.At(s) + b.At(t)), (a.At(s) - b.At(t)).norm()};
+}
+
+// Where the front ray of blob `front` and the top ray of blob `top` pass closest.
+Approach FrontTopApproach(const TwoPoints& set_up, const ObservedBlob& front, const ObservedBlob& top) {
+  return ClosestApproach(CentroidRay(set_up.front, front), CentroidRay(set_up.top, top));
+}
+
+// Round blobs of `radius[i]` pixels at the projections of `points[i]`, in that order.
+std::vector<ObservedBlob> RoundBlobsAt(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& points,
+                                       const std::vector<int>& radius) {
+  std::vector<ObservedBlob> blobs;
+  for (size_t i = 0; i < points.size(); ++i) blobs.push_back(RoundBlobAt(camera, points[i], radius[i]));
+  return blobs;
+}
+
+bool AllFishBlobs(const BlobAssociation& association) {
+  for (const std::vector<BlobRole>& roles : association.role) {
+    for (BlobRole role : roles) {
+      if (role != BlobRole::kFish) return false;
+    }
+  }
+  return true;
+}
+
+// Both cameras' centres lie in the plane x = 0.13, which holds their
+// interface normals, so their refracted rays through points of that plane
+// stay in it: fish there appear at the same u in both views, and every
+// front ray meets every top ray.
+TEST(AssociateBlobs, FishInLineForBothViewsPairUpEitherWayAsAlternatives) {
+  TwoPoints set_up;
+  const Eigen::Vector3d a(0.13, 0.05, 0.05), b(0.13, 0.13, 0.10);
+  // Fish a looks larger, so the association takes its true pairing first.
+  const std::vector<ObservedBlob> front_blobs = RoundBlobsAt(set_up.front, {b, a}, {5, 9});
+  const std::vector<ObservedBlob> top_blobs = RoundBlobsAt(set_up.top, {a, b}, {9, 5});
+  // The ghost pairings: front a with top b, front b with top a.
+  const Approach ghost_ab = FrontTopApproach(set_up, front_blobs[1], top_blobs[1]);
+  const Approach ghost_ba = FrontTopApproach(set_up, front_blobs[0], top_blobs[0]);
+  const Eigen::AlignedBox3d water = set_up.scene.tank.WaterVolume();
+  ASSERT_LT(ghost_ab.gap, 1e-4);
+  ASSERT_LT(ghost_ba.gap, 1e-4);
+  ASSERT_TRUE(water.contains(ghost_ab.middle) && water.contains(ghost_ba.middle))
+      << "the set-up must make the ghost pairings meet in the water";
+  AssociationOptions options;
+  options.fish_length = set_up.preset.fish_length;
+  options.max_fish = 2;
+  const std::vector<BlobView> views = {{&set_up.front, &front_blobs}, {&set_up.top, &top_blobs}};
+  const BlobAssociation result = AssociateBlobs(views, set_up.scene.tank, options);
+  ASSERT_EQ(result.fish.size(), 2u);
+  EXPECT_EQ(result.fish[0].blob_of_view, std::vector<int>({1, 0}));
+  EXPECT_EQ(result.fish[1].blob_of_view, std::vector<int>({0, 1}));
+  EXPECT_TRUE(AllFishBlobs(result));
+  ASSERT_EQ(result.alternatives.size(), 2u);
+  std::vector<std::vector<int>> pairings;
+  for (const AssociatedFish& alternative : result.alternatives) {
+    EXPECT_EQ(alternative.num_views, 2);
+    pairings.push_back(alternative.blob_of_view);
+    const Approach& ghost = alternative.blob_of_view[0] == 1 ? ghost_ab : ghost_ba;
+    EXPECT_LT((alternative.position - ghost.middle).norm(), 1e-3);
+  }
+  std::sort(pairings.begin(), pairings.end());
+  EXPECT_EQ(pairings, std::vector<std::vector<int>>({{0, 0}, {1, 1}}));
+
+  // Room for one fish: fish b's blobs are no fish blobs, so no pairing with them is an alternative.
+  options.max_fish = 1;
+  const BlobAssociation one = AssociateBlobs(views, set_up.scene.tank, options);
+  ASSERT_EQ(one.fish.size(), 1u);
+  EXPECT_NE(one.role[0][0], BlobRole::kFish);
+  EXPECT_NE(one.role[1][1], BlobRole::kFish);
+  EXPECT_TRUE(one.alternatives.empty());
+
+  // A scene with one fish has no alternatives.
+  options.max_fish = 2;
+  const std::vector<ObservedBlob> front_a = {front_blobs[1]}, top_a = {top_blobs[0]};
+  const BlobAssociation single =
+      AssociateBlobs({{&set_up.front, &front_a}, {&set_up.top, &top_a}}, set_up.scene.tank, options);
+  ASSERT_EQ(single.fish.size(), 1u);
+  EXPECT_EQ(single.fish[0].num_views, 2);
+  EXPECT_TRUE(single.alternatives.empty());
+}
+
+// Fish a just below the surface, near the front window, fish b deep at the
+// back, both in the cameras' plane x = 0.13: the front camera looks up at a,
+// so a's front ray, continued, leaves the water through the surface above b.
+struct GhostAboveTheSurface {
+  TwoPoints set_up;
+  Eigen::Vector3d a{0.13, 0.06, 0.14}, b{0.13, 0.16, 0.05};
+  std::vector<ObservedBlob> front_blobs = RoundBlobsAt(set_up.front, {b, a}, {5, 9});
+  std::vector<ObservedBlob> top_blobs = RoundBlobsAt(set_up.top, {a, b}, {9, 5});
+  AssociationOptions options;
+  GhostAboveTheSurface() {
+    options.fish_length = set_up.preset.fish_length;
+    options.max_fish = 2;
+  }
+  // The water grown by the association's margin.
+  Eigen::AlignedBox3d GrownWater() const {
+    const Eigen::AlignedBox3d water = set_up.scene.tank.WaterVolume();
+    const Eigen::Vector3d margin = Eigen::Vector3d::Constant(options.water_margin_lengths * options.fish_length);
+    return Eigen::AlignedBox3d(water.min() - margin, water.max() + margin);
+  }
+};
+
+TEST(AssociateBlobs, APairingWhoseRaysMeetOutsideTheWaterIsNoAlternative) {
+  const GhostAboveTheSurface scene;
+  // Front a with top b meet above the surface, within the margin (so they
+  // form a group); front b with top a meet in the water.
+  const Approach outside = FrontTopApproach(scene.set_up, scene.front_blobs[1], scene.top_blobs[1]);
+  const Approach inside = FrontTopApproach(scene.set_up, scene.front_blobs[0], scene.top_blobs[0]);
+  ASSERT_LT(outside.gap, 1e-4);
+  ASSERT_LT(inside.gap, 1e-4);
+  ASSERT_GT(outside.middle.z(), scene.set_up.scene.tank.water_level) << "the set-up must meet above the surface";
+  ASSERT_TRUE(scene.GrownWater().contains(outside.middle)) << "the set-up must meet within the margin";
+  ASSERT_TRUE(scene.set_up.scene.tank.WaterVolume().contains(inside.middle));
+  const BlobAssociation result =
+      AssociateBlobs({{&scene.set_up.front, &scene.front_blobs}, {&scene.set_up.top, &scene.top_blobs}},
+                     scene.set_up.scene.tank, scene.options);
+  ASSERT_EQ(result.fish.size(), 2u);
+  EXPECT_EQ(result.fish[0].blob_of_view, std::vector<int>({1, 0}));
+  EXPECT_EQ(result.fish[1].blob_of_view, std::vector<int>({0, 1}));
+  ASSERT_EQ(result.alternatives.size(), 1u);
+  EXPECT_EQ(result.alternatives[0].blob_of_view, std::vector<int>({0, 0}));
+}
+
+TEST(HiddenBlobs, OnlyWhereTheRaysMeetInTheGrownWater) {
+  // The front view shows fish a only; fish b, seen from above, may hide
+  // behind it only where a's front ray meets b's top ray: above the surface,
+  // within the margin.
+  GhostAboveTheSurface scene;
+  const std::vector<ObservedBlob> front_a = {scene.front_blobs[1]};
+  const std::vector<BlobView> views = {{&scene.set_up.front, &front_a}, {&scene.set_up.top, &scene.top_blobs}};
+  const Tank& tank = scene.set_up.scene.tank;
+  const BlobAssociation association = AssociateBlobs(views, tank, scene.options);
+  ASSERT_EQ(association.fish.size(), 2u);
+  ASSERT_EQ(association.fish[1].blob_of_view, std::vector<int>({-1, 1}));
+  ASSERT_TRUE(AllFishBlobs(association));
+  const Approach meeting = FrontTopApproach(scene.set_up, front_a[0], scene.top_blobs[1]);
+  ASSERT_GT(meeting.middle.z(), tank.water_level + 5e-4) << "the set-up must meet above the surface";
+  ASSERT_TRUE(scene.GrownWater().contains(meeting.middle));
+  EXPECT_EQ(HiddenBlobs(association, views, {-1, 1}, tank, scene.options), std::vector<int>({0, -1}));
+  scene.options.water_margin_lengths = 0.0;
+  EXPECT_EQ(HiddenBlobs(association, views, {-1, 1}, tank, scene.options), std::vector<int>({-1, -1}));
+}
+
+// Fish b 4 cm behind fish a on a's front centroid ray: the front view shows
+// them as one blob, the top view as two. Fish c is elsewhere, seen in both.
+struct FishBehindFish {
+  TwoPoints set_up;
+  Eigen::Vector3d a{0.13, 0.05, 0.06}, b, c{0.23, 0.11, 0.06};
+  ObservedBlob front_ab = RoundBlobAt(set_up.front, a, 9), front_c = RoundBlobAt(set_up.front, c, 7);
+  std::vector<ObservedBlob> top_blobs;
+  AssociationOptions options;
+  FishBehindFish() {
+    const Ray3d ray = CentroidRay(set_up.front, front_ab);
+    b = ray.At((a - ray.origin).dot(ray.direction) + 0.04);
+    top_blobs = RoundBlobsAt(set_up.top, {a, b, c}, {9, 5, 7});
+    options.fish_length = set_up.preset.fish_length;
+    options.max_fish = 3;
+  }
+  double Tolerance() const { return options.ray_tolerance_lengths * options.fish_length; }
+};
+
+TEST(HiddenBlobs, AFishBehindAnotherHidesInItsBlob) {
+  const FishBehindFish scene;
+  const Tank& tank = scene.set_up.scene.tank;
+  ASSERT_TRUE(tank.WaterVolume().contains(scene.b));
+  const std::vector<ObservedBlob> front_blobs = {scene.front_c, scene.front_ab};
+  const std::vector<BlobView> views = {{&scene.set_up.front, &front_blobs}, {&scene.set_up.top, &scene.top_blobs}};
+  const BlobAssociation association = AssociateBlobs(views, tank, scene.options);
+  ASSERT_EQ(association.fish.size(), 3u);
+  EXPECT_EQ(association.fish[0].blob_of_view, std::vector<int>({1, 0}));  // a
+  EXPECT_EQ(association.fish[1].blob_of_view, std::vector<int>({0, 2}));  // c
+  ASSERT_EQ(association.fish[2].blob_of_view, std::vector<int>({-1, 1}));  // b, from above only
+  ASSERT_TRUE(AllFishBlobs(association));
+  // c's front ray passes far from b's top ray: their least-squares point is
+  // more than the tolerance from each.
+  ASSERT_GT(FrontTopApproach(scene.set_up, scene.front_c, scene.top_blobs[1]).gap, 2 * scene.Tolerance());
+
+  EXPECT_EQ(HiddenBlobs(association, views, {-1, 1}, tank, scene.options), std::vector<int>({1, -1}));
+  // Fish with a blob in every view hide nowhere, though a's front ray meets
+  // its own.
+  EXPECT_EQ(HiddenBlobs(association, views, {1, 0}, tank, scene.options), std::vector<int>({-1, -1}));
+  EXPECT_EQ(HiddenBlobs(association, views, {0, 2}, tank, scene.options), std::vector<int>({-1, -1}));
+  // A mirror image or an unexplained blob is never the hiding place.
+  for (BlobRole role : {BlobRole::kMirrorImage, BlobRole::kUnexplained}) {
+    BlobAssociation changed = association;
+    changed.role[0][1] = role;
+    EXPECT_EQ(HiddenBlobs(changed, views, {-1, 1}, tank, scene.options), std::vector<int>({-1, -1}))
+        << BlobRoleName(role);
+  }
+
+  // The front view misses a and b: c's blob, far from b's top ray, is no hiding place.
+  const std::vector<ObservedBlob> front_c = {scene.front_c};
+  const std::vector<BlobView> missed = {{&scene.set_up.front, &front_c}, {&scene.set_up.top, &scene.top_blobs}};
+  const BlobAssociation without = AssociateBlobs(missed, tank, scene.options);
+  ASSERT_EQ(without.fish.size(), 3u);
+  ASSERT_TRUE(AllFishBlobs(without));
+  EXPECT_EQ(HiddenBlobs(without, missed, {-1, 1}, tank, scene.options), std::vector<int>({-1, -1}));
+}
+
+TEST(HiddenBlobs, TheFishBlobWhoseRayMeetsBestWithinTheTolerance) {
+  // Beside the blob of a and b, a front blob of a fish 1 cm to the side of b
+  // (built by hand: both front blobs are fish blobs).
+  FishBehindFish scene;
+  const Tank& tank = scene.set_up.scene.tank;
+  const Eigen::Vector3d side = scene.b + Eigen::Vector3d(0.01, 0.0, 0.0);
+  const std::vector<ObservedBlob> front_blobs = {RoundBlobAt(scene.set_up.front, side, 9), scene.front_ab};
+  const std::vector<BlobView> views = {{&scene.set_up.front, &front_blobs}, {&scene.set_up.top, &scene.top_blobs}};
+  BlobAssociation association;
+  association.fish = {{{1, 0}, scene.a, 2}, {{0, -1}, side, 1}, {{-1, 1}, Eigen::Vector3d::Zero(), 1}};
+  association.role = {{BlobRole::kFish, BlobRole::kFish}, {BlobRole::kFish, BlobRole::kFish, BlobRole::kFish}};
+  const Approach beside = FrontTopApproach(scene.set_up, front_blobs[0], scene.top_blobs[1]);
+  const Approach behind = FrontTopApproach(scene.set_up, front_blobs[1], scene.top_blobs[1]);
+  ASSERT_TRUE(tank.WaterVolume().contains(beside.middle));
+  ASSERT_LT(0.5 * beside.gap, scene.Tolerance()) << "the blob beside must be a hiding place too";
+  ASSERT_LT(behind.gap, 0.5 * beside.gap);
+  EXPECT_EQ(HiddenBlobs(association, views, {-1, 1}, tank, scene.options), std::vector<int>({1, -1}));
+  // Without the better blob (a mirror image), the one beside.
+  association.role[0][1] = BlobRole::kMirrorImage;
+  EXPECT_EQ(HiddenBlobs(association, views, {-1, 1}, tank, scene.options), std::vector<int>({0, -1}));
+  // Unless the tolerance is below its rays' distance from their meeting point.
+  scene.options.ray_tolerance_lengths = 0.9 * 0.5 * beside.gap / scene.options.fish_length;
+  EXPECT_EQ(HiddenBlobs(association, views, {-1, 1}, tank, scene.options), std::vector<int>({-1, -1}));
+  scene.options.ray_tolerance_lengths = 1.1 * 0.5 * beside.gap / scene.options.fish_length;
+  EXPECT_EQ(HiddenBlobs(association, views, {-1, 1}, tank, scene.options), std::vector<int>({0, -1}));
 }
 
 }  // namespace

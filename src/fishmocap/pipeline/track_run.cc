@@ -125,16 +125,7 @@ class Tracker {
   };
   std::optional<Frame> Step(const std::vector<View>& views, const std::vector<Observation>& observed,
                             const std::vector<double>& defaults) {
-    // A view whose blob other fish share is left out of the trust test
-    // (ViewObservation::in_model_median) when another view shows the fish
-    // alone: behind the other fish, the model's contour lies inside the blob.
-    std::vector<ViewObservation> fit_views;
-    bool any_alone = false;
-    for (const Observation& observation : observed) any_alone = any_alone || (!observation.points.empty() && !observation.shared);
-    for (size_t v = 0; v < views.size(); ++v) {
-      if (observed[v].points.empty()) continue;
-      fit_views.push_back({&views[v].camera, observed[v].points, !observed[v].shared || !any_alone});
-    }
+    const std::vector<ViewObservation> fit_views = FitViews(views, observed);
     if (fit_views.empty()) {
       if (!filter_.initialized()) return std::nullopt;
       return Coast("no_silhouette");
@@ -152,13 +143,30 @@ class Tracker {
       frame.params = trusted ? frame.fit.params : filter_.Current();
       return frame;
     }
-    frame.fit = Initialise(views, observed, fit_views, defaults);
+    if (next_start_) {
+      frame.fit = *next_start_;
+      next_start_.reset();
+    } else {
+      frame.fit = Initialise(views, observed, fit_views, defaults);
+    }
     if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, "lost"};
     frame.status = "ok";
     filter_.Initialize(frame.fit.params);
     frame.params = frame.fit.params;
     return frame;
   }
+
+  // The initialisation fit of a new track from `observed`, without starting
+  // the track (to choose between pairings of the views' blobs).
+  FitResult Initialisation(const std::vector<View>& views, const std::vector<Observation>& observed,
+                           const std::vector<double>& defaults) {
+    const std::vector<ViewObservation> fit_views = FitViews(views, observed);
+    if (fit_views.empty()) return FitResult{};
+    return Initialise(views, observed, fit_views, defaults);
+  }
+  // The next Step of a fish without a track starts it with `fit` (an
+  // Initialisation of that frame's observation) instead of fitting again.
+  void StartNextWith(const FitResult& fit) { next_start_ = fit; }
 
   // A frame without any input: the filter's prediction, with `status`.
   Frame Coast(const std::string& status) {
@@ -202,6 +210,21 @@ class Tracker {
                                                   : options.bend_measurement_noise);
     }
     return filter;
+  }
+
+  // The views with observed points. A view whose blob other fish share is
+  // left out of the trust test (ViewObservation::in_model_median) when
+  // another view shows the fish alone: behind the other fish, the model's
+  // contour lies inside the blob.
+  static std::vector<ViewObservation> FitViews(const std::vector<View>& views, const std::vector<Observation>& observed) {
+    std::vector<ViewObservation> fit_views;
+    bool any_alone = false;
+    for (const Observation& observation : observed) any_alone = any_alone || (!observation.points.empty() && !observation.shared);
+    for (size_t v = 0; v < views.size(); ++v) {
+      if (observed[v].points.empty()) continue;
+      fit_views.push_back({&views[v].camera, observed[v].points, !observed[v].shared || !any_alone});
+    }
+    return fit_views;
   }
 
   // Position from the centroid rays, then the fits from the database's
@@ -261,6 +284,7 @@ class Tracker {
   Tank tank_;
   ConstantVelocityFilter filter_;
   std::shared_ptr<const InitialisationDatabase>* database_;
+  std::optional<FitResult> next_start_;  // StartNextWith
 };
 
 // Fish that the association reports in a frame, at most: other fish in view
@@ -432,7 +456,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   };
   Timer stage;
   ThreadCpuTimer fit_cpu;  // the fits run in this thread
-  auto next_frame = [&](const std::vector<FishTrack>& tracks) {
+  auto next_frame = [&](std::vector<FishTrack>& tracks, const std::vector<double>& defaults) {
     FrameInputs inputs;
     std::vector<BlobView> blob_views;
     for (View& view : views) inputs.frames.push_back(view.input->Next());
@@ -471,23 +495,64 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       const Eigen::Vector3d root = InsideWater(Eigen::Vector3d(predicted[f].data()), scene.tank);
       take(f, FollowedBlobs(inputs.association, blob_views, association_options.fish_length, root));
     }
+    // The observation of a view from some of its blobs: their outer contours.
+    auto observation_of = [&](int v, const std::vector<int>& blobs) {
+      Observation observation;
+      for (int blob : blobs) {
+        const std::vector<Eigen::Vector2d>& points = inputs.frames[v].blobs[blob].points;
+        observation.points.insert(observation.points.end(), points.begin(), points.end());
+      }
+      for (const Eigen::Vector2d& p : observation.points) observation.centroid += p;
+      if (!observation.points.empty()) observation.centroid /= double(observation.points.size());
+      return observation;
+    };
     for (size_t f = 0; f < num_fish; ++f) {
       if (follows_any(f)) continue;
-      for (const AssociatedFish& fish : inputs.association.fish) {
-        bool free = true;
-        for (int v = 0; v < num_views; ++v) free = free && (fish.blob_of_view[v] < 0 || !taken[v][fish.blob_of_view[v]]);
-        if (!free) continue;
-        take(f, fish.blob_of_view);
-        // With several fish, a view without a blob of this one may show it
-        // merged into another fish's blob (HiddenBlobs).
+      std::vector<const AssociatedFish*> candidates;  // free groups, the association's fish first
+      for (const std::vector<AssociatedFish>* list : {&inputs.association.fish, &inputs.association.alternatives}) {
+        for (const AssociatedFish& fish : *list) {
+          bool free = true;
+          for (int v = 0; v < num_views; ++v) free = free && (fish.blob_of_view[v] < 0 || !taken[v][fish.blob_of_view[v]]);
+          if (free && (list == &inputs.association.fish || num_fish > 1)) candidates.push_back(&fish);
+        }
+      }
+      if (candidates.empty()) continue;
+      // With several fish, a view without a blob of this one may show it
+      // merged into another fish's blob (HiddenBlobs).
+      auto blobs_of = [&](const AssociatedFish& fish) {
+        std::vector<std::vector<int>> blobs(num_views);
         const std::vector<int> hidden =
             num_fish > 1 ? HiddenBlobs(inputs.association, blob_views, fish.blob_of_view, scene.tank, association_options)
                          : std::vector<int>(num_views, -1);
         for (int v = 0; v < num_views; ++v) {
-          if (hidden[v] >= 0) inputs.followed[f][v].push_back(hidden[v]);
+          if (fish.blob_of_view[v] >= 0) blobs[v].push_back(fish.blob_of_view[v]);
+          if (hidden[v] >= 0) blobs[v].push_back(hidden[v]);
         }
-        break;
+        return blobs;
+      };
+      // With several fish, several pairings of the views' blobs (fish in line
+      // in one view): the one whose initialisation fits best (the least rms
+      // of the trusted ones), which then starts the track.
+      const AssociatedFish* chosen = candidates.front();
+      std::optional<FitResult> start;
+      for (const AssociatedFish* candidate : candidates) {
+        if (num_fish < 2 || candidates.size() < 2 || candidate->num_views < 2 ||
+            candidate->num_views < candidates.front()->num_views) {
+          break;
+        }
+        const std::vector<std::vector<int>> blobs = blobs_of(*candidate);
+        std::vector<Observation> observed;
+        for (int v = 0; v < num_views; ++v) observed.push_back(observation_of(v, blobs[v]));
+        const FitResult fit = tracks[f].tracker->Initialisation(views, observed, defaults);
+        if (tracks[f].tracker->Trusted(fit) && (!start || fit.rms_px < start->rms_px)) {
+          start = fit;
+          chosen = candidate;
+        }
       }
+      if (start) tracks[f].tracker->StartNextWith(*start);
+      const std::vector<std::vector<int>> blobs = blobs_of(*chosen);
+      take(f, chosen->blob_of_view);
+      for (int v = 0; v < num_views; ++v) inputs.followed[f][v] = blobs[v];
     }
     for (size_t f = 0; f < num_fish && num_fish > 1; ++f) {
       if (predicted[f].empty()) continue;
@@ -527,13 +592,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       }
       for (size_t f = 0; f < num_fish; ++f) {
         Observation& observation = inputs.observed[f][v];
-        for (int blob : inputs.followed[f][v]) {
-          const std::vector<Eigen::Vector2d>& points = inputs.frames[v].blobs[blob].points;
-          observation.points.insert(observation.points.end(), points.begin(), points.end());
-          observation.shared = observation.shared || followers[blob] > 1;
-        }
-        for (const Eigen::Vector2d& p : observation.points) observation.centroid += p;
-        if (!observation.points.empty()) observation.centroid /= double(observation.points.size());
+        observation = observation_of(v, inputs.followed[f][v]);
+        for (int blob : inputs.followed[f][v]) observation.shared = observation.shared || followers[blob] > 1;
       }
       views[v].input->Focus(focus);
     }
@@ -671,7 +731,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     start_views(end, false, false);
     Progress progress("size frames", end - options.first_frame, options.quiet);
     for (int frame = options.first_frame; frame < end; ++frame) {
-      const FrameInputs inputs = next_frame(tracks);
+      const FrameInputs inputs = next_frame(tracks, defaults);
       for (const auto& result : step_tracks(inputs, defaults, &tracks, &joint_fitters, [](size_t) {})) {
         if (result && (result->status == "ok" || result->status == "reinitialised")) {
           sum += Eigen::Map<const Eigen::Vector3d>(result->params.data() + rig.layout().ScaleIndex());
@@ -724,7 +784,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   start_views(last, overlay, true);
   Progress progress("frames", last - options.first_frame, options.quiet);
   for (int frame = options.first_frame; frame < last; ++frame) {
-    const FrameInputs inputs = next_frame(tracks);
+    const FrameInputs inputs = next_frame(tracks, defaults);
     const std::vector<std::optional<Tracker::Frame>> results = step_tracks(inputs, defaults, &tracks, &joint_fitters, smooth);
     ++summary.num_frames;
     progress.Advance();

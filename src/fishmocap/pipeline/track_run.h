@@ -43,16 +43,20 @@ struct TrackOptions {
   bool fins_optional = false;
   int bend_params = 1;          // K lateral bend values (1 … chain joints − 1)
   // Fish to track, ids 0 … num_fish − 1 (--fish N), each with its own filter.
-  // A fish without a track takes the first associated fish (blob_association.h)
-  // none of whose blobs another track follows; each track then follows the
-  // blobs nearest its prediction (FollowedBlobs), so fish merged into one blob
-  // in a view are each fitted to that blob (their robust losses leave the
-  // other fish's contour out). When the roots of two tracks' fits come within
+  // A fish without a track takes a free associated fish (blob_association.h:
+  // one none of whose blobs another track follows); with several fish, of the
+  // free pairings with the most views (BlobAssociation::fish and
+  // ::alternatives) the one whose initialisation fits best, plus the blobs
+  // it may hide in (HiddenBlobs). Each track then follows the blobs nearest
+  // its prediction (FollowedBlobs), and another track's blob that meets its
+  // predicted box. Fish that follow a common blob are fitted jointly
+  // (FrameFitter::FitJointly, with the filters' predictions as a motion
+  // prior). When the roots of two tracks' fits come within
   // duplicate_distance_lengths fish lengths (at the run's scale) of each
   // other, both follow one fish: the fit farther from its observed contour
   // (FitResult::model_median_px) is dropped (status lost) and that id starts
   // again on a free fish. Two real fish side by side are at least a body
-  // width apart, about a sixth of a length.
+  // width apart, about a sixth of a length. docs/cli.md, "Several fish".
   int num_fish = 1;
   double duplicate_distance_lengths = 0.1;
   int estimate_size = 0;        // frames of the size pre-pass; 0 = the model's size
