@@ -131,7 +131,6 @@ class SegmentGrid {
   std::vector<int> items_;
 };
 
-// Appends the segments of one fish's contour in one view.
 // Even-odd inside test against the closed polylines of a contour's outer
 // samples (ModelContour::num_outer_samples): the fish's silhouette. Edges are
 // bucketed by bands of rows so that a test crosses only the few edges of its
@@ -152,7 +151,11 @@ class SilhouetteTest {
       min_v_ = std::min({min_v_, edge.a.y(), edge.b.y()});
       max_v = std::max({max_v, edge.a.y(), edge.b.y()});
     }
-    num_bands_ = edges_.empty() ? 0 : int((max_v - min_v_) / kBandPx) + 1;
+    // Bands of kBandPx rows, fewer and wider for a contour spread over more
+    // than kMaxBands of them (a sample far off the image).
+    const bool usable = !edges_.empty() && std::isfinite(min_v_) && std::isfinite(max_v);
+    band_px_ = usable ? std::max(kBandPx, (max_v - min_v_) / (kMaxBands - 1)) : kBandPx;
+    num_bands_ = usable ? int((max_v - min_v_) / band_px_) + 1 : 0;
     band_begin_.assign(size_t(num_bands_) + 1, 0);
     for (const Edge& edge : edges_) {
       for (int k = Band(std::min(edge.a.y(), edge.b.y())); k <= Band(std::max(edge.a.y(), edge.b.y())); ++k) {
@@ -171,9 +174,8 @@ class SilhouetteTest {
   }
 
   bool Inside(const Eigen::Vector2d& p) const {
-    if (num_bands_ == 0 || p.y() < min_v_) return false;
+    if (num_bands_ == 0 || !(p.y() >= min_v_) || !(p.y() < min_v_ + num_bands_ * band_px_)) return false;
     const int k = Band(p.y());
-    if (k >= num_bands_) return false;
     bool inside = false;
     for (size_t i = band_begin_[size_t(k)]; i < band_begin_[size_t(k) + 1]; ++i) {
       const Edge& edge = edges_[size_t(band_edges_[i])];
@@ -186,13 +188,15 @@ class SilhouetteTest {
 
  private:
   static constexpr double kBandPx = 4.0;
+  static constexpr int kMaxBands = 4096;
   struct Edge {
     Eigen::Vector2d a, b;
   };
-  int Band(double v) const { return int((v - min_v_) / kBandPx); }
+  // v within [min_v_, min_v_ + num_bands_ · band_px_].
+  int Band(double v) const { return std::min(int((v - min_v_) / band_px_), num_bands_ - 1); }
 
   std::vector<Edge> edges_;
-  double min_v_ = 0.0;
+  double min_v_ = 0.0, band_px_ = kBandPx;
   int num_bands_ = 0;
   std::vector<size_t> band_begin_, fill_;  // CSR of band_edges_ per band
   std::vector<int> band_edges_;

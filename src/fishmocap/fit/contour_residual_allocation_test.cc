@@ -1,6 +1,7 @@
 // A contour residual evaluation (the fit's residual loop) makes no heap
 // allocation once its buffers have grown, also with named mesh groups and a
-// separate (optional) group.
+// separate (optional) group, and with two fish whose silhouettes overlap
+// (the samples of one inside the other are hidden).
 #include <gtest/gtest.h>
 
 #include "fishmocap/fit/contour_residual.h"
@@ -60,6 +61,24 @@ TEST(ContourResidual, NoAllocationOnceWarm) {
       EXPECT_EQ(testing::CountAllocations(evaluate), 0) << "symmetric " << symmetric << ", jacobian " << with_jacobian;
     }
   }
+  // Two fish, the second 8 mm behind the first and 3 mm up: they overlap in
+  // every view, so both the silhouette tests and the hidden samples are used.
+  std::vector<double> second = params;
+  second[PoseLayout::kX] += 0.008;
+  second[PoseLayout::kZ] += 0.003;
+  ContourResidual residual({FishModelRef{&rig, &extractor}, FishModelRef{&rig, &extractor}}, ComparatorOptions{},
+                           contour_options, Association::kPointToSegment);
+  residual.SetViews(views);
+  std::vector<double> residuals(residual.num_residuals());
+  std::vector<double> jacobian0(residuals.size() * residual.num_params(0)), jacobian1(jacobian0.size());
+  const double* parameter_blocks[] = {params.data(), second.data()};
+  double* jacobian_blocks[] = {jacobian0.data(), jacobian1.data()};
+  const auto evaluate = [&] {
+    ASSERT_TRUE(residual.Evaluate(parameter_blocks, residuals.data(), jacobian_blocks));
+    residual.ModelToObservedMedian();
+  };
+  EXPECT_GT(testing::CountAllocations(evaluate), 0) << "two fish";
+  EXPECT_EQ(testing::CountAllocations(evaluate), 0) << "two fish";
 }
 
 }  // namespace

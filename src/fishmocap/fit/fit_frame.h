@@ -1,6 +1,6 @@
-// Levenberg–Marquardt fit of one fish's pose parameters to the observed
-// contours of one frame in one or more refractive views (reference sections
-// 4.3–4.4; DESIGN.md pipeline steps 5–6).
+// Levenberg–Marquardt fit of the pose parameters of one fish (or of several,
+// jointly) to the observed contours of one frame in one or more refractive
+// views (reference sections 4.3–4.4; DESIGN.md pipeline steps 5–6).
 //
 // The solver (Ceres, wrapped here only) works on SCALED parameters so that its
 // trust region is a sensible ball: one unit is
@@ -136,13 +136,13 @@ struct FitResult {
   // the model's contour lies from the observed one (robust to observed extras).
   double model_median_px = std::numeric_limits<double>::infinity();
   int iterations = 0;          // LM iterations taken
-  double final_cost = 0.0;     // ½ Σ r̃², pixels², the bend prior's residuals included
+  double final_cost = 0.0;     // ½ Σ r̃², pixels², the bend and start priors' residuals included
   int num_residuals = 0;       // observed points used (twice that with the symmetric term)
   // Covariance of the root position, world frame, mm²: σ² (JᵀJ + PᵀP)⁻¹
-  // over the free parameters at the solution (J the final Jacobian of the
-  // contour residuals, P that of the bend prior's, scaled units), with
-  // σ² = Σ r̃² / (N − F) over the N contour residuals. Zero when it cannot be
-  // computed.
+  // over the free parameters at the solution (of all fish of the fit; J the
+  // final Jacobian of the contour residuals, P that of the bend and start
+  // priors, scaled units), with σ² = Σ r̃² / (N − F) over the N contour
+  // residuals and the F free parameters. Zero when it cannot be computed.
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();
   std::string BriefReport() const;
 };

@@ -345,8 +345,13 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
       const int b = group.blob_of_view[v];
       of_fish = of_fish && (b < 0 || result.role[v][b] == BlobRole::kFish);
     }
-    const auto taken = std::find_if(result.fish.begin(), result.fish.end(),
-                                    [&](const AssociatedFish& fish) { return fish.blob_of_view == group.blob_of_view; });
+    // Not a kept fish's blobs, nor some of them (with three views or more).
+    const auto taken = std::find_if(result.fish.begin(), result.fish.end(), [&](const AssociatedFish& fish) {
+      for (int v = 0; v < num_views; ++v) {
+        if (group.blob_of_view[v] >= 0 && group.blob_of_view[v] != fish.blob_of_view[v]) return false;
+      }
+      return true;
+    });
     if (of_fish && taken == result.fish.end()) {
       result.alternatives.push_back({group.blob_of_view, group.point, group.num_views});
     }

@@ -80,9 +80,9 @@ struct AssociatedFish {
 struct BlobAssociation {
   std::vector<AssociatedFish> fish;        // at most max_fish, most views first
   std::vector<std::vector<BlobRole>> role;  // [view][blob]
-  // Other pairings of the fish's blobs: groups of several views, not taken,
-  // whose blobs are all fish blobs and whose rays meet inside the water, in
-  // the order of the ranking. Fish that the views see in line (one behind
+  // Other pairings of the fish's blobs: groups of several views that are not
+  // a kept fish's blobs (nor some of them), whose blobs are all fish blobs
+  // and whose rays meet inside the water, in the order of the ranking. Fish that the views see in line (one behind
   // the other in one view, side by side in another) pair up either way.
   std::vector<AssociatedFish> alternatives;
 };
@@ -112,8 +112,9 @@ std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::ve
 // fish, merged into that fish's blob. For each such view, the blob of an
 // associated fish (BlobRole::kFish) whose centroid ray meets the fish's
 // blobs' centroid rays within options.ray_tolerance_lengths fish lengths, at
-// a point inside the water grown by options.water_margin_lengths (the test
-// of AssociateBlobs' groups), the one whose rays meet best; -1 where none.
+// a point inside the water grown by options.water_margin_lengths (as for
+// AssociateBlobs' groups, but without its allowance for blobs cut by the
+// image border), the one whose rays meet best; -1 where none.
 std::vector<int> HiddenBlobs(const BlobAssociation& association, const std::vector<BlobView>& views,
                              const std::vector<int>& blob_of_view, const Tank& tank,
                              const AssociationOptions& options);

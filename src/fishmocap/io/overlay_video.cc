@@ -40,7 +40,7 @@ void OverlayWriter::Write(const Image8& input_frame, int frame, const std::strin
   const double dot = std::max(1.0, height_ / 900.0);
   DrawDots(other, {255, 0, 255}, dot, &image);
   std::string caption = "frame " + std::to_string(frame) + "  input " + input;
-  std::vector<Eigen::Vector2d> labels;  // where ids were drawn
+  std::vector<Eigen::AlignedBox2d> labels;  // where ids were drawn (about text_height per character)
   for (const OverlayFish& one : fish) {
     DrawDots(one.observed, {40, 255, 60}, dot, &image);
     for (const std::vector<Eigen::Vector2d>& line : one.fitted) DrawPolyline(line, false, {255, 40, 40}, dot, &image);
@@ -58,18 +58,20 @@ void OverlayWriter::Write(const Image8& input_frame, int frame, const std::strin
     }
     if (!box.isEmpty()) {
       // Moved right past the ids already drawn there (fish seen one behind the other).
+      const std::string id = std::to_string(one.id);
+      const double width = text_height * static_cast<double>(id.size());
       Eigen::Vector2d at = box.min() - Eigen::Vector2d(0, 6);
       for (bool moved = true; moved;) {
         moved = false;
-        for (const Eigen::Vector2d& label : labels) {
-          if ((label - at).cwiseAbs().maxCoeff() < text_height) {
-            at.x() = label.x() + text_height;
+        for (const Eigen::AlignedBox2d& label : labels) {
+          if (label.intersects(Eigen::AlignedBox2d(at, at + Eigen::Vector2d(width, text_height)))) {
+            at.x() = label.max().x() + 0.3 * text_height;
             moved = true;
           }
         }
       }
-      labels.push_back(at);
-      DrawText(std::to_string(one.id), at, {255, 255, 0}, text_height, &image, true);
+      labels.emplace_back(at, at + Eigen::Vector2d(width, text_height));
+      DrawText(id, at, {255, 255, 0}, text_height, &image, true);
     }
   }
   DrawText(caption, {text_height * 0.5, text_height * 1.5}, {255, 255, 255}, text_height, &image, true);

@@ -29,6 +29,8 @@ namespace fishmocap {
 namespace {
 
 constexpr double kDegrees = M_PI / 180.0;
+// A motion prior's standard deviation that constrains nothing (SI units).
+constexpr double kUnconstrainedSigma = 1e3;
 // Blobs smaller than this fraction of the smallest expected fish silhouette in
 // a view (MinimumBlobArea) are segmentation noise.
 constexpr double kMinimumBlobFraction = 0.25;
@@ -158,14 +160,14 @@ class Tracker {
 
   // The initialisation fit of a new track from `observed`, without starting
   // the track (to choose between pairings of the views' blobs).
-  FitResult Initialisation(const std::vector<View>& views, const std::vector<Observation>& observed,
+  FitResult TrialInitialisation(const std::vector<View>& views, const std::vector<Observation>& observed,
                            const std::vector<double>& defaults) {
     const std::vector<ViewObservation> fit_views = FitViews(views, observed);
     if (fit_views.empty()) return FitResult{};
     return Initialise(views, observed, fit_views, defaults);
   }
-  // The next Step of a fish without a track starts it with `fit` (an
-  // Initialisation of that frame's observation) instead of fitting again.
+  // The next Step of a fish without a track starts it with `fit` (a trusted
+  // TrialInitialisation of that frame's observation) instead of fitting again.
   void StartNextWith(const FitResult& fit) { next_start_ = fit; }
 
   // A frame without any input: the filter's prediction, with `status`.
@@ -508,7 +510,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     };
     for (size_t f = 0; f < num_fish; ++f) {
       if (follows_any(f)) continue;
-      std::vector<const AssociatedFish*> candidates;  // free groups, the association's fish first
+      // Free groups: the association's fish, then (several fish) its other
+      // pairings and single free fish blobs; those with the most views first,
+      // in that order otherwise.
+      std::vector<const AssociatedFish*> candidates;
       for (const std::vector<AssociatedFish>* list : {&inputs.association.fish, &inputs.association.alternatives}) {
         for (const AssociatedFish& fish : *list) {
           bool free = true;
@@ -516,44 +521,73 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
           if (free && (list == &inputs.association.fish || num_fish > 1)) candidates.push_back(&fish);
         }
       }
-      if (candidates.empty()) continue;
-      // With several fish, a view without a blob of this one may show it
-      // merged into another fish's blob (HiddenBlobs).
-      auto blobs_of = [&](const AssociatedFish& fish) {
-        std::vector<std::vector<int>> blobs(num_views);
-        const std::vector<int> hidden =
-            num_fish > 1 ? HiddenBlobs(inputs.association, blob_views, fish.blob_of_view, scene.tank, association_options)
-                         : std::vector<int>(num_views, -1);
-        for (int v = 0; v < num_views; ++v) {
-          if (fish.blob_of_view[v] >= 0) blobs[v].push_back(fish.blob_of_view[v]);
-          if (hidden[v] >= 0) blobs[v].push_back(hidden[v]);
-        }
-        return blobs;
-      };
-      // With several fish, several pairings of the views' blobs (fish in line
-      // in one view): the one whose initialisation fits best (the least rms
-      // of the trusted ones), which then starts the track.
-      const AssociatedFish* chosen = candidates.front();
-      std::optional<FitResult> start;
-      for (const AssociatedFish* candidate : candidates) {
-        if (num_fish < 2 || candidates.size() < 2 || candidate->num_views < 2 ||
-            candidate->num_views < candidates.front()->num_views) {
-          break;
-        }
-        const std::vector<std::vector<int>> blobs = blobs_of(*candidate);
-        std::vector<Observation> observed;
-        for (int v = 0; v < num_views; ++v) observed.push_back(observation_of(v, blobs[v]));
-        const FitResult fit = tracks[f].tracker->Initialisation(views, observed, defaults);
-        if (tracks[f].tracker->Trusted(fit) && (!start || fit.rms_px < start->rms_px)) {
-          start = fit;
-          chosen = candidate;
+      // With several fish, also each free fish blob that no free group holds
+      // (its group's other blobs were taken by a fish that chose another
+      // pairing), alone.
+      std::vector<AssociatedFish> singles;
+      for (int v = 0; v < num_views && num_fish > 1; ++v) {
+        for (int b = 0; b < static_cast<int>(inputs.association.role[v].size()); ++b) {
+          bool held = taken[v][b] || inputs.association.role[v][b] != BlobRole::kFish;
+          for (const AssociatedFish* candidate : candidates) held = held || candidate->blob_of_view[v] == b;
+          if (held) continue;
+          singles.push_back({std::vector<int>(num_views, -1), Eigen::Vector3d::Zero(), 1});
+          singles.back().blob_of_view[v] = b;
         }
       }
-      if (start) tracks[f].tracker->StartNextWith(*start);
-      const std::vector<std::vector<int>> blobs = blobs_of(*chosen);
-      take(f, chosen->blob_of_view);
-      for (int v = 0; v < num_views; ++v) inputs.followed[f][v] = blobs[v];
+      for (const AssociatedFish& single : singles) candidates.push_back(&single);
+      if (candidates.empty()) continue;
+      std::stable_sort(candidates.begin(), candidates.end(),
+                       [](const AssociatedFish* a, const AssociatedFish* b) { return a->num_views > b->num_views; });
+      // The candidate's blobs per view and its observation: with several
+      // fish, a view without a blob of this one may show it merged into
+      // another fish's blob (HiddenBlobs), which is then shared.
+      struct Start {
+        const AssociatedFish* fish;
+        std::vector<std::vector<int>> blobs;
+        std::vector<Observation> observed;
+      };
+      auto start_of = [&](const AssociatedFish* fish) {
+        Start start{fish, std::vector<std::vector<int>>(num_views), {}};
+        const std::vector<int> hidden =
+            num_fish > 1 ? HiddenBlobs(inputs.association, blob_views, fish->blob_of_view, scene.tank, association_options)
+                         : std::vector<int>(num_views, -1);
+        for (int v = 0; v < num_views; ++v) {
+          if (fish->blob_of_view[v] >= 0) start.blobs[v].push_back(fish->blob_of_view[v]);
+          if (hidden[v] >= 0) start.blobs[v].push_back(hidden[v]);
+          start.observed.push_back(observation_of(v, start.blobs[v]));
+          start.observed.back().shared = hidden[v] >= 0;
+        }
+        return start;
+      };
+      Start chosen = start_of(candidates.front());
+      // With several fish and no track yet, several pairings of the views'
+      // blobs with the most views (fish in line for one camera): the one
+      // whose initialisation fits best (the least rms of the trusted ones,
+      // else the first) starts the track, with that fit if it is trusted.
+      Tracker& tracker = *tracks[f].tracker;
+      const int most_views = candidates.front()->num_views;
+      if (num_fish > 1 && !tracker.filter().initialized() && most_views >= 2 && candidates.size() >= 2 &&
+          candidates[1]->num_views == most_views) {
+        std::optional<FitResult> best;
+        for (const AssociatedFish* candidate : candidates) {
+          if (candidate->num_views < most_views) break;
+          Start start = start_of(candidate);
+          const FitResult fit = tracker.TrialInitialisation(views, start.observed, defaults);
+          const bool better = !best || (tracker.Trusted(fit) && (!tracker.Trusted(*best) || fit.rms_px < best->rms_px));
+          if (better) {
+            best = fit;
+            chosen = std::move(start);
+          }
+        }
+        // Without a trusted one, the track's first Step initialises again on
+        // the first, once the frame's shared blobs are known (a blob of this
+        // pairing that another fish turns out to share is then judged apart).
+        if (tracker.Trusted(*best)) tracker.StartNextWith(*best);
+      }
+      take(f, chosen.fish->blob_of_view);
+      inputs.followed[f] = chosen.blobs;
     }
+    const std::vector<std::vector<std::vector<int>>> own = inputs.followed;  // before the additions below
     for (size_t f = 0; f < num_fish && num_fish > 1; ++f) {
       if (predicted[f].empty()) continue;
       const std::vector<Eigen::Vector3d> joints = rig.JointPositions(rig.layout().Unpack(predicted[f]));
@@ -570,7 +604,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         std::vector<int>& mine = inputs.followed[f][v];
         for (size_t g = 0; g < num_fish; ++g) {
           if (g == f || predicted[g].empty()) continue;
-          for (int blob : std::vector<int>(inputs.followed[g][v])) {
+          for (int blob : own[g][v]) {
             const ObservedBlob& b = inputs.frames[v].blobs[blob];
             const Eigen::AlignedBox2d blob_box(Eigen::Vector2d(b.min_u, b.min_v), Eigen::Vector2d(b.max_u, b.max_v));
             if (box.intersects(blob_box) && std::find(mine.begin(), mine.end(), blob) == mine.end()) mine.push_back(blob);
@@ -625,7 +659,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
           const std::vector<int>& mine = inputs.followed[f][v];
           bool share = false;
           for (int blob : inputs.followed[g][v]) share = share || std::find(mine.begin(), mine.end(), blob) != mine.end();
-          if (share && tracked(f) && tracked(g)) group[root(g)] = root(f);
+          if (!share || !tracked(f) || !tracked(g)) continue;
+          const size_t a = root(f), b = root(g);  // the smaller root stays the group's
+          group[std::max(a, b)] = std::min(a, b);
         }
       }
     }
@@ -655,6 +691,11 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       for (size_t f : members) {
         starts.push_back((*tracks)[f].tracker->filter().PredictNext());
         sigmas.push_back((*tracks)[f].tracker->filter().PredictNextSigma());
+        // The size pre-pass measures the scale: no prior on it (the filter
+        // holds it nearly fixed).
+        if ((*tracks)[f].tracker->fit_options().fit_scale) {
+          for (int k = 0; k < 3; ++k) sigmas.back()[rig.layout().ScaleIndex() + k] = kUnconstrainedSigma;
+        }
       }
       const Tracker& lead = *(*tracks)[members.front()].tracker;
       std::unique_ptr<FrameFitter>& fitter = (*joint_fitters)[members.size()];
@@ -703,7 +744,6 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                                                              scene.tank, &init_database);
         (*tracks)[worse].filtered_frames.clear();
         results[worse] = Tracker::Frame{{}, results[worse]->fit, "lost"};
-        ++summary.num_duplicates_dropped;
       }
     }
     summary.fit_seconds += stage.ElapsedSeconds();
@@ -785,7 +825,11 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   Progress progress("frames", last - options.first_frame, options.quiet);
   for (int frame = options.first_frame; frame < last; ++frame) {
     const FrameInputs inputs = next_frame(tracks, defaults);
-    const std::vector<std::optional<Tracker::Frame>> results = step_tracks(inputs, defaults, &tracks, &joint_fitters, smooth);
+    const std::vector<std::optional<Tracker::Frame>> results =
+        step_tracks(inputs, defaults, &tracks, &joint_fitters, [&](size_t f) {
+          smooth(f);
+          ++summary.num_duplicates_dropped;
+        });
     ++summary.num_frames;
     progress.Advance();
 
