@@ -328,12 +328,12 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
   if (num_residuals == 0) return results;
 
   // The starts, moved into the bounds.
-  std::vector<double*> blocks;
+  std::vector<double*> scaled_blocks;  // m.blocks' scaled values, Ceres' parameter blocks
   std::vector<int> offsets;  // of each fish's free entries in the stacked free vector
   int num_free = 0;
   for (int f = 0; f < num_fish; ++f) {
     m.SetUpBlock(start_params[f], views[0].camera->interface().water_volume, &m.blocks[f]);
-    blocks.push_back(m.blocks[f].scaled.data());
+    scaled_blocks.push_back(m.blocks[f].scaled.data());
     offsets.push_back(num_free);
     num_free += int(m.blocks[f].free.size());
   }
@@ -352,7 +352,7 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     cost = numeric_cost;
   }
   ceres::Problem problem;
-  problem.AddResidualBlock(cost, nullptr, blocks);
+  problem.AddResidualBlock(cost, nullptr, scaled_blocks);
   // The bend prior: one row b / σ per free bend value (FitOptions::bend_prior_turn).
   // The start prior: one row (p − start) / σ per free value (start_sigmas).
   std::vector<Eigen::MatrixXd> priors, start_priors;
@@ -381,7 +381,7 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
   }
   // The start must show a contour in every view with observed points (the
   // fast cost keeps this evaluation for the solver's first one).
-  if (!cost->Evaluate(blocks.data(), m.residual_buffer.data(), nullptr)) return results;
+  if (!cost->Evaluate(scaled_blocks.data(), m.residual_buffer.data(), nullptr)) return results;
 
   ceres::Solver::Options solver_options;
   solver_options.minimizer_type = ceres::TRUST_REGION;
@@ -435,23 +435,21 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     m.jacobian_buffers[f].resize(size_t(num_residuals) * m.blocks[f].free.size());
     jacobians.push_back(m.jacobian_buffers[f].data());
   }
-  if (num_residuals > num_free && cost->Evaluate(blocks.data(), m.residual_buffer.data(), jacobians.data())) {
+  if (num_residuals > num_free && cost->Evaluate(scaled_blocks.data(), m.residual_buffer.data(), jacobians.data())) {
     Eigen::MatrixXd jacobian(num_residuals, num_free);
-    Eigen::MatrixXd prior = Eigen::MatrixXd::Zero(0, num_free);
     for (int f = 0; f < num_fish; ++f) {
-      const Eigen::Index width = Eigen::Index(m.blocks[f].free.size());
-      jacobian.middleCols(offsets[f], width) =
+      jacobian.middleCols(offsets[f], Eigen::Index(m.blocks[f].free.size())) =
           Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-              m.jacobian_buffers[f].data(), num_residuals, width);
-      for (const Eigen::MatrixXd* rows : {&priors[f], &start_priors[f]}) {
-        Eigen::MatrixXd grown = Eigen::MatrixXd::Zero(prior.rows() + rows->rows(), num_free);
-        grown.topRows(prior.rows()) = prior;
-        grown.bottomRows(rows->rows()).middleCols(offsets[f], width) = *rows;
-        prior = std::move(grown);
-      }
+              m.jacobian_buffers[f].data(), num_residuals, Eigen::Index(m.blocks[f].free.size()));
     }
     const Eigen::Map<const Eigen::VectorXd> residuals(m.residual_buffer.data(), num_residuals);
-    const Eigen::MatrixXd information = jacobian.transpose() * jacobian + prior.transpose() * prior;
+    // PᵀP is block diagonal: each fish's priors involve its own block only.
+    Eigen::MatrixXd information = jacobian.transpose() * jacobian;
+    for (int f = 0; f < num_fish; ++f) {
+      const Eigen::Index width = Eigen::Index(m.blocks[f].free.size());
+      information.block(offsets[f], offsets[f], width, width) +=
+          priors[f].transpose() * priors[f] + start_priors[f].transpose() * start_priors[f];
+    }
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
     if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0) {
       const double variance = residuals.squaredNorm() / (num_residuals - num_free);
@@ -469,7 +467,7 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     full.push_back(block.full.data());
   }
   const bool at_solution = m.options.method == FitMethod::kFast
-                               ? cost->Evaluate(blocks.data(), m.residual_buffer.data(), nullptr)
+                               ? cost->Evaluate(scaled_blocks.data(), m.residual_buffer.data(), nullptr)
                                : m.residual.Evaluate(full.data(), m.residual_buffer.data(), nullptr);
   if (at_solution) {
     const double median = m.residual.ModelToObservedMedian();

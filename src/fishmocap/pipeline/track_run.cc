@@ -49,6 +49,19 @@ struct Observation {
   bool shared = false;  // other fish's tracks follow the blob too (merged fish)
 };
 
+// The observation of a view from some of its blobs (indices into `blobs`):
+// their outer contours, in that order, and the points' centroid.
+Observation ObservationOf(const std::vector<ObservedBlob>& blobs, const std::vector<int>& indices) {
+  Observation observation;
+  for (int blob : indices) {
+    const std::vector<Eigen::Vector2d>& points = blobs[blob].points;
+    observation.points.insert(observation.points.end(), points.begin(), points.end());
+  }
+  for (const Eigen::Vector2d& p : observation.points) observation.centroid += p;
+  if (!observation.points.empty()) observation.centroid /= double(observation.points.size());
+  return observation;
+}
+
 // Model extents (metres, at scale 1): the longest side of its bounding box
 // and the area of the smallest cross-section of the box (seen end-on).
 struct ModelSize {
@@ -218,10 +231,13 @@ class Tracker {
   // left out of the trust test (ViewObservation::in_model_median) when
   // another view shows the fish alone: behind the other fish, the model's
   // contour lies inside the blob.
-  static std::vector<ViewObservation> FitViews(const std::vector<View>& views, const std::vector<Observation>& observed) {
+  static std::vector<ViewObservation> FitViews(const std::vector<View>& views,
+                                               const std::vector<Observation>& observed) {
     std::vector<ViewObservation> fit_views;
     bool any_alone = false;
-    for (const Observation& observation : observed) any_alone = any_alone || (!observation.points.empty() && !observation.shared);
+    for (const Observation& observation : observed) {
+      any_alone = any_alone || (!observation.points.empty() && !observation.shared);
+    }
     for (size_t v = 0; v < views.size(); ++v) {
       if (observed[v].points.empty()) continue;
       fit_views.push_back({&views[v].camera, observed[v].points, !observed[v].shared || !any_alone});
@@ -497,17 +513,6 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       const Eigen::Vector3d root = InsideWater(Eigen::Vector3d(predicted[f].data()), scene.tank);
       take(f, FollowedBlobs(inputs.association, blob_views, association_options.fish_length, root));
     }
-    // The observation of a view from some of its blobs: their outer contours.
-    auto observation_of = [&](int v, const std::vector<int>& blobs) {
-      Observation observation;
-      for (int blob : blobs) {
-        const std::vector<Eigen::Vector2d>& points = inputs.frames[v].blobs[blob].points;
-        observation.points.insert(observation.points.end(), points.begin(), points.end());
-      }
-      for (const Eigen::Vector2d& p : observation.points) observation.centroid += p;
-      if (!observation.points.empty()) observation.centroid /= double(observation.points.size());
-      return observation;
-    };
     for (size_t f = 0; f < num_fish; ++f) {
       if (follows_any(f)) continue;
       // Free groups: the association's fish, then (several fish) its other
@@ -554,7 +559,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         for (int v = 0; v < num_views; ++v) {
           if (fish->blob_of_view[v] >= 0) start.blobs[v].push_back(fish->blob_of_view[v]);
           if (hidden[v] >= 0) start.blobs[v].push_back(hidden[v]);
-          start.observed.push_back(observation_of(v, start.blobs[v]));
+          start.observed.push_back(ObservationOf(inputs.frames[v].blobs, start.blobs[v]));
           start.observed.back().shared = hidden[v] >= 0;
         }
         return start;
@@ -626,7 +631,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       }
       for (size_t f = 0; f < num_fish; ++f) {
         Observation& observation = inputs.observed[f][v];
-        observation = observation_of(v, inputs.followed[f][v]);
+        observation = ObservationOf(inputs.frames[v].blobs, inputs.followed[f][v]);
         for (int blob : inputs.followed[f][v]) observation.shared = observation.shared || followers[blob] > 1;
       }
       views[v].input->Focus(focus);
@@ -679,13 +684,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
             if (std::find(blobs.begin(), blobs.end(), blob) == blobs.end()) blobs.push_back(blob);
           }
         }
-        if (blobs.empty()) continue;
-        ViewObservation view{&views[v].camera, {}};
-        for (int blob : blobs) {
-          const std::vector<Eigen::Vector2d>& points = inputs.frames[v].blobs[blob].points;
-          view.points.insert(view.points.end(), points.begin(), points.end());
-        }
-        fit_views.push_back(std::move(view));
+        if (!blobs.empty()) fit_views.push_back({&views[v].camera, ObservationOf(inputs.frames[v].blobs, blobs).points});
       }
       std::vector<std::vector<double>> starts, sigmas;
       for (size_t f : members) {
