@@ -58,6 +58,8 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")->capture_default_str();
   track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)");
   track->add_flag("--smooth", args->options.smooth, "Rauch-Tung-Striebel smoothing of the whole sequence");
+  track->add_option("--fps", args->options.frame_rate,
+                    "Frames per second of the recording (default: the videos' own, else 57)");
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");
   track->add_option("--loss", args->loss,
                     "Robust loss of the contour residuals: none, huber, cauchy, or auto (cauchy for --video and "

@@ -443,19 +443,34 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
               m.jacobian_buffers[f].data(), num_residuals, Eigen::Index(m.blocks[f].free.size()));
     }
     const Eigen::Map<const Eigen::VectorXd> residuals(m.residual_buffer.data(), num_residuals);
+    // The residuals run view after view: the observed points along their
+    // contours, then the symmetric term's slots along the model contour.
+    std::vector<int> runs;
+    for (const ViewObservation& view : views) {
+      runs.push_back(int(view.points.size()));
+      if (m.options.comparator.symmetric_weight > 0.0) runs.push_back(int(view.points.size()));
+    }
+    const double correlation_time = IntegratedCorrelationTime(m.residual_buffer.data(), runs);
+    const double variance = residuals.squaredNorm() / (num_residuals - num_free);
+    Eigen::MatrixXd information = jacobian.transpose() * jacobian / (variance * correlation_time);
     // PᵀP is block diagonal: each fish's priors involve its own block only.
-    Eigen::MatrixXd information = jacobian.transpose() * jacobian;
     for (int f = 0; f < num_fish; ++f) {
       const Eigen::Index width = Eigen::Index(m.blocks[f].free.size());
       information.block(offsets[f], offsets[f], width, width) +=
           priors[f].transpose() * priors[f] + start_priors[f].transpose() * start_priors[f];
     }
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
-    if (ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0) {
-      const double variance = residuals.squaredNorm() / (num_residuals - num_free);
-      const Eigen::MatrixXd covariance = variance * ldlt.solve(Eigen::MatrixXd::Identity(num_free, num_free));
+    if (variance > 0.0 && ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0) {
+      const Eigen::MatrixXd covariance = ldlt.solve(Eigen::MatrixXd::Identity(num_free, num_free));
       for (int f = 0; f < num_fish; ++f) {
+        const FishBlock& block = m.blocks[f];
         results[f].position_covariance = covariance.block<3, 3>(offsets[f], offsets[f]);
+        results[f].residual_correlation_time = correlation_time;
+        results[f].sigmas.assign(size_t(layout.Size()), 0.0);
+        for (size_t k = 0; k < block.free.size(); ++k) {
+          const Eigen::Index i = offsets[f] + Eigen::Index(k);
+          results[f].sigmas[size_t(block.free[k])] = std::sqrt(std::max(0.0, covariance(i, i))) * block.unit[k];
+        }
       }
     }
   }
@@ -474,6 +489,39 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     for (FitResult& result : results) result.model_median_px = median;
   }
   return results;
+}
+
+double IntegratedCorrelationTime(const double* values, const std::vector<int>& run_lengths) {
+  int total = 0, longest = 0;
+  for (int length : run_lengths) {
+    FISHMOCAP_CHECK_GE(length, 0) << "run lengths must be >= 0";
+    total += length;
+    longest = std::max(longest, length);
+  }
+  if (total < 4) return 1.0;
+  // γ_k pooled over the runs: Σ r_i r_{i+k} / (number of such pairs).
+  auto autocovariance = [&](int lag) {
+    double sum = 0.0;
+    long pairs = 0;
+    const double* run = values;
+    for (int length : run_lengths) {
+      for (int i = 0; i + lag < length; ++i) sum += run[i] * run[i + lag];
+      pairs += std::max(0, length - lag);
+      run += length;
+    }
+    return pairs > 0 ? sum / double(pairs) : 0.0;
+  };
+  const double gamma0 = autocovariance(0);
+  if (!(gamma0 > 0.0)) return 1.0;
+  // Geyer's initial positive sequence: Γ_m = ρ_{2m} + ρ_{2m+1}, summed while
+  // positive; τ = 2 Σ Γ_m − 1.
+  double sum = 0.0;
+  for (int m = 0; 2 * m + 1 <= longest / 2; ++m) {
+    const double pair = (m == 0 ? 1.0 : autocovariance(2 * m) / gamma0) + autocovariance(2 * m + 1) / gamma0;
+    if (pair <= 0.0) break;
+    sum += pair;
+  }
+  return std::max(1.0, 2.0 * sum - 1.0);
 }
 
 FitResult FitFrame(const FishRig& rig, const ContourExtractor& extractor, const std::vector<ViewObservation>& views,

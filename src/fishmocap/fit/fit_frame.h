@@ -138,12 +138,25 @@ struct FitResult {
   int iterations = 0;          // LM iterations taken
   double final_cost = 0.0;     // ½ Σ r̃², pixels², the bend and start priors' residuals included
   int num_residuals = 0;       // observed points used (twice that with the symmetric term)
-  // Covariance of the root position, world frame, mm²: σ² (JᵀJ + PᵀP)⁻¹
-  // over the free parameters at the solution (of all fish of the fit; J the
-  // final Jacobian of the contour residuals, P that of the bend and start
-  // priors, scaled units), with σ² = Σ r̃² / (N − F) over the N contour
-  // residuals and the F free parameters. Zero when it cannot be computed.
+  // Covariance of the free parameters at the solution (of all fish of the
+  // fit), in scaled units:
+  //   C = (JᵀJ / (σ² τ) + PᵀP)⁻¹,
+  // with J the final Jacobian of the contour residuals r̃ (after loss and
+  // weights), σ² = Σ r̃² / (N − F) over the N contour residuals and the F free
+  // parameters, τ = residual_correlation_time, and P the Jacobian of the bend
+  // and start priors, whose residuals are already in units of their own σ.
+  // Neighbouring contour residuals are not independent (a pixel staircase, an
+  // edge that the segmentation moved): N residuals carry about N / τ
+  // independent ones, so without τ the covariance would be too small by that
+  // factor. Empty (and the covariances zero) when it cannot be computed.
+  //   sigmas: 1σ of every rig parameter, PoseLayout order, SI units (metres,
+  //     radians, scale factors); 0 for parameters held fixed.
+  //   position_covariance: the root position's block, world frame, mm².
+  std::vector<double> sigmas;
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();
+  // τ = 1 + 2 Σ_k ρ_k of the contour residuals along each view's contour
+  // (IntegratedCorrelationTime); 1 for independent residuals.
+  double residual_correlation_time = 1.0;
   std::string BriefReport() const;
 };
 
@@ -190,6 +203,18 @@ class FrameFitter {
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };
+
+// The integrated autocorrelation time τ = 1 + 2 Σ_{k≥1} ρ_k of a sequence made
+// of runs (the residuals along each view's contour, one run after another),
+// with the autocorrelations ρ_k = γ_k / γ_0 pooled over the runs
+// (γ_k = mean of r_i r_{i+k} over the pairs inside a run; residuals of a
+// least-squares solution, not centred, so that an offset shared along a run
+// counts as correlation). The sum is Geyer's initial positive sequence
+// (Geyer 1992, "Practical Markov chain Monte Carlo", Statistical Science
+// 7(4)): pairs ρ_{2m} + ρ_{2m+1} while positive, and at most half the longest
+// run. N such values vary about as much as N / τ independent ones. Returns
+// 1 for fewer than 4 values or γ_0 = 0.
+double IntegratedCorrelationTime(const double* values, const std::vector<int>& run_lengths);
 
 // One-shot FrameFitter(rig, extractor, options).Fit(views, start_params).
 FitResult FitFrame(const FishRig& rig, const ContourExtractor& extractor, const std::vector<ViewObservation>& views,

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <limits>
 #include <memory>
+#include <random>
 
 #include <gtest/gtest.h>
 
@@ -129,6 +130,92 @@ TEST(FitFrame, Nominal) {
   EXPECT_LT(e.pitch_deg, 1.0);
   EXPECT_LT(result.rms_px, 0.5);
   EXPECT_GT(result.position_covariance.trace(), 0.0);
+}
+
+// AR(1) noise along a sequence: x_i = ρ x_{i−1} + √(1 − ρ²) σ ε_i, with
+// marginal standard deviation σ; its integrated autocorrelation time is
+// (1 + ρ) / (1 − ρ).
+std::vector<double> AutoregressiveNoise(int n, double rho, double sigma, std::mt19937* random) {
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::vector<double> x(size_t(std::max(n, 0)));
+  double previous = sigma * normal(*random);
+  for (double& value : x) {
+    value = previous;
+    previous = rho * previous + std::sqrt(1.0 - rho * rho) * sigma * normal(*random);
+  }
+  return x;
+}
+
+TEST(IntegratedCorrelationTime, MatchesAutoregressiveSequences) {
+  std::mt19937 random(11);
+  for (const double rho : {0.0, 0.5, 0.8, 0.95}) {
+    // Eight runs of 4000 values, as eight views' contours.
+    std::vector<double> values;
+    const std::vector<int> runs(8, 4000);
+    for (int run : runs) {
+      const std::vector<double> x = AutoregressiveNoise(run, rho, 0.3, &random);
+      values.insert(values.end(), x.begin(), x.end());
+    }
+    const double expected = (1.0 + rho) / (1.0 - rho);
+    const double tau = IntegratedCorrelationTime(values.data(), runs);
+    std::printf("[ figures ] AR(1) rho %.2f: tau %.2f (expected %.2f)\n", rho, tau, expected);
+    EXPECT_NEAR(tau, expected, 0.15 * expected + 0.1) << "rho " << rho;
+  }
+  // An offset shared along a run is as good as one value per run: τ of the
+  // order of half the run.
+  const std::vector<double> offset(200, 0.7);
+  EXPECT_GT(IntegratedCorrelationTime(offset.data(), {100, 100}), 40.0);
+  // Too few values, or all zero: 1.
+  const std::vector<double> zeros(10, 0.0);
+  EXPECT_EQ(IntegratedCorrelationTime(zeros.data(), {10}), 1.0);
+  EXPECT_EQ(IntegratedCorrelationTime(offset.data(), {3}), 1.0);
+}
+
+// The fit's covariance against the spread of the fits themselves: the
+// ray-traced contour points of both views displaced by noise that is
+// correlated along the contour (AR(1), ρ = 0.9, 0.3 px in u and in v), 40
+// times. The predicted 1σ of each root coordinate must match the observed
+// spread of the fitted positions about the truth within a factor of 2, and
+// τ must matter: without it the prediction is more than twice too small on
+// average. (The fitted residuals show less correlation than the noise, since
+// the pose absorbs its smoothest part: τ comes out near 3 where the noise's
+// own is 19, and the prediction stays somewhat small.)
+TEST(FitFrame, CovarianceMatchesTheSpreadOfFitsUnderCorrelatedNoise) {
+  const SyntheticFrame& frame = Frame();
+  std::mt19937 random(5);
+  const int num_trials = 40;
+  Eigen::Vector3d squared_error = Eigen::Vector3d::Zero(), predicted_variance = Eigen::Vector3d::Zero();
+  double tau_sum = 0.0;
+  FrameFitter fitter(*frame.rig, *frame.extractor, FitOptions{});
+  for (int trial = 0; trial < num_trials; ++trial) {
+    std::vector<std::vector<Eigen::Vector2d>> noisy = frame.observed;
+    for (std::vector<Eigen::Vector2d>& points : noisy) {
+      const std::vector<double> du = AutoregressiveNoise(int(points.size()), 0.9, 0.3, &random);
+      const std::vector<double> dv = AutoregressiveNoise(int(points.size()), 0.9, 0.3, &random);
+      for (size_t i = 0; i < points.size(); ++i) points[i] += Eigen::Vector2d(du[i], dv[i]);
+    }
+    const FitResult result = fitter.Fit(MakeViews(frame.cameras, noisy), frame.params);
+    ASSERT_EQ(result.sigmas.size(), frame.params.size());
+    for (int i = 0; i < 3; ++i) {
+      squared_error(i) += std::pow(result.params[size_t(i)] - frame.params[size_t(i)], 2);
+      predicted_variance(i) += std::pow(result.sigmas[size_t(i)], 2);
+    }
+    tau_sum += result.residual_correlation_time;
+  }
+  const Eigen::Vector3d observed = (squared_error / num_trials).cwiseSqrt();
+  const Eigen::Vector3d predicted = (predicted_variance / num_trials).cwiseSqrt();
+  std::printf("[ figures ] correlated contour noise, %d fits: observed spread (%.4f, %.4f, %.4f) mm, predicted 1 sigma "
+              "(%.4f, %.4f, %.4f) mm, mean tau %.1f\n",
+              num_trials, 1e3 * observed.x(), 1e3 * observed.y(), 1e3 * observed.z(), 1e3 * predicted.x(),
+              1e3 * predicted.y(), 1e3 * predicted.z(), tau_sum / num_trials);
+  const double tau = tau_sum / num_trials;
+  double ratio_without_tau = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_GT(observed(i) / predicted(i), 0.5) << "axis " << i;
+    EXPECT_LT(observed(i) / predicted(i), 2.0) << "axis " << i;
+    ratio_without_tau += observed(i) / predicted(i) * std::sqrt(tau) / 3.0;
+  }
+  EXPECT_GT(ratio_without_tau, 2.0);
 }
 
 TEST(FitFrame, WithoutRefractionIsClearlyWorse) {
@@ -695,12 +782,13 @@ TEST(FitJointly, StartSigmas) {
     loose_difference = std::max(loose_difference, std::abs(loose.params[i] - plain.params[i]));
   }
   const double tight_rms = ContourRmsPx(frame, tight.params), held_rms = ContourRmsPx(frame, held.params);
-  // σ² (JᵀJ + PᵀP)⁻¹ with the prior's PᵀP, 1 / (1 µm)² per coordinate, far above JᵀJ's.
-  const double variance = tight_rms * tight_rms * tight.num_residuals / (tight.num_residuals - int(free.size()));
-  const double prior_variance_mm2 = 3.0 * variance * 1e-6;
+  // (JᵀJ / (σ² τ) + PᵀP)⁻¹ with the prior's PᵀP, 1 / (1 µm)² per
+  // coordinate, far above the contours' information: the prior's own
+  // variance, 3 (1 µm)² over the three coordinates.
+  const double prior_variance_mm2 = 3.0 * 1e-6;
   const double plain_mm = PositionErrorMm(plain.params, start), held_mm = PositionErrorMm(held.params, start);
   std::printf("[ figures ] start sigmas: 1e-6 moves the start by %.1e mm and %.1e rad at most (the plain fit %.3f "
-              "mm), rms %.3f px, position variance %.3e mm² (3 σ² (1 µm)² = %.3e mm²); 1e3 ends %.1e (SI) from Fit "
+              "mm), rms %.3f px, position variance %.3e mm² (3 (1 µm)² = %.3e mm²); 1e3 ends %.1e (SI) from Fit "
               "at most; 0.2 mm on the position moves it %.3f mm, rms %.4f px, cost %.3f px² (expected %.3f px²)\n",
               tight_mm, tight_rad, plain_mm, tight.rms_px, tight.position_covariance.trace(), prior_variance_mm2,
               loose_difference, held_mm, held.rms_px, held.final_cost, expected_cost(held, position_sigmas));

@@ -49,24 +49,8 @@ double DistanceToRay(const Eigen::Vector3d& point, const Ray3d& ray) {
   return (point - ray.At(along)).norm();
 }
 
-// The planes in which a camera can see the tank's content mirrored: the water
-// surface and the outer faces of the walls and bottom, except the face the
-// camera looks through. As {outward normal, offset}.
-std::vector<Plane3d> MirrorPlanes(const Tank& tank, const RefractiveCamera& camera) {
-  const double t = tank.glass_thickness;
-  const Eigen::Vector3d size = tank.inner_size;
-  const std::vector<Plane3d> all = {{Eigen::Vector3d::UnitZ(), tank.water_level},
-                                    {-Eigen::Vector3d::UnitZ(), t},
-                                    {-Eigen::Vector3d::UnitX(), t},
-                                    {Eigen::Vector3d::UnitX(), size.x() + t},
-                                    {-Eigen::Vector3d::UnitY(), t},
-                                    {Eigen::Vector3d::UnitY(), size.y() + t}};
-  std::vector<Plane3d> planes;
-  for (const Plane3d& plane : all) {
-    if (plane.normal.dot(camera.interface().normal) < 0.99) planes.push_back(plane);
-  }
-  return planes;
-}
+// Pixels per image side whose rays MirrorFaces tests.
+constexpr int kMirrorTestRaysPerSide = 9;
 
 // Pixel where the camera sees a point of the unfolded (mirrored) water space.
 std::optional<Eigen::Vector2d> ProjectUnfolded(const RefractiveCamera& camera, const Eigen::Vector3d& point) {
@@ -97,7 +81,7 @@ bool IsMirrorImageOf(const ObservedBlob& candidate, const ObservedBlob& fish, co
   for (const Ray3d& ray : rays) exit = std::max(exit, ExitParameter(ray, tank.WaterVolume()));
   const double grow = tolerance_sizes * std::sqrt(static_cast<double>(candidate.area));
   const Eigen::AlignedBox2d target = PixelBox(candidate);
-  for (const Plane3d& plane : MirrorPlanes(tank, camera)) {
+  for (const Plane3d& plane : MirrorFaces(tank, camera)) {
     for (int i = 0; i <= kMirrorSamplesAlongRay; ++i) {
       const double along = exit * i / kMirrorSamplesAlongRay;
       Eigen::AlignedBox2d mirrored;
@@ -155,6 +139,40 @@ struct Group {
 };
 
 }  // namespace
+
+std::vector<Plane3d> MirrorFaces(const Tank& tank, const RefractiveCamera& camera) {
+  const double t = tank.glass_thickness;
+  const Eigen::Vector3d size = tank.inner_size;
+  const std::vector<Plane3d> all = {{Eigen::Vector3d::UnitZ(), tank.water_level},
+                                    {-Eigen::Vector3d::UnitZ(), t},
+                                    {-Eigen::Vector3d::UnitX(), t},
+                                    {Eigen::Vector3d::UnitX(), size.x() + t},
+                                    {-Eigen::Vector3d::UnitY(), t},
+                                    {Eigen::Vector3d::UnitY(), size.y() + t}};
+  const FlatInterface& interface = camera.interface();
+  const double critical_sine = interface.n_air / interface.n_water;
+  std::vector<bool> reflects(all.size(), false);
+  const PinholeCamera& pinhole = camera.pinhole();
+  for (int i = 0; i < kMirrorTestRaysPerSide; ++i) {
+    for (int j = 0; j < kMirrorTestRaysPerSide; ++j) {
+      const Eigen::Vector2d pixel((pinhole.width() - 1) * i / double(kMirrorTestRaysPerSide - 1),
+                                  (pinhole.height() - 1) * j / double(kMirrorTestRaysPerSide - 1));
+      Ray3d ray;
+      if (camera.BackProject(pixel, RefractionMethod::kExact, &ray) != Visibility::kOk) continue;
+      for (size_t p = 0; p < all.size(); ++p) {
+        const double cosine = ray.direction.normalized().dot(all[p].normal);
+        // The ray must travel towards the face, at a grazing enough angle.
+        reflects[p] = reflects[p] || (cosine > 0.0 && std::sqrt(std::max(0.0, 1.0 - cosine * cosine)) > critical_sine);
+      }
+    }
+  }
+  std::vector<Plane3d> planes;
+  for (size_t p = 0; p < all.size(); ++p) {
+    if (reflects[p]) planes.push_back(all[p]);
+  }
+  return planes;
+}
+
 
 void AssociationOptions::Check() const {
   FISHMOCAP_CHECK(fish_length > 0) << "fish_length must be > 0";

@@ -43,6 +43,7 @@
 #include <Eigen/Core>
 
 #include "fishmocap/camera/refractive_camera.h"
+#include "fishmocap/geometry/ray.h"
 #include "fishmocap/imaging/observed_contour.h"
 #include "fishmocap/scene/scene.h"
 
@@ -70,6 +71,18 @@ struct AssociationOptions {
 // What a blob was found to be.
 enum class BlobRole { kFish, kMirrorImage, kUnexplained };
 const char* BlobRoleName(BlobRole role);  // "fish", "mirror", "unexplained"
+
+// The planes in which a camera can see the tank's content mirrored: those of
+// the water surface and the outer faces of the walls and bottom that some of
+// its rays in the water meet beyond the critical angle, n_water sin θ > n_air
+// (θ from the face's normal; across a parallel glass pane the condition is
+// the same, Snell's law keeping n sin θ), so that the face reflects totally.
+// A partial (Fresnel) reflection of a few per cent does not show in a
+// segmentation. The rays are those of a grid of pixels over the image. A
+// camera above the water, for one, sees no mirror image in the surface it
+// looks through, nor in the bottom beneath it, but may in the side walls.
+// As {outward normal, offset}, world frame.
+std::vector<Plane3d> MirrorFaces(const Tank& tank, const RefractiveCamera& camera);
 
 struct AssociatedFish {
   std::vector<int> blob_of_view;        // index into the view's blobs, or -1

@@ -120,6 +120,36 @@ TEST_P(MirrorImages, AreRejectedWithTwoViewsAndWithOne) {
 
 INSTANTIATE_TEST_SUITE_P(Yaws, MirrorImages, ::testing::Values(0.0, 0.8, -0.8));
 
+// Which faces mirror the water for a camera, against the ray tracer: the
+// top camera (above the open surface) sees the fish lying on the bottom and
+// the fish just below the surface in the middle without any mirror image,
+// and MirrorFaces gives it neither the surface nor the bottom; the front
+// camera (through the front window) sees the fish below the surface mirrored
+// (MirrorImages above), and MirrorFaces gives it the surface and the bottom
+// but neither the window it looks through nor the back window straight ahead.
+TEST(MirrorFaces, OnlyFacesThatTheCameraSeesBeyondTheCriticalAngle) {
+  const Scene scene = PresetScene(FindDatasetPreset("paper-dataset-1-small"));
+  const Tank& tank = scene.tank;
+  const double middle_x = 0.5 * tank.inner_size.x(), middle_y = 0.5 * tank.inner_size.y();
+  for (const double z : {0.008, tank.water_level - 0.012}) {
+    const TracedFish traced = TraceFish(Eigen::Vector3d(middle_x, middle_y, z), 0.4);
+    ASSERT_GE(traced.top.direct_blob, 0);
+    EXPECT_LT(traced.top.mirror_blob, 0) << "the tracer shows a mirror image in the top view at z = " << z;
+  }
+  auto has = [](const std::vector<Plane3d>& planes, const Eigen::Vector3d& normal) {
+    return std::any_of(planes.begin(), planes.end(), [&](const Plane3d& p) { return p.normal.isApprox(normal); });
+  };
+  const std::vector<Plane3d> top = MirrorFaces(tank, scene.MakeRefractiveCamera(scene.CameraIndex("top")));
+  EXPECT_FALSE(has(top, Eigen::Vector3d::UnitZ()));
+  EXPECT_FALSE(has(top, -Eigen::Vector3d::UnitZ()));
+  EXPECT_TRUE(has(top, Eigen::Vector3d::UnitX()));  // its rays near the image's edges graze the side walls
+  const std::vector<Plane3d> front = MirrorFaces(tank, scene.MakeRefractiveCamera(scene.CameraIndex("front")));
+  EXPECT_TRUE(has(front, Eigen::Vector3d::UnitZ()));
+  EXPECT_TRUE(has(front, -Eigen::Vector3d::UnitZ()));
+  EXPECT_FALSE(has(front, -Eigen::Vector3d::UnitY()));
+  EXPECT_FALSE(has(front, Eigen::Vector3d::UnitY()));
+}
+
 class FrontWallMirrorImages : public ::testing::TestWithParam<double> {};
 
 TEST_P(FrontWallMirrorImages, TheRaysDecideWhateverTheAreas) {

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <fstream>
 #include <functional>
+#include <map>
 #include <sstream>
 
 #include "fishmocap/util/check.h"
@@ -67,13 +68,20 @@ int ParseInt(const std::string& field, const char* column) {
 
 }  // namespace
 
+// A σ in the file's unit, or an empty field when unknown.
+std::string FormatSigma(double value, double unit) { return std::isfinite(value) ? Format(value * unit) : ""; }
+
 void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFrameParams>& rows) {
   std::ofstream stream(path);
   if (!stream) FISHMOCAP_THROW(path.string() << ": cannot write");
   const size_t num_bend = rows.empty() ? 0 : rows.front().pose.bend.size();
+  bool scale_sigma = false;
+  for (const FishFrameParams& row : rows) scale_sigma = scale_sigma || std::isfinite(row.sigma.scale);
   stream << "frame,fish,x,y,z,yaw_deg,pitch_deg,roll_deg";
   for (size_t k = 0; k < num_bend; ++k) stream << ",bend_" << k;
-  stream << ",scale_x,scale_y,scale_z,rms_px,iterations,status\n";
+  stream << ",scale_x,scale_y,scale_z,rms_px,iterations,status";
+  stream << ",sigma_x_mm,sigma_y_mm,sigma_z_mm,sigma_yaw_deg,sigma_pitch_deg" << (scale_sigma ? ",sigma_scale" : "")
+         << '\n';
   for (const FishFrameParams& row : rows) {
     FISHMOCAP_CHECK_EQ(row.pose.bend.size(), num_bend) << "every row needs the same number of bend values";
     const FishPose& pose = row.pose;
@@ -82,45 +90,66 @@ void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFra
            << Format(std::remainder(pose.yaw, 2 * M_PI) * kDegrees) << ',' << Format(pose.pitch * kDegrees) << ',' << Format(pose.roll * kDegrees);
     for (double bend : pose.bend) stream << ',' << Format(bend * kDegrees);
     stream << ',' << Format(pose.scale.x()) << ',' << Format(pose.scale.y()) << ',' << Format(pose.scale.z()) << ','
-           << Format(row.rms_px) << ',' << row.iterations << ',' << row.status << '\n';
+           << Format(row.rms_px) << ',' << row.iterations << ',' << row.status;
+    const PoseSigma& sigma = row.sigma;
+    for (int i = 0; i < 3; ++i) stream << ',' << FormatSigma(sigma.position(i), 1e3);
+    stream << ',' << FormatSigma(sigma.yaw, kDegrees) << ',' << FormatSigma(sigma.pitch, kDegrees);
+    if (scale_sigma) stream << ',' << FormatSigma(sigma.scale, 1.0);
+    stream << '\n';
   }
   if (!stream) FISHMOCAP_THROW(path.string() << ": write failed");
 }
 
 std::vector<FishFrameParams> ReadParamsCsv(const std::filesystem::path& path) {
   std::vector<FishFrameParams> rows;
+  std::map<std::string, size_t> column;  // name → index
+  size_t num_columns = 0;
   int num_bend = 0;
   ReadCsv(
       path,
       [&](const std::vector<std::string>& header) {
-        const std::vector<std::string> head = {"frame", "fish", "x", "y", "z", "yaw_deg", "pitch_deg", "roll_deg"};
-        const std::vector<std::string> tail = {"scale_x", "scale_y", "scale_z", "rms_px", "iterations", "status"};
-        bool ok = header.size() >= head.size() + tail.size() && std::equal(head.begin(), head.end(), header.begin()) &&
-                  std::equal(tail.rbegin(), tail.rend(), header.rbegin());
-        num_bend = static_cast<int>(header.size() - head.size() - tail.size());
-        for (int k = 0; ok && k < num_bend; ++k) ok = header[head.size() + k] == "bend_" + std::to_string(k);
-        if (!ok) FISHMOCAP_THROW(path.string() << ":1: not a params.csv header");
+        num_columns = header.size();
+        for (size_t i = 0; i < header.size(); ++i) {
+          if (!column.emplace(header[i], i).second) {
+            FISHMOCAP_THROW(path.string() << ":1: not a params.csv header (column '" << header[i] << "' twice)");
+          }
+        }
+        for (const char* name : {"frame", "fish", "x", "y", "z", "yaw_deg", "pitch_deg", "roll_deg", "scale_x",
+                                 "scale_y", "scale_z", "rms_px", "iterations", "status"}) {
+          if (column.count(name) == 0) {
+            FISHMOCAP_THROW(path.string() << ":1: not a params.csv header (no column '" << name << "')");
+          }
+        }
+        while (column.count("bend_" + std::to_string(num_bend))) ++num_bend;
       },
       [&](const std::vector<std::string>& fields) {
-        if (static_cast<int>(fields.size()) != 14 + num_bend) {
-          FISHMOCAP_THROW("expected " << 14 + num_bend << " values, found " << fields.size());
+        if (fields.size() != num_columns) {
+          FISHMOCAP_THROW("expected " << num_columns << " values, found " << fields.size());
         }
+        auto number = [&](const std::string& name) { return ParseNumber(fields[column.at(name)], name.c_str()); };
+        // An optional σ column: NaN when absent or empty.
+        auto sigma = [&](const char* name, double unit) {
+          const auto found = column.find(name);
+          if (found == column.end() || fields[found->second].empty()) return PoseSigma::kUnknown;
+          return ParseNumber(fields[found->second], name) / unit;
+        };
         FishFrameParams row;
-        row.frame = ParseInt(fields[0], "frame");
-        row.fish = ParseInt(fields[1], "fish");
+        row.frame = ParseInt(fields[column.at("frame")], "frame");
+        row.fish = ParseInt(fields[column.at("fish")], "fish");
         FishPose& pose = row.pose;
-        pose.root_position = Eigen::Vector3d(ParseNumber(fields[2], "x"), ParseNumber(fields[3], "y"),
-                                             ParseNumber(fields[4], "z"));
-        pose.yaw = ParseNumber(fields[5], "yaw_deg") / kDegrees;
-        pose.pitch = ParseNumber(fields[6], "pitch_deg") / kDegrees;
-        pose.roll = ParseNumber(fields[7], "roll_deg") / kDegrees;
-        for (int k = 0; k < num_bend; ++k) pose.bend.push_back(ParseNumber(fields[8 + k], "bend") / kDegrees);
-        const int s = 8 + num_bend;
-        pose.scale = Eigen::Vector3d(ParseNumber(fields[s], "scale_x"), ParseNumber(fields[s + 1], "scale_y"),
-                                     ParseNumber(fields[s + 2], "scale_z"));
-        row.rms_px = ParseNumber(fields[s + 3], "rms_px");
-        row.iterations = ParseInt(fields[s + 4], "iterations");
-        row.status = fields[s + 5];
+        pose.root_position = Eigen::Vector3d(number("x"), number("y"), number("z"));
+        pose.yaw = number("yaw_deg") / kDegrees;
+        pose.pitch = number("pitch_deg") / kDegrees;
+        pose.roll = number("roll_deg") / kDegrees;
+        for (int k = 0; k < num_bend; ++k) pose.bend.push_back(number("bend_" + std::to_string(k)) / kDegrees);
+        pose.scale = Eigen::Vector3d(number("scale_x"), number("scale_y"), number("scale_z"));
+        row.rms_px = number("rms_px");
+        row.iterations = ParseInt(fields[column.at("iterations")], "iterations");
+        row.status = fields[column.at("status")];
+        row.sigma.position = Eigen::Vector3d(sigma("sigma_x_mm", 1e3), sigma("sigma_y_mm", 1e3), sigma("sigma_z_mm", 1e3));
+        row.sigma.yaw = sigma("sigma_yaw_deg", kDegrees);
+        row.sigma.pitch = sigma("sigma_pitch_deg", kDegrees);
+        row.sigma.scale = sigma("sigma_scale", 1.0);
         rows.push_back(std::move(row));
       });
   return rows;

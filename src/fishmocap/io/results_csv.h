@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -13,6 +14,15 @@
 
 namespace fishmocap {
 
+// The 1σ uncertainties of a row's pose (params.csv's sigma_* columns); NaN =
+// unknown, an empty field (ground truth; a pose without a fit or filter).
+struct PoseSigma {
+  static constexpr double kUnknown = std::numeric_limits<double>::quiet_NaN();
+  Eigen::Vector3d position = Eigen::Vector3d::Constant(kUnknown);  // root position, world axes, metres
+  double yaw = kUnknown, pitch = kUnknown;                         // radians
+  double scale = kUnknown;  // of the scale factors, when size is estimated
+};
+
 // One row of params.csv: the pose of one fish in one frame.
 struct FishFrameParams {
   int frame = 0;
@@ -21,6 +31,7 @@ struct FishFrameParams {
   double rms_px = 0.0;      // contour rms error, pixels (0 for ground truth)
   int iterations = 0;       // solver iterations (0 for ground truth)
   std::string status = "ok";  // ok, reinitialised, lost, no_silhouette, no_input, gt
+  PoseSigma sigma;
 };
 
 // One row of joints.csv: the world position of one joint.
@@ -32,11 +43,15 @@ struct JointPosition {
 };
 
 // params.csv: frame,fish,x,y,z,yaw_deg,pitch_deg,roll_deg,bend_0…bend_{K-1},
-// scale_x,scale_y,scale_z,rms_px,iterations,status. Bends are in degrees;
-// yaw is written in [−180, 180].
-// Every row must have K bend values. Throws fishmocap::Error naming the file.
+// scale_x,scale_y,scale_z,rms_px,iterations,status,sigma_x_mm,sigma_y_mm,
+// sigma_z_mm,sigma_yaw_deg,sigma_pitch_deg, and sigma_scale when a row has a
+// known scale σ. Bends are in degrees; yaw is written in [−180, 180]; an
+// unknown σ is an empty field. Every row must have K bend values. Throws
+// fishmocap::Error naming the file.
 void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFrameParams>& rows);
-// Reads params.csv; K is taken from the header. Errors name the file and line.
+// Reads params.csv, finding the columns by name (other columns are ignored;
+// the sigma_* columns are optional); K is the number of bend_k columns.
+// Errors name the file, the line and the column.
 std::vector<FishFrameParams> ReadParamsCsv(const std::filesystem::path& path);
 
 // joints.csv: frame,fish,joint,x,y,z.

@@ -248,6 +248,17 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
     const Eigen::Vector3d offset_mm = 1000.0 * (row.pose.root_position - truth.pose.root_position);
     result.position_offset_mm.push_back(offset_mm);
     result.position_mm.push_back(offset_mm.norm());
+    result.num_far_off += offset_mm.norm() > kFarOffMm;
+    const double signed_errors[5] = {
+        offset_mm.x() * 1e-3, offset_mm.y() * 1e-3, offset_mm.z() * 1e-3,
+        std::remainder(row.pose.yaw - truth.pose.yaw, 2.0 * M_PI), std::remainder(row.pose.pitch - truth.pose.pitch, 2.0 * M_PI)};
+    const double sigmas[5] = {row.sigma.position.x(), row.sigma.position.y(), row.sigma.position.z(), row.sigma.yaw,
+                              row.sigma.pitch};
+    for (int axis = 0; axis < 5; ++axis) {
+      if (!std::isfinite(sigmas[axis])) continue;
+      ++result.num_with_sigma[axis];
+      result.num_within_two_sigma[axis] += std::abs(signed_errors[axis]) <= 2.0 * sigmas[axis];
+    }
     result.yaw_deg.push_back(WrappedDegrees(row.pose.yaw, truth.pose.yaw));
     result.pitch_deg.push_back(WrappedDegrees(row.pose.pitch, truth.pose.pitch));
     const double bend = std::accumulate(row.pose.bend.begin(), row.pose.bend.end(), 0.0);
@@ -319,6 +330,17 @@ void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream&
                   "  mean offset (mm) x %+.3f, y %+.3f, z %+.3f (length %.3f); about it, mean position error %.3f\n",
                   offset.x(), offset.y(), offset.z(), offset.norm(), bias.mean_error_about_it_mm);
     out << line;
+    out << "  rows more than " << kFarOffMm << " mm off: " << result.num_far_off << "\n";
+    if (result.num_with_sigma[0] > 0) {
+      out << "  within 2 sigma:";
+      for (int axis = 0; axis < 5; ++axis) {
+        if (result.num_with_sigma[axis] == 0) continue;
+        std::snprintf(line, sizeof(line), " %s %.1f %%%s", kSigmaAxes[axis],
+                      100.0 * result.num_within_two_sigma[axis] / result.num_with_sigma[axis], axis < 4 ? "," : "");
+        out << line;
+      }
+      out << " (of " << result.num_with_sigma[0] << " rows with sigma)\n";
+    }
   }
 }
 

@@ -1,6 +1,7 @@
 // `fishmocap evaluate`: compares result folders with ground truth.
 #pragma once
 
+#include <array>
 #include <filesystem>
 #include <ostream>
 #include <string>
@@ -41,7 +42,18 @@ struct EvaluationResult {
   int num_result_fish = 0, num_gt_fish = 0;     // distinct fish ids in each params.csv
   std::vector<std::pair<int, int>> fish_matches;  // (result id, gt id), by increasing result id
   int num_unmatched_rows = 0;  // posed rows of result fish without a match: not compared
+  // The calibration of the result's uncertainties (params.csv's sigma_*
+  // columns), per axis x, y, z, yaw, pitch (kSigmaAxes): of the compared rows
+  // with a known σ on that axis, how many, and how many have |error| <= 2σ
+  // (the signed error on each axis; yaw and pitch wrapped).
+  std::array<int, 5> num_with_sigma{}, num_within_two_sigma{};
+  int num_far_off = 0;  // compared rows more than kFarOffMm from the truth
 };
+
+// The axes of EvaluationResult::num_with_sigma, and the distance beyond which
+// a compared row counts as far off (DESIGN.md: "trusted fits far off").
+inline constexpr const char* kSigmaAxes[5] = {"x", "y", "z", "yaw", "pitch"};
+inline constexpr double kFarOffMm = 5.0;
 
 // Up to this many fish on the smaller side, the fish matching of Evaluate is
 // exact; beyond, greedy.

@@ -100,6 +100,18 @@ Eigen::Vector3d InsideWater(const Eigen::Vector3d& point, const Tank& tank) {
   return point.cwiseMax(water.min() + margin).cwiseMin(water.max() - margin);
 }
 
+// A row's uncertainties from 1σ of each rig parameter (PoseLayout order, SI
+// units; empty = unknown) and the size pre-pass's scale σ.
+PoseSigma RowSigma(const std::vector<double>& sigmas, double scale_sigma) {
+  PoseSigma sigma;
+  sigma.scale = scale_sigma;
+  if (sigmas.empty()) return sigma;
+  sigma.position = Eigen::Vector3d(sigmas[PoseLayout::kX], sigmas[PoseLayout::kY], sigmas[PoseLayout::kZ]);
+  sigma.yaw = sigmas[PoseLayout::kYaw];
+  sigma.pitch = sigmas[PoseLayout::kPitch];
+  return sigma;
+}
+
 // Reference section 4.5: the refracted centroid rays of all views meet near
 // the fish; with one view, the ray's point closest to the middle of the tank.
 std::optional<Eigen::Vector3d> InitialPosition(const std::vector<View>& views, const std::vector<Observation>& observed,
@@ -126,10 +138,11 @@ class Tracker {
  public:
   // `database`: the run's initialisation database, shared by its trackers
   // (built at the first initialisation that needs it).
-  Tracker(const TrackOptions& options, const FishRig& rig, const ContourExtractor& extractor, const FitOptions& fit,
-          const Tank& tank, std::shared_ptr<const InitialisationDatabase>* database)
+  // `frame_rate`: the run's (ResolveFrameRate), Hz.
+  Tracker(const TrackOptions& options, double frame_rate, const FishRig& rig, const ContourExtractor& extractor,
+          const FitOptions& fit, const Tank& tank, std::shared_ptr<const InitialisationDatabase>* database)
       : options_(options), fit_options_(fit), rig_(rig), fitter_(rig, extractor, fit), tank_(tank),
-        filter_(FilterOptions(options, rig)), database_(database) {}
+        filter_(FilterOptions(options, frame_rate, rig)), database_(database) {}
 
   // Fits one frame; returns nullopt when no view shows the fish and there is
   // no track yet.
@@ -137,6 +150,9 @@ class Tracker {
     std::vector<double> params;
     FitResult fit;
     std::string status;
+    // 1σ of params (SI units): the fit's (FitResult::sigmas) for a fitted
+    // pose, the filter's for a coasted one; empty when unknown.
+    std::vector<double> sigmas;
   };
   std::optional<Frame> Step(const std::vector<View>& views, const std::vector<Observation>& observed,
                             const std::vector<double>& defaults) {
@@ -154,8 +170,10 @@ class Tracker {
         frame.status = Trusted(frame.fit) ? "reinitialised" : "lost";
       }
       const bool trusted = frame.status != "lost";
-      filter_.Step(trusted ? &frame.fit.params : nullptr);
+      const std::vector<double> variances = Variances(frame.fit);
+      filter_.Step(trusted ? &frame.fit.params : nullptr, variances.empty() ? nullptr : &variances);
       frame.params = trusted ? frame.fit.params : filter_.Current();
+      frame.sigmas = trusted ? frame.fit.sigmas : filter_.CurrentSigma();
       return frame;
     }
     if (next_start_) {
@@ -164,10 +182,12 @@ class Tracker {
     } else {
       frame.fit = Initialise(views, observed, fit_views, defaults);
     }
-    if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, "lost"};
+    if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, "lost", {}};
     frame.status = "ok";
-    filter_.Initialize(frame.fit.params);
+    const std::vector<double> variances = Variances(frame.fit);
+    filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
     frame.params = frame.fit.params;
+    frame.sigmas = frame.fit.sigmas;
     return frame;
   }
 
@@ -186,14 +206,15 @@ class Tracker {
   // A frame without any input: the filter's prediction, with `status`.
   Frame Coast(const std::string& status) {
     filter_.Step(nullptr);
-    return Frame{filter_.Current(), FitResult{}, status};
+    return Frame{filter_.Current(), FitResult{}, status, filter_.CurrentSigma()};
   }
 
   // A trusted fit made elsewhere (jointly with other fish) from this track's
   // prediction: steps the filter with it.
   Frame Accept(const FitResult& fit) {
-    filter_.Step(&fit.params);
-    return Frame{fit.params, fit, "ok"};
+    const std::vector<double> variances = Variances(fit);
+    filter_.Step(&fit.params, variances.empty() ? nullptr : &variances);
+    return Frame{fit.params, fit, "ok", fit.sigmas};
   }
 
   // Whether a fit is near enough the observed contour to be kept
@@ -208,10 +229,18 @@ class Tracker {
   const FitOptions& fit_options() const { return fit_options_; }
 
  private:
-  static ConstantVelocityOptions FilterOptions(const TrackOptions& options, const FishRig& rig) {
+  // The fit's variance of each parameter, the filter's measurement variance
+  // (0 for a parameter held fixed: the filter's own r_i); empty when unknown.
+  static std::vector<double> Variances(const FitResult& fit) {
+    std::vector<double> variances;
+    for (double sigma : fit.sigmas) variances.push_back(sigma * sigma);
+    return variances;
+  }
+
+  static ConstantVelocityOptions FilterOptions(const TrackOptions& options, double frame_rate, const FishRig& rig) {
     const PoseLayout& layout = rig.layout();
     ConstantVelocityOptions filter;
-    filter.frame_interval = 1.0 / options.frame_rate;
+    filter.frame_interval = 1.0 / frame_rate;
     for (int i = 0; i < layout.Size(); ++i) {
       const bool position = i < PoseLayout::kYaw, angle = i >= PoseLayout::kYaw && i < PoseLayout::kBend;
       const bool scale = i >= layout.ScaleIndex();
@@ -320,7 +349,8 @@ void TrackOptions::Check() const {
   FISHMOCAP_CHECK(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
   FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
   FISHMOCAP_CHECK(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
-  FISHMOCAP_CHECK(lost_distance_px > 0 && init_yaw_step_deg > 0 && init_pitch_step_deg > 0 && frame_rate > 0);
+  FISHMOCAP_CHECK(lost_distance_px > 0 && init_yaw_step_deg > 0 && init_pitch_step_deg > 0);
+  FISHMOCAP_CHECK(frame_rate >= 0 && std::isfinite(frame_rate)) << "--fps must be > 0";
   FISHMOCAP_CHECK(empty_leading_frames >= 0) << "--empty-frames must be >= 0";
   FISHMOCAP_CHECK(empty_leading_frames > 0 || background_samples >= 3)
       << "--background-samples must be >= 3";
@@ -329,6 +359,26 @@ void TrackOptions::Check() const {
       << "initialisation: candidates and their separation must be >= 0";
   init_database.Check();
   fit.Check();
+}
+
+double ResolveFrameRate(const TrackOptions& options, const std::vector<std::pair<std::string, double>>& video_rates) {
+  double rate = kDefaultFrameRate;
+  if (options.frame_rate > 0) {
+    rate = options.frame_rate;
+    LogInfo("frame rate {:.6g} frames/s (--fps)", rate);
+  } else if (!video_rates.empty()) {
+    rate = video_rates.front().second;
+    LogInfo("frame rate {:.6g} frames/s, from the video of camera '{}'", rate, video_rates.front().first);
+  } else {
+    LogInfo("frame rate {:.6g} frames/s: no view is a video and --fps is not given", rate);
+  }
+  for (const auto& [camera, video_rate] : video_rates) {
+    if (std::abs(video_rate - rate) > 0.01 * rate) {
+      LogWarning("the video of camera '{}' runs at {:.6g} frames/s, not {:.6g}: the motion filter uses {:.6g}", camera,
+                 video_rate, rate, rate);
+    }
+  }
+  return rate;
 }
 
 RobustLoss AutomaticLoss(const TrackOptions& options) {
@@ -410,6 +460,11 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     segmentation.min_blob_area = MinimumBlobArea(camera, scene.tank, model_size, 1.0, kMinimumBlobFraction);
     views.push_back({spec.camera, camera, std::make_unique<ViewInput>(spec, camera.pinhole(), segmentation)});
   }
+  std::vector<std::pair<std::string, double>> video_rates;
+  for (const View& view : views) {
+    if (view.input->frames_per_second() > 0) video_rates.emplace_back(view.name, view.input->frames_per_second());
+  }
+  const double frame_rate = ResolveFrameRate(options, video_rates);
   int longest = 0, shortest = std::numeric_limits<int>::max();
   for (const View& view : views) {
     longest = std::max(longest, view.input->available_frames());
@@ -451,7 +506,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   auto make_tracks = [&](const FitOptions& fit) {
     std::vector<FishTrack> tracks(options.num_fish);
     for (FishTrack& track : tracks) {
-      track.tracker = std::make_unique<Tracker>(options, rig, extractor, fit, scene.tank, &init_database);
+      track.tracker = std::make_unique<Tracker>(options, frame_rate, rig, extractor, fit, scene.tank, &init_database);
     }
     return tracks;
   };
@@ -739,10 +794,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                 f, g, 1e3 * (Eigen::Vector3d(results[f]->params.data()) - Eigen::Vector3d(results[g]->params.data())).norm(),
                 worse);
         dropped(worse);
-        (*tracks)[worse].tracker = std::make_unique<Tracker>(options, rig, extractor, (*tracks)[worse].tracker->fit_options(),
-                                                             scene.tank, &init_database);
+        (*tracks)[worse].tracker = std::make_unique<Tracker>(
+            options, frame_rate, rig, extractor, (*tracks)[worse].tracker->fit_options(), scene.tank, &init_database);
         (*tracks)[worse].filtered_frames.clear();
-        results[worse] = Tracker::Frame{{}, results[worse]->fit, "lost"};
+        results[worse] = Tracker::Frame{{}, results[worse]->fit, "lost", {}};
       }
     }
     summary.fit_seconds += stage.ElapsedSeconds();
@@ -765,6 +820,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     std::vector<FishTrack> tracks = make_tracks(fit);
     std::map<size_t, std::unique_ptr<FrameFitter>> joint_fitters;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    double sum_squared_length = 0.0;
     int used = 0;
     const int end = std::min(last, options.first_frame + options.estimate_size);
     start_views(end, false, false);
@@ -773,7 +829,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       const FrameInputs inputs = next_frame(tracks, defaults);
       for (const auto& result : step_tracks(inputs, defaults, &tracks, &joint_fitters, [](size_t) {})) {
         if (result && (result->status == "ok" || result->status == "reinitialised")) {
-          sum += Eigen::Map<const Eigen::Vector3d>(result->params.data() + rig.layout().ScaleIndex());
+          const Eigen::Map<const Eigen::Vector3d> scale(result->params.data() + rig.layout().ScaleIndex());
+          sum += scale;
+          sum_squared_length += scale.x() * scale.x();
           ++used;
         }
       }
@@ -781,6 +839,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
     progress.Finish();
     if (used > 0) summary.scale = sum / used;
+    if (used > 1) {
+      const double mean = summary.scale.x();
+      summary.scale_sigma = std::sqrt(std::max(0.0, (sum_squared_length - used * mean * mean) / (used - 1)));
+    }
     LogInfo("estimated scale {:.4f} {:.4f} {:.4f} from {} fits", summary.scale.x(), summary.scale.y(),
             summary.scale.z(), used);
     for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = summary.scale(k);
@@ -793,7 +855,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   std::vector<std::unique_ptr<OverlayWriter>> overlays;
   if (overlay) {
     for (const View& view : views) {
-      const double rate = view.input->frames_per_second() > 0 ? view.input->frames_per_second() : options.frame_rate;
+      const double rate = view.input->frames_per_second() > 0 ? view.input->frames_per_second() : frame_rate;
       overlays.push_back(std::make_unique<OverlayWriter>(options.overlay, view.name, view.camera.pinhole().width(),
                                                          view.camera.pinhole().height(), rate));
     }
@@ -811,10 +873,13 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   auto smooth = [&](size_t f) {
     const FishTrack& track = tracks[f];
     if (!options.smooth || !track.tracker->filter().initialized()) return;
-    const std::vector<std::vector<double>> smoothed = track.tracker->filter().Smooth();
+    std::vector<std::vector<double>> sigmas;
+    const std::vector<std::vector<double>> smoothed = track.tracker->filter().Smooth(&sigmas);
     for (size_t i = 0; i < track.filtered_frames.size() && i < smoothed.size(); ++i) {
       const auto found = row_of.find({static_cast<int>(f), track.filtered_frames[i]});
-      if (found != row_of.end()) rows[found->second].pose = rig.layout().Unpack(smoothed[i]);
+      if (found == row_of.end()) continue;
+      rows[found->second].pose = rig.layout().Unpack(smoothed[i]);
+      rows[found->second].sigma = RowSigma(sigmas[i], summary.scale_sigma);
     }
   };
   ContourWorkspace workspace;
@@ -906,7 +971,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       if (result->params.empty()) continue;
       row_of[{static_cast<int>(f), frame}] = rows.size();
       rows.push_back({frame, static_cast<int>(f), rig.layout().Unpack(result->params), result->fit.rms_px,
-                      result->fit.iterations, result->status});
+                      result->fit.iterations, result->status, RowSigma(result->sigmas, summary.scale_sigma)});
     }
   }
   progress.Finish();
@@ -940,6 +1005,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                       {"estimate_size", options.estimate_size},
                       {"smooth", options.smooth},
                       {"fish", options.num_fish},
+                      {"frame_rate", frame_rate},
                       {"frames", {options.first_frame, last}},
                       {"cameras", nlohmann::json::array()}};
   for (const View& view : views) json["settings"]["cameras"].push_back(view.name);

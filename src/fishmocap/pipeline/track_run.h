@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -88,7 +89,10 @@ struct TrackOptions {
   // variances, SI units (m, rad, s), for position, angles and bend values.
   double position_process_noise = 0.03, angle_process_noise = 50.0, bend_process_noise = 1500.0;
   double position_measurement_noise = 4e-8, angle_measurement_noise = 3e-4, bend_measurement_noise = 1.2e-3;
-  double frame_rate = 57.0;     // Hz, for the filter
+  // Frames per second of the recording, Hz (>= 0; --fps): the motion
+  // filter's time step and the overlays' rate. 0 = the videos' own rate
+  // (ResolveFrameRate).
+  double frame_rate = 0.0;
   bool quiet = false;
   void Check() const;
 };
@@ -110,7 +114,21 @@ struct TrackSummary {
   int num_missing_inputs = 0;      // (frame, camera) pairs dropped, unreadable or ended
   double total_seconds = 0.0;
   Eigen::Vector3d scale = Eigen::Vector3d::Ones();  // the scale used (estimated or 1)
+  // The standard deviation of the size pre-pass's per-frame fits of the
+  // length scale (scale_x) about their mean: params.csv's sigma_scale. NaN
+  // without size estimation or with fewer than two fits.
+  double scale_sigma = std::numeric_limits<double>::quiet_NaN();
 };
+
+// The frame rate when neither --fps nor a video tells: the reference's cameras'.
+inline constexpr double kDefaultFrameRate = 57.0;
+
+// The frame rate of a run, Hz: TrackOptions::frame_rate when given (> 0),
+// else the first video's rate (`video_rates`: each video view's container
+// rate, 0 when unknown), else kDefaultFrameRate, with a log line saying
+// which. Views whose rates differ by more than 1 % from the one used get a
+// warning (the filter assumes one rate).
+double ResolveFrameRate(const TrackOptions& options, const std::vector<std::pair<std::string, double>>& video_rates);
 
 // The robust loss `track --loss auto` stands for: Cauchy when fishmocap
 // segments views itself (videos or images hold fish merged with their mirror

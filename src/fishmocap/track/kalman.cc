@@ -1,5 +1,6 @@
 #include "fishmocap/track/kalman.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "fishmocap/util/check.h"
@@ -32,11 +33,19 @@ ConstantVelocityFilter::Estimate ConstantVelocityFilter::PredictOne(const Estima
   return next;
 }
 
-void ConstantVelocityFilter::Initialize(const std::vector<double>& measurement) {
+double ConstantVelocityFilter::MeasurementVariance(const std::vector<double>* variances, int i) const {
+  if (variances == nullptr) return options_.measurement_noise[i];
+  const double variance = (*variances)[i];
+  return variance > 0.0 && std::isfinite(variance) ? variance : options_.measurement_noise[i];
+}
+
+void ConstantVelocityFilter::Initialize(const std::vector<double>& measurement, const std::vector<double>* variances) {
   FISHMOCAP_CHECK_EQ(static_cast<int>(measurement.size()), num_params());
+  if (variances) FISHMOCAP_CHECK_EQ(static_cast<int>(variances->size()), num_params());
   Frame frame;
   for (int i = 0; i < num_params(); ++i) {
-    frame.filtered.push_back({measurement[i], 0.0, options_.measurement_noise[i], 0.0, options_.initial_rate_variance});
+    frame.filtered.push_back(
+        {measurement[i], 0.0, MeasurementVariance(variances, i), 0.0, options_.initial_rate_variance});
   }
   frame.predicted = frame.filtered;
   history_ = {frame};
@@ -56,11 +65,12 @@ std::vector<double> ConstantVelocityFilter::PredictNextSigma() const {
   return sigmas;
 }
 
-void ConstantVelocityFilter::Step(const std::vector<double>* measurement) {
+void ConstantVelocityFilter::Step(const std::vector<double>* measurement, const std::vector<double>* variances) {
   FISHMOCAP_CHECK(initialized()) << "the filter has no track";
   if (measurement) {
     FISHMOCAP_CHECK_EQ(static_cast<int>(measurement->size()), num_params());
   }
+  if (variances) FISHMOCAP_CHECK_EQ(static_cast<int>(variances->size()), num_params());
   Frame frame;
   for (int i = 0; i < num_params(); ++i) {
     const Estimate predicted = PredictOne(history_.back().filtered[i], i);
@@ -68,7 +78,7 @@ void ConstantVelocityFilter::Step(const std::vector<double>* measurement) {
     Estimate filtered = predicted;
     if (measurement) {
       const double innovation = (*measurement)[i] - predicted.value;
-      const double s = predicted.p00 + options_.measurement_noise[i];
+      const double s = predicted.p00 + MeasurementVariance(variances, i);
       const double k0 = predicted.p00 / s, k1 = predicted.p01 / s;
       filtered.value += k0 * innovation;
       filtered.rate += k1 * innovation;
@@ -88,13 +98,22 @@ std::vector<double> ConstantVelocityFilter::Current() const {
   return values;
 }
 
-std::vector<std::vector<double>> ConstantVelocityFilter::Smooth() const {
+std::vector<double> ConstantVelocityFilter::CurrentSigma() const {
+  FISHMOCAP_CHECK(initialized()) << "the filter has no track";
+  std::vector<double> sigmas;
+  for (const Estimate& e : history_.back().filtered) sigmas.push_back(std::sqrt(e.p00));
+  return sigmas;
+}
+
+std::vector<std::vector<double>> ConstantVelocityFilter::Smooth(std::vector<std::vector<double>>* sigmas) const {
   const int n = static_cast<int>(history_.size());
   std::vector<std::vector<double>> smoothed(n, std::vector<double>(num_params()));
+  if (sigmas) sigmas->assign(n, std::vector<double>(num_params()));
   const double dt = options_.frame_interval;
   for (int i = 0; i < num_params(); ++i) {
     Estimate next = history_.back().filtered[i];
     smoothed[n - 1][i] = next.value;
+    if (sigmas) (*sigmas)[n - 1][i] = std::sqrt(next.p00);
     for (int k = n - 2; k >= 0; --k) {
       const Estimate& f = history_[k].filtered[i];
       const Estimate& p = history_[k + 1].predicted[i];
@@ -116,6 +135,7 @@ std::vector<std::vector<double>> ConstantVelocityFilter::Smooth() const {
       s.p01 = f.p01 + e00 * c10 + e01 * c11;
       s.p11 = f.p11 + e10 * c10 + e11 * c11;
       smoothed[k][i] = s.value;
+      if (sigmas) (*sigmas)[k][i] = std::sqrt(std::max(0.0, s.p00));
       next = s;
     }
   }

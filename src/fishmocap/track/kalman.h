@@ -5,8 +5,9 @@
 //   value_{n+1} = value_n + dt · rate_n,  rate_{n+1} = rate_n + w,
 // with white acceleration noise of spectral density q_i (units² / s³), i.e.
 // the discrete process covariance q_i [dt³/3, dt²/2; dt²/2, dt], and
-// measurements of the value with variance r_i (units²). Parameters are
-// filtered independently (the 2×2 algebra is closed form).
+// measurements of the value with variance r_i (units²): the option's, or the
+// measurement's own where a step gives it (a fit's covariance diagonal).
+// Parameters are filtered independently (the 2×2 algebra is closed form).
 #pragma once
 
 #include <vector>
@@ -30,20 +31,25 @@ class ConstantVelocityFilter {
   bool initialized() const { return !history_.empty(); }
 
   // Starts a track at a measurement (rates 0); clears the history.
-  void Initialize(const std::vector<double>& measurement);
+  // `variances`: the measurement's own variance per parameter (> 0 and finite
+  // entries replace r_i; others keep it); nullptr = the options' r_i.
+  void Initialize(const std::vector<double>& measurement, const std::vector<double>* variances = nullptr);
   // The prediction for the next frame (does not change the filter).
   std::vector<double> PredictNext() const;
   // Its standard deviations, per parameter (the square roots of the predicted
   // value variances).
   std::vector<double> PredictNextSigma() const;
   // Advances one frame and fuses a measurement; without one (lost frame, pass
-  // nullptr) the prediction stands. Throws when not initialised.
-  void Step(const std::vector<double>* measurement);
-  // The filtered values of the current frame.
+  // nullptr) the prediction stands. `variances` as for Initialize. Throws
+  // when not initialised.
+  void Step(const std::vector<double>* measurement, const std::vector<double>* variances = nullptr);
+  // The filtered values of the current frame, and their standard deviations.
   std::vector<double> Current() const;
+  std::vector<double> CurrentSigma() const;
 
-  // Smoothed values of every frame since Initialize (RTS), oldest first.
-  std::vector<std::vector<double>> Smooth() const;
+  // Smoothed values of every frame since Initialize (RTS), oldest first; with
+  // `sigmas`, also their posterior standard deviations.
+  std::vector<std::vector<double>> Smooth(std::vector<std::vector<double>>* sigmas = nullptr) const;
 
  private:
   struct Estimate {
@@ -55,6 +61,7 @@ class ConstantVelocityFilter {
     std::vector<Estimate> filtered;
   };
   Estimate PredictOne(const Estimate& estimate, int i) const;
+  double MeasurementVariance(const std::vector<double>* variances, int i) const;
 
   ConstantVelocityOptions options_;
   std::vector<Frame> history_;

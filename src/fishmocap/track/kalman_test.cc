@@ -92,6 +92,67 @@ TEST(ConstantVelocityFilter, SmootherEqualsBatchEstimate) {
   EXPECT_NEAR(smoothed.back()[0], filter.Current()[0], 1e-15);
 }
 
+// The batch posterior of the same model with a variance per measurement
+// (r_k): its mean and the standard deviation of each value (the diagonal of
+// the inverse information matrix), by one dense solve.
+void BatchPosterior(const std::vector<double>& measurements, const std::vector<double>& variances, double dt, double q,
+                    double rate_variance, std::vector<double>* values, std::vector<double>* sigmas) {
+  const int n = static_cast<int>(measurements.size());
+  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(2 * n, 2 * n);
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(2 * n);
+  h(1, 1) += 1 / rate_variance;
+  const Eigen::Matrix2d information = ProcessCovariance(q, dt).inverse();
+  Eigen::Matrix<double, 2, 4> difference;
+  difference << -1, -dt, 1, 0, 0, -1, 0, 1;
+  for (int k = 0; k < n; ++k) {
+    h(2 * k, 2 * k) += 1 / variances[k];
+    g(2 * k) += measurements[k] / variances[k];
+    if (k + 1 < n) h.block<4, 4>(2 * k, 2 * k) += difference.transpose() * information * difference;
+  }
+  const Eigen::MatrixXd covariance = h.inverse();
+  const Eigen::VectorXd x = covariance * g;
+  values->clear();
+  sigmas->clear();
+  for (int k = 0; k < n; ++k) {
+    values->push_back(x(2 * k));
+    sigmas->push_back(std::sqrt(covariance(2 * k, 2 * k)));
+  }
+}
+
+// Measurements that bring their own variances (a fit's covariance): the
+// filter and the smoother weigh each by it, and the smoother's standard
+// deviations are the batch posterior's.
+TEST(ConstantVelocityFilter, PerMeasurementVariancesGiveTheBatchPosterior) {
+  const double dt = 1.0 / 57, q = 2e-3, rate_variance = 0.5;
+  ConstantVelocityFilter filter(OneParameter(dt, q, 1e-6, rate_variance));
+  std::vector<double> measurements, variances;
+  for (int k = 0; k < 60; ++k) {
+    measurements.push_back(0.02 * std::cos(3.0 * k * dt) + testing::Uniform(-0.002, 0.002));
+    // Weak measurements (one view's depth) between strong ones.
+    variances.push_back(k % 10 < 4 ? 1e-4 : 1e-8);
+  }
+  const std::vector<double> first_variance = {variances[0]};
+  filter.Initialize({measurements[0]}, &first_variance);
+  for (int k = 1; k < 60; ++k) {
+    const std::vector<double> z = {measurements[k]}, r = {variances[k]};
+    filter.Step(&z, &r);
+  }
+  std::vector<std::vector<double>> sigmas;
+  const std::vector<std::vector<double>> smoothed = filter.Smooth(&sigmas);
+  std::vector<double> batch_values, batch_sigmas;
+  BatchPosterior(measurements, variances, dt, q, rate_variance, &batch_values, &batch_sigmas);
+  for (int k = 0; k < 60; ++k) {
+    EXPECT_NEAR(smoothed[k][0], batch_values[k], 1e-9) << "frame " << k;
+    EXPECT_NEAR(sigmas[k][0], batch_sigmas[k], 1e-6 * batch_sigmas[k]) << "frame " << k;
+  }
+  EXPECT_NEAR(sigmas.back()[0], filter.CurrentSigma()[0], 1e-15);
+  // A variance that is not positive and finite falls back to the option's.
+  ConstantVelocityFilter fallback(OneParameter(dt, q, 1e-6, rate_variance));
+  const std::vector<double> zero_variance = {0.0};
+  fallback.Initialize({0.0}, &zero_variance);
+  EXPECT_NEAR(fallback.CurrentSigma()[0], 1e-3, 1e-15);
+}
+
 // PredictNextSigma against hand-computed propagations of the covariance,
 // with dt = 0.5, q = 2, r = 0.25 and a rate variance of 1 (exact in binary
 // up to the thirds): Initialize gives P = diag(r, 1) and the prediction
