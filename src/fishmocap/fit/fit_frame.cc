@@ -6,6 +6,7 @@
 #include <limits>
 
 #include <ceres/ceres.h>
+#include <ceres/dynamic_autodiff_cost_function.h>
 #include <ceres/normal_prior.h>
 #include <Eigen/Cholesky>
 
@@ -101,6 +102,43 @@ class FastCost final : public ceres::CostFunction {
   mutable std::vector<double> cached_residuals_;
 };
 
+// FitOptions::keep_joints_in_water for one fish: 6 residuals per joint, one
+// per face of the water box, w · max(0, margin − distance inside the face).
+class InsideWaterCost {
+ public:
+  InsideWaterCost(const FishRig* rig, const FishBlock& block, const Eigen::AlignedBox3d& water, double margin,
+                  double weight)
+      : rig_(rig), free_(block.free), unit_(block.unit), fixed_(block.full), water_(water), margin_(margin),
+        weight_(weight) {}
+
+  int num_residuals() const { return 6 * rig_->num_joints(); }
+
+  template <typename T>
+  bool operator()(T const* const* parameters, T* residuals) const {
+    std::vector<T> full(fixed_.begin(), fixed_.end());
+    for (size_t k = 0; k < free_.size(); ++k) full[free_[k]] = parameters[0][k] * unit_[k];
+    std::vector<Affine34<T>> world_from_joint(size_t(rig_->num_joints()));
+    rig_->WorldFromJoint(full.data(), world_from_joint.data());
+    for (int j = 0; j < rig_->num_joints(); ++j) {
+      for (int i = 0; i < 3; ++i) {
+        const T& position = world_from_joint[size_t(j)](i, 3);
+        const T below = T(water_.min()(i) + margin_) - position;  // > 0: too close to the low face
+        const T above = position - T(water_.max()(i) - margin_);  // > 0: too close to the high face
+        residuals[6 * j + 2 * i] = below > T(0) ? T(weight_) * below : T(0);
+        residuals[6 * j + 2 * i + 1] = above > T(0) ? T(weight_) * above : T(0);
+      }
+    }
+    return true;
+  }
+
+ private:
+  const FishRig* rig_;
+  std::vector<int> free_;
+  std::vector<double> unit_, fixed_;
+  Eigen::AlignedBox3d water_;
+  double margin_, weight_;
+};
+
 // Residual-only functor differentiated by Ceres' central differences
 // (FitMethod::kPaper, reference eq. 9).
 class PaperFunctor {
@@ -185,6 +223,7 @@ struct FrameFitter::Impl {
   std::vector<double> residual_buffer;
   std::vector<std::vector<double>> jacobian_buffers;  // per fish, row-major residuals × free entries
   double rest_length = 0.0;  // rest extent of the model along body x, metres
+  Eigen::Vector3d rest_sides = Eigen::Vector3d::Zero();  // sides of the model's rest bounding box (body axes), metres
 
   Impl(const FishRig& rig_in, const ContourExtractor& extractor, const FitOptions& options_in, int num_fish)
       : rig(&rig_in), extractor(&extractor), options(options_in),
@@ -196,11 +235,14 @@ struct FrameFitter::Impl {
         blocks(size_t(std::max(num_fish, 1))) {
     FISHMOCAP_CHECK_GE(num_fish, 1) << "a fit needs at least one fish";
     double low = 0.0, high = 0.0;
+    Eigen::AlignedBox3d box;
     for (const Eigen::Vector3d& p : rig_in.rest_positions()) {
       low = std::min(low, p.x());
       high = std::max(high, p.x());
+      box.extend(p);
     }
     rest_length = high - low;
+    rest_sides = box.sizes();
     FISHMOCAP_CHECK_GT(rest_length, 0.0) << "the model has no extent along its body x axis";
   }
 
@@ -356,6 +398,7 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
   // The bend prior: one row b / σ per free bend value (FitOptions::bend_prior_turn).
   // The start prior: one row (p − start) / σ per free value (start_sigmas).
   std::vector<Eigen::MatrixXd> priors, start_priors;
+  std::vector<ceres::CostFunction*> water_costs;  // per fish with keep_joints_in_water (owned by the problem)
   std::vector<Eigen::VectorXd> prior_centres;  // scaled starts
   for (int f = 0; f < num_fish; ++f) {
     FishBlock& block = m.blocks[f];
@@ -373,6 +416,17 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     if (start_priors.back().rows() > 0) {
       problem.AddResidualBlock(new ceres::NormalPrior(start_priors.back(), prior_centres.back()), nullptr,
                                block.scaled.data());
+    }
+    if (m.options.keep_joints_in_water) {
+      const Eigen::AlignedBox3d& water = views[0].camera->interface().water_volume;
+      const Eigen::Vector3d scale(start_params[f].data() + layout.ScaleIndex());
+      const double margin = 0.5 * m.rest_sides.cwiseProduct(scale.cwiseAbs()).minCoeff();
+      auto* functor = new InsideWaterCost(m.rig, block, water, margin, std::sqrt(double(num_residuals)) / margin);
+      auto* water_cost = new ceres::DynamicAutoDiffCostFunction<InsideWaterCost, 4>(functor);
+      water_cost->AddParameterBlock(num_block);
+      water_cost->SetNumResiduals(functor->num_residuals());
+      problem.AddResidualBlock(water_cost, nullptr, block.scaled.data());
+      water_costs.push_back(water_cost);
     }
     for (int k = 0; k < num_block; ++k) {
       if (std::isfinite(block.lower[k])) problem.SetParameterLowerBound(block.scaled.data(), k, block.lower[k] / block.unit[k]);
@@ -415,6 +469,14 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     const Eigen::Map<const Eigen::VectorXd> solution(block.scaled.data(), Eigen::Index(block.free.size()));
     prior_cost += 0.5 * (priors[f] * solution).squaredNorm();
     prior_cost += 0.5 * (start_priors[f] * (solution - prior_centres[f])).squaredNorm();
+  }
+  // The in-water residuals (one cost per fish, in fish order) are no contour residuals either.
+  for (size_t f = 0; f < water_costs.size(); ++f) {
+    std::vector<double> water_residuals(size_t(water_costs[f]->num_residuals()));
+    double* block = m.blocks[f].scaled.data();
+    if (water_costs[f]->Evaluate(&block, water_residuals.data(), nullptr)) {
+      for (double r : water_residuals) prior_cost += 0.5 * r * r;
+    }
   }
   const double rms_px = std::sqrt(std::max(0.0, 2.0 * (summary.final_cost - prior_cost)) / num_residuals);
   for (int f = 0; f < num_fish; ++f) {

@@ -91,6 +91,19 @@ struct FitOptions {
   // constrain keeps its value.
   double bend_prior_turn = M_PI / 2;
 
+  // Every joint of the fish stays inside the water, at least a margin from
+  // each face of the water volume (the floor, the surface, the walls): the
+  // margin is half the smallest side of the model's scaled rest bounding box
+  // (half the body's thickness: a spine closer to the floor than that would
+  // put the belly through it). For each joint and face the residual
+  // w · max(0, margin − distance inside the face), with w = √N / margin
+  // pixels per metre over the N contour residuals, so that a joint a whole
+  // margin too close costs as much as every observed point 1 px off; its
+  // Jacobian is exact (automatic differentiation through the rig). Without
+  // it a view that hardly constrains depth or pitch (one camera above a
+  // shallow arena) lets the head or tail out of the water.
+  bool keep_joints_in_water = true;
+
   // Solver limits and tolerances (Ceres' meaning, in scaled units).
   int max_iterations = 50;            // >= 1
   double function_tolerance = 1e-4;   // relative change of the cost, > 0

@@ -1092,5 +1092,50 @@ TEST(ContourResidual, GridAgreesWithBruteForceSegments) {
   }
 }
 
+// FitOptions::keep_joints_in_water: the fish of Frame() in a tank whose water
+// reaches only 2 mm above its highest joint, seen by the top camera alone
+// (ray-traced through the lowered surface), fitted from a start 4 mm higher
+// and pitched 35° nose up: the top view hardly constrains depth and pitch.
+// With the constraint every joint ends at least about its margin inside the
+// water; without it, a joint ends at the surface (0.000 mm inside).
+TEST(FitFrame, JointsStayInsideTheWater) {
+  const SyntheticFrame& frame = Frame();
+  Scene scene = frame.scene;
+  double highest = 0.0;
+  for (const Eigen::Vector3d& joint : frame.rig->JointPositions(frame.pose)) highest = std::max(highest, joint.z());
+  scene.tank.water_level = highest + 0.002;
+  const int top = scene.CameraIndex("top");
+  const std::vector<std::vector<Eigen::Vector2d>> observed = RayTracedContours(scene, frame.model, *frame.rig, frame.pose);
+  const std::vector<RefractiveCamera> cameras = {scene.MakeRefractiveCamera(top)};
+  const std::vector<ViewObservation> views = MakeViews(cameras, {observed[size_t(top)]});
+  std::vector<double> start = frame.params;
+  start[PoseLayout::kZ] += 0.004;
+  start[PoseLayout::kPitch] += 35.0 * kDegree;
+  const Eigen::AlignedBox3d water = cameras[0].interface().water_volume;
+  auto worst_outside_mm = [&](const FitResult& result) {
+    double worst = -std::numeric_limits<double>::infinity();  // > 0: that far outside the water
+    for (const Eigen::Vector3d& joint : frame.rig->JointPositions(frame.rig->layout().Unpack(result.params))) {
+      for (int i = 0; i < 3; ++i) worst = std::max({worst, water.min()(i) - joint(i), joint(i) - water.max()(i)});
+    }
+    return 1e3 * worst;
+  };
+  FitOptions options;
+  const FitResult constrained = FitFrame(*frame.rig, *frame.extractor, views, start, options);
+  options.keep_joints_in_water = false;
+  const FitResult free = FitFrame(*frame.rig, *frame.extractor, views, start, options);
+  std::printf("[ figures ] joints in the water: constrained worst joint %.3f mm outside (rms %.3f px, position error "
+              "%.3f mm), unconstrained %.3f mm (rms %.3f px, %.3f mm)\n",
+              worst_outside_mm(constrained), constrained.rms_px, PositionErrorMm(constrained.params, frame.params),
+              worst_outside_mm(free), free.rms_px, PositionErrorMm(free.params, frame.params));
+  // The margin: half the smallest side of the model's rest bounding box (scale 1).
+  Eigen::AlignedBox3d box;
+  for (const Eigen::Vector3d& p : frame.rig->rest_positions()) box.extend(p);
+  const double margin_mm = 0.5e3 * box.sizes().minCoeff();
+  EXPECT_NE(constrained.status, FitStatus::kNoSilhouette);
+  EXPECT_LT(worst_outside_mm(constrained), -0.9 * margin_mm);
+  EXPECT_GT(worst_outside_mm(free), -0.9 * margin_mm);  // the constraint is what holds them
+  EXPECT_LT(constrained.rms_px, 1.0);
+}
+
 }  // namespace
 }  // namespace fishmocap
