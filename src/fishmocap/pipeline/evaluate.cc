@@ -330,7 +330,8 @@ void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream&
                   "  mean offset (mm) x %+.3f, y %+.3f, z %+.3f (length %.3f); about it, mean position error %.3f\n",
                   offset.x(), offset.y(), offset.z(), offset.norm(), bias.mean_error_about_it_mm);
     out << line;
-    out << "  rows more than " << kFarOffMm << " mm off: " << result.num_far_off << "\n";
+    std::snprintf(line, sizeof(line), "  rows more than %g mm off: %d\n", kFarOffMm, result.num_far_off);
+    out << line;
     if (result.num_with_sigma[0] > 0) {
       out << "  within 2 sigma:";
       for (int axis = 0; axis < 5; ++axis) {

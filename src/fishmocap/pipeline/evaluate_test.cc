@@ -266,5 +266,30 @@ TEST(Evaluate, MissingFilesNameThePath) {
   EXPECT_THROW(Evaluate(gt.path(), result.path()), Error);
 }
 
+// The share of rows within 2σ, per axis, from the rows' own σ, and the rows
+// far off: four rows 1, 2, 3 and 8 mm off along x with σ_x = 1 mm: 1 and 2
+// mm are within 2σ, 3 and 8 mm not; one row is more than 5 mm off. A row
+// without σ is not counted on that axis.
+TEST(Evaluate, SharesWithinTwoSigmaAndRowsFarOff) {
+  std::vector<FishFrameParams> gt, result;
+  const double offsets_mm[] = {1.0, 2.0, 3.0, 8.0};
+  for (int frame = 0; frame < 5; ++frame) {
+    gt.push_back(FishRow(frame, 0, GtRoot(0, frame), 0.0, "gt"));
+    FishFrameParams row = FishRow(frame, 0, GtRoot(0, frame) + Eigen::Vector3d(frame < 4 ? 1e-3 * offsets_mm[frame] : 0.0, 0, 0));
+    if (frame < 4) {
+      row.sigma.position = Eigen::Vector3d::Constant(1e-3);
+      row.sigma.yaw = row.sigma.pitch = 0.01;
+    }
+    result.push_back(row);
+  }
+  const EvaluationResult evaluation = EvaluateRows(gt, result);
+  EXPECT_EQ(evaluation.num_with_sigma[0], 4);
+  EXPECT_EQ(evaluation.num_within_two_sigma[0], 2);
+  EXPECT_EQ(evaluation.num_within_two_sigma[1], 4);
+  EXPECT_EQ(evaluation.num_far_off, 1);
+  ExpectPrinted(evaluation, "rows more than 5 mm off: 1");
+  ExpectPrinted(evaluation, "within 2 sigma: x 50.0 %, y 100.0 %, z 100.0 %, yaw 100.0 %, pitch 100.0 % (of 4 rows");
+}
+
 }  // namespace
 }  // namespace fishmocap
