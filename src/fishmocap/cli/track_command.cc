@@ -1,5 +1,5 @@
 // fishmocap track --scene S --model M (--masks CAM=DIR | --video CAM=FILE | --images CAM=DIR)...
-//                 [--offset CAM=N]... [--refraction M] [--method M] [--bend-params K] [--bend-prior DEG]
+//                 [--offset CAM=N]... [--refraction M] [--method M] [--bend-params K|full] [--bend-prior DEG]
 //                 [--estimate-size N]
 //                 [--smooth] [--frames A:B] [--background M] [--threshold T] [--empty-frames N]
 //                 [--write-masks DIR] [--overlay DIR] [--loss L] [--loss-scale PX]
@@ -20,7 +20,7 @@ void AddTrackCommand(CLI::App& app) {
     TrackOptions options;
     std::vector<std::string> masks, videos, images, offsets;
     std::string background = "median";
-    std::string refraction = "exact", method = "fast", loss = "auto", frames, output;
+    std::string refraction = "exact", method = "fast", loss = "auto", frames, output, bend_params = "3";
     std::vector<std::string> optional_groups = {"none"};
     double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
     double bend_prior_deg = FitOptions().bend_prior_turn * 180.0 / M_PI;
@@ -51,7 +51,8 @@ void AddTrackCommand(CLI::App& app) {
       ->check(CLI::IsMember({"exact", "paper", "none"}));
   track->add_option("--method", args->method, "fast (exact Jacobians) or paper (the reference as published)")
       ->check(CLI::IsMember({"fast", "paper"}));
-  track->add_option("--bend-params", args->options.bend_params, "Lateral bend parameters K")->capture_default_str();
+  track->add_option("--bend-params", args->bend_params, "Lateral bend parameters K (at most the chain's joints), or full (the whole chain)")
+      ->capture_default_str();
   track->add_option("--bend-prior", args->bend_prior_deg,
                     "Bend prior: a turn of DEG spread over the K joints is one standard deviation at each; 0: off")
       ->capture_default_str();
@@ -91,7 +92,7 @@ void AddTrackCommand(CLI::App& app) {
                     "Threads that build the initialisation database and that evaluate a fit's views in parallel")
       ->capture_default_str();
   track->add_option("-o,--output", args->output, "Output folder")->required();
-  track->callback([args, &app] {
+  track->callback([args, &app, track] {
     const auto split = [](const std::string& flag, const std::string& value) {
       const size_t equals = value.find('=');
       if (equals == std::string::npos || equals == 0 || equals + 1 == value.size()) {
@@ -111,6 +112,18 @@ void AddTrackCommand(CLI::App& app) {
       } catch (const std::exception&) {
         FISHMOCAP_THROW("--offset '" << value << "': expected CAM=N with an integer N");
       }
+    }
+    if (args->bend_params == "full") {
+      args->options.bend_params = kFullChainBends;
+    } else if (!track->get_option("--bend-params")->empty()) {
+      try {
+        size_t used = 0;
+        args->options.bend_params = std::stoi(args->bend_params, &used);
+        if (used != args->bend_params.size()) throw std::invalid_argument("trailing characters");
+      } catch (const std::exception&) {
+        FISHMOCAP_THROW("--bend-params '" << args->bend_params << "': expected a whole number or full");
+      }
+      FISHMOCAP_CHECK(args->options.bend_params >= 0) << "--bend-params must be >= 0 or full";
     }
     args->options.segmentation.method = ParseBackgroundMethod(args->background);
     if (!args->frames.empty()) {

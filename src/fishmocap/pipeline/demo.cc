@@ -122,7 +122,6 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
     track.empty_leading_frames = FindDatasetPreset(synth.preset).empty_leading_frames;
     track.fit.refraction = ParseRefractionMethod(run.refraction);
     track.fit.comparator.loss = AutomaticLoss(track);
-    track.bend_params = 7;
     track.quiet = true;
     if (&run == &runs.front()) track.overlay = dir / "overlay";
     const std::filesystem::path result = dir / (std::string("track_") + run.input + "_" + run.refraction);

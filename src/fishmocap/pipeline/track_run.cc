@@ -344,7 +344,8 @@ constexpr int kMaxAssociatedFish = 8;
 void TrackOptions::Check() const {
   FISHMOCAP_CHECK(!masks.empty() || !videos.empty() || !images.empty())
       << "at least one view: --masks, --video or --images CAM=…";
-  FISHMOCAP_CHECK(bend_params >= 0) << "--bend-params must be >= 0";
+  FISHMOCAP_CHECK(bend_params >= 0 || bend_params == kFullChainBends || bend_params == kDefaultBends)
+      << "--bend-params must be >= 0 or full";
   FISHMOCAP_CHECK(num_fish >= 1) << "--fish must be >= 1";
   FISHMOCAP_CHECK(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
   FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
@@ -412,7 +413,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   read.axes.up = options.model_up;
   const FishModel model = LoadModel(options.model, read);
   RigOptions rig_options;
-  rig_options.num_bend = options.bend_params;
+  const int chain_bends = int(FishRig(model).chain().size()) - 1;
+  rig_options.num_bend = options.bend_params == kFullChainBends ? chain_bends
+                         : options.bend_params == kDefaultBends ? std::min(kDefaultBendCount, chain_bends)
+                                                                : options.bend_params;
   const FishRig rig(model, rig_options);
   const ContourExtractor extractor(model);
   const ModelSize model_size = MeasureModel(model);
@@ -998,7 +1002,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                                : options.fit.comparator.loss == RobustLoss::kCauchy ? "cauchy"
                                                                                     : "none"},
                       {"loss_scale_px", options.fit.comparator.loss_scale_px},
-                      {"bend_params", options.bend_params},
+                      {"bend_params", rig.layout().num_bend},
                       {"bend_prior_deg", options.fit.bend_prior_turn * 180.0 / M_PI},
                       {"groups", fit_options.groups},
                       {"optional_groups", fit_options.optional_groups},

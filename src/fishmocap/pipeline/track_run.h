@@ -17,6 +17,16 @@
 
 namespace fishmocap {
 
+// TrackOptions::bend_params for the model's whole chain (--bend-params full),
+// and for the default, kDefaultBendCount values (at most the whole chain).
+// Three were measured best or within noise of the best on paper-dataset-1
+// from video and on paper-dataset-2-small (fish of 40 px, where the whole
+// chain of 7 overfits: 3.2 against 1.3 mm), and are the fastest
+// (docs/cli.md, "Measured defaults").
+inline constexpr int kFullChainBends = -1;
+inline constexpr int kDefaultBends = -2;
+inline constexpr int kDefaultBendCount = 3;
+
 struct TrackOptions {
   std::filesystem::path scene;
   std::string model;  // glTF file or built-in species name
@@ -42,7 +52,11 @@ struct TrackOptions {
   // compared on its own beside the body's (FitOptions::optional_groups,
   // reference 4.8).
   bool fins_optional = false;
-  int bend_params = 1;          // K lateral bend values (1 … chain joints − 1)
+  // K lateral bend values (0 … the chain's bendable joints), or
+  // kFullChainBends (one per bendable joint of the model's chain), or
+  // kDefaultBends: kDefaultBendCount, or the whole chain when it has fewer
+  // (docs/cli.md, "Measured defaults").
+  int bend_params = kDefaultBends;
   // Fish to track, ids 0 … num_fish − 1 (--fish N), each with its own filter.
   // A fish without a track takes a free associated fish (blob_association.h:
   // one none of whose blobs another track follows); with several fish, of the
