@@ -92,7 +92,8 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
   const SynthSummary dataset = WriteSyntheticDataset(synth, dir / "dataset");
   out << "\nSynthesised " << synth.preset << ": " << dataset.num_frames << " frames, " << dataset.num_cameras
       << " cameras, ray-traced photo-like H.264 videos, masks and ground truth (" << std::setprecision(1)
-      << std::fixed << dataset.seconds << " s).\nTracking it with the female molly model, 7 bend parameters:\n\n";
+      << std::fixed << dataset.seconds << " s).\nTracking it with the female molly model, " << kDefaultBendCount
+      << " bend parameters (the default):\n\n";
   struct Run {
     const char* label;
     const char* input;  // "video" or "masks"
