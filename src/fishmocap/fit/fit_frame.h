@@ -167,8 +167,11 @@ struct FitResult {
   //   position_covariance: the root position's block, world frame, mm².
   std::vector<double> sigmas;
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();
-  // τ = 1 + 2 Σ_k ρ_k of the contour residuals along each view's contour
-  // (IntegratedCorrelationTime); 1 for independent residuals.
+  // τ = 1 + 2 Σ_k ρ_k of the contour residuals in each view's order of its
+  // observed points (IntegratedCorrelationTime); 1 for independent residuals.
+  // A blob's crack points come in scan order (observed_contour.h), so points
+  // next to each other on an edge lie a few indices apart, on neighbouring
+  // rows, and the lags count rows rather than steps along the contour.
   double residual_correlation_time = 1.0;
   std::string BriefReport() const;
 };
@@ -218,7 +221,7 @@ class FrameFitter {
 };
 
 // The integrated autocorrelation time τ = 1 + 2 Σ_{k≥1} ρ_k of a sequence made
-// of runs (the residuals along each view's contour, one run after another),
+// of runs (the residuals of each view's observed points, one run after another),
 // with the autocorrelations ρ_k = γ_k / γ_0 pooled over the runs
 // (γ_k = mean of r_i r_{i+k} over the pairs inside a run; residuals of a
 // least-squares solution, not centred, so that an offset shared along a run

@@ -173,7 +173,8 @@ TEST(IntegratedCorrelationTime, MatchesAutoregressiveSequences) {
 
 // The fit's covariance against the spread of the fits themselves: the
 // ray-traced contour points of both views displaced by noise that is
-// correlated along the contour (AR(1), ρ = 0.9, 0.3 px in u and in v), 40
+// correlated along the observed points' order (AR(1), ρ = 0.9, 0.3 px in u
+// and in v), 40
 // times. The predicted 1σ of each root coordinate must match the observed
 // spread of the fitted positions about the truth within a factor of 2, and
 // τ must matter: without it the prediction is more than twice too small on
