@@ -58,6 +58,9 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str();
   track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")->capture_default_str();
   track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)");
+  track->add_option("--model-scale", args->options.model_scale,
+                    "The fish's size as a factor of the model's (the size pre-pass's start)")
+      ->capture_default_str();
   track->add_flag("--smooth", args->options.smooth, "Rauch-Tung-Striebel smoothing of the whole sequence");
   track->add_option("--fps", args->options.frame_rate,
                     "Frames per second of the recording (default: the videos' own, else 57)");

@@ -70,6 +70,23 @@ foreach(camera front top)
   endif()
 endforeach()
 
+# A model four times the fish's size (--model-scale 4): at that size every
+# fish blob would be dropped as too small; the size pre-pass measures the
+# blobs first, starts from their size and finds the fish's (scale 1, within
+# 5 %), and the fits are as good as with the right size.
+run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --video "top=${d}/video/top.mp4"
+    --empty-frames 3 --model-scale 4 --estimate-size 20 -o "${WORK}/scaled")
+expect_exit(0)
+file(READ "${WORK}/scaled/summary.json" summary)
+string(JSON scale_x GET "${summary}" model scale 0)
+if(scale_x LESS 0.95 OR scale_x GREATER 1.05)
+  fail("--model-scale 4 --estimate-size 20: estimated scale ${scale_x}, expected 1 within 5 %")
+endif()
+position_error("${WORK}/scaled" error)
+if(error STREQUAL "" OR error GREATER 1.5)
+  fail("mean position error with --model-scale 4 --estimate-size 20: ${error} mm, expected <= 1.5 mm")
+endif()
+
 # The same from image folders.
 run(-q track --scene "${scene}" --model "${model}" --images "front=${d}/images/front" --images "top=${d}/images/top"
     --empty-frames 3 -o "${WORK}/images")

@@ -314,6 +314,7 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
   std::array<int64_t, 256> noise_histogram{};
   auto segment_windows = [&](const std::vector<cv::Rect>& windows) {
     blobs.clear();
+    small_blob_areas_.clear();
     noise_histogram.fill(0);
     last_segmented_pixels_ = 0;
     if (mask) s.full_mask = cv::Mat::zeros(image.height, image.width, CV_8UC1);
@@ -342,7 +343,11 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
       const int num_labels = cv::connectedComponentsWithStats(s.detected, s.labels, s.stats, s.centroids, 8, CV_32S);
       s.window_mask = cv::Mat::zeros(window.height, window.width, CV_8UC1);
       for (int label = 1; label < num_labels; ++label) {
-        if (s.stats.at<int>(label, cv::CC_STAT_AREA) < options_.min_blob_area) continue;
+        const int area = s.stats.at<int>(label, cv::CC_STAT_AREA);
+        if (area < options_.min_blob_area) {
+          if (area >= kSmallBlobFraction * options_.min_blob_area) small_blob_areas_.push_back(area);
+          continue;
+        }
         const cv::Rect box = cv::Rect(s.stats.at<int>(label, cv::CC_STAT_LEFT) - 2, s.stats.at<int>(label, cv::CC_STAT_TOP) - 2,
                                       s.stats.at<int>(label, cv::CC_STAT_WIDTH) + 4,
                                       s.stats.at<int>(label, cv::CC_STAT_HEIGHT) + 4) &

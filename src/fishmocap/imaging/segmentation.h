@@ -70,6 +70,11 @@ struct BackgroundModel {
   static BackgroundModel FromFrames(const std::vector<Image8>& frames, double noise_sigmas);
 };
 
+// Segmenter::last_small_blob_areas: blobs of at least this fraction of the
+// minimum area are reported when dropped (a fish of a quarter of the length
+// covers a sixteenth of the area).
+inline constexpr double kSmallBlobFraction = 1.0 / 16.0;
+
 class Segmenter {
  public:
   // `background_frames` seed the model (median: build it; MOG2/KNN: learn
@@ -95,6 +100,11 @@ class Segmenter {
 
   // Pixels segmented in the last call (the region of interest's size).
   int64_t last_segmented_pixels() const { return last_segmented_pixels_; }
+  // The areas (pixels) of the blobs that the last call dropped as smaller
+  // than options.min_blob_area but not smaller than a sixteenth of it
+  // (kSmallBlobFraction): a fish a quarter of the expected length, which the
+  // caller should hear about, not noise.
+  const std::vector<int>& last_small_blob_areas() const { return small_blob_areas_; }
   const BackgroundModel& model() const { return model_; }
 
  private:
@@ -106,6 +116,7 @@ class Segmenter {
   // Threshold floor from the noise of the last frame segmented whole
   // (Segment), 8-bit levels; 0 until a frame's noise is measured.
   double run_threshold_ = 0.0;
+  std::vector<int> small_blob_areas_;
   int64_t last_segmented_pixels_ = 0;
 };
 

@@ -62,11 +62,14 @@ Observation ObservationOf(const std::vector<ObservedBlob>& blobs, const std::vec
   return observation;
 }
 
-// Model extents (metres, at scale 1): the longest side of its bounding box
-// and the area of the smallest cross-section of the box (seen end-on).
+// Model extents (metres, at scale 1): the longest side of its bounding box,
+// the area of the smallest cross-section of the box (seen end-on), and the
+// length along body x of its body alone (the group with the most triangles,
+// without the fins).
 struct ModelSize {
   double length = 0.0;
   double smallest_section = 0.0;
+  double body_length = 0.0;
 };
 
 ModelSize MeasureModel(const FishModel& model) {
@@ -74,7 +77,17 @@ ModelSize MeasureModel(const FishModel& model) {
   for (const Vertex& vertex : model.vertices) box.extend(vertex.position);
   Eigen::Vector3d sides = box.sizes();
   std::sort(sides.data(), sides.data() + 3);
-  return {sides(2), sides(0) * sides(1)};
+  const auto body = std::max_element(model.groups.begin(), model.groups.end(), [](const MeshGroup& a, const MeshGroup& b) {
+    return a.triangles.size() < b.triangles.size();
+  });
+  Eigen::AlignedBox3d body_box;
+  if (body != model.groups.end()) {
+    for (const Eigen::Vector3i& triangle : body->triangles) {
+      for (int k = 0; k < 3; ++k) body_box.extend(model.vertices[size_t(triangle(k))].position);
+    }
+  }
+  const double body_length = body_box.isEmpty() ? sides(2) : body_box.sizes().x();
+  return {sides(2), sides(0) * sides(1), body_length};
 }
 
 // The smallest blob area (pixels) to keep in a view: `fraction` of the fish
@@ -349,6 +362,7 @@ void TrackOptions::Check() const {
   FISHMOCAP_CHECK(num_fish >= 1) << "--fish must be >= 1";
   FISHMOCAP_CHECK(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
   FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
+  FISHMOCAP_CHECK(model_scale > 0.0 && std::isfinite(model_scale)) << "--model-scale must be > 0";
   FISHMOCAP_CHECK(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
   FISHMOCAP_CHECK(lost_distance_px > 0 && init_yaw_step_deg > 0 && init_pitch_step_deg > 0);
   FISHMOCAP_CHECK(frame_rate >= 0 && std::isfinite(frame_rate)) << "--fps must be > 0";
@@ -360,6 +374,40 @@ void TrackOptions::Check() const {
       << "initialisation: candidates and their separation must be >= 0";
   init_database.Check();
   fit.Check();
+}
+
+double BlobLengthRatio(const ObservedBlob& blob, const RefractiveCamera& camera, const Eigen::Vector3d& position,
+                       double model_length) {
+  // The longest extent over at most 512 of the contour points.
+  const std::vector<Eigen::Vector2d>& points = blob.points;
+  const size_t stride = points.size() / 512 + 1;
+  double longest = 0.0;
+  for (size_t i = 0; i < points.size(); i += stride) {
+    for (size_t j = i + stride; j < points.size(); j += stride) longest = std::max(longest, (points[i] - points[j]).norm());
+  }
+  // The model's length, projected as a short piece (an eighth of it, so that
+  // its ends stay in the water near walls and for models far too large)
+  // scaled up: the projection is nearly linear over a fish.
+  constexpr double kPiece = 0.125;
+  double projected = 0.0;
+  for (const Eigen::Vector3d& axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()}) {
+    Eigen::Vector2d a, b;
+    const Eigen::Vector3d half = 0.5 * kPiece * model_length * axis;
+    if (camera.Project(position - half, RefractionMethod::kExact, &a) == Visibility::kOk &&
+        camera.Project(position + half, RefractionMethod::kExact, &b) == Visibility::kOk) {
+      projected = std::max(projected, (a - b).norm() / kPiece);
+    }
+  }
+  return projected > 0.0 ? longest / projected : std::numeric_limits<double>::quiet_NaN();
+}
+
+double SizeFromBlobs(std::vector<double> ratios) {
+  ratios.erase(std::remove_if(ratios.begin(), ratios.end(), [](double r) { return !std::isfinite(r) || r <= 0.0; }),
+               ratios.end());
+  if (ratios.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const auto quantile = ratios.begin() + std::ptrdiff_t(0.9 * double(ratios.size() - 1) + 0.5);
+  std::nth_element(ratios.begin(), quantile, ratios.end());
+  return *quantile;
 }
 
 double ResolveFrameRate(const TrackOptions& options, const std::vector<std::pair<std::string, double>>& video_rates) {
@@ -461,7 +509,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     const int index = scene.CameraIndex(spec.camera);
     const RefractiveCamera camera = scene.MakeRefractiveCamera(index);
     SegmentationOptions segmentation = options.segmentation;
-    segmentation.min_blob_area = MinimumBlobArea(camera, scene.tank, model_size, 1.0, kMinimumBlobFraction);
+    segmentation.min_blob_area =
+        MinimumBlobArea(camera, scene.tank, model_size, options.model_scale, kMinimumBlobFraction);
     views.push_back({spec.camera, camera, std::make_unique<ViewInput>(spec, camera.pinhole(), segmentation)});
   }
   std::vector<std::pair<std::string, double>> video_rates;
@@ -490,9 +539,17 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   }
   for (std::future<void>& background : backgrounds) background.get();
   std::vector<double> defaults(rig.layout().Size(), 0.0);
-  for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = 1.0;
+  for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = options.model_scale;
 
   TrackSummary summary;
+  summary.scale = Eigen::Vector3d::Constant(options.model_scale);
+  summary.num_small_blobs.assign(views.size(), 0);
+  // Each view's smallest blob for fish of `scale` (the model's scale factor).
+  auto keep_blobs_of = [&](double scale) {
+    for (View& view : views) {
+      view.input->SetMinimumBlobArea(MinimumBlobArea(view.camera, scene.tank, model_size, scale, kMinimumBlobFraction));
+    }
+  };
   // Built at the first initialisation that needs it, shared by the size
   // pre-pass, the main pass and all fish.
   std::shared_ptr<const InitialisationDatabase> init_database;
@@ -819,14 +876,66 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // Size pre-pass (reference 4.6): fit the scale with the pose over the first
   // frames and average it, over all fish.
   if (options.estimate_size > 0) {
+    const int end = std::min(last, options.first_frame + options.estimate_size);
+    // The blobs' own size first, from blobs down to a quarter of the model's
+    // length (SizeFromBlobs): a model far too large or small would find no
+    // fish to start from.
+    double start_scale = options.model_scale;
+    {
+      keep_blobs_of(0.25 * options.model_scale);
+      start_views(end, false, false);
+      std::vector<double> ratios;
+      for (int frame = options.first_frame; frame < end; ++frame) {
+        std::vector<ViewFrame> frames;
+        std::vector<BlobView> blob_views;
+        for (View& view : views) frames.push_back(view.input->Next());
+        for (size_t v = 0; v < views.size(); ++v) {
+          blob_views.push_back({&views[v].camera, &frames[v].blobs, frames[v].input == FrameInput::kOk && frames[v].whole_image});
+        }
+        association_options.fish_length = model_size.length * options.model_scale;
+        const BlobAssociation association = AssociateBlobs(blob_views, scene.tank, association_options);
+        for (const AssociatedFish& fish : association.fish) {
+          std::vector<Observation> observed(views.size());
+          for (size_t v = 0; v < views.size(); ++v) {
+            if (fish.blob_of_view[v] >= 0) observed[v] = ObservationOf(frames[v].blobs, {fish.blob_of_view[v]});
+          }
+          const std::optional<Eigen::Vector3d> position =
+              fish.num_views >= 2 ? std::optional<Eigen::Vector3d>(fish.position) : InitialPosition(views, observed, scene.tank);
+          if (!position) continue;
+          for (size_t v = 0; v < views.size(); ++v) {
+            if (fish.blob_of_view[v] < 0) continue;
+            // A blob shows the body, with or without the fins (a caudal fin
+            // seen edge-on from above, a translucent one lost by the
+            // segmentation): the length between the two.
+            ratios.push_back(BlobLengthRatio(frames[v].blobs[fish.blob_of_view[v]], views[v].camera, *position,
+                                             std::sqrt(model_size.length * model_size.body_length)));
+          }
+        }
+      }
+      const double blob_scale = SizeFromBlobs(ratios);
+      // Only a size that the pre-pass's bounds would not reach from the
+      // model's (FitOptions::scale_min, scale_max) replaces it: the estimate
+      // is rough (a lost translucent tail fin shortens every blob).
+      const FitOptions bounds;
+      if (std::isfinite(blob_scale) && (blob_scale > bounds.scale_max * options.model_scale ||
+                                        blob_scale < bounds.scale_min * options.model_scale)) {
+        LogInfo("the blobs say the fish are {:.3g} times the model's length ({} blobs), not {:.3g}: the size pre-pass "
+                "starts from {:.3g}", blob_scale, ratios.size(), options.model_scale, blob_scale);
+        start_scale = blob_scale;
+        for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = start_scale;
+      }
+      keep_blobs_of(FitOptions{}.scale_min * start_scale);
+    }
     FitOptions fit = fit_options;
     fit.fit_scale = true;
+    fit.scale_min *= start_scale;
+    fit.scale_max *= start_scale;
     std::vector<FishTrack> tracks = make_tracks(fit);
     std::map<size_t, std::unique_ptr<FrameFitter>> joint_fitters;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     double sum_squared_length = 0.0;
     int used = 0;
-    const int end = std::min(last, options.first_frame + options.estimate_size);
+    summary.scale = Eigen::Vector3d::Constant(start_scale);  // unless a fit measures it
     start_views(end, false, false);
     Progress progress("size frames", end - options.first_frame, options.quiet);
     for (int frame = options.first_frame; frame < end; ++frame) {
@@ -850,6 +959,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     LogInfo("estimated scale {:.4f} {:.4f} {:.4f} from {} fits", summary.scale.x(), summary.scale.y(),
             summary.scale.z(), used);
     for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = summary.scale(k);
+    keep_blobs_of(summary.scale.minCoeff());
   }
 
   std::error_code error;
@@ -886,6 +996,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       rows[found->second].sigma = RowSigma(sigmas[i], summary.scale_sigma);
     }
   };
+  std::vector<std::vector<int>> small_blob_areas(views.size());  // per view, of the main pass
+  std::vector<int> frames_with_only_small_blobs(views.size(), 0);  // per view: no blob kept, some dropped as small
   ContourWorkspace workspace;
   ModelContour contour;
   std::vector<Eigen::Vector3d> vertices;
@@ -908,6 +1020,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       for (BlobRole role : inputs.association.role[v]) mirrors += role == BlobRole::kMirrorImage;
       summary.num_mirror_images += mirrors;
       summary.num_missing_inputs += view_frame.input != FrameInput::kOk;
+      summary.num_small_blobs[v] += int(view_frame.small_blob_areas.size());
+      frames_with_only_small_blobs[v] += view_frame.blobs.empty() && !view_frame.small_blob_areas.empty();
+      small_blob_areas[v].insert(small_blob_areas[v].end(), view_frame.small_blob_areas.begin(),
+                                 view_frame.small_blob_areas.end());
       views_csv << frame << ',' << views[v].name << ',' << FrameInputName(view_frame.input) << ','
                 << view_frame.blobs.size() << ',' << mirrors;
       for (size_t f = 0; f < tracks.size(); ++f) {
@@ -981,6 +1097,27 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   progress.Finish();
   for (View& view : views) view.input->Stop();
   overlays.clear();
+  for (size_t v = 0; v < views.size(); ++v) {
+    std::vector<int>& areas = small_blob_areas[v];
+    if (areas.empty()) continue;
+    std::sort(areas.begin(), areas.end());
+    // A warning where they may have been the fish: when more than half of
+    // the frames kept no blob but dropped smaller ones (fish-free frames at
+    // the start of a recording, with some noise, are fewer).
+    const int empty = frames_with_only_small_blobs[v];
+    const bool suspicious = 2 * empty > summary.num_frames;
+    const std::string message = fmt::format(
+        "camera '{}': {} blobs dropped as too small for a fish (under {} px, the least a fish {:.3g} times the "
+        "model's size covers there; theirs: median {} px, {} to {} px); {} frames kept no other blob{}",
+        views[v].name, areas.size(), views[v].input->minimum_blob_area(), summary.scale.minCoeff(),
+        areas[areas.size() / 2], areas.front(), areas.back(), empty,
+        suspicious ? ": if those were the fish, give --model-scale or --estimate-size" : "");
+    if (suspicious) {
+      LogWarning("{}", message);
+    } else {
+      LogInfo("{}", message);
+    }
+  }
   if (!views_csv) FISHMOCAP_THROW((out_dir / "views.csv").string() << ": cannot write");
   for (size_t f = 0; f < tracks.size(); ++f) smooth(f);
   stage.Restart();
@@ -1010,6 +1147,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                       {"smooth", options.smooth},
                       {"fish", options.num_fish},
                       {"frame_rate", frame_rate},
+                      {"model_scale", options.model_scale},
                       {"frames", {options.first_frame, last}},
                       {"cameras", nlohmann::json::array()}};
   for (const View& view : views) json["settings"]["cameras"].push_back(view.name);
@@ -1028,6 +1166,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   json["frames"] = summary.num_frames;
   json["duplicate_fits_dropped"] = summary.num_duplicates_dropped;
   json["mirror_images_rejected"] = summary.num_mirror_images;
+  json["small_blobs_dropped"] = nlohmann::json::object();
+  for (size_t v = 0; v < views.size(); ++v) json["small_blobs_dropped"][views[v].name] = summary.num_small_blobs[v];
   json["missing_view_frames"] = summary.num_missing_inputs;
   std::ofstream stream(out_dir / "summary.json");
   if (!(stream << json.dump(2) << "\n")) FISHMOCAP_THROW((out_dir / "summary.json").string() << ": cannot write");

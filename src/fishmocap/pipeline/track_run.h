@@ -11,6 +11,7 @@
 #include <utility>
 #include <vector>
 
+#include "fishmocap/imaging/observed_contour.h"
 #include "fishmocap/fit/fit_frame.h"
 #include "fishmocap/imaging/segmentation.h"
 #include "fishmocap/fit/initialisation_database.h"
@@ -75,6 +76,12 @@ struct TrackOptions {
   int num_fish = 1;
   double duplicate_distance_lengths = 0.1;
   int estimate_size = 0;        // frames of the size pre-pass; 0 = the model's size
+  // The fish's size as a factor of the model's (> 0; --model-scale): the
+  // start of the size pre-pass, or the size used without one. With
+  // --estimate-size, when the blobs of the pre-pass's frames say the fish are
+  // more than 25 % larger or smaller than that, the pre-pass starts from
+  // their size instead (SizeFromBlobs).
+  double model_scale = 1.0;
   bool smooth = false;          // Rauch–Tung–Striebel pass over the sequence
   int first_frame = 0;          // frames [first_frame, last_frame) …
   int last_frame = -1;          // … −1 = to the end
@@ -132,7 +139,25 @@ struct TrackSummary {
   // length scale (scale_x) about their mean: params.csv's sigma_scale. NaN
   // without size estimation or with fewer than two fits.
   double scale_sigma = std::numeric_limits<double>::quiet_NaN();
+  // Per view (the run's view order), blobs of the main pass dropped as too
+  // small for a fish of the size used (ViewFrame::small_blob_areas).
+  std::vector<int> num_small_blobs;
 };
+
+// The length of the fish in a blob as a factor of a model's length
+// (metres): the blob's longest extent (the largest distance between two of
+// its contour points, pixels) over the model's length projected at
+// `position` (world, metres), laid out horizontally along the world x axis
+// or y axis, whichever image is longer (exact refraction). NaN when the
+// camera does not see the model there.
+double BlobLengthRatio(const ObservedBlob& blob, const RefractiveCamera& camera, const Eigen::Vector3d& position,
+                       double model_length);
+
+// The fish's size from BlobLengthRatio's ratios of the blobs of several
+// frames: fish seen foreshortened or bent look shorter, never longer, so a
+// high quantile, the 90th percentile. NaN without ratios.
+double SizeFromBlobs(std::vector<double> ratios);
+
 
 // The frame rate when neither --fps nor a video tells: the reference's cameras'.
 inline constexpr double kDefaultFrameRate = 57.0;

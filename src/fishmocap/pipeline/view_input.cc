@@ -89,6 +89,11 @@ void ViewInput::PrepareBackground(int empty_leading, int samples) {
   }
 }
 
+void ViewInput::SetMinimumBlobArea(int pixels) {
+  FISHMOCAP_CHECK_GE(pixels, 1) << "the minimum blob area must be >= 1";
+  segmentation_.min_blob_area = pixels;
+}
+
 void ViewInput::Start(int first, int last, bool keep_frames, const std::filesystem::path& mask_folder) {
   Stop();
   if (spec_.kind != InputKind::kMasks) {
@@ -212,6 +217,7 @@ ViewFrame ViewInput::ReadFrame(int run_frame, bool keep_frames, const std::files
   Image8 mask;
   result.blobs = segmenter_->Segment(frame_buffer_, mask_folder.empty() ? nullptr : &mask);
   result.whole_image = segmenter_->last_segmented_pixels() >= int64_t(frame_buffer_.width) * frame_buffer_.height;
+  result.small_blob_areas = segmenter_->last_small_blob_areas();
   result.segment_seconds = timer.ElapsedSeconds();
   if (!mask_folder.empty()) WriteImage(FrameFile(mask_folder, run_frame), mask);
   if (keep_frames) result.image = frame_buffer_;

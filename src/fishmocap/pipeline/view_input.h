@@ -34,6 +34,9 @@ struct ViewFrame {
   FrameInput input = FrameInput::kEnded;
   std::vector<ObservedBlob> blobs;  // largest first
   bool whole_image = true;          // the blobs were searched for in the whole image (not in windows only)
+  // Videos and images: the areas of the blobs dropped as too small for a fish
+  // (Segmenter::last_small_blob_areas).
+  std::vector<int> small_blob_areas;
   Image8 image;                     // the input frame when kept (overlays); empty for masks
   double read_seconds = 0.0, segment_seconds = 0.0;
 };
@@ -54,6 +57,11 @@ class ViewInput {
   // frames from the recording's start when > 0, otherwise `samples` frames
   // spread over the whole recording. Throws when fewer than 3 are readable.
   void PrepareBackground(int empty_leading, int samples);
+
+  // The smallest blob (pixels, >= 1) that videos and images keep from the
+  // next Start on (SegmentationOptions::min_blob_area).
+  void SetMinimumBlobArea(int pixels);
+  int minimum_blob_area() const { return segmentation_.min_blob_area; }
 
   // Starts the reader thread on run frames [first, last). With keep_frames the
   // frames are handed on (overlays); with a mask folder each segmentation is
