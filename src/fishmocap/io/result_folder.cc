@@ -18,7 +18,7 @@ std::optional<std::filesystem::path> FindInFolderOrParent(const std::filesystem:
 }  // namespace
 
 bool StatusHasPose(const std::string& status) {
-  return status != "lost" && status != "no_silhouette" && status != "no_input";
+  return status != "lost" && status != "uncertain" && status != "no_silhouette" && status != "no_input";
 }
 
 std::vector<FishTrack> GroupFishTracks(const std::vector<FishFrameParams>& rows) {

@@ -221,7 +221,8 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
   using Key = std::pair<int, int>;  // frame, ground-truth fish
   std::map<Key, const FishFrameParams*> by_key;
   for (const FishFrameParams& row : fitted) {
-    result.num_lost += !StatusHasPose(row.status);
+    result.num_lost += !StatusHasPose(row.status) && row.status != "uncertain";
+    result.num_uncertain += row.status == "uncertain";
     const auto match = gt_fish_of.find(row.fish);
     if (match != gt_fish_of.end()) {
       by_key[{row.frame, match->second}] = &row;
@@ -298,7 +299,8 @@ void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream&
   char line[256];
   for (const EvaluationResult& result : results) {
     out << result.label << ": " << result.position_mm.size() << " of " << result.num_gt << " ground-truth rows compared, "
-        << result.num_missing << " missing, " << result.num_lost << " lost\n";
+        << result.num_missing << " missing, " << result.num_lost << " lost"
+        << (result.num_uncertain > 0 ? ", " + std::to_string(result.num_uncertain) + " uncertain" : std::string()) << "\n";
     const std::vector<std::pair<int, int>>& matches = result.fish_matches;
     const bool one_fish_kept_its_id = result.num_result_fish == 1 && result.num_gt_fish == 1 && matches.size() == 1 &&
                                       matches[0].first == matches[0].second;

@@ -39,6 +39,7 @@ struct EvaluationResult {
   int num_gt = 0;       // (frame, fish) rows in the ground truth
   int num_missing = 0;  // of those, without a result row
   int num_lost = 0;     // result rows without a pose (lost, no_silhouette, no_input)
+  int num_uncertain = 0;  // result rows marked uncertain (fitted, position left open: not compared)
   int num_result_fish = 0, num_gt_fish = 0;     // distinct fish ids in each params.csv
   std::vector<std::pair<int, int>> fish_matches;  // (result id, gt id), by increasing result id
   int num_unmatched_rows = 0;  // posed rows of result fish without a match: not compared

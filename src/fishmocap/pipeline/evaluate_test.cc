@@ -282,7 +282,13 @@ TEST(Evaluate, SharesWithinTwoSigmaAndRowsFarOff) {
     }
     result.push_back(row);
   }
+  // An uncertain row (position left open by the views) is counted, not compared.
+  gt.push_back(FishRow(5, 0, GtRoot(0, 5), 0.0, "gt"));
+  result.push_back(FishRow(5, 0, GtRoot(0, 5) + Eigen::Vector3d(0.02, 0, 0), 0.0, "uncertain"));
   const EvaluationResult evaluation = EvaluateRows(gt, result);
+  EXPECT_EQ(evaluation.num_uncertain, 1);
+  EXPECT_EQ(evaluation.num_lost, 0);
+  ExpectPrinted(evaluation, "5 of 6 ground-truth rows compared, 0 missing, 0 lost, 1 uncertain");
   EXPECT_EQ(evaluation.num_with_sigma[0], 4);
   EXPECT_EQ(evaluation.num_within_two_sigma[0], 2);
   EXPECT_EQ(evaluation.num_within_two_sigma[1], 4);

@@ -29,6 +29,10 @@ namespace fishmocap {
 namespace {
 
 constexpr double kDegrees = M_PI / 180.0;
+// A fitted pose whose position 1σ exceeds this many fish lengths is marked
+// "uncertain" (no trusted pose): the views do not fix where the fish is, and
+// a tenth of its body is the scale of the kinematics it would be used for.
+constexpr double kUncertainLengths = 0.1;
 // A motion prior's standard deviation that constrains nothing (SI units).
 constexpr double kUnconstrainedSigma = 1e3;
 // Blobs smaller than this fraction of the smallest expected fish silhouette in
@@ -155,7 +159,14 @@ class Tracker {
   Tracker(const TrackOptions& options, double frame_rate, const FishRig& rig, const ContourExtractor& extractor,
           const FitOptions& fit, const Tank& tank, std::shared_ptr<const InitialisationDatabase>* database)
       : options_(options), fit_options_(fit), rig_(rig), fitter_(rig, extractor, fit), tank_(tank),
-        filter_(FilterOptions(options, frame_rate, rig)), database_(database) {}
+        filter_(FilterOptions(options, frame_rate, rig)), database_(database) {
+    double low = 0.0, high = 0.0;
+    for (const Eigen::Vector3d& p : rig.rest_positions()) {
+      low = std::min(low, p.x());
+      high = std::max(high, p.x());
+    }
+    rest_length_ = high - low;
+  }
 
   // Fits one frame; returns nullopt when no view shows the fish and there is
   // no track yet.
@@ -183,6 +194,7 @@ class Tracker {
         frame.status = Trusted(frame.fit) ? "reinitialised" : "lost";
       }
       const bool trusted = frame.status != "lost";
+      if (trusted && Uncertain(frame.fit)) frame.status = "uncertain";
       const std::vector<double> variances = Variances(frame.fit);
       filter_.Step(trusted ? &frame.fit.params : nullptr, variances.empty() ? nullptr : &variances);
       frame.params = trusted ? frame.fit.params : filter_.Current();
@@ -196,7 +208,7 @@ class Tracker {
       frame.fit = Initialise(views, observed, fit_views, defaults);
     }
     if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, "lost", {}};
-    frame.status = "ok";
+    frame.status = Uncertain(frame.fit) ? "uncertain" : "ok";
     const std::vector<double> variances = Variances(frame.fit);
     filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
     frame.params = frame.fit.params;
@@ -227,7 +239,17 @@ class Tracker {
   Frame Accept(const FitResult& fit) {
     const std::vector<double> variances = Variances(fit);
     filter_.Step(&fit.params, variances.empty() ? nullptr : &variances);
-    return Frame{fit.params, fit, "ok", fit.sigmas};
+    return Frame{fit.params, fit, Uncertain(fit) ? "uncertain" : "ok", fit.sigmas};
+  }
+
+  // Whether a trusted fit leaves the fish's position open: its largest 1σ
+  // along the world axes exceeds kUncertainLengths fish lengths (a fish seen
+  // by one camera at a depth that its size and the refraction hardly fix).
+  bool Uncertain(const FitResult& fit) const {
+    if (fit.sigmas.empty()) return false;
+    const double length = rest_length_ * std::abs(fit.params[size_t(rig_.layout().ScaleIndex())]);
+    const double largest = std::max({fit.sigmas[PoseLayout::kX], fit.sigmas[PoseLayout::kY], fit.sigmas[PoseLayout::kZ]});
+    return largest > kUncertainLengths * length;
   }
 
   // Whether a fit is near enough the observed contour to be kept
@@ -345,6 +367,7 @@ class Tracker {
   ConstantVelocityFilter filter_;
   std::shared_ptr<const InitialisationDatabase>* database_;
   std::optional<FitResult> next_start_;  // StartNextWith
+  double rest_length_ = 0.0;             // the model's rest extent along body x, metres
 };
 
 // Fish that the association reports in a frame, at most: other fish in view
@@ -843,7 +866,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       }
     }
     const double duplicate_distance = options.duplicate_distance_lengths * association_options.fish_length;
-    auto fitted = [&](size_t f) { return results[f] && (results[f]->status == "ok" || results[f]->status == "reinitialised"); };
+    auto fitted = [&](size_t f) {
+      return results[f] && (results[f]->status == "ok" || results[f]->status == "reinitialised" ||
+                            results[f]->status == "uncertain");
+    };
     for (size_t f = 0; f < tracks->size(); ++f) {
       for (size_t g = f + 1; g < tracks->size() && fitted(f); ++g) {
         if (!fitted(g) || (Eigen::Vector3d(results[f]->params.data()) - Eigen::Vector3d(results[g]->params.data())).norm() >
@@ -1085,6 +1111,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       summary.num_ok += result->status == "ok";
       summary.num_reinitialised += result->status == "reinitialised";
       summary.num_lost += result->status == "lost";
+      summary.num_uncertain += result->status == "uncertain";
       summary.num_no_silhouette += result->status == "no_silhouette";
       summary.num_no_input += result->status == "no_input";
       if (tracks[f].tracker->filter().initialized()) tracks[f].filtered_frames.push_back(frame);
@@ -1161,6 +1188,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   json["frames_per_status"] = {{"ok", summary.num_ok},
                                {"reinitialised", summary.num_reinitialised},
                                {"lost", summary.num_lost},
+                               {"uncertain", summary.num_uncertain},
                                {"no_silhouette", summary.num_no_silhouette},
                                {"no_input", summary.num_no_input}};
   json["frames"] = summary.num_frames;
