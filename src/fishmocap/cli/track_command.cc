@@ -24,6 +24,7 @@ void AddTrackCommand(CLI::App& app) {
     std::vector<std::string> optional_groups = {"none"};
     double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
     double bend_prior_deg = FitOptions().bend_prior_turn * 180.0 / M_PI;
+    double pitch_prior_deg = FitOptions().pitch_prior * 180.0 / M_PI;
   };
   auto args = std::make_shared<Args>();
   CLI::App* track = app.add_subcommand("track", "Fit the fish model to every frame of videos, images or masks");
@@ -55,6 +56,9 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str();
   track->add_option("--bend-prior", args->bend_prior_deg,
                     "Bend prior: a turn of DEG spread over the K joints is one standard deviation at each; 0: off")
+      ->capture_default_str();
+  track->add_option("--pitch-prior", args->pitch_prior_deg,
+                    "Level-swimming prior: a pitch of DEG costs as much as a contour point 1 px off (0: off)")
       ->capture_default_str();
   track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")->capture_default_str();
   track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)");
@@ -142,6 +146,7 @@ void AddTrackCommand(CLI::App& app) {
     args->options.fit.refraction = ParseRefractionMethod(args->refraction);
     args->options.fit.method = ParseFitMethod(args->method);
     args->options.fit.bend_prior_turn = args->bend_prior_deg * M_PI / 180.0;
+    args->options.fit.pitch_prior = args->pitch_prior_deg * M_PI / 180.0;
     args->options.fit.comparator.loss = args->loss == "auto"     ? AutomaticLoss(args->options)
                                         : args->loss == "huber"  ? RobustLoss::kHuber
                                         : args->loss == "cauchy" ? RobustLoss::kCauchy

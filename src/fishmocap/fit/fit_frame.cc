@@ -193,6 +193,7 @@ void FitOptions::Check() const {
       << "numeric_relative_step must be > 0";
   FISHMOCAP_CHECK(std::isfinite(bend_limit) && bend_limit > 0.0) << "bend_limit must be > 0";
   FISHMOCAP_CHECK(pitch_limit > 0.0 && pitch_limit <= M_PI / 2) << "pitch_limit must be in (0, pi/2]";
+  FISHMOCAP_CHECK(std::isfinite(pitch_prior) && pitch_prior >= 0.0) << "the pitch prior (--pitch-prior) must be >= 0";
   FISHMOCAP_CHECK(std::isfinite(bend_prior_turn) && bend_prior_turn >= 0.0)
       << "the bend prior (--bend-prior) must be >= 0";
   FISHMOCAP_CHECK(scale_min > 0.0 && scale_min < scale_max && std::isfinite(scale_max))
@@ -269,20 +270,23 @@ struct FrameFitter::Impl {
     return contour;
   }
 
-  // The bend prior's Jacobian of one fish's block in scaled units
-  // (FitOptions::bend_prior_turn): one row per free bend value b, whose
-  // residual is b / σ; no rows without a prior or free bends. After
-  // SetUpBlock.
-  Eigen::MatrixXd BendPrior(const FishBlock& block) const {
+  // The priors' Jacobian of one fish's block in scaled units: one row per
+  // free bend value b, b / σ (FitOptions::bend_prior_turn), and one for a
+  // free pitch, pitch / pitch_prior; no rows without priors or free values.
+  // After SetUpBlock.
+  Eigen::MatrixXd Priors(const FishBlock& block) const {
     const PoseLayout& layout = rig->layout();
     std::vector<std::pair<int, double>> rows;  // free entry, 1 / σ
-    for (size_t k = 0; k < block.free.size() && options.bend_prior_turn > 0.0; ++k) {
+    for (size_t k = 0; k < block.free.size(); ++k) {
       const int index = block.free[k];
       const bool lateral = index >= PoseLayout::kBend && index < PoseLayout::kBend + layout.num_bend;
       const bool dorsoventral =
           index >= layout.DorsoventralIndex() && index < layout.DorsoventralIndex() + layout.num_dorsoventral;
-      if (lateral) rows.emplace_back(int(k), layout.num_bend / options.bend_prior_turn);
-      if (dorsoventral) rows.emplace_back(int(k), layout.num_dorsoventral / options.bend_prior_turn);
+      if (options.bend_prior_turn > 0.0 && lateral) rows.emplace_back(int(k), layout.num_bend / options.bend_prior_turn);
+      if (options.bend_prior_turn > 0.0 && dorsoventral) {
+        rows.emplace_back(int(k), layout.num_dorsoventral / options.bend_prior_turn);
+      }
+      if (options.pitch_prior > 0.0 && index == PoseLayout::kPitch) rows.emplace_back(int(k), 1.0 / options.pitch_prior);
     }
     Eigen::MatrixXd prior = Eigen::MatrixXd::Zero(Eigen::Index(rows.size()), Eigen::Index(block.free.size()));
     for (size_t r = 0; r < rows.size(); ++r) {
@@ -395,14 +399,14 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
   }
   ceres::Problem problem;
   problem.AddResidualBlock(cost, nullptr, scaled_blocks);
-  // The bend prior: one row b / σ per free bend value (FitOptions::bend_prior_turn).
+  // The bend and pitch priors: one row value / σ per free bend value and pitch (Priors).
   // The start prior: one row (p − start) / σ per free value (start_sigmas).
   std::vector<Eigen::MatrixXd> priors, start_priors;
   std::vector<ceres::CostFunction*> water_costs;  // per fish with keep_joints_in_water (owned by the problem)
   std::vector<Eigen::VectorXd> prior_centres;  // scaled starts
   for (int f = 0; f < num_fish; ++f) {
     FishBlock& block = m.blocks[f];
-    priors.push_back(m.BendPrior(block));
+    priors.push_back(m.Priors(block));
     const int num_block = int(block.free.size());
     if (priors.back().rows() > 0) {
       problem.AddResidualBlock(new ceres::NormalPrior(priors.back(), Eigen::VectorXd::Zero(num_block)), nullptr,

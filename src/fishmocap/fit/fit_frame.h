@@ -11,8 +11,8 @@
 // start's scale_x): a unit rotation moves the snout about 1 mm. The root
 // position is bounded to the water volume (the first view's interface);
 // pitch, bend values and scale factors are bounded by FitOptions, and the
-// bend values have a weak prior towards the straight fish
-// (FitOptions::bend_prior_turn).
+// bend values and the pitch have weak priors towards the straight, level fish
+// (FitOptions::bend_prior_turn, pitch_prior).
 //
 // Methods:
 //   FitMethod::kFast. Exact Jacobians: ContourResidual with
@@ -90,6 +90,15 @@ struct FitOptions {
   // other view's foreshortening is best explained. A joint that the contours
   // constrain keeps its value.
   double bend_prior_turn = M_PI / 2;
+
+  // Level-swimming prior, radians, >= 0 (0 = none): a free pitch adds the
+  // residual pitch / σ with σ = pitch_prior, so a pitch of one σ costs as
+  // much as an observed point 1 px off the model contour. Fish swim near
+  // level; the default, 30°, leaves any pitch that the contours show (two
+  // views fix it to a fraction of a degree) and holds it where they hardly
+  // constrain it (one camera above: the silhouette of a fish pitched by p is
+  // shorter by only 1 − cos p).
+  double pitch_prior = M_PI / 6;
 
   // Every joint of the fish stays inside the water, at least a margin from
   // each face of the water volume (the floor, the surface, the walls): the

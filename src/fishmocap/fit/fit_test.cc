@@ -759,13 +759,14 @@ TEST(FitJointly, StartSigmas) {
     return fitter.FitJointly(views, {start}, {sigmas}).front();
   };
   const auto moved = [&](const FitResult& result, size_t i) { return std::abs(result.params[i] - start[i]); };
-  // ½ (Σ r² + Σ (b K / bend_prior_turn)² + Σ ((p − start) / σ)²), pixels².
+  // ½ (Σ r² + Σ (b K / bend_prior_turn)² + (pitch / pitch_prior)² + Σ ((p − start) / σ)²), pixels².
   const auto expected_cost = [&](const FitResult& result, const std::vector<double>& sigmas) {
     const double rms = ContourRmsPx(frame, result.params);
     double cost = rms * rms * result.num_residuals;
     for (int k = 0; k < num_bend; ++k) {
       cost += std::pow(result.params[size_t(PoseLayout::kBend + k)] * num_bend / FitOptions{}.bend_prior_turn, 2);
     }
+    cost += std::pow(result.params[size_t(PoseLayout::kPitch)] / FitOptions{}.pitch_prior, 2);
     for (const size_t i : free) cost += std::pow(moved(result, i) / sigmas[i], 2);
     return 0.5 * cost;
   };

@@ -1168,6 +1168,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                       {"loss_scale_px", options.fit.comparator.loss_scale_px},
                       {"bend_params", rig.layout().num_bend},
                       {"bend_prior_deg", options.fit.bend_prior_turn * 180.0 / M_PI},
+                      {"pitch_prior_deg", options.fit.pitch_prior * 180.0 / M_PI},
                       {"groups", fit_options.groups},
                       {"optional_groups", fit_options.optional_groups},
                       {"estimate_size", options.estimate_size},
