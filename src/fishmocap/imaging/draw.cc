@@ -20,13 +20,24 @@ void DrawPolyline(const std::vector<Eigen::Vector2d>& points, bool closed, const
                 std::max(1, static_cast<int>(std::lround(width))), cv::LINE_AA, kShift);
 }
 
+namespace {
+constexpr double kSimplexHeight = 22.0;  // pixels of a capital at font scale 1
+int TextThickness(double height_px) { return std::max(1, static_cast<int>(std::lround(height_px / 12.0))); }
+}  // namespace
+
+double TextWidth(const std::string& text, double height_px) {
+  int baseline = 0;
+  return cv::getTextSize(text, cv::FONT_HERSHEY_SIMPLEX, height_px / kSimplexHeight, TextThickness(height_px) + 2,
+                         &baseline)
+      .width;
+}
+
 void DrawText(const std::string& text, const Eigen::Vector2d& origin, const Rgb& color, double height_px,
               Image8* image, bool outlined) {
   FISHMOCAP_CHECK(image->channels == 1 || image->channels == 3) << "a gray or RGB image";
   cv::Mat wrapped(image->height, image->width, image->channels == 1 ? CV_8UC1 : CV_8UC3, image->data.data());
-  constexpr double kSimplexHeight = 22.0;  // pixels of a capital at font scale 1
   const double scale = height_px / kSimplexHeight;
-  const int thickness = std::max(1, static_cast<int>(std::lround(height_px / 12.0)));
+  const int thickness = TextThickness(height_px);
   const cv::Point at(cvRound(origin.x()), cvRound(origin.y()));
   if (outlined) {
     cv::putText(wrapped, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, cv::Scalar::all(0), thickness + 2, cv::LINE_AA);

@@ -26,6 +26,9 @@ void DrawPolyline(const std::vector<Eigen::Vector2d>& points, bool closed, const
 void DrawText(const std::string& text, const Eigen::Vector2d& origin, const Rgb& color, double height_px,
               Image8* image, bool outlined = false);
 
+// The width in pixels of `text` drawn by DrawText at `height_px`.
+double TextWidth(const std::string& text, double height_px);
+
 // Draws a filled dot of `radius_px` at each point (RGB image).
 void DrawDots(const std::vector<Eigen::Vector2d>& points, const Rgb& color, double radius_px, Image8* image);
 

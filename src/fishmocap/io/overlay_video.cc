@@ -1,6 +1,8 @@
 #include "fishmocap/io/overlay_video.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <map>
 
 #include <Eigen/Geometry>
 
@@ -36,47 +38,77 @@ void OverlayWriter::Write(const Image8& input_frame, int frame, const std::strin
       for (int c = 0; c < 3; ++c) image.data[3 * i + c] = luma;
     }
   }
+  // Sizes follow the frame (the caption) and each fish's size in pixels (its
+  // lines and label), so that 40 guppies of 50 px in a 2304² frame read as
+  // well as one fish of 200 px in 1080p.
   const double text_height = std::max(12.0, height_ / 45.0);
-  const double dot = std::max(1.0, height_ / 900.0);
-  DrawDots(other, {255, 0, 255}, dot, &image);
-  std::string caption = "frame " + std::to_string(frame) + "  input " + input;
-  std::vector<Eigen::AlignedBox2d> labels;  // where ids were drawn (about text_height per character)
+  const double largest_dot = std::max(1.0, height_ / 900.0);
+  DrawDots(other, {255, 0, 255}, largest_dot, &image);
+  std::vector<std::string> caption = {"frame " + std::to_string(frame) + "  input " + input};
+  std::map<std::string, int> per_status;
+  std::vector<Eigen::AlignedBox2d> labels;  // where ids were drawn
   for (const OverlayFish& one : fish) {
-    DrawDots(one.observed, {40, 255, 60}, dot, &image);
-    for (const std::vector<Eigen::Vector2d>& line : one.fitted) DrawPolyline(line, false, {255, 40, 40}, dot, &image);
-    char rms[32];
-    std::snprintf(rms, sizeof(rms), "%.2f", one.rms_px);
-    caption += "  fish " + std::to_string(one.id) + ": " + one.status + " rms " + rms + " px";
-    // The id above the fish's own fitted contour (fish merged into one blob
-    // share their observed points), else above its observed points.
-    Eigen::AlignedBox2d box;
+    Eigen::AlignedBox2d box;  // the fish's own fitted contour, else its observed points
     for (const std::vector<Eigen::Vector2d>& line : one.fitted) {
       for (const Eigen::Vector2d& p : line) box.extend(p);
     }
     if (box.isEmpty()) {
       for (const Eigen::Vector2d& p : one.observed) box.extend(p);
     }
-    if (!box.isEmpty()) {
-      // Moved right past the ids already drawn there (fish seen one behind the other).
-      const std::string id = std::to_string(one.id);
-      const double width = text_height * static_cast<double>(id.size());
-      Eigen::Vector2d at = box.min() - Eigen::Vector2d(0, 6);
-      for (bool moved = true; moved;) {
-        moved = false;
-        for (const Eigen::AlignedBox2d& label : labels) {
-          if (label.intersects(Eigen::AlignedBox2d(at, at + Eigen::Vector2d(width, text_height)))) {
-            at.x() = label.max().x() + 0.3 * text_height;
-            moved = true;
-          }
+    const double size_px = box.isEmpty() ? 0.0 : box.sizes().maxCoeff();
+    const double dot = std::clamp(size_px / 150.0, 0.5, largest_dot);
+    DrawDots(one.observed, {40, 255, 60}, dot, &image);
+    for (const std::vector<Eigen::Vector2d>& line : one.fitted) DrawPolyline(line, false, {255, 40, 40}, dot, &image);
+    char rms[32];
+    std::snprintf(rms, sizeof(rms), "%.2f", one.rms_px);
+    caption.push_back("fish " + std::to_string(one.id) + ": " + one.status + " rms " + rms + " px");
+    ++per_status[one.status];
+    if (box.isEmpty()) continue;
+    // The id (and a status other than ok) just above the fish, half its size
+    // tall at most, moved right past the ids already drawn there (fish seen
+    // one behind the other).
+    const std::string id = std::to_string(one.id) + (one.status == "ok" ? "" : " " + one.status);
+    const double label_height = std::clamp(0.4 * size_px, 8.0, text_height);
+    const double width = TextWidth(id, label_height);
+    Eigen::Vector2d at = box.min() - Eigen::Vector2d(0, 0.3 * label_height);
+    for (bool moved = true; moved;) {
+      moved = false;
+      for (const Eigen::AlignedBox2d& label : labels) {
+        if (label.intersects(Eigen::AlignedBox2d(at - Eigen::Vector2d(0, label_height), at + Eigen::Vector2d(width, 0)))) {
+          at.x() = label.max().x() + 0.3 * label_height;
+          moved = true;
         }
       }
-      labels.emplace_back(at, at + Eigen::Vector2d(width, text_height));
-      DrawText(id, at, {255, 255, 0}, text_height, &image, true);
     }
+    labels.emplace_back(at - Eigen::Vector2d(0, label_height), at + Eigen::Vector2d(width, 0));
+    DrawText(id, at, {255, 255, 0}, label_height, &image, true);
   }
-  DrawText(caption, {text_height * 0.5, text_height * 1.5}, {255, 255, 255}, text_height, &image, true);
-  DrawText("green: observed  red: fitted model  magenta: rejected blobs", {text_height * 0.5, height_ - text_height * 0.6},
-           {220, 220, 220}, text_height * 0.8, &image, true);
+  // The caption in lines that fit the frame, at most a fifth of its height:
+  // every fish's status and rms, or with many fish the counts per status.
+  auto wrap = [&](const std::vector<std::string>& items, double height_px) {
+    std::vector<std::string> lines;
+    for (const std::string& item : items) {
+      if (!lines.empty() && TextWidth(lines.back() + "  " + item, height_px) <= 0.96 * width_) {
+        lines.back() += "  " + item;
+      } else {
+        lines.push_back(item);
+      }
+    }
+    return lines;
+  };
+  std::vector<std::string> lines = wrap(caption, text_height);
+  if (1.5 * text_height * double(lines.size()) > 0.2 * height_) {
+    std::vector<std::string> summary = {caption.front()};
+    for (const auto& [status, count] : per_status) summary.push_back(std::to_string(count) + " fish " + status);
+    lines = wrap(summary, text_height);
+  }
+  for (size_t k = 0; k < lines.size(); ++k) {
+    DrawText(lines[k], {text_height * 0.5, text_height * (1.5 + 1.5 * double(k))}, {255, 255, 255}, text_height, &image,
+             true);
+  }
+  const std::string legend = "green: observed  red: fitted model  magenta: rejected blobs";
+  const double legend_height = std::min(0.8 * text_height, 0.8 * text_height * 0.96 * width_ / TextWidth(legend, 0.8 * text_height));
+  DrawText(legend, {text_height * 0.5, height_ - text_height * 0.6}, {220, 220, 220}, legend_height, &image, true);
   writer_->Write(image);
 }
 
