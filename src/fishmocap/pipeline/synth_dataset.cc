@@ -3,6 +3,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <random>
 #include <mutex>
 
 #include <tbb/parallel_for.h>
@@ -71,8 +72,17 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   swim.frame_rate = preset.frame_rate;
   swim.interaction = preset.interaction;
   swim.seed = options.seed;
-  const std::vector<FishMotion> motions = GenerateSwimming(rig, Eigen::Vector3d::Constant(scale), scene.tank,
-                                                           preset.num_fish, num_frames - empty_frames, swim);
+  std::vector<FishMotion> motions = GenerateSwimming(rig, Eigen::Vector3d::Constant(scale), scene.tank,
+                                                     preset.num_fish, num_frames - empty_frames, swim);
+  if (preset.fish_length_spread > 0.0) {
+    // Each fish's own size (DatasetPreset::fish_length_spread).
+    std::mt19937 random(options.seed * 7919u + 17u);
+    std::uniform_real_distribution<double> unit(-1.0, 1.0);
+    for (FishMotion& motion : motions) {
+      const double own = 1.0 + preset.fish_length_spread * unit(random);
+      for (FishPose& pose : motion.poses) pose.scale = Eigen::Vector3d::Constant(own);
+    }
+  }
 
   std::error_code error;
   for (const SceneCamera& camera : scene.cameras) {
@@ -139,6 +149,9 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   // The static part of each camera's photo, rendered once.
   PhotoRenderOptions photo;
   photo.num_threads = 1;
+  photo.gravel = preset.gravel;
+  if (!preset.gravel) photo.plain_floor_albedo = Eigen::Vector3d::Constant(preset.floor_albedo);
+  photo.room_half_size = preset.room_half_size;
   std::vector<PhotoBackground> backgrounds;
   if (options.images) {
     for (const SceneCamera& camera : scene.cameras) backgrounds.emplace_back(media, camera, photo);

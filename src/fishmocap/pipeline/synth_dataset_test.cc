@@ -1,5 +1,6 @@
 #include "fishmocap/pipeline/synth_dataset.h"
 
+#include <algorithm>
 #include <fstream>
 #include <map>
 #include <sstream>
@@ -90,6 +91,33 @@ TEST(WriteSyntheticDataset, DeterministicForASeedAndThreadCount) {
   testing::TempDir c;
   WriteSyntheticDataset(options, c.path());
   EXPECT_NE(ReadText(a / "gt" / "params.csv"), ReadText(c / "gt" / "params.csv"));
+}
+
+// shoal-top: each fish has its own size (scale 1 ± 20 %, the same in every
+// frame) and a blob of about its length in the mask; 12 fish.
+TEST(WriteSyntheticDataset, ShoalFishHaveTheirOwnSizes) {
+  testing::TempDir dir;
+  SynthOptions options;
+  options.preset = "shoal-top";
+  options.frames = 12;  // 10 fish-free, 2 with the shoal
+  options.images = false;
+  options.quiet = true;
+  WriteSyntheticDataset(options, dir.path());
+  const std::vector<FishFrameParams> params = ReadParamsCsv(dir / "gt" / "params.csv");
+  ASSERT_EQ(params.size(), 24u);
+  std::map<int, double> scale_of;
+  double smallest = 10.0, largest = 0.0;
+  for (const FishFrameParams& row : params) {
+    EXPECT_NEAR(row.pose.scale.x(), row.pose.scale.y(), 1e-12);
+    if (scale_of.count(row.fish)) EXPECT_EQ(scale_of[row.fish], row.pose.scale.x()) << "fish " << row.fish;
+    scale_of[row.fish] = row.pose.scale.x();
+    smallest = std::min(smallest, row.pose.scale.x());
+    largest = std::max(largest, row.pose.scale.x());
+  }
+  EXPECT_EQ(scale_of.size(), 12u);
+  EXPECT_GE(smallest, 0.8);
+  EXPECT_LE(largest, 1.2);
+  EXPECT_GT(largest - smallest, 0.1);
 }
 
 TEST(WriteSyntheticDataset, UnknownPresetIsAnError) {

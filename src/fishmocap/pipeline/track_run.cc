@@ -757,9 +757,14 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       }
     }
     inputs.observed.assign(num_fish, std::vector<Observation>(num_views));
+    // While some fish has no track, the next frames are segmented whole: a
+    // fish may appear anywhere, not only near the blobs seen so far.
+    bool all_tracked = true;
+    for (const FishTrack& track : tracks) all_tracked = all_tracked && track.tracker->filter().initialized();
     for (int v = 0; v < num_views; ++v) {
       std::vector<Segmenter::PixelBox> focus;
       for (const AssociatedFish& fish : inputs.association.fish) {
+        if (!all_tracked) break;
         if (fish.blob_of_view[v] < 0) continue;
         const ObservedBlob& blob = inputs.frames[v].blobs[fish.blob_of_view[v]];
         focus.push_back({blob.min_u, blob.min_v, blob.max_u, blob.max_v});

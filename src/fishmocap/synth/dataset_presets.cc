@@ -55,7 +55,29 @@ std::vector<DatasetPreset> MakePresets() {
   // It stands within the right wall's extent (0 < y < D), so it sees the water
   // through the right window only, about 20 degrees off its normal.
   side.cameras[1] = {"side", {0.50, 0.17, 0.09}, {0.08, 0.03, 0.075}, down, 1500.0, ViewThrough::kRight};
-  return {dataset1, dataset2, side, Small(dataset1), Small(dataset2), Small(side)};
+  // A shoal seen from one camera above a wide, shallow, evenly lit arena
+  // (1 m across, 5 cm of water): guppy-sized fish of 2 to 3 cm, about 40 to
+  // 60 px, swimming side by side in a school that touches.
+  DatasetPreset shoal;
+  shoal.name = "shoal-top";
+  shoal.description = "one top camera (2048x2048) above a 1 m arena with 5 cm of water, 12 guppies of 2-3 cm schooling";
+  shoal.tank = MakeTank(1.0, 1.0, 0.08, 0.05);
+  shoal.width = shoal.height = 2048;
+  shoal.cameras = {{"top", {0.5, 0.5, 2.05}, {0.5, 0.5, 0.0}, -Eigen::Vector3d::UnitY(), 3800.0,
+                    ViewThrough::kWaterSurface}};
+  shoal.species = "guppy";
+  shoal.num_fish = 12;
+  shoal.fish_length = 0.025;
+  shoal.fish_length_spread = 0.2;
+  shoal.interaction = Interaction::kSchooling;
+  shoal.gravel = false;
+  shoal.room_half_size = 3.0;
+  shoal.default_frames = 200;
+  DatasetPreset shoal40 = shoal;
+  shoal40.name = "shoal-top-40";
+  shoal40.description = "shoal-top with 40 guppies";
+  shoal40.num_fish = 40;
+  return {dataset1, dataset2, side, Small(dataset1), Small(dataset2), Small(side), shoal, shoal40};
 }
 
 }  // namespace

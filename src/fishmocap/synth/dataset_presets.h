@@ -32,7 +32,16 @@ struct DatasetPreset {
   std::vector<CameraPlacement> cameras;
   std::string species = "sailfin_molly_female";
   int num_fish = 1;
-  double fish_length = 0.05;  // snout to tail tip, metres
+  double fish_length = 0.05;  // snout to tail tip, metres (the mean, with fish_length_spread)
+  // Each fish's length is fish_length × (1 + u · spread), u uniform in
+  // [−1, 1] per fish (seeded), its ground-truth scale 1 + u · spread.
+  double fish_length_spread = 0.0;
+  // Photo-like images: gravel on the floor, or (false) an evenly lit plain
+  // floor of floor_albedo; the room around the tank (its half size, metres,
+  // beyond the cameras).
+  bool gravel = true;
+  double floor_albedo = 0.85;
+  double room_half_size = 1.5;
   Interaction interaction = Interaction::kFollowing;
   int default_frames = 1000;
   int empty_leading_frames = 10;  // fish-free frames first, for background learning

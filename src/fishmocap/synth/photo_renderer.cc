@@ -30,6 +30,8 @@ void PhotoRenderOptions::Check() const {
         << "transmissions per metre must be in (0, 1]";
   }
   FISHMOCAP_CHECK(gravel_size > 0) << "gravel_size must be > 0";
+  FISHMOCAP_CHECK(plain_floor_albedo.minCoeff() >= 0 && plain_floor_albedo.maxCoeff() <= 1)
+      << "plain_floor_albedo must be in [0, 1]";
   FISHMOCAP_CHECK(room_half_size > 0) << "room_half_size must be > 0";
   FISHMOCAP_CHECK(exposure > 0) << "exposure must be > 0";
   FISHMOCAP_CHECK(blur_sigma == 0 || (blur_sigma >= 0.1 && blur_sigma <= 5)) << "blur_sigma must be 0 or 0.1 … 5";
@@ -174,8 +176,13 @@ class PhotoTracer {
       if (medium != Medium::kAir) {
         throughput = throughput.cwiseProduct(Transmission(medium == Medium::kWater ? log_water_ : log_glass_, length));
       }
-      if (medium == Medium::kWater && face.next == Medium::kGlass && face.normal.z() > 0.5 && options_.gravel) {
+      const bool floor = medium == Medium::kWater && face.next == Medium::kGlass && face.normal.z() > 0.5;
+      if (floor && options_.gravel) {
         return meets_fish ? color : Color(color + throughput.cwiseProduct(Gravel(face.point)));
+      }
+      if (floor && options_.plain_floor_albedo.maxCoeff() > 0.0) {
+        const Color plain = Lambert(Eigen::Vector3d::UnitZ()) * options_.plain_floor_albedo;
+        return meets_fish ? color : Color(color + throughput.cwiseProduct(plain));
       }
       position = face.point;
       const double n1 = media_.Index(medium), n2 = media_.Index(face.next);
@@ -344,7 +351,8 @@ bool SameShading(const PhotoRenderOptions& a, const PhotoRenderOptions& b) {
          a.fin_opacity == b.fin_opacity && a.light_direction == b.light_direction && a.ambient == b.ambient &&
          a.diffuse == b.diffuse && a.water_transmission_per_metre == b.water_transmission_per_metre &&
          a.glass_transmission_per_metre == b.glass_transmission_per_metre && a.gravel == b.gravel &&
-         a.gravel_size == b.gravel_size && a.room_half_size == b.room_half_size && a.exposure == b.exposure;
+         a.gravel_size == b.gravel_size && a.plain_floor_albedo == b.plain_floor_albedo &&
+         a.room_half_size == b.room_half_size && a.exposure == b.exposure;
 }
 
 bool SameView(const Tank& a_tank, const SceneCamera& a, const Tank& b_tank, const SceneCamera& b) {

@@ -77,6 +77,9 @@ struct PhotoRenderOptions {
   bool gravel = true;
   // Gravel pebble size (metres, > 0).
   double gravel_size = 0.003;
+  // Without gravel, a plain floor of this albedo (RGB, 0 … 1; all 0 = none:
+  // rays go on through the bottom), lit from above: an evenly lit arena.
+  Eigen::Vector3d plain_floor_albedo = Eigen::Vector3d::Zero();
   // Half the edge of the cubic room around the tank centre (metres, larger
   // than the tank and the cameras' distance from it).
   double room_half_size = 1.5;
