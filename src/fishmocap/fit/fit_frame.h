@@ -165,8 +165,10 @@ struct FitResult {
   //   C = (JᵀJ / (σ² τ) + PᵀP)⁻¹,
   // with J the final Jacobian of the contour residuals r̃ (after loss and
   // weights), σ² = Σ r̃² / (N − F) over the N contour residuals and the F free
-  // parameters, τ = residual_correlation_time, and P the Jacobian of the bend
-  // and start priors, whose residuals are already in units of their own σ.
+  // parameters, τ = residual_correlation_time, and P the Jacobian of the bend,
+  // pitch and start priors, whose residuals are already in units of their own
+  // σ. The in-water term (keep_joints_in_water), an inequality, is left out:
+  // a fish held at a face keeps the σ its contours give.
   // Neighbouring contour residuals are not independent (a pixel staircase, an
   // edge that the segmentation moved): N residuals carry about N / τ
   // independent ones, so without τ the covariance would be too small by that

@@ -67,8 +67,9 @@ std::optional<Eigen::Vector2d> ProjectUnfolded(const RefractiveCamera& camera, c
 // lies in the bounding box of those points mirrored and projected. Unless
 // `any_size`, the candidate must also not be larger than the fish (up to
 // kMirrorAreaSlack).
+// `faces`: the camera's MirrorFaces.
 bool IsMirrorImageOf(const ObservedBlob& candidate, const ObservedBlob& fish, const RefractiveCamera& camera,
-                     const Tank& tank, double tolerance_sizes, bool any_size) {
+                     const Tank& tank, const std::vector<Plane3d>& faces, double tolerance_sizes, bool any_size) {
   if ((!any_size && candidate.area > kMirrorAreaSlack * fish.area) || fish.points.empty()) return false;
   std::vector<Ray3d> rays;
   const size_t step = std::max<size_t>(1, fish.points.size() / kMirrorContourRays);
@@ -81,7 +82,7 @@ bool IsMirrorImageOf(const ObservedBlob& candidate, const ObservedBlob& fish, co
   for (const Ray3d& ray : rays) exit = std::max(exit, ExitParameter(ray, tank.WaterVolume()));
   const double grow = tolerance_sizes * std::sqrt(static_cast<double>(candidate.area));
   const Eigen::AlignedBox2d target = PixelBox(candidate);
-  for (const Plane3d& plane : MirrorFaces(tank, camera)) {
+  for (const Plane3d& plane : faces) {
     for (int i = 0; i <= kMirrorSamplesAlongRay; ++i) {
       const double along = exit * i / kMirrorSamplesAlongRay;
       Eigen::AlignedBox2d mirrored;
@@ -295,10 +296,12 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
   // mirrored. A mirror image of a confirmed blob may be the larger one: it
   // can show the fish from another side (broadside where the camera sees the
   // fish end-on).
+  std::vector<std::vector<Plane3d>> faces;  // per view, MirrorFaces
+  for (const BlobView& view : views) faces.push_back(MirrorFaces(tank, *view.camera));
   const auto mirror_of_kept = [&](int v, int b) {
     for (int k = 0; k < static_cast<int>(rays[v].size()); ++k) {
       if (k == b || !used[v][k] || !rays[v][k]) continue;
-      if (IsMirrorImageOf((*views[v].blobs)[b], (*views[v].blobs)[k], *views[v].camera, tank,
+      if (IsMirrorImageOf((*views[v].blobs)[b], (*views[v].blobs)[k], *views[v].camera, tank, faces[v],
                           options.mirror_tolerance, confirmed[v][k])) {
         return true;
       }

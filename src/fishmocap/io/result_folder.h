@@ -34,8 +34,8 @@ struct JointTrack {
   std::vector<std::vector<Eigen::Vector3d>> positions;
 };
 
-// True when a params.csv status word comes with a pose: every word except
-// "lost", "no_silhouette" and "no_input".
+// True when a params.csv status word comes with a trusted pose: every word
+// except "uncertain", "lost", "no_silhouette" and "no_input".
 bool StatusHasPose(const std::string& status);
 
 // Groups params.csv rows by fish (increasing fish id), keeping the rows whose

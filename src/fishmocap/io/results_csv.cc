@@ -66,10 +66,10 @@ int ParseInt(const std::string& field, const char* column) {
   return static_cast<int>(value);
 }
 
-}  // namespace
-
 // A σ in the file's unit, or an empty field when unknown.
 std::string FormatSigma(double value, double unit) { return std::isfinite(value) ? Format(value * unit) : ""; }
+
+}  // namespace
 
 void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFrameParams>& rows) {
   std::ofstream stream(path);

@@ -30,7 +30,7 @@ struct FishFrameParams {
   FishPose pose;            // radians inside; degrees in the file
   double rms_px = 0.0;      // contour rms error, pixels (0 for ground truth)
   int iterations = 0;       // solver iterations (0 for ground truth)
-  std::string status = "ok";  // ok, reinitialised, lost, no_silhouette, no_input, gt
+  std::string status = "ok";  // ok, reinitialised, uncertain, lost, no_silhouette, no_input, gt
   PoseSigma sigma;
 };
 

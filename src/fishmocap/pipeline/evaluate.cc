@@ -256,7 +256,7 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
     const double sigmas[5] = {row.sigma.position.x(), row.sigma.position.y(), row.sigma.position.z(), row.sigma.yaw,
                               row.sigma.pitch};
     for (int axis = 0; axis < 5; ++axis) {
-      if (!std::isfinite(sigmas[axis])) continue;
+      if (!(std::isfinite(sigmas[axis]) && sigmas[axis] > 0.0)) continue;  // unknown, or held fixed
       ++result.num_with_sigma[axis];
       result.num_within_two_sigma[axis] += std::abs(signed_errors[axis]) <= 2.0 * sigmas[axis];
     }

@@ -45,7 +45,7 @@ struct EvaluationResult {
   int num_unmatched_rows = 0;  // posed rows of result fish without a match: not compared
   // The calibration of the result's uncertainties (params.csv's sigma_*
   // columns), per axis x, y, z, yaw, pitch (kSigmaAxes): of the compared rows
-  // with a known σ on that axis, how many, and how many have |error| <= 2σ
+  // with a known σ > 0 on that axis (0: held fixed), how many, and how many have |error| <= 2σ
   // (the signed error on each axis; yaw and pitch wrapped).
   std::array<int, 5> num_with_sigma{}, num_within_two_sigma{};
   int num_far_off = 0;  // compared rows more than kFarOffMm from the truth

@@ -72,17 +72,14 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   swim.frame_rate = preset.frame_rate;
   swim.interaction = preset.interaction;
   swim.seed = options.seed;
-  std::vector<FishMotion> motions = GenerateSwimming(rig, Eigen::Vector3d::Constant(scale), scene.tank,
-                                                     preset.num_fish, num_frames - empty_frames, swim);
   if (preset.fish_length_spread > 0.0) {
     // Each fish's own size (DatasetPreset::fish_length_spread).
     std::mt19937 random(options.seed * 7919u + 17u);
     std::uniform_real_distribution<double> unit(-1.0, 1.0);
-    for (FishMotion& motion : motions) {
-      const double own = 1.0 + preset.fish_length_spread * unit(random);
-      for (FishPose& pose : motion.poses) pose.scale = Eigen::Vector3d::Constant(own);
-    }
+    for (int fish = 0; fish < preset.num_fish; ++fish) swim.fish_sizes.push_back(1.0 + preset.fish_length_spread * unit(random));
   }
+  const std::vector<FishMotion> motions = GenerateSwimming(rig, Eigen::Vector3d::Constant(scale), scene.tank,
+                                                           preset.num_fish, num_frames - empty_frames, swim);
 
   std::error_code error;
   for (const SceneCamera& camera : scene.cameras) {

@@ -16,6 +16,7 @@
 #include "fishmocap/pipeline/view_input.h"
 #include "fishmocap/geometry/ray.h"
 #include "fishmocap/imaging/image_io.h"
+#include "fishmocap/io/result_folder.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/model_info.h"
 #include "fishmocap/scene/scene.h"
@@ -236,17 +237,24 @@ class Tracker {
 
   // A trusted fit made elsewhere (jointly with other fish) from this track's
   // prediction: steps the filter with it.
-  Frame Accept(const FitResult& fit) {
-    const std::vector<double> variances = Variances(fit);
-    filter_.Step(&fit.params, variances.empty() ? nullptr : &variances);
+  // `prior_sigmas`: the start prior of that fit (the prediction's σ), which
+  // its covariance holds and the filter must not count twice.
+  Frame Accept(const FitResult& fit, const std::vector<double>& prior_sigmas) {
+    std::vector<double> measurement = fit.params, variances = Variances(fit);
+    WithoutPrior(filter_.PredictNext(), prior_sigmas, &measurement, &variances);
+    filter_.Step(&measurement, variances.empty() ? nullptr : &variances);
     return Frame{fit.params, fit, Uncertain(fit) ? "uncertain" : "ok", fit.sigmas};
   }
 
   // Whether a trusted fit leaves the fish's position open: its largest 1σ
   // along the world axes exceeds kUncertainLengths fish lengths (a fish seen
-  // by one camera at a depth that its size and the refraction hardly fix).
+  // by one camera at a depth that its size and the refraction hardly fix), or
+  // its covariance could not be computed (the information is singular).
   bool Uncertain(const FitResult& fit) const {
-    if (fit.sigmas.empty()) return false;
+    if (fit.sigmas.empty()) {
+      LogDebug("fit marked uncertain: its covariance could not be computed");
+      return true;
+    }
     const double length = rest_length_ * std::abs(fit.params[size_t(rig_.layout().ScaleIndex())]);
     const double largest = std::max({fit.sigmas[PoseLayout::kX], fit.sigmas[PoseLayout::kY], fit.sigmas[PoseLayout::kZ]});
     return largest > kUncertainLengths * length;
@@ -264,6 +272,29 @@ class Tracker {
   const FitOptions& fit_options() const { return fit_options_; }
 
  private:
+  // A fit made with the prior N(predicted, prior_sigmas²) on each parameter,
+  // as a measurement without it (Gaussian information per parameter, the
+  // covariance's diagonal): 1 / v_m = 1 / v − 1 / σ², z = v_m (x / v − x̂ / σ²).
+  // A parameter to which the contours add less than 1 % of the prior's
+  // information is left unmeasured (z = x̂ with a variance 10⁶ σ²).
+  static void WithoutPrior(const std::vector<double>& predicted, const std::vector<double>& prior_sigmas,
+                           std::vector<double>* measurement, std::vector<double>* variances) {
+    for (size_t i = 0; i < variances->size(); ++i) {
+      double& variance = (*variances)[i];
+      if (variance <= 0.0) continue;  // held fixed: the filter's own r_i
+      const double prior_information = 1.0 / (prior_sigmas[i] * prior_sigmas[i]);
+      const double posterior_information = 1.0 / variance;
+      const double information = posterior_information - prior_information;
+      if (information <= 0.01 * prior_information) {
+        (*measurement)[i] = predicted[i];
+        variance = 1e6 * prior_sigmas[i] * prior_sigmas[i];
+        continue;
+      }
+      variance = 1.0 / information;
+      (*measurement)[i] = variance * ((*measurement)[i] * posterior_information - predicted[i] * prior_information);
+    }
+  }
+
   // The fit's variance of each parameter, the filter's measurement variance
   // (0 for a parameter held fixed: the filter's own r_i); empty when unknown.
   static std::vector<double> Variances(const FitResult& fit) {
@@ -846,7 +877,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       const std::vector<FitResult> fits = fitter->FitJointly(fit_views, starts, sigmas);
       LogDebug("joint fit of {} fish (first {}): {}", members.size(), members.front(), fits.front().BriefReport());
       if (!lead.Trusted(fits.front())) continue;
-      for (size_t i = 0; i < members.size(); ++i) (*results)[members[i]] = (*tracks)[members[i]].tracker->Accept(fits[i]);
+      for (size_t i = 0; i < members.size(); ++i) {
+        (*results)[members[i]] = (*tracks)[members[i]].tracker->Accept(fits[i], sigmas[i]);
+      }
     }
   };
   // Steps every fish's track with the frame (joint fits of occlusions first,
@@ -947,15 +980,18 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       // Only a size that the pre-pass's bounds would not reach from the
       // model's (FitOptions::scale_min, scale_max) replaces it: the estimate
       // is rough (a lost translucent tail fin shortens every blob).
-      const FitOptions bounds;
-      if (std::isfinite(blob_scale) && (blob_scale > bounds.scale_max * options.model_scale ||
-                                        blob_scale < bounds.scale_min * options.model_scale)) {
+      const FitOptions& bounds = fit_options;
+      if (!std::isfinite(blob_scale)) {
+        LogInfo("no blob of the first {} frames was associated as a fish: the size pre-pass starts from {:.3g}",
+                end - options.first_frame, options.model_scale);
+      } else if (blob_scale > bounds.scale_max * options.model_scale ||
+                 blob_scale < bounds.scale_min * options.model_scale) {
         LogInfo("the blobs say the fish are {:.3g} times the model's length ({} blobs), not {:.3g}: the size pre-pass "
                 "starts from {:.3g}", blob_scale, ratios.size(), options.model_scale, blob_scale);
         start_scale = blob_scale;
         for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = start_scale;
       }
-      keep_blobs_of(FitOptions{}.scale_min * start_scale);
+      keep_blobs_of(fit_options.scale_min * start_scale);
     }
     FitOptions fit = fit_options;
     fit.fit_scale = true;
@@ -986,6 +1022,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     if (used > 1) {
       const double mean = summary.scale.x();
       summary.scale_sigma = std::sqrt(std::max(0.0, (sum_squared_length - used * mean * mean) / (used - 1)));
+    }
+    if (used == 0) {
+      LogWarning("the size pre-pass made no trusted fit with a determined position in {} frames: the scale stays "
+                 "{:.3g}", end - options.first_frame, start_scale);
     }
     LogInfo("estimated scale {:.4f} {:.4f} {:.4f} from {} fits", summary.scale.x(), summary.scale.y(),
             summary.scale.z(), used);
@@ -1156,6 +1196,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   WriteParamsCsv(out_dir / "params.csv", rows);
   std::vector<JointPosition> joints;
   for (const FishFrameParams& row : rows) {
+    if (!StatusHasPose(row.status)) continue;  // no trusted pose: no joints (docs/file-formats.md)
     const std::vector<Eigen::Vector3d> positions = rig.JointPositions(row.pose);
     for (size_t j = 0; j < positions.size(); ++j) joints.push_back({row.frame, row.fish, model.joints[j].name, positions[j]});
   }

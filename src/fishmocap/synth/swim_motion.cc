@@ -176,6 +176,7 @@ void SwimOptions::Check() const {
   FISHMOCAP_CHECK(frame_rate > 0 && cruise_speed > 0) << "frame rate and speed must be positive";
   FISHMOCAP_CHECK(tail_beat_min_hz > 0 && tail_beat_max_hz >= tail_beat_min_hz) << "tail-beat range";
   FISHMOCAP_CHECK(burst_fraction >= 0 && burst_fraction <= 1) << "burst_fraction must be in [0, 1]";
+  for (double size : fish_sizes) FISHMOCAP_CHECK(size > 0 && std::isfinite(size)) << "fish sizes must be > 0";
   FISHMOCAP_CHECK(close_pass_min > 0 && close_pass_max >= close_pass_min) << "close-pass range";
   FISHMOCAP_CHECK(wall_margin > 0 && max_pitch > 0 && max_pitch < M_PI / 2) << "margins and pitch";
 }
@@ -184,6 +185,8 @@ std::vector<FishMotion> GenerateSwimming(const FishRig& rig, const Eigen::Vector
                                          int num_fish, int num_frames, const SwimOptions& options) {
   options.Check();
   FISHMOCAP_CHECK(num_fish >= 1 && num_frames >= 1);
+  FISHMOCAP_CHECK(options.fish_sizes.empty() || int(options.fish_sizes.size()) == num_fish)
+      << "one size per fish, or none";
   const int num_bend = static_cast<int>(rig.chain().size()) - 1;
   FISHMOCAP_CHECK_EQ(rig.layout().num_bend, num_bend) << "ground truth bends every chain joint";
   std::mt19937_64 random(options.seed);
@@ -252,7 +255,7 @@ std::vector<FishMotion> GenerateSwimming(const FishRig& rig, const Eigen::Vector
       const double heading_change = std::remainder(
           std::atan2(to_ahead.y(), to_ahead.x()) - std::atan2(from_behind.y(), from_behind.x()), 2 * M_PI);
       const double curvature = heading_change / (0.5 * body_length);  // 1/m, positive turning left
-      pose.scale = scale;
+      pose.scale = scale * (options.fish_sizes.empty() ? 1.0 : options.fish_sizes[size_t(fish)]);
       pose.bend.assign(num_bend, 0.0);
       const double amplitude = options.tail_amplitude * (0.3 + 0.7 * a);
       for (int c = 1; c <= num_bend; ++c) {

@@ -36,6 +36,9 @@ struct SwimOptions {
   double wall_margin = 0.008;        // otherwise the body stays this far from every face, metres
   double max_pitch = 0.45;           // radians
   Interaction interaction = Interaction::kFollowing;
+  // Each fish's own size, a factor of `scale` (GenerateSwimming) per fish, > 0;
+  // empty = 1 for every fish. The margins to the faces hold for that size.
+  std::vector<double> fish_sizes;
   unsigned seed = 1;
   void Check() const;
 };
