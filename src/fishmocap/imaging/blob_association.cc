@@ -299,6 +299,10 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
   std::vector<std::vector<Plane3d>> faces;  // per view, MirrorFaces
   for (const BlobView& view : views) faces.push_back(MirrorFaces(tank, *view.camera));
   const auto mirror_of_kept = [&](int v, int b) {
+    const Eigen::AlignedBox2d box = PixelBox((*views[v].blobs)[b]);
+    for (const Eigen::Vector2d& pixel : views[v].tracked_pixels) {
+      if (box.contains(pixel)) return false;  // a track's fish
+    }
     for (int k = 0; k < static_cast<int>(rays[v].size()); ++k) {
       if (k == b || !used[v][k] || !rays[v][k]) continue;
       if (IsMirrorImageOf((*views[v].blobs)[b], (*views[v].blobs)[k], *views[v].camera, tank, faces[v],

@@ -55,6 +55,10 @@ struct BlobView {
   // The blobs were searched for in the whole image, so a fish the camera
   // sees would be among them.
   bool whole_image = false;
+  // Pixels where a track predicts one of its fish in this view (its root,
+  // projected): a blob whose bounding box holds one is explained by a track
+  // as a fish, and is never taken for a mirror image.
+  std::vector<Eigen::Vector2d> tracked_pixels;
 };
 
 struct AssociationOptions {

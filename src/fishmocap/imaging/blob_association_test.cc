@@ -118,6 +118,29 @@ TEST_P(MirrorImages, AreRejectedWithTwoViewsAndWithOne) {
   EXPECT_EQ(single.role[0][0], BlobRole::kMirrorImage);
 }
 
+// A blob that a track explains as a fish (its predicted root projects into
+// the blob's box) is never a mirror image, even where a kept blob appears
+// mirrored: the mirror blob of MirrorImages, with a track predicting a fish
+// at its centre, is a fish.
+TEST(AssociateBlobs, ABlobATrackExplainsIsNoMirrorImage) {
+  const Scene scene = PresetScene(FindDatasetPreset("paper-dataset-1-small"));
+  const TracedFish traced = TraceFish(Eigen::Vector3d(0.13, 0.05, scene.tank.water_level - 0.012), 0.0);
+  const TracedView& front = traced.front;
+  ASSERT_GE(front.direct_blob, 0);
+  ASSERT_GE(front.mirror_blob, 0);
+  AssociationOptions options;
+  options.fish_length = traced.preset.fish_length;
+  options.max_fish = 2;
+  std::vector<ObservedBlob> blobs = {front.blobs[front.direct_blob], front.blobs[front.mirror_blob]};
+  BlobView view{&front.camera, &blobs};
+  EXPECT_EQ(AssociateBlobs({view}, scene.tank, options).role[0][1], BlobRole::kMirrorImage);
+  const ObservedBlob& mirror = blobs[1];
+  view.tracked_pixels = {Eigen::Vector2d(0.5 * (mirror.min_u + mirror.max_u), 0.5 * (mirror.min_v + mirror.max_v))};
+  const BlobAssociation tracked = AssociateBlobs({view}, scene.tank, options);
+  EXPECT_EQ(tracked.role[0][1], BlobRole::kFish);
+  EXPECT_EQ(tracked.role[0][0], BlobRole::kFish);
+}
+
 INSTANTIATE_TEST_SUITE_P(Yaws, MirrorImages, ::testing::Values(0.0, 0.8, -0.8));
 
 // Which faces mirror the water for a camera, against the ray tracer: the

@@ -659,8 +659,21 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
     stage.Restart();
     association_options.fish_length = model_size.length * summary.scale.maxCoeff();
-    inputs.association = AssociateBlobs(blob_views, scene.tank, association_options);
     const size_t num_fish = tracks.size();
+    std::vector<std::vector<double>> predicted(num_fish);
+    for (size_t f = 0; f < num_fish; ++f) {
+      const ConstantVelocityFilter& filter = tracks[f].tracker->filter();
+      if (!filter.initialized()) continue;
+      predicted[f] = filter.PredictNext();
+      const Eigen::Vector3d root = InsideWater(Eigen::Vector3d(predicted[f].data()), scene.tank);
+      for (int v = 0; v < num_views; ++v) {
+        Eigen::Vector2d pixel;
+        if (views[v].camera.Project(root, RefractionMethod::kExact, &pixel) == Visibility::kOk) {
+          blob_views[v].tracked_pixels.push_back(pixel);
+        }
+      }
+    }
+    inputs.association = AssociateBlobs(blob_views, scene.tank, association_options);
     inputs.followed.assign(num_fish, std::vector<std::vector<int>>(num_views));
     auto take = [&](size_t f, const std::vector<int>& blobs) {
       for (int v = 0; v < num_views; ++v) {
@@ -675,11 +688,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       for (const std::vector<int>& blobs : inputs.followed[f]) any = any || !blobs.empty();
       return any;
     };
-    std::vector<std::vector<double>> predicted(num_fish);
     for (size_t f = 0; f < num_fish; ++f) {
-      const ConstantVelocityFilter& filter = tracks[f].tracker->filter();
-      if (!filter.initialized()) continue;
-      predicted[f] = filter.PredictNext();
+      if (predicted[f].empty()) continue;
       const Eigen::Vector3d root = InsideWater(Eigen::Vector3d(predicted[f].data()), scene.tank);
       take(f, FollowedBlobs(inputs.association, blob_views, association_options.fish_length, root));
     }
