@@ -68,9 +68,7 @@ struct TracedFish {
 TracedFish TraceFish(const Eigen::Vector3d& position, double yaw) {
   const DatasetPreset& preset = FindDatasetPreset("paper-dataset-1-small");
   const Scene scene = PresetScene(preset);
-  FishModel model = MakeSpeciesModel(preset.species);
-  const double length = model.Bounds()[1].x() - model.Bounds()[0].x();
-  ScaleModel(preset.fish_length / length, &model);
+  const FishModel model = PresetFishModel(preset);
   const FishRig rig(model);
   FishPose pose;
   pose.root_position = position;

@@ -63,9 +63,7 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   const int empty_frames = std::min(preset.empty_leading_frames, num_frames - 1);
   const Scene scene = PresetScene(preset);
   // The model at the fish's true length, so that the ground-truth scale is 1.
-  FishModel model = MakeSpeciesModel(preset.species);
-  const std::array<Eigen::Vector3d, 2> bounds = model.Bounds();
-  ScaleModel(preset.fish_length / (bounds[1].x() - bounds[0].x()), &model);
+  FishModel model = PresetFishModel(preset);
   const FishRig rig = FullChainRig(model);
   const double scale = 1.0;
   SwimOptions swim;

@@ -151,6 +151,36 @@ std::optional<Eigen::Vector3d> InitialPosition(const std::vector<View>& views, c
   return InsideWater(point, tank);
 }
 
+// BlobLengthRatio of the blobs of every fish that `association` finds in the
+// views' next `num_frames` frames (the views started on them), at the
+// position where their rays meet or, in one view, InitialPosition.
+std::vector<double> BlobLengthRatios(std::vector<View>& views, int num_frames, const Tank& tank,
+                                     const AssociationOptions& association, double model_length) {
+  std::vector<double> ratios;
+  for (int frame = 0; frame < num_frames; ++frame) {
+    std::vector<ViewFrame> frames;
+    std::vector<BlobView> blob_views;
+    for (View& view : views) frames.push_back(view.input->Next());
+    for (size_t v = 0; v < views.size(); ++v) {
+      blob_views.push_back({&views[v].camera, &frames[v].blobs, frames[v].input == FrameInput::kOk && frames[v].whole_image});
+    }
+    for (const AssociatedFish& fish : AssociateBlobs(blob_views, tank, association).fish) {
+      std::vector<Observation> observed(views.size());
+      for (size_t v = 0; v < views.size(); ++v) {
+        if (fish.blob_of_view[v] >= 0) observed[v] = ObservationOf(frames[v].blobs, {fish.blob_of_view[v]});
+      }
+      const std::optional<Eigen::Vector3d> position =
+          fish.num_views >= 2 ? std::optional<Eigen::Vector3d>(fish.position) : InitialPosition(views, observed, tank);
+      if (!position) continue;
+      for (size_t v = 0; v < views.size(); ++v) {
+        if (fish.blob_of_view[v] < 0) continue;
+        ratios.push_back(BlobLengthRatio(frames[v].blobs[fish.blob_of_view[v]], views[v].camera, *position, model_length));
+      }
+    }
+  }
+  return ratios;
+}
+
 // The per-frame fitting logic, shared by the size pre-pass and the main pass.
 class Tracker {
  public:
@@ -958,34 +988,13 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     {
       keep_blobs_of(0.25 * options.model_scale);
       start_views(end, false, false);
-      std::vector<double> ratios;
-      for (int frame = options.first_frame; frame < end; ++frame) {
-        std::vector<ViewFrame> frames;
-        std::vector<BlobView> blob_views;
-        for (View& view : views) frames.push_back(view.input->Next());
-        for (size_t v = 0; v < views.size(); ++v) {
-          blob_views.push_back({&views[v].camera, &frames[v].blobs, frames[v].input == FrameInput::kOk && frames[v].whole_image});
-        }
-        association_options.fish_length = model_size.length * options.model_scale;
-        const BlobAssociation association = AssociateBlobs(blob_views, scene.tank, association_options);
-        for (const AssociatedFish& fish : association.fish) {
-          std::vector<Observation> observed(views.size());
-          for (size_t v = 0; v < views.size(); ++v) {
-            if (fish.blob_of_view[v] >= 0) observed[v] = ObservationOf(frames[v].blobs, {fish.blob_of_view[v]});
-          }
-          const std::optional<Eigen::Vector3d> position =
-              fish.num_views >= 2 ? std::optional<Eigen::Vector3d>(fish.position) : InitialPosition(views, observed, scene.tank);
-          if (!position) continue;
-          for (size_t v = 0; v < views.size(); ++v) {
-            if (fish.blob_of_view[v] < 0) continue;
-            // A blob shows the body, with or without the fins (a caudal fin
-            // seen edge-on from above, a translucent one lost by the
-            // segmentation): the length between the two.
-            ratios.push_back(BlobLengthRatio(frames[v].blobs[fish.blob_of_view[v]], views[v].camera, *position,
-                                             std::sqrt(model_size.length * model_size.body_length)));
-          }
-        }
-      }
+      AssociationOptions association = association_options;
+      association.fish_length = model_size.length * options.model_scale;
+      // A blob shows the body, with or without the fins (a caudal fin seen
+      // edge-on from above, a translucent one lost by the segmentation): the
+      // model's length between the two.
+      const std::vector<double> ratios = BlobLengthRatios(views, end - options.first_frame, scene.tank, association,
+                                                          std::sqrt(model_size.length * model_size.body_length));
       const double blob_scale = SizeFromBlobs(ratios);
       // Only a size that the pre-pass's bounds would not reach from the
       // model's (FitOptions::scale_min, scale_max) replaces it: the estimate

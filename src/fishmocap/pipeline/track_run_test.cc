@@ -44,9 +44,7 @@ TEST(ResolveFrameRate, ANegativeOrNonFiniteRateIsRejected) {
 TEST(BlobLengthRatio, AStraightFishAtItsTrueSizeIsOne) {
   const DatasetPreset& preset = FindDatasetPreset("paper-dataset-1-small");
   const Scene scene = PresetScene(preset);
-  FishModel model = MakeSpeciesModel(preset.species);
-  const double length = model.Bounds()[1].x() - model.Bounds()[0].x();
-  ScaleModel(preset.fish_length / length, &model);
+  const FishModel model = PresetFishModel(preset);
   const FishRig rig(model);
   const Eigen::Vector3d centre = scene.tank.WaterVolume().center();
   // The body's length (its largest mesh group), independently of track_run.

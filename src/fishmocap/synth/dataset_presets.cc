@@ -1,5 +1,8 @@
 #include "fishmocap/synth/dataset_presets.h"
 
+#include <array>
+
+#include "fishmocap/model/species.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -115,6 +118,13 @@ Scene PresetScene(const DatasetPreset& preset) {
     scene.cameras.push_back(camera);
   }
   return scene;
+}
+
+FishModel PresetFishModel(const DatasetPreset& preset) {
+  FishModel model = MakeSpeciesModel(preset.species);
+  const std::array<Eigen::Vector3d, 2> bounds = model.Bounds();
+  ScaleModel(preset.fish_length / (bounds[1].x() - bounds[0].x()), &model);
+  return model;
 }
 
 }  // namespace fishmocap

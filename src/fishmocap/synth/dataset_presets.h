@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include "fishmocap/model/fish_model.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/synth/swim_motion.h"
 
@@ -53,5 +54,9 @@ const std::vector<DatasetPreset>& DatasetPresets();
 const DatasetPreset& FindDatasetPreset(const std::string& name);
 // The scene of a preset: its tank and calibrated cameras (no distortion).
 Scene PresetScene(const DatasetPreset& preset);
+
+// The preset's species model scaled to its fish_length (snout to tail tip
+// along body x), so that its fish have scale 1 (or their own spread).
+FishModel PresetFishModel(const DatasetPreset& preset);
 
 }  // namespace fishmocap

@@ -22,8 +22,7 @@ TEST(PaperDataset2, FishOccludeEachOtherInOneAndInBothViews) {
   const DatasetPreset& preset = FindDatasetPreset("paper-dataset-2-small");
   const Scene scene = PresetScene(preset);
   const TankMedia media(scene.tank);
-  FishModel model = MakeSpeciesModel(preset.species);
-  ScaleModel(preset.fish_length / (model.Bounds()[1].x() - model.Bounds()[0].x()), &model);
+  const FishModel model = PresetFishModel(preset);
   RigOptions rig_options;
   rig_options.num_bend = static_cast<int>(FishRig(model).chain().size()) - 1;
   const FishRig rig(model, rig_options);
