@@ -1,6 +1,6 @@
 fishmocap_module(NAME scene
-  SOURCES scene.cc
+  SOURCES scene.cc tank_points.cc
   PUBLIC_DEPS fishmocap_camera
   PRIVATE_DEPS nlohmann_json::nlohmann_json
-  TESTS scene_test.cc
+  TESTS scene_test.cc tank_points_test.cc
   TEST_DEPS nlohmann_json::nlohmann_json)
