@@ -1,17 +1,23 @@
 #include "fishmocap/pipeline/evaluate.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <map>
 #include <numeric>
 #include <optional>
 #include <set>
 #include <tuple>
 
+#include "fishmocap/geometry/ray.h"
 #include "fishmocap/io/box_plot.h"
 #include "fishmocap/io/result_folder.h"
 #include "fishmocap/io/results_csv.h"
+#include "fishmocap/model/gltf_io.h"
+#include "fishmocap/scene/scene.h"
+#include "fishmocap/util/assignment.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -202,6 +208,239 @@ std::vector<std::pair<int, int>> MatchFish(const RootTracks& result, const RootT
   return matches;
 }
 
+// The joints of each (frame, fish), in the order of the file.
+using RowKey = std::pair<int, int>;  // frame, fish
+using JointsByRow = std::map<RowKey, std::vector<const JointPosition*>>;
+JointsByRow GroupJoints(const std::vector<JointPosition>& joints) {
+  JointsByRow by_row;
+  for (const JointPosition& joint : joints) by_row[{joint.frame, joint.fish}].push_back(&joint);
+  return by_row;
+}
+
+// The length of each ground-truth fish, mm (evaluate.h): the model's length
+// along body x times the fish's scale_x in its first frame, or without a
+// model the length of its joint chain in that frame.
+std::map<int, double> FishLengthsMm(const std::optional<std::filesystem::path>& model,
+                                    const std::vector<FishFrameParams>& gt, const JointsByRow& gt_joints) {
+  std::map<int, const FishFrameParams*> first_row;
+  for (const FishFrameParams& row : gt) {
+    const auto [found, inserted] = first_row.emplace(row.fish, &row);
+    if (!inserted && row.frame < found->second->frame) found->second = &row;
+  }
+  double model_length_mm = 0.0;
+  if (model) {
+    const std::array<Eigen::Vector3d, 2> bounds = ReadGltf(*model).Bounds();
+    model_length_mm = 1000.0 * (bounds[1].x() - bounds[0].x());
+  }
+  std::map<int, double> lengths_mm;
+  for (const auto& [fish, row] : first_row) {
+    double& length_mm = lengths_mm[fish];
+    if (model) {
+      length_mm = model_length_mm * row->pose.scale.x();
+      continue;
+    }
+    const auto chain = gt_joints.find({row->frame, fish});
+    if (chain == gt_joints.end()) continue;
+    for (size_t j = 1; j < chain->second.size(); ++j) {
+      length_mm += 1000.0 * (chain->second[j]->position - chain->second[j - 1]->position).norm();
+    }
+  }
+  return lengths_mm;
+}
+
+double RootDistanceMm(const FishFrameParams& a, const FishFrameParams& b) {
+  return 1000.0 * (a.pose.root_position - b.pose.root_position).norm();
+}
+
+// The ray of the camera through a root position: its pixel back-projected
+// (exact refraction); nullopt when it has no pixel.
+std::optional<Ray3d> ViewingRay(const RefractiveCamera& camera, const Eigen::Vector3d& root) {
+  Eigen::Vector2d pixel;
+  Ray3d ray;
+  if (camera.Project(root, RefractionMethod::kExact, &pixel) != Visibility::kOk ||
+      camera.BackProject(pixel, RefractionMethod::kExact, &ray) != Visibility::kOk) {
+    return std::nullopt;
+  }
+  return ray;
+}
+
+// The matching distance of a gt row from a candidate, mm (evaluate.h): from
+// the candidate's viewing ray when it has one, else from its root.
+double MatchingDistanceMm(const FishFrameParams& truth, const FishFrameParams& candidate,
+                          const std::optional<Ray3d>& ray) {
+  if (!ray) return RootDistanceMm(truth, candidate);
+  const Eigen::Vector3d from_origin = truth.pose.root_position - ray->origin;
+  return 1000.0 * (from_origin - std::max(0.0, from_origin.dot(ray->direction)) * ray->direction).norm();
+}
+
+// What the tracking figures need besides the rows: the result's joints, each
+// gt fish's gate, and the scene's first camera and water volume when there is
+// a scene.
+struct TrackingContext {
+  JointsByRow fitted_joints;
+  std::map<int, double> gate_mm;  // by gt fish id
+  std::optional<RefractiveCamera> camera;
+  std::optional<Eigen::AlignedBox3d> water;
+};
+
+// Adds the head and pitch errors of a ground-truth row and its matched result
+// row (evaluate.h).
+void AddPairErrors(const FishFrameParams& truth, const FishFrameParams& row, const TrackingContext& context,
+                   EvaluationResult* result) {
+  const Eigen::Vector3d &truth_head = truth.pose.root_position, &head = row.pose.root_position;
+  result->frame_pitch_deg.push_back(WrappedDegrees(row.pose.pitch, truth.pose.pitch));
+  result->head_mm.push_back(1000.0 * (head - truth_head).norm());
+  if (!context.camera) return;
+  Eigen::Vector2d truth_pixel, pixel;
+  if (context.camera->Project(truth_head, RefractionMethod::kExact, &truth_pixel) == Visibility::kOk &&
+      context.camera->Project(head, RefractionMethod::kExact, &pixel) == Visibility::kOk) {
+    result->head_px.push_back((pixel - truth_pixel).norm());
+  }
+}
+
+// The per-frame matching and its figures (evaluate.h).
+void AddTrackingFigures(const std::vector<FishFrameParams>& gt, const std::vector<FishFrameParams>& fitted,
+                        const TrackingContext& context, EvaluationResult* result) {
+  std::map<int, std::vector<const FishFrameParams*>> gt_by_frame, candidates_by_frame;
+  for (const FishFrameParams& row : gt) gt_by_frame[row.frame].push_back(&row);
+  for (const FishFrameParams& row : fitted) {
+    if (StatusHasPose(row.status) || row.status == "uncertain") candidates_by_frame[row.frame].push_back(&row);
+  }
+  std::map<int, int> previous;    // gt fish -> result fish, the pairs of the previous frame
+  std::map<int, int> last_match;  // gt fish -> result fish of its last pair
+  for (const auto& [frame, truths] : gt_by_frame) {
+    static const std::vector<const FishFrameParams*> kNone;
+    const auto found = candidates_by_frame.find(frame);
+    const std::vector<const FishFrameParams*>& candidates = found == candidates_by_frame.end() ? kNone : found->second;
+    const int num_truths = static_cast<int>(truths.size()), num_candidates = static_cast<int>(candidates.size());
+    std::vector<std::optional<Ray3d>> rays(num_candidates);  // of the uncertain candidates
+    for (int c = 0; c < num_candidates; ++c) {
+      if (context.camera && candidates[c]->status == "uncertain") {
+        rays[c] = ViewingRay(*context.camera, candidates[c]->pose.root_position);
+      }
+    }
+    auto distance_mm = [&](int t, int c) { return MatchingDistanceMm(*truths[t], *candidates[c], rays[c]); };
+    auto within_gate = [&](int t, int c) { return distance_mm(t, c) <= context.gate_mm.at(truths[t]->fish); };
+    std::vector<int> candidate_of(num_truths, -1);
+    std::vector<bool> taken(num_candidates, false);
+    for (int t = 0; t < num_truths; ++t) {  // the previous frame's pairs that stay within the gate
+      const auto pair = previous.find(truths[t]->fish);
+      if (pair == previous.end()) continue;
+      for (int c = 0; c < num_candidates; ++c) {
+        if (candidates[c]->fish != pair->second || !within_gate(t, c)) continue;
+        candidate_of[t] = c;
+        taken[c] = true;
+        break;
+      }
+    }
+    std::vector<int> free_truths, free_candidates;
+    for (int t = 0; t < num_truths; ++t) {
+      if (candidate_of[t] < 0) free_truths.push_back(t);
+    }
+    for (int c = 0; c < num_candidates; ++c) {
+      if (!taken[c]) free_candidates.push_back(c);
+    }
+    std::vector<std::vector<double>> cost(free_truths.size(), std::vector<double>(free_candidates.size()));
+    for (size_t i = 0; i < free_truths.size(); ++i) {
+      for (size_t j = 0; j < free_candidates.size(); ++j) {
+        cost[i][j] = within_gate(free_truths[i], free_candidates[j]) ? distance_mm(free_truths[i], free_candidates[j])
+                                                                     : std::numeric_limits<double>::infinity();
+      }
+    }
+    const std::vector<int> assigned = OptimalAssignment(cost);
+    for (size_t i = 0; i < free_truths.size(); ++i) {
+      if (assigned[i] < 0) continue;
+      candidate_of[free_truths[i]] = free_candidates[assigned[i]];
+      taken[free_candidates[assigned[i]]] = true;
+    }
+    std::map<int, int> current;
+    bool some_truth_without_match = false;
+    for (int t = 0; t < num_truths; ++t) {
+      if (candidate_of[t] < 0) {
+        some_truth_without_match = true;
+        continue;
+      }
+      const FishFrameParams& row = *candidates[candidate_of[t]];
+      const int fish = truths[t]->fish;
+      const auto last = last_match.find(fish);
+      result->num_id_switches += last != last_match.end() && last->second != row.fish;
+      last_match[fish] = current[fish] = row.fish;
+      ++result->num_matched;
+      result->num_fitted += StatusHasPose(row.status);
+      AddPairErrors(*truths[t], row, context, result);
+    }
+    int duplicates = 0;
+    for (int c = 0; c < num_candidates; ++c) {
+      if (taken[c]) continue;
+      for (int t = 0; t < num_truths; ++t) {
+        if (candidate_of[t] < 0 || !within_gate(t, c)) continue;
+        ++duplicates;
+        break;
+      }
+    }
+    result->num_duplicate_rows += duplicates;
+    result->num_duplicate_frames_with_a_miss += duplicates > 0 && some_truth_without_match;
+    previous = std::move(current);
+  }
+  if (!context.water) return;
+  for (const FishFrameParams& row : fitted) {
+    if (!StatusHasPose(row.status)) continue;
+    const auto joints = context.fitted_joints.find({row.frame, row.fish});
+    if (joints == context.fitted_joints.end()) continue;
+    result->num_rows_out_of_water +=
+        std::any_of(joints->second.begin(), joints->second.end(),
+                    [&](const JointPosition* joint) { return !context.water->contains(joint->position); });
+  }
+}
+
+// One line of an error table: mean, median, standard deviation and maximum.
+void PrintSummaryRow(const char* name, const std::vector<double>& values, std::ostream& out) {
+  char line[256];
+  const Summary s = Summarise(values);
+  std::snprintf(line, sizeof(line), "  %-16s %10.3f %10.3f %10.3f %10.3f\n", name, s.mean, s.median, s.deviation,
+                s.max);
+  out << line;
+}
+
+// The tracking figures of a result (evaluate.h), after its error table.
+void PrintTrackingFigures(const EvaluationResult& result, std::ostream& out) {
+  char line[256];
+  double shortest_mm = 0.0, longest_mm = 0.0;
+  if (!result.fish_length_mm.empty()) {
+    const auto [shortest, longest] =
+        std::minmax_element(result.fish_length_mm.begin(), result.fish_length_mm.end(),
+                            [](const auto& a, const auto& b) { return a.second < b.second; });
+    shortest_mm = shortest->second;
+    longest_mm = longest->second;
+  }
+  std::snprintf(line, sizeof(line),
+                "  per-frame matching, gated at half a fish length (%.1f to "
+                "%.1f mm, from the %s):\n",
+                shortest_mm, longest_mm, result.fish_length_from_model ? "model" : "joint chains");
+  out << line;
+  const double per_cent = result.num_gt > 0 ? 100.0 / result.num_gt : 0.0;
+  std::snprintf(line, sizeof(line),
+                "    gt rows matched: %d of %d (%.1f %%); fitted (a trusted "
+                "pose): %d (%.1f %%)\n",
+                result.num_matched, result.num_gt, per_cent * result.num_matched, result.num_fitted,
+                per_cent * result.num_fitted);
+  out << line;
+  std::snprintf(line, sizeof(line), "    identity switches: %d (%.3f per 1000 gt rows)\n", result.num_id_switches,
+                10.0 * per_cent * result.num_id_switches);
+  out << line;
+  out << "    duplicate tracks: " << result.num_duplicate_rows
+      << " rows; frames with one while a gt fish had no match: " << result.num_duplicate_frames_with_a_miss << "\n";
+  if (result.has_scene) {
+    out << "    rows with a joint outside the water: " << result.num_rows_out_of_water << "\n";
+  } else {
+    out << "    no scene.json in or above the ground-truth folder: no head "
+           "pixels, no water check\n";
+  }
+  PrintSummaryRow("head (mm)", result.head_mm, out);
+  if (result.has_scene) PrintSummaryRow("head (px)", result.head_px, out);
+  PrintSummaryRow("pitch (deg)", result.frame_pitch_deg, out);
+}
+
 }  // namespace
 
 EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesystem::path& result_dir) {
@@ -235,8 +474,9 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
     const auto match = gt_fish_of.find(joint.fish);
     if (match != gt_fish_of.end()) fitted_joint_map[{joint.frame, match->second}][joint.joint] = joint.position;
   }
-  std::map<Key, std::vector<const JointPosition*>> gt_joint_map;
-  for (const JointPosition& joint : gt_joints) gt_joint_map[{joint.frame, joint.fish}].push_back(&joint);
+  const JointsByRow gt_joint_map = GroupJoints(gt_joints);
+  TrackingContext context;
+  context.fitted_joints = GroupJoints(fitted_joints);
   for (const FishFrameParams& truth : gt) {
     ++result.num_gt;
     const auto found = by_key.find({truth.frame, truth.fish});
@@ -265,7 +505,9 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
     const double bend = std::accumulate(row.pose.bend.begin(), row.pose.bend.end(), 0.0);
     const double true_bend = std::accumulate(truth.pose.bend.begin(), truth.pose.bend.end(), 0.0);
     result.bending_deg.push_back(std::abs(bend - true_bend) * kDegrees);
-    const auto& truth_joints = gt_joint_map[{truth.frame, truth.fish}];
+    const auto truth_found = gt_joint_map.find({truth.frame, truth.fish});
+    static const std::vector<const JointPosition*> kNoJoints;
+    const auto& truth_joints = truth_found == gt_joint_map.end() ? kNoJoints : truth_found->second;
     const auto& fitted_frame = fitted_joint_map[{truth.frame, truth.fish}];
     double sum = 0.0;
     int count = 0;
@@ -281,6 +523,17 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
       if (tail != fitted_frame.end()) result.tail_mm.push_back(1000.0 * (tail->second - truth_joints.back()->position).norm());
     }
   }
+  const std::optional<std::filesystem::path> model = FindResultModel(gt_dir);
+  result.fish_length_mm = FishLengthsMm(model, gt, gt_joint_map);
+  result.fish_length_from_model = model.has_value();
+  for (const auto& [fish, length_mm] : result.fish_length_mm) context.gate_mm[fish] = 0.5 * length_mm;
+  if (const std::optional<std::filesystem::path> scene_path = FindResultScene(gt_dir)) {
+    const Scene scene = ReadScene(*scene_path);
+    result.has_scene = true;
+    context.water = scene.tank.WaterVolume();
+    if (!scene.cameras.empty()) context.camera = scene.MakeRefractiveCamera(0);
+  }
+  AddTrackingFigures(gt, fitted, context, &result);
   return result;
 }
 
@@ -320,12 +573,7 @@ void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream&
         {"position (mm)", &result.position_mm}, {"yaw (deg)", &result.yaw_deg},
         {"pitch (deg)", &result.pitch_deg},     {"bending (deg)", &result.bending_deg},
         {"joints (mm)", &result.joint_mm},      {"tail (mm)", &result.tail_mm}};
-    for (const auto& [name, values] : rows) {
-      const Summary s = Summarise(*values);
-      std::snprintf(line, sizeof(line), "  %-16s %10.3f %10.3f %10.3f %10.3f\n", name, s.mean, s.median, s.deviation,
-                    s.max);
-      out << line;
-    }
+    for (const auto& [name, values] : rows) PrintSummaryRow(name, *values, out);
     const PositionBias bias = ComputePositionBias(result);
     const Eigen::Vector3d& offset = bias.mean_offset_mm;
     std::snprintf(line, sizeof(line),
@@ -344,6 +592,7 @@ void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream&
       }
       out << " (of " << result.num_with_sigma[0] << " rows with sigma)\n";
     }
+    if (result.num_result_fish > 1 || result.num_gt_fish > 1) PrintTrackingFigures(result, out);
   }
 }
 

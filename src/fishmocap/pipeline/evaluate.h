@@ -3,6 +3,7 @@
 
 #include <array>
 #include <filesystem>
+#include <map>
 #include <ostream>
 #include <string>
 #include <utility>
@@ -49,6 +50,51 @@ struct EvaluationResult {
   // (the signed error on each axis; yaw and pitch wrapped).
   std::array<int, 5> num_with_sigma{}, num_within_two_sigma{};
   int num_far_off = 0;  // compared rows more than kFarOffMm from the truth
+
+  // The multi-object tracking figures: from a second matching, made frame by
+  // frame and independent of fish_matches (CLEAR-MOT, Bernardin &
+  // Stiefelhagen 2008). A ground-truth fish's gate is half its length (the
+  // model's length along body x times the fish's scale_x when a model.glb
+  // lies in or above the ground-truth folder, else the length of its joint
+  // chain in its first ground-truth frame). The candidates of a frame are the
+  // result's rows with a position: a trusted pose (StatusHasPose) or
+  // "uncertain". The distance of a gt row from a candidate is that of the
+  // roots, or, for an uncertain candidate when there is a scene, of the gt
+  // root from the candidate's viewing ray in the scene's first camera (its
+  // root's pixel back-projected): an uncertain row's position is open along
+  // that ray (with one camera, its depth), so only its pixel counts. Per
+  // frame, each correspondence of the previous frame is kept while both rows
+  // exist and their distance stays within the gt fish's gate; the remaining gt
+  // fish and candidates are assigned one to one within the gates, with the
+  // most pairs and the least total distance (OptimalAssignment). Definitions
+  // (docs/cli.md):
+  std::map<int, double> fish_length_mm;  // by gt fish id, the length its gate is half of
+  bool fish_length_from_model = false;   // else from the joint chains
+  // A gt fish matched to another result id than at its last match.
+  int num_id_switches = 0;
+  // Gt rows matched to a candidate, and of those to a trusted pose
+  // (StatusHasPose).
+  int num_matched = 0, num_fitted = 0;
+  // Candidates left without a match while within the gate of a gt fish that
+  // another candidate matched, and the frames with one while some gt fish of
+  // the frame has no match.
+  int num_duplicate_rows = 0, num_duplicate_frames_with_a_miss = 0;
+  // Of every matched pair, uncertain rows included (with one camera, as for a
+  // shoal seen from the top, every row may be uncertain; its pixels are what
+  // the view fixes): the error of the head point in mm and in pixels of the
+  // scene's first camera (exact refraction; the pairs whose two points both
+  // project into its image), and the pitch error, degrees. The head point is
+  // the root joint, params.csv's x,y,z: for the built-in species the joint
+  // "head", the first of the chain, about a quarter of the length behind the
+  // snout, as no joint sits at the snout (joints.csv has no rows of
+  // uncertain poses).
+  std::vector<double> head_mm, head_px, frame_pitch_deg;
+  // Whether a scene.json lies in or above the ground-truth folder; without
+  // one, head_px and num_rows_out_of_water are not computed.
+  bool has_scene = false;
+  // Result rows with a trusted pose of which some joint lies outside the
+  // water volume [0,W]×[0,D]×[0,water_level] (boundary inside).
+  int num_rows_out_of_water = 0;
 };
 
 // The axes of EvaluationResult::num_with_sigma, and the distance beyond which
@@ -70,12 +116,16 @@ struct PositionBias {
 PositionBias ComputePositionBias(const EvaluationResult& result);
 
 // Reads gt_dir/params.csv (or gt_dir/gt/params.csv) and joints.csv, and the
-// same of result_dir. Throws fishmocap::Error naming a missing file.
+// same of result_dir, and the scene.json and model.glb of gt_dir or its
+// parent when present (FindResultScene, FindResultModel). Throws
+// fishmocap::Error naming a missing or malformed file.
 EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesystem::path& result_dir);
 
 // Prints a table: per result, the counts, the fish matching (when either side
 // has more than one fish or an id changes) and the unmatched rows (when there
-// are any), then mean / median / std / max of each error and the position bias.
+// are any), then mean / median / std / max of each error and the position bias,
+// and, when either side has more than one fish, the tracking figures of the
+// per-frame matching.
 void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream& out);
 
 // Writes box plots (SVG) of each error, results side by side:

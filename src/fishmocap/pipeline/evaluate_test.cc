@@ -4,7 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include "fishmocap/geometry/ray.h"
 #include "fishmocap/io/results_csv.h"
+#include "fishmocap/pipeline/demo.h"
+#include "fishmocap/scene/scene.h"
 #include "fishmocap/testing/test_utils.h"
 #include "fishmocap/util/check.h"
 
@@ -295,6 +298,211 @@ TEST(Evaluate, SharesWithinTwoSigmaAndRowsFarOff) {
   EXPECT_EQ(evaluation.num_far_off, 1);
   ExpectPrinted(evaluation, "rows more than 5 mm off: 1");
   ExpectPrinted(evaluation, "within 2 sigma: x 50.0 %, y 100.0 %, z 100.0 %, yaw 100.0 %, pitch 100.0 % (of 4 rows");
+}
+
+// The tracking figures of the per-frame matching. Without a model, a gt
+// fish's length is that of its joint chain: here head (at the root) and tail
+// 20 mm behind it along −x, so the gate is 10 mm.
+
+// A gt row and its two joints, head at the root.
+void AddGtFish(int frame, int fish, const Eigen::Vector3d& root, std::vector<FishFrameParams>* rows,
+               std::vector<JointPosition>* joints) {
+  rows->push_back(FishRow(frame, fish, root, 0.0, "gt"));
+  joints->push_back({frame, fish, "head", root});
+  joints->push_back({frame, fish, "tail", root - Eigen::Vector3d(0.02, 0, 0)});
+}
+
+// A result row at a root position and its two joints, head at the root.
+void AddResultFish(int frame, int fish, const Eigen::Vector3d& root, std::vector<FishFrameParams>* rows,
+                   std::vector<JointPosition>* joints, const char* status = "ok") {
+  rows->push_back(FishRow(frame, fish, root, 0.0, status));
+  joints->push_back({frame, fish, "head", root});
+  joints->push_back({frame, fish, "tail", root - Eigen::Vector3d(0.02, 0, 0)});
+}
+
+TEST(EvaluateTracking, SwappedIdsCountOneSwitchPerGtFish) {
+  // Gt fish 0 and 1, 40 mm apart; result fish 0 and 1 follow them 1 mm off
+  // in frames 0-4 and each other's from frame 5 on: at frame 5 each gt fish
+  // changes its result id once, so 2 switches in 20 gt rows. Result fish 1 is
+  // uncertain at frame 7: matched (no further switch, and its head error
+  // counted), but not fitted.
+  std::vector<FishFrameParams> gt, result;
+  std::vector<JointPosition> gt_joints, result_joints;
+  const Eigen::Vector3d offset(0, 0.001, 0);
+  for (int frame = 0; frame < 10; ++frame) {
+    for (int fish = 0; fish < 2; ++fish) {
+      AddGtFish(frame, fish, GtRoot(fish, frame), &gt, &gt_joints);
+      const int followed = frame < 5 ? fish : 1 - fish;
+      AddResultFish(frame, fish, GtRoot(followed, frame) + offset, &result, &result_joints,
+                    frame == 7 && fish == 1 ? "uncertain" : "ok");
+    }
+  }
+  const EvaluationResult evaluation = EvaluateRows(gt, result, gt_joints, result_joints);
+  ASSERT_EQ(evaluation.fish_length_mm.size(), 2u);
+  for (const auto& [fish, length_mm] : evaluation.fish_length_mm) EXPECT_NEAR(length_mm, 20.0, 1e-9) << fish;
+  EXPECT_FALSE(evaluation.fish_length_from_model);
+  EXPECT_EQ(evaluation.num_id_switches, 2);
+  EXPECT_EQ(evaluation.num_matched, 20);
+  EXPECT_EQ(evaluation.num_fitted, 19);
+  EXPECT_EQ(evaluation.num_duplicate_rows, 0);
+  ASSERT_EQ(evaluation.head_mm.size(), 20u);
+  for (double error : evaluation.head_mm) EXPECT_NEAR(error, 1.0, 1e-9);
+  EXPECT_EQ(evaluation.frame_pitch_deg.size(), 20u);
+  EXPECT_FALSE(evaluation.has_scene);
+  ExpectPrinted(evaluation,
+                "  per-frame matching, gated at half a fish length (20.0 to "
+                "20.0 mm, from the joint chains):\n"
+                "    gt rows matched: 20 of 20 (100.0 %); fitted (a trusted "
+                "pose): 19 (95.0 %)\n"
+                "    identity switches: 2 (100.000 per 1000 gt rows)\n"
+                "    duplicate tracks: 0 rows; frames with one while a gt fish "
+                "had no match: 0\n"
+                "    no scene.json in or above the ground-truth folder: no "
+                "head pixels, no water check\n"
+                "  head (mm)             1.000");
+}
+
+TEST(EvaluateTracking, APairWithinTheGateIsKeptAndAReturningFishSwitches) {
+  // Gt fish 0 at x = 100 mm, gt fish 1 at 106 mm. Frame 0: result fish 0 and
+  // 1 on them. Frame 1: result 0 at 104 mm, result 1 at 102 mm: crossing
+  // would cost 4 mm in total, keeping 8 mm, but both pairs stay within the
+  // 10 mm gate, so they are kept (no switch). Frame 2: result 0 is lost and
+  // result 2 (posed) takes gt fish 0; frame 3: result 0 is back on it, and
+  // result 2 gone: two switches of gt fish 0.
+  const Eigen::Vector3d origin(0.1, 0.05, 0.05), mm(0.001, 0, 0);
+  std::vector<FishFrameParams> gt, result;
+  std::vector<JointPosition> gt_joints, result_joints;
+  for (int frame = 0; frame < 4; ++frame) {
+    AddGtFish(frame, 0, origin, &gt, &gt_joints);
+    AddGtFish(frame, 1, origin + 6 * mm, &gt, &gt_joints);
+  }
+  AddResultFish(0, 0, origin, &result, &result_joints);
+  AddResultFish(0, 1, origin + 6 * mm, &result, &result_joints);
+  AddResultFish(1, 0, origin + 4 * mm, &result, &result_joints);
+  AddResultFish(1, 1, origin + 2 * mm, &result, &result_joints);
+  AddResultFish(2, 0, origin, &result, &result_joints, "lost");
+  AddResultFish(2, 1, origin + 6 * mm, &result, &result_joints);
+  AddResultFish(2, 2, origin, &result, &result_joints);
+  AddResultFish(3, 0, origin, &result, &result_joints);
+  AddResultFish(3, 1, origin + 6 * mm, &result, &result_joints);
+  const EvaluationResult evaluation = EvaluateRows(gt, result, gt_joints, result_joints);
+  EXPECT_EQ(evaluation.num_id_switches, 2);
+  EXPECT_EQ(evaluation.num_fitted, 8);
+  ASSERT_EQ(evaluation.head_mm.size(), 8u);
+  EXPECT_NEAR(evaluation.head_mm[2], 4.0,
+              1e-9);  // frame 1, gt fish 0 with result 0
+  EXPECT_NEAR(evaluation.head_mm[3], 4.0, 1e-9);
+}
+
+TEST(EvaluateTracking, TwoTracksOnOneFishAreDuplicates) {
+  // Gt fish 0 and 1, 40 mm apart. Frames 0-2: result fish 0 and 1 both on gt
+  // fish 0 (1 and 2 mm off), none on gt fish 1: one duplicate per frame, in
+  // a frame with a gt fish without a match. Frame 3: result 0 on gt 0, 1 on
+  // gt 1, and result 2 (uncertain) 3 mm from gt 0: a duplicate, but every gt
+  // fish has its match. Result 3, 30 mm from both, is no duplicate.
+  std::vector<FishFrameParams> gt, result;
+  std::vector<JointPosition> gt_joints, result_joints;
+  const Eigen::Vector3d mm(0, 0.001, 0);
+  for (int frame = 0; frame < 4; ++frame) {
+    for (int fish = 0; fish < 2; ++fish) AddGtFish(frame, fish, GtRoot(fish, frame), &gt, &gt_joints);
+    AddResultFish(frame, 0, GtRoot(0, frame) + mm, &result, &result_joints);
+    AddResultFish(frame, 1, GtRoot(frame < 3 ? 0 : 1, frame) + 2 * mm, &result, &result_joints);
+  }
+  AddResultFish(3, 2, GtRoot(0, 3) + 3 * mm, &result, &result_joints, "uncertain");
+  AddResultFish(3, 3, GtRoot(0, 3) + 30 * mm, &result, &result_joints);
+  const EvaluationResult evaluation = EvaluateRows(gt, result, gt_joints, result_joints);
+  EXPECT_EQ(evaluation.num_duplicate_rows, 4);
+  EXPECT_EQ(evaluation.num_duplicate_frames_with_a_miss, 3);
+  EXPECT_EQ(evaluation.num_fitted, 5);
+  EXPECT_EQ(evaluation.num_id_switches, 0);
+  ExpectPrinted(evaluation,
+                "    duplicate tracks: 4 rows; frames with one "
+                "while a gt fish had no match: 3\n");
+}
+
+TEST(EvaluateTracking, HeadPixelsAndJointsOutsideTheWater) {
+  // With the default scene (water 0.15 m deep) next to the ground truth: two
+  // gt fish, result fish 0 with its root (the head point) 3 mm off in x,
+  // result fish 1 exact. Frame 1: result fish 1's tail is 1 cm above the
+  // water; in frame 2 also, but the row is lost and not counted.
+  testing::TempDir dataset;
+  const Scene scene = DefaultScene();
+  WriteScene(scene, dataset / "scene.json");
+  std::filesystem::create_directories(dataset / "gt");
+  std::vector<FishFrameParams> gt, result;
+  std::vector<JointPosition> gt_joints, result_joints;
+  for (int frame = 0; frame < 3; ++frame) {
+    for (int fish = 0; fish < 2; ++fish) AddGtFish(frame, fish, GtRoot(fish, frame), &gt, &gt_joints);
+    AddResultFish(frame, 0, GtRoot(0, frame) + Eigen::Vector3d(0.003, 0, 0), &result, &result_joints);
+    AddResultFish(frame, 1, GtRoot(1, frame), &result, &result_joints, frame == 2 ? "lost" : "ok");
+    if (frame > 0) result_joints.back().position.z() = scene.tank.water_level + 0.01;
+  }
+  WriteParamsCsv(dataset / "gt" / "params.csv", gt);
+  WriteJointsCsv(dataset / "gt" / "joints.csv", gt_joints);
+  testing::TempDir fitted;
+  WriteParamsCsv(fitted / "params.csv", result);
+  WriteJointsCsv(fitted / "joints.csv", result_joints);
+  const EvaluationResult evaluation = Evaluate(dataset.path(), fitted.path());
+  EXPECT_TRUE(evaluation.has_scene);
+  EXPECT_EQ(evaluation.num_rows_out_of_water, 1);
+  // Head pixels: each pair's two roots projected by the first camera.
+  const RefractiveCamera camera = scene.MakeRefractiveCamera(0);
+  std::vector<double> expected_px;
+  for (int frame = 0; frame < 3; ++frame) {
+    for (int fish = 0; fish < 2; ++fish) {
+      if (frame == 2 && fish == 1) continue;
+      Eigen::Vector2d truth, pixel;
+      ASSERT_EQ(camera.Project(GtRoot(fish, frame), RefractionMethod::kExact, &truth), Visibility::kOk);
+      const Eigen::Vector3d head = GtRoot(fish, frame) + Eigen::Vector3d(fish == 0 ? 0.003 : 0.0, 0, 0);
+      ASSERT_EQ(camera.Project(head, RefractionMethod::kExact, &pixel), Visibility::kOk);
+      expected_px.push_back((pixel - truth).norm());
+    }
+  }
+  ASSERT_EQ(evaluation.head_px.size(), expected_px.size());
+  for (size_t i = 0; i < expected_px.size(); ++i) EXPECT_NEAR(evaluation.head_px[i], expected_px[i], 1e-9) << i;
+  EXPECT_GT(evaluation.head_px[0], 1.0);  // 3 mm is several pixels
+  EXPECT_NEAR(evaluation.head_mm[0], 3.0, 1e-9);
+  ExpectPrinted(evaluation, "    rows with a joint outside the water: 1\n");
+  ExpectPrinted(evaluation, "  head (px) ");
+}
+
+TEST(EvaluateTracking, AnUncertainRowIsMatchedByItsViewingRay) {
+  // Gt fish 0 and 1, 40 mm apart, with the default scene. Result fish 0 sits
+  // 30 mm further along the first camera's ray through gt fish 0's root: as
+  // uncertain it matches (its pixel is right), as ok it does not (30 mm is
+  // beyond the 10 mm gate).
+  testing::TempDir dataset;
+  const Scene scene = DefaultScene();
+  WriteScene(scene, dataset / "scene.json");
+  const RefractiveCamera camera = scene.MakeRefractiveCamera(0);
+  Eigen::Vector2d pixel;
+  Ray3d ray;
+  ASSERT_EQ(camera.Project(GtRoot(0, 0), RefractionMethod::kExact, &pixel), Visibility::kOk);
+  ASSERT_EQ(camera.BackProject(pixel, RefractionMethod::kExact, &ray), Visibility::kOk);
+  const Eigen::Vector3d along_ray = ray.At((GtRoot(0, 0) - ray.origin).dot(ray.direction) + 0.03);
+  for (const char* status : {"uncertain", "ok"}) {
+    std::vector<FishFrameParams> gt, result;
+    std::vector<JointPosition> gt_joints, result_joints;
+    for (int fish = 0; fish < 2; ++fish) AddGtFish(0, fish, GtRoot(fish, 0), &gt, &gt_joints);
+    AddResultFish(0, 0, along_ray, &result, &result_joints, status);
+    WriteParamsCsv(dataset / "params.csv", gt);
+    WriteJointsCsv(dataset / "joints.csv", gt_joints);
+    testing::TempDir fitted;
+    WriteParamsCsv(fitted / "params.csv", result);
+    WriteJointsCsv(fitted / "joints.csv", result_joints);
+    const EvaluationResult evaluation = Evaluate(dataset.path(), fitted.path());
+    EXPECT_EQ(evaluation.num_matched, std::string(status) == "uncertain" ? 1 : 0) << status;
+  }
+}
+
+TEST(EvaluateTracking, NotPrintedForOneFish) {
+  std::vector<FishFrameParams> gt, result;
+  std::vector<JointPosition> gt_joints, result_joints;
+  AddGtFish(0, 0, GtRoot(0, 0), &gt, &gt_joints);
+  AddResultFish(0, 0, GtRoot(0, 0), &result, &result_joints);
+  const EvaluationResult evaluation = EvaluateRows(gt, result, gt_joints, result_joints);
+  EXPECT_EQ(evaluation.num_fitted, 1);
+  EXPECT_EQ(Table(evaluation).find("per-frame matching"), std::string::npos) << Table(evaluation);
 }
 
 }  // namespace
