@@ -12,6 +12,7 @@
 
 #include "fishmocap/cli/commands.h"
 #include "fishmocap/pipeline/calibration.h"
+#include "fishmocap/pipeline/calibration_from_points.h"
 #include "fishmocap/pipeline/synth_calibration.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/util/check.h"
@@ -142,7 +143,7 @@ void RunTank(const TankArgs& args) {
 }  // namespace
 
 void AddCalibrateCommands(CLI::App& app) {
-  CLI::App* calibrate = app.add_subcommand("calibrate", "Calibration: intrinsics, tank poses, refinement, markers");
+  CLI::App* calibrate = app.add_subcommand("calibrate", "Calibration: intrinsics, tank poses, a camera from picked points, refinement, markers");
   calibrate->require_subcommand(1);
 
   // intrinsics
@@ -210,6 +211,52 @@ void AddCalibrateCommands(CLI::App& app) {
   tank_command->add_option("--report", tank->report, "Calibration report JSON")->capture_default_str();
   tank_command->add_option("-o,--output", tank->output, "Output scene JSON")->required();
   tank_command->callback([tank] { RunTank(*tank); });
+
+  // from-points
+  struct FromPointsArgs {
+    std::string points, tank_size, camera = "top", view_through, output, report;
+    double glass = 0.004, water_level = 0.0, n_glass = 1.49, n_water = 1.333;
+    bool principal_point = false, no_k1 = false;
+  };
+  auto from_points = std::make_shared<FromPointsArgs>();
+  CLI::App* from_points_command = calibrate->add_subcommand(
+      "from-points", "One camera with unknown intrinsics from tank corners picked in its image (no board)");
+  from_points_command->add_option("POINTS", from_points->points, "fishmocap-tank-points/1 file (from `scene pick`)")
+      ->required();
+  from_points_command->add_option("--tank", from_points->tank_size, "Inner size W,D,H in metres")->required();
+  from_points_command->add_option("--glass", from_points->glass, "Glass thickness, metres")->capture_default_str();
+  from_points_command->add_option("--water-level", from_points->water_level, "Water level above the inner bottom, metres")
+      ->required();
+  from_points_command->add_option("--n-glass", from_points->n_glass, "Refractive index of the glass")
+      ->capture_default_str();
+  from_points_command->add_option("--n-water", from_points->n_water, "Refractive index of the water")
+      ->capture_default_str();
+  from_points_command->add_option("--camera", from_points->camera, "The camera's name in the scene")
+      ->capture_default_str();
+  from_points_command->add_option("--view-through", from_points->view_through,
+                                  "Face it looks into the water through (default: chosen from its pose)");
+  from_points_command->add_flag("--principal-point", from_points->principal_point,
+                                "Estimate the principal point too (default: the image centre)");
+  from_points_command->add_flag("--no-k1", from_points->no_k1, "Hold k1 at 0 (default: estimated where determined)");
+  from_points_command->add_option("--report", from_points->report, "Report JSON: values, 1σ, residual per point");
+  from_points_command->add_option("-o,--output", from_points->output, "Output scene JSON")->required();
+  from_points_command->callback([from_points] {
+    const Tank tank = MakeTank(from_points->tank_size, from_points->glass, from_points->water_level,
+                               from_points->n_glass, from_points->n_water);
+    CameraFromPointsOptions options;
+    options.estimate_k1 = !from_points->no_k1;
+    options.estimate_principal_point = from_points->principal_point;
+    if (!from_points->view_through.empty()) {
+      options.view_through = ParseViewThrough(from_points->view_through);
+      if (!options.view_through) FISHMOCAP_THROW("--view-through: unknown face '" << from_points->view_through << "'");
+    }
+    const PickedCameraCalibration calibration = CalibrateFromPickedPoints(
+        tank, ReadTankPointPicks(from_points->points), from_points->points, from_points->camera, options);
+    for (const std::string& line : DescribePickedCalibration(calibration)) LogInfo("{}", line);
+    WriteScene(calibration.scene, from_points->output);
+    if (!from_points->report.empty()) WriteText(from_points->report, PickedCalibrationReportJson(calibration));
+    LogInfo("wrote {}{}", from_points->output, from_points->report.empty() ? "" : " and " + from_points->report);
+  });
 
   // refine
   struct RefineArgs {

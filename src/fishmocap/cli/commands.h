@@ -9,13 +9,13 @@
 namespace fishmocap::cli {
 
 void AddDemoCommand(CLI::App& app);
-void AddSceneCommands(CLI::App& app);  // scene check, project
+void AddSceneCommands(CLI::App& app);  // scene check, scene pick, project
 void AddSynthCommand(CLI::App& app);
 void AddEvaluateCommand(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
 void AddTrackCommand(CLI::App& app);
 void AddExportCommands(CLI::App& app);  // export gltf|bvh|kinematics, view
 void AddModelCommands(CLI::App& app);  // model info, model export
-void AddCalibrateCommands(CLI::App& app);  // calibrate intrinsics|tank|refine|markers|synth
+void AddCalibrateCommands(CLI::App& app);  // calibrate intrinsics|tank|from-points|refine|markers|synth
 
 }  // namespace fishmocap::cli

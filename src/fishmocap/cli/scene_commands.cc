@@ -1,4 +1,5 @@
 // fishmocap scene check SCENE.json [--draw CAM=IMAGE -o CHECK.png]
+// fishmocap scene pick INPUT [--frame N] [--points START.json] -o PICK.html
 // fishmocap project --scene S --camera NAME --points IN.csv [--refraction M] -o OUT.csv
 #include <fstream>
 #include <iostream>
@@ -6,17 +7,20 @@
 #include <sstream>
 
 #include "fishmocap/cli/commands.h"
+#include "fishmocap/imaging/frame_source.h"
 #include "fishmocap/imaging/image_io.h"
+#include "fishmocap/io/pick_page.h"
 #include "fishmocap/pipeline/calibration.h"
 #include "fishmocap/pipeline/project_points.h"
 #include "fishmocap/scene/scene.h"
+#include "fishmocap/scene/tank_points.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 
 namespace fishmocap::cli {
 
 void AddSceneCommands(CLI::App& app) {
-  CLI::App* scene = app.add_subcommand("scene", "Scene files: check");
+  CLI::App* scene = app.add_subcommand("scene", "Scene files: check, pick the tank's corners");
   scene->require_subcommand(1);
   CLI::App* check = scene->add_subcommand("check", "Validate a scene file and print a summary");
   struct CheckArgs {
@@ -46,6 +50,42 @@ void AddSceneCommands(CLI::App& app) {
     }
     WriteImage(check_args->output, drawn);
     LogInfo("wrote {}", check_args->output);
+  });
+
+  struct PickArgs {
+    std::string input, output, start;
+    int frame = 0;
+  };
+  auto pick_args = std::make_shared<PickArgs>();
+  CLI::App* pick = scene->add_subcommand("pick", "Write an offline page for clicking the tank's corners in an image");
+  pick->add_option("INPUT", pick_args->input, "An image, a video or a folder of images of one camera")->required();
+  pick->add_option("--frame", pick_args->frame, "Frame of a video or folder to show")->capture_default_str();
+  pick->add_option("--points", pick_args->start, "fishmocap-tank-points/1 file to start from (edit earlier picks)");
+  pick->add_option("-o,--output", pick_args->output, "Output HTML page")->required();
+  pick->callback([pick_args] {
+    const std::filesystem::path input = pick_args->input;
+    Image8 image;
+    if (std::filesystem::is_regular_file(input) && pick_args->frame == 0) {
+      try {
+        image = ReadImage(input, 3);
+      } catch (const Error&) {
+        // not an image: a video, below
+      }
+    }
+    if (image.width == 0) {
+      const std::unique_ptr<FrameSource> source = std::filesystem::is_directory(input)
+                                                      ? FrameSource::OpenImages(input)
+                                                      : FrameSource::OpenVideo(input);
+      const FrameInput read = source->Read(pick_args->frame, &image);
+      if (read != FrameInput::kOk) {
+        FISHMOCAP_THROW(input.string() << ": --frame " << pick_args->frame << ": " << FrameInputName(read));
+      }
+    }
+    const TankPointPicks start = pick_args->start.empty() ? TankPointPicks{} : ReadTankPointPicks(pick_args->start);
+    WritePickPage(image, input.filename().string(), TankCorners(Tank{}), start, pick_args->output);
+    LogInfo("wrote {}: open it in a browser, click the corners, save points.json, then run `fishmocap calibrate "
+            "from-points points.json --tank W,D,H --water-level L -o scene.json`",
+            pick_args->output);
   });
 
   struct ProjectArgs {

@@ -16,29 +16,27 @@
 // Units: metres, radians, pixels.
 #pragma once
 
+#include <Eigen/Core>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "fishmocap/scene/scene.h"
 
 namespace fishmocap {
 
 struct KnownPointObservation {
-  std::string name; // for messages and the report
-  Eigen::Vector3d
-      point_in_world; // metres; inside the water volume: seen through the water
-  Eigen::Vector2d pixel; // observed, distorted image
+  std::string name;                // for messages and the report
+  Eigen::Vector3d point_in_world;  // metres; inside the water volume: seen through the water
+  Eigen::Vector2d pixel;           // observed, distorted image
 };
 
 struct CameraFromPointsOptions {
-  int width = 0, height = 0; // the image's size, pixels (> 0)
+  int width = 0, height = 0;  // the image's size, pixels (> 0)
   // k1 is estimated where the points determine it (its 1σ moves the image's
   // corner by at most 1 px); else held at 0, with a note.
   bool estimate_k1 = true;
-  bool estimate_principal_point = false; // otherwise the image centre
+  bool estimate_principal_point = false;  // otherwise the image centre
   // The face the camera looks into the water through; nullopt: chosen from
   // the pose (ChooseViewThrough).
   std::optional<ViewThrough> view_through;
@@ -50,26 +48,22 @@ struct CameraFromPointsOptions {
   // A result whose 1σ focal length or camera distance to the tank exceeds
   // this fraction of itself is an error: the points do not fix the camera.
   double max_relative_sigma = 0.05;
-  void Check() const; // throws fishmocap::Error naming the field
+  void Check() const;  // throws fishmocap::Error naming the field
 };
 
 struct CameraFromPointsResult {
-  SceneCamera camera; // name empty; the caller names it
-  std::vector<Eigen::Vector2d>
-      residual_px; // per observation, projected − observed
+  SceneCamera camera;                        // name empty; the caller names it
+  std::vector<Eigen::Vector2d> residual_px;  // per observation, projected − observed
   double rms_px = 0.0;
   // 1σ from the inverse Gauss-Newton Hessian scaled by the residual variance
   // (2·cost / (2N − parameters)).
   double focal_sigma_px = 0.0;
-  double k1_sigma = 0.0; // 0 when k1 is fixed
-  Eigen::Vector2d principal_point_sigma_px =
-      Eigen::Vector2d::Zero(); // 0 when fixed
-  Eigen::Vector3d center_sigma_m =
-      Eigen::Vector3d::Zero();     // camera centre, world axes
-  double rotation_sigma_rad = 0.0; // root of the summed angle-axis variances
-  int num_parameters = 0;          // estimated
-  std::vector<std::string>
-      notes; // what was asked for but held (k1 the points do not determine)
+  double k1_sigma = 0.0;                                               // 0 when k1 is fixed
+  Eigen::Vector2d principal_point_sigma_px = Eigen::Vector2d::Zero();  // 0 when fixed
+  Eigen::Vector3d center_sigma_m = Eigen::Vector3d::Zero();            // camera centre, world axes
+  double rotation_sigma_rad = 0.0;                                     // root of the summed angle-axis variances
+  int num_parameters = 0;                                              // estimated
+  std::vector<std::string> notes;  // what was asked for but held (k1 the points do not determine)
 };
 
 // Estimates the camera. Throws fishmocap::Error with one line saying what is
@@ -78,9 +72,7 @@ struct CameraFromPointsResult {
 // camera in front of the points on the air side of an interface, or a result
 // that the points leave undetermined
 // (CameraFromPointsOptions::max_relative_sigma).
-CameraFromPointsResult
-EstimateCameraFromPoints(const Tank &tank,
-                         const std::vector<KnownPointObservation> &points,
-                         const CameraFromPointsOptions &options);
+CameraFromPointsResult EstimateCameraFromPoints(const Tank &tank, const std::vector<KnownPointObservation> &points,
+                                                const CameraFromPointsOptions &options);
 
-} // namespace fishmocap
+}  // namespace fishmocap

@@ -1,12 +1,13 @@
 #include "fishmocap/fit/camera_from_points.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 #include <cmath>
 #include <random>
 
-#include <Eigen/Geometry>
-#include <gtest/gtest.h>
-
 #include "fishmocap/scene/tank_points.h"
+#include "fishmocap/synth/tank_corner_pixels.h"
 #include "fishmocap/testing/test_utils.h"
 #include "fishmocap/util/check.h"
 
@@ -28,70 +29,35 @@ SceneCamera TopCamera(double tilt, double k1) {
   SceneCamera camera;
   PinholeCamera::Distortion distortion{};
   distortion[0] = k1;
-  camera.pinhole =
-      PinholeCamera(2048, 2048, 3800, 3800, 1023.5, 1023.5, distortion);
+  camera.pinhole = PinholeCamera(2048, 2048, 3800, 3800, 1023.5, 1023.5, distortion);
   // Looking down: camera z = world -z, camera x = world x, camera y = world y
   // (image v runs towards the back).
-  const Eigen::Matrix3d down =
-      (Eigen::Matrix3d() << 1, 0, 0, 0, -1, 0, 0, 0, -1).finished();
-  const Eigen::Matrix3d cam_from_world =
-      down *
-      Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const Eigen::Matrix3d down = (Eigen::Matrix3d() << 1, 0, 0, 0, -1, 0, 0, 0, -1).finished();
+  const Eigen::Matrix3d cam_from_world = down * Eigen::AngleAxisd(tilt, Eigen::Vector3d::UnitX()).toRotationMatrix();
   const Eigen::Vector3d center(0.5, 0.5 - 2.0 * std::sin(tilt), 2.05);
-  camera.cam_from_world =
-      Rigid3d(Eigen::Quaterniond(cam_from_world), -(cam_from_world * center));
+  camera.cam_from_world = Rigid3d(Eigen::Quaterniond(cam_from_world), -(cam_from_world * center));
   camera.view_through = ViewThrough::kWaterSurface;
   return camera;
 }
 
-// The pixel of a point, by Fermat's principle and no code of the refractive
-// camera: a point under the water surface is seen along the path through the
-// surface point Q that makes n_air |C − Q| + n_water |Q − P| least (Q lies
-// between C and P seen from above; golden-section search); a point in air
-// along the straight line.
-Eigen::Vector2d FermatPixel(const Tank &tank, const SceneCamera &camera,
-                            const Eigen::Vector3d &point) {
-  const Eigen::Vector3d center = camera.cam_from_world.Inverse().translation;
-  Eigen::Vector3d toward = point;
-  if (point.z() < tank.water_level) {
-    auto surface_point = [&](double s) {
-      Eigen::Vector3d q = point + s * (center - point);
-      q.z() = tank.water_level;
-      return q;
-    };
-    auto optical_length = [&](double s) {
-      const Eigen::Vector3d q = surface_point(s);
-      return tank.n_air * (center - q).norm() +
-             tank.n_water * (q - point).norm();
-    };
-    double low = 0, high = 1;
-    const double ratio = (std::sqrt(5.0) - 1) / 2;
-    for (int i = 0; i < 200; ++i) {
-      const double a = high - ratio * (high - low),
-                   b = low + ratio * (high - low);
-      (optical_length(a) < optical_length(b) ? high : low) =
-          (optical_length(a) < optical_length(b) ? b : a);
-    }
-    toward = surface_point(0.5 * (low + high));
-  }
-  return camera.pinhole.ProjectDirection(
-      Eigen::Vector3d(camera.cam_from_world.rotation * (toward - center)));
+// The true pixel of a point: Fermat's principle (synth), no code of the
+// refractive camera.
+Eigen::Vector2d FermatPixel(const Tank &tank, const SceneCamera &camera, const Eigen::Vector3d &point) {
+  Scene scene;
+  scene.tank = tank;
+  scene.cameras = {camera};
+  return LeastTimePixel(scene, 0, point);
 }
 
-std::vector<KnownPointObservation> Observe(const Tank &tank,
-                                           const SceneCamera &camera,
-                                           double noise_px,
+std::vector<KnownPointObservation> Observe(const Tank &tank, const SceneCamera &camera, double noise_px,
                                            bool with_rim = true) {
   std::normal_distribution<double> noise(0.0, noise_px);
   std::vector<KnownPointObservation> points;
   for (const TankCorner &corner : TankCorners(tank)) {
-    if (!with_rim && !corner.under_water)
-      continue;
-    const Eigen::Vector2d pixel =
-        FermatPixel(tank, camera, corner.point_in_world);
+    if (!with_rim && !corner.under_water) continue;
+    const Eigen::Vector2d pixel = FermatPixel(tank, camera, corner.point_in_world);
     points.push_back({corner.name, corner.point_in_world,
-                      pixel + Eigen::Vector2d(noise(testing::Random()),
-                                              noise(testing::Random()))});
+                      pixel + Eigen::Vector2d(noise(testing::Random()), noise(testing::Random()))});
   }
   return points;
 }
@@ -113,17 +79,12 @@ TEST(EstimateCameraFromPoints, RecoversTopCameraFromFloorAndRimCorners) {
     SCOPED_TRACE(tilt);
     const SceneCamera truth = TopCamera(tilt, -0.04);
     const std::vector<KnownPointObservation> points = Observe(tank, truth, 0.3);
-    const CameraFromPointsResult result =
-        EstimateCameraFromPoints(tank, points, Options());
+    const CameraFromPointsResult result = EstimateCameraFromPoints(tank, points, Options());
     const double focal = result.camera.pinhole.fx();
-    const Eigen::Vector3d center =
-        result.camera.cam_from_world.Inverse().translation;
-    const Eigen::Vector3d true_center =
-        truth.cam_from_world.Inverse().translation;
-    std::cout << "focal " << focal << " ± " << result.focal_sigma_px
-              << " px, height " << center.z() << " ± "
-              << result.center_sigma_m.z() << " m, k1 "
-              << result.camera.pinhole.distortion()[0] << " ± "
+    const Eigen::Vector3d center = result.camera.cam_from_world.Inverse().translation;
+    const Eigen::Vector3d true_center = truth.cam_from_world.Inverse().translation;
+    std::cout << "focal " << focal << " ± " << result.focal_sigma_px << " px, height " << center.z() << " ± "
+              << result.center_sigma_m.z() << " m, k1 " << result.camera.pinhole.distortion()[0] << " ± "
               << result.k1_sigma << ", rms " << result.rms_px << " px\n";
     EXPECT_NEAR(focal, 3800, 0.01 * 3800);
     EXPECT_NEAR(focal, 3800, 3 * result.focal_sigma_px);
@@ -137,25 +98,19 @@ TEST(EstimateCameraFromPoints, RecoversTopCameraFromFloorAndRimCorners) {
       EXPECT_NE(result.notes[0].find("k1 held at 0"), std::string::npos);
     } else {
       EXPECT_TRUE(result.notes.empty());
-      EXPECT_NEAR(result.camera.pinhole.distortion()[0], -0.04,
-                  3 * result.k1_sigma);
+      EXPECT_NEAR(result.camera.pinhole.distortion()[0], -0.04, 3 * result.k1_sigma);
     }
     EXPECT_EQ(result.camera.view_through, ViewThrough::kWaterSurface);
     EXPECT_LT(result.rms_px, 1.0);
-    const RefractiveCamera estimated(
-        result.camera.pinhole, result.camera.cam_from_world,
-        MakeInterface(tank, result.camera.view_through));
+    const RefractiveCamera estimated(result.camera.pinhole, result.camera.cam_from_world,
+                                     MakeInterface(tank, result.camera.view_through));
     for (const TankCorner &corner : TankCorners(tank)) {
-      if (!corner.under_water)
-        continue;
+      if (!corner.under_water) continue;
       Eigen::Vector3d direction;
-      ASSERT_TRUE(estimated.AirRayDirection(
-          corner.point_in_world, RefractionMethod::kExact, &direction));
-      const Eigen::Vector2d pixel = result.camera.pinhole.ProjectDirection(
-          Eigen::Vector3d(result.camera.cam_from_world.rotation * direction));
-      EXPECT_LT(
-          (pixel - FermatPixel(tank, truth, corner.point_in_world)).norm(), 1.0)
-          << corner.name;
+      ASSERT_TRUE(estimated.AirRayDirection(corner.point_in_world, RefractionMethod::kExact, &direction));
+      const Eigen::Vector2d pixel =
+          result.camera.pinhole.ProjectDirection(Eigen::Vector3d(result.camera.cam_from_world.rotation * direction));
+      EXPECT_LT((pixel - FermatPixel(tank, truth, corner.point_in_world)).norm(), 1.0) << corner.name;
     }
   }
 }
@@ -168,14 +123,11 @@ TEST(EstimateCameraFromPoints, IsExactWithoutNoise) {
   CameraFromPointsOptions options = Options();
   options.estimate_principal_point = true;
   std::vector<KnownPointObservation> points = Observe(tank, truth, 0.0);
-  const CameraFromPointsResult result =
-      EstimateCameraFromPoints(tank, points, options);
+  const CameraFromPointsResult result = EstimateCameraFromPoints(tank, points, options);
   EXPECT_LT(result.rms_px, 1e-4);
   EXPECT_NEAR(result.camera.pinhole.fx(), 3800, 3800 * 1e-6);
   EXPECT_NEAR(result.camera.pinhole.cx(), 1023.5, 1e-3);
-  EXPECT_LT((result.camera.cam_from_world.Inverse().translation -
-             truth.cam_from_world.Inverse().translation)
-                .norm(),
+  EXPECT_LT((result.camera.cam_from_world.Inverse().translation - truth.cam_from_world.Inverse().translation).norm(),
             1e-6);
 }
 
@@ -186,16 +138,13 @@ TEST(EstimateCameraFromPoints, RejectsTooFewAndDegeneratePoints) {
   const Tank tank = Arena();
   const SceneCamera truth = TopCamera(0.0, 0.0);
   std::vector<KnownPointObservation> points = Observe(tank, truth, 0.3);
-  const std::vector<KnownPointObservation> four(points.begin(),
-                                                points.begin() + 4);
+  const std::vector<KnownPointObservation> four(points.begin(), points.begin() + 4);
   EXPECT_THROW(
       {
         try {
           EstimateCameraFromPoints(tank, four, Options());
         } catch (const Error &error) {
-          EXPECT_NE(std::string(error.what()).find("pick at least"),
-                    std::string::npos)
-              << error.what();
+          EXPECT_NE(std::string(error.what()).find("pick at least"), std::string::npos) << error.what();
           throw;
         }
       },
@@ -209,17 +158,14 @@ TEST(EstimateCameraFromPoints, RejectsTooFewAndDegeneratePoints) {
   EXPECT_THROW(
       {
         try {
-          EstimateCameraFromPoints(
-              tank, Observe(tank, truth, 0.3, /*with_rim=*/false), fixed_k1);
+          EstimateCameraFromPoints(tank, Observe(tank, truth, 0.3, /*with_rim=*/false), fixed_k1);
         } catch (const Error &error) {
-          EXPECT_NE(std::string(error.what()).find("floor and the rim"),
-                    std::string::npos)
-              << error.what();
+          EXPECT_NE(std::string(error.what()).find("floor and the rim"), std::string::npos) << error.what();
           throw;
         }
       },
       Error);
 }
 
-} // namespace
-} // namespace fishmocap
+}  // namespace
+}  // namespace fishmocap

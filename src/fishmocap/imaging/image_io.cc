@@ -14,16 +14,33 @@
 
 namespace fishmocap {
 
-void WriteImage(const std::filesystem::path& path, const Image8& image) {
+namespace {
+
+// The image as OpenCV wants it written: gray, or BGR.
+cv::Mat ForWriting(const Image8& image) {
   FISHMOCAP_CHECK(image.channels == 1 || image.channels == 3) << "1 or 3 channels";
   FISHMOCAP_CHECK_EQ(image.data.size(), static_cast<size_t>(image.width) * image.height * image.channels);
   const cv::Mat wrapped(image.height, image.width, image.channels == 1 ? CV_8UC1 : CV_8UC3,
                         const_cast<uint8_t*>(image.data.data()));
+  if (image.channels == 1) return wrapped;
   cv::Mat bgr;
-  if (image.channels == 3) cv::cvtColor(wrapped, bgr, cv::COLOR_RGB2BGR);
+  cv::cvtColor(wrapped, bgr, cv::COLOR_RGB2BGR);
+  return bgr;
+}
+
+}  // namespace
+
+std::vector<uint8_t> EncodePng(const Image8& image) {
+  std::vector<uint8_t> bytes;
+  FISHMOCAP_CHECK(cv::imencode(".png", ForWriting(image), bytes)) << "PNG encoding failed";
+  return bytes;
+}
+
+void WriteImage(const std::filesystem::path& path, const Image8& image) {
+  const cv::Mat pixels = ForWriting(image);
   bool written = false;
   try {
-    written = cv::imwrite(path.string(), image.channels == 3 ? bgr : wrapped);
+    written = cv::imwrite(path.string(), pixels);
   } catch (const cv::Exception& error) {
     FISHMOCAP_THROW(path.string() << ": cannot write the image (" << error.what() << ")");
   }

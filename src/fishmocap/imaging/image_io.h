@@ -29,6 +29,9 @@ struct Image8 {
 // Throws fishmocap::Error naming the file when it cannot be written.
 void WriteImage(const std::filesystem::path& path, const Image8& image);
 
+// The image as the bytes of a PNG file (gray or RGB).
+std::vector<uint8_t> EncodePng(const Image8& image);
+
 // Writes a gray or RGB image as a one-page PDF whose page is the image at
 // `dpi` pixels per inch (uncompressed, so prints are exact). Throws
 // fishmocap::Error naming the file when it cannot be written.

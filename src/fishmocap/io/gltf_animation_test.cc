@@ -14,11 +14,6 @@
 namespace fishmocap {
 namespace {
 
-std::string ReadText(const std::filesystem::path& path) {
-  std::ifstream stream(path);
-  return std::string((std::istreambuf_iterator<char>(stream)), std::istreambuf_iterator<char>());
-}
-
 TEST(WriteGltfAnimation, Nominal) {
   testing::TempDir dir;
   const FishModel model = testing::ExportedSpecies(dir.path());
@@ -83,7 +78,7 @@ TEST(WriteGltfAnimation, PassesKhronosValidatorWithoutWarnings) {
   const std::optional<int> status =
       testing::RunNodeScript("src/fishmocap/model/validate_gltf.cjs", files, dir / "report.txt");
   if (!status) GTEST_SKIP() << "node or gltf-validator is not installed";
-  const std::string report = ReadText(dir / "report.txt");
+  const std::string report = testing::ReadText(dir / "report.txt");
   std::cout << report;
   EXPECT_EQ(*status, 0) << report;
   for (const std::string& name : names) {
@@ -118,7 +113,7 @@ TEST(WriteGltfAnimation, ThreeJsPlaybackMatchesRig) {
         "src/fishmocap/io/three_animation.mjs",
         "'" + (dir / "request.json").string() + "' '" + (dir / "result.json").string() + "'", dir / "log.txt");
     if (!status) GTEST_SKIP() << "node or three.js is not installed";
-    ASSERT_EQ(*status, 0) << ReadText(dir / "log.txt");
+    ASSERT_EQ(*status, 0) << testing::ReadText(dir / "log.txt");
     std::ifstream stream(dir / "result.json");
     const nlohmann::json result = nlohmann::json::parse(stream);
     ASSERT_EQ(result["clips"].size(), tracks.size());

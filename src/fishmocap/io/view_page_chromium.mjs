@@ -12,42 +12,13 @@
 //          "near": [fish-coloured pixels within 12 px of the pixel at F, at G],
 //          "total": [fish-coloured pixels in the image at F, at G], "size": [w, h],
 //          "drawing": "mesh" or "skeleton", "mesh_count": skinned meshes of the fish}
-// Exit status 77 when playwright-core or chromium is missing (CHROMIUM
-// names the browser; default: chromium in PATH).
+// Exit status 77 when playwright-core or chromium is missing
+// (chromium_page.mjs).
 import fs from 'fs';
-import path from 'path';
-import { execFileSync } from 'child_process';
-import { createRequire } from 'module';
-import { pathToFileURL } from 'url';
-
-const require = createRequire(import.meta.url);
-let chromium;
-try {
-  ({ chromium } = require('playwright-core'));
-} catch (error) {
-  console.error('playwright-core is not installed: ' + error.message);
-  process.exit(77);
-}
-let executable = process.env.CHROMIUM;
-if (!executable) {
-  try {
-    executable = execFileSync('sh', ['-c', 'command -v chromium || command -v chromium-browser']).toString().trim();
-  } catch (error) {
-    console.error('chromium is not installed');
-    process.exit(77);
-  }
-}
+import { openPage } from './chromium_page.mjs';
 
 const request = JSON.parse(fs.readFileSync(process.argv[2], 'utf8'));
-const browser = await chromium.launch({
-  executablePath: executable,
-  args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist'],
-});
-const page = await browser.newPage({ viewport: { width: 960, height: 600 } });
-const errors = [];
-page.on('console', (message) => { if (message.type() === 'error') errors.push(message.text()); });
-page.on('pageerror', (error) => errors.push(String(error)));
-await page.goto(pathToFileURL(path.resolve(request.page)).href);
+const { browser, page, errors } = await openPage(request.page, { width: 960, height: 600 });
 await page.waitForFunction(() => window.fishmocapView && window.fishmocapView.ready, null, { timeout: 30000 });
 const show = (frame) => page.evaluate((frame) => {
   window.fishmocapView.setPlaying(false);

@@ -12,6 +12,8 @@
 #include <nlohmann/json.hpp>
 
 #include "fishmocap/io/gltf_animation.h"
+#include "fishmocap/io/html_text.h"
+#include "fishmocap/util/base64.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -27,32 +29,7 @@ std::string ReadText(const std::filesystem::path& path) {
   return text.str();
 }
 
-// Text that can sit inside a <script> element: "</" cannot end it. Only
-// valid where "<\/" means "</": in JSON and JavaScript strings, regular
-// expressions and comments, which is where "</" occurs in both.
-std::string ScriptSafe(std::string text) {
-  for (size_t at = text.find("</"); at != std::string::npos; at = text.find("</", at + 3)) {
-    text.replace(at, 2, "<\\/");
-  }
-  return text;
-}
 
-std::string Base64(const std::string& bytes) {
-  static const char* const kAlphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-  std::string text;
-  text.reserve((bytes.size() + 2) / 3 * 4);
-  for (size_t i = 0; i < bytes.size(); i += 3) {
-    const size_t n = std::min<size_t>(3, bytes.size() - i);
-    uint32_t word = uint32_t(static_cast<unsigned char>(bytes[i])) << 16;
-    if (n > 1) word |= uint32_t(static_cast<unsigned char>(bytes[i + 1])) << 8;
-    if (n > 2) word |= uint32_t(static_cast<unsigned char>(bytes[i + 2]));
-    text += kAlphabet[(word >> 18) & 63];
-    text += kAlphabet[(word >> 12) & 63];
-    text += n > 1 ? kAlphabet[(word >> 6) & 63] : '=';
-    text += n > 2 ? kAlphabet[word & 63] : '=';
-  }
-  return text;
-}
 
 // The GLTFLoader files, relative to <three_build_dir>/../examples/jsm.
 const std::vector<std::pair<std::string, std::string>>& LoaderFiles() {

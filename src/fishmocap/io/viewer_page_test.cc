@@ -13,11 +13,6 @@
 namespace fishmocap {
 namespace {
 
-std::string ReadText(const std::filesystem::path& path) {
-  std::ifstream stream(path);
-  return std::string((std::istreambuf_iterator<char>(stream)), std::istreambuf_iterator<char>());
-}
-
 // The text between `open` and the next "</script>".
 std::string ScriptAfter(const std::string& page, const std::string& open) {
   const size_t begin = page.find(open);
@@ -54,7 +49,7 @@ TEST(WriteViewerPage, Nominal) {
   const FishModel model = MakeSpeciesModel("guppy");
   const Scene scene = ReadScene(testing::SourceDir() / "tests/data/valid-two-cameras.json");
   WriteViewerPage(scene, Fish(model, 2), Fish(model, 1), Options(), dir / "view.html", &model);
-  const std::string page = ReadText(dir / "view.html");
+  const std::string page = testing::ReadText(dir / "view.html");
   // The animated meshes: GLTFLoader is inline and the fish and ground truth are embedded .glb files.
   EXPECT_NE(ScriptAfter(page, "<script id=\"three-gltf-loader\" type=\"text/plain\">").find("class GLTFLoader"),
             std::string::npos);
@@ -96,7 +91,7 @@ TEST(WriteViewerPage, FallsBackToSkeletons) {
   const FishModel model = MakeSpeciesModel("guppy");
   const std::string data_open = "<script id=\"fishmocap-data\" type=\"application/json\">";
   WriteViewerPage(Scene{}, Fish(model, 1), {}, Options(), dir / "view.html");
-  std::string page = ReadText(dir / "view.html");
+  std::string page = testing::ReadText(dir / "view.html");
   nlohmann::json data = nlohmann::json::parse(ScriptAfter(page, data_open));
   EXPECT_FALSE(data["mesh"].get<bool>());
   EXPECT_FALSE(data["fish"][0]["mesh"].get<bool>());
@@ -107,7 +102,7 @@ TEST(WriteViewerPage, FallsBackToSkeletons) {
   std::vector<ViewerFish> fish = Fish(model, 1);
   fish[0].params.poses[0].bend.push_back(0.0);  // one bend value more than the other frames
   WriteViewerPage(Scene{}, fish, {}, Options(), dir / "view.html", &model);
-  page = ReadText(dir / "view.html");
+  page = testing::ReadText(dir / "view.html");
   data = nlohmann::json::parse(ScriptAfter(page, data_open));
   EXPECT_FALSE(data["mesh"].get<bool>());
   EXPECT_NE(data["drawing_note"].get<std::string>().find("do not fit"), std::string::npos);
@@ -122,7 +117,7 @@ TEST(WriteViewerPage, ScriptParses) {
   testing::TempDir dir;
   const FishModel model = MakeSpeciesModel("guppy");
   WriteViewerPage(Scene{}, Fish(model, 1), {}, Options(), dir / "view.html");
-  testing::WriteFile(dir / "page.mjs", ScriptAfter(ReadText(dir / "view.html"), "<script type=\"module\">"));
+  testing::WriteFile(dir / "page.mjs", ScriptAfter(testing::ReadText(dir / "view.html"), "<script type=\"module\">"));
   EXPECT_EQ(std::system(("node --check '" + (dir / "page.mjs").string() + "'").c_str()), 0);
 }
 
@@ -158,8 +153,8 @@ TEST(WriteViewerPage, LoadsInHeadlessChromium) {
       "src/fishmocap/io/view_page_chromium.mjs",
       "'" + (dir / "request.json").string() + "' '" + (dir / "result.json").string() + "'", dir / "log.txt");
   if (!status) GTEST_SKIP() << "node, playwright-core or chromium is not installed";
-  ASSERT_EQ(*status, 0) << ReadText(dir / "log.txt");
-  const nlohmann::json result = nlohmann::json::parse(ReadText(dir / "result.json"));
+  ASSERT_EQ(*status, 0) << testing::ReadText(dir / "log.txt");
+  const nlohmann::json result = nlohmann::json::parse(testing::ReadText(dir / "result.json"));
   std::cout << "chromium: " << result.dump() << "\n";
   if (const char* keep = std::getenv("FISHMOCAP_KEEP_SCREENSHOT")) {
     std::filesystem::copy_file(dir / "view.png", keep, std::filesystem::copy_options::overwrite_existing);

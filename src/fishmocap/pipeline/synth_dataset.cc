@@ -14,6 +14,7 @@
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/species.h"
+#include "fishmocap/synth/tank_corner_pixels.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/degradations.h"
 #include "fishmocap/synth/mask_renderer.h"
@@ -104,6 +105,16 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
     WriteScene(PerturbScene(scene, scene_error), out_dir / "scene_perturbed.json");
   }
   WriteGltf(model, out_dir / "model.glb");
+  // Where each camera above the water sees the tank's corners: the truth for
+  // a camera from picked points (calibrate from-points).
+  for (int c = 0; c < static_cast<int>(scene.cameras.size()); ++c) {
+    const SceneCamera& camera = scene.cameras[c];
+    if (camera.view_through != ViewThrough::kWaterSurface) continue;
+    const std::filesystem::path path = out_dir / "gt" / ("tank_points_" + camera.name + ".json");
+    std::ofstream stream(path);
+    stream << TankPointPicksToJson(TankCornerPicks(scene, c, "images/" + camera.name + "/000000.png"));
+    if (!stream) FISHMOCAP_THROW(path.string() << ": cannot write");
+  }
 
   // Ground truth rows, in frame order.
   std::vector<FishFrameParams> params;

@@ -16,13 +16,6 @@
 namespace fishmocap {
 namespace {
 
-std::string ReadText(const std::filesystem::path& path) {
-  std::ifstream stream(path);
-  std::stringstream text;
-  text << stream.rdbuf();
-  return text.str();
-}
-
 SynthOptions SmallOptions(int frames) {
   SynthOptions options;
   options.preset = "paper-dataset-1-small";
@@ -85,12 +78,12 @@ TEST(WriteSyntheticDataset, DeterministicForASeedAndThreadCount) {
   WriteSyntheticDataset(options, a.path());
   options.num_threads = 1;
   WriteSyntheticDataset(options, b.path());
-  EXPECT_EQ(ReadText(a / "gt" / "params.csv"), ReadText(b / "gt" / "params.csv"));
-  EXPECT_EQ(ReadText(a / "masks" / "top" / "000005.png"), ReadText(b / "masks" / "top" / "000005.png"));
+  EXPECT_EQ(testing::ReadText(a / "gt" / "params.csv"), testing::ReadText(b / "gt" / "params.csv"));
+  EXPECT_EQ(testing::ReadText(a / "masks" / "top" / "000005.png"), testing::ReadText(b / "masks" / "top" / "000005.png"));
   options.seed = 2;
   testing::TempDir c;
   WriteSyntheticDataset(options, c.path());
-  EXPECT_NE(ReadText(a / "gt" / "params.csv"), ReadText(c / "gt" / "params.csv"));
+  EXPECT_NE(testing::ReadText(a / "gt" / "params.csv"), testing::ReadText(c / "gt" / "params.csv"));
 }
 
 // shoal-top: each fish has its own size (scale 1 ± 20 %, the same in every

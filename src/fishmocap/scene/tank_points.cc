@@ -3,9 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-#include <sstream>
-
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "fishmocap/util/check.h"
 
@@ -17,9 +16,9 @@ using Json = nlohmann::json;
 constexpr const char *kFormat = "fishmocap-tank-points/1";
 
 struct CornerSpec {
-  const char *side;        // "front_left", ...
-  const char *description; // where it is, for a person
-  double x, y;             // as fractions of W and D
+  const char *side;         // "front_left", ...
+  const char *description;  // where it is, for a person
+  double x, y;              // as fractions of W and D
 };
 constexpr CornerSpec kCornerSpecs[4] = {
     {"front_left", "front left (x = 0, y = 0)", 0, 0},
@@ -28,7 +27,7 @@ constexpr CornerSpec kCornerSpecs[4] = {
     {"back_left", "back left (x = 0, y = D)", 0, 1},
 };
 
-} // namespace
+}  // namespace
 
 std::vector<TankCorner> TankCorners(const Tank &tank) {
   std::vector<TankCorner> corners;
@@ -37,13 +36,9 @@ std::vector<TankCorner> TankCorners(const Tank &tank) {
     for (const CornerSpec &spec : kCornerSpecs) {
       TankCorner corner;
       corner.name = std::string(floor ? "floor_" : "rim_") + spec.side;
-      corner.description =
-          floor ? std::string("inner floor corner, ") + spec.description +
-                      ", seen through the water"
-                : std::string("inner top corner of the walls, ") +
-                      spec.description + ", in air";
-      corner.point_in_world = Eigen::Vector3d(
-          spec.x * size.x(), spec.y * size.y(), floor ? 0.0 : size.z());
+      corner.description = floor ? std::string("inner floor corner, ") + spec.description + ", seen through the water"
+                                 : std::string("inner top corner of the walls, ") + spec.description + ", in air";
+      corner.point_in_world = Eigen::Vector3d(spec.x * size.x(), spec.y * size.y(), floor ? 0.0 : size.z());
       corner.under_water = corner.point_in_world.z() < tank.water_level;
       corners.push_back(corner);
     }
@@ -53,59 +48,44 @@ std::vector<TankCorner> TankCorners(const Tank &tank) {
 
 std::vector<std::string> TankCornerNames() {
   std::vector<std::string> names;
-  for (const TankCorner &corner : TankCorners(Tank{}))
-    names.push_back(corner.name);
+  for (const TankCorner &corner : TankCorners(Tank{})) names.push_back(corner.name);
   return names;
 }
 
-TankPointPicks ParseTankPointPicks(const std::string &json_text,
-                                   const std::string &source) {
+TankPointPicks ParseTankPointPicks(const std::string &json_text, const std::string &source) {
   Json root;
   try {
     root = Json::parse(json_text);
   } catch (const Json::parse_error &error) {
     FISHMOCAP_THROW(source << ": not JSON: " << error.what());
   }
-  if (!root.is_object())
-    FISHMOCAP_THROW(source << ": expected a JSON object");
-  if (root.value("format", Json()) != kFormat)
-    FISHMOCAP_THROW(source << ": format: expected \"" << kFormat << "\"");
+  if (!root.is_object()) FISHMOCAP_THROW(source << ": expected a JSON object");
+  if (root.value("format", Json()) != kFormat) FISHMOCAP_THROW(source << ": format: expected \"" << kFormat << "\"");
   TankPointPicks picks;
-  picks.image = root.value("image", Json("")).is_string()
-                    ? root.value("image", std::string())
-                    : std::string();
+  picks.image = root.value("image", Json("")).is_string() ? root.value("image", std::string()) : std::string();
   for (const char *field : {"width", "height"}) {
     const Json value = root.value(field, Json());
     if (!value.is_number_integer() || value.get<int>() <= 0) {
-      FISHMOCAP_THROW(
-          source << ": " << field
-                 << ": expected the image's size in pixels (an integer > 0)");
+      FISHMOCAP_THROW(source << ": " << field << ": expected the image's size in pixels (an integer > 0)");
     }
-    (std::string(field) == "width" ? picks.width : picks.height) =
-        value.get<int>();
+    (std::string(field) == "width" ? picks.width : picks.height) = value.get<int>();
   }
   const Json points = root.value("points", Json());
   if (!points.is_object()) {
-    FISHMOCAP_THROW(
-        source
-        << ": points: expected an object {\"floor_front_left\": [u, v], ...}");
+    FISHMOCAP_THROW(source << ": points: expected an object {\"floor_front_left\": [u, v], ...}");
   }
   const std::vector<std::string> names = TankCornerNames();
-  for (const std::string &name :
-       names) { // in TankCorners order, whatever the file's
-    if (!points.contains(name))
-      continue;
+  for (const std::string &name : names) {  // in TankCorners order, whatever the file's
+    if (!points.contains(name)) continue;
     const Json &pixel = points[name];
     const std::string field = "points." + name;
-    if (!pixel.is_array() || pixel.size() != 2 || !pixel[0].is_number() ||
-        !pixel[1].is_number()) {
+    if (!pixel.is_array() || pixel.size() != 2 || !pixel[0].is_number() || !pixel[1].is_number()) {
       FISHMOCAP_THROW(source << ": " << field << ": expected [u, v] in pixels");
     }
     const Eigen::Vector2d uv(pixel[0].get<double>(), pixel[1].get<double>());
-    if (!uv.allFinite() || uv.x() < -0.5 || uv.y() < -0.5 ||
-        uv.x() > picks.width - 0.5 || uv.y() > picks.height - 0.5) {
-      FISHMOCAP_THROW(source << ": " << field << ": [" << uv.x() << ", "
-                             << uv.y() << "] is outside the " << picks.width
+    if (!uv.allFinite() || uv.x() < -0.5 || uv.y() < -0.5 || uv.x() > picks.width - 0.5 ||
+        uv.y() > picks.height - 0.5) {
+      FISHMOCAP_THROW(source << ": " << field << ": [" << uv.x() << ", " << uv.y() << "] is outside the " << picks.width
                              << "x" << picks.height << " image");
     }
     picks.points.push_back({name, uv});
@@ -113,11 +93,8 @@ TankPointPicks ParseTankPointPicks(const std::string &json_text,
   for (auto it = points.begin(); it != points.end(); ++it) {
     if (std::find(names.begin(), names.end(), it.key()) == names.end()) {
       std::string known;
-      for (const std::string &name : names)
-        known += (known.empty() ? "" : ", ") + name;
-      FISHMOCAP_THROW(source << ": points." << it.key()
-                             << ": unknown tank point (known: " << known
-                             << ")");
+      for (const std::string &name : names) known += (known.empty() ? "" : ", ") + name;
+      FISHMOCAP_THROW(source << ": points." << it.key() << ": unknown tank point (known: " << known << ")");
     }
   }
   return picks;
@@ -125,8 +102,7 @@ TankPointPicks ParseTankPointPicks(const std::string &json_text,
 
 TankPointPicks ReadTankPointPicks(const std::filesystem::path &path) {
   std::ifstream stream(path);
-  if (!stream)
-    FISHMOCAP_THROW(path.string() << ": cannot open the tank points file");
+  if (!stream) FISHMOCAP_THROW(path.string() << ": cannot open the tank points file");
   std::ostringstream text;
   text << stream.rdbuf();
   return ParseTankPointPicks(text.str(), path.string());
@@ -134,8 +110,7 @@ TankPointPicks ReadTankPointPicks(const std::filesystem::path &path) {
 
 std::string TankPointPicksToJson(const TankPointPicks &picks) {
   Json points = Json::object();
-  for (const TankPointPick &pick : picks.points)
-    points[pick.name] = {pick.pixel.x(), pick.pixel.y()};
+  for (const TankPointPick &pick : picks.points) points[pick.name] = {pick.pixel.x(), pick.pixel.y()};
   const Json root = {{"format", kFormat},
                      {"image", picks.image},
                      {"width", picks.width},
@@ -144,4 +119,4 @@ std::string TankPointPicksToJson(const TankPointPicks &picks) {
   return root.dump(2) + "\n";
 }
 
-} // namespace fishmocap
+}  // namespace fishmocap

@@ -30,8 +30,7 @@ TEST(TankCorners, AreTheInnerBoxCorners) {
   EXPECT_EQ(corners[2].point_in_world, Eigen::Vector3d(0.3, 0.2, 0));
   EXPECT_EQ(corners[5].name, "rim_front_right");
   EXPECT_EQ(corners[5].point_in_world, Eigen::Vector3d(0.3, 0, 0.1));
-  for (int i = 0; i < 8; ++i)
-    EXPECT_EQ(corners[i].under_water, i < 4) << corners[i].name;
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(corners[i].under_water, i < 4) << corners[i].name;
 }
 
 TEST(TankPointPicks, RoundTripsAndKeepsTheCornerOrder) {
@@ -43,33 +42,23 @@ TEST(TankPointPicks, RoundTripsAndKeepsTheCornerOrder) {
   ASSERT_EQ(picks.points.size(), 2u);
   EXPECT_EQ(picks.points[0].name, "floor_front_left");
   EXPECT_EQ(picks.points[1].pixel, Eigen::Vector2d(3.25, 4));
-  const TankPointPicks again =
-      ParseTankPointPicks(TankPointPicksToJson(picks), "again");
+  const TankPointPicks again = ParseTankPointPicks(TankPointPicksToJson(picks), "again");
   EXPECT_EQ(again.width, 100);
   EXPECT_EQ(again.points[0].pixel, picks.points[0].pixel);
 }
 
 TEST(TankPointPicks, NamesTheFieldOfEveryProblem) {
-  const std::string head =
-      R"({"format": "fishmocap-tank-points/1", "width": 100, "height": 80, "points": )";
+  const std::string head = R"({"format": "fishmocap-tank-points/1", "width": 100, "height": 80, "points": )";
   EXPECT_NE(ErrorOf("{").find("points.json: not JSON"), std::string::npos);
-  EXPECT_NE(ErrorOf(R"({"format": "x"})").find("points.json: format"),
+  EXPECT_NE(ErrorOf(R"({"format": "x"})").find("points.json: format"), std::string::npos);
+  EXPECT_NE(ErrorOf(R"({"format": "fishmocap-tank-points/1", "width": 0, "height": 5, "points": {}})").find("width"),
             std::string::npos);
-  EXPECT_NE(
-      ErrorOf(
-          R"({"format": "fishmocap-tank-points/1", "width": 0, "height": 5, "points": {}})")
-          .find("width"),
-      std::string::npos);
-  EXPECT_NE(ErrorOf(head + R"({"floor_middle": [1, 2]}})")
-                .find("points.floor_middle: unknown tank point"),
+  EXPECT_NE(ErrorOf(head + R"({"floor_middle": [1, 2]}})").find("points.floor_middle: unknown tank point"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(head + R"({"rim_front_left": [1]}})")
-                .find("points.rim_front_left: expected [u, v]"),
+  EXPECT_NE(ErrorOf(head + R"({"rim_front_left": [1]}})").find("points.rim_front_left: expected [u, v]"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(head + R"({"rim_front_left": [100, 2]}})")
-                .find("outside the 100x80 image"),
-            std::string::npos);
+  EXPECT_NE(ErrorOf(head + R"({"rim_front_left": [100, 2]}})").find("outside the 100x80 image"), std::string::npos);
 }
 
-} // namespace
-} // namespace fishmocap
+}  // namespace
+}  // namespace fishmocap

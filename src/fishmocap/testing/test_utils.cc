@@ -2,6 +2,7 @@
 
 #include <cstdlib>
 #include <fstream>
+#include <sstream>
 #include <stdexcept>
 
 namespace fishmocap::testing {
@@ -37,6 +38,13 @@ void WriteFile(const std::filesystem::path& path, const std::string& text) {
   std::ofstream stream(path);
   if (!stream) throw std::runtime_error("cannot write " + path.string());
   stream << text;
+}
+
+std::string ReadText(const std::filesystem::path& path) {
+  std::ifstream stream(path);
+  std::ostringstream text;
+  text << stream.rdbuf();
+  return text.str();
 }
 
 }  // namespace fishmocap::testing

@@ -36,4 +36,7 @@ std::filesystem::path SourceDir();
 // Writes text to a file.
 void WriteFile(const std::filesystem::path& path, const std::string& text);
 
+// The whole text of a file ("" when it cannot be read).
+std::string ReadText(const std::filesystem::path& path);
+
 }  // namespace fishmocap::testing
