@@ -160,9 +160,10 @@ void AddTrackCommand(CLI::App& app) {
     args->options.fit.num_threads = args->options.init_database.num_threads;
     args->options.quiet = app.get_option("--quiet")->as<bool>();
     const TrackSummary summary = RunTrack(args->options, args->output);
-    LogInfo("{} frames: {} ok, {} reinitialised, {} uncertain, {} lost, {} without silhouette, {} without input; {} "
-            "mirror images rejected; {:.1f} frames/s end to end (fit alone {:.1f}); wrote {}",
-            summary.num_frames, summary.num_ok, summary.num_reinitialised, summary.num_uncertain, summary.num_lost,
+    LogInfo("{} frames: {} ok, {} reinitialised, {} depth_uncertain, {} uncertain, {} lost, {} without silhouette, {} "
+            "without input; {} mirror images rejected; {:.1f} frames/s end to end (fit alone {:.1f}); wrote {}",
+            summary.num_frames, summary.num_ok, summary.num_reinitialised, summary.num_depth_uncertain,
+            summary.num_uncertain, summary.num_lost,
             summary.num_no_silhouette, summary.num_no_input, summary.num_mirror_images,
             summary.num_frames / std::max(summary.total_seconds, 1e-9),
             summary.num_frames / std::max(summary.fit_seconds, 1e-9), args->output);

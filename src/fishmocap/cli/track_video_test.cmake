@@ -226,14 +226,15 @@ if(ended EQUAL 0 OR readable LESS 10)
   fail("expected the truncated top video to give some frames and then 'ended' (${readable} ok, ${ended} ended)")
 endif()
 # Past its end the front view alone leaves the depth open (its σ is several
-# mm, the error up to 12 mm): those fits are marked uncertain.
-count_lines("${WORK}/truncated/params.csv" ",ok,|,reinitialised,|,uncertain," fitted)
+# mm, the error up to 12 mm, along the front camera's line of sight): those
+# fits are marked depth_uncertain.
+count_lines("${WORK}/truncated/params.csv" ",ok,|,reinitialised,|,uncertain,|,depth_uncertain," fitted)
 if(NOT fitted EQUAL 37)
   fail("expected 37 fitted frames with a truncated top video, got ${fitted}")
 endif()
-count_lines("${WORK}/truncated/params.csv" ",uncertain," uncertain)
-if(uncertain LESS 1)
-  fail("expected the front-only frames after the top video's end to be marked uncertain, got none")
+count_lines("${WORK}/truncated/params.csv" ",depth_uncertain," depth_uncertain)
+if(depth_uncertain LESS 1)
+  fail("expected the front-only frames after the top video's end to be marked depth_uncertain, got none")
 endif()
 
 # Unsynchronised starts: the top recording starts 5 frames earlier (5 more

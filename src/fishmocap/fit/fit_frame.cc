@@ -533,9 +533,14 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
         results[f].position_covariance = covariance.block<3, 3>(offsets[f], offsets[f]);
         results[f].residual_correlation_time = correlation_time;
         results[f].sigmas.assign(size_t(layout.Size()), 0.0);
+        results[f].covariance = Eigen::MatrixXd::Zero(layout.Size(), layout.Size());
         for (size_t k = 0; k < block.free.size(); ++k) {
           const Eigen::Index i = offsets[f] + Eigen::Index(k);
           results[f].sigmas[size_t(block.free[k])] = std::sqrt(std::max(0.0, covariance(i, i))) * block.unit[k];
+          for (size_t l = 0; l < block.free.size(); ++l) {
+            results[f].covariance(block.free[k], block.free[l]) =
+                covariance(i, offsets[f] + Eigen::Index(l)) * block.unit[k] * block.unit[l];
+          }
         }
       }
     }

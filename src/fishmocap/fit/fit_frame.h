@@ -176,8 +176,11 @@ struct FitResult {
   //   sigmas: 1σ of every rig parameter, PoseLayout order, SI units (metres,
   //     radians, scale factors); 0 for parameters held fixed.
   //   position_covariance: the root position's block, world frame, mm².
+  //   covariance: C of every rig parameter, PoseLayout order, SI units,
+  //     rows and columns of zeros for parameters held fixed.
   std::vector<double> sigmas;
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();
+  Eigen::MatrixXd covariance;
   // τ = 1 + 2 Σ_k ρ_k of the contour residuals in each view's order of its
   // observed points (IntegratedCorrelationTime); 1 for independent residuals.
   // A blob's crack points come in scan order (observed_contour.h), so points

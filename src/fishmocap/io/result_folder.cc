@@ -21,6 +21,10 @@ bool StatusHasPose(const std::string& status) {
   return status != "lost" && status != "uncertain" && status != "no_silhouette" && status != "no_input";
 }
 
+bool StatusHasDeterminedPose(const std::string& status) {
+  return StatusHasPose(status) && status != "depth_uncertain";
+}
+
 std::vector<FishTrack> GroupFishTracks(const std::vector<FishFrameParams>& rows) {
   std::map<int, std::map<int, const FishFrameParams*>> by_fish;
   for (const FishFrameParams& row : rows) {

@@ -35,8 +35,14 @@ struct JointTrack {
 };
 
 // True when a params.csv status word comes with a trusted pose: every word
-// except "uncertain", "lost", "no_silhouette" and "no_input".
+// except "uncertain", "lost", "no_silhouette" and "no_input". A
+// "depth_uncertain" pose is trusted but for its position along a line of
+// sight (its sigma columns say how far).
 bool StatusHasPose(const std::string& status);
+
+// True for a trusted pose whose position is determined on every axis:
+// StatusHasPose, and not "depth_uncertain".
+bool StatusHasDeterminedPose(const std::string& status);
 
 // Groups params.csv rows by fish (increasing fish id), keeping the rows whose
 // status has a pose. Throws fishmocap::Error when a fish has two rows for one

@@ -285,11 +285,12 @@ struct TrackingContext {
 
 // Adds the head and pitch errors of a ground-truth row and its matched result
 // row (evaluate.h).
-void AddPairErrors(const FishFrameParams& truth, const FishFrameParams& row, const TrackingContext& context,
-                   EvaluationResult* result) {
+// `ray`: the row's viewing ray where its position is open along it.
+void AddPairErrors(const FishFrameParams& truth, const FishFrameParams& row, const std::optional<Ray3d>& ray,
+                   const TrackingContext& context, EvaluationResult* result) {
   const Eigen::Vector3d &truth_head = truth.pose.root_position, &head = row.pose.root_position;
   result->frame_pitch_deg.push_back(WrappedDegrees(row.pose.pitch, truth.pose.pitch));
-  result->head_mm.push_back(1000.0 * (head - truth_head).norm());
+  result->head_mm.push_back(MatchingDistanceMm(truth, row, ray));
   if (!context.camera) return;
   Eigen::Vector2d truth_pixel, pixel;
   if (context.camera->Project(truth_head, RefractionMethod::kExact, &truth_pixel) == Visibility::kOk &&
@@ -315,7 +316,7 @@ void AddTrackingFigures(const std::vector<FishFrameParams>& gt, const std::vecto
     const int num_truths = static_cast<int>(truths.size()), num_candidates = static_cast<int>(candidates.size());
     std::vector<std::optional<Ray3d>> rays(num_candidates);  // of the uncertain candidates
     for (int c = 0; c < num_candidates; ++c) {
-      if (context.camera && candidates[c]->status == "uncertain") {
+      if (context.camera && (candidates[c]->status == "uncertain" || candidates[c]->status == "depth_uncertain")) {
         rays[c] = ViewingRay(*context.camera, candidates[c]->pose.root_position);
       }
     }
@@ -367,7 +368,7 @@ void AddTrackingFigures(const std::vector<FishFrameParams>& gt, const std::vecto
       last_match[fish] = current[fish] = row.fish;
       ++result->num_matched;
       result->num_fitted += StatusHasPose(row.status);
-      AddPairErrors(*truths[t], row, context, result);
+      AddPairErrors(*truths[t], row, rays[candidate_of[t]], context, result);
     }
     int duplicates = 0;
     for (int c = 0; c < num_candidates; ++c) {
@@ -462,6 +463,7 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
   for (const FishFrameParams& row : fitted) {
     result.num_lost += !StatusHasPose(row.status) && row.status != "uncertain";
     result.num_uncertain += row.status == "uncertain";
+    result.num_depth_uncertain += row.status == "depth_uncertain";
     const auto match = gt_fish_of.find(row.fish);
     if (match != gt_fish_of.end()) {
       by_key[{row.frame, match->second}] = &row;
@@ -487,9 +489,6 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
     const FishFrameParams& row = *found->second;
     if (!StatusHasPose(row.status)) continue;
     const Eigen::Vector3d offset_mm = 1000.0 * (row.pose.root_position - truth.pose.root_position);
-    result.position_offset_mm.push_back(offset_mm);
-    result.position_mm.push_back(offset_mm.norm());
-    result.num_far_off += offset_mm.norm() > kFarOffMm;
     const double signed_errors[5] = {
         offset_mm.x() * 1e-3, offset_mm.y() * 1e-3, offset_mm.z() * 1e-3,
         std::remainder(row.pose.yaw - truth.pose.yaw, 2.0 * M_PI), std::remainder(row.pose.pitch - truth.pose.pitch, 2.0 * M_PI)};
@@ -500,6 +499,10 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
       ++result.num_with_sigma[axis];
       result.num_within_two_sigma[axis] += std::abs(signed_errors[axis]) <= 2.0 * sigmas[axis];
     }
+    if (!StatusHasDeterminedPose(row.status)) continue;  // depth_uncertain: its σ checked, its errors not
+    result.position_offset_mm.push_back(offset_mm);
+    result.position_mm.push_back(offset_mm.norm());
+    result.num_far_off += offset_mm.norm() > kFarOffMm;
     result.yaw_deg.push_back(WrappedDegrees(row.pose.yaw, truth.pose.yaw));
     result.pitch_deg.push_back(WrappedDegrees(row.pose.pitch, truth.pose.pitch));
     const double bend = std::accumulate(row.pose.bend.begin(), row.pose.bend.end(), 0.0);
@@ -553,6 +556,8 @@ void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream&
   for (const EvaluationResult& result : results) {
     out << result.label << ": " << result.position_mm.size() << " of " << result.num_gt << " ground-truth rows compared, "
         << result.num_missing << " missing, " << result.num_lost << " lost"
+        << (result.num_depth_uncertain > 0 ? ", " + std::to_string(result.num_depth_uncertain) + " depth_uncertain"
+                                           : std::string())
         << (result.num_uncertain > 0 ? ", " + std::to_string(result.num_uncertain) + " uncertain" : std::string()) << "\n";
     const std::vector<std::pair<int, int>>& matches = result.fish_matches;
     const bool one_fish_kept_its_id = result.num_result_fish == 1 && result.num_gt_fish == 1 && matches.size() == 1 &&

@@ -41,12 +41,15 @@ struct EvaluationResult {
   int num_missing = 0;  // of those, without a result row
   int num_lost = 0;     // result rows without a pose (lost, no_silhouette, no_input)
   int num_uncertain = 0;  // result rows marked uncertain (fitted, position left open: not compared)
+  // Result rows marked depth_uncertain (trusted but along a line of sight):
+  // their σ is checked (num_within_two_sigma), their errors are not compared.
+  int num_depth_uncertain = 0;
   int num_result_fish = 0, num_gt_fish = 0;     // distinct fish ids in each params.csv
   std::vector<std::pair<int, int>> fish_matches;  // (result id, gt id), by increasing result id
   int num_unmatched_rows = 0;  // posed rows of result fish without a match: not compared
   // The calibration of the result's uncertainties (params.csv's sigma_*
-  // columns), per axis x, y, z, yaw, pitch (kSigmaAxes): of the compared rows
-  // with a known σ > 0 on that axis (0: held fixed), how many, and how many have |error| <= 2σ
+  // columns), per axis x, y, z, yaw, pitch (kSigmaAxes): of the compared and
+  // the depth_uncertain rows with a known σ > 0 on that axis (0: held fixed), how many, and how many have |error| <= 2σ
   // (the signed error on each axis; yaw and pitch wrapped).
   std::array<int, 5> num_with_sigma{}, num_within_two_sigma{};
   int num_far_off = 0;  // compared rows more than kFarOffMm from the truth
@@ -59,7 +62,7 @@ struct EvaluationResult {
   // chain in its first ground-truth frame). The candidates of a frame are the
   // result's rows with a position: a trusted pose (StatusHasPose) or
   // "uncertain". The distance of a gt row from a candidate is that of the
-  // roots, or, for an uncertain candidate when there is a scene, of the gt
+  // roots, or, for an uncertain or depth_uncertain candidate when there is a scene, of the gt
   // root from the candidate's viewing ray in the scene's first camera (its
   // root's pixel back-projected): an uncertain row's position is open along
   // that ray (with one camera, its depth), so only its pixel counts. Per
@@ -83,7 +86,9 @@ struct EvaluationResult {
   // shoal seen from the top, every row may be uncertain; its pixels are what
   // the view fixes): the error of the head point in mm and in pixels of the
   // scene's first camera (exact refraction; the pairs whose two points both
-  // project into its image), and the pitch error, degrees. The head point is
+  // project into its image), and the pitch error, degrees. For uncertain and
+  // depth_uncertain rows (with a scene) the mm error is across the line of
+  // sight: the gt head's distance from the row's viewing ray. The head point is
   // the root joint, params.csv's x,y,z: for the built-in species the joint
   // "head", the first of the chain, about a quarter of the length behind the
   // snout, as no joint sits at the snout (joints.csv has no rows of

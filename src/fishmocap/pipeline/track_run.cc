@@ -5,9 +5,11 @@
 #include <fstream>
 #include <functional>
 #include <future>
+#include <limits>
 #include <map>
 #include <optional>
 
+#include <Eigen/Eigenvalues>
 #include <nlohmann/json.hpp>
 
 #include "fishmocap/imaging/blob_association.h"
@@ -34,6 +36,9 @@ constexpr double kDegrees = M_PI / 180.0;
 // "uncertain" (no trusted pose): the views do not fix where the fish is, and
 // a tenth of its body is the scale of the kinematics it would be used for.
 constexpr double kUncertainLengths = 0.1;
+// Degrees within which the longest axis of a fit's position uncertainty is
+// taken for a camera's line of sight ("depth_uncertain").
+constexpr double kLineOfSightDeg = 15.0;
 // A motion prior's standard deviation that constrains nothing (SI units).
 constexpr double kUnconstrainedSigma = 1e3;
 // Blobs smaller than this fraction of the smallest expected fish silhouette in
@@ -225,7 +230,10 @@ class Tracker {
         frame.status = Trusted(frame.fit) ? "reinitialised" : "lost";
       }
       const bool trusted = frame.status != "lost";
-      if (trusted && Uncertain(frame.fit)) frame.status = "uncertain";
+      if (trusted) {
+        const std::string placed = PlacePose(fit_views, &frame.fit);
+        if (placed != "ok") frame.status = placed;
+      }
       const std::vector<double> variances = Variances(frame.fit);
       filter_.Step(trusted ? &frame.fit.params : nullptr, variances.empty() ? nullptr : &variances);
       frame.params = trusted ? frame.fit.params : filter_.Current();
@@ -239,7 +247,7 @@ class Tracker {
       frame.fit = Initialise(views, observed, fit_views, defaults);
     }
     if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, "lost", {}};
-    frame.status = Uncertain(frame.fit) ? "uncertain" : "ok";
+    frame.status = PlacePose(fit_views, &frame.fit);
     const std::vector<double> variances = Variances(frame.fit);
     filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
     frame.params = frame.fit.params;
@@ -269,25 +277,84 @@ class Tracker {
   // prediction: steps the filter with it.
   // `prior_sigmas`: the start prior of that fit (the prediction's σ), which
   // its covariance holds and the filter must not count twice.
-  Frame Accept(const FitResult& fit, const std::vector<double>& prior_sigmas) {
-    std::vector<double> measurement = fit.params, variances = Variances(fit);
+  // `views`: those of the joint fit.
+  Frame Accept(const FitResult& fit, const std::vector<double>& prior_sigmas, const std::vector<ViewObservation>& views) {
+    FitResult placed = fit;
+    const std::string status = PlacePose(views, &placed);
+    std::vector<double> measurement = fit.params, variances = Variances(placed);
     WithoutPrior(filter_.PredictNext(), prior_sigmas, &measurement, &variances);
     filter_.Step(&measurement, variances.empty() ? nullptr : &variances);
-    return Frame{fit.params, fit, Uncertain(fit) ? "uncertain" : "ok", fit.sigmas};
+    return Frame{fit.params, placed, status, placed.sigmas};
   }
 
-  // Whether a trusted fit leaves the fish's position open: its largest 1σ
-  // along the world axes exceeds kUncertainLengths fish lengths (a fish seen
-  // by one camera at a depth that its size and the refraction hardly fix), or
-  // its covariance could not be computed (the information is singular).
-  bool Uncertain(const FitResult& fit) const {
-    if (fit.sigmas.empty()) {
+  // The status of a trusted fit by how well it places the fish, from its
+  // position covariance Σ (principal axes σ1 >= σ2 >= σ3) and fish length L:
+  // - "ok": σ1 <= kUncertainLengths L;
+  // - "depth_uncertain": only along a line of sight is the position open: σ2
+  //   <= kUncertainLengths L and σ1's axis lies within kLineOfSightDeg of
+  //   the in-water viewing direction of one of the fit's `views` (a fish seen
+  //   by one camera, at a depth that its size and the refraction hardly fix;
+  //   the pixel where the camera sees it is sure). Its covariance is then
+  //   widened along that axis (WidenAlongLineOfSight);
+  // - "uncertain": otherwise, or without a covariance (the information is
+  //   singular).
+  std::string PlacePose(const std::vector<ViewObservation>& views, FitResult* fit) const {
+    if (fit->sigmas.empty()) {
       LogDebug("fit marked uncertain: its covariance could not be computed");
-      return true;
+      return "uncertain";
     }
-    const double length = rest_length_ * std::abs(fit.params[size_t(rig_.layout().ScaleIndex())]);
-    const double largest = std::max({fit.sigmas[PoseLayout::kX], fit.sigmas[PoseLayout::kY], fit.sigmas[PoseLayout::kZ]});
-    return largest > kUncertainLengths * length;
+    const double limit_mm = 1000.0 * kUncertainLengths * rest_length_ *
+                            std::abs(fit->params[size_t(rig_.layout().ScaleIndex())]);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> axes(fit->position_covariance);
+    const Eigen::Vector3d sigma_mm = axes.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
+    if (sigma_mm.z() <= limit_mm) return "ok";
+    if (sigma_mm.y() > limit_mm) return "uncertain";
+    const Eigen::Vector3d root(fit->params[PoseLayout::kX], fit->params[PoseLayout::kY], fit->params[PoseLayout::kZ]);
+    const Eigen::Vector3d axis = axes.eigenvectors().col(2);
+    for (const ViewObservation& view : views) {
+      Eigen::Vector3d to_camera;
+      if (view.points.empty() ||
+          view.camera->ViewingDirectionInWater(root, RefractionMethod::kExact, &to_camera) != Visibility::kOk) {
+        continue;
+      }
+      if (std::abs(to_camera.normalized().dot(axis)) >= std::cos(kLineOfSightDeg * M_PI / 180)) {
+        WidenAlongLineOfSight(axis, fit);
+        return "depth_uncertain";
+      }
+    }
+    return "uncertain";
+  }
+
+  // Along a line of sight the contours fix the position only locally: other
+  // depths may explain them about as well (another basin of the fit). So the
+  // variance along `axis` (unit, world) is raised to that of a uniform
+  // position on the line's piece inside the water, s² = ℓ² / 12, when it is
+  // smaller, and every other parameter follows by its regression on that
+  // depth d: C += (s² − Var d) β βᵀ with β = C u / Var d (u the position
+  // part of `axis`). Updates sigmas, position_covariance and covariance.
+  void WidenAlongLineOfSight(const Eigen::Vector3d& axis, FitResult* fit) const {
+    if (fit->covariance.size() == 0) return;
+    const Eigen::Vector3d root(fit->params[PoseLayout::kX], fit->params[PoseLayout::kY], fit->params[PoseLayout::kZ]);
+    const Eigen::AlignedBox3d water = tank_.WaterVolume();
+    double t_low = -std::numeric_limits<double>::infinity(), t_high = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < 3; ++i) {
+      if (std::abs(axis[i]) < 1e-12) continue;
+      const double a = (water.min()[i] - root[i]) / axis[i], b = (water.max()[i] - root[i]) / axis[i];
+      t_low = std::max(t_low, std::min(a, b));
+      t_high = std::min(t_high, std::max(a, b));
+    }
+    if (!(t_high > t_low)) return;
+    const double target = (t_high - t_low) * (t_high - t_low) / 12.0;
+    const Eigen::Index n = fit->covariance.rows();
+    Eigen::VectorXd u = Eigen::VectorXd::Zero(n);
+    u.segment<3>(PoseLayout::kX) = axis;
+    const Eigen::VectorXd c_u = fit->covariance * u;
+    const double depth_variance = u.dot(c_u);
+    if (!(depth_variance > 0.0) || target <= depth_variance) return;
+    const Eigen::VectorXd beta = c_u / depth_variance;
+    fit->covariance += (target - depth_variance) * beta * beta.transpose();
+    for (Eigen::Index i = 0; i < n; ++i) fit->sigmas[size_t(i)] = std::sqrt(std::max(0.0, fit->covariance(i, i)));
+    fit->position_covariance = 1e6 * fit->covariance.block<3, 3>(PoseLayout::kX, PoseLayout::kX);
   }
 
   // Whether a fit is near enough the observed contour to be kept
@@ -918,7 +985,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       LogDebug("joint fit of {} fish (first {}): {}", members.size(), members.front(), fits.front().BriefReport());
       if (!lead.Trusted(fits.front())) continue;
       for (size_t i = 0; i < members.size(); ++i) {
-        (*results)[members[i]] = (*tracks)[members[i]].tracker->Accept(fits[i], sigmas[i]);
+        (*results)[members[i]] = (*tracks)[members[i]].tracker->Accept(fits[i], sigmas[i], fit_views);
       }
     }
   };
@@ -946,7 +1013,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     const double duplicate_distance = options.duplicate_distance_lengths * association_options.fish_length;
     auto fitted = [&](size_t f) {
       return results[f] && (results[f]->status == "ok" || results[f]->status == "reinitialised" ||
-                            results[f]->status == "uncertain");
+                            results[f]->status == "uncertain" || results[f]->status == "depth_uncertain");
     };
     for (size_t f = 0; f < tracks->size(); ++f) {
       for (size_t g = f + 1; g < tracks->size() && fitted(f); ++g) {
@@ -1176,6 +1243,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       summary.num_reinitialised += result->status == "reinitialised";
       summary.num_lost += result->status == "lost";
       summary.num_uncertain += result->status == "uncertain";
+      summary.num_depth_uncertain += result->status == "depth_uncertain";
       summary.num_no_silhouette += result->status == "no_silhouette";
       summary.num_no_input += result->status == "no_input";
       if (tracks[f].tracker->filter().initialized()) tracks[f].filtered_frames.push_back(frame);
@@ -1254,6 +1322,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   json["frames_per_status"] = {{"ok", summary.num_ok},
                                {"reinitialised", summary.num_reinitialised},
                                {"lost", summary.num_lost},
+                               {"depth_uncertain", summary.num_depth_uncertain},
                                {"uncertain", summary.num_uncertain},
                                {"no_silhouette", summary.num_no_silhouette},
                                {"no_input", summary.num_no_input}};

@@ -121,7 +121,7 @@ struct TrackOptions {
 struct TrackSummary {
   int num_frames = 0;
   // Per fish and frame of the main pass, summed over the fish.
-  int num_ok = 0, num_reinitialised = 0, num_lost = 0, num_uncertain = 0, num_no_silhouette = 0, num_no_input = 0;
+  int num_ok = 0, num_reinitialised = 0, num_lost = 0, num_depth_uncertain = 0, num_uncertain = 0, num_no_silhouette = 0, num_no_input = 0;
   int num_duplicates_dropped = 0;  // fits dropped for following another track's fish
   double fit_seconds = 0.0;     // in fits, initialisation included
   double fit_cpu_seconds = 0.0; // the same, CPU time of the fitting thread
