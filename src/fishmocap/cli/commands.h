@@ -15,6 +15,7 @@ void AddEvaluateCommand(CLI::App& app);
 void AddRenderCommand(CLI::App& app);
 void AddTrackCommand(CLI::App& app);
 void AddExportCommands(CLI::App& app);  // export gltf|bvh|kinematics, view
+void AddReportCommand(CLI::App& app);
 void AddModelCommands(CLI::App& app);  // model info, model export
 void AddCalibrateCommands(CLI::App& app);  // calibrate intrinsics|tank|from-points|refine|markers|synth
 

@@ -41,6 +41,7 @@ int main(int argc, char** argv) {
   fishmocap::cli::AddRenderCommand(app);
   fishmocap::cli::AddTrackCommand(app);
   fishmocap::cli::AddExportCommands(app);
+  fishmocap::cli::AddReportCommand(app);
   fishmocap::cli::AddCalibrateCommands(app);
   try {
     app.parse(argc, argv);

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 
+#include "fishmocap/io/html_text.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -15,17 +16,6 @@ double Percentile(const std::vector<double>& sorted, double fraction) {
   const size_t below = static_cast<size_t>(std::floor(position));
   const size_t above = std::min(below + 1, sorted.size() - 1);
   return sorted[below] + (position - below) * (sorted[above] - sorted[below]);
-}
-
-std::string Escape(const std::string& text) {
-  std::string escaped;
-  for (char c : text) {
-    if (c == '<') escaped += "&lt;";
-    else if (c == '>') escaped += "&gt;";
-    else if (c == '&') escaped += "&amp;";
-    else escaped += c;
-  }
-  return escaped;
 }
 
 }  // namespace
@@ -57,10 +47,10 @@ void WriteBoxPlotSvg(const std::filesystem::path& path, const std::string& title
   if (!svg) FISHMOCAP_THROW(path.string() << ": cannot write the plot");
   svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << kHeight
       << "\" font-family=\"sans-serif\" font-size=\"12\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  svg << "<text x=\"" << width / 2 << "\" y=\"20\" text-anchor=\"middle\" font-size=\"14\">" << Escape(title)
+  svg << "<text x=\"" << width / 2 << "\" y=\"20\" text-anchor=\"middle\" font-size=\"14\">" << HtmlEscape(title)
       << "</text>\n";
   svg << "<text transform=\"translate(16," << kTop + kPlotHeight / 2 << ") rotate(-90)\" text-anchor=\"middle\">"
-      << Escape(y_label) << "</text>\n";
+      << HtmlEscape(y_label) << "</text>\n";
   for (int tick = 0; tick <= 5; ++tick) {
     const double value = top * tick / 5;
     svg << "<line x1=\"" << kLeft - 4 << "\" x2=\"" << width - 20 << "\" y1=\"" << y(value) << "\" y2=\"" << y(value)
@@ -70,7 +60,7 @@ void WriteBoxPlotSvg(const std::filesystem::path& path, const std::string& title
   for (size_t i = 0; i < series.size(); ++i) {
     const double center = kLeft + kWidthPerBox * (i + 0.5);
     svg << "<text x=\"" << center << "\" y=\"" << kTop + kPlotHeight + 20 << "\" text-anchor=\"middle\">"
-        << Escape(series[i].label) << "</text>\n";
+        << HtmlEscape(series[i].label) << "</text>\n";
     if (series[i].values.empty()) {
       svg << "<text x=\"" << center << "\" y=\"" << y(top / 2) << "\" text-anchor=\"middle\">no data</text>\n";
       continue;

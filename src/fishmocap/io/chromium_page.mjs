@@ -1,8 +1,10 @@
 // Opens a page of fishmocap's in headless Chromium (npm playwright-core
 // driving the system's chromium), for the scripts that check pages from
 // outside (view_page_chromium.mjs, pick_page_chromium.mjs).
-// openPage(file, viewport) -> {browser, page, errors}: errors collects the
-// console errors and page errors. Exits with status 77 when playwright-core
+// openPage(file, viewport) -> {browser, page, errors, requests}: errors
+// collects the console errors and page errors, requests the URLs of every
+// request the page made that is not a file:, data: or blob: URL (each is
+// aborted: the pages must work offline). Exits with status 77 when playwright-core
 // or chromium is missing (CHROMIUM names the browser; default: chromium in
 // PATH), which the tests take as "skip".
 import path from 'path';
@@ -34,9 +36,12 @@ export async function openPage(file, viewport) {
     args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist'],
   });
   const page = await browser.newPage({ viewport, acceptDownloads: true });
-  const errors = [];
+  const errors = [], requests = [];
   page.on('console', (message) => { if (message.type() === 'error') errors.push(message.text()); });
   page.on('pageerror', (error) => errors.push(String(error)));
+  const local = (url) => /^(file|data|blob):/.test(url);
+  page.on('request', (request) => { if (!local(request.url())) requests.push(request.url()); });
+  await page.route('**/*', (route) => (local(route.request().url()) ? route.continue() : route.abort()));
   await page.goto(pathToFileURL(path.resolve(file)).href);
-  return { browser, page, errors };
+  return { browser, page, errors, requests };
 }

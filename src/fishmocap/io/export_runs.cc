@@ -15,16 +15,6 @@
 namespace fishmocap {
 namespace {
 
-// The model named by `model`, else the folder's; nullopt when neither.
-std::optional<FishModel> OptionalModel(const std::filesystem::path& result_dir, const std::string& model) {
-  if (!model.empty()) return LoadModel(model);
-  if (const std::optional<std::filesystem::path> found = FindResultModel(result_dir)) {
-    LogInfo("model: {}", found->string());
-    return LoadModel(found->string());
-  }
-  return std::nullopt;
-}
-
 FishModel RequiredModel(const std::filesystem::path& result_dir, const std::string& model) {
   std::optional<FishModel> loaded = OptionalModel(result_dir, model);
   FISHMOCAP_CHECK(loaded) << result_dir.string() << ": no model.glb here or in the parent folder; give --model";
@@ -37,10 +27,23 @@ std::vector<FishTrack> ReadTracks(const std::filesystem::path& result_dir) {
   return tracks;
 }
 
-// Joint tracks of a folder with their bones and params (when params.csv exists).
+}  // namespace
+
+std::optional<FishModel> OptionalModel(const std::filesystem::path& result_dir, const std::string& model) {
+  if (!model.empty()) return LoadModel(model);
+  if (const std::optional<std::filesystem::path> found = FindResultModel(result_dir)) {
+    LogInfo("model: {}", found->string());
+    return LoadModel(found->string());
+  }
+  return std::nullopt;
+}
+
 std::vector<ViewerFish> ReadViewerFish(const std::filesystem::path& dir, const std::optional<FishModel>& model) {
-  std::vector<FishTrack> params;
-  if (std::filesystem::exists(dir / "params.csv")) params = GroupFishTracks(ReadParamsCsv(dir / "params.csv"));
+  std::vector<FishFrameParams> rows;
+  if (std::filesystem::exists(dir / "params.csv")) rows = ReadParamsCsv(dir / "params.csv");
+  std::stable_sort(rows.begin(), rows.end(),
+                   [](const FishFrameParams& a, const FishFrameParams& b) { return a.frame < b.frame; });
+  const std::vector<FishTrack> params = GroupFishTracks(rows);
   std::vector<ViewerFish> fish;
   for (JointTrack& joints : GroupJointTracks(ReadJointsCsv(dir / "joints.csv"))) {
     ViewerFish one;
@@ -48,13 +51,14 @@ std::vector<ViewerFish> ReadViewerFish(const std::filesystem::path& dir, const s
     for (const FishTrack& track : params) {
       if (track.fish == joints.fish) one.params = track;
     }
+    for (const FishFrameParams& row : rows) {
+      if (row.fish == joints.fish) one.rows.push_back(row);
+    }
     one.joints = std::move(joints);
     fish.push_back(std::move(one));
   }
   return fish;
 }
-
-}  // namespace
 
 void RunExportGltf(const ExportGltfRun& run) {
   const FishModel fitted = RequiredModel(run.result_dir, run.model);
@@ -87,11 +91,7 @@ void RunExportBvh(const ExportBvhRun& run) {
 
 void RunExportKinematics(const ExportKinematicsRun& run) {
   const std::optional<FishModel> model = OptionalModel(run.result_dir, run.model);
-  std::vector<std::string> chain;
-  if (model) {
-    const FishRig rig(*model);
-    for (int joint : rig.chain()) chain.push_back(model->joints[joint].name);
-  }
+  const std::vector<std::string> chain = KinematicsChain(model ? &*model : nullptr);
   std::vector<KinematicsRow> rows;
   for (const JointTrack& track : GroupJointTracks(ReadJointsCsv(run.result_dir / "joints.csv"))) {
     const std::vector<KinematicsRow> fish = ComputeKinematics(track, chain, run.kinematics);

@@ -10,11 +10,24 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 
 #include "fishmocap/io/kinematics.h"
+#include "fishmocap/io/viewer_page.h"
 
 namespace fishmocap {
+
+// The model named by `model` (a glTF file or a built-in species), else
+// result_dir's (FindResultModel); nullopt when neither. Throws
+// fishmocap::Error for a model that cannot be loaded.
+std::optional<FishModel> OptionalModel(const std::filesystem::path& result_dir, const std::string& model);
+
+// The fish of a folder as the viewer and the report show them: per fish of
+// dir/joints.csv, its joints, bones (from `model`, when given), posed track
+// and every params.csv row (when dir/params.csv exists). Throws
+// fishmocap::Error naming a missing or malformed file.
+std::vector<ViewerFish> ReadViewerFish(const std::filesystem::path& dir, const std::optional<FishModel>& model);
 
 // `export gltf`: gltf_animation.h.
 struct ExportGltfRun {

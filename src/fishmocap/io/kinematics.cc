@@ -1,13 +1,13 @@
 #include "fishmocap/io/kinematics.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
 
-#include <Eigen/Geometry>
-
+#include "fishmocap/model/fish_rig.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -190,7 +190,10 @@ std::vector<KinematicsRow> ComputeKinematics(const JointTrack& track, const std:
         length += segment.norm();
         if (c + 2 < chain_index.size()) {
           const Eigen::Vector3d next = joints[chain_index[c + 2]] - joints[chain_index[c + 1]];
-          turning_sum += std::atan2(segment.cross(next).norm(), segment.dot(next));
+          const double turning = std::atan2(segment.cross(next).norm(), segment.dot(next));
+          const double mean_length = 0.5 * (segment.norm() + next.norm());
+          turning_sum += turning;
+          row.spine_curvature.push_back(mean_length > 0.0 ? turning / mean_length : 0.0);
         }
       }
       if (length > 0.0) row.curvature = turning_sum / length;
@@ -220,6 +223,37 @@ std::vector<KinematicsRow> ComputeKinematics(const JointTrack& track, const std:
     begin = end;
   }
   return rows;
+}
+
+std::vector<std::string> KinematicsChain(const FishModel* model) {
+  std::vector<std::string> chain;
+  if (model == nullptr) return chain;
+  const FishRig rig(*model);
+  for (int joint : rig.chain()) chain.push_back(model->joints[joint].name);
+  return chain;
+}
+
+KinematicsSummary SummariseKinematics(const std::vector<KinematicsRow>& rows) {
+  KinematicsSummary summary;
+  summary.frames = int(rows.size());
+  double speed_sum = 0.0, frequency_sum = 0.0;
+  int speeds = 0, frequencies = 0;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    if (i > 0 && rows[i].frame == rows[i - 1].frame + 1) {
+      summary.path_length_m += (rows[i].position - rows[i - 1].position).norm();
+    }
+    if (rows[i].speed) {
+      speed_sum += *rows[i].speed;
+      ++speeds;
+    }
+    if (rows[i].tail_beat_frequency) {
+      frequency_sum += *rows[i].tail_beat_frequency;
+      ++frequencies;
+    }
+  }
+  if (speeds > 0) summary.mean_speed = speed_sum / speeds;
+  if (frequencies > 0) summary.mean_tail_beat_frequency = frequency_sum / frequencies;
+  return summary;
 }
 
 void WriteKinematicsCsv(const std::filesystem::path& path, const std::vector<KinematicsRow>& rows) {

@@ -20,14 +20,14 @@
 // empty.
 #pragma once
 
+#include <Eigen/Core>
 #include <filesystem>
 #include <optional>
 #include <string>
 #include <vector>
 
-#include <Eigen/Core>
-
 #include "fishmocap/io/result_folder.h"
+#include "fishmocap/model/fish_model.h"
 
 namespace fishmocap {
 
@@ -66,6 +66,10 @@ struct KinematicsRow {
   std::optional<double> tail_beat_frequency;                  // Hz
   std::optional<double> tail_beat_amplitude;                  // m
   std::optional<double> curvature;                            // 1/m
+  // Curvature along the spine, not in kinematics.csv: per interior chain
+  // joint c (1 … n−2), the absolute turning angle between its two segments
+  // over their mean length (1/m; 0 where both have zero length).
+  std::vector<double> spine_curvature;
 };
 
 // Kinematics of one fish. `chain` names the chain joints, root first and
@@ -74,6 +78,20 @@ struct KinematicsRow {
 // options are invalid.
 std::vector<KinematicsRow> ComputeKinematics(const JointTrack& track, const std::vector<std::string>& chain,
                                              const KinematicsOptions& options);
+
+// The chain names of `model`'s rig (root to tail end), as ComputeKinematics
+// takes them; empty (the joints in their joints.csv order) for nullptr.
+std::vector<std::string> KinematicsChain(const FishModel* model);
+
+// One fish's figures over its rows (consecutive frames are those whose frame
+// numbers differ by 1).
+struct KinematicsSummary {
+  int frames = 0;                                  // rows
+  double path_length_m = 0.0;                      // Σ |position_{f+1} − position_f| over consecutive frames, metres
+  std::optional<double> mean_speed;                // mean of the known speeds, m/s
+  std::optional<double> mean_tail_beat_frequency;  // mean of the known tail-beat frequencies, Hz
+};
+KinematicsSummary SummariseKinematics(const std::vector<KinematicsRow>& rows);
 
 // kinematics.csv: frame,fish,time_s,x,y,z,speed_m_s,acceleration_m_s2,
 // tangential_acceleration_m_s2,heading_deg,pitch_deg,turning_rate_deg_s,

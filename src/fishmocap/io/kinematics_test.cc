@@ -84,7 +84,43 @@ TEST(ComputeKinematics, CircleTurningRateAndCurvature) {
   for (const KinematicsRow& row : rows) {
     EXPECT_NEAR(*row.turning_rate, speed / radius * 180.0 / M_PI, 1e-3);
     EXPECT_NEAR(*row.curvature, 2 * (0.01 / radius) / (3 * chord), 1e-6);
+    // Along the spine: at each of the two interior joints, the turn 0.01 / r over one chord.
+    ASSERT_EQ(row.spine_curvature.size(), 2u);
+    for (double local : row.spine_curvature) EXPECT_NEAR(local, (0.01 / radius) / chord, 1e-6);
   }
+  // The path: the head's 29 chords between consecutive frames. The mean
+  // speed: central differences (chords over two frames) at 28 frames,
+  // one-sided ones (chords over one frame) at the two ends.
+  const KinematicsSummary summary = SummariseKinematics(rows);
+  const double step = speed / fps / radius;  // radians per frame
+  EXPECT_EQ(summary.frames, 30);
+  EXPECT_NEAR(summary.path_length_m, 29 * 2 * radius * std::sin(0.5 * step), 1e-12);
+  EXPECT_NEAR(*summary.mean_speed, (28 * radius * std::sin(step) + 2 * 2 * radius * std::sin(0.5 * step)) * fps / 30,
+              1e-12);
+  EXPECT_FALSE(summary.mean_tail_beat_frequency);
+}
+
+// A gap in the frames breaks the path: no length is counted across it.
+TEST(SummariseKinematics, PathStopsAtGaps) {
+  std::vector<KinematicsRow> rows(3);
+  rows[0].frame = 0;
+  rows[1].frame = 1;
+  rows[1].position.x() = 0.01;
+  rows[2].frame = 5;
+  rows[2].position.x() = 0.5;
+  rows[2].tail_beat_frequency = 4.0;
+  const KinematicsSummary summary = SummariseKinematics(rows);
+  EXPECT_NEAR(summary.path_length_m, 0.01, 1e-15);
+  EXPECT_FALSE(summary.mean_speed);
+  EXPECT_DOUBLE_EQ(*summary.mean_tail_beat_frequency, 4.0);
+}
+
+TEST(KinematicsChain, ModelChainOrFileOrder) {
+  EXPECT_TRUE(KinematicsChain(nullptr).empty());
+  const FishModel model = MakeSpeciesModel("guppy");
+  const std::vector<std::string> chain = KinematicsChain(&model);
+  ASSERT_GE(chain.size(), 3u);
+  EXPECT_EQ(chain.front(), model.joints[FishRig(model).chain().front()].name);
 }
 
 // Speed against finite differences of the generator's root positions

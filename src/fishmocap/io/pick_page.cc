@@ -9,7 +9,7 @@
 
 namespace fishmocap {
 
-// pick_page.html, compiled in (pick_page_html.cc.in).
+// pick_page.html, compiled in (fishmocap_embed_text in CMakeLists.txt).
 extern const char* const kPickPageHtml;
 
 void WritePickPage(const Image8& image, const std::string& image_name, const std::vector<TankCorner>& corners,

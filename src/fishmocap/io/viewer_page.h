@@ -14,9 +14,17 @@
 //     without poses in params.csv, the fish is drawn as its skeleton (joints
 //     and bones from joints.csv) and the page says so; a checkbox also
 //     shows the skeletons over the meshes. Every fish's root trajectory is a
-//     line; ground truth, when given, is a grey ghost (mesh or skeleton);
+//     trail in its colour: the past 2 s opaque and the next 2 s faint around
+//     the shown frame, or (a checkbox) the whole path; ground truth, when
+//     given, is a grey ghost (mesh or skeleton). The view orbits the tank's
+//     centre or follows a chosen fish's root;
 //   - a timeline with play/pause and a scrub bar, and for the shown frame
-//     each fish's status word and rms error (pixels) from params.csv.
+//     each fish's status word and rms error (pixels) from params.csv;
+//   - beside the 3-D view, the motion plots of motion_plots.h, their cursor
+//     at the shown frame; a click on a plot shows the frame under it. The
+//     kinematics are ComputeKinematics's at options.fps, with the model's
+//     chain (KinematicsChain) and no smoothing, as `export kinematics`
+//     computes them by default.
 // The browser needs WebGL and ES modules; three.js (and, for meshes,
 // GLTFLoader with the utilities it imports) is loaded from the page itself
 // through blob: URLs, so nothing is fetched.
@@ -39,6 +47,9 @@ struct ViewerFish {
   // (the root, or a parent not in the file). Empty = a chain in file order.
   std::vector<int> parents;
   FishTrack params;          // status, rms and pose per frame; may be empty
+  // Every params.csv row of the fish, whatever its status, by increasing
+  // frame: the plotted σ and statuses. May be empty.
+  std::vector<FishFrameParams> rows;
 };
 
 struct ViewerOptions {

@@ -1,12 +1,13 @@
 #include "fishmocap/io/viewer_page.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <iostream>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
 #include "fishmocap/io/export_test_support.h"
+#include "fishmocap/io/kinematics.h"
 #include "fishmocap/model/fish_rig.h"
 #include "fishmocap/util/check.h"
 
@@ -27,28 +28,13 @@ ViewerOptions Options() {
   return options;
 }
 
-std::vector<ViewerFish> Fish(const FishModel& model, int num_fish) {
-  const FishRig rig(model, RigOptions{int(FishRig(model).chain().size()) - 1, 0, ""});
-  std::vector<ViewerFish> fish;
-  for (const FishTrack& track : testing::SwimTracks(model, num_fish, 12, 5, Eigen::Vector3d::Ones())) {
-    ViewerFish one;
-    one.params = track;
-    one.joints.fish = track.fish;
-    for (const Joint& joint : model.joints) one.joints.joint_names.push_back(joint.name);
-    one.parents = ParentsFromModel(model, one.joints.joint_names);
-    one.joints.frames = track.frames;
-    for (const FishPose& pose : track.poses) one.joints.positions.push_back(rig.JointPositions(pose));
-    fish.push_back(one);
-  }
-  return fish;
-}
-
 TEST(WriteViewerPage, Nominal) {
   if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) GTEST_SKIP() << "three.js is not installed";
   testing::TempDir dir;
   const FishModel model = MakeSpeciesModel("guppy");
   const Scene scene = ReadScene(testing::SourceDir() / "tests/data/valid-two-cameras.json");
-  WriteViewerPage(scene, Fish(model, 2), Fish(model, 1), Options(), dir / "view.html", &model);
+  WriteViewerPage(scene, testing::ViewerFishWithRows(model, 2, 12), testing::ViewerFishWithRows(model, 1, 12),
+                  Options(), dir / "view.html", &model);
   const std::string page = testing::ReadText(dir / "view.html");
   // The animated meshes: GLTFLoader is inline and the fish and ground truth are embedded .glb files.
   EXPECT_NE(ScriptAfter(page, "<script id=\"three-gltf-loader\" type=\"text/plain\">").find("class GLTFLoader"),
@@ -90,7 +76,7 @@ TEST(WriteViewerPage, FallsBackToSkeletons) {
   testing::TempDir dir;
   const FishModel model = MakeSpeciesModel("guppy");
   const std::string data_open = "<script id=\"fishmocap-data\" type=\"application/json\">";
-  WriteViewerPage(Scene{}, Fish(model, 1), {}, Options(), dir / "view.html");
+  WriteViewerPage(Scene{}, testing::ViewerFishWithRows(model, 1, 12), {}, Options(), dir / "view.html");
   std::string page = testing::ReadText(dir / "view.html");
   nlohmann::json data = nlohmann::json::parse(ScriptAfter(page, data_open));
   EXPECT_FALSE(data["mesh"].get<bool>());
@@ -99,7 +85,7 @@ TEST(WriteViewerPage, FallsBackToSkeletons) {
   EXPECT_EQ(page.find("id=\"fish-glb\""), std::string::npos);
   EXPECT_EQ(page.find("id=\"three-gltf-loader\""), std::string::npos);
 
-  std::vector<ViewerFish> fish = Fish(model, 1);
+  std::vector<ViewerFish> fish = testing::ViewerFishWithRows(model, 1, 12);
   fish[0].params.poses[0].bend.push_back(0.0);  // one bend value more than the other frames
   WriteViewerPage(Scene{}, fish, {}, Options(), dir / "view.html", &model);
   page = testing::ReadText(dir / "view.html");
@@ -109,16 +95,19 @@ TEST(WriteViewerPage, FallsBackToSkeletons) {
   EXPECT_EQ(page.find("id=\"fish-glb\""), std::string::npos);
 }
 
-// The page's own module script is valid JavaScript (node --check). Skipped
+// The page's own module script and the plots' module are valid JavaScript (node --check). Skipped
 // without node.
 TEST(WriteViewerPage, ScriptParses) {
   if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) GTEST_SKIP() << "three.js is not installed";
   if (std::system("node --version > /dev/null 2>&1") != 0) GTEST_SKIP() << "node is not installed";
   testing::TempDir dir;
   const FishModel model = MakeSpeciesModel("guppy");
-  WriteViewerPage(Scene{}, Fish(model, 1), {}, Options(), dir / "view.html");
-  testing::WriteFile(dir / "page.mjs", ScriptAfter(testing::ReadText(dir / "view.html"), "<script type=\"module\">"));
+  WriteViewerPage(Scene{}, testing::ViewerFishWithRows(model, 1, 12), {}, Options(), dir / "view.html");
+  const std::string page = testing::ReadText(dir / "view.html");
+  testing::WriteFile(dir / "page.mjs", ScriptAfter(page, "<script type=\"module\">"));
   EXPECT_EQ(std::system(("node --check '" + (dir / "page.mjs").string() + "'").c_str()), 0);
+  testing::WriteFile(dir / "plots.mjs", ScriptAfter(page, "<script id=\"fishmocap-plots\" type=\"text/plain\">"));
+  EXPECT_EQ(std::system(("node --check '" + (dir / "plots.mjs").string() + "'").c_str()), 0);
 }
 
 // Headless Chromium (npm playwright-core driving the system's chromium) loads
@@ -133,7 +122,7 @@ TEST(WriteViewerPage, LoadsInHeadlessChromium) {
   testing::TempDir dir;
   const FishModel model = MakeSpeciesModel("sailfin_molly_female");
   const Scene scene = ReadScene(testing::SourceDir() / "tests/data/valid-two-cameras.json");
-  std::vector<ViewerFish> fish = Fish(model, 2);
+  std::vector<ViewerFish> fish = testing::ViewerFishWithRows(model, 2, 12);
   // Fish 0 jumps 4 cm along +x from its fifth frame on, so its first and last frames put the head apart.
   const int jump_index = 4;
   for (size_t f = jump_index; f < fish[0].joints.positions.size(); ++f) {
@@ -171,17 +160,48 @@ TEST(WriteViewerPage, LoadsInHeadlessChromium) {
   EXPECT_GE(result["near"][0].get<int>(), result["near"][1].get<int>() + 10);
 }
 
+// The motion plots in headless Chromium: no request leaves the page, the
+// plotted kinematics are kinematics.csv's (the same ComputeKinematics at the
+// page's rate on the model's chain) to its print precision, the slider, the
+// plots' cursor and the page agree on a frame set by the page's controls and
+// on the frame of a click on a plot, and the trails reach 2 s around the
+// shown frame. Skipped without node, playwright-core or chromium.
+TEST(WriteViewerPage, PlotsInHeadlessChromium) {
+  if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) GTEST_SKIP() << "three.js is not installed";
+  testing::TempDir dir;
+  const FishModel model = MakeSpeciesModel("sailfin_molly_female");
+  const Scene scene = ReadScene(testing::SourceDir() / "tests/data/valid-two-cameras.json");
+  const std::vector<ViewerFish> fish = testing::ViewerFishWithRows(model, 2, 300);
+  WriteViewerPage(scene, fish, {}, Options(), dir / "view.html", &model);
+  const std::optional<nlohmann::json> result = testing::CheckPlotsPage(dir / "view.html", fish, KinematicsChain(&model),
+                                                                       scene.tank.water_level, 150, 40, dir.path());
+  if (!result) GTEST_SKIP() << "node, playwright-core or chromium is not installed";
+  if (result->empty()) return;
+  // Frame 150 is index 145; 2 s at 57 frames/s is 114 frames.
+  const nlohmann::json& trail = (*result)["trails"][0];
+  EXPECT_EQ(trail["past"], nlohmann::json::array({31, 115}));
+  EXPECT_EQ(trail["future"], nlohmann::json::array({145, 115}));
+  // The σ rows hold params.csv's σ in mm.
+  for (const nlohmann::json& row : (*result)["rows"]) {
+    if (row["key"] != "sigma_x_mm,sigma_y_mm,sigma_z_mm") continue;
+    EXPECT_DOUBLE_EQ(row["series"][2]["value"][20].get<double>(), 3.0 * (1 + 20 % 3));
+    EXPECT_TRUE(row["series"][2]["value"][21].is_null());
+  }
+}
+
 TEST(WriteViewerPage, RejectsBadInput) {
   testing::TempDir dir;
   const FishModel model = MakeSpeciesModel("guppy");
   ViewerOptions options;
   options.three_build_dir = dir.path();
-  EXPECT_THROW(WriteViewerPage(Scene{}, Fish(model, 1), {}, options, dir / "view.html"), Error);
+  EXPECT_THROW(WriteViewerPage(Scene{}, testing::ViewerFishWithRows(model, 1, 12), {}, options, dir / "view.html"),
+               Error);
   if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) return;
   EXPECT_THROW(WriteViewerPage(Scene{}, {}, {}, Options(), dir / "view.html"), Error);
   ViewerOptions bad_fps = Options();
   bad_fps.fps = 0.0;
-  EXPECT_THROW(WriteViewerPage(Scene{}, Fish(model, 1), {}, bad_fps, dir / "view.html"), Error);
+  EXPECT_THROW(WriteViewerPage(Scene{}, testing::ViewerFishWithRows(model, 1, 12), {}, bad_fps, dir / "view.html"),
+               Error);
 }
 
 TEST(ParentsFromModel, MapsNamesToFileOrder) {
