@@ -136,6 +136,18 @@ foreach(camera front top)
   endif()
 endforeach()
 
+# report: the ground truth against itself, with the errors; a folder without joints.csv fails.
+run(report "${WORK}/dataset/gt" --gt "${WORK}/dataset" -o "${WORK}/dataset/report.html")
+expect_exit(0)
+expect_in(err "wrote the report of 1 fish with errors")
+file(READ "${WORK}/dataset/report.html" report_page LIMIT 2000000)
+if(NOT report_page MATCHES "Errors against the ground truth" OR report_page MATCHES " src=")
+  fail("report: the page has no errors section or loads a file")
+endif()
+run(report "${WORK}/dataset/video" -o "${WORK}/dataset/x.html")
+expect_exit(1)
+expect_in(err "joints.csv")
+
 # synth with degradations: degraded masks in masks/, clean ones in masks_clean/.
 run(-q synth --preset paper-dataset-1-small --frames 4 --no-images --jitter 1 --blobs 1 --missing-fins 0.5
     --antialiased-masks -o "${WORK}/degraded")

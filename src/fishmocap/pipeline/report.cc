@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <optional>
 #include <sstream>
 
@@ -40,6 +41,7 @@ void AddEvaluation(const ReportRun& run, ReportPage& page) {
 }  // namespace
 
 void RunReport(const ReportRun& run) {
+  FISHMOCAP_CHECK(std::isfinite(run.fps) && run.fps > 0.0) << "report: --fps must be > 0, got " << run.fps;
   const std::optional<FishModel> model = OptionalModel(run.result_dir, run.model);
   ReportPage page;
   page.title = "fishmocap report: " + run.result_dir.lexically_normal().string();

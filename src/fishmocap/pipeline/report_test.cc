@@ -43,9 +43,10 @@ TEST(RunReport, ResultAgainstGroundTruth) {
   for (const char* plot : {"position.svg", "rotation.svg", "bending.svg", "joints.svg"}) {
     EXPECT_NE(page.find(std::string("<figcaption>") + plot + "</figcaption><svg"), std::string::npos) << plot;
   }
-  // Without a ground truth, no errors; without joints.csv, an error.
+  // Without a ground truth, no errors; a frame rate of 0 or no joints.csv, an error.
   RunReport({dir / "fit", dir / "report.html", "", "", 57.0});
   EXPECT_EQ(testing::ReadText(dir / "report.html").find("Errors against"), std::string::npos);
+  EXPECT_THROW(RunReport({dir / "fit", dir / "report.html", "", "", 0.0}), Error);
   std::filesystem::remove(dir / "fit" / "joints.csv");
   EXPECT_THROW(RunReport({dir / "fit", dir / "report.html", "", "", 57.0}), Error);
 }
