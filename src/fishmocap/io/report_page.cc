@@ -20,7 +20,7 @@ using nlohmann::json;
 // The statuses of params.csv (docs/cli.md), in the order of the tables.
 const std::vector<std::string>& StatusWords() {
   static const std::vector<std::string> words = {
-      "ok", "reinitialised", "uncertain", "lost", "no_silhouette", "no_input", "gt"};
+      "ok", "reinitialised", "depth_uncertain", "uncertain", "lost", "no_silhouette", "no_input", "gt"};
   return words;
 }
 

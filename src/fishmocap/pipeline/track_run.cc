@@ -22,6 +22,7 @@
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/model_info.h"
 #include "fishmocap/scene/scene.h"
+#include "fishmocap/track/blob_assignment.h"
 #include "fishmocap/track/kalman.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
@@ -498,10 +499,13 @@ class Tracker {
   double rest_length_ = 0.0;             // the model's rest extent along body x, metres
 };
 
-// Fish that the association reports in a frame, at most: other fish in view
-// are told apart from the one the track follows (FollowedBlobs) instead of
-// taking its place when their blobs are larger.
+// Fish that the association reports in a frame, at least: other fish in view
+// are told apart from the one the track follows instead of taking its place
+// when their blobs are larger.
 constexpr int kMaxAssociatedFish = 8;
+// While some fish has no track, one frame in this many is segmented whole
+// (the others around the blobs seen): about 0.14 s at 57 frames/s.
+constexpr int kWholeFrameEvery = 8;
 
 }  // namespace
 
@@ -724,8 +728,11 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   };
 
   // Reads every view's next frame, associates the blobs and picks the blobs of
-  // each view that each fish's track follows: FollowedBlobs for a fish with a
-  // track; else (or when its track follows no blob in any view) the first
+  // each view that each fish's track follows: for the fish with a track, the
+  // gated global assignment of their predictions to the blobs
+  // (AssignTracksToBlobs); a tracked fish of several that gets no blob
+  // coasts. A fish without a track (or the only fish, when its track follows
+  // no blob in any view) takes the first
   // associated fish none of whose blobs another fish took, and in the views
   // where that fish has no blob, the blob it may hide in (HiddenBlobs). With
   // several fish, a tracked fish also follows another tracked fish's blob where that blob
@@ -741,6 +748,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   };
   Timer stage;
   ThreadCpuTimer fit_cpu;  // the fits run in this thread
+  int frames_read = 0;     // by next_frame
   auto next_frame = [&](std::vector<FishTrack>& tracks, const std::vector<double>& defaults) {
     FrameInputs inputs;
     std::vector<BlobView> blob_views;
@@ -785,13 +793,27 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       for (const std::vector<int>& blobs : inputs.followed[f]) any = any || !blobs.empty();
       return any;
     };
+    std::vector<std::optional<TrackPrediction>> predictions(num_fish);
     for (size_t f = 0; f < num_fish; ++f) {
       if (predicted[f].empty()) continue;
-      const Eigen::Vector3d root = InsideWater(Eigen::Vector3d(predicted[f].data()), scene.tank);
-      take(f, FollowedBlobs(inputs.association, blob_views, association_options.fish_length, root));
+      const std::vector<double> sigma = tracks[f].tracker->filter().PredictNextSigma();
+      predictions[f] = TrackPrediction{InsideWater(Eigen::Vector3d(predicted[f].data()), scene.tank),
+                                       Eigen::Vector3d(sigma[PoseLayout::kX], sigma[PoseLayout::kY],
+                                                       sigma[PoseLayout::kZ])
+                                           .cwiseAbs2()
+                                           .asDiagonal()};
+    }
+    BlobAssignmentOptions assignment_options;
+    assignment_options.fish_length = association_options.fish_length;
+    const std::vector<std::vector<int>> assigned =
+        AssignTracksToBlobs(inputs.association, blob_views, predictions, assignment_options);
+    for (size_t f = 0; f < num_fish; ++f) {
+      if (predictions[f]) take(f, assigned[f]);
     }
     for (size_t f = 0; f < num_fish; ++f) {
-      if (follows_any(f)) continue;
+      // A tracked fish of several that follows no blob coasts: a free blob
+      // beyond its gate is another fish (or none), not a place to jump to.
+      if (follows_any(f) || (num_fish > 1 && predictions[f])) continue;
       // Free groups: the association's fish, then (several fish) its other
       // pairings and single free fish blobs; those with the most views first,
       // in that order otherwise.
@@ -895,14 +917,17 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       }
     }
     inputs.observed.assign(num_fish, std::vector<Observation>(num_views));
-    // While some fish has no track, the next frames are segmented whole: a
-    // fish may appear anywhere, not only near the blobs seen so far.
+    // While some fish has no track, every kWholeFrameEvery-th frame is
+    // segmented whole: a fish may appear anywhere, not only near the blobs
+    // seen so far (and a frame's work stays near the fish in between).
     bool all_tracked = true;
     for (const FishTrack& track : tracks) all_tracked = all_tracked && track.tracker->filter().initialized();
+    const bool whole_frame = !all_tracked && frames_read % kWholeFrameEvery == 0;
+    ++frames_read;
     for (int v = 0; v < num_views; ++v) {
       std::vector<Segmenter::PixelBox> focus;
       for (const AssociatedFish& fish : inputs.association.fish) {
-        if (!all_tracked) break;
+        if (whole_frame) break;
         if (fish.blob_of_view[v] < 0) continue;
         const ObservedBlob& blob = inputs.frames[v].blobs[fish.blob_of_view[v]];
         focus.push_back({blob.min_u, blob.min_v, blob.max_u, blob.max_v});

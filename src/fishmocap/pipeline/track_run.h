@@ -63,9 +63,9 @@ struct TrackOptions {
   // one none of whose blobs another track follows); with several fish, of the
   // free pairings with the most views (BlobAssociation::fish and
   // ::alternatives) the one whose initialisation fits best, plus the blobs
-  // it may hide in (HiddenBlobs). Each track then follows the blobs nearest
-  // its prediction (FollowedBlobs), and another track's blob that meets its
-  // predicted box. Fish that follow a common blob are fitted jointly
+  // it may hide in (HiddenBlobs). The tracks then get the blobs by a gated
+  // global assignment of their predictions (track/blob_assignment.h), and
+  // each also follows another track's blob that meets its predicted box. Fish that follow a common blob are fitted jointly
   // (FrameFitter::FitJointly, with the filters' predictions as a motion
   // prior). When the roots of two tracks' fits come within
   // duplicate_distance_lengths fish lengths (at the run's scale) of each

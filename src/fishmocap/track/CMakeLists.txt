@@ -1,4 +1,4 @@
 fishmocap_module(NAME track
-  SOURCES kalman.cc
-  PUBLIC_DEPS fishmocap_util
-  TESTS kalman_test.cc)
+  SOURCES kalman.cc blob_assignment.cc
+  PUBLIC_DEPS fishmocap_util fishmocap_imaging
+  TESTS kalman_test.cc blob_assignment_test.cc)

@@ -1,0 +1,104 @@
+#include "fishmocap/track/blob_assignment.h"
+
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <limits>
+
+#include "fishmocap/util/assignment.h"
+#include "fishmocap/util/check.h"
+
+namespace fishmocap {
+namespace {
+
+// A track's predicted pixel in one view and its gate (pixels).
+struct Gate {
+  Eigen::Vector2d pixel;
+  double radius_px;
+};
+
+std::optional<Gate> GateOf(const RefractiveCamera& camera, const TrackPrediction& prediction,
+                           const BlobAssignmentOptions& options) {
+  Eigen::Vector2d pixel;
+  Eigen::Matrix<double, 2, 3> jacobian;
+  if (camera.ProjectWithJacobian(prediction.root, RefractionMethod::kExact, &pixel, &jacobian) != Visibility::kOk) {
+    return std::nullopt;
+  }
+  const Eigen::JacobiSVD<Eigen::Matrix<double, 2, 3>> svd(jacobian);
+  const double length_px = options.fish_length * svd.singularValues()(0);
+  const Eigen::Matrix2d image_covariance = jacobian * prediction.covariance * jacobian.transpose();
+  const double sigma_px =
+      std::sqrt(std::max(0.0, Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(image_covariance).eigenvalues()(1)));
+  return Gate{pixel, length_px + options.gate_sigmas * sigma_px};
+}
+
+Eigen::Vector2d Centroid(const ObservedBlob& blob) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& point : blob.points) sum += point;
+  return blob.points.empty() ? sum : Eigen::Vector2d(sum / double(blob.points.size()));
+}
+
+}  // namespace
+
+void BlobAssignmentOptions::Check() const {
+  FISHMOCAP_CHECK(fish_length > 0) << "fish_length: must be > 0 metres";
+  FISHMOCAP_CHECK(gate_sigmas >= 0) << "gate_sigmas: must be >= 0";
+}
+
+std::vector<std::vector<int>> AssignTracksToBlobs(const BlobAssociation& association,
+                                                  const std::vector<BlobView>& views,
+                                                  const std::vector<std::optional<TrackPrediction>>& predictions,
+                                                  const BlobAssignmentOptions& options) {
+  options.Check();
+  const int num_tracks = static_cast<int>(predictions.size()), num_views = static_cast<int>(views.size());
+  std::vector<std::vector<int>> followed(num_tracks, std::vector<int>(num_views, -1));
+  for (int v = 0; v < num_views; ++v) {
+    if (!views[v].camera || !views[v].blobs) continue;
+    const std::vector<ObservedBlob>& blobs = *views[v].blobs;
+    std::vector<int> fish_blobs;
+    for (int b = 0; b < static_cast<int>(blobs.size()); ++b) {
+      if (v < static_cast<int>(association.role.size()) && b < static_cast<int>(association.role[v].size()) &&
+          association.role[v][b] == BlobRole::kFish) {
+        fish_blobs.push_back(b);
+      }
+    }
+    std::vector<std::optional<Gate>> gates(num_tracks);
+    for (int t = 0; t < num_tracks; ++t) {
+      if (predictions[t]) gates[t] = GateOf(*views[v].camera, *predictions[t], options);
+    }
+    std::vector<Eigen::Vector2d> centroids;
+    for (int b : fish_blobs) centroids.push_back(Centroid(blobs[b]));
+    std::vector<std::vector<double>> cost(
+        num_tracks, std::vector<double>(fish_blobs.size(), std::numeric_limits<double>::infinity()));
+    for (int t = 0; t < num_tracks; ++t) {
+      if (!gates[t]) continue;
+      for (size_t k = 0; k < fish_blobs.size(); ++k) {
+        const double distance = (centroids[k] - gates[t]->pixel).norm();
+        if (distance <= gates[t]->radius_px) cost[t][k] = distance;
+      }
+    }
+    const std::vector<int> assigned = fish_blobs.empty() ? std::vector<int>(num_tracks, -1) : OptimalAssignment(cost);
+    std::vector<bool> is_assigned(fish_blobs.size(), false);
+    for (int t = 0; t < num_tracks; ++t) {
+      if (assigned[t] < 0) continue;
+      followed[t][v] = fish_blobs[assigned[t]];
+      is_assigned[assigned[t]] = true;
+    }
+    for (int t = 0; t < num_tracks; ++t) {  // merged fish: an assigned blob within the gate
+      if (followed[t][v] >= 0 || !gates[t]) continue;
+      double nearest = std::numeric_limits<double>::infinity();
+      for (size_t k = 0; k < fish_blobs.size(); ++k) {
+        const ObservedBlob& blob = blobs[fish_blobs[k]];
+        const Eigen::Vector2d& p = gates[t]->pixel;
+        const bool inside = p.x() >= blob.min_u && p.x() <= blob.max_u && p.y() >= blob.min_v && p.y() <= blob.max_v;
+        const double distance = (centroids[k] - p).norm();
+        if (is_assigned[k] && (inside || distance <= gates[t]->radius_px) && distance < nearest) {
+          nearest = distance;
+          followed[t][v] = fish_blobs[k];
+        }
+      }
+    }
+  }
+  return followed;
+}
+
+}  // namespace fishmocap
