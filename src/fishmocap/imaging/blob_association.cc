@@ -384,45 +384,6 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
   return result;
 }
 
-std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::vector<BlobView>& views,
-                               double fish_length, const std::optional<Eigen::Vector3d>& predicted) {
-  std::vector<int> followed(views.size(), -1);
-  if (!predicted) return association.fish.empty() ? followed : association.fish.front().blob_of_view;
-  for (size_t v = 0; v < views.size(); ++v) {
-    if (!views[v].camera || !views[v].blobs || v >= association.role.size()) continue;
-    // Blobs beyond the role table took no part in the association: no fish.
-    const std::vector<ObservedBlob>& blobs = *views[v].blobs;
-    const std::vector<BlobRole>& roles = association.role[v];
-    const int num_roles = static_cast<int>(std::min(roles.size(), blobs.size()));
-    Eigen::Vector2d seen;
-    const bool shown = views[v].camera->Project(*predicted, RefractionMethod::kExact, &seen) == Visibility::kOk;
-    double nearest = std::numeric_limits<double>::infinity();
-    for (int b = 0; shown && b < num_roles; ++b) {
-      if (roles[b] != BlobRole::kFish || !PixelBox(blobs[b]).contains(seen)) continue;
-      const double distance = (Centroid(blobs[b]) - seen).norm();
-      if (distance < nearest) {
-        nearest = distance;
-        followed[v] = b;
-      }
-    }
-    if (followed[v] >= 0) continue;
-    nearest = fish_length;
-    for (int b = 0; b < num_roles; ++b) {
-      Ray3d ray;
-      if (roles[b] != BlobRole::kFish ||
-          views[v].camera->BackProject(Centroid(blobs[b]), RefractionMethod::kExact, &ray) != Visibility::kOk) {
-        continue;
-      }
-      const double distance = DistanceToRay(*predicted, ray);
-      if (distance <= nearest) {
-        nearest = distance;
-        followed[v] = b;
-      }
-    }
-  }
-  return followed;
-}
-
 std::vector<int> HiddenBlobs(const BlobAssociation& association, const std::vector<BlobView>& views,
                              const std::vector<int>& blob_of_view, const Tank& tank,
                              const AssociationOptions& options) {

@@ -109,21 +109,6 @@ struct BlobAssociation {
 BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& tank,
                                const AssociationOptions& options);
 
-// The blob of each view (-1: none) that a track of one fish follows, given
-// this frame's `association` of the blobs of `views` (AssociateBlobs, with
-// room for several fish). Without `predicted` (no track yet): the blobs of
-// the association's first fish. With the track's predicted position (world,
-// metres), in each view separately, among the blobs of any associated fish
-// (never a mirror image or an unexplained blob): of those whose box holds
-// the position's pixel, the one whose contour centroid is nearest to it;
-// else the one whose centroid ray passes nearest to the position, if within
-// `fish_length` (metres). So another fish in view does not take the track's
-// place by looking larger, and where two fish are seen merged as one blob,
-// that blob is fitted for both (DESIGN.md step 8), whichever fish the
-// association grouped it with.
-std::vector<int> FollowedBlobs(const BlobAssociation& association, const std::vector<BlobView>& views,
-                               double fish_length, const std::optional<Eigen::Vector3d>& predicted);
-
 // Where a fish seen in the blobs `blob_of_view` (index per view, -1: none;
 // at least one) may hide in the views where it has no blob: behind another
 // fish, merged into that fish's blob. For each such view, the blob of an

@@ -331,62 +331,6 @@ TEST(AssociateBlobs, TwoFishArePairedAcrossViewsByTheirRays) {
   }
 }
 
-TEST(FollowedBlobs, TheFishNearestThePredictionNotTheLargest) {
-  const TwoPoints set_up;
-  const std::vector<Eigen::Vector3d>& points = set_up.points;
-  // The fish at points[0] looks larger in both views: the association ranks it first.
-  std::vector<ObservedBlob> front_blobs = {RoundBlobAt(set_up.front, points[0], 9), RoundBlobAt(set_up.front, points[1], 5)};
-  std::vector<ObservedBlob> top_blobs = {RoundBlobAt(set_up.top, points[0], 9), RoundBlobAt(set_up.top, points[1], 5)};
-  const std::vector<BlobView> views = {{&set_up.front, &front_blobs}, {&set_up.top, &top_blobs}};
-  AssociationOptions options;
-  options.fish_length = set_up.preset.fish_length;
-  options.max_fish = 2;
-  const BlobAssociation association = AssociateBlobs(views, set_up.scene.tank, options);
-  ASSERT_EQ(association.fish.size(), 2u);
-  ASSERT_EQ(association.fish[0].blob_of_view, std::vector<int>({0, 0}));
-  const double length = set_up.preset.fish_length;
-  EXPECT_EQ(FollowedBlobs(association, views, length, std::nullopt), std::vector<int>({0, 0}));
-  // A prediction 3 mm off the smaller fish follows it.
-  EXPECT_EQ(FollowedBlobs(association, views, length, points[1] + Eigen::Vector3d(0.003, 0.0, -0.002)),
-            std::vector<int>({1, 1}));
-}
-
-TEST(FollowedBlobs, AViewThatShowsTwoFishMergedLendsTheirBlobButNoMirrorImage) {
-  const TwoPoints set_up;
-  // points[1] 12 mm behind points[0] as the front camera sees it: one merged
-  // front blob, two top blobs. The association (built by hand) gave the
-  // merged blob to the fish at points[0]; the one at points[1] is seen from
-  // above only.
-  const Eigen::Vector3d first = set_up.points[0], second = first + Eigen::Vector3d(0.004, 0.012, 0.0);
-  ObservedBlob merged = RoundBlobAt(set_up.front, first, 6);
-  const ObservedBlob behind = RoundBlobAt(set_up.front, second, 6);
-  merged.min_u = std::min(merged.min_u, behind.min_u);
-  merged.max_u = std::max(merged.max_u, behind.max_u);
-  merged.min_v = std::min(merged.min_v, behind.min_v);
-  merged.max_v = std::max(merged.max_v, behind.max_v);
-  std::vector<ObservedBlob> front_blobs = {merged};
-  std::vector<ObservedBlob> top_blobs = {RoundBlobAt(set_up.top, first, 6), RoundBlobAt(set_up.top, second, 6)};
-  const std::vector<BlobView> views = {{&set_up.front, &front_blobs}, {&set_up.top, &top_blobs}};
-  BlobAssociation association;
-  association.fish = {{{0, 0}, first, 2}, {{-1, 1}, Eigen::Vector3d::Zero(), 1}};
-  association.role = {{BlobRole::kFish}, {BlobRole::kFish, BlobRole::kFish}};
-  const double length = set_up.preset.fish_length;
-  // The predicted position lies in the merged blob's box.
-  EXPECT_EQ(FollowedBlobs(association, views, length, second), std::vector<int>({0, 1}));
-  // 15 mm above the truth the prediction's front pixel leaves the box, but
-  // the merged blob's centroid ray passes 16 mm from it.
-  const Eigen::Vector3d high = second + Eigen::Vector3d(0.0, 0.0, 0.015);
-  Eigen::Vector2d pixel;
-  ASSERT_EQ(set_up.front.Project(high, RefractionMethod::kExact, &pixel), Visibility::kOk);
-  ASSERT_LT(pixel.y(), merged.min_v) << "the set-up must put the prediction above the merged blob";
-  EXPECT_EQ(FollowedBlobs(association, views, length, high), std::vector<int>({0, 1}));
-  // A blob farther than a fish length from the prediction is not followed.
-  EXPECT_EQ(FollowedBlobs(association, views, 0.010, high), std::vector<int>({-1, 1}));
-  // Nor is a mirror image, even where it holds the predicted position.
-  association.role[0][0] = BlobRole::kMirrorImage;
-  EXPECT_EQ(FollowedBlobs(association, views, length, second), std::vector<int>({-1, 1}));
-}
-
 // The ray of a blob's contour centroid (BackProject).
 Ray3d CentroidRay(const RefractiveCamera& camera, const ObservedBlob& blob) {
   Eigen::Vector2d sum = Eigen::Vector2d::Zero();
