@@ -96,7 +96,8 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--init-cache", args->options.init_database_cache,
                     "File that keeps the initialisation database between runs (rebuilt when it does not match)");
   track->add_option("--threads", args->options.init_database.num_threads,
-                    "Threads that build the initialisation database and that evaluate a fit's views in parallel")
+                    "Threads that build the initialisation database, evaluate a fit's views in parallel, and step several "
+                    "fish at once")
       ->capture_default_str();
   track->add_option("-o,--output", args->output, "Output folder")->required();
   track->callback([args, &app, track] {

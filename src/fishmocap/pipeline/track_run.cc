@@ -7,9 +7,12 @@
 #include <future>
 #include <limits>
 #include <map>
+#include <mutex>
 #include <optional>
 
 #include <Eigen/Eigenvalues>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 #include <nlohmann/json.hpp>
 
 #include "fishmocap/imaging/blob_association.h"
@@ -187,14 +190,24 @@ std::vector<double> BlobLengthRatios(std::vector<View>& views, int num_frames, c
   return ratios;
 }
 
+// The run's initialisation database, shared by its trackers, which may
+// initialise at once from several threads: built under the mutex at the
+// first initialisation that needs it.
+struct SharedDatabase {
+  std::mutex mutex;
+  std::shared_ptr<const InitialisationDatabase> database;
+};
+
 // The per-frame fitting logic, shared by the size pre-pass and the main pass.
+// One fish's Tracker is used by one thread at a time; the trackers of
+// different fish may step in parallel.
 class Tracker {
  public:
   // `database`: the run's initialisation database, shared by its trackers
   // (built at the first initialisation that needs it).
   // `frame_rate`: the run's (ResolveFrameRate), Hz.
   Tracker(const TrackOptions& options, double frame_rate, const FishRig& rig, const ContourExtractor& extractor,
-          const FitOptions& fit, const Tank& tank, std::shared_ptr<const InitialisationDatabase>* database)
+          const FitOptions& fit, const Tank& tank, SharedDatabase* database)
       : options_(options), fit_options_(fit), rig_(rig), fitter_(rig, extractor, fit), tank_(tank),
         filter_(FilterOptions(options, frame_rate, rig)), database_(database) {
     double low = 0.0, high = 0.0;
@@ -450,7 +463,8 @@ class Tracker {
     if (options_.init_candidates > 0) {
       std::vector<const RefractiveCamera*> cameras;
       for (const View& view : views) cameras.push_back(&view.camera);
-      std::shared_ptr<const InitialisationDatabase>& database = *database_;
+      std::unique_lock<std::mutex> lock(database_->mutex);
+      std::shared_ptr<const InitialisationDatabase>& database = database_->database;
       if (!database || database->cameras() != cameras || database->layout().Size() != rig_.layout().Size()) {
         Timer build;
         const Eigen::Vector3d scale(defaults.data() + rig_.layout().ScaleIndex());
@@ -468,10 +482,12 @@ class Tracker {
         LogInfo("initialisation database: {} entries in {:.1f} s", database->num_entries(),
                 build.ElapsedSeconds());
       }
+      const std::shared_ptr<const InitialisationDatabase> built = database;
+      lock.unlock();
       // The database covers every orientation: when none of its candidates
       // fits, the observation (not the start) is at fault, and a grid of
       // starts would cost seconds for nothing.
-      return FitFromDatabase(*database, fit_views, *position, defaults, options_.init_candidates,
+      return FitFromDatabase(*built, fit_views, *position, defaults, options_.init_candidates,
                              options_.init_candidate_separation_deg * kDegrees, &fitter_);
     }
     std::vector<double> start = defaults;
@@ -494,7 +510,7 @@ class Tracker {
   FrameFitter fitter_;
   Tank tank_;
   ConstantVelocityFilter filter_;
-  std::shared_ptr<const InitialisationDatabase>* database_;
+  SharedDatabase* database_;
   std::optional<FitResult> next_start_;  // StartNextWith
   double rest_length_ = 0.0;             // the model's rest extent along body x, metres
 };
@@ -640,6 +656,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
   }
   FitOptions fit_options = options.fit;
+  // With several fish the threads step different fish (step_tracks), each
+  // fit in one thread.
+  if (options.num_fish > 1) fit_options.num_threads = 1;
   if (options.fins_optional && fit_options.optional_groups.empty()) {
     fit_options.optional_groups = FinGroups(model, fit_options.groups);
   }
@@ -707,7 +726,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   };
   // Built at the first initialisation that needs it, shared by the size
   // pre-pass, the main pass and all fish.
-  std::shared_ptr<const InitialisationDatabase> init_database;
+  SharedDatabase init_database;
   AssociationOptions association_options;
   association_options.fish_length = model_size.length;
   association_options.max_fish = std::max(kMaxAssociatedFish, options.num_fish);
@@ -748,6 +767,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   };
   Timer stage;
   ThreadCpuTimer fit_cpu;  // the fits run in this thread
+  tbb::task_arena arena(std::max(1, options.init_database.num_threads));  // step_tracks' threads
   int frames_read = 0;     // by next_frame
   auto next_frame = [&](std::vector<FishTrack>& tracks, const std::vector<double>& defaults) {
     FrameInputs inputs;
@@ -1005,7 +1025,12 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       }
       const Tracker& lead = *(*tracks)[members.front()].tracker;
       std::unique_ptr<FrameFitter>& fitter = (*joint_fitters)[members.size()];
-      if (!fitter) fitter = std::make_unique<FrameFitter>(rig, extractor, lead.fit_options(), int(members.size()));
+      if (!fitter) {
+        // One joint fit at a time: it takes the run's threads.
+        FitOptions joint_options = lead.fit_options();
+        joint_options.num_threads = options.fit.num_threads;
+        fitter = std::make_unique<FrameFitter>(rig, extractor, joint_options, int(members.size()));
+      }
       const std::vector<FitResult> fits = fitter->FitJointly(fit_views, starts, sigmas);
       LogDebug("joint fit of {} fish (first {}): {}", members.size(), members.front(), fits.front().BriefReport());
       if (!lead.Trusted(fits.front())) continue;
@@ -1026,15 +1051,25 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     fit_cpu.Restart();
     std::vector<std::optional<Tracker::Frame>> results(tracks->size());
     if (inputs.any_input) fit_occlusions_jointly(inputs, tracks, joint_fitters, &results);
-    for (size_t f = 0; f < tracks->size(); ++f) {
-      Tracker& tracker = *(*tracks)[f].tracker;
-      if (results[f]) continue;
-      if (inputs.any_input) {
-        results[f] = tracker.Step(views, inputs.observed[f], defaults);
-      } else if (tracker.filter().initialized()) {
-        results[f] = tracker.Coast("no_input");
-      }
-    }
+    summary.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
+    // The other fish step on their own, in parallel: each tracker is its own
+    // state, so the results do not depend on the threads.
+    std::vector<double> step_cpu_seconds(tracks->size(), 0.0);
+    arena.execute([&] {
+      tbb::parallel_for(size_t(0), tracks->size(), [&](size_t f) {
+        const ThreadCpuTimer step_cpu;
+        Tracker& tracker = *(*tracks)[f].tracker;
+        if (results[f]) return;
+        if (inputs.any_input) {
+          results[f] = tracker.Step(views, inputs.observed[f], defaults);
+        } else if (tracker.filter().initialized()) {
+          results[f] = tracker.Coast("no_input");
+        }
+        step_cpu_seconds[f] = step_cpu.ElapsedSeconds();
+      });
+    });
+    for (const double seconds : step_cpu_seconds) summary.fit_cpu_seconds += seconds;
+    fit_cpu.Restart();
     const double duplicate_distance = options.duplicate_distance_lengths * association_options.fish_length;
     auto fitted = [&](size_t f) {
       return results[f] && (results[f]->status == "ok" || results[f]->status == "reinitialised" ||
