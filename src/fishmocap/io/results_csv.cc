@@ -75,13 +75,16 @@ void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFra
   std::ofstream stream(path);
   if (!stream) FISHMOCAP_THROW(path.string() << ": cannot write");
   const size_t num_bend = rows.empty() ? 0 : rows.front().pose.bend.size();
-  bool scale_sigma = false;
-  for (const FishFrameParams& row : rows) scale_sigma = scale_sigma || std::isfinite(row.sigma.scale);
+  bool scale_sigma = false, identity = false;
+  for (const FishFrameParams& row : rows) {
+    scale_sigma = scale_sigma || std::isfinite(row.sigma.scale);
+    identity = identity || std::isfinite(row.identity_confidence);
+  }
   stream << "frame,fish,x,y,z,yaw_deg,pitch_deg,roll_deg";
   for (size_t k = 0; k < num_bend; ++k) stream << ",bend_" << k;
   stream << ",scale_x,scale_y,scale_z,rms_px,iterations,status";
   stream << ",sigma_x_mm,sigma_y_mm,sigma_z_mm,sigma_yaw_deg,sigma_pitch_deg" << (scale_sigma ? ",sigma_scale" : "")
-         << '\n';
+         << (identity ? ",identity_confidence" : "") << '\n';
   for (const FishFrameParams& row : rows) {
     FISHMOCAP_CHECK_EQ(row.pose.bend.size(), num_bend) << "every row needs the same number of bend values";
     const FishPose& pose = row.pose;
@@ -95,6 +98,7 @@ void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFra
     for (int i = 0; i < 3; ++i) stream << ',' << FormatSigma(sigma.position(i), 1e3);
     stream << ',' << FormatSigma(sigma.yaw, kDegrees) << ',' << FormatSigma(sigma.pitch, kDegrees);
     if (scale_sigma) stream << ',' << FormatSigma(sigma.scale, 1.0);
+    if (identity) stream << ',' << FormatSigma(row.identity_confidence, 1.0);
     stream << '\n';
   }
   if (!stream) FISHMOCAP_THROW(path.string() << ": write failed");
@@ -150,6 +154,7 @@ std::vector<FishFrameParams> ReadParamsCsv(const std::filesystem::path& path) {
         row.sigma.yaw = sigma("sigma_yaw_deg", kDegrees);
         row.sigma.pitch = sigma("sigma_pitch_deg", kDegrees);
         row.sigma.scale = sigma("sigma_scale", 1.0);
+        row.identity_confidence = sigma("identity_confidence", 1.0);
         rows.push_back(std::move(row));
       });
   return rows;

@@ -30,8 +30,11 @@ struct FishFrameParams {
   FishPose pose;            // radians inside; degrees in the file
   double rms_px = 0.0;      // contour rms error, pixels (0 for ground truth)
   int iterations = 0;       // solver iterations (0 for ground truth)
-  std::string status = "ok";  // ok, reinitialised, uncertain, lost, no_silhouette, no_input, gt
+  std::string status = "ok";  // ok, reinitialised, depth_uncertain, uncertain, lost, no_silhouette, no_input, gt
   PoseSigma sigma;
+  // How surely the row's fish is the track's (track/blob_assignment.h), [0, 1];
+  // NaN unknown (a single fish, ground truth, a row that followed no blob).
+  double identity_confidence = std::numeric_limits<double>::quiet_NaN();
 };
 
 // One row of joints.csv: the world position of one joint.

@@ -69,6 +69,26 @@ TEST(ResultsCsv, SigmasRoundTripInFileUnits) {
   EXPECT_TRUE(std::isnan(read[1].sigma.scale));
 }
 
+// identity_confidence is a column only when some row knows it, last.
+TEST(ResultsCsv, IdentityConfidenceWhenKnown) {
+  testing::TempDir dir;
+  FishFrameParams known, unknown;
+  known.identity_confidence = 0.25;
+  WriteParamsCsv(dir / "params.csv", {known, unknown});
+  std::ifstream stream(dir / "params.csv");
+  std::string header;
+  std::getline(stream, header);
+  EXPECT_EQ(header.substr(header.size() - 36), ",sigma_pitch_deg,identity_confidence");
+  const std::vector<FishFrameParams> read = ReadParamsCsv(dir / "params.csv");
+  ASSERT_EQ(read.size(), 2u);
+  EXPECT_EQ(read[0].identity_confidence, 0.25);
+  EXPECT_TRUE(std::isnan(read[1].identity_confidence));
+  WriteParamsCsv(dir / "params.csv", {unknown});
+  std::ifstream again(dir / "params.csv");
+  std::getline(again, header);
+  EXPECT_EQ(header.find("identity_confidence"), std::string::npos);
+}
+
 // Readers find columns by name: other columns are ignored, the σ columns are
 // optional, and a missing column is named.
 TEST(ResultsCsv, ColumnsAreFoundByName) {

@@ -763,6 +763,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     BlobAssociation association;
     std::vector<std::vector<Observation>> observed;         // [fish][view]: the union of its blobs
     std::vector<std::vector<std::vector<int>>> followed;  // [fish][view]: the blobs the fish's track follows
+    std::vector<double> identity_confidence;               // [fish]: AssignTracksToBlobs
     bool any_input = false;
   };
   Timer stage;
@@ -825,10 +826,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
     BlobAssignmentOptions assignment_options;
     assignment_options.fish_length = association_options.fish_length;
-    const std::vector<std::vector<int>> assigned =
-        AssignTracksToBlobs(inputs.association, blob_views, predictions, assignment_options);
+    const TrackBlobs assigned = AssignTracksToBlobs(inputs.association, blob_views, predictions, assignment_options);
+    inputs.identity_confidence = assigned.identity_confidence;
     for (size_t f = 0; f < num_fish; ++f) {
-      if (predictions[f]) take(f, assigned[f]);
+      if (predictions[f]) take(f, assigned.blob_of_view[f]);
     }
     for (size_t f = 0; f < num_fish; ++f) {
       // A tracked fish of several that follows no blob coasts: a free blob
@@ -1311,6 +1312,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       row_of[{static_cast<int>(f), frame}] = rows.size();
       rows.push_back({frame, static_cast<int>(f), rig.layout().Unpack(result->params), result->fit.rms_px,
                       result->fit.iterations, result->status, RowSigma(result->sigmas, summary.scale_sigma)});
+      // With several fish, the identity confidence of a fitted row (a coasted one follows no blob).
+      if (options.num_fish > 1 && f < inputs.identity_confidence.size() && result->fit.iterations > 0) {
+        rows.back().identity_confidence = inputs.identity_confidence[f];
+      }
     }
   }
   progress.Finish();

@@ -1,6 +1,7 @@
 #include "fishmocap/track/blob_assignment.h"
 
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -44,13 +45,19 @@ void BlobAssignmentOptions::Check() const {
   FISHMOCAP_CHECK(gate_sigmas >= 0) << "gate_sigmas: must be >= 0";
 }
 
-std::vector<std::vector<int>> AssignTracksToBlobs(const BlobAssociation& association,
-                                                  const std::vector<BlobView>& views,
-                                                  const std::vector<std::optional<TrackPrediction>>& predictions,
-                                                  const BlobAssignmentOptions& options) {
+TrackBlobs AssignTracksToBlobs(const BlobAssociation& association, const std::vector<BlobView>& views,
+                               const std::vector<std::optional<TrackPrediction>>& predictions,
+                               const BlobAssignmentOptions& options) {
   options.Check();
   const int num_tracks = static_cast<int>(predictions.size()), num_views = static_cast<int>(views.size());
-  std::vector<std::vector<int>> followed(num_tracks, std::vector<int>(num_views, -1));
+  TrackBlobs result;
+  std::vector<std::vector<int>>& followed = result.blob_of_view;
+  followed.assign(num_tracks, std::vector<int>(num_views, -1));
+  result.identity_confidence.assign(num_tracks, std::numeric_limits<double>::quiet_NaN());
+  auto lower_confidence = [&](int t, double confidence) {
+    double& kept = result.identity_confidence[t];
+    kept = std::isnan(kept) ? confidence : std::min(kept, confidence);
+  };
   for (int v = 0; v < num_views; ++v) {
     if (!views[v].camera || !views[v].blobs) continue;
     const std::vector<ObservedBlob>& blobs = *views[v].blobs;
@@ -82,6 +89,16 @@ std::vector<std::vector<int>> AssignTracksToBlobs(const BlobAssociation& associa
       if (assigned[t] < 0) continue;
       followed[t][v] = fish_blobs[assigned[t]];
       is_assigned[assigned[t]] = true;
+      // The nearest competitor: another blob for this track, another track for this blob.
+      const double mine = (centroids[assigned[t]] - gates[t]->pixel).norm();
+      double competing = 2.0 * gates[t]->radius_px;
+      for (size_t k = 0; k < fish_blobs.size(); ++k) {
+        if (int(k) != assigned[t]) competing = std::min(competing, (centroids[k] - gates[t]->pixel).norm());
+      }
+      for (int u = 0; u < num_tracks; ++u) {
+        if (u != t && gates[u]) competing = std::min(competing, (centroids[assigned[t]] - gates[u]->pixel).norm());
+      }
+      lower_confidence(t, competing > 0.0 ? std::clamp(1.0 - mine / competing, 0.0, 1.0) : 0.0);
     }
     for (int t = 0; t < num_tracks; ++t) {  // merged fish: an assigned blob within the gate
       if (followed[t][v] >= 0 || !gates[t]) continue;
@@ -96,9 +113,14 @@ std::vector<std::vector<int>> AssignTracksToBlobs(const BlobAssociation& associa
           followed[t][v] = fish_blobs[k];
         }
       }
+      if (followed[t][v] < 0) continue;
+      lower_confidence(t, 0.0);
+      for (int u = 0; u < num_tracks; ++u) {  // and the blob's owner
+        if (assigned[u] >= 0 && fish_blobs[assigned[u]] == followed[t][v]) lower_confidence(u, 0.0);
+      }
     }
   }
-  return followed;
+  return result;
 }
 
 }  // namespace fishmocap

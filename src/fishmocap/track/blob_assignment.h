@@ -18,6 +18,14 @@
 //    pixel, if one does: fish merged into one silhouette, fitted jointly.
 // A track follows nothing in a view where no blob is within its gate: it
 // coasts there, and it does not jump to a blob outside its gate.
+//
+// Identity confidence, per track and view where it got a blob of its own in
+// step 2: 1 − d1 / d2, with d1 the pair's distance and d2 the nearest
+// competing one (another fish blob from the track's predicted pixel, or
+// another track's predicted pixel from the blob's centroid); 1 when no
+// competitor lies within twice the gate. 0 for both tracks of a blob shared in step 3 (the
+// silhouettes do not tell those fish apart: their motion does). A track's
+// confidence is the least over its views; NaN where it follows no blob.
 #pragma once
 
 #include <Eigen/Core>
@@ -40,14 +48,18 @@ struct BlobAssignmentOptions {
   void Check() const;         // throws fishmocap::Error naming the field
 };
 
-// The blob (index into the view's blobs, or -1) of every view that each
-// track follows: result[track][view]. `predictions[t]`: nullopt for a track
-// that has none yet (it follows nothing here). `association.role` gives the
-// fish blobs; `views` the cameras and blobs (a view with a null camera or no
-// blobs gives -1).
-std::vector<std::vector<int>> AssignTracksToBlobs(const BlobAssociation& association,
-                                                  const std::vector<BlobView>& views,
-                                                  const std::vector<std::optional<TrackPrediction>>& predictions,
-                                                  const BlobAssignmentOptions& options);
+struct TrackBlobs {
+  // The blob (index into the view's blobs, or -1) of every view that each
+  // track follows: blob_of_view[track][view].
+  std::vector<std::vector<int>> blob_of_view;
+  std::vector<double> identity_confidence;  // per track, [0, 1]; NaN: no blob
+};
+
+// `predictions[t]`: nullopt for a track that has none yet (it follows
+// nothing here). `association.role` gives the fish blobs; `views` the
+// cameras and blobs (a view with a null camera or no blobs gives -1).
+TrackBlobs AssignTracksToBlobs(const BlobAssociation& association, const std::vector<BlobView>& views,
+                               const std::vector<std::optional<TrackPrediction>>& predictions,
+                               const BlobAssignmentOptions& options);
 
 }  // namespace fishmocap

@@ -1,5 +1,7 @@
 #include "fishmocap/track/blob_assignment.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "fishmocap/scene/scene.h"
@@ -48,12 +50,15 @@ class BlobAssignmentTest : public ::testing::Test {
     association_.role.assign(1, std::vector<BlobRole>(blobs_.size(), BlobRole::kFish));
   }
 
-  std::vector<std::vector<int>> Assign(const std::vector<std::optional<TrackPrediction>>& predictions,
-                                       double fish_length = 0.02) {
+  TrackBlobs AssignWithConfidence(const std::vector<std::optional<TrackPrediction>>& predictions,
+                                  double fish_length = 0.02) {
     BlobAssignmentOptions options;
     options.fish_length = fish_length;
     const std::vector<BlobView> views = {{&camera_, &blobs_, true, {}}};
     return AssignTracksToBlobs(association_, views, predictions, options);
+  }
+  std::vector<std::vector<int>> Assign(const std::vector<std::optional<TrackPrediction>>& predictions) {
+    return AssignWithConfidence(predictions).blob_of_view;
   }
 
   static TrackPrediction At(const Eigen::Vector3d& root, double sigma = 0.0) {
@@ -72,9 +77,29 @@ TEST_F(BlobAssignmentTest, AssignsGloballyNotGreedily) {
   const Eigen::Vector3d a(0.18, 0.15, 0.02), b(0.20, 0.15, 0.02);
   AddBlob(PixelOf(a), 9);
   AddBlob(PixelOf(b), 9);
-  const std::vector<std::vector<int>> followed = Assign({At(0.45 * a + 0.55 * b), At(b)});
-  EXPECT_EQ(followed[0][0], 0);
-  EXPECT_EQ(followed[1][0], 1);
+  const TrackBlobs assigned = AssignWithConfidence({At(0.45 * a + 0.55 * b), At(b)});
+  EXPECT_EQ(assigned.blob_of_view[0][0], 0);
+  EXPECT_EQ(assigned.blob_of_view[1][0], 1);
+  // Track 0's blob is farther than the other blob (and than track 1 from
+  // it): no confidence. Track 1 sits on its blob: full confidence.
+  EXPECT_EQ(assigned.identity_confidence[0], 0.0);
+  EXPECT_NEAR(assigned.identity_confidence[1], 1.0, 1e-9);
+}
+
+// Identity confidence is 1 − d1 / d2 for the nearest competitor d2: a track
+// a quarter of the way from its blob to the next has 1 − 1/3 = 2/3.
+TEST_F(BlobAssignmentTest, IdentityConfidenceFollowsTheNearestCompetitor) {
+  const Eigen::Vector3d a(0.18, 0.15, 0.02), b(0.19, 0.15, 0.02);
+  AddBlob(PixelOf(a), 5);
+  AddBlob(PixelOf(b), 5);
+  const Eigen::Vector2d predicted_pixel = 0.75 * PixelOf(a) + 0.25 * PixelOf(b);
+  // The root whose pixel is a quarter of the way (the projection is close to
+  // linear over a centimetre: within 1 %).
+  const TrackBlobs assigned = AssignWithConfidence({At(0.75 * a + 0.25 * b)});
+  EXPECT_EQ(assigned.blob_of_view[0][0], 0);
+  const double d1 = (predicted_pixel - PixelOf(a)).norm(), d2 = (predicted_pixel - PixelOf(b)).norm();
+  EXPECT_NEAR(d1 / d2, 1.0 / 3, 0.01);
+  EXPECT_NEAR(assigned.identity_confidence[0], 2.0 / 3, 0.02);
 }
 
 // A blob beyond the gate (a fish length plus 3σ of the prediction, in the
@@ -95,12 +120,15 @@ TEST_F(BlobAssignmentTest, DoesNotJumpBeyondTheGate) {
 TEST_F(BlobAssignmentTest, TracksInsideOneBlobShareIt) {
   const Eigen::Vector3d center(0.2, 0.15, 0.02);
   AddBlob(PixelOf(center), 31);
-  const std::vector<std::vector<int>> followed =
-      Assign({At(center + Eigen::Vector3d(-0.005, 0, 0)), At(center + Eigen::Vector3d(0.005, 0, 0)),
-              At(center + Eigen::Vector3d(0.0, 0.1, 0))});
-  EXPECT_EQ(followed[0][0], 0);
-  EXPECT_EQ(followed[1][0], 0);
-  EXPECT_EQ(followed[2][0], -1);
+  const TrackBlobs assigned =
+      AssignWithConfidence({At(center + Eigen::Vector3d(-0.002, 0, 0)), At(center + Eigen::Vector3d(0.005, 0, 0)),
+                            At(center + Eigen::Vector3d(0.0, 0.1, 0))});
+  EXPECT_EQ(assigned.blob_of_view[0][0], 0);
+  EXPECT_EQ(assigned.blob_of_view[1][0], 0);
+  EXPECT_EQ(assigned.blob_of_view[2][0], -1);
+  EXPECT_EQ(assigned.identity_confidence[0], 0.0);  // the blob is shared: the silhouette does not tell them apart
+  EXPECT_EQ(assigned.identity_confidence[1], 0.0);
+  EXPECT_TRUE(std::isnan(assigned.identity_confidence[2]));
 }
 
 // Blobs that are not fish (mirror images, unexplained) are never followed.
