@@ -519,9 +519,6 @@ class Tracker {
 // are told apart from the one the track follows instead of taking its place
 // when their blobs are larger.
 constexpr int kMaxAssociatedFish = 8;
-// While some fish has no track, one frame in this many is segmented whole
-// (the others around the blobs seen): about 0.14 s at 57 frames/s.
-constexpr int kWholeFrameEvery = 8;
 
 }  // namespace
 
@@ -769,7 +766,6 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   Timer stage;
   ThreadCpuTimer fit_cpu;  // the fits run in this thread
   tbb::task_arena arena(std::max(1, options.init_database.num_threads));  // step_tracks' threads
-  int frames_read = 0;     // by next_frame
   auto next_frame = [&](std::vector<FishTrack>& tracks, const std::vector<double>& defaults) {
     FrameInputs inputs;
     std::vector<BlobView> blob_views;
@@ -938,13 +934,11 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       }
     }
     inputs.observed.assign(num_fish, std::vector<Observation>(num_views));
-    // While some fish has no track, every kWholeFrameEvery-th frame is
-    // segmented whole: a fish may appear anywhere, not only near the blobs
-    // seen so far (and a frame's work stays near the fish in between).
+    // While some fish has no track, the next frames are segmented whole: a
+    // fish may appear anywhere, not only near the blobs seen so far.
     bool all_tracked = true;
     for (const FishTrack& track : tracks) all_tracked = all_tracked && track.tracker->filter().initialized();
-    const bool whole_frame = !all_tracked && frames_read % kWholeFrameEvery == 0;
-    ++frames_read;
+    const bool whole_frame = !all_tracked;
     for (int v = 0; v < num_views; ++v) {
       std::vector<Segmenter::PixelBox> focus;
       for (const AssociatedFish& fish : inputs.association.fish) {
