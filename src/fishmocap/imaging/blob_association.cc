@@ -11,7 +11,9 @@
 namespace fishmocap {
 namespace {
 
-constexpr int kMaxBlobsPerView = 8;       // the largest blobs of a view take part
+// The largest blobs of a view take part: this many, or max_fish when that is
+// more.
+constexpr int kMaxBlobsPerView = 8;
 constexpr int kMirrorSamplesAlongRay = 48;
 constexpr size_t kMirrorContourRays = 16;  // contour points whose mirror images are followed
 // A mirror image is farther along its light path than the fish, so it is
@@ -195,13 +197,14 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
   const int num_views = static_cast<int>(views.size());
   BlobAssociation result;
   result.role.resize(num_views);
+  const int blobs_per_view = std::max(kMaxBlobsPerView, options.max_fish);
   // Centroid rays; blobs whose centroid sees no water have none.
   std::vector<std::vector<std::optional<Ray3d>>> rays(num_views);
   for (int v = 0; v < num_views; ++v) {
     const int count = views[v].blobs ? static_cast<int>(views[v].blobs->size()) : 0;
     result.role[v].assign(count, BlobRole::kUnexplained);
     rays[v].resize(count);
-    for (int b = 0; b < std::min(count, kMaxBlobsPerView); ++b) {
+    for (int b = 0; b < std::min(count, blobs_per_view); ++b) {
       Ray3d ray;
       if (views[v].camera &&
           views[v].camera->BackProject(Centroid((*views[v].blobs)[b]), RefractionMethod::kExact, &ray) ==

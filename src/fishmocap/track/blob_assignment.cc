@@ -100,7 +100,7 @@ TrackBlobs AssignTracksToBlobs(const BlobAssociation& association, const std::ve
       }
       lower_confidence(t, competing > 0.0 ? std::clamp(1.0 - mine / competing, 0.0, 1.0) : 0.0);
     }
-    for (int t = 0; t < num_tracks; ++t) {  // merged fish: an assigned blob within the gate
+    for (int t = 0; t < num_tracks; ++t) {  // merged fish: an assigned blob whose box holds the pixel
       if (followed[t][v] >= 0 || !gates[t]) continue;
       double nearest = std::numeric_limits<double>::infinity();
       for (size_t k = 0; k < fish_blobs.size(); ++k) {
@@ -108,7 +108,7 @@ TrackBlobs AssignTracksToBlobs(const BlobAssociation& association, const std::ve
         const Eigen::Vector2d& p = gates[t]->pixel;
         const bool inside = p.x() >= blob.min_u && p.x() <= blob.max_u && p.y() >= blob.min_v && p.y() <= blob.max_v;
         const double distance = (centroids[k] - p).norm();
-        if (is_assigned[k] && (inside || distance <= gates[t]->radius_px) && distance < nearest) {
+        if (is_assigned[k] && inside && distance < nearest) {
           nearest = distance;
           followed[t][v] = fish_blobs[k];
         }

@@ -14,10 +14,11 @@
 //    another track explains better, and no two tracks sit on one fish while a
 //    fish near both has no track.
 // 3. A track left without a blob follows the nearest assigned blob whose
-//    centroid lies within its gate or whose bounding box holds its predicted
-//    pixel, if one does: fish merged into one silhouette, fitted jointly.
-// A track follows nothing in a view where no blob is within its gate: it
-// coasts there, and it does not jump to a blob outside its gate.
+//    bounding box holds its predicted pixel, if one does: fish merged into
+//    one silhouette, fitted jointly.
+// A track follows nothing in a view where no blob is within its gate and no
+// assigned blob's box holds its pixel: it coasts there, and it does not jump
+// to a blob outside its gate.
 //
 // Identity confidence, per track and view where it got a blob of its own in
 // step 2: 1 − d1 / d2, with d1 the pair's distance and d2 the nearest
