@@ -64,20 +64,25 @@ void OverlayWriter::Write(const Image8& input_frame, int frame, const std::strin
     caption.push_back("fish " + std::to_string(one.id) + ": " + one.status + " rms " + rms + " px");
     ++per_status[one.status];
     if (box.isEmpty()) continue;
-    // The id (and a status other than ok) just above the fish, half its size
-    // tall at most, moved right past the ids already drawn there (fish seen
-    // one behind the other).
-    const std::string id = std::to_string(one.id) + (one.status == "ok" ? "" : " " + one.status);
+    // The id by the fish, at most its size tall: with its status unless that
+    // is ok or depth_uncertain (the usual one for a camera alone). Above the
+    // fish, else below, right or left of it where no id drawn before is;
+    // above when all are taken (ids stay by their fish, even overlapping).
+    const bool usual = one.status == "ok" || one.status == "depth_uncertain";
+    const std::string id = std::to_string(one.id) + (usual ? "" : " " + one.status);
     const double label_height = std::clamp(0.4 * size_px, 8.0, text_height);
-    const double width = TextWidth(id, label_height);
-    Eigen::Vector2d at = box.min() - Eigen::Vector2d(0, 0.3 * label_height);
-    for (bool moved = true; moved;) {
-      moved = false;
-      for (const Eigen::AlignedBox2d& label : labels) {
-        if (label.intersects(Eigen::AlignedBox2d(at - Eigen::Vector2d(0, label_height), at + Eigen::Vector2d(width, 0)))) {
-          at.x() = label.max().x() + 0.3 * label_height;
-          moved = true;
-        }
+    const double width = TextWidth(id, label_height), gap = 0.3 * label_height;
+    const std::vector<Eigen::Vector2d> places = {
+        {box.min().x(), box.min().y() - gap},                         // above (text baseline)
+        {box.min().x(), box.max().y() + gap + label_height},          // below
+        {box.max().x() + gap, box.center().y() + 0.5 * label_height},  // right
+        {box.min().x() - gap - width, box.center().y() + 0.5 * label_height}};  // left
+    Eigen::Vector2d at = places.front();
+    for (const Eigen::Vector2d& place : places) {
+      const Eigen::AlignedBox2d here(place - Eigen::Vector2d(0, label_height), place + Eigen::Vector2d(width, 0));
+      if (std::none_of(labels.begin(), labels.end(), [&](const Eigen::AlignedBox2d& l) { return l.intersects(here); })) {
+        at = place;
+        break;
       }
     }
     labels.emplace_back(at - Eigen::Vector2d(0, label_height), at + Eigen::Vector2d(width, 0));
