@@ -23,13 +23,13 @@ using PoseBlock = std::array<double, 6>;
 using IntrinsicsBlock = std::array<double, 4>;
 enum IntrinsicsIndex { kFocal = 0, kK1 = 1, kCx = 2, kCy = 3 };
 
-Eigen::Matrix3d RotationOf(const double *angle_axis) {
+Eigen::Matrix3d RotationOf(const double* angle_axis) {
   Eigen::Matrix3d rotation;
   ceres::AngleAxisToRotationMatrix(angle_axis, ceres::ColumnMajorAdapter3x3(rotation.data()));
   return rotation;
 }
 
-Rigid3d CamFromWorld(const PoseBlock &pose) {
+Rigid3d CamFromWorld(const PoseBlock& pose) {
   const Eigen::Matrix3d rotation = RotationOf(pose.data());
   const Eigen::Vector3d center(pose[3], pose[4], pose[5]);
   return Rigid3d(Eigen::Quaterniond(rotation), -(rotation * center));
@@ -38,7 +38,7 @@ Rigid3d CamFromWorld(const PoseBlock &pose) {
 // The pixel of a direction in the camera frame for an intrinsics block
 // (pinhole with radial k1). False outside the region where the distortion is
 // monotone (r + k1 r³ grows while 1 + 3 k1 r² > 0) or for f <= 0.
-bool ProjectDirection(const Eigen::Vector3d &in_cam, const double *intrinsics, Eigen::Vector2d *pixel) {
+bool ProjectDirection(const Eigen::Vector3d& in_cam, const double* intrinsics, Eigen::Vector2d* pixel) {
   if (!(in_cam.z() > 0) || !(intrinsics[kFocal] > 0)) return false;
   const Eigen::Vector2d normalized = in_cam.head<2>() / in_cam.z();
   const double r2 = normalized.squaredNorm();
@@ -52,9 +52,9 @@ bool ProjectDirection(const Eigen::Vector3d &in_cam, const double *intrinsics, E
 // the interface when the point is in the water, straight otherwise. False
 // where it has none (behind the camera, the camera not in air, no path).
 // `placeholder`: any pinhole; the light path does not depend on it.
-bool ProjectKnownPoint(const Tank &tank, ViewThrough view_through, const PinholeCamera &placeholder,
-                       const Eigen::Vector3d &point, const double *pose, const double *intrinsics,
-                       Eigen::Vector2d *pixel) {
+bool ProjectKnownPoint(const Tank& tank, ViewThrough view_through, const PinholeCamera& placeholder,
+                       const Eigen::Vector3d& point, const double* pose, const double* intrinsics,
+                       Eigen::Vector2d* pixel) {
   PoseBlock pose_block;
   std::copy(pose, pose + 6, pose_block.begin());
   const Rigid3d cam_from_world = CamFromWorld(pose_block);
@@ -64,7 +64,7 @@ bool ProjectKnownPoint(const Tank &tank, ViewThrough view_through, const Pinhole
     try {
       const RefractiveCamera camera(placeholder, cam_from_world, MakeInterface(tank, view_through));
       if (!camera.AirRayDirection(point, RefractionMethod::kExact, &direction)) return false;
-    } catch (const Error &) {
+    } catch (const Error&) {
       return false;  // a trial pose left the air side of the interface
     }
   }
@@ -75,13 +75,13 @@ bool ProjectKnownPoint(const Tank &tank, ViewThrough view_through, const Pinhole
 // projection carries derivatives for the point only, so Ceres takes central
 // differences with respect to the camera.
 struct KnownPointResidual {
-  const Tank *tank;
+  const Tank* tank;
   ViewThrough view_through;
-  const PinholeCamera *placeholder;
+  const PinholeCamera* placeholder;
   Eigen::Vector3d point;
   Eigen::Vector2d pixel;
 
-  bool operator()(const double *pose, const double *intrinsics, double *residual) const {
+  bool operator()(const double* pose, const double* intrinsics, double* residual) const {
     Eigen::Vector2d projected;
     if (!ProjectKnownPoint(*tank, view_through, *placeholder, point, pose, intrinsics, &projected)) return false;
     residual[0] = projected.x() - pixel.x();
@@ -92,11 +92,11 @@ struct KnownPointResidual {
 
 // The largest group of points sharing one horizontal plane (equal z), with
 // at least 4 not on one line; empty when there is none.
-std::vector<int> PlanarGroup(const std::vector<KnownPointObservation> &points) {
+std::vector<int> PlanarGroup(const std::vector<KnownPointObservation>& points) {
   std::map<double, std::vector<int>> by_height;
   for (int i = 0; i < static_cast<int>(points.size()); ++i) by_height[points[i].point_in_world.z()].push_back(i);
   std::vector<int> best;
-  for (const auto &[height, members] : by_height) {
+  for (const auto& [height, members] : by_height) {
     if (members.size() < 4 || members.size() <= best.size()) continue;
     // Not collinear: the 2-D scatter of the points has two non-zero extents.
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();
@@ -116,13 +116,13 @@ std::vector<int> PlanarGroup(const std::vector<KnownPointObservation> &points) {
 // The plane-to-image homography (3x3, up to scale) by the normalised DLT
 // (Hartley & Zisserman, Multiple View Geometry, algorithm 4.2) from plane
 // points (x, y) to normalised image coordinates.
-Eigen::Matrix3d Homography(const std::vector<Eigen::Vector2d> &plane, const std::vector<Eigen::Vector2d> &image) {
-  auto normalising = [](const std::vector<Eigen::Vector2d> &points) {
+Eigen::Matrix3d Homography(const std::vector<Eigen::Vector2d>& plane, const std::vector<Eigen::Vector2d>& image) {
+  auto normalising = [](const std::vector<Eigen::Vector2d>& points) {
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-    for (const Eigen::Vector2d &p : points) mean += p;
+    for (const Eigen::Vector2d& p : points) mean += p;
     mean /= points.size();
     double spread = 0;
-    for (const Eigen::Vector2d &p : points) spread += (p - mean).norm();
+    for (const Eigen::Vector2d& p : points) spread += (p - mean).norm();
     const double scale = std::sqrt(2.0) * points.size() / std::max(spread, 1e-300);
     Eigen::Matrix3d t;
     t << scale, 0, -scale * mean.x(), 0, scale, -scale * mean.y(), 0, 0, 1;
@@ -146,8 +146,8 @@ Eigen::Matrix3d Homography(const std::vector<Eigen::Vector2d> &plane, const std:
 // the homography H = λ [r1 r2 R·(0,0,z0) + t] (Zhang, "A flexible new
 // technique for camera calibration", 2000, section 3.1). Refraction is
 // ignored: for a plane under water it is a start, not an estimate.
-std::optional<PoseBlock> PoseFromPlane(const std::vector<KnownPointObservation> &points, const std::vector<int> &group,
-                                       double focal, const Eigen::Vector2d &principal) {
+std::optional<PoseBlock> PoseFromPlane(const std::vector<KnownPointObservation>& points, const std::vector<int>& group,
+                                       double focal, const Eigen::Vector2d& principal) {
   std::vector<Eigen::Vector2d> plane, image;
   for (int i : group) {
     plane.push_back(points[i].point_in_world.head<2>());
@@ -156,7 +156,7 @@ std::optional<PoseBlock> PoseFromPlane(const std::vector<KnownPointObservation> 
   const Eigen::Matrix3d h = Homography(plane, image);
   double lambda = 2.0 / (h.col(0).norm() + h.col(1).norm());
   Eigen::Vector2d mean = Eigen::Vector2d::Zero();
-  for (const Eigen::Vector2d &p : plane) mean += p;
+  for (const Eigen::Vector2d& p : plane) mean += p;
   mean /= plane.size();
   if ((h * mean.homogeneous()).z() * lambda < 0) lambda = -lambda;  // the points in front
   Eigen::Matrix3d rotation;
@@ -171,7 +171,7 @@ std::optional<PoseBlock> PoseFromPlane(const std::vector<KnownPointObservation> 
   const Eigen::Vector3d center = -(rotation.transpose() * translation);
   if (!center.allFinite()) return std::nullopt;
   PoseBlock pose;
-  const double *rotation_data = rotation.data();
+  const double* rotation_data = rotation.data();
   ceres::RotationMatrixToAngleAxis(ceres::ColumnMajorAdapter3x3(rotation_data), pose.data());
   pose[3] = center.x();
   pose[4] = center.y();
@@ -194,10 +194,10 @@ struct Solution {
 };
 
 // Adds every observation to `problem` for the blocks of `solution`.
-void AddResiduals(const Tank &tank, const std::vector<KnownPointObservation> &points, const FreeIntrinsics &free,
-                  const PinholeCamera &placeholder, Solution *solution, ceres::Problem *problem) {
-  for (const KnownPointObservation &point : points) {
-    auto *cost = new ceres::NumericDiffCostFunction<KnownPointResidual, ceres::CENTRAL, 2, 6, 4>(
+void AddResiduals(const Tank& tank, const std::vector<KnownPointObservation>& points, const FreeIntrinsics& free,
+                  const PinholeCamera& placeholder, Solution* solution, ceres::Problem* problem) {
+  for (const KnownPointObservation& point : points) {
+    auto* cost = new ceres::NumericDiffCostFunction<KnownPointResidual, ceres::CENTRAL, 2, 6, 4>(
         new KnownPointResidual{&tank, solution->view_through, &placeholder, point.point_in_world, point.pixel});
     problem->AddResidualBlock(cost, nullptr, solution->pose.data(), solution->intrinsics.data());
   }
@@ -211,8 +211,8 @@ void AddResiduals(const Tank &tank, const std::vector<KnownPointObservation> &po
 }
 
 // Levenberg-Marquardt from `start`; infinite cost when it fails.
-Solution Refine(const Tank &tank, const std::vector<KnownPointObservation> &points, const FreeIntrinsics &free,
-                const PinholeCamera &placeholder, Solution start) {
+Solution Refine(const Tank& tank, const std::vector<KnownPointObservation>& points, const FreeIntrinsics& free,
+                const PinholeCamera& placeholder, Solution start) {
   ceres::Problem problem;
   AddResiduals(tank, points, free, placeholder, &start, &problem);
   ceres::Solver::Options solver;
@@ -238,8 +238,8 @@ struct Uncertainty {
   Eigen::Matrix<double, 6, 6, Eigen::RowMajor> pose;
   Eigen::Matrix<double, 4, 4, Eigen::RowMajor> intrinsics;
 };
-std::optional<Uncertainty> UncertaintyOf(const Tank &tank, const std::vector<KnownPointObservation> &points,
-                                         const FreeIntrinsics &free, const PinholeCamera &placeholder,
+std::optional<Uncertainty> UncertaintyOf(const Tank& tank, const std::vector<KnownPointObservation>& points,
+                                         const FreeIntrinsics& free, const PinholeCamera& placeholder,
                                          Solution solution) {
   if (!std::isfinite(solution.cost)) return std::nullopt;
   ceres::Problem problem;
@@ -282,6 +282,71 @@ std::optional<Uncertainty> UncertaintyOf(const Tank &tank, const std::vector<Kno
   return uncertainty;
 }
 
+// The search's best solution: from each of options.num_focal_starts focal
+// lengths (log-spaced), the pose of the homography of the plane `group`, the
+// interface it looks through (given, or chosen from that pose), then
+// Levenberg-Marquardt over the `free` intrinsics; infinite cost when no start
+// converges.
+Solution BestOfFocalStarts(const Tank& tank, const std::vector<KnownPointObservation>& points,
+                           const std::vector<int>& group, const CameraFromPointsOptions& options,
+                           const FreeIntrinsics& free, const PinholeCamera& placeholder) {
+  const Eigen::Vector2d image_center(placeholder.cx(), placeholder.cy());
+  const double size = std::max(options.width, options.height);
+  Solution best;
+  for (int s = 0; s < options.num_focal_starts; ++s) {
+    const double fraction = options.num_focal_starts == 1 ? 0.5 : s / (options.num_focal_starts - 1.0);
+    const double focal =
+        size * options.min_focal_widths * std::pow(options.max_focal_widths / options.min_focal_widths, fraction);
+    const std::optional<PoseBlock> pose = PoseFromPlane(points, group, focal, image_center);
+    if (!pose) continue;
+    Solution start;
+    start.pose = *pose;
+    start.intrinsics = {focal, 0.0, image_center.x(), image_center.y()};
+    const Eigen::Vector3d center((*pose)[3], (*pose)[4], (*pose)[5]);
+    const Eigen::Vector3d axis = RotationOf(pose->data()).row(2).transpose();
+    const std::optional<ViewThrough> through =
+        options.view_through ? options.view_through : ChooseViewThrough(tank, center, axis);
+    if (!through) continue;
+    start.view_through = *through;
+    const Solution refined = Refine(tank, points, free, placeholder, start);
+    if (refined.cost < best.cost) best = refined;
+  }
+  return best;
+}
+
+// The camera of `solution` with its 1σ (`uncertainty`) and the residual of
+// every point, into `result`.
+void DescribeSolution(const Tank& tank, const std::vector<KnownPointObservation>& points,
+                      const CameraFromPointsOptions& options, const PinholeCamera& placeholder, const Solution& best,
+                      const Uncertainty& uncertainty, CameraFromPointsResult* out) {
+  CameraFromPointsResult& result = *out;
+  PinholeCamera::Distortion distortion{};
+  distortion[0] = best.intrinsics[kK1];
+  result.camera.pinhole = PinholeCamera(options.width, options.height, best.intrinsics[kFocal], best.intrinsics[kFocal],
+                                        best.intrinsics[kCx], best.intrinsics[kCy], distortion);
+  result.camera.cam_from_world = CamFromWorld(best.pose);
+  result.camera.view_through = best.view_through;
+  result.camera.view_through_given = options.view_through.has_value();
+  const Eigen::Matrix<double, 4, 4, Eigen::RowMajor>& intrinsics_covariance = uncertainty.intrinsics;
+  const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>& pose_covariance = uncertainty.pose;
+  result.focal_sigma_px = std::sqrt(intrinsics_covariance(kFocal, kFocal));
+  result.k1_sigma = std::sqrt(intrinsics_covariance(kK1, kK1));
+  result.principal_point_sigma_px =
+      Eigen::Vector2d(intrinsics_covariance(kCx, kCx), intrinsics_covariance(kCy, kCy)).cwiseSqrt();
+  result.center_sigma_m = pose_covariance.diagonal().segment<3>(3).cwiseSqrt();
+  result.rotation_sigma_rad = std::sqrt(pose_covariance.diagonal().head<3>().sum());
+  double squared = 0;
+  for (const KnownPointObservation& point : points) {
+    Eigen::Vector2d projected;
+    FISHMOCAP_CHECK(ProjectKnownPoint(tank, best.view_through, placeholder, point.point_in_world, best.pose.data(),
+                                      best.intrinsics.data(), &projected))
+        << "point '" << point.name << "' is not visible from the fitted camera";
+    result.residual_px.push_back(projected - point.pixel);
+    squared += result.residual_px.back().squaredNorm();
+  }
+  result.rms_px = std::sqrt(squared / points.size());
+}
+
 }  // namespace
 
 void CameraFromPointsOptions::Check() const {
@@ -292,8 +357,8 @@ void CameraFromPointsOptions::Check() const {
   FISHMOCAP_CHECK(max_relative_sigma > 0) << "max_relative_sigma: must be > 0";
 }
 
-CameraFromPointsResult EstimateCameraFromPoints(const Tank &tank, const std::vector<KnownPointObservation> &points,
-                                                const CameraFromPointsOptions &options) {
+CameraFromPointsResult EstimateCameraFromPoints(const Tank& tank, const std::vector<KnownPointObservation>& points,
+                                                const CameraFromPointsOptions& options) {
   options.Check();
   const FreeIntrinsics asked{options.estimate_k1, options.estimate_principal_point};
   const int num_equations = 2 * static_cast<int>(points.size());
@@ -316,25 +381,7 @@ CameraFromPointsResult EstimateCameraFromPoints(const Tank &tank, const std::vec
   // rectangle seen squarely lie at one image radius, so k1 trades against f
   // and the distance there, and a free k1 would let noise choose among them.
   const FreeIntrinsics searched{false, asked.principal_point};
-  Solution best;
-  for (int s = 0; s < options.num_focal_starts; ++s) {
-    const double fraction = options.num_focal_starts == 1 ? 0.5 : s / (options.num_focal_starts - 1.0);
-    const double focal =
-        size * options.min_focal_widths * std::pow(options.max_focal_widths / options.min_focal_widths, fraction);
-    const std::optional<PoseBlock> pose = PoseFromPlane(points, group, focal, image_center);
-    if (!pose) continue;
-    Solution start;
-    start.pose = *pose;
-    start.intrinsics = {focal, 0.0, image_center.x(), image_center.y()};
-    const Eigen::Vector3d center((*pose)[3], (*pose)[4], (*pose)[5]);
-    const Eigen::Vector3d axis = RotationOf(pose->data()).row(2).transpose();
-    const std::optional<ViewThrough> through =
-        options.view_through ? options.view_through : ChooseViewThrough(tank, center, axis);
-    if (!through) continue;
-    start.view_through = *through;
-    const Solution refined = Refine(tank, points, searched, placeholder, start);
-    if (refined.cost < best.cost) best = refined;
-  }
+  Solution best = BestOfFocalStarts(tank, points, group, options, searched, placeholder);
   if (!std::isfinite(best.cost)) {
     FISHMOCAP_THROW(
         "no camera explains the points: from no start did the fit converge to a camera that sees them all (are the "
@@ -377,36 +424,13 @@ CameraFromPointsResult EstimateCameraFromPoints(const Tank &tank, const std::vec
   }
 
   result.num_parameters = used.NumParameters();
-  PinholeCamera::Distortion distortion{};
-  distortion[0] = best.intrinsics[kK1];
-  result.camera.pinhole = PinholeCamera(options.width, options.height, best.intrinsics[kFocal], best.intrinsics[kFocal],
-                                        best.intrinsics[kCx], best.intrinsics[kCy], distortion);
-  result.camera.cam_from_world = CamFromWorld(best.pose);
-  result.camera.view_through = best.view_through;
-  result.camera.view_through_given = options.view_through.has_value();
-  const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> &intrinsics_covariance = uncertainty->intrinsics;
-  const Eigen::Matrix<double, 6, 6, Eigen::RowMajor> &pose_covariance = uncertainty->pose;
-  result.focal_sigma_px = std::sqrt(intrinsics_covariance(kFocal, kFocal));
-  result.k1_sigma = std::sqrt(intrinsics_covariance(kK1, kK1));
-  result.principal_point_sigma_px =
-      Eigen::Vector2d(intrinsics_covariance(kCx, kCx), intrinsics_covariance(kCy, kCy)).cwiseSqrt();
-  result.center_sigma_m = pose_covariance.diagonal().segment<3>(3).cwiseSqrt();
-  result.rotation_sigma_rad = std::sqrt(pose_covariance.diagonal().head<3>().sum());
-  double squared = 0;
-  for (const KnownPointObservation &point : points) {
-    Eigen::Vector2d projected;
-    FISHMOCAP_CHECK(ProjectKnownPoint(tank, best.view_through, placeholder, point.point_in_world, best.pose.data(),
-                                      best.intrinsics.data(), &projected))
-        << "point '" << point.name << "' is not visible from the fitted camera";
-    result.residual_px.push_back(projected - point.pixel);
-    squared += result.residual_px.back().squaredNorm();
-  }
-  result.rms_px = std::sqrt(squared / points.size());
+  DescribeSolution(tank, points, options, placeholder, best, *uncertainty, &result);
+  const Eigen::Matrix<double, 6, 6, Eigen::RowMajor>& pose_covariance = uncertainty->pose;
 
   // Determinacy: the focal length and the distance to the points.
   const double focal = best.intrinsics[kFocal];
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
-  for (const KnownPointObservation &point : points) centroid += point.point_in_world;
+  for (const KnownPointObservation& point : points) centroid += point.point_in_world;
   centroid /= points.size();
   const Eigen::Vector3d center(best.pose[3], best.pose[4], best.pose[5]);
   const double distance = (center - centroid).norm();

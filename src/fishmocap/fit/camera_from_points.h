@@ -72,7 +72,7 @@ struct CameraFromPointsResult {
 // camera in front of the points on the air side of an interface, or a result
 // that the points leave undetermined
 // (CameraFromPointsOptions::max_relative_sigma).
-CameraFromPointsResult EstimateCameraFromPoints(const Tank &tank, const std::vector<KnownPointObservation> &points,
-                                                const CameraFromPointsOptions &options);
+CameraFromPointsResult EstimateCameraFromPoints(const Tank& tank, const std::vector<KnownPointObservation>& points,
+                                                const CameraFromPointsOptions& options);
 
 }  // namespace fishmocap

@@ -42,18 +42,18 @@ SceneCamera TopCamera(double tilt, double k1) {
 
 // The true pixel of a point: Fermat's principle (synth), no code of the
 // refractive camera.
-Eigen::Vector2d FermatPixel(const Tank &tank, const SceneCamera &camera, const Eigen::Vector3d &point) {
+Eigen::Vector2d FermatPixel(const Tank& tank, const SceneCamera& camera, const Eigen::Vector3d& point) {
   Scene scene;
   scene.tank = tank;
   scene.cameras = {camera};
   return LeastTimePixel(scene, 0, point);
 }
 
-std::vector<KnownPointObservation> Observe(const Tank &tank, const SceneCamera &camera, double noise_px,
+std::vector<KnownPointObservation> Observe(const Tank& tank, const SceneCamera& camera, double noise_px,
                                            bool with_rim = true) {
   std::normal_distribution<double> noise(0.0, noise_px);
   std::vector<KnownPointObservation> points;
-  for (const TankCorner &corner : TankCorners(tank)) {
+  for (const TankCorner& corner : TankCorners(tank)) {
     if (!with_rim && !corner.under_water) continue;
     const Eigen::Vector2d pixel = FermatPixel(tank, camera, corner.point_in_world);
     points.push_back({corner.name, corner.point_in_world,
@@ -104,7 +104,7 @@ TEST(EstimateCameraFromPoints, RecoversTopCameraFromFloorAndRimCorners) {
     EXPECT_LT(result.rms_px, 1.0);
     const RefractiveCamera estimated(result.camera.pinhole, result.camera.cam_from_world,
                                      MakeInterface(tank, result.camera.view_through));
-    for (const TankCorner &corner : TankCorners(tank)) {
+    for (const TankCorner& corner : TankCorners(tank)) {
       if (!corner.under_water) continue;
       Eigen::Vector3d direction;
       ASSERT_TRUE(estimated.AirRayDirection(corner.point_in_world, RefractionMethod::kExact, &direction));
@@ -143,7 +143,7 @@ TEST(EstimateCameraFromPoints, RejectsTooFewAndDegeneratePoints) {
       {
         try {
           EstimateCameraFromPoints(tank, four, Options());
-        } catch (const Error &error) {
+        } catch (const Error& error) {
           EXPECT_NE(std::string(error.what()).find("pick at least"), std::string::npos) << error.what();
           throw;
         }
@@ -159,7 +159,7 @@ TEST(EstimateCameraFromPoints, RejectsTooFewAndDegeneratePoints) {
       {
         try {
           EstimateCameraFromPoints(tank, Observe(tank, truth, 0.3, /*with_rim=*/false), fixed_k1);
-        } catch (const Error &error) {
+        } catch (const Error& error) {
           EXPECT_NE(std::string(error.what()).find("floor and the rim"), std::string::npos) << error.what();
           throw;
         }

@@ -23,17 +23,6 @@ constexpr double kMirrorAreaSlack = 1.25;
 // Ray spread (in fish lengths) that halves a group's weight (AssociateBlobs).
 constexpr double kSpreadScaleLengths = 0.1;
 
-Eigen::Vector2d Centroid(const ObservedBlob& blob) {
-  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-  for (const Eigen::Vector2d& point : blob.points) sum += point;
-  return blob.points.empty() ? sum : Eigen::Vector2d(sum / static_cast<double>(blob.points.size()));
-}
-
-// The blob's pixel box (inclusive pixel indices as coordinates).
-Eigen::AlignedBox2d PixelBox(const ObservedBlob& blob) {
-  return Eigen::AlignedBox2d(Eigen::Vector2d(blob.min_u, blob.min_v), Eigen::Vector2d(blob.max_u, blob.max_v));
-}
-
 // Parameter where the ray leaves the box (the ray starts inside or on it).
 double ExitParameter(const Ray3d& ray, const Eigen::AlignedBox3d& box) {
   double exit = std::numeric_limits<double>::infinity();
@@ -207,7 +196,7 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
     for (int b = 0; b < std::min(count, blobs_per_view); ++b) {
       Ray3d ray;
       if (views[v].camera &&
-          views[v].camera->BackProject(Centroid((*views[v].blobs)[b]), RefractionMethod::kExact, &ray) ==
+          views[v].camera->BackProject(ContourCentroid((*views[v].blobs)[b]), RefractionMethod::kExact, &ray) ==
               Visibility::kOk) {
         rays[v][b] = ray;
       }
@@ -395,7 +384,7 @@ std::vector<int> HiddenBlobs(const BlobAssociation& association, const std::vect
   std::vector<int> hidden(num_views, -1);
   auto centroid_ray = [&](size_t v, int b, Ray3d* ray) {
     return views[v].camera &&
-           views[v].camera->BackProject(Centroid((*views[v].blobs)[b]), RefractionMethod::kExact, ray) == Visibility::kOk;
+           views[v].camera->BackProject(ContourCentroid((*views[v].blobs)[b]), RefractionMethod::kExact, ray) == Visibility::kOk;
   };
   std::vector<Ray3d> rays;
   for (size_t v = 0; v < num_views && v < blob_of_view.size(); ++v) {

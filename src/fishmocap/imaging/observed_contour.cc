@@ -105,4 +105,14 @@ std::vector<Eigen::Vector2d> AllContourPoints(const std::vector<ObservedBlob>& b
   return points;
 }
 
+Eigen::AlignedBox2d PixelBox(const ObservedBlob& blob) {
+  return Eigen::AlignedBox2d(Eigen::Vector2d(blob.min_u, blob.min_v), Eigen::Vector2d(blob.max_u, blob.max_v));
+}
+
+Eigen::Vector2d ContourCentroid(const ObservedBlob& blob) {
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  for (const Eigen::Vector2d& point : blob.points) sum += point;
+  return blob.points.empty() ? sum : Eigen::Vector2d(sum / static_cast<double>(blob.points.size()));
+}
+
 }  // namespace fishmocap

@@ -21,6 +21,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 namespace fishmocap {
 
@@ -47,6 +48,13 @@ struct ObservedBlob {
   // along the contour).
   std::vector<Eigen::Vector2d> points;
 };
+
+// The blob's pixel box (its inclusive pixel indices as coordinates).
+Eigen::AlignedBox2d PixelBox(const ObservedBlob& blob);
+
+// The mean of a blob's contour points (pixels); (0, 0) for a blob without
+// points.
+Eigen::Vector2d ContourCentroid(const ObservedBlob& blob);
 
 // The blobs of a row-major mask of width × height uint8 pixels
 // (mask[v * width + u]), largest area first (ties: first in scan order),

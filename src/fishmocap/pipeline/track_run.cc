@@ -926,9 +926,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         for (size_t g = 0; g < num_fish; ++g) {
           if (g == f || predicted[g].empty()) continue;
           for (int blob : own[g][v]) {
-            const ObservedBlob& b = inputs.frames[v].blobs[blob];
-            const Eigen::AlignedBox2d blob_box(Eigen::Vector2d(b.min_u, b.min_v), Eigen::Vector2d(b.max_u, b.max_v));
-            if (box.intersects(blob_box) && std::find(mine.begin(), mine.end(), blob) == mine.end()) mine.push_back(blob);
+            if (box.intersects(PixelBox(inputs.frames[v].blobs[blob])) && std::find(mine.begin(), mine.end(), blob) == mine.end()) mine.push_back(blob);
           }
         }
       }

@@ -13,11 +13,11 @@ namespace {
 
 using Json = nlohmann::json;
 
-constexpr const char *kFormat = "fishmocap-tank-points/1";
+constexpr const char* kFormat = "fishmocap-tank-points/1";
 
 struct CornerSpec {
-  const char *side;         // "front_left", ...
-  const char *description;  // where it is, for a person
+  const char* side;         // "front_left", ...
+  const char* description;  // where it is, for a person
   double x, y;              // as fractions of W and D
 };
 constexpr CornerSpec kCornerSpecs[4] = {
@@ -29,11 +29,11 @@ constexpr CornerSpec kCornerSpecs[4] = {
 
 }  // namespace
 
-std::vector<TankCorner> TankCorners(const Tank &tank) {
+std::vector<TankCorner> TankCorners(const Tank& tank) {
   std::vector<TankCorner> corners;
-  const Eigen::Vector3d &size = tank.inner_size;
+  const Eigen::Vector3d& size = tank.inner_size;
   for (const bool floor : {true, false}) {
-    for (const CornerSpec &spec : kCornerSpecs) {
+    for (const CornerSpec& spec : kCornerSpecs) {
       TankCorner corner;
       corner.name = std::string(floor ? "floor_" : "rim_") + spec.side;
       corner.description = floor ? std::string("inner floor corner, ") + spec.description + ", seen through the water"
@@ -48,22 +48,22 @@ std::vector<TankCorner> TankCorners(const Tank &tank) {
 
 std::vector<std::string> TankCornerNames() {
   std::vector<std::string> names;
-  for (const TankCorner &corner : TankCorners(Tank{})) names.push_back(corner.name);
+  for (const TankCorner& corner : TankCorners(Tank{})) names.push_back(corner.name);
   return names;
 }
 
-TankPointPicks ParseTankPointPicks(const std::string &json_text, const std::string &source) {
+TankPointPicks ParseTankPointPicks(const std::string& json_text, const std::string& source) {
   Json root;
   try {
     root = Json::parse(json_text);
-  } catch (const Json::parse_error &error) {
+  } catch (const Json::parse_error& error) {
     FISHMOCAP_THROW(source << ": not JSON: " << error.what());
   }
   if (!root.is_object()) FISHMOCAP_THROW(source << ": expected a JSON object");
   if (root.value("format", Json()) != kFormat) FISHMOCAP_THROW(source << ": format: expected \"" << kFormat << "\"");
   TankPointPicks picks;
   picks.image = root.value("image", Json("")).is_string() ? root.value("image", std::string()) : std::string();
-  for (const char *field : {"width", "height"}) {
+  for (const char* field : {"width", "height"}) {
     const Json value = root.value(field, Json());
     if (!value.is_number_integer() || value.get<int>() <= 0) {
       FISHMOCAP_THROW(source << ": " << field << ": expected the image's size in pixels (an integer > 0)");
@@ -75,9 +75,9 @@ TankPointPicks ParseTankPointPicks(const std::string &json_text, const std::stri
     FISHMOCAP_THROW(source << ": points: expected an object {\"floor_front_left\": [u, v], ...}");
   }
   const std::vector<std::string> names = TankCornerNames();
-  for (const std::string &name : names) {  // in TankCorners order, whatever the file's
+  for (const std::string& name : names) {  // in TankCorners order, whatever the file's
     if (!points.contains(name)) continue;
-    const Json &pixel = points[name];
+    const Json& pixel = points[name];
     const std::string field = "points." + name;
     if (!pixel.is_array() || pixel.size() != 2 || !pixel[0].is_number() || !pixel[1].is_number()) {
       FISHMOCAP_THROW(source << ": " << field << ": expected [u, v] in pixels");
@@ -93,14 +93,14 @@ TankPointPicks ParseTankPointPicks(const std::string &json_text, const std::stri
   for (auto it = points.begin(); it != points.end(); ++it) {
     if (std::find(names.begin(), names.end(), it.key()) == names.end()) {
       std::string known;
-      for (const std::string &name : names) known += (known.empty() ? "" : ", ") + name;
+      for (const std::string& name : names) known += (known.empty() ? "" : ", ") + name;
       FISHMOCAP_THROW(source << ": points." << it.key() << ": unknown tank point (known: " << known << ")");
     }
   }
   return picks;
 }
 
-TankPointPicks ReadTankPointPicks(const std::filesystem::path &path) {
+TankPointPicks ReadTankPointPicks(const std::filesystem::path& path) {
   std::ifstream stream(path);
   if (!stream) FISHMOCAP_THROW(path.string() << ": cannot open the tank points file");
   std::ostringstream text;
@@ -108,9 +108,9 @@ TankPointPicks ReadTankPointPicks(const std::filesystem::path &path) {
   return ParseTankPointPicks(text.str(), path.string());
 }
 
-std::string TankPointPicksToJson(const TankPointPicks &picks) {
+std::string TankPointPicksToJson(const TankPointPicks& picks) {
   Json points = Json::object();
-  for (const TankPointPick &pick : picks.points) points[pick.name] = {pick.pixel.x(), pick.pixel.y()};
+  for (const TankPointPick& pick : picks.points) points[pick.name] = {pick.pixel.x(), pick.pixel.y()};
   const Json root = {{"format", kFormat},
                      {"image", picks.image},
                      {"width", picks.width},

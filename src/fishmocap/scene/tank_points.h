@@ -25,7 +25,7 @@ struct TankCorner {
 
 // The eight inner corners of `tank`: the floor's, then the rim's, each front
 // left, front right, back right, back left.
-std::vector<TankCorner> TankCorners(const Tank &tank);
+std::vector<TankCorner> TankCorners(const Tank& tank);
 
 // The names of TankCorners, in its order (they do not depend on the tank).
 std::vector<std::string> TankCornerNames();
@@ -43,8 +43,8 @@ struct TankPointPicks {
 
 // Parses a fishmocap-tank-points/1 document. `source` names the input in
 // messages; every problem throws fishmocap::Error "source: field: what".
-TankPointPicks ParseTankPointPicks(const std::string &json_text, const std::string &source);
-TankPointPicks ReadTankPointPicks(const std::filesystem::path &path);
-std::string TankPointPicksToJson(const TankPointPicks &picks);
+TankPointPicks ParseTankPointPicks(const std::string& json_text, const std::string& source);
+TankPointPicks ReadTankPointPicks(const std::filesystem::path& path);
+std::string TankPointPicksToJson(const TankPointPicks& picks);
 
 }  // namespace fishmocap

@@ -7,10 +7,10 @@
 namespace fishmocap {
 namespace {
 
-std::string ErrorOf(const std::string &json) {
+std::string ErrorOf(const std::string& json) {
   try {
     ParseTankPointPicks(json, "points.json");
-  } catch (const Error &error) {
+  } catch (const Error& error) {
     return error.what();
   }
   return "";

@@ -32,12 +32,6 @@ std::optional<Gate> GateOf(const RefractiveCamera& camera, const TrackPrediction
   return Gate{pixel, length_px + options.gate_sigmas * sigma_px};
 }
 
-Eigen::Vector2d Centroid(const ObservedBlob& blob) {
-  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
-  for (const Eigen::Vector2d& point : blob.points) sum += point;
-  return blob.points.empty() ? sum : Eigen::Vector2d(sum / double(blob.points.size()));
-}
-
 }  // namespace
 
 void BlobAssignmentOptions::Check() const {
@@ -73,7 +67,7 @@ TrackBlobs AssignTracksToBlobs(const BlobAssociation& association, const std::ve
       if (predictions[t]) gates[t] = GateOf(*views[v].camera, *predictions[t], options);
     }
     std::vector<Eigen::Vector2d> centroids;
-    for (int b : fish_blobs) centroids.push_back(Centroid(blobs[b]));
+    for (int b : fish_blobs) centroids.push_back(ContourCentroid(blobs[b]));
     std::vector<std::vector<double>> cost(
         num_tracks, std::vector<double>(fish_blobs.size(), std::numeric_limits<double>::infinity()));
     for (int t = 0; t < num_tracks; ++t) {
@@ -104,10 +98,8 @@ TrackBlobs AssignTracksToBlobs(const BlobAssociation& association, const std::ve
       if (followed[t][v] >= 0 || !gates[t]) continue;
       double nearest = std::numeric_limits<double>::infinity();
       for (size_t k = 0; k < fish_blobs.size(); ++k) {
-        const ObservedBlob& blob = blobs[fish_blobs[k]];
-        const Eigen::Vector2d& p = gates[t]->pixel;
-        const bool inside = p.x() >= blob.min_u && p.x() <= blob.max_u && p.y() >= blob.min_v && p.y() <= blob.max_v;
-        const double distance = (centroids[k] - p).norm();
+        const bool inside = PixelBox(blobs[fish_blobs[k]]).contains(gates[t]->pixel);
+        const double distance = (centroids[k] - gates[t]->pixel).norm();
         if (is_assigned[k] && inside && distance < nearest) {
           nearest = distance;
           followed[t][v] = fish_blobs[k];
