@@ -163,9 +163,10 @@ void AddTrackCommand(CLI::App& app) {
     const TrackSummary summary = RunTrack(args->options, args->output);
     LogInfo("{} frames: {} ok, {} reinitialised, {} depth_uncertain, {} uncertain, {} lost, {} without silhouette, {} "
             "without input; {} mirror images rejected; {:.1f} frames/s end to end (fit alone {:.1f}); wrote {}",
-            summary.num_frames, summary.num_ok, summary.num_reinitialised, summary.num_depth_uncertain,
-            summary.num_uncertain, summary.num_lost,
-            summary.num_no_silhouette, summary.num_no_input, summary.num_mirror_images,
+            summary.num_frames, summary.FramesWith(TrackStatus::kOk), summary.FramesWith(TrackStatus::kReinitialised),
+            summary.FramesWith(TrackStatus::kDepthUncertain), summary.FramesWith(TrackStatus::kUncertain),
+            summary.FramesWith(TrackStatus::kLost), summary.FramesWith(TrackStatus::kNoSilhouette),
+            summary.FramesWith(TrackStatus::kNoInput), summary.num_mirror_images,
             summary.num_frames / std::max(summary.total_seconds, 1e-9),
             summary.num_frames / std::max(summary.fit_seconds, 1e-9), args->output);
   });

@@ -32,7 +32,7 @@ class ResultFolder : public ::testing::Test {
     std::vector<JointPosition> joints;
     for (const FishTrack& track : testing::SwimTracks(model, 2, 30, 2, Eigen::Vector3d::Constant(1.1))) {
       for (size_t f = 0; f < track.frames.size(); ++f) {
-        params.push_back({track.frames[f], track.fish, track.poses[f], 0.0, 0, "gt"});
+        params.push_back({track.frames[f], track.fish, track.poses[f], 0.0, 0, TrackStatus::kGroundTruth});
         const std::vector<Eigen::Vector3d> positions = rig.JointPositions(track.poses[f]);
         for (size_t j = 0; j < positions.size(); ++j) {
           joints.push_back({track.frames[f], track.fish, model.joints[j].name, positions[j]});

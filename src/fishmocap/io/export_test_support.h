@@ -53,7 +53,7 @@ inline std::vector<FishTrack> SwimTracks(const FishModel& model, int num_fish, i
       track.frames.push_back(first_frame + f);
       track.poses.push_back(motions[fish].poses[f]);
       track.rms_px.push_back(0.0);
-      track.status.push_back("gt");
+      track.status.push_back(TrackStatus::kGroundTruth);
     }
     tracks.push_back(track);
   }
@@ -81,7 +81,7 @@ inline std::vector<ViewerFish> ViewerFishWithRows(const FishModel& model, int nu
       row.frame = track.frames[f];
       row.fish = track.fish;
       row.pose = track.poses[f];
-      row.status = f % 10 == 0 ? "uncertain" : f == 17 ? "lost" : f == 23 ? "reinitialised" : "ok";
+      row.status = f % 10 == 0 ? TrackStatus::kUncertain : f == 17 ? TrackStatus::kLost : f == 23 ? TrackStatus::kReinitialised : TrackStatus::kOk;
       if (f % 10 == 0) row.sigma.position = Eigen::Vector3d(1e-3, 2e-3, 3e-3 * (1 + f % 3));
       one.rows.push_back(row);
     }

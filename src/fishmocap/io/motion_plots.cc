@@ -49,7 +49,7 @@ std::string MotionPlotJson(const std::vector<ViewerFish>& fish,
               {"sigma_pitch_deg", json::array()}};
     for (const FishFrameParams& row : fish[i].rows) {
       p["frame"].push_back(row.frame);
-      p["status"].push_back(row.status);
+      p["status"].push_back(TrackStatusName(row.status));
       p["sigma_x_mm"].push_back(Value(1e3 * row.sigma.position.x()));
       p["sigma_y_mm"].push_back(Value(1e3 * row.sigma.position.y()));
       p["sigma_z_mm"].push_back(Value(1e3 * row.sigma.position.z()));

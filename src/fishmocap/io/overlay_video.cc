@@ -61,15 +61,16 @@ void OverlayWriter::Write(const Image8& input_frame, int frame, const std::strin
     for (const std::vector<Eigen::Vector2d>& line : one.fitted) DrawPolyline(line, false, {255, 40, 40}, dot, &image);
     char rms[32];
     std::snprintf(rms, sizeof(rms), "%.2f", one.rms_px);
-    caption.push_back("fish " + std::to_string(one.id) + ": " + one.status + " rms " + rms + " px");
-    ++per_status[one.status];
+    const std::string status(TrackStatusName(one.status));
+    caption.push_back("fish " + std::to_string(one.id) + ": " + status + " rms " + rms + " px");
+    ++per_status[status];
     if (box.isEmpty()) continue;
     // The id by the fish, at most its size tall: with its status unless that
     // is ok or depth_uncertain (the usual one for a camera alone). Above the
     // fish, else below, right or left of it where no id drawn before is;
     // above when all are taken (ids stay by their fish, even overlapping).
-    const bool usual = one.status == "ok" || one.status == "depth_uncertain";
-    const std::string id = std::to_string(one.id) + (usual ? "" : " " + one.status);
+    const bool usual = one.status == TrackStatus::kOk || one.status == TrackStatus::kDepthUncertain;
+    const std::string id = std::to_string(one.id) + (usual ? "" : " " + status);
     const double label_height = std::clamp(0.4 * size_px, 8.0, text_height);
     const double width = TextWidth(id, label_height), gap = 0.3 * label_height;
     const std::vector<Eigen::Vector2d> places = {

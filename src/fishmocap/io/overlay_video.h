@@ -11,6 +11,7 @@
 #include <Eigen/Core>
 
 #include "fishmocap/imaging/image_io.h"
+#include "fishmocap/track/track_status.h"
 
 namespace fishmocap {
 
@@ -19,7 +20,7 @@ class VideoWriter;
 // What to draw for one fish in one view.
 struct OverlayFish {
   int id = 0;
-  std::string status;                                 // the frame's status word for this fish
+  TrackStatus status = TrackStatus::kOk;              // the frame's status for this fish
   double rms_px = 0.0;                                // the fit's rms contour distance
   std::vector<Eigen::Vector2d> observed;              // observed contour points it was fitted to
   std::vector<std::vector<Eigen::Vector2d>> fitted;   // fitted model contour polylines

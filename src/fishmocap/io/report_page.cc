@@ -17,13 +17,6 @@ namespace {
 
 using nlohmann::json;
 
-// The statuses of params.csv (docs/cli.md), in the order of the tables.
-const std::vector<std::string>& StatusWords() {
-  static const std::vector<std::string> words = {
-      "ok", "reinitialised", "depth_uncertain", "uncertain", "lost", "no_silhouette", "no_input", "gt"};
-  return words;
-}
-
 std::string Fixed(double value, int digits) {
   std::ostringstream text;
   text << std::fixed << std::setprecision(digits) << value;
@@ -96,23 +89,24 @@ void SummarySection(const std::filesystem::path& path, std::ostream& html) {
 
 void StatusSection(const std::vector<ViewerFish>& fish, std::ostream& html) {
   html << "<h2>Frames per status (params.csv rows)</h2>\n<table class=\"numbers\"><tr><th>fish</th>";
-  for (const std::string& word : StatusWords()) html << "<th>" << word << "</th>";
+  for (TrackStatus status : kTrackStatuses) html << "<th>" << TrackStatusName(status) << "</th>";
   html << "<th>rows</th></tr>\n";
-  std::map<std::string, int> total;
+  std::map<TrackStatus, int> total;
+  size_t total_rows = 0;
   for (const ViewerFish& one : fish) {
-    std::map<std::string, int> counts;
+    std::map<TrackStatus, int> counts;
     for (const FishFrameParams& row : one.rows) ++counts[row.status];
     html << "<tr><td>" << one.joints.fish << "</td>";
-    for (const std::string& word : StatusWords()) {
-      html << "<td>" << counts[word] << "</td>";
-      total[word] += counts[word];
+    for (TrackStatus status : kTrackStatuses) {
+      html << "<td>" << counts[status] << "</td>";
+      total[status] += counts[status];
     }
     html << "<td>" << one.rows.size() << "</td></tr>\n";
-    total["rows"] += int(one.rows.size());
+    total_rows += one.rows.size();
   }
   html << "<tr><th>all</th>";
-  for (const std::string& word : StatusWords()) html << "<th>" << total[word] << "</th>";
-  html << "<th>" << total["rows"] << "</th></tr>\n</table>\n";
+  for (TrackStatus status : kTrackStatuses) html << "<th>" << total[status] << "</th>";
+  html << "<th>" << total_rows << "</th></tr>\n</table>\n";
 }
 
 void FishSection(const std::vector<ViewerFish>& fish, const std::vector<std::vector<KinematicsRow>>& kinematics,

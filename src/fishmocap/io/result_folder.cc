@@ -17,18 +17,10 @@ std::optional<std::filesystem::path> FindInFolderOrParent(const std::filesystem:
 
 }  // namespace
 
-bool StatusHasPose(const std::string& status) {
-  return status != "lost" && status != "uncertain" && status != "no_silhouette" && status != "no_input";
-}
-
-bool StatusHasDeterminedPose(const std::string& status) {
-  return StatusHasPose(status) && status != "depth_uncertain";
-}
-
 std::vector<FishTrack> GroupFishTracks(const std::vector<FishFrameParams>& rows) {
   std::map<int, std::map<int, const FishFrameParams*>> by_fish;
   for (const FishFrameParams& row : rows) {
-    if (!StatusHasPose(row.status)) continue;
+    if (!HasTrustedPose(row.status)) continue;
     FISHMOCAP_CHECK(by_fish[row.fish].emplace(row.frame, &row).second)
         << "params: fish " << row.fish << " has two rows for frame " << row.frame;
   }

@@ -22,7 +22,7 @@ struct FishTrack {
   std::vector<int> frames;            // strictly increasing frame numbers
   std::vector<FishPose> poses;        // one per frame, radians, world frame, metres
   std::vector<double> rms_px;         // one per frame, comparator rms error, pixels
-  std::vector<std::string> status;    // one per frame, the params.csv status word
+  std::vector<TrackStatus> status;    // one per frame
 };
 
 // The world positions of the joints of one fish, frame by frame.
@@ -34,18 +34,8 @@ struct JointTrack {
   std::vector<std::vector<Eigen::Vector3d>> positions;
 };
 
-// True when a params.csv status word comes with a trusted pose: every word
-// except "uncertain", "lost", "no_silhouette" and "no_input". A
-// "depth_uncertain" pose is trusted but for its position along a line of
-// sight (its sigma columns say how far).
-bool StatusHasPose(const std::string& status);
-
-// True for a trusted pose whose position is determined on every axis:
-// StatusHasPose, and not "depth_uncertain".
-bool StatusHasDeterminedPose(const std::string& status);
-
-// Groups params.csv rows by fish (increasing fish id), keeping the rows whose
-// status has a pose. Throws fishmocap::Error when a fish has two rows for one
+// Groups params.csv rows by fish (increasing fish id), keeping the rows with
+// a trusted pose (HasTrustedPose). Throws fishmocap::Error when a fish has two rows for one
 // frame or the rows of one fish have different numbers of bend values.
 std::vector<FishTrack> GroupFishTracks(const std::vector<FishFrameParams>& rows);
 

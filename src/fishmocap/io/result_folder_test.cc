@@ -8,7 +8,7 @@
 namespace fishmocap {
 namespace {
 
-FishFrameParams Row(int frame, int fish, const std::string& status, int num_bend = 1) {
+FishFrameParams Row(int frame, int fish, TrackStatus status, int num_bend = 1) {
   FishFrameParams row;
   row.frame = frame;
   row.fish = fish;
@@ -19,21 +19,21 @@ FishFrameParams Row(int frame, int fish, const std::string& status, int num_bend
 }
 
 TEST(GroupFishTracks, Nominal) {
-  const std::vector<FishFrameParams> rows = {Row(3, 1, "ok"), Row(1, 1, "gt"), Row(2, 0, "ok"),
-                                             Row(2, 1, "lost"), Row(4, 1, "no_silhouette"),
-                                             Row(5, 1, "reinitialised")};
+  const std::vector<FishFrameParams> rows = {Row(3, 1, TrackStatus::kOk), Row(1, 1, TrackStatus::kGroundTruth), Row(2, 0, TrackStatus::kOk),
+                                             Row(2, 1, TrackStatus::kLost), Row(4, 1, TrackStatus::kNoSilhouette),
+                                             Row(5, 1, TrackStatus::kReinitialised)};
   const std::vector<FishTrack> tracks = GroupFishTracks(rows);
   ASSERT_EQ(tracks.size(), 2u);
   EXPECT_EQ(tracks[0].fish, 0);
   EXPECT_EQ(tracks[1].fish, 1);
   EXPECT_EQ(tracks[1].frames, (std::vector<int>{1, 3, 5}));
-  EXPECT_EQ(tracks[1].status, (std::vector<std::string>{"gt", "ok", "reinitialised"}));
+  EXPECT_EQ(tracks[1].status, (std::vector<TrackStatus>{TrackStatus::kGroundTruth, TrackStatus::kOk, TrackStatus::kReinitialised}));
   EXPECT_EQ(tracks[1].poses[1].root_position.x(), 3.0);
 }
 
 TEST(GroupFishTracks, RejectsDuplicatesAndChangingBends) {
-  EXPECT_THROW(GroupFishTracks({Row(1, 0, "ok"), Row(1, 0, "ok")}), Error);
-  EXPECT_THROW(GroupFishTracks({Row(1, 0, "ok", 1), Row(2, 0, "ok", 3)}), Error);
+  EXPECT_THROW(GroupFishTracks({Row(1, 0, TrackStatus::kOk), Row(1, 0, TrackStatus::kOk)}), Error);
+  EXPECT_THROW(GroupFishTracks({Row(1, 0, TrackStatus::kOk, 1), Row(2, 0, TrackStatus::kOk, 3)}), Error);
 }
 
 TEST(GroupJointTracks, Nominal) {

@@ -93,7 +93,7 @@ void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFra
            << Format(std::remainder(pose.yaw, 2 * M_PI) * kDegrees) << ',' << Format(pose.pitch * kDegrees) << ',' << Format(pose.roll * kDegrees);
     for (double bend : pose.bend) stream << ',' << Format(bend * kDegrees);
     stream << ',' << Format(pose.scale.x()) << ',' << Format(pose.scale.y()) << ',' << Format(pose.scale.z()) << ','
-           << Format(row.rms_px) << ',' << row.iterations << ',' << row.status;
+           << Format(row.rms_px) << ',' << row.iterations << ',' << TrackStatusName(row.status);
     const PoseSigma& sigma = row.sigma;
     for (int i = 0; i < 3; ++i) stream << ',' << FormatSigma(sigma.position(i), 1e3);
     stream << ',' << FormatSigma(sigma.yaw, kDegrees) << ',' << FormatSigma(sigma.pitch, kDegrees);
@@ -149,7 +149,14 @@ std::vector<FishFrameParams> ReadParamsCsv(const std::filesystem::path& path) {
         pose.scale = Eigen::Vector3d(number("scale_x"), number("scale_y"), number("scale_z"));
         row.rms_px = number("rms_px");
         row.iterations = ParseInt(fields[column.at("iterations")], "iterations");
-        row.status = fields[column.at("status")];
+        const std::string& status = fields[column.at("status")];
+        const std::optional<TrackStatus> known = TrackStatusFromName(status);
+        if (!known) {
+          std::string words;
+          for (TrackStatus word : kTrackStatuses) words += std::string(words.empty() ? "" : ", ") + std::string(TrackStatusName(word));
+          FISHMOCAP_THROW("status: '" << status << "' is not a status (" << words << ")");
+        }
+        row.status = *known;
         row.sigma.position = Eigen::Vector3d(sigma("sigma_x_mm", 1e3), sigma("sigma_y_mm", 1e3), sigma("sigma_z_mm", 1e3));
         row.sigma.yaw = sigma("sigma_yaw_deg", kDegrees);
         row.sigma.pitch = sigma("sigma_pitch_deg", kDegrees);

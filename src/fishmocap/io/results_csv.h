@@ -10,6 +10,8 @@
 
 #include <Eigen/Core>
 
+#include "fishmocap/track/track_status.h"
+
 #include "fishmocap/model/fish_rig.h"
 
 namespace fishmocap {
@@ -30,7 +32,7 @@ struct FishFrameParams {
   FishPose pose;            // radians inside; degrees in the file
   double rms_px = 0.0;      // contour rms error, pixels (0 for ground truth)
   int iterations = 0;       // solver iterations (0 for ground truth)
-  std::string status = "ok";  // ok, reinitialised, depth_uncertain, uncertain, lost, no_silhouette, no_input, gt
+  TrackStatus status = TrackStatus::kOk;
   PoseSigma sigma;
   // How surely the row's fish is the track's (track/blob_assignment.h), [0, 1];
   // NaN unknown (a single fish, ground truth, a row that followed no blob).

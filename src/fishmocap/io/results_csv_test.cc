@@ -37,7 +37,7 @@ TEST(ResultsCsv, Nominal) {
   ASSERT_EQ(read.size(), 1u);
   EXPECT_NEAR(read[0].pose.yaw, 0.5, 1e-9);
   EXPECT_NEAR(read[0].pose.bend[2], 0.3, 1e-9);
-  EXPECT_EQ(read[0].status, "ok");
+  EXPECT_EQ(read[0].status, TrackStatus::kOk);
   EXPECT_EQ(read[0].iterations, 7);
   // Unknown uncertainties are empty fields and read back as unknown.
   EXPECT_EQ(line.substr(line.size() - 7), "ok,,,,,");
@@ -99,7 +99,7 @@ TEST(ResultsCsv, ColumnsAreFoundByName) {
   const std::vector<FishFrameParams> read = ReadParamsCsv(dir / "params.csv");
   ASSERT_EQ(read.size(), 1u);
   EXPECT_EQ(read[0].pose.bend.size(), 1u);
-  EXPECT_EQ(read[0].status, "gt");
+  EXPECT_EQ(read[0].status, TrackStatus::kGroundTruth);
   EXPECT_TRUE(std::isnan(read[0].sigma.position.y()));
   testing::WriteFile(dir / "bad.csv", "frame,fish,x,y,yaw_deg,pitch_deg,roll_deg,scale_x,scale_y,scale_z,rms_px,"
                                       "iterations,status\n");
@@ -129,6 +129,20 @@ TEST(ResultsCsv, BadRowsNameFileAndLine) {
     FAIL();
   } catch (const Error& error) {
     EXPECT_NE(std::string(error.what()).find("joints.csv:3: column y"), std::string::npos) << error.what();
+  }
+}
+
+TEST(ResultsCsv, UnknownStatusNamesFileLineAndWord) {
+  testing::TempDir dir;
+  const std::string header =
+      "frame,fish,x,y,z,yaw_deg,pitch_deg,roll_deg,scale_x,scale_y,scale_z,rms_px,iterations,status\n";
+  testing::WriteFile(dir / "params.csv", header + "0,0,0,0,0,0,0,0,1,1,1,0,0,ok\n1,0,0,0,0,0,0,0,1,1,1,0,0,tracked\n");
+  try {
+    ReadParamsCsv(dir / "params.csv");
+    FAIL();
+  } catch (const Error& error) {
+    EXPECT_NE(std::string(error.what()).find("params.csv:3:"), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find("'tracked' is not a status"), std::string::npos) << error.what();
   }
 }
 

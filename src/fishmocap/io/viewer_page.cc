@@ -85,7 +85,7 @@ json FishJson(const ViewerFish& fish) {
   }
   json status = json::object();
   for (size_t f = 0; f < fish.params.frames.size(); ++f) {
-    status[std::to_string(fish.params.frames[f])] = {fish.params.status[f], fish.params.rms_px[f]};
+    status[std::to_string(fish.params.frames[f])] = {TrackStatusName(fish.params.status[f]), fish.params.rms_px[f]};
   }
   return {{"id", joints.fish}, {"joints", joints.joint_names}, {"parents", parents},
           {"frames", joints.frames}, {"positions", positions}, {"status", status}};

@@ -58,7 +58,7 @@ RootTracks PosedRoots(const std::vector<FishFrameParams>& rows) {
   RootTracks tracks;
   for (const FishFrameParams& row : rows) {
     std::map<int, Eigen::Vector3d>& track = tracks[row.fish];
-    if (StatusHasPose(row.status)) track[row.frame] = row.pose.root_position;
+    if (HasTrustedPose(row.status)) track[row.frame] = row.pose.root_position;
   }
   return tracks;
 }
@@ -305,7 +305,7 @@ void AddTrackingFigures(const std::vector<FishFrameParams>& gt, const std::vecto
   std::map<int, std::vector<const FishFrameParams*>> gt_by_frame, candidates_by_frame;
   for (const FishFrameParams& row : gt) gt_by_frame[row.frame].push_back(&row);
   for (const FishFrameParams& row : fitted) {
-    if (StatusHasPose(row.status) || row.status == "uncertain") candidates_by_frame[row.frame].push_back(&row);
+    if (HasTrustedPose(row.status) || row.status == TrackStatus::kUncertain) candidates_by_frame[row.frame].push_back(&row);
   }
   std::map<int, int> previous;    // gt fish -> result fish, the pairs of the previous frame
   std::map<int, int> last_match;  // gt fish -> result fish of its last pair
@@ -316,7 +316,7 @@ void AddTrackingFigures(const std::vector<FishFrameParams>& gt, const std::vecto
     const int num_truths = static_cast<int>(truths.size()), num_candidates = static_cast<int>(candidates.size());
     std::vector<std::optional<Ray3d>> rays(num_candidates);  // of the uncertain candidates
     for (int c = 0; c < num_candidates; ++c) {
-      if (context.camera && (candidates[c]->status == "uncertain" || candidates[c]->status == "depth_uncertain")) {
+      if (context.camera && (candidates[c]->status == TrackStatus::kUncertain || candidates[c]->status == TrackStatus::kDepthUncertain)) {
         rays[c] = ViewingRay(*context.camera, candidates[c]->pose.root_position);
       }
     }
@@ -367,7 +367,7 @@ void AddTrackingFigures(const std::vector<FishFrameParams>& gt, const std::vecto
       result->num_id_switches += last != last_match.end() && last->second != row.fish;
       last_match[fish] = current[fish] = row.fish;
       ++result->num_matched;
-      result->num_fitted += StatusHasPose(row.status);
+      result->num_fitted += HasTrustedPose(row.status);
       AddPairErrors(*truths[t], row, rays[candidate_of[t]], context, result);
     }
     int duplicates = 0;
@@ -385,7 +385,7 @@ void AddTrackingFigures(const std::vector<FishFrameParams>& gt, const std::vecto
   }
   if (!context.water) return;
   for (const FishFrameParams& row : fitted) {
-    if (!StatusHasPose(row.status)) continue;
+    if (!HasTrustedPose(row.status)) continue;
     const auto joints = context.fitted_joints.find({row.frame, row.fish});
     if (joints == context.fitted_joints.end()) continue;
     result->num_rows_out_of_water +=
@@ -461,14 +461,14 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
   using Key = std::pair<int, int>;  // frame, ground-truth fish
   std::map<Key, const FishFrameParams*> by_key;
   for (const FishFrameParams& row : fitted) {
-    result.num_lost += !StatusHasPose(row.status) && row.status != "uncertain";
-    result.num_uncertain += row.status == "uncertain";
-    result.num_depth_uncertain += row.status == "depth_uncertain";
+    result.num_lost += !HasTrustedPose(row.status) && row.status != TrackStatus::kUncertain;
+    result.num_uncertain += row.status == TrackStatus::kUncertain;
+    result.num_depth_uncertain += row.status == TrackStatus::kDepthUncertain;
     const auto match = gt_fish_of.find(row.fish);
     if (match != gt_fish_of.end()) {
       by_key[{row.frame, match->second}] = &row;
     } else {
-      result.num_unmatched_rows += StatusHasPose(row.status);
+      result.num_unmatched_rows += HasTrustedPose(row.status);
     }
   }
   std::map<Key, std::map<std::string, Eigen::Vector3d>> fitted_joint_map;
@@ -487,7 +487,7 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
       continue;
     }
     const FishFrameParams& row = *found->second;
-    if (!StatusHasPose(row.status)) continue;
+    if (!HasTrustedPose(row.status)) continue;
     const Eigen::Vector3d offset_mm = 1000.0 * (row.pose.root_position - truth.pose.root_position);
     const double signed_errors[5] = {
         offset_mm.x() * 1e-3, offset_mm.y() * 1e-3, offset_mm.z() * 1e-3,
@@ -499,7 +499,7 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
       ++result.num_with_sigma[axis];
       result.num_within_two_sigma[axis] += std::abs(signed_errors[axis]) <= 2.0 * sigmas[axis];
     }
-    if (!StatusHasDeterminedPose(row.status)) continue;  // depth_uncertain: its σ checked, its errors not
+    if (!HasDeterminedPose(row.status)) continue;  // depth_uncertain: its σ checked, its errors not
     result.position_offset_mm.push_back(offset_mm);
     result.position_mm.push_back(offset_mm.norm());
     result.num_far_off += offset_mm.norm() > kFarOffMm;

@@ -14,7 +14,7 @@
 namespace fishmocap {
 namespace {
 
-FishFrameParams Row(int frame, double x, double yaw, std::vector<double> bend, const char* status = "ok") {
+FishFrameParams Row(int frame, double x, double yaw, std::vector<double> bend, TrackStatus status = TrackStatus::kOk) {
   FishFrameParams row;
   row.frame = frame;
   row.pose.root_position = Eigen::Vector3d(x, 0.05, 0.05);
@@ -25,7 +25,7 @@ FishFrameParams Row(int frame, double x, double yaw, std::vector<double> bend, c
 }
 
 // A posed row of one fish at a root position (metres).
-FishFrameParams FishRow(int frame, int fish, const Eigen::Vector3d& root, double yaw = 0.0, const char* status = "ok") {
+FishFrameParams FishRow(int frame, int fish, const Eigen::Vector3d& root, double yaw = 0.0, TrackStatus status = TrackStatus::kOk) {
   FishFrameParams row = Row(frame, 0.0, yaw, {0.0}, status);
   row.fish = fish;
   row.pose.root_position = root;
@@ -87,7 +87,7 @@ TEST(Evaluate, Nominal) {
                                      Row(2, 0.12, 0.0, {0, 0, 0})});
   WriteJointsCsv(gt / "joints.csv", {{0, 0, "head", {0.10, 0.05, 0.05}}, {0, 0, "tail", {0.06, 0.05, 0.05}}});
   WriteParamsCsv(result / "params.csv",
-                 {Row(0, 0.102, -3.1, {0.4}), Row(2, 0.12, 0.0, {0.0}, "lost")});
+                 {Row(0, 0.102, -3.1, {0.4}), Row(2, 0.12, 0.0, {0.0}, TrackStatus::kLost)});
   WriteJointsCsv(result / "joints.csv", {{0, 0, "head", {0.102, 0.05, 0.05}}, {0, 0, "tail", {0.06, 0.054, 0.05}}});
   const EvaluationResult evaluation = Evaluate(gt.path(), result.path());
   EXPECT_EQ(evaluation.num_gt, 3);
@@ -117,7 +117,7 @@ TEST(Evaluate, PositionBiasIsTheMeanOffset) {
   WriteJointsCsv(gt / "joints.csv", {});
   // Offsets (+1, −2, 0) mm and (+3, 0, 0) mm; frame 2 is lost and not counted.
   std::vector<FishFrameParams> rows = {Row(0, 0.101, 0.0, {0}), Row(1, 0.113, 0.0, {0}),
-                                       Row(2, 0.5, 0.0, {0}, "lost")};
+                                       Row(2, 0.5, 0.0, {0}, TrackStatus::kLost)};
   rows[0].pose.root_position.y() -= 0.002;
   WriteParamsCsv(result / "params.csv", rows);
   WriteJointsCsv(result / "joints.csv", {});
@@ -145,7 +145,7 @@ TEST(Evaluate, SwappedFishIdsAreMatched) {
   const double yaws[2] = {0.0, 1.0};                                   // by gt fish
   for (int fish = 0; fish < 2; ++fish) {
     for (int frame = 0; frame < 5; ++frame) {
-      gt_rows.push_back(FishRow(frame, fish, GtRoot(fish, frame), yaws[fish], "gt"));
+      gt_rows.push_back(FishRow(frame, fish, GtRoot(fish, frame), yaws[fish], TrackStatus::kGroundTruth));
       gt_joints.push_back({frame, fish, "head", GtRoot(fish, frame)});
       const int result_fish = 1 - fish;
       const Eigen::Vector3d root = GtRoot(fish, frame) + offsets[fish];
@@ -178,11 +178,11 @@ TEST(Evaluate, OneResultFishIsComparedWithTheGtFishItFollows) {
   // fish 1, 3 mm off in x, and is lost at frame 3.
   std::vector<FishFrameParams> gt_rows, result_rows;
   for (int fish = 0; fish < 2; ++fish) {
-    for (int frame = 0; frame < 4; ++frame) gt_rows.push_back(FishRow(frame, fish, GtRoot(fish, frame), 0.0, "gt"));
+    for (int frame = 0; frame < 4; ++frame) gt_rows.push_back(FishRow(frame, fish, GtRoot(fish, frame), 0.0, TrackStatus::kGroundTruth));
   }
   for (int frame = 0; frame < 4; ++frame) {
     result_rows.push_back(
-        FishRow(frame, 0, GtRoot(1, frame) + Eigen::Vector3d(0.003, 0, 0), 0.0, frame == 3 ? "lost" : "ok"));
+        FishRow(frame, 0, GtRoot(1, frame) + Eigen::Vector3d(0.003, 0, 0), 0.0, frame == 3 ? TrackStatus::kLost : TrackStatus::kOk));
   }
   const EvaluationResult evaluation = EvaluateRows(gt_rows, result_rows);
   ExpectMatching(evaluation, {{0, 1}}, 8, 4, 1, 0);  // gt fish 0's 4 rows are missing
@@ -197,12 +197,12 @@ TEST(Evaluate, RowsOfUnmatchedResultFishAreCounted) {
   // both are left unmatched.
   std::vector<FishFrameParams> gt_rows, result_rows;
   for (int frame = 0; frame < 5; ++frame) {
-    gt_rows.push_back(FishRow(frame, 0, GtRoot(0, frame), 0.0, "gt"));
+    gt_rows.push_back(FishRow(frame, 0, GtRoot(0, frame), 0.0, TrackStatus::kGroundTruth));
     result_rows.push_back(FishRow(frame, 0, GtRoot(0, frame) + Eigen::Vector3d(0.05, 0, 0)));
     result_rows.push_back(FishRow(frame, 1, GtRoot(0, frame) + Eigen::Vector3d(0, 0.001, 0)));
     if (frame < 4) {
       result_rows.push_back(
-          FishRow(frame, 2, GtRoot(0, frame) + Eigen::Vector3d(0, 0, 0.02), 0.0, frame == 1 ? "lost" : "ok"));
+          FishRow(frame, 2, GtRoot(0, frame) + Eigen::Vector3d(0, 0, 0.02), 0.0, frame == 1 ? TrackStatus::kLost : TrackStatus::kOk));
     }
   }
   const EvaluationResult evaluation = EvaluateRows(gt_rows, result_rows);
@@ -220,7 +220,7 @@ TEST(Evaluate, MatchingMinimisesTheTotalCost) {
   // first (0->0, then 1->1) totals 101 mm; the best matching, 4 mm.
   const Eigen::Vector3d origin(0.1, 0.05, 0.05), x(0.001, 0, 0);
   const EvaluationResult evaluation =
-      EvaluateRows({FishRow(0, 0, origin, 0.0, "gt"), FishRow(1, 1, origin, 0.0, "gt")},
+      EvaluateRows({FishRow(0, 0, origin, 0.0, TrackStatus::kGroundTruth), FishRow(1, 1, origin, 0.0, TrackStatus::kGroundTruth)},
                    {FishRow(0, 0, origin + x), FishRow(0, 1, origin + 2 * x), FishRow(1, 0, origin + 2 * x),
                     FishRow(1, 1, origin + 100 * x)});
   ExpectMatching(evaluation, {{0, 1}, {1, 0}}, 2, 0, 0, 0);
@@ -234,7 +234,7 @@ TEST(Evaluate, ManyFishAreMatched) {
   static_assert(kMaxExactFishMatching < 9);
   std::vector<FishFrameParams> gt_rows;
   for (int fish = 0; fish < 9; ++fish) {
-    for (int frame = 0; frame < 3; ++frame) gt_rows.push_back(FishRow(frame, fish, GtRoot(fish, frame), 0.0, "gt"));
+    for (int frame = 0; frame < 3; ++frame) gt_rows.push_back(FishRow(frame, fish, GtRoot(fish, frame), 0.0, TrackStatus::kGroundTruth));
   }
   for (const int num_result_fish : {9, 2}) {
     std::vector<FishFrameParams> result_rows;
@@ -257,9 +257,9 @@ TEST(Evaluate, ALostFishKeepsItsId) {
   // its rows count lost (frames 0, 1) and missing (frame 2), as before ids
   // were matched.
   const EvaluationResult evaluation = EvaluateRows(
-      {FishRow(0, 0, GtRoot(0, 0), 0.0, "gt"), FishRow(1, 0, GtRoot(0, 1), 0.0, "gt"),
-       FishRow(2, 0, GtRoot(0, 2), 0.0, "gt")},
-      {FishRow(0, 0, GtRoot(0, 0), 0.0, "lost"), FishRow(1, 0, GtRoot(0, 1), 0.0, "no_silhouette")});
+      {FishRow(0, 0, GtRoot(0, 0), 0.0, TrackStatus::kGroundTruth), FishRow(1, 0, GtRoot(0, 1), 0.0, TrackStatus::kGroundTruth),
+       FishRow(2, 0, GtRoot(0, 2), 0.0, TrackStatus::kGroundTruth)},
+      {FishRow(0, 0, GtRoot(0, 0), 0.0, TrackStatus::kLost), FishRow(1, 0, GtRoot(0, 1), 0.0, TrackStatus::kNoSilhouette)});
   ExpectMatching(evaluation, {{0, 0}}, 3, 1, 2, 0);
   EXPECT_TRUE(evaluation.position_mm.empty());
 }
@@ -277,7 +277,7 @@ TEST(Evaluate, SharesWithinTwoSigmaAndRowsFarOff) {
   std::vector<FishFrameParams> gt, result;
   const double offsets_mm[] = {1.0, 2.0, 3.0, 8.0};
   for (int frame = 0; frame < 5; ++frame) {
-    gt.push_back(FishRow(frame, 0, GtRoot(0, frame), 0.0, "gt"));
+    gt.push_back(FishRow(frame, 0, GtRoot(0, frame), 0.0, TrackStatus::kGroundTruth));
     FishFrameParams row = FishRow(frame, 0, GtRoot(0, frame) + Eigen::Vector3d(frame < 4 ? 1e-3 * offsets_mm[frame] : 0.0, 0, 0));
     if (frame < 4) {
       row.sigma.position = Eigen::Vector3d::Constant(1e-3);
@@ -286,8 +286,8 @@ TEST(Evaluate, SharesWithinTwoSigmaAndRowsFarOff) {
     result.push_back(row);
   }
   // An uncertain row (position left open by the views) is counted, not compared.
-  gt.push_back(FishRow(5, 0, GtRoot(0, 5), 0.0, "gt"));
-  result.push_back(FishRow(5, 0, GtRoot(0, 5) + Eigen::Vector3d(0.02, 0, 0), 0.0, "uncertain"));
+  gt.push_back(FishRow(5, 0, GtRoot(0, 5), 0.0, TrackStatus::kGroundTruth));
+  result.push_back(FishRow(5, 0, GtRoot(0, 5) + Eigen::Vector3d(0.02, 0, 0), 0.0, TrackStatus::kUncertain));
   const EvaluationResult evaluation = EvaluateRows(gt, result);
   EXPECT_EQ(evaluation.num_uncertain, 1);
   EXPECT_EQ(evaluation.num_lost, 0);
@@ -307,14 +307,14 @@ TEST(Evaluate, SharesWithinTwoSigmaAndRowsFarOff) {
 // A gt row and its two joints, head at the root.
 void AddGtFish(int frame, int fish, const Eigen::Vector3d& root, std::vector<FishFrameParams>* rows,
                std::vector<JointPosition>* joints) {
-  rows->push_back(FishRow(frame, fish, root, 0.0, "gt"));
+  rows->push_back(FishRow(frame, fish, root, 0.0, TrackStatus::kGroundTruth));
   joints->push_back({frame, fish, "head", root});
   joints->push_back({frame, fish, "tail", root - Eigen::Vector3d(0.02, 0, 0)});
 }
 
 // A result row at a root position and its two joints, head at the root.
 void AddResultFish(int frame, int fish, const Eigen::Vector3d& root, std::vector<FishFrameParams>* rows,
-                   std::vector<JointPosition>* joints, const char* status = "ok") {
+                   std::vector<JointPosition>* joints, TrackStatus status = TrackStatus::kOk) {
   rows->push_back(FishRow(frame, fish, root, 0.0, status));
   joints->push_back({frame, fish, "head", root});
   joints->push_back({frame, fish, "tail", root - Eigen::Vector3d(0.02, 0, 0)});
@@ -334,7 +334,7 @@ TEST(EvaluateTracking, SwappedIdsCountOneSwitchPerGtFish) {
       AddGtFish(frame, fish, GtRoot(fish, frame), &gt, &gt_joints);
       const int followed = frame < 5 ? fish : 1 - fish;
       AddResultFish(frame, fish, GtRoot(followed, frame) + offset, &result, &result_joints,
-                    frame == 7 && fish == 1 ? "uncertain" : "ok");
+                    frame == 7 && fish == 1 ? TrackStatus::kUncertain : TrackStatus::kOk);
     }
   }
   const EvaluationResult evaluation = EvaluateRows(gt, result, gt_joints, result_joints);
@@ -380,7 +380,7 @@ TEST(EvaluateTracking, APairWithinTheGateIsKeptAndAReturningFishSwitches) {
   AddResultFish(0, 1, origin + 6 * mm, &result, &result_joints);
   AddResultFish(1, 0, origin + 4 * mm, &result, &result_joints);
   AddResultFish(1, 1, origin + 2 * mm, &result, &result_joints);
-  AddResultFish(2, 0, origin, &result, &result_joints, "lost");
+  AddResultFish(2, 0, origin, &result, &result_joints, TrackStatus::kLost);
   AddResultFish(2, 1, origin + 6 * mm, &result, &result_joints);
   AddResultFish(2, 2, origin, &result, &result_joints);
   AddResultFish(3, 0, origin, &result, &result_joints);
@@ -408,7 +408,7 @@ TEST(EvaluateTracking, TwoTracksOnOneFishAreDuplicates) {
     AddResultFish(frame, 0, GtRoot(0, frame) + mm, &result, &result_joints);
     AddResultFish(frame, 1, GtRoot(frame < 3 ? 0 : 1, frame) + 2 * mm, &result, &result_joints);
   }
-  AddResultFish(3, 2, GtRoot(0, 3) + 3 * mm, &result, &result_joints, "uncertain");
+  AddResultFish(3, 2, GtRoot(0, 3) + 3 * mm, &result, &result_joints, TrackStatus::kUncertain);
   AddResultFish(3, 3, GtRoot(0, 3) + 30 * mm, &result, &result_joints);
   const EvaluationResult evaluation = EvaluateRows(gt, result, gt_joints, result_joints);
   EXPECT_EQ(evaluation.num_duplicate_rows, 4);
@@ -434,7 +434,7 @@ TEST(EvaluateTracking, HeadPixelsAndJointsOutsideTheWater) {
   for (int frame = 0; frame < 3; ++frame) {
     for (int fish = 0; fish < 2; ++fish) AddGtFish(frame, fish, GtRoot(fish, frame), &gt, &gt_joints);
     AddResultFish(frame, 0, GtRoot(0, frame) + Eigen::Vector3d(0.003, 0, 0), &result, &result_joints);
-    AddResultFish(frame, 1, GtRoot(1, frame), &result, &result_joints, frame == 2 ? "lost" : "ok");
+    AddResultFish(frame, 1, GtRoot(1, frame), &result, &result_joints, frame == 2 ? TrackStatus::kLost : TrackStatus::kOk);
     if (frame > 0) result_joints.back().position.z() = scene.tank.water_level + 0.01;
   }
   WriteParamsCsv(dataset / "gt" / "params.csv", gt);
@@ -480,7 +480,7 @@ TEST(EvaluateTracking, AnUncertainRowIsMatchedByItsViewingRay) {
   ASSERT_EQ(camera.Project(GtRoot(0, 0), RefractionMethod::kExact, &pixel), Visibility::kOk);
   ASSERT_EQ(camera.BackProject(pixel, RefractionMethod::kExact, &ray), Visibility::kOk);
   const Eigen::Vector3d along_ray = ray.At((GtRoot(0, 0) - ray.origin).dot(ray.direction) + 0.03);
-  for (const char* status : {"uncertain", "ok"}) {
+  for (TrackStatus status : {TrackStatus::kUncertain, TrackStatus::kOk}) {
     std::vector<FishFrameParams> gt, result;
     std::vector<JointPosition> gt_joints, result_joints;
     for (int fish = 0; fish < 2; ++fish) AddGtFish(0, fish, GtRoot(fish, 0), &gt, &gt_joints);
@@ -491,7 +491,7 @@ TEST(EvaluateTracking, AnUncertainRowIsMatchedByItsViewingRay) {
     WriteParamsCsv(fitted / "params.csv", result);
     WriteJointsCsv(fitted / "joints.csv", result_joints);
     const EvaluationResult evaluation = Evaluate(dataset.path(), fitted.path());
-    EXPECT_EQ(evaluation.num_matched, std::string(status) == "uncertain" ? 1 : 0) << status;
+    EXPECT_EQ(evaluation.num_matched, status == TrackStatus::kUncertain ? 1 : 0) << TrackStatusName(status);
   }
 }
 

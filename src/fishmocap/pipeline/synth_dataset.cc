@@ -122,7 +122,7 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   for (int frame = empty_frames; frame < num_frames; ++frame) {
     for (int fish = 0; fish < preset.num_fish; ++fish) {
       const FishPose& pose = motions[fish].poses[frame - empty_frames];
-      params.push_back({frame, fish, pose, 0.0, 0, "gt"});
+      params.push_back({frame, fish, pose, 0.0, 0, TrackStatus::kGroundTruth});
       const std::vector<Eigen::Vector3d> positions = rig.JointPositions(pose);
       for (size_t j = 0; j < positions.size(); ++j) joints.push_back({frame, fish, model.joints[j].name, positions[j]});
     }

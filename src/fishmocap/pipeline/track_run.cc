@@ -223,7 +223,7 @@ class Tracker {
   struct Frame {
     std::vector<double> params;
     FitResult fit;
-    std::string status;
+    TrackStatus status = TrackStatus::kOk;
     // 1σ of params (SI units): the fit's (FitResult::sigmas) for a fitted
     // pose, the filter's for a coasted one; empty when unknown.
     std::vector<double> sigmas;
@@ -233,20 +233,20 @@ class Tracker {
     const std::vector<ViewObservation> fit_views = FitViews(views, observed);
     if (fit_views.empty()) {
       if (!filter_.initialized()) return std::nullopt;
-      return Coast("no_silhouette");
+      return Coast(TrackStatus::kNoSilhouette);
     }
     Frame frame;
     if (filter_.initialized()) {
       frame.fit = fitter_.Fit(fit_views, filter_.PredictNext());
-      frame.status = "ok";
+      frame.status = TrackStatus::kOk;
       if (!Trusted(frame.fit)) {
         frame.fit = Initialise(views, observed, fit_views, defaults);
-        frame.status = Trusted(frame.fit) ? "reinitialised" : "lost";
+        frame.status = Trusted(frame.fit) ? TrackStatus::kReinitialised : TrackStatus::kLost;
       }
-      const bool trusted = frame.status != "lost";
+      const bool trusted = frame.status != TrackStatus::kLost;
       if (trusted) {
-        const std::string placed = PlacePose(fit_views, &frame.fit);
-        if (placed != "ok") frame.status = placed;
+        const TrackStatus placed = PlacePose(fit_views, &frame.fit);
+        if (placed != TrackStatus::kOk) frame.status = placed;
       }
       const std::vector<double> variances = Variances(frame.fit);
       filter_.Step(trusted ? &frame.fit.params : nullptr, variances.empty() ? nullptr : &variances);
@@ -260,7 +260,7 @@ class Tracker {
     } else {
       frame.fit = Initialise(views, observed, fit_views, defaults);
     }
-    if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, "lost", {}};
+    if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, TrackStatus::kLost, {}};
     frame.status = PlacePose(fit_views, &frame.fit);
     const std::vector<double> variances = Variances(frame.fit);
     filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
@@ -282,7 +282,7 @@ class Tracker {
   void StartNextWith(const FitResult& fit) { next_start_ = fit; }
 
   // A frame without any input: the filter's prediction, with `status`.
-  Frame Coast(const std::string& status) {
+  Frame Coast(TrackStatus status) {
     filter_.Step(nullptr);
     return Frame{filter_.Current(), FitResult{}, status, filter_.CurrentSigma()};
   }
@@ -294,7 +294,7 @@ class Tracker {
   // `views`: those of the joint fit.
   Frame Accept(const FitResult& fit, const std::vector<double>& prior_sigmas, const std::vector<ViewObservation>& views) {
     FitResult placed = fit;
-    const std::string status = PlacePose(views, &placed);
+    const TrackStatus status = PlacePose(views, &placed);
     std::vector<double> measurement = fit.params, variances = Variances(placed);
     WithoutPrior(filter_.PredictNext(), prior_sigmas, &measurement, &variances);
     filter_.Step(&measurement, variances.empty() ? nullptr : &variances);
@@ -312,17 +312,17 @@ class Tracker {
   //   widened along that axis (WidenAlongLineOfSight);
   // - "uncertain": otherwise, or without a covariance (the information is
   //   singular).
-  std::string PlacePose(const std::vector<ViewObservation>& views, FitResult* fit) const {
+  TrackStatus PlacePose(const std::vector<ViewObservation>& views, FitResult* fit) const {
     if (fit->sigmas.empty()) {
       LogDebug("fit marked uncertain: its covariance could not be computed");
-      return "uncertain";
+      return TrackStatus::kUncertain;
     }
     const double limit_mm = 1000.0 * kUncertainLengths * rest_length_ *
                             std::abs(fit->params[size_t(rig_.layout().ScaleIndex())]);
     const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> axes(fit->position_covariance);
     const Eigen::Vector3d sigma_mm = axes.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
-    if (sigma_mm.z() <= limit_mm) return "ok";
-    if (sigma_mm.y() > limit_mm) return "uncertain";
+    if (sigma_mm.z() <= limit_mm) return TrackStatus::kOk;
+    if (sigma_mm.y() > limit_mm) return TrackStatus::kUncertain;
     const Eigen::Vector3d root(fit->params[PoseLayout::kX], fit->params[PoseLayout::kY], fit->params[PoseLayout::kZ]);
     const Eigen::Vector3d axis = axes.eigenvectors().col(2);
     for (const ViewObservation& view : views) {
@@ -333,10 +333,10 @@ class Tracker {
       }
       if (std::abs(to_camera.normalized().dot(axis)) >= std::cos(kLineOfSightDeg * M_PI / 180)) {
         WidenAlongLineOfSight(axis, fit);
-        return "depth_uncertain";
+        return TrackStatus::kDepthUncertain;
       }
     }
-    return "uncertain";
+    return TrackStatus::kUncertain;
   }
 
   // Along a line of sight the contours fix the position only locally: other
@@ -1056,7 +1056,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         if (inputs.any_input) {
           results[f] = tracker.Step(views, inputs.observed[f], defaults);
         } else if (tracker.filter().initialized()) {
-          results[f] = tracker.Coast("no_input");
+          results[f] = tracker.Coast(TrackStatus::kNoInput);
         }
         step_cpu_seconds[f] = step_cpu.ElapsedSeconds();
       });
@@ -1065,8 +1065,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     fit_cpu.Restart();
     const double duplicate_distance = options.duplicate_distance_lengths * association_options.fish_length;
     auto fitted = [&](size_t f) {
-      return results[f] && (results[f]->status == "ok" || results[f]->status == "reinitialised" ||
-                            results[f]->status == "uncertain" || results[f]->status == "depth_uncertain");
+      return results[f] && IsFittedPose(results[f]->status);
     };
     for (size_t f = 0; f < tracks->size(); ++f) {
       for (size_t g = f + 1; g < tracks->size() && fitted(f); ++g) {
@@ -1082,7 +1081,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         (*tracks)[worse].tracker = std::make_unique<Tracker>(
             options, frame_rate, rig, extractor, (*tracks)[worse].tracker->fit_options(), scene.tank, &init_database);
         (*tracks)[worse].filtered_frames.clear();
-        results[worse] = Tracker::Frame{{}, results[worse]->fit, "lost", {}};
+        results[worse] = Tracker::Frame{{}, results[worse]->fit, TrackStatus::kLost, {}};
       }
     }
     summary.fit_seconds += stage.ElapsedSeconds();
@@ -1147,7 +1146,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     for (int frame = options.first_frame; frame < end; ++frame) {
       const FrameInputs inputs = next_frame(tracks, defaults);
       for (const auto& result : step_tracks(inputs, defaults, &tracks, &joint_fitters, [](size_t) {})) {
-        if (result && (result->status == "ok" || result->status == "reinitialised")) {
+        if (result && HasDeterminedPose(result->status)) {
           const Eigen::Map<const Eigen::Vector3d> scale(result->params.data() + rig.layout().ScaleIndex());
           sum += scale;
           sum_squared_length += scale.x() * scale.x();
@@ -1249,7 +1248,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       for (size_t f = 0; f < tracks.size(); ++f) {
         const std::optional<Tracker::Frame>& result = results[f];
         if (!result) continue;
-        const bool posed = !result->params.empty() && result->status != "lost";
+        const bool posed = !result->params.empty() && result->status != TrackStatus::kLost;
         if (posed) rig.PoseVertices(rig.layout().Unpack(result->params), &vertices);
         for (int v = 0; v < num_views; ++v) {
           OverlayFish one;
@@ -1289,16 +1288,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     for (size_t f = 0; f < tracks.size(); ++f) {
       const std::optional<Tracker::Frame>& result = results[f];
       if (!result) {
-        ++summary.num_no_silhouette;
+        ++summary.frames_per_status[TrackStatus::kNoSilhouette];
         continue;
       }
-      summary.num_ok += result->status == "ok";
-      summary.num_reinitialised += result->status == "reinitialised";
-      summary.num_lost += result->status == "lost";
-      summary.num_uncertain += result->status == "uncertain";
-      summary.num_depth_uncertain += result->status == "depth_uncertain";
-      summary.num_no_silhouette += result->status == "no_silhouette";
-      summary.num_no_input += result->status == "no_input";
+      ++summary.frames_per_status[result->status];
       if (tracks[f].tracker->filter().initialized()) tracks[f].filtered_frames.push_back(frame);
       if (result->params.empty()) continue;
       row_of[{static_cast<int>(f), frame}] = rows.size();
@@ -1340,7 +1333,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   WriteParamsCsv(out_dir / "params.csv", rows);
   std::vector<JointPosition> joints;
   for (const FishFrameParams& row : rows) {
-    if (!StatusHasPose(row.status)) continue;  // no trusted pose: no joints (docs/file-formats.md)
+    if (!HasTrustedPose(row.status)) continue;  // no trusted pose: no joints (docs/file-formats.md)
     const std::vector<Eigen::Vector3d> positions = rig.JointPositions(row.pose);
     for (size_t j = 0; j < positions.size(); ++j) joints.push_back({row.frame, row.fish, model.joints[j].name, positions[j]});
   }
@@ -1376,13 +1369,11 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                        {"associate", summary.associate_seconds}, {"fit", summary.fit_seconds},
                        {"fit_cpu", summary.fit_cpu_seconds},
                        {"write", summary.write_seconds},       {"total", summary.total_seconds}};
-  json["frames_per_status"] = {{"ok", summary.num_ok},
-                               {"reinitialised", summary.num_reinitialised},
-                               {"lost", summary.num_lost},
-                               {"depth_uncertain", summary.num_depth_uncertain},
-                               {"uncertain", summary.num_uncertain},
-                               {"no_silhouette", summary.num_no_silhouette},
-                               {"no_input", summary.num_no_input}};
+  json["frames_per_status"] = nlohmann::json::object();
+  for (TrackStatus status : kTrackStatuses) {
+    if (status == TrackStatus::kGroundTruth) continue;
+    json["frames_per_status"][std::string(TrackStatusName(status))] = summary.FramesWith(status);
+  }
   json["frames"] = summary.num_frames;
   json["duplicate_fits_dropped"] = summary.num_duplicates_dropped;
   json["mirror_images_rejected"] = summary.num_mirror_images;

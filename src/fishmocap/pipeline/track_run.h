@@ -15,6 +15,7 @@
 #include "fishmocap/fit/fit_frame.h"
 #include "fishmocap/imaging/segmentation.h"
 #include "fishmocap/fit/initialisation_database.h"
+#include "fishmocap/track/track_status.h"
 
 namespace fishmocap {
 
@@ -120,8 +121,13 @@ struct TrackOptions {
 
 struct TrackSummary {
   int num_frames = 0;
-  // Per fish and frame of the main pass, summed over the fish.
-  int num_ok = 0, num_reinitialised = 0, num_lost = 0, num_depth_uncertain = 0, num_uncertain = 0, num_no_silhouette = 0, num_no_input = 0;
+  // Per fish and frame of the main pass, summed over the fish (frames before
+  // a fish's first fit count as no_silhouette).
+  std::map<TrackStatus, int> frames_per_status;
+  int FramesWith(TrackStatus status) const {
+    const auto found = frames_per_status.find(status);
+    return found == frames_per_status.end() ? 0 : found->second;
+  }
   int num_duplicates_dropped = 0;  // fits dropped for following another track's fish
   double fit_seconds = 0.0;     // in fits, initialisation included
   double fit_cpu_seconds = 0.0; // the same, CPU time of the fitting thread
