@@ -87,15 +87,15 @@ void AddTrackCommand(CLI::App& app) {
                     "views or frames do not show: fins (every group but the largest), none, or NAME,NAME,...")
       ->delimiter(',')
       ->capture_default_str();
-  track->add_option("--init-candidates", args->options.init_candidates,
+  track->add_option("--init-candidates", args->options.tracker.init_candidates,
                     "Initialisation database orientations fitted per initialisation; 0: the yaw x pitch grid only")
       ->capture_default_str();
   track->add_option("--init-step", args->init_step_deg,
                     "Yaw and pitch step of the initialisation database, degrees")
       ->capture_default_str();
-  track->add_option("--init-cache", args->options.init_database_cache,
+  track->add_option("--init-cache", args->options.tracker.init_database_cache,
                     "File that keeps the initialisation database between runs (rebuilt when it does not match)");
-  track->add_option("--threads", args->options.init_database.num_threads,
+  track->add_option("--threads", args->options.tracker.init_database.num_threads,
                     "Threads that build the initialisation database, evaluate a fit's views in parallel, and step several "
                     "fish at once")
       ->capture_default_str();
@@ -157,8 +157,8 @@ void AddTrackCommand(CLI::App& app) {
     if (!args->options.fins_optional && optional != std::vector<std::string>{"none"}) {
       args->options.fit.optional_groups = optional;
     }
-    args->options.init_database.yaw_step_deg = args->options.init_database.pitch_step_deg = args->init_step_deg;
-    args->options.fit.num_threads = args->options.init_database.num_threads;
+    args->options.tracker.init_database.yaw_step_deg = args->options.tracker.init_database.pitch_step_deg = args->init_step_deg;
+    args->options.fit.num_threads = args->options.tracker.init_database.num_threads;
     args->options.quiet = app.get_option("--quiet")->as<bool>();
     const TrackSummary summary = RunTrack(args->options, args->output);
     LogInfo("{} frames: {} ok, {} reinitialised, {} depth_uncertain, {} uncertain, {} lost, {} without silhouette, {} "

@@ -108,7 +108,7 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
     TrackOptions track;
     // A coarse initialisation database (1,404 entries), built by each run: the
     // demo initialises once per run.
-    track.init_database.yaw_step_deg = track.init_database.pitch_step_deg = 10.0;
+    track.tracker.init_database.yaw_step_deg = track.tracker.init_database.pitch_step_deg = 10.0;
     track.scene = dir / "dataset" / "scene.json";
     track.model = (dir / "dataset" / "model.glb").string();
     for (const char* camera : {"front", "top"}) {

@@ -7,10 +7,8 @@
 #include <future>
 #include <limits>
 #include <map>
-#include <mutex>
 #include <optional>
 
-#include <Eigen/Eigenvalues>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <nlohmann/json.hpp>
@@ -19,13 +17,13 @@
 #include "fishmocap/imaging/observed_contour.h"
 #include "fishmocap/io/overlay_video.h"
 #include "fishmocap/pipeline/view_input.h"
-#include "fishmocap/geometry/ray.h"
 #include "fishmocap/imaging/image_io.h"
 #include "fishmocap/io/result_folder.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/model_info.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/track/blob_assignment.h"
+#include "fishmocap/track/fish_tracker.h"
 #include "fishmocap/track/kalman.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
@@ -36,13 +34,6 @@ namespace fishmocap {
 namespace {
 
 constexpr double kDegrees = M_PI / 180.0;
-// A fitted pose whose position 1σ exceeds this many fish lengths is marked
-// "uncertain" (no trusted pose): the views do not fix where the fish is, and
-// a tenth of its body is the scale of the kinematics it would be used for.
-constexpr double kUncertainLengths = 0.1;
-// Degrees within which the longest axis of a fit's position uncertainty is
-// taken for a camera's line of sight ("depth_uncertain").
-constexpr double kLineOfSightDeg = 15.0;
 // A motion prior's standard deviation that constrains nothing (SI units).
 constexpr double kUnconstrainedSigma = 1e3;
 // Blobs smaller than this fraction of the smallest expected fish silhouette in
@@ -56,24 +47,10 @@ struct View {
   std::unique_ptr<ViewInput> input;
 };
 
-// The outer contours of the fish's blobs in one view, or nothing.
-struct Observation {
-  std::vector<Eigen::Vector2d> points;
-  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
-  bool shared = false;  // other fish's tracks follow the blob too (merged fish)
-};
-
-// The observation of a view from some of its blobs (indices into `blobs`):
-// their outer contours, in that order, and the points' centroid.
-Observation ObservationOf(const std::vector<ObservedBlob>& blobs, const std::vector<int>& indices) {
-  Observation observation;
-  for (int blob : indices) {
-    const std::vector<Eigen::Vector2d>& points = blobs[blob].points;
-    observation.points.insert(observation.points.end(), points.begin(), points.end());
-  }
-  for (const Eigen::Vector2d& p : observation.points) observation.centroid += p;
-  if (!observation.points.empty()) observation.centroid /= double(observation.points.size());
-  return observation;
+std::vector<const RefractiveCamera*> Cameras(const std::vector<View>& views) {
+  std::vector<const RefractiveCamera*> cameras;
+  for (const View& view : views) cameras.push_back(&view.camera);
+  return cameras;
 }
 
 // Model extents (metres, at scale 1): the longest side of its bounding box,
@@ -120,13 +97,6 @@ int MinimumBlobArea(const RefractiveCamera& camera, const Tank& tank, const Mode
   return std::max(4, static_cast<int>(fraction * area));
 }
 
-// The nearest point inside the water, 2 mm from its faces.
-Eigen::Vector3d InsideWater(const Eigen::Vector3d& point, const Tank& tank) {
-  const Eigen::AlignedBox3d water = tank.WaterVolume();
-  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.002);
-  return point.cwiseMax(water.min() + margin).cwiseMin(water.max() - margin);
-}
-
 // A row's uncertainties from 1σ of each rig parameter (PoseLayout order, SI
 // units; empty = unknown) and the size pre-pass's scale σ.
 PoseSigma RowSigma(const std::vector<double>& sigmas, double scale_sigma) {
@@ -137,27 +107,6 @@ PoseSigma RowSigma(const std::vector<double>& sigmas, double scale_sigma) {
   sigma.yaw = sigmas[PoseLayout::kYaw];
   sigma.pitch = sigmas[PoseLayout::kPitch];
   return sigma;
-}
-
-// Reference section 4.5: the refracted centroid rays of all views meet near
-// the fish; with one view, the ray's point closest to the middle of the tank.
-std::optional<Eigen::Vector3d> InitialPosition(const std::vector<View>& views, const std::vector<Observation>& observed,
-                                               const Tank& tank) {
-  std::vector<Ray3d> rays;
-  for (size_t v = 0; v < views.size(); ++v) {
-    if (observed[v].points.empty()) continue;
-    Ray3d ray;
-    if (views[v].camera.BackProject(observed[v].centroid, RefractionMethod::kExact, &ray) == Visibility::kOk) {
-      rays.push_back(ray);
-    }
-  }
-  if (rays.empty()) return std::nullopt;
-  const Eigen::AlignedBox3d water = tank.WaterVolume();
-  Eigen::Vector3d point = water.center();
-  const bool intersected =
-      rays.size() >= 2 && IntersectRaysLeastSquares(rays.data(), static_cast<int>(rays.size()), &point);
-  if (!intersected) point = rays[0].At(std::max(0.0, (water.center() - rays[0].origin).dot(rays[0].direction)));
-  return InsideWater(point, tank);
 }
 
 // BlobLengthRatio of the blobs of every fish that `association` finds in the
@@ -174,12 +123,12 @@ std::vector<double> BlobLengthRatios(std::vector<View>& views, int num_frames, c
       blob_views.push_back({&views[v].camera, &frames[v].blobs, frames[v].input == FrameInput::kOk && frames[v].whole_image});
     }
     for (const AssociatedFish& fish : AssociateBlobs(blob_views, tank, association).fish) {
-      std::vector<Observation> observed(views.size());
+      std::vector<FishObservation> observed(views.size());
       for (size_t v = 0; v < views.size(); ++v) {
-        if (fish.blob_of_view[v] >= 0) observed[v] = ObservationOf(frames[v].blobs, {fish.blob_of_view[v]});
+        if (fish.blob_of_view[v] >= 0) observed[v] = ObserveBlobs(frames[v].blobs, {fish.blob_of_view[v]});
       }
       const std::optional<Eigen::Vector3d> position =
-          fish.num_views >= 2 ? std::optional<Eigen::Vector3d>(fish.position) : InitialPosition(views, observed, tank);
+          fish.num_views >= 2 ? std::optional<Eigen::Vector3d>(fish.position) : InitialPosition(Cameras(views), observed, tank);
       if (!position) continue;
       for (size_t v = 0; v < views.size(); ++v) {
         if (fish.blob_of_view[v] < 0) continue;
@@ -189,331 +138,6 @@ std::vector<double> BlobLengthRatios(std::vector<View>& views, int num_frames, c
   }
   return ratios;
 }
-
-// The run's initialisation database, shared by its trackers, which may
-// initialise at once from several threads: built under the mutex at the
-// first initialisation that needs it.
-struct SharedDatabase {
-  std::mutex mutex;
-  std::shared_ptr<const InitialisationDatabase> database;
-};
-
-// The per-frame fitting logic, shared by the size pre-pass and the main pass.
-// One fish's Tracker is used by one thread at a time; the trackers of
-// different fish may step in parallel.
-class Tracker {
- public:
-  // `database`: the run's initialisation database, shared by its trackers
-  // (built at the first initialisation that needs it).
-  // `frame_rate`: the run's (ResolveFrameRate), Hz.
-  Tracker(const TrackOptions& options, double frame_rate, const FishRig& rig, const ContourExtractor& extractor,
-          const FitOptions& fit, const Tank& tank, SharedDatabase* database)
-      : options_(options), fit_options_(fit), rig_(rig), fitter_(rig, extractor, fit), tank_(tank),
-        filter_(FilterOptions(options, frame_rate, rig)), database_(database) {
-    double low = 0.0, high = 0.0;
-    for (const Eigen::Vector3d& p : rig.rest_positions()) {
-      low = std::min(low, p.x());
-      high = std::max(high, p.x());
-    }
-    rest_length_ = high - low;
-  }
-
-  // Fits one frame; returns nullopt when no view shows the fish and there is
-  // no track yet.
-  struct Frame {
-    std::vector<double> params;
-    FitResult fit;
-    TrackStatus status = TrackStatus::kOk;
-    // 1σ of params (SI units): the fit's (FitResult::sigmas) for a fitted
-    // pose, the filter's for a coasted one; empty when unknown.
-    std::vector<double> sigmas;
-  };
-  std::optional<Frame> Step(const std::vector<View>& views, const std::vector<Observation>& observed,
-                            const std::vector<double>& defaults) {
-    const std::vector<ViewObservation> fit_views = FitViews(views, observed);
-    if (fit_views.empty()) {
-      if (!filter_.initialized()) return std::nullopt;
-      return Coast(TrackStatus::kNoSilhouette);
-    }
-    Frame frame;
-    if (filter_.initialized()) {
-      frame.fit = fitter_.Fit(fit_views, filter_.PredictNext());
-      frame.status = TrackStatus::kOk;
-      if (!Trusted(frame.fit)) {
-        frame.fit = Initialise(views, observed, fit_views, defaults);
-        frame.status = Trusted(frame.fit) ? TrackStatus::kReinitialised : TrackStatus::kLost;
-      }
-      const bool trusted = frame.status != TrackStatus::kLost;
-      if (trusted) {
-        const TrackStatus placed = PlacePose(fit_views, &frame.fit);
-        if (placed != TrackStatus::kOk) frame.status = placed;
-      }
-      const std::vector<double> variances = Variances(frame.fit);
-      filter_.Step(trusted ? &frame.fit.params : nullptr, variances.empty() ? nullptr : &variances);
-      frame.params = trusted ? frame.fit.params : filter_.Current();
-      frame.sigmas = trusted ? frame.fit.sigmas : filter_.CurrentSigma();
-      return frame;
-    }
-    if (next_start_) {
-      frame.fit = *next_start_;
-      next_start_.reset();
-    } else {
-      frame.fit = Initialise(views, observed, fit_views, defaults);
-    }
-    if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, TrackStatus::kLost, {}};
-    frame.status = PlacePose(fit_views, &frame.fit);
-    const std::vector<double> variances = Variances(frame.fit);
-    filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
-    frame.params = frame.fit.params;
-    frame.sigmas = frame.fit.sigmas;
-    return frame;
-  }
-
-  // The initialisation fit of a new track from `observed`, without starting
-  // the track (to choose between pairings of the views' blobs).
-  FitResult TrialInitialisation(const std::vector<View>& views, const std::vector<Observation>& observed,
-                           const std::vector<double>& defaults) {
-    const std::vector<ViewObservation> fit_views = FitViews(views, observed);
-    if (fit_views.empty()) return FitResult{};
-    return Initialise(views, observed, fit_views, defaults);
-  }
-  // The next Step of a fish without a track starts it with `fit` (a trusted
-  // TrialInitialisation of that frame's observation) instead of fitting again.
-  void StartNextWith(const FitResult& fit) { next_start_ = fit; }
-
-  // A frame without any input: the filter's prediction, with `status`.
-  Frame Coast(TrackStatus status) {
-    filter_.Step(nullptr);
-    return Frame{filter_.Current(), FitResult{}, status, filter_.CurrentSigma()};
-  }
-
-  // A trusted fit made elsewhere (jointly with other fish) from this track's
-  // prediction: steps the filter with it.
-  // `prior_sigmas`: the start prior of that fit (the prediction's σ), which
-  // its covariance holds and the filter must not count twice.
-  // `views`: those of the joint fit.
-  Frame Accept(const FitResult& fit, const std::vector<double>& prior_sigmas, const std::vector<ViewObservation>& views) {
-    FitResult placed = fit;
-    const TrackStatus status = PlacePose(views, &placed);
-    std::vector<double> measurement = fit.params, variances = Variances(placed);
-    WithoutPrior(filter_.PredictNext(), prior_sigmas, &measurement, &variances);
-    filter_.Step(&measurement, variances.empty() ? nullptr : &variances);
-    return Frame{fit.params, placed, status, placed.sigmas};
-  }
-
-  // The status of a trusted fit by how well it places the fish, from its
-  // position covariance Σ (principal axes σ1 >= σ2 >= σ3) and fish length L:
-  // - "ok": σ1 <= kUncertainLengths L;
-  // - "depth_uncertain": only along a line of sight is the position open: σ2
-  //   <= kUncertainLengths L and σ1's axis lies within kLineOfSightDeg of
-  //   the in-water viewing direction of one of the fit's `views` (a fish seen
-  //   by one camera, at a depth that its size and the refraction hardly fix;
-  //   the pixel where the camera sees it is sure). Its covariance is then
-  //   widened along that axis (WidenAlongLineOfSight);
-  // - "uncertain": otherwise, or without a covariance (the information is
-  //   singular).
-  TrackStatus PlacePose(const std::vector<ViewObservation>& views, FitResult* fit) const {
-    if (fit->sigmas.empty()) {
-      LogDebug("fit marked uncertain: its covariance could not be computed");
-      return TrackStatus::kUncertain;
-    }
-    const double limit_mm = 1000.0 * kUncertainLengths * rest_length_ *
-                            std::abs(fit->params[size_t(rig_.layout().ScaleIndex())]);
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> axes(fit->position_covariance);
-    const Eigen::Vector3d sigma_mm = axes.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
-    if (sigma_mm.z() <= limit_mm) return TrackStatus::kOk;
-    if (sigma_mm.y() > limit_mm) return TrackStatus::kUncertain;
-    const Eigen::Vector3d root(fit->params[PoseLayout::kX], fit->params[PoseLayout::kY], fit->params[PoseLayout::kZ]);
-    const Eigen::Vector3d axis = axes.eigenvectors().col(2);
-    for (const ViewObservation& view : views) {
-      Eigen::Vector3d to_camera;
-      if (view.points.empty() ||
-          view.camera->ViewingDirectionInWater(root, RefractionMethod::kExact, &to_camera) != Visibility::kOk) {
-        continue;
-      }
-      if (std::abs(to_camera.normalized().dot(axis)) >= std::cos(kLineOfSightDeg * M_PI / 180)) {
-        WidenAlongLineOfSight(axis, fit);
-        return TrackStatus::kDepthUncertain;
-      }
-    }
-    return TrackStatus::kUncertain;
-  }
-
-  // Along a line of sight the contours fix the position only locally: other
-  // depths may explain them about as well (another basin of the fit). So the
-  // variance along `axis` (unit, world) is raised to that of a uniform
-  // position on the line's piece inside the water, s² = ℓ² / 12, when it is
-  // smaller, and every other parameter follows by its regression on that
-  // depth d: C += (s² − Var d) β βᵀ with β = C u / Var d (u the position
-  // part of `axis`). Updates sigmas, position_covariance and covariance.
-  void WidenAlongLineOfSight(const Eigen::Vector3d& axis, FitResult* fit) const {
-    if (fit->covariance.size() == 0) return;
-    const Eigen::Vector3d root(fit->params[PoseLayout::kX], fit->params[PoseLayout::kY], fit->params[PoseLayout::kZ]);
-    const Eigen::AlignedBox3d water = tank_.WaterVolume();
-    double t_low = -std::numeric_limits<double>::infinity(), t_high = std::numeric_limits<double>::infinity();
-    for (int i = 0; i < 3; ++i) {
-      if (std::abs(axis[i]) < 1e-12) continue;
-      const double a = (water.min()[i] - root[i]) / axis[i], b = (water.max()[i] - root[i]) / axis[i];
-      t_low = std::max(t_low, std::min(a, b));
-      t_high = std::min(t_high, std::max(a, b));
-    }
-    if (!(t_high > t_low)) return;
-    const double target = (t_high - t_low) * (t_high - t_low) / 12.0;
-    const Eigen::Index n = fit->covariance.rows();
-    Eigen::VectorXd u = Eigen::VectorXd::Zero(n);
-    u.segment<3>(PoseLayout::kX) = axis;
-    const Eigen::VectorXd c_u = fit->covariance * u;
-    const double depth_variance = u.dot(c_u);
-    if (!(depth_variance > 0.0) || target <= depth_variance) return;
-    const Eigen::VectorXd beta = c_u / depth_variance;
-    fit->covariance += (target - depth_variance) * beta * beta.transpose();
-    for (Eigen::Index i = 0; i < n; ++i) fit->sigmas[size_t(i)] = std::sqrt(std::max(0.0, fit->covariance(i, i)));
-    fit->position_covariance = 1e6 * fit->covariance.block<3, 3>(PoseLayout::kX, PoseLayout::kX);
-  }
-
-  // Whether a fit is near enough the observed contour to be kept
-  // (TrackOptions::lost_distance_px).
-  bool Trusted(const FitResult& fit) const {
-    const bool trusted = fit.status != FitStatus::kNoSilhouette && fit.model_median_px <= options_.lost_distance_px;
-    if (!trusted) LogDebug("fit not trusted ({} px allowed): {}", options_.lost_distance_px, fit.BriefReport());
-    return trusted;
-  }
-
-  const ConstantVelocityFilter& filter() const { return filter_; }
-  const FitOptions& fit_options() const { return fit_options_; }
-
- private:
-  // A fit made with the prior N(predicted, prior_sigmas²) on each parameter,
-  // as a measurement without it (Gaussian information per parameter, the
-  // covariance's diagonal): 1 / v_m = 1 / v − 1 / σ², z = v_m (x / v − x̂ / σ²).
-  // A parameter to which the contours add less than 1 % of the prior's
-  // information is left unmeasured (z = x̂ with a variance 10⁶ σ²).
-  static void WithoutPrior(const std::vector<double>& predicted, const std::vector<double>& prior_sigmas,
-                           std::vector<double>* measurement, std::vector<double>* variances) {
-    for (size_t i = 0; i < variances->size(); ++i) {
-      double& variance = (*variances)[i];
-      if (variance <= 0.0) continue;  // held fixed: the filter's own r_i
-      const double prior_information = 1.0 / (prior_sigmas[i] * prior_sigmas[i]);
-      const double posterior_information = 1.0 / variance;
-      const double information = posterior_information - prior_information;
-      if (information <= 0.01 * prior_information) {
-        (*measurement)[i] = predicted[i];
-        variance = 1e6 * prior_sigmas[i] * prior_sigmas[i];
-        continue;
-      }
-      variance = 1.0 / information;
-      (*measurement)[i] = variance * ((*measurement)[i] * posterior_information - predicted[i] * prior_information);
-    }
-  }
-
-  // The fit's variance of each parameter, the filter's measurement variance
-  // (0 for a parameter held fixed: the filter's own r_i); empty when unknown.
-  static std::vector<double> Variances(const FitResult& fit) {
-    std::vector<double> variances;
-    for (double sigma : fit.sigmas) variances.push_back(sigma * sigma);
-    return variances;
-  }
-
-  static ConstantVelocityOptions FilterOptions(const TrackOptions& options, double frame_rate, const FishRig& rig) {
-    const PoseLayout& layout = rig.layout();
-    ConstantVelocityOptions filter;
-    filter.frame_interval = 1.0 / frame_rate;
-    for (int i = 0; i < layout.Size(); ++i) {
-      const bool position = i < PoseLayout::kYaw, angle = i >= PoseLayout::kYaw && i < PoseLayout::kBend;
-      const bool scale = i >= layout.ScaleIndex();
-      filter.process_noise.push_back(position ? options.position_process_noise
-                                     : angle  ? options.angle_process_noise
-                                     : scale  ? 1e-9
-                                              : options.bend_process_noise);
-      filter.measurement_noise.push_back(position ? options.position_measurement_noise
-                                         : angle  ? options.angle_measurement_noise
-                                         : scale  ? 1e-6
-                                                  : options.bend_measurement_noise);
-    }
-    return filter;
-  }
-
-  // The views with observed points. A view whose blob other fish share is
-  // left out of the trust test (ViewObservation::in_model_median) when
-  // another view shows the fish alone: behind the other fish, the model's
-  // contour lies inside the blob.
-  static std::vector<ViewObservation> FitViews(const std::vector<View>& views,
-                                               const std::vector<Observation>& observed) {
-    std::vector<ViewObservation> fit_views;
-    bool any_alone = false;
-    for (const Observation& observation : observed) {
-      any_alone = any_alone || (!observation.points.empty() && !observation.shared);
-    }
-    for (size_t v = 0; v < views.size(); ++v) {
-      if (observed[v].points.empty()) continue;
-      fit_views.push_back({&views[v].camera, observed[v].points, !observed[v].shared || !any_alone});
-    }
-    return fit_views;
-  }
-
-  // Position from the centroid rays, then the fits from the database's
-  // candidates; without a database (init_candidates 0), the best of a yaw ×
-  // pitch grid of short fits, refined by a full fit (TrackOptions).
-  FitResult Initialise(const std::vector<View>& views, const std::vector<Observation>& observed,
-                       const std::vector<ViewObservation>& fit_views, const std::vector<double>& defaults) {
-    const std::optional<Eigen::Vector3d> position = InitialPosition(views, observed, tank_);
-    FitResult best;
-    best.rms_px = std::numeric_limits<double>::infinity();
-    if (!position) return best;
-    if (options_.init_candidates > 0) {
-      std::vector<const RefractiveCamera*> cameras;
-      for (const View& view : views) cameras.push_back(&view.camera);
-      std::unique_lock<std::mutex> lock(database_->mutex);
-      std::shared_ptr<const InitialisationDatabase>& database = database_->database;
-      if (!database || database->cameras() != cameras || database->layout().Size() != rig_.layout().Size()) {
-        Timer build;
-        const Eigen::Vector3d scale(defaults.data() + rig_.layout().ScaleIndex());
-        // The database renders the groups that the fit compares.
-        InitialisationDatabaseOptions database_options = options_.init_database;
-        database_options.groups = options_.fit.groups;
-        if (options_.init_database_cache.empty()) {
-          database = std::make_shared<const InitialisationDatabase>(
-              rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, database_options);
-        } else {
-          database = InitialisationDatabase::BuildOrLoad(rig_, fitter_.extractor(), cameras,
-                                                         tank_.WaterVolume().center(), scale, database_options,
-                                                         options_.init_database_cache);
-        }
-        LogInfo("initialisation database: {} entries in {:.1f} s", database->num_entries(),
-                build.ElapsedSeconds());
-      }
-      const std::shared_ptr<const InitialisationDatabase> built = database;
-      lock.unlock();
-      // The database covers every orientation: when none of its candidates
-      // fits, the observation (not the start) is at fault, and a grid of
-      // starts would cost seconds for nothing.
-      return FitFromDatabase(*built, fit_views, *position, defaults, options_.init_candidates,
-                             options_.init_candidate_separation_deg * kDegrees, &fitter_);
-    }
-    std::vector<double> start = defaults;
-    for (int k = 0; k < 3; ++k) start[k] = (*position)(k);
-    for (double pitch = -60.0; pitch <= 60.0 + 1e-9; pitch += options_.init_pitch_step_deg) {
-      for (double yaw = 0.0; yaw < 360.0 - 1e-9; yaw += options_.init_yaw_step_deg) {
-        start[PoseLayout::kYaw] = yaw * kDegrees;
-        start[PoseLayout::kPitch] = pitch * kDegrees;
-        const FitResult candidate = fitter_.Fit(fit_views, start);
-        if (candidate.status != FitStatus::kNoSilhouette && candidate.rms_px < best.rms_px) best = candidate;
-      }
-    }
-    if (best.params.empty()) return best;
-    return fitter_.Fit(fit_views, best.params);
-  }
-
-  const TrackOptions& options_;
-  const FitOptions fit_options_;
-  const FishRig& rig_;
-  FrameFitter fitter_;
-  Tank tank_;
-  ConstantVelocityFilter filter_;
-  SharedDatabase* database_;
-  std::optional<FitResult> next_start_;  // StartNextWith
-  double rest_length_ = 0.0;             // the model's rest extent along body x, metres
-};
 
 // Fish that the association reports in a frame, at least: other fish in view
 // are told apart from the one the track follows instead of taking its place
@@ -532,15 +156,12 @@ void TrackOptions::Check() const {
   FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
   FISHMOCAP_CHECK(model_scale > 0.0 && std::isfinite(model_scale)) << "--model-scale must be > 0";
   FISHMOCAP_CHECK(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
-  FISHMOCAP_CHECK(lost_distance_px > 0 && init_yaw_step_deg > 0 && init_pitch_step_deg > 0);
   FISHMOCAP_CHECK(frame_rate >= 0 && std::isfinite(frame_rate)) << "--fps must be > 0";
   FISHMOCAP_CHECK(empty_leading_frames >= 0) << "--empty-frames must be >= 0";
   FISHMOCAP_CHECK(empty_leading_frames > 0 || background_samples >= 3)
       << "--background-samples must be >= 3";
   segmentation.Check();
-  FISHMOCAP_CHECK(init_candidates >= 0 && init_candidate_separation_deg >= 0)
-      << "initialisation: candidates and their separation must be >= 0";
-  init_database.Check();
+  tracker.Check();
   fit.Check();
 }
 
@@ -689,6 +310,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     if (view.input->frames_per_second() > 0) video_rates.emplace_back(view.name, view.input->frames_per_second());
   }
   const double frame_rate = ResolveFrameRate(options, video_rates);
+  const std::vector<const RefractiveCamera*> cameras = Cameras(views);
   int longest = 0, shortest = std::numeric_limits<int>::max();
   for (const View& view : views) {
     longest = std::max(longest, view.input->available_frames());
@@ -723,7 +345,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   };
   // Built at the first initialisation that needs it, shared by the size
   // pre-pass, the main pass and all fish.
-  SharedDatabase init_database;
+  SharedInitialisationDatabase init_database;
   AssociationOptions association_options;
   association_options.fish_length = model_size.length;
   association_options.max_fish = std::max(kMaxAssociatedFish, options.num_fish);
@@ -732,13 +354,13 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // One fish id's track. A dropped duplicate starts a new tracker (and filter)
   // for the id; smoothing runs per tracker over the frames it stepped.
   struct FishTrack {
-    std::unique_ptr<Tracker> tracker;
+    std::unique_ptr<FishTracker> tracker;
     std::vector<int> filtered_frames;  // frames that stepped the tracker's filter, in order
   };
   auto make_tracks = [&](const FitOptions& fit) {
     std::vector<FishTrack> tracks(options.num_fish);
     for (FishTrack& track : tracks) {
-      track.tracker = std::make_unique<Tracker>(options, frame_rate, rig, extractor, fit, scene.tank, &init_database);
+      track.tracker = std::make_unique<FishTracker>(options.tracker, frame_rate, rig, extractor, fit, scene.tank, &init_database);
     }
     return tracks;
   };
@@ -758,14 +380,14 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   struct FrameInputs {
     std::vector<ViewFrame> frames;
     BlobAssociation association;
-    std::vector<std::vector<Observation>> observed;         // [fish][view]: the union of its blobs
+    std::vector<std::vector<FishObservation>> observed;         // [fish][view]: the union of its blobs
     std::vector<std::vector<std::vector<int>>> followed;  // [fish][view]: the blobs the fish's track follows
     std::vector<double> identity_confidence;               // [fish]: AssignTracksToBlobs
     bool any_input = false;
   };
   Timer stage;
   ThreadCpuTimer fit_cpu;  // the fits run in this thread
-  tbb::task_arena arena(std::max(1, options.init_database.num_threads));  // step_tracks' threads
+  tbb::task_arena arena(std::max(1, options.tracker.init_database.num_threads));  // step_tracks' threads
   auto next_frame = [&](std::vector<FishTrack>& tracks, const std::vector<double>& defaults) {
     FrameInputs inputs;
     std::vector<BlobView> blob_views;
@@ -865,7 +487,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       struct Start {
         const AssociatedFish* fish;
         std::vector<std::vector<int>> blobs;
-        std::vector<Observation> observed;
+        std::vector<FishObservation> observed;
       };
       auto start_of = [&](const AssociatedFish* fish) {
         Start start{fish, std::vector<std::vector<int>>(num_views), {}};
@@ -875,7 +497,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         for (int v = 0; v < num_views; ++v) {
           if (fish->blob_of_view[v] >= 0) start.blobs[v].push_back(fish->blob_of_view[v]);
           if (hidden[v] >= 0) start.blobs[v].push_back(hidden[v]);
-          start.observed.push_back(ObservationOf(inputs.frames[v].blobs, start.blobs[v]));
+          start.observed.push_back(ObserveBlobs(inputs.frames[v].blobs, start.blobs[v]));
           start.observed.back().shared = hidden[v] >= 0;
         }
         return start;
@@ -885,7 +507,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       // blobs with the most views (fish in line for one camera): the one
       // whose initialisation fits best (the least rms of the trusted ones,
       // else the first) starts the track, with that fit if it is trusted.
-      Tracker& tracker = *tracks[f].tracker;
+      FishTracker& tracker = *tracks[f].tracker;
       const int most_views = candidates.front()->num_views;
       if (num_fish > 1 && !tracker.filter().initialized() && most_views >= 2 && candidates.size() >= 2 &&
           candidates[1]->num_views == most_views) {
@@ -893,7 +515,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         for (const AssociatedFish* candidate : candidates) {
           if (candidate->num_views < most_views) break;
           Start start = start_of(candidate);
-          const FitResult fit = tracker.TrialInitialisation(views, start.observed, defaults);
+          const FitResult fit = tracker.TrialInitialisation(cameras, start.observed, defaults);
           const bool better = !best || (tracker.Trusted(fit) && (!tracker.Trusted(*best) || fit.rms_px < best->rms_px));
           if (better) {
             best = fit;
@@ -931,7 +553,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         }
       }
     }
-    inputs.observed.assign(num_fish, std::vector<Observation>(num_views));
+    inputs.observed.assign(num_fish, std::vector<FishObservation>(num_views));
     // While some fish has no track, the next frames are segmented whole: a
     // fish may appear anywhere, not only near the blobs seen so far.
     bool all_tracked = true;
@@ -950,8 +572,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         for (int blob : inputs.followed[f][v]) ++followers[blob];
       }
       for (size_t f = 0; f < num_fish; ++f) {
-        Observation& observation = inputs.observed[f][v];
-        observation = ObservationOf(inputs.frames[v].blobs, inputs.followed[f][v]);
+        FishObservation& observation = inputs.observed[f][v];
+        observation = ObserveBlobs(inputs.frames[v].blobs, inputs.followed[f][v]);
         for (int blob : inputs.followed[f][v]) observation.shared = observation.shared || followers[blob] > 1;
       }
       views[v].input->Focus(focus);
@@ -969,7 +591,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // fish, built when first needed.
   auto fit_occlusions_jointly = [&](const FrameInputs& inputs, std::vector<FishTrack>* tracks,
                                     std::map<size_t, std::unique_ptr<FrameFitter>>* joint_fitters,
-                                    std::vector<std::optional<Tracker::Frame>>* results) {
+                                    std::vector<std::optional<FishTracker::Frame>>* results) {
     const size_t num_fish = tracks->size();
     std::vector<size_t> group(num_fish);
     for (size_t f = 0; f < num_fish; ++f) group[f] = f;
@@ -1004,7 +626,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
             if (std::find(blobs.begin(), blobs.end(), blob) == blobs.end()) blobs.push_back(blob);
           }
         }
-        if (!blobs.empty()) fit_views.push_back({&views[v].camera, ObservationOf(inputs.frames[v].blobs, blobs).points});
+        if (!blobs.empty()) fit_views.push_back({&views[v].camera, ObserveBlobs(inputs.frames[v].blobs, blobs).points});
       }
       std::vector<std::vector<double>> starts, sigmas;
       for (size_t f : members) {
@@ -1016,7 +638,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
           for (int k = 0; k < 3; ++k) sigmas.back()[rig.layout().ScaleIndex() + k] = kUnconstrainedSigma;
         }
       }
-      const Tracker& lead = *(*tracks)[members.front()].tracker;
+      const FishTracker& lead = *(*tracks)[members.front()].tracker;
       std::unique_ptr<FrameFitter>& fitter = (*joint_fitters)[members.size()];
       if (!fitter) {
         // One joint fit at a time: it takes the run's threads.
@@ -1042,7 +664,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                          const std::function<void(size_t)>& dropped) {
     stage.Restart();
     fit_cpu.Restart();
-    std::vector<std::optional<Tracker::Frame>> results(tracks->size());
+    std::vector<std::optional<FishTracker::Frame>> results(tracks->size());
     if (inputs.any_input) fit_occlusions_jointly(inputs, tracks, joint_fitters, &results);
     summary.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
     // The other fish step on their own, in parallel: each tracker is its own
@@ -1051,10 +673,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     arena.execute([&] {
       tbb::parallel_for(size_t(0), tracks->size(), [&](size_t f) {
         const ThreadCpuTimer step_cpu;
-        Tracker& tracker = *(*tracks)[f].tracker;
+        FishTracker& tracker = *(*tracks)[f].tracker;
         if (results[f]) return;
         if (inputs.any_input) {
-          results[f] = tracker.Step(views, inputs.observed[f], defaults);
+          results[f] = tracker.Step(cameras, inputs.observed[f], defaults);
         } else if (tracker.filter().initialized()) {
           results[f] = tracker.Coast(TrackStatus::kNoInput);
         }
@@ -1078,10 +700,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                 f, g, 1e3 * (Eigen::Vector3d(results[f]->params.data()) - Eigen::Vector3d(results[g]->params.data())).norm(),
                 worse);
         dropped(worse);
-        (*tracks)[worse].tracker = std::make_unique<Tracker>(
-            options, frame_rate, rig, extractor, (*tracks)[worse].tracker->fit_options(), scene.tank, &init_database);
+        (*tracks)[worse].tracker = std::make_unique<FishTracker>(
+            options.tracker, frame_rate, rig, extractor, (*tracks)[worse].tracker->fit_options(), scene.tank, &init_database);
         (*tracks)[worse].filtered_frames.clear();
-        results[worse] = Tracker::Frame{{}, results[worse]->fit, TrackStatus::kLost, {}};
+        results[worse] = FishTracker::Frame{{}, results[worse]->fit, TrackStatus::kLost, {}};
       }
     }
     summary.fit_seconds += stage.ElapsedSeconds();
@@ -1214,7 +836,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   Progress progress("frames", last - options.first_frame, options.quiet);
   for (int frame = options.first_frame; frame < last; ++frame) {
     const FrameInputs inputs = next_frame(tracks, defaults);
-    const std::vector<std::optional<Tracker::Frame>> results =
+    const std::vector<std::optional<FishTracker::Frame>> results =
         step_tracks(inputs, defaults, &tracks, &joint_fitters, [&](size_t f) {
           smooth(f);
           ++summary.num_duplicates_dropped;
@@ -1246,7 +868,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     if (overlay) {
       std::vector<std::vector<OverlayFish>> fish_of_view(num_views);
       for (size_t f = 0; f < tracks.size(); ++f) {
-        const std::optional<Tracker::Frame>& result = results[f];
+        const std::optional<FishTracker::Frame>& result = results[f];
         if (!result) continue;
         const bool posed = !result->params.empty() && result->status != TrackStatus::kLost;
         if (posed) rig.PoseVertices(rig.layout().Unpack(result->params), &vertices);
@@ -1286,7 +908,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
     summary.write_seconds += stage.ElapsedSeconds();
     for (size_t f = 0; f < tracks.size(); ++f) {
-      const std::optional<Tracker::Frame>& result = results[f];
+      const std::optional<FishTracker::Frame>& result = results[f];
       if (!result) {
         ++summary.frames_per_status[TrackStatus::kNoSilhouette];
         continue;

@@ -15,6 +15,7 @@
 #include "fishmocap/fit/fit_frame.h"
 #include "fishmocap/imaging/segmentation.h"
 #include "fishmocap/fit/initialisation_database.h"
+#include "fishmocap/track/fish_tracker.h"
 #include "fishmocap/track/track_status.h"
 
 namespace fishmocap {
@@ -86,31 +87,8 @@ struct TrackOptions {
   bool smooth = false;          // Rauch–Tung–Striebel pass over the sequence
   int first_frame = 0;          // frames [first_frame, last_frame) …
   int last_frame = -1;          // … −1 = to the end
-  // A fit whose model contour lies farther than this (pixels, median) from
-  // the observed contour (FitResult::model_median_px) is not trusted: the
-  // frame is re-initialised, and lost if that fails too.
-  double lost_distance_px = 3.0;
-  // Initialisation (reference 4.5): the position from the centroid rays, then
-  // a fit from each of the init_candidates best orientations of the
-  // initialisation database (and each turned end for end), those orientations
-  // at least init_candidate_separation_deg apart (degrees); with
-  // init_candidates 0 (no database), a fit from every orientation of a yaw ×
-  // pitch grid of init_yaw_step_deg × init_pitch_step_deg (degrees, pitch
-  // within ±60°). When none of the fits is trusted the frame is lost. The
-  // database's groups are always fit.groups (init_database.groups is not
-  // read).
-  InitialisationDatabaseOptions init_database;
-  int init_candidates = 4;
-  double init_candidate_separation_deg = 20.0;
-  double init_yaw_step_deg = 30.0;
-  double init_pitch_step_deg = 30.0;
-  // A file that caches the database between runs (InitialisationDatabase::
-  // BuildOrLoad); empty = build it in every run.
-  std::filesystem::path init_database_cache;
-  // Kalman model (kalman.h): white-acceleration densities and measurement
-  // variances, SI units (m, rad, s), for position, angles and bend values.
-  double position_process_noise = 0.03, angle_process_noise = 50.0, bend_process_noise = 1500.0;
-  double position_measurement_noise = 4e-8, angle_measurement_noise = 3e-4, bend_measurement_noise = 1.2e-3;
+  // One fish's track: trust of a fit, initialisation, motion filter.
+  FishTrackerOptions tracker;
   // Frames per second of the recording, Hz (>= 0; --fps): the motion
   // filter's time step and the overlays' rate. 0 = the videos' own rate
   // (ResolveFrameRate).

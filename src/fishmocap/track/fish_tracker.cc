@@ -1,0 +1,330 @@
+#include "fishmocap/track/fish_tracker.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "fishmocap/geometry/ray.h"
+#include "fishmocap/util/check.h"
+#include "fishmocap/util/logging.h"
+#include "fishmocap/util/timer.h"
+
+namespace fishmocap {
+namespace {
+
+constexpr double kDegrees = M_PI / 180.0;
+
+// A fit made with the prior N(predicted, prior_sigmas²) on each parameter,
+// as a measurement without it (Gaussian information per parameter, the
+// covariance's diagonal): 1 / v_m = 1 / v − 1 / σ², z = v_m (x / v − x̂ / σ²).
+// A parameter to which the contours add less than 1 % of the prior's
+// information is left unmeasured (z = x̂ with a variance 10⁶ σ²).
+void WithoutPrior(const std::vector<double>& predicted, const std::vector<double>& prior_sigmas,
+                  std::vector<double>* measurement, std::vector<double>* variances) {
+  for (size_t i = 0; i < variances->size(); ++i) {
+    double& variance = (*variances)[i];
+    if (variance <= 0.0) continue;  // held fixed: the filter's own r_i
+    const double prior_information = 1.0 / (prior_sigmas[i] * prior_sigmas[i]);
+    const double posterior_information = 1.0 / variance;
+    const double information = posterior_information - prior_information;
+    if (information <= 0.01 * prior_information) {
+      (*measurement)[i] = predicted[i];
+      variance = 1e6 * prior_sigmas[i] * prior_sigmas[i];
+      continue;
+    }
+    variance = 1.0 / information;
+    (*measurement)[i] = variance * ((*measurement)[i] * posterior_information - predicted[i] * prior_information);
+  }
+}
+
+// The fit's variance of each parameter, the filter's measurement variance
+// (0 for a parameter held fixed: the filter's own r_i); empty when unknown.
+std::vector<double> Variances(const FitResult& fit) {
+  std::vector<double> variances;
+  for (double sigma : fit.sigmas) variances.push_back(sigma * sigma);
+  return variances;
+}
+
+ConstantVelocityOptions FilterOptions(const FishTrackerOptions& options, double frame_rate, const FishRig& rig) {
+  const PoseLayout& layout = rig.layout();
+  ConstantVelocityOptions filter;
+  filter.frame_interval = 1.0 / frame_rate;
+  for (int i = 0; i < layout.Size(); ++i) {
+    const bool position = i < PoseLayout::kYaw, angle = i >= PoseLayout::kYaw && i < PoseLayout::kBend;
+    const bool scale = i >= layout.ScaleIndex();
+    filter.process_noise.push_back(position ? options.position_process_noise
+                                   : angle  ? options.angle_process_noise
+                                   : scale  ? 1e-9
+                                            : options.bend_process_noise);
+    filter.measurement_noise.push_back(position ? options.position_measurement_noise
+                                       : angle  ? options.angle_measurement_noise
+                                       : scale  ? 1e-6
+                                                : options.bend_measurement_noise);
+  }
+  return filter;
+}
+
+// The views with observed points. A view whose blob other fish share is
+// left out of the trust test (ViewObservation::in_model_median) when
+// another view shows the fish alone: behind the other fish, the model's
+// contour lies inside the blob.
+std::vector<ViewObservation> FitViews(const std::vector<const RefractiveCamera*>& cameras,
+                                      const std::vector<FishObservation>& observed) {
+  std::vector<ViewObservation> fit_views;
+  bool any_alone = false;
+  for (const FishObservation& observation : observed) {
+    any_alone = any_alone || (!observation.points.empty() && !observation.shared);
+  }
+  for (size_t v = 0; v < cameras.size(); ++v) {
+    if (observed[v].points.empty()) continue;
+    fit_views.push_back({cameras[v], observed[v].points, !observed[v].shared || !any_alone});
+  }
+  return fit_views;
+}
+
+}  // namespace
+
+FishObservation ObserveBlobs(const std::vector<ObservedBlob>& blobs, const std::vector<int>& indices) {
+  FishObservation observation;
+  for (int blob : indices) {
+    const std::vector<Eigen::Vector2d>& points = blobs[size_t(blob)].points;
+    observation.points.insert(observation.points.end(), points.begin(), points.end());
+  }
+  for (const Eigen::Vector2d& p : observation.points) observation.centroid += p;
+  if (!observation.points.empty()) observation.centroid /= double(observation.points.size());
+  return observation;
+}
+
+Eigen::Vector3d InsideWater(const Eigen::Vector3d& point, const Tank& tank) {
+  const Eigen::AlignedBox3d water = tank.WaterVolume();
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.002);
+  return point.cwiseMax(water.min() + margin).cwiseMin(water.max() - margin);
+}
+
+std::optional<Eigen::Vector3d> InitialPosition(const std::vector<const RefractiveCamera*>& cameras,
+                                               const std::vector<FishObservation>& observed, const Tank& tank) {
+  std::vector<Ray3d> rays;
+  for (size_t v = 0; v < cameras.size(); ++v) {
+    if (observed[v].points.empty()) continue;
+    Ray3d ray;
+    if (cameras[v]->BackProject(observed[v].centroid, RefractionMethod::kExact, &ray) == Visibility::kOk) {
+      rays.push_back(ray);
+    }
+  }
+  if (rays.empty()) return std::nullopt;
+  const Eigen::AlignedBox3d water = tank.WaterVolume();
+  Eigen::Vector3d point = water.center();
+  const bool intersected =
+      rays.size() >= 2 && IntersectRaysLeastSquares(rays.data(), static_cast<int>(rays.size()), &point);
+  if (!intersected) point = rays[0].At(std::max(0.0, (water.center() - rays[0].origin).dot(rays[0].direction)));
+  return InsideWater(point, tank);
+}
+
+void FishTrackerOptions::Check() const {
+  FISHMOCAP_CHECK(lost_distance_px > 0 && init_yaw_step_deg > 0 && init_pitch_step_deg > 0)
+      << "the lost distance and the initialisation grid's steps must be > 0";
+  FISHMOCAP_CHECK(init_candidates >= 0 && init_candidate_separation_deg >= 0)
+      << "--init-candidates and the candidates' separation must be >= 0";
+  init_database.Check();
+}
+
+FishTracker::FishTracker(const FishTrackerOptions& options, double frame_rate, const FishRig& rig,
+                         const ContourExtractor& extractor, const FitOptions& fit, const Tank& tank,
+                         SharedInitialisationDatabase* database)
+    : options_(options),
+      fit_options_(fit),
+      rig_(rig),
+      fitter_(rig, extractor, fit),
+      tank_(tank),
+      filter_(FilterOptions(options, frame_rate, rig)),
+      database_(database) {
+  double low = 0.0, high = 0.0;
+  for (const Eigen::Vector3d& p : rig.rest_positions()) {
+    low = std::min(low, p.x());
+    high = std::max(high, p.x());
+  }
+  rest_length_ = high - low;
+}
+
+std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const RefractiveCamera*>& cameras,
+                                                    const std::vector<FishObservation>& observed,
+                                                    const std::vector<double>& defaults) {
+  const std::vector<ViewObservation> fit_views = FitViews(cameras, observed);
+  if (fit_views.empty()) {
+    if (!filter_.initialized()) return std::nullopt;
+    return Coast(TrackStatus::kNoSilhouette);
+  }
+  Frame frame;
+  if (filter_.initialized()) {
+    frame.fit = fitter_.Fit(fit_views, filter_.PredictNext());
+    frame.status = TrackStatus::kOk;
+    if (!Trusted(frame.fit)) {
+      frame.fit = Initialise(cameras, observed, fit_views, defaults);
+      frame.status = Trusted(frame.fit) ? TrackStatus::kReinitialised : TrackStatus::kLost;
+    }
+    const bool trusted = frame.status != TrackStatus::kLost;
+    if (trusted) {
+      const TrackStatus placed = PlacePose(fit_views, &frame.fit);
+      if (placed != TrackStatus::kOk) frame.status = placed;
+    }
+    const std::vector<double> variances = Variances(frame.fit);
+    filter_.Step(trusted ? &frame.fit.params : nullptr, variances.empty() ? nullptr : &variances);
+    frame.params = trusted ? frame.fit.params : filter_.Current();
+    frame.sigmas = trusted ? frame.fit.sigmas : filter_.CurrentSigma();
+    return frame;
+  }
+  if (next_start_) {
+    frame.fit = *next_start_;
+    next_start_.reset();
+  } else {
+    frame.fit = Initialise(cameras, observed, fit_views, defaults);
+  }
+  if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, TrackStatus::kLost, {}};
+  frame.status = PlacePose(fit_views, &frame.fit);
+  const std::vector<double> variances = Variances(frame.fit);
+  filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
+  frame.params = frame.fit.params;
+  frame.sigmas = frame.fit.sigmas;
+  return frame;
+}
+
+FitResult FishTracker::TrialInitialisation(const std::vector<const RefractiveCamera*>& cameras,
+                                           const std::vector<FishObservation>& observed,
+                                           const std::vector<double>& defaults) {
+  const std::vector<ViewObservation> fit_views = FitViews(cameras, observed);
+  if (fit_views.empty()) return FitResult{};
+  return Initialise(cameras, observed, fit_views, defaults);
+}
+
+FishTracker::Frame FishTracker::Coast(TrackStatus status) {
+  filter_.Step(nullptr);
+  return Frame{filter_.Current(), FitResult{}, status, filter_.CurrentSigma()};
+}
+
+FishTracker::Frame FishTracker::Accept(const FitResult& fit, const std::vector<double>& prior_sigmas,
+                                       const std::vector<ViewObservation>& views) {
+  FitResult placed = fit;
+  const TrackStatus status = PlacePose(views, &placed);
+  std::vector<double> measurement = fit.params, variances = Variances(placed);
+  WithoutPrior(filter_.PredictNext(), prior_sigmas, &measurement, &variances);
+  filter_.Step(&measurement, variances.empty() ? nullptr : &variances);
+  return Frame{fit.params, placed, status, placed.sigmas};
+}
+
+TrackStatus FishTracker::PlacePose(const std::vector<ViewObservation>& views, FitResult* fit) const {
+  if (fit->sigmas.empty()) {
+    LogDebug("fit marked uncertain: its covariance could not be computed");
+    return TrackStatus::kUncertain;
+  }
+  const double limit_mm =
+      1000.0 * kUncertainLengths * rest_length_ * std::abs(fit->params[size_t(rig_.layout().ScaleIndex())]);
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> axes(fit->position_covariance);
+  const Eigen::Vector3d sigma_mm = axes.eigenvalues().cwiseMax(0.0).cwiseSqrt();  // ascending
+  if (sigma_mm.z() <= limit_mm) return TrackStatus::kOk;
+  if (sigma_mm.y() > limit_mm) return TrackStatus::kUncertain;
+  const Eigen::Vector3d root(fit->params[PoseLayout::kX], fit->params[PoseLayout::kY], fit->params[PoseLayout::kZ]);
+  const Eigen::Vector3d axis = axes.eigenvectors().col(2);
+  for (const ViewObservation& view : views) {
+    Eigen::Vector3d to_camera;
+    if (view.points.empty() ||
+        view.camera->ViewingDirectionInWater(root, RefractionMethod::kExact, &to_camera) != Visibility::kOk) {
+      continue;
+    }
+    if (std::abs(to_camera.normalized().dot(axis)) >= std::cos(kLineOfSightDeg * M_PI / 180)) {
+      WidenAlongLineOfSight(axis, fit);
+      return TrackStatus::kDepthUncertain;
+    }
+  }
+  return TrackStatus::kUncertain;
+}
+
+// Along a line of sight the contours fix the position only locally: other
+// depths may explain them about as well (another basin of the fit). So the
+// variance along `axis` (unit, world) is raised to that of a uniform
+// position on the line's piece inside the water, s² = ℓ² / 12, when it is
+// smaller, and every other parameter follows by its regression on that
+// depth d: C += (s² − Var d) β βᵀ with β = C u / Var d (u the position
+// part of `axis`). Updates sigmas, position_covariance and covariance.
+void FishTracker::WidenAlongLineOfSight(const Eigen::Vector3d& axis, FitResult* fit) const {
+  if (fit->covariance.size() == 0) return;
+  const Eigen::Vector3d root(fit->params[PoseLayout::kX], fit->params[PoseLayout::kY], fit->params[PoseLayout::kZ]);
+  const Eigen::AlignedBox3d water = tank_.WaterVolume();
+  double t_low = -std::numeric_limits<double>::infinity(), t_high = std::numeric_limits<double>::infinity();
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(axis[i]) < 1e-12) continue;
+    const double a = (water.min()[i] - root[i]) / axis[i], b = (water.max()[i] - root[i]) / axis[i];
+    t_low = std::max(t_low, std::min(a, b));
+    t_high = std::min(t_high, std::max(a, b));
+  }
+  if (!(t_high > t_low)) return;
+  const double target = (t_high - t_low) * (t_high - t_low) / 12.0;
+  const Eigen::Index n = fit->covariance.rows();
+  Eigen::VectorXd u = Eigen::VectorXd::Zero(n);
+  u.segment<3>(PoseLayout::kX) = axis;
+  const Eigen::VectorXd c_u = fit->covariance * u;
+  const double depth_variance = u.dot(c_u);
+  if (!(depth_variance > 0.0) || target <= depth_variance) return;
+  const Eigen::VectorXd beta = c_u / depth_variance;
+  fit->covariance += (target - depth_variance) * beta * beta.transpose();
+  for (Eigen::Index i = 0; i < n; ++i) fit->sigmas[size_t(i)] = std::sqrt(std::max(0.0, fit->covariance(i, i)));
+  fit->position_covariance = 1e6 * fit->covariance.block<3, 3>(PoseLayout::kX, PoseLayout::kX);
+}
+
+bool FishTracker::Trusted(const FitResult& fit) const {
+  const bool trusted = fit.status != FitStatus::kNoSilhouette && fit.model_median_px <= options_.lost_distance_px;
+  if (!trusted) LogDebug("fit not trusted ({} px allowed): {}", options_.lost_distance_px, fit.BriefReport());
+  return trusted;
+}
+
+// Position from the centroid rays, then the fits from the database's
+// candidates; without a database (init_candidates 0), the best of a yaw ×
+// pitch grid of short fits, refined by a full fit.
+FitResult FishTracker::Initialise(const std::vector<const RefractiveCamera*>& cameras,
+                                  const std::vector<FishObservation>& observed,
+                                  const std::vector<ViewObservation>& fit_views, const std::vector<double>& defaults) {
+  const std::optional<Eigen::Vector3d> position = InitialPosition(cameras, observed, tank_);
+  FitResult best;
+  best.rms_px = std::numeric_limits<double>::infinity();
+  if (!position) return best;
+  if (options_.init_candidates > 0) {
+    std::unique_lock<std::mutex> lock(database_->mutex);
+    std::shared_ptr<const InitialisationDatabase>& database = database_->database;
+    if (!database || database->cameras() != cameras || database->layout().Size() != rig_.layout().Size()) {
+      Timer build;
+      const Eigen::Vector3d scale(defaults.data() + rig_.layout().ScaleIndex());
+      // The database renders the groups that the fit compares.
+      InitialisationDatabaseOptions database_options = options_.init_database;
+      database_options.groups = fit_options_.groups;
+      if (options_.init_database_cache.empty()) {
+        database = std::make_shared<const InitialisationDatabase>(
+            rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, database_options);
+      } else {
+        database = InitialisationDatabase::BuildOrLoad(rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(),
+                                                       scale, database_options, options_.init_database_cache);
+      }
+      LogInfo("initialisation database: {} entries in {:.1f} s", database->num_entries(), build.ElapsedSeconds());
+    }
+    const std::shared_ptr<const InitialisationDatabase> built = database;
+    lock.unlock();
+    // The database covers every orientation: when none of its candidates
+    // fits, the observation (not the start) is at fault, and a grid of
+    // starts would cost seconds for nothing.
+    return FitFromDatabase(*built, fit_views, *position, defaults, options_.init_candidates,
+                           options_.init_candidate_separation_deg * kDegrees, &fitter_);
+  }
+  std::vector<double> start = defaults;
+  for (int k = 0; k < 3; ++k) start[k] = (*position)(k);
+  for (double pitch = -60.0; pitch <= 60.0 + 1e-9; pitch += options_.init_pitch_step_deg) {
+    for (double yaw = 0.0; yaw < 360.0 - 1e-9; yaw += options_.init_yaw_step_deg) {
+      start[PoseLayout::kYaw] = yaw * kDegrees;
+      start[PoseLayout::kPitch] = pitch * kDegrees;
+      const FitResult candidate = fitter_.Fit(fit_views, start);
+      if (candidate.status != FitStatus::kNoSilhouette && candidate.rms_px < best.rms_px) best = candidate;
+    }
+  }
+  if (best.params.empty()) return best;
+  return fitter_.Fit(fit_views, best.params);
+}
+
+}  // namespace fishmocap

@@ -1,0 +1,181 @@
+// One fish's track: its constant-velocity filter (kalman.h), the frame fits
+// that step it, its initialisation (reference section 4.5) and the status of
+// each frame (track_status.h): whether a fit is trusted, and how well it
+// places the fish.
+//
+// A FishTracker is used by one thread at a time; the trackers of different
+// fish may step in parallel (they share only the initialisation database,
+// under its mutex).
+#pragma once
+
+#include <Eigen/Core>
+#include <filesystem>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <vector>
+
+#include "fishmocap/camera/refractive_camera.h"
+#include "fishmocap/fit/fit_frame.h"
+#include "fishmocap/fit/initialisation_database.h"
+#include "fishmocap/imaging/observed_contour.h"
+#include "fishmocap/model/fish_rig.h"
+#include "fishmocap/scene/scene.h"
+#include "fishmocap/silhouette/model_contour.h"
+#include "fishmocap/track/kalman.h"
+#include "fishmocap/track/track_status.h"
+
+namespace fishmocap {
+
+// The outer contours of a fish's blobs in one view, or nothing.
+struct FishObservation {
+  std::vector<Eigen::Vector2d> points;  // pixels
+  Eigen::Vector2d centroid = Eigen::Vector2d::Zero();
+  bool shared = false;  // other fish's tracks follow the blob too (merged fish)
+};
+
+// The observation of a view from some of its blobs (indices into `blobs`):
+// their outer contours, in that order, and the points' centroid.
+FishObservation ObserveBlobs(const std::vector<ObservedBlob>& blobs, const std::vector<int>& indices);
+
+// The nearest point inside the tank's water, 2 mm from its faces (metres).
+Eigen::Vector3d InsideWater(const Eigen::Vector3d& point, const Tank& tank);
+
+// Reference section 4.5: the refracted centroid rays of all views meet near
+// the fish; with one view, the ray's point closest to the middle of the
+// tank. `observed[v]` is the observation in `cameras[v]`; nullopt when no
+// view shows the fish.
+std::optional<Eigen::Vector3d> InitialPosition(const std::vector<const RefractiveCamera*>& cameras,
+                                               const std::vector<FishObservation>& observed, const Tank& tank);
+
+struct FishTrackerOptions {
+  // A fit whose model contour lies farther than this (pixels, median) from
+  // the observed contour (FitResult::model_median_px) is not trusted: the
+  // frame is re-initialised, and lost if that fails too.
+  double lost_distance_px = 3.0;
+  // Initialisation (reference 4.5): the position from the centroid rays, then
+  // a fit from each of the init_candidates best orientations of the
+  // initialisation database (and each turned end for end), those orientations
+  // at least init_candidate_separation_deg apart (degrees); with
+  // init_candidates 0 (no database), a fit from every orientation of a yaw ×
+  // pitch grid of init_yaw_step_deg × init_pitch_step_deg (degrees, pitch
+  // within ±60°). When none of the fits is trusted the frame is lost. The
+  // database renders the fit's groups (init_database.groups is not read).
+  InitialisationDatabaseOptions init_database;
+  int init_candidates = 4;
+  double init_candidate_separation_deg = 20.0;
+  double init_yaw_step_deg = 30.0;
+  double init_pitch_step_deg = 30.0;
+  // A file that caches the database between runs (InitialisationDatabase::
+  // BuildOrLoad); empty = build it in every run.
+  std::filesystem::path init_database_cache;
+  // Kalman model (kalman.h): white-acceleration densities and measurement
+  // variances, SI units (m, rad, s), for position, angles and bend values.
+  double position_process_noise = 0.03, angle_process_noise = 50.0, bend_process_noise = 1500.0;
+  double position_measurement_noise = 4e-8, angle_measurement_noise = 3e-4, bend_measurement_noise = 1.2e-3;
+  // Throws fishmocap::Error naming the flag of an invalid option.
+  void Check() const;
+};
+
+// The run's initialisation database, shared by its trackers, which may
+// initialise at once from several threads: built under the mutex at the
+// first initialisation that needs it.
+struct SharedInitialisationDatabase {
+  std::mutex mutex;
+  std::shared_ptr<const InitialisationDatabase> database;
+};
+
+class FishTracker {
+ public:
+  // `frame_rate`: the recording's, Hz (the filter's time step). `fit`: the
+  // frame fits' options. `database`: shared by the run's trackers, outlives
+  // this one; so do `options`, `rig` and `extractor`.
+  FishTracker(const FishTrackerOptions& options, double frame_rate, const FishRig& rig,
+              const ContourExtractor& extractor, const FitOptions& fit, const Tank& tank,
+              SharedInitialisationDatabase* database);
+
+  // One frame of the track.
+  struct Frame {
+    std::vector<double> params;  // the pose (PoseLayout, SI units); empty for a dropped frame
+    FitResult fit;
+    TrackStatus status = TrackStatus::kOk;
+    // 1σ of params (SI units): the fit's (FitResult::sigmas) for a fitted
+    // pose, the filter's for a coasted one; empty when unknown.
+    std::vector<double> sigmas;
+  };
+
+  // Fits one frame from its observations (`observed[v]` in `cameras[v]`,
+  // empty where the view does not show the fish): from the prediction, and
+  // when that fit is not Trusted, by initialisation (reinitialised); lost
+  // when neither is trusted. A trusted fit's status is PlacePose's. Without
+  // any observed view the track coasts (no_silhouette). Returns nullopt when
+  // no view shows the fish and there is no track yet. `defaults`: the
+  // parameters an initialisation starts from (its scale, bends).
+  std::optional<Frame> Step(const std::vector<const RefractiveCamera*>& cameras,
+                            const std::vector<FishObservation>& observed, const std::vector<double>& defaults);
+
+  // The initialisation fit of a new track from `observed`, without starting
+  // the track (to choose between pairings of the views' blobs).
+  FitResult TrialInitialisation(const std::vector<const RefractiveCamera*>& cameras,
+                                const std::vector<FishObservation>& observed, const std::vector<double>& defaults);
+  // The next Step of a fish without a track starts it with `fit` (a trusted
+  // TrialInitialisation of that frame's observation) instead of fitting again.
+  void StartNextWith(const FitResult& fit) { next_start_ = fit; }
+
+  // A frame without a fit: the filter's prediction, with `status`.
+  Frame Coast(TrackStatus status);
+
+  // A trusted fit made elsewhere (jointly with other fish) from this track's
+  // prediction: steps the filter with it.
+  // `prior_sigmas`: the start prior of that fit (the prediction's σ), which
+  // its covariance holds and the filter must not count twice.
+  // `views`: those of the joint fit.
+  Frame Accept(const FitResult& fit, const std::vector<double>& prior_sigmas,
+               const std::vector<ViewObservation>& views);
+
+  // The status of a trusted fit by how well it places the fish, from its
+  // position covariance Σ (principal axes σ1 >= σ2 >= σ3) and fish length L:
+  // - ok: σ1 <= kUncertainLengths L;
+  // - depth_uncertain: only along a line of sight is the position open: σ2
+  //   <= kUncertainLengths L and σ1's axis lies within kLineOfSightDeg of
+  //   the in-water viewing direction of one of the fit's `views` (a fish seen
+  //   by one camera, at a depth that its size and the refraction hardly fix;
+  //   the pixel where the camera sees it is sure). Its covariance is then
+  //   widened along that axis (WidenAlongLineOfSight);
+  // - uncertain: otherwise, or without a covariance (the information is
+  //   singular).
+  TrackStatus PlacePose(const std::vector<ViewObservation>& views, FitResult* fit) const;
+
+  // Whether a fit is near enough the observed contour to be kept
+  // (FishTrackerOptions::lost_distance_px).
+  bool Trusted(const FitResult& fit) const;
+
+  const ConstantVelocityFilter& filter() const { return filter_; }
+  const FitOptions& fit_options() const { return fit_options_; }
+
+  // A fitted pose whose position 1σ exceeds this many fish lengths is
+  // uncertain (no trusted pose): the views do not fix where the fish is, and
+  // a tenth of its body is the scale of the kinematics it would be used for.
+  static constexpr double kUncertainLengths = 0.1;
+  // Degrees within which the longest axis of a fit's position uncertainty is
+  // taken for a camera's line of sight (depth_uncertain).
+  static constexpr double kLineOfSightDeg = 15.0;
+
+ private:
+  void WidenAlongLineOfSight(const Eigen::Vector3d& axis, FitResult* fit) const;
+  FitResult Initialise(const std::vector<const RefractiveCamera*>& cameras,
+                       const std::vector<FishObservation>& observed, const std::vector<ViewObservation>& fit_views,
+                       const std::vector<double>& defaults);
+
+  const FishTrackerOptions& options_;
+  const FitOptions fit_options_;
+  const FishRig& rig_;
+  FrameFitter fitter_;
+  Tank tank_;
+  ConstantVelocityFilter filter_;
+  SharedInitialisationDatabase* database_;
+  std::optional<FitResult> next_start_;  // StartNextWith
+  double rest_length_ = 0.0;             // the model's rest extent along body x, metres
+};
+
+}  // namespace fishmocap

@@ -1,0 +1,197 @@
+#include "fishmocap/track/fish_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "fishmocap/model/species.h"
+
+namespace fishmocap {
+namespace {
+
+// A 40 × 30 cm tank with 5 cm of water, seen by a camera 1 m above its
+// centre (through the surface) and one in front of its front wall.
+class FishTrackerTest : public ::testing::Test {
+ protected:
+  FishTrackerTest()
+      : tank_(MakeTank()),
+        top_(MakeTop(tank_)),
+        front_(MakeFront(tank_)),
+        model_(MakeSpeciesModel("guppy")),
+        rig_(model_),
+        extractor_(model_) {}
+
+  static Tank MakeTank() {
+    Tank tank;
+    tank.inner_size = Eigen::Vector3d(0.4, 0.3, 0.1);
+    tank.water_level = 0.05;
+    return tank;
+  }
+  static RefractiveCamera MakeTop(const Tank& tank) {
+    const Eigen::Matrix3d down = (Eigen::Matrix3d() << 1, 0, 0, 0, -1, 0, 0, 0, -1).finished();
+    const Eigen::Vector3d center(0.2, 0.15, 1.0);
+    return RefractiveCamera(PinholeCamera(640, 480, 500, 500, 319.5, 239.5),
+                            Rigid3d(Eigen::Quaterniond(down), -(down * center)),
+                            MakeInterface(tank, ViewThrough::kWaterSurface));
+  }
+  // Looking along +y through the wall y = 0, image x along world x, image y
+  // along world −z.
+  static RefractiveCamera MakeFront(const Tank& tank) {
+    const Eigen::Matrix3d rotation = (Eigen::Matrix3d() << 1, 0, 0, 0, 0, -1, 0, 1, 0).finished();
+    const Eigen::Vector3d center(0.2, -0.6, 0.025);
+    return RefractiveCamera(PinholeCamera(640, 480, 800, 800, 319.5, 239.5),
+                            Rigid3d(Eigen::Quaterniond(rotation), -(rotation * center)),
+                            MakeInterface(tank, ViewThrough::kFront));
+  }
+
+  // An observation of one pixel (its centroid is the pixel).
+  static FishObservation At(const Eigen::Vector2d& pixel) {
+    FishObservation observation;
+    observation.points = {pixel + Eigen::Vector2d(-1, 0), pixel + Eigen::Vector2d(1, 0)};
+    observation.centroid = pixel;
+    return observation;
+  }
+  Eigen::Vector2d PixelOf(const RefractiveCamera& camera, const Eigen::Vector3d& point) const {
+    Eigen::Vector2d pixel;
+    EXPECT_EQ(camera.Project(point, RefractionMethod::kExact, &pixel), Visibility::kOk);
+    return pixel;
+  }
+
+  // A fitted frame at `root` with the given position covariance (m²).
+  FitResult FitAt(const Eigen::Vector3d& root, const Eigen::Matrix3d& position_covariance) const {
+    FitResult fit;
+    fit.params.assign(size_t(rig_.layout().Size()), 0.0);
+    for (int k = 0; k < 3; ++k) fit.params[size_t(k)] = root(k);
+    for (int k = 0; k < 3; ++k) fit.params[size_t(rig_.layout().ScaleIndex() + k)] = 1.0;
+    const Eigen::Index n = rig_.layout().Size();
+    fit.covariance = Eigen::MatrixXd::Identity(n, n) * 1e-8;
+    fit.covariance.block<3, 3>(PoseLayout::kX, PoseLayout::kX) = position_covariance;
+    fit.sigmas.clear();
+    for (Eigen::Index i = 0; i < n; ++i) fit.sigmas.push_back(std::sqrt(fit.covariance(i, i)));
+    fit.position_covariance = 1e6 * position_covariance;
+    return fit;
+  }
+  FishTracker MakeTracker() const {
+    return FishTracker(options_, 57.0, rig_, extractor_, FitOptions(), tank_, &database_);
+  }
+  std::vector<ViewObservation> Seen(const RefractiveCamera& camera) const {
+    return {{&camera, {Eigen::Vector2d(1, 1)}, true}};
+  }
+
+  Tank tank_;
+  RefractiveCamera top_, front_;
+  FishModel model_;
+  FishRig rig_;
+  ContourExtractor extractor_;
+  FishTrackerOptions options_;
+  mutable SharedInitialisationDatabase database_;
+};
+
+TEST_F(FishTrackerTest, ObservedBlobsKeepTheirOrderAndTheirCentroid) {
+  std::vector<ObservedBlob> blobs(3);
+  blobs[0].points = {{0, 0}, {2, 0}};
+  blobs[1].points = {{10, 10}};
+  blobs[2].points = {{4, 6}, {6, 6}};
+  const FishObservation observation = ObserveBlobs(blobs, {2, 0});
+  ASSERT_EQ(observation.points.size(), 4u);
+  EXPECT_EQ(observation.points[0], Eigen::Vector2d(4, 6));
+  EXPECT_EQ(observation.points[3], Eigen::Vector2d(2, 0));
+  EXPECT_TRUE(observation.centroid.isApprox(Eigen::Vector2d(3, 3)));
+  EXPECT_TRUE(ObserveBlobs(blobs, {}).points.empty());
+}
+
+// Two views: where the refracted rays through the pixels that see a point
+// meet, which is that point.
+TEST_F(FishTrackerTest, InitialPositionOfTwoViewsIsWhereTheirRaysMeet) {
+  const Eigen::Vector3d point(0.13, 0.11, 0.021);
+  const std::optional<Eigen::Vector3d> found =
+      InitialPosition({&top_, &front_}, {At(PixelOf(top_, point)), At(PixelOf(front_, point))}, tank_);
+  ASSERT_TRUE(found);
+  EXPECT_LT((*found - point).norm(), 1e-6);
+}
+
+// One view: on the ray through the pixel, at the point nearest the middle
+// of the water, inside it; no view: nothing.
+TEST_F(FishTrackerTest, InitialPositionOfOneViewLiesOnItsRay) {
+  const Eigen::Vector3d point(0.13, 0.11, 0.021);
+  const std::optional<Eigen::Vector3d> found = InitialPosition({&top_, &front_}, {At(PixelOf(top_, point)), {}}, tank_);
+  ASSERT_TRUE(found);
+  EXPECT_LT((PixelOf(top_, *found) - PixelOf(top_, point)).norm(), 1e-3);
+  EXPECT_TRUE(tank_.WaterVolume().contains(*found));
+  EXPECT_FALSE(InitialPosition({&top_, &front_}, {{}, {}}, tank_));
+}
+
+TEST_F(FishTrackerTest, InsideWaterKeepsTwoMillimetresFromTheFaces) {
+  EXPECT_TRUE(InsideWater(Eigen::Vector3d(0.2, 0.1, 0.03), tank_).isApprox(Eigen::Vector3d(0.2, 0.1, 0.03)));
+  EXPECT_TRUE(InsideWater(Eigen::Vector3d(-1, 0.1, 0.5), tank_).isApprox(Eigen::Vector3d(0.002, 0.1, 0.048)));
+}
+
+TEST_F(FishTrackerTest, AFitIsTrustedUpToTheLostDistance) {
+  const FishTracker tracker = MakeTracker();
+  FitResult fit;
+  fit.status = FitStatus::kConverged;
+  fit.model_median_px = options_.lost_distance_px;
+  EXPECT_TRUE(tracker.Trusted(fit));
+  fit.model_median_px = 1.01 * options_.lost_distance_px;
+  EXPECT_FALSE(tracker.Trusted(fit));
+  fit.model_median_px = 0.0;
+  fit.status = FitStatus::kNoSilhouette;
+  EXPECT_FALSE(tracker.Trusted(fit));
+}
+
+// The status by the position's σ against a tenth of the fish's length.
+TEST_F(FishTrackerTest, PlacedPosesByTheirPositionUncertainty) {
+  const FishTracker tracker = MakeTracker();
+  double low = 0, high = 0;
+  for (const Eigen::Vector3d& p : rig_.rest_positions()) {
+    low = std::min(low, p.x());
+    high = std::max(high, p.x());
+  }
+  const double limit = FishTracker::kUncertainLengths * (high - low);  // metres
+  const Eigen::Vector3d root(0.2, 0.15, 0.025);
+  const Eigen::Vector3d small(0.5 * limit, 0.5 * limit, 0.5 * limit), large(0.5 * limit, 0.5 * limit, 3 * limit);
+  FitResult fit = FitAt(root, small.cwiseAbs2().asDiagonal());
+  EXPECT_EQ(tracker.PlacePose(Seen(top_), &fit), TrackStatus::kOk);
+  // Open along z only: the top camera's line of sight there.
+  fit = FitAt(root, large.cwiseAbs2().asDiagonal());
+  EXPECT_EQ(tracker.PlacePose(Seen(top_), &fit), TrackStatus::kDepthUncertain);
+  // …but across the front camera's (along y).
+  fit = FitAt(root, large.cwiseAbs2().asDiagonal());
+  EXPECT_EQ(tracker.PlacePose(Seen(front_), &fit), TrackStatus::kUncertain);
+  // Open on two axes.
+  fit = FitAt(root, Eigen::Vector3d(3 * limit, 0.5 * limit, 3 * limit).cwiseAbs2().asDiagonal());
+  EXPECT_EQ(tracker.PlacePose(Seen(top_), &fit), TrackStatus::kUncertain);
+  // Without a covariance.
+  fit.sigmas.clear();
+  EXPECT_EQ(tracker.PlacePose(Seen(top_), &fit), TrackStatus::kUncertain);
+}
+
+// A depth_uncertain pose's variance along the line of sight is at least
+// that of a uniform position on the water's depth below the root (the top
+// camera looks straight down at the tank's centre: the chord is the water
+// column, 5 cm), and the axes across it keep theirs.
+TEST_F(FishTrackerTest, DepthUncertainPosesAreWidenedToTheWaterAlongTheRay) {
+  const FishTracker tracker = MakeTracker();
+  const Eigen::Vector3d root(0.2, 0.15, 0.025);
+  FitResult fit = FitAt(root, Eigen::Vector3d(1e-4, 1e-4, 8e-3).cwiseAbs2().asDiagonal());
+  ASSERT_EQ(tracker.PlacePose(Seen(top_), &fit), TrackStatus::kDepthUncertain);
+  const double depth = tank_.water_level;
+  EXPECT_NEAR(fit.sigmas[PoseLayout::kZ], depth / std::sqrt(12.0), 1e-3 * depth);
+  EXPECT_NEAR(fit.sigmas[PoseLayout::kX], 1e-4, 1e-9);
+  EXPECT_NEAR(fit.position_covariance(2, 2), 1e6 * depth * depth / 12.0, 1e-3 * 1e6 * depth * depth / 12.0);
+  // Already wider than the water: unchanged.
+  fit = FitAt(root, Eigen::Vector3d(1e-4, 1e-4, 0.05).cwiseAbs2().asDiagonal());
+  ASSERT_EQ(tracker.PlacePose(Seen(top_), &fit), TrackStatus::kDepthUncertain);
+  EXPECT_NEAR(fit.sigmas[PoseLayout::kZ], 0.05, 1e-12);
+}
+
+// A track coasts on its prediction only once it has started.
+TEST_F(FishTrackerTest, NoViewBeforeAnyTrackIsNoFrame) {
+  FishTracker tracker = MakeTracker();
+  const std::vector<double> defaults(size_t(rig_.layout().Size()), 0.0);
+  EXPECT_FALSE(tracker.Step({&top_}, {FishObservation{}}, defaults));
+  EXPECT_FALSE(tracker.filter().initialized());
+}
+
+}  // namespace
+}  // namespace fishmocap
