@@ -9,8 +9,6 @@
 #include <map>
 #include <optional>
 
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 #include <nlohmann/json.hpp>
 
 #include "fishmocap/imaging/blob_association.h"
@@ -25,6 +23,7 @@
 #include "fishmocap/track/blob_assignment.h"
 #include "fishmocap/track/fish_tracker.h"
 #include "fishmocap/track/kalman.h"
+#include "fishmocap/track/shoal_tracker.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 #include "fishmocap/util/progress.h"
@@ -34,8 +33,6 @@ namespace fishmocap {
 namespace {
 
 constexpr double kDegrees = M_PI / 180.0;
-// A motion prior's standard deviation that constrains nothing (SI units).
-constexpr double kUnconstrainedSigma = 1e3;
 // Blobs smaller than this fraction of the smallest expected fish silhouette in
 // a view (MinimumBlobArea) are segmentation noise.
 constexpr double kMinimumBlobFraction = 0.25;
@@ -139,10 +136,9 @@ std::vector<double> BlobLengthRatios(std::vector<View>& views, int num_frames, c
   return ratios;
 }
 
-// Fish that the association reports in a frame, at least: other fish in view
-// are told apart from the one the track follows instead of taking its place
-// when their blobs are larger.
-constexpr int kMaxAssociatedFish = 8;
+// Fish that the association reports in a frame, at least
+// (ShoalTrackerOptions::min_associated_fish).
+constexpr int kMinAssociatedFish = 8;
 
 }  // namespace
 
@@ -152,6 +148,8 @@ void TrackOptions::Check() const {
   FISHMOCAP_CHECK(bend_params >= 0 || bend_params == kFullChainBends || bend_params == kDefaultBends)
       << "--bend-params must be >= 0 or full";
   FISHMOCAP_CHECK(num_fish >= 1) << "--fish must be >= 1";
+  FISHMOCAP_CHECK(confirm_frames >= 1 && max_coast_seconds > 0 && std::isfinite(max_coast_seconds))
+      << "a track's confirm_frames must be >= 1 and its max_coast_seconds > 0";
   FISHMOCAP_CHECK(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
   FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
   FISHMOCAP_CHECK(model_scale > 0.0 && std::isfinite(model_scale)) << "--model-scale must be > 0";
@@ -274,9 +272,6 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
   }
   FitOptions fit_options = options.fit;
-  // With several fish the threads step different fish (step_tracks), each
-  // fit in one thread.
-  if (options.num_fish > 1) fit_options.num_threads = 1;
   if (options.fins_optional && fit_options.optional_groups.empty()) {
     fit_options.optional_groups = FinGroups(model, fit_options.groups);
   }
@@ -348,367 +343,63 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   SharedInitialisationDatabase init_database;
   AssociationOptions association_options;
   association_options.fish_length = model_size.length;
-  association_options.max_fish = std::max(kMaxAssociatedFish, options.num_fish);
+  association_options.max_fish = std::max(kMinAssociatedFish, options.num_fish);
   const int num_views = static_cast<int>(views.size());
 
-  // One fish id's track. A dropped duplicate starts a new tracker (and filter)
-  // for the id; smoothing runs per tracker over the frames it stepped.
-  struct FishTrack {
-    std::unique_ptr<FishTracker> tracker;
-    std::vector<int> filtered_frames;  // frames that stepped the tracker's filter, in order
+  // The tracker of a pass (the size pre-pass or the main pass) with `fit`.
+  auto make_shoal = [&](const FitOptions& fit, double scale) {
+    ShoalTrackerOptions shoal;
+    shoal.num_fish = options.num_fish;
+    shoal.min_associated_fish = kMinAssociatedFish;
+    shoal.duplicate_distance_lengths = options.duplicate_distance_lengths;
+    shoal.lifecycle.confirm_frames = options.confirm_frames;
+    shoal.lifecycle.max_coast_frames = std::max(1, int(std::lround(options.max_coast_seconds * frame_rate)));
+    shoal.num_threads = std::max(1, options.tracker.init_database.num_threads);
+    return std::make_unique<ShoalTracker>(shoal, options.tracker, frame_rate, model_size.length * scale, rig, extractor,
+                                          fit, scene.tank, &init_database);
   };
-  auto make_tracks = [&](const FitOptions& fit) {
-    std::vector<FishTrack> tracks(options.num_fish);
-    for (FishTrack& track : tracks) {
-      track.tracker = std::make_unique<FishTracker>(options.tracker, frame_rate, rig, extractor, fit, scene.tank, &init_database);
-    }
-    return tracks;
-  };
-
-  // Reads every view's next frame, associates the blobs and picks the blobs of
-  // each view that each fish's track follows: for the fish with a track, the
-  // gated global assignment of their predictions to the blobs
-  // (AssignTracksToBlobs); a tracked fish of several that gets no blob
-  // coasts. A fish without a track (or the only fish, when its track follows
-  // no blob in any view) takes the first
-  // associated fish none of whose blobs another fish took, and in the views
-  // where that fish has no blob, the blob it may hide in (HiddenBlobs). With
-  // several fish, a tracked fish also follows another tracked fish's blob where that blob
-  // meets the box of its own predicted joints in the view, grown by a quarter
-  // of the box's larger side: a fish partly hidden behind another shows there
-  // (and perhaps as pieces of its own), and the two are fitted jointly.
+  // One frame of every view, with their blobs for the tracker.
   struct FrameInputs {
     std::vector<ViewFrame> frames;
-    BlobAssociation association;
-    std::vector<std::vector<FishObservation>> observed;         // [fish][view]: the union of its blobs
-    std::vector<std::vector<std::vector<int>>> followed;  // [fish][view]: the blobs the fish's track follows
-    std::vector<double> identity_confidence;               // [fish]: AssignTracksToBlobs
+    std::vector<BlobView> blob_views;
     bool any_input = false;
   };
   Timer stage;
-  ThreadCpuTimer fit_cpu;  // the fits run in this thread
-  tbb::task_arena arena(std::max(1, options.tracker.init_database.num_threads));  // step_tracks' threads
-  auto next_frame = [&](std::vector<FishTrack>& tracks, const std::vector<double>& defaults) {
+  auto read_frame = [&] {
     FrameInputs inputs;
-    std::vector<BlobView> blob_views;
     for (View& view : views) inputs.frames.push_back(view.input->Next());
-    std::vector<std::vector<bool>> taken(num_views);
     for (int v = 0; v < num_views; ++v) {
       const ViewFrame& frame = inputs.frames[v];
       summary.read_seconds += frame.read_seconds;
       summary.segment_seconds += frame.segment_seconds;
       inputs.any_input = inputs.any_input || frame.input == FrameInput::kOk;
-      blob_views.push_back({&views[v].camera, &frame.blobs, frame.input == FrameInput::kOk && frame.whole_image});
-      taken[v].assign(frame.blobs.size(), false);
+      inputs.blob_views.push_back(
+          {&views[v].camera, &frame.blobs, frame.input == FrameInput::kOk && frame.whole_image, {}});
     }
-    stage.Restart();
-    association_options.fish_length = model_size.length * summary.scale.maxCoeff();
-    const size_t num_fish = tracks.size();
-    std::vector<std::vector<double>> predicted(num_fish);
-    for (size_t f = 0; f < num_fish; ++f) {
-      const ConstantVelocityFilter& filter = tracks[f].tracker->filter();
-      if (!filter.initialized()) continue;
-      predicted[f] = filter.PredictNext();
-      const Eigen::Vector3d root = InsideWater(Eigen::Vector3d(predicted[f].data()), scene.tank);
-      for (int v = 0; v < num_views; ++v) {
-        Eigen::Vector2d pixel;
-        if (views[v].camera.Project(root, RefractionMethod::kExact, &pixel) == Visibility::kOk) {
-          blob_views[v].tracked_pixels.push_back(pixel);
-        }
-      }
-    }
-    inputs.association = AssociateBlobs(blob_views, scene.tank, association_options);
-    inputs.followed.assign(num_fish, std::vector<std::vector<int>>(num_views));
-    auto take = [&](size_t f, const std::vector<int>& blobs) {
-      for (int v = 0; v < num_views; ++v) {
-        inputs.followed[f][v].clear();
-        if (blobs[v] < 0) continue;
-        inputs.followed[f][v].push_back(blobs[v]);
-        taken[v][blobs[v]] = true;
-      }
-    };
-    auto follows_any = [&](size_t f) {
-      bool any = false;
-      for (const std::vector<int>& blobs : inputs.followed[f]) any = any || !blobs.empty();
-      return any;
-    };
-    std::vector<std::optional<TrackPrediction>> predictions(num_fish);
-    for (size_t f = 0; f < num_fish; ++f) {
-      if (predicted[f].empty()) continue;
-      const std::vector<double> sigma = tracks[f].tracker->filter().PredictNextSigma();
-      predictions[f] = TrackPrediction{InsideWater(Eigen::Vector3d(predicted[f].data()), scene.tank),
-                                       Eigen::Vector3d(sigma[PoseLayout::kX], sigma[PoseLayout::kY],
-                                                       sigma[PoseLayout::kZ])
-                                           .cwiseAbs2()
-                                           .asDiagonal()};
-    }
-    BlobAssignmentOptions assignment_options;
-    assignment_options.fish_length = association_options.fish_length;
-    const TrackBlobs assigned = AssignTracksToBlobs(inputs.association, blob_views, predictions, assignment_options);
-    inputs.identity_confidence = assigned.identity_confidence;
-    for (size_t f = 0; f < num_fish; ++f) {
-      if (predictions[f]) take(f, assigned.blob_of_view[f]);
-    }
-    for (size_t f = 0; f < num_fish; ++f) {
-      // A tracked fish of several that follows no blob coasts: a free blob
-      // beyond its gate is another fish (or none), not a place to jump to.
-      if (follows_any(f) || (num_fish > 1 && predictions[f])) continue;
-      // Free groups: the association's fish, then (several fish) its other
-      // pairings and single free fish blobs; those with the most views first,
-      // in that order otherwise.
-      std::vector<const AssociatedFish*> candidates;
-      for (const std::vector<AssociatedFish>* list : {&inputs.association.fish, &inputs.association.alternatives}) {
-        for (const AssociatedFish& fish : *list) {
-          bool free = true;
-          for (int v = 0; v < num_views; ++v) free = free && (fish.blob_of_view[v] < 0 || !taken[v][fish.blob_of_view[v]]);
-          if (free && (list == &inputs.association.fish || num_fish > 1)) candidates.push_back(&fish);
-        }
-      }
-      // With several fish, also each free fish blob that no free group holds
-      // (its group's other blobs were taken by a fish that chose another
-      // pairing), alone.
-      std::vector<AssociatedFish> singles;
-      for (int v = 0; v < num_views && num_fish > 1; ++v) {
-        for (int b = 0; b < static_cast<int>(inputs.association.role[v].size()); ++b) {
-          bool held = taken[v][b] || inputs.association.role[v][b] != BlobRole::kFish;
-          for (const AssociatedFish* candidate : candidates) held = held || candidate->blob_of_view[v] == b;
-          if (held) continue;
-          singles.push_back({std::vector<int>(num_views, -1), Eigen::Vector3d::Zero(), 1});
-          singles.back().blob_of_view[v] = b;
-        }
-      }
-      for (const AssociatedFish& single : singles) candidates.push_back(&single);
-      if (candidates.empty()) continue;
-      std::stable_sort(candidates.begin(), candidates.end(),
-                       [](const AssociatedFish* a, const AssociatedFish* b) { return a->num_views > b->num_views; });
-      // The candidate's blobs per view and its observation: with several
-      // fish, a view without a blob of this one may show it merged into
-      // another fish's blob (HiddenBlobs), which is then shared.
-      struct Start {
-        const AssociatedFish* fish;
-        std::vector<std::vector<int>> blobs;
-        std::vector<FishObservation> observed;
-      };
-      auto start_of = [&](const AssociatedFish* fish) {
-        Start start{fish, std::vector<std::vector<int>>(num_views), {}};
-        const std::vector<int> hidden =
-            num_fish > 1 ? HiddenBlobs(inputs.association, blob_views, fish->blob_of_view, scene.tank, association_options)
-                         : std::vector<int>(num_views, -1);
-        for (int v = 0; v < num_views; ++v) {
-          if (fish->blob_of_view[v] >= 0) start.blobs[v].push_back(fish->blob_of_view[v]);
-          if (hidden[v] >= 0) start.blobs[v].push_back(hidden[v]);
-          start.observed.push_back(ObserveBlobs(inputs.frames[v].blobs, start.blobs[v]));
-          start.observed.back().shared = hidden[v] >= 0;
-        }
-        return start;
-      };
-      Start chosen = start_of(candidates.front());
-      // With several fish and no track yet, several pairings of the views'
-      // blobs with the most views (fish in line for one camera): the one
-      // whose initialisation fits best (the least rms of the trusted ones,
-      // else the first) starts the track, with that fit if it is trusted.
-      FishTracker& tracker = *tracks[f].tracker;
-      const int most_views = candidates.front()->num_views;
-      if (num_fish > 1 && !tracker.filter().initialized() && most_views >= 2 && candidates.size() >= 2 &&
-          candidates[1]->num_views == most_views) {
-        std::optional<FitResult> best;
-        for (const AssociatedFish* candidate : candidates) {
-          if (candidate->num_views < most_views) break;
-          Start start = start_of(candidate);
-          const FitResult fit = tracker.TrialInitialisation(cameras, start.observed, defaults);
-          const bool better = !best || (tracker.Trusted(fit) && (!tracker.Trusted(*best) || fit.rms_px < best->rms_px));
-          if (better) {
-            best = fit;
-            chosen = std::move(start);
-          }
-        }
-        // Without a trusted one, the track's first Step initialises again on
-        // the first, once the frame's shared blobs are known (a blob of this
-        // pairing that another fish turns out to share is then judged apart).
-        if (tracker.Trusted(*best)) tracker.StartNextWith(*best);
-      }
-      take(f, chosen.fish->blob_of_view);
-      inputs.followed[f] = chosen.blobs;
-    }
-    const std::vector<std::vector<std::vector<int>>> own = inputs.followed;  // before the additions below
-    for (size_t f = 0; f < num_fish && num_fish > 1; ++f) {
-      if (predicted[f].empty()) continue;
-      const std::vector<Eigen::Vector3d> joints = rig.JointPositions(rig.layout().Unpack(predicted[f]));
-      for (int v = 0; v < num_views; ++v) {
-        Eigen::AlignedBox2d box;
-        for (const Eigen::Vector3d& joint : joints) {
-          Eigen::Vector2d pixel;
-          if (views[v].camera.Project(joint, RefractionMethod::kExact, &pixel) == Visibility::kOk) box.extend(pixel);
-        }
-        if (box.isEmpty()) continue;
-        const double margin = 0.25 * box.sizes().maxCoeff();
-        box.min() -= Eigen::Vector2d::Constant(margin);
-        box.max() += Eigen::Vector2d::Constant(margin);
-        std::vector<int>& mine = inputs.followed[f][v];
-        for (size_t g = 0; g < num_fish; ++g) {
-          if (g == f || predicted[g].empty()) continue;
-          for (int blob : own[g][v]) {
-            if (box.intersects(PixelBox(inputs.frames[v].blobs[blob])) && std::find(mine.begin(), mine.end(), blob) == mine.end()) mine.push_back(blob);
-          }
-        }
-      }
-    }
-    inputs.observed.assign(num_fish, std::vector<FishObservation>(num_views));
-    // While some fish has no track, the next frames are segmented whole: a
-    // fish may appear anywhere, not only near the blobs seen so far.
-    bool all_tracked = true;
-    for (const FishTrack& track : tracks) all_tracked = all_tracked && track.tracker->filter().initialized();
-    const bool whole_frame = !all_tracked;
+    return inputs;
+  };
+  // Steps the shoal with a frame, and focuses the next frame's segmentation
+  // on the associated fish; while some fish has no track, the next frames
+  // are segmented whole: a fish may appear anywhere.
+  auto step_shoal = [&](ShoalTracker* shoal, const FrameInputs& inputs, const std::function<void(size_t, const FishTracker&)>& ended) {
+    const bool whole_frame = !shoal->AllTracked();
+    ShoalFrame frame = shoal->Step(inputs.blob_views, inputs.any_input, defaults, ended);
+    summary.associate_seconds += frame.associate_seconds;
+    summary.fit_seconds += frame.fit_seconds;
+    summary.fit_cpu_seconds += frame.fit_cpu_seconds;
     for (int v = 0; v < num_views; ++v) {
       std::vector<Segmenter::PixelBox> focus;
-      for (const AssociatedFish& fish : inputs.association.fish) {
+      for (const AssociatedFish& fish : frame.association.fish) {
         if (whole_frame) break;
         if (fish.blob_of_view[v] < 0) continue;
         const ObservedBlob& blob = inputs.frames[v].blobs[fish.blob_of_view[v]];
         focus.push_back({blob.min_u, blob.min_v, blob.max_u, blob.max_v});
       }
-      std::vector<int> followers(inputs.frames[v].blobs.size(), 0);
-      for (size_t f = 0; f < num_fish; ++f) {
-        for (int blob : inputs.followed[f][v]) ++followers[blob];
-      }
-      for (size_t f = 0; f < num_fish; ++f) {
-        FishObservation& observation = inputs.observed[f][v];
-        observation = ObserveBlobs(inputs.frames[v].blobs, inputs.followed[f][v]);
-        for (int blob : inputs.followed[f][v]) observation.shared = observation.shared || followers[blob] > 1;
-      }
       views[v].input->Focus(focus);
     }
-    summary.associate_seconds += stage.ElapsedSeconds();
-    return inputs;
-  };
-  // Fish whose tracks follow one blob in some view (an occlusion: fish merged
-  // into one silhouette) are fitted together from their predictions
-  // (FrameFitter::FitJointly): in each view, every point of the union of
-  // their blobs is compared with the nearest of their contours, so each
-  // fish explains its own part of a merged silhouette. A trusted joint fit
-  // steps each of their filters; otherwise their results stay empty, for
-  // step_tracks to fit each fish on its own. `joint_fitters`: by number of
-  // fish, built when first needed.
-  auto fit_occlusions_jointly = [&](const FrameInputs& inputs, std::vector<FishTrack>* tracks,
-                                    std::map<size_t, std::unique_ptr<FrameFitter>>* joint_fitters,
-                                    std::vector<std::optional<FishTracker::Frame>>* results) {
-    const size_t num_fish = tracks->size();
-    std::vector<size_t> group(num_fish);
-    for (size_t f = 0; f < num_fish; ++f) group[f] = f;
-    auto root = [&](size_t f) {
-      while (group[f] != f) f = group[f];
-      return f;
-    };
-    auto tracked = [&](size_t f) { return (*tracks)[f].tracker->filter().initialized(); };
-    for (int v = 0; v < num_views; ++v) {
-      for (size_t f = 0; f < num_fish; ++f) {
-        for (size_t g = f + 1; g < num_fish; ++g) {
-          const std::vector<int>& mine = inputs.followed[f][v];
-          bool share = false;
-          for (int blob : inputs.followed[g][v]) share = share || std::find(mine.begin(), mine.end(), blob) != mine.end();
-          if (!share || !tracked(f) || !tracked(g)) continue;
-          const size_t a = root(f), b = root(g);  // the smaller root stays the group's
-          group[std::max(a, b)] = std::min(a, b);
-        }
-      }
-    }
-    for (size_t first = 0; first < num_fish; ++first) {
-      std::vector<size_t> members;
-      for (size_t f = first; f < num_fish; ++f) {
-        if (root(f) == first && tracked(f)) members.push_back(f);
-      }
-      if (members.size() < 2) continue;
-      std::vector<ViewObservation> fit_views;
-      for (int v = 0; v < num_views; ++v) {
-        std::vector<int> blobs;
-        for (size_t f : members) {
-          for (int blob : inputs.followed[f][v]) {
-            if (std::find(blobs.begin(), blobs.end(), blob) == blobs.end()) blobs.push_back(blob);
-          }
-        }
-        if (!blobs.empty()) fit_views.push_back({&views[v].camera, ObserveBlobs(inputs.frames[v].blobs, blobs).points});
-      }
-      std::vector<std::vector<double>> starts, sigmas;
-      for (size_t f : members) {
-        starts.push_back((*tracks)[f].tracker->filter().PredictNext());
-        sigmas.push_back((*tracks)[f].tracker->filter().PredictNextSigma());
-        // The size pre-pass measures the scale: no prior on it (the filter
-        // holds it nearly fixed).
-        if ((*tracks)[f].tracker->fit_options().fit_scale) {
-          for (int k = 0; k < 3; ++k) sigmas.back()[rig.layout().ScaleIndex() + k] = kUnconstrainedSigma;
-        }
-      }
-      const FishTracker& lead = *(*tracks)[members.front()].tracker;
-      std::unique_ptr<FrameFitter>& fitter = (*joint_fitters)[members.size()];
-      if (!fitter) {
-        // One joint fit at a time: it takes the run's threads.
-        FitOptions joint_options = lead.fit_options();
-        joint_options.num_threads = options.fit.num_threads;
-        fitter = std::make_unique<FrameFitter>(rig, extractor, joint_options, int(members.size()));
-      }
-      const std::vector<FitResult> fits = fitter->FitJointly(fit_views, starts, sigmas);
-      LogDebug("joint fit of {} fish (first {}): {}", members.size(), members.front(), fits.front().BriefReport());
-      if (!lead.Trusted(fits.front())) continue;
-      for (size_t i = 0; i < members.size(); ++i) {
-        (*results)[members[i]] = (*tracks)[members[i]].tracker->Accept(fits[i], sigmas[i], fit_views);
-      }
-    }
-  };
-  // Steps every fish's track with the frame (joint fits of occlusions first,
-  // then each other fish on its own; without any input, coasts them), then
-  // drops duplicates (TrackOptions::duplicate_distance_lengths); calls
-  // `dropped(f)` before replacing fish f's tracker. Per fish: nullopt when it
-  // has no track yet and no view shows it.
-  auto step_tracks = [&](const FrameInputs& inputs, const std::vector<double>& defaults, std::vector<FishTrack>* tracks,
-                         std::map<size_t, std::unique_ptr<FrameFitter>>* joint_fitters,
-                         const std::function<void(size_t)>& dropped) {
-    stage.Restart();
-    fit_cpu.Restart();
-    std::vector<std::optional<FishTracker::Frame>> results(tracks->size());
-    if (inputs.any_input) fit_occlusions_jointly(inputs, tracks, joint_fitters, &results);
-    summary.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
-    // The other fish step on their own, in parallel: each tracker is its own
-    // state, so the results do not depend on the threads.
-    std::vector<double> step_cpu_seconds(tracks->size(), 0.0);
-    arena.execute([&] {
-      tbb::parallel_for(size_t(0), tracks->size(), [&](size_t f) {
-        const ThreadCpuTimer step_cpu;
-        FishTracker& tracker = *(*tracks)[f].tracker;
-        if (results[f]) return;
-        if (inputs.any_input) {
-          results[f] = tracker.Step(cameras, inputs.observed[f], defaults);
-        } else if (tracker.filter().initialized()) {
-          results[f] = tracker.Coast(TrackStatus::kNoInput);
-        }
-        step_cpu_seconds[f] = step_cpu.ElapsedSeconds();
-      });
-    });
-    for (const double seconds : step_cpu_seconds) summary.fit_cpu_seconds += seconds;
-    fit_cpu.Restart();
-    const double duplicate_distance = options.duplicate_distance_lengths * association_options.fish_length;
-    auto fitted = [&](size_t f) {
-      return results[f] && IsFittedPose(results[f]->status);
-    };
-    for (size_t f = 0; f < tracks->size(); ++f) {
-      for (size_t g = f + 1; g < tracks->size() && fitted(f); ++g) {
-        if (!fitted(g) || (Eigen::Vector3d(results[f]->params.data()) - Eigen::Vector3d(results[g]->params.data())).norm() >
-                              duplicate_distance) {
-          continue;
-        }
-        const size_t worse = results[g]->fit.model_median_px >= results[f]->fit.model_median_px ? g : f;
-        LogInfo("fish {} and fish {} were fitted to one fish ({:.1f} mm apart): fish {} is dropped and starts again",
-                f, g, 1e3 * (Eigen::Vector3d(results[f]->params.data()) - Eigen::Vector3d(results[g]->params.data())).norm(),
-                worse);
-        dropped(worse);
-        (*tracks)[worse].tracker = std::make_unique<FishTracker>(
-            options.tracker, frame_rate, rig, extractor, (*tracks)[worse].tracker->fit_options(), scene.tank, &init_database);
-        (*tracks)[worse].filtered_frames.clear();
-        results[worse] = FishTracker::Frame{{}, results[worse]->fit, TrackStatus::kLost, {}};
-      }
-    }
-    summary.fit_seconds += stage.ElapsedSeconds();
-    summary.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
-    return results;
+    summary.num_tracks_started += int(frame.started.size());
+    for (const auto& [f, why] : frame.ended) ++summary.tracks_ended[why];
+    return frame;
   };
   auto start_views = [&](int end, bool keep_frames, bool write_masks) {
     for (View& view : views) {
@@ -757,8 +448,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     fit.fit_scale = true;
     fit.scale_min *= start_scale;
     fit.scale_max *= start_scale;
-    std::vector<FishTrack> tracks = make_tracks(fit);
-    std::map<size_t, std::unique_ptr<FrameFitter>> joint_fitters;
+    const std::unique_ptr<ShoalTracker> shoal = make_shoal(fit, start_scale);
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     double sum_squared_length = 0.0;
     int used = 0;
@@ -766,8 +456,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     start_views(end, false, false);
     Progress progress("size frames", end - options.first_frame, options.quiet);
     for (int frame = options.first_frame; frame < end; ++frame) {
-      const FrameInputs inputs = next_frame(tracks, defaults);
-      for (const auto& result : step_tracks(inputs, defaults, &tracks, &joint_fitters, [](size_t) {})) {
+      const FrameInputs inputs = read_frame();
+      for (const auto& result : step_shoal(shoal.get(), inputs, [](size_t, const FishTracker&) {}).fish) {
         if (result && HasDeterminedPose(result->status)) {
           const Eigen::Map<const Eigen::Vector3d> scale(result->params.data() + rig.layout().ScaleIndex());
           sum += scale;
@@ -810,22 +500,28 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   for (int f = 1; f < options.num_fish; ++f) views_csv << ",fish_blob_area_" << f;
   views_csv << '\n';
 
-  std::vector<FishTrack> tracks = make_tracks(fit_options);
-  std::map<size_t, std::unique_ptr<FrameFitter>> joint_fitters;
+  // The summary's counts are of the main pass.
+  summary.num_tracks_started = 0;
+  summary.tracks_ended.clear();
+  const std::unique_ptr<ShoalTracker> shoal = make_shoal(fit_options, summary.scale.maxCoeff());
   std::vector<FishFrameParams> rows;
   std::map<std::pair<int, int>, size_t> row_of;  // (fish, frame) → index into rows
-  // Replaces the rows of fish f's current tracker by its smoothed estimates.
-  auto smooth = [&](size_t f) {
-    const FishTrack& track = tracks[f];
-    if (!options.smooth || !track.tracker->filter().initialized()) return;
-    std::vector<std::vector<double>> sigmas;
-    const std::vector<std::vector<double>> smoothed = track.tracker->filter().Smooth(&sigmas);
-    for (size_t i = 0; i < track.filtered_frames.size() && i < smoothed.size(); ++i) {
-      const auto found = row_of.find({static_cast<int>(f), track.filtered_frames[i]});
-      if (found == row_of.end()) continue;
-      rows[found->second].pose = rig.layout().Unpack(smoothed[i]);
-      rows[found->second].sigma = RowSigma(sigmas[i], summary.scale_sigma);
+  // filtered_frames[f]: the frames that stepped fish f's current track's
+  // filter, in order; smoothing runs per track over them.
+  std::vector<std::vector<int>> filtered_frames(size_t(options.num_fish));
+  // Replaces the rows of fish f's track `tracker` by its smoothed estimates.
+  auto smooth = [&](size_t f, const FishTracker& tracker) {
+    if (options.smooth && tracker.filter().initialized()) {
+      std::vector<std::vector<double>> sigmas;
+      const std::vector<std::vector<double>> smoothed = tracker.filter().Smooth(&sigmas);
+      for (size_t i = 0; i < filtered_frames[f].size() && i < smoothed.size(); ++i) {
+        const auto found = row_of.find({static_cast<int>(f), filtered_frames[f][i]});
+        if (found == row_of.end()) continue;
+        rows[found->second].pose = rig.layout().Unpack(smoothed[i]);
+        rows[found->second].sigma = RowSigma(sigmas[i], summary.scale_sigma);
+      }
     }
+    filtered_frames[f].clear();
   };
   std::vector<std::vector<int>> small_blob_areas(views.size());  // per view, of the main pass
   std::vector<int> frames_with_only_small_blobs(views.size(), 0);  // per view: no blob kept, some dropped as small
@@ -835,12 +531,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   start_views(last, overlay, true);
   Progress progress("frames", last - options.first_frame, options.quiet);
   for (int frame = options.first_frame; frame < last; ++frame) {
-    const FrameInputs inputs = next_frame(tracks, defaults);
-    const std::vector<std::optional<FishTracker::Frame>> results =
-        step_tracks(inputs, defaults, &tracks, &joint_fitters, [&](size_t f) {
-          smooth(f);
-          ++summary.num_duplicates_dropped;
-        });
+    const FrameInputs inputs = read_frame();
+    const ShoalFrame shoal_frame = step_shoal(shoal.get(), inputs, smooth);
+    const std::vector<std::optional<FishTracker::Frame>>& results = shoal_frame.fish;
     ++summary.num_frames;
     progress.Advance();
 
@@ -848,7 +541,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     for (int v = 0; v < num_views; ++v) {
       const ViewFrame& view_frame = inputs.frames[v];
       int mirrors = 0;
-      for (BlobRole role : inputs.association.role[v]) mirrors += role == BlobRole::kMirrorImage;
+      for (BlobRole role : shoal_frame.association.role[v]) mirrors += role == BlobRole::kMirrorImage;
       summary.num_mirror_images += mirrors;
       summary.num_missing_inputs += view_frame.input != FrameInput::kOk;
       summary.num_small_blobs[v] += int(view_frame.small_blob_areas.size());
@@ -857,17 +550,17 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                                  view_frame.small_blob_areas.end());
       views_csv << frame << ',' << views[v].name << ',' << FrameInputName(view_frame.input) << ','
                 << view_frame.blobs.size() << ',' << mirrors;
-      for (size_t f = 0; f < tracks.size(); ++f) {
+      for (size_t f = 0; f < size_t(options.num_fish); ++f) {
         views_csv << ',';
         int area = 0;
-        for (int blob : inputs.followed[f][v]) area += view_frame.blobs[blob].area;
-        if (!inputs.followed[f][v].empty()) views_csv << area;
+        for (int blob : shoal_frame.followed[f][v]) area += view_frame.blobs[blob].area;
+        if (!shoal_frame.followed[f][v].empty()) views_csv << area;
       }
       views_csv << '\n';
     }
     if (overlay) {
       std::vector<std::vector<OverlayFish>> fish_of_view(num_views);
-      for (size_t f = 0; f < tracks.size(); ++f) {
+      for (size_t f = 0; f < size_t(options.num_fish); ++f) {
         const std::optional<FishTracker::Frame>& result = results[f];
         if (!result) continue;
         const bool posed = !result->params.empty() && result->status != TrackStatus::kLost;
@@ -877,7 +570,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
           one.id = static_cast<int>(f);
           one.status = result->status;
           one.rms_px = result->fit.rms_px;
-          one.observed = inputs.observed[f][v].points;
+          one.observed = shoal_frame.observed[f][v].points;
           if (posed) {
             ContourOptions contour_options;
             contour_options.refraction = options.fit.refraction;
@@ -898,7 +591,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         std::vector<Eigen::Vector2d> other;
         for (int b = 0; b < static_cast<int>(view_frame.blobs.size()); ++b) {
           bool followed = false;
-          for (const std::vector<std::vector<int>>& blobs : inputs.followed) {
+          for (const std::vector<std::vector<int>>& blobs : shoal_frame.followed) {
             followed = followed || std::find(blobs[v].begin(), blobs[v].end(), b) != blobs[v].end();
           }
           if (!followed) other.insert(other.end(), view_frame.blobs[b].points.begin(), view_frame.blobs[b].points.end());
@@ -907,21 +600,21 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       }
     }
     summary.write_seconds += stage.ElapsedSeconds();
-    for (size_t f = 0; f < tracks.size(); ++f) {
+    for (size_t f = 0; f < size_t(options.num_fish); ++f) {
       const std::optional<FishTracker::Frame>& result = results[f];
       if (!result) {
         ++summary.frames_per_status[TrackStatus::kNoSilhouette];
         continue;
       }
       ++summary.frames_per_status[result->status];
-      if (tracks[f].tracker->filter().initialized()) tracks[f].filtered_frames.push_back(frame);
+      if (shoal->tracker(f).filter().initialized()) filtered_frames[f].push_back(frame);
       if (result->params.empty()) continue;
       row_of[{static_cast<int>(f), frame}] = rows.size();
       rows.push_back({frame, static_cast<int>(f), rig.layout().Unpack(result->params), result->fit.rms_px,
                       result->fit.iterations, result->status, RowSigma(result->sigmas, summary.scale_sigma)});
       // With several fish, the identity confidence of a fitted row (a coasted one follows no blob).
-      if (options.num_fish > 1 && f < inputs.identity_confidence.size() && result->fit.iterations > 0) {
-        rows.back().identity_confidence = inputs.identity_confidence[f];
+      if (options.num_fish > 1 && f < shoal_frame.identity_confidence.size() && result->fit.iterations > 0) {
+        rows.back().identity_confidence = shoal_frame.identity_confidence[f];
       }
     }
   }
@@ -950,7 +643,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
   }
   if (!views_csv) FISHMOCAP_THROW((out_dir / "views.csv").string() << ": cannot write");
-  for (size_t f = 0; f < tracks.size(); ++f) smooth(f);
+  for (size_t f = 0; f < size_t(options.num_fish); ++f) smooth(f, shoal->tracker(f));
   stage.Restart();
   WriteParamsCsv(out_dir / "params.csv", rows);
   std::vector<JointPosition> joints;
@@ -997,7 +690,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     json["frames_per_status"][std::string(TrackStatusName(status))] = summary.FramesWith(status);
   }
   json["frames"] = summary.num_frames;
-  json["duplicate_fits_dropped"] = summary.num_duplicates_dropped;
+  json["duplicate_fits_dropped"] = summary.TracksEnded(TrackEnd::kDuplicate);
+  json["tracks"] = {{"started", summary.num_tracks_started}, {"ended", nlohmann::json::object()}};
+  for (TrackEnd end : kTrackEnds) json["tracks"]["ended"][std::string(TrackEndName(end))] = summary.TracksEnded(end);
   json["mirror_images_rejected"] = summary.num_mirror_images;
   json["small_blobs_dropped"] = nlohmann::json::object();
   for (size_t v = 0; v < views.size(); ++v) json["small_blobs_dropped"][views[v].name] = summary.num_small_blobs[v];

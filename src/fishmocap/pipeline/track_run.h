@@ -16,6 +16,8 @@
 #include "fishmocap/imaging/segmentation.h"
 #include "fishmocap/fit/initialisation_database.h"
 #include "fishmocap/track/fish_tracker.h"
+#include "fishmocap/track/shoal_tracker.h"
+#include "fishmocap/track/track_lifecycle.h"
 #include "fishmocap/track/track_status.h"
 
 namespace fishmocap {
@@ -60,23 +62,16 @@ struct TrackOptions {
   // kDefaultBends: kDefaultBendCount, or the whole chain when it has fewer
   // (docs/cli.md, "Measured defaults").
   int bend_params = kDefaultBends;
-  // Fish to track, ids 0 … num_fish − 1 (--fish N), each with its own filter.
-  // A fish without a track takes a free associated fish (blob_association.h:
-  // one none of whose blobs another track follows); with several fish, of the
-  // free pairings with the most views (BlobAssociation::fish and
-  // ::alternatives) the one whose initialisation fits best, plus the blobs
-  // it may hide in (HiddenBlobs). The tracks then get the blobs by a gated
-  // global assignment of their predictions (track/blob_assignment.h), and
-  // each also follows another track's blob that meets its predicted box. Fish that follow a common blob are fitted jointly
-  // (FrameFitter::FitJointly, with the filters' predictions as a motion
-  // prior). When the roots of two tracks' fits come within
-  // duplicate_distance_lengths fish lengths (at the run's scale) of each
-  // other, both follow one fish: the fit farther from its observed contour
-  // (FitResult::model_median_px) is dropped (status lost) and that id starts
-  // again on a free fish. Two real fish side by side are at least a body
-  // width apart, about a sixth of a length. docs/cli.md, "Several fish".
+  // Fish to track, ids 0 … num_fish − 1 (--fish N), each with its own
+  // track (track/shoal_tracker.h: association, assignment, starting, joint
+  // fits of touching fish, duplicates; docs/cli.md, "Several fish"), whose
+  // lifecycle (track/track_lifecycle.h) confirms a track after
+  // confirm_frames frames that hold it and ends one that coasted
+  // max_coast_seconds (at least a frame).
   int num_fish = 1;
-  double duplicate_distance_lengths = 0.1;
+  double duplicate_distance_lengths = 0.1;  // ShoalTrackerOptions::duplicate_distance_lengths
+  int confirm_frames = 3;
+  double max_coast_seconds = 0.5;
   int estimate_size = 0;        // frames of the size pre-pass; 0 = the model's size
   // The fish's size as a factor of the model's (> 0; --model-scale): the
   // start of the size pre-pass, or the size used without one. With
@@ -106,7 +101,14 @@ struct TrackSummary {
     const auto found = frames_per_status.find(status);
     return found == frames_per_status.end() ? 0 : found->second;
   }
-  int num_duplicates_dropped = 0;  // fits dropped for following another track's fish
+  // Of the main pass: tracks started, and ended by why (shoal_tracker.h;
+  // kDuplicate: fits dropped for following another track's fish).
+  int num_tracks_started = 0;
+  std::map<TrackEnd, int> tracks_ended;
+  int TracksEnded(TrackEnd end) const {
+    const auto found = tracks_ended.find(end);
+    return found == tracks_ended.end() ? 0 : found->second;
+  }
   double fit_seconds = 0.0;     // in fits, initialisation included
   double fit_cpu_seconds = 0.0; // the same, CPU time of the fitting thread
   // Per stage, summed over the views' reader threads (which run beside the

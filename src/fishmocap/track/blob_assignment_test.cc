@@ -1,8 +1,8 @@
 #include "fishmocap/track/blob_assignment.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "fishmocap/scene/scene.h"
 

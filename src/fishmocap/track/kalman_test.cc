@@ -1,9 +1,9 @@
 #include "fishmocap/track/kalman.h"
 
-#include <cmath>
+#include <gtest/gtest.h>
 
 #include <Eigen/Dense>
-#include <gtest/gtest.h>
+#include <cmath>
 
 #include "fishmocap/testing/test_utils.h"
 #include "fishmocap/util/check.h"
@@ -32,8 +32,8 @@ Eigen::Matrix2d ProcessCovariance(double q, double dt) {
 // minimise over all states (value_k, rate_k) the prior at frame 0, the process
 // terms and the measurement terms, by one dense linear solve. The RTS
 // smoother must equal it (an independent formulation).
-std::vector<double> BatchEstimate(const std::vector<double>& measurements, const std::vector<bool>& measured,
-                                  double dt, double q, double r, double rate_variance) {
+std::vector<double> BatchEstimate(const std::vector<double>& measurements, const std::vector<bool>& measured, double dt,
+                                  double q, double r, double rate_variance) {
   const int n = static_cast<int>(measurements.size());
   Eigen::MatrixXd h = Eigen::MatrixXd::Zero(2 * n, 2 * n);
   Eigen::VectorXd g = Eigen::VectorXd::Zero(2 * n);

@@ -1,0 +1,496 @@
+#include "fishmocap/track/shoal_tracker.h"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "fishmocap/imaging/observed_contour.h"
+#include "fishmocap/track/blob_assignment.h"
+#include "fishmocap/util/check.h"
+#include "fishmocap/util/logging.h"
+#include "fishmocap/util/timer.h"
+
+namespace fishmocap {
+namespace {
+
+// A motion prior's standard deviation that constrains nothing (SI units).
+constexpr double kUnconstrainedSigma = 1e3;
+
+}  // namespace
+
+std::string_view TrackEndName(TrackEnd end) {
+  switch (end) {
+    case TrackEnd::kNotConfirmed:
+      return "not_confirmed";
+    case TrackEnd::kCoasted:
+      return "coasted";
+    case TrackEnd::kDuplicate:
+      return "duplicate";
+    case TrackEnd::kReacquired:
+      return "reacquired";
+  }
+  FISHMOCAP_THROW("unknown track end " << static_cast<int>(end));
+}
+
+void ShoalTrackerOptions::Check() const {
+  FISHMOCAP_CHECK(num_fish >= 1) << "--fish must be >= 1";
+  FISHMOCAP_CHECK(min_associated_fish >= 1) << "min_associated_fish must be >= 1";
+  FISHMOCAP_CHECK(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
+  FISHMOCAP_CHECK(num_threads >= 1) << "--threads must be >= 1";
+  lifecycle.Check();
+}
+
+ShoalTracker::ShoalTracker(const ShoalTrackerOptions& options, const FishTrackerOptions& fish_options,
+                           double frame_rate, double fish_length, const FishRig& rig, const ContourExtractor& extractor,
+                           const FitOptions& fit, const Tank& tank, SharedInitialisationDatabase* database)
+    : options_(options),
+      fish_options_(fish_options),
+      frame_rate_(frame_rate),
+      fish_length_(fish_length),
+      rig_(rig),
+      extractor_(extractor),
+      fit_(fit),
+      tank_(tank),
+      database_(database),
+      arena_(options.num_threads) {
+  options_.Check();
+  FISHMOCAP_CHECK(fish_length > 0) << "the fish length must be > 0";
+  // With several fish the threads step different fish, each fit in one.
+  if (options_.num_fish > 1) fit_.num_threads = 1;
+  for (int f = 0; f < options_.num_fish; ++f) tracks_.push_back({NewTracker(), TrackLifecycle(options_.lifecycle), {}});
+}
+
+std::unique_ptr<FishTracker> ShoalTracker::NewTracker() const {
+  return std::make_unique<FishTracker>(fish_options_, frame_rate_, rig_, extractor_, fit_, tank_, database_);
+}
+
+bool ShoalTracker::AllTracked() const {
+  for (const Track& track : tracks_) {
+    if (!track.tracker->filter().initialized()) return false;
+  }
+  return true;
+}
+
+void ShoalTracker::EndTrack(size_t fish, TrackEnd why, const EndedCallback& ended, ShoalFrame* frame) {
+  Track& track = tracks_[fish];
+  if (track.tracker->filter().initialized()) ended(fish, *track.tracker);
+  track.tracker = NewTracker();
+  track.lifecycle.End();
+  frame->ended.emplace_back(fish, why);
+}
+
+ShoalFrame ShoalTracker::Step(std::vector<BlobView> views, bool any_input, const std::vector<double>& defaults,
+                              const EndedCallback& ended) {
+  Timer stage;
+  ShoalFrame frame;
+  const size_t num_fish = tracks_.size();
+  Assign(views, defaults, ended, &frame);
+  frame.associate_seconds = stage.ElapsedSeconds();
+
+  stage.Restart();
+  ThreadCpuTimer fit_cpu;  // the joint fits run in this thread
+  frame.fish.assign(num_fish, std::nullopt);
+  if (any_input) FitTouchingFishJointly(views, &frame);
+  frame.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
+  std::vector<const RefractiveCamera*> cameras;
+  for (const BlobView& view : views) cameras.push_back(view.camera);
+  // The other fish step on their own, in parallel: each tracker is its own
+  // state, so the results do not depend on the threads.
+  std::vector<double> step_cpu_seconds(num_fish, 0.0);
+  arena_.execute([&] {
+    tbb::parallel_for(size_t(0), num_fish, [&](size_t f) {
+      const ThreadCpuTimer step_cpu;
+      FishTracker& tracker = *tracks_[f].tracker;
+      if (frame.fish[f]) return;
+      if (any_input) {
+        frame.fish[f] = tracker.Step(cameras, frame.observed[f], defaults);
+      } else if (tracker.filter().initialized()) {
+        frame.fish[f] = tracker.Coast(TrackStatus::kNoInput);
+      }
+      step_cpu_seconds[f] = step_cpu.ElapsedSeconds();
+    });
+  });
+  for (const double seconds : step_cpu_seconds) frame.fit_cpu_seconds += seconds;
+  fit_cpu.Restart();
+  DropDuplicates(ended, &frame);
+  // The lifecycle: a track that started this frame, or the frame of one
+  // that exists.
+  for (size_t f = 0; f < num_fish; ++f) {
+    Track& track = tracks_[f];
+    const std::optional<FishTracker::Frame>& result = frame.fish[f];
+    if (result && HasTrustedPose(result->status)) {
+      track.last_root = Eigen::Vector3d(result->params.data());
+    }
+    if (!track.lifecycle.has_track()) {
+      if (track.tracker->filter().initialized()) {
+        track.lifecycle.Start();
+        frame.started.push_back(f);
+      }
+    } else if (result) {
+      const TrackPhase before = track.lifecycle.phase();
+      track.lifecycle.Step(result->status);
+      if (!track.lifecycle.has_track()) {
+        const TrackEnd why = before == TrackPhase::kTentative ? TrackEnd::kNotConfirmed : TrackEnd::kCoasted;
+        LogDebug("fish {}: its track ends ({})", f, TrackEndName(why));
+        EndTrack(f, why, ended, &frame);
+      }
+    }
+    frame.phases.push_back(track.lifecycle.phase());
+  }
+  frame.fit_seconds = stage.ElapsedSeconds();
+  frame.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
+  return frame;
+}
+
+void ShoalTracker::Assign(const std::vector<BlobView>& input_views, const std::vector<double>& defaults,
+                          const EndedCallback& ended, ShoalFrame* frame) {
+  std::vector<BlobView> views = input_views;
+  std::vector<const std::vector<ObservedBlob>*> blobs;
+  for (const BlobView& view : views) blobs.push_back(view.blobs);
+  const size_t num_fish = tracks_.size();
+  const int num_views = static_cast<int>(views.size());
+  std::vector<const RefractiveCamera*> cameras;
+  for (const BlobView& view : views) cameras.push_back(view.camera);
+  std::vector<std::vector<bool>> taken(num_views);
+  for (int v = 0; v < num_views; ++v) taken[v].assign(blobs[v]->size(), false);
+
+  // The predictions; their roots' pixels tell the association that a blob
+  // is a fish.
+  std::vector<std::vector<double>> predicted(num_fish);
+  for (size_t f = 0; f < num_fish; ++f) {
+    const ConstantVelocityFilter& filter = tracks_[f].tracker->filter();
+    if (!filter.initialized()) continue;
+    predicted[f] = filter.PredictNext();
+    const Eigen::Vector3d root = InsideWater(Eigen::Vector3d(predicted[f].data()), tank_);
+    for (int v = 0; v < num_views; ++v) {
+      Eigen::Vector2d pixel;
+      if (views[v].camera->Project(root, RefractionMethod::kExact, &pixel) == Visibility::kOk) {
+        views[v].tracked_pixels.push_back(pixel);
+      }
+    }
+  }
+  AssociationOptions association_options;
+  association_options.fish_length = fish_length_;
+  association_options.max_fish = std::max(options_.min_associated_fish, options_.num_fish);
+  frame->association = AssociateBlobs(views, tank_, association_options);
+  const BlobAssociation& association = frame->association;
+  frame->followed.assign(num_fish, std::vector<std::vector<int>>(num_views));
+  auto take = [&](size_t f, const std::vector<int>& blob_of_view) {
+    for (int v = 0; v < num_views; ++v) {
+      frame->followed[f][v].clear();
+      if (blob_of_view[v] < 0) continue;
+      frame->followed[f][v].push_back(blob_of_view[v]);
+      taken[v][blob_of_view[v]] = true;
+    }
+  };
+  auto follows_any = [&](size_t f) {
+    bool any = false;
+    for (const std::vector<int>& followed : frame->followed[f]) any = any || !followed.empty();
+    return any;
+  };
+
+  // The gated global assignment of the predictions.
+  std::vector<std::optional<TrackPrediction>> predictions(num_fish);
+  for (size_t f = 0; f < num_fish; ++f) {
+    if (predicted[f].empty()) continue;
+    const std::vector<double> sigma = tracks_[f].tracker->filter().PredictNextSigma();
+    predictions[f] = TrackPrediction{
+        InsideWater(Eigen::Vector3d(predicted[f].data()), tank_),
+        Eigen::Vector3d(sigma[PoseLayout::kX], sigma[PoseLayout::kY], sigma[PoseLayout::kZ]).cwiseAbs2().asDiagonal()};
+  }
+  BlobAssignmentOptions assignment_options;
+  assignment_options.fish_length = fish_length_;
+  const TrackBlobs assigned = AssignTracksToBlobs(association, views, predictions, assignment_options);
+  frame->identity_confidence = assigned.identity_confidence;
+  for (size_t f = 0; f < num_fish; ++f) {
+    if (predictions[f]) take(f, assigned.blob_of_view[f]);
+  }
+
+  // The free groups: the association's fish, then (several fish) its other
+  // pairings and single free fish blobs that no free group holds (its
+  // group's other blobs were taken by a track that chose another pairing).
+  auto free_candidates = [&](std::vector<AssociatedFish>* singles) {
+    std::vector<const AssociatedFish*> candidates;
+    for (const std::vector<AssociatedFish>* list : {&association.fish, &association.alternatives}) {
+      for (const AssociatedFish& fish : *list) {
+        bool free = true;
+        for (int v = 0; v < num_views; ++v)
+          free = free && (fish.blob_of_view[v] < 0 || !taken[v][fish.blob_of_view[v]]);
+        if (free && (list == &association.fish || num_fish > 1)) candidates.push_back(&fish);
+      }
+    }
+    singles->clear();
+    for (int v = 0; v < num_views && num_fish > 1; ++v) {
+      for (int b = 0; b < static_cast<int>(association.role[v].size()); ++b) {
+        bool held = taken[v][b] || association.role[v][b] != BlobRole::kFish;
+        for (const AssociatedFish* candidate : candidates) held = held || candidate->blob_of_view[v] == b;
+        if (held) continue;
+        singles->push_back({std::vector<int>(num_views, -1), Eigen::Vector3d::Zero(), 1});
+        singles->back().blob_of_view[v] = b;
+      }
+    }
+    for (const AssociatedFish& single : *singles) candidates.push_back(&single);
+    return candidates;
+  };
+  // The pixel distance from a root to a candidate's blob in the first view
+  // that sees both; infinite when none does.
+  auto pixel_distance = [&](const Eigen::Vector3d& root, const AssociatedFish& candidate) {
+    for (int v = 0; v < num_views; ++v) {
+      if (candidate.blob_of_view[v] < 0) continue;
+      Eigen::Vector2d pixel;
+      if (views[v].camera->Project(InsideWater(root, tank_), RefractionMethod::kExact, &pixel) != Visibility::kOk) {
+        continue;
+      }
+      return (pixel - ContourCentroid((*blobs[v])[candidate.blob_of_view[v]])).norm();
+    }
+    return std::numeric_limits<double>::infinity();
+  };
+
+  // Re-acquisition: a track that has coasted confirm_frames frames ends when
+  // a free fish of the association (not its alternative pairings or single
+  // blobs, which may be pieces) is in view, the nearest such track first.
+  if (num_fish > 1) {
+    std::vector<bool> ending(num_fish, false);
+    for (const AssociatedFish& fish : association.fish) {
+      bool free = true;
+      for (int v = 0; v < num_views; ++v) free = free && (fish.blob_of_view[v] < 0 || !taken[v][fish.blob_of_view[v]]);
+      if (!free) continue;
+      const AssociatedFish* candidate = &fish;
+      size_t nearest = num_fish;
+      double nearest_distance = std::numeric_limits<double>::infinity();
+      for (size_t f = 0; f < num_fish; ++f) {
+        const Track& track = tracks_[f];
+        if (ending[f] || predicted[f].empty() || follows_any(f) || track.lifecycle.phase() != TrackPhase::kCoasting ||
+            track.lifecycle.frames_in_phase() < options_.lifecycle.confirm_frames) {
+          continue;
+        }
+        const double distance = pixel_distance(Eigen::Vector3d(predicted[f].data()), *candidate);
+        if (distance < nearest_distance) {
+          nearest = f;
+          nearest_distance = distance;
+        }
+      }
+      if (nearest == num_fish) continue;
+      ending[nearest] = true;
+      LogDebug(
+          "fish {}: coasted {} frames while a fish no track explains is {:.0f} px from its prediction: its "
+          "track ends and starts there",
+          nearest, tracks_[nearest].lifecycle.frames_in_phase(), nearest_distance);
+      EndTrack(nearest, TrackEnd::kReacquired, ended, frame);
+      predicted[nearest].clear();
+      predictions[nearest].reset();
+      frame->identity_confidence[nearest] = std::numeric_limits<double>::quiet_NaN();
+    }
+  }
+
+  // Starting: each id without a track.
+  for (size_t f = 0; f < num_fish; ++f) {
+    // A tracked fish of several that follows no blob coasts: a free blob
+    // beyond its gate is another fish (or none), not a place to jump to.
+    if (follows_any(f) || (num_fish > 1 && predictions[f])) continue;
+    std::vector<AssociatedFish> singles;
+    std::vector<const AssociatedFish*> candidates = free_candidates(&singles);
+    if (candidates.empty()) continue;
+    // Those with the most views first; then, for an id seen before, the
+    // nearest to where it was last seen; else in the association's order.
+    const std::optional<Eigen::Vector3d>& last = tracks_[f].last_root;
+    std::vector<double> distance(candidates.size(), 0.0);
+    if (last && num_fish > 1) {
+      for (size_t c = 0; c < candidates.size(); ++c) distance[c] = pixel_distance(*last, *candidates[c]);
+    }
+    std::vector<size_t> order(candidates.size());
+    for (size_t c = 0; c < order.size(); ++c) order[c] = c;
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+      if (candidates[a]->num_views != candidates[b]->num_views)
+        return candidates[a]->num_views > candidates[b]->num_views;
+      return distance[a] < distance[b];
+    });
+    std::vector<const AssociatedFish*> sorted;
+    for (size_t c : order) sorted.push_back(candidates[c]);
+    candidates = sorted;
+    // The candidate's blobs per view and its observation: with several
+    // fish, a view without a blob of this one may show it merged into
+    // another fish's blob (HiddenBlobs), which is then shared.
+    struct Start {
+      const AssociatedFish* fish;
+      std::vector<std::vector<int>> blobs;
+      std::vector<FishObservation> observed;
+    };
+    auto start_of = [&](const AssociatedFish* fish) {
+      Start start{fish, std::vector<std::vector<int>>(num_views), {}};
+      const std::vector<int> hidden =
+          num_fish > 1 ? HiddenBlobs(association, views, fish->blob_of_view, tank_, association_options)
+                       : std::vector<int>(num_views, -1);
+      for (int v = 0; v < num_views; ++v) {
+        if (fish->blob_of_view[v] >= 0) start.blobs[v].push_back(fish->blob_of_view[v]);
+        if (hidden[v] >= 0) start.blobs[v].push_back(hidden[v]);
+        start.observed.push_back(ObserveBlobs(*blobs[v], start.blobs[v]));
+        start.observed.back().shared = hidden[v] >= 0;
+      }
+      return start;
+    };
+    Start chosen = start_of(candidates.front());
+    // With several fish and no track yet, several pairings of the views'
+    // blobs with the most views (fish in line for one camera): the one
+    // whose initialisation fits best (the least rms of the trusted ones,
+    // else the first) starts the track, with that fit if it is trusted.
+    FishTracker& tracker = *tracks_[f].tracker;
+    const int most_views = candidates.front()->num_views;
+    if (num_fish > 1 && !tracker.filter().initialized() && most_views >= 2 && candidates.size() >= 2 &&
+        candidates[1]->num_views == most_views) {
+      std::optional<FitResult> best;
+      for (const AssociatedFish* candidate : candidates) {
+        if (candidate->num_views < most_views) break;
+        Start start = start_of(candidate);
+        const FitResult fit = tracker.TrialInitialisation(cameras, start.observed, defaults);
+        const bool better = !best || (tracker.Trusted(fit) && (!tracker.Trusted(*best) || fit.rms_px < best->rms_px));
+        if (better) {
+          best = fit;
+          chosen = std::move(start);
+        }
+      }
+      // Without a trusted one, the track's first Step initialises again on
+      // the first, once the frame's shared blobs are known (a blob of this
+      // pairing that another fish turns out to share is then judged apart).
+      if (tracker.Trusted(*best)) tracker.StartNextWith(*best);
+    }
+    take(f, chosen.fish->blob_of_view);
+    frame->followed[f] = chosen.blobs;
+  }
+
+  // Touching fish: a tracked fish also follows the blobs of others that meet
+  // its predicted box.
+  const std::vector<std::vector<std::vector<int>>> own = frame->followed;  // before the additions below
+  for (size_t f = 0; f < num_fish && num_fish > 1; ++f) {
+    if (predicted[f].empty()) continue;
+    const std::vector<Eigen::Vector3d> joints = rig_.JointPositions(rig_.layout().Unpack(predicted[f]));
+    for (int v = 0; v < num_views; ++v) {
+      Eigen::AlignedBox2d box;
+      for (const Eigen::Vector3d& joint : joints) {
+        Eigen::Vector2d pixel;
+        if (views[v].camera->Project(joint, RefractionMethod::kExact, &pixel) == Visibility::kOk) box.extend(pixel);
+      }
+      if (box.isEmpty()) continue;
+      const double margin = 0.25 * box.sizes().maxCoeff();
+      box.min() -= Eigen::Vector2d::Constant(margin);
+      box.max() += Eigen::Vector2d::Constant(margin);
+      std::vector<int>& mine = frame->followed[f][v];
+      for (size_t g = 0; g < num_fish; ++g) {
+        if (g == f || predicted[g].empty()) continue;
+        for (int blob : own[g][v]) {
+          if (box.intersects(PixelBox((*blobs[v])[blob])) && std::find(mine.begin(), mine.end(), blob) == mine.end()) {
+            mine.push_back(blob);
+          }
+        }
+      }
+    }
+  }
+
+  // The observations: the union of each fish's blobs, shared when another
+  // track follows one of them.
+  frame->observed.assign(num_fish, std::vector<FishObservation>(num_views));
+  for (int v = 0; v < num_views; ++v) {
+    std::vector<int> followers(blobs[v]->size(), 0);
+    for (size_t f = 0; f < num_fish; ++f) {
+      for (int blob : frame->followed[f][v]) ++followers[blob];
+    }
+    for (size_t f = 0; f < num_fish; ++f) {
+      FishObservation& observation = frame->observed[f][v];
+      observation = ObserveBlobs(*blobs[v], frame->followed[f][v]);
+      for (int blob : frame->followed[f][v]) observation.shared = observation.shared || followers[blob] > 1;
+    }
+  }
+}
+
+// Fish whose tracks follow one blob in some view (an occlusion: fish merged
+// into one silhouette) are fitted together from their predictions
+// (FrameFitter::FitJointly): in each view, every point of the union of their
+// blobs is compared with the nearest of their contours, so each fish
+// explains its own part of a merged silhouette. A trusted joint fit steps
+// each of their filters; otherwise their results stay empty, for each fish
+// to be fitted on its own.
+void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame) {
+  const size_t num_fish = tracks_.size();
+  const int num_views = static_cast<int>(views.size());
+  std::vector<size_t> group(num_fish);
+  for (size_t f = 0; f < num_fish; ++f) group[f] = f;
+  auto root = [&](size_t f) {
+    while (group[f] != f) f = group[f];
+    return f;
+  };
+  auto tracked = [&](size_t f) { return tracks_[f].tracker->filter().initialized(); };
+  for (int v = 0; v < num_views; ++v) {
+    for (size_t f = 0; f < num_fish; ++f) {
+      for (size_t g = f + 1; g < num_fish; ++g) {
+        const std::vector<int>& mine = frame->followed[f][v];
+        bool share = false;
+        for (int blob : frame->followed[g][v]) share = share || std::find(mine.begin(), mine.end(), blob) != mine.end();
+        if (!share || !tracked(f) || !tracked(g)) continue;
+        const size_t a = root(f), b = root(g);  // the smaller root stays the group's
+        group[std::max(a, b)] = std::min(a, b);
+      }
+    }
+  }
+  for (size_t first = 0; first < num_fish; ++first) {
+    std::vector<size_t> members;
+    for (size_t f = first; f < num_fish; ++f) {
+      if (root(f) == first && tracked(f)) members.push_back(f);
+    }
+    if (members.size() < 2) continue;
+    std::vector<ViewObservation> fit_views;
+    for (int v = 0; v < num_views; ++v) {
+      std::vector<int> blobs;
+      for (size_t f : members) {
+        for (int blob : frame->followed[f][v]) {
+          if (std::find(blobs.begin(), blobs.end(), blob) == blobs.end()) blobs.push_back(blob);
+        }
+      }
+      if (!blobs.empty()) fit_views.push_back({views[v].camera, ObserveBlobs(*views[v].blobs, blobs).points});
+    }
+    std::vector<std::vector<double>> starts, sigmas;
+    for (size_t f : members) {
+      starts.push_back(tracks_[f].tracker->filter().PredictNext());
+      sigmas.push_back(tracks_[f].tracker->filter().PredictNextSigma());
+      // A fit of the scale (the size pre-pass) has no prior on it (the
+      // filter holds it nearly fixed).
+      if (fit_.fit_scale) {
+        for (int k = 0; k < 3; ++k) sigmas.back()[rig_.layout().ScaleIndex() + k] = kUnconstrainedSigma;
+      }
+    }
+    std::unique_ptr<FrameFitter>& fitter = joint_fitters_[members.size()];
+    if (!fitter) {
+      // One joint fit at a time: it takes the run's threads.
+      FitOptions joint_options = fit_;
+      joint_options.num_threads = options_.num_threads;
+      fitter = std::make_unique<FrameFitter>(rig_, extractor_, joint_options, int(members.size()));
+    }
+    const std::vector<FitResult> fits = fitter->FitJointly(fit_views, starts, sigmas);
+    LogDebug("joint fit of {} fish (first {}): {}", members.size(), members.front(), fits.front().BriefReport());
+    const FishTracker& lead = *tracks_[members.front()].tracker;
+    if (!lead.Trusted(fits.front())) continue;
+    for (size_t i = 0; i < members.size(); ++i) {
+      frame->fish[members[i]] = tracks_[members[i]].tracker->Accept(fits[i], sigmas[i], fit_views);
+    }
+  }
+}
+
+void ShoalTracker::DropDuplicates(const EndedCallback& ended, ShoalFrame* frame) {
+  const double duplicate_distance = options_.duplicate_distance_lengths * fish_length_;
+  std::vector<std::optional<FishTracker::Frame>>& results = frame->fish;
+  auto fitted = [&](size_t f) { return results[f] && IsFittedPose(results[f]->status); };
+  auto root = [&](size_t f) { return Eigen::Vector3d(results[f]->params.data()); };
+  for (size_t f = 0; f < results.size(); ++f) {
+    for (size_t g = f + 1; g < results.size() && fitted(f); ++g) {
+      if (!fitted(g) || (root(f) - root(g)).norm() > duplicate_distance) continue;
+      const size_t worse = results[g]->fit.model_median_px >= results[f]->fit.model_median_px ? g : f;
+      LogInfo("fish {} and fish {} were fitted to one fish ({:.1f} mm apart): fish {} is dropped and starts again", f,
+              g, 1e3 * (root(f) - root(g)).norm(), worse);
+      EndTrack(worse, TrackEnd::kDuplicate, ended, frame);
+      results[worse] = FishTracker::Frame{{}, results[worse]->fit, TrackStatus::kLost, {}};
+    }
+  }
+}
+
+}  // namespace fishmocap

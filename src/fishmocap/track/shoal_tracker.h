@@ -1,0 +1,138 @@
+// The multi-object tracker: fish ids 0 … num_fish − 1, each with its own
+// FishTracker and TrackLifecycle, stepped frame by frame from the blobs of
+// every view. Per frame:
+//
+// 1. Association (imaging/blob_association.h): the views' blobs are paired
+//    into fish; a blob whose box holds a track's predicted root is never a
+//    mirror image.
+// 2. Assignment (blob_assignment.h): the tracks' predictions get the fish
+//    blobs by a gated global assignment. A track of several fish that gets
+//    no blob coasts: a free blob beyond its gate is another fish (or none).
+// 3. Re-acquisition: while a track has coasted at least confirm_frames
+//    frames and an associated fish that no track explains is in view, the
+//    coasting track whose prediction is nearest it (in the image) ends, and
+//    its id starts again there (step 4). So no fish stays without a track
+//    while an id coasts on nothing.
+// 4. Starting: an id without a track takes a free associated fish (none of
+//    whose blobs another track follows), the nearest to where the id was
+//    last seen first; with several fish, of the free pairings with the most
+//    views the one whose initialisation fits best, and in the views where
+//    that fish has no blob, the blob it may hide in (HiddenBlobs).
+// 5. Touching fish: a tracked fish also follows another tracked fish's blob
+//    where that blob meets the box of its own predicted joints in the view,
+//    grown by a quarter of the box's larger side (a fish partly hidden
+//    behind another shows there). Fish that follow a common blob are fitted
+//    jointly (FrameFitter::FitJointly, from their predictions with their σ
+//    as a prior); a trusted joint fit steps each of their filters.
+// 6. The other fish step on their own, in parallel (FishTracker::Step).
+// 7. Duplicates: when the roots of two fits come within
+//    duplicate_distance_lengths fish lengths, both follow one fish: the fit
+//    farther from its contour (FitResult::model_median_px) is dropped (its
+//    row lost), and that id's track ends.
+// 8. Lifecycle (track_lifecycle.h) of every id with the frame's status.
+#pragma once
+
+#include <tbb/task_arena.h>
+
+#include <functional>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "fishmocap/imaging/blob_association.h"
+#include "fishmocap/track/fish_tracker.h"
+#include "fishmocap/track/track_lifecycle.h"
+
+namespace fishmocap {
+
+// Why a track ended (track_lifecycle.h).
+enum class TrackEnd {
+  kNotConfirmed,  // tentative, and a frame did not hold it
+  kCoasted,       // coasted past max_coast_frames
+  kDuplicate,     // it followed another track's fish
+  kReacquired,    // it coasted while a fish no track explains was in view: it starts there
+};
+// "not_confirmed", "coasted", "duplicate", "reacquired".
+std::string_view TrackEndName(TrackEnd end);
+inline constexpr TrackEnd kTrackEnds[] = {TrackEnd::kNotConfirmed, TrackEnd::kCoasted, TrackEnd::kDuplicate,
+                                          TrackEnd::kReacquired};
+
+struct ShoalTrackerOptions {
+  int num_fish = 1;  // >= 1
+  // Fish that the association reports in a frame, at least num_fish: other
+  // fish in view are told apart from the one a track follows instead of
+  // taking its place when their blobs are larger.
+  int min_associated_fish = 8;
+  double duplicate_distance_lengths = 0.1;  // >= 0; two fish side by side are a body width (a sixth of a length) apart
+  TrackLifecycleOptions lifecycle;
+  int num_threads = 1;  // fish stepped in parallel; a joint fit uses them all
+  void Check() const;   // throws fishmocap::Error naming the field
+};
+
+// One frame of the shoal.
+struct ShoalFrame {
+  BlobAssociation association;
+  std::vector<std::vector<std::vector<int>>> followed;  // [fish][view]: the blobs each track follows
+  std::vector<std::vector<FishObservation>> observed;   // [fish][view]: the union of those blobs
+  std::vector<double> identity_confidence;              // [fish]: AssignTracksToBlobs; NaN unknown
+  std::vector<std::optional<FishTracker::Frame>> fish;  // [fish]: nullopt without a track and no view of it
+  std::vector<TrackPhase> phases;                       // [fish]: after the frame
+  std::vector<size_t> started;                          // ids whose track started this frame
+  std::vector<std::pair<size_t, TrackEnd>> ended;       // ids whose track ended this frame, and why
+  double associate_seconds = 0.0, fit_seconds = 0.0, fit_cpu_seconds = 0.0;
+};
+
+class ShoalTracker {
+ public:
+  // `fish_length`: the fish's length at the run's scale, metres (the unit of
+  // the gates and the duplicate distance). `frame_rate`: Hz. `fit`: every
+  // fish's frame fits. The references outlive the tracker.
+  ShoalTracker(const ShoalTrackerOptions& options, const FishTrackerOptions& fish_options, double frame_rate,
+               double fish_length, const FishRig& rig, const ContourExtractor& extractor, const FitOptions& fit,
+               const Tank& tank, SharedInitialisationDatabase* database);
+
+  // Steps every id with one frame: `views` (the cameras, this frame's blobs,
+  // whether the whole image was searched; tracked_pixels are filled here),
+  // `any_input` false when no view had a frame (every track coasts, no_input).
+  // `defaults`: the parameters an initialisation starts from.
+  // `ended(f, tracker)`: called before id f's track ends, with its tracker.
+  ShoalFrame Step(std::vector<BlobView> views, bool any_input, const std::vector<double>& defaults,
+                  const std::function<void(size_t, const FishTracker&)>& ended);
+
+  int num_fish() const { return static_cast<int>(tracks_.size()); }
+  const FishTracker& tracker(size_t fish) const { return *tracks_[fish].tracker; }
+  TrackPhase phase(size_t fish) const { return tracks_[fish].lifecycle.phase(); }
+  // Whether every id has a track (else the next frames are searched whole).
+  bool AllTracked() const;
+
+ private:
+  struct Track {
+    std::unique_ptr<FishTracker> tracker;
+    TrackLifecycle lifecycle;
+    std::optional<Eigen::Vector3d> last_root;  // of its last fitted frame (world, metres)
+  };
+  using EndedCallback = std::function<void(size_t, const FishTracker&)>;
+  void Assign(const std::vector<BlobView>& views, const std::vector<double>& defaults, const EndedCallback& ended,
+              ShoalFrame* frame);
+  void FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame);
+  void DropDuplicates(const EndedCallback& ended, ShoalFrame* frame);
+  void EndTrack(size_t fish, TrackEnd why, const EndedCallback& ended, ShoalFrame* frame);
+  std::unique_ptr<FishTracker> NewTracker() const;
+
+  ShoalTrackerOptions options_;
+  const FishTrackerOptions& fish_options_;
+  double frame_rate_, fish_length_;
+  const FishRig& rig_;
+  const ContourExtractor& extractor_;
+  FitOptions fit_;
+  Tank tank_;
+  SharedInitialisationDatabase* database_;
+  std::vector<Track> tracks_;
+  std::map<size_t, std::unique_ptr<FrameFitter>> joint_fitters_;  // by number of fish
+  tbb::task_arena arena_;
+};
+
+}  // namespace fishmocap
