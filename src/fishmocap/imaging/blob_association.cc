@@ -11,8 +11,8 @@
 namespace fishmocap {
 namespace {
 
-// The largest blobs of a view take part: this many, or max_fish when that is
-// more.
+// The largest blobs of a view whose centroid sees the water take part: this
+// many, or max_fish when that is more.
 constexpr int kMaxBlobsPerView = 8;
 constexpr int kMirrorSamplesAlongRay = 48;
 constexpr size_t kMirrorContourRays = 16;  // contour points whose mirror images are followed
@@ -193,12 +193,13 @@ BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& t
     const int count = views[v].blobs ? static_cast<int>(views[v].blobs->size()) : 0;
     result.role[v].assign(count, BlobRole::kUnexplained);
     rays[v].resize(count);
-    for (int b = 0; b < std::min(count, blobs_per_view); ++b) {
+    for (int b = 0, with_rays = 0; b < count && with_rays < blobs_per_view; ++b) {
       Ray3d ray;
       if (views[v].camera &&
           views[v].camera->BackProject(ContourCentroid((*views[v].blobs)[b]), RefractionMethod::kExact, &ray) ==
               Visibility::kOk) {
         rays[v][b] = ray;
+        ++with_rays;
       }
     }
   }

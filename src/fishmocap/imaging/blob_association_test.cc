@@ -231,6 +231,48 @@ TEST_P(WallMirrorImagesInBothViews, AreNeitherTheFishNorASecondFish) {
 
 INSTANTIATE_TEST_SUITE_P(Yaws, WallMirrorImagesInBothViews, ::testing::Values(M_PI / 2, 1.32));
 
+// A square blob of side `size` pixels centred at `center`.
+ObservedBlob SquareBlob(const Eigen::Vector2d& center, int size) {
+  ObservedBlob blob;
+  const int half = size / 2;
+  blob.min_u = int(center.x()) - half;
+  blob.max_u = int(center.x()) + half;
+  blob.min_v = int(center.y()) - half;
+  blob.max_v = int(center.y()) + half;
+  for (int k = -half; k <= half; ++k) {
+    blob.points.push_back(center + Eigen::Vector2d(k, -half));
+    blob.points.push_back(center + Eigen::Vector2d(k, half));
+    blob.points.push_back(center + Eigen::Vector2d(-half, k));
+    blob.points.push_back(center + Eigen::Vector2d(half, k));
+  }
+  blob.area = size * size;
+  return blob;
+}
+
+// A camera 1 m above a 40 × 30 cm tank sees beyond its walls, where no ray
+// reaches the water. A blob there (noise at the image's edge), larger than
+// every fish, takes no fish's place among the blobs that are associated.
+TEST(AssociateBlobs, ABlobThatSeesNoWaterTakesNoFishsPlace) {
+  Tank tank;
+  tank.inner_size = Eigen::Vector3d(0.4, 0.3, 0.1);
+  tank.water_level = 0.05;
+  const Eigen::Matrix3d down = (Eigen::Matrix3d() << 1, 0, 0, 0, -1, 0, 0, 0, -1).finished();
+  const RefractiveCamera camera(PinholeCamera(640, 480, 500, 500, 319.5, 239.5),
+                                Rigid3d(Eigen::Quaterniond(down), -(down * Eigen::Vector3d(0.2, 0.15, 1.0))),
+                                MakeInterface(tank, ViewThrough::kWaterSurface));
+  std::vector<ObservedBlob> blobs = {SquareBlob({20, 20}, 15)};  // beyond the tank
+  Ray3d ray;
+  ASSERT_NE(camera.BackProject(ContourCentroid(blobs[0]), RefractionMethod::kExact, &ray), Visibility::kOk);
+  for (int k = 0; k < 9; ++k) blobs.push_back(SquareBlob(Eigen::Vector2d(250 + 15 * (k % 3), 200 + 15 * (k / 3)), 9));
+  AssociationOptions options;
+  options.fish_length = 0.02;
+  options.max_fish = 9;
+  const BlobAssociation result = AssociateBlobs({{&camera, &blobs, true, {}}}, tank, options);
+  EXPECT_EQ(result.fish.size(), 9u);
+  EXPECT_EQ(result.role[0][0], BlobRole::kUnexplained);
+  for (int b = 1; b < 10; ++b) EXPECT_EQ(result.role[0][b], BlobRole::kFish) << b;
+}
+
 TEST(AssociateBlobs, ABlobFarFromWhereTheFishAppearsMirroredIsNoMirrorImage) {
   // The fish's front blob, and a copy of it moved diagonally by three of its
   // box sizes: no mirror plane puts it there (the fish is in the middle of

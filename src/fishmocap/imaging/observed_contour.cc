@@ -115,4 +115,17 @@ Eigen::Vector2d ContourCentroid(const ObservedBlob& blob) {
   return blob.points.empty() ? sum : Eigen::Vector2d(sum / static_cast<double>(blob.points.size()));
 }
 
+bool BlobContains(const ObservedBlob& blob, const Eigen::Vector2d& pixel) {
+  const double u = std::round(pixel.x()), v = std::round(pixel.y());
+  if (u < blob.min_u || u > blob.max_u || v < blob.min_v || v > blob.max_v) return false;
+  int left = 0, right = 0;
+  for (const Eigen::Vector2d& point : blob.points) {
+    // A crack between horizontal neighbours lies on a pixel row, half-way
+    // between two columns.
+    if (point.y() != v || point.x() == std::round(point.x())) continue;
+    (point.x() < u ? left : right) += 1;
+  }
+  return left % 2 == 1 || right % 2 == 1;
+}
+
 }  // namespace fishmocap

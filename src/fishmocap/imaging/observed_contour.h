@@ -56,6 +56,13 @@ Eigen::AlignedBox2d PixelBox(const ObservedBlob& blob);
 // points.
 Eigen::Vector2d ContourCentroid(const ObservedBlob& blob);
 
+// Whether a pixel (u, v; rounded to the nearest pixel) lies inside the
+// blob's outer contour, its holes included: inside its box, with an odd
+// number of the contour's crack points between horizontal neighbours on its
+// row to its left or to its right (a blob clipped by the image's left or
+// right border has none on that side). O(contour points).
+bool BlobContains(const ObservedBlob& blob, const Eigen::Vector2d& pixel);
+
 // The blobs of a row-major mask of width × height uint8 pixels
 // (mask[v * width + u]), largest area first (ties: first in scan order),
 // without those below options.min_blob_area. Throws fishmocap::Error for

@@ -103,6 +103,43 @@ TEST(ObservedContour, InvalidInputThrows) {
   EXPECT_THROW(ExtractObservedContours(mask.pixels.data(), 0, 4), Error);
 }
 
+// Inside the outer contour: the blob's pixels and its holes' (by a flood
+// fill of the outside from the border), on a U with a hole in one arm.
+TEST(ObservedContour, BlobContainsItsPixelsAndHoles) {
+  const int width = 30, height = 24;
+  Mask mask(width, height);
+  for (int v = 4; v < 20; ++v) {
+    for (int u = 5; u < 25; ++u) {
+      const bool gap = u >= 11 && u < 19 && v < 14;  // the U's opening, from the top
+      const bool hole = u >= 6 && u < 9 && v >= 8 && v < 11;
+      if (!gap && !hole) mask.Set(u, v);
+    }
+  }
+  const std::vector<ObservedBlob> blobs = ExtractObservedContours(mask.pixels.data(), width, height, {});
+  ASSERT_EQ(blobs.size(), 1u);
+  std::vector<bool> outside(size_t(width * height), false);
+  std::vector<int> stack;
+  for (int u = 0; u < width; ++u) stack.insert(stack.end(), {u, (height - 1) * width + u});
+  for (int v = 0; v < height; ++v) stack.insert(stack.end(), {v * width, v * width + width - 1});
+  while (!stack.empty()) {
+    const int i = stack.back();
+    stack.pop_back();
+    if (outside[size_t(i)] || mask.pixels[size_t(i)]) continue;
+    outside[size_t(i)] = true;
+    const int u = i % width, v = i / width;
+    if (u > 0) stack.push_back(i - 1);
+    if (u + 1 < width) stack.push_back(i + 1);
+    if (v > 0) stack.push_back(i - width);
+    if (v + 1 < height) stack.push_back(i + width);
+  }
+  for (int v = 0; v < height; ++v) {
+    for (int u = 0; u < width; ++u) {
+      EXPECT_EQ(BlobContains(blobs[0], Eigen::Vector2d(u + 0.3, v - 0.2)), !outside[size_t(v * width + u)])
+          << u << ", " << v;
+    }
+  }
+}
+
 // Reference: the outer crack points by definition, from flood fills written
 // out pixel by pixel (foreground blobs by options.connectivity, the outside as
 // the background reached from the border by the complementary one), compared

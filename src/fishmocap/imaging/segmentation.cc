@@ -14,9 +14,9 @@ namespace fishmocap {
 namespace {
 
 constexpr double kMadToSigma = 1.4826;  // σ / MAD for Gaussian noise
-// Parts of a blob fainter than this fraction of its median contrast are not
-// foreground: translucent fins are kept, compression artefacts around a
-// moving fish are not.
+// Parts of a blob fainter than this fraction of its contrast (the median of
+// its core, Segment) are not foreground: translucent fins are kept,
+// compression artefacts around a moving fish are not.
 constexpr double kFaintestPart = 0.25;
 // A frame's noise is measured at least this many pixels away from its blobs
 // (their blurred edges), and only from at least kMinNoisePixels pixels.
@@ -357,18 +357,23 @@ std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) 
           cv::bitwise_or(blob_mask, s.labels(box) == label, blob_mask);
           continue;
         }
-        // The blob's median contrast.
+        // The blob's contrast: the median difference of its core, the pixels
+        // that differ at least kFaintestPart as much as its strongest (the
+        // 99 % quantile). Noise above a low threshold (compressed video's
+        // blocks near a moving fish, a few levels where the fish differs by
+        // a hundred) joins fish into one detected blob but not its core, so
+        // it does not dilute the contrast that the fish's pixels are
+        // measured against.
         std::array<int64_t, 256> contrast{};
         for (int y = box.y; y < box.y + box.height; ++y) {
           for (int x = box.x; x < box.x + box.width; ++x) {
             if (s.labels.at<int>(y, x) == label) ++contrast[s.difference.at<uint8_t>(y, x)];
           }
         }
-        int median_contrast = 0;
-        for (int64_t count = 0, half = s.stats.at<int>(label, cv::CC_STAT_AREA) / 2;
-             median_contrast < 255 && count + contrast[median_contrast] <= half;) {
-          count += contrast[median_contrast++];
-        }
+        const int core_from = int(std::ceil(kFaintestPart * InterpolatedQuantile(contrast, 0.99)));
+        std::array<int64_t, 256> core{};
+        std::copy(contrast.begin() + core_from, contrast.end(), core.begin() + core_from);
+        const double median_contrast = InterpolatedMedian(core);
         cv::Mat above = s.difference(box) > cv::max(s.threshold(box), kFaintestPart * median_contrast);
         DropPixelsFainterThanHalfTheirNeighbourhood(frame, Wrap(model_.background)(window), s.difference, box, &above);
         // Of the pixels left, those connected to the detected blob.

@@ -350,6 +350,48 @@ TEST(Segmentation, BlockErrorsOfCompressedFramesRaiseTheThreshold) {
   }
 }
 
+// Compressed video of a static scene copies the background exactly, so the
+// noise level (and the threshold) is about a level, while the blocks around
+// a moving fish err by several. Blocks of 6 levels around and between two
+// dark discs (100 levels, 8 px apart) join them into one detected blob; the
+// blob's contrast, measured on its core, still leaves the blocks out: two
+// blobs of the discs' areas.
+TEST(Segmentation, CompressionBlocksAroundFishDoNotJoinThem) {
+  const std::vector<double> texture = Texture();
+  Image8 still(kWidth, kHeight, 1);
+  for (size_t p = 0; p < texture.size(); ++p) still.data[p] = static_cast<uint8_t>(std::lround(texture[p]));
+  Segmenter segmenter(SegmentationOptions{}, std::vector<Image8>(3, still));
+  const double radius = 12.0;
+  const std::vector<Eigen::Vector2d> centres = {{140.0, 120.0}, {172.0, 120.0}};
+  for (int k = 0; k < 3; ++k) {
+    Image8 frame = still;
+    for (int v = 0; v < kHeight; ++v) {
+      for (int u = 0; u < kWidth; ++u) {
+        double darker = 0.0;
+        for (const Eigen::Vector2d& centre : centres) {
+          int inside = 0;
+          for (int i = 0; i < 8; ++i) {
+            for (int j = 0; j < 8; ++j) {
+              inside += (Eigen::Vector2d(u - 0.5 + (i + 0.5) / 8, v - 0.5 + (j + 0.5) / 8) - centre).norm() <= radius;
+            }
+          }
+          darker += 100.0 * inside / 64.0;  // the disc's coverage of the pixel
+        }
+        // 8 × 8 blocks around the discs err by 6 levels, alternately up and down.
+        const bool near = u >= 120 && u < 192 && v >= 104 && v < 136;
+        const int block = (u / 8 + v / 8) % 2 ? 6 : -6;
+        const double value = texture[size_t(v * kWidth + u)] - darker + (near && darker == 0.0 ? block : 0);
+        frame.At(u, v) = static_cast<uint8_t>(std::clamp(std::lround(value), 0L, 255L));
+      }
+    }
+    const std::vector<ObservedBlob> blobs = segmenter.Segment(frame);
+    ASSERT_EQ(blobs.size(), 2u) << "frame " << k;
+    for (const ObservedBlob& blob : blobs) {
+      EXPECT_NEAR(blob.area, M_PI * radius * radius, 0.1 * M_PI * radius * radius) << "frame " << k;
+    }
+  }
+}
+
 // A fish whose contrast fades from 50 levels at one side to 10 at the other,
 // beside a faint fin (9 levels, 4.5 σ; 40 × 30 pixels, 7 % of the window
 // around the fish) that the segmentation leaves out. The fin must not count

@@ -317,7 +317,16 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     LogWarning("the views have different lengths ({} ); frames past a view's end are fitted without it", lengths);
   }
   const int last = options.last_frame < 0 ? longest : std::min(options.last_frame, longest);
-  FISHMOCAP_CHECK(options.first_frame < last) << "--frames: no frame in range (the longest view has " << longest << ")";
+  // The fish-free background frames (--empty-frames) are not tracked: on
+  // them any blob is noise (compressed video's blocks), and a track started
+  // there would wait at its place for a fish to swim by.
+  const int first = std::max(options.first_frame, options.empty_leading_frames);
+  if (first > options.first_frame) {
+    LogInfo("frames {} to {} are the fish-free background frames (--empty-frames {}): they are not tracked",
+            options.first_frame, first - 1, options.empty_leading_frames);
+  }
+  FISHMOCAP_CHECK(first < last) << "--frames: no frame in range after the " << options.empty_leading_frames
+                                << " empty frames (the longest view has " << longest << ")";
   // Background frames, one thread per view (decoding dominates).
   std::vector<std::future<void>> backgrounds;
   for (View& view : views) {
@@ -403,7 +412,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   };
   auto start_views = [&](int end, bool keep_frames, bool write_masks) {
     for (View& view : views) {
-      view.input->Start(options.first_frame, end, keep_frames,
+      view.input->Start(first, end, keep_frames,
                         write_masks && !options.write_masks.empty() ? options.write_masks / view.name
                                                                     : std::filesystem::path());
     }
@@ -412,7 +421,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // Size pre-pass (reference 4.6): fit the scale with the pose over the first
   // frames and average it, over all fish.
   if (options.estimate_size > 0) {
-    const int end = std::min(last, options.first_frame + options.estimate_size);
+    const int end = std::min(last, first + options.estimate_size);
     // The blobs' own size first, from blobs down to a quarter of the model's
     // length (SizeFromBlobs): a model far too large or small would find no
     // fish to start from.
@@ -425,7 +434,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       // A blob shows the body, with or without the fins (a caudal fin seen
       // edge-on from above, a translucent one lost by the segmentation): the
       // model's length between the two.
-      const std::vector<double> ratios = BlobLengthRatios(views, end - options.first_frame, scene.tank, association,
+      const std::vector<double> ratios = BlobLengthRatios(views, end - first, scene.tank, association,
                                                           std::sqrt(model_size.length * model_size.body_length));
       const double blob_scale = SizeFromBlobs(ratios);
       // Only a size that the pre-pass's bounds would not reach from the
@@ -434,7 +443,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       const FitOptions& bounds = fit_options;
       if (!std::isfinite(blob_scale)) {
         LogInfo("no blob of the first {} frames was associated as a fish: the size pre-pass starts from {:.3g}",
-                end - options.first_frame, options.model_scale);
+                end - first, options.model_scale);
       } else if (blob_scale > bounds.scale_max * options.model_scale ||
                  blob_scale < bounds.scale_min * options.model_scale) {
         LogInfo("the blobs say the fish are {:.3g} times the model's length ({} blobs), not {:.3g}: the size pre-pass "
@@ -454,8 +463,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     int used = 0;
     summary.scale = Eigen::Vector3d::Constant(start_scale);  // unless a fit measures it
     start_views(end, false, false);
-    Progress progress("size frames", end - options.first_frame, options.quiet);
-    for (int frame = options.first_frame; frame < end; ++frame) {
+    Progress progress("size frames", end - first, options.quiet);
+    for (int frame = first; frame < end; ++frame) {
       const FrameInputs inputs = read_frame();
       for (const auto& result : step_shoal(shoal.get(), inputs, [](size_t, const FishTracker&) {}).fish) {
         if (result && HasDeterminedPose(result->status)) {
@@ -475,7 +484,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
     if (used == 0) {
       LogWarning("the size pre-pass made no trusted fit with a determined position in {} frames: the scale stays "
-                 "{:.3g}", end - options.first_frame, start_scale);
+                 "{:.3g}", end - first, start_scale);
     }
     LogInfo("estimated scale {:.4f} {:.4f} {:.4f} from {} fits", summary.scale.x(), summary.scale.y(),
             summary.scale.z(), used);
@@ -529,8 +538,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   ModelContour contour;
   std::vector<Eigen::Vector3d> vertices;
   start_views(last, overlay, true);
-  Progress progress("frames", last - options.first_frame, options.quiet);
-  for (int frame = options.first_frame; frame < last; ++frame) {
+  Progress progress("frames", last - first, options.quiet);
+  for (int frame = first; frame < last; ++frame) {
     const FrameInputs inputs = read_frame();
     const ShoalFrame shoal_frame = step_shoal(shoal.get(), inputs, smooth);
     const std::vector<std::optional<FishTracker::Frame>>& results = shoal_frame.fish;
@@ -674,7 +683,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                       {"fish", options.num_fish},
                       {"frame_rate", frame_rate},
                       {"model_scale", options.model_scale},
-                      {"frames", {options.first_frame, last}},
+                      {"frames", {first, last}},
                       {"cameras", nlohmann::json::array()}};
   for (const View& view : views) json["settings"]["cameras"].push_back(view.name);
   json["model"] = {{"name", model.name}, {"source", options.model}, {"vertices", model.vertices.size()},

@@ -360,29 +360,27 @@ void ShoalTracker::Assign(const std::vector<BlobView>& input_views, const std::v
     frame->followed[f] = chosen.blobs;
   }
 
-  // Touching fish: a tracked fish also follows the blobs of others that meet
-  // its predicted box.
+  // Touching fish: a tracked fish also follows another's blob that holds at
+  // least a quarter of its predicted joints (where another fish hides part
+  // of it, or it merged into the other's silhouette).
   const std::vector<std::vector<std::vector<int>>> own = frame->followed;  // before the additions below
   for (size_t f = 0; f < num_fish && num_fish > 1; ++f) {
     if (predicted[f].empty()) continue;
     const std::vector<Eigen::Vector3d> joints = rig_.JointPositions(rig_.layout().Unpack(predicted[f]));
     for (int v = 0; v < num_views; ++v) {
-      Eigen::AlignedBox2d box;
+      std::vector<Eigen::Vector2d> pixels;
       for (const Eigen::Vector3d& joint : joints) {
         Eigen::Vector2d pixel;
-        if (views[v].camera->Project(joint, RefractionMethod::kExact, &pixel) == Visibility::kOk) box.extend(pixel);
+        if (views[v].camera->Project(joint, RefractionMethod::kExact, &pixel) == Visibility::kOk) pixels.push_back(pixel);
       }
-      if (box.isEmpty()) continue;
-      const double margin = 0.25 * box.sizes().maxCoeff();
-      box.min() -= Eigen::Vector2d::Constant(margin);
-      box.max() += Eigen::Vector2d::Constant(margin);
       std::vector<int>& mine = frame->followed[f][v];
       for (size_t g = 0; g < num_fish; ++g) {
         if (g == f || predicted[g].empty()) continue;
         for (int blob : own[g][v]) {
-          if (box.intersects(PixelBox((*blobs[v])[blob])) && std::find(mine.begin(), mine.end(), blob) == mine.end()) {
-            mine.push_back(blob);
-          }
+          if (std::find(mine.begin(), mine.end(), blob) != mine.end()) continue;
+          size_t inside = 0;
+          for (const Eigen::Vector2d& pixel : pixels) inside += BlobContains((*blobs[v])[blob], pixel);
+          if (!pixels.empty() && 4 * inside >= joints.size()) mine.push_back(blob);
         }
       }
     }

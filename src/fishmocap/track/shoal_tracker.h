@@ -19,9 +19,9 @@
 //    views the one whose initialisation fits best, and in the views where
 //    that fish has no blob, the blob it may hide in (HiddenBlobs).
 // 5. Touching fish: a tracked fish also follows another tracked fish's blob
-//    where that blob meets the box of its own predicted joints in the view,
-//    grown by a quarter of the box's larger side (a fish partly hidden
-//    behind another shows there). Fish that follow a common blob are fitted
+//    that holds at least a quarter of its predicted joints in the view (a
+//    fish partly hidden behind another, or merged into its silhouette, shows
+//    there). Fish that follow a common blob are fitted
 //    jointly (FrameFitter::FitJointly, from their predictions with their σ
 //    as a prior); a trusted joint fit steps each of their filters.
 // 6. The other fish step on their own, in parallel (FishTracker::Step).
