@@ -94,11 +94,11 @@ struct FitOptions {
   // Level-swimming prior, radians, >= 0 (0 = none): a free pitch adds the
   // residual pitch / σ with σ = pitch_prior, so a pitch of one σ costs as
   // much as an observed point 1 px off the model contour. Fish swim near
-  // level; the default, 30°, leaves any pitch that the contours show (two
+  // level; the default, 20°, leaves any pitch that the contours show (two
   // views fix it to a fraction of a degree) and holds it where they hardly
   // constrain it (one camera above: the silhouette of a fish pitched by p is
-  // shorter by only 1 − cos p).
-  double pitch_prior = M_PI / 6;
+  // shorter by only 1 − cos p). docs/cli.md, "Measured defaults".
+  double pitch_prior = M_PI / 9;
 
   // Every joint of the fish stays inside the water, at least a margin from
   // each face of the water volume (the floor, the surface, the walls): the
