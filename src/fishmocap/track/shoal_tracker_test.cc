@@ -1,0 +1,178 @@
+#include "fishmocap/track/shoal_tracker.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "fishmocap/fit/ray_traced_contours.h"
+#include "fishmocap/synth/dataset_presets.h"
+
+namespace fishmocap {
+namespace {
+
+// The top view of paper-dataset-1-small (640×360, fish 5 cm long), with fish
+// that swim level along x. Each fish's blob is its ray-traced silhouette
+// (synth, independent of the fit's projection), so where a track ends up can
+// be compared with where its fish is.
+class ShoalTrackerTest : public ::testing::Test {
+ protected:
+  ShoalTrackerTest()
+      : preset_(FindDatasetPreset("paper-dataset-1-small")),
+        scene_(TopOnly(PresetScene(preset_))),
+        model_(PresetFishModel(preset_)),
+        rig_(model_, Bends(model_)),
+        extractor_(model_),
+        camera_(scene_.MakeRefractiveCamera(0)) {
+    fish_options_.init_database.yaw_step_deg = fish_options_.init_database.pitch_step_deg = 15.0;
+    options_.num_fish = 2;
+  }
+
+  static Scene TopOnly(Scene scene) {
+    scene.cameras = {scene.cameras[size_t(scene.CameraIndex("top"))]};
+    return scene;
+  }
+  static RigOptions Bends(const FishModel&) {
+    RigOptions options;
+    options.num_bend = 1;
+    return options;
+  }
+
+  FishPose Pose(const Eigen::Vector3d& root, double yaw) const {
+    FishPose pose;
+    pose.root_position = root;
+    pose.yaw = yaw;
+    pose.bend = {0.0};
+    return pose;
+  }
+  // The blob of a posed fish in the top view.
+  ObservedBlob Blob(const FishPose& pose) const {
+    ObservedBlob blob;
+    blob.points = RayTracedContours(scene_, model_, rig_, pose).at(0);
+    EXPECT_GT(blob.points.size(), 20u);
+    Eigen::AlignedBox2d box;
+    for (const Eigen::Vector2d& p : blob.points) box.extend(p);
+    blob.min_u = int(std::ceil(box.min().x()));
+    blob.min_v = int(std::ceil(box.min().y()));
+    blob.max_u = int(std::floor(box.max().x()));
+    blob.max_v = int(std::floor(box.max().y()));
+    blob.area = int(0.5 * box.volume());
+    return blob;
+  }
+  ShoalFrame Step(ShoalTracker* shoal, const std::vector<FishPose>& visible) {
+    blobs_.clear();
+    for (const FishPose& pose : visible) blobs_.push_back(Blob(pose));
+    std::vector<double> defaults(size_t(rig_.layout().Size()), 0.0);
+    for (int k = 0; k < 3; ++k) defaults[size_t(rig_.layout().ScaleIndex() + k)] = 1.0;
+    return shoal->Step({{&camera_, &blobs_, true, {}}}, true, defaults, [](size_t, const FishTracker&) {});
+  }
+  std::unique_ptr<ShoalTracker> MakeShoal() {
+    return std::make_unique<ShoalTracker>(options_, fish_options_, 57.0, preset_.fish_length, rig_, extractor_,
+                                          FitOptions(), scene_.tank, &database_);
+  }
+  // The pixel distance between where a frame puts fish f and a pose.
+  double PixelError(const ShoalFrame& frame, size_t f, const FishPose& truth) const {
+    if (!frame.fish[f] || frame.fish[f]->params.empty()) return std::numeric_limits<double>::infinity();
+    Eigen::Vector2d fitted, true_pixel;
+    EXPECT_EQ(camera_.Project(Eigen::Vector3d(frame.fish[f]->params.data()), RefractionMethod::kExact, &fitted),
+              Visibility::kOk);
+    EXPECT_EQ(camera_.Project(truth.root_position, RefractionMethod::kExact, &true_pixel), Visibility::kOk);
+    return (fitted - true_pixel).norm();
+  }
+
+  DatasetPreset preset_;
+  Scene scene_;
+  FishModel model_;
+  FishRig rig_;
+  ContourExtractor extractor_;
+  RefractiveCamera camera_;
+  FishTrackerOptions fish_options_;
+  ShoalTrackerOptions options_;
+  SharedInitialisationDatabase database_;
+  std::vector<ObservedBlob> blobs_;
+};
+
+// Two fish pass each other in opposite directions, a body width and a half
+// apart across their path: each id stays on the fish it started on.
+TEST_F(ShoalTrackerTest, FishThatPassEachOtherKeepTheirIds) {
+  const std::unique_ptr<ShoalTracker> shoal = MakeShoal();
+  const Eigen::Vector3d centre = scene_.tank.WaterVolume().center();
+  const double speed = 0.006;  // metres per frame
+  std::vector<size_t> id_of_fish;
+  for (int frame = 0; frame < 12; ++frame) {
+    const double shift = speed * (frame - 6);
+    const std::vector<FishPose> fish = {Pose(centre + Eigen::Vector3d(-shift, -0.006, 0), M_PI),
+                                        Pose(centre + Eigen::Vector3d(shift, 0.006, 0), 0.0)};
+    const ShoalFrame result = Step(shoal.get(), fish);
+    if (frame == 0) {
+      // Which id took which fish.
+      for (const FishPose& pose : fish) {
+        id_of_fish.push_back(PixelError(result, 0, pose) < PixelError(result, 1, pose) ? 0 : 1);
+      }
+      ASSERT_NE(id_of_fish[0], id_of_fish[1]);
+    }
+    for (size_t k = 0; k < fish.size(); ++k) {
+      EXPECT_LT(PixelError(result, id_of_fish[k], fish[k]), 2.0) << "frame " << frame << ", fish " << k;
+      EXPECT_TRUE(HasTrustedPose(result.fish[id_of_fish[k]]->status)) << "frame " << frame;
+    }
+    EXPECT_TRUE(result.ended.empty()) << "frame " << frame;
+  }
+  EXPECT_EQ(shoal->phase(0), TrackPhase::kConfirmed);
+  EXPECT_EQ(shoal->phase(1), TrackPhase::kConfirmed);
+}
+
+// A fish that no view shows for a while coasts; when a fish that no track
+// follows appears far beyond its gate, the coasting track ends and its id
+// starts again there, while the other id keeps its fish.
+TEST_F(ShoalTrackerTest, ACoastingTrackReacquiresAFishNoTrackFollows) {
+  const std::unique_ptr<ShoalTracker> shoal = MakeShoal();
+  const Eigen::Vector3d centre = scene_.tank.WaterVolume().center();
+  const FishPose still = Pose(centre + Eigen::Vector3d(-0.06, -0.05, 0.0), 0.0);
+  const FishPose leaving = Pose(centre + Eigen::Vector3d(0.06, -0.05, 0.0), 0.0);
+  ShoalFrame result;
+  for (int frame = 0; frame < 4; ++frame) result = Step(shoal.get(), {still, leaving});
+  const size_t other = PixelError(result, 0, leaving) < PixelError(result, 1, leaving) ? 0 : 1, kept = 1 - other;
+  ASSERT_LT(PixelError(result, other, leaving), 2.0);
+  // Gone for confirm_frames frames: coasting.
+  for (int frame = 0; frame < options_.lifecycle.confirm_frames; ++frame) {
+    result = Step(shoal.get(), {still});
+    EXPECT_EQ(result.fish[other]->status, TrackStatus::kNoSilhouette);
+  }
+  EXPECT_EQ(shoal->phase(other), TrackPhase::kCoasting);
+  // It reappears 15 cm away, beyond the gate (a fish length and 3σ of the
+  // prediction), by the other fish's side.
+  const FishPose back = Pose(centre + Eigen::Vector3d(-0.06, 0.04, 0.0), 0.0);
+  result = Step(shoal.get(), {still, back});
+  ASSERT_EQ(result.ended.size(), 1u);
+  EXPECT_EQ(result.ended[0], std::make_pair(other, TrackEnd::kReacquired));
+  EXPECT_LT(PixelError(result, other, back), 2.0);
+  EXPECT_LT(PixelError(result, kept, still), 2.0);
+  EXPECT_EQ(shoal->phase(other), TrackPhase::kTentative);
+}
+
+// A fish that is not there any more: its track coasts max_coast_frames
+// frames, then ends; nothing else starts (no fish is free).
+TEST_F(ShoalTrackerTest, ATrackWithoutItsFishEndsAfterItsLongestCoast) {
+  options_.lifecycle.max_coast_frames = 3;
+  const std::unique_ptr<ShoalTracker> shoal = MakeShoal();
+  const Eigen::Vector3d centre = scene_.tank.WaterVolume().center();
+  const FishPose still = Pose(centre + Eigen::Vector3d(-0.06, -0.04, 0.0), 0.0);
+  const FishPose leaving = Pose(centre + Eigen::Vector3d(0.06, -0.04, 0.0), 0.0);
+  ShoalFrame result;
+  for (int frame = 0; frame < 4; ++frame) result = Step(shoal.get(), {still, leaving});
+  const size_t other = PixelError(result, 0, leaving) < PixelError(result, 1, leaving) ? 0 : 1;
+  for (int frame = 0; frame < 3; ++frame) {
+    result = Step(shoal.get(), {still});
+    EXPECT_TRUE(result.ended.empty()) << frame;
+  }
+  result = Step(shoal.get(), {still});
+  ASSERT_EQ(result.ended.size(), 1u);
+  EXPECT_EQ(result.ended[0], std::make_pair(other, TrackEnd::kCoasted));
+  EXPECT_EQ(shoal->phase(other), TrackPhase::kEnded);
+  EXPECT_FALSE(shoal->AllTracked());
+  result = Step(shoal.get(), {still});
+  EXPECT_FALSE(result.fish[other]);  // no track, and no free fish to start on
+}
+
+}  // namespace
+}  // namespace fishmocap
