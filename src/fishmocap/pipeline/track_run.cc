@@ -140,6 +140,196 @@ std::vector<double> BlobLengthRatios(std::vector<View>& views, int num_frames, c
 // (ShoalTrackerOptions::min_associated_fish).
 constexpr int kMinAssociatedFish = 8;
 
+// Checks that the model has the mesh groups the options name; the fit's
+// options with the fins made optional when asked (TrackOptions::fins_optional).
+FitOptions CheckedFitOptions(const TrackOptions& options, const FishModel& model) {
+  for (const auto& [flag, names] : {std::pair{"--groups", &options.fit.groups},
+                                     std::pair{"--optional-groups", &options.fit.optional_groups}}) {
+    for (const std::string& name : *names) {
+      if (model.FindGroup(name) >= 0) continue;
+      std::string groups;
+      for (const MeshGroup& group : model.groups) groups += (groups.empty() ? "" : ", ") + group.name;
+      FISHMOCAP_THROW(flag << ": the model " << options.model << " has no mesh group '" << name << "' (it has "
+                           << groups << ")");
+    }
+  }
+  for (const std::string& name : options.fit.optional_groups) {
+    const std::vector<std::string>& groups = options.fit.groups;
+    if (!groups.empty() && std::find(groups.begin(), groups.end(), name) == groups.end()) {
+      FISHMOCAP_THROW("--optional-groups: '" << name << "' is not one of --groups");
+    }
+  }
+  FitOptions fit_options = options.fit;
+  if (options.fins_optional && fit_options.optional_groups.empty()) {
+    fit_options.optional_groups = FinGroups(model, fit_options.groups);
+  }
+  fit_options.Check();
+  return fit_options;
+}
+
+// Every view of the options (masks, videos, images), opened and checked:
+// its camera in the scene, its offset, and the smallest blob kept for a
+// fish of the model's size at --model-scale.
+std::vector<View> OpenViews(const TrackOptions& options, const Scene& scene, const ModelSize& model_size) {
+  std::vector<ViewInputSpec> specs;
+  for (const auto& [list, kind] : {std::pair{&options.masks, InputKind::kMasks}, std::pair{&options.videos, InputKind::kVideo},
+                                   std::pair{&options.images, InputKind::kImages}}) {
+    for (const auto& [name, path] : *list) specs.push_back({name, kind, path, 0});
+  }
+  for (const auto& [name, offset] : options.offsets) {
+    const auto found = std::find_if(specs.begin(), specs.end(), [&](const ViewInputSpec& s) { return s.camera == name; });
+    if (found == specs.end()) FISHMOCAP_THROW("--offset " << name << ": no view of that camera is given");
+    found->offset = offset;
+  }
+  std::vector<View> views;
+  for (const ViewInputSpec& spec : specs) {
+    for (const View& view : views) {
+      if (view.name == spec.camera) FISHMOCAP_THROW("camera '" << spec.camera << "' is given twice");
+    }
+    const int index = scene.CameraIndex(spec.camera);
+    const RefractiveCamera camera = scene.MakeRefractiveCamera(index);
+    SegmentationOptions segmentation = options.segmentation;
+    segmentation.min_blob_area =
+        MinimumBlobArea(camera, scene.tank, model_size, options.model_scale, kMinimumBlobFraction);
+    views.push_back({spec.camera, camera, std::make_unique<ViewInput>(spec, camera.pinhole(), segmentation)});
+  }
+  return views;
+}
+
+// Scratch space of the overlays' contours.
+struct OverlayDrawing {
+  ContourWorkspace workspace;
+  ModelContour contour;
+  std::vector<Eigen::Vector3d> vertices;
+};
+
+// Per view, every fish of the frame with a result as the overlay draws it:
+// its observed points, and its fitted outer contour (the fit's groups and
+// refraction) unless it has no pose.
+std::vector<std::vector<OverlayFish>> OverlayFishOfViews(const std::vector<View>& views, const ShoalFrame& frame,
+                                                         const FishRig& rig, const ContourExtractor& extractor,
+                                                         const FitOptions& fit, OverlayDrawing* drawing) {
+  std::vector<std::vector<OverlayFish>> fish_of_view(views.size());
+  for (size_t f = 0; f < frame.fish.size(); ++f) {
+    const std::optional<FishTracker::Frame>& result = frame.fish[f];
+    if (!result) continue;
+    const bool posed = !result->params.empty() && result->status != TrackStatus::kLost;
+    if (posed) rig.PoseVertices(rig.layout().Unpack(result->params), &drawing->vertices);
+    for (size_t v = 0; v < views.size(); ++v) {
+      OverlayFish one;
+      one.id = static_cast<int>(f);
+      one.status = result->status;
+      one.rms_px = result->fit.rms_px;
+      one.observed = frame.observed[f][v].points;
+      if (posed) {
+        ContourOptions contour_options;
+        contour_options.refraction = fit.refraction;
+        contour_options.groups = fit.groups;
+        extractor.Extract(views[v].camera, drawing->vertices, contour_options, &drawing->workspace, &drawing->contour);
+        for (const ContourPolyline& line : drawing->contour.polylines) {
+          std::vector<Eigen::Vector2d> points;
+          for (int s = line.begin; s < line.end; ++s) points.push_back(drawing->contour.samples[s].pixel);
+          if (line.closed && !points.empty()) points.push_back(points.front());
+          one.fitted.push_back(std::move(points));
+        }
+      }
+      fish_of_view[v].push_back(std::move(one));
+    }
+  }
+  return fish_of_view;
+}
+
+// The contour points of view v's blobs that no track follows.
+std::vector<Eigen::Vector2d> UnfollowedPoints(const std::vector<ObservedBlob>& blobs, int v, const ShoalFrame& frame) {
+  std::vector<Eigen::Vector2d> points;
+  for (int b = 0; b < static_cast<int>(blobs.size()); ++b) {
+    bool followed = false;
+    for (const std::vector<std::vector<int>>& fish : frame.followed) {
+      followed = followed || std::find(fish[v].begin(), fish[v].end(), b) != fish[v].end();
+    }
+    if (!followed) points.insert(points.end(), blobs[b].points.begin(), blobs[b].points.end());
+  }
+  return points;
+}
+
+// Logs, per view, the blobs of the main pass dropped as too small for a fish
+// (`small_blob_areas`, sorted here), as a warning where they may have been
+// the fish: when more than half of the frames kept no blob but dropped
+// smaller ones (`frames_with_only_small_blobs`; fish-free frames at the start
+// of a recording, with some noise, are fewer).
+void ReportSmallBlobs(const std::vector<View>& views, const TrackSummary& summary,
+                      std::vector<std::vector<int>>* small_blob_areas, const std::vector<int>& frames_with_only_small_blobs) {
+  for (size_t v = 0; v < views.size(); ++v) {
+    std::vector<int>& areas = (*small_blob_areas)[v];
+    if (areas.empty()) continue;
+    std::sort(areas.begin(), areas.end());
+    const int empty = frames_with_only_small_blobs[v];
+    const bool suspicious = 2 * empty > summary.num_frames;
+    const std::string message = fmt::format(
+        "camera '{}': {} blobs dropped as too small for a fish (under {} px, the least a fish {:.3g} times the "
+        "model's size covers there; theirs: median {} px, {} to {} px); {} frames kept no other blob{}",
+        views[v].name, areas.size(), views[v].input->minimum_blob_area(), summary.scale.minCoeff(),
+        areas[areas.size() / 2], areas.front(), areas.back(), empty,
+        suspicious ? ": if those were the fish, give --model-scale or --estimate-size" : "");
+    if (suspicious) {
+      LogWarning("{}", message);
+    } else {
+      LogInfo("{}", message);
+    }
+  }
+}
+
+// summary.json (docs/file-formats.md): the run's settings, model, timings
+// and counts. `frames`: the run's range [first, last).
+void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& options, const FishModel& model,
+                      const FishRig& rig, const FitOptions& fit_options, const std::vector<View>& views,
+                      double frame_rate, std::pair<int, int> frames, const TrackSummary& summary) {
+  nlohmann::json json;
+  json["format"] = "fishmocap-summary/1";
+  json["settings"] = {{"scene", options.scene.string()},
+                      {"refraction", RefractionMethodName(options.fit.refraction)},
+                      {"method", FitMethodName(options.fit.method)},
+                      {"loss", options.fit.comparator.loss == RobustLoss::kHuber    ? "huber"
+                               : options.fit.comparator.loss == RobustLoss::kCauchy ? "cauchy"
+                                                                                    : "none"},
+                      {"loss_scale_px", options.fit.comparator.loss_scale_px},
+                      {"bend_params", rig.layout().num_bend},
+                      {"bend_prior_deg", options.fit.bend_prior_turn * 180.0 / M_PI},
+                      {"pitch_prior_deg", options.fit.pitch_prior * 180.0 / M_PI},
+                      {"groups", fit_options.groups},
+                      {"optional_groups", fit_options.optional_groups},
+                      {"estimate_size", options.estimate_size},
+                      {"smooth", options.smooth},
+                      {"fish", options.num_fish},
+                      {"frame_rate", frame_rate},
+                      {"model_scale", options.model_scale},
+                      {"frames", {frames.first, frames.second}},
+                      {"cameras", nlohmann::json::array()}};
+  for (const View& view : views) json["settings"]["cameras"].push_back(view.name);
+  json["model"] = {{"name", model.name}, {"source", options.model}, {"vertices", model.vertices.size()},
+                   {"joints", model.joints.size()},
+                   {"scale", {summary.scale.x(), summary.scale.y(), summary.scale.z()}}};
+  json["timings_s"] = {{"read", summary.read_seconds},         {"segment", summary.segment_seconds},
+                       {"associate", summary.associate_seconds}, {"fit", summary.fit_seconds},
+                       {"fit_cpu", summary.fit_cpu_seconds},
+                       {"write", summary.write_seconds},       {"total", summary.total_seconds}};
+  json["frames_per_status"] = nlohmann::json::object();
+  for (TrackStatus status : kTrackStatuses) {
+    if (status == TrackStatus::kGroundTruth) continue;
+    json["frames_per_status"][std::string(TrackStatusName(status))] = summary.FramesWith(status);
+  }
+  json["frames"] = summary.num_frames;
+  json["duplicate_fits_dropped"] = summary.TracksEnded(TrackEnd::kDuplicate);
+  json["tracks"] = {{"started", summary.num_tracks_started}, {"ended", nlohmann::json::object()}};
+  for (TrackEnd end : kTrackEnds) json["tracks"]["ended"][std::string(TrackEndName(end))] = summary.TracksEnded(end);
+  json["mirror_images_rejected"] = summary.num_mirror_images;
+  json["small_blobs_dropped"] = nlohmann::json::object();
+  for (size_t v = 0; v < views.size(); ++v) json["small_blobs_dropped"][views[v].name] = summary.num_small_blobs[v];
+  json["missing_view_frames"] = summary.num_missing_inputs;
+  std::ofstream stream(path);
+  if (!(stream << json.dump(2) << "\n")) FISHMOCAP_THROW(path.string() << ": cannot write");
+}
+
 }  // namespace
 
 void TrackOptions::Check() const {
@@ -255,51 +445,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   const FishRig rig(model, rig_options);
   const ContourExtractor extractor(model);
   const ModelSize model_size = MeasureModel(model);
-  for (const auto& [flag, names] : {std::pair{"--groups", &options.fit.groups},
-                                     std::pair{"--optional-groups", &options.fit.optional_groups}}) {
-    for (const std::string& name : *names) {
-      if (model.FindGroup(name) >= 0) continue;
-      std::string groups;
-      for (const MeshGroup& group : model.groups) groups += (groups.empty() ? "" : ", ") + group.name;
-      FISHMOCAP_THROW(flag << ": the model " << options.model << " has no mesh group '" << name << "' (it has "
-                           << groups << ")");
-    }
-  }
-  for (const std::string& name : options.fit.optional_groups) {
-    const std::vector<std::string>& groups = options.fit.groups;
-    if (!groups.empty() && std::find(groups.begin(), groups.end(), name) == groups.end()) {
-      FISHMOCAP_THROW("--optional-groups: '" << name << "' is not one of --groups");
-    }
-  }
-  FitOptions fit_options = options.fit;
-  if (options.fins_optional && fit_options.optional_groups.empty()) {
-    fit_options.optional_groups = FinGroups(model, fit_options.groups);
-  }
-  fit_options.Check();
+  const FitOptions fit_options = CheckedFitOptions(options, model);
 
   // Open every view and check it before any work.
-  std::vector<ViewInputSpec> specs;
-  for (const auto& [list, kind] : {std::pair{&options.masks, InputKind::kMasks}, std::pair{&options.videos, InputKind::kVideo},
-                                   std::pair{&options.images, InputKind::kImages}}) {
-    for (const auto& [name, path] : *list) specs.push_back({name, kind, path, 0});
-  }
-  for (const auto& [name, offset] : options.offsets) {
-    const auto found = std::find_if(specs.begin(), specs.end(), [&](const ViewInputSpec& s) { return s.camera == name; });
-    if (found == specs.end()) FISHMOCAP_THROW("--offset " << name << ": no view of that camera is given");
-    found->offset = offset;
-  }
-  std::vector<View> views;
-  for (const ViewInputSpec& spec : specs) {
-    for (const View& view : views) {
-      if (view.name == spec.camera) FISHMOCAP_THROW("camera '" << spec.camera << "' is given twice");
-    }
-    const int index = scene.CameraIndex(spec.camera);
-    const RefractiveCamera camera = scene.MakeRefractiveCamera(index);
-    SegmentationOptions segmentation = options.segmentation;
-    segmentation.min_blob_area =
-        MinimumBlobArea(camera, scene.tank, model_size, options.model_scale, kMinimumBlobFraction);
-    views.push_back({spec.camera, camera, std::make_unique<ViewInput>(spec, camera.pinhole(), segmentation)});
-  }
+  std::vector<View> views = OpenViews(options, scene, model_size);
   std::vector<std::pair<std::string, double>> video_rates;
   for (const View& view : views) {
     if (view.input->frames_per_second() > 0) video_rates.emplace_back(view.name, view.input->frames_per_second());
@@ -534,9 +683,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   };
   std::vector<std::vector<int>> small_blob_areas(views.size());  // per view, of the main pass
   std::vector<int> frames_with_only_small_blobs(views.size(), 0);  // per view: no blob kept, some dropped as small
-  ContourWorkspace workspace;
-  ModelContour contour;
-  std::vector<Eigen::Vector3d> vertices;
+  OverlayDrawing drawing;
   start_views(last, overlay, true);
   Progress progress("frames", last - first, options.quiet);
   for (int frame = first; frame < last; ++frame) {
@@ -568,44 +715,12 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       views_csv << '\n';
     }
     if (overlay) {
-      std::vector<std::vector<OverlayFish>> fish_of_view(num_views);
-      for (size_t f = 0; f < size_t(options.num_fish); ++f) {
-        const std::optional<FishTracker::Frame>& result = results[f];
-        if (!result) continue;
-        const bool posed = !result->params.empty() && result->status != TrackStatus::kLost;
-        if (posed) rig.PoseVertices(rig.layout().Unpack(result->params), &vertices);
-        for (int v = 0; v < num_views; ++v) {
-          OverlayFish one;
-          one.id = static_cast<int>(f);
-          one.status = result->status;
-          one.rms_px = result->fit.rms_px;
-          one.observed = shoal_frame.observed[f][v].points;
-          if (posed) {
-            ContourOptions contour_options;
-            contour_options.refraction = options.fit.refraction;
-            contour_options.groups = options.fit.groups;
-            extractor.Extract(views[v].camera, vertices, contour_options, &workspace, &contour);
-            for (const ContourPolyline& line : contour.polylines) {
-              std::vector<Eigen::Vector2d> points;
-              for (int s = line.begin; s < line.end; ++s) points.push_back(contour.samples[s].pixel);
-              if (line.closed && !points.empty()) points.push_back(points.front());
-              one.fitted.push_back(std::move(points));
-            }
-          }
-          fish_of_view[v].push_back(std::move(one));
-        }
-      }
+      const std::vector<std::vector<OverlayFish>> fish_of_view =
+          OverlayFishOfViews(views, shoal_frame, rig, extractor, options.fit, &drawing);
       for (int v = 0; v < num_views; ++v) {
         const ViewFrame& view_frame = inputs.frames[v];
-        std::vector<Eigen::Vector2d> other;
-        for (int b = 0; b < static_cast<int>(view_frame.blobs.size()); ++b) {
-          bool followed = false;
-          for (const std::vector<std::vector<int>>& blobs : shoal_frame.followed) {
-            followed = followed || std::find(blobs[v].begin(), blobs[v].end(), b) != blobs[v].end();
-          }
-          if (!followed) other.insert(other.end(), view_frame.blobs[b].points.begin(), view_frame.blobs[b].points.end());
-        }
-        overlays[v]->Write(view_frame.image, frame, FrameInputName(view_frame.input), fish_of_view[v], other);
+        overlays[v]->Write(view_frame.image, frame, FrameInputName(view_frame.input), fish_of_view[v],
+                           UnfollowedPoints(view_frame.blobs, v, shoal_frame));
       }
     }
     summary.write_seconds += stage.ElapsedSeconds();
@@ -630,27 +745,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   progress.Finish();
   for (View& view : views) view.input->Stop();
   overlays.clear();
-  for (size_t v = 0; v < views.size(); ++v) {
-    std::vector<int>& areas = small_blob_areas[v];
-    if (areas.empty()) continue;
-    std::sort(areas.begin(), areas.end());
-    // A warning where they may have been the fish: when more than half of
-    // the frames kept no blob but dropped smaller ones (fish-free frames at
-    // the start of a recording, with some noise, are fewer).
-    const int empty = frames_with_only_small_blobs[v];
-    const bool suspicious = 2 * empty > summary.num_frames;
-    const std::string message = fmt::format(
-        "camera '{}': {} blobs dropped as too small for a fish (under {} px, the least a fish {:.3g} times the "
-        "model's size covers there; theirs: median {} px, {} to {} px); {} frames kept no other blob{}",
-        views[v].name, areas.size(), views[v].input->minimum_blob_area(), summary.scale.minCoeff(),
-        areas[areas.size() / 2], areas.front(), areas.back(), empty,
-        suspicious ? ": if those were the fish, give --model-scale or --estimate-size" : "");
-    if (suspicious) {
-      LogWarning("{}", message);
-    } else {
-      LogInfo("{}", message);
-    }
-  }
+  ReportSmallBlobs(views, summary, &small_blob_areas, frames_with_only_small_blobs);
   if (!views_csv) FISHMOCAP_THROW((out_dir / "views.csv").string() << ": cannot write");
   for (size_t f = 0; f < size_t(options.num_fish); ++f) smooth(f, shoal->tracker(f));
   stage.Restart();
@@ -664,50 +759,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   WriteJointsCsv(out_dir / "joints.csv", joints);
   summary.write_seconds += stage.ElapsedSeconds();
   summary.total_seconds = total.ElapsedSeconds();
-  nlohmann::json json;
-  json["format"] = "fishmocap-summary/1";
-  json["settings"] = {{"scene", options.scene.string()},
-                      {"refraction", RefractionMethodName(options.fit.refraction)},
-                      {"method", FitMethodName(options.fit.method)},
-                      {"loss", options.fit.comparator.loss == RobustLoss::kHuber    ? "huber"
-                               : options.fit.comparator.loss == RobustLoss::kCauchy ? "cauchy"
-                                                                                    : "none"},
-                      {"loss_scale_px", options.fit.comparator.loss_scale_px},
-                      {"bend_params", rig.layout().num_bend},
-                      {"bend_prior_deg", options.fit.bend_prior_turn * 180.0 / M_PI},
-                      {"pitch_prior_deg", options.fit.pitch_prior * 180.0 / M_PI},
-                      {"groups", fit_options.groups},
-                      {"optional_groups", fit_options.optional_groups},
-                      {"estimate_size", options.estimate_size},
-                      {"smooth", options.smooth},
-                      {"fish", options.num_fish},
-                      {"frame_rate", frame_rate},
-                      {"model_scale", options.model_scale},
-                      {"frames", {first, last}},
-                      {"cameras", nlohmann::json::array()}};
-  for (const View& view : views) json["settings"]["cameras"].push_back(view.name);
-  json["model"] = {{"name", model.name}, {"source", options.model}, {"vertices", model.vertices.size()},
-                   {"joints", model.joints.size()},
-                   {"scale", {summary.scale.x(), summary.scale.y(), summary.scale.z()}}};
-  json["timings_s"] = {{"read", summary.read_seconds},         {"segment", summary.segment_seconds},
-                       {"associate", summary.associate_seconds}, {"fit", summary.fit_seconds},
-                       {"fit_cpu", summary.fit_cpu_seconds},
-                       {"write", summary.write_seconds},       {"total", summary.total_seconds}};
-  json["frames_per_status"] = nlohmann::json::object();
-  for (TrackStatus status : kTrackStatuses) {
-    if (status == TrackStatus::kGroundTruth) continue;
-    json["frames_per_status"][std::string(TrackStatusName(status))] = summary.FramesWith(status);
-  }
-  json["frames"] = summary.num_frames;
-  json["duplicate_fits_dropped"] = summary.TracksEnded(TrackEnd::kDuplicate);
-  json["tracks"] = {{"started", summary.num_tracks_started}, {"ended", nlohmann::json::object()}};
-  for (TrackEnd end : kTrackEnds) json["tracks"]["ended"][std::string(TrackEndName(end))] = summary.TracksEnded(end);
-  json["mirror_images_rejected"] = summary.num_mirror_images;
-  json["small_blobs_dropped"] = nlohmann::json::object();
-  for (size_t v = 0; v < views.size(); ++v) json["small_blobs_dropped"][views[v].name] = summary.num_small_blobs[v];
-  json["missing_view_frames"] = summary.num_missing_inputs;
-  std::ofstream stream(out_dir / "summary.json");
-  if (!(stream << json.dump(2) << "\n")) FISHMOCAP_THROW((out_dir / "summary.json").string() << ": cannot write");
+  WriteSummaryJson(out_dir / "summary.json", options, model, rig, fit_options, views, frame_rate, {first, last},
+                   summary);
   return summary;
 }
 
