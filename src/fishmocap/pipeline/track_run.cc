@@ -7,18 +7,17 @@
 #include <future>
 #include <limits>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 
-#include <nlohmann/json.hpp>
-
 #include "fishmocap/imaging/blob_association.h"
+#include "fishmocap/imaging/image_io.h"
 #include "fishmocap/imaging/observed_contour.h"
 #include "fishmocap/io/overlay_video.h"
-#include "fishmocap/pipeline/view_input.h"
-#include "fishmocap/imaging/image_io.h"
 #include "fishmocap/io/result_folder.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/model_info.h"
+#include "fishmocap/pipeline/view_input.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/track/blob_assignment.h"
 #include "fishmocap/track/fish_tracker.h"
@@ -65,9 +64,9 @@ ModelSize MeasureModel(const FishModel& model) {
   for (const Vertex& vertex : model.vertices) box.extend(vertex.position);
   Eigen::Vector3d sides = box.sizes();
   std::sort(sides.data(), sides.data() + 3);
-  const auto body = std::max_element(model.groups.begin(), model.groups.end(), [](const MeshGroup& a, const MeshGroup& b) {
-    return a.triangles.size() < b.triangles.size();
-  });
+  const auto body =
+      std::max_element(model.groups.begin(), model.groups.end(),
+                       [](const MeshGroup& a, const MeshGroup& b) { return a.triangles.size() < b.triangles.size(); });
   Eigen::AlignedBox3d body_box;
   if (body != model.groups.end()) {
     for (const Eigen::Vector3i& triangle : body->triangles) {
@@ -85,9 +84,9 @@ int MinimumBlobArea(const RefractiveCamera& camera, const Tank& tank, const Mode
   const Eigen::AlignedBox3d water = tank.WaterVolume();
   double farthest = 0.0;
   for (int corner = 0; corner < 8; ++corner) {
-    farthest = std::max(farthest, (water.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner)) -
-                                   camera.center_in_world())
-                                      .norm());
+    farthest = std::max(
+        farthest,
+        (water.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner)) - camera.center_in_world()).norm());
   }
   const double pixels_per_metre = camera.pinhole().fx() / farthest;
   const double area = M_PI / 4.0 * size.smallest_section * scale * scale * pixels_per_metre * pixels_per_metre;
@@ -117,19 +116,22 @@ std::vector<double> BlobLengthRatios(std::vector<View>& views, int num_frames, c
     std::vector<BlobView> blob_views;
     for (View& view : views) frames.push_back(view.input->Next());
     for (size_t v = 0; v < views.size(); ++v) {
-      blob_views.push_back({&views[v].camera, &frames[v].blobs, frames[v].input == FrameInput::kOk && frames[v].whole_image});
+      blob_views.push_back(
+          {&views[v].camera, &frames[v].blobs, frames[v].input == FrameInput::kOk && frames[v].whole_image});
     }
     for (const AssociatedFish& fish : AssociateBlobs(blob_views, tank, association).fish) {
       std::vector<FishObservation> observed(views.size());
       for (size_t v = 0; v < views.size(); ++v) {
         if (fish.blob_of_view[v] >= 0) observed[v] = ObserveBlobs(frames[v].blobs, {fish.blob_of_view[v]});
       }
-      const std::optional<Eigen::Vector3d> position =
-          fish.num_views >= 2 ? std::optional<Eigen::Vector3d>(fish.position) : InitialPosition(Cameras(views), observed, tank);
+      const std::optional<Eigen::Vector3d> position = fish.num_views >= 2
+                                                          ? std::optional<Eigen::Vector3d>(fish.position)
+                                                          : InitialPosition(Cameras(views), observed, tank);
       if (!position) continue;
       for (size_t v = 0; v < views.size(); ++v) {
         if (fish.blob_of_view[v] < 0) continue;
-        ratios.push_back(BlobLengthRatio(frames[v].blobs[fish.blob_of_view[v]], views[v].camera, *position, model_length));
+        ratios.push_back(
+            BlobLengthRatio(frames[v].blobs[fish.blob_of_view[v]], views[v].camera, *position, model_length));
       }
     }
   }
@@ -143,8 +145,8 @@ constexpr int kMinAssociatedFish = 8;
 // Checks that the model has the mesh groups the options name; the fit's
 // options with the fins made optional when asked (TrackOptions::fins_optional).
 FitOptions CheckedFitOptions(const TrackOptions& options, const FishModel& model) {
-  for (const auto& [flag, names] : {std::pair{"--groups", &options.fit.groups},
-                                     std::pair{"--optional-groups", &options.fit.optional_groups}}) {
+  for (const auto& [flag, names] :
+       {std::pair{"--groups", &options.fit.groups}, std::pair{"--optional-groups", &options.fit.optional_groups}}) {
     for (const std::string& name : *names) {
       if (model.FindGroup(name) >= 0) continue;
       std::string groups;
@@ -172,12 +174,14 @@ FitOptions CheckedFitOptions(const TrackOptions& options, const FishModel& model
 // fish of the model's size at --model-scale.
 std::vector<View> OpenViews(const TrackOptions& options, const Scene& scene, const ModelSize& model_size) {
   std::vector<ViewInputSpec> specs;
-  for (const auto& [list, kind] : {std::pair{&options.masks, InputKind::kMasks}, std::pair{&options.videos, InputKind::kVideo},
-                                   std::pair{&options.images, InputKind::kImages}}) {
+  for (const auto& [list, kind] :
+       {std::pair{&options.masks, InputKind::kMasks}, std::pair{&options.videos, InputKind::kVideo},
+        std::pair{&options.images, InputKind::kImages}}) {
     for (const auto& [name, path] : *list) specs.push_back({name, kind, path, 0});
   }
   for (const auto& [name, offset] : options.offsets) {
-    const auto found = std::find_if(specs.begin(), specs.end(), [&](const ViewInputSpec& s) { return s.camera == name; });
+    const auto found =
+        std::find_if(specs.begin(), specs.end(), [&](const ViewInputSpec& s) { return s.camera == name; });
     if (found == specs.end()) FISHMOCAP_THROW("--offset " << name << ": no view of that camera is given");
     found->offset = offset;
   }
@@ -258,7 +262,8 @@ std::vector<Eigen::Vector2d> UnfollowedPoints(const std::vector<ObservedBlob>& b
 // smaller ones (`frames_with_only_small_blobs`; fish-free frames at the start
 // of a recording, with some noise, are fewer).
 void ReportSmallBlobs(const std::vector<View>& views, const TrackSummary& summary,
-                      std::vector<std::vector<int>>* small_blob_areas, const std::vector<int>& frames_with_only_small_blobs) {
+                      std::vector<std::vector<int>>* small_blob_areas,
+                      const std::vector<int>& frames_with_only_small_blobs) {
   for (size_t v = 0; v < views.size(); ++v) {
     std::vector<int>& areas = (*small_blob_areas)[v];
     if (areas.empty()) continue;
@@ -306,13 +311,15 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
                       {"frames", {frames.first, frames.second}},
                       {"cameras", nlohmann::json::array()}};
   for (const View& view : views) json["settings"]["cameras"].push_back(view.name);
-  json["model"] = {{"name", model.name}, {"source", options.model}, {"vertices", model.vertices.size()},
+  json["model"] = {{"name", model.name},
+                   {"source", options.model},
+                   {"vertices", model.vertices.size()},
                    {"joints", model.joints.size()},
                    {"scale", {summary.scale.x(), summary.scale.y(), summary.scale.z()}}};
-  json["timings_s"] = {{"read", summary.read_seconds},         {"segment", summary.segment_seconds},
+  json["timings_s"] = {{"read", summary.read_seconds},           {"segment", summary.segment_seconds},
                        {"associate", summary.associate_seconds}, {"fit", summary.fit_seconds},
-                       {"fit_cpu", summary.fit_cpu_seconds},
-                       {"write", summary.write_seconds},       {"total", summary.total_seconds}};
+                       {"fit_cpu", summary.fit_cpu_seconds},     {"write", summary.write_seconds},
+                       {"total", summary.total_seconds}};
   json["frames_per_status"] = nlohmann::json::object();
   for (TrackStatus status : kTrackStatuses) {
     if (status == TrackStatus::kGroundTruth) continue;
@@ -346,8 +353,7 @@ void TrackOptions::Check() const {
   FISHMOCAP_CHECK(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
   FISHMOCAP_CHECK(frame_rate >= 0 && std::isfinite(frame_rate)) << "--fps must be > 0";
   FISHMOCAP_CHECK(empty_leading_frames >= 0) << "--empty-frames must be >= 0";
-  FISHMOCAP_CHECK(empty_leading_frames > 0 || background_samples >= 3)
-      << "--background-samples must be >= 3";
+  FISHMOCAP_CHECK(empty_leading_frames > 0 || background_samples >= 3) << "--background-samples must be >= 3";
   segmentation.Check();
   tracker.Check();
   fit.Check();
@@ -360,7 +366,8 @@ double BlobLengthRatio(const ObservedBlob& blob, const RefractiveCamera& camera,
   const size_t stride = points.size() / 512 + 1;
   double longest = 0.0;
   for (size_t i = 0; i < points.size(); i += stride) {
-    for (size_t j = i + stride; j < points.size(); j += stride) longest = std::max(longest, (points[i] - points[j]).norm());
+    for (size_t j = i + stride; j < points.size(); j += stride)
+      longest = std::max(longest, (points[i] - points[j]).norm());
   }
   // The model's length, projected as a short piece (an eighth of it, so that
   // its ends stay in the water near walls and for models far too large)
@@ -539,7 +546,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // Steps the shoal with a frame, and focuses the next frame's segmentation
   // on the associated fish; while some fish has no track, the next frames
   // are segmented whole: a fish may appear anywhere.
-  auto step_shoal = [&](ShoalTracker* shoal, const FrameInputs& inputs, const std::function<void(size_t, const FishTracker&)>& ended) {
+  auto step_shoal = [&](ShoalTracker* shoal, const FrameInputs& inputs,
+                        const std::function<void(size_t, const FishTracker&)>& ended) {
     const bool whole_frame = !shoal->AllTracked();
     ShoalFrame frame = shoal->Step(inputs.blob_views, inputs.any_input, defaults, ended);
     summary.associate_seconds += frame.associate_seconds;
@@ -561,9 +569,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   };
   auto start_views = [&](int end, bool keep_frames, bool write_masks) {
     for (View& view : views) {
-      view.input->Start(first, end, keep_frames,
-                        write_masks && !options.write_masks.empty() ? options.write_masks / view.name
-                                                                    : std::filesystem::path());
+      view.input->Start(
+          first, end, keep_frames,
+          write_masks && !options.write_masks.empty() ? options.write_masks / view.name : std::filesystem::path());
     }
   };
 
@@ -595,8 +603,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                 end - first, options.model_scale);
       } else if (blob_scale > bounds.scale_max * options.model_scale ||
                  blob_scale < bounds.scale_min * options.model_scale) {
-        LogInfo("the blobs say the fish are {:.3g} times the model's length ({} blobs), not {:.3g}: the size pre-pass "
-                "starts from {:.3g}", blob_scale, ratios.size(), options.model_scale, blob_scale);
+        LogInfo(
+            "the blobs say the fish are {:.3g} times the model's length ({} blobs), not {:.3g}: the size pre-pass "
+            "starts from {:.3g}",
+            blob_scale, ratios.size(), options.model_scale, blob_scale);
         start_scale = blob_scale;
         for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = start_scale;
       }
@@ -632,8 +642,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       summary.scale_sigma = std::sqrt(std::max(0.0, (sum_squared_length - used * mean * mean) / (used - 1)));
     }
     if (used == 0) {
-      LogWarning("the size pre-pass made no trusted fit with a determined position in {} frames: the scale stays "
-                 "{:.3g}", end - first, start_scale);
+      LogWarning(
+          "the size pre-pass made no trusted fit with a determined position in {} frames: the scale stays "
+          "{:.3g}",
+          end - first, start_scale);
     }
     LogInfo("estimated scale {:.4f} {:.4f} {:.4f} from {} fits", summary.scale.x(), summary.scale.y(),
             summary.scale.z(), used);
@@ -681,7 +693,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
     filtered_frames[f].clear();
   };
-  std::vector<std::vector<int>> small_blob_areas(views.size());  // per view, of the main pass
+  std::vector<std::vector<int>> small_blob_areas(views.size());    // per view, of the main pass
   std::vector<int> frames_with_only_small_blobs(views.size(), 0);  // per view: no blob kept, some dropped as small
   OverlayDrawing drawing;
   start_views(last, overlay, true);
@@ -754,7 +766,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   for (const FishFrameParams& row : rows) {
     if (!HasTrustedPose(row.status)) continue;  // no trusted pose: no joints (docs/file-formats.md)
     const std::vector<Eigen::Vector3d> positions = rig.JointPositions(row.pose);
-    for (size_t j = 0; j < positions.size(); ++j) joints.push_back({row.frame, row.fish, model.joints[j].name, positions[j]});
+    for (size_t j = 0; j < positions.size(); ++j)
+      joints.push_back({row.frame, row.fish, model.joints[j].name, positions[j]});
   }
   WriteJointsCsv(out_dir / "joints.csv", joints);
   summary.write_seconds += stage.ElapsedSeconds();
