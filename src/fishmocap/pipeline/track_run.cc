@@ -512,7 +512,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   const int num_views = static_cast<int>(views.size());
 
   // The tracker of a pass (the size pre-pass or the main pass) with `fit`.
-  auto make_shoal = [&](const FitOptions& fit, double scale) {
+  auto make_shoal = [&](const FishTrackerOptions& fish, const FitOptions& fit, double scale) {
     ShoalTrackerOptions shoal;
     shoal.num_fish = options.num_fish;
     shoal.min_associated_fish = kMinAssociatedFish;
@@ -520,7 +520,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     shoal.lifecycle.confirm_frames = options.confirm_frames;
     shoal.lifecycle.max_coast_frames = std::max(1, int(std::lround(options.max_coast_seconds * frame_rate)));
     shoal.num_threads = std::max(1, options.tracker.init_database.num_threads);
-    return std::make_unique<ShoalTracker>(shoal, options.tracker, frame_rate, model_size.length * scale, rig, extractor,
+    return std::make_unique<ShoalTracker>(shoal, fish, frame_rate, model_size.length * scale, rig, extractor,
                                           fit, scene.tank, &init_database);
   };
   // One frame of every view, with their blobs for the tracker.
@@ -616,7 +616,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     fit.fit_scale = true;
     fit.scale_min *= start_scale;
     fit.scale_max *= start_scale;
-    const std::unique_ptr<ShoalTracker> shoal = make_shoal(fit, start_scale);
+    const std::unique_ptr<ShoalTracker> shoal = make_shoal(options.tracker, fit, start_scale);
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
     double sum_squared_length = 0.0;
     int used = 0;
@@ -673,7 +673,16 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // The summary's counts are of the main pass.
   summary.num_tracks_started = 0;
   summary.tracks_ended.clear();
-  const std::unique_ptr<ShoalTracker> shoal = make_shoal(fit_options, summary.scale.maxCoeff());
+  // With size estimation, each fish's track also learns its own size from
+  // its first fits, within the pre-pass's bounds about the shoal's scale.
+  FishTrackerOptions main_tracker = options.tracker;
+  FitOptions main_fit = fit_options;
+  if (options.estimate_size > 0) {
+    main_tracker.own_size_frames = options.estimate_size;
+    main_fit.scale_min *= summary.scale.x();
+    main_fit.scale_max *= summary.scale.x();
+  }
+  const std::unique_ptr<ShoalTracker> shoal = make_shoal(main_tracker, main_fit, summary.scale.maxCoeff());
   std::vector<FishFrameParams> rows;
   std::map<std::pair<int, int>, size_t> row_of;  // (fish, frame) → index into rows
   // filtered_frames[f]: the frames that stepped fish f's current track's

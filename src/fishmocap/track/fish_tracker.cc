@@ -127,6 +127,7 @@ void FishTrackerOptions::Check() const {
   FISHMOCAP_CHECK(init_candidates >= 0 && init_candidate_separation_deg >= 0)
       << "--init-candidates and the candidates' separation must be >= 0";
   init_database.Check();
+  FISHMOCAP_CHECK(own_size_frames >= 0) << "own_size_frames must be >= 0";
 }
 
 FishTracker::FishTracker(const FishTrackerOptions& options, double frame_rate, const FishRig& rig,
@@ -145,6 +146,11 @@ FishTracker::FishTracker(const FishTrackerOptions& options, double frame_rate, c
     high = std::max(high, p.x());
   }
   rest_length_ = high - low;
+  if (options.own_size_frames > 0 && !fit.fit_scale) {
+    FitOptions size_fit = fit;
+    size_fit.fit_scale = true;
+    size_fitter_ = std::make_unique<FrameFitter>(rig, extractor, size_fit);
+  }
 }
 
 std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const RefractiveCamera*>& cameras,
@@ -157,13 +163,17 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
   }
   Frame frame;
   if (filter_.initialized()) {
-    frame.fit = fitter_.Fit(fit_views, filter_.PredictNext());
+    // While the fish's own size is learnt, its trusted fits from the
+    // prediction fit the scale too.
+    const bool learning_size = size_fitter_ && size_fits_ < options_.own_size_frames;
+    frame.fit = (learning_size ? *size_fitter_ : fitter_).Fit(fit_views, filter_.PredictNext());
     frame.status = TrackStatus::kOk;
     if (!Trusted(frame.fit)) {
       frame.fit = Initialise(cameras, observed, fit_views, defaults);
       frame.status = Trusted(frame.fit) ? TrackStatus::kReinitialised : TrackStatus::kLost;
     }
     const bool trusted = frame.status != TrackStatus::kLost;
+    size_fits_ += learning_size && frame.status == TrackStatus::kOk;
     if (trusted) {
       const TrackStatus placed = PlacePose(fit_views, &frame.fit);
       if (placed != TrackStatus::kOk) frame.status = placed;
@@ -182,7 +192,15 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
   }
   if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, TrackStatus::kLost, {}};
   frame.status = PlacePose(fit_views, &frame.fit);
-  const std::vector<double> variances = Variances(frame.fit);
+  std::vector<double> variances = Variances(frame.fit);
+  if (size_fitter_ && !variances.empty()) {
+    // The own size is yet to be learnt: its start (the shoal's) is as
+    // uncertain as a quarter of it.
+    for (int k = 0; k < 3; ++k) {
+      const size_t i = size_t(rig_.layout().ScaleIndex() + k);
+      variances[i] = std::pow(0.25 * frame.fit.params[i], 2);
+    }
+  }
   filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
   frame.params = frame.fit.params;
   frame.sigmas = frame.fit.sigmas;
@@ -232,7 +250,7 @@ TrackStatus FishTracker::PlacePose(const std::vector<ViewObservation>& views, Fi
       continue;
     }
     if (std::abs(to_camera.normalized().dot(axis)) >= std::cos(kLineOfSightDeg * M_PI / 180)) {
-      WidenAlongLineOfSight(axis, fit);
+      SpreadDepthOverTheWater(axis, fit);
       return TrackStatus::kDepthUncertain;
     }
   }
@@ -240,13 +258,18 @@ TrackStatus FishTracker::PlacePose(const std::vector<ViewObservation>& views, Fi
 }
 
 // Along a line of sight the contours fix the position only locally: other
-// depths may explain them about as well (another basin of the fit). So the
-// variance along `axis` (unit, world) is raised to that of a uniform
-// position on the line's piece inside the water, s² = ℓ² / 12, when it is
-// smaller, and every other parameter follows by its regression on that
-// depth d: C += (s² − Var d) β βᵀ with β = C u / Var d (u the position
-// part of `axis`). Updates sigmas, position_covariance and covariance.
-void FishTracker::WidenAlongLineOfSight(const Eigen::Vector3d& axis, FitResult* fit) const {
+// depths may explain them about as well (another basin of the fit), and
+// the fish is somewhere on the line's piece inside the water. So the
+// variance along `axis` (unit, world) becomes that of a uniform position on
+// that piece, s² = ℓ² / 12: raised when the fit's is smaller, lowered when
+// it is larger (a fish seen from far above, whose size and depth trade off,
+// is still in the water). Every other parameter follows by its regression on
+// that depth d: C += (s² − Var d) β βᵀ with β = C u / Var d (u the position
+// part of `axis`); lowered, this is the conditioning on a measurement of d,
+// so C stays positive semi-definite, and the scale, which trades off with
+// the depth, is as determined as the water makes it. Updates sigmas,
+// position_covariance and covariance.
+void FishTracker::SpreadDepthOverTheWater(const Eigen::Vector3d& axis, FitResult* fit) const {
   if (fit->covariance.size() == 0) return;
   const Eigen::Vector3d root(fit->params[PoseLayout::kX], fit->params[PoseLayout::kY], fit->params[PoseLayout::kZ]);
   const Eigen::AlignedBox3d water = tank_.WaterVolume();
@@ -264,7 +287,7 @@ void FishTracker::WidenAlongLineOfSight(const Eigen::Vector3d& axis, FitResult* 
   u.segment<3>(PoseLayout::kX) = axis;
   const Eigen::VectorXd c_u = fit->covariance * u;
   const double depth_variance = u.dot(c_u);
-  if (!(depth_variance > 0.0) || target <= depth_variance) return;
+  if (!(depth_variance > 0.0)) return;
   const Eigen::VectorXd beta = c_u / depth_variance;
   fit->covariance += (target - depth_variance) * beta * beta.transpose();
   for (Eigen::Index i = 0; i < n; ++i) fit->sigmas[size_t(i)] = std::sqrt(std::max(0.0, fit->covariance(i, i)));

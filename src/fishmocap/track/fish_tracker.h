@@ -73,6 +73,11 @@ struct FishTrackerOptions {
   // variances, SI units (m, rad, s), for position, angles and bend values.
   double position_process_noise = 0.03, angle_process_noise = 50.0, bend_process_noise = 1500.0;
   double position_measurement_noise = 4e-8, angle_measurement_noise = 3e-4, bend_measurement_noise = 1.2e-3;
+  // The fish's own size: a track's first own_size_frames trusted fits of its
+  // own (not joint ones) fit the scale too, within the fit options'
+  // [scale_min, scale_max], and its filter averages them; later fits keep
+  // that scale. 0: every fit keeps the scale it starts from.
+  int own_size_frames = 0;
   // Throws fishmocap::Error naming the flag of an invalid option.
   void Check() const;
 };
@@ -140,8 +145,8 @@ class FishTracker {
   //   <= kUncertainLengths L and σ1's axis lies within kLineOfSightDeg of
   //   the in-water viewing direction of one of the fit's `views` (a fish seen
   //   by one camera, at a depth that its size and the refraction hardly fix;
-  //   the pixel where the camera sees it is sure). Its covariance is then
-  //   widened along that axis (WidenAlongLineOfSight);
+  //   the pixel where the camera sees it is sure). Its variance along that
+  //   axis is then that of the water there (SpreadDepthOverTheWater);
   // - uncertain: otherwise, or without a covariance (the information is
   //   singular).
   TrackStatus PlacePose(const std::vector<ViewObservation>& views, FitResult* fit) const;
@@ -162,7 +167,7 @@ class FishTracker {
   static constexpr double kLineOfSightDeg = 15.0;
 
  private:
-  void WidenAlongLineOfSight(const Eigen::Vector3d& axis, FitResult* fit) const;
+  void SpreadDepthOverTheWater(const Eigen::Vector3d& axis, FitResult* fit) const;
   FitResult Initialise(const std::vector<const RefractiveCamera*>& cameras,
                        const std::vector<FishObservation>& observed, const std::vector<ViewObservation>& fit_views,
                        const std::vector<double>& defaults);
@@ -171,6 +176,8 @@ class FishTracker {
   const FitOptions fit_options_;
   const FishRig& rig_;
   FrameFitter fitter_;
+  std::unique_ptr<FrameFitter> size_fitter_;  // with the scale free, while the own size is learnt
+  int size_fits_ = 0;                         // trusted fits of the own size so far
   Tank tank_;
   ConstantVelocityFilter filter_;
   SharedInitialisationDatabase* database_;

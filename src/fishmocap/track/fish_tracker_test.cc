@@ -166,11 +166,11 @@ TEST_F(FishTrackerTest, PlacedPosesByTheirPositionUncertainty) {
   EXPECT_EQ(tracker.PlacePose(Seen(top_), &fit), TrackStatus::kUncertain);
 }
 
-// A depth_uncertain pose's variance along the line of sight is at least
-// that of a uniform position on the water's depth below the root (the top
-// camera looks straight down at the tank's centre: the chord is the water
-// column, 5 cm), and the axes across it keep theirs.
-TEST_F(FishTrackerTest, DepthUncertainPosesAreWidenedToTheWaterAlongTheRay) {
+// A depth_uncertain pose's variance along the line of sight is that of a
+// uniform position on the water's depth below the root (the top camera
+// looks straight down at the tank's centre: the chord is the water column,
+// 5 cm), and the axes across it keep theirs.
+TEST_F(FishTrackerTest, DepthUncertainPosesSpreadOverTheWaterAlongTheRay) {
   const FishTracker tracker = MakeTracker();
   const Eigen::Vector3d root(0.2, 0.15, 0.025);
   FitResult fit = FitAt(root, Eigen::Vector3d(1e-4, 1e-4, 8e-3).cwiseAbs2().asDiagonal());
@@ -179,10 +179,11 @@ TEST_F(FishTrackerTest, DepthUncertainPosesAreWidenedToTheWaterAlongTheRay) {
   EXPECT_NEAR(fit.sigmas[PoseLayout::kZ], depth / std::sqrt(12.0), 1e-3 * depth);
   EXPECT_NEAR(fit.sigmas[PoseLayout::kX], 1e-4, 1e-9);
   EXPECT_NEAR(fit.position_covariance(2, 2), 1e6 * depth * depth / 12.0, 1e-3 * 1e6 * depth * depth / 12.0);
-  // Already wider than the water: unchanged.
-  fit = FitAt(root, Eigen::Vector3d(1e-4, 1e-4, 0.05).cwiseAbs2().asDiagonal());
+  // Wider than the water: narrowed to it.
+  fit = FitAt(root, Eigen::Vector3d(1e-4, 1e-4, 0.5).cwiseAbs2().asDiagonal());
   ASSERT_EQ(tracker.PlacePose(Seen(top_), &fit), TrackStatus::kDepthUncertain);
-  EXPECT_NEAR(fit.sigmas[PoseLayout::kZ], 0.05, 1e-12);
+  EXPECT_NEAR(fit.sigmas[PoseLayout::kZ], depth / std::sqrt(12.0), 1e-3 * depth);
+  EXPECT_NEAR(fit.sigmas[PoseLayout::kX], 1e-4, 1e-9);
 }
 
 // A track coasts on its prediction only once it has started.
