@@ -36,7 +36,8 @@ export function colourById(ids) {
 }
 // The statuses marked on the time axis, and their colours.
 export const STATUS_COLOURS = {
-  reinitialised: '#1f6fd0', depth_uncertain: '#f0d060', uncertain: '#e69500', lost: '#d00000', no_silhouette: '#888888', no_input: '#888888',
+  reinitialised: '#1f6fd0', depth_uncertain: '#f0d060', uncertain: '#e69500', ambiguous: '#9b59b6', lost: '#d00000',
+  no_silhouette: '#888888', no_input: '#888888',
 };
 const LEFT = 64, RIGHT = 8, ROW_HEIGHT = 64, HEAT_ROW_HEIGHT = 48, TOP = 14, BOTTOM = 6;
 

@@ -35,9 +35,9 @@ TEST(WriteReportPage, Tables) {
   const std::string page = testing::ReadText(dir / "report.html");
   EXPECT_NE(page.find("<tr><th>cameras</th><td>[&quot;front&quot;,&quot;top&quot;]</td></tr>"), std::string::npos);
   EXPECT_NE(page.find("<tr><th>fit</th><td>4.5</td></tr>"), std::string::npos);
-  // 200 rows per fish: 20 uncertain, 1 lost, 1 reinitialised, 178 ok (no depth_uncertain).
-  EXPECT_NE(page.find("<tr><td>0</td><td>178</td><td>1</td><td>0</td><td>20</td><td>1</td><td>0</td><td>0</td><td>0</td>"
-                      "<td>200</td></tr>"),
+  // 200 rows per fish: 20 uncertain, 1 lost, 1 reinitialised, 178 ok (no depth_uncertain, no ambiguous).
+  EXPECT_NE(page.find("<tr><td>0</td><td>178</td><td>1</td><td>0</td><td>20</td><td>0</td><td>1</td><td>0</td><td>0</td>"
+                      "<td>0</td><td>200</td></tr>"),
             std::string::npos);
   EXPECT_NE(page.find("<tr><th>all</th><th>356</th>"), std::string::npos);
   KinematicsOptions kinematics;

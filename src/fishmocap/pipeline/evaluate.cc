@@ -461,7 +461,9 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
   using Key = std::pair<int, int>;  // frame, ground-truth fish
   std::map<Key, const FishFrameParams*> by_key;
   for (const FishFrameParams& row : fitted) {
-    result.num_lost += !HasTrustedPose(row.status) && row.status != TrackStatus::kUncertain;
+    result.num_lost +=
+        !HasTrustedPose(row.status) && row.status != TrackStatus::kUncertain && row.status != TrackStatus::kAmbiguous;
+    result.num_ambiguous += row.status == TrackStatus::kAmbiguous;
     result.num_uncertain += row.status == TrackStatus::kUncertain;
     result.num_depth_uncertain += row.status == TrackStatus::kDepthUncertain;
     const auto match = gt_fish_of.find(row.fish);
@@ -558,7 +560,8 @@ void PrintEvaluation(const std::vector<EvaluationResult>& results, std::ostream&
         << result.num_missing << " missing, " << result.num_lost << " lost"
         << (result.num_depth_uncertain > 0 ? ", " + std::to_string(result.num_depth_uncertain) + " depth_uncertain"
                                            : std::string())
-        << (result.num_uncertain > 0 ? ", " + std::to_string(result.num_uncertain) + " uncertain" : std::string()) << "\n";
+        << (result.num_uncertain > 0 ? ", " + std::to_string(result.num_uncertain) + " uncertain" : std::string())
+        << (result.num_ambiguous > 0 ? ", " + std::to_string(result.num_ambiguous) + " ambiguous" : std::string()) << "\n";
     const std::vector<std::pair<int, int>>& matches = result.fish_matches;
     const bool one_fish_kept_its_id = result.num_result_fish == 1 && result.num_gt_fish == 1 && matches.size() == 1 &&
                                       matches[0].first == matches[0].second;

@@ -41,6 +41,7 @@ struct EvaluationResult {
   int num_missing = 0;  // of those, without a result row
   int num_lost = 0;     // result rows without a pose (lost, no_silhouette, no_input)
   int num_uncertain = 0;  // result rows marked uncertain (fitted, position left open: not compared)
+  int num_ambiguous = 0;  // result rows marked ambiguous (fitted, a mirror pose as good: not compared)
   // Result rows marked depth_uncertain (trusted but along a line of sight):
   // their σ is checked (num_within_two_sigma), their errors are not compared.
   int num_depth_uncertain = 0;

@@ -83,7 +83,31 @@ std::vector<ViewObservation> FitViews(const std::vector<const RefractiveCamera*>
   return fit_views;
 }
 
+// The forward axis of yaw and pitch (DESIGN.md).
+Eigen::Vector3d Forward(double yaw, double pitch) {
+  return Eigen::Vector3d(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch));
+}
+
 }  // namespace
+
+std::vector<double> MirrorAcrossLineOfSight(const std::vector<double>& params, const PoseLayout& layout,
+                                            const Eigen::Vector3d& line_of_sight) {
+  // Body axes as columns (forward, left, up): world = Rz(yaw) Ry(−pitch) Rx(roll) body.
+  const Eigen::Matrix3d body = (Eigen::AngleAxisd(params[PoseLayout::kYaw], Eigen::Vector3d::UnitZ()) *
+                                Eigen::AngleAxisd(-params[PoseLayout::kPitch], Eigen::Vector3d::UnitY()) *
+                                Eigen::AngleAxisd(params[PoseLayout::kRoll], Eigen::Vector3d::UnitX()))
+                                   .toRotationMatrix();
+  const Eigen::Vector3d d = line_of_sight.normalized();
+  const Eigen::Matrix3d reflection = Eigen::Matrix3d::Identity() - 2.0 * d * d.transpose();
+  Eigen::Matrix3d mirrored = reflection * body;
+  mirrored.col(1) = -mirrored.col(1);  // a right-handed frame: the fish's left is the mirror image's right
+  std::vector<double> result = params;
+  result[PoseLayout::kYaw] = std::atan2(mirrored(1, 0), mirrored(0, 0));
+  result[PoseLayout::kPitch] = std::asin(std::clamp(mirrored(2, 0), -1.0, 1.0));
+  result[PoseLayout::kRoll] = std::atan2(mirrored(2, 1), mirrored(2, 2));
+  for (int k = 0; k < layout.num_bend; ++k) result[size_t(PoseLayout::kBend + k)] *= -1.0;
+  return result;
+}
 
 FishObservation ObserveBlobs(const std::vector<ObservedBlob>& blobs, const std::vector<int>& indices) {
   FishObservation observation;
@@ -128,6 +152,8 @@ void FishTrackerOptions::Check() const {
       << "--init-candidates and the candidates' separation must be >= 0";
   init_database.Check();
   FISHMOCAP_CHECK(own_size_frames >= 0) << "own_size_frames must be >= 0";
+  FISHMOCAP_CHECK(mirror_distinct_deg >= 0 && mirror_rms_ratio >= 1)
+      << "the mirror test needs an angle >= 0 and a ratio >= 1";
 }
 
 FishTracker::FishTracker(const FishTrackerOptions& options, double frame_rate, const FishRig& rig,
@@ -192,6 +218,7 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
   }
   if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, TrackStatus::kLost, {}};
   frame.status = PlacePose(fit_views, &frame.fit);
+  ResolveMirror(fit_views, &frame);
   std::vector<double> variances = Variances(frame.fit);
   if (size_fitter_ && !variances.empty()) {
     // The own size is yet to be learnt: its start (the shoal's) is as
@@ -292,6 +319,36 @@ void FishTracker::SpreadDepthOverTheWater(const Eigen::Vector3d& axis, FitResult
   fit->covariance += (target - depth_variance) * beta * beta.transpose();
   for (Eigen::Index i = 0; i < n; ++i) fit->sigmas[size_t(i)] = std::sqrt(std::max(0.0, fit->covariance(i, i)));
   fit->position_covariance = 1e6 * fit->covariance.block<3, 3>(PoseLayout::kX, PoseLayout::kX);
+}
+
+void FishTracker::ResolveMirror(const std::vector<ViewObservation>& fit_views, Frame* frame) {
+  if (fit_views.size() != 1 || frame->fit.params.empty()) return;
+  const FitResult& fit = frame->fit;
+  const Eigen::Vector3d root(fit.params[PoseLayout::kX], fit.params[PoseLayout::kY], fit.params[PoseLayout::kZ]);
+  Eigen::Vector3d to_camera;
+  if (fit_views[0].camera->ViewingDirectionInWater(root, RefractionMethod::kExact, &to_camera) != Visibility::kOk) {
+    return;
+  }
+  auto heading = [](const std::vector<double>& params) {
+    return Forward(params[PoseLayout::kYaw], params[PoseLayout::kPitch]);
+  };
+  auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::acos(std::clamp(a.dot(b), -1.0, 1.0));
+  };
+  const std::vector<double> start = MirrorAcrossLineOfSight(fit.params, rig_.layout(), to_camera);
+  if (angle(heading(fit.params), heading(start)) <= options_.mirror_distinct_deg * kDegrees) return;
+  FitResult mirror = fitter_.Fit(fit_views, start);
+  if (!Trusted(mirror)) return;
+  const bool take_mirror = mirror.rms_px < fit.rms_px;
+  const double ratio = take_mirror ? fit.rms_px / mirror.rms_px : mirror.rms_px / fit.rms_px;
+  LogDebug("a track's start and its mirror about the line of sight fit with rms {:.3f} and {:.3f} px: the {} is kept",
+           fit.rms_px, mirror.rms_px, take_mirror ? "mirror" : "first");
+  if (take_mirror) {
+    const TrackStatus placed = PlacePose(fit_views, &mirror);
+    frame->fit = std::move(mirror);
+    frame->status = placed;
+  }
+  if (ratio <= options_.mirror_rms_ratio) frame->status = TrackStatus::kAmbiguous;
 }
 
 bool FishTracker::Trusted(const FitResult& fit) const {

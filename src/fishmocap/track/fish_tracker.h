@@ -48,6 +48,16 @@ Eigen::Vector3d InsideWater(const Eigen::Vector3d& point, const Tank& tank);
 std::optional<Eigen::Vector3d> InitialPosition(const std::vector<const RefractiveCamera*>& cameras,
                                                const std::vector<FishObservation>& observed, const Tank& tank);
 
+// The pose of the fish reflected in the plane across `line_of_sight` (unit,
+// world) through its root: under orthographic projection along that line its
+// silhouette is the same, so one camera can hardly tell the two apart (a
+// fish seen end-on, head towards the camera or away). A fish is symmetric
+// about its median plane, so the reflected fish is the fish turned so that
+// its forward and up axes are reflected, with its lateral bends negated.
+// Position and scale are kept. `params` in `layout`'s order.
+std::vector<double> MirrorAcrossLineOfSight(const std::vector<double>& params, const PoseLayout& layout,
+                                            const Eigen::Vector3d& line_of_sight);
+
 struct FishTrackerOptions {
   // A fit whose model contour lies farther than this (pixels, median) from
   // the observed contour (FitResult::model_median_px) is not trusted: the
@@ -78,6 +88,14 @@ struct FishTrackerOptions {
   // [scale_min, scale_max], and its filter averages them; later fits keep
   // that scale. 0: every fit keeps the scale it starts from.
   int own_size_frames = 0;
+  // The fit that starts a track from one view, when its mirror
+  // (MirrorAcrossLineOfSight) heads more than mirror_distinct_deg away from
+  // it, is fitted again from that mirror, and the trusted one with the
+  // lesser rms starts the track. When the other's rms is within
+  // mirror_rms_ratio of it, the two explain the silhouette about equally:
+  // the row is ambiguous (no trusted pose) while the track goes on with it.
+  double mirror_distinct_deg = 30.0;
+  double mirror_rms_ratio = 1.05;
   // Throws fishmocap::Error naming the flag of an invalid option.
   void Check() const;
 };
@@ -168,6 +186,10 @@ class FishTracker {
 
  private:
   void SpreadDepthOverTheWater(const Eigen::Vector3d& axis, FitResult* fit) const;
+  // The mirror test above for the trusted `frame` that starts a track from
+  // one view (`fit_views`): may replace its fit by the mirror's and mark it
+  // ambiguous.
+  void ResolveMirror(const std::vector<ViewObservation>& fit_views, Frame* frame);
   FitResult Initialise(const std::vector<const RefractiveCamera*>& cameras,
                        const std::vector<FishObservation>& observed, const std::vector<ViewObservation>& fit_views,
                        const std::vector<double>& defaults);

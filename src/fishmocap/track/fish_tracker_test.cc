@@ -186,6 +186,29 @@ TEST_F(FishTrackerTest, DepthUncertainPosesSpreadOverTheWaterAlongTheRay) {
   EXPECT_NEAR(fit.sigmas[PoseLayout::kX], 1e-4, 1e-9);
 }
 
+// The mirror across a line of sight puts every joint (they lie on the fish's
+// median plane) where the reflection of the original's in the plane across
+// that line through the root is.
+TEST_F(FishTrackerTest, TheMirrorAcrossALineOfSightReflectsTheJoints) {
+  FishPose pose;
+  pose.root_position = Eigen::Vector3d(0.2, 0.15, 0.025);
+  pose.yaw = 0.7;
+  pose.pitch = 0.3;
+  pose.roll = 0.2;
+  pose.bend.assign(size_t(rig_.layout().num_bend), 0.25);
+  const std::vector<double> params = rig_.layout().Pack(pose);
+  const Eigen::Vector3d line_of_sight = Eigen::Vector3d(0.3, -0.9, 0.4).normalized();
+  const std::vector<double> mirrored = MirrorAcrossLineOfSight(params, rig_.layout(), line_of_sight);
+  const Eigen::Matrix3d reflection = Eigen::Matrix3d::Identity() - 2.0 * line_of_sight * line_of_sight.transpose();
+  const std::vector<Eigen::Vector3d> joints = rig_.JointPositions(pose);
+  const std::vector<Eigen::Vector3d> mirrored_joints = rig_.JointPositions(rig_.layout().Unpack(mirrored));
+  ASSERT_EQ(joints.size(), mirrored_joints.size());
+  for (size_t j = 0; j < joints.size(); ++j) {
+    const Eigen::Vector3d expected = pose.root_position + reflection * (joints[j] - pose.root_position);
+    EXPECT_LT((mirrored_joints[j] - expected).norm(), 1e-9) << "joint " << j;
+  }
+}
+
 // A track coasts on its prediction only once it has started.
 TEST_F(FishTrackerTest, NoViewBeforeAnyTrackIsNoFrame) {
   FishTracker tracker = MakeTracker();

@@ -14,6 +14,8 @@ std::string_view TrackStatusName(TrackStatus status) {
       return "depth_uncertain";
     case TrackStatus::kUncertain:
       return "uncertain";
+    case TrackStatus::kAmbiguous:
+      return "ambiguous";
     case TrackStatus::kLost:
       return "lost";
     case TrackStatus::kNoSilhouette:
@@ -41,7 +43,8 @@ bool HasTrustedPose(TrackStatus status) {
 bool HasDeterminedPose(TrackStatus status) { return HasTrustedPose(status) && status != TrackStatus::kDepthUncertain; }
 
 bool IsFittedPose(TrackStatus status) {
-  return (HasTrustedPose(status) && status != TrackStatus::kGroundTruth) || status == TrackStatus::kUncertain;
+  return (HasTrustedPose(status) && status != TrackStatus::kGroundTruth) || status == TrackStatus::kUncertain ||
+         status == TrackStatus::kAmbiguous;
 }
 
 }  // namespace fishmocap

@@ -14,6 +14,7 @@ enum class TrackStatus {
   kReinitialised,   // a trusted fit after the prediction's fit failed
   kDepthUncertain,  // trusted but for the position along one line of sight (its σ says how far)
   kUncertain,       // fitted, but the views do not fix where the fish is: no trusted pose
+  kAmbiguous,       // fitted, but its mirror about the view explains the silhouette about as well: no trusted pose
   kLost,            // no fit near the observed contour: the filter's prediction
   kNoSilhouette,    // no view shows the fish: the filter's prediction
   kNoInput,         // no view had a frame: the filter's prediction
@@ -21,12 +22,13 @@ enum class TrackStatus {
 };
 
 // Every status, in the order of the tables (summary.json, the report).
-inline constexpr std::array<TrackStatus, 8> kTrackStatuses = {
-    TrackStatus::kOk,   TrackStatus::kReinitialised, TrackStatus::kDepthUncertain, TrackStatus::kUncertain,
-    TrackStatus::kLost, TrackStatus::kNoSilhouette,  TrackStatus::kNoInput,        TrackStatus::kGroundTruth};
+inline constexpr std::array<TrackStatus, 9> kTrackStatuses = {
+    TrackStatus::kOk,           TrackStatus::kReinitialised, TrackStatus::kDepthUncertain,
+    TrackStatus::kUncertain,    TrackStatus::kAmbiguous,     TrackStatus::kLost,
+    TrackStatus::kNoSilhouette, TrackStatus::kNoInput,       TrackStatus::kGroundTruth};
 
 // The params.csv word: "ok", "reinitialised", "depth_uncertain",
-// "uncertain", "lost", "no_silhouette", "no_input", "gt".
+// "uncertain", "ambiguous", "lost", "no_silhouette", "no_input", "gt".
 std::string_view TrackStatusName(TrackStatus status);
 // The status of a params.csv word; nullopt for any other word.
 std::optional<TrackStatus> TrackStatusFromName(std::string_view name);
@@ -37,8 +39,8 @@ bool HasTrustedPose(TrackStatus status);
 // A trusted pose whose position is fixed on every axis: HasTrustedPose but
 // not depth_uncertain.
 bool HasDeterminedPose(TrackStatus status);
-// A pose fitted to this frame's silhouettes, trusted or not (HasTrustedPose
-// or uncertain; not gt); the other rows are predictions.
+// A pose fitted to this frame's silhouettes, trusted or not (HasTrustedPose,
+// uncertain or ambiguous; not gt); the other rows are predictions.
 bool IsFittedPose(TrackStatus status);
 
 }  // namespace fishmocap

@@ -10,7 +10,7 @@ namespace {
 
 // The words are those of docs/file-formats.md, each read back as itself.
 TEST(TrackStatus, NamesAreTheDocumentedWordsAndReadBack) {
-  const std::set<std::string> documented = {"ok",   "reinitialised", "depth_uncertain", "uncertain",
+  const std::set<std::string> documented = {"ok",   "reinitialised", "depth_uncertain", "uncertain", "ambiguous",
                                             "lost", "no_silhouette", "no_input",        "gt"};
   std::set<std::string> names;
   for (TrackStatus status : kTrackStatuses) {
@@ -27,7 +27,7 @@ TEST(TrackStatus, TrustedDeterminedAndFittedPoses) {
   const std::set<TrackStatus> trusted = {TrackStatus::kOk, TrackStatus::kReinitialised, TrackStatus::kDepthUncertain,
                                          TrackStatus::kGroundTruth};
   const std::set<TrackStatus> fitted = {TrackStatus::kOk, TrackStatus::kReinitialised, TrackStatus::kDepthUncertain,
-                                        TrackStatus::kUncertain};
+                                        TrackStatus::kUncertain, TrackStatus::kAmbiguous};
   for (TrackStatus status : kTrackStatuses) {
     const std::string name(TrackStatusName(status));
     EXPECT_EQ(HasTrustedPose(status), trusted.count(status) == 1) << name;
