@@ -1,7 +1,7 @@
 // fishmocap track --scene S --model M (--masks CAM=DIR | --video CAM=FILE | --images CAM=DIR)...
 //                 [--offset CAM=N]... [--refraction M] [--method M] [--bend-params K|full] [--bend-prior DEG]
 //                 [--estimate-size N]
-//                 [--smooth] [--frames A:B] [--background M] [--threshold T] [--empty-frames N]
+//                 [--smooth | --no-smooth] [--frames A:B] [--background M] [--threshold T] [--empty-frames N]
 //                 [--write-masks DIR] [--overlay DIR] [--loss L] [--loss-scale PX]
 //                 [--symmetric W] [--groups G,...] [--optional-groups G] [--init-candidates N] [--init-step DEG] [--init-cache FILE]
 //                 [--threads N] -o OUT
@@ -65,7 +65,11 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--model-scale", args->options.model_scale,
                     "The fish's size as a factor of the model's (the size pre-pass's start)")
       ->capture_default_str();
-  track->add_flag("--smooth", args->options.smooth, "Rauch-Tung-Striebel smoothing of the whole sequence");
+  track->add_flag_callback(
+      "--smooth", [args] { args->options.smooth = true; },
+      "Rauch-Tung-Striebel smoothing of the whole sequence (default: with one view only)");
+  track->add_flag_callback(
+      "--no-smooth", [args] { args->options.smooth = false; }, "No smoothing, also with one view");
   track->add_option("--fps", args->options.frame_rate,
                     "Frames per second of the recording (default: the videos' own, else 57)");
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");

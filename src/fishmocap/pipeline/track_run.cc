@@ -304,7 +304,7 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
                       {"groups", fit_options.groups},
                       {"optional_groups", fit_options.optional_groups},
                       {"estimate_size", options.estimate_size},
-                      {"smooth", options.smooth},
+                      {"smooth", options.smooth.value_or(views.size() == 1)},
                       {"fish", options.num_fish},
                       {"frame_rate", frame_rate},
                       {"model_scale", options.model_scale},
@@ -520,8 +520,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     shoal.lifecycle.confirm_frames = options.confirm_frames;
     shoal.lifecycle.max_coast_frames = std::max(1, int(std::lround(options.max_coast_seconds * frame_rate)));
     shoal.num_threads = std::max(1, options.tracker.init_database.num_threads);
-    return std::make_unique<ShoalTracker>(shoal, fish, frame_rate, model_size.length * scale, rig, extractor,
-                                          fit, scene.tank, &init_database);
+    return std::make_unique<ShoalTracker>(shoal, fish, frame_rate, model_size.length * scale, rig, extractor, fit,
+                                          scene.tank, &init_database);
   };
   // One frame of every view, with their blobs for the tracker.
   struct FrameInputs {
@@ -688,16 +688,37 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // filtered_frames[f]: the frames that stepped fish f's current track's
   // filter, in order; smoothing runs per track over them.
   std::vector<std::vector<int>> filtered_frames(size_t(options.num_fish));
+  const bool smoothing = options.smooth.value_or(views.size() == 1);
+  const Eigen::AlignedBox3d water = scene.tank.WaterVolume();
+  int smoothed_out_of_water = 0;  // rows whose smoothed pose left the water
   // Replaces the rows of fish f's track `tracker` by its smoothed estimates.
   auto smooth = [&](size_t f, const FishTracker& tracker) {
-    if (options.smooth && tracker.filter().initialized()) {
+    if (smoothing && tracker.filter().initialized()) {
       std::vector<std::vector<double>> sigmas;
       const std::vector<std::vector<double>> smoothed = tracker.filter().Smooth(&sigmas);
       for (size_t i = 0; i < filtered_frames[f].size() && i < smoothed.size(); ++i) {
         const auto found = row_of.find({static_cast<int>(f), filtered_frames[f][i]});
         if (found == row_of.end()) continue;
-        rows[found->second].pose = rig.layout().Unpack(smoothed[i]);
-        rows[found->second].sigma = RowSigma(sigmas[i], summary.scale_sigma);
+        FishFrameParams& row = rows[found->second];
+        const FishPose pose = rig.layout().Unpack(smoothed[i]);
+        // The smoother does not know the water's faces: a smoothed pose that
+        // puts a joint outside the water keeps the fit's.
+        bool in_water = true;
+        for (const Eigen::Vector3d& joint : rig.JointPositions(pose)) in_water = in_water && water.contains(joint);
+        if (!in_water) {
+          ++smoothed_out_of_water;
+          continue;
+        }
+        row.pose = pose;
+        PoseSigma sigma = RowSigma(sigmas[i], summary.scale_sigma);
+        // A depth_uncertain row's depth errs like its neighbours' (a depth
+        // the views leave open stays open from frame to frame): the smoother,
+        // which takes the frames for independent, cannot average it away, so
+        // its position keeps at least its own σ on every axis.
+        if (row.status == TrackStatus::kDepthUncertain && row.sigma.position.allFinite()) {
+          sigma.position = sigma.position.cwiseMax(row.sigma.position);
+        }
+        row.sigma = sigma;
       }
     }
     filtered_frames[f].clear();
@@ -769,6 +790,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   ReportSmallBlobs(views, summary, &small_blob_areas, frames_with_only_small_blobs);
   if (!views_csv) FISHMOCAP_THROW((out_dir / "views.csv").string() << ": cannot write");
   for (size_t f = 0; f < size_t(options.num_fish); ++f) smooth(f, shoal->tracker(f));
+  if (smoothed_out_of_water > 0) {
+    LogInfo("{} rows keep their fitted pose: smoothed, it put a joint outside the water", smoothed_out_of_water);
+  }
   stage.Restart();
   WriteParamsCsv(out_dir / "params.csv", rows);
   std::vector<JointPosition> joints;

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <map>
+#include <optional>
 #include <memory>
 #include <limits>
 #include <string>
@@ -79,7 +80,9 @@ struct TrackOptions {
   // more than 25 % larger or smaller than that, the pre-pass starts from
   // their size instead (SizeFromBlobs).
   double model_scale = 1.0;
-  bool smooth = false;          // Rauch–Tung–Striebel pass over the sequence
+  // Rauch–Tung–Striebel pass over the sequence: on, off, or (nullopt) on
+  // exactly when there is one view (docs/cli.md, "Measured defaults").
+  std::optional<bool> smooth;
   int first_frame = 0;          // frames [first_frame, last_frame) …
   int last_frame = -1;          // … −1 = to the end
   // One fish's track: trust of a fit, initialisation, motion filter.
