@@ -25,6 +25,7 @@ void AddTrackCommand(CLI::App& app) {
     double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
     double bend_prior_deg = FitOptions().bend_prior_turn * 180.0 / M_PI;
     double pitch_prior_deg = FitOptions().pitch_prior * 180.0 / M_PI;
+    std::string depth_prior;  // A:B, metres
   };
   auto args = std::make_shared<Args>();
   CLI::App* track = app.add_subcommand("track", "Fit the fish model to every frame of videos, images or masks");
@@ -73,6 +74,8 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--fps", args->options.frame_rate,
                     "Frames per second of the recording (default: the videos' own, else 57)");
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");
+  track->add_option("--depth-prior", args->depth_prior,
+                    "A:B, the fish's root keeps to heights A to B (metres, world z; a swimming plane as a thin range)");
   track->add_option("--loss", args->loss,
                     "Robust loss of the contour residuals: none, huber, cauchy, or auto (cauchy for --video and "
                     "--images, which fishmocap segments; none for --masks)")
@@ -146,6 +149,19 @@ void AddTrackCommand(CLI::App& app) {
         args->options.last_frame = colon + 1 == args->frames.size() ? -1 : std::stoi(args->frames.substr(colon + 1));
       } catch (const std::exception&) {
         FISHMOCAP_THROW("--frames '" << args->frames << "': expected A:B");
+      }
+    }
+    if (!args->depth_prior.empty()) {
+      const size_t colon = args->depth_prior.find(':');
+      try {
+        if (colon == std::string::npos) throw std::invalid_argument("no colon");
+        size_t used_low = 0, used_high = 0;
+        const std::string low = args->depth_prior.substr(0, colon), high = args->depth_prior.substr(colon + 1);
+        args->options.fit.depth_prior_low = std::stod(low, &used_low);
+        args->options.fit.depth_prior_high = std::stod(high, &used_high);
+        if (used_low != low.size() || used_high != high.size()) throw std::invalid_argument("trailing text");
+      } catch (const std::exception&) {
+        FISHMOCAP_THROW("--depth-prior '" << args->depth_prior << "': expected A:B, heights in metres");
       }
     }
     args->options.fit.refraction = ParseRefractionMethod(args->refraction);

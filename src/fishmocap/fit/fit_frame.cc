@@ -1,14 +1,14 @@
 #include "fishmocap/fit/fit_frame.h"
 
+#include <ceres/ceres.h>
+#include <ceres/dynamic_autodiff_cost_function.h>
+#include <ceres/normal_prior.h>
+
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
-
-#include <ceres/ceres.h>
-#include <ceres/dynamic_autodiff_cost_function.h>
-#include <ceres/normal_prior.h>
-#include <Eigen/Cholesky>
 
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
@@ -22,8 +22,8 @@ struct FishBlock {
   std::vector<double> unit;   // SI value of one scaled unit of each free entry
   std::vector<double> lower;  // bounds of each free entry, SI units (±infinity: none)
   std::vector<double> upper;
-  std::vector<double> full;   // all pose parameters; fixed ones keep their start values
-  std::vector<double> scaled; // the block Ceres optimises
+  std::vector<double> full;    // all pose parameters; fixed ones keep their start values
+  std::vector<double> scaled;  // the block Ceres optimises
 
   void ToFull(const double* values) {
     for (size_t k = 0; k < free.size(); ++k) full[free[k]] = values[k] * unit[k];
@@ -38,8 +38,12 @@ struct FishBlock {
 class FastCost final : public ceres::CostFunction {
  public:
   FastCost(ContourResidual* residual, std::vector<FishBlock>* blocks)
-      : residual_(residual), blocks_(blocks), full_params_(blocks->size()), full_jacobians_(blocks->size()),
-        jacobian_pointers_(blocks->size()), cached_params_(blocks->size()) {
+      : residual_(residual),
+        blocks_(blocks),
+        full_params_(blocks->size()),
+        full_jacobians_(blocks->size()),
+        jacobian_pointers_(blocks->size()),
+        cached_params_(blocks->size()) {
     set_num_residuals(residual->num_residuals());
     cached_residuals_.resize(residual->num_residuals());
     for (size_t f = 0; f < blocks->size(); ++f) {
@@ -106,12 +110,21 @@ class FastCost final : public ceres::CostFunction {
 // per face of the water box, w · max(0, margin − distance inside the face).
 class InsideWaterCost {
  public:
+  // `root_heights`: the depth prior's [A, B] for the root (FitOptions::
+  // depth_prior_low, _high), two more residuals w · max(0, A − z) and
+  // w · max(0, z − B); NaN: none.
   InsideWaterCost(const FishRig* rig, const FishBlock& block, const Eigen::AlignedBox3d& water, double margin,
-                  double weight)
-      : rig_(rig), free_(block.free), unit_(block.unit), fixed_(block.full), water_(water), margin_(margin),
-        weight_(weight) {}
+                  double weight, const Eigen::Vector2d& root_heights)
+      : rig_(rig),
+        free_(block.free),
+        unit_(block.unit),
+        fixed_(block.full),
+        water_(water),
+        margin_(margin),
+        weight_(weight),
+        root_heights_(root_heights) {}
 
-  int num_residuals() const { return 6 * rig_->num_joints(); }
+  int num_residuals() const { return 6 * rig_->num_joints() + (root_heights_.allFinite() ? 2 : 0); }
 
   template <typename T>
   bool operator()(T const* const* parameters, T* residuals) const {
@@ -128,6 +141,12 @@ class InsideWaterCost {
         residuals[6 * j + 2 * i + 1] = above > T(0) ? T(weight_) * above : T(0);
       }
     }
+    if (root_heights_.allFinite()) {
+      const T& z = world_from_joint[0](2, 3);
+      const T below = T(root_heights_.x()) - z, above = z - T(root_heights_.y());
+      residuals[6 * rig_->num_joints()] = below > T(0) ? T(weight_) * below : T(0);
+      residuals[6 * rig_->num_joints() + 1] = above > T(0) ? T(weight_) * above : T(0);
+    }
     return true;
   }
 
@@ -137,6 +156,7 @@ class InsideWaterCost {
   std::vector<double> unit_, fixed_;
   Eigen::AlignedBox3d water_;
   double margin_, weight_;
+  Eigen::Vector2d root_heights_;
 };
 
 // Residual-only functor differentiated by Ceres' central differences
@@ -194,6 +214,10 @@ void FitOptions::Check() const {
   FISHMOCAP_CHECK(std::isfinite(bend_limit) && bend_limit > 0.0) << "bend_limit must be > 0";
   FISHMOCAP_CHECK(pitch_limit > 0.0 && pitch_limit <= M_PI / 2) << "pitch_limit must be in (0, pi/2]";
   FISHMOCAP_CHECK(std::isfinite(pitch_prior) && pitch_prior >= 0.0) << "the pitch prior (--pitch-prior) must be >= 0";
+  if (std::isnan(depth_prior_low) != std::isnan(depth_prior_high) ||
+      (has_depth_prior() && !(depth_prior_low < depth_prior_high))) {
+    FISHMOCAP_THROW("--depth-prior " << depth_prior_low << ":" << depth_prior_high << ": needs A < B (metres)");
+  }
   FISHMOCAP_CHECK(std::isfinite(bend_prior_turn) && bend_prior_turn >= 0.0)
       << "the bend prior (--bend-prior) must be >= 0";
   FISHMOCAP_CHECK(scale_min > 0.0 && scale_min < scale_max && std::isfinite(scale_max))
@@ -222,12 +246,14 @@ struct FrameFitter::Impl {
   ContourResidual residual;
   std::vector<FishBlock> blocks;  // one per fish
   std::vector<double> residual_buffer;
-  std::vector<std::vector<double>> jacobian_buffers;  // per fish, row-major residuals × free entries
-  double rest_length = 0.0;  // rest extent of the model along body x, metres
+  std::vector<std::vector<double>> jacobian_buffers;     // per fish, row-major residuals × free entries
+  double rest_length = 0.0;                              // rest extent of the model along body x, metres
   Eigen::Vector3d rest_sides = Eigen::Vector3d::Zero();  // sides of the model's rest bounding box (body axes), metres
 
   Impl(const FishRig& rig_in, const ContourExtractor& extractor, const FitOptions& options_in, int num_fish)
-      : rig(&rig_in), extractor(&extractor), options(options_in),
+      : rig(&rig_in),
+        extractor(&extractor),
+        options(options_in),
         residual(std::vector<FishModelRef>(size_t(std::max(num_fish, 1)), FishModelRef{&rig_in, &extractor}),
                  MakeComparatorOptions(options_in), MakeContourOptions(options_in),
                  options_in.method == FitMethod::kFast ? Association::kPointToSegment
@@ -271,8 +297,8 @@ struct FrameFitter::Impl {
   }
 
   // The priors' Jacobian of one fish's block in scaled units: one row per
-  // free bend value b, b / σ (FitOptions::bend_prior_turn), and one for a
-  // free pitch, pitch / pitch_prior; no rows without priors or free values.
+  // free bend value b, b / σ (FitOptions::bend_prior_turn), one for a free
+  // pitch, pitch / pitch_prior; no rows without priors or free values.
   // After SetUpBlock.
   Eigen::MatrixXd Priors(const FishBlock& block) const {
     const PoseLayout& layout = rig->layout();
@@ -282,11 +308,13 @@ struct FrameFitter::Impl {
       const bool lateral = index >= PoseLayout::kBend && index < PoseLayout::kBend + layout.num_bend;
       const bool dorsoventral =
           index >= layout.DorsoventralIndex() && index < layout.DorsoventralIndex() + layout.num_dorsoventral;
-      if (options.bend_prior_turn > 0.0 && lateral) rows.emplace_back(int(k), layout.num_bend / options.bend_prior_turn);
+      if (options.bend_prior_turn > 0.0 && lateral)
+        rows.emplace_back(int(k), layout.num_bend / options.bend_prior_turn);
       if (options.bend_prior_turn > 0.0 && dorsoventral) {
         rows.emplace_back(int(k), layout.num_dorsoventral / options.bend_prior_turn);
       }
-      if (options.pitch_prior > 0.0 && index == PoseLayout::kPitch) rows.emplace_back(int(k), 1.0 / options.pitch_prior);
+      if (options.pitch_prior > 0.0 && index == PoseLayout::kPitch)
+        rows.emplace_back(int(k), 1.0 / options.pitch_prior);
     }
     Eigen::MatrixXd prior = Eigen::MatrixXd::Zero(Eigen::Index(rows.size()), Eigen::Index(block.free.size()));
     for (size_t r = 0; r < rows.size(); ++r) {
@@ -375,7 +403,7 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
 
   // The starts, moved into the bounds.
   std::vector<double*> scaled_blocks;  // m.blocks' scaled values, Ceres' parameter blocks
-  std::vector<int> offsets;  // of each fish's free entries in the stacked free vector
+  std::vector<int> offsets;            // of each fish's free entries in the stacked free vector
   int num_free = 0;
   for (int f = 0; f < num_fish; ++f) {
     m.SetUpBlock(start_params[f], views[0].camera->interface().water_volume, &m.blocks[f]);
@@ -403,7 +431,7 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
   // The start prior: one row (p − start) / σ per free value (start_sigmas).
   std::vector<Eigen::MatrixXd> priors, start_priors;
   std::vector<ceres::CostFunction*> water_costs;  // per fish with keep_joints_in_water (owned by the problem)
-  std::vector<Eigen::VectorXd> prior_centres;  // scaled starts
+  std::vector<Eigen::VectorXd> prior_centres;     // scaled starts
   for (int f = 0; f < num_fish; ++f) {
     FishBlock& block = m.blocks[f];
     priors.push_back(m.Priors(block));
@@ -425,7 +453,8 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
       const Eigen::AlignedBox3d& water = views[0].camera->interface().water_volume;
       const Eigen::Vector3d scale(start_params[f].data() + layout.ScaleIndex());
       const double margin = 0.5 * m.rest_sides.cwiseProduct(scale.cwiseAbs()).minCoeff();
-      auto* functor = new InsideWaterCost(m.rig, block, water, margin, std::sqrt(double(num_residuals)) / margin);
+      auto* functor = new InsideWaterCost(m.rig, block, water, margin, std::sqrt(double(num_residuals)) / margin,
+                                          Eigen::Vector2d(m.options.depth_prior_low, m.options.depth_prior_high));
       auto* water_cost = new ceres::DynamicAutoDiffCostFunction<InsideWaterCost, 4>(functor);
       water_cost->AddParameterBlock(num_block);
       water_cost->SetNumResiduals(functor->num_residuals());
@@ -433,8 +462,10 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
       water_costs.push_back(water_cost);
     }
     for (int k = 0; k < num_block; ++k) {
-      if (std::isfinite(block.lower[k])) problem.SetParameterLowerBound(block.scaled.data(), k, block.lower[k] / block.unit[k]);
-      if (std::isfinite(block.upper[k])) problem.SetParameterUpperBound(block.scaled.data(), k, block.upper[k] / block.unit[k]);
+      if (std::isfinite(block.lower[k]))
+        problem.SetParameterLowerBound(block.scaled.data(), k, block.lower[k] / block.unit[k]);
+      if (std::isfinite(block.upper[k]))
+        problem.SetParameterUpperBound(block.scaled.data(), k, block.upper[k] / block.unit[k]);
     }
   }
   // The start must show a contour in every view with observed points (the
@@ -486,8 +517,7 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
   for (int f = 0; f < num_fish; ++f) {
     FitResult& result = results[f];
     result.params = m.blocks[f].full;
-    result.status =
-        summary.termination_type == ceres::CONVERGENCE ? FitStatus::kConverged : FitStatus::kNotConverged;
+    result.status = summary.termination_type == ceres::CONVERGENCE ? FitStatus::kConverged : FitStatus::kNotConverged;
     result.iterations = summary.num_successful_steps + summary.num_unsuccessful_steps;
     result.final_cost = summary.final_cost;
     result.rms_px = rms_px;

@@ -31,12 +31,11 @@
 //     at 0.688 px).
 #pragma once
 
+#include <Eigen/Core>
 #include <cmath>
 #include <limits>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "fishmocap/camera/refractive_camera.h"
 #include "fishmocap/fit/contour_residual.h"
@@ -100,6 +99,18 @@ struct FitOptions {
   // shorter by only 1 − cos p). docs/cli.md, "Measured defaults".
   double pitch_prior = M_PI / 9;
 
+  // Depth prior (--depth-prior A:B), world z of the root, metres: a fish
+  // known to swim between heights A < B (above a shelf, near a swimming
+  // plane given as a thin range). The root is held to [A, B] as every joint
+  // is to the water (keep_joints_in_water's residual and weight, without a
+  // margin): nothing inside the range, a steep cost outside. A depth_uncertain
+  // pose's depth then spreads over the range, not the whole water
+  // (FishTracker::PlacePose). It matters where the views leave the depth
+  // open (one camera above). NaN: none; needs keep_joints_in_water.
+  double depth_prior_low = std::numeric_limits<double>::quiet_NaN();
+  double depth_prior_high = std::numeric_limits<double>::quiet_NaN();
+  bool has_depth_prior() const { return std::isfinite(depth_prior_low) && std::isfinite(depth_prior_high); }
+
   // Every joint of the fish stays inside the water, at least a margin from
   // each face of the water volume (the floor, the surface, the walls): the
   // margin is half the smallest side of the model's scaled rest bounding box
@@ -157,9 +168,9 @@ struct FitResult {
   // ContourResidual::ModelToObservedMedian at the solution, pixels: how far
   // the model's contour lies from the observed one (robust to observed extras).
   double model_median_px = std::numeric_limits<double>::infinity();
-  int iterations = 0;          // LM iterations taken
-  double final_cost = 0.0;     // ½ Σ r̃², pixels², the bend and start priors' residuals included
-  int num_residuals = 0;       // observed points used (twice that with the symmetric term)
+  int iterations = 0;       // LM iterations taken
+  double final_cost = 0.0;  // ½ Σ r̃², pixels², the bend and start priors' residuals included
+  int num_residuals = 0;    // observed points used (twice that with the symmetric term)
   // Covariance of the free parameters at the solution (of all fish of the
   // fit), in scaled units:
   //   C = (JᵀJ / (σ² τ) + PᵀP)⁻¹,
@@ -205,8 +216,8 @@ class FrameFitter {
 
   // Fits from start_params (rig.layout().Size() values) to the observed
   // contour points of each view. A start outside the water is moved to its
-  // nearest point inside (and free bends and scales into their bounds). Throws fishmocap::Error for a wrong parameter count
-  // or null cameras; expected failures come back in FitResult::status.
+  // nearest point inside (and free bends and scales into their bounds). Throws fishmocap::Error for a wrong parameter
+  // count or null cameras; expected failures come back in FitResult::status.
   FitResult Fit(const std::vector<ViewObservation>& views, const std::vector<double>& start_params);
   // The same for a fitter of num_fish() fish: one start per fish, one result
   // per fish, from one solve over all their parameters. The results share

@@ -1139,5 +1139,32 @@ TEST(FitFrame, JointsStayInsideTheWater) {
   EXPECT_LT(constrained.rms_px, 1.0);
 }
 
+// FitOptions::depth_prior_low, _high: the fish of Frame() seen by the top
+// camera alone, fitted from a start 12 mm too high. Without the prior the
+// root ends near the truth's height (this view fixes it well); held to
+// heights 3 to 5 mm above the truth, it ends inside them: the steep cost
+// outside the range wins over the contours.
+TEST(FitFrame, DepthPriorHoldsTheRootToItsHeights) {
+  const SyntheticFrame& frame = Frame();
+  const int top = frame.scene.CameraIndex("top");
+  const std::vector<RefractiveCamera> cameras = {frame.cameras[size_t(top)]};
+  const std::vector<ViewObservation> views = MakeViews(cameras, {frame.observed[size_t(top)]});
+  std::vector<double> start = frame.params;
+  start[PoseLayout::kZ] += 0.012;
+  FitOptions options;
+  const FitResult free = FitFrame(*frame.rig, *frame.extractor, views, start, options);
+  const double truth = frame.params[PoseLayout::kZ];
+  options.depth_prior_low = truth + 0.003;
+  options.depth_prior_high = truth + 0.005;
+  const FitResult held = FitFrame(*frame.rig, *frame.extractor, views, start, options);
+  std::printf("[ figures ] depth prior: root %.2f mm above the truth without it, %.2f mm with heights 3 to 5 mm above "
+              "(rms %.3f, %.3f px)\n",
+              1e3 * (free.params[PoseLayout::kZ] - truth), 1e3 * (held.params[PoseLayout::kZ] - truth), free.rms_px,
+              held.rms_px);
+  EXPECT_LT(free.params[PoseLayout::kZ], options.depth_prior_low);  // the prior is what holds it
+  EXPECT_LT(held.params[PoseLayout::kZ], options.depth_prior_high + 2e-4);
+  EXPECT_GT(held.params[PoseLayout::kZ], options.depth_prior_low - 2e-4);
+}
+
 }  // namespace
 }  // namespace fishmocap

@@ -301,6 +301,9 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
                       {"bend_params", rig.layout().num_bend},
                       {"bend_prior_deg", options.fit.bend_prior_turn * 180.0 / M_PI},
                       {"pitch_prior_deg", options.fit.pitch_prior * 180.0 / M_PI},
+                      {"depth_prior_m", options.fit.has_depth_prior()
+                                            ? nlohmann::json::array({options.fit.depth_prior_low, options.fit.depth_prior_high})
+                                            : nlohmann::json()},
                       {"groups", fit_options.groups},
                       {"optional_groups", fit_options.optional_groups},
                       {"estimate_size", options.estimate_size},
@@ -453,6 +456,12 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   const ContourExtractor extractor(model);
   const ModelSize model_size = MeasureModel(model);
   const FitOptions fit_options = CheckedFitOptions(options, model);
+  if (fit_options.has_depth_prior() &&
+      (fit_options.depth_prior_low < 0.0 || fit_options.depth_prior_high > scene.tank.water_level)) {
+    FISHMOCAP_THROW("--depth-prior " << fit_options.depth_prior_low << ":" << fit_options.depth_prior_high
+                                     << ": outside the water of " << options.scene.string() << " (heights 0 to "
+                                     << scene.tank.water_level << " m)");
+  }
 
   // Open every view and check it before any work.
   std::vector<View> views = OpenViews(options, scene, model_size);

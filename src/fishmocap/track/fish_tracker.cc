@@ -299,7 +299,11 @@ TrackStatus FishTracker::PlacePose(const std::vector<ViewObservation>& views, Fi
 void FishTracker::SpreadDepthOverTheWater(const Eigen::Vector3d& axis, FitResult* fit) const {
   if (fit->covariance.size() == 0) return;
   const Eigen::Vector3d root(fit->params[PoseLayout::kX], fit->params[PoseLayout::kY], fit->params[PoseLayout::kZ]);
-  const Eigen::AlignedBox3d water = tank_.WaterVolume();
+  Eigen::AlignedBox3d water = tank_.WaterVolume();
+  if (fit_options_.has_depth_prior()) {  // the heights the fish is known to keep to
+    water.min().z() = std::max(water.min().z(), fit_options_.depth_prior_low);
+    water.max().z() = std::min(water.max().z(), fit_options_.depth_prior_high);
+  }
   double t_low = -std::numeric_limits<double>::infinity(), t_high = std::numeric_limits<double>::infinity();
   for (int i = 0; i < 3; ++i) {
     if (std::abs(axis[i]) < 1e-12) continue;
