@@ -192,18 +192,27 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
     // While the fish's own size is learnt, its trusted fits from the
     // prediction fit the scale too.
     const bool learning_size = size_fitter_ && size_fits_ < options_.own_size_frames;
+    // A fit is kept when it is Trusted and, placed (its σ along an open line
+    // of sight spread over the water), does not jump from the prediction
+    // (with several views: one view's σ of the depth and of the turn about
+    // the line of sight are too small for the test, docs/cli.md).
+    auto placed_if_kept = [&](FitResult* fit) -> std::optional<TrackStatus> {
+      if (!Trusted(*fit)) return std::nullopt;
+      const TrackStatus placed = PlacePose(fit_views, fit);
+      if (fit_views.size() >= 2 && Jumps(*fit)) return std::nullopt;
+      return placed;
+    };
     frame.fit = (learning_size ? *size_fitter_ : fitter_).Fit(fit_views, filter_.PredictNext());
-    frame.status = TrackStatus::kOk;
-    if (!Trusted(frame.fit)) {
+    std::optional<TrackStatus> placed = placed_if_kept(&frame.fit);
+    size_fits_ += learning_size && placed.has_value();
+    if (placed) {
+      frame.status = *placed;
+    } else {
       frame.fit = Initialise(cameras, observed, fit_views, defaults);
-      frame.status = Trusted(frame.fit) ? TrackStatus::kReinitialised : TrackStatus::kLost;
+      placed = placed_if_kept(&frame.fit);
+      frame.status = !placed ? TrackStatus::kLost : *placed == TrackStatus::kOk ? TrackStatus::kReinitialised : *placed;
     }
     const bool trusted = frame.status != TrackStatus::kLost;
-    size_fits_ += learning_size && frame.status == TrackStatus::kOk;
-    if (trusted) {
-      const TrackStatus placed = PlacePose(fit_views, &frame.fit);
-      if (placed != TrackStatus::kOk) frame.status = placed;
-    }
     const std::vector<double> variances = Variances(frame.fit);
     filter_.Step(trusted ? &frame.fit.params : nullptr, variances.empty() ? nullptr : &variances);
     frame.params = trusted ? frame.fit.params : filter_.Current();
@@ -353,6 +362,21 @@ void FishTracker::ResolveMirror(const std::vector<ViewObservation>& fit_views, F
     frame->status = placed;
   }
   if (ratio <= options_.mirror_rms_ratio) frame->status = TrackStatus::kAmbiguous;
+}
+
+bool FishTracker::Jumps(const FitResult& fit) const {
+  if (!filter_.initialized() || fit.sigmas.empty() || options_.max_jump_sigmas <= 0) return false;
+  const std::vector<double> predicted = filter_.PredictNext(), sigma = filter_.PredictNextSigma();
+  for (int i : {int(PoseLayout::kX), int(PoseLayout::kY), int(PoseLayout::kZ), int(PoseLayout::kYaw)}) {
+    double step = fit.params[size_t(i)] - predicted[size_t(i)];
+    if (i == PoseLayout::kYaw) step = std::remainder(step, 2.0 * M_PI);
+    const double allowed = options_.max_jump_sigmas * std::hypot(sigma[size_t(i)], fit.sigmas[size_t(i)]);
+    if (std::abs(step) > allowed) {
+      LogDebug("fit not trusted: parameter {} moved {:.4g} from the prediction, beyond {:.4g}", i, step, allowed);
+      return true;
+    }
+  }
+  return false;
 }
 
 bool FishTracker::Trusted(const FitResult& fit) const {

@@ -94,6 +94,10 @@ struct FishTrackerOptions {
   // lesser rms starts the track. When the other's rms is within
   // mirror_rms_ratio of it, the two explain the silhouette about equally:
   // the row is ambiguous (no trusted pose) while the track goes on with it.
+  // A fit of several views that jumps from the prediction (Jumps) is not
+  // trusted: the frame is re-initialised, and lost when the re-initialisation
+  // jumps too. 0: off.
+  double max_jump_sigmas = 5.0;
   double mirror_distinct_deg = 30.0;
   double mirror_rms_ratio = 1.05;
   // Throws fishmocap::Error naming the flag of an invalid option.
@@ -172,6 +176,11 @@ class FishTracker {
   // Whether a fit is near enough the observed contour to be kept
   // (FishTrackerOptions::lost_distance_px).
   bool Trusted(const FitResult& fit) const;
+  // Whether a fit moved the root or the yaw farther from the filter's
+  // prediction than the motion model allows: max_jump_sigmas times the
+  // combined σ of the prediction and the fit, on any of x, y, z, yaw. False
+  // without a track or a covariance.
+  bool Jumps(const FitResult& fit) const;
 
   const ConstantVelocityFilter& filter() const { return filter_; }
   const FitOptions& fit_options() const { return fit_options_; }

@@ -3,7 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
 
+#include "fishmocap/fit/ray_traced_contours.h"
 #include "fishmocap/model/species.h"
 
 namespace fishmocap {
@@ -207,6 +209,51 @@ TEST_F(FishTrackerTest, TheMirrorAcrossALineOfSightReflectsTheJoints) {
     const Eigen::Vector3d expected = pose.root_position + reflection * (joints[j] - pose.root_position);
     EXPECT_LT((mirrored_joints[j] - expected).norm(), 1e-9) << "joint " << j;
   }
+}
+
+// A fit that moves the root or the yaw farther from the prediction than
+// max_jump_sigmas times the prediction's and the fit's combined σ jumps: the
+// track is started on a ray-traced fish seen by both cameras, and fits are
+// put at the prediction and beyond it.
+TEST_F(FishTrackerTest, AFitBeyondTheMotionModelJumps) {
+  Scene scene;
+  scene.tank = tank_;
+  for (const auto& [name, camera, face] :
+       {std::tuple{"top", &top_, ViewThrough::kWaterSurface}, std::tuple{"front", &front_, ViewThrough::kFront}}) {
+    scene.cameras.push_back({name, camera->pinhole(), camera->cam_from_world(), face, true});
+  }
+  FishPose pose;
+  pose.root_position = Eigen::Vector3d(0.2, 0.15, 0.025);
+  pose.yaw = 0.4;
+  pose.bend.assign(size_t(rig_.layout().num_bend), 0.0);
+  const std::vector<std::vector<Eigen::Vector2d>> contours = RayTracedContours(scene, model_, rig_, pose);
+  std::vector<FishObservation> observed(2);
+  for (size_t v = 0; v < 2; ++v) {
+    observed[v].points = contours[v];
+    for (const Eigen::Vector2d& p : contours[v]) observed[v].centroid += p / double(contours[v].size());
+  }
+  options_.init_candidates = 0;  // the grid of short fits: no database to build
+  FishTracker tracker = MakeTracker();
+  std::vector<double> defaults(size_t(rig_.layout().Size()), 0.0);
+  for (int k = 0; k < 3; ++k) defaults[size_t(rig_.layout().ScaleIndex() + k)] = 1.0;
+  const std::optional<FishTracker::Frame> first = tracker.Step({&top_, &front_}, observed, defaults);
+  ASSERT_TRUE(first && HasTrustedPose(first->status));
+  ASSERT_TRUE(tracker.filter().initialized());
+  const std::vector<double> predicted = tracker.filter().PredictNext(), sigma = tracker.filter().PredictNextSigma();
+  FitResult fit;
+  fit.params = predicted;
+  fit.sigmas.assign(predicted.size(), 1e-6);
+  EXPECT_FALSE(tracker.Jumps(fit));
+  for (int i : {int(PoseLayout::kX), int(PoseLayout::kZ), int(PoseLayout::kYaw)}) {
+    const double allowed = options_.max_jump_sigmas * std::hypot(sigma[size_t(i)], 1e-6);
+    fit.params = predicted;
+    fit.params[size_t(i)] += 0.9 * allowed;
+    EXPECT_FALSE(tracker.Jumps(fit)) << "parameter " << i;
+    fit.params[size_t(i)] = predicted[size_t(i)] - 1.1 * allowed;
+    EXPECT_TRUE(tracker.Jumps(fit)) << "parameter " << i;
+  }
+  fit.sigmas.clear();  // no covariance: no test
+  EXPECT_FALSE(tracker.Jumps(fit));
 }
 
 // A track coasts on its prediction only once it has started.
