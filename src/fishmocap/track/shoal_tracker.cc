@@ -18,6 +18,21 @@ namespace {
 // A motion prior's standard deviation that constrains nothing (SI units).
 constexpr double kUnconstrainedSigma = 1e3;
 
+// The pixel distance from a root (world, metres; kept inside the water) to a
+// candidate's blob in the first view that sees both; infinite when none does.
+double PixelDistance(const std::vector<BlobView>& views, const Tank& tank, const Eigen::Vector3d& root,
+                     const AssociatedFish& candidate) {
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (candidate.blob_of_view[v] < 0) continue;
+    Eigen::Vector2d pixel;
+    if (views[v].camera->Project(InsideWater(root, tank), RefractionMethod::kExact, &pixel) != Visibility::kOk) {
+      continue;
+    }
+    return (pixel - ContourCentroid((*views[v].blobs)[size_t(candidate.blob_of_view[v])])).norm();
+  }
+  return std::numeric_limits<double>::infinity();
+}
+
 }  // namespace
 
 std::string_view TrackEndName(TrackEnd end) {
@@ -137,7 +152,6 @@ ShoalFrame ShoalTracker::Step(std::vector<BlobView> views, bool any_input, const
         EndTrack(f, why, ended, &frame);
       }
     }
-    frame.phases.push_back(track.lifecycle.phase());
   }
   frame.fit_seconds = stage.ElapsedSeconds();
   frame.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
@@ -234,56 +248,7 @@ void ShoalTracker::Assign(const std::vector<BlobView>& input_views, const std::v
     for (const AssociatedFish& single : *singles) candidates.push_back(&single);
     return candidates;
   };
-  // The pixel distance from a root to a candidate's blob in the first view
-  // that sees both; infinite when none does.
-  auto pixel_distance = [&](const Eigen::Vector3d& root, const AssociatedFish& candidate) {
-    for (int v = 0; v < num_views; ++v) {
-      if (candidate.blob_of_view[v] < 0) continue;
-      Eigen::Vector2d pixel;
-      if (views[v].camera->Project(InsideWater(root, tank_), RefractionMethod::kExact, &pixel) != Visibility::kOk) {
-        continue;
-      }
-      return (pixel - ContourCentroid((*blobs[v])[candidate.blob_of_view[v]])).norm();
-    }
-    return std::numeric_limits<double>::infinity();
-  };
-
-  // Re-acquisition: a track that has coasted confirm_frames frames ends when
-  // a free fish of the association (not its alternative pairings or single
-  // blobs, which may be pieces) is in view, the nearest such track first.
-  if (num_fish > 1) {
-    std::vector<bool> ending(num_fish, false);
-    for (const AssociatedFish& fish : association.fish) {
-      bool free = true;
-      for (int v = 0; v < num_views; ++v) free = free && (fish.blob_of_view[v] < 0 || !taken[v][fish.blob_of_view[v]]);
-      if (!free) continue;
-      const AssociatedFish* candidate = &fish;
-      size_t nearest = num_fish;
-      double nearest_distance = std::numeric_limits<double>::infinity();
-      for (size_t f = 0; f < num_fish; ++f) {
-        const Track& track = tracks_[f];
-        if (ending[f] || predicted[f].empty() || follows_any(f) || track.lifecycle.phase() != TrackPhase::kCoasting ||
-            track.lifecycle.frames_in_phase() < options_.lifecycle.confirm_frames) {
-          continue;
-        }
-        const double distance = pixel_distance(Eigen::Vector3d(predicted[f].data()), *candidate);
-        if (distance < nearest_distance) {
-          nearest = f;
-          nearest_distance = distance;
-        }
-      }
-      if (nearest == num_fish) continue;
-      ending[nearest] = true;
-      LogDebug(
-          "fish {}: coasted {} frames while a fish no track explains is {:.0f} px from its prediction: its "
-          "track ends and starts there",
-          nearest, tracks_[nearest].lifecycle.frames_in_phase(), nearest_distance);
-      EndTrack(nearest, TrackEnd::kReacquired, ended, frame);
-      predicted[nearest].clear();
-      predictions[nearest].reset();
-      frame->identity_confidence[nearest] = std::numeric_limits<double>::quiet_NaN();
-    }
-  }
+  if (num_fish > 1) ReacquireCoastingTracks(views, taken, &predicted, &predictions, ended, frame);
 
   // Starting: each id without a track.
   for (size_t f = 0; f < num_fish; ++f) {
@@ -298,7 +263,7 @@ void ShoalTracker::Assign(const std::vector<BlobView>& input_views, const std::v
     const std::optional<Eigen::Vector3d>& last = tracks_[f].last_root;
     std::vector<double> distance(candidates.size(), 0.0);
     if (last && num_fish > 1) {
-      for (size_t c = 0; c < candidates.size(); ++c) distance[c] = pixel_distance(*last, *candidates[c]);
+      for (size_t c = 0; c < candidates.size(); ++c) distance[c] = PixelDistance(views, tank_, *last, *candidates[c]);
     }
     std::vector<size_t> order(candidates.size());
     for (size_t c = 0; c < order.size(); ++c) order[c] = c;
@@ -360,18 +325,75 @@ void ShoalTracker::Assign(const std::vector<BlobView>& input_views, const std::v
     frame->followed[f] = chosen.blobs;
   }
 
-  // Touching fish: a tracked fish also follows another's blob that holds at
-  // least a quarter of its predicted joints (where another fish hides part
-  // of it, or it merged into the other's silhouette).
+  if (num_fish > 1) FollowTouchingFish(views, predicted, frame);
+  ObserveFollowedBlobs(views, frame);
+}
+
+// Re-acquisition: a track that has coasted confirm_frames frames ends when a
+// free fish of the association (none of its blobs `taken`; not its
+// alternative pairings or single blobs, which may be pieces) is in view, the
+// nearest such track first; its prediction is dropped, so that it starts
+// again there.
+void ShoalTracker::ReacquireCoastingTracks(const std::vector<BlobView>& views,
+                                           const std::vector<std::vector<bool>>& taken,
+                                           std::vector<std::vector<double>>* predicted,
+                                           std::vector<std::optional<TrackPrediction>>* predictions,
+                                           const EndedCallback& ended, ShoalFrame* frame) {
+  const size_t num_fish = tracks_.size();
+  const int num_views = static_cast<int>(views.size());
+  std::vector<bool> ending(num_fish, false);
+  for (const AssociatedFish& fish : frame->association.fish) {
+    bool free = true;
+    for (int v = 0; v < num_views; ++v) free = free && (fish.blob_of_view[v] < 0 || !taken[v][fish.blob_of_view[v]]);
+    if (!free) continue;
+    const AssociatedFish* candidate = &fish;
+    size_t nearest = num_fish;
+    double nearest_distance = std::numeric_limits<double>::infinity();
+    for (size_t f = 0; f < num_fish; ++f) {
+      const Track& track = tracks_[f];
+      bool follows_any = false;
+      for (const std::vector<int>& followed : frame->followed[f]) follows_any = follows_any || !followed.empty();
+      if (ending[f] || (*predicted)[f].empty() || follows_any || track.lifecycle.phase() != TrackPhase::kCoasting ||
+          track.lifecycle.frames_in_phase() < options_.lifecycle.confirm_frames) {
+        continue;
+      }
+      const double distance = PixelDistance(views, tank_, Eigen::Vector3d((*predicted)[f].data()), *candidate);
+      if (distance < nearest_distance) {
+        nearest = f;
+        nearest_distance = distance;
+      }
+    }
+    if (nearest == num_fish) continue;
+    ending[nearest] = true;
+    LogDebug(
+        "fish {}: coasted {} frames while a fish no track explains is {:.0f} px from its prediction: its "
+        "track ends and starts there",
+        nearest, tracks_[nearest].lifecycle.frames_in_phase(), nearest_distance);
+    EndTrack(nearest, TrackEnd::kReacquired, ended, frame);
+    (*predicted)[nearest].clear();
+    (*predictions)[nearest].reset();
+    frame->identity_confidence[nearest] = std::numeric_limits<double>::quiet_NaN();
+  }
+}
+
+// Touching fish: a tracked fish also follows another's blob that holds at
+// least a quarter of its predicted joints (where another fish hides part of
+// it, or it merged into the other's silhouette). `predicted[f]`: fish f's
+// predicted parameters, empty without a track.
+void ShoalTracker::FollowTouchingFish(const std::vector<BlobView>& views,
+                                      const std::vector<std::vector<double>>& predicted, ShoalFrame* frame) const {
+  const size_t num_fish = tracks_.size();
+  const int num_views = static_cast<int>(views.size());
   const std::vector<std::vector<std::vector<int>>> own = frame->followed;  // before the additions below
-  for (size_t f = 0; f < num_fish && num_fish > 1; ++f) {
+  for (size_t f = 0; f < num_fish; ++f) {
     if (predicted[f].empty()) continue;
     const std::vector<Eigen::Vector3d> joints = rig_.JointPositions(rig_.layout().Unpack(predicted[f]));
     for (int v = 0; v < num_views; ++v) {
       std::vector<Eigen::Vector2d> pixels;
       for (const Eigen::Vector3d& joint : joints) {
         Eigen::Vector2d pixel;
-        if (views[v].camera->Project(joint, RefractionMethod::kExact, &pixel) == Visibility::kOk) pixels.push_back(pixel);
+        if (views[v].camera->Project(joint, RefractionMethod::kExact, &pixel) == Visibility::kOk)
+          pixels.push_back(pixel);
       }
       std::vector<int>& mine = frame->followed[f][v];
       for (size_t g = 0; g < num_fish; ++g) {
@@ -379,24 +401,28 @@ void ShoalTracker::Assign(const std::vector<BlobView>& input_views, const std::v
         for (int blob : own[g][v]) {
           if (std::find(mine.begin(), mine.end(), blob) != mine.end()) continue;
           size_t inside = 0;
-          for (const Eigen::Vector2d& pixel : pixels) inside += BlobContains((*blobs[v])[blob], pixel);
+          for (const Eigen::Vector2d& pixel : pixels) inside += BlobContains((*views[v].blobs)[blob], pixel);
           if (!pixels.empty() && 4 * inside >= joints.size()) mine.push_back(blob);
         }
       }
     }
   }
+}
 
-  // The observations: the union of each fish's blobs, shared when another
-  // track follows one of them.
+// The observations: the union of each fish's followed blobs, shared when
+// another track follows one of them.
+void ShoalTracker::ObserveFollowedBlobs(const std::vector<BlobView>& views, ShoalFrame* frame) const {
+  const size_t num_fish = tracks_.size();
+  const int num_views = static_cast<int>(views.size());
   frame->observed.assign(num_fish, std::vector<FishObservation>(num_views));
   for (int v = 0; v < num_views; ++v) {
-    std::vector<int> followers(blobs[v]->size(), 0);
+    std::vector<int> followers(views[v].blobs->size(), 0);
     for (size_t f = 0; f < num_fish; ++f) {
       for (int blob : frame->followed[f][v]) ++followers[blob];
     }
     for (size_t f = 0; f < num_fish; ++f) {
       FishObservation& observation = frame->observed[f][v];
-      observation = ObserveBlobs(*blobs[v], frame->followed[f][v]);
+      observation = ObserveBlobs(*views[v].blobs, frame->followed[f][v]);
       for (int blob : frame->followed[f][v]) observation.shared = observation.shared || followers[blob] > 1;
     }
   }

@@ -43,6 +43,7 @@
 #include <vector>
 
 #include "fishmocap/imaging/blob_association.h"
+#include "fishmocap/track/blob_assignment.h"
 #include "fishmocap/track/fish_tracker.h"
 #include "fishmocap/track/track_lifecycle.h"
 
@@ -117,6 +118,13 @@ class ShoalTracker {
   using EndedCallback = std::function<void(size_t, const FishTracker&)>;
   void Assign(const std::vector<BlobView>& views, const std::vector<double>& defaults, const EndedCallback& ended,
               ShoalFrame* frame);
+  void ReacquireCoastingTracks(const std::vector<BlobView>& views, const std::vector<std::vector<bool>>& taken,
+                               std::vector<std::vector<double>>* predicted,
+                               std::vector<std::optional<TrackPrediction>>* predictions, const EndedCallback& ended,
+                               ShoalFrame* frame);
+  void FollowTouchingFish(const std::vector<BlobView>& views, const std::vector<std::vector<double>>& predicted,
+                          ShoalFrame* frame) const;
+  void ObserveFollowedBlobs(const std::vector<BlobView>& views, ShoalFrame* frame) const;
   void FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame);
   void DropDuplicates(const EndedCallback& ended, ShoalFrame* frame);
   void EndTrack(size_t fish, TrackEnd why, const EndedCallback& ended, ShoalFrame* frame);

@@ -4,20 +4,6 @@
 
 namespace fishmocap {
 
-std::string_view TrackPhaseName(TrackPhase phase) {
-  switch (phase) {
-    case TrackPhase::kEnded:
-      return "ended";
-    case TrackPhase::kTentative:
-      return "tentative";
-    case TrackPhase::kConfirmed:
-      return "confirmed";
-    case TrackPhase::kCoasting:
-      return "coasting";
-  }
-  FISHMOCAP_THROW("unknown track phase " << static_cast<int>(phase));
-}
-
 void TrackLifecycleOptions::Check() const {
   FISHMOCAP_CHECK(confirm_frames >= 1) << "confirm_frames must be >= 1";
   FISHMOCAP_CHECK(max_coast_frames >= 1) << "max_coast_frames must be >= 1";

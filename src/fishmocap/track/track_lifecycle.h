@@ -22,15 +22,11 @@
 // An ended id has no track: it starts again on a fish that no track explains.
 #pragma once
 
-#include <string_view>
-
 #include "fishmocap/track/track_status.h"
 
 namespace fishmocap {
 
 enum class TrackPhase { kEnded, kTentative, kConfirmed, kCoasting };
-// "ended", "tentative", "confirmed", "coasting".
-std::string_view TrackPhaseName(TrackPhase phase);
 
 struct TrackLifecycleOptions {
   int confirm_frames = 3;     // >= 1
