@@ -239,6 +239,7 @@ class FrameFitter {
   // The model it fits (the constructor's arguments).
   const FishRig& rig() const;
   const ContourExtractor& extractor() const;
+  const FitOptions& options() const;
 
  private:
   struct Impl;

@@ -1,12 +1,12 @@
 #include "fishmocap/fit/initialisation_database.h"
 
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
-
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 
 #include "fishmocap/fit/nearest_neighbour_index.h"
 #include "fishmocap/util/check.h"
@@ -164,11 +164,21 @@ constexpr char kCacheMagic[8] = {'F', 'M', 'I', 'N', 'I', 'T', 'D', '2'};
 std::vector<double> CacheHeader(const InitialisationDatabaseOptions& options, const PoseLayout& layout,
                                 size_t num_cameras, size_t num_entries, const Eigen::Vector3d& reference_position,
                                 const Eigen::Vector3d& scale) {
-  std::vector<double> header = {options.yaw_step_deg, options.pitch_step_deg, options.pitch_limit_deg,
-                                options.contour_spacing_px, double(options.num_directions),
-                                double(layout.num_bend), double(layout.num_dorsoventral), double(num_cameras),
-                                double(num_entries), reference_position.x(), reference_position.y(),
-                                reference_position.z(), scale.x(), scale.y(), scale.z(),
+  std::vector<double> header = {options.yaw_step_deg,
+                                options.pitch_step_deg,
+                                options.pitch_limit_deg,
+                                options.contour_spacing_px,
+                                double(options.num_directions),
+                                double(layout.num_bend),
+                                double(layout.num_dorsoventral),
+                                double(num_cameras),
+                                double(num_entries),
+                                reference_position.x(),
+                                reference_position.y(),
+                                reference_position.z(),
+                                scale.x(),
+                                scale.y(),
+                                scale.z(),
                                 double(options.bend_values.size())};
   header.insert(header.end(), options.bend_values.begin(), options.bend_values.end());
   // The group names, each as its length and its characters.
@@ -186,8 +196,7 @@ InitialisationDatabase::InitialisationDatabase(std::unique_ptr<Impl> impl) : imp
 
 InitialisationDatabase::InitialisationDatabase(const FishRig& rig, const ContourExtractor& extractor,
                                                std::vector<const RefractiveCamera*> cameras,
-                                               const Eigen::Vector3d& reference_position,
-                                               const Eigen::Vector3d& scale,
+                                               const Eigen::Vector3d& reference_position, const Eigen::Vector3d& scale,
                                                const InitialisationDatabaseOptions& options)
     : impl_(new Impl) {
   CheckArguments(options, cameras);
@@ -225,8 +234,8 @@ std::unique_ptr<InitialisationDatabase> InitialisationDatabase::BuildOrLoad(
   impl->layout = rig.layout();
   impl->cameras = cameras;
   impl->MakeEntries();
-  const std::vector<double> header = CacheHeader(options, impl->layout, cameras.size(), impl->entries.size(),
-                                                 reference_position, scale);
+  const std::vector<double> header =
+      CacheHeader(options, impl->layout, cameras.size(), impl->entries.size(), reference_position, scale);
   const int dimension = options.num_directions;
   std::ifstream in(cache, std::ios::binary);
   char magic[sizeof(kCacheMagic)] = {};
@@ -265,8 +274,8 @@ std::unique_ptr<InitialisationDatabase> InitialisationDatabase::BuildOrLoad(
       return std::unique_ptr<InitialisationDatabase>(new InitialisationDatabase(std::move(impl)));
     }
   }
-  auto database = std::make_unique<InitialisationDatabase>(rig, extractor, std::move(cameras), reference_position,
-                                                           scale, options);
+  auto database =
+      std::make_unique<InitialisationDatabase>(rig, extractor, std::move(cameras), reference_position, scale, options);
   std::ofstream out(cache, std::ios::binary | std::ios::trunc);
   out.write(kCacheMagic, sizeof(kCacheMagic));
   out.write(reinterpret_cast<const char*>(header.data()), std::streamsize(header.size() * sizeof(double)));
@@ -302,8 +311,8 @@ std::vector<InitialisationCandidate> InitialisationDatabase::Query(
   std::vector<double> squared_distances(m.options.neighbours_per_view);
   for (int c = 0; c < num_cameras; ++c) {
     if (query[c].empty()) continue;
-    const int count = m.indices[c]->Search(query[c].data(), m.options.neighbours_per_view, rows.data(),
-                                           squared_distances.data());
+    const int count =
+        m.indices[c]->Search(query[c].data(), m.options.neighbours_per_view, rows.data(), squared_distances.data());
     for (int i = 0; i < count; ++i) found.push_back(m.indexed_entries[c][rows[i]]);
   }
   std::sort(found.begin(), found.end());
@@ -341,8 +350,8 @@ std::vector<InitialisationCandidate> InitialisationDatabase::Query(
 }
 
 FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vector<ViewObservation>& views,
-                          const Eigen::Vector3d& root_position, const std::vector<double>& defaults,
-                          int max_candidates, double min_separation, FrameFitter* fitter) {
+                          const Eigen::Vector3d& root_position, const std::vector<double>& defaults, int max_candidates,
+                          double min_separation, FrameFitter* fitter) {
   const std::vector<const RefractiveCamera*>& cameras = database.cameras();
   std::vector<std::vector<Eigen::Vector2d>> observed(cameras.size());
   for (const ViewObservation& view : views) {
@@ -350,6 +359,18 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
     FISHMOCAP_CHECK(found != cameras.end()) << "initialisation: a view's camera is not in the database";
     observed[found - cameras.begin()] = view.points;
   }
+  // With one view the start's depth is a guess (the middle of the tank along
+  // the ray), and a fit of everything from there may explain the wrong
+  // apparent size by turning and bending the fish (paper-dataset-1's front
+  // view alone: from the right orientation at the wrong depth a fit reached
+  // a yaw off by 61°, rms 2.6 px). So each candidate is also fitted from
+  // where a fit of the root alone, its orientation and bends held, places it
+  // (there: yaw off by 0.1°, rms 0.25 px), and the better of the two is kept.
+  const bool one_view = views.size() == 1;
+  FitOptions placing = fitter->options();
+  placing.fit_yaw = placing.fit_pitch = placing.fit_roll = false;
+  placing.fit_bend = placing.fit_dorsoventral = placing.fit_scale = false;
+  FrameFitter placer(fitter->rig(), fitter->extractor(), placing);
   FitResult best;
   best.rms_px = std::numeric_limits<double>::infinity();
   for (const InitialisationCandidate& candidate : database.Query(observed, max_candidates, min_separation)) {
@@ -358,8 +379,16 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
     const InitialisationCandidate reversed{std::fmod(candidate.yaw + M_PI, 2.0 * M_PI), -candidate.pitch,
                                            -candidate.bend, candidate.feature_distance};
     for (const InitialisationCandidate& start : {candidate, reversed}) {
-      const FitResult fit = fitter->Fit(views, start.Params(database.layout(), root_position, defaults));
-      if (fit.status != FitStatus::kNoSilhouette && fit.rms_px < best.rms_px) best = fit;
+      const std::vector<double> params = start.Params(database.layout(), root_position, defaults);
+      std::vector<std::vector<double>> starts = {params};
+      if (one_view) {
+        const FitResult placed = placer.Fit(views, params);
+        if (placed.status != FitStatus::kNoSilhouette) starts.push_back(placed.params);
+      }
+      for (const std::vector<double>& from : starts) {
+        const FitResult fit = fitter->Fit(views, from);
+        if (fit.status != FitStatus::kNoSilhouette && fit.rms_px < best.rms_px) best = fit;
+      }
     }
   }
   if (best.params.empty()) return best;

@@ -134,9 +134,11 @@ class InitialisationDatabase {
 // Reference section 4.5 as a whole: the database's best max_candidates
 // orientations for `views` (each view's camera must be one of
 // database.cameras()) and each of them turned end for end (yaw + π, −pitch,
-// −bend), fitted by `fitter` from root_position (world, metres) with the
-// other parameters of `defaults` (rig.layout().Size() values); the fit of
-// lowest rms contour error is fitted once more. Returns that fit;
+// −bend), each fitted by `fitter` from root_position (world, metres) with the
+// other parameters of `defaults` (rig.layout().Size() values) and, with one
+// view (whose depth root_position only guesses), also from where a fit of
+// the root alone puts it; the fit of lowest rms contour error is fitted once
+// more. Returns that fit;
 // FitStatus::kNoSilhouette when no candidate could be fitted.
 // Throws fishmocap::Error for a camera that is not in the database.
 FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vector<ViewObservation>& views,

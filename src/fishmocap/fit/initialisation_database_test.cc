@@ -4,14 +4,13 @@
 // of an ellipse.
 #include "fishmocap/fit/initialisation_database.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
-
-#include <Eigen/Geometry>
-
-#include <gtest/gtest.h>
 
 #include "fishmocap/fit/ray_traced_contours.h"
 #include "fishmocap/model/species.h"
@@ -41,7 +40,6 @@ struct DatabaseScene {
   std::vector<FishPose> swim_poses;
   Eigen::Vector3d reference;
   std::unique_ptr<InitialisationDatabase> database;
-
 };
 
 const DatabaseScene& TheDatabaseScene() {
@@ -104,10 +102,10 @@ TEST(InitialisationDatabase, Nominal) {
     const std::vector<InitialisationCandidate> candidates = setup.database->Query(observed, 4, 20.0 * kDegree);
     ASSERT_FALSE(candidates.empty());
     const double yaw_error = AngleDifference(candidates[0].yaw, pose.yaw) / kDegree;
-    std::printf("[ figures ] database family at the reference position, yaw %.0f deg pitch %.1f deg: best entry "
-                "yaw error %.2f deg, pitch error %.2f deg\n",
-                pose.yaw / kDegree, pose.pitch / kDegree, yaw_error,
-                std::abs(candidates[0].pitch - pose.pitch) / kDegree);
+    std::printf(
+        "[ figures ] database family at the reference position, yaw %.0f deg pitch %.1f deg: best entry "
+        "yaw error %.2f deg, pitch error %.2f deg\n",
+        pose.yaw / kDegree, pose.pitch / kDegree, yaw_error, std::abs(candidates[0].pitch - pose.pitch) / kDegree);
     worst = std::max(worst, yaw_error);
     EXPECT_LT(yaw_error, 4.0) << "pose " << i;
     EXPECT_DOUBLE_EQ(candidates[0].bend, bends[i % bends.size()]) << "pose " << i;
@@ -136,11 +134,51 @@ TEST(InitialisationDatabase, FitFromDatabaseRecoversYawAnywhereInTheTank) {
     ASSERT_NE(fit.status, FitStatus::kNoSilhouette);
     const double lookup_error = AngleDifference(candidates[0].yaw, pose.yaw) / kDegree;
     const double fit_error = AngleDifference(fit.params[PoseLayout::kYaw], pose.yaw) / kDegree;
-    std::printf("[ figures ] at (%.0f, %.0f, %.0f) mm, yaw %.0f deg: best entry yaw error %.2f deg; "
-                "after the candidate fits %.3f deg, rms %.2f px\n",
-                1e3 * pose.root_position.x(), 1e3 * pose.root_position.y(), 1e3 * pose.root_position.z(),
-                pose.yaw / kDegree, lookup_error, fit_error, fit.rms_px);
+    std::printf(
+        "[ figures ] at (%.0f, %.0f, %.0f) mm, yaw %.0f deg: best entry yaw error %.2f deg; "
+        "after the candidate fits %.3f deg, rms %.2f px\n",
+        1e3 * pose.root_position.x(), 1e3 * pose.root_position.y(), 1e3 * pose.root_position.z(), pose.yaw / kDegree,
+        lookup_error, fit_error, fit.rms_px);
     EXPECT_LT(fit_error, 4.0) << "pose " << i;
+  }
+}
+
+// One view (the front camera) leaves the depth to the fish's apparent size:
+// the start lies 30 mm off along the line of sight, as the middle of the tank
+// does for a fish near a window. The fits from the candidates must still
+// find the orientation (before the root-only placement, fitting everything
+// from the wrong depth turned the fish of yaw 107° by 152°).
+TEST(InitialisationDatabase, FitFromDatabaseOneViewStartAtTheWrongDepth) {
+  const DatabaseScene& setup = TheDatabaseScene();
+  FitOptions fit_options;
+  FrameFitter fitter(*setup.rig, *setup.extractor, fit_options);
+  std::vector<double> defaults(setup.rig->layout().Size(), 0.0);
+  for (int k = 0; k < 3; ++k) defaults[setup.rig->layout().ScaleIndex() + k] = setup.swim_poses[0].scale(k);
+  const RefractiveCamera& front = setup.cameras[0];
+  for (int i = 0; i < 8; ++i) {
+    const FishPose pose = TestPose(setup, i);
+    std::vector<std::vector<Eigen::Vector2d>> observed = RayTracedContours(setup.scene, setup.model, *setup.rig, pose);
+    observed[1].clear();
+    Eigen::Vector3d to_camera;
+    ASSERT_EQ(front.ViewingDirectionInWater(pose.root_position, RefractionMethod::kExact, &to_camera), Visibility::kOk);
+    const Eigen::Vector3d line_of_sight = -to_camera;  // away from the camera, in the water
+    const Eigen::Vector3d start = pose.root_position + 0.03 * line_of_sight;
+    const FitResult fit = FitFromDatabase(*setup.database, {ViewObservation{&front, observed[0]}}, start, defaults,
+                                          /*max_candidates=*/4, /*min_separation=*/20.0 * kDegree, &fitter);
+    ASSERT_NE(fit.status, FitStatus::kNoSilhouette);
+    const double yaw_error = AngleDifference(fit.params[PoseLayout::kYaw], pose.yaw) / kDegree;
+    const double depth_error = 1e3 * (Eigen::Vector3d(fit.params.data()) - pose.root_position).dot(line_of_sight);
+    std::printf(
+        "[ figures ] front view alone, yaw %.0f deg, start 30 mm deeper: yaw error %.2f deg, depth error "
+        "%.2f mm, rms %.2f px\n",
+        pose.yaw / kDegree, yaw_error, depth_error, fit.rms_px);
+    // Within 20° of side-on (the front camera looks along world y), a turn
+    // about the vertical changes the outline by 1 − cos of the angle only,
+    // which the bends and the depth absorb: yaw 197° came out 13.7° off at
+    // the rms of the truth, before this placement and after. Elsewhere the
+    // outline fixes the yaw.
+    if (std::abs(std::sin(pose.yaw)) < std::sin(20.0 * kDegree)) continue;
+    EXPECT_LT(yaw_error, 4.0) << "pose " << i;
   }
 }
 
@@ -186,8 +224,8 @@ TEST(InitialisationDatabase, CacheRoundTrip) {
   const std::filesystem::path cache = dir / "database.bin";
   std::filesystem::file_time_type written;
   for (int pass = 0; pass < 2; ++pass) {  // written, then read (the file is left as it is)
-    const auto database = InitialisationDatabase::BuildOrLoad(*setup.rig, *setup.extractor, cameras,
-                                                              setup.reference, scale, options, cache);
+    const auto database = InitialisationDatabase::BuildOrLoad(*setup.rig, *setup.extractor, cameras, setup.reference,
+                                                              scale, options, cache);
     ASSERT_TRUE(std::filesystem::exists(cache));
     if (pass == 0) written = std::filesystem::last_write_time(cache);
     EXPECT_EQ(std::filesystem::last_write_time(cache), written) << "pass " << pass;
@@ -204,8 +242,8 @@ TEST(InitialisationDatabase, CacheRoundTrip) {
   const InitialisationDatabase fresh_body(*setup.rig, *setup.extractor, swapped, setup.reference, scale, body_only);
   EXPECT_FALSE(same(fresh_body.Query(observed_swapped, 4, 0.1), fresh_swapped.Query(observed_swapped, 4, 0.1)));
   const std::filesystem::file_time_type before = std::filesystem::last_write_time(cache);
-  const auto rebuilt_body = InitialisationDatabase::BuildOrLoad(*setup.rig, *setup.extractor, swapped,
-                                                                setup.reference, scale, body_only, cache);
+  const auto rebuilt_body = InitialisationDatabase::BuildOrLoad(*setup.rig, *setup.extractor, swapped, setup.reference,
+                                                                scale, body_only, cache);
   EXPECT_NE(std::filesystem::last_write_time(cache), before);
   EXPECT_TRUE(same(rebuilt_body->Query(observed_swapped, 4, 0.1), fresh_body.Query(observed_swapped, 4, 0.1)));
 }
