@@ -84,6 +84,13 @@ FishPose TestPose(const DatabaseScene& setup, int i) {
   return pose;
 }
 
+// The start's parameters other than the orientation: the fish's scale, no bends.
+std::vector<double> StartDefaults(const DatabaseScene& setup) {
+  std::vector<double> defaults(setup.rig->layout().Size(), 0.0);
+  for (int k = 0; k < 3; ++k) defaults[setup.rig->layout().ScaleIndex() + k] = setup.swim_poses[0].scale(k);
+  return defaults;
+}
+
 // Poses of the database's own family (one of its bend values, the other
 // parameters of a swimming pose) at off-grid orientations, at its reference
 // position: the best entry is the nearest grid orientation.
@@ -118,10 +125,8 @@ TEST(InitialisationDatabase, Nominal) {
 // fits from the candidates remove that.
 TEST(InitialisationDatabase, FitFromDatabaseRecoversYawAnywhereInTheTank) {
   const DatabaseScene& setup = TheDatabaseScene();
-  FitOptions fit_options;
-  FrameFitter fitter(*setup.rig, *setup.extractor, fit_options);
-  std::vector<double> defaults(setup.rig->layout().Size(), 0.0);
-  for (int k = 0; k < 3; ++k) defaults[setup.rig->layout().ScaleIndex() + k] = setup.swim_poses[0].scale(k);
+  FrameFitter fitter(*setup.rig, *setup.extractor, FitOptions());
+  const std::vector<double> defaults = StartDefaults(setup);
   for (int i = 0; i < 8; ++i) {
     const FishPose pose = TestPose(setup, i);
     const auto observed = RayTracedContours(setup.scene, setup.model, *setup.rig, pose);
@@ -150,10 +155,8 @@ TEST(InitialisationDatabase, FitFromDatabaseRecoversYawAnywhereInTheTank) {
 // from the wrong depth turned the fish of yaw 107° by 152°).
 TEST(InitialisationDatabase, FitFromDatabaseOneViewStartAtTheWrongDepth) {
   const DatabaseScene& setup = TheDatabaseScene();
-  FitOptions fit_options;
-  FrameFitter fitter(*setup.rig, *setup.extractor, fit_options);
-  std::vector<double> defaults(setup.rig->layout().Size(), 0.0);
-  for (int k = 0; k < 3; ++k) defaults[setup.rig->layout().ScaleIndex() + k] = setup.swim_poses[0].scale(k);
+  FrameFitter fitter(*setup.rig, *setup.extractor, FitOptions());
+  const std::vector<double> defaults = StartDefaults(setup);
   const RefractiveCamera& front = setup.cameras[0];
   for (int i = 0; i < 8; ++i) {
     const FishPose pose = TestPose(setup, i);
