@@ -2,8 +2,9 @@
 //                 [--offset CAM=N]... [--refraction M] [--method M] [--bend-params K|full] [--bend-prior DEG]
 //                 [--estimate-size N]
 //                 [--smooth | --no-smooth] [--frames A:B] [--background M] [--threshold T] [--empty-frames N]
-//                 [--write-masks DIR] [--overlay DIR] [--loss L] [--loss-scale PX]
-//                 [--symmetric W] [--groups G,...] [--optional-groups G] [--init-candidates N] [--init-step DEG] [--init-cache FILE]
+//                 [--write-masks DIR] [--overlay DIR] [--loss L] [--loss-scale PX] [--size-uncertainty R]
+//                 [--symmetric W] [--groups G,...] [--optional-groups G] [--init-candidates N] [--init-step DEG]
+//                 [--init-cache FILE]
 //                 [--threads N] -o OUT
 #include <cmath>
 #include <memory>
@@ -20,7 +21,8 @@ void AddTrackCommand(CLI::App& app) {
     TrackOptions options;
     std::vector<std::string> masks, videos, images, offsets;
     std::string background = "median";
-    std::string refraction = "exact", method = "fast", loss = "auto", frames, output, bend_params = "3";
+    std::string refraction = "exact", method = "fast", loss = "auto", size_uncertainty = "auto", frames, output,
+                bend_params = "3";
     std::vector<std::string> optional_groups = {"none"};
     double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
     double bend_prior_deg = FitOptions().bend_prior_turn * 180.0 / M_PI;
@@ -40,12 +42,14 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--offset", args->offsets, "CAM=N: the camera's recording starts N frames before the others");
   track->add_option("--background", args->background, "Background model for videos and images: median, mog2 or knn")
       ->capture_default_str();
-  track->add_option("--threshold", args->options.segmentation.threshold,
-                    "Foreground threshold, 8-bit levels of the largest channel difference (0: automatic from the noise)");
+  track->add_option(
+      "--threshold", args->options.segmentation.threshold,
+      "Foreground threshold, 8-bit levels of the largest channel difference (0: automatic from the noise)");
   track->add_option("--empty-frames", args->options.empty_leading_frames,
                     "Learn the background from these leading fish-free frames (0: sample the run)");
-  track->add_option("--full-frame-every", args->options.segmentation.full_frame_every,
-                    "Segment the whole frame every N frames, else windows around the fish")
+  track
+      ->add_option("--full-frame-every", args->options.segmentation.full_frame_every,
+                   "Segment the whole frame every N frames, else windows around the fish")
       ->capture_default_str();
   track->add_option("--write-masks", args->options.write_masks, "Write the segmentation to DIR/<camera>/%06d.png");
   track->add_option("--overlay", args->options.overlay, "Write DIR/<camera>.mp4 with observed and fitted contours");
@@ -53,18 +57,23 @@ void AddTrackCommand(CLI::App& app) {
       ->check(CLI::IsMember({"exact", "paper", "none"}));
   track->add_option("--method", args->method, "fast (exact Jacobians) or paper (the reference as published)")
       ->check(CLI::IsMember({"fast", "paper"}));
-  track->add_option("--bend-params", args->bend_params, "Lateral bend parameters K (at most the chain's joints), or full (the whole chain)")
+  track
+      ->add_option("--bend-params", args->bend_params,
+                   "Lateral bend parameters K (at most the chain's joints), or full (the whole chain)")
       ->capture_default_str();
-  track->add_option("--bend-prior", args->bend_prior_deg,
-                    "Bend prior: a turn of DEG spread over the K joints is one standard deviation at each; 0: off")
+  track
+      ->add_option("--bend-prior", args->bend_prior_deg,
+                   "Bend prior: a turn of DEG spread over the K joints is one standard deviation at each; 0: off")
       ->capture_default_str();
-  track->add_option("--pitch-prior", args->pitch_prior_deg,
-                    "Level-swimming prior: a pitch of DEG costs as much as a contour point 1 px off (0: off)")
+  track
+      ->add_option("--pitch-prior", args->pitch_prior_deg,
+                   "Level-swimming prior: a pitch of DEG costs as much as a contour point 1 px off (0: off)")
       ->capture_default_str();
   track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")->capture_default_str();
   track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)");
-  track->add_option("--model-scale", args->options.model_scale,
-                    "The fish's size as a factor of the model's (the size pre-pass's start)")
+  track
+      ->add_option("--model-scale", args->options.model_scale,
+                   "The fish's size as a factor of the model's (the size pre-pass's start)")
       ->capture_default_str();
   track->add_flag_callback(
       "--smooth", [args] { args->options.smooth = true; },
@@ -76,35 +85,46 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");
   track->add_option("--depth-prior", args->depth_prior,
                     "A:B, the fish's root keeps to heights A to B (metres, world z; a swimming plane as a thin range)");
-  track->add_option("--loss", args->loss,
-                    "Robust loss of the contour residuals: none, huber, cauchy, or auto (cauchy for --video and "
-                    "--images, which fishmocap segments; none for --masks)")
+  track
+      ->add_option("--loss", args->loss,
+                   "Robust loss of the contour residuals: none, huber, cauchy, or auto (cauchy for --video and "
+                   "--images, which fishmocap segments; none for --masks)")
       ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))
+      ->capture_default_str();
+  track
+      ->add_option("--size-uncertainty", args->size_uncertainty,
+                   "Relative 1 sigma of each view's silhouette size that the sigmas allow for, or auto (0.05 for "
+                   "--video and --images, which fishmocap segments; 0 for --masks)")
       ->capture_default_str();
   track->add_option("--loss-scale", args->options.fit.comparator.loss_scale_px, "Scale of the robust loss, pixels")
       ->capture_default_str();
-  track->add_option("--symmetric", args->options.fit.comparator.symmetric_weight,
-                    "Weight of the symmetric (model to observed) term; 0: off")
+  track
+      ->add_option("--symmetric", args->options.fit.comparator.symmetric_weight,
+                   "Weight of the symmetric (model to observed) term; 0: off")
       ->capture_default_str();
-  track->add_option("--groups", args->options.fit.groups,
-                    "Mesh groups of the model contour, NAME,NAME,... (default: the model's enabled groups)")
+  track
+      ->add_option("--groups", args->options.fit.groups,
+                   "Mesh groups of the model contour, NAME,NAME,... (default: the model's enabled groups)")
       ->delimiter(',');
-  track->add_option("--optional-groups", args->optional_groups,
-                    "Mesh groups compared on their own beside the outer contour of the others, for fins that some "
-                    "views or frames do not show: fins (every group but the largest), none, or NAME,NAME,...")
+  track
+      ->add_option("--optional-groups", args->optional_groups,
+                   "Mesh groups compared on their own beside the outer contour of the others, for fins that some "
+                   "views or frames do not show: fins (every group but the largest), none, or NAME,NAME,...")
       ->delimiter(',')
       ->capture_default_str();
-  track->add_option("--init-candidates", args->options.tracker.init_candidates,
-                    "Initialisation database orientations fitted per initialisation; 0: the yaw x pitch grid only")
+  track
+      ->add_option("--init-candidates", args->options.tracker.init_candidates,
+                   "Initialisation database orientations fitted per initialisation; 0: the yaw x pitch grid only")
       ->capture_default_str();
-  track->add_option("--init-step", args->init_step_deg,
-                    "Yaw and pitch step of the initialisation database, degrees")
+  track->add_option("--init-step", args->init_step_deg, "Yaw and pitch step of the initialisation database, degrees")
       ->capture_default_str();
   track->add_option("--init-cache", args->options.tracker.init_database_cache,
                     "File that keeps the initialisation database between runs (rebuilt when it does not match)");
-  track->add_option("--threads", args->options.tracker.init_database.num_threads,
-                    "Threads that build the initialisation database, evaluate a fit's views in parallel, and step several "
-                    "fish at once")
+  track
+      ->add_option(
+          "--threads", args->options.tracker.init_database.num_threads,
+          "Threads that build the initialisation database, evaluate a fit's views in parallel, and step several "
+          "fish at once")
       ->capture_default_str();
   track->add_option("-o,--output", args->output, "Output folder")->required();
   track->callback([args, &app, track] {
@@ -172,23 +192,36 @@ void AddTrackCommand(CLI::App& app) {
                                         : args->loss == "huber"  ? RobustLoss::kHuber
                                         : args->loss == "cauchy" ? RobustLoss::kCauchy
                                                                  : RobustLoss::kNone;
+    if (args->size_uncertainty == "auto") {
+      args->options.fit.size_uncertainty = AutomaticSizeUncertainty(args->options);
+    } else {
+      try {
+        size_t used = 0;
+        args->options.fit.size_uncertainty = std::stod(args->size_uncertainty, &used);
+        if (used != args->size_uncertainty.size()) throw std::invalid_argument("trailing characters");
+      } catch (const std::exception&) {
+        FISHMOCAP_THROW("--size-uncertainty '" << args->size_uncertainty << "': expected a number >= 0 or auto");
+      }
+    }
     const std::vector<std::string>& optional = args->optional_groups;
     args->options.fins_optional = optional == std::vector<std::string>{"fins"};
     if (!args->options.fins_optional && optional != std::vector<std::string>{"none"}) {
       args->options.fit.optional_groups = optional;
     }
-    args->options.tracker.init_database.yaw_step_deg = args->options.tracker.init_database.pitch_step_deg = args->init_step_deg;
+    args->options.tracker.init_database.yaw_step_deg = args->options.tracker.init_database.pitch_step_deg =
+        args->init_step_deg;
     args->options.fit.num_threads = args->options.tracker.init_database.num_threads;
     args->options.quiet = app.get_option("--quiet")->as<bool>();
     const TrackSummary summary = RunTrack(args->options, args->output);
-    LogInfo("{} frames: {} ok, {} reinitialised, {} depth_uncertain, {} uncertain, {} lost, {} without silhouette, {} "
-            "without input; {} mirror images rejected; {:.1f} frames/s end to end (fit alone {:.1f}); wrote {}",
-            summary.num_frames, summary.FramesWith(TrackStatus::kOk), summary.FramesWith(TrackStatus::kReinitialised),
-            summary.FramesWith(TrackStatus::kDepthUncertain), summary.FramesWith(TrackStatus::kUncertain),
-            summary.FramesWith(TrackStatus::kLost), summary.FramesWith(TrackStatus::kNoSilhouette),
-            summary.FramesWith(TrackStatus::kNoInput), summary.num_mirror_images,
-            summary.num_frames / std::max(summary.total_seconds, 1e-9),
-            summary.num_frames / std::max(summary.fit_seconds, 1e-9), args->output);
+    LogInfo(
+        "{} frames: {} ok, {} reinitialised, {} depth_uncertain, {} uncertain, {} lost, {} without silhouette, {} "
+        "without input; {} mirror images rejected; {:.1f} frames/s end to end (fit alone {:.1f}); wrote {}",
+        summary.num_frames, summary.FramesWith(TrackStatus::kOk), summary.FramesWith(TrackStatus::kReinitialised),
+        summary.FramesWith(TrackStatus::kDepthUncertain), summary.FramesWith(TrackStatus::kUncertain),
+        summary.FramesWith(TrackStatus::kLost), summary.FramesWith(TrackStatus::kNoSilhouette),
+        summary.FramesWith(TrackStatus::kNoInput), summary.num_mirror_images,
+        summary.num_frames / std::max(summary.total_seconds, 1e-9),
+        summary.num_frames / std::max(summary.fit_seconds, 1e-9), args->output);
   });
 }
 

@@ -1,13 +1,13 @@
 #include "fishmocap/fit/contour_residual.h"
 
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <limits>
-
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
 
 #include "fishmocap/fit/nearest_neighbour_index.h"
 #include "fishmocap/util/check.h"
@@ -216,11 +216,12 @@ void AppendSegments(const ModelContour& contour, int fish, const std::vector<uin
       continue;
     }
     for (int s = line.begin; s + 1 < line.end; ++s) {
-      if (shown(s, s + 1)) segments->push_back({fish, s, s + 1, contour.samples[s].pixel, contour.samples[s + 1].pixel});
+      if (shown(s, s + 1))
+        segments->push_back({fish, s, s + 1, contour.samples[s].pixel, contour.samples[s + 1].pixel});
     }
     if (line.closed && n > 2 && shown(line.end - 1, line.begin)) {
-      segments->push_back({fish, line.end - 1, line.begin, contour.samples[line.end - 1].pixel,
-                           contour.samples[line.begin].pixel});
+      segments->push_back(
+          {fish, line.end - 1, line.begin, contour.samples[line.end - 1].pixel, contour.samples[line.begin].pixel});
     }
   }
 }
@@ -277,11 +278,11 @@ struct ContourResidual::Impl {
     std::vector<std::vector<uint8_t>> hidden;
   };
   std::vector<std::unique_ptr<ViewBuffers>> view_buffers;  // [view]
-  std::vector<int> first_row;                               // [view]
+  std::vector<int> first_row;                              // [view]
   tbb::task_arena arena;
-  std::vector<std::vector<double>> fish_params;          // per fish
-  std::vector<std::vector<ModelContour>> contours;       // [view][fish]
-  std::vector<std::vector<PointMatch>> matches;          // [view][point]
+  std::vector<std::vector<double>> fish_params;            // per fish
+  std::vector<std::vector<ModelContour>> contours;         // [view][fish]
+  std::vector<std::vector<PointMatch>> matches;            // [view][point]
   std::vector<std::vector<PointMatch>> symmetric_matches;  // [view][slot]
   // [view]: the observed points; null for a view without any, and until the
   // symmetric term or ModelToObservedMedian needs it.
@@ -539,7 +540,8 @@ bool ContourResidual::Impl::EvaluateView(int v, bool jacobian, double* residuals
                                       &contours[f]);
   }
   if (num_fish > 1) m.HideSamplesInsideOtherFish(v);
-  for (int f = 0; f < num_fish; ++f) AppendSegments(contours[f], f, num_fish > 1 ? &buffers.hidden[f] : nullptr, &buffers.segments);
+  for (int f = 0; f < num_fish; ++f)
+    AppendSegments(contours[f], f, num_fish > 1 ? &buffers.hidden[f] : nullptr, &buffers.segments);
   const double sqrt_weight = m.comparator.view_weights.empty() ? 1.0 : std::sqrt(m.comparator.view_weights[v]);
   if (buffers.segments.empty()) return false;  // no sample of any fish
   if (m.association == Association::kPointToSegment) buffers.grid.Build(buffers.segments, m.comparator.grid_cell_px);

@@ -54,11 +54,10 @@
 // Pixels follow docs/conventions.md (centre of pixel (0,0) at (0,0)).
 #pragma once
 
+#include <Eigen/Core>
 #include <cstddef>
 #include <memory>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "fishmocap/camera/refractive_camera.h"
 #include "fishmocap/model/fish_rig.h"
@@ -132,14 +131,14 @@ struct ViewObservation {
 
 // The association of one observed point after an evaluation.
 struct PointMatch {
-  int fish = -1;      // fish of the matched segment
-  int sample_a = -1;  // samples of that fish's ModelContour in this view
-  int sample_b = -1;  // == sample_a for a single sample
-  double lambda = 0.0;                              // position on the segment, [0, 1]
+  int fish = -1;                                      // fish of the matched segment
+  int sample_a = -1;                                  // samples of that fish's ModelContour in this view
+  int sample_b = -1;                                  // == sample_a for a single sample
+  double lambda = 0.0;                                // position on the segment, [0, 1]
   Eigen::Vector2d normal = Eigen::Vector2d::UnitX();  // unit, pixels
-  int observed = -1;      // symmetric term: index of the nearest observed point
-  double distance = 0.0;  // |q − nearest point|, pixels (before loss and weight)
-  double residual = 0.0;  // r (before loss and weight), pixels
+  int observed = -1;                                  // symmetric term: index of the nearest observed point
+  double distance = 0.0;                              // |q − nearest point|, pixels (before loss and weight)
+  double residual = 0.0;                              // r (before loss and weight), pixels
 };
 
 // The stride of the samples that ContourResidual::ModelToObservedMedian
@@ -157,8 +156,8 @@ class ContourResidual {
   // threads; the results do not depend on it). Throws fishmocap::Error for
   // invalid options, null pointers, num_threads < 1, or view_weights of the
   // wrong size.
-  ContourResidual(std::vector<FishModelRef> fish, const ComparatorOptions& comparator,
-                  const ContourOptions& contour, Association association, int num_threads = 1);
+  ContourResidual(std::vector<FishModelRef> fish, const ComparatorOptions& comparator, const ContourOptions& contour,
+                  Association association, int num_threads = 1);
   ~ContourResidual();
   ContourResidual(const ContourResidual&) = delete;
   ContourResidual& operator=(const ContourResidual&) = delete;

@@ -5,16 +5,49 @@
 #include <ceres/normal_prior.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <optional>
 
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 
 namespace fishmocap {
 namespace {
+
+// The move of a point in the water (world, metres) along `camera`'s line of
+// sight, away from the camera, that changes the apparent size of a small
+// object there as a relative change of 1 of its size would: millimetres,
+// world axes. A fish scaled by 1 + ε and one moved by ε times this look the
+// same to the camera, to first order (for a pinhole, the point's distance
+// from the centre; through a flat interface, about the water's index times
+// the air-equivalent distance). From the projection's Jacobian at the point
+// and 1 mm farther; nullopt where the camera does not see the point.
+std::optional<Eigen::Vector3d> DepthPerRelativeSize(const RefractiveCamera& camera, const Eigen::Vector3d& point) {
+  Eigen::Vector3d to_camera;
+  if (camera.ViewingDirectionInWater(point, RefractionMethod::kExact, &to_camera) != Visibility::kOk) {
+    return std::nullopt;
+  }
+  const Eigen::Vector3d away = -to_camera.normalized();
+  const Eigen::Vector3d across = away.unitOrthogonal(), other = away.cross(across);
+  // The geometric mean of the image lengths of two unit steps across the line of sight.
+  auto apparent_size = [&](const Eigen::Vector3d& at) -> std::optional<double> {
+    Eigen::Vector2d pixel;
+    Eigen::Matrix<double, 2, 3> jacobian;
+    if (camera.ProjectWithJacobian(at, RefractionMethod::kExact, &pixel, &jacobian) != Visibility::kOk) {
+      return std::nullopt;
+    }
+    return std::sqrt((jacobian * across).norm() * (jacobian * other).norm());
+  };
+  constexpr double kStep = 1e-3;  // metres
+  const std::optional<double> near = apparent_size(point), far = apparent_size(point + kStep * away);
+  if (!near || !far || !(*near > *far)) return std::nullopt;
+  const double distance = kStep * *near / (*near - *far);  // metres per unit relative size
+  return 1000.0 * distance * away;
+}
 
 // The free parameters of one fish as one Ceres parameter block, in scaled units.
 struct FishBlock {
@@ -224,6 +257,8 @@ void FitOptions::Check() const {
       << "scale bounds must satisfy 0 < scale_min < scale_max";
   FISHMOCAP_CHECK_GE(num_threads, 1) << "num_threads must be >= 1";
   FISHMOCAP_CHECK(std::isfinite(contour_spacing_px) && contour_spacing_px > 0.0) << "contour_spacing_px must be > 0";
+  FISHMOCAP_CHECK(std::isfinite(size_uncertainty) && size_uncertainty >= 0.0)
+      << "the size uncertainty (--size-uncertainty) must be >= 0";
   comparator.Check();
   FISHMOCAP_CHECK(comparator.symmetric_weight == 0.0 || method == FitMethod::kFast)
       << "the symmetric term needs method 'fast'";
@@ -555,6 +590,27 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
       const Eigen::Index width = Eigen::Index(m.blocks[f].free.size());
       information.block(offsets[f], offsets[f], width, width) +=
           priors[f].transpose() * priors[f] + start_priors[f].transpose() * start_priors[f];
+    }
+    if (m.options.size_uncertainty > 0.0) {
+      // One nuisance per view and fish: the root moved along the view's line
+      // of sight by as much as the fish's apparent size there changes by
+      // the nuisance (the column J_v g of that view's rows).
+      int row = 0;
+      for (size_t v = 0; v < views.size(); ++v) {
+        const int length = int(views[v].points.size()) * (m.options.comparator.symmetric_weight > 0.0 ? 2 : 1);
+        for (int f = 0; f < num_fish; ++f) {
+          const Eigen::Vector3d root(m.blocks[f].full.data() + PoseLayout::kX);
+          const std::optional<Eigen::Vector3d> step_mm = DepthPerRelativeSize(*views[v].camera, root);
+          if (!step_mm) continue;
+          const Eigen::VectorXd column = jacobian.block(row, offsets[f], length, 3) * *step_mm;
+          const Eigen::VectorXd b =
+              jacobian.middleRows(row, length).transpose() * column / (variance * correlation_time);
+          const double d = column.squaredNorm() / (variance * correlation_time) +
+                           1.0 / (m.options.size_uncertainty * m.options.size_uncertainty);
+          information -= b * b.transpose() / d;
+        }
+        row += length;
+      }
     }
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
     if (variance > 0.0 && ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0) {

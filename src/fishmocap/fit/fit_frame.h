@@ -124,6 +124,23 @@ struct FitOptions {
   // shallow arena) lets the head or tail out of the water.
   bool keep_joints_in_water = true;
 
+  // Relative 1σ of each view's silhouette size, >= 0 (0: none), that the
+  // covariance allows for (--size-uncertainty): the segmentation may grow or
+  // shrink a fish's outline all round (blur, thresholds, pale fins lost), and
+  // the model's size is known only so well. To first order a view cannot
+  // tell a fish scaled by 1 + ε from one moved along its line of sight by ε
+  // times the distance that makes its apparent size change by that much
+  // (about the water's index times the air-equivalent distance): one view's
+  // depth is only as sure as the size. Each view v and fish has a nuisance ε
+  // with this prior σ, whose residual column j = J_v g is that move (g, the
+  // root's step per unit ε, from the projection's Jacobian), and the
+  // covariance is that of the pose with the nuisances marginalised:
+  //   C = (I − Σ b bᵀ / d)⁻¹,  b = Jᵀ j / (σ² τ),
+  //   d = jᵀ j / (σ² τ) + 1 / size_uncertainty²,
+  // with I the information of FitResult::covariance. A view that another
+  // view sees across keeps its depth. The fit itself is unchanged.
+  double size_uncertainty = 0.0;
+
   // Solver limits and tolerances (Ceres' meaning, in scaled units).
   int max_iterations = 50;            // >= 1
   double function_tolerance = 1e-4;   // relative change of the cost, > 0
@@ -173,7 +190,9 @@ struct FitResult {
   int num_residuals = 0;    // observed points used (twice that with the symmetric term)
   // Covariance of the free parameters at the solution (of all fish of the
   // fit), in scaled units:
-  //   C = (JᵀJ / (σ² τ) + PᵀP)⁻¹,
+  //   C = (JᵀJ / (σ² τ) + PᵀP)⁻¹
+  // (and with FitOptions::size_uncertainty the views' size nuisances
+  // marginalised),
   // with J the final Jacobian of the contour residuals r̃ (after loss and
   // weights), σ² = Σ r̃² / (N − F) over the N contour residuals and the F free
   // parameters, τ = residual_correlation_time, and P the Jacobian of the bend,

@@ -1,7 +1,7 @@
 // Tests of the comparator and the frame fit against independent
 // computations: central differences of re-skinned, re-projected points for
 // the Jacobian, and ray-traced masks (synth) for recovery.
-#include "fishmocap/fit/fit_frame.h"
+#include <gtest/gtest.h>
 
 #include <algorithm>
 #include <array>
@@ -11,11 +11,10 @@
 #include <memory>
 #include <random>
 
-#include <gtest/gtest.h>
-
 #include "fishmocap/fit/contour_residual.h"
-#include "fishmocap/imaging/observed_contour.h"
+#include "fishmocap/fit/fit_frame.h"
 #include "fishmocap/fit/ray_traced_contours.h"
+#include "fishmocap/imaging/observed_contour.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/mask_renderer.h"
@@ -40,7 +39,6 @@ struct SyntheticFrame {
   FishPose pose;
   std::vector<double> params;
   std::vector<std::vector<Eigen::Vector2d>> observed;  // per camera
-
 };
 
 const SyntheticFrame& Frame() {
@@ -108,12 +106,12 @@ PoseError Error(const SyntheticFrame& frame, const std::vector<double>& params) 
 
 void Report(const char* name, const SyntheticFrame& frame, const FitResult& result) {
   const PoseError e = Error(frame, result.params);
-  std::printf("[ figures ] %s: position error %.3f mm, yaw %.3f deg, pitch %.3f deg, mean joint %.3f mm, "
-              "tail tip %.3f mm; %s; position sigma (%.3f, %.3f, %.3f) mm\n",
-              name, e.position_mm, e.yaw_deg, e.pitch_deg, e.mean_joint_mm, e.tail_tip_mm,
-              result.BriefReport().c_str(),
-              std::sqrt(result.position_covariance(0, 0)), std::sqrt(result.position_covariance(1, 1)),
-              std::sqrt(result.position_covariance(2, 2)));
+  std::printf(
+      "[ figures ] %s: position error %.3f mm, yaw %.3f deg, pitch %.3f deg, mean joint %.3f mm, "
+      "tail tip %.3f mm; %s; position sigma (%.3f, %.3f, %.3f) mm\n",
+      name, e.position_mm, e.yaw_deg, e.pitch_deg, e.mean_joint_mm, e.tail_tip_mm, result.BriefReport().c_str(),
+      std::sqrt(result.position_covariance(0, 0)), std::sqrt(result.position_covariance(1, 1)),
+      std::sqrt(result.position_covariance(2, 2)));
 }
 
 TEST(FitFrame, Nominal) {
@@ -205,10 +203,11 @@ TEST(FitFrame, CovarianceMatchesTheSpreadOfFitsUnderCorrelatedNoise) {
   }
   const Eigen::Vector3d observed = (squared_error / num_trials).cwiseSqrt();
   const Eigen::Vector3d predicted = (predicted_variance / num_trials).cwiseSqrt();
-  std::printf("[ figures ] correlated contour noise, %d fits: observed spread (%.4f, %.4f, %.4f) mm, predicted 1 sigma "
-              "(%.4f, %.4f, %.4f) mm, mean tau %.1f\n",
-              num_trials, 1e3 * observed.x(), 1e3 * observed.y(), 1e3 * observed.z(), 1e3 * predicted.x(),
-              1e3 * predicted.y(), 1e3 * predicted.z(), tau_sum / num_trials);
+  std::printf(
+      "[ figures ] correlated contour noise, %d fits: observed spread (%.4f, %.4f, %.4f) mm, predicted 1 sigma "
+      "(%.4f, %.4f, %.4f) mm, mean tau %.1f\n",
+      num_trials, 1e3 * observed.x(), 1e3 * observed.y(), 1e3 * observed.z(), 1e3 * predicted.x(), 1e3 * predicted.y(),
+      1e3 * predicted.z(), tau_sum / num_trials);
   const double tau = tau_sum / num_trials;
   double ratio_without_tau = 0.0;
   for (int i = 0; i < 3; ++i) {
@@ -447,9 +446,10 @@ TEST(FitFrame, BendPriorMakesTheNominalFitNoWorse) {
   const FitResult without_prior =
       FitFrame(*frame.rig, *frame.extractor, FrameViews(frame), PerturbedStart(frame), options);
   const PoseError with = Error(frame, with_prior.params), without = Error(frame, without_prior.params);
-  std::printf("[ figures ] bend prior, nominal start: mean joint error %.4f mm with the prior, %.4f mm without; "
-              "position %.4f / %.4f mm\n",
-              with.mean_joint_mm, without.mean_joint_mm, with.position_mm, without.position_mm);
+  std::printf(
+      "[ figures ] bend prior, nominal start: mean joint error %.4f mm with the prior, %.4f mm without; "
+      "position %.4f / %.4f mm\n",
+      with.mean_joint_mm, without.mean_joint_mm, with.position_mm, without.position_mm);
   EXPECT_LT(with.mean_joint_mm, without.mean_joint_mm + 0.02);
   EXPECT_LT(with.position_mm, without.position_mm + 0.02);
 }
@@ -576,10 +576,10 @@ TEST(FitJointly, RecoversTwoFishThatMergeInOneView) {
     const double symmetric_mm = PositionErrorMm(symmetric[f].params, two.params[f]);
     const double alone_mm = PositionErrorMm(alone.params, two.params[f]);
     const double yaw_deg = std::abs(joint[f].params[PoseLayout::kYaw] - two.params[f][PoseLayout::kYaw]) / kDegree;
-    std::printf("[ figures ] two fish, fish %d: jointly %.3f mm (yaw %.2f deg; %s), with the symmetric term %.3f mm; "
-                "alone %.2f mm (%s)\n",
-                f, joint_mm, yaw_deg, joint[f].BriefReport().c_str(), symmetric_mm, alone_mm,
-                alone.BriefReport().c_str());
+    std::printf(
+        "[ figures ] two fish, fish %d: jointly %.3f mm (yaw %.2f deg; %s), with the symmetric term %.3f mm; "
+        "alone %.2f mm (%s)\n",
+        f, joint_mm, yaw_deg, joint[f].BriefReport().c_str(), symmetric_mm, alone_mm, alone.BriefReport().c_str());
     EXPECT_EQ(joint[f].status, FitStatus::kConverged);
     EXPECT_LT(joint_mm, 0.2);
     EXPECT_LT(yaw_deg, 2.0);
@@ -654,10 +654,11 @@ TEST(ContourResidual, SeveralFishCompareTheOuterContourOfTheirUnion) {
         hidden_samples[f] += hidden_by_other(v, f, sample.pixel);
       }
     }
-    std::printf("[ figures ] two fish at the truth, view %d: %d points, worst residual %.3f px (symmetric %.3f px); "
-                "samples inside the other fish %d, %d; of the %d points of fish 1 only, one fish's nearest residual "
-                "%.2f px\n",
-                v, n, worst, worst_symmetric, hidden_samples[0], hidden_samples[1], other_points, nearest_other_single);
+    std::printf(
+        "[ figures ] two fish at the truth, view %d: %d points, worst residual %.3f px (symmetric %.3f px); "
+        "samples inside the other fish %d, %d; of the %d points of fish 1 only, one fish's nearest residual "
+        "%.2f px\n",
+        v, n, worst, worst_symmetric, hidden_samples[0], hidden_samples[1], other_points, nearest_other_single);
     EXPECT_LT(worst, 0.75) << "view " << v;
     EXPECT_EQ(matched_hidden, 0) << "view " << v;
     EXPECT_GT(other_points, 50) << "view " << v;
@@ -716,9 +717,10 @@ TEST(ContourResidual, SeveralFishCompareTheOuterContourOfTheirUnion) {
     joint.SetViews(counted);
     ASSERT_TRUE(joint.Evaluate(truth, r.data(), nullptr));
     const double model_median = joint.ModelToObservedMedian();
-    std::printf("[ figures ] two fish at the truth, %s: model median %.3f px (brute force over the shown samples "
-                "%.3f px, over all %.3f px)\n",
-                num_views == 2 ? "both views" : "front view", model_median, median(shown), median(all));
+    std::printf(
+        "[ figures ] two fish at the truth, %s: model median %.3f px (brute force over the shown samples "
+        "%.3f px, over all %.3f px)\n",
+        num_views == 2 ? "both views" : "front view", model_median, median(shown), median(all));
     EXPECT_LT(model_median, 1.0);
     EXPECT_NEAR(model_median, median(shown), 0.01);
   }
@@ -789,11 +791,12 @@ TEST(FitJointly, StartSigmas) {
   // variance, 3 (1 µm)² over the three coordinates.
   const double prior_variance_mm2 = 3.0 * 1e-6;
   const double plain_mm = PositionErrorMm(plain.params, start), held_mm = PositionErrorMm(held.params, start);
-  std::printf("[ figures ] start sigmas: 1e-6 moves the start by %.1e mm and %.1e rad at most (the plain fit %.3f "
-              "mm), rms %.3f px, position variance %.3e mm² (3 (1 µm)² = %.3e mm²); 1e3 ends %.1e (SI) from Fit "
-              "at most; 0.2 mm on the position moves it %.3f mm, rms %.4f px, cost %.3f px² (expected %.3f px²)\n",
-              tight_mm, tight_rad, plain_mm, tight.rms_px, tight.position_covariance.trace(), prior_variance_mm2,
-              loose_difference, held_mm, held.rms_px, held.final_cost, expected_cost(held, position_sigmas));
+  std::printf(
+      "[ figures ] start sigmas: 1e-6 moves the start by %.1e mm and %.1e rad at most (the plain fit %.3f "
+      "mm), rms %.3f px, position variance %.3e mm² (3 (1 µm)² = %.3e mm²); 1e3 ends %.1e (SI) from Fit "
+      "at most; 0.2 mm on the position moves it %.3f mm, rms %.4f px, cost %.3f px² (expected %.3f px²)\n",
+      tight_mm, tight_rad, plain_mm, tight.rms_px, tight.position_covariance.trace(), prior_variance_mm2,
+      loose_difference, held_mm, held.rms_px, held.final_cost, expected_cost(held, position_sigmas));
   EXPECT_GT(plain_mm, 2.0);
   EXPECT_LT(tight_mm, 1e-3);
   EXPECT_LT(tight_rad, 1e-4);
@@ -816,9 +819,10 @@ TEST(FitJointly, StartSigmas) {
     const FitResult result = fit(sigmas);
     const size_t other = one == PoseLayout::kX ? PoseLayout::kYaw : PoseLayout::kX;
     const double start_error = std::abs(frame.params[other] - start[other]);
-    std::printf("[ figures ] start sigma 1e-6 on parameter %zu only: it moved %.1e (%.1e in the plain fit), "
-                "parameter %zu %.2e (start off by %.2e)\n",
-                one, moved(result, one), moved(plain, one), other, moved(result, other), start_error);
+    std::printf(
+        "[ figures ] start sigma 1e-6 on parameter %zu only: it moved %.1e (%.1e in the plain fit), "
+        "parameter %zu %.2e (start off by %.2e)\n",
+        one, moved(result, one), moved(plain, one), other, moved(result, other), start_error);
     EXPECT_LT(moved(result, one), 1e-5);
     EXPECT_GT(moved(plain, one), 1e-3);
     EXPECT_GT(moved(result, other), 0.5 * start_error);
@@ -878,9 +882,10 @@ TEST(ContourResidual, ViewLeftOutOfTheModelMedian) {
   const double left_out = evaluate(garbage, false, &left_out_r);
   const double counted = evaluate(garbage, true, &counted_r);
   const double front_only = BruteForceModelToObservedMedian(frame, frame.params, frame.observed, 0);
-  std::printf("[ figures ] model median: top view left out %.3f px (clean) / %.3f px (shifted), brute force over the "
-              "front view %.3f px; shifted top view counted %.3f px\n",
-              clean, left_out, front_only, counted);
+  std::printf(
+      "[ figures ] model median: top view left out %.3f px (clean) / %.3f px (shifted), brute force over the "
+      "front view %.3f px; shifted top view counted %.3f px\n",
+      clean, left_out, front_only, counted);
   EXPECT_EQ(left_out, clean);
   EXPECT_NEAR(left_out, front_only, 1e-9);
   EXPECT_NEAR(counted, BruteForceModelToObservedMedian(frame, frame.params, garbage), 1e-9);
@@ -985,8 +990,8 @@ int CheckJacobian(const SyntheticFrame& frame, const ComparatorOptions& comparat
       }
     }
   }
-  std::printf("[ figures ] %s Jacobian vs central differences: %d entries, worst relative error %.2e\n", name,
-              checked, worst);
+  std::printf("[ figures ] %s Jacobian vs central differences: %d entries, worst relative error %.2e\n", name, checked,
+              worst);
   return checked;
 }
 
@@ -1021,7 +1026,8 @@ TEST(ContourResidual, ViewsInParallelThreads) {
     r.assign(residual.num_residuals(), std::numeric_limits<double>::quiet_NaN());
     j.assign(r.size() * residual.num_params(0), std::numeric_limits<double>::quiet_NaN());
     double* jacobian_blocks[] = {j.data()};
-    for (int repeat = 0; repeat < 3; ++repeat) ASSERT_TRUE(residual.Evaluate(parameter_blocks, r.data(), jacobian_blocks));
+    for (int repeat = 0; repeat < 3; ++repeat)
+      ASSERT_TRUE(residual.Evaluate(parameter_blocks, r.data(), jacobian_blocks));
   }
   // Every entry written (no NaN left) and equal.
   for (size_t i = 0; i < residuals[0].size(); ++i) ASSERT_EQ(residuals[0][i], residuals[1][i]) << "row " << i;
@@ -1100,6 +1106,45 @@ TEST(ContourResidual, GridAgreesWithBruteForceSegments) {
 // and pitched 35° nose up: the top view hardly constrains depth and pitch.
 // With the constraint every joint ends at least about its margin inside the
 // water; without it, a joint ends at the surface (0.000 mm inside).
+// One view's depth is only as sure as the fish's size: a fish 5 % larger than
+// the model, fitted at the model's size, sits off along the line of sight.
+// With size_uncertainty 0.05 that offset is one standard deviation of the
+// fitted position along the line of sight (the covariance against the
+// ray-traced fit's own displacement); without it the σ is many times
+// smaller than the offset.
+TEST(FitFrame, SizeUncertaintyCoversTheDepthOfAFishOfAnotherSize) {
+  const SyntheticFrame& frame = Frame();
+  FishPose larger = frame.pose;
+  larger.scale *= 1.05;
+  const std::vector<std::vector<Eigen::Vector2d>> observed =
+      RayTracedContours(frame.scene, frame.model, *frame.rig, larger);
+  for (int camera = 0; camera < 2; ++camera) {
+    const std::vector<ViewObservation> one_view = {ViewObservation{&frame.cameras[camera], observed[camera]}};
+    Eigen::Vector3d to_camera;
+    ASSERT_EQ(frame.cameras[camera].ViewingDirectionInWater(larger.root_position, RefractionMethod::kExact, &to_camera),
+              Visibility::kOk);
+    const Eigen::Vector3d away = -to_camera.normalized();
+    for (const double size_uncertainty : {0.0, 0.05}) {
+      FitOptions options;
+      options.size_uncertainty = size_uncertainty;
+      const FitResult fit = FitFrame(*frame.rig, *frame.extractor, one_view, frame.params, options);
+      ASSERT_FALSE(fit.sigmas.empty());
+      const double offset_mm = 1e3 * (Eigen::Vector3d(fit.params.data()) - larger.root_position).dot(away);
+      const double sigma_mm = std::sqrt(away.dot(fit.position_covariance * away));
+      std::printf(
+          "[ figures ] camera %d alone, fish 5 %% larger than the model, size uncertainty %.2f: offset "
+          "along the line of sight %.2f mm, its sigma %.3f mm\n",
+          camera, size_uncertainty, offset_mm, sigma_mm);
+      if (size_uncertainty > 0.0) {
+        EXPECT_GT(sigma_mm, 0.6 * std::abs(offset_mm)) << "camera " << camera;
+        EXPECT_LT(sigma_mm, 1.6 * std::abs(offset_mm)) << "camera " << camera;
+      } else {
+        EXPECT_LT(3.0 * sigma_mm, std::abs(offset_mm)) << "camera " << camera;
+      }
+    }
+  }
+}
+
 TEST(FitFrame, JointsStayInsideTheWater) {
   const SyntheticFrame& frame = Frame();
   Scene scene = frame.scene;
@@ -1107,7 +1152,8 @@ TEST(FitFrame, JointsStayInsideTheWater) {
   for (const Eigen::Vector3d& joint : frame.rig->JointPositions(frame.pose)) highest = std::max(highest, joint.z());
   scene.tank.water_level = highest + 0.002;
   const int top = scene.CameraIndex("top");
-  const std::vector<std::vector<Eigen::Vector2d>> observed = RayTracedContours(scene, frame.model, *frame.rig, frame.pose);
+  const std::vector<std::vector<Eigen::Vector2d>> observed =
+      RayTracedContours(scene, frame.model, *frame.rig, frame.pose);
   const std::vector<RefractiveCamera> cameras = {scene.MakeRefractiveCamera(top)};
   const std::vector<ViewObservation> views = MakeViews(cameras, {observed[size_t(top)]});
   std::vector<double> start = frame.params;
@@ -1125,10 +1171,11 @@ TEST(FitFrame, JointsStayInsideTheWater) {
   const FitResult constrained = FitFrame(*frame.rig, *frame.extractor, views, start, options);
   options.keep_joints_in_water = false;
   const FitResult free = FitFrame(*frame.rig, *frame.extractor, views, start, options);
-  std::printf("[ figures ] joints in the water: constrained worst joint %.3f mm outside (rms %.3f px, position error "
-              "%.3f mm), unconstrained %.3f mm (rms %.3f px, %.3f mm)\n",
-              worst_outside_mm(constrained), constrained.rms_px, PositionErrorMm(constrained.params, frame.params),
-              worst_outside_mm(free), free.rms_px, PositionErrorMm(free.params, frame.params));
+  std::printf(
+      "[ figures ] joints in the water: constrained worst joint %.3f mm outside (rms %.3f px, position error "
+      "%.3f mm), unconstrained %.3f mm (rms %.3f px, %.3f mm)\n",
+      worst_outside_mm(constrained), constrained.rms_px, PositionErrorMm(constrained.params, frame.params),
+      worst_outside_mm(free), free.rms_px, PositionErrorMm(free.params, frame.params));
   // The margin: half the smallest side of the model's rest bounding box (scale 1).
   Eigen::AlignedBox3d box;
   for (const Eigen::Vector3d& p : frame.rig->rest_positions()) box.extend(p);
@@ -1157,10 +1204,11 @@ TEST(FitFrame, DepthPriorHoldsTheRootToItsHeights) {
   options.depth_prior_low = truth + 0.003;
   options.depth_prior_high = truth + 0.005;
   const FitResult held = FitFrame(*frame.rig, *frame.extractor, views, start, options);
-  std::printf("[ figures ] depth prior: root %.2f mm above the truth without it, %.2f mm with heights 3 to 5 mm above "
-              "(rms %.3f, %.3f px)\n",
-              1e3 * (free.params[PoseLayout::kZ] - truth), 1e3 * (held.params[PoseLayout::kZ] - truth), free.rms_px,
-              held.rms_px);
+  std::printf(
+      "[ figures ] depth prior: root %.2f mm above the truth without it, %.2f mm with heights 3 to 5 mm above "
+      "(rms %.3f, %.3f px)\n",
+      1e3 * (free.params[PoseLayout::kZ] - truth), 1e3 * (held.params[PoseLayout::kZ] - truth), free.rms_px,
+      held.rms_px);
   EXPECT_LT(free.params[PoseLayout::kZ], options.depth_prior_low);  // the prior is what holds it
   EXPECT_LT(held.params[PoseLayout::kZ], options.depth_prior_high + 2e-4);
   EXPECT_GT(held.params[PoseLayout::kZ], options.depth_prior_low - 2e-4);

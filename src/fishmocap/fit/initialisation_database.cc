@@ -372,7 +372,7 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
   placing.fit_bend = placing.fit_dorsoventral = placing.fit_scale = false;
   FrameFitter placer(fitter->rig(), fitter->extractor(), placing);
   FitResult best;
-  best.rms_px = std::numeric_limits<double>::infinity();
+  best.final_cost = std::numeric_limits<double>::infinity();
   for (const InitialisationCandidate& candidate : database.Query(observed, max_candidates, min_separation)) {
     // A silhouette hardly tells the head from the tail: also try the fish
     // turned end for end (its curve then bends the other way).
@@ -387,7 +387,7 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
       }
       for (const std::vector<double>& from : starts) {
         const FitResult fit = fitter->Fit(views, from);
-        if (fit.status != FitStatus::kNoSilhouette && fit.rms_px < best.rms_px) best = fit;
+        if (fit.status != FitStatus::kNoSilhouette && fit.final_cost < best.final_cost) best = fit;
       }
     }
   }
@@ -395,7 +395,7 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
   // Once more from the best: the association of the first fit was made far
   // from the solution.
   FitResult refined = fitter->Fit(views, best.params);
-  return refined.status != FitStatus::kNoSilhouette && refined.rms_px <= best.rms_px ? refined : best;
+  return refined.status != FitStatus::kNoSilhouette && refined.final_cost <= best.final_cost ? refined : best;
 }
 
 }  // namespace fishmocap

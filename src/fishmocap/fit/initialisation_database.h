@@ -30,12 +30,11 @@
 // position and keeps the best.
 #pragma once
 
+#include <Eigen/Core>
 #include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "fishmocap/camera/refractive_camera.h"
 #include "fishmocap/fit/fit_frame.h"
@@ -103,10 +102,12 @@ class InitialisationDatabase {
   // options match and 3 of its entries, rendered again, give the same
   // features to 1e-9 (so a changed model or camera is noticed). Throws as
   // the constructor above.
-  static std::unique_ptr<InitialisationDatabase> BuildOrLoad(
-      const FishRig& rig, const ContourExtractor& extractor, std::vector<const RefractiveCamera*> cameras,
-      const Eigen::Vector3d& reference_position, const Eigen::Vector3d& scale,
-      const InitialisationDatabaseOptions& options, const std::filesystem::path& cache);
+  static std::unique_ptr<InitialisationDatabase> BuildOrLoad(const FishRig& rig, const ContourExtractor& extractor,
+                                                             std::vector<const RefractiveCamera*> cameras,
+                                                             const Eigen::Vector3d& reference_position,
+                                                             const Eigen::Vector3d& scale,
+                                                             const InitialisationDatabaseOptions& options,
+                                                             const std::filesystem::path& cache);
   ~InitialisationDatabase();
   InitialisationDatabase(const InitialisationDatabase&) = delete;
   InitialisationDatabase& operator=(const InitialisationDatabase&) = delete;
@@ -137,12 +138,13 @@ class InitialisationDatabase {
 // −bend), each fitted by `fitter` from root_position (world, metres) with the
 // other parameters of `defaults` (rig.layout().Size() values) and, with one
 // view (whose depth root_position only guesses), also from where a fit of
-// the root alone puts it; the fit of lowest rms contour error is fitted once
-// more. Returns that fit;
+// the root alone puts it; the fit of lowest cost (FitResult::final_cost, the
+// objective with its priors, so that of two fits that explain the contours
+// equally the straighter, more level fish wins) is fitted once more. Returns that fit;
 // FitStatus::kNoSilhouette when no candidate could be fitted.
 // Throws fishmocap::Error for a camera that is not in the database.
 FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vector<ViewObservation>& views,
-                          const Eigen::Vector3d& root_position, const std::vector<double>& defaults,
-                          int max_candidates, double min_separation, FrameFitter* fitter);
+                          const Eigen::Vector3d& root_position, const std::vector<double>& defaults, int max_candidates,
+                          double min_separation, FrameFitter* fitter);
 
 }  // namespace fishmocap

@@ -1,10 +1,10 @@
 // The k-d tree search against a brute-force scan of the same points.
 #include "fishmocap/fit/nearest_neighbour_index.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "fishmocap/testing/test_utils.h"
 #include "fishmocap/util/check.h"

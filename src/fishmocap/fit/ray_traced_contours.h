@@ -3,9 +3,8 @@
 // the forward model that the fit uses).
 #pragma once
 
-#include <vector>
-
 #include <Eigen/Core>
+#include <vector>
 
 #include "fishmocap/fit/contour_residual.h"
 #include "fishmocap/model/fish_rig.h"

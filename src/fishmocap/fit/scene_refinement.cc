@@ -1,11 +1,11 @@
 #include "fishmocap/fit/scene_refinement.h"
 
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
 #include <array>
 #include <cmath>
 #include <memory>
-
-#include <ceres/ceres.h>
-#include <ceres/rotation.h>
 
 #include "fishmocap/camera/refractive_camera.h"
 #include "fishmocap/util/check.h"
@@ -113,21 +113,24 @@ void AddResiduals(const Scene& scene, const std::vector<MarkerCornerObservation>
   const int num_cameras = static_cast<int>(scene.cameras.size());
   const int num_boards = static_cast<int>(p->boards.size());
   for (const MarkerCornerObservation& marker : markers) {
-    FISHMOCAP_CHECK(marker.camera >= 0 && marker.camera < num_cameras) << "marker observation of camera " << marker.camera;
+    FISHMOCAP_CHECK(marker.camera >= 0 && marker.camera < num_cameras)
+        << "marker observation of camera " << marker.camera;
     auto* cost = new ceres::AutoDiffCostFunction<MarkerResidual, 2, 6>(
         new MarkerResidual{&scene.cameras[marker.camera].pinhole, marker.point_in_world, marker.pixel});
     p->marker_blocks.emplace_back(marker.camera, p->problem.AddResidualBlock(cost, new ceres::HuberLoss(huber_px),
-                                                                          p->cameras[marker.camera].data()));
+                                                                             p->cameras[marker.camera].data()));
   }
   for (const BoardCornerObservation& corner : board_corners) {
-    FISHMOCAP_CHECK(corner.camera >= 0 && corner.camera < num_cameras) << "board observation of camera " << corner.camera;
+    FISHMOCAP_CHECK(corner.camera >= 0 && corner.camera < num_cameras)
+        << "board observation of camera " << corner.camera;
     FISHMOCAP_CHECK(corner.board_view >= 0 && corner.board_view < num_boards)
         << "board observation of board view " << corner.board_view;
     auto* cost = new ceres::NumericDiffCostFunction<BoardResidual, ceres::CENTRAL, 2, 6, 6, 3>(
         new BoardResidual{&scene.cameras[corner.camera], &scene.tank, corner.point_in_board, corner.pixel});
     p->board_blocks.emplace_back(
-        corner.camera, p->problem.AddResidualBlock(cost, new ceres::HuberLoss(huber_px), p->cameras[corner.camera].data(),
-                                                   p->boards[corner.board_view].data(), p->tank.data()));
+        corner.camera,
+        p->problem.AddResidualBlock(cost, new ceres::HuberLoss(huber_px), p->cameras[corner.camera].data(),
+                                    p->boards[corner.board_view].data(), p->tank.data()));
   }
 }
 
@@ -168,7 +171,8 @@ Eigen::Vector3d CenterStd(const PoseParameters& pose, const Eigen::Matrix<double
     PoseParameters plus = pose, minus = pose;
     plus[k] += 1e-7;
     minus[k] -= 1e-7;
-    jacobian.col(k) = (FromParameters(plus.data()).Inverse().translation - FromParameters(minus.data()).Inverse().translation) / 2e-7;
+    jacobian.col(k) =
+        (FromParameters(plus.data()).Inverse().translation - FromParameters(minus.data()).Inverse().translation) / 2e-7;
   }
   return (jacobian * covariance * jacobian.transpose()).diagonal().cwiseSqrt();
 }
@@ -192,7 +196,8 @@ void EstimateUncertainty(const SceneRefinementOptions& options, const ceres::Sol
       blocks.emplace_back(p->cameras[i].data(), p->cameras[i].data());
     }
   }
-  const bool tank_free = p->problem.HasParameterBlock(p->tank.data()) && !p->problem.IsParameterBlockConstant(p->tank.data());
+  const bool tank_free =
+      p->problem.HasParameterBlock(p->tank.data()) && !p->problem.IsParameterBlockConstant(p->tank.data());
   if (tank_free) blocks.emplace_back(p->tank.data(), p->tank.data());
   if (blocks.empty() || !covariance.Compute(blocks, &p->problem)) return;
   result->uncertainty_estimated = true;
@@ -268,9 +273,11 @@ SceneRefinementResult RefineScene(const Scene& initial, const std::vector<Rigid3
   result.converged = summary.termination_type == ceres::CONVERGENCE;
   result.report = summary.BriefReport();
   result.scene = initial;
-  for (size_t i = 0; i < p.cameras.size(); ++i) result.scene.cameras[i].cam_from_world = FromParameters(p.cameras[i].data());
+  for (size_t i = 0; i < p.cameras.size(); ++i)
+    result.scene.cameras[i].cam_from_world = FromParameters(p.cameras[i].data());
   result.scene.tank = WithParameters(initial.tank, p.tank.data());
-  FISHMOCAP_CHECK(result.scene.tank.water_level > 0 && result.scene.tank.water_level <= result.scene.tank.inner_size.z())
+  FISHMOCAP_CHECK(result.scene.tank.water_level > 0 &&
+                  result.scene.tank.water_level <= result.scene.tank.inner_size.z())
       << "refined water level " << result.scene.tank.water_level << " m is outside the tank";
   FISHMOCAP_CHECK(result.scene.tank.glass_thickness > 0)
       << "refined glass thickness " << result.scene.tank.glass_thickness << " m is not positive";

@@ -14,10 +14,9 @@
 // Camera intrinsics stay fixed. Units: metres, radians, pixels.
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "fishmocap/geometry/rigid3.h"
 #include "fishmocap/scene/scene.h"
@@ -25,16 +24,16 @@
 namespace fishmocap {
 
 struct MarkerCornerObservation {
-  int camera = 0;                   // index into Scene::cameras
-  Eigen::Vector3d point_in_world;   // metres
-  Eigen::Vector2d pixel;            // observed, distorted image
+  int camera = 0;                  // index into Scene::cameras
+  Eigen::Vector3d point_in_world;  // metres
+  Eigen::Vector2d pixel;           // observed, distorted image
 };
 
 struct BoardCornerObservation {
-  int camera = 0;                   // index into Scene::cameras
-  int board_view = 0;               // index into the board poses
-  Eigen::Vector3d point_in_board;   // metres, board frame
-  Eigen::Vector2d pixel;            // observed
+  int camera = 0;                  // index into Scene::cameras
+  int board_view = 0;              // index into the board poses
+  Eigen::Vector3d point_in_board;  // metres, board frame
+  Eigen::Vector2d pixel;           // observed
 };
 
 struct SceneRefinementOptions {
@@ -55,22 +54,22 @@ struct SceneRefinementOptions {
 // residual variance.
 struct CameraPoseUncertainty {
   Eigen::Vector3d center_std_m = Eigen::Vector3d::Zero();  // camera centre, world axes
-  double rotation_std_rad = 0.0;                            // root of the summed angle variances
+  double rotation_std_rad = 0.0;                           // root of the summed angle variances
 };
 
 struct SceneRefinementResult {
-  Scene scene;                                // refined
-  std::vector<Rigid3d> world_from_board;      // refined board poses
-  std::vector<double> marker_rms_px;          // per camera (0 when it has no markers)
-  std::vector<double> board_rms_px;           // per camera (0 when it has no board corners)
+  Scene scene;                                            // refined
+  std::vector<Rigid3d> world_from_board;                  // refined board poses
+  std::vector<double> marker_rms_px;                      // per camera (0 when it has no markers)
+  std::vector<double> board_rms_px;                       // per camera (0 when it has no board corners)
   std::vector<CameraPoseUncertainty> camera_uncertainty;  // per camera; zero when not estimated
   double water_level_std_m = 0.0;
   double glass_thickness_std_m = 0.0;
   double water_index_std = 0.0;
   bool uncertainty_estimated = false;  // false when the covariance was rank deficient
   bool converged = false;
-  std::string report;               // Ceres' brief report
-  std::vector<std::string> notes;   // tank values asked for but kept (not observable)
+  std::string report;              // Ceres' brief report
+  std::vector<std::string> notes;  // tank values asked for but kept (not observable)
 };
 
 // Refines `initial` (and the board poses `initial_world_from_board`, one per

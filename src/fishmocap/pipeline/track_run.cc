@@ -291,28 +291,30 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
                       double frame_rate, std::pair<int, int> frames, const TrackSummary& summary) {
   nlohmann::json json;
   json["format"] = "fishmocap-summary/1";
-  json["settings"] = {{"scene", options.scene.string()},
-                      {"refraction", RefractionMethodName(options.fit.refraction)},
-                      {"method", FitMethodName(options.fit.method)},
-                      {"loss", options.fit.comparator.loss == RobustLoss::kHuber    ? "huber"
-                               : options.fit.comparator.loss == RobustLoss::kCauchy ? "cauchy"
-                                                                                    : "none"},
-                      {"loss_scale_px", options.fit.comparator.loss_scale_px},
-                      {"bend_params", rig.layout().num_bend},
-                      {"bend_prior_deg", options.fit.bend_prior_turn * 180.0 / M_PI},
-                      {"pitch_prior_deg", options.fit.pitch_prior * 180.0 / M_PI},
-                      {"depth_prior_m", options.fit.has_depth_prior()
-                                            ? nlohmann::json::array({options.fit.depth_prior_low, options.fit.depth_prior_high})
-                                            : nlohmann::json()},
-                      {"groups", fit_options.groups},
-                      {"optional_groups", fit_options.optional_groups},
-                      {"estimate_size", options.estimate_size},
-                      {"smooth", options.smooth.value_or(views.size() == 1)},
-                      {"fish", options.num_fish},
-                      {"frame_rate", frame_rate},
-                      {"model_scale", options.model_scale},
-                      {"frames", {frames.first, frames.second}},
-                      {"cameras", nlohmann::json::array()}};
+  json["settings"] = {
+      {"scene", options.scene.string()},
+      {"refraction", RefractionMethodName(options.fit.refraction)},
+      {"method", FitMethodName(options.fit.method)},
+      {"loss", options.fit.comparator.loss == RobustLoss::kHuber    ? "huber"
+               : options.fit.comparator.loss == RobustLoss::kCauchy ? "cauchy"
+                                                                    : "none"},
+      {"loss_scale_px", options.fit.comparator.loss_scale_px},
+      {"bend_params", rig.layout().num_bend},
+      {"bend_prior_deg", options.fit.bend_prior_turn * 180.0 / M_PI},
+      {"pitch_prior_deg", options.fit.pitch_prior * 180.0 / M_PI},
+      {"size_uncertainty", options.fit.size_uncertainty},
+      {"depth_prior_m", options.fit.has_depth_prior()
+                            ? nlohmann::json::array({options.fit.depth_prior_low, options.fit.depth_prior_high})
+                            : nlohmann::json()},
+      {"groups", fit_options.groups},
+      {"optional_groups", fit_options.optional_groups},
+      {"estimate_size", options.estimate_size},
+      {"smooth", options.smooth.value_or(views.size() == 1)},
+      {"fish", options.num_fish},
+      {"frame_rate", frame_rate},
+      {"model_scale", options.model_scale},
+      {"frames", {frames.first, frames.second}},
+      {"cameras", nlohmann::json::array()}};
   for (const View& view : views) json["settings"]["cameras"].push_back(view.name);
   json["model"] = {{"name", model.name},
                    {"source", options.model},
@@ -420,6 +422,10 @@ double ResolveFrameRate(const TrackOptions& options, const std::vector<std::pair
 RobustLoss AutomaticLoss(const TrackOptions& options) {
   const bool masks_of_one_fish = options.videos.empty() && options.images.empty() && options.num_fish == 1;
   return masks_of_one_fish ? RobustLoss::kNone : RobustLoss::kCauchy;
+}
+
+double AutomaticSizeUncertainty(const TrackOptions& options) {
+  return options.videos.empty() && options.images.empty() ? 0.0 : kSegmentedSizeUncertainty;
 }
 
 std::vector<std::string> FinGroups(const FishModel& model, const std::vector<std::string>& groups) {

@@ -4,18 +4,18 @@
 #pragma once
 
 #include <filesystem>
-#include <map>
-#include <optional>
-#include <memory>
 #include <limits>
+#include <map>
+#include <memory>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include "fishmocap/imaging/observed_contour.h"
 #include "fishmocap/fit/fit_frame.h"
-#include "fishmocap/imaging/segmentation.h"
 #include "fishmocap/fit/initialisation_database.h"
+#include "fishmocap/imaging/observed_contour.h"
+#include "fishmocap/imaging/segmentation.h"
 #include "fishmocap/track/fish_tracker.h"
 #include "fishmocap/track/shoal_tracker.h"
 #include "fishmocap/track/track_lifecycle.h"
@@ -52,7 +52,7 @@ struct TrackOptions {
   int background_samples = 25;
   std::filesystem::path write_masks;  // non-empty: DIR/<camera>/%06d.png of the segmentation
   std::filesystem::path overlay;      // non-empty: DIR/<camera>.mp4 overlay videos
-  FitOptions fit;               // refraction, method, comparator, solver
+  FitOptions fit;                     // refraction, method, comparator, solver
   // With fit.optional_groups empty: make every contour group but the largest
   // (most triangles: the body) optional, so that each fin's contour is
   // compared on its own beside the body's (FitOptions::optional_groups,
@@ -73,7 +73,7 @@ struct TrackOptions {
   double duplicate_distance_lengths = 0.1;  // ShoalTrackerOptions::duplicate_distance_lengths
   int confirm_frames = 3;
   double max_coast_seconds = 0.5;
-  int estimate_size = 0;        // frames of the size pre-pass; 0 = the model's size
+  int estimate_size = 0;  // frames of the size pre-pass; 0 = the model's size
   // The fish's size as a factor of the model's (> 0; --model-scale): the
   // start of the size pre-pass, or the size used without one. With
   // --estimate-size, when the blobs of the pre-pass's frames say the fish are
@@ -83,8 +83,8 @@ struct TrackOptions {
   // Rauch–Tung–Striebel pass over the sequence: on, off, or (nullopt) on
   // exactly when there is one view (docs/cli.md, "Measured defaults").
   std::optional<bool> smooth;
-  int first_frame = 0;          // frames [first_frame, last_frame) …
-  int last_frame = -1;          // … −1 = to the end
+  int first_frame = 0;  // frames [first_frame, last_frame) …
+  int last_frame = -1;  // … −1 = to the end
   // One fish's track: trust of a fit, initialisation, motion filter.
   FishTrackerOptions tracker;
   // Frames per second of the recording, Hz (>= 0; --fps): the motion
@@ -112,8 +112,8 @@ struct TrackSummary {
     const auto found = tracks_ended.find(end);
     return found == tracks_ended.end() ? 0 : found->second;
   }
-  double fit_seconds = 0.0;     // in fits, initialisation included
-  double fit_cpu_seconds = 0.0; // the same, CPU time of the fitting thread
+  double fit_seconds = 0.0;      // in fits, initialisation included
+  double fit_cpu_seconds = 0.0;  // the same, CPU time of the fitting thread
   // Per stage, summed over the views' reader threads (which run beside the
   // fit): decoding or reading, and segmentation with contour extraction.
   double read_seconds = 0.0;
@@ -147,7 +147,6 @@ double BlobLengthRatio(const ObservedBlob& blob, const RefractiveCamera& camera,
 // high quantile, the 90th percentile. NaN without ratios.
 double SizeFromBlobs(std::vector<double> ratios);
 
-
 // The frame rate when neither --fps nor a video tells: the reference's cameras'.
 inline constexpr double kDefaultFrameRate = 57.0;
 
@@ -164,6 +163,16 @@ double ResolveFrameRate(const TrackOptions& options, const std::vector<std::pair
 // tracks several fish (merged silhouettes), none when one fish is fitted to
 // masks.
 RobustLoss AutomaticLoss(const TrackOptions& options);
+
+// The silhouette size uncertainty `track --size-uncertainty auto` stands for
+// (FitOptions::size_uncertainty): kSegmentedSizeUncertainty when fishmocap
+// segments the views itself, 0 for masks (their outlines, and the fish's
+// size, taken as given).
+double AutomaticSizeUncertainty(const TrackOptions& options);
+// paper-dataset-1 from H.264 video: the segmented blobs of the top view are
+// 5 to 14 % smaller than the ray-traced masks' (pale fins lost), those of the
+// front view 2 to 6 %; docs/cli.md, --size-uncertainty.
+inline constexpr double kSegmentedSizeUncertainty = 0.05;
 
 // The groups of `groups` (names; empty = the model's enabled groups) but the
 // one with the most triangles (the first of those): the fins of
