@@ -1,11 +1,10 @@
 #include "fishmocap/model/species.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <vector>
-
-#include <Eigen/Geometry>
 
 #include "fishmocap/util/check.h"
 
@@ -60,10 +59,10 @@ struct SpeciesShape {
   const char* name;
   const char* scientific_name;
   const char* description;
-  double length;       // total length, metres
-  double body_end;     // end of the caudal peduncle, fraction of the length
-  double head_joint;   // position of the root joint "head", fraction of the length
-  double thickness;    // maximum fin thickness, fraction of the length
+  double length;                                 // total length, metres
+  double body_end;                               // end of the caudal peduncle, fraction of the length
+  double head_joint;                             // position of the root joint "head", fraction of the length
+  double thickness;                              // maximum fin thickness, fraction of the length
   std::array<double, kNumStations> half_height;  // body half-height at the stations
   std::array<double, kNumStations> half_width;   // body half-width
   std::array<double, kNumStations> centre;       // height of the section centre (z)
@@ -74,8 +73,13 @@ struct SpeciesShape {
 };
 
 const SpeciesShape kSpecies[] = {
-    {"sailfin_molly_female", "Poecilia latipinna", "female: deep belly, small rounded dorsal fin",
-     0.050, 0.80, 0.22, 0.006,
+    {"sailfin_molly_female",
+     "Poecilia latipinna",
+     "female: deep belly, small rounded dorsal fin",
+     0.050,
+     0.80,
+     0.22,
+     0.006,
      {0.0, 0.030, 0.070, 0.105, 0.115, 0.090, 0.060, 0.050},
      {0.0, 0.022, 0.042, 0.058, 0.055, 0.040, 0.024, 0.016},
      {0.0, -0.004, -0.008, -0.012, -0.012, -0.006, 0.0, 0.0},
@@ -83,8 +87,13 @@ const SpeciesShape kSpecies[] = {
      {0.52, 0.64, 0.070, 0.045, 0.035, 0.010, 6, 4},
      {0.21, 0.080, -0.15, 8, 6},
      {0.25, 0.085, 0.030, 0.55, 0.35}},
-    {"sailfin_molly_male", "Poecilia latipinna", "male: slimmer body, large dorsal sail",
-     0.050, 0.80, 0.22, 0.006,
+    {"sailfin_molly_male",
+     "Poecilia latipinna",
+     "male: slimmer body, large dorsal sail",
+     0.050,
+     0.80,
+     0.22,
+     0.006,
      {0.0, 0.028, 0.062, 0.092, 0.098, 0.080, 0.058, 0.050},
      {0.0, 0.020, 0.038, 0.052, 0.050, 0.037, 0.022, 0.015},
      {0.0, -0.002, -0.004, -0.006, -0.006, -0.003, 0.0, 0.0},
@@ -92,8 +101,13 @@ const SpeciesShape kSpecies[] = {
      {0.50, 0.60, 0.060, 0.040, 0.030, 0.010, 6, 4},
      {0.21, 0.090, -0.20, 8, 6},
      {0.25, 0.085, 0.030, 0.55, 0.35}},
-    {"guppy", "Poecilia reticulata", "female: rounded body, broad rounded caudal fin",
-     0.035, 0.76, 0.22, 0.007,
+    {"guppy",
+     "Poecilia reticulata",
+     "female: rounded body, broad rounded caudal fin",
+     0.035,
+     0.76,
+     0.22,
+     0.007,
      {0.0, 0.028, 0.060, 0.095, 0.105, 0.080, 0.050, 0.042},
      {0.0, 0.022, 0.040, 0.055, 0.052, 0.038, 0.022, 0.015},
      {0.0, -0.004, -0.008, -0.010, -0.010, -0.004, 0.0, 0.0},
@@ -101,9 +115,13 @@ const SpeciesShape kSpecies[] = {
      {0.54, 0.64, 0.060, 0.040, 0.035, 0.010, 6, 4},
      {0.25, 0.110, -0.25, 8, 6},
      {0.24, 0.090, 0.032, 0.55, 0.35}},
-    {"three_spined_stickleback", "Gasterosteus aculeatus",
+    {"three_spined_stickleback",
+     "Gasterosteus aculeatus",
      "fusiform body, slender peduncle, soft dorsal and anal fins, slightly forked caudal fin",
-     0.050, 0.82, 0.24, 0.005,
+     0.050,
+     0.82,
+     0.24,
+     0.005,
      {0.0, 0.024, 0.052, 0.082, 0.088, 0.060, 0.028, 0.020},
      {0.0, 0.020, 0.036, 0.048, 0.045, 0.030, 0.014, 0.008},
      {0.0, 0.002, 0.0, -0.004, -0.004, 0.0, 0.002, 0.002},
@@ -111,6 +129,28 @@ const SpeciesShape kSpecies[] = {
      {0.56, 0.74, 0.050, 0.040, 0.030, 0.008, 8, 4},
      {0.18, 0.070, 0.25, 8, 6},
      {0.27, 0.095, 0.035, 0.60, 0.30}},
+    // Adult zebrafish: 25 to 35 mm long, fusiform and laterally compressed,
+    // dorsal fin above the longer-based anal fin behind mid-body, forked
+    // caudal fin (Spence et al. 2008, "The behaviour and ecology of the
+    // zebrafish, Danio rerio", Biological Reviews 83(1); the adult stages of
+    // Parichy et al. 2009, "Normal table of postembryonic zebrafish
+    // development", Developmental Dynamics 238(12)): body depth about a fifth
+    // of the standard length (0.16 of the total), the caudal fin about a fifth
+    // of the total length, the peduncle about half the body's depth.
+    {"zebrafish",
+     "Danio rerio",
+     "adult: slender, laterally compressed body, forked caudal fin",
+     0.035,
+     0.80,
+     0.22,
+     0.005,
+     {0.0, 0.022, 0.048, 0.072, 0.080, 0.066, 0.045, 0.038},
+     {0.0, 0.018, 0.032, 0.044, 0.042, 0.030, 0.017, 0.011},
+     {0.0, 0.002, 0.0, -0.004, -0.004, -0.002, 0.0, 0.0},
+     {0.47, 0.58, 0.070, 0.040, 0.030, 0.010, 8, 4},
+     {0.50, 0.66, 0.065, 0.030, 0.030, 0.008, 10, 4},
+     {0.20, 0.100, 0.35, 8, 6},
+     {0.22, 0.080, 0.025, 0.55, 0.35}},
 };
 
 const SpeciesShape& FindShape(const std::string& name) {
@@ -135,8 +175,8 @@ double Profile(const std::array<double, kNumStations>& values, double u) {
   };
   const double t2 = t * t;
   const double t3 = t2 * t;
-  return (2 * t3 - 3 * t2 + 1) * values[i] + (t3 - 2 * t2 + t) * slope(i) +
-         (-2 * t3 + 3 * t2) * values[i + 1] + (t3 - t2) * slope(i + 1);
+  return (2 * t3 - 3 * t2 + 1) * values[i] + (t3 - 2 * t2 + t) * slope(i) + (-2 * t3 + 3 * t2) * values[i + 1] +
+         (t3 - t2) * slope(i + 1);
 }
 
 // Builds the model in the body frame in units of the total length (scaled to
@@ -172,8 +212,7 @@ class Builder {
       std::vector<int> ring;
       for (int s = 0; s < kBodySegments; ++s) {
         const double angle = 2.0 * kPi * s / kBodySegments;
-        ring.push_back(AddVertex(Body(d, HalfWidth(d) * std::cos(angle),
-                                                 Centre(d) + HalfHeight(d) * std::sin(angle))));
+        ring.push_back(AddVertex(Body(d, HalfWidth(d) * std::cos(angle), Centre(d) + HalfHeight(d) * std::sin(angle))));
       }
       for (int s = 0; s < kBodySegments; ++s) {
         const int next = (s + 1) % kBodySegments;
@@ -212,8 +251,8 @@ class Builder {
         const Eigen::Vector3d along = points[a + 1][b] - points[a - 1][b];
         const Eigen::Vector3d out = points[a][b + 1] - points[a][b - 1];
         const Eigen::Vector3d normal = along.cross(out).normalized();
-        const double thickness = shape_.thickness *
-                                 std::sqrt(std::sin(kPi * a / (columns - 1)) * std::sin(kPi * b / (rows - 1)));
+        const double thickness =
+            shape_.thickness * std::sqrt(std::sin(kPi * a / (columns - 1)) * std::sin(kPi * b / (rows - 1)));
         index[a][b][0] = AddVertex(points[a][b] + 0.5 * thickness * normal);
         index[a][b][1] = AddVertex(points[a][b] - 0.5 * thickness * normal);
       }
@@ -246,8 +285,8 @@ class Builder {
       const double d = fin.start + t * (fin.end - fin.start);
       const double outline = Centre(d) + direction * HalfHeight(d);
       const Eigen::Vector3d base = Body(d, 0.0, Centre(d) + direction * 0.7 * HalfHeight(d));
-      const double height = fin.front_height + t * (fin.rear_height - fin.front_height) +
-                            4.0 * t * (1.0 - t) * fin.round;
+      const double height =
+          fin.front_height + t * (fin.rear_height - fin.front_height) + 4.0 * t * (1.0 - t) * fin.round;
       const Eigen::Vector3d edge = Body(d + fin.sweep, 0.0, outline + direction * height);
       for (int b = 0; b < fin.rows; ++b) {
         points[a][b] = base + (edge - base) * (double(b) / (fin.rows - 1));
@@ -267,10 +306,9 @@ class Builder {
     for (int a = 0; a < fin.columns; ++a) {
       const double t = double(a) / (fin.columns - 1);  // bottom to top
       const double d_base = end - inset;
-      const Eigen::Vector3d base =
-          Body(d_base, 0.0, Centre(d_base) + 0.8 * (2.0 * t - 1.0) * HalfHeight(d_base));
-      const Eigen::Vector3d edge = Body(end + fin.length * (1.0 - fin.fork * 4.0 * t * (1.0 - t)),
-                                        0.0, Centre(end) + fin.spread * (2.0 * t - 1.0));
+      const Eigen::Vector3d base = Body(d_base, 0.0, Centre(d_base) + 0.8 * (2.0 * t - 1.0) * HalfHeight(d_base));
+      const Eigen::Vector3d edge = Body(end + fin.length * (1.0 - fin.fork * 4.0 * t * (1.0 - t)), 0.0,
+                                        Centre(end) + fin.spread * (2.0 * t - 1.0));
       for (int b = 0; b < fin.rows; ++b) {
         points[a][b] = base + (edge - base) * (double(b) / (fin.rows - 1));
       }
@@ -289,8 +327,8 @@ class Builder {
     constexpr int kRows = 4;
     for (double side : {1.0, -1.0}) {  // left (+y), right (−y)
       const double d = fin.position;
-      const Eigen::Vector3d ray(-std::cos(fin.out) * std::cos(fin.down),
-                                side * std::sin(fin.out) * std::cos(fin.down), -std::sin(fin.down));
+      const Eigen::Vector3d ray(-std::cos(fin.out) * std::cos(fin.down), side * std::sin(fin.out) * std::cos(fin.down),
+                                -std::sin(fin.down));
       std::vector<std::vector<Eigen::Vector3d>> points(kColumns, std::vector<Eigen::Vector3d>(kRows));
       for (int a = 0; a < kColumns; ++a) {
         const double t = double(a) / (kColumns - 1);  // top of the base to its bottom
@@ -309,8 +347,7 @@ class Builder {
     std::vector<double> joint_d = {shape_.head_joint};
     std::vector<std::string> names = {"head"};
     for (int k = 1; k <= kNumSpineJoints; ++k) {
-      joint_d.push_back(shape_.head_joint +
-                        (shape_.body_end - shape_.head_joint) * k / (kNumSpineJoints + 1));
+      joint_d.push_back(shape_.head_joint + (shape_.body_end - shape_.head_joint) * k / (kNumSpineJoints + 1));
       names.push_back("spine_" + std::to_string(k));
     }
     for (int k = 0; k < kNumCaudalJoints; ++k) {

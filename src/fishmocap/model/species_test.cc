@@ -1,14 +1,14 @@
 #include "fishmocap/model/species.h"
 
+#include <gtest/gtest.h>
+
+#include <Eigen/Geometry>
 #include <algorithm>
+#include <cstdio>
 #include <functional>
 #include <map>
 #include <numeric>
 #include <set>
-
-#include <gtest/gtest.h>
-
-#include <Eigen/Geometry>
 
 #include "fishmocap/util/check.h"
 
@@ -35,8 +35,9 @@ std::vector<std::vector<Eigen::Vector3i>> Components(const std::vector<Eigen::Ve
 
 TEST(Species, Nominal) {
   const std::vector<SpeciesInfo> species = BuiltInSpecies();
-  ASSERT_GE(species.size(), 4u);
-  for (const char* name : {"sailfin_molly_female", "sailfin_molly_male", "guppy", "three_spined_stickleback"}) {
+  ASSERT_GE(species.size(), 5u);
+  for (const char* name :
+       {"sailfin_molly_female", "sailfin_molly_male", "guppy", "three_spined_stickleback", "zebrafish"}) {
     EXPECT_TRUE(IsBuiltInSpecies(name)) << name;
   }
   for (const SpeciesInfo& info : species) {
@@ -58,6 +59,56 @@ TEST(Species, Nominal) {
     EXPECT_LT(bounds[0].x(), -0.5 * info.length);
   }
   EXPECT_THROW(MakeSpeciesModel("goldfish"), Error);
+}
+
+// The zebrafish against its published proportions (species.cc): body depth
+// 0.14 to 0.18 of the total length (a fifth of the standard length), slimmer
+// than the female molly's, and a forked caudal fin: the fin's rear edge on
+// the midline lies ahead of its lobes' tips.
+TEST(Species, ZebrafishIsSlenderWithAForkedCaudalFin) {
+  auto extent = [](const FishModel& model, const char* group_name, int axis) {
+    const MeshGroup& group = model.groups[size_t(model.FindGroup(group_name))];
+    double low = 1e9, high = -1e9;
+    for (const Eigen::Vector3i& t : group.triangles) {
+      for (int i = 0; i < 3; ++i) {
+        low = std::min(low, model.vertices[size_t(t[i])].position[axis]);
+        high = std::max(high, model.vertices[size_t(t[i])].position[axis]);
+      }
+    }
+    return high - low;
+  };
+  const FishModel zebrafish = MakeSpeciesModel("zebrafish");
+  const FishModel molly = MakeSpeciesModel("sailfin_molly_female");
+  const double length = zebrafish.Bounds()[1].x() - zebrafish.Bounds()[0].x();
+  const double depth = extent(zebrafish, "body", 2) / length;
+  std::printf("[ figures ] zebrafish: length %.1f mm, body depth %.3f of it (molly %.3f)\n", 1e3 * length, depth,
+              extent(molly, "body", 2) / (molly.Bounds()[1].x() - molly.Bounds()[0].x()));
+  EXPECT_NEAR(1e3 * length, 35.0, 2.0);
+  EXPECT_GT(depth, 0.14);
+  EXPECT_LT(depth, 0.18);
+  EXPECT_LT(depth, extent(molly, "body", 2) / (molly.Bounds()[1].x() - molly.Bounds()[0].x()));
+  // The caudal fin's rearmost point near the midline (|z| within a tenth of
+  // its height of the fin's middle) against its rearmost point overall.
+  const MeshGroup& caudal = zebrafish.groups[size_t(zebrafish.FindGroup("caudal_fin"))];
+  double z_low = 1e9, z_high = -1e9;
+  for (const Eigen::Vector3i& t : caudal.triangles) {
+    for (int i = 0; i < 3; ++i) {
+      z_low = std::min(z_low, zebrafish.vertices[size_t(t[i])].position.z());
+      z_high = std::max(z_high, zebrafish.vertices[size_t(t[i])].position.z());
+    }
+  }
+  const double middle = 0.5 * (z_low + z_high), band = 0.1 * (z_high - z_low);
+  double rear_middle = 1e9, rear_tips = 1e9;
+  for (const Eigen::Vector3i& t : caudal.triangles) {
+    for (int i = 0; i < 3; ++i) {
+      const Eigen::Vector3d& p = zebrafish.vertices[size_t(t[i])].position;
+      rear_tips = std::min(rear_tips, p.x());
+      if (std::abs(p.z() - middle) < band) rear_middle = std::min(rear_middle, p.x());
+    }
+  }
+  std::printf("[ figures ] zebrafish caudal fork: midline %.2f mm ahead of the lobe tips\n",
+              1e3 * (rear_middle - rear_tips));
+  EXPECT_GT(rear_middle - rear_tips, 0.02 * length);
 }
 
 // Every group: every edge shared by exactly two triangles, once in each
@@ -86,8 +137,8 @@ TEST(Species, ClosedManifoldOutwardShells) {
       for (const auto& shell : shells) {
         double six_volume = 0.0;
         for (const Eigen::Vector3i& t : shell) {
-          six_volume += model.vertices[t[0]].position.dot(
-              model.vertices[t[1]].position.cross(model.vertices[t[2]].position));
+          six_volume +=
+              model.vertices[t[0]].position.dot(model.vertices[t[1]].position.cross(model.vertices[t[2]].position));
         }
         EXPECT_GT(six_volume / 6.0, 0.0) << info.name << " " << group.name;
       }
