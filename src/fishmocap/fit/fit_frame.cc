@@ -5,11 +5,13 @@
 #include <ceres/normal_prior.h>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <map>
 #include <optional>
 
 #include "fishmocap/util/check.h"
@@ -17,6 +19,70 @@
 
 namespace fishmocap {
 namespace {
+
+// Clusters of neighbouring contour residuals for ClusterRobustCovariance:
+// per view, its observed points by the square cell of side n_v /
+// kClustersPerView pixels (at least 4) that holds them (n_v observed points
+// lie along about n_v pixels of contour, so the contour crosses about
+// kClustersPerView cells), then the symmetric term's slots, which run along
+// the model contour, in runs of n_v / kClustersPerView. Returns the cluster
+// of every residual, in residual order; `cells` is scratch.
+constexpr double kClustersPerView = 16.0;
+std::vector<int> ContourClusters(const std::vector<ViewObservation>& views, bool symmetric,
+                                 std::map<std::pair<long, long>, int>* cells) {
+  std::vector<int> clusters;
+  int num_clusters = 0;
+  for (const ViewObservation& view : views) {
+    const int n = int(view.points.size());
+    const double side = std::max(4.0, n / kClustersPerView);
+    cells->clear();
+    for (const Eigen::Vector2d& point : view.points) {
+      const std::pair<long, long> cell(long(std::floor(point.x() / side)), long(std::floor(point.y() / side)));
+      const auto [found, added] = cells->emplace(cell, num_clusters);
+      num_clusters += added;
+      clusters.push_back(found->second);
+    }
+    if (!symmetric) continue;
+    const int run = std::max(1, int(std::ceil(n / kClustersPerView)));
+    for (int i = 0; i < n; ++i) clusters.push_back(num_clusters + i / run);
+    num_clusters += (n + run - 1) / run;
+  }
+  return clusters;
+}
+
+// One view sees the fish's length foreshortened by cos α, α the angle of its
+// forward axis out of the plane across the line of sight, so a silhouette
+// length known to a relative σ (FitOptions::size_uncertainty) leaves α open
+// by δα = the larger of α − acos(cos α (1 + σ)) and acos(cos α (1 − σ)) − α:
+// about σ cot α, and √(2σ) for a fish across the view, where the length
+// depends on α to second order only, which the covariance's linearisation
+// misses (a fish seen from above, its pitch). Returns the (yaw, pitch) step,
+// radians, that turns α by δα (along its gradient); nullopt where the
+// camera does not see the root or α hardly depends on yaw and pitch.
+std::optional<Eigen::Vector2d> OutOfPlaneStep(const RefractiveCamera& camera, const std::vector<double>& params,
+                                              double size_uncertainty) {
+  const Eigen::Vector3d root(params[PoseLayout::kX], params[PoseLayout::kY], params[PoseLayout::kZ]);
+  Eigen::Vector3d to_camera;
+  if (camera.ViewingDirectionInWater(root, RefractionMethod::kExact, &to_camera) != Visibility::kOk) {
+    return std::nullopt;
+  }
+  const Eigen::Vector3d line_of_sight = to_camera.normalized();
+  // β: α signed (towards the camera or away), smooth where α has a kink.
+  auto signed_out_of_plane = [&](double yaw, double pitch) {
+    const Eigen::Vector3d forward(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch));
+    return std::asin(std::clamp(forward.dot(line_of_sight), -1.0, 1.0));
+  };
+  const double yaw = params[PoseLayout::kYaw], pitch = params[PoseLayout::kPitch];
+  const double alpha = std::abs(signed_out_of_plane(yaw, pitch));
+  const double spread = std::max(alpha - std::acos(std::min(1.0, std::cos(alpha) * (1.0 + size_uncertainty))),
+                                 std::acos(std::max(0.0, std::cos(alpha) * (1.0 - size_uncertainty))) - alpha);
+  constexpr double kStep = 1e-5;  // radians, central differences of β
+  const Eigen::Vector2d gradient(
+      (signed_out_of_plane(yaw + kStep, pitch) - signed_out_of_plane(yaw - kStep, pitch)) / (2 * kStep),
+      (signed_out_of_plane(yaw, pitch + kStep) - signed_out_of_plane(yaw, pitch - kStep)) / (2 * kStep));
+  if (!(gradient.squaredNorm() > 1e-6)) return std::nullopt;
+  return Eigen::Vector2d(spread * gradient / gradient.squaredNorm());
+}
 
 // The move of a point in the water (world, metres) along `camera`'s line of
 // sight, away from the camera, that changes the apparent size of a small
@@ -282,6 +348,7 @@ struct FrameFitter::Impl {
   std::vector<FishBlock> blocks;  // one per fish
   std::vector<double> residual_buffer;
   std::vector<std::vector<double>> jacobian_buffers;     // per fish, row-major residuals × free entries
+  std::map<std::pair<long, long>, int> cluster_buffer;   // ContourClusters' cells
   double rest_length = 0.0;                              // rest extent of the model along body x, metres
   Eigen::Vector3d rest_sides = Eigen::Vector3d::Zero();  // sides of the model's rest bounding box (body axes), metres
 
@@ -614,7 +681,35 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     }
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
     if (variance > 0.0 && ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0) {
-      const Eigen::MatrixXd covariance = ldlt.solve(Eigen::MatrixXd::Identity(num_free, num_free));
+      Eigen::MatrixXd covariance = ldlt.solve(Eigen::MatrixXd::Identity(num_free, num_free));
+      Eigen::MatrixXd prior_information = Eigen::MatrixXd::Zero(num_free, num_free);
+      for (int f = 0; f < num_fish; ++f) {
+        const Eigen::Index width = Eigen::Index(m.blocks[f].free.size());
+        prior_information.block(offsets[f], offsets[f], width, width) =
+            priors[f].transpose() * priors[f] + start_priors[f].transpose() * start_priors[f];
+      }
+      const std::vector<int> clusters =
+          ContourClusters(views, m.options.comparator.symmetric_weight > 0.0, &m.cluster_buffer);
+      covariance = LargerInEveryDirection(
+          covariance,
+          ClusterRobustCovariance(jacobian, residuals, clusters, variance * correlation_time, prior_information));
+      if (m.options.size_uncertainty > 0.0 && views.size() == 1) {
+        for (int f = 0; f < num_fish; ++f) {
+          const FishBlock& block = m.blocks[f];
+          const auto yaw = std::find(block.free.begin(), block.free.end(), int(PoseLayout::kYaw));
+          const auto pitch = std::find(block.free.begin(), block.free.end(), int(PoseLayout::kPitch));
+          if (yaw == block.free.end() || pitch == block.free.end()) continue;
+          const std::optional<Eigen::Vector2d> step =
+              OutOfPlaneStep(*views[0].camera, block.full, m.options.size_uncertainty);
+          if (!step) continue;
+          Eigen::VectorXd direction = Eigen::VectorXd::Zero(num_free);
+          const Eigen::Index i_yaw = offsets[f] + (yaw - block.free.begin()),
+                             i_pitch = offsets[f] + (pitch - block.free.begin());
+          direction(i_yaw) = step->x() / block.unit[size_t(i_yaw - offsets[f])];
+          direction(i_pitch) = step->y() / block.unit[size_t(i_pitch - offsets[f])];
+          covariance += direction * direction.transpose();
+        }
+      }
       for (int f = 0; f < num_fish; ++f) {
         const FishBlock& block = m.blocks[f];
         results[f].position_covariance = covariance.block<3, 3>(offsets[f], offsets[f]);
@@ -647,6 +742,33 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     for (FitResult& result : results) result.model_median_px = median;
   }
   return results;
+}
+
+Eigen::MatrixXd ClusterRobustCovariance(const Eigen::MatrixXd& jacobian, const Eigen::VectorXd& residuals,
+                                        const std::vector<int>& clusters, double s,
+                                        const Eigen::MatrixXd& prior_information) {
+  const Eigen::Index num_free = jacobian.cols();
+  const int num_clusters = clusters.empty() ? 0 : *std::max_element(clusters.begin(), clusters.end()) + 1;
+  Eigen::MatrixXd scores = Eigen::MatrixXd::Zero(num_free, num_clusters);
+  for (Eigen::Index i = 0; i < jacobian.rows(); ++i) {
+    scores.col(clusters[size_t(i)]) += jacobian.row(i).transpose() * residuals(i);
+  }
+  const double correction = num_clusters > num_free ? double(num_clusters) / double(num_clusters - num_free) : 1.0;
+  const Eigen::MatrixXd middle = correction * scores * scores.transpose() / (s * s) + prior_information;
+  const Eigen::MatrixXd curvature = jacobian.transpose() * jacobian / s + prior_information;
+  const Eigen::MatrixXd bread = curvature.ldlt().solve(Eigen::MatrixXd::Identity(num_free, num_free));
+  return bread * middle * bread;
+}
+
+Eigen::MatrixXd LargerInEveryDirection(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  const Eigen::LLT<Eigen::MatrixXd> factor(a);
+  const Eigen::MatrixXd l = factor.matrixL();
+  const auto lower = l.triangularView<Eigen::Lower>();
+  const Eigen::MatrixXd left = lower.solve(b);
+  const Eigen::MatrixXd whitened = lower.solve(left.transpose());
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eigen(0.5 * (whitened + whitened.transpose()));
+  return l * eigen.eigenvectors() * eigen.eigenvalues().cwiseMax(1.0).asDiagonal() * eigen.eigenvectors().transpose() *
+         l.transpose();
 }
 
 double IntegratedCorrelationTime(const double* values, const std::vector<int>& run_lengths) {

@@ -198,7 +198,12 @@ struct FitResult {
   // parameters, τ = residual_correlation_time, and P the Jacobian of the bend,
   // pitch and start priors, whose residuals are already in units of their own
   // σ. The in-water term (keep_joints_in_water), an inequality, is left out:
-  // a fish held at a face keeps the σ its contours give.
+  // a fish held at a face keeps the σ its contours give. C is then raised to
+  // the cluster-robust covariance wherever that is larger
+  // (LargerInEveryDirection, ClusterRobustCovariance with clusters of
+  // neighbouring observed points, about 16 per view), and with one view and
+  // FitOptions::size_uncertainty the out-of-plane angle's second-order
+  // spread is added (fit_frame.cc, OutOfPlaneStep).
   // Neighbouring contour residuals are not independent (a pixel staircase, an
   // edge that the segmentation moved): N residuals carry about N / τ
   // independent ones, so without τ the covariance would be too small by that
@@ -276,6 +281,27 @@ class FrameFitter {
 // run. N such values vary about as much as N / τ independent ones. Returns
 // 1 for fewer than 4 values or γ_0 = 0.
 double IntegratedCorrelationTime(const double* values, const std::vector<int>& run_lengths);
+
+// The cluster-robust ("sandwich") covariance of a least-squares fit whose
+// residuals are correlated within clusters and independent between them
+// (Liang and Zeger 1986, "Longitudinal data analysis using generalized
+// linear models", Biometrika 73(1)): with the objective's curvature
+// A = JᵀJ / s + Π (s the residuals' variance scale, Π the priors'
+// information) and the clusters' scores g_c = Σ_{i∈c} J_iᵀ r_i,
+//   C = A⁻¹ (G / (G − F) · Σ_c g_c g_cᵀ / s² + Π) A⁻¹
+// over G clusters and F parameters (the factor only when G > F).
+// `clusters[i]` in [0, G) is residual i's cluster. The fit uses it beside
+// the model-based covariance (FitResult::covariance): a contour that the
+// model cannot follow (a bend its chain cannot make) shifts the residuals of
+// whole stretches of it one way, which the residuals' spread does not show.
+Eigen::MatrixXd ClusterRobustCovariance(const Eigen::MatrixXd& jacobian, const Eigen::VectorXd& residuals,
+                                        const std::vector<int>& clusters, double s,
+                                        const Eigen::MatrixXd& prior_information);
+
+// The covariance that is the larger of a and b along every direction: with
+// a = L Lᵀ and L⁻¹ b L⁻ᵀ = V Λ Vᵀ, L V max(Λ, 1) Vᵀ Lᵀ. a must be positive
+// definite and b positive semi-definite, of the same size.
+Eigen::MatrixXd LargerInEveryDirection(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b);
 
 // One-shot FrameFitter(rig, extractor, options).Fit(views, start_params).
 FitResult FitFrame(const FishRig& rig, const ContourExtractor& extractor, const std::vector<ViewObservation>& views,

@@ -3,6 +3,8 @@
 // the Jacobian, and ray-traced masks (synth) for recovery.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -179,6 +181,61 @@ TEST(IntegratedCorrelationTime, MatchesAutoregressiveSequences) {
 // average. (The fitted residuals show less correlation than the noise, since
 // the pose absorbs its smoothest part: τ comes out near 3 where the noise's
 // own is 19, and the prediction stays somewhat small.)
+// Linear least squares y = X β + e whose errors share an offset per
+// cluster (as a contour stretch that the model cannot follow shifts together):
+// over many draws the spread of β̂ against the mean cluster-robust
+// covariance, and against the model-based σ² (XᵀX)⁻¹, which misses the
+// shared offsets.
+TEST(ClusterRobustCovariance, MatchesTheSpreadOfFitsWithClusteredErrors) {
+  constexpr int kClusters = 40, kPerCluster = 25, kDraws = 3000;
+  const int n = kClusters * kPerCluster;
+  std::mt19937 random(5);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Eigen::MatrixXd x(n, 2);
+  std::vector<int> clusters(n);
+  for (int i = 0; i < n; ++i) {
+    clusters[i] = i / kPerCluster;
+    // A regressor that varies slowly along the clusters, as a contour's
+    // Jacobian does along the contour.
+    x(i, 0) = 1.0;
+    x(i, 1) = std::sin(0.3 * clusters[i]) + 0.2 * normal(random);
+  }
+  const Eigen::MatrixXd xtx_inverse = (x.transpose() * x).inverse();
+  Eigen::Matrix2d spread = Eigen::Matrix2d::Zero(), robust = Eigen::Matrix2d::Zero(), model = Eigen::Matrix2d::Zero();
+  for (int draw = 0; draw < kDraws; ++draw) {
+    Eigen::VectorXd e(n);
+    std::vector<double> offsets(kClusters);
+    for (double& offset : offsets) offset = normal(random);
+    for (int i = 0; i < n; ++i) e(i) = offsets[size_t(clusters[i])] + 0.5 * normal(random);
+    const Eigen::Vector2d beta = xtx_inverse * x.transpose() * e;  // the truth is 0
+    const Eigen::VectorXd residuals = e - x * beta;
+    spread += beta * beta.transpose() / kDraws;
+    // The jacobian of the residuals r = Xβ − y is X; s = 1 (unscaled).
+    robust += ClusterRobustCovariance(x, residuals, clusters, 1.0, Eigen::Matrix2d::Zero()) / kDraws;
+    model += residuals.squaredNorm() / (n - 2) * xtx_inverse / kDraws;
+  }
+  for (int k = 0; k < 2; ++k) {
+    std::printf("[ figures ] parameter %d: spread of the fits %.3g, cluster-robust %.3g, model-based %.3g\n", k,
+                spread(k, k), robust(k, k), model(k, k));
+    EXPECT_NEAR(robust(k, k) / spread(k, k), 1.0, 0.15) << k;
+    EXPECT_LT(model(k, k), 0.2 * spread(k, k)) << k;
+  }
+}
+
+TEST(LargerInEveryDirection, IsTheSmallestCovarianceAboveBoth) {
+  const Eigen::Matrix2d a = Eigen::Vector2d(1.0, 4.0).asDiagonal();
+  const Eigen::Matrix2d b = Eigen::Vector2d(2.0, 1.0).asDiagonal();
+  EXPECT_TRUE(LargerInEveryDirection(a, b).isApprox(Eigen::Matrix2d(Eigen::Vector2d(2.0, 4.0).asDiagonal())));
+  const Eigen::Matrix2d rotation = Eigen::Rotation2Dd(0.7).toRotationMatrix();
+  const Eigen::Matrix2d c = rotation * b * rotation.transpose();
+  const Eigen::MatrixXd larger = LargerInEveryDirection(a, c);
+  for (const Eigen::Matrix2d& below : {a, c}) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> difference(larger - below);
+    EXPECT_GT(difference.eigenvalues().minCoeff(), -1e-12);
+  }
+  EXPECT_TRUE(LargerInEveryDirection(a, 0.5 * a).isApprox(a));
+}
+
 TEST(FitFrame, CovarianceMatchesTheSpreadOfFitsUnderCorrelatedNoise) {
   const SyntheticFrame& frame = Frame();
   std::mt19937 random(5);

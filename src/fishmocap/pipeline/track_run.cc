@@ -726,13 +726,19 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         }
         row.pose = pose;
         PoseSigma sigma = RowSigma(sigmas[i], summary.scale_sigma);
-        // A depth_uncertain row's depth errs like its neighbours' (a depth
-        // the views leave open stays open from frame to frame): the smoother,
-        // which takes the frames for independent, cannot average it away, so
-        // its position keeps at least its own σ on every axis.
-        if (row.status == TrackStatus::kDepthUncertain && row.sigma.position.allFinite()) {
-          sigma.position = sigma.position.cwiseMax(row.sigma.position);
-        }
+        // A fit errs much like its neighbours (a depth the views leave open,
+        // a silhouette that the segmentation shrinks or the model cannot
+        // follow stay so from frame to frame): the smoother, which takes the
+        // frames for independent, cannot average that away, so a fitted row
+        // keeps at least its own σ (paper-dataset-1's top view from video:
+        // with the smoother's own, the pitch was within 2σ in 40 % of the
+        // rows; docs/cli.md, --smooth).
+        auto at_least = [](double smoothed, double own) {
+          return std::isfinite(own) ? std::max(smoothed, own) : smoothed;
+        };
+        for (int k = 0; k < 3; ++k) sigma.position[k] = at_least(sigma.position[k], row.sigma.position[k]);
+        sigma.yaw = at_least(sigma.yaw, row.sigma.yaw);
+        sigma.pitch = at_least(sigma.pitch, row.sigma.pitch);
         row.sigma = sigma;
       }
     }
