@@ -351,7 +351,9 @@ std::vector<InitialisationCandidate> InitialisationDatabase::Query(
 
 FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vector<ViewObservation>& views,
                           const Eigen::Vector3d& root_position, const std::vector<double>& defaults, int max_candidates,
-                          double min_separation, FrameFitter* fitter) {
+                          double min_separation, FrameFitter* fitter,
+                          const std::function<double(const FitResult&)>& motion_cost) {
+  auto total_cost = [&](const FitResult& fit) { return fit.final_cost + (motion_cost ? motion_cost(fit) : 0.0); };
   const std::vector<const RefractiveCamera*>& cameras = database.cameras();
   std::vector<std::vector<Eigen::Vector2d>> observed(cameras.size());
   for (const ViewObservation& view : views) {
@@ -372,7 +374,7 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
   placing.fit_bend = placing.fit_dorsoventral = placing.fit_scale = false;
   FrameFitter placer(fitter->rig(), fitter->extractor(), placing);
   FitResult best;
-  best.final_cost = std::numeric_limits<double>::infinity();
+  double best_cost = std::numeric_limits<double>::infinity();
   for (const InitialisationCandidate& candidate : database.Query(observed, max_candidates, min_separation)) {
     // A silhouette hardly tells the head from the tail: also try the fish
     // turned end for end (its curve then bends the other way).
@@ -387,7 +389,10 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
       }
       for (const std::vector<double>& from : starts) {
         const FitResult fit = fitter->Fit(views, from);
-        if (fit.status != FitStatus::kNoSilhouette && fit.final_cost < best.final_cost) best = fit;
+        if (fit.status != FitStatus::kNoSilhouette && total_cost(fit) < best_cost) {
+          best = fit;
+          best_cost = total_cost(fit);
+        }
       }
     }
   }
@@ -395,7 +400,7 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
   // Once more from the best: the association of the first fit was made far
   // from the solution.
   FitResult refined = fitter->Fit(views, best.params);
-  return refined.status != FitStatus::kNoSilhouette && refined.final_cost <= best.final_cost ? refined : best;
+  return refined.status != FitStatus::kNoSilhouette && total_cost(refined) <= best_cost ? refined : best;
 }
 
 }  // namespace fishmocap

@@ -32,6 +32,7 @@
 
 #include <Eigen/Core>
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -140,11 +141,16 @@ class InitialisationDatabase {
 // view (whose depth root_position only guesses), also from where a fit of
 // the root alone puts it; the fit of lowest cost (FitResult::final_cost, the
 // objective with its priors, so that of two fits that explain the contours
-// equally the straighter, more level fish wins) is fitted once more. Returns that fit;
+// equally the straighter, more level fish wins; plus motion_cost of the fit
+// when given) is fitted once more. Returns that fit;
 // FitStatus::kNoSilhouette when no candidate could be fitted.
+// `motion_cost`: a cost in the units of final_cost that a track adds for a
+// fit far from its prediction, so that a re-initialisation prefers the
+// candidates its motion supports.
 // Throws fishmocap::Error for a camera that is not in the database.
 FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vector<ViewObservation>& views,
                           const Eigen::Vector3d& root_position, const std::vector<double>& defaults, int max_candidates,
-                          double min_separation, FrameFitter* fitter);
+                          double min_separation, FrameFitter* fitter,
+                          const std::function<double(const FitResult&)>& motion_cost = {});
 
 }  // namespace fishmocap

@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "fishmocap/geometry/ray.h"
@@ -193,13 +194,11 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
     // prediction fit the scale too.
     const bool learning_size = size_fitter_ && size_fits_ < options_.own_size_frames;
     // A fit is kept when it is Trusted and, placed (its σ along an open line
-    // of sight spread over the water), does not jump from the prediction
-    // (with several views: one view's σ of the depth and of the turn about
-    // the line of sight are too small for the test, docs/cli.md).
+    // of sight spread over the water), does not jump from the prediction.
     auto placed_if_kept = [&](FitResult* fit) -> std::optional<TrackStatus> {
       if (!Trusted(*fit)) return std::nullopt;
       const TrackStatus placed = PlacePose(fit_views, fit);
-      if (fit_views.size() >= 2 && Jumps(*fit)) return std::nullopt;
+      if (Jumps(*fit)) return std::nullopt;
       return placed;
     };
     frame.fit = (learning_size ? *size_fitter_ : fitter_).Fit(fit_views, filter_.PredictNext());
@@ -364,6 +363,18 @@ void FishTracker::ResolveMirror(const std::vector<ViewObservation>& fit_views, F
   if (ratio <= options_.mirror_rms_ratio) frame->status = TrackStatus::kAmbiguous;
 }
 
+double FishTracker::MotionCost(const FitResult& fit) const {
+  const std::vector<double> predicted = filter_.PredictNext(), sigma = filter_.PredictNextSigma();
+  double cost = 0.0;
+  for (int i : {int(PoseLayout::kX), int(PoseLayout::kY), int(PoseLayout::kZ), int(PoseLayout::kYaw)}) {
+    double step = fit.params[size_t(i)] - predicted[size_t(i)];
+    if (i == PoseLayout::kYaw) step = std::remainder(step, 2.0 * M_PI);
+    const double spread = std::hypot(sigma[size_t(i)], fit.sigmas.empty() ? 0.0 : fit.sigmas[size_t(i)]);
+    if (spread > 0.0) cost += 0.5 * (step / spread) * (step / spread);
+  }
+  return cost;
+}
+
 bool FishTracker::Jumps(const FitResult& fit) const {
   if (!filter_.initialized() || fit.sigmas.empty() || options_.max_jump_sigmas <= 0) return false;
   const std::vector<double> predicted = filter_.PredictNext(), sigma = filter_.PredictNextSigma();
@@ -418,8 +429,11 @@ FitResult FishTracker::Initialise(const std::vector<const RefractiveCamera*>& ca
     // The database covers every orientation: when none of its candidates
     // fits, the observation (not the start) is at fault, and a grid of
     // starts would cost seconds for nothing.
+    // A track's re-initialisation prefers the fits its motion supports.
+    std::function<double(const FitResult&)> motion_cost;
+    if (filter_.initialized()) motion_cost = [this](const FitResult& fit) { return MotionCost(fit); };
     return FitFromDatabase(*built, fit_views, *position, defaults, options_.init_candidates,
-                           options_.init_candidate_separation_deg * kDegrees, &fitter_);
+                           options_.init_candidate_separation_deg * kDegrees, &fitter_, motion_cost);
   }
   std::vector<double> start = defaults;
   for (int k = 0; k < 3; ++k) start[k] = (*position)(k);

@@ -94,7 +94,7 @@ struct FishTrackerOptions {
   // lesser rms starts the track. When the other's rms is within
   // mirror_rms_ratio of it, the two explain the silhouette about equally:
   // the row is ambiguous (no trusted pose) while the track goes on with it.
-  // A fit of several views that jumps from the prediction (Jumps) is not
+  // A fit that jumps from the prediction (Jumps) is not
   // trusted: the frame is re-initialised, and lost when the re-initialisation
   // jumps too. 0: off.
   double max_jump_sigmas = 5.0;
@@ -181,6 +181,13 @@ class FishTracker {
   // combined σ of the prediction and the fit, on any of x, y, z, yaw. False
   // without a track or a covariance.
   bool Jumps(const FitResult& fit) const;
+  // How far a fit lies from the filter's prediction: ½ Σ (Δ / σ)² over x,
+  // y, z and yaw, σ the combined σ of the prediction and the fit, in the
+  // units of FitResult::final_cost (a step of one σ costs ½, as a prior
+  // residual of 1 does). A re-initialisation adds
+  // it to each candidate fit's cost, so of fits that explain the silhouettes
+  // about equally it keeps the one the motion supports. Needs a track.
+  double MotionCost(const FitResult& fit) const;
 
   const ConstantVelocityFilter& filter() const { return filter_; }
   const FitOptions& fit_options() const { return fit_options_; }

@@ -252,6 +252,15 @@ TEST_F(FishTrackerTest, AFitBeyondTheMotionModelJumps) {
     fit.params[size_t(i)] = predicted[size_t(i)] - 1.1 * allowed;
     EXPECT_TRUE(tracker.Jumps(fit)) << "parameter " << i;
   }
+  // The re-initialisation's motion cost: 0 at the prediction, ½ k² for a
+  // step of k combined σ on one of x, y, z, yaw (yaw wrapped).
+  fit.params = predicted;
+  EXPECT_NEAR(tracker.MotionCost(fit), 0.0, 1e-12);
+  for (int i : {int(PoseLayout::kX), int(PoseLayout::kY), int(PoseLayout::kYaw)}) {
+    fit.params = predicted;
+    fit.params[size_t(i)] += 3.0 * std::hypot(sigma[size_t(i)], 1e-6) + (i == PoseLayout::kYaw ? 2.0 * M_PI : 0.0);
+    EXPECT_NEAR(tracker.MotionCost(fit), 4.5, 1e-6) << "parameter " << i;
+  }
   fit.sigmas.clear();  // no covariance: no test
   EXPECT_FALSE(tracker.Jumps(fit));
 }
