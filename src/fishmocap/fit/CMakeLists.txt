@@ -1,8 +1,8 @@
 fishmocap_module(NAME fit
-  SOURCES nearest_neighbour_index.cc contour_residual.cc fit_frame.cc initialisation_database.cc scene_refinement.cc camera_from_points.cc
+  SOURCES nearest_neighbour_index.cc contour_residual.cc fit_frame.cc initialisation_database.cc scene_refinement.cc camera_from_points.cc shape_estimation.cc
   PUBLIC_DEPS fishmocap_silhouette fishmocap_scene fishmocap_imaging
   PRIVATE_DEPS fishmocap_util Ceres::ceres nanoflann::nanoflann TBB::tbb
-  TESTS camera_from_points_test.cc nearest_neighbour_index_test.cc fit_test.cc initialisation_database_test.cc contour_residual_allocation_test.cc
+  TESTS camera_from_points_test.cc nearest_neighbour_index_test.cc fit_test.cc initialisation_database_test.cc contour_residual_allocation_test.cc shape_estimation_test.cc
   TEST_DEPS fishmocap_fit_test_support)
 
 if(FISHMOCAP_BUILD_TESTS)

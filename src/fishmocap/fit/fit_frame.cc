@@ -472,6 +472,7 @@ FrameFitter::~FrameFitter() = default;
 const FishRig& FrameFitter::rig() const { return *impl_->rig; }
 const ContourExtractor& FrameFitter::extractor() const { return *impl_->extractor; }
 const FitOptions& FrameFitter::options() const { return impl_->options; }
+const std::vector<double>& FrameFitter::residuals() const { return impl_->residual_buffer; }
 int FrameFitter::num_fish() const { return int(impl_->blocks.size()); }
 
 FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std::vector<double>& start_params) {

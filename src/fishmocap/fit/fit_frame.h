@@ -264,6 +264,10 @@ class FrameFitter {
   const FishRig& rig() const;
   const ContourExtractor& extractor() const;
   const FitOptions& options() const;
+  // The contour residuals r̃ (after loss and weights, pixels, in the views'
+  // order) at the solution of the last fit that had observed points; valid
+  // until the next fit.
+  const std::vector<double>& residuals() const;
 
  private:
   struct Impl;

@@ -81,7 +81,8 @@ double ProfileFactor(const std::vector<double>& factors, double u) {
   if (u <= kShapeStationFractions[0]) return factors.front();
   for (int s = 1; s < kShapeStations; ++s) {
     if (u <= kShapeStationFractions[s]) {
-      const double t = (u - kShapeStationFractions[s - 1]) / (kShapeStationFractions[s] - kShapeStationFractions[s - 1]);
+      const double t =
+          (u - kShapeStationFractions[s - 1]) / (kShapeStationFractions[s] - kShapeStationFractions[s - 1]);
       return (1.0 - t) * factors[size_t(s - 1)] + t * factors[size_t(s)];
     }
   }

@@ -36,8 +36,8 @@ inline constexpr double kShapeStationFractions[kShapeStations] = {0.1, 0.3, 0.5,
 struct FishShape {
   std::vector<double> height = std::vector<double>(kShapeStations, 1.0);  // factors at the stations, > 0
   std::vector<double> width = std::vector<double>(kShapeStations, 1.0);   // factors at the stations, > 0
-  std::vector<std::string> fin_groups;  // names, in the model's group order
-  std::vector<double> fins;             // factor of each of fin_groups, > 0
+  std::vector<std::string> fin_groups;                                    // names, in the model's group order
+  std::vector<double> fins;                                               // factor of each of fin_groups, > 0
 
   // The identity shape of a model: its fin groups, every factor 1.
   static FishShape Identity(const FishModel& model);

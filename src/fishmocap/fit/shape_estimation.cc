@@ -1,0 +1,263 @@
+#include "fishmocap/fit/shape_estimation.h"
+
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "fishmocap/silhouette/model_contour.h"
+#include "fishmocap/util/check.h"
+#include "fishmocap/util/logging.h"
+
+namespace fishmocap {
+namespace {
+
+// The frames' fits for one value of the estimated parameters θ = (shape
+// factors, scale): the stacked contour residuals and each frame's pose.
+struct Evaluation {
+  Eigen::VectorXd residuals;
+  std::vector<std::vector<double>> params;
+  double cost = std::numeric_limits<double>::infinity();  // ½ |residuals|² + ½ |prior|²
+};
+
+class ShapeObjective {
+ public:
+  ShapeObjective(const FishModel& model, const RigOptions& rig_options, const FitOptions& fit,
+                 const std::vector<ShapeFrame>& frames, const ShapeEstimationOptions& options, double start_scale)
+      : model_(model),
+        rig_options_(rig_options),
+        fit_(fit),
+        frames_(frames),
+        options_(options),
+        shape_(FishShape::Identity(model)),
+        start_scale_(start_scale) {
+    fit_.fit_scale = false;
+    for (const ShapeFrame& frame : frames_) {
+      int count = 0;
+      for (const ViewObservation& view : frame.views) {
+        count += int(view.points.size()) * (fit_.comparator.symmetric_weight > 0.0 ? 2 : 1);
+      }
+      offsets_.push_back(num_residuals_);
+      counts_.push_back(count);
+      num_residuals_ += count;
+    }
+  }
+
+  int num_factors() const { return shape_.NumFactors(); }
+  int num_params() const { return num_factors() + 1; }
+  int num_residuals() const { return num_residuals_; }
+  const std::vector<int>& counts() const { return counts_; }
+
+  // The prior's residuals and their (diagonal) Jacobian.
+  Eigen::VectorXd Prior(const Eigen::VectorXd& theta) const {
+    Eigen::VectorXd prior = (theta.array() - 1.0) / options_.prior_sigma;
+    prior(num_factors()) = (theta(num_factors()) - start_scale_) / (options_.prior_sigma * start_scale_);
+    return prior;
+  }
+  Eigen::VectorXd PriorDiagonal() const {
+    Eigen::VectorXd diagonal = Eigen::VectorXd::Constant(num_params(), 1.0 / options_.prior_sigma);
+    diagonal(num_factors()) = 1.0 / (options_.prior_sigma * start_scale_);
+    return diagonal;
+  }
+
+  // θ moved into its bounds.
+  Eigen::VectorXd Bounded(Eigen::VectorXd theta) const {
+    const double bound = options_.factor_bound;
+    for (int k = 0; k < num_factors(); ++k) theta(k) = std::clamp(theta(k), 1.0 / bound, bound);
+    theta(num_factors()) = std::clamp(theta(num_factors()), 0.5 * start_scale_, 2.0 * start_scale_);
+    return theta;
+  }
+
+  // Fits every frame from `starts` for θ. A frame whose fit shows no
+  // silhouette keeps `fallback`'s residuals and pose (none: zeros, its start).
+  Evaluation Evaluate(const Eigen::VectorXd& theta, const std::vector<std::vector<double>>& starts,
+                      const Evaluation* fallback) {
+    FishShape shape = shape_;
+    shape.SetFactors(std::vector<double>(theta.data(), theta.data() + num_factors()));
+    const FishModel shaped = ApplyShape(model_, shape);
+    const FishRig rig(shaped, rig_options_);
+    const ContourExtractor extractor(shaped);
+    FrameFitter fitter(rig, extractor, fit_);
+    Evaluation evaluation;
+    evaluation.residuals = Eigen::VectorXd::Zero(num_residuals_);
+    evaluation.params = starts;
+    const int scale_index = rig.layout().ScaleIndex();
+    for (size_t f = 0; f < frames_.size(); ++f) {
+      std::vector<double> start = starts[f];
+      for (int k = 0; k < 3; ++k) start[size_t(scale_index + k)] = theta(num_factors());
+      const FitResult fit = fitter.Fit(frames_[f].views, start);
+      if (fit.status != FitStatus::kNoSilhouette && int(fitter.residuals().size()) == counts_[f]) {
+        evaluation.residuals.segment(offsets_[f], counts_[f]) =
+            Eigen::Map<const Eigen::VectorXd>(fitter.residuals().data(), counts_[f]);
+        evaluation.params[f] = fit.params;
+      } else if (fallback != nullptr) {
+        evaluation.residuals.segment(offsets_[f], counts_[f]) = fallback->residuals.segment(offsets_[f], counts_[f]);
+        evaluation.params[f] = fallback->params[f];
+      }
+    }
+    evaluation.cost = 0.5 * evaluation.residuals.squaredNorm() + 0.5 * Prior(theta).squaredNorm();
+    return evaluation;
+  }
+
+  // Forward differences of the stacked residuals at θ (each column re-fits
+  // the poses from `at`'s).
+  Eigen::MatrixXd Jacobian(const Eigen::VectorXd& theta, const Evaluation& at) {
+    Eigen::MatrixXd jacobian(num_residuals_, num_params());
+    for (int k = 0; k < num_params(); ++k) {
+      const double step = k < num_factors() ? options_.step : options_.step * theta(k);
+      Eigen::VectorXd moved = theta;
+      moved(k) += step;
+      jacobian.col(k) = (Evaluate(moved, at.params, &at).residuals - at.residuals) / step;
+    }
+    return jacobian;
+  }
+
+ private:
+  const FishModel& model_;
+  const RigOptions rig_options_;
+  FitOptions fit_;
+  const std::vector<ShapeFrame>& frames_;
+  const ShapeEstimationOptions options_;
+  const FishShape shape_;  // the identity: the fin groups
+  const double start_scale_;
+  std::vector<int> offsets_, counts_;  // of each frame's residuals in the stacked vector
+  int num_residuals_ = 0;
+};
+
+constexpr double kOutlierRmsRatio = 3.0;
+
+double Rms(const Eigen::VectorXd& residuals) {
+  return residuals.size() > 0 ? std::sqrt(residuals.squaredNorm() / double(residuals.size())) : 0.0;
+}
+
+}  // namespace
+
+void ShapeEstimationOptions::Check() const {
+  FISHMOCAP_CHECK(std::isfinite(prior_sigma) && prior_sigma > 0.0) << "shape estimation: prior_sigma must be > 0";
+  FISHMOCAP_CHECK_GE(max_iterations, 1) << "shape estimation: max_iterations must be >= 1";
+  FISHMOCAP_CHECK(std::isfinite(step) && step > 0.0) << "shape estimation: step must be > 0";
+  FISHMOCAP_CHECK(std::isfinite(factor_bound) && factor_bound > 1.0) << "shape estimation: factor_bound must be > 1";
+}
+
+ShapeEstimate EstimateShape(const FishModel& model, const RigOptions& rig_options, const FitOptions& fit,
+                            const std::vector<ShapeFrame>& frames, const ShapeEstimationOptions& options) {
+  options.Check();
+  FISHMOCAP_CHECK(!frames.empty()) << "shape estimation: no frames";
+  // (Frames left out keep their fit with the template in ShapeEstimate::params.)
+  const FishRig template_rig(model, rig_options);
+  std::vector<std::vector<double>> starts;
+  double start_scale = 0.0;
+  for (const ShapeFrame& frame : frames) {
+    FISHMOCAP_CHECK_EQ(int(frame.params.size()), template_rig.layout().Size()) << "shape estimation: frame parameters";
+    starts.push_back(frame.params);
+    start_scale += frame.params[size_t(template_rig.layout().ScaleIndex())] / double(frames.size());
+  }
+  Eigen::VectorXd theta;
+  // A frame whose fit with the template is far worse than the others' (a
+  // pose the fit did not find, an occlusion) would bend the shape to it: the
+  // frames with an rms above kOutlierRmsRatio times the median frame's are
+  // left out.
+  std::vector<ShapeFrame> kept;
+  std::vector<size_t> kept_index;  // into frames
+  std::vector<std::vector<double>> first_params;
+  {
+    ShapeObjective all(model, rig_options, fit, frames, options, start_scale);
+    theta = Eigen::VectorXd::Ones(all.num_params());
+    theta(all.num_factors()) = start_scale;
+    const Evaluation first = all.Evaluate(theta, starts, nullptr);
+    std::vector<double> frame_rms;
+    int offset = 0;
+    for (int count : all.counts()) {
+      frame_rms.push_back(Rms(first.residuals.segment(offset, count)));
+      offset += count;
+    }
+    std::vector<double> sorted = frame_rms;
+    std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+    const double median = sorted[sorted.size() / 2];
+    starts.clear();
+    first_params = first.params;
+    for (size_t f = 0; f < frames.size(); ++f) {
+      if (all.counts()[f] == 0 || frame_rms[f] > kOutlierRmsRatio * median) continue;
+      kept.push_back(frames[f]);
+      kept_index.push_back(f);
+      starts.push_back(first.params[f]);
+    }
+    if (kept.size() < frames.size()) {
+      LogInfo(
+          "shape estimation: {} of {} frames left out (no observed points, or a fit with the template more than "
+          "{} times the median frame's rms of {:.3f} px)",
+          frames.size() - kept.size(), frames.size(), kOutlierRmsRatio, median);
+    }
+  }
+  ShapeObjective objective(model, rig_options, fit, kept, options, start_scale);
+  const int num_params = objective.num_params();
+  Evaluation current = objective.Evaluate(theta, starts, nullptr);
+  ShapeEstimate estimate;
+  estimate.rms_before_px = Rms(current.residuals);
+  estimate.frames_used = int(kept.size());
+  const Eigen::VectorXd prior_diagonal = objective.PriorDiagonal();
+  Eigen::MatrixXd jacobian;
+  double damping = 1e-3;
+  for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
+    jacobian = objective.Jacobian(theta, current);
+    Eigen::MatrixXd normal = jacobian.transpose() * jacobian;
+    normal.diagonal() += prior_diagonal.cwiseAbs2();
+    const Eigen::VectorXd gradient =
+        jacobian.transpose() * current.residuals + prior_diagonal.cwiseProduct(objective.Prior(theta));
+    bool accepted = false;
+    const double previous_cost = current.cost;
+    Eigen::VectorXd step;
+    for (int attempt = 0; attempt < 6 && !accepted; ++attempt) {
+      Eigen::MatrixXd damped = normal;
+      damped.diagonal() *= 1.0 + damping;
+      step = objective.Bounded(theta - damped.ldlt().solve(gradient)) - theta;
+      Evaluation trial = objective.Evaluate(theta + step, current.params, &current);
+      if (trial.cost < current.cost) {
+        theta += step;
+        current = std::move(trial);
+        damping = std::max(damping / 3.0, 1e-6);
+        accepted = true;
+      } else {
+        damping *= 5.0;
+      }
+    }
+    estimate.iterations = iteration + 1;
+    LogDebug("shape estimation iteration {}: cost {:.1f}, rms {:.3f} px, largest step {:.4f}", iteration + 1,
+             current.cost, Rms(current.residuals), step.cwiseAbs().maxCoeff());
+    if (!accepted || step.cwiseAbs().maxCoeff() < 1e-3 || previous_cost - current.cost < 1e-3 * current.cost) break;
+  }
+
+  // Posterior σ from the last Jacobian, the residuals' variance and their
+  // correlation along each view's points (as FitResult's covariance).
+  std::vector<int> runs;
+  for (const ShapeFrame& frame : kept) {
+    for (const ViewObservation& view : frame.views) {
+      runs.push_back(int(view.points.size()));
+      if (fit.comparator.symmetric_weight > 0.0) runs.push_back(int(view.points.size()));
+    }
+  }
+  const double variance = current.residuals.squaredNorm() / std::max(1.0, double(current.residuals.size()));
+  const double correlation_time = IntegratedCorrelationTime(current.residuals.data(), runs);
+  Eigen::MatrixXd information = jacobian.transpose() * jacobian / std::max(variance * correlation_time, 1e-12);
+  information.diagonal() += prior_diagonal.cwiseAbs2();
+  const Eigen::MatrixXd covariance = information.ldlt().solve(Eigen::MatrixXd::Identity(num_params, num_params));
+
+  estimate.shape = FishShape::Identity(model);
+  estimate.shape.SetFactors(std::vector<double>(theta.data(), theta.data() + objective.num_factors()));
+  estimate.scale = theta(objective.num_factors());
+  for (int k = 0; k < num_params; ++k) {
+    const double sigma = std::sqrt(std::max(0.0, covariance(k, k)));
+    estimate.sigmas.push_back(sigma);
+    estimate.observable.push_back(sigma < 0.5 / prior_diagonal(k));
+  }
+  estimate.params = first_params;
+  estimate.used.assign(frames.size(), false);
+  for (size_t k = 0; k < kept.size(); ++k) {
+    estimate.params[kept_index[k]] = current.params[k];
+    estimate.used[kept_index[k]] = true;
+  }
+  estimate.rms_after_px = Rms(current.residuals);
+  return estimate;
+}
+
+}  // namespace fishmocap

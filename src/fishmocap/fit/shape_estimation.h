@@ -1,0 +1,69 @@
+// The individual's shape and size from several frames (track --estimate-shape;
+// docs/model.md, "The individual's shape"): the FishShape factors and one
+// uniform scale, estimated jointly with the poses of those frames.
+//
+// The objective is that of the frame fits summed over the frames, with each
+// frame's pose at its best for the shape (variable projection: every
+// evaluation re-fits the poses, warm-started), plus a prior that holds each
+// shape factor at the template's, (factor − 1) / prior_sigma, and the scale
+// at its start, (s − s₀) / (prior_sigma s₀), each counting as much as an
+// observed point 1 px off per σ. So what the views do not show stays as the
+// template has it. Levenberg–Marquardt over the factors and the scale, with
+// forward differences of the stacked residuals of all frames (a step of
+// `step` in every factor, re-fitting the poses). A frame whose fit with the
+// template has more than 3 times the median frame's rms (a pose the fit did
+// not find) is left out, and the log says so.
+//
+// After it, the posterior σ of each factor is from the same information
+// matrix, (JᵀJ / (σ̂² τ) + prior)⁻¹ (σ̂², τ as FitResult's); a factor is
+// observable when its σ is below half the prior's: the views constrain it.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "fishmocap/fit/fit_frame.h"
+#include "fishmocap/model/fish_model.h"
+#include "fishmocap/model/fish_rig.h"
+#include "fishmocap/model/fish_shape.h"
+
+namespace fishmocap {
+
+struct ShapeEstimationOptions {
+  double prior_sigma = 0.25;  // of every shape factor about 1, and of the scale relative to its start (> 0)
+  // Levenberg–Marquardt iterations (>= 1); it stops sooner when a step moves
+  // no factor by 0.001 or lowers the cost by less than 0.1 %.
+  int max_iterations = 20;
+  double step = 0.03;  // forward-difference step of every factor, and of the scale relative to it (> 0)
+  // Bounds of every shape factor, [1 / factor_bound, factor_bound] (> 1).
+  double factor_bound = 2.0;
+  // Throws fishmocap::Error for invalid values.
+  void Check() const;
+};
+
+// One frame: its observed contours and a trusted pose (rig parameters, SI
+// units) to start from.
+struct ShapeFrame {
+  std::vector<ViewObservation> views;
+  std::vector<double> params;
+};
+
+struct ShapeEstimate {
+  FishShape shape;
+  double scale = 1.0;                              // the fish's uniform size factor
+  std::vector<double> sigmas;                      // posterior 1σ of each shape factor, then the scale's
+  std::vector<bool> observable;                    // the same order
+  std::vector<std::vector<double>> params;         // each frame's pose at the estimate (left out: with the template)
+  double rms_before_px = 0.0, rms_after_px = 0.0;  // over all frames' contour residuals
+  std::vector<bool> used;                          // per frame: in the estimate (observed, and a fit like the others')
+  int frames_used = 0;                             // how many
+  int iterations = 0;
+};
+
+// Estimates the shape of `model`'s individual from `frames` with rigs of
+// `rig_options`, each frame's pose fitted with `fit` (scale held: the
+// estimate's). Throws fishmocap::Error for invalid options or no frame.
+ShapeEstimate EstimateShape(const FishModel& model, const RigOptions& rig_options, const FitOptions& fit,
+                            const std::vector<ShapeFrame>& frames, const ShapeEstimationOptions& options = {});
+
+}  // namespace fishmocap
