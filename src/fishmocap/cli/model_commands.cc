@@ -4,7 +4,8 @@
 //   void AddModelCommands(CLI::App& app);  // model info, model export
 //
 //   fishmocap model info MODEL [--model-forward AXIS --model-up AXIS]
-//   fishmocap model export (--species NAME | --model MODEL) [--scale F] -o MODEL.glb|MODEL.gltf
+//   fishmocap model export (--species NAME | --model MODEL) [--scale F] [--height H] [--width W] [--fins F]
+//                          -o MODEL.glb|MODEL.gltf
 //
 // MODEL is a glTF file (.gltf or .glb) or a built-in species name. Needs
 // fishmocap_model linked into the binary.
@@ -14,6 +15,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "fishmocap/model/fish_shape.h"
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/model_info.h"
 #include "fishmocap/model/species.h"
@@ -46,6 +48,7 @@ void AddModelCommands(CLI::App& app) {
   struct ExportArgs {
     std::string species, model, output;
     double scale = 1.0;
+    double height = 1.0, width = 1.0, fins = 1.0;  // FishShape factors, uniform
   };
   auto export_args = std::make_shared<ExportArgs>();
   std::string species_list;
@@ -60,6 +63,11 @@ void AddModelCommands(CLI::App& app) {
       ->excludes(species_option);
   export_command->add_option("--scale", export_args->scale, "Uniform scale factor about the root joint (> 0)")
       ->capture_default_str();
+  export_command->add_option("--height", export_args->height,
+                             "Factor of the body's height along its whole length (an individual; > 0)")
+      ->capture_default_str();
+  export_command->add_option("--width", export_args->width, "Factor of the body's width (> 0)")->capture_default_str();
+  export_command->add_option("--fins", export_args->fins, "Factor of every fin's extent (> 0)")->capture_default_str();
   export_command->add_option("-o,--output", export_args->output, "Output file (.glb or .gltf)")
       ->required();
   export_command->callback([export_args] {
@@ -68,6 +76,13 @@ void AddModelCommands(CLI::App& app) {
     }
     FishModel fish = export_args->model.empty() ? MakeSpeciesModel(export_args->species)
                                                 : LoadModel(export_args->model);
+    if (export_args->height != 1.0 || export_args->width != 1.0 || export_args->fins != 1.0) {
+      FishShape shape = FishShape::Identity(fish);
+      shape.height.assign(kShapeStations, export_args->height);
+      shape.width.assign(kShapeStations, export_args->width);
+      shape.fins.assign(shape.fins.size(), export_args->fins);
+      fish = ApplyShape(fish, shape);
+    }
     if (export_args->scale != 1.0) ScaleModel(export_args->scale, &fish);
     WriteGltf(fish, export_args->output);
     LogInfo("wrote {} ({} vertices, {} triangles) to {}", fish.name, fish.vertices.size(),

@@ -1,4 +1,4 @@
-// fishmocap synth --preset NAME [--frames N] [--seed N] [--no-images] -o DIR
+// fishmocap synth --preset NAME [--model M] [--frames N] [--seed N] [--no-images] -o DIR
 #include <iostream>
 #include <memory>
 
@@ -20,6 +20,9 @@ void AddSynthCommand(CLI::App& app) {
   CLI::App* synth = app.add_subcommand("synth", "Write a synthetic dataset with exact ground truth");
   synth->add_option("--preset", args->options.preset, "Dataset preset (see --list)");
   synth->add_flag("--list", args->list, "List the presets and exit");
+  synth->add_option("--model", args->options.model,
+                    "The fish's model instead of the preset's species: a species name or a glTF file, scaled to the "
+                    "preset's length");
   synth->add_option("--frames", args->options.frames, "Total frames, including the fish-free leading ones");
   synth->add_option("--seed", args->options.seed, "Random seed");
   synth->add_flag("--no-images", args->no_images, "Write masks and ground truth only");

@@ -1,6 +1,6 @@
 // fishmocap track --scene S --model M (--masks CAM=DIR | --video CAM=FILE | --images CAM=DIR)...
 //                 [--offset CAM=N]... [--refraction M] [--method M] [--bend-params K|full] [--bend-prior DEG]
-//                 [--estimate-size N]
+//                 [--estimate-size N] [--estimate-shape N]
 //                 [--smooth | --no-smooth] [--frames A:B] [--background M] [--threshold T] [--empty-frames N]
 //                 [--write-masks DIR] [--overlay DIR] [--loss L] [--loss-scale PX] [--size-uncertainty R]
 //                 [--symmetric W] [--groups G,...] [--optional-groups G] [--init-candidates N] [--init-step DEG]
@@ -71,6 +71,9 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str();
   track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")->capture_default_str();
   track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)");
+  track->add_option("--estimate-shape", args->options.estimate_shape,
+                    "Frames of the shape estimation, size included: the fish's own body height and width profiles "
+                    "and fin sizes, written as fish_0.glb (0: off)");
   track
       ->add_option("--model-scale", args->options.model_scale,
                    "The fish's size as a factor of the model's (the size pre-pass's start)")

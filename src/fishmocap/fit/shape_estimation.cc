@@ -99,15 +99,19 @@ class ShapeObjective {
     return evaluation;
   }
 
-  // Forward differences of the stacked residuals at θ (each column re-fits
-  // the poses from `at`'s).
+  // Central differences of the stacked residuals at θ (each evaluation
+  // re-fits the poses from `at`'s): a step of options.step in a shape
+  // factor, a sixth of it relative to the scale (the whole fish's size moves
+  // every contour point).
   Eigen::MatrixXd Jacobian(const Eigen::VectorXd& theta, const Evaluation& at) {
     Eigen::MatrixXd jacobian(num_residuals_, num_params());
     for (int k = 0; k < num_params(); ++k) {
-      const double step = k < num_factors() ? options_.step : options_.step * theta(k);
-      Eigen::VectorXd moved = theta;
-      moved(k) += step;
-      jacobian.col(k) = (Evaluate(moved, at.params, &at).residuals - at.residuals) / step;
+      const double step = k < num_factors() ? options_.step : options_.step / 6.0 * theta(k);
+      Eigen::VectorXd plus = theta, minus = theta;
+      plus(k) += step;
+      minus(k) -= step;
+      jacobian.col(k) =
+          (Evaluate(plus, at.params, &at).residuals - Evaluate(minus, at.params, &at).residuals) / (2.0 * step);
     }
     return jacobian;
   }
@@ -224,7 +228,7 @@ ShapeEstimate EstimateShape(const FishModel& model, const RigOptions& rig_option
     estimate.iterations = iteration + 1;
     LogDebug("shape estimation iteration {}: cost {:.1f}, rms {:.3f} px, largest step {:.4f}", iteration + 1,
              current.cost, Rms(current.residuals), step.cwiseAbs().maxCoeff());
-    if (!accepted || step.cwiseAbs().maxCoeff() < 1e-3 || previous_cost - current.cost < 1e-3 * current.cost) break;
+    if (!accepted || step.cwiseAbs().maxCoeff() < 1e-3 || previous_cost - current.cost < 1e-4 * current.cost) break;
   }
 
   // Posterior σ from the last Jacobian, the residuals' variance and their

@@ -9,8 +9,10 @@
 // at its start, (s − s₀) / (prior_sigma s₀), each counting as much as an
 // observed point 1 px off per σ. So what the views do not show stays as the
 // template has it. Levenberg–Marquardt over the factors and the scale, with
-// forward differences of the stacked residuals of all frames (a step of
-// `step` in every factor, re-fitting the poses). A frame whose fit with the
+// central differences of the stacked residuals of all frames (a step of
+// `step` in every factor and of step / 6 relative to the scale, re-fitting
+// the poses: forward differences stalled on ray-traced masks, 5 % short of
+// the true widths and the scale). A frame whose fit with the
 // template has more than 3 times the median frame's rms (a pose the fit did
 // not find) is left out, and the log says so.
 //
@@ -32,7 +34,7 @@ namespace fishmocap {
 struct ShapeEstimationOptions {
   double prior_sigma = 0.25;  // of every shape factor about 1, and of the scale relative to its start (> 0)
   // Levenberg–Marquardt iterations (>= 1); it stops sooner when a step moves
-  // no factor by 0.001 or lowers the cost by less than 0.1 %.
+  // no factor by 0.001 or lowers the cost by less than 0.01 %.
   int max_iterations = 20;
   double step = 0.03;  // forward-difference step of every factor, and of the scale relative to it (> 0)
   // Bounds of every shape factor, [1 / factor_bound, factor_bound] (> 1).

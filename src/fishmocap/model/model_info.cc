@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 
+#include "fishmocap/model/fish_shape.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/util/check.h"
 
@@ -60,6 +61,18 @@ std::string ModelInfo(const FishModel& model) {
   out << "size: length " << size.x() << " m, width " << size.y() << " m, height " << size.z() << " m\n";
   out << "bounds: x [" << bounds[0].x() << ", " << bounds[1].x() << "], y [" << bounds[0].y() << ", "
       << bounds[1].y() << "], z [" << bounds[0].z() << ", " << bounds[1].z() << "] m\n";
+  // The shape's measures (fish_shape.h): an individual's over its template's
+  // are the factors of its shape.
+  const BodyProfile profile = MeasureBodyProfile(model);
+  out << "body profile at";
+  for (double station : kShapeStationFractions) out << " " << station;
+  out << " of its length: height (mm)";
+  for (double height : profile.height) out << " " << 1e3 * height;
+  out << ", width (mm)";
+  for (double width : profile.width) out << " " << 1e3 * width;
+  out << "\nfin extents (mm):";
+  for (const std::string& fin : FishShape::Identity(model).fin_groups) out << " " << fin << " " << 1e3 * FinExtent(model, fin);
+  out << "\n";
   return out.str();
 }
 

@@ -13,6 +13,7 @@
 #include "fishmocap/imaging/video_io.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/gltf_io.h"
+#include "fishmocap/model/model_info.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/tank_corner_pixels.h"
 #include "fishmocap/synth/dataset_presets.h"
@@ -65,6 +66,11 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   const Scene scene = PresetScene(preset);
   // The model at the fish's true length, so that the ground-truth scale is 1.
   FishModel model = PresetFishModel(preset);
+  if (!options.model.empty()) {
+    model = LoadModel(options.model);
+    const std::array<Eigen::Vector3d, 2> bounds = model.Bounds();
+    ScaleModel(preset.fish_length / (bounds[1].x() - bounds[0].x()), &model);
+  }
   const FishRig rig = FullChainRig(model);
   const double scale = 1.0;
   SwimOptions swim;

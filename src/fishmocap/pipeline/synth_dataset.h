@@ -8,6 +8,10 @@ namespace fishmocap {
 
 struct SynthOptions {
   std::string preset = "paper-dataset-1-small";  // a name of DatasetPresets()
+  // The fish's model instead of the preset's species (a built-in species'
+  // name or a glTF file in the default axes), scaled to the preset's length:
+  // an individual unlike the template that a run fits. Empty = the preset's.
+  std::string model;
   int frames = -1;          // total frames including the fish-free leading ones; -1 = the preset's
   unsigned seed = 1;        // every random choice follows from it
   bool images = true;       // also photo-like images (images/<camera>/%06d.png)

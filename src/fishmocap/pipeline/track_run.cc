@@ -16,6 +16,8 @@
 #include "fishmocap/io/overlay_video.h"
 #include "fishmocap/io/result_folder.h"
 #include "fishmocap/io/results_csv.h"
+#include "fishmocap/model/fish_shape.h"
+#include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/model_info.h"
 #include "fishmocap/pipeline/view_input.h"
 #include "fishmocap/scene/scene.h"
@@ -286,6 +288,39 @@ void ReportSmallBlobs(const std::vector<View>& views, const TrackSummary& summar
 
 // summary.json (docs/file-formats.md): the run's settings, model, timings
 // and counts. `frames`: the run's range [first, last).
+// The shape estimate in the log: each factor, its σ, and whether the views constrain it.
+void LogShapeEstimate(const ShapeEstimate& estimate) {
+  const std::vector<double> factors = estimate.shape.Factors();
+  std::string line;
+  for (int k = 0; k < estimate.shape.NumFactors(); ++k) {
+    line += fmt::format(" {} {:.3f}{}", estimate.shape.FactorName(k), factors[size_t(k)],
+                        estimate.observable[size_t(k)] ? "" : " (prior)");
+  }
+  LogInfo("shape from {} frames in {} iterations (rms {:.3f} -> {:.3f} px): scale {:.4f};{}", estimate.frames_used,
+          estimate.iterations, estimate.rms_before_px, estimate.rms_after_px, estimate.scale, line);
+}
+
+// summary.json's "shape": each factor with its σ and observability, the scale.
+nlohmann::json ShapeJson(const ShapeEstimate& estimate, double seconds) {
+  nlohmann::json json = {{"frames_used", estimate.frames_used},
+                         {"iterations", estimate.iterations},
+                         {"rms_before_px", estimate.rms_before_px},
+                         {"rms_after_px", estimate.rms_after_px},
+                         {"seconds", seconds},
+                         {"stations", std::vector<double>(kShapeStationFractions, kShapeStationFractions + kShapeStations)},
+                         {"model_file", "fish_0.glb"}};
+  const std::vector<double> factors = estimate.shape.Factors();
+  const int n = estimate.shape.NumFactors();
+  json["scale"] = {{"value", estimate.scale}, {"sigma", estimate.sigmas[size_t(n)]}, {"observable", bool(estimate.observable[size_t(n)])}};
+  json["factors"] = nlohmann::json::object();
+  for (int k = 0; k < n; ++k) {
+    json["factors"][estimate.shape.FactorName(k)] = {{"value", factors[size_t(k)]},
+                                                      {"sigma", estimate.sigmas[size_t(k)]},
+                                                      {"observable", bool(estimate.observable[size_t(k)])}};
+  }
+  return json;
+}
+
 void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& options, const FishModel& model,
                       const FishRig& rig, const FitOptions& fit_options, const std::vector<View>& views,
                       double frame_rate, std::pair<int, int> frames, const TrackSummary& summary) {
@@ -309,6 +344,7 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
       {"groups", fit_options.groups},
       {"optional_groups", fit_options.optional_groups},
       {"estimate_size", options.estimate_size},
+      {"estimate_shape", options.estimate_shape},
       {"smooth", options.smooth.value_or(views.size() == 1)},
       {"fish", options.num_fish},
       {"frame_rate", frame_rate},
@@ -338,6 +374,7 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
   json["small_blobs_dropped"] = nlohmann::json::object();
   for (size_t v = 0; v < views.size(); ++v) json["small_blobs_dropped"][views[v].name] = summary.num_small_blobs[v];
   json["missing_view_frames"] = summary.num_missing_inputs;
+  if (summary.shape) json["shape"] = ShapeJson(*summary.shape, summary.shape_seconds);
   std::ofstream stream(path);
   if (!(stream << json.dump(2) << "\n")) FISHMOCAP_THROW(path.string() << ": cannot write");
 }
@@ -354,6 +391,10 @@ void TrackOptions::Check() const {
       << "a track's confirm_frames must be >= 1 and its max_coast_seconds > 0";
   FISHMOCAP_CHECK(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
   FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
+  FISHMOCAP_CHECK(estimate_shape >= 0) << "--estimate-shape must be >= 0";
+  FISHMOCAP_CHECK(estimate_shape == 0 || num_fish == 1)
+      << "--estimate-shape estimates one fish's shape: it needs --fish 1 (several fish, each with its own shape, "
+         "are not supported yet)";
   FISHMOCAP_CHECK(model_scale > 0.0 && std::isfinite(model_scale)) << "--model-scale must be > 0";
   FISHMOCAP_CHECK(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
   FISHMOCAP_CHECK(frame_rate >= 0 && std::isfinite(frame_rate)) << "--fps must be > 0";
@@ -452,14 +493,15 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   GltfReadOptions read;
   read.axes.forward = options.model_forward;
   read.axes.up = options.model_up;
-  const FishModel model = LoadModel(options.model, read);
+  FishModel model = LoadModel(options.model, read);  // shaped after --estimate-shape
   RigOptions rig_options;
   const int chain_bends = int(FishRig(model).chain().size()) - 1;
   rig_options.num_bend = options.bend_params == kFullChainBends ? chain_bends
                          : options.bend_params == kDefaultBends ? std::min(kDefaultBendCount, chain_bends)
                                                                 : options.bend_params;
-  const FishRig rig(model, rig_options);
-  const ContourExtractor extractor(model);
+  // The model's rig and contours (replaced by the shaped model's after --estimate-shape).
+  auto rig = std::make_unique<const FishRig>(model, rig_options);
+  auto extractor = std::make_unique<const ContourExtractor>(model);
   const ModelSize model_size = MeasureModel(model);
   const FitOptions fit_options = CheckedFitOptions(options, model);
   if (fit_options.has_depth_prior() &&
@@ -506,8 +548,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }));
   }
   for (std::future<void>& background : backgrounds) background.get();
-  std::vector<double> defaults(rig.layout().Size(), 0.0);
-  for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = options.model_scale;
+  std::vector<double> defaults(rig->layout().Size(), 0.0);
+  for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = options.model_scale;
 
   TrackSummary summary;
   summary.scale = Eigen::Vector3d::Constant(options.model_scale);
@@ -535,7 +577,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     shoal.lifecycle.confirm_frames = options.confirm_frames;
     shoal.lifecycle.max_coast_frames = std::max(1, int(std::lround(options.max_coast_seconds * frame_rate)));
     shoal.num_threads = std::max(1, options.tracker.init_database.num_threads);
-    return std::make_unique<ShoalTracker>(shoal, fish, frame_rate, model_size.length * scale, rig, extractor, fit,
+    return std::make_unique<ShoalTracker>(shoal, fish, frame_rate, model_size.length * scale, *rig, *extractor, fit,
                                           scene.tank, &init_database);
   };
   // One frame of every view, with their blobs for the tracker.
@@ -592,8 +634,10 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
 
   // Size pre-pass (reference 4.6): fit the scale with the pose over the first
   // frames and average it, over all fish.
-  if (options.estimate_size > 0) {
-    const int end = std::min(last, first + options.estimate_size);
+  const int size_frames = std::max(options.estimate_size, options.estimate_shape);
+  std::vector<ShapeFrame> shape_frames;  // fish 0's trusted fits of the pre-pass, for --estimate-shape
+  if (size_frames > 0) {
+    const int end = std::min(last, first + size_frames);
     // The blobs' own size first, from blobs down to a quarter of the model's
     // length (SizeFromBlobs): a model far too large or small would find no
     // fish to start from.
@@ -623,7 +667,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
             "starts from {:.3g}",
             blob_scale, ratios.size(), options.model_scale, blob_scale);
         start_scale = blob_scale;
-        for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = start_scale;
+        for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = start_scale;
       }
       keep_blobs_of(fit_options.scale_min * start_scale);
     }
@@ -640,13 +684,23 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     Progress progress("size frames", end - first, options.quiet);
     for (int frame = first; frame < end; ++frame) {
       const FrameInputs inputs = read_frame();
-      for (const auto& result : step_shoal(shoal.get(), inputs, [](size_t, const FishTracker&) {}).fish) {
+      const ShoalFrame shoal_frame = step_shoal(shoal.get(), inputs, [](size_t, const FishTracker&) {});
+      for (const auto& result : shoal_frame.fish) {
         if (result && HasDeterminedPose(result->status)) {
-          const Eigen::Map<const Eigen::Vector3d> scale(result->params.data() + rig.layout().ScaleIndex());
+          const Eigen::Map<const Eigen::Vector3d> scale(result->params.data() + rig->layout().ScaleIndex());
           sum += scale;
           sum_squared_length += scale.x() * scale.x();
           ++used;
         }
+      }
+      if (options.estimate_shape > 0 && shoal_frame.fish[0] && HasTrustedPose(shoal_frame.fish[0]->status)) {
+        ShapeFrame shape_frame;
+        shape_frame.params = shoal_frame.fish[0]->params;
+        for (int v = 0; v < num_views; ++v) {
+          const FishObservation& seen = shoal_frame.observed[0][size_t(v)];
+          if (!seen.points.empty()) shape_frame.views.push_back({&views[size_t(v)].camera, seen.points});
+        }
+        shape_frames.push_back(std::move(shape_frame));
       }
       progress.Advance();
     }
@@ -664,8 +718,28 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
     LogInfo("estimated scale {:.4f} {:.4f} {:.4f} from {} fits", summary.scale.x(), summary.scale.y(),
             summary.scale.z(), used);
-    for (int k = 0; k < 3; ++k) defaults[rig.layout().ScaleIndex() + k] = summary.scale(k);
+    for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = summary.scale(k);
     keep_blobs_of(summary.scale.minCoeff());
+  }
+  // The individual's shape from the pre-pass's trusted fits: the main pass
+  // fits the shaped model at the estimated size.
+  if (options.estimate_shape > 0) {
+    Timer shape_timer;
+    if (shape_frames.empty()) {
+      LogWarning("the shape pre-pass made no trusted fit in {} frames: the template's shape is kept", size_frames);
+    } else {
+      LogInfo("estimating the fish's shape from {} frames", shape_frames.size());
+      summary.shape = EstimateShape(model, rig_options, fit_options, shape_frames);
+      model = ApplyShape(model, summary.shape->shape);
+      rig = std::make_unique<const FishRig>(model, rig_options);
+      extractor = std::make_unique<const ContourExtractor>(model);
+      init_database.database.reset();  // rendered from the template
+      summary.scale = Eigen::Vector3d::Constant(summary.shape->scale);
+      for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = summary.shape->scale;
+      keep_blobs_of(summary.shape->scale);
+      LogShapeEstimate(*summary.shape);
+    }
+    summary.shape_seconds = shape_timer.ElapsedSeconds();
   }
 
   std::error_code error;
@@ -680,6 +754,12 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                                                          view.camera.pinhole().height(), rate));
     }
   }
+  if (summary.shape) {
+    FishModel individual = model;  // the shaped model at the fish's size
+    ScaleModel(summary.shape->scale, &individual);
+    individual.name = "fish_0";
+    WriteGltf(individual, out_dir / "fish_0.glb");
+  }
   std::ofstream views_csv(out_dir / "views.csv");
   views_csv << "frame,camera,input,blobs,mirror_images,fish_blob_area";
   for (int f = 1; f < options.num_fish; ++f) views_csv << ",fish_blob_area_" << f;
@@ -692,7 +772,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // its first fits, within the pre-pass's bounds about the shoal's scale.
   FishTrackerOptions main_tracker = options.tracker;
   FitOptions main_fit = fit_options;
-  if (options.estimate_size > 0) {
+  if (options.estimate_size > 0 && !summary.shape) {
     main_tracker.own_size_frames = options.estimate_size;
     main_fit.scale_min *= summary.scale.x();
     main_fit.scale_max *= summary.scale.x();
@@ -715,11 +795,11 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         const auto found = row_of.find({static_cast<int>(f), filtered_frames[f][i]});
         if (found == row_of.end()) continue;
         FishFrameParams& row = rows[found->second];
-        const FishPose pose = rig.layout().Unpack(smoothed[i]);
+        const FishPose pose = rig->layout().Unpack(smoothed[i]);
         // The smoother does not know the water's faces: a smoothed pose that
         // puts a joint outside the water keeps the fit's.
         bool in_water = true;
-        for (const Eigen::Vector3d& joint : rig.JointPositions(pose)) in_water = in_water && water.contains(joint);
+        for (const Eigen::Vector3d& joint : rig->JointPositions(pose)) in_water = in_water && water.contains(joint);
         if (!in_water) {
           ++smoothed_out_of_water;
           continue;
@@ -779,7 +859,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }
     if (overlay) {
       const std::vector<std::vector<OverlayFish>> fish_of_view =
-          OverlayFishOfViews(views, shoal_frame, rig, extractor, options.fit, &drawing);
+          OverlayFishOfViews(views, shoal_frame, *rig, *extractor, options.fit, &drawing);
       for (int v = 0; v < num_views; ++v) {
         const ViewFrame& view_frame = inputs.frames[v];
         overlays[v]->Write(view_frame.image, frame, FrameInputName(view_frame.input), fish_of_view[v],
@@ -797,7 +877,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       if (shoal->tracker(f).filter().initialized()) filtered_frames[f].push_back(frame);
       if (result->params.empty()) continue;
       row_of[{static_cast<int>(f), frame}] = rows.size();
-      rows.push_back({frame, static_cast<int>(f), rig.layout().Unpack(result->params), result->fit.rms_px,
+      rows.push_back({frame, static_cast<int>(f), rig->layout().Unpack(result->params), result->fit.rms_px,
                       result->fit.iterations, result->status, RowSigma(result->sigmas, summary.scale_sigma)});
       // With several fish, the identity confidence of a fitted row (a coasted one follows no blob).
       if (options.num_fish > 1 && f < shoal_frame.identity_confidence.size() && result->fit.iterations > 0) {
@@ -819,14 +899,14 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   std::vector<JointPosition> joints;
   for (const FishFrameParams& row : rows) {
     if (!HasTrustedPose(row.status)) continue;  // no trusted pose: no joints (docs/file-formats.md)
-    const std::vector<Eigen::Vector3d> positions = rig.JointPositions(row.pose);
+    const std::vector<Eigen::Vector3d> positions = rig->JointPositions(row.pose);
     for (size_t j = 0; j < positions.size(); ++j)
       joints.push_back({row.frame, row.fish, model.joints[j].name, positions[j]});
   }
   WriteJointsCsv(out_dir / "joints.csv", joints);
   summary.write_seconds += stage.ElapsedSeconds();
   summary.total_seconds = total.ElapsedSeconds();
-  WriteSummaryJson(out_dir / "summary.json", options, model, rig, fit_options, views, frame_rate, {first, last},
+  WriteSummaryJson(out_dir / "summary.json", options, model, *rig, fit_options, views, frame_rate, {first, last},
                    summary);
   return summary;
 }

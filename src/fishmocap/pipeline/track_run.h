@@ -14,6 +14,7 @@
 
 #include "fishmocap/fit/fit_frame.h"
 #include "fishmocap/fit/initialisation_database.h"
+#include "fishmocap/fit/shape_estimation.h"
 #include "fishmocap/imaging/observed_contour.h"
 #include "fishmocap/imaging/segmentation.h"
 #include "fishmocap/track/fish_tracker.h"
@@ -74,6 +75,11 @@ struct TrackOptions {
   int confirm_frames = 3;
   double max_coast_seconds = 0.5;
   int estimate_size = 0;  // frames of the size pre-pass; 0 = the model's size
+  // Frames of the shape estimation (--estimate-shape N, which includes the
+  // size): the size pre-pass over N frames, then the individual's shape
+  // (fit/shape_estimation.h) from its trusted fits; the main pass fits the
+  // shaped model, written as fish_0.glb. 0 = the template's shape. One fish.
+  int estimate_shape = 0;
   // The fish's size as a factor of the model's (> 0; --model-scale): the
   // start of the size pre-pass, or the size used without one. With
   // --estimate-size, when the blobs of the pre-pass's frames say the fish are
@@ -131,6 +137,9 @@ struct TrackSummary {
   // Per view (the run's view order), blobs of the main pass dropped as too
   // small for a fish of the size used (ViewFrame::small_blob_areas).
   std::vector<int> num_small_blobs;
+  // The individual's shape (--estimate-shape), and the pass's wall time, s.
+  std::optional<ShapeEstimate> shape;
+  double shape_seconds = 0.0;
 };
 
 // The length of the fish in a blob as a factor of a model's length
