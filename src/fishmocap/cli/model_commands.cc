@@ -9,11 +9,10 @@
 //
 // MODEL is a glTF file (.gltf or .glb) or a built-in species name. Needs
 // fishmocap_model linked into the binary.
+#include <CLI/CLI.hpp>
 #include <iostream>
 #include <memory>
 #include <string>
-
-#include <CLI/CLI.hpp>
 
 #include "fishmocap/model/fish_shape.h"
 #include "fishmocap/model/gltf_io.h"
@@ -34,16 +33,12 @@ void AddModelCommands(CLI::App& app) {
   };
   auto info_args = std::make_shared<InfoArgs>();
   CLI::App* info = model->add_subcommand("info", "Print a model's skeleton, mesh groups and size");
-  info->add_option("MODEL", info_args->model, "glTF file (.gltf/.glb) or built-in species name")
-      ->required();
+  info->add_option("MODEL", info_args->model, "glTF file (.gltf/.glb) or built-in species name")->required();
   info->add_option("--model-forward", info_args->read.axes.forward,
                    "File axis pointing to the snout (+x, -x, +y, -y, +z, -z)")
       ->capture_default_str();
-  info->add_option("--model-up", info_args->read.axes.up, "File axis pointing up")
-      ->capture_default_str();
-  info->callback([info_args] {
-    std::cout << ModelInfo(LoadModel(info_args->model, info_args->read));
-  });
+  info->add_option("--model-up", info_args->read.axes.up, "File axis pointing up")->capture_default_str();
+  info->callback([info_args] { std::cout << ModelInfo(LoadModel(info_args->model, info_args->read)); });
 
   struct ExportArgs {
     std::string species, model, output;
@@ -63,19 +58,19 @@ void AddModelCommands(CLI::App& app) {
       ->excludes(species_option);
   export_command->add_option("--scale", export_args->scale, "Uniform scale factor about the root joint (> 0)")
       ->capture_default_str();
-  export_command->add_option("--height", export_args->height,
-                             "Factor of the body's height along its whole length (an individual; > 0)")
+  export_command
+      ->add_option("--height", export_args->height,
+                   "Factor of the body's height along its whole length (an individual; > 0)")
       ->capture_default_str();
   export_command->add_option("--width", export_args->width, "Factor of the body's width (> 0)")->capture_default_str();
   export_command->add_option("--fins", export_args->fins, "Factor of every fin's extent (> 0)")->capture_default_str();
-  export_command->add_option("-o,--output", export_args->output, "Output file (.glb or .gltf)")
-      ->required();
+  export_command->add_option("-o,--output", export_args->output, "Output file (.glb or .gltf)")->required();
   export_command->callback([export_args] {
     if (export_args->species.empty() == export_args->model.empty()) {
       FISHMOCAP_THROW("model export: give either --species or --model");
     }
-    FishModel fish = export_args->model.empty() ? MakeSpeciesModel(export_args->species)
-                                                : LoadModel(export_args->model);
+    FishModel fish =
+        export_args->model.empty() ? MakeSpeciesModel(export_args->species) : LoadModel(export_args->model);
     if (export_args->height != 1.0 || export_args->width != 1.0 || export_args->fins != 1.0) {
       FishShape shape = FishShape::Identity(fish);
       shape.height.assign(kShapeStations, export_args->height);
@@ -85,8 +80,8 @@ void AddModelCommands(CLI::App& app) {
     }
     if (export_args->scale != 1.0) ScaleModel(export_args->scale, &fish);
     WriteGltf(fish, export_args->output);
-    LogInfo("wrote {} ({} vertices, {} triangles) to {}", fish.name, fish.vertices.size(),
-            fish.NumTriangles(), export_args->output);
+    LogInfo("wrote {} ({} vertices, {} triangles) to {}", fish.name, fish.vertices.size(), fish.NumTriangles(),
+            export_args->output);
   });
 }
 

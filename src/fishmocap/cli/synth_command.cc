@@ -44,7 +44,8 @@ void AddSynthCommand(CLI::App& app) {
   synth->add_option("-o,--output", args->output, "Output folder");
   synth->callback([args, &app] {
     if (args->list) {
-      for (const DatasetPreset& preset : DatasetPresets()) std::cout << preset.name << ": " << preset.description << "\n";
+      for (const DatasetPreset& preset : DatasetPresets())
+        std::cout << preset.name << ": " << preset.description << "\n";
       return;
     }
     if (args->output.empty()) throw CLI::RequiredError("--output");

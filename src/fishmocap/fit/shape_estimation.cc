@@ -1,6 +1,7 @@
 #include "fishmocap/fit/shape_estimation.h"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -32,6 +33,7 @@ class ShapeObjective {
         shape_(FishShape::Identity(model)),
         start_scale_(start_scale) {
     fit_.fit_scale = false;
+    fit_.comparator.loss_scale_px = std::max(fit_.comparator.loss_scale_px, options.min_loss_scale_px);
     for (const ShapeFrame& frame : frames_) {
       int count = 0;
       for (const ViewObservation& view : frame.views) {
@@ -141,6 +143,31 @@ void ShapeEstimationOptions::Check() const {
   FISHMOCAP_CHECK_GE(max_iterations, 1) << "shape estimation: max_iterations must be >= 1";
   FISHMOCAP_CHECK(std::isfinite(step) && step > 0.0) << "shape estimation: step must be > 0";
   FISHMOCAP_CHECK(std::isfinite(factor_bound) && factor_bound > 1.0) << "shape estimation: factor_bound must be > 1";
+  FISHMOCAP_CHECK(std::isfinite(min_loss_scale_px) && min_loss_scale_px > 0.0)
+      << "shape estimation: min_loss_scale_px must be > 0";
+}
+
+std::vector<bool> HeldWithOneView(const FishShape& shape, const std::vector<ShapeFrame>& frames,
+                                  const std::vector<Eigen::Vector3d>& line_of_sight) {
+  FISHMOCAP_CHECK_EQ(frames.size(), line_of_sight.size()) << "shape estimation: one line of sight per frame";
+  double up = 0.0, left = 0.0;  // mean |cos| of the body's up and left axes with the line of sight
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const double yaw = frames[f].params[PoseLayout::kYaw], pitch = frames[f].params[PoseLayout::kPitch];
+    const double roll = frames[f].params[PoseLayout::kRoll];
+    const Eigen::Matrix3d rotation =
+        (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(-pitch, Eigen::Vector3d::UnitY()) *
+         Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+            .toRotationMatrix();  // R = Rz(yaw) Ry(−pitch) Rx(roll), fish_rig.h
+    up += std::abs(rotation.col(2).dot(line_of_sight[f])) / double(frames.size());
+    left += std::abs(rotation.col(1).dot(line_of_sight[f])) / double(frames.size());
+  }
+  std::vector<bool> held(size_t(shape.NumFactors() + 1), false);
+  for (int s = 0; s < kShapeStations; ++s) {
+    held[size_t(s)] = up > 0.5;
+    held[size_t(kShapeStations + s)] = left > 0.5;
+  }
+  for (int k = 2 * kShapeStations; k <= shape.NumFactors(); ++k) held[size_t(k)] = true;  // the fins, the scale
+  return held;
 }
 
 ShapeEstimate EstimateShape(const FishModel& model, const RigOptions& rig_options, const FitOptions& fit,
@@ -202,16 +229,26 @@ ShapeEstimate EstimateShape(const FishModel& model, const RigOptions& rig_option
   const Eigen::VectorXd prior_diagonal = objective.PriorDiagonal();
   Eigen::MatrixXd jacobian;
   double damping = 1e-3;
+  FISHMOCAP_CHECK(options.held.empty() || int(options.held.size()) == num_params)
+      << "shape estimation: held needs one entry per factor and the scale";
+  auto is_held = [&](int k) { return !options.held.empty() && options.held[size_t(k)]; };
   for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
     jacobian = objective.Jacobian(theta, current);
     Eigen::MatrixXd normal = jacobian.transpose() * jacobian;
     normal.diagonal() += prior_diagonal.cwiseAbs2();
-    const Eigen::VectorXd gradient =
+    Eigen::VectorXd gradient =
         jacobian.transpose() * current.residuals + prior_diagonal.cwiseProduct(objective.Prior(theta));
+    for (int k = 0; k < num_params; ++k) {  // a held parameter does not move
+      if (!is_held(k)) continue;
+      normal.row(k).setZero();
+      normal.col(k).setZero();
+      normal(k, k) = 1.0;
+      gradient(k) = 0.0;
+    }
     bool accepted = false;
     const double previous_cost = current.cost;
     Eigen::VectorXd step;
-    for (int attempt = 0; attempt < 6 && !accepted; ++attempt) {
+    for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
       Eigen::MatrixXd damped = normal;
       damped.diagonal() *= 1.0 + damping;
       step = objective.Bounded(theta - damped.ldlt().solve(gradient)) - theta;
@@ -252,7 +289,7 @@ ShapeEstimate EstimateShape(const FishModel& model, const RigOptions& rig_option
   for (int k = 0; k < num_params; ++k) {
     const double sigma = std::sqrt(std::max(0.0, covariance(k, k)));
     estimate.sigmas.push_back(sigma);
-    estimate.observable.push_back(sigma < 0.5 / prior_diagonal(k));
+    estimate.observable.push_back(!is_held(k) && sigma < 0.5 / prior_diagonal(k));
   }
   estimate.params = first_params;
   estimate.used.assign(frames.size(), false);

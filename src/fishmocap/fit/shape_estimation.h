@@ -39,6 +39,14 @@ struct ShapeEstimationOptions {
   double step = 0.03;  // forward-difference step of every factor, and of the scale relative to it (> 0)
   // Bounds of every shape factor, [1 / factor_bound, factor_bound] (> 1).
   double factor_bound = 2.0;
+  // The frames' robust loss scale is at least this (pixels, > 0): a
+  // template's outline is several pixels off the individual's, which a loss
+  // that flattens beyond ¼ px (the segmented views' default) hardly feels.
+  double min_loss_scale_px = 1.0;
+  // Parameters held at their start (the shape factors in FishShape::Factors
+  // order, then the scale; empty = none): what the views cannot see, such as
+  // the size with one view (HeldWithOneView).
+  std::vector<bool> held;
   // Throws fishmocap::Error for invalid values.
   void Check() const;
 };
@@ -61,6 +69,16 @@ struct ShapeEstimate {
   int frames_used = 0;                             // how many
   int iterations = 0;
 };
+
+// The parameters one camera cannot see (ShapeEstimationOptions::held), from
+// the in-water lines of sight of its frames (`line_of_sight[f]`, unit, world)
+// and their poses: the scale, which the view cannot tell from the depth
+// (fit_frame.h, size_uncertainty); every fin factor (a fin seen edge-on
+// shows no extent); and a profile whose body axis (height: the fish's up,
+// width: its left) lies on average within 60° of the line of sight
+// (|cos| > 0.5: a view from above does not see the body's height).
+std::vector<bool> HeldWithOneView(const FishShape& shape, const std::vector<ShapeFrame>& frames,
+                                  const std::vector<Eigen::Vector3d>& line_of_sight);
 
 // Estimates the shape of `model`'s individual from `frames` with rigs of
 // `rig_options`, each frame's pose fitted with `fit` (scale held: the

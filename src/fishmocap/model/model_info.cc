@@ -1,11 +1,10 @@
 #include "fishmocap/model/model_info.h"
 
+#include <Eigen/Core>
 #include <filesystem>
 #include <functional>
 #include <set>
 #include <sstream>
-
-#include <Eigen/Core>
 
 #include "fishmocap/model/fish_shape.h"
 #include "fishmocap/model/species.h"
@@ -49,9 +48,8 @@ std::string ModelInfo(const FishModel& model) {
     std::set<int> used;
     for (const Eigen::Vector3i& triangle : group.triangles) used.insert(triangle.data(), triangle.data() + 3);
     const MeshTopology topology = AnalyseTopology(group.triangles);
-    out << "  " << group.name << ": " << used.size() << " vertices, " << group.triangles.size()
-        << " triangles, " << (group.enabled ? "enabled" : "disabled") << ", "
-        << (topology.IsClosed() ? "closed" : "not closed") << "\n";
+    out << "  " << group.name << ": " << used.size() << " vertices, " << group.triangles.size() << " triangles, "
+        << (group.enabled ? "enabled" : "disabled") << ", " << (topology.IsClosed() ? "closed" : "not closed") << "\n";
   }
   out << "vertices: " << model.vertices.size() << "\n";
   out << "triangles: " << model.NumTriangles() << "\n";
@@ -59,8 +57,8 @@ std::string ModelInfo(const FishModel& model) {
   const Eigen::Vector3d size = bounds[1] - bounds[0];
   out.precision(4);
   out << "size: length " << size.x() << " m, width " << size.y() << " m, height " << size.z() << " m\n";
-  out << "bounds: x [" << bounds[0].x() << ", " << bounds[1].x() << "], y [" << bounds[0].y() << ", "
-      << bounds[1].y() << "], z [" << bounds[0].z() << ", " << bounds[1].z() << "] m\n";
+  out << "bounds: x [" << bounds[0].x() << ", " << bounds[1].x() << "], y [" << bounds[0].y() << ", " << bounds[1].y()
+      << "], z [" << bounds[0].z() << ", " << bounds[1].z() << "] m\n";
   // The shape's measures (fish_shape.h): an individual's over its template's
   // are the factors of its shape.
   const BodyProfile profile = MeasureBodyProfile(model);
@@ -71,7 +69,8 @@ std::string ModelInfo(const FishModel& model) {
   out << ", width (mm)";
   for (double width : profile.width) out << " " << 1e3 * width;
   out << "\nfin extents (mm):";
-  for (const std::string& fin : FishShape::Identity(model).fin_groups) out << " " << fin << " " << 1e3 * FinExtent(model, fin);
+  for (const std::string& fin : FishShape::Identity(model).fin_groups)
+    out << " " << fin << " " << 1e3 * FinExtent(model, fin);
   out << "\n";
   return out.str();
 }

@@ -1,13 +1,13 @@
 #include "fishmocap/pipeline/synth_dataset.h"
 
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-#include <random>
 #include <mutex>
-
-#include <tbb/parallel_for.h>
-#include <tbb/task_arena.h>
+#include <random>
 
 #include "fishmocap/imaging/image_io.h"
 #include "fishmocap/imaging/video_io.h"
@@ -15,11 +15,11 @@
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/model_info.h"
 #include "fishmocap/model/species.h"
-#include "fishmocap/synth/tank_corner_pixels.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/degradations.h"
 #include "fishmocap/synth/mask_renderer.h"
 #include "fishmocap/synth/photo_renderer.h"
+#include "fishmocap/synth/tank_corner_pixels.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/progress.h"
 #include "fishmocap/util/timer.h"
@@ -65,7 +65,7 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   const int empty_frames = std::min(preset.empty_leading_frames, num_frames - 1);
   const Scene scene = PresetScene(preset);
   // The model at the fish's true length, so that the ground-truth scale is 1.
-  FishModel model = PresetFishModel(preset);
+  FishModel model = options.model.empty() ? PresetFishModel(preset) : FishModel();
   if (!options.model.empty()) {
     model = LoadModel(options.model);
     const std::array<Eigen::Vector3d, 2> bounds = model.Bounds();
@@ -81,7 +81,8 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
     // Each fish's own size (DatasetPreset::fish_length_spread).
     std::mt19937 random(options.seed * 7919u + 17u);
     std::uniform_real_distribution<double> unit(-1.0, 1.0);
-    for (int fish = 0; fish < preset.num_fish; ++fish) swim.fish_sizes.push_back(1.0 + preset.fish_length_spread * unit(random));
+    for (int fish = 0; fish < preset.num_fish; ++fish)
+      swim.fish_sizes.push_back(1.0 + preset.fish_length_spread * unit(random));
   }
   const std::vector<FishMotion> motions = GenerateSwimming(rig, Eigen::Vector3d::Constant(scale), scene.tank,
                                                            preset.num_fish, num_frames - empty_frames, swim);
@@ -154,7 +155,8 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   for (const Vertex& vertex : model.vertices) appearance.body_coordinates.push_back(vertex.position);
   for (const MeshGroup& group : model.groups) {
     triangles.insert(triangles.end(), group.triangles.begin(), group.triangles.end());
-    appearance.fin_triangles.insert(appearance.fin_triangles.end(), group.triangles.size(), group.name == "body" ? 0 : 1);
+    appearance.fin_triangles.insert(appearance.fin_triangles.end(), group.triangles.size(),
+                                    group.name == "body" ? 0 : 1);
   }
   std::vector<FishAppearance> appearances(preset.num_fish, appearance);
   for (int fish = 0; fish < preset.num_fish; ++fish) appearances[fish].pattern_seed = options.seed * 31 + fish;
@@ -229,7 +231,8 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
         }
         WriteImage(out_dir / "masks" / camera.name / FrameName(frame), all);
         for (int fish = 0; fish < preset.num_fish; ++fish) {
-          WriteImage(out_dir / "masks_per_fish" / camera.name / std::to_string(fish) / FrameName(frame), per_fish[fish]);
+          WriteImage(out_dir / "masks_per_fish" / camera.name / std::to_string(fish) / FrameName(frame),
+                     per_fish[fish]);
         }
       }
       const std::lock_guard<std::mutex> lock(progress_mutex);

@@ -12,27 +12,27 @@ struct SynthOptions {
   // name or a glTF file in the default axes), scaled to the preset's length:
   // an individual unlike the template that a run fits. Empty = the preset's.
   std::string model;
-  int frames = -1;          // total frames including the fish-free leading ones; -1 = the preset's
-  unsigned seed = 1;        // every random choice follows from it
-  bool images = true;       // also photo-like images (images/<camera>/%06d.png)
-  bool video = false;       // also encode the images as video/<camera>.mp4 (H.264; needs images)
-  int mask_supersampling = 1;  // samples per pixel side for the binary masks
+  int frames = -1;                 // total frames including the fish-free leading ones; -1 = the preset's
+  unsigned seed = 1;               // every random choice follows from it
+  bool images = true;              // also photo-like images (images/<camera>/%06d.png)
+  bool video = false;              // also encode the images as video/<camera>.mp4 (H.264; needs images)
+  int mask_supersampling = 1;      // samples per pixel side for the binary masks
   bool antialiased_masks = false;  // also masks_aa/<camera>/%06d.png: coverage 0 … 255, 4×4 samples
   // Seeded mask degradations (degradations.h). When any is on, masks/ holds the
   // degraded masks that track reads and masks_clean/ the clean ones.
-  double missing_fins = 0.0;   // probability that a frame's masks lose the fins (0 … 1)
-  double jitter_px = 0.0;      // boundary jitter amplitude, pixels
-  int holes = 0;               // holes per mask
-  int blobs = 0;               // spurious blobs per mask
+  double missing_fins = 0.0;  // probability that a frame's masks lose the fins (0 … 1)
+  double jitter_px = 0.0;     // boundary jitter amplitude, pixels
+  int holes = 0;              // holes per mask
+  int blobs = 0;              // spurious blobs per mask
   // Calibration error (standard deviations): with any > 0, a seeded
   // scene_perturbed.json is written beside scene.json, for sensitivity runs.
-  double scene_error_rotation_deg = 0.0;     // camera rotation, degrees
-  double scene_error_translation_mm = 0.0;   // camera centre, mm per axis
-  double scene_error_focal = 0.0;            // relative focal length error
-  double scene_error_glass_mm = 0.0;         // glass thickness, mm
-  double scene_error_water_mm = 0.0;         // water level, mm
-  int num_threads = 2;      // threads over frames; the output does not depend on it
-  bool quiet = false;       // no progress bar
+  double scene_error_rotation_deg = 0.0;    // camera rotation, degrees
+  double scene_error_translation_mm = 0.0;  // camera centre, mm per axis
+  double scene_error_focal = 0.0;           // relative focal length error
+  double scene_error_glass_mm = 0.0;        // glass thickness, mm
+  double scene_error_water_mm = 0.0;        // water level, mm
+  int num_threads = 2;                      // threads over frames; the output does not depend on it
+  bool quiet = false;                       // no progress bar
   void Check() const;
   // Whether any mask degradation is on.
   bool Degraded() const;

@@ -302,21 +302,24 @@ void LogShapeEstimate(const ShapeEstimate& estimate) {
 
 // summary.json's "shape": each factor with its σ and observability, the scale.
 nlohmann::json ShapeJson(const ShapeEstimate& estimate, double seconds) {
-  nlohmann::json json = {{"frames_used", estimate.frames_used},
-                         {"iterations", estimate.iterations},
-                         {"rms_before_px", estimate.rms_before_px},
-                         {"rms_after_px", estimate.rms_after_px},
-                         {"seconds", seconds},
-                         {"stations", std::vector<double>(kShapeStationFractions, kShapeStationFractions + kShapeStations)},
-                         {"model_file", "fish_0.glb"}};
+  nlohmann::json json = {
+      {"frames_used", estimate.frames_used},
+      {"iterations", estimate.iterations},
+      {"rms_before_px", estimate.rms_before_px},
+      {"rms_after_px", estimate.rms_after_px},
+      {"seconds", seconds},
+      {"stations", std::vector<double>(kShapeStationFractions, kShapeStationFractions + kShapeStations)},
+      {"model_file", "fish_0.glb"}};
   const std::vector<double> factors = estimate.shape.Factors();
   const int n = estimate.shape.NumFactors();
-  json["scale"] = {{"value", estimate.scale}, {"sigma", estimate.sigmas[size_t(n)]}, {"observable", bool(estimate.observable[size_t(n)])}};
+  json["scale"] = {{"value", estimate.scale},
+                   {"sigma", estimate.sigmas[size_t(n)]},
+                   {"observable", bool(estimate.observable[size_t(n)])}};
   json["factors"] = nlohmann::json::object();
   for (int k = 0; k < n; ++k) {
     json["factors"][estimate.shape.FactorName(k)] = {{"value", factors[size_t(k)]},
-                                                      {"sigma", estimate.sigmas[size_t(k)]},
-                                                      {"observable", bool(estimate.observable[size_t(k)])}};
+                                                     {"sigma", estimate.sigmas[size_t(k)]},
+                                                     {"observable", bool(estimate.observable[size_t(k)])}};
   }
   return json;
 }
@@ -502,7 +505,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // The model's rig and contours (replaced by the shaped model's after --estimate-shape).
   auto rig = std::make_unique<const FishRig>(model, rig_options);
   auto extractor = std::make_unique<const ContourExtractor>(model);
-  const ModelSize model_size = MeasureModel(model);
+  ModelSize model_size = MeasureModel(model);  // the individual's after --estimate-shape
   const FitOptions fit_options = CheckedFitOptions(options, model);
   if (fit_options.has_depth_prior() &&
       (fit_options.depth_prior_low < 0.0 || fit_options.depth_prior_high > scene.tank.water_level)) {
@@ -729,14 +732,34 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       LogWarning("the shape pre-pass made no trusted fit in {} frames: the template's shape is kept", size_frames);
     } else {
       LogInfo("estimating the fish's shape from {} frames", shape_frames.size());
-      summary.shape = EstimateShape(model, rig_options, fit_options, shape_frames);
+      ShapeEstimationOptions shape_options;
+      if (views.size() == 1) {  // only what the one view constrains moves
+        std::vector<Eigen::Vector3d> lines_of_sight;
+        for (ShapeFrame& frame : shape_frames) {
+          // The size stays the one given (--model-scale): the view cannot tell it from the depth.
+          for (int k = 0; k < 3; ++k) frame.params[size_t(rig->layout().ScaleIndex() + k)] = options.model_scale;
+          Eigen::Vector3d to_camera = -Eigen::Vector3d::UnitZ();
+          views[0].camera.ViewingDirectionInWater(Eigen::Vector3d(frame.params.data()), RefractionMethod::kExact,
+                                                  &to_camera);
+          lines_of_sight.push_back(to_camera.normalized());
+        }
+        shape_options.held = HeldWithOneView(FishShape::Identity(model), shape_frames, lines_of_sight);
+      }
+      summary.shape = EstimateShape(model, rig_options, fit_options, shape_frames, shape_options);
+      // The individual's model at its size (fish_0.glb): the rows' scale is 1.
       model = ApplyShape(model, summary.shape->shape);
+      ScaleModel(summary.shape->scale, &model);
+      model.name = "fish_0";
       rig = std::make_unique<const FishRig>(model, rig_options);
       extractor = std::make_unique<const ContourExtractor>(model);
+      model_size = MeasureModel(model);
+      association_options.fish_length = model_size.length;
       init_database.database.reset();  // rendered from the template
-      summary.scale = Eigen::Vector3d::Constant(summary.shape->scale);
-      for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = summary.shape->scale;
-      keep_blobs_of(summary.shape->scale);
+      summary.scale = Eigen::Vector3d::Ones();
+      // sigma_scale: the estimate's, relative to fish_0.glb's size.
+      summary.scale_sigma = summary.shape->sigmas.back() / summary.shape->scale;
+      for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = 1.0;
+      keep_blobs_of(1.0);
       LogShapeEstimate(*summary.shape);
     }
     summary.shape_seconds = shape_timer.ElapsedSeconds();
@@ -754,12 +777,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                                                          view.camera.pinhole().height(), rate));
     }
   }
-  if (summary.shape) {
-    FishModel individual = model;  // the shaped model at the fish's size
-    ScaleModel(summary.shape->scale, &individual);
-    individual.name = "fish_0";
-    WriteGltf(individual, out_dir / "fish_0.glb");
-  }
+  if (summary.shape) WriteGltf(model, out_dir / "fish_0.glb");
   std::ofstream views_csv(out_dir / "views.csv");
   views_csv << "frame,camera,input,blobs,mirror_images,fish_blob_area";
   for (int f = 1; f < options.num_fish; ++f) views_csv << ",fish_blob_area_" << f;
