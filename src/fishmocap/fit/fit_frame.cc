@@ -475,6 +475,22 @@ const FitOptions& FrameFitter::options() const { return impl_->options; }
 const std::vector<double>& FrameFitter::residuals() const { return impl_->residual_buffer; }
 int FrameFitter::num_fish() const { return int(impl_->blocks.size()); }
 
+bool FrameFitter::ResidualsAt(const std::vector<ViewObservation>& views, const std::vector<double>& params,
+                              std::vector<double>* residuals, std::vector<double>* jacobian) {
+  Impl& m = *impl_;
+  FISHMOCAP_CHECK_EQ(num_fish(), 1) << "ResidualsAt is for a fitter of one fish";
+  FISHMOCAP_CHECK_EQ(int(params.size()), m.rig->layout().Size()) << "parameters";
+  m.residual.SetViews(views);
+  residuals->resize(size_t(m.residual.num_residuals()));
+  const double* fish_params = params.data();
+  double* jacobian_rows = nullptr;
+  if (jacobian != nullptr) {
+    jacobian->resize(residuals->size() * params.size());
+    jacobian_rows = jacobian->data();
+  }
+  return m.residual.Evaluate(&fish_params, residuals->data(), jacobian != nullptr ? &jacobian_rows : nullptr);
+}
+
 FitResult FrameFitter::Fit(const std::vector<ViewObservation>& views, const std::vector<double>& start_params) {
   FISHMOCAP_CHECK_EQ(num_fish(), 1) << "Fit is for a fitter of one fish; use FitJointly";
   return FitJointly(views, {start_params}).front();

@@ -268,6 +268,12 @@ class FrameFitter {
   // order) at the solution of the last fit that had observed points; valid
   // until the next fit.
   const std::vector<double>& residuals() const;
+  // The contour residuals r̃ at `params` (rig.layout().Size() values), without
+  // fitting, into *residuals and, with `jacobian`, d r̃ / d params (row-major,
+  // residuals × rig.layout().Size(), SI units). False when a view with
+  // observed points shows no model contour. Needs num_fish() == 1.
+  bool ResidualsAt(const std::vector<ViewObservation>& views, const std::vector<double>& params,
+                   std::vector<double>* residuals, std::vector<double>* jacobian = nullptr);
 
  private:
   struct Impl;

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "fishmocap/silhouette/model_contour.h"
 #include "fishmocap/util/check.h"
@@ -101,24 +102,94 @@ class ShapeObjective {
     return evaluation;
   }
 
-  // Central differences of the stacked residuals at θ (each evaluation
-  // re-fits the poses from `at`'s): a step of options.step in a shape
-  // factor, a sixth of it relative to the scale (the whole fish's size moves
-  // every contour point).
+  // The Jacobian of the stacked residuals with each frame's pose at its best
+  // for the shape (variable projection, Kaufman's approximation: Golub and
+  // Pereyra 2003, "Separable nonlinear least squares: the variable
+  // projection method and its applications", Inverse Problems 19(2)): the
+  // shape's partial derivatives at the frames' poses held (central
+  // differences, a step of options.step in a factor and of step / 6
+  // relative to the scale), each frame's block projected off the span of its
+  // free pose parameters' exact Jacobian, J_p: J_red = J_s − J_p (J_pᵀ J_p)⁻¹
+  // J_pᵀ J_s. Holding the poses makes the differences deterministic, where
+  // re-fitting them left the fits' tolerance in the columns.
   Eigen::MatrixXd Jacobian(const Eigen::VectorXd& theta, const Evaluation& at) {
-    Eigen::MatrixXd jacobian(num_residuals_, num_params());
+    Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(num_residuals_, num_params());
     for (int k = 0; k < num_params(); ++k) {
       const double step = k < num_factors() ? options_.step : options_.step / 6.0 * theta(k);
       Eigen::VectorXd plus = theta, minus = theta;
       plus(k) += step;
       minus(k) -= step;
-      jacobian.col(k) =
-          (Evaluate(plus, at.params, &at).residuals - Evaluate(minus, at.params, &at).residuals) / (2.0 * step);
+      jacobian.col(k) = (ResidualsAtPoses(plus, at) - ResidualsAtPoses(minus, at)) / (2.0 * step);
+    }
+    // Each frame's block off its poses' span.
+    const Fitter fitter = MakeFitter(theta);
+    const PoseLayout& layout = fitter.rig->layout();
+    std::vector<int> free = {PoseLayout::kX, PoseLayout::kY, PoseLayout::kZ};
+    if (fit_.fit_yaw) free.push_back(PoseLayout::kYaw);
+    if (fit_.fit_pitch) free.push_back(PoseLayout::kPitch);
+    if (fit_.fit_roll) free.push_back(PoseLayout::kRoll);
+    for (int b = 0; b < (fit_.fit_bend ? layout.num_bend : 0); ++b) free.push_back(PoseLayout::kBend + b);
+    for (int b = 0; b < (fit_.fit_dorsoventral ? layout.num_dorsoventral : 0); ++b) {
+      free.push_back(layout.DorsoventralIndex() + b);
+    }
+    std::vector<double> residuals, pose_jacobian;
+    for (size_t f = 0; f < frames_.size(); ++f) {
+      if (counts_[f] == 0 ||
+          !fitter.fitter->ResidualsAt(frames_[f].views, WithScale(at.params[f], theta), &residuals, &pose_jacobian)) {
+        continue;
+      }
+      const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> full(
+          pose_jacobian.data(), counts_[f], layout.Size());
+      Eigen::MatrixXd poses(counts_[f], Eigen::Index(free.size()));
+      for (size_t i = 0; i < free.size(); ++i) poses.col(Eigen::Index(i)) = full.col(free[i]);
+      auto block = jacobian.middleRows(offsets_[f], counts_[f]);
+      const Eigen::MatrixXd normal = poses.transpose() * poses;
+      const Eigen::MatrixXd ridge =
+          1e-12 * normal.diagonal().maxCoeff() * Eigen::MatrixXd::Identity(normal.rows(), normal.cols());
+      block -= poses * (normal + ridge).ldlt().solve(poses.transpose() * block);
     }
     return jacobian;
   }
 
  private:
+  // A frame fitter of the model shaped by θ's factors.
+  struct Fitter {
+    std::unique_ptr<FishModel> model;
+    std::unique_ptr<FishRig> rig;
+    std::unique_ptr<ContourExtractor> extractor;
+    std::unique_ptr<FrameFitter> fitter;
+  };
+  Fitter MakeFitter(const Eigen::VectorXd& theta) const {
+    FishShape shape = shape_;
+    shape.SetFactors(std::vector<double>(theta.data(), theta.data() + num_factors()));
+    Fitter result;
+    result.model = std::make_unique<FishModel>(ApplyShape(model_, shape));
+    result.rig = std::make_unique<FishRig>(*result.model, rig_options_);
+    result.extractor = std::make_unique<ContourExtractor>(*result.model);
+    result.fitter = std::make_unique<FrameFitter>(*result.rig, *result.extractor, fit_);
+    return result;
+  }
+  // A pose with θ's scale.
+  std::vector<double> WithScale(std::vector<double> params, const Eigen::VectorXd& theta) const {
+    const int scale_index = int(params.size()) - 3;  // PoseLayout: the three scale factors last
+    for (int k = 0; k < 3; ++k) params[size_t(scale_index + k)] = theta(num_factors());
+    return params;
+  }
+  // The stacked residuals for θ at `at`'s poses, held (a frame whose model
+  // shows no contour keeps `at`'s residuals).
+  Eigen::VectorXd ResidualsAtPoses(const Eigen::VectorXd& theta, const Evaluation& at) const {
+    const Fitter fitter = MakeFitter(theta);
+    Eigen::VectorXd stacked = at.residuals;
+    std::vector<double> residuals;
+    for (size_t f = 0; f < frames_.size(); ++f) {
+      if (counts_[f] > 0 && fitter.fitter->ResidualsAt(frames_[f].views, WithScale(at.params[f], theta), &residuals) &&
+          int(residuals.size()) == counts_[f]) {
+        stacked.segment(offsets_[f], counts_[f]) = Eigen::Map<const Eigen::VectorXd>(residuals.data(), counts_[f]);
+      }
+    }
+    return stacked;
+  }
+
   const FishModel& model_;
   const RigOptions rig_options_;
   FitOptions fit_;

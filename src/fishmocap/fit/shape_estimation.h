@@ -9,10 +9,11 @@
 // at its start, (s − s₀) / (prior_sigma s₀), each counting as much as an
 // observed point 1 px off per σ. So what the views do not show stays as the
 // template has it. Levenberg–Marquardt over the factors and the scale, with
-// central differences of the stacked residuals of all frames (a step of
-// `step` in every factor and of step / 6 relative to the scale, re-fitting
-// the poses: forward differences stalled on ray-traced masks, 5 % short of
-// the true widths and the scale). A frame whose fit with the
+// the variable-projection Jacobian (shape_estimation.cc: the shape's partial
+// derivatives at the poses held, by central differences, projected off each
+// frame's pose Jacobian; re-fitting the poses inside the differences instead
+// left the fits' tolerance in them, and from the male molly's template
+// the iterations stalled at 3.9 px rms). A frame whose fit with the
 // template has more than 3 times the median frame's rms (a pose the fit did
 // not find) is left out, and the log says so.
 //
@@ -35,10 +36,10 @@ struct ShapeEstimationOptions {
   double prior_sigma = 0.25;  // of every shape factor about 1, and of the scale relative to its start (> 0)
   // Levenberg–Marquardt iterations (>= 1); it stops sooner when a step moves
   // no factor by 0.001 or lowers the cost by less than 0.01 %.
-  int max_iterations = 20;
+  int max_iterations = 30;
   double step = 0.03;  // forward-difference step of every factor, and of the scale relative to it (> 0)
   // Bounds of every shape factor, [1 / factor_bound, factor_bound] (> 1).
-  double factor_bound = 2.0;
+  double factor_bound = 3.0;
   // The frames' robust loss scale is at least this (pixels, > 0): a
   // template's outline is several pixels off the individual's, which a loss
   // that flattens beyond ¼ px (the segmented views' default) hardly feels.

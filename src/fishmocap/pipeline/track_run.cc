@@ -469,7 +469,8 @@ RobustLoss AutomaticLoss(const TrackOptions& options) {
 }
 
 double AutomaticSizeUncertainty(const TrackOptions& options) {
-  return options.videos.empty() && options.images.empty() ? 0.0 : kSegmentedSizeUncertainty;
+  const bool segmented = !options.videos.empty() || !options.images.empty();
+  return segmented && options.num_fish == 1 ? kSegmentedSizeUncertainty : 0.0;
 }
 
 std::vector<std::string> FinGroups(const FishModel& model, const std::vector<std::string>& groups) {

@@ -175,8 +175,10 @@ RobustLoss AutomaticLoss(const TrackOptions& options);
 
 // The silhouette size uncertainty `track --size-uncertainty auto` stands for
 // (FitOptions::size_uncertainty): kSegmentedSizeUncertainty when fishmocap
-// segments the views itself, 0 for masks (their outlines, and the fish's
-// size, taken as given).
+// segments the views of one fish itself; 0 for masks (their outlines, and
+// the fish's size, taken as given) and for several fish (shoal-top-40 from
+// video: 2 identity switches and 6 duplicate rows with it, none without;
+// docs/cli.md, --size-uncertainty).
 double AutomaticSizeUncertainty(const TrackOptions& options);
 // paper-dataset-1 from H.264 video: the segmented blobs of the top view are
 // 5 to 14 % smaller than the ray-traced masks' (pale fins lost), those of the
