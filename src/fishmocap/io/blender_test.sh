@@ -2,7 +2,8 @@
 # CTest driver for the Blender import checks (docs/exports.md), run as
 #   blender_test.sh gltf|bvh FISHMOCAP_BINARY WORK_DIR
 # It writes small synthetic datasets (paper-dataset-1-small: one fish;
-# paper-dataset-2-small: two fish), exports their ground truth with
+# paper-dataset-2-small: two fish, for glTF on an individual's shape made by
+# `model export --height --width --fins`), exports their ground truth with
 # fishmocap and runs blender_check_<format>.py (next to this script) on each
 # export in headless Blender: for glTF the file with every fish, for BVH the
 # file of the highest fish id (--fish), so the non-default choice is covered.
@@ -33,7 +34,13 @@ for preset in paper-dataset-1-small paper-dataset-2-small; do
   check_args=()
   if [[ $format == gltf ]]; then
     out=$data/anim.glb
-    "$fishmocap" -q export gltf "$data/gt" -o "$out" --model "$data/model.glb"
+    model=$data/model.glb
+    if [[ $preset == paper-dataset-2-small ]]; then
+      # An individual's shape, as track --estimate-shape writes it (fish_0.glb).
+      model=$data/fish_0.glb
+      "$fishmocap" -q model export --model "$data/model.glb" --height 1.2 --width 0.8 --fins 1.2 -o "$model"
+    fi
+    "$fishmocap" -q export gltf "$data/gt" -o "$out" --model "$model"
   else
     fish=$(tail -n +2 "$joints" | cut -d, -f2 | sort -n | tail -1)
     out=$data/anim.bvh

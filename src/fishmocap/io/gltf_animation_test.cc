@@ -1,14 +1,15 @@
 #include "fishmocap/io/gltf_animation.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <iostream>
-#include <regex>
-
-#include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <regex>
 
 #include "fishmocap/io/export_test_support.h"
 #include "fishmocap/model/fish_rig.h"
+#include "fishmocap/model/fish_shape.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -62,8 +63,7 @@ TEST(WriteGltfAnimation, PassesKhronosValidatorWithoutWarnings) {
   std::vector<std::string> names;
   const FishModel male = testing::ExportedSpecies(dir.path(), "sailfin_molly_male");
   for (int num_fish : {1, 2}) {
-    const std::vector<FishTrack> tracks =
-        testing::SwimTracks(model, num_fish, 30, 0, Eigen::Vector3d(1.1, 0.9, 1.05));
+    const std::vector<FishTrack> tracks = testing::SwimTracks(model, num_fish, 30, 0, Eigen::Vector3d(1.1, 0.9, 1.05));
     for (const char* extension : {".glb", ".gltf"}) {
       const std::string path = (dir / ("anim" + std::to_string(num_fish) + extension)).string();
       WriteGltfAnimation(model, tracks, {}, path);
@@ -95,8 +95,15 @@ TEST(WriteGltfAnimation, ThreeJsPlaybackMatchesRig) {
   testing::TempDir dir;
   const FishModel fitted = testing::ExportedSpecies(dir.path());
   const FishModel male = testing::ExportedSpecies(dir.path(), "sailfin_molly_male");
-  for (int num_fish : {1, 2, -2}) {  // −2: two fish retargeted onto the male
-    const FishModel& model = num_fish > 0 ? fitted : male;
+  // An individual's shape (track --estimate-shape's fish_0.glb).
+  FishShape shape = FishShape::Identity(fitted);
+  shape.height = {1.3, 1.2, 1.1, 1.0, 0.9};
+  shape.width.assign(kShapeStations, 0.8);
+  shape.fins.assign(shape.fins.size(), 1.25);
+  const FishModel individual = ApplyShape(fitted, shape);
+  // −2: two fish retargeted onto the male; −1: one fish on the individual's shape.
+  for (int num_fish : {1, 2, -2, -1}) {
+    const FishModel& model = num_fish > 0 ? fitted : num_fish == -2 ? male : individual;
     const std::vector<FishTrack> tracks =
         testing::SwimTracks(fitted, std::abs(num_fish), 40, 7, Eigen::Vector3d(1.1, 0.9, 1.05));
     const std::string path = (dir / ("anim" + std::to_string(num_fish) + ".glb")).string();
@@ -139,8 +146,9 @@ TEST(WriteGltfAnimation, ThreeJsPlaybackMatchesRig) {
         EXPECT_EQ(offset, rig.num_vertices());
       }
     }
-    std::cout << tracks.size() << " fish" << (num_fish < 0 ? ", retargeted" : "") << ": three.js AnimationMixer vs FishRig: " << compared
-              << " vertices, max difference " << worst << " m\n";
+    std::cout << tracks.size() << " fish" << (num_fish < 0 ? ", retargeted" : "")
+              << ": three.js AnimationMixer vs FishRig: " << compared << " vertices, max difference " << worst
+              << " m\n";
     EXPECT_LT(worst, 1e-5);
   }
 }

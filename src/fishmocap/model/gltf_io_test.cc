@@ -1,20 +1,19 @@
 #include "fishmocap/model/gltf_io.h"
 
-#include <algorithm>
-#include <cstdlib>
-#include <iterator>
-#include <cstring>
-#include <fstream>
-#include <sstream>
-
+#include <gtest/gtest.h>
+#include <spdlog/sinks/ostream_sink.h>
 #include <sys/wait.h>
 
-#include <gtest/gtest.h>
-#include <nlohmann/json.hpp>
-#include <spdlog/sinks/ostream_sink.h>
-
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <sstream>
 
+#include "fishmocap/model/fish_shape.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/testing/test_utils.h"
 #include "fishmocap/util/check.h"
@@ -28,9 +27,7 @@ using nlohmann::json;
 // Collects the project logger's messages while alive.
 class LogCapture {
  public:
-  LogCapture() : sink_(std::make_shared<spdlog::sinks::ostream_sink_mt>(stream_)) {
-    Logger().sinks().push_back(sink_);
-  }
+  LogCapture() : sink_(std::make_shared<spdlog::sinks::ostream_sink_mt>(stream_)) { Logger().sinks().push_back(sink_); }
   ~LogCapture() {
     auto& sinks = Logger().sinks();
     sinks.erase(std::remove(sinks.begin(), sinks.end(), sink_), sinks.end());
@@ -63,8 +60,7 @@ struct TestAsset {
   json gltf;
 
   template <typename Scalar>
-  int Add(const std::vector<Scalar>& values, int component_type, const char* type, int count,
-          bool normalized = false) {
+  int Add(const std::vector<Scalar>& values, int component_type, const char* type, int count, bool normalized = false) {
     while (bytes.size() % 4) bytes.push_back(0);
     const size_t offset = bytes.size();
     const unsigned char* data = reinterpret_cast<const unsigned char*>(values.data());
@@ -127,15 +123,15 @@ TestAsset MakeTetrahedronAsset(bool ushort_joints = false, bool ubyte_weights = 
   }
   int weights;
   if (ubyte_weights) {
-    weights = asset.Add(std::vector<uint8_t>{255, 0, 0, 0, 51, 204, 0, 0, 0, 255, 0, 0, 0, 255, 0, 0}, 5121,
-                        "VEC4", 4, /*normalized=*/true);
+    weights = asset.Add(std::vector<uint8_t>{255, 0, 0, 0, 51, 204, 0, 0, 0, 255, 0, 0, 0, 255, 0, 0}, 5121, "VEC4", 4,
+                        /*normalized=*/true);
   } else {
     weights = asset.Add(std::vector<float>{1, 0, 0, 0, 0.2f, 0.8f, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0}, 5126, "VEC4", 4);
   }
   const int index = asset.Add(indices, 5123, "SCALAR", 12);
   // joint_from_bind: the inverses of the rest world matrices.
   const std::vector<float> inverse_bind = {1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, -0.01f, 1,
-                                           1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0.01f, 1};
+                                           1, 0, 0, 0, 0, 1, 0, 0, 0, 0, 1, 0, 0, 0, 0.01f,  1};
   const int ibm = asset.Add(inverse_bind, 5126, "MAT4", 2);
   json attributes;
   attributes["POSITION"] = position;
@@ -279,8 +275,8 @@ TEST(ReadGltf, AxisConventionGivesSameBodyFrame) {
   const FishModel model = MakeSpeciesModel("guppy");
   Eigen::Matrix4d file_from_gltf_default = Eigen::Matrix4d::Identity();
   file_from_gltf_default.topLeftCorner<3, 3>() = AxisConvention().BodyFromFile().transpose();
-  for (const AxisConvention& axes : {AxisConvention{"+x", "+z"}, AxisConvention{"-y", "+x"},
-                                     AxisConvention{"+z", "-x"}}) {
+  for (const AxisConvention& axes :
+       {AxisConvention{"+x", "+z"}, AxisConvention{"-y", "+x"}, AxisConvention{"+z", "-x"}}) {
     // Body coordinates of the model as that convention's file would hold them,
     // expressed so that WriteGltf (which writes the glTF default) produces them.
     Eigen::Matrix4d file_from_body = Eigen::Matrix4d::Identity();
@@ -364,8 +360,7 @@ TEST(ReadGltf, ErrorsNameFileAndProblem) {
     draco["attributes"]["POSITION"] = 0;
     asset.gltf["meshes"][0]["primitives"][0]["extensions"]["KHR_draco_mesh_compression"] = draco;
     asset.gltf["accessors"][0].erase("bufferView");
-    ExpectReadError(WriteAsset(dir, "draco.gltf", asset.Embedded()),
-                    {"KHR_draco_mesh_compression", "not supported"});
+    ExpectReadError(WriteAsset(dir, "draco.gltf", asset.Embedded()), {"KHR_draco_mesh_compression", "not supported"});
   }
   ExpectReadError(WriteAsset(dir, "garbage.gltf", "{ this is not json"), {"cannot read glTF"});
   ExpectReadError(WriteAsset(dir, "garbage.glb", "glTF but not really"), {"cannot read glTF"});
@@ -419,6 +414,15 @@ TEST(WriteGltf, PassesKhronosValidator) {
       files += " '" + path + "'";
     }
   }
+  // An individual's shape (track --estimate-shape writes it as fish_0.glb).
+  const FishModel molly = MakeSpeciesModel("sailfin_molly_female");
+  FishShape shape = FishShape::Identity(molly);
+  shape.height = {1.3, 1.2, 1.1, 1.0, 0.9};
+  shape.width.assign(kShapeStations, 0.8);
+  shape.fins.assign(shape.fins.size(), 1.25);
+  const std::string shaped = (dir / "fish_0.glb").string();
+  WriteGltf(ApplyShape(molly, shape), shaped);
+  files += " '" + shaped + "'";
   const std::string report = (dir / "report.txt").string();
   const int status =
       std::system(("NODE_PATH='" + node_path + "' node '" + script + "'" + files + " > '" + report + "' 2>&1").c_str());
