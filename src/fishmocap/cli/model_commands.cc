@@ -44,6 +44,7 @@ void AddModelCommands(CLI::App& app) {
     std::string species, model, output;
     double scale = 1.0;
     double height = 1.0, width = 1.0, fins = 1.0;  // FishShape factors, uniform
+    GltfReadOptions read;                          // axes of --model
   };
   auto export_args = std::make_shared<ExportArgs>();
   std::string species_list;
@@ -56,6 +57,11 @@ void AddModelCommands(CLI::App& app) {
       export_command->add_option("--species", export_args->species, "Species: " + species_list);
   export_command->add_option("--model", export_args->model, "Or a glTF file (.gltf/.glb) to rewrite")
       ->excludes(species_option);
+  export_command
+      ->add_option("--model-forward", export_args->read.axes.forward, "File axis of --model pointing to the snout")
+      ->capture_default_str();
+  export_command->add_option("--model-up", export_args->read.axes.up, "File axis of --model pointing up")
+      ->capture_default_str();
   export_command->add_option("--scale", export_args->scale, "Uniform scale factor about the root joint (> 0)")
       ->capture_default_str();
   export_command
@@ -69,8 +75,8 @@ void AddModelCommands(CLI::App& app) {
     if (export_args->species.empty() == export_args->model.empty()) {
       FISHMOCAP_THROW("model export: give either --species or --model");
     }
-    FishModel fish =
-        export_args->model.empty() ? MakeSpeciesModel(export_args->species) : LoadModel(export_args->model);
+    FishModel fish = export_args->model.empty() ? MakeSpeciesModel(export_args->species)
+                                                : LoadModel(export_args->model, export_args->read);
     if (export_args->height != 1.0 || export_args->width != 1.0 || export_args->fins != 1.0) {
       FishShape shape = FishShape::Identity(fish);
       shape.height.assign(kShapeStations, export_args->height);

@@ -15,9 +15,12 @@
 namespace fishmocap {
 namespace {
 
-FishModel RequiredModel(const std::filesystem::path& result_dir, const std::string& model) {
-  std::optional<FishModel> loaded = OptionalModel(result_dir, model);
-  FISHMOCAP_CHECK(loaded) << result_dir.string() << ": no model.glb here or in the parent folder; give --model";
+FishModel RequiredModel(const std::filesystem::path& result_dir, const std::string& model, const AxisConvention& axes) {
+  std::optional<FishModel> loaded = OptionalModel(result_dir, model, axes);
+  if (!loaded) {
+    FISHMOCAP_THROW(result_dir.string() << ": no model.glb here or in the parent folder (track writes one into its "
+                                           "output folder); give the fitted model with --model");
+  }
   return *loaded;
 }
 
@@ -29,8 +32,11 @@ std::vector<FishTrack> ReadTracks(const std::filesystem::path& result_dir) {
 
 }  // namespace
 
-std::optional<FishModel> OptionalModel(const std::filesystem::path& result_dir, const std::string& model) {
-  if (!model.empty()) return LoadModel(model);
+std::optional<FishModel> OptionalModel(const std::filesystem::path& result_dir, const std::string& model,
+                                       const AxisConvention& axes) {
+  GltfReadOptions read;
+  read.axes = axes;
+  if (!model.empty()) return LoadModel(model, read);
   if (const std::optional<std::filesystem::path> found = FindResultModel(result_dir)) {
     LogInfo("model: {}", found->string());
     return LoadModel(found->string());
@@ -61,7 +67,7 @@ std::vector<ViewerFish> ReadViewerFish(const std::filesystem::path& dir, const s
 }
 
 void RunExportGltf(const ExportGltfRun& run) {
-  const FishModel fitted = RequiredModel(run.result_dir, run.model);
+  const FishModel fitted = RequiredModel(run.result_dir, run.model, run.model_axes);
   const std::vector<FishTrack> tracks = ReadTracks(run.result_dir);
   GltfAnimationOptions options;
   options.fps = run.fps;
@@ -76,7 +82,7 @@ void RunExportGltf(const ExportGltfRun& run) {
 }
 
 void RunExportBvh(const ExportBvhRun& run) {
-  const FishModel model = RequiredModel(run.result_dir, run.model);
+  const FishModel model = RequiredModel(run.result_dir, run.model, run.model_axes);
   const std::vector<FishTrack> tracks = ReadTracks(run.result_dir);
   const FishTrack* chosen = run.fish < 0 ? &tracks[0] : nullptr;
   for (const FishTrack& track : tracks) {
@@ -90,7 +96,7 @@ void RunExportBvh(const ExportBvhRun& run) {
 }
 
 void RunExportKinematics(const ExportKinematicsRun& run) {
-  const std::optional<FishModel> model = OptionalModel(run.result_dir, run.model);
+  const std::optional<FishModel> model = OptionalModel(run.result_dir, run.model, run.model_axes);
   const std::vector<std::string> chain = KinematicsChain(model ? &*model : nullptr);
   std::vector<KinematicsRow> rows;
   for (const JointTrack& track : GroupJointTracks(ReadJointsCsv(run.result_dir / "joints.csv"))) {
@@ -112,7 +118,7 @@ void RunView(const ViewRun& run) {
     scene_path = *found;
   }
   const Scene scene = ReadScene(scene_path);
-  const std::optional<FishModel> model = OptionalModel(run.result_dir, run.model);
+  const std::optional<FishModel> model = OptionalModel(run.result_dir, run.model, run.model_axes);
   const std::vector<ViewerFish> fish = ReadViewerFish(run.result_dir, model);
   const std::vector<ViewerFish> ground_truth =
       run.gt_dir.empty() ? std::vector<ViewerFish>{} : ReadViewerFish(run.gt_dir, model);
@@ -121,8 +127,7 @@ void RunView(const ViewRun& run) {
   options.three_build_dir = run.three_build_dir.empty() ? DefaultThreeBuildDir() : run.three_build_dir;
   options.title = "fishmocap: " + run.result_dir.lexically_normal().string();
   WriteViewerPage(scene, fish, ground_truth, options, run.output, model ? &*model : nullptr);
-  LogInfo("wrote {} fish{} to {}", fish.size(), ground_truth.empty() ? "" : " with ground truth",
-          run.output.string());
+  LogInfo("wrote {} fish{} to {}", fish.size(), ground_truth.empty() ? "" : " with ground truth", run.output.string());
 }
 
 }  // namespace fishmocap

@@ -15,13 +15,16 @@
 
 #include "fishmocap/io/kinematics.h"
 #include "fishmocap/io/viewer_page.h"
+#include "fishmocap/model/fish_model.h"
 
 namespace fishmocap {
 
-// The model named by `model` (a glTF file or a built-in species), else
-// result_dir's (FindResultModel); nullopt when neither. Throws
-// fishmocap::Error for a model that cannot be loaded.
-std::optional<FishModel> OptionalModel(const std::filesystem::path& result_dir, const std::string& model);
+// The model named by `model` (a glTF file in `axes`, or a built-in species),
+// else result_dir's (FindResultModel: track writes the model it fitted there,
+// in glTF's axes); nullopt when neither. Throws fishmocap::Error for a model
+// that cannot be loaded.
+std::optional<FishModel> OptionalModel(const std::filesystem::path& result_dir, const std::string& model,
+                                       const AxisConvention& axes = {});
 
 // The fish of a folder as the viewer and the report show them: per fish of
 // dir/joints.csv, its joints, bones (from `model`, when given), posed track
@@ -36,6 +39,7 @@ struct ExportGltfRun {
   std::string model;             // the fitted model; empty = the folder's
   std::string retarget;          // another model with the same joint names to carry the motion; empty = none
   double fps = 57.0;             // frames per second of the video
+  AxisConvention model_axes;     // of a given model file (--model-forward, --model-up)
 };
 void RunExportGltf(const ExportGltfRun& run);
 
@@ -46,6 +50,7 @@ struct ExportBvhRun {
   std::string model;             // empty = the folder's
   int fish = -1;                 // fish id; −1 = the lowest id in params.csv
   double fps = 57.0;
+  AxisConvention model_axes;  // of a given model file (--model-forward, --model-up)
 };
 void RunExportBvh(const ExportBvhRun& run);
 
@@ -57,6 +62,7 @@ struct ExportKinematicsRun {
   std::filesystem::path output;  // .csv
   std::string model;             // empty = the folder's, when there is one
   KinematicsOptions kinematics;
+  AxisConvention model_axes;  // of a given model file (--model-forward, --model-up)
 };
 void RunExportKinematics(const ExportKinematicsRun& run);
 
@@ -65,12 +71,13 @@ void RunExportKinematics(const ExportKinematicsRun& run);
 // skeletons only, with bones as a chain in joints.csv order.
 struct ViewRun {
   std::filesystem::path result_dir;
-  std::filesystem::path output;  // .html
-  std::filesystem::path scene;   // empty = the folder's
-  std::string model;             // empty = the folder's, when there is one
-  std::filesystem::path gt_dir;  // a folder with params.csv and joints.csv drawn as ghosts; empty = none
+  std::filesystem::path output;           // .html
+  std::filesystem::path scene;            // empty = the folder's
+  std::string model;                      // empty = the folder's, when there is one
+  std::filesystem::path gt_dir;           // a folder with params.csv and joints.csv drawn as ghosts; empty = none
   std::filesystem::path three_build_dir;  // empty = DefaultThreeBuildDir()
   double fps = 57.0;
+  AxisConvention model_axes;  // of a given model file (--model-forward, --model-up)
 };
 void RunView(const ViewRun& run);
 

@@ -1,8 +1,8 @@
 #include "fishmocap/io/export_runs.h"
 
-#include <fstream>
-
 #include <gtest/gtest.h>
+
+#include <fstream>
 
 #include "fishmocap/io/export_test_support.h"
 #include "fishmocap/io/viewer_page.h"
@@ -60,6 +60,29 @@ TEST_F(ResultFolder, Nominal) {
     RunView({result, dir_ / "view.html", "", "", result, "", 57.0});
     EXPECT_GT(std::filesystem::file_size(dir_ / "view.html"), 1000000u);
   }
+}
+
+// A model file written snout +x, up +z exports, with its axes given, the
+// same animation as the same model in glTF's axes; without them, another.
+TEST_F(ResultFolder, ModelAxesAreRead) {
+  const std::filesystem::path result = dir_ / "gt";
+  const FishModel model = ReadGltf(dir_ / "model.glb");
+  std::filesystem::create_directories(dir_ / "default");
+  std::filesystem::create_directories(dir_ / "xz");
+  WriteGltf(model, dir_ / "default" / "fish.glb");
+  const AxisConvention x_forward_z_up{"+x", "+z"};
+  WriteGltf(model, dir_ / "xz" / "fish.glb", x_forward_z_up);
+  ExportGltfRun reference{result, dir_ / "reference.glb", (dir_ / "default" / "fish.glb").string(), "", 57.0};
+  RunExportGltf(reference);
+  ExportGltfRun with_axes{result, dir_ / "with_axes.glb", (dir_ / "xz" / "fish.glb").string(), "", 57.0};
+  with_axes.model_axes = x_forward_z_up;
+  RunExportGltf(with_axes);
+  ExportGltfRun without_axes = with_axes;
+  without_axes.output = dir_ / "without_axes.glb";
+  without_axes.model_axes = AxisConvention();
+  RunExportGltf(without_axes);
+  EXPECT_EQ(testing::ReadText(dir_ / "reference.glb"), testing::ReadText(dir_ / "with_axes.glb"));
+  EXPECT_NE(testing::ReadText(dir_ / "reference.glb"), testing::ReadText(dir_ / "without_axes.glb"));
 }
 
 TEST_F(ResultFolder, MissingInputsAreErrors) {

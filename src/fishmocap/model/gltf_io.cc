@@ -1,5 +1,8 @@
 #include "fishmocap/model/gltf_io.h"
 
+#include <tiny_gltf.h>
+
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -11,9 +14,6 @@
 #include <set>
 #include <string>
 #include <vector>
-
-#include <Eigen/Geometry>
-#include <tiny_gltf.h>
 
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
@@ -51,8 +51,8 @@ Eigen::Matrix4d NodeLocalMatrix(const tinygltf::Node& node) {
     local.translate(Eigen::Vector3d(node.translation[0], node.translation[1], node.translation[2]));
   }
   if (node.rotation.size() == 4) {
-    local.rotate(Eigen::Quaterniond(node.rotation[3], node.rotation[0], node.rotation[1],
-                                    node.rotation[2]).normalized());
+    local.rotate(
+        Eigen::Quaterniond(node.rotation[3], node.rotation[0], node.rotation[1], node.rotation[2]).normalized());
   }
   if (node.scale.size() == 3) {
     local.scale(Eigen::Vector3d(node.scale[0], node.scale[1], node.scale[2]));
@@ -98,8 +98,7 @@ class AccessorReader {
     if (accessor.count > 0 &&
         (accessor.byteOffset + (accessor.count - 1) * size_t(stride) + element_size > view.byteLength ||
          view.byteOffset + view.byteLength > data.size())) {
-      FISHMOCAP_THROW(file_ << ": " << what << " (accessor " << index
-                            << ") reads past the end of its buffer");
+      FISHMOCAP_THROW(file_ << ": " << what << " (accessor " << index << ") reads past the end of its buffer");
     }
     std::vector<double> values(accessor.count * size_t(components));
     for (size_t e = 0; e < accessor.count; ++e) {
@@ -162,24 +161,23 @@ class AccessorReader {
 // from the root, children in glTF order), their nodes, and the map from skin
 // joint index to our index.
 struct Skeleton {
-  std::vector<int> nodes;               // our joint index -> glTF node
-  std::vector<int> from_skin_index;     // skin joint index -> our joint index
-  std::vector<int> parents;             // our joint index -> parent, -1 for the root
+  std::vector<int> nodes;            // our joint index -> glTF node
+  std::vector<int> from_skin_index;  // skin joint index -> our joint index
+  std::vector<int> parents;          // our joint index -> parent, -1 for the root
 };
 
-Skeleton BuildSkeleton(const tinygltf::Model& gltf, const tinygltf::Skin& skin,
-                       const std::vector<int>& node_parent, const std::string& file) {
+Skeleton BuildSkeleton(const tinygltf::Model& gltf, const tinygltf::Skin& skin, const std::vector<int>& node_parent,
+                       const std::string& file) {
   const int num_nodes = int(gltf.nodes.size());
   std::map<int, int> skin_index_of_node;
   for (size_t s = 0; s < skin.joints.size(); ++s) {
     const int node = skin.joints[s];
     if (node < 0 || node >= num_nodes) {
-      FISHMOCAP_THROW(file << ": skin joint " << s << " refers to node " << node
-                           << ", which does not exist");
+      FISHMOCAP_THROW(file << ": skin joint " << s << " refers to node " << node << ", which does not exist");
     }
     if (!skin_index_of_node.emplace(node, int(s)).second) {
-      FISHMOCAP_THROW(file << ": joints are not a tree: node " << node << " ('"
-                           << gltf.nodes[node].name << "') is listed twice in the skin");
+      FISHMOCAP_THROW(file << ": joints are not a tree: node " << node << " ('" << gltf.nodes[node].name
+                           << "') is listed twice in the skin");
     }
   }
   if (skin.joints.empty()) FISHMOCAP_THROW(file << ": the skin has no joints");
@@ -196,8 +194,8 @@ Skeleton BuildSkeleton(const tinygltf::Model& gltf, const tinygltf::Skin& skin,
   if (roots.size() != 1) {
     std::string names;
     for (const std::string& name : roots) names += (names.empty() ? "" : ", ") + name;
-    FISHMOCAP_THROW(file << ": joints are not a tree: the skin's joints have " << roots.size()
-                         << " roots (" << names << "); one root joint is required");
+    FISHMOCAP_THROW(file << ": joints are not a tree: the skin's joints have " << roots.size() << " roots (" << names
+                         << "); one root joint is required");
   }
   Skeleton skeleton;
   skeleton.from_skin_index.assign(skin.joints.size(), -1);
@@ -227,8 +225,8 @@ std::vector<int> NodeParents(const tinygltf::Model& gltf, const std::string& fil
         FISHMOCAP_THROW(file << ": node " << n << " has child " << child << ", which does not exist");
       }
       if (parent[child] >= 0 || child == n) {
-        FISHMOCAP_THROW(file << ": joints are not a tree: node " << child << " ('"
-                             << gltf.nodes[child].name << "') has more than one parent");
+        FISHMOCAP_THROW(file << ": joints are not a tree: node " << child << " ('" << gltf.nodes[child].name
+                             << "') has more than one parent");
       }
       parent[child] = n;
     }
@@ -237,16 +235,15 @@ std::vector<int> NodeParents(const tinygltf::Model& gltf, const std::string& fil
     int steps = 0;
     for (int ancestor = parent[n]; ancestor >= 0; ancestor = parent[ancestor]) {
       if (++steps > num_nodes) {
-        FISHMOCAP_THROW(file << ": joints are not a tree: the node hierarchy has a cycle through node "
-                             << n << " ('" << gltf.nodes[n].name << "')");
+        FISHMOCAP_THROW(file << ": joints are not a tree: the node hierarchy has a cycle through node " << n << " ('"
+                             << gltf.nodes[n].name << "')");
       }
     }
   }
   return parent;
 }
 
-std::vector<Eigen::Matrix4d> NodeWorldMatrices(const tinygltf::Model& gltf,
-                                               const std::vector<int>& node_parent) {
+std::vector<Eigen::Matrix4d> NodeWorldMatrices(const tinygltf::Model& gltf, const std::vector<int>& node_parent) {
   const int num_nodes = int(gltf.nodes.size());
   std::vector<Eigen::Matrix4d> world(num_nodes);
   std::vector<bool> done(num_nodes, false);
@@ -273,9 +270,8 @@ struct PrimitiveStats {
 // *needs_normal the vertices that came without a normal.
 
 PrimitiveStats ReadPrimitive(const tinygltf::Primitive& primitive, const std::string& what,
-                             const AccessorReader& reader, const Skeleton& skeleton,
-                             const std::string& file, FishModel* model,
-                             std::vector<bool>* needs_normal) {
+                             const AccessorReader& reader, const Skeleton& skeleton, const std::string& file,
+                             FishModel* model, std::vector<bool>* needs_normal) {
   PrimitiveStats stats;
   if (primitive.mode != TINYGLTF_MODE_TRIANGLES && primitive.mode != -1) {
     FISHMOCAP_THROW(file << ": " << what << " has primitive mode " << primitive.mode
@@ -290,8 +286,7 @@ PrimitiveStats ReadPrimitive(const tinygltf::Primitive& primitive, const std::st
     FISHMOCAP_THROW(file << ": " << what << " has no skin weights (JOINTS_0 and WEIGHTS_0 are required)");
   }
   if (attribute("JOINTS_1") >= 0) {
-    LogWarning("{}: {} has more than 4 influences per vertex; only JOINTS_0/WEIGHTS_0 are used",
-               file, what);
+    LogWarning("{}: {} has more than 4 influences per vertex; only JOINTS_0/WEIGHTS_0 are used", file, what);
   }
   int components = 0;
   const std::vector<double> positions = reader.Read(attribute("POSITION"), what + " POSITION", &components);
@@ -332,8 +327,8 @@ PrimitiveStats ReadPrimitive(const tinygltf::Primitive& primitive, const std::st
       if (weight < 0.0) FISHMOCAP_THROW(file << ": " << what << " vertex " << v << " has a negative weight");
       if (joint < 0 || joint >= num_skin_joints) {
         if (weight == 0.0) continue;
-        FISHMOCAP_THROW(file << ": " << what << " vertex " << v << " uses joint " << joint
-                             << " but the skin has " << num_skin_joints);
+        FISHMOCAP_THROW(file << ": " << what << " vertex " << v << " uses joint " << joint << " but the skin has "
+                             << num_skin_joints);
       }
       vertex.joints[i] = skeleton.from_skin_index[joint];
       vertex.weights[i] = weight;
@@ -354,8 +349,7 @@ PrimitiveStats ReadPrimitive(const tinygltf::Primitive& primitive, const std::st
     for (size_t v = 0; v < count; ++v) indices.push_back(double(v));
   }
   if (indices.size() % 3 != 0) {
-    FISHMOCAP_THROW(file << ": " << what << " has " << indices.size()
-                         << " indices, not a multiple of 3");
+    FISHMOCAP_THROW(file << ": " << what << " has " << indices.size() << " indices, not a multiple of 3");
   }
   MeshGroup group;
   group.name = what;
@@ -364,8 +358,7 @@ PrimitiveStats ReadPrimitive(const tinygltf::Primitive& primitive, const std::st
     for (int i = 0; i < 3; ++i) {
       const double index = indices[t + i];
       if (index < 0 || index >= double(count)) {
-        FISHMOCAP_THROW(file << ": " << what << " index " << index << " is out of range (" << count
-                             << " vertices)");
+        FISHMOCAP_THROW(file << ": " << what << " index " << index << " is out of range (" << count << " vertices)");
       }
       triangle[i] = first_vertex + int(index);
     }
@@ -411,9 +404,8 @@ FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& opt
   tinygltf::Model gltf;
   std::string load_error;
   std::string load_warning;
-  const bool loaded = extension == ".glb"
-                          ? loader.LoadBinaryFromFile(&gltf, &load_error, &load_warning, file)
-                          : loader.LoadASCIIFromFile(&gltf, &load_error, &load_warning, file);
+  const bool loaded = extension == ".glb" ? loader.LoadBinaryFromFile(&gltf, &load_error, &load_warning, file)
+                                          : loader.LoadASCIIFromFile(&gltf, &load_error, &load_warning, file);
   if (!loaded) FISHMOCAP_THROW(file << ": cannot read glTF: " << OneLine(load_error));
   if (!load_warning.empty()) LogWarning("{}: {}", file, OneLine(load_warning));
   CheckRequiredExtensions(gltf, file);
@@ -422,8 +414,7 @@ FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& opt
   int skin_index = options.skin_index;
   if (skin_index < 0) {
     if (gltf.skins.size() > 1) {
-      FISHMOCAP_THROW(file << ": has " << gltf.skins.size()
-                           << " skins; choose one with the skin index option");
+      FISHMOCAP_THROW(file << ": has " << gltf.skins.size() << " skins; choose one with the skin index option");
     }
     skin_index = 0;
   }
@@ -440,11 +431,9 @@ FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& opt
   std::vector<Eigen::Matrix4d> inverse_bind(skin.joints.size(), Eigen::Matrix4d::Identity());
   if (skin.inverseBindMatrices >= 0) {
     int components = 0;
-    const std::vector<double> values =
-        reader.Read(skin.inverseBindMatrices, "skin inverseBindMatrices", &components);
+    const std::vector<double> values = reader.Read(skin.inverseBindMatrices, "skin inverseBindMatrices", &components);
     if (components != 16 || values.size() != 16 * skin.joints.size()) {
-      FISHMOCAP_THROW(file << ": inverseBindMatrices must hold one MAT4 per joint ("
-                           << skin.joints.size() << ")");
+      FISHMOCAP_THROW(file << ": inverseBindMatrices must hold one MAT4 per joint (" << skin.joints.size() << ")");
     }
     for (size_t s = 0; s < skin.joints.size(); ++s) {
       inverse_bind[s] = Eigen::Map<const Eigen::Matrix4d>(values.data() + 16 * s);
@@ -473,8 +462,7 @@ FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& opt
     joint.parent = skeleton.parents[j];
     joint.rest_local = joint.parent < 0
                            ? Eigen::Matrix4d(body_from_file * node_world[node])
-                           : Eigen::Matrix4d(node_world[skeleton.nodes[joint.parent]].inverse() *
-                                             node_world[node]);
+                           : Eigen::Matrix4d(node_world[skeleton.nodes[joint.parent]].inverse() * node_world[node]);
     model.joints.push_back(joint);
   }
   for (size_t s = 0; s < skin.joints.size(); ++s) {
@@ -525,17 +513,16 @@ FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& opt
   }
 
   if (renormalised > 0) {
-    LogWarning("{}: the skin weights of {} vertices did not sum to 1 and were renormalised", file,
-               renormalised);
+    LogWarning("{}: the skin weights of {} vertices did not sum to 1 and were renormalised", file, renormalised);
   }
   if (degenerate > 0) LogWarning("{}: dropped {} degenerate triangles", file, degenerate);
   for (const MeshGroup& group : model.groups) {
     const MeshTopology topology = AnalyseTopology(group.triangles);
     if (!topology.IsClosed()) {
-      LogWarning("{}: mesh group '{}' is not closed: {} boundary, {} non-manifold and {} "
-                 "inconsistently wound edges",
-                 file, group.name, topology.boundary_edges, topology.non_manifold_edges,
-                 topology.inconsistent_edges);
+      LogWarning(
+          "{}: mesh group '{}' is not closed: {} boundary, {} non-manifold and {} "
+          "inconsistently wound edges",
+          file, group.name, topology.boundary_edges, topology.non_manifold_edges, topology.inconsistent_edges);
     }
   }
   model.Check();
@@ -548,13 +535,10 @@ namespace {
 // declares the buffer view and accessor.
 class BufferBuilder {
  public:
-  explicit BufferBuilder(tinygltf::Model* gltf) : gltf_(gltf) {
-    gltf_->buffers.resize(1);
-  }
+  explicit BufferBuilder(tinygltf::Model* gltf) : gltf_(gltf) { gltf_->buffers.resize(1); }
 
   template <typename Scalar>
-  int AddAccessor(const std::vector<Scalar>& values, int component_type, int type, int target,
-                  bool with_bounds) {
+  int AddAccessor(const std::vector<Scalar>& values, int component_type, int type, int target, bool with_bounds) {
     std::vector<unsigned char>& data = gltf_->buffers[0].data;
     while (data.size() % 4 != 0) data.push_back(0);
     tinygltf::BufferView view;
@@ -616,15 +600,16 @@ void SetNodeTransform(const Eigen::Matrix4d& matrix, tinygltf::Node* node) {
 
 }  // namespace
 
-void WriteGltf(const FishModel& model, const std::filesystem::path& path) {
+void WriteGltf(const FishModel& model, const std::filesystem::path& path, const AxisConvention& axes) {
   model.Check();
+  axes.Check();
   const std::string file = path.string();
   const std::string extension = LowerExtension(path);
   if (extension != ".gltf" && extension != ".glb") {
     FISHMOCAP_THROW(file << ": cannot write: the extension must be .glb or .gltf");
   }
   Eigen::Matrix4d file_from_body = Eigen::Matrix4d::Identity();
-  file_from_body.topLeftCorner<3, 3>() = AxisConvention().BodyFromFile().transpose();
+  file_from_body.topLeftCorner<3, 3>() = axes.BodyFromFile().transpose();
   const Eigen::Matrix4d body_from_file = file_from_body.inverse();
   const Eigen::Matrix3d linear = file_from_body.topLeftCorner<3, 3>();
 
@@ -642,9 +627,7 @@ void WriteGltf(const FishModel& model, const std::filesystem::path& path) {
     const Joint& joint = model.joints[j];
     tinygltf::Node node;
     node.name = joint.name;
-    SetNodeTransform(joint.parent < 0 ? Eigen::Matrix4d(file_from_body * joint.rest_local)
-                                      : joint.rest_local,
-                     &node);
+    SetNodeTransform(joint.parent < 0 ? Eigen::Matrix4d(file_from_body * joint.rest_local) : joint.rest_local, &node);
     gltf.nodes.push_back(node);
     if (joint.parent >= 0) gltf.nodes[joint.parent].children.push_back(j);
     skin.joints.push_back(j);
@@ -652,8 +635,8 @@ void WriteGltf(const FishModel& model, const std::filesystem::path& path) {
     matrix.row(3) << 0.0, 0.0, 0.0, 1.0;
     inverse_bind.insert(inverse_bind.end(), matrix.data(), matrix.data() + 16);
   }
-  skin.inverseBindMatrices = buffer.AddAccessor(inverse_bind, TINYGLTF_COMPONENT_TYPE_FLOAT,
-                                                TINYGLTF_TYPE_MAT4, 0, /*with_bounds=*/false);
+  skin.inverseBindMatrices =
+      buffer.AddAccessor(inverse_bind, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, 0, /*with_bounds=*/false);
   gltf.skins.push_back(skin);
 
   tinygltf::Scene scene;
@@ -662,7 +645,8 @@ void WriteGltf(const FishModel& model, const std::filesystem::path& path) {
   for (const MeshGroup& group : model.groups) {
     // The group's vertices, in their order in the model.
     std::vector<int> used;
-    for (const Eigen::Vector3i& triangle : group.triangles) used.insert(used.end(), triangle.data(), triangle.data() + 3);
+    for (const Eigen::Vector3i& triangle : group.triangles)
+      used.insert(used.end(), triangle.data(), triangle.data() + 3);
     std::sort(used.begin(), used.end());
     used.erase(std::unique(used.begin(), used.end()), used.end());
     std::map<int, uint32_t> local_index;
@@ -678,8 +662,7 @@ void WriteGltf(const FishModel& model, const std::filesystem::path& path) {
       normals.insert(normals.end(), normal.data(), normal.data() + 3);
       // Influences with weight first; unused slots get joint 0 and weight 0.
       std::array<int, 4> order = {0, 1, 2, 3};
-      std::stable_sort(order.begin(), order.end(),
-                       [&](int a, int b) { return vertex.weights[a] > vertex.weights[b]; });
+      std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return vertex.weights[a] > vertex.weights[b]; });
       std::array<float, 4> slot_weights{};
       std::array<int, 4> slot_joints{};
       float sum = 0.0f;
@@ -702,24 +685,23 @@ void WriteGltf(const FishModel& model, const std::filesystem::path& path) {
     }
     tinygltf::Primitive primitive;
     primitive.mode = TINYGLTF_MODE_TRIANGLES;
-    primitive.attributes["POSITION"] = buffer.AddAccessor(
-        positions, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER,
-        /*with_bounds=*/true);
-    primitive.attributes["NORMAL"] = buffer.AddAccessor(
-        normals, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER,
-        /*with_bounds=*/false);
+    primitive.attributes["POSITION"] =
+        buffer.AddAccessor(positions, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER,
+                           /*with_bounds=*/true);
+    primitive.attributes["NORMAL"] =
+        buffer.AddAccessor(normals, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER,
+                           /*with_bounds=*/false);
     primitive.attributes["JOINTS_0"] =
-        num_joints <= 256
-            ? buffer.AddAccessor(joints_u8, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4,
-                                 TINYGLTF_TARGET_ARRAY_BUFFER, /*with_bounds=*/false)
-            : buffer.AddAccessor(joints_u16, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT,
-                                 TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER,
-                                 /*with_bounds=*/false);
-    primitive.attributes["WEIGHTS_0"] = buffer.AddAccessor(
-        weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER,
-        /*with_bounds=*/false);
-    primitive.indices = buffer.AddAccessor(indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
-                                           TINYGLTF_TYPE_SCALAR, TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
+        num_joints <= 256 ? buffer.AddAccessor(joints_u8, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4,
+                                               TINYGLTF_TARGET_ARRAY_BUFFER, /*with_bounds=*/false)
+                          : buffer.AddAccessor(joints_u16, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4,
+                                               TINYGLTF_TARGET_ARRAY_BUFFER,
+                                               /*with_bounds=*/false);
+    primitive.attributes["WEIGHTS_0"] =
+        buffer.AddAccessor(weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER,
+                           /*with_bounds=*/false);
+    primitive.indices = buffer.AddAccessor(indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR,
+                                           TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
                                            /*with_bounds=*/false);
     tinygltf::Mesh mesh;
     mesh.name = group.name;

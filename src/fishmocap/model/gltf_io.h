@@ -49,6 +49,7 @@ FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& opt
 // extension: ".glb" (binary) or ".gltf" (JSON with the buffer embedded as a
 // data URI). Throws fishmocap::Error for another extension, an invalid model
 // or a file that cannot be written.
-void WriteGltf(const FishModel& model, const std::filesystem::path& path);
+// `axes`: the file's forward and up axes (default: glTF's, +z and +y).
+void WriteGltf(const FishModel& model, const std::filesystem::path& path, const AxisConvention& axes = {});
 
 }  // namespace fishmocap

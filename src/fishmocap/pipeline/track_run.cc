@@ -357,6 +357,8 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
   for (const View& view : views) json["settings"]["cameras"].push_back(view.name);
   json["model"] = {{"name", model.name},
                    {"source", options.model},
+                   {"source_axes", {{"forward", options.model_forward}, {"up", options.model_up}}},
+                   {"file", "model.glb"},
                    {"vertices", model.vertices.size()},
                    {"joints", model.joints.size()},
                    {"scale", {summary.scale.x(), summary.scale.y(), summary.scale.z()}}};
@@ -778,6 +780,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
                                                          view.camera.pinhole().height(), rate));
     }
   }
+  // The model the rows' parameters apply to, in glTF's axes: the exports and
+  // the viewer find it here (and read it without axis options).
+  WriteGltf(model, out_dir / "model.glb");
   if (summary.shape) WriteGltf(model, out_dir / "fish_0.glb");
   std::ofstream views_csv(out_dir / "views.csv");
   views_csv << "frame,camera,input,blobs,mirror_images,fish_blob_area";
