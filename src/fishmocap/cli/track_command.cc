@@ -4,7 +4,7 @@
 //                 [--smooth | --no-smooth] [--frames A:B] [--background M] [--threshold T] [--empty-frames N]
 //                 [--write-masks DIR] [--overlay DIR] [--loss L] [--loss-scale PX] [--size-uncertainty R]
 //                 [--symmetric W] [--groups G,...] [--optional-groups G] [--init-candidates N] [--init-step DEG]
-//                 [--init-cache FILE]
+//                 [--init-cache FILE | --no-init-cache]
 //                 [--threads N] -o OUT
 #include <cmath>
 #include <memory>
@@ -25,6 +25,7 @@ void AddTrackCommand(CLI::App& app) {
                 bend_params = "3";
     std::vector<std::string> optional_groups = {"none"};
     double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
+    bool no_init_cache = false;
     double bend_prior_deg = FitOptions().bend_prior_turn * 180.0 / M_PI;
     double pitch_prior_deg = FitOptions().pitch_prior * 180.0 / M_PI;
     std::string depth_prior;  // A:B, metres
@@ -121,8 +122,12 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str();
   track->add_option("--init-step", args->init_step_deg, "Yaw and pitch step of the initialisation database, degrees")
       ->capture_default_str();
-  track->add_option("--init-cache", args->options.tracker.init_database_cache,
-                    "File that keeps the initialisation database between runs (rebuilt when it does not match)");
+  CLI::Option* init_cache = track->add_option(
+      "--init-cache", args->options.tracker.init_database_cache,
+      "File that keeps the initialisation database between runs (rebuilt when it does not match; default: one in "
+      "the per-user cache folder, named by what the database depends on)");
+  track->add_flag("--no-init-cache", args->no_init_cache, "Build the initialisation database in this run, keep no file")
+      ->excludes(init_cache);
   track
       ->add_option(
           "--threads", args->options.tracker.init_database.num_threads,
@@ -215,6 +220,9 @@ void AddTrackCommand(CLI::App& app) {
         args->init_step_deg;
     args->options.fit.num_threads = args->options.tracker.init_database.num_threads;
     args->options.quiet = app.get_option("--quiet")->as<bool>();
+    if (!args->no_init_cache && args->options.tracker.init_database_cache.empty()) {
+      args->options.tracker.init_database_cache = DefaultInitialisationCache(args->options);
+    }
     const TrackSummary summary = RunTrack(args->options, args->output);
     LogInfo(
         "{} frames: {} ok, {} reinitialised, {} depth_uncertain, {} uncertain, {} lost, {} without silhouette, {} "

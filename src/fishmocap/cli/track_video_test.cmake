@@ -12,6 +12,8 @@ foreach(variable FISHMOCAP WORK)
 endforeach()
 file(REMOVE_RECURSE "${WORK}")
 file(MAKE_DIRECTORY "${WORK}")
+# The per-user initialisation cache of track (DefaultInitialisationCache), inside the test's folder.
+set(ENV{FISHMOCAP_CACHE_DIR} "${WORK}/cache")
 
 include("${CMAKE_CURRENT_LIST_DIR}/cli_test_helpers.cmake")
 

@@ -2,6 +2,7 @@
 
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -276,14 +277,28 @@ std::unique_ptr<InitialisationDatabase> InitialisationDatabase::BuildOrLoad(
   }
   auto database =
       std::make_unique<InitialisationDatabase>(rig, extractor, std::move(cameras), reference_position, scale, options);
-  std::ofstream out(cache, std::ios::binary | std::ios::trunc);
-  out.write(kCacheMagic, sizeof(kCacheMagic));
-  out.write(reinterpret_cast<const char*>(header.data()), std::streamsize(header.size() * sizeof(double)));
-  for (const std::vector<double>& camera_features : database->impl_->features) {
-    out.write(reinterpret_cast<const char*>(camera_features.data()),
-              std::streamsize(camera_features.size() * sizeof(double)));
+  // Written beside the cache and renamed onto it: a run reading the cache at
+  // the same time sees the old file or the new one, never half of one.
+  std::error_code error;
+  if (cache.has_parent_path()) std::filesystem::create_directories(cache.parent_path(), error);
+  const std::filesystem::path partial = cache.string() + ".partial." + std::to_string(::getpid());
+  {
+    std::ofstream out(partial, std::ios::binary | std::ios::trunc);
+    out.write(kCacheMagic, sizeof(kCacheMagic));
+    out.write(reinterpret_cast<const char*>(header.data()), std::streamsize(header.size() * sizeof(double)));
+    for (const std::vector<double>& camera_features : database->impl_->features) {
+      out.write(reinterpret_cast<const char*>(camera_features.data()),
+                std::streamsize(camera_features.size() * sizeof(double)));
+    }
+    if (!out) error = std::make_error_code(std::errc::io_error);
   }
-  if (!out) LogWarning("initialisation database: cannot write the cache {}", cache.string());
+  if (!error) std::filesystem::rename(partial, cache, error);
+  if (error) {
+    std::filesystem::remove(partial, error);
+    LogWarning("initialisation database: cannot write the cache {}", cache.string());
+  } else {
+    LogInfo("initialisation database: kept in {}", cache.string());
+  }
   return database;
 }
 

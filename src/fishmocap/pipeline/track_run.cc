@@ -2,13 +2,18 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <future>
+#include <iterator>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <sstream>
 
 #include "fishmocap/imaging/blob_association.h"
 #include "fishmocap/imaging/image_io.h"
@@ -468,6 +473,46 @@ double ResolveFrameRate(const TrackOptions& options, const std::vector<std::pair
 RobustLoss AutomaticLoss(const TrackOptions& options) {
   const bool masks_of_one_fish = options.videos.empty() && options.images.empty() && options.num_fish == 1;
   return masks_of_one_fish ? RobustLoss::kNone : RobustLoss::kCauchy;
+}
+
+std::filesystem::path DefaultInitialisationCache(const TrackOptions& options) {
+  std::filesystem::path folder;
+  if (const char* own = std::getenv("FISHMOCAP_CACHE_DIR"); own && *own) {
+    folder = own;
+  } else if (const char* xdg = std::getenv("XDG_CACHE_HOME"); xdg && *xdg) {
+    folder = std::filesystem::path(xdg) / "fishmocap";
+  } else if (const char* home = std::getenv("HOME"); home && *home) {
+    folder = std::filesystem::path(home) / ".cache" / "fishmocap";
+  } else {
+    return {};
+  }
+  // FNV-1a, 64 bits, over every input's bytes.
+  std::uint64_t hash = 14695981039346656037ull;
+  auto add = [&hash](const std::string& bytes) {
+    for (const unsigned char c : bytes) hash = (hash ^ c) * 1099511628211ull;
+    hash = (hash ^ 0xff) * 1099511628211ull;  // a separator
+  };
+  auto file_or_name = [](const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return path;  // a species name (or a file that the run will report missing)
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  add(file_or_name(options.scene.string()));
+  add(file_or_name(options.model));
+  add(options.model_forward + options.model_up);
+  std::ostringstream settings;
+  settings.precision(17);
+  settings << options.model_scale << ' ' << options.bend_params << ' ' << options.tracker.init_database.yaw_step_deg
+           << ' ' << options.tracker.init_database.pitch_step_deg << ' '
+           << options.tracker.init_database.pitch_limit_deg << ' ' << options.fins_optional;
+  for (const std::string& group : options.fit.groups) settings << " g:" << group;
+  for (const auto* inputs : {&options.masks, &options.videos, &options.images}) {
+    for (const auto& [camera, path] : *inputs) settings << " c:" << camera;
+  }
+  add(settings.str());
+  char name[40];
+  std::snprintf(name, sizeof(name), "init-%016llx.bin", static_cast<unsigned long long>(hash));
+  return folder / name;
 }
 
 double AutomaticSizeUncertainty(const TrackOptions& options) {

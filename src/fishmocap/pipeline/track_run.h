@@ -166,6 +166,16 @@ inline constexpr double kDefaultFrameRate = 57.0;
 // warning (the filter assumes one rate).
 double ResolveFrameRate(const TrackOptions& options, const std::vector<std::pair<std::string, double>>& video_rates);
 
+// The initialisation database's cache file that `track` uses unless given
+// one (--init-cache) or told not to (--no-init-cache): in the per-user cache
+// folder ($FISHMOCAP_CACHE_DIR, else $XDG_CACHE_HOME/fishmocap, else
+// $HOME/.cache/fishmocap), named by a hash of what the database depends on:
+// the scene file's and the model file's contents (a species: its name), the
+// model's axes and scale, the bend count, the mesh groups, the grid step and
+// the cameras in use. The file itself is checked before it is read
+// (InitialisationDatabase::BuildOrLoad). Empty when no folder is known.
+std::filesystem::path DefaultInitialisationCache(const TrackOptions& options);
+
 // The robust loss `track --loss auto` stands for: Cauchy when fishmocap
 // segments views itself (videos or images hold fish merged with their mirror
 // images, translucent fins, and parts as dark as the floor behind them) or

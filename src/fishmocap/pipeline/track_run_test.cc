@@ -1,19 +1,46 @@
 #include "fishmocap/pipeline/track_run.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
-
-#include <gtest/gtest.h>
+#include <cstdlib>
 
 #include "fishmocap/fit/ray_traced_contours.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/testing/test_utils.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 namespace {
 
 // The filter's time step: --fps first, then the videos' own rate, then 57.
+// The per-user initialisation cache: in $FISHMOCAP_CACHE_DIR, the same file
+// for the same inputs, another when the scene's contents, the cameras or the
+// grid change.
+TEST(DefaultInitialisationCache, NamedByWhatTheDatabaseDependsOn) {
+  testing::TempDir dir;
+  ::setenv("FISHMOCAP_CACHE_DIR", dir.path().c_str(), 1);
+  testing::WriteFile(dir / "scene.json", "{\"a\": 1}");
+  TrackOptions options;
+  options.scene = dir / "scene.json";
+  options.model = "guppy";
+  options.masks = {{"front", "masks/front"}, {"top", "masks/top"}};
+  const std::filesystem::path first = DefaultInitialisationCache(options);
+  EXPECT_EQ(first.parent_path(), dir.path());
+  EXPECT_EQ(DefaultInitialisationCache(options), first);
+  TrackOptions other_grid = options;
+  other_grid.tracker.init_database.yaw_step_deg = 3.0;
+  EXPECT_NE(DefaultInitialisationCache(other_grid), first);
+  TrackOptions one_camera = options;
+  one_camera.masks.pop_back();
+  EXPECT_NE(DefaultInitialisationCache(one_camera), first);
+  testing::WriteFile(dir / "scene.json", "{\"a\": 2}");
+  EXPECT_NE(DefaultInitialisationCache(options), first);
+  ::unsetenv("FISHMOCAP_CACHE_DIR");
+}
+
 TEST(ResolveFrameRate, FpsThenTheVideosThenTheDefault) {
   TrackOptions options;
   EXPECT_EQ(ResolveFrameRate(options, {}), kDefaultFrameRate);
@@ -48,9 +75,9 @@ TEST(BlobLengthRatio, AStraightFishAtItsTrueSizeIsOne) {
   const FishRig rig(model);
   const Eigen::Vector3d centre = scene.tank.WaterVolume().center();
   // The body's length (its largest mesh group), independently of track_run.
-  const auto body = std::max_element(model.groups.begin(), model.groups.end(), [](const MeshGroup& a, const MeshGroup& b) {
-    return a.triangles.size() < b.triangles.size();
-  });
+  const auto body =
+      std::max_element(model.groups.begin(), model.groups.end(),
+                       [](const MeshGroup& a, const MeshGroup& b) { return a.triangles.size() < b.triangles.size(); });
   double low = 1e9, high = -1e9;
   for (const Eigen::Vector3i& triangle : body->triangles) {
     for (int k = 0; k < 3; ++k) {
