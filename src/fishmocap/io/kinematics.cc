@@ -65,12 +65,14 @@ std::vector<Extreme> FindExtremes(const std::vector<double>& x, double threshold
   for (int i = 0; i < int(x.size()); ++i) {
     if (x[i] > x[max_index]) max_index = i;
     if (x[i] < x[min_index]) min_index = i;
+    // The first sample is no extreme: the track starts there, not the turn
+    // of the tail (its first half beat would be cut short).
     if (looking >= 0 && x[i] < x[max_index] - threshold) {
-      extremes.push_back(Refine(x, max_index));
+      if (max_index > 0) extremes.push_back(Refine(x, max_index));
       min_index = i;
       looking = -1;
     } else if (looking <= 0 && x[i] > x[min_index] + threshold) {
-      extremes.push_back(Refine(x, min_index));
+      if (min_index > 0) extremes.push_back(Refine(x, min_index));
       max_index = i;
       looking = 1;
     }
@@ -79,23 +81,25 @@ std::vector<Extreme> FindExtremes(const std::vector<double>& x, double threshold
 }
 
 // x minus its centred moving average over `window` samples (a fractional
-// length weights the two end samples), the window shrinking symmetrically
-// near the ends.
+// length weights the two end samples). Near the ends the window keeps its
+// length and moves inside the series: a window shrunk towards the end
+// sample follows the oscillation itself and flattens the first and the last
+// beats (a track's first tail beats read 7.9 Hz where they were 4.9 Hz).
 std::vector<double> Detrend(const std::vector<double>& x, double window) {
   const int n = int(x.size());
   std::vector<double> result(n);
+  const double half = 0.5 * std::max(window - 1.0, 0.0);
+  const int whole = std::min(int(std::floor(half)), (n - 1) / 2);
+  const double edge = whole < int(std::floor(half)) ? 0.0 : half - whole;  // weight of the samples at ±(whole + 1)
   for (int i = 0; i < n; ++i) {
-    double half = 0.5 * std::max(window - 1.0, 0.0);
-    half = std::min({half, double(i), double(n - 1 - i)});
-    const int whole = int(std::floor(half));
-    const double edge = half - whole;  // weight of the samples at ±(whole + 1)
+    const int centre = std::clamp(i, whole + (edge > 0.0 ? 1 : 0), n - 1 - whole - (edge > 0.0 ? 1 : 0));
     double sum = 0.0, weight = 0.0;
-    for (int k = i - whole; k <= i + whole; ++k, weight += 1.0) sum += x[k];
-    if (edge > 0.0) {
-      sum += edge * (x[i - whole - 1] + x[i + whole + 1]);
+    for (int k = centre - whole; k <= centre + whole; ++k, weight += 1.0) sum += x[size_t(k)];
+    if (edge > 0.0 && centre - whole - 1 >= 0 && centre + whole + 1 < n) {
+      sum += edge * (x[size_t(centre - whole - 1)] + x[size_t(centre + whole + 1)]);
       weight += 2.0 * edge;
     }
-    result[i] = x[i] - sum / weight;
+    result[size_t(i)] = x[size_t(i)] - sum / weight;
   }
   return result;
 }
@@ -112,10 +116,8 @@ std::string Field(const std::optional<double>& value) {
 void KinematicsOptions::Check() const {
   FISHMOCAP_CHECK(std::isfinite(fps) && fps > 0.0) << "the frame rate must be > 0, got " << fps;
   FISHMOCAP_CHECK(smooth_frames >= 0) << "the smoothing half-width must be >= 0 frames, got " << smooth_frames;
-  FISHMOCAP_CHECK(tail_detrend_window >= 0.0) << "the detrending window must be >= 0 s, got "
-                                              << tail_detrend_window;
-  FISHMOCAP_CHECK(min_tail_excursion > 0.0) << "the tail excursion threshold must be > 0, got "
-                                            << min_tail_excursion;
+  FISHMOCAP_CHECK(tail_detrend_window >= 0.0) << "the detrending window must be >= 0 s, got " << tail_detrend_window;
+  FISHMOCAP_CHECK(min_tail_excursion > 0.0) << "the tail excursion threshold must be > 0, got " << min_tail_excursion;
 }
 
 std::vector<KinematicsRow> ComputeKinematics(const JointTrack& track, const std::vector<std::string>& chain,
@@ -158,8 +160,7 @@ std::vector<KinematicsRow> ComputeKinematics(const JointTrack& track, const std:
     }
     // The slow part of the excursion (turning) is removed by subtracting its
     // centred moving average over the detrending window.
-    const std::vector<double> oscillation =
-        Detrend(lateral, options.tail_detrend_window * options.fps);
+    const std::vector<double> oscillation = Detrend(lateral, options.tail_detrend_window * options.fps);
     const std::vector<Extreme> extremes = FindExtremes(oscillation, options.min_tail_excursion * chain_length);
 
     for (int i = 0; i < n; ++i) {
@@ -264,9 +265,9 @@ void WriteKinematicsCsv(const std::filesystem::path& path, const std::vector<Kin
   for (const KinematicsRow& row : rows) {
     stream << row.frame << ',' << row.fish << ',' << Field(row.time) << ',' << Field(row.position.x()) << ','
            << Field(row.position.y()) << ',' << Field(row.position.z()) << ',' << Field(row.speed) << ','
-           << Field(row.acceleration) << ',' << Field(row.tangential_acceleration) << ',' << Field(row.heading)
-           << ',' << Field(row.pitch) << ',' << Field(row.turning_rate) << ',' << Field(row.tail_beat_frequency)
-           << ',' << Field(row.tail_beat_amplitude) << ',' << Field(row.curvature) << '\n';
+           << Field(row.acceleration) << ',' << Field(row.tangential_acceleration) << ',' << Field(row.heading) << ','
+           << Field(row.pitch) << ',' << Field(row.turning_rate) << ',' << Field(row.tail_beat_frequency) << ','
+           << Field(row.tail_beat_amplitude) << ',' << Field(row.curvature) << '\n';
   }
   FISHMOCAP_CHECK(bool(stream.flush())) << path.string() << ": cannot write the file";
 }

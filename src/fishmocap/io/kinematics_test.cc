@@ -1,11 +1,11 @@
 #include "fishmocap/io/kinematics.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <iostream>
-
-#include <gtest/gtest.h>
 
 #include "fishmocap/io/export_test_support.h"
 #include "fishmocap/model/fish_rig.h"
@@ -189,12 +189,34 @@ TEST(ComputeKinematics, TailBeatFrequencyMatchesGenerator) {
     }
     std::nth_element(errors.begin(), errors.begin() + errors.size() / 2, errors.end());
     std::cout << c.min_hz << "-" << c.max_hz << " Hz: " << defined << " of " << rows.size()
-              << " frames with a tail beat, mean error " << sum / defined << " Hz, median "
-              << errors[errors.size() / 2] << " Hz, worst " << worst
-              << " Hz, mean amplitude " << amplitude / defined << " m\n";
+              << " frames with a tail beat, mean error " << sum / defined << " Hz, median " << errors[errors.size() / 2]
+              << " Hz, worst " << worst << " Hz, mean amplitude " << amplitude / defined << " m\n";
     EXPECT_GT(defined, int(rows.size()) * 9 / 10);
     EXPECT_LT(errors[errors.size() / 2], 0.2);
     EXPECT_LT(sum / defined, c.min_hz == c.max_hz ? 0.2 : 0.3);
+  }
+}
+
+// The start of a track: the first sample is no extreme of the tail's
+// oscillation (the track begins there, the tail does not turn), so the first
+// beat is not shortened: over the first 30 frames at a constant 4.5 Hz every
+// frequency given is within 0.3 Hz, for tracks starting at several phases.
+TEST(ComputeKinematics, TailBeatAtTheStartOfATrack) {
+  SwimOptions options;
+  options.tail_beat_min_hz = options.tail_beat_max_hz = 4.5;
+  const SwimCase swim = MakeSwimCase(options, 300);
+  for (int start : {0, 3, 6, 9}) {
+    JointTrack late = swim.joints;
+    late.frames.erase(late.frames.begin(), late.frames.begin() + start);
+    late.positions.erase(late.positions.begin(), late.positions.begin() + start);
+    const std::vector<KinematicsRow> rows = ComputeKinematics(late, {}, {});
+    double worst = 0.0;
+    for (size_t f = 0; f < 30; ++f) {
+      if (rows[f].tail_beat_frequency) worst = std::max(worst, std::abs(*rows[f].tail_beat_frequency - 4.5));
+    }
+    std::cout << "track from frame " << start << ": worst tail-beat error over its first 30 frames " << worst
+              << " Hz\n";
+    EXPECT_LT(worst, 0.3) << "start " << start;
   }
 }
 
