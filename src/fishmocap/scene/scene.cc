@@ -1,14 +1,13 @@
 #include "fishmocap/scene/scene.h"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <fstream>
 #include <iomanip>
-#include <sstream>
-
-#include <Eigen/Dense>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
@@ -60,8 +59,8 @@ const char* JsonTypeName(const Json& value) { return value.type_name(); }
 
 // Reads a required member of `object`; records a problem and returns nullptr
 // when it is missing or of another JSON type.
-const Json* Member(const Json& object, const std::string& key, const std::string& path,
-                   Json::value_t type, Problems* problems) {
+const Json* Member(const Json& object, const std::string& key, const std::string& path, Json::value_t type,
+                   Problems* problems) {
   const auto found = object.find(key);
   const std::string field = path.empty() ? key : path + "." + key;
   if (found == object.end()) {
@@ -75,25 +74,22 @@ const Json* Member(const Json& object, const std::string& key, const std::string
                            : type == Json::value_t::object     ? "object"
                                                                : "string";
     const bool vowel = expected[0] == 'a' || expected[0] == 'o';
-    problems->Add(field, std::string(vowel ? "expected an " : "expected a ") + expected + ", found " +
-                             JsonTypeName(*found));
+    problems->Add(field,
+                  std::string(vowel ? "expected an " : "expected a ") + expected + ", found " + JsonTypeName(*found));
     return nullptr;
   }
   return &*found;
 }
 
-std::optional<double> Number(const Json& object, const std::string& key, const std::string& path,
-                             Problems* problems) {
+std::optional<double> Number(const Json& object, const std::string& key, const std::string& path, Problems* problems) {
   const Json* value = Member(object, key, path, Json::value_t::number_float, problems);
   if (!value) return std::nullopt;
   return value->get<double>();
 }
 
 // An array of numbers, of one of the allowed lengths.
-std::optional<std::vector<double>> NumberArray(const Json& object, const std::string& key,
-                                               const std::string& path,
-                                               const std::vector<size_t>& lengths,
-                                               Problems* problems) {
+std::optional<std::vector<double>> NumberArray(const Json& object, const std::string& key, const std::string& path,
+                                               const std::vector<size_t>& lengths, Problems* problems) {
   const Json* value = Member(object, key, path, Json::value_t::array, problems);
   if (!value) return std::nullopt;
   const std::string field = path + "." + key;
@@ -123,8 +119,8 @@ std::optional<std::vector<double>> NumberArray(const Json& object, const std::st
   return numbers;
 }
 
-void WarnUnknownKeys(const Json& object, const std::string& path,
-                     std::initializer_list<const char*> known, const std::string& source) {
+void WarnUnknownKeys(const Json& object, const std::string& path, std::initializer_list<const char*> known,
+                     const std::string& source) {
   for (const auto& item : object.items()) {
     bool is_known = false;
     for (const char* key : known) is_known |= item.key() == key;
@@ -259,8 +255,7 @@ void ParseCamera(const Json& json, const std::string& path, const Tank& tank, bo
     const double orthonormality = (rotation * rotation.transpose() - Eigen::Matrix3d::Identity()).norm();
     if (orthonormality > 1e-6 || rotation.determinant() <= 0) {
       std::ostringstream message;
-      message << "not a rotation (|R R^T - I| = " << orthonormality << ", det = " << rotation.determinant()
-              << ")";
+      message << "not a rotation (|R R^T - I| = " << orthonormality << ", det = " << rotation.determinant() << ")";
       problems->Add(path + ".R", message.str());
       valid = false;
     }
@@ -279,7 +274,8 @@ void ParseCamera(const Json& json, const std::string& path, const Tank& tank, bo
   }
   if (!valid) return;
   const std::vector<double>& m = *k;
-  camera.pinhole = PinholeCamera(static_cast<int>(*width), static_cast<int>(*height), m[0], m[4], m[2], m[5], distortion);
+  camera.pinhole =
+      PinholeCamera(static_cast<int>(*width), static_cast<int>(*height), m[0], m[4], m[2], m[5], distortion);
   camera.cam_from_world = Rigid3d(Eigen::Quaterniond(rotation), Eigen::Vector3d((*t)[0], (*t)[1], (*t)[2]));
   if (!tank_valid) return;
   const Eigen::Vector3d center = camera.cam_from_world.Inverse().translation;
@@ -300,8 +296,8 @@ void ParseCamera(const Json& json, const std::string& path, const Tank& tank, bo
       return;
     }
     if (-face.normal.dot(optical_axis) <= 0) {
-      problems->Add(path + ".view_through", std::string("the camera looks away from the ") + ViewThroughName(*given) +
-                                                " interface");
+      problems->Add(path + ".view_through",
+                    std::string("the camera looks away from the ") + ViewThroughName(*given) + " interface");
       return;
     }
     camera.view_through = *given;
@@ -320,8 +316,7 @@ void ParseCamera(const Json& json, const std::string& path, const Tank& tank, bo
 }  // namespace
 
 Eigen::AlignedBox3d Tank::WaterVolume() const {
-  return Eigen::AlignedBox3d(Eigen::Vector3d::Zero(),
-                             Eigen::Vector3d(inner_size.x(), inner_size.y(), water_level));
+  return Eigen::AlignedBox3d(Eigen::Vector3d::Zero(), Eigen::Vector3d(inner_size.x(), inner_size.y(), water_level));
 }
 
 const char* ViewThroughName(ViewThrough view_through) {
@@ -427,6 +422,8 @@ Scene ParseScene(const std::string& json_text, const std::string& source) {
   } catch (const Json::parse_error& error) {
     FISHMOCAP_THROW(source << ": malformed JSON at " << LineColumn(json_text, error.byte > 0 ? error.byte - 1 : 0)
                            << " (" << error.what() << ")");
+  } catch (const Json::exception& error) {  // a number beyond double's range
+    FISHMOCAP_THROW(source << ": unusable JSON (" << error.what() << ")");
   }
   Problems problems(source);
   if (!root.is_object()) {
@@ -440,7 +437,8 @@ Scene ParseScene(const std::string& json_text, const std::string& source) {
     }
   }
   if (const Json* units = Member(root, "units", "", Json::value_t::string, &problems)) {
-    if (units->get<std::string>() != "metre") problems.Add("units", "'" + units->get<std::string>() + "', expected 'metre'");
+    if (units->get<std::string>() != "metre")
+      problems.Add("units", "'" + units->get<std::string>() + "', expected 'metre'");
   }
   Scene scene;
   const bool top_valid = problems.empty();
@@ -458,7 +456,8 @@ Scene ParseScene(const std::string& json_text, const std::string& source) {
         problems.Add(path, std::string("expected an object, found ") + JsonTypeName((*cameras)[i]));
         continue;
       }
-      WarnUnknownKeys((*cameras)[i], path, {"name", "width", "height", "K", "distortion", "R", "t", "view_through"}, source);
+      WarnUnknownKeys((*cameras)[i], path, {"name", "width", "height", "K", "distortion", "R", "t", "view_through"},
+                      source);
       ParseCamera((*cameras)[i], path, scene.tank, tank_valid, &names, &scene, &problems);
     }
   }
@@ -539,8 +538,8 @@ std::string DescribeScene(const Scene& scene) {
   out << "tank: inner " << 100 * tank.inner_size.x() << " x " << 100 * tank.inner_size.y() << " x "
       << 100 * tank.inner_size.z() << " cm, glass " << 1000 * tank.glass_thickness << " mm, water level "
       << 100 * tank.water_level << " cm\n";
-  out << std::setprecision(3) << "refractive indices: air " << tank.n_air << ", glass " << tank.n_glass
-      << ", water " << tank.n_water << "\n";
+  out << std::setprecision(3) << "refractive indices: air " << tank.n_air << ", glass " << tank.n_glass << ", water "
+      << tank.n_water << "\n";
   const Eigen::AlignedBox3d water = tank.WaterVolume();
   constexpr int kGrid = 16;
   for (int index = 0; index < static_cast<int>(scene.cameras.size()); ++index) {
@@ -548,8 +547,8 @@ std::string DescribeScene(const Scene& scene) {
     const RefractiveCamera refractive = scene.MakeRefractiveCamera(index);
     const Eigen::Vector3d center = refractive.center_in_world();
     out << std::setprecision(1) << "camera '" << camera.name << "': " << camera.pinhole.width() << "x"
-        << camera.pinhole.height() << " px, f = " << camera.pinhole.fx() << " px, centre at ("
-        << 100 * center.x() << ", " << 100 * center.y() << ", " << 100 * center.z() << ") cm, through the "
+        << camera.pinhole.height() << " px, f = " << camera.pinhole.fx() << " px, centre at (" << 100 * center.x()
+        << ", " << 100 * center.y() << ", " << 100 * center.z() << ") cm, through the "
         << ViewThroughName(camera.view_through) << (camera.view_through_given ? "" : " (chosen from the geometry)")
         << "\n";
     // The part of the water it sees: a grid of points through the exact model.

@@ -56,7 +56,7 @@ TankPointPicks ParseTankPointPicks(const std::string& json_text, const std::stri
   Json root;
   try {
     root = Json::parse(json_text);
-  } catch (const Json::parse_error& error) {
+  } catch (const Json::exception& error) {  // malformed, or a number beyond double's range
     FISHMOCAP_THROW(source << ": not JSON: " << error.what());
   }
   if (!root.is_object()) FISHMOCAP_THROW(source << ": expected a JSON object");

@@ -1,0 +1,115 @@
+// The file parsers against damaged input: seeded random mutations of valid
+// files (bytes flipped, ranges cut, repeated or truncated, digits and signs
+// put in) must each parse or fail with fishmocap::Error, never crash, hang or
+// throw anything else. Under AddressSanitizer (the CI's second build) a read
+// out of bounds fails the test too.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <functional>
+#include <random>
+#include <string>
+
+#include "fishmocap/io/results_csv.h"
+#include "fishmocap/model/gltf_io.h"
+#include "fishmocap/model/species.h"
+#include "fishmocap/scene/scene.h"
+#include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/check.h"
+#include "fishmocap/util/logging.h"
+
+namespace fishmocap {
+namespace {
+
+// 1 to 8 random edits of `bytes`.
+std::string Mutate(std::string bytes, std::mt19937* random) {
+  std::uniform_int_distribution<int> edits(1, 8), kind(0, 5), byte(0, 255);
+  const std::string inserts[] = {"-", "0", "9", "1e308", "nan", "-1", ",", "\n", "\"", "{", "]", "999999999999"};
+  const int count = edits(*random);
+  for (int e = 0; e < count && !bytes.empty(); ++e) {
+    std::uniform_int_distribution<size_t> at(0, bytes.size() - 1);
+    const size_t i = at(*random);
+    const size_t length = std::min<size_t>(bytes.size() - i, 1 + at(*random) % 16);
+    switch (kind(*random)) {
+      case 0:
+        bytes[i] = char(byte(*random));
+        break;
+      case 1:
+        bytes.erase(i, length);
+        break;
+      case 2:
+        bytes.insert(i, bytes.substr(i, length));
+        break;
+      case 3:
+        bytes.resize(i);
+        break;
+      case 4:
+        bytes.insert(i, inserts[size_t(byte(*random)) % std::size(inserts)]);
+        break;
+      default:
+        std::swap(bytes[i], bytes[(i + length) % bytes.size()]);
+        break;
+    }
+  }
+  return bytes;
+}
+
+// `cases` mutations of the file `seed`, each written to `damaged` and parsed;
+// returns how many parsed without an error.
+int Fuzz(const std::filesystem::path& seed, const std::filesystem::path& damaged, int cases,
+         const std::function<void(const std::filesystem::path&)>& parse) {
+  const std::string original = testing::ReadText(seed);
+  std::mt19937 random(42);
+  int parsed = 0;
+  for (int c = 0; c < cases; ++c) {
+    testing::WriteFile(damaged, Mutate(original, &random));
+    try {
+      parse(damaged);
+      ++parsed;
+    } catch (const Error&) {
+      // Expected: a one-line error naming the file.
+    } catch (const std::exception& other) {
+      ADD_FAILURE() << seed.filename() << " case " << c << ": not a fishmocap::Error: " << other.what();
+    }
+  }
+  return parsed;
+}
+
+TEST(Parsers, DamagedFilesParseOrFailWithAnError) {
+  SetLogLevel(LogLevel::kOff);  // the readers warn about what they repair
+  testing::TempDir dir;
+  WriteScene(PresetScene(FindDatasetPreset("paper-dataset-1-small")), dir / "scene.json");
+  WriteGltf(MakeSpeciesModel("guppy"), dir / "fish.glb");
+  WriteGltf(MakeSpeciesModel("guppy"), dir / "fish.gltf");
+  std::vector<FishFrameParams> rows;
+  std::vector<JointPosition> joints;
+  for (int frame = 0; frame < 5; ++frame) {
+    FishFrameParams row;
+    row.frame = frame;
+    row.pose.root_position = Eigen::Vector3d(0.1, 0.05, 0.02 * frame);
+    row.pose.bend = {0.1, -0.2, 0.05};
+    row.status = TrackStatus::kOk;
+    row.sigma.position = Eigen::Vector3d::Constant(1e-4);
+    rows.push_back(row);
+    joints.push_back({frame, 0, "head", row.pose.root_position});
+    joints.push_back({frame, 0, "caudal_3", row.pose.root_position + Eigen::Vector3d(-0.03, 0, 0)});
+  }
+  WriteParamsCsv(dir / "params.csv", rows);
+  WriteJointsCsv(dir / "joints.csv", joints);
+  const int kCases = 1000;
+  const int scenes = Fuzz(dir / "scene.json", dir / "damaged.json", kCases, [](const auto& p) { ReadScene(p); });
+  const int params = Fuzz(dir / "params.csv", dir / "damaged.csv", kCases, [](const auto& p) { ReadParamsCsv(p); });
+  const int joint_files =
+      Fuzz(dir / "joints.csv", dir / "damaged_joints.csv", kCases, [](const auto& p) { ReadJointsCsv(p); });
+  const int binary = Fuzz(dir / "fish.glb", dir / "damaged.glb", kCases, [](const auto& p) { ReadGltf(p); });
+  const int text = Fuzz(dir / "fish.gltf", dir / "damaged.gltf", kCases, [](const auto& p) { ReadGltf(p); });
+  SetLogLevel(LogLevel::kInfo);
+  std::printf(
+      "[ figures ] of %d damaged files each, parsed without an error: scene %d, params.csv %d, joints.csv %d, "
+      ".glb %d, .gltf %d (the rest: fishmocap::Error)\n",
+      kCases, scenes, params, joint_files, binary, text);
+}
+
+}  // namespace
+}  // namespace fishmocap
