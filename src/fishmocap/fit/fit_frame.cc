@@ -69,8 +69,7 @@ std::optional<Eigen::Vector2d> OutOfPlaneStep(const RefractiveCamera& camera, co
   const Eigen::Vector3d line_of_sight = to_camera.normalized();
   // β: α signed (towards the camera or away), smooth where α has a kink.
   auto signed_out_of_plane = [&](double yaw, double pitch) {
-    const Eigen::Vector3d forward(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch));
-    return std::asin(std::clamp(forward.dot(line_of_sight), -1.0, 1.0));
+    return std::asin(std::clamp(ForwardAxis(yaw, pitch).dot(line_of_sight), -1.0, 1.0));
   };
   const double yaw = params[PoseLayout::kYaw], pitch = params[PoseLayout::kPitch];
   const double alpha = std::abs(signed_out_of_plane(yaw, pitch));
@@ -347,8 +346,84 @@ struct FrameFitter::Impl {
   ContourResidual residual;
   std::vector<FishBlock> blocks;  // one per fish
   std::vector<double> residual_buffer;
-  std::vector<std::vector<double>> jacobian_buffers;     // per fish, row-major residuals × free entries
-  std::map<std::pair<long, long>, int> cluster_buffer;   // ContourClusters' cells
+  std::vector<std::vector<double>> jacobian_buffers;    // per fish, row-major residuals × free entries
+  std::map<std::pair<long, long>, int> cluster_buffer;  // ContourClusters' cells
+
+  // FitResult::covariance of the free parameters, scaled units, the fish's
+  // blocks side by side: from `jacobian` and `residuals` (the contour
+  // residuals' at the solution, view after view) and the priors'
+  // information; nullopt when the information is singular. *correlation_time
+  // gets τ.
+  std::optional<Eigen::MatrixXd> Covariance(const std::vector<ViewObservation>& views, const Eigen::MatrixXd& jacobian,
+                                            const Eigen::VectorXd& residuals, const std::vector<int>& offsets,
+                                            const Eigen::MatrixXd& prior_information, double* correlation_time) {
+    // The residuals run view after view: the observed points along their
+    // contours, then the symmetric term's slots along the model contour.
+    const bool symmetric = options.comparator.symmetric_weight > 0.0;
+    std::vector<int> runs;
+    for (const ViewObservation& view : views) {
+      runs.push_back(int(view.points.size()));
+      if (symmetric) runs.push_back(int(view.points.size()));
+    }
+    *correlation_time = IntegratedCorrelationTime(residuals.data(), runs);
+    const double variance = residuals.squaredNorm() / double(jacobian.rows() - jacobian.cols());
+    const double scale = variance * *correlation_time;  // the residuals' variance, τ included
+    Eigen::MatrixXd information = jacobian.transpose() * jacobian / scale + prior_information;
+    if (options.size_uncertainty > 0.0) MarginaliseSizes(views, jacobian, offsets, scale, &information);
+    const Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
+    if (!(variance > 0.0 && ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0)) {
+      return std::nullopt;
+    }
+    const Eigen::Index n = jacobian.cols();
+    Eigen::MatrixXd covariance = LargerInEveryDirection(
+        ldlt.solve(Eigen::MatrixXd::Identity(n, n)),
+        ClusterRobustCovariance(jacobian, residuals, ContourClusters(views, symmetric, &cluster_buffer), scale,
+                                prior_information));
+    if (options.size_uncertainty > 0.0 && views.size() == 1)
+      AddOutOfPlaneSpread(*views[0].camera, offsets, &covariance);
+    return covariance;
+  }
+
+  // FitOptions::size_uncertainty: one nuisance per view and fish, the root
+  // moved along the view's line of sight by as much as the fish's apparent
+  // size there changes by the nuisance (the column J_v g of that view's
+  // rows), marginalised out of *information. `scale`: the residuals' variance.
+  void MarginaliseSizes(const std::vector<ViewObservation>& views, const Eigen::MatrixXd& jacobian,
+                        const std::vector<int>& offsets, double scale, Eigen::MatrixXd* information) const {
+    int row = 0;
+    for (const ViewObservation& view : views) {
+      const int length = int(view.points.size()) * (options.comparator.symmetric_weight > 0.0 ? 2 : 1);
+      for (size_t f = 0; f < blocks.size(); ++f) {
+        const Eigen::Vector3d root(blocks[f].full.data() + PoseLayout::kX);
+        const std::optional<Eigen::Vector3d> step_mm = DepthPerRelativeSize(*view.camera, root);
+        if (!step_mm) continue;
+        const Eigen::VectorXd column = jacobian.block(row, offsets[f], length, 3) * *step_mm;
+        const Eigen::VectorXd b = jacobian.middleRows(row, length).transpose() * column / scale;
+        const double d = column.squaredNorm() / scale + 1.0 / (options.size_uncertainty * options.size_uncertainty);
+        *information -= b * b.transpose() / d;
+      }
+      row += length;
+    }
+  }
+
+  // One view with FitOptions::size_uncertainty: each fish's out-of-plane
+  // angle gets its second-order spread (OutOfPlaneStep) in *covariance.
+  void AddOutOfPlaneSpread(const RefractiveCamera& camera, const std::vector<int>& offsets,
+                           Eigen::MatrixXd* covariance) const {
+    for (size_t f = 0; f < blocks.size(); ++f) {
+      const FishBlock& block = blocks[f];
+      const auto yaw = std::find(block.free.begin(), block.free.end(), int(PoseLayout::kYaw));
+      const auto pitch = std::find(block.free.begin(), block.free.end(), int(PoseLayout::kPitch));
+      if (yaw == block.free.end() || pitch == block.free.end()) continue;
+      const std::optional<Eigen::Vector2d> step = OutOfPlaneStep(camera, block.full, options.size_uncertainty);
+      if (!step) continue;
+      const size_t k_yaw = size_t(yaw - block.free.begin()), k_pitch = size_t(pitch - block.free.begin());
+      Eigen::VectorXd direction = Eigen::VectorXd::Zero(covariance->rows());
+      direction(offsets[f] + Eigen::Index(k_yaw)) = step->x() / block.unit[k_yaw];
+      direction(offsets[f] + Eigen::Index(k_pitch)) = step->y() / block.unit[k_pitch];
+      *covariance += direction * direction.transpose();
+    }
+  }
   double rest_length = 0.0;                              // rest extent of the model along body x, metres
   Eigen::Vector3d rest_sides = Eigen::Vector3d::Zero();  // sides of the model's rest bounding box (body axes), metres
 
@@ -653,93 +728,32 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
   }
   if (num_residuals > num_free && cost->Evaluate(scaled_blocks.data(), m.residual_buffer.data(), jacobians.data())) {
     Eigen::MatrixXd jacobian(num_residuals, num_free);
-    for (int f = 0; f < num_fish; ++f) {
-      jacobian.middleCols(offsets[f], Eigen::Index(m.blocks[f].free.size())) =
-          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-              m.jacobian_buffers[f].data(), num_residuals, Eigen::Index(m.blocks[f].free.size()));
-    }
-    const Eigen::Map<const Eigen::VectorXd> residuals(m.residual_buffer.data(), num_residuals);
-    // The residuals run view after view: the observed points along their
-    // contours, then the symmetric term's slots along the model contour.
-    std::vector<int> runs;
-    for (const ViewObservation& view : views) {
-      runs.push_back(int(view.points.size()));
-      if (m.options.comparator.symmetric_weight > 0.0) runs.push_back(int(view.points.size()));
-    }
-    const double correlation_time = IntegratedCorrelationTime(m.residual_buffer.data(), runs);
-    const double variance = residuals.squaredNorm() / (num_residuals - num_free);
-    Eigen::MatrixXd information = jacobian.transpose() * jacobian / (variance * correlation_time);
     // PᵀP is block diagonal: each fish's priors involve its own block only.
+    Eigen::MatrixXd prior_information = Eigen::MatrixXd::Zero(num_free, num_free);
     for (int f = 0; f < num_fish; ++f) {
       const Eigen::Index width = Eigen::Index(m.blocks[f].free.size());
-      information.block(offsets[f], offsets[f], width, width) +=
+      jacobian.middleCols(offsets[f], width) =
+          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+              m.jacobian_buffers[f].data(), num_residuals, width);
+      prior_information.block(offsets[f], offsets[f], width, width) =
           priors[f].transpose() * priors[f] + start_priors[f].transpose() * start_priors[f];
     }
-    if (m.options.size_uncertainty > 0.0) {
-      // One nuisance per view and fish: the root moved along the view's line
-      // of sight by as much as the fish's apparent size there changes by
-      // the nuisance (the column J_v g of that view's rows).
-      int row = 0;
-      for (size_t v = 0; v < views.size(); ++v) {
-        const int length = int(views[v].points.size()) * (m.options.comparator.symmetric_weight > 0.0 ? 2 : 1);
-        for (int f = 0; f < num_fish; ++f) {
-          const Eigen::Vector3d root(m.blocks[f].full.data() + PoseLayout::kX);
-          const std::optional<Eigen::Vector3d> step_mm = DepthPerRelativeSize(*views[v].camera, root);
-          if (!step_mm) continue;
-          const Eigen::VectorXd column = jacobian.block(row, offsets[f], length, 3) * *step_mm;
-          const Eigen::VectorXd b =
-              jacobian.middleRows(row, length).transpose() * column / (variance * correlation_time);
-          const double d = column.squaredNorm() / (variance * correlation_time) +
-                           1.0 / (m.options.size_uncertainty * m.options.size_uncertainty);
-          information -= b * b.transpose() / d;
-        }
-        row += length;
-      }
-    }
-    const Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
-    if (variance > 0.0 && ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0) {
-      Eigen::MatrixXd covariance = ldlt.solve(Eigen::MatrixXd::Identity(num_free, num_free));
-      Eigen::MatrixXd prior_information = Eigen::MatrixXd::Zero(num_free, num_free);
-      for (int f = 0; f < num_fish; ++f) {
-        const Eigen::Index width = Eigen::Index(m.blocks[f].free.size());
-        prior_information.block(offsets[f], offsets[f], width, width) =
-            priors[f].transpose() * priors[f] + start_priors[f].transpose() * start_priors[f];
-      }
-      const std::vector<int> clusters =
-          ContourClusters(views, m.options.comparator.symmetric_weight > 0.0, &m.cluster_buffer);
-      covariance = LargerInEveryDirection(
-          covariance,
-          ClusterRobustCovariance(jacobian, residuals, clusters, variance * correlation_time, prior_information));
-      if (m.options.size_uncertainty > 0.0 && views.size() == 1) {
-        for (int f = 0; f < num_fish; ++f) {
-          const FishBlock& block = m.blocks[f];
-          const auto yaw = std::find(block.free.begin(), block.free.end(), int(PoseLayout::kYaw));
-          const auto pitch = std::find(block.free.begin(), block.free.end(), int(PoseLayout::kPitch));
-          if (yaw == block.free.end() || pitch == block.free.end()) continue;
-          const std::optional<Eigen::Vector2d> step =
-              OutOfPlaneStep(*views[0].camera, block.full, m.options.size_uncertainty);
-          if (!step) continue;
-          Eigen::VectorXd direction = Eigen::VectorXd::Zero(num_free);
-          const Eigen::Index i_yaw = offsets[f] + (yaw - block.free.begin()),
-                             i_pitch = offsets[f] + (pitch - block.free.begin());
-          direction(i_yaw) = step->x() / block.unit[size_t(i_yaw - offsets[f])];
-          direction(i_pitch) = step->y() / block.unit[size_t(i_pitch - offsets[f])];
-          covariance += direction * direction.transpose();
-        }
-      }
-      for (int f = 0; f < num_fish; ++f) {
-        const FishBlock& block = m.blocks[f];
-        results[f].position_covariance = covariance.block<3, 3>(offsets[f], offsets[f]);
-        results[f].residual_correlation_time = correlation_time;
-        results[f].sigmas.assign(size_t(layout.Size()), 0.0);
-        results[f].covariance = Eigen::MatrixXd::Zero(layout.Size(), layout.Size());
-        for (size_t k = 0; k < block.free.size(); ++k) {
-          const Eigen::Index i = offsets[f] + Eigen::Index(k);
-          results[f].sigmas[size_t(block.free[k])] = std::sqrt(std::max(0.0, covariance(i, i))) * block.unit[k];
-          for (size_t l = 0; l < block.free.size(); ++l) {
-            results[f].covariance(block.free[k], block.free[l]) =
-                covariance(i, offsets[f] + Eigen::Index(l)) * block.unit[k] * block.unit[l];
-          }
+    double correlation_time = 1.0;
+    const std::optional<Eigen::MatrixXd> covariance =
+        m.Covariance(views, jacobian, Eigen::Map<const Eigen::VectorXd>(m.residual_buffer.data(), num_residuals),
+                     offsets, prior_information, &correlation_time);
+    for (int f = 0; f < num_fish && covariance; ++f) {
+      const FishBlock& block = m.blocks[f];
+      results[f].position_covariance = covariance->block<3, 3>(offsets[f], offsets[f]);
+      results[f].residual_correlation_time = correlation_time;
+      results[f].sigmas.assign(size_t(layout.Size()), 0.0);
+      results[f].covariance = Eigen::MatrixXd::Zero(layout.Size(), layout.Size());
+      for (size_t k = 0; k < block.free.size(); ++k) {
+        const Eigen::Index i = offsets[f] + Eigen::Index(k);
+        results[f].sigmas[size_t(block.free[k])] = std::sqrt(std::max(0.0, (*covariance)(i, i))) * block.unit[k];
+        for (size_t l = 0; l < block.free.size(); ++l) {
+          results[f].covariance(block.free[k], block.free[l]) =
+              (*covariance)(i, offsets[f] + Eigen::Index(l)) * block.unit[k] * block.unit[l];
         }
       }
     }

@@ -18,11 +18,6 @@ namespace {
 
 constexpr double kDegrees = M_PI / 180.0;
 
-// The fish's forward axis in the world at a yaw and pitch (fish_rig.h).
-Eigen::Vector3d ForwardAxis(double yaw, double pitch) {
-  return {std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch)};
-}
-
 struct Entry {
   double yaw, pitch, bend;
 };
@@ -378,11 +373,10 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
   }
   // With one view the start's depth is a guess (the middle of the tank along
   // the ray), and a fit of everything from there may explain the wrong
-  // apparent size by turning and bending the fish (paper-dataset-1's front
-  // view alone: from the right orientation at the wrong depth a fit reached
-  // a yaw off by 61°, rms 2.6 px). So each candidate is also fitted from
-  // where a fit of the root alone, its orientation and bends held, places it
-  // (there: yaw off by 0.1°, rms 0.25 px), and the better of the two is kept.
+  // apparent size by turning and bending the fish. So each candidate is also
+  // fitted from where a fit of the root alone, its orientation and bends
+  // held, places it, and the better of the two is kept (docs/validation.md,
+  // "Honest poses").
   const bool one_view = views.size() == 1;
   FitOptions placing = fitter->options();
   placing.fit_yaw = placing.fit_pitch = placing.fit_roll = false;

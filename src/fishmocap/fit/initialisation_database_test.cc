@@ -151,8 +151,8 @@ TEST(InitialisationDatabase, FitFromDatabaseRecoversYawAnywhereInTheTank) {
 // One view (the front camera) leaves the depth to the fish's apparent size:
 // the start lies 30 mm off along the line of sight, as the middle of the tank
 // does for a fish near a window. The fits from the candidates must still
-// find the orientation (before the root-only placement, fitting everything
-// from the wrong depth turned the fish of yaw 107° by 152°).
+// find the orientation (fitting everything from the wrong depth can turn the
+// fish instead of moving it).
 TEST(InitialisationDatabase, FitFromDatabaseOneViewStartAtTheWrongDepth) {
   const DatabaseScene& setup = TheDatabaseScene();
   FrameFitter fitter(*setup.rig, *setup.extractor, FitOptions());
@@ -177,9 +177,8 @@ TEST(InitialisationDatabase, FitFromDatabaseOneViewStartAtTheWrongDepth) {
         pose.yaw / kDegree, yaw_error, depth_error, fit.rms_px);
     // Within 20° of side-on (the front camera looks along world y), a turn
     // about the vertical changes the outline by 1 − cos of the angle only,
-    // which the bends and the depth absorb: yaw 197° came out 13.7° off at
-    // the rms of the truth, before this placement and after. Elsewhere the
-    // outline fixes the yaw.
+    // which the bends and the depth absorb (yaw 197° comes out 13.7° off at
+    // the rms of the truth). Elsewhere the outline fixes the yaw.
     if (std::abs(std::sin(pose.yaw)) < std::sin(20.0 * kDegree)) continue;
     EXPECT_LT(yaw_error, 4.0) << "pose " << i;
   }

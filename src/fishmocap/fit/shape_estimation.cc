@@ -1,7 +1,6 @@
 #include "fishmocap/fit/shape_estimation.h"
 
 #include <Eigen/Cholesky>
-#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -75,20 +74,13 @@ class ShapeObjective {
   // silhouette keeps `fallback`'s residuals and pose (none: zeros, its start).
   Evaluation Evaluate(const Eigen::VectorXd& theta, const std::vector<std::vector<double>>& starts,
                       const Evaluation* fallback) {
-    FishShape shape = shape_;
-    shape.SetFactors(std::vector<double>(theta.data(), theta.data() + num_factors()));
-    const FishModel shaped = ApplyShape(model_, shape);
-    const FishRig rig(shaped, rig_options_);
-    const ContourExtractor extractor(shaped);
-    FrameFitter fitter(rig, extractor, fit_);
+    const Fitter shaped = MakeFitter(theta);
+    FrameFitter& fitter = *shaped.fitter;
     Evaluation evaluation;
     evaluation.residuals = Eigen::VectorXd::Zero(num_residuals_);
     evaluation.params = starts;
-    const int scale_index = rig.layout().ScaleIndex();
     for (size_t f = 0; f < frames_.size(); ++f) {
-      std::vector<double> start = starts[f];
-      for (int k = 0; k < 3; ++k) start[size_t(scale_index + k)] = theta(num_factors());
-      const FitResult fit = fitter.Fit(frames_[f].views, start);
+      const FitResult fit = fitter.Fit(frames_[f].views, WithScale(starts[f], theta));
       if (fit.status != FitStatus::kNoSilhouette && int(fitter.residuals().size()) == counts_[f]) {
         evaluation.residuals.segment(offsets_[f], counts_[f]) =
             Eigen::Map<const Eigen::VectorXd>(fitter.residuals().data(), counts_[f]);
@@ -110,8 +102,8 @@ class ShapeObjective {
   // differences, a step of options.step in a factor and of step / 6
   // relative to the scale), each frame's block projected off the span of its
   // free pose parameters' exact Jacobian, J_p: J_red = J_s − J_p (J_pᵀ J_p)⁻¹
-  // J_pᵀ J_s. Holding the poses makes the differences deterministic, where
-  // re-fitting them left the fits' tolerance in the columns.
+  // J_pᵀ J_s. Holding the poses keeps the differences deterministic: re-fitted
+  // poses would carry the fits' tolerance into the columns.
   Eigen::MatrixXd Jacobian(const Eigen::VectorXd& theta, const Evaluation& at) {
     Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(num_residuals_, num_params());
     for (int k = 0; k < num_params(); ++k) {
@@ -223,12 +215,9 @@ std::vector<bool> HeldWithOneView(const FishShape& shape, const std::vector<Shap
   FISHMOCAP_CHECK_EQ(frames.size(), line_of_sight.size()) << "shape estimation: one line of sight per frame";
   double up = 0.0, left = 0.0;  // mean |cos| of the body's up and left axes with the line of sight
   for (size_t f = 0; f < frames.size(); ++f) {
-    const double yaw = frames[f].params[PoseLayout::kYaw], pitch = frames[f].params[PoseLayout::kPitch];
-    const double roll = frames[f].params[PoseLayout::kRoll];
+    const std::vector<double>& params = frames[f].params;
     const Eigen::Matrix3d rotation =
-        (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(-pitch, Eigen::Vector3d::UnitY()) *
-         Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
-            .toRotationMatrix();  // R = Rz(yaw) Ry(−pitch) Rx(roll), fish_rig.h
+        BodyRotation(params[PoseLayout::kYaw], params[PoseLayout::kPitch], params[PoseLayout::kRoll]);
     up += std::abs(rotation.col(2).dot(line_of_sight[f])) / double(frames.size());
     left += std::abs(rotation.col(1).dot(line_of_sight[f])) / double(frames.size());
   }

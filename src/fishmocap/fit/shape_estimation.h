@@ -11,9 +11,8 @@
 // template has it. Levenberg–Marquardt over the factors and the scale, with
 // the variable-projection Jacobian (shape_estimation.cc: the shape's partial
 // derivatives at the poses held, by central differences, projected off each
-// frame's pose Jacobian; re-fitting the poses inside the differences instead
-// left the fits' tolerance in them, and from the male molly's template
-// the iterations stalled at 3.9 px rms). A frame whose fit with the
+// frame's pose Jacobian, so that the fits' tolerance stays out of the
+// differences). A frame whose fit with the
 // template has more than 3 times the median frame's rms (a pose the fit did
 // not find) is left out, and the log says so.
 //

@@ -83,8 +83,8 @@ std::vector<Extreme> FindExtremes(const std::vector<double>& x, double threshold
 // x minus its centred moving average over `window` samples (a fractional
 // length weights the two end samples). Near the ends the window keeps its
 // length and moves inside the series: a window shrunk towards the end
-// sample follows the oscillation itself and flattens the first and the last
-// beats (a track's first tail beats read 7.9 Hz where they were 4.9 Hz).
+// sample would follow the oscillation itself and flatten the first and the
+// last beats.
 std::vector<double> Detrend(const std::vector<double>& x, double window) {
   const int n = int(x.size());
   std::vector<double> result(n);

@@ -1,13 +1,23 @@
 #include "fishmocap/model/fish_rig.h"
 
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
-
-#include <Eigen/LU>
 
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
+
+Eigen::Matrix3d BodyRotation(double yaw, double pitch, double roll) {
+  return (Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(-pitch, Eigen::Vector3d::UnitY()) *
+          Eigen::AngleAxisd(roll, Eigen::Vector3d::UnitX()))
+      .toRotationMatrix();
+}
+
+Eigen::Vector3d ForwardAxis(double yaw, double pitch) {
+  return {std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch)};
+}
 namespace {
 
 Affine34<double> TopRows(const Eigen::Matrix4d& matrix) { return matrix.topRows<3>(); }
@@ -45,8 +55,7 @@ std::vector<std::string> PoseLayout::Names() const {
 
 std::vector<double> PoseLayout::Pack(const FishPose& pose) const {
   Check();
-  FISHMOCAP_CHECK(int(pose.bend.size()) == num_bend &&
-                  int(pose.dorsoventral.size()) == num_dorsoventral)
+  FISHMOCAP_CHECK(int(pose.bend.size()) == num_bend && int(pose.dorsoventral.size()) == num_dorsoventral)
       << "pose has " << pose.bend.size() << " bend and " << pose.dorsoventral.size()
       << " dorso-ventral values; the layout expects " << num_bend << " and " << num_dorsoventral;
   std::vector<double> params(Size());
@@ -55,8 +64,7 @@ std::vector<double> PoseLayout::Pack(const FishPose& pose) const {
   params[kPitch] = pose.pitch;
   params[kRoll] = pose.roll;
   std::copy(pose.bend.begin(), pose.bend.end(), params.begin() + kBend);
-  std::copy(pose.dorsoventral.begin(), pose.dorsoventral.end(),
-            params.begin() + DorsoventralIndex());
+  std::copy(pose.dorsoventral.begin(), pose.dorsoventral.end(), params.begin() + DorsoventralIndex());
   for (int i = 0; i < 3; ++i) params[ScaleIndex() + i] = pose.scale[i];
   return params;
 }
@@ -71,8 +79,7 @@ FishPose PoseLayout::Unpack(const std::vector<double>& params) const {
   pose.roll = params[kRoll];
   pose.bend.assign(params.begin() + kBend, params.begin() + DorsoventralIndex());
   pose.dorsoventral.assign(params.begin() + DorsoventralIndex(), params.begin() + ScaleIndex());
-  pose.scale = Eigen::Vector3d(params[ScaleIndex()], params[ScaleIndex() + 1],
-                               params[ScaleIndex() + 2]);
+  pose.scale = Eigen::Vector3d(params[ScaleIndex()], params[ScaleIndex() + 1], params[ScaleIndex() + 2]);
   return pose;
 }
 
@@ -91,8 +98,7 @@ Eigen::MatrixXd BendProfile(const std::vector<double>& arc_length, int num_value
     const double begin = c == 1 ? 0.0 : 0.5 * (arc_length[c - 1] + arc_length[c]);
     const double end = c == num_bent ? 1.0 : 0.5 * (arc_length[c] + arc_length[c + 1]);
     for (int k = 0; k < num_values; ++k) {
-      const double overlap = std::min(end, double(k + 1) / num_values) -
-                             std::max(begin, double(k) / num_values);
+      const double overlap = std::min(end, double(k + 1) / num_values) - std::max(begin, double(k) / num_values);
       profile(c - 1, k) = num_values * std::max(overlap, 0.0);
     }
   }
@@ -113,8 +119,8 @@ FishRig::FishRig(const FishModel& model, const RigOptions& options) {
   int end = DeepestJoint(model, rest_world);
   if (!options.chain_end.empty()) {
     end = model.FindJoint(options.chain_end);
-    FISHMOCAP_CHECK(end >= 0) << "model '" << model.name << "' has no joint '"
-                              << options.chain_end << "' to end the bending chain";
+    FISHMOCAP_CHECK(end >= 0) << "model '" << model.name << "' has no joint '" << options.chain_end
+                              << "' to end the bending chain";
   }
   for (int j = end; j >= 0; j = model.joints[j].parent) chain_.push_back(j);
   std::reverse(chain_.begin(), chain_.end());
@@ -125,19 +131,17 @@ FishRig::FishRig(const FishModel& model, const RigOptions& options) {
   // when all joints coincide.
   std::vector<double> arc_length(chain_.size(), 0.0);
   for (size_t c = 1; c < chain_.size(); ++c) {
-    arc_length[c] = arc_length[c - 1] + (rest_world[chain_[c]].topRightCorner<3, 1>() -
-                                         rest_world[chain_[c - 1]].topRightCorner<3, 1>())
-                                            .norm();
+    arc_length[c] =
+        arc_length[c - 1] +
+        (rest_world[chain_[c]].topRightCorner<3, 1>() - rest_world[chain_[c - 1]].topRightCorner<3, 1>()).norm();
   }
   for (size_t c = 1; c < chain_.size(); ++c) {
-    arc_length[c] = arc_length.back() > 0.0 ? arc_length[c] / arc_length.back()
-                                            : double(c) / double(chain_.size() - 1);
+    arc_length[c] = arc_length.back() > 0.0 ? arc_length[c] / arc_length.back() : double(c) / double(chain_.size() - 1);
   }
   const int num_bent = int(chain_.size()) - 1;
   FISHMOCAP_CHECK(options.num_bend <= num_bent && options.num_dorsoventral <= num_bent)
-      << "model '" << model.name << "': the bending chain has " << num_bent
-      << " bendable joints, fewer than the " << options.num_bend << " lateral or "
-      << options.num_dorsoventral << " dorso-ventral bend values asked for";
+      << "model '" << model.name << "': the bending chain has " << num_bent << " bendable joints, fewer than the "
+      << options.num_bend << " lateral or " << options.num_dorsoventral << " dorso-ventral bend values asked for";
   bend_profile_ = BendProfile(arc_length, options.num_bend);
   dorsoventral_profile_ = BendProfile(arc_length, options.num_dorsoventral);
   layout_.num_bend = options.num_bend;

@@ -53,24 +53,29 @@
 // the caller provides every buffer.
 #pragma once
 
+#include <Eigen/Core>
 #include <string>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "fishmocap/model/fish_model.h"
 
 namespace fishmocap {
 
+// The rotation of world_from_body, R = Rz(yaw) · Ry(−pitch) · Rx(roll)
+// (radians): its columns are the body's forward, left and up axes in the world.
+Eigen::Matrix3d BodyRotation(double yaw, double pitch, double roll);
+// The body's forward axis in the world, (cos pitch cos yaw, cos pitch sin yaw, sin pitch).
+Eigen::Vector3d ForwardAxis(double yaw, double pitch);
+
 // The pose of one fish (see the top of this file for frames and signs).
 struct FishPose {
   Eigen::Vector3d root_position = Eigen::Vector3d::Zero();  // world, metres
-  double yaw = 0.0;    // radians, heading from world +x towards +y
-  double pitch = 0.0;  // radians, nose up positive
-  double roll = 0.0;   // radians, about the forward axis, left side up positive
-  std::vector<double> bend;          // K lateral bend values, radians
-  std::vector<double> dorsoventral;  // M dorso-ventral bend values, radians
-  Eigen::Vector3d scale = Eigen::Vector3d::Ones();  // along length, width, height
+  double yaw = 0.0;                                         // radians, heading from world +x towards +y
+  double pitch = 0.0;                                       // radians, nose up positive
+  double roll = 0.0;                                        // radians, about the forward axis, left side up positive
+  std::vector<double> bend;                                 // K lateral bend values, radians
+  std::vector<double> dorsoventral;                         // M dorso-ventral bend values, radians
+  Eigen::Vector3d scale = Eigen::Vector3d::Ones();          // along length, width, height
 };
 
 // Index map of the flat parameter vector (see the top of this file).
@@ -161,18 +166,18 @@ class FishRig {
   };
 
   PoseLayout layout_;
-  std::vector<int> parents_;                      // per joint
-  std::vector<Affine34<double>> rest_local_;      // parent_from_joint, per joint
-  std::vector<Affine34<double>> inverse_bind_;    // joint_from_bind, per joint
-  std::vector<int> chain_index_;                  // per joint: index in chain_, or -1
+  std::vector<int> parents_;                    // per joint
+  std::vector<Affine34<double>> rest_local_;    // parent_from_joint, per joint
+  std::vector<Affine34<double>> inverse_bind_;  // joint_from_bind, per joint
+  std::vector<int> chain_index_;                // per joint: index in chain_, or -1
   std::vector<int> chain_;
-  std::vector<Eigen::Vector3d> up_in_joint_;      // per chain joint
-  std::vector<Eigen::Vector3d> left_in_joint_;    // per chain joint
+  std::vector<Eigen::Vector3d> up_in_joint_;    // per chain joint
+  std::vector<Eigen::Vector3d> left_in_joint_;  // per chain joint
   Eigen::MatrixXd bend_profile_;
   Eigen::MatrixXd dorsoventral_profile_;
-  std::vector<Eigen::Vector3d> rest_positions_;   // per vertex
-  std::vector<int> influence_begin_;              // per vertex + 1: offsets into influences_
-  std::vector<Influence> influences_;             // non-zero weights only
+  std::vector<Eigen::Vector3d> rest_positions_;  // per vertex
+  std::vector<int> influence_begin_;             // per vertex + 1: offsets into influences_
+  std::vector<Influence> influences_;            // non-zero weights only
 };
 
 // The bend profile of the top of this file: (n−1)×K, for chain joints whose
@@ -229,9 +234,8 @@ void FishRig::WorldFromJoint(const T* params, Affine34<T>* world_from_joint) con
   const T cr = cos(params[PoseLayout::kRoll]), sr = sin(params[PoseLayout::kRoll]);
   // R = Rz(yaw) · Ry(−pitch) · Rx(roll).
   Eigen::Matrix<T, 3, 3> rotation;
-  rotation << cy * cp, -cy * sp * sr - sy * cr, -cy * sp * cr + sy * sr,
-              sy * cp, -sy * sp * sr + cy * cr, -sy * sp * cr - cy * sr,
-              sp, cp * sr, cp * cr;
+  rotation << cy * cp, -cy * sp * sr - sy * cr, -cy * sp * cr + sy * sr, sy * cp, -sy * sp * sr + cy * cr,
+      -sy * sp * cr - cy * sr, sp, cp * sr, cp * cr;
   Affine34<T> world_from_body;
   const T* scale = params + layout_.ScaleIndex();
   for (int r = 0; r < 3; ++r) {
@@ -254,8 +258,7 @@ void FishRig::WorldFromJoint(const T* params, Affine34<T>* world_from_joint) con
       vertical += dorsoventral_profile_(c - 1, k) * dorsoventral[k];
     }
     const Eigen::Matrix<T, 3, 3> bend_rotation =
-        internal::AxisRotation(up_in_joint_[c], lateral) *
-        internal::AxisRotation(left_in_joint_[c], vertical);
+        internal::AxisRotation(up_in_joint_[c], lateral) * internal::AxisRotation(left_in_joint_[c], vertical);
     Affine34<T> local;
     for (int r = 0; r < 3; ++r) {
       for (int col = 0; col < 3; ++col) {

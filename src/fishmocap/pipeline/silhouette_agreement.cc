@@ -1,13 +1,13 @@
 #include "fishmocap/pipeline/silhouette_agreement.h"
 
 #include <algorithm>
-#include <cstdio>
 #include <map>
 #include <string>
 
 #include "fishmocap/imaging/image_io.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/fish_rig.h"
+#include "fishmocap/pipeline/synth_dataset.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/synth/mask_renderer.h"
 #include "fishmocap/synth/mesh_intersector.h"
@@ -54,8 +54,7 @@ SilhouetteAgreement MeasureSilhouetteAgreement(const std::filesystem::path& data
     MeshIntersector intersector;
     intersector.SetMeshes(meshes);
     for (const SceneCamera& camera : scene.cameras) {
-      char name[32];
-      std::snprintf(name, sizeof(name), "%06d.png", frame);
+      const std::string name = DatasetFrameFileName(frame);
       const Image8 mask = ReadImage(dataset / "masks" / camera.name / name, 1);
       const RenderedMasks rendered = RenderMasks(media, camera, intersector, MaskRenderOptions());
       FISHMOCAP_CHECK(mask.width == rendered.width && mask.height == rendered.height)

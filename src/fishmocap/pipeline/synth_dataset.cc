@@ -27,12 +27,6 @@
 namespace fishmocap {
 namespace {
 
-std::string FrameName(int frame) {
-  char name[32];
-  std::snprintf(name, sizeof(name), "%06d.png", frame);
-  return name;
-}
-
 // The rig that bends every chain joint (ground truth uses the full chain).
 FishRig FullChainRig(const FishModel& model) {
   const FishRig probe(model);
@@ -56,6 +50,12 @@ void SynthOptions::Check() const {
 }
 
 bool SynthOptions::Degraded() const { return missing_fins > 0 || jitter_px > 0 || holes > 0 || blobs > 0; }
+
+std::string DatasetFrameFileName(int frame) {
+  char name[32];
+  std::snprintf(name, sizeof(name), "%06d.png", frame);
+  return name;
+}
 
 SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::filesystem::path& out_dir) {
   options.Check();
@@ -194,7 +194,7 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
           PhotoRenderOptions frame_photo = photo;
           frame_photo.noise_seed = options.seed * 1000003ull + frame * 7 + c;
           const std::vector<FishAppearance> shown(appearances.begin(), appearances.begin() + meshes.size());
-          WriteImage(out_dir / "images" / camera.name / FrameName(frame),
+          WriteImage(out_dir / "images" / camera.name / DatasetFrameFileName(frame),
                      RenderPhoto(media, camera, meshes, shown, intersector, frame_photo, &backgrounds[c]));
         }
         const RenderedMasks masks = RenderMasks(media, camera, intersector, render);
@@ -210,10 +210,10 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
           antialiased.supersampling = 4;
           Image8 coverage(masks.width, masks.height, 1);
           coverage.data = RenderMasks(media, camera, intersector, antialiased).coverage;
-          WriteImage(out_dir / "masks_aa" / camera.name / FrameName(frame), coverage);
+          WriteImage(out_dir / "masks_aa" / camera.name / DatasetFrameFileName(frame), coverage);
         }
         if (options.Degraded()) {
-          WriteImage(out_dir / "masks_clean" / camera.name / FrameName(frame), all);
+          WriteImage(out_dir / "masks_clean" / camera.name / DatasetFrameFileName(frame), all);
           // Fins lost from the segmentation, then boundary and blob damage.
           FinDropoutOptions dropout;
           dropout.frame_probability = options.missing_fins;
@@ -229,9 +229,9 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
           damage.seed = options.seed * 7919 + c;
           all.data = DegradeMask(degraded, masks.width, masks.height, damage, frame);
         }
-        WriteImage(out_dir / "masks" / camera.name / FrameName(frame), all);
+        WriteImage(out_dir / "masks" / camera.name / DatasetFrameFileName(frame), all);
         for (int fish = 0; fish < preset.num_fish; ++fish) {
-          WriteImage(out_dir / "masks_per_fish" / camera.name / std::to_string(fish) / FrameName(frame),
+          WriteImage(out_dir / "masks_per_fish" / camera.name / std::to_string(fish) / DatasetFrameFileName(frame),
                      per_fish[fish]);
         }
       }
@@ -246,7 +246,7 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
       VideoWriter writer(out_dir / "video" / (camera.name + ".mp4"), camera.pinhole.width(), camera.pinhole.height(),
                          preset.frame_rate);
       for (int frame = 0; frame < num_frames; ++frame) {
-        writer.Write(ReadImage(out_dir / "images" / camera.name / FrameName(frame), 3));
+        writer.Write(ReadImage(out_dir / "images" / camera.name / DatasetFrameFileName(frame), 3));
       }
     }
   }

@@ -46,6 +46,9 @@ struct SynthSummary {
   double seconds = 0.0;
 };
 
+// The file name of frame n in a dataset's image and mask folders: "%06d.png".
+std::string DatasetFrameFileName(int frame);
+
 // Writes into out_dir (created if missing):
 //   scene.json, model.glb,
 //   masks/<camera>/%06d.png            binary mask of all fish (0 or 255),

@@ -389,6 +389,36 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
   if (!(stream << json.dump(2) << "\n")) FISHMOCAP_THROW(path.string() << ": cannot write");
 }
 
+// --estimate-shape: the individual's shape and size from the pre-pass's
+// trusted frames of fish 0, and *model (the template) replaced by the
+// individual's at its size (fish_0.glb; the rows' scale is then 1). With one
+// view (`only_camera`), only what it sees moves: the frames keep the size
+// given (--model-scale), which the view cannot tell from the depth, and
+// HeldWithOneView's parameters stay.
+ShapeEstimate EstimateIndividual(const TrackOptions& options, const RefractiveCamera* only_camera,
+                                 const RigOptions& rig_options, const FitOptions& fit_options,
+                                 std::vector<ShapeFrame> frames, FishModel* model) {
+  LogInfo("estimating the fish's shape from {} frames", frames.size());
+  ShapeEstimationOptions shape_options;
+  if (only_camera != nullptr) {
+    std::vector<Eigen::Vector3d> lines_of_sight;
+    for (ShapeFrame& frame : frames) {
+      for (size_t k = frame.params.size() - 3; k < frame.params.size(); ++k) frame.params[k] = options.model_scale;
+      Eigen::Vector3d to_camera = -Eigen::Vector3d::UnitZ();
+      only_camera->ViewingDirectionInWater(Eigen::Vector3d(frame.params.data()), RefractionMethod::kExact, &to_camera);
+      lines_of_sight.push_back(to_camera.normalized());
+    }
+    shape_options.held = HeldWithOneView(FishShape::Identity(*model), frames, lines_of_sight);
+  }
+  ShapeEstimate estimate = EstimateShape(*model, rig_options, fit_options, frames, shape_options);
+  FishModel individual = ApplyShape(*model, estimate.shape);
+  ScaleModel(estimate.scale, &individual);
+  individual.name = "fish_0";
+  *model = std::move(individual);
+  LogShapeEstimate(estimate);
+  return estimate;
+}
+
 }  // namespace
 
 void TrackOptions::Check() const {
@@ -779,25 +809,8 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     if (shape_frames.empty()) {
       LogWarning("the shape pre-pass made no trusted fit in {} frames: the template's shape is kept", size_frames);
     } else {
-      LogInfo("estimating the fish's shape from {} frames", shape_frames.size());
-      ShapeEstimationOptions shape_options;
-      if (views.size() == 1) {  // only what the one view constrains moves
-        std::vector<Eigen::Vector3d> lines_of_sight;
-        for (ShapeFrame& frame : shape_frames) {
-          // The size stays the one given (--model-scale): the view cannot tell it from the depth.
-          for (int k = 0; k < 3; ++k) frame.params[size_t(rig->layout().ScaleIndex() + k)] = options.model_scale;
-          Eigen::Vector3d to_camera = -Eigen::Vector3d::UnitZ();
-          views[0].camera.ViewingDirectionInWater(Eigen::Vector3d(frame.params.data()), RefractionMethod::kExact,
-                                                  &to_camera);
-          lines_of_sight.push_back(to_camera.normalized());
-        }
-        shape_options.held = HeldWithOneView(FishShape::Identity(model), shape_frames, lines_of_sight);
-      }
-      summary.shape = EstimateShape(model, rig_options, fit_options, shape_frames, shape_options);
-      // The individual's model at its size (fish_0.glb): the rows' scale is 1.
-      model = ApplyShape(model, summary.shape->shape);
-      ScaleModel(summary.shape->scale, &model);
-      model.name = "fish_0";
+      summary.shape = EstimateIndividual(options, views.size() == 1 ? &views[0].camera : nullptr, rig_options,
+                                         fit_options, std::move(shape_frames), &model);
       rig = std::make_unique<const FishRig>(model, rig_options);
       extractor = std::make_unique<const ContourExtractor>(model);
       model_size = MeasureModel(model);
@@ -808,7 +821,6 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       summary.scale_sigma = summary.shape->sigmas.back() / summary.shape->scale;
       for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = 1.0;
       keep_blobs_of(1.0);
-      LogShapeEstimate(*summary.shape);
     }
     summary.shape_seconds = shape_timer.ElapsedSeconds();
   }
@@ -879,9 +891,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         // a silhouette that the segmentation shrinks or the model cannot
         // follow stay so from frame to frame): the smoother, which takes the
         // frames for independent, cannot average that away, so a fitted row
-        // keeps at least its own σ (paper-dataset-1's top view from video:
-        // with the smoother's own, the pitch was within 2σ in 40 % of the
-        // rows; docs/cli.md, --smooth).
+        // keeps at least its own σ (docs/validation.md, "Honest poses").
         auto at_least = [](double smoothed, double own) {
           return std::isfinite(own) ? std::max(smoothed, own) : smoothed;
         };

@@ -186,13 +186,11 @@ RobustLoss AutomaticLoss(const TrackOptions& options);
 // The silhouette size uncertainty `track --size-uncertainty auto` stands for
 // (FitOptions::size_uncertainty): kSegmentedSizeUncertainty when fishmocap
 // segments the views of one fish itself; 0 for masks (their outlines, and
-// the fish's size, taken as given) and for several fish (shoal-top-40 from
-// video: 2 identity switches and 6 duplicate rows with it, none without;
+// the fish's size, taken as given) and for several fish (measured:
 // docs/cli.md, --size-uncertainty).
 double AutomaticSizeUncertainty(const TrackOptions& options);
-// paper-dataset-1 from H.264 video: the segmented blobs of the top view are
-// 5 to 14 % smaller than the ray-traced masks' (pale fins lost), those of the
-// front view 2 to 6 %; docs/cli.md, --size-uncertainty.
+// How much a segmented blob's size may differ from the fish's outline (pale
+// fins lost, blur): measured in docs/cli.md, --size-uncertainty.
 inline constexpr double kSegmentedSizeUncertainty = 0.05;
 
 // The groups of `groups` (names; empty = the model's enabled groups) but the

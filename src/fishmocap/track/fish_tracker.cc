@@ -84,20 +84,13 @@ std::vector<ViewObservation> FitViews(const std::vector<const RefractiveCamera*>
   return fit_views;
 }
 
-// The forward axis of yaw and pitch (DESIGN.md).
-Eigen::Vector3d Forward(double yaw, double pitch) {
-  return Eigen::Vector3d(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch));
-}
-
 }  // namespace
 
 std::vector<double> MirrorAcrossLineOfSight(const std::vector<double>& params, const PoseLayout& layout,
                                             const Eigen::Vector3d& line_of_sight) {
   // Body axes as columns (forward, left, up): world = Rz(yaw) Ry(−pitch) Rx(roll) body.
-  const Eigen::Matrix3d body = (Eigen::AngleAxisd(params[PoseLayout::kYaw], Eigen::Vector3d::UnitZ()) *
-                                Eigen::AngleAxisd(-params[PoseLayout::kPitch], Eigen::Vector3d::UnitY()) *
-                                Eigen::AngleAxisd(params[PoseLayout::kRoll], Eigen::Vector3d::UnitX()))
-                                   .toRotationMatrix();
+  const Eigen::Matrix3d body =
+      BodyRotation(params[PoseLayout::kYaw], params[PoseLayout::kPitch], params[PoseLayout::kRoll]);
   const Eigen::Vector3d d = line_of_sight.normalized();
   const Eigen::Matrix3d reflection = Eigen::Matrix3d::Identity() - 2.0 * d * d.transpose();
   Eigen::Matrix3d mirrored = reflection * body;
@@ -342,7 +335,7 @@ void FishTracker::ResolveMirror(const std::vector<ViewObservation>& fit_views, F
     return;
   }
   auto heading = [](const std::vector<double>& params) {
-    return Forward(params[PoseLayout::kYaw], params[PoseLayout::kPitch]);
+    return ForwardAxis(params[PoseLayout::kYaw], params[PoseLayout::kPitch]);
   };
   auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
     return std::acos(std::clamp(a.dot(b), -1.0, 1.0));
