@@ -7,6 +7,7 @@ packages=(
   build-essential cmake pkg-config
   libeigen3-dev libceres-dev libopencv-dev libopencv-contrib-dev libnanoflann-dev libtinygltf-dev
   nlohmann-json3-dev libcli11-dev libtbb-dev libspdlog-dev libboost-dev libembree-dev
+  libavformat-dev libavcodec-dev libavutil-dev libswscale-dev
   libgtest-dev libgmock-dev libbenchmark-dev ffmpeg
   blender python3-numpy  # Blender import tests (ctest -L blender); numpy: its glTF importer
   chromium  # the viewer page test (playwright-core drives it headless)

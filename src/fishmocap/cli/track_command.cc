@@ -21,6 +21,7 @@ void AddTrackCommand(CLI::App& app) {
     TrackOptions options;
     std::vector<std::string> masks, videos, images, offsets;
     std::string background = "median";
+    std::string colour = "auto";
     std::string refraction = "exact", method = "fast", loss = "auto", size_uncertainty = "auto", frames, output,
                 bend_params = "3";
     std::vector<std::string> optional_groups = {"none"};
@@ -42,6 +43,10 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--images", args->images, "CAM=DIR: a camera's folder of images (repeat per camera)");
   track->add_option("--offset", args->offsets, "CAM=N: the camera's recording starts N frames before the others");
   track->add_option("--background", args->background, "Background model for videos and images: median, mog2 or knn")
+      ->capture_default_str();
+  track->add_option("--colour", args->colour,
+                    "Segment colour frames by every channel (colour), by brightness (luma), or auto: luma where it "
+                    "finds what colour finds")
       ->capture_default_str();
   track->add_option(
       "--threshold", args->options.segmentation.threshold,
@@ -169,6 +174,7 @@ void AddTrackCommand(CLI::App& app) {
       FISHMOCAP_CHECK(args->options.bend_params >= 0) << "--bend-params must be >= 0 or full";
     }
     args->options.segmentation.method = ParseBackgroundMethod(args->background);
+    args->options.segmentation.colour = ParseColourUse(args->colour);
     if (!args->frames.empty()) {
       const size_t colon = args->frames.find(':');
       try {

@@ -6,9 +6,15 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 
 #include "fishmocap/util/check.h"
+
+extern "C" {
+#include <libavcodec/avcodec.h>
+#include <libavformat/avformat.h>
+#include <libavutil/pixdesc.h>
+#include <libswscale/swscale.h>
+}
 
 namespace fishmocap {
 namespace {
@@ -22,41 +28,154 @@ cv::Mat Fit(int width, int height, int channels, Image8* frame) {
   return cv::Mat(height, width, CV_8UC(channels), frame->data.data());
 }
 
+// libavformat/libavcodec objects, freed with their own functions.
+struct FormatCloser {
+  void operator()(AVFormatContext* format) const { avformat_close_input(&format); }
+};
+struct CodecFreer {
+  void operator()(AVCodecContext* codec) const { avcodec_free_context(&codec); }
+};
+struct PacketFreer {
+  void operator()(AVPacket* packet) const { av_packet_free(&packet); }
+};
+struct FrameFreer {
+  void operator()(AVFrame* frame) const { av_frame_free(&frame); }
+};
+struct ScalerFreer {
+  void operator()(SwsContext* scaler) const { sws_freeContext(scaler); }
+};
+
+// Whether `format`'s first plane is 8-bit luma, one byte per pixel (planar
+// and semi-planar YUV, gray): its rows are the frame's luma as they are.
+bool HasLumaPlane(AVPixelFormat format) {
+  const AVPixFmtDescriptor* descriptor = av_pix_fmt_desc_get(format);
+  return descriptor != nullptr && !(descriptor->flags & (AV_PIX_FMT_FLAG_RGB | AV_PIX_FMT_FLAG_PAL)) &&
+         descriptor->comp[0].plane == 0 && descriptor->comp[0].depth == 8 && descriptor->comp[0].step == 1 &&
+         descriptor->comp[0].offset == 0;
+}
+
+// A minimum of keyframes for ReadSpread to sample keyframes only: a median
+// background needs at least 3 frames.
+constexpr int kMinSpreadKeyframes = 3;
+
 class VideoFrameSource : public FrameSource {
  public:
-  explicit VideoFrameSource(const std::filesystem::path& file) {
+  explicit VideoFrameSource(const std::filesystem::path& file) : file_(file) {
     description_ = "video " + file.string();
     if (!std::filesystem::is_regular_file(file)) FISHMOCAP_THROW(file.string() << ": no such video file");
-    capture_.open(file.string(), cv::CAP_FFMPEG);
-    if (!capture_.isOpened()) FISHMOCAP_THROW(file.string() << ": not a video that FFmpeg can open");
-    frames_per_second_ = capture_.get(cv::CAP_PROP_FPS);
-    announced_frames_ = static_cast<int>(capture_.get(cv::CAP_PROP_FRAME_COUNT));
+    AVFormatContext* format = nullptr;
+    if (avformat_open_input(&format, file.c_str(), nullptr, nullptr) < 0) {
+      FISHMOCAP_THROW(file.string() << ": not a video that FFmpeg can open");
+    }
+    format_.reset(format);
+    if (avformat_find_stream_info(format_.get(), nullptr) < 0) {
+      FISHMOCAP_THROW(file.string() << ": not a video that FFmpeg can open (no stream information)");
+    }
+    const AVCodec* decoder = nullptr;
+    stream_index_ = av_find_best_stream(format_.get(), AVMEDIA_TYPE_VIDEO, -1, -1, &decoder, 0);
+    if (stream_index_ < 0 || decoder == nullptr) FISHMOCAP_THROW(file.string() << ": no video stream FFmpeg decodes");
+    stream_ = format_->streams[stream_index_];
+    codec_.reset(avcodec_alloc_context3(decoder));
+    if (!codec_ || avcodec_parameters_to_context(codec_.get(), stream_->codecpar) < 0) {
+      FISHMOCAP_THROW(file.string() << ": the video's codec parameters are unusable");
+    }
+    codec_->thread_count = 0;  // as many as the machine has cores
+    codec_->thread_type = FF_THREAD_FRAME | FF_THREAD_SLICE;
+    if (avcodec_open2(codec_.get(), decoder, nullptr) < 0) {
+      FISHMOCAP_THROW(file.string() << ": FFmpeg cannot open a decoder for " << decoder->name);
+    }
+    packet_.reset(av_packet_alloc());
+    decoded_.reset(av_frame_alloc());
+    // The nominal rate (the stream's base rate, else its average).
+    const AVRational rate = stream_->r_frame_rate.num > 0 ? stream_->r_frame_rate : stream_->avg_frame_rate;
+    frames_per_second_ = rate.num > 0 && rate.den > 0 ? av_q2d(rate) : 0.0;
     if (!(frames_per_second_ > 0)) FISHMOCAP_THROW(file.string() << ": the video has no frame rate");
     interval_msec_ = 1000.0 / frames_per_second_;
-    if (!GrabNext() || !capture_.retrieve(decoded_) || decoded_.empty()) {
-      FISHMOCAP_THROW(file.string() << ": the first frame does not decode (unsupported codec?)");
+    announced_frames_ = static_cast<int>(stream_->nb_frames);
+    if (announced_frames_ <= 0 && format_->duration > 0) {
+      announced_frames_ = static_cast<int>(std::lround(format_->duration * frames_per_second_ / AV_TIME_BASE));
     }
-    if (decoded_.type() != CV_8UC3) FISHMOCAP_THROW(file.string() << ": the decoder does not deliver 8-bit colour");
-    width_ = decoded_.cols;
-    height_ = decoded_.rows;
+    if (!GrabNext()) FISHMOCAP_THROW(file.string() << ": the first frame does not decode (unsupported codec?)");
+    width_ = decoded_->width;
+    height_ = decoded_->height;
     channels_ = 3;
   }
 
-  FrameInput Read(int index, Image8* frame) override {
+  std::vector<int> ReadSpread(int count, std::vector<Image8>* frames, std::vector<Image8>* luma) override {
+    const int num_entries = avformat_index_get_entries_count(stream_);
+    std::vector<int64_t> keyframes;  // their timestamps, in the stream's time base
+    for (int i = 0; i < num_entries; ++i) {
+      const AVIndexEntry* entry = avformat_index_get_entry(stream_, i);
+      if (entry != nullptr && (entry->flags & AVINDEX_KEYFRAME) && !(entry->flags & AVINDEX_DISCARD_FRAME)) {
+        keyframes.push_back(entry->timestamp);
+      }
+    }
+    std::sort(keyframes.begin(), keyframes.end());
+    keyframes.erase(std::unique(keyframes.begin(), keyframes.end()), keyframes.end());
+    if (static_cast<int>(keyframes.size()) < kMinSpreadKeyframes) return FrameSource::ReadSpread(count, frames, luma);
+    const int num_keyframes = static_cast<int>(keyframes.size());
+    std::vector<int64_t> chosen;
+    for (int i = 0; i < std::min(count, num_keyframes); ++i) {
+      chosen.push_back(keyframes[size_t(std::min<int64_t>(num_keyframes - 1, int64_t(num_keyframes) * (2 * i + 1) /
+                                                                               (2 * std::min(count, num_keyframes))))]);
+    }
+    chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
+    std::vector<int> indices;
+    codec_->skip_frame = AVDISCARD_NONKEY;
+    for (const int64_t timestamp : chosen) {
+      if (av_seek_frame(format_.get(), stream_index_, timestamp, AVSEEK_FLAG_BACKWARD) < 0) continue;
+      avcodec_flush_buffers(codec_.get());
+      draining_ = false;
+      if (!DecodeNext()) continue;
+      frames->emplace_back();
+      if (!Convert(&frames->back(), luma != nullptr ? &luma->emplace_back() : nullptr)) {
+        frames->pop_back();
+        if (luma != nullptr) luma->pop_back();
+        continue;
+      }
+      indices.push_back(static_cast<int>(std::lround(TimestampMsec() / interval_msec_)));
+    }
+    codec_->skip_frame = AVDISCARD_DEFAULT;
+    ended_ = true;  // the source is spent: Read reports the end
+    return indices;
+  }
+
+ private:
+  FrameInput DoRead(int index, Image8* frame, Image8* luma) override {
     FISHMOCAP_CHECK(index >= requested_) << description_ << ": frames must be read in increasing order";
     requested_ = index;
     while (!ended_ && grabbed_index_ < index) GrabNext();
     if (ended_ && grabbed_index_ < index) return FrameInput::kEnded;
     if (grabbed_index_ > index) return FrameInput::kDropped;
-    if (!capture_.retrieve(decoded_) || decoded_.empty() || decoded_.type() != CV_8UC3 || decoded_.cols != width_ ||
-        decoded_.rows != height_) {
-      return FrameInput::kUnreadable;
-    }
-    cv::cvtColor(decoded_, Fit(width_, height_, 3, frame), cv::COLOR_BGR2RGB);
-    return FrameInput::kOk;
+    return Convert(frame, luma) ? FrameInput::kOk : FrameInput::kUnreadable;
   }
 
- private:
+  // Decodes the next frame of the stream into decoded_; false at the end. A
+  // packet the decoder rejects (a damaged one) is skipped.
+  bool DecodeNext() {
+    for (;;) {
+      const int received = avcodec_receive_frame(codec_.get(), decoded_.get());
+      if (received == 0) return true;
+      if (received != AVERROR(EAGAIN) || draining_) return false;
+      if (av_read_frame(format_.get(), packet_.get()) < 0) {
+        avcodec_send_packet(codec_.get(), nullptr);  // the end: drain the decoder's delayed frames
+        draining_ = true;
+        continue;
+      }
+      if (packet_->stream_index == stream_index_) avcodec_send_packet(codec_.get(), packet_.get());
+      av_packet_unref(packet_.get());
+    }
+  }
+
+  // The decoded frame's presentation time from the stream's start, ms.
+  double TimestampMsec() const {
+    int64_t timestamp = decoded_->best_effort_timestamp;
+    if (timestamp == AV_NOPTS_VALUE) timestamp = decoded_->pts;
+    if (timestamp == AV_NOPTS_VALUE) return last_msec_ + interval_msec_;
+    const int64_t start = stream_->start_time == AV_NOPTS_VALUE ? 0 : stream_->start_time;
+    return 1000.0 * av_q2d(stream_->time_base) * double(timestamp - start);
+  }
+
   // Decodes the next frame (without converting it) and places it by its
   // timestamp: the previous frame's index plus the gap in frame intervals.
   // The interval is the container's nominal one, or the smallest gap seen
@@ -64,11 +183,11 @@ class VideoFrameSource : public FrameSource {
   // average rate). Timestamps that do not advance (broken containers, the
   // decoder's last frames) count as the next frame.
   bool GrabNext() {
-    if (!capture_.grab()) {
+    if (!DecodeNext()) {
       ended_ = true;
       return false;
     }
-    const double msec = capture_.get(cv::CAP_PROP_POS_MSEC);
+    const double msec = TimestampMsec();
     if (grabbed_index_ < 0) {
       grabbed_index_ = 0;
     } else {
@@ -80,8 +199,47 @@ class VideoFrameSource : public FrameSource {
     return true;
   }
 
-  cv::VideoCapture capture_;
-  cv::Mat decoded_;  // BGR, as OpenCV decodes
+  // The decoded frame in channels_ into `frame`, and its luma into `luma`
+  // when not null; false when it has another size than the first frame.
+  bool Convert(Image8* frame, Image8* luma) {
+    if (decoded_->width != width_ || decoded_->height != height_) return false;
+    const auto format = static_cast<AVPixelFormat>(decoded_->format);
+    if (luma != nullptr) ConvertTo(format, 1, luma);
+    ConvertTo(format, channels_, frame);
+    return true;
+  }
+
+  void ConvertTo(AVPixelFormat format, int channels, Image8* out) {
+    const cv::Mat pixels = Fit(width_, height_, channels, out);
+    if (channels == 1 && HasLumaPlane(format)) {
+      cv::Mat(height_, width_, CV_8UC1, decoded_->data[0], size_t(decoded_->linesize[0])).copyTo(pixels);
+      return;
+    }
+    std::unique_ptr<SwsContext, ScalerFreer>& cached = channels == 1 ? to_gray_ : to_rgb_;
+    cached.reset(sws_getCachedContext(cached.release(), width_, height_, format, width_, height_,
+                                      channels == 1 ? AV_PIX_FMT_GRAY8 : AV_PIX_FMT_RGB24, SWS_BILINEAR, nullptr,
+                                      nullptr, nullptr));
+    SwsContext* scaler = cached.get();
+    FISHMOCAP_CHECK(scaler != nullptr) << description_ << ": no conversion from pixel format "
+                                       << av_get_pix_fmt_name(format);
+    // The matrix the video declares (BT.601 when it declares none) and its range.
+    const int colour_space = decoded_->colorspace == AVCOL_SPC_UNSPECIFIED ? SWS_CS_DEFAULT : decoded_->colorspace;
+    sws_setColorspaceDetails(scaler, sws_getCoefficients(colour_space), decoded_->color_range == AVCOL_RANGE_JPEG,
+                             sws_getCoefficients(SWS_CS_DEFAULT), 1, 0, 1 << 16, 1 << 16);
+    uint8_t* planes[1] = {out->data.data()};
+    const int strides[1] = {width_ * channels};
+    sws_scale(scaler, decoded_->data, decoded_->linesize, 0, height_, planes, strides);
+  }
+
+  std::filesystem::path file_;
+  std::unique_ptr<AVFormatContext, FormatCloser> format_;
+  std::unique_ptr<AVCodecContext, CodecFreer> codec_;
+  std::unique_ptr<AVPacket, PacketFreer> packet_;
+  std::unique_ptr<AVFrame, FrameFreer> decoded_;  // the frame decoded last
+  std::unique_ptr<SwsContext, ScalerFreer> to_rgb_, to_gray_;  // conversions, made when first needed
+  AVStream* stream_ = nullptr;  // owned by format_
+  int stream_index_ = -1;
+  bool draining_ = false;   // the demuxer has ended; the decoder gives its delayed frames
   int grabbed_index_ = -1;  // index of the frame grabbed last
   int requested_ = 0;
   bool ended_ = false;
@@ -113,24 +271,28 @@ class ImageFolderSource : public FrameSource {
     }
   }
 
-  FrameInput Read(int index, Image8* frame) override {
+ private:
+  FrameInput DoRead(int index, Image8* frame, Image8* luma) override {
     if (index < 0 || index >= static_cast<int>(files_.size())) return FrameInput::kEnded;
     cv::Mat loaded = cv::imread(files_[index].string(), kReadFlags);
     if (loaded.empty() || loaded.cols != width_ || loaded.rows != height_) return FrameInput::kUnreadable;
     if (loaded.depth() == CV_16U) loaded.convertTo(loaded, CV_8U, scale_16_bit_);
     if (loaded.depth() != CV_8U) return FrameInput::kUnreadable;
-    cv::Mat pixels = Fit(width_, height_, channels_, frame);
-    switch (loaded.channels() * 10 + channels_) {
-      case 11: loaded.copyTo(pixels); break;
-      case 13: cv::cvtColor(loaded, pixels, cv::COLOR_GRAY2RGB); break;
-      case 31: cv::cvtColor(loaded, pixels, cv::COLOR_BGR2GRAY); break;
-      case 33: cv::cvtColor(loaded, pixels, cv::COLOR_BGR2RGB); break;
-      default: return FrameInput::kUnreadable;
-    }
+    if (luma != nullptr) ConvertTo(loaded, 1, luma);
+    ConvertTo(loaded, channels_, frame);
     return FrameInput::kOk;
   }
 
- private:
+  void ConvertTo(const cv::Mat& loaded, int channels, Image8* out) const {
+    const cv::Mat pixels = Fit(width_, height_, channels, out);
+    if (loaded.channels() == 1 && channels == 1) {
+      loaded.copyTo(pixels);
+    } else {
+      cv::cvtColor(loaded, pixels,
+                   loaded.channels() == 1 ? cv::COLOR_GRAY2RGB : channels == 1 ? cv::COLOR_BGR2GRAY : cv::COLOR_BGR2RGB);
+    }
+  }
+
   std::vector<std::filesystem::path> files_;
   double scale_16_bit_ = 255.0 / 65535.0;
 };
@@ -152,6 +314,27 @@ std::vector<std::filesystem::path> ListImageFiles(const std::filesystem::path& f
   if (files.empty()) FISHMOCAP_THROW(folder.string() << ": no PNG, TIFF, JPEG, PGM or BMP images in the folder");
   std::sort(files.begin(), files.end());
   return files;
+}
+
+void FrameSource::set_channels(int channels) {
+  FISHMOCAP_CHECK(channels == 1 || channels == 3) << description_ << ": frames have 1 or 3 channels, not " << channels;
+  channels_ = channels;
+}
+
+std::vector<int> FrameSource::ReadSpread(int count, std::vector<Image8>* frames, std::vector<Image8>* luma) {
+  const int end = std::max(1, announced_frames_);
+  const int num = std::max(1, std::min(count, end));
+  std::vector<int> indices;
+  for (int i = 0; i < num; ++i) {
+    const int index = static_cast<int>(end * (i + 0.5) / num);
+    if (!indices.empty() && index <= indices.back()) continue;
+    Image8 frame, frame_luma;
+    if (Read(index, &frame, luma != nullptr ? &frame_luma : nullptr) != FrameInput::kOk) continue;
+    frames->push_back(std::move(frame));
+    if (luma != nullptr) luma->push_back(std::move(frame_luma));
+    indices.push_back(index);
+  }
+  return indices;
 }
 
 const char* FrameInputName(FrameInput input) {

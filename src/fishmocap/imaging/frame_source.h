@@ -1,7 +1,7 @@
 // One camera's recording as a sequence of 8-bit frames, in colour (RGB) or
-// gray as recorded: a video file (anything FFmpeg decodes: mp4, avi, mkv,
-// mov; H.264, MJPEG, raw) or a folder of images (PNG, TIFF, JPEG, PGM; 8 or
-// 16 bit).
+// gray: a video file (anything FFmpeg decodes: mp4, avi, mkv, mov; H.264,
+// MJPEG, raw), decoded by libavcodec, or a folder of images (PNG, TIFF, JPEG,
+// PGM; 8 or 16 bit).
 //
 // Frame indices count from the start of the recording. A video's frames are
 // placed by their timestamps, so a frame the recorder dropped is reported as
@@ -55,18 +55,36 @@ class FrameSource {
   // "video FILE" or "images FOLDER", for messages.
   const std::string& description() const { return description_; }
 
-  // 3 (RGB) or 1 (gray): videos are decoded in colour; an image folder has
-  // the channels of its first image (gray or colour; alpha is dropped), and
-  // later images are converted to them.
+  // 3 (RGB) or 1 (gray): what Read delivers. Videos start in colour; an
+  // image folder starts with the channels of its first image (gray or colour;
+  // alpha is dropped), and later images are converted to them.
   int channels() const { return channels_; }
+  // From the next Read on, frames in colour (3) or as their luma (1). A
+  // video's luma is its decoder's Y plane, copied without conversion (limited
+  // or full range, as the video is coded); a colour image's luma is
+  // 0.299 R + 0.587 G + 0.114 B.
+  void set_channels(int channels);
 
   // Reads frame `index` into `frame` (width × height × channels(); its buffer
-  // is reused when the size fits). Indices must not decrease between calls;
-  // skipped indices are decoded and discarded. Problems are returned (and
-  // reading goes on at the next index), never thrown.
-  virtual FrameInput Read(int index, Image8* frame) = 0;
+  // is reused when the size fits), and its luma into `luma` when not null.
+  // Indices must not decrease between calls; skipped indices are decoded and
+  // discarded. Problems are returned (and reading goes on at the next index),
+  // never thrown.
+  FrameInput Read(int index, Image8* frame, Image8* luma = nullptr) { return DoRead(index, frame, luma); }
+
+  // About `count` frames spread evenly over the recording, read as cheaply as
+  // it allows, for a background model: a video whose index lists at least 3
+  // keyframes gives up to `count` of them, each reached by a seek and decoded
+  // alone; other videos decode every frame in order and keep `count`; image
+  // folders read `count` files. Frames as Read gives them (and their luma
+  // when `luma` is not null); unreadable ones are left out. Returns the
+  // recording indices of the frames kept. Call it on a fresh source, before
+  // any Read.
+  virtual std::vector<int> ReadSpread(int count, std::vector<Image8>* frames, std::vector<Image8>* luma);
 
  protected:
+  virtual FrameInput DoRead(int index, Image8* frame, Image8* luma) = 0;
+
   int width_ = 0, height_ = 0, channels_ = 3;
   int announced_frames_ = 0;
   double frames_per_second_ = 0.0;

@@ -120,6 +120,69 @@ TEST_F(FrameSourceTest, TruncatedVideoDeliversWhatIsReadableThenEnds) {
   EXPECT_LT(readable, 40);
 }
 
+// The luma of a video is its decoder's Y plane exactly: against the Y plane
+// that the ffmpeg program writes as raw YUV 4:2:0. Its colour is within a
+// level or two of the ffmpeg program's own RGB conversion.
+TEST_F(FrameSourceTest, LumaIsTheYPlaneAndColourMatchesFfmpeg) {
+  const auto video = WriteNumberedVideo(dir_ / "video.mp4", 6);
+  ASSERT_EQ(RunShell("ffmpeg -y -i " + video.string() + " -f rawvideo -pix_fmt yuv420p " + (dir_ / "yuv").string()), 0);
+  ASSERT_EQ(RunShell("ffmpeg -y -i " + video.string() + " -f rawvideo -pix_fmt rgb24 " + (dir_ / "rgb").string()), 0);
+  std::ifstream yuv(dir_ / "yuv", std::ios::binary), rgb(dir_ / "rgb", std::ios::binary);
+  const auto source = FrameSource::OpenVideo(video);
+  Image8 frame, luma;
+  for (int n = 0; n < 6; ++n) {
+    std::vector<uint8_t> y_plane(kWidth * kHeight), chroma(kWidth * kHeight / 2), expected_rgb(kWidth * kHeight * 3);
+    yuv.read(reinterpret_cast<char*>(y_plane.data()), std::streamsize(y_plane.size()));
+    yuv.read(reinterpret_cast<char*>(chroma.data()), std::streamsize(chroma.size()));
+    rgb.read(reinterpret_cast<char*>(expected_rgb.data()), std::streamsize(expected_rgb.size()));
+    ASSERT_TRUE(yuv && rgb) << n;
+    if (n == 5) {  // read as luma from here on: the same Y plane
+      source->set_channels(1);
+      ASSERT_EQ(source->Read(n, &frame), FrameInput::kOk);
+      EXPECT_EQ(frame.channels, 1);
+      EXPECT_EQ(frame.data, y_plane);
+      break;
+    }
+    ASSERT_EQ(source->Read(n, &frame, &luma), FrameInput::kOk) << n;
+    EXPECT_EQ(luma.channels, 1);
+    EXPECT_EQ(luma.data, y_plane) << "frame " << n;
+    ASSERT_EQ(frame.data.size(), expected_rgb.size());
+    int worst = 0;
+    for (size_t i = 0; i < expected_rgb.size(); ++i) worst = std::max(worst, std::abs(frame.data[i] - expected_rgb[i]));
+    EXPECT_LE(worst, 3) << "frame " << n;
+  }
+}
+
+// Background samples: a video with a keyframe every 5 frames gives keyframes
+// spread over it (each its own frame); one with a single keyframe decodes
+// in order and keeps frames spread over it.
+TEST_F(FrameSourceTest, SpreadSamplesAreKeyframesWhereTheVideoHasThem) {
+  const auto video = WriteNumberedVideo(dir_ / "video.mp4", 30);
+  ASSERT_EQ(RunShell("ffmpeg -y -i " + video.string() + " -c:v libx264 -g 5 -keyint_min 5 -sc_threshold 0 " +
+                     (dir_ / "keyframes.mp4").string()),
+            0);
+  ASSERT_EQ(RunShell("ffmpeg -y -i " + video.string() + " -c:v libx264 -g 300 -sc_threshold 0 " +
+                     (dir_ / "one_keyframe.mp4").string()),
+            0);
+  std::vector<Image8> frames, luma;
+  const std::vector<int> keyframes = FrameSource::OpenVideo(dir_ / "keyframes.mp4")->ReadSpread(4, &frames, &luma);
+  ASSERT_EQ(keyframes.size(), 4u);
+  ASSERT_EQ(frames.size(), 4u);
+  ASSERT_EQ(luma.size(), 4u);
+  for (size_t i = 0; i < keyframes.size(); ++i) {
+    EXPECT_EQ(keyframes[i] % 5, 0) << keyframes[i];
+    EXPECT_EQ(IndexOf(frames[i]), keyframes[i]);
+    EXPECT_EQ(luma[i].channels, 1);
+    if (i > 0) EXPECT_GE(keyframes[i] - keyframes[i - 1], 5);
+  }
+  EXPECT_GE(keyframes.back(), 20) << "spread over the video";
+  frames.clear();
+  const std::vector<int> spread = FrameSource::OpenVideo(dir_ / "one_keyframe.mp4")->ReadSpread(3, &frames, nullptr);
+  EXPECT_EQ(spread, std::vector<int>({5, 15, 25}));
+  ASSERT_EQ(frames.size(), 3u);
+  for (size_t i = 0; i < spread.size(); ++i) EXPECT_EQ(IndexOf(frames[i]), spread[i]);
+}
+
 TEST_F(FrameSourceTest, MissingOrBrokenVideosThrowNamingTheFile) {
   EXPECT_THAT([&] { FrameSource::OpenVideo(dir_ / "missing.mp4"); },
               ::testing::ThrowsMessage<Error>(::testing::HasSubstr("missing.mp4: no such video file")));

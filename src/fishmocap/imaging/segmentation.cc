@@ -129,6 +129,22 @@ BackgroundMethod ParseBackgroundMethod(const std::string& name) {
   FISHMOCAP_THROW("--background: expected median, mog2 or knn, got '" << name << "'");
 }
 
+const char* ColourUseName(ColourUse use) {
+  switch (use) {
+    case ColourUse::kAuto: return "auto";
+    case ColourUse::kColour: return "colour";
+    case ColourUse::kLuma: return "luma";
+  }
+  return "?";
+}
+
+ColourUse ParseColourUse(const std::string& name) {
+  if (name == "auto") return ColourUse::kAuto;
+  if (name == "colour") return ColourUse::kColour;
+  if (name == "luma") return ColourUse::kLuma;
+  FISHMOCAP_THROW("--colour: expected auto, colour or luma, got '" << name << "'");
+}
+
 void SegmentationOptions::Check() const {
   FISHMOCAP_CHECK(threshold >= 0 && threshold < 255) << "--threshold must be 0 (automatic) … 254 levels";
   FISHMOCAP_CHECK(noise_sigmas > 0) << "noise_sigmas must be > 0";
@@ -245,6 +261,34 @@ struct Segmenter::State {
   std::vector<cv::Rect> windows;                 // where to segment the next frame; empty = full frame
   cv::Mat channel_difference, difference, threshold, near_blob, detected, labels, stats, centroids, window_mask, full_mask, part_labels;
 };
+
+double LumaForegroundShare(const std::vector<Image8>& colour, const std::vector<Image8>& luma, double noise_sigmas) {
+  FISHMOCAP_CHECK(colour.size() == luma.size()) << colour.size() << " colour frames but " << luma.size() << " luma";
+  const BackgroundModel colour_model = BackgroundModel::FromFrames(colour, noise_sigmas);
+  const BackgroundModel luma_model = BackgroundModel::FromFrames(luma, noise_sigmas);
+  const cv::Mat near_kernel =
+      cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kLumaShareReachPx + 1, 2 * kLumaShareReachPx + 1));
+  int64_t found_by_colour = 0, found_by_both = 0;
+  cv::Mat scratch, colour_difference, luma_difference, luma_found;
+  for (size_t i = 0; i < colour.size(); ++i) {
+    FISHMOCAP_CHECK(luma[i].width == colour[i].width && luma[i].height == colour[i].height && luma[i].channels == 1)
+        << "luma frame " << i << " does not match its colour frame";
+    MaxChannelDifference(Wrap(colour[i]), Wrap(colour_model.background), &scratch, &colour_difference);
+    cv::absdiff(Wrap(luma[i]), Wrap(luma_model.background), luma_difference);
+    cv::dilate(luma_difference > Wrap(luma_model.threshold), luma_found, near_kernel);
+    for (int y = 0; y < colour_difference.rows; ++y) {
+      const uint8_t* difference = colour_difference.ptr<uint8_t>(y);
+      const uint8_t* threshold = &colour_model.threshold.data[size_t(y) * colour_model.threshold.width];
+      const uint8_t* near_luma = luma_found.ptr<uint8_t>(y);
+      for (int x = 0; x < colour_difference.cols; ++x) {
+        if (difference[x] <= 2 * threshold[x]) continue;
+        ++found_by_colour;
+        if (near_luma[x]) ++found_by_both;
+      }
+    }
+  }
+  return found_by_colour == 0 ? 1.0 : double(found_by_both) / double(found_by_colour);
+}
 
 Segmenter::Segmenter(const SegmentationOptions& options, const std::vector<Image8>& background_frames)
     : options_(options), state_(std::make_unique<State>()) {

@@ -27,8 +27,24 @@ enum class BackgroundMethod {
 const char* BackgroundMethodName(BackgroundMethod method);
 BackgroundMethod ParseBackgroundMethod(const std::string& name);
 
+// Which of a frame's channels the segmentation compares.
+enum class ColourUse {
+  kAuto,    // luma when it finds what colour finds (LumaForegroundShare), else colour
+  kColour,  // every channel (the largest channel difference)
+  kLuma,    // brightness only: a video's Y plane, a colour image's luma
+};
+// "auto", "colour", "luma"; Parse throws fishmocap::Error for another word.
+const char* ColourUseName(ColourUse use);
+ColourUse ParseColourUse(const std::string& name);
+// ColourUse::kAuto takes luma when LumaForegroundShare is at least this: luma
+// misses at most 1 % of the pixels that colour finds different.
+inline constexpr double kLumaShareForLuma = 0.99;
+
 struct SegmentationOptions {
   BackgroundMethod method = BackgroundMethod::kMedian;
+  // Colour frames only (gray frames have one channel to compare); the caller
+  // reads the frames accordingly (pipeline/view_input.h).
+  ColourUse colour = ColourUse::kAuto;
   // Foreground threshold on the difference from the background (the largest
   // channel difference, 8-bit levels); 0 chooses it per pixel from the noise
   // of the background frames (BackgroundModel::threshold), and at least
@@ -69,6 +85,20 @@ struct BackgroundModel {
   // frames or mixed sizes.
   static BackgroundModel FromFrames(const std::vector<Image8>& frames, double noise_sigmas);
 };
+
+// Of the pixels of `colour` frames that differ clearly from their background
+// (the largest channel difference beyond twice the BackgroundModel's
+// threshold), the share that luma also finds: within kLumaShareReachPx pixels
+// of a pixel of the `luma` frames (the same frames' luma) that differs from
+// its own BackgroundModel beyond its threshold. In [0, 1]; 1 when colour
+// finds nothing. The reach forgives the colour that a video's half-resolution
+// chroma smears across an edge; near 1 means that the fish differ from the
+// background in brightness wherever they differ in colour, so that luma
+// alone segments them. The frames are background samples (fish in a
+// minority of them at each pixel). Throws fishmocap::Error when the two
+// lists differ in length or size.
+inline constexpr int kLumaShareReachPx = 2;
+double LumaForegroundShare(const std::vector<Image8>& colour, const std::vector<Image8>& luma, double noise_sigmas);
 
 // Segmenter::last_small_blob_areas: blobs of at least this fraction of the
 // minimum area are reported when dropped (a fish of a quarter of the length

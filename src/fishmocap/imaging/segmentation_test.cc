@@ -313,6 +313,28 @@ TEST(Segmentation, ColourFindsAFishAsBrightAsTheBackground) {
   EXPECT_LT(gray_area, 0.2 * M_PI * kRadius * kRadius);
 }
 
+// The share of the colour foreground that luma finds: about none for a disc
+// that differs in hue only, all of it for a dark disc in a colour frame.
+TEST(Segmentation, LumaForegroundShareTellsWhetherColourIsNeeded) {
+  const std::vector<double> texture = Texture();
+  std::vector<Image8> hue, hue_luma, dark, dark_luma;
+  for (int k = 0; k < 9; ++k) {
+    const Eigen::Vector2d centre(40.0 + 30.0 * k, 40.0 + 18.0 * k);
+    hue.push_back(HueFrame(texture, centre, 100 + k));
+    hue_luma.push_back(Luma(hue.back()));
+    dark_luma.push_back(Frame(texture, centre, 100 + k));
+    Image8 rgb(kWidth, kHeight, 3);
+    for (size_t i = 0; i < dark_luma.back().data.size(); ++i) {
+      for (int c = 0; c < 3; ++c) rgb.data[3 * i + c] = dark_luma.back().data[i];
+    }
+    dark.push_back(rgb);
+  }
+  EXPECT_LT(LumaForegroundShare(hue, hue_luma, 4.0), 0.2);
+  EXPECT_GT(LumaForegroundShare(dark, dark_luma, 4.0), 0.99);
+  hue_luma.pop_back();
+  EXPECT_THROW(LumaForegroundShare(hue, hue_luma, 4.0), Error);
+}
+
 // Compressed video: the background frames are exact copies (the codec copied
 // the static blocks), so their noise level is 0, but the frames that follow
 // carry sensor noise and block errors. The threshold then follows the frame's

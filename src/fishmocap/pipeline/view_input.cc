@@ -65,27 +65,39 @@ ViewInput::~ViewInput() { Stop(); }
 void ViewInput::PrepareBackground(int empty_leading, int samples) {
   if (spec_.kind == InputKind::kMasks) return;
   background_frames_.clear();
-  std::vector<int> indices;  // recording frame indices, increasing
-  if (empty_leading > 0) {
-    for (int i = 0; i < empty_leading; ++i) indices.push_back(i);
-  } else {
-    // The whole recording: the longer the span, the less time a resting fish
-    // spends at any one pixel.
-    const int end = std::max(1, recording_frames_);
-    const int count = std::max(1, std::min(samples, end));
-    for (int i = 0; i < count; ++i) indices.push_back(static_cast<int>(end * (i + 0.5) / count));
-  }
-  indices.erase(std::unique(indices.begin(), indices.end()), indices.end());
   std::unique_ptr<FrameSource> source =
       spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
-  for (int index : indices) {
-    Image8 frame;
-    if (source->Read(index, &frame) == FrameInput::kOk) background_frames_.push_back(std::move(frame));
+  const bool colour = source->channels() == 3;
+  std::vector<Image8> luma_frames;
+  std::vector<Image8>* luma = colour && segmentation_.colour == ColourUse::kAuto ? &luma_frames : nullptr;
+  if (colour && segmentation_.colour == ColourUse::kLuma) source->set_channels(1);
+  std::vector<int> indices;  // recording frame indices of the frames read
+  if (empty_leading > 0) {
+    for (int i = 0; i < empty_leading; ++i) {
+      Image8 frame, frame_luma;
+      if (source->Read(i, &frame, luma != nullptr ? &frame_luma : nullptr) != FrameInput::kOk) continue;
+      background_frames_.push_back(std::move(frame));
+      if (luma != nullptr) luma->push_back(std::move(frame_luma));
+      indices.push_back(i);
+    }
+  } else {
+    // Spread over the whole recording: the longer the span, the less time a
+    // resting fish spends at any one pixel.
+    indices = source->ReadSpread(samples, &background_frames_, luma);
   }
+  const std::string what = std::string(FlagOf(spec_.kind)) + " " + spec_.camera + "=" + spec_.path.string();
   if (background_frames_.size() < 3) {
-    FISHMOCAP_THROW(FlagOf(spec_.kind) << " " << spec_.camera << "=" << spec_.path.string() << ": only "
-                                       << background_frames_.size() << " of " << indices.size()
-                                       << " background frames are readable (at least 3 are needed)");
+    FISHMOCAP_THROW(what << ": only " << background_frames_.size() << " background frames are readable (at least 3 "
+                         << "are needed)");
+  }
+  LogDebug("{}: background from {} frames, {} to {}", what, indices.size(), indices.front(), indices.back());
+  luma_ = !colour || segmentation_.colour == ColourUse::kLuma;
+  if (luma != nullptr) {
+    const double share = LumaForegroundShare(background_frames_, luma_frames, segmentation_.noise_sigmas);
+    luma_ = share >= kLumaShareForLuma;
+    LogInfo("camera '{}': brightness shows {:.1f} % of what colour shows of the fish in the background frames: "
+            "segmenting {} (--colour)", spec_.camera, 100.0 * share, luma_ ? "brightness" : "colour");
+    if (luma_) background_frames_ = std::move(luma_frames);
   }
 }
 
@@ -99,6 +111,7 @@ void ViewInput::Start(int first, int last, bool keep_frames, const std::filesyst
   if (spec_.kind != InputKind::kMasks) {
     FISHMOCAP_CHECK(!background_frames_.empty()) << "PrepareBackground before Start";
     source_ = spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
+    if (luma_) source_->set_channels(1);
     segmenter_ = std::make_unique<Segmenter>(segmentation_, background_frames_);
   }
   if (!mask_folder.empty()) {

@@ -54,8 +54,12 @@ class ViewInput {
   int available_frames() const { return available_frames_; }
   double frames_per_second() const { return frames_per_second_; }
   // Videos and images: reads the background frames, `empty_leading` fish-free
-  // frames from the recording's start when > 0, otherwise `samples` frames
-  // spread over the whole recording. Throws when fewer than 3 are readable.
+  // frames from the recording's start when > 0, otherwise about `samples`
+  // frames spread over the whole recording (FrameSource::ReadSpread: a
+  // video's keyframes where it has enough). Decides whether colour frames are
+  // segmented in colour or by their luma (SegmentationOptions::colour; auto
+  // measures LumaForegroundShare on these frames and logs it). Throws when
+  // fewer than 3 are readable.
   void PrepareBackground(int empty_leading, int samples);
 
   // The smallest blob (pixels, >= 1) that videos and images keep from the
@@ -89,6 +93,7 @@ class ViewInput {
   SegmentationOptions segmentation_;
   std::vector<std::filesystem::path> mask_files_;  // kMasks
   std::vector<Image8> background_frames_;          // kVideo, kImages
+  bool luma_ = false;  // frames are read and segmented as their luma (PrepareBackground)
   std::unique_ptr<FrameSource> source_;
   std::unique_ptr<Segmenter> segmenter_;
   Image8 frame_buffer_;       // the reader thread's decoded frame, reused (no per-frame allocation)
