@@ -288,6 +288,7 @@ struct ContourResidual::Impl {
   // symmetric term or ModelToObservedMedian needs it.
   std::vector<std::unique_ptr<NearestNeighbourIndex>> observed_indices;
   std::vector<double> model_distances;  // squared, of ModelToObservedMedian
+  std::vector<double> curvature_ratios;  // [row], of the last evaluation with Jacobians
 
   // Builds observed_indices[v] if it is missing and view v has points.
   void IndexObserved(int v);
@@ -296,7 +297,7 @@ struct ContourResidual::Impl {
   // the Jacobian row sign · sqrt_weight · dr̃/dr · nᵀ((1 − λ) J_a + λ J_b) into
   // the matched fish's block (sign −1: observed to model; +1: model to observed).
   void WriteRow(int v, const PointMatch& match, double sqrt_weight, double sign, int row, double* residuals,
-                double* const* jacobians) const;
+                double* const* jacobians);
   // Several fish: marks the samples of each fish's contours in view v that
   // lie inside another fish's silhouette (ViewBuffers::hidden).
   void HideSamplesInsideOtherFish(int v);
@@ -307,11 +308,14 @@ struct ContourResidual::Impl {
   // `row` on; returns the next row.
   int SymmetricRows(int v, double sqrt_weight, int row, double* residuals, double* const* jacobians);
 
-  // Robust loss: returns sign(r)·sqrt(ρ(r²)) and writes its derivative by r.
-  double Robust(double r, double* derivative) const {
+  // Robust loss: returns sign(r)·sqrt(ρ(r²)) and writes its derivative by r,
+  // and, when curvature_ratio is not null, the ratio of the loss's own
+  // curvature, clamped at 0, to the Gauss–Newton one (curvature_ratios()).
+  double Robust(double r, double* derivative, double* curvature_ratio = nullptr) const {
     const double s = r * r;
     const double a = comparator.loss_scale_px;
-    double rho = s, rho_prime = 1.0;
+    // d²/dr² ½ρ(r²) = ρ'(s) + 2 s ρ''(s).
+    double rho = s, rho_prime = 1.0, curvature = 1.0;
     switch (comparator.loss) {
       case RobustLoss::kNone:
         break;
@@ -320,19 +324,29 @@ struct ContourResidual::Impl {
           const double root = std::sqrt(s);
           rho = 2.0 * a * root - a * a;
           rho_prime = a / root;
+          curvature = -1.0;  // beyond the scale: the Gauss–Newton curvature (below)
         }
         break;
-      case RobustLoss::kCauchy:
-        rho = a * a * std::log1p(s / (a * a));
-        rho_prime = 1.0 / (1.0 + s / (a * a));
+      case RobustLoss::kCauchy: {
+        const double t = s / (a * a);
+        rho = a * a * std::log1p(t);
+        rho_prime = 1.0 / (1.0 + t);
+        // Convex within the scale (t < 1): its own curvature. Beyond it,
+        // where ρ is concave, the Gauss–Newton curvature (ratio 1): a model
+        // without curvature there lets steps run off wherever most points
+        // lie beyond the scale (a start far from the fish).
+        curvature = t < 1.0 ? (1.0 - t) * rho_prime * rho_prime : -1.0;
         break;
+      }
     }
     if (s == 0.0) {
       *derivative = 1.0;
+      if (curvature_ratio != nullptr) *curvature_ratio = 1.0;
       return 0.0;
     }
     const double robust = std::copysign(std::sqrt(rho), r);
     *derivative = rho_prime * r / robust;
+    if (curvature_ratio != nullptr) *curvature_ratio = curvature < 0.0 ? 1.0 : std::sqrt(curvature) / *derivative;
     return robust;
   }
 };
@@ -380,6 +394,7 @@ void ContourResidual::SetViews(std::vector<ViewObservation> views) {
     row += int(m.views[v].points.size()) * (symmetric ? 2 : 1);
   }
   m.num_residuals = row;
+  m.curvature_ratios.assign(size_t(row), 1.0);
   m.matches.resize(num_views);
   m.symmetric_matches.resize(num_views);
   m.observed_indices.resize(num_views);
@@ -405,6 +420,7 @@ int ContourResidual::num_views() const { return int(impl_->views.size()); }
 int ContourResidual::num_residuals() const { return impl_->num_residuals; }
 int ContourResidual::num_params(int fish) const { return impl_->fish.at(fish).rig->layout().Size(); }
 const ModelContour& ContourResidual::contour(int view, int fish) const { return impl_->contours.at(view).at(fish); }
+const std::vector<double>& ContourResidual::curvature_ratios() const { return impl_->curvature_ratios; }
 const PointMatch& ContourResidual::match(int view, int point) const { return impl_->matches.at(view).at(point); }
 const PointMatch& ContourResidual::symmetric_match(int view, int slot) const {
   return impl_->symmetric_matches.at(view).at(slot);
@@ -437,10 +453,11 @@ double ContourResidual::ModelToObservedMedian() {
 }
 
 void ContourResidual::Impl::WriteRow(int v, const PointMatch& match, double sqrt_weight, double sign, int row,
-                                     double* residuals, double* const* jacobians) const {
+                                     double* residuals, double* const* jacobians) {
   const Impl& m = *this;
   double robust_derivative = 1.0;
-  residuals[row] = sqrt_weight * m.Robust(match.residual, &robust_derivative);
+  residuals[row] = sqrt_weight * m.Robust(match.residual, &robust_derivative,
+                                          jacobians != nullptr ? &curvature_ratios[size_t(row)] : nullptr);
   if (jacobians == nullptr) return;
   // The row of every other fish is zero.
   for (int f = 0; f < int(m.fish.size()); ++f) {

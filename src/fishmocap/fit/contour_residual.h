@@ -183,6 +183,17 @@ class ContourResidual {
   // Jacobian is asked for with RefractionMethod::kPaper.
   bool Evaluate(const double* const* params, double* residuals, double* const* jacobians);
 
+  // After a successful Evaluate with Jacobians: per residual row, the ratio
+  // sqrt(ρ'(s) + 2 s ρ''(s)) / (dr̃/dr) at s = r² within the loss's scale
+  // (|r| < a): the loss's own curvature d²/dr² ½ρ(r²) against the
+  // Gauss–Newton curvature (dr̃/dr)² of the residual r̃ (the view weight
+  // cancels); 1 beyond the scale, where Cauchy is concave and Huber linear,
+  // and everywhere without a loss. For Cauchy it falls from 1 at r = 0 to 0
+  // at r = a. A solver that scales row i of the Jacobian by it models the
+  // loss's curvature where the loss is convex (FitOptions::
+  // model_loss_curvature, fit_frame.cc).
+  const std::vector<double>& curvature_ratios() const;
+
   // After a successful Evaluate: the contour of fish f in view v, and the
   // match of observed point i of view v.
   const ModelContour& contour(int view, int fish) const;

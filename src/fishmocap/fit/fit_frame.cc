@@ -180,11 +180,49 @@ class FastCost final : public ceres::CostFunction {
         double* out = jacobians[f] + size_t(i) * num_free;
         for (int k = 0; k < num_free; ++k) out[k] = in[block.free[k]] * block.unit[k];
       }
+      if (loss_curvature_) ModelLossCurvature(num_free, jacobians[f]);
     }
     return true;
   }
 
+  // While on, Jacobians model the robust loss's own curvature (for the
+  // solver); off, they are dr̃/dθ (for the covariance). See ModelLossCurvature.
+  void set_loss_curvature(bool on) const { loss_curvature_ = on; }
+
  private:
+  // Rewrites the Jacobian J (rows J_i of the cached residuals r̃, num_rows ×
+  // num_free, row-major) into J' = K J − r̃ dᵀ / |r̃|², with K = diag(k_i),
+  // k_i the residual's curvature_ratios() entry, and d = (K J − J)ᵀ r̃. The
+  // cost is unchanged, and so is its gradient g (J'ᵀ r̃ = Jᵀ r̃); the model's
+  // curvature J'ᵀJ' becomes K JᵀJ K − (g dᵀ + d gᵀ + d dᵀ) / |r̃|²: the
+  // robust loss's own curvature for the residuals within its scale, up to a
+  // term of order |d|² / |r̃|². The Gauss–Newton curvature of r̃ exceeds it
+  // as residuals approach the scale: with Cauchy at ¼ px on a video's
+  // contour (residuals about 0.3 px) it overstated the curvature about 2.5
+  // times, every step went 40 % of the way (trust-region ratios of 1.6), and
+  // a fit took 8.8 iterations where clean masks take 4. (Taking the loss's
+  // curvature beyond the scale too, clamped at zero where Cauchy is concave,
+  // left so little curvature where most points lay beyond it that steps ran
+  // off and were rejected a dozen times in a row.)
+  void ModelLossCurvature(int num_free, double* jacobian) const {
+    const std::vector<double>& ratio = residual_->curvature_ratios();
+    const int num_rows = int(cached_residuals_.size());
+    const double squared_norm = std::inner_product(cached_residuals_.begin(), cached_residuals_.end(),
+                                                   cached_residuals_.begin(), 0.0);
+    if (!(squared_norm > 0.0)) return;
+    correction_.assign(size_t(num_free), 0.0);
+    for (int i = 0; i < num_rows; ++i) {
+      const double scale = (ratio[size_t(i)] - 1.0) * cached_residuals_[size_t(i)];
+      const double* row = jacobian + size_t(i) * num_free;
+      for (int k = 0; k < num_free; ++k) correction_[size_t(k)] += scale * row[k];
+    }
+    for (int i = 0; i < num_rows; ++i) {
+      const double share = cached_residuals_[size_t(i)] / squared_norm;
+      double* row = jacobian + size_t(i) * num_free;
+      for (int k = 0; k < num_free; ++k) row[k] = ratio[size_t(i)] * row[k] - share * correction_[size_t(k)];
+    }
+  }
+
   bool IsCached(double const* const* parameters) const {
     if (!cache_valid_) return false;
     for (size_t f = 0; f < cached_params_.size(); ++f) {
@@ -202,6 +240,8 @@ class FastCost final : public ceres::CostFunction {
   mutable bool cache_valid_ = false;
   mutable std::vector<std::vector<double>> cached_params_;
   mutable std::vector<double> cached_residuals_;
+  mutable bool loss_curvature_ = false;
+  mutable std::vector<double> correction_;  // d of ModelLossCurvature
 };
 
 // FitOptions::keep_joints_in_water for one fish: 6 residuals per joint, one
@@ -609,8 +649,10 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
 
   m.residual_buffer.resize(num_residuals);
   ceres::CostFunction* cost = nullptr;  // owned by the problem
+  FastCost* fast_cost = nullptr;  // == cost for FitMethod::kFast
   if (m.options.method == FitMethod::kFast) {
-    cost = new FastCost(&m.residual, &m.blocks);
+    auto* fast = new FastCost(&m.residual, &m.blocks);
+    cost = fast_cost = fast;
   } else {
     ceres::NumericDiffOptions numeric;
     numeric.relative_step_size = m.options.numeric_relative_step;
@@ -685,7 +727,9 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
   solver_options.logging_type = ceres::SILENT;
   solver_options.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
+  if (fast_cost != nullptr) fast_cost->set_loss_curvature(m.options.model_loss_curvature);
   ceres::Solve(solver_options, &problem, &summary);
+  if (fast_cost != nullptr) fast_cost->set_loss_curvature(false);
   LogDebug("fit: {}", summary.BriefReport());
 
   if (!summary.IsSolutionUsable()) {

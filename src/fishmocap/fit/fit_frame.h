@@ -141,6 +141,13 @@ struct FitOptions {
   // view sees across keeps its depth. The fit itself is unchanged.
   double size_uncertainty = 0.0;
 
+  // FitMethod::kFast: the solver's model of the cost takes the robust loss's
+  // own curvature for the residuals within the loss's scale
+  // (ContourResidual::curvature_ratios, FastCost in fit_frame.cc) instead of
+  // the Gauss–Newton curvature of the robustified residuals, which overstates
+  // it there; the cost and its gradient are the same either way, and so is
+  // the covariance (from the residuals' own Jacobian).
+  bool model_loss_curvature = true;
   // Solver limits and tolerances (Ceres' meaning, in scaled units).
   int max_iterations = 50;            // >= 1
   double function_tolerance = 1e-4;   // relative change of the cost, > 0

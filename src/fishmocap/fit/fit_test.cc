@@ -1124,6 +1124,107 @@ TEST(ContourResidual, RobustLossAndViewWeights) {
   }
 }
 
+// The curvature ratios against the loss's own curvature within its scale,
+// f''(r) for f(r) = ½ρ(r²), by central second differences of ρ as
+// ComparatorOptions defines it, and 1 beyond it; dr̃/dr from the Jacobians
+// with and without the loss.
+TEST(ContourResidual, CurvatureRatiosAreTheLossOwnCurvature) {
+  const SyntheticFrame& frame = Frame();
+  std::vector<double> params = frame.params;
+  params[PoseLayout::kY] += 0.0015;
+  params[PoseLayout::kYaw] += 3.0 * kDegree;
+  const double* parameter_blocks[] = {params.data()};
+  const int num_params = frame.rig->layout().Size();
+  ContourResidual plain({FishModelRef{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{}, ContourOptions{},
+                        Association::kPointToSegment);
+  plain.SetViews(FrameViews(frame));
+  const int n = plain.num_residuals();
+  std::vector<double> r(static_cast<size_t>(n)), jacobian(static_cast<size_t>(n) * num_params);
+  double* plain_jacobians[] = {jacobian.data()};
+  ASSERT_TRUE(plain.Evaluate(parameter_blocks, r.data(), plain_jacobians));
+  for (const RobustLoss loss : {RobustLoss::kCauchy, RobustLoss::kHuber}) {
+    ComparatorOptions comparator;
+    comparator.loss = loss;
+    comparator.loss_scale_px = 0.5;
+    const double a = comparator.loss_scale_px;
+    auto rho = [&](double s) { return loss == RobustLoss::kCauchy ? a * a * std::log1p(s / (a * a))
+                                                                 : (s <= a * a ? s : 2 * a * std::sqrt(s) - a * a); };
+    ContourResidual robust({FishModelRef{frame.rig.get(), frame.extractor.get()}}, comparator, ContourOptions{},
+                           Association::kPointToSegment);
+    robust.SetViews(FrameViews(frame));
+    std::vector<double> rr(static_cast<size_t>(n)), robust_jacobian(static_cast<size_t>(n) * num_params);
+    double* robust_jacobians[] = {robust_jacobian.data()};
+    ASSERT_TRUE(robust.Evaluate(parameter_blocks, rr.data(), robust_jacobians));
+    int within = 0, beyond = 0;
+    for (int i = 0; i < n; ++i) {
+      // The largest entry of the row gives dr̃/dr.
+      int k = 0;
+      for (int j = 1; j < num_params; ++j) {
+        if (std::abs(jacobian[size_t(i) * num_params + j]) > std::abs(jacobian[size_t(i) * num_params + k])) k = j;
+      }
+      const double plain_entry = jacobian[size_t(i) * num_params + k];
+      if (std::abs(plain_entry) < 1e-6 || std::abs(std::abs(r[i]) - a) < 0.02) continue;  // Huber's kink
+      const double derivative = robust_jacobian[size_t(i) * num_params + k] / plain_entry;
+      const double h = 1e-4, x = r[size_t(i)];
+      const double second = (0.5 * rho((x + h) * (x + h)) - rho(x * x) + 0.5 * rho((x - h) * (x - h))) / (h * h);
+      const double ratio = robust.curvature_ratios()[size_t(i)];
+      if (std::abs(x) < a) {
+        EXPECT_NEAR(ratio * ratio * derivative * derivative, second, 1e-5 + 1e-4 * std::abs(second))
+            << "row " << i << ", r = " << x;
+        ++within;
+      } else {
+        EXPECT_EQ(ratio, 1.0) << "row " << i << ", r = " << x;
+        ++beyond;
+      }
+    }
+    EXPECT_GT(within, n / 4);
+    EXPECT_GT(beyond, 0);
+  }
+}
+
+// With the loss's own curvature in the solver's model the fit reaches the
+// same minimum as with the Gauss–Newton model (the cost and its gradient are
+// the same), in fewer iterations, on contour points with the noise of a
+// video's (0.3 px, correlated along the contour) and the loss that `track`
+// takes for video (Cauchy, ¼ px), from starts about as
+// far as a track's prediction.
+TEST(FitFrame, LossCurvatureModelReachesTheSameMinimumInFewerIterations) {
+  const SyntheticFrame& frame = Frame();
+  std::mt19937 random(11);
+  FitOptions options;
+  options.comparator.loss = RobustLoss::kCauchy;
+  FitOptions gauss_newton = options;
+  gauss_newton.model_loss_curvature = false;
+  FrameFitter with_model(*frame.rig, *frame.extractor, options);
+  FrameFitter without_model(*frame.rig, *frame.extractor, gauss_newton);
+  int iterations_with = 0, iterations_without = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    std::vector<std::vector<Eigen::Vector2d>> noisy = frame.observed;
+    for (std::vector<Eigen::Vector2d>& points : noisy) {
+      const std::vector<double> du = AutoregressiveNoise(int(points.size()), 0.9, 0.3, &random);
+      const std::vector<double> dv = AutoregressiveNoise(int(points.size()), 0.9, 0.3, &random);
+      for (size_t i = 0; i < points.size(); ++i) points[i] += Eigen::Vector2d(du[i], dv[i]);
+    }
+    std::vector<double> start = frame.params;
+    start[PoseLayout::kX] += 0.0005;
+    start[PoseLayout::kZ] -= 0.0004;
+    start[PoseLayout::kYaw] += 2.0 * kDegree;
+    for (int k = 0; k < frame.rig->layout().num_bend; ++k) start[PoseLayout::kBend + k] *= 0.9;
+    const FitResult a = with_model.Fit(MakeViews(frame.cameras, noisy), start);
+    const FitResult b = without_model.Fit(MakeViews(frame.cameras, noisy), start);
+    ASSERT_EQ(a.status, FitStatus::kConverged);
+    ASSERT_EQ(b.status, FitStatus::kConverged);
+    EXPECT_LT(1e3 * (Eigen::Vector3d(a.params.data()) - Eigen::Vector3d(b.params.data())).norm(), 0.02) << trial;
+    EXPECT_LT(std::abs(a.params[PoseLayout::kYaw] - b.params[PoseLayout::kYaw]) / kDegree, 0.05) << trial;
+    EXPECT_NEAR(a.rms_px, b.rms_px, 0.01 * b.rms_px) << trial;
+    iterations_with += a.iterations;
+    iterations_without += b.iterations;
+  }
+  std::printf("[ figures ] 10 fits of noisy contours: %d iterations with the loss's curvature, %d without\n",
+              iterations_with, iterations_without);
+  EXPECT_LT(iterations_with, 0.8 * iterations_without);
+}
+
 TEST(ContourResidual, GridAgreesWithBruteForceSegments) {
   const SyntheticFrame& frame = Frame();
   ContourResidual residual({FishModelRef{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{},

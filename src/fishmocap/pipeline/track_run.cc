@@ -370,7 +370,9 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
   json["timings_s"] = {{"read", summary.read_seconds},           {"segment", summary.segment_seconds},
                        {"associate", summary.associate_seconds}, {"fit", summary.fit_seconds},
                        {"fit_cpu", summary.fit_cpu_seconds},     {"write", summary.write_seconds},
-                       {"total", summary.total_seconds}};
+                       {"total", summary.total_seconds},
+                       {"startup", summary.startup_seconds},
+                       {"init_database", summary.init_database_seconds}};
   json["frames_per_status"] = nlohmann::json::object();
   for (TrackStatus status : kTrackStatuses) {
     if (status == TrackStatus::kGroundTruth) continue;
@@ -629,10 +631,12 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     }));
   }
   for (std::future<void>& background : backgrounds) background.get();
+  const double startup_seconds = total.ElapsedSeconds();  // views opened, backgrounds learnt
   std::vector<double> defaults(rig->layout().Size(), 0.0);
   for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = options.model_scale;
 
   TrackSummary summary;
+  summary.startup_seconds = startup_seconds;
   summary.scale = Eigen::Vector3d::Constant(options.model_scale);
   summary.num_small_blobs.assign(views.size(), 0);
   // Each view's smallest blob for fish of `scale` (the model's scale factor).
@@ -985,6 +989,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   WriteJointsCsv(out_dir / "joints.csv", joints);
   summary.write_seconds += stage.ElapsedSeconds();
   summary.total_seconds = total.ElapsedSeconds();
+  summary.init_database_seconds = init_database.build_seconds;
   WriteSummaryJson(out_dir / "summary.json", options, model, *rig, fit_options, views, frame_rate, {first, last},
                    summary);
   return summary;

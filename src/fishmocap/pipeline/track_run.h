@@ -129,6 +129,10 @@ struct TrackSummary {
   int num_mirror_images = 0;       // blobs rejected as mirror images, all views
   int num_missing_inputs = 0;      // (frame, camera) pairs dropped, unreadable or ended
   double total_seconds = 0.0;
+  // Of total_seconds: opening the views and learning their backgrounds,
+  // before the first frame; building or reading the initialisation database
+  // (at the first initialisation; also counted in fit_seconds).
+  double startup_seconds = 0.0, init_database_seconds = 0.0;
   Eigen::Vector3d scale = Eigen::Vector3d::Ones();  // the scale used (estimated or 1)
   // The standard deviation of the size pre-pass's per-frame fits of the
   // length scale (scale_x) about their mean: params.csv's sigma_scale. NaN

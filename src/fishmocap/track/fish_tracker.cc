@@ -415,6 +415,7 @@ FitResult FishTracker::Initialise(const std::vector<const RefractiveCamera*>& ca
         database = InitialisationDatabase::BuildOrLoad(rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(),
                                                        scale, database_options, options_.init_database_cache);
       }
+      database_->build_seconds += build.ElapsedSeconds();
       LogInfo("initialisation database: {} entries in {:.1f} s", database->num_entries(), build.ElapsedSeconds());
     }
     const std::shared_ptr<const InitialisationDatabase> built = database;

@@ -110,6 +110,7 @@ struct FishTrackerOptions {
 struct SharedInitialisationDatabase {
   std::mutex mutex;
   std::shared_ptr<const InitialisationDatabase> database;
+  double build_seconds = 0.0;  // wall-clock seconds spent building or reading it (a cache file)
 };
 
 class FishTracker {
