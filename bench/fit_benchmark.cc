@@ -5,8 +5,8 @@
 //   fast  = FitMethod::kFast,  exact refraction (exact Jacobians, grid association);
 //   paper = FitMethod::kPaper, the reference's per-point iterative refraction
 //           (central differences, brute-force nearest samples);
-// with K = 1 bend value and with the full chain (one per bendable joint, the
-// ground truth's own parameterisation). One core; times are CPU times (the
+// with K = 1 and 3 (track's default) bend values and with the full chain (one
+// per bendable joint, the ground truth's own parameterisation). One core; times are CPU times (the
 // machine may be shared). The fast/paper speed ratios are printed after the
 // table.
 //
@@ -39,6 +39,7 @@ struct Sequence {
   FishModel model;
   std::unique_ptr<FishRig> full_rig;  // one bend value per bendable chain joint (ground truth)
   std::unique_ptr<FishRig> one_rig;   // K = 1
+  std::unique_ptr<FishRig> three_rig;  // K = 3
   std::unique_ptr<ContourExtractor> extractor;
   std::vector<RefractiveCamera> cameras;
   std::vector<FishPose> poses;                                  // kNumFrames + 1
@@ -55,6 +56,9 @@ const Sequence& GetSequence() {
     full.num_bend = int(FishRig(s->model).chain().size()) - 1;
     s->full_rig = std::make_unique<FishRig>(s->model, full);
     s->one_rig = std::make_unique<FishRig>(s->model);
+    RigOptions three;
+    three.num_bend = 3;
+    s->three_rig = std::make_unique<FishRig>(s->model, three);
     s->extractor = std::make_unique<ContourExtractor>(s->model);
     const std::array<Eigen::Vector3d, 2> bounds = s->model.Bounds();
     const double scale = preset.fish_length / (bounds[1].x() - bounds[0].x());
@@ -88,22 +92,28 @@ const Sequence& GetSequence() {
   return *sequence;
 }
 
-// A ground-truth pose in the parameters of `rig`: with K = 1 the single value
-// is the total turning angle, the sum of the per-joint values.
+// A ground-truth pose in the parameters of `rig`: its K bend values are the
+// least-squares fit of the per-joint values through the rig's bend profile
+// (with K = 1, the total turning angle).
 std::vector<double> PoseParams(const FishRig& rig, FishPose pose) {
-  if (rig.layout().num_bend == 1) {
-    double total = 0.0;
-    for (double bend : pose.bend) total += bend;
-    pose.bend = {total};
+  if (rig.layout().num_bend != int(pose.bend.size())) {
+    const Eigen::VectorXd per_joint = Eigen::Map<const Eigen::VectorXd>(pose.bend.data(), Eigen::Index(pose.bend.size()));
+    const Eigen::VectorXd bend = rig.bend_profile().colPivHouseholderQr().solve(per_joint);
+    pose.bend.assign(bend.data(), bend.data() + bend.size());
   }
   return rig.layout().Pack(pose);
 }
 
-// state.range(0): 0 fast, 1 paper; state.range(1): 0 K = 1, 1 full chain.
+// The rig of state.range(1): 1 (K = 1), 3 (K = 3) or 0 (the full chain).
+const FishRig& RigOf(const Sequence& sequence, int64_t k) {
+  return k == 1 ? *sequence.one_rig : k == 3 ? *sequence.three_rig : *sequence.full_rig;
+}
+
+// state.range(0): 0 fast, 1 paper; state.range(1): K (RigOf).
 void BM_FitFrame(benchmark::State& state) {
   const Sequence& sequence = GetSequence();
   const bool paper = state.range(0) != 0;
-  const FishRig& rig = state.range(1) != 0 ? *sequence.full_rig : *sequence.one_rig;
+  const FishRig& rig = RigOf(sequence, state.range(1));
   FitOptions options;
   options.method = paper ? FitMethod::kPaper : FitMethod::kFast;
   options.refraction = paper ? RefractionMethod::kPaper : RefractionMethod::kExact;
@@ -129,15 +139,15 @@ void BM_FitFrame(benchmark::State& state) {
   state.SetLabel(std::string(paper ? "paper" : "fast") + "/K=" + std::to_string(rig.layout().num_bend));
 }
 // fast: as many passes over the frames as fit in 2 s; paper: every frame once.
-BENCHMARK(BM_FitFrame)->ArgsProduct({{0}, {0, 1}})->Unit(benchmark::kMillisecond)->MinTime(2.0);
-BENCHMARK(BM_FitFrame)->ArgsProduct({{1}, {0, 1}})->Unit(benchmark::kMillisecond)->Iterations(kNumFrames);
+BENCHMARK(BM_FitFrame)->ArgsProduct({{0}, {1, 3, 0}})->Unit(benchmark::kMillisecond)->MinTime(2.0);
+BENCHMARK(BM_FitFrame)->ArgsProduct({{1}, {1, 3, 0}})->Unit(benchmark::kMillisecond)->Iterations(kNumFrames);
 
 // One evaluation of the stacked residual with its Jacobian (both views), and
 // the contour extractions alone that it contains: the comparator's own cost is
-// the difference. state.range(0): 0 residual, 1 extraction only; state.range(1): 0 K = 1, 1 full chain.
+// the difference. state.range(0): 0 residual, 1 extraction only; state.range(1): K (RigOf).
 void BM_Evaluate(benchmark::State& state) {
   const Sequence& sequence = GetSequence();
-  const FishRig& rig = state.range(1) != 0 ? *sequence.full_rig : *sequence.one_rig;
+  const FishRig& rig = RigOf(sequence, state.range(1));
   ContourOptions contour_options;
   contour_options.jacobian = true;
   ContourResidual residual({FishModelRef{&rig, sequence.extractor.get()}}, ComparatorOptions{}, contour_options,
@@ -165,7 +175,7 @@ void BM_Evaluate(benchmark::State& state) {
   state.SetLabel(std::string(state.range(0) == 0 ? "residual+jacobian" : "extraction only") +
                  "/K=" + std::to_string(rig.layout().num_bend));
 }
-BENCHMARK(BM_Evaluate)->ArgsProduct({{0, 1}, {0, 1}})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_Evaluate)->ArgsProduct({{0, 1}, {1, 3, 0}})->Unit(benchmark::kMicrosecond);
 
 // Prints the usual table, then the fast / paper speed ratio per K.
 class RatioReporter : public benchmark::ConsoleReporter {

@@ -85,23 +85,24 @@ class SegmentGrid {
   // a cell r rings away is at least (r − 1) cells away.
   int Nearest(const Eigen::Vector2d& q) const {
     const int cx = CellX(q.x()), cy = CellY(q.y());
-    double best = std::numeric_limits<double>::infinity();
+    double best = std::numeric_limits<double>::infinity();  // squared distance
     int best_index = -1;
     const int max_ring = std::max(nx_, ny_);
     for (int r = 0; r <= max_ring; ++r) {
-      if (best <= (r - 1) * cell_) break;
+      const double ring_distance = std::max(0, r - 1) * cell_;
+      if (r > 0 && best <= ring_distance * ring_distance) break;
       for (int y = cy - r; y <= cy + r; ++y) {
         if (y < 0 || y >= ny_) continue;
         const bool full_row = y == cy - r || y == cy + r;
         for (int x = cx - r; x <= cx + r; x += (full_row || r == 0) ? 1 : 2 * r) {
           if (x < 0 || x >= nx_) continue;
-          if (best_index >= 0 && CellDistance(q, x, y) >= best) continue;
+          if (best_index >= 0 && SquaredCellDistance(q, x, y) >= best) continue;
           const int cell = y * nx_ + x;
           for (int k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
             const Segment& s = (*segments_)[items_[k]];
             const double d = (q - NearestOnSegment(s, q).point).squaredNorm();
-            if (d < best * best || best_index < 0) {
-              best = std::sqrt(d);
+            if (d < best || best_index < 0) {
+              best = d;
               best_index = items_[k];
             }
           }
@@ -112,12 +113,12 @@ class SegmentGrid {
   }
 
  private:
-  // Distance from q to cell (x, y).
-  double CellDistance(const Eigen::Vector2d& q, int x, int y) const {
+  // Squared distance from q to cell (x, y).
+  double SquaredCellDistance(const Eigen::Vector2d& q, int x, int y) const {
     const double low_x = origin_.x() + x * cell_, low_y = origin_.y() + y * cell_;
     const double dx = std::max({low_x - q.x(), 0.0, q.x() - low_x - cell_});
     const double dy = std::max({low_y - q.y(), 0.0, q.y() - low_y - cell_});
-    return std::sqrt(dx * dx + dy * dy);
+    return dx * dx + dy * dy;
   }
   int CellX(double x) const { return std::clamp(int(std::floor((x - origin_.x()) / cell_)), 0, nx_ - 1); }
   int CellY(double y) const { return std::clamp(int(std::floor((y - origin_.y()) / cell_)), 0, ny_ - 1); }

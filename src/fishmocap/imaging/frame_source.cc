@@ -112,7 +112,7 @@ class VideoFrameSource : public FrameSource {
     }
     std::sort(keyframes.begin(), keyframes.end());
     keyframes.erase(std::unique(keyframes.begin(), keyframes.end()), keyframes.end());
-    if (static_cast<int>(keyframes.size()) < kMinSpreadKeyframes) return FrameSource::ReadSpread(count, frames, luma);
+    if (static_cast<int>(keyframes.size()) < kMinSpreadKeyframes) return ReadSpreadInOrder(count, frames, luma);
     const int num_keyframes = static_cast<int>(keyframes.size());
     std::vector<int64_t> chosen;
     for (int i = 0; i < std::min(count, num_keyframes); ++i) {
@@ -141,6 +141,32 @@ class VideoFrameSource : public FrameSource {
   }
 
  private:
+  // ReadSpread without enough keyframes: decodes in order, skipping the
+  // frames that no other frame references (the decoder need not decode
+  // them; with B-frames about half of H.264's), and keeps the first decoded
+  // frame at or after each of `count` indices spread evenly.
+  std::vector<int> ReadSpreadInOrder(int count, std::vector<Image8>* frames, std::vector<Image8>* luma) {
+    const int end = std::max(1, announced_frames_);
+    const int num = std::max(1, std::min(count, end));
+    codec_->skip_frame = AVDISCARD_NONREF;
+    std::vector<int> indices;
+    for (int i = 0; i < num && !ended_; ++i) {
+      const int target = static_cast<int>(end * (i + 0.5) / num);
+      while (!ended_ && grabbed_index_ < target) GrabNext();
+      if (ended_ || (!indices.empty() && grabbed_index_ <= indices.back())) continue;
+      frames->emplace_back();
+      if (!Convert(&frames->back(), luma != nullptr ? &luma->emplace_back() : nullptr)) {
+        frames->pop_back();
+        if (luma != nullptr) luma->pop_back();
+        continue;
+      }
+      indices.push_back(grabbed_index_);
+    }
+    codec_->skip_frame = AVDISCARD_DEFAULT;
+    ended_ = true;  // the source is spent: Read reports the end
+    return indices;
+  }
+
   FrameInput DoRead(int index, Image8* frame, Image8* luma) override {
     FISHMOCAP_CHECK(index >= requested_) << description_ << ": frames must be read in increasing order";
     requested_ = index;

@@ -75,8 +75,9 @@ class FrameSource {
   // About `count` frames spread evenly over the recording, read as cheaply as
   // it allows, for a background model: a video whose index lists at least 3
   // keyframes gives up to `count` of them, each reached by a seek and decoded
-  // alone; other videos decode every frame in order and keep `count`; image
-  // folders read `count` files. Frames as Read gives them (and their luma
+  // alone; other videos are decoded in order without the frames that nothing
+  // references (which need no decoding), keeping the first frame at or after
+  // each of `count` indices spread evenly; image folders read `count` files. Frames as Read gives them (and their luma
   // when `luma` is not null); unreadable ones are left out. Returns the
   // recording indices of the frames kept. Call it on a fresh source, before
   // any Read.

@@ -155,7 +155,9 @@ TEST_F(FrameSourceTest, LumaIsTheYPlaneAndColourMatchesFfmpeg) {
 
 // Background samples: a video with a keyframe every 5 frames gives keyframes
 // spread over it (each its own frame); one with a single keyframe decodes
-// in order and keeps frames spread over it.
+// in order, without the frames nothing references, and keeps the first
+// decoded frame at or after each spread index (x264's B-frames come in runs
+// of at most 3).
 TEST_F(FrameSourceTest, SpreadSamplesAreKeyframesWhereTheVideoHasThem) {
   const auto video = WriteNumberedVideo(dir_ / "video.mp4", 30);
   ASSERT_EQ(RunShell("ffmpeg -y -i " + video.string() + " -c:v libx264 -g 5 -keyint_min 5 -sc_threshold 0 " +
@@ -178,9 +180,14 @@ TEST_F(FrameSourceTest, SpreadSamplesAreKeyframesWhereTheVideoHasThem) {
   EXPECT_GE(keyframes.back(), 20) << "spread over the video";
   frames.clear();
   const std::vector<int> spread = FrameSource::OpenVideo(dir_ / "one_keyframe.mp4")->ReadSpread(3, &frames, nullptr);
-  EXPECT_EQ(spread, std::vector<int>({5, 15, 25}));
+  ASSERT_EQ(spread.size(), 3u);
   ASSERT_EQ(frames.size(), 3u);
-  for (size_t i = 0; i < spread.size(); ++i) EXPECT_EQ(IndexOf(frames[i]), spread[i]);
+  const int targets[] = {5, 15, 25};
+  for (size_t i = 0; i < spread.size(); ++i) {
+    EXPECT_GE(spread[i], targets[i]);
+    EXPECT_LE(spread[i], targets[i] + 3);
+    EXPECT_EQ(IndexOf(frames[i]), spread[i]);
+  }
 }
 
 TEST_F(FrameSourceTest, MissingOrBrokenVideosThrowNamingTheFile) {

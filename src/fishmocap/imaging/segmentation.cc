@@ -262,10 +262,9 @@ struct Segmenter::State {
   cv::Mat channel_difference, difference, threshold, near_blob, detected, labels, stats, centroids, window_mask, full_mask, part_labels;
 };
 
-double LumaForegroundShare(const std::vector<Image8>& colour, const std::vector<Image8>& luma, double noise_sigmas) {
+double LumaForegroundShare(const std::vector<Image8>& colour, const BackgroundModel& colour_model,
+                           const std::vector<Image8>& luma, const BackgroundModel& luma_model) {
   FISHMOCAP_CHECK(colour.size() == luma.size()) << colour.size() << " colour frames but " << luma.size() << " luma";
-  const BackgroundModel colour_model = BackgroundModel::FromFrames(colour, noise_sigmas);
-  const BackgroundModel luma_model = BackgroundModel::FromFrames(luma, noise_sigmas);
   const cv::Mat near_kernel =
       cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * kLumaShareReachPx + 1, 2 * kLumaShareReachPx + 1));
   int64_t found_by_colour = 0, found_by_both = 0;
@@ -295,11 +294,7 @@ Segmenter::Segmenter(const SegmentationOptions& options, const std::vector<Image
   options_.Check();
   FISHMOCAP_CHECK(!background_frames.empty()) << "the segmenter needs background frames";
   if (options_.method == BackgroundMethod::kMedian) {
-    model_ = BackgroundModel::FromFrames(background_frames, options_.noise_sigmas);
-    if (options_.threshold > 0) {
-      std::fill(model_.threshold.data.begin(), model_.threshold.data.end(),
-                static_cast<uint8_t>(std::ceil(options_.threshold)));
-    }
+    SetMedianModel(BackgroundModel::FromFrames(background_frames, options_.noise_sigmas));
     return;
   }
   if (options_.method == BackgroundMethod::kMog2) {
@@ -310,6 +305,22 @@ Segmenter::Segmenter(const SegmentationOptions& options, const std::vector<Image
   cv::Mat ignored;
   for (const Image8& frame : background_frames) state_->subtractor->apply(Wrap(frame), ignored);
   model_.background = background_frames.front();
+}
+
+Segmenter::Segmenter(const SegmentationOptions& options, const BackgroundModel& median)
+    : options_(options), state_(std::make_unique<State>()) {
+  options_.Check();
+  FISHMOCAP_CHECK(options_.method == BackgroundMethod::kMedian) << "a built background model is the median method's";
+  FISHMOCAP_CHECK(!median.background.data.empty()) << "the segmenter needs a background";
+  SetMedianModel(median);
+}
+
+void Segmenter::SetMedianModel(BackgroundModel model) {
+  model_ = std::move(model);
+  if (options_.threshold > 0) {
+    std::fill(model_.threshold.data.begin(), model_.threshold.data.end(),
+              static_cast<uint8_t>(std::ceil(options_.threshold)));
+  }
 }
 
 Segmenter::~Segmenter() = default;

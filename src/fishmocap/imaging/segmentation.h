@@ -87,10 +87,10 @@ struct BackgroundModel {
 };
 
 // Of the pixels of `colour` frames that differ clearly from their background
-// (the largest channel difference beyond twice the BackgroundModel's
-// threshold), the share that luma also finds: within kLumaShareReachPx pixels
-// of a pixel of the `luma` frames (the same frames' luma) that differs from
-// its own BackgroundModel beyond its threshold. In [0, 1]; 1 when colour
+// (the largest channel difference beyond twice the threshold of
+// `colour_model`, their BackgroundModel), the share that luma also finds:
+// within kLumaShareReachPx pixels of a pixel of the `luma` frames (the same
+// frames' luma) that differs from `luma_model` (theirs) beyond its threshold. In [0, 1]; 1 when colour
 // finds nothing. The reach forgives the colour that a video's half-resolution
 // chroma smears across an edge; near 1 means that the fish differ from the
 // background in brightness wherever they differ in colour, so that luma
@@ -98,7 +98,8 @@ struct BackgroundModel {
 // minority of them at each pixel). Throws fishmocap::Error when the two
 // lists differ in length or size.
 inline constexpr int kLumaShareReachPx = 2;
-double LumaForegroundShare(const std::vector<Image8>& colour, const std::vector<Image8>& luma, double noise_sigmas);
+double LumaForegroundShare(const std::vector<Image8>& colour, const BackgroundModel& colour_model,
+                           const std::vector<Image8>& luma, const BackgroundModel& luma_model);
 
 // Segmenter::last_small_blob_areas: blobs of at least this fraction of the
 // minimum area are reported when dropped (a fish of a quarter of the length
@@ -110,6 +111,10 @@ class Segmenter {
   // `background_frames` seed the model (median: build it; MOG2/KNN: learn
   // from them first). Throws fishmocap::Error for invalid options.
   Segmenter(const SegmentationOptions& options, const std::vector<Image8>& background_frames);
+  // The median method (options.method) with its model built already
+  // (BackgroundModel::FromFrames), so that several segmenters of one
+  // recording build it once. Throws for another method or an empty model.
+  Segmenter(const SegmentationOptions& options, const BackgroundModel& median);
   ~Segmenter();
 
   // The blobs of one frame `image` (the background frames' size and channels),
@@ -138,6 +143,9 @@ class Segmenter {
   const BackgroundModel& model() const { return model_; }
 
  private:
+  // The median model, with a fixed threshold (options_.threshold > 0) filled in.
+  void SetMedianModel(BackgroundModel model);
+
   struct State;
   SegmentationOptions options_;
   BackgroundModel model_;

@@ -329,10 +329,16 @@ TEST(Segmentation, LumaForegroundShareTellsWhetherColourIsNeeded) {
     }
     dark.push_back(rgb);
   }
-  EXPECT_LT(LumaForegroundShare(hue, hue_luma, 4.0), 0.2);
-  EXPECT_GT(LumaForegroundShare(dark, dark_luma, 4.0), 0.99);
+  auto share = [](const std::vector<Image8>& colour, const std::vector<Image8>& luma) {
+    return LumaForegroundShare(colour, BackgroundModel::FromFrames(colour, 4.0), luma,
+                               BackgroundModel::FromFrames(luma, 4.0));
+  };
+  EXPECT_LT(share(hue, hue_luma), 0.2);
+  EXPECT_GT(share(dark, dark_luma), 0.99);
+  const BackgroundModel hue_model = BackgroundModel::FromFrames(hue, 4.0);
+  const BackgroundModel luma_model = BackgroundModel::FromFrames(hue_luma, 4.0);
   hue_luma.pop_back();
-  EXPECT_THROW(LumaForegroundShare(hue, hue_luma, 4.0), Error);
+  EXPECT_THROW(LumaForegroundShare(hue, hue_model, hue_luma, luma_model), Error);
 }
 
 // Compressed video: the background frames are exact copies (the codec copied

@@ -92,12 +92,20 @@ void ViewInput::PrepareBackground(int empty_leading, int samples) {
   }
   LogDebug("{}: background from {} frames, {} to {}", what, indices.size(), indices.front(), indices.back());
   luma_ = !colour || segmentation_.colour == ColourUse::kLuma;
+  median_model_.reset();
+  if (segmentation_.method != BackgroundMethod::kMedian && luma == nullptr) return;
+  median_model_ = BackgroundModel::FromFrames(background_frames_, segmentation_.noise_sigmas);
   if (luma != nullptr) {
-    const double share = LumaForegroundShare(background_frames_, luma_frames, segmentation_.noise_sigmas);
+    BackgroundModel luma_model = BackgroundModel::FromFrames(luma_frames, segmentation_.noise_sigmas);
+    const double share = LumaForegroundShare(background_frames_, *median_model_, luma_frames, luma_model);
     luma_ = share >= kLumaShareForLuma;
     LogInfo("camera '{}': brightness shows {:.1f} % of what colour shows of the fish in the background frames: "
             "segmenting {} (--colour)", spec_.camera, 100.0 * share, luma_ ? "brightness" : "colour");
-    if (luma_) background_frames_ = std::move(luma_frames);
+    if (luma_) {
+      background_frames_ = std::move(luma_frames);
+      median_model_ = std::move(luma_model);
+    }
+    if (segmentation_.method != BackgroundMethod::kMedian) median_model_.reset();
   }
 }
 
@@ -112,7 +120,8 @@ void ViewInput::Start(int first, int last, bool keep_frames, const std::filesyst
     FISHMOCAP_CHECK(!background_frames_.empty()) << "PrepareBackground before Start";
     source_ = spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
     if (luma_) source_->set_channels(1);
-    segmenter_ = std::make_unique<Segmenter>(segmentation_, background_frames_);
+    segmenter_ = median_model_ ? std::make_unique<Segmenter>(segmentation_, *median_model_)
+                               : std::make_unique<Segmenter>(segmentation_, background_frames_);
   }
   if (!mask_folder.empty()) {
     std::error_code error;

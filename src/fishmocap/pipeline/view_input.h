@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -94,6 +95,8 @@ class ViewInput {
   std::vector<std::filesystem::path> mask_files_;  // kMasks
   std::vector<Image8> background_frames_;          // kVideo, kImages
   bool luma_ = false;  // frames are read and segmented as their luma (PrepareBackground)
+  // The median method's model of background_frames_, built once for every Start.
+  std::optional<BackgroundModel> median_model_;
   std::unique_ptr<FrameSource> source_;
   std::unique_ptr<Segmenter> segmenter_;
   Image8 frame_buffer_;       // the reader thread's decoded frame, reused (no per-frame allocation)
