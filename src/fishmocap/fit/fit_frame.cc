@@ -128,6 +128,25 @@ struct FishBlock {
   }
 };
 
+// The parameters a fit frees (PoseLayout indices, ascending): the root's
+// position, and the angles, bends and scales that `options` fits.
+std::vector<int> FreeParameters(const PoseLayout& layout, const FitOptions& options) {
+  std::vector<int> free = {PoseLayout::kX, PoseLayout::kY, PoseLayout::kZ};
+  if (options.fit_yaw) free.push_back(PoseLayout::kYaw);
+  if (options.fit_pitch) free.push_back(PoseLayout::kPitch);
+  if (options.fit_roll) free.push_back(PoseLayout::kRoll);
+  if (options.fit_bend) {
+    for (int k = 0; k < layout.num_bend; ++k) free.push_back(PoseLayout::kBend + k);
+  }
+  if (options.fit_dorsoventral) {
+    for (int k = 0; k < layout.num_dorsoventral; ++k) free.push_back(layout.DorsoventralIndex() + k);
+  }
+  if (options.fit_scale) {
+    for (int k = 0; k < 3; ++k) free.push_back(layout.ScaleIndex() + k);
+  }
+  return free;
+}
+
 // Exact-Jacobian cost (FitMethod::kFast): one residual block over all fish.
 // Every evaluation computes the Jacobian too (it costs little beside the
 // contour extraction) and keeps it: Ceres evaluates the residuals at a
@@ -472,7 +491,7 @@ struct FrameFitter::Impl {
         extractor(&extractor),
         options(options_in),
         residual(std::vector<FishModelRef>(size_t(std::max(num_fish, 1)), FishModelRef{&rig_in, &extractor}),
-                 MakeComparatorOptions(options_in), MakeContourOptions(options_in),
+                 MakeComparatorOptions(options_in), MakeContourOptions(rig_in.layout(), options_in),
                  options_in.method == FitMethod::kFast ? Association::kPointToSegment
                                                        : Association::kBruteForcePointToSample,
                  options_in.num_threads),
@@ -499,7 +518,7 @@ struct FrameFitter::Impl {
     return comparator;
   }
 
-  static ContourOptions MakeContourOptions(const FitOptions& options) {
+  static ContourOptions MakeContourOptions(const PoseLayout& layout, const FitOptions& options) {
     options.Check();
     ContourOptions contour;
     contour.max_spacing_px = options.contour_spacing_px;
@@ -510,6 +529,7 @@ struct FrameFitter::Impl {
     // holes are filled); with them, the D1 fits from video took 10 % more
     // iterations and were no more accurate.
     contour.find_narrow_gaps = false;
+    if (options.method == FitMethod::kFast) contour.jacobian_params = FreeParameters(layout, options);
     return contour;
   }
 
@@ -551,25 +571,27 @@ struct FrameFitter::Impl {
     const double length = rest_length * std::abs(start[layout.ScaleIndex()]);
     const double rotation_unit = 1e-3 / length;  // radians (and scale) per unit
     constexpr double kUnbounded = std::numeric_limits<double>::infinity();
-    auto add = [&](int index, double unit, double lower, double upper) {
+    const double bend = options.bend_limit;
+    for (const int index : FreeParameters(layout, options)) {
+      double unit = rotation_unit, lower = -kUnbounded, upper = kUnbounded;
+      if (index <= PoseLayout::kZ) {
+        unit = 1e-3;
+        lower = water.min()[index];
+        upper = water.max()[index];
+      } else if (index == PoseLayout::kPitch) {
+        lower = -options.pitch_limit;
+        upper = options.pitch_limit;
+      } else if (index >= PoseLayout::kBend && index < layout.ScaleIndex()) {
+        lower = -bend;
+        upper = bend;
+      } else if (index >= layout.ScaleIndex()) {
+        lower = options.scale_min;
+        upper = options.scale_max;
+      }
       block->free.push_back(index);
       block->unit.push_back(unit);
       block->lower.push_back(lower);
       block->upper.push_back(upper);
-    };
-    for (int i = 0; i < 3; ++i) add(PoseLayout::kX + i, 1e-3, water.min()[i], water.max()[i]);
-    if (options.fit_yaw) add(PoseLayout::kYaw, rotation_unit, -kUnbounded, kUnbounded);
-    if (options.fit_pitch) add(PoseLayout::kPitch, rotation_unit, -options.pitch_limit, options.pitch_limit);
-    if (options.fit_roll) add(PoseLayout::kRoll, rotation_unit, -kUnbounded, kUnbounded);
-    const double bend = options.bend_limit;
-    if (options.fit_bend) {
-      for (int k = 0; k < layout.num_bend; ++k) add(PoseLayout::kBend + k, rotation_unit, -bend, bend);
-    }
-    if (options.fit_dorsoventral) {
-      for (int k = 0; k < layout.num_dorsoventral; ++k) add(layout.DorsoventralIndex() + k, rotation_unit, -bend, bend);
-    }
-    if (options.fit_scale) {
-      for (int k = 0; k < 3; ++k) add(layout.ScaleIndex() + k, rotation_unit, options.scale_min, options.scale_max);
     }
     block->scaled.resize(block->free.size());
     for (size_t k = 0; k < block->free.size(); ++k) {

@@ -147,7 +147,8 @@ struct ContourWorkspace::Buffers {
   // Jacobians.
   std::vector<Jet> params_jet;
   std::vector<Affine34<Jet>> skinning_jet;
-  std::vector<double> dskinning;  // joint × 12 entries × P
+  std::vector<double> dskinning;  // joint × 12 entries × A (the active parameters)
+  std::vector<int> active_params;  // ComputeJacobian's differentiated parameters
   std::vector<int> vertex_jacobian_stamp;
   std::vector<double> vertex_jacobian;                     // vertex × 3 × P
   std::vector<Eigen::Vector3d> jacobian_points;            // per sample, world, metres
@@ -764,33 +765,47 @@ void ContourExtractor::ComputeJacobian(const FishRig& rig, const std::vector<dou
   ContourWorkspace::Buffers& buffers = *workspace->buffers_;
   const int num_params = int(params.size());
   const int num_joints = rig.num_joints();
-  // d skinning matrix / d params for every joint, kJetLanes parameters per
-  // pass.
+  // The differentiated parameters: options.jacobian_params, or all.
+  std::vector<int>& active = buffers.active_params;
+  if (options.jacobian_params.empty()) {
+    active.resize(size_t(num_params));
+    for (int p = 0; p < num_params; ++p) active[size_t(p)] = p;
+  } else {
+    active = options.jacobian_params;
+    for (size_t q = 0; q < active.size(); ++q) {
+      FISHMOCAP_CHECK(active[q] >= 0 && active[q] < num_params && (q == 0 || active[q] > active[q - 1]))
+          << "ContourOptions::jacobian_params must be ascending parameter indices below " << num_params;
+    }
+  }
+  const int num_active = int(active.size());
+  // d skinning matrix / d active params for every joint, kJetLanes
+  // parameters per pass.
   buffers.params_jet.resize(num_params);
   buffers.skinning_jet.resize(num_joints);
-  buffers.dskinning.resize(size_t(num_joints) * 12 * num_params);
-  for (int first = 0; first < num_params; first += kJetLanes) {
-    for (int p = 0; p < num_params; ++p) {
-      buffers.params_jet[p] = p >= first && p < first + kJetLanes ? Jet(params[p], p - first) : Jet(params[p]);
+  buffers.dskinning.resize(size_t(num_joints) * 12 * num_active);
+  for (int first = 0; first < num_active; first += kJetLanes) {
+    for (int p = 0; p < num_params; ++p) buffers.params_jet[p] = Jet(params[p]);
+    const int lanes = std::min(kJetLanes, num_active - first);
+    for (int lane = 0; lane < lanes; ++lane) {
+      buffers.params_jet[size_t(active[size_t(first + lane)])] = Jet(params[size_t(active[size_t(first + lane)])], lane);
     }
     rig.SkinningMatrices(buffers.params_jet.data(), buffers.skinning_jet.data());
-    const int lanes = std::min(kJetLanes, num_params - first);
     for (int j = 0; j < num_joints; ++j) {
       for (int entry = 0; entry < 12; ++entry) {
         const Jet& value = buffers.skinning_jet[j](entry / 4, entry % 4);
-        double* row = buffers.dskinning.data() + (size_t(j) * 12 + entry) * num_params + first;
+        double* row = buffers.dskinning.data() + (size_t(j) * 12 + entry) * num_active + first;
         for (int lane = 0; lane < lanes; ++lane) row[lane] = value.v[lane];
       }
     }
   }
-  // d vertex / d params (3×P, row-major), once per vertex used by a sample.
-  buffers.vertex_jacobian.resize(size_t(num_vertices()) * 3 * num_params);
+  // d vertex / d active params (3×A, row-major), once per vertex used by a sample.
+  buffers.vertex_jacobian.resize(size_t(num_vertices()) * 3 * num_active);
   const int stamp = ++buffers.jacobian_stamp;
   auto vertex_jacobian = [&](int v) -> const double* {
-    double* out = buffers.vertex_jacobian.data() + size_t(v) * 3 * num_params;
+    double* out = buffers.vertex_jacobian.data() + size_t(v) * 3 * num_active;
     if (buffers.vertex_jacobian_stamp[v] == stamp) return out;
     buffers.vertex_jacobian_stamp[v] = stamp;
-    std::fill(out, out + 3 * num_params, 0.0);
+    std::fill(out, out + 3 * num_active, 0.0);
     const Eigen::Vector3d& rest = rest_positions_[v];
     const double homogeneous[4] = {rest.x(), rest.y(), rest.z(), 1.0};
     for (int i = 0; i < 4; ++i) {
@@ -798,9 +813,9 @@ void ContourExtractor::ComputeJacobian(const FishRig& rig, const std::vector<dou
       if (weight == 0.0) continue;
       for (int r = 0; r < 3; ++r) {
         for (int c = 0; c < 4; ++c) {
-          const double* d = buffers.dskinning.data() + (size_t(joints_[v][i]) * 12 + r * 4 + c) * num_params;
+          const double* d = buffers.dskinning.data() + (size_t(joints_[v][i]) * 12 + r * 4 + c) * num_active;
           const double factor = weight * homogeneous[c];
-          for (int p = 0; p < num_params; ++p) out[r * num_params + p] += factor * d[p];
+          for (int p = 0; p < num_active; ++p) out[r * num_active + p] += factor * d[p];
         }
       }
     }
@@ -808,7 +823,7 @@ void ContourExtractor::ComputeJacobian(const FishRig& rig, const std::vector<dou
   };
   const std::vector<Eigen::Vector3d>& vertices = buffers.skinned;
   contour->num_params = num_params;
-  contour->jacobian.resize(contour->samples.size() * 2 * num_params);
+  contour->jacobian.assign(contour->samples.size() * 2 * num_params, 0.0);
   // d pixel / d point of every sample in one batch; samples are visible
   // points, so no visibility checks are repeated.
   const int num_samples = int(contour->samples.size());
@@ -826,13 +841,13 @@ void ContourExtractor::ComputeJacobian(const FishRig& rig, const std::vector<dou
     double* out = contour->jacobian.data() + s * 2 * num_params;
     const double* da = vertex_jacobian(sample.vertex_a);
     const double* db = vertex_jacobian(sample.vertex_b);
-    for (int p = 0; p < num_params; ++p) {
-      const Eigen::Vector3d dpoint((1.0 - sample.t) * da[p] + sample.t * db[p],
-                                   (1.0 - sample.t) * da[num_params + p] + sample.t * db[num_params + p],
-                                   (1.0 - sample.t) * da[2 * num_params + p] + sample.t * db[2 * num_params + p]);
+    for (int q = 0; q < num_active; ++q) {
+      const Eigen::Vector3d dpoint((1.0 - sample.t) * da[q] + sample.t * db[q],
+                                   (1.0 - sample.t) * da[num_active + q] + sample.t * db[num_active + q],
+                                   (1.0 - sample.t) * da[2 * num_active + q] + sample.t * db[2 * num_active + q]);
       const Eigen::Vector2d dpixel = dpixel_dpoint * dpoint;
-      out[p] = dpixel.x();
-      out[num_params + p] = dpixel.y();
+      out[active[size_t(q)]] = dpixel.x();
+      out[num_params + active[size_t(q)]] = dpixel.y();
     }
   }
 }

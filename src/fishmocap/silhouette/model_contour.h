@@ -90,6 +90,11 @@ struct ContourOptions {
   std::vector<std::string> separate_groups;
   // Also compute d pixel / d pose parameters of every sample (ExtractPosed only).
   bool jacobian = false;
+  // The parameters (PoseLayout indices, ascending, each < the layout's
+  // Size()) whose columns of the Jacobian are computed; the other columns
+  // are 0. Empty: all. A fit that holds some parameters fixed saves their
+  // columns' work.
+  std::vector<int> jacobian_params;
   // Keep the visible and hidden pieces of an edge that are shorter than the
   // sample spacing (step 4). Off, notches and holes of the union narrower
   // than about max_spacing_px may be missed; the fits turn it off, since

@@ -416,6 +416,31 @@ TEST(ContourExtractor, JacobianMatchesCentralDifferences) {
       }
       std::printf("%-5s %-5s worst relative Jacobian error %.2e\n",
                   fixture.scene.cameras[camera_index].name.c_str(), RefractionMethodName(method), worst);
+      // Some columns only (a fit with roll and size held, one bend fixed):
+      // those equal the full Jacobian's, checked above against central
+      // differences; the others are 0.
+      const std::vector<double> full = contour.jacobian;
+      const PoseLayout& layout = fixture.rig.layout();
+      options.jacobian_params = {PoseLayout::kX, PoseLayout::kY, PoseLayout::kZ, PoseLayout::kYaw,
+                                 PoseLayout::kPitch, PoseLayout::kBend};
+      for (int k = 2; k < layout.num_bend; ++k) options.jacobian_params.push_back(PoseLayout::kBend + k);
+      fixture.extractor.ExtractPosed(fixture.rig, params, camera, options, &workspace, &contour);
+      ASSERT_EQ(contour.jacobian.size(), full.size());
+      for (size_t s = 0; s < contour.samples.size(); ++s) {
+        for (int p = 0; p < num_params; ++p) {
+          const bool active = std::count(options.jacobian_params.begin(), options.jacobian_params.end(), p) > 0;
+          for (int row = 0; row < 2; ++row) {
+            const size_t i = s * 2 * num_params + size_t(row * num_params + p);
+            if (active) {
+              EXPECT_NEAR(contour.jacobian[i], full[i], 1e-9 * (1.0 + std::abs(full[i]))) << "sample " << s << " param " << p;
+            } else {
+              EXPECT_EQ(contour.jacobian[i], 0.0) << "sample " << s << " param " << p;
+            }
+          }
+        }
+      }
+      options.jacobian_params = {PoseLayout::kY, PoseLayout::kX};
+      EXPECT_THROW(fixture.extractor.ExtractPosed(fixture.rig, params, camera, options, &workspace, &contour), Error);
     }
   }
 }
