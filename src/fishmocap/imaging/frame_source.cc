@@ -252,9 +252,21 @@ class VideoFrameSource : public FrameSource {
     const int colour_space = decoded_->colorspace == AVCOL_SPC_UNSPECIFIED ? SWS_CS_DEFAULT : decoded_->colorspace;
     sws_setColorspaceDetails(scaler, sws_getCoefficients(colour_space), decoded_->color_range == AVCOL_RANGE_JPEG,
                              sws_getCoefficients(SWS_CS_DEFAULT), 1, 0, 1 << 16, 1 << 16);
-    uint8_t* planes[1] = {out->data.data()};
-    const int strides[1] = {width_ * channels};
+    // swscale's vector code may write past the end of a row whose width is
+    // no multiple of 32 pixels: such frames go through a padded buffer.
+    const int row_bytes = width_ * channels;
+    if (width_ % 32 == 0) {
+      uint8_t* planes[1] = {out->data.data()};
+      const int strides[1] = {row_bytes};
+      sws_scale(scaler, decoded_->data, decoded_->linesize, 0, height_, planes, strides);
+      return;
+    }
+    const int stride = (row_bytes + 63) / 64 * 64;
+    padded_.resize(size_t(stride) * size_t(height_ + 1));
+    uint8_t* planes[1] = {padded_.data()};
+    const int strides[1] = {stride};
     sws_scale(scaler, decoded_->data, decoded_->linesize, 0, height_, planes, strides);
+    cv::Mat(height_, width_, CV_8UC(channels), padded_.data(), size_t(stride)).copyTo(pixels);
   }
 
   std::filesystem::path file_;
@@ -263,6 +275,7 @@ class VideoFrameSource : public FrameSource {
   std::unique_ptr<AVPacket, PacketFreer> packet_;
   std::unique_ptr<AVFrame, FrameFreer> decoded_;  // the frame decoded last
   std::unique_ptr<SwsContext, ScalerFreer> to_rgb_, to_gray_;  // conversions, made when first needed
+  std::vector<uint8_t> padded_;  // a conversion's rows, padded (ConvertTo)
   AVStream* stream_ = nullptr;  // owned by format_
   int stream_index_ = -1;
   bool draining_ = false;   // the demuxer has ended; the decoder gives its delayed frames

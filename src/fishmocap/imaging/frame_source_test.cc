@@ -122,34 +122,43 @@ TEST_F(FrameSourceTest, TruncatedVideoDeliversWhatIsReadableThenEnds) {
 
 // The luma of a video is its decoder's Y plane exactly: against the Y plane
 // that the ffmpeg program writes as raw YUV 4:2:0. Its colour is within a
-// level or two of the ffmpeg program's own RGB conversion.
+// level or two of the ffmpeg program's own RGB conversion. For a width that
+// is a multiple of 32 pixels and for one that is not (which swscale must not
+// write past: ASan checks it).
 TEST_F(FrameSourceTest, LumaIsTheYPlaneAndColourMatchesFfmpeg) {
-  const auto video = WriteNumberedVideo(dir_ / "video.mp4", 6);
-  ASSERT_EQ(RunShell("ffmpeg -y -i " + video.string() + " -f rawvideo -pix_fmt yuv420p " + (dir_ / "yuv").string()), 0);
-  ASSERT_EQ(RunShell("ffmpeg -y -i " + video.string() + " -f rawvideo -pix_fmt rgb24 " + (dir_ / "rgb").string()), 0);
-  std::ifstream yuv(dir_ / "yuv", std::ios::binary), rgb(dir_ / "rgb", std::ios::binary);
-  const auto source = FrameSource::OpenVideo(video);
-  Image8 frame, luma;
-  for (int n = 0; n < 6; ++n) {
-    std::vector<uint8_t> y_plane(kWidth * kHeight), chroma(kWidth * kHeight / 2), expected_rgb(kWidth * kHeight * 3);
-    yuv.read(reinterpret_cast<char*>(y_plane.data()), std::streamsize(y_plane.size()));
-    yuv.read(reinterpret_cast<char*>(chroma.data()), std::streamsize(chroma.size()));
-    rgb.read(reinterpret_cast<char*>(expected_rgb.data()), std::streamsize(expected_rgb.size()));
-    ASSERT_TRUE(yuv && rgb) << n;
-    if (n == 5) {  // read as luma from here on: the same Y plane
-      source->set_channels(1);
-      ASSERT_EQ(source->Read(n, &frame), FrameInput::kOk);
-      EXPECT_EQ(frame.channels, 1);
-      EXPECT_EQ(frame.data, y_plane);
-      break;
+  const auto full = WriteNumberedVideo(dir_ / "video.mp4", 6);
+  ASSERT_EQ(RunShell("ffmpeg -y -i " + full.string() + " -vf crop=150:" + std::to_string(kHeight) + ":0:0 " +
+                     (dir_ / "narrow.mp4").string()),
+            0);
+  for (const auto& [video, width] : {std::pair{full, kWidth}, std::pair{dir_ / "narrow.mp4", 150}}) {
+    ASSERT_EQ(RunShell("ffmpeg -y -i " + video.string() + " -f rawvideo -pix_fmt yuv420p " + (dir_ / "yuv").string()), 0);
+    ASSERT_EQ(RunShell("ffmpeg -y -i " + video.string() + " -f rawvideo -pix_fmt rgb24 " + (dir_ / "rgb").string()), 0);
+    std::ifstream yuv(dir_ / "yuv", std::ios::binary), rgb(dir_ / "rgb", std::ios::binary);
+    const auto source = FrameSource::OpenVideo(video);
+    ASSERT_EQ(source->width(), width);
+    Image8 frame, luma;
+    for (int n = 0; n < 6; ++n) {
+      std::vector<uint8_t> y_plane(size_t(width) * kHeight), chroma(size_t(width) * kHeight / 2),
+          expected_rgb(size_t(width) * kHeight * 3);
+      yuv.read(reinterpret_cast<char*>(y_plane.data()), std::streamsize(y_plane.size()));
+      yuv.read(reinterpret_cast<char*>(chroma.data()), std::streamsize(chroma.size()));
+      rgb.read(reinterpret_cast<char*>(expected_rgb.data()), std::streamsize(expected_rgb.size()));
+      ASSERT_TRUE(yuv && rgb) << n;
+      if (n == 5) {  // read as luma from here on: the same Y plane
+        source->set_channels(1);
+        ASSERT_EQ(source->Read(n, &frame), FrameInput::kOk);
+        EXPECT_EQ(frame.channels, 1);
+        EXPECT_EQ(frame.data, y_plane);
+        break;
+      }
+      ASSERT_EQ(source->Read(n, &frame, &luma), FrameInput::kOk) << n;
+      EXPECT_EQ(luma.channels, 1);
+      EXPECT_EQ(luma.data, y_plane) << "frame " << n << ", width " << width;
+      ASSERT_EQ(frame.data.size(), expected_rgb.size());
+      int worst = 0;
+      for (size_t i = 0; i < expected_rgb.size(); ++i) worst = std::max(worst, std::abs(frame.data[i] - expected_rgb[i]));
+      EXPECT_LE(worst, 3) << "frame " << n << ", width " << width;
     }
-    ASSERT_EQ(source->Read(n, &frame, &luma), FrameInput::kOk) << n;
-    EXPECT_EQ(luma.channels, 1);
-    EXPECT_EQ(luma.data, y_plane) << "frame " << n;
-    ASSERT_EQ(frame.data.size(), expected_rgb.size());
-    int worst = 0;
-    for (size_t i = 0; i < expected_rgb.size(); ++i) worst = std::max(worst, std::abs(frame.data[i] - expected_rgb[i]));
-    EXPECT_LE(worst, 3) << "frame " << n;
   }
 }
 
