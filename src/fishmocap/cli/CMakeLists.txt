@@ -11,6 +11,12 @@ if(FISHMOCAP_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DDATA=${PROJECT_SOURCE_DIR}/tests/data
                    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_smoke -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_test.cmake)
 
+  # Bad input on every command path: one line naming the flag or file, no
+  # internal check text (cli_errors_test.cmake).
+  add_test(NAME cli_errors
+           COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DDATA=${PROJECT_SOURCE_DIR}/tests/data
+                   -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_errors -P ${CMAKE_CURRENT_SOURCE_DIR}/cli_errors_test.cmake)
+
   # track from videos and images, and its handling of bad input (track_video_test.cmake).
   add_test(NAME cli_track_video
            COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_track_video

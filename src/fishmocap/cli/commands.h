@@ -6,7 +6,39 @@
 
 #include <CLI/CLI.hpp>
 
+#include <sstream>
+#include <string>
+
 namespace fishmocap::cli {
+
+// Validators of a numeric flag's value whose message CLI11 prints after the
+// flag's name on one line: "--fish: must be >= 1, got 0".
+inline CLI::Validator NumberWhere(const std::string& rule, bool (*holds)(double, double, double), double low,
+                                  double high = 0.0) {
+  return CLI::Validator(
+      [rule, holds, low, high](std::string& text) -> std::string {
+        double value = 0.0;
+        std::istringstream stream(text);
+        if (!(stream >> value) || !stream.eof()) return "expected a number, got '" + text + "'";
+        return holds(value, low, high) ? std::string() : "must be " + rule + ", got " + text;
+      },
+      rule);
+}
+inline CLI::Validator AtLeast(double low) {
+  std::ostringstream rule;
+  rule << ">= " << low;
+  return NumberWhere(rule.str(), [](double v, double a, double) { return v >= a; }, low);
+}
+inline CLI::Validator Above(double low) {
+  std::ostringstream rule;
+  rule << "> " << low;
+  return NumberWhere(rule.str(), [](double v, double a, double) { return v > a; }, low);
+}
+inline CLI::Validator Within(double low, double high) {
+  std::ostringstream rule;
+  rule << "in [" << low << ", " << high << "]";
+  return NumberWhere(rule.str(), [](double v, double a, double b) { return v >= a && v <= b; }, low, high);
+}
 
 void AddDemoCommand(CLI::App& app);
 void AddSceneCommands(CLI::App& app);  // scene check, scene pick, project

@@ -46,7 +46,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {
-    return app.exit(error);
+    // --help and --version print and succeed; a bad flag or value is one line.
+    if (error.get_exit_code() == 0) return app.exit(error);
+    std::fprintf(stderr, "fishmocap: error: %s (--help lists the options)\n", error.what());
+    return error.get_exit_code();
   } catch (const std::exception& error) {
     std::fprintf(stderr, "fishmocap: error: %s\n", error.what());
     return 1;

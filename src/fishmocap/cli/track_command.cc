@@ -50,13 +50,16 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str();
   track->add_option(
       "--threshold", args->options.segmentation.threshold,
-      "Foreground threshold, 8-bit levels of the largest channel difference (0: automatic from the noise)");
+      "Foreground threshold, 8-bit levels of the largest channel difference (0: automatic from the noise)")
+      ->check(Within(0, 254));
   track->add_option("--empty-frames", args->options.empty_leading_frames,
-                    "Learn the background from these leading fish-free frames (0: sample the run)");
+                    "Learn the background from these leading fish-free frames (0: sample the run)")
+      ->check(AtLeast(0));
   track
       ->add_option("--full-frame-every", args->options.segmentation.full_frame_every,
                    "Segment the whole frame every N frames, else windows around the fish")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(1));
   track->add_option("--write-masks", args->options.write_masks, "Write the segmentation to DIR/<camera>/%06d.png");
   track->add_option("--overlay", args->options.overlay, "Write DIR/<camera>.mp4 with observed and fitted contours");
   track->add_option("--refraction", args->refraction, "exact, paper or none")
@@ -70,27 +73,34 @@ void AddTrackCommand(CLI::App& app) {
   track
       ->add_option("--bend-prior", args->bend_prior_deg,
                    "Bend prior: a turn of DEG spread over the K joints is one standard deviation at each; 0: off")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(0));
   track
       ->add_option("--pitch-prior", args->pitch_prior_deg,
                    "Level-swimming prior: a pitch of DEG costs as much as a contour point 1 px off (0: off)")
-      ->capture_default_str();
-  track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")->capture_default_str();
-  track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)");
+      ->capture_default_str()
+      ->check(AtLeast(0));
+  track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")->capture_default_str()
+      ->check(AtLeast(1));
+  track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)")
+      ->check(AtLeast(0));
   track->add_option("--estimate-shape", args->options.estimate_shape,
                     "Frames of the shape estimation, size included: the fish's own body height and width profiles "
-                    "and fin sizes, written as fish_0.glb (0: off)");
+                    "and fin sizes, written as fish_0.glb (0: off)")
+      ->check(AtLeast(0));
   track
       ->add_option("--model-scale", args->options.model_scale,
                    "The fish's size as a factor of the model's (the size pre-pass's start)")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(Above(0));
   track->add_flag_callback(
       "--smooth", [args] { args->options.smooth = true; },
       "Rauch-Tung-Striebel smoothing of the whole sequence (default: with one view only)");
   track->add_flag_callback(
       "--no-smooth", [args] { args->options.smooth = false; }, "No smoothing, also with one view");
   track->add_option("--fps", args->options.frame_rate,
-                    "Frames per second of the recording (default: the videos' own, else 57)");
+                    "Frames per second of the recording (default: the videos' own, else 57)")
+      ->check(AtLeast(0));
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");
   track->add_option("--depth-prior", args->depth_prior,
                     "A:B, the fish's root keeps to heights A to B (metres, world z; a swimming plane as a thin range)");
@@ -106,11 +116,13 @@ void AddTrackCommand(CLI::App& app) {
                    "--video and --images, which fishmocap segments; 0 for --masks)")
       ->capture_default_str();
   track->add_option("--loss-scale", args->options.fit.comparator.loss_scale_px, "Scale of the robust loss, pixels")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(Above(0));
   track
       ->add_option("--symmetric", args->options.fit.comparator.symmetric_weight,
                    "Weight of the symmetric (model to observed) term; 0: off")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(0));
   track
       ->add_option("--groups", args->options.fit.groups,
                    "Mesh groups of the model contour, NAME,NAME,... (default: the model's enabled groups)")
@@ -124,9 +136,11 @@ void AddTrackCommand(CLI::App& app) {
   track
       ->add_option("--init-candidates", args->options.tracker.init_candidates,
                    "Initialisation database orientations fitted per initialisation; 0: the yaw x pitch grid only")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(0));
   track->add_option("--init-step", args->init_step_deg, "Yaw and pitch step of the initialisation database, degrees")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(Above(0));
   CLI::Option* init_cache = track->add_option(
       "--init-cache", args->options.tracker.init_database_cache,
       "File that keeps the initialisation database between runs (rebuilt when it does not match; default: one in "
@@ -138,7 +152,8 @@ void AddTrackCommand(CLI::App& app) {
           "--threads", args->options.tracker.init_database.num_threads,
           "Threads that build the initialisation database, evaluate a fit's views in parallel, and step several "
           "fish at once")
-      ->capture_default_str();
+      ->capture_default_str()
+      ->check(AtLeast(1));
   track->add_option("-o,--output", args->output, "Output folder")->required();
   track->callback([args, &app, track] {
     const auto split = [](const std::string& flag, const std::string& value) {

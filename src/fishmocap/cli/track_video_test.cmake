@@ -138,8 +138,8 @@ if(NOT header STREQUAL "frame,camera,input,blobs,mirror_images,fish_blob_area,fi
 endif()
 run(-q track --scene "${WORK}/two/scene.json" --model "${WORK}/two/model.glb" --video "front=${WORK}/two/video/front.mp4"
     --fish 0 -o "${WORK}/no_fish")
-expect_exit(1)
-expect_in(err "--fish must be >= 1")
+expect_exit(105)
+expect_in(err "--fish: must be >= 1, got 0")
 
 # A mesh group the model does not have, an optional group outside --groups,
 # and optional groups with the symmetric term: clear errors before any work.
@@ -158,7 +158,7 @@ expect_exit(1)
 expect_in(err "does not combine with optional mesh groups")
 run(-q track --scene "${scene}" --model "${model}" --video "front=${d}/video/front.mp4" --bend-prior -5
     -o "${WORK}/groups")
-expect_exit(1)
+expect_exit(105)
 expect_in(err "--bend-prior")
 
 # A missing file: a clear error naming it, before any work.

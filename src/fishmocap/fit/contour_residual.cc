@@ -251,11 +251,12 @@ PointMatch MatchOnSegment(const Segment& segment, const Eigen::Vector2d& q) {
 }  // namespace
 
 void ComparatorOptions::Check() const {
-  FISHMOCAP_CHECK(std::isfinite(loss_scale_px) && loss_scale_px > 0.0)
-      << "loss_scale_px must be > 0, got " << loss_scale_px;
-  for (double w : view_weights) FISHMOCAP_CHECK(std::isfinite(w) && w >= 0.0) << "view weight " << w;
-  FISHMOCAP_CHECK(std::isfinite(grid_cell_px) && grid_cell_px > 0.0) << "grid_cell_px must be > 0";
-  FISHMOCAP_CHECK(std::isfinite(symmetric_weight) && symmetric_weight >= 0.0) << "symmetric_weight must be >= 0";
+  FISHMOCAP_REQUIRE(std::isfinite(loss_scale_px) && loss_scale_px > 0.0)
+      << "the loss scale (--loss-scale) must be > 0, got " << loss_scale_px;
+  for (double w : view_weights) FISHMOCAP_REQUIRE(std::isfinite(w) && w >= 0.0) << "view weight " << w;
+  FISHMOCAP_REQUIRE(std::isfinite(grid_cell_px) && grid_cell_px > 0.0) << "grid_cell_px must be > 0";
+  FISHMOCAP_REQUIRE(std::isfinite(symmetric_weight) && symmetric_weight >= 0.0)
+      << "the symmetric term's weight (--symmetric) must be >= 0, got " << symmetric_weight;
 }
 
 struct ContourResidual::Impl {

@@ -361,32 +361,32 @@ const char* FitStatusName(FitStatus status) {
 }
 
 void FitOptions::Check() const {
-  FISHMOCAP_CHECK(!(method == FitMethod::kFast && refraction == RefractionMethod::kPaper))
+  FISHMOCAP_REQUIRE(!(method == FitMethod::kFast && refraction == RefractionMethod::kPaper))
       << "refraction 'paper' has no derivatives: use it with method 'paper'";
-  FISHMOCAP_CHECK_GE(max_iterations, 1) << "max_iterations must be >= 1";
-  FISHMOCAP_CHECK(function_tolerance > 0.0 && gradient_tolerance > 0.0 && parameter_tolerance > 0.0)
+  FISHMOCAP_REQUIRE(max_iterations >= 1) << "max_iterations must be >= 1, got " << max_iterations;
+  FISHMOCAP_REQUIRE(function_tolerance > 0.0 && gradient_tolerance > 0.0 && parameter_tolerance > 0.0)
       << "tolerances must be > 0";
-  FISHMOCAP_CHECK(std::isfinite(numeric_relative_step) && numeric_relative_step > 0.0)
+  FISHMOCAP_REQUIRE(std::isfinite(numeric_relative_step) && numeric_relative_step > 0.0)
       << "numeric_relative_step must be > 0";
-  FISHMOCAP_CHECK(std::isfinite(bend_limit) && bend_limit > 0.0) << "bend_limit must be > 0";
-  FISHMOCAP_CHECK(pitch_limit > 0.0 && pitch_limit <= M_PI / 2) << "pitch_limit must be in (0, pi/2]";
-  FISHMOCAP_CHECK(std::isfinite(pitch_prior) && pitch_prior >= 0.0) << "the pitch prior (--pitch-prior) must be >= 0";
+  FISHMOCAP_REQUIRE(std::isfinite(bend_limit) && bend_limit > 0.0) << "bend_limit must be > 0";
+  FISHMOCAP_REQUIRE(pitch_limit > 0.0 && pitch_limit <= M_PI / 2) << "pitch_limit must be in (0, pi/2]";
+  FISHMOCAP_REQUIRE(std::isfinite(pitch_prior) && pitch_prior >= 0.0) << "the pitch prior (--pitch-prior) must be >= 0";
   if (std::isnan(depth_prior_low) != std::isnan(depth_prior_high) ||
       (has_depth_prior() && !(depth_prior_low < depth_prior_high))) {
     FISHMOCAP_THROW("--depth-prior " << depth_prior_low << ":" << depth_prior_high << ": needs A < B (metres)");
   }
-  FISHMOCAP_CHECK(std::isfinite(bend_prior_turn) && bend_prior_turn >= 0.0)
+  FISHMOCAP_REQUIRE(std::isfinite(bend_prior_turn) && bend_prior_turn >= 0.0)
       << "the bend prior (--bend-prior) must be >= 0";
-  FISHMOCAP_CHECK(scale_min > 0.0 && scale_min < scale_max && std::isfinite(scale_max))
+  FISHMOCAP_REQUIRE(scale_min > 0.0 && scale_min < scale_max && std::isfinite(scale_max))
       << "scale bounds must satisfy 0 < scale_min < scale_max";
-  FISHMOCAP_CHECK_GE(num_threads, 1) << "num_threads must be >= 1";
-  FISHMOCAP_CHECK(std::isfinite(contour_spacing_px) && contour_spacing_px > 0.0) << "contour_spacing_px must be > 0";
-  FISHMOCAP_CHECK(std::isfinite(size_uncertainty) && size_uncertainty >= 0.0)
+  FISHMOCAP_REQUIRE(num_threads >= 1) << "num_threads (--threads) must be >= 1, got " << num_threads;
+  FISHMOCAP_REQUIRE(std::isfinite(contour_spacing_px) && contour_spacing_px > 0.0) << "contour_spacing_px must be > 0";
+  FISHMOCAP_REQUIRE(std::isfinite(size_uncertainty) && size_uncertainty >= 0.0)
       << "the size uncertainty (--size-uncertainty) must be >= 0";
   comparator.Check();
-  FISHMOCAP_CHECK(comparator.symmetric_weight == 0.0 || method == FitMethod::kFast)
+  FISHMOCAP_REQUIRE(comparator.symmetric_weight == 0.0 || method == FitMethod::kFast)
       << "the symmetric term needs method 'fast'";
-  FISHMOCAP_CHECK(comparator.symmetric_weight == 0.0 || optional_groups.empty())
+  FISHMOCAP_REQUIRE(comparator.symmetric_weight == 0.0 || optional_groups.empty())
       << "the symmetric term (--symmetric) does not combine with optional mesh groups (--optional-groups): their own "
          "contours lie partly inside the body";
 }

@@ -146,11 +146,11 @@ ColourUse ParseColourUse(const std::string& name) {
 }
 
 void SegmentationOptions::Check() const {
-  FISHMOCAP_CHECK(threshold >= 0 && threshold < 255) << "--threshold must be 0 (automatic) … 254 levels";
-  FISHMOCAP_CHECK(noise_sigmas > 0) << "noise_sigmas must be > 0";
-  FISHMOCAP_CHECK_GE(min_blob_area, 1) << "min_blob_area must be >= 1";
-  FISHMOCAP_CHECK(window_growth >= 0) << "window_growth must be >= 0";
-  FISHMOCAP_CHECK_GE(full_frame_every, 1) << "--full-frame-every must be >= 1";
+  FISHMOCAP_REQUIRE(threshold >= 0 && threshold < 255) << "--threshold must be 0 (automatic) … 254 levels";
+  FISHMOCAP_REQUIRE(noise_sigmas > 0) << "noise_sigmas must be > 0";
+  FISHMOCAP_REQUIRE(min_blob_area >= 1) << "min_blob_area must be >= 1, got " << min_blob_area;
+  FISHMOCAP_REQUIRE(window_growth >= 0) << "window_growth must be >= 0";
+  FISHMOCAP_REQUIRE(full_frame_every >= 1) << "--full-frame-every must be >= 1, got " << full_frame_every;
 }
 
 BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, double noise_sigmas) {

@@ -26,7 +26,7 @@ FishModel RequiredModel(const std::filesystem::path& result_dir, const std::stri
 
 std::vector<FishTrack> ReadTracks(const std::filesystem::path& result_dir) {
   std::vector<FishTrack> tracks = GroupFishTracks(ReadParamsCsv(result_dir / "params.csv"));
-  FISHMOCAP_CHECK(!tracks.empty()) << (result_dir / "params.csv").string() << ": no frame with a pose";
+  FISHMOCAP_REQUIRE(!tracks.empty()) << (result_dir / "params.csv").string() << ": no frame with a pose";
   return tracks;
 }
 
@@ -88,7 +88,7 @@ void RunExportBvh(const ExportBvhRun& run) {
   for (const FishTrack& track : tracks) {
     if (track.fish == run.fish) chosen = &track;
   }
-  FISHMOCAP_CHECK(chosen) << (run.result_dir / "params.csv").string() << ": no fish " << run.fish;
+  FISHMOCAP_REQUIRE(chosen) << (run.result_dir / "params.csv").string() << ": no fish " << run.fish;
   BvhOptions options;
   options.fps = run.fps;
   WriteBvh(model, *chosen, options, run.output);
@@ -114,7 +114,7 @@ void RunView(const ViewRun& run) {
   std::filesystem::path scene_path = run.scene;
   if (scene_path.empty()) {
     const std::optional<std::filesystem::path> found = FindResultScene(run.result_dir);
-    FISHMOCAP_CHECK(found) << run.result_dir.string() << ": no scene.json here or in the parent folder; give --scene";
+    FISHMOCAP_REQUIRE(found) << run.result_dir.string() << ": no scene.json here or in the parent folder; give --scene";
     scene_path = *found;
   }
   const Scene scene = ReadScene(scene_path);

@@ -170,7 +170,7 @@ void FishShape::Check() const {
   FISHMOCAP_CHECK(fins.size() == fin_groups.size()) << "shape: one fin factor per fin group";
   const std::vector<double> factors = Factors();
   for (int i = 0; i < NumFactors(); ++i) {
-    FISHMOCAP_CHECK(std::isfinite(factors[size_t(i)]) && factors[size_t(i)] > 0.0)
+    FISHMOCAP_REQUIRE(std::isfinite(factors[size_t(i)]) && factors[size_t(i)] > 0.0)
         << "shape: factor " << FactorName(i) << " = " << factors[size_t(i)] << " must be > 0";
   }
 }

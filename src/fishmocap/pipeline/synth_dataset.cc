@@ -38,15 +38,18 @@ FishRig FullChainRig(const FishModel& model) {
 }  // namespace
 
 void SynthOptions::Check() const {
-  FISHMOCAP_CHECK(frames == -1 || frames >= 1) << "frames must be >= 1";
-  FISHMOCAP_CHECK(mask_supersampling >= 1 && mask_supersampling <= 16) << "mask supersampling must be 1 … 16";
-  FISHMOCAP_CHECK(num_threads >= 1) << "threads must be >= 1";
-  FISHMOCAP_CHECK(!video || images) << "video needs the images (drop --no-images)";
-  FISHMOCAP_CHECK(missing_fins >= 0 && missing_fins <= 1) << "missing fins is a probability, 0 … 1";
-  FISHMOCAP_CHECK(jitter_px >= 0 && holes >= 0 && blobs >= 0) << "degradations must be >= 0";
-  FISHMOCAP_CHECK(scene_error_rotation_deg >= 0 && scene_error_translation_mm >= 0 && scene_error_focal >= 0 &&
-                  scene_error_glass_mm >= 0 && scene_error_water_mm >= 0)
-      << "scene errors are standard deviations, >= 0";
+  FISHMOCAP_REQUIRE(frames == -1 || frames >= 1) << "--frames must be >= 1, got " << frames;
+  FISHMOCAP_REQUIRE(mask_supersampling >= 1 && mask_supersampling <= 16)
+      << "--mask-supersampling must be 1 … 16, got " << mask_supersampling;
+  FISHMOCAP_REQUIRE(num_threads >= 1) << "--threads must be >= 1, got " << num_threads;
+  FISHMOCAP_REQUIRE(!video || images) << "--video encodes the images: drop --no-images";
+  FISHMOCAP_REQUIRE(missing_fins >= 0 && missing_fins <= 1)
+      << "--missing-fins is a probability, 0 … 1, got " << missing_fins;
+  FISHMOCAP_REQUIRE(jitter_px >= 0 && holes >= 0 && blobs >= 0)
+      << "--jitter, --holes and --blobs must be >= 0, got " << jitter_px << ", " << holes << ", " << blobs;
+  FISHMOCAP_REQUIRE(scene_error_rotation_deg >= 0 && scene_error_translation_mm >= 0 && scene_error_focal >= 0 &&
+                    scene_error_glass_mm >= 0 && scene_error_water_mm >= 0)
+      << "the --scene-error-* options are standard deviations, >= 0";
 }
 
 bool SynthOptions::Degraded() const { return missing_fins > 0 || jitter_px > 0 || holes > 0 || blobs > 0; }

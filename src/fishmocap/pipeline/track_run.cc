@@ -424,24 +424,24 @@ ShapeEstimate EstimateIndividual(const TrackOptions& options, const RefractiveCa
 }  // namespace
 
 void TrackOptions::Check() const {
-  FISHMOCAP_CHECK(!masks.empty() || !videos.empty() || !images.empty())
+  FISHMOCAP_REQUIRE(!masks.empty() || !videos.empty() || !images.empty())
       << "at least one view: --masks, --video or --images CAM=…";
-  FISHMOCAP_CHECK(bend_params >= 0 || bend_params == kFullChainBends || bend_params == kDefaultBends)
+  FISHMOCAP_REQUIRE(bend_params >= 0 || bend_params == kFullChainBends || bend_params == kDefaultBends)
       << "--bend-params must be >= 0 or full";
-  FISHMOCAP_CHECK(num_fish >= 1) << "--fish must be >= 1";
-  FISHMOCAP_CHECK(confirm_frames >= 1 && max_coast_seconds > 0 && std::isfinite(max_coast_seconds))
+  FISHMOCAP_REQUIRE(num_fish >= 1) << "--fish must be >= 1";
+  FISHMOCAP_REQUIRE(confirm_frames >= 1 && max_coast_seconds > 0 && std::isfinite(max_coast_seconds))
       << "a track's confirm_frames must be >= 1 and its max_coast_seconds > 0";
-  FISHMOCAP_CHECK(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
-  FISHMOCAP_CHECK(estimate_size >= 0) << "--estimate-size must be >= 0";
-  FISHMOCAP_CHECK(estimate_shape >= 0) << "--estimate-shape must be >= 0";
-  FISHMOCAP_CHECK(estimate_shape == 0 || num_fish == 1)
+  FISHMOCAP_REQUIRE(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
+  FISHMOCAP_REQUIRE(estimate_size >= 0) << "--estimate-size must be >= 0";
+  FISHMOCAP_REQUIRE(estimate_shape >= 0) << "--estimate-shape must be >= 0";
+  FISHMOCAP_REQUIRE(estimate_shape == 0 || num_fish == 1)
       << "--estimate-shape estimates one fish's shape: it needs --fish 1 (several fish, each with its own shape, "
          "are not supported yet)";
-  FISHMOCAP_CHECK(model_scale > 0.0 && std::isfinite(model_scale)) << "--model-scale must be > 0";
-  FISHMOCAP_CHECK(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
-  FISHMOCAP_CHECK(frame_rate >= 0 && std::isfinite(frame_rate)) << "--fps must be > 0";
-  FISHMOCAP_CHECK(empty_leading_frames >= 0) << "--empty-frames must be >= 0";
-  FISHMOCAP_CHECK(empty_leading_frames > 0 || background_samples >= 3) << "--background-samples must be >= 3";
+  FISHMOCAP_REQUIRE(model_scale > 0.0 && std::isfinite(model_scale)) << "--model-scale must be > 0";
+  FISHMOCAP_REQUIRE(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
+  FISHMOCAP_REQUIRE(frame_rate >= 0 && std::isfinite(frame_rate)) << "--fps must be > 0";
+  FISHMOCAP_REQUIRE(empty_leading_frames >= 0) << "--empty-frames must be >= 0";
+  FISHMOCAP_REQUIRE(empty_leading_frames > 0 || background_samples >= 3) << "--background-samples must be >= 3";
   segmentation.Check();
   tracker.Check();
   fit.Check();

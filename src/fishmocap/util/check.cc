@@ -12,6 +12,7 @@ CheckFailure::CheckFailure(const char* file, int line, const char* condition) {
 
 void CheckFailure::Throw() const {
   const std::string context = stream_.str();
+  if (prefix_.empty()) throw Error(context);
   throw Error(context.empty() ? prefix_ : prefix_ + ": " + context);
 }
 

@@ -25,6 +25,8 @@ namespace internal {
 class CheckFailure {
  public:
   CheckFailure(const char* file, int line, const char* condition);
+  // A failure whose message is the streamed context alone (FISHMOCAP_REQUIRE).
+  CheckFailure() = default;
   template <typename T>
   CheckFailure& operator<<(const T& value) {
     stream_ << value;
@@ -53,6 +55,15 @@ struct CheckThrower {
   } else                            \
     ::fishmocap::internal::CheckThrower() & \
         ::fishmocap::internal::CheckFailure(__FILE__, __LINE__, #condition)
+
+// FISHMOCAP_REQUIRE(condition) << "message";  for invalid input that a user
+// can cause (a flag's value, a file's field): throws fishmocap::Error whose
+// message is the streamed text alone, which must name the flag or file and
+// what is wrong (no source location).
+#define FISHMOCAP_REQUIRE(condition) \
+  if (condition) {                   \
+  } else                             \
+    ::fishmocap::internal::CheckThrower() & ::fishmocap::internal::CheckFailure()
 
 #define FISHMOCAP_CHECK_EQ(a, b) FISHMOCAP_CHECK((a) == (b)) << (a) << " vs " << (b) << ". "
 #define FISHMOCAP_CHECK_GT(a, b) FISHMOCAP_CHECK((a) > (b)) << (a) << " vs " << (b) << ". "
