@@ -5,15 +5,8 @@
 #   cmake -DFISHMOCAP=<binary> -DDATA=<tests/data> -DWORK=<scratch dir> -P cli_errors_test.cmake
 cmake_minimum_required(VERSION 3.22)
 
-foreach(variable FISHMOCAP DATA WORK)
-  if(NOT DEFINED ${variable})
-    message(FATAL_ERROR "cli_errors_test.cmake: -D${variable}=... is required")
-  endif()
-endforeach()
-file(REMOVE_RECURSE "${WORK}")
-file(MAKE_DIRECTORY "${WORK}")
-set(ENV{FISHMOCAP_CACHE_DIR} "${WORK}/cache")
 include("${CMAKE_CURRENT_LIST_DIR}/cli_test_helpers.cmake")
+start_test(FISHMOCAP DATA WORK)
 
 set(scene "${DATA}/valid-two-cameras.json")
 # A result folder without poses, and one whose params.csv has no header.

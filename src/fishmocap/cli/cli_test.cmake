@@ -3,17 +3,8 @@
 # Each check runs one command and looks at its exit code, stdout and stderr.
 cmake_minimum_required(VERSION 3.22)
 
-foreach(variable FISHMOCAP DATA WORK)
-  if(NOT DEFINED ${variable})
-    message(FATAL_ERROR "cli_test.cmake: -D${variable}=... is required")
-  endif()
-endforeach()
-file(REMOVE_RECURSE "${WORK}")
-file(MAKE_DIRECTORY "${WORK}")
-# The per-user initialisation cache of track (DefaultInitialisationCache), inside the test's folder.
-set(ENV{FISHMOCAP_CACHE_DIR} "${WORK}/cache")
-
 include("${CMAKE_CURRENT_LIST_DIR}/cli_test_helpers.cmake")
+start_test(FISHMOCAP DATA WORK)
 
 # scene check, valid scene: exit 0 and the summary.
 run(scene check "${DATA}/valid-two-cameras.json")

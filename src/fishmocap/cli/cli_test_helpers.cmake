@@ -2,6 +2,20 @@
 # run the binary, look at its exit code, stdout and stderr, count failures.
 # The including script sets FISHMOCAP (the binary) and WORK (its folder).
 set(failures 0)
+
+# start_test(VARIABLE...): every named -D variable must be set; WORK is made
+# empty, and track's per-user initialisation cache (DefaultInitialisationCache)
+# is kept inside it.
+macro(start_test)
+  foreach(variable ${ARGN})
+    if(NOT DEFINED ${variable})
+      message(FATAL_ERROR "${CMAKE_SCRIPT_MODE_FILE}: -D${variable}=... is required")
+    endif()
+  endforeach()
+  file(REMOVE_RECURSE "${WORK}")
+  file(MAKE_DIRECTORY "${WORK}")
+  set(ENV{FISHMOCAP_CACHE_DIR} "${WORK}/cache")
+endmacro()
 macro(fail text)
   message(SEND_ERROR "FAILED: ${text}\n  command: ${command}\n  exit: ${rc}\n  stdout:\n${out}\n  stderr:\n${err}")
   math(EXPR failures "${failures} + 1")

@@ -5,17 +5,8 @@
 # views.csv. Accuracy is checked against the dataset's ground truth.
 cmake_minimum_required(VERSION 3.22)
 
-foreach(variable FISHMOCAP WORK)
-  if(NOT DEFINED ${variable})
-    message(FATAL_ERROR "track_video_test.cmake: -D${variable}=... is required")
-  endif()
-endforeach()
-file(REMOVE_RECURSE "${WORK}")
-file(MAKE_DIRECTORY "${WORK}")
-# The per-user initialisation cache of track (DefaultInitialisationCache), inside the test's folder.
-set(ENV{FISHMOCAP_CACHE_DIR} "${WORK}/cache")
-
 include("${CMAKE_CURRENT_LIST_DIR}/cli_test_helpers.cmake")
+start_test(FISHMOCAP WORK)
 
 macro(ffmpeg)
   set(command "ffmpeg ${ARGN}")
