@@ -3,10 +3,13 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <iomanip>
+#include <map>
 #include <memory>
+#include <set>
 #include <sstream>
 
 #include "fishmocap/camera/refractive_camera.h"
@@ -252,11 +255,47 @@ SceneRefinementResult RefineScene(const Scene& initial, const std::vector<Rigid3
     through_surface = through_surface || surface;
     through_glass = through_glass || !surface;
   }
-  if (options.refine_water_level && !through_surface) {
-    result.notes.push_back("water level kept: no board corner is seen through the water surface");
+  // A board pose that one camera alone sees leaves the tank values open: a
+  // thicker glass or another water level shifts its image as moving the
+  // board does (with single-camera views of paper-dataset-1 the glass ran to
+  // 0). Only a pose that two cameras see fixes them.
+  std::map<int, std::set<int>> cameras_of_view;
+  for (const BoardCornerObservation& corner : board_corners) cameras_of_view[corner.board_view].insert(corner.camera);
+  const bool any_shared_view = std::any_of(cameras_of_view.begin(), cameras_of_view.end(),
+                                           [](const auto& view) { return view.second.size() >= 2; });
+  // A camera with neither marker corners nor a board pose that another
+  // camera sees has its pose fixed by nothing but its own boards, which move
+  // with it: it is kept.
+  for (size_t c = 0; c < p.cameras.size(); ++c) {
+    const bool has_markers = std::any_of(markers.begin(), markers.end(),
+                                         [&](const MarkerCornerObservation& m) { return m.camera == int(c); });
+    const bool in_shared_view = std::any_of(cameras_of_view.begin(), cameras_of_view.end(), [&](const auto& view) {
+      return view.second.size() >= 2 && view.second.count(int(c)) > 0;
+    });
+    if (has_markers || in_shared_view || !p.problem.HasParameterBlock(p.cameras[c].data())) continue;
+    if (!p.problem.IsParameterBlockConstant(p.cameras[c].data())) {
+      p.problem.SetParameterBlockConstant(p.cameras[c].data());
+      result.notes.push_back("camera '" + initial.cameras[c].name + "' kept: it has no marker corner and shares no "
+                             "board pose with another camera, so its boards alone cannot place it");
+    }
   }
-  if (options.refine_glass_thickness && !through_glass) {
-    result.notes.push_back("glass thickness kept: no board corner is seen through a glass window");
+  if (!any_shared_view && !board_corners.empty()) {
+    if (options.refine_water_level && through_surface) {
+      result.notes.push_back("water level kept: no board pose is seen by two cameras (one camera's view of a board "
+                             "trades the board's depth against the water level)");
+    }
+    if (options.refine_glass_thickness && through_glass) {
+      result.notes.push_back("glass thickness kept: no board pose is seen by two cameras (one camera's view of a "
+                             "board trades the board's position against the glass)");
+    }
+    through_surface = through_glass = false;
+  } else {
+    if (options.refine_water_level && !through_surface) {
+      result.notes.push_back("water level kept: no board corner is seen through the water surface");
+    }
+    if (options.refine_glass_thickness && !through_glass) {
+      result.notes.push_back("glass thickness kept: no board corner is seen through a glass window");
+    }
   }
   if (p.problem.HasParameterBlock(p.tank.data())) {
     std::vector<int> fixed;
@@ -270,8 +309,9 @@ SceneRefinementResult RefineScene(const Scene& initial, const std::vector<Rigid3
     }
   }
   const ceres::Solver::Summary summary = Solve(options, &p);
-  FISHMOCAP_CHECK(summary.termination_type != ceres::FAILURE)
-      << "the scene refinement failed (Ceres: " << summary.message << ")";
+  FISHMOCAP_REQUIRE(summary.termination_type != ceres::FAILURE)
+      << "the scene refinement failed (Ceres: " << summary.message
+      << "); check that the under-water board images show the board whole and sharp";
   result.converged = summary.termination_type == ceres::CONVERGENCE;
   result.report = summary.BriefReport();
   result.scene = initial;

@@ -725,25 +725,15 @@ RefineCalibration RefineCalibrationFromImages(const Scene& scene, const std::vec
     FISHMOCAP_THROW(image_dirs.front().second.string() << ": no usable under-water board image ("
                                                        << options.board.ToString() << ")");
   }
-  // A board seen by one camera only trades its depth against the interface;
-  // only board poses that two cameras see tie the cameras and the tank.
-  std::vector<std::string> single_camera_views;
-  for (auto view = views.begin(); view != views.end();) {
+  // A board pose seen by two or more cameras ties them to each other through
+  // the water; one seen by one camera only constrains that camera's pose, the
+  // glass and the water level through the refraction alone (its own depth
+  // trades against the interface), together with the marker corners.
+  std::set<std::string> single_camera_views;
+  for (const auto& [view_name, observations] : views) {
     std::set<int> cameras;
-    for (const BoardCornerObservation& o : view->second) cameras.insert(o.camera);
-    if (cameras.size() >= 2) {
-      ++view;
-      continue;
-    }
-    single_camera_views.push_back(view->first + " (only camera '" + scene.cameras[*cameras.begin()].name + "')");
-    view = views.erase(view);
-  }
-  for (const std::string& view : single_camera_views) LogInfo("board view {}: seen by one camera, not used", view);
-  if (views.empty()) {
-    std::string list;
-    for (const std::string& view : single_camera_views) list += (list.empty() ? "" : ", ") + view;
-    FISHMOCAP_THROW(image_dirs.front().second.string()
-                    << ": no under-water board view is seen by two cameras; the cameras share no board pose: " << list);
+    for (const BoardCornerObservation& o : observations) cameras.insert(o.camera);
+    if (cameras.size() == 1) single_camera_views.insert(view_name);
   }
   // Initial board poses: PnP in the camera with most corners (ignoring
   // refraction), then refined through the refraction with the scene fixed.
@@ -780,7 +770,41 @@ RefineCalibration RefineCalibrationFromImages(const Scene& scene, const std::vec
   result.num_board_corners = static_cast<int>(corners.size());
   result.refinement = RefineScene(scene, world_from_board, markers, corners, options.refinement);
   result.refined = result.refinement.scene;
+  // What each kind of board view contributed: its views, corners and
+  // reprojection RMS in the refined scene.
+  std::vector<bool> single(world_from_board.size());
+  {
+    size_t view = 0;
+    for (const auto& [view_name, observations] : views) single[view++] = single_camera_views.count(view_name) > 0;
+  }
+  std::vector<RefractiveCamera> refined_cameras;
+  for (int c = 0; c < static_cast<int>(result.refined.cameras.size()); ++c) {
+    refined_cameras.push_back(result.refined.MakeRefractiveCamera(c));
+  }
+  std::array<double, 2> squared_sum = {0.0, 0.0};
+  for (const BoardCornerObservation& o : corners) {
+    const int kind = single[size_t(o.board_view)] ? 1 : 0;
+    ++result.board_corners_of_kind[kind];
+    Eigen::Vector2d pixel;
+    const Eigen::Vector3d point = result.refinement.world_from_board[size_t(o.board_view)] * o.point_in_board;
+    if (refined_cameras[size_t(o.camera)].Project(point, RefractionMethod::kExact, &pixel) == Visibility::kOk) {
+      squared_sum[size_t(kind)] += (pixel - o.pixel).squaredNorm();
+    }
+  }
+  for (int kind = 0; kind < 2; ++kind) {
+    result.board_views_of_kind[kind] = static_cast<int>(std::count(single.begin(), single.end(), kind == 1));
+    result.board_rms_px_of_kind[kind] =
+        result.board_corners_of_kind[kind] > 0 ? std::sqrt(squared_sum[kind] / result.board_corners_of_kind[kind]) : 0.0;
+  }
   auto add = [&](const std::string& line) { result.changes.push_back(line); };
+  {
+    std::ostringstream views_line;
+    views_line << "board views: " << result.board_views_of_kind[0] << " seen by two or more cameras ("
+               << result.board_corners_of_kind[0] << " corners, RMS " << result.board_rms_px_of_kind[0] << " px), "
+               << result.board_views_of_kind[1] << " by one camera (" << result.board_corners_of_kind[1]
+               << " corners, RMS " << result.board_rms_px_of_kind[1] << " px)";
+    add(views_line.str());
+  }
   if (!result.refinement.converged) add("the solver stopped before converging: " + result.refinement.report);
   for (const std::string& note : result.refinement.notes) add(note);
   std::ostringstream line;
@@ -820,6 +844,12 @@ std::string RefineReportJson(const RefineCalibration& calibration) {
   root["format"] = "fishmocap-refinement/1";
   root["board_views"] = calibration.num_board_views;
   root["board_corners"] = calibration.num_board_corners;
+  for (int kind = 0; kind < 2; ++kind) {
+    root[kind == 0 ? "shared_board_views" : "single_camera_board_views"] = {
+        {"views", calibration.board_views_of_kind[kind]},
+        {"corners", calibration.board_corners_of_kind[kind]},
+        {"rms_px", calibration.board_rms_px_of_kind[kind]}};
+  }
   root["solver"] = calibration.refinement.report;
   root["changes"] = calibration.changes;
   root["water_level"] = {{"before", calibration.initial.tank.water_level},

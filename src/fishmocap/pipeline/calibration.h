@@ -190,17 +190,24 @@ struct RefineCalibration {
   SceneRefinementResult refinement;
   int num_board_views = 0;
   int num_board_corners = 0;
+  // Per kind of board view, [0] seen by two or more cameras, [1] by one: the
+  // views, their corners and the corners' reprojection RMS in the refined
+  // scene (pixels; 0 without corners).
+  std::array<int, 2> board_views_of_kind = {0, 0};
+  std::array<int, 2> board_corners_of_kind = {0, 0};
+  std::array<double, 2> board_rms_px_of_kind = {0.0, 0.0};
   // Human lines: what changed and by how much.
   std::vector<std::string> changes;
 };
 
 // Refines the scene from board images under water. `image_dirs` pairs camera
 // names with folders; images with the same file name in different folders
-// show the same board pose; a pose is used when at least two cameras see the
-// board. `markers` are the marker observations of the tank calibration (they
-// hold the cameras to the tank). Throws fishmocap::Error naming the folder or
-// image when a folder is missing, an image is unreadable, no board view is
-// usable, or no board pose is seen by two cameras.
+// show the same board pose; a pose seen by one camera only (a file name in one
+// folder) is used too. `markers` are the marker observations of the tank
+// calibration (they hold the cameras to the tank). Throws fishmocap::Error
+// naming the folder or image when a folder is missing, an image is
+// unreadable, or no board view is usable, and naming the cameras and their
+// disagreement in pixels when the views cannot describe one scene.
 RefineCalibration RefineCalibrationFromImages(const Scene& scene, const std::vector<MarkerCornerObservation>& markers,
                                               const std::vector<std::pair<std::string, std::filesystem::path>>& image_dirs,
                                               const RefineCalibrationOptions& options);

@@ -290,9 +290,10 @@ TEST(Calibration, CamerasThatSeeNoCommonMarkersAreReportedWhenRequired) {
   }
 }
 
-TEST(Calibration, CamerasSharingNoBoardPoseAreReported) {
+TEST(Calibration, BoardPosesSeenByOneCameraAreUsedAndReported) {
   // Both cameras see boards under water, but in no common pose (their files
-  // have different names).
+  // have different names): every view is used, each by its own camera, and
+  // the tank values, which such views leave open, are kept and said so.
   testing::TempDir dir;
   SyntheticCalibrationOptions options;
   options.intrinsics_views = 3;
@@ -311,8 +312,25 @@ TEST(Calibration, CamerasSharingNoBoardPoseAreReported) {
   }
   RefineCalibrationOptions refine;
   refine.board = options.water_board;
-  const std::string message = ErrorOf([&] { RefineCalibrationFromImages(data.truth, /*markers=*/{}, dirs, refine); });
-  EXPECT_THAT(message, AllOf(HasSubstr("no under-water board view is seen by two cameras"), HasSubstr("(only camera '")));
+  refine.refinement.refine_water_level = refine.refinement.refine_glass_thickness = true;
+  const RefineCalibration result = RefineCalibrationFromImages(data.truth, /*markers=*/{}, dirs, refine);
+  EXPECT_EQ(result.board_views_of_kind[0], 0);
+  EXPECT_EQ(result.board_views_of_kind[1], result.num_board_views);
+  EXPECT_GE(result.num_board_views, 2);
+  EXPECT_GT(result.board_corners_of_kind[1], 0);
+  EXPECT_LT(result.board_rms_px_of_kind[1], 0.5);
+  EXPECT_EQ(result.refined.tank.water_level, data.truth.tank.water_level);
+  EXPECT_EQ(result.refined.tank.glass_thickness, data.truth.tank.glass_thickness);
+  std::string notes;
+  for (const std::string& note : result.refinement.notes) notes += note + "\n";
+  EXPECT_THAT(notes, HasSubstr("glass thickness kept: no board pose is seen by two cameras"));
+  // Without marker corners nothing but its own boards places a camera: it is kept.
+  EXPECT_THAT(notes, HasSubstr("kept: it has no marker corner and shares no board pose"));
+  for (size_t c = 0; c < data.truth.cameras.size(); ++c) {
+    const Eigen::Vector3d moved = result.refined.cameras[c].cam_from_world.Inverse().translation -
+                                  data.truth.cameras[c].cam_from_world.Inverse().translation;
+    EXPECT_LT(moved.norm(), 1e-12) << data.truth.cameras[c].name;  // the pose's parameter round trip
+  }
 }
 
 // Row of the strongest vertical intensity step in a column, near `row`.
