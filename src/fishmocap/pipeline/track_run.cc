@@ -367,9 +367,12 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
                    {"vertices", model.vertices.size()},
                    {"joints", model.joints.size()},
                    {"scale", {summary.scale.x(), summary.scale.y(), summary.scale.z()}}};
-  json["timings_s"] = {{"read", summary.read_seconds},           {"segment", summary.segment_seconds},
-                       {"associate", summary.associate_seconds}, {"fit", summary.fit_seconds},
-                       {"fit_cpu", summary.fit_cpu_seconds},     {"write", summary.write_seconds},
+  json["timings_s"] = {{"read", summary.read_seconds},
+                       {"segment", summary.segment_seconds},
+                       {"associate", summary.associate_seconds},
+                       {"fit", summary.fit_seconds},
+                       {"fit_cpu", summary.fit_cpu_seconds},
+                       {"write", summary.write_seconds},
                        {"total", summary.total_seconds},
                        {"startup", summary.startup_seconds},
                        {"init_database", summary.init_database_seconds}};
@@ -438,10 +441,12 @@ void TrackOptions::Check() const {
       << "--estimate-shape estimates one fish's shape: it needs --fish 1 (several fish, each with its own shape, "
          "are not supported yet)";
   FISHMOCAP_REQUIRE(model_scale > 0.0 && std::isfinite(model_scale)) << "--model-scale must be > 0";
-  FISHMOCAP_REQUIRE(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame)) << "--frames A:B needs 0 <= A < B";
+  FISHMOCAP_REQUIRE(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame))
+      << "--frames A:B needs 0 <= A < B";
   FISHMOCAP_REQUIRE(frame_rate >= 0 && std::isfinite(frame_rate)) << "--fps must be > 0";
   FISHMOCAP_REQUIRE(empty_leading_frames >= 0) << "--empty-frames must be >= 0";
-  FISHMOCAP_REQUIRE(empty_leading_frames > 0 || background_samples >= 3) << "--background-samples must be >= 3";
+  FISHMOCAP_REQUIRE(empty_leading_frames > 0 || background_samples >= 3)
+      << "background_samples must be >= 3 (the frames a background is learnt from)";
   segmentation.Check();
   tracker.Check();
   fit.Check();
