@@ -44,16 +44,18 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--offset", args->offsets, "CAM=N: the camera's recording starts N frames before the others");
   track->add_option("--background", args->background, "Background model for videos and images: median, mog2 or knn")
       ->capture_default_str();
-  track->add_option("--colour", args->colour,
-                    "Segment colour frames by every channel (colour), by brightness (luma), or auto: luma where it "
-                    "finds what colour finds")
+  track
+      ->add_option("--colour", args->colour,
+                   "Segment colour frames by every channel (colour), by brightness (luma), or auto: luma where it "
+                   "finds what colour finds")
       ->capture_default_str();
-  track->add_option(
-      "--threshold", args->options.segmentation.threshold,
-      "Foreground threshold, 8-bit levels of the largest channel difference (0: automatic from the noise)")
+  track
+      ->add_option("--threshold", args->options.segmentation.threshold,
+                   "Foreground threshold, 8-bit levels of the largest channel difference (0: automatic from the noise)")
       ->check(Within(0, 254));
-  track->add_option("--empty-frames", args->options.empty_leading_frames,
-                    "Learn the background from these leading fish-free frames (0: sample the run)")
+  track
+      ->add_option("--empty-frames", args->options.empty_leading_frames,
+                   "Learn the background from these leading fish-free frames (0: sample the run)")
       ->check(AtLeast(0));
   track
       ->add_option("--full-frame-every", args->options.segmentation.full_frame_every,
@@ -80,13 +82,15 @@ void AddTrackCommand(CLI::App& app) {
                    "Level-swimming prior: a pitch of DEG costs as much as a contour point 1 px off (0: off)")
       ->capture_default_str()
       ->check(AtLeast(0));
-  track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")->capture_default_str()
+  track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")
+      ->capture_default_str()
       ->check(AtLeast(1));
   track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)")
       ->check(AtLeast(0));
-  track->add_option("--estimate-shape", args->options.estimate_shape,
-                    "Frames of the shape estimation, size included: the fish's own body height and width profiles "
-                    "and fin sizes, written as fish_0.glb (0: off)")
+  track
+      ->add_option("--estimate-shape", args->options.estimate_shape,
+                   "Frames of the shape estimation, size included: the fish's own body height and width profiles "
+                   "and fin sizes, written as fish_0.glb (0: off)")
       ->check(AtLeast(0));
   track
       ->add_option("--model-scale", args->options.model_scale,
@@ -98,8 +102,9 @@ void AddTrackCommand(CLI::App& app) {
       "Rauch-Tung-Striebel smoothing of the whole sequence (default: with one view only)");
   track->add_flag_callback(
       "--no-smooth", [args] { args->options.smooth = false; }, "No smoothing, also with one view");
-  track->add_option("--fps", args->options.frame_rate,
-                    "Frames per second of the recording (default: the videos' own, else 57)")
+  track
+      ->add_option("--fps", args->options.frame_rate,
+                   "Frames per second of the recording (default: the videos' own, else 57)")
       ->check(AtLeast(0));
   track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");
   track->add_option("--depth-prior", args->depth_prior,
