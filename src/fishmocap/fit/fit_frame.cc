@@ -215,14 +215,12 @@ class FastCost final : public ceres::CostFunction {
   // cost is unchanged, and so is its gradient g (J'ᵀ r̃ = Jᵀ r̃); the model's
   // curvature J'ᵀJ' becomes K JᵀJ K − (g dᵀ + d gᵀ + d dᵀ) / |r̃|²: the
   // robust loss's own curvature for the residuals within its scale, up to a
-  // term of order |d|² / |r̃|². The Gauss–Newton curvature of r̃ exceeds it
-  // as residuals approach the scale: with Cauchy at ¼ px on a video's
-  // contour (residuals about 0.3 px) it overstated the curvature about 2.5
-  // times, every step went 40 % of the way (trust-region ratios of 1.6), and
-  // a fit took 8.8 iterations where clean masks take 4. (Taking the loss's
-  // curvature beyond the scale too, clamped at zero where Cauchy is concave,
-  // left so little curvature where most points lay beyond it that steps ran
-  // off and were rejected a dozen times in a row.)
+  // term of order |d|² / |r̃|². The Gauss–Newton curvature of r̃ exceeds the
+  // loss's own as residuals approach the scale, so that steps fall short and
+  // the fit converges slowly on noisy contours (docs/validation.md, "Speed
+  // from video"). Beyond the scale, where Cauchy is concave, the ratios are
+  // 1: a model without curvature there lets steps run off when most points
+  // lie beyond it.
   void ModelLossCurvature(int num_free, double* jacobian) const {
     const std::vector<double>& ratio = residual_->curvature_ratios();
     const int num_rows = int(cached_residuals_.size());
@@ -483,6 +481,8 @@ struct FrameFitter::Impl {
       *covariance += direction * direction.transpose();
     }
   }
+  // FreeParameters of the rig's layout and the options (ascending).
+  std::vector<int> free_parameters;
   double rest_length = 0.0;                              // rest extent of the model along body x, metres
   Eigen::Vector3d rest_sides = Eigen::Vector3d::Zero();  // sides of the model's rest bounding box (body axes), metres
 
@@ -495,7 +495,8 @@ struct FrameFitter::Impl {
                  options_in.method == FitMethod::kFast ? Association::kPointToSegment
                                                        : Association::kBruteForcePointToSample,
                  options_in.num_threads),
-        blocks(size_t(std::max(num_fish, 1))) {
+        blocks(size_t(std::max(num_fish, 1))),
+        free_parameters(FreeParameters(rig_in.layout(), options_in)) {
     FISHMOCAP_CHECK_GE(num_fish, 1) << "a fit needs at least one fish";
     double low = 0.0, high = 0.0;
     Eigen::AlignedBox3d box;
@@ -572,7 +573,7 @@ struct FrameFitter::Impl {
     const double rotation_unit = 1e-3 / length;  // radians (and scale) per unit
     constexpr double kUnbounded = std::numeric_limits<double>::infinity();
     const double bend = options.bend_limit;
-    for (const int index : FreeParameters(layout, options)) {
+    for (const int index : free_parameters) {
       double unit = rotation_unit, lower = -kUnbounded, upper = kUnbounded;
       if (index <= PoseLayout::kZ) {
         unit = 1e-3;

@@ -257,8 +257,7 @@ SceneRefinementResult RefineScene(const Scene& initial, const std::vector<Rigid3
   }
   // A board pose that one camera alone sees leaves the tank values open: a
   // thicker glass or another water level shifts its image as moving the
-  // board does (with single-camera views of paper-dataset-1 the glass ran to
-  // 0). Only a pose that two cameras see fixes them.
+  // board does. Only a pose that two cameras see fixes them.
   std::map<int, std::set<int>> cameras_of_view;
   for (const BoardCornerObservation& corner : board_corners) cameras_of_view[corner.board_view].insert(corner.camera);
   const bool any_shared_view = std::any_of(cameras_of_view.begin(), cameras_of_view.end(),

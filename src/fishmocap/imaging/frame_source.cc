@@ -54,6 +54,15 @@ bool HasLumaPlane(AVPixelFormat format) {
          descriptor->comp[0].offset == 0;
 }
 
+// min(count, end) indices in [0, end) spread evenly, increasing: the middle
+// of as many equal parts (end >= 1, count >= 1).
+std::vector<int> SpreadIndices(int count, int end) {
+  const int num = std::min(count, end);
+  std::vector<int> indices;
+  for (int i = 0; i < num; ++i) indices.push_back(static_cast<int>(end * (i + 0.5) / num));
+  return indices;
+}
+
 // A minimum of keyframes for ReadSpread to sample keyframes only: a median
 // background needs at least 3 frames.
 constexpr int kMinSpreadKeyframes = 3;
@@ -113,26 +122,13 @@ class VideoFrameSource : public FrameSource {
     std::sort(keyframes.begin(), keyframes.end());
     keyframes.erase(std::unique(keyframes.begin(), keyframes.end()), keyframes.end());
     if (static_cast<int>(keyframes.size()) < kMinSpreadKeyframes) return ReadSpreadInOrder(count, frames, luma);
-    const int num_keyframes = static_cast<int>(keyframes.size());
-    std::vector<int64_t> chosen;
-    for (int i = 0; i < std::min(count, num_keyframes); ++i) {
-      chosen.push_back(keyframes[size_t(std::min<int64_t>(num_keyframes - 1, int64_t(num_keyframes) * (2 * i + 1) /
-                                                                               (2 * std::min(count, num_keyframes))))]);
-    }
-    chosen.erase(std::unique(chosen.begin(), chosen.end()), chosen.end());
     std::vector<int> indices;
     codec_->skip_frame = AVDISCARD_NONKEY;
-    for (const int64_t timestamp : chosen) {
-      if (av_seek_frame(format_.get(), stream_index_, timestamp, AVSEEK_FLAG_BACKWARD) < 0) continue;
+    for (const int k : SpreadIndices(std::max(1, count), static_cast<int>(keyframes.size()))) {
+      if (av_seek_frame(format_.get(), stream_index_, keyframes[size_t(k)], AVSEEK_FLAG_BACKWARD) < 0) continue;
       avcodec_flush_buffers(codec_.get());
       draining_ = false;
-      if (!DecodeNext()) continue;
-      frames->emplace_back();
-      if (!Convert(&frames->back(), luma != nullptr ? &luma->emplace_back() : nullptr)) {
-        frames->pop_back();
-        if (luma != nullptr) luma->pop_back();
-        continue;
-      }
+      if (!DecodeNext() || !AppendDecoded(frames, luma)) continue;
       indices.push_back(static_cast<int>(std::lround(TimestampMsec() / interval_msec_)));
     }
     codec_->skip_frame = AVDISCARD_DEFAULT;
@@ -146,20 +142,12 @@ class VideoFrameSource : public FrameSource {
   // them; with B-frames about half of H.264's), and keeps the first decoded
   // frame at or after each of `count` indices spread evenly.
   std::vector<int> ReadSpreadInOrder(int count, std::vector<Image8>* frames, std::vector<Image8>* luma) {
-    const int end = std::max(1, announced_frames_);
-    const int num = std::max(1, std::min(count, end));
     codec_->skip_frame = AVDISCARD_NONREF;
     std::vector<int> indices;
-    for (int i = 0; i < num && !ended_; ++i) {
-      const int target = static_cast<int>(end * (i + 0.5) / num);
+    for (const int target : SpreadIndices(std::max(1, count), std::max(1, announced_frames_))) {
       while (!ended_ && grabbed_index_ < target) GrabNext();
-      if (ended_ || (!indices.empty() && grabbed_index_ <= indices.back())) continue;
-      frames->emplace_back();
-      if (!Convert(&frames->back(), luma != nullptr ? &luma->emplace_back() : nullptr)) {
-        frames->pop_back();
-        if (luma != nullptr) luma->pop_back();
-        continue;
-      }
+      if (ended_) break;
+      if ((!indices.empty() && grabbed_index_ <= indices.back()) || !AppendDecoded(frames, luma)) continue;
       indices.push_back(grabbed_index_);
     }
     codec_->skip_frame = AVDISCARD_DEFAULT;
@@ -225,6 +213,16 @@ class VideoFrameSource : public FrameSource {
     return true;
   }
 
+  // Appends the decoded frame to `frames` (and its luma to `luma` when not
+  // null); false, appending nothing, when it does not convert.
+  bool AppendDecoded(std::vector<Image8>* frames, std::vector<Image8>* luma) {
+    Image8 frame, frame_luma;
+    if (!Convert(&frame, luma != nullptr ? &frame_luma : nullptr)) return false;
+    frames->push_back(std::move(frame));
+    if (luma != nullptr) luma->push_back(std::move(frame_luma));
+    return true;
+  }
+
   // The decoded frame in channels_ into `frame`, and its luma into `luma`
   // when not null; false when it has another size than the first frame.
   bool Convert(Image8* frame, Image8* luma) {
@@ -248,10 +246,15 @@ class VideoFrameSource : public FrameSource {
     SwsContext* scaler = cached.get();
     FISHMOCAP_CHECK(scaler != nullptr) << description_ << ": no conversion from pixel format "
                                        << av_get_pix_fmt_name(format);
-    // The matrix the video declares (BT.601 when it declares none) and its range.
-    const int colour_space = decoded_->colorspace == AVCOL_SPC_UNSPECIFIED ? SWS_CS_DEFAULT : decoded_->colorspace;
-    sws_setColorspaceDetails(scaler, sws_getCoefficients(colour_space), decoded_->color_range == AVCOL_RANGE_JPEG,
-                             sws_getCoefficients(SWS_CS_DEFAULT), 1, 0, 1 << 16, 1 << 16);
+    AVPixelFormat& configured = configured_format_[channels == 1 ? 0 : 1];
+    if (configured != format) {
+      configured = format;
+      // The matrix the video declares (BT.601 when it declares none) and its
+      // range, set when the context is made for a pixel format.
+      const int colour_space = decoded_->colorspace == AVCOL_SPC_UNSPECIFIED ? SWS_CS_DEFAULT : decoded_->colorspace;
+      sws_setColorspaceDetails(scaler, sws_getCoefficients(colour_space), decoded_->color_range == AVCOL_RANGE_JPEG,
+                               sws_getCoefficients(SWS_CS_DEFAULT), 1, 0, 1 << 16, 1 << 16);
+    }
     // swscale's vector code may write past the end of a row whose width is
     // no multiple of 32 pixels: such frames go through a padded buffer.
     const int row_bytes = width_ * channels;
@@ -275,6 +278,7 @@ class VideoFrameSource : public FrameSource {
   std::unique_ptr<AVPacket, PacketFreer> packet_;
   std::unique_ptr<AVFrame, FrameFreer> decoded_;  // the frame decoded last
   std::unique_ptr<SwsContext, ScalerFreer> to_rgb_, to_gray_;  // conversions, made when first needed
+  AVPixelFormat configured_format_[2] = {AV_PIX_FMT_NONE, AV_PIX_FMT_NONE};  // of to_gray_, to_rgb_
   std::vector<uint8_t> padded_;  // a conversion's rows, padded (ConvertTo)
   AVStream* stream_ = nullptr;  // owned by format_
   int stream_index_ = -1;
@@ -361,12 +365,8 @@ void FrameSource::set_channels(int channels) {
 }
 
 std::vector<int> FrameSource::ReadSpread(int count, std::vector<Image8>* frames, std::vector<Image8>* luma) {
-  const int end = std::max(1, announced_frames_);
-  const int num = std::max(1, std::min(count, end));
   std::vector<int> indices;
-  for (int i = 0; i < num; ++i) {
-    const int index = static_cast<int>(end * (i + 0.5) / num);
-    if (!indices.empty() && index <= indices.back()) continue;
+  for (const int index : SpreadIndices(std::max(1, count), std::max(1, announced_frames_))) {
     Image8 frame, frame_luma;
     if (Read(index, &frame, luma != nullptr ? &frame_luma : nullptr) != FrameInput::kOk) continue;
     frames->push_back(std::move(frame));

@@ -691,6 +691,37 @@ void RefineCalibrationOptions::Check() const {
   FISHMOCAP_CHECK(min_corners >= 4) << "min_corners: at least 4";
 }
 
+namespace {
+
+// What each kind of board view contributed to `result` (refined already):
+// per kind (single[v]: board view v is seen by one camera), its views,
+// corners and their reprojection RMS in the refined scene.
+void CountBoardViewKinds(const std::vector<bool>& single, const std::vector<BoardCornerObservation>& corners,
+                         RefineCalibration* result) {
+  std::vector<RefractiveCamera> refined_cameras;
+  for (int c = 0; c < static_cast<int>(result->refined.cameras.size()); ++c) {
+    refined_cameras.push_back(result->refined.MakeRefractiveCamera(c));
+  }
+  std::array<double, 2> squared_sum = {0.0, 0.0};
+  for (const BoardCornerObservation& o : corners) {
+    const int kind = single[size_t(o.board_view)] ? 1 : 0;
+    ++result->board_corners_of_kind[kind];
+    Eigen::Vector2d pixel;
+    const Eigen::Vector3d point = result->refinement.world_from_board[size_t(o.board_view)] * o.point_in_board;
+    if (refined_cameras[size_t(o.camera)].Project(point, RefractionMethod::kExact, &pixel) == Visibility::kOk) {
+      squared_sum[size_t(kind)] += (pixel - o.pixel).squaredNorm();
+    }
+  }
+  for (int kind = 0; kind < 2; ++kind) {
+    result->board_views_of_kind[kind] = static_cast<int>(std::count(single.begin(), single.end(), kind == 1));
+    result->board_rms_px_of_kind[kind] = result->board_corners_of_kind[kind] > 0
+                                             ? std::sqrt(squared_sum[kind] / result->board_corners_of_kind[kind])
+                                             : 0.0;
+  }
+}
+
+}  // namespace
+
 RefineCalibration RefineCalibrationFromImages(const Scene& scene, const std::vector<MarkerCornerObservation>& markers,
                                               const std::vector<std::pair<std::string, std::filesystem::path>>& image_dirs,
                                               const RefineCalibrationOptions& options) {
@@ -770,32 +801,9 @@ RefineCalibration RefineCalibrationFromImages(const Scene& scene, const std::vec
   result.num_board_corners = static_cast<int>(corners.size());
   result.refinement = RefineScene(scene, world_from_board, markers, corners, options.refinement);
   result.refined = result.refinement.scene;
-  // What each kind of board view contributed: its views, corners and
-  // reprojection RMS in the refined scene.
-  std::vector<bool> single(world_from_board.size());
-  {
-    size_t view = 0;
-    for (const auto& [view_name, observations] : views) single[view++] = single_camera_views.count(view_name) > 0;
-  }
-  std::vector<RefractiveCamera> refined_cameras;
-  for (int c = 0; c < static_cast<int>(result.refined.cameras.size()); ++c) {
-    refined_cameras.push_back(result.refined.MakeRefractiveCamera(c));
-  }
-  std::array<double, 2> squared_sum = {0.0, 0.0};
-  for (const BoardCornerObservation& o : corners) {
-    const int kind = single[size_t(o.board_view)] ? 1 : 0;
-    ++result.board_corners_of_kind[kind];
-    Eigen::Vector2d pixel;
-    const Eigen::Vector3d point = result.refinement.world_from_board[size_t(o.board_view)] * o.point_in_board;
-    if (refined_cameras[size_t(o.camera)].Project(point, RefractionMethod::kExact, &pixel) == Visibility::kOk) {
-      squared_sum[size_t(kind)] += (pixel - o.pixel).squaredNorm();
-    }
-  }
-  for (int kind = 0; kind < 2; ++kind) {
-    result.board_views_of_kind[kind] = static_cast<int>(std::count(single.begin(), single.end(), kind == 1));
-    result.board_rms_px_of_kind[kind] =
-        result.board_corners_of_kind[kind] > 0 ? std::sqrt(squared_sum[kind] / result.board_corners_of_kind[kind]) : 0.0;
-  }
+  std::vector<bool> single;  // per board view (the views' order): seen by one camera
+  for (const auto& [view_name, observations] : views) single.push_back(single_camera_views.count(view_name) > 0);
+  CountBoardViewKinds(single, corners, &result);
   auto add = [&](const std::string& line) { result.changes.push_back(line); };
   {
     std::ostringstream views_line;
