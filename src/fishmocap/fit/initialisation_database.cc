@@ -8,10 +8,12 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <mutex>
 
 #include "fishmocap/fit/nearest_neighbour_index.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
+#include "fishmocap/util/timer.h"
 
 namespace fishmocap {
 namespace {
@@ -35,6 +37,8 @@ void InitialisationDatabaseOptions::Check() const {
   FISHMOCAP_CHECK(num_directions >= 8 && num_directions % 4 == 0)
       << "initialisation database: the number of directions must be a multiple of 4, >= 8, got " << num_directions;
   FISHMOCAP_CHECK(neighbours_per_view >= 1) << "initialisation database: neighbours per view must be >= 1";
+  FISHMOCAP_CHECK(tile_deg >= 0) << "initialisation database: the tile size must be >= 0 degrees, got " << tile_deg;
+  FISHMOCAP_CHECK(tiles_per_query >= 1) << "initialisation database: tiles per query must be >= 1";
   FISHMOCAP_CHECK(num_threads >= 1) << "initialisation database: threads must be >= 1";
 }
 
@@ -73,72 +77,6 @@ bool SilhouetteFeatures(const std::vector<Eigen::Vector2d>& points, int num_dire
   return true;
 }
 
-struct InitialisationDatabase::Impl {
-  InitialisationDatabaseOptions options;
-  PoseLayout layout;
-  std::vector<const RefractiveCamera*> cameras;
-  std::vector<Entry> entries;
-  // [camera]: features of every entry (num_directions each; NaN where the
-  // camera does not show it), the index over the shown ones, and the entry of
-  // each indexed row.
-  std::vector<std::vector<double>> features;
-  std::vector<std::unique_ptr<NearestNeighbourIndex>> indices;
-  std::vector<std::vector<int>> indexed_entries;
-
-  // The grid of entries (see the top of the header).
-  void MakeEntries() {
-    std::vector<double> bends = layout.num_bend > 0 ? options.bend_values : std::vector<double>{0.0};
-    std::sort(bends.begin(), bends.end());
-    bends.erase(std::unique(bends.begin(), bends.end()), bends.end());
-    const int num_yaws = std::max(1, int(std::floor(360.0 / options.yaw_step_deg + 1e-9)));
-    const int num_pitches = 1 + int(std::floor(2.0 * options.pitch_limit_deg / options.pitch_step_deg + 1e-9));
-    for (double bend : bends) {
-      for (int p = 0; p < num_pitches; ++p) {
-        for (int y = 0; y < num_yaws; ++y) {
-          entries.push_back({y * options.yaw_step_deg * kDegrees,
-                             (-options.pitch_limit_deg + p * options.pitch_step_deg) * kDegrees, bend});
-        }
-      }
-    }
-  }
-
-  // The features of entry e in every camera, written to out[c] (num_directions values each).
-  void RenderEntry(const FishRig& rig, const ContourExtractor& extractor, const Eigen::Vector3d& reference_position,
-                   const std::vector<double>& defaults, size_t e, ContourWorkspace* workspace, ModelContour* contour,
-                   std::vector<Eigen::Vector2d>* pixels, const std::vector<double*>& out) const {
-    ContourOptions contour_options;
-    contour_options.max_spacing_px = options.contour_spacing_px;
-    contour_options.groups = options.groups;
-    const Entry& entry = entries[e];
-    const InitialisationCandidate candidate{entry.yaw, entry.pitch, entry.bend};
-    const std::vector<double> params = candidate.Params(layout, reference_position, defaults);
-    for (size_t c = 0; c < cameras.size(); ++c) {
-      extractor.ExtractPosed(rig, params, *cameras[c], contour_options, workspace, contour);
-      pixels->clear();
-      for (const ContourSample& sample : contour->samples) pixels->push_back(sample.pixel);
-      if (!SilhouetteFeatures(*pixels, options.num_directions, out[c])) {
-        std::fill(out[c], out[c] + options.num_directions, std::numeric_limits<double>::quiet_NaN());
-      }
-    }
-  }
-
-  void BuildIndices() {
-    const int dimension = options.num_directions;
-    for (size_t c = 0; c < cameras.size(); ++c) {
-      std::vector<double> rows;
-      std::vector<int> shown;
-      for (size_t e = 0; e < entries.size(); ++e) {
-        const double* entry_features = features[c].data() + e * dimension;
-        if (std::isnan(entry_features[0])) continue;
-        rows.insert(rows.end(), entry_features, entry_features + dimension);
-        shown.push_back(int(e));
-      }
-      indices.push_back(std::make_unique<NearestNeighbourIndex>(dimension, std::move(rows)));
-      indexed_entries.push_back(std::move(shown));
-    }
-  }
-};
-
 namespace {
 
 std::vector<double> DefaultParams(const PoseLayout& layout, const Eigen::Vector3d& scale) {
@@ -147,15 +85,9 @@ std::vector<double> DefaultParams(const PoseLayout& layout, const Eigen::Vector3
   return defaults;
 }
 
-void CheckArguments(const InitialisationDatabaseOptions& options, const std::vector<const RefractiveCamera*>& cameras) {
-  options.Check();
-  FISHMOCAP_CHECK(!cameras.empty()) << "initialisation database: no camera";
-  for (const RefractiveCamera* camera : cameras) FISHMOCAP_CHECK(camera) << "initialisation database: null camera";
-}
-
 // The cache file (docs/file-formats.md): a header of what determines the
-// grid, then the features.
-constexpr char kCacheMagic[8] = {'F', 'M', 'I', 'N', 'I', 'T', 'D', '2'};
+// grid, then for each camera which entries are rendered and their features.
+constexpr char kCacheMagic[8] = {'F', 'M', 'I', 'N', 'I', 'T', 'D', '3'};
 
 std::vector<double> CacheHeader(const InitialisationDatabaseOptions& options, const PoseLayout& layout,
                                 size_t num_cameras, size_t num_entries, const Eigen::Vector3d& reference_position,
@@ -165,6 +97,7 @@ std::vector<double> CacheHeader(const InitialisationDatabaseOptions& options, co
                                 options.pitch_limit_deg,
                                 options.contour_spacing_px,
                                 double(options.num_directions),
+                                options.tile_deg,
                                 double(layout.num_bend),
                                 double(layout.num_dorsoventral),
                                 double(num_cameras),
@@ -188,159 +121,403 @@ std::vector<double> CacheHeader(const InitialisationDatabaseOptions& options, co
 
 }  // namespace
 
-InitialisationDatabase::InitialisationDatabase(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+struct InitialisationDatabase::Impl {
+  const FishRig& rig;
+  const ContourExtractor& extractor;
+  std::vector<const RefractiveCamera*> cameras;
+  Eigen::Vector3d reference_position;
+  std::vector<double> defaults;  // the parameters of every entry other than its orientation and bends
+  InitialisationDatabaseOptions options;
+  std::filesystem::path cache;
+  std::vector<double> cache_header;
 
-InitialisationDatabase::InitialisationDatabase(const FishRig& rig, const ContourExtractor& extractor,
-                                               std::vector<const RefractiveCamera*> cameras,
-                                               const Eigen::Vector3d& reference_position, const Eigen::Vector3d& scale,
-                                               const InitialisationDatabaseOptions& options)
-    : impl_(new Impl) {
-  CheckArguments(options, cameras);
-  Impl& m = *impl_;
-  m.options = options;
-  m.layout = rig.layout();
-  m.cameras = std::move(cameras);
-  m.MakeEntries();
-  const std::vector<double> defaults = DefaultParams(m.layout, scale);
-  const int dimension = options.num_directions;
-  m.features.assign(m.cameras.size(), std::vector<double>(m.entries.size() * dimension));
-  tbb::task_arena arena(options.num_threads);
-  arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, m.entries.size()), [&](const tbb::blocked_range<size_t>& range) {
-      ContourWorkspace workspace;
-      ModelContour contour;
-      std::vector<Eigen::Vector2d> pixels;
-      std::vector<double*> out(m.cameras.size());
-      for (size_t e = range.begin(); e != range.end(); ++e) {
-        for (size_t c = 0; c < m.cameras.size(); ++c) out[c] = m.features[c].data() + e * dimension;
-        m.RenderEntry(rig, extractor, reference_position, defaults, e, &workspace, &contour, &pixels, out);
+  // The grid: entry (b, p, y) of bend b, pitch p and yaw y is
+  // entries[(b × num_pitches + p) × num_yaws + y].
+  std::vector<Entry> entries;
+  int num_bends = 0, num_pitches = 0, num_yaws = 0;
+  // Orientations per tile along pitch and yaw, and tiles per bend.
+  int pitch_steps = 1, yaw_steps = 1;
+  int pitch_tiles = 0, yaw_tiles = 0;
+
+  // Everything below is guarded by `mutex`, except the features of an entry
+  // once it is rendered in that camera (written once, before the flag).
+  mutable std::mutex mutex;
+  // [camera]: features of every entry (num_directions each; NaN where the
+  // camera does not show it or it is not rendered) and whether it is rendered.
+  std::vector<std::vector<double>> features;
+  std::vector<std::vector<char>> rendered;
+  // [camera]: the k-d tree over the coarse grid's shown entries (null until
+  // the camera's first query), and the entry of each indexed row.
+  std::vector<std::unique_ptr<NearestNeighbourIndex>> coarse_indices;
+  std::vector<std::vector<int>> coarse_entries;
+  int num_rendered = 0, num_rendered_at_write = 0;
+  double render_seconds = 0.0, read_seconds = 0.0;
+
+  Impl(const FishRig& rig, const ContourExtractor& extractor) : rig(rig), extractor(extractor) {}
+
+  // The grid of entries (see the top of the header).
+  void MakeEntries() {
+    std::vector<double> bends = rig.layout().num_bend > 0 ? options.bend_values : std::vector<double>{0.0};
+    std::sort(bends.begin(), bends.end());
+    bends.erase(std::unique(bends.begin(), bends.end()), bends.end());
+    num_bends = int(bends.size());
+    num_yaws = std::max(1, int(std::floor(360.0 / options.yaw_step_deg + 1e-9)));
+    num_pitches = 1 + int(std::floor(2.0 * options.pitch_limit_deg / options.pitch_step_deg + 1e-9));
+    for (double bend : bends) {
+      for (int p = 0; p < num_pitches; ++p) {
+        for (int y = 0; y < num_yaws; ++y) {
+          entries.push_back({y * options.yaw_step_deg * kDegrees,
+                             (-options.pitch_limit_deg + p * options.pitch_step_deg) * kDegrees, bend});
+        }
       }
-    });
-  });
-  m.BuildIndices();
-}
-
-std::unique_ptr<InitialisationDatabase> InitialisationDatabase::BuildOrLoad(
-    const FishRig& rig, const ContourExtractor& extractor, std::vector<const RefractiveCamera*> cameras,
-    const Eigen::Vector3d& reference_position, const Eigen::Vector3d& scale,
-    const InitialisationDatabaseOptions& options, const std::filesystem::path& cache) {
-  CheckArguments(options, cameras);
-  auto impl = std::make_unique<Impl>();
-  impl->options = options;
-  impl->layout = rig.layout();
-  impl->cameras = cameras;
-  impl->MakeEntries();
-  const std::vector<double> header =
-      CacheHeader(options, impl->layout, cameras.size(), impl->entries.size(), reference_position, scale);
-  const int dimension = options.num_directions;
-  std::ifstream in(cache, std::ios::binary);
-  char magic[sizeof(kCacheMagic)] = {};
-  std::vector<double> stored_header(header.size());
-  if (in.read(magic, sizeof(magic)) && std::equal(magic, magic + sizeof(magic), kCacheMagic) &&
-      in.read(reinterpret_cast<char*>(stored_header.data()), std::streamsize(header.size() * sizeof(double))) &&
-      stored_header == header) {
-    impl->features.assign(cameras.size(), std::vector<double>(impl->entries.size() * dimension));
-    bool complete = true;
-    for (std::vector<double>& camera_features : impl->features) {
-      complete = complete && bool(in.read(reinterpret_cast<char*>(camera_features.data()),
-                                          std::streamsize(camera_features.size() * sizeof(double))));
     }
-    // Render 3 entries again: the model and the cameras must be the same.
-    const std::vector<double> defaults = DefaultParams(impl->layout, scale);
+    pitch_steps = std::max(1, int(std::floor(options.tile_deg / options.pitch_step_deg + 1e-9)));
+    yaw_steps = std::max(1, int(std::floor(options.tile_deg / options.yaw_step_deg + 1e-9)));
+    pitch_tiles = (num_pitches + pitch_steps - 1) / pitch_steps;
+    yaw_tiles = (num_yaws + yaw_steps - 1) / yaw_steps;
+    const size_t values = entries.size() * size_t(options.num_directions);
+    features.assign(cameras.size(), std::vector<double>(values, std::numeric_limits<double>::quiet_NaN()));
+    rendered.assign(cameras.size(), std::vector<char>(entries.size(), 0));
+    coarse_indices.resize(cameras.size());
+    coarse_entries.resize(cameras.size());
+  }
+
+  int NumTiles() const { return num_bends * pitch_tiles * yaw_tiles; }
+
+  // The entries of tile t (tiles are numbered as entries, by bend, pitch, yaw).
+  std::vector<int> TileEntries(int t) const {
+    const int b = t / (pitch_tiles * yaw_tiles), tp = t / yaw_tiles % pitch_tiles, ty = t % yaw_tiles;
+    std::vector<int> members;
+    for (int p = tp * pitch_steps; p < std::min(num_pitches, (tp + 1) * pitch_steps); ++p) {
+      for (int y = ty * yaw_steps; y < std::min(num_yaws, (ty + 1) * yaw_steps); ++y) {
+        members.push_back((b * num_pitches + p) * num_yaws + y);
+      }
+    }
+    return members;
+  }
+
+  // The tile's middle entry, in the coarse grid.
+  int MiddleOf(int t) const {
+    const int b = t / (pitch_tiles * yaw_tiles), tp = t / yaw_tiles % pitch_tiles, ty = t % yaw_tiles;
+    const int p = tp * pitch_steps + (std::min(num_pitches, (tp + 1) * pitch_steps) - tp * pitch_steps) / 2;
+    const int y = ty * yaw_steps + (std::min(num_yaws, (ty + 1) * yaw_steps) - ty * yaw_steps) / 2;
+    return (b * num_pitches + p) * num_yaws + y;
+  }
+
+  // Whether a and b differ by more than `separation` (radians) in the
+  // direction of the fish's forward axis or in the bend.
+  static bool Distinct(const Entry& a, const Entry& b, double separation) {
+    const double dot = ForwardAxis(a.yaw, a.pitch).dot(ForwardAxis(b.yaw, b.pitch));
+    return std::acos(std::clamp(dot, -1.0, 1.0)) > separation || std::abs(a.bend - b.bend) > separation;
+  }
+
+  int TileOf(int e) const {
+    const int b = e / (num_pitches * num_yaws), p = e / num_yaws % num_pitches, y = e % num_yaws;
+    return (b * pitch_tiles + p / pitch_steps) * yaw_tiles + y / yaw_steps;
+  }
+
+  // Tile t and its 8 neighbours (yaw wraps round, pitch stops at the limits).
+  void AddWithNeighbours(int t, std::vector<int>* tiles) const {
+    const int b = t / (pitch_tiles * yaw_tiles), tp = t / yaw_tiles % pitch_tiles, ty = t % yaw_tiles;
+    for (int dp = -1; dp <= 1; ++dp) {
+      if (tp + dp < 0 || tp + dp >= pitch_tiles) continue;
+      for (int dy = -1; dy <= 1; ++dy) {
+        tiles->push_back((b * pitch_tiles + tp + dp) * yaw_tiles + (ty + dy + yaw_tiles) % yaw_tiles);
+      }
+    }
+  }
+
+  // The features of entry e in cameras[c] for each c of `views`, written to
+  // out[c] (num_directions values each; NaN when the camera does not show it).
+  void RenderEntry(int e, const std::vector<int>& views, ContourWorkspace* workspace, ModelContour* contour,
+                   std::vector<Eigen::Vector2d>* pixels, const std::vector<double*>& out) const {
+    ContourOptions contour_options;
+    contour_options.max_spacing_px = options.contour_spacing_px;
+    contour_options.groups = options.groups;
+    const Entry& entry = entries[size_t(e)];
+    const InitialisationCandidate candidate{entry.yaw, entry.pitch, entry.bend};
+    const std::vector<double> params = candidate.Params(rig.layout(), reference_position, defaults);
+    for (int c : views) {
+      extractor.ExtractPosed(rig, params, *cameras[size_t(c)], contour_options, workspace, contour);
+      pixels->clear();
+      for (const ContourSample& sample : contour->samples) pixels->push_back(sample.pixel);
+      if (!SilhouetteFeatures(*pixels, options.num_directions, out[size_t(c)])) {
+        std::fill(out[size_t(c)], out[size_t(c)] + options.num_directions, std::numeric_limits<double>::quiet_NaN());
+      }
+    }
+  }
+
+  // Renders, in threads, each entry of `wanted` in the cameras of `views`
+  // that have not rendered it. Call with the mutex held.
+  void Render(const std::vector<int>& wanted, const std::vector<int>& views) {
+    std::vector<int> missing;
+    for (int e : wanted) {
+      for (int c : views) {
+        if (!rendered[size_t(c)][size_t(e)]) {
+          missing.push_back(e);
+          break;
+        }
+      }
+    }
+    if (missing.empty()) return;
+    Timer timer;
+    const int dimension = options.num_directions;
+    tbb::task_arena arena(options.num_threads);
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, missing.size()), [&](const tbb::blocked_range<size_t>& range) {
+        ContourWorkspace workspace;
+        ModelContour contour;
+        std::vector<Eigen::Vector2d> pixels;
+        std::vector<double*> out(cameras.size());
+        std::vector<int> to_render;
+        for (size_t i = range.begin(); i != range.end(); ++i) {
+          const int e = missing[i];
+          to_render.clear();
+          for (int c : views) {
+            if (!rendered[size_t(c)][size_t(e)]) to_render.push_back(c);
+            out[size_t(c)] = features[size_t(c)].data() + size_t(e) * dimension;
+          }
+          RenderEntry(e, to_render, &workspace, &contour, &pixels, out);
+        }
+      });
+    });
+    for (int e : missing) {
+      for (int c : views) {
+        num_rendered += !rendered[size_t(c)][size_t(e)];
+        rendered[size_t(c)][size_t(e)] = 1;
+      }
+    }
+    render_seconds += timer.ElapsedSeconds();
+  }
+
+  // Renders camera c's coarse grid and indexes it, once. Call with the mutex held.
+  void EnsureCoarse(int c) {
+    if (coarse_indices[size_t(c)]) return;
+    std::vector<int> middles(static_cast<size_t>(NumTiles()));
+    for (int t = 0; t < NumTiles(); ++t) middles[size_t(t)] = MiddleOf(t);
+    Render(middles, {c});
+    const int dimension = options.num_directions;
+    std::vector<double> rows;
+    std::vector<int> shown;
+    for (int e : middles) {
+      const double* entry_features = features[size_t(c)].data() + size_t(e) * dimension;
+      if (std::isnan(entry_features[0])) continue;
+      rows.insert(rows.end(), entry_features, entry_features + dimension);
+      shown.push_back(e);
+    }
+    coarse_indices[size_t(c)] = std::make_unique<NearestNeighbourIndex>(dimension, std::move(rows));
+    coarse_entries[size_t(c)] = std::move(shown);
+  }
+
+  // Sum over `views` of the squared distances of entry e's features to the
+  // query's; infinite when one of them does not show it. The entry must be
+  // rendered in those views.
+  double FeatureDistance(int e, const std::vector<int>& views, const std::vector<std::vector<double>>& query) const {
+    const int dimension = options.num_directions;
+    double distance = 0.0;
+    for (int c : views) {
+      const double* entry_features = features[size_t(c)].data() + size_t(e) * dimension;
+      if (std::isnan(entry_features[0])) return std::numeric_limits<double>::infinity();
+      for (int k = 0; k < dimension; ++k) {
+        distance += (entry_features[k] - query[size_t(c)][k]) * (entry_features[k] - query[size_t(c)][k]);
+      }
+    }
+    return distance;
+  }
+
+  // Reads the cache file when it matches (see the constructor's contract).
+  void ReadCache() {
+    Timer timer;
+    std::ifstream in(cache, std::ios::binary);
+    char magic[sizeof(kCacheMagic)] = {};
+    std::vector<double> stored_header(cache_header.size());
+    if (!(in.read(magic, sizeof(magic)) && std::equal(magic, magic + sizeof(magic), kCacheMagic) &&
+          in.read(reinterpret_cast<char*>(stored_header.data()),
+                  std::streamsize(cache_header.size() * sizeof(double))) &&
+          stored_header == cache_header)) {
+      return;
+    }
+    std::vector<std::vector<double>> stored_features = features;
+    std::vector<std::vector<char>> stored_rendered = rendered;
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      if (!in.read(stored_rendered[c].data(), std::streamsize(stored_rendered[c].size())) ||
+          !in.read(reinterpret_cast<char*>(stored_features[c].data()),
+                   std::streamsize(stored_features[c].size() * sizeof(double)))) {
+        return;
+      }
+    }
+    // Up to 3 rendered entries per camera, rendered again: the model and the
+    // cameras must be the same.
+    const int dimension = options.num_directions;
     ContourWorkspace workspace;
     ModelContour contour;
     std::vector<Eigen::Vector2d> pixels;
     std::vector<std::vector<double>> again(cameras.size(), std::vector<double>(dimension));
     std::vector<double*> out;
     for (std::vector<double>& values : again) out.push_back(values.data());
-    for (size_t e : {size_t(0), impl->entries.size() / 3, 2 * impl->entries.size() / 3}) {
-      if (!complete) break;
-      impl->RenderEntry(rig, extractor, reference_position, defaults, e, &workspace, &contour, &pixels, out);
-      for (size_t c = 0; c < cameras.size() && complete; ++c) {
+    int count = 0;
+    for (size_t c = 0; c < cameras.size(); ++c) {
+      std::vector<int> shown;
+      for (size_t e = 0; e < entries.size(); ++e) {
+        if (stored_rendered[c][e]) shown.push_back(int(e));
+      }
+      count += int(shown.size());
+      if (shown.empty()) continue;
+      for (size_t i : {size_t(0), shown.size() / 2, shown.size() - 1}) {
+        const int e = shown[i];
+        RenderEntry(e, {int(c)}, &workspace, &contour, &pixels, out);
         for (int k = 0; k < dimension; ++k) {
-          const double stored = impl->features[c][e * dimension + k];
+          const double stored = stored_features[c][size_t(e) * dimension + k];
           const bool same = std::isnan(stored) ? std::isnan(again[c][k]) : std::abs(stored - again[c][k]) <= 1e-9;
-          complete = complete && same;
+          if (!same) {
+            LogInfo("initialisation database: {} was rendered for another model or camera, not read", cache.string());
+            return;
+          }
         }
       }
     }
-    if (complete) {
-      impl->BuildIndices();
-      LogInfo("initialisation database: read {} entries from {}", impl->entries.size(), cache.string());
-      return std::unique_ptr<InitialisationDatabase>(new InitialisationDatabase(std::move(impl)));
-    }
+    features = std::move(stored_features);
+    rendered = std::move(stored_rendered);
+    num_rendered = num_rendered_at_write = count;
+    read_seconds = timer.ElapsedSeconds();
+    LogInfo("initialisation database: read {} rendered entries from {}", count, cache.string());
   }
-  auto database =
-      std::make_unique<InitialisationDatabase>(rig, extractor, std::move(cameras), reference_position, scale, options);
-  // Written beside the cache and renamed onto it: a run reading the cache at
-  // the same time sees the old file or the new one, never half of one.
-  std::error_code error;
-  if (cache.has_parent_path()) std::filesystem::create_directories(cache.parent_path(), error);
-  const std::filesystem::path partial = cache.string() + ".partial." + std::to_string(::getpid());
-  {
-    std::ofstream out(partial, std::ios::binary | std::ios::trunc);
-    out.write(kCacheMagic, sizeof(kCacheMagic));
-    out.write(reinterpret_cast<const char*>(header.data()), std::streamsize(header.size() * sizeof(double)));
-    for (const std::vector<double>& camera_features : database->impl_->features) {
-      out.write(reinterpret_cast<const char*>(camera_features.data()),
-                std::streamsize(camera_features.size() * sizeof(double)));
-    }
-    if (!out) error = std::make_error_code(std::errc::io_error);
-  }
-  if (!error) std::filesystem::rename(partial, cache, error);
-  if (error) {
-    std::filesystem::remove(partial, error);
-    LogWarning("initialisation database: cannot write the cache {}", cache.string());
-  } else {
-    LogInfo("initialisation database: kept in {}", cache.string());
-  }
-  return database;
+};
+
+InitialisationDatabase::InitialisationDatabase(const FishRig& rig, const ContourExtractor& extractor,
+                                               std::vector<const RefractiveCamera*> cameras,
+                                               const Eigen::Vector3d& reference_position, const Eigen::Vector3d& scale,
+                                               const InitialisationDatabaseOptions& options,
+                                               std::filesystem::path cache)
+    : impl_(new Impl(rig, extractor)) {
+  options.Check();
+  FISHMOCAP_CHECK(!cameras.empty()) << "initialisation database: no camera";
+  for (const RefractiveCamera* camera : cameras) FISHMOCAP_CHECK(camera) << "initialisation database: null camera";
+  Impl& m = *impl_;
+  m.options = options;
+  m.cameras = std::move(cameras);
+  m.reference_position = reference_position;
+  m.defaults = DefaultParams(rig.layout(), scale);
+  m.MakeEntries();
+  m.cache = std::move(cache);
+  if (m.cache.empty()) return;
+  m.cache_header = CacheHeader(options, rig.layout(), m.cameras.size(), m.entries.size(), reference_position, scale);
+  m.ReadCache();
 }
 
 InitialisationDatabase::~InitialisationDatabase() = default;
 
+void InitialisationDatabase::WriteCache() const {
+  const Impl& m = *impl_;
+  if (m.cache.empty()) return;
+  std::lock_guard<std::mutex> lock(m.mutex);
+  if (m.num_rendered == m.num_rendered_at_write) return;
+  std::error_code error;
+  if (m.cache.has_parent_path()) std::filesystem::create_directories(m.cache.parent_path(), error);
+  const std::filesystem::path partial = m.cache.string() + ".partial." + std::to_string(::getpid());
+  {
+    std::ofstream out(partial, std::ios::binary | std::ios::trunc);
+    out.write(kCacheMagic, sizeof(kCacheMagic));
+    out.write(reinterpret_cast<const char*>(m.cache_header.data()),
+              std::streamsize(m.cache_header.size() * sizeof(double)));
+    for (size_t c = 0; c < m.cameras.size(); ++c) {
+      out.write(m.rendered[c].data(), std::streamsize(m.rendered[c].size()));
+      out.write(reinterpret_cast<const char*>(m.features[c].data()),
+                std::streamsize(m.features[c].size() * sizeof(double)));
+    }
+    if (!out) error = std::make_error_code(std::errc::io_error);
+  }
+  if (!error) std::filesystem::rename(partial, m.cache, error);
+  if (error) {
+    std::filesystem::remove(partial, error);
+    LogWarning("initialisation database: cannot write the cache {}", m.cache.string());
+    return;
+  }
+  LogInfo("initialisation database: {} rendered entries kept in {}", m.num_rendered, m.cache.string());
+  impl_->num_rendered_at_write = m.num_rendered;
+}
+
 int InitialisationDatabase::num_entries() const { return int(impl_->entries.size()); }
-const PoseLayout& InitialisationDatabase::layout() const { return impl_->layout; }
+int InitialisationDatabase::num_rendered() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->num_rendered;
+}
+double InitialisationDatabase::render_seconds() const {
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->render_seconds;
+}
+double InitialisationDatabase::read_seconds() const { return impl_->read_seconds; }
+const PoseLayout& InitialisationDatabase::layout() const { return impl_->rig.layout(); }
 const std::vector<const RefractiveCamera*>& InitialisationDatabase::cameras() const { return impl_->cameras; }
 
 std::vector<InitialisationCandidate> InitialisationDatabase::Query(
     const std::vector<std::vector<Eigen::Vector2d>>& observed, int max_candidates, double min_separation) const {
-  const Impl& m = *impl_;
+  Impl& m = *impl_;
   FISHMOCAP_CHECK_EQ(observed.size(), m.cameras.size()) << "initialisation database query: one point list per camera";
   const int dimension = m.options.num_directions;
-  const int num_cameras = int(m.cameras.size());
-  std::vector<std::vector<double>> query(num_cameras);
-  for (int c = 0; c < num_cameras; ++c) {
+  std::vector<std::vector<double>> query(m.cameras.size());
+  std::vector<int> views;  // the cameras that show the fish
+  for (size_t c = 0; c < m.cameras.size(); ++c) {
     query[c].resize(dimension);
-    if (!SilhouetteFeatures(observed[c], dimension, query[c].data())) query[c].clear();
+    if (SilhouetteFeatures(observed[c], dimension, query[c].data())) views.push_back(int(c));
   }
+  if (views.empty()) return {};
 
-  // Entries near the observation in any showing view.
-  std::vector<int> found;
-  std::vector<int> rows(m.options.neighbours_per_view);
-  std::vector<double> squared_distances(m.options.neighbours_per_view);
-  for (int c = 0; c < num_cameras; ++c) {
-    if (query[c].empty()) continue;
-    const int count =
-        m.indices[c]->Search(query[c].data(), m.options.neighbours_per_view, rows.data(), squared_distances.data());
-    for (int i = 0; i < count; ++i) found.push_back(m.indexed_entries[c][rows[i]]);
-  }
-  std::sort(found.begin(), found.end());
-  found.erase(std::unique(found.begin(), found.end()), found.end());
-
-  std::vector<InitialisationCandidate> ranked;
-  for (int e : found) {
-    double distance = 0.0;
-    for (int c = 0; c < num_cameras; ++c) {
-      if (query[c].empty()) continue;
-      const double* features = m.features[c].data() + size_t(e) * dimension;
-      if (std::isnan(features[0])) {
-        distance = std::numeric_limits<double>::infinity();
-        break;
-      }
-      for (int k = 0; k < dimension; ++k) distance += (features[k] - query[c][k]) * (features[k] - query[c][k]);
+  // The coarse search: the tiles whose middle entries are near the
+  // observation in any showing view, ranked; the best ones and their
+  // neighbours are rendered in the showing views.
+  std::vector<int> tiles;
+  {
+    std::lock_guard<std::mutex> lock(m.mutex);
+    std::vector<int> middles;
+    std::vector<int> rows(m.options.neighbours_per_view);
+    std::vector<double> squared_distances(m.options.neighbours_per_view);
+    for (int c : views) {
+      m.EnsureCoarse(c);
+      const int count = m.coarse_indices[size_t(c)]->Search(query[size_t(c)].data(), m.options.neighbours_per_view,
+                                                            rows.data(), squared_distances.data());
+      for (int i = 0; i < count; ++i) middles.push_back(m.coarse_entries[size_t(c)][size_t(rows[size_t(i)])]);
     }
-    if (std::isfinite(distance)) ranked.push_back({m.entries[e].yaw, m.entries[e].pitch, m.entries[e].bend, distance});
+    std::sort(middles.begin(), middles.end());
+    middles.erase(std::unique(middles.begin(), middles.end()), middles.end());
+    m.Render(middles, views);  // a middle entry found in one view, in the others
+    std::vector<std::pair<double, int>> ranked;
+    for (int e : middles) {
+      const double distance = m.FeatureDistance(e, views, query);
+      if (std::isfinite(distance)) ranked.push_back({distance, m.TileOf(e)});
+    }
+    std::sort(ranked.begin(), ranked.end());
+    // The best tiles_per_query tiles, and after them the best tiles of
+    // orientations unlike all before, up to max_candidates unlike ones.
+    std::vector<int> unlike;
+    for (size_t i = 0; i < ranked.size(); ++i) {
+      const int e = m.MiddleOf(ranked[i].second);
+      const bool distinct = std::all_of(unlike.begin(), unlike.end(), [&](int other) {
+        return m.Distinct(m.entries[size_t(e)], m.entries[size_t(other)], min_separation);
+      });
+      if (distinct) unlike.push_back(e);
+      if (int(i) < m.options.tiles_per_query || distinct) m.AddWithNeighbours(ranked[i].second, &tiles);
+      if (int(i) + 1 >= m.options.tiles_per_query && int(unlike.size()) >= max_candidates) break;
+    }
+    std::sort(tiles.begin(), tiles.end());
+    tiles.erase(std::unique(tiles.begin(), tiles.end()), tiles.end());
+    std::vector<int> wanted;
+    for (int t : tiles) {
+      const std::vector<int> members = m.TileEntries(t);
+      wanted.insert(wanted.end(), members.begin(), members.end());
+    }
+    m.Render(wanted, views);
+  }
+
+  // Every entry of those tiles, ranked (their features are written once, so
+  // they are read without the lock).
+  std::vector<InitialisationCandidate> ranked;
+  for (int t : tiles) {
+    for (int e : m.TileEntries(t)) {
+      const double distance = m.FeatureDistance(e, views, query);
+      const Entry& entry = m.entries[size_t(e)];
+      if (std::isfinite(distance)) ranked.push_back({entry.yaw, entry.pitch, entry.bend, distance});
+    }
   }
   std::sort(ranked.begin(), ranked.end(), [](const InitialisationCandidate& a, const InitialisationCandidate& b) {
     return a.feature_distance < b.feature_distance;
@@ -349,10 +526,9 @@ std::vector<InitialisationCandidate> InitialisationDatabase::Query(
   std::vector<InitialisationCandidate> selected;
   for (const InitialisationCandidate& candidate : ranked) {
     if (int(selected.size()) >= max_candidates) break;
-    const Eigen::Vector3d forward = ForwardAxis(candidate.yaw, candidate.pitch);
+    const Entry orientation{candidate.yaw, candidate.pitch, candidate.bend};
     const bool distinct = std::all_of(selected.begin(), selected.end(), [&](const InitialisationCandidate& other) {
-      const double angle = std::acos(std::clamp(forward.dot(ForwardAxis(other.yaw, other.pitch)), -1.0, 1.0));
-      return angle > min_separation || std::abs(candidate.bend - other.bend) > min_separation;
+      return m.Distinct(orientation, {other.yaw, other.pitch, other.bend}, min_separation);
     });
     if (distinct) selected.push_back(candidate);
   }

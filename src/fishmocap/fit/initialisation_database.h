@@ -22,10 +22,22 @@
 // and depend only on its extreme points, hence not on how densely the
 // contour is sampled (model samples and observed crack points compare).
 //
+// Lazy rendering. The grid is cut into tiles of up to tile_deg × tile_deg
+// (yaw × pitch, at least one grid step each way; one bend value each). Nothing is rendered when
+// the database is made. A query in a camera first renders that camera's
+// coarse grid, the middle entry of every tile (1 / 4 of the entries
+// with the defaults), once. The best tiles of the coarse search and the tiles around
+// them are then rendered in the showing cameras, once each, and searched in
+// full. A run renders only the views that show a fish and only the
+// orientations near the fish it initialises. A cache file keeps what was
+// rendered for the next run.
+//
 // Search (Query): the features of every view that shows the fish are looked
-// up in that view's k-d tree (nearest_neighbour_index.h); the entries found
-// in any view are ranked by the sum over the showing views of their squared
-// feature distances, and the best ones that differ enough in orientation are
+// up in that view's k-d tree of the coarse grid (nearest_neighbour_index.h).
+// The tiles found in any view are ranked by the sum, over the showing views,
+// of the squared feature distances of their middle entries. Every entry of
+// the tiles_per_query best tiles and their 8 neighbours is then ranked by
+// the same sum, and the best ones that differ enough in orientation are
 // returned. FitFromDatabase refines each by a fit at the frame's initial
 // position and keeps the best.
 #pragma once
@@ -61,7 +73,14 @@ struct InitialisationDatabaseOptions {
   // Mesh groups of the rendered contours, as ContourOptions::groups (empty =
   // the model's enabled groups); they should be those the fit compares.
   std::vector<std::string> groups;
-  // Threads of the build (>= 1); the database does not depend on it.
+  // The largest side of a tile, degrees (>= 0; see the top of this file).
+  // Below both steps every entry is in the coarse grid, so a camera's first
+  // query renders them all.
+  double tile_deg = 4.0;
+  // Best tiles of the coarse search whose entries, and their neighbours', a
+  // query compares in full (>= 1).
+  int tiles_per_query = 8;
+  // Threads that render (>= 1); the database does not depend on it.
   int num_threads = 1;
 
   // Throws fishmocap::Error for invalid values.
@@ -88,32 +107,37 @@ bool SilhouetteFeatures(const std::vector<Eigen::Vector2d>& points, int num_dire
 
 class InitialisationDatabase {
  public:
-  // Renders every entry in every camera with the root at reference_position
-  // (world, metres; inside the water) and the model at `scale` (length, width,
-  // height factors). `cameras` must outlive the database (they identify the
-  // views in Query). Entries whose silhouette a camera does not show are left
-  // out of that camera's search. Throws fishmocap::Error for invalid options
-  // or no camera.
+  // A database with the root at reference_position (world, metres; inside
+  // the water) and the model at `scale` (length, width, height factors).
+  // `rig`, `extractor` and `cameras` must outlive it (the cameras identify
+  // the views in Query). Entries are rendered lazily (see the top of this
+  // file); those a camera does not show are left out of its search.
+  // `cache`: a file that keeps the rendered entries between runs (empty =
+  // none). It is read here when it was written with the same arguments: its
+  // grid and options match, and up to 3 of its entries per camera, rendered
+  // again, give the same features to 1e-9 (so a changed model or camera is
+  // noticed); otherwise it is left alone until WriteCache. Throws
+  // fishmocap::Error for invalid options or no camera.
   InitialisationDatabase(const FishRig& rig, const ContourExtractor& extractor,
                          std::vector<const RefractiveCamera*> cameras, const Eigen::Vector3d& reference_position,
-                         const Eigen::Vector3d& scale, const InitialisationDatabaseOptions& options = {});
-  // The same database, read from `cache` when that file holds one built with
-  // the same arguments, else built and written there (a failure to write is
-  // logged as a warning). A cached file is accepted when its grid and
-  // options match and 3 of its entries, rendered again, give the same
-  // features to 1e-9 (so a changed model or camera is noticed). Throws as
-  // the constructor above.
-  static std::unique_ptr<InitialisationDatabase> BuildOrLoad(const FishRig& rig, const ContourExtractor& extractor,
-                                                             std::vector<const RefractiveCamera*> cameras,
-                                                             const Eigen::Vector3d& reference_position,
-                                                             const Eigen::Vector3d& scale,
-                                                             const InitialisationDatabaseOptions& options,
-                                                             const std::filesystem::path& cache);
+                         const Eigen::Vector3d& scale, const InitialisationDatabaseOptions& options = {},
+                         std::filesystem::path cache = {});
   ~InitialisationDatabase();
   InitialisationDatabase(const InitialisationDatabase&) = delete;
   InitialisationDatabase& operator=(const InitialisationDatabase&) = delete;
 
+  // Entries of the grid, and those rendered so far summed over the cameras
+  // (an entry rendered in two cameras counts twice; at most C × N).
   int num_entries() const;
+  int num_rendered() const;
+  // Wall-clock seconds spent rendering entries so far (in Query), and reading the cache.
+  double render_seconds() const;
+  double read_seconds() const;
+  // Writes every rendered entry to the cache file when some were rendered
+  // since it was read or last written; beside it first, then renamed onto it,
+  // so that a run reading it at the same time never sees half a file. A
+  // failure is logged as a warning. Thread-safe; nothing without a cache.
+  void WriteCache() const;
   // The layout of the rig the database was built with.
   const PoseLayout& layout() const;
   const std::vector<const RefractiveCamera*>& cameras() const;
@@ -122,14 +146,14 @@ class InitialisationDatabase {
   // camera (observed[c] for cameras()[c]; empty = the camera does not show
   // the fish), best first; each differs from every better one by more than
   // min_separation (radians) in the direction of the fish's forward axis or
-  // in its bend. Empty when no camera shows the fish. Throws fishmocap::Error
-  // when observed.size() != cameras().size(). Thread-safe.
+  // in its bend. Empty when no camera shows the fish. Renders the entries it
+  // needs that are not yet rendered. Throws fishmocap::Error when
+  // observed.size() != cameras().size(). Thread-safe.
   std::vector<InitialisationCandidate> Query(const std::vector<std::vector<Eigen::Vector2d>>& observed,
                                              int max_candidates, double min_separation) const;
 
  private:
   struct Impl;
-  explicit InitialisationDatabase(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
 

@@ -198,8 +198,45 @@ TEST(InitialisationDatabase, SingleViewQuery) {
   EXPECT_THROW(setup.database->Query({{}}, 3, 0.1), Error);
 }
 
-// The cache gives the database it was written from, and is not used for
-// other views or other mesh groups.
+// Lazy rendering against every entry rendered (tile_deg 0): the same best
+// entry for poses all round, from a fraction of the renders.
+TEST(InitialisationDatabase, LazyFindsTheBestEntryOfTheFullGrid) {
+  const DatabaseScene& setup = TheDatabaseScene();
+  InitialisationDatabaseOptions options;  // the default grid, to ±40° of pitch
+  options.pitch_limit_deg = 40.0;
+  options.num_threads = 2;
+  const std::vector<const RefractiveCamera*> cameras = {&setup.cameras[0], &setup.cameras[1]};
+  const Eigen::Vector3d scale = setup.swim_poses[0].scale;
+  const InitialisationDatabase lazy(*setup.rig, *setup.extractor, cameras, setup.reference, scale, options);
+  options.tile_deg = 0.0;
+  const InitialisationDatabase full(*setup.rig, *setup.extractor, cameras, setup.reference, scale, options);
+  for (int i = 0; i < 8; ++i) {
+    const auto observed = RayTracedContours(setup.scene, setup.model, *setup.rig, TestPose(setup, i));
+    for (int view = -1; view < 2; ++view) {  // both views, then each alone
+      std::vector<std::vector<Eigen::Vector2d>> shown = observed;
+      if (view >= 0) shown[size_t(1 - view)].clear();
+      const std::vector<InitialisationCandidate> from_lazy = lazy.Query(shown, 4, 20.0 * kDegree);
+      const std::vector<InitialisationCandidate> from_full = full.Query(shown, 4, 20.0 * kDegree);
+      ASSERT_FALSE(from_lazy.empty());
+      ASSERT_FALSE(from_full.empty());
+      EXPECT_EQ(from_lazy[0].yaw, from_full[0].yaw) << "pose " << i << " view " << view;
+      EXPECT_EQ(from_lazy[0].pitch, from_full[0].pitch) << "pose " << i << " view " << view;
+      EXPECT_EQ(from_lazy[0].bend, from_full[0].bend) << "pose " << i << " view " << view;
+      if (i == 0 && view == -1) {
+        std::printf("[ figures ] lazy database, first query: %d of %d entries x 2 cameras rendered\n",
+                    lazy.num_rendered(), lazy.num_entries());
+        EXPECT_LT(lazy.num_rendered(), full.num_rendered() / 3);
+      }
+    }
+  }
+  EXPECT_EQ(full.num_rendered(), 2 * full.num_entries());
+  std::printf("[ figures ] lazy database, 24 queries all round: %d of %d entries x 2 cameras rendered\n",
+              lazy.num_rendered(), lazy.num_entries());
+}
+
+// The cache keeps what was rendered: read back, it answers as the database
+// it was written from and renders nothing more for the same query; it is
+// not read for other views or other mesh groups.
 TEST(InitialisationDatabase, CacheRoundTrip) {
   const DatabaseScene& setup = TheDatabaseScene();
   InitialisationDatabaseOptions options;
@@ -208,8 +245,6 @@ TEST(InitialisationDatabase, CacheRoundTrip) {
   const Eigen::Vector3d scale = setup.swim_poses[0].scale;
   const std::vector<const RefractiveCamera*> cameras = {&setup.cameras[0], &setup.cameras[1]};
   const std::vector<const RefractiveCamera*> swapped = {&setup.cameras[1], &setup.cameras[0]};
-  const InitialisationDatabase fresh(*setup.rig, *setup.extractor, cameras, setup.reference, scale, options);
-  const InitialisationDatabase fresh_swapped(*setup.rig, *setup.extractor, swapped, setup.reference, scale, options);
   const FishPose pose = TestPose(setup, 5);
   const auto observed = RayTracedContours(setup.scene, setup.model, *setup.rig, pose);
   const std::vector<std::vector<Eigen::Vector2d>> observed_swapped = {observed[1], observed[0]};
@@ -224,30 +259,38 @@ TEST(InitialisationDatabase, CacheRoundTrip) {
   };
   testing::TempDir dir;
   const std::filesystem::path cache = dir / "database.bin";
-  std::filesystem::file_time_type written;
-  for (int pass = 0; pass < 2; ++pass) {  // written, then read (the file is left as it is)
-    const auto database = InitialisationDatabase::BuildOrLoad(*setup.rig, *setup.extractor, cameras, setup.reference,
-                                                              scale, options, cache);
-    ASSERT_TRUE(std::filesystem::exists(cache));
-    if (pass == 0) written = std::filesystem::last_write_time(cache);
-    EXPECT_EQ(std::filesystem::last_write_time(cache), written) << "pass " << pass;
-    EXPECT_TRUE(same(database->Query(observed, 4, 0.1), fresh.Query(observed, 4, 0.1))) << "pass " << pass;
-  }
-  // The other camera order has the same grid but other features: rebuilt and rewritten.
-  const auto rebuilt = InitialisationDatabase::BuildOrLoad(*setup.rig, *setup.extractor, swapped, setup.reference,
-                                                           scale, options, cache);
-  EXPECT_NE(std::filesystem::last_write_time(cache), written);
-  EXPECT_TRUE(same(rebuilt->Query(observed_swapped, 4, 0.1), fresh_swapped.Query(observed_swapped, 4, 0.1)));
-  // Other mesh groups render other contours: rebuilt, and like a fresh build of those groups.
+  const InitialisationDatabase written(*setup.rig, *setup.extractor, cameras, setup.reference, scale, options, cache);
+  EXPECT_EQ(written.num_rendered(), 0);
+  const std::vector<InitialisationCandidate> expected = written.Query(observed, 4, 0.1);
+  written.WriteCache();
+  ASSERT_TRUE(std::filesystem::exists(cache));
+  const std::filesystem::file_time_type written_at = std::filesystem::last_write_time(cache);
+
+  const InitialisationDatabase read(*setup.rig, *setup.extractor, cameras, setup.reference, scale, options, cache);
+  EXPECT_EQ(read.num_rendered(), written.num_rendered());
+  EXPECT_TRUE(same(read.Query(observed, 4, 0.1), expected));
+  EXPECT_EQ(read.num_rendered(), written.num_rendered());
+  read.WriteCache();  // nothing new: the file is left as it is
+  EXPECT_EQ(std::filesystem::last_write_time(cache), written_at);
+
+  // The other camera order has the same grid but other features: not read,
+  // and rewritten with its own entries.
+  const InitialisationDatabase fresh_swapped(*setup.rig, *setup.extractor, swapped, setup.reference, scale, options);
+  const InitialisationDatabase other_views(*setup.rig, *setup.extractor, swapped, setup.reference, scale, options,
+                                           cache);
+  EXPECT_EQ(other_views.num_rendered(), 0);
+  EXPECT_TRUE(same(other_views.Query(observed_swapped, 4, 0.1), fresh_swapped.Query(observed_swapped, 4, 0.1)));
+  other_views.WriteCache();
+  EXPECT_NE(std::filesystem::last_write_time(cache), written_at);
+  // Other mesh groups render other contours: not read either.
   InitialisationDatabaseOptions body_only = options;
   body_only.groups = {"body"};
   const InitialisationDatabase fresh_body(*setup.rig, *setup.extractor, swapped, setup.reference, scale, body_only);
   EXPECT_FALSE(same(fresh_body.Query(observed_swapped, 4, 0.1), fresh_swapped.Query(observed_swapped, 4, 0.1)));
-  const std::filesystem::file_time_type before = std::filesystem::last_write_time(cache);
-  const auto rebuilt_body = InitialisationDatabase::BuildOrLoad(*setup.rig, *setup.extractor, swapped, setup.reference,
-                                                                scale, body_only, cache);
-  EXPECT_NE(std::filesystem::last_write_time(cache), before);
-  EXPECT_TRUE(same(rebuilt_body->Query(observed_swapped, 4, 0.1), fresh_body.Query(observed_swapped, 4, 0.1)));
+  const InitialisationDatabase other_groups(*setup.rig, *setup.extractor, swapped, setup.reference, scale, body_only,
+                                            cache);
+  EXPECT_EQ(other_groups.num_rendered(), 0);
+  EXPECT_TRUE(same(other_groups.Query(observed_swapped, 4, 0.1), fresh_body.Query(observed_swapped, 4, 0.1)));
 }
 
 TEST(SilhouetteFeatures, MatchesTheSupportFunctionOfAnEllipse) {
@@ -287,6 +330,8 @@ TEST(InitialisationDatabaseOptions, InvalidOptionsThrow) {
   EXPECT_THROW(invalid([](auto& o) { o.pitch_limit_deg = 90; }).Check(), Error);
   EXPECT_THROW(invalid([](auto& o) { o.bend_values.clear(); }).Check(), Error);
   EXPECT_THROW(invalid([](auto& o) { o.num_directions = 18; }).Check(), Error);
+  EXPECT_THROW(invalid([](auto& o) { o.tile_deg = -1; }).Check(), Error);
+  EXPECT_THROW(invalid([](auto& o) { o.tiles_per_query = 0; }).Check(), Error);
   EXPECT_THROW(invalid([](auto& o) { o.num_threads = 0; }).Check(), Error);
 }
 

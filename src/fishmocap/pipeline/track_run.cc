@@ -824,7 +824,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       extractor = std::make_unique<const ContourExtractor>(model);
       model_size = MeasureModel(model);
       association_options.fish_length = model_size.length;
-      init_database.database.reset();  // rendered from the template
+      init_database.Close();  // rendered from the template
       summary.scale = Eigen::Vector3d::Ones();
       // sigma_scale: the estimate's, relative to fish_0.glb's size.
       summary.scale_sigma = summary.shape->sigmas.back() / summary.shape->scale;
@@ -993,8 +993,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   }
   WriteJointsCsv(out_dir / "joints.csv", joints);
   summary.write_seconds += stage.ElapsedSeconds();
+  init_database.Close();  // keeps what it rendered in its cache file
   summary.total_seconds = total.ElapsedSeconds();
-  summary.init_database_seconds = init_database.build_seconds;
+  summary.init_database_seconds = init_database.Seconds();
   WriteSummaryJson(out_dir / "summary.json", options, model, *rig, fit_options, views, frame_rate, {first, last},
                    summary);
   return summary;

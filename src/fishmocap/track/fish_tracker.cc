@@ -389,6 +389,19 @@ bool FishTracker::Trusted(const FitResult& fit) const {
   return trusted;
 }
 
+void SharedInitialisationDatabase::Close() {
+  if (!database) return;
+  LogInfo("initialisation database: {} of {} entries × {} cameras rendered in {:.2f} s", database->num_rendered(),
+          database->num_entries(), database->cameras().size(), database->render_seconds());
+  database->WriteCache();
+  closed_seconds_ += database->read_seconds() + database->render_seconds();
+  database.reset();
+}
+
+double SharedInitialisationDatabase::Seconds() const {
+  return closed_seconds_ + (database ? database->read_seconds() + database->render_seconds() : 0.0);
+}
+
 // Position from the centroid rays, then the fits from the database's
 // candidates; without a database (init_candidates 0), the best of a yaw ×
 // pitch grid of short fits, refined by a full fit.
@@ -403,20 +416,14 @@ FitResult FishTracker::Initialise(const std::vector<const RefractiveCamera*>& ca
     std::unique_lock<std::mutex> lock(database_->mutex);
     std::shared_ptr<const InitialisationDatabase>& database = database_->database;
     if (!database || database->cameras() != cameras || database->layout().Size() != rig_.layout().Size()) {
-      Timer build;
+      database_->Close();
       const Eigen::Vector3d scale(defaults.data() + rig_.layout().ScaleIndex());
       // The database renders the groups that the fit compares.
       InitialisationDatabaseOptions database_options = options_.init_database;
       database_options.groups = fit_options_.groups;
-      if (options_.init_database_cache.empty()) {
-        database = std::make_shared<const InitialisationDatabase>(
-            rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(), scale, database_options);
-      } else {
-        database = InitialisationDatabase::BuildOrLoad(rig_, fitter_.extractor(), cameras, tank_.WaterVolume().center(),
-                                                       scale, database_options, options_.init_database_cache);
-      }
-      database_->build_seconds += build.ElapsedSeconds();
-      LogInfo("initialisation database: {} entries in {:.1f} s", database->num_entries(), build.ElapsedSeconds());
+      database = std::make_shared<const InitialisationDatabase>(rig_, fitter_.extractor(), cameras,
+                                                                tank_.WaterVolume().center(), scale, database_options,
+                                                                options_.init_database_cache);
     }
     const std::shared_ptr<const InitialisationDatabase> built = database;
     lock.unlock();

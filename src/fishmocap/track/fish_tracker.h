@@ -76,8 +76,8 @@ struct FishTrackerOptions {
   double init_candidate_separation_deg = 20.0;
   double init_yaw_step_deg = 30.0;
   double init_pitch_step_deg = 30.0;
-  // A file that caches the database between runs (InitialisationDatabase::
-  // BuildOrLoad); empty = build it in every run.
+  // A file that keeps the database's rendered entries between runs
+  // (InitialisationDatabase's cache); empty = render them in every run.
   std::filesystem::path init_database_cache;
   // Kalman model (kalman.h): white-acceleration densities and measurement
   // variances, SI units (m, rad, s), for position, angles and bend values.
@@ -105,12 +105,20 @@ struct FishTrackerOptions {
 };
 
 // The run's initialisation database, shared by its trackers, which may
-// initialise at once from several threads: built under the mutex at the
-// first initialisation that needs it.
+// initialise at once from several threads: made under the mutex at the
+// first initialisation that needs it (it renders its entries lazily).
 struct SharedInitialisationDatabase {
   std::mutex mutex;
   std::shared_ptr<const InitialisationDatabase> database;
-  double build_seconds = 0.0;  // wall-clock seconds spent building or reading it (a cache file)
+  // Writes the database's cache file (InitialisationDatabase::WriteCache)
+  // and drops it. Call with the mutex held or no tracker running.
+  void Close();
+  // Wall-clock seconds spent rendering entries and reading cache files, by
+  // the dropped databases and the current one.
+  double Seconds() const;
+
+ private:
+  double closed_seconds_ = 0.0;
 };
 
 class FishTracker {
