@@ -4,6 +4,7 @@
 #include <tbb/task_arena.h>
 #include <unistd.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <fstream>
@@ -325,6 +326,27 @@ struct InitialisationDatabase::Impl {
     return distance;
   }
 
+  // Sum over `views` of the least, over the turned observations of the view
+  // (turned[c]), squared distance of entry e's features to theirs; infinite
+  // when one of the views does not show it. The entry must be rendered in them.
+  double TurnedDistance(int e, const std::vector<int>& views,
+                        const std::vector<std::vector<std::vector<double>>>& turned) const {
+    const int dimension = options.num_directions;
+    double distance = 0.0;
+    for (int c : views) {
+      const double* entry_features = features[size_t(c)].data() + size_t(e) * dimension;
+      if (std::isnan(entry_features[0])) return std::numeric_limits<double>::infinity();
+      double least = std::numeric_limits<double>::infinity();
+      for (const std::vector<double>& query : turned[size_t(c)]) {
+        double squared = 0.0;
+        for (int k = 0; k < dimension; ++k) squared += (entry_features[k] - query[k]) * (entry_features[k] - query[k]);
+        least = std::min(least, squared);
+      }
+      distance += least;
+    }
+    return distance;
+  }
+
   // Reads the cache file when it matches (see the constructor's contract).
   void ReadCache() {
     Timer timer;
@@ -465,7 +487,26 @@ std::vector<InitialisationCandidate> InitialisationDatabase::Query(
 
   // The coarse search: the tiles whose middle entries are near the
   // observation in any showing view, ranked; the best ones and their
-  // neighbours are rendered in the showing views.
+  // neighbours are rendered in the showing views. A middle entry is up to
+  // half a tile from the others of its tile; where that offset turns the
+  // silhouette in the image (yaw seen from above, pitch from the side) it
+  // moves the features more than the rest of the tile does, so each view's
+  // observation is also compared turned by up to that much.
+  const double half_tile =
+      0.5 * std::max(m.yaw_steps * m.options.yaw_step_deg, m.pitch_steps * m.options.pitch_step_deg);
+  const double turns_deg[] = {-half_tile, -0.5 * half_tile, 0.0, 0.5 * half_tile, half_tile};
+  // turned[c][t]: the features of cameras[c]'s observation turned by turns_deg[t].
+  std::vector<std::vector<std::vector<double>>> turned(m.cameras.size());
+  std::vector<Eigen::Vector2d> points;
+  for (int c : views) {
+    for (double turn : turns_deg) {
+      const Eigen::Rotation2Dd rotation(turn * kDegrees);
+      points.clear();
+      for (const Eigen::Vector2d& p : observed[size_t(c)]) points.push_back(rotation * p);
+      std::vector<double> features(dimension);
+      if (SilhouetteFeatures(points, dimension, features.data())) turned[size_t(c)].push_back(std::move(features));
+    }
+  }
   std::vector<int> tiles;
   {
     std::lock_guard<std::mutex> lock(m.mutex);
@@ -474,16 +515,18 @@ std::vector<InitialisationCandidate> InitialisationDatabase::Query(
     std::vector<double> squared_distances(m.options.neighbours_per_view);
     for (int c : views) {
       m.EnsureCoarse(c);
-      const int count = m.coarse_indices[size_t(c)]->Search(query[size_t(c)].data(), m.options.neighbours_per_view,
-                                                            rows.data(), squared_distances.data());
-      for (int i = 0; i < count; ++i) middles.push_back(m.coarse_entries[size_t(c)][size_t(rows[size_t(i)])]);
+      for (const std::vector<double>& features : turned[size_t(c)]) {
+        const int count = m.coarse_indices[size_t(c)]->Search(features.data(), m.options.neighbours_per_view,
+                                                              rows.data(), squared_distances.data());
+        for (int i = 0; i < count; ++i) middles.push_back(m.coarse_entries[size_t(c)][size_t(rows[size_t(i)])]);
+      }
     }
     std::sort(middles.begin(), middles.end());
     middles.erase(std::unique(middles.begin(), middles.end()), middles.end());
     m.Render(middles, views);  // a middle entry found in one view, in the others
     std::vector<std::pair<double, int>> ranked;
     for (int e : middles) {
-      const double distance = m.FeatureDistance(e, views, query);
+      const double distance = m.TurnedDistance(e, views, turned);
       if (std::isfinite(distance)) ranked.push_back({distance, m.TileOf(e)});
     }
     std::sort(ranked.begin(), ranked.end());

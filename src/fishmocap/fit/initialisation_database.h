@@ -25,17 +25,19 @@
 // Lazy rendering. The grid is cut into tiles of up to tile_deg × tile_deg
 // (yaw × pitch, at least one grid step each way; one bend value each). Nothing is rendered when
 // the database is made. A query in a camera first renders that camera's
-// coarse grid, the middle entry of every tile (1 / 4 of the entries
+// coarse grid, the middle entry of every tile (1 / 16 of the entries
 // with the defaults), once. The best tiles of the coarse search and the tiles around
 // them are then rendered in the showing cameras, once each, and searched in
 // full. A run renders only the views that show a fish and only the
 // orientations near the fish it initialises. A cache file keeps what was
 // rendered for the next run.
 //
-// Search (Query): the features of every view that shows the fish are looked
-// up in that view's k-d tree of the coarse grid (nearest_neighbour_index.h).
+// Search (Query): the features of every view that shows the fish, and those
+// of its observation turned in the image by up to half a tile, are looked up
+// in that view's k-d tree of the coarse grid (nearest_neighbour_index.h).
 // The tiles found in any view are ranked by the sum, over the showing views,
-// of the squared feature distances of their middle entries. Every entry of
+// of the least squared feature distance of their middle entries to the
+// view's turned observations. Every entry of
 // the tiles_per_query best tiles and their 8 neighbours is then ranked by
 // the same sum, and the best ones that differ enough in orientation are
 // returned. FitFromDatabase refines each by a fit at the frame's initial
@@ -76,7 +78,7 @@ struct InitialisationDatabaseOptions {
   // The largest side of a tile, degrees (>= 0; see the top of this file).
   // Below both steps every entry is in the coarse grid, so a camera's first
   // query renders them all.
-  double tile_deg = 4.0;
+  double tile_deg = 8.0;
   // Best tiles of the coarse search whose entries, and their neighbours', a
   // query compares in full (>= 1).
   int tiles_per_query = 8;

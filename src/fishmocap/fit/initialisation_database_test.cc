@@ -225,7 +225,7 @@ TEST(InitialisationDatabase, LazyFindsTheBestEntryOfTheFullGrid) {
       if (i == 0 && view == -1) {
         std::printf("[ figures ] lazy database, first query: %d of %d entries x 2 cameras rendered\n",
                     lazy.num_rendered(), lazy.num_entries());
-        EXPECT_LT(lazy.num_rendered(), full.num_rendered() / 3);
+        EXPECT_LT(lazy.num_rendered(), full.num_rendered() / 6);
       }
     }
   }
