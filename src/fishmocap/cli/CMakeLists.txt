@@ -34,4 +34,11 @@ if(FISHMOCAP_BUILD_TESTS)
                      ${CMAKE_CURRENT_BINARY_DIR}/blender_import_${format})
     set_tests_properties(blender_import_${format} PROPERTIES LABELS "slow;blender" SKIP_RETURN_CODE 77 TIMEOUT 300)
   endforeach()
+  # The whole chain with a model in its own axes (snout +x, up +z) and in
+  # glTF's: track, export gltf and bvh from the run alone, played back by
+  # three.js and Blender to 1e-5 m of joints.csv (src/fishmocap/io/axes_chain_test.sh).
+  add_test(NAME export_axes_chain
+           COMMAND ${PROJECT_SOURCE_DIR}/src/fishmocap/io/axes_chain_test.sh $<TARGET_FILE:fishmocap>
+                   ${CMAKE_CURRENT_BINARY_DIR}/export_axes_chain)
+  set_tests_properties(export_axes_chain PROPERTIES LABELS "slow;blender" SKIP_RETURN_CODE 77 TIMEOUT 600)
 endif()
