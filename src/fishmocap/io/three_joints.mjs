@@ -12,21 +12,8 @@
 // TOLERANCE_M metres, 1 when not or on a malformed input, 77 when three.js
 // cannot be found (set NODE_PATH to the node_modules that holds it).
 import fs from 'fs';
-import path from 'path';
-import { createRequire } from 'module';
-import { pathToFileURL } from 'url';
 
-const require = createRequire(import.meta.url);
-let threeRoot;
-try {
-  threeRoot = path.dirname(path.dirname(require.resolve('three')));
-} catch (error) {
-  console.error('three is not installed: ' + error.message);
-  process.exit(77);
-}
-const THREE = await import(pathToFileURL(path.join(threeRoot, 'build', 'three.module.js')).href);
-const { GLTFLoader } = await import(
-  pathToFileURL(path.join(threeRoot, 'examples', 'jsm', 'loaders', 'GLTFLoader.js')).href);
+import { THREE, loadGltf } from '../model/three_gltf.mjs';
 
 const [animPath, jointsPath, fpsText, toleranceText] = process.argv.slice(2);
 const fps = Number(fpsText), tolerance = Number(toleranceText);
@@ -46,10 +33,7 @@ const expected = lines.slice(1).map((line) => {
   return { frame: Number(frame), fish, joint, position: [Number(x), Number(y), Number(z)] };
 });
 
-const bytes = fs.readFileSync(animPath);
-const arrayBuffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
-const gltf = await new Promise((resolve, reject) =>
-  new GLTFLoader().parse(arrayBuffer, path.dirname(animPath) + '/', resolve, reject));
+const gltf = await loadGltf(animPath);
 const mixer = new THREE.AnimationMixer(gltf.scene);
 for (const clip of gltf.animations) mixer.clipAction(clip).play();
 

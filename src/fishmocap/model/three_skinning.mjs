@@ -10,27 +10,11 @@
 // Exit status 77 when three.js cannot be found (set NODE_PATH to the
 // node_modules directory that holds it).
 import fs from 'fs';
-import path from 'path';
-import { createRequire } from 'module';
-import { pathToFileURL } from 'url';
 
-const require = createRequire(import.meta.url);
-let threeRoot;
-try {
-  threeRoot = path.dirname(path.dirname(require.resolve('three')));
-} catch (error) {
-  console.error('three is not installed: ' + error.message);
-  process.exit(77);
-}
-const THREE = await import(pathToFileURL(path.join(threeRoot, 'build', 'three.module.js')).href);
-const { GLTFLoader } = await import(
-  pathToFileURL(path.join(threeRoot, 'examples', 'jsm', 'loaders', 'GLTFLoader.js')).href);
+import { THREE, loadGltf } from './three_gltf.mjs';
 
 const request = JSON.parse(fs.readFileSync(process.argv[2], 'utf8'));
-const bytes = fs.readFileSync(request.model);
-const arrayBuffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
-const gltf = await new Promise((resolve, reject) =>
-  new GLTFLoader().parse(arrayBuffer, path.dirname(request.model) + '/', resolve, reject));
+const gltf = await loadGltf(request.model);
 
 const bones = {};
 const meshes = [];
