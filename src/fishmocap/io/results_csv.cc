@@ -32,8 +32,8 @@ std::string Format(double value) {
 
 // Reads the lines of a CSV file after checking its header with `check_header`.
 template <typename RowParser>
-void ReadCsv(const std::filesystem::path& path, const std::function<void(const std::vector<std::string>&)>& check_header,
-             RowParser parse_row) {
+void ReadCsv(const std::filesystem::path& path,
+             const std::function<void(const std::vector<std::string>&)>& check_header, RowParser parse_row) {
   std::ifstream stream(path);
   if (!stream) FISHMOCAP_THROW(path.string() << ": cannot open");
   std::string line;
@@ -72,36 +72,53 @@ std::string FormatSigma(double value, double unit) { return std::isfinite(value)
 }  // namespace
 
 void WriteParamsCsv(const std::filesystem::path& path, const std::vector<FishFrameParams>& rows) {
-  std::ofstream stream(path);
-  if (!stream) FISHMOCAP_THROW(path.string() << ": cannot write");
-  const size_t num_bend = rows.empty() ? 0 : rows.front().pose.bend.size();
   bool scale_sigma = false, identity = false;
   for (const FishFrameParams& row : rows) {
     scale_sigma = scale_sigma || std::isfinite(row.sigma.scale);
     identity = identity || std::isfinite(row.identity_confidence);
   }
-  stream << "frame,fish,x,y,z,yaw_deg,pitch_deg,roll_deg";
-  for (size_t k = 0; k < num_bend; ++k) stream << ",bend_" << k;
-  stream << ",scale_x,scale_y,scale_z,rms_px,iterations,status";
-  stream << ",sigma_x_mm,sigma_y_mm,sigma_z_mm,sigma_yaw_deg,sigma_pitch_deg" << (scale_sigma ? ",sigma_scale" : "")
-         << (identity ? ",identity_confidence" : "") << '\n';
-  for (const FishFrameParams& row : rows) {
-    FISHMOCAP_CHECK_EQ(row.pose.bend.size(), num_bend) << "every row needs the same number of bend values";
-    const FishPose& pose = row.pose;
-    stream << row.frame << ',' << row.fish << ',' << Format(pose.root_position.x()) << ','
-           << Format(pose.root_position.y()) << ',' << Format(pose.root_position.z()) << ','
-           << Format(std::remainder(pose.yaw, 2 * M_PI) * kDegrees) << ',' << Format(pose.pitch * kDegrees) << ',' << Format(pose.roll * kDegrees);
-    for (double bend : pose.bend) stream << ',' << Format(bend * kDegrees);
-    stream << ',' << Format(pose.scale.x()) << ',' << Format(pose.scale.y()) << ',' << Format(pose.scale.z()) << ','
-           << Format(row.rms_px) << ',' << row.iterations << ',' << TrackStatusName(row.status);
-    const PoseSigma& sigma = row.sigma;
-    for (int i = 0; i < 3; ++i) stream << ',' << FormatSigma(sigma.position(i), 1e3);
-    stream << ',' << FormatSigma(sigma.yaw, kDegrees) << ',' << FormatSigma(sigma.pitch, kDegrees);
-    if (scale_sigma) stream << ',' << FormatSigma(sigma.scale, 1.0);
-    if (identity) stream << ',' << FormatSigma(row.identity_confidence, 1.0);
-    stream << '\n';
-  }
-  if (!stream) FISHMOCAP_THROW(path.string() << ": write failed");
+  ParamsCsvWriter writer(path, rows.empty() ? 0 : int(rows.front().pose.bend.size()), scale_sigma, identity);
+  for (const FishFrameParams& row : rows) writer.Write(row);
+  writer.Close();
+}
+
+ParamsCsvWriter::ParamsCsvWriter(const std::filesystem::path& path, int num_bend, bool scale_sigma,
+                                 bool identity_confidence)
+    : path_(path),
+      stream_(path),
+      num_bend_(size_t(num_bend)),
+      scale_sigma_(scale_sigma),
+      identity_confidence_(identity_confidence) {
+  if (!stream_) FISHMOCAP_THROW(path.string() << ": cannot write");
+  stream_ << "frame,fish,x,y,z,yaw_deg,pitch_deg,roll_deg";
+  for (size_t k = 0; k < num_bend_; ++k) stream_ << ",bend_" << k;
+  stream_ << ",scale_x,scale_y,scale_z,rms_px,iterations,status";
+  stream_ << ",sigma_x_mm,sigma_y_mm,sigma_z_mm,sigma_yaw_deg,sigma_pitch_deg" << (scale_sigma_ ? ",sigma_scale" : "")
+          << (identity_confidence_ ? ",identity_confidence" : "") << '\n';
+}
+
+void ParamsCsvWriter::Write(const FishFrameParams& row) {
+  FISHMOCAP_CHECK_EQ(row.pose.bend.size(), num_bend_) << "every row needs the same number of bend values";
+  const FishPose& pose = row.pose;
+  stream_ << row.frame << ',' << row.fish << ',' << Format(pose.root_position.x()) << ','
+          << Format(pose.root_position.y()) << ',' << Format(pose.root_position.z()) << ','
+          << Format(std::remainder(pose.yaw, 2 * M_PI) * kDegrees) << ',' << Format(pose.pitch * kDegrees) << ','
+          << Format(pose.roll * kDegrees);
+  for (double bend : pose.bend) stream_ << ',' << Format(bend * kDegrees);
+  stream_ << ',' << Format(pose.scale.x()) << ',' << Format(pose.scale.y()) << ',' << Format(pose.scale.z()) << ','
+          << Format(row.rms_px) << ',' << row.iterations << ',' << TrackStatusName(row.status);
+  const PoseSigma& sigma = row.sigma;
+  for (int i = 0; i < 3; ++i) stream_ << ',' << FormatSigma(sigma.position(i), 1e3);
+  stream_ << ',' << FormatSigma(sigma.yaw, kDegrees) << ',' << FormatSigma(sigma.pitch, kDegrees);
+  if (scale_sigma_) stream_ << ',' << FormatSigma(sigma.scale, 1.0);
+  if (identity_confidence_) stream_ << ',' << FormatSigma(row.identity_confidence, 1.0);
+  stream_ << '\n';
+}
+
+void ParamsCsvWriter::Close() {
+  stream_.flush();
+  if (!stream_) FISHMOCAP_THROW(path_.string() << ": write failed");
+  stream_.close();
 }
 
 std::vector<FishFrameParams> ReadParamsCsv(const std::filesystem::path& path) {
@@ -153,11 +170,13 @@ std::vector<FishFrameParams> ReadParamsCsv(const std::filesystem::path& path) {
         const std::optional<TrackStatus> known = TrackStatusFromName(status);
         if (!known) {
           std::string words;
-          for (TrackStatus word : kTrackStatuses) words += std::string(words.empty() ? "" : ", ") + std::string(TrackStatusName(word));
+          for (TrackStatus word : kTrackStatuses)
+            words += std::string(words.empty() ? "" : ", ") + std::string(TrackStatusName(word));
           FISHMOCAP_THROW("status: '" << status << "' is not a status (" << words << ")");
         }
         row.status = *known;
-        row.sigma.position = Eigen::Vector3d(sigma("sigma_x_mm", 1e3), sigma("sigma_y_mm", 1e3), sigma("sigma_z_mm", 1e3));
+        row.sigma.position =
+            Eigen::Vector3d(sigma("sigma_x_mm", 1e3), sigma("sigma_y_mm", 1e3), sigma("sigma_z_mm", 1e3));
         row.sigma.yaw = sigma("sigma_yaw_deg", kDegrees);
         row.sigma.pitch = sigma("sigma_pitch_deg", kDegrees);
         row.sigma.scale = sigma("sigma_scale", 1.0);
@@ -168,14 +187,25 @@ std::vector<FishFrameParams> ReadParamsCsv(const std::filesystem::path& path) {
 }
 
 void WriteJointsCsv(const std::filesystem::path& path, const std::vector<JointPosition>& rows) {
-  std::ofstream stream(path);
-  if (!stream) FISHMOCAP_THROW(path.string() << ": cannot write");
-  stream << "frame,fish,joint,x,y,z\n";
-  for (const JointPosition& row : rows) {
-    stream << row.frame << ',' << row.fish << ',' << row.joint << ',' << Format(row.position.x()) << ','
-           << Format(row.position.y()) << ',' << Format(row.position.z()) << '\n';
-  }
-  if (!stream) FISHMOCAP_THROW(path.string() << ": write failed");
+  JointsCsvWriter writer(path);
+  for (const JointPosition& row : rows) writer.Write(row);
+  writer.Close();
+}
+
+JointsCsvWriter::JointsCsvWriter(const std::filesystem::path& path) : path_(path), stream_(path) {
+  if (!stream_) FISHMOCAP_THROW(path.string() << ": cannot write");
+  stream_ << "frame,fish,joint,x,y,z\n";
+}
+
+void JointsCsvWriter::Write(const JointPosition& row) {
+  stream_ << row.frame << ',' << row.fish << ',' << row.joint << ',' << Format(row.position.x()) << ','
+          << Format(row.position.y()) << ',' << Format(row.position.z()) << '\n';
+}
+
+void JointsCsvWriter::Close() {
+  stream_.flush();
+  if (!stream_) FISHMOCAP_THROW(path_.string() << ": write failed");
+  stream_.close();
 }
 
 std::vector<JointPosition> ReadJointsCsv(const std::filesystem::path& path) {
@@ -189,9 +219,9 @@ std::vector<JointPosition> ReadJointsCsv(const std::filesystem::path& path) {
       },
       [&](const std::vector<std::string>& fields) {
         if (fields.size() != 6) FISHMOCAP_THROW("expected 6 values, found " << fields.size());
-        rows.push_back({ParseInt(fields[0], "frame"), ParseInt(fields[1], "fish"), fields[2],
-                        Eigen::Vector3d(ParseNumber(fields[3], "x"), ParseNumber(fields[4], "y"),
-                                        ParseNumber(fields[5], "z"))});
+        rows.push_back(
+            {ParseInt(fields[0], "frame"), ParseInt(fields[1], "fish"), fields[2],
+             Eigen::Vector3d(ParseNumber(fields[3], "x"), ParseNumber(fields[4], "y"), ParseNumber(fields[5], "z"))});
       });
   return rows;
 }

@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <deque>
 #include <fstream>
 #include <functional>
 #include <future>
@@ -423,6 +424,71 @@ ShapeEstimate EstimateIndividual(const TrackOptions& options, const RefractiveCa
   LogShapeEstimate(estimate);
   return estimate;
 }
+
+// params.csv and joints.csv, written in (frame, fish) order as their rows
+// become final, so that a long run's memory stays flat: a row added as
+// waiting (its fish's track is open and will be smoothed when it ends) is
+// held until Release; every other row is written once no waiting row comes
+// before it. Joints are written for the rows with a trusted pose.
+class ResultRowStream {
+ public:
+  ResultRowStream(const std::filesystem::path& out_dir, const FishRig& rig, const FishModel& model, int num_fish,
+                  bool scale_sigma, bool identity_confidence)
+      : rig_(rig),
+        model_(model),
+        params_(out_dir / "params.csv", rig.layout().num_bend, scale_sigma, identity_confidence),
+        joints_(out_dir / "joints.csv"),
+        waiting_(size_t(num_fish)) {}
+
+  void Add(FishFrameParams row, bool waiting) {
+    if (waiting) {
+      waiting_[size_t(row.fish)].push_back(std::move(row));
+    } else {
+      ready_.emplace(std::make_pair(row.frame, row.fish), std::move(row));
+      WriteReady();
+    }
+  }
+  // The waiting rows of `fish`, oldest first (to be smoothed in place).
+  std::deque<FishFrameParams>& Waiting(int fish) { return waiting_[size_t(fish)]; }
+  // The waiting rows of `fish` are final.
+  void Release(int fish) {
+    for (FishFrameParams& row : waiting_[size_t(fish)]) ready_.emplace(std::make_pair(row.frame, row.fish), row);
+    waiting_[size_t(fish)].clear();
+    WriteReady();
+  }
+  // Writes every row left (releasing the waiting ones) and closes the files.
+  void Close() {
+    for (size_t fish = 0; fish < waiting_.size(); ++fish) Release(int(fish));
+    params_.Close();
+    joints_.Close();
+  }
+
+ private:
+  void WriteReady() {
+    std::pair<int, int> first_waiting(std::numeric_limits<int>::max(), 0);
+    for (const std::deque<FishFrameParams>& rows : waiting_) {
+      if (!rows.empty()) first_waiting = std::min(first_waiting, std::make_pair(rows.front().frame, rows.front().fish));
+    }
+    while (!ready_.empty() && ready_.begin()->first < first_waiting) {
+      const FishFrameParams& row = ready_.begin()->second;
+      params_.Write(row);
+      if (HasTrustedPose(row.status)) {  // no trusted pose: no joints (docs/file-formats.md)
+        const std::vector<Eigen::Vector3d> positions = rig_.JointPositions(row.pose);
+        for (size_t j = 0; j < positions.size(); ++j) {
+          joints_.Write({row.frame, row.fish, model_.joints[j].name, positions[j]});
+        }
+      }
+      ready_.erase(ready_.begin());
+    }
+  }
+
+  const FishRig& rig_;
+  const FishModel& model_;
+  ParamsCsvWriter params_;
+  JointsCsvWriter joints_;
+  std::vector<std::deque<FishFrameParams>> waiting_;
+  std::map<std::pair<int, int>, FishFrameParams> ready_;  // (frame, fish) → row
+};
 
 }  // namespace
 
@@ -867,24 +933,30 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     main_fit.scale_min *= summary.scale.x();
     main_fit.scale_max *= summary.scale.x();
   }
+  // Smoothing needs a track's whole filter history and holds its rows until
+  // it ends; without it the filter keeps one frame and rows go out at once.
+  const bool smoothing = options.smooth.value_or(views.size() == 1);
+  main_tracker.keep_filter_history = smoothing;
   const std::unique_ptr<ShoalTracker> shoal = make_shoal(main_tracker, main_fit, summary.scale.maxCoeff());
-  std::vector<FishFrameParams> rows;
-  std::map<std::pair<int, int>, size_t> row_of;  // (fish, frame) → index into rows
+  ResultRowStream result_rows(out_dir, *rig, model, options.num_fish, std::isfinite(summary.scale_sigma),
+                              options.num_fish > 1);
   // filtered_frames[f]: the frames that stepped fish f's current track's
   // filter, in order; smoothing runs per track over them.
   std::vector<std::vector<int>> filtered_frames(size_t(options.num_fish));
-  const bool smoothing = options.smooth.value_or(views.size() == 1);
   const Eigen::AlignedBox3d water = scene.tank.WaterVolume();
   int smoothed_out_of_water = 0;  // rows whose smoothed pose left the water
-  // Replaces the rows of fish f's track `tracker` by its smoothed estimates.
+  // Replaces the rows of fish f's ended track `tracker` by its smoothed
+  // estimates, and releases them.
   auto smooth = [&](size_t f, const FishTracker& tracker) {
     if (smoothing && tracker.filter().initialized()) {
       std::vector<std::vector<double>> sigmas;
       const std::vector<std::vector<double>> smoothed = tracker.filter().Smooth(&sigmas);
+      std::deque<FishFrameParams>& waiting = result_rows.Waiting(int(f));
+      auto row = waiting.begin();  // both in frame order
       for (size_t i = 0; i < filtered_frames[f].size() && i < smoothed.size(); ++i) {
-        const auto found = row_of.find({static_cast<int>(f), filtered_frames[f][i]});
-        if (found == row_of.end()) continue;
-        FishFrameParams& row = rows[found->second];
+        while (row != waiting.end() && row->frame < filtered_frames[f][i]) ++row;
+        if (row == waiting.end()) break;
+        if (row->frame != filtered_frames[f][i]) continue;
         const FishPose pose = rig->layout().Unpack(smoothed[i]);
         // The smoother does not know the water's faces: a smoothed pose that
         // puts a joint outside the water keeps the fit's.
@@ -894,7 +966,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
           ++smoothed_out_of_water;
           continue;
         }
-        row.pose = pose;
+        row->pose = pose;
         PoseSigma sigma = RowSigma(sigmas[i], summary.scale_sigma);
         // A fit errs much like its neighbours (a depth the views leave open,
         // a silhouette that the segmentation shrinks or the model cannot
@@ -904,13 +976,14 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         auto at_least = [](double smoothed, double own) {
           return std::isfinite(own) ? std::max(smoothed, own) : smoothed;
         };
-        for (int k = 0; k < 3; ++k) sigma.position[k] = at_least(sigma.position[k], row.sigma.position[k]);
-        sigma.yaw = at_least(sigma.yaw, row.sigma.yaw);
-        sigma.pitch = at_least(sigma.pitch, row.sigma.pitch);
-        row.sigma = sigma;
+        for (int k = 0; k < 3; ++k) sigma.position[k] = at_least(sigma.position[k], row->sigma.position[k]);
+        sigma.yaw = at_least(sigma.yaw, row->sigma.yaw);
+        sigma.pitch = at_least(sigma.pitch, row->sigma.pitch);
+        row->sigma = sigma;
       }
     }
     filtered_frames[f].clear();
+    result_rows.Release(int(f));
   };
   std::vector<std::vector<int>> small_blob_areas(views.size());    // per view, of the main pass
   std::vector<int> frames_with_only_small_blobs(views.size(), 0);  // per view: no blob kept, some dropped as small
@@ -962,15 +1035,21 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         continue;
       }
       ++summary.frames_per_status[result->status];
-      if (shoal->tracker(f).filter().initialized()) filtered_frames[f].push_back(frame);
+      const bool in_track = shoal->tracker(f).filter().initialized();
+      if (smoothing && in_track) filtered_frames[f].push_back(frame);
       if (result->params.empty()) continue;
-      row_of[{static_cast<int>(f), frame}] = rows.size();
-      rows.push_back({frame, static_cast<int>(f), rig->layout().Unpack(result->params), result->fit.rms_px,
-                      result->fit.iterations, result->status, RowSigma(result->sigmas, summary.scale_sigma)});
+      FishFrameParams row{frame,
+                          static_cast<int>(f),
+                          rig->layout().Unpack(result->params),
+                          result->fit.rms_px,
+                          result->fit.iterations,
+                          result->status,
+                          RowSigma(result->sigmas, summary.scale_sigma)};
       // With several fish, the identity confidence of a fitted row (a coasted one follows no blob).
       if (options.num_fish > 1 && f < shoal_frame.identity_confidence.size() && result->fit.iterations > 0) {
-        rows.back().identity_confidence = shoal_frame.identity_confidence[f];
+        row.identity_confidence = shoal_frame.identity_confidence[f];
       }
+      result_rows.Add(std::move(row), smoothing && in_track);
     }
   }
   progress.Finish();
@@ -983,15 +1062,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     LogInfo("{} rows keep their fitted pose: smoothed, it put a joint outside the water", smoothed_out_of_water);
   }
   stage.Restart();
-  WriteParamsCsv(out_dir / "params.csv", rows);
-  std::vector<JointPosition> joints;
-  for (const FishFrameParams& row : rows) {
-    if (!HasTrustedPose(row.status)) continue;  // no trusted pose: no joints (docs/file-formats.md)
-    const std::vector<Eigen::Vector3d> positions = rig->JointPositions(row.pose);
-    for (size_t j = 0; j < positions.size(); ++j)
-      joints.push_back({row.frame, row.fish, model.joints[j].name, positions[j]});
-  }
-  WriteJointsCsv(out_dir / "joints.csv", joints);
+  result_rows.Close();
   summary.write_seconds += stage.ElapsedSeconds();
   init_database.Close();  // keeps what it rendered in its cache file
   summary.total_seconds = total.ElapsedSeconds();

@@ -51,6 +51,7 @@ ConstantVelocityOptions FilterOptions(const FishTrackerOptions& options, double 
   const PoseLayout& layout = rig.layout();
   ConstantVelocityOptions filter;
   filter.frame_interval = 1.0 / frame_rate;
+  filter.keep_history = options.keep_filter_history;
   for (int i = 0; i < layout.Size(); ++i) {
     const bool position = i < PoseLayout::kYaw, angle = i >= PoseLayout::kYaw && i < PoseLayout::kBend;
     const bool scale = i >= layout.ScaleIndex();

@@ -83,6 +83,9 @@ struct FishTrackerOptions {
   // variances, SI units (m, rad, s), for position, angles and bend values.
   double position_process_noise = 0.03, angle_process_noise = 50.0, bend_process_noise = 1500.0;
   double position_measurement_noise = 4e-8, angle_measurement_noise = 3e-4, bend_measurement_noise = 1.2e-3;
+  // The filter keeps a track's every frame, for smoothing (filter().Smooth);
+  // false keeps the current frame only, so a long track's memory stays flat.
+  bool keep_filter_history = true;
   // The fish's own size: a track's first own_size_frames trusted fits of its
   // own (not joint ones) fit the scale too, within the fit options'
   // [scale_min, scale_max], and its filter averages them; later fits keep

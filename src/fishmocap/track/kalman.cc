@@ -88,7 +88,11 @@ void ConstantVelocityFilter::Step(const std::vector<double>* measurement, const 
     }
     frame.filtered.push_back(filtered);
   }
-  history_.push_back(std::move(frame));
+  if (options_.keep_history) {
+    history_.push_back(std::move(frame));
+  } else {
+    history_.back() = std::move(frame);
+  }
 }
 
 std::vector<double> ConstantVelocityFilter::Current() const {

@@ -19,6 +19,9 @@ struct ConstantVelocityOptions {
   std::vector<double> process_noise;      // q_i per parameter, > 0
   std::vector<double> measurement_noise;  // r_i per parameter, > 0
   double initial_rate_variance = 1.0;     // variance of every rate at initialisation
+  // Keep every frame since Initialize for Smooth; false keeps the current
+  // frame only (memory flat over a long track; Smooth then gives that frame).
+  bool keep_history = true;
   void Check() const;
 };
 
@@ -48,7 +51,8 @@ class ConstantVelocityFilter {
   std::vector<double> CurrentSigma() const;
 
   // Smoothed values of every frame since Initialize (RTS), oldest first; with
-  // `sigmas`, also their posterior standard deviations.
+  // `sigmas`, also their posterior standard deviations. Without keep_history,
+  // the current frame's filtered values alone.
   std::vector<std::vector<double>> Smooth(std::vector<std::vector<double>>* sigmas = nullptr) const;
 
  private:

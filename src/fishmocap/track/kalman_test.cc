@@ -224,6 +224,31 @@ TEST(ConstantVelocityFilter, PredictNextSigmaMatchesMatrixKalmanFilter) {
   }
 }
 
+// Without a history the filter gives the same estimates, frame by frame, as
+// with one (the batch-checked filter above), and Smooth gives the current
+// frame alone.
+TEST(ConstantVelocityFilter, WithoutHistoryEstimatesAsWithIt) {
+  ConstantVelocityOptions options = OneParameter(0.02, 3.0, 1e-4, 0.5);
+  ConstantVelocityFilter with_history(options);
+  options.keep_history = false;
+  ConstantVelocityFilter without(options);
+  with_history.Initialize({0.1});
+  without.Initialize({0.1});
+  for (int k = 1; k < 200; ++k) {
+    const std::vector<double> measurement = {0.1 + 0.3 * k * 0.02 + 0.01 * std::sin(k)};
+    const bool measured = k % 7 != 0;
+    with_history.Step(measured ? &measurement : nullptr);
+    without.Step(measured ? &measurement : nullptr);
+    ASSERT_EQ(without.Current()[0], with_history.Current()[0]) << "frame " << k;
+    ASSERT_EQ(without.CurrentSigma()[0], with_history.CurrentSigma()[0]) << "frame " << k;
+    ASSERT_EQ(without.PredictNext()[0], with_history.PredictNext()[0]) << "frame " << k;
+  }
+  EXPECT_EQ(with_history.Smooth().size(), 200u);
+  const std::vector<std::vector<double>> last = without.Smooth();
+  ASSERT_EQ(last.size(), 1u);
+  EXPECT_EQ(last[0][0], without.Current()[0]);
+}
+
 TEST(ConstantVelocityFilter, RejectsBadUse) {
   ConstantVelocityOptions options;
   options.process_noise = {1.0};
