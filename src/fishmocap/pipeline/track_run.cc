@@ -952,11 +952,15 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       std::vector<std::vector<double>> sigmas;
       const std::vector<std::vector<double>> smoothed = tracker.filter().Smooth(&sigmas);
       std::deque<FishFrameParams>& waiting = result_rows.Waiting(int(f));
+      // The filter's history starts at the track's start, or where a
+      // re-initialisation restarted it: the last smoothed.size() frames.
+      const std::vector<int>& frames = filtered_frames[f];
+      const size_t first = frames.size() - std::min(frames.size(), smoothed.size());
       auto row = waiting.begin();  // both in frame order
-      for (size_t i = 0; i < filtered_frames[f].size() && i < smoothed.size(); ++i) {
-        while (row != waiting.end() && row->frame < filtered_frames[f][i]) ++row;
+      for (size_t i = 0; first + i < frames.size(); ++i) {
+        while (row != waiting.end() && row->frame < frames[first + i]) ++row;
         if (row == waiting.end()) break;
-        if (row->frame != filtered_frames[f][i]) continue;
+        if (row->frame != frames[first + i]) continue;
         const FishPose pose = rig->layout().Unpack(smoothed[i]);
         // The smoother does not know the water's faces: a smoothed pose that
         // puts a joint outside the water keeps the fit's.

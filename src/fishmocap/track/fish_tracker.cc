@@ -198,16 +198,27 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
     frame.fit = (learning_size ? *size_fitter_ : fitter_).Fit(fit_views, filter_.PredictNext());
     std::optional<TrackStatus> placed = placed_if_kept(&frame.fit);
     size_fits_ += learning_size && placed.has_value();
+    bool from_database = false;
     if (placed) {
       frame.status = *placed;
     } else {
       frame.fit = Initialise(cameras, observed, fit_views, defaults);
+      from_database = true;
       placed = placed_if_kept(&frame.fit);
       frame.status = !placed ? TrackStatus::kLost : *placed == TrackStatus::kOk ? TrackStatus::kReinitialised : *placed;
     }
     const bool trusted = frame.status != TrackStatus::kLost;
     const std::vector<double> variances = Variances(frame.fit);
-    filter_.Step(trusted ? &frame.fit.params : nullptr, variances.empty() ? nullptr : &variances);
+    if (trusted && from_database && coasting_) {
+      // A fresh look at a fish the filter had lost: fused, the gap since
+      // its last trusted pose would become a speed that overshoots the next
+      // prediction (a fish that reappears elsewhere), so the filter starts
+      // again here.
+      filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
+    } else {
+      filter_.Step(trusted ? &frame.fit.params : nullptr, variances.empty() ? nullptr : &variances);
+    }
+    coasting_ = !trusted;
     frame.params = trusted ? frame.fit.params : filter_.Current();
     frame.sigmas = trusted ? frame.fit.sigmas : filter_.CurrentSigma();
     return frame;
@@ -231,6 +242,7 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
     }
   }
   filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
+  coasting_ = false;
   frame.params = frame.fit.params;
   frame.sigmas = frame.fit.sigmas;
   return frame;
@@ -246,6 +258,7 @@ FitResult FishTracker::TrialInitialisation(const std::vector<const RefractiveCam
 
 FishTracker::Frame FishTracker::Coast(TrackStatus status) {
   filter_.Step(nullptr);
+  coasting_ = true;
   return Frame{filter_.Current(), FitResult{}, status, filter_.CurrentSigma()};
 }
 
@@ -256,6 +269,7 @@ FishTracker::Frame FishTracker::Accept(const FitResult& fit, const std::vector<d
   std::vector<double> measurement = fit.params, variances = Variances(placed);
   WithoutPrior(filter_.PredictNext(), prior_sigmas, &measurement, &variances);
   filter_.Step(&measurement, variances.empty() ? nullptr : &variances);
+  coasting_ = false;
   return Frame{fit.params, placed, status, placed.sigmas};
 }
 

@@ -232,6 +232,7 @@ class FishTracker {
   ConstantVelocityFilter filter_;
   SharedInitialisationDatabase* database_;
   std::optional<FitResult> next_start_;  // StartNextWith
+  bool coasting_ = false;                // the filter's last step had no measurement
   double rest_length_ = 0.0;             // the model's rest extent along body x, metres
 };
 

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <tuple>
 
 #include "fishmocap/fit/ray_traced_contours.h"
@@ -263,6 +264,61 @@ TEST_F(FishTrackerTest, AFitBeyondTheMotionModelJumps) {
   }
   fit.sigmas.clear();  // no covariance: no test
   EXPECT_FALSE(tracker.Jumps(fit));
+}
+
+// A fish that leaves every view and reappears elsewhere (as a recording
+// cut or looped, or a fish hidden while it swam on): the track coasts, is
+// re-initialised where the fish is, and from there follows it; no pose it
+// trusts is far from the truth, and it is trusted again within a few frames.
+TEST_F(FishTrackerTest, AFishThatReappearsElsewhereIsFollowedThere) {
+  Scene scene;
+  scene.tank = tank_;
+  for (const auto& [name, camera, face] :
+       {std::tuple{"top", &top_, ViewThrough::kWaterSurface}, std::tuple{"front", &front_, ViewThrough::kFront}}) {
+    scene.cameras.push_back({name, camera->pinhole(), camera->cam_from_world(), face, true});
+  }
+  options_.init_database.pitch_limit_deg = 30.0;  // a smaller database, rendered faster
+  FishTracker tracker = MakeTracker();
+  std::vector<double> defaults(size_t(rig_.layout().Size()), 0.0);
+  for (int k = 0; k < 3; ++k) defaults[size_t(rig_.layout().ScaleIndex() + k)] = 1.0;
+  // 15 frames swimming along +x at 0.1 m/s, 6 frames seen by no camera,
+  // then 20 frames 100 mm away, swimming on.
+  const double step = 0.1 / 57.0;
+  int trusted_after = 0, first_trusted_again = -1;  // frames ok after the fish reappeared
+  double worst_mm = 0.0;
+  for (int frame = 0; frame < 41; ++frame) {
+    FishPose pose;
+    pose.bend.assign(size_t(rig_.layout().num_bend), 0.0);
+    pose.yaw = 0.2;
+    pose.root_position = frame < 21 ? Eigen::Vector3d(0.12 + step * frame, 0.15, 0.025)
+                                    : Eigen::Vector3d(0.16 + step * frame, 0.08, 0.022);
+    std::vector<FishObservation> observed(2);
+    if (frame < 15 || frame >= 21) {
+      const std::vector<std::vector<Eigen::Vector2d>> contours = RayTracedContours(scene, model_, rig_, pose);
+      for (size_t v = 0; v < 2; ++v) {
+        observed[v].points = contours[v];
+        for (const Eigen::Vector2d& p : contours[v]) observed[v].centroid += p / double(contours[v].size());
+      }
+    }
+    const std::optional<FishTracker::Frame> result = tracker.Step({&top_, &front_}, observed, defaults);
+    ASSERT_TRUE(result) << "frame " << frame;
+    // Poses marked ok; depth_uncertain ones are honest about a depth these
+    // views leave open (the fish is small in both).
+    if (result->status != TrackStatus::kOk && result->status != TrackStatus::kReinitialised) continue;
+    const double error_mm =
+        1e3 * (Eigen::Vector3d(result->params[0], result->params[1], result->params[2]) - pose.root_position).norm();
+    EXPECT_LT(error_mm, 1.0) << "frame " << frame << ", status " << TrackStatusName(result->status);
+    if (frame >= 21) {
+      worst_mm = std::max(worst_mm, error_mm);
+      ++trusted_after;
+      if (first_trusted_again < 0) first_trusted_again = frame;
+    }
+  }
+  std::printf(
+      "[ figures ] reappeared 100 mm away at frame 21: ok again at frame %d, %d of 20 frames ok after it, "
+      "worst position error of those %.3f mm\n",
+      first_trusted_again, trusted_after, worst_mm);
+  EXPECT_GE(trusted_after, 5);
 }
 
 // A track coasts on its prediction only once it has started.
