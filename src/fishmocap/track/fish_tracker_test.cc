@@ -74,6 +74,16 @@ class FishTrackerTest : public ::testing::Test {
     fit.position_covariance = 1e6 * position_covariance;
     return fit;
   }
+  // The tank and the two cameras as a scene (for RayTracedContours).
+  Scene TwoViewScene() const {
+    Scene scene;
+    scene.tank = tank_;
+    for (const auto& [name, camera, face] :
+         {std::tuple{"top", &top_, ViewThrough::kWaterSurface}, std::tuple{"front", &front_, ViewThrough::kFront}}) {
+      scene.cameras.push_back({name, camera->pinhole(), camera->cam_from_world(), face, true});
+    }
+    return scene;
+  }
   FishTracker MakeTracker() const {
     return FishTracker(options_, 57.0, rig_, extractor_, FitOptions(), tank_, &database_);
   }
@@ -217,12 +227,7 @@ TEST_F(FishTrackerTest, TheMirrorAcrossALineOfSightReflectsTheJoints) {
 // track is started on a ray-traced fish seen by both cameras, and fits are
 // put at the prediction and beyond it.
 TEST_F(FishTrackerTest, AFitBeyondTheMotionModelJumps) {
-  Scene scene;
-  scene.tank = tank_;
-  for (const auto& [name, camera, face] :
-       {std::tuple{"top", &top_, ViewThrough::kWaterSurface}, std::tuple{"front", &front_, ViewThrough::kFront}}) {
-    scene.cameras.push_back({name, camera->pinhole(), camera->cam_from_world(), face, true});
-  }
+  const Scene scene = TwoViewScene();
   FishPose pose;
   pose.root_position = Eigen::Vector3d(0.2, 0.15, 0.025);
   pose.yaw = 0.4;
@@ -271,12 +276,7 @@ TEST_F(FishTrackerTest, AFitBeyondTheMotionModelJumps) {
 // re-initialised where the fish is, and from there follows it; no pose it
 // trusts is far from the truth, and it is trusted again within a few frames.
 TEST_F(FishTrackerTest, AFishThatReappearsElsewhereIsFollowedThere) {
-  Scene scene;
-  scene.tank = tank_;
-  for (const auto& [name, camera, face] :
-       {std::tuple{"top", &top_, ViewThrough::kWaterSurface}, std::tuple{"front", &front_, ViewThrough::kFront}}) {
-    scene.cameras.push_back({name, camera->pinhole(), camera->cam_from_world(), face, true});
-  }
+  const Scene scene = TwoViewScene();
   options_.init_database.pitch_limit_deg = 30.0;  // a smaller database, rendered faster
   FishTracker tracker = MakeTracker();
   std::vector<double> defaults(size_t(rig_.layout().Size()), 0.0);
