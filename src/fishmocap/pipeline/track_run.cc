@@ -927,6 +927,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // With size estimation, each fish's track also learns its own size from
   // its first fits, within the pre-pass's bounds about the shoal's scale.
   FishTrackerOptions main_tracker = options.tracker;
+  // The individual's shaped model is this run's own: its database is not
+  // kept (it would replace the template's in the cache file).
+  if (summary.shape) main_tracker.init_database_cache.clear();
   FitOptions main_fit = fit_options;
   if (options.estimate_size > 0 && !summary.shape) {
     main_tracker.own_size_frames = options.estimate_size;
