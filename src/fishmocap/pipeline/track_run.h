@@ -177,7 +177,7 @@ double ResolveFrameRate(const TrackOptions& options, const std::vector<std::pair
 // the scene file's and the model file's contents (a species: its name), the
 // model's axes and scale, the bend count, the mesh groups, the grid step and
 // the cameras in use. The file itself is checked before it is read
-// (InitialisationDatabase::BuildOrLoad). Empty when no folder is known.
+// (InitialisationDatabase, its cache). Empty when no folder is known.
 std::filesystem::path DefaultInitialisationCache(const TrackOptions& options);
 
 // The robust loss `track --loss auto` stands for: Cauchy when fishmocap
