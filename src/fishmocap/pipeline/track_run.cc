@@ -270,19 +270,27 @@ std::vector<Eigen::Vector2d> UnfollowedPoints(const std::vector<ObservedBlob>& b
 // smaller ones (`frames_with_only_small_blobs`; fish-free frames at the start
 // of a recording, with some noise, are fewer).
 void ReportSmallBlobs(const std::vector<View>& views, const TrackSummary& summary,
-                      std::vector<std::vector<int>>* small_blob_areas,
+                      const std::vector<std::map<int, int64_t>>& small_blob_areas,
                       const std::vector<int>& frames_with_only_small_blobs) {
   for (size_t v = 0; v < views.size(); ++v) {
-    std::vector<int>& areas = (*small_blob_areas)[v];
-    if (areas.empty()) continue;
-    std::sort(areas.begin(), areas.end());
+    const std::map<int, int64_t>& count_of_area = small_blob_areas[v];
+    if (count_of_area.empty()) continue;
+    int64_t count = 0;
+    for (const auto& [area, n] : count_of_area) count += n;
+    int median = count_of_area.begin()->first;  // the (count / 2)-th smallest area, from 0
+    int64_t below = 0;
+    for (const auto& [area, n] : count_of_area) {
+      median = area;
+      if (below + n > count / 2) break;
+      below += n;
+    }
     const int empty = frames_with_only_small_blobs[v];
     const bool suspicious = 2 * empty > summary.num_frames;
     const std::string message = fmt::format(
         "camera '{}': {} blobs dropped as too small for a fish (under {} px, the least a fish {:.3g} times the "
         "model's size covers there; theirs: median {} px, {} to {} px); {} frames kept no other blob{}",
-        views[v].name, areas.size(), views[v].input->minimum_blob_area(), summary.scale.minCoeff(),
-        areas[areas.size() / 2], areas.front(), areas.back(), empty,
+        views[v].name, count, views[v].input->minimum_blob_area(), summary.scale.minCoeff(), median,
+        count_of_area.begin()->first, count_of_area.rbegin()->first, empty,
         suspicious ? ": if those were the fish, give --model-scale or --estimate-size" : "");
     if (suspicious) {
       LogWarning("{}", message);
@@ -992,7 +1000,9 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     filtered_frames[f].clear();
     result_rows.Release(int(f));
   };
-  std::vector<std::vector<int>> small_blob_areas(views.size());    // per view, of the main pass
+  // Per view, of the main pass: how many small blobs had each area (pixels;
+  // below the minimum blob area, so few distinct values).
+  std::vector<std::map<int, int64_t>> small_blob_areas(views.size());
   std::vector<int> frames_with_only_small_blobs(views.size(), 0);  // per view: no blob kept, some dropped as small
   OverlayDrawing drawing;
   start_views(last, overlay, true);
@@ -1013,8 +1023,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
       summary.num_missing_inputs += view_frame.input != FrameInput::kOk;
       summary.num_small_blobs[v] += int(view_frame.small_blob_areas.size());
       frames_with_only_small_blobs[v] += view_frame.blobs.empty() && !view_frame.small_blob_areas.empty();
-      small_blob_areas[v].insert(small_blob_areas[v].end(), view_frame.small_blob_areas.begin(),
-                                 view_frame.small_blob_areas.end());
+      for (int area : view_frame.small_blob_areas) ++small_blob_areas[v][area];
       views_csv << frame << ',' << views[v].name << ',' << FrameInputName(view_frame.input) << ','
                 << view_frame.blobs.size() << ',' << mirrors;
       for (size_t f = 0; f < size_t(options.num_fish); ++f) {
@@ -1062,7 +1071,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   progress.Finish();
   for (View& view : views) view.input->Stop();
   overlays.clear();
-  ReportSmallBlobs(views, summary, &small_blob_areas, frames_with_only_small_blobs);
+  ReportSmallBlobs(views, summary, small_blob_areas, frames_with_only_small_blobs);
   if (!views_csv) FISHMOCAP_THROW((out_dir / "views.csv").string() << ": cannot write");
   for (size_t f = 0; f < size_t(options.num_fish); ++f) smooth(f, shoal->tracker(f));
   if (smoothed_out_of_water > 0) {
