@@ -11,6 +11,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev ffmpeg
   blender python3-numpy  # Blender import tests (ctest -L blender); numpy: its glTF importer
   chromium  # the viewer page test (playwright-core drives it headless)
+  clang libclang-rt-14-dev  # scripts/fuzz.sh; the second holds libFuzzer (only recommended by clang)
 )
 
 missing=()

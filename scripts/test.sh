@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs what is missing, builds everything and runs the whole test suite:
 # first the release build, then the unit tests under AddressSanitizer and
-# UndefinedBehaviorSanitizer (skip them with FISHMOCAP_SKIP_SANITIZERS=1).
+# UndefinedBehaviorSanitizer (skip them with FISHMOCAP_SKIP_SANITIZERS=1),
+# then a 20-second run of each fuzzer (skip it with FISHMOCAP_SKIP_FUZZ=1).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/install-deps.sh"
@@ -24,4 +25,11 @@ if [ "${FISHMOCAP_SKIP_SANITIZERS:-0}" != 1 ]; then
   heavy+='|Calibration\.Nominal|MaskRenderer\.TinySphereCentroidMatchesExactProjection|PaperDataset2\..*)$'
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest --test-dir "$root/build-sanitize" --output-on-failure -j"$(nproc)" -LE slow -E "$heavy"
+fi
+
+if [ "${FISHMOCAP_SKIP_FUZZ:-0}" != 1 ]; then
+  echo "== fuzz smoke (20 s per target)"
+  # The libFuzzer targets of fuzz/ (clang, ASan + UBSan) in build-fuzz/; skip
+  # with FISHMOCAP_SKIP_FUZZ=1. Longer runs: scripts/fuzz.sh (fuzz/README.md).
+  "$root/scripts/fuzz.sh" 20
 fi

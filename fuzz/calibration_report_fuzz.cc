@@ -1,0 +1,19 @@
+// Tank calibration reports (`calibrate refine --calibration REPORT`): the
+// marker observations that ReadMarkerObservations (pipeline/calibration.h)
+// reads, against the demo's scene (cameras "front" and "top").
+#include "fishmocap/pipeline/calibration.h"
+#include "fishmocap/pipeline/demo.h"
+#include "fuzz_support.h"
+
+extern "C" int LLVMFuzzerInitialize(int*, char***) {
+  fishmocap::fuzz::QuietLogging();
+  return 0;
+}
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static const fishmocap::Scene scene = fishmocap::DefaultScene();
+  static const fishmocap::fuzz::TempFile file("report.json");
+  const std::filesystem::path& path = file.Write(data, size);
+  fishmocap::fuzz::ExpectParseOrError([&] { fishmocap::ReadMarkerObservations(path, scene); });
+  return 0;
+}
