@@ -2,6 +2,14 @@
 # with -DFISHMOCAP_BUILD_FUZZERS=ON and clang; the top-level CMakeLists.txt
 # compiles every library with -fsanitize=fuzzer-no-link,address,undefined.
 
+# The pipeline module's parsers of user files, without the rest of
+# fishmocap_pipeline (clang 14 rejects track_run.cc and evaluate.cc: their
+# lambdas capture structured bindings, a C++20 feature that GCC accepts).
+add_library(fishmocap_fuzz_pipeline STATIC ${PROJECT_SOURCE_DIR}/src/fishmocap/pipeline/project_points.cc
+                                           ${PROJECT_SOURCE_DIR}/src/fishmocap/pipeline/calibration.cc)
+target_link_libraries(fishmocap_fuzz_pipeline PUBLIC fishmocap_scene fishmocap_fit fishmocap_imaging
+                      PRIVATE fishmocap_util nlohmann_json::nlohmann_json)
+
 # fishmocap_fuzzer(name library...): the fuzzer fuzz_<name> from <name>_fuzz.cc.
 function(fishmocap_fuzzer name)
   add_executable(fuzz_${name} ${name}_fuzz.cc)
@@ -16,10 +24,10 @@ fishmocap_fuzzer(gltf fishmocap_model)
 fishmocap_fuzzer(glb fishmocap_model)
 fishmocap_fuzzer(params_csv fishmocap_io)
 fishmocap_fuzzer(joints_csv fishmocap_io)
-fishmocap_fuzzer(project_points fishmocap_pipeline)
-fishmocap_fuzzer(intrinsics fishmocap_pipeline)
-fishmocap_fuzzer(marker_layout fishmocap_pipeline)
-fishmocap_fuzzer(calibration_report fishmocap_pipeline)
+fishmocap_fuzzer(project_points fishmocap_fuzz_pipeline fishmocap_synth)
+fishmocap_fuzzer(intrinsics fishmocap_fuzz_pipeline)
+fishmocap_fuzzer(marker_layout fishmocap_fuzz_pipeline)
+fishmocap_fuzzer(calibration_report fishmocap_fuzz_pipeline fishmocap_synth)
 
 # `cmake --build build-fuzz --target fuzzers` builds them all and nothing else.
 get_property(fuzzers GLOBAL PROPERTY FISHMOCAP_FUZZERS)
@@ -27,5 +35,5 @@ add_custom_target(fuzzers DEPENDS ${fuzzers})
 
 # The generated seed corpora (scripts/fuzz.sh runs it).
 add_executable(fuzz_make_seeds make_seeds.cc)
-target_link_libraries(fuzz_make_seeds PRIVATE fishmocap_pipeline fishmocap_synth fishmocap_io fishmocap_model)
+target_link_libraries(fuzz_make_seeds PRIVATE fishmocap_fuzz_pipeline fishmocap_synth fishmocap_io fishmocap_model)
 add_dependencies(fuzzers fuzz_make_seeds)

@@ -1,8 +1,8 @@
 // Tank calibration reports (`calibrate refine --calibration REPORT`): the
 // marker observations that ReadMarkerObservations (pipeline/calibration.h)
-// reads, against the demo's scene (cameras "front" and "top").
+// reads, against the scene of the paper-dataset-1 preset.
 #include "fishmocap/pipeline/calibration.h"
-#include "fishmocap/pipeline/demo.h"
+#include "fishmocap/synth/dataset_presets.h"
 #include "fuzz_support.h"
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {
@@ -11,7 +11,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
 }
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  static const fishmocap::Scene scene = fishmocap::DefaultScene();
+  static const fishmocap::Scene scene = fishmocap::PresetScene(fishmocap::FindDatasetPreset("paper-dataset-1"));
   static const fishmocap::fuzz::TempFile file("report.json");
   const std::filesystem::path& path = file.Write(data, size);
   fishmocap::fuzz::ExpectParseOrError([&] { fishmocap::ReadMarkerObservations(path, scene); });
