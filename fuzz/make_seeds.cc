@@ -1,7 +1,7 @@
 // Writes the generated part of the seed corpora: files the project itself
 // writes, one folder per fuzzer under the output folder. The hand-made seeds
 // live in fuzz/seeds/<target>/; scripts/fuzz.sh runs this program and merges
-// both. Usage: fuzz_make_seeds OUTDIR
+// both. Usage: fuzz_make_seeds OUTDIR [MODEL.gltf]
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -10,7 +10,6 @@
 
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/gltf_io.h"
-#include "fishmocap/model/species.h"
 #include "fishmocap/pipeline/calibration.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/scene/tank_points.h"
@@ -26,7 +25,7 @@ void WriteText(const std::filesystem::path& path, const std::string& text) {
   if (!(stream << text)) FISHMOCAP_THROW(path.string() << ": cannot write");
 }
 
-void WriteSeeds(const std::filesystem::path& out) {
+void WriteSeeds(const std::filesystem::path& out, const std::filesystem::path& model) {
   // Scenes of every dataset preset, and their tanks' marker layouts and
   // picked corners (each corner projected into the preset's first camera).
   for (const DatasetPreset& preset : DatasetPresets()) {
@@ -52,14 +51,14 @@ void WriteSeeds(const std::filesystem::path& out) {
     }
     WriteText(out / "tank_points" / (preset.name + ".json"), TankPointPicksToJson(picks));
   }
-  // Two species as .glb and .gltf (embedded buffers).
-  for (const std::string species : {"guppy", "zebrafish"}) {
-    if (!IsBuiltInSpecies(species)) continue;
-    const FishModel model = MakeSpeciesModel(species);
+  // A small model as the project writes it, .glb and .gltf (the built-in
+  // species' files, 77 to 107 KB, fuzz at a hundredth of the speed).
+  if (!model.empty()) {
+    const FishModel fish = ReadGltf(model);
     std::filesystem::create_directories(out / "glb");
     std::filesystem::create_directories(out / "gltf");
-    WriteGltf(model, out / "glb" / (species + ".glb"));
-    WriteGltf(model, out / "gltf" / (species + ".gltf"));
+    WriteGltf(fish, out / "glb" / "written.glb");
+    WriteGltf(fish, out / "gltf" / "written.gltf");
   }
   // params.csv and joints.csv: two fish, a few frames, statuses and σ.
   std::vector<FishFrameParams> rows;
@@ -90,12 +89,12 @@ void WriteSeeds(const std::filesystem::path& out) {
 }  // namespace fishmocap
 
 int main(int argc, char** argv) {
-  if (argc != 2) {
-    std::fprintf(stderr, "usage: %s OUTDIR\n", argv[0]);
+  if (argc != 2 && argc != 3) {
+    std::fprintf(stderr, "usage: %s OUTDIR [MODEL.gltf]\n", argv[0]);
     return 2;
   }
   try {
-    fishmocap::WriteSeeds(argv[1]);
+    fishmocap::WriteSeeds(argv[1], argc == 3 ? argv[2] : "");
   } catch (const fishmocap::Error& error) {
     std::fprintf(stderr, "%s\n", error.what());
     return 1;

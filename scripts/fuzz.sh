@@ -46,7 +46,7 @@ cmake --build "$build_dir" --target fuzzers -j"$(nproc)"
 # The seeds: files the project writes (fuzz_make_seeds) and fuzz/seeds/.
 seeds="$build_dir/seeds"
 rm -rf "$seeds"
-"$build_dir/fuzz/fuzz_make_seeds" "$seeds"
+"$build_dir/fuzz/fuzz_make_seeds" "$seeds" "$root/fuzz/seeds/gltf/tetrahedron.gltf"
 for dir in "$root"/fuzz/seeds/*/; do
   mkdir -p "$seeds/$(basename "$dir")"
   cp "$dir"* "$seeds/$(basename "$dir")/"
@@ -63,11 +63,13 @@ for target in "${targets[@]}"; do
   log="$build_dir/logs/$target.log"
   mkdir -p "$corpus" "$artifacts" "$seeds/$target"
   before=$(find "$artifacts" -type f | wc -l)
-  dict=()
-  [ -f "$root/fuzz/dicts/$target.dict" ] && dict=(-dict="$root/fuzz/dicts/$target.dict")
+  options=()
+  [ -f "$root/fuzz/dicts/$target.dict" ] && options+=(-dict="$root/fuzz/dicts/$target.dict")
+  # Models: inputs up to 8 KB (the seeds are 1.4 to 4 KB), or the runs get slow.
+  case "$target" in gltf | glb) options+=(-max_len=8192) ;; esac
   echo "== fuzz_$target ${limit[*]}"
   status=0
-  UBSAN_OPTIONS=print_stacktrace=1 "$binary" "${limit[@]}" "${dict[@]}" -timeout=10 -rss_limit_mb=2048 \
+  UBSAN_OPTIONS=print_stacktrace=1 "$binary" "${limit[@]}" "${options[@]}" -timeout=10 -rss_limit_mb=2048 \
     -print_final_stats=1 -artifact_prefix="$artifacts/" "$corpus" "$seeds/$target" > "$log" 2>&1 || status=$?
   runs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)
   crashes=$(( $(find "$artifacts" -type f | wc -l) - before ))
