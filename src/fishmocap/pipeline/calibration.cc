@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <fstream>
+#include <limits>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -25,11 +28,41 @@ constexpr double kRadToDeg = 180.0 / M_PI;
 Json ReadJsonFile(const std::filesystem::path& path, const char* what) {
   std::ifstream stream(path);
   if (!stream) FISHMOCAP_THROW(path.string() << ": cannot open the " << what);
+  Json root;
   try {
-    return Json::parse(stream);
+    root = Json::parse(stream);
   } catch (const Json::exception& error) {
     FISHMOCAP_THROW(path.string() << ": not valid JSON (" << error.what() << ")");
   }
+  if (!root.is_object()) FISHMOCAP_THROW(path.string() << ": the " << what << " must be a JSON object");
+  return root;
+}
+
+// object[key] when it is a string, `fallback` when absent; anything else throws.
+std::string ReadOptionalString(const Json& object, const std::string& key, const std::string& fallback,
+                               const std::string& source, const std::string& field) {
+  if (!object.contains(key)) return fallback;
+  if (!object[key].is_string()) FISHMOCAP_THROW(source << ": " << field << ": expected a string");
+  return object[key].get<std::string>();
+}
+
+// An integer JSON value that fits an int, or nullopt.
+std::optional<int> AsInt(const Json& value) {
+  if (value.is_number_unsigned()) {
+    if (value.get<std::uint64_t>() > std::uint64_t(std::numeric_limits<int>::max())) return std::nullopt;
+    return static_cast<int>(value.get<std::uint64_t>());
+  }
+  if (!value.is_number_integer()) return std::nullopt;
+  const std::int64_t v = value.get<std::int64_t>();
+  if (v < std::numeric_limits<int>::min() || v > std::numeric_limits<int>::max()) return std::nullopt;
+  return static_cast<int>(v);
+}
+
+Eigen::Vector2d ReadPixel(const Json& value, const std::string& source, const std::string& field) {
+  if (!value.is_array() || value.size() != 2 || !value[0].is_number() || !value[1].is_number()) {
+    FISHMOCAP_THROW(source << ": " << field << ": expected [u, v]");
+  }
+  return Eigen::Vector2d(value[0].get<double>(), value[1].get<double>());
 }
 
 void WriteTextFile(const std::filesystem::path& path, const std::string& text) {
@@ -123,10 +156,11 @@ CameraCorrespondences GatherCorrespondences(const TankCameraInput& input, const 
     for (size_t i = 0; i < root["points"].size(); ++i) {
       const Json& point = root["points"][i];
       const std::string field = "points[" + std::to_string(i) + "]";
+      if (!point.is_object()) {
+        FISHMOCAP_THROW(result.source << ": " << field << ": expected {\"world\": [x,y,z], \"pixel\": [u,v]}");
+      }
       result.points.push_back(ReadVector3(point.value("world", Json()), result.source, field + ".world"));
-      const Json pixel = point.value("pixel", Json());
-      if (!pixel.is_array() || pixel.size() != 2) FISHMOCAP_THROW(result.source << ": " << field << ".pixel: expected [u, v]");
-      result.pixels.emplace_back(pixel[0].get<double>(), pixel[1].get<double>());
+      result.pixels.push_back(ReadPixel(point.value("pixel", Json()), result.source, field + ".pixel"));
       result.labels.emplace_back(-1, static_cast<int>(i));
     }
     if (result.points.size() < 4) {
@@ -367,9 +401,12 @@ void WriteIntrinsics(const IntrinsicsCalibration& calibration, const BoardSpec& 
 PinholeCamera ReadIntrinsics(const std::filesystem::path& path) {
   const Json root = ReadJsonFile(path, "intrinsics file");
   const std::string source = path.string();
-  if (root.value("format", "") != "fishmocap-intrinsics/1") {
+  if (ReadOptionalString(root, "format", "", source, "format") != "fishmocap-intrinsics/1") {
     FISHMOCAP_THROW(source << ": format: expected \"fishmocap-intrinsics/1\"");
   }
+  const std::optional<int> width = AsInt(root.value("width", Json())), height = AsInt(root.value("height", Json()));
+  if (!width || *width <= 0) FISHMOCAP_THROW(source << ": width: expected a positive integer");
+  if (!height || *height <= 0) FISHMOCAP_THROW(source << ": height: expected a positive integer");
   try {
     const std::vector<double> k = root.at("K").get<std::vector<double>>();
     if (k.size() != 9) FISHMOCAP_THROW(source << ": K: expected 9 numbers");
@@ -377,7 +414,7 @@ PinholeCamera ReadIntrinsics(const std::filesystem::path& path) {
     if (d.size() != 5 && d.size() != 8) FISHMOCAP_THROW(source << ": distortion: expected 5 or 8 numbers");
     PinholeCamera::Distortion distortion{};
     std::copy(d.begin(), d.end(), distortion.begin());
-    return PinholeCamera(root.at("width").get<int>(), root.at("height").get<int>(), k[0], k[4], k[2], k[5], distortion);
+    return PinholeCamera(*width, *height, k[0], k[4], k[2], k[5], distortion);
   } catch (const Json::exception& error) {
     FISHMOCAP_THROW(source << ": " << error.what());
   }
@@ -435,11 +472,14 @@ std::string MarkerLayoutToJson(const MarkerLayout& layout) {
 MarkerLayout ReadMarkerLayout(const std::filesystem::path& path) {
   const Json root = ReadJsonFile(path, "marker layout");
   const std::string source = path.string();
-  if (root.value("format", "") != "fishmocap-markers/1") FISHMOCAP_THROW(source << ": format: expected \"fishmocap-markers/1\"");
+  if (ReadOptionalString(root, "format", "", source, "format") != "fishmocap-markers/1") {
+    FISHMOCAP_THROW(source << ": format: expected \"fishmocap-markers/1\"");
+  }
   MarkerLayout layout;
-  layout.dictionary = root.value("dictionary", layout.dictionary);
+  layout.dictionary = ReadOptionalString(root, "dictionary", layout.dictionary, source, "dictionary");
   CheckDictionaryName(layout.dictionary);
-  layout.marker_size = root.value("marker_size", 0.0);
+  const Json marker_size = root.value("marker_size", Json());
+  layout.marker_size = marker_size.is_number() ? marker_size.get<double>() : 0.0;
   if (!(layout.marker_size > 0)) FISHMOCAP_THROW(source << ": marker_size: must be a positive number of metres");
   if (!root.contains("markers") || !root["markers"].is_array() || root["markers"].empty()) {
     FISHMOCAP_THROW(source << ": markers: expected a non-empty array");
@@ -449,8 +489,10 @@ MarkerLayout ReadMarkerLayout(const std::filesystem::path& path) {
     const Json& entry = root["markers"][i];
     const std::string field = "markers[" + std::to_string(i) + "]";
     TankMarker marker;
-    if (!entry.contains("id") || !entry["id"].is_number_integer()) FISHMOCAP_THROW(source << ": " << field << ".id: expected an integer");
-    marker.id = entry["id"].get<int>();
+    if (!entry.is_object()) FISHMOCAP_THROW(source << ": " << field << ": expected {\"id\", \"corners\"}");
+    const std::optional<int> id = AsInt(entry.value("id", Json()));
+    if (!id) FISHMOCAP_THROW(source << ": " << field << ".id: expected an integer");
+    marker.id = *id;
     if (!ids.insert(marker.id).second) FISHMOCAP_THROW(source << ": " << field << ".id: " << marker.id << " appears twice");
     const Json corners = entry.value("corners", Json());
     if (!corners.is_array() || corners.size() != 4) FISHMOCAP_THROW(source << ": " << field << ".corners: expected 4 points");
@@ -673,11 +715,14 @@ std::vector<MarkerCornerObservation> ReadMarkerObservations(const std::filesyste
     const Json& entry = root["marker_observations"][i];
     const std::string field = "marker_observations[" + std::to_string(i) + "]";
     MarkerCornerObservation observation;
-    observation.camera = scene.CameraIndex(entry.value("camera", ""));
+    if (!entry.is_object()) FISHMOCAP_THROW(source << ": " << field << ": expected {\"camera\", \"world\", \"pixel\"}");
+    try {
+      observation.camera = scene.CameraIndex(ReadOptionalString(entry, "camera", "", source, field + ".camera"));
+    } catch (const Error& error) {
+      FISHMOCAP_THROW(source << ": " << field << ".camera: " << error.what());
+    }
     observation.point_in_world = ReadVector3(entry.value("world", Json()), source, field + ".world");
-    const Json pixel = entry.value("pixel", Json());
-    if (!pixel.is_array() || pixel.size() != 2) FISHMOCAP_THROW(source << ": " << field << ".pixel: expected [u, v]");
-    observation.pixel = Eigen::Vector2d(pixel[0].get<double>(), pixel[1].get<double>());
+    observation.pixel = ReadPixel(entry.value("pixel", Json()), source, field + ".pixel");
     observations.push_back(observation);
   }
   return observations;

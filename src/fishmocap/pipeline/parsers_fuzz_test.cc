@@ -3,6 +3,7 @@
 // put in) must each parse or fail with fishmocap::Error, never crash, hang or
 // throw anything else. Under AddressSanitizer (the CI's second build) a read
 // out of bounds fails the test too.
+#include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -13,6 +14,7 @@
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/species.h"
+#include "fishmocap/pipeline/calibration.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/testing/test_utils.h"
@@ -109,6 +111,55 @@ TEST(Parsers, DamagedFilesParseOrFailWithAnError) {
       "[ figures ] of %d damaged files each, parsed without an error: scene %d, params.csv %d, joints.csv %d, "
       ".glb %d, .gltf %d (the rest: fishmocap::Error)\n",
       kCases, scenes, params, joint_files, binary, text);
+}
+
+// Inputs that the libFuzzer targets (fuzz/) found: each threw a
+// nlohmann::json exception or converted a number out of int's range
+// (UndefinedBehaviorSanitizer) before; now a fishmocap::Error names the file
+// and the field.
+TEST(Parsers, FuzzerFindingsFailWithAnErrorNamingTheField) {
+  testing::TempDir dir;
+  const Scene scene = PresetScene(FindDatasetPreset("paper-dataset-1-small"));
+  const std::map<std::string, std::function<void(const std::filesystem::path&)>> parsers = {
+      {"intrinsics", [](const auto& p) { ReadIntrinsics(p); }},
+      {"markers", [](const auto& p) { ReadMarkerLayout(p); }},
+      {"report", [&scene](const auto& p) { ReadMarkerObservations(p, scene); }},
+  };
+  const std::string intrinsics = R"({"format": "fishmocap-intrinsics/1", "K": [1000, 0, 320, 0, 1000, 240, 0, 0, 1], )"
+                                 R"("distortion": [0, 0, 0, 0, 0], )";
+  const std::string markers = R"({"format": "fishmocap-markers/1", "marker_size": 0.02, )";
+  const std::string corners = R"("corners": [[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]])";
+  const std::string observation = R"({"marker_observations": [{"camera": "front", "world": [0, 0, 0], )";
+  struct Case {
+    std::string parser, text, message;
+  };
+  const std::vector<Case> cases = {
+      {"intrinsics", "1", "the intrinsics file must be a JSON object"},
+      {"intrinsics", R"({"format": 7})", "format: expected a string"},
+      {"intrinsics", intrinsics + R"("width": 1e20, "height": 480})", "width: expected a positive integer"},
+      {"intrinsics", intrinsics + R"("width": 640, "height": 4294967296})", "height: expected a positive integer"},
+      {"markers", "[0]", "the marker layout must be a JSON object"},
+      {"markers", R"({"format": "fishmocap-markers/1", "dictionary": 5})", "dictionary: expected a string"},
+      {"markers", R"({"format": "fishmocap-markers/1", "marker_size": "2 cm"})", "marker_size: must be a positive"},
+      {"markers", markers + R"("markers": [7]})", "markers[0]: expected {\"id\", \"corners\"}"},
+      {"markers", markers + R"("markers": [{"id": 4294967296, )" + corners + "}]}",
+       "markers[0].id: expected an integer"},
+      {"report", "null", "the calibration report must be a JSON object"},
+      {"report", R"({"marker_observations": [1]})", "marker_observations[0]: expected {"},
+      {"report", observation + R"("pixel": ["a", 1]}]})", "marker_observations[0].pixel: expected [u, v]"},
+      {"report", R"({"marker_observations": [{"camera": 5}]})", "marker_observations[0].camera: expected a string"},
+      {"report", R"({"marker_observations": [{"camera": "side"}]})", "marker_observations[0].camera: no camera named"},
+  };
+  const std::filesystem::path path = dir / "finding.json";
+  for (const Case& c : cases) {
+    testing::WriteFile(path, c.text);
+    try {
+      parsers.at(c.parser)(path);
+      ADD_FAILURE() << c.parser << ": no error for " << c.text;
+    } catch (const Error& error) {
+      EXPECT_THAT(error.what(), ::testing::HasSubstr(path.string() + ": " + c.message)) << c.text;
+    }
+  }
 }
 
 }  // namespace
