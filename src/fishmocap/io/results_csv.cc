@@ -63,6 +63,9 @@ double ParseNumber(const std::string& field, const char* column) {
 int ParseInt(const std::string& field, const char* column) {
   const double value = ParseNumber(field, column);
   if (value != std::floor(value)) FISHMOCAP_THROW("column " << column << ": '" << field << "' is not a whole number");
+  if (!(value >= std::numeric_limits<int>::min() && value <= std::numeric_limits<int>::max())) {
+    FISHMOCAP_THROW("column " << column << ": '" << field << "' is out of range");
+  }
   return static_cast<int>(value);
 }
 

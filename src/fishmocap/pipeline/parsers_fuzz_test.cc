@@ -162,5 +162,30 @@ TEST(Parsers, FuzzerFindingsFailWithAnErrorNamingTheField) {
   }
 }
 
+// An integer column (frame, fish, iterations) holding a whole number beyond
+// int's range converted it, undefined (UndefinedBehaviorSanitizer; found by
+// fuzz/). Now an error naming the file, line and column.
+TEST(Parsers, CsvIntegerOutOfRangeFailsWithAnError) {
+  testing::TempDir dir;
+  const std::filesystem::path path = dir / "finding.csv";
+  testing::WriteFile(path, "frame,fish,joint,x,y,z\n0,0,head,0.1,0.05,0\n1111111111111111111111,1,head,0.08,0.05,0\n");
+  try {
+    ReadJointsCsv(path);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& error) {
+    EXPECT_THAT(error.what(),
+                ::testing::HasSubstr(path.string() + ":3: column frame: '1111111111111111111111' is out of range"));
+  }
+  testing::WriteFile(path,
+                     "frame,fish,x,y,z,yaw_deg,pitch_deg,roll_deg,scale_x,scale_y,scale_z,rms_px,iterations,status\n"
+                     "0,1e308,0.1,0.05,0.02,0,0,0,1,1,1,0.4,12,ok\n");
+  try {
+    ReadParamsCsv(path);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& error) {
+    EXPECT_THAT(error.what(), ::testing::HasSubstr(path.string() + ":2: column fish: '1e308' is out of range"));
+  }
+}
+
 }  // namespace
 }  // namespace fishmocap
