@@ -323,13 +323,16 @@ PrimitiveStats ReadPrimitive(const tinygltf::Primitive& primitive, const std::st
     double sum = 0.0;
     for (int i = 0; i < 4; ++i) {
       const double weight = weights[4 * v + i];
-      const int joint = int(joints[4 * v + i]);
+      const double joint_value = joints[4 * v + i];  // NaN or beyond int's range in a float accessor
+      if (std::isnan(weight))
+        FISHMOCAP_THROW(file << ": " << what << " vertex " << v << " has a weight that is not a number");
       if (weight < 0.0) FISHMOCAP_THROW(file << ": " << what << " vertex " << v << " has a negative weight");
-      if (joint < 0 || joint >= num_skin_joints) {
+      if (!(joint_value >= 0 && joint_value < num_skin_joints)) {
         if (weight == 0.0) continue;
-        FISHMOCAP_THROW(file << ": " << what << " vertex " << v << " uses joint " << joint << " but the skin has "
+        FISHMOCAP_THROW(file << ": " << what << " vertex " << v << " uses joint " << joint_value << " but the skin has "
                              << num_skin_joints);
       }
+      const int joint = int(joint_value);
       vertex.joints[i] = skeleton.from_skin_index[joint];
       vertex.weights[i] = weight;
       sum += weight;
@@ -357,7 +360,7 @@ PrimitiveStats ReadPrimitive(const tinygltf::Primitive& primitive, const std::st
     Eigen::Vector3i triangle;
     for (int i = 0; i < 3; ++i) {
       const double index = indices[t + i];
-      if (index < 0 || index >= double(count)) {
+      if (!(index >= 0 && index < double(count))) {  // NaN too
         FISHMOCAP_THROW(file << ": " << what << " index " << index << " is out of range (" << count << " vertices)");
       }
       triangle[i] = first_vertex + int(index);

@@ -187,5 +187,19 @@ TEST(Parsers, CsvIntegerOutOfRangeFailsWithAnError) {
   }
 }
 
+// A .glb whose triangle indices are a float accessor holding NaN: the range
+// check let NaN through to an undefined conversion and a read out of bounds
+// (found by fuzz/). Now an error naming the file and the index.
+TEST(Parsers, GlbWithNanTriangleIndexFailsWithAnError) {
+  const std::filesystem::path path = testing::SourceDir() / "tests/data/fuzz-nan-index.glb";
+  try {
+    ReadGltf(path);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& error) {
+    EXPECT_THAT(error.what(), ::testing::HasSubstr(path.string() + ": "));
+    EXPECT_THAT(error.what(), ::testing::HasSubstr("body index -nan is out of range (4 vertices)"));
+  }
+}
+
 }  // namespace
 }  // namespace fishmocap
