@@ -3,8 +3,8 @@
 # compiles every library with -fsanitize=fuzzer-no-link,address,undefined.
 
 # The pipeline module's parsers of user files, without the rest of
-# fishmocap_pipeline (clang 14 rejects track_run.cc and evaluate.cc: their
-# lambdas capture structured bindings, a C++20 feature that GCC accepts).
+# fishmocap_pipeline, which would bring the whole project (OpenCV, video,
+# synthesis, exports) into this instrumented build.
 add_library(fishmocap_fuzz_pipeline STATIC ${PROJECT_SOURCE_DIR}/src/fishmocap/pipeline/project_points.cc
                                            ${PROJECT_SOURCE_DIR}/src/fishmocap/pipeline/calibration.cc)
 target_link_libraries(fishmocap_fuzz_pipeline PUBLIC fishmocap_scene fishmocap_fit fishmocap_imaging

@@ -309,7 +309,9 @@ void AddTrackingFigures(const std::vector<FishFrameParams>& gt, const std::vecto
   }
   std::map<int, int> previous;    // gt fish -> result fish, the pairs of the previous frame
   std::map<int, int> last_match;  // gt fish -> result fish of its last pair
-  for (const auto& [frame, truths] : gt_by_frame) {
+  for (const auto& frame_truths : gt_by_frame) {
+    const int frame = frame_truths.first;  // (a lambda may not capture a structured binding)
+    const std::vector<const FishFrameParams*>& truths = frame_truths.second;
     static const std::vector<const FishFrameParams*> kNone;
     const auto found = candidates_by_frame.find(frame);
     const std::vector<const FishFrameParams*>& candidates = found == candidates_by_frame.end() ? kNone : found->second;

@@ -187,11 +187,12 @@ std::vector<View> OpenViews(const TrackOptions& options, const Scene& scene, con
         std::pair{&options.images, InputKind::kImages}}) {
     for (const auto& [name, path] : *list) specs.push_back({name, kind, path, 0});
   }
-  for (const auto& [name, offset] : options.offsets) {
+  for (const std::pair<const std::string, int>& offset : options.offsets) {
+    const std::string& name = offset.first;  // (a lambda may not capture a structured binding)
     const auto found =
         std::find_if(specs.begin(), specs.end(), [&](const ViewInputSpec& s) { return s.camera == name; });
     if (found == specs.end()) FISHMOCAP_THROW("--offset " << name << ": no view of that camera is given");
-    found->offset = offset;
+    found->offset = offset.second;
   }
   std::vector<View> views;
   for (const ViewInputSpec& spec : specs) {
