@@ -10,7 +10,10 @@
 # backward (400 frames in which the fish swims on without a jump: forward,
 # then tail first; it is out of view for 3 frames at each end, so its track
 # ends and starts again every cycle), and that cycle repeated by ffmpeg
-# (-stream_loop, stream copy: the timestamps run on) to FRAMES frames.
+# (-stream_loop, stream copy: the timestamps run on) to FRAMES frames. A
+# keyframe every 57 frames, so that the keyframes the background is learnt
+# from fall at 8 places in the cycle: at x264's default of 250 they fall at 2,
+# one of them with the fish in it, and the fish's blob there is cut.
 # `track` runs with its defaults (two views: no smoothing) and --threads 2.
 # Every 2 s the script reads VmRSS from /proc and the frames done (views.csv
 # has a line per frame and view), and writes OUT_DIR/memory.csv
@@ -34,7 +37,7 @@ views=()
 for camera in front top; do
   ffmpeg -loglevel error -y -i "$data/video/$camera.mp4" \
     -filter_complex "[0:v]split[forward][back];[back]reverse[reversed];[forward][reversed]concat=n=2:v=1" \
-    -c:v libx264 -crf 18 -pix_fmt yuv420p "$out/cycle_$camera.mp4"
+    -c:v libx264 -crf 18 -pix_fmt yuv420p -g 57 "$out/cycle_$camera.mp4"
   ffmpeg -loglevel error -y -stream_loop "$loops" -i "$out/cycle_$camera.mp4" -c copy -frames:v "$frames" \
     "$out/$camera.mp4"
   views+=(--video "$camera=$out/$camera.mp4")
