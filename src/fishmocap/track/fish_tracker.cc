@@ -201,11 +201,25 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
     bool from_database = false;
     if (placed) {
       frame.status = *placed;
+      failed_reinitialisations_ = reinitialisation_wait_ = 0;
+    } else if (reinitialisation_wait_ > 0) {
+      // The last re-initialisations failed: the frames between attempts
+      // coast (each attempt fits about twenty starts).
+      --reinitialisation_wait_;
+      frame.status = TrackStatus::kLost;
     } else {
       frame.fit = Initialise(cameras, observed, fit_views, defaults);
       from_database = true;
       placed = placed_if_kept(&frame.fit);
       frame.status = !placed ? TrackStatus::kLost : *placed == TrackStatus::kOk ? TrackStatus::kReinitialised : *placed;
+      if (placed) {
+        failed_reinitialisations_ = 0;
+      } else {
+        // After n failed attempts in a row, the next comes 2^(n-1) frames
+        // later, at most 4.
+        ++failed_reinitialisations_;
+        reinitialisation_wait_ = std::min(4, 1 << std::min(failed_reinitialisations_ - 1, 2)) - 1;
+      }
     }
     const bool trusted = frame.status != TrackStatus::kLost;
     const std::vector<double> variances = Variances(frame.fit);

@@ -233,6 +233,8 @@ class FishTracker {
   SharedInitialisationDatabase* database_;
   std::optional<FitResult> next_start_;  // StartNextWith
   bool coasting_ = false;                // the filter's last step had no measurement
+  int failed_reinitialisations_ = 0;     // in a row, since the last trusted fit
+  int reinitialisation_wait_ = 0;        // lost frames to coast before the next attempt
   double rest_length_ = 0.0;             // the model's rest extent along body x, metres
 };
 
