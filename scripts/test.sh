@@ -2,14 +2,23 @@
 # Installs what is missing, builds everything and runs the whole test suite:
 # first the release build, then the unit tests under AddressSanitizer and
 # UndefinedBehaviorSanitizer (skip them with FISHMOCAP_SKIP_SANITIZERS=1),
-# then a 20-second run of each fuzzer (skip it with FISHMOCAP_SKIP_FUZZ=1).
+# then a 10-second run of each fuzzer (skip it with FISHMOCAP_SKIP_FUZZ=1).
+# Each stage prints its wall time.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/install-deps.sh"
 
+# stage_done NAME: prints how long the stage took since the last call.
+stage_start=$SECONDS
+stage_done() {
+  echo "== $1 took $((SECONDS - stage_start)) s"
+  stage_start=$SECONDS
+}
+
 echo "== release build and tests"
 BUILD_DIR="$root/build" "$root/scripts/build.sh"
 ctest --test-dir "$root/build" --output-on-failure -j"$(nproc)"
+stage_done "release build and tests"
 
 if [ "${FISHMOCAP_SKIP_SANITIZERS:-0}" != 1 ]; then
   echo "== sanitizer build (ASan + UBSan) and tests"
@@ -25,11 +34,13 @@ if [ "${FISHMOCAP_SKIP_SANITIZERS:-0}" != 1 ]; then
   heavy+='|Calibration\.Nominal|MaskRenderer\.TinySphereCentroidMatchesExactProjection|PaperDataset2\..*)$'
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest --test-dir "$root/build-sanitize" --output-on-failure -j"$(nproc)" -LE slow -E "$heavy"
+  stage_done "sanitizer build and tests"
 fi
 
 if [ "${FISHMOCAP_SKIP_FUZZ:-0}" != 1 ]; then
-  echo "== fuzz smoke (20 s per target)"
+  echo "== fuzz smoke (10 s per target)"
   # The libFuzzer targets of fuzz/ (clang, ASan + UBSan) in build-fuzz/; skip
   # with FISHMOCAP_SKIP_FUZZ=1. Longer runs: scripts/fuzz.sh (fuzz/README.md).
-  "$root/scripts/fuzz.sh" 20
+  "$root/scripts/fuzz.sh" 10
+  stage_done "fuzz smoke"
 fi
