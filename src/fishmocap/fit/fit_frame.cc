@@ -7,6 +7,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
+#include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -406,14 +407,27 @@ struct FrameFitter::Impl {
   std::vector<std::vector<double>> jacobian_buffers;    // per fish, row-major residuals × free entries
   std::map<std::pair<long, long>, int> cluster_buffer;  // ContourClusters' cells
 
+  // The bends the fit's profile cannot take (UnmodelledBends), for the
+  // covariance: the rig with every chain joint bending on its own, its
+  // residual (it differentiates the joint bends only), and the orthonormal
+  // basis (n−1)×D of the joint bends that the fit leaves out. Null (D = 0)
+  // when the fit's bends span every joint's, or for FitMethod::kPaper.
+  std::unique_ptr<FishRig> joint_bend_rig;
+  std::unique_ptr<ContourResidual> joint_bend_residual;
+  Eigen::MatrixXd unmodelled_bends;
+  std::vector<std::vector<double>> joint_bend_params, joint_bend_jacobians;  // per fish
+
   // FitResult::covariance of the free parameters, scaled units, the fish's
   // blocks side by side: from `jacobian` and `residuals` (the contour
   // residuals' at the solution, view after view) and the priors'
   // information; nullopt when the information is singular. *correlation_time
   // gets τ.
+  // `unmodelled`: the contour residuals' Jacobian along the bends the fit
+  // cannot take (UnmodelledBendJacobian; no columns: none), radians.
   std::optional<Eigen::MatrixXd> Covariance(const std::vector<ViewObservation>& views, const Eigen::MatrixXd& jacobian,
                                             const Eigen::VectorXd& residuals, const std::vector<int>& offsets,
-                                            const Eigen::MatrixXd& prior_information, double* correlation_time) {
+                                            const Eigen::MatrixXd& prior_information, const Eigen::MatrixXd& unmodelled,
+                                            double* correlation_time) {
     // The residuals run view after view: the observed points along their
     // contours, then the symmetric term's slots along the model contour.
     const bool symmetric = options.comparator.symmetric_weight > 0.0;
@@ -432,13 +446,94 @@ struct FrameFitter::Impl {
       return std::nullopt;
     }
     const Eigen::Index n = jacobian.cols();
+    const Eigen::MatrixXd model_covariance = ldlt.solve(Eigen::MatrixXd::Identity(n, n));
     Eigen::MatrixXd covariance = LargerInEveryDirection(
-        ldlt.solve(Eigen::MatrixXd::Identity(n, n)),
-        ClusterRobustCovariance(jacobian, residuals, ContourClusters(views, symmetric, &cluster_buffer), scale,
-                                prior_information));
+        model_covariance, ClusterRobustCovariance(jacobian, residuals, ContourClusters(views, symmetric, &cluster_buffer),
+                                                  scale, prior_information));
+    if (unmodelled.cols() > 0) {
+      covariance += UnmodelledBendCovariance(jacobian, residuals, unmodelled, model_covariance, scale);
+    }
     if (options.size_uncertainty > 0.0 && views.size() == 1)
       AddOutOfPlaneSpread(*views[0].camera, offsets, &covariance);
     return covariance;
+  }
+
+  // The spread of the estimate that the bends the fit cannot take cause
+  // (with more joints than bend values, a tail bent otherwise than the
+  // profile allows is explained by a turned or moved pose instead). With A
+  // the contour Jacobian, U its D columns along those bends δ (radians, the
+  // basis of UnmodelledBends per fish), C the covariance of the fit and s
+  // the residuals' variance (τ included):
+  //   G = C Aᵀ U / s           the pose's response to δ,
+  //   R = U − A G              what the pose cannot absorb of δ,
+  //   δ̂ = (Rᵀ R / s + I / σ_b²)⁻¹ Rᵀ r / s
+  // is the unmodelled bend that the residuals r show (σ_b: the bend prior
+  // per joint, FitOptions::bend_prior_turn / (n−1), which keeps δ̂ finite
+  // where R is small). Residual noise alone gives q = δ̂ᵀ Rᵀ R δ̂ / s about
+  // D, so w = max(0, 1 − D / q) of δ̂ δ̂ᵀ is the bend's own share (a
+  // positive-part James–Stein estimate of its second moment), and the error
+  // G δ it causes has the second moment
+  //   w G δ̂ δ̂ᵀ Gᵀ,
+  // which is returned (free parameters, scaled units).
+  Eigen::MatrixXd UnmodelledBendCovariance(const Eigen::MatrixXd& jacobian, const Eigen::VectorXd& residuals,
+                                           const Eigen::MatrixXd& unmodelled, const Eigen::MatrixXd& model_covariance,
+                                           double scale) const {
+    const Eigen::MatrixXd response = model_covariance * (jacobian.transpose() * unmodelled) / scale;
+    const Eigen::MatrixXd left = unmodelled - jacobian * response;
+    const double num_joints = double(joint_bend_rig->layout().num_bend);
+    const double prior_sigma = options.bend_prior_turn > 0.0 ? options.bend_prior_turn / num_joints : M_PI / 2;
+    const Eigen::MatrixXd left_information = left.transpose() * left / scale;
+    Eigen::MatrixXd information = left_information;
+    information.diagonal().array() += 1.0 / (prior_sigma * prior_sigma);
+    const Eigen::VectorXd bend = information.llt().solve(left.transpose() * residuals / scale);
+    const double statistic = bend.dot(left_information * bend);
+    const double share = statistic > 0.0 ? std::max(0.0, 1.0 - double(unmodelled.cols()) / statistic) : 0.0;
+    const Eigen::VectorXd error = response * bend;
+    return share * error * error.transpose();
+  }
+
+  // The contour residuals' Jacobian along UnmodelledBends (N rows, D columns
+  // per fish side by side, radians) at the fit's solution (blocks' full
+  // values), from the joint-bend rig's residual; false when it cannot be
+  // evaluated or its residuals are not those of the fit.
+  bool UnmodelledBendJacobian(const std::vector<ViewObservation>& views, const Eigen::VectorXd& residuals,
+                              Eigen::MatrixXd* columns) {
+    const PoseLayout& fit_layout = rig->layout();
+    const PoseLayout& joint_layout = joint_bend_rig->layout();
+    joint_bend_residual->SetViews(views);
+    if (joint_bend_residual->num_residuals() != residuals.size()) return false;
+    joint_bend_params.resize(blocks.size());
+    joint_bend_jacobians.resize(blocks.size());
+    std::vector<const double*> params;
+    std::vector<double*> jacobians;
+    for (size_t f = 0; f < blocks.size(); ++f) {
+      const std::vector<double>& full = blocks[f].full;
+      std::vector<double>& joint = joint_bend_params[f];
+      joint.assign(size_t(joint_layout.Size()), 0.0);
+      std::copy(full.begin(), full.begin() + PoseLayout::kBend, joint.begin());
+      const Eigen::VectorXd joint_bends =
+          rig->bend_profile() * Eigen::Map<const Eigen::VectorXd>(full.data() + PoseLayout::kBend, fit_layout.num_bend);
+      std::copy(joint_bends.data(), joint_bends.data() + joint_bends.size(), joint.begin() + PoseLayout::kBend);
+      std::copy(full.begin() + fit_layout.DorsoventralIndex(), full.end(),
+                joint.begin() + joint_layout.DorsoventralIndex());
+      joint_bend_jacobians[f].resize(size_t(residuals.size()) * size_t(joint_layout.Size()));
+      params.push_back(joint.data());
+      jacobians.push_back(joint_bend_jacobians[f].data());
+    }
+    residual_buffer.resize(size_t(residuals.size()));
+    if (!joint_bend_residual->Evaluate(params.data(), residual_buffer.data(), jacobians.data())) return false;
+    // The same pose: the same residuals, up to rounding.
+    const Eigen::Map<const Eigen::VectorXd> joint_residuals(residual_buffer.data(), residuals.size());
+    if ((joint_residuals - residuals).norm() > 1e-6 * (1.0 + residuals.norm())) return false;
+    const Eigen::Index width = unmodelled_bends.cols();
+    columns->resize(residuals.size(), width * Eigen::Index(blocks.size()));
+    for (size_t f = 0; f < blocks.size(); ++f) {
+      const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> joint_jacobian(
+          joint_bend_jacobians[f].data(), residuals.size(), joint_layout.Size());
+      columns->middleCols(Eigen::Index(f) * width, width) =
+          joint_jacobian.middleCols(PoseLayout::kBend, joint_layout.num_bend) * unmodelled_bends;
+    }
+    return true;
   }
 
   // FitOptions::size_uncertainty: one nuisance per view and fish, the root
@@ -508,6 +603,31 @@ struct FrameFitter::Impl {
     rest_length = high - low;
     rest_sides = box.sizes();
     FISHMOCAP_CHECK_GT(rest_length, 0.0) << "the model has no extent along its body x axis";
+    unmodelled_bends = UnmodelledBendBasis(rig_in, options_in);
+    if (unmodelled_bends.cols() > 0) {
+      joint_bend_rig = std::make_unique<FishRig>(rig_in.WithJointBends());
+      ContourOptions contour = MakeContourOptions(joint_bend_rig->layout(), options_in);
+      contour.jacobian_params.clear();
+      for (int k = 0; k < joint_bend_rig->layout().num_bend; ++k) contour.jacobian_params.push_back(PoseLayout::kBend + k);
+      joint_bend_residual = std::make_unique<ContourResidual>(
+          std::vector<FishModelRef>(blocks.size(), FishModelRef{joint_bend_rig.get(), &extractor}),
+          MakeComparatorOptions(options_in), contour, Association::kPointToSegment, options_in.num_threads);
+    }
+  }
+
+  // An orthonormal basis of the chain joints' lateral bends that the fit
+  // cannot take: the complement of its profile's columns when it fits its
+  // bends, all of them when it holds them fixed; no columns when the profile
+  // spans every joint or for FitMethod::kPaper (whose fits run without
+  // Jacobians).
+  static Eigen::MatrixXd UnmodelledBendBasis(const FishRig& rig, const FitOptions& options) {
+    const Eigen::Index num_bent = Eigen::Index(rig.chain().size()) - 1;
+    if (options.method != FitMethod::kFast || num_bent <= 0) return Eigen::MatrixXd(0, 0);
+    if (!options.fit_bend || rig.layout().num_bend == 0) return Eigen::MatrixXd::Identity(num_bent, num_bent);
+    // The left singular vectors beyond the profile's rank.
+    const Eigen::JacobiSVD<Eigen::MatrixXd> svd(rig.bend_profile(), Eigen::ComputeFullU);
+    const Eigen::Index rank = svd.rank();
+    return svd.matrixU().rightCols(num_bent - rank);
   }
 
   // The comparator of the method (fit_frame.h: FitMethod::kPaper's loss scale).
@@ -793,7 +913,8 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     m.jacobian_buffers[f].resize(size_t(num_residuals) * m.blocks[f].free.size());
     jacobians.push_back(m.jacobian_buffers[f].data());
   }
-  if (num_residuals > num_free && cost->Evaluate(scaled_blocks.data(), m.residual_buffer.data(), jacobians.data())) {
+  if (m.options.compute_covariance && num_residuals > num_free &&
+      cost->Evaluate(scaled_blocks.data(), m.residual_buffer.data(), jacobians.data())) {
     Eigen::MatrixXd jacobian(num_residuals, num_free);
     // PᵀP is block diagonal: each fish's priors involve its own block only.
     Eigen::MatrixXd prior_information = Eigen::MatrixXd::Zero(num_free, num_free);
@@ -805,10 +926,14 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
       prior_information.block(offsets[f], offsets[f], width, width) =
           priors[f].transpose() * priors[f] + start_priors[f].transpose() * start_priors[f];
     }
+    const Eigen::VectorXd residuals = Eigen::Map<const Eigen::VectorXd>(m.residual_buffer.data(), num_residuals);
+    Eigen::MatrixXd unmodelled(num_residuals, 0);
+    if (m.joint_bend_residual && !m.UnmodelledBendJacobian(views, residuals, &unmodelled)) {
+      unmodelled.resize(num_residuals, 0);
+    }
     double correlation_time = 1.0;
     const std::optional<Eigen::MatrixXd> covariance =
-        m.Covariance(views, jacobian, Eigen::Map<const Eigen::VectorXd>(m.residual_buffer.data(), num_residuals),
-                     offsets, prior_information, &correlation_time);
+        m.Covariance(views, jacobian, residuals, offsets, prior_information, unmodelled, &correlation_time);
     for (int f = 0; f < num_fish && covariance; ++f) {
       const FishBlock& block = m.blocks[f];
       results[f].position_covariance = covariance->block<3, 3>(offsets[f], offsets[f]);

@@ -148,6 +148,10 @@ struct FitOptions {
   // it there; the cost and its gradient are the same either way, and so is
   // the covariance (from the residuals' own Jacobian).
   bool model_loss_curvature = true;
+  // false: the fit leaves FitResult's sigmas, position_covariance and
+  // covariance empty (zero), for fits whose spread nobody reads (the
+  // initialisation's candidates); it saves the final Jacobian's evaluations.
+  bool compute_covariance = true;
   // Solver limits and tolerances (Ceres' meaning, in scaled units).
   int max_iterations = 50;            // >= 1
   double function_tolerance = 1e-4;   // relative change of the cost, > 0
@@ -210,7 +214,10 @@ struct FitResult {
   // (LargerInEveryDirection, ClusterRobustCovariance with clusters of
   // neighbouring observed points, about 16 per view), and with one view and
   // FitOptions::size_uncertainty the out-of-plane angle's second-order
-  // spread is added (fit_frame.cc, OutOfPlaneStep).
+  // spread is added (fit_frame.cc, OutOfPlaneStep). With fewer bend values
+  // than the chain's bendable joints (FitMethod::kFast), the error that the
+  // bends they cannot make cause is added too (UnmodelledBendCovariance in
+  // fit_frame.cc: one more evaluation at the solution, along those bends).
   // Neighbouring contour residuals are not independent (a pixel staircase, an
   // edge that the segmentation moved): N residuals carry about N / τ
   // independent ones, so without τ the covariance would be too small by that

@@ -1270,6 +1270,60 @@ TEST(ContourResidual, GridAgreesWithBruteForceSegments) {
 // fitted position along the line of sight (the covariance against the
 // ray-traced fit's own displacement); without it the σ is many times
 // smaller than the offset.
+// A fish that bends at every joint, fitted with three bend values (the
+// default): the bends that the profile cannot make turn and move the fitted
+// pose instead, and its σ must allow for that. Over 20 poses of a swimming
+// fish (ray-traced contours of both views, no noise), the true error of x,
+// y, z and yaw lies within 2σ in at least 17 of the fits (all 20 are).
+// Without the unmodelled bends' term (UnmodelledBendCovariance in
+// fit_frame.cc) yaw was within 2σ in 15 of them, x and y in 18.
+TEST(FitFrame, SigmaAllowsForTheBendsTheProfileCannotMake) {
+  const SyntheticFrame& frame = Frame();
+  const FishRig& joint_rig = *frame.rig;  // every chain joint bends on its own
+  RigOptions three_bends;
+  three_bends.num_bend = 3;
+  const FishRig fit_rig(frame.model, three_bends);
+  ASSERT_LT(fit_rig.layout().num_bend, joint_rig.layout().num_bend);
+  // The side-window preset's 1920×1080 views, where the contour fixes the
+  // pose well enough for the unmodelled bends to matter.
+  const DatasetPreset& preset = FindDatasetPreset("side-window");
+  const Scene scene = PresetScene(preset);
+  std::vector<RefractiveCamera> cameras;
+  for (int c = 0; c < int(scene.cameras.size()); ++c) cameras.push_back(scene.MakeRefractiveCamera(c));
+  const std::array<Eigen::Vector3d, 2> bounds = frame.model.Bounds();
+  const double scale = preset.fish_length / (bounds[1].x() - bounds[0].x());
+  SwimOptions swim;
+  swim.seed = 11;
+  const FishMotion motion =
+      GenerateSwimming(joint_rig, Eigen::Vector3d::Constant(scale), scene.tank, 1, 60, swim).front();
+  // The profile's least-squares bends of the true joint bends: the start.
+  const Eigen::MatrixXd to_profile =
+      fit_rig.bend_profile().completeOrthogonalDecomposition().pseudoInverse();
+  FrameFitter fitter(fit_rig, *frame.extractor, FitOptions{});
+  constexpr int kNumPoses = 20;
+  std::array<int, 4> within = {0, 0, 0, 0};  // x, y, z, yaw
+  for (int i = 0; i < kNumPoses; ++i) {
+    const FishPose& truth = motion.poses[size_t(3 * i)];
+    FishPose start = truth;
+    const Eigen::VectorXd bends =
+        to_profile * Eigen::Map<const Eigen::VectorXd>(truth.bend.data(), Eigen::Index(truth.bend.size()));
+    start.bend.assign(bends.data(), bends.data() + bends.size());
+    const FitResult fit = fitter.Fit(MakeViews(cameras, RayTracedContours(scene, frame.model, joint_rig, truth)),
+                                     fit_rig.layout().Pack(start));
+    ASSERT_EQ(fit.sigmas.size(), size_t(fit_rig.layout().Size()));
+    const std::array<double, 4> error = {fit.params[PoseLayout::kX] - truth.root_position.x(),
+                                         fit.params[PoseLayout::kY] - truth.root_position.y(),
+                                         fit.params[PoseLayout::kZ] - truth.root_position.z(),
+                                         fit.params[PoseLayout::kYaw] - truth.yaw};
+    const std::array<int, 4> index = {PoseLayout::kX, PoseLayout::kY, PoseLayout::kZ, PoseLayout::kYaw};
+    for (size_t a = 0; a < 4; ++a) within[a] += std::abs(error[a]) <= 2.0 * fit.sigmas[size_t(index[a])];
+  }
+  std::printf("[ figures ] three bend values, a fish bending at every joint, %d poses: within 2 sigma x %d, y %d, "
+              "z %d, yaw %d\n",
+              kNumPoses, within[0], within[1], within[2], within[3]);
+  for (size_t a = 0; a < 4; ++a) EXPECT_GE(within[a], 17) << "axis " << a;
+}
+
 TEST(FitFrame, SizeUncertaintyCoversTheDepthOfAFishOfAnotherSize) {
   const SyntheticFrame& frame = Frame();
   FishPose larger = frame.pose;

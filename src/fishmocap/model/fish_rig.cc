@@ -105,6 +105,14 @@ Eigen::MatrixXd BendProfile(const std::vector<double>& arc_length, int num_value
   return profile;
 }
 
+FishRig FishRig::WithJointBends() const {
+  FishRig rig = *this;
+  const int num_bent = int(chain_.size()) - 1;
+  rig.bend_profile_ = Eigen::MatrixXd::Identity(num_bent, num_bent);
+  rig.layout_.num_bend = num_bent;
+  return rig;
+}
+
 FishRig::FishRig(const FishModel& model, const RigOptions& options) {
   model.Check();
   options.Check();

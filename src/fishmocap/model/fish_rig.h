@@ -128,6 +128,12 @@ class FishRig {
   // chain joints.
   explicit FishRig(const FishModel& model, const RigOptions& options = {});
 
+  // The same rig with one lateral bend value per bendable chain joint
+  // (K = n−1, B = I): each chain joint's lateral angle on its own, the
+  // dorso-ventral values unchanged. A pose of this rig with
+  // bend = bend_profile() · b is the pose of this one with bend b.
+  FishRig WithJointBends() const;
+
   const PoseLayout& layout() const { return layout_; }
   int num_joints() const { return int(parents_.size()); }
   int num_vertices() const { return int(rest_positions_.size()); }

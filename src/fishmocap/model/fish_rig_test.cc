@@ -179,6 +179,36 @@ TEST(FishRig, OneValuePerJointAndThreeParts) {
   EXPECT_THROW(FishRig(model, RigOptions{8, 0, ""}), Error);
 }
 
+// WithJointBends: the rig built with one value per joint, and the pose of
+// the three-value rig with its bends mapped through the profile.
+TEST(FishRig, WithJointBendsPosesWhatTheProfilePoses) {
+  const FishModel model = MakeSpeciesModel("guppy");
+  const FishRig three(model, RigOptions{3, 1, ""});
+  const FishRig joints = three.WithJointBends();
+  const FishRig per_joint(model, RigOptions{7, 1, ""});
+  ASSERT_EQ(joints.layout().num_bend, 7);
+  EXPECT_EQ(joints.layout().num_dorsoventral, 1);
+  EXPECT_TRUE(joints.bend_profile().isApprox(per_joint.bend_profile()));
+  FishPose pose;
+  pose.root_position = Eigen::Vector3d(0.01, -0.02, 0.03);
+  pose.yaw = 0.4;
+  pose.pitch = -0.2;
+  pose.bend = {0.3, -0.2, 0.5};
+  pose.dorsoventral = {0.1};
+  FishPose mapped = pose;
+  const Eigen::VectorXd bends = three.bend_profile() * Eigen::Vector3d(pose.bend.data());
+  mapped.bend.assign(bends.data(), bends.data() + bends.size());
+  std::vector<Eigen::Vector3d> expected, from_joints, from_per_joint;
+  three.PoseVertices(pose, &expected);
+  joints.PoseVertices(mapped, &from_joints);
+  per_joint.PoseVertices(mapped, &from_per_joint);
+  ASSERT_EQ(from_joints.size(), expected.size());
+  for (size_t v = 0; v < expected.size(); ++v) {
+    EXPECT_LT((from_joints[v] - expected[v]).norm(), 1e-12);
+    EXPECT_LT((from_per_joint[v] - from_joints[v]).norm(), 1e-12);
+  }
+}
+
 TEST(FishRig, NamedChainEnd) {
   const FishModel model = MakeSpeciesModel("guppy");
   const FishRig rig(model, RigOptions{1, 0, "spine_3"});
