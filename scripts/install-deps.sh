@@ -12,6 +12,7 @@ packages=(
   blender python3-numpy  # Blender import tests (ctest -L blender); numpy: its glTF importer
   chromium  # the viewer page test (playwright-core drives it headless)
   clang libclang-rt-14-dev  # scripts/fuzz.sh; the second holds libFuzzer (only recommended by clang)
+  slurm-wlm munge  # fishmocap batch --slurm and its one-node cluster test (ctest -L slurm)
 )
 
 missing=()

@@ -1,4 +1,4 @@
-add_executable(fishmocap main.cc scene_commands.cc model_commands.cc demo_command.cc synth_command.cc evaluate_command.cc render_command.cc track_command.cc export_commands.cc report_command.cc calibrate_command.cc)
+add_executable(fishmocap main.cc scene_commands.cc model_commands.cc demo_command.cc synth_command.cc evaluate_command.cc render_command.cc track_command.cc export_commands.cc report_command.cc calibrate_command.cc batch_command.cc)
 target_link_libraries(fishmocap PRIVATE fishmocap_pipeline fishmocap_io fishmocap_model CLI11::CLI11)
 # Its own PCH (an executable's flags differ from the libraries' and tests'),
 # with CLI11: header-only, it is parsed by every command's TU (the PCH saves
@@ -22,6 +22,18 @@ if(FISHMOCAP_BUILD_TESTS)
            COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_track_video
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/track_video_test.cmake)
   set_tests_properties(cli_track_video PROPERTIES TIMEOUT 900 LABELS slow)
+  # fishmocap batch, local: six recordings with two workers, the rerun that
+  # redoes only a deleted output, a bad row, a failing row (batch_test.cmake).
+  add_test(NAME cli_batch
+           COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_batch
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/batch_test.cmake)
+  set_tests_properties(cli_batch PROPERTIES TIMEOUT 900 LABELS slow)
+  # fishmocap batch --slurm on a one-node Slurm cluster that the script starts
+  # on 127.0.0.1 (batch_slurm_test.sh). Skipped without slurm-wlm and munge.
+  add_test(NAME cli_batch_slurm
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/batch_slurm_test.sh $<TARGET_FILE:fishmocap>
+                   ${CMAKE_CURRENT_BINARY_DIR}/cli_batch_slurm)
+  set_tests_properties(cli_batch_slurm PROPERTIES TIMEOUT 900 LABELS "slow;slurm" SKIP_RETURN_CODE 77)
   # The two longest tests start first (a high COST), so that the unit tests
   # run beside them instead of after them.
   set_tests_properties(cli_smoke cli_track_video PROPERTIES COST 10000)

@@ -43,6 +43,7 @@ int main(int argc, char** argv) {
   fishmocap::cli::AddExportCommands(app);
   fishmocap::cli::AddReportCommand(app);
   fishmocap::cli::AddCalibrateCommands(app);
+  fishmocap::cli::AddBatchCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& error) {
