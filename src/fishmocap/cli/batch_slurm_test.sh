@@ -136,15 +136,19 @@ collect_job="$(sed -n 's/^collect job \([0-9]*\):.*/\1/p' "$work/submit.out")"
 [ -n "$array_job" ] && [ -n "$collect_job" ] || fail "no job ids printed"
 
 # Wait for the collect job, which runs after every array task.
-job_state() { scontrol -o show job "$1" 2> /dev/null | grep -o 'JobState=[A-Z_]*' | cut -d= -f2 | sort | uniq -c | tr '\n' ' '; }
+# The states of a job's tasks with their counts: "COMPLETED=2,RUNNING=1".
+job_state() {
+  scontrol -o show job "$1" 2> /dev/null | grep -o 'JobState=[A-Z_]*' | cut -d= -f2 | sort | uniq -c |
+    awk '{ printf "%s%s=%s", separator, $2, $1; separator = "," }'
+}
 for _ in $(seq 600); do
   state="$(job_state "$collect_job")"
   case "$state" in *PENDING* | *RUNNING* | *CONFIGURING* | *COMPLETING* | "") sleep 1 ;; *) break ;; esac
 done
 echo "array job $array_job tasks: $(scontrol -o show job "$array_job" | sed -n 's/.*ArrayTaskId=\([0-9]*\).*JobState=\([A-Z_]*\).*/task \1 \2/p' | tr '\n' ',')"
 echo "collect job $collect_job: $(job_state "$collect_job")"
-[ "$(job_state "$array_job")" = "      3 COMPLETED " ] || fail "array tasks: $(job_state "$array_job")"
-[ "$(job_state "$collect_job")" = "      1 COMPLETED " ] || fail "collect job: $(job_state "$collect_job")"
+[ "$(job_state "$array_job")" = "COMPLETED=3" ] || fail "array tasks: $(job_state "$array_job")"
+[ "$(job_state "$collect_job")" = "COMPLETED=1" ] || fail "collect job: $(job_state "$collect_job")"
 
 echo "--- collected table ($work/slurm.status.csv)"
 cat "$work/slurm.status.csv"

@@ -433,11 +433,12 @@ std::string FormatBatchTable(const std::vector<BatchRowResult>& results) {
         << "  " << std::left << std::setw(static_cast<int>(output_width)) << "output"
         << "  reason\n";
   for (const BatchRowResult& result : results) {
-    std::ostringstream seconds;
+    std::ostringstream seconds, line;
     seconds << std::fixed << std::setprecision(1) << result.seconds;
-    table << std::left << std::setw(5) << result.row << std::setw(9) << BatchStatusName(result.status) << std::right
-          << std::setw(9) << seconds.str() << "  " << std::left << std::setw(static_cast<int>(output_width))
-          << result.output << "  " << (result.status == BatchStatus::kFailed ? result.reason : "") << "\n";
+    line << std::left << std::setw(5) << result.row << std::setw(9) << BatchStatusName(result.status) << std::right
+         << std::setw(9) << seconds.str() << "  " << std::left << std::setw(static_cast<int>(output_width))
+         << result.output << "  " << (result.status == BatchStatus::kFailed ? result.reason : "");
+    table << line.str().substr(0, line.str().find_last_not_of(' ') + 1) << "\n";
   }
   return table.str();
 }
