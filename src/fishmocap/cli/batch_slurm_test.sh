@@ -115,7 +115,7 @@ echo "cluster up: slurmctld on 127.0.0.1:$port, slurmd on :$((port + 1)), munged
 # Three recordings, one manifest each for the Slurm and the local run.
 export FISHMOCAP_CACHE_DIR="$work/cache"
 for seed in 1 2 3; do
-  "$fishmocap" -q synth --preset paper-dataset-1 --frames 10 --seed "$seed" --no-images -o "$work/data/rec$seed"
+  "$fishmocap" -q synth --preset paper-dataset-1 --frames 20 --seed "$seed" --no-images -o "$work/data/rec$seed"
 done
 for run in slurm local; do
   {

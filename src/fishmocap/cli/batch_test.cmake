@@ -1,6 +1,6 @@
 # fishmocap batch, local runs (docs/cli.md, "fishmocap batch"), run by CTest as
 #   cmake -DFISHMOCAP=<binary> -DWORK=<scratch dir> -P batch_test.cmake
-# Six synthetic recordings with two workers; again with one output deleted,
+# Six synthetic recordings (20 frames, 10 with the fish) with two workers; again with one output deleted,
 # which alone is redone; a bad manifest row; a row that fails while the
 # others finish; one row alone (--row) and the table from the status files
 # (--collect).
@@ -35,7 +35,7 @@ set(manifest "${WORK}/six.csv")
 set(header "scene,model,inputs,options,output\n")
 file(WRITE "${manifest}" "${header}")
 foreach(seed RANGE 1 6)
-  run(-q synth --preset paper-dataset-1 --frames 10 --seed ${seed} --no-images -o "${WORK}/data/rec${seed}")
+  run(-q synth --preset paper-dataset-1 --frames 20 --seed ${seed} --no-images -o "${WORK}/data/rec${seed}")
   expect_exit(0)
   file(APPEND "${manifest}"
        "data/rec${seed}/scene.json,data/rec${seed}/model.glb,front=masks:data/rec${seed}/masks/front;top=masks:data/rec${seed}/masks/top,--threads 1,fits/rec${seed}\n")

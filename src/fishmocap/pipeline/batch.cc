@@ -27,10 +27,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// The text without leading and trailing white space (line breaks included).
 std::string Trim(const std::string& text) {
-  const size_t first = text.find_first_not_of(" \t");
+  const size_t first = text.find_first_not_of(" \t\r\n");
   if (first == std::string::npos) return "";
-  return text.substr(first, text.find_last_not_of(" \t") - first + 1);
+  return text.substr(first, text.find_last_not_of(" \t\r\n") - first + 1);
 }
 
 // One CSV record: its fields (quotes removed) and the 1-based line it starts on.
