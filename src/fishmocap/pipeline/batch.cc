@@ -170,8 +170,9 @@ std::string FailureReason(const std::string& program, int status, const fs::path
   std::string line, last, last_error;
   static const std::string kErrorPrefix = "fishmocap: error: ";
   while (std::getline(lines, line)) {
-    // Progress lines redrawn with carriage returns: keep the last state.
-    line = Trim(line.substr(line.find_last_of('\r') == std::string::npos ? 0 : line.find_last_of('\r') + 1));
+    // Of a progress line redrawn with carriage returns, its last state.
+    const size_t redraw = line.find_last_of('\r');
+    line = Trim(redraw == std::string::npos ? line : line.substr(redraw + 1));
     if (line.empty()) continue;
     last = line;
     if (line.rfind(kErrorPrefix, 0) == 0) last_error = line.substr(kErrorPrefix.size());
@@ -376,7 +377,12 @@ BatchRowResult RunBatchRow(const BatchManifest& manifest, int index, const fs::p
       LogWarning("{}: failed: {} (log: {})", label, result.reason, BatchLogPath(row).string());
     }
   }
-  WriteBatchTable({result}, BatchStatusPath(row));
+  try {
+    WriteBatchTable({result}, BatchStatusPath(row));
+  } catch (const Error& write_error) {
+    // The row's outcome stands for this run; only --collect loses it.
+    LogWarning("{}: {}", label, write_error.what());
+  }
   return result;
 }
 
@@ -519,7 +525,8 @@ std::string Submit(const SlurmOptions& options, const std::vector<std::string>& 
   FISHMOCAP_REQUIRE(WIFEXITED(status) && WEXITSTATUS(status) == 0)
       << FailureReason(options.sbatch, status, output) << " (submitting " << script.string() << ")";
   // --parsable prints "JOBID" or "JOBID;CLUSTER", perhaps after warnings.
-  printed = printed.substr(printed.find_last_of('\n') == std::string::npos ? 0 : printed.find_last_of('\n') + 1);
+  const size_t last_line = printed.find_last_of('\n');
+  if (last_line != std::string::npos) printed = printed.substr(last_line + 1);
   const std::string job = printed.substr(0, printed.find(';'));
   FISHMOCAP_REQUIRE(!job.empty() && job.find_first_not_of("0123456789") == std::string::npos)
       << options.sbatch << " printed no job id for " << script.string() << ": '" << printed << "'";
