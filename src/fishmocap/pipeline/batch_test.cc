@@ -201,5 +201,59 @@ TEST(RunBatch, FinishesSkipsAndReportsFailures) {
   EXPECT_THROW(RunBatchRow(manifest, 4, fake), Error);
 }
 
+
+// The job scripts and sbatch calls, against a stand-in for sbatch that logs
+// its arguments and prints a job id as `sbatch --parsable` does.
+TEST(SubmitBatchToSlurm, ArrayThenCollectAfterIt) {
+  testing::TempDir dir;
+  const fs::path fake = dir / "fake-sbatch";
+  testing::WriteFile(fake,
+                     "#!/bin/sh\n"
+                     "echo \"$*\" >> " + (dir / "calls.txt").string() + "\n"
+                     "n=$(wc -l < " + (dir / "calls.txt").string() + ")\n"
+                     "echo \"sbatch: warning: a warning line\"\n"
+                     "echo \"$((4710 + n));cluster\"\n");
+  ASSERT_EQ(chmod(fake.c_str(), 0755), 0);
+  testing::WriteFile(dir / "m.csv",
+                     "scene,model,inputs,output\n"
+                     "s.json,m.glb,top=masks:m,fits/a\n"
+                     "s.json,m.glb,top=masks:m,fits/b\n"
+                     "s.json,m.glb,top=masks:m,fits/c\n");
+  const BatchManifest manifest = ReadBatchManifest(dir / "m.csv");
+  SlurmOptions options;
+  options.sbatch = fake.string();
+  options.cpus = 3;
+  options.memory = "1G";
+  options.time = "00:20:00";
+  options.partition = "short";
+  const SlurmSubmission submission = SubmitBatchToSlurm(manifest, "/opt/fishmocap", options);
+  EXPECT_EQ(submission.array_job, "4711");
+  EXPECT_EQ(submission.collect_job, "4712");
+  EXPECT_EQ(submission.folder, dir.path() / "m.slurm");
+  EXPECT_EQ(testing::ReadText(dir / "calls.txt"),
+            "--parsable " + submission.array_script.string() + "\n--parsable --dependency=afterany:4711 " +
+                submission.collect_script.string() + "\n");
+  const std::string array = testing::ReadText(submission.array_script);
+  EXPECT_THAT(array, HasSubstr("#SBATCH --array=0-2\n"));
+  EXPECT_THAT(array, HasSubstr("#SBATCH --output=" + (dir.path() / "m.slurm/%A_%a.log").string() + "\n"));
+  EXPECT_THAT(array, HasSubstr("#SBATCH --cpus-per-task=3\n#SBATCH --mem=1G\n#SBATCH --time=00:20:00\n"
+                               "#SBATCH --partition=short\n"));
+  EXPECT_THAT(array, HasSubstr("exec '/opt/fishmocap' batch '" + (dir.path() / "m.csv").string() +
+                               "' --row \"$SLURM_ARRAY_TASK_ID\"\n"));
+  const std::string collect = testing::ReadText(submission.collect_script);
+  EXPECT_THAT(collect, HasSubstr("#SBATCH --cpus-per-task=1\n"));
+  EXPECT_THAT(collect, HasSubstr("exec '/opt/fishmocap' batch '" + (dir.path() / "m.csv").string() +
+                                 "' --collect\n"));
+
+  // sbatch's refusal is the error's message.
+  testing::WriteFile(fake, "#!/bin/sh\necho 'sbatch: error: Invalid partition name specified' >&2\nexit 1\n");
+  try {
+    SubmitBatchToSlurm(manifest, "/opt/fishmocap", options);
+    ADD_FAILURE() << "no error";
+  } catch (const Error& error) {
+    EXPECT_THAT(error.what(), HasSubstr("exited with code 1: sbatch: error: Invalid partition name specified"));
+  }
+}
+
 }  // namespace
 }  // namespace fishmocap
