@@ -25,6 +25,21 @@ std::string ParseError(const std::string& text) {
   return "";
 }
 
+// Writes DIR/m.csv with one row per (scene, output) pair, each of one mask
+// view, and reads it.
+BatchManifest WriteManifest(const fs::path& dir, const std::vector<std::pair<std::string, std::string>>& rows) {
+  std::string text = "scene,model,inputs,output\n";
+  for (const auto& [scene, output] : rows) text += scene + ",m.glb,top=masks:m," + output + "\n";
+  testing::WriteFile(dir / "m.csv", text);
+  return ReadBatchManifest(dir / "m.csv");
+}
+
+// Writes an executable shell script.
+void WriteScript(const fs::path& file, const std::string& text) {
+  testing::WriteFile(file, "#!/bin/sh\n" + text);
+  ASSERT_EQ(chmod(file.c_str(), 0755), 0);
+}
+
 TEST(ParseBatchManifest, Nominal) {
   const BatchManifest manifest = ParseBatchManifest(
       "scene,model,inputs,options,output\n"
@@ -144,22 +159,15 @@ TEST(BatchTable, RoundTrip) {
 TEST(RunBatch, FinishesSkipsAndReportsFailures) {
   testing::TempDir dir;
   const fs::path fake = dir / "fake-fishmocap";
-  testing::WriteFile(fake,
-                     "#!/bin/sh\n"
-                     "for argument; do output=\"$argument\"; done\n"
-                     "case \"$3\" in\n"
-                     "  fail.json) echo 'fishmocap: error: fail.json: cannot open the scene file' >&2; exit 1;;\n"
-                     "  crash.json) kill -SEGV $$;;\n"
-                     "esac\n"
-                     "mkdir -p \"$output\" && pwd > \"$output/params.csv\"\n");
-  ASSERT_EQ(chmod(fake.c_str(), 0755), 0);
-  testing::WriteFile(dir / "m.csv",
-                     "scene,model,inputs,output\n"
-                     "s.json,m.glb,top=masks:m,fits/a\n"
-                     "fail.json,m.glb,top=masks:m,fits/b\n"
-                     "s.json,m.glb,top=masks:m,fits/c\n"
-                     "crash.json,m.glb,top=masks:m,fits/d\n");
-  const BatchManifest manifest = ReadBatchManifest(dir / "m.csv");
+  WriteScript(fake,
+              "for argument; do output=\"$argument\"; done\n"
+              "case \"$3\" in\n"
+              "  fail.json) echo 'fishmocap: error: fail.json: cannot open the scene file' >&2; exit 1;;\n"
+              "  crash.json) kill -SEGV $$;;\n"
+              "esac\n"
+              "mkdir -p \"$output\" && pwd > \"$output/params.csv\"\n");
+  const BatchManifest manifest = WriteManifest(
+      dir.path(), {{"s.json", "fits/a"}, {"fail.json", "fits/b"}, {"s.json", "fits/c"}, {"crash.json", "fits/d"}});
   BatchOptions options;
   options.executable = fake;
   options.workers = 2;
@@ -207,19 +215,11 @@ TEST(RunBatch, FinishesSkipsAndReportsFailures) {
 TEST(SubmitBatchToSlurm, ArrayThenCollectAfterIt) {
   testing::TempDir dir;
   const fs::path fake = dir / "fake-sbatch";
-  testing::WriteFile(fake,
-                     "#!/bin/sh\n"
-                     "echo \"$*\" >> " + (dir / "calls.txt").string() + "\n"
-                     "n=$(wc -l < " + (dir / "calls.txt").string() + ")\n"
-                     "echo \"sbatch: warning: a warning line\"\n"
-                     "echo \"$((4710 + n));cluster\"\n");
-  ASSERT_EQ(chmod(fake.c_str(), 0755), 0);
-  testing::WriteFile(dir / "m.csv",
-                     "scene,model,inputs,output\n"
-                     "s.json,m.glb,top=masks:m,fits/a\n"
-                     "s.json,m.glb,top=masks:m,fits/b\n"
-                     "s.json,m.glb,top=masks:m,fits/c\n");
-  const BatchManifest manifest = ReadBatchManifest(dir / "m.csv");
+  const std::string calls = (dir / "calls.txt").string();
+  WriteScript(fake, "echo \"$*\" >> " + calls + "\nn=$(wc -l < " + calls +
+                        ")\necho 'sbatch: warning: a warning line'\necho \"$((4710 + n));cluster\"\n");
+  const BatchManifest manifest =
+      WriteManifest(dir.path(), {{"s.json", "fits/a"}, {"s.json", "fits/b"}, {"s.json", "fits/c"}});
   SlurmOptions options;
   options.sbatch = fake.string();
   options.cpus = 3;
@@ -246,7 +246,7 @@ TEST(SubmitBatchToSlurm, ArrayThenCollectAfterIt) {
                                  "' --collect\n"));
 
   // sbatch's refusal is the error's message.
-  testing::WriteFile(fake, "#!/bin/sh\necho 'sbatch: error: Invalid partition name specified' >&2\nexit 1\n");
+  WriteScript(fake, "echo 'sbatch: error: Invalid partition name specified' >&2\nexit 1\n");
   try {
     SubmitBatchToSlurm(manifest, "/opt/fishmocap", options);
     ADD_FAILURE() << "no error";
