@@ -123,6 +123,17 @@ run(batch failing.csv --row 3)
 expect_exit(1)
 expect_in(err "failing.csv: no row 3 (the manifest has rows 0 to 2)")
 
+# Flags: a bad value or a combination that makes no sense is refused by name.
+run(batch failing.csv --workers 0)
+expect_exit(105)
+expect_in(err "--workers: must be >= 1, got 0")
+run(batch failing.csv --slurm --row 1)
+expect_failure()
+expect_in(err "excludes --row")
+run(batch "${WORK}/absent.csv")
+expect_exit(1)
+expect_in(err "absent.csv: cannot open the manifest")
+
 if(failures GREATER 0)
   message(FATAL_ERROR "${failures} check(s) failed")
 endif()
