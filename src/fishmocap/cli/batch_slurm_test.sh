@@ -8,7 +8,9 @@
 # A three-recording manifest is run through --slurm (an array job and the
 # collect job after it) and, as the reference, through a local batch; the
 # array tasks must complete, the collected table must say done for every
-# row, and each params.csv must equal the local run's up to float noise.
+# row, and each params.csv must equal the local run's up to float noise. A
+# fourth Slurm row whose scene is missing must fail alone: its task FAILED,
+# the table's reason track's error, the collect job (exit 1) FAILED.
 #
 #   batch_slurm_test.sh FISHMOCAP WORK
 set -euo pipefail
@@ -125,6 +127,8 @@ for run in slurm local; do
     done
   } > "$work/$run.csv"
 done
+# The Slurm run's fourth row fails (its scene is missing): its task fails, the others go on.
+echo "data/missing/scene.json,data/rec1/model.glb,top=masks:data/rec1/masks/top,,slurm/missing" >> "$work/slurm.csv"
 
 "$fishmocap" batch "$work/local.csv" --workers 2 > "$work/local.out" 2>&1 || { cat "$work/local.out"; fail "local batch"; }
 
@@ -147,8 +151,11 @@ for _ in $(seq 600); do
 done
 echo "array job $array_job tasks: $(scontrol -o show job "$array_job" | sed -n 's/.*ArrayTaskId=\([0-9]*\).*JobState=\([A-Z_]*\).*/task \1 \2/p' | tr '\n' ',')"
 echo "collect job $collect_job: $(job_state "$collect_job")"
-[ "$(job_state "$array_job")" = "COMPLETED=3" ] || fail "array tasks: $(job_state "$array_job")"
-[ "$(job_state "$collect_job")" = "COMPLETED=1" ] || fail "collect job: $(job_state "$collect_job")"
+[ "$(job_state "$array_job")" = "COMPLETED=3,FAILED=1" ] || fail "array tasks: $(job_state "$array_job")"
+# The collect job ran after them and, as a row failed, exited 1.
+[ "$(job_state "$collect_job")" = "FAILED=1" ] || fail "collect job: $(job_state "$collect_job")"
+grep -q "^3,slurm/missing,failed,[0-9.]*,track exited with code 1: .*data/missing/scene.json" "$work/slurm.status.csv" ||
+  fail "row 3 is not failed with track's error"
 
 echo "--- collected table ($work/slurm.status.csv)"
 cat "$work/slurm.status.csv"
@@ -176,4 +183,4 @@ for seed in 1 2 3; do
     END { if (FNR != rows) { print file ": " FNR " lines, not " rows; bad = 1 } exit bad }
   ' "$work/local/rec$seed/params.csv" "$work/slurm/rec$seed/params.csv" || fail "params.csv of rec$seed differs"
 done
-echo "PASSED: 3 rows through Slurm equal the local run"
+echo "PASSED: 3 rows through Slurm equal the local run, the fourth failed alone"
