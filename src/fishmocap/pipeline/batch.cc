@@ -570,6 +570,9 @@ SlurmSubmission SubmitBatchToSlurm(const BatchManifest& manifest, const fs::path
                           (options.table.empty() ? "" : " --table " + ShellQuote(fs::absolute(options.table).string())) +
                           "\n");
 
+  // The collect step reads this job's outcome only: a task that never runs
+  // leaves its row without a status (not_run), not with an earlier run's.
+  for (const BatchRow& row : manifest.rows) fs::remove(BatchStatusPath(row), error);
   submission.array_job = Submit(options, {}, submission.array_script);
   submission.collect_job =
       Submit(options, {"--dependency=afterany:" + submission.array_job}, submission.collect_script);

@@ -122,8 +122,9 @@ struct SlurmSubmission {
 // Writes and submits the array job (one task a row, each running
 // `EXECUTABLE batch MANIFEST --row $SLURM_ARRAY_TASK_ID`) and the collect job
 // (`EXECUTABLE batch MANIFEST --collect`, after the array job whatever its
-// tasks' outcome: --dependency=afterany). Throws when sbatch fails, with its
-// message.
+// tasks' outcome: --dependency=afterany). Removes the rows' OUTPUT.status
+// files first, so that the table speaks of this job alone. Throws when
+// sbatch fails, with its message.
 SlurmSubmission SubmitBatchToSlurm(const BatchManifest& manifest, const std::filesystem::path& executable,
                                    const SlurmOptions& options);
 

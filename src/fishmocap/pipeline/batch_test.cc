@@ -226,7 +226,10 @@ TEST(SubmitBatchToSlurm, ArrayThenCollectAfterIt) {
   options.memory = "1G";
   options.time = "00:20:00";
   options.partition = "short";
+  fs::create_directories(dir / "fits");
+  WriteBatchTable({{0, "fits/a", BatchStatus::kDone, 1.0, ""}}, BatchStatusPath(manifest.rows[0]));
   const SlurmSubmission submission = SubmitBatchToSlurm(manifest, "/opt/fishmocap", options);
+  EXPECT_FALSE(fs::exists(BatchStatusPath(manifest.rows[0])));  // an earlier run's status is gone
   EXPECT_EQ(submission.array_job, "4711");
   EXPECT_EQ(submission.collect_job, "4712");
   EXPECT_EQ(submission.folder, dir.path() / "m.slurm");
