@@ -50,6 +50,6 @@ void AddExportCommands(CLI::App& app);  // export gltf|bvh|kinematics, view
 void AddReportCommand(CLI::App& app);
 void AddModelCommands(CLI::App& app);  // model info, model export
 void AddCalibrateCommands(CLI::App& app);  // calibrate intrinsics|tank|from-points|refine|markers|synth
-void AddBatchCommand(CLI::App& app);
+void AddBatchCommand(CLI::App& app);  // batch: local rows, --slurm, --row, --collect
 
 }  // namespace fishmocap::cli
