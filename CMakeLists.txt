@@ -13,6 +13,19 @@ option(FISHMOCAP_BUILD_TESTS "Build the unit tests" ON)
 option(FISHMOCAP_BUILD_BENCHMARKS "Build the Google Benchmark programs" ON)
 option(FISHMOCAP_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(FISHMOCAP_BUILD_FUZZERS "Build the libFuzzer targets of fuzz/ (clang only; ASan + UBSan)" OFF)
+# The Python package (src/fishmocap/python, docs/python.md), when pybind11 is
+# found. Debian's interpreter is used unless -DPython_EXECUTABLE names another:
+# its numpy and pandas are those of scripts/install-deps.sh.
+if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+  set(Python_EXECUTABLE /usr/bin/python3)
+endif()
+set(PYBIND11_FINDPYTHON ON)
+find_package(pybind11 2.10 CONFIG QUIET)
+set(python_default ${pybind11_FOUND})
+if(FISHMOCAP_SANITIZE OR FISHMOCAP_BUILD_FUZZERS)
+  set(python_default OFF)  # an instrumented extension needs an instrumented interpreter
+endif()
+option(FISHMOCAP_BUILD_PYTHON "Build the Python package fishmocap (needs pybind11)" ${python_default})
 
 if(FISHMOCAP_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
@@ -36,6 +49,9 @@ if(FISHMOCAP_BUILD_TESTS)
 endif()
 
 add_subdirectory(src/fishmocap)
+if(FISHMOCAP_BUILD_PYTHON)
+  add_subdirectory(src/fishmocap/python)
+endif()
 if(FISHMOCAP_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()

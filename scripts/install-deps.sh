@@ -12,6 +12,7 @@ packages=(
   blender python3-numpy  # Blender import tests (ctest -L blender); numpy: its glTF importer
   chromium  # the viewer page test (playwright-core drives it headless)
   clang libclang-rt-14-dev  # scripts/fuzz.sh; the second holds libFuzzer (only recommended by clang)
+  pybind11-dev python3-pybind11 python3-pandas python3-pytest python3-matplotlib  # the Python package (docs/python.md)
 )
 
 missing=()

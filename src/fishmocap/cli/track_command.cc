@@ -11,6 +11,7 @@
 
 #include "fishmocap/cli/commands.h"
 #include "fishmocap/pipeline/track_run.h"
+#include "fishmocap/pipeline/track_settings.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 
@@ -19,17 +20,9 @@ namespace fishmocap::cli {
 void AddTrackCommand(CLI::App& app) {
   struct Args {
     TrackOptions options;
+    TrackSettings settings;  // the words, ranges and degrees, with their defaults
     std::vector<std::string> masks, videos, images, offsets;
-    std::string background = "median";
-    std::string colour = "auto";
-    std::string refraction = "exact", method = "fast", loss = "auto", size_uncertainty = "auto", frames, output,
-                bend_params = "3";
-    std::vector<std::string> optional_groups = {"none"};
-    double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;
-    bool no_init_cache = false;
-    double bend_prior_deg = FitOptions().bend_prior_turn * 180.0 / M_PI;
-    double pitch_prior_deg = FitOptions().pitch_prior * 180.0 / M_PI;
-    std::string depth_prior;  // A:B, metres
+    std::string output;
   };
   auto args = std::make_shared<Args>();
   CLI::App* track = app.add_subcommand("track", "Fit the fish model to every frame of videos, images or masks");
@@ -42,10 +35,12 @@ void AddTrackCommand(CLI::App& app) {
   track->add_option("--video", args->videos, "CAM=FILE: a camera's video (repeat per camera)");
   track->add_option("--images", args->images, "CAM=DIR: a camera's folder of images (repeat per camera)");
   track->add_option("--offset", args->offsets, "CAM=N: the camera's recording starts N frames before the others");
-  track->add_option("--background", args->background, "Background model for videos and images: median, mog2 or knn")
+  track
+      ->add_option("--background", args->settings.background,
+                   "Background model for videos and images: median, mog2 or knn")
       ->capture_default_str();
   track
-      ->add_option("--colour", args->colour,
+      ->add_option("--colour", args->settings.colour,
                    "Segment colour frames by every channel (colour), by brightness (luma), or auto: luma where it "
                    "finds what colour finds")
       ->capture_default_str();
@@ -64,21 +59,21 @@ void AddTrackCommand(CLI::App& app) {
       ->check(AtLeast(1));
   track->add_option("--write-masks", args->options.write_masks, "Write the segmentation to DIR/<camera>/%06d.png");
   track->add_option("--overlay", args->options.overlay, "Write DIR/<camera>.mp4 with observed and fitted contours");
-  track->add_option("--refraction", args->refraction, "exact, paper or none")
+  track->add_option("--refraction", args->settings.refraction, "exact, paper or none")
       ->check(CLI::IsMember({"exact", "paper", "none"}));
-  track->add_option("--method", args->method, "fast (exact Jacobians) or paper (the reference as published)")
+  track->add_option("--method", args->settings.method, "fast (exact Jacobians) or paper (the reference as published)")
       ->check(CLI::IsMember({"fast", "paper"}));
   track
-      ->add_option("--bend-params", args->bend_params,
+      ->add_option("--bend-params", args->settings.bend_params,
                    "Lateral bend parameters K (at most the chain's joints), or full (the whole chain)")
-      ->capture_default_str();
+      ->default_str(std::to_string(kDefaultBendCount));
   track
-      ->add_option("--bend-prior", args->bend_prior_deg,
+      ->add_option("--bend-prior", args->settings.bend_prior_deg,
                    "Bend prior: a turn of DEG spread over the K joints is one standard deviation at each; 0: off")
       ->capture_default_str()
       ->check(AtLeast(0));
   track
-      ->add_option("--pitch-prior", args->pitch_prior_deg,
+      ->add_option("--pitch-prior", args->settings.pitch_prior_deg,
                    "Level-swimming prior: a pitch of DEG costs as much as a contour point 1 px off (0: off)")
       ->capture_default_str()
       ->check(AtLeast(0));
@@ -106,17 +101,17 @@ void AddTrackCommand(CLI::App& app) {
       ->add_option("--fps", args->options.frame_rate,
                    "Frames per second of the recording (default: the videos' own, else 57)")
       ->check(AtLeast(0));
-  track->add_option("--frames", args->frames, "A:B, frames A (inclusive) to B (exclusive)");
-  track->add_option("--depth-prior", args->depth_prior,
+  track->add_option("--frames", args->settings.frames, "A:B, frames A (inclusive) to B (exclusive)");
+  track->add_option("--depth-prior", args->settings.depth_prior,
                     "A:B, the fish's root keeps to heights A to B (metres, world z; a swimming plane as a thin range)");
   track
-      ->add_option("--loss", args->loss,
+      ->add_option("--loss", args->settings.loss,
                    "Robust loss of the contour residuals: none, huber, cauchy, or auto (cauchy for --video and "
                    "--images, which fishmocap segments; none for --masks)")
       ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))
       ->capture_default_str();
   track
-      ->add_option("--size-uncertainty", args->size_uncertainty,
+      ->add_option("--size-uncertainty", args->settings.size_uncertainty,
                    "Relative 1 sigma of each view's silhouette size that the sigmas allow for, or auto (0.05 for "
                    "--video and --images, which fishmocap segments; 0 for --masks)")
       ->capture_default_str();
@@ -133,7 +128,7 @@ void AddTrackCommand(CLI::App& app) {
                    "Mesh groups of the model contour, NAME,NAME,... (default: the model's enabled groups)")
       ->delimiter(',');
   track
-      ->add_option("--optional-groups", args->optional_groups,
+      ->add_option("--optional-groups", args->settings.optional_groups,
                    "Mesh groups compared on their own beside the outer contour of the others, for fins that some "
                    "views or frames do not show: fins (every group but the largest), none, or NAME,NAME,...")
       ->delimiter(',')
@@ -143,14 +138,18 @@ void AddTrackCommand(CLI::App& app) {
                    "Initialisation database orientations fitted per initialisation; 0: the yaw x pitch grid only")
       ->capture_default_str()
       ->check(AtLeast(0));
-  track->add_option("--init-step", args->init_step_deg, "Yaw and pitch step of the initialisation database, degrees")
+  track
+      ->add_option("--init-step", args->settings.init_step_deg,
+                   "Yaw and pitch step of the initialisation database, degrees")
       ->capture_default_str()
       ->check(Above(0));
   CLI::Option* init_cache = track->add_option(
       "--init-cache", args->options.tracker.init_database_cache,
       "File that keeps the initialisation database between runs (rebuilt when it does not match; default: one in "
       "the per-user cache folder, named by what the database depends on)");
-  track->add_flag("--no-init-cache", args->no_init_cache, "Build the initialisation database in this run, keep no file")
+  track
+      ->add_flag("--no-init-cache", args->settings.no_init_cache,
+                 "Build the initialisation database in this run, keep no file")
       ->excludes(init_cache);
   track
       ->add_option(
@@ -160,7 +159,7 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(AtLeast(1));
   track->add_option("-o,--output", args->output, "Output folder")->required();
-  track->callback([args, &app, track] {
+  track->callback([args, &app] {
     const auto split = [](const std::string& flag, const std::string& value) {
       const size_t equals = value.find('=');
       if (equals == std::string::npos || equals == 0 || equals + 1 == value.size()) {
@@ -181,74 +180,8 @@ void AddTrackCommand(CLI::App& app) {
         FISHMOCAP_THROW("--offset '" << value << "': expected CAM=N with an integer N");
       }
     }
-    if (args->bend_params == "full") {
-      args->options.bend_params = kFullChainBends;
-    } else if (!track->get_option("--bend-params")->empty()) {
-      try {
-        size_t used = 0;
-        args->options.bend_params = std::stoi(args->bend_params, &used);
-        if (used != args->bend_params.size()) throw std::invalid_argument("trailing characters");
-      } catch (const std::exception&) {
-        FISHMOCAP_THROW("--bend-params '" << args->bend_params << "': expected a whole number or full");
-      }
-      FISHMOCAP_CHECK(args->options.bend_params >= 0) << "--bend-params must be >= 0 or full";
-    }
-    args->options.segmentation.method = ParseBackgroundMethod(args->background);
-    args->options.segmentation.colour = ParseColourUse(args->colour);
-    if (!args->frames.empty()) {
-      const size_t colon = args->frames.find(':');
-      try {
-        if (colon == std::string::npos) throw std::invalid_argument("no colon");
-        args->options.first_frame = colon == 0 ? 0 : std::stoi(args->frames.substr(0, colon));
-        args->options.last_frame = colon + 1 == args->frames.size() ? -1 : std::stoi(args->frames.substr(colon + 1));
-      } catch (const std::exception&) {
-        FISHMOCAP_THROW("--frames '" << args->frames << "': expected A:B");
-      }
-    }
-    if (!args->depth_prior.empty()) {
-      const size_t colon = args->depth_prior.find(':');
-      try {
-        if (colon == std::string::npos) throw std::invalid_argument("no colon");
-        size_t used_low = 0, used_high = 0;
-        const std::string low = args->depth_prior.substr(0, colon), high = args->depth_prior.substr(colon + 1);
-        args->options.fit.depth_prior_low = std::stod(low, &used_low);
-        args->options.fit.depth_prior_high = std::stod(high, &used_high);
-        if (used_low != low.size() || used_high != high.size()) throw std::invalid_argument("trailing text");
-      } catch (const std::exception&) {
-        FISHMOCAP_THROW("--depth-prior '" << args->depth_prior << "': expected A:B, heights in metres");
-      }
-    }
-    args->options.fit.refraction = ParseRefractionMethod(args->refraction);
-    args->options.fit.method = ParseFitMethod(args->method);
-    args->options.fit.bend_prior_turn = args->bend_prior_deg * M_PI / 180.0;
-    args->options.fit.pitch_prior = args->pitch_prior_deg * M_PI / 180.0;
-    args->options.fit.comparator.loss = args->loss == "auto"     ? AutomaticLoss(args->options)
-                                        : args->loss == "huber"  ? RobustLoss::kHuber
-                                        : args->loss == "cauchy" ? RobustLoss::kCauchy
-                                                                 : RobustLoss::kNone;
-    if (args->size_uncertainty == "auto") {
-      args->options.fit.size_uncertainty = AutomaticSizeUncertainty(args->options);
-    } else {
-      try {
-        size_t used = 0;
-        args->options.fit.size_uncertainty = std::stod(args->size_uncertainty, &used);
-        if (used != args->size_uncertainty.size()) throw std::invalid_argument("trailing characters");
-      } catch (const std::exception&) {
-        FISHMOCAP_THROW("--size-uncertainty '" << args->size_uncertainty << "': expected a number >= 0 or auto");
-      }
-    }
-    const std::vector<std::string>& optional = args->optional_groups;
-    args->options.fins_optional = optional == std::vector<std::string>{"fins"};
-    if (!args->options.fins_optional && optional != std::vector<std::string>{"none"}) {
-      args->options.fit.optional_groups = optional;
-    }
-    args->options.tracker.init_database.yaw_step_deg = args->options.tracker.init_database.pitch_step_deg =
-        args->init_step_deg;
-    args->options.fit.num_threads = args->options.tracker.init_database.num_threads;
     args->options.quiet = app.get_option("--quiet")->as<bool>();
-    if (!args->no_init_cache && args->options.tracker.init_database_cache.empty()) {
-      args->options.tracker.init_database_cache = DefaultInitialisationCache(args->options);
-    }
+    args->settings.Apply(&args->options);
     const TrackSummary summary = RunTrack(args->options, args->output);
     LogInfo(
         "{} frames: {} ok, {} reinitialised, {} depth_uncertain, {} uncertain, {} lost, {} without silhouette, {} "

@@ -868,6 +868,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
         shape_frames.push_back(std::move(shape_frame));
       }
       progress.Advance();
+      if (options.progress) options.progress("size frames", frame - first + 1, end - first);
     }
     progress.Finish();
     if (used > 0) summary.scale = sum / used;
@@ -1014,6 +1015,7 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     const std::vector<std::optional<FishTracker::Frame>>& results = shoal_frame.fish;
     ++summary.num_frames;
     progress.Advance();
+    if (options.progress) options.progress("frames", frame - first + 1, last - first);
 
     stage.Restart();
     for (int v = 0; v < num_views; ++v) {

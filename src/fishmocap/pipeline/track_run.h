@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <limits>
 #include <map>
 #include <memory>
@@ -98,6 +99,11 @@ struct TrackOptions {
   // (ResolveFrameRate).
   double frame_rate = 0.0;
   bool quiet = false;
+  // Optional: called in RunTrack's thread after every frame of the size
+  // pre-pass (pass "size frames") and of the main pass (pass "frames") with
+  // the frames done so far and the pass's total. An exception it throws ends
+  // the run. Empty: none (the bar on stderr is independent of it).
+  std::function<void(const std::string& pass, int done, int total)> progress;
   void Check() const;
 };
 
