@@ -353,7 +353,6 @@ PYBIND11_MODULE(_fishmocap, m) {
              GltfReadOptions read;
              read.axes.forward = forward;
              read.axes.up = up;
-             read.Check();
              return Model(LoadModel(model, read));
            }),
            py::arg("model"), py::arg("forward"), py::arg("up"))

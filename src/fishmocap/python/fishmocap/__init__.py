@@ -9,6 +9,7 @@ message the command line prints after "fishmocap: error: ".
 import os
 
 import numpy as np
+import pandas as pd
 
 from . import _fishmocap
 from ._fishmocap import Camera, Error, Pose, Scene, set_log_level
@@ -17,8 +18,8 @@ from .results import Result, read_result
 __all__ = ["Camera", "Error", "Model", "Pose", "Result", "Scene", "project", "read_result", "set_log_level",
            "track", "track_defaults", "VISIBILITY"]
 
-# The status words of project(), indexed by the C++ Visibility code.
-VISIBILITY = np.array(_fishmocap._visibility_names())
+# The status words of project(), in the order of the C++ Visibility codes.
+VISIBILITY = tuple(_fishmocap._visibility_names())
 
 
 def _camera_name(camera):
@@ -30,11 +31,12 @@ def project(scene, camera, points, refraction="exact"):
 
     camera: a name or a Camera of the scene; refraction: "exact", "paper" or
     "none". Returns (pixels, status): pixels N×2 (NaN where not visible) and
-    status, N words of VISIBILITY ("ok", "not_in_water", ...), as
-    `fishmocap project` writes them. One call of the C++ batch kernel.
+    status, a pandas Categorical of N words of VISIBILITY ("ok",
+    "not_in_water", ...) as `fishmocap project` writes them (status == "ok"
+    is a numpy bool array). One call of the C++ batch kernel.
     """
     pixels, codes = _fishmocap._project(scene, _camera_name(camera), points, refraction)
-    return pixels, VISIBILITY[codes]
+    return pixels, pd.Categorical.from_codes(codes, categories=VISIBILITY)
 
 
 class Model:

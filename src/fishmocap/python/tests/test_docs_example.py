@@ -6,6 +6,7 @@ import re
 import subprocess
 import sys
 
+import fishmocap
 from conftest import BINARY, SOURCE_DIR
 
 
@@ -15,7 +16,8 @@ def test_the_example_runs(tmp_path):
     assert len(blocks) >= 3
     script = tmp_path / "example.py"
     script.write_text("\n".join(blocks))
-    environment = dict(os.environ, MPLBACKEND="Agg")
+    package_parent = os.path.dirname(os.path.dirname(os.path.abspath(fishmocap.__file__)))
+    environment = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=package_parent)
     if os.path.dirname(BINARY):
         environment["PATH"] = os.path.dirname(os.path.abspath(BINARY)) + os.pathsep + environment["PATH"]
     result = subprocess.run([sys.executable, str(script)], cwd=tmp_path, env=environment, capture_output=True,

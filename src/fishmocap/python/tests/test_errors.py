@@ -43,7 +43,18 @@ def test_unknown_species():
     assert str(error.value) == cli_message("model", "info", "no_such_fish")
 
 
-def test_bad_axes():
+@pytest.mark.parametrize("forward", ["+q", "+y"])  # not an axis; the same axis as up
+def test_bad_axes(dataset, forward):
+    path = os.path.join(dataset, "model.glb")
     with pytest.raises(fishmocap.Error) as error:
-        fishmocap.Model.load("sailfin_molly_female", forward="+q")
-    assert str(error.value) == cli_message("model", "info", "sailfin_molly_female", "--model-forward", "+q")
+        fishmocap.Model.load(path, forward=forward)
+    assert str(error.value) == cli_message("model", "info", path, "--model-forward", forward)
+
+
+def test_bad_track_option(dataset, tmp_path):
+    scene, model = os.path.join(dataset, "scene.json"), os.path.join(dataset, "model.glb")
+    masks = os.path.join(dataset, "masks", "front")
+    with pytest.raises(fishmocap.Error) as error:
+        fishmocap.track(scene, model, {"front": masks}, tmp_path / "out", frames="x")
+    assert str(error.value) == cli_message("track", "--scene", scene, "--model", model, "--masks", "front=" + masks,
+                                           "--frames", "x", "-o", tmp_path / "out")

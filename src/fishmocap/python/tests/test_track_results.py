@@ -3,6 +3,7 @@ its ground truth; read_result() against the files parsed with csv and json."""
 import csv
 import json
 import os
+import re
 
 import numpy as np
 import pandas as pd
@@ -83,7 +84,8 @@ def test_track_defaults_are_those_of_the_cli():
                       ("--loss-scale", "loss_scale"), ("--threads", "threads")):
         line = next(line for line in help_lines if line.strip().startswith(flag + " "))
         value = defaults[key]
-        shown = line.split()[1].rsplit("=", 1)[1]  # "--loss-scale FLOAT:> 0=0.25 ..."
+        # "--bend-prior FLOAT:>= 0=90  Bend prior ...", "--loss-scale FLOAT:> 0=0.25 Scale ..."
+        shown = re.match(r"\s*--[\w-]+ \S+(?: \d+)?=(\S+)", line).group(1)
         assert shown == ("{:g}".format(value) if isinstance(value, float) else str(value)), line
 
 
