@@ -14,12 +14,13 @@ foreach(source ${package_sources})
   configure_file(fishmocap/${source} ${package_dir}/${source} COPYONLY)
 endforeach()
 
-# cmake --install BUILD --component python: into FISHMOCAP_PYTHON_INSTALL_DIR,
-# by default the interpreter's site-packages (a virtual environment's when
-# configured with -DPython_EXECUTABLE=VENV/bin/python).
-execute_process(COMMAND ${Python_EXECUTABLE} -c "import sysconfig; print(sysconfig.get_path('platlib'))"
+# cmake --install BUILD --component python --prefix VENV: into
+# VENV/FISHMOCAP_PYTHON_INSTALL_DIR/fishmocap, by default a virtual
+# environment's site-packages for this interpreter's version.
+execute_process(COMMAND ${Python_EXECUTABLE} -c "import sys; print('lib/python%d.%d/site-packages' % sys.version_info[:2])"
                 OUTPUT_VARIABLE default_install_dir OUTPUT_STRIP_TRAILING_WHITESPACE)
-set(FISHMOCAP_PYTHON_INSTALL_DIR "${default_install_dir}" CACHE PATH "Folder that receives the package fishmocap")
+set(FISHMOCAP_PYTHON_INSTALL_DIR "${default_install_dir}" CACHE STRING
+    "Folder that receives the package fishmocap, relative to the install prefix (or absolute)")
 install(TARGETS _fishmocap LIBRARY DESTINATION ${FISHMOCAP_PYTHON_INSTALL_DIR}/fishmocap COMPONENT python
         EXCLUDE_FROM_ALL)
 list(TRANSFORM package_sources PREPEND ${package_dir}/)

@@ -113,3 +113,17 @@ def test_read_result_matches_the_files(cli_track):
     with open(os.path.join(cli_track, "summary.json")) as file:
         assert result.summary == json.load(file)
     assert list(result.views["camera"]) == [row["camera"] for row in read_rows(os.path.join(cli_track, "views.csv"))]
+
+
+def test_an_exception_in_progress_ends_the_run(dataset, work):
+    class Stop(Exception):
+        pass
+
+    def stop_at_five(stage, done, total):
+        if done == 5:
+            raise Stop(stage)
+
+    with pytest.raises(Stop, match="frames"):
+        fishmocap.track(os.path.join(dataset, "scene.json"), os.path.join(dataset, "model.glb"),
+                        {camera: os.path.join(dataset, "masks", camera) for camera in CAMERAS},
+                        os.path.join(work, "track_stopped"), init_cache=False, quiet=True, progress=stop_at_five)
