@@ -26,6 +26,7 @@ def main():
     parser.add_argument("--refraction", nargs="+", default=["exact", "none"], choices=["exact", "paper", "none"])
     args = parser.parse_args()
 
+    fishmocap.set_log_level("warning")
     scene = fishmocap.Scene.load(args.scene)
     low, high = scene.water_volume
     points = np.random.default_rng(1).uniform(low, high, size=(args.points, 3))

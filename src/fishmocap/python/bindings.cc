@@ -15,6 +15,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdint>
+#include <cstring>
 #include <map>
 #include <memory>
 #include <string>
@@ -61,31 +63,42 @@ py::array_t<double> ToArray(const std::vector<Eigen::Vector3d>& points) {
   return array;
 }
 
-// One batch projection of an N×3 array of points through a camera of a scene.
+// One batch projection of an N×3 array of points through a camera of a scene,
+// into numpy arrays made with the GIL held (the constructor).
 class Batch {
  public:
   Batch(const Scene& scene, const std::string& camera_name, const PointArray& points, const std::string& refraction)
       : method_(ParseRefractionMethod(refraction)),
         camera_(scene.MakeRefractiveCamera(scene.CameraIndex(camera_name))),
         points_(PointRows(points, "points", &count_)),
-        pixels_(static_cast<size_t>(count_)),
-        visibility_(static_cast<size_t>(count_)) {}
+        pixels_({py::ssize_t(count_), py::ssize_t(2)}),
+        status_(py::ssize_t{count_}),
+        visibility_(static_cast<size_t>(count_)) {
+    // The kernel writes Eigen::Vector2d, two packed doubles, straight into the
+    // numpy array when its data is aligned for them (malloc's is); otherwise
+    // into a buffer that Run copies.
+    if (reinterpret_cast<std::uintptr_t>(pixels_.mutable_data()) % alignof(Eigen::Vector2d) != 0) {
+      unaligned_pixels_.resize(static_cast<size_t>(count_));
+    }
+  }
 
-  // RefractiveCamera::ProjectPoints over all the points (call without the GIL).
-  void Run() { camera_.ProjectPoints(points_, count_, method_, pixels_.data(), visibility_.data()); }
+  // RefractiveCamera::ProjectPoints over all the points, nothing else (the
+  // figure bench/python_project.py times); call without the GIL.
+  void Run() {
+    Eigen::Vector2d* pixels = unaligned_pixels_.empty() && count_ > 0
+                                  ? reinterpret_cast<Eigen::Vector2d*>(pixels_.mutable_data())
+                                  : unaligned_pixels_.data();
+    camera_.ProjectPoints(points_, count_, method_, pixels, visibility_.data());
+  }
 
   // Pixels (N×2, NaN where not visible) and Visibility codes (N, uint8) of the last Run.
-  py::tuple Results() const {
-    py::array_t<double> pixels({py::ssize_t(count_), py::ssize_t(2)});
-    py::array_t<uint8_t> status(py::ssize_t{count_});
-    auto pixel_cells = pixels.mutable_unchecked<2>();
-    auto status_cells = status.mutable_unchecked<1>();
-    for (int i = 0; i < count_; ++i) {
-      pixel_cells(i, 0) = pixels_[size_t(i)].x();
-      pixel_cells(i, 1) = pixels_[size_t(i)].y();
-      status_cells(i) = uint8_t(visibility_[size_t(i)]);
+  py::tuple Results() {
+    if (!unaligned_pixels_.empty()) {
+      std::memcpy(pixels_.mutable_data(), unaligned_pixels_.data(), sizeof(Eigen::Vector2d) * size_t(count_));
     }
-    return py::make_tuple(pixels, status);
+    uint8_t* status = status_.mutable_data();
+    for (int i = 0; i < count_; ++i) status[i] = uint8_t(visibility_[size_t(i)]);
+    return py::make_tuple(pixels_, status_);
   }
 
  private:
@@ -93,8 +106,10 @@ class Batch {
   RefractiveCamera camera_;
   int count_ = 0;
   const Eigen::Vector3d* points_;
-  std::vector<Eigen::Vector2d> pixels_;
+  py::array_t<double> pixels_;
+  py::array_t<uint8_t> status_;
   std::vector<Visibility> visibility_;
+  std::vector<Eigen::Vector2d> unaligned_pixels_;
 };
 
 // Pixels and Visibility codes of points through one camera, from the SIMD
