@@ -128,7 +128,7 @@ py::tuple Project(const Scene& scene, const std::string& camera_name, const Poin
 // on these points, timed in C++ without any conversion (bench/python_project.py).
 double TimeProjectPoints(const Scene& scene, const std::string& camera_name, const PointArray& points,
                          const std::string& refraction, int repeats) {
-  FISHMOCAP_CHECK(repeats >= 1) << "repeats must be >= 1";
+  FISHMOCAP_REQUIRE(repeats >= 1) << "repeats must be >= 1";
   Batch batch(scene, camera_name, points, refraction);
   py::gil_scoped_release release;
   double best = 1e300;
@@ -185,9 +185,9 @@ void Track(const std::filesystem::path& scene, const std::string& model, const s
   options.model_forward = model_forward;
   options.model_up = model_up;
   for (const auto& [kind, camera, path] : views) {
-    auto& list = kind == "masks" ? options.masks : kind == "video" ? options.videos : options.images;
-    FISHMOCAP_CHECK(kind == "masks" || kind == "video" || kind == "images")
+    FISHMOCAP_REQUIRE(kind == "masks" || kind == "video" || kind == "images")
         << "inputs['" << camera << "']: unknown kind '" << kind << "' (masks, video or images)";
+    auto& list = kind == "masks" ? options.masks : kind == "video" ? options.videos : options.images;
     list.emplace_back(camera, path);
   }
   TrackSettings settings;
@@ -404,7 +404,7 @@ PYBIND11_MODULE(_fishmocap, m) {
                                                         {"error", LogLevel::kError},
                                                         {"off", LogLevel::kOff}};
         const auto found = levels.find(level);
-        FISHMOCAP_CHECK(found != levels.end())
+        FISHMOCAP_REQUIRE(found != levels.end())
             << "log level '" << level << "': expected debug, info, warning, error or off";
         SetLogLevel(found->second);
       },
