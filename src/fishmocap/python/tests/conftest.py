@@ -15,9 +15,9 @@ SOURCE_DIR = os.environ.get("FISHMOCAP_SOURCE_DIR", os.path.join(os.path.dirname
 WORK = os.environ.get("FISHMOCAP_TEST_WORK", os.path.join(os.getcwd(), "python_test_work"))
 TEST_DATA = os.path.join(SOURCE_DIR, "tests", "data")
 
-# The dataset of the track tests: 12 frames of paper-dataset-1-small (640×360;
-# its first 3 frames show no fish), masks only.
-DATASET_ARGS = ["--preset", "paper-dataset-1-small", "--frames", "12", "--no-images"]
+# The dataset of the track tests: 16 frames of paper-dataset-1 (1920×1080; its
+# first 10 frames show no fish), masks only.
+DATASET_ARGS = ["--preset", "paper-dataset-1", "--frames", "16", "--no-images"]
 CAMERAS = ("front", "top")
 
 

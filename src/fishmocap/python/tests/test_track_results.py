@@ -58,7 +58,7 @@ def test_track_follows_the_ground_truth(python_track, dataset):
     assert len(merged) == len(truth.joints) > 0  # every ground-truth joint was tracked
     error_mm = np.linalg.norm(merged[["x_mm", "y_mm", "z_mm"]].to_numpy() -
                               merged[["x_mm_gt", "y_mm_gt", "z_mm_gt"]].to_numpy(), axis=1)
-    assert error_mm.mean() < 1.0 and error_mm.max() < 5.0, error_mm
+    assert error_mm.mean() < 0.3 and error_mm.max() < 1.0, error_mm  # measured: 0.034 and 0.13 mm
 
 
 def test_track_reports_progress(python_track, dataset):
