@@ -32,16 +32,7 @@ def read_rows(path):
 def test_track_writes_what_the_cli_writes(python_track, cli_track):
     result, _ = python_track
     for name in ("params.csv", "joints.csv", "views.csv"):
-        ours, theirs = read_rows(os.path.join(result.folder, name)), read_rows(os.path.join(cli_track, name))
-        assert len(ours) == len(theirs) > 0
-        assert list(ours[0]) == list(theirs[0])
-        for a, b in zip(ours, theirs):
-            for column in a:
-                try:
-                    np.testing.assert_allclose(float(a[column] or "nan"), float(b[column] or "nan"), rtol=1e-6,
-                                               atol=1e-9, err_msg="{} {}".format(name, column))
-                except ValueError:
-                    assert a[column] == b[column], (name, column)
+        assert_same_rows(result.folder, cli_track, name)
     with open(os.path.join(cli_track, "summary.json")) as file:
         cli_summary = json.load(file)
     for key in ("frames", "frames_per_status", "tracks"):
@@ -127,3 +118,35 @@ def test_an_exception_in_progress_ends_the_run(dataset, work):
         fishmocap.track(os.path.join(dataset, "scene.json"), os.path.join(dataset, "model.glb"),
                         {camera: os.path.join(dataset, "masks", camera) for camera in CAMERAS},
                         os.path.join(work, "track_stopped"), init_cache=False, quiet=True, progress=stop_at_five)
+
+
+def assert_same_rows(ours_folder, theirs_folder, name):
+    ours, theirs = read_rows(os.path.join(ours_folder, name)), read_rows(os.path.join(theirs_folder, name))
+    assert len(ours) == len(theirs) > 0 and list(ours[0]) == list(theirs[0])
+    for a, b in zip(ours, theirs):
+        for column in a:
+            try:
+                np.testing.assert_allclose(float(a[column] or "nan"), float(b[column] or "nan"), rtol=1e-6, atol=1e-9,
+                                           err_msg="{} {}".format(name, column))
+            except ValueError:
+                assert a[column] == b[column], (name, column)
+
+
+def test_options_mean_what_the_flags_mean(dataset, work):
+    from conftest import track_cli_args
+    options = dict(refraction="none", bend_params="full", bend_prior=45, frames=(11, 16), smooth=True, loss="huber",
+                   loss_scale=0.5, size_uncertainty=0.02, init_step=4, optional_groups="fins", threads=2)
+    flags = ["--refraction", "none", "--bend-params", "full", "--bend-prior", "45", "--frames", "11:16", "--smooth",
+             "--loss", "huber", "--loss-scale", "0.5", "--size-uncertainty", "0.02", "--init-step", "4",
+             "--optional-groups", "fins", "--threads", "2"]
+    cli_folder, python_folder = os.path.join(work, "options_cli"), os.path.join(work, "options_python")
+    run_cli("track", *track_cli_args(dataset), *flags, "-o", cli_folder)
+    result = fishmocap.track(os.path.join(dataset, "scene.json"), os.path.join(dataset, "model.glb"),
+                             {camera: os.path.join(dataset, "masks", camera) for camera in CAMERAS}, python_folder,
+                             init_cache=False, quiet=True, **options)
+    with open(os.path.join(cli_folder, "summary.json")) as file:
+        cli_settings = json.load(file)["settings"]
+    assert result.summary["settings"] == cli_settings
+    assert cli_settings["refraction"] == "none" and cli_settings["frames"] == [11, 16] and cli_settings["smooth"]
+    assert_same_rows(python_folder, cli_folder, "params.csv")
+    assert_same_rows(python_folder, cli_folder, "joints.csv")
