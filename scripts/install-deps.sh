@@ -9,10 +9,10 @@ packages=(
   nlohmann-json3-dev libcli11-dev libtbb-dev libspdlog-dev libboost-dev libembree-dev
   libavformat-dev libavcodec-dev libavutil-dev libswscale-dev
   libgtest-dev libgmock-dev libbenchmark-dev ffmpeg
+  pybind11-dev python3-pybind11 python3-pandas python3-pytest python3-matplotlib  # the Python package (docs/python.md)
   blender python3-numpy  # Blender import tests (ctest -L blender); numpy: its glTF importer
   chromium  # the viewer page test (playwright-core drives it headless)
   clang libclang-rt-14-dev  # scripts/fuzz.sh; the second holds libFuzzer (only recommended by clang)
-  pybind11-dev python3-pybind11 python3-pandas python3-pytest python3-matplotlib  # the Python package (docs/python.md)
 )
 
 missing=()
