@@ -291,6 +291,8 @@ struct ContourResidual::Impl {
   std::vector<std::unique_ptr<NearestNeighbourIndex>> observed_indices;
   std::vector<double> model_distances;  // squared, of ModelToObservedMedian
   std::vector<double> curvature_ratios;  // [row], of the last evaluation with Jacobians
+  std::vector<double> scratch_residuals;  // [row], JacobianForRigs' copy of the residuals
+  std::vector<std::vector<double>> other_rig_params;  // [fish], JacobianForRigs' params
 
   // Builds observed_indices[v] if it is missing and view v has points.
   void IndexObserved(int v);
@@ -464,7 +466,7 @@ void ContourResidual::Impl::WriteRow(int v, const PointMatch& match, double sqrt
   // The row of every other fish is zero.
   for (int f = 0; f < int(m.fish.size()); ++f) {
     if (f != match.fish && jacobians[f] != nullptr) {
-      const int size = m.fish[f].rig->layout().Size();
+      const int size = m.contours[v][f].num_params;
       std::fill(jacobians[f] + size_t(row) * size, jacobians[f] + size_t(row + 1) * size, 0.0);
     }
   }
@@ -595,6 +597,41 @@ bool ContourResidual::Impl::EvaluateView(int v, bool jacobian, double* residuals
   }
   if (m.comparator.symmetric_weight > 0.0) {
     m.SymmetricRows(v, sqrt_weight * std::sqrt(m.comparator.symmetric_weight), row, residuals, jacobians);
+  }
+  return true;
+}
+
+bool ContourResidual::JacobianForRigs(const std::vector<const FishRig*>& rigs, const double* const* params,
+                                      const std::vector<int>& jacobian_params, double* const* jacobians) {
+  Impl& m = *impl_;
+  const int num_fish = int(m.fish.size());
+  FISHMOCAP_CHECK_EQ(int(rigs.size()), num_fish) << "one rig per fish";
+  if (m.contour_options.refraction == RefractionMethod::kPaper) return false;
+  m.other_rig_params.resize(size_t(num_fish));
+  for (int f = 0; f < num_fish; ++f) m.other_rig_params[f].assign(params[f], params[f] + rigs[f]->layout().Size());
+  m.scratch_residuals.resize(size_t(num_residuals()));
+  for (int v = 0; v < int(m.views.size()); ++v) {
+    const ViewObservation& view = m.views[v];
+    if (view.points.empty()) continue;
+    Impl::ViewBuffers& buffers = *m.view_buffers[v];
+    ContourOptions options = buffers.options;
+    options.jacobian = true;
+    options.jacobian_params = jacobian_params;
+    for (int f = 0; f < num_fish; ++f) {
+      m.fish[f].extractor->ContourJacobian(*rigs[f], m.other_rig_params[f], *view.camera, options, &buffers.workspace,
+                                           &m.contours[v][f]);
+    }
+    const double sqrt_weight = m.comparator.view_weights.empty() ? 1.0 : std::sqrt(m.comparator.view_weights[v]);
+    int row = m.first_row[v];
+    for (int i = 0; i < int(view.points.size()); ++i, ++row) {
+      m.WriteRow(v, m.matches[v][i], sqrt_weight, -1.0, row, m.scratch_residuals.data(), jacobians);
+    }
+    if (m.comparator.symmetric_weight > 0.0) {
+      const double symmetric_weight = sqrt_weight * std::sqrt(m.comparator.symmetric_weight);
+      for (int k = 0; k < int(view.points.size()); ++k, ++row) {
+        m.WriteRow(v, m.symmetric_matches[v][k], symmetric_weight, 1.0, row, m.scratch_residuals.data(), jacobians);
+      }
+    }
   }
   return true;
 }

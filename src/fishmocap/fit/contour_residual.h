@@ -183,6 +183,18 @@ class ContourResidual {
   // Jacobian is asked for with RefractionMethod::kPaper.
   bool Evaluate(const double* const* params, double* residuals, double* const* jacobians);
 
+  // After a successful Evaluate, the Jacobian of its residuals, at the same
+  // poses and with the same matches, by the parameters of other rigs of the
+  // same models: rigs[f] at params[f] must pose fish f as that Evaluate's
+  // params did (FishRig::WithJointBends). jacobians[f] (nullptr: none) is
+  // row-major num_residuals() × rigs[f]->layout().Size(); only the columns
+  // of jacobian_params (ascending) are non-zero. It costs the contours'
+  // Jacobians only, not their extraction; the contours' own Jacobians are
+  // replaced. Returns false (outputs unspecified) with
+  // RefractionMethod::kPaper.
+  bool JacobianForRigs(const std::vector<const FishRig*>& rigs, const double* const* params,
+                       const std::vector<int>& jacobian_params, double* const* jacobians);
+
   // After a successful Evaluate with Jacobians: per residual row, the ratio
   // sqrt(ρ'(s) + 2 s ρ''(s)) / (dr̃/dr) at s = r² within the loss's scale
   // (|r| < a): the loss's own curvature d²/dr² ½ρ(r²) against the

@@ -407,13 +407,13 @@ struct FrameFitter::Impl {
   std::vector<std::vector<double>> jacobian_buffers;    // per fish, row-major residuals × free entries
   std::map<std::pair<long, long>, int> cluster_buffer;  // ContourClusters' cells
 
-  // The bends the fit's profile cannot take (UnmodelledBends), for the
+  // The bends the fit's profile cannot take (UnmodelledBendBasis), for the
   // covariance: the rig with every chain joint bending on its own, its
-  // residual (it differentiates the joint bends only), and the orthonormal
-  // basis (n−1)×D of the joint bends that the fit leaves out. Null (D = 0)
-  // when the fit's bends span every joint's, or for FitMethod::kPaper.
+  // parameter indices of those bends, and the orthonormal basis (n−1)×D of
+  // the joint bends that the fit leaves out. Null and empty (D = 0) when the
+  // fit's bends span every joint's, or for FitMethod::kPaper.
   std::unique_ptr<FishRig> joint_bend_rig;
-  std::unique_ptr<ContourResidual> joint_bend_residual;
+  std::vector<int> joint_bend_indices;
   Eigen::MatrixXd unmodelled_bends;
   std::vector<std::vector<double>> joint_bend_params, joint_bend_jacobians;  // per fish
 
@@ -492,16 +492,14 @@ struct FrameFitter::Impl {
     return share * error * error.transpose();
   }
 
-  // The contour residuals' Jacobian along UnmodelledBends (N rows, D columns
-  // per fish side by side, radians) at the fit's solution (blocks' full
-  // values), from the joint-bend rig's residual; false when it cannot be
-  // evaluated or its residuals are not those of the fit.
-  bool UnmodelledBendJacobian(const std::vector<ViewObservation>& views, const Eigen::VectorXd& residuals,
-                              Eigen::MatrixXd* columns) {
+  // The contour residuals' Jacobian along UnmodelledBendBasis (N rows, D
+  // columns per fish side by side, radians) at the fit's solution (the
+  // blocks' full values), which `residual` must have been evaluated at last
+  // (ContourResidual::JacobianForRigs with the joint-bend rig); false when
+  // it cannot be computed.
+  bool UnmodelledBendJacobian(Eigen::Index num_residuals, Eigen::MatrixXd* columns) {
     const PoseLayout& fit_layout = rig->layout();
     const PoseLayout& joint_layout = joint_bend_rig->layout();
-    joint_bend_residual->SetViews(views);
-    if (joint_bend_residual->num_residuals() != residuals.size()) return false;
     joint_bend_params.resize(blocks.size());
     joint_bend_jacobians.resize(blocks.size());
     std::vector<const double*> params;
@@ -516,20 +514,17 @@ struct FrameFitter::Impl {
       std::copy(joint_bends.data(), joint_bends.data() + joint_bends.size(), joint.begin() + PoseLayout::kBend);
       std::copy(full.begin() + fit_layout.DorsoventralIndex(), full.end(),
                 joint.begin() + joint_layout.DorsoventralIndex());
-      joint_bend_jacobians[f].resize(size_t(residuals.size()) * size_t(joint_layout.Size()));
+      joint_bend_jacobians[f].resize(size_t(num_residuals) * size_t(joint_layout.Size()));
       params.push_back(joint.data());
       jacobians.push_back(joint_bend_jacobians[f].data());
     }
-    residual_buffer.resize(size_t(residuals.size()));
-    if (!joint_bend_residual->Evaluate(params.data(), residual_buffer.data(), jacobians.data())) return false;
-    // The same pose: the same residuals, up to rounding.
-    const Eigen::Map<const Eigen::VectorXd> joint_residuals(residual_buffer.data(), residuals.size());
-    if ((joint_residuals - residuals).norm() > 1e-6 * (1.0 + residuals.norm())) return false;
+    const std::vector<const FishRig*> rigs(blocks.size(), joint_bend_rig.get());
+    if (!residual.JacobianForRigs(rigs, params.data(), joint_bend_indices, jacobians.data())) return false;
     const Eigen::Index width = unmodelled_bends.cols();
-    columns->resize(residuals.size(), width * Eigen::Index(blocks.size()));
+    columns->resize(num_residuals, width * Eigen::Index(blocks.size()));
     for (size_t f = 0; f < blocks.size(); ++f) {
       const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> joint_jacobian(
-          joint_bend_jacobians[f].data(), residuals.size(), joint_layout.Size());
+          joint_bend_jacobians[f].data(), num_residuals, joint_layout.Size());
       columns->middleCols(Eigen::Index(f) * width, width) =
           joint_jacobian.middleCols(PoseLayout::kBend, joint_layout.num_bend) * unmodelled_bends;
     }
@@ -606,12 +601,7 @@ struct FrameFitter::Impl {
     unmodelled_bends = UnmodelledBendBasis(rig_in, options_in);
     if (unmodelled_bends.cols() > 0) {
       joint_bend_rig = std::make_unique<FishRig>(rig_in.WithJointBends());
-      ContourOptions contour = MakeContourOptions(joint_bend_rig->layout(), options_in);
-      contour.jacobian_params.clear();
-      for (int k = 0; k < joint_bend_rig->layout().num_bend; ++k) contour.jacobian_params.push_back(PoseLayout::kBend + k);
-      joint_bend_residual = std::make_unique<ContourResidual>(
-          std::vector<FishModelRef>(blocks.size(), FishModelRef{joint_bend_rig.get(), &extractor}),
-          MakeComparatorOptions(options_in), contour, Association::kPointToSegment, options_in.num_threads);
+      for (int k = 0; k < joint_bend_rig->layout().num_bend; ++k) joint_bend_indices.push_back(PoseLayout::kBend + k);
     }
   }
 
@@ -928,7 +918,7 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     }
     const Eigen::VectorXd residuals = Eigen::Map<const Eigen::VectorXd>(m.residual_buffer.data(), num_residuals);
     Eigen::MatrixXd unmodelled(num_residuals, 0);
-    if (m.joint_bend_residual && !m.UnmodelledBendJacobian(views, residuals, &unmodelled)) {
+    if (m.joint_bend_rig && !m.UnmodelledBendJacobian(num_residuals, &unmodelled)) {
       unmodelled.resize(num_residuals, 0);
     }
     double correlation_time = 1.0;

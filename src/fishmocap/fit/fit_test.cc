@@ -1056,6 +1056,67 @@ TEST(ContourResidual, JacobianMatchesCentralDifferences) {
   EXPECT_GT(CheckJacobian(Frame(), ComparatorOptions{}, "residual"), 100);
 }
 
+// JacobianForRigs: the residuals of a three-bend rig, differentiated by the
+// joint bends of the rig that bends every joint on its own (the fixture's),
+// against central differences of the same residuals posed by that rig.
+TEST(ContourResidual, JacobianForAnotherRigMatchesCentralDifferences) {
+  const SyntheticFrame& frame = Frame();
+  RigOptions three_bends;
+  three_bends.num_bend = 3;
+  const FishRig fit_rig(frame.model, three_bends);
+  ContourResidual residual({FishModelRef{&fit_rig, frame.extractor.get()}}, ComparatorOptions{}, ContourOptions{},
+                           Association::kPointToSegment);
+  residual.SetViews(FrameViews(frame));
+  FishPose pose = frame.pose;
+  pose.bend = {0.2, -0.1, 0.3};
+  pose.yaw += 2.0 * kDegree;
+  const std::vector<double> params = fit_rig.layout().Pack(pose);
+  const int num_residuals = residual.num_residuals();
+  std::vector<double> residuals(static_cast<size_t>(num_residuals));
+  const double* parameter_blocks[] = {params.data()};
+  ASSERT_TRUE(residual.Evaluate(parameter_blocks, residuals.data(), nullptr));
+
+  FishPose joint_pose = pose;
+  const Eigen::VectorXd joint_bends = fit_rig.bend_profile() * Eigen::Vector3d(pose.bend.data());
+  joint_pose.bend.assign(joint_bends.data(), joint_bends.data() + joint_bends.size());
+  const std::vector<double> joint_params = frame.rig->layout().Pack(joint_pose);
+  const int num_params = frame.rig->layout().Size();
+  std::vector<int> bends;
+  for (int k = 0; k < frame.rig->layout().num_bend; ++k) bends.push_back(PoseLayout::kBend + k);
+  std::vector<double> jacobian(size_t(num_residuals) * size_t(num_params), -1.0);
+  const double* joint_blocks[] = {joint_params.data()};
+  double* jacobian_blocks[] = {jacobian.data()};
+  ASSERT_TRUE(residual.JacobianForRigs({frame.rig.get()}, joint_blocks, bends, jacobian_blocks));
+
+  int checked = 0, row = 0;
+  for (int v = 0; v < residual.num_views(); ++v) {
+    for (int i = 0; i < int(frame.observed[v].size()); ++i, ++row) {
+      if (i % 11 != 0) continue;
+      const PointMatch& match = residual.match(v, i);
+      const ModelContour& contour = residual.contour(v, match.fish);
+      const Eigen::Vector2d& q = frame.observed[v][i];
+      EXPECT_NEAR(FixedAssociationResidual(frame, v, q, match, contour, joint_params), residuals[size_t(row)], 1e-6);
+      for (int p = 0; p < num_params; ++p) {
+        const double analytic = jacobian[size_t(row) * size_t(num_params) + size_t(p)];
+        if (std::find(bends.begin(), bends.end(), p) == bends.end()) {
+          EXPECT_EQ(analytic, 0.0) << "param " << p;
+          continue;
+        }
+        std::vector<double> plus = joint_params, minus = joint_params;
+        plus[size_t(p)] += 1e-6;
+        minus[size_t(p)] -= 1e-6;
+        const double numeric = (FixedAssociationResidual(frame, v, q, match, contour, plus) -
+                                FixedAssociationResidual(frame, v, q, match, contour, minus)) /
+                               2e-6;
+        EXPECT_NEAR(analytic, numeric, 1e-4 * std::max(1.0, std::abs(numeric)) + 1e-5)
+            << "view " << v << " row " << i << " param " << p;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 100);
+}
+
 TEST(ContourResidual, SymmetricTermJacobianMatchesCentralDifferences) {
   ComparatorOptions comparator;
   comparator.symmetric_weight = 0.5;

@@ -600,9 +600,20 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
   FitOptions placing = fitter->options();
   placing.fit_yaw = placing.fit_pitch = placing.fit_roll = false;
   placing.fit_bend = placing.fit_dorsoventral = placing.fit_scale = false;
+  placing.compute_covariance = false;
   FrameFitter placer(fitter->rig(), fitter->extractor(), placing);
-  FitResult best;
-  double best_cost = std::numeric_limits<double>::infinity();
+  // Every start is fitted for a few iterations only, without its covariance;
+  // the best kFinished of those fits go on to convergence. A start that is
+  // far off does not catch up with one that is near in the iterations that
+  // remain (the cost of a fit from a wrong orientation stays several times
+  // that of the right one's after a few steps).
+  constexpr int kScreeningIterations = 8;
+  constexpr size_t kFinished = 4;
+  FitOptions screening = fitter->options();
+  screening.max_iterations = std::min(screening.max_iterations, kScreeningIterations);
+  screening.compute_covariance = false;
+  FrameFitter screener(fitter->rig(), fitter->extractor(), screening);
+  std::vector<std::pair<double, std::vector<double>>> screened;  // total cost, params
   for (const InitialisationCandidate& candidate : database.Query(observed, max_candidates, min_separation)) {
     // A silhouette hardly tells the head from the tail: also try the fish
     // turned end for end (its curve then bends the other way).
@@ -616,12 +627,20 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
         if (placed.status != FitStatus::kNoSilhouette) starts.push_back(placed.params);
       }
       for (const std::vector<double>& from : starts) {
-        const FitResult fit = fitter->Fit(views, from);
-        if (fit.status != FitStatus::kNoSilhouette && total_cost(fit) < best_cost) {
-          best = fit;
-          best_cost = total_cost(fit);
-        }
+        const FitResult fit = screener.Fit(views, from);
+        if (fit.status != FitStatus::kNoSilhouette) screened.emplace_back(total_cost(fit), fit.params);
       }
+    }
+  }
+  std::sort(screened.begin(), screened.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
+  FitResult best;
+  double best_cost = std::numeric_limits<double>::infinity();
+  for (size_t i = 0; i < std::min(kFinished, screened.size()); ++i) {
+    const FitResult fit = fitter->Fit(views, screened[i].second);
+    if (fit.status != FitStatus::kNoSilhouette && total_cost(fit) < best_cost) {
+      best = fit;
+      best_cost = total_cost(fit);
     }
   }
   if (best.params.empty()) return best;

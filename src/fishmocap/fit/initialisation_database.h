@@ -165,10 +165,11 @@ class InitialisationDatabase {
 // −bend), each fitted by `fitter` from root_position (world, metres) with the
 // other parameters of `defaults` (rig.layout().Size() values) and, with one
 // view (whose depth root_position only guesses), also from where a fit of
-// the root alone puts it; the fit of lowest cost (FitResult::final_cost, the
-// objective with its priors, so that of two fits that explain the contours
-// equally the straighter, more level fish wins; plus motion_cost of the fit
-// when given) is fitted once more. Returns that fit;
+// the root alone puts it. Each of those fits runs for a few iterations; the
+// few of lowest cost (FitResult::final_cost, the objective with its priors,
+// so that of two fits that explain the contours equally the straighter, more
+// level fish wins; plus motion_cost of the fit when given) are fitted to
+// convergence, and the lowest of those once more. Returns that fit;
 // FitStatus::kNoSilhouette when no candidate could be fitted.
 // `motion_cost`: a cost in the units of final_cost that a track adds for a
 // fit far from its prediction, so that a re-initialisation prefers the

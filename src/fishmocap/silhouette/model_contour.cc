@@ -299,9 +299,10 @@ void ContourExtractor::ExtractPerGroup(const RefractiveCamera& camera,
   }
 }
 
-void ContourExtractor::ExtractPosed(const FishRig& rig, const std::vector<double>& params,
-                                    const RefractiveCamera& camera, const ContourOptions& options,
-                                    ContourWorkspace* workspace, ModelContour* contour) const {
+// Skins the model with `rig` at `params` into the workspace's skinned
+// vertices, after checking them against this model.
+void ContourExtractor::SkinInto(const FishRig& rig, const std::vector<double>& params, const ContourOptions& options,
+                                ContourWorkspace* workspace) const {
   options.Check();
   FISHMOCAP_CHECK_EQ(rig.num_vertices(), num_vertices()) << "the rig is not of this model";
   FISHMOCAP_CHECK_EQ(int(params.size()), rig.layout().Size()) << "pose parameter count";
@@ -310,14 +311,29 @@ void ContourExtractor::ExtractPosed(const FishRig& rig, const std::vector<double
   buffers.skinned.resize(num_vertices());
   rig.SkinningMatrices(params.data(), buffers.skinning.data());
   rig.SkinVertices(buffers.skinning.data(), buffers.skinned.data());
+}
+
+void ContourExtractor::ExtractPosed(const FishRig& rig, const std::vector<double>& params,
+                                    const RefractiveCamera& camera, const ContourOptions& options,
+                                    ContourWorkspace* workspace, ModelContour* contour) const {
+  SkinInto(rig, params, options, workspace);
   SelectGroups(options, workspace);
-  ExtractWithSeparate(camera, buffers.skinned, options, workspace, contour);
+  ExtractWithSeparate(camera, workspace->buffers_->skinned, options, workspace, contour);
   if (options.jacobian) {
     ComputeJacobian(rig, params, camera, options, workspace, contour);
   } else {
     contour->jacobian.clear();
     contour->num_params = 0;
   }
+}
+
+void ContourExtractor::ContourJacobian(const FishRig& rig, const std::vector<double>& params,
+                                       const RefractiveCamera& camera, const ContourOptions& options,
+                                       ContourWorkspace* workspace, ModelContour* contour) const {
+  // The workspace's skinned vertices may be another fish's (several fish
+  // share a view's workspace).
+  SkinInto(rig, params, options, workspace);
+  ComputeJacobian(rig, params, camera, options, workspace, contour);
 }
 
 void ContourExtractor::PrepareView(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices,

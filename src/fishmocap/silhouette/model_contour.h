@@ -213,6 +213,14 @@ class ContourExtractor {
                     const RefractiveCamera& camera, const ContourOptions& options,
                     ContourWorkspace* workspace, ModelContour* contour) const;
 
+  // The Jacobian of `contour`, extracted by ExtractPosed, for another rig of
+  // the same model that poses the same vertices at `params` (its layout, e.g.
+  // FishRig::WithJointBends): the contour's samples are kept and its
+  // jacobian and num_params are replaced, as ExtractPosed with
+  // options.jacobian would fill them for that rig. Throws as ExtractPosed.
+  void ContourJacobian(const FishRig& rig, const std::vector<double>& params, const RefractiveCamera& camera,
+                       const ContourOptions& options, ContourWorkspace* workspace, ModelContour* contour) const;
+
   // The silhouette edges of the selected groups by the reference's facing
   // rule (section 4.1), before any occlusion, as model vertex pairs (a < b),
   // in the extractor's edge order: edges shared by a front-facing and a
@@ -270,6 +278,9 @@ class ContourExtractor {
                            const std::vector<Eigen::Vector3d>& vertices_in_world,
                            const ContourOptions& options, ContourWorkspace* workspace,
                            ModelContour* contour) const;
+  // Skins the model with `rig` at `params` into the workspace (checks both).
+  void SkinInto(const FishRig& rig, const std::vector<double>& params, const ContourOptions& options,
+                ContourWorkspace* workspace) const;
   void ComputeJacobian(const FishRig& rig, const std::vector<double>& params,
                        const RefractiveCamera& camera, const ContourOptions& options,
                        ContourWorkspace* workspace, ModelContour* contour) const;
