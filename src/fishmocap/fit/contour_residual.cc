@@ -610,9 +610,10 @@ bool ContourResidual::JacobianForRigs(const std::vector<const FishRig*>& rigs, c
   m.other_rig_params.resize(size_t(num_fish));
   for (int f = 0; f < num_fish; ++f) m.other_rig_params[f].assign(params[f], params[f] + rigs[f]->layout().Size());
   m.scratch_residuals.resize(size_t(num_residuals()));
-  for (int v = 0; v < int(m.views.size()); ++v) {
+  // Each view's contours, workspace and rows are its own (as in Evaluate).
+  const auto view_jacobian = [&](int v) {
     const ViewObservation& view = m.views[v];
-    if (view.points.empty()) continue;
+    if (view.points.empty()) return;
     Impl::ViewBuffers& buffers = *m.view_buffers[v];
     ContourOptions options = buffers.options;
     options.jacobian = true;
@@ -632,6 +633,12 @@ bool ContourResidual::JacobianForRigs(const std::vector<const FishRig*>& rigs, c
         m.WriteRow(v, m.symmetric_matches[v][k], symmetric_weight, 1.0, row, m.scratch_residuals.data(), jacobians);
       }
     }
+  };
+  const int num_views = int(m.views.size());
+  if (m.arena.max_concurrency() == 1 || num_views < 2) {
+    for (int v = 0; v < num_views; ++v) view_jacobian(v);
+  } else {
+    m.arena.execute([&] { tbb::parallel_for(0, num_views, view_jacobian); });
   }
   return true;
 }

@@ -1115,6 +1115,16 @@ TEST(ContourResidual, JacobianForAnotherRigMatchesCentralDifferences) {
     }
   }
   EXPECT_GT(checked, 100);
+
+  // The views in two threads: the same Jacobian.
+  ContourResidual threaded({FishModelRef{&fit_rig, frame.extractor.get()}}, ComparatorOptions{}, ContourOptions{},
+                           Association::kPointToSegment, /*num_threads=*/2);
+  threaded.SetViews(FrameViews(frame));
+  ASSERT_TRUE(threaded.Evaluate(parameter_blocks, residuals.data(), nullptr));
+  std::vector<double> threaded_jacobian(jacobian.size(), -1.0);
+  double* threaded_blocks[] = {threaded_jacobian.data()};
+  ASSERT_TRUE(threaded.JacobianForRigs({frame.rig.get()}, joint_blocks, bends, threaded_blocks));
+  EXPECT_EQ(threaded_jacobian, jacobian);
 }
 
 TEST(ContourResidual, SymmetricTermJacobianMatchesCentralDifferences) {
