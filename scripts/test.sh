@@ -26,11 +26,13 @@ if [ "${FISHMOCAP_SKIP_SANITIZERS:-0}" != 1 ]; then
   # sanitizers' stack traces use (file:line, inlined frames included); full
   # debug info made the slowest TUs compile about 45 % longer.
   BUILD_DIR="$root/build-sanitize" BUILD_TYPE=RelWithDebInfo "$root/scripts/build.sh" \
-    -DFISHMOCAP_SANITIZE=ON -DFISHMOCAP_BUILD_BENCHMARKS=OFF -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG"
-  # The slow client tests (Blender, video tracking) and the unit tests that
-  # take over a minute under the sanitizers (they repeat, at full size, code
-  # that the other tests run on small inputs) ran in the release stage.
-  heavy='^(InitialisationDatabase\.(Nominal|CacheRoundTrip|FitFromDatabaseRecoversYawAnywhereInTheTank)'
+    -DFISHMOCAP_SANITIZE=ON -DFISHMOCAP_BUILD_BENCHMARKS=OFF -DFISHMOCAP_BUILD_PYTHON=OFF \
+    -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG"
+  # The slow client tests (Blender, video tracking), the Python package (not
+  # built here) and the unit tests that take over 40 s under the sanitizers (they repeat, at full size,
+  # code that the other tests run on small inputs) ran in the release stage.
+  heavy='^(InitialisationDatabase\.(Nominal|CacheRoundTrip|FitFromDatabaseRecoversYawAnywhereInTheTank'
+  heavy+='|LazyFindsTheBestEntryOfTheFullGrid)|FitFrame\.SigmaAllowsForTheBendsTheProfileCannotMake'
   heavy+='|Calibration\.Nominal|MaskRenderer\.TinySphereCentroidMatchesExactProjection|PaperDataset2\..*)$'
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest --test-dir "$root/build-sanitize" --output-on-failure -j"$(nproc)" -LE slow -E "$heavy"

@@ -1,11 +1,10 @@
 #include "fishmocap/imaging/image_io.h"
 
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
-
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -90,7 +89,8 @@ void WriteImagePdf(const std::filesystem::path& path, const Image8& image, int d
 Image8 ReadImage(const std::filesystem::path& path, int channels) {
   FISHMOCAP_CHECK(channels == 1 || channels == 3) << "1 or 3 channels";
   if (!std::filesystem::exists(path)) FISHMOCAP_THROW(path.string() << ": no such image file");
-  cv::Mat loaded = cv::imread(path.string(), cv::IMREAD_ANYDEPTH | (channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR));
+  cv::Mat loaded =
+      cv::imread(path.string(), cv::IMREAD_ANYDEPTH | (channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR));
   if (loaded.empty()) FISHMOCAP_THROW(path.string() << ": not a readable image");
   if (loaded.depth() == CV_16U) loaded.convertTo(loaded, CV_8U, 1.0 / 257.0);
   if (channels == 3) cv::cvtColor(loaded, loaded, cv::COLOR_BGR2RGB);
@@ -100,6 +100,23 @@ Image8 ReadImage(const std::filesystem::path& path, int channels) {
                 static_cast<size_t>(loaded.cols) * channels);
   }
   return image;
+}
+
+Image8 HalveImage(const Image8& image) {
+  Image8 half(image.width / 2, image.height / 2, image.channels);
+  const size_t row = size_t(image.width) * image.channels, channels = size_t(image.channels);
+  for (int v = 0; v < half.height; ++v) {
+    const uint8_t* top = &image.data[size_t(2 * v) * row];
+    const uint8_t* bottom = top + row;
+    uint8_t* out = &half.data[size_t(v) * half.width * channels];
+    for (int u = 0; u < half.width; ++u) {
+      for (size_t c = 0; c < channels; ++c) {
+        const size_t left = size_t(2 * u) * channels + c, right = left + channels;
+        out[size_t(u) * channels + c] = uint8_t((top[left] + top[right] + bottom[left] + bottom[right] + 2) / 4);
+      }
+    }
+  }
+  return half;
 }
 
 }  // namespace fishmocap

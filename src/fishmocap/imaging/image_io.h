@@ -17,7 +17,9 @@ struct Image8 {
 
   Image8() = default;
   Image8(int width_in, int height_in, int channels_in, uint8_t fill = 0)
-      : width(width_in), height(height_in), channels(channels_in),
+      : width(width_in),
+        height(height_in),
+        channels(channels_in),
         data(static_cast<size_t>(width_in) * height_in * channels_in, fill) {}
   uint8_t& At(int x, int y, int channel = 0) { return data[(static_cast<size_t>(y) * width + x) * channels + channel]; }
   uint8_t At(int x, int y, int channel = 0) const {
@@ -41,5 +43,10 @@ void WriteImagePdf(const std::filesystem::path& path, const Image8& image, int d
 // images are scaled to 8 bits. Throws fishmocap::Error naming the file when
 // it is missing or unreadable.
 Image8 ReadImage(const std::filesystem::path& path, int channels);
+
+// The image at half its size (width / 2 × height / 2, rounded down; an odd
+// last column or row is dropped): each pixel the rounded mean of a 2 × 2
+// block, per channel. Pixel (u, v) covers pixels 2u, 2u + 1 × 2v, 2v + 1.
+Image8 HalveImage(const Image8& image);
 
 }  // namespace fishmocap

@@ -41,5 +41,28 @@ TEST(ImageIo, MissingAndUnreadableFilesNameTheFile) {
   }
 }
 
+// Each pixel of the halved image is the mean of its 2 × 2 block, rounded,
+// channel by channel; an odd last row and column are dropped.
+TEST(ImageIo, HalveImageAveragesEachBlock) {
+  Image8 image(5, 3, 3);
+  for (int v = 0; v < 3; ++v) {
+    for (int u = 0; u < 5; ++u) {
+      for (int c = 0; c < 3; ++c) image.At(u, v, c) = uint8_t(10 * u + 50 * v + c);
+    }
+  }
+  const Image8 half = HalveImage(image);
+  ASSERT_EQ(half.width, 2);
+  ASSERT_EQ(half.height, 1);
+  ASSERT_EQ(half.channels, 3);
+  for (int u = 0; u < 2; ++u) {
+    for (int c = 0; c < 3; ++c) {
+      // (10·2u + 10·(2u+1)) / 2 + (0 + 50) / 2 + c = 20u + 5 + 25 + c.
+      EXPECT_EQ(half.At(u, 0, c), 20 * u + 30 + c) << u << " " << c;
+    }
+  }
+  Image8 odd(1, 1, 1, 7);
+  EXPECT_EQ(HalveImage(odd).width, 0);
+}
+
 }  // namespace
 }  // namespace fishmocap

@@ -693,24 +693,31 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
     LogWarning("the views have different lengths ({} ); frames past a view's end are fitted without it", lengths);
   }
   const int last = options.last_frame < 0 ? longest : std::min(options.last_frame, longest);
-  // The fish-free background frames (--empty-frames) are not tracked: on
-  // them any blob is noise (compressed video's blocks), and a track started
-  // there would wait at its place for a fish to swim by.
-  const int first = std::max(options.first_frame, options.empty_leading_frames);
-  if (first > options.first_frame) {
-    LogInfo("frames {} to {} are the fish-free background frames (--empty-frames {}): they are not tracked",
-            options.first_frame, first - 1, options.empty_leading_frames);
-  }
-  FISHMOCAP_CHECK(first < last) << "--frames: no frame in range after the " << options.empty_leading_frames
-                                << " empty frames (the longest view has " << longest << ")";
   // Background frames, one thread per view (decoding dominates).
-  std::vector<std::future<void>> backgrounds;
+  std::vector<std::future<int>> backgrounds;
   for (View& view : views) {
     backgrounds.push_back(std::async(std::launch::async, [&view, &options] {
-      view.input->PrepareBackground(options.empty_leading_frames, options.background_samples);
+      return view.input->PrepareBackground(options.empty_leading_frames, options.background_samples);
     }));
   }
-  for (std::future<void>& background : backgrounds) background.get();
+  // The fish-free background frames (--empty-frames, or those every video
+  // or image view starts with) are not tracked: on them any blob is noise
+  // (compressed video's blocks), and a track started there would wait at
+  // its place for a fish to swim by.
+  int fish_free = std::numeric_limits<int>::max();
+  for (size_t v = 0; v < views.size(); ++v) {
+    const int view_fish_free = backgrounds[v].get();
+    if (views[v].input->spec().kind != InputKind::kMasks) fish_free = std::min(fish_free, view_fish_free);
+  }
+  if (options.empty_leading_frames > 0 || fish_free == std::numeric_limits<int>::max()) {
+    fish_free = options.empty_leading_frames;
+  }
+  const int first = std::max(options.first_frame, fish_free);
+  if (first > options.first_frame) {
+    LogInfo("frames {} to {} are fish-free background frames: they are not tracked", options.first_frame, first - 1);
+  }
+  FISHMOCAP_CHECK(first < last) << "--frames: no frame in range after the " << fish_free
+                                << " fish-free frames (the longest view has " << longest << ")";
   const double startup_seconds = total.ElapsedSeconds();  // views opened, backgrounds learnt
   std::vector<double> defaults(rig->layout().Size(), 0.0);
   for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = options.model_scale;

@@ -12,12 +12,17 @@ namespace fishmocap {
 namespace {
 
 constexpr size_t kQueueCapacity = 6;  // frames a reader may run ahead of the fit
+// FindFishFreeStart reads at most this many frames (10 s at 60 frames/s).
+constexpr int kMaxFishFreeSearch = 600;
 
 const char* FlagOf(InputKind kind) {
   switch (kind) {
-    case InputKind::kMasks: return "--masks";
-    case InputKind::kVideo: return "--video";
-    case InputKind::kImages: return "--images";
+    case InputKind::kMasks:
+      return "--masks";
+    case InputKind::kVideo:
+      return "--video";
+    case InputKind::kImages:
+      return "--images";
   }
   return "?";
 }
@@ -62,8 +67,8 @@ ViewInput::ViewInput(const ViewInputSpec& spec, const PinholeCamera& camera, con
 
 ViewInput::~ViewInput() { Stop(); }
 
-void ViewInput::PrepareBackground(int empty_leading, int samples) {
-  if (spec_.kind == InputKind::kMasks) return;
+int ViewInput::PrepareBackground(int empty_leading, int samples) {
+  if (spec_.kind == InputKind::kMasks) return 0;
   background_frames_.clear();
   std::unique_ptr<FrameSource> source =
       spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
@@ -90,23 +95,150 @@ void ViewInput::PrepareBackground(int empty_leading, int samples) {
     FISHMOCAP_THROW(what << ": only " << background_frames_.size() << " background frames are readable (at least 3 "
                          << "are needed)");
   }
+  std::optional<BackgroundModel> model;  // of background_frames_, when built already
+  if (empty_leading == 0) {
+    // A fish that stays at a pixel in most of the spread samples (a short
+    // recording, a slow fish) would be learnt as background there: fish-free
+    // first frames, where the recording has them, show the background itself.
+    // The search judges changes by the noise levels of a few spread samples,
+    // at half size (FindFishFreeStart).
+    constexpr size_t kNoiseSamples = 7;
+    const size_t spread = background_frames_.size(), noise_samples = std::min(kNoiseSamples, spread);
+    std::vector<Image8> noise_frames;
+    for (size_t j = 0; j < noise_samples; ++j) {
+      noise_frames.push_back(HalveImage(background_frames_[j * (spread - 1) / (noise_samples - 1)]));
+    }
+    const BackgroundModel noise = BackgroundModel::FromFrames(noise_frames, segmentation_.noise_sigmas);
+    std::vector<Image8> leading, leading_luma;
+    std::vector<int> leading_indices;
+    std::optional<BackgroundModel> leading_model;
+    empty_leading = FindFishFreeStart(samples, noise, background_frames_, indices, &leading,
+                                      luma != nullptr ? &leading_luma : nullptr, &leading_indices, &leading_model);
+    if (empty_leading > 0) {
+      LogInfo(
+          "camera '{}': nothing moves in its first {} frames, then something appears: the background is "
+          "learnt from them, and they are not tracked (--empty-frames N says so instead)",
+          spec_.camera, empty_leading);
+      background_frames_ = std::move(leading);
+      if (luma != nullptr) *luma = std::move(leading_luma);
+      indices = std::move(leading_indices);
+      model = std::move(leading_model);  // built by the search
+    }
+    empty_leading = std::max(0, empty_leading - spec_.offset);  // run frames
+  }
   LogDebug("{}: background from {} frames, {} to {}", what, indices.size(), indices.front(), indices.back());
   luma_ = !colour || segmentation_.colour == ColourUse::kLuma;
   median_model_.reset();
-  if (segmentation_.method != BackgroundMethod::kMedian && luma == nullptr) return;
-  median_model_ = BackgroundModel::FromFrames(background_frames_, segmentation_.noise_sigmas);
+  if (segmentation_.method != BackgroundMethod::kMedian && luma == nullptr) return empty_leading;
+  median_model_ =
+      model ? std::move(*model) : BackgroundModel::FromFrames(background_frames_, segmentation_.noise_sigmas);
   if (luma != nullptr) {
     BackgroundModel luma_model = BackgroundModel::FromFrames(luma_frames, segmentation_.noise_sigmas);
     const double share = LumaForegroundShare(background_frames_, *median_model_, luma_frames, luma_model);
     luma_ = share >= kLumaShareForLuma;
-    LogInfo("camera '{}': brightness shows {:.1f} % of what colour shows of the fish in the background frames: "
-            "segmenting {} (--colour)", spec_.camera, 100.0 * share, luma_ ? "brightness" : "colour");
+    LogInfo(
+        "camera '{}': brightness shows {:.1f} % of what colour shows of the fish in the background frames: "
+        "segmenting {} (--colour)",
+        spec_.camera, 100.0 * share, luma_ ? "brightness" : "colour");
     if (luma_) {
       background_frames_ = std::move(luma_frames);
       median_model_ = std::move(luma_model);
     }
     if (segmentation_.method != BackgroundMethod::kMedian) median_model_.reset();
   }
+  return empty_leading;
+}
+
+int ViewInput::FindFishFreeStart(int samples, const BackgroundModel& spread, const std::vector<Image8>& spread_frames,
+                                 const std::vector<int>& spread_indices, std::vector<Image8>* frames,
+                                 std::vector<Image8>* luma, std::vector<int>* kept_indices,
+                                 std::optional<BackgroundModel>* model) const {
+  std::unique_ptr<FrameSource> source =
+      spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
+  source->set_channels(spread_frames.front().channels);
+  // Frames are compared at half size: a quarter of the pixels to segment.
+  SegmentationOptions whole = segmentation_;
+  whole.method = BackgroundMethod::kMedian;
+  whole.full_frame_every = 1;
+  whole.min_blob_area = std::max(1, segmentation_.min_blob_area / 4);
+  // Frames against frame 0, with the spread samples' noise levels: frames 1
+  // to kEveryFrameUntil − 1, then every kTestEvery-th. fish_free ends after
+  // the last frame found unchanged.
+  constexpr int kEveryFrameUntil = 4, kTestEvery = 4;
+  const int search = std::min(kMaxFishFreeSearch, recording_frames_ - 1);
+  std::optional<Segmenter> against_first;
+  int stride = 1;  // frames kept: every stride-th, at most `samples` + 1 of them
+  int fish_free = 0;
+  bool changed = false;
+  Image8 frame, frame_luma;
+  for (int i = 0; i < search && !changed; ++i) {
+    if (source->Read(i, &frame, luma != nullptr ? &frame_luma : nullptr) != FrameInput::kOk) return 0;
+    if (i == 0) {
+      BackgroundModel first = spread;
+      first.background = HalveImage(frame);
+      against_first.emplace(whole, first);
+      fish_free = 1;
+    } else if (i < kEveryFrameUntil || i % kTestEvery == 0) {
+      changed = !against_first->Segment(HalveImage(frame)).empty();
+      if (!changed) fish_free = i + 1;
+    }
+    if (i % stride != 0 || changed) continue;
+    frames->push_back(frame);
+    if (luma != nullptr) luma->push_back(frame_luma);
+    kept_indices->push_back(i);
+    if (int(frames->size()) > samples) {  // keep every other one
+      for (size_t k = 0; 2 * k < frames->size(); ++k) {
+        (*frames)[k] = std::move((*frames)[2 * k]);
+        if (luma != nullptr) (*luma)[k] = std::move((*luma)[2 * k]);
+        (*kept_indices)[k] = (*kept_indices)[2 * k];
+      }
+      const size_t kept = (frames->size() + 1) / 2;
+      frames->resize(kept);
+      if (luma != nullptr) luma->resize(kept);
+      kept_indices->resize(kept);
+      stride *= 2;
+    }
+  }
+  // Only the frames up to the last one found unchanged.
+  while (!kept_indices->empty() && kept_indices->back() >= fish_free) {
+    kept_indices->pop_back();
+    frames->pop_back();
+    if (luma != nullptr) luma->pop_back();
+  }
+  if (!changed || fish_free < 3 || frames->size() < 3) return 0;  // nothing appeared, or too soon to learn from
+  // Something that was there in those frames and left is foreground against
+  // them wherever it was, in every later spread sample (kLaterSamples of
+  // them, evenly spaced, or all when fewer).
+  constexpr size_t kLaterSamples = 5;
+  std::vector<size_t> later;
+  for (size_t k = 0; k < spread_frames.size(); ++k) {
+    if (spread_indices[k] > fish_free) later.push_back(k);
+  }
+  if (later.size() < 3) return 0;  // too few to tell
+  std::vector<Image8> halves;
+  for (const Image8& leading : *frames) halves.push_back(HalveImage(leading));
+  Segmenter against_leading(whole, BackgroundModel::FromFrames(halves, segmentation_.noise_sigmas));
+  Image8 always, mask;
+  const size_t checked = std::min(kLaterSamples, later.size());
+  for (size_t j = 0; j < checked; ++j) {
+    against_leading.Segment(HalveImage(spread_frames[later[j * (later.size() - 1) / (checked - 1)]]), &mask);
+    if (j == 0) {
+      always = mask;
+    } else {
+      for (size_t p = 0; p < always.data.size(); ++p) always.data[p] &= mask.data[p];
+    }
+  }
+  const int64_t always_foreground = std::count(always.data.begin(), always.data.end(), uint8_t{255});
+  if (always_foreground >= whole.min_blob_area) {
+    LogInfo(
+        "camera '{}': nothing moves in its first {} frames, but {} pixels (at half size) differ from them in "
+        "all {} later background samples checked: the background is learnt from samples spread over the "
+        "recording",
+        spec_.camera, fish_free, always_foreground, checked);
+    return 0;
+  }
+  *model = BackgroundModel::FromFrames(*frames, segmentation_.noise_sigmas);
+  return fish_free;
 }
 
 void ViewInput::SetMinimumBlobArea(int pixels) {
@@ -118,7 +250,8 @@ void ViewInput::Start(int first, int last, bool keep_frames, const std::filesyst
   Stop();
   if (spec_.kind != InputKind::kMasks) {
     FISHMOCAP_CHECK(!background_frames_.empty()) << "PrepareBackground before Start";
-    source_ = spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
+    source_ =
+        spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
     if (luma_) source_->set_channels(1);
     segmenter_ = median_model_ ? std::make_unique<Segmenter>(segmentation_, *median_model_)
                                : std::make_unique<Segmenter>(segmentation_, background_frames_);

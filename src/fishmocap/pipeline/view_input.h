@@ -38,7 +38,7 @@ struct ViewFrame {
   // Videos and images: the areas of the blobs dropped as too small for a fish
   // (Segmenter::last_small_blob_areas).
   std::vector<int> small_blob_areas;
-  Image8 image;                     // the input frame when kept (overlays); empty for masks
+  Image8 image;  // the input frame when kept (overlays); empty for masks
   double read_seconds = 0.0, segment_seconds = 0.0;
 };
 
@@ -54,14 +54,19 @@ class ViewInput {
   // Run frames the recording announces (its frames after the offset).
   int available_frames() const { return available_frames_; }
   double frames_per_second() const { return frames_per_second_; }
-  // Videos and images: reads the background frames, `empty_leading` fish-free
-  // frames from the recording's start when > 0, otherwise about `samples`
-  // frames spread over the whole recording (FrameSource::ReadSpread: a
-  // video's keyframes where it has enough). Decides whether colour frames are
+  // Videos and images: reads the background frames and returns how many of
+  // the recording's first frames are fish-free background (not to be
+  // tracked). With `empty_leading` > 0 they are its first `empty_leading`
+  // frames, which the caller vouches for. With 0 they are found
+  // (FindFishFreeStart): the frames from the start in which nothing changes,
+  // when something then appears and nothing of them stays changed for the
+  // rest of the recording; otherwise (0 returned) about `samples` frames
+  // spread over the whole recording (FrameSource::ReadSpread: a video's
+  // keyframes where it has enough). Decides whether colour frames are
   // segmented in colour or by their luma (SegmentationOptions::colour; auto
   // measures LumaForegroundShare on these frames and logs it). Throws when
-  // fewer than 3 are readable.
-  void PrepareBackground(int empty_leading, int samples);
+  // fewer than 3 are readable. Masks: returns 0.
+  int PrepareBackground(int empty_leading, int samples);
 
   // The smallest blob (pixels, >= 1) that videos and images keep from the
   // next Start on (SegmentationOptions::min_blob_area).
@@ -88,13 +93,29 @@ class ViewInput {
 
  private:
   ViewFrame ReadFrame(int run_frame, bool keep_frames, const std::filesystem::path& mask_folder);
+  // PrepareBackground with empty_leading 0: the number n of fish-free first
+  // frames, with their frames (at most `samples` + 1, evenly spaced, their
+  // luma when `luma` is not null), their indices and their BackgroundModel
+  // (`model`); or 0 when the recording does not start so. `spread` models
+  // spread samples (at half size, HalveImage), whose noise thresholds judge a
+  // change; `spread_frames` are the spread samples at recording indices
+  // `spread_indices`. The frames are fish-free when, segmented at half size
+  // against frame 0, frames 1, 2, 3 and then every 4th show no blob up to
+  // frame n − 1 and a blob at the next frame tested (something appears;
+  // n >= 3), and, segmented at half size against those frames' median, no
+  // pixel is foreground in every one of 5 spread samples after n (else
+  // something that was there left: a fish that rested at the start and swam
+  // off). Reads at most kMaxFishFreeSearch frames.
+  int FindFishFreeStart(int samples, const BackgroundModel& spread, const std::vector<Image8>& spread_frames,
+                        const std::vector<int>& spread_indices, std::vector<Image8>* frames, std::vector<Image8>* luma,
+                        std::vector<int>* kept_indices, std::optional<BackgroundModel>* model) const;
 
   ViewInputSpec spec_;
   int width_, height_;
   SegmentationOptions segmentation_;
   std::vector<std::filesystem::path> mask_files_;  // kMasks
   std::vector<Image8> background_frames_;          // kVideo, kImages
-  bool luma_ = false;  // frames are read and segmented as their luma (PrepareBackground)
+  bool luma_ = false;                              // frames are read and segmented as their luma (PrepareBackground)
   // The median method's model of background_frames_, built once for every Start.
   std::optional<BackgroundModel> median_model_;
   std::unique_ptr<FrameSource> source_;
