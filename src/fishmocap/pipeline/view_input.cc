@@ -214,7 +214,9 @@ int ViewInput::FindFishFreeStart(int samples, const BackgroundModel& spread, con
   for (size_t k = 0; k < spread_frames.size(); ++k) {
     if (spread_indices[k] > fish_free) later.push_back(k);
   }
-  if (later.size() < 3) return 0;  // too few to tell
+  // The fish itself is foreground in each of them, at another place in each
+  // but rarely: so at least 2.
+  if (later.size() < 2) return 0;
   std::vector<Image8> halves;
   for (const Image8& leading : *frames) halves.push_back(HalveImage(leading));
   Segmenter against_leading(whole, BackgroundModel::FromFrames(halves, segmentation_.noise_sigmas));

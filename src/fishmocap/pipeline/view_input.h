@@ -103,9 +103,9 @@ class ViewInput {
   // against frame 0, frames 1, 2, 3 and then every 4th show no blob up to
   // frame n − 1 and a blob at the next frame tested (something appears;
   // n >= 3), and, segmented at half size against those frames' median, no
-  // pixel is foreground in every one of 5 spread samples after n (else
-  // something that was there left: a fish that rested at the start and swam
-  // off). Reads at most kMaxFishFreeSearch frames.
+  // pixel is foreground in every one of up to 5 (at least 2) spread samples
+  // after n (else something that was there left: a fish that rested at the
+  // start and swam off). Reads at most kMaxFishFreeSearch frames.
   int FindFishFreeStart(int samples, const BackgroundModel& spread, const std::vector<Image8>& spread_frames,
                         const std::vector<int>& spread_indices, std::vector<Image8>* frames, std::vector<Image8>* luma,
                         std::vector<int>* kept_indices, std::optional<BackgroundModel>* model) const;
