@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <utility>
 
 #include "fishmocap/imaging/image_io.h"
 #include "fishmocap/util/check.h"
@@ -48,7 +49,7 @@ ViewInput::ViewInput(const ViewInputSpec& spec, const PinholeCamera& camera, con
       height = first.height;
       announced = static_cast<int>(mask_files_.size());
     } else {
-      source_ = spec.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec.path) : FrameSource::OpenImages(spec.path);
+      source_ = OpenFrames();
       width = source_->width();
       height = source_->height();
       announced = source_->announced_frames();
@@ -67,11 +68,14 @@ ViewInput::ViewInput(const ViewInputSpec& spec, const PinholeCamera& camera, con
 
 ViewInput::~ViewInput() { Stop(); }
 
+std::unique_ptr<FrameSource> ViewInput::OpenFrames() const {
+  return spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
+}
+
 int ViewInput::PrepareBackground(int empty_leading, int samples) {
   if (spec_.kind == InputKind::kMasks) return 0;
   background_frames_.clear();
-  std::unique_ptr<FrameSource> source =
-      spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
+  std::unique_ptr<FrameSource> source = OpenFrames();
   const bool colour = source->channels() == 3;
   std::vector<Image8> luma_frames;
   std::vector<Image8>* luma = colour && segmentation_.colour == ColourUse::kAuto ? &luma_frames : nullptr;
@@ -96,6 +100,13 @@ int ViewInput::PrepareBackground(int empty_leading, int samples) {
                          << "are needed)");
   }
   std::optional<BackgroundModel> model;  // of background_frames_, when built already
+  // The spread samples, when the background is learnt from fish-free frames:
+  // their fish, against that background, decide colour or brightness.
+  std::vector<Image8> spread_frames, spread_luma;
+  if (empty_leading > 0 && luma != nullptr) {
+    std::unique_ptr<FrameSource> spread = OpenFrames();
+    spread->ReadSpread(samples, &spread_frames, &spread_luma);
+  }
   if (empty_leading == 0) {
     // A fish that stays at a pixel in most of the spread samples (a short
     // recording, a slow fish) would be learnt as background there: fish-free
@@ -119,8 +130,8 @@ int ViewInput::PrepareBackground(int empty_leading, int samples) {
           "camera '{}': nothing moves in its first {} frames, then something appears: the background is "
           "learnt from them, and they are not tracked (--empty-frames N says so instead)",
           spec_.camera, empty_leading);
-      background_frames_ = std::move(leading);
-      if (luma != nullptr) *luma = std::move(leading_luma);
+      spread_frames = std::exchange(background_frames_, std::move(leading));
+      if (luma != nullptr) spread_luma = std::exchange(*luma, std::move(leading_luma));
       indices = std::move(leading_indices);
       model = std::move(leading_model);  // built by the search
     }
@@ -134,7 +145,9 @@ int ViewInput::PrepareBackground(int empty_leading, int samples) {
       model ? std::move(*model) : BackgroundModel::FromFrames(background_frames_, segmentation_.noise_sigmas);
   if (luma != nullptr) {
     BackgroundModel luma_model = BackgroundModel::FromFrames(luma_frames, segmentation_.noise_sigmas);
-    const double share = LumaForegroundShare(background_frames_, *median_model_, luma_frames, luma_model);
+    const double share = spread_frames.empty()
+                             ? LumaForegroundShare(background_frames_, *median_model_, luma_frames, luma_model)
+                             : LumaForegroundShare(spread_frames, *median_model_, spread_luma, luma_model);
     luma_ = share >= kLumaShareForLuma;
     LogInfo(
         "camera '{}': brightness shows {:.1f} % of what colour shows of the fish in the background frames: "
@@ -153,8 +166,7 @@ int ViewInput::FindFishFreeStart(int samples, const BackgroundModel& spread, con
                                  const std::vector<int>& spread_indices, std::vector<Image8>* frames,
                                  std::vector<Image8>* luma, std::vector<int>* kept_indices,
                                  std::optional<BackgroundModel>* model) const {
-  std::unique_ptr<FrameSource> source =
-      spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
+  std::unique_ptr<FrameSource> source = OpenFrames();
   source->set_channels(spread_frames.front().channels);
   // Frames are compared at half size: a quarter of the pixels to segment.
   SegmentationOptions whole = segmentation_;
@@ -252,8 +264,7 @@ void ViewInput::Start(int first, int last, bool keep_frames, const std::filesyst
   Stop();
   if (spec_.kind != InputKind::kMasks) {
     FISHMOCAP_CHECK(!background_frames_.empty()) << "PrepareBackground before Start";
-    source_ =
-        spec_.kind == InputKind::kVideo ? FrameSource::OpenVideo(spec_.path) : FrameSource::OpenImages(spec_.path);
+    source_ = OpenFrames();
     if (luma_) source_->set_channels(1);
     segmenter_ = median_model_ ? std::make_unique<Segmenter>(segmentation_, *median_model_)
                                : std::make_unique<Segmenter>(segmentation_, background_frames_);

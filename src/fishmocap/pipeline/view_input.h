@@ -64,8 +64,9 @@ class ViewInput {
   // spread over the whole recording (FrameSource::ReadSpread: a video's
   // keyframes where it has enough). Decides whether colour frames are
   // segmented in colour or by their luma (SegmentationOptions::colour; auto
-  // measures LumaForegroundShare on these frames and logs it). Throws when
-  // fewer than 3 are readable. Masks: returns 0.
+  // measures LumaForegroundShare on the spread samples, which show the fish,
+  // against the background learnt, and logs it). Throws when fewer than 3
+  // background frames are readable. Masks: returns 0.
   int PrepareBackground(int empty_leading, int samples);
 
   // The smallest blob (pixels, >= 1) that videos and images keep from the
@@ -93,6 +94,8 @@ class ViewInput {
 
  private:
   ViewFrame ReadFrame(int run_frame, bool keep_frames, const std::filesystem::path& mask_folder);
+  // A new source of the video or image folder (not for masks).
+  std::unique_ptr<FrameSource> OpenFrames() const;
   // PrepareBackground with empty_leading 0: the number n of fish-free first
   // frames, with their frames (at most `samples` + 1, evenly spaced, their
   // luma when `luma` is not null), their indices and their BackgroundModel
