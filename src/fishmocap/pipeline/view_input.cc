@@ -100,13 +100,10 @@ int ViewInput::PrepareBackground(int empty_leading, int samples) {
                          << "are needed)");
   }
   std::optional<BackgroundModel> model;  // of background_frames_, when built already
-  // The spread samples, when the background is learnt from fish-free frames:
-  // their fish, against that background, decide colour or brightness.
+  // The spread samples, when the background is learnt from the fish-free
+  // frames found: their fish, against that background, decide colour or
+  // brightness, as they do with no such frames.
   std::vector<Image8> spread_frames, spread_luma;
-  if (empty_leading > 0 && luma != nullptr) {
-    std::unique_ptr<FrameSource> spread = OpenFrames();
-    spread->ReadSpread(samples, &spread_frames, &spread_luma);
-  }
   if (empty_leading == 0) {
     // A fish that stays at a pixel in most of the spread samples (a short
     // recording, a slow fish) would be learnt as background there: fish-free

@@ -64,9 +64,10 @@ class ViewInput {
   // spread over the whole recording (FrameSource::ReadSpread: a video's
   // keyframes where it has enough). Decides whether colour frames are
   // segmented in colour or by their luma (SegmentationOptions::colour; auto
-  // measures LumaForegroundShare on the spread samples, which show the fish,
-  // against the background learnt, and logs it). Throws when fewer than 3
-  // background frames are readable. Masks: returns 0.
+  // measures LumaForegroundShare and logs it: with empty_leading > 0 on
+  // those frames, else on the spread samples, which show the fish, against
+  // the background learnt). Throws when fewer than 3 background frames are
+  // readable. Masks: returns 0.
   int PrepareBackground(int empty_leading, int samples);
 
   // The smallest blob (pixels, >= 1) that videos and images keep from the
