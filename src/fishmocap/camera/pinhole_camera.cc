@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 #include <unsupported/Eigen/AutoDiff>
 
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -44,7 +45,7 @@ PinholeCamera::PinholeCamera(int width, int height, double fx, double fy, double
   double limit = 1.5 * image_radius;
   constexpr int kSteps = 2000;
   for (int direction = 0; direction < 16 && limit > 0; ++direction) {
-    const double angle = direction * M_PI / 8.0;
+    const double angle = direction * kPi / 8.0;
     const Eigen::Vector2d unit(std::cos(angle), std::sin(angle));
     double previous = 0.0;
     for (int step = 1; step <= kSteps; ++step) {

@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 #ifndef FISHMOCAP_FERMAT_POINTS
@@ -192,8 +193,8 @@ Eigen::Vector3d RandomPoint(const TestRig& rig, double max_depth) {
   const double camera_height = face.normal.dot(camera) - face.inner_offset;
   // Air angle up to 80 degrees: lateral offset up to the air part's reach plus
   // what the glass and water add.
-  const double reach = (camera_height - face.glass_thickness) * std::tan(80.0 * M_PI / 180.0) + depth + 0.004;
-  const double angle = Uniform(0, 2 * M_PI);
+  const double reach = (camera_height - face.glass_thickness) * std::tan(Radians(80.0)) + depth + 0.004;
+  const double angle = Uniform(0, 2 * kPi);
   const double lateral = reach * std::sqrt(Uniform(0, 1));
   return camera - (camera_height + depth) * face.normal +
          lateral * (std::cos(angle) * rig.tangent_u + std::sin(angle) * rig.tangent_v);
@@ -211,7 +212,7 @@ double PixelDistance(const RefractiveCamera& camera, const Eigen::Vector3d& a, c
 }
 
 double AirAngleDegrees(const RefractiveCamera& camera, const Eigen::Vector3d& direction) {
-  return std::acos(-camera.interface().normal.dot(direction.normalized())) * 180.0 / M_PI;
+  return Degrees(std::acos(-camera.interface().normal.dot(direction.normalized())));
 }
 
 std::string CameraKindName(const ::testing::TestParamInfo<CameraKind>& info) {
@@ -386,7 +387,7 @@ TEST(RefractiveCamera, BatchProjectionAgreesWithProjectPointByPoint) {
       const TestRig rig = MakeRig(kind, 0.05, /*with_apertures=*/true, rational);
       RefractiveCamera camera = rig.camera;
       if (looking_away) {
-        const Eigen::Quaterniond away(Eigen::AngleAxisd(M_PI, rig.tangent_u) * rig.camera.cam_from_world().rotation);
+        const Eigen::Quaterniond away(Eigen::AngleAxisd(kPi, rig.tangent_u) * rig.camera.cam_from_world().rotation);
         camera = RefractiveCamera(rig.camera.pinhole(), Rigid3d(away, -(away * rig.camera.center_in_world())),
                                   rig.camera.interface());
       }

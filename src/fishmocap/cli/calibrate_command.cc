@@ -15,6 +15,7 @@
 #include "fishmocap/pipeline/calibration_from_points.h"
 #include "fishmocap/pipeline/synth_calibration.h"
 #include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 
@@ -131,11 +132,12 @@ void RunTank(const TankArgs& args) {
     const SceneCamera& camera = calibration.scene.cameras[i];
     const Eigen::Vector3d center = camera.cam_from_world.Inverse().translation;
     const CameraPoseUncertainty& u = calibration.refinement.camera_uncertainty[i];
-    LogInfo("camera '{}' through {}: centre ({:.4f}, {:.4f}, {:.4f}) m ± ({:.2f}, {:.2f}, {:.2f}) mm, rotation ± {:.4f} "
-            "deg, marker RMS {:.3f} px",
-            camera.name, ViewThroughName(camera.view_through), center.x(), center.y(), center.z(),
-            u.center_std_m.x() * 1000, u.center_std_m.y() * 1000, u.center_std_m.z() * 1000,
-            u.rotation_std_rad * 180 / M_PI, calibration.refinement.marker_rms_px[i]);
+    LogInfo(
+        "camera '{}' through {}: centre ({:.4f}, {:.4f}, {:.4f}) m ± ({:.2f}, {:.2f}, {:.2f}) mm, rotation ± {:.4f} "
+        "deg, marker RMS {:.3f} px",
+        camera.name, ViewThroughName(camera.view_through), center.x(), center.y(), center.z(),
+        u.center_std_m.x() * 1000, u.center_std_m.y() * 1000, u.center_std_m.z() * 1000, Degrees(u.rotation_std_rad),
+        calibration.refinement.marker_rms_px[i]);
   }
   LogInfo("wrote {} and {}", args.output, args.report);
 }

@@ -9,6 +9,7 @@
 #include "fishmocap/scene/tank_points.h"
 #include "fishmocap/synth/tank_corner_pixels.h"
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -75,7 +76,7 @@ CameraFromPointsOptions Options() {
 // (Fermat) pixels. Square-down and tilted by 10°, with k1 = -0.04.
 TEST(EstimateCameraFromPoints, RecoversTopCameraFromFloorAndRimCorners) {
   const Tank tank = Arena();
-  for (const double tilt : {0.0, 10 * M_PI / 180}) {
+  for (const double tilt : {0.0, Radians(10)}) {
     SCOPED_TRACE(tilt);
     const SceneCamera truth = TopCamera(tilt, -0.04);
     const std::vector<KnownPointObservation> points = Observe(tank, truth, 0.3);

@@ -15,6 +15,7 @@
 #include <map>
 #include <optional>
 
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 
@@ -368,7 +369,7 @@ void FitOptions::Check() const {
   FISHMOCAP_REQUIRE(std::isfinite(numeric_relative_step) && numeric_relative_step > 0.0)
       << "numeric_relative_step must be > 0";
   FISHMOCAP_REQUIRE(std::isfinite(bend_limit) && bend_limit > 0.0) << "bend_limit must be > 0";
-  FISHMOCAP_REQUIRE(pitch_limit > 0.0 && pitch_limit <= M_PI / 2) << "pitch_limit must be in (0, pi/2]";
+  FISHMOCAP_REQUIRE(pitch_limit > 0.0 && pitch_limit <= kPi / 2) << "pitch_limit must be in (0, pi/2]";
   FISHMOCAP_REQUIRE(std::isfinite(pitch_prior) && pitch_prior >= 0.0) << "the pitch prior (--pitch-prior) must be >= 0";
   if (std::isnan(depth_prior_low) != std::isnan(depth_prior_high) ||
       (has_depth_prior() && !(depth_prior_low < depth_prior_high))) {
@@ -481,7 +482,7 @@ struct FrameFitter::Impl {
     const Eigen::MatrixXd response = model_covariance * (jacobian.transpose() * unmodelled) / scale;
     const Eigen::MatrixXd left = unmodelled - jacobian * response;
     const double num_joints = double(joint_bend_rig->layout().num_bend);
-    const double prior_sigma = options.bend_prior_turn > 0.0 ? options.bend_prior_turn / num_joints : M_PI / 2;
+    const double prior_sigma = options.bend_prior_turn > 0.0 ? options.bend_prior_turn / num_joints : kPi / 2;
     const Eigen::MatrixXd left_information = left.transpose() * left / scale;
     Eigen::MatrixXd information = left_information;
     information.diagonal().array() += 1.0 / (prior_sigma * prior_sigma);

@@ -41,6 +41,7 @@
 #include "fishmocap/fit/contour_residual.h"
 #include "fishmocap/model/fish_rig.h"
 #include "fishmocap/silhouette/model_contour.h"
+#include "fishmocap/util/angles.h"
 
 namespace fishmocap {
 
@@ -74,7 +75,7 @@ struct FitOptions {
   // <= π/2). Beyond ±π/2 the forward axis points backwards: the same body
   // pose as yaw + π, roll + π, which a fit with roll held at 0 reaches only as
   // an upside-down fish that a view from above cannot tell from the upright one.
-  double pitch_limit = M_PI / 2;
+  double pitch_limit = kPi / 2;
   double scale_min = 0.5;
   double scale_max = 2.0;
 
@@ -88,7 +89,7 @@ struct FitOptions {
   // segmentation loses: without it that joint turns freely to wherever the
   // other view's foreshortening is best explained. A joint that the contours
   // constrain keeps its value.
-  double bend_prior_turn = M_PI / 2;
+  double bend_prior_turn = kPi / 2;
 
   // Level-swimming prior, radians, >= 0 (0 = none): a free pitch adds the
   // residual pitch / σ with σ = pitch_prior, so a pitch of one σ costs as
@@ -97,7 +98,7 @@ struct FitOptions {
   // views fix it to a fraction of a degree) and holds it where they hardly
   // constrain it (one camera above: the silhouette of a fish pitched by p is
   // shorter by only 1 − cos p). docs/cli.md, "Measured defaults".
-  double pitch_prior = M_PI / 9;
+  double pitch_prior = kPi / 9;
 
   // Depth prior (--depth-prior A:B), world z of the root, metres: a fish
   // known to swim between heights A < B (above a shelf, near a swimming

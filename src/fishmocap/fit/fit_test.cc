@@ -21,13 +21,11 @@
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/mask_renderer.h"
 #include "fishmocap/synth/swim_motion.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegree = kPi / 180.0;
 
 // One synthetic frame of the paper-dataset-1-small preset: the female molly on
 // its full joint chain at a swimming pose, ray-traced masks of both cameras
@@ -81,8 +79,8 @@ std::vector<double> PerturbedStart(const SyntheticFrame& frame) {
   start[PoseLayout::kX] += 0.002;
   start[PoseLayout::kY] -= 0.0015;
   start[PoseLayout::kZ] += 0.0015;
-  start[PoseLayout::kYaw] += 10.0 * kDegree;
-  start[PoseLayout::kPitch] -= 7.0 * kDegree;
+  start[PoseLayout::kYaw] += Radians(10.0);
+  start[PoseLayout::kPitch] -= Radians(7.0);
   for (int k = 0; k < frame.rig->layout().num_bend; ++k) start[PoseLayout::kBend + k] *= 0.75;
   return start;
 }
@@ -95,8 +93,8 @@ struct PoseError {
 PoseError Error(const SyntheticFrame& frame, const std::vector<double>& params) {
   PoseError error;
   error.position_mm = 1e3 * (Eigen::Vector3d(params.data()) - Eigen::Vector3d(frame.params.data())).norm();
-  error.yaw_deg = std::abs(params[PoseLayout::kYaw] - frame.params[PoseLayout::kYaw]) / kDegree;
-  error.pitch_deg = std::abs(params[PoseLayout::kPitch] - frame.params[PoseLayout::kPitch]) / kDegree;
+  error.yaw_deg = Degrees(std::abs(params[PoseLayout::kYaw] - frame.params[PoseLayout::kYaw]));
+  error.pitch_deg = Degrees(std::abs(params[PoseLayout::kPitch] - frame.params[PoseLayout::kPitch]));
   const std::vector<Eigen::Vector3d> truth = frame.rig->JointPositions(frame.pose);
   const std::vector<Eigen::Vector3d> fitted = frame.rig->JointPositions(frame.rig->layout().Unpack(params));
   error.mean_joint_mm = 0.0;
@@ -305,8 +303,8 @@ TEST(FitFrame, PaperMethodAgreesWithFast) {
       1e3 * (Eigen::Vector3d(fast.params.data()) - Eigen::Vector3d(paper.params.data())).norm();
   std::printf("[ figures ] fast vs paper (exact refraction): position difference %.3f mm\n", difference_mm);
   EXPECT_LT(difference_mm, 0.5);
-  EXPECT_LT(std::abs(fast.params[PoseLayout::kYaw] - paper.params[PoseLayout::kYaw]), 1.0 * kDegree);
-  EXPECT_LT(std::abs(fast.params[PoseLayout::kPitch] - paper.params[PoseLayout::kPitch]), 1.0 * kDegree);
+  EXPECT_LT(std::abs(fast.params[PoseLayout::kYaw] - paper.params[PoseLayout::kYaw]), Radians(1.0));
+  EXPECT_LT(std::abs(fast.params[PoseLayout::kPitch] - paper.params[PoseLayout::kPitch]), Radians(1.0));
   EXPECT_LT(Error(frame, paper.params).position_mm, 1.0);
 }
 
@@ -472,7 +470,7 @@ TEST(FitFrame, BendPriorHoldsAJointThatTheViewsHardlyConstrain) {
   ASSERT_EQ(RayTracedContours(frame.scene, without_fin, *frame.rig, frame.pose)[1], observed[1]);
   std::vector<double> start = PerturbedStart(frame);
   const int last_bend = PoseLayout::kBend + frame.rig->layout().num_bend - 1;
-  start[last_bend] = frame.params[last_bend] + 50.0 * kDegree;
+  start[last_bend] = frame.params[last_bend] + Radians(50.0);
 
   FitOptions options;
   const FitResult with_prior =
@@ -483,12 +481,12 @@ TEST(FitFrame, BendPriorHoldsAJointThatTheViewsHardlyConstrain) {
       FitFrame(*frame.rig, *frame.extractor, MakeViews(frame.cameras, observed), start, options);
   Report("top view without the caudal fin, no bend prior", frame, without_prior);
   std::printf("[ figures ] last bend: truth %.2f deg, with the prior %.2f deg, without %.2f deg\n",
-              frame.params[last_bend] / kDegree, with_prior.params[last_bend] / kDegree,
-              without_prior.params[last_bend] / kDegree);
+              Degrees(frame.params[last_bend]), Degrees(with_prior.params[last_bend]),
+              Degrees(without_prior.params[last_bend]));
   const PoseError with = Error(frame, with_prior.params), without = Error(frame, without_prior.params);
   EXPECT_LT(with.position_mm, 0.5);
-  EXPECT_LT(std::abs(with_prior.params[last_bend] - frame.params[last_bend]), 5.0 * kDegree);
-  EXPECT_GT(std::abs(without_prior.params[last_bend] - frame.params[last_bend]), 10.0 * kDegree);
+  EXPECT_LT(std::abs(with_prior.params[last_bend] - frame.params[last_bend]), Radians(5.0));
+  EXPECT_GT(std::abs(without_prior.params[last_bend] - frame.params[last_bend]), Radians(10.0));
   EXPECT_LT(with.tail_tip_mm, 0.5 * without.tail_tip_mm);
 }
 
@@ -598,8 +596,8 @@ std::vector<std::vector<double>> TwoFishStarts(const TwoFishFrame& two) {
   const double offsets[2][5] = {{0.002, -0.0015, 0.0015, 5.0, -4.0}, {-0.0015, 0.002, -0.001, -5.0, 3.0}};
   for (int f = 0; f < 2; ++f) {
     for (int i = 0; i < 3; ++i) starts[f][PoseLayout::kX + i] += offsets[f][i];
-    starts[f][PoseLayout::kYaw] += offsets[f][3] * kDegree;
-    starts[f][PoseLayout::kPitch] += offsets[f][4] * kDegree;
+    starts[f][PoseLayout::kYaw] += Radians(offsets[f][3]);
+    starts[f][PoseLayout::kPitch] += Radians(offsets[f][4]);
   }
   return starts;
 }
@@ -632,7 +630,7 @@ TEST(FitJointly, RecoversTwoFishThatMergeInOneView) {
     const double joint_mm = PositionErrorMm(joint[f].params, two.params[f]);
     const double symmetric_mm = PositionErrorMm(symmetric[f].params, two.params[f]);
     const double alone_mm = PositionErrorMm(alone.params, two.params[f]);
-    const double yaw_deg = std::abs(joint[f].params[PoseLayout::kYaw] - two.params[f][PoseLayout::kYaw]) / kDegree;
+    const double yaw_deg = Degrees(std::abs(joint[f].params[PoseLayout::kYaw] - two.params[f][PoseLayout::kYaw]));
     std::printf(
         "[ figures ] two fish, fish %d: jointly %.3f mm (yaw %.2f deg; %s), with the symmetric term %.3f mm; "
         "alone %.2f mm (%s)\n",
@@ -1006,7 +1004,7 @@ int CheckJacobian(const SyntheticFrame& frame, const ComparatorOptions& comparat
   // Away from the ground truth, so that residuals are not all near zero.
   std::vector<double> params = frame.params;
   params[PoseLayout::kX] += 0.0004;
-  params[PoseLayout::kYaw] += 2.0 * kDegree;
+  params[PoseLayout::kYaw] += Radians(2.0);
   params[PoseLayout::kBend + 1] += 0.05;
   const int num_params = residual.num_params(0);
   const int num_residuals = residual.num_residuals();
@@ -1069,7 +1067,7 @@ TEST(ContourResidual, JacobianForAnotherRigMatchesCentralDifferences) {
   residual.SetViews(FrameViews(frame));
   FishPose pose = frame.pose;
   pose.bend = {0.2, -0.1, 0.3};
-  pose.yaw += 2.0 * kDegree;
+  pose.yaw += Radians(2.0);
   const std::vector<double> params = fit_rig.layout().Pack(pose);
   const int num_residuals = residual.num_residuals();
   std::vector<double> residuals(static_cast<size_t>(num_residuals));
@@ -1203,7 +1201,7 @@ TEST(ContourResidual, CurvatureRatiosAreTheLossOwnCurvature) {
   const SyntheticFrame& frame = Frame();
   std::vector<double> params = frame.params;
   params[PoseLayout::kY] += 0.0015;
-  params[PoseLayout::kYaw] += 3.0 * kDegree;
+  params[PoseLayout::kYaw] += Radians(3.0);
   const double* parameter_blocks[] = {params.data()};
   const int num_params = frame.rig->layout().Size();
   ContourResidual plain({FishModelRef{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{}, ContourOptions{},
@@ -1279,14 +1277,14 @@ TEST(FitFrame, LossCurvatureModelReachesTheSameMinimumInFewerIterations) {
     std::vector<double> start = frame.params;
     start[PoseLayout::kX] += 0.0005;
     start[PoseLayout::kZ] -= 0.0004;
-    start[PoseLayout::kYaw] += 2.0 * kDegree;
+    start[PoseLayout::kYaw] += Radians(2.0);
     for (int k = 0; k < frame.rig->layout().num_bend; ++k) start[PoseLayout::kBend + k] *= 0.9;
     const FitResult a = with_model.Fit(MakeViews(frame.cameras, noisy), start);
     const FitResult b = without_model.Fit(MakeViews(frame.cameras, noisy), start);
     ASSERT_EQ(a.status, FitStatus::kConverged);
     ASSERT_EQ(b.status, FitStatus::kConverged);
     EXPECT_LT(1e3 * (Eigen::Vector3d(a.params.data()) - Eigen::Vector3d(b.params.data())).norm(), 0.02) << trial;
-    EXPECT_LT(std::abs(a.params[PoseLayout::kYaw] - b.params[PoseLayout::kYaw]) / kDegree, 0.05) << trial;
+    EXPECT_LT(Degrees(std::abs(a.params[PoseLayout::kYaw] - b.params[PoseLayout::kYaw])), 0.05) << trial;
     EXPECT_NEAR(a.rms_px, b.rms_px, 0.01 * b.rms_px) << trial;
     iterations_with += a.iterations;
     iterations_without += b.iterations;
@@ -1441,7 +1439,7 @@ TEST(FitFrame, JointsStayInsideTheWater) {
   const std::vector<ViewObservation> views = MakeViews(cameras, {observed[size_t(top)]});
   std::vector<double> start = frame.params;
   start[PoseLayout::kZ] += 0.004;
-  start[PoseLayout::kPitch] += 35.0 * kDegree;
+  start[PoseLayout::kPitch] += Radians(35.0);
   const Eigen::AlignedBox3d water = cameras[0].interface().water_volume;
   auto worst_outside_mm = [&](const FitResult& result) {
     double worst = -std::numeric_limits<double>::infinity();  // > 0: that far outside the water

@@ -12,14 +12,13 @@
 #include <mutex>
 
 #include "fishmocap/fit/nearest_neighbour_index.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 #include "fishmocap/util/timer.h"
 
 namespace fishmocap {
 namespace {
-
-constexpr double kDegrees = M_PI / 180.0;
 
 struct Entry {
   double yaw, pitch, bend;
@@ -57,7 +56,7 @@ std::vector<double> InitialisationCandidate::Params(const PoseLayout& layout, co
 bool SilhouetteFeatures(const std::vector<Eigen::Vector2d>& points, int num_directions, double* features) {
   if (points.size() < 3) return false;
   for (int k = 0; k < num_directions; ++k) {
-    const double angle = 2.0 * M_PI * k / num_directions;
+    const double angle = 2.0 * kPi * k / num_directions;
     const Eigen::Vector2d direction(std::cos(angle), std::sin(angle));
     double support = -std::numeric_limits<double>::infinity();
     for (const Eigen::Vector2d& p : points) support = std::max(support, p.dot(direction));
@@ -69,7 +68,7 @@ bool SilhouetteFeatures(const std::vector<Eigen::Vector2d>& points, int num_dire
                                0.5 * (features[quarter] - features[3 * quarter]));
   double mean = 0.0;
   for (int k = 0; k < num_directions; ++k) {
-    const double angle = 2.0 * M_PI * k / num_directions;
+    const double angle = 2.0 * kPi * k / num_directions;
     features[k] -= centre.dot(Eigen::Vector2d(std::cos(angle), std::sin(angle)));
     mean += features[k] / num_directions;
   }
@@ -167,8 +166,8 @@ struct InitialisationDatabase::Impl {
     for (double bend : bends) {
       for (int p = 0; p < num_pitches; ++p) {
         for (int y = 0; y < num_yaws; ++y) {
-          entries.push_back({y * options.yaw_step_deg * kDegrees,
-                             (-options.pitch_limit_deg + p * options.pitch_step_deg) * kDegrees, bend});
+          entries.push_back({Radians(y * options.yaw_step_deg),
+                             Radians(-options.pitch_limit_deg + p * options.pitch_step_deg), bend});
         }
       }
     }
@@ -500,7 +499,7 @@ std::vector<InitialisationCandidate> InitialisationDatabase::Query(
   std::vector<Eigen::Vector2d> points;
   for (int c : views) {
     for (double turn : turns_deg) {
-      const Eigen::Rotation2Dd rotation(turn * kDegrees);
+      const Eigen::Rotation2Dd rotation(Radians(turn));
       points.clear();
       for (const Eigen::Vector2d& p : observed[size_t(c)]) points.push_back(rotation * p);
       std::vector<double> features(dimension);
@@ -617,8 +616,8 @@ FitResult FitFromDatabase(const InitialisationDatabase& database, const std::vec
   for (const InitialisationCandidate& candidate : database.Query(observed, max_candidates, min_separation)) {
     // A silhouette hardly tells the head from the tail: also try the fish
     // turned end for end (its curve then bends the other way).
-    const InitialisationCandidate reversed{std::fmod(candidate.yaw + M_PI, 2.0 * M_PI), -candidate.pitch,
-                                           -candidate.bend, candidate.feature_distance};
+    const InitialisationCandidate reversed{std::fmod(candidate.yaw + kPi, 2.0 * kPi), -candidate.pitch, -candidate.bend,
+                                           candidate.feature_distance};
     for (const InitialisationCandidate& start : {candidate, reversed}) {
       const std::vector<double> params = start.Params(database.layout(), root_position, defaults);
       std::vector<std::vector<double>> starts = {params};

@@ -17,13 +17,11 @@
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/swim_motion.h"
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kDegree = kPi / 180.0;
 
 // |a − b| of two angles, wrapped to [0, π].
 double AngleDifference(double a, double b) { return std::abs(std::remainder(a - b, 2.0 * kPi)); }
@@ -77,7 +75,7 @@ const DatabaseScene& TheDatabaseScene() {
 // every face of the water, so that the turned fish stays in it.
 FishPose TestPose(const DatabaseScene& setup, int i) {
   FishPose pose = setup.swim_poses[size_t(i) * (setup.swim_poses.size() / 8)];
-  pose.yaw = (17.0 + 45.0 * i) * kDegree;
+  pose.yaw = Radians(17.0 + 45.0 * i);
   const Eigen::AlignedBox3d water = setup.scene.tank.WaterVolume();
   const Eigen::Vector3d margin = Eigen::Vector3d::Constant(0.03);
   pose.root_position = pose.root_position.cwiseMax(water.min() + margin).cwiseMin(water.max() - margin);
@@ -103,16 +101,16 @@ TEST(InitialisationDatabase, Nominal) {
   for (int i = 0; i < 8; ++i) {
     FishPose pose = TestPose(setup, i);
     pose.root_position = setup.reference;
-    pose.pitch = (-30.0 + 8.3 * i) * kDegree;
+    pose.pitch = Radians(-30.0 + 8.3 * i);
     pose.bend.assign(num_bend, bends[i % bends.size()] / num_bend);
     const auto observed = RayTracedContours(setup.scene, setup.model, *setup.rig, pose);
-    const std::vector<InitialisationCandidate> candidates = setup.database->Query(observed, 4, 20.0 * kDegree);
+    const std::vector<InitialisationCandidate> candidates = setup.database->Query(observed, 4, Radians(20.0));
     ASSERT_FALSE(candidates.empty());
-    const double yaw_error = AngleDifference(candidates[0].yaw, pose.yaw) / kDegree;
+    const double yaw_error = Degrees(AngleDifference(candidates[0].yaw, pose.yaw));
     std::printf(
         "[ figures ] database family at the reference position, yaw %.0f deg pitch %.1f deg: best entry "
         "yaw error %.2f deg, pitch error %.2f deg\n",
-        pose.yaw / kDegree, pose.pitch / kDegree, yaw_error, std::abs(candidates[0].pitch - pose.pitch) / kDegree);
+        Degrees(pose.yaw), Degrees(pose.pitch), yaw_error, Degrees(std::abs(candidates[0].pitch - pose.pitch)));
     worst = std::max(worst, yaw_error);
     EXPECT_LT(yaw_error, 4.0) << "pose " << i;
     EXPECT_DOUBLE_EQ(candidates[0].bend, bends[i % bends.size()]) << "pose " << i;
@@ -130,19 +128,19 @@ TEST(InitialisationDatabase, FitFromDatabaseRecoversYawAnywhereInTheTank) {
   for (int i = 0; i < 8; ++i) {
     const FishPose pose = TestPose(setup, i);
     const auto observed = RayTracedContours(setup.scene, setup.model, *setup.rig, pose);
-    const std::vector<InitialisationCandidate> candidates = setup.database->Query(observed, 4, 20.0 * kDegree);
+    const std::vector<InitialisationCandidate> candidates = setup.database->Query(observed, 4, Radians(20.0));
     ASSERT_FALSE(candidates.empty());
     // A start position off by about 4 mm, as the centroid rays give.
     const Eigen::Vector3d start = pose.root_position + Eigen::Vector3d(0.003, -0.002, 0.002);
     const FitResult fit = FitFromDatabase(*setup.database, MakeViews(setup.cameras, observed), start, defaults,
-                                          /*max_candidates=*/4, /*min_separation=*/20.0 * kDegree, &fitter);
+                                          /*max_candidates=*/4, /*min_separation=*/Radians(20.0), &fitter);
     ASSERT_NE(fit.status, FitStatus::kNoSilhouette);
-    const double lookup_error = AngleDifference(candidates[0].yaw, pose.yaw) / kDegree;
-    const double fit_error = AngleDifference(fit.params[PoseLayout::kYaw], pose.yaw) / kDegree;
+    const double lookup_error = Degrees(AngleDifference(candidates[0].yaw, pose.yaw));
+    const double fit_error = Degrees(AngleDifference(fit.params[PoseLayout::kYaw], pose.yaw));
     std::printf(
         "[ figures ] at (%.0f, %.0f, %.0f) mm, yaw %.0f deg: best entry yaw error %.2f deg; "
         "after the candidate fits %.3f deg, rms %.2f px\n",
-        1e3 * pose.root_position.x(), 1e3 * pose.root_position.y(), 1e3 * pose.root_position.z(), pose.yaw / kDegree,
+        1e3 * pose.root_position.x(), 1e3 * pose.root_position.y(), 1e3 * pose.root_position.z(), Degrees(pose.yaw),
         lookup_error, fit_error, fit.rms_px);
     EXPECT_LT(fit_error, 4.0) << "pose " << i;
   }
@@ -167,19 +165,19 @@ TEST(InitialisationDatabase, FitFromDatabaseOneViewStartAtTheWrongDepth) {
     const Eigen::Vector3d line_of_sight = -to_camera;  // away from the camera, in the water
     const Eigen::Vector3d start = pose.root_position + 0.03 * line_of_sight;
     const FitResult fit = FitFromDatabase(*setup.database, {ViewObservation{&front, observed[0]}}, start, defaults,
-                                          /*max_candidates=*/4, /*min_separation=*/20.0 * kDegree, &fitter);
+                                          /*max_candidates=*/4, /*min_separation=*/Radians(20.0), &fitter);
     ASSERT_NE(fit.status, FitStatus::kNoSilhouette);
-    const double yaw_error = AngleDifference(fit.params[PoseLayout::kYaw], pose.yaw) / kDegree;
+    const double yaw_error = Degrees(AngleDifference(fit.params[PoseLayout::kYaw], pose.yaw));
     const double depth_error = 1e3 * (Eigen::Vector3d(fit.params.data()) - pose.root_position).dot(line_of_sight);
     std::printf(
         "[ figures ] front view alone, yaw %.0f deg, start 30 mm deeper: yaw error %.2f deg, depth error "
         "%.2f mm, rms %.2f px\n",
-        pose.yaw / kDegree, yaw_error, depth_error, fit.rms_px);
+        Degrees(pose.yaw), yaw_error, depth_error, fit.rms_px);
     // Within 20° of side-on (the front camera looks along world y), a turn
     // about the vertical changes the outline by 1 − cos of the angle only,
     // which the bends and the depth absorb (yaw 197° comes out 13.7° off at
     // the rms of the truth). Elsewhere the outline fixes the yaw.
-    if (std::abs(std::sin(pose.yaw)) < std::sin(20.0 * kDegree)) continue;
+    if (std::abs(std::sin(pose.yaw)) < std::sin(Radians(20.0))) continue;
     EXPECT_LT(yaw_error, 4.0) << "pose " << i;
   }
 }
@@ -189,7 +187,7 @@ TEST(InitialisationDatabase, SingleViewQuery) {
   const FishPose pose = TestPose(setup, 2);
   std::vector<std::vector<Eigen::Vector2d>> observed = RayTracedContours(setup.scene, setup.model, *setup.rig, pose);
   observed[0].clear();  // the top camera alone
-  const std::vector<InitialisationCandidate> candidates = setup.database->Query(observed, 3, 20.0 * kDegree);
+  const std::vector<InitialisationCandidate> candidates = setup.database->Query(observed, 3, Radians(20.0));
   ASSERT_EQ(candidates.size(), 3u);
   for (size_t i = 1; i < candidates.size(); ++i) {
     EXPECT_GE(candidates[i].feature_distance, candidates[i - 1].feature_distance);
@@ -215,8 +213,8 @@ TEST(InitialisationDatabase, LazyFindsTheBestEntryOfTheFullGrid) {
     for (int view = -1; view < 2; ++view) {  // both views, then each alone
       std::vector<std::vector<Eigen::Vector2d>> shown = observed;
       if (view >= 0) shown[size_t(1 - view)].clear();
-      const std::vector<InitialisationCandidate> from_lazy = lazy.Query(shown, 4, 20.0 * kDegree);
-      const std::vector<InitialisationCandidate> from_full = full.Query(shown, 4, 20.0 * kDegree);
+      const std::vector<InitialisationCandidate> from_lazy = lazy.Query(shown, 4, Radians(20.0));
+      const std::vector<InitialisationCandidate> from_full = full.Query(shown, 4, Radians(20.0));
       ASSERT_FALSE(from_lazy.empty());
       ASSERT_FALSE(from_full.empty());
       EXPECT_EQ(from_lazy[0].yaw, from_full[0].yaw) << "pose " << i << " view " << view;

@@ -13,12 +13,11 @@
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/swim_motion.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 namespace {
-
-constexpr double kDegree = M_PI / 180.0;
 
 struct IndividualScene {
   Scene scene;
@@ -74,7 +73,7 @@ TEST(EstimateShape, RecoversAnIndividualFromTwoViews) {
     frame.views = MakeViews(setup.cameras, RayTracedContours(setup.scene, setup.individual, *setup.rig, pose));
     FishPose start = pose;
     start.root_position += Eigen::Vector3d(0.001, -0.001, 0.0005);
-    start.yaw += 2.0 * kDegree;
+    start.yaw += Radians(2.0);
     start.bend.assign(size_t(rig.layout().num_bend), 0.0);
     const FitResult with_template = template_fitter.Fit(frame.views, rig.layout().Pack(start));
     frame.params = with_template.params;

@@ -3,6 +3,7 @@
 #include "fishmocap/geometry/ray.h"
 #include "fishmocap/geometry/rigid3.h"
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 
 namespace fishmocap {
 namespace {
@@ -16,7 +17,7 @@ Rigid3d RandomRigid() {
 
 TEST(Rigid3d, Nominal) {
   // A quarter turn about z then a shift: (1,0,0) -> (0,1,0) + (1,2,3).
-  const Rigid3d b_from_a(Eigen::Quaterniond(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitZ())),
+  const Rigid3d b_from_a(Eigen::Quaterniond(Eigen::AngleAxisd(kPi / 2, Eigen::Vector3d::UnitZ())),
                          Eigen::Vector3d(1, 2, 3));
   EXPECT_LT((b_from_a * Eigen::Vector3d(1, 0, 0) - Eigen::Vector3d(1, 3, 3)).norm(), 1e-15);
 }

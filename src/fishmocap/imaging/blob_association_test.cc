@@ -12,6 +12,7 @@
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/mask_renderer.h"
+#include "fishmocap/util/angles.h"
 
 namespace fishmocap {
 namespace {
@@ -229,7 +230,7 @@ TEST_P(WallMirrorImagesInBothViews, AreNeitherTheFishNorASecondFish) {
   EXPECT_EQ(result.role[1][traced.top.mirror_blob], BlobRole::kMirrorImage);
 }
 
-INSTANTIATE_TEST_SUITE_P(Yaws, WallMirrorImagesInBothViews, ::testing::Values(M_PI / 2, 1.32));
+INSTANTIATE_TEST_SUITE_P(Yaws, WallMirrorImagesInBothViews, ::testing::Values(kPi / 2, 1.32));
 
 // A square blob of side `size` pixels centred at `center`.
 ObservedBlob SquareBlob(const Eigen::Vector2d& center, int size) {
@@ -334,9 +335,9 @@ ObservedBlob RoundBlobAt(const RefractiveCamera& camera, const Eigen::Vector3d& 
   Eigen::Vector2d pixel;
   EXPECT_EQ(camera.Project(point, RefractionMethod::kExact, &pixel), Visibility::kOk);
   ObservedBlob blob;
-  blob.area = static_cast<int>(M_PI * radius * radius);
+  blob.area = static_cast<int>(kPi * radius * radius);
   for (int k = 0; k < 40; ++k) {
-    const double angle = 2 * M_PI * k / 40;
+    const double angle = 2 * kPi * k / 40;
     blob.points.push_back(pixel + radius * Eigen::Vector2d(std::cos(angle), std::sin(angle)));
   }
   blob.min_u = static_cast<int>(std::floor(pixel.x())) - radius;

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -242,7 +243,7 @@ TEST(Segmentation, HolesAreFilled) {
   Image8 mask;
   const std::vector<ObservedBlob> blobs = segmenter.Segment(Frame(texture, {160.0, 120.0}, 3, 10.0), &mask);
   ASSERT_EQ(blobs.size(), 1u);
-  EXPECT_NEAR(blobs[0].area, M_PI * kRadius * kRadius, 0.05 * M_PI * kRadius * kRadius);
+  EXPECT_NEAR(blobs[0].area, kPi * kRadius * kRadius, 0.05 * kPi * kRadius * kRadius);
   EXPECT_EQ(mask.At(160, 120), 255);  // the ring's hole
   EXPECT_EQ(mask.At(10, 10), 0);
 }
@@ -310,7 +311,7 @@ TEST(Segmentation, ColourFindsAFishAsBrightAsTheBackground) {
   Segmenter gray(SegmentationOptions{}, gray_background);
   const std::vector<ObservedBlob> gray_blobs = gray.Segment(Luma(frame));
   const int gray_area = gray_blobs.empty() ? 0 : gray_blobs[0].area;
-  EXPECT_LT(gray_area, 0.2 * M_PI * kRadius * kRadius);
+  EXPECT_LT(gray_area, 0.2 * kPi * kRadius * kRadius);
 }
 
 // The share of the colour foreground that luma finds: about none for a disc
@@ -373,7 +374,7 @@ TEST(Segmentation, BlockErrorsOfCompressedFramesRaiseTheThreshold) {
     ASSERT_GT(error_blocks, 10);
     const std::vector<ObservedBlob> blobs = segmenter.Segment(frame);
     ASSERT_EQ(blobs.size(), 1u) << "frame " << k;  // the disc, no error block
-    EXPECT_NEAR(blobs[0].area, M_PI * kRadius * kRadius, 0.08 * M_PI * kRadius * kRadius) << "frame " << k;
+    EXPECT_NEAR(blobs[0].area, kPi * kRadius * kRadius, 0.08 * kPi * kRadius * kRadius) << "frame " << k;
     segmenter.Focus({{blobs[0].min_u, blobs[0].min_v, blobs[0].max_u, blobs[0].max_v}});
   }
 }
@@ -415,7 +416,7 @@ TEST(Segmentation, CompressionBlocksAroundFishDoNotJoinThem) {
     const std::vector<ObservedBlob> blobs = segmenter.Segment(frame);
     ASSERT_EQ(blobs.size(), 2u) << "frame " << k;
     for (const ObservedBlob& blob : blobs) {
-      EXPECT_NEAR(blob.area, M_PI * radius * radius, 0.1 * M_PI * radius * radius) << "frame " << k;
+      EXPECT_NEAR(blob.area, kPi * radius * radius, 0.1 * kPi * radius * radius) << "frame " << k;
     }
   }
 }
@@ -453,7 +454,7 @@ TEST(Segmentation, FaintPartsBesideTheFishDoNotRaiseTheThreshold) {
     segmenter.Focus({{blobs[0].min_u, blobs[0].min_v, blobs[0].max_u, blobs[0].max_v}});
   }
   EXPECT_LT(segmenter.last_segmented_pixels(), kWidth * kHeight / 3);  // the last frame was windowed
-  EXPECT_NEAR(areas.front(), M_PI * kRadius * kRadius, 0.08 * M_PI * kRadius * kRadius);
+  EXPECT_NEAR(areas.front(), kPi * kRadius * kRadius, 0.08 * kPi * kRadius * kRadius);
   for (size_t k = 1; k < areas.size(); ++k) EXPECT_GT(areas[k], 0.95 * areas.front()) << "frame " << k;
 }
 

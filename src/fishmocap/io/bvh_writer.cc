@@ -11,12 +11,11 @@
 
 #include "fishmocap/io/gltf_animation.h"
 #include "fishmocap/model/fish_rig.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 namespace {
-
-constexpr double kDegreesPerRadian = 180.0 / M_PI;
 
 // Rotation part of an affine transform's linear part (polar decomposition).
 Eigen::Matrix3d RotationOf(const Eigen::Matrix3d& linear) {
@@ -102,7 +101,7 @@ void WriteBvh(const FishModel& model, const FishTrack& track, const BvhOptions& 
                       (position_in_bvh - bvh_from_world * world_from_joint[parent].col(3));
         local = orientation[parent].transpose() * orientation[j];
       }
-      const Eigen::Vector3d angles = EulerZxy(local) * kDegreesPerRadian;
+      const Eigen::Vector3d angles = EulerZxy(local).unaryExpr([](double radians) { return Degrees(radians); });
       stream << (parent < 0 ? "" : " ") << translation.x() << " " << translation.y() << " " << translation.z() << " "
              << angles.x() << " " << angles.y() << " " << angles.z();
     }

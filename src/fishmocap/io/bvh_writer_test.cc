@@ -10,6 +10,7 @@
 
 #include "fishmocap/io/export_test_support.h"
 #include "fishmocap/model/fish_rig.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -86,7 +87,7 @@ struct ParsedBvh {
         if (channel.substr(1) == "position") {
           translation[axis] = v;
         } else {
-          rotation = rotation * Eigen::AngleAxisd(v * M_PI / 180.0, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
+          rotation = rotation * Eigen::AngleAxisd(Radians(v), Eigen::Vector3d::Unit(axis)).toRotationMatrix();
         }
       }
       Eigen::Affine3d local = Eigen::Affine3d::Identity();

@@ -8,12 +8,11 @@
 #include <sstream>
 
 #include "fishmocap/model/fish_rig.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 namespace {
-
-constexpr double kDegreesPerRadian = 180.0 / M_PI;
 
 // Centred moving average of half-width `half` over [begin, end) of one run;
 // near the run's ends the window shrinks symmetrically, so it stays centred.
@@ -149,7 +148,7 @@ std::vector<KinematicsRow> ComputeKinematics(const JointTrack& track, const std:
     for (int i = 0; i < n; ++i) {
       const Eigen::Vector3d& d = body_axis[i];
       heading[i] = std::atan2(d.y(), d.x());
-      if (i > 0) heading[i] = heading[i - 1] + std::remainder(heading[i] - heading[i - 1], 2.0 * M_PI);
+      if (i > 0) heading[i] = heading[i - 1] + std::remainder(heading[i] - heading[i - 1], 2.0 * kPi);
       const Eigen::Vector3d& raw = axis[begin + i];
       const Eigen::Vector3d left = Eigen::Vector3d(-raw.y(), raw.x(), 0.0).normalized();
       lateral[i] = (track.positions[begin + i][chain_index.back()] - root[begin + i]).dot(left);
@@ -179,10 +178,10 @@ std::vector<KinematicsRow> ComputeKinematics(const JointTrack& track, const std:
         }
       }
       const Eigen::Vector3d& d = body_axis[i];
-      row.heading = std::remainder(heading[i], 2.0 * M_PI) * kDegreesPerRadian;
-      row.pitch = std::atan2(d.z(), std::hypot(d.x(), d.y())) * kDegreesPerRadian;
+      row.heading = Degrees(std::remainder(heading[i], 2.0 * kPi));
+      row.pitch = Degrees(std::atan2(d.z(), std::hypot(d.x(), d.y())));
       if (const std::optional<double> turning = Derivative(heading, i)) {
-        row.turning_rate = *turning * options.fps * kDegreesPerRadian;
+        row.turning_rate = Degrees(*turning * options.fps);
       }
       double turning_sum = 0.0, length = 0.0;
       const std::vector<Eigen::Vector3d>& joints = track.positions[begin + i];

@@ -9,6 +9,7 @@
 
 #include "fishmocap/io/export_test_support.h"
 #include "fishmocap/model/fish_rig.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -40,7 +41,7 @@ TEST(ComputeKinematics, Nominal) {
   JointTrack track;
   track.fish = 3;
   track.joint_names = {"head", "mid", "tail"};
-  const Eigen::Vector3d forward(0.0, std::cos(10.0 * M_PI / 180.0), std::sin(10.0 * M_PI / 180.0));
+  const Eigen::Vector3d forward(0.0, std::cos(Radians(10.0)), std::sin(Radians(10.0)));
   for (int f = 0; f < 20; ++f) {
     const Eigen::Vector3d head = Eigen::Vector3d(0.1, 0.02, 0.05) + forward * 0.05 * f / 57.0;
     track.frames.push_back(100 + f);
@@ -82,7 +83,7 @@ TEST(ComputeKinematics, CircleTurningRateAndCurvature) {
   const std::vector<KinematicsRow> rows = ComputeKinematics(track, {}, {});
   const double chord = 2 * radius * std::sin(0.005 / radius);
   for (const KinematicsRow& row : rows) {
-    EXPECT_NEAR(*row.turning_rate, speed / radius * 180.0 / M_PI, 1e-3);
+    EXPECT_NEAR(*row.turning_rate, Degrees(speed / radius), 1e-3);
     EXPECT_NEAR(*row.curvature, 2 * (0.01 / radius) / (3 * chord), 1e-6);
     // Along the spine: at each of the two interior joints, the turn 0.01 / r over one chord.
     ASSERT_EQ(row.spine_curvature.size(), 2u);

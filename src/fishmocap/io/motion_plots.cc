@@ -4,6 +4,8 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "fishmocap/util/angles.h"
+
 namespace fishmocap {
 
 extern const char* const kMotionPlotsJs;
@@ -53,8 +55,8 @@ std::string MotionPlotJson(const std::vector<ViewerFish>& fish,
       p["sigma_x_mm"].push_back(Value(1e3 * row.sigma.position.x()));
       p["sigma_y_mm"].push_back(Value(1e3 * row.sigma.position.y()));
       p["sigma_z_mm"].push_back(Value(1e3 * row.sigma.position.z()));
-      p["sigma_yaw_deg"].push_back(Value(row.sigma.yaw * 180.0 / M_PI));
-      p["sigma_pitch_deg"].push_back(Value(row.sigma.pitch * 180.0 / M_PI));
+      p["sigma_yaw_deg"].push_back(Value(Degrees(row.sigma.yaw)));
+      p["sigma_pitch_deg"].push_back(Value(Degrees(row.sigma.pitch)));
     }
     plotted.push_back({{"id", fish[i].joints.fish}, {"kinematics", k}, {"params", p}});
   }

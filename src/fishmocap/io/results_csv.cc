@@ -8,12 +8,11 @@
 #include <map>
 #include <sstream>
 
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 namespace {
-
-constexpr double kDegrees = 180.0 / M_PI;
 
 std::vector<std::string> SplitComma(const std::string& line) {
   std::vector<std::string> fields;
@@ -105,14 +104,14 @@ void ParamsCsvWriter::Write(const FishFrameParams& row) {
   const FishPose& pose = row.pose;
   stream_ << row.frame << ',' << row.fish << ',' << Format(pose.root_position.x()) << ','
           << Format(pose.root_position.y()) << ',' << Format(pose.root_position.z()) << ','
-          << Format(std::remainder(pose.yaw, 2 * M_PI) * kDegrees) << ',' << Format(pose.pitch * kDegrees) << ','
-          << Format(pose.roll * kDegrees);
-  for (double bend : pose.bend) stream_ << ',' << Format(bend * kDegrees);
+          << Format(Degrees(std::remainder(pose.yaw, 2 * kPi))) << ',' << Format(Degrees(pose.pitch)) << ','
+          << Format(Degrees(pose.roll));
+  for (double bend : pose.bend) stream_ << ',' << Format(Degrees(bend));
   stream_ << ',' << Format(pose.scale.x()) << ',' << Format(pose.scale.y()) << ',' << Format(pose.scale.z()) << ','
           << Format(row.rms_px) << ',' << row.iterations << ',' << TrackStatusName(row.status);
   const PoseSigma& sigma = row.sigma;
   for (int i = 0; i < 3; ++i) stream_ << ',' << FormatSigma(sigma.position(i), 1e3);
-  stream_ << ',' << FormatSigma(sigma.yaw, kDegrees) << ',' << FormatSigma(sigma.pitch, kDegrees);
+  stream_ << ',' << FormatSigma(sigma.yaw, Degrees(1.0)) << ',' << FormatSigma(sigma.pitch, Degrees(1.0));
   if (scale_sigma_) stream_ << ',' << FormatSigma(sigma.scale, 1.0);
   if (identity_confidence_) stream_ << ',' << FormatSigma(row.identity_confidence, 1.0);
   stream_ << '\n';
@@ -162,10 +161,10 @@ std::vector<FishFrameParams> ReadParamsCsv(const std::filesystem::path& path) {
         row.fish = ParseInt(fields[column.at("fish")], "fish");
         FishPose& pose = row.pose;
         pose.root_position = Eigen::Vector3d(number("x"), number("y"), number("z"));
-        pose.yaw = number("yaw_deg") / kDegrees;
-        pose.pitch = number("pitch_deg") / kDegrees;
-        pose.roll = number("roll_deg") / kDegrees;
-        for (int k = 0; k < num_bend; ++k) pose.bend.push_back(number("bend_" + std::to_string(k)) / kDegrees);
+        pose.yaw = Radians(number("yaw_deg"));
+        pose.pitch = Radians(number("pitch_deg"));
+        pose.roll = Radians(number("roll_deg"));
+        for (int k = 0; k < num_bend; ++k) pose.bend.push_back(Radians(number("bend_" + std::to_string(k))));
         pose.scale = Eigen::Vector3d(number("scale_x"), number("scale_y"), number("scale_z"));
         row.rms_px = number("rms_px");
         row.iterations = ParseInt(fields[column.at("iterations")], "iterations");
@@ -180,8 +179,8 @@ std::vector<FishFrameParams> ReadParamsCsv(const std::filesystem::path& path) {
         row.status = *known;
         row.sigma.position =
             Eigen::Vector3d(sigma("sigma_x_mm", 1e3), sigma("sigma_y_mm", 1e3), sigma("sigma_z_mm", 1e3));
-        row.sigma.yaw = sigma("sigma_yaw_deg", kDegrees);
-        row.sigma.pitch = sigma("sigma_pitch_deg", kDegrees);
+        row.sigma.yaw = sigma("sigma_yaw_deg", Degrees(1.0));
+        row.sigma.pitch = sigma("sigma_pitch_deg", Degrees(1.0));
         row.sigma.scale = sigma("sigma_scale", 1.0);
         row.identity_confidence = sigma("identity_confidence", 1.0);
         rows.push_back(std::move(row));

@@ -16,6 +16,7 @@
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -26,7 +27,7 @@ using testing::Uniform;
 FishPose RandomPose(const PoseLayout& layout) {
   FishPose pose;
   pose.root_position = Eigen::Vector3d(Uniform(0.0, 0.26), Uniform(0.0, 0.18), Uniform(0.0, 0.15));
-  pose.yaw = Uniform(-M_PI, M_PI);
+  pose.yaw = Uniform(-kPi, kPi);
   pose.pitch = Uniform(-1.2, 1.2);
   pose.roll = Uniform(-0.5, 0.5);
   for (int k = 0; k < layout.num_bend; ++k) pose.bend.push_back(Uniform(-0.7, 0.7));

@@ -6,12 +6,11 @@
 #include <cmath>
 #include <vector>
 
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 namespace {
-
-constexpr double kPi = 3.14159265358979323846;
 
 // Body stations, as fractions of the body length (snout to the end of the
 // caudal peduncle), at which the table gives the body profile.

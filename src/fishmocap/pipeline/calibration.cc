@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 
 #include "fishmocap/imaging/draw.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 #include "fishmocap/util/progress.h"
@@ -22,8 +23,6 @@ namespace fishmocap {
 namespace {
 
 using Json = nlohmann::json;
-
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 Json ReadJsonFile(const std::filesystem::path& path, const char* what) {
   std::ifstream stream(path);
@@ -690,7 +689,7 @@ std::string TankCalibrationReportJson(const TankCalibration& calibration) {
                        {"center", ToJson(camera.cam_from_world.Inverse().translation)},
                        {"rms_px", refinement.marker_rms_px[i]},
                        {"center_std_m", ToJson(uncertainty.center_std_m)},
-                       {"rotation_std_deg", uncertainty.rotation_std_rad * kRadToDeg},
+                       {"rotation_std_deg", Degrees(uncertainty.rotation_std_rad)},
                        {"corner_residuals_px", residuals}});
   }
   root["cameras"] = cameras;
@@ -867,7 +866,7 @@ RefineCalibration RefineCalibrationFromImages(const Scene& scene, const std::vec
     line.str("");
     line << "camera '" << scene.cameras[i].name << "': centre moved "
          << (after.Inverse().translation - before.Inverse().translation).norm() * 1000 << " mm, rotated "
-         << AngleBetween(before.rotation, after.rotation) * kRadToDeg << " deg; board RMS "
+         << Degrees(AngleBetween(before.rotation, after.rotation)) << " deg; board RMS "
          << result.refinement.board_rms_px[i] << " px, marker RMS " << result.refinement.marker_rms_px[i] << " px";
     add(line.str());
   }
@@ -922,7 +921,7 @@ std::string RefineReportJson(const RefineCalibration& calibration) {
                        {"marker_rms_px", calibration.refinement.marker_rms_px[i]},
                        {"center", ToJson(calibration.refined.cameras[i].cam_from_world.Inverse().translation)},
                        {"center_std_m", ToJson(u.center_std_m)},
-                       {"rotation_std_deg", u.rotation_std_rad * kRadToDeg}});
+                       {"rotation_std_deg", Degrees(u.rotation_std_rad)}});
   }
   root["cameras"] = cameras;
   return root.dump(2) + "\n";

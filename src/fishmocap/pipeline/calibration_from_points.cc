@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -63,7 +64,7 @@ std::string PickedCalibrationReportJson(const PickedCameraCalibration& calibrati
       {"principal_point_sigma_px", {estimate.principal_point_sigma_px.x(), estimate.principal_point_sigma_px.y()}},
       {"center_m", ToJson(camera.cam_from_world.Inverse().translation)},
       {"center_sigma_m", ToJson(estimate.center_sigma_m)},
-      {"rotation_sigma_deg", estimate.rotation_sigma_rad * 180 / M_PI},
+      {"rotation_sigma_deg", Degrees(estimate.rotation_sigma_rad)},
       {"rms_px", estimate.rms_px},
       {"num_parameters", estimate.num_parameters},
       {"points", points},

@@ -13,6 +13,7 @@
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/tank_tracer.h"
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -21,8 +22,6 @@ namespace {
 using ::testing::AllOf;
 using ::testing::AnyOf;
 using ::testing::HasSubstr;
-
-constexpr double kRadToDeg = 180.0 / M_PI;
 
 // Dataset 1's front and top cameras plus the side-window preset's camera.
 Scene ThreeCameraScene() {
@@ -104,9 +103,10 @@ TEST(Calibration, Nominal) {
   for (size_t i = 0; i < truth.cameras.size(); ++i) {
     const Rigid3d& expected = truth.cameras[i].cam_from_world;
     const Rigid3d& found = tank.scene.cameras[i].cam_from_world;
-    std::printf("%s markers: centre error %.3f mm, rotation error %.4f deg, RMS %.3f px\n", truth.cameras[i].name.c_str(),
+    std::printf("%s markers: centre error %.3f mm, rotation error %.4f deg, RMS %.3f px\n",
+                truth.cameras[i].name.c_str(),
                 (found.Inverse().translation - expected.Inverse().translation).norm() * 1000,
-                found.rotation.angularDistance(expected.rotation) * kRadToDeg, tank.refinement.marker_rms_px[i]);
+                Degrees(found.rotation.angularDistance(expected.rotation)), tank.refinement.marker_rms_px[i]);
     EXPECT_EQ(tank.scene.cameras[i].view_through, truth.cameras[i].view_through);
   }
 
@@ -122,7 +122,7 @@ TEST(Calibration, Nominal) {
     const Rigid3d& expected = truth.cameras[i].cam_from_world;
     const Rigid3d& found = refined.refined.cameras[i].cam_from_world;
     const double centre_error = (found.Inverse().translation - expected.Inverse().translation).norm();
-    const double rotation_error = found.rotation.angularDistance(expected.rotation) * kRadToDeg;
+    const double rotation_error = Degrees(found.rotation.angularDistance(expected.rotation));
     std::printf("%s refined: centre error %.3f mm, rotation error %.4f deg\n", truth.cameras[i].name.c_str(),
                 centre_error * 1000, rotation_error);
     EXPECT_LT(centre_error, 0.5e-3) << truth.cameras[i].name;

@@ -17,13 +17,12 @@
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/scene/scene.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/assignment.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 namespace {
-
-constexpr double kDegrees = 180.0 / M_PI;
 
 // A folder's params.csv and joints.csv: directly in it, or in its gt/.
 std::filesystem::path ResultFile(const std::filesystem::path& dir, const char* name) {
@@ -32,7 +31,7 @@ std::filesystem::path ResultFile(const std::filesystem::path& dir, const char* n
   FISHMOCAP_THROW((dir / name).string() << ": no such file");
 }
 
-double WrappedDegrees(double a, double b) { return std::abs(std::remainder(a - b, 2 * M_PI)) * kDegrees; }
+double WrappedDegrees(double a, double b) { return Degrees(std::abs(std::remainder(a - b, 2 * kPi))); }
 
 struct Summary {
   double mean = 0, median = 0, deviation = 0, max = 0;
@@ -493,9 +492,9 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
     const FishFrameParams& row = *found->second;
     if (!HasTrustedPose(row.status)) continue;
     const Eigen::Vector3d offset_mm = 1000.0 * (row.pose.root_position - truth.pose.root_position);
-    const double signed_errors[5] = {
-        offset_mm.x() * 1e-3, offset_mm.y() * 1e-3, offset_mm.z() * 1e-3,
-        std::remainder(row.pose.yaw - truth.pose.yaw, 2.0 * M_PI), std::remainder(row.pose.pitch - truth.pose.pitch, 2.0 * M_PI)};
+    const double signed_errors[5] = {offset_mm.x() * 1e-3, offset_mm.y() * 1e-3, offset_mm.z() * 1e-3,
+                                     std::remainder(row.pose.yaw - truth.pose.yaw, 2.0 * kPi),
+                                     std::remainder(row.pose.pitch - truth.pose.pitch, 2.0 * kPi)};
     const double sigmas[5] = {row.sigma.position.x(), row.sigma.position.y(), row.sigma.position.z(), row.sigma.yaw,
                               row.sigma.pitch};
     for (int axis = 0; axis < 5; ++axis) {
@@ -511,7 +510,7 @@ EvaluationResult Evaluate(const std::filesystem::path& gt_dir, const std::filesy
     result.pitch_deg.push_back(WrappedDegrees(row.pose.pitch, truth.pose.pitch));
     const double bend = std::accumulate(row.pose.bend.begin(), row.pose.bend.end(), 0.0);
     const double true_bend = std::accumulate(truth.pose.bend.begin(), truth.pose.bend.end(), 0.0);
-    result.bending_deg.push_back(std::abs(bend - true_bend) * kDegrees);
+    result.bending_deg.push_back(Degrees(std::abs(bend - true_bend)));
     const auto truth_found = gt_joint_map.find({truth.frame, truth.fish});
     static const std::vector<const JointPosition*> kNoJoints;
     const auto& truth_joints = truth_found == gt_joint_map.end() ? kNoJoints : truth_found->second;

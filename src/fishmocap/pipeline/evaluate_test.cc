@@ -9,6 +9,7 @@
 #include "fishmocap/pipeline/demo.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -96,8 +97,8 @@ TEST(Evaluate, Nominal) {
   ASSERT_EQ(evaluation.position_mm.size(), 1u);
   EXPECT_NEAR(evaluation.position_mm[0], 2.0, 1e-6);
   // Yaw 3.1 vs −3.1 rad wraps to 2π − 6.2 rad.
-  EXPECT_NEAR(evaluation.yaw_deg[0], (2 * M_PI - 6.2) * 180 / M_PI, 1e-4);
-  EXPECT_NEAR(evaluation.bending_deg[0], 0.1 * 180 / M_PI, 1e-4);
+  EXPECT_NEAR(evaluation.yaw_deg[0], Degrees(2 * kPi - 6.2), 1e-4);
+  EXPECT_NEAR(evaluation.bending_deg[0], Degrees(0.1), 1e-4);
   EXPECT_NEAR(evaluation.joint_mm[0], 3.0, 1e-6);
   EXPECT_NEAR(evaluation.tail_mm[0], 4.0, 1e-6);
   // One fish on each side with the same id: matched to itself, and no matching line.
@@ -165,7 +166,7 @@ TEST(Evaluate, SwappedFishIdsAreMatched) {
     EXPECT_NEAR((evaluation.position_offset_mm[i] - 1000.0 * offsets[fish]).norm(), 0.0, 1e-9) << i;
     EXPECT_NEAR(evaluation.position_mm[i], fish == 0 ? 1.0 : 2.0, 1e-9) << i;
     EXPECT_NEAR(evaluation.joint_mm[i], fish == 0 ? 1.0 : 2.0, 1e-9) << i;
-    EXPECT_NEAR(evaluation.yaw_deg[i], 0.1 * 180 / M_PI, 1e-6) << i;
+    EXPECT_NEAR(evaluation.yaw_deg[i], Degrees(0.1), 1e-6) << i;
   }
   ExpectPrinted(evaluation, "10 of 10 ground-truth rows compared, 0 missing, 0 lost\n"
                             "  fish ids matched (result -> gt): 0->1, 1->0\n"

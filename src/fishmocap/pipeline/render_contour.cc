@@ -9,12 +9,12 @@
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/silhouette/model_contour.h"
 #include "fishmocap/synth/mask_renderer.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 
 FishPose ParsePose(const std::string& text) {
-  constexpr double kRadians = M_PI / 180.0;
   FishPose pose;
   std::vector<std::pair<int, double>> bends;
   std::stringstream stream(text);
@@ -35,15 +35,15 @@ FishPose ParsePose(const std::string& text) {
     if (key == "x" || key == "y" || key == "z") {
       pose.root_position(key[0] - 'x') = value;
     } else if (key == "yaw") {
-      pose.yaw = value * kRadians;
+      pose.yaw = Radians(value);
     } else if (key == "pitch") {
-      pose.pitch = value * kRadians;
+      pose.pitch = Radians(value);
     } else if (key == "roll") {
-      pose.roll = value * kRadians;
+      pose.roll = Radians(value);
     } else if (key == "bend") {
-      bends.emplace_back(0, value * kRadians);
+      bends.emplace_back(0, Radians(value));
     } else if (key.rfind("bend_", 0) == 0 && key.size() > 5 && key.find_first_not_of("0123456789", 5) == std::string::npos) {
-      bends.emplace_back(std::stoi(key.substr(5)), value * kRadians);
+      bends.emplace_back(std::stoi(key.substr(5)), Radians(value));
     } else if (key == "scale") {
       pose.scale.setConstant(value);
     } else if (key == "scale_x" || key == "scale_y" || key == "scale_z") {

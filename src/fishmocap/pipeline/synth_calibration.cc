@@ -7,6 +7,7 @@
 #include "fishmocap/synth/calibration_renderer.h"
 #include "fishmocap/synth/seeded_random.h"
 #include "fishmocap/synth/tank_tracer.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/progress.h"
 
@@ -39,11 +40,11 @@ Rigid3d AirBoardPose(const PinholeCamera& pinhole, const BoardSpec& board, int v
   const double depth = random->Uniform(0.45, 0.7);
   const Eigen::Vector3d centre(nx * pinhole.width() / (2 * pinhole.fx()) * depth,
                                ny * pinhole.height() / (2 * pinhole.fy()) * depth, depth);
-  const double azimuth = random->Uniform(0, 2 * M_PI);
-  const double tilt = random->Uniform(20.0, 45.0) * M_PI / 180.0;
+  const double azimuth = random->Uniform(0, 2 * kPi);
+  const double tilt = Radians(random->Uniform(20.0, 45.0));
   const Eigen::Quaterniond rotation =
       Eigen::Quaterniond(Eigen::AngleAxisd(tilt, Eigen::Vector3d(std::cos(azimuth), std::sin(azimuth), 0.0))) *
-      Eigen::Quaterniond(Eigen::AngleAxisd(random->Uniform(-20.0, 20.0) * M_PI / 180.0, Eigen::Vector3d::UnitZ()));
+      Eigen::Quaterniond(Eigen::AngleAxisd(Radians(random->Uniform(-20.0, 20.0)), Eigen::Vector3d::UnitZ()));
   const Eigen::Vector3d board_centre(0.5 * BoardSize(board).x(), 0.5 * BoardSize(board).y(), 0.0);
   return Rigid3d(rotation, centre - rotation * board_centre);
 }
@@ -65,7 +66,7 @@ Rigid3d WaterBoardPose(const Tank& tank, const BoardSpec& board, int view, Seede
   const double margin = 0.5 * board.square_size;
   const Eigen::Vector3d high(tank.inner_size.x(), tank.inner_size.y(), tank.water_level);
   for (int attempt = 0; attempt < 1000; ++attempt) {
-    const Eigen::Quaterniond rotation = RandomTilt(random, 15.0 * M_PI / 180.0) * Eigen::Quaterniond(axes);
+    const Eigen::Quaterniond rotation = RandomTilt(random, Radians(15.0)) * Eigen::Quaterniond(axes);
     const Eigen::Vector3d centre(random->Uniform(0.25, 0.75) * high.x(), random->Uniform(0.25, 0.75) * high.y(),
                                  random->Uniform(0.25, 0.7) * high.z());
     const Rigid3d world_from_board(rotation, centre - rotation * Eigen::Vector3d(0.5 * size.x(), 0.5 * size.y(), 0));

@@ -20,6 +20,7 @@
 #include "fishmocap/synth/mask_renderer.h"
 #include "fishmocap/synth/photo_renderer.h"
 #include "fishmocap/synth/tank_corner_pixels.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/progress.h"
 #include "fishmocap/util/timer.h"
@@ -104,7 +105,7 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
   if (error) FISHMOCAP_THROW(out_dir.string() << ": cannot create the dataset folders (" << error.message() << ")");
   WriteScene(scene, out_dir / "scene.json");
   SceneErrorOptions scene_error;
-  scene_error.camera_rotation = options.scene_error_rotation_deg * M_PI / 180.0;
+  scene_error.camera_rotation = Radians(options.scene_error_rotation_deg);
   scene_error.camera_translation = options.scene_error_translation_mm * 1e-3;
   scene_error.focal_length = options.scene_error_focal;
   scene_error.glass_thickness = options.scene_error_glass_mm * 1e-3;

@@ -31,6 +31,7 @@
 #include "fishmocap/track/fish_tracker.h"
 #include "fishmocap/track/kalman.h"
 #include "fishmocap/track/shoal_tracker.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 #include "fishmocap/util/progress.h"
@@ -39,7 +40,6 @@
 namespace fishmocap {
 namespace {
 
-constexpr double kDegrees = M_PI / 180.0;
 // Blobs smaller than this fraction of the smallest expected fish silhouette in
 // a view (MinimumBlobArea) are segmentation noise.
 constexpr double kMinimumBlobFraction = 0.25;
@@ -97,7 +97,7 @@ int MinimumBlobArea(const RefractiveCamera& camera, const Tank& tank, const Mode
         (water.corner(static_cast<Eigen::AlignedBox3d::CornerType>(corner)) - camera.center_in_world()).norm());
   }
   const double pixels_per_metre = camera.pinhole().fx() / farthest;
-  const double area = M_PI / 4.0 * size.smallest_section * scale * scale * pixels_per_metre * pixels_per_metre;
+  const double area = kPi / 4.0 * size.smallest_section * scale * scale * pixels_per_metre * pixels_per_metre;
   return std::max(4, static_cast<int>(fraction * area));
 }
 
@@ -353,8 +353,8 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
                                                                     : "none"},
       {"loss_scale_px", options.fit.comparator.loss_scale_px},
       {"bend_params", rig.layout().num_bend},
-      {"bend_prior_deg", options.fit.bend_prior_turn * 180.0 / M_PI},
-      {"pitch_prior_deg", options.fit.pitch_prior * 180.0 / M_PI},
+      {"bend_prior_deg", Degrees(options.fit.bend_prior_turn)},
+      {"pitch_prior_deg", Degrees(options.fit.pitch_prior)},
       {"size_uncertainty", options.fit.size_uncertainty},
       {"depth_prior_m", options.fit.has_depth_prior()
                             ? nlohmann::json::array({options.fit.depth_prior_low, options.fit.depth_prior_high})

@@ -10,6 +10,7 @@
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -86,7 +87,7 @@ TEST(BlobLengthRatio, AStraightFishAtItsTrueSizeIsOne) {
     }
   }
   const double body_length = high - low;
-  for (const double yaw : {0.0, M_PI / 2}) {
+  for (const double yaw : {0.0, kPi / 2}) {
     FishPose pose;
     pose.root_position = centre;
     pose.yaw = yaw;
@@ -101,7 +102,7 @@ TEST(BlobLengthRatio, AStraightFishAtItsTrueSizeIsOne) {
       const bool top = scene.cameras[c].name == "top";
       const double ratio = BlobLengthRatio(blob, camera, centre, top ? body_length : preset.fish_length);
       std::printf("[ figures ] blob length ratio, %s view, yaw %.0f deg: %.4f\n", scene.cameras[c].name.c_str(),
-                  yaw * 180.0 / M_PI, ratio);
+                  Degrees(yaw), ratio);
       EXPECT_NEAR(ratio, 1.0, 0.04) << scene.cameras[c].name << " yaw " << yaw;
       EXPECT_NEAR(BlobLengthRatio(blob, camera, centre, 2.0 * (top ? body_length : preset.fish_length)), 0.5 * ratio,
                   0.01 * ratio);

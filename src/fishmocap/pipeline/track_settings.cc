@@ -3,6 +3,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -47,8 +48,8 @@ void TrackSettings::Apply(TrackOptions* options) const {
   }
   options->fit.refraction = ParseRefractionMethod(refraction);
   options->fit.method = ParseFitMethod(method);
-  options->fit.bend_prior_turn = bend_prior_deg * M_PI / 180.0;
-  options->fit.pitch_prior = pitch_prior_deg * M_PI / 180.0;
+  options->fit.bend_prior_turn = Radians(bend_prior_deg);
+  options->fit.pitch_prior = Radians(pitch_prior_deg);
   if (loss == "auto") {
     options->fit.comparator.loss = AutomaticLoss(*options);
   } else if (loss == "none" || loss == "huber" || loss == "cauchy") {

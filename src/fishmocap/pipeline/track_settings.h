@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "fishmocap/pipeline/track_run.h"
+#include "fishmocap/util/angles.h"
 
 namespace fishmocap {
 
@@ -25,8 +26,8 @@ struct TrackSettings {
   std::string frames;       // A:B, frames A (inclusive) to B (exclusive); empty: all (--frames)
   std::string depth_prior;  // A:B, heights of the root in metres; empty: none (--depth-prior)
   double init_step_deg = InitialisationDatabaseOptions().yaw_step_deg;  // --init-step, degrees
-  double bend_prior_deg = FitOptions().bend_prior_turn * 180.0 / M_PI;  // --bend-prior, degrees
-  double pitch_prior_deg = FitOptions().pitch_prior * 180.0 / M_PI;     // --pitch-prior, degrees
+  double bend_prior_deg = Degrees(FitOptions().bend_prior_turn);        // --bend-prior, degrees
+  double pitch_prior_deg = Degrees(FitOptions().pitch_prior);           // --pitch-prior, degrees
   bool no_init_cache = false;                                           // --no-init-cache: no default cache file
 
   // Writes these settings into *options, whose views (masks, videos, images)

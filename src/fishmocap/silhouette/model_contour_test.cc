@@ -12,14 +12,13 @@
 #include "fishmocap/model/species.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
 namespace {
 
 using testing::Uniform;
-
-constexpr double kPi = 3.14159265358979323846;
 
 // A 1920×1080 replica of the reference set-up: a front camera through the front
 // window and a top camera through the water surface (default tank), and a side

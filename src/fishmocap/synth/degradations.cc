@@ -6,6 +6,7 @@
 
 #include "fishmocap/imaging/filters.h"
 #include "fishmocap/synth/seeded_random.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -116,7 +117,7 @@ std::vector<uint8_t> DegradeMask(const std::vector<uint8_t>& mask, int width, in
       const double a = random.Uniform(options.hole_min_radius, options.hole_max_radius);
       const double b = random.Uniform(options.hole_min_radius, options.hole_max_radius);
       FillEllipse(static_cast<double>(centre % width), static_cast<double>(centre / width), a, b,
-                  random.Uniform(0, M_PI), 0, width, height, &result);
+                  random.Uniform(0, kPi), 0, width, height, &result);
     }
   }
 
@@ -133,7 +134,7 @@ std::vector<uint8_t> DegradeMask(const std::vector<uint8_t>& mask, int width, in
       for (int attempt = 0; attempt < kTriesPerBlob; ++attempt) {
         const double a = random.Uniform(options.blob_min_radius, options.blob_max_radius);
         const double b = random.Uniform(options.blob_min_radius, options.blob_max_radius);
-        const double angle = random.Uniform(0, M_PI);
+        const double angle = random.Uniform(0, kPi);
         const double reach = std::max(a, b);
         const double u = random.Uniform(reach + 1, width - reach - 1);
         const double v = random.Uniform(reach + 1, height - reach - 1);

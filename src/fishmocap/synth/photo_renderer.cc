@@ -13,6 +13,7 @@
 
 #include "fishmocap/imaging/filters.h"
 #include "fishmocap/synth/seeded_random.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -257,14 +258,14 @@ class PhotoTracer {
     const double length = shading.length;
     const double along = std::clamp((shading.snout_x - body.x()) / length, 0.0, 1.0);  // 0 snout … 1 tail tip
     if (is_fin) {
-      const double rays = 0.5 + 0.5 * std::sin(2 * M_PI * (body.x() + 0.6 * body.z()) / (0.02 * length));
+      const double rays = 0.5 + 0.5 * std::sin(2 * kPi * (body.x() + 0.6 * body.z()) / (0.02 * length));
       return Mix(Color(0.90, 0.80, 0.55), Color(0.70, 0.58, 0.38), 0.6 * rays);
     }
     const double height = body.z() / (0.1 * length);  // about −1 at the belly, +1 at the back
     Color albedo = Mix(Color(0.92, 0.90, 0.84), Color(0.58, 0.58, 0.50), Smoothstep(-0.7, 0.0, height));
     albedo = Mix(albedo, Color(0.18, 0.19, 0.14), Smoothstep(0.15, 0.7, height));
     const double flank = 1.0 - Smoothstep(0.5, 1.0, std::abs(height));
-    albedo *= 1.0 - 0.12 * flank * (0.5 + 0.5 * std::cos(2 * M_PI * 7 * along));
+    albedo *= 1.0 - 0.12 * flank * (0.5 + 0.5 * std::cos(2 * kPi * 7 * along));
     const uint64_t side_seed = HashKeys(seed, body.y() >= 0 ? 1 : 2);
     const double cell = 0.045 * length;
     const Cells spots = CellularNoise(side_seed, body.x() / cell, body.z() / cell);

@@ -15,6 +15,7 @@
 #include "fishmocap/synth/degradations.h"
 #include "fishmocap/synth/mask_renderer.h"
 #include "fishmocap/synth/tank_tracer.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -251,7 +252,7 @@ TEST(PhotoRenderer, MirrorImageNearSideWallIsNotInTheMask) {
   const Tank tank;
   const TankMedia media(tank);
   const SceneCamera camera = FrontCamera(kWidth, kHeight);
-  Frame frame({MakeFish({tank.inner_size.x() - 0.012, 0.14, 0.08}, /*yaw=*/M_PI / 2 - 0.1)});
+  Frame frame({MakeFish({tank.inner_size.x() - 0.012, 0.14, 0.08}, /*yaw=*/kPi / 2 - 0.1)});
   Frame empty({});
   const RenderedMasks masks = RenderMasks(media, camera, frame.intersector, MaskRenderOptions());
   const cv::Mat near_fish = Dilate(ToMat(masks.fish_id, kWidth, kHeight), 4);
@@ -310,7 +311,7 @@ TEST(PhotoRenderer, WritesFullSizeImagesWhenAsked) {
   const Tank tank;
   const TankMedia media(tank);
   Frame frame({MakeFish({0.12, 0.07, 0.08}, /*yaw=*/0.3, /*pattern_seed=*/1),
-               MakeFish({tank.inner_size.x() - 0.012, 0.14, 0.11}, /*yaw=*/M_PI / 2 - 0.1, /*pattern_seed=*/2),
+               MakeFish({tank.inner_size.x() - 0.012, 0.14, 0.11}, /*yaw=*/kPi / 2 - 0.1, /*pattern_seed=*/2),
                MakeFish({0.06, 0.12, 0.03}, /*yaw=*/2.8, /*pattern_seed=*/3)});
   PhotoRenderOptions options = QuietOptions();
   options.num_threads = 1;

@@ -7,6 +7,8 @@
 #include <cmath>
 #include <cstdint>
 
+#include "fishmocap/util/angles.h"
+
 namespace fishmocap {
 
 // SplitMix64's finaliser (Steele, Lea and Flood, "Fast splittable pseudorandom
@@ -38,7 +40,7 @@ class SeededSequence {
   double Gaussian() {
     const double u1 = 1.0 - Uniform();  // in (0, 1]
     const double u2 = Uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * M_PI * u2);
+    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
   }
   // Two independent standard normals, by Marsaglia's polar method (Marsaglia
   // and Bray, "A convenient method for generating normal variables", SIAM

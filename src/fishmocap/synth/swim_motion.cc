@@ -5,6 +5,7 @@
 #include <limits>
 #include <random>
 
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -178,7 +179,7 @@ void SwimOptions::Check() const {
   FISHMOCAP_CHECK(burst_fraction >= 0 && burst_fraction <= 1) << "burst_fraction must be in [0, 1]";
   for (double size : fish_sizes) FISHMOCAP_CHECK(size > 0 && std::isfinite(size)) << "fish sizes must be > 0";
   FISHMOCAP_CHECK(close_pass_min > 0 && close_pass_max >= close_pass_min) << "close-pass range";
-  FISHMOCAP_CHECK(wall_margin > 0 && max_pitch > 0 && max_pitch < M_PI / 2) << "margins and pitch";
+  FISHMOCAP_CHECK(wall_margin > 0 && max_pitch > 0 && max_pitch < kPi / 2) << "margins and pitch";
 }
 
 std::vector<FishMotion> GenerateSwimming(const FishRig& rig, const Eigen::Vector3d& scale, const Tank& tank,
@@ -218,11 +219,11 @@ std::vector<FishMotion> GenerateSwimming(const FishRig& rig, const Eigen::Vector
     const double radius = fish == 0 || options.interaction == Interaction::kIndependent
                               ? 0.0
                               : 1.3 * std::max(body.up + body.down, 2 * body.half_width);
-    const double orbit_rate = 2 * M_PI / std::uniform_real_distribution<double>(4.0, 8.0)(random);  // rad/s
-    const double orbit_phase = std::uniform_real_distribution<double>(0, 2 * M_PI)(random);
+    const double orbit_rate = 2 * kPi / std::uniform_real_distribution<double>(4.0, 8.0)(random);  // rad/s
+    const double orbit_phase = std::uniform_real_distribution<double>(0, 2 * kPi)(random);
     // Speed follows the activity; the arc length is its integral.
     double arc_position = 0.0;
-    double beat_phase = std::uniform_real_distribution<double>(0, 2 * M_PI)(random);
+    double beat_phase = std::uniform_real_distribution<double>(0, 2 * kPi)(random);
     FishMotion& motion = motions[fish];
     motion.poses.resize(num_frames);
     motion.tail_beat_hz.resize(num_frames);
@@ -241,7 +242,7 @@ std::vector<FishMotion> GenerateSwimming(const FishRig& rig, const Eigen::Vector
         const Eigen::Vector3d side = Eigen::Vector3d::UnitZ().cross(tangent).normalized();
         const Eigen::Vector3d up = tangent.cross(side).normalized();
         const double angle = options.interaction == Interaction::kSchooling
-                                 ? (fish % 2 ? 0.0 : M_PI) + 0.3 * std::sin(orbit_rate * frame / options.frame_rate)
+                                 ? (fish % 2 ? 0.0 : kPi) + 0.3 * std::sin(orbit_rate * frame / options.frame_rate)
                                  : orbit_phase + orbit_rate * frame / options.frame_rate;
         offset = radius * (std::ceil(fish / 2.0)) * (std::cos(angle) * side + std::sin(angle) * up);
       }
@@ -253,7 +254,7 @@ std::vector<FishMotion> GenerateSwimming(const FishRig& rig, const Eigen::Vector
       const Eigen::Vector3d to_ahead = path.At(s + 0.25 * body_length) - on_path;
       const Eigen::Vector3d from_behind = on_path - path.At(s - 0.25 * body_length);
       const double heading_change = std::remainder(
-          std::atan2(to_ahead.y(), to_ahead.x()) - std::atan2(from_behind.y(), from_behind.x()), 2 * M_PI);
+          std::atan2(to_ahead.y(), to_ahead.x()) - std::atan2(from_behind.y(), from_behind.x()), 2 * kPi);
       const double curvature = heading_change / (0.5 * body_length);  // 1/m, positive turning left
       pose.scale = scale * (options.fish_sizes.empty() ? 1.0 : options.fish_sizes[size_t(fish)]);
       pose.bend.assign(num_bend, 0.0);
@@ -261,11 +262,11 @@ std::vector<FishMotion> GenerateSwimming(const FishRig& rig, const Eigen::Vector
       for (int c = 1; c <= num_bend; ++c) {
         // Travelling wave, one body length long, growing towards the tail.
         const double envelope = 0.15 + 0.85 * arc[c] * arc[c];
-        pose.bend[c - 1] = amplitude * envelope * std::sin(beat_phase - 2 * M_PI * arc[c]) / std::sqrt(num_bend / 4.0) +
+        pose.bend[c - 1] = amplitude * envelope * std::sin(beat_phase - 2 * kPi * arc[c]) / std::sqrt(num_bend / 4.0) +
                            curvature * segment[c];
       }
       arc_position += speed / options.frame_rate;
-      beat_phase += 2 * M_PI * hz / options.frame_rate;
+      beat_phase += 2 * kPi * hz / options.frame_rate;
     }
   }
 

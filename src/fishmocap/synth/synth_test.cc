@@ -6,6 +6,7 @@
 #include "fishmocap/synth/mesh_intersector.h"
 #include "fishmocap/synth/tank_tracer.h"
 #include "fishmocap/testing/test_utils.h"
+#include "fishmocap/util/angles.h"
 
 namespace fishmocap {
 namespace {
@@ -17,9 +18,9 @@ TriangleMesh Sphere(const Eigen::Vector3d& center, double radius, int rings = 24
   TriangleMesh mesh;
   mesh.vertices.push_back(center + Eigen::Vector3d(0, 0, radius));
   for (int ring = 1; ring < rings; ++ring) {
-    const double polar = M_PI * ring / rings;
+    const double polar = kPi * ring / rings;
     for (int segment = 0; segment < segments; ++segment) {
-      const double azimuth = 2 * M_PI * segment / segments;
+      const double azimuth = 2 * kPi * segment / segments;
       mesh.vertices.push_back(center + radius * Eigen::Vector3d(std::sin(polar) * std::cos(azimuth),
                                                                 std::sin(polar) * std::sin(azimuth), std::cos(polar)));
     }
@@ -99,7 +100,7 @@ TEST(TraceThroughTank, UpwardRayIsTotallyReflectedAtTheSurface) {
   const TankMedia media(Tank{});
   // 64 degrees from the vertical exceeds the critical angle asin(1/1.333) = 48.6.
   const Eigen::Vector3d start(0.01, 0.09, 0.10);
-  const Eigen::Vector3d direction(std::sin(64 * M_PI / 180), 0, std::cos(64 * M_PI / 180));
+  const Eigen::Vector3d direction(std::sin(Radians(64)), 0, std::cos(Radians(64)));
   int segments = 0;
   Eigen::Vector3d after_reflection = Eigen::Vector3d::Zero();
   const TraceResult result = TraceThroughTank(media, {start, direction}, [&](const PathSegment& segment) {

@@ -7,14 +7,13 @@
 #include <limits>
 
 #include "fishmocap/geometry/ray.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 #include "fishmocap/util/timer.h"
 
 namespace fishmocap {
 namespace {
-
-constexpr double kDegrees = M_PI / 180.0;
 
 // A fit made with the prior N(predicted, prior_sigmas²) on each parameter,
 // as a measurement without it (Gaussian information per parameter, the
@@ -306,7 +305,7 @@ TrackStatus FishTracker::PlacePose(const std::vector<ViewObservation>& views, Fi
         view.camera->ViewingDirectionInWater(root, RefractionMethod::kExact, &to_camera) != Visibility::kOk) {
       continue;
     }
-    if (std::abs(to_camera.normalized().dot(axis)) >= std::cos(kLineOfSightDeg * M_PI / 180)) {
+    if (std::abs(to_camera.normalized().dot(axis)) >= std::cos(Radians(kLineOfSightDeg))) {
       SpreadDepthOverTheWater(axis, fit);
       return TrackStatus::kDepthUncertain;
     }
@@ -370,7 +369,7 @@ void FishTracker::ResolveMirror(const std::vector<ViewObservation>& fit_views, F
     return std::acos(std::clamp(a.dot(b), -1.0, 1.0));
   };
   const std::vector<double> start = MirrorAcrossLineOfSight(fit.params, rig_.layout(), to_camera);
-  if (angle(heading(fit.params), heading(start)) <= options_.mirror_distinct_deg * kDegrees) return;
+  if (angle(heading(fit.params), heading(start)) <= Radians(options_.mirror_distinct_deg)) return;
   FitResult mirror = fitter_.Fit(fit_views, start);
   if (!Trusted(mirror)) return;
   const bool take_mirror = mirror.rms_px < fit.rms_px;
@@ -390,7 +389,7 @@ double FishTracker::MotionCost(const FitResult& fit) const {
   double cost = 0.0;
   for (int i : {int(PoseLayout::kX), int(PoseLayout::kY), int(PoseLayout::kZ), int(PoseLayout::kYaw)}) {
     double step = fit.params[size_t(i)] - predicted[size_t(i)];
-    if (i == PoseLayout::kYaw) step = std::remainder(step, 2.0 * M_PI);
+    if (i == PoseLayout::kYaw) step = std::remainder(step, 2.0 * kPi);
     const double spread = std::hypot(sigma[size_t(i)], fit.sigmas.empty() ? 0.0 : fit.sigmas[size_t(i)]);
     if (spread > 0.0) cost += 0.5 * (step / spread) * (step / spread);
   }
@@ -402,7 +401,7 @@ bool FishTracker::Jumps(const FitResult& fit) const {
   const std::vector<double> predicted = filter_.PredictNext(), sigma = filter_.PredictNextSigma();
   for (int i : {int(PoseLayout::kX), int(PoseLayout::kY), int(PoseLayout::kZ), int(PoseLayout::kYaw)}) {
     double step = fit.params[size_t(i)] - predicted[size_t(i)];
-    if (i == PoseLayout::kYaw) step = std::remainder(step, 2.0 * M_PI);
+    if (i == PoseLayout::kYaw) step = std::remainder(step, 2.0 * kPi);
     const double allowed = options_.max_jump_sigmas * std::hypot(sigma[size_t(i)], fit.sigmas[size_t(i)]);
     if (std::abs(step) > allowed) {
       LogDebug("fit not trusted: parameter {} moved {:.4g} from the prediction, beyond {:.4g}", i, step, allowed);
@@ -463,14 +462,14 @@ FitResult FishTracker::Initialise(const std::vector<const RefractiveCamera*>& ca
     std::function<double(const FitResult&)> motion_cost;
     if (filter_.initialized()) motion_cost = [this](const FitResult& fit) { return MotionCost(fit); };
     return FitFromDatabase(*built, fit_views, *position, defaults, options_.init_candidates,
-                           options_.init_candidate_separation_deg * kDegrees, &fitter_, motion_cost);
+                           Radians(options_.init_candidate_separation_deg), &fitter_, motion_cost);
   }
   std::vector<double> start = defaults;
   for (int k = 0; k < 3; ++k) start[k] = (*position)(k);
   for (double pitch = -60.0; pitch <= 60.0 + 1e-9; pitch += options_.init_pitch_step_deg) {
     for (double yaw = 0.0; yaw < 360.0 - 1e-9; yaw += options_.init_yaw_step_deg) {
-      start[PoseLayout::kYaw] = yaw * kDegrees;
-      start[PoseLayout::kPitch] = pitch * kDegrees;
+      start[PoseLayout::kYaw] = Radians(yaw);
+      start[PoseLayout::kPitch] = Radians(pitch);
       const FitResult candidate = fitter_.Fit(fit_views, start);
       if (candidate.status != FitStatus::kNoSilhouette && candidate.rms_px < best.rms_px) best = candidate;
     }

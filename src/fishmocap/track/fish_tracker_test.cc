@@ -8,6 +8,7 @@
 
 #include "fishmocap/fit/ray_traced_contours.h"
 #include "fishmocap/model/species.h"
+#include "fishmocap/util/angles.h"
 
 namespace fishmocap {
 namespace {
@@ -264,7 +265,7 @@ TEST_F(FishTrackerTest, AFitBeyondTheMotionModelJumps) {
   EXPECT_NEAR(tracker.MotionCost(fit), 0.0, 1e-12);
   for (int i : {int(PoseLayout::kX), int(PoseLayout::kY), int(PoseLayout::kYaw)}) {
     fit.params = predicted;
-    fit.params[size_t(i)] += 3.0 * std::hypot(sigma[size_t(i)], 1e-6) + (i == PoseLayout::kYaw ? 2.0 * M_PI : 0.0);
+    fit.params[size_t(i)] += 3.0 * std::hypot(sigma[size_t(i)], 1e-6) + (i == PoseLayout::kYaw ? 2.0 * kPi : 0.0);
     EXPECT_NEAR(tracker.MotionCost(fit), 4.5, 1e-6) << "parameter " << i;
   }
   fit.sigmas.clear();  // no covariance: no test

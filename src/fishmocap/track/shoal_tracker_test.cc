@@ -7,6 +7,7 @@
 
 #include "fishmocap/fit/ray_traced_contours.h"
 #include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/util/angles.h"
 
 namespace fishmocap {
 namespace {
@@ -101,7 +102,7 @@ TEST_F(ShoalTrackerTest, FishThatPassEachOtherKeepTheirIds) {
   std::vector<size_t> id_of_fish;
   for (int frame = 0; frame < 12; ++frame) {
     const double shift = speed * (frame - 6);
-    const std::vector<FishPose> fish = {Pose(centre + Eigen::Vector3d(-shift, -0.006, 0), M_PI),
+    const std::vector<FishPose> fish = {Pose(centre + Eigen::Vector3d(-shift, -0.006, 0), kPi),
                                         Pose(centre + Eigen::Vector3d(shift, 0.006, 0), 0.0)};
     const ShoalFrame result = Step(shoal.get(), fish);
     if (frame == 0) {
