@@ -22,15 +22,6 @@
 namespace fishmocap::cli {
 namespace {
 
-// "NAME=VALUE" -> (NAME, VALUE); `flag` and `form` name the option in errors.
-std::pair<std::string, std::string> SplitNamed(const std::string& text, const char* flag, const char* form) {
-  const size_t equals = text.find('=');
-  if (equals == std::string::npos || equals == 0 || equals + 1 == text.size()) {
-    FISHMOCAP_THROW(flag << " '" << text << "': expected " << form);
-  }
-  return {text.substr(0, equals), text.substr(equals + 1)};
-}
-
 Eigen::Vector3d ParseTankSize(const std::string& text) {
   std::istringstream stream(text);
   Eigen::Vector3d size;
@@ -91,7 +82,7 @@ void RunTank(const TankArgs& args) {
   std::map<std::string, TankCameraInput> by_name;
   std::vector<std::string> order;
   for (const std::string& entry : args.intrinsics) {
-    const auto [name, path] = SplitNamed(entry, "--intrinsics", "CAM=INTRINSICS.json");
+    const auto [name, path] = SplitCameraValue(entry, "--intrinsics", "CAM=INTRINSICS.json");
     by_name[name].name = name;
     by_name[name].intrinsics = ReadIntrinsics(path);
     order.push_back(name);
@@ -101,15 +92,15 @@ void RunTank(const TankArgs& args) {
     return by_name[name];
   };
   for (const std::string& entry : args.markers) {
-    const auto [name, path] = SplitNamed(entry, "--markers", "CAM=IMAGE");
+    const auto [name, path] = SplitCameraValue(entry, "--markers", "CAM=IMAGE");
     camera_of(name, "--markers").marker_image = path;
   }
   for (const std::string& entry : args.points) {
-    const auto [name, path] = SplitNamed(entry, "--points", "CAM=POINTS.json");
+    const auto [name, path] = SplitCameraValue(entry, "--points", "CAM=POINTS.json");
     camera_of(name, "--points").points_file = path;
   }
   for (const std::string& entry : args.view_through) {
-    const auto [name, face] = SplitNamed(entry, "--view-through", "CAM=FACE");
+    const auto [name, face] = SplitCameraValue(entry, "--view-through", "CAM=FACE");
     const std::optional<ViewThrough> parsed = ParseViewThrough(face);
     if (!parsed) FISHMOCAP_THROW("--view-through " << entry << ": unknown face '" << face << "'");
     camera_of(name, "--view-through").view_through = parsed;
@@ -288,7 +279,7 @@ void AddCalibrateCommands(CLI::App& app) {
     options.refinement.refine_water_index = refine->refine_index;
     std::vector<std::pair<std::string, std::filesystem::path>> dirs;
     for (const std::string& entry : refine->images) {
-      const auto [name, dir] = SplitNamed(entry, "--images", "CAM=DIR");
+      const auto [name, dir] = SplitCameraValue(entry, "--images", "CAM=DIR");
       dirs.emplace_back(name, dir);
     }
     const RefineCalibration result =

@@ -47,6 +47,7 @@ expect_error("--threshold: must be in [0, 254], got 300" track --scene "${scene}
 expect_error("--model-scale: expected a number, got 'x'" track --scene "${scene}" --model guppy --masks front=. --model-scale x -o out)
 expect_error("--full-frame-every: must be >= 1" track --scene "${scene}" --model guppy --masks front=. --full-frame-every 0 -o out)
 expect_error("--init-step: must be > 0" track --scene "${scene}" --model guppy --masks front=. --init-step 0 -o out)
+expect_error("--masks 'front': expected CAM=VALUE" track --scene "${scene}" --model guppy --masks front -o out)
 expect_error("--refraction" track --scene "${scene}" --model guppy --masks front=. --refraction magic -o out)
 expect_error("--scene is required" track --model guppy --masks front=. -o out)
 expect_error("--estimate-shape estimates one fish's shape: it needs --fish 1"
@@ -68,6 +69,7 @@ expect_error("unknown dataset preset 'nope'" synth --preset nope -o s)
 # scene and project.
 expect_error("bad-malformed.json: malformed JSON" scene check "${DATA}/bad-malformed.json")
 expect_error("absent.json: cannot open the scene file" scene check "${WORK}/absent.json")
+expect_error("--draw 'front=': expected CAM=IMAGE" scene check "${scene}" --draw front= -o check.png)
 expect_error("--camera is required" project --scene "${scene}" --points "${DATA}/points.csv")
 expect_error("absent.csv" project --scene "${scene}" --camera front --points "${WORK}/absent.csv" -o p.csv)
 # model.
@@ -86,6 +88,8 @@ expect_error("--tank '0.26,0.18,x': expected W,D,H" calibrate tank --tank 0.26,0
              --intrinsics "front=${WORK}/absent.json" -o c.json)
 expect_error("--water-level -1: must lie in (0, 0.17] metres" calibrate tank --tank 0.26,0.18,0.17 --water-level -1
              --intrinsics "front=${WORK}/absent.json" -o c.json)
+expect_error("--intrinsics '=${WORK}/absent.json': expected CAM=INTRINSICS.json" calibrate tank --tank 0.26,0.18,0.17
+             --water-level 0.1 --intrinsics "=${WORK}/absent.json" -o c.json)
 expect_error("absent.json: cannot open the intrinsics file" calibrate tank --tank 0.26,0.18,0.17 --water-level 0.1
              --intrinsics "front=${WORK}/absent.json" --markers "front=${WORK}/absent.png" -o c.json)
 expect_error("board 'nonsense': unknown type 'nonsense'" calibrate intrinsics --board nonsense --images "${WORK}/frames" -o i.json)

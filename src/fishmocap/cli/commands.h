@@ -8,8 +8,24 @@
 
 #include <sstream>
 #include <string>
+#include <utility>
+
+#include "fishmocap/util/check.h"
 
 namespace fishmocap::cli {
+
+// The value of a CAM=VALUE flag split at its first '=' into (CAM, VALUE), both
+// non-empty. Otherwise throws fishmocap::Error naming the flag and the form it
+// expects: "--masks 'front': expected CAM=VALUE" for flag "--masks" and form
+// "CAM=VALUE".
+inline std::pair<std::string, std::string> SplitCameraValue(const std::string& text, const std::string& flag,
+                                                            const std::string& form) {
+  const size_t equals = text.find('=');
+  if (equals == std::string::npos || equals == 0 || equals + 1 == text.size()) {
+    FISHMOCAP_THROW(flag << " '" << text << "': expected " << form);
+  }
+  return {text.substr(0, equals), text.substr(equals + 1)};
+}
 
 // Validators of a numeric flag's value whose message CLI11 prints after the
 // flag's name on one line: "--fish: must be >= 1, got 0".

@@ -35,13 +35,9 @@ void AddSceneCommands(CLI::App& app) {
     const Scene scene_data = ReadScene(check_args->scene);
     std::cout << DescribeScene(scene_data);
     if (check_args->draw.empty()) return;
-    const size_t equals = check_args->draw.find('=');
-    if (equals == std::string::npos || equals == 0 || equals + 1 == check_args->draw.size()) {
-      FISHMOCAP_THROW("--draw '" << check_args->draw << "': expected CAM=IMAGE");
-    }
+    const auto [camera_name, image_path] = SplitCameraValue(check_args->draw, "--draw", "CAM=IMAGE");
     if (check_args->output.empty()) FISHMOCAP_THROW("--draw needs -o CHECK.png");
-    const std::string image_path = check_args->draw.substr(equals + 1);
-    const int camera = scene_data.CameraIndex(check_args->draw.substr(0, equals));
+    const int camera = scene_data.CameraIndex(camera_name);
     Image8 drawn;
     try {
       drawn = DrawSceneCheck(scene_data, camera, ReadImage(image_path, 3));

@@ -160,18 +160,14 @@ void AddTrackCommand(CLI::App& app) {
       ->check(AtLeast(1));
   track->add_option("-o,--output", args->output, "Output folder")->required();
   track->callback([args, &app] {
-    const auto split = [](const std::string& flag, const std::string& value) {
-      const size_t equals = value.find('=');
-      if (equals == std::string::npos || equals == 0 || equals + 1 == value.size()) {
-        FISHMOCAP_THROW(flag << " '" << value << "': expected CAM=VALUE");
-      }
-      return std::pair<std::string, std::string>(value.substr(0, equals), value.substr(equals + 1));
-    };
-    for (const std::string& value : args->masks) args->options.masks.push_back(split("--masks", value));
-    for (const std::string& value : args->videos) args->options.videos.push_back(split("--video", value));
-    for (const std::string& value : args->images) args->options.images.push_back(split("--images", value));
+    for (const std::string& value : args->masks)
+      args->options.masks.push_back(SplitCameraValue(value, "--masks", "CAM=VALUE"));
+    for (const std::string& value : args->videos)
+      args->options.videos.push_back(SplitCameraValue(value, "--video", "CAM=VALUE"));
+    for (const std::string& value : args->images)
+      args->options.images.push_back(SplitCameraValue(value, "--images", "CAM=VALUE"));
     for (const std::string& value : args->offsets) {
-      const auto [camera, count] = split("--offset", value);
+      const auto [camera, count] = SplitCameraValue(value, "--offset", "CAM=VALUE");
       try {
         size_t used = 0;
         args->options.offsets[camera] = std::stoi(count, &used);
