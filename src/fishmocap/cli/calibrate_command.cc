@@ -68,10 +68,12 @@ Tank MakeTank(const std::string& size, double glass, double water_level, double 
   tank.n_glass = n_glass;
   tank.n_water = n_water;
   tank.water_level = water_level;
-  if (!(glass > 0)) FISHMOCAP_THROW("--glass " << glass << ": the glass thickness must be positive (metres)");
-  if (!(water_level > 0 && water_level <= tank.inner_size.z())) {
-    FISHMOCAP_THROW("--water-level " << water_level << ": must lie in (0, " << tank.inner_size.z()
-                                     << "] metres (the inner height)");
+  // The first problem, named by the flag that sets its field (ParseTankSize
+  // has checked --tank).
+  for (const auto& [field, what] : tank.Problems()) {
+    if (field == "tank.glass_thickness") FISHMOCAP_THROW("--glass " << glass << ": " << what);
+    if (field == "tank.water_level") FISHMOCAP_THROW("--water-level " << water_level << ": " << what);
+    FISHMOCAP_THROW("--n-glass " << n_glass << ", --n-water " << n_water << ": " << field << ": " << what);
   }
   return tank;
 }

@@ -86,8 +86,14 @@ expect_error("empty_result: no scene.json here or in the parent folder; give --s
 # calibrate.
 expect_error("--tank '0.26,0.18,x': expected W,D,H" calibrate tank --tank 0.26,0.18,x --water-level 0.1
              --intrinsics "front=${WORK}/absent.json" -o c.json)
-expect_error("--water-level -1: must lie in (0, 0.17] metres" calibrate tank --tank 0.26,0.18,0.17 --water-level -1
+expect_error("--water-level -1: must be > 0 metres" calibrate tank --tank 0.26,0.18,0.17 --water-level -1
              --intrinsics "front=${WORK}/absent.json" -o c.json)
+expect_error("--water-level 0.2: 0.2 m is above the walls (inner height 0.17 m)" calibrate tank --tank 0.26,0.18,0.17
+             --water-level 0.2 --intrinsics "front=${WORK}/absent.json" -o c.json)
+expect_error("--glass 0: must be > 0 metres" calibrate from-points "${WORK}/absent.json" --tank 0.26,0.18,0.17 --glass 0
+             --water-level 0.1 -o c.json)
+expect_error("--n-glass 0.5, --n-water 1.333: tank.refractive_index: every index must be >= 1" calibrate tank
+             --tank 0.26,0.18,0.17 --water-level 0.1 --n-glass 0.5 --intrinsics "front=${WORK}/absent.json" -o c.json)
 expect_error("--intrinsics '=${WORK}/absent.json': expected CAM=INTRINSICS.json" calibrate tank --tank 0.26,0.18,0.17
              --water-level 0.1 --intrinsics "=${WORK}/absent.json" -o c.json)
 expect_error("absent.json: cannot open the intrinsics file" calibrate tank --tank 0.26,0.18,0.17 --water-level 0.1

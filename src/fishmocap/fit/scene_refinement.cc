@@ -317,19 +317,20 @@ SceneRefinementResult RefineScene(const Scene& initial, const std::vector<Rigid3
   for (size_t i = 0; i < p.cameras.size(); ++i)
     result.scene.cameras[i].cam_from_world = FromParameters(p.cameras[i].data());
   result.scene.tank = WithParameters(initial.tank, p.tank.data());
-  const bool level_inside =
-      result.scene.tank.water_level > 0 && result.scene.tank.water_level <= result.scene.tank.inner_size.z();
-  if (!level_inside || !(result.scene.tank.glass_thickness > 0)) {
+  const Tank& refined = result.scene.tank;
+  const std::vector<std::pair<std::string, std::string>> impossible = refined.Problems();
+  if (!impossible.empty()) {
     // The views do not describe one scene: say by how much they disagree.
     std::ostringstream disagreement;
     for (size_t camera = 0; camera < p.cameras.size(); ++camera) {
       disagreement << (camera == 0 ? "" : ", ") << "camera '" << initial.cameras[camera].name << "' " << std::fixed
                    << std::setprecision(1) << Rms(p, p.board_blocks, int(camera)) << " px";
     }
-    FISHMOCAP_THROW("the refinement found no consistent scene: the refined "
-                    << (level_inside ? "glass thickness " : "water level ")
-                    << (level_inside ? result.scene.tank.glass_thickness : result.scene.tank.water_level)
-                    << " m is impossible, and the under-water board corners stay off by (rms) " << disagreement.str()
+    FISHMOCAP_THROW("the refinement found no consistent scene: the refined water level "
+                    << refined.water_level << " m, glass thickness " << refined.glass_thickness << " m and water index "
+                    << refined.n_water << " are impossible (" << impossible.front().first << ": "
+                    << impossible.front().second << "), and the under-water board corners stay off by (rms) "
+                    << disagreement.str()
                     << "; check that each under-water image pair shows the same board pose in every camera");
   }
   for (const PoseParameters& board : p.boards) result.world_from_board.push_back(FromParameters(board.data()));

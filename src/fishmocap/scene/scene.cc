@@ -6,6 +6,7 @@
 #include <cmath>
 #include <fstream>
 #include <iomanip>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -158,19 +159,28 @@ double HeightAboveOuterFace(const FlatInterface& face, const Eigen::Vector3d& ce
   return face.normal.dot(center) - face.inner_offset - face.glass_thickness;
 }
 
+// The tank of a scene file. Each field's problems (Tank::Problems) follow
+// its reading, in the order of the file; a field not read keeps its default
+// and adds no problem of its own.
 Tank ParseTank(const Json& root, Problems* problems) {
   Tank tank;
   const Json* json = Member(root, "tank", "", Json::value_t::object, problems);
   if (!json) return tank;
-  bool size_valid = false;  // whether water_level can be compared with the wall height
-  if (const auto size = NumberArray(*json, "inner_size", "tank", {3}, problems)) {
+  // Until read, the size is NaN: no wall height to compare the water level with.
+  tank.inner_size.setConstant(std::numeric_limits<double>::quiet_NaN());
+  const auto report = [&](std::initializer_list<const char*> fields) {
+    for (const auto& [field, what] : tank.Problems()) {
+      if (std::find(fields.begin(), fields.end(), field) != fields.end()) problems->Add(field, what);
+    }
+  };
+  const auto size = NumberArray(*json, "inner_size", "tank", {3}, problems);
+  if (size) {
     tank.inner_size = Eigen::Vector3d((*size)[0], (*size)[1], (*size)[2]);
-    size_valid = tank.inner_size.minCoeff() > 0;
-    if (!size_valid) problems->Add("tank.inner_size", "every size must be > 0 metres");
+    report({"tank.inner_size"});
   }
   if (const auto thickness = Number(*json, "glass_thickness", "tank", problems)) {
     tank.glass_thickness = *thickness;
-    if (*thickness <= 0) problems->Add("tank.glass_thickness", "must be > 0 metres");
+    report({"tank.glass_thickness"});
   }
   if (const Json* indices = Member(*json, "refractive_index", "tank", Json::value_t::object, problems)) {
     const auto air = Number(*indices, "air", "tank.refractive_index", problems);
@@ -180,23 +190,14 @@ Tank ParseTank(const Json& root, Problems* problems) {
       tank.n_air = *air;
       tank.n_glass = *glass;
       tank.n_water = *water;
-      if (std::min({*air, *glass, *water}) < 1.0) {
-        problems->Add("tank.refractive_index", "every index must be >= 1");
-      } else if (*air > *glass || *air > *water) {
-        problems->Add("tank.refractive_index.air", "must not exceed the glass and water indices");
-      }
+      report({"tank.refractive_index", "tank.refractive_index.air"});
     }
   }
   if (const auto level = Number(*json, "water_level", "tank", problems)) {
     tank.water_level = *level;
-    if (*level <= 0) {
-      problems->Add("tank.water_level", "must be > 0 metres");
-    } else if (size_valid && *level > tank.inner_size.z()) {
-      std::ostringstream message;
-      message << *level << " m is above the walls (inner height " << tank.inner_size.z() << " m)";
-      problems->Add("tank.water_level", message.str());
-    }
+    report({"tank.water_level"});
   }
+  if (!size) tank.inner_size = Tank().inner_size;
   return tank;
 }
 
@@ -317,6 +318,26 @@ void ParseCamera(const Json& json, const std::string& path, const Tank& tank, bo
 
 Eigen::AlignedBox3d Tank::WaterVolume() const {
   return Eigen::AlignedBox3d(Eigen::Vector3d::Zero(), Eigen::Vector3d(inner_size.x(), inner_size.y(), water_level));
+}
+
+std::vector<std::pair<std::string, std::string>> Tank::Problems() const {
+  std::vector<std::pair<std::string, std::string>> problems;
+  const bool size_valid = (inner_size.array() > 0).all();
+  if (!size_valid) problems.emplace_back("tank.inner_size", "every size must be > 0 metres");
+  if (!(glass_thickness > 0)) problems.emplace_back("tank.glass_thickness", "must be > 0 metres");
+  if (!(n_air >= 1.0 && n_glass >= 1.0 && n_water >= 1.0)) {
+    problems.emplace_back("tank.refractive_index", "every index must be >= 1");
+  } else if (n_air > n_glass || n_air > n_water) {
+    problems.emplace_back("tank.refractive_index.air", "must not exceed the glass and water indices");
+  }
+  if (!(water_level > 0)) {
+    problems.emplace_back("tank.water_level", "must be > 0 metres");
+  } else if (size_valid && water_level > inner_size.z()) {
+    std::ostringstream message;
+    message << water_level << " m is above the walls (inner height " << inner_size.z() << " m)";
+    problems.emplace_back("tank.water_level", message.str());
+  }
+  return problems;
 }
 
 const char* ViewThroughName(ViewThrough view_through) {

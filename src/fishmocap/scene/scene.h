@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -24,6 +25,16 @@ struct Tank {
 
   // The water volume [0,W]×[0,D]×[0,water_level].
   Eigen::AlignedBox3d WaterVolume() const;
+
+  // What makes these values no tank, one (field, what is wrong) pair a
+  // problem, the field as in a scene file ("tank.water_level"), in the order
+  // inner_size, glass_thickness, refractive_index, water_level; empty when
+  // every size is > 0 m, the glass is > 0 m, every index is >= 1 with the air's
+  // at most the glass's and the water's, and 0 < water_level <= inner_size.z().
+  // The water level is compared with the walls only when inner_size holds.
+  // A NaN value is a problem of its field. The messages are those of
+  // docs/file-formats.md, "Errors".
+  std::vector<std::pair<std::string, std::string>> Problems() const;
 };
 
 // The interface a camera looks through.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <functional>
+#include <limits>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -19,6 +20,7 @@ namespace {
 
 using Json = nlohmann::json;
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 constexpr double kWidth = 0.26, kDepth = 0.18, kHeight = 0.17;  // inner box, metres
 constexpr double kGlass = 0.004;
@@ -364,6 +366,39 @@ TEST(Scene, RejectsWaterAboveTheWalls) {
   EXPECT_THAT(ParseErrorOf(json), HasSubstr("test.json: tank.water_level: 0.171 m is above the walls"));
   json["tank"]["water_level"] = kHeight;  // full to the brim is allowed
   EXPECT_NO_THROW(ParseScene(json.dump(), "test.json"));
+}
+
+TEST(Tank, ProblemsNameTheFieldInTheOrderOfTheFile) {
+  using Problem = std::pair<std::string, std::string>;
+  EXPECT_TRUE(Tank().Problems().empty());
+  Tank tank;
+  tank.inner_size.y() = 0.0;
+  tank.glass_thickness = std::numeric_limits<double>::quiet_NaN();
+  tank.n_water = 0.9;
+  tank.water_level = 0.5;  // not compared with walls of no valid size
+  EXPECT_EQ(tank.Problems(), (std::vector<Problem>{{"tank.inner_size", "every size must be > 0 metres"},
+                                                   {"tank.glass_thickness", "must be > 0 metres"},
+                                                   {"tank.refractive_index", "every index must be >= 1"}}));
+  tank = Tank();
+  tank.n_air = 1.4;
+  tank.water_level = 0.2;
+  EXPECT_EQ(tank.Problems(),
+            (std::vector<Problem>{{"tank.refractive_index.air", "must not exceed the glass and water indices"},
+                                  {"tank.water_level", "0.2 m is above the walls (inner height 0.17 m)"}}));
+  tank = Tank();
+  tank.water_level = -0.01;
+  EXPECT_EQ(tank.Problems(), (std::vector<Problem>{{"tank.water_level", "must be > 0 metres"}}));
+  tank.water_level = tank.inner_size.z();  // full to the brim
+  EXPECT_TRUE(tank.Problems().empty());
+}
+
+TEST(Scene, ComparesTheWaterLevelWithWallsItRead) {
+  Json json = ValidSceneJson();
+  json["tank"].erase("inner_size");
+  json["tank"]["water_level"] = kHeight + 0.001;  // above the default walls, which were not read
+  const std::string error = ParseErrorOf(json);
+  EXPECT_THAT(error, HasSubstr("test.json: tank.inner_size: missing"));
+  EXPECT_THAT(error, Not(HasSubstr("tank.water_level")));
 }
 
 TEST(Scene, RejectsCameraInsideTheWater) {
