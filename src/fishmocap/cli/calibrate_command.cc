@@ -15,20 +15,12 @@
 #include "fishmocap/pipeline/calibration_from_points.h"
 #include "fishmocap/pipeline/synth_calibration.h"
 #include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 
 namespace fishmocap::cli {
 namespace {
-
-// "NAME=VALUE" -> (NAME, VALUE); `flag` and `form` name the option in errors.
-std::pair<std::string, std::string> SplitNamed(const std::string& text, const char* flag, const char* form) {
-  const size_t equals = text.find('=');
-  if (equals == std::string::npos || equals == 0 || equals + 1 == text.size()) {
-    FISHMOCAP_THROW(flag << " '" << text << "': expected " << form);
-  }
-  return {text.substr(0, equals), text.substr(equals + 1)};
-}
 
 Eigen::Vector3d ParseTankSize(const std::string& text) {
   std::istringstream stream(text);
@@ -76,10 +68,12 @@ Tank MakeTank(const std::string& size, double glass, double water_level, double 
   tank.n_glass = n_glass;
   tank.n_water = n_water;
   tank.water_level = water_level;
-  if (!(glass > 0)) FISHMOCAP_THROW("--glass " << glass << ": the glass thickness must be positive (metres)");
-  if (!(water_level > 0 && water_level <= tank.inner_size.z())) {
-    FISHMOCAP_THROW("--water-level " << water_level << ": must lie in (0, " << tank.inner_size.z()
-                                     << "] metres (the inner height)");
+  // The first problem, named by the flag that sets its field (ParseTankSize
+  // has checked --tank).
+  for (const auto& [field, what] : tank.Problems()) {
+    if (field == "tank.glass_thickness") FISHMOCAP_THROW("--glass " << glass << ": " << what);
+    if (field == "tank.water_level") FISHMOCAP_THROW("--water-level " << water_level << ": " << what);
+    FISHMOCAP_THROW("--n-glass " << n_glass << ", --n-water " << n_water << ": " << field << ": " << what);
   }
   return tank;
 }
@@ -90,7 +84,7 @@ void RunTank(const TankArgs& args) {
   std::map<std::string, TankCameraInput> by_name;
   std::vector<std::string> order;
   for (const std::string& entry : args.intrinsics) {
-    const auto [name, path] = SplitNamed(entry, "--intrinsics", "CAM=INTRINSICS.json");
+    const auto [name, path] = SplitCameraValue(entry, "--intrinsics", "CAM=INTRINSICS.json");
     by_name[name].name = name;
     by_name[name].intrinsics = ReadIntrinsics(path);
     order.push_back(name);
@@ -100,15 +94,15 @@ void RunTank(const TankArgs& args) {
     return by_name[name];
   };
   for (const std::string& entry : args.markers) {
-    const auto [name, path] = SplitNamed(entry, "--markers", "CAM=IMAGE");
+    const auto [name, path] = SplitCameraValue(entry, "--markers", "CAM=IMAGE");
     camera_of(name, "--markers").marker_image = path;
   }
   for (const std::string& entry : args.points) {
-    const auto [name, path] = SplitNamed(entry, "--points", "CAM=POINTS.json");
+    const auto [name, path] = SplitCameraValue(entry, "--points", "CAM=POINTS.json");
     camera_of(name, "--points").points_file = path;
   }
   for (const std::string& entry : args.view_through) {
-    const auto [name, face] = SplitNamed(entry, "--view-through", "CAM=FACE");
+    const auto [name, face] = SplitCameraValue(entry, "--view-through", "CAM=FACE");
     const std::optional<ViewThrough> parsed = ParseViewThrough(face);
     if (!parsed) FISHMOCAP_THROW("--view-through " << entry << ": unknown face '" << face << "'");
     camera_of(name, "--view-through").view_through = parsed;
@@ -131,11 +125,12 @@ void RunTank(const TankArgs& args) {
     const SceneCamera& camera = calibration.scene.cameras[i];
     const Eigen::Vector3d center = camera.cam_from_world.Inverse().translation;
     const CameraPoseUncertainty& u = calibration.refinement.camera_uncertainty[i];
-    LogInfo("camera '{}' through {}: centre ({:.4f}, {:.4f}, {:.4f}) m ± ({:.2f}, {:.2f}, {:.2f}) mm, rotation ± {:.4f} "
-            "deg, marker RMS {:.3f} px",
-            camera.name, ViewThroughName(camera.view_through), center.x(), center.y(), center.z(),
-            u.center_std_m.x() * 1000, u.center_std_m.y() * 1000, u.center_std_m.z() * 1000,
-            u.rotation_std_rad * 180 / M_PI, calibration.refinement.marker_rms_px[i]);
+    LogInfo(
+        "camera '{}' through {}: centre ({:.4f}, {:.4f}, {:.4f}) m ± ({:.2f}, {:.2f}, {:.2f}) mm, rotation ± {:.4f} "
+        "deg, marker RMS {:.3f} px",
+        camera.name, ViewThroughName(camera.view_through), center.x(), center.y(), center.z(),
+        u.center_std_m.x() * 1000, u.center_std_m.y() * 1000, u.center_std_m.z() * 1000, Degrees(u.rotation_std_rad),
+        calibration.refinement.marker_rms_px[i]);
   }
   LogInfo("wrote {} and {}", args.output, args.report);
 }
@@ -286,7 +281,7 @@ void AddCalibrateCommands(CLI::App& app) {
     options.refinement.refine_water_index = refine->refine_index;
     std::vector<std::pair<std::string, std::filesystem::path>> dirs;
     for (const std::string& entry : refine->images) {
-      const auto [name, dir] = SplitNamed(entry, "--images", "CAM=DIR");
+      const auto [name, dir] = SplitCameraValue(entry, "--images", "CAM=DIR");
       dirs.emplace_back(name, dir);
     }
     const RefineCalibration result =
