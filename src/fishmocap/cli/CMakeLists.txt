@@ -1,5 +1,5 @@
 add_executable(fishmocap main.cc scene_commands.cc model_commands.cc demo_command.cc synth_command.cc evaluate_command.cc render_command.cc track_command.cc export_commands.cc report_command.cc calibrate_command.cc batch_command.cc)
-target_link_libraries(fishmocap PRIVATE fishmocap_pipeline fishmocap_io fishmocap_model CLI11::CLI11)
+target_link_libraries(fishmocap PRIVATE fishmocap_pipeline fishmocap_io fishmocap_model fishmocap_imaging CLI11::CLI11)
 # Its own PCH (an executable's flags differ from the libraries' and tests'),
 # with CLI11: header-only, it is parsed by every command's TU (the PCH saves
 # about 1.5 s of a command TU's 7 to 19 s at -O3).

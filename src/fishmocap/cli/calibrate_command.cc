@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "fishmocap/cli/commands.h"
+#include "fishmocap/imaging/frame_source.h"
 #include "fishmocap/pipeline/calibration.h"
 #include "fishmocap/pipeline/calibration_from_points.h"
 #include "fishmocap/pipeline/synth_calibration.h"
@@ -36,21 +37,6 @@ Eigen::Vector3d ParseTankSize(const std::string& text) {
 void WriteText(const std::string& path, const std::string& text) {
   std::ofstream stream(path);
   if (!stream || !(stream << text)) FISHMOCAP_THROW(path << ": cannot write");
-}
-
-std::vector<std::filesystem::path> ImagesIn(const std::string& dir) {
-  if (!std::filesystem::is_directory(dir)) FISHMOCAP_THROW(dir << ": not a folder of images");
-  std::vector<std::filesystem::path> images;
-  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
-    const std::string extension = entry.path().extension().string();
-    if (entry.is_regular_file() && (extension == ".png" || extension == ".jpg" || extension == ".jpeg" ||
-                                    extension == ".tif" || extension == ".tiff" || extension == ".bmp")) {
-      images.push_back(entry.path());
-    }
-  }
-  std::sort(images.begin(), images.end());
-  if (images.empty()) FISHMOCAP_THROW(dir << ": no images (.png, .jpg, .tif, .bmp)");
-  return images;
 }
 
 struct TankArgs {
@@ -80,7 +66,8 @@ Tank MakeTank(const std::string& size, double glass, double water_level, double 
 
 void RunTank(const TankArgs& args) {
   const Tank tank = MakeTank(args.tank_size, args.glass, args.water_level, args.n_glass, args.n_water);
-  const MarkerLayout layout = args.layout.empty() ? DefaultMarkerLayout(tank, args.marker_size) : ReadMarkerLayout(args.layout);
+  const MarkerLayout layout =
+      args.layout.empty() ? DefaultMarkerLayout(tank, args.marker_size) : ReadMarkerLayout(args.layout);
   std::map<std::string, TankCameraInput> by_name;
   std::vector<std::string> order;
   for (const std::string& entry : args.intrinsics) {
@@ -138,7 +125,8 @@ void RunTank(const TankArgs& args) {
 }  // namespace
 
 void AddCalibrateCommands(CLI::App& app) {
-  CLI::App* calibrate = app.add_subcommand("calibrate", "Calibration: intrinsics, tank poses, a camera from picked points, refinement, markers");
+  CLI::App* calibrate = app.add_subcommand(
+      "calibrate", "Calibration: intrinsics, tank poses, a camera from picked points, refinement, markers");
   calibrate->require_subcommand(1);
 
   // intrinsics
@@ -150,20 +138,23 @@ void AddCalibrateCommands(CLI::App& app) {
   auto intrinsics = std::make_shared<IntrinsicsArgs>();
   CLI::App* intr = calibrate->add_subcommand("intrinsics", "One camera's intrinsics from board images");
   intr->add_option("--board", intrinsics->board,
-                   "charuco:SXxSY:SQUARE:MARKER:DICT or checkerboard:SXxSY:SQUARE (metres)")->required();
+                   "charuco:SXxSY:SQUARE:MARKER:DICT or checkerboard:SXxSY:SQUARE (metres)")
+      ->required();
   intr->add_option("--images", intrinsics->images, "Folder of board images of the camera")->required();
   intr->add_flag("--rational", intrinsics->rational, "Rational distortion model (8 coefficients) instead of 5");
-  intr->add_option("--min-corners", intrinsics->options.min_corners, "Reject views with fewer corners")->capture_default_str();
+  intr->add_option("--min-corners", intrinsics->options.min_corners, "Reject views with fewer corners")
+      ->capture_default_str();
   intr->add_option("--min-sharpness", intrinsics->options.min_sharpness, "Reject views below this corner sharpness")
       ->capture_default_str();
-  intr->add_option("--min-views", intrinsics->options.min_views, "Fewer usable views is an error")->capture_default_str();
+  intr->add_option("--min-views", intrinsics->options.min_views, "Fewer usable views is an error")
+      ->capture_default_str();
   intr->add_option("-o,--output", intrinsics->output, "Output fishmocap-intrinsics/1 JSON")->required();
   intr->callback([intrinsics, &app] {
     IntrinsicsCalibrationOptions options = intrinsics->options;
     options.quiet = app.get_option("--quiet")->as<bool>();
     options.board = ParseBoardSpec(intrinsics->board);
     options.solver.rational_model = intrinsics->rational;
-    const IntrinsicsCalibration result = CalibrateIntrinsicsFromImages(ImagesIn(intrinsics->images), options);
+    const IntrinsicsCalibration result = CalibrateIntrinsicsFromImages(ListImageFiles(intrinsics->images), options);
     WriteIntrinsics(result, options.board, intrinsics->output);
     int used = 0;
     for (const IntrinsicsViewReport& view : result.views) {
@@ -172,9 +163,10 @@ void AddCalibrateCommands(CLI::App& app) {
       LogInfo("  {}: {} corners, RMS {:.3f} px", view.image, view.num_corners, view.rms_px);
     }
     const PinholeCamera& camera = result.estimate.camera;
-    LogInfo("{} of {} views used, {} outlying corners dropped; RMS {:.3f} px; fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f} px",
-            used, result.views.size(), result.estimate.num_outliers, result.estimate.rms_px, camera.fx(), camera.fy(),
-            camera.cx(), camera.cy());
+    LogInfo(
+        "{} of {} views used, {} outlying corners dropped; RMS {:.3f} px; fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f} px",
+        used, result.views.size(), result.estimate.num_outliers, result.estimate.rms_px, camera.fx(), camera.fy(),
+        camera.cx(), camera.cy());
     if (!result.uncovered_regions.empty()) {
       std::string regions;
       for (const std::string& region : result.uncovered_regions) regions += (regions.empty() ? "" : ", ") + region;
@@ -188,19 +180,22 @@ void AddCalibrateCommands(CLI::App& app) {
   CLI::App* tank_command = calibrate->add_subcommand("tank", "Camera poses relative to the tank from corner markers");
   tank_command->add_option("--tank", tank->tank_size, "Inner size W,D,H in metres")->required();
   tank_command->add_option("--glass", tank->glass, "Glass thickness, metres")->capture_default_str();
-  tank_command->add_option("--water-level", tank->water_level, "Water level above the inner bottom, metres")->required();
+  tank_command->add_option("--water-level", tank->water_level, "Water level above the inner bottom, metres")
+      ->required();
   tank_command->add_flag("--detect-water-level", tank->detect_water_level,
                          "Find the water level in the front camera's marker image (--water-level is the first guess)");
   tank_command->add_option("--n-glass", tank->n_glass, "Refractive index of the glass")->capture_default_str();
   tank_command->add_option("--n-water", tank->n_water, "Refractive index of the water")->capture_default_str();
-  tank_command->add_option("--intrinsics", tank->intrinsics, "CAM=FILE from `calibrate intrinsics` (repeat)")->required();
+  tank_command->add_option("--intrinsics", tank->intrinsics, "CAM=FILE from `calibrate intrinsics` (repeat)")
+      ->required();
   tank_command->add_option("--markers", tank->markers, "CAM=IMAGE showing the corner markers");
   tank_command->add_option("--points", tank->points, "CAM=POINTS.json of clicked corner points");
   tank_command->add_option("--view-through", tank->view_through, "CAM=FACE (front, back, left, right, water_surface)");
   tank_command->add_option("--layout", tank->layout, "fishmocap-markers/1 layout (default: the tank's standard one)");
   tank_command->add_option("--marker-size", tank->marker_size, "Marker size of the default layout, metres")
       ->capture_default_str();
-  tank_command->add_option("--min-markers", tank->options.min_markers, "Markers a camera must see")->capture_default_str();
+  tank_command->add_option("--min-markers", tank->options.min_markers, "Markers a camera must see")
+      ->capture_default_str();
   tank_command->add_flag("--require-common-markers", tank->options.require_common_markers,
                          "Every camera must share a marker with another (an error names the cameras that do not)");
   tank_command->add_option("--report", tank->report, "Calibration report JSON")->capture_default_str();
@@ -220,7 +215,8 @@ void AddCalibrateCommands(CLI::App& app) {
       ->required();
   from_points_command->add_option("--tank", from_points->tank_size, "Inner size W,D,H in metres")->required();
   from_points_command->add_option("--glass", from_points->glass, "Glass thickness, metres")->capture_default_str();
-  from_points_command->add_option("--water-level", from_points->water_level, "Water level above the inner bottom, metres")
+  from_points_command
+      ->add_option("--water-level", from_points->water_level, "Water level above the inner bottom, metres")
       ->required();
   from_points_command->add_option("--n-glass", from_points->n_glass, "Refractive index of the glass")
       ->capture_default_str();
@@ -265,7 +261,8 @@ void AddCalibrateCommands(CLI::App& app) {
   refine_command->add_option("--calibration", refine->calibration, "Its calibration report (marker observations)")
       ->required();
   refine_command->add_option("--board", refine->board, "The under-water board (as for intrinsics)")->required();
-  refine_command->add_option("--images", refine->images, "CAM=DIR of under-water board images (same file name = same pose)")
+  refine_command
+      ->add_option("--images", refine->images, "CAM=DIR of under-water board images (same file name = same pose)")
       ->required();
   refine_command->add_flag("--fix-glass", refine->fix_glass, "Keep the glass thickness");
   refine_command->add_flag("--fix-water-level", refine->fix_water_level, "Keep the water level");
@@ -300,7 +297,8 @@ void AddCalibrateCommands(CLI::App& app) {
     int dpi = 300;
   };
   auto markers = std::make_shared<MarkersArgs>();
-  CLI::App* markers_command = calibrate->add_subcommand("markers", "Printable sheet of the corner markers (PNG or PDF)");
+  CLI::App* markers_command =
+      calibrate->add_subcommand("markers", "Printable sheet of the corner markers (PNG or PDF)");
   markers_command->add_option("--layout", markers->layout, "fishmocap-markers/1 layout");
   markers_command->add_option("--tank", markers->tank_size, "Inner size W,D,H (metres) for the standard layout");
   markers_command->add_option("--glass", markers->glass, "Glass thickness, metres")->capture_default_str();
@@ -340,14 +338,16 @@ void AddCalibrateCommands(CLI::App& app) {
   CLI::App* synth_command = calibrate->add_subcommand("synth", "Ray-traced calibration images with ground truth");
   synth_command->add_option("--preset", synth->preset, "Dataset preset whose scene is used")->capture_default_str();
   synth_command->add_flag("--with-side-camera", synth->with_side, "Add the side-window preset's camera 'side'");
-  synth_command->add_option("--views", synth->options.intrinsics_views, "Board views in air per camera")->capture_default_str();
+  synth_command->add_option("--views", synth->options.intrinsics_views, "Board views in air per camera")
+      ->capture_default_str();
   synth_command->add_option("--underwater-views", synth->options.underwater_views, "Board poses under water")
       ->capture_default_str();
-  synth_command->add_option("--air-board", synth->air_board, "Board in air (default " +
-                            synth->options.air_board.ToString() + ")");
-  synth_command->add_option("--water-board", synth->water_board, "Board under water (default " +
-                            synth->options.water_board.ToString() + ")");
-  synth_command->add_option("--noise", synth->options.noise_sigma, "Sensor noise sigma, grey levels")->capture_default_str();
+  synth_command->add_option("--air-board", synth->air_board,
+                            "Board in air (default " + synth->options.air_board.ToString() + ")");
+  synth_command->add_option("--water-board", synth->water_board,
+                            "Board under water (default " + synth->options.water_board.ToString() + ")");
+  synth_command->add_option("--noise", synth->options.noise_sigma, "Sensor noise sigma, grey levels")
+      ->capture_default_str();
   synth_command->add_option("--blur", synth->options.blur_sigma, "Blur sigma, pixels")->capture_default_str();
   synth_command->add_option("--seed", synth->options.seed, "Random seed")->capture_default_str();
   synth_command->add_option("--threads", synth->options.num_threads, "Threads")->capture_default_str();

@@ -99,7 +99,7 @@ expect_error("--intrinsics '=${WORK}/absent.json': expected CAM=INTRINSICS.json"
 expect_error("absent.json: cannot open the intrinsics file" calibrate tank --tank 0.26,0.18,0.17 --water-level 0.1
              --intrinsics "front=${WORK}/absent.json" --markers "front=${WORK}/absent.png" -o c.json)
 expect_error("board 'nonsense': unknown type 'nonsense'" calibrate intrinsics --board nonsense --images "${WORK}/frames" -o i.json)
-expect_error("absent: not a folder of images" calibrate intrinsics --board checkerboard:9x6:0.02 --images "${WORK}/absent"
+expect_error("absent: no such folder" calibrate intrinsics --board checkerboard:9x6:0.02 --images "${WORK}/absent"
              -o i.json)
 expect_error("absent.json" calibrate refine --scene "${WORK}/absent.json" --calibration "${WORK}/absent.json"
              --board checkerboard:9x6:0.02 --images "front=${WORK}/frames" -o r.json)
