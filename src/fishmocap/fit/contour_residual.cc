@@ -8,11 +8,31 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <utility>
 
 #include "fishmocap/fit/nearest_neighbour_index.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
+
+namespace {
+constexpr std::pair<RobustLoss, const char*> kRobustLossNames[] = {
+    {RobustLoss::kNone, "none"}, {RobustLoss::kHuber, "huber"}, {RobustLoss::kCauchy, "cauchy"}};
+}  // namespace
+
+const char* RobustLossName(RobustLoss loss) {
+  for (const auto& [value, name] : kRobustLossNames) {
+    if (value == loss) return name;
+  }
+  return "unknown";
+}
+
+std::optional<RobustLoss> FindRobustLoss(std::string_view name) {
+  for (const auto& [value, known] : kRobustLossNames) {
+    if (name == known) return value;
+  }
+  return std::nullopt;
+}
 namespace {
 
 // A segment of the union of the model contours of one view, pixels.
@@ -289,9 +309,9 @@ struct ContourResidual::Impl {
   // [view]: the observed points; null for a view without any, and until the
   // symmetric term or ModelToObservedMedian needs it.
   std::vector<std::unique_ptr<NearestNeighbourIndex>> observed_indices;
-  std::vector<double> model_distances;  // squared, of ModelToObservedMedian
-  std::vector<double> curvature_ratios;  // [row], of the last evaluation with Jacobians
-  std::vector<double> scratch_residuals;  // [row], JacobianForRigs' copy of the residuals
+  std::vector<double> model_distances;                // squared, of ModelToObservedMedian
+  std::vector<double> curvature_ratios;               // [row], of the last evaluation with Jacobians
+  std::vector<double> scratch_residuals;              // [row], JacobianForRigs' copy of the residuals
   std::vector<std::vector<double>> other_rig_params;  // [fish], JacobianForRigs' params
 
   // Builds observed_indices[v] if it is missing and view v has points.

@@ -57,6 +57,8 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <memory>
+#include <optional>
+#include <string_view>
 #include <vector>
 
 #include "fishmocap/camera/refractive_camera.h"
@@ -74,6 +76,11 @@ enum class RobustLoss {
   kHuber,   // ρ(s) = s for s <= a², 2a√s − a² beyond
   kCauchy,  // ρ(s) = a² log(1 + s / a²)
 };
+// "none", "huber" or "cauchy": the names of `track --loss` and of
+// summary.json's settings.loss.
+const char* RobustLossName(RobustLoss loss);
+// The loss of a name that RobustLossName gives; nullopt for any other.
+std::optional<RobustLoss> FindRobustLoss(std::string_view name);
 
 // A quarter pixel: see ComparatorOptions::loss_scale_px.
 inline constexpr double kDefaultLossScalePx = 0.25;

@@ -1495,5 +1495,19 @@ TEST(FitFrame, DepthPriorHoldsTheRootToItsHeights) {
   EXPECT_GT(held.params[PoseLayout::kZ], options.depth_prior_low - 2e-4);
 }
 
+// The loss names are the CLI's and summary.json's (docs/cli.md): each reads
+// back as its loss, and nothing else reads.
+TEST(ContourResidual, RobustLossNamesAreTheDocumentedOnes) {
+  const std::pair<RobustLoss, std::string_view> documented[] = {
+      {RobustLoss::kNone, "none"}, {RobustLoss::kHuber, "huber"}, {RobustLoss::kCauchy, "cauchy"}};
+  for (const auto& [loss, name] : documented) {
+    EXPECT_EQ(RobustLossName(loss), name);
+    EXPECT_EQ(FindRobustLoss(name), loss) << name;
+  }
+  EXPECT_FALSE(FindRobustLoss("Cauchy").has_value());
+  EXPECT_FALSE(FindRobustLoss("auto").has_value());
+  EXPECT_FALSE(FindRobustLoss("").has_value());
+}
+
 }  // namespace
 }  // namespace fishmocap

@@ -348,9 +348,7 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
       {"scene", options.scene.string()},
       {"refraction", RefractionMethodName(options.fit.refraction)},
       {"method", FitMethodName(options.fit.method)},
-      {"loss", options.fit.comparator.loss == RobustLoss::kHuber    ? "huber"
-               : options.fit.comparator.loss == RobustLoss::kCauchy ? "cauchy"
-                                                                    : "none"},
+      {"loss", RobustLossName(options.fit.comparator.loss)},
       {"loss_scale_px", options.fit.comparator.loss_scale_px},
       {"bend_params", rig.layout().num_bend},
       {"bend_prior_deg", Degrees(options.fit.bend_prior_turn)},

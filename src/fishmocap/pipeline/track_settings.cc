@@ -52,10 +52,8 @@ void TrackSettings::Apply(TrackOptions* options) const {
   options->fit.pitch_prior = Radians(pitch_prior_deg);
   if (loss == "auto") {
     options->fit.comparator.loss = AutomaticLoss(*options);
-  } else if (loss == "none" || loss == "huber" || loss == "cauchy") {
-    options->fit.comparator.loss = loss == "huber"    ? RobustLoss::kHuber
-                                   : loss == "cauchy" ? RobustLoss::kCauchy
-                                                      : RobustLoss::kNone;
+  } else if (const std::optional<RobustLoss> named = FindRobustLoss(loss)) {
+    options->fit.comparator.loss = *named;
   } else {
     FISHMOCAP_THROW("--loss '" << loss << "': expected auto, none, huber or cauchy");
   }
