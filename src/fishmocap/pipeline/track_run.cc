@@ -44,6 +44,10 @@ namespace {
 // a view (MinimumBlobArea) are segmentation noise.
 constexpr double kMinimumBlobFraction = 0.25;
 
+// An angle given in degrees and held in radians, back in degrees to 12
+// significant digits: the value given (the conversion's last bit dropped).
+double DegreesAsGiven(double radians) { return std::stod(fmt::format("{:.12g}", Degrees(radians))); }
+
 // One camera of the run.
 struct View {
   std::string name;
@@ -351,8 +355,8 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
       {"loss", RobustLossName(options.fit.comparator.loss)},
       {"loss_scale_px", options.fit.comparator.loss_scale_px},
       {"bend_params", rig.layout().num_bend},
-      {"bend_prior_deg", Degrees(options.fit.bend_prior_turn)},
-      {"pitch_prior_deg", Degrees(options.fit.pitch_prior)},
+      {"bend_prior_deg", DegreesAsGiven(options.fit.bend_prior_turn)},
+      {"pitch_prior_deg", DegreesAsGiven(options.fit.pitch_prior)},
       {"size_uncertainty", options.fit.size_uncertainty},
       {"depth_prior_m", options.fit.has_depth_prior()
                             ? nlohmann::json::array({options.fit.depth_prior_low, options.fit.depth_prior_high})
