@@ -29,15 +29,56 @@ function(fishmocap_precompile_headers target kind)
   endif()
 endfunction()
 
-# fishmocap_module(NAME name SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...]
-#                  [TESTS ...] [TEST_DEPS ...])
+# Module include folders. A module's headers are reachable only through its
+# own include folder, BUILD/module_include/<name>/, which holds one link,
+# fishmocap/<name> -> src/fishmocap/<name>. A module gets the folders of the
+# modules it links (PUBLIC deps pass theirs on, PRIVATE deps do not), so
+# `#include "fishmocap/<other>/x.h"` compiles only when <other> is linked: a
+# stale or missing link fails the build.
+# fishmocap_module_include_folder(target name): gives target that folder.
+function(fishmocap_module_include_folder target name)
+  set(folder ${CMAKE_BINARY_DIR}/module_include/${name})
+  if(NOT IS_SYMLINK ${folder}/fishmocap/${name})
+    file(MAKE_DIRECTORY ${folder}/fishmocap)
+    file(CREATE_LINK ${PROJECT_SOURCE_DIR}/src/fishmocap/${name} ${folder}/fishmocap/${name} SYMBOLIC)
+  endif()
+  target_include_directories(${target} PUBLIC ${folder})
+endfunction()
+
+# The layers of DESIGN.md's module map: a module links only modules of lower
+# layers (tests may link any). fishmocap_check_layers(name layer deps...)
+# records name's layer and fails the configuration, naming both modules, when
+# one of deps is a fishmocap module of the same layer or above (or one not yet
+# declared: the modules are declared bottom layer first).
+function(fishmocap_check_layers name layer)
+  set_property(GLOBAL PROPERTY FISHMOCAP_LAYER_${name} ${layer})
+  foreach(dep ${ARGN})
+    if(NOT dep MATCHES "^fishmocap_(.+)$")
+      continue()
+    endif()
+    set(dep_name ${CMAKE_MATCH_1})
+    get_property(dep_layer GLOBAL PROPERTY FISHMOCAP_LAYER_${dep_name})
+    if("${dep_layer}" STREQUAL "")
+      message(FATAL_ERROR "module ${name} (layer ${layer}) links ${dep}, which is not a module declared below it")
+    endif()
+    if(NOT dep_layer LESS layer)
+      message(FATAL_ERROR "module ${name} (layer ${layer}) links ${dep} (layer ${dep_layer}): "
+                          "a module may link only lower layers (docs/architecture.md)")
+    endif()
+  endforeach()
+endfunction()
+
+# fishmocap_module(NAME name LAYER n SOURCES ... [PUBLIC_DEPS ...]
+#                  [PRIVATE_DEPS ...] [TESTS ...] [TEST_DEPS ...])
 # Declares the static library fishmocap_<name> for one module of DESIGN.md's
-# module map, and one GoogleTest executable per test source, registered in CTest.
+# module map (layer n), and one GoogleTest executable per test source,
+# registered in CTest.
 function(fishmocap_module)
-  cmake_parse_arguments(ARG "" "NAME" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS;TESTS;TEST_DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "NAME;LAYER" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS;TESTS;TEST_DEPS" ${ARGN})
   set(target fishmocap_${ARG_NAME})
+  fishmocap_check_layers(${ARG_NAME} ${ARG_LAYER} ${ARG_PUBLIC_DEPS} ${ARG_PRIVATE_DEPS})
   add_library(${target} STATIC ${ARG_SOURCES})
-  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR}/src)
+  fishmocap_module_include_folder(${target} ${ARG_NAME})
   target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
   fishmocap_precompile_headers(${target} library)
   if(FISHMOCAP_BUILD_TESTS)

@@ -7,6 +7,7 @@
 # synthesis, exports) into this instrumented build.
 add_library(fishmocap_fuzz_pipeline STATIC ${PROJECT_SOURCE_DIR}/src/fishmocap/pipeline/project_points.cc
                                            ${PROJECT_SOURCE_DIR}/src/fishmocap/pipeline/calibration.cc)
+fishmocap_module_include_folder(fishmocap_fuzz_pipeline pipeline)
 target_link_libraries(fishmocap_fuzz_pipeline PUBLIC fishmocap_scene fishmocap_fit fishmocap_imaging
                       PRIVATE fishmocap_util nlohmann_json::nlohmann_json)
 

@@ -1,4 +1,4 @@
-fishmocap_module(NAME camera
+fishmocap_module(NAME camera LAYER 2
   SOURCES pinhole_camera.cc refractive_camera.cc refractive_batch.cc
   PUBLIC_DEPS fishmocap_geometry
   TESTS pinhole_camera_test.cc refractive_camera_test.cc

@@ -1,11 +1,26 @@
 add_executable(fishmocap main.cc scene_commands.cc model_commands.cc demo_command.cc synth_command.cc evaluate_command.cc render_command.cc track_command.cc export_commands.cc report_command.cc calibrate_command.cc batch_command.cc)
-target_link_libraries(fishmocap PRIVATE fishmocap_pipeline fishmocap_io fishmocap_model fishmocap_imaging CLI11::CLI11)
+set(cli_modules fishmocap_pipeline fishmocap_io fishmocap_synth fishmocap_model fishmocap_imaging)
+fishmocap_check_layers(cli 10 ${cli_modules})
+fishmocap_module_include_folder(fishmocap cli)
+target_link_libraries(fishmocap PRIVATE ${cli_modules} CLI11::CLI11)
+# cmake --install BUILD --prefix P: P/bin/fishmocap, with three.js for `view`
+# in P/share/fishmocap/three (io/CMakeLists.txt).
+install(TARGETS fishmocap RUNTIME DESTINATION bin)
 # Its own PCH (an executable's flags differ from the libraries' and tests'),
 # with CLI11: header-only, it is parsed by every command's TU (the PCH saves
 # about 1.5 s of a command TU's 7 to 19 s at -O3).
 target_precompile_headers(fishmocap PRIVATE ${FISHMOCAP_PCH_library} <CLI/CLI.hpp>)
 
 if(FISHMOCAP_BUILD_TESTS)
+  # The installed binary (cmake --install into a fresh prefix) finds three.js
+  # for `view` below its prefix (install_test.cmake). Skipped without three.js.
+  add_test(NAME cli_installed_view
+           COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DWORK=${CMAKE_CURRENT_BINARY_DIR}/cli_installed_view
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/install_test.cmake)
+  if(NOT EXISTS ${PROJECT_SOURCE_DIR}/node_modules/three/build/three.module.js)
+    set_tests_properties(cli_installed_view PROPERTIES DISABLED TRUE)
+  endif()
+
   # Runs the binary on the scene and CSV files of tests/data (cli_test.cmake).
   add_test(NAME cli_smoke
            COMMAND ${CMAKE_COMMAND} -DFISHMOCAP=$<TARGET_FILE:fishmocap> -DDATA=${PROJECT_SOURCE_DIR}/tests/data

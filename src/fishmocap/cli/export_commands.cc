@@ -87,7 +87,7 @@ void AddExportCommands(CLI::App& app) {
   view->add_option("--gt", view_run->gt_dir, "Ground-truth folder (params.csv, joints.csv) drawn as a ghost");
   view->add_option(
       "--three", view_run->three_build_dir,
-      "three.js build folder (default: $FISHMOCAP_THREE_DIR or the source tree's node_modules/three/build)");
+      "three.js build folder (default: $FISHMOCAP_THREE_DIR, else share/fishmocap/three/build above the binary)");
   AddModelAxes(view, &view_run->model_axes);
   AddFps(view, &view_run->fps);
   view->callback([view_run] { RunView(*view_run); });

@@ -8,8 +8,11 @@
 //                 [--threads N] -o OUT
 #include <cmath>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "fishmocap/cli/commands.h"
+#include "fishmocap/fit/contour_residual.h"
 #include "fishmocap/pipeline/track_run.h"
 #include "fishmocap/pipeline/track_settings.h"
 #include "fishmocap/util/check.h"
@@ -17,24 +20,39 @@
 
 namespace fishmocap::cli {
 
-void AddTrackCommand(CLI::App& app) {
-  struct Args {
-    TrackOptions options;
-    TrackSettings settings;  // the words, ranges and degrees, with their defaults
-    std::vector<std::string> masks, videos, images, offsets;
-    std::string output;
-  };
-  auto args = std::make_shared<Args>();
-  CLI::App* track = app.add_subcommand("track", "Fit the fish model to every frame of videos, images or masks");
-  track->add_option("--scene", args->options.scene, "Scene file")->required();
-  track->add_option("--model", args->options.model, "glTF model file or built-in species")->required();
-  track->add_option("--model-forward", args->options.model_forward, "File axis pointing to the snout")
+namespace {
+
+// The parsed command line: the options RunTrack takes, the settings given as
+// words, ranges and degrees (TrackSettings), and the CAM=VALUE flags.
+struct TrackArgs {
+  TrackOptions options;
+  TrackSettings settings;  // the words, ranges and degrees, with their defaults
+  std::vector<std::string> masks, videos, images, offsets;
+  std::string output;
+};
+
+// --loss's words: auto and every RobustLoss's name.
+std::vector<std::string> LossWords() {
+  std::vector<std::string> words = {"auto"};
+  for (const RobustLoss loss : kRobustLosses) words.push_back(RobustLossName(loss));
+  return words;
+}
+
+// The scene, the model and one input per camera.
+void AddInputFlags(CLI::App* track, const std::shared_ptr<TrackArgs>& args) {
+  track->add_option("--scene", args->options.inputs.scene, "Scene file")->required();
+  track->add_option("--model", args->options.inputs.model, "glTF model file or built-in species")->required();
+  track->add_option("--model-forward", args->options.inputs.model_forward, "File axis pointing to the snout")
       ->capture_default_str();
-  track->add_option("--model-up", args->options.model_up, "File axis pointing up")->capture_default_str();
+  track->add_option("--model-up", args->options.inputs.model_up, "File axis pointing up")->capture_default_str();
   track->add_option("--masks", args->masks, "CAM=DIR: a camera's folder of mask images (repeat per camera)");
   track->add_option("--video", args->videos, "CAM=FILE: a camera's video (repeat per camera)");
   track->add_option("--images", args->images, "CAM=DIR: a camera's folder of images (repeat per camera)");
   track->add_option("--offset", args->offsets, "CAM=N: the camera's recording starts N frames before the others");
+}
+
+// How videos and images are segmented, and the segmentation's own outputs.
+void AddSegmentationFlags(CLI::App* track, const std::shared_ptr<TrackArgs>& args) {
   track
       ->add_option("--background", args->settings.background,
                    "Background model for videos and images: median, mog2 or knn")
@@ -45,20 +63,26 @@ void AddTrackCommand(CLI::App& app) {
                    "finds what colour finds")
       ->capture_default_str();
   track
-      ->add_option("--threshold", args->options.segmentation.threshold,
+      ->add_option("--threshold", args->options.segmentation.segmenter.threshold,
                    "Foreground threshold, 8-bit levels of the largest channel difference (0: automatic from the noise)")
       ->check(Within(0, 254));
   track
-      ->add_option("--empty-frames", args->options.empty_leading_frames,
+      ->add_option("--empty-frames", args->options.segmentation.empty_leading_frames,
                    "Learn the background from these leading fish-free frames (0: sample the run)")
       ->check(AtLeast(0));
   track
-      ->add_option("--full-frame-every", args->options.segmentation.full_frame_every,
+      ->add_option("--full-frame-every", args->options.segmentation.segmenter.full_frame_every,
                    "Segment the whole frame every N frames, else windows around the fish")
       ->capture_default_str()
       ->check(AtLeast(1));
-  track->add_option("--write-masks", args->options.write_masks, "Write the segmentation to DIR/<camera>/%06d.png");
-  track->add_option("--overlay", args->options.overlay, "Write DIR/<camera>.mp4 with observed and fitted contours");
+  track->add_option("--write-masks", args->options.outputs.write_masks,
+                    "Write the segmentation to DIR/<camera>/%06d.png");
+  track->add_option("--overlay", args->options.outputs.overlay,
+                    "Write DIR/<camera>.mp4 with observed and fitted contours");
+}
+
+// The camera model and method of the fit, the model's bends and the pose priors.
+void AddModelFitFlags(CLI::App* track, const std::shared_ptr<TrackArgs>& args) {
   track->add_option("--refraction", args->settings.refraction, "exact, paper or none")
       ->check(CLI::IsMember({"exact", "paper", "none"}));
   track->add_option("--method", args->settings.method, "fast (exact Jacobians) or paper (the reference as published)")
@@ -77,38 +101,46 @@ void AddTrackCommand(CLI::App& app) {
                    "Level-swimming prior: a pitch of DEG costs as much as a contour point 1 px off (0: off)")
       ->capture_default_str()
       ->check(AtLeast(0));
-  track->add_option("--fish", args->options.num_fish, "Fish to track, ids 0 … N-1")
+}
+
+// The fish, their size and shape, smoothing, the frames and the depth prior.
+void AddRunFlags(CLI::App* track, const std::shared_ptr<TrackArgs>& args) {
+  track->add_option("--fish", args->options.shoal.num_fish, "Fish to track, ids 0 … N-1")
       ->capture_default_str()
       ->check(AtLeast(1));
-  track->add_option("--estimate-size", args->options.estimate_size, "Frames of the size pre-pass (0: off)")
+  track->add_option("--estimate-size", args->options.fish_model.estimate_size, "Frames of the size pre-pass (0: off)")
       ->check(AtLeast(0));
   track
-      ->add_option("--estimate-shape", args->options.estimate_shape,
+      ->add_option("--estimate-shape", args->options.fish_model.estimate_shape,
                    "Frames of the shape estimation, size included: the fish's own body height and width profiles "
                    "and fin sizes, written as fish_0.glb (0: off)")
       ->check(AtLeast(0));
   track
-      ->add_option("--model-scale", args->options.model_scale,
+      ->add_option("--model-scale", args->options.fish_model.model_scale,
                    "The fish's size as a factor of the model's (the size pre-pass's start)")
       ->capture_default_str()
       ->check(Above(0));
   track->add_flag_callback(
-      "--smooth", [args] { args->options.smooth = true; },
+      "--smooth", [args] { args->options.tracking.smooth = true; },
       "Rauch-Tung-Striebel smoothing of the whole sequence (default: with one view only)");
   track->add_flag_callback(
-      "--no-smooth", [args] { args->options.smooth = false; }, "No smoothing, also with one view");
+      "--no-smooth", [args] { args->options.tracking.smooth = false; }, "No smoothing, also with one view");
   track
-      ->add_option("--fps", args->options.frame_rate,
+      ->add_option("--fps", args->options.inputs.frame_rate,
                    "Frames per second of the recording (default: the videos' own, else 57)")
       ->check(AtLeast(0));
   track->add_option("--frames", args->settings.frames, "A:B, frames A (inclusive) to B (exclusive)");
   track->add_option("--depth-prior", args->settings.depth_prior,
                     "A:B, the fish's root keeps to heights A to B (metres, world z; a swimming plane as a thin range)");
+}
+
+// How the model contour is compared with the observed one.
+void AddComparatorFlags(CLI::App* track, const std::shared_ptr<TrackArgs>& args) {
   track
       ->add_option("--loss", args->settings.loss,
                    "Robust loss of the contour residuals: none, huber, cauchy, or auto (cauchy for --video and "
                    "--images, which fishmocap segments; none for --masks)")
-      ->check(CLI::IsMember({"auto", "none", "huber", "cauchy"}))
+      ->check(CLI::IsMember(LossWords()))
       ->capture_default_str();
   track
       ->add_option("--size-uncertainty", args->settings.size_uncertainty,
@@ -133,8 +165,12 @@ void AddTrackCommand(CLI::App& app) {
                    "views or frames do not show: fins (every group but the largest), none, or NAME,NAME,...")
       ->delimiter(',')
       ->capture_default_str();
+}
+
+// The initialisation database, and the threads.
+void AddInitialisationFlags(CLI::App* track, const std::shared_ptr<TrackArgs>& args) {
   track
-      ->add_option("--init-candidates", args->options.tracker.init_candidates,
+      ->add_option("--init-candidates", args->options.tracking.fish.init_candidates,
                    "Initialisation database orientations fitted per initialisation; 0: the yaw x pitch grid only")
       ->capture_default_str()
       ->check(AtLeast(0));
@@ -144,7 +180,7 @@ void AddTrackCommand(CLI::App& app) {
       ->capture_default_str()
       ->check(Above(0));
   CLI::Option* init_cache = track->add_option(
-      "--init-cache", args->options.tracker.init_database_cache,
+      "--init-cache", args->options.tracking.fish.init_database_cache,
       "File that keeps the initialisation database between runs (rebuilt when it does not match; default: one in "
       "the per-user cache folder, named by what the database depends on)");
   track
@@ -153,41 +189,64 @@ void AddTrackCommand(CLI::App& app) {
       ->excludes(init_cache);
   track
       ->add_option(
-          "--threads", args->options.tracker.init_database.num_threads,
+          "--threads", args->options.tracking.fish.init_database.num_threads,
           "Threads that build the initialisation database, evaluate a fit's views in parallel, and step several "
           "fish at once")
       ->capture_default_str()
       ->check(AtLeast(1));
+}
+
+// The CAM=VALUE flags into args->options' views and offsets. Throws
+// fishmocap::Error naming the flag.
+void ResolveCameraFlags(TrackArgs* args) {
+  for (const std::string& value : args->masks)
+    args->options.inputs.masks.push_back(SplitCameraValue(value, "--masks", "CAM=VALUE"));
+  for (const std::string& value : args->videos)
+    args->options.inputs.videos.push_back(SplitCameraValue(value, "--video", "CAM=VALUE"));
+  for (const std::string& value : args->images)
+    args->options.inputs.images.push_back(SplitCameraValue(value, "--images", "CAM=VALUE"));
+  for (const std::string& value : args->offsets) {
+    const auto [camera, count] = SplitCameraValue(value, "--offset", "CAM=VALUE");
+    try {
+      size_t used = 0;
+      args->options.inputs.offsets[camera] = std::stoi(count, &used);
+      if (used != count.size()) throw std::invalid_argument("trailing characters");
+    } catch (const std::exception&) {
+      FISHMOCAP_THROW("--offset '" << value << "': expected CAM=N with an integer N");
+    }
+  }
+}
+
+// The run's last line: the frames by status, the rate, the output.
+void LogTrackSummary(const TrackSummary& summary, const std::string& output) {
+  LogInfo(
+      "{} frames: {} ok, {} reinitialised, {} depth_uncertain, {} uncertain, {} lost, {} without silhouette, {} "
+      "without input; {} mirror images rejected; {:.1f} frames/s end to end (fit alone {:.1f}); wrote {}",
+      summary.num_frames, summary.FramesWith(TrackStatus::kOk), summary.FramesWith(TrackStatus::kReinitialised),
+      summary.FramesWith(TrackStatus::kDepthUncertain), summary.FramesWith(TrackStatus::kUncertain),
+      summary.FramesWith(TrackStatus::kLost), summary.FramesWith(TrackStatus::kNoSilhouette),
+      summary.FramesWith(TrackStatus::kNoInput), summary.num_mirror_images,
+      summary.num_frames / std::max(summary.total_seconds, 1e-9),
+      summary.num_frames / std::max(summary.fit_seconds, 1e-9), output);
+}
+
+}  // namespace
+
+void AddTrackCommand(CLI::App& app) {
+  auto args = std::make_shared<TrackArgs>();
+  CLI::App* track = app.add_subcommand("track", "Fit the fish model to every frame of videos, images or masks");
+  AddInputFlags(track, args);
+  AddSegmentationFlags(track, args);
+  AddModelFitFlags(track, args);
+  AddRunFlags(track, args);
+  AddComparatorFlags(track, args);
+  AddInitialisationFlags(track, args);
   track->add_option("-o,--output", args->output, "Output folder")->required();
   track->callback([args, &app] {
-    for (const std::string& value : args->masks)
-      args->options.masks.push_back(SplitCameraValue(value, "--masks", "CAM=VALUE"));
-    for (const std::string& value : args->videos)
-      args->options.videos.push_back(SplitCameraValue(value, "--video", "CAM=VALUE"));
-    for (const std::string& value : args->images)
-      args->options.images.push_back(SplitCameraValue(value, "--images", "CAM=VALUE"));
-    for (const std::string& value : args->offsets) {
-      const auto [camera, count] = SplitCameraValue(value, "--offset", "CAM=VALUE");
-      try {
-        size_t used = 0;
-        args->options.offsets[camera] = std::stoi(count, &used);
-        if (used != count.size()) throw std::invalid_argument("trailing characters");
-      } catch (const std::exception&) {
-        FISHMOCAP_THROW("--offset '" << value << "': expected CAM=N with an integer N");
-      }
-    }
-    args->options.quiet = app.get_option("--quiet")->as<bool>();
+    ResolveCameraFlags(args.get());
+    args->options.outputs.quiet = app.get_option("--quiet")->as<bool>();
     args->settings.Apply(&args->options);
-    const TrackSummary summary = RunTrack(args->options, args->output);
-    LogInfo(
-        "{} frames: {} ok, {} reinitialised, {} depth_uncertain, {} uncertain, {} lost, {} without silhouette, {} "
-        "without input; {} mirror images rejected; {:.1f} frames/s end to end (fit alone {:.1f}); wrote {}",
-        summary.num_frames, summary.FramesWith(TrackStatus::kOk), summary.FramesWith(TrackStatus::kReinitialised),
-        summary.FramesWith(TrackStatus::kDepthUncertain), summary.FramesWith(TrackStatus::kUncertain),
-        summary.FramesWith(TrackStatus::kLost), summary.FramesWith(TrackStatus::kNoSilhouette),
-        summary.FramesWith(TrackStatus::kNoInput), summary.num_mirror_images,
-        summary.num_frames / std::max(summary.total_seconds, 1e-9),
-        summary.num_frames / std::max(summary.fit_seconds, 1e-9), args->output);
+    LogTrackSummary(RunTrack(args->options, args->output), args->output);
   });
 }
 

@@ -55,6 +55,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstddef>
 #include <memory>
 #include <optional>
@@ -76,6 +77,8 @@ enum class RobustLoss {
   kHuber,   // ρ(s) = s for s <= a², 2a√s − a² beyond
   kCauchy,  // ρ(s) = a² log(1 + s / a²)
 };
+// Every loss, in the order of the documentation (docs/cli.md, `--loss`).
+inline constexpr std::array<RobustLoss, 3> kRobustLosses = {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy};
 // "none", "huber" or "cauchy": the names of `track --loss` and of
 // summary.json's settings.loss.
 const char* RobustLossName(RobustLoss loss);

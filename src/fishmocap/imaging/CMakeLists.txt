@@ -1,4 +1,4 @@
-fishmocap_module(NAME imaging
+fishmocap_module(NAME imaging LAYER 5
   SOURCES image_io.cc filters.cc draw.cc video_io.cc frame_source.cc observed_contour.cc segmentation.cc blob_association.cc calibration_targets.cc
   PUBLIC_DEPS fishmocap_util fishmocap_camera fishmocap_scene Eigen3::Eigen
   PRIVATE_DEPS ${OpenCV_LIBS} PkgConfig::LIBAV

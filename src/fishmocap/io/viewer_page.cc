@@ -23,6 +23,10 @@ namespace {
 
 using nlohmann::json;
 
+// Where three.js is found below an install prefix, or a build folder
+// (io/CMakeLists.txt installs, or links, it there).
+constexpr const char* kThreeShareFolder = "share/fishmocap/three";
+
 // The GLTFLoader files, relative to <three_build_dir>/../examples/jsm.
 const std::vector<std::pair<std::string, std::string>>& LoaderFiles() {
   static const std::vector<std::pair<std::string, std::string>> files = {
@@ -71,8 +75,8 @@ json FishJson(const ViewerFish& fish) {
     for (size_t j = 0; j < joints.joint_names.size(); ++j) parents.push_back(int(j) - 1);
   }
   FISHMOCAP_CHECK(parents.size() == joints.joint_names.size())
-      << "viewer: fish " << joints.fish << " has " << parents.size() << " parents for "
-      << joints.joint_names.size() << " joints";
+      << "viewer: fish " << joints.fish << " has " << parents.size() << " parents for " << joints.joint_names.size()
+      << " joints";
   json positions = json::array();
   for (const std::vector<Eigen::Vector3d>& frame : joints.positions) {
     json flat = json::array();
@@ -87,8 +91,8 @@ json FishJson(const ViewerFish& fish) {
   for (size_t f = 0; f < fish.params.frames.size(); ++f) {
     status[std::to_string(fish.params.frames[f])] = {TrackStatusName(fish.params.status[f]), fish.params.rms_px[f]};
   }
-  return {{"id", joints.fish}, {"joints", joints.joint_names}, {"parents", parents},
-          {"frames", joints.frames}, {"positions", positions}, {"status", status}};
+  return {{"id", joints.fish},       {"joints", joints.joint_names}, {"parents", parents},
+          {"frames", joints.frames}, {"positions", positions},       {"status", status}};
 }
 
 json SceneJson(const Scene& scene) {
@@ -101,8 +105,10 @@ json SceneJson(const Scene& scene) {
     const double depth = 0.5 * (tank_centre - centre).norm();
     const PinholeCamera& pinhole = camera.pinhole;
     json corners = json::array();
-    for (const auto& [u, v] : {std::pair{-0.5, -0.5}, {pinhole.width() - 0.5, -0.5},
-                               {pinhole.width() - 0.5, pinhole.height() - 0.5}, {-0.5, pinhole.height() - 0.5}}) {
+    for (const auto& [u, v] : {std::pair{-0.5, -0.5},
+                               {pinhole.width() - 0.5, -0.5},
+                               {pinhole.width() - 0.5, pinhole.height() - 0.5},
+                               {-0.5, pinhole.height() - 0.5}}) {
       const Eigen::Vector3d in_cam((u - pinhole.cx()) / pinhole.fx(), (v - pinhole.cy()) / pinhole.fy(), 1.0);
       const Eigen::Vector3d corner = world_from_cam * Eigen::Vector3d(in_cam * depth);
       corners.push_back({corner.x(), corner.y(), corner.z()});
@@ -110,7 +116,9 @@ json SceneJson(const Scene& scene) {
     cameras.push_back({{"name", camera.name}, {"centre", {centre.x(), centre.y(), centre.z()}}, {"corners", corners}});
   }
   return {{"size", {tank.inner_size.x(), tank.inner_size.y(), tank.inner_size.z()}},
-          {"water_level", tank.water_level}, {"glass", tank.glass_thickness}, {"cameras", cameras}};
+          {"water_level", tank.water_level},
+          {"glass", tank.glass_thickness},
+          {"cameras", cameras}};
 }
 
 constexpr const char* kPageStyle = R"CSS(
@@ -129,6 +137,9 @@ body { display: flex; }
 
 void ViewerOptions::Check() const {
   FISHMOCAP_CHECK(std::isfinite(fps) && fps > 0.0) << "the frame rate must be > 0, got " << fps;
+  FISHMOCAP_CHECK(!three_build_dir.empty())
+      << "three.js not found: give --three DIR (the npm package three's build folder), set FISHMOCAP_THREE_DIR, or "
+         "install fishmocap with it (docs/exports.md, \"three.js\")";
   for (const char* name : {"three.module.js", "three.core.js"}) {
     FISHMOCAP_CHECK(std::filesystem::is_regular_file(three_build_dir / name))
         << (three_build_dir / name).string()
@@ -141,8 +152,8 @@ void WriteViewerPage(const Scene& scene, const std::vector<ViewerFish>& fish,
                      const std::filesystem::path& path, const FishModel* model) {
   options.Check();
   FISHMOCAP_CHECK(!fish.empty()) << path.string() << ": no fish to show";
-  json data = {{"fps", options.fps}, {"scene", SceneJson(scene)}, {"fish", json::array()},
-               {"ground_truth", json::array()}};
+  json data = {
+      {"fps", options.fps}, {"scene", SceneJson(scene)}, {"fish", json::array()}, {"ground_truth", json::array()}};
   for (const ViewerFish& one : fish) data["fish"].push_back(FishJson(one));
   for (const ViewerFish& one : ground_truth) data["ground_truth"].push_back(FishJson(one));
   MotionPlotOptions plot_options;
@@ -232,7 +243,15 @@ std::vector<int> ParentsFromModel(const FishModel& model, const std::vector<std:
 
 std::filesystem::path DefaultThreeBuildDir() {
   if (const char* dir = std::getenv("FISHMOCAP_THREE_DIR")) return dir;
-  return std::filesystem::path(FISHMOCAP_SOURCE_TREE) / "node_modules" / "three" / "build";
+  std::error_code error;
+  const std::filesystem::path executable = std::filesystem::read_symlink("/proc/self/exe", error);
+  if (error) return {};
+  for (std::filesystem::path folder = executable.parent_path(); !folder.empty(); folder = folder.parent_path()) {
+    const std::filesystem::path candidate = folder / kThreeShareFolder / "build";
+    if (std::filesystem::is_regular_file(candidate / "three.module.js", error)) return candidate;
+    if (folder == folder.root_path()) break;
+  }
+  return {};
 }
 
 }  // namespace fishmocap

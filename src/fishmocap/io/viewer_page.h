@@ -81,7 +81,10 @@ void WriteViewerPage(const Scene& scene, const std::vector<ViewerFish>& fish,
 std::vector<int> ParentsFromModel(const FishModel& model, const std::vector<std::string>& names);
 
 // The default three.js build directory: $FISHMOCAP_THREE_DIR when set, else
-// <source tree>/node_modules/three/build of this build's source tree.
+// share/fishmocap/three/build of the nearest folder above the running
+// executable that holds three.module.js there: the install prefix
+// (`cmake --install` puts three.js beside bin/fishmocap) or the build folder
+// (a link to the source tree's node_modules/three). Empty when none is found.
 std::filesystem::path DefaultThreeBuildDir();
 
 }  // namespace fishmocap

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
@@ -26,6 +27,32 @@ ViewerOptions Options() {
   ViewerOptions options;
   options.three_build_dir = DefaultThreeBuildDir();
   return options;
+}
+
+TEST(DefaultThreeBuildDir, IsTheBuildFoldersLinkToTheSourceTreesThreeJs) {
+  const std::filesystem::path package = testing::SourceDir() / "node_modules/three/build";
+  if (!std::filesystem::exists(package / "three.module.js")) GTEST_SKIP() << "three.js is not installed";
+  const char* given = std::getenv("FISHMOCAP_THREE_DIR");
+  const std::string saved = given ? given : "";
+  unsetenv("FISHMOCAP_THREE_DIR");
+  const std::filesystem::path found = DefaultThreeBuildDir();
+  if (given) setenv("FISHMOCAP_THREE_DIR", saved.c_str(), 1);
+  // This test runs from the build folder, whose share/fishmocap/three links to node_modules/three.
+  ASSERT_FALSE(found.empty());
+  EXPECT_EQ(std::filesystem::canonical(found), std::filesystem::canonical(package));
+}
+
+TEST(DefaultThreeBuildDir, TheEnvironmentVariableComesFirst) {
+  const char* given = std::getenv("FISHMOCAP_THREE_DIR");
+  const std::string saved = given ? given : "";
+  setenv("FISHMOCAP_THREE_DIR", "/some/three/build", 1);
+  const std::filesystem::path found = DefaultThreeBuildDir();
+  if (given) {
+    setenv("FISHMOCAP_THREE_DIR", saved.c_str(), 1);
+  } else {
+    unsetenv("FISHMOCAP_THREE_DIR");
+  }
+  EXPECT_EQ(found, std::filesystem::path("/some/three/build"));
 }
 
 TEST(WriteViewerPage, Nominal) {

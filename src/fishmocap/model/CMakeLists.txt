@@ -1,4 +1,4 @@
-fishmocap_module(NAME model
+fishmocap_module(NAME model LAYER 4
   SOURCES fish_model.cc fish_rig.cc fish_shape.cc gltf_io.cc species.cc model_info.cc
   PUBLIC_DEPS fishmocap_geometry Eigen3::Eigen
   PRIVATE_DEPS fishmocap_util TinyGLTF::TinyGLTF

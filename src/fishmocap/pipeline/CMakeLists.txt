@@ -1,4 +1,4 @@
-fishmocap_module(NAME pipeline
+fishmocap_module(NAME pipeline LAYER 9
   SOURCES project_points.cc demo.cc synth_dataset.cc evaluate.cc silhouette_agreement.cc render_contour.cc track_run.cc track_settings.cc view_input.cc calibration.cc calibration_from_points.cc synth_calibration.cc report.cc batch.cc
   PUBLIC_DEPS fishmocap_scene fishmocap_fit fishmocap_imaging fishmocap_track
   PRIVATE_DEPS fishmocap_synth fishmocap_io fishmocap_imaging fishmocap_model fishmocap_silhouette nlohmann_json::nlohmann_json TBB::tbb

@@ -40,8 +40,8 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
   out << "Projection of " << kPoints << " random points in the water: how far each model's\n"
       << "pixel lands from the exact refraction, and how fast it runs (all points in one\n"
       << "call; exact and none in SIMD lanes, " << RefractiveCamera::BatchInstructionSet() << ").\n\n";
-  out << std::left << std::setw(8) << "camera" << std::setw(8) << "method" << std::right << std::setw(10)
-      << "visible" << std::setw(14) << "mean px" << std::setw(14) << "max px" << std::setw(14) << "points/s\n";
+  out << std::left << std::setw(8) << "camera" << std::setw(8) << "method" << std::right << std::setw(10) << "visible"
+      << std::setw(14) << "mean px" << std::setw(14) << "max px" << std::setw(14) << "points/s\n";
   for (int index = 0; index < static_cast<int>(scene.cameras.size()); ++index) {
     const RefractiveCamera camera = scene.MakeRefractiveCamera(index);
     std::vector<Eigen::Vector2d> exact(kPoints);
@@ -91,40 +91,39 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
   synth.quiet = true;
   const SynthSummary dataset = WriteSyntheticDataset(synth, dir / "dataset");
   out << "\nSynthesised " << synth.preset << ": " << dataset.num_frames << " frames, " << dataset.num_cameras
-      << " cameras, ray-traced photo-like H.264 videos, masks and ground truth (" << std::setprecision(1)
-      << std::fixed << dataset.seconds << " s).\nTracking it with the female molly model, " << kDefaultBendCount
+      << " cameras, ray-traced photo-like H.264 videos, masks and ground truth (" << std::setprecision(1) << std::fixed
+      << dataset.seconds << " s).\nTracking it with the female molly model, " << kDefaultBendCount
       << " bend parameters (the default):\n\n";
   struct Run {
     const char* label;
     const char* input;  // "video" or "masks"
     const char* refraction;
   };
-  const std::vector<Run> runs = {{"video, exact", "video", "exact"},
-                                 {"video, none", "video", "none"},
-                                 {"clean masks, exact", "masks", "exact"}};
+  const std::vector<Run> runs = {
+      {"video, exact", "video", "exact"}, {"video, none", "video", "none"}, {"clean masks, exact", "masks", "exact"}};
   std::vector<EvaluationResult> results;
   std::vector<double> fps;
   for (const Run& run : runs) {
     TrackOptions track;
     // A coarse initialisation database (1,404 entries), built by each run: the
     // demo initialises once per run.
-    track.tracker.init_database.yaw_step_deg = track.tracker.init_database.pitch_step_deg = 10.0;
-    track.scene = dir / "dataset" / "scene.json";
-    track.model = (dir / "dataset" / "model.glb").string();
+    track.tracking.fish.init_database.yaw_step_deg = track.tracking.fish.init_database.pitch_step_deg = 10.0;
+    track.inputs.scene = dir / "dataset" / "scene.json";
+    track.inputs.model = (dir / "dataset" / "model.glb").string();
     for (const char* camera : {"front", "top"}) {
       if (std::string(run.input) == "video") {
-        track.videos.emplace_back(camera, dir / "dataset" / "video" / (std::string(camera) + ".mp4"));
+        track.inputs.videos.emplace_back(camera, dir / "dataset" / "video" / (std::string(camera) + ".mp4"));
       } else {
-        track.masks.emplace_back(camera, dir / "dataset" / "masks" / camera);
+        track.inputs.masks.emplace_back(camera, dir / "dataset" / "masks" / camera);
       }
     }
     // The preset's fish-free leading frames: too short a clip for a median
     // over the whole recording.
-    track.empty_leading_frames = FindDatasetPreset(synth.preset).empty_leading_frames;
+    track.segmentation.empty_leading_frames = FindDatasetPreset(synth.preset).empty_leading_frames;
     track.fit.refraction = ParseRefractionMethod(run.refraction);
     track.fit.comparator.loss = AutomaticLoss(track);
-    track.quiet = true;
-    if (&run == &runs.front()) track.overlay = dir / "overlay";
+    track.outputs.quiet = true;
+    if (&run == &runs.front()) track.outputs.overlay = dir / "overlay";
     const std::filesystem::path result = dir / (std::string("track_") + run.input + "_" + run.refraction);
     const TrackSummary summary = RunTrack(track, result);
     results.push_back(Evaluate(dir / "dataset", result));

@@ -163,7 +163,7 @@ FitOptions CheckedFitOptions(const TrackOptions& options, const FishModel& model
       if (model.FindGroup(name) >= 0) continue;
       std::string groups;
       for (const MeshGroup& group : model.groups) groups += (groups.empty() ? "" : ", ") + group.name;
-      FISHMOCAP_THROW(flag << ": the model " << options.model << " has no mesh group '" << name << "' (it has "
+      FISHMOCAP_THROW(flag << ": the model " << options.inputs.model << " has no mesh group '" << name << "' (it has "
                            << groups << ")");
     }
   }
@@ -174,7 +174,7 @@ FitOptions CheckedFitOptions(const TrackOptions& options, const FishModel& model
     }
   }
   FitOptions fit_options = options.fit;
-  if (options.fins_optional && fit_options.optional_groups.empty()) {
+  if (options.fish_model.fins_optional && fit_options.optional_groups.empty()) {
     fit_options.optional_groups = FinGroups(model, fit_options.groups);
   }
   fit_options.Check();
@@ -187,11 +187,11 @@ FitOptions CheckedFitOptions(const TrackOptions& options, const FishModel& model
 std::vector<View> OpenViews(const TrackOptions& options, const Scene& scene, const ModelSize& model_size) {
   std::vector<ViewInputSpec> specs;
   for (const auto& [list, kind] :
-       {std::pair{&options.masks, InputKind::kMasks}, std::pair{&options.videos, InputKind::kVideo},
-        std::pair{&options.images, InputKind::kImages}}) {
+       {std::pair{&options.inputs.masks, InputKind::kMasks}, std::pair{&options.inputs.videos, InputKind::kVideo},
+        std::pair{&options.inputs.images, InputKind::kImages}}) {
     for (const auto& [name, path] : *list) specs.push_back({name, kind, path, 0});
   }
-  for (const std::pair<const std::string, int>& offset : options.offsets) {
+  for (const std::pair<const std::string, int>& offset : options.inputs.offsets) {
     const std::string& name = offset.first;  // (a lambda may not capture a structured binding)
     const auto found =
         std::find_if(specs.begin(), specs.end(), [&](const ViewInputSpec& s) { return s.camera == name; });
@@ -205,9 +205,9 @@ std::vector<View> OpenViews(const TrackOptions& options, const Scene& scene, con
     }
     const int index = scene.CameraIndex(spec.camera);
     const RefractiveCamera camera = scene.MakeRefractiveCamera(index);
-    SegmentationOptions segmentation = options.segmentation;
+    SegmentationOptions segmentation = options.segmentation.segmenter;
     segmentation.min_blob_area =
-        MinimumBlobArea(camera, scene.tank, model_size, options.model_scale, kMinimumBlobFraction);
+        MinimumBlobArea(camera, scene.tank, model_size, options.fish_model.model_scale, kMinimumBlobFraction);
     views.push_back({spec.camera, camera, std::make_unique<ViewInput>(spec, camera.pinhole(), segmentation)});
   }
   return views;
@@ -349,7 +349,7 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
   nlohmann::json json;
   json["format"] = "fishmocap-summary/1";
   json["settings"] = {
-      {"scene", options.scene.string()},
+      {"scene", options.inputs.scene.string()},
       {"refraction", RefractionMethodName(options.fit.refraction)},
       {"method", FitMethodName(options.fit.method)},
       {"loss", RobustLossName(options.fit.comparator.loss)},
@@ -363,18 +363,18 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
                             : nlohmann::json()},
       {"groups", fit_options.groups},
       {"optional_groups", fit_options.optional_groups},
-      {"estimate_size", options.estimate_size},
-      {"estimate_shape", options.estimate_shape},
-      {"smooth", options.smooth.value_or(views.size() == 1)},
-      {"fish", options.num_fish},
+      {"estimate_size", options.fish_model.estimate_size},
+      {"estimate_shape", options.fish_model.estimate_shape},
+      {"smooth", options.tracking.smooth.value_or(views.size() == 1)},
+      {"fish", options.shoal.num_fish},
       {"frame_rate", frame_rate},
-      {"model_scale", options.model_scale},
+      {"model_scale", options.fish_model.model_scale},
       {"frames", {frames.first, frames.second}},
       {"cameras", nlohmann::json::array()}};
   for (const View& view : views) json["settings"]["cameras"].push_back(view.name);
   json["model"] = {{"name", model.name},
-                   {"source", options.model},
-                   {"source_axes", {{"forward", options.model_forward}, {"up", options.model_up}}},
+                   {"source", options.inputs.model},
+                   {"source_axes", {{"forward", options.inputs.model_forward}, {"up", options.inputs.model_up}}},
                    {"file", "model.glb"},
                    {"vertices", model.vertices.size()},
                    {"joints", model.joints.size()},
@@ -420,7 +420,8 @@ ShapeEstimate EstimateIndividual(const TrackOptions& options, const RefractiveCa
   if (only_camera != nullptr) {
     std::vector<Eigen::Vector3d> lines_of_sight;
     for (ShapeFrame& frame : frames) {
-      for (size_t k = frame.params.size() - 3; k < frame.params.size(); ++k) frame.params[k] = options.model_scale;
+      for (size_t k = frame.params.size() - 3; k < frame.params.size(); ++k)
+        frame.params[k] = options.fish_model.model_scale;
       Eigen::Vector3d to_camera = -Eigen::Vector3d::UnitZ();
       only_camera->ViewingDirectionInWater(Eigen::Vector3d(frame.params.data()), RefractionMethod::kExact, &to_camera);
       lines_of_sight.push_back(to_camera.normalized());
@@ -503,30 +504,55 @@ class ResultRowStream {
 
 }  // namespace
 
-void TrackOptions::Check() const {
+void TrackInputs::Check() const {
   FISHMOCAP_REQUIRE(!masks.empty() || !videos.empty() || !images.empty())
-      << "at least one view: --masks, --video or --images CAM=…";
+      << "inputs: at least one view (--masks, --video or --images CAM=…)";
+  FISHMOCAP_REQUIRE(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame))
+      << "inputs.first_frame, last_frame: need 0 <= first < last (--frames A:B), got " << first_frame << ", "
+      << last_frame;
+  FISHMOCAP_REQUIRE(frame_rate >= 0 && std::isfinite(frame_rate))
+      << "inputs.frame_rate: must be >= 0 Hz (0: the video's), got " << frame_rate;
+}
+
+void ViewSegmentationOptions::Check() const {
+  FISHMOCAP_REQUIRE(empty_leading_frames >= 0)
+      << "segmentation.empty_leading_frames: must be >= 0, got " << empty_leading_frames;
+  FISHMOCAP_REQUIRE(background_samples >= 3)
+      << "segmentation.background_samples: must be >= 3 (the frames a background is learnt from), got "
+      << background_samples;
+  segmenter.Check();
+}
+
+void FishModelOptions::Check() const {
   FISHMOCAP_REQUIRE(bend_params >= 0 || bend_params == kFullChainBends || bend_params == kDefaultBends)
-      << "--bend-params must be >= 0 or full";
-  FISHMOCAP_REQUIRE(num_fish >= 1) << "--fish must be >= 1";
-  FISHMOCAP_REQUIRE(confirm_frames >= 1 && max_coast_seconds > 0 && std::isfinite(max_coast_seconds))
-      << "a track's confirm_frames must be >= 1 and its max_coast_seconds > 0";
-  FISHMOCAP_REQUIRE(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
-  FISHMOCAP_REQUIRE(estimate_size >= 0) << "--estimate-size must be >= 0";
-  FISHMOCAP_REQUIRE(estimate_shape >= 0) << "--estimate-shape must be >= 0";
-  FISHMOCAP_REQUIRE(estimate_shape == 0 || num_fish == 1)
+      << "fish_model.bend_params: must be >= 0, kFullChainBends or kDefaultBends, got " << bend_params;
+  FISHMOCAP_REQUIRE(model_scale > 0.0 && std::isfinite(model_scale))
+      << "fish_model.model_scale: must be > 0, got " << model_scale;
+  FISHMOCAP_REQUIRE(estimate_size >= 0) << "fish_model.estimate_size: must be >= 0 frames, got " << estimate_size;
+  FISHMOCAP_REQUIRE(estimate_shape >= 0) << "fish_model.estimate_shape: must be >= 0 frames, got " << estimate_shape;
+}
+
+void ShoalOptions::Check() const {
+  FISHMOCAP_REQUIRE(num_fish >= 1) << "shoal.num_fish: must be >= 1, got " << num_fish;
+  FISHMOCAP_REQUIRE(duplicate_distance_lengths >= 0)
+      << "shoal.duplicate_distance_lengths: must be >= 0 fish lengths, got " << duplicate_distance_lengths;
+  FISHMOCAP_REQUIRE(confirm_frames >= 1) << "shoal.confirm_frames: must be >= 1, got " << confirm_frames;
+  FISHMOCAP_REQUIRE(max_coast_seconds > 0 && std::isfinite(max_coast_seconds))
+      << "shoal.max_coast_seconds: must be > 0 seconds, got " << max_coast_seconds;
+}
+
+void TrackingOptions::Check() const { fish.Check(); }
+
+void TrackOptions::Check() const {
+  inputs.Check();
+  segmentation.Check();
+  fish_model.Check();
+  fit.Check();
+  shoal.Check();
+  tracking.Check();
+  FISHMOCAP_REQUIRE(fish_model.estimate_shape == 0 || shoal.num_fish == 1)
       << "--estimate-shape estimates one fish's shape: it needs --fish 1 (several fish, each with its own shape, "
          "are not supported yet)";
-  FISHMOCAP_REQUIRE(model_scale > 0.0 && std::isfinite(model_scale)) << "--model-scale must be > 0";
-  FISHMOCAP_REQUIRE(first_frame >= 0 && (last_frame < 0 || last_frame > first_frame))
-      << "--frames A:B needs 0 <= A < B";
-  FISHMOCAP_REQUIRE(frame_rate >= 0 && std::isfinite(frame_rate)) << "--fps must be > 0";
-  FISHMOCAP_REQUIRE(empty_leading_frames >= 0) << "--empty-frames must be >= 0";
-  FISHMOCAP_REQUIRE(empty_leading_frames > 0 || background_samples >= 3)
-      << "background_samples must be >= 3 (the frames a background is learnt from)";
-  segmentation.Check();
-  tracker.Check();
-  fit.Check();
 }
 
 double BlobLengthRatio(const ObservedBlob& blob, const RefractiveCamera& camera, const Eigen::Vector3d& position,
@@ -566,8 +592,8 @@ double SizeFromBlobs(std::vector<double> ratios) {
 
 double ResolveFrameRate(const TrackOptions& options, const std::vector<std::pair<std::string, double>>& video_rates) {
   double rate = kDefaultFrameRate;
-  if (options.frame_rate > 0) {
-    rate = options.frame_rate;
+  if (options.inputs.frame_rate > 0) {
+    rate = options.inputs.frame_rate;
     LogInfo("frame rate {:.6g} frames/s (--fps)", rate);
   } else if (!video_rates.empty()) {
     rate = video_rates.front().second;
@@ -585,7 +611,8 @@ double ResolveFrameRate(const TrackOptions& options, const std::vector<std::pair
 }
 
 RobustLoss AutomaticLoss(const TrackOptions& options) {
-  const bool masks_of_one_fish = options.videos.empty() && options.images.empty() && options.num_fish == 1;
+  const bool masks_of_one_fish =
+      options.inputs.videos.empty() && options.inputs.images.empty() && options.shoal.num_fish == 1;
   return masks_of_one_fish ? RobustLoss::kNone : RobustLoss::kCauchy;
 }
 
@@ -611,16 +638,17 @@ std::filesystem::path DefaultInitialisationCache(const TrackOptions& options) {
     if (!in) return path;  // a species name (or a file that the run will report missing)
     return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   };
-  add(file_or_name(options.scene.string()));
-  add(file_or_name(options.model));
-  add(options.model_forward + options.model_up);
+  add(file_or_name(options.inputs.scene.string()));
+  add(file_or_name(options.inputs.model));
+  add(options.inputs.model_forward + options.inputs.model_up);
   std::ostringstream settings;
   settings.precision(17);
-  settings << options.model_scale << ' ' << options.bend_params << ' ' << options.tracker.init_database.yaw_step_deg
-           << ' ' << options.tracker.init_database.pitch_step_deg << ' '
-           << options.tracker.init_database.pitch_limit_deg << ' ' << options.fins_optional;
+  settings << options.fish_model.model_scale << ' ' << options.fish_model.bend_params << ' '
+           << options.tracking.fish.init_database.yaw_step_deg << ' '
+           << options.tracking.fish.init_database.pitch_step_deg << ' '
+           << options.tracking.fish.init_database.pitch_limit_deg << ' ' << options.fish_model.fins_optional;
   for (const std::string& group : options.fit.groups) settings << " g:" << group;
-  for (const auto* inputs : {&options.masks, &options.videos, &options.images}) {
+  for (const auto* inputs : {&options.inputs.masks, &options.inputs.videos, &options.inputs.images}) {
     for (const auto& [camera, path] : *inputs) settings << " c:" << camera;
   }
   add(settings.str());
@@ -630,8 +658,8 @@ std::filesystem::path DefaultInitialisationCache(const TrackOptions& options) {
 }
 
 double AutomaticSizeUncertainty(const TrackOptions& options) {
-  const bool segmented = !options.videos.empty() || !options.images.empty();
-  return segmented && options.num_fish == 1 ? kSegmentedSizeUncertainty : 0.0;
+  const bool segmented = !options.inputs.videos.empty() || !options.inputs.images.empty();
+  return segmented && options.shoal.num_fish == 1 ? kSegmentedSizeUncertainty : 0.0;
 }
 
 std::vector<std::string> FinGroups(const FishModel& model, const std::vector<std::string>& groups) {
@@ -651,55 +679,185 @@ std::vector<std::string> FinGroups(const FishModel& model, const std::vector<std
   return fins;
 }
 
-TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& out_dir) {
-  options.Check();
-  Timer total;
-  const Scene scene = ReadScene(options.scene);
-  GltfReadOptions read;
-  read.axes.forward = options.model_forward;
-  read.axes.up = options.model_up;
-  FishModel model = LoadModel(options.model, read);  // shaped after --estimate-shape
-  RigOptions rig_options;
-  const int chain_bends = int(FishRig(model).chain().size()) - 1;
-  rig_options.num_bend = options.bend_params == kFullChainBends ? chain_bends
-                         : options.bend_params == kDefaultBends ? std::min(kDefaultBendCount, chain_bends)
-                                                                : options.bend_params;
-  // The model's rig and contours (replaced by the shaped model's after --estimate-shape).
-  auto rig = std::make_unique<const FishRig>(model, rig_options);
-  auto extractor = std::make_unique<const ContourExtractor>(model);
-  ModelSize model_size = MeasureModel(model);  // the individual's after --estimate-shape
-  const FitOptions fit_options = CheckedFitOptions(options, model);
-  if (fit_options.has_depth_prior() &&
-      (fit_options.depth_prior_low < 0.0 || fit_options.depth_prior_high > scene.tank.water_level)) {
-    FISHMOCAP_THROW("--depth-prior " << fit_options.depth_prior_low << ":" << fit_options.depth_prior_high
-                                     << ": outside the water of " << options.scene.string() << " (heights 0 to "
-                                     << scene.tank.water_level << " m)");
-  }
+namespace {
 
+// One run of `track` (RunTrack): the scene, the model and its rig, the views
+// and the frame range, shared by its passes: the size pre-pass, the shape
+// estimation and the main pass, in that order.
+class TrackRun {
+ public:
+  // Reads the scene and the model, opens and checks every view, learns the
+  // backgrounds and fixes the frames to track. Throws fishmocap::Error.
+  explicit TrackRun(const TrackOptions& options);
+
+  // Size pre-pass (reference 4.6): fits the scale with the pose over the
+  // first frames and averages it, over all fish; keeps fish 0's trusted fits
+  // for EstimateShape. Does nothing without --estimate-size or --estimate-shape.
+  void EstimateSize();
+  // The individual's shape from the pre-pass's trusted fits: the main pass
+  // fits the shaped model at the estimated size. Only with --estimate-shape.
+  void EstimateShape();
+  // Tracks every frame and writes the result folder `out_dir`.
+  TrackSummary MainPass(const std::filesystem::path& out_dir);
+
+ private:
+  // One frame of every view, with their blobs for the tracker.
+  struct FrameInputs {
+    std::vector<ViewFrame> frames;
+    std::vector<BlobView> blob_views;
+    bool any_input = false;
+  };
+  // The main pass's files, and what its rows wait for.
+  struct MainOutputs;
+
+  void LoadModel();
+  // Opens the views; returns the longest view's frames.
+  int OpenViews();
+  // Learns each view's background (one thread per view: decoding
+  // dominates) and returns the fish-free first frames, which are not tracked.
+  int PrepareBackgrounds();
+  // Each view's smallest blob for fish of `scale` (the model's scale factor).
+  void KeepBlobsOf(double scale);
+  // The tracker of a pass (the size pre-pass or the main pass) with `fit`.
+  std::unique_ptr<ShoalTracker> MakeShoal(const FishTrackerOptions& fish, const FitOptions& fit, double scale);
+  void StartViews(int end, bool keep_frames, bool write_masks);
+  FrameInputs ReadFrame();
+  // Steps the shoal with a frame, and focuses the next frame's segmentation
+  // on the associated fish; while some fish has no track, the next frames
+  // are segmented whole: a fish may appear anywhere.
+  ShoalFrame StepShoal(ShoalTracker* shoal, const FrameInputs& inputs,
+                       const std::function<void(size_t, const FishTracker&)>& ended);
+  // The scale the size pre-pass starts from: the model's, unless the blobs
+  // of its frames say the fish are beyond the pre-pass's bounds of it.
+  double SizePrePassStart(int end);
+  // Replaces the rows of fish f's ended track `tracker` by its smoothed
+  // estimates (when smoothing), and releases them.
+  void SmoothAndRelease(size_t f, const FishTracker& tracker, MainOutputs* out);
+  // The main pass's rows of views.csv, its overlays, and its fish's rows.
+  void WriteViewRows(int frame, const FrameInputs& inputs, const ShoalFrame& shoal_frame, MainOutputs* out);
+  void WriteOverlays(int frame, const FrameInputs& inputs, const ShoalFrame& shoal_frame, MainOutputs* out);
+  void AddResultRows(int frame, const ShoalFrame& shoal_frame, const ShoalTracker& shoal, MainOutputs* out);
+
+  const TrackOptions& options_;
+  Timer total_;
+  Scene scene_;
+  FishModel model_;  // shaped after --estimate-shape
+  RigOptions rig_options_;
+  // The model's rig and contours (replaced by the shaped model's after --estimate-shape).
+  std::unique_ptr<const FishRig> rig_;
+  std::unique_ptr<const ContourExtractor> extractor_;
+  ModelSize model_size_;  // the individual's after --estimate-shape
+  FitOptions fit_options_;
+  std::vector<View> views_;
+  int num_views_ = 0;
+  double frame_rate_ = 0.0;       // Hz
+  int first_ = 0, last_ = 0;      // the frames tracked, [first_, last_)
+  std::vector<double> defaults_;  // the parameters a fit starts from without a prediction
+  TrackSummary summary_;
+  // Built at the first initialisation that needs it, shared by the size
+  // pre-pass, the main pass and all fish.
+  SharedInitialisationDatabase init_database_;
+  AssociationOptions association_options_;
+  Timer stage_;
+  std::vector<ShapeFrame> shape_frames_;  // fish 0's trusted fits of the pre-pass, for --estimate-shape
+};
+
+struct TrackRun::MainOutputs {
+  MainOutputs(const std::filesystem::path& out_dir, const FishRig& rig, const FishModel& model, int num_fish,
+              bool scale_sigma, size_t num_views)
+      : rows(out_dir, rig, model, num_fish, scale_sigma, num_fish > 1),
+        filtered_frames(size_t(num_fish)),
+        small_blob_areas(num_views),
+        frames_with_only_small_blobs(num_views, 0) {}
+  std::ofstream views_csv;
+  std::vector<std::unique_ptr<OverlayWriter>> overlays;  // per view, with --overlay
+  OverlayDrawing drawing;
+  ResultRowStream rows;
+  bool smoothing = false;
+  // filtered_frames[f]: the frames that stepped fish f's current track's
+  // filter, in order; smoothing runs per track over them.
+  std::vector<std::vector<int>> filtered_frames;
+  int smoothed_out_of_water = 0;  // rows whose smoothed pose left the water
+  // Per view: how many small blobs had each area (pixels; below the minimum
+  // blob area, so few distinct values), and frames with no blob kept but
+  // some dropped as small.
+  std::vector<std::map<int, int64_t>> small_blob_areas;
+  std::vector<int> frames_with_only_small_blobs;
+};
+
+TrackRun::TrackRun(const TrackOptions& options) : options_(options) {
+  options_.Check();
+  scene_ = ReadScene(options_.inputs.scene);
+  LoadModel();
+  const int longest = OpenViews();
+  const int fish_free = PrepareBackgrounds();
+  first_ = std::max(options_.inputs.first_frame, fish_free);
+  if (first_ > options_.inputs.first_frame) {
+    LogInfo("frames {} to {} are fish-free background frames: they are not tracked", options_.inputs.first_frame,
+            first_ - 1);
+  }
+  FISHMOCAP_CHECK(first_ < last_) << "--frames: no frame in range after the " << fish_free
+                                  << " fish-free frames (the longest view has " << longest << ")";
+  summary_.startup_seconds = total_.ElapsedSeconds();  // views opened, backgrounds learnt
+  defaults_.assign(rig_->layout().Size(), 0.0);
+  for (int k = 0; k < 3; ++k) defaults_[rig_->layout().ScaleIndex() + k] = options_.fish_model.model_scale;
+  summary_.scale = Eigen::Vector3d::Constant(options_.fish_model.model_scale);
+  summary_.num_small_blobs.assign(views_.size(), 0);
+  association_options_.fish_length = model_size_.length;
+  association_options_.max_fish = std::max(kMinAssociatedFish, options_.shoal.num_fish);
+}
+
+void TrackRun::LoadModel() {
+  GltfReadOptions read;
+  read.axes.forward = options_.inputs.model_forward;
+  read.axes.up = options_.inputs.model_up;
+  model_ = fishmocap::LoadModel(options_.inputs.model, read);
+  const int chain_bends = int(FishRig(model_).chain().size()) - 1;
+  const int bend_params = options_.fish_model.bend_params;
+  rig_options_.num_bend = bend_params == kFullChainBends ? chain_bends
+                          : bend_params == kDefaultBends ? std::min(kDefaultBendCount, chain_bends)
+                                                         : bend_params;
+  rig_ = std::make_unique<const FishRig>(model_, rig_options_);
+  extractor_ = std::make_unique<const ContourExtractor>(model_);
+  model_size_ = MeasureModel(model_);
+  fit_options_ = CheckedFitOptions(options_, model_);
+  if (fit_options_.has_depth_prior() &&
+      (fit_options_.depth_prior_low < 0.0 || fit_options_.depth_prior_high > scene_.tank.water_level)) {
+    FISHMOCAP_THROW("--depth-prior " << fit_options_.depth_prior_low << ":" << fit_options_.depth_prior_high
+                                     << ": outside the water of " << options_.inputs.scene.string() << " (heights 0 to "
+                                     << scene_.tank.water_level << " m)");
+  }
+}
+
+int TrackRun::OpenViews() {
   // Open every view and check it before any work.
-  std::vector<View> views = OpenViews(options, scene, model_size);
+  views_ = fishmocap::OpenViews(options_, scene_, model_size_);
+  num_views_ = static_cast<int>(views_.size());
   std::vector<std::pair<std::string, double>> video_rates;
-  for (const View& view : views) {
+  for (const View& view : views_) {
     if (view.input->frames_per_second() > 0) video_rates.emplace_back(view.name, view.input->frames_per_second());
   }
-  const double frame_rate = ResolveFrameRate(options, video_rates);
-  const std::vector<const RefractiveCamera*> cameras = Cameras(views);
+  frame_rate_ = ResolveFrameRate(options_, video_rates);
   int longest = 0, shortest = std::numeric_limits<int>::max();
-  for (const View& view : views) {
+  for (const View& view : views_) {
     longest = std::max(longest, view.input->available_frames());
     shortest = std::min(shortest, view.input->available_frames());
   }
   if (shortest != longest) {
     std::string lengths;
-    for (const View& view : views) lengths += " " + view.name + ": " + std::to_string(view.input->available_frames());
+    for (const View& view : views_) lengths += " " + view.name + ": " + std::to_string(view.input->available_frames());
     LogWarning("the views have different lengths ({} ); frames past a view's end are fitted without it", lengths);
   }
-  const int last = options.last_frame < 0 ? longest : std::min(options.last_frame, longest);
-  // Background frames, one thread per view (decoding dominates).
+  last_ = options_.inputs.last_frame < 0 ? longest : std::min(options_.inputs.last_frame, longest);
+  return longest;
+}
+
+int TrackRun::PrepareBackgrounds() {
   std::vector<std::future<int>> backgrounds;
-  for (View& view : views) {
-    backgrounds.push_back(std::async(std::launch::async, [&view, &options] {
-      return view.input->PrepareBackground(options.empty_leading_frames, options.background_samples);
+  for (View& view : views_) {
+    backgrounds.push_back(std::async(std::launch::async, [&view, this] {
+      return view.input->PrepareBackground(options_.segmentation.empty_leading_frames,
+                                           options_.segmentation.background_samples);
     }));
   }
   // The fish-free background frames (--empty-frames, or those every video
@@ -707,397 +865,383 @@ TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& 
   // (compressed video's blocks), and a track started there would wait at
   // its place for a fish to swim by.
   int fish_free = std::numeric_limits<int>::max();
-  for (size_t v = 0; v < views.size(); ++v) {
+  for (size_t v = 0; v < views_.size(); ++v) {
     const int view_fish_free = backgrounds[v].get();
-    if (views[v].input->spec().kind != InputKind::kMasks) fish_free = std::min(fish_free, view_fish_free);
+    if (views_[v].input->spec().kind != InputKind::kMasks) fish_free = std::min(fish_free, view_fish_free);
   }
-  if (options.empty_leading_frames > 0 || fish_free == std::numeric_limits<int>::max()) {
-    fish_free = options.empty_leading_frames;
+  if (options_.segmentation.empty_leading_frames > 0 || fish_free == std::numeric_limits<int>::max()) {
+    fish_free = options_.segmentation.empty_leading_frames;
   }
-  const int first = std::max(options.first_frame, fish_free);
-  if (first > options.first_frame) {
-    LogInfo("frames {} to {} are fish-free background frames: they are not tracked", options.first_frame, first - 1);
-  }
-  FISHMOCAP_CHECK(first < last) << "--frames: no frame in range after the " << fish_free
-                                << " fish-free frames (the longest view has " << longest << ")";
-  const double startup_seconds = total.ElapsedSeconds();  // views opened, backgrounds learnt
-  std::vector<double> defaults(rig->layout().Size(), 0.0);
-  for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = options.model_scale;
+  return fish_free;
+}
 
-  TrackSummary summary;
-  summary.startup_seconds = startup_seconds;
-  summary.scale = Eigen::Vector3d::Constant(options.model_scale);
-  summary.num_small_blobs.assign(views.size(), 0);
-  // Each view's smallest blob for fish of `scale` (the model's scale factor).
-  auto keep_blobs_of = [&](double scale) {
-    for (View& view : views) {
-      view.input->SetMinimumBlobArea(MinimumBlobArea(view.camera, scene.tank, model_size, scale, kMinimumBlobFraction));
-    }
-  };
-  // Built at the first initialisation that needs it, shared by the size
-  // pre-pass, the main pass and all fish.
-  SharedInitialisationDatabase init_database;
-  AssociationOptions association_options;
-  association_options.fish_length = model_size.length;
-  association_options.max_fish = std::max(kMinAssociatedFish, options.num_fish);
-  const int num_views = static_cast<int>(views.size());
-
-  // The tracker of a pass (the size pre-pass or the main pass) with `fit`.
-  auto make_shoal = [&](const FishTrackerOptions& fish, const FitOptions& fit, double scale) {
-    ShoalTrackerOptions shoal;
-    shoal.num_fish = options.num_fish;
-    shoal.min_associated_fish = kMinAssociatedFish;
-    shoal.duplicate_distance_lengths = options.duplicate_distance_lengths;
-    shoal.lifecycle.confirm_frames = options.confirm_frames;
-    shoal.lifecycle.max_coast_frames = std::max(1, int(std::lround(options.max_coast_seconds * frame_rate)));
-    shoal.num_threads = std::max(1, options.tracker.init_database.num_threads);
-    return std::make_unique<ShoalTracker>(shoal, fish, frame_rate, model_size.length * scale, *rig, *extractor, fit,
-                                          scene.tank, &init_database);
-  };
-  // One frame of every view, with their blobs for the tracker.
-  struct FrameInputs {
-    std::vector<ViewFrame> frames;
-    std::vector<BlobView> blob_views;
-    bool any_input = false;
-  };
-  Timer stage;
-  auto read_frame = [&] {
-    FrameInputs inputs;
-    for (View& view : views) inputs.frames.push_back(view.input->Next());
-    for (int v = 0; v < num_views; ++v) {
-      const ViewFrame& frame = inputs.frames[v];
-      summary.read_seconds += frame.read_seconds;
-      summary.segment_seconds += frame.segment_seconds;
-      inputs.any_input = inputs.any_input || frame.input == FrameInput::kOk;
-      inputs.blob_views.push_back(
-          {&views[v].camera, &frame.blobs, frame.input == FrameInput::kOk && frame.whole_image, {}});
-    }
-    return inputs;
-  };
-  // Steps the shoal with a frame, and focuses the next frame's segmentation
-  // on the associated fish; while some fish has no track, the next frames
-  // are segmented whole: a fish may appear anywhere.
-  auto step_shoal = [&](ShoalTracker* shoal, const FrameInputs& inputs,
-                        const std::function<void(size_t, const FishTracker&)>& ended) {
-    const bool whole_frame = !shoal->AllTracked();
-    ShoalFrame frame = shoal->Step(inputs.blob_views, inputs.any_input, defaults, ended);
-    summary.associate_seconds += frame.associate_seconds;
-    summary.fit_seconds += frame.fit_seconds;
-    summary.fit_cpu_seconds += frame.fit_cpu_seconds;
-    for (int v = 0; v < num_views; ++v) {
-      std::vector<Segmenter::PixelBox> focus;
-      for (const AssociatedFish& fish : frame.association.fish) {
-        if (whole_frame) break;
-        if (fish.blob_of_view[v] < 0) continue;
-        const ObservedBlob& blob = inputs.frames[v].blobs[fish.blob_of_view[v]];
-        focus.push_back({blob.min_u, blob.min_v, blob.max_u, blob.max_v});
-      }
-      views[v].input->Focus(focus);
-    }
-    summary.num_tracks_started += int(frame.started.size());
-    for (const auto& [f, why] : frame.ended) ++summary.tracks_ended[why];
-    return frame;
-  };
-  auto start_views = [&](int end, bool keep_frames, bool write_masks) {
-    for (View& view : views) {
-      view.input->Start(
-          first, end, keep_frames,
-          write_masks && !options.write_masks.empty() ? options.write_masks / view.name : std::filesystem::path());
-    }
-  };
-
-  // Size pre-pass (reference 4.6): fit the scale with the pose over the first
-  // frames and average it, over all fish.
-  const int size_frames = std::max(options.estimate_size, options.estimate_shape);
-  std::vector<ShapeFrame> shape_frames;  // fish 0's trusted fits of the pre-pass, for --estimate-shape
-  if (size_frames > 0) {
-    const int end = std::min(last, first + size_frames);
-    // The blobs' own size first, from blobs down to a quarter of the model's
-    // length (SizeFromBlobs): a model far too large or small would find no
-    // fish to start from.
-    double start_scale = options.model_scale;
-    {
-      keep_blobs_of(0.25 * options.model_scale);
-      start_views(end, false, false);
-      AssociationOptions association = association_options;
-      association.fish_length = model_size.length * options.model_scale;
-      // A blob shows the body, with or without the fins (a caudal fin seen
-      // edge-on from above, a translucent one lost by the segmentation): the
-      // model's length between the two.
-      const std::vector<double> ratios = BlobLengthRatios(views, end - first, scene.tank, association,
-                                                          std::sqrt(model_size.length * model_size.body_length));
-      const double blob_scale = SizeFromBlobs(ratios);
-      // Only a size that the pre-pass's bounds would not reach from the
-      // model's (FitOptions::scale_min, scale_max) replaces it: the estimate
-      // is rough (a lost translucent tail fin shortens every blob).
-      const FitOptions& bounds = fit_options;
-      if (!std::isfinite(blob_scale)) {
-        LogInfo("no blob of the first {} frames was associated as a fish: the size pre-pass starts from {:.3g}",
-                end - first, options.model_scale);
-      } else if (blob_scale > bounds.scale_max * options.model_scale ||
-                 blob_scale < bounds.scale_min * options.model_scale) {
-        LogInfo(
-            "the blobs say the fish are {:.3g} times the model's length ({} blobs), not {:.3g}: the size pre-pass "
-            "starts from {:.3g}",
-            blob_scale, ratios.size(), options.model_scale, blob_scale);
-        start_scale = blob_scale;
-        for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = start_scale;
-      }
-      keep_blobs_of(fit_options.scale_min * start_scale);
-    }
-    FitOptions fit = fit_options;
-    fit.fit_scale = true;
-    fit.scale_min *= start_scale;
-    fit.scale_max *= start_scale;
-    const std::unique_ptr<ShoalTracker> shoal = make_shoal(options.tracker, fit, start_scale);
-    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    double sum_squared_length = 0.0;
-    int used = 0;
-    summary.scale = Eigen::Vector3d::Constant(start_scale);  // unless a fit measures it
-    start_views(end, false, false);
-    Progress progress("size frames", end - first, options.quiet);
-    for (int frame = first; frame < end; ++frame) {
-      const FrameInputs inputs = read_frame();
-      const ShoalFrame shoal_frame = step_shoal(shoal.get(), inputs, [](size_t, const FishTracker&) {});
-      for (const auto& result : shoal_frame.fish) {
-        if (result && HasDeterminedPose(result->status)) {
-          const Eigen::Map<const Eigen::Vector3d> scale(result->params.data() + rig->layout().ScaleIndex());
-          sum += scale;
-          sum_squared_length += scale.x() * scale.x();
-          ++used;
-        }
-      }
-      if (options.estimate_shape > 0 && shoal_frame.fish[0] && HasTrustedPose(shoal_frame.fish[0]->status)) {
-        ShapeFrame shape_frame;
-        shape_frame.params = shoal_frame.fish[0]->params;
-        for (int v = 0; v < num_views; ++v) {
-          const FishObservation& seen = shoal_frame.observed[0][size_t(v)];
-          if (!seen.points.empty()) shape_frame.views.push_back({&views[size_t(v)].camera, seen.points});
-        }
-        shape_frames.push_back(std::move(shape_frame));
-      }
-      progress.Advance();
-      if (options.progress) options.progress("size frames", frame - first + 1, end - first);
-    }
-    progress.Finish();
-    if (used > 0) summary.scale = sum / used;
-    if (used > 1) {
-      const double mean = summary.scale.x();
-      summary.scale_sigma = std::sqrt(std::max(0.0, (sum_squared_length - used * mean * mean) / (used - 1)));
-    }
-    if (used == 0) {
-      LogWarning(
-          "the size pre-pass made no trusted fit with a determined position in {} frames: the scale stays "
-          "{:.3g}",
-          end - first, start_scale);
-    }
-    LogInfo("estimated scale {:.4f} {:.4f} {:.4f} from {} fits", summary.scale.x(), summary.scale.y(),
-            summary.scale.z(), used);
-    for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = summary.scale(k);
-    keep_blobs_of(summary.scale.minCoeff());
+void TrackRun::KeepBlobsOf(double scale) {
+  for (View& view : views_) {
+    view.input->SetMinimumBlobArea(MinimumBlobArea(view.camera, scene_.tank, model_size_, scale, kMinimumBlobFraction));
   }
-  // The individual's shape from the pre-pass's trusted fits: the main pass
-  // fits the shaped model at the estimated size.
-  if (options.estimate_shape > 0) {
-    Timer shape_timer;
-    if (shape_frames.empty()) {
-      LogWarning("the shape pre-pass made no trusted fit in {} frames: the template's shape is kept", size_frames);
-    } else {
-      summary.shape = EstimateIndividual(options, views.size() == 1 ? &views[0].camera : nullptr, rig_options,
-                                         fit_options, std::move(shape_frames), &model);
-      rig = std::make_unique<const FishRig>(model, rig_options);
-      extractor = std::make_unique<const ContourExtractor>(model);
-      model_size = MeasureModel(model);
-      association_options.fish_length = model_size.length;
-      init_database.Close();  // rendered from the template
-      summary.scale = Eigen::Vector3d::Ones();
-      // sigma_scale: the estimate's, relative to fish_0.glb's size.
-      summary.scale_sigma = summary.shape->sigmas.back() / summary.shape->scale;
-      for (int k = 0; k < 3; ++k) defaults[rig->layout().ScaleIndex() + k] = 1.0;
-      keep_blobs_of(1.0);
-    }
-    summary.shape_seconds = shape_timer.ElapsedSeconds();
-  }
+}
 
+std::unique_ptr<ShoalTracker> TrackRun::MakeShoal(const FishTrackerOptions& fish, const FitOptions& fit, double scale) {
+  ShoalTrackerOptions shoal;
+  shoal.num_fish = options_.shoal.num_fish;
+  shoal.min_associated_fish = kMinAssociatedFish;
+  shoal.duplicate_distance_lengths = options_.shoal.duplicate_distance_lengths;
+  shoal.lifecycle.confirm_frames = options_.shoal.confirm_frames;
+  shoal.lifecycle.max_coast_frames = std::max(1, int(std::lround(options_.shoal.max_coast_seconds * frame_rate_)));
+  shoal.num_threads = std::max(1, options_.tracking.fish.init_database.num_threads);
+  return std::make_unique<ShoalTracker>(shoal, fish, frame_rate_, model_size_.length * scale, *rig_, *extractor_, fit,
+                                        scene_.tank, &init_database_);
+}
+
+void TrackRun::StartViews(int end, bool keep_frames, bool write_masks) {
+  for (View& view : views_) {
+    view.input->Start(first_, end, keep_frames,
+                      write_masks && !options_.outputs.write_masks.empty() ? options_.outputs.write_masks / view.name
+                                                                           : std::filesystem::path());
+  }
+}
+
+TrackRun::FrameInputs TrackRun::ReadFrame() {
+  FrameInputs inputs;
+  for (View& view : views_) inputs.frames.push_back(view.input->Next());
+  for (int v = 0; v < num_views_; ++v) {
+    const ViewFrame& frame = inputs.frames[v];
+    summary_.read_seconds += frame.read_seconds;
+    summary_.segment_seconds += frame.segment_seconds;
+    inputs.any_input = inputs.any_input || frame.input == FrameInput::kOk;
+    inputs.blob_views.push_back(
+        {&views_[v].camera, &frame.blobs, frame.input == FrameInput::kOk && frame.whole_image, {}});
+  }
+  return inputs;
+}
+
+ShoalFrame TrackRun::StepShoal(ShoalTracker* shoal, const FrameInputs& inputs,
+                               const std::function<void(size_t, const FishTracker&)>& ended) {
+  const bool whole_frame = !shoal->AllTracked();
+  ShoalFrame frame = shoal->Step(inputs.blob_views, inputs.any_input, defaults_, ended);
+  summary_.associate_seconds += frame.associate_seconds;
+  summary_.fit_seconds += frame.fit_seconds;
+  summary_.fit_cpu_seconds += frame.fit_cpu_seconds;
+  for (int v = 0; v < num_views_; ++v) {
+    std::vector<Segmenter::PixelBox> focus;
+    for (const AssociatedFish& fish : frame.association.fish) {
+      if (whole_frame) break;
+      if (fish.blob_of_view[v] < 0) continue;
+      const ObservedBlob& blob = inputs.frames[v].blobs[fish.blob_of_view[v]];
+      focus.push_back({blob.min_u, blob.min_v, blob.max_u, blob.max_v});
+    }
+    views_[v].input->Focus(focus);
+  }
+  summary_.num_tracks_started += int(frame.started.size());
+  for (const auto& [f, why] : frame.ended) ++summary_.tracks_ended[why];
+  return frame;
+}
+
+double TrackRun::SizePrePassStart(int end) {
+  // The blobs' own size first, from blobs down to a quarter of the model's
+  // length (SizeFromBlobs): a model far too large or small would find no
+  // fish to start from.
+  const double model_scale = options_.fish_model.model_scale;
+  double start_scale = model_scale;
+  KeepBlobsOf(0.25 * model_scale);
+  StartViews(end, false, false);
+  AssociationOptions association = association_options_;
+  association.fish_length = model_size_.length * model_scale;
+  // A blob shows the body, with or without the fins (a caudal fin seen
+  // edge-on from above, a translucent one lost by the segmentation): the
+  // model's length between the two.
+  const std::vector<double> ratios = BlobLengthRatios(views_, end - first_, scene_.tank, association,
+                                                      std::sqrt(model_size_.length * model_size_.body_length));
+  const double blob_scale = SizeFromBlobs(ratios);
+  // Only a size that the pre-pass's bounds would not reach from the
+  // model's (FitOptions::scale_min, scale_max) replaces it: the estimate
+  // is rough (a lost translucent tail fin shortens every blob).
+  const FitOptions& bounds = fit_options_;
+  if (!std::isfinite(blob_scale)) {
+    LogInfo("no blob of the first {} frames was associated as a fish: the size pre-pass starts from {:.3g}",
+            end - first_, model_scale);
+  } else if (blob_scale > bounds.scale_max * model_scale || blob_scale < bounds.scale_min * model_scale) {
+    LogInfo(
+        "the blobs say the fish are {:.3g} times the model's length ({} blobs), not {:.3g}: the size pre-pass "
+        "starts from {:.3g}",
+        blob_scale, ratios.size(), model_scale, blob_scale);
+    start_scale = blob_scale;
+    for (int k = 0; k < 3; ++k) defaults_[rig_->layout().ScaleIndex() + k] = start_scale;
+  }
+  KeepBlobsOf(fit_options_.scale_min * start_scale);
+  return start_scale;
+}
+
+void TrackRun::EstimateSize() {
+  const int size_frames = std::max(options_.fish_model.estimate_size, options_.fish_model.estimate_shape);
+  if (size_frames <= 0) return;
+  const int end = std::min(last_, first_ + size_frames);
+  const double start_scale = SizePrePassStart(end);
+  FitOptions fit = fit_options_;
+  fit.fit_scale = true;
+  fit.scale_min *= start_scale;
+  fit.scale_max *= start_scale;
+  const std::unique_ptr<ShoalTracker> shoal = MakeShoal(options_.tracking.fish, fit, start_scale);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  double sum_squared_length = 0.0;
+  int used = 0;
+  summary_.scale = Eigen::Vector3d::Constant(start_scale);  // unless a fit measures it
+  StartViews(end, false, false);
+  Progress progress("size frames", end - first_, options_.outputs.quiet);
+  for (int frame = first_; frame < end; ++frame) {
+    const FrameInputs inputs = ReadFrame();
+    const ShoalFrame shoal_frame = StepShoal(shoal.get(), inputs, [](size_t, const FishTracker&) {});
+    for (const auto& result : shoal_frame.fish) {
+      if (result && HasDeterminedPose(result->status)) {
+        const Eigen::Map<const Eigen::Vector3d> scale(result->params.data() + rig_->layout().ScaleIndex());
+        sum += scale;
+        sum_squared_length += scale.x() * scale.x();
+        ++used;
+      }
+    }
+    if (options_.fish_model.estimate_shape > 0 && shoal_frame.fish[0] && HasTrustedPose(shoal_frame.fish[0]->status)) {
+      ShapeFrame shape_frame;
+      shape_frame.params = shoal_frame.fish[0]->params;
+      for (int v = 0; v < num_views_; ++v) {
+        const FishObservation& seen = shoal_frame.observed[0][size_t(v)];
+        if (!seen.points.empty()) shape_frame.views.push_back({&views_[size_t(v)].camera, seen.points});
+      }
+      shape_frames_.push_back(std::move(shape_frame));
+    }
+    progress.Advance();
+    if (options_.outputs.progress) options_.outputs.progress("size frames", frame - first_ + 1, end - first_);
+  }
+  progress.Finish();
+  if (used > 0) summary_.scale = sum / used;
+  if (used > 1) {
+    const double mean = summary_.scale.x();
+    summary_.scale_sigma = std::sqrt(std::max(0.0, (sum_squared_length - used * mean * mean) / (used - 1)));
+  }
+  if (used == 0) {
+    LogWarning(
+        "the size pre-pass made no trusted fit with a determined position in {} frames: the scale stays "
+        "{:.3g}",
+        end - first_, start_scale);
+  }
+  LogInfo("estimated scale {:.4f} {:.4f} {:.4f} from {} fits", summary_.scale.x(), summary_.scale.y(),
+          summary_.scale.z(), used);
+  for (int k = 0; k < 3; ++k) defaults_[rig_->layout().ScaleIndex() + k] = summary_.scale(k);
+  KeepBlobsOf(summary_.scale.minCoeff());
+}
+
+void TrackRun::EstimateShape() {
+  if (options_.fish_model.estimate_shape <= 0) return;
+  Timer shape_timer;
+  if (shape_frames_.empty()) {
+    LogWarning("the shape pre-pass made no trusted fit in {} frames: the template's shape is kept",
+               std::max(options_.fish_model.estimate_size, options_.fish_model.estimate_shape));
+  } else {
+    summary_.shape = EstimateIndividual(options_, views_.size() == 1 ? &views_[0].camera : nullptr, rig_options_,
+                                        fit_options_, std::move(shape_frames_), &model_);
+    rig_ = std::make_unique<const FishRig>(model_, rig_options_);
+    extractor_ = std::make_unique<const ContourExtractor>(model_);
+    model_size_ = MeasureModel(model_);
+    association_options_.fish_length = model_size_.length;
+    init_database_.Close();  // rendered from the template
+    summary_.scale = Eigen::Vector3d::Ones();
+    // sigma_scale: the estimate's, relative to fish_0.glb's size.
+    summary_.scale_sigma = summary_.shape->sigmas.back() / summary_.shape->scale;
+    for (int k = 0; k < 3; ++k) defaults_[rig_->layout().ScaleIndex() + k] = 1.0;
+    KeepBlobsOf(1.0);
+  }
+  summary_.shape_seconds = shape_timer.ElapsedSeconds();
+}
+
+void TrackRun::SmoothAndRelease(size_t f, const FishTracker& tracker, MainOutputs* out) {
+  if (out->smoothing && tracker.filter().initialized()) {
+    const Eigen::AlignedBox3d water = scene_.tank.WaterVolume();
+    std::vector<std::vector<double>> sigmas;
+    const std::vector<std::vector<double>> smoothed = tracker.filter().Smooth(&sigmas);
+    std::deque<FishFrameParams>& waiting = out->rows.Waiting(int(f));
+    // The filter's history starts at the track's start, or where a
+    // re-initialisation restarted it: the last smoothed.size() frames.
+    const std::vector<int>& frames = out->filtered_frames[f];
+    const size_t first = frames.size() - std::min(frames.size(), smoothed.size());
+    auto row = waiting.begin();  // both in frame order
+    for (size_t i = 0; first + i < frames.size(); ++i) {
+      while (row != waiting.end() && row->frame < frames[first + i]) ++row;
+      if (row == waiting.end()) break;
+      if (row->frame != frames[first + i]) continue;
+      const FishPose pose = rig_->layout().Unpack(smoothed[i]);
+      // The smoother does not know the water's faces: a smoothed pose that
+      // puts a joint outside the water keeps the fit's.
+      bool in_water = true;
+      for (const Eigen::Vector3d& joint : rig_->JointPositions(pose)) in_water = in_water && water.contains(joint);
+      if (!in_water) {
+        ++out->smoothed_out_of_water;
+        continue;
+      }
+      row->pose = pose;
+      PoseSigma sigma = RowSigma(sigmas[i], summary_.scale_sigma);
+      // A fit errs much like its neighbours (a depth the views leave open,
+      // a silhouette that the segmentation shrinks or the model cannot
+      // follow stay so from frame to frame): the smoother, which takes the
+      // frames for independent, cannot average that away, so a fitted row
+      // keeps at least its own σ (docs/validation.md, "Honest poses").
+      auto at_least = [](double smoothed, double own) {
+        return std::isfinite(own) ? std::max(smoothed, own) : smoothed;
+      };
+      for (int k = 0; k < 3; ++k) sigma.position[k] = at_least(sigma.position[k], row->sigma.position[k]);
+      sigma.yaw = at_least(sigma.yaw, row->sigma.yaw);
+      sigma.pitch = at_least(sigma.pitch, row->sigma.pitch);
+      row->sigma = sigma;
+    }
+  }
+  out->filtered_frames[f].clear();
+  out->rows.Release(int(f));
+}
+
+void TrackRun::WriteViewRows(int frame, const FrameInputs& inputs, const ShoalFrame& shoal_frame, MainOutputs* out) {
+  for (int v = 0; v < num_views_; ++v) {
+    const ViewFrame& view_frame = inputs.frames[v];
+    int mirrors = 0;
+    for (BlobRole role : shoal_frame.association.role[v]) mirrors += role == BlobRole::kMirrorImage;
+    summary_.num_mirror_images += mirrors;
+    summary_.num_missing_inputs += view_frame.input != FrameInput::kOk;
+    summary_.num_small_blobs[v] += int(view_frame.small_blob_areas.size());
+    out->frames_with_only_small_blobs[v] += view_frame.blobs.empty() && !view_frame.small_blob_areas.empty();
+    for (int area : view_frame.small_blob_areas) ++out->small_blob_areas[v][area];
+    out->views_csv << frame << ',' << views_[v].name << ',' << FrameInputName(view_frame.input) << ','
+                   << view_frame.blobs.size() << ',' << mirrors;
+    for (size_t f = 0; f < size_t(options_.shoal.num_fish); ++f) {
+      out->views_csv << ',';
+      int area = 0;
+      for (int blob : shoal_frame.followed[f][v]) area += view_frame.blobs[blob].area;
+      if (!shoal_frame.followed[f][v].empty()) out->views_csv << area;
+    }
+    out->views_csv << '\n';
+  }
+}
+
+void TrackRun::WriteOverlays(int frame, const FrameInputs& inputs, const ShoalFrame& shoal_frame, MainOutputs* out) {
+  if (out->overlays.empty()) return;
+  const std::vector<std::vector<OverlayFish>> fish_of_view =
+      OverlayFishOfViews(views_, shoal_frame, *rig_, *extractor_, options_.fit, &out->drawing);
+  for (int v = 0; v < num_views_; ++v) {
+    const ViewFrame& view_frame = inputs.frames[v];
+    out->overlays[v]->Write(view_frame.image, frame, FrameInputName(view_frame.input), fish_of_view[v],
+                            UnfollowedPoints(view_frame.blobs, v, shoal_frame));
+  }
+}
+
+void TrackRun::AddResultRows(int frame, const ShoalFrame& shoal_frame, const ShoalTracker& shoal, MainOutputs* out) {
+  for (size_t f = 0; f < size_t(options_.shoal.num_fish); ++f) {
+    const std::optional<FishTracker::Frame>& result = shoal_frame.fish[f];
+    if (!result) {
+      ++summary_.frames_per_status[TrackStatus::kNoSilhouette];
+      continue;
+    }
+    ++summary_.frames_per_status[result->status];
+    const bool in_track = shoal.tracker(f).filter().initialized();
+    if (out->smoothing && in_track) out->filtered_frames[f].push_back(frame);
+    if (result->params.empty()) continue;
+    FishFrameParams row{frame,
+                        static_cast<int>(f),
+                        rig_->layout().Unpack(result->params),
+                        result->fit.rms_px,
+                        result->fit.iterations,
+                        result->status,
+                        RowSigma(result->sigmas, summary_.scale_sigma)};
+    // With several fish, the identity confidence of a fitted row (a coasted one follows no blob).
+    if (options_.shoal.num_fish > 1 && f < shoal_frame.identity_confidence.size() && result->fit.iterations > 0) {
+      row.identity_confidence = shoal_frame.identity_confidence[f];
+    }
+    out->rows.Add(std::move(row), out->smoothing && in_track);
+  }
+}
+
+TrackSummary TrackRun::MainPass(const std::filesystem::path& out_dir) {
   std::error_code error;
   std::filesystem::create_directories(out_dir, error);
   if (error) FISHMOCAP_THROW(out_dir.string() << ": cannot create the output folder (" << error.message() << ")");
-  const bool overlay = !options.overlay.empty();
   std::vector<std::unique_ptr<OverlayWriter>> overlays;
-  if (overlay) {
-    for (const View& view : views) {
-      const double rate = view.input->frames_per_second() > 0 ? view.input->frames_per_second() : frame_rate;
-      overlays.push_back(std::make_unique<OverlayWriter>(options.overlay, view.name, view.camera.pinhole().width(),
-                                                         view.camera.pinhole().height(), rate));
+  if (!options_.outputs.overlay.empty()) {
+    for (const View& view : views_) {
+      const double rate = view.input->frames_per_second() > 0 ? view.input->frames_per_second() : frame_rate_;
+      overlays.push_back(std::make_unique<OverlayWriter>(
+          options_.outputs.overlay, view.name, view.camera.pinhole().width(), view.camera.pinhole().height(), rate));
     }
   }
   // The model the rows' parameters apply to, in glTF's axes: the exports and
   // the viewer find it here (and read it without axis options).
-  WriteGltf(model, out_dir / "model.glb");
-  if (summary.shape) WriteGltf(model, out_dir / "fish_0.glb");
+  WriteGltf(model_, out_dir / "model.glb");
+  if (summary_.shape) WriteGltf(model_, out_dir / "fish_0.glb");
   std::ofstream views_csv(out_dir / "views.csv");
   views_csv << "frame,camera,input,blobs,mirror_images,fish_blob_area";
-  for (int f = 1; f < options.num_fish; ++f) views_csv << ",fish_blob_area_" << f;
+  for (int f = 1; f < options_.shoal.num_fish; ++f) views_csv << ",fish_blob_area_" << f;
   views_csv << '\n';
 
   // The summary's counts are of the main pass.
-  summary.num_tracks_started = 0;
-  summary.tracks_ended.clear();
+  summary_.num_tracks_started = 0;
+  summary_.tracks_ended.clear();
   // With size estimation, each fish's track also learns its own size from
   // its first fits, within the pre-pass's bounds about the shoal's scale.
-  FishTrackerOptions main_tracker = options.tracker;
+  FishTrackerOptions main_tracker = options_.tracking.fish;
   // The individual's shaped model is this run's own: its database is not
   // kept (it would replace the template's in the cache file).
-  if (summary.shape) main_tracker.init_database_cache.clear();
-  FitOptions main_fit = fit_options;
-  if (options.estimate_size > 0 && !summary.shape) {
-    main_tracker.own_size_frames = options.estimate_size;
-    main_fit.scale_min *= summary.scale.x();
-    main_fit.scale_max *= summary.scale.x();
+  if (summary_.shape) main_tracker.init_database_cache.clear();
+  FitOptions main_fit = fit_options_;
+  if (options_.fish_model.estimate_size > 0 && !summary_.shape) {
+    main_tracker.own_size_frames = options_.fish_model.estimate_size;
+    main_fit.scale_min *= summary_.scale.x();
+    main_fit.scale_max *= summary_.scale.x();
   }
   // Smoothing needs a track's whole filter history and holds its rows until
   // it ends; without it the filter keeps one frame and rows go out at once.
-  const bool smoothing = options.smooth.value_or(views.size() == 1);
+  const bool smoothing = options_.tracking.smooth.value_or(views_.size() == 1);
   main_tracker.keep_filter_history = smoothing;
-  const std::unique_ptr<ShoalTracker> shoal = make_shoal(main_tracker, main_fit, summary.scale.maxCoeff());
-  ResultRowStream result_rows(out_dir, *rig, model, options.num_fish, std::isfinite(summary.scale_sigma),
-                              options.num_fish > 1);
-  // filtered_frames[f]: the frames that stepped fish f's current track's
-  // filter, in order; smoothing runs per track over them.
-  std::vector<std::vector<int>> filtered_frames(size_t(options.num_fish));
-  const Eigen::AlignedBox3d water = scene.tank.WaterVolume();
-  int smoothed_out_of_water = 0;  // rows whose smoothed pose left the water
-  // Replaces the rows of fish f's ended track `tracker` by its smoothed
-  // estimates, and releases them.
-  auto smooth = [&](size_t f, const FishTracker& tracker) {
-    if (smoothing && tracker.filter().initialized()) {
-      std::vector<std::vector<double>> sigmas;
-      const std::vector<std::vector<double>> smoothed = tracker.filter().Smooth(&sigmas);
-      std::deque<FishFrameParams>& waiting = result_rows.Waiting(int(f));
-      // The filter's history starts at the track's start, or where a
-      // re-initialisation restarted it: the last smoothed.size() frames.
-      const std::vector<int>& frames = filtered_frames[f];
-      const size_t first = frames.size() - std::min(frames.size(), smoothed.size());
-      auto row = waiting.begin();  // both in frame order
-      for (size_t i = 0; first + i < frames.size(); ++i) {
-        while (row != waiting.end() && row->frame < frames[first + i]) ++row;
-        if (row == waiting.end()) break;
-        if (row->frame != frames[first + i]) continue;
-        const FishPose pose = rig->layout().Unpack(smoothed[i]);
-        // The smoother does not know the water's faces: a smoothed pose that
-        // puts a joint outside the water keeps the fit's.
-        bool in_water = true;
-        for (const Eigen::Vector3d& joint : rig->JointPositions(pose)) in_water = in_water && water.contains(joint);
-        if (!in_water) {
-          ++smoothed_out_of_water;
-          continue;
-        }
-        row->pose = pose;
-        PoseSigma sigma = RowSigma(sigmas[i], summary.scale_sigma);
-        // A fit errs much like its neighbours (a depth the views leave open,
-        // a silhouette that the segmentation shrinks or the model cannot
-        // follow stay so from frame to frame): the smoother, which takes the
-        // frames for independent, cannot average that away, so a fitted row
-        // keeps at least its own σ (docs/validation.md, "Honest poses").
-        auto at_least = [](double smoothed, double own) {
-          return std::isfinite(own) ? std::max(smoothed, own) : smoothed;
-        };
-        for (int k = 0; k < 3; ++k) sigma.position[k] = at_least(sigma.position[k], row->sigma.position[k]);
-        sigma.yaw = at_least(sigma.yaw, row->sigma.yaw);
-        sigma.pitch = at_least(sigma.pitch, row->sigma.pitch);
-        row->sigma = sigma;
-      }
-    }
-    filtered_frames[f].clear();
-    result_rows.Release(int(f));
-  };
-  // Per view, of the main pass: how many small blobs had each area (pixels;
-  // below the minimum blob area, so few distinct values).
-  std::vector<std::map<int, int64_t>> small_blob_areas(views.size());
-  std::vector<int> frames_with_only_small_blobs(views.size(), 0);  // per view: no blob kept, some dropped as small
-  OverlayDrawing drawing;
-  start_views(last, overlay, true);
-  Progress progress("frames", last - first, options.quiet);
-  for (int frame = first; frame < last; ++frame) {
-    const FrameInputs inputs = read_frame();
-    const ShoalFrame shoal_frame = step_shoal(shoal.get(), inputs, smooth);
-    const std::vector<std::optional<FishTracker::Frame>>& results = shoal_frame.fish;
-    ++summary.num_frames;
+  const std::unique_ptr<ShoalTracker> shoal = MakeShoal(main_tracker, main_fit, summary_.scale.maxCoeff());
+  MainOutputs out(out_dir, *rig_, model_, options_.shoal.num_fish, std::isfinite(summary_.scale_sigma), views_.size());
+  out.views_csv = std::move(views_csv);
+  out.overlays = std::move(overlays);
+  out.smoothing = smoothing;
+  auto smooth = [this, &out](size_t f, const FishTracker& tracker) { SmoothAndRelease(f, tracker, &out); };
+  StartViews(last_, !out.overlays.empty(), true);
+  Progress progress("frames", last_ - first_, options_.outputs.quiet);
+  for (int frame = first_; frame < last_; ++frame) {
+    const FrameInputs inputs = ReadFrame();
+    const ShoalFrame shoal_frame = StepShoal(shoal.get(), inputs, smooth);
+    ++summary_.num_frames;
     progress.Advance();
-    if (options.progress) options.progress("frames", frame - first + 1, last - first);
-
-    stage.Restart();
-    for (int v = 0; v < num_views; ++v) {
-      const ViewFrame& view_frame = inputs.frames[v];
-      int mirrors = 0;
-      for (BlobRole role : shoal_frame.association.role[v]) mirrors += role == BlobRole::kMirrorImage;
-      summary.num_mirror_images += mirrors;
-      summary.num_missing_inputs += view_frame.input != FrameInput::kOk;
-      summary.num_small_blobs[v] += int(view_frame.small_blob_areas.size());
-      frames_with_only_small_blobs[v] += view_frame.blobs.empty() && !view_frame.small_blob_areas.empty();
-      for (int area : view_frame.small_blob_areas) ++small_blob_areas[v][area];
-      views_csv << frame << ',' << views[v].name << ',' << FrameInputName(view_frame.input) << ','
-                << view_frame.blobs.size() << ',' << mirrors;
-      for (size_t f = 0; f < size_t(options.num_fish); ++f) {
-        views_csv << ',';
-        int area = 0;
-        for (int blob : shoal_frame.followed[f][v]) area += view_frame.blobs[blob].area;
-        if (!shoal_frame.followed[f][v].empty()) views_csv << area;
-      }
-      views_csv << '\n';
-    }
-    if (overlay) {
-      const std::vector<std::vector<OverlayFish>> fish_of_view =
-          OverlayFishOfViews(views, shoal_frame, *rig, *extractor, options.fit, &drawing);
-      for (int v = 0; v < num_views; ++v) {
-        const ViewFrame& view_frame = inputs.frames[v];
-        overlays[v]->Write(view_frame.image, frame, FrameInputName(view_frame.input), fish_of_view[v],
-                           UnfollowedPoints(view_frame.blobs, v, shoal_frame));
-      }
-    }
-    summary.write_seconds += stage.ElapsedSeconds();
-    for (size_t f = 0; f < size_t(options.num_fish); ++f) {
-      const std::optional<FishTracker::Frame>& result = results[f];
-      if (!result) {
-        ++summary.frames_per_status[TrackStatus::kNoSilhouette];
-        continue;
-      }
-      ++summary.frames_per_status[result->status];
-      const bool in_track = shoal->tracker(f).filter().initialized();
-      if (smoothing && in_track) filtered_frames[f].push_back(frame);
-      if (result->params.empty()) continue;
-      FishFrameParams row{frame,
-                          static_cast<int>(f),
-                          rig->layout().Unpack(result->params),
-                          result->fit.rms_px,
-                          result->fit.iterations,
-                          result->status,
-                          RowSigma(result->sigmas, summary.scale_sigma)};
-      // With several fish, the identity confidence of a fitted row (a coasted one follows no blob).
-      if (options.num_fish > 1 && f < shoal_frame.identity_confidence.size() && result->fit.iterations > 0) {
-        row.identity_confidence = shoal_frame.identity_confidence[f];
-      }
-      result_rows.Add(std::move(row), smoothing && in_track);
-    }
+    if (options_.outputs.progress) options_.outputs.progress("frames", frame - first_ + 1, last_ - first_);
+    stage_.Restart();
+    WriteViewRows(frame, inputs, shoal_frame, &out);
+    WriteOverlays(frame, inputs, shoal_frame, &out);
+    summary_.write_seconds += stage_.ElapsedSeconds();
+    AddResultRows(frame, shoal_frame, *shoal, &out);
   }
   progress.Finish();
-  for (View& view : views) view.input->Stop();
-  overlays.clear();
-  ReportSmallBlobs(views, summary, small_blob_areas, frames_with_only_small_blobs);
-  if (!views_csv) FISHMOCAP_THROW((out_dir / "views.csv").string() << ": cannot write");
-  for (size_t f = 0; f < size_t(options.num_fish); ++f) smooth(f, shoal->tracker(f));
-  if (smoothed_out_of_water > 0) {
-    LogInfo("{} rows keep their fitted pose: smoothed, it put a joint outside the water", smoothed_out_of_water);
+  for (View& view : views_) view.input->Stop();
+  out.overlays.clear();
+  ReportSmallBlobs(views_, summary_, out.small_blob_areas, out.frames_with_only_small_blobs);
+  if (!out.views_csv) FISHMOCAP_THROW((out_dir / "views.csv").string() << ": cannot write");
+  for (size_t f = 0; f < size_t(options_.shoal.num_fish); ++f) smooth(f, shoal->tracker(f));
+  if (out.smoothed_out_of_water > 0) {
+    LogInfo("{} rows keep their fitted pose: smoothed, it put a joint outside the water", out.smoothed_out_of_water);
   }
-  stage.Restart();
-  result_rows.Close();
-  summary.write_seconds += stage.ElapsedSeconds();
-  init_database.Close();  // keeps what it rendered in its cache file
-  summary.total_seconds = total.ElapsedSeconds();
-  summary.init_database_seconds = init_database.Seconds();
-  WriteSummaryJson(out_dir / "summary.json", options, model, *rig, fit_options, views, frame_rate, {first, last},
-                   summary);
-  return summary;
+  stage_.Restart();
+  out.rows.Close();
+  summary_.write_seconds += stage_.ElapsedSeconds();
+  init_database_.Close();  // keeps what it rendered in its cache file
+  summary_.total_seconds = total_.ElapsedSeconds();
+  summary_.init_database_seconds = init_database_.Seconds();
+  WriteSummaryJson(out_dir / "summary.json", options_, model_, *rig_, fit_options_, views_, frame_rate_,
+                   {first_, last_}, summary_);
+  return summary_;
+}
+
+}  // namespace
+
+TrackSummary RunTrack(const TrackOptions& options, const std::filesystem::path& out_dir) {
+  TrackRun run(options);
+  run.EstimateSize();
+  run.EstimateShape();
+  return run.MainPass(out_dir);
 }
 
 }  // namespace fishmocap

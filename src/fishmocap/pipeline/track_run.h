@@ -25,7 +25,7 @@
 
 namespace fishmocap {
 
-// TrackOptions::bend_params for the model's whole chain (--bend-params full),
+// FishModelOptions::bend_params for the model's whole chain (--bend-params full),
 // and for the default, kDefaultBendCount values (at most the whole chain).
 // Three were measured best or within noise of the best on paper-dataset-1
 // from video and on paper-dataset-2-small (fish of 40 px, where the whole
@@ -35,75 +35,111 @@ inline constexpr int kFullChainBends = -1;
 inline constexpr int kDefaultBends = -2;
 inline constexpr int kDefaultBendCount = 3;
 
-struct TrackOptions {
+// The recording to track: the scene, the model, one input per camera, and
+// the frames.
+struct TrackInputs {
   std::filesystem::path scene;
-  std::string model;  // glTF file or built-in species name
-  std::string model_forward = "+z", model_up = "+y";
+  std::string model;                                  // glTF file or built-in species name
+  std::string model_forward = "+z", model_up = "+y";  // the model file's axes (model info)
   // The views, each a camera name with one input: a folder of 8-bit mask
   // images (frame n is the n-th file by name), a video file, or a folder of
   // images; videos and images are segmented (segmentation.h).
   std::vector<std::pair<std::string, std::filesystem::path>> masks, videos, images;
   // Per camera: frames of its recording before the run's frame 0 (for
-  // recordings that started at different times). Default 0.
+  // recordings that started at different times), frames >= 0. Default 0.
   std::map<std::string, int> offsets;
-  SegmentationOptions segmentation;
-  // Background frames: when > 0, these leading fish-free frames of each
-  // recording; otherwise background_samples frames spread over the whole
-  // recording.
-  int empty_leading_frames = 0;
-  int background_samples = 25;
-  std::filesystem::path write_masks;  // non-empty: DIR/<camera>/%06d.png of the segmentation
-  std::filesystem::path overlay;      // non-empty: DIR/<camera>.mp4 overlay videos
-  FitOptions fit;                     // refraction, method, comparator, solver
-  // With fit.optional_groups empty: make every contour group but the largest
-  // (most triangles: the body) optional, so that each fin's contour is
-  // compared on its own beside the body's (FitOptions::optional_groups,
-  // reference 4.8).
-  bool fins_optional = false;
-  // K lateral bend values (0 … the chain's bendable joints), or
-  // kFullChainBends (one per bendable joint of the model's chain), or
-  // kDefaultBends: kDefaultBendCount, or the whole chain when it has fewer
-  // (docs/cli.md, "Measured defaults").
-  int bend_params = kDefaultBends;
-  // Fish to track, ids 0 … num_fish − 1 (--fish N), each with its own
-  // track (track/shoal_tracker.h: association, assignment, starting, joint
-  // fits of touching fish, duplicates; docs/cli.md, "Several fish"), whose
-  // lifecycle (track/track_lifecycle.h) confirms a track after
-  // confirm_frames frames that hold it and ends one that coasted
-  // max_coast_seconds (at least a frame).
-  int num_fish = 1;
-  double duplicate_distance_lengths = 0.1;  // ShoalTrackerOptions::duplicate_distance_lengths
-  int confirm_frames = 3;
-  double max_coast_seconds = 0.5;
-  int estimate_size = 0;  // frames of the size pre-pass; 0 = the model's size
-  // Frames of the shape estimation (--estimate-shape N, which includes the
-  // size): the size pre-pass over N frames, then the individual's shape
-  // (fit/shape_estimation.h) from its trusted fits; the main pass fits the
-  // shaped model, written as fish_0.glb. 0 = the template's shape. One fish.
-  int estimate_shape = 0;
-  // The fish's size as a factor of the model's (> 0; --model-scale): the
-  // start of the size pre-pass, or the size used without one. With
-  // --estimate-size, when the blobs of the pre-pass's frames say the fish are
-  // more than 25 % larger or smaller than that, the pre-pass starts from
-  // their size instead (SizeFromBlobs).
-  double model_scale = 1.0;
-  // Rauch–Tung–Striebel pass over the sequence: on, off, or (nullopt) on
-  // exactly when there is one view (docs/cli.md, "Measured defaults").
-  std::optional<bool> smooth;
   int first_frame = 0;  // frames [first_frame, last_frame) …
   int last_frame = -1;  // … −1 = to the end
-  // One fish's track: trust of a fit, initialisation, motion filter.
-  FishTrackerOptions tracker;
   // Frames per second of the recording, Hz (>= 0; --fps): the motion
   // filter's time step and the overlays' rate. 0 = the videos' own rate
   // (ResolveFrameRate).
   double frame_rate = 0.0;
-  bool quiet = false;
+  void Check() const;  // throws fishmocap::Error naming the field
+};
+
+// How the views' videos and images become silhouettes.
+struct ViewSegmentationOptions {
+  SegmentationOptions segmenter;  // background model, threshold, colour, focus
+  // Background frames: when > 0, these leading fish-free frames of each
+  // recording (frames); otherwise the fish-free first frames each view finds
+  // itself, else background_samples frames (>= 3) spread over the recording.
+  int empty_leading_frames = 0;
+  int background_samples = 25;
+  void Check() const;  // throws fishmocap::Error naming the field
+};
+
+// The model the fit poses: its parameters, size and shape.
+struct FishModelOptions {
+  // K lateral bend values (0 … the chain's bendable joints), or
+  // kFullChainBends (one per bendable joint of the model's chain), or
+  // kDefaultBends: kDefaultBendCount, or the whole chain when it has fewer
+  // (docs/validation.md, "Measured defaults").
+  int bend_params = kDefaultBends;
+  // With FitOptions::optional_groups empty: make every contour group but the
+  // largest (most triangles: the body) optional, so that each fin's contour
+  // is compared on its own beside the body's (FitOptions::optional_groups,
+  // reference 4.8).
+  bool fins_optional = false;
+  // The fish's size as a factor of the model's (> 0; --model-scale): the
+  // start of the size pre-pass, or the size used without one. With
+  // estimate_size, when the blobs of the pre-pass's frames say the fish are
+  // more than 25 % larger or smaller than that, the pre-pass starts from
+  // their size instead (SizeFromBlobs).
+  double model_scale = 1.0;
+  int estimate_size = 0;  // frames of the size pre-pass (>= 0); 0 = the model's size
+  // Frames of the shape estimation (--estimate-shape N, which includes the
+  // size, >= 0): the size pre-pass over N frames, then the individual's shape
+  // (fit/shape_estimation.h) from its trusted fits; the main pass fits the
+  // shaped model, written as fish_0.glb. 0 = the template's shape. One fish.
+  int estimate_shape = 0;
+  void Check() const;  // throws fishmocap::Error naming the field
+};
+
+// Several fish: ids 0 … num_fish − 1 (--fish N), each with its own track
+// (track/shoal_tracker.h: association, assignment, starting, joint fits of
+// touching fish, duplicates; docs/cli.md, "Several fish"), whose lifecycle
+// (track/track_lifecycle.h) confirms a track after confirm_frames frames
+// that hold it and ends one that coasted max_coast_seconds (at least a frame).
+struct ShoalOptions {
+  int num_fish = 1;                         // >= 1
+  double duplicate_distance_lengths = 0.1;  // fish lengths, >= 0 (ShoalTrackerOptions)
+  int confirm_frames = 3;                   // frames, >= 1
+  double max_coast_seconds = 0.5;           // seconds, > 0
+  void Check() const;                       // throws fishmocap::Error naming the field
+};
+
+// Each fish's track over time.
+struct TrackingOptions {
+  FishTrackerOptions fish;  // trust of a fit, initialisation, motion filter
+  // Rauch–Tung–Striebel pass over the sequence: on, off, or (nullopt) on
+  // exactly when there is one view (docs/validation.md, "Measured defaults").
+  std::optional<bool> smooth;
+  void Check() const;  // throws fishmocap::Error naming the field
+};
+
+// What the run writes besides its result folder, and how it reports.
+struct TrackOutputOptions {
+  std::filesystem::path write_masks;  // non-empty: DIR/<camera>/%06d.png of the segmentation
+  std::filesystem::path overlay;      // non-empty: DIR/<camera>.mp4 overlay videos
+  bool quiet = false;                 // no progress bar on stderr
   // Optional: called in RunTrack's thread after every frame of the size
   // pre-pass (pass "size frames") and of the main pass (pass "frames") with
   // the frames done so far and the pass's total. An exception it throws ends
   // the run. Empty: none (the bar on stderr is independent of it).
   std::function<void(const std::string& pass, int done, int total)> progress;
+};
+
+struct TrackOptions {
+  TrackInputs inputs;
+  ViewSegmentationOptions segmentation;
+  FishModelOptions fish_model;
+  FitOptions fit;  // refraction, method, comparator, priors, solver
+  ShoalOptions shoal;
+  TrackingOptions tracking;
+  TrackOutputOptions outputs;
+  // Each group's Check, and the rules between groups. Throws fishmocap::Error
+  // naming the field (inputs.first_frame, …) or, for a rule between groups,
+  // the flags.
   void Check() const;
 };
 

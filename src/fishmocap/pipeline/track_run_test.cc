@@ -25,17 +25,17 @@ TEST(DefaultInitialisationCache, NamedByWhatTheDatabaseDependsOn) {
   ::setenv("FISHMOCAP_CACHE_DIR", dir.path().c_str(), 1);
   testing::WriteFile(dir / "scene.json", "{\"a\": 1}");
   TrackOptions options;
-  options.scene = dir / "scene.json";
-  options.model = "guppy";
-  options.masks = {{"front", "masks/front"}, {"top", "masks/top"}};
+  options.inputs.scene = dir / "scene.json";
+  options.inputs.model = "guppy";
+  options.inputs.masks = {{"front", "masks/front"}, {"top", "masks/top"}};
   const std::filesystem::path first = DefaultInitialisationCache(options);
   EXPECT_EQ(first.parent_path(), dir.path());
   EXPECT_EQ(DefaultInitialisationCache(options), first);
   TrackOptions other_grid = options;
-  other_grid.tracker.init_database.yaw_step_deg = 3.0;
+  other_grid.tracking.fish.init_database.yaw_step_deg = 3.0;
   EXPECT_NE(DefaultInitialisationCache(other_grid), first);
   TrackOptions one_camera = options;
-  one_camera.masks.pop_back();
+  one_camera.inputs.masks.pop_back();
   EXPECT_NE(DefaultInitialisationCache(one_camera), first);
   testing::WriteFile(dir / "scene.json", "{\"a\": 2}");
   EXPECT_NE(DefaultInitialisationCache(options), first);
@@ -46,19 +46,19 @@ TEST(ResolveFrameRate, FpsThenTheVideosThenTheDefault) {
   TrackOptions options;
   EXPECT_EQ(ResolveFrameRate(options, {}), kDefaultFrameRate);
   EXPECT_EQ(ResolveFrameRate(options, {{"top", 30.0}, {"front", 29.97}}), 30.0);
-  options.frame_rate = 120.0;
+  options.inputs.frame_rate = 120.0;
   EXPECT_EQ(ResolveFrameRate(options, {{"top", 30.0}}), 120.0);
   EXPECT_EQ(ResolveFrameRate(options, {}), 120.0);
 }
 
 TEST(ResolveFrameRate, ANegativeOrNonFiniteRateIsRejected) {
   TrackOptions options;
-  options.masks = {{"top", "masks"}};
-  options.frame_rate = -1.0;
+  options.inputs.masks = {{"top", "masks"}};
+  options.inputs.frame_rate = -1.0;
   EXPECT_THROW(options.Check(), Error);
-  options.frame_rate = std::numeric_limits<double>::infinity();
+  options.inputs.frame_rate = std::numeric_limits<double>::infinity();
   EXPECT_THROW(options.Check(), Error);
-  options.frame_rate = 0.0;
+  options.inputs.frame_rate = 0.0;
   EXPECT_NO_THROW(options.Check());
 }
 

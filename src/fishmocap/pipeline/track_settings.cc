@@ -10,25 +10,25 @@ namespace fishmocap {
 
 void TrackSettings::Apply(TrackOptions* options) const {
   if (bend_params == "full") {
-    options->bend_params = kFullChainBends;
+    options->fish_model.bend_params = kFullChainBends;
   } else if (!bend_params.empty()) {
     try {
       size_t used = 0;
-      options->bend_params = std::stoi(bend_params, &used);
+      options->fish_model.bend_params = std::stoi(bend_params, &used);
       if (used != bend_params.size()) throw std::invalid_argument("trailing characters");
     } catch (const std::exception&) {
       FISHMOCAP_THROW("--bend-params '" << bend_params << "': expected a whole number or full");
     }
-    FISHMOCAP_CHECK(options->bend_params >= 0) << "--bend-params must be >= 0 or full";
+    FISHMOCAP_CHECK(options->fish_model.bend_params >= 0) << "--bend-params must be >= 0 or full";
   }
-  options->segmentation.method = ParseBackgroundMethod(background);
-  options->segmentation.colour = ParseColourUse(colour);
+  options->segmentation.segmenter.method = ParseBackgroundMethod(background);
+  options->segmentation.segmenter.colour = ParseColourUse(colour);
   if (!frames.empty()) {
     const size_t colon = frames.find(':');
     try {
       if (colon == std::string::npos) throw std::invalid_argument("no colon");
-      options->first_frame = colon == 0 ? 0 : std::stoi(frames.substr(0, colon));
-      options->last_frame = colon + 1 == frames.size() ? -1 : std::stoi(frames.substr(colon + 1));
+      options->inputs.first_frame = colon == 0 ? 0 : std::stoi(frames.substr(0, colon));
+      options->inputs.last_frame = colon + 1 == frames.size() ? -1 : std::stoi(frames.substr(colon + 1));
     } catch (const std::exception&) {
       FISHMOCAP_THROW("--frames '" << frames << "': expected A:B");
     }
@@ -68,14 +68,15 @@ void TrackSettings::Apply(TrackOptions* options) const {
       FISHMOCAP_THROW("--size-uncertainty '" << size_uncertainty << "': expected a number >= 0 or auto");
     }
   }
-  options->fins_optional = optional_groups == std::vector<std::string>{"fins"};
-  if (!options->fins_optional && optional_groups != std::vector<std::string>{"none"}) {
+  options->fish_model.fins_optional = optional_groups == std::vector<std::string>{"fins"};
+  if (!options->fish_model.fins_optional && optional_groups != std::vector<std::string>{"none"}) {
     options->fit.optional_groups = optional_groups;
   }
-  options->tracker.init_database.yaw_step_deg = options->tracker.init_database.pitch_step_deg = init_step_deg;
-  options->fit.num_threads = options->tracker.init_database.num_threads;
-  if (!no_init_cache && options->tracker.init_database_cache.empty()) {
-    options->tracker.init_database_cache = DefaultInitialisationCache(*options);
+  options->tracking.fish.init_database.yaw_step_deg = options->tracking.fish.init_database.pitch_step_deg =
+      init_step_deg;
+  options->fit.num_threads = options->tracking.fish.init_database.num_threads;
+  if (!no_init_cache && options->tracking.fish.init_database_cache.empty()) {
+    options->tracking.fish.init_database_cache = DefaultInitialisationCache(*options);
   }
 }
 

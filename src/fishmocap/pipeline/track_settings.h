@@ -33,8 +33,8 @@ struct TrackSettings {
   // Writes these settings into *options, whose views (masks, videos, images)
   // must already be set: the automatic loss and size uncertainty depend on
   // them, and so does the default initialisation cache (used unless
-  // no_init_cache or options->tracker.init_database_cache is set). Also sets
-  // fit.num_threads to tracker.init_database.num_threads. Throws
+  // no_init_cache or options->tracking.fish.init_database_cache is set). Also sets
+  // fit.num_threads to tracking.fish.init_database.num_threads. Throws
   // fishmocap::Error with a one-line message naming the flag, e.g.
   // "--frames 'x': expected A:B".
   void Apply(TrackOptions* options) const;

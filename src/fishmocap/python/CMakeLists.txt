@@ -5,8 +5,9 @@
 set(package_dir ${CMAKE_BINARY_DIR}/python/fishmocap)
 
 pybind11_add_module(_fishmocap bindings.cc)
-target_link_libraries(_fishmocap PRIVATE fishmocap_pipeline fishmocap_model fishmocap_scene fishmocap_camera
-                                         fishmocap_util)
+set(python_modules fishmocap_pipeline fishmocap_model fishmocap_scene fishmocap_camera fishmocap_util)
+fishmocap_check_layers(python 10 ${python_modules})
+target_link_libraries(_fishmocap PRIVATE ${python_modules})
 set_target_properties(_fishmocap PROPERTIES LIBRARY_OUTPUT_DIRECTORY ${package_dir})
 
 set(package_sources __init__.py results.py)

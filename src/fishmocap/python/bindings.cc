@@ -180,14 +180,16 @@ void Track(const std::filesystem::path& scene, const std::string& model, const s
            const std::string& model_up, const std::vector<std::tuple<std::string, std::string, std::string>>& views,
            const py::dict& values, const std::filesystem::path& output, const py::object& progress) {
   TrackOptions options;
-  options.scene = scene;
-  options.model = model;
-  options.model_forward = model_forward;
-  options.model_up = model_up;
+  options.inputs.scene = scene;
+  options.inputs.model = model;
+  options.inputs.model_forward = model_forward;
+  options.inputs.model_up = model_up;
   for (const auto& [kind, camera, path] : views) {
     FISHMOCAP_REQUIRE(kind == "masks" || kind == "video" || kind == "images")
         << "inputs['" << camera << "']: unknown kind '" << kind << "' (masks, video or images)";
-    auto& list = kind == "masks" ? options.masks : kind == "video" ? options.videos : options.images;
+    auto& list = kind == "masks"   ? options.inputs.masks
+                 : kind == "video" ? options.inputs.videos
+                                   : options.inputs.images;
     list.emplace_back(camera, path);
   }
   TrackSettings settings;
@@ -203,21 +205,22 @@ void Track(const std::filesystem::path& scene, const std::string& model, const s
   const std::map<std::string, double*> degrees = {{"init_step", &settings.init_step_deg},
                                                   {"bend_prior", &settings.bend_prior_deg},
                                                   {"pitch_prior", &settings.pitch_prior_deg}};
-  const std::map<std::string, int*> integers = {{"fish", &options.num_fish},
-                                                {"estimate_size", &options.estimate_size},
-                                                {"estimate_shape", &options.estimate_shape},
-                                                {"empty_frames", &options.empty_leading_frames},
-                                                {"full_frame_every", &options.segmentation.full_frame_every},
-                                                {"init_candidates", &options.tracker.init_candidates},
-                                                {"threads", &options.tracker.init_database.num_threads}};
-  const std::map<std::string, double*> reals = {{"model_scale", &options.model_scale},
-                                                {"fps", &options.frame_rate},
-                                                {"threshold", &options.segmentation.threshold},
+  const std::map<std::string, int*> integers = {{"fish", &options.shoal.num_fish},
+                                                {"estimate_size", &options.fish_model.estimate_size},
+                                                {"estimate_shape", &options.fish_model.estimate_shape},
+                                                {"empty_frames", &options.segmentation.empty_leading_frames},
+                                                {"full_frame_every", &options.segmentation.segmenter.full_frame_every},
+                                                {"init_candidates", &options.tracking.fish.init_candidates},
+                                                {"threads", &options.tracking.fish.init_database.num_threads}};
+  const std::map<std::string, double*> reals = {{"model_scale", &options.fish_model.model_scale},
+                                                {"fps", &options.inputs.frame_rate},
+                                                {"threshold", &options.segmentation.segmenter.threshold},
                                                 {"loss_scale", &options.fit.comparator.loss_scale_px},
                                                 {"symmetric", &options.fit.comparator.symmetric_weight}};
-  const std::map<std::string, std::filesystem::path*> paths = {{"write_masks", &options.write_masks},
-                                                               {"overlay", &options.overlay},
-                                                               {"init_cache", &options.tracker.init_database_cache}};
+  const std::map<std::string, std::filesystem::path*> paths = {
+      {"write_masks", &options.outputs.write_masks},
+      {"overlay", &options.outputs.overlay},
+      {"init_cache", &options.tracking.fish.init_database_cache}};
   for (const auto& [key, value] : values) {
     const std::string name = py::cast<std::string>(key);
     if (words.count(name)) {
@@ -235,20 +238,20 @@ void Track(const std::filesystem::path& scene, const std::string& model, const s
     } else if (name == "no_init_cache") {
       settings.no_init_cache = py::cast<bool>(value);
     } else if (name == "smooth") {
-      options.smooth = py::cast<std::optional<bool>>(value);
+      options.tracking.smooth = py::cast<std::optional<bool>>(value);
     } else if (name == "groups") {
       options.fit.groups = py::cast<std::vector<std::string>>(value);
     } else if (name == "offset") {
-      options.offsets = py::cast<std::map<std::string, int>>(value);
+      options.inputs.offsets = py::cast<std::map<std::string, int>>(value);
     } else if (name == "quiet") {
-      options.quiet = py::cast<bool>(value);
+      options.outputs.quiet = py::cast<bool>(value);
     } else {
       FISHMOCAP_THROW("track: unknown option '" << name << "'");
     }
   }
   settings.Apply(&options);
   if (!progress.is_none()) {
-    options.progress = [progress](const std::string& pass, int done, int total) {
+    options.outputs.progress = [progress](const std::string& pass, int done, int total) {
       py::gil_scoped_acquire acquire;
       progress(pass, done, total);
     };
@@ -273,16 +276,16 @@ py::dict TrackDefaults() {
   defaults["init_step"] = settings.init_step_deg;
   defaults["bend_prior"] = settings.bend_prior_deg;
   defaults["pitch_prior"] = settings.pitch_prior_deg;
-  defaults["fish"] = options.num_fish;
-  defaults["estimate_size"] = options.estimate_size;
-  defaults["estimate_shape"] = options.estimate_shape;
-  defaults["empty_frames"] = options.empty_leading_frames;
-  defaults["full_frame_every"] = options.segmentation.full_frame_every;
-  defaults["init_candidates"] = options.tracker.init_candidates;
-  defaults["threads"] = options.tracker.init_database.num_threads;
-  defaults["model_scale"] = options.model_scale;
-  defaults["fps"] = options.frame_rate;
-  defaults["threshold"] = options.segmentation.threshold;
+  defaults["fish"] = options.shoal.num_fish;
+  defaults["estimate_size"] = options.fish_model.estimate_size;
+  defaults["estimate_shape"] = options.fish_model.estimate_shape;
+  defaults["empty_frames"] = options.segmentation.empty_leading_frames;
+  defaults["full_frame_every"] = options.segmentation.segmenter.full_frame_every;
+  defaults["init_candidates"] = options.tracking.fish.init_candidates;
+  defaults["threads"] = options.tracking.fish.init_database.num_threads;
+  defaults["model_scale"] = options.fish_model.model_scale;
+  defaults["fps"] = options.inputs.frame_rate;
+  defaults["threshold"] = options.segmentation.segmenter.threshold;
   defaults["loss_scale"] = options.fit.comparator.loss_scale_px;
   defaults["symmetric"] = options.fit.comparator.symmetric_weight;
   return defaults;

@@ -1,4 +1,4 @@
-fishmocap_module(NAME scene
+fishmocap_module(NAME scene LAYER 3
   SOURCES scene.cc tank_points.cc
   PUBLIC_DEPS fishmocap_camera
   PRIVATE_DEPS nlohmann_json::nlohmann_json

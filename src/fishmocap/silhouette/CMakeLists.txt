@@ -1,4 +1,4 @@
-fishmocap_module(NAME silhouette
+fishmocap_module(NAME silhouette LAYER 5
   SOURCES model_contour.cc triangle_coverage.cc
   PUBLIC_DEPS fishmocap_camera fishmocap_model
   PRIVATE_DEPS fishmocap_util Ceres::ceres

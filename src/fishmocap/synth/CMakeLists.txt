@@ -1,4 +1,4 @@
-fishmocap_module(NAME synth
+fishmocap_module(NAME synth LAYER 7
   SOURCES tank_tracer.cc tank_corner_pixels.cc mesh_intersector.cc mask_renderer.cc swim_motion.cc dataset_presets.cc photo_renderer.cc degradations.cc calibration_renderer.cc
   PUBLIC_DEPS fishmocap_scene fishmocap_model fishmocap_imaging
   PRIVATE_DEPS embree TBB::tbb

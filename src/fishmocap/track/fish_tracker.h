@@ -79,8 +79,9 @@ struct FishTrackerOptions {
   // A file that keeps the database's rendered entries between runs
   // (InitialisationDatabase's cache); empty = render them in every run.
   std::filesystem::path init_database_cache;
-  // Kalman model (kalman.h): white-acceleration densities and measurement
-  // variances, SI units (m, rad, s), for position, angles and bend values.
+  // Kalman model (kalman.h) for position, angles and bend values:
+  // white-acceleration spectral densities q (m²/s³; rad²/s³) and measurement
+  // variances r (m²; rad²).
   double position_process_noise = 0.03, angle_process_noise = 50.0, bend_process_noise = 1500.0;
   double position_measurement_noise = 4e-8, angle_measurement_noise = 3e-4, bend_measurement_noise = 1.2e-3;
   // The filter keeps a track's every frame, for smoothing (filter().Smooth);
@@ -99,7 +100,7 @@ struct FishTrackerOptions {
   // the row is ambiguous (no trusted pose) while the track goes on with it.
   // A fit that jumps from the prediction (Jumps) is not
   // trusted: the frame is re-initialised, and lost when the re-initialisation
-  // jumps too. 0: off.
+  // jumps too. In standard deviations of the prediction; 0: off.
   double max_jump_sigmas = 5.0;
   double mirror_distinct_deg = 30.0;
   double mirror_rms_ratio = 1.05;

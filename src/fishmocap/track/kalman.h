@@ -18,7 +18,7 @@ struct ConstantVelocityOptions {
   double frame_interval = 1.0 / 57.0;     // seconds between frames, > 0
   std::vector<double> process_noise;      // q_i per parameter, > 0
   std::vector<double> measurement_noise;  // r_i per parameter, > 0
-  double initial_rate_variance = 1.0;     // variance of every rate at initialisation
+  double initial_rate_variance = 1.0;     // variance of every rate at initialisation, (units / s)², > 0
   // Keep every frame since Initialize for Smooth; false keeps the current
   // frame only (memory flat over a long track; Smooth then gives that frame).
   bool keep_history = true;

@@ -33,6 +33,85 @@ double PixelDistance(const std::vector<BlobView>& views, const Tank& tank, const
   return std::numeric_limits<double>::infinity();
 }
 
+// Blobs per view already followed by a track this frame.
+using TakenBlobs = std::vector<std::vector<bool>>;
+
+// The free groups: the association's fish, then (several fish) its other
+// pairings and single free fish blobs that no free group holds (its group's
+// other blobs were taken by a track that chose another pairing). `singles`
+// holds the latter; the result points into it and into `association`.
+std::vector<const AssociatedFish*> FreeCandidates(const BlobAssociation& association, const TakenBlobs& taken,
+                                                  size_t num_fish, std::vector<AssociatedFish>* singles) {
+  const int num_views = static_cast<int>(taken.size());
+  std::vector<const AssociatedFish*> candidates;
+  for (const std::vector<AssociatedFish>* list : {&association.fish, &association.alternatives}) {
+    for (const AssociatedFish& fish : *list) {
+      bool free = true;
+      for (int v = 0; v < num_views; ++v) free = free && (fish.blob_of_view[v] < 0 || !taken[v][fish.blob_of_view[v]]);
+      if (free && (list == &association.fish || num_fish > 1)) candidates.push_back(&fish);
+    }
+  }
+  singles->clear();
+  for (int v = 0; v < num_views && num_fish > 1; ++v) {
+    for (int b = 0; b < static_cast<int>(association.role[v].size()); ++b) {
+      bool held = taken[v][b] || association.role[v][b] != BlobRole::kFish;
+      for (const AssociatedFish* candidate : candidates) held = held || candidate->blob_of_view[v] == b;
+      if (held) continue;
+      singles->push_back({std::vector<int>(num_views, -1), Eigen::Vector3d::Zero(), 1});
+      singles->back().blob_of_view[v] = b;
+    }
+  }
+  for (const AssociatedFish& single : *singles) candidates.push_back(&single);
+  return candidates;
+}
+
+// `candidates` in the order a track starts from them: those with the most
+// views first; then, for an id seen before (`last_root`, with several fish),
+// the nearest to where it was last seen; else in the association's order.
+std::vector<const AssociatedFish*> StartOrder(const std::vector<const AssociatedFish*>& candidates,
+                                              const std::optional<Eigen::Vector3d>& last_root, size_t num_fish,
+                                              const std::vector<BlobView>& views, const Tank& tank) {
+  std::vector<double> distance(candidates.size(), 0.0);
+  if (last_root && num_fish > 1) {
+    for (size_t c = 0; c < candidates.size(); ++c) distance[c] = PixelDistance(views, tank, *last_root, *candidates[c]);
+  }
+  std::vector<size_t> order(candidates.size());
+  for (size_t c = 0; c < order.size(); ++c) order[c] = c;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+    if (candidates[a]->num_views != candidates[b]->num_views)
+      return candidates[a]->num_views > candidates[b]->num_views;
+    return distance[a] < distance[b];
+  });
+  std::vector<const AssociatedFish*> sorted;
+  for (size_t c : order) sorted.push_back(candidates[c]);
+  return sorted;
+}
+
+// A candidate's blobs per view and its observation, for starting a track:
+// with several fish, a view without a blob of this one may show it merged
+// into another fish's blob (HiddenBlobs), which is then shared.
+struct TrackStart {
+  const AssociatedFish* fish;
+  std::vector<std::vector<int>> blobs;
+  std::vector<FishObservation> observed;
+};
+
+TrackStart StartOf(const AssociatedFish* fish, const BlobAssociation& association, const std::vector<BlobView>& views,
+                   const Tank& tank, const AssociationOptions& association_options, size_t num_fish) {
+  const int num_views = static_cast<int>(views.size());
+  TrackStart start{fish, std::vector<std::vector<int>>(num_views), {}};
+  const std::vector<int> hidden = num_fish > 1
+                                      ? HiddenBlobs(association, views, fish->blob_of_view, tank, association_options)
+                                      : std::vector<int>(num_views, -1);
+  for (int v = 0; v < num_views; ++v) {
+    if (fish->blob_of_view[v] >= 0) start.blobs[v].push_back(fish->blob_of_view[v]);
+    if (hidden[v] >= 0) start.blobs[v].push_back(hidden[v]);
+    start.observed.push_back(ObserveBlobs(*views[v].blobs, start.blobs[v]));
+    start.observed.back().shared = hidden[v] >= 0;
+  }
+  return start;
+}
+
 }  // namespace
 
 std::string_view TrackEndName(TrackEnd end) {
@@ -161,14 +240,10 @@ ShoalFrame ShoalTracker::Step(std::vector<BlobView> views, bool any_input, const
 void ShoalTracker::Assign(const std::vector<BlobView>& input_views, const std::vector<double>& defaults,
                           const EndedCallback& ended, ShoalFrame* frame) {
   std::vector<BlobView> views = input_views;
-  std::vector<const std::vector<ObservedBlob>*> blobs;
-  for (const BlobView& view : views) blobs.push_back(view.blobs);
   const size_t num_fish = tracks_.size();
   const int num_views = static_cast<int>(views.size());
-  std::vector<const RefractiveCamera*> cameras;
-  for (const BlobView& view : views) cameras.push_back(view.camera);
-  std::vector<std::vector<bool>> taken(num_views);
-  for (int v = 0; v < num_views; ++v) taken[v].assign(blobs[v]->size(), false);
+  TakenBlobs taken(num_views);
+  for (int v = 0; v < num_views; ++v) taken[v].assign(views[v].blobs->size(), false);
 
   // The predictions; their roots' pixels tell the association that a blob
   // is a fish.
@@ -189,21 +264,7 @@ void ShoalTracker::Assign(const std::vector<BlobView>& input_views, const std::v
   association_options.fish_length = fish_length_;
   association_options.max_fish = std::max(options_.min_associated_fish, options_.num_fish);
   frame->association = AssociateBlobs(views, tank_, association_options);
-  const BlobAssociation& association = frame->association;
   frame->followed.assign(num_fish, std::vector<std::vector<int>>(num_views));
-  auto take = [&](size_t f, const std::vector<int>& blob_of_view) {
-    for (int v = 0; v < num_views; ++v) {
-      frame->followed[f][v].clear();
-      if (blob_of_view[v] < 0) continue;
-      frame->followed[f][v].push_back(blob_of_view[v]);
-      taken[v][blob_of_view[v]] = true;
-    }
-  };
-  auto follows_any = [&](size_t f) {
-    bool any = false;
-    for (const std::vector<int>& followed : frame->followed[f]) any = any || !followed.empty();
-    return any;
-  };
 
   // The gated global assignment of the predictions.
   std::vector<std::optional<TrackPrediction>> predictions(num_fish);
@@ -216,117 +277,76 @@ void ShoalTracker::Assign(const std::vector<BlobView>& input_views, const std::v
   }
   BlobAssignmentOptions assignment_options;
   assignment_options.fish_length = fish_length_;
-  const TrackBlobs assigned = AssignTracksToBlobs(association, views, predictions, assignment_options);
+  const TrackBlobs assigned = AssignTracksToBlobs(frame->association, views, predictions, assignment_options);
   frame->identity_confidence = assigned.identity_confidence;
   for (size_t f = 0; f < num_fish; ++f) {
-    if (predictions[f]) take(f, assigned.blob_of_view[f]);
+    if (predictions[f]) Follow(f, assigned.blob_of_view[f], &taken, frame);
   }
-
-  // The free groups: the association's fish, then (several fish) its other
-  // pairings and single free fish blobs that no free group holds (its
-  // group's other blobs were taken by a track that chose another pairing).
-  auto free_candidates = [&](std::vector<AssociatedFish>* singles) {
-    std::vector<const AssociatedFish*> candidates;
-    for (const std::vector<AssociatedFish>* list : {&association.fish, &association.alternatives}) {
-      for (const AssociatedFish& fish : *list) {
-        bool free = true;
-        for (int v = 0; v < num_views; ++v)
-          free = free && (fish.blob_of_view[v] < 0 || !taken[v][fish.blob_of_view[v]]);
-        if (free && (list == &association.fish || num_fish > 1)) candidates.push_back(&fish);
-      }
-    }
-    singles->clear();
-    for (int v = 0; v < num_views && num_fish > 1; ++v) {
-      for (int b = 0; b < static_cast<int>(association.role[v].size()); ++b) {
-        bool held = taken[v][b] || association.role[v][b] != BlobRole::kFish;
-        for (const AssociatedFish* candidate : candidates) held = held || candidate->blob_of_view[v] == b;
-        if (held) continue;
-        singles->push_back({std::vector<int>(num_views, -1), Eigen::Vector3d::Zero(), 1});
-        singles->back().blob_of_view[v] = b;
-      }
-    }
-    for (const AssociatedFish& single : *singles) candidates.push_back(&single);
-    return candidates;
-  };
   if (num_fish > 1) ReacquireCoastingTracks(views, taken, &predicted, &predictions, ended, frame);
 
-  // Starting: each id without a track.
+  // Starting: each id without a track. A tracked fish of several that
+  // follows no blob coasts: a free blob beyond its gate is another fish (or
+  // none), not a place to jump to.
   for (size_t f = 0; f < num_fish; ++f) {
-    // A tracked fish of several that follows no blob coasts: a free blob
-    // beyond its gate is another fish (or none), not a place to jump to.
-    if (follows_any(f) || (num_fish > 1 && predictions[f])) continue;
-    std::vector<AssociatedFish> singles;
-    std::vector<const AssociatedFish*> candidates = free_candidates(&singles);
-    if (candidates.empty()) continue;
-    // Those with the most views first; then, for an id seen before, the
-    // nearest to where it was last seen; else in the association's order.
-    const std::optional<Eigen::Vector3d>& last = tracks_[f].last_root;
-    std::vector<double> distance(candidates.size(), 0.0);
-    if (last && num_fish > 1) {
-      for (size_t c = 0; c < candidates.size(); ++c) distance[c] = PixelDistance(views, tank_, *last, *candidates[c]);
-    }
-    std::vector<size_t> order(candidates.size());
-    for (size_t c = 0; c < order.size(); ++c) order[c] = c;
-    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-      if (candidates[a]->num_views != candidates[b]->num_views)
-        return candidates[a]->num_views > candidates[b]->num_views;
-      return distance[a] < distance[b];
-    });
-    std::vector<const AssociatedFish*> sorted;
-    for (size_t c : order) sorted.push_back(candidates[c]);
-    candidates = sorted;
-    // The candidate's blobs per view and its observation: with several
-    // fish, a view without a blob of this one may show it merged into
-    // another fish's blob (HiddenBlobs), which is then shared.
-    struct Start {
-      const AssociatedFish* fish;
-      std::vector<std::vector<int>> blobs;
-      std::vector<FishObservation> observed;
-    };
-    auto start_of = [&](const AssociatedFish* fish) {
-      Start start{fish, std::vector<std::vector<int>>(num_views), {}};
-      const std::vector<int> hidden =
-          num_fish > 1 ? HiddenBlobs(association, views, fish->blob_of_view, tank_, association_options)
-                       : std::vector<int>(num_views, -1);
-      for (int v = 0; v < num_views; ++v) {
-        if (fish->blob_of_view[v] >= 0) start.blobs[v].push_back(fish->blob_of_view[v]);
-        if (hidden[v] >= 0) start.blobs[v].push_back(hidden[v]);
-        start.observed.push_back(ObserveBlobs(*blobs[v], start.blobs[v]));
-        start.observed.back().shared = hidden[v] >= 0;
-      }
-      return start;
-    };
-    Start chosen = start_of(candidates.front());
-    // With several fish and no track yet, several pairings of the views'
-    // blobs with the most views (fish in line for one camera): the one
-    // whose initialisation fits best (the least rms of the trusted ones,
-    // else the first) starts the track, with that fit if it is trusted.
-    FishTracker& tracker = *tracks_[f].tracker;
-    const int most_views = candidates.front()->num_views;
-    if (num_fish > 1 && !tracker.filter().initialized() && most_views >= 2 && candidates.size() >= 2 &&
-        candidates[1]->num_views == most_views) {
-      std::optional<FitResult> best;
-      for (const AssociatedFish* candidate : candidates) {
-        if (candidate->num_views < most_views) break;
-        Start start = start_of(candidate);
-        const FitResult fit = tracker.TrialInitialisation(cameras, start.observed, defaults);
-        const bool better = !best || (tracker.Trusted(fit) && (!tracker.Trusted(*best) || fit.rms_px < best->rms_px));
-        if (better) {
-          best = fit;
-          chosen = std::move(start);
-        }
-      }
-      // Without a trusted one, the track's first Step initialises again on
-      // the first, once the frame's shared blobs are known (a blob of this
-      // pairing that another fish turns out to share is then judged apart).
-      if (tracker.Trusted(*best)) tracker.StartNextWith(*best);
-    }
-    take(f, chosen.fish->blob_of_view);
-    frame->followed[f] = chosen.blobs;
+    bool follows_any = false;
+    for (const std::vector<int>& followed : frame->followed[f]) follows_any = follows_any || !followed.empty();
+    if (follows_any || (num_fish > 1 && predictions[f])) continue;
+    StartTrack(f, views, association_options, defaults, &taken, frame);
   }
 
   if (num_fish > 1) FollowTouchingFish(views, predicted, frame);
   ObserveFollowedBlobs(views, frame);
+}
+
+void ShoalTracker::Follow(size_t f, const std::vector<int>& blob_of_view, std::vector<std::vector<bool>>* taken,
+                          ShoalFrame* frame) const {
+  for (size_t v = 0; v < blob_of_view.size(); ++v) {
+    frame->followed[f][v].clear();
+    if (blob_of_view[v] < 0) continue;
+    frame->followed[f][v].push_back(blob_of_view[v]);
+    (*taken)[v][size_t(blob_of_view[v])] = true;
+  }
+}
+
+void ShoalTracker::StartTrack(size_t f, const std::vector<BlobView>& views,
+                              const AssociationOptions& association_options, const std::vector<double>& defaults,
+                              std::vector<std::vector<bool>>* taken, ShoalFrame* frame) {
+  const size_t num_fish = tracks_.size();
+  const BlobAssociation& association = frame->association;
+  std::vector<AssociatedFish> singles;
+  const std::vector<const AssociatedFish*> free_groups = FreeCandidates(association, *taken, num_fish, &singles);
+  if (free_groups.empty()) return;
+  const std::vector<const AssociatedFish*> candidates =
+      StartOrder(free_groups, tracks_[f].last_root, num_fish, views, tank_);
+  TrackStart chosen = StartOf(candidates.front(), association, views, tank_, association_options, num_fish);
+  // With several fish and no track yet, several pairings of the views'
+  // blobs with the most views (fish in line for one camera): the one whose
+  // initialisation fits best (the least rms of the trusted ones, else the
+  // first) starts the track, with that fit if it is trusted.
+  FishTracker& tracker = *tracks_[f].tracker;
+  const int most_views = candidates.front()->num_views;
+  if (num_fish > 1 && !tracker.filter().initialized() && most_views >= 2 && candidates.size() >= 2 &&
+      candidates[1]->num_views == most_views) {
+    std::vector<const RefractiveCamera*> cameras;
+    for (const BlobView& view : views) cameras.push_back(view.camera);
+    std::optional<FitResult> best;
+    for (const AssociatedFish* candidate : candidates) {
+      if (candidate->num_views < most_views) break;
+      TrackStart start = StartOf(candidate, association, views, tank_, association_options, num_fish);
+      const FitResult fit = tracker.TrialInitialisation(cameras, start.observed, defaults);
+      const bool better = !best || (tracker.Trusted(fit) && (!tracker.Trusted(*best) || fit.rms_px < best->rms_px));
+      if (better) {
+        best = fit;
+        chosen = std::move(start);
+      }
+    }
+    // Without a trusted one, the track's first Step initialises again on
+    // the first, once the frame's shared blobs are known (a blob of this
+    // pairing that another fish turns out to share is then judged apart).
+    if (tracker.Trusted(*best)) tracker.StartNextWith(*best);
+  }
+  Follow(f, chosen.fish->blob_of_view, taken, frame);
+  frame->followed[f] = chosen.blobs;
 }
 
 // Re-acquisition: a track that has coasted confirm_frames frames ends when a

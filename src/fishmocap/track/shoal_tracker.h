@@ -118,6 +118,14 @@ class ShoalTracker {
   using EndedCallback = std::function<void(size_t, const FishTracker&)>;
   void Assign(const std::vector<BlobView>& views, const std::vector<double>& defaults, const EndedCallback& ended,
               ShoalFrame* frame);
+  // Fish f follows the blob of each view in `blob_of_view` (−1: none),
+  // which are then taken.
+  void Follow(size_t f, const std::vector<int>& blob_of_view, std::vector<std::vector<bool>>* taken,
+              ShoalFrame* frame) const;
+  // Starts id f's track on the best free group of the frame's association
+  // (none of its blobs taken), which it then follows.
+  void StartTrack(size_t f, const std::vector<BlobView>& views, const AssociationOptions& association_options,
+                  const std::vector<double>& defaults, std::vector<std::vector<bool>>* taken, ShoalFrame* frame);
   void ReacquireCoastingTracks(const std::vector<BlobView>& views, const std::vector<std::vector<bool>>& taken,
                                std::vector<std::vector<double>>* predicted,
                                std::vector<std::optional<TrackPrediction>>* predictions, const EndedCallback& ended,
