@@ -2,11 +2,11 @@
 # with -DFISHMOCAP_BUILD_FUZZERS=ON and clang; the top-level CMakeLists.txt
 # compiles every library with -fsanitize=fuzzer-no-link,address,undefined.
 
-# The pipeline module's parsers of user files, without the rest of
-# fishmocap_pipeline, which would bring the whole project (OpenCV, video,
-# synthesis, exports) into this instrumented build.
+# The parsers of user files in the pipeline and io modules, without the rest
+# of fishmocap_pipeline and fishmocap_io, which would bring the whole project
+# (OpenCV video, synthesis, exports) into this instrumented build.
 add_library(fishmocap_fuzz_pipeline STATIC ${PROJECT_SOURCE_DIR}/src/fishmocap/pipeline/project_points.cc
-                                           ${PROJECT_SOURCE_DIR}/src/fishmocap/pipeline/calibration.cc)
+                                           ${PROJECT_SOURCE_DIR}/src/fishmocap/io/calibration_files.cc)
 target_link_libraries(fishmocap_fuzz_pipeline PUBLIC fishmocap_scene fishmocap_fit fishmocap_imaging
                       PRIVATE fishmocap_util nlohmann_json::nlohmann_json)
 

@@ -1,7 +1,7 @@
 // Tank calibration reports (`calibrate refine --calibration REPORT`): the
-// marker observations that ReadMarkerObservations (pipeline/calibration.h)
+// marker observations that ReadMarkerObservations (io/calibration_files.h)
 // reads, against the scene of the paper-dataset-1 preset.
-#include "fishmocap/pipeline/calibration.h"
+#include "fishmocap/io/calibration_files.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fuzz_support.h"
 

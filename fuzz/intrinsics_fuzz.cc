@@ -1,6 +1,6 @@
 // Intrinsics files (fishmocap-intrinsics/1, `calibrate tank --intrinsics`):
-// ReadIntrinsics in pipeline/calibration.h.
-#include "fishmocap/pipeline/calibration.h"
+// ReadIntrinsics in io/calibration_files.h.
+#include "fishmocap/io/calibration_files.h"
 #include "fuzz_support.h"
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {

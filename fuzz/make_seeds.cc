@@ -8,9 +8,10 @@
 #include <string>
 #include <vector>
 
+#include "fishmocap/imaging/marker_layout.h"
+#include "fishmocap/io/calibration_files.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/gltf_io.h"
-#include "fishmocap/pipeline/calibration.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/scene/tank_points.h"
 #include "fishmocap/synth/dataset_presets.h"

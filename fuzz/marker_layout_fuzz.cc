@@ -1,6 +1,6 @@
 // Marker layout files (fishmocap-markers/1, `calibrate tank --layout`,
-// `calibrate markers --layout`): ReadMarkerLayout in pipeline/calibration.h.
-#include "fishmocap/pipeline/calibration.h"
+// `calibrate markers --layout`): ReadMarkerLayout in io/calibration_files.h.
+#include "fishmocap/io/calibration_files.h"
 #include "fuzz_support.h"
 
 extern "C" int LLVMFuzzerInitialize(int*, char***) {

@@ -10,7 +10,7 @@
 #include "fishmocap/imaging/frame_source.h"
 #include "fishmocap/imaging/image_io.h"
 #include "fishmocap/io/pick_page.h"
-#include "fishmocap/pipeline/calibration.h"
+#include "fishmocap/imaging/scene_check.h"
 #include "fishmocap/pipeline/project_points.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/scene/tank_points.h"

@@ -11,10 +11,10 @@
 #include <random>
 #include <string>
 
+#include "fishmocap/io/calibration_files.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/species.h"
-#include "fishmocap/pipeline/calibration.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/testing/test_utils.h"

@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <fstream>
 
+#include "fishmocap/io/calibration_files.h"
 #include "fishmocap/synth/calibration_renderer.h"
 #include "fishmocap/synth/seeded_random.h"
 #include "fishmocap/synth/tank_tracer.h"

@@ -11,7 +11,7 @@
 #include "fishmocap/geometry/rigid3.h"
 #include "fishmocap/imaging/calibration_targets.h"
 #include "fishmocap/imaging/image_io.h"
-#include "fishmocap/pipeline/calibration.h"
+#include "fishmocap/imaging/marker_layout.h"
 #include "fishmocap/scene/scene.h"
 
 namespace fishmocap {
