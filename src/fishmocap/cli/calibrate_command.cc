@@ -43,14 +43,6 @@ void WriteText(const std::string& path, const std::string& text) {
   if (!stream || !(stream << text)) FISHMOCAP_THROW(path << ": cannot write");
 }
 
-struct TankArgs {
-  std::string tank_size, layout, output, report = "calibration.json";
-  double glass = 0.004, water_level = 0.0, n_glass = 1.49, n_water = 1.333, marker_size = 0.02;
-  std::vector<std::string> intrinsics, markers, points, view_through;
-  bool detect_water_level = false;
-  TankCalibrationOptions options;
-};
-
 Tank MakeTank(const std::string& size, double glass, double water_level, double n_glass, double n_water) {
   Tank tank;
   tank.inner_size = ParseTankSize(size);
@@ -67,6 +59,63 @@ Tank MakeTank(const std::string& size, double glass, double water_level, double 
   }
   return tank;
 }
+
+struct IntrinsicsArgs {
+  std::string board, images, output;
+  bool rational = false;
+  IntrinsicsCalibrationOptions options;
+};
+
+void RunIntrinsics(const IntrinsicsArgs& args, bool quiet) {
+  IntrinsicsCalibrationOptions options = args.options;
+  options.quiet = quiet;
+  options.board = ParseBoardSpec(args.board);
+  options.solver.rational_model = args.rational;
+  const IntrinsicsCalibration result = CalibrateIntrinsicsFromImages(ListImageFiles(args.images), options);
+  WriteIntrinsics(result, options.board, args.output);
+  int used = 0;
+  for (const IntrinsicsViewReport& view : result.views) {
+    if (!view.rejection.empty()) continue;
+    ++used;
+    LogInfo("  {}: {} corners, RMS {:.3f} px", view.image, view.num_corners, view.rms_px);
+  }
+  const PinholeCamera& camera = result.estimate.camera;
+  LogInfo("{} of {} views used, {} outlying corners dropped; RMS {:.3f} px; fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f} px",
+          used, result.views.size(), result.estimate.num_outliers, result.estimate.rms_px, camera.fx(), camera.fy(),
+          camera.cx(), camera.cy());
+  if (!result.uncovered_regions.empty()) {
+    std::string regions;
+    for (const std::string& region : result.uncovered_regions) regions += (regions.empty() ? "" : ", ") + region;
+    LogWarning("no board corners in the image regions: {} (add views with the board there)", regions);
+  }
+  LogInfo("wrote {}", args.output);
+}
+
+void AddIntrinsicsCommand(CLI::App* calibrate, CLI::App& app) {
+  auto intrinsics = std::make_shared<IntrinsicsArgs>();
+  CLI::App* intr = calibrate->add_subcommand("intrinsics", "One camera's intrinsics from board images");
+  intr->add_option("--board", intrinsics->board,
+                   "charuco:SXxSY:SQUARE:MARKER:DICT or checkerboard:SXxSY:SQUARE (metres)")
+      ->required();
+  intr->add_option("--images", intrinsics->images, "Folder of board images of the camera")->required();
+  intr->add_flag("--rational", intrinsics->rational, "Rational distortion model (8 coefficients) instead of 5");
+  intr->add_option("--min-corners", intrinsics->options.min_corners, "Reject views with fewer corners")
+      ->capture_default_str();
+  intr->add_option("--min-sharpness", intrinsics->options.min_sharpness, "Reject views below this corner sharpness")
+      ->capture_default_str();
+  intr->add_option("--min-views", intrinsics->options.min_views, "Fewer usable views is an error")
+      ->capture_default_str();
+  intr->add_option("-o,--output", intrinsics->output, "Output fishmocap-intrinsics/1 JSON")->required();
+  intr->callback([intrinsics, &app] { RunIntrinsics(*intrinsics, app.get_option("--quiet")->as<bool>()); });
+}
+
+struct TankArgs {
+  std::string tank_size, layout, output, report = "calibration.json";
+  double glass = 0.004, water_level = 0.0, n_glass = 1.49, n_water = 1.333, marker_size = 0.02;
+  std::vector<std::string> intrinsics, markers, points, view_through;
+  bool detect_water_level = false;
+  TankCalibrationOptions options;
+};
 
 void RunTank(const TankArgs& args) {
   const Tank tank = MakeTank(args.tank_size, args.glass, args.water_level, args.n_glass, args.n_water);
@@ -126,60 +175,7 @@ void RunTank(const TankArgs& args) {
   LogInfo("wrote {} and {}", args.output, args.report);
 }
 
-}  // namespace
-
-void AddCalibrateCommands(CLI::App& app) {
-  CLI::App* calibrate = app.add_subcommand(
-      "calibrate", "Calibration: intrinsics, tank poses, a camera from picked points, refinement, markers");
-  calibrate->require_subcommand(1);
-
-  // intrinsics
-  struct IntrinsicsArgs {
-    std::string board, images, output;
-    bool rational = false;
-    IntrinsicsCalibrationOptions options;
-  };
-  auto intrinsics = std::make_shared<IntrinsicsArgs>();
-  CLI::App* intr = calibrate->add_subcommand("intrinsics", "One camera's intrinsics from board images");
-  intr->add_option("--board", intrinsics->board,
-                   "charuco:SXxSY:SQUARE:MARKER:DICT or checkerboard:SXxSY:SQUARE (metres)")
-      ->required();
-  intr->add_option("--images", intrinsics->images, "Folder of board images of the camera")->required();
-  intr->add_flag("--rational", intrinsics->rational, "Rational distortion model (8 coefficients) instead of 5");
-  intr->add_option("--min-corners", intrinsics->options.min_corners, "Reject views with fewer corners")
-      ->capture_default_str();
-  intr->add_option("--min-sharpness", intrinsics->options.min_sharpness, "Reject views below this corner sharpness")
-      ->capture_default_str();
-  intr->add_option("--min-views", intrinsics->options.min_views, "Fewer usable views is an error")
-      ->capture_default_str();
-  intr->add_option("-o,--output", intrinsics->output, "Output fishmocap-intrinsics/1 JSON")->required();
-  intr->callback([intrinsics, &app] {
-    IntrinsicsCalibrationOptions options = intrinsics->options;
-    options.quiet = app.get_option("--quiet")->as<bool>();
-    options.board = ParseBoardSpec(intrinsics->board);
-    options.solver.rational_model = intrinsics->rational;
-    const IntrinsicsCalibration result = CalibrateIntrinsicsFromImages(ListImageFiles(intrinsics->images), options);
-    WriteIntrinsics(result, options.board, intrinsics->output);
-    int used = 0;
-    for (const IntrinsicsViewReport& view : result.views) {
-      if (!view.rejection.empty()) continue;
-      ++used;
-      LogInfo("  {}: {} corners, RMS {:.3f} px", view.image, view.num_corners, view.rms_px);
-    }
-    const PinholeCamera& camera = result.estimate.camera;
-    LogInfo(
-        "{} of {} views used, {} outlying corners dropped; RMS {:.3f} px; fx {:.2f} fy {:.2f} cx {:.2f} cy {:.2f} px",
-        used, result.views.size(), result.estimate.num_outliers, result.estimate.rms_px, camera.fx(), camera.fy(),
-        camera.cx(), camera.cy());
-    if (!result.uncovered_regions.empty()) {
-      std::string regions;
-      for (const std::string& region : result.uncovered_regions) regions += (regions.empty() ? "" : ", ") + region;
-      LogWarning("no board corners in the image regions: {} (add views with the board there)", regions);
-    }
-    LogInfo("wrote {}", intrinsics->output);
-  });
-
-  // tank
+void AddTankCommand(CLI::App* calibrate) {
   auto tank = std::make_shared<TankArgs>();
   CLI::App* tank_command = calibrate->add_subcommand("tank", "Camera poses relative to the tank from corner markers");
   tank_command->add_option("--tank", tank->tank_size, "Inner size W,D,H in metres")->required();
@@ -205,13 +201,32 @@ void AddCalibrateCommands(CLI::App& app) {
   tank_command->add_option("--report", tank->report, "Calibration report JSON")->capture_default_str();
   tank_command->add_option("-o,--output", tank->output, "Output scene JSON")->required();
   tank_command->callback([tank] { RunTank(*tank); });
+}
 
-  // from-points
-  struct FromPointsArgs {
-    std::string points, tank_size, camera = "top", view_through, output, report;
-    double glass = 0.004, water_level = 0.0, n_glass = 1.49, n_water = 1.333;
-    bool principal_point = false, no_k1 = false;
-  };
+struct FromPointsArgs {
+  std::string points, tank_size, camera = "top", view_through, output, report;
+  double glass = 0.004, water_level = 0.0, n_glass = 1.49, n_water = 1.333;
+  bool principal_point = false, no_k1 = false;
+};
+
+void RunFromPoints(const FromPointsArgs& args) {
+  const Tank tank = MakeTank(args.tank_size, args.glass, args.water_level, args.n_glass, args.n_water);
+  CameraFromPointsOptions options;
+  options.estimate_k1 = !args.no_k1;
+  options.estimate_principal_point = args.principal_point;
+  if (!args.view_through.empty()) {
+    options.view_through = ParseViewThrough(args.view_through);
+    if (!options.view_through) FISHMOCAP_THROW("--view-through: unknown face '" << args.view_through << "'");
+  }
+  const PickedCameraCalibration calibration =
+      CalibrateFromPickedPoints(tank, ReadTankPointPicks(args.points), args.points, args.camera, options);
+  for (const std::string& line : DescribePickedCalibration(calibration)) LogInfo("{}", line);
+  WriteScene(calibration.scene, args.output);
+  if (!args.report.empty()) WriteText(args.report, PickedCalibrationReportJson(calibration));
+  LogInfo("wrote {}{}", args.output, args.report.empty() ? "" : " and " + args.report);
+}
+
+void AddFromPointsCommand(CLI::App* calibrate) {
   auto from_points = std::make_shared<FromPointsArgs>();
   CLI::App* from_points_command = calibrate->add_subcommand(
       "from-points", "One camera with unknown intrinsics from tank corners picked in its image (no board)");
@@ -235,30 +250,37 @@ void AddCalibrateCommands(CLI::App& app) {
   from_points_command->add_flag("--no-k1", from_points->no_k1, "Hold k1 at 0 (default: estimated where determined)");
   from_points_command->add_option("--report", from_points->report, "Report JSON: values, 1σ, residual per point");
   from_points_command->add_option("-o,--output", from_points->output, "Output scene JSON")->required();
-  from_points_command->callback([from_points] {
-    const Tank tank = MakeTank(from_points->tank_size, from_points->glass, from_points->water_level,
-                               from_points->n_glass, from_points->n_water);
-    CameraFromPointsOptions options;
-    options.estimate_k1 = !from_points->no_k1;
-    options.estimate_principal_point = from_points->principal_point;
-    if (!from_points->view_through.empty()) {
-      options.view_through = ParseViewThrough(from_points->view_through);
-      if (!options.view_through) FISHMOCAP_THROW("--view-through: unknown face '" << from_points->view_through << "'");
-    }
-    const PickedCameraCalibration calibration = CalibrateFromPickedPoints(
-        tank, ReadTankPointPicks(from_points->points), from_points->points, from_points->camera, options);
-    for (const std::string& line : DescribePickedCalibration(calibration)) LogInfo("{}", line);
-    WriteScene(calibration.scene, from_points->output);
-    if (!from_points->report.empty()) WriteText(from_points->report, PickedCalibrationReportJson(calibration));
-    LogInfo("wrote {}{}", from_points->output, from_points->report.empty() ? "" : " and " + from_points->report);
-  });
+  from_points_command->callback([from_points] { RunFromPoints(*from_points); });
+}
 
-  // refine
-  struct RefineArgs {
-    std::string scene, calibration, board, output, report = "refinement.json";
-    std::vector<std::string> images;
-    bool fix_glass = false, fix_water_level = false, refine_index = false;
-  };
+struct RefineArgs {
+  std::string scene, calibration, board, output, report = "refinement.json";
+  std::vector<std::string> images;
+  bool fix_glass = false, fix_water_level = false, refine_index = false;
+};
+
+void RunRefine(const RefineArgs& args) {
+  const Scene scene = ReadScene(args.scene);
+  RefineCalibrationOptions options;
+  options.board = ParseBoardSpec(args.board);
+  options.refinement.refine_glass_thickness = !args.fix_glass;
+  options.refinement.refine_water_level = !args.fix_water_level;
+  options.refinement.refine_water_index = args.refine_index;
+  std::vector<std::pair<std::string, std::filesystem::path>> dirs;
+  for (const std::string& entry : args.images) {
+    const auto [name, dir] = SplitCameraValue(entry, "--images", "CAM=DIR");
+    dirs.emplace_back(name, dir);
+  }
+  const RefineCalibration result =
+      RefineCalibrationFromImages(scene, ReadMarkerObservations(args.calibration, scene), dirs, options);
+  WriteScene(result.refined, args.output);
+  WriteText(args.report, RefineReportJson(result));
+  LogInfo("{} board views, {} corners", result.num_board_views, result.num_board_corners);
+  for (const std::string& line : result.changes) LogInfo("  {}", line);
+  LogInfo("wrote {} and {}", args.output, args.report);
+}
+
+void AddRefineCommand(CLI::App* calibrate) {
   auto refine = std::make_shared<RefineArgs>();
   CLI::App* refine_command = calibrate->add_subcommand("refine", "Refractive refinement from boards under water");
   refine_command->add_option("--scene", refine->scene, "Scene from `calibrate tank`")->required();
@@ -273,33 +295,39 @@ void AddCalibrateCommands(CLI::App& app) {
   refine_command->add_flag("--refine-index", refine->refine_index, "Also refine the water's refractive index");
   refine_command->add_option("--report", refine->report, "Refinement report JSON")->capture_default_str();
   refine_command->add_option("-o,--output", refine->output, "Output scene JSON")->required();
-  refine_command->callback([refine] {
-    const Scene scene = ReadScene(refine->scene);
-    RefineCalibrationOptions options;
-    options.board = ParseBoardSpec(refine->board);
-    options.refinement.refine_glass_thickness = !refine->fix_glass;
-    options.refinement.refine_water_level = !refine->fix_water_level;
-    options.refinement.refine_water_index = refine->refine_index;
-    std::vector<std::pair<std::string, std::filesystem::path>> dirs;
-    for (const std::string& entry : refine->images) {
-      const auto [name, dir] = SplitCameraValue(entry, "--images", "CAM=DIR");
-      dirs.emplace_back(name, dir);
-    }
-    const RefineCalibration result =
-        RefineCalibrationFromImages(scene, ReadMarkerObservations(refine->calibration, scene), dirs, options);
-    WriteScene(result.refined, refine->output);
-    WriteText(refine->report, RefineReportJson(result));
-    LogInfo("{} board views, {} corners", result.num_board_views, result.num_board_corners);
-    for (const std::string& line : result.changes) LogInfo("  {}", line);
-    LogInfo("wrote {} and {}", refine->output, refine->report);
-  });
+  refine_command->callback([refine] { RunRefine(*refine); });
+}
 
-  // markers
-  struct MarkersArgs {
-    std::string layout, tank_size, output;
-    double glass = 0.004, marker_size = 0.02;
-    int dpi = 300;
-  };
+struct MarkersArgs {
+  std::string layout, tank_size, output;
+  double glass = 0.004, marker_size = 0.02;
+  int dpi = 300;
+};
+
+void RunMarkers(const MarkersArgs& args) {
+  MarkerLayout layout;
+  if (!args.tank_size.empty()) {
+    Tank tank;
+    tank.inner_size = ParseTankSize(args.tank_size);
+    tank.glass_thickness = args.glass;
+    layout = DefaultMarkerLayout(tank, args.marker_size);
+  } else if (!args.layout.empty()) {
+    layout = ReadMarkerLayout(args.layout);
+  } else {
+    FISHMOCAP_THROW("calibrate markers: give --layout FILE or --tank W,D,H");
+  }
+  const Image8 sheet = DrawMarkerSheet(layout, args.dpi);
+  const std::string extension = std::filesystem::path(args.output).extension().string();
+  if (extension == ".pdf") {
+    WriteImagePdf(args.output, sheet, args.dpi);
+  } else {
+    WriteImage(args.output, sheet);
+  }
+  LogInfo("wrote {} markers ({} dictionary, {} mm) to {}", layout.markers.size(), layout.dictionary,
+          layout.marker_size * 1000, args.output);
+}
+
+void AddMarkersCommand(CLI::App* calibrate) {
   auto markers = std::make_shared<MarkersArgs>();
   CLI::App* markers_command =
       calibrate->add_subcommand("markers", "Printable sheet of the corner markers (PNG or PDF)");
@@ -309,35 +337,31 @@ void AddCalibrateCommands(CLI::App& app) {
   markers_command->add_option("--marker-size", markers->marker_size, "Marker size, metres")->capture_default_str();
   markers_command->add_option("--dpi", markers->dpi, "Print resolution")->capture_default_str();
   markers_command->add_option("-o,--output", markers->output, "SHEET.png or SHEET.pdf")->required();
-  markers_command->callback([markers] {
-    MarkerLayout layout;
-    if (!markers->tank_size.empty()) {
-      Tank tank;
-      tank.inner_size = ParseTankSize(markers->tank_size);
-      tank.glass_thickness = markers->glass;
-      layout = DefaultMarkerLayout(tank, markers->marker_size);
-    } else if (!markers->layout.empty()) {
-      layout = ReadMarkerLayout(markers->layout);
-    } else {
-      FISHMOCAP_THROW("calibrate markers: give --layout FILE or --tank W,D,H");
-    }
-    const Image8 sheet = DrawMarkerSheet(layout, markers->dpi);
-    const std::string extension = std::filesystem::path(markers->output).extension().string();
-    if (extension == ".pdf") {
-      WriteImagePdf(markers->output, sheet, markers->dpi);
-    } else {
-      WriteImage(markers->output, sheet);
-    }
-    LogInfo("wrote {} markers ({} dictionary, {} mm) to {}", layout.markers.size(), layout.dictionary,
-            layout.marker_size * 1000, markers->output);
-  });
+  markers_command->callback([markers] { RunMarkers(*markers); });
+}
 
-  // synth
-  struct SynthArgs {
-    std::string preset = "paper-dataset-1", output, air_board, water_board;
-    bool with_side = false;
-    SyntheticCalibrationOptions options;
-  };
+struct SynthArgs {
+  std::string preset = "paper-dataset-1", output, air_board, water_board;
+  bool with_side = false;
+  SyntheticCalibrationOptions options;
+};
+
+void RunSynth(const SynthArgs& args, bool quiet) {
+  SyntheticCalibrationOptions options = args.options;
+  options.quiet = quiet;
+  if (!args.air_board.empty()) options.air_board = ParseBoardSpec(args.air_board);
+  if (!args.water_board.empty()) options.water_board = ParseBoardSpec(args.water_board);
+  Scene truth = PresetScene(FindDatasetPreset(args.preset));
+  if (args.with_side) {
+    const Scene side = PresetScene(FindDatasetPreset("side-window"));
+    truth.cameras.push_back(side.cameras.at(side.CameraIndex("side")));
+  }
+  WriteSyntheticCalibration(RenderSyntheticCalibration(truth, options), args.output);
+  LogInfo("wrote calibration images of {} cameras to {} (boards: {}/boards.txt)", truth.cameras.size(), args.output,
+          args.output);
+}
+
+void AddSynthCommand(CLI::App* calibrate, CLI::App& app) {
   auto synth = std::make_shared<SynthArgs>();
   CLI::App* synth_command = calibrate->add_subcommand("synth", "Ray-traced calibration images with ground truth");
   synth_command->add_option("--preset", synth->preset, "Dataset preset whose scene is used")->capture_default_str();
@@ -356,19 +380,21 @@ void AddCalibrateCommands(CLI::App& app) {
   synth_command->add_option("--seed", synth->options.seed, "Random seed")->capture_default_str();
   synth_command->add_option("--threads", synth->options.num_threads, "Threads")->capture_default_str();
   synth_command->add_option("-o,--output", synth->output, "Output folder")->required();
-  synth_command->callback([synth, &app] {
-    synth->options.quiet = app.get_option("--quiet")->as<bool>();
-    if (!synth->air_board.empty()) synth->options.air_board = ParseBoardSpec(synth->air_board);
-    if (!synth->water_board.empty()) synth->options.water_board = ParseBoardSpec(synth->water_board);
-    Scene truth = PresetScene(FindDatasetPreset(synth->preset));
-    if (synth->with_side) {
-      const Scene side = PresetScene(FindDatasetPreset("side-window"));
-      truth.cameras.push_back(side.cameras.at(side.CameraIndex("side")));
-    }
-    WriteSyntheticCalibration(RenderSyntheticCalibration(truth, synth->options), synth->output);
-    LogInfo("wrote calibration images of {} cameras to {} (boards: {}/boards.txt)", truth.cameras.size(), synth->output,
-            synth->output);
-  });
+  synth_command->callback([synth, &app] { RunSynth(*synth, app.get_option("--quiet")->as<bool>()); });
+}
+
+}  // namespace
+
+void AddCalibrateCommands(CLI::App& app) {
+  CLI::App* calibrate = app.add_subcommand(
+      "calibrate", "Calibration: intrinsics, tank poses, a camera from picked points, refinement, markers");
+  calibrate->require_subcommand(1);
+  AddIntrinsicsCommand(calibrate, app);
+  AddTankCommand(calibrate);
+  AddFromPointsCommand(calibrate);
+  AddRefineCommand(calibrate);
+  AddMarkersCommand(calibrate);
+  AddSynthCommand(calibrate, app);
 }
 
 }  // namespace fishmocap::cli
