@@ -27,6 +27,7 @@ namespace fishmocap {
 
 // ---------------------------------------------------------------- intrinsics
 
+// One board image's verdict in an intrinsics calibration.
 struct IntrinsicsViewReport {
   std::string image;        // file name
   int num_corners = 0;
