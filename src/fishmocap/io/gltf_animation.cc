@@ -1,21 +1,14 @@
 #include "fishmocap/io/gltf_animation.h"
 
-#include <unistd.h>
-
 #include <algorithm>
-#include <atomic>
-#include <cctype>
 #include <cmath>
-#include <fstream>
 #include <functional>
-#include <limits>
 #include <string>
 
 #include <Eigen/Geometry>
-#include <tiny_gltf.h>
 
 #include "fishmocap/model/fish_rig.h"
-#include "fishmocap/model/gltf_io.h"
+#include "fishmocap/model/gltf_document.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -44,40 +37,6 @@ Trs Decompose(const Affine34<double>& transform, const std::string& what) {
   return {transform.col(3), Eigen::Quaterniond(rotation).normalized(), scale};
 }
 
-// Appends float data as one buffer view (no target, as animation data
-// requires) and one accessor; with_bounds adds min and max.
-int AppendFloatAccessor(const std::vector<float>& values, int type, bool with_bounds,
-                        tinygltf::Model* gltf) {
-  std::vector<unsigned char>& data = gltf->buffers[0].data;
-  data.resize((data.size() + 3) / 4 * 4, 0);
-  tinygltf::BufferView view;
-  view.buffer = 0;
-  view.byteOffset = data.size();
-  view.byteLength = values.size() * sizeof(float);
-  const unsigned char* bytes = reinterpret_cast<const unsigned char*>(values.data());
-  data.insert(data.end(), bytes, bytes + view.byteLength);
-  gltf->bufferViews.push_back(view);
-
-  const int components = tinygltf::GetNumComponentsInType(type);
-  tinygltf::Accessor accessor;
-  accessor.bufferView = int(gltf->bufferViews.size()) - 1;
-  accessor.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
-  accessor.type = type;
-  accessor.count = values.size() / size_t(components);
-  if (with_bounds) {
-    accessor.minValues.assign(components, std::numeric_limits<double>::infinity());
-    accessor.maxValues.assign(components, -std::numeric_limits<double>::infinity());
-    for (size_t i = 0; i < values.size(); ++i) {
-      double& low = accessor.minValues[i % components];
-      double& high = accessor.maxValues[i % components];
-      low = std::min(low, double(values[i]));
-      high = std::max(high, double(values[i]));
-    }
-  }
-  gltf->accessors.push_back(accessor);
-  return int(gltf->accessors.size()) - 1;
-}
-
 void SetNodeTrs(const Trs& trs, tinygltf::Node* node) {
   node->matrix.clear();
   node->translation = {trs.translation.x(), trs.translation.y(), trs.translation.z()};
@@ -89,30 +48,120 @@ void SetNodeTrs(const Trs& trs, tinygltf::Node* node) {
   }
 }
 
-// The model as WriteGltf writes it (nodes 0 … J−1 are the joints, then one
-// node per mesh group), read back through a temporary file.
-tinygltf::Model ModelAsGltf(const FishModel& model) {
-  static std::atomic<int> counter{0};
-  const std::filesystem::path temporary =
-      std::filesystem::temp_directory_path() /
-      ("fishmocap-export-" + std::to_string(getpid()) + "-" + std::to_string(counter++) + ".glb");
-  WriteGltf(model, temporary);
-  tinygltf::Model gltf;
-  std::string error, warning;
-  tinygltf::TinyGLTF loader;
-  const bool loaded = loader.LoadBinaryFromFile(&gltf, &error, &warning, temporary.string());
-  std::filesystem::remove(temporary);
-  FISHMOCAP_CHECK(loaded) << "cannot read back the model written for the animation: " << error;
-  FISHMOCAP_CHECK(gltf.skins.size() == 1 && gltf.buffers.size() == 1 &&
-                  gltf.nodes.size() == model.joints.size() + model.groups.size())
-      << "unexpected layout of the written model";
-  return gltf;
+// The joints an animation moves: the root and the bent chain joints.
+std::vector<int> AnimatedJoints(const FishRig& rig) {
+  std::vector<int> animated = {0};
+  for (size_t c = 1; c < rig.chain().size(); ++c) animated.push_back(rig.chain()[c]);
+  return animated;
 }
 
-std::string LowerExtension(const std::filesystem::path& path) {
-  std::string extension = path.extension().string();
-  for (char& c : extension) c = char(std::tolower(static_cast<unsigned char>(c)));
-  return extension;
+// The keys of a track: keys[a][f] is the local transform (parent_from_joint;
+// world_from_joint for the root) of joint animated[a] at frame f, rotations
+// on the hemisphere of the previous key. `what` names the fish in errors.
+std::vector<std::vector<Trs>> PoseKeys(const FishModel& model, const FishRig& rig, const std::vector<int>& animated,
+                                       const FishTrack& track, const std::string& what) {
+  std::vector<std::vector<Trs>> keys(animated.size());
+  std::vector<Affine34<double>> world_from_joint(model.joints.size());
+  for (size_t f = 0; f < track.poses.size(); ++f) {
+    const std::vector<double> params = rig.layout().Pack(track.poses[f]);
+    rig.WorldFromJoint(params.data(), world_from_joint.data());
+    for (size_t a = 0; a < animated.size(); ++a) {
+      const int j = animated[a];
+      const int parent = model.joints[j].parent;
+      Affine34<double> local = world_from_joint[j];
+      if (parent >= 0) {
+        Eigen::Matrix4d parent_matrix = Eigen::Matrix4d::Identity();
+        parent_matrix.topRows<3>() = world_from_joint[parent];
+        Eigen::Matrix4d joint_matrix = Eigen::Matrix4d::Identity();
+        joint_matrix.topRows<3>() = world_from_joint[j];
+        local = (parent_matrix.inverse() * joint_matrix).topRows<3>();
+      }
+      Trs trs = Decompose(local, what + " joint '" + model.joints[j].name + "'");
+      if (f > 0 && trs.rotation.dot(keys[a].back().rotation) < 0.0) trs.rotation.coeffs() *= -1.0;
+      keys[a].push_back(trs);
+    }
+  }
+  return keys;
+}
+
+// Appends one fish's nodes to `gltf`: "fish_<id>" under the tank (node 0),
+// copies of the model document's joint nodes under it (same order), its skin,
+// and its mesh nodes at the scene root. Returns the node of its root joint.
+int AppendFishNodes(const tinygltf::Model& base, int num_joints, int num_groups, const std::string& fish_name,
+                    tinygltf::Model* gltf, tinygltf::Scene* scene) {
+  const int fish_node = int(gltf->nodes.size());
+  tinygltf::Node fish;
+  fish.name = fish_name;
+  fish.children.push_back(fish_node + 1);
+  gltf->nodes.push_back(fish);
+  gltf->nodes[0].children.push_back(fish_node);
+  const int first_joint = fish_node + 1;
+  for (int j = 0; j < num_joints; ++j) {
+    tinygltf::Node node = base.nodes[j];
+    for (int& child : node.children) child += first_joint;
+    gltf->nodes.push_back(node);
+  }
+  tinygltf::Skin skin = base.skins[0];
+  for (int& joint : skin.joints) joint += first_joint;
+  skin.skeleton = first_joint;
+  skin.name = fish_name;
+  gltf->skins.push_back(skin);
+  for (int g = 0; g < num_groups; ++g) {
+    tinygltf::Node node = base.nodes[num_joints + g];
+    node.name += "_" + fish_name;
+    node.skin = int(gltf->skins.size()) - 1;
+    gltf->nodes.push_back(node);
+    scene->nodes.push_back(int(gltf->nodes.size()) - 1);
+  }
+  return first_joint;
+}
+
+// Appends the animation of one fish: one shared time accessor (frame / fps
+// seconds), then translation and rotation channels of every animated joint
+// and the root's scale channel when its scale changes. `what` names the fish
+// in errors.
+void AppendFishAnimation(const FishModel& model, const FishTrack& track, const std::vector<int>& animated,
+                         const std::vector<std::vector<Trs>>& keys, int first_joint, double fps,
+                         const std::string& fish_name, const std::string& what, tinygltf::Model* gltf) {
+  std::vector<float> times;
+  for (int frame : track.frames) times.push_back(float(frame / fps));
+  FISHMOCAP_CHECK(std::adjacent_find(times.begin(), times.end(), std::greater_equal<float>()) == times.end())
+      << what << ": key times are not increasing";
+  const int input =
+      AppendAccessor(times, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_SCALAR, 0, /*with_bounds=*/true, gltf);
+  tinygltf::Animation animation;
+  animation.name = fish_name;
+  auto add_channel = [&](int node, const std::string& property, const std::vector<float>& values, int type) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input;
+    sampler.output = AppendAccessor(values, TINYGLTF_COMPONENT_TYPE_FLOAT, type, 0, /*with_bounds=*/false, gltf);
+    sampler.interpolation = "LINEAR";
+    animation.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = int(animation.samplers.size()) - 1;
+    channel.target_node = node;
+    channel.target_path = property;
+    animation.channels.push_back(channel);
+  };
+  for (size_t a = 0; a < animated.size(); ++a) {
+    std::vector<float> translations, rotations, scales;
+    bool scale_changes = false;
+    for (const Trs& trs : keys[a]) {
+      translations.insert(translations.end(), {float(trs.translation.x()), float(trs.translation.y()),
+                                               float(trs.translation.z())});
+      rotations.insert(rotations.end(), {float(trs.rotation.x()), float(trs.rotation.y()),
+                                         float(trs.rotation.z()), float(trs.rotation.w())});
+      scales.insert(scales.end(), {float(trs.scale.x()), float(trs.scale.y()), float(trs.scale.z())});
+      scale_changes |= !trs.scale.isApprox(keys[a][0].scale, kScaleChangeTolerance);
+    }
+    const int node = first_joint + animated[a];
+    add_channel(node, "translation", translations, TINYGLTF_TYPE_VEC3);
+    add_channel(node, "rotation", rotations, TINYGLTF_TYPE_VEC4);
+    if (a == 0 && scale_changes) add_channel(node, "scale", scales, TINYGLTF_TYPE_VEC3);
+    FISHMOCAP_CHECK(a == 0 || !scale_changes)
+        << what << " joint '" << model.joints[animated[a]].name << "' changes its scale, which only the root may do";
+  }
+  gltf->animations.push_back(animation);
 }
 
 }  // namespace
@@ -133,11 +182,9 @@ void WriteGltfAnimation(const FishModel& model, const std::vector<FishTrack>& tr
                         const GltfAnimationOptions& options, const std::filesystem::path& path) {
   options.Check();
   const std::string file = path.string();
-  const std::string extension = LowerExtension(path);
-  FISHMOCAP_CHECK(extension == ".glb" || extension == ".gltf")
-      << file << ": cannot write: the extension must be .glb or .gltf";
+  IsBinaryGltfPath(path);  // throws for another extension before any work
   FISHMOCAP_CHECK(!tracks.empty()) << file << ": no fish to export";
-  const tinygltf::Model base = ModelAsGltf(model);
+  const tinygltf::Model base = GltfDocumentOf(model);
   const int num_joints = int(model.joints.size());
   const int num_groups = int(model.groups.size());
 
@@ -159,122 +206,23 @@ void WriteGltfAnimation(const FishModel& model, const std::vector<FishTrack>& tr
 
   for (const FishTrack& track : tracks) {
     const std::string fish_name = "fish_" + std::to_string(track.fish);
-    FISHMOCAP_CHECK(!track.frames.empty() && track.frames.size() == track.poses.size())
-        << file << ": " << fish_name << " has no frames";
+    const std::string what = file + ": " + fish_name;
+    FISHMOCAP_CHECK(!track.frames.empty() && track.frames.size() == track.poses.size()) << what << " has no frames";
     RigOptions rig_options;
     rig_options.num_bend = int(track.poses[0].bend.size());
     rig_options.num_dorsoventral = int(track.poses[0].dorsoventral.size());
     const FishRig rig(model, rig_options);
-
-    // Local transforms (parent_from_joint; world_from_joint for the root) per
-    // frame, for the joints that move: the root and the bent chain joints.
-    std::vector<int> animated = {0};
-    for (size_t c = 1; c < rig.chain().size(); ++c) animated.push_back(rig.chain()[c]);
-    std::vector<std::vector<Trs>> keys(animated.size());
-    std::vector<Affine34<double>> world_from_joint(num_joints);
-    for (size_t f = 0; f < track.poses.size(); ++f) {
-      const std::vector<double> params = rig.layout().Pack(track.poses[f]);
-      rig.WorldFromJoint(params.data(), world_from_joint.data());
-      for (size_t a = 0; a < animated.size(); ++a) {
-        const int j = animated[a];
-        const int parent = model.joints[j].parent;
-        Affine34<double> local = world_from_joint[j];
-        if (parent >= 0) {
-          Eigen::Matrix4d parent_matrix = Eigen::Matrix4d::Identity();
-          parent_matrix.topRows<3>() = world_from_joint[parent];
-          Eigen::Matrix4d joint_matrix = Eigen::Matrix4d::Identity();
-          joint_matrix.topRows<3>() = world_from_joint[j];
-          local = (parent_matrix.inverse() * joint_matrix).topRows<3>();
-        }
-        Trs trs = Decompose(local, file + ": " + fish_name + " joint '" + model.joints[j].name + "'");
-        if (f > 0 && trs.rotation.dot(keys[a].back().rotation) < 0.0) trs.rotation.coeffs() *= -1.0;
-        keys[a].push_back(trs);
-      }
-    }
-
-    // Nodes: fish_<id>, then the joints (same order as the model), then the meshes.
-    const int fish_node = int(gltf.nodes.size());
-    tinygltf::Node fish;
-    fish.name = fish_name;
-    fish.children.push_back(fish_node + 1);
-    gltf.nodes.push_back(fish);
-    gltf.nodes[0].children.push_back(fish_node);
-    const int first_joint = fish_node + 1;
-    for (int j = 0; j < num_joints; ++j) {
-      tinygltf::Node node = base.nodes[j];
-      for (int& child : node.children) child += first_joint;
-      gltf.nodes.push_back(node);
-    }
+    const std::vector<int> animated = AnimatedJoints(rig);
+    const std::vector<std::vector<Trs>> keys = PoseKeys(model, rig, animated, track, what);
+    const int first_joint = AppendFishNodes(base, num_joints, num_groups, fish_name, &gltf, &scene);
     for (size_t a = 0; a < animated.size(); ++a) {
       SetNodeTrs(keys[a][0], &gltf.nodes[first_joint + animated[a]]);
     }
-    tinygltf::Skin skin = base.skins[0];
-    for (int& joint : skin.joints) joint += first_joint;
-    skin.skeleton = first_joint;
-    skin.name = fish_name;
-    gltf.skins.push_back(skin);
-    for (int g = 0; g < num_groups; ++g) {
-      tinygltf::Node node = base.nodes[num_joints + g];
-      node.name += "_" + fish_name;
-      node.skin = int(gltf.skins.size()) - 1;
-      gltf.nodes.push_back(node);
-      scene.nodes.push_back(int(gltf.nodes.size()) - 1);
-    }
-
-    // The animation: one shared time accessor, then the channels.
-    std::vector<float> times;
-    for (int frame : track.frames) times.push_back(float(frame / options.fps));
-    FISHMOCAP_CHECK(std::adjacent_find(times.begin(), times.end(), std::greater_equal<float>()) == times.end())
-        << file << ": " << fish_name << ": key times are not increasing";
-    const int input = AppendFloatAccessor(times, TINYGLTF_TYPE_SCALAR, /*with_bounds=*/true, &gltf);
-    tinygltf::Animation animation;
-    animation.name = fish_name;
-    auto add_channel = [&](int node, const std::string& property, const std::vector<float>& values, int type) {
-      tinygltf::AnimationSampler sampler;
-      sampler.input = input;
-      sampler.output = AppendFloatAccessor(values, type, /*with_bounds=*/false, &gltf);
-      sampler.interpolation = "LINEAR";
-      animation.samplers.push_back(sampler);
-      tinygltf::AnimationChannel channel;
-      channel.sampler = int(animation.samplers.size()) - 1;
-      channel.target_node = node;
-      channel.target_path = property;
-      animation.channels.push_back(channel);
-    };
-    for (size_t a = 0; a < animated.size(); ++a) {
-      std::vector<float> translations, rotations, scales;
-      bool scale_changes = false;
-      for (const Trs& trs : keys[a]) {
-        translations.insert(translations.end(), {float(trs.translation.x()), float(trs.translation.y()),
-                                                 float(trs.translation.z())});
-        rotations.insert(rotations.end(), {float(trs.rotation.x()), float(trs.rotation.y()),
-                                           float(trs.rotation.z()), float(trs.rotation.w())});
-        scales.insert(scales.end(), {float(trs.scale.x()), float(trs.scale.y()), float(trs.scale.z())});
-        scale_changes |= !trs.scale.isApprox(keys[a][0].scale, kScaleChangeTolerance);
-      }
-      const int node = first_joint + animated[a];
-      add_channel(node, "translation", translations, TINYGLTF_TYPE_VEC3);
-      add_channel(node, "rotation", rotations, TINYGLTF_TYPE_VEC4);
-      if (a == 0 && scale_changes) add_channel(node, "scale", scales, TINYGLTF_TYPE_VEC3);
-      FISHMOCAP_CHECK(a == 0 || !scale_changes)
-          << file << ": " << fish_name << " joint '" << model.joints[animated[a]].name
-          << "' changes its scale, which only the root may do";
-    }
-    gltf.animations.push_back(animation);
+    AppendFishAnimation(model, track, animated, keys, first_joint, options.fps, fish_name, what, &gltf);
   }
-  gltf.buffers[0].data.resize((gltf.buffers[0].data.size() + 3) / 4 * 4, 0);
-  gltf.buffers[0].uri.clear();
   gltf.scenes.push_back(scene);
   gltf.defaultScene = 0;
-
-  const bool binary = extension == ".glb";
-  std::ofstream stream(path, binary ? std::ios::binary : std::ios::out);
-  FISHMOCAP_CHECK(bool(stream)) << file << ": cannot open the file for writing";
-  tinygltf::TinyGLTF writer;
-  FISHMOCAP_CHECK(writer.WriteGltfSceneToStream(&gltf, stream, /*prettyPrint=*/!binary,
-                                                /*writeBinary=*/binary) &&
-                  bool(stream.flush()))
-      << file << ": cannot write the glTF file";
+  WriteGltfDocument(&gltf, path);
 }
 
 void CheckRetargetCompatible(const FishModel& fitted, const FishModel& target) {

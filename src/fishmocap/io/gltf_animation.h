@@ -1,4 +1,6 @@
-// glTF 2.0 animation export of fitted fish (the only tinygltf user in io).
+// glTF 2.0 animation export of fitted fish: the document of the model
+// (model/gltf_document.h) with each fish's nodes and animation added (the
+// only tinygltf user in io).
 //
 // The file holds, for every fish, a copy of the skinned model (mesh, skin and
 // joint nodes as WriteGltf writes them) and one animation named

@@ -1,20 +1,16 @@
 #include "fishmocap/model/gltf_io.h"
 
-#include <tiny_gltf.h>
-
 #include <Eigen/Geometry>
 #include <algorithm>
-#include <cctype>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <functional>
-#include <limits>
 #include <map>
 #include <set>
 #include <string>
 #include <vector>
 
+#include "fishmocap/model/gltf_document.h"
 #include "fishmocap/util/check.h"
 #include "fishmocap/util/logging.h"
 
@@ -30,19 +26,6 @@ constexpr double kWeightSumTolerance = 1e-3;
 // A triangle is degenerate when twice its area is below this fraction of its
 // longest edge squared (or when it repeats a vertex).
 constexpr double kDegenerateRelativeArea = 1e-10;
-
-std::string LowerExtension(const std::filesystem::path& path) {
-  std::string extension = path.extension().string();
-  for (char& c : extension) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  return extension;
-}
-
-// tinygltf's multi-line messages on one line.
-std::string OneLine(std::string text) {
-  while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
-  std::replace(text.begin(), text.end(), '\n', ';');
-  return text;
-}
 
 Eigen::Matrix4d NodeLocalMatrix(const tinygltf::Node& node) {
   if (node.matrix.size() == 16) return Eigen::Map<const Eigen::Matrix4d>(node.matrix.data());
@@ -391,30 +374,9 @@ void CheckRequiredExtensions(const tinygltf::Model& gltf, const std::string& fil
   }
 }
 
-}  // namespace
-
-FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& options) {
-  options.Check();
-  const std::string file = path.string();
-  const std::string extension = LowerExtension(path);
-  if (extension != ".gltf" && extension != ".glb") {
-    FISHMOCAP_THROW(file << ": not a glTF file (expected the extension .gltf or .glb)");
-  }
-  std::error_code error;
-  if (!std::filesystem::is_regular_file(path, error)) FISHMOCAP_THROW(file << ": cannot read: no such file");
-
-  tinygltf::TinyGLTF loader;
-  tinygltf::Model gltf;
-  std::string load_error;
-  std::string load_warning;
-  const bool loaded = extension == ".glb" ? loader.LoadBinaryFromFile(&gltf, &load_error, &load_warning, file)
-                                          : loader.LoadASCIIFromFile(&gltf, &load_error, &load_warning, file);
-  if (!loaded) FISHMOCAP_THROW(file << ": cannot read glTF: " << OneLine(load_error));
-  if (!load_warning.empty()) LogWarning("{}: {}", file, OneLine(load_warning));
-  CheckRequiredExtensions(gltf, file);
-
+// The skin to read: `skin_index`, or the only one when it is −1.
+int ChooseSkin(const tinygltf::Model& gltf, int skin_index, const std::string& file) {
   if (gltf.skins.empty()) FISHMOCAP_THROW(file << ": has no skin; a skinned mesh is required");
-  int skin_index = options.skin_index;
   if (skin_index < 0) {
     if (gltf.skins.size() > 1) {
       FISHMOCAP_THROW(file << ": has " << gltf.skins.size() << " skins; choose one with the skin index option");
@@ -424,40 +386,47 @@ FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& opt
   if (skin_index >= int(gltf.skins.size())) {
     FISHMOCAP_THROW(file << ": has no skin " << skin_index << " (it has " << gltf.skins.size() << ")");
   }
-  const tinygltf::Skin& skin = gltf.skins[skin_index];
+  return skin_index;
+}
 
-  const std::vector<int> node_parent = NodeParents(gltf, file);
-  const std::vector<Eigen::Matrix4d> node_world = NodeWorldMatrices(gltf, node_parent);
-  const Skeleton skeleton = BuildSkeleton(gltf, skin, node_parent, file);
-  const AccessorReader reader(gltf, file);
-
+// The skin's inverse bind matrices by skin joint index, in the file frame
+// (identity without the accessor); throws unless each is affine.
+std::vector<Eigen::Matrix4d> ReadInverseBindMatrices(const tinygltf::Skin& skin, const AccessorReader& reader,
+                                                     const std::string& file) {
   std::vector<Eigen::Matrix4d> inverse_bind(skin.joints.size(), Eigen::Matrix4d::Identity());
-  if (skin.inverseBindMatrices >= 0) {
-    int components = 0;
-    const std::vector<double> values = reader.Read(skin.inverseBindMatrices, "skin inverseBindMatrices", &components);
-    if (components != 16 || values.size() != 16 * skin.joints.size()) {
-      FISHMOCAP_THROW(file << ": inverseBindMatrices must hold one MAT4 per joint (" << skin.joints.size() << ")");
-    }
-    for (size_t s = 0; s < skin.joints.size(); ++s) {
-      inverse_bind[s] = Eigen::Map<const Eigen::Matrix4d>(values.data() + 16 * s);
-      if (!inverse_bind[s].row(3).isApprox(Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0), 1e-6)) {
-        FISHMOCAP_THROW(file << ": inverse bind matrix " << s << " is not affine (last row must be 0, 0, 0, 1)");
-      }
-      inverse_bind[s].row(3) << 0.0, 0.0, 0.0, 1.0;
-    }
+  if (skin.inverseBindMatrices < 0) return inverse_bind;
+  int components = 0;
+  const std::vector<double> values = reader.Read(skin.inverseBindMatrices, "skin inverseBindMatrices", &components);
+  if (components != 16 || values.size() != 16 * skin.joints.size()) {
+    FISHMOCAP_THROW(file << ": inverseBindMatrices must hold one MAT4 per joint (" << skin.joints.size() << ")");
   }
+  for (size_t s = 0; s < skin.joints.size(); ++s) {
+    inverse_bind[s] = Eigen::Map<const Eigen::Matrix4d>(values.data() + 16 * s);
+    if (!inverse_bind[s].row(3).isApprox(Eigen::RowVector4d(0.0, 0.0, 0.0, 1.0), 1e-6)) {
+      FISHMOCAP_THROW(file << ": inverse bind matrix " << s << " is not affine (last row must be 0, 0, 0, 1)");
+    }
+    inverse_bind[s].row(3) << 0.0, 0.0, 0.0, 1.0;
+  }
+  return inverse_bind;
+}
 
-  // body_from_file: the axis rotation, then the root joint moved to the origin.
+// body_from_file: the axis rotation, then the root joint (at root_in_file)
+// moved to the origin.
+Eigen::Matrix4d ModelBodyFromFile(const AxisConvention& axes, const Eigen::Vector3d& root_in_file) {
   Eigen::Matrix4d body_from_file = Eigen::Matrix4d::Identity();
-  const Eigen::Matrix3d rotation = options.axes.BodyFromFile();
-  const Eigen::Vector3d root_in_file = node_world[skeleton.nodes[0]].topRightCorner<3, 1>();
+  const Eigen::Matrix3d rotation = axes.BodyFromFile();
   body_from_file.topLeftCorner<3, 3>() = rotation;
   body_from_file.topRightCorner<3, 1>() = -(rotation * root_in_file);
-  const Eigen::Matrix4d file_from_body = body_from_file.inverse();
+  return body_from_file;
+}
 
-  FishModel model;
-  model.name = path.stem().string();
-  model.source_axes = options.axes.ToString();
+// The joints of the skeleton in our order, their rest and inverse bind
+// matrices in the body frame.
+std::vector<Joint> ReadJoints(const tinygltf::Model& gltf, const tinygltf::Skin& skin, const Skeleton& skeleton,
+                              const std::vector<Eigen::Matrix4d>& node_world,
+                              const std::vector<Eigen::Matrix4d>& inverse_bind, const Eigen::Matrix4d& body_from_file) {
+  const Eigen::Matrix4d file_from_body = body_from_file.inverse();
+  std::vector<Joint> joints;
   for (size_t j = 0; j < skeleton.nodes.size(); ++j) {
     Joint joint;
     const int node = skeleton.nodes[j];
@@ -466,15 +435,21 @@ FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& opt
     joint.rest_local = joint.parent < 0
                            ? Eigen::Matrix4d(body_from_file * node_world[node])
                            : Eigen::Matrix4d(node_world[skeleton.nodes[joint.parent]].inverse() * node_world[node]);
-    model.joints.push_back(joint);
+    joints.push_back(joint);
   }
   for (size_t s = 0; s < skin.joints.size(); ++s) {
-    model.joints[skeleton.from_skin_index[s]].inverse_bind = inverse_bind[s] * file_from_body;
+    joints[skeleton.from_skin_index[s]].inverse_bind = inverse_bind[s] * file_from_body;
   }
+  return joints;
+}
 
-  std::vector<bool> needs_normal;
-  int renormalised = 0;
-  int degenerate = 0;
+// Reads every primitive of the meshes on nodes bound to skin `skin_index`
+// into groups (named as the top of gltf_io.h says), vertices still in the
+// file frame; warns about meshes on other skins.
+PrimitiveStats ReadMeshGroups(const tinygltf::Model& gltf, int skin_index, const AccessorReader& reader,
+                              const Skeleton& skeleton, const std::string& file, FishModel* model,
+                              std::vector<bool>* needs_normal) {
+  PrimitiveStats total;
   std::set<std::string> group_names;
   for (size_t n = 0; n < gltf.nodes.size(); ++n) {
     const tinygltf::Node& node = gltf.nodes[n];
@@ -494,31 +469,39 @@ FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& opt
         name = mesh_name + "_" + std::to_string(p) + "_" + std::to_string(copy);
       }
       group_names.insert(name);
-      const PrimitiveStats stats =
-          ReadPrimitive(mesh.primitives[p], name, reader, skeleton, file, &model, &needs_normal);
-      renormalised += stats.renormalised;
-      degenerate += stats.degenerate;
+      const PrimitiveStats stats = ReadPrimitive(mesh.primitives[p], name, reader, skeleton, file, model, needs_normal);
+      total.renormalised += stats.renormalised;
+      total.degenerate += stats.degenerate;
     }
   }
-  if (model.groups.empty()) FISHMOCAP_THROW(file << ": no mesh is bound to the skin");
+  if (model->groups.empty()) FISHMOCAP_THROW(file << ": no mesh is bound to the skin");
+  return total;
+}
 
+// Moves the vertices from the file frame into the body frame and gives the
+// vertices marked in needs_normal the normals of their triangles.
+void MoveVerticesToBodyFrame(const Eigen::Matrix4d& body_from_file, const std::vector<bool>& needs_normal,
+                             FishModel* model) {
   const Eigen::Matrix3d linear = body_from_file.topLeftCorner<3, 3>();
-  for (Vertex& vertex : model.vertices) {
+  for (Vertex& vertex : model->vertices) {
     vertex.position = linear * vertex.position + body_from_file.topRightCorner<3, 1>();
     vertex.normal = linear * vertex.normal;
   }
   if (std::find(needs_normal.begin(), needs_normal.end(), true) != needs_normal.end()) {
-    FishModel with_normals = model;
+    FishModel with_normals = *model;
     ComputeVertexNormals(&with_normals);
-    for (size_t v = 0; v < model.vertices.size(); ++v) {
-      if (needs_normal[v]) model.vertices[v].normal = with_normals.vertices[v].normal;
+    for (size_t v = 0; v < model->vertices.size(); ++v) {
+      if (needs_normal[v]) model->vertices[v].normal = with_normals.vertices[v].normal;
     }
   }
+}
 
-  if (renormalised > 0) {
-    LogWarning("{}: the skin weights of {} vertices did not sum to 1 and were renormalised", file, renormalised);
+// Warns about the repairs and about groups that are not closed.
+void ReportRepairs(const std::string& file, const PrimitiveStats& stats, const FishModel& model) {
+  if (stats.renormalised > 0) {
+    LogWarning("{}: the skin weights of {} vertices did not sum to 1 and were renormalised", file, stats.renormalised);
   }
-  if (degenerate > 0) LogWarning("{}: dropped {} degenerate triangles", file, degenerate);
+  if (stats.degenerate > 0) LogWarning("{}: dropped {} degenerate triangles", file, stats.degenerate);
   for (const MeshGroup& group : model.groups) {
     const MeshTopology topology = AnalyseTopology(group.triangles);
     if (!topology.IsClosed()) {
@@ -528,208 +511,42 @@ FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& opt
           file, group.name, topology.boundary_edges, topology.non_manifold_edges, topology.inconsistent_edges);
     }
   }
-  model.Check();
-  return model;
-}
-
-namespace {
-
-// Appends typed data to the one buffer of a glTF model, 4-byte aligned, and
-// declares the buffer view and accessor.
-class BufferBuilder {
- public:
-  explicit BufferBuilder(tinygltf::Model* gltf) : gltf_(gltf) { gltf_->buffers.resize(1); }
-
-  template <typename Scalar>
-  int AddAccessor(const std::vector<Scalar>& values, int component_type, int type, int target, bool with_bounds) {
-    std::vector<unsigned char>& data = gltf_->buffers[0].data;
-    while (data.size() % 4 != 0) data.push_back(0);
-    tinygltf::BufferView view;
-    view.buffer = 0;
-    view.byteOffset = data.size();
-    view.byteLength = values.size() * sizeof(Scalar);
-    view.target = target;
-    const unsigned char* bytes = reinterpret_cast<const unsigned char*>(values.data());
-    data.insert(data.end(), bytes, bytes + view.byteLength);
-    gltf_->bufferViews.push_back(view);
-
-    const int components = tinygltf::GetNumComponentsInType(type);
-    tinygltf::Accessor accessor;
-    accessor.bufferView = int(gltf_->bufferViews.size()) - 1;
-    accessor.componentType = component_type;
-    accessor.type = type;
-    accessor.count = values.size() / size_t(components);
-    if (with_bounds) {
-      accessor.minValues.assign(components, std::numeric_limits<double>::infinity());
-      accessor.maxValues.assign(components, -std::numeric_limits<double>::infinity());
-      for (size_t i = 0; i < values.size(); ++i) {
-        accessor.minValues[i % components] = std::min(accessor.minValues[i % components], double(values[i]));
-        accessor.maxValues[i % components] = std::max(accessor.maxValues[i % components], double(values[i]));
-      }
-    }
-    gltf_->accessors.push_back(accessor);
-    return int(gltf_->accessors.size()) - 1;
-  }
-
-  void Finish() {
-    std::vector<unsigned char>& data = gltf_->buffers[0].data;
-    while (data.size() % 4 != 0) data.push_back(0);
-  }
-
- private:
-  tinygltf::Model* gltf_;
-};
-
-// Sets a node's transform from an affine matrix: translation/rotation/scale
-// when it decomposes without shear, the matrix otherwise.
-void SetNodeTransform(const Eigen::Matrix4d& matrix, tinygltf::Node* node) {
-  const Eigen::Affine3d affine(matrix);
-  Eigen::Matrix3d rotation;
-  Eigen::Matrix3d scaling;
-  affine.computeRotationScaling(&rotation, &scaling);
-  const Eigen::Vector3d scale = scaling.diagonal();
-  if ((scaling - Eigen::Matrix3d(scale.asDiagonal())).norm() > 1e-9) {
-    node->matrix.assign(matrix.data(), matrix.data() + 16);
-    return;
-  }
-  const Eigen::Vector3d translation = matrix.topRightCorner<3, 1>();
-  if (translation.norm() > 0.0) node->translation = {translation.x(), translation.y(), translation.z()};
-  const Eigen::Quaterniond quaternion(rotation);
-  if (!rotation.isIdentity(1e-15)) {
-    node->rotation = {quaternion.x(), quaternion.y(), quaternion.z(), quaternion.w()};
-  }
-  if (!scale.isOnes(1e-15)) node->scale = {scale.x(), scale.y(), scale.z()};
 }
 
 }  // namespace
 
-void WriteGltf(const FishModel& model, const std::filesystem::path& path, const AxisConvention& axes) {
-  model.Check();
-  axes.Check();
+FishModel ReadGltf(const std::filesystem::path& path, const GltfReadOptions& options) {
+  options.Check();
   const std::string file = path.string();
-  const std::string extension = LowerExtension(path);
-  if (extension != ".gltf" && extension != ".glb") {
-    FISHMOCAP_THROW(file << ": cannot write: the extension must be .glb or .gltf");
-  }
-  Eigen::Matrix4d file_from_body = Eigen::Matrix4d::Identity();
-  file_from_body.topLeftCorner<3, 3>() = axes.BodyFromFile().transpose();
-  const Eigen::Matrix4d body_from_file = file_from_body.inverse();
-  const Eigen::Matrix3d linear = file_from_body.topLeftCorner<3, 3>();
+  const tinygltf::Model gltf = ReadGltfDocument(path);
+  CheckRequiredExtensions(gltf, file);
+  const int skin_index = ChooseSkin(gltf, options.skin_index, file);
+  const tinygltf::Skin& skin = gltf.skins[skin_index];
 
-  tinygltf::Model gltf;
-  gltf.asset.version = "2.0";
-  gltf.asset.generator = "fishmocap";
-  BufferBuilder buffer(&gltf);
+  const std::vector<int> node_parent = NodeParents(gltf, file);
+  const std::vector<Eigen::Matrix4d> node_world = NodeWorldMatrices(gltf, node_parent);
+  const Skeleton skeleton = BuildSkeleton(gltf, skin, node_parent, file);
+  const AccessorReader reader(gltf, file);
+  const Eigen::Matrix4d body_from_file =
+      ModelBodyFromFile(options.axes, node_world[skeleton.nodes[0]].topRightCorner<3, 1>());
 
-  const int num_joints = int(model.joints.size());
-  tinygltf::Skin skin;
-  skin.name = model.name;
-  skin.skeleton = 0;
-  std::vector<float> inverse_bind;
-  for (int j = 0; j < num_joints; ++j) {
-    const Joint& joint = model.joints[j];
-    tinygltf::Node node;
-    node.name = joint.name;
-    SetNodeTransform(joint.parent < 0 ? Eigen::Matrix4d(file_from_body * joint.rest_local) : joint.rest_local, &node);
-    gltf.nodes.push_back(node);
-    if (joint.parent >= 0) gltf.nodes[joint.parent].children.push_back(j);
-    skin.joints.push_back(j);
-    Eigen::Matrix4d matrix = joint.inverse_bind * body_from_file;
-    matrix.row(3) << 0.0, 0.0, 0.0, 1.0;
-    inverse_bind.insert(inverse_bind.end(), matrix.data(), matrix.data() + 16);
-  }
-  skin.inverseBindMatrices =
-      buffer.AddAccessor(inverse_bind, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_MAT4, 0, /*with_bounds=*/false);
-  gltf.skins.push_back(skin);
+  FishModel model;
+  model.name = path.stem().string();
+  model.source_axes = options.axes.ToString();
+  model.joints =
+      ReadJoints(gltf, skin, skeleton, node_world, ReadInverseBindMatrices(skin, reader, file), body_from_file);
+  std::vector<bool> needs_normal;
+  const PrimitiveStats stats = ReadMeshGroups(gltf, skin_index, reader, skeleton, file, &model, &needs_normal);
+  MoveVerticesToBodyFrame(body_from_file, needs_normal, &model);
+  ReportRepairs(file, stats, model);
+  model.Check();
+  return model;
+}
 
-  tinygltf::Scene scene;
-  scene.name = model.name;
-  scene.nodes.push_back(0);
-  for (const MeshGroup& group : model.groups) {
-    // The group's vertices, in their order in the model.
-    std::vector<int> used;
-    for (const Eigen::Vector3i& triangle : group.triangles)
-      used.insert(used.end(), triangle.data(), triangle.data() + 3);
-    std::sort(used.begin(), used.end());
-    used.erase(std::unique(used.begin(), used.end()), used.end());
-    std::map<int, uint32_t> local_index;
-    std::vector<float> positions, normals, weights;
-    std::vector<uint8_t> joints_u8;
-    std::vector<uint16_t> joints_u16;
-    for (int v : used) {
-      local_index[v] = uint32_t(local_index.size());
-      const Vertex& vertex = model.vertices[v];
-      const Eigen::Vector3f position = (linear * vertex.position).cast<float>();
-      const Eigen::Vector3f normal = (linear * vertex.normal).normalized().cast<float>();
-      positions.insert(positions.end(), position.data(), position.data() + 3);
-      normals.insert(normals.end(), normal.data(), normal.data() + 3);
-      // Influences with weight first; unused slots get joint 0 and weight 0.
-      std::array<int, 4> order = {0, 1, 2, 3};
-      std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return vertex.weights[a] > vertex.weights[b]; });
-      std::array<float, 4> slot_weights{};
-      std::array<int, 4> slot_joints{};
-      float sum = 0.0f;
-      for (int i = 0; i < 4; ++i) {
-        const double weight = vertex.weights[order[i]];
-        slot_joints[i] = weight > 0.0 ? vertex.joints[order[i]] : 0;
-        slot_weights[i] = i == 0 ? 0.0f : float(weight);
-        sum += slot_weights[i];
-      }
-      slot_weights[0] = 1.0f - sum;  // the float weights sum to 1 as exactly as float allows
-      for (int i = 0; i < 4; ++i) {
-        weights.push_back(slot_weights[i]);
-        joints_u8.push_back(uint8_t(slot_joints[i]));
-        joints_u16.push_back(uint16_t(slot_joints[i]));
-      }
-    }
-    std::vector<uint32_t> indices;
-    for (const Eigen::Vector3i& triangle : group.triangles) {
-      for (int i = 0; i < 3; ++i) indices.push_back(local_index[triangle[i]]);
-    }
-    tinygltf::Primitive primitive;
-    primitive.mode = TINYGLTF_MODE_TRIANGLES;
-    primitive.attributes["POSITION"] =
-        buffer.AddAccessor(positions, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER,
-                           /*with_bounds=*/true);
-    primitive.attributes["NORMAL"] =
-        buffer.AddAccessor(normals, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3, TINYGLTF_TARGET_ARRAY_BUFFER,
-                           /*with_bounds=*/false);
-    primitive.attributes["JOINTS_0"] =
-        num_joints <= 256 ? buffer.AddAccessor(joints_u8, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE, TINYGLTF_TYPE_VEC4,
-                                               TINYGLTF_TARGET_ARRAY_BUFFER, /*with_bounds=*/false)
-                          : buffer.AddAccessor(joints_u16, TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT, TINYGLTF_TYPE_VEC4,
-                                               TINYGLTF_TARGET_ARRAY_BUFFER,
-                                               /*with_bounds=*/false);
-    primitive.attributes["WEIGHTS_0"] =
-        buffer.AddAccessor(weights, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC4, TINYGLTF_TARGET_ARRAY_BUFFER,
-                           /*with_bounds=*/false);
-    primitive.indices = buffer.AddAccessor(indices, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT, TINYGLTF_TYPE_SCALAR,
-                                           TINYGLTF_TARGET_ELEMENT_ARRAY_BUFFER,
-                                           /*with_bounds=*/false);
-    tinygltf::Mesh mesh;
-    mesh.name = group.name;
-    mesh.primitives.push_back(primitive);
-    gltf.meshes.push_back(mesh);
-
-    tinygltf::Node node;
-    node.name = group.name;
-    node.mesh = int(gltf.meshes.size()) - 1;
-    node.skin = 0;
-    gltf.nodes.push_back(node);
-    scene.nodes.push_back(int(gltf.nodes.size()) - 1);
-  }
-  buffer.Finish();
-  gltf.scenes.push_back(scene);
-  gltf.defaultScene = 0;
-
-  const bool binary = extension == ".glb";
-  std::ofstream stream(path, binary ? std::ios::binary : std::ios::out);
-  if (!stream) FISHMOCAP_THROW(file << ": cannot open the file for writing");
-  tinygltf::TinyGLTF writer;
-  if (!writer.WriteGltfSceneToStream(&gltf, stream, /*prettyPrint=*/!binary, /*writeBinary=*/binary) ||
-      !stream.flush()) {
-    FISHMOCAP_THROW(file << ": cannot write the glTF file");
-  }
+void WriteGltf(const FishModel& model, const std::filesystem::path& path, const AxisConvention& axes) {
+  IsBinaryGltfPath(path);  // throws for another extension before any work
+  tinygltf::Model document = GltfDocumentOf(model, axes);
+  WriteGltfDocument(&document, path);
 }
 
 }  // namespace fishmocap

@@ -1,4 +1,5 @@
-// glTF 2.0 reading and writing of skinned fish models (the only user of tinygltf).
+// glTF 2.0 reading and writing of skinned fish models, through the in-memory
+// documents of gltf_document.h (the glTF layer that wraps tinygltf).
 //
 // Reading: .gltf (embedded or external buffers) and .glb. The file's skin
 // gives the skeleton; every mesh primitive on a node that uses that skin
