@@ -398,6 +398,23 @@ std::string FitResult::BriefReport() const {
   return text;
 }
 
+// One FitJointly call's problem: Ceres' parameter blocks (the fish blocks'
+// scaled values), the contour cost and the priors.
+struct JointProblem {
+  std::vector<double*> scaled_blocks;  // FrameFitter::Impl::blocks' scaled values
+  std::vector<int> offsets;            // of each fish's free entries in the stacked free vector
+  int num_free = 0;
+  ceres::CostFunction* cost = nullptr;  // owned by `problem`
+  FastCost* fast_cost = nullptr;        // == cost for FitMethod::kFast
+  // Per fish: the bend and pitch priors, one row value / σ per free bend
+  // value and pitch (Impl::Priors); the start prior, one row (p − start) / σ
+  // per free value (start_sigmas); the scaled starts the latter is centred on.
+  std::vector<Eigen::MatrixXd> priors, start_priors;
+  std::vector<Eigen::VectorXd> prior_centres;
+  std::vector<ceres::CostFunction*> water_costs;  // per fish with keep_joints_in_water (owned by `problem`)
+  ceres::Problem problem;
+};
+
 struct FrameFitter::Impl {
   const FishRig* rig;
   const ContourExtractor* extractor;
@@ -711,6 +728,216 @@ struct FrameFitter::Impl {
       block->scaled[k] = block->full[block->free[k]] / block->unit[k];
     }
   }
+
+  // Throws unless FitJointly's inputs fit this fitter.
+  void CheckFitInputs(const std::vector<ViewObservation>& views, const std::vector<std::vector<double>>& start_params,
+                      const std::vector<std::vector<double>>& start_sigmas) const {
+    const PoseLayout& layout = rig->layout();
+    const int num_fish = int(blocks.size());
+    FISHMOCAP_CHECK_EQ(int(start_params.size()), num_fish) << "start parameter vectors (one per fish)";
+    for (const std::vector<double>& start : start_params) {
+      FISHMOCAP_CHECK_EQ(int(start.size()), layout.Size()) << "start parameters";
+    }
+    FISHMOCAP_CHECK(start_sigmas.empty() || int(start_sigmas.size()) == num_fish)
+        << "start sigmas (one vector per fish)";
+    for (const std::vector<double>& sigmas : start_sigmas) {
+      FISHMOCAP_CHECK_EQ(int(sigmas.size()), layout.Size()) << "start sigmas";
+      for (double sigma : sigmas) FISHMOCAP_CHECK(sigma > 0.0 && std::isfinite(sigma)) << "start sigmas must be > 0";
+    }
+    FISHMOCAP_CHECK(!views.empty()) << "no views";
+    for (const ViewObservation& view : views) FISHMOCAP_CHECK(view.camera != nullptr) << "null camera";
+  }
+
+  // Sets every fish's block up at its start, moved into the bounds, and the
+  // problem's parameter blocks and offsets.
+  void SetUpBlocks(const std::vector<std::vector<double>>& start_params, const Eigen::AlignedBox3d& water,
+                   JointProblem* joint) {
+    for (size_t f = 0; f < blocks.size(); ++f) {
+      SetUpBlock(start_params[f], water, &blocks[f]);
+      joint->scaled_blocks.push_back(blocks[f].scaled.data());
+      joint->offsets.push_back(joint->num_free);
+      joint->num_free += int(blocks[f].free.size());
+    }
+  }
+
+  // Adds the contour residuals: FastCost, or FitMethod::kPaper's central differences.
+  void AddContourCost(int num_residuals, JointProblem* joint) {
+    if (options.method == FitMethod::kFast) {
+      auto* fast = new FastCost(&residual, &blocks);
+      joint->cost = joint->fast_cost = fast;
+    } else {
+      ceres::NumericDiffOptions numeric;
+      numeric.relative_step_size = options.numeric_relative_step;
+      auto* numeric_cost = new ceres::DynamicNumericDiffCostFunction<PaperFunctor, ceres::CENTRAL>(
+          new PaperFunctor(&residual, &blocks), ceres::TAKE_OWNERSHIP, numeric);
+      for (const FishBlock& block : blocks) numeric_cost->AddParameterBlock(int(block.free.size()));
+      numeric_cost->SetNumResiduals(num_residuals);
+      joint->cost = numeric_cost;
+    }
+    joint->problem.AddResidualBlock(joint->cost, nullptr, joint->scaled_blocks);
+  }
+
+  // Adds each fish's priors, its in-water cost (keep_joints_in_water) and
+  // the bounds of its free entries.
+  void AddPriorsAndBounds(const Eigen::AlignedBox3d& water, const std::vector<std::vector<double>>& start_params,
+                          const std::vector<std::vector<double>>& start_sigmas, int num_residuals,
+                          JointProblem* joint) {
+    const PoseLayout& layout = rig->layout();
+    ceres::Problem& problem = joint->problem;
+    for (size_t f = 0; f < blocks.size(); ++f) {
+      FishBlock& block = blocks[f];
+      joint->priors.push_back(Priors(block));
+      const int num_block = int(block.free.size());
+      if (joint->priors.back().rows() > 0) {
+        problem.AddResidualBlock(new ceres::NormalPrior(joint->priors.back(), Eigen::VectorXd::Zero(num_block)),
+                                 nullptr, block.scaled.data());
+      }
+      joint->start_priors.push_back(Eigen::MatrixXd::Zero(start_sigmas.empty() ? 0 : num_block, num_block));
+      joint->prior_centres.push_back(Eigen::Map<const Eigen::VectorXd>(block.scaled.data(), num_block));
+      Eigen::MatrixXd& start_prior = joint->start_priors.back();
+      for (int k = 0; k < start_prior.rows(); ++k) {
+        start_prior(k, k) = block.unit[size_t(k)] / start_sigmas[f][size_t(block.free[size_t(k)])];
+      }
+      if (start_prior.rows() > 0) {
+        problem.AddResidualBlock(new ceres::NormalPrior(start_prior, joint->prior_centres.back()), nullptr,
+                                 block.scaled.data());
+      }
+      if (options.keep_joints_in_water) {
+        const Eigen::Vector3d scale(start_params[f].data() + layout.ScaleIndex());
+        const double margin = 0.5 * rest_sides.cwiseProduct(scale.cwiseAbs()).minCoeff();
+        auto* functor = new InsideWaterCost(rig, block, water, margin, std::sqrt(double(num_residuals)) / margin,
+                                            Eigen::Vector2d(options.depth_prior_low, options.depth_prior_high));
+        auto* water_cost = new ceres::DynamicAutoDiffCostFunction<InsideWaterCost, 4>(functor);
+        water_cost->AddParameterBlock(num_block);
+        water_cost->SetNumResiduals(functor->num_residuals());
+        problem.AddResidualBlock(water_cost, nullptr, block.scaled.data());
+        joint->water_costs.push_back(water_cost);
+      }
+      for (int k = 0; k < num_block; ++k) {
+        if (std::isfinite(block.lower[k]))
+          problem.SetParameterLowerBound(block.scaled.data(), k, block.lower[k] / block.unit[k]);
+        if (std::isfinite(block.upper[k]))
+          problem.SetParameterUpperBound(block.scaled.data(), k, block.upper[k] / block.unit[k]);
+      }
+    }
+  }
+
+  // Ceres' options: Levenberg–Marquardt with the tolerances of `options`.
+  static ceres::Solver::Options SolverOptions(const FitOptions& options) {
+    ceres::Solver::Options solver_options;
+    solver_options.minimizer_type = ceres::TRUST_REGION;
+    solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    solver_options.max_num_iterations = options.max_iterations;
+    solver_options.function_tolerance = options.function_tolerance;
+    solver_options.gradient_tolerance = options.gradient_tolerance;
+    solver_options.parameter_tolerance = options.parameter_tolerance;
+    // With bounds, Ceres' trust-region minimizer runs a projected Armijo line
+    // search along every step (up to this many cost-and-gradient evaluations).
+    // Near convergence it contracted the step ten times or more per iteration
+    // (45 % of all evaluations in a video run); the bounds themselves are kept
+    // by Ceres' projecting Plus. One trial, at the full step, costs no extra
+    // evaluation (FastCost caches it for the candidate's cost).
+    solver_options.max_num_line_search_step_size_iterations = 1;
+    solver_options.logging_type = ceres::SILENT;
+    solver_options.minimizer_progress_to_stdout = false;
+    return solver_options;
+  }
+
+  // The cost of the priors and of the in-water residuals (one cost per fish,
+  // in fish order) at the blocks' scaled values: the part of the final cost
+  // that is not the contour residuals'.
+  double PriorCost(const JointProblem& joint) {
+    double prior_cost = 0.0;
+    for (size_t f = 0; f < blocks.size(); ++f) {
+      const Eigen::Map<const Eigen::VectorXd> solution(blocks[f].scaled.data(), Eigen::Index(blocks[f].free.size()));
+      prior_cost += 0.5 * (joint.priors[f] * solution).squaredNorm();
+      prior_cost += 0.5 * (joint.start_priors[f] * (solution - joint.prior_centres[f])).squaredNorm();
+    }
+    for (size_t f = 0; f < joint.water_costs.size(); ++f) {
+      std::vector<double> water_residuals(size_t(joint.water_costs[f]->num_residuals()));
+      double* block = blocks[f].scaled.data();
+      if (joint.water_costs[f]->Evaluate(&block, water_residuals.data(), nullptr)) {
+        for (double r : water_residuals) prior_cost += 0.5 * r * r;
+      }
+    }
+    return prior_cost;
+  }
+
+  // Sets the results' sigmas, covariances and position covariances from the
+  // final Jacobian (scaled units: mm for the position), the fish's blocks
+  // side by side; leaves them when the Jacobian or the covariance cannot be
+  // computed.
+  void SetCovariances(const std::vector<ViewObservation>& views, int num_residuals, const JointProblem& joint,
+                      std::vector<FitResult>* results) {
+    const int num_free = joint.num_free;
+    jacobian_buffers.resize(blocks.size());
+    std::vector<double*> jacobians;
+    for (size_t f = 0; f < blocks.size(); ++f) {
+      jacobian_buffers[f].resize(size_t(num_residuals) * blocks[f].free.size());
+      jacobians.push_back(jacobian_buffers[f].data());
+    }
+    if (!options.compute_covariance || num_residuals <= num_free ||
+        !joint.cost->Evaluate(joint.scaled_blocks.data(), residual_buffer.data(), jacobians.data())) {
+      return;
+    }
+    Eigen::MatrixXd jacobian(num_residuals, num_free);
+    // PᵀP is block diagonal: each fish's priors involve its own block only.
+    Eigen::MatrixXd prior_information = Eigen::MatrixXd::Zero(num_free, num_free);
+    for (size_t f = 0; f < blocks.size(); ++f) {
+      const Eigen::Index width = Eigen::Index(blocks[f].free.size());
+      const int offset = joint.offsets[f];
+      jacobian.middleCols(offset, width) =
+          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+              jacobian_buffers[f].data(), num_residuals, width);
+      prior_information.block(offset, offset, width, width) = joint.priors[f].transpose() * joint.priors[f] +
+                                                              joint.start_priors[f].transpose() * joint.start_priors[f];
+    }
+    const Eigen::VectorXd residuals = Eigen::Map<const Eigen::VectorXd>(residual_buffer.data(), num_residuals);
+    Eigen::MatrixXd unmodelled(num_residuals, 0);
+    if (joint_bend_rig && !UnmodelledBendJacobian(num_residuals, &unmodelled)) unmodelled.resize(num_residuals, 0);
+    double correlation_time = 1.0;
+    const std::optional<Eigen::MatrixXd> covariance =
+        Covariance(views, jacobian, residuals, joint.offsets, prior_information, unmodelled, &correlation_time);
+    if (!covariance) return;
+    const int size = rig->layout().Size();
+    for (size_t f = 0; f < blocks.size(); ++f) {
+      const FishBlock& block = blocks[f];
+      const int offset = joint.offsets[f];
+      FitResult& result = (*results)[f];
+      result.position_covariance = covariance->block<3, 3>(offset, offset);
+      result.residual_correlation_time = correlation_time;
+      result.sigmas.assign(size_t(size), 0.0);
+      result.covariance = Eigen::MatrixXd::Zero(size, size);
+      for (size_t k = 0; k < block.free.size(); ++k) {
+        const Eigen::Index i = offset + Eigen::Index(k);
+        result.sigmas[size_t(block.free[k])] = std::sqrt(std::max(0.0, (*covariance)(i, i))) * block.unit[k];
+        for (size_t l = 0; l < block.free.size(); ++l) {
+          result.covariance(block.free[k], block.free[l]) =
+              (*covariance)(i, offset + Eigen::Index(l)) * block.unit[k] * block.unit[l];
+        }
+      }
+    }
+  }
+
+  // Sets the results' model_median_px from the model contours at the
+  // solution: the fast cost's cache holds them; the numeric Jacobian
+  // evaluated at perturbed parameters last, so FitMethod::kPaper evaluates
+  // the residual again.
+  void SetModelMedian(const JointProblem& joint, std::vector<FitResult>* results) {
+    std::vector<const double*> full;
+    for (FishBlock& block : blocks) {
+      block.ToFull(block.scaled.data());
+      full.push_back(block.full.data());
+    }
+    const bool at_solution = options.method == FitMethod::kFast
+                                 ? joint.cost->Evaluate(joint.scaled_blocks.data(), residual_buffer.data(), nullptr)
+                                 : residual.Evaluate(full.data(), residual_buffer.data(), nullptr);
+    if (at_solution) {
+      const double median = residual.ModelToObservedMedian();
+      for (FitResult& result : *results) result.model_median_px = median;
+    }
+  }
 };
 
 FrameFitter::FrameFitter(const FishRig& rig, const ContourExtractor& extractor, const FitOptions& options, int num_fish)
@@ -749,145 +976,37 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
                                                const std::vector<std::vector<double>>& start_params,
                                                const std::vector<std::vector<double>>& start_sigmas) {
   Impl& m = *impl_;
-  const PoseLayout& layout = m.rig->layout();
-  const int num_fish = int(m.blocks.size());
-  FISHMOCAP_CHECK_EQ(int(start_params.size()), num_fish) << "start parameter vectors (one per fish)";
-  for (const std::vector<double>& start : start_params) {
-    FISHMOCAP_CHECK_EQ(int(start.size()), layout.Size()) << "start parameters";
-  }
-  FISHMOCAP_CHECK(start_sigmas.empty() || int(start_sigmas.size()) == num_fish) << "start sigmas (one vector per fish)";
-  for (const std::vector<double>& sigmas : start_sigmas) {
-    FISHMOCAP_CHECK_EQ(int(sigmas.size()), layout.Size()) << "start sigmas";
-    for (double sigma : sigmas) FISHMOCAP_CHECK(sigma > 0.0 && std::isfinite(sigma)) << "start sigmas must be > 0";
-  }
-  FISHMOCAP_CHECK(!views.empty()) << "no views";
-  for (const ViewObservation& view : views) FISHMOCAP_CHECK(view.camera != nullptr) << "null camera";
-
-  std::vector<FitResult> results(static_cast<size_t>(num_fish));
-  for (int f = 0; f < num_fish; ++f) results[f].params = start_params[f];
+  m.CheckFitInputs(views, start_params, start_sigmas);
+  std::vector<FitResult> results(m.blocks.size());
+  for (size_t f = 0; f < results.size(); ++f) results[f].params = start_params[f];
   m.residual.SetViews(views);
   const int num_residuals = m.residual.num_residuals();
   for (FitResult& result : results) result.num_residuals = num_residuals;
   if (num_residuals == 0) return results;
 
-  // The starts, moved into the bounds.
-  std::vector<double*> scaled_blocks;  // m.blocks' scaled values, Ceres' parameter blocks
-  std::vector<int> offsets;            // of each fish's free entries in the stacked free vector
-  int num_free = 0;
-  for (int f = 0; f < num_fish; ++f) {
-    m.SetUpBlock(start_params[f], views[0].camera->interface().water_volume, &m.blocks[f]);
-    scaled_blocks.push_back(m.blocks[f].scaled.data());
-    offsets.push_back(num_free);
-    num_free += int(m.blocks[f].free.size());
-  }
-
+  const Eigen::AlignedBox3d& water = views[0].camera->interface().water_volume;
+  JointProblem joint;
+  m.SetUpBlocks(start_params, water, &joint);
   m.residual_buffer.resize(num_residuals);
-  ceres::CostFunction* cost = nullptr;  // owned by the problem
-  FastCost* fast_cost = nullptr;  // == cost for FitMethod::kFast
-  if (m.options.method == FitMethod::kFast) {
-    auto* fast = new FastCost(&m.residual, &m.blocks);
-    cost = fast_cost = fast;
-  } else {
-    ceres::NumericDiffOptions numeric;
-    numeric.relative_step_size = m.options.numeric_relative_step;
-    auto* numeric_cost = new ceres::DynamicNumericDiffCostFunction<PaperFunctor, ceres::CENTRAL>(
-        new PaperFunctor(&m.residual, &m.blocks), ceres::TAKE_OWNERSHIP, numeric);
-    for (const FishBlock& block : m.blocks) numeric_cost->AddParameterBlock(int(block.free.size()));
-    numeric_cost->SetNumResiduals(num_residuals);
-    cost = numeric_cost;
-  }
-  ceres::Problem problem;
-  problem.AddResidualBlock(cost, nullptr, scaled_blocks);
-  // The bend and pitch priors: one row value / σ per free bend value and pitch (Priors).
-  // The start prior: one row (p − start) / σ per free value (start_sigmas).
-  std::vector<Eigen::MatrixXd> priors, start_priors;
-  std::vector<ceres::CostFunction*> water_costs;  // per fish with keep_joints_in_water (owned by the problem)
-  std::vector<Eigen::VectorXd> prior_centres;     // scaled starts
-  for (int f = 0; f < num_fish; ++f) {
-    FishBlock& block = m.blocks[f];
-    priors.push_back(m.Priors(block));
-    const int num_block = int(block.free.size());
-    if (priors.back().rows() > 0) {
-      problem.AddResidualBlock(new ceres::NormalPrior(priors.back(), Eigen::VectorXd::Zero(num_block)), nullptr,
-                               block.scaled.data());
-    }
-    start_priors.push_back(Eigen::MatrixXd::Zero(start_sigmas.empty() ? 0 : num_block, num_block));
-    prior_centres.push_back(Eigen::Map<const Eigen::VectorXd>(block.scaled.data(), num_block));
-    for (int k = 0; k < start_priors.back().rows(); ++k) {
-      start_priors.back()(k, k) = block.unit[size_t(k)] / start_sigmas[f][size_t(block.free[size_t(k)])];
-    }
-    if (start_priors.back().rows() > 0) {
-      problem.AddResidualBlock(new ceres::NormalPrior(start_priors.back(), prior_centres.back()), nullptr,
-                               block.scaled.data());
-    }
-    if (m.options.keep_joints_in_water) {
-      const Eigen::AlignedBox3d& water = views[0].camera->interface().water_volume;
-      const Eigen::Vector3d scale(start_params[f].data() + layout.ScaleIndex());
-      const double margin = 0.5 * m.rest_sides.cwiseProduct(scale.cwiseAbs()).minCoeff();
-      auto* functor = new InsideWaterCost(m.rig, block, water, margin, std::sqrt(double(num_residuals)) / margin,
-                                          Eigen::Vector2d(m.options.depth_prior_low, m.options.depth_prior_high));
-      auto* water_cost = new ceres::DynamicAutoDiffCostFunction<InsideWaterCost, 4>(functor);
-      water_cost->AddParameterBlock(num_block);
-      water_cost->SetNumResiduals(functor->num_residuals());
-      problem.AddResidualBlock(water_cost, nullptr, block.scaled.data());
-      water_costs.push_back(water_cost);
-    }
-    for (int k = 0; k < num_block; ++k) {
-      if (std::isfinite(block.lower[k]))
-        problem.SetParameterLowerBound(block.scaled.data(), k, block.lower[k] / block.unit[k]);
-      if (std::isfinite(block.upper[k]))
-        problem.SetParameterUpperBound(block.scaled.data(), k, block.upper[k] / block.unit[k]);
-    }
-  }
+  m.AddContourCost(num_residuals, &joint);
+  m.AddPriorsAndBounds(water, start_params, start_sigmas, num_residuals, &joint);
   // The start must show a contour in every view with observed points (the
   // fast cost keeps this evaluation for the solver's first one).
-  if (!cost->Evaluate(scaled_blocks.data(), m.residual_buffer.data(), nullptr)) return results;
+  if (!joint.cost->Evaluate(joint.scaled_blocks.data(), m.residual_buffer.data(), nullptr)) return results;
 
-  ceres::Solver::Options solver_options;
-  solver_options.minimizer_type = ceres::TRUST_REGION;
-  solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  solver_options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-  solver_options.max_num_iterations = m.options.max_iterations;
-  solver_options.function_tolerance = m.options.function_tolerance;
-  solver_options.gradient_tolerance = m.options.gradient_tolerance;
-  solver_options.parameter_tolerance = m.options.parameter_tolerance;
-  // With bounds, Ceres' trust-region minimizer runs a projected Armijo line
-  // search along every step (up to this many cost-and-gradient evaluations).
-  // Near convergence it contracted the step ten times or more per iteration
-  // (45 % of all evaluations in a video run); the bounds themselves are kept
-  // by Ceres' projecting Plus. One trial, at the full step, costs no extra
-  // evaluation (FastCost caches it for the candidate's cost).
-  solver_options.max_num_line_search_step_size_iterations = 1;
-  solver_options.logging_type = ceres::SILENT;
-  solver_options.minimizer_progress_to_stdout = false;
   ceres::Solver::Summary summary;
-  if (fast_cost != nullptr) fast_cost->set_loss_curvature(m.options.model_loss_curvature);
-  ceres::Solve(solver_options, &problem, &summary);
-  if (fast_cost != nullptr) fast_cost->set_loss_curvature(false);
+  if (joint.fast_cost != nullptr) joint.fast_cost->set_loss_curvature(m.options.model_loss_curvature);
+  ceres::Solve(Impl::SolverOptions(m.options), &joint.problem, &summary);
+  if (joint.fast_cost != nullptr) joint.fast_cost->set_loss_curvature(false);
   LogDebug("fit: {}", summary.BriefReport());
 
   if (!summary.IsSolutionUsable()) {
     for (FitResult& result : results) result.status = FitStatus::kNotConverged;
     return results;
   }
-  double prior_cost = 0.0;
-  for (int f = 0; f < num_fish; ++f) {
-    FishBlock& block = m.blocks[f];
-    block.ToFull(block.scaled.data());
-    const Eigen::Map<const Eigen::VectorXd> solution(block.scaled.data(), Eigen::Index(block.free.size()));
-    prior_cost += 0.5 * (priors[f] * solution).squaredNorm();
-    prior_cost += 0.5 * (start_priors[f] * (solution - prior_centres[f])).squaredNorm();
-  }
-  // The in-water residuals (one cost per fish, in fish order) are no contour residuals either.
-  for (size_t f = 0; f < water_costs.size(); ++f) {
-    std::vector<double> water_residuals(size_t(water_costs[f]->num_residuals()));
-    double* block = m.blocks[f].scaled.data();
-    if (water_costs[f]->Evaluate(&block, water_residuals.data(), nullptr)) {
-      for (double r : water_residuals) prior_cost += 0.5 * r * r;
-    }
-  }
-  const double rms_px = std::sqrt(std::max(0.0, 2.0 * (summary.final_cost - prior_cost)) / num_residuals);
-  for (int f = 0; f < num_fish; ++f) {
+  for (FishBlock& block : m.blocks) block.ToFull(block.scaled.data());
+  const double rms_px = std::sqrt(std::max(0.0, 2.0 * (summary.final_cost - m.PriorCost(joint))) / num_residuals);
+  for (size_t f = 0; f < results.size(); ++f) {
     FitResult& result = results[f];
     result.params = m.blocks[f].full;
     result.status = summary.termination_type == ceres::CONVERGENCE ? FitStatus::kConverged : FitStatus::kNotConverged;
@@ -895,66 +1014,8 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
     result.final_cost = summary.final_cost;
     result.rms_px = rms_px;
   }
-
-  // Position covariances from the final Jacobian (scaled units: mm for the
-  // position), the fish's blocks side by side.
-  m.jacobian_buffers.resize(m.blocks.size());
-  std::vector<double*> jacobians;
-  for (int f = 0; f < num_fish; ++f) {
-    m.jacobian_buffers[f].resize(size_t(num_residuals) * m.blocks[f].free.size());
-    jacobians.push_back(m.jacobian_buffers[f].data());
-  }
-  if (m.options.compute_covariance && num_residuals > num_free &&
-      cost->Evaluate(scaled_blocks.data(), m.residual_buffer.data(), jacobians.data())) {
-    Eigen::MatrixXd jacobian(num_residuals, num_free);
-    // PᵀP is block diagonal: each fish's priors involve its own block only.
-    Eigen::MatrixXd prior_information = Eigen::MatrixXd::Zero(num_free, num_free);
-    for (int f = 0; f < num_fish; ++f) {
-      const Eigen::Index width = Eigen::Index(m.blocks[f].free.size());
-      jacobian.middleCols(offsets[f], width) =
-          Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-              m.jacobian_buffers[f].data(), num_residuals, width);
-      prior_information.block(offsets[f], offsets[f], width, width) =
-          priors[f].transpose() * priors[f] + start_priors[f].transpose() * start_priors[f];
-    }
-    const Eigen::VectorXd residuals = Eigen::Map<const Eigen::VectorXd>(m.residual_buffer.data(), num_residuals);
-    Eigen::MatrixXd unmodelled(num_residuals, 0);
-    if (m.joint_bend_rig && !m.UnmodelledBendJacobian(num_residuals, &unmodelled)) {
-      unmodelled.resize(num_residuals, 0);
-    }
-    double correlation_time = 1.0;
-    const std::optional<Eigen::MatrixXd> covariance =
-        m.Covariance(views, jacobian, residuals, offsets, prior_information, unmodelled, &correlation_time);
-    for (int f = 0; f < num_fish && covariance; ++f) {
-      const FishBlock& block = m.blocks[f];
-      results[f].position_covariance = covariance->block<3, 3>(offsets[f], offsets[f]);
-      results[f].residual_correlation_time = correlation_time;
-      results[f].sigmas.assign(size_t(layout.Size()), 0.0);
-      results[f].covariance = Eigen::MatrixXd::Zero(layout.Size(), layout.Size());
-      for (size_t k = 0; k < block.free.size(); ++k) {
-        const Eigen::Index i = offsets[f] + Eigen::Index(k);
-        results[f].sigmas[size_t(block.free[k])] = std::sqrt(std::max(0.0, (*covariance)(i, i))) * block.unit[k];
-        for (size_t l = 0; l < block.free.size(); ++l) {
-          results[f].covariance(block.free[k], block.free[l]) =
-              (*covariance)(i, offsets[f] + Eigen::Index(l)) * block.unit[k] * block.unit[l];
-        }
-      }
-    }
-  }
-  // The model contours at the solution: the fast cost's cache holds them; the
-  // numeric Jacobian above evaluated at perturbed parameters last.
-  std::vector<const double*> full;
-  for (FishBlock& block : m.blocks) {
-    block.ToFull(block.scaled.data());
-    full.push_back(block.full.data());
-  }
-  const bool at_solution = m.options.method == FitMethod::kFast
-                               ? cost->Evaluate(scaled_blocks.data(), m.residual_buffer.data(), nullptr)
-                               : m.residual.Evaluate(full.data(), m.residual_buffer.data(), nullptr);
-  if (at_solution) {
-    const double median = m.residual.ModelToObservedMedian();
-    for (FitResult& result : results) result.model_median_px = median;
-  }
+  m.SetCovariances(views, num_residuals, joint, &results);
+  m.SetModelMedian(joint, &results);
   return results;
 }
 

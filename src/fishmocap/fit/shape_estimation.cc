@@ -199,6 +199,122 @@ double Rms(const Eigen::VectorXd& residuals) {
   return residuals.size() > 0 ? std::sqrt(residuals.squaredNorm() / double(residuals.size())) : 0.0;
 }
 
+bool IsHeld(const ShapeEstimationOptions& options, int k) { return !options.held.empty() && options.held[size_t(k)]; }
+
+// The frames the shape is fitted to. A frame whose fit with the template is
+// far worse than the others' (a pose the fit did not find, an occlusion)
+// would bend the shape to it: the frames without observed points or with an
+// rms above kOutlierRmsRatio times the median frame's, fitted from their
+// starts at the template, are left out.
+struct KeptFrames {
+  Eigen::VectorXd theta;                          // the template: factors 1, the mean start scale
+  std::vector<std::vector<double>> first_params;  // every frame's fit at the template
+  std::vector<ShapeFrame> frames;                 // the frames kept
+  std::vector<size_t> index;                      // of each kept frame in all frames
+  std::vector<std::vector<double>> starts;        // each kept frame's fit at the template
+};
+
+KeptFrames KeepFrames(const FishModel& model, const RigOptions& rig_options, const FitOptions& fit,
+                      const std::vector<ShapeFrame>& frames, const ShapeEstimationOptions& options,
+                      double start_scale, const std::vector<std::vector<double>>& starts) {
+  KeptFrames kept;
+  ShapeObjective all(model, rig_options, fit, frames, options, start_scale);
+  kept.theta = Eigen::VectorXd::Ones(all.num_params());
+  kept.theta(all.num_factors()) = start_scale;
+  const Evaluation first = all.Evaluate(kept.theta, starts, nullptr);
+  std::vector<double> frame_rms;
+  int offset = 0;
+  for (int count : all.counts()) {
+    frame_rms.push_back(Rms(first.residuals.segment(offset, count)));
+    offset += count;
+  }
+  std::vector<double> sorted = frame_rms;
+  std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  kept.first_params = first.params;
+  for (size_t f = 0; f < frames.size(); ++f) {
+    if (all.counts()[f] == 0 || frame_rms[f] > kOutlierRmsRatio * median) continue;
+    kept.frames.push_back(frames[f]);
+    kept.index.push_back(f);
+    kept.starts.push_back(first.params[f]);
+  }
+  if (kept.frames.size() < frames.size()) {
+    LogInfo(
+        "shape estimation: {} of {} frames left out (no observed points, or a fit with the template more than "
+        "{} times the median frame's rms of {:.3f} px)",
+        frames.size() - kept.frames.size(), frames.size(), kOutlierRmsRatio, median);
+  }
+  return kept;
+}
+
+// Damped Gauss–Newton (Levenberg–Marquardt) on `objective` from *theta, whose
+// evaluation *current is: held entries do not move, a step is taken when it
+// lowers the cost. Stops after options.max_iterations, a step that is not
+// taken, a largest step below 1e-3 or a relative decrease below 1e-4.
+// Returns the iterations run; *jacobian gets the last Jacobian.
+int MinimiseShapeCost(const ShapeEstimationOptions& options, ShapeObjective* objective, Eigen::VectorXd* theta,
+                      Evaluation* current, Eigen::MatrixXd* jacobian) {
+  const Eigen::VectorXd prior_diagonal = objective->PriorDiagonal();
+  double damping = 1e-3;
+  int iterations = 0;
+  for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
+    *jacobian = objective->Jacobian(*theta, *current);
+    Eigen::MatrixXd normal = jacobian->transpose() * *jacobian;
+    normal.diagonal() += prior_diagonal.cwiseAbs2();
+    Eigen::VectorXd gradient =
+        jacobian->transpose() * current->residuals + prior_diagonal.cwiseProduct(objective->Prior(*theta));
+    for (int k = 0; k < objective->num_params(); ++k) {  // a held parameter does not move
+      if (!IsHeld(options, k)) continue;
+      normal.row(k).setZero();
+      normal.col(k).setZero();
+      normal(k, k) = 1.0;
+      gradient(k) = 0.0;
+    }
+    bool accepted = false;
+    const double previous_cost = current->cost;
+    Eigen::VectorXd step;
+    for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
+      Eigen::MatrixXd damped = normal;
+      damped.diagonal() *= 1.0 + damping;
+      step = objective->Bounded(*theta - damped.ldlt().solve(gradient)) - *theta;
+      Evaluation trial = objective->Evaluate(*theta + step, current->params, current);
+      if (trial.cost < current->cost) {
+        *theta += step;
+        *current = std::move(trial);
+        damping = std::max(damping / 3.0, 1e-6);
+        accepted = true;
+      } else {
+        damping *= 5.0;
+      }
+    }
+    iterations = iteration + 1;
+    LogDebug("shape estimation iteration {}: cost {:.1f}, rms {:.3f} px, largest step {:.4f}", iteration + 1,
+             current->cost, Rms(current->residuals), step.cwiseAbs().maxCoeff());
+    if (!accepted || step.cwiseAbs().maxCoeff() < 1e-3 || previous_cost - current->cost < 1e-4 * current->cost) break;
+  }
+  return iterations;
+}
+
+// Posterior covariance of θ from the last Jacobian, the residuals' variance
+// and their correlation along each view's points (as FitResult's covariance).
+Eigen::MatrixXd PosteriorCovariance(const std::vector<ShapeFrame>& kept, const FitOptions& fit,
+                                    const Evaluation& current, const Eigen::MatrixXd& jacobian,
+                                    const Eigen::VectorXd& prior_diagonal) {
+  std::vector<int> runs;
+  for (const ShapeFrame& frame : kept) {
+    for (const ViewObservation& view : frame.views) {
+      runs.push_back(int(view.points.size()));
+      if (fit.comparator.symmetric_weight > 0.0) runs.push_back(int(view.points.size()));
+    }
+  }
+  const double variance = current.residuals.squaredNorm() / std::max(1.0, double(current.residuals.size()));
+  const double correlation_time = IntegratedCorrelationTime(current.residuals.data(), runs);
+  Eigen::MatrixXd information = jacobian.transpose() * jacobian / std::max(variance * correlation_time, 1e-12);
+  information.diagonal() += prior_diagonal.cwiseAbs2();
+  const int num_params = int(prior_diagonal.size());
+  return information.ldlt().solve(Eigen::MatrixXd::Identity(num_params, num_params));
+}
+
 }  // namespace
 
 void ShapeEstimationOptions::Check() const {
@@ -243,119 +359,34 @@ ShapeEstimate EstimateShape(const FishModel& model, const RigOptions& rig_option
     starts.push_back(frame.params);
     start_scale += frame.params[size_t(template_rig.layout().ScaleIndex())] / double(frames.size());
   }
-  Eigen::VectorXd theta;
-  // A frame whose fit with the template is far worse than the others' (a
-  // pose the fit did not find, an occlusion) would bend the shape to it: the
-  // frames with an rms above kOutlierRmsRatio times the median frame's are
-  // left out.
-  std::vector<ShapeFrame> kept;
-  std::vector<size_t> kept_index;  // into frames
-  std::vector<std::vector<double>> first_params;
-  {
-    ShapeObjective all(model, rig_options, fit, frames, options, start_scale);
-    theta = Eigen::VectorXd::Ones(all.num_params());
-    theta(all.num_factors()) = start_scale;
-    const Evaluation first = all.Evaluate(theta, starts, nullptr);
-    std::vector<double> frame_rms;
-    int offset = 0;
-    for (int count : all.counts()) {
-      frame_rms.push_back(Rms(first.residuals.segment(offset, count)));
-      offset += count;
-    }
-    std::vector<double> sorted = frame_rms;
-    std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
-    const double median = sorted[sorted.size() / 2];
-    starts.clear();
-    first_params = first.params;
-    for (size_t f = 0; f < frames.size(); ++f) {
-      if (all.counts()[f] == 0 || frame_rms[f] > kOutlierRmsRatio * median) continue;
-      kept.push_back(frames[f]);
-      kept_index.push_back(f);
-      starts.push_back(first.params[f]);
-    }
-    if (kept.size() < frames.size()) {
-      LogInfo(
-          "shape estimation: {} of {} frames left out (no observed points, or a fit with the template more than "
-          "{} times the median frame's rms of {:.3f} px)",
-          frames.size() - kept.size(), frames.size(), kOutlierRmsRatio, median);
-    }
-  }
-  ShapeObjective objective(model, rig_options, fit, kept, options, start_scale);
+  KeptFrames kept = KeepFrames(model, rig_options, fit, frames, options, start_scale, starts);
+  Eigen::VectorXd theta = kept.theta;
+  ShapeObjective objective(model, rig_options, fit, kept.frames, options, start_scale);
   const int num_params = objective.num_params();
-  Evaluation current = objective.Evaluate(theta, starts, nullptr);
+  Evaluation current = objective.Evaluate(theta, kept.starts, nullptr);
   ShapeEstimate estimate;
   estimate.rms_before_px = Rms(current.residuals);
-  estimate.frames_used = int(kept.size());
-  const Eigen::VectorXd prior_diagonal = objective.PriorDiagonal();
-  Eigen::MatrixXd jacobian;
-  double damping = 1e-3;
+  estimate.frames_used = int(kept.frames.size());
   FISHMOCAP_CHECK(options.held.empty() || int(options.held.size()) == num_params)
       << "shape estimation: held needs one entry per factor and the scale";
-  auto is_held = [&](int k) { return !options.held.empty() && options.held[size_t(k)]; };
-  for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
-    jacobian = objective.Jacobian(theta, current);
-    Eigen::MatrixXd normal = jacobian.transpose() * jacobian;
-    normal.diagonal() += prior_diagonal.cwiseAbs2();
-    Eigen::VectorXd gradient =
-        jacobian.transpose() * current.residuals + prior_diagonal.cwiseProduct(objective.Prior(theta));
-    for (int k = 0; k < num_params; ++k) {  // a held parameter does not move
-      if (!is_held(k)) continue;
-      normal.row(k).setZero();
-      normal.col(k).setZero();
-      normal(k, k) = 1.0;
-      gradient(k) = 0.0;
-    }
-    bool accepted = false;
-    const double previous_cost = current.cost;
-    Eigen::VectorXd step;
-    for (int attempt = 0; attempt < 10 && !accepted; ++attempt) {
-      Eigen::MatrixXd damped = normal;
-      damped.diagonal() *= 1.0 + damping;
-      step = objective.Bounded(theta - damped.ldlt().solve(gradient)) - theta;
-      Evaluation trial = objective.Evaluate(theta + step, current.params, &current);
-      if (trial.cost < current.cost) {
-        theta += step;
-        current = std::move(trial);
-        damping = std::max(damping / 3.0, 1e-6);
-        accepted = true;
-      } else {
-        damping *= 5.0;
-      }
-    }
-    estimate.iterations = iteration + 1;
-    LogDebug("shape estimation iteration {}: cost {:.1f}, rms {:.3f} px, largest step {:.4f}", iteration + 1,
-             current.cost, Rms(current.residuals), step.cwiseAbs().maxCoeff());
-    if (!accepted || step.cwiseAbs().maxCoeff() < 1e-3 || previous_cost - current.cost < 1e-4 * current.cost) break;
-  }
+  Eigen::MatrixXd jacobian;
+  estimate.iterations = MinimiseShapeCost(options, &objective, &theta, &current, &jacobian);
 
-  // Posterior σ from the last Jacobian, the residuals' variance and their
-  // correlation along each view's points (as FitResult's covariance).
-  std::vector<int> runs;
-  for (const ShapeFrame& frame : kept) {
-    for (const ViewObservation& view : frame.views) {
-      runs.push_back(int(view.points.size()));
-      if (fit.comparator.symmetric_weight > 0.0) runs.push_back(int(view.points.size()));
-    }
-  }
-  const double variance = current.residuals.squaredNorm() / std::max(1.0, double(current.residuals.size()));
-  const double correlation_time = IntegratedCorrelationTime(current.residuals.data(), runs);
-  Eigen::MatrixXd information = jacobian.transpose() * jacobian / std::max(variance * correlation_time, 1e-12);
-  information.diagonal() += prior_diagonal.cwiseAbs2();
-  const Eigen::MatrixXd covariance = information.ldlt().solve(Eigen::MatrixXd::Identity(num_params, num_params));
-
+  const Eigen::VectorXd prior_diagonal = objective.PriorDiagonal();
+  const Eigen::MatrixXd covariance = PosteriorCovariance(kept.frames, fit, current, jacobian, prior_diagonal);
   estimate.shape = FishShape::Identity(model);
   estimate.shape.SetFactors(std::vector<double>(theta.data(), theta.data() + objective.num_factors()));
   estimate.scale = theta(objective.num_factors());
   for (int k = 0; k < num_params; ++k) {
     const double sigma = std::sqrt(std::max(0.0, covariance(k, k)));
     estimate.sigmas.push_back(sigma);
-    estimate.observable.push_back(!is_held(k) && sigma < 0.5 / prior_diagonal(k));
+    estimate.observable.push_back(!IsHeld(options, k) && sigma < 0.5 / prior_diagonal(k));
   }
-  estimate.params = first_params;
+  estimate.params = kept.first_params;
   estimate.used.assign(frames.size(), false);
-  for (size_t k = 0; k < kept.size(); ++k) {
-    estimate.params[kept_index[k]] = current.params[k];
-    estimate.used[kept_index[k]] = true;
+  for (size_t k = 0; k < kept.frames.size(); ++k) {
+    estimate.params[kept.index[k]] = current.params[k];
+    estimate.used[kept.index[k]] = true;
   }
   estimate.rms_after_px = Rms(current.residuals);
   return estimate;

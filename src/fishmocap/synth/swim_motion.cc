@@ -171,6 +171,146 @@ std::vector<double> MakeActivity(int num_frames, const SwimOptions& options, std
   return activity;
 }
 
+// The joint chain at rest, per chain joint: the arc-length fraction from the
+// root (0 … 1) and the scaled length of the segment that ends at the joint
+// (metres; 0 for the root).
+struct ChainGeometry {
+  std::vector<double> arc, segment;
+};
+
+ChainGeometry MeasureChain(const FishRig& rig, const Eigen::Vector3d& scale) {
+  const int num_bend = static_cast<int>(rig.chain().size()) - 1;
+  std::vector<Eigen::Vector3d> rest_joints = rig.JointPositions(FishPose{
+      Eigen::Vector3d::Zero(), 0, 0, 0, std::vector<double>(num_bend, 0.0), {}, scale});
+  ChainGeometry chain;
+  chain.arc.assign(rig.chain().size(), 0.0);
+  chain.segment.assign(rig.chain().size(), 0.0);
+  for (size_t c = 1; c < rig.chain().size(); ++c) {
+    chain.segment[c] = (rest_joints[rig.chain()[c]] - rest_joints[rig.chain()[c - 1]]).norm();
+    chain.arc[c] = chain.arc[c - 1] + chain.segment[c];
+  }
+  for (double& value : chain.arc) value /= chain.arc.back();
+  return chain;
+}
+
+// The poses of fish `fish` along `path`: speed and tail beat follow its
+// activity; followers trail the leader, schooling fish swim beside it; the
+// body bends with a travelling wave plus the path's curvature. Draws from
+// `random` in a fixed order: the activity, the orbit rate and phase, the
+// beat phase.
+FishMotion SwimAlongPath(const ArcLengthPath& path, int fish, int num_frames, const BodyExtent& body,
+                         const ChainGeometry& chain, const Eigen::Vector3d& scale, const SwimOptions& options,
+                         std::mt19937_64& random) {
+  const int num_bend = static_cast<int>(chain.arc.size()) - 1;
+  const double body_length = body.front + body.back;
+  const std::vector<double>& arc = chain.arc;
+  const std::vector<double> activity = MakeActivity(num_frames, options, random);
+  // Followers trail by a delay and circle the leader's path at a radius that
+  // keeps the bodies apart; schooling fish swim beside it.
+  const double delay = options.interaction == Interaction::kFollowing ? fish * 0.6 : 0.0;  // seconds
+  const double radius = fish == 0 || options.interaction == Interaction::kIndependent
+                            ? 0.0
+                            : 1.3 * std::max(body.up + body.down, 2 * body.half_width);
+  const double orbit_rate = 2 * kPi / std::uniform_real_distribution<double>(4.0, 8.0)(random);  // rad/s
+  const double orbit_phase = std::uniform_real_distribution<double>(0, 2 * kPi)(random);
+  // Speed follows the activity; the arc length is its integral.
+  double arc_position = 0.0;
+  double beat_phase = std::uniform_real_distribution<double>(0, 2 * kPi)(random);
+  FishMotion motion;
+  motion.poses.resize(num_frames);
+  motion.tail_beat_hz.resize(num_frames);
+  const double lead = options.cruise_speed * 3.0;  // start a little way along the path
+  for (int frame = 0; frame < num_frames; ++frame) {
+    const double a = activity[frame];
+    const double speed = options.cruise_speed * (0.55 + 0.9 * a);
+    const double hz = options.tail_beat_min_hz + a * (options.tail_beat_max_hz - options.tail_beat_min_hz);
+    motion.tail_beat_hz[frame] = hz;
+    FishPose& pose = motion.poses[frame];
+    const double s = lead + arc_position - options.cruise_speed * delay;
+    const Eigen::Vector3d ahead = path.At(s + 0.004), behind = path.At(s - 0.004);
+    const Eigen::Vector3d tangent = (ahead - behind).normalized();
+    Eigen::Vector3d offset = Eigen::Vector3d::Zero();
+    if (radius > 0) {
+      const Eigen::Vector3d side = Eigen::Vector3d::UnitZ().cross(tangent).normalized();
+      const Eigen::Vector3d up = tangent.cross(side).normalized();
+      const double angle = options.interaction == Interaction::kSchooling
+                               ? (fish % 2 ? 0.0 : kPi) + 0.3 * std::sin(orbit_rate * frame / options.frame_rate)
+                               : orbit_phase + orbit_rate * frame / options.frame_rate;
+      offset = radius * (std::ceil(fish / 2.0)) * (std::cos(angle) * side + std::sin(angle) * up);
+    }
+    const Eigen::Vector3d on_path = path.At(s);
+    pose.root_position = on_path + offset;
+    pose.yaw = std::atan2(tangent.y(), tangent.x());
+    pose.pitch = std::clamp(std::asin(std::clamp(tangent.z(), -1.0, 1.0)), -options.max_pitch, options.max_pitch);
+    // Turning bend: the body follows the horizontal curvature of the path.
+    const Eigen::Vector3d to_ahead = path.At(s + 0.25 * body_length) - on_path;
+    const Eigen::Vector3d from_behind = on_path - path.At(s - 0.25 * body_length);
+    const double heading_change = std::remainder(
+        std::atan2(to_ahead.y(), to_ahead.x()) - std::atan2(from_behind.y(), from_behind.x()), 2 * kPi);
+    const double curvature = heading_change / (0.5 * body_length);  // 1/m, positive turning left
+    pose.scale = scale * (options.fish_sizes.empty() ? 1.0 : options.fish_sizes[size_t(fish)]);
+    pose.bend.assign(num_bend, 0.0);
+    const double amplitude = options.tail_amplitude * (0.3 + 0.7 * a);
+    for (int c = 1; c <= num_bend; ++c) {
+      // Travelling wave, one body length long, growing towards the tail.
+      const double envelope = 0.15 + 0.85 * arc[c] * arc[c];
+      pose.bend[c - 1] = amplitude * envelope * std::sin(beat_phase - 2 * kPi * arc[c]) / std::sqrt(num_bend / 4.0) +
+                         curvature * chain.segment[c];
+    }
+    arc_position += speed / options.frame_rate;
+    beat_phase += 2 * kPi * hz / options.frame_rate;
+  }
+  return motion;
+}
+
+// Keeps the body inside the water with the wall margin, and at the target
+// gap during the close passes: six rounds of a smoothed correction of the
+// root along the faces' normals.
+void KeepInsideWater(const FishRig& rig, const Tank& tank, const BodyExtent& body, const SwimOptions& options,
+                     FishMotion* motion) {
+  const int num_frames = static_cast<int>(motion->poses.size());
+  std::vector<Eigen::Vector3d> vertices;
+  const double target_gap = 0.5 * (options.close_pass_min + options.close_pass_max);
+  for (int round = 0; round < 6; ++round) {
+    std::vector<Eigen::Vector3d> correction(num_frames, Eigen::Vector3d::Zero());
+    for (int frame = 0; frame < num_frames; ++frame) {
+      rig.PoseVertices(motion->poses[frame], &vertices);
+      for (int face = 0; face < 6; ++face) {
+        double nearest = std::numeric_limits<double>::infinity();
+        for (const Eigen::Vector3d& vertex : vertices) nearest = std::min(nearest, DistanceToFace(tank, face, vertex));
+        // A close pass: the root runs along the front or right window.
+        const bool passing = (face == kFrontFace || face == kRightFace) &&
+                             DistanceToFace(tank, face, motion->poses[frame].root_position) <
+                                 body.half_width + 2 * options.close_pass_max;
+        const double wanted = passing ? target_gap : options.wall_margin;
+        if (passing || nearest < wanted) correction[frame] += (wanted - nearest) * FaceInwardNormal(face);
+      }
+    }
+    // Spread each push over neighbouring frames (a running maximum of its
+    // size), then smooth, so the corrected path stays smooth.
+    const int half = static_cast<int>(0.15 * options.frame_rate);
+    std::vector<Eigen::Vector3d> spread(num_frames, Eigen::Vector3d::Zero());
+    for (int frame = 0; frame < num_frames; ++frame) {
+      for (int k = -half; k <= half; ++k) {
+        const Eigen::Vector3d& other = correction[std::clamp(frame + k, 0, num_frames - 1)];
+        for (int axis = 0; axis < 3; ++axis) {
+          if (std::abs(other(axis)) > std::abs(spread[frame](axis))) spread[frame](axis) = other(axis);
+        }
+      }
+    }
+    for (int frame = 0; frame < num_frames; ++frame) {
+      Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+      double weights = 0.0;
+      for (int k = -half; k <= half; ++k) {
+        const double w = std::exp(-0.5 * std::pow(k / (0.5 * half + 1.0), 2));
+        sum += w * spread[std::clamp(frame + k, 0, num_frames - 1)];
+        weights += w;
+      }
+      motion->poses[frame].root_position += sum / weights;
+    }
+  }
+}
+
 }  // namespace
 
 void SwimOptions::Check() const {
@@ -192,128 +332,20 @@ std::vector<FishMotion> GenerateSwimming(const FishRig& rig, const Eigen::Vector
   FISHMOCAP_CHECK_EQ(rig.layout().num_bend, num_bend) << "ground truth bends every chain joint";
   std::mt19937_64 random(options.seed);
   const BodyExtent body = MeasureBody(rig, scale);
-  const double body_length = body.front + body.back;
-  // Chain geometry: arc-length fraction and scaled segment length per joint.
-  std::vector<Eigen::Vector3d> rest_joints = rig.JointPositions(FishPose{
-      Eigen::Vector3d::Zero(), 0, 0, 0, std::vector<double>(num_bend, 0.0), {}, scale});
-  std::vector<double> arc(rig.chain().size(), 0.0), segment(rig.chain().size(), 0.0);
-  for (size_t c = 1; c < rig.chain().size(); ++c) {
-    segment[c] = (rest_joints[rig.chain()[c]] - rest_joints[rig.chain()[c - 1]]).norm();
-    arc[c] = arc[c - 1] + segment[c];
-  }
-  for (double& value : arc) value /= arc.back();
+  const ChainGeometry chain = MeasureChain(rig, scale);
 
   const double duration = num_frames / options.frame_rate;
-  std::vector<FishMotion> motions(num_fish);
   std::vector<ArcLengthPath> paths;
   const int num_paths = options.interaction == Interaction::kIndependent ? num_fish : 1;
   for (int p = 0; p < num_paths; ++p) {
     paths.emplace_back(MakeWaypoints(tank, body, options, options.cruise_speed * 1.6 * (duration + 5.0), random));
   }
+  std::vector<FishMotion> motions;
   for (int fish = 0; fish < num_fish; ++fish) {
     const ArcLengthPath& path = paths[options.interaction == Interaction::kIndependent ? fish : 0];
-    const std::vector<double> activity = MakeActivity(num_frames, options, random);
-    // Followers trail by a delay and circle the leader's path at a radius that
-    // keeps the bodies apart; schooling fish swim beside it.
-    const double delay = options.interaction == Interaction::kFollowing ? fish * 0.6 : 0.0;  // seconds
-    const double radius = fish == 0 || options.interaction == Interaction::kIndependent
-                              ? 0.0
-                              : 1.3 * std::max(body.up + body.down, 2 * body.half_width);
-    const double orbit_rate = 2 * kPi / std::uniform_real_distribution<double>(4.0, 8.0)(random);  // rad/s
-    const double orbit_phase = std::uniform_real_distribution<double>(0, 2 * kPi)(random);
-    // Speed follows the activity; the arc length is its integral.
-    double arc_position = 0.0;
-    double beat_phase = std::uniform_real_distribution<double>(0, 2 * kPi)(random);
-    FishMotion& motion = motions[fish];
-    motion.poses.resize(num_frames);
-    motion.tail_beat_hz.resize(num_frames);
-    const double lead = options.cruise_speed * 3.0;  // start a little way along the path
-    for (int frame = 0; frame < num_frames; ++frame) {
-      const double a = activity[frame];
-      const double speed = options.cruise_speed * (0.55 + 0.9 * a);
-      const double hz = options.tail_beat_min_hz + a * (options.tail_beat_max_hz - options.tail_beat_min_hz);
-      motion.tail_beat_hz[frame] = hz;
-      FishPose& pose = motion.poses[frame];
-      const double s = lead + arc_position - options.cruise_speed * delay;
-      const Eigen::Vector3d ahead = path.At(s + 0.004), behind = path.At(s - 0.004);
-      const Eigen::Vector3d tangent = (ahead - behind).normalized();
-      Eigen::Vector3d offset = Eigen::Vector3d::Zero();
-      if (radius > 0) {
-        const Eigen::Vector3d side = Eigen::Vector3d::UnitZ().cross(tangent).normalized();
-        const Eigen::Vector3d up = tangent.cross(side).normalized();
-        const double angle = options.interaction == Interaction::kSchooling
-                                 ? (fish % 2 ? 0.0 : kPi) + 0.3 * std::sin(orbit_rate * frame / options.frame_rate)
-                                 : orbit_phase + orbit_rate * frame / options.frame_rate;
-        offset = radius * (std::ceil(fish / 2.0)) * (std::cos(angle) * side + std::sin(angle) * up);
-      }
-      const Eigen::Vector3d on_path = path.At(s);
-      pose.root_position = on_path + offset;
-      pose.yaw = std::atan2(tangent.y(), tangent.x());
-      pose.pitch = std::clamp(std::asin(std::clamp(tangent.z(), -1.0, 1.0)), -options.max_pitch, options.max_pitch);
-      // Turning bend: the body follows the horizontal curvature of the path.
-      const Eigen::Vector3d to_ahead = path.At(s + 0.25 * body_length) - on_path;
-      const Eigen::Vector3d from_behind = on_path - path.At(s - 0.25 * body_length);
-      const double heading_change = std::remainder(
-          std::atan2(to_ahead.y(), to_ahead.x()) - std::atan2(from_behind.y(), from_behind.x()), 2 * kPi);
-      const double curvature = heading_change / (0.5 * body_length);  // 1/m, positive turning left
-      pose.scale = scale * (options.fish_sizes.empty() ? 1.0 : options.fish_sizes[size_t(fish)]);
-      pose.bend.assign(num_bend, 0.0);
-      const double amplitude = options.tail_amplitude * (0.3 + 0.7 * a);
-      for (int c = 1; c <= num_bend; ++c) {
-        // Travelling wave, one body length long, growing towards the tail.
-        const double envelope = 0.15 + 0.85 * arc[c] * arc[c];
-        pose.bend[c - 1] = amplitude * envelope * std::sin(beat_phase - 2 * kPi * arc[c]) / std::sqrt(num_bend / 4.0) +
-                           curvature * segment[c];
-      }
-      arc_position += speed / options.frame_rate;
-      beat_phase += 2 * kPi * hz / options.frame_rate;
-    }
+    motions.push_back(SwimAlongPath(path, fish, num_frames, body, chain, scale, options, random));
   }
-
-  // Keep every body inside the water with the margin, and put it at the target
-  // gap during the close passes: a smoothed correction along the face normals.
-  std::vector<Eigen::Vector3d> vertices;
-  const double target_gap = 0.5 * (options.close_pass_min + options.close_pass_max);
-  for (FishMotion& motion : motions) {
-    for (int round = 0; round < 6; ++round) {
-      std::vector<Eigen::Vector3d> correction(num_frames, Eigen::Vector3d::Zero());
-      for (int frame = 0; frame < num_frames; ++frame) {
-        rig.PoseVertices(motion.poses[frame], &vertices);
-        for (int face = 0; face < 6; ++face) {
-          double nearest = std::numeric_limits<double>::infinity();
-          for (const Eigen::Vector3d& vertex : vertices) nearest = std::min(nearest, DistanceToFace(tank, face, vertex));
-          // A close pass: the root runs along the front or right window.
-          const bool passing = (face == kFrontFace || face == kRightFace) &&
-                               DistanceToFace(tank, face, motion.poses[frame].root_position) <
-                                   body.half_width + 2 * options.close_pass_max;
-          const double wanted = passing ? target_gap : options.wall_margin;
-          if (passing || nearest < wanted) correction[frame] += (wanted - nearest) * FaceInwardNormal(face);
-        }
-      }
-      // Spread each push over neighbouring frames (a running maximum of its
-      // size), then smooth, so the corrected path stays smooth.
-      const int half = static_cast<int>(0.15 * options.frame_rate);
-      std::vector<Eigen::Vector3d> spread(num_frames, Eigen::Vector3d::Zero());
-      for (int frame = 0; frame < num_frames; ++frame) {
-        for (int k = -half; k <= half; ++k) {
-          const Eigen::Vector3d& other = correction[std::clamp(frame + k, 0, num_frames - 1)];
-          for (int axis = 0; axis < 3; ++axis) {
-            if (std::abs(other(axis)) > std::abs(spread[frame](axis))) spread[frame](axis) = other(axis);
-          }
-        }
-      }
-      for (int frame = 0; frame < num_frames; ++frame) {
-        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-        double weights = 0.0;
-        for (int k = -half; k <= half; ++k) {
-          const double w = std::exp(-0.5 * std::pow(k / (0.5 * half + 1.0), 2));
-          sum += w * spread[std::clamp(frame + k, 0, num_frames - 1)];
-          weights += w;
-        }
-        motion.poses[frame].root_position += sum / weights;
-      }
-    }
-  }
+  for (FishMotion& motion : motions) KeepInsideWater(rig, tank, body, options, &motion);
   return motions;
 }
 
