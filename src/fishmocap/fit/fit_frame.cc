@@ -591,7 +591,7 @@ struct FrameFitter::Impl {
   }
   // FreeParameters of the rig's layout and the options (ascending).
   std::vector<int> free_parameters;
-  double rest_length = 0.0;                              // rest extent of the model along body x, metres
+  double rest_length = 0.0;                              // the model's FishLength, metres
   Eigen::Vector3d rest_sides = Eigen::Vector3d::Zero();  // sides of the model's rest bounding box (body axes), metres
 
   Impl(const FishRig& rig_in, const ContourExtractor& extractor, const FitOptions& options_in, int num_fish)
@@ -606,14 +606,9 @@ struct FrameFitter::Impl {
         blocks(size_t(std::max(num_fish, 1))),
         free_parameters(FreeParameters(rig_in.layout(), options_in)) {
     FISHMOCAP_CHECK_GE(num_fish, 1) << "a fit needs at least one fish";
-    double low = 0.0, high = 0.0;
     Eigen::AlignedBox3d box;
-    for (const Eigen::Vector3d& p : rig_in.rest_positions()) {
-      low = std::min(low, p.x());
-      high = std::max(high, p.x());
-      box.extend(p);
-    }
-    rest_length = high - low;
+    for (const Eigen::Vector3d& p : rig_in.rest_positions()) box.extend(p);
+    rest_length = FishLength(rig_in.rest_positions());
     rest_sides = box.sizes();
     FISHMOCAP_CHECK_GT(rest_length, 0.0) << "the model has no extent along its body x axis";
     unmodelled_bends = UnmodelledBendBasis(rig_in, options_in);

@@ -1,5 +1,6 @@
 #include "fishmocap/model/fish_model.h"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <map>
@@ -135,6 +136,23 @@ std::array<Eigen::Vector3d, 2> FishModel::Bounds() const {
     }
   }
   return bounds;
+}
+
+double FishLength(const std::vector<Eigen::Vector3d>& rest_positions) {
+  if (rest_positions.empty()) return 0.0;
+  double low = rest_positions[0].x(), high = rest_positions[0].x();
+  for (const Eigen::Vector3d& p : rest_positions) {
+    low = std::min(low, p.x());
+    high = std::max(high, p.x());
+  }
+  return high - low;
+}
+
+double FishLength(const FishModel& model) {
+  std::vector<Eigen::Vector3d> positions;
+  positions.reserve(model.vertices.size());
+  for (const Vertex& vertex : model.vertices) positions.push_back(vertex.position);
+  return FishLength(positions);
 }
 
 MeshTopology AnalyseTopology(const std::vector<Eigen::Vector3i>& triangles) {

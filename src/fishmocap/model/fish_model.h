@@ -96,6 +96,20 @@ struct FishModel {
   std::array<Eigen::Vector3d, 2> Bounds() const;
 };
 
+// The fish's length (metres), the one definition the project uses: at rest
+// and at scale 1, the extent of the model's vertices along the body's
+// forward axis x, from the tip of the caudal fin (the smallest x) to the
+// snout (the largest x): "snout to caudal fin tip", the length a dataset
+// preset scales its fish to (DatasetPreset::fish_length, synth --model);
+// not the longest side of the bounds (a tall fin does not count). 0 for a
+// model without vertices. (A built-in species' FishLength is its table's
+// SpeciesInfo::length for the stickleback and the zebrafish; the mollies'
+// and the guppy's caudal fins reach 4–7 % past it.)
+double FishLength(const FishModel& model);
+// The same measure of rest (bind-space) positions in the body frame, e.g.
+// FishRig::rest_positions(), which are the model's vertices.
+double FishLength(const std::vector<Eigen::Vector3d>& rest_positions);
+
 // Mesh quality of one group, as the glTF reader reports it.
 struct MeshTopology {
   int boundary_edges = 0;      // edges used by one triangle

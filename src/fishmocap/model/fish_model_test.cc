@@ -113,5 +113,28 @@ TEST(FishModel, BoundsAndNormals) {
   EXPECT_TRUE(model.vertices[0].normal.isApprox(-Eigen::Vector3d::Ones().normalized()));
 }
 
+// A fin taller than the fish is long: the length is the extent along the
+// forward axis x (snout to tail tip), not the longest side of the bounds.
+TEST(FishLength, IsTheForwardExtent) {
+  FishModel model;
+  model.joints.resize(1);
+  for (const Eigen::Vector3d& p : {Eigen::Vector3d(0.03, 0.0, 0.0), Eigen::Vector3d(-0.02, 0.01, 0.0),
+                                   Eigen::Vector3d(0.0, -0.01, 0.09), Eigen::Vector3d(0.01, 0.0, -0.01)}) {
+    Vertex vertex;
+    vertex.position = p;
+    model.vertices.push_back(vertex);
+  }
+  model.groups.push_back({"body", TetrahedronTriangles(), true});
+  EXPECT_DOUBLE_EQ(FishLength(model), 0.05);
+  const Eigen::Vector3d sides = model.Bounds()[1] - model.Bounds()[0];
+  EXPECT_DOUBLE_EQ(sides.maxCoeff(), 0.10);
+  // The positions alone give the same, and a shifted root does not matter.
+  std::vector<Eigen::Vector3d> positions;
+  for (const Vertex& vertex : model.vertices) positions.push_back(vertex.position + Eigen::Vector3d(0.5, 0.0, 0.0));
+  EXPECT_NEAR(FishLength(positions), 0.05, 1e-15);
+  EXPECT_EQ(FishLength(FishModel()), 0.0);
+  EXPECT_EQ(FishLength(std::vector<Eigen::Vector3d>()), 0.0);
+}
+
 }  // namespace
 }  // namespace fishmocap

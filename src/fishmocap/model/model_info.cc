@@ -56,7 +56,7 @@ std::string ModelInfo(const FishModel& model) {
   const std::array<Eigen::Vector3d, 2> bounds = model.Bounds();
   const Eigen::Vector3d size = bounds[1] - bounds[0];
   out.precision(4);
-  out << "size: length " << size.x() << " m, width " << size.y() << " m, height " << size.z() << " m\n";
+  out << "size: length " << FishLength(model) << " m, width " << size.y() << " m, height " << size.z() << " m\n";
   out << "bounds: x [" << bounds[0].x() << ", " << bounds[1].x() << "], y [" << bounds[0].y() << ", " << bounds[1].y()
       << "], z [" << bounds[0].z() << ", " << bounds[1].z() << "] m\n";
   // The shape's measures (fish_shape.h): an individual's over its template's

@@ -65,6 +65,24 @@ TEST(Species, Nominal) {
 // 0.14 to 0.18 of the total length (a fifth of the standard length), slimmer
 // than the female molly's, and a forked caudal fin: the fin's rear edge on
 // the midline lies ahead of its lobes' tips.
+// FishLength of every species: its vertices all lie on its triangles and its
+// forward axis is its longest side, so the length is also the x extent of
+// FishModel::Bounds and the longest side of the bounds (the measures the
+// pipeline used before FishLength, which give the same numbers here). It is
+// the table's length, or up to 7 % more where the caudal fin reaches past it
+// (the mollies, the guppy).
+TEST(Species, FishLengthIsTheForwardExtent) {
+  for (const SpeciesInfo& info : BuiltInSpecies()) {
+    const FishModel model = MakeSpeciesModel(info.name);
+    const std::array<Eigen::Vector3d, 2> bounds = model.Bounds();
+    const double length = FishLength(model);
+    EXPECT_EQ(length, bounds[1].x() - bounds[0].x()) << info.name;
+    EXPECT_EQ(length, (bounds[1] - bounds[0]).maxCoeff()) << info.name;
+    EXPECT_GE(length, (1.0 - 1e-12) * info.length) << info.name;
+    EXPECT_LT(length, 1.08 * info.length) << info.name;
+  }
+}
+
 TEST(Species, ZebrafishIsSlenderWithAForkedCaudalFin) {
   auto extent = [](const FishModel& model, const char* group_name, int axis) {
     const MeshGroup& group = model.groups[size_t(model.FindGroup(group_name))];

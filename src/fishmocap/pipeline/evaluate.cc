@@ -216,8 +216,8 @@ JointsByRow GroupJoints(const std::vector<JointPosition>& joints) {
   return by_row;
 }
 
-// The length of each ground-truth fish, mm (evaluate.h): the model's length
-// along body x times the fish's scale_x in its first frame, or without a
+// The length of each ground-truth fish, mm (evaluate.h): the model's
+// FishLength times the fish's scale_x in its first frame, or without a
 // model the length of its joint chain in that frame.
 std::map<int, double> FishLengthsMm(const std::optional<std::filesystem::path>& model,
                                     const std::vector<FishFrameParams>& gt, const JointsByRow& gt_joints) {
@@ -228,8 +228,7 @@ std::map<int, double> FishLengthsMm(const std::optional<std::filesystem::path>& 
   }
   double model_length_mm = 0.0;
   if (model) {
-    const std::array<Eigen::Vector3d, 2> bounds = ReadGltf(*model).Bounds();
-    model_length_mm = 1000.0 * (bounds[1].x() - bounds[0].x());
+    model_length_mm = 1000.0 * FishLength(ReadGltf(*model));
   }
   std::map<int, double> lengths_mm;
   for (const auto& [fish, row] : first_row) {

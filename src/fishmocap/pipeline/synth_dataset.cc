@@ -41,8 +41,7 @@ FishRig FullChainRig(const FishModel& model) {
 FishModel DatasetModel(const SynthOptions& options, const DatasetPreset& preset) {
   if (options.model.empty()) return PresetFishModel(preset);
   FishModel model = LoadModel(options.model);
-  const std::array<Eigen::Vector3d, 2> bounds = model.Bounds();
-  ScaleModel(preset.fish_length / (bounds[1].x() - bounds[0].x()), &model);
+  ScaleModel(preset.fish_length / FishLength(model), &model);
   return model;
 }
 

@@ -61,8 +61,8 @@ std::vector<const RefractiveCamera*> Cameras(const std::vector<View>& views) {
   return cameras;
 }
 
-// Model extents (metres, at scale 1): the longest side of its bounding box,
-// the area of the smallest cross-section of the box (seen end-on), and the
+// Model extents (metres, at scale 1): its length (FishLength), the area of
+// the smallest cross-section of its bounding box (seen end-on), and the
 // length along body x of its body alone (the group with the most triangles,
 // without the fins).
 struct ModelSize {
@@ -86,7 +86,7 @@ ModelSize MeasureModel(const FishModel& model) {
     }
   }
   const double body_length = body_box.isEmpty() ? sides(2) : body_box.sizes().x();
-  return {sides(2), sides(0) * sides(1), body_length};
+  return {FishLength(model), sides(0) * sides(1), body_length};
 }
 
 // The smallest blob area (pixels) to keep in a view: `fraction` of the fish

@@ -122,8 +122,7 @@ Scene PresetScene(const DatasetPreset& preset) {
 
 FishModel PresetFishModel(const DatasetPreset& preset) {
   FishModel model = MakeSpeciesModel(preset.species);
-  const std::array<Eigen::Vector3d, 2> bounds = model.Bounds();
-  ScaleModel(preset.fish_length / (bounds[1].x() - bounds[0].x()), &model);
+  ScaleModel(preset.fish_length / FishLength(model), &model);
   return model;
 }
 
