@@ -2,7 +2,8 @@
 // documents (tinygltf::Model) in memory. ReadGltf and WriteGltf (gltf_io.h)
 // convert between a document and a FishModel; the animation writer
 // (io/gltf_animation.h) starts from the document of a model and adds its
-// fish, nodes and animations to it. Only those three include this header.
+// fish, nodes and animations to it. Only those three (and this layer's
+// test) include this header, and with it tinygltf's.
 //
 // Files: ".glb" (binary, one buffer in the BIN chunk) or ".gltf" (JSON; on
 // writing, the buffer is embedded as a data URI), told apart by the
