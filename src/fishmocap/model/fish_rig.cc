@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <ceres/jet.h>
+
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -19,6 +21,10 @@ Eigen::Vector3d ForwardAxis(double yaw, double pitch) {
   return {std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch)};
 }
 namespace {
+
+// Forward-mode derivative lanes per skinning pass (ComputeSkinningJacobian).
+constexpr int kJetLanes = 4;
+using Jet = ceres::Jet<double, kJetLanes>;
 
 Affine34<double> TopRows(const Eigen::Matrix4d& matrix) { return matrix.topRows<3>(); }
 
@@ -169,6 +175,64 @@ FishRig::FishRig(const FishModel& model, const RigOptions& options) {
       if (vertex.weights[i] > 0.0) influences_.push_back({vertex.joints[i], vertex.weights[i]});
     }
     influence_begin_.push_back(int(influences_.size()));
+  }
+}
+
+struct SkinningJacobian::Jets {
+  std::vector<Jet> params;               // per pose parameter
+  std::vector<Affine34<Jet>> skinning;   // per joint
+};
+
+SkinningJacobian::SkinningJacobian() : jets_(std::make_unique<Jets>()) {}
+SkinningJacobian::~SkinningJacobian() = default;
+
+void FishRig::ComputeSkinningJacobian(const double* params, const std::vector<int>& active,
+                                      SkinningJacobian* jacobian) const {
+  const int num_params = layout_.Size();
+  for (size_t q = 0; q < active.size(); ++q) {
+    FISHMOCAP_CHECK(active[q] >= 0 && active[q] < num_params && (q == 0 || active[q] > active[q - 1]))
+        << "the differentiated pose parameters must be ascending indices below " << num_params;
+  }
+  jacobian->active_ = active;
+  const int num_active = int(active.size());
+  const int joints = num_joints();
+  std::vector<Jet>& params_jet = jacobian->jets_->params;
+  std::vector<Affine34<Jet>>& skinning_jet = jacobian->jets_->skinning;
+  params_jet.resize(num_params);
+  skinning_jet.resize(joints);
+  jacobian->dskinning_.resize(size_t(joints) * 12 * num_active);
+  // kJetLanes parameters per pass.
+  for (int first = 0; first < num_active; first += kJetLanes) {
+    for (int p = 0; p < num_params; ++p) params_jet[p] = Jet(params[p]);
+    const int lanes = std::min(kJetLanes, num_active - first);
+    for (int lane = 0; lane < lanes; ++lane) {
+      params_jet[size_t(active[size_t(first + lane)])] = Jet(params[size_t(active[size_t(first + lane)])], lane);
+    }
+    SkinningMatrices(params_jet.data(), skinning_jet.data());
+    for (int j = 0; j < joints; ++j) {
+      for (int entry = 0; entry < 12; ++entry) {
+        const Jet& value = skinning_jet[j](entry / 4, entry % 4);
+        double* row = jacobian->dskinning_.data() + (size_t(j) * 12 + entry) * num_active + first;
+        for (int lane = 0; lane < lanes; ++lane) row[lane] = value.v[lane];
+      }
+    }
+  }
+}
+
+void FishRig::VertexJacobian(const SkinningJacobian& jacobian, int v, double* dposition) const {
+  const int num_active = jacobian.num_active();
+  std::fill(dposition, dposition + 3 * num_active, 0.0);
+  const Eigen::Vector3d& rest = rest_positions_[v];
+  const double homogeneous[4] = {rest.x(), rest.y(), rest.z(), 1.0};
+  for (int i = influence_begin_[v]; i < influence_begin_[v + 1]; ++i) {
+    const Influence& influence = influences_[i];
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c) {
+        const double* d = jacobian.dskinning_.data() + (size_t(influence.joint) * 12 + r * 4 + c) * num_active;
+        const double factor = influence.weight * homogeneous[c];
+        for (int p = 0; p < num_active; ++p) dposition[r * num_active + p] += factor * d[p];
+      }
+    }
   }
 }
 

@@ -50,10 +50,13 @@
 // Skinning is glTF's linear blend skinning: a vertex v in bind space becomes
 //   Σ_i w_i · world_from_joint[j_i] · inverse_bind[j_i] · v.
 // The templated functions take T = double or ceres::Jet and never allocate:
-// the caller provides every buffer.
+// the caller provides every buffer. The rig also owns the derivatives of
+// skinning, d vertex / d pose parameters (FishRig::ComputeSkinningJacobian,
+// then FishRig::VertexJacobian per vertex), which the contour Jacobian uses.
 #pragma once
 
 #include <Eigen/Core>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -119,6 +122,30 @@ struct RigOptions {
 template <typename T>
 using Affine34 = Eigen::Matrix<T, 3, 4>;
 
+// d skinning matrices / d pose parameters at one pose, for the parameters a
+// caller differentiates (FishRig::ComputeSkinningJacobian), and the buffers
+// that compute them: reused across calls, it does not allocate once grown to
+// the rig's size. One per thread.
+class SkinningJacobian {
+ public:
+  SkinningJacobian();
+  ~SkinningJacobian();
+  SkinningJacobian(const SkinningJacobian&) = delete;
+  SkinningJacobian& operator=(const SkinningJacobian&) = delete;
+
+  // The differentiated parameters (PoseLayout indices, ascending); A of them.
+  const std::vector<int>& active() const { return active_; }
+  int num_active() const { return int(active_.size()); }
+
+ private:
+  friend class FishRig;
+  struct Jets;  // forward-mode automatic differentiation buffers
+  std::unique_ptr<Jets> jets_;
+  std::vector<int> active_;
+  // d skinning[j](r, c) / d params[active_[q]] at [(12 j + 4 r + c) · A + q].
+  std::vector<double> dskinning_;
+};
+
 // Poses and skins one FishModel. Built once per model; the const methods are
 // thread-safe.
 class FishRig {
@@ -157,6 +184,20 @@ class FishRig {
   // from the matrices of SkinningMatrices().
   template <typename T>
   void SkinVertices(const Affine34<T>* skinning, Eigen::Matrix<T, 3, 1>* positions) const;
+
+  // d SkinningMatrices / d params at `params` (layout().Size() values) for
+  // the parameters `active` (PoseLayout indices, ascending, each below
+  // layout().Size()), by forward-mode automatic differentiation of
+  // SkinningMatrices, into *jacobian. Throws fishmocap::Error for invalid
+  // `active`.
+  void ComputeSkinningJacobian(const double* params, const std::vector<int>& active,
+                               SkinningJacobian* jacobian) const;
+  // d position of vertex v / d params at the pose of `jacobian` (computed by
+  // ComputeSkinningJacobian of this rig): 3×A row-major, dposition[r·A + q] =
+  // d position(r) / d params[jacobian.active()[q]], metres per parameter unit
+  // (A = jacobian.num_active()). The derivative of SkinVertices' position,
+  // Σ_i w_i · d skinning[j_i] · (rest_v, 1).
+  void VertexJacobian(const SkinningJacobian& jacobian, int v, double* dposition) const;
 
   // Convenience for double: skinned world positions at a pose (resizes
   // *positions; allocates). Throws when the pose does not fit layout().

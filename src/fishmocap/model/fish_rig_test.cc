@@ -257,6 +257,15 @@ TEST(FishRig, SkinningMatchesPerVertexMatrices) {
   }
 }
 
+// Skinned vertex positions at flat parameters, in double.
+std::vector<Eigen::Vector3d> Skin(const FishRig& rig, const std::vector<double>& params) {
+  std::vector<Affine34<double>> skinning(rig.num_joints());
+  std::vector<Eigen::Vector3d> positions(rig.num_vertices());
+  rig.SkinningMatrices(params.data(), skinning.data());
+  rig.SkinVertices(skinning.data(), positions.data());
+  return positions;
+}
+
 TEST(FishRig, JetDerivativesMatchCentralDifferences) {
   constexpr int kParams = 11;  // K = 1, M = 1
   using Jet = ceres::Jet<double, kParams>;
@@ -271,14 +280,7 @@ TEST(FishRig, JetDerivativesMatchCentralDifferences) {
   rig.SkinningMatrices(jet_params.data(), jet_skinning.data());
   rig.SkinVertices(jet_skinning.data(), jet_positions.data());
 
-  auto skin = [&](const std::vector<double>& p) {
-    std::vector<Affine34<double>> skinning(rig.num_joints());
-    std::vector<Eigen::Vector3d> positions(rig.num_vertices());
-    rig.SkinningMatrices(p.data(), skinning.data());
-    rig.SkinVertices(skinning.data(), positions.data());
-    return positions;
-  };
-  const std::vector<Eigen::Vector3d> value = skin(params);
+  const std::vector<Eigen::Vector3d> value = Skin(rig, params);
   for (int v = 0; v < rig.num_vertices(); ++v) {
     for (int r = 0; r < 3; ++r) EXPECT_NEAR(jet_positions[v][r].a, value[v][r], 1e-15);
   }
@@ -288,7 +290,7 @@ TEST(FishRig, JetDerivativesMatchCentralDifferences) {
     std::vector<double> plus = params, minus = params;
     plus[i] += step;
     minus[i] -= step;
-    const std::vector<Eigen::Vector3d> up = skin(plus), down = skin(minus);
+    const std::vector<Eigen::Vector3d> up = Skin(rig, plus), down = Skin(rig, minus);
     for (int v = 0; v < rig.num_vertices(); ++v) {
       for (int r = 0; r < 3; ++r) {
         const double numeric = (up[v][r] - down[v][r]) / (2 * step);
@@ -297,6 +299,44 @@ TEST(FishRig, JetDerivativesMatchCentralDifferences) {
     }
   }
   EXPECT_LT(worst, 1e-7);
+}
+
+// VertexJacobian against central differences of SkinVertices, for all
+// parameters (more than one pass of derivative lanes) and for a subset in
+// the middle of the vector.
+TEST(FishRig, VertexJacobianMatchesCentralDifferences) {
+  const FishModel model = MakeSpeciesModel("zebrafish");
+  const FishRig rig(model, RigOptions{3, 1, ""});
+  const std::vector<double> params = rig.layout().Pack(RandomPose(rig.layout()));
+  std::vector<int> all(params.size());
+  for (size_t p = 0; p < params.size(); ++p) all[p] = int(p);
+  const std::vector<int> subset = {PoseLayout::kY, PoseLayout::kPitch, PoseLayout::kBend + 1,
+                                   rig.layout().DorsoventralIndex(), rig.layout().ScaleIndex() + 2};
+  SkinningJacobian jacobian;
+  for (const std::vector<int>& active : {all, subset}) {
+    rig.ComputeSkinningJacobian(params.data(), active, &jacobian);
+    ASSERT_EQ(jacobian.active(), active);
+    const int num_active = int(active.size());
+    std::vector<double> dposition(3 * active.size());
+    double worst = 0.0;
+    for (int q = 0; q < num_active; ++q) {
+      constexpr double kStep = 1e-6;
+      std::vector<double> plus = params, minus = params;
+      plus[active[q]] += kStep;
+      minus[active[q]] -= kStep;
+      const std::vector<Eigen::Vector3d> up = Skin(rig, plus), down = Skin(rig, minus);
+      for (int v = 0; v < rig.num_vertices(); ++v) {
+        rig.VertexJacobian(jacobian, v, dposition.data());
+        for (int r = 0; r < 3; ++r) {
+          const double numeric = (up[v][r] - down[v][r]) / (2.0 * kStep);
+          worst = std::max(worst, std::abs(numeric - dposition[r * num_active + q]));
+        }
+      }
+    }
+    EXPECT_LT(worst, 1e-7) << num_active << " parameters";
+  }
+  EXPECT_THROW(rig.ComputeSkinningJacobian(params.data(), {PoseLayout::kY, PoseLayout::kX}, &jacobian), Error);
+  EXPECT_THROW(rig.ComputeSkinningJacobian(params.data(), {rig.layout().Size()}, &jacobian), Error);
 }
 
 // three.js (npm `three`, GLTFLoader + SkinnedMesh) skins the exported file at

@@ -5,8 +5,6 @@
 #include <limits>
 #include <utility>
 
-#include <ceres/jet.h>
-
 #include "fishmocap/silhouette/triangle_coverage.h"
 #include "fishmocap/util/check.h"
 
@@ -19,9 +17,6 @@ namespace {
 // of the chord), so that the edges around the vertex are on known sides too.
 constexpr double kSideOffsetPx = 1e-6;
 constexpr double kVertexInsetPx = 1e-3;
-// Forward-mode derivative lanes per skinning pass.
-constexpr int kJetLanes = 4;
-using Jet = ceres::Jet<double, kJetLanes>;
 
 // A run of consecutive kept samples along one edge.
 struct Run {
@@ -145,12 +140,10 @@ struct ContourWorkspace::Buffers {
   std::vector<EndPair> end_pairs;
   std::vector<char> run_done;
   // Jacobians.
-  std::vector<Jet> params_jet;
-  std::vector<Affine34<Jet>> skinning_jet;
-  std::vector<double> dskinning;  // joint × 12 entries × A (the active parameters)
-  std::vector<int> active_params;  // ComputeJacobian's differentiated parameters
+  SkinningJacobian skinning_jacobian;  // at ComputeJacobian's pose
+  std::vector<int> all_params;         // 0 … P−1, when ContourOptions::jacobian_params is empty
   std::vector<int> vertex_jacobian_stamp;
-  std::vector<double> vertex_jacobian;                     // vertex × 3 × P
+  std::vector<double> vertex_jacobian;                     // vertex × 3 × A (FishRig::VertexJacobian)
   std::vector<Eigen::Vector3d> jacobian_points;            // per sample, world, metres
   std::vector<Eigen::Matrix<double, 2, 3>> dpixel_dpoint;  // per sample, pixels per metre
   int jacobian_stamp = 0;
@@ -162,13 +155,7 @@ const std::vector<Eigen::Vector3d>& ContourWorkspace::skinned_vertices() const {
 
 ContourExtractor::ContourExtractor(const FishModel& model) {
   model.Check();
-  const int num_vertices = int(model.vertices.size());
-  rest_positions_.reserve(num_vertices);
-  for (const Vertex& vertex : model.vertices) {
-    rest_positions_.push_back(vertex.position);
-    joints_.push_back(vertex.joints);
-    weights_.push_back(vertex.weights);
-  }
+  num_vertices_ = int(model.vertices.size());
   // Edge keys (a, b, triangle), sorted so that the uses of one edge are
   // adjacent.
   std::vector<std::array<int, 3>> uses;
@@ -780,40 +767,16 @@ void ContourExtractor::ComputeJacobian(const FishRig& rig, const std::vector<dou
                                        ContourWorkspace* workspace, ModelContour* contour) const {
   ContourWorkspace::Buffers& buffers = *workspace->buffers_;
   const int num_params = int(params.size());
-  const int num_joints = rig.num_joints();
   // The differentiated parameters: options.jacobian_params, or all.
-  std::vector<int>& active = buffers.active_params;
-  if (options.jacobian_params.empty()) {
-    active.resize(size_t(num_params));
-    for (int p = 0; p < num_params; ++p) active[size_t(p)] = p;
-  } else {
-    active = options.jacobian_params;
-    for (size_t q = 0; q < active.size(); ++q) {
-      FISHMOCAP_CHECK(active[q] >= 0 && active[q] < num_params && (q == 0 || active[q] > active[q - 1]))
-          << "ContourOptions::jacobian_params must be ascending parameter indices below " << num_params;
-    }
+  const std::vector<int>* differentiated = &options.jacobian_params;
+  if (differentiated->empty()) {
+    buffers.all_params.resize(size_t(num_params));
+    for (int p = 0; p < num_params; ++p) buffers.all_params[size_t(p)] = p;
+    differentiated = &buffers.all_params;
   }
+  rig.ComputeSkinningJacobian(params.data(), *differentiated, &buffers.skinning_jacobian);
+  const std::vector<int>& active = buffers.skinning_jacobian.active();
   const int num_active = int(active.size());
-  // d skinning matrix / d active params for every joint, kJetLanes
-  // parameters per pass.
-  buffers.params_jet.resize(num_params);
-  buffers.skinning_jet.resize(num_joints);
-  buffers.dskinning.resize(size_t(num_joints) * 12 * num_active);
-  for (int first = 0; first < num_active; first += kJetLanes) {
-    for (int p = 0; p < num_params; ++p) buffers.params_jet[p] = Jet(params[p]);
-    const int lanes = std::min(kJetLanes, num_active - first);
-    for (int lane = 0; lane < lanes; ++lane) {
-      buffers.params_jet[size_t(active[size_t(first + lane)])] = Jet(params[size_t(active[size_t(first + lane)])], lane);
-    }
-    rig.SkinningMatrices(buffers.params_jet.data(), buffers.skinning_jet.data());
-    for (int j = 0; j < num_joints; ++j) {
-      for (int entry = 0; entry < 12; ++entry) {
-        const Jet& value = buffers.skinning_jet[j](entry / 4, entry % 4);
-        double* row = buffers.dskinning.data() + (size_t(j) * 12 + entry) * num_active + first;
-        for (int lane = 0; lane < lanes; ++lane) row[lane] = value.v[lane];
-      }
-    }
-  }
   // d vertex / d active params (3×A, row-major), once per vertex used by a sample.
   buffers.vertex_jacobian.resize(size_t(num_vertices()) * 3 * num_active);
   const int stamp = ++buffers.jacobian_stamp;
@@ -821,20 +784,7 @@ void ContourExtractor::ComputeJacobian(const FishRig& rig, const std::vector<dou
     double* out = buffers.vertex_jacobian.data() + size_t(v) * 3 * num_active;
     if (buffers.vertex_jacobian_stamp[v] == stamp) return out;
     buffers.vertex_jacobian_stamp[v] = stamp;
-    std::fill(out, out + 3 * num_active, 0.0);
-    const Eigen::Vector3d& rest = rest_positions_[v];
-    const double homogeneous[4] = {rest.x(), rest.y(), rest.z(), 1.0};
-    for (int i = 0; i < 4; ++i) {
-      const double weight = weights_[v][i];
-      if (weight == 0.0) continue;
-      for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 4; ++c) {
-          const double* d = buffers.dskinning.data() + (size_t(joints_[v][i]) * 12 + r * 4 + c) * num_active;
-          const double factor = weight * homogeneous[c];
-          for (int p = 0; p < num_active; ++p) out[r * num_active + p] += factor * d[p];
-        }
-      }
-    }
+    rig.VertexJacobian(buffers.skinning_jacobian, v, out);
     return out;
   };
   const std::vector<Eigen::Vector3d>& vertices = buffers.skinned;

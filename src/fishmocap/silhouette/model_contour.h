@@ -205,9 +205,8 @@ class ContourExtractor {
   // (rig.layout().Size() values, PoseLayout order), then Extract. With
   // options.jacobian it also fills contour->jacobian:
   //   d pixel / d params = J_project(P) · ((1 − t) dA/dparams + t dB/dparams),
-  // P = (1 − t)A + tB, with (a, b, t) of each sample held fixed; dA/dparams by
-  // forward-mode automatic differentiation through the skinning and
-  // J_project from RefractiveCamera::ProjectionJacobians (analytic, all
+  // P = (1 − t)A + tB, with (a, b, t) of each sample held fixed; dA/dparams
+  // from the rig (FishRig::VertexJacobian) and J_project from RefractiveCamera::ProjectionJacobians (analytic, all
   // samples in one batch).
   void ExtractPosed(const FishRig& rig, const std::vector<double>& params,
                     const RefractiveCamera& camera, const ContourOptions& options,
@@ -238,7 +237,7 @@ class ContourExtractor {
                        const ContourOptions& options, ContourWorkspace* workspace,
                        std::vector<std::array<int, 2>>* edges) const;
 
-  int num_vertices() const { return int(rest_positions_.size()); }
+  int num_vertices() const { return num_vertices_; }
   int num_groups() const { return int(groups_.size()); }
   int num_non_manifold_edges() const { return num_non_manifold_edges_; }
 
@@ -285,9 +284,7 @@ class ContourExtractor {
                        const RefractiveCamera& camera, const ContourOptions& options,
                        ContourWorkspace* workspace, ModelContour* contour) const;
 
-  std::vector<Eigen::Vector3d> rest_positions_;  // per vertex, body frame, metres
-  std::vector<std::array<int, 4>> joints_;        // per vertex skin joints
-  std::vector<std::array<double, 4>> weights_;    // per vertex skin weights
+  int num_vertices_ = 0;
   std::vector<Eigen::Vector3i> triangles_;        // all groups, group after group
   std::vector<Edge> edges_;                       // all groups, group after group
   std::vector<int> group_vertices_;               // vertices used by each group
