@@ -463,19 +463,20 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std
                                        const ContourOptions& options, bool append, ContourWorkspace* workspace,
                                        ModelContour* contour) const {
   PrepareView(camera, vertices, options.refraction, workspace);
-  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
-  const RefractionMethod method = options.refraction;
-  const int stamp = buffers.stamp;
-  TriangleCoverage& coverage = buffers.coverage;
+  SampleEdges(camera, vertices, options, append, workspace, contour);
+  CountCoverage(camera, vertices, options, workspace, contour);
+  CollectRuns(workspace);
+  JoinRunEnds(options, workspace);
+  WalkChains(append, workspace, contour);
+}
 
-  // Steps 2-4: silhouette edges, their samples, and the runs that stay visible.
-  // (a) The sampled edges (step 2); the points of their vertices and evenly spaced
-  //     interior samples, projected in one batch.
-  buffers.samples.clear();
-  buffers.runs.clear();
+void ContourExtractor::SampleEdges(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices,
+                                   const ContourOptions& options, bool append, ContourWorkspace* workspace,
+                                   ModelContour* contour) const {
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  const int stamp = buffers.stamp;
   buffers.silhouette.clear();
   buffers.sample_points.clear();
-  buffers.crossings.clear();
   if (!append) contour->num_sampled_edges = 0;
   auto add_vertex_point = [&](int v) {
     if (buffers.vertex_point_stamp[v] == stamp) return;
@@ -521,24 +522,27 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std
   const int num_points = int(buffers.sample_points.size());
   buffers.sample_pixels.resize(num_points);
   buffers.sample_visibility.resize(num_points);
-  camera.ProjectPoints(buffers.sample_points.data(), num_points, method, buffers.sample_pixels.data(),
+  camera.ProjectPoints(buffers.sample_points.data(), num_points, options.refraction, buffers.sample_pixels.data(),
                        buffers.sample_visibility.data());
   contour->num_projected_samples = (append ? contour->num_projected_samples : 0) + num_points;
+}
 
-  // (b) Every sample's count of covering triangles other than its edge's
-  //     own, and the crossings where that count reaches or leaves 0. The
-  //     triangles are the straight triangles of the vertex pixels, whose
-  //     union's boundary is the outer contour. The count is taken along the
-  //     chord, just beside it on the side with fewer of the edge's own
-  //     triangles: at one end from the coverage grid, then along the chord
-  //     from the edges it crosses (exactly), and a sample's count is the
-  //     count at its foot on the chord. A vertex is tested a little way into
-  //     the edge. Crossings are kept between a visible and a hidden sample,
-  //     and with find_narrow_gaps between any two, for visible or hidden
-  //     pieces shorter than the spacing; the edge parameter there is
-  //     interpolated between the two samples' by the position along the
-  //     chord. Next to a sample without a pixel, the contour ends at the last
-  //     sample that has one.
+void ContourExtractor::CountCoverage(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices,
+                                     const ContourOptions& options, ContourWorkspace* workspace,
+                                     ModelContour* contour) const {
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  TriangleCoverage& coverage = buffers.coverage;
+  // The count is taken along the chord, just beside it on the side with
+  // fewer of the edge's own triangles: at one end from the coverage grid,
+  // then along the chord from the edges it crosses (exactly), and a
+  // sample's count is the count at its foot on the chord. A vertex is tested
+  // a little way into the edge. Crossings are kept between a visible and a
+  // hidden sample, and with find_narrow_gaps between any two, for visible or
+  // hidden pieces shorter than the spacing; the edge parameter there is
+  // interpolated between the two samples' by the position along the chord.
+  // Next to a sample without a pixel, the contour ends at the last sample
+  // that has one.
+  buffers.crossings.clear();
   buffers.entries.clear();
   for (int s = 0; s < int(buffers.silhouette.size()); ++s) {
     SilhouetteEdge& silhouette = buffers.silhouette[s];
@@ -608,12 +612,16 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std
     const Edge& edge = edges_[buffers.silhouette[crossing.silhouette].edge];
     buffers.crossing_points[c] = (1.0 - crossing.t) * vertices[edge.vertex_a] + crossing.t * vertices[edge.vertex_b];
   }
-  camera.ProjectPoints(buffers.crossing_points.data(), num_crossings, method, buffers.crossing_pixels.data(),
+  camera.ProjectPoints(buffers.crossing_points.data(), num_crossings, options.refraction, buffers.crossing_pixels.data(),
                        buffers.crossing_visibility.data());
   contour->num_projected_samples += num_crossings;
+}
 
-  // (d) The runs of visible samples along each edge, with the crossings at
-  //     their ends, in order along the edge.
+void ContourExtractor::CollectRuns(ContourWorkspace* workspace) const {
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  buffers.samples.clear();
+  buffers.runs.clear();
+  const int num_crossings = int(buffers.crossings.size());
   int next_crossing = 0;
   for (int s = 0; s < int(buffers.silhouette.size()); ++s) {
     const SilhouetteEdge& silhouette = buffers.silhouette[s];
@@ -662,8 +670,11 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std
     }
     if (in_run) close_run();
   }
+}
 
-  // Step 5: join run ends. End 2 r is the start of run r, 2 r + 1 its end.
+void ContourExtractor::JoinRunEnds(const ContourOptions& options, ContourWorkspace* workspace) const {
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  // End 2 r is the start of run r, 2 r + 1 its end.
   const int num_runs = int(buffers.runs.size());
   buffers.link.assign(2 * num_runs, -1);
   buffers.link_at_vertex.assign(2 * num_runs, 0);
@@ -716,9 +727,11 @@ void ContourExtractor::ExtractSelected(const RefractiveCamera& camera, const std
     buffers.link[pair.end_0] = pair.end_1;
     buffers.link[pair.end_1] = pair.end_0;
   }
+}
 
-  // Walk the chains: first from the free ends (open polylines), then the
-  // remaining cycles (closed polylines).
+void ContourExtractor::WalkChains(bool append, ContourWorkspace* workspace, ModelContour* contour) const {
+  ContourWorkspace::Buffers& buffers = *workspace->buffers_;
+  const int num_runs = int(buffers.runs.size());
   if (!append) {
     contour->samples.clear();
     contour->polylines.clear();

@@ -266,11 +266,39 @@ class ContourExtractor {
   void PrepareView(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world,
                    RefractionMethod method, ContourWorkspace* workspace) const;
   // Steps 1-5 for the groups flagged 1; with `append`, the samples,
-  // polylines and statistics are added to those in *contour.
+  // polylines and statistics are added to those in *contour. The steps
+  // below run in this order, each on the workspace the previous one filled.
   void ExtractSelected(const RefractiveCamera& camera,
                        const std::vector<Eigen::Vector3d>& vertices_in_world,
                        const ContourOptions& options, bool append, ContourWorkspace* workspace,
                        ModelContour* contour) const;
+  // Step 3, after PrepareView: for each sampled edge its chord, the side of
+  // the chord where coverage is tested and its equal steps in the edge
+  // parameter (the workspace's silhouette edges); the points of the edges'
+  // vertices and interior samples, projected in one batch. Sets (with
+  // `append`, adds to) contour->num_sampled_edges and num_projected_samples.
+  void SampleEdges(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world,
+                   const ContourOptions& options, bool append, ContourWorkspace* workspace,
+                   ModelContour* contour) const;
+  // Step 4: every sample's count of the covering triangles other than its
+  // edge's own (the workspace's edge entries, edge after edge), and the
+  // crossings where that count reaches or leaves 0 (ordered by edge and
+  // entry), projected in one batch; adds them to
+  // contour->num_projected_samples.
+  void CountCoverage(const RefractiveCamera& camera, const std::vector<Eigen::Vector3d>& vertices_in_world,
+                     const ContourOptions& options, ContourWorkspace* workspace, ModelContour* contour) const;
+  // Step 4, end: the runs of visible samples along each edge, with the
+  // visible crossings at their ends, in order along the edge; a run records
+  // the mesh vertex it starts or ends at (t = 0 or 1).
+  void CollectRuns(ContourWorkspace* workspace) const;
+  // Step 5: links the run ends, first those at a shared mesh vertex (in
+  // pairs), then the free ends to their nearest free end within
+  // 2·max_spacing_px (closest pairs first).
+  void JoinRunEnds(const ContourOptions& options, ContourWorkspace* workspace) const;
+  // Step 5, end: the chains of linked runs as polylines of *contour (with
+  // `append`, after those there): the open chains from their free ends
+  // first, then the cycles, closed.
+  void WalkChains(bool append, ContourWorkspace* workspace, ModelContour* contour) const;
   // ExtractSelected of the selected groups but the separate ones, then of
   // each selected separate group on its own (ContourOptions::separate_groups).
   void ExtractWithSeparate(const RefractiveCamera& camera,
