@@ -111,6 +111,131 @@ void FillHoles(cv::Mat* mask) {
   *mask = (inner != 128);
 }
 
+// BackgroundModel::FromFrames takes the medians in blocks of kLanes values,
+// sorted per value by odd-even transposition (a sorting network, so the
+// lanes run side by side in SIMD registers): the median of the values and of
+// their deviations from it, exactly. Beyond kNetworkFrames frames (the
+// network grows with their square) each value is selected on its own.
+constexpr size_t kLanes = 64;
+constexpr size_t kNetworkFrames = 48;
+// The image's noise level is counted in every kHistogramStride-th block.
+constexpr size_t kHistogramStride = 4;
+
+// Sorts `count` rows of kLanes values (rows[i · kLanes + lane]) per lane far
+// enough for the median: in full up to kNetworkFrames rows; beyond, only the
+// middle row (count odd) or the two middle rows (count even) are set.
+void SortLanes(uint8_t* rows, size_t count) {
+  using Vector16 = uint8_t __attribute__((vector_size(16)));
+  if (count > kNetworkFrames) {
+    std::vector<uint8_t> one(count);
+    for (size_t lane = 0; lane < kLanes; ++lane) {
+      for (size_t i = 0; i < count; ++i) one[i] = rows[i * kLanes + lane];
+      std::nth_element(one.begin(), one.begin() + (count - 1) / 2, one.end());
+      if (count % 2 == 1) {
+        rows[(count / 2) * kLanes + lane] = one[count / 2];
+      } else {  // both middle values: the upper is the smallest above the lower
+        rows[(count / 2 - 1) * kLanes + lane] = one[count / 2 - 1];
+        rows[(count / 2) * kLanes + lane] = *std::min_element(one.begin() + count / 2, one.end());
+      }
+    }
+    return;
+  }
+  for (size_t pass = 0; pass < count; ++pass) {
+    for (size_t i = pass % 2; i + 1 < count; i += 2) {
+      for (size_t lane = 0; lane < kLanes; lane += sizeof(Vector16)) {
+        Vector16 a, b;
+        std::memcpy(&a, rows + i * kLanes + lane, sizeof(a));
+        std::memcpy(&b, rows + (i + 1) * kLanes + lane, sizeof(b));
+        const Vector16 low = a < b ? a : b, high = a < b ? b : a;
+        std::memcpy(rows + i * kLanes + lane, &low, sizeof(low));
+        std::memcpy(rows + (i + 1) * kLanes + lane, &high, sizeof(high));
+      }
+    }
+  }
+}
+
+// Adds to `blob_mask` (over `box`, a rectangle of the window) the pixels
+// around detected blob `label` (of `labels`, over the window) that the median
+// method keeps as foreground (Segmenter::SegmentWindows): those whose
+// `difference` exceeds `threshold` and a quarter of the blob's contrast
+// (kFaintestPart), not fainter than half their neighbourhood
+// (DropPixelsFainterThanHalfTheirNeighbourhood), and connected to the blob.
+// `frame` and `background` are the window's; `part_labels` is scratch.
+void AddForegroundAroundBlob(const cv::Mat& frame, const cv::Mat& background, const cv::Mat& difference,
+                             const cv::Mat& threshold, const cv::Mat& labels, int label, const cv::Rect& box,
+                             cv::Mat* part_labels, cv::Mat* blob_mask) {
+  // The blob's contrast: the median difference of its core, the pixels
+  // that differ at least kFaintestPart as much as its strongest (the
+  // 99 % quantile). Noise above a low threshold (compressed video's
+  // blocks near a moving fish, a few levels where the fish differs by
+  // a hundred) joins fish into one detected blob but not its core, so
+  // it does not dilute the contrast that the fish's pixels are
+  // measured against.
+  std::array<int64_t, 256> contrast{};
+  for (int y = box.y; y < box.y + box.height; ++y) {
+    for (int x = box.x; x < box.x + box.width; ++x) {
+      if (labels.at<int>(y, x) == label) ++contrast[difference.at<uint8_t>(y, x)];
+    }
+  }
+  const int core_from = int(std::ceil(kFaintestPart * InterpolatedQuantile(contrast, 0.99)));
+  std::array<int64_t, 256> core{};
+  std::copy(contrast.begin() + core_from, contrast.end(), core.begin() + core_from);
+  const double median_contrast = InterpolatedMedian(core);
+  cv::Mat above = difference(box) > cv::max(threshold(box), kFaintestPart * median_contrast);
+  DropPixelsFainterThanHalfTheirNeighbourhood(frame, background, difference, box, &above);
+  // Of the pixels left, those connected to the detected blob.
+  const int num_parts = cv::connectedComponents(above, *part_labels, 8, CV_32S);
+  std::vector<bool> touches(num_parts, false);
+  for (int y = 0; y < box.height; ++y) {
+    for (int x = 0; x < box.width; ++x) {
+      if (labels.at<int>(box.y + y, box.x + x) == label) touches[part_labels->at<int>(y, x)] = true;
+    }
+  }
+  touches[0] = false;
+  cv::Mat keep = cv::Mat::zeros(box.size(), CV_8UC1);
+  for (int y = 0; y < box.height; ++y) {
+    for (int x = 0; x < box.width; ++x) {
+      if (touches[part_labels->at<int>(y, x)]) keep.at<uint8_t>(y, x) = 255;
+    }
+  }
+  cv::bitwise_or(*blob_mask, keep, *blob_mask);
+}
+
+// Adds to `histogram` the `difference` of every pixel at least kNoiseMargin
+// pixels away from the blobs of `blob_mask` (both over one window);
+// `near_blob` is scratch.
+void CountNoiseAwayFromBlobs(const cv::Mat& blob_mask, const cv::Mat& difference, cv::Mat* near_blob,
+                             std::array<int64_t, 256>* histogram) {
+  cv::dilate(blob_mask, *near_blob,
+             cv::getStructuringElement(cv::MORPH_RECT, {2 * kNoiseMargin + 1, 2 * kNoiseMargin + 1}));
+  for (int y = 0; y < blob_mask.rows; ++y) {
+    const uint8_t* differences = difference.ptr<uint8_t>(y);
+    const uint8_t* near = near_blob->ptr<uint8_t>(y);
+    for (int x = 0; x < blob_mask.cols; ++x) (*histogram)[differences[x]] += near[x] == 0;
+  }
+}
+
+// Moves the blobs `found` in `window` (window pixels) to image pixels and
+// appends them to *blobs. Returns whether one touches a window edge that is
+// not an edge of the image (width × height).
+bool MoveBlobsToImage(const cv::Rect& window, int width, int height, std::vector<ObservedBlob>* found,
+                      std::vector<ObservedBlob>* blobs) {
+  bool any_touches = false;
+  for (ObservedBlob& blob : *found) {
+    const bool touches = (blob.min_u == 0 && window.x > 0) || (blob.min_v == 0 && window.y > 0) ||
+                         (blob.max_u == window.width - 1 && window.br().x < width) ||
+                         (blob.max_v == window.height - 1 && window.br().y < height);
+    any_touches = any_touches || touches;
+    for (Eigen::Vector2d& point : blob.points) point += Eigen::Vector2d(window.x, window.y);
+    blob.min_u += window.x;
+    blob.max_u += window.x;
+    blob.min_v += window.y;
+    blob.max_v += window.y;
+    blobs->push_back(std::move(blob));
+  }
+  return any_touches;
+}
+
 }  // namespace
 
 const char* BackgroundMethodName(BackgroundMethod method) {
@@ -179,44 +304,7 @@ BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, d
   const size_t num_pixels = static_cast<size_t>(width) * height;
   const size_t num_values = num_pixels * channels;
   std::vector<uint8_t> value_deviation_median(num_values);
-  // Blocks of kLanes values, sorted per value by odd-even transposition (a
-  // sorting network, so the lanes run side by side in SIMD registers): the
-  // median of the values and of their deviations from it, exactly. Beyond
-  // kNetworkFrames frames (the network grows with their square) each pixel
-  // is selected on its own.
-  constexpr size_t kLanes = 64;
-  constexpr size_t kNetworkFrames = 48;
-  constexpr size_t kHistogramStride = 4;
   std::vector<uint8_t> values(n * kLanes), sorted(n * kLanes), deviations(n * kLanes);
-  using Vector16 = uint8_t __attribute__((vector_size(16)));
-  auto sort_lanes = [](uint8_t* rows, size_t count) {
-    if (count > kNetworkFrames) {
-      std::vector<uint8_t> one(count);
-      for (size_t lane = 0; lane < kLanes; ++lane) {
-        for (size_t i = 0; i < count; ++i) one[i] = rows[i * kLanes + lane];
-        std::nth_element(one.begin(), one.begin() + (count - 1) / 2, one.end());
-        if (count % 2 == 1) {
-          rows[(count / 2) * kLanes + lane] = one[count / 2];
-        } else {  // both middle values: the upper is the smallest above the lower
-          rows[(count / 2 - 1) * kLanes + lane] = one[count / 2 - 1];
-          rows[(count / 2) * kLanes + lane] = *std::min_element(one.begin() + count / 2, one.end());
-        }
-      }
-      return;
-    }
-    for (size_t pass = 0; pass < count; ++pass) {
-      for (size_t i = pass % 2; i + 1 < count; i += 2) {
-        for (size_t lane = 0; lane < kLanes; lane += sizeof(Vector16)) {
-          Vector16 a, b;
-          std::memcpy(&a, rows + i * kLanes + lane, sizeof(a));
-          std::memcpy(&b, rows + (i + 1) * kLanes + lane, sizeof(b));
-          const Vector16 low = a < b ? a : b, high = a < b ? b : a;
-          std::memcpy(rows + i * kLanes + lane, &low, sizeof(low));
-          std::memcpy(rows + (i + 1) * kLanes + lane, &high, sizeof(high));
-        }
-      }
-    }
-  };
   for (size_t begin = 0; begin < num_values; begin += kLanes) {
     const size_t lanes = std::min(kLanes, num_values - begin);
     for (size_t f = 0; f < n; ++f) {
@@ -233,7 +321,7 @@ BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, d
       }
     }
     sorted = values;
-    sort_lanes(sorted.data(), n);
+    SortLanes(sorted.data(), n);
     const uint8_t* median = sorted.data() + (n / 2) * kLanes;
     for (size_t f = 0; f < n; ++f) {
       for (size_t lane = 0; lane < kLanes; ++lane) {
@@ -243,7 +331,7 @@ BackgroundModel BackgroundModel::FromFrames(const std::vector<Image8>& frames, d
       for (size_t lane = 0; counted && lane < lanes; ++lane) ++deviation_histogram[deviations[f * kLanes + lane]];
     }
     std::copy_n(median, lanes, model.background.data.data() + begin);
-    sort_lanes(deviations.data(), n);
+    SortLanes(deviations.data(), n);
     std::copy_n(deviations.data() + (n / 2) * kLanes, lanes, value_deviation_median.data() + begin);
   }
   model.image_noise_sigma =
@@ -352,160 +440,114 @@ void Segmenter::Focus(const std::vector<PixelBox>& boxes) {
   }
 }
 
+bool Segmenter::SegmentWindows(const Image8& image, bool whole_image, bool with_mask,
+                               std::vector<ObservedBlob>* blobs, std::array<int64_t, 256>* noise_histogram) {
+  State& s = *state_;
+  const cv::Rect image_rect(0, 0, image.width, image.height);
+  const std::vector<cv::Rect> whole = {image_rect};
+  const std::vector<cv::Rect>& windows = whole_image ? whole : s.windows;
+  const bool median = options_.method == BackgroundMethod::kMedian;
+  ObservedContourOptions contour_options;
+  contour_options.min_blob_area = options_.min_blob_area;
+  blobs->clear();
+  small_blob_areas_.clear();
+  noise_histogram->fill(0);
+  last_segmented_pixels_ = 0;
+  if (with_mask) s.full_mask = cv::Mat::zeros(image.height, image.width, CV_8UC1);
+  bool contained = true;
+  for (const cv::Rect& window : windows) {
+    last_segmented_pixels_ += window.area();
+    const cv::Mat frame = Wrap(image)(window);
+    if (median) {
+      MaxChannelDifference(frame, Wrap(model_.background)(window), &s.channel_difference, &s.difference);
+      cv::max(Wrap(model_.threshold)(window), run_threshold_, s.threshold);
+      cv::compare(s.difference, s.threshold, s.detected, cv::CMP_GT);
+    } else {
+      s.subtractor->apply(Wrap(image), s.detected);
+    }
+    // Detection: pixels above the noise threshold, in connected blobs of at
+    // least the minimum area (isolated noise pixels fall out; thin fins,
+    // which an opening would cut off, stay). Then around each detected
+    // blob a pixel is foreground when its difference exceeds the noise
+    // threshold, a quarter of the blob's median difference (kFaintestPart)
+    // and half the contrast of its 3×3 neighbourhood against its own
+    // background (DropPixelsFainterThanHalfTheirNeighbourhood), if it
+    // connects to the blob. A pixel mixes fish and background by the fish's
+    // coverage, so the edge of a blurred silhouette lies half-way across
+    // the blur, for faint fins as for the body, instead of at its outer
+    // fringe.
+    const int num_labels = cv::connectedComponentsWithStats(s.detected, s.labels, s.stats, s.centroids, 8, CV_32S);
+    s.window_mask = cv::Mat::zeros(window.height, window.width, CV_8UC1);
+    for (int label = 1; label < num_labels; ++label) {
+      const int area = s.stats.at<int>(label, cv::CC_STAT_AREA);
+      if (area < options_.min_blob_area) {
+        if (area >= kSmallBlobFraction * options_.min_blob_area) small_blob_areas_.push_back(area);
+        continue;
+      }
+      const cv::Rect box = cv::Rect(s.stats.at<int>(label, cv::CC_STAT_LEFT) - 2, s.stats.at<int>(label, cv::CC_STAT_TOP) - 2,
+                                    s.stats.at<int>(label, cv::CC_STAT_WIDTH) + 4,
+                                    s.stats.at<int>(label, cv::CC_STAT_HEIGHT) + 4) &
+                           cv::Rect(0, 0, window.width, window.height);
+      cv::Mat blob_mask = s.window_mask(box);
+      if (!median) {
+        cv::bitwise_or(blob_mask, s.labels(box) == label, blob_mask);
+        continue;
+      }
+      AddForegroundAroundBlob(frame, Wrap(model_.background)(window), s.difference, s.threshold, s.labels, label, box,
+                              &s.part_labels, &blob_mask);
+    }
+    FillHoles(&s.window_mask);
+    // The noise of a frame segmented whole (Segment).
+    if (median && window == image_rect) CountNoiseAwayFromBlobs(s.window_mask, s.difference, &s.near_blob, noise_histogram);
+    std::vector<ObservedBlob> found = ExtractObservedContours(s.window_mask.data, window.width, window.height, contour_options);
+    contained = !MoveBlobsToImage(window, image.width, image.height, &found, blobs) && contained;
+    if (with_mask) s.window_mask.copyTo(s.full_mask(window));
+  }
+  return contained;
+}
+
+// The following frames' threshold is at least noise_sigmas × the noise
+// level of the last frame segmented whole. It is measured as the 99 %
+// quantile of the differences away from the blobs, 2.576 σ for Gaussian
+// noise: compressed video is mostly exact copies of the background with
+// errors in some blocks, which a median would not see. Not in windows: their
+// pixels away from the blobs lie mostly around the fish, where parts the
+// segmentation missed (faint fins, a piece split off by an edge of the
+// background) would raise the quantile, the raised threshold would miss
+// more of the fish, and so on until the fish was lost (the oblique view of
+// the side-window preset lost it every few frames).
+bool Segmenter::UpdateNoiseLevel(const std::array<int64_t, 256>& noise_histogram) {
+  int64_t noise_pixels = 0;
+  for (int64_t count : noise_histogram) noise_pixels += count;
+  if (options_.method != BackgroundMethod::kMedian || options_.threshold > 0 || noise_pixels < kMinNoisePixels) {
+    return false;
+  }
+  const double sigma = InterpolatedQuantile(noise_histogram, 0.99) / 2.5758;
+  run_threshold_ = std::clamp(std::ceil(options_.noise_sigmas * sigma), 1.0, 254.0);
+  return true;
+}
+
 std::vector<ObservedBlob> Segmenter::Segment(const Image8& image, Image8* mask) {
   FISHMOCAP_CHECK(image.width == model_.background.width && image.height == model_.background.height &&
                   image.channels == model_.background.channels)
       << "frame is " << image.width << "x" << image.height << "x" << image.channels << ", the background "
       << model_.background.width << "x" << model_.background.height << "x" << model_.background.channels;
   State& s = *state_;
-  const cv::Rect image_rect(0, 0, image.width, image.height);
   const bool median = options_.method == BackgroundMethod::kMedian;
-  ObservedContourOptions contour_options;
-  contour_options.min_blob_area = options_.min_blob_area;
-
-  // Segments the given windows; returns false when a blob touches a window
-  // edge that is not an image edge (the window was too small).
+  const bool with_mask = mask != nullptr;
   std::vector<ObservedBlob> blobs;
   std::array<int64_t, 256> noise_histogram{};
-  auto segment_windows = [&](const std::vector<cv::Rect>& windows) {
-    blobs.clear();
-    small_blob_areas_.clear();
-    noise_histogram.fill(0);
-    last_segmented_pixels_ = 0;
-    if (mask) s.full_mask = cv::Mat::zeros(image.height, image.width, CV_8UC1);
-    bool contained = true;
-    for (const cv::Rect& window : windows) {
-      last_segmented_pixels_ += window.area();
-      const cv::Mat frame = Wrap(image)(window);
-      if (median) {
-        MaxChannelDifference(frame, Wrap(model_.background)(window), &s.channel_difference, &s.difference);
-        cv::max(Wrap(model_.threshold)(window), run_threshold_, s.threshold);
-        cv::compare(s.difference, s.threshold, s.detected, cv::CMP_GT);
-      } else {
-        s.subtractor->apply(Wrap(image), s.detected);
-      }
-      // Detection: pixels above the noise threshold, in connected blobs of at
-      // least the minimum area (isolated noise pixels fall out; thin fins,
-      // which an opening would cut off, stay). Then around each detected
-      // blob a pixel is foreground when its difference exceeds the noise
-      // threshold, a quarter of the blob's median difference (kFaintestPart)
-      // and half the contrast of its 3×3 neighbourhood against its own
-      // background (DropPixelsFainterThanHalfTheirNeighbourhood), if it
-      // connects to the blob. A pixel mixes fish and background by the fish's
-      // coverage, so the edge of a blurred silhouette lies half-way across
-      // the blur, for faint fins as for the body, instead of at its outer
-      // fringe.
-      const int num_labels = cv::connectedComponentsWithStats(s.detected, s.labels, s.stats, s.centroids, 8, CV_32S);
-      s.window_mask = cv::Mat::zeros(window.height, window.width, CV_8UC1);
-      for (int label = 1; label < num_labels; ++label) {
-        const int area = s.stats.at<int>(label, cv::CC_STAT_AREA);
-        if (area < options_.min_blob_area) {
-          if (area >= kSmallBlobFraction * options_.min_blob_area) small_blob_areas_.push_back(area);
-          continue;
-        }
-        const cv::Rect box = cv::Rect(s.stats.at<int>(label, cv::CC_STAT_LEFT) - 2, s.stats.at<int>(label, cv::CC_STAT_TOP) - 2,
-                                      s.stats.at<int>(label, cv::CC_STAT_WIDTH) + 4,
-                                      s.stats.at<int>(label, cv::CC_STAT_HEIGHT) + 4) &
-                             cv::Rect(0, 0, window.width, window.height);
-        cv::Mat blob_mask = s.window_mask(box);
-        if (!median) {
-          cv::bitwise_or(blob_mask, s.labels(box) == label, blob_mask);
-          continue;
-        }
-        // The blob's contrast: the median difference of its core, the pixels
-        // that differ at least kFaintestPart as much as its strongest (the
-        // 99 % quantile). Noise above a low threshold (compressed video's
-        // blocks near a moving fish, a few levels where the fish differs by
-        // a hundred) joins fish into one detected blob but not its core, so
-        // it does not dilute the contrast that the fish's pixels are
-        // measured against.
-        std::array<int64_t, 256> contrast{};
-        for (int y = box.y; y < box.y + box.height; ++y) {
-          for (int x = box.x; x < box.x + box.width; ++x) {
-            if (s.labels.at<int>(y, x) == label) ++contrast[s.difference.at<uint8_t>(y, x)];
-          }
-        }
-        const int core_from = int(std::ceil(kFaintestPart * InterpolatedQuantile(contrast, 0.99)));
-        std::array<int64_t, 256> core{};
-        std::copy(contrast.begin() + core_from, contrast.end(), core.begin() + core_from);
-        const double median_contrast = InterpolatedMedian(core);
-        cv::Mat above = s.difference(box) > cv::max(s.threshold(box), kFaintestPart * median_contrast);
-        DropPixelsFainterThanHalfTheirNeighbourhood(frame, Wrap(model_.background)(window), s.difference, box, &above);
-        // Of the pixels left, those connected to the detected blob.
-        const int num_parts = cv::connectedComponents(above, s.part_labels, 8, CV_32S);
-        std::vector<bool> touches(num_parts, false);
-        for (int y = 0; y < box.height; ++y) {
-          for (int x = 0; x < box.width; ++x) {
-            if (s.labels.at<int>(box.y + y, box.x + x) == label) touches[s.part_labels.at<int>(y, x)] = true;
-          }
-        }
-        touches[0] = false;
-        cv::Mat keep = cv::Mat::zeros(box.size(), CV_8UC1);
-        for (int y = 0; y < box.height; ++y) {
-          for (int x = 0; x < box.width; ++x) {
-            if (touches[s.part_labels.at<int>(y, x)]) keep.at<uint8_t>(y, x) = 255;
-          }
-        }
-        cv::bitwise_or(blob_mask, keep, blob_mask);
-      }
-      FillHoles(&s.window_mask);
-      if (median && window == image_rect) {
-        // The noise of a frame segmented whole (below): the differences at
-        // least kNoiseMargin pixels away from every blob.
-        cv::dilate(s.window_mask, s.near_blob,
-                   cv::getStructuringElement(cv::MORPH_RECT, {2 * kNoiseMargin + 1, 2 * kNoiseMargin + 1}));
-        for (int y = 0; y < window.height; ++y) {
-          const uint8_t* difference = s.difference.ptr<uint8_t>(y);
-          const uint8_t* near = s.near_blob.ptr<uint8_t>(y);
-          for (int x = 0; x < window.width; ++x) noise_histogram[difference[x]] += near[x] == 0;
-        }
-      }
-      std::vector<ObservedBlob> found = ExtractObservedContours(s.window_mask.data, window.width, window.height, contour_options);
-      for (ObservedBlob& blob : found) {
-        const bool touches = (blob.min_u == 0 && window.x > 0) || (blob.min_v == 0 && window.y > 0) ||
-                             (blob.max_u == window.width - 1 && window.br().x < image.width) ||
-                             (blob.max_v == window.height - 1 && window.br().y < image.height);
-        contained = contained && !touches;
-        for (Eigen::Vector2d& point : blob.points) point += Eigen::Vector2d(window.x, window.y);
-        blob.min_u += window.x;
-        blob.max_u += window.x;
-        blob.min_v += window.y;
-        blob.max_v += window.y;
-        blobs.push_back(std::move(blob));
-      }
-      if (mask) s.window_mask.copyTo(s.full_mask(window));
-    }
-    return contained;
-  };
-
   const bool full = !median || s.windows.empty() || ++frames_since_full_ >= options_.full_frame_every;
-  if (full || !segment_windows(s.windows) || blobs.empty()) {
-    segment_windows({image_rect});
+  if (full || !SegmentWindows(image, /*whole_image=*/false, with_mask, &blobs, &noise_histogram) || blobs.empty()) {
+    SegmentWindows(image, /*whole_image=*/true, with_mask, &blobs, &noise_histogram);
     frames_since_full_ = 0;
   }
-  // The following frames' threshold is at least noise_sigmas × the noise
-  // level of the last frame segmented whole. It is measured as the 99 %
-  // quantile of the differences away from the blobs, 2.576 σ for Gaussian
-  // noise: compressed video is mostly exact copies of the background with
-  // errors in some blocks, which a median would not see. Not in windows: their
-  // pixels away from the blobs lie mostly around the fish, where parts the
-  // segmentation missed (faint fins, a piece split off by an edge of the
-  // background) would raise the quantile, the raised threshold would miss
-  // more of the fish, and so on until the fish was lost (the oblique view of
-  // the side-window preset lost it every few frames). The first frame, which
-  // has no previous one, is segmented again with its own level.
-  // Returns whether a level was measured (run_threshold_ is then >= 1; not
-  // for a frame segmented in windows, which counts no noise pixels).
-  auto update_noise = [&] {
-    int64_t noise_pixels = 0;
-    for (int64_t count : noise_histogram) noise_pixels += count;
-    if (!median || options_.threshold > 0 || noise_pixels < kMinNoisePixels) return false;
-    const double sigma = InterpolatedQuantile(noise_histogram, 0.99) / 2.5758;
-    run_threshold_ = std::clamp(std::ceil(options_.noise_sigmas * sigma), 1.0, 254.0);
-    return true;
-  };
+  // The first frame, which has no previous one, is segmented again with its
+  // own noise level (UpdateNoiseLevel).
   const bool first_level = run_threshold_ == 0.0;
-  if (update_noise() && first_level) segment_windows({image_rect});
+  if (UpdateNoiseLevel(noise_histogram) && first_level) {
+    SegmentWindows(image, /*whole_image=*/true, with_mask, &blobs, &noise_histogram);
+  }
   std::stable_sort(blobs.begin(), blobs.end(), [](const ObservedBlob& a, const ObservedBlob& b) { return a.area > b.area; });
 
   if (mask) {

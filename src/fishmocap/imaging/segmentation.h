@@ -9,6 +9,8 @@
 // (pale fins before pale walls), and where it differs in brightness only.
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
@@ -145,6 +147,20 @@ class Segmenter {
  private:
   // The median model, with a fixed threshold (options_.threshold > 0) filled in.
   void SetMedianModel(BackgroundModel model);
+  // Segments `image` in the windows of Focus (whole_image: in one window,
+  // the whole image): *blobs (image pixels, holes filled, unsorted), the
+  // areas of the small blobs dropped, the pixels segmented, with_mask the
+  // full-frame mask in the state, and with the median method the histogram
+  // of the differences at least kNoiseMargin pixels away from the blobs of a
+  // window that is the whole image. Returns false when a blob touches a
+  // window edge that is not an image edge (the window was too small).
+  bool SegmentWindows(const Image8& image, bool whole_image, bool with_mask, std::vector<ObservedBlob>* blobs,
+                      std::array<int64_t, 256>* noise_histogram);
+  // Sets run_threshold_ from the histogram of SegmentWindows (segmentation.cc
+  // says why); returns whether a level was measured: not for the MOG2 or KNN
+  // method, a fixed threshold, or fewer than kMinNoisePixels pixels (a frame
+  // segmented in windows counts none).
+  bool UpdateNoiseLevel(const std::array<int64_t, 256>& noise_histogram);
 
   struct State;
   SegmentationOptions options_;
