@@ -440,8 +440,8 @@ void Segmenter::Focus(const std::vector<PixelBox>& boxes) {
   }
 }
 
-bool Segmenter::SegmentWindows(const Image8& image, bool whole_image, bool with_mask,
-                               std::vector<ObservedBlob>* blobs, std::array<int64_t, 256>* noise_histogram) {
+bool Segmenter::SegmentWindows(const Image8& image, bool whole_image, bool with_mask, std::vector<ObservedBlob>* blobs,
+                               std::array<int64_t, 256>* noise_histogram) {
   State& s = *state_;
   const cv::Rect image_rect(0, 0, image.width, image.height);
   const std::vector<cv::Rect> whole = {image_rect};
@@ -484,10 +484,10 @@ bool Segmenter::SegmentWindows(const Image8& image, bool whole_image, bool with_
         if (area >= kSmallBlobFraction * options_.min_blob_area) small_blob_areas_.push_back(area);
         continue;
       }
-      const cv::Rect box = cv::Rect(s.stats.at<int>(label, cv::CC_STAT_LEFT) - 2, s.stats.at<int>(label, cv::CC_STAT_TOP) - 2,
-                                    s.stats.at<int>(label, cv::CC_STAT_WIDTH) + 4,
-                                    s.stats.at<int>(label, cv::CC_STAT_HEIGHT) + 4) &
-                           cv::Rect(0, 0, window.width, window.height);
+      const cv::Rect box =
+          cv::Rect(s.stats.at<int>(label, cv::CC_STAT_LEFT) - 2, s.stats.at<int>(label, cv::CC_STAT_TOP) - 2,
+                   s.stats.at<int>(label, cv::CC_STAT_WIDTH) + 4, s.stats.at<int>(label, cv::CC_STAT_HEIGHT) + 4) &
+          cv::Rect(0, 0, window.width, window.height);
       cv::Mat blob_mask = s.window_mask(box);
       if (!median) {
         cv::bitwise_or(blob_mask, s.labels(box) == label, blob_mask);
@@ -498,8 +498,11 @@ bool Segmenter::SegmentWindows(const Image8& image, bool whole_image, bool with_
     }
     FillHoles(&s.window_mask);
     // The noise of a frame segmented whole (Segment).
-    if (median && window == image_rect) CountNoiseAwayFromBlobs(s.window_mask, s.difference, &s.near_blob, noise_histogram);
-    std::vector<ObservedBlob> found = ExtractObservedContours(s.window_mask.data, window.width, window.height, contour_options);
+    if (median && window == image_rect) {
+      CountNoiseAwayFromBlobs(s.window_mask, s.difference, &s.near_blob, noise_histogram);
+    }
+    std::vector<ObservedBlob> found =
+        ExtractObservedContours(s.window_mask.data, window.width, window.height, contour_options);
     contained = !MoveBlobsToImage(window, image.width, image.height, &found, blobs) && contained;
     if (with_mask) s.window_mask.copyTo(s.full_mask(window));
   }

@@ -179,8 +179,8 @@ FishRig::FishRig(const FishModel& model, const RigOptions& options) {
 }
 
 struct SkinningJacobian::Jets {
-  std::vector<Jet> params;               // per pose parameter
-  std::vector<Affine34<Jet>> skinning;   // per joint
+  std::vector<Jet> params;              // per pose parameter
+  std::vector<Affine34<Jet>> skinning;  // per joint
 };
 
 SkinningJacobian::SkinningJacobian() : jets_(std::make_unique<Jets>()) {}

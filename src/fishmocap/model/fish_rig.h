@@ -190,8 +190,7 @@ class FishRig {
   // layout().Size()), by forward-mode automatic differentiation of
   // SkinningMatrices, into *jacobian. Throws fishmocap::Error for invalid
   // `active`.
-  void ComputeSkinningJacobian(const double* params, const std::vector<int>& active,
-                               SkinningJacobian* jacobian) const;
+  void ComputeSkinningJacobian(const double* params, const std::vector<int>& active, SkinningJacobian* jacobian) const;
   // d position of vertex v / d params at the pose of `jacobian` (computed by
   // ComputeSkinningJacobian of this rig): 3×A row-major, dposition[r·A + q] =
   // d position(r) / d params[jacobian.active()[q]], metres per parameter unit

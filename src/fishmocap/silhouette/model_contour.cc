@@ -612,8 +612,8 @@ void ContourExtractor::CountCoverage(const RefractiveCamera& camera, const std::
     const Edge& edge = edges_[buffers.silhouette[crossing.silhouette].edge];
     buffers.crossing_points[c] = (1.0 - crossing.t) * vertices[edge.vertex_a] + crossing.t * vertices[edge.vertex_b];
   }
-  camera.ProjectPoints(buffers.crossing_points.data(), num_crossings, options.refraction, buffers.crossing_pixels.data(),
-                       buffers.crossing_visibility.data());
+  camera.ProjectPoints(buffers.crossing_points.data(), num_crossings, options.refraction,
+                       buffers.crossing_pixels.data(), buffers.crossing_visibility.data());
   contour->num_projected_samples += num_crossings;
 }
 
