@@ -130,6 +130,250 @@ struct Group {
   double score = 0.0;      // total_area weighted by the spread (AssociateBlobs)
 };
 
+// One frame's blobs with their centroid rays, and the blobs kept as fish so
+// far (AssociateBlobs, step by step).
+struct AssociationState {
+  AssociationState(const std::vector<BlobView>& views, const Tank& tank, const AssociationOptions& options)
+      : views(views), tank(tank), options(options), num_views(static_cast<int>(views.size())) {}
+  const ObservedBlob& Blob(int v, int b) const { return (*views[v].blobs)[b]; }
+
+  const std::vector<BlobView>& views;
+  const Tank& tank;
+  const AssociationOptions& options;
+  int num_views;
+  // [view][blob]: the centroid ray, for the largest blobs whose centroid sees
+  // the water (kMaxBlobsPerView, or max_fish); none for the others.
+  std::vector<std::vector<std::optional<Ray3d>>> rays;
+  std::vector<std::vector<bool>> clipped;  // [view][blob]: touches the image border
+  // [view][blob], used: the blob belongs to a kept fish; confirmed: to one
+  // seen in several views, whose blobs the rays identify.
+  std::vector<std::vector<bool>> used, confirmed;
+  std::vector<std::vector<Plane3d>> faces;  // per view, MirrorFaces
+};
+
+// Sets state->rays and state->clipped, and every blob's role to unexplained.
+void FindCentroidRays(AssociationState* state, BlobAssociation* result) {
+  const std::vector<BlobView>& views = state->views;
+  const int num_views = state->num_views;
+  result->role.resize(num_views);
+  const int blobs_per_view = std::max(kMaxBlobsPerView, state->options.max_fish);
+  // Centroid rays; blobs whose centroid sees no water have none.
+  state->rays.resize(num_views);
+  for (int v = 0; v < num_views; ++v) {
+    const int count = views[v].blobs ? static_cast<int>(views[v].blobs->size()) : 0;
+    result->role[v].assign(count, BlobRole::kUnexplained);
+    state->rays[v].resize(count);
+    for (int b = 0, with_rays = 0; b < count && with_rays < blobs_per_view; ++b) {
+      Ray3d ray;
+      if (views[v].camera &&
+          views[v].camera->BackProject(ContourCentroid(state->Blob(v, b)), RefractionMethod::kExact, &ray) ==
+              Visibility::kOk) {
+        state->rays[v][b] = ray;
+        ++with_rays;
+      }
+    }
+  }
+  // Blobs that touch the image border.
+  state->clipped.resize(num_views);
+  for (int v = 0; v < num_views; ++v) {
+    for (int b = 0; b < static_cast<int>(state->rays[v].size()); ++b) {
+      const ObservedBlob& blob = state->Blob(v, b);
+      state->clipped[v].push_back(views[v].camera && (blob.min_u <= 0 || blob.min_v <= 0 ||
+                                                      blob.max_u >= views[v].camera->pinhole().width() - 1 ||
+                                                      blob.max_v >= views[v].camera->pinhole().height() - 1));
+    }
+  }
+}
+
+// Multi-view groups: every choice of one blob (or none) per view, of at
+// least two blobs, whose centroid rays meet within the ray tolerance (plus a
+// fish length when a blob is clipped) inside the water grown by the margin;
+// in the order of choices, the last view's blob varying fastest.
+std::vector<Group> MultiViewGroups(const AssociationState& state) {
+  const AssociationOptions& options = state.options;
+  const int num_views = state.num_views;
+  const double ray_tolerance = options.ray_tolerance_lengths * options.fish_length;
+  Eigen::AlignedBox3d grown = state.tank.WaterVolume();
+  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(options.water_margin_lengths * options.fish_length);
+  grown = Eigen::AlignedBox3d(grown.min() - margin, grown.max() + margin);
+  std::vector<Group> groups;
+  std::vector<int> choice(num_views, -1);
+  const auto enumerate = [&](const auto& self, int view) -> void {
+    if (view == num_views) {
+      std::vector<Ray3d> chosen;
+      for (int v = 0; v < num_views; ++v) {
+        if (choice[v] >= 0) chosen.push_back(*state.rays[v][choice[v]]);
+      }
+      if (chosen.size() < 2) return;
+      Group group;
+      if (!IntersectRaysLeastSquares(chosen.data(), static_cast<int>(chosen.size()), &group.point)) return;
+      for (const Ray3d& ray : chosen) group.spread = std::max(group.spread, DistanceToRay(group.point, ray));
+      // A blob cut by the image edge has its centroid anywhere up to a body
+      // length from the fish's.
+      bool any_clipped = false;
+      for (int v = 0; v < num_views; ++v) any_clipped = any_clipped || (choice[v] >= 0 && state.clipped[v][choice[v]]);
+      const double tolerance = ray_tolerance + (any_clipped ? options.fish_length : 0.0);
+      if (group.spread > tolerance || !grown.contains(group.point)) return;
+      group.blob_of_view = choice;
+      group.num_views = static_cast<int>(chosen.size());
+      for (int v = 0; v < num_views; ++v) {
+        if (choice[v] >= 0) group.total_area += state.Blob(v, choice[v]).area;
+      }
+      groups.push_back(group);
+      return;
+    }
+    choice[view] = -1;
+    self(self, view + 1);
+    for (int b = 0; b < static_cast<int>(state.rays[view].size()); ++b) {
+      if (!state.rays[view][b]) continue;
+      choice[view] = b;
+      self(self, view + 1);
+    }
+    choice[view] = -1;
+  };
+  enumerate(enumerate, 0);
+  return groups;
+}
+
+// Scores the groups and sorts them, best first. Most views first; then
+// groups whose rays meet inside the water (those of a mirror image meet
+// beyond the face that mirrors it, however large the image is); then the
+// largest blobs (noise is smaller than the fish), weighted by how well their
+// rays meet: by 1 / (1 + (spread / s)²), with s a tenth of a fish length. The
+// centroid rays of one fish's blobs meet within a few hundredths of its
+// length (on paper-dataset-1, 99 % within 0.08), whereas a fish's blob and
+// its mirror image in another view, which shows the fish from another side
+// and can be the larger blob, miss each other by twice the fish's distance
+// from the mirroring face.
+void RankGroups(const Tank& tank, const AssociationOptions& options, std::vector<Group>* groups) {
+  const Eigen::AlignedBox3d water = tank.WaterVolume();
+  const double spread_scale = kSpreadScaleLengths * options.fish_length;
+  for (Group& group : *groups) {
+    group.in_water = water.contains(group.point);
+    const double relative = group.spread / spread_scale;
+    group.score = static_cast<double>(group.total_area) / (1.0 + relative * relative);
+  }
+  std::stable_sort(groups->begin(), groups->end(), [](const Group& a, const Group& b) {
+    if (a.num_views != b.num_views) return a.num_views > b.num_views;
+    if (a.in_water != b.in_water) return a.in_water;
+    if (a.score != b.score) return a.score > b.score;
+    return a.spread < b.spread;
+  });
+}
+
+// Whether blob b of view v lies where a kept blob of that view appears
+// mirrored. A mirror image of a confirmed blob may be the larger one: it
+// can show the fish from another side (broadside where the camera sees the
+// fish end-on). Never for a blob that holds a track's fish.
+bool MirrorOfKept(const AssociationState& state, int v, int b) {
+  const Eigen::AlignedBox2d box = PixelBox(state.Blob(v, b));
+  for (const Eigen::Vector2d& pixel : state.views[v].tracked_pixels) {
+    if (box.contains(pixel)) return false;  // a track's fish
+  }
+  for (int k = 0; k < static_cast<int>(state.rays[v].size()); ++k) {
+    if (k == b || !state.used[v][k] || !state.rays[v][k]) continue;
+    if (IsMirrorImageOf(state.Blob(v, b), state.Blob(v, k), *state.views[v].camera, state.tank, state.faces[v],
+                        state.options.mirror_tolerance, state.confirmed[v][k])) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// Keeps the ranked groups as fish, up to max_fish, marking their blobs used
+// and confirmed (state->used, state->confirmed, state->faces start here).
+void KeepMultiViewFish(const std::vector<Group>& groups, AssociationState* state, BlobAssociation* result) {
+  const int num_views = state->num_views;
+  state->used.resize(num_views);
+  state->confirmed.resize(num_views);
+  for (int v = 0; v < num_views; ++v) {
+    state->used[v].assign(state->rays[v].size(), false);
+    state->confirmed[v].assign(state->rays[v].size(), false);
+  }
+  for (const BlobView& view : state->views) state->faces.push_back(MirrorFaces(state->tank, *view.camera));
+  for (const Group& group : groups) {
+    if (static_cast<int>(result->fish.size()) >= state->options.max_fish) break;
+    // Blobs that are free, and not a group of mirror images of kept blobs
+    // that meets outside the water: the mirror images of a fish at a wall,
+    // seen in several views, have rays that meet just beyond the wall, within the
+    // margin (whereas a blob of another fish can lie where a kept blob
+    // appears mirrored at some distance, but its group meets in the water).
+    bool free = true, mirrored = !group.in_water;
+    for (int v = 0; v < num_views; ++v) {
+      const int b = group.blob_of_view[v];
+      if (b < 0) continue;
+      free = free && !state->used[v][b];
+      mirrored = mirrored && free && MirrorOfKept(*state, v, b);
+    }
+    if (!free || mirrored) continue;
+    for (int v = 0; v < num_views; ++v) {
+      const int b = group.blob_of_view[v];
+      if (b >= 0) state->used[v][b] = state->confirmed[v][b] = true;
+    }
+    result->fish.push_back({group.blob_of_view, group.point, group.num_views});
+  }
+}
+
+// Of the blobs with rays left free, largest first: mirror images of the kept
+// blobs are marked so; the others become single-view fish, up to max_fish,
+// unless another view that searched its whole image contradicts them.
+void KeepSingleViewFish(AssociationState* state, BlobAssociation* result) {
+  struct Candidate {
+    int view, blob, area;
+  };
+  std::vector<Candidate> singles;
+  for (int v = 0; v < state->num_views; ++v) {
+    for (int b = 0; b < static_cast<int>(state->rays[v].size()); ++b) {
+      if (!state->used[v][b] && state->rays[v][b]) singles.push_back({v, b, state->Blob(v, b).area});
+    }
+  }
+  std::stable_sort(singles.begin(), singles.end(), [](const Candidate& a, const Candidate& b) { return a.area > b.area; });
+  for (const Candidate& single : singles) {
+    if (MirrorOfKept(*state, single.view, single.blob)) {
+      result->role[single.view][single.blob] = BlobRole::kMirrorImage;
+      continue;
+    }
+    if (static_cast<int>(result->fish.size()) >= state->options.max_fish) continue;
+    if (ContradictedByOtherViews(single.view, *state->rays[single.view][single.blob], state->views,
+                                 state->tank.WaterVolume())) {
+      continue;
+    }
+    AssociatedFish fish;
+    fish.blob_of_view.assign(state->num_views, -1);
+    fish.blob_of_view[single.view] = single.blob;
+    fish.num_views = 1;
+    state->used[single.view][single.blob] = true;
+    result->fish.push_back(fish);
+  }
+}
+
+// Marks the kept fish's blobs, and lists as alternatives the ranked groups
+// inside the water whose blobs are all fish blobs but not a kept fish's
+// (nor some of them, with three views or more).
+void MarkFishAndAlternatives(const std::vector<Group>& groups, int num_views, BlobAssociation* result) {
+  for (const AssociatedFish& fish : result->fish) {
+    for (int v = 0; v < num_views; ++v) {
+      if (fish.blob_of_view[v] >= 0) result->role[v][fish.blob_of_view[v]] = BlobRole::kFish;
+    }
+  }
+  for (const Group& group : groups) {
+    bool of_fish = group.in_water;
+    for (int v = 0; v < num_views; ++v) {
+      const int b = group.blob_of_view[v];
+      of_fish = of_fish && (b < 0 || result->role[v][b] == BlobRole::kFish);
+    }
+    const auto taken = std::find_if(result->fish.begin(), result->fish.end(), [&](const AssociatedFish& fish) {
+      for (int v = 0; v < num_views; ++v) {
+        if (group.blob_of_view[v] >= 0 && group.blob_of_view[v] != fish.blob_of_view[v]) return false;
+      }
+      return true;
+    });
+    if (of_fish && taken == result->fish.end()) {
+      result->alternatives.push_back({group.blob_of_view, group.point, group.num_views});
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<Plane3d> MirrorFaces(const Tank& tank, const RefractiveCamera& camera) {
@@ -181,199 +425,17 @@ const char* BlobRoleName(BlobRole role) {
   return "?";
 }
 
-BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& tank, const AssociationOptions& options) {
+BlobAssociation AssociateBlobs(const std::vector<BlobView>& views, const Tank& tank,
+                               const AssociationOptions& options) {
   options.Check();
-  const int num_views = static_cast<int>(views.size());
   BlobAssociation result;
-  result.role.resize(num_views);
-  const int blobs_per_view = std::max(kMaxBlobsPerView, options.max_fish);
-  // Centroid rays; blobs whose centroid sees no water have none.
-  std::vector<std::vector<std::optional<Ray3d>>> rays(num_views);
-  for (int v = 0; v < num_views; ++v) {
-    const int count = views[v].blobs ? static_cast<int>(views[v].blobs->size()) : 0;
-    result.role[v].assign(count, BlobRole::kUnexplained);
-    rays[v].resize(count);
-    for (int b = 0, with_rays = 0; b < count && with_rays < blobs_per_view; ++b) {
-      Ray3d ray;
-      if (views[v].camera &&
-          views[v].camera->BackProject(ContourCentroid((*views[v].blobs)[b]), RefractionMethod::kExact, &ray) ==
-              Visibility::kOk) {
-        rays[v][b] = ray;
-        ++with_rays;
-      }
-    }
-  }
-
-  // Blobs that touch the image border.
-  std::vector<std::vector<bool>> clipped(num_views);
-  for (int v = 0; v < num_views; ++v) {
-    for (int b = 0; b < static_cast<int>(rays[v].size()); ++b) {
-      const ObservedBlob& blob = (*views[v].blobs)[b];
-      clipped[v].push_back(views[v].camera && (blob.min_u <= 0 || blob.min_v <= 0 ||
-                                               blob.max_u >= views[v].camera->pinhole().width() - 1 ||
-                                               blob.max_v >= views[v].camera->pinhole().height() - 1));
-    }
-  }
-
-  // Multi-view groups: every choice of one blob (or none) per view.
-  const double ray_tolerance = options.ray_tolerance_lengths * options.fish_length;
-  Eigen::AlignedBox3d grown = tank.WaterVolume();
-  const Eigen::Vector3d margin = Eigen::Vector3d::Constant(options.water_margin_lengths * options.fish_length);
-  grown = Eigen::AlignedBox3d(grown.min() - margin, grown.max() + margin);
-  std::vector<Group> groups;
-  std::vector<int> choice(num_views, -1);
-  const auto enumerate = [&](const auto& self, int view) -> void {
-    if (view == num_views) {
-      std::vector<Ray3d> chosen;
-      for (int v = 0; v < num_views; ++v) {
-        if (choice[v] >= 0) chosen.push_back(*rays[v][choice[v]]);
-      }
-      if (chosen.size() < 2) return;
-      Group group;
-      if (!IntersectRaysLeastSquares(chosen.data(), static_cast<int>(chosen.size()), &group.point)) return;
-      for (const Ray3d& ray : chosen) group.spread = std::max(group.spread, DistanceToRay(group.point, ray));
-      // A blob cut by the image edge has its centroid anywhere up to a body
-      // length from the fish's.
-      bool any_clipped = false;
-      for (int v = 0; v < num_views; ++v) any_clipped = any_clipped || (choice[v] >= 0 && clipped[v][choice[v]]);
-      const double tolerance = ray_tolerance + (any_clipped ? options.fish_length : 0.0);
-      if (group.spread > tolerance || !grown.contains(group.point)) return;
-      group.blob_of_view = choice;
-      group.num_views = static_cast<int>(chosen.size());
-      for (int v = 0; v < num_views; ++v) {
-        if (choice[v] >= 0) group.total_area += (*views[v].blobs)[choice[v]].area;
-      }
-      groups.push_back(group);
-      return;
-    }
-    choice[view] = -1;
-    self(self, view + 1);
-    for (int b = 0; b < static_cast<int>(rays[view].size()); ++b) {
-      if (!rays[view][b]) continue;
-      choice[view] = b;
-      self(self, view + 1);
-    }
-    choice[view] = -1;
-  };
-  enumerate(enumerate, 0);
-  // Most views first; then groups whose rays meet inside the water (those of
-  // a mirror image meet beyond the face that mirrors it, however large the
-  // image is); then the largest blobs (noise is smaller than the fish),
-  // weighted by how well their rays meet: by 1 / (1 + (spread / s)²), with s
-  // a tenth of a fish length. The centroid rays of one fish's blobs meet
-  // within a few hundredths of its length (on paper-dataset-1, 99 % within
-  // 0.08), whereas a fish's blob and its mirror image in another view, which
-  // shows the fish from another side and can be the larger blob, miss each
-  // other by twice the fish's distance from the mirroring face.
-  const Eigen::AlignedBox3d water = tank.WaterVolume();
-  const double spread_scale = kSpreadScaleLengths * options.fish_length;
-  for (Group& group : groups) {
-    group.in_water = water.contains(group.point);
-    const double relative = group.spread / spread_scale;
-    group.score = static_cast<double>(group.total_area) / (1.0 + relative * relative);
-  }
-  std::stable_sort(groups.begin(), groups.end(), [](const Group& a, const Group& b) {
-    if (a.num_views != b.num_views) return a.num_views > b.num_views;
-    if (a.in_water != b.in_water) return a.in_water;
-    if (a.score != b.score) return a.score > b.score;
-    return a.spread < b.spread;
-  });
-  // used: the blob belongs to a kept fish; confirmed: to one seen in several
-  // views, whose blobs the rays identify.
-  std::vector<std::vector<bool>> used(num_views), confirmed(num_views);
-  for (int v = 0; v < num_views; ++v) {
-    used[v].assign(rays[v].size(), false);
-    confirmed[v].assign(rays[v].size(), false);
-  }
-  // Whether blob b of view v lies where a kept blob of that view appears
-  // mirrored. A mirror image of a confirmed blob may be the larger one: it
-  // can show the fish from another side (broadside where the camera sees the
-  // fish end-on).
-  std::vector<std::vector<Plane3d>> faces;  // per view, MirrorFaces
-  for (const BlobView& view : views) faces.push_back(MirrorFaces(tank, *view.camera));
-  const auto mirror_of_kept = [&](int v, int b) {
-    const Eigen::AlignedBox2d box = PixelBox((*views[v].blobs)[b]);
-    for (const Eigen::Vector2d& pixel : views[v].tracked_pixels) {
-      if (box.contains(pixel)) return false;  // a track's fish
-    }
-    for (int k = 0; k < static_cast<int>(rays[v].size()); ++k) {
-      if (k == b || !used[v][k] || !rays[v][k]) continue;
-      if (IsMirrorImageOf((*views[v].blobs)[b], (*views[v].blobs)[k], *views[v].camera, tank, faces[v],
-                          options.mirror_tolerance, confirmed[v][k])) {
-        return true;
-      }
-    }
-    return false;
-  };
-  for (const Group& group : groups) {
-    if (static_cast<int>(result.fish.size()) >= options.max_fish) break;
-    // Blobs that are free, and not a group of mirror images of kept blobs
-    // that meets outside the water: the mirror images of a fish at a wall,
-    // seen in several views, have rays that meet just beyond the wall, within the
-    // margin (whereas a blob of another fish can lie where a kept blob
-    // appears mirrored at some distance, but its group meets in the water).
-    bool free = true, mirrored = !group.in_water;
-    for (int v = 0; v < num_views; ++v) {
-      const int b = group.blob_of_view[v];
-      if (b < 0) continue;
-      free = free && !used[v][b];
-      mirrored = mirrored && free && mirror_of_kept(v, b);
-    }
-    if (!free || mirrored) continue;
-    for (int v = 0; v < num_views; ++v) {
-      if (group.blob_of_view[v] >= 0) used[v][group.blob_of_view[v]] = confirmed[v][group.blob_of_view[v]] = true;
-    }
-    result.fish.push_back({group.blob_of_view, group.point, group.num_views});
-  }
-
-  // Mirror images of the kept blobs, then single-view fish from the rest,
-  // largest blobs first.
-  struct Candidate {
-    int view, blob, area;
-  };
-  std::vector<Candidate> singles;
-  for (int v = 0; v < num_views; ++v) {
-    for (int b = 0; b < static_cast<int>(rays[v].size()); ++b) {
-      if (!used[v][b] && rays[v][b]) singles.push_back({v, b, (*views[v].blobs)[b].area});
-    }
-  }
-  std::stable_sort(singles.begin(), singles.end(), [](const Candidate& a, const Candidate& b) { return a.area > b.area; });
-  for (const Candidate& single : singles) {
-    if (mirror_of_kept(single.view, single.blob)) {
-      result.role[single.view][single.blob] = BlobRole::kMirrorImage;
-      continue;
-    }
-    if (static_cast<int>(result.fish.size()) >= options.max_fish) continue;
-    if (ContradictedByOtherViews(single.view, *rays[single.view][single.blob], views, tank.WaterVolume())) continue;
-    AssociatedFish fish;
-    fish.blob_of_view.assign(num_views, -1);
-    fish.blob_of_view[single.view] = single.blob;
-    fish.num_views = 1;
-    used[single.view][single.blob] = true;
-    result.fish.push_back(fish);
-  }
-  for (const AssociatedFish& fish : result.fish) {
-    for (int v = 0; v < num_views; ++v) {
-      if (fish.blob_of_view[v] >= 0) result.role[v][fish.blob_of_view[v]] = BlobRole::kFish;
-    }
-  }
-  for (const Group& group : groups) {
-    bool of_fish = group.in_water;
-    for (int v = 0; v < num_views; ++v) {
-      const int b = group.blob_of_view[v];
-      of_fish = of_fish && (b < 0 || result.role[v][b] == BlobRole::kFish);
-    }
-    // Not a kept fish's blobs, nor some of them (with three views or more).
-    const auto taken = std::find_if(result.fish.begin(), result.fish.end(), [&](const AssociatedFish& fish) {
-      for (int v = 0; v < num_views; ++v) {
-        if (group.blob_of_view[v] >= 0 && group.blob_of_view[v] != fish.blob_of_view[v]) return false;
-      }
-      return true;
-    });
-    if (of_fish && taken == result.fish.end()) {
-      result.alternatives.push_back({group.blob_of_view, group.point, group.num_views});
-    }
-  }
+  AssociationState state(views, tank, options);
+  FindCentroidRays(&state, &result);
+  std::vector<Group> groups = MultiViewGroups(state);
+  RankGroups(tank, options, &groups);
+  KeepMultiViewFish(groups, &state, &result);
+  KeepSingleViewFish(&state, &result);
+  MarkFishAndAlternatives(groups, state.num_views, &result);
   return result;
 }
 
