@@ -570,7 +570,8 @@ double BlobLengthRatio(const ObservedBlob& blob, const RefractiveCamera& camera,
   // scaled up: the projection is nearly linear over a fish.
   constexpr double kPiece = 0.125;
   double projected = 0.0;
-  for (const Eigen::Vector3d& axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()}) {
+  for (const Eigen::Vector3d& axis :
+       {Eigen::Vector3d(Eigen::Vector3d::UnitX()), Eigen::Vector3d(Eigen::Vector3d::UnitY())}) {
     Eigen::Vector2d a, b;
     const Eigen::Vector3d half = 0.5 * kPiece * model_length * axis;
     if (camera.Project(position - half, RefractionMethod::kExact, &a) == Visibility::kOk &&
