@@ -80,8 +80,7 @@ TEST(GltfDocumentOf, Nominal) {
 }
 
 // The in-memory document is the one a reader gets back from the file
-// WriteGltf writes (which is what the animation writer used to read back
-// through a temporary file): equal as tinygltf compares documents, and
+// WriteGltf writes: equal as tinygltf compares documents, and
 // saving either gives the same bytes, .glb and .gltf.
 TEST(GltfDocumentOf, EqualsTheDocumentReadBackFromTheFile) {
   testing::TempDir dir;

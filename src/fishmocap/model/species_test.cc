@@ -67,8 +67,8 @@ TEST(Species, Nominal) {
 // the midline lies ahead of its lobes' tips.
 // FishLength of every species: its vertices all lie on its triangles and its
 // forward axis is its longest side, so the length is also the x extent of
-// FishModel::Bounds and the longest side of the bounds (the measures the
-// pipeline used before FishLength, which give the same numbers here). It is
+// FishModel::Bounds and the longest side of the bounds (other measures of a
+// length, which give the same numbers here). It is
 // the table's length, or up to 7 % more where the caudal fin reaches past it
 // (the mollies, the guppy).
 TEST(Species, FishLengthIsTheForwardExtent) {
