@@ -442,10 +442,11 @@ struct FrameFitter::Impl {
   // gets τ.
   // `unmodelled`: the contour residuals' Jacobian along the bends the fit
   // cannot take (UnmodelledBendJacobian; no columns: none), radians.
+  // *error_covariance gets FitResult::error_sigmas' covariance (the same units).
   std::optional<Eigen::MatrixXd> Covariance(const std::vector<ViewObservation>& views, const Eigen::MatrixXd& jacobian,
                                             const Eigen::VectorXd& residuals, const std::vector<int>& offsets,
                                             const Eigen::MatrixXd& prior_information, const Eigen::MatrixXd& unmodelled,
-                                            double* correlation_time) {
+                                            double* correlation_time, Eigen::MatrixXd* error_covariance) {
     // The residuals run view after view: the observed points along their
     // contours, then the symmetric term's slots along the model contour.
     const bool symmetric = options.comparator.symmetric_weight > 0.0;
@@ -457,22 +458,38 @@ struct FrameFitter::Impl {
     *correlation_time = IntegratedCorrelationTime(residuals.data(), runs);
     const double variance = residuals.squaredNorm() / double(jacobian.rows() - jacobian.cols());
     const double scale = variance * *correlation_time;  // the residuals' variance, τ included
-    Eigen::MatrixXd information = jacobian.transpose() * jacobian / scale + prior_information;
+    const Eigen::MatrixXd plain_information = jacobian.transpose() * jacobian / scale + prior_information;
+    Eigen::MatrixXd information = plain_information;
     if (options.size_uncertainty > 0.0) MarginaliseSizes(views, jacobian, offsets, scale, &information);
     const Eigen::LDLT<Eigen::MatrixXd> ldlt(information);
     if (!(variance > 0.0 && ldlt.info() == Eigen::Success && ldlt.isPositive() && ldlt.vectorD().minCoeff() > 0.0)) {
       return std::nullopt;
     }
     const Eigen::Index n = jacobian.cols();
-    const Eigen::MatrixXd model_covariance = ldlt.solve(Eigen::MatrixXd::Identity(n, n));
-    Eigen::MatrixXd covariance = LargerInEveryDirection(
-        model_covariance, ClusterRobustCovariance(jacobian, residuals, ContourClusters(views, symmetric, &cluster_buffer),
-                                                  scale, prior_information));
-    if (unmodelled.cols() > 0) {
-      covariance += UnmodelledBendCovariance(jacobian, residuals, unmodelled, model_covariance, scale);
+    const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(n, n);
+    const Eigen::MatrixXd model_covariance = ldlt.solve(identity);
+    const Eigen::MatrixXd robust = ClusterRobustCovariance(
+        jacobian, residuals, ContourClusters(views, symmetric, &cluster_buffer), scale, prior_information);
+    Eigen::MatrixXd covariance = LargerInEveryDirection(model_covariance, robust);
+    // The error's own: the cluster-robust covariance, with what the size
+    // nuisances add to the model covariance (the size a view's segmentation
+    // gives is off the same way all around the silhouette, which the
+    // clusters' scores cannot show) and then at least the model covariance
+    // (a segmentation's errors show in the residuals only in part).
+    *error_covariance = robust;
+    if (options.size_uncertainty > 0.0) {
+      *error_covariance += model_covariance - plain_information.ldlt().solve(identity);
+      *error_covariance = LargerInEveryDirection(model_covariance, *error_covariance);
     }
-    if (options.size_uncertainty > 0.0 && views.size() == 1)
+    if (unmodelled.cols() > 0) {
+      const Eigen::MatrixXd bends = UnmodelledBendCovariance(jacobian, residuals, unmodelled, model_covariance, scale);
+      covariance += bends;
+      *error_covariance += bends;
+    }
+    if (options.size_uncertainty > 0.0 && views.size() == 1) {
       AddOutOfPlaneSpread(*views[0].camera, offsets, &covariance);
+      AddOutOfPlaneSpread(*views[0].camera, offsets, error_covariance);
+    }
     return covariance;
   }
 
@@ -892,8 +909,9 @@ struct FrameFitter::Impl {
     Eigen::MatrixXd unmodelled(num_residuals, 0);
     if (joint_bend_rig && !UnmodelledBendJacobian(num_residuals, &unmodelled)) unmodelled.resize(num_residuals, 0);
     double correlation_time = 1.0;
-    const std::optional<Eigen::MatrixXd> covariance =
-        Covariance(views, jacobian, residuals, joint.offsets, prior_information, unmodelled, &correlation_time);
+    Eigen::MatrixXd error_covariance;
+    const std::optional<Eigen::MatrixXd> covariance = Covariance(
+        views, jacobian, residuals, joint.offsets, prior_information, unmodelled, &correlation_time, &error_covariance);
     if (!covariance) return;
     const int size = rig->layout().Size();
     for (size_t f = 0; f < blocks.size(); ++f) {
@@ -903,10 +921,12 @@ struct FrameFitter::Impl {
       result.position_covariance = covariance->block<3, 3>(offset, offset);
       result.residual_correlation_time = correlation_time;
       result.sigmas.assign(size_t(size), 0.0);
+      result.error_sigmas.assign(size_t(size), 0.0);
       result.covariance = Eigen::MatrixXd::Zero(size, size);
       for (size_t k = 0; k < block.free.size(); ++k) {
         const Eigen::Index i = offset + Eigen::Index(k);
         result.sigmas[size_t(block.free[k])] = std::sqrt(std::max(0.0, (*covariance)(i, i))) * block.unit[k];
+        result.error_sigmas[size_t(block.free[k])] = std::sqrt(std::max(0.0, error_covariance(i, i))) * block.unit[k];
         for (size_t l = 0; l < block.free.size(); ++l) {
           result.covariance(block.free[k], block.free[l]) =
               (*covariance)(i, offset + Eigen::Index(l)) * block.unit[k] * block.unit[l];

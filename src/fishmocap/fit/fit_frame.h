@@ -229,6 +229,19 @@ struct FitResult {
   //   covariance: C of every rig parameter, PoseLayout order, SI units,
   //     rows and columns of zeros for parameters held fixed.
   std::vector<double> sigmas;
+  // 1σ of each rig parameter's error, as params.csv reports it (PoseLayout
+  // order, SI units, 0 for parameters held fixed, empty with `sigmas`): from
+  // the cluster-robust covariance alone, not raised to C, which is
+  // calibrated where the residuals show the fit's errors (clean
+  // silhouettes); with FitOptions::size_uncertainty, what the size nuisances
+  // add to C is added and C is a floor again (a segmentation's errors show
+  // in the residuals only in part). The bends and the out-of-plane spread
+  // are added as to the covariance. `sigmas` stays the conservative one,
+  // for the tracker's decisions (whether a fit places the fish, jumps, its
+  // weight in the track's filter): a fit in a wrong basin (a small fish
+  // placed at another depth) has residuals that do not show it, where C
+  // does.
+  std::vector<double> error_sigmas;
   Eigen::Matrix3d position_covariance = Eigen::Matrix3d::Zero();
   Eigen::MatrixXd covariance;
   // τ = 1 + 2 Σ_k ρ_k of the contour residuals in each view's order of its

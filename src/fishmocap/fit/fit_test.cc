@@ -1346,6 +1346,11 @@ TEST(ContourResidual, GridAgreesWithBruteForceSegments) {
 // y, z and yaw lies within 2σ in at least 17 of the fits (all 20 are).
 // Without the unmodelled bends' term (UnmodelledBendCovariance in
 // fit_frame.cc) yaw was within 2σ in 15 of them, x and y in 18.
+// The error σ that params.csv reports (FitResult::error_sigmas) is no wider
+// than that σ and not decorative: within 2 of them in at least 17 fits per
+// axis too, and the errors' RMS in units of it, over the four axes, between
+// 0.5 and 1.5 (a calibrated σ gives 1; it is 1.08, and 0.75 in units of
+// `sigmas`, which is raised to the model covariance).
 TEST(FitFrame, SigmaAllowsForTheBendsTheProfileCannotMake) {
   const SyntheticFrame& frame = Frame();
   const FishRig& joint_rig = *frame.rig;  // every chain joint bends on its own
@@ -1371,6 +1376,8 @@ TEST(FitFrame, SigmaAllowsForTheBendsTheProfileCannotMake) {
   FrameFitter fitter(fit_rig, *frame.extractor, FitOptions{});
   constexpr int kNumPoses = 20;
   std::array<int, 4> within = {0, 0, 0, 0};  // x, y, z, yaw
+  std::array<int, 4> within_error = {0, 0, 0, 0};
+  double sum_squares = 0.0, sum_squares_error = 0.0;  // of error / σ
   for (int i = 0; i < kNumPoses; ++i) {
     const FishPose& truth = motion.poses[size_t(3 * i)];
     FishPose start = truth;
@@ -1385,12 +1392,28 @@ TEST(FitFrame, SigmaAllowsForTheBendsTheProfileCannotMake) {
                                          fit.params[PoseLayout::kZ] - truth.root_position.z(),
                                          fit.params[PoseLayout::kYaw] - truth.yaw};
     const std::array<int, 4> index = {PoseLayout::kX, PoseLayout::kY, PoseLayout::kZ, PoseLayout::kYaw};
-    for (size_t a = 0; a < 4; ++a) within[a] += std::abs(error[a]) <= 2.0 * fit.sigmas[size_t(index[a])];
+    ASSERT_EQ(fit.error_sigmas.size(), fit.sigmas.size());
+    for (size_t a = 0; a < 4; ++a) {
+      const double sigma = fit.sigmas[size_t(index[a])], error_sigma = fit.error_sigmas[size_t(index[a])];
+      EXPECT_LE(error_sigma, sigma * (1.0 + 1e-9)) << "axis " << a;
+      within[a] += std::abs(error[a]) <= 2.0 * sigma;
+      within_error[a] += std::abs(error[a]) <= 2.0 * error_sigma;
+      sum_squares += std::pow(error[a] / sigma, 2);
+      sum_squares_error += std::pow(error[a] / error_sigma, 2);
+    }
   }
+  const double rms = std::sqrt(sum_squares / (4 * kNumPoses)),
+               rms_error = std::sqrt(sum_squares_error / (4 * kNumPoses));
   std::printf("[ figures ] three bend values, a fish bending at every joint, %d poses: within 2 sigma x %d, y %d, "
               "z %d, yaw %d\n",
               kNumPoses, within[0], within[1], within[2], within[3]);
+  std::printf(
+      "[ figures ] within 2 error sigma x %d, y %d, z %d, yaw %d; RMS of error / sigma %.2f, / error sigma %.2f\n",
+      within_error[0], within_error[1], within_error[2], within_error[3], rms, rms_error);
   for (size_t a = 0; a < 4; ++a) EXPECT_GE(within[a], 17) << "axis " << a;
+  for (size_t a = 0; a < 4; ++a) EXPECT_GE(within_error[a], 17) << "axis " << a;
+  EXPECT_GT(rms_error, 0.5);
+  EXPECT_LT(rms_error, 1.5);
 }
 
 TEST(FitFrame, SizeUncertaintyCoversTheDepthOfAFishOfAnotherSize) {

@@ -1,6 +1,7 @@
 #include "fishmocap/pipeline/track_run.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -115,6 +116,14 @@ PoseSigma RowSigma(const std::vector<double>& sigmas, double scale_sigma) {
   sigma.yaw = sigmas[PoseLayout::kYaw];
   sigma.pitch = sigmas[PoseLayout::kPitch];
   return sigma;
+}
+
+// The σ a frame's row reports: its fit's FitResult::error_sigmas where the
+// row is the fit's and the fit places the fish; otherwise (depth_uncertain:
+// spread over the water; coasted: the filter's) the frame's own.
+const std::vector<double>& ReportedSigmas(const FishTracker::Frame& frame) {
+  const bool fitted = IsFittedPose(frame.status) && frame.status != TrackStatus::kDepthUncertain;
+  return fitted && !frame.fit.error_sigmas.empty() ? frame.fit.error_sigmas : frame.sigmas;
 }
 
 // BlobLengthRatio of the blobs of every fish that `association` finds in the
@@ -776,8 +785,14 @@ struct TrackRun::MainOutputs {
   ResultRowStream rows;
   bool smoothing = false;
   // filtered_frames[f]: the frames that stepped fish f's current track's
-  // filter, in order; smoothing runs per track over them.
-  std::vector<std::vector<int>> filtered_frames;
+  // filter, in order, each with the σ the filter weighed its fit by
+  // (FitResult::sigmas; the filter's own for a coasted frame); smoothing runs
+  // per track over them.
+  struct FilteredFrame {
+    int frame = 0;
+    PoseSigma weighed;
+  };
+  std::vector<std::vector<FilteredFrame>> filtered_frames;
   int smoothed_out_of_water = 0;  // rows whose smoothed pose left the water
   // Per view: how many small blobs had each area (pixels; below the minimum
   // blob area, so few distinct values), and frames with no blob kept but
@@ -1053,6 +1068,58 @@ void TrackRun::EstimateShape() {
   summary_.shape_seconds = shape_timer.ElapsedSeconds();
 }
 
+namespace {
+
+// Axis k of a row (0 … 2: the root's x, y, z, metres; 3: yaw; 4: pitch,
+// radians) and its σ.
+constexpr int kRowAxes = 5;
+double RowAxis(const FishPose& pose, int k) { return k < 3 ? pose.root_position[k] : k == 3 ? pose.yaw : pose.pitch; }
+double RowAxisSigma(const PoseSigma& sigma, int k) {
+  return k < 3 ? sigma.position[k] : k == 3 ? sigma.yaw : sigma.pitch;
+}
+double& RowAxisSigma(PoseSigma& sigma, int k) { return k < 3 ? sigma.position[k] : k == 3 ? sigma.yaw : sigma.pitch; }
+
+// Replaces the poses and σ of a track's rows `fits` by the smoother's:
+// `smoothed[i]` and `posterior[i]` (its σ, from the fits weighed by
+// `weighed[i]`, their FitResult::sigmas) belong to `fits[i]`, whose own σ
+// is its FitResult::error_sigmas. The σ allow for errors that neighbouring
+// fits share (CorrelatedSmoothedSigmas); with `persistent` errors
+// (FitOptions::size_uncertainty: the size a segmentation gives is off the
+// same way in every frame, which the fits' scatter about the smoothed track
+// does not show) a row keeps at least its own σ, as a depth_uncertain row
+// does (its depth's σ is that of the water along the line of sight, and
+// every fit of the track may be off the same way along it).
+void SetSmoothedRows(const std::vector<FishPose>& smoothed, const std::vector<PoseSigma>& posterior,
+                     const std::vector<PoseSigma>& weighed, bool persistent,
+                     const std::vector<FishFrameParams*>& fits) {
+  const size_t n = fits.size();
+  std::vector<PoseSigma> sigmas = posterior;
+  for (int k = 0; k < kRowAxes; ++k) {
+    SmoothedParameter parameter;
+    parameter.angle = k >= 3;
+    for (size_t i = 0; i < n; ++i) {
+      parameter.measured.push_back(RowAxis(fits[i]->pose, k));
+      parameter.smoothed.push_back(RowAxis(smoothed[i], k));
+      parameter.own_sigma.push_back(RowAxisSigma(fits[i]->sigma, k));
+      parameter.weighed_sigma.push_back(RowAxisSigma(weighed[i], k));
+      parameter.posterior_sigma.push_back(RowAxisSigma(posterior[i], k));
+    }
+    const std::vector<double> row_sigmas = CorrelatedSmoothedSigmas(parameter);
+    for (size_t i = 0; i < n; ++i) {
+      const double own = parameter.own_sigma[i];
+      const bool keeps_own = persistent || fits[i]->status == TrackStatus::kDepthUncertain;
+      RowAxisSigma(sigmas[i], k) =
+          keeps_own && std::isfinite(own) ? std::max(parameter.posterior_sigma[i], own) : row_sigmas[i];
+    }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    fits[i]->pose = smoothed[i];
+    fits[i]->sigma = sigmas[i];
+  }
+}
+
+}  // namespace
+
 void TrackRun::SmoothAndRelease(size_t f, const FishTracker& tracker, MainOutputs* out) {
   if (out->smoothing && tracker.filter().initialized()) {
     const Eigen::AlignedBox3d water = scene_.tank.WaterVolume();
@@ -1061,13 +1128,17 @@ void TrackRun::SmoothAndRelease(size_t f, const FishTracker& tracker, MainOutput
     std::deque<FishFrameParams>& waiting = out->rows.Waiting(int(f));
     // The filter's history starts at the track's start, or where a
     // re-initialisation restarted it: the last smoothed.size() frames.
-    const std::vector<int>& frames = out->filtered_frames[f];
+    const std::vector<MainOutputs::FilteredFrame>& frames = out->filtered_frames[f];
     const size_t first = frames.size() - std::min(frames.size(), smoothed.size());
+    std::vector<FishPose> poses;
+    std::vector<PoseSigma> pose_sigmas, weighed;
+    std::vector<FishFrameParams*> rows;
     auto row = waiting.begin();  // both in frame order
     for (size_t i = 0; first + i < frames.size(); ++i) {
-      while (row != waiting.end() && row->frame < frames[first + i]) ++row;
+      const MainOutputs::FilteredFrame& filtered = frames[first + i];
+      while (row != waiting.end() && row->frame < filtered.frame) ++row;
       if (row == waiting.end()) break;
-      if (row->frame != frames[first + i]) continue;
+      if (row->frame != filtered.frame) continue;
       const FishPose pose = rig_->layout().Unpack(smoothed[i]);
       // The smoother does not know the water's faces: a smoothed pose that
       // puts a joint outside the water keeps the fit's.
@@ -1077,21 +1148,12 @@ void TrackRun::SmoothAndRelease(size_t f, const FishTracker& tracker, MainOutput
         ++out->smoothed_out_of_water;
         continue;
       }
-      row->pose = pose;
-      PoseSigma sigma = RowSigma(sigmas[i], summary_.scale_sigma);
-      // A fit errs much like its neighbours (a depth the views leave open,
-      // a silhouette that the segmentation shrinks or the model cannot
-      // follow stay so from frame to frame): the smoother, which takes the
-      // frames for independent, cannot average that away, so a fitted row
-      // keeps at least its own σ (docs/validation.md, "Honest poses").
-      auto at_least = [](double smoothed, double own) {
-        return std::isfinite(own) ? std::max(smoothed, own) : smoothed;
-      };
-      for (int k = 0; k < 3; ++k) sigma.position[k] = at_least(sigma.position[k], row->sigma.position[k]);
-      sigma.yaw = at_least(sigma.yaw, row->sigma.yaw);
-      sigma.pitch = at_least(sigma.pitch, row->sigma.pitch);
-      row->sigma = sigma;
+      poses.push_back(pose);
+      pose_sigmas.push_back(RowSigma(sigmas[i], summary_.scale_sigma));
+      weighed.push_back(filtered.weighed);
+      rows.push_back(&*row);
     }
+    SetSmoothedRows(poses, pose_sigmas, weighed, fit_options_.size_uncertainty > 0.0, rows);
   }
   out->filtered_frames[f].clear();
   out->rows.Release(int(f));
@@ -1139,7 +1201,9 @@ void TrackRun::AddResultRows(int frame, const ShoalFrame& shoal_frame, const Sho
     }
     ++summary_.frames_per_status[result->status];
     const bool in_track = shoal.tracker(f).filter().initialized();
-    if (out->smoothing && in_track) out->filtered_frames[f].push_back(frame);
+    if (out->smoothing && in_track) {
+      out->filtered_frames[f].push_back({frame, RowSigma(result->sigmas, summary_.scale_sigma)});
+    }
     if (result->params.empty()) continue;
     FishFrameParams row{frame,
                         static_cast<int>(f),
@@ -1147,7 +1211,7 @@ void TrackRun::AddResultRows(int frame, const ShoalFrame& shoal_frame, const Sho
                         result->fit.rms_px,
                         result->fit.iterations,
                         result->status,
-                        RowSigma(result->sigmas, summary_.scale_sigma)};
+                        RowSigma(ReportedSigmas(*result), summary_.scale_sigma)};
     // With several fish, the identity confidence of a fitted row (a coasted one follows no blob).
     if (options_.shoal.num_fish > 1 && f < shoal_frame.identity_confidence.size() && result->fit.iterations > 0) {
       row.identity_confidence = shoal_frame.identity_confidence[f];

@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "fishmocap/fit/fit_frame.h"
+#include "fishmocap/util/angles.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -144,6 +146,27 @@ std::vector<std::vector<double>> ConstantVelocityFilter::Smooth(std::vector<std:
     }
   }
   return smoothed;
+}
+
+std::vector<double> CorrelatedSmoothedSigmas(const SmoothedParameter& p) {
+  const size_t n = p.measured.size();
+  FISHMOCAP_REQUIRE(p.smoothed.size() == n && p.own_sigma.size() == n && p.weighed_sigma.size() == n &&
+                    p.posterior_sigma.size() == n)
+      << "CorrelatedSmoothedSigmas: the series differ in length";
+  std::vector<double> differences(n);
+  for (size_t i = 0; i < n; ++i) {
+    differences[i] = p.measured[i] - p.smoothed[i];
+    if (p.angle) differences[i] = std::remainder(differences[i], 2.0 * kPi);
+  }
+  const double root_tau = std::sqrt(IntegratedCorrelationTime(differences.data(), {int(n)}));
+  std::vector<double> sigmas = p.posterior_sigma;
+  for (size_t i = 0; i < n; ++i) {
+    const double own = p.own_sigma[i], weighed = p.weighed_sigma[i];
+    if (std::isfinite(own) && std::isfinite(weighed) && weighed > 0.0) {
+      sigmas[i] = own * std::min(1.0, root_tau * p.posterior_sigma[i] / weighed);
+    }
+  }
+  return sigmas;
 }
 
 }  // namespace fishmocap

@@ -71,4 +71,26 @@ class ConstantVelocityFilter {
   std::vector<Frame> history_;
 };
 
+// One parameter of a smoothed track (ConstantVelocityFilter::Smooth), frame
+// by frame: the measurements, their smoothed values, each measurement's own
+// error σ (NaN: unknown), the σ the filter weighed it by (its `variances`
+// entry's square root), and Smooth's posterior σ. Angles in radians.
+struct SmoothedParameter {
+  std::vector<double> measured, smoothed, own_sigma, weighed_sigma, posterior_sigma;
+  bool angle = false;  // differences wrapped to (−π, π]
+};
+
+// The σ of each smoothed value's error when the measurements err much like
+// their neighbours (a depth the views leave open, a silhouette the model
+// cannot follow stay so from frame to frame). The smoother takes them for
+// independent: it averages about N = (σ_weighed / σ_posterior)² of them,
+// but with errors correlated over τ frames such an average varies as N / τ
+// independent ones would, so the σ is
+//   σ_own · min(1, √τ σ_posterior / σ_weighed),
+// τ the integrated correlation time (fit/fit_frame.h,
+// IntegratedCorrelationTime) of measured − smoothed along the track; the
+// posterior where σ_own or σ_weighed is unknown. Throws fishmocap::Error
+// for series of different lengths.
+std::vector<double> CorrelatedSmoothedSigmas(const SmoothedParameter& parameter);
+
 }  // namespace fishmocap

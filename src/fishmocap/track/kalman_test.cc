@@ -4,6 +4,8 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdio>
+#include <random>
 
 #include "fishmocap/testing/test_utils.h"
 #include "fishmocap/util/check.h"
@@ -257,6 +259,76 @@ TEST(ConstantVelocityFilter, RejectsBadUse) {
   options.measurement_noise = {1.0};
   ConstantVelocityFilter filter(options);
   EXPECT_THROW(filter.Step(nullptr), Error);
+}
+
+// Smoothed tracks of a value moving at constant speed, measured with errors
+// of σ = 1 mm that follow an AR(1) process e_t = φ e_{t−1} + √(1 − φ²) σ ε_t
+// (correlation time (1 + φ) / (1 − φ) frames), and weighed by the filter at
+// twice their σ (as a fit's conservative σ is wider than its error's), over
+// 40 tracks of 300 frames. Independent errors (φ = 0): the truth lies within
+// 2 CorrelatedSmoothedSigmas of the smoothed value in 88 to 99 % of the
+// frames (97.4 %). Errors correlated over 19 frames (φ = 0.9), about as
+// many as the smoother averages: the smoother's posterior alone, rescaled
+// from the weighed σ to the errors' own, covers 48.3 % of the frames, these
+// σ 82.1 %. That is short of 90 %: the part of the errors that the smoother
+// takes for motion does not show in the fits' scatter about the smoothed
+// track, which τ is measured from, so τ comes out too small when the errors
+// stay correlated over the smoother's window. The test holds that share
+// above 75 % and 20 points above the posterior's.
+TEST(CorrelatedSmoothedSigmas, CoverTheErrorOfCorrelatedMeasurements) {
+  const double dt = 1.0 / 57, sigma = 1e-3, q = 1e-4;
+  for (const double phi : {0.0, 0.9}) {
+    std::mt19937 random(7);
+    std::normal_distribution<double> normal;
+    int frames = 0, within = 0, within_posterior = 0;
+    for (int track = 0; track < 40; ++track) {
+      ConstantVelocityFilter filter(OneParameter(dt, q, 4.0 * sigma * sigma, 1.0));
+      SmoothedParameter parameter;
+      std::vector<double> truth;
+      double error = sigma * normal(random);
+      for (int t = 0; t < 300; ++t) {
+        if (t > 0) error = phi * error + std::sqrt(1.0 - phi * phi) * sigma * normal(random);
+        truth.push_back(0.02 * t * dt);
+        const std::vector<double> z = {truth.back() + error};
+        if (t == 0) {
+          filter.Initialize(z);
+        } else {
+          filter.Step(&z);
+        }
+        parameter.measured.push_back(z[0]);
+        parameter.own_sigma.push_back(sigma);
+        parameter.weighed_sigma.push_back(2.0 * sigma);
+      }
+      std::vector<std::vector<double>> posterior;
+      for (const std::vector<double>& value : filter.Smooth(&posterior)) parameter.smoothed.push_back(value[0]);
+      for (const std::vector<double>& value : posterior) parameter.posterior_sigma.push_back(value[0]);
+      const std::vector<double> sigmas = CorrelatedSmoothedSigmas(parameter);
+      for (size_t t = 0; t < truth.size(); ++t) {
+        const double off = std::abs(parameter.smoothed[t] - truth[t]);
+        within += off <= 2.0 * sigmas[t];
+        within_posterior += off <= 2.0 * parameter.posterior_sigma[t] / 2.0;
+        ++frames;
+      }
+    }
+    const double share = 100.0 * within / frames, share_posterior = 100.0 * within_posterior / frames;
+    std::printf("[ figures ] AR(1) phi %.1f: within 2 sigma %.1f %% of %d frames; posterior alone %.1f %%\n", phi,
+                share, frames, share_posterior);
+    if (phi == 0.0) {
+      EXPECT_GE(share, 88.0);
+      EXPECT_LE(share, 99.0);
+    } else {
+      EXPECT_GE(share, 75.0);
+      EXPECT_GE(share, share_posterior + 20.0);
+    }
+  }
+}
+
+TEST(CorrelatedSmoothedSigmas, RejectsSeriesOfDifferentLengths) {
+  SmoothedParameter parameter;
+  parameter.measured = {0.0, 1.0};
+  parameter.smoothed = {0.0};
+  parameter.own_sigma = parameter.weighed_sigma = parameter.posterior_sigma = {1.0, 1.0};
+  EXPECT_THROW(CorrelatedSmoothedSigmas(parameter), Error);
 }
 
 }  // namespace
