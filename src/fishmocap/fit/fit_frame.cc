@@ -416,8 +416,10 @@ struct JointProblem {
 };
 
 struct FrameFitter::Impl {
+  // Fish 0's model: its layout is every fish's (the constructor checks).
   const FishRig* rig;
   const ContourExtractor* extractor;
+  std::vector<FishModelRef> fish_models;  // per fish
   FitOptions options;
   ContourResidual residual;
   std::vector<FishBlock> blocks;  // one per fish
@@ -430,7 +432,11 @@ struct FrameFitter::Impl {
   // parameter indices of those bends, and the orthonormal basis (n−1)×D of
   // the joint bends that the fit leaves out. Null and empty (D = 0) when the
   // fit's bends span every joint's, or for FitMethod::kPaper.
+  // joint_bend_rig is fish 0's; joint_bend_rig_of_fish[f] fish f's (fish
+  // with another rig than fish 0's own theirs in other_joint_bend_rigs).
   std::unique_ptr<FishRig> joint_bend_rig;
+  std::vector<std::unique_ptr<FishRig>> other_joint_bend_rigs;
+  std::vector<const FishRig*> joint_bend_rig_of_fish;
   std::vector<int> joint_bend_indices;
   Eigen::MatrixXd unmodelled_bends;
   std::vector<std::vector<double>> joint_bend_params, joint_bend_jacobians;  // per fish
@@ -528,7 +534,8 @@ struct FrameFitter::Impl {
       joint.assign(size_t(joint_layout.Size()), 0.0);
       std::copy(full.begin(), full.begin() + PoseLayout::kBend, joint.begin());
       const Eigen::VectorXd joint_bends =
-          rig->bend_profile() * Eigen::Map<const Eigen::VectorXd>(full.data() + PoseLayout::kBend, fit_layout.num_bend);
+          fish_models[f].rig->bend_profile() *
+          Eigen::Map<const Eigen::VectorXd>(full.data() + PoseLayout::kBend, fit_layout.num_bend);
       std::copy(joint_bends.data(), joint_bends.data() + joint_bends.size(), joint.begin() + PoseLayout::kBend);
       std::copy(full.begin() + fit_layout.DorsoventralIndex(), full.end(),
                 joint.begin() + joint_layout.DorsoventralIndex());
@@ -536,8 +543,8 @@ struct FrameFitter::Impl {
       params.push_back(joint.data());
       jacobians.push_back(joint_bend_jacobians[f].data());
     }
-    const std::vector<const FishRig*> rigs(blocks.size(), joint_bend_rig.get());
-    if (!residual.JacobianForRigs(rigs, params.data(), joint_bend_indices, jacobians.data())) return false;
+    if (!residual.JacobianForRigs(joint_bend_rig_of_fish, params.data(), joint_bend_indices, jacobians.data()))
+      return false;
     const Eigen::Index width = unmodelled_bends.cols();
     columns->resize(num_residuals, width * Eigen::Index(blocks.size()));
     for (size_t f = 0; f < blocks.size(); ++f) {
@@ -591,31 +598,57 @@ struct FrameFitter::Impl {
   }
   // FreeParameters of the rig's layout and the options (ascending).
   std::vector<int> free_parameters;
-  double rest_length = 0.0;                              // the model's FishLength, metres
-  Eigen::Vector3d rest_sides = Eigen::Vector3d::Zero();  // sides of the model's rest bounding box (body axes), metres
+  // Per fish: its model's FishLength, metres, and the sides of its rest
+  // bounding box (body axes), metres.
+  std::vector<double> rest_lengths;
+  std::vector<Eigen::Vector3d> rest_sides;
 
-  Impl(const FishRig& rig_in, const ContourExtractor& extractor, const FitOptions& options_in, int num_fish)
-      : rig(&rig_in),
-        extractor(&extractor),
+  // `fish_in`: one model per fish (at least one), all with fish 0's layout.
+  Impl(const std::vector<FishModelRef>& fish_in, const FitOptions& options_in)
+      : rig(CheckedModels(fish_in).front().rig),
+        extractor(fish_in.front().extractor),
+        fish_models(fish_in),
         options(options_in),
-        residual(std::vector<FishModelRef>(size_t(std::max(num_fish, 1)), FishModelRef{&rig_in, &extractor}),
-                 MakeComparatorOptions(options_in), MakeContourOptions(rig_in.layout(), options_in),
+        residual(fish_in, MakeComparatorOptions(options_in), MakeContourOptions(rig->layout(), options_in),
                  options_in.method == FitMethod::kFast ? Association::kPointToSegment
                                                        : Association::kBruteForcePointToSample,
                  options_in.num_threads),
-        blocks(size_t(std::max(num_fish, 1))),
-        free_parameters(FreeParameters(rig_in.layout(), options_in)) {
-    FISHMOCAP_CHECK_GE(num_fish, 1) << "a fit needs at least one fish";
-    Eigen::AlignedBox3d box;
-    for (const Eigen::Vector3d& p : rig_in.rest_positions()) box.extend(p);
-    rest_length = FishLength(rig_in.rest_positions());
-    rest_sides = box.sizes();
-    FISHMOCAP_CHECK_GT(rest_length, 0.0) << "the model has no extent along its body x axis";
-    unmodelled_bends = UnmodelledBendBasis(rig_in, options_in);
-    if (unmodelled_bends.cols() > 0) {
-      joint_bend_rig = std::make_unique<FishRig>(rig_in.WithJointBends());
-      for (int k = 0; k < joint_bend_rig->layout().num_bend; ++k) joint_bend_indices.push_back(PoseLayout::kBend + k);
+        blocks(fish_in.size()),
+        free_parameters(FreeParameters(rig->layout(), options_in)) {
+    for (const FishModelRef& fish : fish_models) {
+      Eigen::AlignedBox3d box;
+      for (const Eigen::Vector3d& p : fish.rig->rest_positions()) box.extend(p);
+      rest_lengths.push_back(FishLength(fish.rig->rest_positions()));
+      rest_sides.push_back(box.sizes());
+      FISHMOCAP_CHECK_GT(rest_lengths.back(), 0.0) << "the model has no extent along its body x axis";
     }
+    unmodelled_bends = UnmodelledBendBasis(*rig, options_in);
+    if (unmodelled_bends.cols() > 0) {
+      joint_bend_rig = std::make_unique<FishRig>(rig->WithJointBends());
+      for (int k = 0; k < joint_bend_rig->layout().num_bend; ++k) joint_bend_indices.push_back(PoseLayout::kBend + k);
+      for (const FishModelRef& fish : fish_models) {
+        if (fish.rig != rig) {
+          other_joint_bend_rigs.push_back(std::make_unique<FishRig>(fish.rig->WithJointBends()));
+          joint_bend_rig_of_fish.push_back(other_joint_bend_rigs.back().get());
+        } else {
+          joint_bend_rig_of_fish.push_back(joint_bend_rig.get());
+        }
+      }
+    }
+  }
+
+  // Throws unless there is a model and every model has fish 0's layout and chain.
+  static const std::vector<FishModelRef>& CheckedModels(const std::vector<FishModelRef>& fish) {
+    FISHMOCAP_CHECK_GE(int(fish.size()), 1) << "a fit needs at least one fish";
+    for (const FishModelRef& one : fish) {
+      FISHMOCAP_CHECK(one.rig != nullptr && one.extractor != nullptr) << "null fish model";
+      const PoseLayout& layout = one.rig->layout();
+      const PoseLayout& first = fish.front().rig->layout();
+      FISHMOCAP_CHECK(layout.num_bend == first.num_bend && layout.num_dorsoventral == first.num_dorsoventral &&
+                      layout.Size() == first.Size() && one.rig->chain().size() == fish.front().rig->chain().size())
+          << "every fish of a fit needs the same pose layout and spine chain";
+    }
+    return fish;
   }
 
   // An orthonormal basis of the chain joints' lateral bends that the fit
@@ -685,14 +718,16 @@ struct FrameFitter::Impl {
   }
 
   // The free parameters and their units at a start.
-  void SetUpBlock(const std::vector<double>& start, const Eigen::AlignedBox3d& water, FishBlock* block) const {
+  // Fish f's block.
+  void SetUpBlock(size_t f, const std::vector<double>& start, const Eigen::AlignedBox3d& water,
+                  FishBlock* block) const {
     const PoseLayout& layout = rig->layout();
     block->full = start;
     block->free.clear();
     block->unit.clear();
     block->lower.clear();
     block->upper.clear();
-    const double length = rest_length * std::abs(start[layout.ScaleIndex()]);
+    const double length = rest_lengths[f] * std::abs(start[layout.ScaleIndex()]);
     const double rotation_unit = 1e-3 / length;  // radians (and scale) per unit
     constexpr double kUnbounded = std::numeric_limits<double>::infinity();
     const double bend = options.bend_limit;
@@ -748,7 +783,7 @@ struct FrameFitter::Impl {
   void SetUpBlocks(const std::vector<std::vector<double>>& start_params, const Eigen::AlignedBox3d& water,
                    JointProblem* joint) {
     for (size_t f = 0; f < blocks.size(); ++f) {
-      SetUpBlock(start_params[f], water, &blocks[f]);
+      SetUpBlock(f, start_params[f], water, &blocks[f]);
       joint->scaled_blocks.push_back(blocks[f].scaled.data());
       joint->offsets.push_back(joint->num_free);
       joint->num_free += int(blocks[f].free.size());
@@ -799,9 +834,10 @@ struct FrameFitter::Impl {
       }
       if (options.keep_joints_in_water) {
         const Eigen::Vector3d scale(start_params[f].data() + layout.ScaleIndex());
-        const double margin = 0.5 * rest_sides.cwiseProduct(scale.cwiseAbs()).minCoeff();
-        auto* functor = new InsideWaterCost(rig, block, water, margin, std::sqrt(double(num_residuals)) / margin,
-                                            Eigen::Vector2d(options.depth_prior_low, options.depth_prior_high));
+        const double margin = 0.5 * rest_sides[f].cwiseProduct(scale.cwiseAbs()).minCoeff();
+        auto* functor =
+            new InsideWaterCost(fish_models[f].rig, block, water, margin, std::sqrt(double(num_residuals)) / margin,
+                                Eigen::Vector2d(options.depth_prior_low, options.depth_prior_high));
         auto* water_cost = new ceres::DynamicAutoDiffCostFunction<InsideWaterCost, 4>(functor);
         water_cost->AddParameterBlock(num_block);
         water_cost->SetNumResiduals(functor->num_residuals());
@@ -936,7 +972,10 @@ struct FrameFitter::Impl {
 };
 
 FrameFitter::FrameFitter(const FishRig& rig, const ContourExtractor& extractor, const FitOptions& options, int num_fish)
-    : impl_(std::make_unique<Impl>(rig, extractor, options, num_fish)) {}
+    : FrameFitter(std::vector<FishModelRef>(size_t(std::max(num_fish, 0)), FishModelRef{&rig, &extractor}), options) {}
+
+FrameFitter::FrameFitter(const std::vector<FishModelRef>& fish, const FitOptions& options)
+    : impl_(std::make_unique<Impl>(fish, options)) {}
 
 FrameFitter::~FrameFitter() = default;
 

@@ -240,15 +240,22 @@ struct FitResult {
   std::string BriefReport() const;
 };
 
-// Fits the pose of one fish, or of several fish of one model jointly (an
-// occlusion: each observed point is compared with the nearest contour of any
-// of them, ContourResidual). Keeps buffers across frames (not thread-safe;
-// one fitter per thread). rig and extractor (built from the same model) must
-// outlive it.
+// Fits the pose of one fish, or of several fish jointly (an occlusion: each
+// observed point is compared with the nearest contour of any of them,
+// ContourResidual), each fish with its own model or all with one. Keeps
+// buffers across frames (not thread-safe; one fitter per thread). The rigs
+// and extractors (each extractor built from its rig's model) must outlive it.
 class FrameFitter {
  public:
-  // Throws fishmocap::Error for invalid options or num_fish < 1.
+  // num_fish fish of one model. Throws fishmocap::Error for invalid options
+  // or num_fish < 1.
   FrameFitter(const FishRig& rig, const ContourExtractor& extractor, const FitOptions& options, int num_fish = 1);
+  // One fish per entry of `fish`, each with its own model (individuals of
+  // one template: every rig with fish 0's pose layout and spine chain). The
+  // parameters' units, the in-water margin and the unmodelled bends are each
+  // fish's own. Throws fishmocap::Error for invalid options, no fish, a null
+  // pointer or a rig whose layout or chain differs from fish 0's.
+  FrameFitter(const std::vector<FishModelRef>& fish, const FitOptions& options);
   ~FrameFitter();
   FrameFitter(const FrameFitter&) = delete;
   FrameFitter& operator=(const FrameFitter&) = delete;
@@ -275,7 +282,7 @@ class FrameFitter {
                                     const std::vector<std::vector<double>>& start_sigmas = {});
   int num_fish() const;
 
-  // The model it fits (the constructor's arguments).
+  // The model it fits (the constructor's arguments; fish 0's).
   const FishRig& rig() const;
   const ContourExtractor& extractor() const;
   const FitOptions& options() const;

@@ -17,6 +17,7 @@
 #include "fishmocap/fit/fit_frame.h"
 #include "fishmocap/fit/ray_traced_contours.h"
 #include "fishmocap/imaging/observed_contour.h"
+#include "fishmocap/model/fish_shape.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/synth/mask_renderer.h"
@@ -649,6 +650,78 @@ TEST(FitJointly, RecoversTwoFishThatMergeInOneView) {
   EXPECT_EQ(joint[0].iterations, joint[1].iterations);
   EXPECT_EQ(joint[0].final_cost, joint[1].final_cost);
   EXPECT_EQ(joint[0].model_median_px, joint[1].model_median_px);
+}
+
+// Two fish of different shapes, merged in the front view as in TwoFish:
+// fish 1 is an individual of the template (body 20 % higher and 15 % narrower,
+// fins 25 % larger), and the masks are ray-traced from each fish's own mesh.
+// A fitter given each fish's own model recovers both poses and explains the
+// silhouettes; control: the template for both leaves fish 1's contour
+// unexplained.
+TEST(FitJointly, EachFishWithItsOwnModel) {
+  const SyntheticFrame& frame = Frame();
+  const TwoFishFrame& two = TwoFish();
+  FishShape shape = FishShape::Identity(frame.model);
+  for (int k = 0; k < kShapeStations; ++k) {
+    shape.height[size_t(k)] = 1.2;
+    shape.width[size_t(k)] = 0.85;
+  }
+  for (double& fin : shape.fins) fin = 1.25;
+  const FishModel individual = ApplyShape(frame.model, shape);
+  RigOptions rig_options;
+  rig_options.num_bend = frame.rig->layout().num_bend;
+  const FishRig individual_rig(individual, rig_options);
+  const ContourExtractor individual_extractor(individual);
+  std::array<TriangleMesh, 2> meshes;
+  frame.rig->PoseVertices(frame.rig->layout().Unpack(two.params[0]), &meshes[0].vertices);
+  individual_rig.PoseVertices(individual_rig.layout().Unpack(two.params[1]), &meshes[1].vertices);
+  for (int f = 0; f < 2; ++f) {
+    for (const MeshGroup& group : (f == 0 ? frame.model : individual).groups) {
+      if (group.enabled)
+        meshes[f].triangles.insert(meshes[f].triangles.end(), group.triangles.begin(), group.triangles.end());
+    }
+  }
+  int width = 0, height = 0;
+  std::vector<std::vector<Eigen::Vector2d>> observed;
+  for (const std::vector<uint8_t>& mask : RenderBinaryMasks(frame.scene, {meshes[0], meshes[1]}, &width, &height)) {
+    observed.push_back(AllContourPoints(ExtractObservedContours(mask.data(), width, height)));
+  }
+  const std::vector<ViewObservation> views = MakeViews(frame.cameras, observed);
+  const std::vector<std::vector<double>> starts = TwoFishStarts(two);
+  const FitOptions options;
+  FrameFitter own({{frame.rig.get(), frame.extractor.get()}, {&individual_rig, &individual_extractor}}, options);
+  EXPECT_EQ(own.num_fish(), 2);
+  EXPECT_EQ(&own.rig(), frame.rig.get());
+  const std::vector<FitResult> fits = own.FitJointly(views, starts);
+  const std::vector<FitResult> template_fits =
+      FrameFitter(*frame.rig, *frame.extractor, options, 2).FitJointly(views, starts);
+  for (int f = 0; f < 2; ++f) {
+    std::printf(
+        "[ figures ] two fish of different shapes, fish %d: own models %.3f mm, the template for both %.3f mm\n", f,
+        PositionErrorMm(fits[f].params, two.params[f]), PositionErrorMm(template_fits[f].params, two.params[f]));
+    EXPECT_EQ(fits[f].status, FitStatus::kConverged);
+    EXPECT_LT(PositionErrorMm(fits[f].params, two.params[f]), 0.2);
+    EXPECT_LT(Degrees(std::abs(fits[f].params[PoseLayout::kYaw] - two.params[f][PoseLayout::kYaw])), 2.0);
+  }
+  std::printf("[ figures ] rms: own models %.3f px, the template for both %.3f px\n", fits[0].rms_px,
+              template_fits[0].rms_px);
+  EXPECT_LT(fits[0].model_median_px, 0.5);
+  EXPECT_LT(fits[0].rms_px, 0.5);
+  EXPECT_GT(template_fits[0].rms_px, 2.0 * fits[0].rms_px);
+  EXPECT_GT(PositionErrorMm(template_fits[1].params, two.params[1]),
+            4.0 * PositionErrorMm(fits[1].params, two.params[1]));
+}
+
+// A fitter of fish with their own models needs one layout and chain.
+TEST(FitJointly, ModelsOfAnotherLayoutThrow) {
+  const SyntheticFrame& frame = Frame();
+  RigOptions fewer;
+  fewer.num_bend = 1;
+  const FishRig other(frame.model, fewer);
+  EXPECT_THROW(FrameFitter({{frame.rig.get(), frame.extractor.get()}, {&other, frame.extractor.get()}}, FitOptions{}),
+               fishmocap::Error);
+  EXPECT_THROW(FrameFitter(std::vector<FishModelRef>{}, FitOptions{}), fishmocap::Error);
+  EXPECT_THROW(FrameFitter({{frame.rig.get(), nullptr}}, FitOptions{}), fishmocap::Error);
 }
 
 // At the true poses every observed point of the merged blob lies on the outer
