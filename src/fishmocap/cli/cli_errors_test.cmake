@@ -50,8 +50,6 @@ expect_error("--init-step: must be > 0" track --scene "${scene}" --model guppy -
 expect_error("--masks 'front': expected CAM=VALUE" track --scene "${scene}" --model guppy --masks front -o out)
 expect_error("--refraction" track --scene "${scene}" --model guppy --masks front=. --refraction magic -o out)
 expect_error("--scene is required" track --model guppy --masks front=. -o out)
-expect_error("--estimate-shape estimates one fish's shape: it needs --fish 1"
-             track --scene "${scene}" --model guppy --masks "front=${WORK}/frames" --estimate-shape 10 --fish 2 -o out)
 # Files and folders of track.
 expect_error("absent.json: cannot open the scene file" track --scene "${WORK}/absent.json" --model guppy --masks front=. -o out)
 expect_error("no such model file and no such built-in species" track --scene "${scene}" --model "${WORK}/absent.glb" --masks front=. -o out)

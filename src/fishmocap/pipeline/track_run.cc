@@ -222,14 +222,16 @@ struct OverlayDrawing {
 
 // Per view, every fish of the frame with a result as the overlay draws it:
 // its observed points, and its fitted outer contour (the fit's groups and
-// refraction) unless it has no pose.
+// refraction, fish f's model models[f]) unless it has no pose.
 std::vector<std::vector<OverlayFish>> OverlayFishOfViews(const std::vector<View>& views, const ShoalFrame& frame,
-                                                         const FishRig& rig, const ContourExtractor& extractor,
-                                                         const FitOptions& fit, OverlayDrawing* drawing) {
+                                                         const std::vector<FishModelRef>& models, const FitOptions& fit,
+                                                         OverlayDrawing* drawing) {
   std::vector<std::vector<OverlayFish>> fish_of_view(views.size());
   for (size_t f = 0; f < frame.fish.size(); ++f) {
     const std::optional<FishTracker::Frame>& result = frame.fish[f];
     if (!result) continue;
+    const FishRig& rig = *models[f].rig;
+    const ContourExtractor& extractor = *models[f].extractor;
     const bool posed = !result->params.empty() && result->status != TrackStatus::kLost;
     if (posed) rig.PoseVertices(rig.layout().Unpack(result->params), &drawing->vertices);
     for (size_t v = 0; v < views.size(); ++v) {
@@ -269,6 +271,18 @@ std::vector<Eigen::Vector2d> UnfollowedPoints(const std::vector<ObservedBlob>& b
   return points;
 }
 
+// Whether fish f follows a blob of view v that another fish follows too
+// (touching fish: its observed points there hold some of the other's).
+bool SharesABlob(const ShoalFrame& frame, size_t f, size_t v) {
+  for (size_t g = 0; g < frame.followed.size(); ++g) {
+    for (int blob : frame.followed[f][v]) {
+      const std::vector<int>& theirs = frame.followed[g][v];
+      if (g != f && std::find(theirs.begin(), theirs.end(), blob) != theirs.end()) return true;
+    }
+  }
+  return false;
+}
+
 // Logs, per view, the blobs of the main pass dropped as too small for a fish
 // (`small_blob_areas`, sorted here), as a warning where they may have been
 // the fish: when more than half of the frames kept no blob but dropped
@@ -305,22 +319,25 @@ void ReportSmallBlobs(const std::vector<View>& views, const TrackSummary& summar
   }
 }
 
-// summary.json (docs/file-formats.md): the run's settings, model, timings
-// and counts. `frames`: the run's range [first, last).
-// The shape estimate in the log: each factor, its σ, and whether the views constrain it.
-void LogShapeEstimate(const ShapeEstimate& estimate) {
+// The shape estimate of fish `fish` in the log: each factor, and whether the views constrain it.
+void LogShapeEstimate(int fish, const ShapeEstimate& estimate) {
   const std::vector<double> factors = estimate.shape.Factors();
   std::string line;
   for (int k = 0; k < estimate.shape.NumFactors(); ++k) {
     line += fmt::format(" {} {:.3f}{}", estimate.shape.FactorName(k), factors[size_t(k)],
                         estimate.observable[size_t(k)] ? "" : " (prior)");
   }
-  LogInfo("shape from {} frames in {} iterations (rms {:.3f} -> {:.3f} px): scale {:.4f};{}", estimate.frames_used,
-          estimate.iterations, estimate.rms_before_px, estimate.rms_after_px, estimate.scale, line);
+  LogInfo("fish {}: shape from {} frames in {} iterations (rms {:.3f} -> {:.3f} px): scale {:.4f};{}", fish,
+          estimate.frames_used, estimate.iterations, estimate.rms_before_px, estimate.rms_after_px, estimate.scale,
+          line);
 }
 
-// summary.json's "shape": each factor with its σ and observability, the scale.
-nlohmann::json ShapeJson(const ShapeEstimate& estimate, double seconds) {
+// The shape file of fish `fish` (--estimate-shape) in the output folder.
+std::string FishModelFile(int fish) { return fmt::format("fish_{}.glb", fish); }
+
+// summary.json's "shape" of fish `fish`: each factor with its σ and
+// observability, the scale, and the pass's wall time (s).
+nlohmann::json ShapeJson(int fish, const ShapeEstimate& estimate, double seconds) {
   nlohmann::json json = {
       {"frames_used", estimate.frames_used},
       {"iterations", estimate.iterations},
@@ -328,7 +345,7 @@ nlohmann::json ShapeJson(const ShapeEstimate& estimate, double seconds) {
       {"rms_after_px", estimate.rms_after_px},
       {"seconds", seconds},
       {"stations", std::vector<double>(kShapeStationFractions, kShapeStationFractions + kShapeStations)},
-      {"model_file", "fish_0.glb"}};
+      {"model_file", FishModelFile(fish)}};
   const std::vector<double> factors = estimate.shape.Factors();
   const int n = estimate.shape.NumFactors();
   json["scale"] = {{"value", estimate.scale},
@@ -343,6 +360,8 @@ nlohmann::json ShapeJson(const ShapeEstimate& estimate, double seconds) {
   return json;
 }
 
+// summary.json (docs/file-formats.md): the run's settings, model, timings
+// and counts. `frames`: the run's range [first, last).
 void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& options, const FishModel& model,
                       const FishRig& rig, const FitOptions& fit_options, const std::vector<View>& views,
                       double frame_rate, std::pair<int, int> frames, const TrackSummary& summary) {
@@ -401,21 +420,32 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
   json["small_blobs_dropped"] = nlohmann::json::object();
   for (size_t v = 0; v < views.size(); ++v) json["small_blobs_dropped"][views[v].name] = summary.num_small_blobs[v];
   json["missing_view_frames"] = summary.num_missing_inputs;
-  if (summary.shape) json["shape"] = ShapeJson(*summary.shape, summary.shape_seconds);
+  if (summary.shape) json["shape"] = ShapeJson(0, *summary.shape, summary.shape_seconds);
+  if (!summary.shapes.empty()) {
+    json["shapes"] = nlohmann::json::array();
+    for (size_t f = 0; f < summary.shapes.size(); ++f) {
+      const std::optional<ShapeEstimate>& shape = summary.shapes[f];
+      nlohmann::json one = shape ? ShapeJson(int(f), *shape, summary.shape_seconds)
+                                 : nlohmann::json{{"model_file", "model.glb"}, {"frames_used", 0}};
+      one["fish"] = f;
+      json["shapes"].push_back(std::move(one));
+    }
+  }
   std::ofstream stream(path);
   if (!(stream << json.dump(2) << "\n")) FISHMOCAP_THROW(path.string() << ": cannot write");
 }
 
-// --estimate-shape: the individual's shape and size from the pre-pass's
-// trusted frames of fish 0, and *model (the template) replaced by the
-// individual's at its size (fish_0.glb; the rows' scale is then 1). With one
+// --estimate-shape: the shape and size of fish `fish` from its trusted
+// frames of the pre-pass, and *individual, `model` (the template) deformed
+// to it at its size (fish_<fish>.glb; its rows' scale is then 1). With one
 // view (`only_camera`), only what it sees moves: the frames keep the size
 // given (--model-scale), which the view cannot tell from the depth, and
 // HeldWithOneView's parameters stay.
 ShapeEstimate EstimateIndividual(const TrackOptions& options, const RefractiveCamera* only_camera,
                                  const RigOptions& rig_options, const FitOptions& fit_options,
-                                 std::vector<ShapeFrame> frames, FishModel* model) {
-  LogInfo("estimating the fish's shape from {} frames", frames.size());
+                                 std::vector<ShapeFrame> frames, const FishModel& model, int fish,
+                                 FishModel* individual) {
+  LogInfo("estimating fish {}'s shape from {} frames", fish, frames.size());
   ShapeEstimationOptions shape_options;
   if (only_camera != nullptr) {
     std::vector<Eigen::Vector3d> lines_of_sight;
@@ -426,14 +456,13 @@ ShapeEstimate EstimateIndividual(const TrackOptions& options, const RefractiveCa
       only_camera->ViewingDirectionInWater(Eigen::Vector3d(frame.params.data()), RefractionMethod::kExact, &to_camera);
       lines_of_sight.push_back(to_camera.normalized());
     }
-    shape_options.held = HeldWithOneView(FishShape::Identity(*model), frames, lines_of_sight);
+    shape_options.held = HeldWithOneView(FishShape::Identity(model), frames, lines_of_sight);
   }
-  ShapeEstimate estimate = EstimateShape(*model, rig_options, fit_options, frames, shape_options);
-  FishModel individual = ApplyShape(*model, estimate.shape);
-  ScaleModel(estimate.scale, &individual);
-  individual.name = "fish_0";
-  *model = std::move(individual);
-  LogShapeEstimate(estimate);
+  ShapeEstimate estimate = EstimateShape(model, rig_options, fit_options, frames, shape_options);
+  *individual = ApplyShape(model, estimate.shape);
+  ScaleModel(estimate.scale, individual);
+  individual->name = fmt::format("fish_{}", fish);
+  LogShapeEstimate(fish, estimate);
   return estimate;
 }
 
@@ -441,16 +470,17 @@ ShapeEstimate EstimateIndividual(const TrackOptions& options, const RefractiveCa
 // become final, so that a long run's memory stays flat: a row added as
 // waiting (its fish's track is open and will be smoothed when it ends) is
 // held until Release; every other row is written once no waiting row comes
-// before it. Joints are written for the rows with a trusted pose.
+// before it. Joints are written for the rows with a trusted pose, fish f's
+// from rigs[f] (one per fish, all with `model`'s joints).
 class ResultRowStream {
  public:
-  ResultRowStream(const std::filesystem::path& out_dir, const FishRig& rig, const FishModel& model, int num_fish,
+  ResultRowStream(const std::filesystem::path& out_dir, std::vector<const FishRig*> rigs, const FishModel& model,
                   bool scale_sigma, bool identity_confidence)
-      : rig_(rig),
+      : rigs_(std::move(rigs)),
         model_(model),
-        params_(out_dir / "params.csv", rig.layout().num_bend, scale_sigma, identity_confidence),
+        params_(out_dir / "params.csv", rigs_.front()->layout().num_bend, scale_sigma, identity_confidence),
         joints_(out_dir / "joints.csv"),
-        waiting_(size_t(num_fish)) {}
+        waiting_(rigs_.size()) {}
 
   void Add(FishFrameParams row, bool waiting) {
     if (waiting) {
@@ -485,7 +515,7 @@ class ResultRowStream {
       const FishFrameParams& row = ready_.begin()->second;
       params_.Write(row);
       if (HasTrustedPose(row.status)) {  // no trusted pose: no joints (docs/file-formats.md)
-        const std::vector<Eigen::Vector3d> positions = rig_.JointPositions(row.pose);
+        const std::vector<Eigen::Vector3d> positions = rigs_[size_t(row.fish)]->JointPositions(row.pose);
         for (size_t j = 0; j < positions.size(); ++j) {
           joints_.Write({row.frame, row.fish, model_.joints[j].name, positions[j]});
         }
@@ -494,7 +524,7 @@ class ResultRowStream {
     }
   }
 
-  const FishRig& rig_;
+  std::vector<const FishRig*> rigs_;  // per fish
   const FishModel& model_;
   ParamsCsvWriter params_;
   JointsCsvWriter joints_;
@@ -550,9 +580,6 @@ void TrackOptions::Check() const {
   fit.Check();
   shoal.Check();
   tracking.Check();
-  FISHMOCAP_REQUIRE(fish_model.estimate_shape == 0 || shoal.num_fish == 1)
-      << "--estimate-shape estimates one fish's shape: it needs --fish 1 (several fish, each with its own shape, "
-         "are not supported yet)";
 }
 
 double BlobLengthRatio(const ObservedBlob& blob, const RefractiveCamera& camera, const Eigen::Vector3d& position,
@@ -692,11 +719,15 @@ class TrackRun {
   explicit TrackRun(const TrackOptions& options);
 
   // Size pre-pass (reference 4.6): fits the scale with the pose over the
-  // first frames and averages it, over all fish; keeps fish 0's trusted fits
-  // for EstimateShape. Does nothing without --estimate-size or --estimate-shape.
+  // first frames and averages it, over all fish; keeps each fish's trusted
+  // fits for EstimateShape. Does nothing without --estimate-size or
+  // --estimate-shape.
   void EstimateSize();
-  // The individual's shape from the pre-pass's trusted fits: the main pass
-  // fits the shaped model at the estimated size. Only with --estimate-shape.
+  // Each fish's own shape from its trusted fits of the pre-pass: the main
+  // pass fits each fish's shaped model at its estimated size. A fish without
+  // such fits keeps the template, at the pre-pass's size (the length scale
+  // scale_x; with one fish, as the pre-pass left it). Only with
+  // --estimate-shape.
   void EstimateShape();
   // Tracks every frame and writes the result folder `out_dir`.
   TrackSummary MainPass(const std::filesystem::path& out_dir);
@@ -710,6 +741,19 @@ class TrackRun {
   };
   // The main pass's files, and what its rows wait for.
   struct MainOutputs;
+  // A fish's own model (--estimate-shape, several fish): the individual at
+  // its size, its rig and its contours.
+  struct OwnModel {
+    FishModel model;
+    std::unique_ptr<const FishRig> rig;
+    std::unique_ptr<const ContourExtractor> extractor;
+  };
+  // Fish f's model: its own, else the run's (model_).
+  FishModelRef ModelOf(size_t f) const;
+  // Every fish's, in id order.
+  std::vector<FishModelRef> FishModels() const;
+  // The σ of fish f's scale, relative to its model's size (params.csv's sigma_scale).
+  double ScaleSigmaOf(size_t f) const;
 
   void LoadModel();
   // Opens the views; returns the longest view's frames.
@@ -742,12 +786,21 @@ class TrackRun {
   const TrackOptions& options_;
   Timer total_;
   Scene scene_;
-  FishModel model_;  // shaped after --estimate-shape
+  // The run's model: the template; after --estimate-shape, with one fish
+  // its individual, with several the template at the pre-pass's size (the
+  // model of the fish without their own, model.glb).
+  FishModel model_;
   RigOptions rig_options_;
-  // The model's rig and contours (replaced by the shaped model's after --estimate-shape).
+  // The run's model's rig and contours.
   std::unique_ptr<const FishRig> rig_;
   std::unique_ptr<const ContourExtractor> extractor_;
-  ModelSize model_size_;  // the individual's after --estimate-shape
+  ModelSize model_size_;  // of model_
+  // Per fish after --estimate-shape with several fish: its own model, null
+  // where it fits model_ (empty before, and with one fish).
+  std::vector<std::unique_ptr<const OwnModel>> own_models_;
+  // Per fish after --estimate-shape: the σ of its scale relative to its
+  // model's size (NaN unknown); empty: summary_.scale_sigma for every fish.
+  std::vector<double> scale_sigmas_;
   FitOptions fit_options_;
   std::vector<View> views_;
   int num_views_ = 0;
@@ -760,14 +813,14 @@ class TrackRun {
   SharedInitialisationDatabase init_database_;
   AssociationOptions association_options_;
   Timer stage_;
-  std::vector<ShapeFrame> shape_frames_;  // fish 0's trusted fits of the pre-pass, for --estimate-shape
+  std::vector<std::vector<ShapeFrame>> shape_frames_;  // per fish: its trusted fits of the pre-pass (--estimate-shape)
 };
 
 struct TrackRun::MainOutputs {
-  MainOutputs(const std::filesystem::path& out_dir, const FishRig& rig, const FishModel& model, int num_fish,
+  MainOutputs(const std::filesystem::path& out_dir, const std::vector<const FishRig*>& rigs, const FishModel& model,
               bool scale_sigma, size_t num_views)
-      : rows(out_dir, rig, model, num_fish, scale_sigma, num_fish > 1),
-        filtered_frames(size_t(num_fish)),
+      : rows(out_dir, rigs, model, scale_sigma, rigs.size() > 1),
+        filtered_frames(rigs.size()),
         small_blob_areas(num_views),
         frames_with_only_small_blobs(num_views, 0) {}
   std::ofstream views_csv;
@@ -806,6 +859,22 @@ TrackRun::TrackRun(const TrackOptions& options) : options_(options) {
   summary_.num_small_blobs.assign(views_.size(), 0);
   association_options_.fish_length = model_size_.length;
   association_options_.max_fish = std::max(kMinAssociatedFish, options_.shoal.num_fish);
+  shape_frames_.resize(size_t(options_.shoal.num_fish));
+}
+
+FishModelRef TrackRun::ModelOf(size_t f) const {
+  if (f < own_models_.size() && own_models_[f]) return {own_models_[f]->rig.get(), own_models_[f]->extractor.get()};
+  return {rig_.get(), extractor_.get()};
+}
+
+std::vector<FishModelRef> TrackRun::FishModels() const {
+  std::vector<FishModelRef> models;
+  for (size_t f = 0; f < size_t(options_.shoal.num_fish); ++f) models.push_back(ModelOf(f));
+  return models;
+}
+
+double TrackRun::ScaleSigmaOf(size_t f) const {
+  return f < scale_sigmas_.size() ? scale_sigmas_[f] : summary_.scale_sigma;
 }
 
 void TrackRun::LoadModel() {
@@ -890,7 +959,8 @@ std::unique_ptr<ShoalTracker> TrackRun::MakeShoal(const FishTrackerOptions& fish
   shoal.lifecycle.confirm_frames = options_.shoal.confirm_frames;
   shoal.lifecycle.max_coast_frames = std::max(1, int(std::lround(options_.shoal.max_coast_seconds * frame_rate_)));
   shoal.num_threads = std::max(1, options_.tracking.fish.init_database.num_threads);
-  return std::make_unique<ShoalTracker>(shoal, fish, frame_rate_, model_size_.length * scale, *rig_, *extractor_, fit,
+  init_database_.model = {rig_.get(), extractor_.get()};  // the run's model, whichever fish initialises
+  return std::make_unique<ShoalTracker>(shoal, fish, frame_rate_, model_size_.length * scale, FishModels(), fit,
                                         scene_.tank, &init_database_);
 }
 
@@ -1000,14 +1070,17 @@ void TrackRun::EstimateSize() {
         ++used;
       }
     }
-    if (options_.fish_model.estimate_shape > 0 && shoal_frame.fish[0] && HasTrustedPose(shoal_frame.fish[0]->status)) {
+    for (size_t f = 0; f < shoal_frame.fish.size() && options_.fish_model.estimate_shape > 0; ++f) {
+      if (!shoal_frame.fish[f] || !HasTrustedPose(shoal_frame.fish[f]->status)) continue;
       ShapeFrame shape_frame;
-      shape_frame.params = shoal_frame.fish[0]->params;
+      shape_frame.params = shoal_frame.fish[f]->params;
       for (int v = 0; v < num_views_; ++v) {
-        const FishObservation& seen = shoal_frame.observed[0][size_t(v)];
-        if (!seen.points.empty()) shape_frame.views.push_back({&views_[size_t(v)].camera, seen.points});
+        const FishObservation& seen = shoal_frame.observed[f][size_t(v)];
+        if (!seen.points.empty() && !SharesABlob(shoal_frame, f, size_t(v))) {
+          shape_frame.views.push_back({&views_[size_t(v)].camera, seen.points});
+        }
       }
-      shape_frames_.push_back(std::move(shape_frame));
+      if (!shape_frame.views.empty()) shape_frames_[f].push_back(std::move(shape_frame));
     }
     progress.Advance();
     if (options_.outputs.progress) options_.outputs.progress("size frames", frame - first_ + 1, end - first_);
@@ -1033,23 +1106,58 @@ void TrackRun::EstimateSize() {
 void TrackRun::EstimateShape() {
   if (options_.fish_model.estimate_shape <= 0) return;
   Timer shape_timer;
-  if (shape_frames_.empty()) {
-    LogWarning("the shape pre-pass made no trusted fit in {} frames: the template's shape is kept",
-               std::max(options_.fish_model.estimate_size, options_.fish_model.estimate_shape));
-  } else {
-    summary_.shape = EstimateIndividual(options_, views_.size() == 1 ? &views_[0].camera : nullptr, rig_options_,
-                                        fit_options_, std::move(shape_frames_), &model_);
-    rig_ = std::make_unique<const FishRig>(model_, rig_options_);
-    extractor_ = std::make_unique<const ContourExtractor>(model_);
-    model_size_ = MeasureModel(model_);
-    association_options_.fish_length = model_size_.length;
-    init_database_.Close();  // rendered from the template
-    summary_.scale = Eigen::Vector3d::Ones();
-    // sigma_scale: the estimate's, relative to fish_0.glb's size.
-    summary_.scale_sigma = summary_.shape->sigmas.back() / summary_.shape->scale;
-    for (int k = 0; k < 3; ++k) defaults_[rig_->layout().ScaleIndex() + k] = 1.0;
-    KeepBlobsOf(1.0);
+  const int pre_pass_frames = std::max(options_.fish_model.estimate_size, options_.fish_model.estimate_shape);
+  const size_t num_fish = size_t(options_.shoal.num_fish);
+  summary_.shapes.assign(num_fish, std::nullopt);
+  std::vector<FishModel> individuals(num_fish);
+  for (size_t f = 0; f < num_fish; ++f) {
+    if (shape_frames_[f].empty()) {
+      LogWarning(
+          "fish {}: the shape pre-pass made no trusted fit of it with a view where it touches no other fish (0 of {} "
+          "frames): it keeps the template's shape",
+          f, pre_pass_frames);
+      continue;
+    }
+    summary_.shapes[f] = EstimateIndividual(options_, views_.size() == 1 ? &views_[0].camera : nullptr, rig_options_,
+                                            fit_options_, std::move(shape_frames_[f]), model_, int(f), &individuals[f]);
   }
+  summary_.shape = summary_.shapes[0];
+  const auto estimated = [](const std::optional<ShapeEstimate>& shape) { return shape.has_value(); };
+  if (std::none_of(summary_.shapes.begin(), summary_.shapes.end(), estimated)) {
+    summary_.shapes.clear();
+    summary_.shape_seconds = shape_timer.ElapsedSeconds();
+    return;
+  }
+  // Every row's scale is now 1: each fish's size is in its model.
+  init_database_.Close();  // rendered from the template's rig, which is replaced
+  if (num_fish == 1) {
+    model_ = std::move(individuals[0]);
+  } else {
+    // The fish without their own shape: the template at the pre-pass's length
+    // scale.
+    const double scale = summary_.scale.x();
+    scale_sigmas_.assign(num_fish, summary_.scale_sigma / scale);
+    ScaleModel(scale, &model_);
+    own_models_.resize(num_fish);
+    for (size_t f = 0; f < num_fish; ++f) {
+      if (!summary_.shapes[f]) continue;
+      auto own = std::make_unique<OwnModel>();
+      own->model = std::move(individuals[f]);
+      own->rig = std::make_unique<const FishRig>(own->model, rig_options_);
+      own->extractor = std::make_unique<const ContourExtractor>(own->model);
+      own_models_[f] = std::move(own);
+      scale_sigmas_[f] = summary_.shapes[f]->sigmas.back() / summary_.shapes[f]->scale;
+    }
+  }
+  rig_ = std::make_unique<const FishRig>(model_, rig_options_);
+  extractor_ = std::make_unique<const ContourExtractor>(model_);
+  model_size_ = MeasureModel(model_);
+  association_options_.fish_length = model_size_.length;
+  summary_.scale = Eigen::Vector3d::Ones();
+  // sigma_scale: the estimate's, relative to fish_0.glb's size.
+  summary_.scale_sigma = num_fish == 1 ? summary_.shape->sigmas.back() / summary_.shape->scale : ScaleSigmaOf(0);
+  for (int k = 0; k < 3; ++k) defaults_[rig_->layout().ScaleIndex() + k] = 1.0;
+  KeepBlobsOf(1.0);
   summary_.shape_seconds = shape_timer.ElapsedSeconds();
 }
 
@@ -1072,13 +1180,15 @@ void TrackRun::SmoothAndRelease(size_t f, const FishTracker& tracker, MainOutput
       // The smoother does not know the water's faces: a smoothed pose that
       // puts a joint outside the water keeps the fit's.
       bool in_water = true;
-      for (const Eigen::Vector3d& joint : rig_->JointPositions(pose)) in_water = in_water && water.contains(joint);
+      for (const Eigen::Vector3d& joint : ModelOf(f).rig->JointPositions(pose)) {
+        in_water = in_water && water.contains(joint);
+      }
       if (!in_water) {
         ++out->smoothed_out_of_water;
         continue;
       }
       row->pose = pose;
-      PoseSigma sigma = RowSigma(sigmas[i], summary_.scale_sigma);
+      PoseSigma sigma = RowSigma(sigmas[i], ScaleSigmaOf(f));
       // A fit errs much like its neighbours (a depth the views leave open,
       // a silhouette that the segmentation shrinks or the model cannot
       // follow stay so from frame to frame): the smoother, which takes the
@@ -1122,7 +1232,7 @@ void TrackRun::WriteViewRows(int frame, const FrameInputs& inputs, const ShoalFr
 void TrackRun::WriteOverlays(int frame, const FrameInputs& inputs, const ShoalFrame& shoal_frame, MainOutputs* out) {
   if (out->overlays.empty()) return;
   const std::vector<std::vector<OverlayFish>> fish_of_view =
-      OverlayFishOfViews(views_, shoal_frame, *rig_, *extractor_, options_.fit, &out->drawing);
+      OverlayFishOfViews(views_, shoal_frame, FishModels(), options_.fit, &out->drawing);
   for (int v = 0; v < num_views_; ++v) {
     const ViewFrame& view_frame = inputs.frames[v];
     out->overlays[v]->Write(view_frame.image, frame, FrameInputName(view_frame.input), fish_of_view[v],
@@ -1147,7 +1257,7 @@ void TrackRun::AddResultRows(int frame, const ShoalFrame& shoal_frame, const Sho
                         result->fit.rms_px,
                         result->fit.iterations,
                         result->status,
-                        RowSigma(result->sigmas, summary_.scale_sigma)};
+                        RowSigma(result->sigmas, ScaleSigmaOf(f))};
     // With several fish, the identity confidence of a fitted row (a coasted one follows no blob).
     if (options_.shoal.num_fish > 1 && f < shoal_frame.identity_confidence.size() && result->fit.iterations > 0) {
       row.identity_confidence = shoal_frame.identity_confidence[f];
@@ -1171,7 +1281,10 @@ TrackSummary TrackRun::MainPass(const std::filesystem::path& out_dir) {
   // The model the rows' parameters apply to, in glTF's axes: the exports and
   // the viewer find it here (and read it without axis options).
   WriteGltf(model_, out_dir / "model.glb");
-  if (summary_.shape) WriteGltf(model_, out_dir / "fish_0.glb");
+  for (size_t f = 0; f < summary_.shapes.size(); ++f) {
+    if (summary_.shapes[f])
+      WriteGltf(f < own_models_.size() ? own_models_[f]->model : model_, out_dir / FishModelFile(int(f)));
+  }
   std::ofstream views_csv(out_dir / "views.csv");
   views_csv << "frame,camera,input,blobs,mirror_images,fish_blob_area";
   for (int f = 1; f < options_.shoal.num_fish; ++f) views_csv << ",fish_blob_area_" << f;
@@ -1185,9 +1298,9 @@ TrackSummary TrackRun::MainPass(const std::filesystem::path& out_dir) {
   FishTrackerOptions main_tracker = options_.tracking.fish;
   // The individual's shaped model is this run's own: its database is not
   // kept (it would replace the template's in the cache file).
-  if (summary_.shape) main_tracker.init_database_cache.clear();
+  if (!summary_.shapes.empty()) main_tracker.init_database_cache.clear();
   FitOptions main_fit = fit_options_;
-  if (options_.fish_model.estimate_size > 0 && !summary_.shape) {
+  if (options_.fish_model.estimate_size > 0 && summary_.shapes.empty()) {
     main_tracker.own_size_frames = options_.fish_model.estimate_size;
     main_fit.scale_min *= summary_.scale.x();
     main_fit.scale_max *= summary_.scale.x();
@@ -1197,7 +1310,13 @@ TrackSummary TrackRun::MainPass(const std::filesystem::path& out_dir) {
   const bool smoothing = options_.tracking.smooth.value_or(views_.size() == 1);
   main_tracker.keep_filter_history = smoothing;
   const std::unique_ptr<ShoalTracker> shoal = MakeShoal(main_tracker, main_fit, summary_.scale.maxCoeff());
-  MainOutputs out(out_dir, *rig_, model_, options_.shoal.num_fish, std::isfinite(summary_.scale_sigma), views_.size());
+  std::vector<const FishRig*> rigs;
+  bool scale_sigma = false;
+  for (size_t f = 0; f < size_t(options_.shoal.num_fish); ++f) {
+    rigs.push_back(ModelOf(f).rig);
+    scale_sigma = scale_sigma || std::isfinite(ScaleSigmaOf(f));
+  }
+  MainOutputs out(out_dir, rigs, model_, scale_sigma, views_.size());
   out.views_csv = std::move(views_csv);
   out.overlays = std::move(overlays);
   out.smoothing = smoothing;

@@ -88,9 +88,11 @@ struct FishModelOptions {
   double model_scale = 1.0;
   int estimate_size = 0;  // frames of the size pre-pass (>= 0); 0 = the model's size
   // Frames of the shape estimation (--estimate-shape N, which includes the
-  // size, >= 0): the size pre-pass over N frames, then the individual's shape
-  // (fit/shape_estimation.h) from its trusted fits; the main pass fits the
-  // shaped model, written as fish_0.glb. 0 = the template's shape. One fish.
+  // size, >= 0): the size pre-pass over N frames, then each fish's own shape
+  // (fit/shape_estimation.h) from its trusted fits, in the views where its
+  // silhouette touches no other fish's; the main pass fits each fish with its shaped
+  // model, written as fish_<id>.glb. A fish without such fits keeps the
+  // template. 0 = the template's shape.
   int estimate_shape = 0;
   void Check() const;  // throws fishmocap::Error naming the field
 };
@@ -183,9 +185,12 @@ struct TrackSummary {
   // Per view (the run's view order), blobs of the main pass dropped as too
   // small for a fish of the size used (ViewFrame::small_blob_areas).
   std::vector<int> num_small_blobs;
-  // The individual's shape (--estimate-shape), and the pass's wall time, s.
+  // Fish 0's shape (--estimate-shape), and the pass's wall time, s.
   std::optional<ShapeEstimate> shape;
   double shape_seconds = 0.0;
+  // Each fish's (id order; nullopt: it kept the template). Empty without
+  // --estimate-shape or when no fish had a trusted fit to estimate it from.
+  std::vector<std::optional<ShapeEstimate>> shapes;
 };
 
 // The length of the fish in a blob as a factor of a model's length

@@ -449,9 +449,10 @@ FitResult FishTracker::Initialise(const std::vector<const RefractiveCamera*>& ca
       // The database renders the groups that the fit compares.
       InitialisationDatabaseOptions database_options = options_.init_database;
       database_options.groups = fit_options_.groups;
-      database = std::make_shared<const InitialisationDatabase>(rig_, fitter_.extractor(), cameras,
-                                                                tank_.WaterVolume().center(), scale, database_options,
-                                                                options_.init_database_cache);
+      const bool own_model = database_->model.rig == nullptr;
+      database = std::make_shared<const InitialisationDatabase>(
+          own_model ? rig_ : *database_->model.rig, own_model ? fitter_.extractor() : *database_->model.extractor,
+          cameras, tank_.WaterVolume().center(), scale, database_options, options_.init_database_cache);
     }
     const std::shared_ptr<const InitialisationDatabase> built = database;
     lock.unlock();

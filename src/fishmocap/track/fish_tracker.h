@@ -114,6 +114,11 @@ struct FishTrackerOptions {
 struct SharedInitialisationDatabase {
   std::mutex mutex;
   std::shared_ptr<const InitialisationDatabase> database;
+  // The model a tracker renders the database from when it makes it (its
+  // pointees outlive the database); null: that tracker's own. Trackers of
+  // fish with their own shapes share one database, which then does not
+  // depend on which of them initialises first.
+  FishModelRef model;
   // Writes the database's cache file (InitialisationDatabase::WriteCache)
   // and drops it. Call with the mutex held or no tracker running.
   void Close();

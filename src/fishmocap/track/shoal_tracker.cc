@@ -15,6 +15,13 @@
 namespace fishmocap {
 namespace {
 
+// The joint fitters' key: the members' rigs, in member order.
+std::vector<const FishRig*> ModelKey(const std::vector<FishModelRef>& models) {
+  std::vector<const FishRig*> key;
+  for (const FishModelRef& model : models) key.push_back(model.rig);
+  return key;
+}
+
 // A motion prior's standard deviation that constrains nothing (SI units).
 constexpr double kUnconstrainedSigma = 1e3;
 
@@ -137,27 +144,32 @@ void ShoalTrackerOptions::Check() const {
 }
 
 ShoalTracker::ShoalTracker(const ShoalTrackerOptions& options, const FishTrackerOptions& fish_options,
-                           double frame_rate, double fish_length, const FishRig& rig, const ContourExtractor& extractor,
+                           double frame_rate, double fish_length, const std::vector<FishModelRef>& models,
                            const FitOptions& fit, const Tank& tank, SharedInitialisationDatabase* database)
     : options_(options),
       fish_options_(fish_options),
       frame_rate_(frame_rate),
       fish_length_(fish_length),
-      rig_(rig),
-      extractor_(extractor),
+      models_(models),
       fit_(fit),
       tank_(tank),
       database_(database),
       arena_(options.num_threads) {
   options_.Check();
   FISHMOCAP_CHECK(fish_length > 0) << "the fish length must be > 0";
+  FISHMOCAP_CHECK(models_.size() == 1 || int(models_.size()) == options_.num_fish)
+      << "one model for every fish or one per fish, got " << models_.size() << " for " << options_.num_fish;
+  if (models_.size() == 1) models_.assign(size_t(options_.num_fish), models.front());
   // With several fish the threads step different fish, each fit in one.
   if (options_.num_fish > 1) fit_.num_threads = 1;
-  for (int f = 0; f < options_.num_fish; ++f) tracks_.push_back({NewTracker(), TrackLifecycle(options_.lifecycle), {}});
+  for (size_t f = 0; f < size_t(options_.num_fish); ++f) {
+    tracks_.push_back({NewTracker(f), TrackLifecycle(options_.lifecycle), {}});
+  }
 }
 
-std::unique_ptr<FishTracker> ShoalTracker::NewTracker() const {
-  return std::make_unique<FishTracker>(fish_options_, frame_rate_, rig_, extractor_, fit_, tank_, database_);
+std::unique_ptr<FishTracker> ShoalTracker::NewTracker(size_t fish) const {
+  return std::make_unique<FishTracker>(fish_options_, frame_rate_, *models_[fish].rig, *models_[fish].extractor, fit_,
+                                       tank_, database_);
 }
 
 bool ShoalTracker::AllTracked() const {
@@ -170,7 +182,7 @@ bool ShoalTracker::AllTracked() const {
 void ShoalTracker::EndTrack(size_t fish, TrackEnd why, const EndedCallback& ended, ShoalFrame* frame) {
   Track& track = tracks_[fish];
   if (track.tracker->filter().initialized()) ended(fish, *track.tracker);
-  track.tracker = NewTracker();
+  track.tracker = NewTracker(fish);
   track.lifecycle.End();
   frame->ended.emplace_back(fish, why);
 }
@@ -407,7 +419,8 @@ void ShoalTracker::FollowTouchingFish(const std::vector<BlobView>& views,
   const std::vector<std::vector<std::vector<int>>> own = frame->followed;  // before the additions below
   for (size_t f = 0; f < num_fish; ++f) {
     if (predicted[f].empty()) continue;
-    const std::vector<Eigen::Vector3d> joints = rig_.JointPositions(rig_.layout().Unpack(predicted[f]));
+    const FishRig& rig = *models_[f].rig;
+    const std::vector<Eigen::Vector3d> joints = rig.JointPositions(rig.layout().Unpack(predicted[f]));
     for (int v = 0; v < num_views; ++v) {
       std::vector<Eigen::Vector2d> pixels;
       for (const Eigen::Vector3d& joint : joints) {
@@ -500,15 +513,17 @@ void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, Sh
       // A fit of the scale (the size pre-pass) has no prior on it (the
       // filter holds it nearly fixed).
       if (fit_.fit_scale) {
-        for (int k = 0; k < 3; ++k) sigmas.back()[rig_.layout().ScaleIndex() + k] = kUnconstrainedSigma;
+        for (int k = 0; k < 3; ++k) sigmas.back()[models_[f].rig->layout().ScaleIndex() + k] = kUnconstrainedSigma;
       }
     }
-    std::unique_ptr<FrameFitter>& fitter = joint_fitters_[members.size()];
+    std::vector<FishModelRef> member_models;
+    for (size_t f : members) member_models.push_back(models_[f]);
+    std::unique_ptr<FrameFitter>& fitter = joint_fitters_[ModelKey(member_models)];
     if (!fitter) {
       // One joint fit at a time: it takes the run's threads.
       FitOptions joint_options = fit_;
       joint_options.num_threads = options_.num_threads;
-      fitter = std::make_unique<FrameFitter>(rig_, extractor_, joint_options, int(members.size()));
+      fitter = std::make_unique<FrameFitter>(member_models, joint_options);
     }
     const std::vector<FitResult> fits = fitter->FitJointly(fit_views, starts, sigmas);
     LogDebug("joint fit of {} fish (first {}): {}", members.size(), members.front(), fits.front().BriefReport());

@@ -89,11 +89,15 @@ struct ShoalFrame {
 class ShoalTracker {
  public:
   // `fish_length`: the fish's length at the run's scale, metres (the unit of
-  // the gates and the duplicate distance). `frame_rate`: Hz. `fit`: every
-  // fish's frame fits. The references outlive the tracker.
+  // the gates and the duplicate distance). `frame_rate`: Hz. `models`: the
+  // model of every fish (one entry), or of each id (num_fish entries; each
+  // fish's own shape, every rig with one pose layout and spine chain: id f's
+  // fits, alone and joint, use models[f]). `fit`: every fish's frame fits.
+  // The references and the models' pointees outlive the tracker. Throws
+  // fishmocap::Error for another number of models.
   ShoalTracker(const ShoalTrackerOptions& options, const FishTrackerOptions& fish_options, double frame_rate,
-               double fish_length, const FishRig& rig, const ContourExtractor& extractor, const FitOptions& fit,
-               const Tank& tank, SharedInitialisationDatabase* database);
+               double fish_length, const std::vector<FishModelRef>& models, const FitOptions& fit, const Tank& tank,
+               SharedInitialisationDatabase* database);
 
   // Steps every id with one frame: `views` (the cameras, this frame's blobs,
   // whether the whole image was searched; tracked_pixels are filled here),
@@ -136,18 +140,17 @@ class ShoalTracker {
   void FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame);
   void DropDuplicates(const EndedCallback& ended, ShoalFrame* frame);
   void EndTrack(size_t fish, TrackEnd why, const EndedCallback& ended, ShoalFrame* frame);
-  std::unique_ptr<FishTracker> NewTracker() const;
+  std::unique_ptr<FishTracker> NewTracker(size_t fish) const;  // a new track of id `fish`
 
   ShoalTrackerOptions options_;
   const FishTrackerOptions& fish_options_;
   double frame_rate_, fish_length_;
-  const FishRig& rig_;
-  const ContourExtractor& extractor_;
+  std::vector<FishModelRef> models_;  // per id
   FitOptions fit_;
   Tank tank_;
   SharedInitialisationDatabase* database_;
   std::vector<Track> tracks_;
-  std::map<size_t, std::unique_ptr<FrameFitter>> joint_fitters_;  // by number of fish
+  std::map<std::vector<const FishRig*>, std::unique_ptr<FrameFitter>> joint_fitters_;  // by the members' rigs
   tbb::task_arena arena_;
 };
 

@@ -68,8 +68,9 @@ class ShoalTrackerTest : public ::testing::Test {
     return shoal->Step({{&camera_, &blobs_, true, {}}}, true, defaults, [](size_t, const FishTracker&) {});
   }
   std::unique_ptr<ShoalTracker> MakeShoal() {
-    return std::make_unique<ShoalTracker>(options_, fish_options_, 57.0, preset_.fish_length, rig_, extractor_,
-                                          FitOptions(), scene_.tank, &database_);
+    return std::make_unique<ShoalTracker>(options_, fish_options_, 57.0, preset_.fish_length,
+                                          std::vector<FishModelRef>{{&rig_, &extractor_}}, FitOptions(), scene_.tank,
+                                          &database_);
   }
   // The pixel distance between where a frame puts fish f and a pose.
   double PixelError(const ShoalFrame& frame, size_t f, const FishPose& truth) const {
