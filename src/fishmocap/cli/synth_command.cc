@@ -1,6 +1,7 @@
-// fishmocap synth --preset NAME [--model M] [--frames N] [--seed N] [--no-images] -o DIR
+// fishmocap synth --preset NAME [--model M] [--fish-shape ID=H,W,F]... [--frames N] [--seed N] [--no-images] -o DIR
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include "fishmocap/cli/commands.h"
 #include "fishmocap/pipeline/synth_dataset.h"
@@ -15,6 +16,7 @@ void AddSynthCommand(CLI::App& app) {
     std::string output;
     bool no_images = false;
     bool list = false;
+    std::vector<std::string> fish_shapes;  // ID=H,W,F
   };
   auto args = std::make_shared<Args>();
   CLI::App* synth = app.add_subcommand("synth", "Write a synthetic dataset with exact ground truth");
@@ -23,6 +25,9 @@ void AddSynthCommand(CLI::App& app) {
   synth->add_option("--model", args->options.model,
                     "The fish's model instead of the preset's species: a species name or a glTF file, scaled to the "
                     "preset's length");
+  synth->add_option("--fish-shape", args->fish_shapes,
+                    "Fish ID as an individual of the model: ID=H,W,F, the factors of its body's height and width and "
+                    "of its fins' extent (repeatable)");
   synth->add_option("--frames", args->options.frames, "Total frames, including the fish-free leading ones");
   synth->add_option("--seed", args->options.seed, "Random seed");
   synth->add_flag("--no-images", args->no_images, "Write masks and ground truth only");
@@ -50,6 +55,17 @@ void AddSynthCommand(CLI::App& app) {
     }
     if (args->output.empty()) throw CLI::RequiredError("--output");
     args->options.images = !args->no_images;
+    for (const std::string& text : args->fish_shapes) {
+      std::istringstream stream(text);
+      int fish = -1;
+      SynthOptions::FishShapeFactors factors;
+      char equals = 0, comma_1 = 0, comma_2 = 0;
+      if (!(stream >> fish >> equals >> factors.height >> comma_1 >> factors.width >> comma_2 >> factors.fins) ||
+          equals != '=' || comma_1 != ',' || comma_2 != ',' || !stream.eof()) {
+        throw CLI::ValidationError("--fish-shape", "expected ID=H,W,F (e.g. 1=1.2,0.85,1.25), got '" + text + "'");
+      }
+      args->options.fish_shapes[fish] = factors;
+    }
     args->options.quiet = app.get_option("--quiet")->as<bool>();
     const SynthSummary summary = WriteSyntheticDataset(args->options, args->output);
     LogInfo("wrote {} frames of {} fish in {} cameras to {} in {:.1f} s", summary.num_frames, summary.num_fish,

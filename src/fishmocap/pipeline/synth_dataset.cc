@@ -12,6 +12,7 @@
 #include "fishmocap/imaging/image_io.h"
 #include "fishmocap/imaging/video_io.h"
 #include "fishmocap/io/results_csv.h"
+#include "fishmocap/model/fish_shape.h"
 #include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/model_info.h"
 #include "fishmocap/model/species.h"
@@ -106,7 +107,8 @@ void WriteSceneAndModel(const SynthOptions& options, const Scene& scene, const F
 }
 
 // gt/params.csv and gt/joints.csv, in frame order, and gt/swim.csv.
-void WriteGroundTruth(const FishRig& rig, const FishModel& model, const std::vector<FishMotion>& motions,
+// Fish f's joints are rigs[f]'s.
+void WriteGroundTruth(const std::vector<FishRig>& rigs, const FishModel& model, const std::vector<FishMotion>& motions,
                       int empty_frames, int num_frames, const std::filesystem::path& out_dir) {
   const int num_fish = static_cast<int>(motions.size());
   std::vector<FishFrameParams> params;
@@ -115,7 +117,7 @@ void WriteGroundTruth(const FishRig& rig, const FishModel& model, const std::vec
     for (int fish = 0; fish < num_fish; ++fish) {
       const FishPose& pose = motions[fish].poses[frame - empty_frames];
       params.push_back({frame, fish, pose, 0.0, 0, TrackStatus::kGroundTruth});
-      const std::vector<Eigen::Vector3d> positions = rig.JointPositions(pose);
+      const std::vector<Eigen::Vector3d> positions = rigs[size_t(fish)].JointPositions(pose);
       for (size_t j = 0; j < positions.size(); ++j) joints.push_back({frame, fish, model.joints[j].name, positions[j]});
     }
   }
@@ -134,14 +136,21 @@ void WriteGroundTruth(const FishRig& rig, const FishModel& model, const std::vec
 
 // Renders and writes the masks (and photos) of frames; holds what the
 // frames share. Each call has its own meshes and intersector, so frames
-// render in parallel.
+// render in parallel. Fish f is posed with rigs[f] (individuals of `model`:
+// its triangles, their vertices moved).
 class DatasetFrameWriter {
  public:
   DatasetFrameWriter(const SynthOptions& options, const DatasetPreset& preset, const Scene& scene,
-                     const FishModel& model, const FishRig& rig, const std::vector<FishMotion>& motions,
+                     const FishModel& model, const std::vector<FishRig>& rigs, const std::vector<FishMotion>& motions,
                      int empty_frames, const std::filesystem::path& out_dir)
-      : options_(options), scene_(scene), media_(scene.tank), rig_(rig), motions_(motions),
-        num_fish_(preset.num_fish), empty_frames_(empty_frames), out_dir_(out_dir) {
+      : options_(options),
+        scene_(scene),
+        media_(scene.tank),
+        rigs_(rigs),
+        motions_(motions),
+        num_fish_(preset.num_fish),
+        empty_frames_(empty_frames),
+        out_dir_(out_dir) {
     // Texture coordinates: the bind-space (body-frame) positions.
     for (const Vertex& vertex : model.vertices) appearance_.body_coordinates.push_back(vertex.position);
     for (const MeshGroup& group : model.groups) {
@@ -166,7 +175,7 @@ class DatasetFrameWriter {
     if (frame >= empty_frames_) {
       for (int fish = 0; fish < num_fish_; ++fish) {
         TriangleMesh mesh;
-        rig_.PoseVertices(motions_[fish].poses[frame - empty_frames_], &mesh.vertices);
+        rigs_[size_t(fish)].PoseVertices(motions_[fish].poses[frame - empty_frames_], &mesh.vertices);
         mesh.triangles = triangles_;
         meshes.push_back(std::move(mesh));
       }
@@ -232,7 +241,7 @@ class DatasetFrameWriter {
   const SynthOptions& options_;
   const Scene& scene_;
   const TankMedia media_;
-  const FishRig& rig_;
+  const std::vector<FishRig>& rigs_;  // per fish
   const std::vector<FishMotion>& motions_;
   const int num_fish_;
   const int empty_frames_;
@@ -243,6 +252,31 @@ class DatasetFrameWriter {
   PhotoRenderOptions photo_;
   std::vector<PhotoBackground> backgrounds_;  // per camera, with options.images
 };
+
+// Per fish, the full-chain rig of its model: `model`, or for a fish of
+// options.fish_shapes its individual, written as gt/fish_<id>.glb.
+std::vector<FishRig> FishRigs(const SynthOptions& options, const FishModel& model, int num_fish,
+                              const std::filesystem::path& out_dir) {
+  FISHMOCAP_REQUIRE(options.fish_shapes.empty() || options.fish_shapes.rbegin()->first < num_fish)
+      << "--fish-shape " << options.fish_shapes.rbegin()->first << ": the preset has fish 0 to " << num_fish - 1;
+  std::vector<FishRig> rigs;
+  for (int fish = 0; fish < num_fish; ++fish) {
+    const auto found = options.fish_shapes.find(fish);
+    if (found == options.fish_shapes.end()) {
+      rigs.push_back(FullChainRig(model));
+      continue;
+    }
+    FishShape shape = FishShape::Identity(model);
+    shape.height.assign(kShapeStations, found->second.height);
+    shape.width.assign(kShapeStations, found->second.width);
+    shape.fins.assign(shape.fins.size(), found->second.fins);
+    FishModel individual = ApplyShape(model, shape);
+    individual.name = "fish_" + std::to_string(fish);
+    WriteGltf(individual, out_dir / "gt" / ("fish_" + std::to_string(fish) + ".glb"));
+    rigs.push_back(FullChainRig(individual));
+  }
+  return rigs;
+}
 
 // video/<camera>.mp4 from the images.
 void WriteDatasetVideos(const Scene& scene, const DatasetPreset& preset, int num_frames,
@@ -265,6 +299,12 @@ void SynthOptions::Check() const {
   FISHMOCAP_REQUIRE(mask_supersampling >= 1 && mask_supersampling <= 16)
       << "--mask-supersampling must be 1 … 16, got " << mask_supersampling;
   FISHMOCAP_REQUIRE(num_threads >= 1) << "--threads must be >= 1, got " << num_threads;
+  for (const auto& [fish, factors] : fish_shapes) {
+    FISHMOCAP_REQUIRE(fish >= 0) << "--fish-shape: the fish id must be >= 0, got " << fish;
+    FISHMOCAP_REQUIRE(factors.height > 0 && factors.width > 0 && factors.fins > 0 && std::isfinite(factors.height) &&
+                      std::isfinite(factors.width) && std::isfinite(factors.fins))
+        << "--fish-shape " << fish << ": the factors must be > 0";
+  }
   FISHMOCAP_REQUIRE(!video || images) << "--video encodes the images: drop --no-images";
   FISHMOCAP_REQUIRE(missing_fins >= 0 && missing_fins <= 1)
       << "--missing-fins is a probability, 0 … 1, got " << missing_fins;
@@ -299,9 +339,10 @@ SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::files
 
   CreateDatasetFolders(options, scene, preset.num_fish, out_dir);
   WriteSceneAndModel(options, scene, model, out_dir);
-  WriteGroundTruth(rig, model, motions, empty_frames, num_frames, out_dir);
+  const std::vector<FishRig> rigs = FishRigs(options, model, preset.num_fish, out_dir);
+  WriteGroundTruth(rigs, model, motions, empty_frames, num_frames, out_dir);
 
-  const DatasetFrameWriter writer(options, preset, scene, model, rig, motions, empty_frames, out_dir);
+  const DatasetFrameWriter writer(options, preset, scene, model, rigs, motions, empty_frames, out_dir);
   Progress progress("frames", num_frames, options.quiet);
   std::mutex progress_mutex;
   tbb::task_arena arena(options.num_threads);

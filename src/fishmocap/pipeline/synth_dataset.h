@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <string>
 
 namespace fishmocap {
@@ -12,6 +13,14 @@ struct SynthOptions {
   // name or a glTF file in the default axes), scaled to the preset's length:
   // an individual unlike the template that a run fits. Empty = the preset's.
   std::string model;
+  // Individuals of that model (--fish-shape ID=H,W,F): fish ID's body height
+  // and width and every fin's extent as factors of the model's (FishShape,
+  // uniform along the body; > 0), at the model's scale. The ground truth
+  // holds each as gt/fish_<ID>.glb; the other fish are the model.
+  struct FishShapeFactors {
+    double height = 1.0, width = 1.0, fins = 1.0;
+  };
+  std::map<int, FishShapeFactors> fish_shapes;
   int frames = -1;                 // total frames including the fish-free leading ones; -1 = the preset's
   unsigned seed = 1;               // every random choice follows from it
   bool images = true;              // also photo-like images (images/<camera>/%06d.png)
@@ -60,6 +69,7 @@ std::string DatasetFrameFileName(int frame);
 //   scene_perturbed.json               the scene with seeded calibration errors (scene_error_*),
 //   gt/params.csv, gt/joints.csv       (docs/file-formats.md; status "gt"),
 //   gt/swim.csv                        frame,fish,tail_beat_hz: the generator's tail-beat frequency.
+//   gt/fish_<id>.glb                   each fish of options.fish_shapes, its own model.
 // Deterministic for a given seed. Throws fishmocap::Error on bad options or
 // when a file cannot be written.
 SynthSummary WriteSyntheticDataset(const SynthOptions& options, const std::filesystem::path& out_dir);
