@@ -51,6 +51,14 @@ std::vector<DatasetPreset> MakePresets() {
       {"front", {0.30, -0.55, 0.135}, {0.30, 0.15, 0.135}, down, 1720.0, ViewThrough::kFront},
       {"top", {0.30, 0.15, 0.87}, {0.30, 0.15, 0.0}, -Eigen::Vector3d::UnitY(), 1750.0, ViewThrough::kWaterSurface},
   };
+  // Dataset 2's tank and cameras with two fish on paths of their own, apart
+  // most of the time (each fish's own shape, track --estimate-shape, needs
+  // frames where no other fish touches it).
+  DatasetPreset apart = dataset2;
+  apart.name = "paper-dataset-2-apart";
+  apart.description = "dataset 2 tank and cameras, two 5 cm female sailfin mollies swimming apart";
+  apart.interaction = Interaction::kIndependent;
+  apart.default_frames = 200;
   // Dataset 1 with the second camera looking obliquely through the right window.
   DatasetPreset side = dataset1;
   side.name = "side-window";
@@ -80,7 +88,7 @@ std::vector<DatasetPreset> MakePresets() {
   shoal40.name = "shoal-top-40";
   shoal40.description = "shoal-top with 40 guppies";
   shoal40.num_fish = 40;
-  return {dataset1, dataset2, side, Small(dataset1), Small(dataset2), Small(side), shoal, shoal40};
+  return {dataset1, dataset2, side, Small(dataset1), Small(dataset2), Small(side), shoal, shoal40, apart};
 }
 
 }  // namespace
