@@ -1,14 +1,16 @@
 #include "fishmocap/pipeline/synth_dataset.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <fstream>
 #include <map>
 #include <sstream>
 
-#include <gtest/gtest.h>
-
 #include "fishmocap/imaging/image_io.h"
 #include "fishmocap/io/results_csv.h"
+#include "fishmocap/model/fish_shape.h"
+#include "fishmocap/model/model_info.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/testing/test_utils.h"
 #include "fishmocap/util/check.h"
@@ -70,6 +72,44 @@ TEST(WriteSyntheticDataset, Nominal) {
   // Fish-free leading frames have empty masks.
   const Image8 empty = ReadImage(dir / "masks" / "front" / "000000.png", 1);
   for (uint8_t value : empty.data) ASSERT_EQ(value, 0);
+}
+
+// --fish-shape: fish 1 of paper-dataset-2-small is an individual, written as
+// gt/fish_1.glb, whose body profile and fins measured over model.glb's are
+// the factors given; the ground truth's joints of each fish are its own
+// model's (the skeleton is the template's: they coincide at one pose), and
+// fish 1's masks, with a thicker body and larger fins, cover more pixels.
+TEST(WriteSyntheticDataset, FishShapesMakeIndividuals) {
+  testing::TempDir plain, shaped;
+  SynthOptions options = SmallOptions(6);
+  options.preset = "paper-dataset-2-small";
+  WriteSyntheticDataset(options, plain.path());
+  options.fish_shapes[1] = {1.2, 1.1, 1.3};
+  WriteSyntheticDataset(options, shaped.path());
+  EXPECT_FALSE(std::filesystem::exists(shaped / "gt" / "fish_0.glb"));
+  const FishModel model = LoadModel((shaped / "model.glb").string());
+  const FishModel individual = LoadModel((shaped / "gt" / "fish_1.glb").string());
+  const BodyProfile template_profile = MeasureBodyProfile(model), profile = MeasureBodyProfile(individual);
+  for (int k = 0; k < kShapeStations; ++k) {
+    EXPECT_NEAR(profile.height[size_t(k)] / template_profile.height[size_t(k)], 1.2, 0.02) << "station " << k;
+    EXPECT_NEAR(profile.width[size_t(k)] / template_profile.width[size_t(k)], 1.1, 0.02) << "station " << k;
+  }
+  for (const std::string& fin : FishShape::Identity(model).fin_groups) {
+    EXPECT_NEAR(FinExtent(individual, fin) / FinExtent(model, fin), 1.3, 0.02) << fin;
+  }
+  EXPECT_EQ(testing::ReadText(plain / "gt" / "joints.csv"), testing::ReadText(shaped / "gt" / "joints.csv"));
+  auto covered = [](const testing::TempDir& dir, int fish) {
+    const Image8 mask = ReadImage(dir / "masks_per_fish" / "top" / std::to_string(fish) / "000005.png", 1);
+    return std::count_if(mask.data.begin(), mask.data.end(), [](uint8_t value) { return value != 0; });
+  };
+  EXPECT_EQ(covered(plain, 0), covered(shaped, 0));
+  EXPECT_GT(covered(shaped, 1), covered(plain, 1) * 1.05);
+  options.fish_shapes[2] = {1.0, 1.0, 1.0};
+  testing::TempDir beyond;
+  EXPECT_THROW(WriteSyntheticDataset(options, beyond.path()), fishmocap::Error);  // the preset has 2 fish
+  options.fish_shapes.erase(2);
+  options.fish_shapes[1].width = 0.0;
+  EXPECT_THROW(WriteSyntheticDataset(options, beyond.path()), fishmocap::Error);
 }
 
 TEST(WriteSyntheticDataset, DeterministicForASeedAndThreadCount) {

@@ -7,7 +7,11 @@
 #include <cstdlib>
 
 #include "fishmocap/fit/ray_traced_contours.h"
+#include "fishmocap/io/results_csv.h"
+#include "fishmocap/model/fish_shape.h"
+#include "fishmocap/model/model_info.h"
 #include "fishmocap/model/species.h"
+#include "fishmocap/pipeline/synth_dataset.h"
 #include "fishmocap/synth/dataset_presets.h"
 #include "fishmocap/testing/test_utils.h"
 #include "fishmocap/util/angles.h"
@@ -116,6 +120,80 @@ TEST(SizeFromBlobs, TheNinetiethPercentileOfTheFiniteRatios) {
   ratios.push_back(std::nan(""));
   EXPECT_NEAR(SizeFromBlobs(ratios), 1.0, 1e-12);
   EXPECT_TRUE(std::isnan(SizeFromBlobs({})));
+}
+
+// --estimate-shape with two fish of different shapes (fish 1 of the dataset
+// is an individual: body 20 % higher and 15 % narrower, fins 25 % larger):
+// each track's recovered factors lie nearer its own fish's truth than the
+// other fish's, and within 5 % (profiles) and 12 % (fins: the small
+// pectoral fins come out 7 to 11 % large for either fish, as for one fish
+// alone) of it; each fish's model is written as fish_<id>.glb, skinned like
+// the template.
+TEST(RunTrack, EachFishHasItsOwnShape) {
+  testing::TempDir dir;
+  SynthOptions synth;
+  synth.preset = "paper-dataset-2-apart";
+  synth.frames = 35;  // 10 fish-free
+  synth.images = false;
+  synth.quiet = true;
+  synth.fish_shapes[1] = {1.2, 0.85, 1.25};
+  WriteSyntheticDataset(synth, dir / "data");
+  TrackOptions options;
+  options.inputs.scene = dir / "data" / "scene.json";
+  options.inputs.model = (dir / "data" / "model.glb").string();
+  for (const std::string camera : {"front", "top"})
+    options.inputs.masks.emplace_back(camera, dir / "data" / "masks" / camera);
+  options.shoal.num_fish = 2;
+  options.fish_model.estimate_shape = 25;
+  options.tracking.fish.init_database_cache.clear();
+  options.outputs.quiet = true;
+  const TrackSummary summary = RunTrack(options, dir / "out");
+  ASSERT_EQ(summary.shapes.size(), 2u);
+  // Track id → dataset fish: the nearest root in the first frame that has both.
+  const std::vector<FishFrameParams> truth = ReadParamsCsv(dir / "data" / "gt" / "params.csv");
+  const std::vector<FishFrameParams> fitted = ReadParamsCsv(dir / "out" / "params.csv");
+  const int frame = fitted.front().frame;
+  auto root = [frame](const std::vector<FishFrameParams>& rows, int fish) {
+    for (const FishFrameParams& row : rows) {
+      if (row.frame == frame && row.fish == fish) return row.pose.root_position;
+    }
+    return Eigen::Vector3d(Eigen::Vector3d::Constant(1e9));
+  };
+  const bool swapped = (root(fitted, 0) - root(truth, 1)).norm() < (root(fitted, 0) - root(truth, 0)).norm();
+  const FishModel model = LoadModel(options.inputs.model);
+  FishShape plain = FishShape::Identity(model), individual = plain;
+  individual.height.assign(kShapeStations, 1.2);
+  individual.width.assign(kShapeStations, 0.85);
+  individual.fins.assign(individual.fins.size(), 1.25);
+  for (int track = 0; track < 2; ++track) {
+    ASSERT_TRUE(summary.shapes[size_t(track)]) << "track " << track;
+    const ShapeEstimate& estimate = *summary.shapes[size_t(track)];
+    const bool is_individual = (track == 1) != swapped;
+    const std::vector<double> own = (is_individual ? individual : plain).Factors();
+    const std::vector<double> other = (is_individual ? plain : individual).Factors();
+    const std::vector<double> factors = estimate.shape.Factors();
+    double own_distance = 0.0, other_distance = 0.0;
+    for (size_t k = 0; k < factors.size(); ++k) {
+      own_distance += std::pow(factors[k] - own[k], 2);
+      other_distance += std::pow(factors[k] - other[k], 2);
+      const bool fin = int(k) >= 2 * kShapeStations;
+      std::printf("[ figures ] track %d (%s): %s %.3f (truth %.3f)\n", track,
+                  is_individual ? "the individual" : "the template", estimate.shape.FactorName(int(k)).c_str(),
+                  factors[k], own[k]);
+      if (estimate.observable[k])
+        EXPECT_NEAR(factors[k] / own[k], 1.0, fin ? 0.12 : 0.05) << estimate.shape.FactorName(int(k));
+    }
+    EXPECT_LT(std::sqrt(own_distance), 0.5 * std::sqrt(other_distance)) << "track " << track;
+    EXPECT_NEAR(estimate.scale, 1.0, 0.03) << "track " << track;
+    const FishModel written = LoadModel((dir / "out" / ("fish_" + std::to_string(track) + ".glb")).string());
+    EXPECT_EQ(written.vertices.size(), model.vertices.size());
+    EXPECT_EQ(written.joints.size(), model.joints.size());
+    const BodyProfile profile = MeasureBodyProfile(written), template_profile = MeasureBodyProfile(model);
+    EXPECT_NEAR(profile.width[2] / template_profile.width[2], estimate.shape.width[2] * estimate.scale, 0.02);
+  }
+  EXPECT_EQ(summary.shape->shape.Factors(), summary.shapes[0]->shape.Factors());
+  EXPECT_NE(testing::ReadText(dir / "out" / "summary.json").find("\"shapes\""), std::string::npos);
+  for (const FishFrameParams& row : fitted) EXPECT_EQ(row.pose.scale, Eigen::Vector3d::Ones()) << "frame " << row.frame;
 }
 
 }  // namespace
