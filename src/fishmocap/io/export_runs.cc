@@ -1,6 +1,7 @@
 #include "fishmocap/io/export_runs.h"
 
 #include <algorithm>
+#include <map>
 #include <optional>
 
 #include "fishmocap/io/bvh_writer.h"
@@ -22,6 +23,21 @@ FishModel RequiredModel(const std::filesystem::path& result_dir, const std::stri
                                            "output folder); give the fitted model with --model");
   }
   return *loaded;
+}
+
+// The own models (fish_<id>.glb) of the fish of `tracks` that have one in
+// result_dir, unless a model is given (`model`, which then carries every fish).
+std::map<int, FishModel> OwnModels(const std::filesystem::path& result_dir, const std::string& model,
+                                   const std::vector<FishTrack>& tracks) {
+  std::map<int, FishModel> own;
+  if (!model.empty()) return own;
+  for (const FishTrack& track : tracks) {
+    if (const std::optional<std::filesystem::path> found = FindFishModel(result_dir, track.fish)) {
+      LogInfo("fish {}: its own model {}", track.fish, found->string());
+      own.emplace(track.fish, LoadModel(found->string()));
+    }
+  }
+  return own;
 }
 
 std::vector<FishTrack> ReadTracks(const std::filesystem::path& result_dir) {
@@ -72,7 +88,7 @@ void RunExportGltf(const ExportGltfRun& run) {
   GltfAnimationOptions options;
   options.fps = run.fps;
   if (run.retarget.empty()) {
-    WriteGltfAnimation(fitted, tracks, options, run.output);
+    WriteGltfAnimation(fitted, tracks, options, run.output, OwnModels(run.result_dir, run.model, tracks));
   } else {
     const FishModel target = LoadModel(run.retarget);
     CheckRetargetCompatible(fitted, target);
@@ -91,7 +107,8 @@ void RunExportBvh(const ExportBvhRun& run) {
   FISHMOCAP_REQUIRE(chosen) << (run.result_dir / "params.csv").string() << ": no fish " << run.fish;
   BvhOptions options;
   options.fps = run.fps;
-  WriteBvh(model, *chosen, options, run.output);
+  const std::map<int, FishModel> own = OwnModels(run.result_dir, run.model, {*chosen});
+  WriteBvh(own.empty() ? model : own.begin()->second, *chosen, options, run.output);
   LogInfo("wrote fish {} ({} frames) to {}", chosen->fish, chosen->frames.size(), run.output.string());
 }
 

@@ -3,7 +3,9 @@
 // writes one file. The CLI only fills these structs.
 //
 // Model: `model` is a glTF file or a built-in species name; empty = the
-// folder's model.glb or ../model.glb (FindResultModel). Scene: likewise
+// folder's model.glb or ../model.glb (FindResultModel), and for `export
+// gltf` and `export bvh` each fish's own fish_<id>.glb in the folder where
+// there is one (FindFishModel; track --estimate-shape writes them). Scene: likewise
 // scene.json or ../scene.json (FindResultScene). Every run throws
 // fishmocap::Error for a missing input or option, with a message that says
 // what to give.

@@ -85,6 +85,41 @@ TEST_F(ResultFolder, ModelAxesAreRead) {
   EXPECT_NE(testing::ReadText(dir_ / "reference.glb"), testing::ReadText(dir_ / "without_axes.glb"));
 }
 
+// The offsets (joint rest positions, metres) of a BVH file's joints, in file order.
+std::vector<Eigen::Vector3d> BvhOffsets(const std::filesystem::path& path) {
+  std::ifstream stream(path);
+  std::vector<Eigen::Vector3d> offsets;
+  for (std::string word; stream >> word;) {
+    if (word != "OFFSET") continue;
+    Eigen::Vector3d offset;
+    stream >> offset.x() >> offset.y() >> offset.z();
+    offsets.push_back(offset);
+  }
+  return offsets;
+}
+
+// A fish with its own model in the folder (gt/fish_1.glb, here the model at
+// 1.5 times its size) is exported on it, unless --model names another.
+TEST_F(ResultFolder, AFishWithItsOwnModelIsExportedOnIt) {
+  const std::filesystem::path result = dir_ / "gt";
+  RunExportGltf({result, dir_ / "shared.glb", "", "", 57.0});
+  RunExportBvh({result, dir_ / "shared.bvh", "", 1, 57.0});
+  FishModel own = ReadGltf(dir_ / "model.glb");
+  ScaleModel(1.5, &own);
+  WriteGltf(own, result / "fish_1.glb");
+  RunExportGltf({result, dir_ / "own.glb", "", "", 57.0});
+  RunExportBvh({result, dir_ / "own.bvh", "", 1, 57.0});
+  RunExportBvh({result, dir_ / "given.bvh", (dir_ / "model.glb").string(), 1, 57.0});
+  RunExportBvh({result, dir_ / "fish0.bvh", "", 0, 57.0});
+  EXPECT_GT(std::filesystem::file_size(dir_ / "own.glb"), std::filesystem::file_size(dir_ / "shared.glb") + 10000u);
+  const std::vector<Eigen::Vector3d> shared = BvhOffsets(dir_ / "shared.bvh"), mine = BvhOffsets(dir_ / "own.bvh");
+  ASSERT_EQ(shared.size(), mine.size());
+  ASSERT_GT(shared.size(), 2u);
+  for (size_t j = 1; j < shared.size(); ++j) EXPECT_LT((mine[j] - 1.5 * shared[j]).norm(), 1e-5) << "joint " << j;
+  EXPECT_EQ(testing::ReadText(dir_ / "given.bvh"), testing::ReadText(dir_ / "shared.bvh"));
+  EXPECT_EQ(BvhOffsets(dir_ / "fish0.bvh"), shared);
+}
+
 TEST_F(ResultFolder, MissingInputsAreErrors) {
   const std::filesystem::path result = dir_ / "gt";
   EXPECT_THROW(RunExportBvh({result, dir_ / "anim.bvh", "", 7, 57.0}), Error);  // no fish 7

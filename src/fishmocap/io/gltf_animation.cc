@@ -116,6 +116,43 @@ int AppendFishNodes(const tinygltf::Model& base, int num_joints, int num_groups,
   return first_joint;
 }
 
+// Appends `other`'s mesh data to *gltf: its buffer's bytes after buffer 0's
+// (4-byte aligned), its buffer views, accessors and meshes renumbered.
+// Returns `other` with its nodes and skins pointing at them (a base for
+// AppendFishNodes).
+tinygltf::Model AppendMeshData(tinygltf::Model other, tinygltf::Model* gltf) {
+  FISHMOCAP_CHECK(other.buffers.size() == 1 && gltf->buffers.size() == 1) << "one buffer per document";
+  std::vector<unsigned char>& data = gltf->buffers[0].data;
+  data.resize((data.size() + 3) / 4 * 4, 0);
+  const size_t byte_offset = data.size();
+  data.insert(data.end(), other.buffers[0].data.begin(), other.buffers[0].data.end());
+  const int first_view = int(gltf->bufferViews.size()), first_accessor = int(gltf->accessors.size());
+  const int first_mesh = int(gltf->meshes.size());
+  for (tinygltf::BufferView view : other.bufferViews) {
+    view.buffer = 0;
+    view.byteOffset += byte_offset;
+    gltf->bufferViews.push_back(view);
+  }
+  for (tinygltf::Accessor accessor : other.accessors) {
+    if (accessor.bufferView >= 0) accessor.bufferView += first_view;
+    gltf->accessors.push_back(accessor);
+  }
+  for (tinygltf::Mesh mesh : other.meshes) {
+    for (tinygltf::Primitive& primitive : mesh.primitives) {
+      for (auto& attribute : primitive.attributes) attribute.second += first_accessor;
+      if (primitive.indices >= 0) primitive.indices += first_accessor;
+    }
+    gltf->meshes.push_back(mesh);
+  }
+  for (tinygltf::Node& node : other.nodes) {
+    if (node.mesh >= 0) node.mesh += first_mesh;
+  }
+  for (tinygltf::Skin& skin : other.skins) {
+    if (skin.inverseBindMatrices >= 0) skin.inverseBindMatrices += first_accessor;
+  }
+  return other;
+}
+
 // Appends the animation of one fish: one shared time accessor (frame / fps
 // seconds), then translation and rotation channels of every animated joint
 // and the root's scale channel when its scale changes. `what` names the fish
@@ -179,7 +216,8 @@ Eigen::Matrix3d GltfFromWorld() {
 }
 
 void WriteGltfAnimation(const FishModel& model, const std::vector<FishTrack>& tracks,
-                        const GltfAnimationOptions& options, const std::filesystem::path& path) {
+                        const GltfAnimationOptions& options, const std::filesystem::path& path,
+                        const std::map<int, FishModel>& own_models) {
   options.Check();
   const std::string file = path.string();
   IsBinaryGltfPath(path);  // throws for another extension before any work
@@ -208,17 +246,23 @@ void WriteGltfAnimation(const FishModel& model, const std::vector<FishTrack>& tr
     const std::string fish_name = "fish_" + std::to_string(track.fish);
     const std::string what = file + ": " + fish_name;
     FISHMOCAP_CHECK(!track.frames.empty() && track.frames.size() == track.poses.size()) << what << " has no frames";
+    const auto own = own_models.find(track.fish);
+    const FishModel& fish_model = own == own_models.end() ? model : own->second;
+    FISHMOCAP_CHECK(int(fish_model.joints.size()) == num_joints && int(fish_model.groups.size()) == num_groups)
+        << what << ": its own model has other joints or mesh groups than the model";
     RigOptions rig_options;
     rig_options.num_bend = int(track.poses[0].bend.size());
     rig_options.num_dorsoventral = int(track.poses[0].dorsoventral.size());
-    const FishRig rig(model, rig_options);
+    const FishRig rig(fish_model, rig_options);
     const std::vector<int> animated = AnimatedJoints(rig);
-    const std::vector<std::vector<Trs>> keys = PoseKeys(model, rig, animated, track, what);
-    const int first_joint = AppendFishNodes(base, num_joints, num_groups, fish_name, &gltf, &scene);
+    const std::vector<std::vector<Trs>> keys = PoseKeys(fish_model, rig, animated, track, what);
+    const int first_joint =
+        AppendFishNodes(own == own_models.end() ? base : AppendMeshData(GltfDocumentOf(fish_model), &gltf), num_joints,
+                        num_groups, fish_name, &gltf, &scene);
     for (size_t a = 0; a < animated.size(); ++a) {
       SetNodeTrs(keys[a][0], &gltf.nodes[first_joint + animated[a]]);
     }
-    AppendFishAnimation(model, track, animated, keys, first_joint, options.fps, fish_name, what, &gltf);
+    AppendFishAnimation(fish_model, track, animated, keys, first_joint, options.fps, fish_name, what, &gltf);
   }
   gltf.scenes.push_back(scene);
   gltf.defaultScene = 0;

@@ -2,9 +2,10 @@
 // (model/gltf_document.h) with each fish's nodes and animation added (the
 // only tinygltf user in io).
 //
-// The file holds, for every fish, a copy of the skinned model (mesh, skin and
-// joint nodes as WriteGltf writes them) and one animation named
-// "fish_<id>". Frames and units:
+// The file holds, for every fish, a copy of the skinned model (skin and
+// joint nodes as WriteGltf writes them, sharing the model's mesh, or its own
+// model's mesh for a fish with one) and one animation named "fish_<id>".
+// Frames and units:
 //   - The scene root is one node "tank" whose rotation maps the tank (world)
 //     frame (z up, docs/conventions.md) into glTF's +Y-up frame:
 //     (X, Y, Z)_gltf = (x, z, −y)_world. Lengths are metres.
@@ -25,6 +26,7 @@
 #pragma once
 
 #include <filesystem>
+#include <map>
 #include <vector>
 
 #include "fishmocap/io/result_folder.h"
@@ -43,12 +45,16 @@ Eigen::Matrix3d GltfFromWorld();
 
 // Writes the animation of `tracks` (at least one; each with at least one
 // frame, poses with the same number K of bend values and M of dorso-ventral
-// values) on `model`, rigged with RigOptions{K, M}. The format follows the
+// values) on `model`, rigged with RigOptions{K, M}; a fish with an entry in
+// `own_models` (by fish id: its own shape, track --estimate-shape's
+// fish_<id>.glb, with `model`'s joints and mesh groups) on its own model,
+// whose mesh the file then holds beside `model`'s. The format follows the
 // extension: ".glb" or ".gltf" (buffer embedded). Throws fishmocap::Error for
 // an invalid model, poses that do not fit the rig, a joint transform with
 // shear, another extension, or a file that cannot be written.
 void WriteGltfAnimation(const FishModel& model, const std::vector<FishTrack>& tracks,
-                        const GltfAnimationOptions& options, const std::filesystem::path& path);
+                        const GltfAnimationOptions& options, const std::filesystem::path& path,
+                        const std::map<int, FishModel>& own_models = {});
 
 // Checks that `target` can carry an animation fitted with `fitted`
 // (retargeting): both have the same joint names with the same parent names.

@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <regex>
 
@@ -54,8 +55,8 @@ TEST(CheckRetargetCompatible, SameNamesOnly) {
 }
 
 // The Khronos validator (npm gltf-validator) reports no error and no warning
-// on one-fish and two-fish exports, binary and JSON. Skipped without node or
-// the package.
+// on one-fish and two-fish exports, binary and JSON, and on two fish of
+// which one has its own shape. Skipped without node or the package.
 TEST(WriteGltfAnimation, PassesKhronosValidatorWithoutWarnings) {
   testing::TempDir dir;
   const FishModel model = testing::ExportedSpecies(dir.path());
@@ -75,6 +76,13 @@ TEST(WriteGltfAnimation, PassesKhronosValidatorWithoutWarnings) {
     files += " '" + retargeted + "'";
     names.push_back(retargeted);
   }
+  FishShape shape = FishShape::Identity(model);
+  shape.width.assign(kShapeStations, 0.8);
+  const std::string own = (dir / "own_shape.glb").string();
+  WriteGltfAnimation(model, testing::SwimTracks(model, 2, 30, 0, Eigen::Vector3d::Ones()), {}, own,
+                     {{1, ApplyShape(model, shape)}});
+  files += " '" + own + "'";
+  names.push_back(own);
   const std::optional<int> status =
       testing::RunNodeScript("src/fishmocap/model/validate_gltf.cjs", files, dir / "report.txt");
   if (!status) GTEST_SKIP() << "node or gltf-validator is not installed";
@@ -101,14 +109,18 @@ TEST(WriteGltfAnimation, ThreeJsPlaybackMatchesRig) {
   shape.width.assign(kShapeStations, 0.8);
   shape.fins.assign(shape.fins.size(), 1.25);
   const FishModel individual = ApplyShape(fitted, shape);
-  // −2: two fish retargeted onto the male; −1: one fish on the individual's shape.
-  for (int num_fish : {1, 2, -2, -1}) {
+  // −2: two fish retargeted onto the male; −1: one fish on the individual's
+  // shape; 3: three fish, fish 1 on its own model (the individual's shape).
+  for (int num_fish : {1, 2, -2, -1, 3}) {
     const FishModel& model = num_fish > 0 ? fitted : num_fish == -2 ? male : individual;
+    const std::map<int, FishModel> own_models =
+        num_fish == 3 ? std::map<int, FishModel>{{1, individual}} : std::map<int, FishModel>{};
     const std::vector<FishTrack> tracks =
         testing::SwimTracks(fitted, std::abs(num_fish), 40, 7, Eigen::Vector3d(1.1, 0.9, 1.05));
     const std::string path = (dir / ("anim" + std::to_string(num_fish) + ".glb")).string();
-    WriteGltfAnimation(model, tracks, {}, path);
-    const FishRig rig(model, RigOptions{int(tracks[0].poses[0].bend.size()), 0, ""});
+    WriteGltfAnimation(model, tracks, {}, path, own_models);
+    const RigOptions rig_options{int(tracks[0].poses[0].bend.size()), 0, ""};
+    const FishRig model_rig(model, rig_options), individual_rig(individual, rig_options);
     nlohmann::json request = {{"model", path}, {"times", nlohmann::json::array()}};
     std::vector<int> sampled;
     for (size_t f = 0; f < tracks[0].frames.size(); f += 5) {
@@ -128,6 +140,7 @@ TEST(WriteGltfAnimation, ThreeJsPlaybackMatchesRig) {
     int compared = 0;
     for (size_t s = 0; s < sampled.size(); ++s) {
       for (const FishTrack& track : tracks) {
+        const FishRig& rig = own_models.count(track.fish) ? individual_rig : model_rig;
         std::vector<Eigen::Vector3d> expected;
         rig.PoseVertices(track.poses[sampled[s]], &expected);
         int offset = 0;  // the groups' vertices follow each other in the model
@@ -147,6 +160,7 @@ TEST(WriteGltfAnimation, ThreeJsPlaybackMatchesRig) {
       }
     }
     std::cout << tracks.size() << " fish" << (num_fish < 0 ? ", retargeted" : "")
+              << (own_models.empty() ? "" : ", one on its own model")
               << ": three.js AnimationMixer vs FishRig: " << compared << " vertices, max difference " << worst
               << " m\n";
     EXPECT_LT(worst, 1e-5);

@@ -82,6 +82,12 @@ std::optional<std::filesystem::path> FindResultModel(const std::filesystem::path
   return FindInFolderOrParent(dir, "model.glb");
 }
 
+std::optional<std::filesystem::path> FindFishModel(const std::filesystem::path& dir, int fish) {
+  const std::filesystem::path path = dir / ("fish_" + std::to_string(fish) + ".glb");
+  if (std::filesystem::exists(path)) return path;
+  return std::nullopt;
+}
+
 std::optional<std::filesystem::path> FindResultScene(const std::filesystem::path& dir) {
   return FindInFolderOrParent(dir, "scene.json");
 }

@@ -46,6 +46,10 @@ std::vector<JointTrack> GroupJointTracks(const std::vector<JointPosition>& rows)
 // The model of a result folder: dir/model.glb, else dir/../model.glb;
 // nullopt when neither exists.
 std::optional<std::filesystem::path> FindResultModel(const std::filesystem::path& dir);
+// The own model of fish `fish` in a result folder (track --estimate-shape's,
+// a synthetic dataset's gt/ individuals): dir/fish_<fish>.glb; nullopt when
+// it does not exist (the fish's model is then the folder's).
+std::optional<std::filesystem::path> FindFishModel(const std::filesystem::path& dir, int fish);
 // The scene of a result folder: dir/scene.json, else dir/../scene.json;
 // nullopt when neither exists.
 std::optional<std::filesystem::path> FindResultScene(const std::filesystem::path& dir);
