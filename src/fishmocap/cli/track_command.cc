@@ -113,7 +113,7 @@ void AddRunFlags(CLI::App* track, const std::shared_ptr<TrackArgs>& args) {
   track
       ->add_option("--estimate-shape", args->options.fish_model.estimate_shape,
                    "Frames of the shape estimation, size included: the fish's own body height and width profiles "
-                   "and fin sizes, written as fish_0.glb (0: off)")
+                   "and fin sizes, each fish's written as fish_<id>.glb (0: off)")
       ->check(AtLeast(0));
   track
       ->add_option("--model-scale", args->options.fish_model.model_scale,
