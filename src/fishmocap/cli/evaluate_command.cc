@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "fishmocap/cli/commands.h"
+#include "fishmocap/io/result_folder.h"
 #include "fishmocap/model/model_info.h"
 #include "fishmocap/pipeline/evaluate.h"
 #include "fishmocap/pipeline/silhouette_agreement.h"
@@ -25,8 +26,8 @@ void AddEvaluateCommand(CLI::App& app) {
   evaluate->add_option("--result", args->results, "Result folder; repeat to compare several side by side")->required();
   evaluate->add_option("--plots", args->plots, "Folder for box plots (SVG)");
   evaluate->add_flag("--silhouettes", args->silhouettes,
-                     "Also the IoU of the fitted model's ray-traced masks with the dataset's masks (the result's "
-                     "fish_0.glb, else --model)");
+                     "Also the IoU of the fitted model's ray-traced masks with the dataset's masks (--model, else "
+                     "the result's model.glb; each fish's own fish_<id>.glb where the result has one)");
   evaluate->add_option("--model", args->model, "The model of the results for --silhouettes (file or species)");
   evaluate->callback([args] {
     std::vector<EvaluationResult> results;
@@ -35,11 +36,11 @@ void AddEvaluateCommand(CLI::App& app) {
     if (!args->plots.empty()) WriteEvaluationPlots(results, args->plots);
     if (!args->silhouettes) return;
     for (const std::string& result : args->results) {
-      const std::filesystem::path own = std::filesystem::path(result) / "fish_0.glb";
-      if (!std::filesystem::exists(own) && args->model.empty()) {
-        FISHMOCAP_THROW("evaluate --silhouettes: " << result << " has no fish_0.glb; give the model with --model");
+      const std::optional<std::filesystem::path> found = FindResultModel(result);
+      if (!found && args->model.empty()) {
+        FISHMOCAP_THROW("evaluate --silhouettes: " << result << " has no model.glb; give the model with --model");
       }
-      const FishModel model = LoadModel(std::filesystem::exists(own) ? own.string() : args->model);
+      const FishModel model = LoadModel(args->model.empty() ? found->string() : args->model);
       SilhouetteAgreement agreement = MeasureSilhouetteAgreement(args->gt, result, model);
       std::vector<double>& iou = agreement.iou;
       if (iou.empty()) {

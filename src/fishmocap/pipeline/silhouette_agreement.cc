@@ -5,8 +5,10 @@
 #include <string>
 
 #include "fishmocap/imaging/image_io.h"
+#include "fishmocap/io/result_folder.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/fish_rig.h"
+#include "fishmocap/model/model_info.h"
 #include "fishmocap/pipeline/synth_dataset.h"
 #include "fishmocap/scene/scene.h"
 #include "fishmocap/synth/mask_renderer.h"
@@ -22,11 +24,11 @@ SilhouetteAgreement MeasureSilhouetteAgreement(const std::filesystem::path& data
                                                int max_frames) {
   FISHMOCAP_CHECK_GE(max_frames, 1) << "silhouettes: max_frames must be >= 1";
   const Scene scene = ReadScene(dataset / "scene.json");
-  std::map<int, std::vector<FishPose>> poses;  // trusted rows by frame
+  std::map<int, std::vector<std::pair<int, FishPose>>> poses;  // trusted rows (fish, pose) by frame
   int num_bend = -1;
   for (const FishFrameParams& row : ReadParamsCsv(result / "params.csv")) {
     if (!HasTrustedPose(row.status)) continue;
-    poses[row.frame].push_back(row.pose);
+    poses[row.frame].emplace_back(row.fish, row.pose);
     num_bend = int(row.pose.bend.size());
   }
   SilhouetteAgreement agreement;
@@ -34,6 +36,18 @@ SilhouetteAgreement MeasureSilhouetteAgreement(const std::filesystem::path& data
   RigOptions rig_options;
   rig_options.num_bend = num_bend;
   const FishRig rig(model, rig_options);
+  std::map<int, FishRig> own_rigs;
+  for (const auto& [frame, rows] : poses) {
+    for (const auto& [fish, pose] : rows) {
+      const std::optional<std::filesystem::path> own =
+          own_rigs.count(fish) ? std::nullopt : FindFishModel(result, fish);
+      if (!own) continue;
+      const FishModel own_model = LoadModel(own->string());
+      FISHMOCAP_CHECK(own_model.vertices.size() == model.vertices.size())
+          << own->string() << ": fish " << fish << "'s own model has other vertices than the model";
+      own_rigs.emplace(fish, FishRig(own_model, rig_options));
+    }
+  }
   std::vector<Eigen::Vector3i> triangles;
   for (const MeshGroup& group : model.groups) {
     if (group.enabled) triangles.insert(triangles.end(), group.triangles.begin(), group.triangles.end());
@@ -45,9 +59,10 @@ SilhouetteAgreement MeasureSilhouetteAgreement(const std::filesystem::path& data
   for (int i = 0; i < count; ++i) {
     const int frame = frames[size_t(i * int(frames.size()) / count)];
     std::vector<TriangleMesh> meshes;
-    for (const FishPose& pose : poses[frame]) {
+    for (const auto& [fish, pose] : poses[frame]) {
       TriangleMesh mesh;
-      rig.PoseVertices(pose, &mesh.vertices);
+      const auto own = own_rigs.find(fish);
+      (own == own_rigs.end() ? rig : own->second).PoseVertices(pose, &mesh.vertices);
       mesh.triangles = triangles;
       meshes.push_back(std::move(mesh));
     }

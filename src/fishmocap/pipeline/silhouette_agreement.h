@@ -13,8 +13,9 @@ namespace fishmocap {
 // result's frames with a trusted pose: the intersection over union of the
 // dataset's mask (masks/<camera>/%06d.png, all fish) with the ray-traced
 // masks of every trusted row of that frame (`model` at the row's parameters,
-// the rig of the rows' bend count). 1 is a perfect cover. Throws
-// fishmocap::Error naming a missing or unreadable file.
+// the rig of the rows' bend count; a fish with its own model in `result`,
+// track --estimate-shape's fish_<id>.glb, that model). 1 is a perfect
+// cover. Throws fishmocap::Error naming a missing or unreadable file.
 struct SilhouetteAgreement {
   std::vector<double> iou;  // one per (frame, camera) with some fish in the mask or the model
   int frames = 0;
