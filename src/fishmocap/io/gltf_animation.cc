@@ -228,10 +228,15 @@ void WriteGltfAnimation(const FishModel& model, const std::vector<FishTrack>& tr
 
   tinygltf::Model gltf;
   gltf.asset = base.asset;
-  gltf.buffers = base.buffers;
-  gltf.bufferViews = base.bufferViews;
-  gltf.accessors = base.accessors;
-  gltf.meshes = base.meshes;
+  // The model's mesh, unless every fish has its own (an unused mesh).
+  const bool shared = std::any_of(tracks.begin(), tracks.end(),
+                                  [&](const FishTrack& track) { return own_models.count(track.fish) == 0; });
+  gltf.buffers = shared ? base.buffers : std::vector<tinygltf::Buffer>(1);
+  if (shared) {
+    gltf.bufferViews = base.bufferViews;
+    gltf.accessors = base.accessors;
+    gltf.meshes = base.meshes;
+  }
 
   tinygltf::Node tank;
   tank.name = "tank";

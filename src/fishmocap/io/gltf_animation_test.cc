@@ -83,12 +83,18 @@ TEST(WriteGltfAnimation, PassesKhronosValidatorWithoutWarnings) {
                      {{1, ApplyShape(model, shape)}});
   files += " '" + own + "'";
   names.push_back(own);
+  // Every fish with its own model: the model's mesh is left out (no unused object).
+  const std::string all_own = (dir / "all_own_shapes.glb").string();
+  WriteGltfAnimation(model, testing::SwimTracks(model, 2, 30, 0, Eigen::Vector3d::Ones()), {}, all_own,
+                     {{0, ApplyShape(model, shape)}, {1, model}});
+  files += " '" + all_own + "'";
   const std::optional<int> status =
       testing::RunNodeScript("src/fishmocap/model/validate_gltf.cjs", files, dir / "report.txt");
   if (!status) GTEST_SKIP() << "node or gltf-validator is not installed";
   const std::string report = testing::ReadText(dir / "report.txt");
   std::cout << report;
   EXPECT_EQ(*status, 0) << report;
+  EXPECT_NE(report.find(all_own + ": 0 errors, 0 warnings, 0 infos"), std::string::npos) << report;
   for (const std::string& name : names) {
     EXPECT_NE(report.find(name + ": 0 errors, 0 warnings"), std::string::npos) << name << "\n" << report;
   }
