@@ -183,6 +183,15 @@ void AddForegroundAroundBlob(const cv::Mat& frame, const cv::Mat& background, co
   const double median_contrast = InterpolatedMedian(core);
   cv::Mat above = difference(box) > cv::max(threshold(box), kFaintestPart * median_contrast);
   DropPixelsFainterThanHalfTheirNeighbourhood(frame, background, difference, box, &above);
+  // And the ring of pixels around those that the noise threshold and the
+  // half-neighbourhood rule alone keep: the blurred edge of a fin paler than
+  // a quarter of the body, whose pixels mix the fin and the background by
+  // its coverage (without it, such a fin lost a pixel all along its edge).
+  cv::Mat ring = difference(box) > threshold(box);
+  DropPixelsFainterThanHalfTheirNeighbourhood(frame, background, difference, box, &ring);
+  cv::Mat near_above;
+  cv::dilate(above, near_above, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
+  above |= ring & near_above;
   // Of the pixels left, those connected to the detected blob.
   const int num_parts = cv::connectedComponents(above, *part_labels, 8, CV_32S);
   std::vector<bool> touches(num_parts, false);
