@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -145,6 +146,67 @@ TEST(Segmentation, AutomaticThresholdPlacesTheContourOnTheTrueEdge) {
   const EdgeErrors errors = EdgeErrorsFromTheDisc(blobs[0], centre);
   EXPECT_LT(std::abs(errors.mean), 0.15);  // unbiased: neither the faint fringe nor the dark core
   EXPECT_LT(errors.worst, 1.0);
+}
+
+// The disc with a pale fin (18 levels against the disc's 50: paler than a
+// quarter of it, which keeps the fin's inside but not its blurred edge), on
+// a flat background: a band out of the disc's side whose top and bottom
+// edges are blurred over 2 pixels (the fin's darkening ramps linearly from
+// 0 to 18 levels across them) and slope, so that the pixel grid cuts them at
+// every sub-pixel offset. The fin's contour points lie on average within
+// 0.35 px of the middle of the ramps, where half the fin darkens the pixel:
+// −0.30 px, against −0.45 px without the ring of edge pixels around the
+// kept ones. What remains is the half-neighbourhood rule's: the largest of
+// nine noisy neighbours reads the fin's contrast high.
+TEST(Segmentation, APaleFinKeepsItsEdge) {
+  const std::vector<double> texture(kWidth * kHeight, 130.0);  // flat: see the test below for a textured one
+  Segmenter segmenter(SegmentationOptions{}, BackgroundFrames(texture));
+  const Eigen::Vector2d centre(150.3, 110.7);
+  const double fin_left = centre.x() + kRadius - 3.0, fin_right = centre.x() + kRadius + 30.0;
+  // The edges slope, so that the pixel grid cuts them at every sub-pixel offset.
+  constexpr double kFinSlope = 0.1;
+  const double fin_top = centre.y() - 5.3, fin_bottom = centre.y() + 4.6;
+  auto fin_coverage = [&](int u, int v) {
+    double sum = 0.0;
+    for (int i = 0; i < 8; ++i) {
+      for (int j = 0; j < 8; ++j) {
+        const double x = u - 0.5 + (i + 0.5) / 8, y = v - 0.5 + (j + 0.5) / 8;
+        if (x < fin_left || x > fin_right) continue;
+        const double shift = kFinSlope * (x - fin_left);
+        sum += std::clamp(0.5 + 0.5 * std::min(y - fin_top - shift, fin_bottom + shift - y), 0.0, 1.0);
+      }
+    }
+    return sum / 64.0;
+  };
+  std::mt19937_64 random(3);
+  std::normal_distribution<double> noise(0.0, kNoiseSigma);
+  Image8 frame(kWidth, kHeight, 1);
+  for (int v = 0; v < kHeight; ++v) {
+    for (int u = 0; u < kWidth; ++u) {
+      const double disc = Coverage(u, v, centre, 0.0);
+      const double darker = std::max(kContrast * disc, 18.0 * fin_coverage(u, v));
+      frame.At(u, v) = static_cast<uint8_t>(std::clamp(std::lround(texture[v * kWidth + u] - darker + noise(random)), 0L, 255L));
+    }
+  }
+  const std::vector<ObservedBlob> blobs = segmenter.Segment(frame);
+  ASSERT_FALSE(blobs.empty());
+  // The fin's top and bottom edges, away from the disc and the fin's end.
+  // (Where the fin meets the disc, its pixels are fainter than half the
+  // disc's beside them and drop out, so the fin comes out as a blob of its
+  // own: the points of every blob count.)
+  double sum = 0.0;
+  int count = 0;
+  for (const ObservedBlob& blob : blobs) {
+    for (const Eigen::Vector2d& point : blob.points) {
+      if (point.x() < centre.x() + kRadius + 4.0 || point.x() > fin_right - 4.0) continue;
+      const double shift = kFinSlope * (point.x() - fin_left);  // the edges' distances, along v
+      sum += point.y() < centre.y() ? fin_top + shift - point.y() : point.y() - fin_bottom - shift;  // positive outside
+      ++count;
+    }
+  }
+  ASSERT_GT(count, 40);
+  std::printf("[ figures ] pale fin: mean signed edge error %.3f px over %d points\n", sum / count, count);
+  EXPECT_LT(std::abs(sum / count), 0.35);
 }
 
 // A gravel-like background: Voronoi cells of flat values 70 … 190 with sharp
