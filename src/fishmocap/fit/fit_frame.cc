@@ -480,11 +480,12 @@ struct FrameFitter::Impl {
     // The error's own: the cluster-robust covariance, with what the size
     // nuisances add to the model covariance (the size a view's segmentation
     // gives is off the same way all around the silhouette, which the
-    // clusters' scores cannot show) and then at least the model covariance
-    // (a segmentation's errors show in the residuals only in part).
+    // clusters' scores cannot show) and then, for segmented silhouettes, at
+    // least the model covariance (their errors show in the residuals only in
+    // part).
     *error_covariance = robust;
-    if (options.size_uncertainty > 0.0) {
-      *error_covariance += model_covariance - plain_information.ldlt().solve(identity);
+    if (options.size_uncertainty > 0.0) *error_covariance += model_covariance - plain_information.ldlt().solve(identity);
+    if (options.size_uncertainty > 0.0 || options.segmented_silhouettes) {
       *error_covariance = LargerInEveryDirection(model_covariance, *error_covariance);
     }
     if (unmodelled.cols() > 0) {

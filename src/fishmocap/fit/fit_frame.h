@@ -142,6 +142,13 @@ struct FitOptions {
   // view sees across keeps its depth. The fit itself is unchanged.
   double size_uncertainty = 0.0;
 
+  // Whether the observed contours come from a segmentation of images (video
+  // or image folders) rather than exact silhouettes (masks): its errors (a
+  // pale fin's edge, a fin lost, an outline shrunk all round) show in the
+  // residuals only in part, so FitResult::error_sigmas is then at least the
+  // model covariance, as FitResult::sigmas is.
+  bool segmented_silhouettes = false;
+
   // FitMethod::kFast: the solver's model of the cost takes the robust loss's
   // own curvature for the residuals within the loss's scale
   // (ContourResidual::curvature_ratios, FastCost in fit_frame.cc) instead of
@@ -232,10 +239,11 @@ struct FitResult {
   // 1σ of each rig parameter's error, as params.csv reports it (PoseLayout
   // order, SI units, 0 for parameters held fixed, empty with `sigmas`): from
   // the cluster-robust covariance alone, not raised to C, which is
-  // calibrated where the residuals show the fit's errors (clean
+  // calibrated where the residuals show the fit's errors (exact
   // silhouettes); with FitOptions::size_uncertainty, what the size nuisances
-  // add to C is added and C is a floor again (a segmentation's errors show
-  // in the residuals only in part). The bends and the out-of-plane spread
+  // add to C is added, and with FitOptions::segmented_silhouettes or a size
+  // uncertainty C is a floor again (a segmentation's errors show in the
+  // residuals only in part). The bends and the out-of-plane spread
   // are added as to the covariance. `sigmas` stays the conservative one,
   // for the tracker's decisions (whether a fit places the fish, jumps, its
   // weight in the track's filter): a fit in a wrong basin (a small fish

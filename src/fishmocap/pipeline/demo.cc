@@ -121,7 +121,8 @@ void RunDemo(std::ostream& out, const std::filesystem::path& work_dir) {
     // over the whole recording.
     track.segmentation.empty_leading_frames = FindDatasetPreset(synth.preset).empty_leading_frames;
     track.fit.refraction = ParseRefractionMethod(run.refraction);
-    track.fit.comparator.loss = AutomaticLoss(track);
+    track.fit.comparator.loss = AutomaticLoss(track);  // track's defaults, as the command gives them
+    track.fit.size_uncertainty = AutomaticSizeUncertainty(track);
     track.outputs.quiet = true;
     if (&run == &runs.front()) track.outputs.overlay = dir / "overlay";
     const std::filesystem::path result = dir / (std::string("track_") + run.input + "_" + run.refraction);

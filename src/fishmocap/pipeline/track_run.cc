@@ -183,6 +183,7 @@ FitOptions CheckedFitOptions(const TrackOptions& options, const FishModel& model
     }
   }
   FitOptions fit_options = options.fit;
+  fit_options.segmented_silhouettes = !options.inputs.videos.empty() || !options.inputs.images.empty();
   if (options.fish_model.fins_optional && fit_options.optional_groups.empty()) {
     fit_options.optional_groups = FinGroups(model, fit_options.groups);
   }
@@ -1192,9 +1193,10 @@ double& RowAxisSigma(PoseSigma& sigma, int k) { return k < 3 ? sigma.position[k]
 // `weighed[i]`, their FitResult::sigmas) belong to `fits[i]`, whose own σ
 // is its FitResult::error_sigmas. The σ allow for errors that neighbouring
 // fits share (CorrelatedSmoothedSigmas); with `persistent` errors
-// (FitOptions::size_uncertainty: the size a segmentation gives is off the
-// same way in every frame, which the fits' scatter about the smoothed track
-// does not show) a row keeps at least its own σ, as a depth_uncertain row
+// (segmented silhouettes or FitOptions::size_uncertainty: the outline a
+// segmentation gives is off the same way in every frame, which the fits'
+// scatter about the smoothed track does not show) a row keeps at least its
+// own σ, as a depth_uncertain row
 // does (its depth's σ is that of the water along the line of sight, and
 // every fit of the track may be off the same way along it).
 void SetSmoothedRows(const std::vector<FishPose>& smoothed, const std::vector<PoseSigma>& posterior,
@@ -1263,7 +1265,8 @@ void TrackRun::SmoothAndRelease(size_t f, const FishTracker& tracker, MainOutput
       weighed.push_back(filtered.weighed);
       rows.push_back(&*row);
     }
-    SetSmoothedRows(poses, pose_sigmas, weighed, fit_options_.size_uncertainty > 0.0, rows);
+    SetSmoothedRows(poses, pose_sigmas, weighed, fit_options_.size_uncertainty > 0.0 || fit_options_.segmented_silhouettes,
+                    rows);
   }
   out->filtered_frames[f].clear();
   out->rows.Release(int(f));
