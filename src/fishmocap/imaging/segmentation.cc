@@ -181,17 +181,17 @@ void AddForegroundAroundBlob(const cv::Mat& frame, const cv::Mat& background, co
   std::array<int64_t, 256> core{};
   std::copy(contrast.begin() + core_from, contrast.end(), core.begin() + core_from);
   const double median_contrast = InterpolatedMedian(core);
-  cv::Mat above = difference(box) > cv::max(threshold(box), kFaintestPart * median_contrast);
-  DropPixelsFainterThanHalfTheirNeighbourhood(frame, background, difference, box, &above);
-  // And the ring of pixels around those that the noise threshold and the
-  // half-neighbourhood rule alone keep: the blurred edge of a fin paler than
-  // a quarter of the body, whose pixels mix the fin and the background by
-  // its coverage (without it, such a fin lost a pixel all along its edge).
-  cv::Mat ring = difference(box) > threshold(box);
-  DropPixelsFainterThanHalfTheirNeighbourhood(frame, background, difference, box, &ring);
+  // `kept`: above the noise threshold and not fainter than half the
+  // neighbourhood; `above`: those also above the blob's faintest part.
+  cv::Mat kept = difference(box) > threshold(box);
+  DropPixelsFainterThanHalfTheirNeighbourhood(frame, background, difference, box, &kept);
+  cv::Mat above = (difference(box) > cv::max(threshold(box), kFaintestPart * median_contrast)) & kept;
+  // And the ring of kept pixels around those: the blurred edge of a fin
+  // paler than a quarter of the body, whose pixels mix the fin and the
+  // background by its coverage, belongs to the fin.
   cv::Mat near_above;
   cv::dilate(above, near_above, cv::getStructuringElement(cv::MORPH_RECT, {3, 3}));
-  above |= ring & near_above;
+  above |= kept & near_above;
   // Of the pixels left, those connected to the detected blob.
   const int num_parts = cv::connectedComponents(above, *part_labels, 8, CV_32S);
   std::vector<bool> touches(num_parts, false);

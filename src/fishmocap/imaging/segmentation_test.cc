@@ -154,10 +154,10 @@ TEST(Segmentation, AutomaticThresholdPlacesTheContourOnTheTrueEdge) {
 // edges are blurred over 2 pixels (the fin's darkening ramps linearly from
 // 0 to 18 levels across them) and slope, so that the pixel grid cuts them at
 // every sub-pixel offset. The fin's contour points lie on average within
-// 0.35 px of the middle of the ramps, where half the fin darkens the pixel:
-// −0.30 px, against −0.45 px without the ring of edge pixels around the
-// kept ones. What remains is the half-neighbourhood rule's: the largest of
-// nine noisy neighbours reads the fin's contrast high.
+// 0.35 px of the middle of the ramps, where half the fin darkens the pixel
+// (docs/validation.md, "The ring of a pale fin's edge"). The rest of the
+// offset is the half-neighbourhood rule's: the largest of nine noisy
+// neighbours reads the fin's contrast high.
 TEST(Segmentation, APaleFinKeepsItsEdge) {
   const std::vector<double> texture(kWidth * kHeight, 130.0);  // flat: see the test below for a textured one
   Segmenter segmenter(SegmentationOptions{}, BackgroundFrames(texture));

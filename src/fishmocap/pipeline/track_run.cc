@@ -1144,7 +1144,7 @@ void TrackRun::EstimateShape() {
     summary_.shape_seconds = shape_timer.ElapsedSeconds();
     return;
   }
-  // Every row's scale is now 1: each fish's size is in its model.
+  // From here on every row's scale is 1: each fish's size is in its model.
   init_database_.Close();  // rendered from the template's rig, which is replaced
   if (num_fish == 1) {
     model_ = std::move(individuals[0]);
