@@ -311,6 +311,7 @@ struct ContourResidual::Impl {
   std::vector<std::unique_ptr<NearestNeighbourIndex>> observed_indices;
   std::vector<double> model_distances;                // squared, of ModelToObservedMedian
   std::vector<double> curvature_ratios;               // [row], of the last evaluation with Jacobians
+  std::vector<double> loss_curvatures;                // [row], likewise
   std::vector<double> scratch_residuals;              // [row], JacobianForRigs' copy of the residuals
   std::vector<std::vector<double>> other_rig_params;  // [fish], JacobianForRigs' params
 
@@ -333,13 +334,19 @@ struct ContourResidual::Impl {
   int SymmetricRows(int v, double sqrt_weight, int row, double* residuals, double* const* jacobians);
 
   // Robust loss: returns sign(r)·sqrt(ρ(r²)) and writes its derivative by r,
-  // and, when curvature_ratio is not null, the ratio of the loss's own
-  // curvature, clamped at 0, to the Gauss–Newton one (curvature_ratios()).
-  double Robust(double r, double* derivative, double* curvature_ratio = nullptr) const {
+  // and, when the pointers are not null, curvature_ratios()' and
+  // loss_curvatures()' entries (both or neither).
+  double Robust(double r, double* derivative, double* curvature_ratio = nullptr,
+                double* loss_curvature = nullptr) const {
     const double s = r * r;
     const double a = comparator.loss_scale_px;
-    // d²/dr² ½ρ(r²) = ρ'(s) + 2 s ρ''(s).
+    // The loss's own curvature d²/dr² ½ρ(r²) = ρ'(s) + 2 s ρ''(s), and
+    // whether the solver takes it (within the scale) or the Gauss–Newton
+    // one: beyond the scale Huber's is 0 and Cauchy's negative, and a model
+    // without curvature there lets steps run off wherever most points lie
+    // beyond the scale (a start far from the fish).
     double rho = s, rho_prime = 1.0, curvature = 1.0;
+    bool within_scale = true;
     switch (comparator.loss) {
       case RobustLoss::kNone:
         break;
@@ -348,29 +355,30 @@ struct ContourResidual::Impl {
           const double root = std::sqrt(s);
           rho = 2.0 * a * root - a * a;
           rho_prime = a / root;
-          curvature = -1.0;  // beyond the scale: the Gauss–Newton curvature (below)
+          curvature = 0.0;
+          within_scale = false;
         }
         break;
       case RobustLoss::kCauchy: {
         const double t = s / (a * a);
         rho = a * a * std::log1p(t);
         rho_prime = 1.0 / (1.0 + t);
-        // Convex within the scale (t < 1): its own curvature. Beyond it,
-        // where ρ is concave, the Gauss–Newton curvature (ratio 1): a model
-        // without curvature there lets steps run off wherever most points
-        // lie beyond the scale (a start far from the fish).
-        curvature = t < 1.0 ? (1.0 - t) * rho_prime * rho_prime : -1.0;
+        curvature = (1.0 - t) * rho_prime * rho_prime;
+        within_scale = t < 1.0;
         break;
       }
     }
     if (s == 0.0) {
       *derivative = 1.0;
-      if (curvature_ratio != nullptr) *curvature_ratio = 1.0;
+      if (curvature_ratio != nullptr) *curvature_ratio = *loss_curvature = 1.0;
       return 0.0;
     }
     const double robust = std::copysign(std::sqrt(rho), r);
     *derivative = rho_prime * r / robust;
-    if (curvature_ratio != nullptr) *curvature_ratio = curvature < 0.0 ? 1.0 : std::sqrt(curvature) / *derivative;
+    if (curvature_ratio != nullptr) {
+      *loss_curvature = curvature / (*derivative * *derivative);
+      *curvature_ratio = within_scale ? std::sqrt(*loss_curvature) : 1.0;
+    }
     return robust;
   }
 };
@@ -419,6 +427,7 @@ void ContourResidual::SetViews(std::vector<ViewObservation> views) {
   }
   m.num_residuals = row;
   m.curvature_ratios.assign(size_t(row), 1.0);
+  m.loss_curvatures.assign(size_t(row), 1.0);
   m.matches.resize(num_views);
   m.symmetric_matches.resize(num_views);
   m.observed_indices.resize(num_views);
@@ -445,6 +454,7 @@ int ContourResidual::num_residuals() const { return impl_->num_residuals; }
 int ContourResidual::num_params(int fish) const { return impl_->fish.at(fish).rig->layout().Size(); }
 const ModelContour& ContourResidual::contour(int view, int fish) const { return impl_->contours.at(view).at(fish); }
 const std::vector<double>& ContourResidual::curvature_ratios() const { return impl_->curvature_ratios; }
+const std::vector<double>& ContourResidual::loss_curvatures() const { return impl_->loss_curvatures; }
 const PointMatch& ContourResidual::match(int view, int point) const { return impl_->matches.at(view).at(point); }
 const PointMatch& ContourResidual::symmetric_match(int view, int slot) const {
   return impl_->symmetric_matches.at(view).at(slot);
@@ -481,7 +491,8 @@ void ContourResidual::Impl::WriteRow(int v, const PointMatch& match, double sqrt
   const Impl& m = *this;
   double robust_derivative = 1.0;
   residuals[row] = sqrt_weight * m.Robust(match.residual, &robust_derivative,
-                                          jacobians != nullptr ? &curvature_ratios[size_t(row)] : nullptr);
+                                          jacobians != nullptr ? &curvature_ratios[size_t(row)] : nullptr,
+                                          jacobians != nullptr ? &loss_curvatures[size_t(row)] : nullptr);
   if (jacobians == nullptr) return;
   // The row of every other fish is zero.
   for (int f = 0; f < int(m.fish.size()); ++f) {

@@ -215,6 +215,14 @@ class ContourResidual {
   // loss's curvature where the loss is convex (FitOptions::
   // model_loss_curvature, fit_frame.cc).
   const std::vector<double>& curvature_ratios() const;
+  // After a successful Evaluate with Jacobians: per residual row, the
+  // loss's own curvature d²/dr² ½ρ(r²) over the Gauss–Newton one (dr̃/dr)²,
+  // everywhere and signed: within the scale the square of
+  // curvature_ratios(), beyond it 0 for Huber and negative for Cauchy; 1
+  // without a loss. Row i's share of the cost's curvature is this times
+  // J̃_iᵀJ̃_i: the bread of the robust covariance (ClusterRobustCovariance,
+  // fit_frame.h).
+  const std::vector<double>& loss_curvatures() const;
 
   // After a successful Evaluate: the contour of fish f in view v, and the
   // match of observed point i of view v.

@@ -474,20 +474,17 @@ struct FrameFitter::Impl {
     const Eigen::Index n = jacobian.cols();
     const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(n, n);
     const Eigen::MatrixXd model_covariance = ldlt.solve(identity);
-    const Eigen::MatrixXd robust = ClusterRobustCovariance(
-        jacobian, residuals, ContourClusters(views, symmetric, &cluster_buffer), scale, prior_information);
+    const Eigen::MatrixXd robust =
+        ClusterRobustCovariance(jacobian, residuals, ContourClusters(views, symmetric, &cluster_buffer), scale,
+                                prior_information, LossCurvatures(jacobian, scale, prior_information));
     Eigen::MatrixXd covariance = LargerInEveryDirection(model_covariance, robust);
     // The error's own: the cluster-robust covariance, with what the size
     // nuisances add to the model covariance (the size a view's segmentation
     // gives is off the same way all around the silhouette, which the
-    // clusters' scores cannot show) and then, for segmented silhouettes, at
-    // least the model covariance (their errors show in the residuals only in
-    // part).
+    // clusters' scores cannot show).
     *error_covariance = robust;
-    if (options.size_uncertainty > 0.0) *error_covariance += model_covariance - plain_information.ldlt().solve(identity);
-    if (options.size_uncertainty > 0.0 || options.segmented_silhouettes) {
-      *error_covariance = LargerInEveryDirection(model_covariance, *error_covariance);
-    }
+    if (options.size_uncertainty > 0.0)
+      *error_covariance += model_covariance - plain_information.ldlt().solve(identity);
     if (unmodelled.cols() > 0) {
       const Eigen::MatrixXd bends = UnmodelledBendCovariance(jacobian, residuals, unmodelled, model_covariance, scale);
       covariance += bends;
@@ -498,6 +495,25 @@ struct FrameFitter::Impl {
       AddOutOfPlaneSpread(*views[0].camera, offsets, error_covariance);
     }
     return covariance;
+  }
+
+  // ClusterRobustCovariance's curvature weights: the residual's
+  // loss_curvatures() of the covariance's evaluation, or, where some are
+  // negative (beyond a Cauchy loss's scale) and the curvature they give is
+  // not positive definite, the same clamped at 0. FitMethod::kPaper's
+  // residual has no Jacobians, and so no curvatures: 1 (Gauss–Newton).
+  Eigen::VectorXd LossCurvatures(const Eigen::MatrixXd& jacobian, double scale,
+                                 const Eigen::MatrixXd& prior_information) const {
+    const Eigen::Index n = jacobian.rows();
+    if (options.method == FitMethod::kPaper) return Eigen::VectorXd::Ones(n);
+    Eigen::VectorXd curvatures = Eigen::Map<const Eigen::VectorXd>(residual.loss_curvatures().data(), n);
+    if (curvatures.minCoeff() >= 0.0) return curvatures;
+    const Eigen::LDLT<Eigen::MatrixXd> curvature(jacobian.transpose() * curvatures.asDiagonal() * jacobian / scale +
+                                                 prior_information);
+    if (curvature.info() != Eigen::Success || !curvature.isPositive() || !(curvature.vectorD().minCoeff() > 0.0)) {
+      curvatures = curvatures.cwiseMax(0.0);
+    }
+    return curvatures;
   }
 
   // The spread of the estimate that the bends the fit cannot take cause
@@ -1076,7 +1092,8 @@ std::vector<FitResult> FrameFitter::FitJointly(const std::vector<ViewObservation
 
 Eigen::MatrixXd ClusterRobustCovariance(const Eigen::MatrixXd& jacobian, const Eigen::VectorXd& residuals,
                                         const std::vector<int>& clusters, double s,
-                                        const Eigen::MatrixXd& prior_information) {
+                                        const Eigen::MatrixXd& prior_information,
+                                        const Eigen::VectorXd& curvature_weights) {
   const Eigen::Index num_free = jacobian.cols();
   const int num_clusters = clusters.empty() ? 0 : *std::max_element(clusters.begin(), clusters.end()) + 1;
   Eigen::MatrixXd scores = Eigen::MatrixXd::Zero(num_free, num_clusters);
@@ -1085,7 +1102,8 @@ Eigen::MatrixXd ClusterRobustCovariance(const Eigen::MatrixXd& jacobian, const E
   }
   const double correction = num_clusters > num_free ? double(num_clusters) / double(num_clusters - num_free) : 1.0;
   const Eigen::MatrixXd middle = correction * scores * scores.transpose() / (s * s) + prior_information;
-  const Eigen::MatrixXd curvature = jacobian.transpose() * jacobian / s + prior_information;
+  const Eigen::MatrixXd curvature =
+      jacobian.transpose() * curvature_weights.asDiagonal() * jacobian / s + prior_information;
   const Eigen::MatrixXd bread = curvature.ldlt().solve(Eigen::MatrixXd::Identity(num_free, num_free));
   return bread * middle * bread;
 }

@@ -142,13 +142,6 @@ struct FitOptions {
   // view sees across keeps its depth. The fit itself is unchanged.
   double size_uncertainty = 0.0;
 
-  // Whether the observed contours come from a segmentation of images (video
-  // or image folders) rather than exact silhouettes (masks): its errors (a
-  // pale fin's edge, a fin lost, an outline shrunk all round) show in the
-  // residuals only in part, so FitResult::error_sigmas is then at least the
-  // model covariance, as FitResult::sigmas is.
-  bool segmented_silhouettes = false;
-
   // FitMethod::kFast: the solver's model of the cost takes the robust loss's
   // own curvature for the residuals within the loss's scale
   // (ContourResidual::curvature_ratios, FastCost in fit_frame.cc) instead of
@@ -238,13 +231,11 @@ struct FitResult {
   std::vector<double> sigmas;
   // 1σ of each rig parameter's error, as params.csv reports it (PoseLayout
   // order, SI units, 0 for parameters held fixed, empty with `sigmas`): from
-  // the cluster-robust covariance alone, not raised to C, which is
-  // calibrated where the residuals show the fit's errors (exact
-  // silhouettes); with FitOptions::size_uncertainty, what the size nuisances
-  // add to C is added, and with FitOptions::segmented_silhouettes or a size
-  // uncertainty C is a floor again (a segmentation's errors show in the
-  // residuals only in part). The bends and the out-of-plane spread
-  // are added as to the covariance. `sigmas` stays the conservative one,
+  // the cluster-robust covariance alone (with a robust loss, the
+  // M-estimator's: ClusterRobustCovariance), not raised to C; with
+  // FitOptions::size_uncertainty, what the size nuisances add to C is
+  // added. The bends and the out-of-plane spread are added as to the
+  // covariance. `sigmas` stays the conservative one,
   // for the tracker's decisions (whether a fit places the fish, jumps, its
   // weight in the track's filter): a fit in a wrong basin (a small fish
   // placed at another depth) has residuals that do not show it, where C
@@ -339,17 +330,24 @@ double IntegratedCorrelationTime(const double* values, const std::vector<int>& r
 // residuals are correlated within clusters and independent between them
 // (Liang and Zeger 1986, "Longitudinal data analysis using generalized
 // linear models", Biometrika 73(1)): with the objective's curvature
-// A = JᵀJ / s + Π (s the residuals' variance scale, Π the priors'
+// A = Jᵀ diag(c) J / s + Π (s the residuals' variance scale, Π the priors'
 // information) and the clusters' scores g_c = Σ_{i∈c} J_iᵀ r_i,
 //   C = A⁻¹ (G / (G − F) · Σ_c g_c g_cᵀ / s² + Π) A⁻¹
 // over G clusters and F parameters (the factor only when G > F).
-// `clusters[i]` in [0, G) is residual i's cluster. The fit uses it beside
-// the model-based covariance (FitResult::covariance): a contour that the
-// model cannot follow (a bend its chain cannot make) shifts the residuals of
-// whole stretches of it one way, which the residuals' spread does not show.
+// `clusters[i]` in [0, G) is residual i's cluster. Without a robust loss,
+// c = 1. With one, r and J are the robust residuals r̃ and their Jacobian
+// (contour_residual.h), whose scores are the loss's (J_iᵀ r̃_i =
+// ψ(r_i) ∂r_i/∂θ), and c = `curvature_weights` (ContourResidual::
+// loss_curvatures) turns the Gauss–Newton curvature J̃ᵀJ̃ into the loss's
+// own, Σ ψ'(r_i) ∂r_iᵀ∂r_i: the M-estimator's sandwich (Huber 1967, "The
+// behavior of maximum likelihood estimates under nonstandard conditions",
+// Proc. 5th Berkeley Symposium 1). The Gauss–Newton curvature exceeds the
+// loss's own as residuals approach the scale, which reads them as too
+// informative. A must be positive definite.
 Eigen::MatrixXd ClusterRobustCovariance(const Eigen::MatrixXd& jacobian, const Eigen::VectorXd& residuals,
                                         const std::vector<int>& clusters, double s,
-                                        const Eigen::MatrixXd& prior_information);
+                                        const Eigen::MatrixXd& prior_information,
+                                        const Eigen::VectorXd& curvature_weights);
 
 // The covariance that is the larger of a and b along every direction: with
 // a = L Lᵀ and L⁻¹ b L⁻ᵀ = V Λ Vᵀ, L V max(Λ, 1) Vᵀ Lᵀ. a must be positive

@@ -210,7 +210,8 @@ TEST(ClusterRobustCovariance, MatchesTheSpreadOfFitsWithClusteredErrors) {
     const Eigen::VectorXd residuals = e - x * beta;
     spread += beta * beta.transpose() / kDraws;
     // The jacobian of the residuals r = Xβ − y is X; s = 1 (unscaled).
-    robust += ClusterRobustCovariance(x, residuals, clusters, 1.0, Eigen::Matrix2d::Zero()) / kDraws;
+    robust += ClusterRobustCovariance(x, residuals, clusters, 1.0, Eigen::Matrix2d::Zero(), Eigen::VectorXd::Ones(n)) /
+              kDraws;
     model += residuals.squaredNorm() / (n - 2) * xtx_inverse / kDraws;
   }
   for (int k = 0; k < 2; ++k) {
@@ -218,6 +219,71 @@ TEST(ClusterRobustCovariance, MatchesTheSpreadOfFitsWithClusteredErrors) {
                 spread(k, k), robust(k, k), model(k, k));
     EXPECT_NEAR(robust(k, k) / spread(k, k), 1.0, 0.15) << k;
     EXPECT_LT(model(k, k), 0.2 * spread(k, k)) << k;
+  }
+}
+
+// A robust fit (Cauchy loss) of y = X β + e, its noise about the loss's
+// scale (as a contour's is: the quantisation of a mask or a segmentation's
+// ¼ px against the ¼ px of track's Cauchy) with a share of outliers, solved
+// by iteratively reweighted least squares: over many draws the spread of β̂
+// against the mean cluster-robust covariance from the robust residuals
+// r̃ = sign(r)·sqrt(ρ(r²)), their Jacobian and the loss's own curvature
+// (c from central differences of ρ), and against the same with the
+// Gauss–Newton curvature (c = 1), which reads the residuals near the scale
+// as too informative.
+TEST(ClusterRobustCovariance, WithTheLossOwnCurvatureMatchesTheSpreadOfRobustFits) {
+  constexpr int kClusters = 40, kPerCluster = 20, kDraws = 2000;
+  constexpr double kScale = 0.25;  // the loss's, a
+  const int n = kClusters * kPerCluster;
+  std::mt19937 random(7);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::uniform_real_distribution<double> uniform(0.0, 1.0);
+  Eigen::MatrixXd x(n, 2);
+  std::vector<int> clusters(n);
+  for (int i = 0; i < n; ++i) {
+    clusters[i] = i / kPerCluster;
+    x(i, 0) = 1.0;
+    x(i, 1) = std::sin(0.3 * clusters[i]) + 0.3 * normal(random);
+  }
+  auto rho = [&](double s) { return kScale * kScale * std::log1p(s / (kScale * kScale)); };
+  Eigen::Matrix2d spread = Eigen::Matrix2d::Zero(), own = Eigen::Matrix2d::Zero(),
+                  gauss_newton = Eigen::Matrix2d::Zero();
+  for (int draw = 0; draw < kDraws; ++draw) {
+    Eigen::VectorXd y(n);
+    for (int i = 0; i < n; ++i) y(i) = uniform(random) < 0.05 ? 3.0 * normal(random) : 0.25 * normal(random);
+    Eigen::Vector2d beta = Eigen::Vector2d::Zero();  // the truth is 0
+    for (int iteration = 0; iteration < 50; ++iteration) {
+      const Eigen::VectorXd r = x * beta - y;
+      const Eigen::VectorXd w = (1.0 + r.array().square() / (kScale * kScale)).inverse().matrix();
+      beta = (x.transpose() * w.asDiagonal() * x).ldlt().solve(x.transpose() * w.asDiagonal() * y);
+    }
+    spread += beta * beta.transpose() / kDraws;
+    const Eigen::VectorXd r = x * beta - y;
+    Eigen::VectorXd robust(n), curvatures(n);
+    Eigen::MatrixXd jacobian(n, 2);
+    for (int i = 0; i < n; ++i) {
+      const double h = 1e-4, v = r(i);
+      robust(i) = std::copysign(std::sqrt(rho(v * v)), v);
+      // dr̃/dr and f''(r) of f(r) = ½ρ(r²), by central differences.
+      const double derivative = (std::copysign(std::sqrt(rho((v + h) * (v + h))), v + h) -
+                                 std::copysign(std::sqrt(rho((v - h) * (v - h))), v - h)) /
+                                (2 * h);
+      const double second = (0.5 * rho((v + h) * (v + h)) - rho(v * v) + 0.5 * rho((v - h) * (v - h))) / (h * h);
+      jacobian.row(i) = derivative * x.row(i);
+      curvatures(i) = second / (derivative * derivative);
+    }
+    own += ClusterRobustCovariance(jacobian, robust, clusters, 1.0, Eigen::Matrix2d::Zero(), curvatures) / kDraws;
+    gauss_newton +=
+        ClusterRobustCovariance(jacobian, robust, clusters, 1.0, Eigen::Matrix2d::Zero(), Eigen::VectorXd::Ones(n)) /
+        kDraws;
+  }
+  for (int k = 0; k < 2; ++k) {
+    std::printf(
+        "[ figures ] parameter %d: spread of the fits %.3g, with the loss's curvature %.3g, "
+        "Gauss-Newton %.3g\n",
+        k, spread(k, k), own(k, k), gauss_newton(k, k));
+    EXPECT_NEAR(own(k, k) / spread(k, k), 1.0, 0.15) << k;
+    EXPECT_LT(gauss_newton(k, k), 0.7 * spread(k, k)) << k;
   }
 }
 
@@ -1268,8 +1334,9 @@ TEST(ContourResidual, RobustLossAndViewWeights) {
 
 // The curvature ratios against the loss's own curvature within its scale,
 // f''(r) for f(r) = ½ρ(r²), by central second differences of ρ as
-// ComparatorOptions defines it, and 1 beyond it; dr̃/dr from the Jacobians
-// with and without the loss.
+// ComparatorOptions defines it, and 1 beyond it; the loss curvatures
+// against f''(r) everywhere; dr̃/dr from the Jacobians with and without the
+// loss.
 TEST(ContourResidual, CurvatureRatiosAreTheLossOwnCurvature) {
   const SyntheticFrame& frame = Frame();
   std::vector<double> params = frame.params;
@@ -1310,6 +1377,8 @@ TEST(ContourResidual, CurvatureRatiosAreTheLossOwnCurvature) {
       const double h = 1e-4, x = r[size_t(i)];
       const double second = (0.5 * rho((x + h) * (x + h)) - rho(x * x) + 0.5 * rho((x - h) * (x - h))) / (h * h);
       const double ratio = robust.curvature_ratios()[size_t(i)];
+      EXPECT_NEAR(robust.loss_curvatures()[size_t(i)] * derivative * derivative, second, 1e-5 + 1e-4 * std::abs(second))
+          << "row " << i << ", r = " << x;
       if (std::abs(x) < a) {
         EXPECT_NEAR(ratio * ratio * derivative * derivative, second, 1e-5 + 1e-4 * std::abs(second))
             << "row " << i << ", r = " << x;

@@ -183,7 +183,6 @@ FitOptions CheckedFitOptions(const TrackOptions& options, const FishModel& model
     }
   }
   FitOptions fit_options = options.fit;
-  fit_options.segmented_silhouettes = !options.inputs.videos.empty() || !options.inputs.images.empty();
   if (options.fish_model.fins_optional && fit_options.optional_groups.empty()) {
     fit_options.optional_groups = FinGroups(model, fit_options.groups);
   }
@@ -696,8 +695,7 @@ std::filesystem::path DefaultInitialisationCache(const TrackOptions& options) {
 }
 
 double AutomaticSizeUncertainty(const TrackOptions& options) {
-  const bool segmented = !options.inputs.videos.empty() || !options.inputs.images.empty();
-  return segmented && options.shoal.num_fish == 1 ? kSegmentedSizeUncertainty : 0.0;
+  return options.inputs.Segmented() && options.shoal.num_fish == 1 ? kSegmentedSizeUncertainty : 0.0;
 }
 
 std::vector<std::string> FinGroups(const FishModel& model, const std::vector<std::string>& groups) {
@@ -1265,7 +1263,7 @@ void TrackRun::SmoothAndRelease(size_t f, const FishTracker& tracker, MainOutput
       weighed.push_back(filtered.weighed);
       rows.push_back(&*row);
     }
-    SetSmoothedRows(poses, pose_sigmas, weighed, fit_options_.size_uncertainty > 0.0 || fit_options_.segmented_silhouettes,
+    SetSmoothedRows(poses, pose_sigmas, weighed, fit_options_.size_uncertainty > 0.0 || options_.inputs.Segmented(),
                     rows);
   }
   out->filtered_frames[f].clear();

@@ -45,6 +45,9 @@ struct TrackInputs {
   // images (frame n is the n-th file by name), a video file, or a folder of
   // images; videos and images are segmented (segmentation.h).
   std::vector<std::pair<std::string, std::filesystem::path>> masks, videos, images;
+  // Whether fishmocap segments some view itself (a video or images) rather
+  // than taking every silhouette as given (masks).
+  bool Segmented() const { return !videos.empty() || !images.empty(); }
   // Per camera: frames of its recording before the run's frame 0 (for
   // recordings that started at different times), frames >= 0. Default 0.
   std::map<std::string, int> offsets;
