@@ -119,11 +119,11 @@ PoseSigma RowSigma(const std::vector<double>& sigmas, double scale_sigma) {
 }
 
 // The σ a frame's row reports: its fit's FitResult::error_sigmas where the
-// row is the fit's and the fit places the fish; otherwise (depth_uncertain:
-// spread over the water; coasted: the filter's) the frame's own.
+// row is the fit's (a depth_uncertain fit's are spread over the water:
+// FishTracker::SpreadDepthOverTheWater); otherwise (coasted: the filter's)
+// the frame's own.
 const std::vector<double>& ReportedSigmas(const FishTracker::Frame& frame) {
-  const bool fitted = IsFittedPose(frame.status) && frame.status != TrackStatus::kDepthUncertain;
-  return fitted && !frame.fit.error_sigmas.empty() ? frame.fit.error_sigmas : frame.sigmas;
+  return IsFittedPose(frame.status) && !frame.fit.error_sigmas.empty() ? frame.fit.error_sigmas : frame.sigmas;
 }
 
 // BlobLengthRatio of the blobs of every fish that `association` finds in the

@@ -317,14 +317,18 @@ TrackStatus FishTracker::PlacePose(const std::vector<ViewObservation>& views, Fi
 // depths may explain them about as well (another basin of the fit), and
 // the fish is somewhere on the line's piece inside the water. So the
 // variance along `axis` (unit, world) becomes that of a uniform position on
-// that piece, s² = ℓ² / 12: raised when the fit's is smaller, lowered when
-// it is larger (a fish seen from far above, whose size and depth trade off,
-// is still in the water). Every other parameter follows by its regression on
-// that depth d: C += (s² − Var d) β βᵀ with β = C u / Var d (u the position
-// part of `axis`); lowered, this is the conditioning on a measurement of d,
-// so C stays positive semi-definite, and the scale, which trades off with
-// the depth, is as determined as the water makes it. Updates sigmas,
-// position_covariance and covariance.
+// that piece, s² = ℓ² / 12 (ℓ the piece's length): raised when the fit's is
+// smaller, lowered when it is larger (a fish seen from far above, whose size
+// and depth trade off, is still in the water). Every other parameter
+// follows by its regression on that depth d: C += (s² − Var d) β βᵀ with
+// β = C u / Var d (u the position part of `axis`); lowered, this is the
+// conditioning on a measurement of d, so C stays positive semi-definite,
+// and the scale, which trades off with the depth, is as determined as the
+// water makes it. Updates sigmas, position_covariance and covariance, which
+// the track's filter weighs. The σ written (error_sigmas) are the same with
+// s² = ℓ² / 12 + m², the mean square distance from the fit's position to a
+// uniform one on the piece (m the distance to the piece's middle): a fit
+// near one end of the piece is up to ℓ off.
 void FishTracker::SpreadDepthOverTheWater(const Eigen::Vector3d& axis, FitResult* fit) const {
   if (fit->covariance.size() == 0) return;
   const Eigen::Vector3d root(fit->params[PoseLayout::kX], fit->params[PoseLayout::kY], fit->params[PoseLayout::kZ]);
@@ -341,7 +345,6 @@ void FishTracker::SpreadDepthOverTheWater(const Eigen::Vector3d& axis, FitResult
     t_high = std::min(t_high, std::max(a, b));
   }
   if (!(t_high > t_low)) return;
-  const double target = (t_high - t_low) * (t_high - t_low) / 12.0;
   const Eigen::Index n = fit->covariance.rows();
   Eigen::VectorXd u = Eigen::VectorXd::Zero(n);
   u.segment<3>(PoseLayout::kX) = axis;
@@ -349,8 +352,15 @@ void FishTracker::SpreadDepthOverTheWater(const Eigen::Vector3d& axis, FitResult
   const double depth_variance = u.dot(c_u);
   if (!(depth_variance > 0.0)) return;
   const Eigen::VectorXd beta = c_u / depth_variance;
-  fit->covariance += (target - depth_variance) * beta * beta.transpose();
+  const double uniform = (t_high - t_low) * (t_high - t_low) / 12.0;
+  const double middle = 0.5 * (t_low + t_high);  // along the axis from the fit's root, metres
+  const Eigen::VectorXd written =
+      (fit->covariance.diagonal() + (uniform + middle * middle - depth_variance) * beta.cwiseAbs2())
+          .cwiseMax(0.0)
+          .cwiseSqrt();
+  fit->covariance += (uniform - depth_variance) * beta * beta.transpose();
   for (Eigen::Index i = 0; i < n; ++i) fit->sigmas[size_t(i)] = std::sqrt(std::max(0.0, fit->covariance(i, i)));
+  fit->error_sigmas.assign(written.data(), written.data() + n);
   fit->position_covariance = 1e6 * fit->covariance.block<3, 3>(PoseLayout::kX, PoseLayout::kX);
 }
 

@@ -193,6 +193,15 @@ TEST_F(FishTrackerTest, DepthUncertainPosesSpreadOverTheWaterAlongTheRay) {
   EXPECT_NEAR(fit.sigmas[PoseLayout::kZ], depth / std::sqrt(12.0), 1e-3 * depth);
   EXPECT_NEAR(fit.sigmas[PoseLayout::kX], 1e-4, 1e-9);
   EXPECT_NEAR(fit.position_covariance(2, 2), 1e6 * depth * depth / 12.0, 1e-3 * 1e6 * depth * depth / 12.0);
+  // The σ written, about the fit's position: off the middle of the water
+  // column, the mean square distance to a uniform position on it, averaged.
+  fit = FitAt(Eigen::Vector3d(0.2, 0.15, 0.01), Eigen::Vector3d(1e-4, 1e-4, 8e-3).cwiseAbs2().asDiagonal());
+  ASSERT_EQ(tracker.PlacePose(Seen(top_), &fit), TrackStatus::kDepthUncertain);
+  double mean_square = 0.0;
+  constexpr int kSteps = 100000;
+  for (int i = 0; i < kSteps; ++i) mean_square += std::pow(depth * (i + 0.5) / kSteps - 0.01, 2) / kSteps;
+  EXPECT_NEAR(fit.error_sigmas[PoseLayout::kZ], std::sqrt(mean_square), 1e-3 * depth);
+  EXPECT_NEAR(fit.sigmas[PoseLayout::kZ], depth / std::sqrt(12.0), 1e-3 * depth);
   // Wider than the water: narrowed to it.
   fit = FitAt(root, Eigen::Vector3d(1e-4, 1e-4, 0.5).cwiseAbs2().asDiagonal());
   ASSERT_EQ(tracker.PlacePose(Seen(top_), &fit), TrackStatus::kDepthUncertain);
