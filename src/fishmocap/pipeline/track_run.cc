@@ -426,6 +426,7 @@ void WriteSummaryJson(const std::filesystem::path& path, const TrackOptions& opt
   json["duplicate_fits_dropped"] = summary.TracksEnded(TrackEnd::kDuplicate);
   json["tracks"] = {{"started", summary.num_tracks_started}, {"ended", nlohmann::json::object()}};
   for (TrackEnd end : kTrackEnds) json["tracks"]["ended"][std::string(TrackEndName(end))] = summary.TracksEnded(end);
+  json["tracks"]["exchanged_by_shape"] = summary.num_exchanged_by_shape;
   json["mirror_images_rejected"] = summary.num_mirror_images;
   json["small_blobs_dropped"] = nlohmann::json::object();
   for (size_t v = 0; v < views.size(); ++v) json["small_blobs_dropped"][views[v].name] = summary.num_small_blobs[v];
@@ -1021,6 +1022,7 @@ ShoalFrame TrackRun::StepShoal(ShoalTracker* shoal, const FrameInputs& inputs,
   }
   summary_.num_tracks_started += int(frame.started.size());
   for (const auto& [f, why] : frame.ended) ++summary_.tracks_ended[why];
+  summary_.num_exchanged_by_shape += int(frame.exchanged_by_shape.size());
   return frame;
 }
 
@@ -1360,6 +1362,7 @@ TrackSummary TrackRun::MainPass(const std::filesystem::path& out_dir) {
   // The summary's counts are of the main pass.
   summary_.num_tracks_started = 0;
   summary_.tracks_ended.clear();
+  summary_.num_exchanged_by_shape = 0;
   // With size estimation, each fish's track also learns its own size from
   // its first fits, within the pre-pass's bounds about the shoal's scale.
   FishTrackerOptions main_tracker = options_.tracking.fish;

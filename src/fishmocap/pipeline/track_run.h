@@ -158,6 +158,7 @@ struct TrackSummary {
   // kDuplicate: fits dropped for following another track's fish).
   int num_tracks_started = 0;
   std::map<TrackEnd, int> tracks_ended;
+  int num_exchanged_by_shape = 0;  // pairs of ids that exchanged fish by their shapes (ShoalFrame)
   int TracksEnded(TrackEnd end) const {
     const auto found = tracks_ended.find(end);
     return found == tracks_ended.end() ? 0 : found->second;

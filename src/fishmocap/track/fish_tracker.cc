@@ -269,6 +269,27 @@ FitResult FishTracker::TrialInitialisation(const std::vector<const RefractiveCam
   return Initialise(cameras, observed, fit_views, defaults);
 }
 
+FitResult FishTracker::TrialFit(const std::vector<const RefractiveCamera*>& cameras,
+                                const std::vector<FishObservation>& observed, const std::vector<double>& start) {
+  const std::vector<ViewObservation> fit_views = FitViews(cameras, observed);
+  if (fit_views.empty()) return FitResult{};
+  return fitter_.Fit(fit_views, start);
+}
+
+FishTracker::Frame FishTracker::Restart(const FitResult& fit, const std::vector<const RefractiveCamera*>& cameras,
+                                        const std::vector<FishObservation>& observed) {
+  Frame frame{{}, fit, TrackStatus::kOk, {}};
+  const TrackStatus placed = PlacePose(FitViews(cameras, observed), &frame.fit);
+  frame.status = placed == TrackStatus::kOk ? TrackStatus::kReinitialised : placed;
+  const std::vector<double> variances = Variances(frame.fit);
+  filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
+  coasting_ = false;
+  failed_reinitialisations_ = reinitialisation_wait_ = 0;
+  frame.params = frame.fit.params;
+  frame.sigmas = frame.fit.sigmas;
+  return frame;
+}
+
 FishTracker::Frame FishTracker::Coast(TrackStatus status) {
   filter_.Step(nullptr);
   coasting_ = true;

@@ -166,6 +166,19 @@ class FishTracker {
   // The next Step of a fish without a track starts it with `fit` (a trusted
   // TrialInitialisation of that frame's observation) instead of fitting again.
   void StartNextWith(const FitResult& fit) { next_start_ = fit; }
+  // A fit of this track's model to `observed` from `start` (PoseLayout, SI
+  // units), without stepping the track (to ask which of several fish its
+  // model explains best). FitResult{} (no silhouette) without an observed
+  // view.
+  FitResult TrialFit(const std::vector<const RefractiveCamera*>& cameras, const std::vector<FishObservation>& observed,
+                     const std::vector<double>& start);
+  // Starts the track's filter again at `fit`, a Trusted TrialFit of this
+  // frame's `observed`: the fish the track followed was another's, so its
+  // motion is forgotten (rates 0, history from here). The frame's status is
+  // PlacePose's, with ok reported as reinitialised (the pose is not from the
+  // track's prediction).
+  Frame Restart(const FitResult& fit, const std::vector<const RefractiveCamera*>& cameras,
+                const std::vector<FishObservation>& observed);
 
   // A frame without a fit: the filter's prediction, with `status`.
   Frame Coast(TrackStatus status);

@@ -119,6 +119,45 @@ TrackStart StartOf(const AssociatedFish* fish, const BlobAssociation& associatio
   return start;
 }
 
+// Whether two tracks follow a common blob in some view (`a[v]`, `b[v]`: the
+// blobs each follows in view v).
+bool ShareABlob(const std::vector<std::vector<int>>& a, const std::vector<std::vector<int>>& b) {
+  for (size_t v = 0; v < a.size(); ++v) {
+    for (int blob : b[v]) {
+      if (std::find(a[v].begin(), a[v].end(), blob) != a[v].end()) return true;
+    }
+  }
+  return false;
+}
+
+// Whether a track follows a blob in some view.
+bool FollowsAny(const std::vector<std::vector<int>>& blobs_of_view) {
+  for (const std::vector<int>& blobs : blobs_of_view) {
+    if (!blobs.empty()) return true;
+  }
+  return false;
+}
+
+// Step 6 of shoal_tracker.h: fits[m][b], the fit of the pair's id m's model
+// to the fish that motion gave id b. The drop of the pair's deviance with
+// the ids exchanged (positive: the exchange explains the silhouettes
+// better), in units of each fish's own residual variance; NaN unless every
+// fit has residuals.
+double ShapeDevianceDrop(const FitResult fits[2][2]) {
+  double drop = 0.0;
+  for (int b = 0; b < 2; ++b) {
+    const FitResult& mine = fits[b][b];
+    const FitResult& other = fits[1 - b][b];
+    if (mine.num_residuals == 0 || other.num_residuals == 0) return std::numeric_limits<double>::quiet_NaN();
+    const FitResult& better = mine.rms_px <= other.rms_px ? mine : other;
+    const double variance = better.rms_px * better.rms_px;
+    if (!(variance > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+    const auto sum_of_squares = [](const FitResult& fit) { return fit.rms_px * fit.rms_px * fit.num_residuals; };
+    drop += (sum_of_squares(mine) - sum_of_squares(other)) / (variance * better.residual_correlation_time);
+  }
+  return drop;
+}
+
 }  // namespace
 
 std::string_view TrackEndName(TrackEnd end) {
@@ -139,6 +178,7 @@ void ShoalTrackerOptions::Check() const {
   FISHMOCAP_CHECK(num_fish >= 1) << "--fish must be >= 1";
   FISHMOCAP_CHECK(min_associated_fish >= 1) << "min_associated_fish must be >= 1";
   FISHMOCAP_CHECK(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
+  FISHMOCAP_CHECK(shape_exchange_deviance >= 0) << "shape_exchange_deviance must be >= 0";
   FISHMOCAP_CHECK(num_threads >= 1) << "--threads must be >= 1";
   lifecycle.Check();
 }
@@ -165,6 +205,7 @@ ShoalTracker::ShoalTracker(const ShoalTrackerOptions& options, const FishTracker
   for (size_t f = 0; f < size_t(options_.num_fish); ++f) {
     tracks_.push_back({NewTracker(f), TrackLifecycle(options_.lifecycle), {}});
   }
+  touched_.assign(tracks_.size(), std::vector<bool>(tracks_.size(), false));
 }
 
 std::unique_ptr<FishTracker> ShoalTracker::NewTracker(size_t fish) const {
@@ -184,6 +225,7 @@ void ShoalTracker::EndTrack(size_t fish, TrackEnd why, const EndedCallback& ende
   if (track.tracker->filter().initialized()) ended(fish, *track.tracker);
   track.tracker = NewTracker(fish);
   track.lifecycle.End();
+  for (size_t other = 0; other < tracks_.size(); ++other) touched_[fish][other] = touched_[other][fish] = false;
   frame->ended.emplace_back(fish, why);
 }
 
@@ -199,6 +241,7 @@ ShoalFrame ShoalTracker::Step(std::vector<BlobView> views, bool any_input, const
   ThreadCpuTimer fit_cpu;  // the joint fits run in this thread
   frame.fish.assign(num_fish, std::nullopt);
   if (any_input) FitTouchingFishJointly(views, &frame);
+  if (any_input) ExchangeFishByShape(views, &frame);
   frame.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
   std::vector<const RefractiveCamera*> cameras;
   for (const BlobView& view : views) cameras.push_back(view.camera);
@@ -233,6 +276,8 @@ ShoalFrame ShoalTracker::Step(std::vector<BlobView> views, bool any_input, const
       if (track.tracker->filter().initialized()) {
         track.lifecycle.Start();
         frame.started.push_back(f);
+        // The id was given without its shape: it is compared with every other.
+        for (size_t g = 0; g < num_fish; ++g) touched_[std::min(f, g)][std::max(f, g)] = g != f;
       }
     } else if (result) {
       const TrackPhase before = track.lifecycle.phase();
@@ -300,9 +345,7 @@ void ShoalTracker::Assign(const std::vector<BlobView>& input_views, const std::v
   // follows no blob coasts: a free blob beyond its gate is another fish (or
   // none), not a place to jump to.
   for (size_t f = 0; f < num_fish; ++f) {
-    bool follows_any = false;
-    for (const std::vector<int>& followed : frame->followed[f]) follows_any = follows_any || !followed.empty();
-    if (follows_any || (num_fish > 1 && predictions[f])) continue;
+    if (FollowsAny(frame->followed[f]) || (num_fish > 1 && predictions[f])) continue;
     StartTrack(f, views, association_options, defaults, &taken, frame);
   }
 
@@ -383,9 +426,8 @@ void ShoalTracker::ReacquireCoastingTracks(const std::vector<BlobView>& views,
     double nearest_distance = std::numeric_limits<double>::infinity();
     for (size_t f = 0; f < num_fish; ++f) {
       const Track& track = tracks_[f];
-      bool follows_any = false;
-      for (const std::vector<int>& followed : frame->followed[f]) follows_any = follows_any || !followed.empty();
-      if (ending[f] || (*predicted)[f].empty() || follows_any || track.lifecycle.phase() != TrackPhase::kCoasting ||
+      if (ending[f] || (*predicted)[f].empty() || FollowsAny(frame->followed[f]) ||
+          track.lifecycle.phase() != TrackPhase::kCoasting ||
           track.lifecycle.frames_in_phase() < options_.lifecycle.confirm_frames) {
         continue;
       }
@@ -478,16 +520,11 @@ void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, Sh
     return f;
   };
   auto tracked = [&](size_t f) { return tracks_[f].tracker->filter().initialized(); };
-  for (int v = 0; v < num_views; ++v) {
-    for (size_t f = 0; f < num_fish; ++f) {
-      for (size_t g = f + 1; g < num_fish; ++g) {
-        const std::vector<int>& mine = frame->followed[f][v];
-        bool share = false;
-        for (int blob : frame->followed[g][v]) share = share || std::find(mine.begin(), mine.end(), blob) != mine.end();
-        if (!share || !tracked(f) || !tracked(g)) continue;
-        const size_t a = root(f), b = root(g);  // the smaller root stays the group's
-        group[std::max(a, b)] = std::min(a, b);
-      }
+  for (size_t f = 0; f < num_fish; ++f) {
+    for (size_t g = f + 1; g < num_fish; ++g) {
+      if (!tracked(f) || !tracked(g) || !ShareABlob(frame->followed[f], frame->followed[g])) continue;
+      const size_t a = root(f), b = root(g);  // the smaller root stays the group's
+      group[std::max(a, b)] = std::min(a, b);
     }
   }
   for (size_t first = 0; first < num_fish; ++first) {
@@ -531,6 +568,58 @@ void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, Sh
     if (!lead.Trusted(fits.front())) continue;
     for (size_t i = 0; i < members.size(); ++i) {
       frame->fish[members[i]] = tracks_[members[i]].tracker->Accept(fits[i], sigmas[i], fit_views);
+    }
+  }
+}
+
+// Step 6 of shoal_tracker.h. Pairs of ids of different models only: with
+// one model for every fish nothing is fitted or changed here.
+void ShoalTracker::ExchangeFishByShape(const std::vector<BlobView>& views, ShoalFrame* frame) {
+  const size_t num_fish = tracks_.size();
+  std::vector<const RefractiveCamera*> cameras;
+  for (const BlobView& view : views) cameras.push_back(view.camera);
+  auto tracked = [&](size_t f) { return tracks_[f].tracker->filter().initialized(); };
+  for (size_t f = 0; f < num_fish; ++f) {
+    for (size_t g = f + 1; g < num_fish; ++g) {
+      if (models_[f].rig == models_[g].rig || !tracked(f) || !tracked(g)) continue;
+      if (ShareABlob(frame->followed[f], frame->followed[g])) {
+        touched_[f][g] = true;
+        continue;
+      }
+      // Parted: each follows blobs of its own, and neither was fitted jointly with a third fish.
+      if (!touched_[f][g] || !FollowsAny(frame->followed[f]) || !FollowsAny(frame->followed[g]) || frame->fish[f] ||
+          frame->fish[g]) {
+        continue;
+      }
+      touched_[f][g] = false;
+      const size_t ids[2] = {f, g};
+      FitResult fits[2][2];  // [model of ids[m]][fish that motion gave ids[b]]
+      arena_.execute([&] {
+        tbb::parallel_for(0, 2, [&](int m) {
+          for (int b = 0; b < 2; ++b) {
+            fits[m][b] = tracks_[ids[m]].tracker->TrialFit(cameras, frame->observed[ids[b]],
+                                                           tracks_[ids[b]].tracker->filter().PredictNext());
+          }
+        });
+      });
+      bool trusted = true;
+      for (int m = 0; m < 2; ++m) {
+        for (int b = 0; b < 2; ++b) trusted = trusted && tracks_[ids[m]].tracker->Trusted(fits[m][b]);
+      }
+      const double drop = ShapeDevianceDrop(fits);
+      if (!trusted || !(drop > options_.shape_exchange_deviance)) {
+        LogDebug("fish {} and fish {} parted: their shapes keep motion's ids (deviance drop {:.1f}, {} needed{})", f, g,
+                 drop, options_.shape_exchange_deviance, trusted ? "" : "; not every fit trusted");
+        continue;
+      }
+      LogInfo("fish {} and fish {} parted: by their shapes each follows the other's fish (deviance drop {:.1f} > {})",
+              f, g, drop, options_.shape_exchange_deviance);
+      std::swap(frame->followed[f], frame->followed[g]);
+      std::swap(frame->observed[f], frame->observed[g]);
+      std::swap(frame->identity_confidence[f], frame->identity_confidence[g]);
+      frame->fish[f] = tracks_[f].tracker->Restart(fits[0][1], cameras, frame->observed[f]);
+      frame->fish[g] = tracks_[g].tracker->Restart(fits[1][0], cameras, frame->observed[g]);
+      frame->exchanged_by_shape.emplace_back(f, g);
     }
   }
 }

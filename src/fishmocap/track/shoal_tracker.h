@@ -24,12 +24,26 @@
 //    there). Fish that follow a common blob are fitted
 //    jointly (FrameFitter::FitJointly, from their predictions with their σ
 //    as a prior); a trusted joint fit steps each of their filters.
-// 6. The other fish step on their own, in parallel (FishTracker::Step).
-// 7. Duplicates: when the roots of two fits come within
+// 6. Identity by shape (ids with models of their own): two tracks are
+//    compared once they follow blobs of their own in every view, after they
+//    followed a common blob (the fish touched and parted) or one of them
+//    started (its id given without its shape). Each of the two fish is
+//    fitted with both ids' models, from the prediction of the track that
+//    follows it. With S a fit's sum of squared contour residuals and, per
+//    fish, s² the mean squared residual of the better of its two fits and τ
+//    that fit's residual correlation time (FitResult), id m's deviance on
+//    fish b is S / (s² τ) (twice the negative log-likelihood of Gaussian
+//    residuals, about N / τ of them independent). When all four fits are
+//    trusted and the two fish's deviances summed are lower with the ids
+//    exchanged by more than shape_exchange_deviance, the ids exchange fish:
+//    each restarts on the other's (FishTracker::Restart), logged and listed
+//    in ShoalFrame::exchanged_by_shape. Ids of one model are never compared.
+// 7. The other fish step on their own, in parallel (FishTracker::Step).
+// 8. Duplicates: when the roots of two fits come within
 //    duplicate_distance_lengths fish lengths, both follow one fish: the fit
 //    farther from its contour (FitResult::model_median_px) is dropped (its
 //    row lost), and that id's track ends.
-// 8. Lifecycle (track_lifecycle.h) of every id with the frame's status.
+// 9. Lifecycle (track_lifecycle.h) of every id with the frame's status.
 #pragma once
 
 #include <tbb/task_arena.h>
@@ -68,6 +82,11 @@ struct ShoalTrackerOptions {
   // taking its place when their blobs are larger.
   int min_associated_fish = 8;
   double duplicate_distance_lengths = 0.1;  // >= 0; two fish side by side are a body width (a sixth of a length) apart
+  // Step 6: the least drop of the deviance (in units of the fits' own
+  // residual variance) for which two parted ids exchange their fish by
+  // shape, >= 0. The default is three standard deviations of a one-degree
+  // χ² (9 = 3²).
+  double shape_exchange_deviance = 9.0;
   TrackLifecycleOptions lifecycle;
   int num_threads = 1;  // fish stepped in parallel; a joint fit uses them all
   void Check() const;   // throws fishmocap::Error naming the field
@@ -83,6 +102,9 @@ struct ShoalFrame {
   std::vector<TrackPhase> phases;                       // [fish]: after the frame
   std::vector<size_t> started;                          // ids whose track started this frame
   std::vector<std::pair<size_t, TrackEnd>> ended;       // ids whose track ended this frame, and why
+  // Pairs of ids that exchanged the fish motion gave them, by their shapes
+  // (both restarted: FishTracker::Restart).
+  std::vector<std::pair<size_t, size_t>> exchanged_by_shape;
   double associate_seconds = 0.0, fit_seconds = 0.0, fit_cpu_seconds = 0.0;
 };
 
@@ -138,6 +160,7 @@ class ShoalTracker {
                           ShoalFrame* frame) const;
   void ObserveFollowedBlobs(const std::vector<BlobView>& views, ShoalFrame* frame) const;
   void FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame);
+  void ExchangeFishByShape(const std::vector<BlobView>& views, ShoalFrame* frame);
   void DropDuplicates(const EndedCallback& ended, ShoalFrame* frame);
   void EndTrack(size_t fish, TrackEnd why, const EndedCallback& ended, ShoalFrame* frame);
   std::unique_ptr<FishTracker> NewTracker(size_t fish) const;  // a new track of id `fish`
@@ -150,6 +173,10 @@ class ShoalTracker {
   Tank tank_;
   SharedInitialisationDatabase* database_;
   std::vector<Track> tracks_;
+  // [f][g], f < g: the two tracks are to be compared by shape once apart
+  // (step 6): they followed a common blob, or one of them started, and they
+  // have not been compared since.
+  std::vector<std::vector<bool>> touched_;
   std::map<std::vector<const FishRig*>, std::unique_ptr<FrameFitter>> joint_fitters_;  // by the members' rigs
   tbb::task_arena arena_;
 };

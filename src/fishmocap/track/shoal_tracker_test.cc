@@ -6,7 +6,10 @@
 #include <limits>
 
 #include "fishmocap/fit/ray_traced_contours.h"
+#include "fishmocap/imaging/observed_contour.h"
+#include "fishmocap/model/fish_shape.h"
 #include "fishmocap/synth/dataset_presets.h"
+#include "fishmocap/synth/mask_renderer.h"
 #include "fishmocap/util/angles.h"
 
 namespace fishmocap {
@@ -174,6 +177,161 @@ TEST_F(ShoalTrackerTest, ATrackWithoutItsFishEndsAfterItsLongestCoast) {
   EXPECT_FALSE(shoal->AllTracked());
   result = Step(shoal.get(), {still});
   EXPECT_FALSE(result.fish[other]);  // no track, and no free fish to start on
+}
+
+// Two individuals of one template, a slender one with small fins and a broad
+// one with large fins, each id with its own model (as track
+// --estimate-shape gives them), in both views of paper-dataset-1-small.
+// They swim at each other along one line, meet head to head (one blob in
+// each view), turn round and swim back the way they came. Each view's blobs
+// come from one ray-traced mask of both fish.
+class ShapeIdentityTest : public ::testing::Test {
+ protected:
+  ShapeIdentityTest()
+      : preset_(FindDatasetPreset("paper-dataset-1-small")),
+        scene_(PresetScene(preset_)),
+        template_(PresetFishModel(preset_)),
+        models_{Individual(template_, 0.8, 0.75), Individual(template_, 1.3, 1.35)},
+        rigs_{FishRig(models_[0], OneBend()), FishRig(models_[1], OneBend())},
+        extractors_{ContourExtractor(models_[0]), ContourExtractor(models_[1])} {
+    for (size_t c = 0; c < scene_.cameras.size(); ++c) cameras_.push_back(scene_.MakeRefractiveCamera(c));
+    fish_options_.init_database.yaw_step_deg = fish_options_.init_database.pitch_step_deg = 15.0;
+    options_.num_fish = 2;
+  }
+
+  static RigOptions OneBend() {
+    RigOptions options;
+    options.num_bend = 1;
+    return options;
+  }
+  // The template with its body's width and its fins scaled.
+  static FishModel Individual(const FishModel& model, double width, double fins) {
+    FishShape shape = FishShape::Identity(model);
+    for (double& factor : shape.width) factor = width;
+    for (double& factor : shape.fins) factor = fins;
+    return ApplyShape(model, shape);
+  }
+  static FishPose Pose(const Eigen::Vector3d& root, double yaw) {
+    FishPose pose;
+    pose.root_position = root;
+    pose.yaw = yaw;
+    pose.bend = {0.0};
+    return pose;
+  }
+
+  // One frame: fish k (0 slender, 1 broad) at poses[k]. Returns, for each
+  // fish, the id whose root is nearest its true root.
+  std::array<size_t, 2> Step(ShoalTracker* shoal, const std::array<FishPose, 2>& poses, int* exchanges) {
+    std::vector<TriangleMesh> meshes(2);
+    for (size_t k = 0; k < 2; ++k) {
+      rigs_[k].PoseVertices(poses[k], &meshes[k].vertices);
+      for (const MeshGroup& group : models_[k].groups) {
+        if (group.enabled)
+          meshes[k].triangles.insert(meshes[k].triangles.end(), group.triangles.begin(), group.triangles.end());
+      }
+    }
+    MeshIntersector intersector;
+    intersector.SetMeshes(meshes);
+    blobs_.assign(cameras_.size(), {});
+    std::vector<BlobView> views;
+    for (size_t c = 0; c < cameras_.size(); ++c) {
+      const RenderedMasks masks = RenderMasks(TankMedia(scene_.tank), scene_.cameras[c], intersector, {});
+      std::vector<uint8_t> binary(masks.fish_id.size());
+      for (size_t i = 0; i < binary.size(); ++i) binary[i] = masks.fish_id[i] != 0 ? 255 : 0;
+      blobs_[c] = ExtractObservedContours(binary.data(), masks.width, masks.height);
+      views.push_back({&cameras_[c], &blobs_[c], true, {}});
+    }
+    std::vector<double> defaults(size_t(rigs_[0].layout().Size()), 0.0);
+    for (int k = 0; k < 3; ++k) defaults[size_t(rigs_[0].layout().ScaleIndex() + k)] = 1.0;
+    const ShoalFrame result = shoal->Step(views, true, defaults, [](size_t, const FishTracker&) {});
+    *exchanges += int(result.exchanged_by_shape.size());
+    std::array<size_t, 2> nearest{};
+    for (size_t k = 0; k < 2; ++k) {
+      double best = std::numeric_limits<double>::infinity();
+      for (size_t f = 0; f < 2; ++f) {
+        if (!result.fish[f] || result.fish[f]->params.empty()) continue;
+        const double distance = (Eigen::Vector3d(result.fish[f]->params.data()) - poses[k].root_position).norm();
+        if (distance < best) {
+          best = distance;
+          nearest[k] = f;
+        }
+      }
+    }
+    return nearest;
+  }
+
+  // The encounter, frame by frame: per fish, the id nearest it. *parted:
+  // the first frame after the last one with the fish in one blob in a view.
+  std::vector<std::array<size_t, 2>> Encounter(int* exchanges, size_t* parted) {
+    ShoalTracker shoal(options_, fish_options_, 57.0, preset_.fish_length,
+                       {{&rigs_[0], &extractors_[0]}, {&rigs_[1], &extractors_[1]}}, FitOptions(), scene_.tank,
+                       &database_);
+    const Eigen::Vector3d centre = scene_.tank.WaterVolume().center();
+    const Eigen::Vector3d x = Eigen::Vector3d::UnitX();
+    const double speed = 0.003;                      // metres per frame
+    const double meet = 0.55 * preset_.fish_length;  // root to root, head to head: the snouts overlap
+    std::vector<std::array<FishPose, 2>> frames;
+    for (int frame = 0; frame < 10; ++frame) {  // towards each other
+      const double half = 0.5 * meet + speed * (9 - frame);
+      frames.push_back({Pose(centre - half * x, 0.0), Pose(centre + half * x, kPi)});
+    }
+    for (int step = 1; step <= 4; ++step) {  // turning round where they met
+      frames.push_back(
+          {Pose(centre - 0.5 * meet * x, step * kPi / 4), Pose(centre + 0.5 * meet * x, kPi + step * kPi / 4)});
+    }
+    for (int frame = 1; frame <= 14; ++frame) {  // and back
+      const double half = 0.5 * meet + speed * frame;
+      frames.push_back({Pose(centre - half * x, kPi), Pose(centre + half * x, 0.0)});
+    }
+    std::vector<std::array<size_t, 2>> ids;
+    *exchanges = 0;
+    *parted = 0;
+    for (const std::array<FishPose, 2>& poses : frames) {
+      ids.push_back(Step(&shoal, poses, exchanges));
+      bool merged = false;
+      for (const std::vector<ObservedBlob>& blobs : blobs_) merged = merged || blobs.size() < 2;
+      if (merged) *parted = ids.size();
+    }
+    return ids;
+  }
+
+  DatasetPreset preset_;
+  Scene scene_;
+  FishModel template_;
+  std::array<FishModel, 2> models_;  // slender, broad
+  std::array<FishRig, 2> rigs_;
+  std::array<ContourExtractor, 2> extractors_;
+  std::vector<RefractiveCamera> cameras_;
+  FishTrackerOptions fish_options_;
+  ShoalTrackerOptions options_;
+  SharedInitialisationDatabase database_;
+  std::vector<std::vector<ObservedBlob>> blobs_;
+};
+
+// By motion alone (no deviance drop is enough to exchange) each track goes
+// on through the other fish and the ids swap; with the shapes, once the
+// fish have parted in both views, id 0 (the slender fish's model) is on the
+// slender fish and id 1 on the broad one, by their true roots.
+TEST_F(ShapeIdentityTest, FishThatMeetAndTurnBackKeepTheirIdsByShape) {
+  int exchanges = 0;
+  size_t parted = 0;
+  options_.shape_exchange_deviance = std::numeric_limits<double>::infinity();
+  const std::vector<std::array<size_t, 2>> by_motion = Encounter(&exchanges, &parted);
+  EXPECT_EQ(exchanges, 0);
+  ASSERT_LT(parted, by_motion.size());
+  ASSERT_NE(by_motion.front()[0], by_motion.front()[1]);
+  for (size_t frame = parted; frame < by_motion.size(); ++frame) {
+    EXPECT_NE(by_motion[frame][0], by_motion.front()[0]) << "frame " << frame << ": no case for the shapes";
+  }
+
+  options_.shape_exchange_deviance = ShoalTrackerOptions().shape_exchange_deviance;
+  const std::vector<std::array<size_t, 2>> by_shape = Encounter(&exchanges, &parted);
+  EXPECT_EQ(exchanges, 1);
+  ASSERT_LT(parted, by_shape.size());
+  for (size_t frame = parted; frame < by_shape.size(); ++frame) {
+    EXPECT_EQ(by_shape[frame][0], 0u) << "frame " << frame;
+    EXPECT_EQ(by_shape[frame][1], 1u) << "frame " << frame;
+  }
 }
 
 }  // namespace
