@@ -591,7 +591,6 @@ void ShoalTracker::ExchangeFishByShape(const std::vector<BlobView>& views, Shoal
           frame->fish[g]) {
         continue;
       }
-      touched_[f][g] = false;
       const size_t ids[2] = {f, g};
       FitResult fits[2][2];  // [model of ids[m]][fish that motion gave ids[b]]
       arena_.execute([&] {
@@ -607,9 +606,15 @@ void ShoalTracker::ExchangeFishByShape(const std::vector<BlobView>& views, Shoal
         for (int b = 0; b < 2; ++b) trusted = trusted && tracks_[ids[m]].tracker->Trusted(fits[m][b]);
       }
       const double drop = ShapeDevianceDrop(fits);
-      if (!trusted || !(drop > options_.shape_exchange_deviance)) {
-        LogDebug("fish {} and fish {} parted: their shapes keep motion's ids (deviance drop {:.1f}, {} needed{})", f, g,
-                 drop, options_.shape_exchange_deviance, trusted ? "" : "; not every fit trusted");
+      if (!trusted) {  // undecided: again in the next frame where both are apart
+        LogDebug("fish {} and fish {} parted: not every fit of the shape comparison is trusted (deviance drop {:.1f})",
+                 f, g, drop);
+        continue;
+      }
+      touched_[f][g] = false;
+      if (!(drop > options_.shape_exchange_deviance)) {
+        LogDebug("fish {} and fish {} parted: their shapes keep motion's ids (deviance drop {:.1f}, {} needed)", f, g,
+                 drop, options_.shape_exchange_deviance);
         continue;
       }
       LogInfo("fish {} and fish {} parted: by their shapes each follows the other's fish (deviance drop {:.1f} > {})",

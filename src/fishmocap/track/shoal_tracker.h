@@ -37,7 +37,9 @@
 //    trusted and the two fish's deviances summed are lower with the ids
 //    exchanged by more than shape_exchange_deviance, the ids exchange fish:
 //    each restarts on the other's (FishTracker::Restart), logged and listed
-//    in ShoalFrame::exchanged_by_shape. Ids of one model are never compared.
+//    in ShoalFrame::exchanged_by_shape. A comparison with a fit that is not
+//    trusted decides nothing: it is made again in the next frame where both
+//    follow blobs of their own. Ids of one model are never compared.
 // 7. The other fish step on their own, in parallel (FishTracker::Step).
 // 8. Duplicates: when the roots of two fits come within
 //    duplicate_distance_lengths fish lengths, both follow one fish: the fit
