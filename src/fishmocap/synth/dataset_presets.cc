@@ -59,6 +59,15 @@ std::vector<DatasetPreset> MakePresets() {
   apart.description = "dataset 2 tank and cameras, two 5 cm female sailfin mollies swimming apart";
   apart.interaction = Interaction::kIndependent;
   apart.default_frames = 200;
+  // Dataset 2's tank and cameras with two fish that meet head to head and
+  // turn back, again and again (the case where the motion alone would swap
+  // their ids).
+  DatasetPreset meeting = dataset2;
+  meeting.name = "paper-dataset-2-meeting";
+  meeting.description =
+      "dataset 2 tank and cameras, two 5 cm female sailfin mollies that meet head to head and turn back";
+  meeting.interaction = Interaction::kMeeting;
+  meeting.default_frames = 400;
   // Dataset 1 with the second camera looking obliquely through the right window.
   DatasetPreset side = dataset1;
   side.name = "side-window";
@@ -88,7 +97,7 @@ std::vector<DatasetPreset> MakePresets() {
   shoal40.name = "shoal-top-40";
   shoal40.description = "shoal-top with 40 guppies";
   shoal40.num_fish = 40;
-  return {dataset1, dataset2, side, Small(dataset1), Small(dataset2), Small(side), shoal, shoal40, apart};
+  return {dataset1, dataset2, side, Small(dataset1), Small(dataset2), Small(side), shoal, shoal40, apart, meeting};
 }
 
 }  // namespace

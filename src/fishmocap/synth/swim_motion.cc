@@ -193,9 +193,43 @@ ChainGeometry MeasureChain(const FishRig& rig, const Eigen::Vector3d& scale) {
   return chain;
 }
 
+// Interaction::kMeeting: where fish `fish` is at time t (seconds) relative
+// to the start of the path, metres of arc length, and how far its heading
+// has turned from the path's tangent (radians). The pair fish / 2 is
+// centred on a point that moves on at a third of the cruise speed; the fish
+// 2p behind it, 2p + 1 ahead. Each cycle: they swim at each other
+// (kSwim seconds) until the roots are 1.6 times the root-to-snout extent
+// apart (the snouts overlap), both turn round there quickly (kTurnMeeting, a
+// startle), swim apart until a body length farther, and turn round slowly
+// (kTurnApart).
+struct MeetingPlace {
+  double arc = 0.0, facing = 0.0;
+};
+MeetingPlace MeetingAt(int fish, double t, const BodyExtent& body, const SwimOptions& options) {
+  constexpr double kSwim = 1.0, kTurnMeeting = 0.1, kTurnApart = 0.4;         // seconds
+  const double near = 0.8 * body.front, far = near + body.front + body.back;  // half the roots' distance, metres
+  const double phase = std::fmod(t, 2 * kSwim + kTurnMeeting + kTurnApart);
+  double half = far, turns = 0.0;  // half turns made this cycle
+  if (phase < kSwim) {
+    half = far + (near - far) * Smoothstep(phase / kSwim);
+  } else if (phase < kSwim + kTurnMeeting) {
+    half = near;
+    turns = Smoothstep((phase - kSwim) / kTurnMeeting);
+  } else if (phase < 2 * kSwim + kTurnMeeting) {
+    half = near + (far - near) * Smoothstep((phase - kSwim - kTurnMeeting) / kSwim);
+    turns = 1.0;
+  } else {
+    turns = 1.0 + Smoothstep((phase - 2 * kSwim - kTurnMeeting) / kTurnApart);
+  }
+  const double centre = options.cruise_speed * t / 3.0 + (fish / 2) * 3.0 * far;
+  const bool ahead = fish % 2 == 1;
+  return {ahead ? centre + half : centre - half, (ahead ? kPi : 0.0) + kPi * turns};
+}
+
 // The poses of fish `fish` along `path`: speed and tail beat follow its
-// activity; followers trail the leader, schooling fish swim beside it; the
-// body bends with a travelling wave plus the path's curvature. Draws from
+// activity; followers trail the leader, schooling fish swim beside it,
+// meeting fish swim back and forth (MeetingAt); the body bends with a
+// travelling wave plus the path's curvature. Draws from
 // `random` in a fixed order: the activity, the orbit rate and phase, the
 // beat phase.
 FishMotion SwimAlongPath(const ArcLengthPath& path, int fish, int num_frames, const BodyExtent& body,
@@ -208,7 +242,8 @@ FishMotion SwimAlongPath(const ArcLengthPath& path, int fish, int num_frames, co
   // Followers trail by a delay and circle the leader's path at a radius that
   // keeps the bodies apart; schooling fish swim beside it.
   const double delay = options.interaction == Interaction::kFollowing ? fish * 0.6 : 0.0;  // seconds
-  const double radius = fish == 0 || options.interaction == Interaction::kIndependent
+  const bool meeting = options.interaction == Interaction::kMeeting;
+  const double radius = fish == 0 || options.interaction == Interaction::kIndependent || meeting
                             ? 0.0
                             : 1.3 * std::max(body.up + body.down, 2 * body.half_width);
   const double orbit_rate = 2 * kPi / std::uniform_real_distribution<double>(4.0, 8.0)(random);  // rad/s
@@ -226,7 +261,9 @@ FishMotion SwimAlongPath(const ArcLengthPath& path, int fish, int num_frames, co
     const double hz = options.tail_beat_min_hz + a * (options.tail_beat_max_hz - options.tail_beat_min_hz);
     motion.tail_beat_hz[frame] = hz;
     FishPose& pose = motion.poses[frame];
-    const double s = lead + arc_position - options.cruise_speed * delay;
+    const MeetingPlace place = meeting ? MeetingAt(fish, frame / options.frame_rate, body, options) : MeetingPlace{};
+    const double s = lead + (meeting ? place.arc : arc_position - options.cruise_speed * delay);
+    const double along = std::cos(place.facing);  // 1 heading along the path, −1 back along it
     const Eigen::Vector3d ahead = path.At(s + 0.004), behind = path.At(s - 0.004);
     const Eigen::Vector3d tangent = (ahead - behind).normalized();
     Eigen::Vector3d offset = Eigen::Vector3d::Zero();
@@ -241,13 +278,15 @@ FishMotion SwimAlongPath(const ArcLengthPath& path, int fish, int num_frames, co
     const Eigen::Vector3d on_path = path.At(s);
     pose.root_position = on_path + offset;
     pose.yaw = std::atan2(tangent.y(), tangent.x());
-    pose.pitch = std::clamp(std::asin(std::clamp(tangent.z(), -1.0, 1.0)), -options.max_pitch, options.max_pitch);
+    if (meeting) pose.yaw = std::remainder(pose.yaw + place.facing, 2 * kPi);
+    pose.pitch =
+        std::clamp(along * std::asin(std::clamp(tangent.z(), -1.0, 1.0)), -options.max_pitch, options.max_pitch);
     // Turning bend: the body follows the horizontal curvature of the path.
     const Eigen::Vector3d to_ahead = path.At(s + 0.25 * body_length) - on_path;
     const Eigen::Vector3d from_behind = on_path - path.At(s - 0.25 * body_length);
     const double heading_change = std::remainder(
         std::atan2(to_ahead.y(), to_ahead.x()) - std::atan2(from_behind.y(), from_behind.x()), 2 * kPi);
-    const double curvature = heading_change / (0.5 * body_length);  // 1/m, positive turning left
+    const double curvature = along * heading_change / (0.5 * body_length);  // 1/m, positive turning left
     pose.scale = scale * (options.fish_sizes.empty() ? 1.0 : options.fish_sizes[size_t(fish)]);
     pose.bend.assign(num_bend, 0.0);
     const double amplitude = options.tail_amplitude * (0.3 + 0.7 * a);

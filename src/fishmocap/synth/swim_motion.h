@@ -1,7 +1,7 @@
 // Synthetic swimming: smooth 3-D paths inside the water with deliberate close
 // passes along the windows, a carangiform travelling wave along the spine and
 // tail, turning bends, burst-and-glide phases, and several fish that follow,
-// cross and school.
+// cross, school, or meet and turn back.
 //
 // Ground truth is generated on the model's full joint chain (one lateral bend
 // value per bendable chain joint, FishRig with num_bend = chain size − 1), so
@@ -20,6 +20,9 @@ enum class Interaction {
   kIndependent,  // each fish has its own path; the paths cross each other
   kFollowing,    // each fish follows the one before, delayed, with a slowly turning offset
   kSchooling,    // all follow fish 0 side by side, with small offsets
+  // Fish 2p and 2p + 1 swim at each other along one path, meet head to head
+  // (one silhouette), turn round there and swim back apart, again and again.
+  kMeeting,
 };
 
 struct SwimOptions {

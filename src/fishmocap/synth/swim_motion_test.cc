@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
+
 #include "fishmocap/model/species.h"
 #include "fishmocap/util/check.h"
 
@@ -67,6 +70,31 @@ TEST(GenerateSwimming, DeterministicForASeed) {
       EXPECT_EQ(a[fish].poses[frame].bend, b[fish].poses[frame].bend);
     }
   }
+}
+
+// Meeting fish (MeetingAt): a second after the start the two fish meet
+// head to head, their roots closer than a fish length, and a third of a
+// second later each heads back where it came from, the two apart again.
+TEST(GenerateSwimming, MeetingFishMeetHeadToHeadAndTurnBack) {
+  const Fixture fixture;
+  Tank tank;
+  tank.inner_size = Eigen::Vector3d(0.60, 0.30, 0.30);
+  tank.water_level = 0.27;
+  SwimOptions options;
+  options.interaction = Interaction::kMeeting;
+  const int meeting = int(options.frame_rate), later = meeting + int(options.frame_rate / 3);
+  const std::vector<FishMotion> motions = GenerateSwimming(fixture.rig, fixture.scale, tank, 2, later + 1, options);
+  ASSERT_EQ(motions.size(), 2u);
+  const auto heading = [](const FishPose& pose) { return Eigen::Vector2d(std::cos(pose.yaw), std::sin(pose.yaw)); };
+  const auto root = [&](int fish, int frame) { return motions[size_t(fish)].poses[size_t(frame)].root_position; };
+  const Eigen::Vector2d towards_1 = (root(1, meeting) - root(0, meeting)).head<2>().normalized();
+  EXPECT_LT((root(1, meeting) - root(0, meeting)).norm(), 0.05);
+  EXPECT_GT((root(1, 0) - root(0, 0)).norm(), 0.08);
+  EXPECT_GT(heading(motions[0].poses[size_t(meeting)]).dot(towards_1), 0.9);  // head to head
+  EXPECT_LT(heading(motions[1].poses[size_t(meeting)]).dot(towards_1), -0.9);
+  EXPECT_LT(heading(motions[0].poses[size_t(later)]).dot(towards_1), -0.9);  // turned back
+  EXPECT_GT(heading(motions[1].poses[size_t(later)]).dot(towards_1), 0.9);
+  EXPECT_GT((root(1, later) - root(0, later)).norm(), (root(1, meeting) - root(0, meeting)).norm() + 0.01);
 }
 
 TEST(GenerateSwimming, RejectsAFishTooLargeForTheTank) {
