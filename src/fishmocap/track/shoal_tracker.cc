@@ -138,24 +138,18 @@ bool FollowsAny(const std::vector<std::vector<int>>& blobs_of_view) {
   return false;
 }
 
-// Step 6 of shoal_tracker.h: fits[m][b], the fit of the pair's id m's model
-// to the fish that motion gave id b. The drop of the pair's deviance with
-// the ids exchanged (positive: the exchange explains the silhouettes
-// better), in units of each fish's own residual variance; NaN unless every
-// fit has residuals.
-double ShapeDevianceDrop(const FitResult fits[2][2]) {
-  double drop = 0.0;
-  for (int b = 0; b < 2; ++b) {
-    const FitResult& mine = fits[b][b];
-    const FitResult& other = fits[1 - b][b];
-    if (mine.num_residuals == 0 || other.num_residuals == 0) return std::numeric_limits<double>::quiet_NaN();
-    const FitResult& better = mine.rms_px <= other.rms_px ? mine : other;
-    const double variance = better.rms_px * better.rms_px;
-    if (!(variance > 0.0)) return std::numeric_limits<double>::quiet_NaN();
-    const auto sum_of_squares = [](const FitResult& fit) { return fit.rms_px * fit.rms_px * fit.num_residuals; };
-    drop += (sum_of_squares(mine) - sum_of_squares(other)) / (variance * better.residual_correlation_time);
-  }
-  return drop;
+// Step 6 of shoal_tracker.h, for one observation: how much lower the
+// deviance of the `exchanged` fit is than that of the `motion` one (the
+// same observed points, the ids' models at each other's places), in units
+// of the better fit's residual variance and correlation time; NaN when a
+// fit has no residuals.
+double DevianceDrop(const FitResult& motion, const FitResult& exchanged) {
+  if (motion.num_residuals == 0 || exchanged.num_residuals == 0) return std::numeric_limits<double>::quiet_NaN();
+  const FitResult& better = motion.rms_px <= exchanged.rms_px ? motion : exchanged;
+  const double variance = better.rms_px * better.rms_px;
+  if (!(variance > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+  const auto sum_of_squares = [](const FitResult& fit) { return fit.rms_px * fit.rms_px * fit.num_residuals; };
+  return (sum_of_squares(motion) - sum_of_squares(exchanged)) / (variance * better.residual_correlation_time);
 }
 
 }  // namespace
@@ -508,8 +502,10 @@ void ShoalTracker::ObserveFollowedBlobs(const std::vector<BlobView>& views, Shoa
 // (FrameFitter::FitJointly): in each view, every point of the union of their
 // blobs is compared with the nearest of their contours, so each fish
 // explains its own part of a merged silhouette. A trusted joint fit steps
-// each of their filters; otherwise their results stay empty, for each fish
-// to be fitted on its own.
+// each of their filters, unless two fish of different models fit better
+// each from the other's prediction (step 6 of shoal_tracker.h: they
+// exchange fish); otherwise their results stay empty, for each fish to be
+// fitted on its own.
 void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame) {
   const size_t num_fish = tracks_.size();
   const int num_views = static_cast<int>(views.size());
@@ -566,6 +562,18 @@ void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, Sh
     LogDebug("joint fit of {} fish (first {}): {}", members.size(), members.front(), fits.front().BriefReport());
     const FishTracker& lead = *tracks_[members.front()].tracker;
     if (!lead.Trusted(fits.front())) continue;
+    if (members.size() == 2 && member_models[0].rig != member_models[1].rig) {
+      // Step 6 inside the merged silhouette: each model from the other's prediction.
+      const std::vector<FitResult> exchanged =
+          fitter->FitJointly(fit_views, {starts[1], starts[0]}, {sigmas[1], sigmas[0]});
+      const double drop = DevianceDrop(fits.front(), exchanged.front());
+      if (lead.Trusted(exchanged.front()) && drop > options_.shape_exchange_deviance) {
+        ExchangeFish(members[0], members[1], exchanged[0], exchanged[1], views, drop, frame);
+        continue;
+      }
+      LogDebug("fish {} and fish {} merged: their shapes keep motion's ids (deviance drop {:.1f}, {} needed)",
+               members[0], members[1], drop, options_.shape_exchange_deviance);
+    }
     for (size_t i = 0; i < members.size(); ++i) {
       frame->fish[members[i]] = tracks_[members[i]].tracker->Accept(fits[i], sigmas[i], fit_views);
     }
@@ -605,7 +613,7 @@ void ShoalTracker::ExchangeFishByShape(const std::vector<BlobView>& views, Shoal
       for (int m = 0; m < 2; ++m) {
         for (int b = 0; b < 2; ++b) trusted = trusted && tracks_[ids[m]].tracker->Trusted(fits[m][b]);
       }
-      const double drop = ShapeDevianceDrop(fits);
+      const double drop = DevianceDrop(fits[0][0], fits[1][0]) + DevianceDrop(fits[1][1], fits[0][1]);
       if (!trusted) {  // undecided: again in the next frame where both are apart
         LogDebug("fish {} and fish {} parted: not every fit of the shape comparison is trusted (deviance drop {:.1f})",
                  f, g, drop);
@@ -617,16 +625,23 @@ void ShoalTracker::ExchangeFishByShape(const std::vector<BlobView>& views, Shoal
                  drop, options_.shape_exchange_deviance);
         continue;
       }
-      LogInfo("fish {} and fish {} parted: by their shapes each follows the other's fish (deviance drop {:.1f} > {})",
-              f, g, drop, options_.shape_exchange_deviance);
-      std::swap(frame->followed[f], frame->followed[g]);
-      std::swap(frame->observed[f], frame->observed[g]);
-      std::swap(frame->identity_confidence[f], frame->identity_confidence[g]);
-      frame->fish[f] = tracks_[f].tracker->Restart(fits[0][1], cameras, frame->observed[f]);
-      frame->fish[g] = tracks_[g].tracker->Restart(fits[1][0], cameras, frame->observed[g]);
-      frame->exchanged_by_shape.emplace_back(f, g);
+      ExchangeFish(f, g, fits[0][1], fits[1][0], views, drop, frame);
     }
   }
+}
+
+void ShoalTracker::ExchangeFish(size_t f, size_t g, const FitResult& fit_f, const FitResult& fit_g,
+                                const std::vector<BlobView>& views, double drop, ShoalFrame* frame) {
+  LogInfo("fish {} and fish {}: by their shapes each follows the other's fish (deviance drop {:.1f} > {})", f, g, drop,
+          options_.shape_exchange_deviance);
+  std::vector<const RefractiveCamera*> cameras;
+  for (const BlobView& view : views) cameras.push_back(view.camera);
+  std::swap(frame->followed[f], frame->followed[g]);
+  std::swap(frame->observed[f], frame->observed[g]);
+  std::swap(frame->identity_confidence[f], frame->identity_confidence[g]);
+  frame->fish[f] = tracks_[f].tracker->Restart(fit_f, cameras, frame->observed[f]);
+  frame->fish[g] = tracks_[g].tracker->Restart(fit_g, cameras, frame->observed[g]);
+  frame->exchanged_by_shape.emplace_back(f, g);
 }
 
 void ShoalTracker::DropDuplicates(const EndedCallback& ended, ShoalFrame* frame) {

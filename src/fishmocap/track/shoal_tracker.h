@@ -24,22 +24,26 @@
 //    there). Fish that follow a common blob are fitted
 //    jointly (FrameFitter::FitJointly, from their predictions with their σ
 //    as a prior); a trusted joint fit steps each of their filters.
-// 6. Identity by shape (ids with models of their own): two tracks are
-//    compared once they follow blobs of their own in every view, after they
-//    followed a common blob (the fish touched and parted) or one of them
-//    started (its id given without its shape). Each of the two fish is
-//    fitted with both ids' models, from the prediction of the track that
-//    follows it. With S a fit's sum of squared contour residuals and, per
-//    fish, s² the mean squared residual of the better of its two fits and τ
-//    that fit's residual correlation time (FitResult), id m's deviance on
-//    fish b is S / (s² τ) (twice the negative log-likelihood of Gaussian
-//    residuals, about N / τ of them independent). When all four fits are
-//    trusted and the two fish's deviances summed are lower with the ids
-//    exchanged by more than shape_exchange_deviance, the ids exchange fish:
-//    each restarts on the other's (FishTracker::Restart), logged and listed
-//    in ShoalFrame::exchanged_by_shape. A comparison with a fit that is not
-//    trusted decides nothing: it is made again in the next frame where both
-//    follow blobs of their own. Ids of one model are never compared.
+// 6. Identity by shape (ids with models of their own). Two tracks are
+//    compared (a) in every frame where just the two of them are fitted
+//    jointly (step 5: merged fish), by a second joint fit with each model
+//    started from the other's prediction (and its σ as the prior); and (b)
+//    once they follow blobs of their own in every view, after they followed
+//    a common blob (the fish touched and parted) or one of them started
+//    (its id given without its shape): each of the two fish is fitted with
+//    both ids' models, from the prediction of the track that follows it.
+//    With S a fit's sum of squared contour residuals and, per observation
+//    (the merged fish; each parted fish), s² the mean squared residual of
+//    the better of its two fits and τ that fit's residual correlation time
+//    (FitResult), a fit's deviance is S / (s² τ) (twice the negative
+//    log-likelihood of Gaussian residuals, about N / τ of them independent).
+//    When the fits are trusted and the deviance, summed over the
+//    observations, is lower with the ids exchanged by more than
+//    shape_exchange_deviance, the ids exchange fish: each restarts at its
+//    model's exchanged fit (FishTracker::Restart), logged and listed in
+//    ShoalFrame::exchanged_by_shape. In (b) a fit that is not trusted
+//    decides nothing: the comparison is made again in the next frame where
+//    both follow blobs of their own. Ids of one model are never compared.
 // 7. The other fish step on their own, in parallel (FishTracker::Step).
 // 8. Duplicates: when the roots of two fits come within
 //    duplicate_distance_lengths fish lengths, both follow one fish: the fit
@@ -163,6 +167,10 @@ class ShoalTracker {
   void ObserveFollowedBlobs(const std::vector<BlobView>& views, ShoalFrame* frame) const;
   void FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame);
   void ExchangeFishByShape(const std::vector<BlobView>& views, ShoalFrame* frame);
+  // Ids f and g exchange fish (step 6): f restarts at fit_f (its model on
+  // the fish motion gave g), g at fit_g.
+  void ExchangeFish(size_t f, size_t g, const FitResult& fit_f, const FitResult& fit_g,
+                    const std::vector<BlobView>& views, double drop, ShoalFrame* frame);
   void DropDuplicates(const EndedCallback& ended, ShoalFrame* frame);
   void EndTrack(size_t fish, TrackEnd why, const EndedCallback& ended, ShoalFrame* frame);
   std::unique_ptr<FishTracker> NewTracker(size_t fish) const;  // a new track of id `fish`
