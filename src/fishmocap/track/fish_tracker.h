@@ -172,8 +172,9 @@ class FishTracker {
   // view.
   FitResult TrialFit(const std::vector<const RefractiveCamera*>& cameras, const std::vector<FishObservation>& observed,
                      const std::vector<double>& start);
-  // Starts the track's filter again at `fit`, a Trusted TrialFit of this
-  // frame's `observed`: the fish the track followed was another's, so its
+  // Starts the track's filter again at `fit`, a trusted fit of this track's
+  // model to this frame's `observed` made elsewhere (TrialFit, or a joint
+  // fit of merged fish): the fish the track followed was another's, so its
   // motion is forgotten (rates 0, history from here). The frame's status is
   // PlacePose's, with ok reported as reinitialised (the pose is not from the
   // track's prediction).
