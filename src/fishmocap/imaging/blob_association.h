@@ -58,7 +58,7 @@ struct BlobView {
   // Pixels where a track predicts one of its fish in this view (its root,
   // projected): a blob whose bounding box holds one is explained by a track
   // as a fish, and is never taken for a mirror image.
-  std::vector<Eigen::Vector2d> tracked_pixels;
+  std::vector<Eigen::Vector2d> tracked_pixels = {};
 };
 
 struct AssociationOptions {

@@ -41,7 +41,7 @@ struct ExportGltfRun {
   std::string model;             // the fitted model; empty = the folder's
   std::string retarget;          // another model with the same joint names to carry the motion; empty = none
   double fps = 57.0;             // frames per second of the video
-  AxisConvention model_axes;     // of a given model file (--model-forward, --model-up)
+  AxisConvention model_axes = {};  // of a given model file (--model-forward, --model-up)
 };
 void RunExportGltf(const ExportGltfRun& run);
 
@@ -52,7 +52,7 @@ struct ExportBvhRun {
   std::string model;             // empty = the folder's
   int fish = -1;                 // fish id; −1 = the lowest id in params.csv
   double fps = 57.0;
-  AxisConvention model_axes;  // of a given model file (--model-forward, --model-up)
+  AxisConvention model_axes = {};  // of a given model file (--model-forward, --model-up)
 };
 void RunExportBvh(const ExportBvhRun& run);
 
@@ -64,7 +64,7 @@ struct ExportKinematicsRun {
   std::filesystem::path output;  // .csv
   std::string model;             // empty = the folder's, when there is one
   KinematicsOptions kinematics;
-  AxisConvention model_axes;  // of a given model file (--model-forward, --model-up)
+  AxisConvention model_axes = {};  // of a given model file (--model-forward, --model-up)
 };
 void RunExportKinematics(const ExportKinematicsRun& run);
 
@@ -79,7 +79,7 @@ struct ViewRun {
   std::filesystem::path gt_dir;           // a folder with params.csv and joints.csv drawn as ghosts; empty = none
   std::filesystem::path three_build_dir;  // empty = DefaultThreeBuildDir()
   double fps = 57.0;
-  AxisConvention model_axes;  // of a given model file (--model-forward, --model-up)
+  AxisConvention model_axes = {};  // of a given model file (--model-forward, --model-up)
 };
 void RunView(const ViewRun& run);
 

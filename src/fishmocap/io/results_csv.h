@@ -32,7 +32,7 @@ struct FishFrameParams {
   double rms_px = 0.0;  // contour rms error, pixels (0 for ground truth)
   int iterations = 0;   // solver iterations (0 for ground truth)
   TrackStatus status = TrackStatus::kOk;
-  PoseSigma sigma;
+  PoseSigma sigma = {};
   // How surely the row's fish is the track's (track/blob_assignment.h), [0, 1];
   // NaN unknown (a single fish, ground truth, a row that followed no blob).
   double identity_confidence = std::numeric_limits<double>::quiet_NaN();
