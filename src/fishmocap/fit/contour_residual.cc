@@ -377,7 +377,7 @@ struct ContourResidual::Impl {
     *derivative = rho_prime * r / robust;
     if (curvature_ratio != nullptr) {
       *loss_curvature = curvature / (*derivative * *derivative);
-      *curvature_ratio = within_scale ? std::sqrt(*loss_curvature) : 1.0;
+      *curvature_ratio = within_scale ? std::sqrt(curvature) / *derivative : 1.0;
     }
     return robust;
   }

@@ -213,7 +213,8 @@ struct FitResult {
   // a fish held at a face keeps the σ its contours give. C is then raised to
   // the cluster-robust covariance wherever that is larger
   // (LargerInEveryDirection, ClusterRobustCovariance with clusters of
-  // neighbouring observed points, about 16 per view), and with one view and
+  // neighbouring observed points, about 16 per view, and the Gauss–Newton
+  // curvature, which the tracker's gates were measured with), and with one view and
   // FitOptions::size_uncertainty the out-of-plane angle's second-order
   // spread is added (fit_frame.cc, OutOfPlaneStep). With fewer bend values
   // than the chain's bendable joints (FitMethod::kFast), the error that the
