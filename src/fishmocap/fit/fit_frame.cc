@@ -475,19 +475,17 @@ struct FrameFitter::Impl {
     const Eigen::MatrixXd identity = Eigen::MatrixXd::Identity(n, n);
     const Eigen::MatrixXd model_covariance = ldlt.solve(identity);
     const std::vector<int> clusters = ContourClusters(views, symmetric, &cluster_buffer);
-    const Eigen::VectorXd gauss_newton = Eigen::VectorXd::Ones(jacobian.rows());
     const Eigen::MatrixXd robust = ClusterRobustCovariance(jacobian, residuals, clusters, scale, prior_information,
                                                            LossCurvatures(jacobian, scale, prior_information));
     // The tracker's (FitResult::sigmas): C raised to the sandwich with the
-    // Gauss–Newton curvature, which its gates and its filter's weights were
-    // measured with. With the loss's own curvature there, two fish that meet
-    // and part were marked uncertain and lost more often
-    // (paper-dataset-2-meeting: 3.10 mm mean position error against 0.65).
+    // Gauss–Newton curvature (c = 1), which its gates and its filter's
+    // weights were measured with (docs/validation.md, the robust
+    // covariance's own curvature). Without a loss the two are the same.
     Eigen::MatrixXd covariance = LargerInEveryDirection(
-        model_covariance,
-        options.comparator.loss == RobustLoss::kNone
-            ? robust
-            : ClusterRobustCovariance(jacobian, residuals, clusters, scale, prior_information, gauss_newton));
+        model_covariance, options.comparator.loss == RobustLoss::kNone
+                              ? robust
+                              : ClusterRobustCovariance(jacobian, residuals, clusters, scale, prior_information,
+                                                        Eigen::VectorXd::Ones(jacobian.rows())));
     // The error's own: the cluster-robust covariance, with what the size
     // nuisances add to the model covariance (the size a view's segmentation
     // gives is off the same way all around the silhouette, which the
