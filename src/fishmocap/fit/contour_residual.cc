@@ -3,6 +3,7 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -484,6 +485,24 @@ double ContourResidual::ModelToObservedMedian() {
   const auto middle = m.model_distances.begin() + m.model_distances.size() / 2;
   std::nth_element(m.model_distances.begin(), middle, m.model_distances.end());
   return std::sqrt(*middle);
+}
+
+std::vector<std::vector<Eigen::Vector2d>> ContourResidual::UnexplainedPoints(double fraction) const {
+  const Impl& m = *impl_;
+  std::vector<std::vector<Eigen::Vector2d>> unexplained(m.views.size());
+  for (size_t v = 0; v < m.views.size(); ++v) {
+    double size = 0.0;
+    for (const ModelContour& contour : m.contours[v]) {
+      Eigen::AlignedBox2d extent;
+      for (size_t i = 0; i < contour.num_outer_samples; ++i) extent.extend(contour.samples[i].pixel);
+      if (!extent.isEmpty()) size = std::max(size, extent.diagonal().norm());
+    }
+    const std::vector<Eigen::Vector2d>& points = m.views[v].points;
+    for (size_t i = 0; i < points.size() && i < m.matches[v].size(); ++i) {
+      if (m.matches[v][i].distance > fraction * size) unexplained[v].push_back(points[i]);
+    }
+  }
+  return unexplained;
 }
 
 void ContourResidual::Impl::WriteRow(int v, const PointMatch& match, double sqrt_weight, double sign, int row,

@@ -243,6 +243,11 @@ class ContourResidual {
   // edge-on) have no observed counterpart; it grows when most of the model
   // contour lies off the observed one.
   double ModelToObservedMedian();
+  // After a successful Evaluate: per view, the observed points farther from
+  // every fish's contour than `fraction` of the largest fish contour's size
+  // there (the diagonal of its samples' bounding box, pixels): the part of
+  // the observed silhouettes that no model explains.
+  std::vector<std::vector<Eigen::Vector2d>> UnexplainedPoints(double fraction) const;
 
  private:
   struct Impl;

@@ -1028,6 +1028,9 @@ const FishRig& FrameFitter::rig() const { return *impl_->rig; }
 const ContourExtractor& FrameFitter::extractor() const { return *impl_->extractor; }
 const FitOptions& FrameFitter::options() const { return impl_->options; }
 const std::vector<double>& FrameFitter::residuals() const { return impl_->residual_buffer; }
+std::vector<std::vector<Eigen::Vector2d>> FrameFitter::UnexplainedPoints(double fraction) const {
+  return impl_->residual.UnexplainedPoints(fraction);
+}
 int FrameFitter::num_fish() const { return int(impl_->blocks.size()); }
 
 bool FrameFitter::ResidualsAt(const std::vector<ViewObservation>& views, const std::vector<double>& params,

@@ -303,6 +303,9 @@ class FrameFitter {
   // order) at the solution of the last fit that had observed points; valid
   // until the next fit.
   const std::vector<double>& residuals() const;
+  // ContourResidual::UnexplainedPoints at the solution of the last fit that
+  // had observed points, per view of that fit (pixels); valid until the next fit.
+  std::vector<std::vector<Eigen::Vector2d>> UnexplainedPoints(double fraction) const;
   // The contour residuals r̃ at `params` (rig.layout().Size() values), without
   // fitting, into *residuals and, with `jacobian`, d r̃ / d params (row-major,
   // residuals × rig.layout().Size(), SI units). False when a view with

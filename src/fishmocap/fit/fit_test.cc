@@ -463,15 +463,20 @@ double BruteForceModelToObservedMedian(const SyntheticFrame& frame, const std::v
   return distances.empty() ? std::numeric_limits<double>::infinity() : distances[distances.size() / 2];
 }
 
-TEST(FitFrame, ModelMedianStaysSmallWhenTheObservationHoldsMore) {
-  // The front view also observes every other point of a copy of the fish's
-  // contour 30 px higher, as of a mirror image at the water surface: an
-  // observed extra that the model does not explain.
-  const SyntheticFrame& frame = Frame();
+// The frame's observation, where the front view also observes every other
+// point of a copy of the fish's contour 30 px higher, as of a mirror image at
+// the water surface: an observed extra that the model does not explain.
+std::vector<std::vector<Eigen::Vector2d>> WithACopyAboveInFront(const SyntheticFrame& frame) {
   std::vector<std::vector<Eigen::Vector2d>> observed = frame.observed;
   for (size_t i = 0; i < frame.observed[0].size(); i += 2) {
     observed[0].push_back(frame.observed[0][i] - Eigen::Vector2d(0.0, 30.0));
   }
+  return observed;
+}
+
+TEST(FitFrame, ModelMedianStaysSmallWhenTheObservationHoldsMore) {
+  const SyntheticFrame& frame = Frame();
+  const std::vector<std::vector<Eigen::Vector2d>> observed = WithACopyAboveInFront(frame);
   FitOptions options;
   options.comparator.loss = RobustLoss::kCauchy;
   options.comparator.loss_scale_px = 1.0;
@@ -496,6 +501,60 @@ TEST(FitFrame, ModelMedianStaysSmallWhenTheObservationHoldsMore) {
   const double median = residual.ModelToObservedMedian();
   EXPECT_NEAR(median, BruteForceModelToObservedMedian(frame, shifted, observed), 1e-6);
   EXPECT_GT(median, 3.0);
+}
+
+// The observed points that no model contour explains: WithACopyAboveInFront
+// at the fish's true pose. Brute force: each point's
+// distance to the nearest segment between consecutive samples of the
+// model's outer contours, extracted on their own; the tolerance is a
+// fraction of the contour's bounding box diagonal. Points within half a pixel of
+// the tolerance are not compared (the brute force joins contours' ends).
+TEST(ContourResidual, UnexplainedPointsAreTheObservedPointsFarFromEveryModelContour) {
+  const SyntheticFrame& frame = Frame();
+  const std::vector<std::vector<Eigen::Vector2d>> observed = WithACopyAboveInFront(frame);
+  ContourOptions contour_options;
+  contour_options.find_narrow_gaps = false;  // as the brute force extracts it
+  ContourResidual residual({{frame.rig.get(), frame.extractor.get()}}, ComparatorOptions{}, contour_options,
+                           Association::kPointToSegment);
+  residual.SetViews(MakeViews(frame.cameras, observed));
+  std::vector<double> residuals(residual.num_residuals());
+  const double* params[] = {frame.params.data()};
+  ASSERT_TRUE(residual.Evaluate(params, residuals.data(), nullptr));
+  const double fraction = 0.05;
+  const std::vector<std::vector<Eigen::Vector2d>> unexplained = residual.UnexplainedPoints(fraction);
+  ASSERT_EQ(unexplained.size(), 2u);
+
+  const FishRig& rig = *frame.rig;
+  std::vector<Affine34<double>> skinning(rig.num_joints());
+  std::vector<Eigen::Vector3d> vertices(rig.num_vertices());
+  rig.SkinningMatrices(frame.params.data(), skinning.data());
+  rig.SkinVertices(skinning.data(), vertices.data());
+  ContourWorkspace workspace;
+  int compared = 0;
+  for (size_t v = 0; v < 2; ++v) {
+    ModelContour contour;
+    frame.extractor->Extract(frame.cameras[v], vertices, contour_options, &workspace, &contour);
+    Eigen::AlignedBox2d extent;
+    for (size_t i = 0; i < contour.num_outer_samples; ++i) extent.extend(contour.samples[i].pixel);
+    const double tolerance = fraction * extent.diagonal().norm();
+    for (const Eigen::Vector2d& q : observed[v]) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (size_t i = 0; i + 1 < contour.num_outer_samples; ++i) {
+        const Eigen::Vector2d a = contour.samples[i].pixel, b = contour.samples[i + 1].pixel;
+        const double t = std::clamp((q - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-12), 0.0, 1.0);
+        nearest = std::min(nearest, (q - (a + t * (b - a))).norm());
+      }
+      if (std::abs(nearest - tolerance) < 0.5) continue;
+      const bool listed = std::find(unexplained[v].begin(), unexplained[v].end(), q) != unexplained[v].end();
+      EXPECT_EQ(listed, nearest > tolerance) << "view " << v << ", point " << q.transpose() << ", " << nearest
+                                             << " px from the contour, tolerance " << tolerance << " px";
+      ++compared;
+    }
+  }
+  EXPECT_GT(compared, int(0.9 * (observed[0].size() + observed[1].size())));
+  // The copy is unexplained (but where it crosses the fish's own contour), the fish's own contour is not.
+  EXPECT_GT(unexplained[0].size(), frame.observed[0].size() / 4);
+  EXPECT_LT(unexplained[1].size(), frame.observed[1].size() / 100 + 1);
 }
 
 // Reference 4.8: the front view does not show the caudal fin (as a

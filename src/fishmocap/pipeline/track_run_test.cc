@@ -180,8 +180,9 @@ TEST(RunTrack, EachFishHasItsOwnShape) {
       std::printf("[ figures ] track %d (%s): %s %.3f (truth %.3f)\n", track,
                   is_individual ? "the individual" : "the template", estimate.shape.FactorName(int(k)).c_str(),
                   factors[k], own[k]);
-      if (estimate.observable[k])
+      if (estimate.observable[k]) {
         EXPECT_NEAR(factors[k] / own[k], 1.0, fin ? 0.12 : 0.05) << estimate.shape.FactorName(int(k));
+      }
     }
     EXPECT_LT(std::sqrt(own_distance), 0.5 * std::sqrt(other_distance)) << "track " << track;
     EXPECT_NEAR(estimate.scale, 1.0, 0.03) << "track " << track;

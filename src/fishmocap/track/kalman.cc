@@ -43,7 +43,9 @@ double ConstantVelocityFilter::MeasurementVariance(const std::vector<double>* va
 
 void ConstantVelocityFilter::Initialize(const std::vector<double>& measurement, const std::vector<double>* variances) {
   FISHMOCAP_CHECK_EQ(static_cast<int>(measurement.size()), num_params());
-  if (variances) FISHMOCAP_CHECK_EQ(static_cast<int>(variances->size()), num_params());
+  if (variances) {
+    FISHMOCAP_CHECK_EQ(static_cast<int>(variances->size()), num_params());
+  }
   Frame frame;
   for (int i = 0; i < num_params(); ++i) {
     frame.filtered.push_back(
@@ -72,7 +74,9 @@ void ConstantVelocityFilter::Step(const std::vector<double>* measurement, const 
   if (measurement) {
     FISHMOCAP_CHECK_EQ(static_cast<int>(measurement->size()), num_params());
   }
-  if (variances) FISHMOCAP_CHECK_EQ(static_cast<int>(variances->size()), num_params());
+  if (variances) {
+    FISHMOCAP_CHECK_EQ(static_cast<int>(variances->size()), num_params());
+  }
   Frame frame;
   for (int i = 0; i < num_params(); ++i) {
     const Estimate predicted = PredictOne(history_.back().filtered[i], i);

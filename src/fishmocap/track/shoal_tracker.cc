@@ -152,6 +152,24 @@ double DevianceDrop(const FitResult& motion, const FitResult& exchanged) {
   return (sum_of_squares(motion) - sum_of_squares(exchanged)) / (variance * better.residual_correlation_time);
 }
 
+std::vector<const RefractiveCamera*> Cameras(const std::vector<BlobView>& views) {
+  std::vector<const RefractiveCamera*> cameras;
+  for (const BlobView& view : views) cameras.push_back(view.camera);
+  return cameras;
+}
+
+// The largest share, over the views of a fit, of a view's observed points
+// that no model explains (FrameFitter::UnexplainedPoints).
+double WorstUnexplainedShare(const std::vector<std::vector<Eigen::Vector2d>>& unexplained,
+                             const std::vector<ViewObservation>& views) {
+  double worst = 0.0;
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (!views[v].points.empty())
+      worst = std::max(worst, double(unexplained[v].size()) / double(views[v].points.size()));
+  }
+  return worst;
+}
+
 }  // namespace
 
 std::string_view TrackEndName(TrackEnd end) {
@@ -173,6 +191,9 @@ void ShoalTrackerOptions::Check() const {
   FISHMOCAP_CHECK(min_associated_fish >= 1) << "min_associated_fish must be >= 1";
   FISHMOCAP_CHECK(duplicate_distance_lengths >= 0) << "duplicate_distance_lengths must be >= 0";
   FISHMOCAP_CHECK(shape_exchange_deviance >= 0) << "shape_exchange_deviance must be >= 0";
+  FISHMOCAP_CHECK(unexplained_share >= 0 && unexplained_share <= 1 && unexplained_share_drop >= 0 &&
+                  unexplained_distance_lengths > 0)
+      << "unexplained_share and unexplained_share_drop must be in [0, 1], unexplained_distance_lengths > 0";
   FISHMOCAP_CHECK(num_threads >= 1) << "--threads must be >= 1";
   lifecycle.Check();
 }
@@ -234,11 +255,10 @@ ShoalFrame ShoalTracker::Step(std::vector<BlobView> views, bool any_input, const
   stage.Restart();
   ThreadCpuTimer fit_cpu;  // the joint fits run in this thread
   frame.fish.assign(num_fish, std::nullopt);
-  if (any_input) FitTouchingFishJointly(views, &frame);
+  const std::vector<size_t> fitted_alone = any_input ? FitTouchingFishJointly(views, &frame) : std::vector<size_t>{};
   if (any_input) ExchangeFishByShape(views, &frame);
   frame.fit_cpu_seconds += fit_cpu.ElapsedSeconds();
-  std::vector<const RefractiveCamera*> cameras;
-  for (const BlobView& view : views) cameras.push_back(view.camera);
+  const std::vector<const RefractiveCamera*> cameras = Cameras(views);
   // The other fish step on their own, in parallel: each tracker is its own
   // state, so the results do not depend on the threads.
   std::vector<double> step_cpu_seconds(num_fish, 0.0);
@@ -256,6 +276,11 @@ ShoalFrame ShoalTracker::Step(std::vector<BlobView> views, bool any_input, const
     });
   });
   for (const double seconds : step_cpu_seconds) frame.fit_cpu_seconds += seconds;
+  // A fish in a merged silhouette fitted on its own may explain another's
+  // part of it: its pose is not trusted.
+  for (const size_t f : fitted_alone) {
+    if (frame.fish[f] && HasTrustedPose(frame.fish[f]->status)) frame.fish[f]->status = TrackStatus::kUncertain;
+  }
   fit_cpu.Restart();
   DropDuplicates(ended, &frame);
   // The lifecycle: a track that started this frame, or the frame of one
@@ -376,8 +401,7 @@ void ShoalTracker::StartTrack(size_t f, const std::vector<BlobView>& views,
   const int most_views = candidates.front()->num_views;
   if (num_fish > 1 && !tracker.filter().initialized() && most_views >= 2 && candidates.size() >= 2 &&
       candidates[1]->num_views == most_views) {
-    std::vector<const RefractiveCamera*> cameras;
-    for (const BlobView& view : views) cameras.push_back(view.camera);
+    const std::vector<const RefractiveCamera*> cameras = Cameras(views);
     std::optional<FitResult> best;
     for (const AssociatedFish* candidate : candidates) {
       if (candidate->num_views < most_views) break;
@@ -506,7 +530,8 @@ void ShoalTracker::ObserveFollowedBlobs(const std::vector<BlobView>& views, Shoa
 // each from the other's prediction (step 6 of shoal_tracker.h: they
 // exchange fish); otherwise their results stay empty, for each fish to be
 // fitted on its own.
-void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame) {
+std::vector<size_t> ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame) {
+  std::vector<size_t> fitted_alone;
   const size_t num_fish = tracks_.size();
   const int num_views = static_cast<int>(views.size());
   std::vector<size_t> group(num_fish);
@@ -530,6 +555,7 @@ void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, Sh
     }
     if (members.size() < 2) continue;
     std::vector<ViewObservation> fit_views;
+    std::vector<int> view_of_fit_view;
     for (int v = 0; v < num_views; ++v) {
       std::vector<int> blobs;
       for (size_t f : members) {
@@ -537,7 +563,9 @@ void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, Sh
           if (std::find(blobs.begin(), blobs.end(), blob) == blobs.end()) blobs.push_back(blob);
         }
       }
-      if (!blobs.empty()) fit_views.push_back({views[v].camera, ObserveBlobs(*views[v].blobs, blobs).points});
+      if (blobs.empty()) continue;
+      fit_views.push_back({views[v].camera, ObserveBlobs(*views[v].blobs, blobs).points});
+      view_of_fit_view.push_back(v);
     }
     std::vector<std::vector<double>> starts, sigmas;
     for (size_t f : members) {
@@ -558,16 +586,69 @@ void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, Sh
       joint_options.num_threads = options_.num_threads;
       fitter = std::make_unique<FrameFitter>(member_models, joint_options);
     }
-    const std::vector<FitResult> fits = fitter->FitJointly(fit_views, starts, sigmas);
+    std::vector<FitResult> fits = fitter->FitJointly(fit_views, starts, sigmas);
     LogDebug("joint fit of {} fish (first {}): {}", members.size(), members.front(), fits.front().BriefReport());
-    const FishTracker& lead = *tracks_[members.front()].tracker;
-    if (!lead.Trusted(fits.front())) continue;
+    // Trusted when every fish's fit is (each has its own contour's distance).
+    auto trusted = [&](const std::vector<FitResult>& joint) {
+      for (size_t i = 0; i < members.size(); ++i) {
+        if (!tracks_[members[i]].tracker->Trusted(joint[i])) return false;
+      }
+      return true;
+    };
+    // The fish together explain the merged silhouettes, or one of them is
+    // elsewhere (its fit not trusted, or a part of a view unexplained): each
+    // in turn starts where the unexplained part is.
+    const double tolerance = options_.unexplained_distance_lengths;
+    bool fits_trusted = trusted(fits);
+    const std::vector<std::vector<Eigen::Vector2d>> unexplained = fitter->UnexplainedPoints(tolerance);
+    double unexplained_share = WorstUnexplainedShare(unexplained, fit_views);
+    std::optional<size_t> moved;
+    if (!fits_trusted || unexplained_share > options_.unexplained_share) {
+      for (size_t i = 0; i < members.size(); ++i) {
+        std::vector<std::vector<double>> moved_starts = starts, moved_sigmas = sigmas;
+        if (!MoveOntoUnexplained(members[i], views, view_of_fit_view, unexplained, *frame, &moved_starts[i],
+                                 &moved_sigmas[i])) {
+          continue;
+        }
+        std::vector<FitResult> candidate = fitter->FitJointly(fit_views, moved_starts, moved_sigmas);
+        if (!trusted(candidate)) continue;
+        const double share = WorstUnexplainedShare(fitter->UnexplainedPoints(tolerance), fit_views);
+        const double drop = DevianceDrop(fits.front(), candidate.front());
+        LogDebug(
+            "joint fit of {} fish (first {}) with fish {} moved onto the unexplained part: {:.0f} % unexplained "
+            "(from {:.0f} %), deviance drop {:.1f}",
+            members.size(), members.front(), members[i], 100.0 * share, 100.0 * unexplained_share, drop);
+        const bool explains_more =
+            share < unexplained_share - options_.unexplained_share_drop && drop > options_.shape_exchange_deviance;
+        if (fits_trusted ? explains_more : share <= options_.unexplained_share) {
+          fits_trusted = true;
+          unexplained_share = share;
+          fits = std::move(candidate);
+          sigmas = std::move(moved_sigmas);
+          moved = members[i];
+        }
+      }
+    }
+    if (!fits_trusted) {
+      fitted_alone.insert(fitted_alone.end(), members.begin(), members.end());
+      continue;
+    }
+    if (moved) {
+      LogDebug("fish {} moved onto the part of the merged silhouettes that the joint fit left unexplained", *moved);
+      for (size_t i = 0; i < members.size(); ++i) {
+        frame->fish[members[i]] =
+            members[i] == *moved
+                ? tracks_[members[i]].tracker->Restart(fits[i], Cameras(views), frame->observed[members[i]])
+                : tracks_[members[i]].tracker->Accept(fits[i], sigmas[i], fit_views);
+      }
+      continue;
+    }
     if (members.size() == 2 && member_models[0].rig != member_models[1].rig) {
       // Step 6 inside the merged silhouette: each model from the other's prediction.
       const std::vector<FitResult> exchanged =
           fitter->FitJointly(fit_views, {starts[1], starts[0]}, {sigmas[1], sigmas[0]});
       const double drop = DevianceDrop(fits.front(), exchanged.front());
-      if (lead.Trusted(exchanged.front()) && drop > options_.shape_exchange_deviance) {
+      if (trusted(exchanged) && drop > options_.shape_exchange_deviance) {
         ExchangeFish(members[0], members[1], exchanged[0], exchanged[1], views, drop, frame);
         continue;
       }
@@ -578,14 +659,52 @@ void ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, Sh
       frame->fish[members[i]] = tracks_[members[i]].tracker->Accept(fits[i], sigmas[i], fit_views);
     }
   }
+  return fitted_alone;
+}
+
+// Fish f's start moved to where the rays through its observations meet,
+// with, in each view where its blob is shared (merged fish) and some of the
+// joint fit's observed points are unexplained, their centroid in place of
+// its observation's: a fish fitted onto another's part of a merged
+// silhouette, whose own part nothing explains. Its position's prior is
+// loosened to a fish length. False when no view of it changes or the rays
+// place it nowhere.
+bool ShoalTracker::MoveOntoUnexplained(size_t f, const std::vector<BlobView>& views,
+                                       const std::vector<int>& view_of_fit_view,
+                                       const std::vector<std::vector<Eigen::Vector2d>>& unexplained,
+                                       const ShoalFrame& frame, std::vector<double>* start,
+                                       std::vector<double>* sigmas) {
+  std::vector<FishObservation> observed = frame.observed[f];
+  bool changed = false;
+  for (size_t k = 0; k < view_of_fit_view.size(); ++k) {
+    FishObservation& view = observed[size_t(view_of_fit_view[k])];
+    if (!view.shared || unexplained[k].empty()) continue;
+    view.points = unexplained[k];
+    view.centroid = Eigen::Vector2d::Zero();
+    for (const Eigen::Vector2d& point : view.points) view.centroid += point;
+    view.centroid /= double(view.points.size());
+    changed = true;
+  }
+  if (!changed) return false;
+  const std::vector<const RefractiveCamera*> cameras = Cameras(views);
+  const std::optional<Eigen::Vector3d> position = InitialPosition(cameras, observed, tank_);
+  if (!position) return false;
+  std::vector<double> moved = *start;
+  for (int k = 0; k < 3; ++k) moved[size_t(PoseLayout::kX + k)] = (*position)[k];
+  // Fitted alone to the unexplained part (and its own blobs), it takes that
+  // part's place rather than the middle of the merged silhouette.
+  const FitResult alone = tracks_[f].tracker->TrialFit(cameras, observed, moved);
+  if (alone.status == FitStatus::kNoSilhouette) return false;
+  *start = alone.params;
+  for (int k = 0; k < 3; ++k) (*sigmas)[size_t(PoseLayout::kX + k)] = fish_length_;
+  return true;
 }
 
 // Step 6 of shoal_tracker.h. Pairs of ids of different models only: with
 // one model for every fish nothing is fitted or changed here.
 void ShoalTracker::ExchangeFishByShape(const std::vector<BlobView>& views, ShoalFrame* frame) {
   const size_t num_fish = tracks_.size();
-  std::vector<const RefractiveCamera*> cameras;
-  for (const BlobView& view : views) cameras.push_back(view.camera);
+  const std::vector<const RefractiveCamera*> cameras = Cameras(views);
   auto tracked = [&](size_t f) { return tracks_[f].tracker->filter().initialized(); };
   for (size_t f = 0; f < num_fish; ++f) {
     for (size_t g = f + 1; g < num_fish; ++g) {
@@ -634,8 +753,7 @@ void ShoalTracker::ExchangeFish(size_t f, size_t g, const FitResult& fit_f, cons
                                 const std::vector<BlobView>& views, double drop, ShoalFrame* frame) {
   LogInfo("fish {} and fish {}: by their shapes each follows the other's fish (deviance drop {:.1f} > {})", f, g, drop,
           options_.shape_exchange_deviance);
-  std::vector<const RefractiveCamera*> cameras;
-  for (const BlobView& view : views) cameras.push_back(view.camera);
+  const std::vector<const RefractiveCamera*> cameras = Cameras(views);
   std::swap(frame->followed[f], frame->followed[g]);
   std::swap(frame->observed[f], frame->observed[g]);
   std::swap(frame->identity_confidence[f], frame->identity_confidence[g]);

@@ -23,7 +23,19 @@
 //    fish partly hidden behind another, or merged into its silhouette, shows
 //    there). Fish that follow a common blob are fitted
 //    jointly (FrameFitter::FitJointly, from their predictions with their σ
-//    as a prior); a trusted joint fit steps each of their filters.
+//    as a prior); a trusted joint fit steps each of their filters. The fish
+//    must together explain the merged silhouettes: when a joint fit leaves
+//    more than unexplained_share of a view's observed points unexplained
+//    (FrameFitter::UnexplainedPoints), or is not trusted, each fish in turn
+//    is fitted jointly again from where the rays through its own blobs and
+//    the centroid of the unexplained points meet (a fish fitted onto
+//    another's part of a merged silhouette; it is first fitted alone to its
+//    own blobs and the unexplained points, then jointly with the others).
+//    Of those fits, the trusted one that explains the most is kept if it
+//    explains at least unexplained_share_drop of a view more (that fish
+//    restarts there: reinitialised); otherwise the first fit stands. Fish of
+//    a joint fit that no start makes trusted are fitted on their own, and
+//    their poses are uncertain.
 // 6. Identity by shape (ids with models of their own). Two tracks are
 //    compared (a) in every frame where just the two of them are fitted
 //    jointly (step 5: merged fish), by a second joint fit with each model
@@ -93,6 +105,17 @@ struct ShoalTrackerOptions {
   // shape, >= 0. The default is three standard deviations of a one-degree
   // χ² (9 = 3²).
   double shape_exchange_deviance = 9.0;
+  // Step 5: an observed contour point of a joint fit is unexplained when it
+  // lies farther from every fish's contour than unexplained_distance_lengths
+  // of the fish's apparent length in that view (> 0). When more than
+  // unexplained_share of a view's points are (in [0, 1]), or the joint fit
+  // is not trusted, each fish in turn starts on the unexplained part; such
+  // a fit is kept when it is trusted and leaves at least
+  // unexplained_share_drop less of a view unexplained (>= 0; any, when the
+  // first fit was not trusted).
+  double unexplained_distance_lengths = 0.015;
+  double unexplained_share = 0.25;
+  double unexplained_share_drop = 0.1;
   TrackLifecycleOptions lifecycle;
   int num_threads = 1;  // fish stepped in parallel; a joint fit uses them all
   void Check() const;   // throws fishmocap::Error naming the field
@@ -165,7 +188,12 @@ class ShoalTracker {
   void FollowTouchingFish(const std::vector<BlobView>& views, const std::vector<std::vector<double>>& predicted,
                           ShoalFrame* frame) const;
   void ObserveFollowedBlobs(const std::vector<BlobView>& views, ShoalFrame* frame) const;
-  void FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame);
+  // Returns the fish of the joint fits that were not trusted (each is
+  // fitted on its own, and its pose is uncertain).
+  std::vector<size_t> FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame);
+  bool MoveOntoUnexplained(size_t f, const std::vector<BlobView>& views, const std::vector<int>& view_of_fit_view,
+                           const std::vector<std::vector<Eigen::Vector2d>>& unexplained, const ShoalFrame& frame,
+                           std::vector<double>* start, std::vector<double>* sigmas);
   void ExchangeFishByShape(const std::vector<BlobView>& views, ShoalFrame* frame);
   // Ids f and g exchange fish (step 6): f restarts at fit_f (its model on
   // the fish motion gave g), g at fit_g.

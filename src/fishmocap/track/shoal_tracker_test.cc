@@ -182,6 +182,32 @@ TEST_F(ShoalTrackerTest, ATrackWithoutItsFishEndsAfterItsLongestCoast) {
 // Two individuals of one template, a slender one with small fins and a broad
 // one with large fins, each id with its own model (as track
 // --estimate-shape gives them), in both views of paper-dataset-1-small.
+// Each view's blobs from one ray-traced mask (synth) of fish k, of
+// fish[k]'s model and rig, at poses[k]: fish that overlap in a view merge
+// into one blob there.
+std::vector<std::vector<ObservedBlob>> RenderBlobs(const Scene& scene,
+                                                   const std::vector<std::pair<const FishModel*, const FishRig*>>& fish,
+                                                   const std::vector<FishPose>& poses) {
+  std::vector<TriangleMesh> meshes(fish.size());
+  for (size_t k = 0; k < fish.size(); ++k) {
+    fish[k].second->PoseVertices(poses[k], &meshes[k].vertices);
+    for (const MeshGroup& group : fish[k].first->groups) {
+      if (group.enabled)
+        meshes[k].triangles.insert(meshes[k].triangles.end(), group.triangles.begin(), group.triangles.end());
+    }
+  }
+  MeshIntersector intersector;
+  intersector.SetMeshes(meshes);
+  std::vector<std::vector<ObservedBlob>> blobs;
+  for (const SceneCamera& camera : scene.cameras) {
+    const RenderedMasks masks = RenderMasks(TankMedia(scene.tank), camera, intersector, {});
+    std::vector<uint8_t> binary(masks.fish_id.size());
+    for (size_t i = 0; i < binary.size(); ++i) binary[i] = masks.fish_id[i] != 0 ? 255 : 0;
+    blobs.push_back(ExtractObservedContours(binary.data(), masks.width, masks.height));
+  }
+  return blobs;
+}
+
 // They swim at each other along one line, meet head to head (one blob in
 // each view), turn round and swim back the way they came. Each view's blobs
 // come from one ray-traced mask of both fish.
@@ -222,25 +248,9 @@ class ShapeIdentityTest : public ::testing::Test {
   // One frame: fish k (0 slender, 1 broad) at poses[k]. Returns, for each
   // fish, the id whose root is nearest its true root.
   std::array<size_t, 2> Step(ShoalTracker* shoal, const std::array<FishPose, 2>& poses, int* exchanges) {
-    std::vector<TriangleMesh> meshes(2);
-    for (size_t k = 0; k < 2; ++k) {
-      rigs_[k].PoseVertices(poses[k], &meshes[k].vertices);
-      for (const MeshGroup& group : models_[k].groups) {
-        if (group.enabled)
-          meshes[k].triangles.insert(meshes[k].triangles.end(), group.triangles.begin(), group.triangles.end());
-      }
-    }
-    MeshIntersector intersector;
-    intersector.SetMeshes(meshes);
-    blobs_.assign(cameras_.size(), {});
+    blobs_ = RenderBlobs(scene_, {{&models_[0], &rigs_[0]}, {&models_[1], &rigs_[1]}}, {poses[0], poses[1]});
     std::vector<BlobView> views;
-    for (size_t c = 0; c < cameras_.size(); ++c) {
-      const RenderedMasks masks = RenderMasks(TankMedia(scene_.tank), scene_.cameras[c], intersector, {});
-      std::vector<uint8_t> binary(masks.fish_id.size());
-      for (size_t i = 0; i < binary.size(); ++i) binary[i] = masks.fish_id[i] != 0 ? 255 : 0;
-      blobs_[c] = ExtractObservedContours(binary.data(), masks.width, masks.height);
-      views.push_back({&cameras_[c], &blobs_[c], true, {}});
-    }
+    for (size_t c = 0; c < cameras_.size(); ++c) views.push_back({&cameras_[c], &blobs_[c], true, {}});
     std::vector<double> defaults(size_t(rigs_[0].layout().Size()), 0.0);
     for (int k = 0; k < 3; ++k) defaults[size_t(rigs_[0].layout().ScaleIndex() + k)] = 1.0;
     const ShoalFrame result = shoal->Step(views, true, defaults, [](size_t, const FishTracker&) {});
@@ -326,12 +336,81 @@ TEST_F(ShapeIdentityTest, FishThatMeetAndTurnBackKeepTheirIdsByShape) {
 
   options_.shape_exchange_deviance = ShoalTrackerOptions().shape_exchange_deviance;
   const std::vector<std::array<size_t, 2>> by_shape = Encounter(&exchanges, &parted);
-  EXPECT_EQ(exchanges, 1);
+  // While merged, a fish moved onto the part of the silhouettes that no fit
+  // explains (step 5) may be exchanged back and forth; the ids it ends with are checked.
+  EXPECT_GE(exchanges, 1);
   ASSERT_LT(parted, by_shape.size());
   for (size_t frame = parted; frame < by_shape.size(); ++frame) {
     EXPECT_EQ(by_shape[frame][0], 0u) << "frame " << frame;
     EXPECT_EQ(by_shape[frame][1], 1u) << "frame " << frame;
   }
+}
+
+// Two fish of one model swim side by side along x at one depth, apart
+// across the tank: the top view shows two blobs, the front view one (the
+// nearer fish hides the other). Then fish 0 rises by about half its body's
+// height in one frame: in the front view the merged blob grows upwards, and
+// the joint fit from the tracks' predictions leaves fish 0 partly on the
+// other fish's silhouette, the part above unexplained; it takes frames to
+// climb there. Moved onto the unexplained part (step 5 of
+// shoal_tracker.h), fish 0 is where it is at once.
+TEST(MergedSilhouetteTest, AFishFittedOntoAnothersPartMovesOntoWhatNoFishExplains) {
+  const DatasetPreset preset = FindDatasetPreset("paper-dataset-1-small");
+  const Scene scene = PresetScene(preset);
+  const FishModel model = PresetFishModel(preset);
+  RigOptions rig_options;
+  rig_options.num_bend = 1;
+  const FishRig rig(model, rig_options);
+  const ContourExtractor extractor(model);
+  std::vector<RefractiveCamera> cameras;
+  for (size_t c = 0; c < scene.cameras.size(); ++c) cameras.push_back(scene.MakeRefractiveCamera(c));
+  FishTrackerOptions fish_options;
+  fish_options.init_database.yaw_step_deg = fish_options.init_database.pitch_step_deg = 15.0;
+  SharedInitialisationDatabase database;
+  const Eigen::Vector3d centre = scene.tank.WaterVolume().center();
+  const double length = preset.fish_length;
+  const auto pose = [](const Eigen::Vector3d& root) {
+    FishPose pose;
+    pose.root_position = root;
+    pose.bend = {0.0};
+    return pose;
+  };
+  // The error of id f's root from fish 0's true root in each frame after the rise, metres.
+  const auto track = [&](double unexplained_share) {
+    ShoalTrackerOptions options;
+    options.num_fish = 2;
+    options.unexplained_share = unexplained_share;
+    ShoalTracker shoal(options, fish_options, 57.0, length, {{&rig, &extractor}}, FitOptions(), scene.tank, &database);
+    std::vector<double> defaults(size_t(rig.layout().Size()), 0.0);
+    for (int k = 0; k < 3; ++k) defaults[size_t(rig.layout().ScaleIndex() + k)] = 1.0;
+    std::vector<double> errors;
+    for (int frame = 0; frame < 12; ++frame) {
+      const double rise = frame < 6 ? 0.0 : 0.12 * length;
+      const Eigen::Vector3d along = 0.002 * frame * Eigen::Vector3d::UnitX();
+      const std::vector<FishPose> poses = {pose(centre + along + Eigen::Vector3d(0.0, -0.3 * length, rise)),
+                                           pose(centre + along + Eigen::Vector3d(0.0, 0.3 * length, 0.0))};
+      std::vector<std::vector<ObservedBlob>> blobs = RenderBlobs(scene, {{&model, &rig}, {&model, &rig}}, poses);
+      if (frame == 0) {
+        EXPECT_EQ(blobs[size_t(scene.CameraIndex("front"))].size(), 1u);
+        EXPECT_EQ(blobs[size_t(scene.CameraIndex("top"))].size(), 2u);
+      }
+      std::vector<BlobView> views;
+      for (size_t c = 0; c < cameras.size(); ++c) views.push_back({&cameras[c], &blobs[c], true, {}});
+      const ShoalFrame result = shoal.Step(views, true, defaults, [](size_t, const FishTracker&) {});
+      if (frame < 6) continue;
+      double error = std::numeric_limits<double>::infinity();
+      for (size_t f = 0; f < 2; ++f) {
+        if (!result.fish[f] || !HasTrustedPose(result.fish[f]->status)) continue;
+        error = std::min(error, (Eigen::Vector3d(result.fish[f]->params.data()) - poses[0].root_position).norm());
+      }
+      errors.push_back(error);
+    }
+    return errors;
+  };
+  const std::vector<double> kept = track(1.0);
+  EXPECT_GT(kept.front(), 0.01 * length) << "no case: the joint fit follows the rise at once on its own";
+  const std::vector<double> moved = track(ShoalTrackerOptions().unexplained_share);
+  for (size_t k = 0; k < moved.size(); ++k) EXPECT_LT(moved[k], 0.004 * length) << "frame " << 6 + k;
 }
 
 }  // namespace
