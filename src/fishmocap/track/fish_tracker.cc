@@ -103,6 +103,23 @@ std::vector<double> MirrorAcrossLineOfSight(const std::vector<double>& params, c
   return result;
 }
 
+std::vector<double> TurnedEndForEnd(const std::vector<double>& params, const FishRig& rig) {
+  const PoseLayout& layout = rig.layout();
+  std::vector<double> turned = params;
+  turned[PoseLayout::kYaw] += kPi;
+  turned[PoseLayout::kPitch] = -turned[PoseLayout::kPitch];
+  for (int k = 0; k < layout.num_bend; ++k) turned[size_t(PoseLayout::kBend + k)] *= -1.0;
+  const auto mean_joint = [&](const std::vector<double>& pose) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    const std::vector<Eigen::Vector3d> joints = rig.JointPositions(layout.Unpack(pose));
+    for (const Eigen::Vector3d& joint : joints) sum += joint;
+    return Eigen::Vector3d(sum / double(joints.size()));
+  };
+  const Eigen::Vector3d shift = mean_joint(params) - mean_joint(turned);
+  for (int k = 0; k < 3; ++k) turned[size_t(PoseLayout::kX + k)] += shift[k];
+  return turned;
+}
+
 FishObservation ObserveBlobs(const std::vector<ObservedBlob>& blobs, const std::vector<int>& indices) {
   FishObservation observation;
   for (int blob : indices) {

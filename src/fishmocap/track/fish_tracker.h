@@ -58,6 +58,11 @@ std::optional<Eigen::Vector3d> InitialPosition(const std::vector<const Refractiv
 std::vector<double> MirrorAcrossLineOfSight(const std::vector<double>& params, const PoseLayout& layout,
                                             const Eigen::Vector3d& line_of_sight);
 
+// The pose turned end for end (yaw + π, −pitch, the lateral bends negated),
+// moved so that the mean of its joints stays where it was: a fish fitted head
+// to tail covers about the same silhouette. `params` in `rig`'s layout.
+std::vector<double> TurnedEndForEnd(const std::vector<double>& params, const FishRig& rig);
+
 struct FishTrackerOptions {
   // A fit whose model contour lies farther than this (pixels, median) from
   // the observed contour (FitResult::model_median_px) is not trusted: the

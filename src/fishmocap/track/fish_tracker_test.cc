@@ -232,6 +232,32 @@ TEST_F(FishTrackerTest, TheMirrorAcrossALineOfSightReflectsTheJoints) {
   }
 }
 
+// A straight fish turned end for end lies along the same line with its
+// joints' mean where it was, its snout where its tail pointed.
+TEST_F(FishTrackerTest, AFishTurnedEndForEndCoversTheSameLine) {
+  FishPose pose;
+  pose.root_position = Eigen::Vector3d(0.2, 0.15, 0.025);
+  pose.yaw = 0.7;
+  pose.pitch = 0.3;
+  pose.bend.assign(size_t(rig_.layout().num_bend), 0.0);
+  const std::vector<Eigen::Vector3d> joints = rig_.JointPositions(pose);
+  const std::vector<Eigen::Vector3d> turned =
+      rig_.JointPositions(rig_.layout().Unpack(TurnedEndForEnd(rig_.layout().Pack(pose), rig_)));
+  ASSERT_EQ(joints.size(), turned.size());
+  const auto mean = [](const std::vector<Eigen::Vector3d>& points) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3d& p : points) sum += p;
+    return Eigen::Vector3d(sum / double(points.size()));
+  };
+  EXPECT_LT((mean(turned) - mean(joints)).norm(), 1e-9);
+  const Eigen::Vector3d axis = (joints.front() - joints.back()).normalized();
+  EXPECT_NEAR((turned.front() - turned.back()).normalized().dot(axis), -1.0, 1e-9);
+  for (const Eigen::Vector3d& joint : turned) {
+    const Eigen::Vector3d off_axis = (joint - joints.front()) - (joint - joints.front()).dot(axis) * axis;
+    EXPECT_LT(off_axis.norm(), 1e-9);
+  }
+}
+
 // A fit that moves the root or the yaw farther from the prediction than
 // max_jump_sigmas times the prediction's and the fit's combined σ jumps: the
 // track is started on a ray-traced fish seen by both cameras, and fits are

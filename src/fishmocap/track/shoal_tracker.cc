@@ -605,27 +605,33 @@ std::vector<size_t> ShoalTracker::FitTouchingFishJointly(const std::vector<BlobV
     std::optional<size_t> moved;
     if (!fits_trusted || unexplained_share > options_.unexplained_share) {
       for (size_t i = 0; i < members.size(); ++i) {
-        std::vector<std::vector<double>> moved_starts = starts, moved_sigmas = sigmas;
-        if (!MoveOntoUnexplained(members[i], views, view_of_fit_view, unexplained, *frame, &moved_starts[i],
-                                 &moved_sigmas[i])) {
-          continue;
-        }
-        std::vector<FitResult> candidate = fitter->FitJointly(fit_views, moved_starts, moved_sigmas);
-        if (!trusted(candidate)) continue;
-        const double share = WorstUnexplainedShare(fitter->UnexplainedPoints(tolerance), fit_views);
-        const double drop = DevianceDrop(fits.front(), candidate.front());
-        LogDebug(
-            "joint fit of {} fish (first {}) with fish {} moved onto the unexplained part: {:.0f} % unexplained "
-            "(from {:.0f} %), deviance drop {:.1f}",
-            members.size(), members.front(), members[i], 100.0 * share, 100.0 * unexplained_share, drop);
-        const bool explains_more =
-            share < unexplained_share - options_.unexplained_share_drop && drop > options_.shape_exchange_deviance;
-        if (fits_trusted ? explains_more : share <= options_.unexplained_share) {
-          fits_trusted = true;
-          unexplained_share = share;
-          fits = std::move(candidate);
-          sigmas = std::move(moved_sigmas);
-          moved = members[i];
+        for (const bool turn : {false, true}) {
+          std::vector<std::vector<double>> moved_starts = starts, moved_sigmas = sigmas;
+          if (turn) {
+            TurnEndForEnd(members[i], &moved_starts[i], &moved_sigmas[i]);
+          } else if (!MoveOntoUnexplained(members[i], views, view_of_fit_view, unexplained, *frame, &moved_starts[i],
+                                          &moved_sigmas[i])) {
+            continue;
+          }
+          std::vector<FitResult> candidate = fitter->FitJointly(fit_views, moved_starts, moved_sigmas);
+          if (!trusted(candidate)) continue;
+          const double share = WorstUnexplainedShare(fitter->UnexplainedPoints(tolerance), fit_views);
+          const double drop = DevianceDrop(fits.front(), candidate.front());
+          LogDebug(
+              "joint fit of {} fish (first {}) with fish {} {}: {:.0f} % unexplained (from {:.0f} %), deviance "
+              "drop {:.1f}",
+              members.size(), members.front(), members[i],
+              turn ? "turned end for end" : "moved onto the unexplained part", 100.0 * share, 100.0 * unexplained_share,
+              drop);
+          const bool explains_more =
+              share < unexplained_share - options_.unexplained_share_drop && drop > options_.shape_exchange_deviance;
+          if (fits_trusted ? explains_more : share <= options_.unexplained_share) {
+            fits_trusted = true;
+            unexplained_share = share;
+            fits = std::move(candidate);
+            sigmas = std::move(moved_sigmas);
+            moved = members[i];
+          }
         }
       }
     }
@@ -698,6 +704,18 @@ bool ShoalTracker::MoveOntoUnexplained(size_t f, const std::vector<BlobView>& vi
   *start = alone.params;
   for (int k = 0; k < 3; ++k) (*sigmas)[size_t(PoseLayout::kX + k)] = fish_length_;
   return true;
+}
+
+// Fish f's start turned end for end (TurnedEndForEnd), with a prior that
+// lets the joint fit place and turn it (σ: a fish length for the position,
+// unconstrained angles and bends): a fish fitted head to tail.
+void ShoalTracker::TurnEndForEnd(size_t f, std::vector<double>* start, std::vector<double>* sigmas) const {
+  const FishRig& rig = *models_[f].rig;
+  *start = TurnedEndForEnd(*start, rig);
+  for (int k = 0; k < 3; ++k) (*sigmas)[size_t(PoseLayout::kX + k)] = fish_length_;
+  for (int k = PoseLayout::kYaw; k < PoseLayout::kBend + rig.layout().num_bend; ++k) {
+    (*sigmas)[size_t(k)] = kUnconstrainedSigma;
+  }
 }
 
 // Step 6 of shoal_tracker.h. Pairs of ids of different models only: with

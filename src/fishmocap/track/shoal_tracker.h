@@ -27,15 +27,17 @@
 //    must together explain the merged silhouettes: when a joint fit leaves
 //    more than unexplained_share of a view's observed points unexplained
 //    (FrameFitter::UnexplainedPoints), or is not trusted, each fish in turn
-//    is fitted jointly again from where the rays through its own blobs and
-//    the centroid of the unexplained points meet (a fish fitted onto
-//    another's part of a merged silhouette; it is first fitted alone to its
-//    own blobs and the unexplained points, then jointly with the others).
-//    Of those fits, the trusted one that explains the most is kept if it
-//    explains at least unexplained_share_drop of a view more (that fish
-//    restarts there: reinitialised); otherwise the first fit stands. Fish of
-//    a joint fit that no start makes trusted are fitted on their own, and
-//    their poses are uncertain.
+//    is fitted jointly again from two other starts: from where the rays
+//    through its own blobs and the centroid of the unexplained points meet
+//    (a fish fitted onto another's part of a merged silhouette; it is first
+//    fitted alone to its own blobs and the unexplained points), and turned
+//    end for end (TurnedEndForEnd: a fish fitted head to tail). A trusted
+//    fit from those starts replaces the first fit when it explains at least
+//    unexplained_share_drop of a view more and its deviance (step 6) is
+//    lower by more than shape_exchange_deviance, or, when the first fit was
+//    not trusted, when it leaves at most unexplained_share unexplained; that
+//    fish restarts there (reinitialised). Fish of a joint fit that no start
+//    makes trusted are fitted on their own, and their poses are uncertain.
 // 6. Identity by shape (ids with models of their own). Two tracks are
 //    compared (a) in every frame where just the two of them are fitted
 //    jointly (step 5: merged fish), by a second joint fit with each model
@@ -109,10 +111,9 @@ struct ShoalTrackerOptions {
   // lies farther from every fish's contour than unexplained_distance_lengths
   // of the fish's apparent length in that view (> 0). When more than
   // unexplained_share of a view's points are (in [0, 1]), or the joint fit
-  // is not trusted, each fish in turn starts on the unexplained part; such
-  // a fit is kept when it is trusted and leaves at least
-  // unexplained_share_drop less of a view unexplained (>= 0; any, when the
-  // first fit was not trusted).
+  // is not trusted, each fish in turn starts on the unexplained part and
+  // turned end for end; such a fit is kept when it leaves at least
+  // unexplained_share_drop (>= 0) less of a view unexplained (step 5).
   double unexplained_distance_lengths = 0.015;
   double unexplained_share = 0.25;
   double unexplained_share_drop = 0.1;
@@ -194,6 +195,7 @@ class ShoalTracker {
   bool MoveOntoUnexplained(size_t f, const std::vector<BlobView>& views, const std::vector<int>& view_of_fit_view,
                            const std::vector<std::vector<Eigen::Vector2d>>& unexplained, const ShoalFrame& frame,
                            std::vector<double>* start, std::vector<double>* sigmas);
+  void TurnEndForEnd(size_t f, std::vector<double>* start, std::vector<double>* sigmas) const;
   void ExchangeFishByShape(const std::vector<BlobView>& views, ShoalFrame* frame);
   // Ids f and g exchange fish (step 6): f restarts at fit_f (its model on
   // the fish motion gave g), g at fit_g.
