@@ -494,7 +494,7 @@ std::vector<std::vector<Eigen::Vector2d>> ContourResidual::UnexplainedPoints(dou
     double size = 0.0;
     for (const ModelContour& contour : m.contours[v]) {
       Eigen::AlignedBox2d extent;
-      for (size_t i = 0; i < contour.num_outer_samples; ++i) extent.extend(contour.samples[i].pixel);
+      for (int i = 0; i < contour.num_outer_samples; ++i) extent.extend(contour.samples[size_t(i)].pixel);
       if (!extent.isEmpty()) size = std::max(size, extent.diagonal().norm());
     }
     const std::vector<Eigen::Vector2d>& points = m.views[v].points;

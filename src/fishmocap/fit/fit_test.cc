@@ -535,12 +535,12 @@ TEST(ContourResidual, UnexplainedPointsAreTheObservedPointsFarFromEveryModelCont
     ModelContour contour;
     frame.extractor->Extract(frame.cameras[v], vertices, contour_options, &workspace, &contour);
     Eigen::AlignedBox2d extent;
-    for (size_t i = 0; i < contour.num_outer_samples; ++i) extent.extend(contour.samples[i].pixel);
+    for (int i = 0; i < contour.num_outer_samples; ++i) extent.extend(contour.samples[size_t(i)].pixel);
     const double tolerance = fraction * extent.diagonal().norm();
     for (const Eigen::Vector2d& q : observed[v]) {
       double nearest = std::numeric_limits<double>::infinity();
-      for (size_t i = 0; i + 1 < contour.num_outer_samples; ++i) {
-        const Eigen::Vector2d a = contour.samples[i].pixel, b = contour.samples[i + 1].pixel;
+      for (int i = 0; i + 1 < contour.num_outer_samples; ++i) {
+        const Eigen::Vector2d a = contour.samples[size_t(i)].pixel, b = contour.samples[size_t(i) + 1].pixel;
         const double t = std::clamp((q - a).dot(b - a) / std::max((b - a).squaredNorm(), 1e-12), 0.0, 1.0);
         nearest = std::min(nearest, (q - (a + t * (b - a))).norm());
       }

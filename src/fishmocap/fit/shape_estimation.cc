@@ -104,14 +104,23 @@ class ShapeObjective {
   // free pose parameters' exact Jacobian, J_p: J_red = J_s − J_p (J_pᵀ J_p)⁻¹
   // J_pᵀ J_s. Holding the poses keeps the differences deterministic: re-fitted
   // poses would carry the fits' tolerance into the columns.
-  Eigen::MatrixXd Jacobian(const Eigen::VectorXd& theta, const Evaluation& at) {
+  // *gradient gets the gradient of the residuals' half squared norm, ½|r|², by
+  // the same central differences of that norm itself. It is the reduced
+  // cost's gradient at the poses held (Danskin's theorem: the poses are at
+  // their optimum), where Jᵀr is not: the poses' optimum includes their
+  // priors, so J_pᵀ r is not 0 and the projection turns Jᵀr, and a residual
+  // is not linear over a step (a point that changes the segment it matches).
+  Eigen::MatrixXd Jacobian(const Eigen::VectorXd& theta, const Evaluation& at, Eigen::VectorXd* gradient) {
     Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(num_residuals_, num_params());
+    *gradient = Eigen::VectorXd::Zero(num_params());
     for (int k = 0; k < num_params(); ++k) {
       const double step = k < num_factors() ? options_.step : options_.step / 6.0 * theta(k);
       Eigen::VectorXd plus = theta, minus = theta;
       plus(k) += step;
       minus(k) -= step;
-      jacobian.col(k) = (ResidualsAtPoses(plus, at) - ResidualsAtPoses(minus, at)) / (2.0 * step);
+      const Eigen::VectorXd residuals_plus = ResidualsAtPoses(plus, at), residuals_minus = ResidualsAtPoses(minus, at);
+      jacobian.col(k) = (residuals_plus - residuals_minus) / (2.0 * step);
+      (*gradient)(k) = 0.25 * (residuals_plus.squaredNorm() - residuals_minus.squaredNorm()) / step;
     }
     // Each frame's block off its poses' span.
     const Fitter fitter = MakeFitter(theta);
@@ -258,11 +267,11 @@ int MinimiseShapeCost(const ShapeEstimationOptions& options, ShapeObjective* obj
   double damping = 1e-3;
   int iterations = 0;
   for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
-    *jacobian = objective->Jacobian(*theta, *current);
+    Eigen::VectorXd gradient;
+    *jacobian = objective->Jacobian(*theta, *current, &gradient);
     Eigen::MatrixXd normal = jacobian->transpose() * *jacobian;
     normal.diagonal() += prior_diagonal.cwiseAbs2();
-    Eigen::VectorXd gradient =
-        jacobian->transpose() * current->residuals + prior_diagonal.cwiseProduct(objective->Prior(*theta));
+    gradient += prior_diagonal.cwiseProduct(objective->Prior(*theta));
     for (int k = 0; k < objective->num_params(); ++k) {  // a held parameter does not move
       if (!IsHeld(options, k)) continue;
       normal.row(k).setZero();

@@ -9,10 +9,11 @@
 // at its start, (s − s₀) / (prior_sigma s₀), each counting as much as an
 // observed point 1 px off per σ. So what the views do not show stays as the
 // template has it. Levenberg–Marquardt over the factors and the scale, with
-// the variable-projection Jacobian (shape_estimation.cc: the shape's partial
-// derivatives at the poses held, by central differences, projected off each
-// frame's pose Jacobian, so that the fits' tolerance stays out of the
-// differences). A frame whose fit with the
+// the variable-projection Jacobian for the curvature (shape_estimation.cc:
+// the shape's partial derivatives at the poses held, by central
+// differences, projected off each frame's pose Jacobian, so that the fits'
+// tolerance stays out of the differences) and, for the gradient, central
+// differences of the cost itself at the poses held. A frame whose fit with the
 // template has more than 3 times the median frame's rms (a pose the fit did
 // not find) is left out, and the log says so.
 //
@@ -36,7 +37,7 @@ struct ShapeEstimationOptions {
   // Levenberg–Marquardt iterations (>= 1); it stops sooner when a step moves
   // no factor by 0.001 or lowers the cost by less than 0.01 %.
   int max_iterations = 30;
-  double step = 0.03;  // forward-difference step of every factor, and of the scale relative to it (> 0)
+  double step = 0.03;  // central-difference step of every factor (> 0); the scale's is step / 6 relative to it
   // Bounds of every shape factor, [1 / factor_bound, factor_bound] (> 1).
   double factor_bound = 3.0;
   // The frames' robust loss scale is at least this (pixels, > 0): a

@@ -91,9 +91,8 @@ TEST(EstimateShape, RecoversAnIndividualFromTwoViews) {
   }
   EXPECT_LT(estimate.rms_after_px, 0.6 * estimate.rms_before_px);
   EXPECT_NEAR(estimate.scale, 1.0, 0.02);
-  // The body's profile within 5 % at the middle stations (the ends of a body
-  // taper to a point, where a factor moves few pixels), the fins within 10 %.
-  for (int s = 1; s + 1 < kShapeStations; ++s) {
+  // The body's profile within 5 % at every station, the fins within 10 %.
+  for (int s = 0; s < kShapeStations; ++s) {
     EXPECT_NEAR(estimate.shape.height[size_t(s)], 1.2, 0.05 * 1.2) << "height " << s;
     EXPECT_NEAR(estimate.shape.width[size_t(s)], 0.85, 0.05 * 0.85) << "width " << s;
   }

@@ -9,6 +9,7 @@
 #include "fishmocap/fit/ray_traced_contours.h"
 #include "fishmocap/io/results_csv.h"
 #include "fishmocap/model/fish_shape.h"
+#include "fishmocap/model/gltf_io.h"
 #include "fishmocap/model/model_info.h"
 #include "fishmocap/model/species.h"
 #include "fishmocap/pipeline/synth_dataset.h"
@@ -198,4 +199,42 @@ TEST(RunTrack, EachFishHasItsOwnShape) {
 }
 
 }  // namespace
+// A molly narrower than the template (every width station 0.8 of the
+// female's), rendered from its own model (ray-traced masks, synth), tracked
+// with the built-in female, whose size the pre-pass finds too: the shape
+// comes out at the individual's, every station of the profile within 5 %
+// (the snout's width had stopped at 1.01: the step's gradient was the
+// projected Jᵀr, whose sign the poses' priors can turn).
+TEST(RunTrack, ANarrowerIndividualHasItsOwnWidthAtEveryStation) {
+  testing::TempDir dir;
+  FishModel narrow = MakeSpeciesModel("sailfin_molly_female");
+  FishShape shape = FishShape::Identity(narrow);
+  shape.width.assign(kShapeStations, 0.8);
+  WriteGltf(ApplyShape(narrow, shape), dir / "narrow.glb");
+  SynthOptions synth;
+  synth.preset = "paper-dataset-1";
+  synth.model = (dir / "narrow.glb").string();
+  synth.frames = 60;
+  synth.images = false;
+  synth.quiet = true;
+  WriteSyntheticDataset(synth, dir / "data");
+  TrackOptions options;
+  options.inputs.scene = dir / "data" / "scene.json";
+  options.inputs.model = "sailfin_molly_female";
+  for (const std::string camera : {"front", "top"})
+    options.inputs.masks.emplace_back(camera, dir / "data" / "masks" / camera);
+  options.fish_model.estimate_shape = 30;
+  options.tracking.fish.init_database_cache.clear();
+  options.outputs.quiet = true;
+  const TrackSummary summary = RunTrack(options, dir / "out");
+  ASSERT_TRUE(summary.shape);
+  const FishShape& estimate = summary.shape->shape;
+  for (int s = 0; s < kShapeStations; ++s) {
+    std::printf("[ figures ] station %d: height %.3f (truth 1), width %.3f (truth 0.8)\n", s,
+                estimate.height[size_t(s)], estimate.width[size_t(s)]);
+    EXPECT_NEAR(estimate.height[size_t(s)], 1.0, 0.05) << "station " << s;
+    EXPECT_NEAR(estimate.width[size_t(s)], 0.8, 0.05 * 0.8) << "station " << s;
+  }
+}
+
 }  // namespace fishmocap
