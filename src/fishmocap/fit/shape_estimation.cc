@@ -107,9 +107,11 @@ class ShapeObjective {
   // *gradient gets the gradient of the residuals' half squared norm, ½|r|², by
   // the same central differences of that norm itself. It is the reduced
   // cost's gradient at the poses held (Danskin's theorem: the poses are at
-  // their optimum), where Jᵀr is not: the poses' optimum includes their
-  // priors, so J_pᵀ r is not 0 and the projection turns Jᵀr, and a residual
-  // is not linear over a step (a point that changes the segment it matches).
+  // their optimum), where Jᵀr is not: the poses' fit is not where J_pᵀ r = 0
+  // (its priors, and its loss's curvature model), so the projection can turn
+  // Jᵀr, and a residual is not linear over a step (a point that changes the
+  // segment it matches). On a molly 0.8 of the template's width, Jᵀr had the
+  // snout's width factor's slope at −1633 where the cost's is +8516.
   Eigen::MatrixXd Jacobian(const Eigen::VectorXd& theta, const Evaluation& at, Eigen::VectorXd* gradient) {
     Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(num_residuals_, num_params());
     *gradient = Eigen::VectorXd::Zero(num_params());

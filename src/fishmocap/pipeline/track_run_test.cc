@@ -204,7 +204,7 @@ TEST(RunTrack, EachFishHasItsOwnShape) {
 // with the built-in female, whose size the pre-pass finds too: the shape
 // comes out at the individual's, every station of the profile within 5 %
 // (the snout's width had stopped at 1.01: the step's gradient was the
-// projected Jᵀr, whose sign the poses' priors can turn).
+// projected Jᵀr, whose sign was wrong there).
 TEST(RunTrack, ANarrowerIndividualHasItsOwnWidthAtEveryStation) {
   testing::TempDir dir;
   FishModel narrow = MakeSpeciesModel("sailfin_molly_female");
