@@ -528,8 +528,10 @@ void ShoalTracker::ObserveFollowedBlobs(const std::vector<BlobView>& views, Shoa
 // explains its own part of a merged silhouette. A trusted joint fit steps
 // each of their filters, unless two fish of different models fit better
 // each from the other's prediction (step 6 of shoal_tracker.h: they
-// exchange fish); otherwise their results stay empty, for each fish to be
-// fitted on its own.
+// exchange fish). A joint fit that leaves part of the silhouettes
+// unexplained, or is not trusted, is tried from other starts first (step 5).
+// Fish of a joint fit that is not trusted have empty results, for each to
+// be fitted on its own (and are returned: their poses are uncertain).
 std::vector<size_t> ShoalTracker::FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame) {
   std::vector<size_t> fitted_alone;
   const size_t num_fish = tracks_.size();
@@ -596,8 +598,9 @@ std::vector<size_t> ShoalTracker::FitTouchingFishJointly(const std::vector<BlobV
       return true;
     };
     // The fish together explain the merged silhouettes, or one of them is
-    // elsewhere (its fit not trusted, or a part of a view unexplained): each
-    // in turn starts where the unexplained part is.
+    // elsewhere or turned end for end (its fit not trusted, or a part of a
+    // view unexplained): each in turn starts where the unexplained part is,
+    // and turned end for end.
     const double tolerance = options_.unexplained_distance_lengths;
     bool fits_trusted = trusted(fits);
     const std::vector<std::vector<Eigen::Vector2d>> unexplained = fitter->UnexplainedPoints(tolerance);
@@ -640,7 +643,7 @@ std::vector<size_t> ShoalTracker::FitTouchingFishJointly(const std::vector<BlobV
       continue;
     }
     if (moved) {
-      LogDebug("fish {} moved onto the part of the merged silhouettes that the joint fit left unexplained", *moved);
+      LogDebug("fish {} restarts where its joint fit explains the merged silhouettes better", *moved);
       for (size_t i = 0; i < members.size(); ++i) {
         frame->fish[members[i]] =
             members[i] == *moved
