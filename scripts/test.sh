@@ -33,7 +33,8 @@ if [ "${FISHMOCAP_SKIP_SANITIZERS:-0}" != 1 ]; then
   # code that the other tests run on small inputs) ran in the release stage.
   heavy='^(InitialisationDatabase\.(Nominal|CacheRoundTrip|FitFromDatabaseRecoversYawAnywhereInTheTank'
   heavy+='|LazyFindsTheBestEntryOfTheFullGrid)|FitFrame\.SigmaAllowsForTheBendsTheProfileCannotMake'
-  heavy+='|Calibration\.Nominal|MaskRenderer\.TinySphereCentroidMatchesExactProjection|PaperDataset2\..*)$'
+  heavy+='|Calibration\.Nominal|MaskRenderer\.TinySphereCentroidMatchesExactProjection|PaperDataset2\..*'
+  heavy+='|RunTrack\.ANarrowerIndividualHasItsOwnWidthAtEveryStation)$'
   ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
     ctest --test-dir "$root/build-sanitize" --output-on-failure -j"$(nproc)" -LE slow -E "$heavy"
   stage_done "sanitizer build and tests"
