@@ -110,8 +110,8 @@ class ShapeObjective {
   // their optimum), where Jᵀr is not: the poses' fit is not where J_pᵀ r = 0
   // (its priors, and its loss's curvature model), so the projection can turn
   // Jᵀr, and a residual is not linear over a step (a point that changes the
-  // segment it matches). On a molly 0.8 of the template's width, Jᵀr had the
-  // snout's width factor's slope at −1633 where the cost's is +8516.
+  // segment it matches); docs/validation.md, "The shape pass's gradient",
+  // measures the difference.
   Eigen::MatrixXd Jacobian(const Eigen::VectorXd& theta, const Evaluation& at, Eigen::VectorXd* gradient) {
     Eigen::MatrixXd jacobian = Eigen::MatrixXd::Zero(num_residuals_, num_params());
     *gradient = Eigen::VectorXd::Zero(num_params());

@@ -203,8 +203,8 @@ TEST(RunTrack, EachFishHasItsOwnShape) {
 // female's), rendered from its own model (ray-traced masks, synth), tracked
 // with the built-in female, whose size the pre-pass finds too: the shape
 // comes out at the individual's, every station of the profile within 5 %
-// (the snout's width had stopped at 1.01: the step's gradient was the
-// projected Jᵀr, whose sign was wrong there).
+// (the snout's width with it: there the projected Jᵀr points the wrong way,
+// docs/validation.md, "The shape pass's gradient").
 TEST(RunTrack, ANarrowerIndividualHasItsOwnWidthAtEveryStation) {
   testing::TempDir dir;
   FishModel narrow = MakeSpeciesModel("sailfin_molly_female");

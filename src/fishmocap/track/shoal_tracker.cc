@@ -590,54 +590,9 @@ std::vector<size_t> ShoalTracker::FitTouchingFishJointly(const std::vector<BlobV
     }
     std::vector<FitResult> fits = fitter->FitJointly(fit_views, starts, sigmas);
     LogDebug("joint fit of {} fish (first {}): {}", members.size(), members.front(), fits.front().BriefReport());
-    // Trusted when every fish's fit is (each has its own contour's distance).
-    auto trusted = [&](const std::vector<FitResult>& joint) {
-      for (size_t i = 0; i < members.size(); ++i) {
-        if (!tracks_[members[i]].tracker->Trusted(joint[i])) return false;
-      }
-      return true;
-    };
-    // The fish together explain the merged silhouettes, or one of them is
-    // elsewhere or turned end for end (its fit not trusted, or a part of a
-    // view unexplained): each in turn starts where the unexplained part is,
-    // and turned end for end.
-    const double tolerance = options_.unexplained_distance_lengths;
-    bool fits_trusted = trusted(fits);
-    const std::vector<std::vector<Eigen::Vector2d>> unexplained = fitter->UnexplainedPoints(tolerance);
-    double unexplained_share = WorstUnexplainedShare(unexplained, fit_views);
-    std::optional<size_t> moved;
-    if (!fits_trusted || unexplained_share > options_.unexplained_share) {
-      for (size_t i = 0; i < members.size(); ++i) {
-        for (const bool turn : {false, true}) {
-          std::vector<std::vector<double>> moved_starts = starts, moved_sigmas = sigmas;
-          if (turn) {
-            TurnEndForEnd(members[i], &moved_starts[i], &moved_sigmas[i]);
-          } else if (!MoveOntoUnexplained(members[i], views, view_of_fit_view, unexplained, *frame, &moved_starts[i],
-                                          &moved_sigmas[i])) {
-            continue;
-          }
-          std::vector<FitResult> candidate = fitter->FitJointly(fit_views, moved_starts, moved_sigmas);
-          if (!trusted(candidate)) continue;
-          const double share = WorstUnexplainedShare(fitter->UnexplainedPoints(tolerance), fit_views);
-          const double drop = DevianceDrop(fits.front(), candidate.front());
-          LogDebug(
-              "joint fit of {} fish (first {}) with fish {} {}: {:.0f} % unexplained (from {:.0f} %), deviance "
-              "drop {:.1f}",
-              members.size(), members.front(), members[i],
-              turn ? "turned end for end" : "moved onto the unexplained part", 100.0 * share, 100.0 * unexplained_share,
-              drop);
-          const bool explains_more =
-              share < unexplained_share - options_.unexplained_share_drop && drop > options_.shape_exchange_deviance;
-          if (fits_trusted ? explains_more : share <= options_.unexplained_share) {
-            fits_trusted = true;
-            unexplained_share = share;
-            fits = std::move(candidate);
-            sigmas = std::move(moved_sigmas);
-            moved = members[i];
-          }
-        }
-      }
-    }
+    bool fits_trusted = AllTrusted(members, fits);
+    const std::optional<size_t> moved = RefitFromOtherStarts(members, views, fit_views, view_of_fit_view, starts,
+                                                             *frame, fitter.get(), &fits, &sigmas, &fits_trusted);
     if (!fits_trusted) {
       fitted_alone.insert(fitted_alone.end(), members.begin(), members.end());
       continue;
@@ -657,7 +612,7 @@ std::vector<size_t> ShoalTracker::FitTouchingFishJointly(const std::vector<BlobV
       const std::vector<FitResult> exchanged =
           fitter->FitJointly(fit_views, {starts[1], starts[0]}, {sigmas[1], sigmas[0]});
       const double drop = DevianceDrop(fits.front(), exchanged.front());
-      if (trusted(exchanged) && drop > options_.shape_exchange_deviance) {
+      if (AllTrusted(members, exchanged) && drop > options_.shape_exchange_deviance) {
         ExchangeFish(members[0], members[1], exchanged[0], exchanged[1], views, drop, frame);
         continue;
       }
@@ -669,6 +624,58 @@ std::vector<size_t> ShoalTracker::FitTouchingFishJointly(const std::vector<BlobV
     }
   }
   return fitted_alone;
+}
+
+bool ShoalTracker::AllTrusted(const std::vector<size_t>& members, const std::vector<FitResult>& fits) const {
+  for (size_t i = 0; i < members.size(); ++i) {
+    if (!tracks_[members[i]].tracker->Trusted(fits[i])) return false;
+  }
+  return true;
+}
+
+// Step 5 of shoal_tracker.h: the fish together explain the merged
+// silhouettes, or one of them is elsewhere or turned end for end (its fit
+// not trusted, or a part of a view unexplained); then each in turn starts
+// on the unexplained part, and turned end for end.
+std::optional<size_t> ShoalTracker::RefitFromOtherStarts(
+    const std::vector<size_t>& members, const std::vector<BlobView>& views,
+    const std::vector<ViewObservation>& fit_views, const std::vector<int>& view_of_fit_view,
+    const std::vector<std::vector<double>>& starts, const ShoalFrame& frame, FrameFitter* fitter,
+    std::vector<FitResult>* fits, std::vector<std::vector<double>>* sigmas, bool* trusted) {
+  const double tolerance = options_.unexplained_distance_lengths;
+  const std::vector<std::vector<Eigen::Vector2d>> unexplained = fitter->UnexplainedPoints(tolerance);
+  double unexplained_share = WorstUnexplainedShare(unexplained, fit_views);
+  std::optional<size_t> moved;
+  if (*trusted && unexplained_share <= options_.unexplained_share) return moved;
+  for (size_t i = 0; i < members.size(); ++i) {
+    for (const bool turn : {false, true}) {
+      std::vector<std::vector<double>> moved_starts = starts, moved_sigmas = *sigmas;
+      if (turn) {
+        TurnEndForEnd(members[i], &moved_starts[i], &moved_sigmas[i]);
+      } else if (!MoveOntoUnexplained(members[i], views, view_of_fit_view, unexplained, frame, &moved_starts[i],
+                                      &moved_sigmas[i])) {
+        continue;
+      }
+      std::vector<FitResult> candidate = fitter->FitJointly(fit_views, moved_starts, moved_sigmas);
+      if (!AllTrusted(members, candidate)) continue;
+      const double share = WorstUnexplainedShare(fitter->UnexplainedPoints(tolerance), fit_views);
+      const double drop = DevianceDrop(fits->front(), candidate.front());
+      LogDebug(
+          "joint fit of {} fish (first {}) with fish {} {}: {:.0f} % unexplained (from {:.0f} %), deviance drop {:.1f}",
+          members.size(), members.front(), members[i], turn ? "turned end for end" : "moved onto the unexplained part",
+          100.0 * share, 100.0 * unexplained_share, drop);
+      const bool explains_more =
+          share < unexplained_share - options_.unexplained_share_drop && drop > options_.shape_exchange_deviance;
+      if (*trusted ? explains_more : share <= options_.unexplained_share) {
+        *trusted = true;
+        unexplained_share = share;
+        *fits = std::move(candidate);
+        *sigmas = std::move(moved_sigmas);
+        moved = members[i];
+      }
+    }
+  }
+  return moved;
 }
 
 // Fish f's start moved to where the rays through its observations meet,

@@ -192,6 +192,20 @@ class ShoalTracker {
   // Returns the fish of the joint fits that were not trusted (each is
   // fitted on its own, and its pose is uncertain).
   std::vector<size_t> FitTouchingFishJointly(const std::vector<BlobView>& views, ShoalFrame* frame);
+  // Whether every fish's fit of a joint fit of `members` is trusted (each by
+  // its own track's FishTracker::Trusted).
+  bool AllTrusted(const std::vector<size_t>& members, const std::vector<FitResult>& fits) const;
+  // Step 5's other starts for the joint fit *fits of `members` from `starts`
+  // (*sigmas their priors; *trusted whether AllTrusted): when it leaves more
+  // than unexplained_share of a view unexplained or is not trusted, the fits
+  // from the other starts, of which one may replace *fits, *sigmas and
+  // *trusted. Returns the fish whose start that one moved.
+  std::optional<size_t> RefitFromOtherStarts(const std::vector<size_t>& members, const std::vector<BlobView>& views,
+                                             const std::vector<ViewObservation>& fit_views,
+                                             const std::vector<int>& view_of_fit_view,
+                                             const std::vector<std::vector<double>>& starts, const ShoalFrame& frame,
+                                             FrameFitter* fitter, std::vector<FitResult>* fits,
+                                             std::vector<std::vector<double>>* sigmas, bool* trusted);
   bool MoveOntoUnexplained(size_t f, const std::vector<BlobView>& views, const std::vector<int>& view_of_fit_view,
                            const std::vector<std::vector<Eigen::Vector2d>>& unexplained, const ShoalFrame& frame,
                            std::vector<double>* start, std::vector<double>* sigmas);
