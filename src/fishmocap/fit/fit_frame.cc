@@ -391,6 +391,15 @@ void FitOptions::Check() const {
          "contours lie partly inside the body";
 }
 
+double DevianceDrop(const FitResult& a, const FitResult& b) {
+  if (a.num_residuals == 0 || b.num_residuals == 0) return std::numeric_limits<double>::quiet_NaN();
+  const FitResult& better = a.rms_px <= b.rms_px ? a : b;
+  const double variance = better.rms_px * better.rms_px;
+  if (!(variance > 0.0)) return std::numeric_limits<double>::quiet_NaN();
+  const auto sum_of_squares = [](const FitResult& fit) { return fit.rms_px * fit.rms_px * fit.num_residuals; };
+  return (sum_of_squares(a) - sum_of_squares(b)) / (variance * better.residual_correlation_time);
+}
+
 std::string FitResult::BriefReport() const {
   char text[160];
   std::snprintf(text, sizeof(text), "%s: %d iterations, %d residuals, rms %.3f px, model median %.3f px, cost %.4g",

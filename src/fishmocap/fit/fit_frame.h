@@ -253,6 +253,14 @@ struct FitResult {
   std::string BriefReport() const;
 };
 
+// How much lower the deviance of fit `b` is than that of fit `a`, two fits of
+// the same observed points (other starts, or other models): the difference
+// of their sums of squared contour residuals in units of the better fit's
+// residual variance and correlation time, S / (s² τ), about a χ² difference
+// (positive: `b` explains the points better). NaN when a fit has no
+// residuals.
+double DevianceDrop(const FitResult& a, const FitResult& b);
+
 // Fits the pose of one fish, or of several fish jointly (an occlusion: each
 // observed point is compared with the nearest contour of any of them,
 // ContourResidual), each fish with its own model or all with one. Keeps

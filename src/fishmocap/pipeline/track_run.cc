@@ -1392,6 +1392,7 @@ TrackSummary TrackRun::MainPass(const std::filesystem::path& out_dir) {
   StartViews(last_, !out.overlays.empty(), true);
   Progress progress("frames", last_ - first_, options_.outputs.quiet);
   for (int frame = first_; frame < last_; ++frame) {
+    LogDebug("frame {}", frame);  // the debug lines below it are this frame's
     const FrameInputs inputs = ReadFrame();
     const ShoalFrame shoal_frame = StepShoal(shoal.get(), inputs, smooth);
     ++summary_.num_frames;

@@ -165,6 +165,8 @@ void FishTrackerOptions::Check() const {
   FISHMOCAP_CHECK(own_size_frames >= 0) << "own_size_frames must be >= 0";
   FISHMOCAP_CHECK(mirror_distinct_deg >= 0 && mirror_rms_ratio >= 1)
       << "the mirror test needs an angle >= 0 and a ratio >= 1";
+  FISHMOCAP_CHECK(tail_first_lengths_per_s >= 0 && tail_first_deviance >= 0)
+      << "the tail-first test needs a speed >= 0 and a deviance >= 0";
 }
 
 FishTracker::FishTracker(const FishTrackerOptions& options, double frame_rate, const FishRig& rig,
@@ -176,7 +178,8 @@ FishTracker::FishTracker(const FishTrackerOptions& options, double frame_rate, c
       fitter_(rig, extractor, fit),
       tank_(tank),
       filter_(FilterOptions(options, frame_rate, rig)),
-      database_(database) {
+      database_(database),
+      frame_rate_(frame_rate) {
   double low = 0.0, high = 0.0;
   for (const Eigen::Vector3d& p : rig.rest_positions()) {
     low = std::min(low, p.x());
@@ -215,6 +218,10 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
     std::optional<TrackStatus> placed = placed_if_kept(&frame.fit);
     size_fits_ += learning_size && placed.has_value();
     bool from_database = false;
+    std::optional<FitResult> turned;
+    if (placed && !learning_size) turned = TurnedIfTailFirst(fit_views, frame.fit);
+    // Turned, the track's motion is the other way round: it starts again.
+    if (turned) return Restart(*turned, cameras, observed);
     if (placed) {
       frame.status = *placed;
       failed_reinitialisations_ = reinitialisation_wait_ = 0;
@@ -262,6 +269,7 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
   if (!Trusted(frame.fit)) return Frame{frame.fit.params, frame.fit, TrackStatus::kLost, {}};
   frame.status = PlacePose(fit_views, &frame.fit);
   ResolveMirror(fit_views, &frame);
+  ResolveEndForEnd(fit_views, &frame);
   std::vector<double> variances = Variances(frame.fit);
   if (size_fitter_ && !variances.empty()) {
     // The own size is yet to be learnt: its start (the shoal's) is as
@@ -432,6 +440,21 @@ void FishTracker::ResolveMirror(const std::vector<ViewObservation>& fit_views, F
   if (ratio <= options_.mirror_rms_ratio) frame->status = TrackStatus::kAmbiguous;
 }
 
+void FishTracker::ResolveEndForEnd(const std::vector<ViewObservation>& fit_views, Frame* frame) {
+  if (frame->fit.params.empty() || options_.tail_first_lengths_per_s <= 0) return;
+  FitResult turned = fitter_.Fit(fit_views, TurnedEndForEnd(frame->fit.params, rig_));
+  if (!Trusted(turned)) return;
+  const double drop = DevianceDrop(frame->fit, turned);
+  if (!std::isfinite(drop)) return;
+  LogDebug("a track's start and the start turned end for end: the turned fit's deviance is {:.1f} lower", drop);
+  if (drop > 0.0) {
+    const TrackStatus placed = PlacePose(fit_views, &turned);
+    frame->fit = std::move(turned);
+    frame->status = placed;
+  }
+  if (std::abs(drop) <= options_.tail_first_deviance) frame->status = TrackStatus::kAmbiguous;
+}
+
 double FishTracker::MotionCost(const FitResult& fit) const {
   const std::vector<double> predicted = filter_.PredictNext(), sigma = filter_.PredictNextSigma();
   double cost = 0.0;
@@ -457,6 +480,28 @@ bool FishTracker::Jumps(const FitResult& fit) const {
     }
   }
   return false;
+}
+
+bool FishTracker::SwimsTailFirst() const {
+  if (!filter_.initialized() || options_.tail_first_lengths_per_s <= 0) return false;
+  const std::vector<double> current = filter_.Current(), next = filter_.PredictNext();
+  const Eigen::Vector3d velocity =
+      frame_rate_ * (Eigen::Vector3d(next.data()) - Eigen::Vector3d(current.data()));  // m/s
+  const double length = rest_length_ * std::abs(current[size_t(rig_.layout().ScaleIndex())]);
+  const double backwards = -velocity.dot(ForwardAxis(current[PoseLayout::kYaw], current[PoseLayout::kPitch]));
+  return backwards > options_.tail_first_lengths_per_s * length;
+}
+
+std::optional<FitResult> FishTracker::TurnedIfTailFirst(const std::vector<ViewObservation>& fit_views,
+                                                        const FitResult& fit) {
+  if (!SwimsTailFirst()) return std::nullopt;
+  FitResult turned = fitter_.Fit(fit_views, TurnedEndForEnd(fit.params, rig_));
+  const double drop = DevianceDrop(fit, turned);
+  const bool take = Trusted(turned) && drop >= -options_.tail_first_deviance;
+  LogDebug("the track swims tail first: turned end for end, its fit's deviance is {:.1f} lower ({} needed): {}", drop,
+           -options_.tail_first_deviance, take ? "turned" : "kept");
+  if (!take) return std::nullopt;
+  return turned;
 }
 
 bool FishTracker::Trusted(const FitResult& fit) const {

@@ -109,6 +109,15 @@ struct FishTrackerOptions {
   double max_jump_sigmas = 5.0;
   double mirror_distinct_deg = 30.0;
   double mirror_rms_ratio = 1.05;
+  // Fish swim head first: a track whose filter moves it tail first (its
+  // velocity's component against the heading) faster than
+  // tail_first_lengths_per_s fish lengths per second is fitted turned end
+  // for end too (TurnedEndForEnd), and turned when that fit is trusted and
+  // its deviance (DevianceDrop) is at most tail_first_deviance worse: of two
+  // poses that explain the silhouettes about equally, the motion decides. 0:
+  // off.
+  double tail_first_lengths_per_s = 0.5;
+  double tail_first_deviance = 9.0;
   // Throws fishmocap::Error naming the flag of an invalid option.
   void Check() const;
 };
@@ -226,6 +235,10 @@ class FishTracker {
   // about equally it keeps the one the motion supports. Needs a track.
   double MotionCost(const FitResult& fit) const;
 
+  // Whether the track's filter moves the fish tail first
+  // (FishTrackerOptions::tail_first_lengths_per_s). False without a track.
+  bool SwimsTailFirst() const;
+
   const ConstantVelocityFilter& filter() const { return filter_; }
   const FitOptions& fit_options() const { return fit_options_; }
 
@@ -239,10 +252,19 @@ class FishTracker {
 
  private:
   void SpreadDepthOverTheWater(const Eigen::Vector3d& axis, FitResult* fit) const;
+  // For a track that swims tail first (SwimsTailFirst), its trusted fit
+  // from the prediction, `fit`, fitted again turned end for end: that fit
+  // when it is to be taken (FishTrackerOptions::tail_first_deviance).
+  std::optional<FitResult> TurnedIfTailFirst(const std::vector<ViewObservation>& fit_views, const FitResult& fit);
   // The mirror test above for the trusted `frame` that starts a track from
   // one view (`fit_views`): may replace its fit by the mirror's and mark it
   // ambiguous.
   void ResolveMirror(const std::vector<ViewObservation>& fit_views, Frame* frame);
+  // The same for the start turned end for end (TurnedEndForEnd): the fit
+  // of lower deviance is kept, and the row is ambiguous when the two are
+  // within tail_first_deviance (the track's motion then decides,
+  // SwimsTailFirst).
+  void ResolveEndForEnd(const std::vector<ViewObservation>& fit_views, Frame* frame);
   FitResult Initialise(const std::vector<const RefractiveCamera*>& cameras,
                        const std::vector<FishObservation>& observed, const std::vector<ViewObservation>& fit_views,
                        const std::vector<double>& defaults);
@@ -261,6 +283,7 @@ class FishTracker {
   int failed_reinitialisations_ = 0;     // in a row, since the last trusted fit
   int reinitialisation_wait_ = 0;        // lost frames to coast before the next attempt
   double rest_length_ = 0.0;             // the model's rest extent along body x, metres
+  double frame_rate_ = 0.0;              // Hz
 };
 
 }  // namespace fishmocap

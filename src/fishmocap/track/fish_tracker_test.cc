@@ -258,6 +258,117 @@ TEST_F(FishTrackerTest, AFishTurnedEndForEndCoversTheSameLine) {
   }
 }
 
+// A track moves the fish tail first when its filter's velocity has a
+// component against the heading (ForwardAxis) faster than
+// tail_first_lengths_per_s body lengths per second: the filter is fed poses
+// that move along a line at a speed, backwards or forwards.
+TEST_F(FishTrackerTest, ATrackThatMovesAgainstItsHeadingSwimsTailFirst) {
+  double low = 0.0, high = 0.0;
+  for (const Eigen::Vector3d& p : rig_.rest_positions()) {
+    low = std::min(low, p.x());
+    high = std::max(high, p.x());
+  }
+  const double length = high - low, yaw = 0.7, pitch = 0.2;
+  options_.tail_first_lengths_per_s = 0.5;
+  const Eigen::Vector3d heading(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch));
+  const std::vector<double> unconstrained(size_t(rig_.layout().Size()), 1e3);
+  // Moves at `lengths_per_s` body lengths per second, along `direction`.
+  const auto swims_tail_first = [&](double lengths_per_s, const Eigen::Vector3d& direction) {
+    FishTracker tracker = MakeTracker();
+    EXPECT_FALSE(tracker.SwimsTailFirst());
+    for (int frame = 0; frame < 20; ++frame) {
+      const Eigen::Vector3d root =
+          Eigen::Vector3d(0.2, 0.15, 0.025) + direction * (lengths_per_s * length * frame / 57.0);
+      FitResult fit = FitAt(root, Eigen::Matrix3d::Identity() * 1e-10);
+      fit.params[PoseLayout::kYaw] = yaw;
+      fit.params[PoseLayout::kPitch] = pitch;
+      if (frame == 0) {
+        tracker.Restart(fit, {&top_}, {At(PixelOf(top_, root))});
+      } else {
+        tracker.Accept(fit, unconstrained, Seen(top_));
+      }
+    }
+    return tracker.SwimsTailFirst();
+  };
+  const Eigen::Vector3d across = heading.cross(Eigen::Vector3d::UnitZ()).normalized();
+  EXPECT_TRUE(swims_tail_first(1.0, -heading));
+  // Obliquely backwards: 0.57 and 0.42 lengths/s against the heading.
+  EXPECT_TRUE(swims_tail_first(0.8, (across - heading).normalized()));
+  EXPECT_FALSE(swims_tail_first(0.6, (across - heading).normalized()));
+  EXPECT_FALSE(swims_tail_first(0.4, -heading));
+  EXPECT_FALSE(swims_tail_first(2.0, heading));
+  EXPECT_FALSE(swims_tail_first(2.0, across));
+}
+
+// A track that follows a fish turned end for end (as a start in a merged
+// silhouette can leave it) moves it tail first: once its filter says so, it
+// is fitted turned, and from then on follows the fish head first. The fish
+// swims along its heading at 3 lengths per second, ray-traced in both views;
+// the track restarts at its first pose turned end for end.
+TEST_F(FishTrackerTest, ATrackThatSwimsTailFirstIsTurnedEndForEnd) {
+  const Scene scene = TwoViewScene();
+  options_.init_database.pitch_limit_deg = 30.0;  // a smaller database, rendered faster
+  const double yaw = 0.4, speed = 0.09;           // m/s
+  const Eigen::Vector3d heading(std::cos(yaw), std::sin(yaw), 0.0);
+  const auto pose_at = [&](int frame) {
+    FishPose pose;
+    pose.bend.assign(size_t(rig_.layout().num_bend), 0.0);
+    pose.yaw = yaw;
+    pose.root_position = Eigen::Vector3d(0.15, 0.12, 0.025) + heading * (speed * frame / 57.0);
+    return pose;
+  };
+  const auto observed_at = [&](int frame) {
+    const std::vector<std::vector<Eigen::Vector2d>> contours = RayTracedContours(scene, model_, rig_, pose_at(frame));
+    std::vector<FishObservation> observed(2);
+    for (size_t v = 0; v < 2; ++v) {
+      observed[v].points = contours[v];
+      for (const Eigen::Vector2d& p : contours[v]) observed[v].centroid += p / double(contours[v].size());
+    }
+    return observed;
+  };
+  const auto yaw_error_deg = [&](const FishTracker::Frame& frame) {
+    return std::abs(std::remainder(frame.params[PoseLayout::kYaw] - yaw, 2.0 * kPi)) * 180.0 / kPi;
+  };
+  const auto follow = [&](double tail_first_lengths_per_s, int* first_head_first) {
+    options_.tail_first_lengths_per_s = tail_first_lengths_per_s;
+    FishTracker tracker = MakeTracker();
+    std::vector<double> defaults(size_t(rig_.layout().Size()), 0.0);
+    for (int k = 0; k < 3; ++k) defaults[size_t(rig_.layout().ScaleIndex() + k)] = 1.0;
+    FitResult turned = FitAt(pose_at(0).root_position, Eigen::Matrix3d::Identity() * 1e-8);
+    turned.params = TurnedEndForEnd(rig_.layout().Pack(pose_at(0)), rig_);
+    tracker.Restart(turned, {&top_, &front_}, observed_at(0));
+    *first_head_first = -1;
+    int trusted_turned = 0;
+    for (int frame = 1; frame < 30; ++frame) {
+      const std::optional<FishTracker::Frame> result = tracker.Step({&top_, &front_}, observed_at(frame), defaults);
+      // Poses marked ok (as above, depth_uncertain ones are honest about a
+      // depth these small views leave open).
+      if (!result || (result->status != TrackStatus::kOk && result->status != TrackStatus::kReinitialised)) continue;
+      if (yaw_error_deg(*result) > 90.0) {
+        ++trusted_turned;
+        EXPECT_LT(*first_head_first, 0) << "turned again at frame " << frame;
+      } else if (*first_head_first < 0) {
+        *first_head_first = frame;
+      }
+      if (*first_head_first >= 0) {
+        const Eigen::Vector3d root(result->params[0], result->params[1], result->params[2]);
+        EXPECT_LT(1e3 * (root - pose_at(frame).root_position).norm(), 0.5) << "frame " << frame;
+      }
+    }
+    return trusted_turned;
+  };
+  int first_head_first = -1, without_test = -1;
+  const int turned_frames = follow(0.5, &first_head_first);
+  const int turned_frames_without = follow(0.0, &without_test);
+  std::printf(
+      "[ figures ] a track turned end for end: head first from frame %d (%d frames ok turned); without the "
+      "tail-first test from frame %d (%d)\n",
+      first_head_first, turned_frames, without_test, turned_frames_without);
+  EXPECT_GE(first_head_first, 1);
+  EXPECT_LE(first_head_first, 10);
+  EXPECT_GT(turned_frames_without, 0);  // the views alone keep the turned track trusted
+}
+
 // A fit that moves the root or the yaw farther from the prediction than
 // max_jump_sigmas times the prediction's and the fit's combined σ jumps: the
 // track is started on a ray-traced fish seen by both cameras, and fits are

@@ -138,20 +138,6 @@ bool FollowsAny(const std::vector<std::vector<int>>& blobs_of_view) {
   return false;
 }
 
-// Step 6 of shoal_tracker.h, for one observation: how much lower the
-// deviance of the `exchanged` fit is than that of the `motion` one (the
-// same observed points, the ids' models at each other's places), in units
-// of the better fit's residual variance and correlation time; NaN when a
-// fit has no residuals.
-double DevianceDrop(const FitResult& motion, const FitResult& exchanged) {
-  if (motion.num_residuals == 0 || exchanged.num_residuals == 0) return std::numeric_limits<double>::quiet_NaN();
-  const FitResult& better = motion.rms_px <= exchanged.rms_px ? motion : exchanged;
-  const double variance = better.rms_px * better.rms_px;
-  if (!(variance > 0.0)) return std::numeric_limits<double>::quiet_NaN();
-  const auto sum_of_squares = [](const FitResult& fit) { return fit.rms_px * fit.rms_px * fit.num_residuals; };
-  return (sum_of_squares(motion) - sum_of_squares(exchanged)) / (variance * better.residual_correlation_time);
-}
-
 std::vector<const RefractiveCamera*> Cameras(const std::vector<BlobView>& views) {
   std::vector<const RefractiveCamera*> cameras;
   for (const BlobView& view : views) cameras.push_back(view.camera);
@@ -646,9 +632,16 @@ std::optional<size_t> ShoalTracker::RefitFromOtherStarts(
   const std::vector<std::vector<Eigen::Vector2d>> unexplained = fitter->UnexplainedPoints(tolerance);
   double unexplained_share = WorstUnexplainedShare(unexplained, fit_views);
   std::optional<size_t> moved;
-  if (*trusted && unexplained_share <= options_.unexplained_share) return moved;
+  const bool explained = *trusted && unexplained_share <= options_.unexplained_share;
+  std::vector<bool> tail_first(members.size());
+  for (size_t i = 0; i < members.size(); ++i) tail_first[i] = tracks_[members[i]].tracker->SwimsTailFirst();
+  if (explained && std::find(tail_first.begin(), tail_first.end(), true) == tail_first.end()) return moved;
   for (size_t i = 0; i < members.size(); ++i) {
     for (const bool turn : {false, true}) {
+      // Of two fits that explain the silhouettes about equally, the one that
+      // swims head first (FishTrackerOptions::tail_first_deviance).
+      const bool motion_decides = *trusted && turn && tail_first[i];
+      if (explained && !motion_decides) continue;
       std::vector<std::vector<double>> moved_starts = starts, moved_sigmas = *sigmas;
       if (turn) {
         TurnEndForEnd(members[i], &moved_starts[i], &moved_sigmas[i]);
@@ -666,7 +659,9 @@ std::optional<size_t> ShoalTracker::RefitFromOtherStarts(
           100.0 * share, 100.0 * unexplained_share, drop);
       const bool explains_more =
           share < unexplained_share - options_.unexplained_share_drop && drop > options_.shape_exchange_deviance;
-      if (*trusted ? explains_more : share <= options_.unexplained_share) {
+      const bool head_first = motion_decides && drop >= -fish_options_.tail_first_deviance &&
+                              share <= std::max(unexplained_share, options_.unexplained_share);
+      if (*trusted ? explains_more || head_first : share <= options_.unexplained_share) {
         *trusted = true;
         unexplained_share = share;
         *fits = std::move(candidate);

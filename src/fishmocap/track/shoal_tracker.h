@@ -36,8 +36,12 @@
 //    unexplained_share_drop of a view more and its deviance (step 6) is
 //    lower by more than shape_exchange_deviance, or, when the first fit was
 //    not trusted, when it leaves at most unexplained_share unexplained; that
-//    fish restarts there (reinitialised). Fish of a joint fit that no start
-//    makes trusted are fitted on their own, and their poses are uncertain.
+//    fish restarts there (reinitialised). A fish whose track swims tail
+//    first (FishTracker::SwimsTailFirst) is fitted turned end for end too,
+//    and turned when that trusted fit's deviance is at most the fish
+//    options' tail_first_deviance worse and it leaves no more unexplained.
+//    Fish of a joint fit that no start makes trusted are fitted on their
+//    own, and their poses are uncertain.
 // 6. Identity by shape (ids with models of their own). Two tracks are
 //    compared (a) in every frame where just the two of them are fitted
 //    jointly (step 5: merged fish), by a second joint fit with each model
