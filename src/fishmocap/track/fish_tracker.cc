@@ -271,6 +271,11 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
   ResolveMirror(fit_views, &frame);
   ResolveEndForEnd(fit_views, &frame);
   std::vector<double> variances = Variances(frame.fit);
+  // Fitted alone to a silhouette merged with another fish's, the start may
+  // lie on the other's part: the row is uncertain. (Its filter keeps the
+  // fit's σ: held looser, the next frames' joint fits let the fish drift
+  // where the merged silhouettes hardly place it.)
+  if (StartsOnAMergedBlob(observed) && HasTrustedPose(frame.status)) frame.status = TrackStatus::kUncertain;
   if (size_fitter_ && !variances.empty()) {
     // The own size is yet to be learnt: its start (the shoal's) is as
     // uncertain as a quarter of it.
@@ -438,6 +443,13 @@ void FishTracker::ResolveMirror(const std::vector<ViewObservation>& fit_views, F
     frame->status = placed;
   }
   if (ratio <= options_.mirror_rms_ratio) frame->status = TrackStatus::kAmbiguous;
+}
+
+bool FishTracker::StartsOnAMergedBlob(const std::vector<FishObservation>& observed) {
+  for (const FishObservation& observation : observed) {
+    if (observation.shared && !observation.points.empty()) return true;
+  }
+  return false;
 }
 
 void FishTracker::ResolveEndForEnd(const std::vector<ViewObservation>& fit_views, Frame* frame) {

@@ -265,6 +265,9 @@ class FishTracker {
   // within tail_first_deviance (the track's motion then decides,
   // SwimsTailFirst).
   void ResolveEndForEnd(const std::vector<ViewObservation>& fit_views, Frame* frame);
+  // Whether a track's start was fitted to a blob other fish share (a
+  // FishObservation::shared view with points).
+  static bool StartsOnAMergedBlob(const std::vector<FishObservation>& observed);
   FitResult Initialise(const std::vector<const RefractiveCamera*>& cameras,
                        const std::vector<FishObservation>& observed, const std::vector<ViewObservation>& fit_views,
                        const std::vector<double>& defaults);

@@ -258,6 +258,36 @@ TEST_F(FishTrackerTest, AFishTurnedEndForEndCoversTheSameLine) {
   }
 }
 
+// A track that starts on a blob other fish share (merged into one
+// silhouette) was fitted alone to all of it, so its start may lie on
+// another fish's part: the row is uncertain. The same start on blobs of its
+// own is ok.
+TEST_F(FishTrackerTest, AStartOnAMergedBlobIsUncertain) {
+  const Scene scene = TwoViewScene();
+  FishPose pose;
+  pose.root_position = Eigen::Vector3d(0.2, 0.15, 0.025);
+  pose.yaw = 0.4;
+  pose.bend.assign(size_t(rig_.layout().num_bend), 0.0);
+  const std::vector<std::vector<Eigen::Vector2d>> contours = RayTracedContours(scene, model_, rig_, pose);
+  options_.init_candidates = 0;  // the grid of short fits: no database to build
+  std::vector<double> defaults(size_t(rig_.layout().Size()), 0.0);
+  for (int k = 0; k < 3; ++k) defaults[size_t(rig_.layout().ScaleIndex() + k)] = 1.0;
+  for (const bool shared : {false, true}) {
+    std::vector<FishObservation> observed(2);
+    for (size_t v = 0; v < 2; ++v) {
+      observed[v].points = contours[v];
+      for (const Eigen::Vector2d& p : contours[v]) observed[v].centroid += p / double(contours[v].size());
+    }
+    observed[1].shared = shared;  // the front view's blob
+    FishTracker tracker = MakeTracker();
+    const std::optional<FishTracker::Frame> first = tracker.Step({&top_, &front_}, observed, defaults);
+    ASSERT_TRUE(first);
+    EXPECT_EQ(first->status, shared ? TrackStatus::kUncertain : TrackStatus::kOk);
+    const Eigen::Vector3d root(first->params[0], first->params[1], first->params[2]);
+    EXPECT_LT(1e3 * (root - pose.root_position).norm(), 0.5);  // the same fit either way
+  }
+}
+
 // A track moves the fish tail first when its filter's velocity has a
 // component against the heading (ForwardAxis) faster than
 // tail_first_lengths_per_s body lengths per second: the filter is fed poses
