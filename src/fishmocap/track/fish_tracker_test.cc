@@ -85,6 +85,17 @@ class FishTrackerTest : public ::testing::Test {
     }
     return scene;
   }
+  // Both views' ray-traced contours of the fish at `pose`, as observations
+  // (top, front).
+  std::vector<FishObservation> ObservedAt(const FishPose& pose) const {
+    const std::vector<std::vector<Eigen::Vector2d>> contours = RayTracedContours(TwoViewScene(), model_, rig_, pose);
+    std::vector<FishObservation> observed(2);
+    for (size_t v = 0; v < 2; ++v) {
+      observed[v].points = contours[v];
+      for (const Eigen::Vector2d& p : contours[v]) observed[v].centroid += p / double(contours[v].size());
+    }
+    return observed;
+  }
   FishTracker MakeTracker() const {
     return FishTracker(options_, 57.0, rig_, extractor_, FitOptions(), tank_, &database_);
   }
@@ -263,21 +274,15 @@ TEST_F(FishTrackerTest, AFishTurnedEndForEndCoversTheSameLine) {
 // another fish's part: the row is uncertain. The same start on blobs of its
 // own is ok.
 TEST_F(FishTrackerTest, AStartOnAMergedBlobIsUncertain) {
-  const Scene scene = TwoViewScene();
   FishPose pose;
   pose.root_position = Eigen::Vector3d(0.2, 0.15, 0.025);
   pose.yaw = 0.4;
   pose.bend.assign(size_t(rig_.layout().num_bend), 0.0);
-  const std::vector<std::vector<Eigen::Vector2d>> contours = RayTracedContours(scene, model_, rig_, pose);
   options_.init_candidates = 0;  // the grid of short fits: no database to build
   std::vector<double> defaults(size_t(rig_.layout().Size()), 0.0);
   for (int k = 0; k < 3; ++k) defaults[size_t(rig_.layout().ScaleIndex() + k)] = 1.0;
   for (const bool shared : {false, true}) {
-    std::vector<FishObservation> observed(2);
-    for (size_t v = 0; v < 2; ++v) {
-      observed[v].points = contours[v];
-      for (const Eigen::Vector2d& p : contours[v]) observed[v].centroid += p / double(contours[v].size());
-    }
+    std::vector<FishObservation> observed = ObservedAt(pose);
     observed[1].shared = shared;  // the front view's blob
     FishTracker tracker = MakeTracker();
     const std::optional<FishTracker::Frame> first = tracker.Step({&top_, &front_}, observed, defaults);
@@ -336,7 +341,6 @@ TEST_F(FishTrackerTest, ATrackThatMovesAgainstItsHeadingSwimsTailFirst) {
 // swims along its heading at 3 lengths per second, ray-traced in both views;
 // the track restarts at its first pose turned end for end.
 TEST_F(FishTrackerTest, ATrackThatSwimsTailFirstIsTurnedEndForEnd) {
-  const Scene scene = TwoViewScene();
   options_.init_database.pitch_limit_deg = 30.0;  // a smaller database, rendered faster
   const double yaw = 0.4, speed = 0.09;           // m/s
   const Eigen::Vector3d heading(std::cos(yaw), std::sin(yaw), 0.0);
@@ -347,15 +351,7 @@ TEST_F(FishTrackerTest, ATrackThatSwimsTailFirstIsTurnedEndForEnd) {
     pose.root_position = Eigen::Vector3d(0.15, 0.12, 0.025) + heading * (speed * frame / 57.0);
     return pose;
   };
-  const auto observed_at = [&](int frame) {
-    const std::vector<std::vector<Eigen::Vector2d>> contours = RayTracedContours(scene, model_, rig_, pose_at(frame));
-    std::vector<FishObservation> observed(2);
-    for (size_t v = 0; v < 2; ++v) {
-      observed[v].points = contours[v];
-      for (const Eigen::Vector2d& p : contours[v]) observed[v].centroid += p / double(contours[v].size());
-    }
-    return observed;
-  };
+  const auto observed_at = [&](int frame) { return ObservedAt(pose_at(frame)); };
   const auto yaw_error_deg = [&](const FishTracker::Frame& frame) {
     return std::abs(std::remainder(frame.params[PoseLayout::kYaw] - yaw, 2.0 * kPi)) * 180.0 / kPi;
   };
@@ -404,17 +400,11 @@ TEST_F(FishTrackerTest, ATrackThatSwimsTailFirstIsTurnedEndForEnd) {
 // track is started on a ray-traced fish seen by both cameras, and fits are
 // put at the prediction and beyond it.
 TEST_F(FishTrackerTest, AFitBeyondTheMotionModelJumps) {
-  const Scene scene = TwoViewScene();
   FishPose pose;
   pose.root_position = Eigen::Vector3d(0.2, 0.15, 0.025);
   pose.yaw = 0.4;
   pose.bend.assign(size_t(rig_.layout().num_bend), 0.0);
-  const std::vector<std::vector<Eigen::Vector2d>> contours = RayTracedContours(scene, model_, rig_, pose);
-  std::vector<FishObservation> observed(2);
-  for (size_t v = 0; v < 2; ++v) {
-    observed[v].points = contours[v];
-    for (const Eigen::Vector2d& p : contours[v]) observed[v].centroid += p / double(contours[v].size());
-  }
+  const std::vector<FishObservation> observed = ObservedAt(pose);
   options_.init_candidates = 0;  // the grid of short fits: no database to build
   FishTracker tracker = MakeTracker();
   std::vector<double> defaults(size_t(rig_.layout().Size()), 0.0);
@@ -453,7 +443,6 @@ TEST_F(FishTrackerTest, AFitBeyondTheMotionModelJumps) {
 // re-initialised where the fish is, and from there follows it; no pose it
 // trusts is far from the truth, and it is trusted again within a few frames.
 TEST_F(FishTrackerTest, AFishThatReappearsElsewhereIsFollowedThere) {
-  const Scene scene = TwoViewScene();
   options_.init_database.pitch_limit_deg = 30.0;  // a smaller database, rendered faster
   FishTracker tracker = MakeTracker();
   std::vector<double> defaults(size_t(rig_.layout().Size()), 0.0);
@@ -469,14 +458,8 @@ TEST_F(FishTrackerTest, AFishThatReappearsElsewhereIsFollowedThere) {
     pose.yaw = 0.2;
     pose.root_position = frame < 21 ? Eigen::Vector3d(0.12 + step * frame, 0.15, 0.025)
                                     : Eigen::Vector3d(0.16 + step * frame, 0.08, 0.022);
-    std::vector<FishObservation> observed(2);
-    if (frame < 15 || frame >= 21) {
-      const std::vector<std::vector<Eigen::Vector2d>> contours = RayTracedContours(scene, model_, rig_, pose);
-      for (size_t v = 0; v < 2; ++v) {
-        observed[v].points = contours[v];
-        for (const Eigen::Vector2d& p : contours[v]) observed[v].centroid += p / double(contours[v].size());
-      }
-    }
+    const std::vector<FishObservation> observed =
+        frame < 15 || frame >= 21 ? ObservedAt(pose) : std::vector<FishObservation>(2);
     const std::optional<FishTracker::Frame> result = tracker.Step({&top_, &front_}, observed, defaults);
     ASSERT_TRUE(result) << "frame " << frame;
     // Poses marked ok; depth_uncertain ones are honest about a depth these
