@@ -60,7 +60,8 @@ std::optional<FishModel> OptionalModel(const std::filesystem::path& result_dir, 
   return std::nullopt;
 }
 
-std::vector<ViewerFish> ReadViewerFish(const std::filesystem::path& dir, const std::optional<FishModel>& model) {
+std::vector<ViewerFish> ReadViewerFish(const std::filesystem::path& dir, const std::optional<FishModel>& model,
+                                       bool own_models) {
   std::vector<FishFrameParams> rows;
   if (std::filesystem::exists(dir / "params.csv")) rows = ReadParamsCsv(dir / "params.csv");
   std::stable_sort(rows.begin(), rows.end(),
@@ -75,6 +76,12 @@ std::vector<ViewerFish> ReadViewerFish(const std::filesystem::path& dir, const s
     }
     for (const FishFrameParams& row : rows) {
       if (row.fish == joints.fish) one.rows.push_back(row);
+    }
+    if (own_models) {
+      if (const std::optional<std::filesystem::path> found = FindFishModel(dir, joints.fish)) {
+        LogInfo("fish {}: its own model {}", joints.fish, found->string());
+        one.own_model = LoadModel(found->string());
+      }
     }
     one.joints = std::move(joints);
     fish.push_back(std::move(one));
@@ -136,9 +143,11 @@ void RunView(const ViewRun& run) {
   }
   const Scene scene = ReadScene(scene_path);
   const std::optional<FishModel> model = OptionalModel(run.result_dir, run.model, run.model_axes);
-  const std::vector<ViewerFish> fish = ReadViewerFish(run.result_dir, model);
+  // Each fish's own model, unless --model gives one for all.
+  const bool own_models = run.model.empty();
+  const std::vector<ViewerFish> fish = ReadViewerFish(run.result_dir, model, own_models);
   const std::vector<ViewerFish> ground_truth =
-      run.gt_dir.empty() ? std::vector<ViewerFish>{} : ReadViewerFish(run.gt_dir, model);
+      run.gt_dir.empty() ? std::vector<ViewerFish>{} : ReadViewerFish(run.gt_dir, model, own_models);
   ViewerOptions options;
   options.fps = run.fps;
   options.three_build_dir = run.three_build_dir.empty() ? DefaultThreeBuildDir() : run.three_build_dir;

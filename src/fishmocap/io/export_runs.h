@@ -4,8 +4,8 @@
 //
 // Model: `model` is a glTF file or a built-in species name; empty = the
 // folder's model.glb or ../model.glb (FindResultModel), and for `export
-// gltf` and `export bvh` each fish's own fish_<id>.glb in the folder where
-// there is one (FindFishModel; track --estimate-shape writes them). Scene: likewise
+// gltf`, `export bvh` and `view` each fish's own fish_<id>.glb in the folder
+// where there is one (FindFishModel; track --estimate-shape writes them). Scene: likewise
 // scene.json or ../scene.json (FindResultScene). Every run throws
 // fishmocap::Error for a missing input or option, with a message that says
 // what to give.
@@ -29,10 +29,12 @@ std::optional<FishModel> OptionalModel(const std::filesystem::path& result_dir, 
                                        const AxisConvention& axes = {});
 
 // The fish of a folder as the viewer and the report show them: per fish of
-// dir/joints.csv, its joints, bones (from `model`, when given), posed track
-// and every params.csv row (when dir/params.csv exists). Throws
+// dir/joints.csv, its joints, bones (from `model`, when given), posed track,
+// every params.csv row (when dir/params.csv exists) and, with
+// `own_models`, its own model where dir has one (FindFishModel). Throws
 // fishmocap::Error naming a missing or malformed file.
-std::vector<ViewerFish> ReadViewerFish(const std::filesystem::path& dir, const std::optional<FishModel>& model);
+std::vector<ViewerFish> ReadViewerFish(const std::filesystem::path& dir, const std::optional<FishModel>& model,
+                                       bool own_models = false);
 
 // `export gltf`: gltf_animation.h.
 struct ExportGltfRun {

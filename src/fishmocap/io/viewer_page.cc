@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -45,9 +46,21 @@ std::vector<FishTrack> PosedTracks(const std::vector<ViewerFish>& fish) {
   return tracks;
 }
 
-// The .glb bytes of the animation of `tracks` on `model`, through a
-// temporary file (WriteGltfAnimation writes files).
-std::string AnimationGlb(const FishModel& model, const std::vector<FishTrack>& tracks, double fps) {
+// The own models of `fish` that have a posed track, by fish id.
+std::map<int, FishModel> OwnModels(const std::vector<ViewerFish>& fish) {
+  std::map<int, FishModel> own;
+  for (const ViewerFish& one : fish) {
+    if (one.own_model && !one.params.poses.empty()) own.emplace(one.params.fish, *one.own_model);
+  }
+  return own;
+}
+
+// The .glb bytes of the animation of `fish`'s posed tracks on `model` (each
+// fish with an own model on that), through a temporary file
+// (WriteGltfAnimation writes files). Empty when no fish has a pose.
+std::string AnimationGlb(const FishModel& model, const std::vector<ViewerFish>& fish, double fps) {
+  const std::vector<FishTrack> tracks = PosedTracks(fish);
+  if (tracks.empty()) return {};
   static int counter = 0;
   const std::filesystem::path temporary =
       std::filesystem::temp_directory_path() /
@@ -55,7 +68,7 @@ std::string AnimationGlb(const FishModel& model, const std::vector<FishTrack>& t
   GltfAnimationOptions options;
   options.fps = fps;
   try {
-    WriteGltfAnimation(model, tracks, options, temporary);
+    WriteGltfAnimation(model, tracks, options, temporary, OwnModels(fish));
   } catch (...) {
     std::filesystem::remove(temporary);
     throw;
@@ -174,10 +187,8 @@ void WriteViewerPage(const Scene& scene, const std::vector<ViewerFish>& fish,
           << ": not found; drawing meshes needs three.js's examples/jsm next to its build directory";
     }
     try {
-      const std::vector<FishTrack> tracks = PosedTracks(fish);
-      if (!tracks.empty()) fish_glb = AnimationGlb(*model, tracks, options.fps);
-      const std::vector<FishTrack> gt_tracks = PosedTracks(ground_truth);
-      if (!gt_tracks.empty()) ground_truth_glb = AnimationGlb(*model, gt_tracks, options.fps);
+      fish_glb = AnimationGlb(*model, fish, options.fps);
+      ground_truth_glb = AnimationGlb(*model, ground_truth, options.fps);
       note = fish_glb.empty() ? "no poses in params.csv: fish drawn as skeletons" : "fish drawn as skinned meshes";
     } catch (const Error& error) {
       fish_glb.clear();

@@ -31,6 +31,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -50,6 +51,10 @@ struct ViewerFish {
   // Every params.csv row of the fish, whatever its status, by increasing
   // frame: the plotted σ and statuses. May be empty.
   std::vector<FishFrameParams> rows;
+  // The fish's own model (its own shape: track --estimate-shape's
+  // fish_<id>.glb, with the page model's joints and mesh groups), drawn in
+  // place of the page's model; nullopt = the page's.
+  std::optional<FishModel> own_model;
 };
 
 struct ViewerOptions {
@@ -67,7 +72,7 @@ struct ViewerOptions {
 
 // Writes the page. `ground_truth` may be empty. `model` is the fitted model
 // that the fish are drawn with as meshes (the poses of ViewerFish::params
-// on it); nullptr = skeletons only. When the poses do not fit the model the
+// on it, or on the fish's ViewerFish::own_model); nullptr = skeletons only. When the poses do not fit the model the
 // page falls back to skeletons and shows why. Throws fishmocap::Error for
 // invalid options, no fish, missing GLTFLoader files when a model is given,
 // or a file that cannot be read or written.

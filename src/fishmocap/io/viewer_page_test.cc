@@ -10,6 +10,7 @@
 #include "fishmocap/io/export_test_support.h"
 #include "fishmocap/io/kinematics.h"
 #include "fishmocap/model/fish_rig.h"
+#include "fishmocap/model/fish_shape.h"
 #include "fishmocap/util/check.h"
 
 namespace fishmocap {
@@ -21,6 +22,29 @@ std::string ScriptAfter(const std::string& page, const std::string& open) {
   if (begin == std::string::npos) return "";
   const size_t start = begin + open.size();
   return page.substr(start, page.find("</script>", start) - start);
+}
+
+// The JSON chunk of a base64 .glb (RFC 4648 base64; glTF 2.0's binary
+// layout: a 12-byte header, then the JSON chunk's length, type and text).
+nlohmann::json GlbJson(const std::string& base64) {
+  const std::string alphabet = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string bytes;
+  unsigned bits = 0;
+  int count = 0;
+  for (const char c : base64) {
+    const size_t value = alphabet.find(c);
+    if (value == std::string::npos) continue;  // padding
+    bits = (bits << 6) | unsigned(value);
+    count += 6;
+    if (count >= 8) {
+      count -= 8;
+      bytes.push_back(char((bits >> count) & 0xff));
+    }
+  }
+  if (bytes.size() < 20) return nullptr;
+  uint32_t length = 0;
+  for (int i = 3; i >= 0; --i) length = (length << 8) | uint8_t(bytes[size_t(12 + i)]);
+  return nlohmann::json::parse(bytes.substr(20, length));
 }
 
 ViewerOptions Options() {
@@ -94,6 +118,29 @@ TEST(WriteViewerPage, Nominal) {
   EXPECT_NEAR(centre[0], 0.13, 1e-9);
   EXPECT_NEAR(centre[1], -0.31, 1e-9);
   EXPECT_NEAR(centre[2], 0.085, 1e-9);
+}
+
+// A fish with its own model (track --estimate-shape's fish_<id>.glb) is
+// drawn with that model's mesh: the embedded animation holds it beside the
+// page model's, which the other fish is drawn with.
+TEST(WriteViewerPage, DrawsAFishWithItsOwnModel) {
+  if (!std::filesystem::exists(DefaultThreeBuildDir() / "three.module.js")) GTEST_SKIP() << "three.js is not installed";
+  testing::TempDir dir;
+  const FishModel model = MakeSpeciesModel("guppy");
+  const Scene scene = ReadScene(testing::SourceDir() / "tests/data/valid-two-cameras.json");
+  std::vector<ViewerFish> fish = testing::ViewerFishWithRows(model, 2, 12);
+  const auto meshes_of_page = [&] {
+    WriteViewerPage(scene, fish, {}, Options(), dir / "view.html", &model);
+    const nlohmann::json glb = GlbJson(ScriptAfter(testing::ReadText(dir / "view.html"),
+                                                   "<script id=\"fish-glb\" type=\"application/octet-stream\">"));
+    return glb.is_object() ? glb["meshes"].size() : size_t(0);
+  };
+  const size_t one_model = meshes_of_page();  // a mesh per mesh group
+  ASSERT_GT(one_model, 0u);
+  FishShape narrower = FishShape::Identity(model);
+  narrower.width.assign(kShapeStations, 0.8);
+  fish[1].own_model = ApplyShape(model, narrower);
+  EXPECT_EQ(meshes_of_page(), 2 * one_model);
 }
 
 // Without a model, or with poses that do not fit it, the page draws
