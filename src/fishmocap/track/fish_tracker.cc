@@ -496,12 +496,15 @@ bool FishTracker::Jumps(const FitResult& fit) const {
 
 bool FishTracker::SwimsTailFirst() const {
   if (!filter_.initialized() || options_.tail_first_lengths_per_s <= 0) return false;
-  const std::vector<double> current = filter_.Current(), next = filter_.PredictNext();
-  const Eigen::Vector3d velocity =
-      frame_rate_ * (Eigen::Vector3d(next.data()) - Eigen::Vector3d(current.data()));  // m/s
+  const std::vector<double> current = filter_.Current();
+  std::vector<double> rate_sigmas;
+  const std::vector<double> rates = filter_.CurrentRates(&rate_sigmas);
+  const Eigen::Vector3d heading = ForwardAxis(current[PoseLayout::kYaw], current[PoseLayout::kPitch]);
+  const double backwards = -Eigen::Vector3d(rates.data()).dot(heading);  // m/s
+  const double backwards_sigma =
+      Eigen::Vector3d(rate_sigmas.data()).cwiseProduct(heading).norm();  // the rates' errors taken as independent
   const double length = rest_length_ * std::abs(current[size_t(rig_.layout().ScaleIndex())]);
-  const double backwards = -velocity.dot(ForwardAxis(current[PoseLayout::kYaw], current[PoseLayout::kPitch]));
-  return backwards > options_.tail_first_lengths_per_s * length;
+  return backwards - 2.0 * backwards_sigma > options_.tail_first_lengths_per_s * length;
 }
 
 std::optional<FitResult> FishTracker::TurnedIfTailFirst(const std::vector<ViewObservation>& fit_views,

@@ -110,9 +110,10 @@ struct FishTrackerOptions {
   double mirror_distinct_deg = 30.0;
   double mirror_rms_ratio = 1.05;
   // Fish swim head first: a track whose filter moves it tail first (its
-  // velocity's component against the heading) faster than
-  // tail_first_lengths_per_s fish lengths per second is fitted turned end
-  // for end too (TurnedEndForEnd), and turned when that fit is trusted and
+  // velocity's component against the heading, less twice that component's
+  // σ, so that a speed the filter has not yet measured does not count)
+  // faster than tail_first_lengths_per_s fish lengths per second is fitted
+  // turned end for end too (TurnedEndForEnd), and turned when that fit is trusted and
   // its deviance (DevianceDrop) is at most tail_first_deviance worse: of two
   // poses that explain the silhouettes about equally, the motion decides. 0:
   // off.

@@ -295,8 +295,10 @@ TEST_F(FishTrackerTest, AStartOnAMergedBlobIsUncertain) {
 
 // A track moves the fish tail first when its filter's velocity has a
 // component against the heading (ForwardAxis) faster than
-// tail_first_lengths_per_s body lengths per second: the filter is fed poses
-// that move along a line at a speed, backwards or forwards.
+// tail_first_lengths_per_s body lengths per second by twice its σ: the
+// filter is fed poses that move along a line at a speed, backwards, forwards
+// or across: precise ones (σ 0.01 mm) for 20 frames, or two frames of poses
+// 1 mm apart in σ (the filter does not know the speed yet).
 TEST_F(FishTrackerTest, ATrackThatMovesAgainstItsHeadingSwimsTailFirst) {
   double low = 0.0, high = 0.0;
   for (const Eigen::Vector3d& p : rig_.rest_positions()) {
@@ -308,13 +310,14 @@ TEST_F(FishTrackerTest, ATrackThatMovesAgainstItsHeadingSwimsTailFirst) {
   const Eigen::Vector3d heading(std::cos(pitch) * std::cos(yaw), std::cos(pitch) * std::sin(yaw), std::sin(pitch));
   const std::vector<double> unconstrained(size_t(rig_.layout().Size()), 1e3);
   // Moves at `lengths_per_s` body lengths per second, along `direction`.
-  const auto swims_tail_first = [&](double lengths_per_s, const Eigen::Vector3d& direction) {
+  const auto swims_tail_first = [&](double lengths_per_s, const Eigen::Vector3d& direction, int frames = 20,
+                                    double sigma = 1e-5) {
     FishTracker tracker = MakeTracker();
     EXPECT_FALSE(tracker.SwimsTailFirst());
-    for (int frame = 0; frame < 20; ++frame) {
+    for (int frame = 0; frame < frames; ++frame) {
       const Eigen::Vector3d root =
           Eigen::Vector3d(0.2, 0.15, 0.025) + direction * (lengths_per_s * length * frame / 57.0);
-      FitResult fit = FitAt(root, Eigen::Matrix3d::Identity() * 1e-10);
+      FitResult fit = FitAt(root, Eigen::Matrix3d::Identity() * sigma * sigma);
       fit.params[PoseLayout::kYaw] = yaw;
       fit.params[PoseLayout::kPitch] = pitch;
       if (frame == 0) {
@@ -326,13 +329,13 @@ TEST_F(FishTrackerTest, ATrackThatMovesAgainstItsHeadingSwimsTailFirst) {
     return tracker.SwimsTailFirst();
   };
   const Eigen::Vector3d across = heading.cross(Eigen::Vector3d::UnitZ()).normalized();
-  EXPECT_TRUE(swims_tail_first(1.0, -heading));
-  // Obliquely backwards: 0.57 and 0.42 lengths/s against the heading.
-  EXPECT_TRUE(swims_tail_first(0.8, (across - heading).normalized()));
-  EXPECT_FALSE(swims_tail_first(0.6, (across - heading).normalized()));
+  EXPECT_TRUE(swims_tail_first(3.0, -heading));
+  EXPECT_TRUE(swims_tail_first(3.0, (across - heading).normalized()));  // 2.1 lengths/s against the heading
+  EXPECT_TRUE(swims_tail_first(3.0, -heading, 2));
+  EXPECT_FALSE(swims_tail_first(3.0, -heading, 2, 1e-3));  // a speed not yet measured
   EXPECT_FALSE(swims_tail_first(0.4, -heading));
-  EXPECT_FALSE(swims_tail_first(2.0, heading));
-  EXPECT_FALSE(swims_tail_first(2.0, across));
+  EXPECT_FALSE(swims_tail_first(3.0, heading));
+  EXPECT_FALSE(swims_tail_first(3.0, across));
 }
 
 // A track that follows a fish turned end for end (as a start in a merged

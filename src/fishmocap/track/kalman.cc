@@ -115,6 +115,17 @@ std::vector<double> ConstantVelocityFilter::CurrentSigma() const {
   return sigmas;
 }
 
+std::vector<double> ConstantVelocityFilter::CurrentRates(std::vector<double>* sigmas) const {
+  FISHMOCAP_CHECK(initialized()) << "the filter has no track";
+  std::vector<double> rates;
+  if (sigmas) sigmas->clear();
+  for (const Estimate& e : history_.back().filtered) {
+    rates.push_back(e.rate);
+    if (sigmas) sigmas->push_back(std::sqrt(e.p11));
+  }
+  return rates;
+}
+
 std::vector<std::vector<double>> ConstantVelocityFilter::Smooth(std::vector<std::vector<double>>* sigmas) const {
   const int n = static_cast<int>(history_.size());
   std::vector<std::vector<double>> smoothed(n, std::vector<double>(num_params()));

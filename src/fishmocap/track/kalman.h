@@ -49,6 +49,9 @@ class ConstantVelocityFilter {
   // The filtered values of the current frame, and their standard deviations.
   std::vector<double> Current() const;
   std::vector<double> CurrentSigma() const;
+  // The filtered rates of the current frame (units / s), and with `sigmas`
+  // their standard deviations.
+  std::vector<double> CurrentRates(std::vector<double>* sigmas = nullptr) const;
 
   // Smoothed values of every frame since Initialize (RTS), oldest first; with
   // `sigmas`, also their posterior standard deviations. Without keep_history,

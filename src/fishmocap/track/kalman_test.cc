@@ -198,7 +198,8 @@ TEST(ConstantVelocityFilter, PredictNextSigmaByHand) {
 
 // The same over a longer track with lost frames, against the textbook
 // Kalman filter in matrix form (predict F P Fᵀ + Q; update K = P Hᵀ S⁻¹,
-// P = (I − K H) P (I − K H)ᵀ + K r Kᵀ, Joseph's form).
+// P = (I − K H) P (I − K H)ᵀ + K r Kᵀ, Joseph's form); so do the filtered
+// rates and their σ (x += K (z − H x)).
 TEST(ConstantVelocityFilter, PredictNextSigmaMatchesMatrixKalmanFilter) {
   const double dt = 1.0 / 57, q = 3e-3, r = 2e-6, rate_variance = 0.04;
   ConstantVelocityFilter filter(OneParameter(dt, q, r, rate_variance));
@@ -208,22 +209,34 @@ TEST(ConstantVelocityFilter, PredictNextSigmaMatchesMatrixKalmanFilter) {
   p << r, 0, 0, rate_variance;
   const Eigen::Matrix2d process = ProcessCovariance(q, dt);
   const Eigen::RowVector2d h(1, 0);
+  Eigen::Vector2d x(0.1, 0.0);  // value and rate
   for (int k = 1; k <= 40; ++k) {
     const Eigen::Matrix2d predicted = f * p * f.transpose() + process;
     ASSERT_NEAR(filter.PredictNextSigma()[0], std::sqrt(predicted(0, 0)), 1e-12 * std::sqrt(predicted(0, 0)))
         << "frame " << k;
     const bool measured = k % 5 != 2;
+    const double z = 0.1 + 0.02 * k * dt;
+    x = f * x;
     if (measured) {
       const double innovation_variance = (h * predicted * h.transpose()).value() + r;
       const Eigen::Vector2d gain = predicted * h.transpose() / innovation_variance;
       const Eigen::Matrix2d a = Eigen::Matrix2d::Identity() - gain * h;
       p = a * predicted * a.transpose() + gain * r * gain.transpose();
+      x += gain * (z - x(0));
     } else {
       p = predicted;
     }
-    const std::vector<double> z = {0.1 + 0.02 * k * dt};
-    filter.Step(measured ? &z : nullptr);
+    const std::vector<double> measurement = {z};
+    filter.Step(measured ? &measurement : nullptr);
+    // The filtered rate and its σ.
+    std::vector<double> rate_sigmas;
+    const std::vector<double> rates = filter.CurrentRates(&rate_sigmas);
+    ASSERT_NEAR(rates[0], x(1), 1e-9) << "frame " << k;
+    ASSERT_NEAR(rate_sigmas[0], std::sqrt(p(1, 1)), 1e-12 * std::sqrt(p(1, 1))) << "frame " << k;
   }
+  std::vector<double> rate_sigmas;
+  const double rate = filter.CurrentRates(&rate_sigmas)[0];
+  EXPECT_NEAR(rate, 0.02, 0.1 * rate_sigmas[0]);  // the measurements' rate
 }
 
 // Without a history the filter gives the same estimates, frame by frame, as

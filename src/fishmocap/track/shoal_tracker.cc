@@ -659,8 +659,10 @@ std::optional<size_t> ShoalTracker::RefitFromOtherStarts(
           100.0 * share, 100.0 * unexplained_share, drop);
       const bool explains_more =
           share < unexplained_share - options_.unexplained_share_drop && drop > options_.shape_exchange_deviance;
-      const bool head_first = motion_decides && drop >= -fish_options_.tail_first_deviance &&
-                              share <= std::max(unexplained_share, options_.unexplained_share);
+      // (Explaining less means a tenth of a view less, as explaining more does.)
+      const bool head_first =
+          motion_decides && drop >= -fish_options_.tail_first_deviance &&
+          share <= std::max(unexplained_share, options_.unexplained_share) + options_.unexplained_share_drop;
       if (*trusted ? explains_more || head_first : share <= options_.unexplained_share) {
         *trusted = true;
         unexplained_share = share;

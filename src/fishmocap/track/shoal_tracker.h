@@ -39,7 +39,9 @@
 //    fish restarts there (reinitialised). A fish whose track swims tail
 //    first (FishTracker::SwimsTailFirst) is fitted turned end for end too,
 //    and turned when that trusted fit's deviance is at most the fish
-//    options' tail_first_deviance worse and it leaves no more unexplained.
+//    options' tail_first_deviance worse and it leaves at most
+//    unexplained_share_drop of a view more unexplained (than the first fit,
+//    or than unexplained_share).
 //    Fish of a joint fit that no start makes trusted are fitted on their
 //    own, and their poses are uncertain.
 // 6. Identity by shape (ids with models of their own). Two tracks are
