@@ -165,8 +165,8 @@ void FishTrackerOptions::Check() const {
   FISHMOCAP_CHECK(own_size_frames >= 0) << "own_size_frames must be >= 0";
   FISHMOCAP_CHECK(mirror_distinct_deg >= 0 && mirror_rms_ratio >= 1)
       << "the mirror test needs an angle >= 0 and a ratio >= 1";
-  FISHMOCAP_CHECK(tail_first_lengths_per_s >= 0 && tail_first_deviance >= 0)
-      << "the tail-first test needs a speed >= 0 and a deviance >= 0";
+  FISHMOCAP_CHECK(tail_first_lengths_per_s >= 0 && tail_first_deviance >= 0 && tail_first_frames >= 1)
+      << "the tail-first test needs a speed >= 0, a deviance >= 0 and at least 1 frame";
 }
 
 FishTracker::FishTracker(const FishTrackerOptions& options, double frame_rate, const FishRig& rig,
@@ -178,8 +178,7 @@ FishTracker::FishTracker(const FishTrackerOptions& options, double frame_rate, c
       fitter_(rig, extractor, fit),
       tank_(tank),
       filter_(FilterOptions(options, frame_rate, rig)),
-      database_(database),
-      frame_rate_(frame_rate) {
+      database_(database) {
   double low = 0.0, high = 0.0;
   for (const Eigen::Vector3d& p : rig.rest_positions()) {
     low = std::min(low, p.x());
@@ -219,8 +218,8 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
     size_fits_ += learning_size && placed.has_value();
     bool from_database = false;
     std::optional<FitResult> turned;
-    if (placed && !learning_size) turned = TurnedIfTailFirst(fit_views, frame.fit);
-    // Turned, the track's motion is the other way round: it starts again.
+    if (placed) turned = TurnedIfTailFirst(fit_views, frame.fit);
+    // Turned, the track starts again there.
     if (turned) return Restart(*turned, cameras, observed);
     if (placed) {
       frame.status = *placed;
@@ -252,8 +251,10 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
       // prediction (a fish that reappears elsewhere), so the filter starts
       // again here.
       filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
+      tail_first_frames_ = 0;
     } else {
       filter_.Step(trusted ? &frame.fit.params : nullptr, variances.empty() ? nullptr : &variances);
+      CountTailFirst();
     }
     coasting_ = !trusted;
     frame.params = trusted ? frame.fit.params : filter_.Current();
@@ -285,6 +286,7 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
     }
   }
   filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
+  tail_first_frames_ = 0;
   coasting_ = false;
   frame.params = frame.fit.params;
   frame.sigmas = frame.fit.sigmas;
@@ -313,6 +315,7 @@ FishTracker::Frame FishTracker::Restart(const FitResult& fit, const std::vector<
   frame.status = placed == TrackStatus::kOk ? TrackStatus::kReinitialised : placed;
   const std::vector<double> variances = Variances(frame.fit);
   filter_.Initialize(frame.fit.params, variances.empty() ? nullptr : &variances);
+  tail_first_frames_ = 0;
   coasting_ = false;
   failed_reinitialisations_ = reinitialisation_wait_ = 0;
   frame.params = frame.fit.params;
@@ -322,6 +325,7 @@ FishTracker::Frame FishTracker::Restart(const FitResult& fit, const std::vector<
 
 FishTracker::Frame FishTracker::Coast(TrackStatus status) {
   filter_.Step(nullptr);
+  CountTailFirst();
   coasting_ = true;
   return Frame{filter_.Current(), FitResult{}, status, filter_.CurrentSigma()};
 }
@@ -333,6 +337,7 @@ FishTracker::Frame FishTracker::Accept(const FitResult& fit, const std::vector<d
   std::vector<double> measurement = fit.params, variances = Variances(placed);
   WithoutPrior(filter_.PredictNext(), prior_sigmas, &measurement, &variances);
   filter_.Step(&measurement, variances.empty() ? nullptr : &variances);
+  CountTailFirst();
   coasting_ = false;
   return Frame{fit.params, placed, status, placed.sigmas};
 }
@@ -459,12 +464,13 @@ void FishTracker::ResolveEndForEnd(const std::vector<ViewObservation>& fit_views
   const double drop = DevianceDrop(frame->fit, turned);
   if (!std::isfinite(drop)) return;
   LogDebug("a track's start and the start turned end for end: the turned fit's deviance is {:.1f} lower", drop);
+  const bool mirror_ambiguous = frame->status == TrackStatus::kAmbiguous;  // ResolveMirror's
   if (drop > 0.0) {
     const TrackStatus placed = PlacePose(fit_views, &turned);
     frame->fit = std::move(turned);
     frame->status = placed;
   }
-  if (std::abs(drop) <= options_.tail_first_deviance) frame->status = TrackStatus::kAmbiguous;
+  if (mirror_ambiguous || std::abs(drop) <= options_.tail_first_deviance) frame->status = TrackStatus::kAmbiguous;
 }
 
 double FishTracker::MotionCost(const FitResult& fit) const {
@@ -494,7 +500,7 @@ bool FishTracker::Jumps(const FitResult& fit) const {
   return false;
 }
 
-bool FishTracker::SwimsTailFirst() const {
+bool FishTracker::MovesTailFirst() const {
   if (!filter_.initialized() || options_.tail_first_lengths_per_s <= 0) return false;
   const std::vector<double> current = filter_.Current();
   std::vector<double> rate_sigmas;
@@ -505,6 +511,13 @@ bool FishTracker::SwimsTailFirst() const {
       Eigen::Vector3d(rate_sigmas.data()).cwiseProduct(heading).norm();  // the rates' errors taken as independent
   const double length = rest_length_ * std::abs(current[size_t(rig_.layout().ScaleIndex())]);
   return backwards - 2.0 * backwards_sigma > options_.tail_first_lengths_per_s * length;
+}
+
+void FishTracker::CountTailFirst() { tail_first_frames_ = MovesTailFirst() ? tail_first_frames_ + 1 : 0; }
+
+bool FishTracker::SwimsTailFirst() const {
+  const bool learning_size = size_fitter_ && size_fits_ < options_.own_size_frames;
+  return !learning_size && options_.tail_first_lengths_per_s > 0 && tail_first_frames_ >= options_.tail_first_frames;
 }
 
 std::optional<FitResult> FishTracker::TurnedIfTailFirst(const std::vector<ViewObservation>& fit_views,

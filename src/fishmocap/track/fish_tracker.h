@@ -109,16 +109,20 @@ struct FishTrackerOptions {
   double max_jump_sigmas = 5.0;
   double mirror_distinct_deg = 30.0;
   double mirror_rms_ratio = 1.05;
-  // Fish swim head first: a track whose filter moves it tail first (its
+  // Fish swim head first: a track whose filter has moved it tail first (its
   // velocity's component against the heading, less twice that component's
-  // σ, so that a speed the filter has not yet measured does not count)
-  // faster than tail_first_lengths_per_s fish lengths per second is fitted
-  // turned end for end too (TurnedEndForEnd), and turned when that fit is trusted and
-  // its deviance (DevianceDrop) is at most tail_first_deviance worse: of two
-  // poses that explain the silhouettes about equally, the motion decides. 0:
-  // off.
+  // σ, so that a speed the filter has not yet measured does not count,
+  // faster than tail_first_lengths_per_s fish lengths per second) at the
+  // end of tail_first_frames frames in a row (in a fast turn the velocity
+  // follows the heading a frame or two late) is fitted turned end for end
+  // too (TurnedEndForEnd), and turned when that fit is trusted and its
+  // deviance (DevianceDrop) is at most tail_first_deviance worse: of two
+  // poses that explain the silhouettes about equally, the motion decides.
+  // Not while the own size is learnt. A track's start is fitted turned too
+  // (ResolveEndForEnd). tail_first_lengths_per_s 0: both off.
   double tail_first_lengths_per_s = 0.5;
   double tail_first_deviance = 9.0;
+  int tail_first_frames = 3;
   // Throws fishmocap::Error naming the flag of an invalid option.
   void Check() const;
 };
@@ -236,8 +240,9 @@ class FishTracker {
   // about equally it keeps the one the motion supports. Needs a track.
   double MotionCost(const FitResult& fit) const;
 
-  // Whether the track's filter moves the fish tail first
-  // (FishTrackerOptions::tail_first_lengths_per_s). False without a track.
+  // Whether the track's filter has moved the fish tail first for
+  // tail_first_frames frames in a row (FishTrackerOptions::
+  // tail_first_lengths_per_s). False without a track.
   bool SwimsTailFirst() const;
 
   const ConstantVelocityFilter& filter() const { return filter_; }
@@ -253,6 +258,10 @@ class FishTracker {
 
  private:
   void SpreadDepthOverTheWater(const Eigen::Vector3d& axis, FitResult* fit) const;
+  // Whether the filter moves the fish tail first in the current frame, and
+  // the count of frames in a row that it has (after each filter step).
+  bool MovesTailFirst() const;
+  void CountTailFirst();
   // For a track that swims tail first (SwimsTailFirst), its trusted fit
   // from the prediction, `fit`, fitted again turned end for end: that fit
   // when it is to be taken (FishTrackerOptions::tail_first_deviance).
@@ -287,7 +296,7 @@ class FishTracker {
   int failed_reinitialisations_ = 0;     // in a row, since the last trusted fit
   int reinitialisation_wait_ = 0;        // lost frames to coast before the next attempt
   double rest_length_ = 0.0;             // the model's rest extent along body x, metres
-  double frame_rate_ = 0.0;              // Hz
+  int tail_first_frames_ = 0;            // frames in a row that the filter moved the fish tail first
 };
 
 }  // namespace fishmocap

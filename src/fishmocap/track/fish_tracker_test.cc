@@ -297,8 +297,9 @@ TEST_F(FishTrackerTest, AStartOnAMergedBlobIsUncertain) {
 // component against the heading (ForwardAxis) faster than
 // tail_first_lengths_per_s body lengths per second by twice its σ: the
 // filter is fed poses that move along a line at a speed, backwards, forwards
-// or across: precise ones (σ 0.01 mm) for 20 frames, or two frames of poses
-// 1 mm apart in σ (the filter does not know the speed yet).
+// or across: precise ones (σ 0.01 mm) for 20 frames or for just enough
+// frames to count tail_first_frames steps, or one too few; or poses of σ
+// 3 mm (the filter does not know the speed yet).
 TEST_F(FishTrackerTest, ATrackThatMovesAgainstItsHeadingSwimsTailFirst) {
   double low = 0.0, high = 0.0;
   for (const Eigen::Vector3d& p : rig_.rest_positions()) {
@@ -331,8 +332,9 @@ TEST_F(FishTrackerTest, ATrackThatMovesAgainstItsHeadingSwimsTailFirst) {
   const Eigen::Vector3d across = heading.cross(Eigen::Vector3d::UnitZ()).normalized();
   EXPECT_TRUE(swims_tail_first(3.0, -heading));
   EXPECT_TRUE(swims_tail_first(3.0, (across - heading).normalized()));  // 2.1 lengths/s against the heading
-  EXPECT_TRUE(swims_tail_first(3.0, -heading, 2));
-  EXPECT_FALSE(swims_tail_first(3.0, -heading, 2, 1e-3));  // a speed not yet measured
+  EXPECT_TRUE(swims_tail_first(3.0, -heading, 1 + options_.tail_first_frames));
+  EXPECT_FALSE(swims_tail_first(3.0, -heading, options_.tail_first_frames));  // not yet tail_first_frames in a row
+  EXPECT_FALSE(swims_tail_first(3.0, -heading, 1 + options_.tail_first_frames, 3e-3));  // a speed not yet measured
   EXPECT_FALSE(swims_tail_first(0.4, -heading));
   EXPECT_FALSE(swims_tail_first(3.0, heading));
   EXPECT_FALSE(swims_tail_first(3.0, across));

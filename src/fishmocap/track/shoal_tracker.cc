@@ -631,6 +631,7 @@ std::optional<size_t> ShoalTracker::RefitFromOtherStarts(
   const double tolerance = options_.unexplained_distance_lengths;
   const std::vector<std::vector<Eigen::Vector2d>> unexplained = fitter->UnexplainedPoints(tolerance);
   double unexplained_share = WorstUnexplainedShare(unexplained, fit_views);
+  const double first_share = unexplained_share;
   std::optional<size_t> moved;
   const bool explained = *trusted && unexplained_share <= options_.unexplained_share;
   std::vector<bool> tail_first(members.size());
@@ -662,7 +663,7 @@ std::optional<size_t> ShoalTracker::RefitFromOtherStarts(
       // (Explaining less means a tenth of a view less, as explaining more does.)
       const bool head_first =
           motion_decides && drop >= -fish_options_.tail_first_deviance &&
-          share <= std::max(unexplained_share, options_.unexplained_share) + options_.unexplained_share_drop;
+          share <= std::max(first_share, options_.unexplained_share) + options_.unexplained_share_drop;
       if (*trusted ? explains_more || head_first : share <= options_.unexplained_share) {
         *trusted = true;
         unexplained_share = share;
