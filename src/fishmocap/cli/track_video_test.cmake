@@ -112,12 +112,15 @@ endif()
 # The same two fish with --fish 2: both tracked in every frame with fish,
 # through the front view's merges (jointly fitted there), each id matched to
 # its own ground-truth fish by `evaluate`; views.csv has a blob-area column
-# per fish. Measured: 74 of 74 rows, mean 1.63 mm, worst 3.2 mm (video).
+# per fish. The two tracks start on the merged front blob, so their first
+# rows are uncertain (a start fitted alone to a merged blob may lie on the
+# other fish's part). Measured: 72 of 74 rows and the 2 starts uncertain,
+# mean 0.87 mm, worst 2.4 mm (video).
 run(-q track --scene "${WORK}/two/scene.json" --model "${WORK}/two/model.glb" --video "front=${WORK}/two/video/front.mp4"
     --video "top=${WORK}/two/video/top.mp4" --empty-frames 3 --fish 2 -o "${WORK}/both_fish")
 expect_exit(0)
 run(evaluate --gt "${WORK}/two" --result "${WORK}/both_fish")
-expect_in(out "74 of 74 ground-truth rows compared, 0 missing, 0 lost")
+expect_in(out "72 of 74 ground-truth rows compared, 0 missing, 0 lost, 2 uncertain")
 expect_in(out "fish ids matched (result -> gt): 0->")
 string(REGEX MATCH "position \\(mm\\) +([0-9.]+) +[0-9.]+ +[0-9.]+ +([0-9.]+)" matched "${out}")
 if(CMAKE_MATCH_1 STREQUAL "" OR CMAKE_MATCH_1 GREATER 3 OR CMAKE_MATCH_2 GREATER 10)
