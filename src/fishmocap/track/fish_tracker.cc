@@ -217,11 +217,11 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
     std::optional<TrackStatus> placed = placed_if_kept(&frame.fit);
     size_fits_ += learning_size && placed.has_value();
     bool from_database = false;
-    std::optional<FitResult> turned;
-    if (placed) turned = TurnedIfTailFirst(fit_views, frame.fit);
-    // Turned, the track starts again there.
-    if (turned) return Restart(*turned, cameras, observed);
     if (placed) {
+      // Turned, the track starts again there.
+      if (const std::optional<FitResult> turned = TurnedIfTailFirst(fit_views, frame.fit)) {
+        return Restart(*turned, cameras, observed);
+      }
       frame.status = *placed;
       failed_reinitialisations_ = reinitialisation_wait_ = 0;
     } else if (reinitialisation_wait_ > 0) {
@@ -273,9 +273,8 @@ std::optional<FishTracker::Frame> FishTracker::Step(const std::vector<const Refr
   ResolveEndForEnd(fit_views, &frame);
   std::vector<double> variances = Variances(frame.fit);
   // Fitted alone to a silhouette merged with another fish's, the start may
-  // lie on the other's part: the row is uncertain. (Its filter keeps the
-  // fit's σ: held looser, the next frames' joint fits let the fish drift
-  // where the merged silhouettes hardly place it.)
+  // lie on the other's part: the row is uncertain (the filter keeps the
+  // fit's σ).
   if (StartsOnAMergedBlob(observed) && HasTrustedPose(frame.status)) frame.status = TrackStatus::kUncertain;
   if (size_fitter_ && !variances.empty()) {
     // The own size is yet to be learnt: its start (the shoal's) is as
@@ -450,6 +449,13 @@ void FishTracker::ResolveMirror(const std::vector<ViewObservation>& fit_views, F
   if (ratio <= options_.mirror_rms_ratio) frame->status = TrackStatus::kAmbiguous;
 }
 
+FitResult FishTracker::FitTurnedEndForEnd(const std::vector<ViewObservation>& fit_views, const FitResult& fit,
+                                          double* drop) {
+  FitResult turned = fitter_.Fit(fit_views, TurnedEndForEnd(fit.params, rig_));
+  *drop = DevianceDrop(fit, turned);
+  return turned;
+}
+
 bool FishTracker::StartsOnAMergedBlob(const std::vector<FishObservation>& observed) {
   for (const FishObservation& observation : observed) {
     if (observation.shared && !observation.points.empty()) return true;
@@ -459,10 +465,9 @@ bool FishTracker::StartsOnAMergedBlob(const std::vector<FishObservation>& observ
 
 void FishTracker::ResolveEndForEnd(const std::vector<ViewObservation>& fit_views, Frame* frame) {
   if (frame->fit.params.empty() || options_.tail_first_lengths_per_s <= 0) return;
-  FitResult turned = fitter_.Fit(fit_views, TurnedEndForEnd(frame->fit.params, rig_));
-  if (!Trusted(turned)) return;
-  const double drop = DevianceDrop(frame->fit, turned);
-  if (!std::isfinite(drop)) return;
+  double drop = 0.0;
+  FitResult turned = FitTurnedEndForEnd(fit_views, frame->fit, &drop);
+  if (!Trusted(turned) || !std::isfinite(drop)) return;
   LogDebug("a track's start and the start turned end for end: the turned fit's deviance is {:.1f} lower", drop);
   const bool mirror_ambiguous = frame->status == TrackStatus::kAmbiguous;  // ResolveMirror's
   if (drop > 0.0) {
@@ -523,8 +528,8 @@ bool FishTracker::SwimsTailFirst() const {
 std::optional<FitResult> FishTracker::TurnedIfTailFirst(const std::vector<ViewObservation>& fit_views,
                                                         const FitResult& fit) {
   if (!SwimsTailFirst()) return std::nullopt;
-  FitResult turned = fitter_.Fit(fit_views, TurnedEndForEnd(fit.params, rig_));
-  const double drop = DevianceDrop(fit, turned);
+  double drop = 0.0;
+  FitResult turned = FitTurnedEndForEnd(fit_views, fit, &drop);
   const bool take = Trusted(turned) && drop >= -options_.tail_first_deviance;
   LogDebug("the track swims tail first: turned end for end, its fit's deviance is {:.1f} lower ({} needed): {}", drop,
            -options_.tail_first_deviance, take ? "turned" : "kept");

@@ -275,6 +275,10 @@ class FishTracker {
   // within tail_first_deviance (the track's motion then decides,
   // SwimsTailFirst).
   void ResolveEndForEnd(const std::vector<ViewObservation>& fit_views, Frame* frame);
+  // `fit` (to `fit_views`) fitted again from its pose turned end for end
+  // (TurnedEndForEnd), and how much lower that fit's deviance is
+  // (DevianceDrop; NaN without residuals).
+  FitResult FitTurnedEndForEnd(const std::vector<ViewObservation>& fit_views, const FitResult& fit, double* drop);
   // Whether a track's start was fitted to a blob other fish share (a
   // FishObservation::shared view with points).
   static bool StartsOnAMergedBlob(const std::vector<FishObservation>& observed);
